@@ -1,0 +1,252 @@
+"""The players' costs J1, J2 and their derivatives as CasADi Functions (spec §5).
+
+    J1(p,q) = J̃* + tr(Λ̃ Σ∞) + c (λ11 (1−p) + λ12 (1−q))      player 1 minimises over p
+    J2(p,q) = J̃* + tr(Λ̃ Σ∞) − c (λ21 (1−p) + λ22 (1−q))      player 2 maximises over q
+
+``c = 1`` per step (default) or ``1/h`` per unit time.  A :class:`CostModel`
+builds every graph once for a game and a Σ∞ backend; :func:`cost_model`
+caches them.  :meth:`CostModel.evaluate` never returns a number outside the
+admissible set ``D = {ρ < 1}`` without flagging it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .covariance import SigmaBackend, make_sigma_backend, spectral_radius
+from .discretization import ErrorModel, discretize
+from .errors import InadmissibleError, ProbabilityError
+from .game import Game
+from .riccati import SaddlePoint, saddle_point
+
+__all__ = ["CostEvaluation", "CostModel", "check_probability", "cost_model"]
+
+
+def check_probability(name: str, value: Any) -> float:
+    """Return ``value`` as a float in ``[0, 1]`` or raise :class:`ProbabilityError`."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ProbabilityError(f"{name} must be a number in [0, 1], got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ProbabilityError(f"{name} must be a number in [0, 1], got {value!r}") from None
+    if not math.isfinite(x) or x < 0.0 or x > 1.0:
+        raise ProbabilityError(f"{name} must be a number in [0, 1], got {x}")
+    return x
+
+
+@dataclass(frozen=True)
+class CostEvaluation:
+    """Costs at one point ``(p, q)``.
+
+    Outside the admissible set (``admissible`` false) the costs, ``Sigma`` and
+    derivatives are NaN: there the series diverges and no value is meaningful.
+    """
+
+    p: float
+    q: float
+    J1: float
+    J2: float
+    rho: float
+    admissible: bool
+    Sigma: np.ndarray
+    sigma: str
+    truncation: int | None
+    truncation_bound: float | None
+    grad_J1: np.ndarray | None = None
+    grad_J2: np.ndarray | None = None
+    hess_J1: np.ndarray | None = None
+    hess_J2: np.ndarray | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        def arr(x):
+            return None if x is None else _nan_to_none(np.asarray(x).tolist())
+        return {
+            "p": self.p, "q": self.q,
+            "J1": _num(self.J1), "J2": _num(self.J2),
+            "rho": self.rho, "admissible": self.admissible,
+            "sigma": self.sigma, "truncation": self.truncation,
+            "truncation_bound": _num(self.truncation_bound),
+            "Sigma": arr(self.Sigma) if self.admissible else None,
+            "grad_J1": arr(self.grad_J1), "grad_J2": arr(self.grad_J2),
+            "hess_J1": arr(self.hess_J1), "hess_J2": arr(self.hess_J2),
+        }
+
+
+def _num(x: float | None) -> float | None:
+    if x is None or not math.isfinite(x):
+        return None
+    return float(x)
+
+
+def _nan_to_none(obj: Any) -> Any:
+    if isinstance(obj, list):
+        return [_nan_to_none(v) for v in obj]
+    return _num(obj)
+
+
+class CostModel:
+    """Costs of one game as CasADi graphs, built once for a Σ∞ backend.
+
+    Parameters
+    ----------
+    game : Game
+    sigma : {"exact", "truncated"}
+        Σ∞ backend (see :mod:`model.covariance`).
+    truncation : int, optional
+        ``t_p`` of the truncated backend (default 400).
+
+    Attributes
+    ----------
+    Sigma, J1, J2 : casadi.Function
+        ``(p, q) -> Sigma``, ``(p, q) -> J1``, ``(p, q) -> J2``.
+    grad_J1, grad_J2 : casadi.Function
+        ``(p, q) -> (dJi_dp, dJi_dq)``.
+    hess_J1, hess_J2 : casadi.Function
+        ``(p, q) -> H`` (2×2, variables ordered ``(p, q)``).
+    kkt : casadi.Function
+        ``(p, q) -> (F, JF)`` with ``F = [∂J1/∂p, ∂J2/∂q]`` and its Jacobian,
+        the stacked first-order conditions of both players.
+    build_time_s : float
+        Wall time spent building the graphs.
+
+    Raises
+    ------
+    GameError, OptionError
+        Invalid game (no saddle point) or backend; nothing is built then.
+
+    Examples
+    --------
+    >>> from model import load_game
+    >>> cm = CostModel(load_game("examples/scalar.toml"))      # doctest: +SKIP
+    >>> cm.evaluate(0.4, 0.5).J1                               # doctest: +SKIP
+    """
+
+    def __init__(self, game: Game, sigma: str = "exact", truncation: int | None = None) -> None:
+        self.backend: SigmaBackend = make_sigma_backend(sigma, truncation)
+        self.game = game
+        self.saddle: SaddlePoint = saddle_point(game)
+        self.error_model: ErrorModel = discretize(game)
+        t0 = time.perf_counter()
+        em = self.error_model
+        p = ca.SX.sym("p")
+        q = ca.SX.sym("q")
+        S = self.backend.build(em, p, q)
+        trace = ca.sum1(ca.sum2(ca.DM(em.Lambda_tilde) * S))
+        c = game.cost_scale
+        J1 = em.J_tilde_star + trace + c * (game.lambda11 * (1 - p) + game.lambda12 * (1 - q))
+        J2 = em.J_tilde_star + trace - c * (game.lambda21 * (1 - p) + game.lambda22 * (1 - q))
+        x = ca.vertcat(p, q)
+        g1 = ca.gradient(J1, x)
+        g2 = ca.gradient(J2, x)
+        self._sx = {"p": p, "q": q, "Sigma": S, "J1": J1, "J2": J2, "grad_J1": g1, "grad_J2": g2}
+        self.Sigma = ca.Function("Sigma", [p, q], [S], ["p", "q"], ["Sigma"])
+        self.J1 = ca.Function("J1", [p, q], [J1], ["p", "q"], ["J1"])
+        self.J2 = ca.Function("J2", [p, q], [J2], ["p", "q"], ["J2"])
+        self.grad_J1 = ca.Function("grad_J1", [p, q], [g1[0], g1[1]], ["p", "q"], ["dJ1_dp", "dJ1_dq"])
+        self.grad_J2 = ca.Function("grad_J2", [p, q], [g2[0], g2[1]], ["p", "q"], ["dJ2_dp", "dJ2_dq"])
+        self.costs = ca.Function(
+            "costs", [p, q], [J1, J2, g1[0], g2[1]], ["p", "q"], ["J1", "J2", "dJ1_dp", "dJ2_dq"]
+        )
+        self.build_time_s = time.perf_counter() - t0
+
+    # Second derivatives are needed by the equilibrium solvers and inspection
+    # only; building them on first use keeps plain evaluation cheap.
+    @cached_property
+    def hess_J1(self) -> ca.Function:
+        s = self._sx
+        H = ca.hessian(s["J1"], ca.vertcat(s["p"], s["q"]))[0]
+        return ca.Function("hess_J1", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
+
+    @cached_property
+    def hess_J2(self) -> ca.Function:
+        s = self._sx
+        H = ca.hessian(s["J2"], ca.vertcat(s["p"], s["q"]))[0]
+        return ca.Function("hess_J2", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
+
+    @cached_property
+    def kkt(self) -> ca.Function:
+        s = self._sx
+        x = ca.vertcat(s["p"], s["q"])
+        F = ca.vertcat(s["grad_J1"][0], s["grad_J2"][1])
+        return ca.Function("kkt", [s["p"], s["q"]], [F, ca.jacobian(F, x)], ["p", "q"], ["F", "JF"])
+
+    @property
+    def sigma(self) -> str:
+        return self.backend.name
+
+    @property
+    def truncation(self) -> int | None:
+        return self.backend.truncation
+
+    def rho(self, p: float, q: float) -> float:
+        """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1."""
+        return spectral_radius(self.error_model, p, q)
+
+    def evaluate(
+        self, p: float, q: float, derivatives: bool = False, strict: bool = False
+    ) -> CostEvaluation:
+        """Costs (and optionally gradients and Hessians) at ``(p, q)``.
+
+        Parameters
+        ----------
+        p, q : float
+            Probabilities of not transmitting, in ``[0, 1]``.
+        derivatives : bool
+            Also return gradients and Hessians.
+        strict : bool
+            Raise :class:`InadmissibleError` instead of flagging a point with
+            ``ρ ≥ 1``.
+
+        Raises
+        ------
+        ProbabilityError
+            ``p`` or ``q`` is not a number in ``[0, 1]``.
+        InadmissibleError
+            With ``strict`` and ``ρ(p, q) ≥ 1``.
+        """
+        p = check_probability("p", p)
+        q = check_probability("q", q)
+        rho = self.rho(p, q)
+        N = 2 * self.game.n
+        common = {"p": p, "q": q, "rho": rho, "sigma": self.sigma, "truncation": self.truncation}
+        if not rho < 1.0:
+            if strict:
+                raise InadmissibleError(
+                    f"(p, q) = ({p:g}, {q:g}) is outside the admissible set: "
+                    f"rho(p, q) = {rho:.6g} >= 1, so the error covariance has no steady state"
+                )
+            nan2 = np.full(2, np.nan) if derivatives else None
+            nan22 = np.full((2, 2), np.nan) if derivatives else None
+            return CostEvaluation(
+                J1=math.nan, J2=math.nan, admissible=False, Sigma=np.full((N, N), np.nan),
+                truncation_bound=(math.inf if self.truncation is not None else None),
+                grad_J1=nan2, grad_J2=nan2, hess_J1=nan22, hess_J2=nan22, **common,
+            )
+        extra: dict[str, Any] = {}
+        if derivatives:
+            extra = {
+                "grad_J1": np.array([float(v) for v in self.grad_J1(p, q)]),
+                "grad_J2": np.array([float(v) for v in self.grad_J2(p, q)]),
+                "hess_J1": np.array(self.hess_J1(p, q)),
+                "hess_J2": np.array(self.hess_J2(p, q)),
+            }
+        return CostEvaluation(
+            J1=float(self.J1(p, q)), J2=float(self.J2(p, q)), admissible=True,
+            Sigma=np.array(self.Sigma(p, q)),
+            truncation_bound=self.backend.bound(self.error_model, p, q, rho),
+            **common, **extra,
+        )
+
+
+@lru_cache(maxsize=32)
+def cost_model(game: Game, sigma: str = "exact", truncation: int | None = None) -> CostModel:
+    """The :class:`CostModel` of ``game`` and backend, built once and cached."""
+    return CostModel(game, sigma=sigma, truncation=truncation)

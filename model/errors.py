@@ -1,0 +1,36 @@
+"""Exceptions raised by ccgame.
+
+Every error a user can cause derives from :class:`CcgameError`, itself a
+``ValueError``, so that the command-line interface can turn any of them into a
+single line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "CcgameError",
+    "GameError",
+    "InadmissibleError",
+    "OptionError",
+    "ProbabilityError",
+]
+
+
+class CcgameError(ValueError):
+    """Base class of every input error ccgame raises."""
+
+
+class GameError(CcgameError):
+    """The game description breaks a rule of the model (spec §1-§2)."""
+
+
+class OptionError(CcgameError):
+    """An option (backend, method, truncation, ...) has an invalid value."""
+
+
+class ProbabilityError(CcgameError):
+    """A scheduling probability is not a finite number in ``[0, 1]``."""
+
+
+class InadmissibleError(CcgameError):
+    """A point lies outside the admissible set ``D = {rho(p, q) < 1}``."""

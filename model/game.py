@@ -1,0 +1,370 @@
+"""The game description: validated, immutable input of every computation.
+
+A :class:`Game` holds the linear-quadratic stochastic game of spec §1 together
+with the discretisation step ``h`` and two conventions (``cost_per`` and
+``discretization``).  It can be built from Python values or read from a TOML
+file with :func:`load_game`, and written back with :meth:`Game.to_toml`.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import GameError
+
+__all__ = ["COST_PER", "DISCRETIZATIONS", "Game", "load_game"]
+
+COST_PER = ("step", "time")
+DISCRETIZATIONS = ("exact", "euler")
+
+_MATRICES = ("A", "B1", "B2", "G", "Q", "R1", "R2")
+_LAMBDAS = ("lambda11", "lambda12", "lambda21", "lambda22")
+
+# Relative tolerance for symmetry and definiteness checks of the weights.
+_SYM_RTOL = 1e-10
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{type(value).__name__} {text}"
+
+
+def _as_matrix(name: str, value: Any) -> np.ndarray:
+    """Convert a scalar, nested list or array to a finite 2-D float array."""
+    if isinstance(value, (bool, np.bool_)):
+        raise GameError(f"{name} must be a real matrix or scalar, got {_describe(value)}")
+    if isinstance(value, str):
+        raise GameError(f"{name} must be a real matrix or scalar, got {_describe(value)}")
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise GameError(
+            f"{name} must be a real matrix (nested list of numbers) or scalar, "
+            f"got {_describe(value)}"
+        ) from None
+    if _contains_bool_or_str(value):
+        raise GameError(f"{name} must contain only real numbers, got {_describe(value)}")
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    elif arr.ndim != 2:
+        raise GameError(
+            f"{name} must be a 2-D matrix (list of rows) or a scalar, "
+            f"got an array with {arr.ndim} dimension(s) and shape {arr.shape}"
+        )
+    if arr.size == 0:
+        raise GameError(f"{name} must be a non-empty matrix, got shape {arr.shape}")
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        i, j = bad[0]
+        raise GameError(f"{name} must have finite entries, found {arr[i, j]} at [{i}, {j}]")
+    arr.setflags(write=False)
+    return arr
+
+
+def _contains_bool_or_str(value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_, str)):
+        return True
+    if isinstance(value, (list, tuple)):
+        return any(_contains_bool_or_str(v) for v in value)
+    return False
+
+
+def _as_real(name: str, value: Any) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "if":
+            value = value.item()
+        else:
+            raise GameError(f"{name} must be a real number, got {_describe(value)}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise GameError(f"{name} must be finite, got {x}")
+    return x
+
+
+def _check_shape(name: str, arr: np.ndarray, rows: int, cols: int | None, what: str) -> None:
+    if arr.shape[0] != rows or (cols is not None and arr.shape[1] != cols):
+        want = f"{rows}x{cols}" if cols is not None else f"{rows}x(any)"
+        raise GameError(f"{name} must be {want} ({what}), got {arr.shape[0]}x{arr.shape[1]}")
+
+
+def _check_symmetric(name: str, arr: np.ndarray) -> None:
+    scale = max(1.0, float(np.max(np.abs(arr))))
+    asym = float(np.max(np.abs(arr - arr.T)))
+    if asym > _SYM_RTOL * scale:
+        raise GameError(
+            f"{name} must be symmetric, got max |{name} - {name}'| = {asym:.3g}"
+        )
+
+
+def _min_eig(arr: np.ndarray) -> float:
+    return float(np.min(np.linalg.eigvalsh(0.5 * (arr + arr.T))))
+
+
+@dataclass(frozen=True, eq=False)
+class Game:
+    """A two-player communication-control co-design game (spec §1).
+
+    Parameters
+    ----------
+    A, B1, B2, G : array_like
+        System ``dx = (A x + B1 u1 + B2 u2) dt + G dW``; ``A`` is n×n,
+        ``B1`` n×m1, ``B2`` n×m2, ``G`` n×n_w.  A scalar stands for a 1×1 matrix.
+    Q, R1, R2 : array_like
+        Weights of ``c = |x|²_Q + |u1|²_R1 − |u2|²_R2``: ``Q`` symmetric PSD,
+        ``R1`` and ``R2`` symmetric positive definite.
+    lambda11, lambda12, lambda21, lambda22 : float
+        Communication costs: ``lambda_ii > 0`` is player i's cost per own
+        transmission, ``lambda_ij`` its cost (or payoff) per opponent transmission.
+    h : float
+        Scheduling step, ``h > 0``.
+    cost_per : {"step", "time"}
+        Transmission costs counted per step (``c = 1``, the paper's discrete
+        formula) or per unit time (``c = 1/h``).
+    discretization : {"exact", "euler"}
+        How the error model is discretised (spec §3).
+
+    Raises
+    ------
+    GameError
+        When any rule of spec §1 is broken; the message names the field, what was
+        expected and what was found.
+
+    Examples
+    --------
+    >>> g = Game(A=1.5, B1=1, B2=0.5, G=4, Q=4, R1=1, R2=0.5,
+    ...          lambda11=25, lambda12=17, lambda21=25, lambda22=15, h=0.01)
+    >>> g.n
+    1
+    """
+
+    A: ArrayLike
+    B1: ArrayLike
+    B2: ArrayLike
+    G: ArrayLike
+    Q: ArrayLike
+    R1: ArrayLike
+    R2: ArrayLike
+    lambda11: float
+    lambda12: float
+    lambda21: float
+    lambda22: float
+    h: float
+    cost_per: str = "step"
+    discretization: str = "exact"
+    _key: bytes = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        mats = {name: _as_matrix(name, getattr(self, name)) for name in _MATRICES}
+        A = mats["A"]
+        n = A.shape[0]
+        if A.shape[1] != n:
+            raise GameError(f"A must be square (n x n), got {A.shape[0]}x{A.shape[1]}")
+        _check_shape("B1", mats["B1"], n, None, "n x m1, n = rows of A")
+        _check_shape("B2", mats["B2"], n, None, "n x m2, n = rows of A")
+        _check_shape("G", mats["G"], n, None, "n x n_w, n = rows of A")
+        _check_shape("Q", mats["Q"], n, n, "n x n, n = rows of A")
+        m1, m2 = mats["B1"].shape[1], mats["B2"].shape[1]
+        _check_shape("R1", mats["R1"], m1, m1, "m1 x m1, m1 = columns of B1")
+        _check_shape("R2", mats["R2"], m2, m2, "m2 x m2, m2 = columns of B2")
+        for name in ("Q", "R1", "R2"):
+            _check_symmetric(name, mats[name])
+        q_min = _min_eig(mats["Q"])
+        q_scale = max(1.0, float(np.max(np.abs(mats["Q"]))))
+        if q_min < -_SYM_RTOL * q_scale:
+            raise GameError(
+                f"Q must be positive semidefinite, got smallest eigenvalue {q_min:.6g}"
+            )
+        for name in ("R1", "R2"):
+            r_min = _min_eig(mats[name])
+            r_scale = float(np.max(np.abs(mats[name])))
+            if r_min <= _SYM_RTOL * r_scale:
+                raise GameError(
+                    f"{name} must be positive definite, got smallest eigenvalue {r_min:.6g}"
+                )
+        for name, arr in mats.items():
+            set_(self, name, arr)
+
+        lam = {name: _as_real(name, getattr(self, name)) for name in _LAMBDAS}
+        for name in ("lambda11", "lambda22"):
+            if lam[name] <= 0:
+                raise GameError(f"{name} must be > 0 (cost of an own transmission), got {lam[name]}")
+        for name, val in lam.items():
+            set_(self, name, val)
+
+        h = _as_real("h", self.h)
+        if h <= 0:
+            raise GameError(f"h must be > 0, got {h}")
+        set_(self, "h", h)
+        if self.cost_per not in COST_PER:
+            raise GameError(f"cost_per must be one of {list(COST_PER)}, got {self.cost_per!r}")
+        if self.discretization not in DISCRETIZATIONS:
+            raise GameError(
+                f"discretization must be one of {list(DISCRETIZATIONS)}, "
+                f"got {self.discretization!r}"
+            )
+        parts = [mats[k].tobytes() + repr(mats[k].shape).encode() for k in _MATRICES]
+        parts += [repr(lam[k]).encode() for k in _LAMBDAS]
+        parts += [repr(h).encode(), self.cost_per.encode(), self.discretization.encode()]
+        set_(self, "_key", b"|".join(parts))
+
+    # Arrays make the generated __eq__/__hash__ unusable; compare by content.
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Game) and self._key == other._key
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.A.shape[0]
+
+    @property
+    def m1(self) -> int:
+        """Dimension of player 1's control."""
+        return self.B1.shape[1]
+
+    @property
+    def m2(self) -> int:
+        """Dimension of player 2's control."""
+        return self.B2.shape[1]
+
+    @property
+    def cost_scale(self) -> float:
+        """Factor ``c`` multiplying the transmission costs (spec §5)."""
+        return 1.0 if self.cost_per == "step" else 1.0 / self.h
+
+    def replace(self, **changes: Any) -> Game:
+        """Return a copy with some fields changed (validated again)."""
+        values = {name: getattr(self, name) for name in _MATRICES + _LAMBDAS}
+        values.update(h=self.h, cost_per=self.cost_per, discretization=self.discretization)
+        unknown = set(changes) - set(values)
+        if unknown:
+            raise GameError(f"unknown Game field(s) {sorted(unknown)}; expected some of {sorted(values)}")
+        return Game(**{**values, **changes})
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The game as nested tables, in the layout of the TOML format."""
+        return {
+            "system": {k: getattr(self, k).tolist() for k in ("A", "B1", "B2", "G")},
+            "weights": {k: getattr(self, k).tolist() for k in ("Q", "R1", "R2")},
+            "communication": {
+                **{k: getattr(self, k) for k in _LAMBDAS},
+                "cost_per": self.cost_per,
+            },
+            "discretization": {"h": self.h, "method": self.discretization},
+        }
+
+    def to_toml(self) -> str:
+        """Serialise to the TOML format read by :func:`load_game` (exact round trip)."""
+        lines: list[str] = []
+        for table, entries in self.to_dict().items():
+            if lines:
+                lines.append("")
+            lines.append(f"[{table}]")
+            for key, value in entries.items():
+                lines.append(f"{key} = {_toml_value(value)}")
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "game") -> Game:
+        """Build a game from nested tables (the parsed TOML format).
+
+        Unknown or missing tables and keys raise :class:`GameError`.
+        """
+        return cls(**_fields_from_tables(data, source))
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    # repr() of a float is the shortest string that reads back to the same float.
+    return repr(float(value))
+
+
+_SCHEMA: dict[str, dict[str, bool]] = {
+    # table -> key -> required
+    "system": {"A": True, "B1": True, "B2": True, "G": True},
+    "weights": {"Q": True, "R1": True, "R2": True},
+    "communication": {k: True for k in _LAMBDAS} | {"cost_per": False},
+    "discretization": {"h": True, "method": False},
+}
+
+
+def _fields_from_tables(data: Mapping[str, Any], source: str) -> dict[str, Any]:
+    if not isinstance(data, Mapping):
+        raise GameError(f"{source}: expected a table of tables, got {_describe(data)}")
+    unknown = sorted(set(data) - set(_SCHEMA))
+    if unknown:
+        raise GameError(
+            f"{source}: unknown table [{unknown[0]}]; expected only {', '.join(f'[{t}]' for t in _SCHEMA)}"
+        )
+    fields: dict[str, Any] = {}
+    for table, keys in _SCHEMA.items():
+        if table not in data:
+            raise GameError(f"{source}: missing table [{table}] (keys {', '.join(keys)})")
+        entries = data[table]
+        if not isinstance(entries, Mapping):
+            raise GameError(f"{source}: [{table}] must be a table, got {_describe(entries)}")
+        extra = sorted(set(entries) - set(keys))
+        if extra:
+            raise GameError(
+                f"{source}: unknown key '{extra[0]}' in [{table}]; expected one of {', '.join(keys)}"
+            )
+        for key, required in keys.items():
+            if key not in entries:
+                if required:
+                    raise GameError(f"{source}: missing key '{key}' in [{table}]")
+                continue
+            name = "discretization" if (table, key) == ("discretization", "method") else key
+            fields[name] = entries[key]
+    for key in ("cost_per", "discretization"):
+        if key in fields and not isinstance(fields[key], str):
+            raise GameError(f"{source}: {key} must be a string, got {_describe(fields[key])}")
+    return fields
+
+
+def load_game(path: str | Path) -> Game:
+    """Read a game from a TOML file.
+
+    Parameters
+    ----------
+    path : str or Path
+        File in the format of ``examples/scalar.toml``.
+
+    Raises
+    ------
+    GameError
+        If the file does not exist, is not TOML, or describes an invalid game.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes()
+    except FileNotFoundError:
+        raise GameError(f"game file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise GameError(f"game file {str(path)!r} is a directory, expected a TOML file") from None
+    except OSError as exc:
+        raise GameError(f"game file {str(path)!r} cannot be read: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise GameError(f"game file {str(path)!r} is not text (UTF-8 TOML expected)") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise GameError(f"game file {str(path)!r} is not valid TOML: {exc}") from None
+    return Game.from_dict(data, source=str(path))
