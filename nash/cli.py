@@ -7,101 +7,31 @@ admissible set) is printed as one line on stderr and the exit status is 2.
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from collections.abc import Sequence
-from typing import Any
 
-import numpy as np
+from model import CcgameError, cost_model, load_game, well_posedness
 
-from model import CcgameError, OptionError, check_probability, cost_model, load_game, well_posedness
+from ._cliutil import Parser, UsageError, fmt_matrix, print_json, prob_arg, resolve_truncation, sigma_args
 
 __all__ = ["main"]
-
-
-class _UsageError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, not argparse's usage block
-        raise _UsageError(f"{self.prog}: {message}")
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
-def _print_json(obj: Any) -> None:
-    print(json.dumps(_jsonable(obj), indent=2, allow_nan=False))
-
-
-def _prob(name: str):
-    def parse(text: str) -> float:
-        try:
-            return check_probability(name, float(text))
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number in [0, 1], got {text!r}") from None
-    return parse
-
-
-def _positive_int(name: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer >= 1, got {text!r}") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer >= 1, got {value}")
-        return value
-    return parse
-
-
-def _fmt_matrix(M: np.ndarray, indent: str = "    ") -> str:
-    return "\n".join(indent + "  ".join(f"{v: .8g}" for v in row) for row in np.atleast_2d(M))
-
-
-def _sigma_args(ap: argparse.ArgumentParser) -> None:
-    ap.add_argument("--sigma", default="exact", help="Sigma backend: exact (default) or truncated")
-    ap.add_argument("--truncation", type=_positive_int("--truncation"), default=None,
-                    help="t_p of the truncated backend (default 400)")
-
-
-def _resolve_truncation(args) -> int | None:
-    if args.truncation is not None and args.sigma != "truncated":
-        raise OptionError(f"--truncation applies only to --sigma truncated, got --sigma {args.sigma}")
-    return args.truncation
 
 
 def cmd_check(args) -> int:
     game = load_game(args.game)
     report = well_posedness(game)
     if args.json:
-        _print_json(report.to_dict())
+        print_json(report.to_dict())
         return 0
     s = report.saddle
     print(f"game: {args.game}  (n = {game.n}, m1 = {game.m1}, m2 = {game.m2}, h = {game.h:g})")
     print("P (GARE solution):")
-    print(_fmt_matrix(s.P))
+    print(fmt_matrix(s.P))
     print(f"J* = tr(P G G') = {s.J_star:.10g}")
     print("K1 = R1^-1 B1' P:")
-    print(_fmt_matrix(s.K1))
+    print(fmt_matrix(s.K1))
     print("K2 = R2^-1 B2' P:")
-    print(_fmt_matrix(s.K2))
+    print(fmt_matrix(s.K2))
     print("well-posedness checks:")
     print(report.format())
     verdict = "well posed" if report.ok else "NOT well posed"
@@ -113,14 +43,14 @@ def cmd_check(args) -> int:
 
 def cmd_eval(args) -> int:
     game = load_game(args.game)
-    cm = cost_model(game, args.sigma, _resolve_truncation(args))
+    cm = cost_model(game, args.sigma, resolve_truncation(args))
     ev = cm.evaluate(args.p, args.q)
     if args.json:
         d = ev.to_dict()
         out = {k: d[k] for k in ("p", "q", "J1", "J2", "rho", "admissible", "Sigma", "truncation_bound",
                                  "sigma", "truncation")}
         out["J_tilde_star"] = cm.error_model.J_tilde_star
-        _print_json(out)
+        print_json(out)
         return 0
     label = cm.backend.label()
     print(f"game: {args.game}   Sigma backend: {label}")
@@ -134,13 +64,13 @@ def cmd_eval(args) -> int:
     if ev.truncation_bound is not None:
         print(f"truncation bound ||Sigma_inf - Sigma^(t_p)||_F <= {ev.truncation_bound:.3e}")
     print("Sigma_inf:")
-    print(_fmt_matrix(ev.Sigma))
+    print(fmt_matrix(ev.Sigma))
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="ccgame", description="Nash equilibria of communication-control co-design games.")
-    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    ap = Parser(prog="ccgame", description="Nash equilibria of communication-control co-design games.")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     c = sub.add_parser("check", help="well-posedness report and saddle-point controllers")
     c.add_argument("game", help="game TOML file")
@@ -149,9 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("eval", help="evaluate J1, J2 and Sigma_inf at (p, q)")
     e.add_argument("game", help="game TOML file")
-    e.add_argument("--p", type=_prob("--p"), required=True, help="player 1's probability of NOT transmitting")
-    e.add_argument("--q", type=_prob("--q"), required=True, help="player 2's probability of NOT transmitting")
-    _sigma_args(e)
+    e.add_argument("--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting")
+    e.add_argument("--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting")
+    sigma_args(e)
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=cmd_eval)
 
@@ -163,7 +93,7 @@ def _register_extra(sub) -> None:
     """Subcommands of the solving side (added by :mod:`nash`)."""
     from . import commands
 
-    commands.register(sub, _sigma_args, _resolve_truncation, _print_json, _prob, _positive_int)
+    commands.register(sub)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -172,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         return int(args.func(args) or 0)
-    except (_UsageError, CcgameError) as exc:
+    except (UsageError, CcgameError) as exc:
         msg = str(exc).replace("\n", " ")
         print(msg if msg.startswith("ccgame") else f"ccgame: error: {msg}", file=sys.stderr)
         return 2

@@ -1,7 +1,21 @@
-"""Subcommands of ``ccgame`` that solve, certify and compare (registered by :mod:`nash.cli`)."""
+"""Registry of the solving subcommands of ``ccgame``.
+
+Each module that adds a subcommand exposes ``register(sub)``, which receives
+the ``argparse`` sub-parser collection; the list below fixes their order in
+``ccgame --help``.
+"""
 
 from __future__ import annotations
 
+import importlib
 
-def register(sub, sigma_args, resolve_truncation, print_json, prob, positive_int) -> None:
+__all__ = ["COMMAND_MODULES", "register"]
+
+#: Modules (relative to :mod:`nash`) whose ``register(sub)`` adds subcommands.
+COMMAND_MODULES: tuple[str, ...] = ()
+
+
+def register(sub) -> None:
     """Add the solving subcommands to the ``ccgame`` parser."""
+    for name in COMMAND_MODULES:
+        importlib.import_module(f".{name}", __package__).register(sub)
