@@ -1,0 +1,440 @@
+"""Best responses: one player's optimal scheduling probability against a fixed opponent.
+
+Player 1 minimises ``J1(p, q)`` over ``p``; player 2 maximises ``J2(p, q)`` over
+``q``.  Internally both are written as minimising ``f(x; y)`` over the player's
+own probability ``x`` with the opponent's ``y`` fixed: ``f = J1(x, y)`` for
+player 1 and ``f = −J2(y, x)`` for player 2.
+
+Two methods:
+
+``"ipopt"`` (default)
+    The global best response on the admissible part of ``[0, 1]``.  The
+    admissible interval(s) for the fixed opponent are located first (spec §4:
+    outside ``D`` the cost graph has no meaning), ``f`` is scanned on each,
+    and IPOPT polishes the best scanned points as a box-constrained NLP in one
+    variable.  One parametric ``nlpsol`` per player and Σ backend is built
+    once (the opponent's probability is the NLP parameter) and reused.
+``"pgd"``
+    The paper's Algorithm 1: projected gradient steps ``x ← Π(x − η f'(x))``
+    until ``|x_new − x| ≤ κ`` (defaults ``η = κ = 1e-4``).  It is the
+    baseline, reproduced as printed (with the derivative of the cost itself,
+    ``∂J1/∂p = tr(Λ̃Σ_p) − cλ11``; see spec §6 for the paper's sign typo).
+
+A best response need not exist: when the player's objective keeps improving as
+``ρ → 1`` at an edge of ``D``, there is no minimiser.  That is reported as
+``success = False`` with the edge, never as a point at the edge.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from model import (
+    Game,
+    InadmissibleError,
+    OptionError,
+    admissible_intervals,
+    check_probability,
+    cost_model,
+    spectral_radius,
+)
+
+__all__ = [
+    "BR_METHODS",
+    "IPOPT_DEFAULTS",
+    "BestResponseResult",
+    "best_response",
+    "check_player",
+    "check_sigma",
+]
+
+BR_METHODS = ("ipopt", "pgd")
+
+#: IPOPT options of every solve in the package: quiet, and never outside the bounds
+#: (``bound_relax_factor = 0``), because the bounds are edges of the admissible set.
+IPOPT_DEFAULTS: dict[str, Any] = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": 0,
+    "ipopt.tol": 1e-12,
+    "ipopt.acceptable_tol": 1e-9,
+    "ipopt.bound_relax_factor": 0.0,
+    "ipopt.honor_original_bounds": "yes",
+    "ipopt.max_iter": 200,
+}
+
+#: Points of the coarse scan on each admissible interval.
+DEFAULT_SCAN = 41
+
+
+def check_player(player: Any) -> int:
+    """Return ``player`` as 1 or 2, else raise :class:`OptionError`."""
+    if isinstance(player, (bool, np.bool_)) or player not in (1, 2):
+        raise OptionError(f"player must be 1 or 2, got {player!r}")
+    return int(player)
+
+
+def check_sigma(sigma: Any, truncation: Any) -> None:
+    """Validate a Σ backend choice early (the message lists the valid ones)."""
+    from model import make_sigma_backend
+
+    make_sigma_backend(sigma, truncation)
+
+
+def _check_method(method: Any, valid: tuple[str, ...], what: str = "method") -> str:
+    if not isinstance(method, str) or method not in valid:
+        raise OptionError(f"{what} must be one of {list(valid)}, got {method!r}")
+    return method
+
+
+@dataclass(frozen=True)
+class BestResponseResult:
+    """A best response of one player against a fixed opponent.
+
+    Attributes
+    ----------
+    player : int
+        1 (chooses ``p``, minimises ``J1``) or 2 (chooses ``q``, maximises ``J2``).
+    against : float
+        The opponent's fixed probability.
+    x : float
+        The best response (the player's probability of not transmitting).  With
+        ``success = False`` it is the last iterate, not a best response.
+    J : float
+        The player's own cost at ``x`` (``J1`` for player 1, ``J2`` for player 2).
+    success : bool
+        True only if a minimiser was found and verified (solver converged, point
+        admissible, not beaten by any scanned point).
+    status : str
+        Solver status (IPOPT's ``return_status``, or a short code such as
+        ``"no_minimiser"``, ``"left_admissible_set"``, ``"max_iter"``).
+    message : str
+        Human-readable explanation.
+    nit : int
+        Iterations (IPOPT iterations summed over starts, or gradient steps).
+    nfev, ngev : int
+        Evaluations of the cost and of its derivative.
+    multiplier : float
+        Multiplier of the active bound of ``x`` (0 when ``x`` is interior); its
+        sign follows CasADi: positive at an upper bound, negative at a lower one.
+    active_bound : str or None
+        ``"lower"`` or ``"upper"`` when ``x`` sits on a bound of ``[0, 1]``.
+    interval : tuple of float
+        The admissible interval the answer lies in.
+    edge : float or None
+        When no minimiser exists: the edge of ``D`` the objective improves towards.
+    rho : float
+        ``ρ`` at the answer.
+    method, sigma : str
+    truncation : int or None
+    wall_time_s : float
+    """
+
+    player: int
+    against: float
+    x: float
+    J: float
+    success: bool
+    status: str
+    message: str
+    nit: int
+    nfev: int
+    ngev: int
+    multiplier: float
+    active_bound: str | None
+    interval: tuple[float, float] | None
+    edge: float | None
+    rho: float
+    method: str
+    sigma: str
+    truncation: int | None
+    wall_time_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["interval"] = list(self.interval) if self.interval is not None else None
+        return d
+
+
+class _PlayerTools:
+    """Graphs and the parametric IPOPT solver of one player's best response."""
+
+    def __init__(self, game: Game, sigma: str, truncation: int | None, player: int) -> None:
+        self.cm = cost_model(game, sigma, truncation)
+        self.player = player
+        x = ca.SX.sym("x")
+        y = ca.SX.sym("y")
+        if player == 1:
+            f = self.cm.J1(x, y)
+        else:
+            f = -self.cm.J2(y, x)
+        df = ca.gradient(f, x)
+        self.f = ca.Function(f"f{player}", [x, y], [f], ["x", "y"], ["f"])
+        self.fdf = ca.Function(f"fdf{player}", [x, y], [f, df], ["x", "y"], ["f", "df"])
+        self.df = ca.Function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
+        self._maps: dict[int, ca.Function] = {}
+        self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": y, "f": f}, IPOPT_DEFAULTS)
+
+    def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
+        n = len(xs)
+        fm = self._maps.get(n)
+        if fm is None:
+            fm = self._maps[n] = self.f.map(n)
+        return np.array(fm(ca.DM(xs).T, y)).ravel()
+
+    def own_cost(self, f_value: float) -> float:
+        return f_value if self.player == 1 else -f_value
+
+    def rho(self, x: float, y: float) -> float:
+        em = self.cm.error_model
+        return spectral_radius(em, x, y) if self.player == 1 else spectral_radius(em, y, x)
+
+
+@lru_cache(maxsize=64)
+def _tools(game: Game, sigma: str, truncation: int | None, player: int) -> _PlayerTools:
+    return _PlayerTools(game, sigma, truncation, player)
+
+
+def _intervals(tools: _PlayerTools, y: float) -> list[tuple[float, float]]:
+    return admissible_intervals(tools.cm.error_model, tools.player, y, grid=41, tol=1e-13)
+
+
+def _scan_points(lo: float, hi: float, n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
+    xs = list(np.linspace(lo, hi, n))
+    width = hi - lo
+    # Near an edge of D the objective can turn sharply (Σ∞ grows like 1/(1 − ρ));
+    # a geometric approach to the edge sees that a uniform grid would miss.
+    for k in range(2, 9):
+        if d_edge_hi:
+            xs.append(hi - width * 10.0**-k)
+        if d_edge_lo:
+            xs.append(lo + width * 10.0**-k)
+    return np.unique(np.clip(np.array(xs), lo, hi))
+
+
+def _result(tools, y, method, t0, **kw) -> BestResponseResult:
+    cm = tools.cm
+    x = kw.pop("x")
+    fval = kw.pop("f")
+    return BestResponseResult(
+        player=tools.player, against=y, x=float(x), J=float(tools.own_cost(fval)),
+        rho=float(tools.rho(x, y)), method=method, sigma=cm.sigma, truncation=cm.truncation,
+        wall_time_s=time.perf_counter() - t0, **kw,
+    )
+
+
+def _ipopt_best_response(tools: _PlayerTools, y: float, scan: int, t0: float) -> BestResponseResult:
+    intervals = _intervals(tools, y)
+    name = "p" if tools.player == 1 else "q"
+    other = "q" if tools.player == 1 else "p"
+    if not intervals:
+        raise InadmissibleError(
+            f"no admissible {name} against {other} = {y:g}: rho >= 1 for every {name} in [0, 1], "
+            "so the error covariance has no steady state"
+        )
+    nfev = ngev = nit = 0
+    candidates = []  # (f, x, interval, lo_is_edge, hi_is_edge)
+    scanned = []
+    for lo, hi in intervals:
+        lo_edge, hi_edge = lo > 0.0, hi < 1.0
+        xs = _scan_points(lo, hi, scan, lo_edge, hi_edge)
+        fs = tools.scan(xs, y)
+        nfev += len(xs)
+        ok = np.isfinite(fs)
+        scanned.append((xs[ok], fs[ok], (lo, hi), lo_edge, hi_edge))
+    best_scan = min((fs.min(), xs[np.argmin(fs)], iv, le, he) for xs, fs, iv, le, he in scanned if len(fs))
+    # No minimiser: the lowest scanned value sits at an edge of D (not of the box).
+    fmin, xmin, iv, le, he = best_scan
+    at_edge = (he and xmin == iv[1]) or (le and xmin == iv[0])
+    if at_edge:
+        side = "upper" if xmin == iv[1] else "lower"
+        return _result(
+            tools, y, "ipopt", t0, x=xmin, f=fmin, success=False, status="no_minimiser",
+            message=(
+                f"no best response: player {tools.player}'s objective keeps improving as rho -> 1 at the "
+                f"{side} edge {name} = {xmin:.10g} of the admissible set (against {other} = {y:g}); "
+                "there is no minimiser"
+            ),
+            nit=0, nfev=nfev, ngev=0, multiplier=0.0, active_bound=None, interval=iv, edge=float(xmin),
+        )
+    # Local minima of the scan, best first, polished by IPOPT.
+    for xs, fs, ivl, le_, he_ in scanned:
+        if not len(fs):
+            continue
+        idx = [i for i in range(len(fs))
+               if (i == 0 or fs[i] <= fs[i - 1]) and (i == len(fs) - 1 or fs[i] <= fs[i + 1])]
+        for i in idx:
+            candidates.append((fs[i], xs[i], ivl, le_, he_))
+    candidates.sort(key=lambda c: c[0])
+    best = None
+    statuses = []
+    for f0, x0, ivl, le_, he_ in candidates[:3]:
+        sol = tools.solver(x0=x0, p=y, lbx=ivl[0], ubx=ivl[1])
+        st = tools.solver.stats()
+        nit += int(st.get("iter_count", 0))
+        nfev += int(st.get("n_call_nlp_f", 0))
+        ngev += int(st.get("n_call_nlp_grad_f", 0))
+        statuses.append(st["return_status"])
+        if not st["success"]:
+            continue
+        xf, ff, lam = float(sol["x"]), float(sol["f"]), float(sol["lam_x"])
+        if best is None or ff < best[1]:
+            best = (xf, ff, lam, ivl, le_, he_, st["return_status"])
+    if best is None:
+        return _result(
+            tools, y, "ipopt", t0, x=xmin, f=fmin, success=False, status=statuses[0] if statuses else "no_start",
+            message=f"IPOPT failed from every start ({', '.join(statuses)}); the best scanned point is not "
+                    "a verified best response",
+            nit=nit, nfev=nfev, ngev=ngev, multiplier=0.0, active_bound=None, interval=iv, edge=None,
+        )
+    xf, ff, lam, ivl, le_, he_, status = best
+    width = ivl[1] - ivl[0]
+    scale = max(1.0, abs(ff))
+    if ff > fmin + 1e-9 * scale:
+        return _result(
+            tools, y, "ipopt", t0, x=xf, f=ff, success=False, status="beaten_by_scan",
+            message=f"IPOPT's answer f = {ff:.12g} is worse than the scanned point x = {xmin:.10g} "
+                    f"(f = {fmin:.12g}); not a global best response",
+            nit=nit, nfev=nfev, ngev=ngev, multiplier=lam, active_bound=None, interval=ivl, edge=None,
+        )
+    tol_x = 1e-9 * max(width, 1e-12)
+    on_hi, on_lo = xf >= ivl[1] - tol_x, xf <= ivl[0] + tol_x
+    if (on_hi and he_) or (on_lo and le_):
+        edge = ivl[1] if on_hi else ivl[0]
+        return _result(
+            tools, y, "ipopt", t0, x=xf, f=ff, success=False, status="no_minimiser",
+            message=(
+                f"no best response: the objective of player {tools.player} improves up to the edge "
+                f"{name} = {edge:.10g} of the admissible set (against {other} = {y:g}), where rho -> 1"
+            ),
+            nit=nit, nfev=nfev, ngev=ngev, multiplier=lam, active_bound=None, interval=ivl, edge=float(edge),
+        )
+    active = "upper" if (on_hi and ivl[1] == 1.0) else "lower" if (on_lo and ivl[0] == 0.0) else None
+    if active:
+        # IPOPT stops a hair inside an active bound; the minimiser is the bound itself.
+        xf = ivl[1] if active == "upper" else ivl[0]
+        ff = float(tools.f(xf, y))
+    return _result(
+        tools, y, "ipopt", t0, x=xf, f=ff, success=True, status=status,
+        message="global best response on the admissible interval (scan + IPOPT)",
+        nit=nit, nfev=nfev, ngev=ngev, multiplier=lam if active else 0.0, active_bound=active,
+        interval=ivl, edge=None,
+    )
+
+
+def _pgd_best_response(
+    tools: _PlayerTools, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
+) -> BestResponseResult:
+    """The paper's Algorithm 1 (projected gradient) on the player's own objective."""
+    x = x0
+    df = tools.df
+    for k in range(1, max_iter + 1):
+        g = float(df(x, y))
+        if not math.isfinite(g):
+            return _result(
+                tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=False, status="non_finite",
+                message=f"the gradient is not finite at x = {x:g}", nit=k, nfev=0, ngev=k,
+                multiplier=0.0, active_bound=None, interval=None, edge=None,
+            )
+        x_new = min(1.0, max(0.0, x - eta * g))
+        if abs(x_new - x) <= kappa:
+            x = x_new
+            break
+        x = x_new
+    else:
+        return _result(
+            tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=False, status="max_iter",
+            message=f"no convergence in {max_iter} projected-gradient steps", nit=max_iter, nfev=1,
+            ngev=max_iter, multiplier=0.0, active_bound=None, interval=None, edge=None,
+        )
+    if not tools.rho(x, y) < 1.0:
+        return _result(
+            tools, y, "pgd", t0, x=x, f=float("nan"), success=False, status="left_admissible_set",
+            message=f"the iterate x = {x:g} left the admissible set (rho >= 1); the cost graph means nothing there",
+            nit=k, nfev=0, ngev=k, multiplier=0.0, active_bound=None, interval=None, edge=None,
+        )
+    active = "upper" if x == 1.0 else "lower" if x == 0.0 else None
+    return _result(
+        tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=True, status="converged",
+        message=f"|x_new - x| <= kappa = {kappa:g} after {k} steps (Algorithm 1; a stationary point "
+                "to the accuracy eta*|gradient| <= kappa, not a verified global minimiser)",
+        nit=k, nfev=1, ngev=k, multiplier=0.0, active_bound=active, interval=None, edge=None,
+    )
+
+
+def best_response(
+    game: Game,
+    player: int,
+    opponent: float,
+    method: str = "ipopt",
+    sigma: str = "exact",
+    truncation: int | None = None,
+    *,
+    scan: int = DEFAULT_SCAN,
+    x0: float = 0.5,
+    eta: float = 1e-4,
+    kappa: float = 1e-4,
+    max_iter: int = 100_000,
+) -> BestResponseResult:
+    """Best response of ``player`` to the opponent's fixed probability.
+
+    Parameters
+    ----------
+    game : Game
+    player : {1, 2}
+        1 chooses ``p`` (minimises ``J1``), 2 chooses ``q`` (maximises ``J2``).
+    opponent : float
+        The opponent's probability of not transmitting, in ``[0, 1]``.
+    method : {"ipopt", "pgd"}
+        Global scan + IPOPT (default), or the paper's Algorithm 1.
+    sigma : {"exact", "truncated"}
+        Σ∞ backend; ``truncation`` is its ``t_p`` (default 400).
+    scan : int
+        Points of the coarse scan per admissible interval (``"ipopt"``).
+    x0, eta, kappa, max_iter
+        Start, step, stopping tolerance and iteration cap of ``"pgd"``.
+
+    Returns
+    -------
+    BestResponseResult
+
+    Raises
+    ------
+    OptionError
+        Unknown player, method or backend.
+    ProbabilityError
+        ``opponent`` (or ``x0``) not a number in ``[0, 1]``.
+    InadmissibleError
+        No probability of the player is admissible against this opponent.
+
+    Examples
+    --------
+    >>> from model import load_game
+    >>> br = best_response(load_game("examples/scalar.toml"), 1, 0.5)   # doctest: +SKIP
+    >>> br.success, round(br.x, 4)                                      # doctest: +SKIP
+    """
+    t0 = time.perf_counter()
+    player = check_player(player)
+    y = check_probability("opponent", opponent)
+    method = _check_method(method, BR_METHODS)
+    check_sigma(sigma, truncation)
+    tools = _tools(game, sigma, truncation, player)
+    if method == "ipopt":
+        if isinstance(scan, bool) or not isinstance(scan, (int, np.integer)) or scan < 3:
+            raise OptionError(f"scan must be an integer >= 3, got {scan!r}")
+        return _ipopt_best_response(tools, y, int(scan), t0)
+    x0 = check_probability("x0", x0)
+    for name, value in (("eta", eta), ("kappa", kappa)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise OptionError(f"{name} must be a positive number, got {value!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise OptionError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    return _pgd_best_response(tools, y, x0, float(eta), float(kappa), int(max_iter), t0)
+

@@ -1,0 +1,169 @@
+"""Certificates: evidence that a point ``(p, q)`` is a Nash equilibrium.
+
+A point is an equilibrium when neither player gains by deviating alone.  The
+certificate measures exactly that: for each player the largest gain of a
+unilateral deviation, found by the global one-dimensional best response
+(:func:`nash.best_response`, scan + IPOPT on the admissible interval) against
+the opponent's fixed probability:
+
+    g1 = J1(p, q) − min_{p'} J1(p', q) ≥ 0,     g2 = max_{q'} J2(p, q') − J2(p, q) ≥ 0.
+
+It also reports the natural residual of both players' first-order conditions,
+``|p − Π[0,1](p − ∂J1/∂p)|`` and ``|q − Π[0,1](q + ∂J2/∂q)|``, ``ρ(p, q)`` and,
+for the truncated backend, the bound on the truncation error.  ``certified``
+is true only when the point is admissible, both best responses exist and were
+verified, and both gains are at most the tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from model import Game, check_probability, cost_model
+
+from .best_response import BestResponseResult, best_response, check_sigma
+
+__all__ = ["DEFAULT_GAIN_RTOL", "Certificate", "certify"]
+
+#: Tolerance on a deviation gain, relative to ``max(1, |J|)``.  The best
+#: response is polished to IPOPT's tolerance 1e-12 in the gradient; a point
+#: within δ of the equilibrium gains about H δ²/2, so 1e-9 accepts points
+#: accurate to about 1e-5 relative in p, q for the examples' curvatures — and a
+#: genuinely non-equilibrium point shows gains orders of magnitude larger.
+DEFAULT_GAIN_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Deviation gains and first-order residuals at one point.
+
+    Attributes
+    ----------
+    p, q : float
+    J1, J2 : float
+        Costs at the point (NaN if inadmissible).
+    deviation_gain : tuple of float
+        ``(g1, g2)``; ``inf`` when a player's best response does not exist.
+    best_deviation : tuple of float
+        The best responses ``(p', q')`` behind the gains.
+    kkt_residual : tuple of float
+        Natural residuals of the two players' first-order conditions.
+    rho : float
+    truncation_bound : float or None
+        Bound on ``‖Σ∞ − Σ^(t_p)‖_F`` for the truncated backend.
+    tolerance : tuple of float
+        The absolute gain tolerances used, per player.
+    certified : bool
+    reason : str
+        Why the point is, or is not, certified.
+    sigma : str
+    truncation : int or None
+    """
+
+    p: float
+    q: float
+    J1: float
+    J2: float
+    deviation_gain: tuple[float, float]
+    best_deviation: tuple[float, float]
+    kkt_residual: tuple[float, float]
+    rho: float
+    truncation_bound: float | None
+    tolerance: tuple[float, float]
+    certified: bool
+    reason: str
+    sigma: str
+    truncation: int | None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("deviation_gain", "best_deviation", "kkt_residual", "tolerance"):
+            d[k] = list(d[k])
+        return d
+
+
+def _natural_residual(x: float, step: float) -> float:
+    return abs(x - min(1.0, max(0.0, x - step)))
+
+
+def certify(
+    game: Game,
+    p: float,
+    q: float,
+    sigma: str = "exact",
+    truncation: int | None = None,
+    *,
+    rtol: float = DEFAULT_GAIN_RTOL,
+    best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
+) -> Certificate:
+    """Certify ``(p, q)`` as a Nash equilibrium (or explain why not).
+
+    Parameters
+    ----------
+    game : Game
+    p, q : float
+        Candidate equilibrium (probabilities of not transmitting).
+    sigma, truncation
+        Σ∞ backend of the costs being certified.
+    rtol : float
+        Gain tolerance relative to ``max(1, |J_i|)``.
+    best_responses : pair of BestResponseResult, optional
+        Reuse already computed global best responses against ``q`` and ``p``.
+
+    Returns
+    -------
+    Certificate
+
+    Raises
+    ------
+    ProbabilityError, OptionError
+        Bad point or backend.
+    """
+    p = check_probability("p", p)
+    q = check_probability("q", q)
+    check_sigma(sigma, truncation)
+    cm = cost_model(game, sigma, truncation)
+    ev = cm.evaluate(p, q, derivatives=False)
+    common = {"p": p, "q": q, "rho": ev.rho, "sigma": cm.sigma, "truncation": cm.truncation,
+              "truncation_bound": ev.truncation_bound}
+    if not ev.admissible:
+        nan2 = (math.nan, math.nan)
+        return Certificate(
+            J1=math.nan, J2=math.nan, deviation_gain=(math.inf, math.inf), best_deviation=nan2,
+            kkt_residual=nan2, tolerance=nan2, certified=False,
+            reason=f"not admissible: rho(p, q) = {ev.rho:.6g} >= 1", **common,
+        )
+    g1, g2 = (float(v) for v in cm.costs(p, q)[2:4])
+    kkt = (_natural_residual(p, g1), _natural_residual(q, -g2))
+    if best_responses is None:
+        br1 = best_response(game, 1, q, sigma=sigma, truncation=truncation)
+        br2 = best_response(game, 2, p, sigma=sigma, truncation=truncation)
+    else:
+        br1, br2 = best_responses
+    tol = (rtol * max(1.0, abs(ev.J1)), rtol * max(1.0, abs(ev.J2)))
+    gains = []
+    reasons = []
+    for i, (br, own) in enumerate(((br1, ev.J1), (br2, ev.J2)), start=1):
+        if br.success:
+            gain = own - br.J if i == 1 else br.J - own
+            gains.append(float(gain))
+            if gain > tol[i - 1]:
+                reasons.append(f"player {i} gains {gain:.3g} > {tol[i - 1]:.3g} by deviating to {br.x:.10g}")
+        elif br.status == "no_minimiser":
+            gains.append(math.inf)
+            reasons.append(f"player {i} has no best response (objective improves towards rho -> 1)")
+        else:
+            gains.append(math.nan)
+            reasons.append(f"player {i}'s best response was not verified ({br.status})")
+    certified = not reasons
+    reason = (
+        f"no unilateral deviation gains more than the tolerance (rtol {rtol:g}); rho = {ev.rho:.6g} < 1"
+        if certified else "; ".join(reasons)
+    )
+    return Certificate(
+        J1=ev.J1, J2=ev.J2, deviation_gain=(gains[0], gains[1]), best_deviation=(br1.x, br2.x),
+        kkt_residual=(float(kkt[0]), float(kkt[1])), tolerance=tol, certified=certified,
+        reason=reason, **common,
+    )

@@ -1,0 +1,678 @@
+"""Nash equilibria of the scheduling game, by five methods.
+
+An equilibrium ``(p*, q*)`` makes ``p*`` a best response of player 1 (who
+minimises ``J1``) to ``q*`` and ``q*`` a best response of player 2 (who
+maximises ``J2``) to ``p*``.  Its first-order conditions form one mixed
+complementarity problem (MCP) on the box:
+
+    p ∈ [0, 1] ⊥ F1 = ∂J1/∂p,      q ∈ [0, 1] ⊥ F2 = −∂J2/∂q,
+
+i.e. ``F_i ≥ 0`` at a lower bound, ``F_i ≤ 0`` at an upper bound, ``F_i = 0``
+inside.  The methods:
+
+``"mcp"`` (default)
+    The MCP with bound multipliers as variables, ``F1 − a1 + b1 = 0``,
+    ``F2 − a2 + b2 = 0``, ``a, b ≥ 0``, and the complementarity products
+    ``a1 p + b1 (1 − p) + a2 q + b2 (1 − q)`` minimised to zero by IPOPT (an
+    exact penalty for the complementarity constraints), from several starts.
+``"mcp-newton"``
+    The same MCP written as a square system with the smoothed
+    Fischer–Burmeister function for boxes (Billups' form) and solved by a
+    damped, projected Newton method with a decreasing smoothing parameter.
+``"iterative"``
+    The paper's Algorithm 3: alternate global best responses (scan + IPOPT).
+``"exhaustive"``
+    The paper's Algorithm 2: both best-response curves on a grid, their
+    crossings located and each polished to an exact equilibrium by
+    ``mcp-newton``.
+``"pgd"``
+    The paper-faithful baseline: Algorithm 3 with Algorithm 1 (projected
+    gradient) best responses on the truncated series, ``t_p = 400``,
+    ``η = ε = κ = 1e-4``, random starts.  Its answers are approximate by
+    construction (spec §7).
+
+Every candidate is checked to lie in the admissible set, deduplicated and
+certified (:func:`nash.certify`); only certified points are reported as
+equilibria by the exact methods.  ``pgd`` reports its end points with their
+(usually failed) certificates, because reproducing the paper's numbers is its
+purpose.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from model import (
+    DEFAULT_TRUNCATION,
+    Game,
+    InadmissibleError,
+    OptionError,
+    check_probability,
+    cost_model,
+    spectral_radius,
+)
+from model.covariance import _mask_vech
+from model.covariance import _stein_cached as _stein
+
+from .best_response import IPOPT_DEFAULTS, best_response, check_sigma
+from .best_response import _tools as _br_tools
+from .certificate import DEFAULT_GAIN_RTOL, Certificate, certify
+
+__all__ = [
+    "METHODS",
+    "Equilibrium",
+    "Run",
+    "SolveResult",
+    "solve",
+]
+
+METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "pgd")
+
+#: Two candidates closer than this (max-norm in (p, q)) are the same equilibrium.
+DEDUP_TOL = 1e-6
+#: Natural residual below which an MCP solve counts as converged.
+KKT_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Run:
+    """One start of a method: where it began, where it ended, and how."""
+
+    start: tuple[float, float]
+    p: float
+    q: float
+    success: bool
+    status: str
+    message: str
+    nit: int
+    nfev: int
+    ngev: int
+    wall_time_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "start": list(self.start), "p": self.p, "q": self.q, "success": self.success,
+            "status": self.status, "message": self.message, "nit": self.nit, "nfev": self.nfev,
+            "ngev": self.ngev, "wall_time_s": self.wall_time_s,
+        }
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """One equilibrium (or, for ``pgd``, one end point) with its certificate."""
+
+    p: float
+    q: float
+    J1: float
+    J2: float
+    certificate: Certificate
+    found_by: int
+
+    @property
+    def certified(self) -> bool:
+        return self.certificate.certified
+
+    def to_dict(self) -> dict[str, Any]:
+        c = self.certificate
+        return {
+            "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2, "certified": c.certified,
+            "deviation_gain": list(c.deviation_gain), "kkt_residual": list(c.kkt_residual),
+            "rho": c.rho, "truncation_bound": c.truncation_bound, "found_by": self.found_by,
+            "certificate": c.to_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """Every distinct equilibrium a method found, and how it went.
+
+    Attributes
+    ----------
+    equilibria : tuple of Equilibrium
+        Distinct, certified equilibria (``pgd``: distinct end points, each with
+        its certificate, usually not certified).
+    best : int or None
+        Index of the equilibrium that Pareto-dominates all others (player 1
+        prefers lower ``J1``, player 2 higher ``J2``), when one does.
+    pareto : tuple of int
+        Indices of the equilibria no other equilibrium dominates.
+    success : bool
+        At least one certified equilibrium (``pgd``: at least one run converged).
+    message : str
+    runs : tuple of Run
+        Every start, including the failed ones.
+    method, sigma : str
+    truncation : int or None
+    nit, nfev, ngev : int
+        Totals over the runs (solver iterations, cost and derivative evaluations).
+    setup_time_s, solve_time_s, certify_time_s, wall_time_s : float
+        Building the graphs and solvers (zero once cached), the method itself,
+        the certificates, and the total.
+    options : dict
+        The method's settings.
+    """
+
+    equilibria: tuple[Equilibrium, ...]
+    best: int | None
+    pareto: tuple[int, ...]
+    success: bool
+    message: str
+    runs: tuple[Run, ...]
+    method: str
+    sigma: str
+    truncation: int | None
+    nit: int
+    nfev: int
+    ngev: int
+    setup_time_s: float
+    solve_time_s: float
+    certify_time_s: float
+    wall_time_s: float
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "equilibria": [e.to_dict() for e in self.equilibria],
+            "best": self.best, "pareto": list(self.pareto), "success": self.success,
+            "message": self.message, "method": self.method, "sigma": self.sigma,
+            "truncation": self.truncation, "nit": self.nit, "nfev": self.nfev, "ngev": self.ngev,
+            "setup_time_s": self.setup_time_s, "solve_time_s": self.solve_time_s, "certify_time_s": self.certify_time_s,
+            "wall_time_s": self.wall_time_s, "options": self.options,
+            "runs": [r.to_dict() for r in self.runs],
+        }
+
+
+# --------------------------------------------------------------------------- MCP (IPOPT)
+
+
+class _McpTools:
+    """The stacked KKT system of both players as CasADi graphs and solvers."""
+
+    def __init__(self, game: Game, sigma: str, truncation: int | None) -> None:
+        self.cm = cm = cost_model(game, sigma, truncation)
+        p, q = ca.SX.sym("p"), ca.SX.sym("q")
+        out = cm.costs(p, q)
+        F = ca.vertcat(out[2], -out[3])
+        self.F = ca.Function("F", [p, q], [F], ["p", "q"], ["F"])
+        self._maps: dict[int, ca.Function] = {}
+        # IPOPT form: z = (p, q, a1, b1, a2, b2).
+        a = ca.SX.sym("a", 2)
+        b = ca.SX.sym("b", 2)
+        z = ca.vertcat(p, q, a[0], b[0], a[1], b[1])
+        g = F - a + b
+        comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
+        self.ipopt = ca.nlpsol("mcp", "ipopt", {"x": z, "f": comp, "g": g}, IPOPT_DEFAULTS)
+        # Newton form: Billups' box Fischer–Burmeister function, smoothed by eps.
+        eps = ca.SX.sym("eps")
+
+        def fb(u, v):
+            return u + v - ca.sqrt(u**2 + v**2 + 2 * eps**2)
+
+        x = ca.vertcat(p, q)
+        R = ca.vertcat(*[fb(x[i], -fb(1 - x[i], -F[i])) for i in range(2)])
+        self.newton = ca.Function("fb", [x, eps], [R, ca.jacobian(R, x)], ["x", "eps"], ["R", "JR"])
+
+    def F_map(self, n: int) -> ca.Function:
+        if n not in self._maps:
+            self._maps[n] = self.F.map(n)
+        return self._maps[n]
+
+    def natural_residual(self, p: float, q: float) -> float:
+        F = np.array(self.F(p, q)).ravel()
+        x = np.array([p, q])
+        return float(np.max(np.abs(x - np.clip(x - F, 0.0, 1.0))))
+
+
+@lru_cache(maxsize=32)
+def _mcp_tools(game: Game, sigma: str, truncation: int | None) -> _McpTools:
+    return _McpTools(game, sigma, truncation)
+
+
+def _rho(tools: _McpTools, p: float, q: float) -> float:
+    return spectral_radius(tools.cm.error_model, p, q)
+
+
+def _rho_batch(tools: _McpTools, ps: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    """``ρ`` at many points at once (one batched eigenvalue call)."""
+    em = tools.cm.error_model
+    T = _stein(em)
+    m = np.stack([_mask_vech(float(a), float(b), em.n) for a, b in zip(ps, qs)])
+    return np.abs(np.linalg.eigvals(m[:, :, None] * T[None, :, :])).max(axis=1)
+
+
+def _run_mcp_ipopt(tools: _McpTools, start: tuple[float, float]) -> Run:
+    t0 = time.perf_counter()
+    p0, q0 = start
+    F0 = np.array(tools.F(p0, q0)).ravel()
+    a0, b0 = np.maximum(F0, 0.0), np.maximum(-F0, 0.0)
+    z0 = [p0, q0, a0[0], b0[0], a0[1], b0[1]]
+    lbz = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    ubz = [1.0, 1.0, math.inf, math.inf, math.inf, math.inf]
+    sol = tools.ipopt(x0=z0, lbx=lbz, ubx=ubz, lbg=0.0, ubg=0.0)
+    st = tools.ipopt.stats()
+    z = np.array(sol["x"]).ravel()
+    p, q = float(z[0]), float(z[1])
+    nit = int(st.get("iter_count", 0))
+    nfev = int(st.get("n_call_nlp_f", 0)) + int(st.get("n_call_nlp_g", 0))
+    ngev = int(st.get("n_call_nlp_grad_f", 0)) + int(st.get("n_call_nlp_jac_g", 0))
+    status = st["return_status"]
+    ok, message = _accept(tools, p, q, bool(st["success"]), status)
+    return Run(start, p, q, ok, status, message, nit, nfev, ngev, time.perf_counter() - t0)
+
+
+def _accept(tools: _McpTools, p: float, q: float, converged: bool, status: str) -> tuple[bool, str]:
+    if not converged:
+        return False, f"solver did not converge ({status})"
+    rho = _rho(tools, p, q)
+    if not rho < 1.0:
+        return False, f"converged to a point outside the admissible set (rho = {rho:.6g} >= 1): discarded"
+    res = tools.natural_residual(p, q)
+    if res > KKT_TOL:
+        return False, f"natural KKT residual {res:.3g} > {KKT_TOL:g}"
+    return True, f"KKT point, natural residual {res:.2g}, rho = {rho:.6g}"
+
+
+# --------------------------------------------------------------------------- MCP (Newton)
+
+
+def _run_mcp_newton(
+    tools: _McpTools, start: tuple[float, float], max_iter: int = 100, eps0: float = 1e-2
+) -> Run:
+    t0 = time.perf_counter()
+    x = np.clip(np.array(start, dtype=float), 0.0, 1.0)
+    eps = eps0
+    nfev = 0
+    status, message = "max_iter", f"no convergence in {max_iter} Newton steps"
+
+    def residual(xv, e):
+        nonlocal nfev
+        nfev += 1
+        R, JR = tools.newton(xv, e)
+        return np.array(R).ravel(), np.array(JR)
+
+    def admissible(xv):
+        return _rho(tools, xv[0], xv[1]) < 1.0
+
+    k = 0
+    for k in range(1, max_iter + 1):
+        R, JR = residual(x, eps)
+        R0 = residual(x, 0.0)[0]
+        if np.max(np.abs(R0)) <= 1e-14 and eps <= 1e-12:
+            status, message = "converged", "smoothed Fischer-Burmeister residual below 1e-14"
+            break
+        try:
+            step = np.linalg.solve(JR, -R)
+        except np.linalg.LinAlgError:
+            status, message = "singular_jacobian", f"singular Newton matrix at (p, q) = ({x[0]:g}, {x[1]:g})"
+            break
+        if not np.all(np.isfinite(step)):
+            status, message = "non_finite", f"non-finite Newton step at (p, q) = ({x[0]:g}, {x[1]:g})"
+            break
+        # Backtracking on the smoothed residual, staying in the box and in D.
+        t = 1.0
+        norm = np.linalg.norm(R)
+        while t > 1e-8:
+            xn = np.clip(x + t * step, 0.0, 1.0)
+            if admissible(xn):
+                Rn = residual(xn, eps)[0]
+                if np.all(np.isfinite(Rn)) and np.linalg.norm(Rn) <= (1 - 1e-4 * t) * norm + 1e-15:
+                    break
+            t *= 0.5
+        else:
+            status, message = "line_search_failed", f"no decrease along the Newton step at ({x[0]:g}, {x[1]:g})"
+            break
+        x = xn
+        # Shrink the smoothing with the true residual (superlinear once close).
+        r0 = float(np.max(np.abs(residual(x, 0.0)[0])))
+        eps = min(0.2 * eps, r0)
+    p, q = float(x[0]), float(x[1])
+    if status == "converged":
+        ok, message = _accept(tools, p, q, True, status)
+    else:
+        ok = False
+    return Run(start, p, q, ok, status, message, k, nfev, nfev, time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------- iterative (Alg. 3)
+
+
+def _run_iterative(
+    game: Game, sigma: str, truncation: int | None, start: tuple[float, float], tol: float, max_iter: int,
+    br_method: str = "ipopt", br_options: dict[str, Any] | None = None,
+) -> Run:
+    t0 = time.perf_counter()
+    p, q = start
+    nit = nfev = ngev = 0
+    opts = br_options or {}
+    status, message = "max_iter", f"best responses still moving after {max_iter} rounds"
+    for k in range(1, max_iter + 1):
+        kw1 = {"x0": p, **opts} if br_method == "pgd" else opts
+        b1 = best_response(game, 1, q, br_method, sigma, truncation, **kw1)
+        nfev, ngev = nfev + b1.nfev, ngev + b1.ngev
+        if not b1.success:
+            status, message = b1.status, f"player 1's best response failed in round {k}: {b1.message}"
+            break
+        kw2 = {"x0": q, **opts} if br_method == "pgd" else opts
+        b2 = best_response(game, 2, b1.x, br_method, sigma, truncation, **kw2)
+        nfev, ngev = nfev + b2.nfev, ngev + b2.ngev
+        if not b2.success:
+            status, message = b2.status, f"player 2's best response failed in round {k}: {b2.message}"
+            p = b1.x
+            break
+        nit += b1.nit + b2.nit
+        moved = max(abs(b1.x - p), abs(b2.x - q))
+        p, q = b1.x, b2.x
+        if moved <= tol:
+            status, message = "converged", f"both best responses moved <= {tol:g} in round {k}"
+            break
+    ok = status == "converged"
+    return Run(start, float(p), float(q), ok, status, message, nit, nfev, ngev, time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------- exhaustive (Alg. 2)
+
+
+def _exhaustive(
+    game: Game, sigma: str, truncation: int | None, grid: int, sigma_tol: float
+) -> tuple[list[Run], list[tuple[float, float]], int, int]:
+    """Best-response curves on a grid; candidates where they cross."""
+    t0 = time.perf_counter()
+    xs = np.linspace(0.0, 1.0, grid)
+    nfev = ngev = 0
+    br1 = []   # (q_j, BR1(q_j)) for q on the grid
+    br2 = []   # (p_i, BR2(p_i))
+    for y in xs:
+        for player, store in ((1, br1), (2, br2)):
+            try:
+                r = best_response(game, player, float(y), "ipopt", sigma, truncation)
+            except InadmissibleError:
+                continue
+            nfev, ngev = nfev + r.nfev, ngev + r.ngev
+            if r.success:
+                store.append((float(y), r.x))
+    candidates: list[tuple[float, float]] = []
+    if len(br1) >= 2 and len(br2) >= 2:
+        P2 = np.array(br2)
+        # d(q) = BR2(BR1(q)) − q, with BR2 interpolated along its grid in p.
+        d = []
+        for qj, pj in br1:
+            if P2[0, 0] <= pj <= P2[-1, 0]:
+                d.append((qj, pj, float(np.interp(pj, P2[:, 0], P2[:, 1])) - qj))
+        for k in range(len(d)):
+            qj, pj, dj = d[k]
+            if abs(dj) <= sigma_tol:
+                candidates.append((pj, qj))
+            if k + 1 < len(d) and dj * d[k + 1][2] < 0:
+                qn, pn, dn = d[k + 1]
+                w = dj / (dj - dn)
+                candidates.append((pj + w * (pn - pj), qj + w * (qn - qj)))
+    run = Run((math.nan, math.nan), math.nan, math.nan, bool(candidates), "grid",
+              f"{len(br1)} + {len(br2)} best responses on a {grid}-point grid, {len(candidates)} crossing(s)",
+              len(br1) + len(br2), nfev, ngev, time.perf_counter() - t0)
+    return [run], candidates, nfev, ngev
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def _screened_starts(tools: _McpTools, k: int, n: int = 21) -> list[tuple[float, float]]:
+    """Up to ``k`` starts: local minima of the natural KKT residual on an n×n grid in D.
+
+    Every equilibrium is a zero of the residual, so each lies in the basin of
+    some grid local minimum; one vectorised evaluation of ``F`` on the grid
+    replaces many blind starts.
+    """
+    g = np.linspace(0.0, 1.0, n)
+    P, Q = np.meshgrid(g, g, indexing="ij")
+    Fm = tools.F_map(n * n)
+    F = np.array(Fm(P.ravel()[None, :], Q.ravel()[None, :]))
+    res = np.maximum(np.abs(P.ravel() - np.clip(P.ravel() - F[0], 0, 1)),
+                     np.abs(Q.ravel() - np.clip(Q.ravel() - F[1], 0, 1))).reshape(n, n)
+    res = np.where(np.isfinite(res), res, np.inf)
+    minima = []
+    for i in range(n):
+        for j in range(n):
+            if not np.isfinite(res[i, j]):
+                continue
+            nb = res[max(0, i - 1): i + 2, max(0, j - 1): j + 2]
+            if res[i, j] <= nb.min():
+                minima.append((res[i, j], (float(g[i]), float(g[j]))))
+    # Outside D the residual is meaningless: keep only admissible minima.
+    if minima:
+        rho = _rho_batch(tools, np.array([m[1][0] for m in minima]), np.array([m[1][1] for m in minima]))
+        minima = [m for m, r in zip(minima, rho) if r < 1.0]
+    minima.sort(key=lambda m: m[0])
+    return [pt for _, pt in minima[:k]]
+
+
+def _starts(tools: _McpTools, starts: Any, seed: int | None, default: int) -> list[tuple[float, float]]:
+    """Start points: screened grid minima of the KKT residual, else seeded random points."""
+    if starts is None:
+        starts = default
+    if isinstance(starts, (int, np.integer)) and not isinstance(starts, bool):
+        if starts < 1:
+            raise OptionError(f"starts must be >= 1 or a list of (p, q) points, got {starts!r}")
+        pts = _screened_starts(tools, int(starts))
+        if not pts:
+            pts = _random_admissible(tools, int(starts), seed)
+        return pts
+    try:
+        pts = [(check_probability("start p", s[0]), check_probability("start q", s[1])) for s in starts]
+    except (TypeError, IndexError, KeyError):
+        raise OptionError(f"starts must be an integer or a list of (p, q) pairs, got {starts!r}") from None
+    if not pts:
+        raise OptionError("starts must not be empty")
+    return pts
+
+
+def _random_admissible(tools: _McpTools, n: int, seed: int | None) -> list[tuple[float, float]]:
+    rng = np.random.default_rng(seed)
+    pts: list[tuple[float, float]] = []
+    tries = 0
+    while len(pts) < n and tries < 1000 * n:
+        tries += 1
+        pt = (float(rng.random()), float(rng.random()))
+        if _rho(tools, *pt) < 1.0:
+            pts.append(pt)
+    if not pts:
+        raise InadmissibleError("the admissible set looks empty: rho >= 1 at every sampled start point")
+    return pts
+
+
+def _dedupe(points: list[tuple[float, float]], tol: float) -> list[tuple[tuple[float, float], int]]:
+    out: list[tuple[tuple[float, float], int]] = []
+    for pt in points:
+        for k, (ref, count) in enumerate(out):
+            if max(abs(pt[0] - ref[0]), abs(pt[1] - ref[1])) <= tol:
+                out[k] = (ref, count + 1)
+                break
+        else:
+            out.append((pt, 1))
+    return out
+
+
+def _pareto(eqs: list[Equilibrium]) -> tuple[tuple[int, ...], int | None]:
+    def dominates(a: Equilibrium, b: Equilibrium) -> bool:
+        tol = 1e-9 * max(1.0, abs(a.J1), abs(a.J2))
+        no_worse = a.J1 <= b.J1 + tol and a.J2 >= b.J2 - tol
+        better = a.J1 < b.J1 - tol or a.J2 > b.J2 + tol
+        return no_worse and better
+
+    front = tuple(i for i, e in enumerate(eqs) if not any(dominates(o, e) for o in eqs if o is not e))
+    best = None
+    if len(eqs) == 1:
+        best = 0
+    elif len(front) == 1 and all(dominates(eqs[front[0]], e) for i, e in enumerate(eqs) if i != front[0]):
+        best = front[0]
+    return front, best
+
+
+def solve(
+    game: Game,
+    method: str = "mcp",
+    sigma: str | None = None,
+    truncation: int | None = None,
+    *,
+    starts: int | list[tuple[float, float]] | None = None,
+    seed: int | None = 0,
+    tol: float = 1e-10,
+    max_iter: int | None = None,
+    grid: int = 51,
+    eta: float = 1e-4,
+    kappa: float = 1e-4,
+    epsilon: float = 1e-4,
+    rtol: float = DEFAULT_GAIN_RTOL,
+    certify_results: bool = True,
+) -> SolveResult:
+    """Find the Nash equilibria of ``game``.
+
+    Parameters
+    ----------
+    game : Game
+    method : {"mcp", "mcp-newton", "iterative", "exhaustive", "pgd"}
+        See the module docstring.  Default ``"mcp"``.
+    sigma : {"exact", "truncated"}, optional
+        Σ∞ backend; default ``"exact"``, except ``"truncated"`` for ``pgd``
+        (the paper's setting).
+    truncation : int, optional
+        ``t_p`` of the truncated backend (default 400).
+    starts : int or list of (p, q)
+        Number of start points (default 9 for the MCP methods and
+        ``iterative``, 10 for ``pgd``) or the points themselves.  An integer
+        ``k`` takes the (at most ``k``) local minima of the natural KKT residual
+        on a 21×21 grid inside the admissible set, best first — each
+        equilibrium is a zero of that residual; ``pgd`` takes ``k`` seeded
+        random admissible points, as the paper does.
+    seed : int, optional
+        Seed of the random starts.
+    tol : float
+        Convergence tolerance of ``iterative`` (best responses moving less).
+    max_iter : int, optional
+        Rounds of ``iterative``/``pgd`` (default 200 / 10000).
+    grid : int
+        Grid points per axis of ``exhaustive`` (the paper's step ``ε``).
+    eta, kappa, epsilon : float
+        ``pgd``'s step, inner and outer stopping tolerances (paper: 1e-4).
+    rtol : float
+        Deviation-gain tolerance of the certificates.
+    certify_results : bool
+        Certify every equilibrium (default).  Without it, nothing is marked
+        certified.
+
+    Returns
+    -------
+    SolveResult
+
+    Raises
+    ------
+    OptionError
+        Unknown method or backend (the message lists the valid ones), bad option.
+    InadmissibleError
+        The admissible set is empty.
+    """
+    t0 = time.perf_counter()
+    if not isinstance(method, str) or method not in METHODS:
+        raise OptionError(f"method must be one of {list(METHODS)}, got {method!r}")
+    if sigma is None:
+        sigma = "truncated" if method == "pgd" else "exact"
+    check_sigma(sigma, truncation)
+    if sigma == "truncated" and truncation is None:
+        truncation = DEFAULT_TRUNCATION
+    for name, value in (("tol", tol), ("eta", eta), ("kappa", kappa), ("epsilon", epsilon), ("rtol", rtol)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+            raise OptionError(f"{name} must be a positive number, got {value!r}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 3:
+        raise OptionError(f"grid must be an integer >= 3, got {grid!r}")
+    if max_iter is not None and (isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer))
+                                 or max_iter < 1):
+        raise OptionError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    # Graphs and solvers are built once per game and backend (cached); their
+    # construction is reported apart from the solve itself.
+    tools = _mcp_tools(game, sigma, truncation)
+    _br_tools(game, sigma, truncation, 1)
+    _br_tools(game, sigma, truncation, 2)
+    setup_time = time.perf_counter() - t0
+    t0s = time.perf_counter()
+    options: dict[str, Any] = {"seed": seed}
+    runs: list[Run] = []
+    if method in ("mcp", "mcp-newton", "iterative"):
+        pts = _starts(tools, starts, seed, 9)
+        options["starts"] = [list(s) for s in pts]
+        for s in pts:
+            if method == "mcp":
+                runs.append(_run_mcp_ipopt(tools, s))
+            elif method == "mcp-newton":
+                runs.append(_run_mcp_newton(tools, s))
+            else:
+                runs.append(_run_iterative(game, sigma, truncation, s, tol, max_iter or 200))
+                options["tol"] = tol
+        found = [(r.p, r.q) for r in runs if r.success]
+    elif method == "exhaustive":
+        options.update(grid=grid, crossing_tol=1.0 / (grid - 1))
+        grid_runs, candidates, _, _ = _exhaustive(game, sigma, truncation, grid, 1.0 / (grid - 1))
+        runs.extend(grid_runs)
+        for c in candidates:
+            r = _run_mcp_newton(tools, c)
+            runs.append(r)
+        found = [(r.p, r.q) for r in runs[1:] if r.success]
+    else:  # pgd
+        if isinstance(starts, (int, np.integer)) or starts is None:
+            pts = _random_admissible(tools, int(starts or 10), seed)
+        else:
+            pts = _starts(tools, starts, seed, 10)
+        options.update(starts=[list(s) for s in pts], eta=eta, kappa=kappa, epsilon=epsilon)
+        for s in pts:
+            runs.append(_run_iterative(game, sigma, truncation, s, epsilon, max_iter or 10_000,
+                                       br_method="pgd", br_options={"eta": eta, "kappa": kappa}))
+        found = [(r.p, r.q) for r in runs if r.success]
+    solve_time = time.perf_counter() - t0s
+    t1 = time.perf_counter()
+    dedup_tol = 1e-3 if method == "pgd" else DEDUP_TOL
+    equilibria: list[Equilibrium] = []
+    uncertified = 0
+    for (p, q), count in _dedupe(found, dedup_tol):
+        ev = tools.cm.evaluate(p, q)
+        if certify_results:
+            cert = certify(game, p, q, sigma, truncation, rtol=rtol)
+        else:
+            cert = Certificate(p=p, q=q, J1=ev.J1, J2=ev.J2, deviation_gain=(math.nan, math.nan),
+                               best_deviation=(math.nan, math.nan), kkt_residual=(math.nan, math.nan),
+                               rho=ev.rho, truncation_bound=ev.truncation_bound, tolerance=(math.nan, math.nan),
+                               certified=False, reason="not certified (certify_results=False)",
+                               sigma=sigma, truncation=truncation)
+        if method != "pgd" and certify_results and not cert.certified:
+            uncertified += 1
+            continue
+        equilibria.append(Equilibrium(p, q, ev.J1, ev.J2, cert, count))
+    certify_time = time.perf_counter() - t1
+    equilibria.sort(key=lambda e: (e.p, e.q))
+    front, best = _pareto(equilibria) if equilibria else ((), None)
+    n_ok = sum(r.success for r in runs)
+    if method == "pgd":
+        success = bool(equilibria)
+        message = (f"{n_ok} of {len(runs)} runs converged to {len(equilibria)} distinct end point(s) "
+                   "(approximate equilibria by construction; see their certificates)")
+    else:
+        success = any(e.certified for e in equilibria) if certify_results else bool(equilibria)
+        message = f"{len(equilibria)} distinct equilibri{'um' if len(equilibria) == 1 else 'a'}"
+        message += " (certified)" if certify_results else " (NOT certified: certify_results=False)"
+        if uncertified:
+            message += f"; {uncertified} KKT point(s) failed certification and were dropped"
+        if not equilibria:
+            reasons = sorted({r.message for r in runs if not r.success})
+            message = "no equilibrium found" + (f": {'; '.join(reasons[:3])}" if reasons else "")
+    return SolveResult(
+        equilibria=tuple(equilibria), best=best, pareto=front, success=success, message=message,
+        runs=tuple(runs), method=method, sigma=sigma, truncation=truncation,
+        nit=sum(r.nit for r in runs), nfev=sum(r.nfev for r in runs), ngev=sum(r.ngev for r in runs),
+        setup_time_s=setup_time, solve_time_s=solve_time, certify_time_s=certify_time,
+        wall_time_s=time.perf_counter() - t0,
+        options=options,
+    )
