@@ -166,7 +166,9 @@ class BestResponseResult:
 class _PlayerTools:
     """Graphs and the parametric IPOPT solver of one player's best response."""
 
-    def __init__(self, game: Game, sigma: str, truncation: int | None, player: int) -> None:
+    def __init__(
+        self, game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+    ) -> None:
         self.cm = cost_model(game, sigma, truncation)
         self.player = player
         x = ca.SX.sym("x")
@@ -180,7 +182,7 @@ class _PlayerTools:
         self.fdf = ca.Function(f"fdf{player}", [x, y], [f, df], ["x", "y"], ["f", "df"])
         self.df = ca.Function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
         self._maps: dict[int, ca.Function] = {}
-        self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": y, "f": f}, IPOPT_DEFAULTS)
+        self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": y, "f": f}, {**IPOPT_DEFAULTS, **dict(options)})
 
     def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
         n = len(xs)
@@ -198,8 +200,21 @@ class _PlayerTools:
 
 
 @lru_cache(maxsize=64)
-def _tools(game: Game, sigma: str, truncation: int | None, player: int) -> _PlayerTools:
-    return _PlayerTools(game, sigma, truncation, player)
+def _tools(game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()) -> _PlayerTools:
+    return _PlayerTools(game, sigma, truncation, player, options)
+
+
+def _options_key(options: Any) -> tuple:
+    if options is None:
+        return ()
+    if not isinstance(options, dict) or not all(isinstance(k, str) for k in options):
+        raise OptionError(f"ipopt_options must be a dict of CasADi/IPOPT options, got {options!r}")
+    try:
+        key = tuple(sorted(options.items()))
+        hash(key)
+    except TypeError:
+        raise OptionError("ipopt_options values must be numbers or strings") from None
+    return key
 
 
 def _intervals(tools: _PlayerTools, y: float) -> list[tuple[float, float]]:
@@ -382,6 +397,7 @@ def best_response(
     eta: float = 1e-4,
     kappa: float = 1e-4,
     max_iter: int = 100_000,
+    ipopt_options: dict[str, Any] | None = None,
 ) -> BestResponseResult:
     """Best response of ``player`` to the opponent's fixed probability.
 
@@ -400,6 +416,9 @@ def best_response(
         Points of the coarse scan per admissible interval (``"ipopt"``).
     x0, eta, kappa, max_iter
         Start, step, stopping tolerance and iteration cap of ``"pgd"``.
+    ipopt_options : dict, optional
+        Options merged over :data:`IPOPT_DEFAULTS` (``"ipopt.max_iter"`` ...);
+        a solver is built (once) per distinct set.
 
     Returns
     -------
@@ -425,7 +444,7 @@ def best_response(
     y = check_probability("opponent", opponent)
     method = _check_method(method, BR_METHODS)
     check_sigma(sigma, truncation)
-    tools = _tools(game, sigma, truncation, player)
+    tools = _tools(game, sigma, truncation, player, _options_key(ipopt_options))
     if method == "ipopt":
         if isinstance(scan, bool) or not isinstance(scan, (int, np.integer)) or scan < 3:
             raise OptionError(f"scan must be an integer >= 3, got {scan!r}")

@@ -218,6 +218,7 @@ class _McpTools:
         x = ca.vertcat(p, q)
         R = ca.vertcat(*[fb(x[i], -fb(1 - x[i], -F[i])) for i in range(2)])
         self.newton = ca.Function("fb", [x, eps], [R, ca.jacobian(R, x)], ["x", "eps"], ["R", "JR"])
+        self.kkt = cm.kkt
 
     def F_map(self, n: int) -> ca.Function:
         if n not in self._maps:
@@ -263,8 +264,51 @@ def _run_mcp_ipopt(tools: _McpTools, start: tuple[float, float]) -> Run:
     nfev = int(st.get("n_call_nlp_f", 0)) + int(st.get("n_call_nlp_g", 0))
     ngev = int(st.get("n_call_nlp_grad_f", 0)) + int(st.get("n_call_nlp_jac_g", 0))
     status = st["return_status"]
+    p, q = _polish(tools, p, q)
     ok, message = _accept(tools, p, q, bool(st["success"]), status)
     return Run(start, p, q, ok, status, message, nit, nfev, ngev, time.perf_counter() - t0)
+
+
+def _polish(tools: _McpTools, p: float, q: float, tol: float = 1e-8) -> tuple[float, float]:
+    """Finish an approximate MCP solution on its active set.
+
+    Interior-point and smoothed methods stop a hair inside an active bound,
+    and the other coordinate then carries an error proportional to the
+    coupling.  A coordinate within ``tol`` of a bound whose ``F`` points
+    outwards is put on the bound; Newton steps on ``F = 0`` in the free
+    coordinates finish the rest.  The polished point is kept only if its
+    natural residual is not larger.
+    """
+    x = np.array([p, q], dtype=float)
+    F = np.array(tools.F(x[0], x[1])).ravel()
+    y = x.copy()
+    for i in range(2):
+        if y[i] <= tol and F[i] >= -1e-6 * max(1.0, abs(F[i])):
+            y[i] = 0.0
+        elif y[i] >= 1.0 - tol and F[i] <= 1e-6 * max(1.0, abs(F[i])):
+            y[i] = 1.0
+    free = [i for i in range(2) if 0.0 < y[i] < 1.0]
+    for _ in range(6):
+        if not free:
+            break
+        Fy, JF = tools.kkt(y[0], y[1])
+        Fy = np.array(Fy).ravel()
+        JF = np.array(JF) * np.array([[1.0], [-1.0]])   # rows of F = [dJ1/dp, -dJ2/dq]
+        Fy = Fy * np.array([1.0, -1.0])
+        try:
+            d = np.linalg.solve(JF[np.ix_(free, free)], -Fy[free])
+        except np.linalg.LinAlgError:
+            break
+        z = y.copy()
+        z[free] = np.clip(y[free] + d, 0.0, 1.0)
+        if not _rho(tools, z[0], z[1]) < 1.0:
+            break
+        y = z
+        if np.max(np.abs(d)) <= 1e-15:
+            break
+    if tools.natural_residual(y[0], y[1]) <= tools.natural_residual(x[0], x[1]):
+        return float(y[0]), float(y[1])
+    return float(x[0]), float(x[1])
 
 
 def _accept(tools: _McpTools, p: float, q: float, converged: bool, status: str) -> tuple[bool, str]:
@@ -304,8 +348,9 @@ def _run_mcp_newton(
     for k in range(1, max_iter + 1):
         R, JR = residual(x, eps)
         R0 = residual(x, 0.0)[0]
-        if np.max(np.abs(R0)) <= 1e-14 and eps <= 1e-12:
-            status, message = "converged", "smoothed Fischer-Burmeister residual below 1e-14"
+        scale = max(1.0, float(np.max(np.abs(np.array(tools.F(x[0], x[1])).ravel()))))
+        if np.max(np.abs(R0)) <= 1e-13 * scale and eps <= 1e-12 * scale:
+            status, message = "converged", "Fischer-Burmeister residual at rounding level"
             break
         try:
             step = np.linalg.solve(JR, -R)
@@ -322,17 +367,25 @@ def _run_mcp_newton(
             xn = np.clip(x + t * step, 0.0, 1.0)
             if admissible(xn):
                 Rn = residual(xn, eps)[0]
-                if np.all(np.isfinite(Rn)) and np.linalg.norm(Rn) <= (1 - 1e-4 * t) * norm + 1e-15:
+                if np.all(np.isfinite(Rn)) and np.linalg.norm(Rn) <= (1 - 1e-4 * t) * norm + 1e-15 * scale:
                     break
             t *= 0.5
         else:
-            status, message = "line_search_failed", f"no decrease along the Newton step at ({x[0]:g}, {x[1]:g})"
+            # No decrease: either at the precision floor (accept) or stuck.
+            if eps <= 1e-12 * scale and tools.natural_residual(x[0], x[1]) <= KKT_TOL:
+                status, message = "converged", "no further decrease at the precision floor"
+            else:
+                status, message = ("line_search_failed",
+                                   f"no decrease along the Newton step at ({x[0]:g}, {x[1]:g})")
             break
         x = xn
         # Shrink the smoothing with the true residual (superlinear once close).
         r0 = float(np.max(np.abs(residual(x, 0.0)[0])))
         eps = min(0.2 * eps, r0)
-    p, q = float(x[0]), float(x[1])
+    p, q = _polish(tools, float(x[0]), float(x[1]))
+    if status != "converged" and tools.natural_residual(p, q) <= KKT_TOL:
+        # Degenerate complementarity slows Newton down; the active-set polish finished it.
+        status = "converged"
     if status == "converged":
         ok, message = _accept(tools, p, q, True, status)
     else:
