@@ -306,7 +306,8 @@ def _polish(tools: _McpTools, p: float, q: float, tol: float = 1e-8) -> tuple[fl
         y = z
         if np.max(np.abs(d)) <= 1e-15:
             break
-    if tools.natural_residual(y[0], y[1]) <= tools.natural_residual(x[0], x[1]):
+    # Rounding makes residuals of 1e-15 incomparable: accept at that level too.
+    if tools.natural_residual(y[0], y[1]) <= max(tools.natural_residual(x[0], x[1]), 1e-12):
         return float(y[0]), float(y[1])
     return float(x[0]), float(x[1])
 
