@@ -157,8 +157,11 @@ def truncation_bound(
         support of the mask.  It is the paper's bound times a condition
         factor ``tr(Y C) / (λ_min(Y_S) ‖C‖_F) ≥ 1``.
 
-    Returns ``inf`` outside the admissible set (``ρ ≥ 1``), and for the
-    rigorous kind also when ``Y_S`` is singular (no certificate available).
+    When ``Y_S`` is singular (a reducible ``L``, e.g. pursuit–evasion) the
+    rigorous kind uses ``Y_r = (I − L*/r)⁻¹(I) ⪰ I`` for ``r ∈ (ρ, 1)``
+    instead, with ``r^{t_p+1}/(1 − r)`` in place of the paper's factor; the
+    smaller of the available bounds is returned.  Returns ``inf`` outside the
+    admissible set (``ρ ≥ 1``).
     """
     if kind not in ("rigorous", "paper"):
         raise OptionError(f"kind must be 'rigorous' or 'paper', got {kind!r}")
@@ -176,6 +179,7 @@ def truncation_bound(
     N = 2 * model.n
     # Row-major vec: vec(M∘(Φ X Φ')) = diag(vec M) (Φ⊗Φ) vec X; the adjoint is its transpose.
     Lmat = M.reshape(-1)[:, None] * np.kron(model.Phi, model.Phi)
+    best = float("inf")
     vals, vecs = np.linalg.eig(Lmat.T)
     k = int(np.argmax(vals.real))
     Y = vecs[:, k].real.reshape(N, N)
@@ -183,9 +187,22 @@ def truncation_bound(
     if np.trace(Y) < 0:
         Y = -Y
     lam_min = float(np.linalg.eigvalsh(Y[np.ix_(support, support)]).min())
-    if lam_min <= 1e-12 * float(np.abs(Y).max()):
-        return float("inf")
-    return float(np.sum(Y * C) * tail_factor / lam_min)
+    if lam_min > 1e-12 * float(np.abs(Y).max()):
+        best = float(np.sum(Y * C) * tail_factor / lam_min)
+    # When the Perron vector is singular (a reducible L), use Y_r = Σ_j (L*/r)^j (I) ⪰ I
+    # for some r in (ρ, 1): L*(Y_r) = r (Y_r − I) ⪯ r Y_r, so tr(Y_r L^j C) ≤ r^j tr(Y_r C)
+    # and ‖tail‖_F ≤ tr(tail) ≤ tr(Y_r tail) ≤ tr(Y_r C) r^{t_p+1} / (1 − r).
+    eye = np.eye(N).reshape(-1)
+    for s in (1e-3, 1e-2, 0.1, 0.5):
+        r = rho + (1.0 - rho) * s
+        try:
+            Yr = np.linalg.solve(np.eye(N * N) - Lmat.T / r, eye).reshape(N, N)
+        except np.linalg.LinAlgError:
+            continue
+        b = float(np.sum(Yr * C) * r ** (truncation + 1) / (1.0 - r))
+        if np.isfinite(b) and b >= 0:
+            best = min(best, b)
+    return best
 
 
 def steady_state_covariance(model: ErrorModel, p: float, q: float) -> np.ndarray:
