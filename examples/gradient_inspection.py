@@ -1,0 +1,126 @@
+"""Gradient inspection on the paper's scalar example.
+
+Four things are shown:
+
+1. the derivatives of both costs at one point from four independent sources
+   (CasADi AD on the exact Σ∞ graph, AD on the truncated series, the
+   Sylvester-type fixed-point equations solved in numpy, finite differences)
+   and how far apart they are;
+2. why the transmission term of ∂J1/∂p carries a minus sign.  Player 1's
+   cost contains ``+c λ11 (1 − p)``: each step it transmits with probability
+   ``1 − p`` and pays ``λ11``.  Differentiating in ``p`` gives ``−c λ11``.
+   The paper's Algorithm 1 uses ``+λ11`` instead, which is the derivative of
+   a cost that *rewards* transmissions; with it, player 1's gradient descent
+   is pushed towards always transmitting;
+3. what each sign does to player 1's projected gradient descent against a
+   fixed ``q``, with the paper's step ``η = 1e-4`` and stopping rule
+   ``|p − p_new| ≤ κ = 1e-4``;
+4. the first-order conditions ``∂J1/∂p = 0``, ``∂J2/∂q = 0`` at the exact
+   equilibrium (from :func:`nash.solve`), checked with all four sources.
+
+Run with ``python examples/gradient_inspection.py``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from scipy.optimize import minimize_scalar
+
+from model import admissible_intervals, cost_model, discretize, load_game, spectral_radius
+from nash import solve
+from nash.gradient import inspect_gradients
+
+HERE = Path(__file__).resolve().parent
+POINT = (0.3, 0.6)
+Q_FIXED = 0.5
+ETA = 1e-4
+KAPPA = 1e-4
+STARTS = (0.15, 0.75)
+MAX_STEPS = 100_000
+
+
+def projected_descent(gradient, p0: float, q: float, em) -> tuple[float, int, str]:
+    """Paper's Algorithm 1 for player 1: ``p ← clip(p − η g(p), 0, 1)`` until it moves ≤ κ."""
+    p = p0
+    for k in range(1, MAX_STEPS + 1):
+        p_new = min(1.0, max(0.0, p - ETA * gradient(p)))
+        if spectral_radius(em, p_new, q) >= 1.0:
+            return p, k, f"stopped: the next iterate p = {p_new:.6f} would leave the admissible set"
+        if abs(p - p_new) <= KAPPA:
+            return p_new, k, "converged (|p - p_new| <= kappa)"
+        p = p_new
+    return p, MAX_STEPS, "step limit reached"
+
+
+def main() -> None:
+    game = load_game(HERE / "scalar.toml")
+    em = discretize(game)
+    c = game.cost_scale
+    cm = cost_model(game)  # exact backend
+
+    # 1. Four sources at one point.
+    report = inspect_gradients(game, *POINT)
+    print(f"Scalar example at (p, q) = {POINT}, rho = {report.rho:.6f}")
+    print(report.format())
+    print(f"\nAll four sources agree to {report.max_discrepancy:.1e} (gradients) and "
+          f"{report.max_hessian_discrepancy:.1e} (Hessians); the finite differences set that level.")
+
+    # 2. The sign of the transmission term.
+    s = report["sylvester"]
+    trace_part = s.dJ1_dp + c * game.lambda11
+    print("\nSign of the transmission term in dJ1/dp:")
+    print(f"  tr(Lambda~ Sigma_p)                 = {trace_part:.6f}")
+    print(f"  dJ1/dp = tr(Lambda~ Sigma_p) - c*l11 = {s.dJ1_dp:.6f}   (derivative of J1 itself)")
+    print(f"  paper's Algorithm 1: ... + c*l11     = {trace_part + c * game.lambda11:.6f}")
+    fd = report["fd"].dJ1_dp
+    print(f"  finite differences of J1             = {fd:.6f}   -> the minus sign is the right one")
+
+    # 3. Player 1's projected gradient descent against q fixed, both signs.
+    q = Q_FIXED
+
+    def correct(p: float) -> float:
+        return float(cm.grad_J1(p, q)[0])
+
+    def paper(p: float) -> float:
+        return correct(p) + 2.0 * c * game.lambda11
+
+    lo, hi = admissible_intervals(em, 1, q)[0]
+    exact_br = minimize_scalar(lambda p: float(cm.J1(p, q)), bounds=(lo, hi), method="bounded",
+                               options={"xatol": 1e-10})
+    print(f"\nPlayer 1's best response to q = {q} (eta = {ETA:g}, kappa = {KAPPA:g}):")
+    print(f"  exact minimiser of J1(., q): p = {exact_br.x:.6f}, J1 = {exact_br.fun:.6f}")
+    print("  With eta = kappa the rule stops once |dJ1/dp| <= 1, so the correct descent")
+    print(f"  lands within about 1/(d2J1/dp2) = {1.0 / float(cm.hess_J1(exact_br.x, q)[0, 0]):.3f} of it.")
+    worst = {}
+    for name, grad in (("correct sign (-c*l11)", correct), ("paper's sign (+c*l11)", paper)):
+        for p0 in STARTS:
+            p_end, steps, status = projected_descent(grad, p0, q, em)
+            J1_end = float(cm.J1(p_end, q))
+            worst[name] = max(worst.get(name, -float("inf")), J1_end)
+            print(f"  {name}, start p = {p0}: p = {p_end:.6f}, J1 = {J1_end:.6f} "
+                  f"after {steps} steps, {status}")
+    excess = worst["paper's sign (+c*l11)"] - exact_br.fun
+    print(f"  The paper's sign drives p to 0 (transmit at every step): J1 ends {excess:.4f} above the")
+    print("  best response, whereas the correct sign stops close to it (as close as eta = kappa allows).")
+
+    # 4. First-order conditions at the exact equilibrium.
+    result = solve(game)
+    print(f"\nEquilibria (nash.solve, {result.method}): {len(result.equilibria)} found")
+    for eq in result.equilibria:
+        r = inspect_gradients(game, eq.p, eq.q)
+        print(f"  p* = {eq.p:.6f}, q* = {eq.q:.6f}, J1 = {eq.J1:.6f}, J2 = {eq.J2:.6f}, "
+              f"certified = {eq.certified}")
+        for name in ("ad", "truncated", "sylvester", "fd"):
+            d = r[name]
+            print(f"    {d.label:<32} dJ1/dp = {d.dJ1_dp: .2e}   dJ2/dq = {d.dJ2_dq: .2e}")
+        H = r["ad"].hess_J1
+        print(f"    second order: d2J1/dp2 = {H[0, 0]:.4f} > 0 (player 1 minimises), "
+              f"d2J2/dq2 = {r['ad'].hess_J2[1, 1]:.4f} < 0 (player 2 maximises)")
+    print("  The paper prints p* = 0.4013, q* = 0.4934 from Algorithm 1 (t_p = 400); with eta = kappa")
+    print("  those digits depend on the start.  An interior p* is what the correct sign gives; the")
+    print("  paper's written sign would have sent player 1 to p = 0, as shown above.")
+
+
+if __name__ == "__main__":
+    main()

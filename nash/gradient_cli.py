@@ -1,0 +1,141 @@
+"""``ccgame gradient``: the derivatives of both costs at a point, from four sources.
+
+    ccgame gradient GAME.toml --p P --q Q [--truncation N] [--json] [--expr] [--codegen DIR]
+
+Everything is computed before anything is printed, so a bad input (a point
+outside the admissible set, an unwritable ``--codegen`` directory) produces
+one error line and no partial output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from model import DEFAULT_TRUNCATION, load_game
+
+from ._cliutil import positive_int_arg, print_json, prob_arg
+from .gradient import (
+    DEFAULT_FD_HESSIAN_STEP,
+    DEFAULT_FD_STEP,
+    MAX_PRINT_TRUNCATION,
+    export_c_code,
+    expression_string,
+    graph_stats,
+    inspect_gradients,
+)
+
+__all__ = ["cmd_gradient", "register"]
+
+#: ``t_p`` used to print the truncated expressions when ``--truncation`` is
+#: not given or too large to print.
+PRINT_TRUNCATION = 3
+
+
+def _step_arg(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number in (0, 0.01], got {text!r}") from None
+        if not math.isfinite(value) or value <= 0.0 or value > 0.01:
+            raise argparse.ArgumentTypeError(f"{name} must be a number in (0, 0.01], got {text!r}")
+        return value
+    return parse
+
+
+def register(sub) -> None:
+    """Add the ``gradient`` subcommand to the ``ccgame`` sub-parsers."""
+    g = sub.add_parser(
+        "gradient",
+        help="derivatives of J1, J2 at (p, q): CasADi AD, truncated series, Sylvester formula, "
+             "finite differences; symbolic expressions; C code",
+    )
+    g.add_argument("game", help="game TOML file")
+    g.add_argument("--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting")
+    g.add_argument("--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting")
+    g.add_argument("--truncation", type=positive_int_arg("--truncation"), default=None,
+                   help=f"t_p of the truncated source (default {DEFAULT_TRUNCATION})")
+    g.add_argument("--fd-step", type=_step_arg("--fd-step"), default=DEFAULT_FD_STEP,
+                   help=f"finite-difference step for gradients (default {DEFAULT_FD_STEP:g})")
+    g.add_argument("--fd-hessian-step", type=_step_arg("--fd-hessian-step"), default=DEFAULT_FD_HESSIAN_STEP,
+                   help=f"finite-difference step for Hessians (default {DEFAULT_FD_HESSIAN_STEP:g})")
+    g.add_argument("--json", action="store_true", help="machine-readable output")
+    g.add_argument("--expr", action="store_true",
+                   help="print the symbolic expressions of J1 and dJ1/dp (exact backend, and truncated "
+                        f"backend at the given --truncation if <= {MAX_PRINT_TRUNCATION}, "
+                        f"else t_p = {PRINT_TRUNCATION})")
+    g.add_argument("--codegen", metavar="DIR",
+                   help="write C code of the exact backend's J1, J2, gradients and Hessians into DIR")
+    g.set_defaults(func=cmd_gradient)
+
+
+def _expressions(game, truncation: int | None) -> dict[str, Any]:
+    t_print = truncation if truncation is not None and truncation <= MAX_PRINT_TRUNCATION else PRINT_TRUNCATION
+    out: dict[str, Any] = {
+        "exact": {w: expression_string(game, w, "exact") for w in ("J1", "dJ1_dp")},
+        "truncated": {w: expression_string(game, w, "truncated", t_print) for w in ("J1", "dJ1_dp")},
+        "truncated_t_p": t_print,
+    }
+    if t_print != truncation:
+        t_used = DEFAULT_TRUNCATION if truncation is None else truncation
+        out["note"] = (f"truncated expressions printed at t_p = {t_print}; the t_p = {t_used} graph of "
+                       f"J1 has {graph_stats(game, 'truncated', t_used)['J1'].n_nodes} SX nodes")
+    return out
+
+
+def cmd_gradient(args) -> int:
+    game = load_game(args.game)
+    t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
+    report = inspect_gradients(game, args.p, args.q, truncation=t_p,
+                               fd_step=args.fd_step, fd_hessian_step=args.fd_hessian_step)
+    stats = {"exact": graph_stats(game, "exact"), "truncated": graph_stats(game, "truncated", t_p)}
+    expressions = _expressions(game, args.truncation) if args.expr else None
+    files = export_c_code(game, args.codegen) if args.codegen is not None else None
+
+    if args.json:
+        out = {"game": args.game, **report.to_dict()}
+        out["graph"] = {k: v.to_dict() for k, v in stats.items()}
+        if expressions is not None:
+            out["expressions"] = expressions
+        if files is not None:
+            out["codegen"] = {"directory": args.codegen, "files": [str(f) for f in files],
+                              "backend": "exact"}
+        print_json(out)
+        return 0
+
+    print(f"game: {args.game}   (p, q) = ({report.p:g}, {report.q:g})   rho(p, q) = {report.rho:.10g}")
+    print(f"J1 = {report.J1:.12g}   J2 = {report.J2:.12g}   (exact backend)")
+    print(f"truncated source: t_p = {report.truncation}, "
+          f"||Sigma_inf - Sigma^(t_p)||_F <= {report.truncation_bound:.3e}")
+    st = report.fd_stencil
+    print(f"finite differences: gradients step {report.fd_step:g} (p {st['gradient']['p']}, "
+          f"q {st['gradient']['q']}), Hessians step {report.fd_hessian_step:g} "
+          f"(p {st['hessian']['p']}, q {st['hessian']['q']})")
+    print()
+    print(report.format())
+    print()
+    print("graph sizes (SX nodes / instructions):")
+    for s in stats.values():
+        parts = [f"{name} {f.n_nodes}/{f.n_instructions}" for name, f in s.functions.items()]
+        print(f"  {s.label:<20}" + ", ".join(parts))
+    if expressions is not None:
+        print()
+        print("J1, exact backend:")
+        print("  " + expressions["exact"]["J1"])
+        print("dJ1/dp, exact backend:")
+        print("  " + expressions["exact"]["dJ1_dp"])
+        t_print = expressions["truncated_t_p"]
+        print(f"J1, truncated backend at t_p = {t_print}:")
+        print("  " + expressions["truncated"]["J1"])
+        print(f"dJ1/dp, truncated backend at t_p = {t_print}:")
+        print("  " + expressions["truncated"]["dJ1_dp"])
+        if "note" in expressions:
+            print(f"note: {expressions['note']}")
+    if files is not None:
+        print()
+        print(f"C code of the exact backend written to {args.codegen}:")
+        for f in files:
+            print(f"  {f}")
+    return 0
