@@ -20,7 +20,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .covariance import SigmaBackend, make_sigma_backend, spectral_radius
+from .covariance import DEFAULT_TRUNCATION, SigmaBackend, make_sigma_backend, spectral_radius
 from .discretization import ErrorModel, discretize
 from .errors import InadmissibleError, ProbabilityError
 from .game import Game
@@ -246,7 +246,17 @@ class CostModel:
         )
 
 
-@lru_cache(maxsize=32)
 def cost_model(game: Game, sigma: str = "exact", truncation: int | None = None) -> CostModel:
-    """The :class:`CostModel` of ``game`` and backend, built once and cached."""
+    """The :class:`CostModel` of ``game`` and backend, built once and cached.
+
+    ``truncation=None`` with ``sigma="truncated"`` is the default ``t_p`` and
+    shares its cache entry.
+    """
+    if sigma == "truncated" and truncation is None:
+        truncation = DEFAULT_TRUNCATION
+    return _cost_model(game, sigma, truncation)
+
+
+@lru_cache(maxsize=32)
+def _cost_model(game: Game, sigma: str, truncation: int | None) -> CostModel:
     return CostModel(game, sigma=sigma, truncation=truncation)

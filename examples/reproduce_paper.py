@@ -1,0 +1,124 @@
+"""Reproduce the equilibria printed in the paper, and say where and why they differ.
+
+For each of the paper's examples (the scalar game, and pursuit–evasion with
+``G = 4·I₂`` in the two readings of the evader's transmission cost) this script
+prints
+
+* the values printed in the paper,
+* the paper's own algorithm (Algorithm 3 with Algorithm 1 best responses on the
+  truncated series, ``t_p = 400``, ``η = ε = κ = 1e-4``) over 10 random starts:
+  minimum, median and maximum of its end points,
+* the exact equilibrium (stacked-KKT complementarity solve on the exact Σ∞,
+  certified by global deviation searches),
+* the differences, with their reasons.
+
+Run:  python examples/reproduce_paper.py [--starts 10] [--seed 0] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from model import discretize, load_game, truncation_bound
+from nash import solve
+
+HERE = Path(__file__).resolve().parent
+
+#: (label, file, printed p*, printed q*, note on the assumption)
+CASES = [
+    ("scalar", "scalar.toml", 0.4013, 0.4934, "all data given in the paper"),
+    ("pursuit-evasion", "pursuit_evasion.toml", 0.8289, 0.8785,
+     "G = 4 I assumed (never given); lambda22 = 15 as in the scalar example"),
+    ("pursuit-evasion (text)", "pursuit_evasion_text.toml", 0.8289, 0.8785,
+     "G = 4 I assumed; lambda21 = 15, lambda22 = 25 as the paper's text reads"),
+]
+
+
+def reproduce(starts: int = 10, seed: int = 0) -> list[dict]:
+    """Run both algorithms on every case; return one record per case."""
+    rows = []
+    for label, fname, p_print, q_print, note in CASES:
+        game = load_game(HERE / fname)
+        exact = solve(game, "mcp")
+        paper = solve(game, "pgd", starts=starts, seed=seed)
+        ends = np.array([[r.p, r.q] for r in paper.runs if r.success])
+        e = exact.equilibria[0] if exact.equilibria else None
+        bound = truncation_bound(discretize(game), e.p, e.q, 400) if e else np.nan
+        rows.append({
+            "case": label, "note": note, "printed": (p_print, q_print),
+            "pgd_min": ends.min(axis=0), "pgd_median": np.median(ends, axis=0), "pgd_max": ends.max(axis=0),
+            "pgd_converged": f"{len(ends)}/{len(paper.runs)}", "pgd_time_s": paper.solve_time_s,
+            "exact": (e.p, e.q) if e else (np.nan, np.nan), "certified": bool(e and e.certified),
+            "exact_J": (e.J1, e.J2) if e else (np.nan, np.nan), "n_equilibria": len(exact.equilibria),
+            "exact_time_s": exact.solve_time_s + exact.certify_time_s, "bound_400": bound,
+            "printed_inside_pgd_spread": bool(
+                ends[:, 0].min() - 5e-4 <= p_print <= ends[:, 0].max() + 5e-4
+                and ends[:, 1].min() - 5e-4 <= q_print <= ends[:, 1].max() + 5e-4
+            ),
+        })
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = [
+        ("| example | printed (p*, q*) | paper's algorithm, 10 starts: p* min / median / max "
+        "| q* min / median / max | exact certified (p*, q*) | exact − printed |"),
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        pp, qp = r["printed"]
+        pe, qe = r["exact"]
+        lines.append(
+            f"| {r['case']} | ({pp:.4f}, {qp:.4f}) "
+            f"| {r['pgd_min'][0]:.4f} / {r['pgd_median'][0]:.4f} / {r['pgd_max'][0]:.4f} "
+            f"| {r['pgd_min'][1]:.4f} / {r['pgd_median'][1]:.4f} / {r['pgd_max'][1]:.4f} "
+            f"| ({pe:.6f}, {qe:.6f}){'' if r['certified'] else ' NOT certified'} "
+            f"| ({pe - pp:+.4f}, {qe - qp:+.4f}) |"
+        )
+    return "\n".join(lines)
+
+
+REASONS = """\
+Why the numbers differ:
+* The paper's Algorithm 1 uses step eta = 1e-4 and stops when |p_new - p| <= kappa = 1e-4,
+  i.e. as soon as |dJ/dp| <= 1; with costs of order 100 that leaves each best response
+  O(1e-2) short of the minimiser, on the side the start came from. Its end points therefore
+  scatter over a band of width ~0.02-0.04 that depends on the start; the printed digits are
+  one draw from that band, not an equilibrium to four digits.
+* The exact equilibrium solves both players' first-order conditions to ~1e-13 and is
+  certified: no unilateral deviation (global 1-D search) gains more than 1e-9 relative.
+* t_p = 400 is not a source of error: the rigorous truncation bound at the equilibrium is
+  printed per case above and is negligible.
+* Where the printed value lies outside the spread seen here, the start distribution is the
+  likely cause: the paper does not say how its 10 starts were drawn (here: uniform on the
+  admissible part of the box), and each start biases Algorithm 1's stopping point.
+* Pursuit-evasion: the paper never gives G; G = 4 I is an assumption, and the text's
+  evader cost (lambda22 = 25) moves q* visibly compared with lambda22 = 15."""
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--starts", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--markdown", action="store_true", help="print only the markdown table")
+    args = ap.parse_args(argv)
+    rows = reproduce(args.starts, args.seed)
+    print(markdown(rows))
+    if not args.markdown:
+        print()
+        for r in rows:
+            print(f"{r['case']}: {r['note']}; {r['n_equilibria']} equilibrium; exact J1 = {r['exact_J'][0]:.6f}, "
+                  f"J2 = {r['exact_J'][1]:.6f}; printed value inside the paper-algorithm spread: "
+                  f"{'yes' if r['printed_inside_pgd_spread'] else 'no'}; paper algorithm "
+                  f"{r['pgd_time_s']:.2f} s ({r['pgd_converged']} converged), exact {r['exact_time_s'] * 1e3:.1f} ms; "
+                  f"truncation bound at t_p = 400: {r['bound_400']:.1e}")
+        print()
+        print(REASONS)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
