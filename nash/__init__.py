@@ -1,12 +1,22 @@
 """ccgame's solving side: best responses, equilibria, certificates and the CLI.
 
 Best responses (:mod:`nash.best_response`) → equilibria (:mod:`nash.equilibrium`)
-→ certificates (:mod:`nash.certificate`).  The model they solve is :mod:`model`.
+→ certificates (:mod:`nash.certificate`); gradient inspection and C export
+(:mod:`nash.gradient`).  The model they solve is :mod:`model`.
 """
 
 from .best_response import BR_METHODS, BestResponseResult, best_response
 from .certificate import DEFAULT_GAIN_RTOL, Certificate, certify
 from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
+from .gradient import (
+    CodegenError,
+    GradientReport,
+    export_c_code,
+    expression_string,
+    graph_stats,
+    inspect_gradients,
+    sylvester_derivatives,
+)
 
 __all__ = [
     "BR_METHODS",
@@ -14,10 +24,17 @@ __all__ = [
     "METHODS",
     "BestResponseResult",
     "Certificate",
+    "CodegenError",
     "Equilibrium",
+    "GradientReport",
     "Run",
     "SolveResult",
     "best_response",
     "certify",
+    "export_c_code",
+    "expression_string",
+    "graph_stats",
+    "inspect_gradients",
     "solve",
+    "sylvester_derivatives",
 ]
