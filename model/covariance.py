@@ -26,12 +26,14 @@ backends by name through :func:`make_sigma_backend` only.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from functools import lru_cache
 from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import brentq
 
 from .discretization import ErrorModel
 from .errors import OptionError
@@ -45,6 +47,7 @@ __all__ = [
     "admissible_intervals",
     "make_sigma_backend",
     "mask",
+    "spectral_radii",
     "spectral_radius",
     "steady_state_covariance",
     "stein_reduced",
@@ -107,19 +110,35 @@ def _unvech_sx(v: ca.SX, N: int) -> ca.SX:
     return S
 
 
-def _mask_vech(p: Any, q: Any, n: int) -> Any:
+@lru_cache(maxsize=16)
+def _mask_kind(n: int) -> np.ndarray:
+    """Per vech entry: 0 for the (1,1) block (p), 1 for the (2,2) block (q), 2 off-diagonal (pq)."""
     rows, cols = _tri_indices(2 * n)
-    entries = []
-    for i, j in zip(rows, cols):
-        if i < n and j < n:
-            entries.append(p)
-        elif i >= n and j >= n:
-            entries.append(q)
-        else:
-            entries.append(p * q)
-    if isinstance(p, (ca.SX, ca.MX)):
+    return np.where((rows < n) & (cols < n), 0, np.where((rows >= n) & (cols >= n), 1, 2))
+
+
+def _mask_vech(p: Any, q: Any, n: int) -> Any:
+    if isinstance(p, (ca.SX, ca.MX)) or isinstance(q, (ca.SX, ca.MX)):
+        rows, cols = _tri_indices(2 * n)
+        entries = []
+        for i, j in zip(rows, cols):
+            if i < n and j < n:
+                entries.append(p)
+            elif i >= n and j >= n:
+                entries.append(q)
+            else:
+                entries.append(p * q)
         return ca.vertcat(*entries)
-    return np.array(entries, dtype=float)
+    return np.array([p, q, p * q], dtype=float)[_mask_kind(n)]
+
+
+def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
+    """``ρ`` at many points at once (one batched eigenvalue call)."""
+    T = _stein_cached(model)
+    ps = np.atleast_1d(np.asarray(ps, dtype=float))
+    qs = np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
+    vals = np.stack([ps, qs, ps * qs], axis=-1)[:, _mask_kind(model.n)]
+    return np.abs(np.linalg.eigvals(vals[:, :, None] * T[None, :, :])).max(axis=1)
 
 
 def spectral_radius(model: ErrorModel, p: float, q: float) -> float:
@@ -309,14 +328,22 @@ def make_sigma_backend(name: str, truncation: int | None = None) -> SigmaBackend
     return cls()
 
 
+#: Edges of admissible intervals are placed where ``ρ = 1 − EDGE_MARGIN``: closer to
+#: ``ρ = 1`` the linear solve for Σ∞ has condition number ~ 1/(1 − ρ) and loses
+#: every digit, so a value there is rounding noise (it can even change sign).
+EDGE_MARGIN = 1e-9
+
+
 def admissible_intervals(
-    model: ErrorModel, player: int, other: float, grid: int = 201, tol: float = 1e-12
+    model: ErrorModel, player: int, other: float, grid: int = 201, tol: float = 1e-12,
+    margin: float = EDGE_MARGIN,
 ) -> list[tuple[float, float]]:
     """Sub-intervals of ``[0, 1]`` where the player's own probability keeps ``ρ < 1``.
 
     The opponent's probability is fixed at ``other``.  Edges where ``ρ``
-    crosses 1 are located by bisection to ``tol``; an interval's end at such an
-    edge is the last admissible point found (``ρ`` just below 1 there).
+    crosses 1 are located by Brent's method to ``tol``; an interval's end at such an
+    edge is where ``ρ = 1 − margin`` (see :data:`EDGE_MARGIN`), so that the
+    costs at the end are still computed to several digits.
 
     Returns
     -------
@@ -328,18 +355,20 @@ def admissible_intervals(
     def rho(x: float) -> float:
         return spectral_radius(model, x, other) if player == 1 else spectral_radius(model, other, x)
 
-    inside = np.array([rho(x) < 1.0 for x in xs])
+    limit = 1.0 - margin
+    radii = spectral_radii(model, xs, other) if player == 1 else spectral_radii(model, np.full(grid, other), xs)
+    inside = radii < limit
 
     def edge(a: float, b: float) -> float:
-        # a admissible, b not (or vice versa); return the admissible end.
-        good, bad = (a, b)
-        while abs(bad - good) > tol:
-            mid = 0.5 * (good + bad)
-            if rho(mid) < 1.0:
-                good = mid
-            else:
-                bad = mid
-        return good
+        # a admissible, b not; return an admissible point within tol of the crossing.
+        root = brentq(lambda x: rho(x) - limit, a, b, xtol=tol, rtol=4 * np.finfo(float).eps)
+        step = math.copysign(tol, a - b)
+        for _ in range(64):
+            if rho(root) <= limit and (root - a) * (b - a) >= 0.0:
+                return float(root)
+            root += step
+            step *= 2.0
+        return float(a)
 
     out: list[tuple[float, float]] = []
     start = None

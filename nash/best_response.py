@@ -269,6 +269,13 @@ def _ipopt_best_response(tools: _PlayerTools, y: float, scan: int, t0: float) ->
     fmin, xmin, iv, le, he = best_scan
     at_edge = (he and xmin == iv[1]) or (le and xmin == iv[0])
     if at_edge:
+        # Trust it only if the objective improves steadily along the geometric
+        # approach to the edge (not a single value spoilt by rounding near ρ = 1).
+        xs_e, fs_e = next((a, b) for a, b, ivl, _, _ in scanned if ivl == iv)
+        order = np.argsort(np.abs(xs_e - xmin))[:5]
+        approach = fs_e[order][::-1]            # farthest first, the edge last
+        at_edge = bool(np.all(np.diff(approach) < 0))
+    if at_edge:
         side = "upper" if xmin == iv[1] else "lower"
         return _result(
             tools, y, "ipopt", t0, x=xmin, f=fmin, success=False, status="no_minimiser",

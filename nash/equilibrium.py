@@ -58,8 +58,7 @@ from model import (
     cost_model,
     spectral_radius,
 )
-from model.covariance import _mask_vech
-from model.covariance import _stein_cached as _stein
+from model.covariance import spectral_radii
 
 from .best_response import IPOPT_DEFAULTS, best_response, check_sigma
 from .best_response import _tools as _br_tools
@@ -241,11 +240,7 @@ def _rho(tools: _McpTools, p: float, q: float) -> float:
 
 
 def _rho_batch(tools: _McpTools, ps: np.ndarray, qs: np.ndarray) -> np.ndarray:
-    """``ρ`` at many points at once (one batched eigenvalue call)."""
-    em = tools.cm.error_model
-    T = _stein(em)
-    m = np.stack([_mask_vech(float(a), float(b), em.n) for a, b in zip(ps, qs)])
-    return np.abs(np.linalg.eigvals(m[:, :, None] * T[None, :, :])).max(axis=1)
+    return spectral_radii(tools.cm.error_model, ps, qs)
 
 
 def _run_mcp_ipopt(tools: _McpTools, start: tuple[float, float]) -> Run:

@@ -1,0 +1,57 @@
+"""Time to build the cost graphs and to evaluate ``J1, ∇J1`` once, per backend and example.
+
+Each build is timed in a fresh ``CostModel`` (no cache), after one warm-up build
+so that imports and the Riccati/discretisation caches are not counted.  One
+evaluation is the median over many calls of ``J1`` followed by ``grad_J1``.
+
+Run:  python benchmarks/bench_graphs.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+from model import CostModel, load_game
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = {"scalar": ROOT / "examples" / "scalar.toml", "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml"}
+BACKENDS = [("exact", None), ("truncated", 25), ("truncated", 100), ("truncated", 400)]
+
+
+def eval_time(cm: CostModel, p: float, q: float, number: int = 500) -> float:
+    cm.J1(p, q)
+    cm.grad_J1(p, q)
+    samples = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            cm.J1(p, q)
+            cm.grad_J1(p, q)
+        samples.append((time.perf_counter() - t0) / number)
+    return statistics.median(samples)
+
+
+def main() -> None:
+    print("| example | backend | build (s) | hess build (s) | J1 + grad J1 once (us) | instructions J1 / grad J1 |")
+    print("|---|---|---|---|---|---|")
+    for name, path in EXAMPLES.items():
+        game = load_game(path)
+        CostModel(game)  # warm-up: Riccati, discretisation, imports
+        for sigma, t in BACKENDS:
+            builds = []
+            for _ in range(3):
+                t0 = time.perf_counter()
+                cm = CostModel(game, sigma, t)
+                builds.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            cm.hess_J1  # noqa: B018 - built on first access
+            hess = time.perf_counter() - t0
+            label = sigma if t is None else f"{sigma}(t_p={t})"
+            print(f"| {name} | {label} | {statistics.median(builds):.4f} | {hess:.4f} "
+                  f"| {eval_time(cm, 0.4, 0.5) * 1e6:.1f} | {cm.J1.n_instructions()} / {cm.grad_J1.n_instructions()} |")
+
+
+if __name__ == "__main__":
+    main()
