@@ -485,14 +485,32 @@ def _screened_starts(tools: _McpTools, k: int, n: int = 21) -> list[tuple[float,
     res = np.maximum(np.abs(P.ravel() - np.clip(P.ravel() - F[0], 0, 1)),
                      np.abs(Q.ravel() - np.clip(Q.ravel() - F[1], 0, 1))).reshape(n, n)
     res = np.where(np.isfinite(res), res, np.inf)
-    minima = []
+    is_min = np.zeros((n, n), dtype=bool)
     for i in range(n):
         for j in range(n):
-            if not np.isfinite(res[i, j]):
+            if np.isfinite(res[i, j]):
+                is_min[i, j] = res[i, j] <= res[max(0, i - 1): i + 2, max(0, j - 1): j + 2].min()
+    # Adjacent minima (a flat valley of the residual) lead to the same
+    # equilibrium: keep the lowest of each 8-connected group.
+    minima = []
+    seen = np.zeros_like(is_min)
+    for i in range(n):
+        for j in range(n):
+            if not is_min[i, j] or seen[i, j]:
                 continue
-            nb = res[max(0, i - 1): i + 2, max(0, j - 1): j + 2]
-            if res[i, j] <= nb.min():
-                minima.append((res[i, j], (float(g[i]), float(g[j]))))
+            stack, group = [(i, j)], []
+            seen[i, j] = True
+            while stack:
+                a, b = stack.pop()
+                group.append((a, b))
+                for da in (-1, 0, 1):
+                    for db in (-1, 0, 1):
+                        u, v = a + da, b + db
+                        if 0 <= u < n and 0 <= v < n and is_min[u, v] and not seen[u, v]:
+                            seen[u, v] = True
+                            stack.append((u, v))
+            a, b = min(group, key=lambda ab: res[ab])
+            minima.append((res[a, b], (float(g[a]), float(g[b]))))
     # Outside D the residual is meaningless: keep only admissible minima.
     if minima:
         rho = _rho_batch(tools, np.array([m[1][0] for m in minima]), np.array([m[1][1] for m in minima]))
