@@ -205,7 +205,12 @@ class _McpTools:
         a = ca.SX.sym("a", 2)
         b = ca.SX.sym("b", 2)
         z = ca.vertcat(p, q, a[0], b[0], a[1], b[1])
-        g = F - a + b
+        # diag Σ∞ ≥ 0 holds in D (Σ∞ is a covariance) and fails just past its edge,
+        # where the linear solve changes sign: it keeps IPOPT from settling on the
+        # meaningless KKT points outside D.
+        diag = ca.diag(cm.Sigma(p, q))
+        g = ca.vertcat(F - a + b, diag)
+        self.n_diag = int(diag.numel())
         comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
         self.ipopt = ca.nlpsol("mcp", "ipopt", {"x": z, "f": comp, "g": g}, IPOPT_DEFAULTS)
         # Newton form: Billups' box Fischer–Burmeister function, smoothed by eps.
@@ -251,7 +256,9 @@ def _run_mcp_ipopt(tools: _McpTools, start: tuple[float, float]) -> Run:
     z0 = [p0, q0, a0[0], b0[0], a0[1], b0[1]]
     lbz = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     ubz = [1.0, 1.0, math.inf, math.inf, math.inf, math.inf]
-    sol = tools.ipopt(x0=z0, lbx=lbz, ubx=ubz, lbg=0.0, ubg=0.0)
+    lbg = [0.0, 0.0] + [0.0] * tools.n_diag
+    ubg = [0.0, 0.0] + [math.inf] * tools.n_diag
+    sol = tools.ipopt(x0=z0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
     st = tools.ipopt.stats()
     z = np.array(sol["x"]).ravel()
     p, q = float(z[0]), float(z[1])
@@ -615,8 +622,9 @@ def solve(
         ``iterative``, 10 for ``pgd``) or the points themselves.  An integer
         ``k`` takes the (at most ``k``) local minima of the natural KKT residual
         on a 21×21 grid inside the admissible set, best first — each
-        equilibrium is a zero of that residual; ``pgd`` takes ``k`` seeded
-        random admissible points, as the paper does.
+        equilibrium is a zero of that residual — and, if every one of them
+        fails, ``k`` seeded random admissible points; ``pgd`` takes ``k``
+        seeded random admissible points, as the paper does.
     seed : int, optional
         Seed of the random starts.
     tol : float
@@ -680,6 +688,17 @@ def solve(
             else:
                 runs.append(_run_iterative(game, sigma, truncation, s, tol, max_iter or 200))
                 options["tol"] = tol
+        if not any(r.success for r in runs) and isinstance(starts, (int, np.integer, type(None))):
+            # Every screened start failed: widen the search with seeded random starts.
+            extra = _random_admissible(tools, int(starts or 9), seed)
+            options["retry_starts"] = [list(s) for s in extra]
+            for s in extra:
+                if method == "mcp":
+                    runs.append(_run_mcp_ipopt(tools, s))
+                elif method == "mcp-newton":
+                    runs.append(_run_mcp_newton(tools, s))
+                else:
+                    runs.append(_run_iterative(game, sigma, truncation, s, tol, max_iter or 200))
         found = [(r.p, r.q) for r in runs if r.success]
     elif method == "exhaustive":
         options.update(grid=grid, crossing_tol=1.0 / (grid - 1))
