@@ -54,6 +54,8 @@ def cmd_solve(args) -> int:
     for k, e in enumerate(res.equilibria):
         c = e.certificate
         tag = "CERTIFIED" if c.certified else "not certified"
+        if c.certified and res.truncation is not None:
+            tag += f" (for the t_p = {res.truncation} costs)"
         mark = "  <- best (Pareto-dominates the others)" if res.best == k and len(res.equilibria) > 1 else ""
         print(f"  [{k}] p* = {e.p:.10f}  q* = {e.q:.10f}   J1 = {e.J1:.10g}  J2 = {e.J2:.10g}   {tag}{mark}")
         print(f"      deviation gains: player 1 {c.deviation_gain[0]:.3g}, player 2 {c.deviation_gain[1]:.3g}"
