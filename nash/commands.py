@@ -12,7 +12,7 @@ import importlib
 __all__ = ["COMMAND_MODULES", "register"]
 
 #: Modules (relative to :mod:`nash`) whose ``register(sub)`` adds subcommands.
-COMMAND_MODULES: tuple[str, ...] = ("solve_cli", "gradient_cli")
+COMMAND_MODULES: tuple[str, ...] = ("solve_cli", "gradient_cli", "compare_cli")
 
 
 def register(sub) -> None:

@@ -1,0 +1,80 @@
+"""Solver comparison on the paper's two examples.
+
+Every equilibrium method of the package (``mcp``, ``mcp-newton``,
+``iterative``, ``exhaustive``, ``pgd``), scipy's bounded scalar minimiser
+driving best-response iteration (``scipy-br``) and, when the ``peers`` extra
+is installed, NashOpt (``nashopt``) are run on every Σ∞ backend (exact, and
+the truncated series with ``t_p`` = 25, 100, 400).  Each row is measured
+against the certified equilibrium of ``solve(game, "mcp", "exact")``: its
+distance to it, the players' largest deviation gain on its own backend and on
+the exact one, and the median time of the method itself.
+
+The pursuit–evasion game is ``examples/pursuit_evasion.toml``, whose noise
+``G = 4 I`` and transmission costs are assumptions (the paper does not give
+them; see that file).  Its equilibrium lies where ``ρ`` is close to 1, so the
+truncated series converges slowly there: at ``t_p = 25`` every method finds
+the equilibrium of the truncated game, a few 1e-3 away from the true one.
+
+Run with ``python examples/compare_solvers.py [PLOT] [--quick]``; the plot
+(both games side by side, error against time on log axes) goes to ``PLOT``,
+by default ``out/compare_solvers.png``.  ``--quick`` times one repeat on the
+exact and ``t_p = 25`` backends only.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from model import load_game
+from nash.compare import DEFAULT_REPEAT, check_output_path, compare, save_figure
+
+HERE = Path(__file__).resolve().parent
+GAMES = ("scalar.toml", "pursuit_evasion.toml")
+DEFAULT_PLOT = HERE.parent / "out" / "compare_solvers.png"
+QUICK_BACKENDS = ("exact", "truncated:25")
+
+
+def main(argv: Sequence[str] | None = None) -> list:
+    """Run the comparison on both games, print the tables, write the plot.
+
+    Returns the two :class:`nash.compare.CompareResult` objects.
+    """
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("plot", nargs="?", default=str(DEFAULT_PLOT), help=f"plot file (default {DEFAULT_PLOT})")
+    ap.add_argument("--quick", action="store_true",
+                    help="one repeat, exact and t_p = 25 backends only (for tests)")
+    args = ap.parse_args(argv)
+    plot = Path(args.plot)
+    if plot == DEFAULT_PLOT:
+        plot.parent.mkdir(parents=True, exist_ok=True)
+    check_output_path(plot, "plot file", plot=True)
+
+    repeat = 1 if args.quick else DEFAULT_REPEAT
+    backends = QUICK_BACKENDS if args.quick else None
+    results = []
+    for name in GAMES:
+        res = compare(load_game(HERE / name), repeat=repeat, backends=backends, game_name=f"examples/{name}")
+        results.append(res)
+        print(res.table())
+        exact = [r for r in res.rows if r.method != "pgd" and r.sigma == "exact" and r.n_found]
+        worst = max(exact, key=lambda r: r.error, default=None)
+        if worst is not None:
+            print(f"largest error of an exact-backend method other than pgd: {worst.error:.1e} ({worst.method})")
+        print()
+
+    fig = Figure(figsize=(14.0, 6.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    for k, res in enumerate(results):
+        res.draw(fig.add_subplot(1, len(results), k + 1))
+    save_figure(fig, plot)
+    print(f"plot written to {plot}")
+    return results
+
+
+if __name__ == "__main__":
+    main()

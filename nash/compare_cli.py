@@ -1,0 +1,50 @@
+"""``ccgame compare``: every equilibrium method on every Σ∞ backend, as one table."""
+
+from __future__ import annotations
+
+from model import load_game
+
+from ._cliutil import positive_int_arg, print_json
+from .compare import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT, check_output_path, compare
+
+__all__ = ["register"]
+
+
+def cmd_compare(args) -> int:
+    # Output paths and options are checked before the (long) run, not after it.
+    if args.csv is not None:
+        check_output_path(args.csv, "CSV file")
+    if args.plot is not None:
+        check_output_path(args.plot, "plot file", plot=True)
+    game = load_game(args.game)
+    res = compare(game, repeat=args.repeat, methods=args.methods, backends=args.backends, game_name=args.game)
+    if args.csv is not None:
+        res.write_csv(args.csv)
+    if args.plot is not None:
+        res.plot(args.plot)
+    if args.json:
+        print_json(res.to_dict())
+    else:
+        print(res.table())
+        for what, path in (("CSV", args.csv), ("plot", args.plot)):
+            if path is not None:
+                print(f"{what} written to {path}")
+    return 0 if res.reference.certified else 1
+
+
+def register(sub) -> None:
+    default_backends = ",".join(s if t is None else f"{s}:{t}" for s, t in DEFAULT_BACKENDS)
+    c = sub.add_parser("compare", help="compare every equilibrium method (and outside solvers) on every backend")
+    c.add_argument("game", help="game TOML file")
+    c.add_argument("--repeat", type=positive_int_arg("--repeat"), default=DEFAULT_REPEAT,
+                   help=f"timed repeats per row after one warm-up run (default {DEFAULT_REPEAT}); "
+                        "the median is reported")
+    c.add_argument("--methods", default=None,
+                   help=f"comma-separated subset of {','.join(COMPARE_METHODS)} (default all)")
+    c.add_argument("--backends", default=None,
+                   help=f"comma-separated Sigma backends, exact or truncated:T (default {default_backends})")
+    c.add_argument("--csv", default=None, metavar="FILE", help="also write the rows as CSV")
+    c.add_argument("--plot", default=None, metavar="FILE",
+                   help="also plot error against median time (log-log), one labelled marker per row")
+    c.add_argument("--json", action="store_true", help="machine-readable output: {reference, machine, rows, ...}")
+    c.set_defaults(func=cmd_compare)
