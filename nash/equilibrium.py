@@ -678,27 +678,24 @@ def solve(
     options: dict[str, Any] = {"seed": seed}
     runs: list[Run] = []
     if method in ("mcp", "mcp-newton", "iterative"):
+
+        def run_from(s: tuple[float, float]) -> Run:
+            if method == "mcp":
+                return _run_mcp_ipopt(tools, s)
+            if method == "mcp-newton":
+                return _run_mcp_newton(tools, s)
+            return _run_iterative(game, sigma, truncation, s, tol, max_iter or 200)
+
+        if method == "iterative":
+            options["tol"] = tol
         pts = _starts(tools, starts, seed, 9)
         options["starts"] = [list(s) for s in pts]
-        for s in pts:
-            if method == "mcp":
-                runs.append(_run_mcp_ipopt(tools, s))
-            elif method == "mcp-newton":
-                runs.append(_run_mcp_newton(tools, s))
-            else:
-                runs.append(_run_iterative(game, sigma, truncation, s, tol, max_iter or 200))
-                options["tol"] = tol
+        runs.extend(run_from(s) for s in pts)
         if not any(r.success for r in runs) and isinstance(starts, (int, np.integer, type(None))):
             # Every screened start failed: widen the search with seeded random starts.
             extra = _random_admissible(tools, int(starts or 9), seed)
             options["retry_starts"] = [list(s) for s in extra]
-            for s in extra:
-                if method == "mcp":
-                    runs.append(_run_mcp_ipopt(tools, s))
-                elif method == "mcp-newton":
-                    runs.append(_run_mcp_newton(tools, s))
-                else:
-                    runs.append(_run_iterative(game, sigma, truncation, s, tol, max_iter or 200))
+            runs.extend(run_from(s) for s in extra)
         found = [(r.p, r.q) for r in runs if r.success]
     elif method == "exhaustive":
         options.update(grid=grid, crossing_tol=1.0 / (grid - 1))
