@@ -282,7 +282,7 @@ def _ipopt_best_response(tools: _PlayerTools, y: float, scan: int, t0: float) ->
             message=(
                 f"no best response: player {tools.player}'s objective keeps improving as rho -> 1 at the "
                 f"{side} edge {name} = {xmin:.10g} of the admissible set (against {other} = {y:g}); "
-                "there is no minimiser"
+                "there is no optimum"
             ),
             nit=0, nfev=nfev, ngev=0, multiplier=0.0, active_bound=None, interval=iv, edge=float(xmin),
         )
@@ -386,7 +386,7 @@ def _pgd_best_response(
     return _result(
         tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=True, status="converged",
         message=f"|x_new - x| <= kappa = {kappa:g} after {k} steps (Algorithm 1; a stationary point "
-                "to the accuracy eta*|gradient| <= kappa, not a verified global minimiser)",
+                "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
         nit=k, nfev=1, ngev=k, multiplier=0.0, active_bound=active, interval=None, edge=None,
     )
 

@@ -1,7 +1,9 @@
 """The ``ccgame`` command line.
 
-Every input error (a bad game file, an option out of range, a point outside the
-admissible set) is printed as one line on stderr and the exit status is 2.
+Every input error (a bad game file, an option out of range) is printed as one
+line on stderr and the exit status is 2.  A valid request with no answer — a
+point outside the admissible set for ``eval``, no certified equilibrium for
+``solve``, no best response for ``br`` — is reported on stdout with exit status 1.
 """
 
 from __future__ import annotations
@@ -51,13 +53,13 @@ def cmd_eval(args) -> int:
                                  "sigma", "truncation")}
         out["J_tilde_star"] = cm.error_model.J_tilde_star
         print_json(out)
-        return 0
+        return 0 if ev.admissible else 1
     label = cm.backend.label()
     print(f"game: {args.game}   Sigma backend: {label}")
     print(f"p = {ev.p:g}, q = {ev.q:g}   rho(p, q) = {ev.rho:.10g}")
     if not ev.admissible:
         print("NOT ADMISSIBLE: rho >= 1, the error covariance has no steady state; no cost is defined here.")
-        return 0
+        return 1
     print(f"J1 = {ev.J1:.12g}   (player 1 minimises)")
     print(f"J2 = {ev.J2:.12g}   (player 2 maximises)")
     print(f"J~* = J* + phi(h)/h = {cm.error_model.J_tilde_star:.12g}")

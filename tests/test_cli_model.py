@@ -51,7 +51,7 @@ def test_eval_backends_agree_within_reported_bound(capsys):
 def test_eval_outside_admissible_set_is_flagged(capsys):
     code, out, _ = run(capsys, "eval", SCALAR, "--p", "0.97", "--q", "0.5", "--json")
     d = json.loads(out)
-    assert code == 0 and d["admissible"] is False and d["rho"] >= 1
+    assert code == 1 and d["admissible"] is False and d["rho"] >= 1
     assert d["J1"] is None and d["Sigma"] is None
 
 
