@@ -40,6 +40,7 @@ from .errors import OptionError
 
 __all__ = [
     "DEFAULT_TRUNCATION",
+    "MAX_TRUNCATION",
     "SIGMA_BACKENDS",
     "ExactSigma",
     "SigmaBackend",
@@ -55,6 +56,8 @@ __all__ = [
 ]
 
 DEFAULT_TRUNCATION = 400
+#: Largest t_p accepted: the unrolled graph has ~20 SX nodes per term and vech entry.
+MAX_TRUNCATION = 20_000
 
 
 def mask(p: Any, q: Any, n: int) -> Any:
@@ -320,6 +323,11 @@ def make_sigma_backend(name: str, truncation: int | None = None) -> SigmaBackend
         t = DEFAULT_TRUNCATION if truncation is None else truncation
         if isinstance(t, bool) or not isinstance(t, (int, np.integer)) or t < 1:
             raise OptionError(f"truncation must be an integer >= 1, got {truncation!r}")
+        if t > MAX_TRUNCATION:
+            raise OptionError(
+                f"truncation must be at most {MAX_TRUNCATION} (the graph grows linearly with t_p; "
+                f"use sigma='exact' for the limit), got {t}"
+            )
         return cls(int(t))
     if truncation is not None:
         raise OptionError(

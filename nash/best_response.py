@@ -182,7 +182,15 @@ class _PlayerTools:
         self.fdf = ca.Function(f"fdf{player}", [x, y], [f, df], ["x", "y"], ["f", "df"])
         self.df = ca.Function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
         self._maps: dict[int, ca.Function] = {}
-        self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": y, "f": f}, {**IPOPT_DEFAULTS, **dict(options)})
+        # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
+        # is relative: costs scaled by 1e4 are the same game and must solve the same.
+        s = ca.SX.sym("s")
+        try:
+            self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": ca.vertcat(y, s), "f": f / s},
+                                    {**IPOPT_DEFAULTS, **dict(options)})
+        except RuntimeError as exc:
+            first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
+            raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None
 
     def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
         n = len(xs)
@@ -297,18 +305,27 @@ def _ipopt_best_response(tools: _PlayerTools, y: float, scan: int, t0: float) ->
     candidates.sort(key=lambda c: c[0])
     best = None
     statuses = []
+    scale_f = max(1.0, abs(fmin))
     for f0, x0, ivl, le_, he_ in candidates[:3]:
-        sol = tools.solver(x0=x0, p=y, lbx=ivl[0], ubx=ivl[1])
+        sol = tools.solver(x0=x0, p=[y, scale_f], lbx=ivl[0], ubx=ivl[1])
         st = tools.solver.stats()
         nit += int(st.get("iter_count", 0))
         nfev += int(st.get("n_call_nlp_f", 0))
         ngev += int(st.get("n_call_nlp_grad_f", 0))
         statuses.append(st["return_status"])
+        xf, ff, lam = float(sol["x"]), float(sol["f"]) * scale_f, float(sol["lam_x"]) * scale_f
+        status = st["return_status"]
         if not st["success"]:
-            continue
-        xf, ff, lam = float(sol["x"]), float(sol["f"]), float(sol["lam_x"])
+            # IPOPT sometimes stalls at rounding level (e.g. Search_Direction_Becomes_Too_Small);
+            # accept the point only if it is stationary to rounding and inside the interval.
+            g = float(tools.df(xf, y))
+            interior = ivl[0] < xf < ivl[1]
+            if not (interior and math.isfinite(ff) and abs(g) <= 1e-9 * scale_f):
+                continue
+            status = f"{status} (accepted: |f'| = {abs(g):.1e} at rounding level)"
+            lam = 0.0
         if best is None or ff < best[1]:
-            best = (xf, ff, lam, ivl, le_, he_, st["return_status"])
+            best = (xf, ff, lam, ivl, le_, he_, status)
     if best is None:
         return _result(
             tools, y, "ipopt", t0, x=xmin, f=fmin, success=False, status=statuses[0] if statuses else "no_start",
@@ -383,11 +400,13 @@ def _pgd_best_response(
             nit=k, nfev=0, ngev=k, multiplier=0.0, active_bound=None, interval=None, edge=None,
         )
     active = "upper" if x == 1.0 else "lower" if x == 0.0 else None
+    # At an active bound the multiplier is the derivative pushing against it (CasADi's sign).
+    mult = -float(df(x, y)) if active else 0.0
     return _result(
         tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=True, status="converged",
         message=f"|x_new - x| <= kappa = {kappa:g} after {k} steps (Algorithm 1; a stationary point "
                 "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
-        nit=k, nfev=1, ngev=k, multiplier=0.0, active_bound=active, interval=None, edge=None,
+        nit=k, nfev=1, ngev=k, multiplier=mult, active_bound=active, interval=None, edge=None,
     )
 
 
@@ -458,7 +477,7 @@ def best_response(
         return _ipopt_best_response(tools, y, int(scan), t0)
     x0 = check_probability("x0", x0)
     for name, value in (("eta", eta), ("kappa", kappa)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise OptionError(f"{name} must be a positive number, got {value!r}")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise OptionError(f"max_iter must be an integer >= 1, got {max_iter!r}")

@@ -21,7 +21,9 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from model import Game, check_probability, cost_model
+import numpy as np
+
+from model import Game, OptionError, check_probability, cost_model
 
 from .best_response import BestResponseResult, best_response, check_sigma
 
@@ -33,6 +35,11 @@ __all__ = ["DEFAULT_GAIN_RTOL", "Certificate", "certify"]
 #: accurate to about 1e-5 relative in p, q for the examples' curvatures — and a
 #: genuinely non-equilibrium point shows gains orders of magnitude larger.
 DEFAULT_GAIN_RTOL = 1e-9
+
+#: Largest accepted estimate of the distance to the equilibrium: the Newton step
+#: on the first-order conditions of the free coordinates (the deviation gain is
+#: quadratic in the distance, so it alone would accept points 1e-5 away).
+DEFAULT_XTOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -55,6 +62,12 @@ class Certificate:
         Bound on ``‖Σ∞ − Σ^(t_p)‖_F`` for the truncated backend.
     tolerance : tuple of float
         The absolute gain tolerances used, per player.
+    distance_estimate : float
+        Max-norm length of the Newton step on both players' first-order
+        conditions in the coordinates not held at a bound: an estimate of the
+        distance to the equilibrium.
+    xtol : float
+        The largest distance estimate accepted.
     certified : bool
     reason : str
         Why the point is, or is not, certified.
@@ -76,6 +89,8 @@ class Certificate:
     reason: str
     sigma: str
     truncation: int | None
+    distance_estimate: float = math.nan
+    xtol: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -88,6 +103,27 @@ def _natural_residual(x: float, step: float) -> float:
     return abs(x - min(1.0, max(0.0, x - step)))
 
 
+def _distance_estimate(cm, p: float, q: float) -> float:
+    """Newton step on ``F = [∂J1/∂p, −∂J2/∂q] = 0`` over the coordinates not held at a bound."""
+    Fv, JF = cm.kkt(p, q)
+    sign = np.array([1.0, -1.0])
+    F = np.array(Fv).ravel() * sign
+    J = np.array(JF) * sign[:, None]
+    x = np.array([p, q])
+    free, dist = [], 0.0
+    for i in range(2):
+        held = (x[i] == 0.0 and F[i] >= 0.0) or (x[i] == 1.0 and F[i] <= 0.0)
+        if not held:
+            free.append(i)
+    if free:
+        try:
+            step = np.linalg.solve(J[np.ix_(free, free)], F[free])
+        except np.linalg.LinAlgError:
+            return math.inf
+        dist = float(np.max(np.abs(step))) if np.all(np.isfinite(step)) else math.inf
+    return dist
+
+
 def certify(
     game: Game,
     p: float,
@@ -96,6 +132,7 @@ def certify(
     truncation: int | None = None,
     *,
     rtol: float = DEFAULT_GAIN_RTOL,
+    xtol: float = DEFAULT_XTOL,
     best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
 ) -> Certificate:
     """Certify ``(p, q)`` as a Nash equilibrium (or explain why not).
@@ -109,6 +146,8 @@ def certify(
         Σ∞ backend of the costs being certified.
     rtol : float
         Gain tolerance relative to ``max(1, |J_i|)``.
+    xtol : float
+        Largest accepted distance estimate (see :class:`Certificate`).
     best_responses : pair of BestResponseResult, optional
         Reuse already computed global best responses against ``q`` and ``p``.
 
@@ -124,6 +163,9 @@ def certify(
     p = check_probability("p", p)
     q = check_probability("q", q)
     check_sigma(sigma, truncation)
+    for name, value in (("rtol", rtol), ("xtol", xtol)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+            raise OptionError(f"{name} must be a positive number, got {value!r}")
     cm = cost_model(game, sigma, truncation)
     ev = cm.evaluate(p, q, derivatives=False)
     common = {"p": p, "q": q, "rho": ev.rho, "sigma": cm.sigma, "truncation": cm.truncation,
@@ -157,13 +199,18 @@ def certify(
         else:
             gains.append(math.nan)
             reasons.append(f"player {i}'s best response was not verified ({br.status})")
+    dist = _distance_estimate(cm, p, q)
+    if not dist <= xtol:
+        reasons.append(f"estimated distance to the equilibrium {dist:.2g} > xtol {xtol:g} "
+                       "(Newton step on the first-order conditions)")
     certified = not reasons
     reason = (
-        f"no unilateral deviation gains more than the tolerance (rtol {rtol:g}); rho = {ev.rho:.6g} < 1"
+        f"no unilateral deviation gains more than the tolerance (rtol {rtol:g}), estimated distance to "
+        f"the equilibrium {dist:.1e} <= {xtol:g}; rho = {ev.rho:.6g} < 1"
         if certified else "; ".join(reasons)
     )
     return Certificate(
         J1=ev.J1, J2=ev.J2, deviation_gain=(gains[0], gains[1]), best_deviation=(br1.x, br2.x),
         kkt_residual=(float(kkt[0]), float(kkt[1])), tolerance=tol, certified=certified,
-        reason=reason, **common,
+        reason=reason, distance_estimate=dist, xtol=xtol, **common,
     )

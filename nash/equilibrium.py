@@ -156,6 +156,9 @@ class SolveResult:
         the certificates, and the total.
     options : dict
         The method's settings.
+    rejected : tuple of Equilibrium
+        KKT points the method converged to that failed certification, with
+        their certificates (the reason is in ``certificate.reason``).
     """
 
     equilibria: tuple[Equilibrium, ...]
@@ -175,6 +178,7 @@ class SolveResult:
     certify_time_s: float
     wall_time_s: float
     options: dict[str, Any] = field(default_factory=dict)
+    rejected: tuple[Equilibrium, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -185,6 +189,7 @@ class SolveResult:
             "setup_time_s": self.setup_time_s, "solve_time_s": self.solve_time_s, "certify_time_s": self.certify_time_s,
             "wall_time_s": self.wall_time_s, "options": self.options,
             "runs": [r.to_dict() for r in self.runs],
+            "rejected": [e.to_dict() for e in self.rejected],
         }
 
 
@@ -200,6 +205,7 @@ class _McpTools:
         out = cm.costs(p, q)
         F = ca.vertcat(out[2], -out[3])
         self.F = ca.Function("F", [p, q], [F], ["p", "q"], ["F"])
+        self.J = ca.Function("J", [p, q], [ca.vertcat(out[0], out[1])], ["p", "q"], ["J"])
         self._maps: dict[int, ca.Function] = {}
         # IPOPT form: z = (p, q, a1, b1, a2, b2).
         a = ca.SX.sym("a", 2)
@@ -209,10 +215,12 @@ class _McpTools:
         # where the linear solve changes sign: it keeps IPOPT from settling on the
         # meaningless KKT points outside D.
         diag = ca.diag(cm.Sigma(p, q))
-        g = ca.vertcat(F - a + b, diag)
+        # F is divided by a cost scale s (parameter) so that tolerances are relative.
+        s = ca.SX.sym("s")
+        g = ca.vertcat(F / s - a + b, diag)
         self.n_diag = int(diag.numel())
         comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
-        self.ipopt = ca.nlpsol("mcp", "ipopt", {"x": z, "f": comp, "g": g}, IPOPT_DEFAULTS)
+        self.ipopt = ca.nlpsol("mcp", "ipopt", {"x": z, "p": s, "f": comp, "g": g}, IPOPT_DEFAULTS)
         # Newton form: Billups' box Fischer–Burmeister function, smoothed by eps.
         eps = ca.SX.sym("eps")
 
@@ -229,8 +237,14 @@ class _McpTools:
             self._maps[n] = self.F.map(n)
         return self._maps[n]
 
-    def natural_residual(self, p: float, q: float) -> float:
-        F = np.array(self.F(p, q)).ravel()
+    def scale(self, p: float, q: float) -> float:
+        """Cost scale ``max(1, |J1|, |J2|)``: residuals are compared relative to it."""
+        J = np.array(self.J(p, q)).ravel()
+        return float(max(1.0, *np.abs(J))) if np.all(np.isfinite(J)) else 1.0
+
+    def natural_residual(self, p: float, q: float, relative: bool = True) -> float:
+        """``max_i |x_i − Π[0,1](x_i − F_i/s)|`` with ``s`` the cost scale (1 if not relative)."""
+        F = np.array(self.F(p, q)).ravel() / (self.scale(p, q) if relative else 1.0)
         x = np.array([p, q])
         return float(np.max(np.abs(x - np.clip(x - F, 0.0, 1.0))))
 
@@ -251,14 +265,15 @@ def _rho_batch(tools: _McpTools, ps: np.ndarray, qs: np.ndarray) -> np.ndarray:
 def _run_mcp_ipopt(tools: _McpTools, start: tuple[float, float]) -> Run:
     t0 = time.perf_counter()
     p0, q0 = start
-    F0 = np.array(tools.F(p0, q0)).ravel()
+    s0 = tools.scale(p0, q0)
+    F0 = np.array(tools.F(p0, q0)).ravel() / s0
     a0, b0 = np.maximum(F0, 0.0), np.maximum(-F0, 0.0)
     z0 = [p0, q0, a0[0], b0[0], a0[1], b0[1]]
     lbz = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     ubz = [1.0, 1.0, math.inf, math.inf, math.inf, math.inf]
     lbg = [0.0, 0.0] + [0.0] * tools.n_diag
     ubg = [0.0, 0.0] + [math.inf] * tools.n_diag
-    sol = tools.ipopt(x0=z0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+    sol = tools.ipopt(x0=z0, p=s0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
     st = tools.ipopt.stats()
     z = np.array(sol["x"]).ravel()
     p, q = float(z[0]), float(z[1])
@@ -322,7 +337,7 @@ def _accept(tools: _McpTools, p: float, q: float, converged: bool, status: str) 
         return False, f"converged to a point outside the admissible set (rho = {rho:.6g} >= 1): discarded"
     res = tools.natural_residual(p, q)
     if res > KKT_TOL:
-        return False, f"natural KKT residual {res:.3g} > {KKT_TOL:g}"
+        return False, f"relative natural KKT residual {res:.3g} > {KKT_TOL:g}"
     return True, f"KKT point, natural residual {res:.2g}, rho = {rho:.6g}"
 
 
@@ -438,40 +453,49 @@ def _run_iterative(
 def _exhaustive(
     game: Game, sigma: str, truncation: int | None, grid: int, sigma_tol: float
 ) -> tuple[list[Run], list[tuple[float, float]], int, int]:
-    """Best-response curves on a grid; candidates where they cross."""
+    """Best-response curves on a grid; candidates where they cross.
+
+    Player 1's curve ``p = BR1(q)`` is computed on a grid of ``q`` (step
+    ``ε = 1/(grid − 1)``); player 2's curve is evaluated exactly at each point of
+    it, ``d(q) = BR2(BR1(q)) − q``.  The curves cross where ``d`` changes sign
+    between grid neighbours or ``|d| ≤ σ`` (Algorithm 2's tolerance) — this
+    includes crossings on the edges of the box, which an interpolated second
+    curve misses.
+    """
     t0 = time.perf_counter()
     xs = np.linspace(0.0, 1.0, grid)
-    nfev = ngev = 0
-    br1 = []   # (q_j, BR1(q_j)) for q on the grid
-    br2 = []   # (p_i, BR2(p_i))
+    nfev = ngev = n_br = 0
+    d: list[tuple[float, float, float] | None] = []   # (q_j, BR1(q_j), BR2(BR1(q_j)) - q_j)
     for y in xs:
-        for player, store in ((1, br1), (2, br2)):
-            try:
-                r = best_response(game, player, float(y), "ipopt", sigma, truncation)
-            except InadmissibleError:
-                continue
-            nfev, ngev = nfev + r.nfev, ngev + r.ngev
-            if r.success:
-                store.append((float(y), r.x))
+        entry = None
+        try:
+            r1 = best_response(game, 1, float(y), "ipopt", sigma, truncation)
+            nfev, ngev, n_br = nfev + r1.nfev, ngev + r1.ngev, n_br + 1
+            if r1.success:
+                r2 = best_response(game, 2, r1.x, "ipopt", sigma, truncation)
+                nfev, ngev, n_br = nfev + r2.nfev, ngev + r2.ngev, n_br + 1
+                if r2.success:
+                    entry = (float(y), r1.x, r2.x - float(y))
+        except InadmissibleError:
+            pass
+        d.append(entry)
     candidates: list[tuple[float, float]] = []
-    if len(br1) >= 2 and len(br2) >= 2:
-        P2 = np.array(br2)
-        # d(q) = BR2(BR1(q)) − q, with BR2 interpolated along its grid in p.
-        d = []
-        for qj, pj in br1:
-            if P2[0, 0] <= pj <= P2[-1, 0]:
-                d.append((qj, pj, float(np.interp(pj, P2[:, 0], P2[:, 1])) - qj))
-        for k in range(len(d)):
-            qj, pj, dj = d[k]
-            if abs(dj) <= sigma_tol:
-                candidates.append((pj, qj))
-            if k + 1 < len(d) and dj * d[k + 1][2] < 0:
-                qn, pn, dn = d[k + 1]
-                w = dj / (dj - dn)
-                candidates.append((pj + w * (pn - pj), qj + w * (qn - qj)))
+    for k, e in enumerate(d):
+        if e is None:
+            continue
+        qj, pj, dj = e
+        if abs(dj) <= sigma_tol:
+            candidates.append((pj, qj + dj))
+        nxt = d[k + 1] if k + 1 < len(d) else None
+        if nxt is not None and dj * nxt[2] < 0:
+            qn, pn, dn = nxt
+            w = dj / (dj - dn)
+            candidates.append((pj + w * (pn - pj), qj + w * (qn - qj)))
+    n_curve = sum(e is not None for e in d)
     run = Run((math.nan, math.nan), math.nan, math.nan, bool(candidates), "grid",
-              f"{len(br1)} + {len(br2)} best responses on a {grid}-point grid, {len(candidates)} crossing(s)",
-              len(br1) + len(br2), nfev, ngev, time.perf_counter() - t0)
+              f"{n_br} best responses: BR1 on a {grid}-point grid of q ({n_curve} with BR2 defined), "
+              f"{len(candidates)} crossing candidate(s)",
+              n_br, nfev, ngev, time.perf_counter() - t0)
     return [run], candidates, nfev, ngev
 
 
@@ -663,6 +687,8 @@ def solve(
     for name, value in (("tol", tol), ("eta", eta), ("kappa", kappa), ("epsilon", epsilon), ("rtol", rtol)):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
             raise OptionError(f"{name} must be a positive number, got {value!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise OptionError(f"seed must be a non-negative integer or None, got {seed!r}")
     if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 3:
         raise OptionError(f"grid must be an integer >= 3, got {grid!r}")
     if max_iter is not None and (isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer))
@@ -681,7 +707,16 @@ def solve(
 
         def run_from(s: tuple[float, float]) -> Run:
             if method == "mcp":
-                return _run_mcp_ipopt(tools, s)
+                r = _run_mcp_ipopt(tools, s)
+                if r.success:
+                    return r
+                # Near the edge of D IPOPT can be drawn past it; the damped Newton method
+                # on the same complementarity problem keeps every iterate inside D.
+                n = _run_mcp_newton(tools, s)
+                return Run(s, n.p, n.q, n.success, f"{r.status} -> newton {n.status}",
+                           f"IPOPT: {r.message}; Newton (smoothed Fischer-Burmeister) from the same start: "
+                           f"{n.message}", r.nit + n.nit, r.nfev + n.nfev, r.ngev + n.ngev,
+                           r.wall_time_s + n.wall_time_s)
             if method == "mcp-newton":
                 return _run_mcp_newton(tools, s)
             return _run_iterative(game, sigma, truncation, s, tol, max_iter or 200)
@@ -693,7 +728,7 @@ def solve(
         runs.extend(run_from(s) for s in pts)
         if not any(r.success for r in runs) and isinstance(starts, (int, np.integer, type(None))):
             # Every screened start failed: widen the search with seeded random starts.
-            extra = _random_admissible(tools, int(starts or 9), seed)
+            extra = _random_admissible(tools, int(starts or 9), None if seed is None else seed + 1)
             options["retry_starts"] = [list(s) for s in extra]
             runs.extend(run_from(s) for s in extra)
         found = [(r.p, r.q) for r in runs if r.success]
@@ -719,7 +754,7 @@ def solve(
     t1 = time.perf_counter()
     dedup_tol = 1e-3 if method == "pgd" else DEDUP_TOL
     equilibria: list[Equilibrium] = []
-    uncertified = 0
+    rejected: list[Equilibrium] = []
     for (p, q), count in _dedupe(found, dedup_tol):
         ev = tools.cm.evaluate(p, q)
         if certify_results:
@@ -731,7 +766,7 @@ def solve(
                                certified=False, reason="not certified (certify_results=False)",
                                sigma=sigma, truncation=truncation)
         if method != "pgd" and certify_results and not cert.certified:
-            uncertified += 1
+            rejected.append(Equilibrium(p, q, ev.J1, ev.J2, cert, count))
             continue
         equilibria.append(Equilibrium(p, q, ev.J1, ev.J2, cert, count))
     certify_time = time.perf_counter() - t1
@@ -746,16 +781,20 @@ def solve(
         success = any(e.certified for e in equilibria) if certify_results else bool(equilibria)
         message = f"{len(equilibria)} distinct equilibri{'um' if len(equilibria) == 1 else 'a'}"
         message += " (certified)" if certify_results else " (NOT certified: certify_results=False)"
-        if uncertified:
-            message += f"; {uncertified} KKT point(s) failed certification and were dropped"
+        dropped = ""
+        if rejected:
+            dropped = (f"{len(rejected)} KKT point(s) failed certification and were set aside (see rejected): "
+                       + "; ".join(f"({e.p:.6g}, {e.q:.6g}): {e.certificate.reason}" for e in rejected[:3]))
+            message += "; " + dropped
         if not equilibria:
             reasons = sorted({r.message for r in runs if not r.success})
-            message = "no equilibrium found" + (f": {'; '.join(reasons[:3])}" if reasons else "")
+            parts = ([dropped] if dropped else []) + reasons[:3]
+            message = "no equilibrium found" + (f": {'; '.join(parts)}" if parts else "")
     return SolveResult(
         equilibria=tuple(equilibria), best=best, pareto=front, success=success, message=message,
         runs=tuple(runs), method=method, sigma=sigma, truncation=truncation,
         nit=sum(r.nit for r in runs), nfev=sum(r.nfev for r in runs), ngev=sum(r.ngev for r in runs),
         setup_time_s=setup_time, solve_time_s=solve_time, certify_time_s=certify_time,
         wall_time_s=time.perf_counter() - t0,
-        options=options,
+        options=options, rejected=tuple(rejected),
     )

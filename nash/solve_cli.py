@@ -56,9 +56,12 @@ def cmd_solve(args) -> int:
         tag = "CERTIFIED" if c.certified else "not certified"
         if c.certified and res.truncation is not None:
             tag += f" (for the t_p = {res.truncation} costs)"
-        mark = "  <- best (Pareto-dominates the others)" if res.best == k and len(res.equilibria) > 1 else ""
+        mark = ("  <- best (Pareto-dominates the others)"
+                if res.best == k and len(res.equilibria) > 1 and c.certified else "")
         print(f"  [{k}] p* = {e.p:.10f}  q* = {e.q:.10f}   J1 = {e.J1:.10g}  J2 = {e.J2:.10g}   {tag}{mark}")
-        print(f"      deviation gains: player 1 {c.deviation_gain[0]:.3g}, player 2 {c.deviation_gain[1]:.3g}"
+        # Gains of -1e-14 are rounding; the JSON keeps the raw values.
+        print(f"      deviation gains: player 1 {max(c.deviation_gain[0], 0.0):.3g}, "
+              f"player 2 {max(c.deviation_gain[1], 0.0):.3g}"
               f"   KKT residual: {max(c.kkt_residual):.2g}   rho = {c.rho:.6g}")
         if c.truncation_bound is not None:
             print(f"      truncation bound ||Sigma_inf - Sigma^(t_p)||_F <= {c.truncation_bound:.3e}")
@@ -104,7 +107,8 @@ def register(sub) -> None:
     sigma_args(s)
     s.set_defaults(sigma=None)
     s.add_argument("--starts", type=positive_int_arg("--starts"), default=None,
-                   help="number of starts (default 9; pgd 10)")
+                   help="at most K starts: the admissible local minima of the KKT residual on a grid, "
+                        "random points if all fail (default 9); pgd: K random starts (default 10)")
     s.add_argument("--seed", type=_seed, default=0, help="seed of random starts (default 0)")
     s.add_argument("--runs", action="store_true", help="include every start's run in the JSON")
     s.add_argument("--json", action="store_true")
