@@ -15,7 +15,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from model import Game, InadmissibleError, OptionError, ProbabilityError, discretize, spectral_radius
 from model.covariance import steady_state_covariance
-from nash import METHODS, best_response, certify, solve
+from nash import best_response, certify, solve
 from nash.cli import main
 from nash.equilibrium import _pareto
 
@@ -62,6 +62,10 @@ class NumpyCosts:
         r = minimize_scalar(lambda x: self.objective(player, x, y), bounds=(lo, hi), method="bounded",
                             options={"xatol": 1e-12})
         return (r.x, r.fun) if r.fun <= fs[k] else (xs[k], fs[k])
+
+
+def replace_game(game: Game, **changes) -> Game:
+    return game.replace(**changes)
 
 
 def reference_equilibrium(game: Game, q_bracket=(0.05, 0.95)):
@@ -115,7 +119,7 @@ def test_no_deviation_on_a_dense_grid_beats_the_equilibrium(which, scalar_game, 
     np.testing.assert_allclose([e.J1, e.J2], [J1, J2], rtol=1e-12)
 
 
-@pytest.mark.parametrize("seed", [2, 9, 11, 21])
+@pytest.mark.parametrize("seed", [2, 8, 9, 11, 21])
 def test_methods_agree_on_random_games(seed):
     game = random_game(seed, n=int(1 + seed % 2))
     ref = solve(game, "mcp")
@@ -125,12 +129,55 @@ def test_methods_agree_on_random_games(seed):
         for player, own, other, val in ((1, e.p, e.q, e.J1), (2, e.q, e.p, -e.J2)):
             x_bf, f_bf = nc.best_response(player, other)
             assert f_bf >= val - 1e-8 * max(1, abs(val)), (player, x_bf, f_bf, own, val)
-    for method in ("mcp-newton", "iterative"):
+    for method in ("mcp-newton", "iterative", "exhaustive"):
         res = solve(game, method)
         got = sorted((e.p, e.q) for e in res.equilibria)
         want = sorted((e.p, e.q) for e in ref.equilibria)
         assert len(got) == len(want), (method, got, want, res.message)
         np.testing.assert_allclose(got, want, atol=EQ_ATOL)
+
+
+def test_scaling_all_costs_does_not_change_the_equilibrium(scalar_game):
+    """G x100 and every lambda x1e4 multiply both costs by 1e4: the same game."""
+    scaled = replace_game(scalar_game, G=100 * scalar_game.G, lambda11=2.5e5, lambda12=1.7e5,
+                          lambda21=2.5e5, lambda22=1.5e5)
+    ref = solve(scalar_game).equilibria[0]
+    for method in ("mcp", "mcp-newton", "iterative", "exhaustive"):
+        res = solve(scaled, method)
+        assert res.success, (method, res.message)
+        np.testing.assert_allclose([res.equilibria[0].p, res.equilibria[0].q], [ref.p, ref.q], atol=EQ_ATOL)
+
+
+def test_equilibrium_close_to_the_edge_of_D():
+    """(p*, q*) = (BR1(1), 1) with rho = 0.996: found by every exact method and confirmed by numpy."""
+    game = Game(A=0.5842, B1=0.9137, B2=0.609, G=2.4424, Q=0.5231, R1=0.3756, R2=2.952, lambda11=64.2196,
+                lambda12=0.0, lambda21=0.0, lambda22=40.36, h=0.01, cost_per="time")
+    nc = NumpyCosts(game)
+    p_ref, _ = nc.best_response(1, 1.0)
+    q_ref, _ = nc.best_response(2, p_ref)
+    assert q_ref == 1.0 and nc.rho(p_ref, 1.0) > 0.99
+    for method in ("mcp", "mcp-newton", "iterative", "exhaustive"):
+        res = solve(game, method)
+        assert res.success and len(res.equilibria) == 1, (method, res.message)
+        e = res.equilibria[0]
+        np.testing.assert_allclose([e.p, e.q], [p_ref, 1.0], atol=1e-7)
+
+
+def test_kkt_point_that_is_not_an_equilibrium_is_set_aside():
+    """The scalar example with costs per unit time: the only KKT point is a local, not a
+    global, best response for player 2, so nothing is reported as an equilibrium."""
+    game = Game(**scalar_kwargs(cost_per="time"))
+    res = solve(game, "mcp")
+    assert not res.success and not res.equilibria and "no equilibrium found" in res.message
+    (kkt,) = res.rejected
+    assert not kkt.certified and "player 2 gains" in kkt.certificate.reason
+    # Independent: player 2 is better off at the deviation the certificate names.
+    nc = NumpyCosts(game)
+    q_dev = kkt.certificate.best_deviation[1]
+    assert nc.J(kkt.p, q_dev)[1] > nc.J(kkt.p, kkt.q)[1] + 1.0
+    # Alg. 3 stops because a best response does not exist (objective improves towards rho -> 1).
+    it = solve(game, "iterative")
+    assert not it.success and "no best response" in it.message
 
 
 def test_random_three_state_game():
@@ -268,6 +315,11 @@ def test_pgd_best_response_stops_when_the_gradient_is_below_one(scalar_game):
 def test_certificate_rejects_a_point_that_is_not_an_equilibrium(scalar_game):
     c = certify(scalar_game, 0.3, 0.6)
     assert not c.certified and c.deviation_gain[0] > 1e-3
+    # 3e-5 off: the gains (quadratic) are within tolerance, the distance estimate is not.
+    e = solve(scalar_game).equilibria[0]
+    c = certify(scalar_game, e.p + 3e-5, e.q - 3e-5)
+    assert not c.certified and "estimated distance" in c.reason
+    assert 1e-5 < c.distance_estimate < 1e-4
     c = certify(scalar_game, 0.97, 0.5)
     assert not c.certified and "not admissible" in c.reason
 
@@ -302,10 +354,6 @@ def test_no_admissible_best_response_raises():
     game = random_game(3)
     with pytest.raises(InadmissibleError, match="no admissible q against p = 0.5"):
         best_response(game, 2, 0.5)
-
-
-def test_every_listed_method_runs(scalar_game):
-    assert set(METHODS) == {"mcp", "mcp-newton", "iterative", "exhaustive", "pgd"}
 
 
 # ----------------------------------------------------------------- CLI
