@@ -27,12 +27,16 @@ from nash import solve
 
 HERE = Path(__file__).resolve().parent
 
-#: (label, file, printed p*, printed q*, note on the assumption)
+#: (label, file, discretisation, printed p*, printed q*, note on the assumption)
 CASES = [
-    ("scalar", "scalar.toml", 0.4013, 0.4934, "all data given in the paper"),
-    ("pursuit-evasion", "pursuit_evasion.toml", 0.8289, 0.8785,
+    ("scalar", "scalar.toml", "exact", 0.4013, 0.4934, "all data given in the paper"),
+    ("scalar, Euler", "scalar.toml", "euler", 0.4013, 0.4934,
+     "the paper mentions an Euler approximation; Phi = I + h A_bar, W = h G_bar G_bar', Lambda~ = Lambda"),
+    ("pursuit-evasion", "pursuit_evasion.toml", "exact", 0.8289, 0.8785,
      "G = 4 I assumed (never given); lambda22 = 15 as in the scalar example"),
-    ("pursuit-evasion (text)", "pursuit_evasion_text.toml", 0.8289, 0.8785,
+    ("pursuit-evasion, Euler", "pursuit_evasion.toml", "euler", 0.8289, 0.8785,
+     "as above, Euler discretisation"),
+    ("pursuit-evasion (text)", "pursuit_evasion_text.toml", "exact", 0.8289, 0.8785,
      "G = 4 I assumed; lambda21 = 15, lambda22 = 25 as the paper's text reads"),
 ]
 
@@ -40,11 +44,13 @@ CASES = [
 def reproduce(starts: int = 10, seed: int = 0) -> list[dict]:
     """Run both algorithms on every case; return one record per case."""
     rows = []
-    for label, fname, p_print, q_print, note in CASES:
-        game = load_game(HERE / fname)
+    for label, fname, disc, p_print, q_print, note in CASES:
+        game = load_game(HERE / fname).replace(discretization=disc)
         exact = solve(game, "mcp")
         paper = solve(game, "pgd", starts=starts, seed=seed)
-        ends = np.array([[r.p, r.q] for r in paper.runs if r.success])
+        ends = np.array([[r.p, r.q] for r in paper.runs if r.success]).reshape(-1, 2)
+        if not len(ends):  # no run converged: keep the row, with NaN spread
+            ends = np.full((1, 2), np.nan)
         e = exact.equilibria[0] if exact.equilibria else None
         bound = truncation_bound(discretize(game), e.p, e.q, 400) if e else np.nan
         rows.append({
@@ -92,8 +98,12 @@ Why the numbers differ:
   certified: no unilateral deviation (global 1-D search) gains more than 1e-9 relative.
 * t_p = 400 is not a source of error: the rigorous truncation bound at the equilibrium is
   printed per case above and is negligible.
-* Where the printed value lies outside the spread seen here, the start distribution is the
-  likely cause: the paper does not say how its 10 starts were drawn (here: uniform on the
+* The discretisation matters at the 1e-2 level: with the Euler approximation the paper
+  mentions, the exact scalar equilibrium moves from (0.3921, 0.5217) to about (0.4038, 0.5156),
+  nearer the printed values, which suggests the paper used it. The package's default is the
+  exact (Van Loan) discretisation; both are shown.
+* Where the printed value lies outside the spread seen here, the start distribution may also
+  play a part: the paper does not say how its 10 starts were drawn (here: uniform on the
   admissible part of the box), and each start biases Algorithm 1's stopping point.
 * Pursuit-evasion: the paper never gives G; G = 4 I is an assumption, and the text's
   evader cost (lambda22 = 25) moves q* visibly compared with lambda22 = 15."""

@@ -19,7 +19,7 @@ def test_reproduce_paper_runs_and_certifies(capsys):
     rows = load("reproduce_paper").main(["--starts", "2"])
     out = capsys.readouterr().out
     assert "| scalar |" in out and "Why the numbers differ" in out
-    assert len(rows) == 3 and all(r["certified"] for r in rows)
+    assert len(rows) == 5 and all(r["certified"] for r in rows)
     # The printed values are near, not at, the exact equilibria (spec §7).
     for r in rows:
         assert np.max(np.abs(np.subtract(r["exact"], r["printed"]))) < 0.05
