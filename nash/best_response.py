@@ -179,7 +179,6 @@ class _PlayerTools:
             f = -self.cm.J2(y, x)
         df = ca.gradient(f, x)
         self.f = ca.Function(f"f{player}", [x, y], [f], ["x", "y"], ["f"])
-        self.fdf = ca.Function(f"fdf{player}", [x, y], [f, df], ["x", "y"], ["f", "df"])
         self.df = ca.Function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
         self._maps: dict[int, ca.Function] = {}
         # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance

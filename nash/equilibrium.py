@@ -258,10 +258,6 @@ def _rho(tools: _McpTools, p: float, q: float) -> float:
     return spectral_radius(tools.cm.error_model, p, q)
 
 
-def _rho_batch(tools: _McpTools, ps: np.ndarray, qs: np.ndarray) -> np.ndarray:
-    return spectral_radii(tools.cm.error_model, ps, qs)
-
-
 def _run_mcp_ipopt(tools: _McpTools, start: tuple[float, float]) -> Run:
     t0 = time.perf_counter()
     p0, q0 = start
@@ -452,7 +448,7 @@ def _run_iterative(
 
 def _exhaustive(
     game: Game, sigma: str, truncation: int | None, grid: int, sigma_tol: float
-) -> tuple[list[Run], list[tuple[float, float]], int, int]:
+) -> tuple[Run, list[tuple[float, float]]]:
     """Best-response curves on a grid; candidates where they cross.
 
     Player 1's curve ``p = BR1(q)`` is computed on a grid of ``q`` (step
@@ -496,7 +492,7 @@ def _exhaustive(
               f"{n_br} best responses: BR1 on a {grid}-point grid of q ({n_curve} with BR2 defined), "
               f"{len(candidates)} crossing candidate(s)",
               n_br, nfev, ngev, time.perf_counter() - t0)
-    return [run], candidates, nfev, ngev
+    return run, candidates
 
 
 # --------------------------------------------------------------------------- driver
@@ -544,7 +540,7 @@ def _screened_starts(tools: _McpTools, k: int, n: int = 21) -> list[tuple[float,
             minima.append((res[a, b], (float(g[a]), float(g[b]))))
     # Outside D the residual is meaningless: keep only admissible minima.
     if minima:
-        rho = _rho_batch(tools, np.array([m[1][0] for m in minima]), np.array([m[1][1] for m in minima]))
+        rho = spectral_radii(tools.cm.error_model, np.array([m[1][0] for m in minima]), np.array([m[1][1] for m in minima]))
         minima = [m for m, r in zip(minima, rho) if r < 1.0]
     minima.sort(key=lambda m: m[0])
     return [pt for _, pt in minima[:k]]
@@ -734,8 +730,8 @@ def solve(
         found = [(r.p, r.q) for r in runs if r.success]
     elif method == "exhaustive":
         options.update(grid=grid, crossing_tol=1.0 / (grid - 1))
-        grid_runs, candidates, _, _ = _exhaustive(game, sigma, truncation, grid, 1.0 / (grid - 1))
-        runs.extend(grid_runs)
+        grid_run, candidates = _exhaustive(game, sigma, truncation, grid, 1.0 / (grid - 1))
+        runs.append(grid_run)
         for c in candidates:
             r = _run_mcp_newton(tools, c)
             runs.append(r)
