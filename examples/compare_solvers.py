@@ -31,7 +31,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from model import load_game
-from nash.compare import DEFAULT_REPEAT, check_output_path, compare, save_figure
+from nash.compare import DEFAULT_REPEAT, compare
+from nash.output import check_output_path
+from nash.plot import draw_comparison, save_figure
 
 HERE = Path(__file__).resolve().parent
 GAMES = ("scalar.toml", "pursuit_evasion.toml")
@@ -60,7 +62,7 @@ def main(argv: Sequence[str] | None = None) -> list:
     for name in GAMES:
         res = compare(load_game(HERE / name), repeat=repeat, backends=backends, game_name=f"examples/{name}")
         results.append(res)
-        print(res.table())
+        print(res.format())
         exact = [r for r in res.rows if r.method != "pgd" and r.sigma == "exact" and r.n_found]
         worst = max(exact, key=lambda r: r.error, default=None)
         if worst is not None:
@@ -70,7 +72,7 @@ def main(argv: Sequence[str] | None = None) -> list:
     fig = Figure(figsize=(14.0, 6.0), layout="constrained")
     FigureCanvasAgg(fig)
     for k, res in enumerate(results):
-        res.draw(fig.add_subplot(1, len(results), k + 1))
+        draw_comparison(res, fig.add_subplot(1, len(results), k + 1))
     save_figure(fig, plot)
     print(f"plot written to {plot}")
     return results

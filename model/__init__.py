@@ -1,31 +1,40 @@
 """ccgame's model: from a game description to the players' costs.
 
-Game (validated input) → saddle-point controllers (:mod:`model.riccati`) →
-discretised error model (:mod:`model.discretization`) → Σ∞(p, q) graph
-(:mod:`model.covariance`) → costs J1, J2 (:mod:`model.costs`).
-Nothing here solves for an equilibrium; that is :mod:`nash`.
+The pipeline, one module a step:
+
+    game (validated input) → riccati (saddle-point controllers)
+    → wellposedness (the assumptions, checked) → discretization (error model)
+    → stein (the covariance recursion as a linear map) → admissible (ρ, D, bounds)
+    → sigma (Σ∞(p, q) graph backends) → costs (J1, J2 and the first-order map)
+
+Nothing here solves for an equilibrium; that is :mod:`nash`.  ``docs/model.md``
+states the mathematics and the conventions.
 """
 
-from .costs import CostEvaluation, CostModel, check_probability, cost_model
-from .covariance import (
+from .admissible import EDGE_MARGIN, admissible_intervals, spectral_radii, spectral_radius, truncation_bound
+from .costs import CostEvaluation, CostModel, cost_model
+from .discretization import ErrorModel, discretize, error_drift
+from .errors import CcgameError, GameError, InadmissibleError, OptionError, ProbabilityError
+from .game import Game, load_game
+from .riccati import SaddlePoint, saddle_point
+from .sigma import (
     DEFAULT_TRUNCATION,
+    MAX_TRUNCATION,
     SIGMA_BACKENDS,
     ExactSigma,
     SigmaBackend,
     TruncatedSigma,
-    admissible_intervals,
     make_sigma_backend,
-    spectral_radius,
-    steady_state_covariance,
-    truncation_bound,
+    resolve_truncation,
 )
-from .discretization import ErrorModel, discretize
-from .errors import CcgameError, GameError, InadmissibleError, OptionError, ProbabilityError
-from .game import Game, load_game
-from .riccati import Check, SaddlePoint, WellPosednessReport, saddle_point, well_posedness
+from .stein import mask, steady_state_covariance, stein_reduced
+from .validation import check_choice, check_int, check_positive, check_probability
+from .wellposedness import Check, WellPosednessReport, well_posedness
 
 __all__ = [
     "DEFAULT_TRUNCATION",
+    "EDGE_MARGIN",
+    "MAX_TRUNCATION",
     "SIGMA_BACKENDS",
     "CcgameError",
     "Check",
@@ -43,14 +52,22 @@ __all__ = [
     "TruncatedSigma",
     "WellPosednessReport",
     "admissible_intervals",
+    "check_choice",
+    "check_int",
+    "check_positive",
     "check_probability",
     "cost_model",
     "discretize",
+    "error_drift",
     "load_game",
     "make_sigma_backend",
+    "mask",
+    "resolve_truncation",
     "saddle_point",
+    "spectral_radii",
     "spectral_radius",
     "steady_state_covariance",
+    "stein_reduced",
     "truncation_bound",
     "well_posedness",
 ]

@@ -1,9 +1,28 @@
-"""The players' costs J1, J2 and their derivatives as CasADi Functions (spec §5).
+"""The players' costs J1, J2 and their derivatives as CasADi Functions.
 
     J1(p,q) = J̃* + tr(Λ̃ Σ∞) + c (λ11 (1−p) + λ12 (1−q))      player 1 minimises over p
     J2(p,q) = J̃* + tr(Λ̃ Σ∞) − c (λ21 (1−p) + λ22 (1−q))      player 2 maximises over q
 
-``c = 1`` per step (default) or ``1/h`` per unit time.  A :class:`CostModel`
+``c = 1`` per step (default: the paper's discrete formula, which reproduces
+its figures) or ``1/h`` per unit time (the continuous-time objective divides
+the transmission count by the horizon).  ``λ12`` and ``λ21`` change values,
+never best responses.
+
+The first-order map
+------------------
+Both players' first-order conditions are written once, in the sign of the
+mixed complementarity problem on the box:
+
+    F(p, q) = [∂J1/∂p, −∂J2/∂q],     x = (p, q) ∈ [0, 1]² ⊥ F(x),
+
+i.e. ``F_i ≥ 0`` where ``x_i = 0``, ``F_i ≤ 0`` where ``x_i = 1`` and
+``F_i = 0`` inside: player 1 minimises ``J1`` and player 2 minimises ``−J2``.
+:attr:`CostModel.kkt` returns ``F`` and its Jacobian; every solver and
+certificate of :mod:`nash` uses that one map.
+
+The paper's Algorithm 1 writes ``+λ11`` and ``−λ22`` in the gradients; the
+derivatives of its own costs have ``∂J1/∂p = tr(Λ̃ Σ_p) − c λ11`` and
+``∂J2/∂q = tr(Λ̃ Σ_q) + c λ22``, which is what CasADi differentiates here.  A :class:`CostModel`
 builds every graph once for a game and a Σ∞ backend; :func:`cost_model`
 caches them.  :meth:`CostModel.evaluate` never returns a number outside the
 admissible set ``D = {ρ < 1}`` without flagging it.
@@ -20,26 +39,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .covariance import DEFAULT_TRUNCATION, SigmaBackend, make_sigma_backend, spectral_radius
+from .admissible import spectral_radius
 from .discretization import ErrorModel, discretize
-from .errors import InadmissibleError, ProbabilityError
+from .errors import InadmissibleError
+from .formatting import format_matrix
 from .game import Game
 from .riccati import SaddlePoint, saddle_point
+from .sigma import SigmaBackend, make_sigma_backend
+from .validation import check_probability
 
-__all__ = ["CostEvaluation", "CostModel", "check_probability", "cost_model"]
-
-
-def check_probability(name: str, value: Any) -> float:
-    """Return ``value`` as a float in ``[0, 1]`` or raise :class:`ProbabilityError`."""
-    if isinstance(value, (bool, np.bool_)):
-        raise ProbabilityError(f"{name} must be a number in [0, 1], got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ProbabilityError(f"{name} must be a number in [0, 1], got {value!r}") from None
-    if not math.isfinite(x) or x < 0.0 or x > 1.0:
-        raise ProbabilityError(f"{name} must be a number in [0, 1], got {x}")
-    return x
+__all__ = ["CostEvaluation", "CostModel", "cost_model"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,27 @@ class CostEvaluation:
             "hess_J1": arr(self.hess_J1), "hess_J2": arr(self.hess_J2),
         }
 
+    @property
+    def backend_label(self) -> str:
+        return self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
+
+    def format(self, J_tilde_star: float | None = None) -> str:
+        """The evaluation as text; outside the admissible set, says so instead of a cost."""
+        lines = [f"p = {self.p:g}, q = {self.q:g}   rho(p, q) = {self.rho:.10g}"]
+        if not self.admissible:
+            lines.append("NOT ADMISSIBLE: rho >= 1, the error covariance has no steady state; "
+                         "no cost is defined here.")
+            return "\n".join(lines)
+        lines.append(f"J1 = {self.J1:.12g}   (player 1 minimises)")
+        lines.append(f"J2 = {self.J2:.12g}   (player 2 maximises)")
+        if J_tilde_star is not None:
+            lines.append(f"J~* = J* + phi(h)/h = {J_tilde_star:.12g}")
+        if self.truncation_bound is not None:
+            lines.append(f"truncation bound ||Sigma_inf - Sigma^(t_p)||_F <= {self.truncation_bound:.3e}")
+        lines.append("Sigma_inf:")
+        lines.append(format_matrix(self.Sigma))
+        return "\n".join(lines)
+
 
 def _num(x: float | None) -> float | None:
     if x is None or not math.isfinite(x):
@@ -99,7 +129,7 @@ class CostModel:
     ----------
     game : Game
     sigma : {"exact", "truncated"}
-        Σ∞ backend (see :mod:`model.covariance`).
+        Σ∞ backend (see :mod:`model.sigma`).
     truncation : int, optional
         ``t_p`` of the truncated backend (default 400).
 
@@ -111,9 +141,12 @@ class CostModel:
         ``(p, q) -> (dJi_dp, dJi_dq)``.
     hess_J1, hess_J2 : casadi.Function
         ``(p, q) -> H`` (2×2, variables ordered ``(p, q)``).
+    costs : casadi.Function
+        ``(p, q) -> (J1, J2, dJ1_dp, dJ2_dq)``: both costs and each player's
+        own derivative, the cheapest call that both players need.
     kkt : casadi.Function
-        ``(p, q) -> (F, JF)`` with ``F = [∂J1/∂p, ∂J2/∂q]`` and its Jacobian,
-        the stacked first-order conditions of both players.
+        ``(p, q) -> (F, JF)``: the first-order map ``F = [∂J1/∂p, −∂J2/∂q]``
+        (see the module docstring) and its 2×2 Jacobian.
     build_time_s : float
         Wall time spent building the graphs.
 
@@ -175,7 +208,7 @@ class CostModel:
     def kkt(self) -> ca.Function:
         s = self._sx
         x = ca.vertcat(s["p"], s["q"])
-        F = ca.vertcat(s["grad_J1"][0], s["grad_J2"][1])
+        F = ca.vertcat(s["grad_J1"][0], -s["grad_J2"][1])
         return ca.Function("kkt", [s["p"], s["q"]], [F, ca.jacobian(F, x)], ["p", "q"], ["F", "JF"])
 
     @property
@@ -252,11 +285,9 @@ def cost_model(game: Game, sigma: str = "exact", truncation: int | None = None) 
     ``truncation=None`` with ``sigma="truncated"`` is the default ``t_p`` and
     shares its cache entry.
     """
-    if sigma == "truncated" and truncation is None:
-        truncation = DEFAULT_TRUNCATION
-    return _cost_model(game, sigma, truncation)
+    return _cached_cost_model(game, sigma, make_sigma_backend(sigma, truncation).truncation)
 
 
 @lru_cache(maxsize=32)
-def _cost_model(game: Game, sigma: str, truncation: int | None) -> CostModel:
+def _cached_cost_model(game: Game, sigma: str, truncation: int | None) -> CostModel:
     return CostModel(game, sigma=sigma, truncation=truncation)

@@ -1,4 +1,4 @@
-"""Exact discretisation of the estimation-error model (spec §3).
+"""Exact discretisation of the estimation-error model.
 
 Between transmissions the errors ``e = [x − x̂1; x − x̂2]`` obey
 ``de = Ā e dt + Ḡ dW``.  Over one step ``h`` this gives ``Φ = e^{Āh}``, the

@@ -21,7 +21,7 @@ class CcgameError(ValueError):
 
 
 class GameError(CcgameError):
-    """The game description breaks a rule of the model (spec §1-§2)."""
+    """The game description breaks a rule of the model (shape, symmetry, sign, no saddle point)."""
 
 
 class OptionError(CcgameError):

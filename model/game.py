@@ -1,6 +1,6 @@
 """The game description: validated, immutable input of every computation.
 
-A :class:`Game` holds the linear-quadratic stochastic game of spec §1 together
+A :class:`Game` holds the two-player linear-quadratic stochastic game together
 with the discretisation step ``h`` and two conventions (``cost_per`` and
 ``discretization``).  It can be built from Python values or read from a TOML
 file with :func:`load_game`, and written back with :meth:`Game.to_toml`.
@@ -114,7 +114,7 @@ def _min_eig(arr: np.ndarray) -> float:
 
 @dataclass(frozen=True, eq=False)
 class Game:
-    """A two-player communication-control co-design game (spec §1).
+    """A two-player communication-control co-design game.
 
     Parameters
     ----------
@@ -133,12 +133,13 @@ class Game:
         Transmission costs counted per step (``c = 1``, the paper's discrete
         formula) or per unit time (``c = 1/h``).
     discretization : {"exact", "euler"}
-        How the error model is discretised (spec §3).
+        How the error model is discretised: ``"exact"`` (Van Loan) or
+        ``"euler"`` (``Φ ≈ I + hĀ``, ``W ≈ hḠḠ'``, ``Λ̃ ≈ Λ``).
 
     Raises
     ------
     GameError
-        When any rule of spec §1 is broken; the message names the field, what was
+        When any input rule is broken; the message names the field, what was
         expected and what was found.
 
     Examples
@@ -244,7 +245,7 @@ class Game:
 
     @property
     def cost_scale(self) -> float:
-        """Factor ``c`` multiplying the transmission costs (spec §5)."""
+        """Factor ``c`` multiplying the transmission costs: 1 per step, ``1/h`` per unit time."""
         return 1.0 if self.cost_per == "step" else 1.0 / self.h
 
     def replace(self, **changes: Any) -> Game:

@@ -1,8 +1,13 @@
-"""ccgame's solving side: best responses, equilibria, certificates and the CLI.
+"""ccgame's solving side: best responses, equilibria, certificates, and their uses.
 
-Best responses (:mod:`nash.best_response`) → equilibria (:mod:`nash.equilibrium`)
-→ certificates (:mod:`nash.certificate`); gradient inspection and C export
-(:mod:`nash.gradient`); solver comparison (:mod:`nash.compare`).  The model they solve is :mod:`model`.
+The pipeline continues from :mod:`model`:
+
+    kkt (the first-order map's kernel) → best_response → certificate
+    → equilibrium (one module a method, and the dispatcher ``solve``)
+
+then the uses: gradient (four derivative sources), symbolic (expressions,
+graph sizes, C code), compare (solvers side by side), plot (figures), and
+the ``ccgame`` command line (:mod:`nash.cli`).
 """
 
 from .best_response import BR_METHODS, BestResponseResult, best_response
@@ -10,15 +15,9 @@ from .certificate import DEFAULT_GAIN_RTOL, Certificate, certify
 from .compare import COMPARE_METHODS, CompareResult, CompareRow
 from .compare import compare as compare_solvers
 from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
-from .gradient import (
-    CodegenError,
-    GradientReport,
-    export_c_code,
-    expression_string,
-    graph_stats,
-    inspect_gradients,
-    sylvester_derivatives,
-)
+from .gradient import GradientReport, inspect_gradients, sylvester_derivatives
+from .output import OutputError
+from .symbolic import CodegenError, export_c_code, expression_string, graph_stats
 
 __all__ = [
     "BR_METHODS",
@@ -32,6 +31,7 @@ __all__ = [
     "CompareRow",
     "Equilibrium",
     "GradientReport",
+    "OutputError",
     "Run",
     "SolveResult",
     "best_response",

@@ -9,7 +9,8 @@ Two methods:
 
 ``"ipopt"`` (default)
     The global best response on the admissible part of ``[0, 1]``.  The
-    admissible interval(s) for the fixed opponent are located first (spec §4:
+    admissible interval(s) for the fixed opponent are located first (see
+    :mod:`model.admissible`:
     outside ``D`` the cost graph has no meaning), ``f`` is scanned on each,
     and IPOPT polishes the best scanned points as a box-constrained NLP in one
     variable.  One parametric ``nlpsol`` per player and Σ backend is built
@@ -17,8 +18,9 @@ Two methods:
 ``"pgd"``
     The paper's Algorithm 1: projected gradient steps ``x ← Π(x − η f'(x))``
     until ``|x_new − x| ≤ κ`` (defaults ``η = κ = 1e-4``).  It is the
-    baseline, reproduced as printed (with the derivative of the cost itself,
-    ``∂J1/∂p = tr(Λ̃Σ_p) − cλ11``; see spec §6 for the paper's sign typo).
+    baseline, reproduced as printed but with the derivative of the cost
+    itself, ``∂J1/∂p = tr(Λ̃Σ_p) − cλ11`` (the paper writes ``+λ11``, which
+    contradicts its own cost; see :mod:`model.costs`).
 
 A best response need not exist: when the player's objective keeps improving as
 ``ρ → 1`` at an edge of ``D``, there is no minimiser.  That is reported as
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from typing import Any
@@ -41,34 +44,30 @@ from model import (
     InadmissibleError,
     OptionError,
     admissible_intervals,
+    check_choice,
+    check_int,
+    check_positive,
     check_probability,
     cost_model,
+    resolve_truncation,
     spectral_radius,
 )
 
+from .kkt import IPOPT_DEFAULTS
+
 __all__ = [
     "BR_METHODS",
-    "IPOPT_DEFAULTS",
+    "DEFAULT_SCAN",
     "BestResponseResult",
+    "PlayerProblem",
     "best_response",
     "check_player",
-    "check_sigma",
+    "ipopt_options_key",
+    "player_problem",
+    "projected_gradient",
 ]
 
 BR_METHODS = ("ipopt", "pgd")
-
-#: IPOPT options of every solve in the package: quiet, and never outside the bounds
-#: (``bound_relax_factor = 0``), because the bounds are edges of the admissible set.
-IPOPT_DEFAULTS: dict[str, Any] = {
-    "ipopt.print_level": 0,
-    "ipopt.sb": "yes",
-    "print_time": 0,
-    "ipopt.tol": 1e-12,
-    "ipopt.acceptable_tol": 1e-9,
-    "ipopt.bound_relax_factor": 0.0,
-    "ipopt.honor_original_bounds": "yes",
-    "ipopt.max_iter": 200,
-}
 
 #: Points of the coarse scan on each admissible interval.
 DEFAULT_SCAN = 41
@@ -79,19 +78,6 @@ def check_player(player: Any) -> int:
     if isinstance(player, (bool, np.bool_)) or player not in (1, 2):
         raise OptionError(f"player must be 1 or 2, got {player!r}")
     return int(player)
-
-
-def check_sigma(sigma: Any, truncation: Any) -> None:
-    """Validate a Σ backend choice early (the message lists the valid ones)."""
-    from model import make_sigma_backend
-
-    make_sigma_backend(sigma, truncation)
-
-
-def _check_method(method: Any, valid: tuple[str, ...], what: str = "method") -> str:
-    if not isinstance(method, str) or method not in valid:
-        raise OptionError(f"{what} must be one of {list(valid)}, got {method!r}")
-    return method
 
 
 @dataclass(frozen=True)
@@ -162,9 +148,31 @@ class BestResponseResult:
         d["interval"] = list(self.interval) if self.interval is not None else None
         return d
 
+    def format(self) -> str:
+        """The best response (or why there is none) and the solver statistics, as text."""
+        own, other = ("p", "q") if self.player == 1 else ("q", "p")
+        goal = "minimises J1" if self.player == 1 else "maximises J2"
+        lines = [f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}"]
+        if self.success:
+            lines.append(f"best response {own} = {self.x:.12g}   J{self.player} = {self.J:.12g}   rho = {self.rho:.6g}")
+            if self.active_bound:
+                lines.append(f"on the {self.active_bound} bound of [0, 1] (multiplier {self.multiplier:.4g})")
+            lines.append(self.message)
+        else:
+            lines.append(f"FAILED ({self.status}): {self.message}")
+        lines.append(f"iterations {self.nit}, evaluations {self.nfev} + {self.ngev}; "
+                     f"wall time {self.wall_time_s * 1e3:.2f} ms")
+        return "\n".join(lines)
 
-class _PlayerTools:
-    """Graphs and the parametric IPOPT solver of one player's best response."""
+
+class PlayerProblem:
+    """Graphs and the parametric IPOPT solver of one player's best response.
+
+    The objective to minimise is ``f(x; y) = J1(x, y)`` for player 1 and
+    ``f(x; y) = −J2(y, x)`` for player 2; ``x`` is the player's own
+    probability, ``y`` the opponent's.  Built once per game, backend and
+    player by :func:`player_problem`.
+    """
 
     def __init__(
         self, game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
@@ -207,11 +215,19 @@ class _PlayerTools:
 
 
 @lru_cache(maxsize=64)
-def _tools(game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()) -> _PlayerTools:
-    return _PlayerTools(game, sigma, truncation, player, options)
+def player_problem(
+    game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+) -> PlayerProblem:
+    """The :class:`PlayerProblem` of ``player``, built once and cached.
+
+    ``options`` are extra IPOPT options as a sorted tuple of pairs
+    (:func:`ipopt_options_key`).
+    """
+    return PlayerProblem(game, sigma, truncation, player, options)
 
 
-def _options_key(options: Any) -> tuple:
+def ipopt_options_key(options: Any) -> tuple:
+    """User IPOPT options as a hashable, sorted tuple (validated)."""
     if options is None:
         return ()
     if not isinstance(options, dict) or not all(isinstance(k, str) for k in options):
@@ -224,7 +240,7 @@ def _options_key(options: Any) -> tuple:
     return key
 
 
-def _intervals(tools: _PlayerTools, y: float) -> list[tuple[float, float]]:
+def _intervals(tools: PlayerProblem, y: float) -> list[tuple[float, float]]:
     return admissible_intervals(tools.cm.error_model, tools.player, y, grid=41, tol=1e-13)
 
 
@@ -252,7 +268,7 @@ def _result(tools, y, method, t0, **kw) -> BestResponseResult:
     )
 
 
-def _ipopt_best_response(tools: _PlayerTools, y: float, scan: int, t0: float) -> BestResponseResult:
+def _ipopt_best_response(tools: PlayerProblem, y: float, scan: int, t0: float) -> BestResponseResult:
     intervals = _intervals(tools, y)
     name = "p" if tools.player == 1 else "q"
     other = "q" if tools.player == 1 else "p"
@@ -367,26 +383,46 @@ def _ipopt_best_response(tools: _PlayerTools, y: float, scan: int, t0: float) ->
     )
 
 
-def _pgd_best_response(
-    tools: _PlayerTools, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
-) -> BestResponseResult:
-    """The paper's Algorithm 1 (projected gradient) on the player's own objective."""
+def projected_gradient(
+    gradient: Callable[[float], float], x0: float, eta: float, kappa: float, max_iter: int
+) -> tuple[float, int, str]:
+    """The paper's Algorithm 1: ``x ← Π[0,1](x − η f'(x))`` until ``|x_new − x| ≤ κ``.
+
+    Returns
+    -------
+    x : float
+        The last iterate.
+    steps : int
+        Gradient evaluations.
+    status : str
+        ``"converged"``, ``"max_iter"`` or ``"non_finite"`` (a gradient that
+        is not a finite number; ``x`` is then the point where it was taken).
+    """
     x = x0
-    df = tools.df
     for k in range(1, max_iter + 1):
-        g = float(df(x, y))
+        g = gradient(x)
         if not math.isfinite(g):
-            return _result(
-                tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=False, status="non_finite",
-                message=f"the gradient is not finite at x = {x:g}", nit=k, nfev=0, ngev=k,
-                multiplier=0.0, active_bound=None, interval=None, edge=None,
-            )
+            return x, k, "non_finite"
         x_new = min(1.0, max(0.0, x - eta * g))
         if abs(x_new - x) <= kappa:
-            x = x_new
-            break
+            return x_new, k, "converged"
         x = x_new
-    else:
+    return x, max_iter, "max_iter"
+
+
+def _pgd_best_response(
+    tools: PlayerProblem, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
+) -> BestResponseResult:
+    """Algorithm 1 on the player's own objective, with the verdict on its end point."""
+    df = tools.df
+    x, k, status = projected_gradient(lambda v: float(df(v, y)), x0, eta, kappa, max_iter)
+    if status == "non_finite":
+        return _result(
+            tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=False, status="non_finite",
+            message=f"the gradient is not finite at x = {x:g}", nit=k, nfev=0, ngev=k,
+            multiplier=0.0, active_bound=None, interval=None, edge=None,
+        )
+    if status == "max_iter":
         return _result(
             tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=False, status="max_iter",
             message=f"no convergence in {max_iter} projected-gradient steps", nit=max_iter, nfev=1,
@@ -467,18 +503,12 @@ def best_response(
     t0 = time.perf_counter()
     player = check_player(player)
     y = check_probability("opponent", opponent)
-    method = _check_method(method, BR_METHODS)
-    check_sigma(sigma, truncation)
-    tools = _tools(game, sigma, truncation, player, _options_key(ipopt_options))
+    method = check_choice("method", method, BR_METHODS)
+    truncation = resolve_truncation(sigma, truncation)
+    tools = player_problem(game, sigma, truncation, player, ipopt_options_key(ipopt_options))
     if method == "ipopt":
-        if isinstance(scan, bool) or not isinstance(scan, (int, np.integer)) or scan < 3:
-            raise OptionError(f"scan must be an integer >= 3, got {scan!r}")
-        return _ipopt_best_response(tools, y, int(scan), t0)
+        return _ipopt_best_response(tools, y, check_int("scan", scan, 3), t0)
     x0 = check_probability("x0", x0)
-    for name, value in (("eta", eta), ("kappa", kappa)):
-        if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise OptionError(f"{name} must be a positive number, got {value!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise OptionError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-    return _pgd_best_response(tools, y, x0, float(eta), float(kappa), int(max_iter), t0)
+    eta, kappa = check_positive("eta", eta), check_positive("kappa", kappa)
+    return _pgd_best_response(tools, y, x0, eta, kappa, check_int("max_iter", max_iter), t0)
 

@@ -8,11 +8,13 @@ the opponent's fixed probability:
 
     g1 = J1(p, q) − min_{p'} J1(p', q) ≥ 0,     g2 = max_{q'} J2(p, q') − J2(p, q) ≥ 0.
 
-It also reports the natural residual of both players' first-order conditions,
-``|p − Π[0,1](p − ∂J1/∂p)|`` and ``|q − Π[0,1](q + ∂J2/∂q)|``, ``ρ(p, q)`` and,
-for the truncated backend, the bound on the truncation error.  ``certified``
-is true only when the point is admissible, both best responses exist and were
-verified, and both gains are at most the tolerance.
+It also reports the natural residual of both players' first-order conditions
+(:mod:`nash.kkt`), ``ρ(p, q)`` and, for the truncated backend, the bound on
+the truncation error.  ``certified`` is true only when the point is
+admissible, both best responses exist and were verified, both gains are at
+most the tolerance, and the Newton step on the first-order conditions — an
+estimate of the distance to the equilibrium — is at most ``xtol`` (the gains
+alone are quadratic in that distance, so they would accept points 1e-5 away).
 """
 
 from __future__ import annotations
@@ -21,11 +23,10 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import numpy as np
+from model import Game, check_positive, check_probability, cost_model, resolve_truncation
 
-from model import Game, OptionError, check_probability, cost_model
-
-from .best_response import BestResponseResult, best_response, check_sigma
+from .best_response import BestResponseResult, best_response
+from .kkt import KKTSystem, natural_residuals
 
 __all__ = ["DEFAULT_GAIN_RTOL", "Certificate", "certify"]
 
@@ -99,31 +100,6 @@ class Certificate:
         return d
 
 
-def _natural_residual(x: float, step: float) -> float:
-    return abs(x - min(1.0, max(0.0, x - step)))
-
-
-def _distance_estimate(cm, p: float, q: float) -> float:
-    """Newton step on ``F = [∂J1/∂p, −∂J2/∂q] = 0`` over the coordinates not held at a bound."""
-    Fv, JF = cm.kkt(p, q)
-    sign = np.array([1.0, -1.0])
-    F = np.array(Fv).ravel() * sign
-    J = np.array(JF) * sign[:, None]
-    x = np.array([p, q])
-    free, dist = [], 0.0
-    for i in range(2):
-        held = (x[i] == 0.0 and F[i] >= 0.0) or (x[i] == 1.0 and F[i] <= 0.0)
-        if not held:
-            free.append(i)
-    if free:
-        try:
-            step = np.linalg.solve(J[np.ix_(free, free)], F[free])
-        except np.linalg.LinAlgError:
-            return math.inf
-        dist = float(np.max(np.abs(step))) if np.all(np.isfinite(step)) else math.inf
-    return dist
-
-
 def certify(
     game: Game,
     p: float,
@@ -162,10 +138,8 @@ def certify(
     """
     p = check_probability("p", p)
     q = check_probability("q", q)
-    check_sigma(sigma, truncation)
-    for name, value in (("rtol", rtol), ("xtol", xtol)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
-            raise OptionError(f"{name} must be a positive number, got {value!r}")
+    truncation = resolve_truncation(sigma, truncation)
+    rtol, xtol = check_positive("rtol", rtol), check_positive("xtol", xtol)
     cm = cost_model(game, sigma, truncation)
     ev = cm.evaluate(p, q, derivatives=False)
     common = {"p": p, "q": q, "rho": ev.rho, "sigma": cm.sigma, "truncation": cm.truncation,
@@ -177,8 +151,8 @@ def certify(
             kkt_residual=nan2, tolerance=nan2, certified=False,
             reason=f"not admissible: rho(p, q) = {ev.rho:.6g} >= 1", **common,
         )
-    g1, g2 = (float(v) for v in cm.costs(p, q)[2:4])
-    kkt = (_natural_residual(p, g1), _natural_residual(q, -g2))
+    system = KKTSystem(cm)
+    kkt = natural_residuals([p, q], system.F(p, q))
     if best_responses is None:
         br1 = best_response(game, 1, q, sigma=sigma, truncation=truncation)
         br2 = best_response(game, 2, p, sigma=sigma, truncation=truncation)
@@ -199,7 +173,7 @@ def certify(
         else:
             gains.append(math.nan)
             reasons.append(f"player {i}'s best response was not verified ({br.status})")
-    dist = _distance_estimate(cm, p, q)
+    dist = system.distance_estimate(p, q)
     if not dist <= xtol:
         reasons.append(f"estimated distance to the equilibrium {dist:.2g} > xtol {xtol:g} "
                        "(Newton step on the first-order conditions)")

@@ -1,4 +1,4 @@
-"""Inspection of the players' derivatives: four independent sources (spec §6).
+"""Inspection of the players' derivatives: four independent sources.
 
 For a game and a point ``(p, q)`` of the admissible set, the partial
 derivatives of both costs and their 2×2 Hessians are computed four ways:
@@ -14,25 +14,18 @@ derivatives of both costs and their 2×2 Hessians are computed four ways:
     finite differences of the exact-backend cost values.
 
 :func:`inspect_gradients` collects them, with the pairwise discrepancies, in
-a :class:`GradientReport`.  The symbolic side is open too:
-:func:`symbolic_expressions` and :func:`expression_string` give the SX
-expressions, :func:`graph_stats` the size of the graphs for any backend, and
-:func:`export_c_code` writes the Functions as C through CasADi's code
-generator.
+a :class:`GradientReport`.  The expressions, graph sizes and C code of the
+same graphs are in :mod:`nash.symbolic`.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-import os
-import re
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 
@@ -45,31 +38,22 @@ from model import (
     check_probability,
     cost_model,
     discretize,
+    mask,
     spectral_radius,
     truncation_bound,
 )
-from model.covariance import mask
 
 __all__ = [
     "DEFAULT_FD_HESSIAN_STEP",
     "DEFAULT_FD_STEP",
     "DISCREPANCY_DEFINITION",
-    "EXPRESSION_NAMES",
-    "MAX_PRINT_TRUNCATION",
     "SOURCES",
-    "CodegenError",
-    "FunctionStats",
     "GradientReport",
-    "GraphStats",
     "SourceDerivatives",
     "discrepancy",
-    "export_c_code",
-    "expression_string",
     "finite_difference_derivatives",
-    "graph_stats",
     "inspect_gradients",
     "sylvester_derivatives",
-    "symbolic_expressions",
 ]
 
 #: The sources, in the order they are reported.
@@ -85,22 +69,10 @@ DEFAULT_FD_STEP = 1e-6
 #: ~1e-6 relative for costs of order 10².
 DEFAULT_FD_HESSIAN_STEP = 1e-4
 
-#: Largest ``t_p`` whose truncated expressions :func:`expression_string`
-#: prints; the string grows linearly in ``t_p`` (hundreds of characters per
-#: term for n = 1).
-MAX_PRINT_TRUNCATION = 5
-
-#: The expressions :func:`symbolic_expressions` returns.
-EXPRESSION_NAMES: tuple[str, ...] = ("J1", "J2", "dJ1_dp", "dJ1_dq", "dJ2_dp", "dJ2_dq")
-
 DISCREPANCY_DEFINITION = "max over entries k of |a_k - b_k| / max(1, |a_k|, |b_k|)"
 
 _GRADIENT_KEYS = ("dJ1_dp", "dJ1_dq", "dJ2_dp", "dJ2_dq")
 _MAX_FD_STEP = 0.01
-
-
-class CodegenError(OptionError):
-    """C code could not be written to the requested directory."""
 
 
 # --------------------------------------------------------------------------
@@ -245,68 +217,6 @@ class GradientReport:
         return "\n".join(lines)
 
 
-@dataclass(frozen=True)
-class FunctionStats:
-    """Size of one CasADi Function's graph.
-
-    Attributes
-    ----------
-    name : str
-    n_nodes : int
-        SX nodes (``Function.n_nodes()``).
-    n_instructions : int
-        Instructions of the evaluation algorithm (``Function.n_instructions()``).
-    n_free : int
-        Free symbols, i.e. symbols that are not inputs (``len(Function.free_sx())``);
-        0 for every Function of a :class:`model.CostModel`.
-    symbols : tuple of str
-        The inputs the outputs depend on (``Function.which_depends``).
-    """
-
-    name: str
-    n_nodes: int
-    n_instructions: int
-    n_free: int
-    symbols: tuple[str, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"n_nodes": self.n_nodes, "n_instructions": self.n_instructions,
-                "n_free": self.n_free, "symbols": list(self.symbols)}
-
-
-@dataclass(frozen=True, eq=False)
-class GraphStats:
-    """Graph sizes of the cost Functions of one backend.
-
-    Attributes
-    ----------
-    sigma : str
-        ``"exact"`` or ``"truncated"``.
-    truncation : int or None
-        ``t_p`` (None for exact).
-    build_time_s : float
-        Time the :class:`model.CostModel` took to build its first-order graphs.
-    functions : dict of str to FunctionStats
-        ``J1, J2, grad_J1, grad_J2, hess_J1, hess_J2``.
-    """
-
-    sigma: str
-    truncation: int | None
-    build_time_s: float
-    functions: dict[str, FunctionStats]
-
-    def __getitem__(self, name: str) -> FunctionStats:
-        return self.functions[name]
-
-    @property
-    def label(self) -> str:
-        return self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"sigma": self.sigma, "truncation": self.truncation, "build_time_s": self.build_time_s,
-                "functions": {k: v.to_dict() for k, v in self.functions.items()}}
-
-
 # --------------------------------------------------------------------------
 # Input checks
 # --------------------------------------------------------------------------
@@ -332,12 +242,6 @@ def _check_step(name: str, value: Any) -> float:
     if isinstance(value, bool) or not math.isfinite(h) or h <= 0.0 or h > _MAX_FD_STEP:
         raise OptionError(f"{name} must be a number in (0, {_MAX_FD_STEP:g}], got {value!r}")
     return h
-
-
-def _model(game: Game, sigma: str, truncation: int | None) -> CostModel:
-    if sigma == "truncated" and truncation is None:
-        truncation = DEFAULT_TRUNCATION
-    return cost_model(game, sigma, truncation)
 
 
 # --------------------------------------------------------------------------
@@ -526,7 +430,7 @@ def finite_difference_derivatives(
     p, q, _ = _admissible_point(game, p, q)
     h = _check_step("fd_step", step)
     hh = _check_step("fd_hessian_step", hessian_step)
-    cm = _model(game, "exact", None)
+    cm = cost_model(game, "exact", None)
     gk = _choose_stencil(game, p, q, h, _gradient_points, "gradient")
     hk = _choose_stencil(game, p, q, hh, _hessian_points, "Hessian")
     cache: dict[tuple[float, float], tuple[float, float]] = {}
@@ -624,8 +528,8 @@ def inspect_gradients(
     >>> r["sylvester"].dJ1_dp, r.max_discrepancy                              # doctest: +SKIP
     """
     p, q, rho = _admissible_point(game, p, q)
-    exact = _model(game, "exact", None)
-    trunc = _model(game, "truncated", truncation)
+    exact = cost_model(game, "exact", None)
+    trunc = cost_model(game, "truncated", truncation)
     fd, stencil = finite_difference_derivatives(game, p, q, fd_step, fd_hessian_step)
     sources = {
         "ad": _ad_derivatives(exact, p, q, "ad"),
@@ -646,178 +550,3 @@ def inspect_gradients(
         sources=sources, discrepancy=grad_d, hessian_discrepancy=hess_d,
         max_discrepancy=max(grad_d.values()), max_hessian_discrepancy=max(hess_d.values()),
     )
-
-
-# --------------------------------------------------------------------------
-# Symbolic side
-# --------------------------------------------------------------------------
-
-
-def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | None = None) -> dict[str, ca.SX]:
-    """The SX expressions of the costs and their partials, in the symbols ``p``, ``q``.
-
-    Parameters
-    ----------
-    game : Game
-    sigma : {"exact", "truncated"}
-    truncation : int, optional
-        ``t_p`` for ``"truncated"`` (default 400).
-
-    Returns
-    -------
-    dict of str to casadi.SX
-        Keys ``"p"``, ``"q"`` (the symbols) and :data:`EXPRESSION_NAMES`.
-
-    Raises
-    ------
-    OptionError
-        Unknown backend or invalid truncation.
-    """
-    cm = _model(game, sigma, truncation)
-    p, q = cm.J1.sx_in()
-    out: dict[str, ca.SX] = {"p": p, "q": q}
-    # Evaluating an SX Function on its own input symbols returns its expression.
-    out["J1"] = cm.J1(p, q)
-    out["J2"] = cm.J2(p, q)
-    out["dJ1_dp"], out["dJ1_dq"] = cm.grad_J1(p, q)
-    out["dJ2_dp"], out["dJ2_dq"] = cm.grad_J2(p, q)
-    return out
-
-
-def expression_string(
-    game: Game, which: str = "J1", sigma: str = "exact", truncation: int | None = None,
-    max_truncation: int = MAX_PRINT_TRUNCATION,
-) -> str:
-    """CasADi's printout of one expression (shared subexpressions as ``@k``).
-
-    Parameters
-    ----------
-    game : Game
-    which : str
-        One of :data:`EXPRESSION_NAMES`.
-    sigma : {"exact", "truncated"}
-    truncation : int, optional
-        ``t_p`` for ``"truncated"``; at most ``max_truncation``.
-    max_truncation : int
-        Printing limit for the truncated backend (default 5).
-
-    Returns
-    -------
-    str
-        Numbers appear with CasADi's printing precision (6 significant digits).
-
-    Raises
-    ------
-    OptionError
-        Unknown ``which``, backend, or a truncation above the printing limit
-        (for the size of such a graph use :func:`graph_stats`).
-    """
-    if which not in EXPRESSION_NAMES:
-        raise OptionError(f"which must be one of {list(EXPRESSION_NAMES)}, got {which!r}")
-    if sigma == "truncated":
-        t = DEFAULT_TRUNCATION if truncation is None else truncation
-        if isinstance(t, (int, np.integer)) and not isinstance(t, bool) and t > max_truncation:
-            raise OptionError(
-                f"expressions of the truncated backend are printed for t_p <= {max_truncation}, "
-                f"got t_p = {t} (the string grows linearly in t_p); use graph_stats or export_c_code"
-            )
-    return str(symbolic_expressions(game, sigma, truncation)[which])
-
-
-def _function_stats(f: ca.Function) -> FunctionStats:
-    # Dependence from sparsity propagation: no re-expansion of a large graph.
-    used = tuple(name for name in f.name_in() if any(f.which_depends(name, f.name_out(), 1, False)))
-    return FunctionStats(name=f.name(), n_nodes=int(f.n_nodes()), n_instructions=int(f.n_instructions()),
-                         n_free=len(f.free_sx()), symbols=used)
-
-
-def graph_stats(game: Game, sigma: str = "exact", truncation: int | None = None) -> GraphStats:
-    """Sizes of the cost, gradient and Hessian graphs of one backend.
-
-    Parameters
-    ----------
-    game : Game
-    sigma : {"exact", "truncated"}
-    truncation : int, optional
-        ``t_p`` for ``"truncated"`` (default 400).
-
-    Returns
-    -------
-    GraphStats
-
-    Raises
-    ------
-    OptionError
-        Unknown backend or invalid truncation.
-    """
-    cm = _model(game, sigma, truncation)
-    funcs = (cm.J1, cm.J2, cm.grad_J1, cm.grad_J2, cm.hess_J1, cm.hess_J2)
-    return GraphStats(sigma=cm.sigma, truncation=cm.truncation, build_time_s=cm.build_time_s,
-                      functions={f.name(): _function_stats(f) for f in funcs})
-
-
-_C_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-
-
-def export_c_code(
-    game: Game, directory: str | os.PathLike[str], sigma: str = "exact", truncation: int | None = None,
-    name: str = "ccgame_costs",
-) -> list[Path]:
-    """Write the cost, gradient and Hessian Functions as C code (CasADi ``CodeGenerator``).
-
-    Parameters
-    ----------
-    game : Game
-    directory : path-like
-        Created if missing.
-    sigma : {"exact", "truncated"}
-    truncation : int, optional
-        ``t_p`` for ``"truncated"`` (default 400).  The C file grows linearly
-        in ``t_p``; at ``t_p = 400`` optimised compilation is slow (a minute
-        for n = 1).
-    name : str
-        Base name of the files (a C identifier).
-
-    Returns
-    -------
-    list of Path
-        ``[directory/name.c, directory/name.h]``.  The C functions keep the
-        Functions' names (``J1``, ``J2``, ``grad_J1``, ``grad_J2``,
-        ``hess_J1``, ``hess_J2``) and CasADi's calling convention, so a
-        shared library built from the file loads with ``casadi.external``.
-
-    Raises
-    ------
-    CodegenError
-        The directory cannot be created or written (names it and the reason).
-    OptionError
-        Invalid ``name``, backend or truncation.
-
-    Examples
-    --------
-    >>> paths = export_c_code(game, "build/c")                         # doctest: +SKIP
-    >>> # cc -shared -fPIC -O2 -o libcosts.so build/c/ccgame_costs.c
-    >>> casadi.external("grad_J1", "./libcosts.so")(0.3, 0.6)          # doctest: +SKIP
-    """
-    if not isinstance(name, str) or not _C_NAME.fullmatch(name):
-        raise OptionError(f"name must be a C identifier, got {name!r}")
-    cm = _model(game, sigma, truncation)
-    funcs = (cm.J1, cm.J2, cm.grad_J1, cm.grad_J2, cm.hess_J1, cm.hess_J2)
-    path = Path(directory)
-    if path.exists() and not path.is_dir():
-        raise CodegenError(f"cannot write C code to {str(path)!r}: it exists and is not a directory")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CodegenError(f"cannot write C code to {str(path)!r}: {exc.strerror or exc}") from None
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise CodegenError(f"cannot write C code to {str(path)!r}: directory is not writable")
-    cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
-    for f in funcs:
-        cg.add(f)
-    try:
-        written = Path(cg.generate(str(path) + os.sep))
-    except RuntimeError as exc:
-        reason = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
-        raise CodegenError(f"cannot write C code to {str(path)!r}: {reason}") from None
-    return [written, written.with_suffix(".h")]

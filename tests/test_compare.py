@@ -15,17 +15,13 @@ import pytest
 from conftest import EXAMPLES
 
 from model import OptionError, discretize, truncation_bound
-from model.covariance import DEFAULT_TRUNCATION
+from model import DEFAULT_TRUNCATION
 from nash import METHODS, certify
 from nash.cli import main
-from nash.compare import (
-    COMPARE_METHODS,
-    DEFAULT_BACKENDS,
-    NASHOPT_SKIP_NOTE,
-    OutputError,
-    compare,
-    parse_backend,
-)
+from nash.compare import COMPARE_METHODS, DEFAULT_BACKENDS, compare, parse_backend
+from nash.compare.peers import NASHOPT_SKIP_NOTE
+from nash.output import OutputError
+from nash.plot import draw_comparison, plot_comparison
 
 #: Exact-backend methods that must land on the certified reference.
 EXACT_METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "scipy-br")
@@ -130,7 +126,7 @@ def test_truncated_rows_improve_with_t_p(full):
 
 
 def test_table_shows_every_row_and_the_reference(full):
-    text = full.table()
+    text = full.format()
     assert "reference: mcp on exact Sigma, certified" in text
     assert "time: median of the timed repeats after one untimed warm-up run" in text
     for r in full.rows:
@@ -176,7 +172,7 @@ def test_jax_costs_match_the_casadi_costs(scalar_game, pe_game):
     import jax.numpy as jnp
 
     from model import cost_model
-    from nash.compare import _jax_objectives
+    from nash.compare.peers import jax_objectives as _jax_objectives
 
     for game in (scalar_game, pe_game):
         f1, f2 = _jax_objectives(game)
@@ -219,9 +215,9 @@ def test_unwritable_output_paths_raise_output_error(full, tmp_path):
     with pytest.raises(OutputError, match=f"cannot write the CSV file '{missing}'.*does not exist"):
         full.write_csv(missing)
     with pytest.raises(OutputError, match="it is a directory"):
-        full.plot(tmp_path)
+        plot_comparison(full, tmp_path)
     with pytest.raises(OutputError, match=r"unsupported format '\.xyz'"):
-        full.plot(tmp_path / "plot.xyz")
+        plot_comparison(full, tmp_path / "plot.xyz")
 
 
 # ----------------------------------------------------------------- CLI

@@ -118,6 +118,7 @@ def test_functions_are_named_with_named_io(scalar_game):
     assert cm.J1.name() == "J1" and cm.J1.name_in() == ["p", "q"] and cm.J1.name_out() == ["J1"]
     assert cm.grad_J2.name_out() == ["dJ2_dp", "dJ2_dq"]
     assert cm.hess_J1.size_out(0) == (2, 2)
+    # The first-order map is in the complementarity problem's sign: F = [dJ1/dp, -dJ2/dq].
     F, _JF = cm.kkt(0.4, 0.5)
     np.testing.assert_allclose(np.array(F).ravel(),
-                               [float(cm.grad_J1(0.4, 0.5)[0]), float(cm.grad_J2(0.4, 0.5)[1])])
+                               [float(cm.grad_J1(0.4, 0.5)[0]), -float(cm.grad_J2(0.4, 0.5)[1])])

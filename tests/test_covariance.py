@@ -18,7 +18,7 @@ from model import (
     steady_state_covariance,
     truncation_bound,
 )
-from model.covariance import admissible_intervals, mask
+from model import admissible_intervals, mask
 
 SOLVE_RTOL = 1e-10
 

@@ -9,7 +9,7 @@ from conftest import random_game, scalar_kwargs
 from scipy.integrate import quad, quad_vec
 
 from model import Game, discretize, saddle_point
-from model.discretization import error_drift
+from model import error_drift
 
 QUAD_RTOL = 1e-9
 

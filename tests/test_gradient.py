@@ -24,16 +24,8 @@ from model import (
     spectral_radius,
 )
 from nash.cli import main
-from nash.gradient import (
-    SOURCES,
-    CodegenError,
-    discrepancy,
-    export_c_code,
-    expression_string,
-    graph_stats,
-    inspect_gradients,
-    symbolic_expressions,
-)
+from nash.gradient import SOURCES, discrepancy, inspect_gradients
+from nash.symbolic import CodegenError, export_c_code, expression_string, graph_stats, symbolic_expressions
 
 SCALAR = str(EXAMPLES / "scalar.toml")
 

@@ -14,10 +14,10 @@ from conftest import EXAMPLES, random_game, scalar_kwargs
 from scipy.optimize import brentq, minimize_scalar
 
 from model import Game, InadmissibleError, OptionError, ProbabilityError, discretize, spectral_radius
-from model.covariance import steady_state_covariance
+from model import steady_state_covariance
 from nash import best_response, certify, solve
 from nash.cli import main
-from nash.equilibrium import _pareto
+from nash.equilibrium import pareto_front as _pareto
 
 #: Agreement between methods, and with the independent reference (p, q).
 EQ_ATOL = 1e-6

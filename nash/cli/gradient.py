@@ -1,4 +1,4 @@
-"""``ccgame gradient``: the derivatives of both costs at a point, from four sources.
+"""``ccgame gradient GAME --p P --q Q``: the derivatives of both costs at a point, from four sources.
 
     ccgame gradient GAME.toml --p P --q Q [--truncation N] [--json] [--expr] [--codegen DIR]
 
@@ -15,18 +15,11 @@ from typing import Any
 
 from model import DEFAULT_TRUNCATION, load_game
 
-from ._cliutil import positive_int_arg, print_json, prob_arg
-from .gradient import (
-    DEFAULT_FD_HESSIAN_STEP,
-    DEFAULT_FD_STEP,
-    MAX_PRINT_TRUNCATION,
-    export_c_code,
-    expression_string,
-    graph_stats,
-    inspect_gradients,
-)
+from ..gradient import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, inspect_gradients
+from ..symbolic import MAX_PRINT_TRUNCATION, export_c_code, expression_string, graph_stats
+from .common import EXIT_OK, positive_int_arg, print_json, prob_arg
 
-__all__ = ["cmd_gradient", "register"]
+__all__ = ["add_parser", "run"]
 
 #: ``t_p`` used to print the truncated expressions when ``--truncation`` is
 #: not given or too large to print.
@@ -45,8 +38,7 @@ def _step_arg(name: str):
     return parse
 
 
-def register(sub) -> None:
-    """Add the ``gradient`` subcommand to the ``ccgame`` sub-parsers."""
+def add_parser(sub) -> None:
     g = sub.add_parser(
         "gradient",
         help="derivatives of J1, J2 at (p, q): CasADi AD, truncated series, Sylvester formula, "
@@ -68,7 +60,7 @@ def register(sub) -> None:
                         f"else t_p = {PRINT_TRUNCATION})")
     g.add_argument("--codegen", metavar="DIR",
                    help="write C code of the exact backend's J1, J2, gradients and Hessians into DIR")
-    g.set_defaults(func=cmd_gradient)
+    g.set_defaults(run=run)
 
 
 def _expressions(game, truncation: int | None) -> dict[str, Any]:
@@ -85,7 +77,7 @@ def _expressions(game, truncation: int | None) -> dict[str, Any]:
     return out
 
 
-def cmd_gradient(args) -> int:
+def run(args: argparse.Namespace) -> int:
     game = load_game(args.game)
     t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
     report = inspect_gradients(game, args.p, args.q, truncation=t_p,
@@ -103,7 +95,7 @@ def cmd_gradient(args) -> int:
             out["codegen"] = {"directory": args.codegen, "files": [str(f) for f in files],
                               "backend": "exact"}
         print_json(out)
-        return 0
+        return EXIT_OK
 
     print(f"game: {args.game}   (p, q) = ({report.p:g}, {report.q:g})   rho(p, q) = {report.rho:.10g}")
     print(f"J1 = {report.J1:.12g}   J2 = {report.J2:.12g}   (exact backend)")
@@ -138,4 +130,4 @@ def cmd_gradient(args) -> int:
         print(f"C code of the exact backend written to {args.codegen}:")
         for f in files:
             print(f"  {f}")
-    return 0
+    return EXIT_OK

@@ -1,16 +1,20 @@
-"""``ccgame compare``: every equilibrium method on every Σ∞ backend, as one table."""
+"""``ccgame compare GAME``: every equilibrium method on every Σ∞ backend, as one table."""
 
 from __future__ import annotations
 
+import argparse
+
 from model import load_game
 
-from ._cliutil import positive_int_arg, print_json
-from .compare import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT, check_output_path, compare
+from ..compare import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT, compare
+from ..output import check_output_path
+from ..plot import plot_comparison
+from .common import EXIT_NO_ANSWER, EXIT_OK, positive_int_arg, print_json
 
-__all__ = ["register"]
+__all__ = ["add_parser", "run"]
 
 
-def cmd_compare(args) -> int:
+def run(args: argparse.Namespace) -> int:
     # Output paths and options are checked before the (long) run, not after it.
     if args.csv is not None:
         check_output_path(args.csv, "CSV file")
@@ -21,18 +25,18 @@ def cmd_compare(args) -> int:
     if args.csv is not None:
         res.write_csv(args.csv)
     if args.plot is not None:
-        res.plot(args.plot)
+        plot_comparison(res, args.plot)
     if args.json:
         print_json(res.to_dict())
     else:
-        print(res.table())
+        print(res.format())
         for what, path in (("CSV", args.csv), ("plot", args.plot)):
             if path is not None:
                 print(f"{what} written to {path}")
-    return 0 if res.reference.certified else 1
+    return EXIT_OK if res.reference.certified else EXIT_NO_ANSWER
 
 
-def register(sub) -> None:
+def add_parser(sub) -> None:
     default_backends = ",".join(s if t is None else f"{s}:{t}" for s, t in DEFAULT_BACKENDS)
     c = sub.add_parser("compare", help="compare every equilibrium method (and outside solvers) on every backend")
     c.add_argument("game", help="game TOML file")
@@ -47,4 +51,4 @@ def register(sub) -> None:
     c.add_argument("--plot", default=None, metavar="FILE",
                    help="also plot error against median time (log-log), one labelled marker per row")
     c.add_argument("--json", action="store_true", help="machine-readable output: {reference, machine, rows, ...}")
-    c.set_defaults(func=cmd_compare)
+    c.set_defaults(run=run)

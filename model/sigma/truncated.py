@@ -1,0 +1,44 @@
+"""Σ∞ as the paper's truncated Neumann series (Thm 3).
+
+``Σ^(t_p) = Σ_{j=0..t_p} L^j(M ∘ W)``, unrolled into the graph term by term.
+Every result carries a bound on ``‖Σ∞ − Σ^(t_p)‖_F``
+(:func:`model.admissible.truncation_bound`).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..admissible import truncation_bound
+from ..discretization import ErrorModel
+from ..stein import mask_vech, stein_matrix, unvech_sx, vech
+from .base import SigmaBackend
+
+__all__ = ["DEFAULT_TRUNCATION", "MAX_TRUNCATION", "TruncatedSigma"]
+
+#: The paper's ``t_p``.
+DEFAULT_TRUNCATION = 400
+#: Largest t_p accepted: the unrolled graph has ~20 SX nodes per term and vech entry.
+MAX_TRUNCATION = 20_000
+
+
+class TruncatedSigma(SigmaBackend):
+    """The paper's truncated Neumann series ``Σ_{j=0..t_p} L^j(M ∘ W)``."""
+
+    name = "truncated"
+
+    def __init__(self, truncation: int = DEFAULT_TRUNCATION) -> None:
+        self.truncation = truncation
+
+    def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
+        T = ca.DM(stein_matrix(model))
+        m = mask_vech(p, q, model.n)
+        y = m * ca.DM(vech(model.W))
+        total = y
+        for _ in range(self.truncation):
+            y = m * (T @ y)
+            total = total + y
+        return unvech_sx(total, 2 * model.n)
+
+    def bound(self, model: ErrorModel, p: float, q: float, rho: float) -> float | None:
+        return truncation_bound(model, p, q, self.truncation, rho)

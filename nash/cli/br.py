@@ -1,0 +1,45 @@
+"""``ccgame br GAME --player I --against X``: one player's best response to a fixed opponent."""
+
+from __future__ import annotations
+
+import argparse
+
+from model import OptionError, load_game
+
+from ..best_response import BR_METHODS, best_response
+from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, print_json, prob_arg
+
+__all__ = ["add_parser", "run"]
+
+
+def _player(text: str) -> int:
+    if text not in ("1", "2"):
+        raise argparse.ArgumentTypeError(f"--player must be 1 or 2, got {text!r}")
+    return int(text)
+
+
+def add_parser(sub) -> None:
+    b = sub.add_parser("br", help="one player's best response to a fixed opponent")
+    b.add_argument("game", help="game TOML file")
+    b.add_argument("--player", type=_player, required=True, help="1 (chooses p) or 2 (chooses q)")
+    b.add_argument("--against", type=prob_arg("--against"), required=True,
+                   help="the opponent's probability of not transmitting")
+    b.add_argument("--method", default="ipopt", help=f"one of {', '.join(BR_METHODS)} (default ipopt)")
+    add_backend_args(b)
+    b.add_argument("--json", action="store_true", help="machine-readable output")
+    b.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.method not in BR_METHODS:
+        raise OptionError(f"--method must be one of {list(BR_METHODS)}, got {args.method!r}")
+    sigma, truncation = backend_choice(args)
+    game = load_game(args.game)
+    r = best_response(game, args.player, args.against, args.method, sigma, truncation)
+    status = EXIT_OK if r.success else EXIT_NO_ANSWER
+    if args.json:
+        print_json(r.to_dict())
+        return status
+    print(f"game: {args.game}")
+    print(r.format())
+    return status

@@ -1,0 +1,155 @@
+"""Argument parsing and output helpers shared by every ``ccgame`` command.
+
+Exit statuses, for every command:
+
+``0``  the request was answered;
+``1``  a valid request without an answer (a point outside the admissible
+       set, no certified equilibrium, no best response, no certified
+       reference) — said on stdout;
+``2``  bad input (file, field, option, number out of range) — one line on
+       stderr naming the field, the expected and the found;
+``3``  an internal error, i.e. a bug in ccgame — one line on stderr;
+``130`` interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from model import OptionError, check_probability
+
+__all__ = [
+    "EXIT_BUG",
+    "EXIT_INPUT",
+    "EXIT_NO_ANSWER",
+    "EXIT_OK",
+    "Parser",
+    "UsageError",
+    "add_backend_args",
+    "backend_choice",
+    "fmt_matrix",
+    "join_negative_numbers",
+    "jsonable",
+    "nonnegative_int_arg",
+    "positive_int_arg",
+    "print_json",
+    "prob_arg",
+]
+
+EXIT_OK = 0
+EXIT_NO_ANSWER = 1
+EXIT_INPUT = 2
+EXIT_BUG = 3
+
+
+class UsageError(Exception):
+    """A command line argparse rejects (one line, exit status 2)."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, not argparse's usage block
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def jsonable(obj: Any) -> Any:
+    """``obj`` with numpy types as Python ones and non-finite floats as ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def print_json(obj: Any) -> None:
+    print(json.dumps(jsonable(obj), indent=2, allow_nan=False))
+
+
+def prob_arg(name: str):
+    """argparse type: a probability in ``[0, 1]``."""
+    def parse(text: str) -> float:
+        try:
+            return check_probability(name, float(text))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number in [0, 1], got {text!r}") from None
+    return parse
+
+
+def _int_arg(name: str, minimum: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, got {value}")
+        return value
+    return parse
+
+
+def positive_int_arg(name: str):
+    """argparse type: an integer ``>= 1``."""
+    return _int_arg(name, 1)
+
+
+def nonnegative_int_arg(name: str):
+    """argparse type: an integer ``>= 0``."""
+    return _int_arg(name, 0)
+
+
+def fmt_matrix(M: np.ndarray, indent: str = "    ") -> str:
+    return "\n".join(indent + "  ".join(f"{v: .8g}" for v in row) for row in np.atleast_2d(M))
+
+
+def add_backend_args(ap: argparse.ArgumentParser, default: str | None = "exact") -> None:
+    """``--sigma`` and ``--truncation``; ``default=None`` lets the called function choose."""
+    shown = default or "exact"
+    ap.add_argument("--sigma", default=default, help=f"Sigma backend: exact or truncated (default {shown})")
+    ap.add_argument("--truncation", type=positive_int_arg("--truncation"), default=None,
+                    help="t_p of the truncated backend (default 400)")
+
+
+def backend_choice(args: argparse.Namespace, default: str = "exact") -> tuple[str | None, int | None]:
+    """``(sigma, truncation)`` from the parsed arguments; ``--truncation`` needs ``--sigma truncated``."""
+    sigma = args.sigma if args.sigma is not None else default
+    if args.truncation is not None and sigma != "truncated":
+        raise OptionError(f"--truncation applies only to --sigma truncated, got --sigma {sigma}")
+    return args.sigma, args.truncation
+
+
+def join_negative_numbers(argv: list[str]) -> list[str]:
+    """Rewrite ``--p -1e-3`` as ``--p=-1e-3``.
+
+    argparse takes a token that starts with ``-`` and is not a plain decimal
+    for an option, so ``--p -1e-3`` would fail with "expected one argument"
+    instead of the range error.
+    """
+    out: list[str] = []
+    for tok in argv:
+        if (out and tok.startswith("-") and out[-1].startswith("--") and "=" not in out[-1]
+                and _is_number(tok)):
+            out[-1] = f"{out[-1]}={tok}"
+        else:
+            out.append(tok)
+    return out
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True

@@ -1,0 +1,51 @@
+"""``ccgame solve GAME``: every equilibrium found, each with its certificate."""
+
+from __future__ import annotations
+
+import argparse
+
+from model import OptionError, load_game
+
+from ..equilibrium import METHODS, solve
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    add_backend_args,
+    backend_choice,
+    nonnegative_int_arg,
+    positive_int_arg,
+    print_json,
+)
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub) -> None:
+    s = sub.add_parser("solve", help="Nash equilibria, each with its certificate")
+    s.add_argument("game", help="game TOML file")
+    s.add_argument("--method", default="mcp", help=f"one of {', '.join(METHODS)} (default mcp)")
+    add_backend_args(s, default=None)
+    s.add_argument("--starts", type=positive_int_arg("--starts"), default=None,
+                   help="at most K starts: the admissible local minima of the KKT residual on a grid, "
+                        "random points if all fail (default 9); pgd: K random starts (default 10)")
+    s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed of random starts (default 0)")
+    s.add_argument("--runs", action="store_true", help="include every start's run in the JSON")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.method not in METHODS:
+        raise OptionError(f"--method must be one of {list(METHODS)}, got {args.method!r}")
+    sigma, truncation = backend_choice(args, "truncated" if args.method == "pgd" else "exact")
+    game = load_game(args.game)
+    res = solve(game, args.method, sigma, truncation, starts=args.starts, seed=args.seed)
+    status = EXIT_OK if res.success else EXIT_NO_ANSWER
+    if args.json:
+        d = res.to_dict()
+        if not args.runs:
+            d.pop("runs")
+        print_json(d)
+        return status
+    print(res.format(args.game))
+    return status

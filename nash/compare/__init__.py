@@ -1,0 +1,22 @@
+"""Solver comparison: every equilibrium method on every Σ∞ backend, side by side.
+
+:mod:`.runner` runs the rows and measures them against the certified
+reference; :mod:`.peers` holds the two outside references (scipy's bounded
+minimiser driving best-response iteration, and NashOpt); :mod:`.results`
+the row and result types with their text and CSV forms.  The figure is
+:func:`nash.plot.plot_comparison`.
+"""
+
+from .results import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT, CompareResult, CompareRow, Reference
+from .runner import compare, parse_backend
+
+__all__ = [
+    "COMPARE_METHODS",
+    "DEFAULT_BACKENDS",
+    "DEFAULT_REPEAT",
+    "CompareResult",
+    "CompareRow",
+    "Reference",
+    "compare",
+    "parse_backend",
+]

@@ -1,0 +1,80 @@
+"""``"exhaustive"``: the paper's Algorithm 2, best-response curves on a grid.
+
+Player 1's best response ``p = BR1(q)`` is computed on a grid of ``q`` of
+step ``ε``; where it meets player 2's best response, within the tolerance
+``σ`` or by a change of sign between grid neighbours, there is a candidate.
+Each candidate is then finished to an exact equilibrium by the Newton method
+of :mod:`.newton`.  It finds every equilibrium whose basin the grid resolves,
+at the price of two global best responses per grid point.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from model import Game, InadmissibleError
+
+from ..best_response import best_response
+from ..kkt import KKTSystem
+from .newton import run_newton
+from .results import Run
+
+__all__ = ["crossing_candidates", "run_exhaustive"]
+
+
+def crossing_candidates(
+    game: Game, sigma: str, truncation: int | None, grid: int, sigma_tol: float
+) -> tuple[Run, list[tuple[float, float]]]:
+    """Best-response curves on a grid; candidates where they cross.
+
+    Player 1's curve ``p = BR1(q)`` is computed on a grid of ``q`` (step
+    ``ε = 1/(grid − 1)``); player 2's curve is evaluated exactly at each point of
+    it, ``d(q) = BR2(BR1(q)) − q``.  The curves cross where ``d`` changes sign
+    between grid neighbours or ``|d| ≤ σ`` (Algorithm 2's tolerance) — this
+    includes crossings on the edges of the box, which an interpolated second
+    curve misses.
+    """
+    t0 = time.perf_counter()
+    xs = np.linspace(0.0, 1.0, grid)
+    nfev = ngev = n_br = 0
+    d: list[tuple[float, float, float] | None] = []   # (q_j, BR1(q_j), BR2(BR1(q_j)) - q_j)
+    for y in xs:
+        entry = None
+        try:
+            r1 = best_response(game, 1, float(y), "ipopt", sigma, truncation)
+            nfev, ngev, n_br = nfev + r1.nfev, ngev + r1.ngev, n_br + 1
+            if r1.success:
+                r2 = best_response(game, 2, r1.x, "ipopt", sigma, truncation)
+                nfev, ngev, n_br = nfev + r2.nfev, ngev + r2.ngev, n_br + 1
+                if r2.success:
+                    entry = (float(y), r1.x, r2.x - float(y))
+        except InadmissibleError:
+            pass
+        d.append(entry)
+    candidates: list[tuple[float, float]] = []
+    for k, e in enumerate(d):
+        if e is None:
+            continue
+        qj, pj, dj = e
+        if abs(dj) <= sigma_tol:
+            candidates.append((pj, qj + dj))
+        nxt = d[k + 1] if k + 1 < len(d) else None
+        if nxt is not None and dj * nxt[2] < 0:
+            qn, pn, dn = nxt
+            w = dj / (dj - dn)
+            candidates.append((pj + w * (pn - pj), qj + w * (qn - qj)))
+    n_curve = sum(e is not None for e in d)
+    run = Run((math.nan, math.nan), math.nan, math.nan, bool(candidates), "grid",
+              f"{n_br} best responses: BR1 on a {grid}-point grid of q ({n_curve} with BR2 defined), "
+              f"{len(candidates)} crossing candidate(s)",
+              n_br, nfev, ngev, time.perf_counter() - t0)
+    return run, candidates
+
+
+def run_exhaustive(game: Game, sigma: str, truncation: int | None, system: KKTSystem, grid: int) -> list[Run]:
+    """The grid run, then one Newton run from each crossing candidate."""
+    grid_run, candidates = crossing_candidates(game, sigma, truncation, grid, 1.0 / (grid - 1))
+    return [grid_run] + [run_newton(system, c) for c in candidates]

@@ -1,0 +1,74 @@
+"""``"iterative"``: the paper's Algorithm 3, alternating best responses.
+
+From ``(p, q)``: ``p ← BR1(q)``, then ``q ← BR2(p)``, until both move less
+than ``tol``.  :func:`iterate_best_responses` is the iteration itself, for
+any pair of best-response functions; it drives this method (global
+best responses, scan + IPOPT), the paper-faithful ``"pgd"`` (Algorithm 1
+best responses) and the scipy reference of :mod:`nash.compare.peers`.
+Best-response iteration converges only where the composed best responses
+contract; where they cycle it reports that it did not converge.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+from model import Game, InadmissibleError
+
+from ..best_response import best_response
+from .results import Run
+
+__all__ = ["Reply", "iterate_best_responses", "run_iterative"]
+
+#: A best response of one player: ``reply(opponent, own_previous)`` returning an
+#: object with ``x, success, status, message, nit, nfev, ngev`` (as
+#: :class:`nash.BestResponseResult`).
+Reply = Callable[[float, float], Any]
+
+
+def iterate_best_responses(
+    reply1: Reply, reply2: Reply, start: tuple[float, float], tol: float, max_iter: int
+) -> Run:
+    """Alternate ``p ← reply1(q, p)`` and ``q ← reply2(p, q)`` until both move at most ``tol``."""
+    t0 = time.perf_counter()
+    p, q = start
+    nit = nfev = ngev = 0
+    status, message = "max_iter", f"best responses still moving after {max_iter} rounds"
+    k = 0
+    try:
+        for k in range(1, max_iter + 1):
+            b1 = reply1(q, p)
+            nit, nfev, ngev = nit + b1.nit, nfev + b1.nfev, ngev + b1.ngev
+            if not b1.success:
+                status, message = b1.status, f"player 1's best response failed in round {k}: {b1.message}"
+                break
+            b2 = reply2(b1.x, q)
+            nit, nfev, ngev = nit + b2.nit, nfev + b2.nfev, ngev + b2.ngev
+            if not b2.success:
+                status, message = b2.status, f"player 2's best response failed in round {k}: {b2.message}"
+                p = b1.x
+                break
+            moved = max(abs(b1.x - p), abs(b2.x - q))
+            p, q = b1.x, b2.x
+            if moved <= tol:
+                status, message = "converged", f"both best responses moved <= {tol:g} in round {k}"
+                break
+    except InadmissibleError as exc:
+        status, message = "inadmissible", f"round {k}: {exc}"
+    return Run(tuple(start), float(p), float(q), status == "converged", status, message, nit, nfev, ngev,
+               time.perf_counter() - t0)
+
+
+def run_iterative(
+    game: Game, sigma: str, truncation: int | None, start: tuple[float, float], tol: float, max_iter: int
+) -> Run:
+    """Algorithm 3 with global best responses (scan + IPOPT)."""
+    def reply1(q: float, _p: float):
+        return best_response(game, 1, q, "ipopt", sigma, truncation)
+
+    def reply2(p: float, _q: float):
+        return best_response(game, 2, p, "ipopt", sigma, truncation)
+
+    return iterate_best_responses(reply1, reply2, start, tol, max_iter)

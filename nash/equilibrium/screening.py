@@ -1,0 +1,124 @@
+"""Start points of the equilibrium methods.
+
+Every equilibrium is a zero of the natural residual of the first-order map
+(:mod:`nash.kkt`), so each lies in the basin of some local minimum of that
+residual on a grid.  One vectorised evaluation of ``F`` on an n×n grid and
+the admissible local minima, best first, replace many blind starts; seeded
+random points of the admissible set are the fallback.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from model import (
+    ErrorModel,
+    InadmissibleError,
+    OptionError,
+    check_probability,
+    spectral_radii,
+    spectral_radius,
+)
+
+from ..kkt import KKTSystem, natural_residuals
+
+__all__ = ["SCREEN_GRID", "choose_starts", "random_admissible", "screened_starts"]
+
+#: Points per axis of the screening grid.
+SCREEN_GRID = 21
+
+
+def _local_minima(res: np.ndarray) -> np.ndarray:
+    """Mask of the grid points no 8-neighbour is below (ties count as minima)."""
+    n = res.shape[0]
+    padded = np.pad(res, 1, constant_values=np.inf)
+    lowest = np.full_like(res, np.inf)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            lowest = np.minimum(lowest, padded[1 + di: 1 + di + n, 1 + dj: 1 + dj + n])
+    return np.isfinite(res) & (res <= lowest)
+
+
+def _groups(is_min: np.ndarray) -> list[list[tuple[int, int]]]:
+    """8-connected groups of marked grid points."""
+    n = is_min.shape[0]
+    seen = np.zeros_like(is_min)
+    groups = []
+    for i, j in zip(*np.nonzero(is_min)):
+        if seen[i, j]:
+            continue
+        stack, group = [(int(i), int(j))], []
+        seen[i, j] = True
+        while stack:
+            a, b = stack.pop()
+            group.append((a, b))
+            for u in range(max(0, a - 1), min(n, a + 2)):
+                for v in range(max(0, b - 1), min(n, b + 2)):
+                    if is_min[u, v] and not seen[u, v]:
+                        seen[u, v] = True
+                        stack.append((u, v))
+        groups.append(group)
+    return groups
+
+
+def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tuple[float, float]]:
+    """Up to ``k`` starts: the admissible local minima of the natural residual on an n×n grid, best first.
+
+    Adjacent minima (a flat valley of the residual) lead to the same
+    equilibrium: the lowest of each 8-connected group is kept.
+    """
+    g = np.linspace(0.0, 1.0, n)
+    P, Q = np.meshgrid(g, g, indexing="ij")
+    F, _ = system.grid(P.ravel(), Q.ravel())
+    x = np.vstack([P.ravel(), Q.ravel()])
+    with np.errstate(invalid="ignore"):
+        res = natural_residuals(x, F).max(axis=0).reshape(n, n)
+    res = np.where(np.isfinite(res), res, np.inf)
+    minima = []
+    for group in _groups(_local_minima(res)):
+        a, b = min(group, key=lambda ab: res[ab])
+        minima.append((res[a, b], (float(g[a]), float(g[b]))))
+    # Outside D the residual is meaningless: keep only admissible minima.
+    if minima:
+        rho = spectral_radii(system.cm.error_model, np.array([m[1][0] for m in minima]),
+                             np.array([m[1][1] for m in minima]))
+        minima = [m for m, r in zip(minima, rho) if r < 1.0]
+    minima.sort(key=lambda m: m[0])
+    return [pt for _, pt in minima[:k]]
+
+
+def random_admissible(model: ErrorModel, n: int, seed: int | None) -> list[tuple[float, float]]:
+    """``n`` seeded uniform points of the box with ``ρ < 1``."""
+    rng = np.random.default_rng(seed)
+    pts: list[tuple[float, float]] = []
+    tries = 0
+    while len(pts) < n and tries < 1000 * n:
+        tries += 1
+        pt = (float(rng.random()), float(rng.random()))
+        if spectral_radius(model, *pt) < 1.0:
+            pts.append(pt)
+    if not pts:
+        raise InadmissibleError("the admissible set looks empty: rho >= 1 at every sampled start point")
+    return pts
+
+
+def choose_starts(system: KKTSystem, starts: Any, seed: int | None, default: int) -> list[tuple[float, float]]:
+    """Start points: screened grid minima of the KKT residual (else seeded random points), or the given ones."""
+    if starts is None:
+        starts = default
+    if isinstance(starts, (int, np.integer)) and not isinstance(starts, bool):
+        if starts < 1:
+            raise OptionError(f"starts must be >= 1 or a list of (p, q) points, got {starts!r}")
+        pts = screened_starts(system, int(starts))
+        if not pts:
+            pts = random_admissible(system.cm.error_model, int(starts), seed)
+        return pts
+    try:
+        pts = [(check_probability("start p", s[0]), check_probability("start q", s[1])) for s in starts]
+    except (TypeError, IndexError, KeyError):
+        raise OptionError(f"starts must be an integer or a list of (p, q) pairs, got {starts!r}") from None
+    if not pts:
+        raise OptionError("starts must not be empty")
+    return pts
