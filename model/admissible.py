@@ -19,7 +19,7 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
+import scipy.linalg as sla
 
 from .discretization import ErrorModel
 from .errors import OptionError
@@ -34,20 +34,36 @@ __all__ = [
 ]
 
 
+_dgeev = sla.lapack.dgeev
+_dggev = sla.lapack.dggev
+
+
+def _radius(A: np.ndarray) -> float:
+    """Spectral radius of a real square matrix; ``inf`` when it has non-finite entries.
+
+    LAPACK's ``dgeev`` directly: for the small matrices here numpy's wrapper
+    costs several times the computation.
+    """
+    wr, wi, _, _, info = _dgeev(A, compute_vl=0, compute_vr=0)
+    r = math.sqrt((wr * wr + wi * wi).max()) if info == 0 else math.nan
+    if not math.isfinite(r):
+        # LAPACK fails on non-finite input (Φ overflowed); numpy says why on finite input.
+        return math.inf if not np.isfinite(A).all() else float(np.max(np.abs(np.linalg.eigvals(A))))
+    return r
+
+
 def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
-    """``ρ`` at many points at once (one batched eigenvalue call)."""
+    """``ρ`` at many points ``(ps[k], qs[k])``."""
     T = stein_matrix(model)
     ps = np.atleast_1d(np.asarray(ps, dtype=float))
     qs = np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
     vals = np.stack([ps, qs, ps * qs], axis=-1)[:, mask_kind(model.n)]
-    return np.abs(np.linalg.eigvals(vals[:, :, None] * T[None, :, :])).max(axis=1)
+    return np.array([_radius(v[:, None] * T) for v in vals])
 
 
 def spectral_radius(model: ErrorModel, p: float, q: float) -> float:
-    """``ρ(p, q)``: spectral radius of ``L(X) = M ∘ (Φ X Φ')``."""
-    T = stein_matrix(model)
-    m = mask_vech(float(p), float(q), model.n)
-    return float(np.max(np.abs(np.linalg.eigvals(m[:, None] * T))))
+    """``ρ(p, q)``: spectral radius of ``L(X) = M ∘ (Φ X Φ')``; ``inf`` if Φ is not finite."""
+    return _radius(mask_vech(float(p), float(q), model.n)[:, None] * stein_matrix(model))
 
 
 def truncation_bound(
@@ -124,48 +140,87 @@ EDGE_MARGIN = 1e-9
 
 
 def admissible_intervals(
-    model: ErrorModel, player: int, other: float, grid: int = 201, tol: float = 1e-12,
-    margin: float = EDGE_MARGIN,
+    model: ErrorModel, player: int, other: float, margin: float = EDGE_MARGIN,
 ) -> list[tuple[float, float]]:
-    """Sub-intervals of ``[0, 1]`` where the player's own probability keeps ``ρ < 1``.
+    """Sub-intervals of ``[0, 1]`` where the player's own probability keeps ``ρ < 1 − margin``.
 
-    The opponent's probability is fixed at ``other``.  Edges where ``ρ``
-    crosses 1 are located by Brent's method to ``tol``; an interval's end at such an
-    edge is where ``ρ = 1 − margin`` (see :data:`EDGE_MARGIN`), so that the
-    costs at the end are still computed to several digits.
+    Parameters
+    ----------
+    model : ErrorModel
+    player : {1, 2}
+        Whose probability varies (1: ``p``, 2: ``q``).
+    other : float
+        The opponent's fixed probability.
+    margin : float
+        Ends at an edge of ``D`` are placed where ``ρ = 1 − margin`` (see
+        :data:`EDGE_MARGIN`), so that the costs there still have digits.
 
     Returns
     -------
     list of (lo, hi)
-        Possibly empty.
+        Disjoint, in increasing order; possibly empty.  Every end satisfies
+        ``ρ ≤ 1 − margin``.
+
+    Notes
+    -----
+    With the opponent fixed, the mask is affine in the player's own
+    probability ``x``: ``vech M = a + x b``, so ``L(x) = A0 + x A1`` with
+    ``A0 = diag(a) T`` and ``A1 = diag(b) T``.  ``L`` is a positive map, so
+    its spectral radius is one of its eigenvalues (Krein–Rutman), and
+    ``ρ(x) = r`` implies ``det(r I − A0 − x A1) = 0``: every crossing of the
+    level ``r`` is a real eigenvalue ``x`` of the pencil ``(r I − A0, A1)``.
+    One generalised eigenvalue problem therefore gives every candidate edge
+    — no component of ``D``, however narrow, is missed — and ``ρ`` at one
+    point between consecutive candidates classifies each piece.
     """
-    xs = np.linspace(0.0, 1.0, grid)
+    r = 1.0 - margin
+    T = stein_matrix(model)
+    kind = mask_kind(model.n)
+    y = float(other)
+    if player == 1:
+        a, b = np.array([0.0, y, 0.0])[kind], np.array([1.0, 0.0, y])[kind]
+    else:
+        a, b = np.array([y, 0.0, 0.0])[kind], np.array([0.0, 1.0, y])[kind]
+    A0, A1 = a[:, None] * T, b[:, None] * T
+    if not np.isfinite(T).all():
+        return []
+    # LAPACK's dggev directly (scipy.linalg.eigvals costs ten times more here):
+    # x = (alphar + i alphai) / beta, infinite where beta = 0 (A1 is singular).
+    alphar, alphai, beta, _, _, _, info = _dggev(r * np.eye(len(a)) - A0, A1, compute_vl=0, compute_vr=0)
+    if info != 0:
+        vals = sla.eigvals(r * np.eye(len(a)) - A0, A1)
+    else:
+        with np.errstate(all="ignore"):
+            vals = (alphar + 1j * alphai) / beta
+    real = vals[np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(vals.real)))].real
+    cuts = np.unique(np.concatenate([[0.0, 1.0], real[(real > 0.0) & (real < 1.0)]]))
+    mids = 0.5 * (cuts[:-1] + cuts[1:])
 
-    def rho(x: float) -> float:
-        return spectral_radius(model, x, other) if player == 1 else spectral_radius(model, other, x)
+    def radii(xs: np.ndarray) -> np.ndarray:
+        ys = np.full(len(xs), y)
+        return spectral_radii(model, xs, ys) if player == 1 else spectral_radii(model, ys, xs)
 
-    limit = 1.0 - margin
-    radii = spectral_radii(model, xs, other) if player == 1 else spectral_radii(model, np.full(grid, other), xs)
-    inside = radii < limit
-
-    def edge(a: float, b: float) -> float:
-        # a admissible, b not; return an admissible point within tol of the crossing.
-        root = brentq(lambda x: rho(x) - limit, a, b, xtol=tol, rtol=4 * np.finfo(float).eps)
-        step = math.copysign(tol, a - b)
-        for _ in range(64):
-            if rho(root) <= limit and (root - a) * (b - a) >= 0.0:
-                return float(root)
-            root += step
-            step *= 2.0
-        return float(a)
-
+    rho = radii(np.concatenate([mids, cuts]))
+    inside, at_cut = rho[: len(mids)] < r, dict(zip(cuts.tolist(), rho[len(mids):].tolist()))
     out: list[tuple[float, float]] = []
-    start = None
-    for k, x in enumerate(xs):
-        if inside[k] and start is None:
-            start = x if k == 0 else edge(x, xs[k - 1])
-        if start is not None and (k == len(xs) - 1 or not inside[k + 1]) and inside[k]:
-            end = x if k == len(xs) - 1 else edge(x, xs[k + 1])
-            out.append((float(start), float(end)))
-            start = None
-    return out
+    for k in np.flatnonzero(inside):
+        lo, hi = float(cuts[k]), float(cuts[k + 1])
+        if out and out[-1][1] == lo:
+            out[-1] = (out[-1][0], hi)        # a touch of the level, not a crossing
+        else:
+            out.append((lo, hi))
+    return [_inside_ends(radii, r, lo, hi, at_cut[lo], at_cut[hi]) for lo, hi in out]
+
+
+def _inside_ends(radii, r: float, lo: float, hi: float, rho_lo: float, rho_hi: float) -> tuple[float, float]:
+    """Move ends computed a rounding error past the level ``r`` back inside."""
+    ends, rhos = [lo, hi], [rho_lo, rho_hi]
+    for k, direction in ((0, 1.0), (1, -1.0)):
+        step = 4 * np.finfo(float).eps * max(1.0, abs(ends[k]))
+        for _ in range(60):
+            if rhos[k] <= r:
+                break
+            ends[k] += direction * step
+            rhos[k] = float(radii(np.array([ends[k]]))[0])
+            step *= 2.0
+    return float(min(ends[0], ends[1])), float(max(ends[0], ends[1]))

@@ -147,6 +147,8 @@ class CostModel:
     kkt : casadi.Function
         ``(p, q) -> (F, JF)``: the first-order map ``F = [∂J1/∂p, −∂J2/∂q]``
         (see the module docstring) and its 2×2 Jacobian.
+    point : casadi.Function
+        ``(p, q) -> (J1, J2, F, JF)`` in one call.
     build_time_s : float
         Wall time spent building the graphs.
 
@@ -210,6 +212,15 @@ class CostModel:
         x = ca.vertcat(s["p"], s["q"])
         F = ca.vertcat(s["grad_J1"][0], -s["grad_J2"][1])
         return ca.Function("kkt", [s["p"], s["q"]], [F, ca.jacobian(F, x)], ["p", "q"], ["F", "JF"])
+
+    @cached_property
+    def point(self) -> ca.Function:
+        """``(p, q) -> (J1, J2, F, JF)``: everything a solver's last step or a certificate reads, in one call."""
+        s = self._sx
+        x = ca.vertcat(s["p"], s["q"])
+        F = ca.vertcat(s["grad_J1"][0], -s["grad_J2"][1])
+        return ca.Function("point", [s["p"], s["q"]], [s["J1"], s["J2"], F, ca.jacobian(F, x)],
+                           ["p", "q"], ["J1", "J2", "F", "JF"])
 
     @property
     def sigma(self) -> str:

@@ -5,26 +5,36 @@ Player 1 minimises ``J1(p, q)`` over ``p``; player 2 maximises ``J2(p, q)`` over
 own probability ``x`` with the opponent's ``y`` fixed: ``f = J1(x, y)`` for
 player 1 and ``f = −J2(y, x)`` for player 2.
 
-Two methods:
+The global best response (methods ``"ipopt"`` and ``"newton"``) has three steps:
 
-``"ipopt"`` (default)
-    The global best response on the admissible part of ``[0, 1]``.  The
-    admissible interval(s) for the fixed opponent are located first (see
-    :mod:`model.admissible`:
-    outside ``D`` the cost graph has no meaning), ``f`` is scanned on each,
-    and IPOPT polishes the best scanned points as a box-constrained NLP in one
-    variable.  One parametric ``nlpsol`` per player and Σ backend is built
-    once (the opponent's probability is the NLP parameter) and reused.
-``"pgd"``
-    The paper's Algorithm 1: projected gradient steps ``x ← Π(x − η f'(x))``
-    until ``|x_new − x| ≤ κ`` (defaults ``η = κ = 1e-4``).  It is the
-    baseline, reproduced as printed but with the derivative of the cost
-    itself, ``∂J1/∂p = tr(Λ̃Σ_p) − cλ11`` (the paper writes ``+λ11``, which
-    contradicts its own cost; see :mod:`model.costs`).
+1. the admissible interval(s) of ``x`` against ``y``, exactly
+   (:func:`model.admissible_intervals`; outside ``D`` the cost graph has no
+   meaning);
+2. a scan of ``f`` on each — uniform points plus a geometric approach to every
+   edge of ``D``, where Σ∞ grows like ``1/(1 − ρ)`` and the objective can turn
+   sharply — in one vectorised call;
+3. a polish of the best scanned local minima, by IPOPT as a box-constrained
+   NLP in one variable (``"ipopt"``: one parametric ``nlpsol`` per player and
+   backend, the opponent's probability and a cost scale as parameters) or by
+   a safeguarded Newton iteration on ``f'`` inside the scan's bracket
+   (``"newton"``, about ten times cheaper; the certificates use it).
+
+What makes the answer global is the scan, not the polish: the polish only
+refines a bracket the scan found, and an answer that any scanned point beats
+is rejected (``status = "beaten_by_scan"``).  Both polishes are local
+refinements of the same bracket, so they certify the same thing.
 
 A best response need not exist: when the player's objective keeps improving as
-``ρ → 1`` at an edge of ``D``, there is no minimiser.  That is reported as
-``success = False`` with the edge, never as a point at the edge.
+``ρ → 1`` at an edge of ``D`` there is no minimiser (``status =
+"no_minimiser"``, with the edge); when no ``x`` is admissible at all there is
+nothing to choose (``status = "no_admissible_point"``).  Both are reported as
+``success = False``, never as a point.
+
+``"pgd"`` is the paper's Algorithm 1, projected gradient steps
+``x ← Π(x − η f'(x))`` until ``|x_new − x| ≤ κ`` (defaults ``η = κ = 1e-4``):
+the baseline, with the derivative of the cost itself,
+``∂J1/∂p = tr(Λ̃Σ_p) − cλ11`` (the paper writes ``+λ11``, which contradicts
+its own cost; see :mod:`model.costs`).
 """
 
 from __future__ import annotations
@@ -41,7 +51,6 @@ import numpy as np
 
 from model import (
     Game,
-    InadmissibleError,
     OptionError,
     admissible_intervals,
     check_choice,
@@ -52,6 +61,7 @@ from model import (
     resolve_truncation,
     spectral_radius,
 )
+from model.numeric import NumericFunction, flat_function
 
 from .kkt import IPOPT_DEFAULTS
 
@@ -67,10 +77,27 @@ __all__ = [
     "projected_gradient",
 ]
 
-BR_METHODS = ("ipopt", "pgd")
+BR_METHODS = ("ipopt", "newton", "pgd")
 
 #: Points of the coarse scan on each admissible interval.
 DEFAULT_SCAN = 41
+#: Scanned local minima polished, best first.
+POLISHED_CANDIDATES = 3
+#: An answer is beaten by the scan when a scanned value is lower by more than this, relative.
+SCAN_RTOL = 1e-9
+#: IPOPT options of the one-dimensional best response on top of :data:`IPOPT_DEFAULTS`:
+#: it starts at a scanned point close to the minimiser, so a small barrier parameter
+#: and a small push off the bounds save iterations (each IPOPT iteration costs about
+#: as much as five cost evaluations here).
+BR_IPOPT_OPTIONS: dict[str, Any] = {
+    "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "calc_lam_p": False,
+}
+#: Iteration cap of the Newton polish (it halves the bracket at worst, so 60 steps reach rounding).
+NEWTON_MAX_ITER = 60
 
 
 def check_player(player: Any) -> int:
@@ -172,6 +199,15 @@ class PlayerProblem:
     ``f(x; y) = −J2(y, x)`` for player 2; ``x`` is the player's own
     probability, ``y`` the opponent's.  Built once per game, backend and
     player by :func:`player_problem`.
+
+    Attributes
+    ----------
+    f, df : casadi.Function
+        ``(x, y) -> f`` and ``(x, y) -> f'``.
+    fgh : casadi.Function
+        ``(x, y) -> (f, f', f'')`` in one call (the Newton polish).
+    solver : casadi.Function
+        IPOPT on ``min f(x; y)/s`` over ``lo ≤ x ≤ hi`` with parameters ``(y, s)``.
     """
 
     def __init__(
@@ -182,36 +218,55 @@ class PlayerProblem:
         x = ca.SX.sym("x")
         y = ca.SX.sym("y")
         if player == 1:
-            f = self.cm.J1(x, y)
+            f = self.cm.J1.call({"p": x, "q": y})["J1"]
         else:
-            f = -self.cm.J2(y, x)
+            f = -self.cm.J2.call({"p": y, "q": x})["J2"]
         df = ca.gradient(f, x)
+        d2f = ca.gradient(df, x)
         self.f = ca.Function(f"f{player}", [x, y], [f], ["x", "y"], ["f"])
         self.df = ca.Function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
-        self._maps: dict[int, ca.Function] = {}
+        self.fgh = ca.Function(f"fgh{player}", [x, y], [f, df, d2f], ["x", "y"], ["f", "df", "d2f"])
+        # Numeric twins for the hot paths (see model.numeric).
+        self._f = NumericFunction(self.f)
+        self._fgh = NumericFunction(flat_function(f"fgh{player}_flat", [x, y], [f, df, d2f], ["x", "y"]))
+        self._maps: dict[int, NumericFunction] = {}
         # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
         # is relative: costs scaled by 1e4 are the same game and must solve the same.
         s = ca.SX.sym("s")
         try:
             self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": ca.vertcat(y, s), "f": f / s},
-                                    {**IPOPT_DEFAULTS, **dict(options)})
+                                    {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **dict(options)})
         except RuntimeError as exc:
             first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
             raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None
 
     def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
+        """``f`` at every point of ``xs`` in one vectorised evaluation."""
         n = len(xs)
         fm = self._maps.get(n)
         if fm is None:
-            fm = self._maps[n] = self.f.map(n)
-        return np.array(fm(ca.DM(xs).T, y)).ravel()
+            fm = self._maps[n] = NumericFunction(self.f.map(n))
+        return fm(xs, y)
+
+    def value(self, x: float, y: float) -> float:
+        """``f(x; y)`` as a float."""
+        return float(self._f(x, y)[0])
+
+    def derivatives(self, x: float, y: float) -> np.ndarray:
+        """``[f, f', f'']`` at ``x``."""
+        return self._fgh(x, y)
 
     def own_cost(self, f_value: float) -> float:
+        """The player's own cost (``J1`` or ``J2``) from the objective value."""
         return f_value if self.player == 1 else -f_value
 
     def rho(self, x: float, y: float) -> float:
         em = self.cm.error_model
         return spectral_radius(em, x, y) if self.player == 1 else spectral_radius(em, y, x)
+
+    def intervals(self, y: float) -> list[tuple[float, float]]:
+        """The admissible intervals of the player's own probability against ``y``."""
+        return admissible_intervals(self.cm.error_model, self.player, y)
 
 
 @lru_cache(maxsize=64)
@@ -240,146 +295,230 @@ def ipopt_options_key(options: Any) -> tuple:
     return key
 
 
-def _intervals(tools: PlayerProblem, y: float) -> list[tuple[float, float]]:
-    return admissible_intervals(tools.cm.error_model, tools.player, y, grid=41, tol=1e-13)
+@dataclass
+class _Segment:
+    """One admissible interval and the scan on it."""
+
+    lo: float
+    hi: float
+    lo_edge: bool             # the end is an edge of D (not of the box)
+    hi_edge: bool
+    xs: np.ndarray
+    fs: np.ndarray
+
+
+@dataclass
+class _Tally:
+    nit: int = 0
+    nfev: int = 0
+    ngev: int = 0
+
+
+#: Relative offsets ``10^-2 .. 10^-8`` of the geometric approach to an edge of D.
+_EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
 
 
 def _scan_points(lo: float, hi: float, n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
-    xs = list(np.linspace(lo, hi, n))
     width = hi - lo
     # Near an edge of D the objective can turn sharply (Σ∞ grows like 1/(1 − ρ));
-    # a geometric approach to the edge sees that a uniform grid would miss.
-    for k in range(2, 9):
-        if d_edge_hi:
-            xs.append(hi - width * 10.0**-k)
-        if d_edge_lo:
-            xs.append(lo + width * 10.0**-k)
-    return np.unique(np.clip(np.array(xs), lo, hi))
+    # a geometric approach to the edge sees what a uniform grid would miss.
+    parts = [np.linspace(lo, hi, n)]
+    if d_edge_hi:
+        parts.append(hi - width * _EDGE_OFFSETS)
+    if d_edge_lo:
+        parts.append(lo + width * _EDGE_OFFSETS)
+    return np.unique(np.clip(np.concatenate(parts), lo, hi))
 
 
-def _result(tools, y, method, t0, **kw) -> BestResponseResult:
-    cm = tools.cm
-    x = kw.pop("x")
-    fval = kw.pop("f")
-    return BestResponseResult(
-        player=tools.player, against=y, x=float(x), J=float(tools.own_cost(fval)),
-        rho=float(tools.rho(x, y)), method=method, sigma=cm.sigma, truncation=cm.truncation,
-        wall_time_s=time.perf_counter() - t0, **kw,
+def _scan(problem: PlayerProblem, y: float, intervals: list[tuple[float, float]], n: int,
+          tally: _Tally) -> list[_Segment]:
+    """Scan every admissible interval, all points in one call."""
+    pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
+    xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
+    fs = problem.scan(np.concatenate(xs), y)
+    tally.nfev += len(fs)
+    out, k = [], 0
+    for (lo, hi, le, he), x in zip(pts, xs):
+        f = fs[k: k + len(x)]
+        k += len(x)
+        ok = np.isfinite(f)
+        if ok.any():
+            out.append(_Segment(lo, hi, le, he, x[ok], f[ok]))
+    return out
+
+
+def _improves_towards_edge(seg: _Segment, x_best: float) -> str | None:
+    """``"upper"``/``"lower"`` when the scan's best point is an edge of D approached by steady descent."""
+    side = "upper" if (seg.hi_edge and x_best == seg.hi) else "lower" if (seg.lo_edge and x_best == seg.lo) else None
+    if side is None:
+        return None
+    # Trust it only if the objective improves steadily along the geometric approach
+    # (not a single value spoilt by rounding near ρ = 1).
+    order = np.argsort(np.abs(seg.xs - x_best))[:5]
+    approach = seg.fs[order][::-1]            # farthest first, the edge last
+    return side if bool(np.all(np.diff(approach) < 0)) else None
+
+
+def _candidates(segments: list[_Segment]) -> list[tuple[float, int, _Segment]]:
+    """Scanned local minima ``(f, index, segment)``, best first."""
+    out = []
+    for seg in segments:
+        fs = seg.fs
+        for i in range(len(fs)):
+            if (i == 0 or fs[i] <= fs[i - 1]) and (i == len(fs) - 1 or fs[i] <= fs[i + 1]):
+                out.append((float(fs[i]), i, seg))
+    out.sort(key=lambda c: c[0])
+    return out[:POLISHED_CANDIDATES]
+
+
+def _polish_ipopt(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: _Tally
+                  ) -> tuple[float, float, float, str] | str:
+    """IPOPT from the scanned point: ``(x, f, multiplier, status)``, or IPOPT's status if it failed."""
+    sol = problem.solver(x0=seg.xs[i], p=[y, scale], lbx=seg.lo, ubx=seg.hi)
+    st = problem.solver.stats()
+    tally.nit += int(st.get("iter_count", 0))
+    tally.nfev += int(st.get("n_call_nlp_f", 0))
+    tally.ngev += int(st.get("n_call_nlp_grad_f", 0))
+    x, f, lam = float(sol["x"]), float(sol["f"]) * scale, float(sol["lam_x"]) * scale
+    status = st["return_status"]
+    if st["success"]:
+        return x, f, lam, status
+    # IPOPT sometimes stalls at rounding level (e.g. Search_Direction_Becomes_Too_Small);
+    # accept the point only if it is stationary to rounding and inside the interval.
+    g = float(problem.df(x, y))
+    tally.ngev += 1
+    if seg.lo < x < seg.hi and math.isfinite(f) and abs(g) <= 1e-9 * scale:
+        return x, f, 0.0, f"{status} (accepted: |f'| = {abs(g):.1e} at rounding level)"
+    return status
+
+
+def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: _Tally
+                   ) -> tuple[float, float, float, str] | str:
+    """Safeguarded Newton on ``f'`` inside the scan's bracket around point ``i``.
+
+    The scanned point ``x_i`` is no higher than its neighbours, so the bracket
+    ``[x_{i−1}, x_{i+1}]`` holds a local minimiser.  At an end of the interval
+    where ``f'`` points outwards the minimiser is that end.  Otherwise each
+    step shrinks the bracket to the side ``f'`` points to, takes the Newton
+    step ``−f'/f''`` when it lands inside the bracket and bisects when it does
+    not, so it converges in every case (quadratically once close).
+    """
+    xs = seg.xs
+    a, b = float(xs[max(i - 1, 0)]), float(xs[min(i + 1, len(xs) - 1)])
+    x = float(xs[i])
+    tol_g = 1e-14 * scale
+    eps = np.finfo(float).eps
+    for k in range(NEWTON_MAX_ITER):
+        f, g, h = problem.derivatives(x, y)
+        tally.nit, tally.nfev, tally.ngev = tally.nit + 1, tally.nfev + 1, tally.ngev + 1
+        if not (math.isfinite(f) and math.isfinite(g)):
+            return "non_finite"
+        if k == 0 and ((i == 0 and g >= 0.0) or (i == len(xs) - 1 and g <= 0.0)):
+            return x, float(f), -float(g), "bound"
+        if abs(g) <= tol_g or b - a <= 4 * eps * max(1.0, abs(x)):
+            return x, float(f), 0.0, "converged"
+        if g < 0.0:
+            a = x
+        else:
+            b = x
+        step = -g / h if h > 0.0 and math.isfinite(h) else math.nan
+        x_new = x + step if a < x + step < b else 0.5 * (a + b)
+        if abs(x_new - x) <= 2 * eps * max(1.0, abs(x)):
+            return x, float(f), 0.0, "converged"
+        x = x_new
+    return "max_iter"
+
+
+def _global_best_response(problem: PlayerProblem, y: float, scan: int, polish: str, t0: float
+                          ) -> BestResponseResult:
+    """Steps 1–3 of the module docstring, then the verdict on the polished point."""
+    tally = _Tally()
+    name, other = ("p", "q") if problem.player == 1 else ("q", "p")
+    intervals = problem.intervals(y)
+    segments = _scan(problem, y, intervals, scan, tally) if intervals else []
+    if not segments:
+        why = ("rho >= 1 for every" if not intervals else "the cost is not finite at any scanned")
+        return _result(
+            problem, y, polish, t0, tally, x=math.nan, f=math.nan, success=False, status="no_admissible_point",
+            message=(f"no best response: {why} {name} in [0, 1] against {other} = {y:g}, so the error "
+                     "covariance has no steady state whatever the player does"),
+            multiplier=0.0, active_bound=None, interval=None, edge=None,
+        )
+    f_min, x_min, seg_min = min(((float(s.fs.min()), float(s.xs[np.argmin(s.fs)]), s) for s in segments),
+                                key=lambda t: t[0])
+    side = _improves_towards_edge(seg_min, x_min)
+    if side is not None:
+        return _no_minimiser(problem, y, polish, t0, tally, x_min, f_min, seg_min, side)
+    scale = max(1.0, abs(f_min))
+    refine = _polish_ipopt if polish == "ipopt" else _polish_newton
+    best, statuses = None, []
+    for _, i, seg in _candidates(segments):
+        out = refine(problem, y, seg, i, scale, tally)
+        if isinstance(out, str):
+            statuses.append(out)
+        elif best is None or out[1] < best[1]:
+            best = (*out, seg)
+    if best is None:
+        return _result(
+            problem, y, polish, t0, tally, x=x_min, f=f_min, success=False, status=statuses[0],
+            message=(f"the {polish} polish failed from every scanned minimum ({', '.join(statuses)}); the best "
+                     "scanned point is not a verified best response"),
+            multiplier=0.0, active_bound=None, interval=(seg_min.lo, seg_min.hi), edge=None,
+        )
+    return _verdict(problem, y, polish, t0, tally, best, f_min, x_min)
+
+
+def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:
+    name, other = ("p", "q") if problem.player == 1 else ("q", "p")
+    return _result(
+        problem, y, method, t0, tally, x=x, f=f, success=False, status="no_minimiser",
+        message=(f"no best response: player {problem.player}'s objective keeps improving as rho -> 1 at the "
+                 f"{side} edge {name} = {x:.10g} of the admissible set (against {other} = {y:g}); "
+                 "there is no optimum"),
+        multiplier=0.0, active_bound=None, interval=(seg.lo, seg.hi), edge=float(x),
     )
 
 
-def _ipopt_best_response(tools: PlayerProblem, y: float, scan: int, t0: float) -> BestResponseResult:
-    intervals = _intervals(tools, y)
-    name = "p" if tools.player == 1 else "q"
-    other = "q" if tools.player == 1 else "p"
-    if not intervals:
-        raise InadmissibleError(
-            f"no admissible {name} against {other} = {y:g}: rho >= 1 for every {name} in [0, 1], "
-            "so the error covariance has no steady state"
-        )
-    nfev = ngev = nit = 0
-    candidates = []  # (f, x, interval, lo_is_edge, hi_is_edge)
-    scanned = []
-    for lo, hi in intervals:
-        lo_edge, hi_edge = lo > 0.0, hi < 1.0
-        xs = _scan_points(lo, hi, scan, lo_edge, hi_edge)
-        fs = tools.scan(xs, y)
-        nfev += len(xs)
-        ok = np.isfinite(fs)
-        scanned.append((xs[ok], fs[ok], (lo, hi), lo_edge, hi_edge))
-    best_scan = min((fs.min(), xs[np.argmin(fs)], iv, le, he) for xs, fs, iv, le, he in scanned if len(fs))
-    # No minimiser: the lowest scanned value sits at an edge of D (not of the box).
-    fmin, xmin, iv, le, he = best_scan
-    at_edge = (he and xmin == iv[1]) or (le and xmin == iv[0])
-    if at_edge:
-        # Trust it only if the objective improves steadily along the geometric
-        # approach to the edge (not a single value spoilt by rounding near ρ = 1).
-        xs_e, fs_e = next((a, b) for a, b, ivl, _, _ in scanned if ivl == iv)
-        order = np.argsort(np.abs(xs_e - xmin))[:5]
-        approach = fs_e[order][::-1]            # farthest first, the edge last
-        at_edge = bool(np.all(np.diff(approach) < 0))
-    if at_edge:
-        side = "upper" if xmin == iv[1] else "lower"
+def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseResult:
+    """Accept the polished point unless the scan beats it or it sits on an edge of D."""
+    x, f, lam, status, seg = best
+    if f > f_min + SCAN_RTOL * max(1.0, abs(f)):
         return _result(
-            tools, y, "ipopt", t0, x=xmin, f=fmin, success=False, status="no_minimiser",
-            message=(
-                f"no best response: player {tools.player}'s objective keeps improving as rho -> 1 at the "
-                f"{side} edge {name} = {xmin:.10g} of the admissible set (against {other} = {y:g}); "
-                "there is no optimum"
-            ),
-            nit=0, nfev=nfev, ngev=0, multiplier=0.0, active_bound=None, interval=iv, edge=float(xmin),
+            problem, y, method, t0, tally, x=x, f=f, success=False, status="beaten_by_scan",
+            message=(f"the polished answer f = {f:.12g} is worse than the scanned point x = {x_min:.10g} "
+                     f"(f = {f_min:.12g}); not a global best response"),
+            multiplier=lam, active_bound=None, interval=(seg.lo, seg.hi), edge=None,
         )
-    # Local minima of the scan, best first, polished by IPOPT.
-    for xs, fs, ivl, le_, he_ in scanned:
-        if not len(fs):
-            continue
-        idx = [i for i in range(len(fs))
-               if (i == 0 or fs[i] <= fs[i - 1]) and (i == len(fs) - 1 or fs[i] <= fs[i + 1])]
-        for i in idx:
-            candidates.append((fs[i], xs[i], ivl, le_, he_))
-    candidates.sort(key=lambda c: c[0])
-    best = None
-    statuses = []
-    scale_f = max(1.0, abs(fmin))
-    for f0, x0, ivl, le_, he_ in candidates[:3]:
-        sol = tools.solver(x0=x0, p=[y, scale_f], lbx=ivl[0], ubx=ivl[1])
-        st = tools.solver.stats()
-        nit += int(st.get("iter_count", 0))
-        nfev += int(st.get("n_call_nlp_f", 0))
-        ngev += int(st.get("n_call_nlp_grad_f", 0))
-        statuses.append(st["return_status"])
-        xf, ff, lam = float(sol["x"]), float(sol["f"]) * scale_f, float(sol["lam_x"]) * scale_f
-        status = st["return_status"]
-        if not st["success"]:
-            # IPOPT sometimes stalls at rounding level (e.g. Search_Direction_Becomes_Too_Small);
-            # accept the point only if it is stationary to rounding and inside the interval.
-            g = float(tools.df(xf, y))
-            interior = ivl[0] < xf < ivl[1]
-            if not (interior and math.isfinite(ff) and abs(g) <= 1e-9 * scale_f):
-                continue
-            status = f"{status} (accepted: |f'| = {abs(g):.1e} at rounding level)"
-            lam = 0.0
-        if best is None or ff < best[1]:
-            best = (xf, ff, lam, ivl, le_, he_, status)
-    if best is None:
-        return _result(
-            tools, y, "ipopt", t0, x=xmin, f=fmin, success=False, status=statuses[0] if statuses else "no_start",
-            message=f"IPOPT failed from every start ({', '.join(statuses)}); the best scanned point is not "
-                    "a verified best response",
-            nit=nit, nfev=nfev, ngev=ngev, multiplier=0.0, active_bound=None, interval=iv, edge=None,
-        )
-    xf, ff, lam, ivl, le_, he_, status = best
-    width = ivl[1] - ivl[0]
-    scale = max(1.0, abs(ff))
-    if ff > fmin + 1e-9 * scale:
-        return _result(
-            tools, y, "ipopt", t0, x=xf, f=ff, success=False, status="beaten_by_scan",
-            message=f"IPOPT's answer f = {ff:.12g} is worse than the scanned point x = {xmin:.10g} "
-                    f"(f = {fmin:.12g}); not a global best response",
-            nit=nit, nfev=nfev, ngev=ngev, multiplier=lam, active_bound=None, interval=ivl, edge=None,
-        )
-    tol_x = 1e-9 * max(width, 1e-12)
-    on_hi, on_lo = xf >= ivl[1] - tol_x, xf <= ivl[0] + tol_x
-    if (on_hi and he_) or (on_lo and le_):
-        edge = ivl[1] if on_hi else ivl[0]
-        return _result(
-            tools, y, "ipopt", t0, x=xf, f=ff, success=False, status="no_minimiser",
-            message=(
-                f"no best response: the objective of player {tools.player} improves up to the edge "
-                f"{name} = {edge:.10g} of the admissible set (against {other} = {y:g}), where rho -> 1"
-            ),
-            nit=nit, nfev=nfev, ngev=ngev, multiplier=lam, active_bound=None, interval=ivl, edge=float(edge),
-        )
-    active = "upper" if (on_hi and ivl[1] == 1.0) else "lower" if (on_lo and ivl[0] == 0.0) else None
+    tol_x = 1e-9 * max(seg.hi - seg.lo, 1e-12)
+    on_hi, on_lo = x >= seg.hi - tol_x, x <= seg.lo + tol_x
+    if (on_hi and seg.hi_edge) or (on_lo and seg.lo_edge):
+        return _no_minimiser(problem, y, method, t0, tally, seg.hi if on_hi else seg.lo, f, seg,
+                             "upper" if on_hi else "lower")
+    active = "upper" if (on_hi and seg.hi == 1.0) else "lower" if (on_lo and seg.lo == 0.0) else None
     if active:
-        # IPOPT stops a hair inside an active bound; the minimiser is the bound itself.
-        xf = ivl[1] if active == "upper" else ivl[0]
-        ff = float(tools.f(xf, y))
+        # Interior-point iterates stop a hair inside an active bound; the minimiser is the bound.
+        x = seg.hi if active == "upper" else seg.lo
+        f0, g0, _ = problem.derivatives(x, y)
+        f = float(f0)
+        if lam == 0.0:
+            lam = -float(g0)
+    how = "scan + IPOPT" if method == "ipopt" else "scan + safeguarded Newton"
     return _result(
-        tools, y, "ipopt", t0, x=xf, f=ff, success=True, status=status,
-        message="global best response on the admissible interval (scan + IPOPT)",
-        nit=nit, nfev=nfev, ngev=ngev, multiplier=lam if active else 0.0, active_bound=active,
-        interval=ivl, edge=None,
+        problem, y, method, t0, tally, x=x, f=f, success=True, status=status,
+        message=f"global best response on the admissible interval ({how})",
+        multiplier=lam if active else 0.0, active_bound=active, interval=(seg.lo, seg.hi), edge=None,
+    )
+
+
+def _result(problem: PlayerProblem, y: float, method: str, t0: float, tally: _Tally, **kw) -> BestResponseResult:
+    cm = problem.cm
+    x = kw.pop("x")
+    fval = kw.pop("f")
+    rho = problem.rho(x, y) if math.isfinite(x) else math.nan
+    return BestResponseResult(
+        player=problem.player, against=y, x=float(x), J=float(problem.own_cost(fval)) if rho < 1.0 else math.nan,
+        rho=float(rho), method=method, sigma=cm.sigma, truncation=cm.truncation,
+        nit=tally.nit, nfev=tally.nfev, ngev=tally.ngev, wall_time_s=time.perf_counter() - t0, **kw,
     )
 
 
@@ -411,37 +550,31 @@ def projected_gradient(
 
 
 def _pgd_best_response(
-    tools: PlayerProblem, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
+    problem: PlayerProblem, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
 ) -> BestResponseResult:
     """Algorithm 1 on the player's own objective, with the verdict on its end point."""
-    df = tools.df
+    df = problem.df
     x, k, status = projected_gradient(lambda v: float(df(v, y)), x0, eta, kappa, max_iter)
+    tally = _Tally(nit=k, nfev=1, ngev=k)
+    none = {"multiplier": 0.0, "active_bound": None, "interval": None, "edge": None}
     if status == "non_finite":
-        return _result(
-            tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=False, status="non_finite",
-            message=f"the gradient is not finite at x = {x:g}", nit=k, nfev=0, ngev=k,
-            multiplier=0.0, active_bound=None, interval=None, edge=None,
-        )
+        return _result(problem, y, "pgd", t0, tally, x=x, f=math.nan, success=False, status="non_finite",
+                       message=f"the gradient is not finite at x = {x:g}", **none)
+    if not problem.rho(x, y) < 1.0:
+        return _result(problem, y, "pgd", t0, tally, x=x, f=math.nan, success=False, status="left_admissible_set",
+                       message=f"the iterate x = {x:g} left the admissible set (rho >= 1); the cost graph means "
+                               "nothing there", **none)
     if status == "max_iter":
-        return _result(
-            tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=False, status="max_iter",
-            message=f"no convergence in {max_iter} projected-gradient steps", nit=max_iter, nfev=1,
-            ngev=max_iter, multiplier=0.0, active_bound=None, interval=None, edge=None,
-        )
-    if not tools.rho(x, y) < 1.0:
-        return _result(
-            tools, y, "pgd", t0, x=x, f=float("nan"), success=False, status="left_admissible_set",
-            message=f"the iterate x = {x:g} left the admissible set (rho >= 1); the cost graph means nothing there",
-            nit=k, nfev=0, ngev=k, multiplier=0.0, active_bound=None, interval=None, edge=None,
-        )
+        return _result(problem, y, "pgd", t0, tally, x=x, f=float(problem.f(x, y)), success=False,
+                       status="max_iter", message=f"no convergence in {max_iter} projected-gradient steps", **none)
     active = "upper" if x == 1.0 else "lower" if x == 0.0 else None
     # At an active bound the multiplier is the derivative pushing against it (CasADi's sign).
     mult = -float(df(x, y)) if active else 0.0
     return _result(
-        tools, y, "pgd", t0, x=x, f=float(tools.f(x, y)), success=True, status="converged",
+        problem, y, "pgd", t0, tally, x=x, f=float(problem.f(x, y)), success=True, status="converged",
         message=f"|x_new - x| <= kappa = {kappa:g} after {k} steps (Algorithm 1; a stationary point "
                 "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
-        nit=k, nfev=1, ngev=k, multiplier=mult, active_bound=active, interval=None, edge=None,
+        multiplier=mult, active_bound=active, interval=None, edge=None,
     )
 
 
@@ -469,12 +602,13 @@ def best_response(
         1 chooses ``p`` (minimises ``J1``), 2 chooses ``q`` (maximises ``J2``).
     opponent : float
         The opponent's probability of not transmitting, in ``[0, 1]``.
-    method : {"ipopt", "pgd"}
-        Global scan + IPOPT (default), or the paper's Algorithm 1.
+    method : {"ipopt", "newton", "pgd"}
+        Global scan + IPOPT (default), global scan + safeguarded Newton (the
+        certificates' choice), or the paper's Algorithm 1.
     sigma : {"exact", "truncated"}
         Σ∞ backend; ``truncation`` is its ``t_p`` (default 400).
     scan : int
-        Points of the coarse scan per admissible interval (``"ipopt"``).
+        Points of the coarse scan per admissible interval (``"ipopt"``, ``"newton"``).
     x0, eta, kappa, max_iter
         Start, step, stopping tolerance and iteration cap of ``"pgd"``.
     ipopt_options : dict, optional
@@ -491,8 +625,6 @@ def best_response(
         Unknown player, method or backend.
     ProbabilityError
         ``opponent`` (or ``x0``) not a number in ``[0, 1]``.
-    InadmissibleError
-        No probability of the player is admissible against this opponent.
 
     Examples
     --------
@@ -505,10 +637,9 @@ def best_response(
     y = check_probability("opponent", opponent)
     method = check_choice("method", method, BR_METHODS)
     truncation = resolve_truncation(sigma, truncation)
-    tools = player_problem(game, sigma, truncation, player, ipopt_options_key(ipopt_options))
-    if method == "ipopt":
-        return _ipopt_best_response(tools, y, check_int("scan", scan, 3), t0)
+    problem = player_problem(game, sigma, truncation, player, ipopt_options_key(ipopt_options))
+    if method in ("ipopt", "newton"):
+        return _global_best_response(problem, y, check_int("scan", scan, 3), method, t0)
     x0 = check_probability("x0", x0)
     eta, kappa = check_positive("eta", eta), check_positive("kappa", kappa)
-    return _pgd_best_response(tools, y, x0, eta, kappa, check_int("max_iter", max_iter), t0)
-
+    return _pgd_best_response(problem, y, x0, eta, kappa, check_int("max_iter", max_iter), t0)

@@ -23,12 +23,14 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numpy as np
+
 from model import Game, check_positive, check_probability, cost_model, resolve_truncation
 
 from .best_response import BestResponseResult, best_response
-from .kkt import KKTSystem, natural_residuals
+from .kkt import KKTSystem, kkt_system
 
-__all__ = ["DEFAULT_GAIN_RTOL", "Certificate", "certify"]
+__all__ = ["CERTIFY_POLISH", "DEFAULT_GAIN_RTOL", "DEFAULT_XTOL", "Certificate", "certificate", "certify"]
 
 #: Tolerance on a deviation gain, relative to ``max(1, |J|)``.  The best
 #: response is polished to IPOPT's tolerance 1e-12 in the gradient; a point
@@ -36,6 +38,12 @@ __all__ = ["DEFAULT_GAIN_RTOL", "Certificate", "certify"]
 #: accurate to about 1e-5 relative in p, q for the examples' curvatures — and a
 #: genuinely non-equilibrium point shows gains orders of magnitude larger.
 DEFAULT_GAIN_RTOL = 1e-9
+
+#: How the certificate's best responses polish their global scan: the safeguarded
+#: Newton iteration of :mod:`nash.best_response`, about ten times cheaper than an
+#: IPOPT solve for the same one-dimensional problem.  The certificate checks
+#: somebody else's answer; what makes it global is the scan.
+CERTIFY_POLISH = "newton"
 
 #: Largest accepted estimate of the distance to the equilibrium: the Newton step
 #: on the first-order conditions of the free coordinates (the deviation gain is
@@ -140,28 +148,38 @@ def certify(
     q = check_probability("q", q)
     truncation = resolve_truncation(sigma, truncation)
     rtol, xtol = check_positive("rtol", rtol), check_positive("xtol", xtol)
-    cm = cost_model(game, sigma, truncation)
-    ev = cm.evaluate(p, q, derivatives=False)
-    common = {"p": p, "q": q, "rho": ev.rho, "sigma": cm.sigma, "truncation": cm.truncation,
-              "truncation_bound": ev.truncation_bound}
-    if not ev.admissible:
+    return certificate(kkt_system(cost_model(game, sigma, truncation)), game, p, q, rtol, xtol, best_responses)
+
+
+def certificate(
+    system: KKTSystem, game: Game, p: float, q: float, rtol: float = DEFAULT_GAIN_RTOL,
+    xtol: float = DEFAULT_XTOL, best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
+) -> Certificate:
+    """:func:`certify` without the argument checks, for callers that validated them."""
+    cm = system.cm
+    rho = system.rho(p, q)
+    common = {"p": p, "q": q, "rho": rho, "sigma": cm.sigma, "truncation": cm.truncation}
+    if not rho < 1.0:
         nan2 = (math.nan, math.nan)
         return Certificate(
             J1=math.nan, J2=math.nan, deviation_gain=(math.inf, math.inf), best_deviation=nan2,
-            kkt_residual=nan2, tolerance=nan2, certified=False,
-            reason=f"not admissible: rho(p, q) = {ev.rho:.6g} >= 1", **common,
+            kkt_residual=nan2, tolerance=nan2, certified=False, truncation_bound=cm.backend.bound(
+                cm.error_model, p, q, rho), reason=f"not admissible: rho(p, q) = {rho:.6g} >= 1", **common,
         )
-    system = KKTSystem(cm)
-    kkt = natural_residuals([p, q], system.F(p, q))
+    point = system.at(p, q)
+    kkt = point.residuals
     if best_responses is None:
-        br1 = best_response(game, 1, q, sigma=sigma, truncation=truncation)
-        br2 = best_response(game, 2, p, sigma=sigma, truncation=truncation)
+        # The deviations are found by the global scan; the light Newton polish refines
+        # the scan's bracket (see nash.best_response), so the check stays global.
+        br1 = best_response(game, 1, q, CERTIFY_POLISH, cm.sigma, cm.truncation)
+        br2 = best_response(game, 2, p, CERTIFY_POLISH, cm.sigma, cm.truncation)
     else:
         br1, br2 = best_responses
-    tol = (rtol * max(1.0, abs(ev.J1)), rtol * max(1.0, abs(ev.J2)))
+    J1, J2 = point.J1, point.J2
+    tol = (rtol * max(1.0, abs(J1)), rtol * max(1.0, abs(J2)))
     gains = []
     reasons = []
-    for i, (br, own) in enumerate(((br1, ev.J1), (br2, ev.J2)), start=1):
+    for i, (br, own) in enumerate(((br1, J1), (br2, J2)), start=1):
         if br.success:
             gain = own - br.J if i == 1 else br.J - own
             gains.append(float(gain))
@@ -173,18 +191,20 @@ def certify(
         else:
             gains.append(math.nan)
             reasons.append(f"player {i}'s best response was not verified ({br.status})")
-    dist = system.distance_estimate(p, q)
+    step = point.newton_step()
+    dist = math.inf if step is None else float(np.max(np.abs(step)))
     if not dist <= xtol:
         reasons.append(f"estimated distance to the equilibrium {dist:.2g} > xtol {xtol:g} "
                        "(Newton step on the first-order conditions)")
     certified = not reasons
     reason = (
         f"no unilateral deviation gains more than the tolerance (rtol {rtol:g}), estimated distance to "
-        f"the equilibrium {dist:.1e} <= {xtol:g}; rho = {ev.rho:.6g} < 1"
+        f"the equilibrium {dist:.1e} <= {xtol:g}; rho = {rho:.6g} < 1"
         if certified else "; ".join(reasons)
     )
     return Certificate(
-        J1=ev.J1, J2=ev.J2, deviation_gain=(gains[0], gains[1]), best_deviation=(br1.x, br2.x),
+        J1=J1, J2=J2, deviation_gain=(gains[0], gains[1]), best_deviation=(br1.x, br2.x),
         kkt_residual=(float(kkt[0]), float(kkt[1])), tolerance=tol, certified=certified,
-        reason=reason, distance_estimate=dist, xtol=xtol, **common,
+        reason=reason, distance_estimate=dist, xtol=xtol,
+        truncation_bound=cm.backend.bound(cm.error_model, p, q, rho), **common,
     )

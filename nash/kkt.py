@@ -20,16 +20,20 @@ methods and the certificates alike:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from model import CostModel, spectral_radius
+from model.numeric import NumericFunction, flat_function
 
 __all__ = [
     "IPOPT_DEFAULTS",
     "KKT_TOL",
+    "KKTPoint",
     "KKTSystem",
     "cost_scale",
     "free_coordinates",
@@ -75,15 +79,71 @@ def free_coordinates(x: np.ndarray, F: np.ndarray) -> list[int]:
 
 
 def newton_step(F: np.ndarray, JF: np.ndarray, free: list[int]) -> np.ndarray | None:
-    """Newton step ``d`` on ``F = 0`` over ``free`` (zero elsewhere); ``None`` if singular or not finite."""
+    """Newton step ``d`` on ``F = 0`` over ``free`` (zero elsewhere); ``None`` if singular or not finite.
+
+    The system has two unknowns at most, so it is solved in closed form
+    (numpy's general solver costs more than the evaluation of ``F`` here);
+    a pivot below ``1e-14`` of the matrix's size counts as singular.
+    """
     d = np.zeros(len(F))
-    if not free:
-        return d
-    try:
-        d[free] = np.linalg.solve(JF[np.ix_(free, free)], -F[free])
-    except np.linalg.LinAlgError:
-        return None
+    size = float(np.max(np.abs(JF))) if JF.size else 0.0
+    if len(free) == 1:
+        i = free[0]
+        if not abs(JF[i, i]) > 1e-14 * size:
+            return None
+        d[i] = -F[i] / JF[i, i]
+    elif len(free) == 2:
+        a, b, c, e = JF[0, 0], JF[0, 1], JF[1, 0], JF[1, 1]
+        det = a * e - b * c
+        if not abs(det) > 1e-14 * size * size:
+            return None
+        d[0] = (-F[0] * e + b * F[1]) / det
+        d[1] = (c * F[0] - a * F[1]) / det
+    elif free:
+        try:
+            d[free] = np.linalg.solve(JF[np.ix_(free, free)], -F[free])
+        except np.linalg.LinAlgError:
+            return None
     return d if np.all(np.isfinite(d)) else None
+
+
+@dataclass(frozen=True)
+class KKTPoint:
+    """The first-order map at one point, from one call.
+
+    Attributes
+    ----------
+    x : ndarray
+        ``(p, q)``.
+    J1, J2 : float
+    F : ndarray
+        ``[∂J1/∂p, −∂J2/∂q]``.
+    JF : ndarray
+        Its 2×2 Jacobian.
+    scale : float
+        ``max(1, |J1|, |J2|)``.
+    """
+
+    x: np.ndarray
+    J1: float
+    J2: float
+    F: np.ndarray
+    JF: np.ndarray
+    scale: float
+
+    @property
+    def residuals(self) -> np.ndarray:
+        """Natural residual of each coordinate, absolute."""
+        return natural_residuals(self.x, self.F)
+
+    @property
+    def residual(self) -> float:
+        """Largest natural residual relative to the cost scale."""
+        return float(np.max(natural_residuals(self.x, self.F / self.scale)))
+
+    def newton_step(self) -> np.ndarray | None:
+        """Newton step on the coordinates not held at a bound (``None`` if singular)."""
+        return newton_step(self.F, self.JF, free_coordinates(self.x, self.F))
 
 
 class KKTSystem:
@@ -96,30 +156,32 @@ class KKTSystem:
 
     def __init__(self, cm: CostModel) -> None:
         self.cm = cm
-        self._costs = cm.costs
-        self._kkt = cm.kkt
-        self._i = {name: cm.costs.index_out(name) for name in cm.costs.name_out()}
-        self._maps: dict[int, Any] = {}
+        p, q = ca.SX.sym("p"), ca.SX.sym("q")
+        pt = cm.point.call({"p": p, "q": q})
+        self._point = NumericFunction(flat_function("kkt_point", [p, q], [pt["J1"], pt["J2"], pt["F"], pt["JF"]],
+                                                    ["p", "q"]))
+        c = cm.costs.call({"p": p, "q": q})
+        self._costs_flat = flat_function("costs_flat", [p, q], [c["J1"], c["J2"], c["dJ1_dp"], c["dJ2_dq"]],
+                                         ["p", "q"])
+        self._costs = NumericFunction(self._costs_flat)
+        self._maps: dict[int, NumericFunction] = {}
+
+    def at(self, p: float, q: float) -> KKTPoint:
+        """Costs, ``F``, ``JF`` and the cost scale at ``(p, q)`` (one evaluation)."""
+        v = self._point(p, q)
+        J1, J2 = float(v[0]), float(v[1])
+        return KKTPoint(np.array([p, q], dtype=float), J1, J2, v[2:4], v[4:8].reshape(2, 2, order="F"),
+                        cost_scale(J1, J2))
 
     def F(self, p: float, q: float) -> np.ndarray:
         """``F = [∂J1/∂p, −∂J2/∂q]`` at ``(p, q)``."""
-        out = self._costs(p, q)
-        return np.array([float(out[self._i["dJ1_dp"]]), -float(out[self._i["dJ2_dq"]])])
+        v = self._costs(p, q)
+        return np.array([v[2], -v[3]])
 
     def F_and_scale(self, p: float, q: float) -> tuple[np.ndarray, float]:
-        """``F`` and the cost scale at ``(p, q)`` from one call."""
-        out = self._costs(p, q)
-        F = np.array([float(out[self._i["dJ1_dp"]]), -float(out[self._i["dJ2_dq"]])])
-        return F, cost_scale(float(out[self._i["J1"]]), float(out[self._i["J2"]]))
-
-    def jacobian(self, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(F, JF)`` at ``(p, q)``."""
-        F, JF = self._kkt(p, q)
-        return np.array(F).ravel(), np.array(JF)
-
-    def scale(self, p: float, q: float) -> float:
-        """Cost scale ``max(1, |J1|, |J2|)``: residuals are compared relative to it."""
-        return self.F_and_scale(p, q)[1]
+        """``F`` and the cost scale at ``(p, q)`` from one evaluation."""
+        v = self._costs(p, q)
+        return np.array([v[2], -v[3]]), cost_scale(float(v[0]), float(v[1]))
 
     def natural_residual(self, p: float, q: float, relative: bool = True) -> float:
         """Largest natural residual at ``(p, q)``, divided by the cost scale if ``relative``."""
@@ -127,76 +189,97 @@ class KKTSystem:
         return float(np.max(natural_residuals([p, q], F / (s if relative else 1.0))))
 
     def grid(self, ps: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``F`` (2×K) and the cost scale (K) at K points, in one vectorised call."""
+        """``F`` (2×K) and the cost scale (K) at K points, in one vectorised evaluation."""
         K = len(ps)
         fm = self._maps.get(K)
         if fm is None:
-            fm = self._maps[K] = self._costs.map(K)
-        out = fm(np.asarray(ps, dtype=float)[None, :], np.asarray(qs, dtype=float)[None, :])
-        J1, J2, d1, d2 = (np.array(out[self._i[k]]).ravel() for k in ("J1", "J2", "dJ1_dp", "dJ2_dq"))
-        with np.errstate(invalid="ignore", over="ignore"):
-            scale = np.maximum.reduce([np.ones(K), np.abs(J1), np.abs(J2)])
-        scale = np.where(np.isfinite(J1) & np.isfinite(J2), scale, 1.0)
+            fm = self._maps[K] = NumericFunction(self._costs_flat.map(K))
+        J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
+        finite = np.isfinite(J1) & np.isfinite(J2)
+        with np.errstate(invalid="ignore"):
+            scale = np.where(finite, np.maximum(1.0, np.maximum(np.abs(J1), np.abs(J2))), 1.0)
         return np.vstack([d1, -d2]), scale
 
     def rho(self, p: float, q: float) -> float:
         return spectral_radius(self.cm.error_model, p, q)
 
-    def accept(self, p: float, q: float, converged: bool, status: str) -> tuple[bool, str]:
-        """Whether a solver's end point is a KKT point inside the admissible set, and why (not)."""
-        if not converged:
-            return False, f"solver did not converge ({status})"
-        rho = self.rho(p, q)
-        if not rho < 1.0:
-            return False, f"converged to a point outside the admissible set (rho = {rho:.6g} >= 1): discarded"
-        res = self.natural_residual(p, q)
-        if res > KKT_TOL:
-            return False, f"relative natural KKT residual {res:.3g} > {KKT_TOL:g}"
-        return True, f"KKT point, natural residual {res:.2g}, rho = {rho:.6g}"
-
     def distance_estimate(self, p: float, q: float) -> float:
         """Max-norm of the Newton step on the free coordinates: an estimate of the distance to the KKT point."""
-        F, JF = self.jacobian(p, q)
-        d = newton_step(F, JF, free_coordinates(np.array([p, q]), F))
+        d = self.at(p, q).newton_step()
         return math.inf if d is None else float(np.max(np.abs(d)))
 
-    def polish(self, p: float, q: float, tol: float = 1e-8) -> tuple[float, float]:
+    def predict(self, p: float, q: float, max_steps: int = 30) -> KKTPoint | None:
+        """Projected Newton steps on ``F = 0`` from ``(p, q)``: the KKT point they reach, or ``None``.
+
+        Each step solves the linearised conditions on the coordinates no bound
+        holds (:func:`free_coordinates`, re-evaluated every step so that a
+        bound can become active or free) and is projected on the box.  Only the
+        end point is checked to lie in the admissible set (one ρ evaluation
+        costs more than a Newton step here).  It is the cheap predictor that
+        warm-starts IPOPT and tells which start points lead to an equilibrium
+        already found; it decides nothing by itself.
+        """
+        here = self.at(p, q)
+        for _ in range(max_steps):
+            d = here.newton_step()
+            if d is None:
+                return None
+            here = self.at(*np.clip(here.x + d, 0.0, 1.0))
+            if not np.all(np.isfinite(here.F)):
+                return None
+            if np.max(np.abs(d)) <= 1e-13 or here.residual <= 1e-14:
+                break
+        if here.residual > KKT_TOL or not self.rho(here.x[0], here.x[1]) < 1.0:
+            return None
+        return here
+
+    def polish(self, p: float, q: float, tol: float = 1e-8) -> tuple[float, float, KKTPoint]:
         """Finish an approximate KKT point on its active set.
 
         Interior-point and smoothed methods stop a hair inside an active bound,
         and the other coordinate then carries an error proportional to the
         coupling.  A coordinate within ``tol`` of a bound whose ``F`` points
         outwards is put on the bound; Newton steps on ``F = 0`` in the free
-        coordinates finish the rest, staying in the box and in the admissible
-        set.  The polished point is kept only if its natural residual is not
-        larger.
+        coordinates finish the rest, staying in the box.  The polished point is
+        kept only if it lies in the admissible set and its natural residual is
+        not larger.  Returns the point and the first-order map there.
         """
-        x = np.array([p, q], dtype=float)
-        F = self.F(x[0], x[1])
-        y = x.copy()
+        start = self.at(p, q)
+        y, F = start.x.copy(), start.F
         for i in range(2):
             if y[i] <= tol and F[i] >= -1e-6 * max(1.0, abs(F[i])):
                 y[i] = 0.0
             elif y[i] >= 1.0 - tol and F[i] <= 1e-6 * max(1.0, abs(F[i])):
                 y[i] = 1.0
         free = [i for i in range(2) if 0.0 < y[i] < 1.0]
+        here = start if np.array_equal(y, start.x) else self.at(y[0], y[1])
         for _ in range(6):
-            if not free:
+            if not free or here.residual <= 1e-15:
                 break
-            Fy, JF = self.jacobian(y[0], y[1])
-            d = newton_step(Fy, JF, free)
+            d = newton_step(here.F, here.JF, free)
             if d is None:
                 break
-            z = np.clip(y + d, 0.0, 1.0)
-            if not self.rho(z[0], z[1]) < 1.0:
-                break
-            y = z
+            here = self.at(*np.clip(here.x + d, 0.0, 1.0))
             if np.max(np.abs(d)) <= 1e-15:
                 break
         # Rounding makes residuals of 1e-15 incomparable: accept at that level too.
-        if self.natural_residual(y[0], y[1]) <= max(self.natural_residual(x[0], x[1]), 1e-12):
-            return float(y[0]), float(y[1])
-        return float(x[0]), float(x[1])
+        if (here is not start and here.residual <= max(start.residual, 1e-12)
+                and self.rho(here.x[0], here.x[1]) < 1.0):
+            return float(here.x[0]), float(here.x[1]), here
+        return float(p), float(q), start
+
+    def accept(self, p: float, q: float, converged: bool, status: str,
+               point: KKTPoint | None = None) -> tuple[bool, str]:
+        """Whether a solver's end point is a KKT point inside the admissible set, and why (not)."""
+        if not converged:
+            return False, f"solver did not converge ({status})"
+        rho = self.rho(p, q)
+        if not rho < 1.0:
+            return False, f"converged to a point outside the admissible set (rho = {rho:.6g} >= 1): discarded"
+        res = (point if point is not None else self.at(p, q)).residual
+        if res > KKT_TOL:
+            return False, f"relative natural KKT residual {res:.3g} > {KKT_TOL:g}"
+        return True, f"KKT point, natural residual {res:.2g}, rho = {rho:.6g}"
 
 
 @lru_cache(maxsize=32)

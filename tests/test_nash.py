@@ -226,7 +226,7 @@ def test_pgd_lands_near_the_equilibrium_but_is_not_certified(scalar_game):
 def test_solve_reports_ipopt_statistics(scalar_game):
     res = solve(scalar_game, "mcp")
     assert res.nit > 0 and res.nfev > 0 and res.solve_time_s > 0
-    assert all(r.status == "Solve_Succeeded" for r in res.runs if r.success)
+    assert all(r.status.startswith("Solve_Succeeded") or r.status == "known" for r in res.runs if r.success)
     d = res.to_dict()
     json.dumps(d)
     assert {"p", "q", "J1", "J2", "certified", "deviation_gain", "kkt_residual"} <= set(d["equilibria"][0])
@@ -340,8 +340,8 @@ def test_player_must_be_one_or_two(scalar_game, player):
 
 
 def test_unknown_methods_and_backends_list_the_valid_ones(scalar_game):
-    with pytest.raises(OptionError, match="method must be one of \\['ipopt', 'pgd'\\]"):
-        best_response(scalar_game, 1, 0.5, method="newton")
+    with pytest.raises(OptionError, match="method must be one of \\['ipopt', 'newton', 'pgd'\\]"):
+        best_response(scalar_game, 1, 0.5, method="brent")
     with pytest.raises(OptionError, match="method must be one of .*mcp-newton"):
         solve(scalar_game, "simplex")
     with pytest.raises(OptionError, match="sigma must be one of \\['exact', 'truncated'\\]"):
@@ -350,10 +350,13 @@ def test_unknown_methods_and_backends_list_the_valid_ones(scalar_game):
         solve(scalar_game, starts=0)
 
 
-def test_no_admissible_best_response_raises():
+def test_no_admissible_point_is_no_best_response():
     game = random_game(3)
-    with pytest.raises(InadmissibleError, match="no admissible q against p = 0.5"):
-        best_response(game, 2, 0.5)
+    nc = NumpyCosts(game)
+    assert all(nc.rho(0.5, q) >= 1 for q in np.linspace(0, 1, 101))
+    br = best_response(game, 2, 0.5)
+    assert not br.success and br.status == "no_admissible_point" and math.isnan(br.x)
+    assert "rho >= 1 for every q" in br.message
 
 
 # ----------------------------------------------------------------- CLI

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from model import (
+    ErrorModel,
     Game,
     check_choice,
     check_int,
@@ -27,7 +28,7 @@ from model import (
 )
 
 from ..best_response import player_problem
-from ..certificate import DEFAULT_GAIN_RTOL, Certificate, certify
+from ..certificate import DEFAULT_GAIN_RTOL, Certificate, certificate
 from ..kkt import KKTSystem, kkt_system
 from .exhaustive import run_exhaustive
 from .iterative import run_iterative
@@ -35,7 +36,7 @@ from .mcp import mcp_solver, run_mcp
 from .newton import fischer_burmeister, run_newton
 from .pgd import run_pgd
 from .results import DEDUP_TOL, METHODS, PGD_DEDUP_TOL, Equilibrium, Run, SolveResult, dedupe, pareto_front
-from .screening import choose_starts, random_admissible
+from .screening import SCREEN_GRID, admissible_extent, choose_starts, random_admissible
 
 __all__ = ["solve"]
 
@@ -59,10 +60,11 @@ class _Settings:
     epsilon: float
     rtol: float
     certify: bool
+    screen: int
 
 
 def _settings(game, method, sigma, truncation, starts, seed, tol, max_iter, grid, eta, kappa, epsilon, rtol,
-              certify_results) -> _Settings:
+              certify_results, screen) -> _Settings:
     method = check_choice("method", method, METHODS)
     if sigma is None:
         sigma = "truncated" if method == "pgd" else "exact"
@@ -74,13 +76,14 @@ def _settings(game, method, sigma, truncation, starts, seed, tol, max_iter, grid
         tol=check_positive("tol", tol), max_iter=None if max_iter is None else check_int("max_iter", max_iter),
         grid=check_int("grid", grid, 3), eta=check_positive("eta", eta), kappa=check_positive("kappa", kappa),
         epsilon=check_positive("epsilon", epsilon), rtol=check_positive("rtol", rtol),
-        certify=bool(certify_results),
+        certify=bool(certify_results), screen=check_int("screen", screen, 3),
     )
 
 
-def _run_from(s: _Settings, game: Game, system: KKTSystem, start: tuple[float, float]) -> Run:
+def _run_from(s: _Settings, game: Game, system: KKTSystem, start: tuple[float, float],
+              known: list[tuple[float, float]]) -> Run:
     if s.method == "mcp":
-        r = run_mcp(system, start)
+        r = run_mcp(system, start, known)
         if r.success:
             return r
         # Near the edge of D IPOPT can be drawn past it; the damped Newton method
@@ -107,24 +110,34 @@ def _run(s: _Settings, game: Game, system: KKTSystem) -> tuple[list[Run], dict[s
         if isinstance(s.starts, (int, np.integer)) or s.starts is None:
             pts = random_admissible(em, int(s.starts or PGD_STARTS), s.seed)
         else:
-            pts = choose_starts(system, s.starts, s.seed, PGD_STARTS)
+            pts = choose_starts(system, s.starts, s.seed, PGD_STARTS, s.screen)
         options.update(starts=[list(p) for p in pts], eta=s.eta, kappa=s.kappa, epsilon=s.epsilon)
-        return [_run_from(s, game, system, p) for p in pts], options
+        return _run_all(s, game, system, pts, []), options
     if s.method == "iterative":
         options["tol"] = s.tol
-    pts = choose_starts(system, s.starts, s.seed, DEFAULT_STARTS)
+    pts = choose_starts(system, s.starts, s.seed, DEFAULT_STARTS, s.screen)
     options["starts"] = [list(p) for p in pts]
-    runs = [_run_from(s, game, system, p) for p in pts]
+    runs = _run_all(s, game, system, pts, [])
     if not any(r.success for r in runs) and isinstance(s.starts, (int, np.integer, type(None))):
         # Every screened start failed: widen the search with seeded random starts.
         extra = random_admissible(em, int(s.starts or DEFAULT_STARTS), None if s.seed is None else s.seed + 1)
         options["retry_starts"] = [list(p) for p in extra]
-        runs.extend(_run_from(s, game, system, p) for p in extra)
+        runs = _run_all(s, game, system, extra, runs)
     return runs, options
 
 
-def _uncertified(p: float, q: float, ev, s: _Settings) -> Certificate:
+def _run_all(s: _Settings, game: Game, system: KKTSystem, starts: list[tuple[float, float]], runs: list[Run]
+             ) -> list[Run]:
+    """Run from every start in turn; each run knows the equilibria found before it."""
+    runs = list(runs)
+    for start in starts:
+        runs.append(_run_from(s, game, system, start, [(r.p, r.q) for r in runs if r.success]))
+    return runs
+
+
+def _uncertified(p: float, q: float, system: KKTSystem, s: _Settings) -> Certificate:
     nan2 = (math.nan, math.nan)
+    ev = system.cm.evaluate(p, q)
     return Certificate(p=p, q=q, J1=ev.J1, J2=ev.J2, deviation_gain=nan2, best_deviation=nan2, kkt_residual=nan2,
                        rho=ev.rho, truncation_bound=ev.truncation_bound, tolerance=nan2, certified=False,
                        reason="not certified (certify_results=False)", sigma=s.sigma, truncation=s.truncation)
@@ -137,9 +150,8 @@ def _judge(s: _Settings, game: Game, system: KKTSystem, runs: list[Run]
     equilibria: list[Equilibrium] = []
     rejected: list[Equilibrium] = []
     for (p, q), count in dedupe(found, PGD_DEDUP_TOL if s.method == "pgd" else DEDUP_TOL):
-        ev = system.cm.evaluate(p, q)
-        cert = certify(game, p, q, s.sigma, s.truncation, rtol=s.rtol) if s.certify else _uncertified(p, q, ev, s)
-        eq = Equilibrium(p, q, ev.J1, ev.J2, cert, count)
+        cert = certificate(system, game, p, q, rtol=s.rtol) if s.certify else _uncertified(p, q, system, s)
+        eq = Equilibrium(p, q, cert.J1, cert.J2, cert, count)
         if s.method != "pgd" and s.certify and not cert.certified:
             rejected.append(eq)
         else:
@@ -148,8 +160,8 @@ def _judge(s: _Settings, game: Game, system: KKTSystem, runs: list[Run]
     return equilibria, rejected
 
 
-def _verdict(s: _Settings, runs: list[Run], equilibria: list[Equilibrium], rejected: list[Equilibrium]
-             ) -> tuple[bool, str]:
+def _verdict(s: _Settings, runs: list[Run], equilibria: list[Equilibrium], rejected: list[Equilibrium],
+             em: ErrorModel) -> tuple[bool, str]:
     n_ok = sum(r.success for r in runs)
     if s.method == "pgd":
         return bool(equilibria), (f"{n_ok} of {len(runs)} runs converged to {len(equilibria)} distinct end "
@@ -165,7 +177,8 @@ def _verdict(s: _Settings, runs: list[Run], equilibria: list[Equilibrium], rejec
     if not equilibria:
         reasons = sorted({r.message for r in runs if not r.success})
         parts = ([dropped] if dropped else []) + reasons[:3]
-        message = "no equilibrium found" + (f": {'; '.join(parts)}" if parts else "")
+        message = (f"no equilibrium found from {len(runs)} start(s)" + (f": {'; '.join(parts)}" if parts else "")
+                   + f" ({admissible_extent(em)})")
     return success, message
 
 
@@ -185,6 +198,7 @@ def solve(
     epsilon: float = 1e-4,
     rtol: float = DEFAULT_GAIN_RTOL,
     certify_results: bool = True,
+    screen: int = SCREEN_GRID,
 ) -> SolveResult:
     """Find the Nash equilibria of ``game``.
 
@@ -202,7 +216,7 @@ def solve(
         Number of start points (default 9 for the MCP methods and
         ``iterative``, 10 for ``pgd``) or the points themselves.  An integer
         ``k`` takes the (at most ``k``) local minima of the natural KKT residual
-        on a 21×21 grid inside the admissible set, best first — each
+        on the ``screen``×``screen`` grid inside the admissible set, best first — each
         equilibrium is a zero of that residual — and, if every one of them
         fails, ``k`` seeded random admissible points; ``pgd`` takes ``k``
         seeded random admissible points, as the paper does.
@@ -221,6 +235,9 @@ def solve(
     certify_results : bool
         Certify every equilibrium (default).  Without it, nothing is marked
         certified.
+    screen : int
+        Points per axis of the screening grid (default 11; see
+        :mod:`nash.equilibrium.screening`).
 
     Returns
     -------
@@ -230,8 +247,6 @@ def solve(
     ------
     OptionError
         Unknown method or backend (the message lists the valid ones), bad option.
-    InadmissibleError
-        The admissible set is empty.
 
     Examples
     --------
@@ -241,7 +256,7 @@ def solve(
     """
     t0 = time.perf_counter()
     s = _settings(game, method, sigma, truncation, starts, seed, tol, max_iter, grid, eta, kappa, epsilon, rtol,
-                  certify_results)
+                  certify_results, screen)
     # Graphs and solvers are built once per game and backend (cached); their
     # construction is reported apart from the solve itself.
     cm = cost_model(game, s.sigma, s.truncation)
@@ -258,7 +273,7 @@ def solve(
     equilibria, rejected = _judge(s, game, system, runs)
     certify_time = time.perf_counter() - t_cert
     front, best = pareto_front(equilibria) if equilibria else ((), None)
-    success, message = _verdict(s, runs, equilibria, rejected)
+    success, message = _verdict(s, runs, equilibria, rejected, cm.error_model)
     return SolveResult(
         equilibria=tuple(equilibria), best=best, pareto=front, success=success, message=message,
         runs=tuple(runs), method=s.method, sigma=s.sigma, truncation=s.truncation,

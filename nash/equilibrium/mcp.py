@@ -14,13 +14,22 @@ covariance) and fails just past its edge, where the linear solve changes
 sign, so it keeps IPOPT from settling on the meaningless KKT points outside
 ``D``.  The end point is finished on its active set by
 :meth:`nash.kkt.KKTSystem.polish`.
+
+Speed: IPOPT's fixed cost per call (about 0.4 ms here, some 30 evaluations of
+both costs) dominates these two-variable problems, so the start matters more
+than anything: projected Newton steps on ``F`` (the predictor of
+:mod:`nash.kkt`) first carry the screened start to a KKT point, IPOPT then
+verifies it in one or two iterations, and a start whose predictor lands on an
+equilibrium already found is not solved again.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -28,13 +37,46 @@ import numpy as np
 from model import CostModel
 
 from ..kkt import IPOPT_DEFAULTS, KKTSystem
-from .results import Run
+from .results import DEDUP_TOL, Run
 
 __all__ = ["McpSolver", "mcp_solver", "run_mcp"]
 
 
+#: IPOPT from a start that is not known to be close: a moderate barrier start and a
+#: tolerance the active-set polish finishes (measured on the paper's examples and 40
+#: random games: no failure, 5-14 iterations).
+ROBUST_OPTIONS: dict[str, Any] = {
+    "ipopt.tol": 1e-8,
+    "ipopt.acceptable_tol": 1e-6,
+    "ipopt.mu_init": 1e-4,
+    "calc_lam_p": False,
+}
+#: IPOPT from a start the Newton predictor has put on a KKT point: a barrier parameter
+#: and bound pushes at rounding level, so that it verifies the point in one or two
+#: iterations instead of walking back from the centre of the box.
+WARM_OPTIONS: dict[str, Any] = {
+    "ipopt.tol": 1e-8,
+    "ipopt.mu_init": 1e-9,
+    "ipopt.bound_push": 1e-12,
+    "ipopt.bound_frac": 1e-12,
+    "ipopt.slack_bound_push": 1e-12,
+    "ipopt.slack_bound_frac": 1e-12,
+    "calc_lam_p": False,
+}
+
+
 class McpSolver:
-    """The IPOPT form of the complementarity problem of one cost model."""
+    """The IPOPT form of the complementarity problem of one cost model.
+
+    Two ``nlpsol`` instances share the formulation: :attr:`robust` for a
+    screened start, :attr:`warm` for a start the Newton predictor has already
+    put on a KKT point.  The Hessian of the Lagrangian is given as the
+    Hessian of the complementarity objective alone, without the constraints'
+    curvature (the third derivatives of the costs): at a solution the
+    equations and the active bounds fix all six variables, so that term only
+    costs time — measured, it changes no iteration count and halves the cost
+    of an iteration.
+    """
 
     def __init__(self, cm: CostModel) -> None:
         p, q = ca.SX.sym("p"), ca.SX.sym("q")
@@ -47,7 +89,17 @@ class McpSolver:
         g = ca.vertcat(F / s - a + b, diag)
         self.n_diag = int(diag.numel())
         comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
-        self.solver = ca.nlpsol("mcp", "ipopt", {"x": z, "p": s, "f": comp, "g": g}, IPOPT_DEFAULTS)
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+        hess = ca.Function("nlp_hess_l", [z, s, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(comp, z)[0])],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        nlp = {"x": z, "p": s, "f": comp, "g": g}
+        common = {**IPOPT_DEFAULTS, "hess_lag": hess}
+        self.robust = ca.nlpsol("mcp", "ipopt", nlp, {**common, **ROBUST_OPTIONS})
+        self.warm = ca.nlpsol("mcp_warm", "ipopt", nlp, {**common, **WARM_OPTIONS})
+        self.lbx = [0.0] * 6
+        self.ubx = [1.0, 1.0] + [math.inf] * 4
+        self.lbg = [0.0] * (2 + self.n_diag)
+        self.ubg = [0.0, 0.0] + [math.inf] * self.n_diag
 
 
 @lru_cache(maxsize=32)
@@ -56,25 +108,39 @@ def mcp_solver(cm: CostModel) -> McpSolver:
     return McpSolver(cm)
 
 
-def run_mcp(system: KKTSystem, start: tuple[float, float]) -> Run:
-    """One IPOPT solve of the complementarity problem from ``start``."""
+def run_mcp(system: KKTSystem, start: tuple[float, float],
+            known: Sequence[tuple[float, float]] = ()) -> Run:
+    """One IPOPT solve of the complementarity problem from ``start``.
+
+    The Newton predictor (:meth:`nash.kkt.KKTSystem.predict`) runs first.  When
+    it reaches an equilibrium in ``known`` (found from an earlier start) the
+    start is not solved again; when it reaches a KKT point, IPOPT starts there
+    with the warm options; otherwise IPOPT starts at ``start`` itself.
+    """
     t0 = time.perf_counter()
     mcp = mcp_solver(system.cm)
-    p0, q0 = start
-    F0, s0 = system.F_and_scale(p0, q0)
+    pred = system.predict(*start)
+    if pred is not None:
+        x = pred.x
+        for k in known:
+            if max(abs(x[0] - k[0]), abs(x[1] - k[1])) <= DEDUP_TOL:
+                return Run(start, float(k[0]), float(k[1]), True, "known",
+                           "the Newton predictor leads to an equilibrium already found", 0, 1, 1,
+                           time.perf_counter() - t0)
+        solver, z_start, F0, s0 = mcp.warm, x, pred.F, pred.scale
+    else:
+        F0, s0 = system.F_and_scale(*start)
+        solver, z_start = mcp.robust, np.asarray(start, dtype=float)
     F0 = F0 / s0
     a0, b0 = np.maximum(F0, 0.0), np.maximum(-F0, 0.0)
-    z0 = [p0, q0, a0[0], b0[0], a0[1], b0[1]]
-    sol = mcp.solver(
-        x0=z0, p=s0, lbx=[0.0] * 6, ubx=[1.0, 1.0] + [math.inf] * 4,
-        lbg=[0.0] * (2 + mcp.n_diag), ubg=[0.0, 0.0] + [math.inf] * mcp.n_diag,
-    )
-    st = mcp.solver.stats()
+    z0 = [z_start[0], z_start[1], a0[0], b0[0], a0[1], b0[1]]
+    sol = solver(x0=z0, p=s0, lbx=mcp.lbx, ubx=mcp.ubx, lbg=mcp.lbg, ubg=mcp.ubg)
+    st = solver.stats()
     z = np.array(sol["x"]).ravel()
     nit = int(st.get("iter_count", 0))
     nfev = int(st.get("n_call_nlp_f", 0)) + int(st.get("n_call_nlp_g", 0))
     ngev = int(st.get("n_call_nlp_grad_f", 0)) + int(st.get("n_call_nlp_jac_g", 0))
-    status = st["return_status"]
-    p, q = system.polish(float(z[0]), float(z[1]))
-    ok, message = system.accept(p, q, bool(st["success"]), status)
+    status = st["return_status"] + (" (warm start from the Newton predictor)" if pred is not None else "")
+    p, q, point = system.polish(float(z[0]), float(z[1]))
+    ok, message = system.accept(p, q, bool(st["success"]), status, point)
     return Run(start, p, q, ok, status, message, nit, nfev, ngev, time.perf_counter() - t0)

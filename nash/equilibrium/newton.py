@@ -100,15 +100,12 @@ def run_newton(
         # Shrink the smoothing with the true residual (superlinear once close).
         r0 = float(np.max(np.abs(residual(x, 0.0)[0])))
         eps = min(0.2 * eps, r0)
-    p, q = system.polish(float(x[0]), float(x[1]))
-    if status != "converged" and system.natural_residual(p, q) <= KKT_TOL:
+    p, q, point = system.polish(float(x[0]), float(x[1]))
+    if status != "converged" and point.residual <= KKT_TOL:
         # Degenerate complementarity slows Newton down; the active-set polish finished it.
         status = "converged"
     if status == "converged":
-        ok, message = system.accept(p, q, True, status)
+        ok, message = system.accept(p, q, True, status, point)
     else:
         ok = False
     return Run(start, p, q, ok, status, message, k, nfev, nfev, time.perf_counter() - t0)
-
-
-# --------------------------------------------------------------------------- iterative (Alg. 3)

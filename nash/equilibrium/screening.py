@@ -5,6 +5,15 @@ Every equilibrium is a zero of the natural residual of the first-order map
 residual on a grid.  One vectorised evaluation of ``F`` on an n×n grid and
 the admissible local minima, best first, replace many blind starts; seeded
 random points of the admissible set are the fallback.
+
+The default grid is 11×11 (step 0.1): the Newton predictor and IPOPT that
+start from it converge from far wider basins than a grid cell, so the grid
+only has to separate distinct equilibria.  Measured on 140 random games, the
+11×11 and 21×21 grids find the same equilibria as the exhaustive method; two
+equilibria closer than about 0.1 may share a start, and ``screen=21`` (or
+more) is then the finer search.  The grid evaluation is one
+``Function.map`` call, whose cost grows with the number of points (441 points
+cost about 60 evaluations of one point on the pursuit–evasion example).
 """
 
 from __future__ import annotations
@@ -13,21 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from model import (
-    ErrorModel,
-    InadmissibleError,
-    OptionError,
-    check_probability,
-    spectral_radii,
-    spectral_radius,
-)
+from model import ErrorModel, OptionError, admissible_intervals, check_probability, spectral_radii
 
 from ..kkt import KKTSystem, natural_residuals
 
-__all__ = ["SCREEN_GRID", "choose_starts", "random_admissible", "screened_starts"]
+__all__ = ["SCREEN_GRID", "admissible_extent", "choose_starts", "random_admissible", "screened_starts"]
 
 #: Points per axis of the screening grid.
-SCREEN_GRID = 21
+SCREEN_GRID = 11
 
 
 def _local_minima(res: np.ndarray) -> np.ndarray:
@@ -90,28 +92,48 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
 
 
 def random_admissible(model: ErrorModel, n: int, seed: int | None) -> list[tuple[float, float]]:
-    """``n`` seeded uniform points of the box with ``ρ < 1``."""
+    """``n`` seeded random points of the admissible set ``D``.
+
+    Points are drawn uniformly on the admissible intervals of seeded random
+    lines ``q = const`` and ``p = const`` (:func:`model.admissible_intervals`,
+    exact), so that a small ``D`` — a large ``h`` leaves only a thin cross
+    along the axes — is sampled as well as a large one.  ``D`` always holds
+    ``(0, 0)``, where ``ρ = 0`` (both players always transmit), so the list is
+    never empty.
+    """
     rng = np.random.default_rng(seed)
     pts: list[tuple[float, float]] = []
-    tries = 0
-    while len(pts) < n and tries < 1000 * n:
-        tries += 1
-        pt = (float(rng.random()), float(rng.random()))
-        if spectral_radius(model, *pt) < 1.0:
-            pts.append(pt)
-    if not pts:
-        raise InadmissibleError("the admissible set looks empty: rho >= 1 at every sampled start point")
-    return pts
+    for k in range(max(4 * n, 8)):
+        if len(pts) >= n:
+            break
+        player = 1 + k % 2
+        other = 0.0 if k < 2 else float(rng.random())
+        ivs = admissible_intervals(model, player, other)
+        if not ivs:
+            continue
+        widths = np.array([hi - lo for lo, hi in ivs])
+        lo, hi = ivs[int(rng.choice(len(ivs), p=widths / widths.sum()))] if widths.sum() > 0 else ivs[0]
+        x = float(lo + (hi - lo) * rng.random())
+        pts.append((x, other) if player == 1 else (other, x))
+    return pts or [(0.0, 0.0)]
 
 
-def choose_starts(system: KKTSystem, starts: Any, seed: int | None, default: int) -> list[tuple[float, float]]:
+def admissible_extent(model: ErrorModel) -> str:
+    """How far ``D`` reaches along both axes, in words (for messages)."""
+    p_max = max((hi for _, hi in admissible_intervals(model, 1, 0.0)), default=0.0)
+    q_max = max((hi for _, hi in admissible_intervals(model, 2, 0.0)), default=0.0)
+    return f"along q = 0 the admissible set reaches p = {p_max:.3g}, along p = 0 it reaches q = {q_max:.3g}"
+
+
+def choose_starts(system: KKTSystem, starts: Any, seed: int | None, default: int, grid: int = SCREEN_GRID
+                  ) -> list[tuple[float, float]]:
     """Start points: screened grid minima of the KKT residual (else seeded random points), or the given ones."""
     if starts is None:
         starts = default
     if isinstance(starts, (int, np.integer)) and not isinstance(starts, bool):
         if starts < 1:
             raise OptionError(f"starts must be >= 1 or a list of (p, q) points, got {starts!r}")
-        pts = screened_starts(system, int(starts))
+        pts = screened_starts(system, int(starts), grid)
         if not pts:
             pts = random_admissible(system.cm.error_model, int(starts), seed)
         return pts

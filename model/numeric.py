@@ -1,0 +1,54 @@
+"""Numeric evaluation of CasADi Functions through their buffer interface.
+
+Calling a ``casadi.Function`` from Python on floats converts every argument to
+a ``DM`` and every result back, which costs far more than evaluating the small
+graphs of this package (measured: about 13 µs per call against about 1 µs of
+work for the scalar example's costs).  :class:`NumericFunction` binds numpy
+arrays to the Function's inputs and outputs once (``Function.buffer``), so an
+evaluation is a copy of the arguments into place and one call into the
+compiled evaluation.  Solvers use it on their hot paths; the named
+``casadi.Function`` objects stay the public interface.
+
+An instance holds one set of buffers: it is not for concurrent use from
+several threads (processes each have their own).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["NumericFunction", "flat_function"]
+
+
+class NumericFunction:
+    """``f(*args) -> ndarray``: a Function with one dense output, evaluated on numbers.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        Every input dense; exactly one output (use :func:`flat_function`).
+    """
+
+    def __init__(self, f: ca.Function) -> None:
+        if f.n_out() != 1:
+            raise ValueError(f"NumericFunction needs one output, {f.name()} has {f.n_out()}")
+        self.function = f
+        self._buf, self._eval = f.buffer()
+        self._args = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        self._res = np.zeros(f.nnz_out(0))
+        for i, a in enumerate(self._args):
+            self._buf.set_arg(i, memoryview(a))
+        self._buf.set_res(0, memoryview(self._res))
+
+    def __call__(self, *args: float | np.ndarray) -> np.ndarray:
+        for a, v in zip(self._args, args):
+            a[:] = v
+        self._eval()
+        return self._res.copy()
+
+
+def flat_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str]) -> ca.Function:
+    """A Function whose single output stacks ``outputs``, each densified and column-major."""
+    flat = ca.vertcat(*[ca.vec(ca.densify(o)) for o in outputs])
+    return ca.Function(name, inputs, [flat], input_names, ["out"])
