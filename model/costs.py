@@ -44,6 +44,7 @@ from .discretization import ErrorModel, discretize
 from .errors import InadmissibleError
 from .formatting import format_matrix
 from .game import Game
+from .numeric import sx_function
 from .riccati import SaddlePoint, saddle_point
 from .sigma import SigmaBackend, make_sigma_backend
 from .validation import check_probability
@@ -182,12 +183,12 @@ class CostModel:
         g1 = ca.gradient(J1, x)
         g2 = ca.gradient(J2, x)
         self._sx = {"p": p, "q": q, "Sigma": S, "J1": J1, "J2": J2, "grad_J1": g1, "grad_J2": g2}
-        self.Sigma = ca.Function("Sigma", [p, q], [S], ["p", "q"], ["Sigma"])
-        self.J1 = ca.Function("J1", [p, q], [J1], ["p", "q"], ["J1"])
-        self.J2 = ca.Function("J2", [p, q], [J2], ["p", "q"], ["J2"])
-        self.grad_J1 = ca.Function("grad_J1", [p, q], [g1[0], g1[1]], ["p", "q"], ["dJ1_dp", "dJ1_dq"])
-        self.grad_J2 = ca.Function("grad_J2", [p, q], [g2[0], g2[1]], ["p", "q"], ["dJ2_dp", "dJ2_dq"])
-        self.costs = ca.Function(
+        self.Sigma = sx_function("Sigma", [p, q], [S], ["p", "q"], ["Sigma"])
+        self.J1 = sx_function("J1", [p, q], [J1], ["p", "q"], ["J1"])
+        self.J2 = sx_function("J2", [p, q], [J2], ["p", "q"], ["J2"])
+        self.grad_J1 = sx_function("grad_J1", [p, q], [g1[0], g1[1]], ["p", "q"], ["dJ1_dp", "dJ1_dq"])
+        self.grad_J2 = sx_function("grad_J2", [p, q], [g2[0], g2[1]], ["p", "q"], ["dJ2_dp", "dJ2_dq"])
+        self.costs = sx_function(
             "costs", [p, q], [J1, J2, g1[0], g2[1]], ["p", "q"], ["J1", "J2", "dJ1_dp", "dJ2_dq"]
         )
         self.build_time_s = time.perf_counter() - t0
@@ -198,20 +199,20 @@ class CostModel:
     def hess_J1(self) -> ca.Function:
         s = self._sx
         H = ca.hessian(s["J1"], ca.vertcat(s["p"], s["q"]))[0]
-        return ca.Function("hess_J1", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
+        return sx_function("hess_J1", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
 
     @cached_property
     def hess_J2(self) -> ca.Function:
         s = self._sx
         H = ca.hessian(s["J2"], ca.vertcat(s["p"], s["q"]))[0]
-        return ca.Function("hess_J2", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
+        return sx_function("hess_J2", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
 
     @cached_property
     def kkt(self) -> ca.Function:
         s = self._sx
         x = ca.vertcat(s["p"], s["q"])
         F = ca.vertcat(s["grad_J1"][0], -s["grad_J2"][1])
-        return ca.Function("kkt", [s["p"], s["q"]], [F, ca.jacobian(F, x)], ["p", "q"], ["F", "JF"])
+        return sx_function("kkt", [s["p"], s["q"]], [F, ca.jacobian(F, x)], ["p", "q"], ["F", "JF"])
 
     @cached_property
     def point(self) -> ca.Function:
@@ -219,7 +220,7 @@ class CostModel:
         s = self._sx
         x = ca.vertcat(s["p"], s["q"])
         F = ca.vertcat(s["grad_J1"][0], -s["grad_J2"][1])
-        return ca.Function("point", [s["p"], s["q"]], [s["J1"], s["J2"], F, ca.jacobian(F, x)],
+        return sx_function("point", [s["p"], s["q"]], [s["J1"], s["J2"], F, ca.jacobian(F, x)],
                            ["p", "q"], ["J1", "J2", "F", "JF"])
 
     @property

@@ -18,7 +18,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["NumericFunction", "flat_function"]
+__all__ = ["CSE_MAX_NODES", "NumericFunction", "flat_function", "sx_function"]
+
+#: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
+CSE_MAX_NODES = 10_000
 
 
 class NumericFunction:
@@ -48,7 +51,25 @@ class NumericFunction:
         return self._res.copy()
 
 
+def sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str],
+                output_names: list[str]) -> ca.Function:
+    """``casadi.Function`` with named inputs and outputs, after common-subexpression elimination.
+
+    The cost graphs repeat subexpressions that CasADi's differentiation
+    creates apart; ``casadi.cse`` merges them (measured: the first-order map
+    of the pursuit–evasion example shrinks from 4751 to 1554 instructions,
+    the costs from 1003 to 369), with the same arithmetic.  The elimination
+    costs about 5 µs a node, some thirty times the build itself, so above
+    :data:`CSE_MAX_NODES` (the truncated series with hundreds of terms, the
+    exact backend from n = 3) it is skipped.
+    """
+    outputs = list(outputs)
+    if ca.n_nodes(ca.veccat(*outputs)) <= CSE_MAX_NODES:
+        outputs = ca.cse(outputs)
+    return ca.Function(name, inputs, outputs, input_names, output_names)
+
+
 def flat_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str]) -> ca.Function:
     """A Function whose single output stacks ``outputs``, each densified and column-major."""
     flat = ca.vertcat(*[ca.vec(ca.densify(o)) for o in outputs])
-    return ca.Function(name, inputs, [flat], input_names, ["out"])
+    return sx_function(name, inputs, [flat], input_names, ["out"])

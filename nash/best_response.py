@@ -61,7 +61,7 @@ from model import (
     resolve_truncation,
     spectral_radius,
 )
-from model.numeric import NumericFunction, flat_function
+from model.numeric import NumericFunction, flat_function, sx_function
 
 from .kkt import IPOPT_DEFAULTS
 
@@ -223,9 +223,9 @@ class PlayerProblem:
             f = -self.cm.J2.call({"p": y, "q": x})["J2"]
         df = ca.gradient(f, x)
         d2f = ca.gradient(df, x)
-        self.f = ca.Function(f"f{player}", [x, y], [f], ["x", "y"], ["f"])
-        self.df = ca.Function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
-        self.fgh = ca.Function(f"fgh{player}", [x, y], [f, df, d2f], ["x", "y"], ["f", "df", "d2f"])
+        self.f = sx_function(f"f{player}", [x, y], [f], ["x", "y"], ["f"])
+        self.df = sx_function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
+        self.fgh = sx_function(f"fgh{player}", [x, y], [f, df, d2f], ["x", "y"], ["f", "df", "d2f"])
         # Numeric twins for the hot paths (see model.numeric).
         self._f = NumericFunction(self.f)
         self._fgh = NumericFunction(flat_function(f"fgh{player}_flat", [x, y], [f, df, d2f], ["x", "y"]))

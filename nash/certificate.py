@@ -23,8 +23,6 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import numpy as np
-
 from model import Game, check_positive, check_probability, cost_model, resolve_truncation
 
 from .best_response import BestResponseResult, best_response
@@ -192,7 +190,7 @@ def certificate(
             gains.append(math.nan)
             reasons.append(f"player {i}'s best response was not verified ({br.status})")
     step = point.newton_step()
-    dist = math.inf if step is None else float(np.max(np.abs(step)))
+    dist = math.inf if step is None else max(abs(step[0]), abs(step[1]))
     if not dist <= xtol:
         reasons.append(f"estimated distance to the equilibrium {dist:.2g} > xtol {xtol:g} "
                        "(Newton step on the first-order conditions)")

@@ -81,69 +81,100 @@ def free_coordinates(x: np.ndarray, F: np.ndarray) -> list[int]:
 def newton_step(F: np.ndarray, JF: np.ndarray, free: list[int]) -> np.ndarray | None:
     """Newton step ``d`` on ``F = 0`` over ``free`` (zero elsewhere); ``None`` if singular or not finite.
 
-    The system has two unknowns at most, so it is solved in closed form
-    (numpy's general solver costs more than the evaluation of ``F`` here);
-    a pivot below ``1e-14`` of the matrix's size counts as singular.
+    Two unknowns at most: solved in closed form (numpy's general solver costs
+    more than an evaluation of ``F`` here); a pivot below ``1e-14`` of the
+    matrix's size counts as singular.
     """
-    d = np.zeros(len(F))
-    size = float(np.max(np.abs(JF))) if JF.size else 0.0
-    if len(free) == 1:
-        i = free[0]
-        if not abs(JF[i, i]) > 1e-14 * size:
-            return None
-        d[i] = -F[i] / JF[i, i]
-    elif len(free) == 2:
-        a, b, c, e = JF[0, 0], JF[0, 1], JF[1, 0], JF[1, 1]
+    d = _step(float(F[0]), float(F[1]), float(JF[0, 0]), float(JF[0, 1]), float(JF[1, 0]), float(JF[1, 1]),
+              0 in free, 1 in free)
+    return None if d is None else np.array(d)
+
+
+def _clip(v: float) -> float:
+    return 0.0 if v < 0.0 else min(v, 1.0)
+
+
+def _held(x: float, f: float) -> bool:
+    return (x == 0.0 and f >= 0.0) or (x == 1.0 and f <= 0.0)
+
+
+def _step(f1: float, f2: float, a: float, b: float, c: float, e: float, free1: bool, free2: bool
+          ) -> tuple[float, float] | None:
+    size = max(abs(a), abs(b), abs(c), abs(e))
+    if free1 and free2:
         det = a * e - b * c
         if not abs(det) > 1e-14 * size * size:
             return None
-        d[0] = (-F[0] * e + b * F[1]) / det
-        d[1] = (c * F[0] - a * F[1]) / det
-    elif free:
-        try:
-            d[free] = np.linalg.solve(JF[np.ix_(free, free)], -F[free])
-        except np.linalg.LinAlgError:
+        d = ((-f1 * e + b * f2) / det, (c * f1 - a * f2) / det)
+    elif free1:
+        if not abs(a) > 1e-14 * size:
             return None
-    return d if np.all(np.isfinite(d)) else None
+        d = (-f1 / a, 0.0)
+    elif free2:
+        if not abs(e) > 1e-14 * size:
+            return None
+        d = (0.0, -f2 / e)
+    else:
+        d = (0.0, 0.0)
+    return d if math.isfinite(d[0]) and math.isfinite(d[1]) else None
 
 
 @dataclass(frozen=True)
 class KKTPoint:
-    """The first-order map at one point, from one call.
+    """The first-order map at one point ``(p, q)``, from one evaluation.
 
     Attributes
     ----------
-    x : ndarray
-        ``(p, q)``.
-    J1, J2 : float
-    F : ndarray
-        ``[∂J1/∂p, −∂J2/∂q]``.
-    JF : ndarray
-        Its 2×2 Jacobian.
+    p, q, J1, J2 : float
+    F1, F2 : float
+        ``F = [∂J1/∂p, −∂J2/∂q]``.
+    JF : tuple of float
+        Its Jacobian, row by row: ``(∂F1/∂p, ∂F1/∂q, ∂F2/∂p, ∂F2/∂q)``.
     scale : float
         ``max(1, |J1|, |J2|)``.
     """
 
-    x: np.ndarray
+    p: float
+    q: float
     J1: float
     J2: float
-    F: np.ndarray
-    JF: np.ndarray
+    F1: float
+    F2: float
+    JF: tuple[float, float, float, float]
     scale: float
 
     @property
-    def residuals(self) -> np.ndarray:
+    def x(self) -> np.ndarray:
+        return np.array([self.p, self.q])
+
+    @property
+    def F(self) -> np.ndarray:
+        return np.array([self.F1, self.F2])
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        return np.array(self.JF).reshape(2, 2)
+
+    @property
+    def finite(self) -> bool:
+        return math.isfinite(self.F1) and math.isfinite(self.F2)
+
+    @property
+    def residuals(self) -> tuple[float, float]:
         """Natural residual of each coordinate, absolute."""
-        return natural_residuals(self.x, self.F)
+        return abs(self.p - _clip(self.p - self.F1)), abs(self.q - _clip(self.q - self.F2))
 
     @property
     def residual(self) -> float:
         """Largest natural residual relative to the cost scale."""
-        return float(np.max(natural_residuals(self.x, self.F / self.scale)))
+        s = self.scale
+        return max(abs(self.p - _clip(self.p - self.F1 / s)), abs(self.q - _clip(self.q - self.F2 / s)))
 
-    def newton_step(self) -> np.ndarray | None:
-        """Newton step on the coordinates not held at a bound (``None`` if singular)."""
-        return newton_step(self.F, self.JF, free_coordinates(self.x, self.F))
+    def newton_step(self, free: tuple[bool, bool] | None = None) -> tuple[float, float] | None:
+        """Newton step on the coordinates not held at a bound (or on ``free``); ``None`` if singular."""
+        if free is None:
+            free = (not _held(self.p, self.F1), not _held(self.q, self.F2))
+        return _step(self.F1, self.F2, *self.JF, *free)
 
 
 class KKTSystem:
@@ -158,7 +189,8 @@ class KKTSystem:
         self.cm = cm
         p, q = ca.SX.sym("p"), ca.SX.sym("q")
         pt = cm.point.call({"p": p, "q": q})
-        self._point = NumericFunction(flat_function("kkt_point", [p, q], [pt["J1"], pt["J2"], pt["F"], pt["JF"]],
+        # JF transposed in the flat vector so that it reads row by row.
+        self._point = NumericFunction(flat_function("kkt_point", [p, q], [pt["J1"], pt["J2"], pt["F"], pt["JF"].T],
                                                     ["p", "q"]))
         c = cm.costs.call({"p": p, "q": q})
         self._costs_flat = flat_function("costs_flat", [p, q], [c["J1"], c["J2"], c["dJ1_dp"], c["dJ2_dq"]],
@@ -168,10 +200,9 @@ class KKTSystem:
 
     def at(self, p: float, q: float) -> KKTPoint:
         """Costs, ``F``, ``JF`` and the cost scale at ``(p, q)`` (one evaluation)."""
-        v = self._point(p, q)
-        J1, J2 = float(v[0]), float(v[1])
-        return KKTPoint(np.array([p, q], dtype=float), J1, J2, v[2:4], v[4:8].reshape(2, 2, order="F"),
-                        cost_scale(J1, J2))
+        v = self._point(p, q).tolist()
+        J1, J2 = v[0], v[1]
+        return KKTPoint(float(p), float(q), J1, J2, v[2], v[3], (v[4], v[5], v[6], v[7]), cost_scale(J1, J2))
 
     def F(self, p: float, q: float) -> np.ndarray:
         """``F = [∂J1/∂p, −∂J2/∂q]`` at ``(p, q)``."""
@@ -206,30 +237,30 @@ class KKTSystem:
     def distance_estimate(self, p: float, q: float) -> float:
         """Max-norm of the Newton step on the free coordinates: an estimate of the distance to the KKT point."""
         d = self.at(p, q).newton_step()
-        return math.inf if d is None else float(np.max(np.abs(d)))
+        return math.inf if d is None else max(abs(d[0]), abs(d[1]))
 
     def predict(self, p: float, q: float, max_steps: int = 30) -> KKTPoint | None:
         """Projected Newton steps on ``F = 0`` from ``(p, q)``: the KKT point they reach, or ``None``.
 
         Each step solves the linearised conditions on the coordinates no bound
-        holds (:func:`free_coordinates`, re-evaluated every step so that a
-        bound can become active or free) and is projected on the box.  Only the
-        end point is checked to lie in the admissible set (one ρ evaluation
-        costs more than a Newton step here).  It is the cheap predictor that
-        warm-starts IPOPT and tells which start points lead to an equilibrium
-        already found; it decides nothing by itself.
+        holds (re-evaluated every step, so that a bound can become active or
+        free) and is projected on the box.  Only the end point is checked to
+        lie in the admissible set (one ρ evaluation costs more than a Newton
+        step here).  It is the cheap predictor that warm-starts IPOPT and tells
+        which start points lead to an equilibrium already found; it decides
+        nothing by itself.
         """
         here = self.at(p, q)
         for _ in range(max_steps):
             d = here.newton_step()
             if d is None:
                 return None
-            here = self.at(*np.clip(here.x + d, 0.0, 1.0))
-            if not np.all(np.isfinite(here.F)):
+            here = self.at(_clip(here.p + d[0]), _clip(here.q + d[1]))
+            if not here.finite:
                 return None
-            if np.max(np.abs(d)) <= 1e-13 or here.residual <= 1e-14:
+            if max(abs(d[0]), abs(d[1])) <= 1e-13 or here.residual <= 1e-14:
                 break
-        if here.residual > KKT_TOL or not self.rho(here.x[0], here.x[1]) < 1.0:
+        if here.residual > KKT_TOL or not self.rho(here.p, here.q) < 1.0:
             return None
         return here
 
@@ -245,27 +276,30 @@ class KKTSystem:
         not larger.  Returns the point and the first-order map there.
         """
         start = self.at(p, q)
-        y, F = start.x.copy(), start.F
-        for i in range(2):
-            if y[i] <= tol and F[i] >= -1e-6 * max(1.0, abs(F[i])):
-                y[i] = 0.0
-            elif y[i] >= 1.0 - tol and F[i] <= 1e-6 * max(1.0, abs(F[i])):
-                y[i] = 1.0
-        free = [i for i in range(2) if 0.0 < y[i] < 1.0]
-        here = start if np.array_equal(y, start.x) else self.at(y[0], y[1])
+
+        def snap(x: float, f: float) -> float:
+            if x <= tol and f >= -1e-6 * max(1.0, abs(f)):
+                return 0.0
+            if x >= 1.0 - tol and f <= 1e-6 * max(1.0, abs(f)):
+                return 1.0
+            return x
+
+        y = (snap(start.p, start.F1), snap(start.q, start.F2))
+        free = (0.0 < y[0] < 1.0, 0.0 < y[1] < 1.0)
+        here = start if y == (start.p, start.q) else self.at(*y)
         for _ in range(6):
-            if not free or here.residual <= 1e-15:
+            if not (free[0] or free[1]) or here.residual <= 1e-15:
                 break
-            d = newton_step(here.F, here.JF, free)
+            d = here.newton_step(free)
             if d is None:
                 break
-            here = self.at(*np.clip(here.x + d, 0.0, 1.0))
-            if np.max(np.abs(d)) <= 1e-15:
+            here = self.at(_clip(here.p + d[0]), _clip(here.q + d[1]))
+            if max(abs(d[0]), abs(d[1])) <= 1e-15:
                 break
         # Rounding makes residuals of 1e-15 incomparable: accept at that level too.
-        if (here is not start and here.residual <= max(start.residual, 1e-12)
-                and self.rho(here.x[0], here.x[1]) < 1.0):
-            return float(here.x[0]), float(here.x[1]), here
+        if (here is not start and here.finite and here.residual <= max(start.residual, 1e-12)
+                and self.rho(here.p, here.q) < 1.0):
+            return here.p, here.q, here
         return float(p), float(q), start
 
     def accept(self, p: float, q: float, converged: bool, status: str,

@@ -61,6 +61,7 @@ WARM_OPTIONS: dict[str, Any] = {
     "ipopt.bound_frac": 1e-12,
     "ipopt.slack_bound_push": 1e-12,
     "ipopt.slack_bound_frac": 1e-12,
+    "ipopt.nlp_scaling_method": "none",      # the equations are already scaled by s
     "calc_lam_p": False,
 }
 
@@ -92,7 +93,7 @@ class McpSolver:
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
         hess = ca.Function("nlp_hess_l", [z, s, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(comp, z)[0])],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        nlp = {"x": z, "p": s, "f": comp, "g": g}
+        nlp = {"x": z, "p": s, "f": comp, "g": ca.cse(g)}
         common = {**IPOPT_DEFAULTS, "hess_lag": hess}
         self.robust = ca.nlpsol("mcp", "ipopt", nlp, {**common, **ROBUST_OPTIONS})
         self.warm = ca.nlpsol("mcp_warm", "ipopt", nlp, {**common, **WARM_OPTIONS})
@@ -121,7 +122,7 @@ def run_mcp(system: KKTSystem, start: tuple[float, float],
     mcp = mcp_solver(system.cm)
     pred = system.predict(*start)
     if pred is not None:
-        x = pred.x
+        x = (pred.p, pred.q)
         for k in known:
             if max(abs(x[0] - k[0]), abs(x[1] - k[1])) <= DEDUP_TOL:
                 return Run(start, float(k[0]), float(k[1]), True, "known",

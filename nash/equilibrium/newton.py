@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from model import CostModel
+from model.numeric import sx_function
 
 from ..kkt import KKT_TOL, KKTSystem
 from .results import Run
@@ -39,7 +40,7 @@ def fischer_burmeister(cm: CostModel) -> ca.Function:
         return u + v - ca.sqrt(u**2 + v**2 + 2 * eps**2)
 
     R = ca.vertcat(*[fb(x[i], -fb(1 - x[i], -F[i])) for i in range(2)])
-    return ca.Function("fb", [x, eps], [R, ca.jacobian(R, x)], ["x", "eps"], ["R", "JR"])
+    return sx_function("fb", [x, eps], [R, ca.jacobian(R, x)], ["x", "eps"], ["R", "JR"])
 
 
 def run_newton(
