@@ -41,7 +41,7 @@ import numpy as np
 
 from .admissible import spectral_radius
 from .discretization import ErrorModel, discretize
-from .errors import InadmissibleError
+from .errors import InadmissibleError, NumericalRangeError
 from .formatting import format_matrix
 from .game import Game
 from .riccati import SaddlePoint, saddle_point
@@ -57,6 +57,8 @@ class CostEvaluation:
 
     Outside the admissible set (``admissible`` false) the costs, ``Sigma`` and
     derivatives are NaN: there the series diverges and no value is meaningful.
+    Inside it every value is finite (:meth:`CostModel.evaluate` raises
+    :class:`~model.errors.NumericalRangeError` otherwise).
     """
 
     p: float
@@ -244,10 +246,24 @@ class CostModel:
             ``p`` or ``q`` is not a number in ``[0, 1]``.
         InadmissibleError
             With ``strict`` and ``ρ(p, q) ≥ 1``.
+        NumericalRangeError
+            A value at an admissible point (``J1``, ``J2``, ``Σ∞``, a derivative,
+            ``ρ``) is not finite: it overflows double precision.  Values are
+            returned as computed up to that limit, however large: for the scalar
+            example at ``h = 200``, ``J1(0, 0) = J̃* + λ11 + λ12 ≈ 8.5e259`` is
+            exact, while ``∂J1/∂p = tr(Λ̃ Σ_p) − λ11`` there is about ``1e520``
+            and raises.  No ``NaN`` or ``inf`` is ever returned for an
+            admissible point.
         """
         p = check_probability("p", p)
         q = check_probability("q", q)
-        rho = self.rho(p, q)
+        with np.errstate(all="ignore"):
+            rho = self.rho(p, q)
+        if not math.isfinite(rho):
+            raise NumericalRangeError(
+                f"rho(p, q) at (p, q) = ({p:g}, {q:g}) is not a finite number: the Stein operator "
+                "M o (Phi X Phi') overflows double precision (see model.discretization)"
+            )
         N = 2 * self.game.n
         common = {"p": p, "q": q, "rho": rho, "sigma": self.sigma, "truncation": self.truncation}
         if not rho < 1.0:
@@ -263,19 +279,40 @@ class CostModel:
                 truncation_bound=(math.inf if self.truncation is not None else None),
                 grad_J1=nan2, grad_J2=nan2, hess_J1=nan22, hess_J2=nan22, **common,
             )
-        extra: dict[str, Any] = {}
-        if derivatives:
-            extra = {
-                "grad_J1": np.array([float(v) for v in self.grad_J1(p, q)]),
-                "grad_J2": np.array([float(v) for v in self.grad_J2(p, q)]),
-                "hess_J1": np.array(self.hess_J1(p, q)),
-                "hess_J2": np.array(self.hess_J2(p, q)),
+        with np.errstate(all="ignore"):
+            values: dict[str, Any] = {
+                "J1": float(self.J1(p, q)), "J2": float(self.J2(p, q)), "Sigma": np.array(self.Sigma(p, q)),
             }
-        return CostEvaluation(
-            J1=float(self.J1(p, q)), J2=float(self.J2(p, q)), admissible=True,
-            Sigma=np.array(self.Sigma(p, q)),
-            truncation_bound=self.backend.bound(self.error_model, p, q, rho),
-            **common, **extra,
+            if derivatives:
+                values.update(
+                    grad_J1=np.array([float(v) for v in self.grad_J1(p, q)]),
+                    grad_J2=np.array([float(v) for v in self.grad_J2(p, q)]),
+                    hess_J1=np.array(self.hess_J1(p, q)),
+                    hess_J2=np.array(self.hess_J2(p, q)),
+                )
+            bound = self.backend.bound(self.error_model, p, q, rho)
+        for name, value in values.items():
+            if not np.all(np.isfinite(value)):
+                raise self._overflow(name, p, q, rho, values)
+        if bound is not None and math.isnan(bound):
+            raise self._overflow("truncation_bound", p, q, rho, values)
+        return CostEvaluation(admissible=True, truncation_bound=bound, **common, **values)
+
+    def _overflow(self, name: str, p: float, q: float, rho: float, values: dict[str, Any]) -> NumericalRangeError:
+        """The error for a quantity that is not finite at an admissible point: what overflowed, and why."""
+        em = self.error_model
+        sizes = [f"J~* = {em.J_tilde_star:.3g}", f"largest |Lambda~| = {float(np.max(np.abs(em.Lambda_tilde))):.3g}",
+                 f"largest |W| = {float(np.max(np.abs(em.W))):.3g}"]
+        sigma = values.get("Sigma")
+        if sigma is not None and np.all(np.isfinite(sigma)):
+            sizes.append(f"largest |Sigma_inf| = {float(np.max(np.abs(sigma))):.3g}")
+        mu = float(np.max(np.linalg.eigvals(em.A_bar).real))
+        hint = (f"with the unstable mode mu = {mu:.4g} of A these grow like e^(2 h mu) (h = {self.game.h:g}); "
+                "a smaller h keeps them in range" if mu > 0 else
+                "the entries of A, G, Q, R1, R2 span too many orders of magnitude for double precision")
+        return NumericalRangeError(
+            f"{name} at (p, q) = ({p:g}, {q:g}) is not a finite number although rho = {rho:.6g} < 1: "
+            f"it overflows double precision ({', '.join(sizes)}); {hint}"
         )
 
 

@@ -3,18 +3,25 @@
 Between transmissions the errors ``e = [x − x̂1; x − x̂2]`` obey
 ``de = Ā e dt + Ḡ dW``.  Over one step ``h`` this gives ``Φ = e^{Āh}``, the
 noise covariance ``W``, the averaged weight ``Λ̃ = Λ̄(h)/h`` and the constant
-``φ(h)/h``, all computed here from block-matrix exponentials (Van Loan, 1978),
-so no quadrature is involved.
+``φ(h)/h``, all computed here from block-matrix exponentials (Van Loan, 1978)
+on a short step and exact doubling formulas up to ``h``, so no quadrature is
+involved and the values stay accurate for long steps.  Every quantity is
+checked for finiteness here; one that overflows (a long step with an unstable
+``A``, entries too large for double precision) raises
+:class:`~model.errors.NumericalRangeError` naming the cause and the range of
+``h`` that works.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
 
+from .errors import NumericalRangeError
 from .game import Game
 from .riccati import SaddlePoint, saddle_point
 
@@ -90,7 +97,15 @@ def error_drift(game: Game, saddle: SaddlePoint | None = None) -> tuple[np.ndarr
 
 
 def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(e^{Fh}, ∫_0^h e^{Fs} V e^{F's} ds)`` from one block exponential."""
+    """``(e^{Fh}, ∫_0^h e^{Fs} V e^{F's} ds)`` from one block exponential.
+
+    Accurate only for a short step: the block matrix holds both ``e^{−Fh}``
+    and ``e^{F'h}``, so the product that forms the integral loses about
+    ``log10 ‖e^{−Fh}‖‖e^{Fh}‖`` digits (measured on the scalar example: a
+    relative error of 2e-6 in ``Λ̄`` at ``h = 20``, none correct at ``h = 50``).
+    :func:`_exact_blocks` therefore calls it with ``‖F‖₁ h ≤`` :data:`VAN_LOAN_STEP`
+    only.
+    """
     N = F.shape[0]
     C = np.block([[-F, V], [np.zeros((N, N)), F.T]])
     E = sla.expm(C * h)
@@ -99,7 +114,7 @@ def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarra
 
 
 def _phi_integral(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float:
-    """``φ(h) = ∫_0^h tr(Λ W(t)) dt`` exactly.
+    """``φ(h) = ∫_0^h tr(Λ W(t)) dt`` exactly (for a short step, see :func:`_exact_blocks`).
 
     ``W(t)`` solves the linear ODE ``W' = ĀW + WĀ' + ḠḠ'`` with ``W(0) = 0``;
     appending the integrator ``φ' = tr(ΛW)`` and a constant state gives one
@@ -117,11 +132,121 @@ def _phi_integral(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) 
     return float(z[N * N])
 
 
+#: Largest ``‖Ā‖₁ t`` for which the block exponentials are formed directly;
+#: longer steps are reached by doubling (:func:`_exact_blocks`).
+VAN_LOAN_STEP = 0.5
+
+#: ``log`` of the largest double (``≈ 709.78``): a quantity growing like
+#: ``e^{x}`` overflows once ``x`` exceeds it.
+LOG_MAX_FLOAT = float(np.log(np.finfo(float).max))
+
+
+def _exact_blocks(
+    A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(Φ(h), W(h), Λ̄(h), φ(h))`` by Van Loan blocks on a short step, then doubling.
+
+    With ``t = h / 2^k`` and ``‖Ā‖₁ t ≤`` :data:`VAN_LOAN_STEP`, the four
+    quantities at ``t`` come from block exponentials (accurate there), and
+    ``k`` doublings give them at ``h``:
+
+        Φ(2t) = Φ(t)²,      W(2t) = W(t) + Φ(t) W(t) Φ(t)',
+        Λ̄(2t) = Λ̄(t) + Φ(t)' Λ̄(t) Φ(t),   φ(2t) = 2 φ(t) + tr(Λ̄(t) W(t)),
+
+    (from ``W(t + s) = W(s) + Φ(s) W(t) Φ(s)'`` integrated over ``s ∈ [0, t]``).
+    Each doubling adds PSD terms to ``W``, so its relative accuracy is kept at
+    any ``h``; a single block exponential over a long step would contain
+    ``e^{−Āh}`` and lose every digit (see :func:`_van_loan_gramian`).
+
+    Returns non-finite values when a quantity overflows; :func:`discretize`
+    turns that into :class:`~model.errors.NumericalRangeError`.
+    """
+    norm = float(np.linalg.norm(A_bar, 1))
+    k = 0
+    if norm * h > VAN_LOAN_STEP:
+        k = int(math.ceil(math.log2(norm * h / VAN_LOAN_STEP)))
+    t = math.ldexp(h, -k)
+    Phi, W = _van_loan_gramian(A_bar, GG, t)
+    _, Lam_bar = _van_loan_gramian(A_bar.T, Lam, t)
+    phi = _phi_integral(A_bar, GG, Lam, t)
+    for _ in range(k):
+        phi = 2.0 * phi + float(np.sum(Lam_bar * W.T))  # tr(Λ̄ W)
+        W = W + Phi @ W @ Phi.T
+        W = 0.5 * (W + W.T)
+        Lam_bar = Lam_bar + Phi.T @ Lam_bar @ Phi
+        Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
+        Phi = Phi @ Phi
+        if not (math.isfinite(phi) and np.isfinite(W).all() and np.isfinite(Lam_bar).all()
+                and np.isfinite(Phi).all()):
+            break  # overflowed: discretize() says which quantity and why
+    return Phi, W, Lam_bar, phi
+
+
+def _finite(x) -> bool:
+    return bool(np.all(np.isfinite(x)))
+
+
+def _blocks_finite(Phi: np.ndarray, W: np.ndarray, Lam_bar: np.ndarray, phi: float, h: float) -> bool:
+    """Every quantity of the error model finite, including ``Φ ⊗ Φ`` (the Stein operator) and ``φ/h``."""
+    if not (_finite(Phi) and _finite(W) and _finite(Lam_bar) and math.isfinite(phi)):
+        return False
+    big = float(np.max(np.abs(Phi)))
+    # Entries of Φ ⊗ Φ are products of two entries of Φ; a row of T sums N² of them.
+    return big * big * Phi.shape[0] ** 2 < np.finfo(float).max and math.isfinite(phi / h) \
+        and _finite(Lam_bar / h)
+
+
+def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float | None:
+    """The largest step (to about 1 %) for which every quantity stays finite; ``None`` if none is."""
+    lo = min(h, VAN_LOAN_STEP / max(float(np.linalg.norm(A_bar, 1)), 1e-300)) * 2.0**-20
+    if not _blocks_finite(*_exact_blocks(A_bar, GG, Lam, lo), lo):
+        return None
+    hi = h
+    while hi / lo > 1.01:
+        mid = math.sqrt(lo * hi)
+        if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid), mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray) -> NumericalRangeError:
+    """The error that says which input makes the error model overflow, and what range works."""
+    h = game.h
+    mu = float(np.max(np.linalg.eigvals(A_bar).real))
+    h_max = _largest_finite_h(A_bar, GG, Lam, h) if game.discretization == "exact" else None
+    what = ("the error model (Phi = e^(A_bar h), W = int_0^h e^(A_bar s) G_bar G_bar' e^(A_bar' s) ds, "
+            "Lambda_bar(h), phi(h)) overflows double precision")
+    if game.discretization == "euler":
+        return NumericalRangeError(
+            f"h = {h:g} with the Euler discretisation: {what} (Phi = I + h A_bar, W = h G_bar G_bar'); "
+            "h or the entries of A, G, Q, R1, R2 are too large"
+        )
+    if h_max is None:
+        return NumericalRangeError(
+            f"{what} at every step h, so the entries of the game are too large for double precision "
+            f"(largest |G G'| = {float(np.max(np.abs(GG))):.3g}, largest |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
+            f"largest |A_bar| = {float(np.max(np.abs(A_bar))):.3g}); rescale A, G, Q, R1, R2"
+        )
+    if mu > 0:
+        why = (f"between transmissions the estimation errors grow like e^(h mu), mu = max Re eig(A_bar) = {mu:.6g} "
+               f"(an unstable mode of A), and W, Phi (x) Phi and phi(h) like e^(2 h mu) = e^{2 * h * mu:.4g}, "
+               f"beyond the largest double (about e^{LOG_MAX_FLOAT:.1f})")
+    else:
+        why = "W and phi(h) grow with h (polynomially, A_bar has no unstable mode) beyond the largest double"
+    return NumericalRangeError(
+        f"h = {h:g} is too large for this game: {what}; {why}; h up to about {h_max:.4g} works for this game"
+    )
+
+
 @lru_cache(maxsize=64)
 def discretize(game: Game) -> ErrorModel:
     """Discretise the error model of ``game`` with step ``game.h``.
 
-    With ``game.discretization == "euler"``: ``Φ ≈ I + hĀ``, ``W ≈ hḠḠ'``,
+    With ``game.discretization == "exact"`` every quantity is exact up to
+    rounding at any ``h`` (see :func:`_exact_blocks`: block exponentials on a
+    short step, then doubling).  With ``"euler"``: ``Φ ≈ I + hĀ``, ``W ≈ hḠḠ'``,
     ``Λ̃ ≈ Λ`` and ``φ(h)/h ≈ h tr(ΛḠḠ')/2`` (the leading term of the exact
     value; it vanishes as h → 0).
 
@@ -133,23 +258,46 @@ def discretize(game: Game) -> ErrorModel:
     ------
     GameError
         If the game has no saddle point (see :func:`saddle_point`).
+    NumericalRangeError
+        If a quantity of the error model overflows double precision.  With an
+        unstable ``A``, ``Φ = e^{Āh}`` grows like ``e^{μh}`` and ``W``, ``φ(h)``
+        and ``Φ ⊗ Φ`` like ``e^{2μh}``, ``μ = max Re λ(Ā) > 0`` (an eigenvalue
+        of ``A``; ``Ā``'s spectrum is that of ``A`` and ``Ã``), so ``h`` is
+        limited to roughly ``709 / (2μ)`` (scalar example: ``μ = 1.5``,
+        ``h ≲ 235``); the message gives the limit for the game.  Below it the
+        values can be astronomically large and are still exact: at
+        ``p = q = 0`` (both players always transmit) ``Σ∞ = 0`` and the costs
+        are ``J̃* = J* + φ(h)/h`` plus the transmission costs.
+
+    Notes
+    -----
+    Whether a value is finite is checked here, where it is computed, so that
+    no ``inf`` or ``NaN`` reaches the costs.
     """
     s = saddle_point(game)
     A_bar, G_bar, Lam = error_drift(game, s)
     h = game.h
     N = A_bar.shape[0]
-    GG = G_bar @ G_bar.T
-    if game.discretization == "exact":
-        Phi, W = _van_loan_gramian(A_bar, GG, h)
-        _, Lam_bar = _van_loan_gramian(A_bar.T, Lam, h)
-        phi = _phi_integral(A_bar, GG, Lam, h)
-    else:
-        Phi = np.eye(N) + h * A_bar
-        W = h * GG
-        Lam_bar = h * Lam
-        phi = 0.5 * h * h * float(np.trace(Lam @ GG))
-    W = 0.5 * (W + W.T)
-    Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
+    with np.errstate(over="ignore", invalid="ignore"):
+        GG = G_bar @ G_bar.T
+        if not (_finite(A_bar) and _finite(GG) and _finite(Lam)):
+            raise NumericalRangeError(
+                "the continuous error model (A_bar, G_bar G_bar', Lambda = diag(Lambda1, -Lambda2)) is not finite: "
+                f"largest |G G'| = {float(np.nanmax(np.abs(GG))):.3g}, largest |P^-1 Lambda_i| up to "
+                f"{float(np.nanmax(np.abs(A_bar))):.3g}; the entries of A, G, Q, R1, R2 are too large for "
+                "double precision; rescale them"
+            )
+        if game.discretization == "exact":
+            Phi, W, Lam_bar, phi = _exact_blocks(A_bar, GG, Lam, h)
+        else:
+            Phi = np.eye(N) + h * A_bar
+            W = h * GG
+            Lam_bar = h * Lam
+            phi = 0.5 * h * h * float(np.trace(Lam @ GG))
+        W = 0.5 * (W + W.T)
+        Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
+        if not _blocks_finite(Phi, W, Lam_bar, phi, h) or not math.isfinite(s.J_star + phi / h):
+            raise _overflow_error(game, A_bar, GG, Lam)
     model = ErrorModel(
         n=game.n, h=h, method=game.discretization, A_bar=A_bar, G_bar=G_bar,
         Phi=Phi, W=W, Lambda=Lam, Lambda_bar=Lam_bar, Lambda_tilde=Lam_bar / h,

@@ -11,6 +11,7 @@ __all__ = [
     "CcgameError",
     "GameError",
     "InadmissibleError",
+    "NumericalRangeError",
     "OptionError",
     "ProbabilityError",
 ]
@@ -34,3 +35,13 @@ class ProbabilityError(CcgameError):
 
 class InadmissibleError(CcgameError):
     """A point lies outside the admissible set ``D = {rho(p, q) < 1}``."""
+
+
+class NumericalRangeError(GameError):
+    """The game is valid, but a quantity of its model does not fit in double precision.
+
+    Raised where the quantity is computed (saddle point, error model, costs,
+    derivatives) instead of letting ``inf`` or ``NaN`` travel on.  The message
+    names the quantity, the input responsible (usually ``h``, or entries of
+    very different sizes) and the range that works.
+    """
