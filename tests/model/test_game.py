@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, scalar_kwargs
 
 from model import Game, GameError, load_game
+from tests.helpers import EXAMPLES, scalar_kwargs
 
 
 def test_scalar_example_file_is_the_paper_game(scalar_game):
@@ -146,15 +146,19 @@ BASE_TOML = (EXAMPLES / "scalar.toml").read_text()
     (lambda t: t[: t.index("[weights]")], r"missing table \[weights\]"),
     (lambda t: t.replace("lambda11 = 25.0", 'lambda11 = "25"'), "lambda11 must be a real number, got str"),
     (lambda t: t.replace("# cost_per = \"step\"", "cost_per = 3"), "cost_per must be a string"),
-    (lambda t: t.replace("A = [[1.5]]", "A = 1.5"), None),
 ])
 def test_toml_schema_errors(tmp_path, edit, match):
     path = _write(tmp_path, edit(BASE_TOML))
-    if match is None:
-        assert load_game(path).A.shape == (1, 1)
-        return
     with pytest.raises(GameError, match=match):
         load_game(path)
+
+
+def test_toml_scalar_stands_for_a_one_by_one_matrix(tmp_path):
+    text = BASE_TOML.replace("A = [[1.5]]", "A = 1.5")
+    assert text != BASE_TOML
+    path = _write(tmp_path, text)
+    game = load_game(path)
+    assert game.A.shape == (1, 1) and game == load_game(EXAMPLES / "scalar.toml")
 
 
 def test_file_that_is_not_toml(tmp_path):

@@ -1,0 +1,128 @@
+"""Σ∞ backends: the exact graph and the truncated series against the reference's Kronecker
+solve, the truncation error against its bound and its rate, and the backend registry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from model import (
+    DEFAULT_TRUNCATION,
+    MAX_TRUNCATION,
+    OptionError,
+    cost_model,
+    make_sigma_backend,
+    resolve_truncation,
+)
+from tests.helpers import random_game
+from tests.reference import reference
+
+#: The graph's symbolic solve and the dense Kronecker solve agree to rounding times the
+#: condition number of I - L, which grows like 1/(1 - rho): 1e3 at rho = 0.999.
+SOLVE_RTOL = 1e-9
+#: The same for random games and random points with rho < 0.999.
+RANDOM_RTOL = 1e-8
+#: The truncated series' error falls like rho^{t_p} (Perron mode); between t_p = 100 and
+#: 400 the measured rate is within 2% of log(rho) (scalar, pursuit-evasion) and within
+#: 8% for a non-normal n = 3 operator; this allows 10%.
+RATE_RTOL = 0.1
+RHO_LEVELS = (0.9, 0.99, 0.999)
+
+
+def points(ref):
+    pts = [(0.0, 0.0), (0.1, 0.2), (0.4, 0.5), (0.7, 0.3)]
+    return pts + [(ref.edge(1, 0.5, 0.5, 1.0, level), 0.5) for level in RHO_LEVELS]
+
+
+@pytest.mark.parametrize("which", ["scalar", "pe", "n3"])
+def test_exact_backend_matches_the_kronecker_solve_up_to_rho_0999(games, which):
+    game = games[which]
+    cm, ref = cost_model(game, "exact"), reference(game)
+    pts = points(ref)
+    assert max(ref.rho(p, q) for p, q in pts) > 0.998
+    for p, q in pts:
+        assert ref.rho(p, q) < 1
+        want = ref.Sigma(p, q)
+        np.testing.assert_allclose(np.array(cm.Sigma(p, q)), want, rtol=SOLVE_RTOL,
+                                   atol=SOLVE_RTOL * np.abs(want).max(), err_msg=f"(p, q) = ({p}, {q})")
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), p=st.floats(0, 1), q=st.floats(0, 1))
+def test_exact_backend_on_random_games(seed, p, q):
+    game = random_game(seed % 7)  # a few cached graphs, many points
+    ref = reference(game)
+    assume(ref.rho(p, q) < 0.999)
+    want = ref.Sigma(p, q)
+    np.testing.assert_allclose(np.array(cost_model(game, "exact").Sigma(p, q)), want, rtol=RANDOM_RTOL,
+                               atol=RANDOM_RTOL * np.abs(want).max())
+
+
+@pytest.mark.parametrize("t", [1, 7, 25])
+@pytest.mark.parametrize("which", ["scalar", "pe"])
+def test_truncated_is_the_partial_neumann_sum(games, which, t):
+    game = games[which]
+    ref = reference(game)
+    for p, q in [(0.6, 0.4), (0.9, 0.9)]:
+        want = ref.truncated_Sigma(p, q, t)
+        np.testing.assert_allclose(np.array(cost_model(game, "truncated", t).Sigma(p, q)), want, rtol=1e-12,
+                                   atol=1e-13 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("which", ["scalar", "pe"])
+def test_truncated_backend_error_is_within_its_reported_bound(games, which):
+    game = games[which]
+    ref = reference(game)
+    for p, q in [(0.4, 0.5), (0.8, 0.85), (0.88, 0.6)]:
+        assert ref.rho(p, q) < 1
+        exact = ref.Sigma(p, q)
+        for t in (5, 25, 100, 400):
+            ev = cost_model(game, "truncated", t).evaluate(p, q)
+            err = np.linalg.norm(ev.Sigma - exact)
+            assert ev.truncation_bound is not None
+            assert err <= ev.truncation_bound * (1 + 1e-9) + 1e-12 * np.linalg.norm(exact), (p, q, t)
+
+
+@pytest.mark.parametrize("which", ["scalar", "pe"])
+def test_truncation_error_falls_like_rho_to_the_t_p(games, which):
+    """At rho = 0.97 the error at t_p = 100 and 400 is far above rounding (1e-1, 1e-5 of a
+    ~5-sized Sigma), and err(400) / err(100) must be rho^300 (up to RATE_RTOL in the exponent)."""
+    game = games[which]
+    ref = reference(game)
+    level = 0.97
+    p, q = ref.edge(1, 0.5, 0.5, 1.0, level), 0.5
+    exact = ref.Sigma(p, q)
+    err = {t: np.linalg.norm(np.array(cost_model(game, "truncated", t).Sigma(p, q)) - exact) for t in (100, 400)}
+    assert err[400] > 1e-9 * np.linalg.norm(exact)  # still above rounding: the rate is measurable
+    rate = np.log(err[400] / err[100]) / 300
+    np.testing.assert_allclose(rate, np.log(level), rtol=RATE_RTOL)
+
+
+def test_truncated_evaluation_reports_its_bound_and_exact_reports_none(scalar_game):
+    assert cost_model(scalar_game, "exact").evaluate(0.4, 0.5).truncation_bound is None
+    ev = cost_model(scalar_game, "truncated", 25).evaluate(0.4, 0.5)
+    assert ev.truncation == 25 and ev.sigma == "truncated" and 0 < ev.truncation_bound < 1e-3
+
+
+def test_unknown_backend_and_bad_truncation():
+    with pytest.raises(OptionError, match=r"sigma must be one of \['exact', 'truncated'\], got 'kron'"):
+        make_sigma_backend("kron")
+    with pytest.raises(OptionError, match="truncation must be an integer >= 1, got 0"):
+        make_sigma_backend("truncated", 0)
+    with pytest.raises(OptionError, match="truncation must be an integer >= 1, got 2.5"):
+        make_sigma_backend("truncated", 2.5)
+    with pytest.raises(OptionError, match="truncation must be an integer >= 1, got True"):
+        make_sigma_backend("truncated", True)
+    with pytest.raises(OptionError, match=f"truncation must be at most {MAX_TRUNCATION}"):
+        make_sigma_backend("truncated", MAX_TRUNCATION + 1)
+    with pytest.raises(OptionError, match="truncation applies only to sigma='truncated'"):
+        make_sigma_backend("exact", 10)
+
+
+def test_backend_defaults_and_labels():
+    assert resolve_truncation("exact", None) is None
+    assert resolve_truncation("truncated", None) == DEFAULT_TRUNCATION == 400
+    assert make_sigma_backend("exact").label() == "exact"
+    assert make_sigma_backend("truncated", 25).label() == "truncated(t_p=25)"

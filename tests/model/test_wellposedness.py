@@ -1,0 +1,82 @@
+"""The well-posedness report: every assumption, its verdict, and the games that fail one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from model import Game, GameError, well_posedness
+from tests.helpers import scalar_kwargs
+
+
+def test_report_on_scalar_example(scalar_game):
+    r = well_posedness(scalar_game)
+    names = [c.name for c in r.checks]
+    assert names == ["stabilisable_A_B1", "observable_A_Qhalf", "gare_residual", "gare_psd",
+                     "gare_stabilising", "P_invertible", "thm2_hypothesis", "A_tilde_hurwitz"]
+    assert r.ok
+    assert not r["thm2_hypothesis"].passed and r["thm2_hypothesis"].severity == "warning"
+    # The roots of 0.5 X^2 + 3 X + 4 = 0 are -2 and -4: no X >= 0.
+    assert "[-2]" in r["thm2_hypothesis"].detail and "[-4]" in r["thm2_hypothesis"].detail
+    d = r.to_dict()
+    assert d["checks"]["thm2_hypothesis"] is False and d["warnings"] == ["thm2_hypothesis"]
+
+
+def test_report_on_pursuit_evasion_fails_thm2_only(pe_game):
+    r = well_posedness(pe_game)
+    failed = [c.name for c in r.checks if not c.passed]
+    assert failed == ["thm2_hypothesis"]  # I + 2 X^2 = 0 has no real solution
+
+
+def test_thm2_hypothesis_passes_when_a_psd_solution_exists():
+    # A = -2, S = B2 R2^-1 B2' = 0.5, Q = 1: 0.5 X^2 - 4 X + 1 = 0 has roots 4 +- sqrt(14) > 0.
+    game = Game(**scalar_kwargs(A=-2.0, Q=1.0, B2=0.5, R2=0.5))
+    r = well_posedness(game)
+    assert r["thm2_hypothesis"].passed
+    assert r["thm2_hypothesis"].severity == "warning" and not r.warnings
+
+
+def test_report_refuses_a_game_without_saddle_point():
+    game = Game(**scalar_kwargs(R2=0.01))
+    with pytest.raises(GameError, match="no saddle point"):
+        well_posedness(game)
+
+
+def test_unobservable_Q_is_reported():
+    """Q = 0 with A = 1.5: the GARE 3P - P^2/2 = 0 has the stabilising root P = 6, so the
+    report runs, and the unstable mode is invisible to Q^1/2."""
+    game = Game(**scalar_kwargs(Q=0.0))
+    r = well_posedness(game)
+    np.testing.assert_allclose(r.saddle.P, [[6.0]], rtol=1e-12)
+    assert not r["observable_A_Qhalf"].passed and r["observable_A_Qhalf"].severity == "error"
+    assert "1.5" in r["observable_A_Qhalf"].detail
+    assert not r.ok and "NOT well posed" in r.verdict
+    assert [c.name for c in r.checks if not c.passed] == ["observable_A_Qhalf"]
+
+
+def test_unstabilisable_mode_is_refused_as_no_saddle_point():
+    """The second mode (eigenvalue 0.5) is reachable only by player 2, and Q sees it.
+
+    Such a game never gets as far as a report whose ``stabilisable_A_B1`` fails: with
+    F = A - S1 P (S1 = B1 R1^-1 B1'), the GARE reads F'P + PF = -(Q + P S1 P + P S2 P) <= 0.
+    The unstabilisable eigenvalue 0.5 of A is also one of F (its left eigenvector w has
+    w'B1 = 0); for its right eigenvector v, 2 * 0.5 * v'Pv <= 0 forces Pv = 0, and then the
+    GARE applied to v gives Qv = 0, impossible with Q = I. So no PSD solution exists and the
+    refusal must be the no-saddle-point error.
+    """
+    game = Game(A=np.diag([-1.0, 0.5]), B1=[[1.0], [0.0]], B2=[[0.0], [0.2]], G=np.eye(2),
+                Q=np.eye(2), R1=1.0, R2=1.0, lambda11=1.0, lambda12=0.0, lambda21=0.0,
+                lambda22=1.0, h=0.01)
+    with pytest.raises(GameError, match="zero-sum game has no saddle point.*no stabilising positive semidefinite"):
+        well_posedness(game)
+
+
+def test_report_format_and_dict_agree(scalar_game):
+    r = well_posedness(scalar_game)
+    text = r.format()
+    for c in r.checks:
+        mark = "pass" if c.passed else ("WARN" if c.severity == "warning" else "FAIL")
+        assert f"[{mark}] {c.name}" in text
+    assert r.verdict in text and "well posed (warnings: thm2_hypothesis)" in text
+    d = r.to_dict()
+    assert d["ok"] is True and set(d["checks"]) == {c.name for c in r.checks}
