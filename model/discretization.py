@@ -97,7 +97,13 @@ def error_drift(game: Game, saddle: SaddlePoint | None = None) -> tuple[np.ndarr
 
 
 def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(e^{Fh}, ∫_0^h e^{Fs} V e^{F's} ds)`` from one block exponential.
+    """``(e^{Fh}, ∫_0^h e^{Fs} V e^{F's} ds / (h ν))`` from one block exponential, ``ν = max |V|``.
+
+    The integral comes back divided by ``h ν`` (its natural size): the
+    exponential of the block-triangular ``[[−Fh, V/ν], [0, F'h]]`` has the
+    off-diagonal block of that of ``[[−F, V], [0, F']] h`` divided by ``h ν``, so
+    weights near the largest or smallest double (``G = 4e150``, or
+    ``G G' = 1e-149`` with ``h = 1e148``) stay of order one inside ``expm``.
 
     Accurate only for a short step: the block matrix holds both ``e^{−Fh}``
     and ``e^{F'h}``, so the product that forms the integral loses about
@@ -107,34 +113,44 @@ def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarra
     only.
     """
     N = F.shape[0]
-    C = np.block([[-F, V], [np.zeros((N, N)), F.T]])
-    E = sla.expm(C * h)
+    nu = float(np.max(np.abs(V))) or 1.0
+    C = np.block([[-F * h, V / nu], [np.zeros((N, N)), F.T * h]])
+    E = sla.expm(C)
     expF = E[N:, N:].T
     return expF, expF @ E[:N, N:]
 
 
 def _phi_integral(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float:
-    """``φ(h) = ∫_0^h tr(Λ W(t)) dt`` exactly (for a short step, see :func:`_exact_blocks`).
+    """``φ(h) / (h² ν_V ν_Λ)`` with ``φ(h) = ∫_0^h tr(Λ W(t)) dt``, exactly, for a short step.
 
     ``W(t)`` solves the linear ODE ``W' = ĀW + WĀ' + ḠḠ'`` with ``W(0) = 0``;
     appending the integrator ``φ' = tr(ΛW)`` and a constant state gives one
-    linear system whose exponential at ``h`` contains ``φ(h)``.
+    linear system whose exponential at ``h`` contains ``φ(h)``.  In the time
+    ``u = s/h`` and the units ``W = h ν_V Ŵ``, ``φ = h² ν_V ν_Λ φ̂``
+    (``ν = max |·|``) every entry of the system is of order one, as in
+    :func:`_van_loan_gramian`.
     """
     N = A_bar.shape[0]
     I = np.eye(N)
     K = np.kron(A_bar, I) + np.kron(I, A_bar)  # row-major vec of ĀW + WĀ'
     dim = N * N + 2
     C = np.zeros((dim, dim))
-    C[: N * N, : N * N] = K
-    C[: N * N, -1] = GG.ravel()
-    C[N * N, : N * N] = Lam.T.ravel()  # tr(ΛW) = vec(Λ')·vec(W)
-    z = sla.expm(C * h)[:, -1]
+    C[: N * N, : N * N] = K * h
+    C[: N * N, -1] = GG.ravel() / (float(np.max(np.abs(GG))) or 1.0)
+    C[N * N, : N * N] = Lam.T.ravel() / (float(np.max(np.abs(Lam))) or 1.0)  # tr(ΛW) = vec(Λ')·vec(W)
+    z = sla.expm(C)[:, -1]
     return float(z[N * N])
 
 
 #: Largest ``‖Ā‖₁ t`` for which the block exponentials are formed directly;
 #: longer steps are reached by doubling (:func:`_exact_blocks`).
 VAN_LOAN_STEP = 0.5
+
+#: Largest ``‖Ā‖₁ h`` at which a mode that neither decays nor explodes over one
+#: step is trusted: ``e^{Āh}`` amplifies rounding by about ``‖Ā‖ h`` (its
+#: condition number), so beyond this its relative error exceeds ``1e6 · eps ≈ 2e-10``
+#: (measured, pursuit-evasion at ``‖Ā‖₁ h = 3e7``: 3.5e-8).
+MAX_STEP_NORM = 1e6
 
 #: ``log`` of the largest double (``≈ 709.78``): a quantity growing like
 #: ``e^{x}`` overflows once ``x`` exceeds it.
@@ -166,6 +182,11 @@ def _exact_blocks(
     if norm * h > VAN_LOAN_STEP:
         k = int(math.ceil(math.log2(norm * h / VAN_LOAN_STEP)))
     t = math.ldexp(h, -k)
+    # W is linear in ḠḠ', Λ̄ in Λ and φ in both, so the doubling runs in the units
+    # W ~ t ν_V, Λ̄ ~ t ν_Λ, φ ~ t² ν_V ν_Λ of the short step, and the sizes are applied
+    # at the end: only a result that is itself out of range can overflow.
+    nu_V = float(np.max(np.abs(GG))) or 1.0
+    nu_L = float(np.max(np.abs(Lam))) or 1.0
     Phi, W = _van_loan_gramian(A_bar, GG, t)
     _, Lam_bar = _van_loan_gramian(A_bar.T, Lam, t)
     phi = _phi_integral(A_bar, GG, Lam, t)
@@ -179,7 +200,23 @@ def _exact_blocks(
         if not (math.isfinite(phi) and np.isfinite(W).all() and np.isfinite(Lam_bar).all()
                 and np.isfinite(Phi).all()):
             break  # overflowed: discretize() says which quantity and why
-    return Phi, W, Lam_bar, phi
+    with np.errstate(over="ignore", under="ignore"):
+        return (Phi, _times(W, nu_V, t), _times(Lam_bar, nu_L, t),
+                float(_times(np.float64(phi), nu_V, nu_L, t, t)))
+
+
+def _times(x: np.ndarray, *factors: float) -> np.ndarray:
+    """``x · Π factors`` without a spurious over- or underflow of a partial product.
+
+    The factors' binary exponents are summed and applied once (``ldexp``), so
+    ``x = 1e10``, factors ``1e308`` and ``1e-300`` give ``1e18``, not ``inf``.
+    """
+    mantissa, exponent = 1.0, 0
+    for f in factors:
+        m, e = math.frexp(f)
+        mantissa *= m
+        exponent += e
+    return np.ldexp(x * mantissa, exponent)
 
 
 def _finite(x) -> bool:
@@ -211,32 +248,70 @@ def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: flo
     return lo
 
 
+def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
+    """Refuse a step at which ``e^{Āh}`` would be rounding noise.
+
+    A mode with ``|Re λ| h`` small keeps its size over the step, and the
+    computed ``e^{Āh}`` carries a relative error of about ``eps ‖Ā‖ h``; for
+    ``A = 0`` (pursuit-evasion) the zero eigenvalue of ``Ā`` is computed as
+    ``±1e-16`` and ``e^{Āh}`` at ``h = 1e38`` comes out as ``1e190`` instead of
+    ``O(1)``.  Modes that decay over the step (``Re λ h < −50``) do no harm,
+    and those that grow overflow first (:func:`_overflow_error`).
+    """
+    norm = float(np.linalg.norm(A_bar, 1))
+    if norm * h <= MAX_STEP_NORM:
+        return
+    mu = float(np.max(np.linalg.eigvals(A_bar).real))
+    # An eigenvalue within rounding of the imaginary axis is marginal whatever its sign.
+    if mu < -1e-10 * norm and mu * h < -50.0:
+        return
+    raise NumericalRangeError(
+        f"h = {h:g} is too long for this game to be computed reliably: A_bar has a mode that neither decays "
+        f"nor explodes over one step (max Re eig(A_bar) = {mu:.3g}; e.g. A = 0), and e^(A_bar h) would carry a "
+        f"relative error of about eps |A_bar| h = {np.finfo(float).eps * norm * h:.2g}; h up to about "
+        f"{MAX_STEP_NORM / norm:.3g} (|A_bar| h <= {MAX_STEP_NORM:g}) is computed to about 1e-10"
+    )
+
+
 def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray) -> NumericalRangeError:
     """The error that says which input makes the error model overflow, and what range works."""
     h = game.h
     mu = float(np.max(np.linalg.eigvals(A_bar).real))
     h_max = _largest_finite_h(A_bar, GG, Lam, h) if game.discretization == "exact" else None
-    what = ("the error model (Phi = e^(A_bar h), W = int_0^h e^(A_bar s) G_bar G_bar' e^(A_bar' s) ds, "
-            "Lambda_bar(h), phi(h)) overflows double precision")
+    if h_max is not None:
+        h_max = min(h_max, MAX_STEP_NORM / max(float(np.linalg.norm(A_bar, 1)), 1e-300))
     if game.discretization == "euler":
         return NumericalRangeError(
-            f"h = {h:g} with the Euler discretisation: {what} (Phi = I + h A_bar, W = h G_bar G_bar'); "
-            "h or the entries of A, G, Q, R1, R2 are too large"
+            f"h = {h:g} with the Euler discretisation: the error model (Phi = I + h A_bar, W = h G_bar G_bar', "
+            "Lambda_bar = h Lambda) overflows double precision; h or the entries of A, G, Q, R1, R2 are too large"
+        )
+    sizes = (f"largest |G G'| = {float(np.max(np.abs(GG))):.3g}, |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
+             f"|A_bar| = {float(np.max(np.abs(A_bar))):.3g}")
+    exponential = h_max is not None and mu > 0 and 2.0 * h_max * mu > 50.0
+    # Far beyond the slowest time constant a stable model has settled; growth there is
+    # polynomial, from a marginal mode (A = 0 in pursuit-evasion: W ~ h, phi ~ h^2).
+    polynomial = h_max is not None and h_max * float(np.linalg.norm(A_bar, 1)) > 1e3
+    if h_max is not None and not (exponential or polynomial):
+        # Finite for short steps, and not because of an exponential growth: the sizes are to blame.
+        return NumericalRangeError(
+            f"the error model overflows double precision at h = {h:g} because the entries of the game are too "
+            f"large ({sizes}); it is finite only for h up to about {h_max:.4g}; rescale A, G, Q, R1, R2"
         )
     if h_max is None:
         return NumericalRangeError(
-            f"{what} at every step h, so the entries of the game are too large for double precision "
-            f"(largest |G G'| = {float(np.max(np.abs(GG))):.3g}, largest |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
-            f"largest |A_bar| = {float(np.max(np.abs(A_bar))):.3g}); rescale A, G, Q, R1, R2"
+            "the error model overflows double precision at every step h, so the entries of the game are too "
+            f"large ({sizes}); rescale A, G, Q, R1, R2"
         )
-    if mu > 0:
-        why = (f"between transmissions the estimation errors grow like e^(h mu), mu = max Re eig(A_bar) = {mu:.6g} "
-               f"(an unstable mode of A), and W, Phi (x) Phi and phi(h) like e^(2 h mu) = e^{2 * h * mu:.4g}, "
-               f"beyond the largest double (about e^{LOG_MAX_FLOAT:.1f})")
+    if exponential:
+        why = (f"W = int_0^h e^(A_bar s) G_bar G_bar' e^(A_bar' s) ds, phi(h) and Phi (x) Phi grow like "
+               f"e^(2 h mu) = e^{2 * h * mu:.6g}, mu = max Re eig(A_bar) = {mu:.6g} from an unstable mode of A; "
+               f"the largest double is about e^{LOG_MAX_FLOAT:.1f}")
     else:
-        why = "W and phi(h) grow with h (polynomially, A_bar has no unstable mode) beyond the largest double"
+        why = ("W and phi(h) grow with h, polynomially (a marginally stable mode, max Re eig(A_bar) = "
+               f"{mu:.3g}), beyond the largest double")
     return NumericalRangeError(
-        f"h = {h:g} is too large for this game: {what}; {why}; h up to about {h_max:.4g} works for this game"
+        f"h = {h:g} is too large for this game: the error model overflows double precision ({why}); "
+        f"h up to about {h_max:.4g} works for this game"
     )
 
 
@@ -287,7 +362,12 @@ def discretize(game: Game) -> ErrorModel:
                 f"{float(np.nanmax(np.abs(A_bar))):.3g}; the entries of A, G, Q, R1, R2 are too large for "
                 "double precision; rescale them"
             )
+        exploding = False
         if game.discretization == "exact":
+            # A growing mode overflows first (and that is the message); any other is checked now.
+            exploding = float(np.max(np.linalg.eigvals(A_bar).real)) * h > 50.0
+            if not exploding:
+                _check_conditioning(A_bar, h)
             Phi, W, Lam_bar, phi = _exact_blocks(A_bar, GG, Lam, h)
         else:
             Phi = np.eye(N) + h * A_bar
@@ -298,6 +378,8 @@ def discretize(game: Game) -> ErrorModel:
         Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
         if not _blocks_finite(Phi, W, Lam_bar, phi, h) or not math.isfinite(s.J_star + phi / h):
             raise _overflow_error(game, A_bar, GG, Lam)
+        if exploding:
+            _check_conditioning(A_bar, h)
     model = ErrorModel(
         n=game.n, h=h, method=game.discretization, A_bar=A_bar, G_bar=G_bar,
         Phi=Phi, W=W, Lambda=Lam, Lambda_bar=Lam_bar, Lambda_tilde=Lam_bar / h,

@@ -10,10 +10,16 @@ can return a huge, meaningless matrix without complaint when the game has no
 saddle point (python-control without slycot falls back to scipy and
 returns ``X ≈ 3.5e16`` for the scalar example with ``R2 = 0.01``), every solution is verified here: residual,
 symmetry, ``P ⪰ 0`` and a Hurwitz closed loop.
+
+The equation is handed to the solver in a rescaled form whose coefficients
+are all of order one (:func:`_scaled_problem`), so weights spanning hundreds
+of orders of magnitude are solved too; a quantity that does not fit in double
+precision raises :class:`~model.errors.NumericalRangeError` naming it.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
@@ -21,10 +27,12 @@ from functools import lru_cache
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import GameError
+from .errors import GameError, NumericalRangeError
 from .game import Game
 
-__all__ = ["GARE_RTOL", "HURWITZ_TOL", "SaddlePoint", "gare_residual", "saddle_point", "weight_difference"]
+__all__ = [
+    "GARE_RTOL", "HURWITZ_TOL", "SaddlePoint", "gare_residual", "saddle_point", "scaled_norm", "weight_difference",
+]
 
 # Relative GARE residual accepted as a solution (relative to the size of the terms).
 GARE_RTOL = 1e-8
@@ -76,41 +84,138 @@ def gare_residual(game: Game, P: np.ndarray) -> tuple[np.ndarray, float]:
     S = weight_difference(game)
     terms = [game.A.T @ P, P @ game.A, game.Q, P @ S @ P]
     res = terms[0] + terms[1] + terms[2] - terms[3]
-    scale = max(1.0, max(float(np.linalg.norm(t)) for t in terms))
-    return res, float(np.linalg.norm(res)) / scale
+    scale = max(scaled_norm(t) for t in terms) or 1.0
+    return res, scaled_norm(res) / scale
+
+
+_NO_SADDLE = (
+    "the zero-sum game has no saddle point with these weights: the GARE "
+    "A'P + PA + Q - P(B1 R1^-1 B1' - B2 R2^-1 B2')P = 0 has no stabilising "
+    "positive semidefinite solution"
+)
+
+
+def _finite_weight_difference(game: Game) -> np.ndarray:
+    """:func:`weight_difference`, or :class:`NumericalRangeError` naming the term that overflows."""
+    with np.errstate(all="ignore"):
+        terms = {
+            "B1 R1^-1 B1'": game.B1 @ np.linalg.solve(game.R1, game.B1.T),
+            "B2 R2^-1 B2'": game.B2 @ np.linalg.solve(game.R2, game.B2.T),
+        }
+    for name, term in terms.items():
+        if not np.all(np.isfinite(term)):
+            i = name[1]
+            raise NumericalRangeError(
+                f"{name} is not finite: the entries of B{i} (largest |B{i}| = "
+                f"{float(np.max(np.abs(getattr(game, 'B' + i)))):.3g}) are too large, or R{i} too small, for "
+                "double precision; rescale the controls"
+            )
+    S = terms["B1 R1^-1 B1'"] - terms["B2 R2^-1 B2'"]
+    return 0.5 * (S + S.T)
+
+
+def _scaled_problem(game: Game, S: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A well-scaled CARE equivalent to the GARE: ``(c, A/a, B̂, Q σ/a², R̂)`` with ``P = c X``.
+
+    With ``S = V diag(d) V'``, ``σ = max |d|``, ``B̂ = V |d/σ|^½`` and
+    ``R̂ = diag(sign d)``, the GARE multiplied by ``σ/a²`` and written for
+    ``X = (σ/a) P`` is ``(A/a)'X + X(A/a) + Qσ/a² − X (S/σ) X = 0``.  Choosing
+    ``a = max(‖A‖, (‖Q‖σ)^½)`` (the scale of the Hamiltonian's eigenvalues)
+    makes every coefficient at most 1 and ``R̂`` perfectly conditioned, so
+    weights spanning hundreds of orders of magnitude (``R1 = 1e-150``,
+    ``Q = 4e150``) are solved as accurately as the paper's examples; the
+    unscaled call fails on them (scipy: "numerically singular", or a
+    residual of 100 %).
+    """
+    d, V = np.linalg.eigh(S)
+    keep = d != 0.0
+    sigma = float(np.max(np.abs(d)))
+    a = max(scaled_norm(game.A), math.sqrt(scaled_norm(game.Q)) * math.sqrt(sigma))
+    # P ~ (a/σ) X with X of order one, and the GARE's terms ~ a²/σ: both must be doubles.
+    log_terms = 2.0 * math.log(a) - math.log(sigma)
+    if not (math.isfinite(a / sigma) and log_terms < _LOG_MAX_FLOAT - 2.0):
+        raise NumericalRangeError(
+            f"the GARE does not fit in double precision: its solution P is of order |A|/|S| or (|Q|/|S|)^1/2 "
+            f"= {a / sigma:.3g} and its terms A'P, P S P of order e^{log_terms:.4g} (largest |A| = "
+            f"{float(np.max(np.abs(game.A))):.3g}, |Q| = {float(np.max(np.abs(game.Q))):.3g}, "
+            f"|S| = {sigma:.3g}, S = B1R1^-1B1' - B2R2^-1B2'); the largest double is about "
+            f"e^{_LOG_MAX_FLOAT:.1f}; rescale A, B1, B2, Q, R1, R2"
+        )
+    with np.errstate(under="ignore"):
+        B_hat = V[:, keep] * np.sqrt(np.abs(d[keep]) / sigma)
+        Q_hat = game.Q * (sigma / a) / a
+    R_hat = np.diag(np.sign(d[keep]))
+    return a / sigma, game.A / a, B_hat, Q_hat, R_hat
+
+
+_LOG_MAX_FLOAT = math.log(np.finfo(float).max)
+
+
+def scaled_norm(M: np.ndarray) -> float:
+    """Frobenius norm without overflow (or underflow) for entries near the limits of double precision."""
+    m = float(np.max(np.abs(M)))
+    return 0.0 if m == 0.0 else m * float(np.linalg.norm(M / m))
+
+
+def _verify(game: Game, S: np.ndarray, P: np.ndarray) -> str | None:
+    """``None`` if ``P`` is the stabilising PSD solution, else why not."""
+    if not np.all(np.isfinite(P)):
+        return "Riccati solver returned non-finite values"
+    with np.errstate(all="ignore"):
+        _, rel = gare_residual(game, P)
+    if not rel <= GARE_RTOL:
+        return f"relative GARE residual {rel:.3g} > {GARE_RTOL:g}"
+    eig_p = np.linalg.eigvalsh(P)
+    if eig_p.min() < -1e-9 * max(abs(eig_p.max()), np.finfo(float).tiny):
+        return f"solution has eigenvalue {eig_p.min():.6g} < 0"
+    closed = game.A - S @ P
+    scale = max(scaled_norm(game.A), scaled_norm(S @ P))
+    if np.max(np.linalg.eigvals(closed).real) >= -HURWITZ_TOL * scale:
+        return "the closed loop A - (B1R1^-1B1' - B2R2^-1B2')P is not Hurwitz"
+    return None
 
 
 def _solve_gare(game: Game) -> np.ndarray:
+    """The stabilising PSD solution of the GARE, verified; else :class:`GameError`.
+
+    Tried in turn, on the well-scaled problem of :func:`_scaled_problem`:
+    ``control.care`` (slycot, or scipy with balancing) and scipy's solver
+    without balancing (balancing fails when ``Q`` is tiny against ``A``, e.g.
+    ``Q = 4e-150`` or ``A = 1.5e150`` in the scalar example).  The first
+    candidate that passes :func:`_verify` is returned; every candidate is
+    verified, because a solver can return a meaningless matrix without an
+    error (see the module docstring).
+    """
     import control
 
-    B = np.hstack([game.B1, game.B2])
-    R = sla.block_diag(game.R1, -game.R2)
-    no_saddle = (
-        "the zero-sum game has no saddle point with these weights: the GARE "
-        "A'P + PA + Q - P(B1 R1^-1 B1' - B2 R2^-1 B2')P = 0 has no stabilising "
-        "positive semidefinite solution"
-    )
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            P, _, _ = control.care(game.A, B, game.Q, R)
-    except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
-        # slycot raises SlycotArithmeticError (an ArithmeticError), scipy LinAlgError or ValueError.
-        raise GameError(f"{no_saddle} (Riccati solver: {type(exc).__name__}: {exc})") from None
-    P = np.asarray(P, dtype=float)
-    if not np.all(np.isfinite(P)):
-        raise GameError(f"{no_saddle} (Riccati solver returned non-finite values)")
-    P = 0.5 * (P + P.T)
-    _, rel = gare_residual(game, P)
-    if rel > GARE_RTOL:
-        raise GameError(f"{no_saddle} (relative GARE residual {rel:.3g} > {GARE_RTOL:g})")
-    eig_p = np.linalg.eigvalsh(P)
-    if eig_p.min() < -1e-9 * max(1.0, eig_p.max()):
-        raise GameError(f"{no_saddle} (solution has eigenvalue {eig_p.min():.6g} < 0)")
-    closed = game.A - weight_difference(game) @ P
-    if np.max(np.linalg.eigvals(closed).real) >= -HURWITZ_TOL * max(1.0, np.linalg.norm(game.A)):
-        raise GameError(f"{no_saddle} (the closed loop A - (B1R1^-1B1' - B2R2^-1B2')P is not Hurwitz)")
-    return P
+    S = _finite_weight_difference(game)
+    if not np.any(S):
+        # No quadratic term: A'P + PA + Q = 0 has a stabilising solution iff A is Hurwitz.
+        attempts = [lambda: control.care(game.A, np.hstack([game.B1, game.B2]), game.Q,
+                                         sla.block_diag(game.R1, -game.R2))[0]]
+        c = 1.0
+    else:
+        c, A_s, B_s, Q_s, R_s = _scaled_problem(game, S)
+        attempts = [lambda: control.care(A_s, B_s, Q_s, R_s)[0],
+                    lambda: sla.solve_continuous_are(A_s, B_s, Q_s, R_s, balanced=False)]
+    reasons = []
+    for attempt in attempts:
+        try:
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore")
+                X = np.asarray(attempt(), dtype=float)
+        except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+            # slycot raises SlycotArithmeticError (an ArithmeticError), scipy LinAlgError or ValueError.
+            reasons.append(f"Riccati solver: {type(exc).__name__}: {exc}")
+            continue
+        with np.errstate(all="ignore"):
+            P = c * X
+        P = 0.5 * (P + P.T)
+        why = _verify(game, S, P)
+        if why is None:
+            return P
+        reasons.append(why)
+    raise GameError(f"{_NO_SADDLE} ({reasons[0]})")
 
 
 @lru_cache(maxsize=64)
@@ -131,6 +236,11 @@ def saddle_point(game: Game) -> SaddlePoint:
         If the GARE has no stabilising PSD solution (the zero-sum game has no
         saddle point with these weights) or the solution is singular
         (``P⁻¹`` is needed by the estimators).
+    NumericalRangeError
+        If a quantity (``S = B1R1⁻¹B1' − B2R2⁻¹B2'``, the gains, ``Λ_i``,
+        ``Ã``, ``J*``) overflows double precision; the message names it and
+        the inputs to rescale.  Weights of very different sizes are otherwise
+        fine: the GARE is solved in a rescaled form (see :func:`_scaled_problem`).
 
     Examples
     --------
@@ -147,17 +257,31 @@ def saddle_point(game: Game) -> SaddlePoint:
             f"the GARE solution P is singular (condition number {cond:.3g}); "
             "P^-1 is needed by the estimators, so (A, Q^1/2) must be observable"
         )
-    K1 = np.linalg.solve(game.R1, game.B1.T @ P)
-    K2 = np.linalg.solve(game.R2, game.B2.T @ P)
-    L1 = P @ game.B1 @ K1
-    L2 = P @ game.B2 @ K2
-    L1, L2 = 0.5 * (L1 + L1.T), 0.5 * (L2 + L2.T)
-    Pinv = np.linalg.inv(P)
-    A_tilde = game.A - Pinv @ L1 + Pinv @ L2
+    with np.errstate(all="ignore"):
+        K1 = np.linalg.solve(game.R1, game.B1.T @ P)
+        K2 = np.linalg.solve(game.R2, game.B2.T @ P)
+        L1 = P @ game.B1 @ K1
+        L2 = P @ game.B2 @ K2
+        L1, L2 = 0.5 * (L1 + L1.T), 0.5 * (L2 + L2.T)
+        Pinv = np.linalg.inv(P)
+        A_tilde = game.A - Pinv @ L1 + Pinv @ L2
+        J_star = float(np.trace(P @ game.G @ game.G.T))
+    values = {"K1 = R1^-1 B1' P": K1, "K2 = R2^-1 B2' P": K2, "Lambda1 = P B1 R1^-1 B1' P": L1,
+              "Lambda2 = P B2 R2^-1 B2' P": L2, "A~ = A - P^-1 Lambda1 + P^-1 Lambda2": A_tilde}
+    for name, value in values.items():
+        if not np.all(np.isfinite(value)):
+            raise NumericalRangeError(
+                f"{name} is not finite (largest |P| = {float(np.max(np.abs(P))):.3g}): it overflows double "
+                "precision; the entries of A, B1, B2, Q, R1, R2 span too many orders of magnitude, rescale them"
+            )
+    if not math.isfinite(J_star):
+        raise NumericalRangeError(
+            f"J* = tr(P G G') is not finite (largest |G| = {float(np.max(np.abs(game.G))):.3g}, largest "
+            f"|P| = {float(np.max(np.abs(P))):.3g}): it overflows double precision; rescale G"
+        )
     _, rel = gare_residual(game, P)
     out = SaddlePoint(
-        P=P, Lambda1=L1, Lambda2=L2, K1=K1, K2=K2, A_tilde=A_tilde,
-        J_star=float(np.trace(P @ game.G @ game.G.T)), gare_residual=rel,
+        P=P, Lambda1=L1, Lambda2=L2, K1=K1, K2=K2, A_tilde=A_tilde, J_star=J_star, gare_residual=rel,
     )
     for arr in (P, L1, L2, K1, K2, A_tilde):
         arr.setflags(write=False)

@@ -21,7 +21,7 @@ import numpy as np
 
 from .formatting import format_matrix
 from .game import Game
-from .riccati import GARE_RTOL, SaddlePoint, saddle_point, weight_difference
+from .riccati import GARE_RTOL, SaddlePoint, saddle_point, scaled_norm as norm, weight_difference
 
 __all__ = ["Check", "WellPosednessReport", "thm2_solutions", "well_posedness"]
 
@@ -111,13 +111,24 @@ class WellPosednessReport:
         ])
 
 
+def _unit(M: np.ndarray) -> np.ndarray:
+    """``M`` divided by its largest entry: rank tests then see blocks of equal weight."""
+    m = float(np.max(np.abs(M)))
+    return M / m if m > 0 else M
+
+
+def _rank_deficient(M: np.ndarray, n: int) -> bool:
+    return np.linalg.matrix_rank(M, tol=1e-9 * (norm(M) or 1.0)) < n
+
+
 def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
+    # Rank of [A - λI, B] is unchanged by scaling either block; scaled to equal weight,
+    # a game with A ~ 1e300 and B ~ 1e150 is tested as reliably as the paper's.
     n = A.shape[0]
     bad = []
     for lam in np.linalg.eigvals(A):
-        if lam.real >= -1e-12:
-            M = np.hstack([A - lam * np.eye(n), B])
-            if np.linalg.matrix_rank(M, tol=1e-9 * max(1.0, np.linalg.norm(M))) < n:
+        if lam.real >= -1e-12 * (norm(A) or 1.0):
+            if _rank_deficient(np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n):
                 bad.append(lam)
     if bad:
         return False, f"uncontrollable mode(s) with Re >= 0: {_fmt_eigs(bad)}"
@@ -128,8 +139,7 @@ def _pbh_observable(A: np.ndarray, C: np.ndarray) -> tuple[bool, str]:
     n = A.shape[0]
     bad = []
     for lam in np.linalg.eigvals(A):
-        M = np.vstack([A - lam * np.eye(n), C])
-        if np.linalg.matrix_rank(M, tol=1e-9 * max(1.0, np.linalg.norm(M))) < n:
+        if _rank_deficient(np.vstack([_unit(A - lam * np.eye(n)), _unit(C)]), n):
             bad.append(lam)
     if bad:
         return False, f"unobservable mode(s) from Q^1/2: {_fmt_eigs(bad)}"
@@ -158,7 +168,7 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
     vals, vecs = np.linalg.eig(H)
     complete = np.linalg.cond(vecs) < 1e10
     sols: list[np.ndarray] = []
-    scale = max(1.0, np.linalg.norm(A), np.linalg.norm(Q), np.linalg.norm(S))
+    scale = max(norm(A), norm(Q), norm(S)) or 1.0
     for count, idx in enumerate(itertools.combinations(range(2 * n), n)):
         if count >= max_subsets:
             complete = False
@@ -177,9 +187,9 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
         X = X.real
         X = 0.5 * (X + X.T)
         res = A.T @ X + X @ A + Q + X @ S @ X
-        if np.linalg.norm(res) > 1e-7 * max(scale, np.linalg.norm(X) ** 2 * np.linalg.norm(S)):
+        if norm(res) > 1e-7 * max(scale, norm(X) * norm(X) * norm(S)):
             continue
-        if not any(np.allclose(X, Y, atol=1e-8 * max(1.0, np.linalg.norm(Y))) for Y in sols):
+        if not any(np.allclose(X, Y, atol=1e-8 * (norm(Y) or 1.0)) for Y in sols):
             sols.append(X)
     return sols, bool(complete)
 

@@ -14,7 +14,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, scalar_kwargs
+from tests.helpers import EXAMPLES, scalar_kwargs
 
 from model import CcgameError, Game, GameError, cost_model, discretize, error_drift, load_game, saddle_point
 from model.errors import NumericalRangeError
@@ -157,3 +157,115 @@ def test_cli_eval_at_h_1e4_is_one_line_naming_h(tmp_path, capsys):
     assert status == 2
     assert out == ""
     assert_one_line_error(err, "h = 10000 is too large", "works for this game")
+
+
+# --------------------------------------------------------------------------
+# Entries of extreme size: exact answers by scale invariance, or a named overflow
+# --------------------------------------------------------------------------
+
+#: Agreement of a rescaled game's costs with the base game's (only rounding differs).
+INVARIANCE_RTOL = 1e-12
+
+
+def _scaled_lambdas(k):
+    base = scalar_kwargs()
+    return {name: base[name] * k for name in ("lambda11", "lambda12", "lambda21", "lambda22")}
+
+
+@pytest.fixture(scope="module")
+def base_costs():
+    return cost_model(Game(**scalar_kwargs())).evaluate(0.3, 0.5)
+
+
+@pytest.mark.parametrize("alpha", [1e150, 1e-150, 1e300, 1e-300])
+def test_time_rescaled_game_has_exactly_rescaled_costs(alpha, base_costs):
+    # A -> αA, B_i -> √α B_i, Q -> αQ, G -> √α G, h -> h/α, λ -> αλ leaves Φ, W, ρ unchanged and
+    # multiplies every cost by α: entries from 1e-300 to 1e300 must give the paper's game back.
+    r = math.sqrt(alpha)
+    game = Game(**scalar_kwargs(A=1.5 * alpha, B1=r, B2=0.5 * r, Q=4 * alpha, G=4 * r, h=0.01 / alpha,
+                                **_scaled_lambdas(alpha)))
+    ev = cost_model(game).evaluate(0.3, 0.5)
+    np.testing.assert_allclose(ev.rho, base_costs.rho, rtol=INVARIANCE_RTOL)
+    np.testing.assert_allclose([ev.J1, ev.J2], alpha * np.array([base_costs.J1, base_costs.J2]),
+                               rtol=INVARIANCE_RTOL)
+
+
+@pytest.mark.parametrize("kappa", [1e150, 1e-150, 1e300, 1e-300])
+def test_weight_rescaled_game_has_exactly_rescaled_costs(kappa, base_costs):
+    # Q, R1, R2, λ -> κ(Q, R1, R2, λ): P -> κP, Ā unchanged, every cost -> κ cost.
+    game = Game(**scalar_kwargs(Q=4 * kappa, R1=kappa, R2=0.5 * kappa, **_scaled_lambdas(kappa)))
+    ev = cost_model(game).evaluate(0.3, 0.5)
+    np.testing.assert_allclose([ev.J1, ev.J2], kappa * np.array([base_costs.J1, base_costs.J2]),
+                               rtol=INVARIANCE_RTOL)
+
+
+@pytest.mark.parametrize("gamma", [1e150, 1e-150, 1e75])
+def test_noise_rescaled_game_has_exactly_rescaled_costs(gamma, base_costs):
+    # G -> γG, λ -> γ²λ: W, Σ∞, J* and every cost -> γ² times.
+    game = Game(**scalar_kwargs(G=4 * gamma, **_scaled_lambdas(gamma * gamma)))
+    ev = cost_model(game).evaluate(0.3, 0.5)
+    np.testing.assert_allclose([ev.J1, ev.J2], gamma**2 * np.array([base_costs.J1, base_costs.J2]),
+                               rtol=INVARIANCE_RTOL)
+
+
+@pytest.mark.parametrize("changes, P", [
+    # Scalar GARE 2aP + Q − sP² = 0, s = B1²/R1 − B2²/R2: P = (a + √(a² + sQ))/s.
+    ({"Q": 4e-150}, 6.0),
+    ({"Q": 4e150}, (1.5 + math.sqrt(1.5**2 + 0.5 * 4e150)) / 0.5),
+    ({"R1": 1e-150}, (1.5 + math.sqrt(1.5**2 + (1e150 - 0.5) * 4)) / (1e150 - 0.5)),
+    ({"B1": 1e150}, (1.5 + math.sqrt(1.5**2 + (1e300 - 0.5) * 4)) / (1e300 - 0.5)),
+    ({"A": 1.5e150}, 6e150),
+])
+def test_gare_with_weights_of_very_different_sizes_is_solved(changes, P):
+    # control.care on the unscaled equation failed on every one of these ("no saddle point").
+    np.testing.assert_allclose(saddle_point(Game(**scalar_kwargs(**changes))).P, [[P]], rtol=1e-12)
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"B1": 1e300}, r"B1 R1\^-1 B1' is not finite: the entries of B1 \(largest \|B1\| = 1e\+300\)"),
+    ({"B2": 5e299}, r"B2 R2\^-1 B2' is not finite"),
+    ({"G": 4e300}, r"J\* = tr\(P G G'\) is not finite \(largest \|G\| = 4e\+300.*rescale G"),
+    ({"A": 1.5e300}, r"the GARE does not fit in double precision.*largest \|A\| = 1.5e\+300"),
+])
+def test_entries_too_large_for_double_precision_name_the_field(changes, match):
+    with pytest.raises(NumericalRangeError, match=match):
+        discretize(Game(**scalar_kwargs(**changes)))
+
+
+@pytest.mark.parametrize("changes", [{"R1": 1e150}, {"R2": 5e-151}, {"B1": 1e-150}, {"B2": 5e149}])
+def test_weights_without_a_saddle_point_still_say_so(changes):
+    # Here s = B1²/R1 − B2²/R2 < 0: both roots of the scalar GARE are negative.
+    with pytest.raises(GameError, match="no saddle point with these weights"):
+        saddle_point(Game(**scalar_kwargs(**changes)))
+
+
+def test_overflow_from_entries_blames_the_entries_not_h():
+    with pytest.raises(NumericalRangeError, match=r"at h = 1000 because the entries of the game are too large"
+                                                  r".*finite only for h up to about 3\.\d"):
+        discretize(Game(**scalar_kwargs(A=-1.0, G=1e154, h=1e3)))
+
+
+def test_marginal_mode_at_an_enormous_step_is_refused():
+    # A = 0: Ā's zero eigenvalue is computed as ±1e-16 and e^(Āh) at h = 1e38 came out as 1e190.
+    with pytest.raises(NumericalRangeError, match=r"h = 1e\+07 is too long for this game to be computed "
+                                                  r"reliably.*h up to about 2\.\d+e\+05"):
+        discretize(Game(**scalar_kwargs(A=0.0, h=1e7)))
+
+
+def test_marginal_mode_at_a_long_step_is_exact():
+    # A = 0 at h = 1e4: Φ tends to the projector on the e1 = e2 mode; compare with the closed form.
+    game = Game(**scalar_kwargs(A=0.0, h=1e4))
+    em = discretize(game)
+    A_bar, _, _ = error_drift(game)
+    import scipy.linalg as sla
+    np.testing.assert_allclose(em.Phi, sla.expm(A_bar * 1e4), rtol=1e-10, atol=1e-12)
+    assert math.isfinite(em.J_tilde_star)
+
+
+@pytest.mark.parametrize("alpha", [1e300, 1e-300])
+def test_well_posedness_report_is_scale_invariant(alpha):
+    r = math.sqrt(alpha)
+    from model import well_posedness
+    game = Game(**scalar_kwargs(A=1.5 * alpha, B1=r, B2=0.5 * r, Q=4 * alpha, G=4 * r, h=0.01 / alpha))
+    report = well_posedness(game)
+    assert report.ok and [c.name for c in report.warnings] == ["thm2_hypothesis"]
