@@ -42,6 +42,7 @@ from model import (
     spectral_radius,
     truncation_bound,
 )
+from model.errors import NumericalRangeError
 
 __all__ = [
     "DEFAULT_FD_HESSIAN_STEP",
@@ -234,6 +235,32 @@ def _admissible_point(game: Game, p: Any, q: Any) -> tuple[float, float, float]:
     return p, q, rho
 
 
+def _check_finite(game: Game, p: float, q: float, rho: float, values: dict[str, Any]) -> None:
+    """Raise :class:`NumericalRangeError` naming the first value that is not finite.
+
+    At an admissible point every derivative exists; one that is ``inf`` or
+    ``NaN`` has overflowed double precision (for instance ``∂J1/∂p ≈ 1e520`` for
+    the scalar example at ``h = 200``), and is said so rather than reported.
+    """
+    for name, value in values.items():
+        if not np.all(np.isfinite(value)):
+            mu = float(np.max(np.linalg.eigvals(discretize(game).A_bar).real))
+            hint = (f"with the unstable mode mu = {mu:.4g} of A the error model grows like e^(2 h mu) "
+                    f"(h = {game.h:g}); a smaller h keeps it in range" if mu > 0 else
+                    "the entries of A, G, Q, R1, R2 span too many orders of magnitude for double precision")
+            raise NumericalRangeError(
+                f"{name} at (p, q) = ({p:g}, {q:g}) is not a finite number although rho = {rho:.6g} < 1: "
+                f"it overflows double precision; {hint}"
+            )
+
+
+def _checked(game: Game, p: float, q: float, rho: float, d: SourceDerivatives) -> SourceDerivatives:
+    """``d`` if every derivative in it is finite, else :class:`NumericalRangeError`."""
+    _check_finite(game, p, q, rho, {f"{k} ({d.label})": v for k, v in d.to_dict().items()})
+    _check_finite(game, p, q, rho, {f"Hessian of J1 ({d.label})": d.hess_J1, f"Hessian of J2 ({d.label})": d.hess_J2})
+    return d
+
+
 def _check_step(name: str, value: Any) -> float:
     try:
         h = float(value)
@@ -276,6 +303,8 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     ------
     ProbabilityError, InadmissibleError
         ``(p, q)`` outside ``[0, 1]²`` or with ``ρ(p, q) ≥ 1``.
+    NumericalRangeError
+        A derivative overflows double precision.
 
     Notes
     -----
@@ -304,7 +333,7 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     and both Hessians equal ``[[tr Λ̃Σ_pp, tr Λ̃Σ_pq], [tr Λ̃Σ_pq, tr Λ̃Σ_qq]]``
     (the transmission terms are affine in ``(p, q)``).
     """
-    p, q, _ = _admissible_point(game, p, q)
+    p, q, rho = _admissible_point(game, p, q)
     em = discretize(game)
     n, N = game.n, 2 * game.n
     Phi, W, Lt = em.Phi, em.W, em.Lambda_tilde
@@ -314,10 +343,13 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     M_q = np.block([[zero, p * one], [p * one, one]])
     M_pq = np.block([[zero, one], [one, zero]])
     # Row-major vec: vec(Φ X Φ') = (Φ ⊗ Φ) vec X.
-    lu = sla.lu_factor(np.eye(N * N) - M.reshape(-1)[:, None] * np.kron(Phi, Phi))
+    with np.errstate(all="ignore"):
+        # 0 * Φ⊗Φ must stay 0 where the mask vanishes, even when Φ⊗Φ is huge.
+        L = np.where(M.reshape(-1)[:, None] == 0.0, 0.0, M.reshape(-1)[:, None] * np.kron(Phi, Phi))
+        lu = sla.lu_factor(np.eye(N * N) - L, check_finite=False)
 
     def solve(rhs: np.ndarray) -> np.ndarray:
-        X = sla.lu_solve(lu, rhs.reshape(-1)).reshape(N, N)
+        X = sla.lu_solve(lu, rhs.reshape(-1), check_finite=False).reshape(N, N)
         return 0.5 * (X + X.T)
 
     def F(X: np.ndarray) -> np.ndarray:
@@ -326,22 +358,24 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     def tr(X: np.ndarray) -> float:
         return float(np.sum(Lt * X))
 
-    S = solve(M * W)
-    B = F(S) + W
-    S_p, S_q = solve(M_p * B), solve(M_q * B)
-    FS_p, FS_q = F(S_p), F(S_q)
-    S_pp = solve(2.0 * M_p * FS_p)
-    S_qq = solve(2.0 * M_q * FS_q)
-    S_pq = solve(M_p * FS_q + M_q * FS_p + M_pq * B)
     c = game.cost_scale
-    t_p, t_q = tr(S_p), tr(S_q)
-    H = np.array([[tr(S_pp), tr(S_pq)], [tr(S_pq), tr(S_qq)]])
-    return SourceDerivatives(
+    with np.errstate(all="ignore"):
+        S = solve(M * W)
+        B = F(S) + W
+        S_p, S_q = solve(M_p * B), solve(M_q * B)
+        FS_p, FS_q = F(S_p), F(S_q)
+        S_pp = solve(2.0 * M_p * FS_p)
+        S_qq = solve(2.0 * M_q * FS_q)
+        S_pq = solve(M_p * FS_q + M_q * FS_p + M_pq * B)
+        t_p, t_q = tr(S_p), tr(S_q)
+        H = np.array([[tr(S_pp), tr(S_pq)], [tr(S_pq), tr(S_qq)]])
+    d = SourceDerivatives(
         source="sylvester", label="sylvester [dense numpy]",
         dJ1_dp=t_p - c * game.lambda11, dJ1_dq=t_q - c * game.lambda12,
         dJ2_dp=t_p + c * game.lambda21, dJ2_dq=t_q + c * game.lambda22,
         hess_J1=H, hess_J2=H.copy(),
     )
+    return _checked(game, p, q, rho, d)
 
 
 # Offsets (in steps) and weights (times h^-order) of second-order-accurate stencils.
@@ -382,10 +416,11 @@ def _choose_stencil(game: Game, p: float, q: float, h: float,
         if all(0.0 <= a <= 1.0 and 0.0 <= b <= 1.0 for a, b in pts) and all(
                 spectral_radius(em, a, b) < 1.0 for a, b in pts):
             return kinds
-    raise InadmissibleError(
-        f"(p, q) = ({p:g}, {q:g}) is within a few steps of the edge of the admissible set: every "
-        f"finite-difference stencil for the {what} with step {h:g} leaves [0, 1]^2 or the set "
-        "rho < 1; use a smaller step"
+    step_name = "fd_step (--fd-step)" if what == "gradient" else "fd_hessian_step (--fd-hessian-step)"
+    raise OptionError(
+        f"{step_name} = {h:g} is too large at (p, q) = ({p:g}, {q:g}): every second-order "
+        f"finite-difference stencil for the {what} leaves [0, 1]^2 or the admissible set rho < 1 "
+        "(the point is admissible but within a few steps of its edge); use a smaller step"
     )
 
 
@@ -413,9 +448,12 @@ def finite_difference_derivatives(
 
     Raises
     ------
-    ProbabilityError, InadmissibleError, OptionError
-        Bad point, a point so close to the edge of the admissible set that no
-        stencil fits, or a step outside ``(0, 0.01]``.
+    ProbabilityError, InadmissibleError
+        ``(p, q)`` outside ``[0, 1]²`` or with ``ρ(p, q) ≥ 1``.
+    OptionError
+        A step outside ``(0, 0.01]``, or too large for the point: every
+        stencil leaves ``[0, 1]²`` or the admissible set (the point is within
+        a few steps of its edge).
 
     Notes
     -----
@@ -512,7 +550,11 @@ def inspect_gradients(
     InadmissibleError
         ``ρ(p, q) ≥ 1``: Σ∞ does not exist, there is nothing to inspect.
     OptionError
-        Invalid ``truncation`` or step.
+        Invalid ``truncation`` or step, or a step too large for a point near
+        the edge of the admissible set.
+    NumericalRangeError
+        A value or derivative at the point is not finite (it overflows double
+        precision); no ``inf`` or ``NaN`` is ever reported.
 
     Notes
     -----
@@ -528,24 +570,30 @@ def inspect_gradients(
     >>> r["sylvester"].dJ1_dp, r.max_discrepancy                              # doctest: +SKIP
     """
     p, q, rho = _admissible_point(game, p, q)
+    _check_step("fd_step", fd_step)
+    _check_step("fd_hessian_step", fd_hessian_step)
     exact = cost_model(game, "exact", None)
     trunc = cost_model(game, "truncated", truncation)
-    fd, stencil = finite_difference_derivatives(game, p, q, fd_step, fd_hessian_step)
-    sources = {
-        "ad": _ad_derivatives(exact, p, q, "ad"),
-        "truncated": _ad_derivatives(trunc, p, q, "truncated"),
-        "sylvester": sylvester_derivatives(game, p, q),
-        "fd": fd,
-    }
+    sources: dict[str, SourceDerivatives] = {}
+    with np.errstate(all="ignore"):
+        J1, J2 = float(exact.J1(p, q)), float(exact.J2(p, q))
+        bound = truncation_bound(discretize(game), p, q, int(trunc.truncation), rho)
+        _check_finite(game, p, q, rho, {"J1": J1, "J2": J2, "truncation_bound": bound})
+        # The analytic sources first: if they overflow, that (not the stencil) is the answer.
+        for name, compute in (("ad", lambda: _ad_derivatives(exact, p, q, "ad")),
+                              ("truncated", lambda: _ad_derivatives(trunc, p, q, "truncated")),
+                              ("sylvester", lambda: sylvester_derivatives(game, p, q))):
+            sources[name] = _checked(game, p, q, rho, compute())
+        fd, stencil = finite_difference_derivatives(game, p, q, fd_step, fd_hessian_step)
+        sources["fd"] = _checked(game, p, q, rho, fd)
     grad_d: dict[str, float] = {}
     hess_d: dict[str, float] = {}
     for a, b in itertools.combinations(SOURCES, 2):
         grad_d[f"{a}-{b}"] = discrepancy(sources[a].gradient, sources[b].gradient)
         hess_d[f"{a}-{b}"] = discrepancy(sources[a].hessians, sources[b].hessians)
     return GradientReport(
-        p=p, q=q, rho=rho, J1=float(exact.J1(p, q)), J2=float(exact.J2(p, q)),
-        truncation=int(trunc.truncation),
-        truncation_bound=truncation_bound(discretize(game), p, q, int(trunc.truncation), rho),
+        p=p, q=q, rho=rho, J1=J1, J2=J2,
+        truncation=int(trunc.truncation), truncation_bound=bound,
         fd_step=float(fd_step), fd_hessian_step=float(fd_hessian_step), fd_stencil=stencil,
         sources=sources, discrepancy=grad_d, hessian_discrepancy=hess_d,
         max_discrepancy=max(grad_d.values()), max_hessian_discrepancy=max(hess_d.values()),

@@ -269,3 +269,64 @@ def test_well_posedness_report_is_scale_invariant(alpha):
     game = Game(**scalar_kwargs(A=1.5 * alpha, B1=r, B2=0.5 * r, Q=4 * alpha, G=4 * r, h=0.01 / alpha))
     report = well_posedness(game)
     assert report.ok and [c.name for c in report.warnings] == ["thm2_hypothesis"]
+
+
+# --------------------------------------------------------------------------
+# Exit statuses: "none exists" is 1, a request that makes no sense is 2
+# --------------------------------------------------------------------------
+
+
+def test_cli_br_without_an_admissible_response_exits_1(capsys):
+    # Against p = 1 every q has rho >= 1 (scalar example): no cost, so no best response, exists.
+    status, out, err = run_cli(capsys, "br", SCALAR, "--player", "2", "--against", "1")
+    assert status == 1 and err == ""
+    assert "NO BEST RESPONSE: no admissible q against p = 1" in out
+
+
+def test_cli_br_without_an_admissible_response_json(capsys):
+    import json
+    status, out, _ = run_cli(capsys, "br", SCALAR, "--player", "2", "--against", "1", "--json")
+    d = json.loads(out)
+    assert status == 1 and d["success"] is False and d["status"] == "no_admissible_point" and d["x"] is None
+
+
+def test_cli_gradient_outside_the_admissible_set_exits_1(capsys):
+    status, out, err = run_cli(capsys, "gradient", SCALAR, "--p", "1", "--q", "1")
+    assert status == 1 and err == ""
+    assert "NOT ADMISSIBLE" in out and "rho(p, q) = 1.03" in out
+
+
+def test_cli_gradient_outside_the_admissible_set_json(capsys):
+    import json
+    status, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.97", "--q", "0.5", "--json")
+    d = json.loads(out)
+    assert status == 1 and d["admissible"] is False and d["rho"] >= 1
+
+
+def test_cli_eval_outside_the_admissible_set_exits_1(capsys):
+    status, out, err = run_cli(capsys, "eval", SCALAR, "--p", "1", "--q", "1")
+    assert status == 1 and err == "" and "NOT ADMISSIBLE" in out
+
+
+def test_fd_step_too_large_near_the_edge_is_an_option_error(tmp_path, capsys):
+    # h = 10: the admissible set is p, q < ~1e-13, so no stencil of step 1e-6 fits around (0, 0).
+    status, out, err = run_cli(capsys, "gradient", write_game(tmp_path, h=10.0), "--p", "0", "--q", "0")
+    assert status == 2 and out == ""
+    assert_one_line_error(err, "fd_step (--fd-step) = 1e-06 is too large at (p, q) = (0, 0)")
+
+
+def test_cli_gradient_that_overflows_is_one_line(tmp_path, capsys):
+    status, out, err = run_cli(capsys, "gradient", write_game(tmp_path, h=200.0), "--p", "0", "--q", "0")
+    assert status == 2 and out == ""
+    assert_one_line_error(err, "dJ1_dp (ad [exact]) at (p, q) = (0, 0) is not a finite number", "h = 200")
+
+
+def test_cli_check_names_a_step_that_overflows(tmp_path, capsys):
+    status, out, err = run_cli(capsys, "check", write_game(tmp_path, h=1e4))
+    assert status == 2 and out == ""
+    assert_one_line_error(err, "h = 10000 is too large for this game", "h up to about 23")
+
+
+def test_cli_check_reports_the_error_model(capsys):
+    status, out, _ = run_cli(capsys, "check", SCALAR)
+    assert status == 0 and "error model at h = 0.01 (exact): J~* = J* + phi(h)/h = 116.0196" in out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from model import load_game, well_posedness
+from model import discretize, load_game, well_posedness
 
 from .common import EXIT_OK, print_json
 
@@ -21,9 +21,15 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     game = load_game(args.game)
     report = well_posedness(game)
+    # The error model at the file's h is what every other command needs; a step
+    # it cannot represent (NumericalRangeError, naming h and the range that
+    # works) is reported here too rather than only by the next command.
+    em = discretize(game)
     if args.json:
-        print_json(report.to_dict())
+        print_json({**report.to_dict(), "h": game.h, "discretization": game.discretization,
+                    "J_tilde_star": em.J_tilde_star})
         return EXIT_OK
     print(f"game: {args.game}  (n = {game.n}, m1 = {game.m1}, m2 = {game.m2}, h = {game.h:g})")
     print(report.format())
+    print(f"error model at h = {game.h:g} ({game.discretization}): J~* = J* + phi(h)/h = {em.J_tilde_star:.10g}")
     return EXIT_OK

@@ -3,11 +3,13 @@
 Exit statuses, for every command:
 
 ``0``  the request was answered;
-``1``  a valid request without an answer (a point outside the admissible
-       set, no certified equilibrium, no best response, no certified
-       reference) — said on stdout;
-``2``  bad input (file, field, option, number out of range) — one line on
-       stderr naming the field, the expected and the found;
+``1``  a valid request without an answer (``eval`` or ``gradient`` at a point
+       outside the admissible set, no certified equilibrium, no best
+       response — including none admissible against the opponent —, no
+       certified reference) — said on stdout;
+``2``  bad input (file, field, option, number out of range, a game whose
+       numbers overflow double precision) — one line on stderr naming the
+       field, the expected and the found;
 ``3``  an internal error, i.e. a bug in ccgame — one line on stderr;
 ``130`` interrupted.
 """

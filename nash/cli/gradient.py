@@ -2,9 +2,11 @@
 
     ccgame gradient GAME.toml --p P --q Q [--truncation N] [--json] [--expr] [--codegen DIR]
 
-Everything is computed before anything is printed, so a bad input (a point
-outside the admissible set, an unwritable ``--codegen`` directory) produces
-one error line and no partial output.
+Everything is computed before anything is printed, so a bad input (an
+unwritable ``--codegen`` directory, a finite-difference step too large for the
+point) produces one error line and no partial output.  A point outside the
+admissible set is a valid request without an answer (no cost, so no
+derivative, exists there): exit status 1, said on stdout.
 """
 
 from __future__ import annotations
@@ -13,11 +15,11 @@ import argparse
 import math
 from typing import Any
 
-from model import DEFAULT_TRUNCATION, load_game
+from model import DEFAULT_TRUNCATION, discretize, load_game, spectral_radius
 
 from ..gradient import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, inspect_gradients
 from ..symbolic import MAX_PRINT_TRUNCATION, export_c_code, expression_string, graph_stats
-from .common import EXIT_OK, positive_int_arg, print_json, prob_arg
+from .common import EXIT_NO_ANSWER, EXIT_OK, positive_int_arg, print_json, prob_arg
 
 __all__ = ["add_parser", "run"]
 
@@ -77,8 +79,24 @@ def _expressions(game, truncation: int | None) -> dict[str, Any]:
     return out
 
 
+def _not_admissible(args: argparse.Namespace, rho: float) -> int:
+    """Outside the admissible set no cost, hence no derivative, exists: exit 1, said on stdout."""
+    message = (f"(p, q) = ({args.p:g}, {args.q:g}) is outside the admissible set: rho(p, q) = {rho:.6g} >= 1, "
+               "the error covariance has no steady state, so no cost and no derivative is defined here")
+    if args.json:
+        print_json({"game": args.game, "p": args.p, "q": args.q, "rho": rho, "admissible": False,
+                    "message": message})
+    else:
+        print(f"game: {args.game}   (p, q) = ({args.p:g}, {args.q:g})   rho(p, q) = {rho:.10g}")
+        print(f"NOT ADMISSIBLE: {message}")
+    return EXIT_NO_ANSWER
+
+
 def run(args: argparse.Namespace) -> int:
     game = load_game(args.game)
+    rho = spectral_radius(discretize(game), args.p, args.q)
+    if not rho < 1.0:
+        return _not_admissible(args, rho)
     t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
     report = inspect_gradients(game, args.p, args.q, truncation=t_p,
                                fd_step=args.fd_step, fd_hessian_step=args.fd_hessian_step)
