@@ -156,6 +156,10 @@ class CostModel:
     ------
     GameError, OptionError
         Invalid game (no saddle point) or backend; nothing is built then.
+    NumericalRangeError
+        A quantity of the model overflows double precision (see
+        :func:`~model.discretization.discretize`), or with ``cost_per="time"``
+        the costs per unit time ``λ/h`` do (``h`` below about ``λ/1.8e308``).
 
     Examples
     --------
@@ -176,6 +180,13 @@ class CostModel:
         S = self.backend.build(em, p, q)
         trace = ca.sum1(ca.sum2(ca.DM(em.Lambda_tilde) * S))
         c = game.cost_scale
+        lam_max = max(abs(game.lambda11), abs(game.lambda12), abs(game.lambda21), abs(game.lambda22))
+        if not math.isfinite(c * lam_max):
+            raise NumericalRangeError(
+                f"cost_per = 'time' with h = {game.h:g}: the transmission costs per unit time lambda/h (up to "
+                f"{lam_max:g}/h) overflow double precision; use h >= {lam_max / np.finfo(float).max:.3g} "
+                "or cost_per = 'step'"
+            )
         J1 = em.J_tilde_star + trace + c * (game.lambda11 * (1 - p) + game.lambda12 * (1 - q))
         J2 = em.J_tilde_star + trace - c * (game.lambda21 * (1 - p) + game.lambda22 * (1 - q))
         x = ca.vertcat(p, q)
@@ -306,10 +317,16 @@ class CostModel:
         sigma = values.get("Sigma")
         if sigma is not None and np.all(np.isfinite(sigma)):
             sizes.append(f"largest |Sigma_inf| = {float(np.max(np.abs(sigma))):.3g}")
+        g = self.game
         mu = float(np.max(np.linalg.eigvals(em.A_bar).real))
-        hint = (f"with the unstable mode mu = {mu:.4g} of A these grow like e^(2 h mu) (h = {self.game.h:g}); "
-                "a smaller h keeps them in range" if mu > 0 else
-                "the entries of A, G, Q, R1, R2 span too many orders of magnitude for double precision")
+        lam = g.cost_scale * max(abs(g.lambda11), abs(g.lambda12), abs(g.lambda21), abs(g.lambda22))
+        if lam > 1e300:
+            hint = f"the transmission costs c lambda (up to {lam:.3g}, cost_per = {g.cost_per!r}) are near the largest double"
+        elif mu > 0:
+            hint = (f"with the unstable mode mu = {mu:.4g} of A these grow like e^(2 h mu) (h = {g.h:g}); "
+                    "a smaller h keeps them in range")
+        else:
+            hint = "the entries of A, G, Q, R1, R2 and the lambdas span too many orders of magnitude for double precision"
         return NumericalRangeError(
             f"{name} at (p, q) = ({p:g}, {q:g}) is not a finite number although rho = {rho:.6g} < 1: "
             f"it overflows double precision ({', '.join(sizes)}); {hint}"

@@ -159,8 +159,8 @@ LOG_MAX_FLOAT = float(np.log(np.finfo(float).max))
 
 def _exact_blocks(
     A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """``(Φ(h), W(h), Λ̄(h), φ(h))`` by Van Loan blocks on a short step, then doubling.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float]:
+    """``(Φ(h), W(h), Λ̄(h), φ(h), Λ̄(h)/h, φ(h)/h)`` by Van Loan blocks on a short step, then doubling.
 
     With ``t = h / 2^k`` and ``‖Ā‖₁ t ≤`` :data:`VAN_LOAN_STEP`, the four
     quantities at ``t`` come from block exponentials (accurate there), and
@@ -201,8 +201,11 @@ def _exact_blocks(
                 and np.isfinite(Phi).all()):
             break  # overflowed: discretize() says which quantity and why
     with np.errstate(over="ignore", under="ignore"):
+        # Λ̃ = Λ̄/h and φ/h from the normalised values (t/h = 2^-k exactly), not by dividing
+        # a Λ̄ or φ that may have underflowed for a tiny h (h = 5e-324: Λ̃ was 51 for 50.74).
         return (Phi, _times(W, nu_V, t), _times(Lam_bar, nu_L, t),
-                float(_times(np.float64(phi), nu_V, nu_L, t, t)))
+                float(_times(np.float64(phi), nu_V, nu_L, t, t)),
+                _times(Lam_bar, nu_L, 2.0**-k), float(_times(np.float64(phi), nu_V, nu_L, t, 2.0**-k)))
 
 
 def _times(x: np.ndarray, *factors: float) -> np.ndarray:
@@ -236,16 +239,35 @@ def _blocks_finite(Phi: np.ndarray, W: np.ndarray, Lam_bar: np.ndarray, phi: flo
 def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float | None:
     """The largest step (to about 1 %) for which every quantity stays finite; ``None`` if none is."""
     lo = min(h, VAN_LOAN_STEP / max(float(np.linalg.norm(A_bar, 1)), 1e-300)) * 2.0**-20
-    if not _blocks_finite(*_exact_blocks(A_bar, GG, Lam, lo), lo):
+    if not _blocks_finite(*_exact_blocks(A_bar, GG, Lam, lo)[:4], lo):
         return None
     hi = h
     while hi / lo > 1.01:
         mid = math.sqrt(lo * hi)
-        if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid), mid):
+        if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid)[:4], mid):
             lo = mid
         else:
             hi = mid
     return lo
+
+
+def _check_underflow(game: Game, values: dict[str, np.ndarray]) -> None:
+    """Refuse a quantity whose every entry is subnormal: it has lost its significant digits.
+
+    Below the smallest normal double (about 2.2e-308) numbers are spaced 4.9e-324
+    apart, so a matrix at that scale carries only a few correct bits (``W`` at
+    ``h = 1e-320``).  A matrix whose largest entry is normal is accurate
+    norm-wise, whatever its small entries.
+    """
+    tiny = np.finfo(float).tiny
+    for name, X in values.items():
+        big = float(np.max(np.abs(X)))
+        if 0.0 < big < tiny:
+            raise NumericalRangeError(
+                f"{name} underflows at h = {game.h:g}: its largest entry {big:.3g} is below the smallest normal "
+                f"double ({tiny:.3g}) and has lost its significant digits; h (or G, Q, R1, R2) is too small "
+                "for double precision"
+            )
 
 
 def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
@@ -368,22 +390,27 @@ def discretize(game: Game) -> ErrorModel:
             exploding = float(np.max(np.linalg.eigvals(A_bar).real)) * h > 50.0
             if not exploding:
                 _check_conditioning(A_bar, h)
-            Phi, W, Lam_bar, phi = _exact_blocks(A_bar, GG, Lam, h)
+            Phi, W, Lam_bar, phi, Lam_tilde, phi_over_h = _exact_blocks(A_bar, GG, Lam, h)
         else:
             Phi = np.eye(N) + h * A_bar
             W = h * GG
             Lam_bar = h * Lam
             phi = 0.5 * h * h * float(np.trace(Lam @ GG))
+            Lam_tilde = Lam.copy()
+            phi_over_h = 0.5 * h * float(np.trace(Lam @ GG))
         W = 0.5 * (W + W.T)
         Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
-        if not _blocks_finite(Phi, W, Lam_bar, phi, h) or not math.isfinite(s.J_star + phi / h):
+        Lam_tilde = 0.5 * (Lam_tilde + Lam_tilde.T)
+        if (not _blocks_finite(Phi, W, Lam_bar, phi, h) or not math.isfinite(s.J_star + phi_over_h)
+                or not _finite(Lam_tilde)):
             raise _overflow_error(game, A_bar, GG, Lam)
+        _check_underflow(game, {"W": W, "Lambda_bar(h)": Lam_bar})
         if exploding:
             _check_conditioning(A_bar, h)
     model = ErrorModel(
         n=game.n, h=h, method=game.discretization, A_bar=A_bar, G_bar=G_bar,
-        Phi=Phi, W=W, Lambda=Lam, Lambda_bar=Lam_bar, Lambda_tilde=Lam_bar / h,
-        phi=phi, phi_over_h=phi / h, J_star=s.J_star, J_tilde_star=s.J_star + phi / h,
+        Phi=Phi, W=W, Lambda=Lam, Lambda_bar=Lam_bar, Lambda_tilde=Lam_tilde,
+        phi=phi, phi_over_h=phi_over_h, J_star=s.J_star, J_tilde_star=s.J_star + phi_over_h,
     )
     for arr in (A_bar, G_bar, Phi, W, Lam, Lam_bar, model.Lambda_tilde):
         arr.setflags(write=False)

@@ -284,9 +284,21 @@ class Game:
     def from_dict(cls, data: Mapping[str, Any], source: str = "game") -> Game:
         """Build a game from nested tables (the parsed TOML format).
 
-        Unknown or missing tables and keys raise :class:`GameError`.
+        Unknown or missing tables and keys raise :class:`GameError`; so does
+        an invalid field, with ``source`` and the field's table in the message
+        (``"examples/bad.toml: [system] B1 must be 1x(any) ..."``).
         """
-        return cls(**_fields_from_tables(data, source))
+        fields = _fields_from_tables(data, source)
+        try:
+            return cls(**fields)
+        except GameError as exc:
+            message = str(exc)
+            first = message.split(" ", 1)[0]
+            table = next((f"[{t}] " for t, keys in _SCHEMA.items()
+                          if first in keys or (t, first) == ("discretization", "discretization")), "")
+            if first == "discretization":  # the field's TOML key is [discretization] method
+                message = "method" + message[len(first):]
+            raise type(exc)(f"{source}: {table}{message}") from None
 
 
 def _toml_value(value: Any) -> str:

@@ -330,3 +330,80 @@ def test_cli_check_names_a_step_that_overflows(tmp_path, capsys):
 def test_cli_check_reports_the_error_model(capsys):
     status, out, _ = run_cli(capsys, "check", SCALAR)
     assert status == 0 and "error model at h = 0.01 (exact): J~* = J* + phi(h)/h = 116.0196" in out
+
+
+# --------------------------------------------------------------------------
+# Game files: every error names the file (and the table of the field)
+# --------------------------------------------------------------------------
+
+
+def _edited_example(tmp_path, old, new, name="edited.toml"):
+    text = SCALAR.read_text()
+    assert old in text
+    path = tmp_path / name
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("old, new, fragment", [
+    ("B1 = [[1.0]]", "B1 = [[1.0], [2.0]]", "[system] B1 must be 1x(any) (n x m1, n = rows of A), got 2x1"),
+    ("A = [[1.5]]", "A = [[1.5, 0.0]]", "[system] A must be square (n x n), got 1x2"),
+    ("Q = [[4.0]]", "Q = [[4.0, 1.0], [1.0]]", "[weights] Q must be a real matrix"),
+    ("R1 = [[1.0]]", "R1 = [[1.0, 0.0], [0.0, 1.0]]", "[weights] R1 must be 1x1"),
+    ("h = 0.01", "h = -0.01", "[discretization] h must be > 0, got -0.01"),
+    ('# method = "exact"', 'method = "rk4"', "[discretization] method must be one of ['exact', 'euler'], got 'rk4'"),
+    ("lambda11 = 25.0", "lambda11 = 0.0", "[communication] lambda11 must be > 0"),
+])
+def test_field_error_in_a_game_file_names_the_file_and_table(tmp_path, capsys, old, new, fragment):
+    path = _edited_example(tmp_path, old, new)
+    with pytest.raises(GameError) as info:
+        load_game(path)
+    assert str(info.value).startswith(f"{path}: "), str(info.value)
+    status, out, err = run_cli(capsys, "check", path)
+    assert status == 2 and out == ""
+    assert_one_line_error(err, str(path), fragment)
+
+
+def test_error_found_after_reading_names_the_file(tmp_path, capsys):
+    path = _edited_example(tmp_path, "R2 = [[0.5]]", "R2 = [[0.01]]")
+    status, _, err = run_cli(capsys, "eval", path, "--p", "0.3", "--q", "0.5")
+    assert status == 2
+    assert_one_line_error(err, f"{path}: the zero-sum game has no saddle point")
+
+
+# --------------------------------------------------------------------------
+# cost_per = "time" with tiny steps
+# --------------------------------------------------------------------------
+
+
+def test_cost_per_time_with_tiny_h_is_exact(base_costs):
+    # c = 1/h: J1 = J̃* + tr(Λ̃Σ∞) + (λ11 (1 − p) + λ12 (1 − q)) / h, however large.
+    h = 1e-300
+    ev = cost_model(Game(**scalar_kwargs(h=h, cost_per="time"))).evaluate(0.3, 0.5)
+    np.testing.assert_allclose(ev.J1, (25.0 * 0.7 + 17.0 * 0.5) / h, rtol=1e-12)
+    np.testing.assert_allclose(ev.J2, -(25.0 * 0.7 + 15.0 * 0.5) / h, rtol=1e-12)
+
+
+def test_cost_per_time_whose_costs_overflow_names_h_and_cost_per():
+    with pytest.raises(NumericalRangeError, match=r"cost_per = 'time' with h = \S+: .*lambda/h.*"
+                                                  r"use h >= 1\.39e-307 or cost_per = 'step'"):
+        cost_model(Game(**scalar_kwargs(h=1e-307, cost_per="time")))
+
+
+@pytest.mark.parametrize("h", [1e-9, 1e-100, 1e-300])
+def test_tiny_steps_tend_to_the_continuous_limit(h):
+    # h -> 0: Λ̃ -> Λ, φ(h)/h -> 0, Σ∞ -> 0: the costs tend to J* plus the transmission costs.
+    game = Game(**scalar_kwargs(h=h))
+    ev = cost_model(game).evaluate(0.3, 0.5)
+    J_star = saddle_point(game).J_star
+    np.testing.assert_allclose(ev.J1, J_star + 25.0 * 0.7 + 17.0 * 0.5, rtol=1e-7)
+    em = discretize(game)
+    np.testing.assert_allclose(em.Lambda_tilde, em.Lambda, rtol=0, atol=1e3 * h)
+    np.testing.assert_allclose(em.W, h * em.G_bar @ em.G_bar.T, rtol=1e3 * h)
+
+
+@pytest.mark.parametrize("h", [1e-320, 5e-324])
+def test_subnormal_step_is_refused(h):
+    # W ~ 16 h is subnormal: a few significant bits (Λ̃ was 51 for 50.74 at h = 5e-324).
+    with pytest.raises(NumericalRangeError, match=r"W underflows at h = .*below the smallest normal double"):
+        discretize(Game(**scalar_kwargs(h=h)))

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from model import CcgameError
+from model import CcgameError, GameError
 
 from . import br, check, compare, evaluate, gradient, solve
 from .common import EXIT_BUG, EXIT_INPUT, Parser, UsageError, join_negative_numbers
@@ -46,6 +46,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(args.run(args))
     except (UsageError, CcgameError) as exc:
         msg = " ".join(str(exc).split())
+        game_file = getattr(locals().get("args"), "game", None)
+        if isinstance(exc, GameError) and game_file and game_file not in msg:
+            # Raised after the file was read (no saddle point, an overflow at its h): name the file too.
+            msg = f"{game_file}: {msg}"
         print(msg if msg.startswith("ccgame") else f"ccgame: error: {msg}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
