@@ -71,3 +71,17 @@ def one_error_line(err: str) -> str:
     assert len(lines) == 1, err
     assert "Traceback" not in err
     return lines[0]
+
+
+#: A two-state game (found by a random search) whose admissible p against q = 1 has a
+#: second, narrow component [0.9999973, 1]: Sigma_inf at (1, 1) (rho = 0.998) is well
+#: conditioned for a dense solve, and a hard case for a symbolic one.
+NEAR_ONE_GAME = dict(
+    A=[[-1.3303128881133006, 0.5696241105734654], [-0.6269902114661764, -0.010753952412597296]],
+    B1=[[1.3029505506087475], [-1.0882991951291932]],
+    B2=[[1.9361125005641047, -0.45636126143687866], [-0.9057639672462334, 1.3971583326361279]],
+    G=[[-0.9577163776941331, 0.4305816853921289], [-1.4980772058156278, 0.6489451034504877]],
+    Q=1.0184350535787954 * np.eye(2), R1=1.4735612380736545, R2=2.929062644152143 * np.eye(2),
+    lambda11=27.36823450909174, lambda12=0.0, lambda21=0.0, lambda22=24.194298182289323, h=0.01,
+    cost_per="time",
+)

@@ -174,6 +174,14 @@ class Reference:
         ps, qs = (a.ravel() for a in np.broadcast_arrays(np.asarray(ps, dtype=float), np.asarray(qs, dtype=float)))
         return np.abs(np.linalg.eigvals(self._operators(ps, qs)[0])).max(axis=1)
 
+    def formula_costs(self, p: float, q: float) -> tuple[float, float]:
+        """The cost formulas with whatever the linear solve returns, even outside D (where
+        the solve is finite and meaningless: what a naive implementation would report)."""
+        g, c = self.game, self.c
+        base = self.J_tilde_star + float(np.sum(self.Lambda_tilde * self.Sigma(p, q)))
+        return (base + c * (g.lambda11 * (1 - p) + g.lambda12 * (1 - q)),
+                base - c * (g.lambda21 * (1 - p) + g.lambda22 * (1 - q)))
+
     def costs_many(self, ps: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`costs` at many points (batched eigenvalues and solves); NaN outside D."""
         ps, qs = (a.ravel() for a in np.broadcast_arrays(np.asarray(ps, dtype=float), np.asarray(qs, dtype=float)))

@@ -11,12 +11,15 @@ from hypothesis import strategies as st
 from model import (
     DEFAULT_TRUNCATION,
     MAX_TRUNCATION,
+    Game,
     OptionError,
     cost_model,
+    discretize,
     make_sigma_backend,
     resolve_truncation,
+    steady_state_covariance,
 )
-from tests.helpers import random_game
+from tests.helpers import NEAR_ONE_GAME, random_game
 from tests.reference import reference
 
 #: The graph's symbolic solve and the dense Kronecker solve agree to rounding times the
@@ -44,6 +47,36 @@ def test_exact_backend_matches_the_kronecker_solve_up_to_rho_0999(games, which):
     assert max(ref.rho(p, q) for p, q in pts) > 0.998
     for p, q in pts:
         assert ref.rho(p, q) < 1
+        want = ref.Sigma(p, q)
+        np.testing.assert_allclose(np.array(cm.Sigma(p, q)), want, rtol=SOLVE_RTOL,
+                                   atol=SOLVE_RTOL * np.abs(want).max(), err_msg=f"(p, q) = ({p}, {q})")
+
+
+def _near_one_points(ref):
+    """(1, 1) (rho = 0.998) and the point of the narrow component where rho = 0.999."""
+    return [(1.0, 1.0), (ref.edge(1, 1.0, 1.0, 0.9999973, 0.999), 1.0)]
+
+
+def test_near_one_game_is_well_conditioned_for_a_dense_solve():
+    """The premise of the next test: the package's own dense vech solve meets SOLVE_RTOL."""
+    game = Game(**NEAR_ONE_GAME)
+    ref = reference(game)
+    for p, q in _near_one_points(ref):
+        assert 0.99 < ref.rho(p, q) <= 0.999 + 1e-9
+        want = ref.Sigma(p, q)
+        np.testing.assert_allclose(steady_state_covariance(discretize(game), p, q), want, rtol=SOLVE_RTOL,
+                                   atol=SOLVE_RTOL * np.abs(want).max())
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "bug: the exact backend's symbolic solve (ExactSigma: ca.solve on SX) loses digits near (p, q) = (1, 1): "
+    "relative error 3e-7 at (1, 1) (rho = 0.998) and 2e-6 at rho = 0.999, while a dense LU solve of the same "
+    "vech system is accurate to 1e-11; towards rho = 1 - 1e-9 the graph's J1 is off by a factor 3 and "
+    "changes sign (the edge values best_response scans)"))
+def test_exact_backend_keeps_its_digits_near_p_q_one():
+    game = Game(**NEAR_ONE_GAME)
+    cm, ref = cost_model(game, "exact"), reference(game)
+    for p, q in _near_one_points(ref):
         want = ref.Sigma(p, q)
         np.testing.assert_allclose(np.array(cm.Sigma(p, q)), want, rtol=SOLVE_RTOL,
                                    atol=SOLVE_RTOL * np.abs(want).max(), err_msg=f"(p, q) = ({p}, {q})")
