@@ -1,11 +1,22 @@
-"""The shipped example scripts run headless and say what they claim."""
+"""The shipped example scripts run headless and say what README claims for them."""
 
 from __future__ import annotations
 
 import importlib.util
+import io
+import runpy
+from contextlib import redirect_stdout
 
 import numpy as np
-from conftest import ROOT
+import pytest
+
+from model import load_game
+from tests.helpers import EXAMPLES, ROOT
+from tests.reference import reference_equilibrium
+
+#: Exact-backend methods of the comparison that must land on the equilibrium.
+EXACT_METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "scipy-br")
+AGREE_ATOL = 1e-6
 
 
 def load(name):
@@ -15,11 +26,66 @@ def load(name):
     return mod
 
 
-def test_reproduce_paper_runs_and_certifies(capsys):
-    rows = load("reproduce_paper").main(["--starts", "2"])
-    out = capsys.readouterr().out
+@pytest.fixture(scope="module")
+def paper_rows():
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rows = load("reproduce_paper").main(["--starts", "2"])
+    return rows, buf.getvalue()
+
+
+def test_reproduce_paper_runs_and_certifies(paper_rows):
+    rows, out = paper_rows
     assert "| scalar |" in out and "Why the numbers differ" in out
-    assert len(rows) == 5 and all(r["certified"] for r in rows)
-    # The printed values are near, not at, the exact equilibria (spec §7).
-    for r in rows:
-        assert np.max(np.abs(np.subtract(r["exact"], r["printed"]))) < 0.05
+    assert [r["case"] for r in rows] == ["scalar", "scalar, Euler", "pursuit-evasion", "pursuit-evasion, Euler",
+                                         "pursuit-evasion (text)"]
+    assert all(r["certified"] for r in rows)
+
+
+@pytest.mark.parametrize("base", ["scalar", "pursuit-evasion"])
+def test_euler_rows_lie_nearer_the_printed_values_than_the_exact_rows(paper_rows, base):
+    """README, "Reproducing the paper": with the Euler discretisation the equilibrium moves
+    much nearer the printed (p*, q*), which suggests the paper used it."""
+    rows, _ = paper_rows
+    by_case = {r["case"]: r for r in rows}
+    exact, euler = by_case[base], by_case[f"{base}, Euler"]
+    assert exact["printed"] == euler["printed"]
+    d_exact = np.subtract(exact["exact"], exact["printed"])
+    d_euler = np.subtract(euler["exact"], euler["printed"])
+    assert np.max(np.abs(d_euler)) < np.max(np.abs(d_exact))
+    assert np.linalg.norm(d_euler) < np.linalg.norm(d_exact)
+
+
+@pytest.mark.parametrize("case, file, disc", [("scalar", "scalar.toml", "exact"),
+                                              ("scalar, Euler", "scalar.toml", "euler"),
+                                              ("pursuit-evasion, Euler", "pursuit_evasion.toml", "euler")])
+def test_reproduction_rows_are_the_equilibria_of_their_games(paper_rows, case, file, disc):
+    rows, _ = paper_rows
+    row = next(r for r in rows if r["case"] == case)
+    game = load_game(EXAMPLES / file).replace(discretization=disc)
+    np.testing.assert_allclose(row["exact"], reference_equilibrium(game), atol=1e-8)
+
+
+def test_compare_example_runs_headless(monkeypatch, capsys, tmp_path):
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    ns = runpy.run_path(str(EXAMPLES / "compare_solvers.py"), run_name="compare_solvers")
+    plot = tmp_path / "compare.png"
+    results = ns["main"]([str(plot), "--quick"])
+    out = capsys.readouterr().out
+    assert len(results) == 2 and all(r.reference.certified for r in results)
+    assert "examples/scalar.toml" in out and "examples/pursuit_evasion.toml" in out
+    assert f"plot written to {plot}" in out and plot.stat().st_size > 0
+    for res, file in zip(results, ("scalar.toml", "pursuit_evasion.toml")):
+        want = reference_equilibrium(load_game(EXAMPLES / file))
+        for method in EXACT_METHODS:
+            r = res.row(method)
+            assert max(abs(r.p - want[0]), abs(r.q - want[1])) <= AGREE_ATOL, method
+
+
+def test_gradient_example_runs_headless(monkeypatch, capsys):
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    ns = runpy.run_path(str(EXAMPLES / "gradient_inspection.py"), run_name="gradient_inspection")
+    ns["main"]()
+    out = capsys.readouterr().out
+    assert "paper's sign (+c*l11)" in out and "p = 0.000000" in out
+    assert "certified = True" in out

@@ -1,5 +1,6 @@
-"""The solver comparison: rows, reference, accuracy against the reference and the
-truncation bound, NashOpt's optional row, the CLI and the example script."""
+"""The solver comparison: its rows measured against an independent reference equilibrium
+(brentq on q -> BR2(BR1(q)) - q with brute-force best responses, tests/reference.py),
+the truncation bound, NashOpt's optional row, a game without reference, and bad input."""
 
 from __future__ import annotations
 
@@ -7,25 +8,22 @@ import csv
 import importlib
 import json
 import math
-import runpy
 import sys
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
 
-from model import OptionError, discretize, truncation_bound
-from model import DEFAULT_TRUNCATION
+from model import DEFAULT_TRUNCATION, Game, OptionError, discretize, truncation_bound
 from nash import METHODS, certify
-from nash.cli import main
 from nash.compare import COMPARE_METHODS, DEFAULT_BACKENDS, compare, parse_backend
 from nash.compare.peers import NASHOPT_SKIP_NOTE
 from nash.output import OutputError
-from nash.plot import draw_comparison, plot_comparison
+from tests.helpers import SCALAR, scalar_kwargs
+from tests.reference import reference, reference_equilibrium
 
-#: Exact-backend methods that must land on the certified reference.
+#: Exact-backend methods that must land on the equilibrium.
 EXACT_METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "scipy-br")
-#: Agreement of exact-backend rows with the reference (max-norm in (p, q)).
+#: Agreement of exact-backend rows with the independent reference (max-norm in (p, q)).
 AGREE_ATOL = 1e-6
 #: pgd stops once eta*|gradient| <= kappa, i.e. |gradient| <= 1: its end points
 #: are a few 1e-3..1e-2 off, far above this.
@@ -34,11 +32,9 @@ PGD_MIN_ERROR = 1e-4
 #: the equilibrium is about 2e-9, and the equilibrium of the truncated game moves
 #: by about 1e-8; this tolerance leaves two orders of magnitude.
 TRUNC25_ATOL = 1e-6
-#: Slack for the accuracy of the computed best responses (relative to |J|).
-BR_RTOL = 1e-12
-
-SCALAR = str(EXAMPLES / "scalar.toml")
-QUICK = ("--methods", "mcp,scipy-br", "--backends", "exact", "--repeat", "1")
+#: Deviation gains from the package and from brute force: differences of ~100-sized
+#: costs at best responses accurate to ~1e-12.
+GAIN_ATOL = 1e-9
 
 
 def nashopt_available() -> bool:
@@ -53,6 +49,17 @@ def nashopt_available() -> bool:
 def full(scalar_game):
     """The full default comparison (every method, every backend) with one timed repeat."""
     return compare(scalar_game, repeat=1, game_name=SCALAR)
+
+
+def _distance(r, point):
+    return max(abs(r.p - point[0]), abs(r.q - point[1]))
+
+
+def _exact_gain(game, p, q):
+    """max(g1, g2) against the exact costs, from the reference's brute-force best responses."""
+    ref = reference(game)
+    J1, J2 = ref.costs(p, q)
+    return max(J1 - ref.best_response(1, q).f, -ref.best_response(2, p).f - J2)
 
 
 # ----------------------------------------------------------------- rows and reference
@@ -70,29 +77,32 @@ def test_full_default_run_has_a_row_for_every_method_and_backend(full):
     json.dumps(full.to_dict())   # no numpy scalars left
 
 
-def test_reference_is_the_certified_mcp_exact_equilibrium(full, scalar_game):
+def test_reference_is_the_independent_equilibrium(full, scalar_game):
     ref = full.reference
     assert (ref.method, ref.sigma, ref.truncation) == ("mcp", "exact", None)
     assert ref.certified and len(ref.equilibria) == 1
-    p, q = ref.equilibria[0]
-    assert certify(scalar_game, p, q).certified
-    assert full.row("mcp").error == 0.0
+    np.testing.assert_allclose(ref.equilibria[0], reference_equilibrium(scalar_game), atol=1e-8)
 
 
 @pytest.mark.parametrize("method", EXACT_METHODS)
-def test_exact_backend_rows_agree_with_the_reference(full, method):
+def test_exact_backend_rows_agree_with_the_independent_reference(full, scalar_game, method):
     r = full.row(method, "exact")
     assert r.success and r.certified, r.notes
-    assert r.error <= AGREE_ATOL
-    np.testing.assert_allclose([r.p, r.q], full.reference.equilibria[0], atol=AGREE_ATOL)
-    assert r.deviation_gain == r.deviation_gain_exact
+    want = reference_equilibrium(scalar_game)
+    assert _distance(r, want) <= AGREE_ATOL
+    # The row's error is its distance to the package's reference, which is the equilibrium.
+    np.testing.assert_allclose(r.error, _distance(r, want), atol=1e-8)
+    np.testing.assert_allclose(r.deviation_gain_exact, _exact_gain(scalar_game, r.p, r.q), atol=GAIN_ATOL)
 
 
 @pytest.mark.parametrize("sigma, truncation", DEFAULT_BACKENDS)
-def test_pgd_is_approximate_on_every_backend(full, sigma, truncation):
+def test_pgd_is_approximate_on_every_backend(full, scalar_game, sigma, truncation):
     r = full.row("pgd", sigma, truncation)
-    assert r.n_found >= 1 and r.error > PGD_MIN_ERROR
-    assert not r.certified and r.deviation_gain_exact > 0
+    assert r.n_found >= 1 and not r.certified
+    assert _distance(r, reference_equilibrium(scalar_game)) > PGD_MIN_ERROR
+    gain = _exact_gain(scalar_game, r.p, r.q)
+    assert gain > 1e-6
+    np.testing.assert_allclose(r.deviation_gain_exact, gain, rtol=1e-6)
 
 
 @pytest.mark.parametrize("method", [m for m in COMPARE_METHODS if m not in ("pgd", "nashopt")])
@@ -105,24 +115,25 @@ def test_truncated_25_rows_are_within_the_truncation_bound(full, scalar_game, me
     """
     r = full.row(method, "truncated", 25)
     assert r.success and r.certified, r.notes
-    em = discretize(scalar_game)
-    lam = float(np.linalg.norm(em.Lambda_tilde))
-    exact = certify(scalar_game, r.p, r.q)
+    ref, em = reference(scalar_game), discretize(scalar_game)
+    lam = float(np.linalg.norm(ref.Lambda_tilde))
     trunc = certify(scalar_game, r.p, r.q, "truncated", 25)
-    b0 = truncation_bound(em, r.p, r.q, 25)
-    assert r.truncation_bound == pytest.approx(b0)
-    devs = ((exact.best_deviation[0], r.q), (r.p, exact.best_deviation[1]))
+    J1, J2 = ref.costs(r.p, r.q)
+    br1, br2 = ref.best_response(1, r.q), ref.best_response(2, r.p)
+    exact_gains = (J1 - br1.f, -br2.f - J2)
+    devs = ((br1.x, r.q), (r.p, br2.x))
     for i, (dp, dq) in enumerate(devs):
-        allowed = trunc.deviation_gain[i] + lam * (b0 + truncation_bound(em, dp, dq, 25))
-        allowed += BR_RTOL * max(1.0, abs(exact.J1 if i == 0 else exact.J2))
-        assert exact.deviation_gain[i] <= allowed
-    assert r.error <= TRUNC25_ATOL
+        allowed = trunc.deviation_gain[i] + lam * (r.truncation_bound + truncation_bound(em, dp, dq, 25))
+        allowed += GAIN_ATOL
+        assert exact_gains[i] <= allowed, (i, exact_gains[i], allowed)
+    assert _distance(r, reference_equilibrium(scalar_game)) <= TRUNC25_ATOL
 
 
-def test_truncated_rows_improve_with_t_p(full):
+def test_truncated_rows_approach_the_equilibrium_as_t_p_grows(full, scalar_game):
+    want = reference_equilibrium(scalar_game)
     for method in ("mcp", "mcp-newton", "iterative", "exhaustive"):
-        errors = [full.row(method, "truncated", t).error for t in (25, 100, 400)]
-        assert errors[0] >= errors[2] and errors[2] <= AGREE_ATOL
+        errors = [_distance(full.row(method, "truncated", t), want) for t in (25, 100, 400)]
+        assert errors[0] >= errors[2] and errors[2] <= AGREE_ATOL, (method, errors)
 
 
 def test_table_shows_every_row_and_the_reference(full):
@@ -131,6 +142,30 @@ def test_table_shows_every_row_and_the_reference(full):
     assert "time: median of the timed repeats after one untimed warm-up run" in text
     for r in full.rows:
         assert any(line.startswith(f"{r.method:<11} {r.backend:<13}") for line in text.splitlines()), r.method
+
+
+def test_csv_has_one_line_per_row(full, tmp_path):
+    path = full.write_csv(tmp_path / "rows.csv")
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["method"], r["sigma"]) for r in rows] == [(r.method, r.sigma) for r in full.rows]
+    for line, r in zip(rows, full.rows):
+        if math.isfinite(r.p):
+            np.testing.assert_allclose(float(line["p"]), r.p, rtol=1e-15)
+
+
+# ----------------------------------------------------------------- a game without an equilibrium
+
+
+def test_game_without_certified_reference_warns_and_has_no_errors():
+    """The scalar game with costs per unit time has no equilibrium (see test_equilibrium)."""
+    game = Game(**scalar_kwargs(cost_per="time"))
+    with pytest.warns(RuntimeWarning, match="no certified equilibrium"):
+        res = compare(game, repeat=1, methods=["mcp"], backends=["exact"])
+    assert not res.reference.certified and res.reference.equilibria == ()
+    (r,) = res.rows
+    assert math.isnan(r.error) and not r.certified
+    assert "NOT certified" in res.format()
 
 
 # ----------------------------------------------------------------- NashOpt
@@ -161,26 +196,24 @@ def test_nashopt_with_a_missing_dependency_is_skipped_with_the_reason(scalar_gam
 
 
 @pytest.mark.skipif(not nashopt_available(), reason="nashopt (extra 'peers') not installed")
-def test_nashopt_agrees_with_the_reference_when_installed(full):
+def test_nashopt_agrees_with_the_reference_when_installed(full, scalar_game):
     r = full.row("nashopt")
     assert r.success and r.certified, r.notes
-    assert r.error <= AGREE_ATOL and r.nfev > 0
+    assert _distance(r, reference_equilibrium(scalar_game)) <= AGREE_ATOL and r.nfev > 0
 
 
-def test_jax_costs_match_the_casadi_costs(scalar_game, pe_game):
+def test_jax_costs_match_the_reference(scalar_game, pe_game):
     pytest.importorskip("jax")
     import jax.numpy as jnp
 
-    from model import cost_model
-    from nash.compare.peers import jax_objectives as _jax_objectives
+    from nash.compare.peers import jax_objectives
 
     for game in (scalar_game, pe_game):
-        f1, f2 = _jax_objectives(game)
-        cm = cost_model(game)
+        f1, f2 = jax_objectives(game)
+        ref = reference(game)
         for p, q in ((0.2, 0.3), (0.4, 0.52), (0.8, 0.85)):
             x = jnp.array([p, q])
-            np.testing.assert_allclose([float(f1(x)), -float(f2(x))],
-                                       [float(cm.J1(p, q)), float(cm.J2(p, q))], rtol=1e-12)
+            np.testing.assert_allclose([float(f1(x)), -float(f2(x))], ref.costs(p, q), rtol=1e-10)
 
 
 # ----------------------------------------------------------------- bad input (API)
@@ -189,6 +222,10 @@ def test_jax_costs_match_the_casadi_costs(scalar_game, pe_game):
 def test_unknown_method_lists_the_valid_ones(scalar_game):
     with pytest.raises(OptionError, match=r"unknown method\(s\) \['simplex'\]: methods must be among .*scipy-br"):
         compare(scalar_game, methods=["mcp", "simplex"])
+    with pytest.raises(OptionError, match="methods must name at least one of"):
+        compare(scalar_game, methods=[])
+    with pytest.raises(OptionError, match="backends must name at least one of"):
+        compare(scalar_game, backends=[])
 
 
 @pytest.mark.parametrize("repeat", [0, -1, 1.5, True])
@@ -208,85 +245,15 @@ def test_backend_specs():
         parse_backend("truncated:x")
     with pytest.raises(OptionError, match="truncation must be an integer >= 1"):
         parse_backend("truncated:0")
+    with pytest.raises(OptionError, match=r"a name or a \(sigma, truncation\) pair"):
+        parse_backend(("truncated", 25, 1))
+    with pytest.raises(OptionError, match="backend must be 'exact' or 'truncated', got 3"):
+        parse_backend((3, None))
 
 
-def test_unwritable_output_paths_raise_output_error(full, tmp_path):
+def test_unwritable_csv_path_raises_output_error(full, tmp_path):
     missing = tmp_path / "no_such_dir" / "rows.csv"
     with pytest.raises(OutputError, match=f"cannot write the CSV file '{missing}'.*does not exist"):
         full.write_csv(missing)
     with pytest.raises(OutputError, match="it is a directory"):
-        plot_comparison(full, tmp_path)
-    with pytest.raises(OutputError, match=r"unsupported format '\.xyz'"):
-        plot_comparison(full, tmp_path / "plot.xyz")
-
-
-# ----------------------------------------------------------------- CLI
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def test_cli_json_has_the_documented_keys(capsys):
-    code, out, _ = run(capsys, "compare", SCALAR, *QUICK, "--json")
-    d = json.loads(out)
-    assert code == 0
-    assert {"reference", "machine", "repeat", "timing", "gains", "rows"} <= set(d)
-    assert d["reference"]["certified"] is True and d["reference"]["method"] == "mcp"
-    assert [(r["method"], r["sigma"]) for r in d["rows"]] == [("mcp", "exact"), ("scipy-br", "exact")]
-    keys = {"method", "sigma", "truncation", "p", "q", "error", "deviation_gain", "wall_time_s", "success"}
-    for r in d["rows"]:
-        assert keys <= set(r)
-        assert r["success"] is True and r["error"] <= AGREE_ATOL
-
-
-def test_cli_table_and_files(capsys, tmp_path):
-    csv_path, plot_path = tmp_path / "rows.csv", tmp_path / "accuracy.png"
-    code, out, err = run(capsys, "compare", SCALAR, *QUICK, "--csv", str(csv_path), "--plot", str(plot_path))
-    assert code == 0 and err == ""
-    assert "reference: mcp on exact Sigma, certified" in out and "scipy-br" in out
-    assert f"CSV written to {csv_path}" in out
-    with open(csv_path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    assert [r["method"] for r in rows] == ["mcp", "scipy-br"]
-    assert float(rows[1]["error"]) <= AGREE_ATOL
-    assert plot_path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-@pytest.mark.parametrize(
-    "argv, message",
-    [
-        (["--methods", "mcp,simplex"], r"unknown method\(s\) \['simplex'\]: methods must be among \['mcp'"),
-        (["--repeat", "0"], "--repeat must be an integer >= 1, got 0"),
-        (["--backends", "dense"], "sigma must be one of"),
-        (["--csv", "/nonexistent_dir/rows.csv"], "cannot write the CSV file '/nonexistent_dir/rows.csv'"),
-        (["--plot", "/nonexistent_dir/p.png"], "cannot write the plot file '/nonexistent_dir/p.png'"),
-        (["--plot", "out.xyz"], r"unsupported format '\.xyz'"),
-    ],
-)
-def test_cli_bad_input_one_line_exit_2(capsys, argv, message):
-    import re
-
-    code, out, err = run(capsys, "compare", SCALAR, *argv)
-    lines = err.strip().splitlines()
-    assert code == 2 and len(lines) == 1 and re.search(message, lines[0]), err
-    assert "Traceback" not in err and out == ""
-
-
-# ----------------------------------------------------------------- example
-
-
-def test_example_runs_headless(monkeypatch, capsys, tmp_path):
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    ns = runpy.run_path(str(EXAMPLES / "compare_solvers.py"), run_name="compare_solvers")
-    plot = tmp_path / "compare.png"
-    results = ns["main"]([str(plot), "--quick"])
-    out = capsys.readouterr().out
-    assert len(results) == 2 and all(r.reference.certified for r in results)
-    assert "examples/scalar.toml" in out and "examples/pursuit_evasion.toml" in out
-    assert f"plot written to {plot}" in out and plot.stat().st_size > 0
-    for res in results:
-        for method in EXACT_METHODS:
-            assert res.row(method).error <= AGREE_ATOL
+        full.write_csv(tmp_path)

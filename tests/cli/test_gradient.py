@@ -1,0 +1,92 @@
+"""``ccgame gradient``: every derivative source, expressions, C code, and bad input."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from nash.gradient import SOURCES
+from tests.helpers import SCALAR, run_cli
+from tests.reference import reference
+
+#: Sources against each other, as in tests/nash/test_gradient.py.
+EXACT_TOL = 1e-10
+FD_GRAD_TOL = 1e-7
+
+
+def test_cli_json_has_every_source_and_they_agree(capsys):
+    code, out, err = run_cli(capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    for name in SOURCES:
+        assert set(d[name]) == {"dJ1_dp", "dJ1_dq", "dJ2_dp", "dJ2_dq"}
+        assert set(d["hessian"][name]) == {"J1", "J2"}
+    for key in ("p", "q", "rho", "t_p", "fd_step", "max_discrepancy", "discrepancy", "graph"):
+        assert key in d
+    assert d["p"] == 0.3 and d["q"] == 0.6 and d["t_p"] == 400
+    assert d["max_discrepancy"] <= FD_GRAD_TOL
+    np.testing.assert_allclose(d["ad"]["dJ1_dp"], d["sylvester"]["dJ1_dp"], rtol=EXACT_TOL)
+
+
+def test_cli_json_derivatives_are_the_games(capsys, scalar_game):
+    code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--json")
+    assert code == 0
+    d = json.loads(out)
+    G = reference(scalar_game).gradients(0.3, 0.6)
+    want = dict(zip(("dJ1_dp", "dJ1_dq", "dJ2_dp", "dJ2_dq"), G.ravel()))
+    for k, v in want.items():
+        np.testing.assert_allclose(d["ad"][k], v, rtol=EXACT_TOL)
+        np.testing.assert_allclose(d["fd"][k], v, rtol=FD_GRAD_TOL)
+
+
+def test_cli_human_readable_table(capsys):
+    code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--truncation", "50")
+    assert code == 0
+    assert "dJ1_dp" in out and "sylvester" in out and "truncated(t_p=50)" in out and "max" in out
+
+
+def test_cli_expr_prints_expressions_and_says_which_t_p(capsys):
+    code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--expr")
+    assert code == 0
+    assert "J1, exact backend:" in out and "truncated backend at t_p = 3" in out
+    assert "printed at t_p = 3" in out
+    code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--expr", "--truncation", "2")
+    assert code == 0 and "truncated backend at t_p = 2" in out and "printed at" not in out
+
+
+def test_cli_codegen_writes_files(capsys, tmp_path):
+    target = tmp_path / "gen"
+    code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--codegen", str(target))
+    assert code == 0
+    assert (target / "ccgame_costs.c").is_file() and (target / "ccgame_costs.h").is_file()
+    assert str(target / "ccgame_costs.c") in out
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [(["--p", "1.5", "--q", "0.5"], "--p must be a number in \\[0, 1\\]"),
+     (["--p", "0.3", "--q", "0.6", "--fd-step", "-1"], "--fd-step"),
+     (["--p", "0.3", "--q", "0.6", "--codegen", "{tmp}/a_file/sub"], "cannot write C code to"),
+     (["--p", "0.3", "--q", "0.6", "--expr", "--codegen", "{tmp}/a_file"], "not a directory")],
+)
+def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path, args, message):
+    (tmp_path / "a_file").write_text("x")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    code, out, err = run_cli(capsys, "gradient", SCALAR, *argv)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert re.search(message, lines[0]) and "Traceback" not in err
+    assert out == ""
+
+
+def test_cli_outside_the_admissible_set_exits_1_and_says_so(capsys, scalar_game):
+    assert reference(scalar_game).rho(0.97, 0.5) >= 1
+    code, out, err = run_cli(capsys, "gradient", SCALAR, "--p", "0.97", "--q", "0.5")
+    assert code == 1 and err == "" and "NOT ADMISSIBLE" in out and "outside the admissible set" in out
+    code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.97", "--q", "0.5", "--json")
+    d = json.loads(out)
+    assert code == 1 and d["admissible"] is False and d["rho"] >= 1
