@@ -86,7 +86,7 @@ def _console_script() -> str:
 
 def test_console_script_solves_the_scalar_example(scalar_game):
     proc = subprocess.run([_console_script(), "solve", "examples/scalar.toml"], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
+                          text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "CERTIFIED" in proc.stdout and proc.stderr == ""
     m = re.search(r"p\* = ([0-9.]+)\s+q\* = ([0-9.]+)", proc.stdout)

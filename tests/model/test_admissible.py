@@ -3,6 +3,8 @@ truncation bound, against the reference (full Kronecker eigenvalues, bisection o
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -81,7 +83,7 @@ def test_admissible_intervals_of_random_games(seed):
             assert len(got) == len(want), (player, other, got, want)
             for (lo, hi), (rlo, rhi) in zip(got, want):
                 np.testing.assert_allclose([lo, hi], [rlo, rhi], atol=EDGE_ATOL)
-            for (_, a), (b, _) in zip(got, got[1:]):
+            for (_, a), (b, _) in itertools.pairwise(got):
                 assert ref.rho_own(player, 0.5 * (a + b), other) >= 1
 
 

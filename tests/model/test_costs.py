@@ -66,9 +66,11 @@ def test_gradients_match_the_derivative_of_the_stein_equation(games, which):
 def test_costs_match_the_reference(games, which, sigma, t):
     game = games[which]
     cm, ref = cost_model(game, sigma, t), reference(game)
-    for p, q in [(0.2, 0.3), (0.4, 0.5), (0.8, 0.8), (0.0, 1.0)]:
-        if not ref.rho(p, q) < 0.95:
-            continue  # the t_p = 400 series is not the limit near the edge; exact is tested below
+    # Points with rho < 0.95: there the t_p = 400 series equals the limit to rounding
+    # (near the edge it does not; the exact backend is tested there below).
+    points = [(p, q) for p, q in [(0.2, 0.3), (0.4, 0.5), (0.8, 0.8), (0.0, 1.0)] if ref.rho(p, q) < 0.95]
+    assert len(points) >= 3
+    for p, q in points:
         ev = cm.evaluate(p, q)
         np.testing.assert_allclose([ev.J1, ev.J2], ref.costs(p, q), rtol=COST_RTOL)
 

@@ -21,14 +21,14 @@ BR_FTOL = 1e-10
 
 #: A two-state game found by a reference search: against p = 0, the admissible q form
 #: [0, 0.0483...], and player 2's J2 grows without bound as rho -> 1 at the upper end.
-UPPER_EDGE_GAME = dict(
-    A=[[1.8793773487183998, -0.5725852457349179], [0.20746591356283486, -1.5330543167467736]],
-    B1=[[-1.2531331287645449], [1.3285259609313695]],
-    B2=[[-0.9428027674786568, 0.5306751740014318], [-0.06177085735139875, -1.0445489576875715]],
-    G=[[-0.34824927418715956, -0.5142336346467203], [-0.4873658684579376, 0.753608210927443]],
-    Q=2.7881522149715874 * np.eye(2), R1=1.9062629685191264, R2=1.3720563587315904 * np.eye(2),
-    lambda11=21.951981378026193, lambda12=0.0, lambda21=0.0, lambda22=38.37291861039604, h=0.01,
-)
+UPPER_EDGE_GAME = {
+    "A": [[1.8793773487183998, -0.5725852457349179], [0.20746591356283486, -1.5330543167467736]],
+    "B1": [[-1.2531331287645449], [1.3285259609313695]],
+    "B2": [[-0.9428027674786568, 0.5306751740014318], [-0.06177085735139875, -1.0445489576875715]],
+    "G": [[-0.34824927418715956, -0.5142336346467203], [-0.4873658684579376, 0.753608210927443]],
+    "Q": 2.7881522149715874 * np.eye(2), "R1": 1.9062629685191264, "R2": 1.3720563587315904 * np.eye(2),
+    "lambda11": 21.951981378026193, "lambda12": 0.0, "lambda21": 0.0, "lambda22": 38.37291861039604, "h": 0.01,
+}
 
 
 def _own(br):
@@ -154,26 +154,29 @@ def test_ipopt_failure_is_reported_as_failure(scalar_game):
 #: and the package reports failure: (id, game, opponent, why the package fails).
 STEEP_CASES = [
     ("monotone-to-box-bound",
-     dict(A=-0.30416376781513543, B1=1.4892161286271512, B2=0.7156604256138404, G=3.0950665974954576,
-          Q=2.168941564336443, R1=0.9059712357260088, R2=0.6227520780667444, lambda11=53.94351767711638,
-          lambda12=0.0, lambda21=0.0, lambda22=1.9897051607574312, h=0.01, cost_per="time"), 1.0,
-     "bug: J1(., q=1) falls monotonically on [0, 1] (dJ1/dp(1) = -1873, rho(1, 1) = 0.994 < 1), so the best "
-     "response is the box bound p = 1; IPOPT stops with Search_Direction_Becomes_Too_Small and "
-     "best_response reports success=False"),
+     {"A": -0.30416376781513543, "B1": 1.4892161286271512, "B2": 0.7156604256138404, "G": 3.0950665974954576,
+      "Q": 2.168941564336443, "R1": 0.9059712357260088, "R2": 0.6227520780667444, "lambda11": 53.94351767711638,
+      "lambda12": 0.0, "lambda21": 0.0, "lambda22": 1.9897051607574312, "h": 0.01, "cost_per": "time"},
+     1.0,
+     ("bug: J1(., q=1) falls monotonically on [0, 1] (dJ1/dp(1) = -1873, rho(1, 1) = 0.994 < 1), so the best "
+      "response is the box bound p = 1; IPOPT stops with Search_Direction_Becomes_Too_Small and "
+      "best_response reports success=False")),
     ("box-bound-beside-a-local-minimum",
-     dict(A=-0.2586182877964278, B1=0.6345734071497258, B2=0.45293015226176475, G=0.695868483663904,
-          Q=1.6641058526098649, R1=2.269617515492018, R2=1.231513989923673, lambda11=25.2422084747175,
-          lambda12=0.0, lambda21=0.0, lambda22=48.38150533423027, h=0.01, cost_per="step"), 1.0,
-     "bug: the global best response is the box bound p = 1 (J1 = 1.5579, rho = 0.995), which the scan "
-     "even finds; IPOPT fails from it, the local minimum near p = 0.99 (J1 = 1.587) is 'beaten_by_scan', "
-     "and best_response reports success=False"),
+     {"A": -0.2586182877964278, "B1": 0.6345734071497258, "B2": 0.45293015226176475, "G": 0.695868483663904,
+      "Q": 1.6641058526098649, "R1": 2.269617515492018, "R2": 1.231513989923673, "lambda11": 25.2422084747175,
+      "lambda12": 0.0, "lambda21": 0.0, "lambda22": 48.38150533423027, "h": 0.01, "cost_per": "step"},
+     1.0,
+     ("bug: the global best response is the box bound p = 1 (J1 = 1.5579, rho = 0.995), which the scan "
+      "even finds; IPOPT fails from it, the local minimum near p = 0.99 (J1 = 1.587) is 'beaten_by_scan', "
+      "and best_response reports success=False")),
     ("narrow-interior-valley",
-     dict(A=-0.6689872487585489, B1=0.924951884825332, B2=1.658696090153352, G=3.1526011579307656,
-          Q=0.6674969281535599, R1=0.6162327447278672, R2=1.984841207421991, lambda11=29.24510340779411,
-          lambda12=0.0, lambda21=0.0, lambda22=1.0468540282517118, h=0.01, cost_per="time"), 0.75,
-     "bug: J1(., q=0.75) has a smooth interior minimum at p = 0.996534 (J1 = 24.749, rho = 0.99665; the "
-     "graph agrees with the reference to 1e-15 there), 1e-3 wide; IPOPT hits Maximum_Iterations_Exceeded "
-     "from every start and best_response reports success=False"),
+     {"A": -0.6689872487585489, "B1": 0.924951884825332, "B2": 1.658696090153352, "G": 3.1526011579307656,
+      "Q": 0.6674969281535599, "R1": 0.6162327447278672, "R2": 1.984841207421991, "lambda11": 29.24510340779411,
+      "lambda12": 0.0, "lambda21": 0.0, "lambda22": 1.0468540282517118, "h": 0.01, "cost_per": "time"},
+     0.75,
+     ("bug: J1(., q=0.75) has a smooth interior minimum at p = 0.996534 (J1 = 24.749, rho = 0.99665; the "
+      "graph agrees with the reference to 1e-15 there), 1e-3 wide; IPOPT hits Maximum_Iterations_Exceeded "
+      "from every start and best_response reports success=False")),
 ]
 
 

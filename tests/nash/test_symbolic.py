@@ -54,10 +54,10 @@ def evaluate_printout(text: str, p: float, q: float) -> float:
     env = {"p": p, "q": q, "sq": lambda x: x * x, "sqrt": math.sqrt, "fabs": abs, "__builtins__": {}}
     *definitions, final = _split_top_level(text)
     for d in definitions:
-        m = re.fullmatch(r"@(\d+)=(.*)", d, re.S)
+        m = re.fullmatch(r"@(\d+)=(.*)", d, re.DOTALL)
         assert m, d
-        env[f"_{m.group(1)}"] = eval(re.sub(r"@(\d+)", r"_\1", m.group(2)), env)  # noqa: S307
-    return float(eval(re.sub(r"@(\d+)", r"_\1", final), env))  # noqa: S307
+        env[f"_{m.group(1)}"] = eval(re.sub(r"@(\d+)", r"_\1", m.group(2)), env)
+    return float(eval(re.sub(r"@(\d+)", r"_\1", final), env))
 
 
 def _reference_value(game, which, sigma, t, p, q):
