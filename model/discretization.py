@@ -3,18 +3,25 @@
 Between transmissions the errors ``e = [x − x̂1; x − x̂2]`` obey
 ``de = Ā e dt + Ḡ dW``.  Over one step ``h`` this gives ``Φ = e^{Āh}``, the
 noise covariance ``W``, the averaged weight ``Λ̃ = Λ̄(h)/h`` and the constant
-``φ(h)/h``, all computed here from block-matrix exponentials (Van Loan, 1978),
-so no quadrature is involved.
+``φ(h)/h``, all computed here from block-matrix exponentials (Van Loan, 1978)
+on a short step and exact doubling formulas up to ``h``, so no quadrature is
+involved and the values stay accurate for long steps.  Every quantity is
+checked for finiteness here; one that overflows (a long step with an unstable
+``A``, entries too large for double precision) raises
+:class:`~model.errors.NumericalRangeError` naming the cause and the range of
+``h`` that works.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
 
+from .errors import NumericalRangeError
 from .game import Game
 from .riccati import SaddlePoint, saddle_point
 
@@ -90,38 +97,253 @@ def error_drift(game: Game, saddle: SaddlePoint | None = None) -> tuple[np.ndarr
 
 
 def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(e^{Fh}, ∫_0^h e^{Fs} V e^{F's} ds)`` from one block exponential."""
+    """``(e^{Fh}, ∫_0^h e^{Fs} V e^{F's} ds / (h ν))`` from one block exponential, ``ν = max |V|``.
+
+    The integral comes back divided by ``h ν`` (its natural size): the
+    exponential of the block-triangular ``[[−Fh, V/ν], [0, F'h]]`` has the
+    off-diagonal block of that of ``[[−F, V], [0, F']] h`` divided by ``h ν``, so
+    weights near the largest or smallest double (``G = 4e150``, or
+    ``G G' = 1e-149`` with ``h = 1e148``) stay of order one inside ``expm``.
+
+    Accurate only for a short step: the block matrix holds both ``e^{−Fh}``
+    and ``e^{F'h}``, so the product that forms the integral loses about
+    ``log10 ‖e^{−Fh}‖‖e^{Fh}‖`` digits (measured on the scalar example: a
+    relative error of 2e-6 in ``Λ̄`` at ``h = 20``, none correct at ``h = 50``).
+    :func:`_exact_blocks` therefore calls it with ``‖F‖₁ h ≤`` :data:`VAN_LOAN_STEP`
+    only.
+    """
     N = F.shape[0]
-    C = np.block([[-F, V], [np.zeros((N, N)), F.T]])
-    E = sla.expm(C * h)
+    nu = float(np.max(np.abs(V))) or 1.0
+    C = np.block([[-F * h, V / nu], [np.zeros((N, N)), F.T * h]])
+    E = sla.expm(C)
     expF = E[N:, N:].T
     return expF, expF @ E[:N, N:]
 
 
 def _phi_integral(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float:
-    """``φ(h) = ∫_0^h tr(Λ W(t)) dt`` exactly.
+    """``φ(h) / (h² ν_V ν_Λ)`` with ``φ(h) = ∫_0^h tr(Λ W(t)) dt``, exactly, for a short step.
 
     ``W(t)`` solves the linear ODE ``W' = ĀW + WĀ' + ḠḠ'`` with ``W(0) = 0``;
     appending the integrator ``φ' = tr(ΛW)`` and a constant state gives one
-    linear system whose exponential at ``h`` contains ``φ(h)``.
+    linear system whose exponential at ``h`` contains ``φ(h)``.  In the time
+    ``u = s/h`` and the units ``W = h ν_V Ŵ``, ``φ = h² ν_V ν_Λ φ̂``
+    (``ν = max |·|``) every entry of the system is of order one, as in
+    :func:`_van_loan_gramian`.
     """
     N = A_bar.shape[0]
     I = np.eye(N)
     K = np.kron(A_bar, I) + np.kron(I, A_bar)  # row-major vec of ĀW + WĀ'
     dim = N * N + 2
     C = np.zeros((dim, dim))
-    C[: N * N, : N * N] = K
-    C[: N * N, -1] = GG.ravel()
-    C[N * N, : N * N] = Lam.T.ravel()  # tr(ΛW) = vec(Λ')·vec(W)
-    z = sla.expm(C * h)[:, -1]
+    C[: N * N, : N * N] = K * h
+    C[: N * N, -1] = GG.ravel() / (float(np.max(np.abs(GG))) or 1.0)
+    C[N * N, : N * N] = Lam.T.ravel() / (float(np.max(np.abs(Lam))) or 1.0)  # tr(ΛW) = vec(Λ')·vec(W)
+    z = sla.expm(C)[:, -1]
     return float(z[N * N])
+
+
+#: Largest ``‖Ā‖₁ t`` for which the block exponentials are formed directly;
+#: longer steps are reached by doubling (:func:`_exact_blocks`).
+VAN_LOAN_STEP = 0.5
+
+#: Largest ``‖Ā‖₁ h`` at which a mode that neither decays nor explodes over one
+#: step is trusted: ``e^{Āh}`` amplifies rounding by about ``‖Ā‖ h`` (its
+#: condition number), so beyond this its relative error exceeds ``1e6 · eps ≈ 2e-10``
+#: (measured, pursuit-evasion at ``‖Ā‖₁ h = 3e7``: 3.5e-8).
+MAX_STEP_NORM = 1e6
+
+#: ``log`` of the largest double (``≈ 709.78``): a quantity growing like
+#: ``e^{x}`` overflows once ``x`` exceeds it.
+LOG_MAX_FLOAT = float(np.log(np.finfo(float).max))
+
+
+def _exact_blocks(
+    A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float]:
+    """``(Φ(h), W(h), Λ̄(h), φ(h), Λ̄(h)/h, φ(h)/h)`` by Van Loan blocks on a short step, then doubling.
+
+    With ``t = h / 2^k`` and ``‖Ā‖₁ t ≤`` :data:`VAN_LOAN_STEP`, the four
+    quantities at ``t`` come from block exponentials (accurate there), and
+    ``k`` doublings give them at ``h``:
+
+        Φ(2t) = Φ(t)²,      W(2t) = W(t) + Φ(t) W(t) Φ(t)',
+        Λ̄(2t) = Λ̄(t) + Φ(t)' Λ̄(t) Φ(t),   φ(2t) = 2 φ(t) + tr(Λ̄(t) W(t)),
+
+    (from ``W(t + s) = W(s) + Φ(s) W(t) Φ(s)'`` integrated over ``s ∈ [0, t]``).
+    Each doubling adds PSD terms to ``W``, so its relative accuracy is kept at
+    any ``h``; a single block exponential over a long step would contain
+    ``e^{−Āh}`` and lose every digit (see :func:`_van_loan_gramian`).
+
+    Returns non-finite values when a quantity overflows; :func:`discretize`
+    turns that into :class:`~model.errors.NumericalRangeError`.
+    """
+    norm = float(np.linalg.norm(A_bar, 1))
+    k = 0
+    if norm * h > VAN_LOAN_STEP:
+        k = int(math.ceil(math.log2(norm * h / VAN_LOAN_STEP)))
+    t = math.ldexp(h, -k)
+    # W is linear in ḠḠ', Λ̄ in Λ and φ in both, so the doubling runs in the units
+    # W ~ t ν_V, Λ̄ ~ t ν_Λ, φ ~ t² ν_V ν_Λ of the short step, and the sizes are applied
+    # at the end: only a result that is itself out of range can overflow.
+    nu_V = float(np.max(np.abs(GG))) or 1.0
+    nu_L = float(np.max(np.abs(Lam))) or 1.0
+    Phi, W = _van_loan_gramian(A_bar, GG, t)
+    _, Lam_bar = _van_loan_gramian(A_bar.T, Lam, t)
+    phi = _phi_integral(A_bar, GG, Lam, t)
+    for _ in range(k):
+        phi = 2.0 * phi + float(np.sum(Lam_bar * W.T))  # tr(Λ̄ W)
+        W = W + Phi @ W @ Phi.T
+        W = 0.5 * (W + W.T)
+        Lam_bar = Lam_bar + Phi.T @ Lam_bar @ Phi
+        Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
+        Phi = Phi @ Phi
+        if not (math.isfinite(phi) and np.isfinite(W).all() and np.isfinite(Lam_bar).all()
+                and np.isfinite(Phi).all()):
+            break  # overflowed: discretize() says which quantity and why
+    with np.errstate(over="ignore", under="ignore"):
+        # Λ̃ = Λ̄/h and φ/h from the normalised values (t/h = 2^-k exactly), not by dividing
+        # a Λ̄ or φ that may have underflowed for a tiny h (h = 5e-324: Λ̃ was 51 for 50.74).
+        return (Phi, _times(W, nu_V, t), _times(Lam_bar, nu_L, t),
+                float(_times(np.float64(phi), nu_V, nu_L, t, t)),
+                _times(Lam_bar, nu_L, 2.0**-k), float(_times(np.float64(phi), nu_V, nu_L, t, 2.0**-k)))
+
+
+def _times(x: np.ndarray, *factors: float) -> np.ndarray:
+    """``x · Π factors`` without a spurious over- or underflow of a partial product.
+
+    The factors' binary exponents are summed and applied once (``ldexp``), so
+    ``x = 1e10``, factors ``1e308`` and ``1e-300`` give ``1e18``, not ``inf``.
+    """
+    mantissa, exponent = 1.0, 0
+    for f in factors:
+        m, e = math.frexp(f)
+        mantissa *= m
+        exponent += e
+    return np.ldexp(x * mantissa, exponent)
+
+
+def _finite(x) -> bool:
+    return bool(np.all(np.isfinite(x)))
+
+
+def _blocks_finite(Phi: np.ndarray, W: np.ndarray, Lam_bar: np.ndarray, phi: float, h: float) -> bool:
+    """Every quantity of the error model finite, including ``Φ ⊗ Φ`` (the Stein operator) and ``φ/h``."""
+    if not (_finite(Phi) and _finite(W) and _finite(Lam_bar) and math.isfinite(phi)):
+        return False
+    big = float(np.max(np.abs(Phi)))
+    # Entries of Φ ⊗ Φ are products of two entries of Φ; a row of T sums N² of them.
+    return big * big * Phi.shape[0] ** 2 < np.finfo(float).max and math.isfinite(phi / h) \
+        and _finite(Lam_bar / h)
+
+
+def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float | None:
+    """The largest step (to about 1 %) for which every quantity stays finite; ``None`` if none is."""
+    lo = min(h, VAN_LOAN_STEP / max(float(np.linalg.norm(A_bar, 1)), 1e-300)) * 2.0**-20
+    if not _blocks_finite(*_exact_blocks(A_bar, GG, Lam, lo)[:4], lo):
+        return None
+    hi = h
+    while hi / lo > 1.01:
+        mid = math.sqrt(lo * hi)
+        if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid)[:4], mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _check_underflow(game: Game, values: dict[str, np.ndarray]) -> None:
+    """Refuse a quantity whose every entry is subnormal: it has lost its significant digits.
+
+    Below the smallest normal double (about 2.2e-308) numbers are spaced 4.9e-324
+    apart, so a matrix at that scale carries only a few correct bits (``W`` at
+    ``h = 1e-320``).  A matrix whose largest entry is normal is accurate
+    norm-wise, whatever its small entries.
+    """
+    tiny = np.finfo(float).tiny
+    for name, X in values.items():
+        big = float(np.max(np.abs(X)))
+        if 0.0 < big < tiny:
+            raise NumericalRangeError(
+                f"{name} underflows at h = {game.h:g}: its largest entry {big:.3g} is below the smallest normal "
+                f"double ({tiny:.3g}) and has lost its significant digits; h (or G, Q, R1, R2) is too small "
+                "for double precision"
+            )
+
+
+def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
+    """Refuse a step at which ``e^{Āh}`` would be rounding noise.
+
+    A mode with ``|Re λ| h`` small keeps its size over the step, and the
+    computed ``e^{Āh}`` carries a relative error of about ``eps ‖Ā‖ h``; for
+    ``A = 0`` (pursuit-evasion) the zero eigenvalue of ``Ā`` is computed as
+    ``±1e-16`` and ``e^{Āh}`` at ``h = 1e38`` comes out as ``1e190`` instead of
+    ``O(1)``.  Modes that decay over the step (``Re λ h < −50``) do no harm,
+    and those that grow overflow first (:func:`_overflow_error`).
+    """
+    norm = float(np.linalg.norm(A_bar, 1))
+    if norm * h <= MAX_STEP_NORM:
+        return
+    mu = float(np.max(np.linalg.eigvals(A_bar).real))
+    # An eigenvalue within rounding of the imaginary axis is marginal whatever its sign.
+    if mu < -1e-10 * norm and mu * h < -50.0:
+        return
+    raise NumericalRangeError(
+        f"h = {h:g} is too long for this game to be computed reliably: A_bar has a mode that neither decays "
+        f"nor explodes over one step (max Re eig(A_bar) = {mu:.3g}; e.g. A = 0), and e^(A_bar h) would carry a "
+        f"relative error of about eps |A_bar| h = {np.finfo(float).eps * norm * h:.2g}; h up to about "
+        f"{MAX_STEP_NORM / norm:.3g} (|A_bar| h <= {MAX_STEP_NORM:g}) is computed to about 1e-10"
+    )
+
+
+def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray) -> NumericalRangeError:
+    """The error that says which input makes the error model overflow, and what range works."""
+    h = game.h
+    mu = float(np.max(np.linalg.eigvals(A_bar).real))
+    h_max = _largest_finite_h(A_bar, GG, Lam, h) if game.discretization == "exact" else None
+    if h_max is not None:
+        h_max = min(h_max, MAX_STEP_NORM / max(float(np.linalg.norm(A_bar, 1)), 1e-300))
+    if game.discretization == "euler":
+        return NumericalRangeError(
+            f"h = {h:g} with the Euler discretisation: the error model (Phi = I + h A_bar, W = h G_bar G_bar', "
+            "Lambda_bar = h Lambda) overflows double precision; h or the entries of A, G, Q, R1, R2 are too large"
+        )
+    sizes = (f"largest |G G'| = {float(np.max(np.abs(GG))):.3g}, |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
+             f"|A_bar| = {float(np.max(np.abs(A_bar))):.3g}")
+    exponential = h_max is not None and mu > 0 and 2.0 * h_max * mu > 50.0
+    # Far beyond the slowest time constant a stable model has settled; growth there is
+    # polynomial, from a marginal mode (A = 0 in pursuit-evasion: W ~ h, phi ~ h^2).
+    polynomial = h_max is not None and h_max * float(np.linalg.norm(A_bar, 1)) > 1e3
+    if h_max is not None and not (exponential or polynomial):
+        # Finite for short steps, and not because of an exponential growth: the sizes are to blame.
+        return NumericalRangeError(
+            f"the error model overflows double precision at h = {h:g} because the entries of the game are too "
+            f"large ({sizes}); it is finite only for h up to about {h_max:.4g}; rescale A, G, Q, R1, R2"
+        )
+    if h_max is None:
+        return NumericalRangeError(
+            "the error model overflows double precision at every step h, so the entries of the game are too "
+            f"large ({sizes}); rescale A, G, Q, R1, R2"
+        )
+    if exponential:
+        why = (f"W = int_0^h e^(A_bar s) G_bar G_bar' e^(A_bar' s) ds, phi(h) and Phi (x) Phi grow like "
+               f"e^(2 h mu) = e^{2 * h * mu:.6g}, mu = max Re eig(A_bar) = {mu:.6g} from an unstable mode of A; "
+               f"the largest double is about e^{LOG_MAX_FLOAT:.1f}")
+    else:
+        why = ("W and phi(h) grow with h, polynomially (a marginally stable mode, max Re eig(A_bar) = "
+               f"{mu:.3g}), beyond the largest double")
+    return NumericalRangeError(
+        f"h = {h:g} is too large for this game: the error model overflows double precision ({why}); "
+        f"h up to about {h_max:.4g} works for this game"
+    )
 
 
 @lru_cache(maxsize=64)
 def discretize(game: Game) -> ErrorModel:
     """Discretise the error model of ``game`` with step ``game.h``.
 
-    With ``game.discretization == "euler"``: ``Φ ≈ I + hĀ``, ``W ≈ hḠḠ'``,
+    With ``game.discretization == "exact"`` every quantity is exact up to
+    rounding at any ``h`` (see :func:`_exact_blocks`: block exponentials on a
+    short step, then doubling).  With ``"euler"``: ``Φ ≈ I + hĀ``, ``W ≈ hḠḠ'``,
     ``Λ̃ ≈ Λ`` and ``φ(h)/h ≈ h tr(ΛḠḠ')/2`` (the leading term of the exact
     value; it vanishes as h → 0).
 
@@ -133,27 +355,62 @@ def discretize(game: Game) -> ErrorModel:
     ------
     GameError
         If the game has no saddle point (see :func:`saddle_point`).
+    NumericalRangeError
+        If a quantity of the error model overflows double precision.  With an
+        unstable ``A``, ``Φ = e^{Āh}`` grows like ``e^{μh}`` and ``W``, ``φ(h)``
+        and ``Φ ⊗ Φ`` like ``e^{2μh}``, ``μ = max Re λ(Ā) > 0`` (an eigenvalue
+        of ``A``; ``Ā``'s spectrum is that of ``A`` and ``Ã``), so ``h`` is
+        limited to roughly ``709 / (2μ)`` (scalar example: ``μ = 1.5``,
+        ``h ≲ 235``); the message gives the limit for the game.  Below it the
+        values can be astronomically large and are still exact: at
+        ``p = q = 0`` (both players always transmit) ``Σ∞ = 0`` and the costs
+        are ``J̃* = J* + φ(h)/h`` plus the transmission costs.
+
+    Notes
+    -----
+    Whether a value is finite is checked here, where it is computed, so that
+    no ``inf`` or ``NaN`` reaches the costs.
     """
     s = saddle_point(game)
     A_bar, G_bar, Lam = error_drift(game, s)
     h = game.h
     N = A_bar.shape[0]
-    GG = G_bar @ G_bar.T
-    if game.discretization == "exact":
-        Phi, W = _van_loan_gramian(A_bar, GG, h)
-        _, Lam_bar = _van_loan_gramian(A_bar.T, Lam, h)
-        phi = _phi_integral(A_bar, GG, Lam, h)
-    else:
-        Phi = np.eye(N) + h * A_bar
-        W = h * GG
-        Lam_bar = h * Lam
-        phi = 0.5 * h * h * float(np.trace(Lam @ GG))
-    W = 0.5 * (W + W.T)
-    Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
+    with np.errstate(over="ignore", invalid="ignore"):
+        GG = G_bar @ G_bar.T
+        if not (_finite(A_bar) and _finite(GG) and _finite(Lam)):
+            raise NumericalRangeError(
+                "the continuous error model (A_bar, G_bar G_bar', Lambda = diag(Lambda1, -Lambda2)) is not finite: "
+                f"largest |G G'| = {float(np.nanmax(np.abs(GG))):.3g}, largest |P^-1 Lambda_i| up to "
+                f"{float(np.nanmax(np.abs(A_bar))):.3g}; the entries of A, G, Q, R1, R2 are too large for "
+                "double precision; rescale them"
+            )
+        exploding = False
+        if game.discretization == "exact":
+            # A growing mode overflows first (and that is the message); any other is checked now.
+            exploding = float(np.max(np.linalg.eigvals(A_bar).real)) * h > 50.0
+            if not exploding:
+                _check_conditioning(A_bar, h)
+            Phi, W, Lam_bar, phi, Lam_tilde, phi_over_h = _exact_blocks(A_bar, GG, Lam, h)
+        else:
+            Phi = np.eye(N) + h * A_bar
+            W = h * GG
+            Lam_bar = h * Lam
+            phi = 0.5 * h * h * float(np.trace(Lam @ GG))
+            Lam_tilde = Lam.copy()
+            phi_over_h = 0.5 * h * float(np.trace(Lam @ GG))
+        W = 0.5 * (W + W.T)
+        Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
+        Lam_tilde = 0.5 * (Lam_tilde + Lam_tilde.T)
+        if (not _blocks_finite(Phi, W, Lam_bar, phi, h) or not math.isfinite(s.J_star + phi_over_h)
+                or not _finite(Lam_tilde)):
+            raise _overflow_error(game, A_bar, GG, Lam)
+        _check_underflow(game, {"W": W, "Lambda_bar(h)": Lam_bar})
+        if exploding:
+            _check_conditioning(A_bar, h)
     model = ErrorModel(
         n=game.n, h=h, method=game.discretization, A_bar=A_bar, G_bar=G_bar,
-        Phi=Phi, W=W, Lambda=Lam, Lambda_bar=Lam_bar, Lambda_tilde=Lam_bar / h,
-        phi=phi, phi_over_h=phi / h, J_star=s.J_star, J_tilde_star=s.J_star + phi / h,
+        Phi=Phi, W=W, Lambda=Lam, Lambda_bar=Lam_bar, Lambda_tilde=Lam_tilde,
+        phi=phi, phi_over_h=phi_over_h, J_star=s.J_star, J_tilde_star=s.J_star + phi_over_h,
     )
     for arr in (A_bar, G_bar, Phi, W, Lam, Lam_bar, model.Lambda_tilde):
         arr.setflags(write=False)
