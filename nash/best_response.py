@@ -15,9 +15,11 @@ The global best response (methods ``"ipopt"`` and ``"newton"``) has three steps:
    sharply — in one vectorised call;
 3. a polish of the best scanned local minima, by IPOPT as a box-constrained
    NLP in one variable (``"ipopt"``: one parametric ``nlpsol`` per player and
-   backend, the opponent's probability and a cost scale as parameters) or by
-   a safeguarded Newton iteration on ``f'`` inside the scan's bracket
-   (``"newton"``, about ten times cheaper; the certificates use it).
+   backend, the opponent's probability and a cost scale as parameters; where
+   IPOPT stalls, on valleys 1e-3 wide next to the edge of D, the Newton
+   refinement below takes over and the status says so) or by a safeguarded
+   Newton iteration on ``f'`` inside the scan's bracket (``"newton"``, about
+   ten times cheaper; the certificates use it).
 
 What makes the answer global is the scan, not the polish: the polish only
 refines a bracket the scan found, and an answer that any scanned point beats
@@ -185,6 +187,9 @@ class BestResponseResult:
             if self.active_bound:
                 lines.append(f"on the {self.active_bound} bound of [0, 1] (multiplier {self.multiplier:.4g})")
             lines.append(self.message)
+        elif self.status in ("no_minimiser", "no_admissible_point"):
+            msg = self.message.removeprefix("no best response: ")
+            lines.append(f"NO BEST RESPONSE: {msg}")
         else:
             lines.append(f"FAILED ({self.status}): {self.message}")
         lines.append(f"iterations {self.nit}, evaluations {self.nfev} + {self.ngev}; "
@@ -440,8 +445,8 @@ def _global_best_response(problem: PlayerProblem, y: float, scan: int, polish: s
         why = ("rho >= 1 for every" if not intervals else "the cost is not finite at any scanned")
         return _result(
             problem, y, polish, t0, tally, x=math.nan, f=math.nan, success=False, status="no_admissible_point",
-            message=(f"no best response: {why} {name} in [0, 1] against {other} = {y:g}, so the error "
-                     "covariance has no steady state whatever the player does"),
+            message=(f"no admissible {name} against {other} = {y:g}: {why} {name} in [0, 1], so the error "
+                     f"covariance has no steady state whatever player {problem.player} does"),
             multiplier=0.0, active_bound=None, interval=None, edge=None,
         )
     f_min, x_min, seg_min = min(((float(s.fs.min()), float(s.xs[np.argmin(s.fs)]), s) for s in segments),
@@ -454,6 +459,11 @@ def _global_best_response(problem: PlayerProblem, y: float, scan: int, polish: s
     best, statuses = None, []
     for _, i, seg in _candidates(segments):
         out = refine(problem, y, seg, i, scale, tally)
+        if isinstance(out, str) and polish == "ipopt":
+            # IPOPT stalls on steep valleys near the edge of D (1e-3 wide, or ending on a bound);
+            # the safeguarded Newton refinement of the same bracket does not.
+            alt = _polish_newton(problem, y, seg, i, scale, tally)
+            out = alt if isinstance(alt, str) else (*alt[:3], f"{out} -> newton {alt[3]}")
         if isinstance(out, str):
             statuses.append(out)
         elif best is None or out[1] < best[1]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from model import InadmissibleError, OptionError, load_game
+from model import OptionError, load_game
 
 from ..best_response import BR_METHODS, best_response
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, print_json, prob_arg
@@ -35,13 +35,7 @@ def run(args: argparse.Namespace) -> int:
         raise OptionError(f"--method must be one of {list(BR_METHODS)}, got {args.method!r}")
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
-    try:
-        r = best_response(game, args.player, args.against, args.method, sigma, truncation)
-    except InadmissibleError as exc:
-        # A valid request whose answer is "none exists": against this opponent
-        # no probability of the player keeps rho < 1, so no cost and no best
-        # response is defined (e.g. the scalar example, player 2 against p = 1).
-        return _no_admissible_response(args, sigma, truncation, str(exc))
+    r = best_response(game, args.player, args.against, args.method, sigma, truncation)
     status = EXIT_OK if r.success else EXIT_NO_ANSWER
     if args.json:
         print_json(r.to_dict())
@@ -49,20 +43,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"game: {args.game}")
     print(r.format())
     return status
-
-
-def _no_admissible_response(args: argparse.Namespace, sigma: str | None, truncation: int | None,
-                            message: str) -> int:
-    other = "q" if args.player == 1 else "p"
-    if args.json:
-        print_json({
-            "player": args.player, "against": args.against, "x": None, "J": None, "success": False,
-            "status": "no_admissible_point", "message": message, "method": args.method,
-            "sigma": sigma or "exact", "truncation": truncation,
-        })
-        return EXIT_NO_ANSWER
-    goal = "minimises J1" if args.player == 1 else "maximises J2"
-    print(f"game: {args.game}")
-    print(f"player {args.player} ({goal}) against {other} = {args.against:g}   method: {args.method}")
-    print(f"NO BEST RESPONSE: {message}")
-    return EXIT_NO_ANSWER

@@ -32,7 +32,7 @@ def test_cli_br_without_best_response_exits_1(capsys, tmp_path):
     assert reference(game).best_response(2, 1.0).at_edge
     path = write_game(tmp_path, game)
     code, out, err = run_cli(capsys, "br", path, "--player", "2", "--against", "1")
-    assert code == 1 and err == "" and "FAILED (no_minimiser)" in out and "no best response" in out
+    assert code == 1 and err == "" and "NO BEST RESPONSE" in out and "keeps improving" in out
     code, out, _ = run_cli(capsys, "br", path, "--player", "2", "--against", "1", "--json")
     d = json.loads(out)
     assert code == 1 and d["success"] is False and d["status"] == "no_minimiser" and d["edge"] is not None

@@ -3,6 +3,8 @@ no IPOPT), the cases where none exists, the paper's Algorithm 1, and bad input."
 
 from __future__ import annotations
 
+import math
+
 import json
 
 import numpy as np
@@ -137,46 +139,47 @@ def test_best_response_that_does_not_exist_at_an_upper_edge_is_reported():
     assert ref.best_response(2, 0.0).at_edge
 
 
-def test_no_admissible_best_response_raises():
+@pytest.mark.parametrize("method", ["ipopt", "newton"])
+def test_no_admissible_point_is_no_best_response(method):
     game = random_game(3)
     assert all(reference(game).rho(0.5, x) >= 1 for x in np.linspace(0, 1, 101))
-    with pytest.raises(InadmissibleError, match="no admissible q against p = 0.5"):
-        best_response(game, 2, 0.5)
+    br = best_response(game, 2, 0.5, method)
+    assert not br.success and br.status == "no_admissible_point"
+    assert math.isnan(br.x) and math.isnan(br.J)
+    assert "no admissible q against p = 0.5" in br.message
 
 
-def test_ipopt_failure_is_reported_as_failure(scalar_game):
+def test_ipopt_failure_is_recorded_and_the_bracket_refined_by_newton(scalar_game):
     br = best_response(scalar_game, 1, 0.5, ipopt_options={"ipopt.max_iter": 1})
-    assert not br.success and "Maximum_Iterations" in br.status
-    assert "not a verified best response" in br.message
+    assert br.status.startswith("Maximum_Iterations_Exceeded -> newton")
+    want = reference(scalar_game).best_response(1, 0.5)
+    assert br.success and abs(br.x - want.x) <= 1e-7
 
 
-#: Scalar games where the reference finds the global best response of player 1 inside D
-#: and the package reports failure: (id, game, opponent, why the package fails).
+#: Scalar games whose global best response of player 1 lies in a steep valley next to the
+#: edge of D, where IPOPT alone stalled: (id, game, opponent, what makes it hard).
 STEEP_CASES = [
     ("monotone-to-box-bound",
      {"A": -0.30416376781513543, "B1": 1.4892161286271512, "B2": 0.7156604256138404, "G": 3.0950665974954576,
       "Q": 2.168941564336443, "R1": 0.9059712357260088, "R2": 0.6227520780667444, "lambda11": 53.94351767711638,
       "lambda12": 0.0, "lambda21": 0.0, "lambda22": 1.9897051607574312, "h": 0.01, "cost_per": "time"},
      1.0,
-     ("bug: J1(., q=1) falls monotonically on [0, 1] (dJ1/dp(1) = -1873, rho(1, 1) = 0.994 < 1), so the best "
-      "response is the box bound p = 1; IPOPT stops with Search_Direction_Becomes_Too_Small and "
-      "best_response reports success=False")),
+     ("J1(., q=1) falls monotonically on [0, 1] (dJ1/dp(1) = -1873, rho(1, 1) = 0.994 < 1), so the best "
+      "response is the box bound p = 1, where IPOPT stopped with Search_Direction_Becomes_Too_Small")),
     ("box-bound-beside-a-local-minimum",
      {"A": -0.2586182877964278, "B1": 0.6345734071497258, "B2": 0.45293015226176475, "G": 0.695868483663904,
       "Q": 1.6641058526098649, "R1": 2.269617515492018, "R2": 1.231513989923673, "lambda11": 25.2422084747175,
       "lambda12": 0.0, "lambda21": 0.0, "lambda22": 48.38150533423027, "h": 0.01, "cost_per": "step"},
      1.0,
-     ("bug: the global best response is the box bound p = 1 (J1 = 1.5579, rho = 0.995), which the scan "
-      "even finds; IPOPT fails from it, the local minimum near p = 0.99 (J1 = 1.587) is 'beaten_by_scan', "
-      "and best_response reports success=False")),
+     ("the global best response is the box bound p = 1 (J1 = 1.5579, rho = 0.995), beside a local "
+      "minimum near p = 0.99 (J1 = 1.587); IPOPT failed from the bound")),
     ("narrow-interior-valley",
      {"A": -0.6689872487585489, "B1": 0.924951884825332, "B2": 1.658696090153352, "G": 3.1526011579307656,
       "Q": 0.6674969281535599, "R1": 0.6162327447278672, "R2": 1.984841207421991, "lambda11": 29.24510340779411,
       "lambda12": 0.0, "lambda21": 0.0, "lambda22": 1.0468540282517118, "h": 0.01, "cost_per": "time"},
      0.75,
-     ("bug: J1(., q=0.75) has a smooth interior minimum at p = 0.996534 (J1 = 24.749, rho = 0.99665; the "
-      "graph agrees with the reference to 1e-15 there), 1e-3 wide; IPOPT hits Maximum_Iterations_Exceeded "
-      "from every start and best_response reports success=False")),
+     ("J1(., q=0.75) has a smooth interior minimum at p = 0.996534 (J1 = 24.749, rho = 0.99665), 1e-3 "
+      "wide, where IPOPT hit Maximum_Iterations_Exceeded from every start")),
 ]
 
 
@@ -193,12 +196,12 @@ def test_steep_cases_have_a_best_response_inside_D(kwargs, against):
         assert abs(ref.own_derivative(1, want.x, against)) <= 1e-6 * abs(want.f)
 
 
-@pytest.mark.parametrize("kwargs, against", [
-    pytest.param(k, a, id=i, marks=pytest.mark.xfail(strict=True, reason=why)) for i, k, a, why in STEEP_CASES])
-def test_steep_best_responses_near_the_edge_of_the_box_are_found(kwargs, against):
+@pytest.mark.parametrize("method", ["ipopt", "newton"])
+@pytest.mark.parametrize("kwargs, against", [pytest.param(k, a, id=i) for i, k, a, _ in STEEP_CASES])
+def test_steep_best_responses_near_the_edge_of_the_box_are_found(kwargs, against, method):
     game = Game(**kwargs)
     want = reference(game).best_response(1, against, 4001)
-    br = best_response(game, 1, against)
+    br = best_response(game, 1, against, method)
     assert br.success, br.message
     assert br.J <= want.f + BR_FTOL * abs(want.f)
     np.testing.assert_allclose(br.x, want.x, atol=1e-7)
@@ -260,7 +263,7 @@ def test_player_must_be_one_or_two(scalar_game, player):
 
 
 @pytest.mark.parametrize("kwargs, error, match", [
-    ({"method": "newton"}, OptionError, r"method must be one of \['ipopt', 'pgd'\], got 'newton'"),
+    ({"method": "brent"}, OptionError, r"method must be one of \['ipopt', 'newton', 'pgd'\], got 'brent'"),
     ({"method": None}, OptionError, "method must be one of"),
     ({"sigma": "dense"}, OptionError, r"sigma must be one of \['exact', 'truncated'\], got 'dense'"),
     ({"sigma": "truncated", "truncation": 0}, OptionError, "truncation must be an integer >= 1, got 0"),

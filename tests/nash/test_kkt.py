@@ -91,7 +91,7 @@ def test_distance_estimate_is_the_distance_to_the_equilibrium(scalar_game, offse
 def test_polish_lands_on_the_reference_equilibrium(scalar_game):
     system = KKTSystem(cost_model(scalar_game))
     p, q = reference_equilibrium(scalar_game)
-    np.testing.assert_allclose(system.polish(p + 1e-6, q - 1e-6), (p, q), atol=1e-12)
+    np.testing.assert_allclose(system.polish(p + 1e-6, q - 1e-6)[:2], (p, q), atol=1e-12)
 
 
 def test_polish_puts_a_coordinate_held_by_its_bound_on_the_bound():
@@ -101,7 +101,7 @@ def test_polish_puts_a_coordinate_held_by_its_bound_on_the_bound():
     ref = reference(game)
     q = ref.best_response(2, 0.0).x
     assert ref.best_response(1, q).x == 0.0
-    p_pol, q_pol = system.polish(1e-9, q + 1e-7)
+    p_pol, q_pol, _ = system.polish(1e-9, q + 1e-7)
     assert p_pol == 0.0
     np.testing.assert_allclose(q_pol, q, atol=1e-10)
 
