@@ -407,3 +407,34 @@ def test_subnormal_step_is_refused(h):
     # W ~ 16 h is subnormal: a few significant bits (Λ̃ was 51 for 50.74 at h = 5e-324).
     with pytest.raises(NumericalRangeError, match=r"W underflows at h = .*below the smallest normal double"):
         discretize(Game(**scalar_kwargs(h=h)))
+
+
+# --------------------------------------------------------------------------
+# rho near 1: the digits that are left, or no answer
+# --------------------------------------------------------------------------
+
+
+def _edge_p(q=0.5):
+    from scipy.optimize import brentq
+    cm = cost_model(load_game(SCALAR))
+    return brentq(lambda p: cm.rho(p, q) - 1.0, 0.5, 0.99, xtol=1e-17, rtol=8.9e-16)
+
+
+def test_cli_eval_near_the_edge_says_how_many_digits_are_left(capsys):
+    p = _edge_p() - 1e-11
+    status, out, _ = run_cli(capsys, "eval", SCALAR, "--p", repr(p), "--q", "0.5")
+    assert status == 0 and "J1 =" in out
+    assert re.search(r"note: near the edge of the admissible set \(1 - rho = 1\.\de-11\).*about 4 correct", out)
+
+
+def test_cli_eval_at_rounding_distance_from_the_edge_is_no_answer(capsys):
+    import json
+    # The largest double p with rho(p, 0.5) < 1: 1 - rho is of the order of eps.
+    cm = cost_model(load_game(SCALAR))
+    p = _edge_p()
+    while not cm.rho(p, 0.5) < 1.0:
+        p = np.nextafter(p, 0.0)
+    assert 1.0 - cm.rho(p, 0.5) < 1e-15
+    status, out, _ = run_cli(capsys, "eval", SCALAR, "--p", repr(float(p)), "--q", "0.5", "--json")
+    d = json.loads(out)
+    assert status == 1 and d["admissible"] is True and d["J1"] is None and "rounding noise" in d["accuracy_note"]

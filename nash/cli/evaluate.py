@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
+
+import numpy as np
 
 from model import cost_model, load_game
 
@@ -23,16 +26,47 @@ def add_parser(sub) -> None:
     e.set_defaults(run=run)
 
 
+#: Below this distance ``1 − ρ`` to the edge of the admissible set, ``eval`` says how many
+#: digits the values keep: Σ∞ grows like ``1/(1 − ρ)`` and the linear solve loses about
+#: ``log10 1/(1 − ρ)`` of the 16 digits (measured on the scalar example at ``1 − ρ = 1e-15``:
+#: a relative error of 4e-4; the estimate below says 1 digit, so it errs on the safe side).
+NEAR_EDGE = 1e-6
+
+
+def _edge_note(rho: float) -> tuple[str | None, int]:
+    """A note on the digits kept near the edge of D (``None`` away from it), and their number."""
+    gap = 1.0 - rho
+    if not (0.0 < gap < NEAR_EDGE):
+        return None, 16
+    digits = max(0, int(math.floor(-math.log10(np.finfo(float).eps) - math.log10(1.0 / gap))))
+    kept = (f"keep only about {digits} correct significant digit{'' if digits == 1 else 's'}" if digits
+            else "are rounding noise: no digit can be trusted, so none is reported")
+    return (f"near the edge of the admissible set (1 - rho = {gap:.2g}): Sigma_inf grows like 1/(1 - rho) "
+            f"and the values {kept}"), digits
+
+
 def run(args: argparse.Namespace) -> int:
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
     cm = cost_model(game, sigma, truncation)
     ev = cm.evaluate(args.p, args.q)
     status = EXIT_OK if ev.admissible else EXIT_NO_ANSWER
+    note, digits = _edge_note(ev.rho) if ev.admissible else (None, 16)
     if args.json:
-        d = ev.to_dict()
-        print_json({**{k: d[k] for k in _JSON_KEYS}, "J_tilde_star": cm.error_model.J_tilde_star})
+        d = {k: ev.to_dict()[k] for k in _JSON_KEYS}
+        if note is not None:
+            d["accuracy_note"] = note
+        if digits == 0:  # a valid point whose values cannot be computed in double precision
+            status = EXIT_NO_ANSWER
+            d.update(J1=None, J2=None, Sigma=None)
+        print_json({**d, "J_tilde_star": cm.error_model.J_tilde_star})
         return status
     print(f"game: {args.game}   Sigma backend: {cm.backend.label()}")
+    if digits == 0:
+        print(f"p = {ev.p:g}, q = {ev.q:g}   rho(p, q) = {ev.rho:.17g}")
+        print(f"NO ANSWER: {note}")
+        return EXIT_NO_ANSWER
     print(ev.format(cm.error_model.J_tilde_star))
+    if note is not None:
+        print(f"note: {note}")
     return status
