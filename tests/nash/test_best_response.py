@@ -3,14 +3,13 @@ no IPOPT), the cases where none exists, the paper's Algorithm 1, and bad input."
 
 from __future__ import annotations
 
-import math
-
 import json
+import math
 
 import numpy as np
 import pytest
 
-from model import Game, InadmissibleError, OptionError, ProbabilityError
+from model import Game, OptionError, ProbabilityError
 from nash import best_response
 from tests.helpers import random_game, scalar_kwargs
 from tests.reference import reference
