@@ -15,6 +15,7 @@ in the paper's form and in a rigorous one.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -192,35 +193,36 @@ def admissible_intervals(
     else:
         with np.errstate(all="ignore"):
             vals = (alphar + 1j * alphai) / beta
-    real = vals[np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(vals.real)))].real
-    cuts = np.unique(np.concatenate([[0.0, 1.0], real[(real > 0.0) & (real < 1.0)]]))
-    mids = 0.5 * (cuts[:-1] + cuts[1:])
+    keep = np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(vals.real)))
+    cuts = [0.0, *sorted({float(x) for x in vals[keep].real if 0.0 < x < 1.0}), 1.0]
 
-    def radii(xs: np.ndarray) -> np.ndarray:
-        ys = np.full(len(xs), y)
-        return spectral_radii(model, xs, ys) if player == 1 else spectral_radii(model, ys, xs)
+    def radius(x: float) -> float:
+        return _radius(A0 + x * A1)
 
-    rho = radii(np.concatenate([mids, cuts]))
-    inside, at_cut = rho[: len(mids)] < r, dict(zip(cuts.tolist(), rho[len(mids):].tolist()))
     out: list[tuple[float, float]] = []
-    for k in np.flatnonzero(inside):
-        lo, hi = float(cuts[k]), float(cuts[k + 1])
-        if out and out[-1][1] == lo:
-            out[-1] = (out[-1][0], hi)        # a touch of the level, not a crossing
-        else:
-            out.append((lo, hi))
-    return [_inside_ends(radii, r, lo, hi, at_cut[lo], at_cut[hi]) for lo, hi in out]
+    for lo, hi in itertools.pairwise(cuts):
+        if radius(0.5 * (lo + hi)) < r:
+            if out and out[-1][1] == lo:
+                out[-1] = (out[-1][0], hi)        # a touch of the level, not a crossing
+            else:
+                out.append((lo, hi))
+    # The box ends 0 and 1 are no crossing; an edge computed a rounding error past
+    # the level is moved back inside.
+    return [(_inside(radius, r, lo, 1.0) if lo > 0.0 else lo, _inside(radius, r, hi, -1.0) if hi < 1.0 else hi)
+            for lo, hi in out]
 
 
-def _inside_ends(radii, r: float, lo: float, hi: float, rho_lo: float, rho_hi: float) -> tuple[float, float]:
-    """Move ends computed a rounding error past the level ``r`` back inside."""
-    ends, rhos = [lo, hi], [rho_lo, rho_hi]
-    for k, direction in ((0, 1.0), (1, -1.0)):
-        step = 4 * np.finfo(float).eps * max(1.0, abs(ends[k]))
-        for _ in range(60):
-            if rhos[k] <= r:
-                break
-            ends[k] += direction * step
-            rhos[k] = float(radii(np.array([ends[k]]))[0])
-            step *= 2.0
-    return float(min(ends[0], ends[1])), float(max(ends[0], ends[1]))
+def _inside(radius, r: float, x: float, direction: float) -> float:
+    """``x`` moved towards ``direction`` by doubling steps from 4 ulp until ``ρ ≤ r`` there.
+
+    The check keeps a few ulp of room below ``r``, so that ``ρ`` computed in
+    another order (:func:`spectral_radius`) still finds the end inside.
+    """
+    step = 4 * np.finfo(float).eps * max(1.0, abs(x))
+    level = r - 64 * np.finfo(float).eps
+    for _ in range(60):
+        if radius(x) <= level:
+            break
+        x += direction * step
+        step *= 2.0
+    return float(x)

@@ -74,6 +74,7 @@ __all__ = [
     "PlayerProblem",
     "best_response",
     "check_player",
+    "global_best_response",
     "ipopt_options_key",
     "player_problem",
     "projected_gradient",
@@ -434,9 +435,13 @@ def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scal
     return "max_iter"
 
 
-def _global_best_response(problem: PlayerProblem, y: float, scan: int, polish: str, t0: float
-                          ) -> BestResponseResult:
-    """Steps 1–3 of the module docstring, then the verdict on the polished point."""
+def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton", scan: int = DEFAULT_SCAN,
+                         t0: float | None = None) -> BestResponseResult:
+    """:func:`best_response` by scan and polish, for callers that validated the arguments.
+
+    Steps 1–3 of the module docstring, then the verdict on the polished point.
+    """
+    t0 = time.perf_counter() if t0 is None else t0
     tally = _Tally()
     name, other = ("p", "q") if problem.player == 1 else ("q", "p")
     intervals = problem.intervals(y)
@@ -649,7 +654,7 @@ def best_response(
     truncation = resolve_truncation(sigma, truncation)
     problem = player_problem(game, sigma, truncation, player, ipopt_options_key(ipopt_options))
     if method in ("ipopt", "newton"):
-        return _global_best_response(problem, y, check_int("scan", scan, 3), method, t0)
+        return global_best_response(problem, y, method, check_int("scan", scan, 3), t0)
     x0 = check_probability("x0", x0)
     eta, kappa = check_positive("eta", eta), check_positive("kappa", kappa)
     return _pgd_best_response(problem, y, x0, eta, kappa, check_int("max_iter", max_iter), t0)

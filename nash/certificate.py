@@ -25,7 +25,7 @@ from typing import Any
 
 from model import Game, check_positive, check_probability, cost_model, resolve_truncation
 
-from .best_response import BestResponseResult, best_response
+from .best_response import BestResponseResult, global_best_response, player_problem
 from .kkt import KKTSystem, kkt_system
 
 __all__ = ["CERTIFY_POLISH", "DEFAULT_GAIN_RTOL", "DEFAULT_XTOL", "Certificate", "certificate", "certify"]
@@ -169,8 +169,8 @@ def certificate(
     if best_responses is None:
         # The deviations are found by the global scan; the light Newton polish refines
         # the scan's bracket (see nash.best_response), so the check stays global.
-        br1 = best_response(game, 1, q, CERTIFY_POLISH, cm.sigma, cm.truncation)
-        br2 = best_response(game, 2, p, CERTIFY_POLISH, cm.sigma, cm.truncation)
+        br1 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 1), q, CERTIFY_POLISH)
+        br2 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 2), p, CERTIFY_POLISH)
     else:
         br1, br2 = best_responses
     J1, J2 = point.J1, point.J2

@@ -7,6 +7,7 @@ import argparse
 from model import OptionError, load_game
 
 from ..equilibrium import METHODS, solve
+from ..equilibrium.screening import SCREEN_GRID
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
@@ -29,6 +30,8 @@ def add_parser(sub) -> None:
                    help="at most K starts: the admissible local minima of the KKT residual on a grid, "
                         "random points if all fail (default 9); pgd: K random starts (default 10)")
     s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed of random starts (default 0)")
+    s.add_argument("--screen", type=positive_int_arg("--screen"), default=SCREEN_GRID,
+                   help=f"points per axis of the start-point screening grid (default {SCREEN_GRID})")
     s.add_argument("--runs", action="store_true", help="include every start's run in the JSON")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
@@ -39,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
         raise OptionError(f"--method must be one of {list(METHODS)}, got {args.method!r}")
     sigma, truncation = backend_choice(args, "truncated" if args.method == "pgd" else "exact")
     game = load_game(args.game)
-    res = solve(game, args.method, sigma, truncation, starts=args.starts, seed=args.seed)
+    res = solve(game, args.method, sigma, truncation, starts=args.starts, seed=args.seed, screen=args.screen)
     status = EXIT_OK if res.success else EXIT_NO_ANSWER
     if args.json:
         d = res.to_dict()

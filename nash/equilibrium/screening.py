@@ -94,28 +94,29 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
 def random_admissible(model: ErrorModel, n: int, seed: int | None) -> list[tuple[float, float]]:
     """``n`` seeded random points of the admissible set ``D``.
 
-    Points are drawn uniformly on the admissible intervals of seeded random
-    lines ``q = const`` and ``p = const`` (:func:`model.admissible_intervals`,
-    exact), so that a small ``D`` — a large ``h`` leaves only a thin cross
-    along the axes — is sampled as well as a large one.  ``D`` always holds
-    ``(0, 0)``, where ``ρ = 0`` (both players always transmit), so the list is
-    never empty.
+    Each point lies on a line ``q = c`` (or ``p = c``) with ``c`` drawn from the
+    admissible part of the other axis, and is drawn uniformly from that line's
+    admissible intervals (:func:`model.admissible_intervals`, exact).  ``(0, c)``
+    is then always admissible, so every line has a point: a small ``D`` — a
+    large ``h`` leaves only a thin cross along the axes — is sampled as well
+    as a large one.  ``D`` always holds ``(0, 0)``, where ``ρ = 0``.
     """
     rng = np.random.default_rng(seed)
+    axes = {player: admissible_intervals(model, 3 - player, 0.0) for player in (1, 2)}
+
+    def draw(intervals: list[tuple[float, float]]) -> float:
+        widths = np.array([hi - lo for lo, hi in intervals])
+        k = int(rng.choice(len(intervals), p=widths / widths.sum())) if widths.sum() > 0 else 0
+        lo, hi = intervals[k]
+        return float(lo + (hi - lo) * rng.random())
+
     pts: list[tuple[float, float]] = []
-    for k in range(max(4 * n, 8)):
-        if len(pts) >= n:
-            break
+    for k in range(n):
         player = 1 + k % 2
-        other = 0.0 if k < 2 else float(rng.random())
-        ivs = admissible_intervals(model, player, other)
-        if not ivs:
-            continue
-        widths = np.array([hi - lo for lo, hi in ivs])
-        lo, hi = ivs[int(rng.choice(len(ivs), p=widths / widths.sum()))] if widths.sum() > 0 else ivs[0]
-        x = float(lo + (hi - lo) * rng.random())
+        other = draw(axes[player]) if axes[player] else 0.0
+        x = draw(admissible_intervals(model, player, other) or [(0.0, 0.0)])
         pts.append((x, other) if player == 1 else (other, x))
-    return pts or [(0.0, 0.0)]
+    return pts
 
 
 def admissible_extent(model: ErrorModel) -> str:

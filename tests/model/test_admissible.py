@@ -87,6 +87,32 @@ def test_admissible_intervals_of_random_games(seed):
                 assert ref.rho_own(player, 0.5 * (a + b), other) >= 1
 
 
+@pytest.mark.parametrize("seed", [1, 4, 9, 21])
+def test_admissible_intervals_classify_a_dense_grid_like_the_reference(seed):
+    """The edges come from one generalised eigenvalue problem, not a grid: on random lines a
+    dense grid of the reference's rho agrees with the intervals at every point not within
+    EDGE_ATOL of an edge, so no component of D, however narrow, is missed."""
+    game = random_game(seed, n=2)
+    em, ref = discretize(game), reference(game)
+    rng = np.random.default_rng(seed)
+    xs = np.linspace(0.0, 1.0, 2001)
+    checked = 0
+    for player in (1, 2):
+        for other in rng.random(3):
+            ivs = admissible_intervals(em, player, other)
+            ys = np.full(len(xs), other)
+            rho = ref.rho_many(xs, ys) if player == 1 else ref.rho_many(ys, xs)
+            inside = np.zeros(len(xs), dtype=bool)
+            near_edge = np.zeros(len(xs), dtype=bool)
+            for lo, hi in ivs:
+                inside |= (xs >= lo) & (xs <= hi)
+                near_edge |= (np.abs(xs - lo) <= EDGE_ATOL) | (np.abs(xs - hi) <= EDGE_ATOL)
+            far = ~near_edge
+            assert np.array_equal(inside[far], (rho < 1.0)[far]), (player, other, ivs)
+            checked += int(far.sum())
+    assert checked > 10_000
+
+
 def test_no_admissible_interval_when_rho_exceeds_one_everywhere():
     game = random_game(3)
     em, ref = discretize(game), reference(game)

@@ -37,11 +37,12 @@ def _own(br):
     return br.J if br.player == 1 else -br.J
 
 
+@pytest.mark.parametrize("method", ["ipopt", "newton"])
 @pytest.mark.parametrize("player, against", [(1, 0.2), (1, 0.7), (2, 0.3), (2, 0.85)])
 @pytest.mark.parametrize("which", ["scalar", "pe"])
-def test_best_response_matches_brute_force_grid(which, player, against, games):
+def test_best_response_matches_brute_force_grid(which, player, against, games, method):
     game = games[which]
-    br = best_response(game, player, against)
+    br = best_response(game, player, against, method)
     assert br.success, br.message
     ref = reference(game)
     want = ref.best_response(player, against)
@@ -51,12 +52,13 @@ def test_best_response_matches_brute_force_grid(which, player, against, games):
     np.testing.assert_allclose(br.rho, ref.rho_own(player, br.x, against), rtol=1e-9)
 
 
+@pytest.mark.parametrize("method", ["ipopt", "newton"])
 @pytest.mark.parametrize("seed", [2, 5, 11])
-def test_best_response_on_random_games(seed):
+def test_best_response_on_random_games(seed, method):
     game = random_game(seed, n=2)
     ref = reference(game)
     for player in (1, 2):
-        br = best_response(game, player, 0.4)
+        br = best_response(game, player, 0.4, method)
         want = ref.best_response(player, 0.4)
         assert br.success and not want.at_edge, br.message
         assert _own(br) <= want.f + BR_FTOL * max(1.0, abs(want.f))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from model import OptionError, ProbabilityError
-from nash import certify
+from nash import best_response, certify
 from tests.helpers import random_game
 from tests.reference import reference, reference_equilibrium
 
@@ -115,3 +115,15 @@ def test_bad_input_is_rejected_naming_the_argument(scalar_game, kwargs, error, m
     p, q = args.pop("p"), args.pop("q")
     with pytest.raises(error, match=match):
         certify(scalar_game, p, q, **args)
+
+
+def test_newton_polished_certificate_equals_one_from_ipopt_best_responses(pe_game):
+    """The certificate polishes its scans by Newton; handing it IPOPT's best responses gives
+    the same gains to rounding."""
+    p, q = reference_equilibrium(pe_game)
+    light = certify(pe_game, p, q)
+    brs = (best_response(pe_game, 1, q, "ipopt"), best_response(pe_game, 2, p, "ipopt"))
+    heavy = certify(pe_game, p, q, best_responses=brs)
+    assert light.certified and heavy.certified
+    np.testing.assert_allclose(light.best_deviation, heavy.best_deviation, atol=1e-9)
+    np.testing.assert_allclose(light.deviation_gain, heavy.deviation_gain, atol=1e-10 * abs(light.J1))

@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from model import Game, OptionError
+from model import Game, OptionError, discretize
 from nash import certify, solve
 from nash.equilibrium import Equilibrium, pareto_front
 from tests.helpers import random_game, scalar_kwargs
@@ -194,6 +194,48 @@ def test_solve_reports_statistics_and_json(scalar_game):
     assert "CERTIFIED" in text and "deviation gains" in text and "scalar.toml" in text
 
 
+def test_mcp_verifies_the_predicted_point_and_skips_starts_that_lead_to_a_known_one(scalar_game):
+    """The scalar example screens two starts; the second's Newton predictor lands on the
+    equilibrium the first found, so it is not solved again."""
+    res = solve(scalar_game, "mcp")
+    first, *others = res.runs
+    assert first.success and "warm start from the Newton predictor" in first.status and first.nit <= 3
+    assert others and all(r.status == "known" and r.success for r in others)
+    assert len(res.equilibria) == 1 and res.equilibria[0].found_by == len(res.runs)
+
+
+@pytest.mark.parametrize("screen", [5, 21])
+def test_screening_grid_size_does_not_change_the_equilibrium(scalar_game, screen):
+    res = solve(scalar_game, "mcp", screen=screen)
+    assert res.success and len(res.equilibria) == 1
+    np.testing.assert_allclose([res.equilibria[0].p, res.equilibria[0].q], reference_equilibrium(scalar_game),
+                               atol=REF_ATOL)
+
+
+def test_random_admissible_points_lie_in_D_even_when_D_is_thin():
+    """h = 2: rho < 1 only within ~1e-3 of the axes; the fallback starts still lie in D."""
+    from nash.equilibrium.screening import random_admissible
+
+    game = Game(**scalar_kwargs(h=2.0))
+    em, ref = discretize(game), reference(game)
+    pts = random_admissible(em, 9, seed=1)
+    assert len(pts) == 9 and pts == random_admissible(em, 9, seed=1)
+    assert all(ref.rho(p, q) < 1 for p, q in pts)
+
+
+def test_no_equilibrium_in_a_thin_admissible_set_says_how_far_it_reaches():
+    """h = 2 on the scalar example: (0, 0) is always admissible (rho = 0), so the set is not
+    empty; no equilibrium is found and the message says where D ends along the axes."""
+    game = Game(**scalar_kwargs(h=2.0))
+    res = solve(game)
+    assert not res.success and not res.equilibria
+    assert "no equilibrium found" in res.message and "admissible set reaches p = " in res.message
+    assert "empty" not in res.message
+    p_end = float(res.message.split("reaches p = ")[1].split(",")[0])
+    ref = reference(game)
+    assert ref.rho(0.9 * p_end, 0.0) < 1 < ref.rho(1.1 * p_end, 0.0)
+
+
 def test_pareto_dominance(scalar_game):
     cert = certify(scalar_game, 0.4, 0.5)
 
@@ -220,6 +262,7 @@ def test_pareto_dominance(scalar_game):
     ({"kappa": "x"}, "kappa must be a positive number"),
     ({"epsilon": float("inf")}, "epsilon must be a positive number"),
     ({"rtol": 0}, "rtol must be a positive number"),
+    ({"screen": 2}, "screen must be an integer >= 3"),
 ])
 def test_bad_options_are_rejected_naming_the_option(scalar_game, kwargs, match):
     with pytest.raises(OptionError, match=match):

@@ -113,3 +113,31 @@ def test_relative_residual_is_scale_invariant(scalar_game):
     a, b = KKTSystem(cost_model(scalar_game)), KKTSystem(cost_model(scaled))
     for p, q in [(0.3, 0.6), (0.39, 0.52)]:
         np.testing.assert_allclose(b.natural_residual(p, q), a.natural_residual(p, q), rtol=1e-6)
+
+
+@pytest.mark.parametrize("start", [(0.4, 0.5), (0.9, 0.0), (0.1, 0.9)])
+def test_predictor_reaches_the_reference_equilibrium(scalar_game, start):
+    """Projected Newton steps from grid points of the screening, including one next to the
+    edge of D (p = 0.9, rho = 0.99), land on the equilibrium to rounding."""
+    point = KKTSystem(cost_model(scalar_game)).predict(*start)
+    assert point is not None and point.residual <= 1e-12
+    np.testing.assert_allclose([point.p, point.q], reference_equilibrium(scalar_game), atol=1e-10)
+
+
+def test_predictor_gives_up_instead_of_returning_a_point_outside_D():
+    """h = 2 leaves a thin admissible cross along the axes and no KKT point in it: no prediction."""
+    game = Game(**scalar_kwargs(h=2.0))
+    system = KKTSystem(cost_model(game))
+    for start in [(0.0, 0.0), (0.0, 0.002), (0.5, 0.5)]:
+        assert system.predict(*start) is None
+
+
+def test_kkt_point_fields_agree_with_the_first_order_map(pe_game):
+    system = KKTSystem(cost_model(pe_game))
+    pt = system.at(0.6, 0.7)
+    ref = reference(pe_game)
+    np.testing.assert_allclose(pt.F, system.F(0.6, 0.7), rtol=1e-13)
+    J1, J2 = ref.costs(0.6, 0.7)
+    np.testing.assert_allclose([pt.J1, pt.J2], [J1, J2], rtol=1e-11)
+    d = pt.newton_step()
+    np.testing.assert_allclose(d, -np.linalg.solve(pt.jacobian, pt.F), rtol=1e-12)
