@@ -1,0 +1,65 @@
+"""Best responses: one player's optimal scheduling probability against a fixed opponent.
+
+:mod:`.problem` holds the graphs and solver of one player's problem,
+:mod:`.scan` the global method (``"ipopt"``, ``"newton"``), :mod:`.pgd` the
+paper's Algorithm 1, :mod:`.results` the result type, :mod:`.dispatch` the
+validating :func:`best_response`.
+
+Player 1 minimises ``J1(p, q)`` over ``p``; player 2 maximises ``J2(p, q)`` over
+``q``.  Internally both are written as minimising ``f(x; y)`` over the player's
+own probability ``x`` with the opponent's ``y`` fixed: ``f = J1(x, y)`` for
+player 1 and ``f = −J2(y, x)`` for player 2.
+
+The global best response (methods ``"ipopt"`` and ``"newton"``) has three steps:
+
+1. the admissible interval(s) of ``x`` against ``y``, exactly
+   (:func:`model.admissible_intervals`; outside ``D`` the cost graph has no
+   meaning);
+2. a scan of ``f`` on each — uniform points plus a geometric approach to every
+   edge of ``D``, where Σ∞ grows like ``1/(1 − ρ)`` and the objective can turn
+   sharply — in one vectorised call;
+3. a polish of the best scanned local minima, by IPOPT as a box-constrained
+   NLP in one variable (``"ipopt"``: one parametric ``nlpsol`` per player and
+   backend, the opponent's probability and a cost scale as parameters; where
+   IPOPT stalls, on valleys 1e-3 wide next to the edge of D, the Newton
+   refinement below takes over and the status says so) or by a safeguarded
+   Newton iteration on ``f'`` inside the scan's bracket (``"newton"``, about
+   ten times cheaper; the certificates use it).
+
+What makes the answer global is the scan, not the polish: the polish only
+refines a bracket the scan found, and an answer that any scanned point beats
+is rejected (``status = "beaten_by_scan"``).  Both polishes are local
+refinements of the same bracket, so they certify the same thing.
+
+A best response need not exist: when the player's objective keeps improving as
+``ρ → 1`` at an edge of ``D`` there is no minimiser (``status =
+"no_minimiser"``, with the edge); when no ``x`` is admissible at all there is
+nothing to choose (``status = "no_admissible_point"``).  Both are reported as
+``success = False``, never as a point.
+
+``"pgd"`` is the paper's Algorithm 1, projected gradient steps
+``x ← Π(x − η f'(x))`` until ``|x_new − x| ≤ κ`` (defaults ``η = κ = 1e-4``):
+the baseline, with the derivative of the cost itself,
+``∂J1/∂p = tr(Λ̃Σ_p) − cλ11`` (the paper writes ``+λ11``, which contradicts
+its own cost; see :mod:`model.costs`).
+"""
+
+from .dispatch import BR_METHODS, best_response, check_player
+from .pgd import projected_gradient
+from .problem import PlayerProblem, ipopt_options_key, player_problem
+from .results import BestResponseResult, Tally
+from .scan import DEFAULT_SCAN, global_best_response
+
+__all__ = [
+    "BR_METHODS",
+    "DEFAULT_SCAN",
+    "BestResponseResult",
+    "PlayerProblem",
+    "Tally",
+    "best_response",
+    "check_player",
+    "global_best_response",
+    "ipopt_options_key",
+    "player_problem",
+    "projected_gradient",
+]

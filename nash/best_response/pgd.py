@@ -1,0 +1,75 @@
+"""``"pgd"``: the paper's Algorithm 1, projected gradient steps, the baseline.
+
+``x ← Π[0,1](x − η f'(x))`` until ``|x_new − x| ≤ κ`` (paper: ``η = κ = 1e-4``).
+With ``η = κ`` it stops as soon as ``|f'| ≤ 1``: a stationary point only to
+that accuracy, and no global check.  Its derivative is the one of the cost
+itself (:mod:`model.costs`), not the paper's printed sign.  Each step is one
+plain ``casadi.Function`` call, as when the paper's algorithm was first
+measured here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from .problem import PlayerProblem
+from .results import BestResponseResult, Tally
+
+__all__ = ["pgd_best_response", "projected_gradient"]
+
+
+def projected_gradient(
+    gradient: Callable[[float], float], x0: float, eta: float, kappa: float, max_iter: int
+) -> tuple[float, int, str]:
+    """The paper's Algorithm 1: ``x ← Π[0,1](x − η f'(x))`` until ``|x_new − x| ≤ κ``.
+
+    Returns
+    -------
+    x : float
+        The last iterate.
+    steps : int
+        Gradient evaluations.
+    status : str
+        ``"converged"``, ``"max_iter"`` or ``"non_finite"`` (a gradient that
+        is not a finite number; ``x`` is then the point where it was taken).
+    """
+    x = x0
+    for k in range(1, max_iter + 1):
+        g = gradient(x)
+        if not math.isfinite(g):
+            return x, k, "non_finite"
+        x_new = min(1.0, max(0.0, x - eta * g))
+        if abs(x_new - x) <= kappa:
+            return x_new, k, "converged"
+        x = x_new
+    return x, max_iter, "max_iter"
+
+
+def pgd_best_response(
+    problem: PlayerProblem, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
+) -> BestResponseResult:
+    """Algorithm 1 on the player's own objective, with the verdict on its end point."""
+    df = problem.df
+    x, k, status = projected_gradient(lambda v: float(df(v, y)), x0, eta, kappa, max_iter)
+    tally = Tally(nit=k, nfev=1, ngev=k)
+    none = {"multiplier": 0.0, "active_bound": None, "interval": None, "edge": None}
+    if status == "non_finite":
+        return problem.result(y, "pgd", t0, tally, x=x, f=math.nan, success=False, status="non_finite",
+                       message=f"the gradient is not finite at x = {x:g}", **none)
+    if not problem.rho(x, y) < 1.0:
+        return problem.result(y, "pgd", t0, tally, x=x, f=math.nan, success=False, status="left_admissible_set",
+                       message=f"the iterate x = {x:g} left the admissible set (rho >= 1); the cost graph means "
+                               "nothing there", **none)
+    if status == "max_iter":
+        return problem.result(y, "pgd", t0, tally, x=x, f=float(problem.f(x, y)), success=False,
+                       status="max_iter", message=f"no convergence in {max_iter} projected-gradient steps", **none)
+    active = "upper" if x == 1.0 else "lower" if x == 0.0 else None
+    # At an active bound the multiplier is the derivative pushing against it (CasADi's sign).
+    mult = -float(df(x, y)) if active else 0.0
+    return problem.result(
+        y, "pgd", t0, tally, x=x, f=float(problem.f(x, y)), success=True, status="converged",
+        message=f"|x_new - x| <= kappa = {kappa:g} after {k} steps (Algorithm 1; a stationary point "
+                "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
+        multiplier=mult, active_bound=active, interval=None, edge=None,
+    )

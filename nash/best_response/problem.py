@@ -1,0 +1,147 @@
+"""One player's best-response problem as CasADi graphs, numeric twins and a parametric IPOPT solver."""
+
+from __future__ import annotations
+
+import math
+import time
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from model import Game, OptionError, admissible_intervals, cost_model, spectral_radius
+from model.numeric import NumericFunction, flat_function, sx_function
+
+from ..kkt import IPOPT_DEFAULTS
+from .results import BestResponseResult, Tally
+
+__all__ = ["BR_IPOPT_OPTIONS", "PlayerProblem", "ipopt_options_key", "player_problem"]
+
+#: IPOPT options of the one-dimensional best response on top of :data:`IPOPT_DEFAULTS`:
+#: it starts at a scanned point close to the minimiser, so a small barrier parameter
+#: and a small push off the bounds save iterations (each IPOPT iteration costs about
+#: as much as five cost evaluations here).
+BR_IPOPT_OPTIONS: dict[str, Any] = {
+    "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "calc_lam_p": False,
+}
+
+
+class PlayerProblem:
+    """Graphs and the parametric IPOPT solver of one player's best response.
+
+    The objective to minimise is ``f(x; y) = J1(x, y)`` for player 1 and
+    ``f(x; y) = −J2(y, x)`` for player 2; ``x`` is the player's own
+    probability, ``y`` the opponent's.  Built once per game, backend and
+    player by :func:`player_problem`.
+
+    Attributes
+    ----------
+    f, df : casadi.Function
+        ``(x, y) -> f`` and ``(x, y) -> f'``.
+    fgh : casadi.Function
+        ``(x, y) -> (f, f', f'')`` in one call (the Newton polish).
+    solver : casadi.Function
+        IPOPT on ``min f(x; y)/s`` over ``lo ≤ x ≤ hi`` with parameters ``(y, s)``.
+    """
+
+    def __init__(
+        self, game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+    ) -> None:
+        self.cm = cost_model(game, sigma, truncation)
+        self.player = player
+        x = ca.SX.sym("x")
+        y = ca.SX.sym("y")
+        if player == 1:
+            f = self.cm.J1.call({"p": x, "q": y})["J1"]
+        else:
+            f = -self.cm.J2.call({"p": y, "q": x})["J2"]
+        df = ca.gradient(f, x)
+        d2f = ca.gradient(df, x)
+        self.f = sx_function(f"f{player}", [x, y], [f], ["x", "y"], ["f"])
+        self.df = sx_function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
+        self.fgh = sx_function(f"fgh{player}", [x, y], [f, df, d2f], ["x", "y"], ["f", "df", "d2f"])
+        # Numeric twins for the hot paths (see model.numeric).
+        self._f = NumericFunction(self.f)
+        self._fgh = NumericFunction(flat_function(f"fgh{player}_flat", [x, y], [f, df, d2f], ["x", "y"]))
+        self._maps: dict[int, NumericFunction] = {}
+        # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
+        # is relative: costs scaled by 1e4 are the same game and must solve the same.
+        s = ca.SX.sym("s")
+        try:
+            self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": ca.vertcat(y, s), "f": f / s},
+                                    {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **dict(options)})
+        except RuntimeError as exc:
+            first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
+            raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None
+
+    def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
+        """``f`` at every point of ``xs`` in one vectorised evaluation."""
+        n = len(xs)
+        fm = self._maps.get(n)
+        if fm is None:
+            fm = self._maps[n] = NumericFunction(self.f.map(n))
+        return fm(xs, y)
+
+    def value(self, x: float, y: float) -> float:
+        """``f(x; y)`` as a float."""
+        return float(self._f(x, y)[0])
+
+    def derivatives(self, x: float, y: float) -> np.ndarray:
+        """``[f, f', f'']`` at ``x``."""
+        return self._fgh(x, y)
+
+    def own_cost(self, f_value: float) -> float:
+        """The player's own cost (``J1`` or ``J2``) from the objective value."""
+        return f_value if self.player == 1 else -f_value
+
+    def rho(self, x: float, y: float) -> float:
+        em = self.cm.error_model
+        return spectral_radius(em, x, y) if self.player == 1 else spectral_radius(em, y, x)
+
+    def intervals(self, y: float) -> list[tuple[float, float]]:
+        """The admissible intervals of the player's own probability against ``y``."""
+        return admissible_intervals(self.cm.error_model, self.player, y)
+
+
+    def result(self, y: float, method: str, t0: float, tally: Tally, **kw: Any) -> BestResponseResult:
+        """A :class:`BestResponseResult` at ``kw["x"]`` with objective ``kw["f"]`` (NaN outside D)."""
+        cm = self.cm
+        x = kw.pop("x")
+        fval = kw.pop("f")
+        rho = self.rho(x, y) if math.isfinite(x) else math.nan
+        return BestResponseResult(
+            player=self.player, against=y, x=float(x), J=float(self.own_cost(fval)) if rho < 1.0 else math.nan,
+            rho=float(rho), method=method, sigma=cm.sigma, truncation=cm.truncation,
+            nit=tally.nit, nfev=tally.nfev, ngev=tally.ngev, wall_time_s=time.perf_counter() - t0, **kw,
+        )
+
+
+@lru_cache(maxsize=64)
+def player_problem(
+    game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+) -> PlayerProblem:
+    """The :class:`PlayerProblem` of ``player``, built once and cached.
+
+    ``options`` are extra IPOPT options as a sorted tuple of pairs
+    (:func:`ipopt_options_key`).
+    """
+    return PlayerProblem(game, sigma, truncation, player, options)
+
+
+def ipopt_options_key(options: Any) -> tuple:
+    """User IPOPT options as a hashable, sorted tuple (validated)."""
+    if options is None:
+        return ()
+    if not isinstance(options, dict) or not all(isinstance(k, str) for k in options):
+        raise OptionError(f"ipopt_options must be a dict of CasADi/IPOPT options, got {options!r}")
+    try:
+        key = tuple(sorted(options.items()))
+        hash(key)
+    except TypeError:
+        raise OptionError("ipopt_options values must be numbers or strings") from None
+    return key

@@ -1,0 +1,105 @@
+"""What a best response returns, and the evaluation counts its solvers add up."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+__all__ = ["BestResponseResult", "Tally"]
+
+
+@dataclass(frozen=True)
+class BestResponseResult:
+    """A best response of one player against a fixed opponent.
+
+    Attributes
+    ----------
+    player : int
+        1 (chooses ``p``, minimises ``J1``) or 2 (chooses ``q``, maximises ``J2``).
+    against : float
+        The opponent's fixed probability.
+    x : float
+        The best response (the player's probability of not transmitting).  With
+        ``success = False`` it is the last iterate, not a best response.
+    J : float
+        The player's own cost at ``x`` (``J1`` for player 1, ``J2`` for player 2).
+    success : bool
+        True only if a minimiser was found and verified (solver converged, point
+        admissible, not beaten by any scanned point).
+    status : str
+        Solver status (IPOPT's ``return_status``, or a short code such as
+        ``"no_minimiser"``, ``"left_admissible_set"``, ``"max_iter"``).
+    message : str
+        Human-readable explanation.
+    nit : int
+        Iterations (IPOPT iterations summed over starts, or gradient steps).
+    nfev, ngev : int
+        Evaluations of the cost and of its derivative.
+    multiplier : float
+        Multiplier of the active bound of ``x`` (0 when ``x`` is interior); its
+        sign follows CasADi: positive at an upper bound, negative at a lower one.
+    active_bound : str or None
+        ``"lower"`` or ``"upper"`` when ``x`` sits on a bound of ``[0, 1]``.
+    interval : tuple of float
+        The admissible interval the answer lies in.
+    edge : float or None
+        When no minimiser exists: the edge of ``D`` the objective improves towards.
+    rho : float
+        ``ρ`` at the answer.
+    method, sigma : str
+    truncation : int or None
+    wall_time_s : float
+    """
+
+    player: int
+    against: float
+    x: float
+    J: float
+    success: bool
+    status: str
+    message: str
+    nit: int
+    nfev: int
+    ngev: int
+    multiplier: float
+    active_bound: str | None
+    interval: tuple[float, float] | None
+    edge: float | None
+    rho: float
+    method: str
+    sigma: str
+    truncation: int | None
+    wall_time_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["interval"] = list(self.interval) if self.interval is not None else None
+        return d
+
+    def format(self) -> str:
+        """The best response (or why there is none) and the solver statistics, as text."""
+        own, other = ("p", "q") if self.player == 1 else ("q", "p")
+        goal = "minimises J1" if self.player == 1 else "maximises J2"
+        lines = [f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}"]
+        if self.success:
+            lines.append(f"best response {own} = {self.x:.12g}   J{self.player} = {self.J:.12g}   rho = {self.rho:.6g}")
+            if self.active_bound:
+                lines.append(f"on the {self.active_bound} bound of [0, 1] (multiplier {self.multiplier:.4g})")
+            lines.append(self.message)
+        elif self.status in ("no_minimiser", "no_admissible_point"):
+            msg = self.message.removeprefix("no best response: ")
+            lines.append(f"NO BEST RESPONSE: {msg}")
+        else:
+            lines.append(f"FAILED ({self.status}): {self.message}")
+        lines.append(f"iterations {self.nit}, evaluations {self.nfev} + {self.ngev}; "
+                     f"wall time {self.wall_time_s * 1e3:.2f} ms")
+        return "\n".join(lines)
+
+
+@dataclass
+class Tally:
+    """Iterations and evaluations of the cost and of its derivatives, added up over a best response."""
+
+    nit: int = 0
+    nfev: int = 0
+    ngev: int = 0

@@ -1,0 +1,238 @@
+"""The global best response: exact admissible intervals, a vectorised scan, a local polish.
+
+See :mod:`nash.best_response` for the three steps and why the answer is global.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .problem import PlayerProblem
+from .results import BestResponseResult, Tally
+
+__all__ = ["DEFAULT_SCAN", "NEWTON_MAX_ITER", "POLISHED_CANDIDATES", "SCAN_RTOL", "global_best_response"]
+
+#: Points of the coarse scan on each admissible interval.
+DEFAULT_SCAN = 41
+#: Scanned local minima polished, best first.
+POLISHED_CANDIDATES = 3
+#: An answer is beaten by the scan when a scanned value is lower by more than this, relative.
+SCAN_RTOL = 1e-9
+#: Iteration cap of the Newton polish (it halves the bracket at worst, so 60 steps reach rounding).
+NEWTON_MAX_ITER = 60
+
+
+@dataclass
+class _Segment:
+    """One admissible interval and the scan on it."""
+
+    lo: float
+    hi: float
+    lo_edge: bool             # the end is an edge of D (not of the box)
+    hi_edge: bool
+    xs: np.ndarray
+    fs: np.ndarray
+
+
+#: Relative offsets ``10^-2 .. 10^-8`` of the geometric approach to an edge of D.
+_EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
+
+
+def _scan_points(lo: float, hi: float, n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
+    width = hi - lo
+    # Near an edge of D the objective can turn sharply (Σ∞ grows like 1/(1 − ρ));
+    # a geometric approach to the edge sees what a uniform grid would miss.
+    parts = [np.linspace(lo, hi, n)]
+    if d_edge_hi:
+        parts.append(hi - width * _EDGE_OFFSETS)
+    if d_edge_lo:
+        parts.append(lo + width * _EDGE_OFFSETS)
+    return np.unique(np.clip(np.concatenate(parts), lo, hi))
+
+
+def _scan(problem: PlayerProblem, y: float, intervals: list[tuple[float, float]], n: int,
+          tally: Tally) -> list[_Segment]:
+    """Scan every admissible interval, all points in one call."""
+    pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
+    xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
+    fs = problem.scan(np.concatenate(xs), y)
+    tally.nfev += len(fs)
+    out, k = [], 0
+    for (lo, hi, le, he), x in zip(pts, xs):
+        f = fs[k: k + len(x)]
+        k += len(x)
+        ok = np.isfinite(f)
+        if ok.any():
+            out.append(_Segment(lo, hi, le, he, x[ok], f[ok]))
+    return out
+
+
+def _improves_towards_edge(seg: _Segment, x_best: float) -> str | None:
+    """``"upper"``/``"lower"`` when the scan's best point is an edge of D approached by steady descent."""
+    side = "upper" if (seg.hi_edge and x_best == seg.hi) else "lower" if (seg.lo_edge and x_best == seg.lo) else None
+    if side is None:
+        return None
+    # Trust it only if the objective improves steadily along the geometric approach
+    # (not a single value spoilt by rounding near ρ = 1).
+    order = np.argsort(np.abs(seg.xs - x_best))[:5]
+    approach = seg.fs[order][::-1]            # farthest first, the edge last
+    return side if bool(np.all(np.diff(approach) < 0)) else None
+
+
+def _candidates(segments: list[_Segment]) -> list[tuple[float, int, _Segment]]:
+    """Scanned local minima ``(f, index, segment)``, best first."""
+    out = []
+    for seg in segments:
+        fs = seg.fs
+        for i in range(len(fs)):
+            if (i == 0 or fs[i] <= fs[i - 1]) and (i == len(fs) - 1 or fs[i] <= fs[i + 1]):
+                out.append((float(fs[i]), i, seg))
+    out.sort(key=lambda c: c[0])
+    return out[:POLISHED_CANDIDATES]
+
+
+def _polish_ipopt(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
+                  ) -> tuple[float, float, float, str] | str:
+    """IPOPT from the scanned point: ``(x, f, multiplier, status)``, or IPOPT's status if it failed."""
+    sol = problem.solver(x0=seg.xs[i], p=[y, scale], lbx=seg.lo, ubx=seg.hi)
+    st = problem.solver.stats()
+    tally.nit += int(st.get("iter_count", 0))
+    tally.nfev += int(st.get("n_call_nlp_f", 0))
+    tally.ngev += int(st.get("n_call_nlp_grad_f", 0))
+    x, f, lam = float(sol["x"]), float(sol["f"]) * scale, float(sol["lam_x"]) * scale
+    status = st["return_status"]
+    if st["success"]:
+        return x, f, lam, status
+    # IPOPT sometimes stalls at rounding level (e.g. Search_Direction_Becomes_Too_Small);
+    # accept the point only if it is stationary to rounding and inside the interval.
+    g = float(problem.df(x, y))
+    tally.ngev += 1
+    if seg.lo < x < seg.hi and math.isfinite(f) and abs(g) <= 1e-9 * scale:
+        return x, f, 0.0, f"{status} (accepted: |f'| = {abs(g):.1e} at rounding level)"
+    return status
+
+
+def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
+                   ) -> tuple[float, float, float, str] | str:
+    """Safeguarded Newton on ``f'`` inside the scan's bracket around point ``i``.
+
+    The scanned point ``x_i`` is no higher than its neighbours, so the bracket
+    ``[x_{i−1}, x_{i+1}]`` holds a local minimiser.  At an end of the interval
+    where ``f'`` points outwards the minimiser is that end.  Otherwise each
+    step shrinks the bracket to the side ``f'`` points to, takes the Newton
+    step ``−f'/f''`` when it lands inside the bracket and bisects when it does
+    not, so it converges in every case (quadratically once close).
+    """
+    xs = seg.xs
+    a, b = float(xs[max(i - 1, 0)]), float(xs[min(i + 1, len(xs) - 1)])
+    x = float(xs[i])
+    tol_g = 1e-14 * scale
+    eps = np.finfo(float).eps
+    for k in range(NEWTON_MAX_ITER):
+        f, g, h = problem.derivatives(x, y)
+        tally.nit, tally.nfev, tally.ngev = tally.nit + 1, tally.nfev + 1, tally.ngev + 1
+        if not (math.isfinite(f) and math.isfinite(g)):
+            return "non_finite"
+        if k == 0 and ((i == 0 and g >= 0.0) or (i == len(xs) - 1 and g <= 0.0)):
+            return x, float(f), -float(g), "bound"
+        if abs(g) <= tol_g or b - a <= 4 * eps * max(1.0, abs(x)):
+            return x, float(f), 0.0, "converged"
+        if g < 0.0:
+            a = x
+        else:
+            b = x
+        step = -g / h if h > 0.0 and math.isfinite(h) else math.nan
+        x_new = x + step if a < x + step < b else 0.5 * (a + b)
+        if abs(x_new - x) <= 2 * eps * max(1.0, abs(x)):
+            return x, float(f), 0.0, "converged"
+        x = x_new
+    return "max_iter"
+
+
+def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton", scan: int = DEFAULT_SCAN,
+                         t0: float | None = None) -> BestResponseResult:
+    """:func:`best_response` by scan and polish, for callers that validated the arguments.
+
+    Steps 1–3 of the module docstring, then the verdict on the polished point.
+    """
+    t0 = time.perf_counter() if t0 is None else t0
+    tally = Tally()
+    name, other = ("p", "q") if problem.player == 1 else ("q", "p")
+    intervals = problem.intervals(y)
+    segments = _scan(problem, y, intervals, scan, tally) if intervals else []
+    if not segments:
+        why = ("rho >= 1 for every" if not intervals else "the cost is not finite at any scanned")
+        return problem.result(y, polish, t0, tally, x=math.nan, f=math.nan, success=False, status="no_admissible_point",
+            message=(f"no admissible {name} against {other} = {y:g}: {why} {name} in [0, 1], so the error "
+                     f"covariance has no steady state whatever player {problem.player} does"),
+            multiplier=0.0, active_bound=None, interval=None, edge=None,
+        )
+    f_min, x_min, seg_min = min(((float(s.fs.min()), float(s.xs[np.argmin(s.fs)]), s) for s in segments),
+                                key=lambda t: t[0])
+    side = _improves_towards_edge(seg_min, x_min)
+    if side is not None:
+        return _no_minimiser(problem, y, polish, t0, tally, x_min, f_min, seg_min, side)
+    scale = max(1.0, abs(f_min))
+    refine = _polish_ipopt if polish == "ipopt" else _polish_newton
+    best, statuses = None, []
+    for _, i, seg in _candidates(segments):
+        out = refine(problem, y, seg, i, scale, tally)
+        if isinstance(out, str) and polish == "ipopt":
+            # IPOPT stalls on steep valleys near the edge of D (1e-3 wide, or ending on a bound);
+            # the safeguarded Newton refinement of the same bracket does not.
+            alt = _polish_newton(problem, y, seg, i, scale, tally)
+            out = alt if isinstance(alt, str) else (*alt[:3], f"{out} -> newton {alt[3]}")
+        if isinstance(out, str):
+            statuses.append(out)
+        elif best is None or out[1] < best[1]:
+            best = (*out, seg)
+    if best is None:
+        return problem.result(y, polish, t0, tally, x=x_min, f=f_min, success=False, status=statuses[0],
+            message=(f"the {polish} polish failed from every scanned minimum ({', '.join(statuses)}); the best "
+                     "scanned point is not a verified best response"),
+            multiplier=0.0, active_bound=None, interval=(seg_min.lo, seg_min.hi), edge=None,
+        )
+    return _verdict(problem, y, polish, t0, tally, best, f_min, x_min)
+
+
+def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:
+    name, other = ("p", "q") if problem.player == 1 else ("q", "p")
+    return problem.result(y, method, t0, tally, x=x, f=f, success=False, status="no_minimiser",
+        message=(f"no best response: player {problem.player}'s objective keeps improving as rho -> 1 at the "
+                 f"{side} edge {name} = {x:.10g} of the admissible set (against {other} = {y:g}); "
+                 "there is no optimum"),
+        multiplier=0.0, active_bound=None, interval=(seg.lo, seg.hi), edge=float(x),
+    )
+
+
+def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseResult:
+    """Accept the polished point unless the scan beats it or it sits on an edge of D."""
+    x, f, lam, status, seg = best
+    if f > f_min + SCAN_RTOL * max(1.0, abs(f)):
+        return problem.result(y, method, t0, tally, x=x, f=f, success=False, status="beaten_by_scan",
+            message=(f"the polished answer f = {f:.12g} is worse than the scanned point x = {x_min:.10g} "
+                     f"(f = {f_min:.12g}); not a global best response"),
+            multiplier=lam, active_bound=None, interval=(seg.lo, seg.hi), edge=None,
+        )
+    tol_x = 1e-9 * max(seg.hi - seg.lo, 1e-12)
+    on_hi, on_lo = x >= seg.hi - tol_x, x <= seg.lo + tol_x
+    if (on_hi and seg.hi_edge) or (on_lo and seg.lo_edge):
+        return _no_minimiser(problem, y, method, t0, tally, seg.hi if on_hi else seg.lo, f, seg,
+                             "upper" if on_hi else "lower")
+    active = "upper" if (on_hi and seg.hi == 1.0) else "lower" if (on_lo and seg.lo == 0.0) else None
+    if active:
+        # Interior-point iterates stop a hair inside an active bound; the minimiser is the bound.
+        x = seg.hi if active == "upper" else seg.lo
+        f0, g0, _ = problem.derivatives(x, y)
+        f = float(f0)
+        if lam == 0.0:
+            lam = -float(g0)
+    how = "scan + IPOPT" if method == "ipopt" else "scan + safeguarded Newton"
+    return problem.result(y, method, t0, tally, x=x, f=f, success=True, status=status,
+        message=f"global best response on the admissible interval ({how})",
+        multiplier=lam if active else 0.0, active_bound=active, interval=(seg.lo, seg.hi), edge=None,
+    )
