@@ -29,6 +29,7 @@ from scipy.optimize import minimize_scalar
 
 from model import admissible_intervals, cost_model, discretize, load_game, spectral_radius
 from nash import solve
+from nash.best_response import projected_gradient
 from nash.gradient import inspect_gradients
 
 HERE = Path(__file__).resolve().parent
@@ -41,16 +42,12 @@ MAX_STEPS = 100_000
 
 
 def projected_descent(gradient, p0: float, q: float, em) -> tuple[float, int, str]:
-    """Paper's Algorithm 1 for player 1: ``p ← clip(p − η g(p), 0, 1)`` until it moves ≤ κ."""
-    p = p0
-    for k in range(1, MAX_STEPS + 1):
-        p_new = min(1.0, max(0.0, p - ETA * gradient(p)))
-        if spectral_radius(em, p_new, q) >= 1.0:
-            return p, k, f"stopped: the next iterate p = {p_new:.6f} would leave the admissible set"
-        if abs(p - p_new) <= KAPPA:
-            return p_new, k, "converged (|p - p_new| <= kappa)"
-        p = p_new
-    return p, MAX_STEPS, "step limit reached"
+    """Paper's Algorithm 1 for player 1 (:func:`nash.best_response.projected_gradient`) with ``gradient``."""
+    p, steps, status = projected_gradient(gradient, p0, ETA, KAPPA, MAX_STEPS)
+    if spectral_radius(em, p, q) >= 1.0:
+        return p, steps, f"stopped outside the admissible set at p = {p:.6f}: its cost means nothing"
+    return p, steps, {"converged": "converged (|p - p_new| <= kappa)",
+                      "max_iter": "step limit reached"}.get(status, status)
 
 
 def main() -> None:

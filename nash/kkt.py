@@ -197,6 +197,7 @@ class KKTSystem:
                                          ["p", "q"])
         self._costs = NumericFunction(self._costs_flat)
         self._maps: dict[int, NumericFunction] = {}
+        self._last_rho: tuple[float, float, float] | None = None
 
     def at(self, p: float, q: float) -> KKTPoint:
         """Costs, ``F``, ``JF`` and the cost scale at ``(p, q)`` (one evaluation)."""
@@ -232,7 +233,13 @@ class KKTSystem:
         return np.vstack([d1, -d2]), scale
 
     def rho(self, p: float, q: float) -> float:
-        return spectral_radius(self.cm.error_model, p, q)
+        """``ρ(p, q)``; the last point's value is kept, since solvers and certificates ask twice."""
+        last = self._last_rho
+        if last is not None and last[0] == p and last[1] == q:
+            return last[2]
+        value = spectral_radius(self.cm.error_model, p, q)
+        self._last_rho = (p, q, value)
+        return value
 
     def distance_estimate(self, p: float, q: float) -> float:
         """Max-norm of the Newton step on the free coordinates: an estimate of the distance to the KKT point."""

@@ -16,7 +16,7 @@ different algorithm from the package's:
   (``(2n)²`` unknowns), not the package's ``vech`` operator;
 * ``ρ`` as the spectral radius of the same full matrix; the edge of the
   admissible set by bisection on it;
-* the costs by the formulas of spec §5, their derivatives by spec §6 (the
+* the costs by the formulas of docs/model.md §5, their derivatives by docs/model.md §6 (the
   derivative of Σ∞ solves the same linear equation with another right-hand
   side);
 * best responses by brute force: a dense grid, then a root of the derivative
@@ -158,7 +158,7 @@ class Reference:
     # ------------------------------------------------------------ costs
 
     def costs(self, p: float, q: float) -> tuple[float, float]:
-        """``(J1, J2)`` by spec §5; NaN outside the admissible set."""
+        """``(J1, J2)`` by docs/model.md §5; NaN outside the admissible set."""
         J1, J2 = self.costs_many(np.array([p], dtype=float), np.array([q], dtype=float))
         return float(J1[0]), float(J2[0])
 
@@ -201,7 +201,7 @@ class Reference:
                 base - c * (g.lambda21 * (1 - ps) + g.lambda22 * (1 - qs)))
 
     def gradients(self, p: float, q: float) -> np.ndarray:
-        """``[[dJ1/dp, dJ1/dq], [dJ2/dp, dJ2/dq]]`` by spec §6.
+        """``[[dJ1/dp, dJ1/dq], [dJ2/dp, dJ2/dq]]`` by docs/model.md §6.
 
         ``Σ_x = L(Σ_x) + (∂M/∂x) ∘ (ΦΣ∞Φ' + W)`` for ``x ∈ {p, q}``.
         """

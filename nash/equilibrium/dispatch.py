@@ -99,23 +99,26 @@ def _run_from(s: _Settings, game: Game, system: KKTSystem, start: tuple[float, f
     return run_pgd(game, s.sigma, s.truncation, start, s.epsilon, s.max_iter or 10_000, s.eta, s.kappa)
 
 
-def _run(s: _Settings, game: Game, system: KKTSystem) -> tuple[list[Run], dict[str, Any]]:
-    """Every run of the method, and the options it used."""
+def _run(s: _Settings, game: Game, system: KKTSystem) -> tuple[list[Run], dict[str, Any], float]:
+    """Every run of the method, the options it used, and the time spent choosing starts."""
     options: dict[str, Any] = {"seed": s.seed}
     em = system.cm.error_model
+    t0 = time.perf_counter()
     if s.method == "exhaustive":
         options.update(grid=s.grid, crossing_tol=1.0 / (s.grid - 1))
-        return run_exhaustive(game, s.sigma, s.truncation, system, s.grid), options
+        return run_exhaustive(game, s.sigma, s.truncation, system, s.grid), options, 0.0
     if s.method == "pgd":
         if isinstance(s.starts, (int, np.integer)) or s.starts is None:
             pts = random_admissible(em, int(s.starts or PGD_STARTS), s.seed)
         else:
             pts = choose_starts(system, s.starts, s.seed, PGD_STARTS, s.screen)
         options.update(starts=[list(p) for p in pts], eta=s.eta, kappa=s.kappa, epsilon=s.epsilon)
-        return _run_all(s, game, system, pts, []), options
+        screen = time.perf_counter() - t0
+        return _run_all(s, game, system, pts, []), options, screen
     if s.method == "iterative":
         options["tol"] = s.tol
     pts = choose_starts(system, s.starts, s.seed, DEFAULT_STARTS, s.screen)
+    screen = time.perf_counter() - t0
     options["starts"] = [list(p) for p in pts]
     runs = _run_all(s, game, system, pts, [])
     if not any(r.success for r in runs) and isinstance(s.starts, (int, np.integer, type(None))):
@@ -123,7 +126,7 @@ def _run(s: _Settings, game: Game, system: KKTSystem) -> tuple[list[Run], dict[s
         extra = random_admissible(em, int(s.starts or DEFAULT_STARTS), None if s.seed is None else s.seed + 1)
         options["retry_starts"] = [list(p) for p in extra]
         runs = _run_all(s, game, system, extra, runs)
-    return runs, options
+    return runs, options, screen
 
 
 def _run_all(s: _Settings, game: Game, system: KKTSystem, starts: list[tuple[float, float]], runs: list[Run]
@@ -267,7 +270,7 @@ def solve(
     player_problem(game, s.sigma, s.truncation, 2)
     setup_time = time.perf_counter() - t0
     t_solve = time.perf_counter()
-    runs, options = _run(s, game, system)
+    runs, options, screen_time = _run(s, game, system)
     solve_time = time.perf_counter() - t_solve
     t_cert = time.perf_counter()
     equilibria, rejected = _judge(s, game, system, runs)
@@ -279,5 +282,5 @@ def solve(
         runs=tuple(runs), method=s.method, sigma=s.sigma, truncation=s.truncation,
         nit=sum(r.nit for r in runs), nfev=sum(r.nfev for r in runs), ngev=sum(r.ngev for r in runs),
         setup_time_s=setup_time, solve_time_s=solve_time, certify_time_s=certify_time,
-        wall_time_s=time.perf_counter() - t0, options=options, rejected=tuple(rejected),
+        wall_time_s=time.perf_counter() - t0, options=options, rejected=tuple(rejected), screen_time_s=screen_time,
     )

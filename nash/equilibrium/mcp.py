@@ -15,11 +15,15 @@ sign, so it keeps IPOPT from settling on the meaningless KKT points outside
 ``D``.  The end point is finished on its active set by
 :meth:`nash.kkt.KKTSystem.polish`.
 
-Speed: IPOPT's fixed cost per call (about 0.4 ms here, some 30 evaluations of
-both costs) dominates these two-variable problems, so the start matters more
-than anything: projected Newton steps on ``F`` (the predictor of
-:mod:`nash.kkt`) first carry the screened start to a KKT point, IPOPT then
-verifies it in one or two iterations, and a start whose predictor lands on an
+Speed: IPOPT's fixed cost per call (about 0.2 ms here, some 15 evaluations of
+both costs, and 0.05–0.1 ms an iteration) dominates these two-variable
+problems, so the start matters more than anything.  Projected Newton steps on
+``F`` (the predictor of :mod:`nash.kkt`) first carry the screened start to a
+KKT point; IPOPT then starts there with that point's multipliers, checks its
+KKT conditions at iteration 0 and iterates only if they fail (on both paper
+examples it does not iterate: the default solve's work is the predictor's, and
+IPOPT is its check).  A start whose predictor fails is solved by IPOPT from
+the start itself with robust options, and a start whose predictor lands on an
 equilibrium already found is not solved again.
 """
 
@@ -51,9 +55,10 @@ ROBUST_OPTIONS: dict[str, Any] = {
     "ipopt.mu_init": 1e-4,
     "calc_lam_p": False,
 }
-#: IPOPT from a start the Newton predictor has put on a KKT point: a barrier parameter
-#: and bound pushes at rounding level, so that it verifies the point in one or two
-#: iterations instead of walking back from the centre of the box.
+#: IPOPT from a start the Newton predictor has put on a KKT point, with the multipliers
+#: of that point: a barrier parameter and bound pushes at rounding level, so that IPOPT
+#: checks the point's KKT conditions at iteration 0 (and iterates only if they fail)
+#: instead of walking back from the centre of the box.
 WARM_OPTIONS: dict[str, Any] = {
     "ipopt.tol": 1e-8,
     "ipopt.mu_init": 1e-9,
@@ -61,6 +66,12 @@ WARM_OPTIONS: dict[str, Any] = {
     "ipopt.bound_frac": 1e-12,
     "ipopt.slack_bound_push": 1e-12,
     "ipopt.slack_bound_frac": 1e-12,
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-12,
+    "ipopt.warm_start_bound_frac": 1e-12,
+    "ipopt.warm_start_slack_bound_push": 1e-12,
+    "ipopt.warm_start_slack_bound_frac": 1e-12,
+    "ipopt.warm_start_mult_bound_push": 1e-12,
     "ipopt.nlp_scaling_method": "none",      # the equations are already scaled by s
     "calc_lam_p": False,
 }
@@ -134,8 +145,14 @@ def run_mcp(system: KKTSystem, start: tuple[float, float],
         solver, z_start = mcp.robust, np.asarray(start, dtype=float)
     F0 = F0 / s0
     a0, b0 = np.maximum(F0, 0.0), np.maximum(-F0, 0.0)
-    z0 = [z_start[0], z_start[1], a0[0], b0[0], a0[1], b0[1]]
-    sol = solver(x0=z0, p=s0, lbx=mcp.lbx, ubx=mcp.ubx, lbg=mcp.lbg, ubg=mcp.ubg)
+    z0 = [float(z_start[0]), float(z_start[1]), float(a0[0]), float(b0[0]), float(a0[1]), float(b0[1])]
+    extra = {}
+    if pred is not None:
+        # At a KKT point of the game the equations' multipliers vanish and the bounds'
+        # multipliers are minus the gradient of the complementarity objective.
+        grad = [z0[2] - z0[3], z0[4] - z0[5], z0[0], 1.0 - z0[0], z0[1], 1.0 - z0[1]]
+        extra = {"lam_x0": [-v for v in grad], "lam_g0": mcp.lbg}
+    sol = solver(x0=z0, p=s0, lbx=mcp.lbx, ubx=mcp.ubx, lbg=mcp.lbg, ubg=mcp.ubg, **extra)
     st = solver.stats()
     z = np.array(sol["x"]).ravel()
     nit = int(st.get("iter_count", 0))

@@ -102,13 +102,15 @@ class SolveResult:
     nit, nfev, ngev : int
         Totals over the runs (solver iterations, cost and derivative evaluations).
     setup_time_s, solve_time_s, certify_time_s, wall_time_s : float
-        Building the graphs and solvers (zero once cached), the method itself,
-        the certificates, and the total.
+        Building the graphs and solvers (zero once cached), the method itself
+        (start points included), the certificates, and the total.
     options : dict
         The method's settings.
     rejected : tuple of Equilibrium
         KKT points the method converged to that failed certification, with
         their certificates (the reason is in ``certificate.reason``).
+    screen_time_s : float
+        The part of ``solve_time_s`` spent choosing start points.
     """
 
     equilibria: tuple[Equilibrium, ...]
@@ -129,6 +131,7 @@ class SolveResult:
     wall_time_s: float
     options: dict[str, Any] = field(default_factory=dict)
     rejected: tuple[Equilibrium, ...] = ()
+    screen_time_s: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -136,7 +139,8 @@ class SolveResult:
             "best": self.best, "pareto": list(self.pareto), "success": self.success,
             "message": self.message, "method": self.method, "sigma": self.sigma,
             "truncation": self.truncation, "nit": self.nit, "nfev": self.nfev, "ngev": self.ngev,
-            "setup_time_s": self.setup_time_s, "solve_time_s": self.solve_time_s, "certify_time_s": self.certify_time_s,
+            "setup_time_s": self.setup_time_s, "screen_time_s": self.screen_time_s,
+            "solve_time_s": self.solve_time_s, "certify_time_s": self.certify_time_s,
             "wall_time_s": self.wall_time_s, "options": self.options,
             "runs": [r.to_dict() for r in self.runs],
             "rejected": [e.to_dict() for e in self.rejected],
@@ -175,8 +179,8 @@ class SolveResult:
         lines.append(
             f"runs: {sum(r.success for r in self.runs)}/{len(self.runs)} succeeded; iterations {self.nit}, "
             f"evaluations {self.nfev} (cost) + {self.ngev} (derivative); wall time {self.wall_time_s:.3f} s "
-            f"(build {self.setup_time_s:.3f} s, solve {self.solve_time_s:.3f} s, "
-            f"certify {self.certify_time_s:.3f} s)")
+            f"(build {self.setup_time_s:.3f} s, solve {self.solve_time_s:.4f} s of which starts "
+            f"{self.screen_time_s:.4f} s, certify {self.certify_time_s:.4f} s)")
         return "\n".join(lines)
 
 

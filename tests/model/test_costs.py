@@ -1,4 +1,4 @@
-"""Costs J1, J2: against the reference's formulas (spec §5, §6), conventions, AD derivatives
+"""Costs J1, J2: against the reference's formulas (docs/model.md §5, §6), conventions, AD derivatives
 against finite differences, the first-order map's sign, and the admissibility flag."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from tests.reference import reference
 #: Costs from the graph and from the reference: both are a dense solve of an
 #: O(1)-conditioned system plus a trace; rounding only.
 COST_RTOL = 1e-10
-#: AD derivatives against the reference's spec §6 formula (the derivative of Σ∞ from a
+#: AD derivatives against the reference's docs/model.md §6 formula (the derivative of Σ∞ from a
 #: second solve with another right-hand side): rounding only.
 GRAD_RTOL = 1e-9
 #: Central differences of the reference costs with step 1e-5: truncation h^2 |J'''| / 6

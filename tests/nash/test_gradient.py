@@ -1,5 +1,5 @@
 """Gradient inspection: four derivative sources (AD, truncated AD, Sylvester solve, finite
-differences) against each other and against the reference's spec §6 derivatives."""
+differences) against each other and against the reference's docs/model.md §6 derivatives."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ from nash.kkt import KKT_TOL, KKTSystem, cost_scale, free_coordinates, natural_r
 from tests.helpers import scalar_kwargs
 from tests.reference import reference, reference_equilibrium
 
-#: First-order map from the graph against the reference's spec §6 derivatives.
+#: First-order map from the graph against the reference's docs/model.md §6 derivatives.
 F_RTOL = 1e-9
 
 

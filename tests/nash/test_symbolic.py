@@ -61,7 +61,7 @@ def evaluate_printout(text: str, p: float, q: float) -> float:
 
 
 def _reference_value(game, which, sigma, t, p, q):
-    """J1, J2 or a partial from the reference (exact: spec §6; truncated: differences of its series)."""
+    """J1, J2 or a partial from the reference (exact: docs/model.md §6; truncated: differences of its series)."""
     ref = reference(game)
     g, c = game, ref.c
 
