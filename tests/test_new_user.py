@@ -438,3 +438,92 @@ def test_cli_eval_at_rounding_distance_from_the_edge_is_no_answer(capsys):
     status, out, _ = run_cli(capsys, "eval", SCALAR, "--p", repr(float(p)), "--q", "0.5", "--json")
     d = json.loads(out)
     assert status == 1 and d["admissible"] is True and d["J1"] is None and "rounding noise" in d["accuracy_note"]
+
+
+# --------------------------------------------------------------------------
+# Odd games in best responses and equilibria (nash/best_response.py, nash/equilibrium/,
+# model/admissible.py): thin admissible sets, a best response next to the edge
+# --------------------------------------------------------------------------
+
+
+def test_solve_at_h_10_does_not_claim_an_empty_admissible_set():
+    from nash import solve
+    res = solve(Game(**scalar_kwargs(h=10.0)))
+    assert res is not None  # an equilibrium, or success = False with the reason
+
+
+def test_cli_solve_at_h_10_is_not_an_input_error(tmp_path, capsys):
+    status, out, err = run_cli(capsys, "solve", write_game(tmp_path, h=10.0))
+    assert status in (0, 1) and "looks empty" not in out + err
+
+
+def test_admissible_interval_narrower_than_the_tolerance_is_found():
+    from model import admissible_intervals
+    em = discretize(Game(**scalar_kwargs(h=10.0)))
+    cm = cost_model(Game(**scalar_kwargs(h=10.0)))
+    assert cm.rho(2e-14, 0.0) < 1.0  # admissible, by the package's own rho
+    (lo, hi), = admissible_intervals(em, 1, 0.0)
+    assert lo == 0.0 and hi >= 2e-14
+
+
+def test_best_response_at_h_10_against_zero_is_zero():
+    from nash import best_response
+    game = Game(**scalar_kwargs(h=10.0))
+    cm = cost_model(game)
+    assert cm.evaluate(0.0, 0.0).J1 < cm.evaluate(1e-15, 0.0).J1 < cm.evaluate(1e-14, 0.0).J1
+    br = best_response(game, 1, 0.0)
+    assert br.success and br.x == 0.0
+
+
+def test_best_response_with_cost_per_time_and_tiny_h_is_found():
+    from nash import best_response
+    game = Game(**scalar_kwargs(h=1e-6, cost_per="time"))
+    br = best_response(game, 1, 0.5)
+    assert br.success
+    np.testing.assert_allclose(br.x, 0.9999841785965036, rtol=0, atol=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "nash/best_response.py (rewrite of 2026-12-15): at h = 100..230 it reports 'no best response ... "
+    "at the upper edge p = -1024 of the admissible set' with J = nan; J1(p, 0) is increasing on the "
+    "admissible interval (0, ~1e-261), so the best response is p = 0"))
+def test_best_response_at_h_200_against_zero_is_zero():
+    from nash import best_response
+    game = Game(**scalar_kwargs(h=200.0))
+    cm = cost_model(game)
+    assert cm.evaluate(0.0, 0.0).J1 <= cm.evaluate(1e-270, 0.0).J1
+    br = best_response(game, 1, 0.0)
+    assert br.success and br.x == 0.0 and math.isfinite(br.J)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "nash/best_response.py: at h = 234 it says 'no admissible p against q = 0: the cost is not finite "
+    "at any scanned p', but rho(0, 0) = 0 and J1(0, 0) = 1.44e304 is finite; the best response is p = 0"))
+def test_best_response_at_h_234_finds_the_only_admissible_point():
+    from nash import best_response
+    game = Game(**scalar_kwargs(h=234.0))
+    assert cost_model(game).evaluate(0.0, 0.0).admissible
+    br = best_response(game, 1, 0.0)
+    assert br.success and br.x == 0.0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "nash/equilibrium (mcp): at h = 200 IPOPT evaluates derivatives that overflow (~1e520) and CasADi "
+    "prints 'mcp:nlp_grad_f failed: NaN detected ...' warnings on stderr; the answer (exit 1, no "
+    "equilibrium) should come alone"))
+def test_cli_solve_at_h_200_keeps_stderr_clean(tmp_path, capfd):
+    status = main(["solve", str(write_game(tmp_path, h=200.0))])
+    out, err = capfd.readouterr()
+    assert status == 1 and err == ""
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "model/admissible.py:185 (admissible_intervals, called by solve with the bogus edge -1024 of the "
+    "best response as the opponent) emits 'RuntimeWarning: overflow "
+    "encountered in multiply' for the scalar example at h = 234 (T up to 3e305)"))
+def test_solve_at_h_234_emits_no_runtime_warning():
+    from nash import solve
+    game = Game(**scalar_kwargs(h=234.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        solve(game)
