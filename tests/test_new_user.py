@@ -518,9 +518,9 @@ def test_cli_solve_at_h_200_keeps_stderr_clean(tmp_path, capfd):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "model/admissible.py:185 (admissible_intervals, called by solve with the bogus edge -1024 of the "
-    "best response as the opponent) emits 'RuntimeWarning: overflow "
-    "encountered in multiply' for the scalar example at h = 234 (T up to 3e305)"))
+    "nash/equilibrium calls model.admissible_intervals with an opponent probability outside [0, 1] "
+    "(other = -652.25, measured) for the scalar example at h = 234, and a*T (T up to 3e305) emits "
+    "'RuntimeWarning: overflow encountered in multiply' (admissible.py:185)"))
 def test_solve_at_h_234_emits_no_runtime_warning():
     from nash import solve
     game = Game(**scalar_kwargs(h=234.0))
