@@ -287,11 +287,13 @@ def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
     # An eigenvalue within rounding of the imaginary axis is marginal whatever its sign.
     if mu < -1e-10 * norm and mu * h < -50.0:
         return
+    eps = float(np.finfo(float).eps)
     raise NumericalRangeError(
-        f"h = {h:g} is too long for this game to be computed reliably: A_bar has a mode that neither decays "
-        f"nor explodes over one step (max Re eig(A_bar) = {mu:.3g}; e.g. A = 0), and e^(A_bar h) would carry a "
-        f"relative error of about eps |A_bar| h = {np.finfo(float).eps * norm * h:.2g}; h up to about "
-        f"{MAX_STEP_NORM / norm:.3g} (|A_bar| h <= {MAX_STEP_NORM:g}) is computed to about 1e-10"
+        f"h = {h:g} is too long for this game to be computed reliably: e^(A_bar h) would carry a relative "
+        f"error of about eps |A_bar| h = {eps * norm * h:.2g} (|A_bar| = {norm:.3g}), because A_bar has a mode "
+        "that neither decays nor explodes over one step (A = 0, or a slow mode of A beside fast estimator "
+        f"gains P^-1 Lambda_i); h up to about {MAX_STEP_NORM / norm:.3g} (|A_bar| h <= {MAX_STEP_NORM:g}) "
+        "is computed to about 1e-10"
     )
 
 

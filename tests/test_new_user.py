@@ -252,6 +252,14 @@ def test_marginal_mode_at_an_enormous_step_is_refused():
         discretize(Game(**scalar_kwargs(A=0.0, h=1e7)))
 
 
+@pytest.mark.parametrize("changes", [{"Q": 4e150}, {"R1": 1e-150}, {"B1": 1e150}])
+def test_stiff_game_is_refused_with_the_step_that_works(changes):
+    # P^-1 Λ_i ~ 1e75 beside the mode A = 1.5: at |Ā| h = 1e73 that mode is rounding noise.
+    with pytest.raises(NumericalRangeError, match=r"h = 0.01 is too long for this game to be computed reliably"
+                                                  r".*slow mode of A beside fast estimator gains.*h up to about"):
+        discretize(Game(**scalar_kwargs(**changes)))
+
+
 def test_marginal_mode_at_a_long_step_is_exact():
     # A = 0 at h = 1e4: Φ tends to the projector on the e1 = e2 mode; compare with the closed form.
     game = Game(**scalar_kwargs(A=0.0, h=1e4))
