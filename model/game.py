@@ -99,17 +99,27 @@ def _check_shape(name: str, arr: np.ndarray, rows: int, cols: int | None, what: 
         raise GameError(f"{name} must be {want} ({what}), got {arr.shape[0]}x{arr.shape[1]}")
 
 
+def _unit(arr: np.ndarray) -> tuple[np.ndarray, float]:
+    """``(arr / m, m)`` with ``m`` the largest ``|entry|`` (1 for a zero matrix).
+
+    Checks work on the unit-scaled matrix so that entries near the largest
+    double (``Q = 1.5e308``) do not overflow in ``Q + Q'``.
+    """
+    m = float(np.max(np.abs(arr))) or 1.0
+    return arr / m, m
+
+
 def _check_symmetric(name: str, arr: np.ndarray) -> None:
-    scale = max(1.0, float(np.max(np.abs(arr))))
-    asym = float(np.max(np.abs(arr - arr.T)))
-    if asym > _SYM_RTOL * scale:
-        raise GameError(
-            f"{name} must be symmetric, got max |{name} - {name}'| = {asym:.3g}"
-        )
+    unit, m = _unit(arr)
+    asym = float(np.max(np.abs(unit - unit.T)))
+    if asym * m > _SYM_RTOL * max(1.0, m):
+        found = f"{asym * m:.3g}" if math.isfinite(asym * m) else f"{asym:.3g} * {m:.3g}"
+        raise GameError(f"{name} must be symmetric, got max |{name} - {name}'| = {found}")
 
 
 def _min_eig(arr: np.ndarray) -> float:
-    return float(np.min(np.linalg.eigvalsh(0.5 * (arr + arr.T))))
+    unit, m = _unit(arr)
+    return float(np.min(np.linalg.eigvalsh(0.5 * unit + 0.5 * unit.T))) * m
 
 
 @dataclass(frozen=True, eq=False)

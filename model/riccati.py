@@ -130,13 +130,18 @@ def _scaled_problem(game: Game, S: np.ndarray) -> tuple[float, np.ndarray, np.nd
     d, V = np.linalg.eigh(S)
     keep = d != 0.0
     sigma = float(np.max(np.abs(d)))
-    a = max(scaled_norm(game.A), math.sqrt(scaled_norm(game.Q)) * math.sqrt(sigma))
+    # In logarithms: |Q| itself may be near the largest double.
+    log_a = max(_log_norm(game.A), 0.5 * (_log_norm(game.Q) + math.log(sigma)))
+    if log_a == -math.inf:  # A = 0 and Q = 0: any scale will do (P = 0 is then checked and refused)
+        log_a = 0.0
+    a = math.exp(log_a)
     # P ~ (a/σ) X with X of order one, and the GARE's terms ~ a²/σ: both must be doubles.
-    log_terms = 2.0 * math.log(a) - math.log(sigma)
-    if not (math.isfinite(a / sigma) and log_terms < _LOG_MAX_FLOAT - 2.0):
+    log_P = log_a - math.log(sigma)
+    log_terms = 2.0 * log_a - math.log(sigma)
+    if not (log_P < _LOG_MAX_FLOAT and log_terms < _LOG_MAX_FLOAT - 2.0):
         raise NumericalRangeError(
             f"the GARE does not fit in double precision: its solution P is of order |A|/|S| or (|Q|/|S|)^1/2 "
-            f"= {a / sigma:.3g} and its terms A'P, P S P of order e^{log_terms:.4g} (largest |A| = "
+            f"= e^{log_P:.4g} and its terms A'P, P S P of order e^{log_terms:.4g} (largest |A| = "
             f"{float(np.max(np.abs(game.A))):.3g}, |Q| = {float(np.max(np.abs(game.Q))):.3g}, "
             f"|S| = {sigma:.3g}, S = B1R1^-1B1' - B2R2^-1B2'); the largest double is about "
             f"e^{_LOG_MAX_FLOAT:.1f}; rescale A, B1, B2, Q, R1, R2"
@@ -149,6 +154,12 @@ def _scaled_problem(game: Game, S: np.ndarray) -> tuple[float, np.ndarray, np.nd
 
 
 _LOG_MAX_FLOAT = math.log(np.finfo(float).max)
+
+
+def _log_norm(M: np.ndarray) -> float:
+    """``log ‖M‖_F`` without overflow (``−inf`` for a zero matrix)."""
+    m = float(np.max(np.abs(M)))
+    return -math.inf if m == 0.0 else math.log(m) + math.log(float(np.linalg.norm(M / m)))
 
 
 def scaled_norm(M: np.ndarray) -> float:

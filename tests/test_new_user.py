@@ -535,3 +535,16 @@ def test_solve_at_h_234_emits_no_runtime_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         solve(game)
+
+
+@pytest.mark.parametrize("changes, error, match", [
+    ({"Q": 1.5e308}, NumericalRangeError, r"the GARE does not fit in double precision.*\|Q\| = 1\.5e\+308"),
+    ({"A": [[1.5, 0.0], [0.0, 1.5]], "B1": [[1.0], [1.0]], "B2": [[0.5], [0.5]], "G": [[4.0, 0.0], [0.0, 4.0]],
+      "Q": [[1e308, 1e308], [-1e308, 1e308]]}, GameError, r"Q must be symmetric, got max \|Q - Q'\| = 2 \* 1e\+308"),
+])
+def test_entries_near_the_largest_double_raise_without_runtime_warnings(changes, error, match):
+    # Q + Q' overflowed into inf and eigvalsh raised LinAlgError (a traceback, exit 3).
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(error, match=match):
+            discretize(Game(**scalar_kwargs(**changes)))
