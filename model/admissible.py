@@ -182,9 +182,10 @@ def admissible_intervals(
         a, b = np.array([0.0, y, 0.0])[kind], np.array([1.0, 0.0, y])[kind]
     else:
         a, b = np.array([y, 0.0, 0.0])[kind], np.array([0.0, 1.0, y])[kind]
-    A0, A1 = a[:, None] * T, b[:, None] * T
     if not np.isfinite(T).all():
         return []
+    with np.errstate(over="ignore", invalid="ignore"):
+        A0, A1 = a[:, None] * T, b[:, None] * T
     # LAPACK's dggev directly (scipy.linalg.eigvals costs ten times more here):
     # x = (alphar + i alphai) / beta, infinite where beta = 0 (A1 is singular).
     alphar, alphai, beta, _, _, _, info = _dggev(r * np.eye(len(a)) - A0, A1, compute_vl=0, compute_vr=0)
@@ -197,7 +198,8 @@ def admissible_intervals(
     cuts = [0.0, *sorted({float(x) for x in vals[keep].real if 0.0 < x < 1.0}), 1.0]
 
     def radius(x: float) -> float:
-        return _radius(A0 + x * A1)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return _radius(A0 + x * A1)
 
     out: list[tuple[float, float]] = []
     for lo, hi in itertools.pairwise(cuts):
@@ -208,21 +210,32 @@ def admissible_intervals(
                 out.append((lo, hi))
     # The box ends 0 and 1 are no crossing; an edge computed a rounding error past
     # the level is moved back inside.
-    return [(_inside(radius, r, lo, 1.0) if lo > 0.0 else lo, _inside(radius, r, hi, -1.0) if hi < 1.0 else hi)
-            for lo, hi in out]
+    ends = []
+    for lo, hi in out:
+        lo_in = _inside(radius, r, lo, hi) if lo > 0.0 else lo
+        hi_in = _inside(radius, r, hi, lo_in) if hi < 1.0 else hi
+        ends.append((lo_in, max(lo_in, hi_in)))
+    return ends
 
 
-def _inside(radius, r: float, x: float, direction: float) -> float:
-    """``x`` moved towards ``direction`` by doubling steps from 4 ulp until ``ρ ≤ r`` there.
+def _inside(radius, r: float, x: float, towards: float) -> float:
+    """``x`` moved towards ``towards`` by doubling steps from 4 ulp until ``ρ ≤ r`` there.
 
-    The check keeps a few ulp of room below ``r``, so that ``ρ`` computed in
-    another order (:func:`spectral_radius`) still finds the end inside.
+    Steps are relative to the interval (``D`` can be 1e-260 wide at large ``h``)
+    and never pass ``towards``.  The check keeps a few ulp of room below ``r``,
+    so that ``ρ`` computed in another order (:func:`spectral_radius`) still
+    finds the end inside.
     """
-    step = 4 * np.finfo(float).eps * max(1.0, abs(x))
-    level = r - 64 * np.finfo(float).eps
-    for _ in range(60):
+    eps = np.finfo(float).eps
+    width = abs(towards - x)
+    step = 4 * eps * max(abs(x), width, np.finfo(float).tiny)
+    level = r - 64 * eps
+    direction = 1.0 if towards > x else -1.0
+    for _ in range(1100):
         if radius(x) <= level:
-            break
+            return float(x)
         x += direction * step
         step *= 2.0
-    return float(x)
+        if (towards - x) * direction <= 0.0:
+            return float(towards)
+    return float(towards)

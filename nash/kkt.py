@@ -48,6 +48,9 @@ IPOPT_DEFAULTS: dict[str, Any] = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": 0,
+    # A NaN met on the way (a trial step past the edge of D, an overflowing derivative
+    # at a huge h) is IPOPT's to handle and is reported in its status, not on stderr.
+    "show_eval_warnings": False,
     "ipopt.tol": 1e-12,
     "ipopt.acceptable_tol": 1e-9,
     "ipopt.bound_relax_factor": 0.0,

@@ -491,10 +491,6 @@ def test_best_response_with_cost_per_time_and_tiny_h_is_found():
     np.testing.assert_allclose(br.x, 0.9999841785965036, rtol=0, atol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "nash/best_response.py (rewrite of 2026-12-15): at h = 100..230 it reports 'no best response ... "
-    "at the upper edge p = -1024 of the admissible set' with J = nan; J1(p, 0) is increasing on the "
-    "admissible interval (0, ~1e-261), so the best response is p = 0"))
 def test_best_response_at_h_200_against_zero_is_zero():
     from nash import best_response
     game = Game(**scalar_kwargs(h=200.0))
@@ -504,9 +500,6 @@ def test_best_response_at_h_200_against_zero_is_zero():
     assert br.success and br.x == 0.0 and math.isfinite(br.J)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "nash/best_response.py: at h = 234 it says 'no admissible p against q = 0: the cost is not finite "
-    "at any scanned p', but rho(0, 0) = 0 and J1(0, 0) = 1.44e304 is finite; the best response is p = 0"))
 def test_best_response_at_h_234_finds_the_only_admissible_point():
     from nash import best_response
     game = Game(**scalar_kwargs(h=234.0))
@@ -515,20 +508,12 @@ def test_best_response_at_h_234_finds_the_only_admissible_point():
     assert br.success and br.x == 0.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "nash/equilibrium (mcp): at h = 200 IPOPT evaluates derivatives that overflow (~1e520) and CasADi "
-    "prints 'mcp:nlp_grad_f failed: NaN detected ...' warnings on stderr; the answer (exit 1, no "
-    "equilibrium) should come alone"))
 def test_cli_solve_at_h_200_keeps_stderr_clean(tmp_path, capfd):
     status = main(["solve", str(write_game(tmp_path, h=200.0))])
     out, err = capfd.readouterr()
     assert status == 1 and err == ""
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "nash/equilibrium calls model.admissible_intervals with an opponent probability outside [0, 1] "
-    "(other = -652.25, measured) for the scalar example at h = 234, and a*T (T up to 3e305) emits "
-    "'RuntimeWarning: overflow encountered in multiply' (admissible.py:185)"))
 def test_solve_at_h_234_emits_no_runtime_warning():
     from nash import solve
     game = Game(**scalar_kwargs(h=234.0))

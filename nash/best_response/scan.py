@@ -135,8 +135,12 @@ def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scal
     for k in range(NEWTON_MAX_ITER):
         f, g, h = problem.derivatives(x, y)
         tally.nit, tally.nfev, tally.ngev = tally.nit + 1, tally.nfev + 1, tally.ngev + 1
-        if not (math.isfinite(f) and math.isfinite(g)):
+        if not math.isfinite(f):
             return "non_finite"
+        if math.isnan(g):
+            # The derivative graph overflows where f does not (a huge h): refine the
+            # bracket with f alone.
+            return _golden_section(problem, y, a, b, tally)
         if k == 0 and ((i == 0 and g >= 0.0) or (i == len(xs) - 1 and g <= 0.0)):
             return x, float(f), -float(g), "bound"
         if abs(g) <= tol_g or b - a <= 4 * eps * max(1.0, abs(x)):
@@ -151,6 +155,30 @@ def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scal
             return x, float(f), 0.0, "converged"
         x = x_new
     return "max_iter"
+
+
+def _golden_section(problem: PlayerProblem, y: float, a: float, b: float, tally: Tally
+                    ) -> tuple[float, float, float, str] | str:
+    """Golden-section search of ``f`` on ``[a, b]`` down to rounding (no derivative needed)."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = problem.value(c, y), problem.value(d, y)
+    eps = np.finfo(float).eps
+    for _ in range(200):
+        if b - a <= 4 * eps * max(abs(a), abs(b), np.finfo(float).tiny):
+            break
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            fc = problem.value(c, y)
+        else:
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            fd = problem.value(d, y)
+        tally.nit, tally.nfev = tally.nit + 1, tally.nfev + 1
+    candidates = [(problem.value(x, y), x) for x in (a, b)] + [(fc, c), (fd, d)]
+    f, x = min(candidates)
+    return (x, f, 0.0, "golden_section") if math.isfinite(f) else "non_finite"
 
 
 def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton", scan: int = DEFAULT_SCAN,
@@ -218,7 +246,7 @@ def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseR
                      f"(f = {f_min:.12g}); not a global best response"),
             multiplier=lam, active_bound=None, interval=(seg.lo, seg.hi), edge=None,
         )
-    tol_x = 1e-9 * max(seg.hi - seg.lo, 1e-12)
+    tol_x = 1e-9 * (seg.hi - seg.lo)          # relative: D can be 1e-260 wide at a huge h
     on_hi, on_lo = x >= seg.hi - tol_x, x <= seg.lo + tol_x
     if (on_hi and seg.hi_edge) or (on_lo and seg.lo_edge):
         return _no_minimiser(problem, y, method, t0, tally, seg.hi if on_hi else seg.lo, f, seg,

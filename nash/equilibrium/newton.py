@@ -57,8 +57,8 @@ def run_newton(
     def residual(xv, e):
         nonlocal nfev
         nfev += 1
-        R, JR = fb(xv, e)
-        return np.array(R).ravel(), np.array(JR)
+        out = fb.call({"x": xv, "eps": e})
+        return np.array(out["R"]).ravel(), np.array(out["JR"])
 
     def admissible(xv):
         return system.rho(xv[0], xv[1]) < 1.0
