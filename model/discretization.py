@@ -148,9 +148,10 @@ VAN_LOAN_STEP = 0.5
 
 #: Largest ``‖Ā‖₁ h`` at which a mode that neither decays nor explodes over one
 #: step is trusted: ``e^{Āh}`` amplifies rounding by about ``‖Ā‖ h`` (its
-#: condition number), so beyond this its relative error exceeds ``1e6 · eps ≈ 2e-10``
-#: (measured, pursuit-evasion at ``‖Ā‖₁ h = 3e7``: 3.5e-8).
-MAX_STEP_NORM = 1e6
+#: condition number), so beyond this its relative error exceeds about ``1e7 · eps ≈ 2e-9``
+#: (measured, scalar game with ``A = 0`` at ``‖Ā‖₁ h = 3e7``: 3.5e-8), the accuracy the
+#: GARE is solved to (``GARE_RTOL = 1e-8``).
+MAX_STEP_NORM = 1e7
 
 #: ``log`` of the largest double (``≈ 709.78``): a quantity growing like
 #: ``e^{x}`` overflows once ``x`` exceeds it.
@@ -293,7 +294,7 @@ def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
         f"error of about eps |A_bar| h = {eps * norm * h:.2g} (|A_bar| = {norm:.3g}), because A_bar has a mode "
         "that neither decays nor explodes over one step (A = 0, or a slow mode of A beside fast estimator "
         f"gains P^-1 Lambda_i); h up to about {MAX_STEP_NORM / norm:.3g} (|A_bar| h <= {MAX_STEP_NORM:g}) "
-        "is computed to about 1e-10"
+        "is computed to about 1e-8"
     )
 
 

@@ -248,7 +248,7 @@ def test_overflow_from_entries_blames_the_entries_not_h():
 def test_marginal_mode_at_an_enormous_step_is_refused():
     # A = 0: Ā's zero eigenvalue is computed as ±1e-16 and e^(Āh) at h = 1e38 came out as 1e190.
     with pytest.raises(NumericalRangeError, match=r"h = 1e\+07 is too long for this game to be computed "
-                                                  r"reliably.*h up to about 2\.\d+e\+05"):
+                                                  r"reliably.*h up to about 2\.\d+e\+06"):
         discretize(Game(**scalar_kwargs(A=0.0, h=1e7)))
 
 
