@@ -317,7 +317,7 @@ class CostModel:
         for name, value in values.items():
             if not np.all(np.isfinite(value)):
                 raise self._overflow(name, p, q, rho, values)
-        if bound is not None and math.isnan(bound):
+        if bound is not None and not math.isfinite(bound):  # inside D a bound always exists
             raise self._overflow("truncation_bound", p, q, rho, values)
         return CostEvaluation(admissible=True, truncation_bound=bound, **common, **values)
 
