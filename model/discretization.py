@@ -244,7 +244,7 @@ def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: flo
         return None
     hi = h
     while hi / lo > 1.01:
-        mid = math.sqrt(lo * hi)
+        mid = math.sqrt(lo) * math.sqrt(hi)
         if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid)[:4], mid):
             lo = mid
         else:
@@ -367,12 +367,20 @@ def discretize(game: Game) -> ErrorModel:
         ``h ≲ 235``); the message gives the limit for the game.  Below it the
         values can be astronomically large and are still exact: at
         ``p = q = 0`` (both players always transmit) ``Σ∞ = 0`` and the costs
-        are ``J̃* = J* + φ(h)/h`` plus the transmission costs.
+        are ``J̃* = J* + φ(h)/h`` plus the transmission costs.  Also raised
+        when the entries themselves are too large (``G = 1e154``: ``W`` near
+        ``1e308``; the message then blames the entries, not ``h``); when a mode
+        that neither decays nor explodes over the step meets
+        ``‖Ā‖₁ h >`` :data:`MAX_STEP_NORM` (``A = 0`` at ``h = 1e7``, or a stiff
+        game such as ``Q = 4e150``), where ``e^{Āh}`` would be rounding noise;
+        and when ``W`` or ``Λ̄`` is entirely subnormal (``h = 1e-320``).
 
     Notes
     -----
     Whether a value is finite is checked here, where it is computed, so that
-    no ``inf`` or ``NaN`` reaches the costs.
+    no ``inf`` or ``NaN`` reaches the costs.  Accuracy, measured against the
+    closed form (eigen-decomposition) and 400-digit arithmetic on the scalar
+    example: about ``eps ‖Ā‖ h`` relative (``5e-13`` at ``h = 200``).
     """
     s = saddle_point(game)
     A_bar, G_bar, Lam = error_drift(game, s)
