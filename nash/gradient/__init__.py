@@ -1,0 +1,39 @@
+"""Inspection of the players' derivatives: four independent sources.
+
+For a game and a point ``(p, q)`` of the admissible set, the partial
+derivatives of both costs and their 2×2 Hessians are computed four ways:
+
+``"ad"``
+    CasADi's automatic differentiation of the exact Σ∞ graph;
+``"truncated"``
+    the same on the paper's truncated series (``t_p`` terms);
+``"sylvester"``
+    the fixed-point equations of the derivatives of Σ∞, solved by a dense
+    numpy factorisation that never touches a CasADi graph;
+``"fd"``
+    finite differences of the exact-backend cost values.
+
+:func:`inspect_gradients` collects them, with the pairwise discrepancies, in
+a :class:`GradientReport` (:mod:`.inspect`); the sources are
+:mod:`.sylvester` and :mod:`.finite_differences` (and CasADi's AD), the
+result types :mod:`.results`.  The expressions, graph sizes and C code of the
+same graphs are in :mod:`nash.symbolic`.
+"""
+
+from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives
+from .inspect import inspect_gradients
+from .results import DISCREPANCY_DEFINITION, SOURCES, GradientReport, SourceDerivatives, discrepancy
+from .sylvester import sylvester_derivatives
+
+__all__ = [
+    "DEFAULT_FD_HESSIAN_STEP",
+    "DEFAULT_FD_STEP",
+    "DISCREPANCY_DEFINITION",
+    "SOURCES",
+    "GradientReport",
+    "SourceDerivatives",
+    "discrepancy",
+    "finite_difference_derivatives",
+    "inspect_gradients",
+    "sylvester_derivatives",
+]
