@@ -14,7 +14,14 @@ states the mathematics and the conventions.
 from .admissible import EDGE_MARGIN, admissible_intervals, spectral_radii, spectral_radius, truncation_bound
 from .costs import CostEvaluation, CostModel, cost_model
 from .discretization import ErrorModel, discretize, error_drift
-from .errors import CcgameError, GameError, InadmissibleError, OptionError, ProbabilityError
+from .errors import (
+    CcgameError,
+    GameError,
+    InadmissibleError,
+    NumericalRangeError,
+    OptionError,
+    ProbabilityError,
+)
 from .game import Game, load_game
 from .riccati import SaddlePoint, saddle_point
 from .sigma import (
@@ -45,6 +52,7 @@ __all__ = [
     "Game",
     "GameError",
     "InadmissibleError",
+    "NumericalRangeError",
     "OptionError",
     "ProbabilityError",
     "SaddlePoint",

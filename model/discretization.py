@@ -181,7 +181,7 @@ def _exact_blocks(
     norm = float(np.linalg.norm(A_bar, 1))
     k = 0
     if norm * h > VAN_LOAN_STEP:
-        k = int(math.ceil(math.log2(norm * h / VAN_LOAN_STEP)))
+        k = math.ceil(math.log2(norm * h / VAN_LOAN_STEP))
     t = math.ldexp(h, -k)
     # W is linear in ḠḠ', Λ̄ in Λ and φ in both, so the doubling runs in the units
     # W ~ t ν_V, Λ̄ ~ t ν_Λ, φ ~ t² ν_V ν_Λ of the short step, and the sizes are applied

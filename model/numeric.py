@@ -18,7 +18,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["CSE_MAX_NODES", "NumericFunction", "flat_function", "sx_function"]
+__all__ = ["CSE_MAX_NODES", "NumericFunction", "flat_function", "small_cse", "sx_function"]
 
 #: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
 CSE_MAX_NODES = 10_000
@@ -63,10 +63,12 @@ def sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_name
     :data:`CSE_MAX_NODES` (the truncated series with hundreds of terms, the
     exact backend from n = 3) it is skipped.
     """
-    outputs = list(outputs)
-    if ca.n_nodes(ca.veccat(*outputs)) <= CSE_MAX_NODES:
-        outputs = ca.cse(outputs)
-    return ca.Function(name, inputs, outputs, input_names, output_names)
+    return ca.Function(name, inputs, small_cse(list(outputs)), input_names, output_names)
+
+
+def small_cse(exprs: list[ca.SX]) -> list[ca.SX]:
+    """``casadi.cse(exprs)`` when the graph has at most :data:`CSE_MAX_NODES` nodes, else ``exprs``."""
+    return ca.cse(exprs) if ca.n_nodes(ca.veccat(*exprs)) <= CSE_MAX_NODES else exprs
 
 
 def flat_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str]) -> ca.Function:

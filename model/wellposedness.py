@@ -21,7 +21,8 @@ import numpy as np
 
 from .formatting import format_matrix
 from .game import Game
-from .riccati import GARE_RTOL, SaddlePoint, saddle_point, scaled_norm as norm, weight_difference
+from .riccati import GARE_RTOL, SaddlePoint, saddle_point, weight_difference
+from .riccati import scaled_norm as norm
 
 __all__ = ["Check", "WellPosednessReport", "thm2_solutions", "well_posedness"]
 
@@ -127,9 +128,9 @@ def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
     n = A.shape[0]
     bad = []
     for lam in np.linalg.eigvals(A):
-        if lam.real >= -1e-12 * (norm(A) or 1.0):
-            if _rank_deficient(np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n):
-                bad.append(lam)
+        if lam.real >= -1e-12 * (norm(A) or 1.0) and _rank_deficient(
+                np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n):
+            bad.append(lam)
     if bad:
         return False, f"uncontrollable mode(s) with Re >= 0: {_fmt_eigs(bad)}"
     return True, "every mode with Re >= 0 is controllable from u1 (PBH test)"

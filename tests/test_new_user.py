@@ -14,11 +14,11 @@ import warnings
 
 import numpy as np
 import pytest
-from tests.helpers import EXAMPLES, scalar_kwargs
 
 from model import CcgameError, Game, GameError, cost_model, discretize, error_drift, load_game, saddle_point
 from model.errors import NumericalRangeError
 from nash.cli import main
+from tests.helpers import EXAMPLES, scalar_kwargs
 
 SCALAR = EXAMPLES / "scalar.toml"
 
@@ -510,7 +510,7 @@ def test_best_response_at_h_234_finds_the_only_admissible_point():
 
 def test_cli_solve_at_h_200_keeps_stderr_clean(tmp_path, capfd):
     status = main(["solve", str(write_game(tmp_path, h=200.0))])
-    out, err = capfd.readouterr()
+    _out, err = capfd.readouterr()
     assert status == 1 and err == ""
 
 

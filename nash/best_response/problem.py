@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import casadi as ca
@@ -69,12 +69,19 @@ class PlayerProblem:
         self._f = NumericFunction(self.f)
         self._fgh = NumericFunction(flat_function(f"fgh{player}_flat", [x, y], [f, df, d2f], ["x", "y"]))
         self._maps: dict[int, NumericFunction] = {}
+        self._nlp_parts = (x, y, f)
+        self._options = dict(options)
+
+    @cached_property
+    def solver(self) -> ca.Function:
+        """The parametric IPOPT solver, built on first use (the certificates never need it)."""
+        x, y, f = self._nlp_parts
         # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
         # is relative: costs scaled by 1e4 are the same game and must solve the same.
         s = ca.SX.sym("s")
         try:
-            self.solver = ca.nlpsol(f"br{player}", "ipopt", {"x": x, "p": ca.vertcat(y, s), "f": f / s},
-                                    {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **dict(options)})
+            return ca.nlpsol(f"br{self.player}", "ipopt", {"x": x, "p": ca.vertcat(y, s), "f": f / s},
+                             {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **self._options})
         except RuntimeError as exc:
             first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
             raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None

@@ -38,7 +38,7 @@ def _edge_note(rho: float) -> tuple[str | None, int]:
     gap = 1.0 - rho
     if not (0.0 < gap < NEAR_EDGE):
         return None, 16
-    digits = max(0, int(math.floor(-math.log10(np.finfo(float).eps) - math.log10(1.0 / gap))))
+    digits = max(0, math.floor(-math.log10(np.finfo(float).eps) - math.log10(1.0 / gap)))
     kept = (f"keep only about {digits} correct significant digit{'' if digits == 1 else 's'}" if digits
             else "are rounding noise: no digit can be trusted, so none is reported")
     return (f"near the edge of the admissible set (1 - rho = {gap:.2g}): Sigma_inf grows like 1/(1 - rho) "

@@ -32,13 +32,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from model import CostModel
+from model.numeric import small_cse
 
 from ..kkt import IPOPT_DEFAULTS, KKTSystem
 from .results import DEDUP_TOL, Run
@@ -104,14 +105,23 @@ class McpSolver:
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
         hess = ca.Function("nlp_hess_l", [z, s, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(comp, z)[0])],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        nlp = {"x": z, "p": s, "f": comp, "g": ca.cse(g)}
-        common = {**IPOPT_DEFAULTS, "hess_lag": hess}
-        self.robust = ca.nlpsol("mcp", "ipopt", nlp, {**common, **ROBUST_OPTIONS})
-        self.warm = ca.nlpsol("mcp_warm", "ipopt", nlp, {**common, **WARM_OPTIONS})
+        self._nlp = {"x": z, "p": s, "f": comp, "g": small_cse([g])[0]}
+        self._common = {**IPOPT_DEFAULTS, "hess_lag": hess}
         self.lbx = [0.0] * 6
         self.ubx = [1.0, 1.0] + [math.inf] * 4
         self.lbg = [0.0] * (2 + self.n_diag)
         self.ubg = [0.0, 0.0] + [math.inf] * self.n_diag
+
+
+    # Each solver is built on first use: most solves need only the warm one, and at
+    # n = 5 one build takes seconds.
+    @cached_property
+    def robust(self) -> ca.Function:
+        return ca.nlpsol("mcp", "ipopt", self._nlp, {**self._common, **ROBUST_OPTIONS})
+
+    @cached_property
+    def warm(self) -> ca.Function:
+        return ca.nlpsol("mcp_warm", "ipopt", self._nlp, {**self._common, **WARM_OPTIONS})
 
 
 @lru_cache(maxsize=32)
