@@ -23,7 +23,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from model import Game, check_positive, check_probability, cost_model, resolve_truncation
+from model import Game, OptionError, check_positive, check_probability, cost_model, resolve_truncation
 
 from .best_response import BestResponseResult, global_best_response, player_problem
 from .kkt import KKTSystem, kkt_system
@@ -131,7 +131,8 @@ def certify(
     xtol : float
         Largest accepted distance estimate (see :class:`Certificate`).
     best_responses : pair of BestResponseResult, optional
-        Reuse already computed global best responses against ``q`` and ``p``.
+        Reuse already computed global best responses: player 1's against
+        ``q`` and player 2's against ``p``, on the same backend (checked).
 
     Returns
     -------
@@ -146,7 +147,28 @@ def certify(
     q = check_probability("q", q)
     truncation = resolve_truncation(sigma, truncation)
     rtol, xtol = check_positive("rtol", rtol), check_positive("xtol", xtol)
+    if best_responses is not None:
+        _check_best_responses(best_responses, p, q, cost_model(game, sigma, truncation))
     return certificate(kkt_system(cost_model(game, sigma, truncation)), game, p, q, rtol, xtol, best_responses)
+
+
+def _check_best_responses(best_responses: Any, p: float, q: float, cm) -> None:
+    """The supplied best responses must be player 1's against ``q`` and player 2's against ``p``, same backend."""
+    try:
+        br1, br2 = best_responses
+    except (TypeError, ValueError):
+        raise OptionError(f"best_responses must be a pair (player 1's, player 2's) of BestResponseResult, "
+                          f"got {best_responses!r}") from None
+    for i, (br, against) in enumerate(((br1, q), (br2, p)), start=1):
+        if not isinstance(br, BestResponseResult):
+            raise OptionError(f"best_responses[{i - 1}] must be a BestResponseResult, got {br!r}")
+        other = "q" if i == 1 else "p"
+        if br.player != i or br.against != against:
+            raise OptionError(f"best_responses[{i - 1}] must be player {i}'s best response against {other} = "
+                              f"{against!r}, got player {br.player}'s against {br.against!r}")
+        if (br.sigma, br.truncation) != (cm.sigma, cm.truncation):
+            raise OptionError(f"best_responses[{i - 1}] was computed on sigma={br.sigma!r} (t_p={br.truncation}), "
+                              f"the certificate on sigma={cm.sigma!r} (t_p={cm.truncation})")
 
 
 def certificate(

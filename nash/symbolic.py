@@ -103,6 +103,11 @@ class GraphStats:
     def label(self) -> str:
         return self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
 
+    def format(self) -> str:
+        """One line: every Function's SX nodes / instructions."""
+        parts = [f"{name} {f.n_nodes}/{f.n_instructions}" for name, f in self.functions.items()]
+        return f"  {self.label:<20}" + ", ".join(parts)
+
     def to_dict(self) -> dict[str, Any]:
         return {"sigma": self.sigma, "truncation": self.truncation, "build_time_s": self.build_time_s,
                 "functions": {k: v.to_dict() for k, v in self.functions.items()}}

@@ -98,7 +98,7 @@ class Reference:
         GG = self.G_bar @ self.G_bar.T
         N = 2 * n
         if game.discretization == "euler":
-            # Spec §3: Φ ≈ I + hĀ, W ≈ hḠḠ', Λ̃ ≈ Λ; φ from W(t) ≈ t ḠḠ' (its leading term).
+            # docs/model.md §3: Φ ≈ I + hĀ, W ≈ hḠḠ', Λ̃ ≈ Λ; φ from W(t) ≈ t ḠḠ' (its leading term).
             self.Phi = np.eye(N) + h * self.A_bar
             self.W = h * GG
             self.Lambda_bar = h * self.Lambda

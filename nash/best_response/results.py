@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -84,7 +85,9 @@ class BestResponseResult:
         if self.success:
             lines.append(f"best response {own} = {self.x:.12g}   J{self.player} = {self.J:.12g}   rho = {self.rho:.6g}")
             if self.active_bound:
-                lines.append(f"on the {self.active_bound} bound of [0, 1] (multiplier {self.multiplier:.4g})")
+                mult = (f"multiplier {self.multiplier:.4g}" if math.isfinite(self.multiplier)
+                        else "its derivative there overflows double precision")
+                lines.append(f"on the {self.active_bound} bound of [0, 1] ({mult})")
             lines.append(self.message)
         elif self.status in ("no_minimiser", "no_admissible_point"):
             msg = self.message.removeprefix("no best response: ")

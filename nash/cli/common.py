@@ -35,6 +35,7 @@ __all__ = [
     "add_backend_args",
     "backend_choice",
     "fmt_matrix",
+    "int_arg",
     "join_negative_numbers",
     "jsonable",
     "nonnegative_int_arg",
@@ -88,6 +89,11 @@ def prob_arg(name: str):
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a number in [0, 1], got {text!r}") from None
     return parse
+
+
+def int_arg(name: str, minimum: int):
+    """argparse type: an integer ``>= minimum``."""
+    return _int_arg(name, minimum)
 
 
 def _int_arg(name: str, minimum: int):

@@ -115,21 +115,13 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
         return EXIT_OK
 
-    print(f"game: {args.game}   (p, q) = ({report.p:g}, {report.q:g})   rho(p, q) = {report.rho:.10g}")
-    print(f"J1 = {report.J1:.12g}   J2 = {report.J2:.12g}   (exact backend)")
-    print(f"truncated source: t_p = {report.truncation}, "
-          f"||Sigma_inf - Sigma^(t_p)||_F <= {report.truncation_bound:.3e}")
-    st = report.fd_stencil
-    print(f"finite differences: gradients step {report.fd_step:g} (p {st['gradient']['p']}, "
-          f"q {st['gradient']['q']}), Hessians step {report.fd_hessian_step:g} "
-          f"(p {st['hessian']['p']}, q {st['hessian']['q']})")
+    print(f"game: {args.game}   " + report.format_header())
     print()
     print(report.format())
     print()
     print("graph sizes (SX nodes / instructions):")
     for s in stats.values():
-        parts = [f"{name} {f.n_nodes}/{f.n_instructions}" for name, f in s.functions.items()]
-        print(f"  {s.label:<20}" + ", ".join(parts))
+        print(s.format())
     if expressions is not None:
         print()
         print("J1, exact backend:")

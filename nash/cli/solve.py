@@ -13,6 +13,7 @@ from .common import (
     EXIT_OK,
     add_backend_args,
     backend_choice,
+    int_arg,
     nonnegative_int_arg,
     positive_int_arg,
     print_json,
@@ -30,7 +31,7 @@ def add_parser(sub) -> None:
                    help="at most K starts: the admissible local minima of the KKT residual on a grid, "
                         "random points if all fail (default 9); pgd: K random starts (default 10)")
     s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed of random starts (default 0)")
-    s.add_argument("--screen", type=positive_int_arg("--screen"), default=SCREEN_GRID,
+    s.add_argument("--screen", type=int_arg("--screen", 3), default=SCREEN_GRID,
                    help=f"points per axis of the start-point screening grid (default {SCREEN_GRID})")
     s.add_argument("--runs", action="store_true", help="include every start's run in the JSON")
     s.add_argument("--json", action="store_true", help="machine-readable output")

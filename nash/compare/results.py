@@ -141,7 +141,8 @@ class Reference:
 _TIMING = ("median of the timed repeats after one untimed warm-up run; the method's own run time, "
            "excluding graph/solver/JIT build (setup_time_s) and certification")
 _GAINS = ("deviation_gain: max(g1, g2) of nash.certify on the row's own backend; "
-          "deviation_gain_exact: the same on the exact backend")
+          "deviation_gain_exact: the same on the exact backend; unbnd: a player has no best response "
+          "(its objective improves without bound towards the edge of D)")
 
 _CSV_COLUMNS = ("method", "sigma", "truncation", "p", "q", "error", "deviation_gain", "deviation_gain_exact",
                 "wall_time_s", "setup_time_s", "nit", "nfev", "ngev", "success", "certified", "n_found",
@@ -269,7 +270,9 @@ def _fe(x: float | None) -> str:
         return "-"
     if x == 0:
         return "0"
-    return f"{x:.1e}" if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+    # An infinite gain is a player without best response (its objective improves
+    # without bound towards the edge of D): said in words, not as a number.
+    return f"{x:.1e}" if math.isfinite(x) else ("unbnd" if x > 0 else "-unbnd")
 
 
 def _fi(x: int | None) -> str:

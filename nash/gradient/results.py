@@ -135,6 +135,19 @@ class GradientReport:
         out["discrepancy_definition"] = DISCREPANCY_DEFINITION
         return out
 
+    def format_header(self) -> str:
+        """The point, the costs, the truncated source's bound and the finite-difference stencils."""
+        st = self.fd_stencil
+        return "\n".join([
+            f"(p, q) = ({self.p:g}, {self.q:g})   rho(p, q) = {self.rho:.10g}",
+            f"J1 = {self.J1:.12g}   J2 = {self.J2:.12g}   (exact backend)",
+            (f"truncated source: t_p = {self.truncation}, "
+             f"||Sigma_inf - Sigma^(t_p)||_F <= {self.truncation_bound:.3e}"),
+            (f"finite differences: gradients step {self.fd_step:g} (p {st['gradient']['p']}, "
+             f"q {st['gradient']['q']}), Hessians step {self.fd_hessian_step:g} "
+             f"(p {st['hessian']['p']}, q {st['hessian']['q']})"),
+        ])
+
     def format(self) -> str:
         """Human-readable tables of the derivatives and discrepancies."""
         w = max(len(d.label) for d in self.sources.values()) + 2

@@ -42,7 +42,7 @@ def test_spectral_radius_matches_the_kronecker_eigenvalues(games, which):
 
 
 def test_admissible_set_shapes(scalar_game, pe_game):
-    # Spec §4: unstable scalar A -> roughly p < 0.91; pursuit-evasion excludes the corner (1, 1).
+    # docs/model.md §4: unstable scalar A -> roughly p < 0.91; pursuit-evasion excludes the corner (1, 1).
     em = discretize(scalar_game)
     (lo, hi), = admissible_intervals(em, 1, 0.5)
     assert lo == 0.0 and 0.90 < hi < 0.92

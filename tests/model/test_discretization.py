@@ -80,7 +80,7 @@ def test_euler_option_is_the_first_order_model(scalar_game):
     em, ref = discretize(game), reference(game)
     assert em.method == "euler"
     h = game.h
-    # Spec §3, from the reference's own drift: Φ = I + hĀ, W = hḠḠ', Λ̃ = Λ.
+    # docs/model.md §3, from the reference's own drift: Φ = I + hĀ, W = hḠḠ', Λ̃ = Λ.
     np.testing.assert_allclose(em.Phi, np.eye(2) + h * ref.A_bar, rtol=1e-12)
     np.testing.assert_allclose(em.W, h * ref.G_bar @ ref.G_bar.T, rtol=1e-12)
     np.testing.assert_allclose(em.Lambda_tilde, ref.Lambda, rtol=1e-12)

@@ -127,3 +127,18 @@ def test_newton_polished_certificate_equals_one_from_ipopt_best_responses(pe_gam
     assert light.certified and heavy.certified
     np.testing.assert_allclose(light.best_deviation, heavy.best_deviation, atol=1e-9)
     np.testing.assert_allclose(light.deviation_gain, heavy.deviation_gain, atol=1e-10 * abs(light.J1))
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda g, p, q: "junk", "best_responses must be a pair"),
+    (lambda g, p, q: (1, 2), r"best_responses\[0\] must be a BestResponseResult"),
+    (lambda g, p, q: (best_response(g, 1, 0.3), best_response(g, 2, p)), "player 1's best response against q"),
+    (lambda g, p, q: (best_response(g, 2, p), best_response(g, 1, q)), "player 1's best response against q"),
+    (lambda g, p, q: (best_response(g, 1, q, sigma="truncated", truncation=25), best_response(g, 2, p)),
+     "computed on sigma='truncated'"),
+])
+def test_supplied_best_responses_must_belong_to_the_point(scalar_game, make, match):
+    """Best responses against another opponent would certify anything (negative gains)."""
+    p, q = reference_equilibrium(scalar_game)
+    with pytest.raises(OptionError, match=match):
+        certify(scalar_game, p, q, best_responses=make(scalar_game, p, q))
