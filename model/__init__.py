@@ -34,6 +34,7 @@ from .sigma import (
     make_sigma_backend,
     resolve_truncation,
 )
+from .simulate import SimulationResult, Trajectories, simulate
 from .stein import mask, steady_state_covariance, stein_reduced
 from .validation import check_choice, check_int, check_positive, check_probability
 from .wellposedness import Check, WellPosednessReport, well_posedness
@@ -57,6 +58,8 @@ __all__ = [
     "ProbabilityError",
     "SaddlePoint",
     "SigmaBackend",
+    "SimulationResult",
+    "Trajectories",
     "TruncatedSigma",
     "WellPosednessReport",
     "admissible_intervals",
@@ -72,6 +75,7 @@ __all__ = [
     "mask",
     "resolve_truncation",
     "saddle_point",
+    "simulate",
     "spectral_radii",
     "spectral_radius",
     "steady_state_covariance",

@@ -1,0 +1,370 @@
+"""Monte Carlo simulation of the closed loop: what the scheduling policies really cost.
+
+The continuous-time loop of ``docs/model.md`` §2 is simulated on a fine grid
+``dt = h/m``.  Its state ``z = [x; x̂1; x̂2]`` obeys, between transmissions, the
+linear SDE
+
+    dz = 𝒜 z dt + 𝒢 dW,   𝒜 = [[A, −B1K1, B2K2], [0, Ã, 0], [0, 0, Ã]],   𝒢 = [G; 0; 0],
+
+(controls ``u1 = −K1 x̂1``, ``u2 = K2 x̂2`` from each player's own estimate,
+estimates following ``Ã``).  Each fine step uses the exact transition ``e^{𝒜dt}``
+and the exact noise covariance of the step (Van Loan), so the paths are exact
+samples of the loop at the grid points.  At every multiple of ``h`` player 1
+transmits with probability ``1 − p`` and player 2 with ``1 − q``, independently,
+and a transmission resets that player's estimate to ``x``.
+
+The running cost ``|x|²_Q + |u1|²_R1 − |u2|²_R2`` is integrated by the trapezoid
+rule on the fine grid, with the value just after a reset starting the next
+interval.  Its expectation is the trapezoid rule applied to the smooth function
+``t ↦ E[c(z_t)]``, so the quadrature is the only error, of order ``dt²``
+(``substeps=m`` shrinks it as ``1/m²``).  Transmissions are counted per step and
+priced as in :mod:`model.costs` (``c = 1`` per step or ``1/h`` per unit time).
+
+Statistics are streamed (memory independent of the horizon); trajectories are
+kept only on request, optionally thinned.  A burn-in at the start of the
+horizon (default 10 %) is discarded so that the estimates are those of the
+steady state.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.stats import t as student_t
+
+from .admissible import spectral_radius
+from .costs import cost_model
+from .errors import InadmissibleError, OptionError
+from .formatting import format_matrix
+from .game import Game
+from .riccati import saddle_point
+from .validation import check_int, check_positive, check_probability
+
+__all__ = ["MAX_TRAJECTORY_BYTES", "SimulationResult", "Trajectories", "simulate"]
+
+#: Largest memory, in bytes, that kept trajectories may take; beyond it ``simulate`` refuses.
+MAX_TRAJECTORY_BYTES = 2 * 1024**3
+#: Confidence level of the intervals.
+CONFIDENCE = 0.99
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectories:
+    """Sampled paths of the closed loop (``paths × times × dimension`` arrays).
+
+    ``transmit1``/``transmit2`` hold, at the scheduling instants ``t_sched``,
+    whether each player transmitted.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    xhat1: np.ndarray
+    xhat2: np.ndarray
+    u1: np.ndarray
+    u2: np.ndarray
+    t_sched: np.ndarray
+    transmit1: np.ndarray
+    transmit2: np.ndarray
+
+    @property
+    def e1(self) -> np.ndarray:
+        """Player 1's estimation error ``x − x̂1``."""
+        return self.x - self.xhat1
+
+    @property
+    def e2(self) -> np.ndarray:
+        """Player 2's estimation error ``x − x̂2``."""
+        return self.x - self.xhat2
+
+    def to_time_response(self, path: int = 0) -> Any:
+        """One path as a ``control.TimeResponseData`` (states ``x, x̂1, x̂2``, inputs ``u1, u2``)."""
+        import control
+
+        n, m1, m2 = self.x.shape[2], self.u1.shape[2], self.u2.shape[2]
+        states = np.concatenate([self.x[path], self.xhat1[path], self.xhat2[path]], axis=1).T
+        inputs = np.concatenate([self.u1[path], self.u2[path]], axis=1).T
+        names = ([f"x[{i}]" for i in range(n)] + [f"xhat1[{i}]" for i in range(n)]
+                 + [f"xhat2[{i}]" for i in range(n)])
+        return control.TimeResponseData(
+            self.t, states, states, inputs, output_labels=names, state_labels=names,
+            input_labels=[f"u1[{i}]" for i in range(m1)] + [f"u2[{i}]" for i in range(m2)],
+            title=f"closed loop, path {path}",
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Simulated costs, rates and error covariance beside the analytic ones.
+
+    Attributes
+    ----------
+    p, q : float
+    J1, J2 : float
+        Analytic costs (:meth:`model.CostModel.evaluate`).
+    J1_mc, J2_mc : float
+        Simulated costs: the time average of the running cost after the
+        burn-in, plus the transmission costs at the simulated rates.
+    J1_ci, J2_ci : tuple of float
+        99 % confidence intervals (across paths, Student's t; by batch means
+        over time when there are fewer than 10 paths).
+    rate1, rate2 : float
+        Simulated transmissions per step (expected ``1 − p`` and ``1 − q``).
+    Sigma_mc, Sigma : ndarray
+        Empirical covariance of the errors ``[x − x̂1; x − x̂2]`` just after the
+        scheduling instants, and ``Σ∞``.
+    quadrature_order : str
+        The bias of the running cost's trapezoid rule.
+    horizon, burn_in, h, substeps, paths, seed, wall_time_s
+    trajectories : Trajectories or None
+    """
+
+    p: float
+    q: float
+    J1: float
+    J2: float
+    J1_mc: float
+    J2_mc: float
+    J1_ci: tuple[float, float]
+    J2_ci: tuple[float, float]
+    rate1: float
+    rate2: float
+    Sigma_mc: np.ndarray
+    Sigma: np.ndarray
+    horizon: float
+    burn_in: float
+    h: float
+    substeps: int
+    paths: int
+    seed: int | None
+    wall_time_s: float
+    quadrature_order: str = "O(dt^2), dt = h / substeps"
+    ci_method: str = "across paths"
+    trajectories: Trajectories | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2, "J1_mc": self.J1_mc, "J2_mc": self.J2_mc,
+            "J1_ci": list(self.J1_ci), "J2_ci": list(self.J2_ci), "rate1": self.rate1, "rate2": self.rate2,
+            "expected_rate1": 1.0 - self.p, "expected_rate2": 1.0 - self.q,
+            "Sigma_mc": self.Sigma_mc.tolist(), "Sigma": self.Sigma.tolist(), "horizon": self.horizon,
+            "burn_in": self.burn_in, "h": self.h, "substeps": self.substeps, "paths": self.paths,
+            "seed": self.seed, "confidence": CONFIDENCE, "ci_method": self.ci_method,
+            "quadrature_order": self.quadrature_order, "wall_time_s": self.wall_time_s,
+        }
+
+    def format(self) -> str:
+        """Analytic and simulated values side by side."""
+        def row(name, a, mc, ci):
+            inside = "inside" if ci[0] <= a <= ci[1] else "OUTSIDE"
+            return (f"  {name}: analytic {a:.8g}   simulated {mc:.8g}   99% CI [{ci[0]:.8g}, {ci[1]:.8g}]"
+                    f"  ({inside})")
+        return "\n".join([
+            (f"(p, q) = ({self.p:.10g}, {self.q:.10g}); {self.paths} path(s) over {self.horizon:g} s, "
+            f"burn-in {self.burn_in:g} s, dt = h/{self.substeps} = {self.h / self.substeps:g} s, seed {self.seed}"),
+            row("J1", self.J1, self.J1_mc, self.J1_ci),
+            row("J2", self.J2, self.J2_mc, self.J2_ci),
+            (f"  transmissions per step: player 1 {self.rate1:.6f} (expected {1 - self.p:.6f}), "
+            f"player 2 {self.rate2:.6f} (expected {1 - self.q:.6f})"),
+            "  error covariance, simulated:", format_matrix(self.Sigma_mc, "    "),
+            "  error covariance, Sigma_inf:", format_matrix(self.Sigma, "    "),
+            f"  wall time {self.wall_time_s:.2f} s",
+        ])
+
+
+def _loop_matrices(game: Game, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``e^{𝒜dt}``, a square root of the step's noise covariance, and the running-cost weight."""
+    s = saddle_point(game)
+    n, nw = game.n, game.G.shape[1]
+    Z = np.zeros
+    A = np.block([[game.A, -game.B1 @ s.K1, game.B2 @ s.K2],
+                  [Z((n, n)), s.A_tilde, Z((n, n))], [Z((n, n)), Z((n, n)), s.A_tilde]])
+    Gz = np.vstack([game.G, Z((2 * n, nw))])
+    N = 3 * n
+    vl = sla.expm(np.block([[-A, Gz @ Gz.T], [Z((N, N)), A.T]]) * dt)
+    Phi = vl[N:, N:].T
+    Qd = Phi @ vl[:N, N:]
+    w, V = np.linalg.eigh(0.5 * (Qd + Qd.T))
+    root = V * np.sqrt(np.clip(w, 0.0, None))
+    weight = sla.block_diag(game.Q, s.K1.T @ game.R1 @ s.K1, -s.K2.T @ game.R2 @ s.K2)
+    return Phi, root, weight
+
+
+def _interval(samples: np.ndarray) -> tuple[float, float]:
+    k = len(samples)
+    half = student_t.ppf(0.5 + CONFIDENCE / 2, k - 1) * samples.std(ddof=1) / math.sqrt(k)
+    mean = float(samples.mean())
+    return float(mean - half), float(mean + half)
+
+
+def simulate(
+    game: Game,
+    p: float,
+    q: float,
+    horizon: float = 100.0,
+    paths: int = 100,
+    substeps: int = 4,
+    seed: int | None = 0,
+    keep_trajectories: bool = False,
+    thin: int = 1,
+    burn_in: float | None = None,
+) -> SimulationResult:
+    """Simulate the closed loop at ``(p, q)`` and estimate both costs.
+
+    Parameters
+    ----------
+    game : Game
+    p, q : float
+        Probabilities of not transmitting; ``(p, q)`` must be admissible.
+    horizon : float
+        Simulated time per path, seconds.
+    paths : int
+        Independent paths, simulated together (vectorised).
+    substeps : int
+        Fine steps per scheduling step ``h``.
+    seed : int, optional
+        Seed of numpy's generator: the same seed gives the same numbers.
+    keep_trajectories : bool
+        Also return the paths (every ``thin``-th fine step).
+    thin : int
+        Keep one fine step in ``thin``.
+    burn_in : float, optional
+        Discarded start of the horizon, seconds (default 10 % of it).
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    ProbabilityError, InadmissibleError, OptionError
+        Bad probabilities, a point outside the admissible set (the loop has no
+        steady state there), bad sizes, or trajectories that would not fit in
+        :data:`MAX_TRAJECTORY_BYTES`.
+    """
+    t0 = time.perf_counter()
+    p, q = check_probability("p", p), check_probability("q", q)
+    horizon = check_positive("horizon", horizon)
+    paths, substeps, thin = check_int("paths", paths), check_int("substeps", substeps), check_int("thin", thin)
+    if seed is not None:
+        seed = check_int("seed", seed, 0)
+    burn = 0.1 * horizon if burn_in is None else float(burn_in)
+    if not (math.isfinite(burn) and 0.0 <= burn < horizon):
+        raise OptionError(f"burn_in must be a number in [0, horizon = {horizon:g}), got {burn_in!r}")
+    cm = cost_model(game)
+    em = cm.error_model
+    rho = spectral_radius(em, p, q)
+    if not rho < 1.0:
+        raise InadmissibleError(
+            f"(p, q) = ({p:g}, {q:g}) is outside the admissible set (rho = {rho:.6g} >= 1): the errors of the "
+            "closed loop grow without bound there, so there is no steady-state cost to estimate"
+        )
+    h, n = game.h, game.n
+    steps = round(horizon / h)
+    first = round(burn / h)
+    if steps - first < 2:
+        raise OptionError(f"horizon must cover at least 2 scheduling steps h = {h:g} after the burn-in, "
+                          f"got horizon {horizon:g} and burn-in {burn:g}")
+    kept = (steps * substeps) // thin + 1
+    if keep_trajectories:
+        need = kept * paths * (3 * n + game.m1 + game.m2) * 8
+        if need > MAX_TRAJECTORY_BYTES:
+            raise OptionError(f"keeping the trajectories would take {need / 1024**3:.1f} GiB (limit "
+                              f"{MAX_TRAJECTORY_BYTES / 1024**3:.0f} GiB): use a larger thin, fewer paths or a "
+                              "shorter horizon")
+    dt = h / substeps
+    Phi, root, weight = _loop_matrices(game, dt)
+    s = saddle_point(game)
+    rng = np.random.default_rng(seed)
+    z = np.zeros((paths, 3 * n))
+    running = np.zeros(paths)
+    count1 = np.zeros(paths)
+    count2 = np.zeros(paths)
+    err_cov = np.zeros((2 * n, 2 * n))
+    batches = 20 if paths < 10 else 1
+    batch_running = np.zeros((batches, paths))
+    batch_counts = np.zeros((batches, 2, paths))
+    batch_of = (np.arange(steps) - first) * batches // max(steps - first, 1)
+    record = _Recorder(keep_trajectories, kept, paths, n, game.m1, game.m2, steps, thin, s)
+    record.fine(0, z)
+    for k in range(steps):
+        tx1 = rng.random(paths) > p
+        tx2 = rng.random(paths) > q
+        z[tx1, n:2 * n] = z[tx1, :n]
+        z[tx2, 2 * n:] = z[tx2, :n]
+        record.schedule(k, z, tx1, tx2)
+        on = k >= first
+        if on:
+            count1 += tx1
+            count2 += tx2
+            e = np.concatenate([z[:, :n] - z[:, n:2 * n], z[:, :n] - z[:, 2 * n:]], axis=1)
+            err_cov += e.T @ e
+            b = batch_of[k]
+            batch_counts[b, 0] += tx1
+            batch_counts[b, 1] += tx2
+        c_prev = np.einsum("pi,ij,pj->p", z, weight, z)
+        acc = np.zeros(paths)
+        for j in range(substeps):
+            z = z @ Phi.T + rng.standard_normal((paths, 3 * n)) @ root.T
+            c_new = np.einsum("pi,ij,pj->p", z, weight, z)
+            acc += 0.5 * (c_prev + c_new) * dt
+            c_prev = c_new
+            record.fine(k * substeps + j + 1, z)
+        if on:
+            running += acc
+            batch_running[batch_of[k]] += acc
+    span = steps - first
+    c = game.cost_scale
+    run_avg = running / (span * h)
+    rate1, rate2 = count1 / span, count2 / span
+    J1_paths = run_avg + c * (game.lambda11 * rate1 + game.lambda12 * rate2)
+    J2_paths = run_avg - c * (game.lambda21 * rate1 + game.lambda22 * rate2)
+    if paths >= 10:
+        J1_ci, J2_ci, method = _interval(J1_paths), _interval(J2_paths), "across paths"
+    else:
+        per_batch = np.bincount(batch_of[first:], minlength=batches).astype(float)
+        run_b = batch_running.mean(axis=1) / (per_batch * h)
+        r1_b, r2_b = batch_counts[:, 0].mean(axis=1) / per_batch, batch_counts[:, 1].mean(axis=1) / per_batch
+        J1_ci = _interval(run_b + c * (game.lambda11 * r1_b + game.lambda12 * r2_b))
+        J2_ci = _interval(run_b - c * (game.lambda21 * r1_b + game.lambda22 * r2_b))
+        method = f"batch means over time ({batches} batches)"
+    ev = cm.evaluate(p, q)
+    return SimulationResult(
+        p=p, q=q, J1=ev.J1, J2=ev.J2, J1_mc=float(J1_paths.mean()), J2_mc=float(J2_paths.mean()),
+        J1_ci=J1_ci, J2_ci=J2_ci, rate1=float(rate1.mean()), rate2=float(rate2.mean()),
+        Sigma_mc=err_cov / (span * paths), Sigma=ev.Sigma, horizon=steps * h, burn_in=first * h, h=h,
+        substeps=substeps, paths=paths, seed=seed, wall_time_s=time.perf_counter() - t0, ci_method=method,
+        trajectories=record.result(h, dt),
+    )
+
+
+class _Recorder:
+    """Keeps thinned trajectories when asked (and does nothing otherwise)."""
+
+    def __init__(self, on, kept, paths, n, m1, m2, steps, thin, saddle) -> None:
+        self.on, self.thin, self.n, self.s = on, thin, n, saddle
+        if on:
+            self.z = np.zeros((paths, kept, 3 * n))
+            self.tx = np.zeros((2, paths, steps), dtype=bool)
+
+    def fine(self, i: int, z: np.ndarray) -> None:
+        """State after fine step ``i`` (before the reset at a scheduling instant)."""
+        if self.on and i % self.thin == 0:
+            self.z[:, i // self.thin] = z
+
+    def schedule(self, k: int, z: np.ndarray, tx1: np.ndarray, tx2: np.ndarray) -> None:
+        if self.on:
+            self.tx[0, :, k], self.tx[1, :, k] = tx1, tx2
+
+    def result(self, h: float, dt: float) -> Trajectories | None:
+        if not self.on:
+            return None
+        n, z = self.n, self.z
+        x, xh1, xh2 = z[..., :n], z[..., n:2 * n], z[..., 2 * n:]
+        t = np.arange(z.shape[1]) * dt * self.thin
+        return Trajectories(t=t, x=x, xhat1=xh1, xhat2=xh2, u1=-xh1 @ self.s.K1.T, u2=xh2 @ self.s.K2.T,
+                            t_sched=np.arange(self.tx.shape[2]) * h, transmit1=self.tx[0], transmit2=self.tx[1])

@@ -1,0 +1,69 @@
+"""``ccgame simulate GAME``: the closed loop simulated, its costs beside the analytic ones."""
+
+from __future__ import annotations
+
+import argparse
+
+from model import OptionError, load_game, simulate
+
+from ..equilibrium import solve
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    int_arg,
+    nonnegative_int_arg,
+    positive_int_arg,
+    print_json,
+    prob_arg,
+)
+
+__all__ = ["add_parser", "run"]
+
+
+def _positive_float(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a positive number, got {text!r}") from None
+        if not value > 0 or value == float("inf"):
+            raise argparse.ArgumentTypeError(f"{name} must be a positive number, got {text!r}")
+        return value
+    return parse
+
+
+def add_parser(sub) -> None:
+    s = sub.add_parser("simulate", help="Monte Carlo closed loop: simulated costs, rates and covariance")
+    s.add_argument("game", help="game TOML file")
+    s.add_argument("--p", type=prob_arg("--p"), default=None,
+                   help="player 1's probability of NOT transmitting (default: the certified equilibrium)")
+    s.add_argument("--q", type=prob_arg("--q"), default=None, help="player 2's, likewise")
+    s.add_argument("--horizon", type=_positive_float("--horizon"), default=100.0, help="seconds (default 100)")
+    s.add_argument("--paths", type=positive_int_arg("--paths"), default=100, help="paths (default 100)")
+    s.add_argument("--substeps", type=int_arg("--substeps", 1), default=4,
+                   help="fine steps per scheduling step h (default 4)")
+    s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed (default 0)")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if (args.p is None) != (args.q is None):
+        raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
+    game = load_game(args.game)
+    p, q = args.p, args.q
+    if p is None:
+        res = solve(game)
+        certified = [e for e in res.equilibria if e.certified]
+        if not certified:
+            print(f"game: {args.game}")
+            print(f"nothing to simulate at: {res.message}; give --p and --q")
+            return EXIT_NO_ANSWER
+        p, q = certified[0].p, certified[0].q
+    r = simulate(game, p, q, horizon=args.horizon, paths=args.paths, substeps=args.substeps, seed=args.seed)
+    if args.json:
+        print_json(r.to_dict())
+        return EXIT_OK
+    print(f"game: {args.game}")
+    print(r.format())
+    return EXIT_OK
