@@ -1,0 +1,47 @@
+"""``ccgame plot br|trajectories|landscape GAME --out FILE``: the paper's figures as image files."""
+
+from __future__ import annotations
+
+import argparse
+
+from model import OptionError, load_game
+
+from ..output import check_output_path
+from ..plot import plot_best_responses, plot_landscape, plot_trajectories
+from .common import EXIT_OK, int_arg, nonnegative_int_arg, prob_arg
+
+__all__ = ["add_parser", "run"]
+
+FIGURES = ("br", "trajectories", "landscape")
+
+
+def add_parser(sub) -> None:
+    pl = sub.add_parser("plot", help="the paper's figures: best-response curves, trajectories, cost landscapes")
+    pl.add_argument("figure", help=f"one of {', '.join(FIGURES)}")
+    pl.add_argument("game", help="game TOML file")
+    pl.add_argument("--out", required=True, metavar="FILE", help="image file to write (format from the suffix)")
+    pl.add_argument("--p", type=prob_arg("--p"), default=None, help="trajectories: player 1's probability "
+                    "of NOT transmitting (default: the certified equilibrium)")
+    pl.add_argument("--q", type=prob_arg("--q"), default=None, help="trajectories: player 2's, likewise")
+    pl.add_argument("--horizon", type=int_arg("--horizon", 1), default=500, help="trajectories: seconds (default 500)")
+    pl.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="trajectories: seed (default 0)")
+    pl.add_argument("--points", type=int_arg("--points", 5), default=101,
+                    help="br, landscape: grid points per axis (default 101)")
+    pl.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.figure not in FIGURES:
+        raise OptionError(f"figure must be one of {list(FIGURES)}, got {args.figure!r}")
+    if (args.p is None) != (args.q is None):
+        raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
+    check_output_path(args.out, "plot file", plot=True)
+    game = load_game(args.game)
+    if args.figure == "br":
+        path = plot_best_responses(game, args.out, args.points)
+    elif args.figure == "landscape":
+        path = plot_landscape(game, args.out, args.points)
+    else:
+        path = plot_trajectories(game, args.out, args.p, args.q, horizon=float(args.horizon), seed=args.seed)
+    print(f"{args.figure} of {args.game} written to {path}")
+    return EXIT_OK
