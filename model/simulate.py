@@ -194,6 +194,23 @@ def _loop_matrices(game: Game, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
     return Phi, root, weight
 
 
+def _block_propagators(Phi: np.ndarray, root: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row-vector maps of ``m`` fine steps: ``[z_1 … z_m] = z_0 · powers + ξ · noise_map``.
+
+    ``ξ`` holds ``m`` standard normal vectors side by side; the state after
+    fine step ``j`` is ``z_0 Φ'^j + Σ_{i<j} ξ_i R' Φ'^{j−1−i}`` (``R`` the square
+    root of the step's noise covariance).
+    """
+    N = Phi.shape[0]
+    PT = [np.linalg.matrix_power(Phi.T, j) for j in range(m + 1)]
+    powers = np.hstack(PT[1:])
+    noise_map = np.zeros((m * N, m * N))
+    for i in range(m):
+        for j in range(i, m):
+            noise_map[i * N:(i + 1) * N, j * N:(j + 1) * N] = root.T @ PT[j - i]
+    return powers, noise_map
+
+
 def _interval(samples: np.ndarray) -> tuple[float, float]:
     k = len(samples)
     half = student_t.ppf(0.5 + CONFIDENCE / 2, k - 1) * samples.std(ddof=1) / math.sqrt(k)
@@ -212,6 +229,7 @@ def simulate(
     keep_trajectories: bool = False,
     thin: int = 1,
     burn_in: float | None = None,
+    progress: bool | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop at ``(p, q)`` and estimate both costs.
 
@@ -234,6 +252,8 @@ def simulate(
         Keep one fine step in ``thin``.
     burn_in : float, optional
         Discarded start of the horizon, seconds (default 10 % of it).
+    progress : bool, optional
+        Show a progress bar on stderr (default: when stderr is a terminal).
 
     Returns
     -------
@@ -278,45 +298,58 @@ def simulate(
                               "shorter horizon")
     dt = h / substeps
     Phi, root, weight = _loop_matrices(game, dt)
+    powers, noise_map = _block_propagators(Phi, root, substeps)
     s = saddle_point(game)
     rng = np.random.default_rng(seed)
     z = np.zeros((paths, 3 * n))
     running = np.zeros(paths)
     count1 = np.zeros(paths)
     count2 = np.zeros(paths)
-    err_cov = np.zeros((2 * n, 2 * n))
     batches = 20 if paths < 10 else 1
     batch_running = np.zeros((batches, paths))
     batch_counts = np.zeros((batches, 2, paths))
     batch_of = (np.arange(steps) - first) * batches // max(steps - first, 1)
     record = _Recorder(keep_trajectories, kept, paths, n, game.m1, game.m2, steps, thin, s)
     record.fine(0, z)
+    bar = _progress_bar(steps, progress)
+    chunk = max(1, steps // 200)
+    # The errors are linear in z: e = z D', so their covariance is D (Σ z'z) D'.
+    D = np.block([[np.eye(n), -np.eye(n), np.zeros((n, n))], [np.eye(n), np.zeros((n, n)), -np.eye(n)]])
+    zz = np.zeros((3 * n, 3 * n))
+    keep = np.array([p, q])
+    batched = batches > 1
     for k in range(steps):
-        tx1 = rng.random(paths) > p
-        tx2 = rng.random(paths) > q
-        z[tx1, n:2 * n] = z[tx1, :n]
-        z[tx2, 2 * n:] = z[tx2, :n]
-        record.schedule(k, z, tx1, tx2)
+        if k % chunk == 0:
+            bar.update(min(chunk, steps - k))
+        tx = rng.random((2, paths)) > keep[:, None]
+        tx1, tx2 = tx[0], tx[1]
+        z[:, n:2 * n] = np.where(tx1[:, None], z[:, :n], z[:, n:2 * n])
+        z[:, 2 * n:] = np.where(tx2[:, None], z[:, :n], z[:, 2 * n:])
+        if record.on:
+            record.schedule(k, z, tx1, tx2)
         on = k >= first
         if on:
             count1 += tx1
             count2 += tx2
-            e = np.concatenate([z[:, :n] - z[:, n:2 * n], z[:, :n] - z[:, 2 * n:]], axis=1)
-            err_cov += e.T @ e
-            b = batch_of[k]
-            batch_counts[b, 0] += tx1
-            batch_counts[b, 1] += tx2
-        c_prev = np.einsum("pi,ij,pj->p", z, weight, z)
-        acc = np.zeros(paths)
-        for j in range(substeps):
-            z = z @ Phi.T + rng.standard_normal((paths, 3 * n)) @ root.T
-            c_new = np.einsum("pi,ij,pj->p", z, weight, z)
-            acc += 0.5 * (c_prev + c_new) * dt
-            c_prev = c_new
-            record.fine(k * substeps + j + 1, z)
+            zz += z.T @ z
+            if batched:
+                batch_counts[batch_of[k], 0] += tx1
+                batch_counts[batch_of[k], 1] += tx2
+        # All fine steps of this scheduling step at once: z_j = z_0 Φ'^j + Σ_{i<j} w_i Φ'^{j−1−i}.
+        flat = z @ powers + rng.standard_normal((paths, substeps * 3 * n)) @ noise_map
+        states = flat.reshape(paths, substeps, 3 * n)
+        c0 = ((z @ weight) * z).sum(axis=1)
+        cs = ((states @ weight) * states).sum(axis=2)
+        if record.on:
+            for j in range(substeps):
+                record.fine(k * substeps + j + 1, states[:, j])
+        z = states[:, -1].copy()
         if on:
+            acc = dt * (0.5 * c0 + cs[:, :-1].sum(axis=1) + 0.5 * cs[:, -1])
             running += acc
-            batch_running[batch_of[k]] += acc
+            if batched:
+                batch_running[batch_of[k]] += acc
+    bar.close()
     span = steps - first
     c = game.cost_scale
     run_avg = running / (span * h)
@@ -336,10 +369,21 @@ def simulate(
     return SimulationResult(
         p=p, q=q, J1=ev.J1, J2=ev.J2, J1_mc=float(J1_paths.mean()), J2_mc=float(J2_paths.mean()),
         J1_ci=J1_ci, J2_ci=J2_ci, rate1=float(rate1.mean()), rate2=float(rate2.mean()),
-        Sigma_mc=err_cov / (span * paths), Sigma=ev.Sigma, horizon=steps * h, burn_in=first * h, h=h,
+        Sigma_mc=D @ zz @ D.T / (span * paths), Sigma=ev.Sigma, horizon=steps * h, burn_in=first * h, h=h,
         substeps=substeps, paths=paths, seed=seed, wall_time_s=time.perf_counter() - t0, ci_method=method,
         trajectories=record.result(h, dt),
     )
+
+
+def _progress_bar(total: int, show: bool | None):
+    """A tqdm bar on stderr, shown by default only when stderr is a terminal."""
+    import sys
+
+    from tqdm import tqdm
+
+    if show is None:
+        show = sys.stderr.isatty()
+    return tqdm(total=total, disable=not show, unit="step", desc="simulating", mininterval=0.5, leave=False)
 
 
 class _Recorder:

@@ -200,9 +200,12 @@ def plot_landscape(game: Game, path: str | os.PathLike, points: int = 101, title
         ax = fig.add_subplot(1, 2, k + 1)
         Z = np.where(rho < 1.0, J, np.nan)
         finite = Z[np.isfinite(Z)]
-        lo, hi = (np.percentile(finite, [1, 95]) if finite.size else (0.0, 1.0))
+        # The costs blow up towards the edge of D; the colours cover the lower 75 % of the
+        # values so that the valley around the equilibrium shows, and contours follow it.
+        lo, hi = (np.percentile(finite, [1, 75]) if finite.size else (0.0, 1.0))
         im = ax.pcolormesh(P, Q, np.clip(Z, lo, hi), shading="auto", cmap="viridis")
-        fig.colorbar(im, ax=ax, label=f"${name}$ (clipped to its 1-95% range)")
+        ax.contour(P, Q, Z, levels=np.linspace(lo, hi, 12), colors="white", linewidths=0.4, alpha=0.7)
+        fig.colorbar(im, ax=ax, label=f"${name}$ (colours up to its 75th percentile)")
         _admissible_boundary(ax, game)
         for p, q in eqs:
             ax.plot(p, q, "ko", ms=6, mfc="gold")
@@ -216,7 +219,8 @@ def plot_landscape(game: Game, path: str | os.PathLike, points: int = 101, title
 
 
 def plot_trajectories(game: Game, path: str | os.PathLike, p: float | None = None, q: float | None = None,
-                      horizon: float = 500.0, seed: int = 0, title: str | None = None) -> Path:
+                      horizon: float = 500.0, seed: int = 0, title: str | None = None,
+                      progress: bool | None = None) -> Path:
     """One simulated path: state and estimates, errors, transmissions, controls (first state component)."""
     path = check_output_path(path, "plot file", plot=True)
     if p is None or q is None:
@@ -227,7 +231,7 @@ def plot_trajectories(game: Game, path: str | os.PathLike, p: float | None = Non
     steps = round(horizon / game.h)
     thin = max(1, steps * 4 // 20_000)
     tr = simulate(game, p, q, horizon=horizon, paths=1, substeps=4, seed=seed, keep_trajectories=True,
-                  thin=thin, burn_in=0.0).trajectories
+                  thin=thin, burn_in=0.0, progress=progress).trajectories
     fig = _figure(9.0, 8.0)
     axes = fig.subplots(4, 1, sharex=True)
     t = tr.t

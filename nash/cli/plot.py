@@ -27,6 +27,7 @@ def add_parser(sub) -> None:
     pl.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="trajectories: seed (default 0)")
     pl.add_argument("--points", type=int_arg("--points", 5), default=101,
                     help="br, landscape: grid points per axis (default 101)")
+    pl.add_argument("--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
     pl.set_defaults(run=run)
 
 
@@ -42,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.figure == "landscape":
         path = plot_landscape(game, args.out, args.points)
     else:
-        path = plot_trajectories(game, args.out, args.p, args.q, horizon=float(args.horizon), seed=args.seed)
+        path = plot_trajectories(game, args.out, args.p, args.q, horizon=float(args.horizon), seed=args.seed,
+                                 progress=False if args.quiet else None)
     print(f"{args.figure} of {args.game} written to {path}")
     return EXIT_OK

@@ -7,6 +7,8 @@ import argparse
 from model import OptionError, load_game, simulate
 
 from ..equilibrium import solve
+from ..output import check_output_path
+from ..plot import plot_trajectories
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
@@ -43,6 +45,9 @@ def add_parser(sub) -> None:
     s.add_argument("--substeps", type=int_arg("--substeps", 1), default=4,
                    help="fine steps per scheduling step h (default 4)")
     s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed (default 0)")
+    s.add_argument("--plot", default=None, metavar="FILE",
+                   help="also draw one path over the horizon (state, estimates, errors, transmissions, controls)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
 
@@ -50,6 +55,8 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
+    if args.plot is not None:
+        check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
     p, q = args.p, args.q
     if p is None:
@@ -60,10 +67,16 @@ def run(args: argparse.Namespace) -> int:
             print(f"nothing to simulate at: {res.message}; give --p and --q")
             return EXIT_NO_ANSWER
         p, q = certified[0].p, certified[0].q
-    r = simulate(game, p, q, horizon=args.horizon, paths=args.paths, substeps=args.substeps, seed=args.seed)
+    progress = False if args.quiet else None
+    r = simulate(game, p, q, horizon=args.horizon, paths=args.paths, substeps=args.substeps, seed=args.seed,
+                 progress=progress)
+    if args.plot is not None:
+        plot_trajectories(game, args.plot, p, q, horizon=args.horizon, seed=args.seed, progress=progress)
     if args.json:
         print_json(r.to_dict())
         return EXIT_OK
     print(f"game: {args.game}")
     print(r.format())
+    if args.plot is not None:
+        print(f"one path drawn to {args.plot}")
     return EXIT_OK

@@ -34,3 +34,10 @@ def test_simulate_needs_both_or_neither_probability(capsys):
 def test_simulate_rejects_a_bad_horizon(capsys):
     code, _, err = run_cli(capsys, "simulate", SCALAR, "--horizon", "-1")
     assert code == 2 and "--horizon must be a positive number" in one_error_line(err)
+
+
+def test_simulate_plot_writes_one_path(capsys, tmp_path):
+    out = tmp_path / "path.png"
+    code, stdout, err = run_cli(capsys, "simulate", SCALAR, "--horizon", "3", "--paths", "10", "--plot", str(out))
+    assert code == 0 and err == "" and "drawn to" in stdout
+    assert out.read_bytes().startswith(b"\x89PNG")
