@@ -309,7 +309,7 @@ def simulate(
     batch_running = np.zeros((batches, paths))
     batch_counts = np.zeros((batches, 2, paths))
     batch_of = (np.arange(steps) - first) * batches // max(steps - first, 1)
-    record = _Recorder(keep_trajectories, kept, paths, n, game.m1, game.m2, steps, thin, s)
+    record = _Recorder(keep_trajectories, kept, paths, n, steps, thin, s)
     record.fine(0, z)
     bar = _progress_bar(steps, progress)
     chunk = max(1, steps // 200)
@@ -326,7 +326,7 @@ def simulate(
         z[:, n:2 * n] = np.where(tx1[:, None], z[:, :n], z[:, n:2 * n])
         z[:, 2 * n:] = np.where(tx2[:, None], z[:, :n], z[:, 2 * n:])
         if record.on:
-            record.schedule(k, z, tx1, tx2)
+            record.schedule(k, tx1, tx2)
         on = k >= first
         if on:
             count1 += tx1
@@ -389,7 +389,7 @@ def _progress_bar(total: int, show: bool | None):
 class _Recorder:
     """Keeps thinned trajectories when asked (and does nothing otherwise)."""
 
-    def __init__(self, on, kept, paths, n, m1, m2, steps, thin, saddle) -> None:
+    def __init__(self, on: bool, kept: int, paths: int, n: int, steps: int, thin: int, saddle) -> None:
         self.on, self.thin, self.n, self.s = on, thin, n, saddle
         if on:
             self.z = np.zeros((paths, kept, 3 * n))
@@ -400,7 +400,8 @@ class _Recorder:
         if self.on and i % self.thin == 0:
             self.z[:, i // self.thin] = z
 
-    def schedule(self, k: int, z: np.ndarray, tx1: np.ndarray, tx2: np.ndarray) -> None:
+    def schedule(self, k: int, tx1: np.ndarray, tx2: np.ndarray) -> None:
+        """Who transmitted at scheduling instant ``k``."""
         if self.on:
             self.tx[0, :, k], self.tx[1, :, k] = tx1, tx2
 
