@@ -39,6 +39,7 @@ __all__ = [
     "join_negative_numbers",
     "jsonable",
     "nonnegative_int_arg",
+    "positive_float_arg",
     "positive_int_arg",
     "print_json",
     "prob_arg",
@@ -104,6 +105,21 @@ def _int_arg(name: str, minimum: int):
             raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, got {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, got {value}")
+        return value
+    return parse
+
+
+def positive_float_arg(name: str, maximum: float = math.inf):
+    """argparse type: a finite number in ``(0, maximum]``."""
+    want = "a positive number" if maximum == math.inf else f"a number in (0, {maximum:g}]"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be {want}, got {text!r}") from None
+        if not (math.isfinite(value) and 0.0 < value <= maximum):
+            raise argparse.ArgumentTypeError(f"{name} must be {want}, got {text!r}")
         return value
     return parse
 

@@ -12,32 +12,19 @@ derivative, exists there): exit status 1, said on stdout.
 from __future__ import annotations
 
 import argparse
-import math
 from typing import Any
 
 from model import DEFAULT_TRUNCATION, discretize, load_game, spectral_radius
 
 from ..gradient import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, inspect_gradients
 from ..symbolic import MAX_PRINT_TRUNCATION, export_c_code, expression_string, graph_stats
-from .common import EXIT_NO_ANSWER, EXIT_OK, positive_int_arg, print_json, prob_arg
+from .common import EXIT_NO_ANSWER, EXIT_OK, positive_float_arg, positive_int_arg, print_json, prob_arg
 
 __all__ = ["add_parser", "run"]
 
 #: ``t_p`` used to print the truncated expressions when ``--truncation`` is
 #: not given or too large to print.
 PRINT_TRUNCATION = 3
-
-
-def _step_arg(name: str):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number in (0, 0.01], got {text!r}") from None
-        if not math.isfinite(value) or value <= 0.0 or value > 0.01:
-            raise argparse.ArgumentTypeError(f"{name} must be a number in (0, 0.01], got {text!r}")
-        return value
-    return parse
 
 
 def add_parser(sub) -> None:
@@ -51,9 +38,10 @@ def add_parser(sub) -> None:
     g.add_argument("--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting")
     g.add_argument("--truncation", type=positive_int_arg("--truncation"), default=None,
                    help=f"t_p of the truncated source (default {DEFAULT_TRUNCATION})")
-    g.add_argument("--fd-step", type=_step_arg("--fd-step"), default=DEFAULT_FD_STEP,
+    g.add_argument("--fd-step", type=positive_float_arg("--fd-step", 0.01), default=DEFAULT_FD_STEP,
                    help=f"finite-difference step for gradients (default {DEFAULT_FD_STEP:g})")
-    g.add_argument("--fd-hessian-step", type=_step_arg("--fd-hessian-step"), default=DEFAULT_FD_HESSIAN_STEP,
+    g.add_argument("--fd-hessian-step", type=positive_float_arg("--fd-hessian-step", 0.01),
+                   default=DEFAULT_FD_HESSIAN_STEP,
                    help=f"finite-difference step for Hessians (default {DEFAULT_FD_HESSIAN_STEP:g})")
     g.add_argument("--json", action="store_true", help="machine-readable output")
     g.add_argument("--expr", action="store_true",

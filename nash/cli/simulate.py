@@ -14,6 +14,7 @@ from .common import (
     EXIT_OK,
     int_arg,
     nonnegative_int_arg,
+    positive_float_arg,
     positive_int_arg,
     print_json,
     prob_arg,
@@ -22,25 +23,13 @@ from .common import (
 __all__ = ["add_parser", "run"]
 
 
-def _positive_float(name: str):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a positive number, got {text!r}") from None
-        if not value > 0 or value == float("inf"):
-            raise argparse.ArgumentTypeError(f"{name} must be a positive number, got {text!r}")
-        return value
-    return parse
-
-
 def add_parser(sub) -> None:
     s = sub.add_parser("simulate", help="Monte Carlo closed loop: simulated costs, rates and covariance")
     s.add_argument("game", help="game TOML file")
     s.add_argument("--p", type=prob_arg("--p"), default=None,
                    help="player 1's probability of NOT transmitting (default: the certified equilibrium)")
     s.add_argument("--q", type=prob_arg("--q"), default=None, help="player 2's, likewise")
-    s.add_argument("--horizon", type=_positive_float("--horizon"), default=100.0, help="seconds (default 100)")
+    s.add_argument("--horizon", type=positive_float_arg("--horizon"), default=100.0, help="seconds (default 100)")
     s.add_argument("--paths", type=positive_int_arg("--paths"), default=100, help="paths (default 100)")
     s.add_argument("--substeps", type=int_arg("--substeps", 1), default=4,
                    help="fine steps per scheduling step h (default 4)")
