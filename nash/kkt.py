@@ -77,8 +77,7 @@ def natural_residuals(x: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def free_coordinates(x: np.ndarray, F: np.ndarray) -> list[int]:
     """The coordinates not held at a bound (``x_i = 0`` with ``F_i ≥ 0``, ``x_i = 1`` with ``F_i ≤ 0``)."""
-    return [i for i in range(len(x))
-            if not ((x[i] == 0.0 and F[i] >= 0.0) or (x[i] == 1.0 and F[i] <= 0.0))]
+    return [i for i in range(len(x)) if not _held(float(x[i]), float(F[i]))]
 
 
 def newton_step(F: np.ndarray, JF: np.ndarray, free: list[int]) -> np.ndarray | None:
