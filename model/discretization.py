@@ -123,23 +123,26 @@ def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarra
 def _phi_integral(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float:
     """``φ(h) / (h² ν_V ν_Λ)`` with ``φ(h) = ∫_0^h tr(Λ W(t)) dt``, exactly, for a short step.
 
-    ``W(t)`` solves the linear ODE ``W' = ĀW + WĀ' + ḠḠ'`` with ``W(0) = 0``;
-    appending the integrator ``φ' = tr(ΛW)`` and a constant state gives one
-    linear system whose exponential at ``h`` contains ``φ(h)``.  In the time
-    ``u = s/h`` and the units ``W = h ν_V Ŵ``, ``φ = h² ν_V ν_Λ φ̂``
-    (``ν = max |·|``) every entry of the system is of order one, as in
+    ``φ(h) = ∫_0^h ∫_0^s f(s − r) dr ds`` with ``f(u) = tr(Λ e^{Āu} ḠḠ' e^{Ā'u})``.
+    Van Loan's three-block exponential (1978, Thm 1) of
+
+        C = [[−Ā'h, Λ/ν_Λ, 0], [0, Āh, ḠḠ'/ν_V], [0, 0, −Ā'h]]
+
+    has in its (1, 3) block ``H = ∫_0^1 ∫_0^s e^{−Ā'h(1−s)} Λ̂ e^{Āh(s−r)} V̂ e^{−Ā'hr} dr ds``,
+    and ``tr(H e^{Ā'h}) = ∫_0^1 ∫_0^s f̂(h(s − r)) dr ds`` (cyclic trace), which is
+    the value returned: a 3N×3N exponential, O(N³), where the linear ODE of
+    ``W`` written on ``vec W`` would need one of size N².  In the time ``u = s/h``
+    and the units ``ν = max |·|`` every entry is of order one, as in
     :func:`_van_loan_gramian`.
     """
     N = A_bar.shape[0]
-    I = np.eye(N)
-    K = np.kron(A_bar, I) + np.kron(I, A_bar)  # row-major vec of ĀW + WĀ'
-    dim = N * N + 2
-    C = np.zeros((dim, dim))
-    C[: N * N, : N * N] = K * h
-    C[: N * N, -1] = GG.ravel() / (float(np.max(np.abs(GG))) or 1.0)
-    C[N * N, : N * N] = Lam.T.ravel() / (float(np.max(np.abs(Lam))) or 1.0)  # tr(ΛW) = vec(Λ')·vec(W)
-    z = sla.expm(C)[:, -1]
-    return float(z[N * N])
+    nu_V = float(np.max(np.abs(GG))) or 1.0
+    nu_L = float(np.max(np.abs(Lam))) or 1.0
+    Z = np.zeros((N, N))
+    C = np.block([[-A_bar.T * h, Lam / nu_L, Z], [Z, A_bar * h, GG / nu_V], [Z, Z, -A_bar.T * h]])
+    E = sla.expm(C)
+    Phi = E[N:2 * N, N:2 * N]
+    return float(np.sum(E[:N, 2 * N:] * Phi))  # tr(H Φ') = Σ H ∘ Φ
 
 
 #: Largest ``‖Ā‖₁ t`` for which the block exponentials are formed directly;

@@ -1,0 +1,370 @@
+"""The covariance equation solved without a Kronecker matrix: O(n³) per solve.
+
+The mask splits as ``M ∘ Y = pq·Y + blockdiag(p(1−q)·Y11, q(1−p)·Y22)``
+(:mod:`model.stein`), so ``Σ∞ = M ∘ (Φ Σ∞ Φ' + W)`` reads
+
+    S(Σ) − B(Φ Σ Φ') = M ∘ W,     S(X) = X − pq·Φ X Φ',
+                                   B(Y) = blockdiag(p(1−q)·Y11, q(1−p)·Y22),
+
+a three-term generalised Stein equation whose dominant part ``S`` is an
+ordinary Stein operator.  ``S`` and ``B∘(Φ·Φ')`` are both positive maps and
+``S⁻¹ = Σ_k (pq)^k Φ^k · Φ'^k`` is positive where ``pq ρ(Φ)² < 1`` (which
+holds in ``D``: ``L ⪰ pq Φ·Φ'`` as positive maps), so ``I − L = S − B(Φ·Φ')``
+is a regular splitting: the fixed point ``Σ ← S⁻¹(M∘W + B(ΦΣΦ'))``
+converges exactly when ``ρ(L) < 1``, at the rate ``ρ(S⁻¹B(Φ·Φ'))``.
+
+Here the splitting is used as the preconditioner of GMRES on the true
+equation ``(I − L)Σ = C`` (right preconditioning), which converges in a few
+iterations where the fixed point needs hundreds; the residual GMRES drives to
+zero is that of the unpreconditioned equation, so the answer's accuracy does
+not depend on how accurately ``S⁻¹`` is applied.
+
+``S⁻¹`` comes from one factorisation of ``Φ`` per game, reused for every
+``(p, q)``: the eigendecomposition ``Φ = V diag(λ) V⁻¹`` makes it an
+entrywise division, ``S⁻¹(C) = V [(V⁻¹ C V⁻ᴴ) ⊘ (1 − pq λ λ̄ᵀ)] Vᴴ`` (four
+matrix products, BLAS 3, vectorised over several right-hand sides).  When
+``V`` is ill-conditioned (a nearly defective ``Φ``) the complex Schur form
+``Φ = Z T Zᴴ`` is used instead, with a column recursion (O(N³), N steps).
+
+Derivatives follow by the implicit function theorem: differentiating the
+equation, ``Σ^(i,j) = ∂^{i+j}Σ/∂p^i ∂q^j`` solves the same equation,
+
+    (I − L) Σ^(i,j) = Σ_{(a,b) ≠ (0,0), a ≤ min(i,1), b ≤ min(j,1)}
+                      C(i,a) C(j,b) M^(a,b) ∘ Y^(i−a, j−b),
+
+with ``Y^(0,0) = ΦΣΦ' + W``, ``Y^(k,l) = Φ Σ^(k,l) Φ'`` otherwise, and
+``M^(1,0) = ∂M/∂p``, ``M^(0,1) = ∂M/∂q``, ``M^(1,1) = ∂²M/∂p∂q`` (the mask is
+bilinear, so no other derivative of it is non-zero).
+
+``ρ(p, q)`` is found without forming the operator either (:meth:`StructuredStein.rho`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+from math import comb
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from .discretization import ErrorModel
+
+__all__ = [
+    "EIG_COND_MAX",
+    "GMRES_MAXITER",
+    "GMRES_RTOL",
+    "SolveInfo",
+    "StructuredStein",
+    "structured_stein",
+]
+
+#: Largest condition number of Φ's eigenvectors for which the eigendecomposition
+#: preconditioner is used (it only preconditions: GMRES's true residual decides the
+#: accuracy, so an inaccurate S⁻¹ costs iterations, not digits).
+EIG_COND_MAX = 1e8
+#: GMRES stops when the residual of ``(I − L)Σ = C`` is below this times ``‖C‖``.
+GMRES_RTOL = 1e-14
+#: Largest number of GMRES iterations per solve (Krylov vectors kept: N² each).
+GMRES_MAXITER = 200
+
+
+@dataclass(frozen=True)
+class SolveInfo:
+    """How one solve of ``(I − L)X = C`` ended.
+
+    Attributes
+    ----------
+    success : bool
+        The relative residual reached :data:`GMRES_RTOL` (or stagnated at rounding level).
+    nit : int
+        GMRES iterations (each one application of ``L`` and of ``S⁻¹``).
+    residual : float
+        ``‖C − (I − L)X‖_F / ‖C‖_F``.
+    message : str
+    """
+
+    success: bool
+    nit: int
+    residual: float
+    message: str
+
+
+class StructuredStein:
+    """Solves ``X = M(p, q) ∘ (Φ X Φ') + C`` for one error model, any ``(p, q)``.
+
+    Parameters
+    ----------
+    Phi, W : ndarray
+        ``Φ`` (N×N) and ``W`` (N×N symmetric), ``N = 2n``.
+    method : {"auto", "eig", "schur"}
+        Factorisation behind ``S⁻¹``; ``"auto"`` takes the eigendecomposition
+        when its eigenvector matrix has condition number at most
+        :data:`EIG_COND_MAX`, else the Schur form.
+    """
+
+    def __init__(self, Phi: np.ndarray, W: np.ndarray, method: str = "auto") -> None:
+        self.Phi = np.asarray(Phi, dtype=float)
+        self.PhiT = np.ascontiguousarray(self.Phi.T)
+        self.W = np.asarray(W, dtype=float)
+        self.N = N = self.Phi.shape[0]
+        self.n = N // 2
+        self.method = "schur"
+        if method in ("auto", "eig"):
+            lam, V = np.linalg.eig(self.Phi)
+            cond = np.linalg.cond(V) if np.isfinite(V).all() else math.inf
+            if method == "eig" or cond <= EIG_COND_MAX:
+                self.method = "eig"
+                self.lam, self.V = lam, V
+                self.Vinv = np.linalg.inv(V)
+                self.VinvH = self.Vinv.conj().T
+                self.VH = V.conj().T
+                self._lamlam = lam[:, None] * lam.conj()[None, :]
+        if self.method == "schur":
+            T, Z = sla.schur(self.Phi.astype(complex), output="complex")
+            self.T, self.Z, self.ZH = T, Z, Z.conj().T
+            self._eye = np.eye(N, dtype=complex)
+        self._cache: OrderedDict[tuple[float, float], dict[tuple[int, int], np.ndarray]] = OrderedDict()
+        self.last_info: SolveInfo | None = None
+
+    # ------------------------------------------------------------ the operators
+
+    def mask(self, p: float, q: float) -> np.ndarray:
+        n = self.n
+        one = np.ones((n, n))
+        return np.block([[p * one, p * q * one], [p * q * one, q * one]])
+
+    def _dmask(self, a: int, b: int, p: float, q: float) -> np.ndarray:
+        """``∂^{a+b} M / ∂p^a ∂q^b`` at ``(p, q)`` for ``a, b ∈ {0, 1}``, not both 0."""
+        n = self.n
+        one, zero = np.ones((n, n)), np.zeros((n, n))
+        if (a, b) == (1, 0):
+            return np.block([[one, q * one], [q * one, zero]])
+        if (a, b) == (0, 1):
+            return np.block([[zero, p * one], [p * one, one]])
+        return np.block([[zero, one], [one, zero]])
+
+    def congruence(self, X: np.ndarray) -> np.ndarray:
+        """``Φ X Φ'`` (X of shape (N, N) or (K, N, N))."""
+        return self.Phi @ X @ self.PhiT
+
+    def apply(self, M: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``L(X) = M ∘ (Φ X Φ')``."""
+        return M * (self.Phi @ X @ self.PhiT)
+
+    def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
+        """``X`` with ``X − c Φ X Φ' = C`` (C of shape (N, N) or (K, N, N)); needs ``c λ_i λ̄_j ≠ 1``."""
+        if self.method == "eig":
+            Ch = self.Vinv @ C @ self.VinvH
+            Xh = Ch / (1.0 - c * self._lamlam)
+            return (self.V @ Xh @ self.VH).real
+        return self._stein_schur(c, C)
+
+    def _stein_schur(self, c: float, C: np.ndarray) -> np.ndarray:
+        """Column recursion on ``X̃ − c T X̃ Tᴴ = Zᴴ C Z`` with ``T`` upper triangular."""
+        T, N = self.T, self.N
+        stacked = C.ndim == 3
+        Cs = (C if stacked else C[None]).astype(complex)
+        Ct = self.ZH @ Cs @ self.Z                     # (K, N, N)
+        X = np.zeros_like(Ct)
+        Tc = T.conj()
+        trtrs = sla.lapack.ztrtrs
+        for j in range(N - 1, -1, -1):
+            # X[:, j] − c conj(T_jj) T X[:, j] = C̃[:, j] + c T (X[:, j+1:] conj(T[j, j+1:])ᵀ)
+            rhs = Ct[:, :, j]
+            if j + 1 < N:
+                rhs = rhs + c * (X[:, :, j + 1:] @ Tc[j, j + 1:]) @ T.T
+            A = self._eye - (c * Tc[j, j]) * T
+            sol, _ = trtrs(A, rhs.T)
+            X[:, :, j] = sol.T
+        out = (self.Z @ X @ self.ZH).real
+        return out if stacked else out[0]
+
+    # ------------------------------------------------------------ the solve
+
+    def solve(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
+              maxiter: int = GMRES_MAXITER) -> tuple[np.ndarray, SolveInfo]:
+        """``X`` with ``X = M(p, q) ∘ (Φ X Φ') + C``: right-preconditioned GMRES, preconditioner ``S⁻¹``.
+
+        Returns the symmetrised solution and how the solve ended; it never
+        loops beyond ``maxiter`` iterations.  Meaningful only where
+        ``ρ(p, q) < 1`` (outside ``D`` the equation may still have a
+        solution, with no meaning: the callers check ρ).
+        """
+        M = self.mask(p, q)
+        c = p * q
+        N = self.N
+        C = np.asarray(C, dtype=float)
+        beta = float(np.linalg.norm(C))
+        if beta == 0.0 or not math.isfinite(beta):
+            info = SolveInfo(beta == 0.0, 0, 0.0 if beta == 0.0 else math.nan, "zero right-hand side"
+                             if beta == 0.0 else "right-hand side not finite")
+            return np.zeros((N, N)) if beta == 0.0 else np.full((N, N), np.nan), info
+
+        def op(X):
+            return X - M * (self.Phi @ X @ self.PhiT)
+
+        X = np.zeros((N, N))
+        total = 0
+        residual = 1.0
+        r = C
+        for _restart in range(3):
+            dX, nit = _gmres(op, lambda v: self.stein_inverse(c, v), r, rtol * beta, maxiter - total)
+            total += nit
+            X = X + dX
+            r = C - op(X)
+            new = float(np.linalg.norm(r)) / beta
+            if new <= rtol or total >= maxiter or not new < 0.5 * residual:
+                residual = new
+                break
+            residual = new
+        X = 0.5 * (X + X.T)
+        ok = math.isfinite(residual) and residual <= max(rtol, 1e3 * np.finfo(float).eps)
+        info = SolveInfo(ok, total, residual, f"GMRES: {total} iterations, relative residual {residual:.2e}")
+        self.last_info = info
+        return X, info
+
+    def fixed_point(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
+                    maxiter: int = 100_000) -> tuple[np.ndarray, int]:
+        """The plain regular-splitting iteration ``X ← S⁻¹(C + B(ΦXΦ'))`` (for comparison): solution, iterations."""
+        M = self.mask(p, q)
+        c = p * q
+        Bm = M - c
+        X0 = self.stein_inverse(c, C)
+        X = X0
+        for k in range(1, maxiter + 1):
+            Xn = X0 + self.stein_inverse(c, Bm * (self.Phi @ X @ self.PhiT))
+            if np.linalg.norm(Xn - X) <= rtol * np.linalg.norm(Xn):
+                return Xn, k
+            X = Xn
+        return X, maxiter
+
+    def derivatives(self, p: float, q: float, order: int) -> dict[tuple[int, int], np.ndarray]:
+        """``Σ^(i,j)`` for every ``i + j ≤ order`` (cached per point; the last few points are kept)."""
+        key = (float(p), float(q))
+        have = self._cache.get(key)
+        if have is None:
+            have = self._cache[key] = {}
+            while len(self._cache) > 8:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
+        M = None
+        infos = []
+        for total in range(order + 1):
+            for i in range(total, -1, -1):
+                j = total - i
+                if (i, j) in have:
+                    continue
+                if M is None:
+                    M = self.mask(p, q)
+                if (i, j) == (0, 0):
+                    C = M * self.W
+                else:
+                    C = np.zeros((self.N, self.N))
+                    for a in range(min(i, 1) + 1):
+                        for b in range(min(j, 1) + 1):
+                            if (a, b) == (0, 0):
+                                continue
+                            src = have[(i - a, j - b)]
+                            Y = self.congruence(src)
+                            if (i - a, j - b) == (0, 0):
+                                Y = Y + self.W
+                            C += comb(i, a) * comb(j, b) * self._dmask(a, b, p, q) * Y
+                X, info = self.solve(p, q, C)
+                infos.append(info)
+                have[(i, j)] = X
+        if infos:
+            self.last_info = max(infos, key=lambda s: s.residual)
+        return have
+
+    # ------------------------------------------------------------ ρ
+
+    def rho(self, p: float, q: float, tol: float = 1e-13) -> float:
+        """``ρ(p, q)``, the spectral radius of ``L``, by Arnoldi iteration on ``X ↦ M ∘ (Φ X Φ')``.
+
+        ``L`` is a positive map, so ``ρ`` is itself an eigenvalue (Krein–Rutman)
+        and the one of largest real part; ARPACK is asked for the eigenvalues of
+        largest magnitude and the largest modulus is returned.
+        """
+        M = self.mask(p, q)
+        N = self.N
+        if not np.isfinite(self.Phi).all():
+            return math.inf
+        if p == 0.0 and q == 0.0:
+            return 0.0
+
+        def mv(v):
+            X = v.reshape(N, N)
+            return (M * (self.Phi @ X @ self.PhiT)).ravel()
+
+        op = spla.LinearOperator((N * N, N * N), matvec=mv, dtype=float)
+        v0 = np.eye(N).ravel()
+        k = min(6, N * N - 2)
+        try:
+            vals = spla.eigs(op, k=k, which="LM", tol=tol, v0=v0, ncv=min(N * N - 1, max(2 * k + 1, 30)),
+                             return_eigenvectors=False, maxiter=5000)
+        except spla.ArpackNoConvergence as err:
+            vals = err.eigenvalues
+            if len(vals) == 0:
+                return math.nan
+        return float(np.max(np.abs(vals)))
+
+
+def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarray, int]:
+    """Right-preconditioned GMRES (no restart) on matrices: ``X = prec(V y)``, iterations used."""
+    shape = b.shape
+    n = b.size
+    m = max(1, maxiter)
+    V = np.zeros((m + 1, n))
+    H = np.zeros((m + 1, m))
+    cs, sn = np.zeros(m), np.zeros(m)
+    beta = float(np.linalg.norm(b))
+    g = np.zeros(m + 1)
+    g[0] = beta
+    V[0] = b.ravel() / beta
+    k = 0
+    for k in range(m):
+        w = op(prec(V[k].reshape(shape))).ravel()
+        # Classical Gram–Schmidt, twice ("CGS2"): as stable as modified, in two matrix products.
+        h = V[: k + 1] @ w
+        w = w - V[: k + 1].T @ h
+        h2 = V[: k + 1] @ w
+        w = w - V[: k + 1].T @ h2
+        h = h + h2
+        hn = float(np.linalg.norm(w))
+        col = np.concatenate([h, [hn]])
+        for i in range(k):
+            t = cs[i] * col[i] + sn[i] * col[i + 1]
+            col[i + 1] = -sn[i] * col[i] + cs[i] * col[i + 1]
+            col[i] = t
+        d = math.hypot(col[k], col[k + 1])
+        if d == 0.0:
+            cs[k], sn[k] = 1.0, 0.0
+        else:
+            cs[k], sn[k] = col[k] / d, col[k + 1] / d
+        col[k] = d
+        col[k + 1] = 0.0
+        H[: k + 2, k] = col
+        g[k + 1] = -sn[k] * g[k]
+        g[k] = cs[k] * g[k]
+        if abs(g[k + 1]) <= atol or hn == 0.0 or not math.isfinite(hn):
+            k += 1
+            break
+        V[k + 1] = w / hn
+    else:
+        k = m
+    y = sla.solve_triangular(H[:k, :k], g[:k])
+    return prec((V[:k].T @ y).reshape(shape)), k
+
+
+def structured_stein(model: ErrorModel) -> StructuredStein:
+    """The :class:`StructuredStein` of an error model, built once and kept on it."""
+    s = model.__dict__.get("_structured_stein")
+    if s is None:
+        s = StructuredStein(model.Phi, model.W)
+        # The error model is frozen; the factorisation is derived data and is kept on it.
+        object.__setattr__(model, "_structured_stein", s)
+    return s
