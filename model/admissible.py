@@ -25,8 +25,10 @@ import scipy.linalg as sla
 from .discretization import ErrorModel
 from .errors import OptionError
 from .stein import mask, mask_kind, mask_vech, stein_matrix
+from .structured_stein import structured_stein
 
 __all__ = [
+    "DENSE_MAX_N",
     "EDGE_MARGIN",
     "admissible_intervals",
     "spectral_radii",
@@ -34,6 +36,14 @@ __all__ = [
     "truncation_bound",
 ]
 
+
+#: Largest n for which ρ and the edges of D come from the dense vech operator (LAPACK
+#: eigenvalues of an N(N+1)/2-square matrix, 136 at n = 8: about a millisecond); above
+#: it, from Arnoldi iteration on the operator applied as two N×N products
+#: (:meth:`model.structured_stein.StructuredStein.rho`), the dense matrix never formed.
+DENSE_MAX_N = 8
+#: Points per unit of the scan that brackets the edges of D along a line above DENSE_MAX_N.
+EDGE_SCAN = 16
 
 _dgeev = sla.lapack.dgeev
 _dggev = sla.lapack.dggev
@@ -55,15 +65,24 @@ def _radius(A: np.ndarray) -> float:
 
 def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     """``ρ`` at many points ``(ps[k], qs[k])``."""
-    T = stein_matrix(model)
     ps = np.atleast_1d(np.asarray(ps, dtype=float))
     qs = np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
+    if model.n > DENSE_MAX_N:
+        s = structured_stein(model)
+        return np.array([s.rho(a, b) for a, b in zip(ps, qs)])
+    T = stein_matrix(model)
     vals = np.stack([ps, qs, ps * qs], axis=-1)[:, mask_kind(model.n)]
     return np.array([_radius(v[:, None] * T) for v in vals])
 
 
 def spectral_radius(model: ErrorModel, p: float, q: float) -> float:
-    """``ρ(p, q)``: spectral radius of ``L(X) = M ∘ (Φ X Φ')``; ``inf`` if Φ is not finite."""
+    """``ρ(p, q)``: spectral radius of ``L(X) = M ∘ (Φ X Φ')``; ``inf`` if Φ is not finite.
+
+    Dense LAPACK eigenvalues of the vech operator up to :data:`DENSE_MAX_N`,
+    Arnoldi iteration on the operator above.
+    """
+    if model.n > DENSE_MAX_N:
+        return structured_stein(model).rho(float(p), float(q))
     return _radius(mask_vech(float(p), float(q), model.n)[:, None] * stein_matrix(model))
 
 
@@ -175,6 +194,8 @@ def admissible_intervals(
     point between consecutive candidates classifies each piece.
     """
     r = 1.0 - margin
+    if model.n > DENSE_MAX_N:
+        return _scanned_intervals(model, player, float(other), r)
     T = stein_matrix(model)
     kind = mask_kind(model.n)
     y = float(other)
@@ -216,6 +237,41 @@ def admissible_intervals(
         hi_in = _inside(radius, r, hi, lo_in) if hi < 1.0 else hi
         ends.append((lo_in, max(lo_in, hi_in)))
     return ends
+
+
+def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> list[tuple[float, float]]:
+    """:func:`admissible_intervals` above :data:`DENSE_MAX_N`: a scan of ρ, each crossing refined by Brent.
+
+    The pencil of the dense route would be N(N+1)/2 square (1275 at n = 25); here
+    ``ρ`` is sampled at :data:`EDGE_SCAN` + 1 points and every change of side of
+    the level ``r`` between neighbours is located by :func:`scipy.optimize.brentq`
+    (ρ is smooth where its Perron root is simple).  Unlike the dense route it can
+    miss a component of ``D`` narrower than the scan's step.
+    """
+    from scipy.optimize import brentq
+
+    s = structured_stein(model)
+
+    def radius(x: float) -> float:
+        with np.errstate(over="ignore", invalid="ignore"):
+            return s.rho(x, y) if player == 1 else s.rho(y, x)
+
+    xs = np.linspace(0.0, 1.0, EDGE_SCAN + 1)
+    inside = [radius(float(x)) < r for x in xs]
+    cuts = [0.0]
+    for k in range(EDGE_SCAN):
+        if inside[k] != inside[k + 1]:
+            cuts.append(float(brentq(lambda x: radius(x) - r, xs[k], xs[k + 1], xtol=1e-15, rtol=1e-15)))
+    cuts.append(1.0)
+    out: list[tuple[float, float]] = []
+    for lo, hi in itertools.pairwise(cuts):
+        mid = 0.5 * (lo + hi)
+        if (lo == hi) or not radius(mid) < r:
+            continue
+        lo_in = _inside(radius, r, lo, hi) if lo > 0.0 else lo
+        hi_in = _inside(radius, r, hi, lo_in) if hi < 1.0 else hi
+        out.append((lo_in, max(lo_in, hi_in)))
+    return out
 
 
 def _inside(radius, r: float, x: float, towards: float) -> float:

@@ -56,6 +56,7 @@ __all__ = [
     "EIG_COND_MAX",
     "GMRES_MAXITER",
     "GMRES_RTOL",
+    "RHO_TOL",
     "SolveInfo",
     "StructuredStein",
     "structured_stein",
@@ -69,6 +70,10 @@ EIG_COND_MAX = 1e8
 GMRES_RTOL = 1e-14
 #: Largest number of GMRES iterations per solve (Krylov vectors kept: N² each).
 GMRES_MAXITER = 200
+#: Relative accuracy ARPACK is asked for in ρ.
+RHO_TOL = 1e-14
+#: Restarts of ARPACK's implicitly restarted Arnoldi per ρ.
+RHO_MAXITER = 2000
 
 
 @dataclass(frozen=True)
@@ -126,6 +131,8 @@ class StructuredStein:
             T, Z = sla.schur(self.Phi.astype(complex), output="complex")
             self.T, self.Z, self.ZH = T, Z, Z.conj().T
             self._eye = np.eye(N, dtype=complex)
+        self._rho_cache: OrderedDict[tuple[float, float], float] = OrderedDict()
+        self._perron: np.ndarray | None = None
         self._cache: OrderedDict[tuple[float, float], dict[tuple[int, int], np.ndarray]] = OrderedDict()
         self.last_info: SolveInfo | None = None
 
@@ -253,6 +260,20 @@ class StructuredStein:
             self._cache.move_to_end(key)
         M = None
         infos = []
+        if (0, 0) not in have:
+            inside, _bound = self.admissible(p, q)
+            if not inside:
+                # Outside D the linear equation may still have a (finite, meaningless) solution:
+                # refuse it, and say why.
+                nan = np.full((self.N, self.N), np.nan)
+                for total in range(order + 1):
+                    for i in range(total + 1):
+                        have.setdefault((total - i, i), nan)
+                rho = self.rho(p, q)
+                self.last_info = SolveInfo(False, 0, math.nan, f"(p, q) = ({p:g}, {q:g}) is outside the admissible "
+                                           f"set: rho = {rho:.6g} >= 1 ((I - L)^-1(I) is not positive definite); "
+                                           "Sigma_inf is not defined there (NaN)")
+                return have
         for total in range(order + 1):
             for i in range(total, -1, -1):
                 j = total - i
@@ -275,6 +296,8 @@ class StructuredStein:
                             C += comb(i, a) * comb(j, b) * self._dmask(a, b, p, q) * Y
                 X, info = self.solve(p, q, C)
                 infos.append(info)
+                if not info.success:
+                    X = np.full((self.N, self.N), np.nan)   # never an unconverged number
                 have[(i, j)] = X
         if infos:
             self.last_info = max(infos, key=lambda s: s.residual)
@@ -282,18 +305,36 @@ class StructuredStein:
 
     # ------------------------------------------------------------ ρ
 
-    def rho(self, p: float, q: float, tol: float = 1e-13) -> float:
+    def rho(self, p: float, q: float, tol: float = RHO_TOL) -> float:
         """``ρ(p, q)``, the spectral radius of ``L``, by Arnoldi iteration on ``X ↦ M ∘ (Φ X Φ')``.
 
-        ``L`` is a positive map, so ``ρ`` is itself an eigenvalue (Krein–Rutman)
-        and the one of largest real part; ARPACK is asked for the eigenvalues of
-        largest magnitude and the largest modulus is returned.
+        ``L`` is a positive map, so ``ρ`` is itself an eigenvalue (Krein–Rutman),
+        with a positive semidefinite eigenvector.  ARPACK is asked for the one
+        eigenvalue of largest magnitude, started from the eigenvector found at
+        the previous point (nearby points, as solvers ask for them, then need
+        a few dozen products); the values of the last points are kept.
+        ``inf`` when ``Φ`` is not finite, ``nan`` if ARPACK does not converge.
         """
-        M = self.mask(p, q)
-        N = self.N
+        key = (float(p), float(q))
+        hit = self._rho_cache.get(key)
+        if hit is not None:
+            return hit
         if not np.isfinite(self.Phi).all():
             return math.inf
-        if p == 0.0 and q == 0.0:
+        N = self.N
+        if N * N <= 3:
+            M = self.mask(p, q)
+            value = float(np.max(np.abs(np.linalg.eigvals(np.diag(M.ravel()) @ np.kron(self.Phi, self.Phi)))))
+        else:
+            value = self._arnoldi(self.mask(p, q), tol)
+        self._rho_cache[key] = value
+        while len(self._rho_cache) > 256:
+            self._rho_cache.popitem(last=False)
+        return value
+
+    def _arnoldi(self, M: np.ndarray, tol: float) -> float:
+        N = self.N
+        if not M.any():
             return 0.0
 
         def mv(v):
@@ -301,16 +342,37 @@ class StructuredStein:
             return (M * (self.Phi @ X @ self.PhiT)).ravel()
 
         op = spla.LinearOperator((N * N, N * N), matvec=mv, dtype=float)
-        v0 = np.eye(N).ravel()
-        k = min(6, N * N - 2)
+        v0 = self._perron if self._perron is not None else np.eye(N).ravel()
+        for ncv in (20, 40):
+            try:
+                vals, vecs = spla.eigs(op, k=1, which="LM", tol=tol, v0=v0, ncv=min(N * N - 1, ncv),
+                                       maxiter=RHO_MAXITER)
+            except spla.ArpackNoConvergence:
+                continue
+            vec = vecs[:, 0].real
+            if np.abs(vec).max() > 0 and np.isfinite(vec).all():
+                X = vec.reshape(N, N)
+                X = X + X.T
+                self._perron = (X if np.trace(X) >= 0 else -X).ravel() + 1e-3 * np.eye(N).ravel() * np.abs(X).max()
+            return float(np.abs(vals[0]))
+        return math.nan
+
+    def admissible(self, p: float, q: float) -> tuple[bool, float]:
+        """Whether ``ρ(p, q) < 1``, decided without an eigenvalue: ``X = (I − L)⁻¹(I)`` is positive definite.
+
+        For a positive map ``L``: if ``ρ < 1`` then ``X = Σ L^j(I) ⪰ I``; if some
+        ``X ≻ 0`` has ``X − L(X) = I ≻ 0`` then ``L(X) ⪯ (1 − 1/λ_max(X)) X``
+        and ``ρ ≤ 1 − 1/λ_max(X) < 1``.  Returns the verdict and that upper
+        bound on ``ρ`` (``nan`` when the verdict is no).
+        """
+        X, info = self.solve(p, q, np.eye(self.N))
+        if not info.success:
+            return False, math.nan
         try:
-            vals = spla.eigs(op, k=k, which="LM", tol=tol, v0=v0, ncv=min(N * N - 1, max(2 * k + 1, 30)),
-                             return_eigenvectors=False, maxiter=5000)
-        except spla.ArpackNoConvergence as err:
-            vals = err.eigenvalues
-            if len(vals) == 0:
-                return math.nan
-        return float(np.max(np.abs(vals)))
+            np.linalg.cholesky(X)
+        except np.linalg.LinAlgError:
+            return False, math.nan
+        return True, 1.0 - 1.0 / float(np.linalg.eigvalsh(X)[-1])
 
 
 def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarray, int]:

@@ -1,30 +1,54 @@
-"""Σ∞ solved exactly inside the graph.
+"""Σ∞ solved exactly by a numeric linear-solve node in an MX graph.
 
 The vech form of the Stein equation, ``(I − diag(vech M) T) vech Σ =
-vech(M ∘ W)`` (:mod:`model.stein`), is solved symbolically by CasADi: the
-graph holds the factorisation of the ``N(N+1)/2``-unknown system, so it is
-exact for every ``(p, q)`` of the admissible set and grows quickly with ``n``.
+vech(M ∘ W)`` (:mod:`model.stein`), is one ``N(N+1)/2``-unknown linear
+system.  The graph holds it as a single LAPACK LU solve node
+(``casadi.solve(A, b, "lapacklu")`` on MX): the matrix is formed and factorised
+numerically at each evaluation, with partial pivoting, and the derivatives
+are solves with the same matrix.  A symbolic factorisation written into an SX
+graph (this backend before) grew as about n⁶ instructions and lost digits near
+ρ → 1 (it does not pivot on values); the numeric LU keeps the graph's size
+linear in the matrix's ``(N(N+1)/2)²`` entries and the accuracy of a dense
+solve.  The cost of an evaluation is the factorisation, O(n⁶): this is the
+reference backend for small games (tested against the Kronecker solve), and
+:mod:`model.sigma.structured` serves the large ones.
 """
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import casadi as ca
+import numpy as np
 
 from ..discretization import ErrorModel
-from ..stein import mask_vech, stein_matrix, unvech_sx, vech
+from ..stein import mask_vech, stein_matrix, tri_indices, vech
 from .base import SigmaBackend
 
-__all__ = ["ExactSigma"]
+__all__ = ["ExactSigma", "unvech_index"]
+
+
+def unvech_index(N: int) -> list[int]:
+    """For each entry of an N×N matrix, column-major, its position in ``vech``."""
+    rows, cols = tri_indices(N)
+    pos = np.empty((N, N), dtype=int)
+    pos[rows, cols] = np.arange(len(rows))
+    pos[cols, rows] = pos[rows, cols]
+    return pos.ravel(order="F").tolist()
 
 
 class ExactSigma(SigmaBackend):
-    """Σ∞ from the linear equation ``(I − diag(vech M) T) vech Σ = vech(M ∘ W)``."""
+    """Σ∞ from the linear equation ``(I − diag(vech M) T) vech Σ = vech(M ∘ W)``, one LU node."""
 
     name = "exact"
+    symbol: ClassVar[type] = ca.MX
 
-    def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
+    def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
         T = stein_matrix(model)
+        k = T.shape[0]
         m = mask_vech(p, q, model.n)
-        lhs = ca.SX.eye(T.shape[0]) - ca.diag(m) @ ca.DM(T)
+        lhs = ca.DM.eye(k) - ca.repmat(m, 1, k) * ca.DM(T)
         rhs = m * ca.DM(vech(model.W))
-        return unvech_sx(ca.solve(lhs, rhs), 2 * model.n)
+        v = ca.solve(lhs, rhs, "lapacklu")
+        N = 2 * model.n
+        return ca.reshape(v[unvech_index(N)], N, N)

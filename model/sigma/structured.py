@@ -1,0 +1,137 @@
+"""Σ∞ from the structured solver: a numeric node in an MX graph, derivatives by implicit differentiation.
+
+The graph does not contain the solve: Σ∞(p, q) is a ``casadi.Callback``
+whose evaluation calls :class:`model.structured_stein.StructuredStein`
+(GMRES preconditioned by the Stein part of the mask splitting, one
+factorisation of ``Φ`` per game, O(n³) per solve).  Its Jacobian is the
+Callback of the next order, ``(p, q) -> (Σ_p, Σ_q)``, whose own Jacobian is
+the second derivatives, and so on: each order solves the same equation with
+other right-hand sides (implicit function theorem, see
+:mod:`model.structured_stein`), and the solver keeps every derivative it
+computed at the last few points, so a cost, its gradient and its Hessian at
+one point share their solves.  ``nlpsol``, ``rootfinder`` and ``jacobian``
+use the node unchanged.
+
+The graph is an MX graph (``symbol = ca.MX``): a Callback cannot be inlined
+into SX.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+
+from ..discretization import ErrorModel
+from ..structured_stein import StructuredStein, structured_stein
+from .base import SigmaBackend
+
+__all__ = ["SigmaDerivatives", "StructuredSigma", "sigma_function"]
+
+
+class SigmaDerivatives(ca.Callback):
+    """``(p, q) -> (Σ^(k,0), Σ^(k−1,1), ..., Σ^(0,k))``: every derivative of order ``k``.
+
+    Parameters
+    ----------
+    family : _Family
+        Owns the solver and every Callback of the family (CasADi holds raw
+        pointers to them; a Callback collected by Python would leave a
+        dangling one).
+    order : int
+    """
+
+    def __init__(self, family: _Family, order: int) -> None:
+        ca.Callback.__init__(self)
+        self.family = family
+        self.order = order
+        self.N = family.solver.N
+        self.construct(f"{family.name}_d{order}", {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return self.order + 1
+
+    def get_name_in(self, i: int) -> str:
+        return ("p", "q")[i]
+
+    def get_name_out(self, i: int) -> str:
+        k = self.order
+        return "Sigma" if k == 0 else f"Sigma_p{k - i}_q{i}"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(1, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.N, self.N)
+
+    def eval(self, args: list[ca.DM]) -> list[ca.DM]:
+        p, q = float(args[0]), float(args[1])
+        k = self.order
+        d = self.family.solver.derivatives(p, q, k)
+        return [ca.DM(d[(k - i, i)]) for i in range(k + 1)]
+
+    def has_jacobian(self) -> bool:
+        return True
+
+    def get_jacobian(self, name: str, inames: list[str], onames: list[str], opts: dict[str, Any]) -> ca.Function:
+        k = self.order
+        nxt = self.family.callback(k + 1)
+        p, q = ca.MX.sym("p"), ca.MX.sym("q")
+        nominal = [ca.MX.sym(f"out{i}", self.N, self.N) for i in range(k + 1)]
+        D = nxt(p, q)
+        D = D if isinstance(D, (list, tuple)) else [D]
+        # d Σ^(k−i, i)/dp = Σ^(k−i+1, i) = D[i],  d/dq = Σ^(k−i, i+1) = D[i+1]; outputs in
+        # CasADi's order: for each output, for each input.
+        outs = []
+        for i in range(k + 1):
+            outs += [ca.vec(D[i]), ca.vec(D[i + 1])]
+        return ca.Function(name, [p, q, *nominal], outs, inames, onames, opts)
+
+
+class _Family:
+    """The solver of one error model and the derivative Callbacks built on it, kept alive together."""
+
+    def __init__(self, solver: StructuredStein, name: str) -> None:
+        self.solver = solver
+        self.name = name
+        self._callbacks: dict[int, SigmaDerivatives] = {}
+
+    def callback(self, order: int) -> SigmaDerivatives:
+        cb = self._callbacks.get(order)
+        if cb is None:
+            cb = self._callbacks[order] = SigmaDerivatives(self, order)
+        return cb
+
+
+def sigma_function(model: ErrorModel) -> SigmaDerivatives:
+    """The Callback ``(p, q) -> Σ∞`` of an error model (built once, kept on the model with its family)."""
+    fam = model.__dict__.get("_structured_family")
+    if fam is None:
+        fam = _Family(structured_stein(model), "Sigma_structured")
+        # The error model is frozen; the Callbacks are derived data and must outlive every graph using them.
+        object.__setattr__(model, "_structured_family", fam)
+    return fam.callback(0)
+
+
+class StructuredSigma(SigmaBackend):
+    """Σ∞ by the structured O(n³) solver, as a numeric Callback node with implicit derivatives."""
+
+    name = "structured"
+    symbol: ClassVar[type] = ca.MX
+
+    def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
+        return sigma_function(model)(p, q)
+
+    def info(self, model: ErrorModel) -> str:
+        """How the last solve ended (iterations, residual)."""
+        last = structured_stein(model).last_info
+        return "no solve yet" if last is None else last.message
+
+    @staticmethod
+    def numeric(model: ErrorModel, p: float, q: float) -> np.ndarray:
+        """Σ∞(p, q) as numbers (no graph)."""
+        return structured_stein(model).derivatives(float(p), float(q), 0)[(0, 0)]
