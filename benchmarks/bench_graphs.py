@@ -21,14 +21,14 @@ BACKENDS = [("exact", None), ("truncated", 25), ("truncated", 100), ("truncated"
 
 
 def eval_time(cm: CostModel, p: float, q: float, number: int = 500) -> float:
-    cm.J1(p, q)
-    cm.grad_J1(p, q)
+    cm.J1(p, q, cm.theta)
+    cm.grad_J1(p, q, cm.theta)
     samples = []
     for _ in range(5):
         t0 = time.perf_counter()
         for _ in range(number):
-            cm.J1(p, q)
-            cm.grad_J1(p, q)
+            cm.J1(p, q, cm.theta)
+            cm.grad_J1(p, q, cm.theta)
         samples.append((time.perf_counter() - t0) / number)
     return statistics.median(samples)
 

@@ -61,18 +61,17 @@ def median_call(f, number: int = 2000) -> float:
 
 def kernel_time(cm, p: float, q: float) -> float:
     """One evaluation of ``costs`` through the buffer interface (the solvers' path)."""
-    x, y = ca.SX.sym("p"), ca.SX.sym("q")
-    out = cm.costs.call({"p": x, "q": y})
-    fast = NumericFunction(flat_function("costs_flat", [x, y], list(out.values()), ["p", "q"]))
+    x, y, t = ca.SX.sym("p"), ca.SX.sym("q"), ca.SX.sym("theta", len(cm.theta))
+    out = cm.costs.call({"p": x, "q": y, "theta": t})
+    fast = NumericFunction(flat_function("costs_flat", [x, y, t], list(out.values()), ["p", "q", "theta"]), cm.theta)
     return median_call(lambda: fast(p, q))
 
 
 def pgd_step_times(game, q: float) -> tuple[float, float]:
     """One projected-gradient step's derivative: plain Function call, and through the buffer."""
     problem = player_problem(game, "truncated", 400, 1)
-    df = problem.df
-    fast = NumericFunction(df)
-    return median_call(lambda: float(df(0.4, q)), 500), median_call(lambda: float(fast(0.4, q)[0]), 500)
+    fast = NumericFunction(problem.df, problem.theta)
+    return median_call(lambda: problem.gradient(0.4, q), 500), median_call(lambda: float(fast(0.4, q)[0]), 500)
 
 
 def time_method(game, method: str, repeat: int, certify: bool):
@@ -106,7 +105,8 @@ def bench_game(name: str, path: Path, repeat: int, pgd_repeat: int, certify: boo
     build = time.perf_counter() - t0
     e = ref.equilibria[0]
     cm = cost_model(game, "exact")
-    floor = median_call(lambda: cm.costs(e.p, e.q))
+    theta = ca.DM(cm.theta)      # built once, as a solver holds it
+    floor = median_call(lambda: cm.costs(e.p, e.q, theta))
     kernel = kernel_time(cm, e.p, e.q)
     step_plain, step_fast = pgd_step_times(game, e.q)
     rows = []

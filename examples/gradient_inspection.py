@@ -77,23 +77,23 @@ def main() -> None:
     q = Q_FIXED
 
     def correct(p: float) -> float:
-        return float(cm.grad_J1(p, q)[0])
+        return float(cm.grad_J1(p, q, cm.theta)[0])
 
     def paper(p: float) -> float:
         return correct(p) + 2.0 * c * game.lambda11
 
     lo, hi = admissible_intervals(em, 1, q)[0]
-    exact_br = minimize_scalar(lambda p: float(cm.J1(p, q)), bounds=(lo, hi), method="bounded",
+    exact_br = minimize_scalar(lambda p: float(cm.J1(p, q, cm.theta)), bounds=(lo, hi), method="bounded",
                                options={"xatol": 1e-10})
     print(f"\nPlayer 1's best response to q = {q} (eta = {ETA:g}, kappa = {KAPPA:g}):")
     print(f"  exact minimiser of J1(., q): p = {exact_br.x:.6f}, J1 = {exact_br.fun:.6f}")
     print("  With eta = kappa the rule stops once |dJ1/dp| <= 1, so the correct descent")
-    print(f"  lands within about 1/(d2J1/dp2) = {1.0 / float(cm.hess_J1(exact_br.x, q)[0, 0]):.3f} of it.")
+    print(f"  lands within about 1/(d2J1/dp2) = {1.0 / float(cm.hess_J1(exact_br.x, q, cm.theta)[0, 0]):.3f} of it.")
     worst = {}
     for name, grad in (("correct sign (-c*l11)", correct), ("paper's sign (+c*l11)", paper)):
         for p0 in STARTS:
             p_end, steps, status = projected_descent(grad, p0, q, em)
-            J1_end = float(cm.J1(p_end, q))
+            J1_end = float(cm.J1(p_end, q, cm.theta))
             worst[name] = max(worst.get(name, -float("inf")), J1_end)
             print(f"  {name}, start p = {p0}: p = {p_end:.6f}, J1 = {J1_end:.6f} "
                   f"after {steps} steps, {status}")

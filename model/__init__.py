@@ -2,7 +2,7 @@
 
 The pipeline, one module a step:
 
-    game (validated input) → riccati (saddle-point controllers)
+    game (validated input; parameters by name) → riccati (saddle-point controllers)
     → wellposedness (the assumptions, checked) → discretization (error model)
     → stein (the covariance recursion as a linear map) → admissible (ρ, D, bounds)
     → sigma (Σ∞(p, q) graph backends) → costs (J1, J2 and the first-order map)
@@ -12,7 +12,16 @@ states the mathematics and the conventions.
 """
 
 from .admissible import EDGE_MARGIN, admissible_intervals, spectral_radii, spectral_radius, truncation_bound
-from .costs import CostEvaluation, CostModel, cost_model
+from .costs import (
+    COST_PARAMETERS,
+    CostEvaluation,
+    CostGraphs,
+    CostModel,
+    cost_graphs,
+    cost_model,
+    cost_parameters,
+    cost_structure,
+)
 from .discretization import ErrorModel, discretize, error_drift
 from .errors import (
     CcgameError,
@@ -20,9 +29,18 @@ from .errors import (
     InadmissibleError,
     NumericalRangeError,
     OptionError,
+    ParameterError,
     ProbabilityError,
 )
 from .game import Game, load_game
+from .parameters import (
+    GRAPH_PARAMETERS,
+    SCALAR_PARAMETERS,
+    GameParameter,
+    game_parameter,
+    parameter_names,
+    with_parameters,
+)
 from .riccati import SaddlePoint, saddle_point
 from .sigma import (
     DEFAULT_TRUNCATION,
@@ -40,21 +58,27 @@ from .validation import check_choice, check_int, check_positive, check_probabili
 from .wellposedness import Check, WellPosednessReport, well_posedness
 
 __all__ = [
+    "COST_PARAMETERS",
     "DEFAULT_TRUNCATION",
     "EDGE_MARGIN",
+    "GRAPH_PARAMETERS",
     "MAX_TRUNCATION",
+    "SCALAR_PARAMETERS",
     "SIGMA_BACKENDS",
     "CcgameError",
     "Check",
     "CostEvaluation",
+    "CostGraphs",
     "CostModel",
     "ErrorModel",
     "ExactSigma",
     "Game",
     "GameError",
+    "GameParameter",
     "InadmissibleError",
     "NumericalRangeError",
     "OptionError",
+    "ParameterError",
     "ProbabilityError",
     "SaddlePoint",
     "SigmaBackend",
@@ -67,12 +91,17 @@ __all__ = [
     "check_int",
     "check_positive",
     "check_probability",
+    "cost_graphs",
     "cost_model",
+    "cost_parameters",
+    "cost_structure",
     "discretize",
     "error_drift",
+    "game_parameter",
     "load_game",
     "make_sigma_backend",
     "mask",
+    "parameter_names",
     "resolve_truncation",
     "saddle_point",
     "simulate",
@@ -82,4 +111,5 @@ __all__ = [
     "stein_reduced",
     "truncation_bound",
     "well_posedness",
+    "with_parameters",
 ]

@@ -22,16 +22,26 @@ certificate of :mod:`nash` uses that one map.
 
 The paper's Algorithm 1 writes ``+λ11`` and ``−λ22`` in the gradients; the
 derivatives of its own costs have ``∂J1/∂p = tr(Λ̃ Σ_p) − c λ11`` and
-``∂J2/∂q = tr(Λ̃ Σ_q) + c λ22``, which is what CasADi differentiates here.  A :class:`CostModel`
-builds every graph once for a game and a Σ∞ backend; :func:`cost_model`
-caches them.  :meth:`CostModel.evaluate` never returns a number outside the
-admissible set ``D = {ρ < 1}`` without flagging it.
+``∂J2/∂q = tr(Λ̃ Σ_q) + c λ22``, which is what CasADi differentiates here.
+
+Parameters in the graph
+-----------------------
+The communication costs and ``c`` enter the graphs as one input, ``theta =
+(λ11, λ12, λ21, λ22, c)`` (:func:`cost_parameters`), beside ``p`` and ``q``.
+Games that differ only in them share one :class:`CostGraphs` (keyed by
+:func:`cost_structure`), and so does every solver built on it: a sweep over
+the ``λ``'s builds once, and derivatives with respect to ``theta`` come from
+the same graph (:attr:`CostGraphs.dF_dtheta`).  A :class:`CostModel` binds
+the ``theta`` of one game; :func:`cost_model` caches it.
+:meth:`CostModel.evaluate` never returns a number outside the admissible set
+``D = {ρ < 1}`` without flagging it.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Any
@@ -49,7 +59,8 @@ from .riccati import SaddlePoint, saddle_point
 from .sigma import SigmaBackend, make_sigma_backend
 from .validation import check_probability
 
-__all__ = ["CostEvaluation", "CostModel", "cost_model"]
+__all__ = ["COST_PARAMETERS", "GRAPH_CACHE_SIZE", "CostEvaluation", "CostGraphs", "CostModel", "cost_graphs", "cost_model", "cost_parameters",
+           "cost_structure"]
 
 
 @dataclass(frozen=True)
@@ -125,8 +136,158 @@ def _nan_to_none(obj: Any) -> Any:
     return _num(obj)
 
 
+#: Names of the entries of the parameter vector ``theta`` every cost Function takes.
+COST_PARAMETERS = ("lambda11", "lambda12", "lambda21", "lambda22", "cost_scale")
+
+
+def cost_parameters(game: Game) -> np.ndarray:
+    """``theta = (λ11, λ12, λ21, λ22, c)`` of ``game``: the cost graphs' parameter input.
+
+    Raises
+    ------
+    NumericalRangeError
+        With ``cost_per="time"`` the costs per unit time ``c λ = λ/h``
+        overflow double precision (``h`` below about ``λ/1.8e308``).
+    """
+    c = game.cost_scale
+    lam = (game.lambda11, game.lambda12, game.lambda21, game.lambda22)
+    lam_max = max(abs(v) for v in lam)
+    if not math.isfinite(c * lam_max):
+        raise NumericalRangeError(
+            f"cost_per = 'time' with h = {game.h:g}: the transmission costs per unit time lambda/h (up to "
+            f"{lam_max:g}/h) overflow double precision; use h >= {lam_max / np.finfo(float).max:.3g} "
+            "or cost_per = 'step'"
+        )
+    theta = np.array([*lam, c], dtype=float)
+    theta.setflags(write=False)
+    return theta
+
+
+def cost_structure(game: Game) -> Game:
+    """``game`` with the parameters of ``theta`` set to fixed values: the key of its graphs.
+
+    Two games that differ only in ``λ11, λ12, λ21, λ22`` and ``cost_per``
+    share one :class:`CostGraphs` (and every solver built on it).
+    """
+    return game.replace(lambda11=1.0, lambda12=0.0, lambda21=0.0, lambda22=1.0, cost_per="step")
+
+
+class CostGraphs:
+    """The cost Functions of one game structure and Σ∞ backend, with ``theta`` as an input.
+
+    Every Function takes ``(p, q, theta)``, ``theta`` as in
+    :func:`cost_parameters`; only the part of the costs that depends on
+    ``Φ``, ``W`` and ``Λ̃`` is fixed in the graph, so a sweep over the
+    communication costs builds these graphs once.  Use
+    :class:`CostModel`, which binds ``theta`` of one game; this class holds
+    the graphs that games of one :func:`cost_structure` share.
+    """
+
+    def __init__(self, structure: Game, sigma: str = "exact", truncation: int | None = None) -> None:
+        self.backend: SigmaBackend = make_sigma_backend(sigma, truncation)
+        self.saddle: SaddlePoint = saddle_point(structure)
+        self.error_model: ErrorModel = discretize(structure)
+        t0 = time.perf_counter()
+        em = self.error_model
+        p = ca.SX.sym("p")
+        q = ca.SX.sym("q")
+        theta = ca.SX.sym("theta", len(COST_PARAMETERS))
+        S = self.backend.build(em, p, q)
+        trace = ca.sum1(ca.sum2(ca.DM(em.Lambda_tilde) * S))
+        lam11, lam12, lam21, lam22, c = (theta[i] for i in range(len(COST_PARAMETERS)))
+        J1 = em.J_tilde_star + trace + c * (lam11 * (1 - p) + lam12 * (1 - q))
+        J2 = em.J_tilde_star + trace - c * (lam21 * (1 - p) + lam22 * (1 - q))
+        x = ca.vertcat(p, q)
+        g1 = ca.gradient(J1, x)
+        g2 = ca.gradient(J2, x)
+        F = ca.vertcat(g1[0], -g2[1])
+        self.symbols = {"p": p, "q": q, "theta": theta, "Sigma": S, "J1": J1, "J2": J2,
+                        "grad_J1": g1, "grad_J2": g2, "F": F}
+        ins, names = [p, q, theta], ["p", "q", "theta"]
+        self.Sigma = sx_function("Sigma", ins, [S], names, ["Sigma"])
+        self.J1 = sx_function("J1", ins, [J1], names, ["J1"])
+        self.J2 = sx_function("J2", ins, [J2], names, ["J2"])
+        self.grad_J1 = sx_function("grad_J1", ins, [g1[0], g1[1]], names, ["dJ1_dp", "dJ1_dq"])
+        self.grad_J2 = sx_function("grad_J2", ins, [g2[0], g2[1]], names, ["dJ2_dp", "dJ2_dq"])
+        self.costs = sx_function("costs", ins, [J1, J2, g1[0], g2[1]], names, ["J1", "J2", "dJ1_dp", "dJ2_dq"])
+        self.build_time_s = time.perf_counter() - t0
+
+    # Second derivatives are needed by the equilibrium solvers and inspection
+    # only; building them on first use keeps plain evaluation cheap.
+    @cached_property
+    def hess_J1(self) -> ca.Function:
+        return self._hessian("J1")
+
+    @cached_property
+    def hess_J2(self) -> ca.Function:
+        return self._hessian("J2")
+
+    def _hessian(self, name: str) -> ca.Function:
+        s = self.symbols
+        H = ca.hessian(s[name], ca.vertcat(s["p"], s["q"]))[0]
+        return sx_function(f"hess_{name}", [s["p"], s["q"], s["theta"]], [H], ["p", "q", "theta"], ["H"])
+
+    @cached_property
+    def kkt(self) -> ca.Function:
+        s = self.symbols
+        JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
+        return sx_function("kkt", [s["p"], s["q"], s["theta"]], [s["F"], JF], ["p", "q", "theta"], ["F", "JF"])
+
+    @cached_property
+    def point(self) -> ca.Function:
+        """``(p, q, theta) -> (J1, J2, F, JF)``: what a solver's last step or a certificate reads."""
+        s = self.symbols
+        JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
+        return sx_function("point", [s["p"], s["q"], s["theta"]], [s["J1"], s["J2"], s["F"], JF],
+                           ["p", "q", "theta"], ["J1", "J2", "F", "JF"])
+
+    @cached_property
+    def dF_dtheta(self) -> ca.Function:
+        """``(p, q, theta) -> dF/dtheta`` (2×5): how the first-order map moves with the parameters."""
+        s = self.symbols
+        return sx_function("dF_dtheta", [s["p"], s["q"], s["theta"]], [ca.jacobian(s["F"], s["theta"])],
+                           ["p", "q", "theta"], ["dF_dtheta"])
+
+    @cached_property
+    def dJ_dtheta(self) -> ca.Function:
+        """``(p, q, theta) -> (dJ1/dtheta, dJ2/dtheta)`` (1×5 each) at fixed ``(p, q)``."""
+        s = self.symbols
+        return sx_function("dJ_dtheta", [s["p"], s["q"], s["theta"]],
+                           [ca.jacobian(s["J1"], s["theta"]), ca.jacobian(s["J2"], s["theta"])],
+                           ["p", "q", "theta"], ["dJ1_dtheta", "dJ2_dtheta"])
+
+
+#: How many graph structures :func:`cost_graphs` keeps.
+GRAPH_CACHE_SIZE = 16
+_GRAPHS: OrderedDict[tuple[bytes, str, int | None], CostGraphs] = OrderedDict()
+
+
+def cost_graphs(game: Game, sigma: str = "exact", truncation: int | None = None) -> CostGraphs:
+    """The :class:`CostGraphs` of ``game``'s structure (:attr:`Game.structure_key`), built once and cached.
+
+    Games that differ only in their communication costs and ``cost_per``
+    get the same object; the last :data:`GRAPH_CACHE_SIZE` structures are kept.
+    """
+    backend = make_sigma_backend(sigma, truncation)
+    key = (game.structure_key, backend.name, backend.truncation)
+    graphs = _GRAPHS.get(key)
+    if graphs is None:
+        graphs = CostGraphs(cost_structure(game), backend.name, backend.truncation)
+        _GRAPHS[key] = graphs
+        while len(_GRAPHS) > GRAPH_CACHE_SIZE:
+            _GRAPHS.popitem(last=False)
+    else:
+        _GRAPHS.move_to_end(key)
+    return graphs
+
+
 class CostModel:
     """Costs of one game as CasADi graphs, built once for a Σ∞ backend.
+
+    The Functions are those of the game's :class:`CostGraphs` (shared by
+    every game that differs from this one only in its communication costs
+    and ``cost_per``) and take ``theta`` as their third input: call them
+    with :attr:`theta`, e.g. ``cm.J1(p, q, cm.theta)``.
 
     Parameters
     ----------
@@ -138,22 +299,26 @@ class CostModel:
 
     Attributes
     ----------
+    theta : ndarray
+        ``(λ11, λ12, λ21, λ22, c)`` of this game (:func:`cost_parameters`).
+    graphs : CostGraphs
+        The shared graphs.
     Sigma, J1, J2 : casadi.Function
-        ``(p, q) -> Sigma``, ``(p, q) -> J1``, ``(p, q) -> J2``.
+        ``(p, q, theta) -> Sigma``, ``-> J1``, ``-> J2``.
     grad_J1, grad_J2 : casadi.Function
-        ``(p, q) -> (dJi_dp, dJi_dq)``.
+        ``(p, q, theta) -> (dJi_dp, dJi_dq)``.
     hess_J1, hess_J2 : casadi.Function
-        ``(p, q) -> H`` (2×2, variables ordered ``(p, q)``).
+        ``(p, q, theta) -> H`` (2×2, variables ordered ``(p, q)``).
     costs : casadi.Function
-        ``(p, q) -> (J1, J2, dJ1_dp, dJ2_dq)``: both costs and each player's
-        own derivative, the cheapest call that both players need.
+        ``(p, q, theta) -> (J1, J2, dJ1_dp, dJ2_dq)``: both costs and each
+        player's own derivative, the cheapest call that both players need.
     kkt : casadi.Function
-        ``(p, q) -> (F, JF)``: the first-order map ``F = [∂J1/∂p, −∂J2/∂q]``
-        (see the module docstring) and its 2×2 Jacobian.
+        ``(p, q, theta) -> (F, JF)``: the first-order map ``F = [∂J1/∂p,
+        −∂J2/∂q]`` (see the module docstring) and its 2×2 Jacobian.
     point : casadi.Function
-        ``(p, q) -> (J1, J2, F, JF)`` in one call.
+        ``(p, q, theta) -> (J1, J2, F, JF)`` in one call.
     build_time_s : float
-        Wall time spent building the graphs.
+        Wall time spent building the graphs (once per structure).
 
     Raises
     ------
@@ -169,72 +334,28 @@ class CostModel:
     >>> from model import load_game
     >>> cm = CostModel(load_game("examples/scalar.toml"))      # doctest: +SKIP
     >>> cm.evaluate(0.4, 0.5).J1                               # doctest: +SKIP
+    >>> float(cm.J1(0.4, 0.5, cm.theta))                       # doctest: +SKIP
     """
 
     def __init__(self, game: Game, sigma: str = "exact", truncation: int | None = None) -> None:
-        self.backend: SigmaBackend = make_sigma_backend(sigma, truncation)
         self.game = game
-        self.saddle: SaddlePoint = saddle_point(game)
-        self.error_model: ErrorModel = discretize(game)
-        t0 = time.perf_counter()
-        em = self.error_model
-        p = ca.SX.sym("p")
-        q = ca.SX.sym("q")
-        S = self.backend.build(em, p, q)
-        trace = ca.sum1(ca.sum2(ca.DM(em.Lambda_tilde) * S))
-        c = game.cost_scale
-        lam_max = max(abs(game.lambda11), abs(game.lambda12), abs(game.lambda21), abs(game.lambda22))
-        if not math.isfinite(c * lam_max):
-            raise NumericalRangeError(
-                f"cost_per = 'time' with h = {game.h:g}: the transmission costs per unit time lambda/h (up to "
-                f"{lam_max:g}/h) overflow double precision; use h >= {lam_max / np.finfo(float).max:.3g} "
-                "or cost_per = 'step'"
-            )
-        J1 = em.J_tilde_star + trace + c * (game.lambda11 * (1 - p) + game.lambda12 * (1 - q))
-        J2 = em.J_tilde_star + trace - c * (game.lambda21 * (1 - p) + game.lambda22 * (1 - q))
-        x = ca.vertcat(p, q)
-        g1 = ca.gradient(J1, x)
-        g2 = ca.gradient(J2, x)
-        self._sx = {"p": p, "q": q, "Sigma": S, "J1": J1, "J2": J2, "grad_J1": g1, "grad_J2": g2}
-        self.Sigma = sx_function("Sigma", [p, q], [S], ["p", "q"], ["Sigma"])
-        self.J1 = sx_function("J1", [p, q], [J1], ["p", "q"], ["J1"])
-        self.J2 = sx_function("J2", [p, q], [J2], ["p", "q"], ["J2"])
-        self.grad_J1 = sx_function("grad_J1", [p, q], [g1[0], g1[1]], ["p", "q"], ["dJ1_dp", "dJ1_dq"])
-        self.grad_J2 = sx_function("grad_J2", [p, q], [g2[0], g2[1]], ["p", "q"], ["dJ2_dp", "dJ2_dq"])
-        self.costs = sx_function(
-            "costs", [p, q], [J1, J2, g1[0], g2[1]], ["p", "q"], ["J1", "J2", "dJ1_dp", "dJ2_dq"]
-        )
-        self.build_time_s = time.perf_counter() - t0
+        self.theta = cost_parameters(game)
+        self.graphs = cost_graphs(game, sigma, truncation)
+        self.saddle: SaddlePoint = self.graphs.saddle
+        self.backend: SigmaBackend = self.graphs.backend
+        self.error_model: ErrorModel = self.graphs.error_model
 
-    # Second derivatives are needed by the equilibrium solvers and inspection
-    # only; building them on first use keeps plain evaluation cheap.
-    @cached_property
-    def hess_J1(self) -> ca.Function:
-        s = self._sx
-        H = ca.hessian(s["J1"], ca.vertcat(s["p"], s["q"]))[0]
-        return sx_function("hess_J1", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
-
-    @cached_property
-    def hess_J2(self) -> ca.Function:
-        s = self._sx
-        H = ca.hessian(s["J2"], ca.vertcat(s["p"], s["q"]))[0]
-        return sx_function("hess_J2", [s["p"], s["q"]], [H], ["p", "q"], ["H"])
-
-    @cached_property
-    def kkt(self) -> ca.Function:
-        s = self._sx
-        x = ca.vertcat(s["p"], s["q"])
-        F = ca.vertcat(s["grad_J1"][0], -s["grad_J2"][1])
-        return sx_function("kkt", [s["p"], s["q"]], [F, ca.jacobian(F, x)], ["p", "q"], ["F", "JF"])
-
-    @cached_property
-    def point(self) -> ca.Function:
-        """``(p, q) -> (J1, J2, F, JF)``: everything a solver's last step or a certificate reads, in one call."""
-        s = self._sx
-        x = ca.vertcat(s["p"], s["q"])
-        F = ca.vertcat(s["grad_J1"][0], -s["grad_J2"][1])
-        return sx_function("point", [s["p"], s["q"]], [s["J1"], s["J2"], F, ca.jacobian(F, x)],
-                           ["p", "q"], ["J1", "J2", "F", "JF"])
+    Sigma = property(lambda self: self.graphs.Sigma)
+    J1 = property(lambda self: self.graphs.J1)
+    J2 = property(lambda self: self.graphs.J2)
+    grad_J1 = property(lambda self: self.graphs.grad_J1)
+    grad_J2 = property(lambda self: self.graphs.grad_J2)
+    hess_J1 = property(lambda self: self.graphs.hess_J1)
+    hess_J2 = property(lambda self: self.graphs.hess_J2)
+    costs = property(lambda self: self.graphs.costs)
+    kkt = property(lambda self: self.graphs.kkt)
+    point = property(lambda self: self.graphs.point)
+    build_time_s = property(lambda self: self.graphs.build_time_s)
 
     @property
     def sigma(self) -> str:
@@ -302,16 +423,17 @@ class CostModel:
                 truncation_bound=(math.inf if self.truncation is not None else None),
                 grad_J1=nan2, grad_J2=nan2, hess_J1=nan22, hess_J2=nan22, **common,
             )
+        t = self.theta
         with np.errstate(all="ignore"):
             values: dict[str, Any] = {
-                "J1": float(self.J1(p, q)), "J2": float(self.J2(p, q)), "Sigma": np.array(self.Sigma(p, q)),
+                "J1": float(self.J1(p, q, t)), "J2": float(self.J2(p, q, t)), "Sigma": np.array(self.Sigma(p, q, t)),
             }
             if derivatives:
                 values.update(
-                    grad_J1=np.array([float(v) for v in self.grad_J1(p, q)]),
-                    grad_J2=np.array([float(v) for v in self.grad_J2(p, q)]),
-                    hess_J1=np.array(self.hess_J1(p, q)),
-                    hess_J2=np.array(self.hess_J2(p, q)),
+                    grad_J1=np.array([float(v) for v in self.grad_J1(p, q, t)]),
+                    grad_J2=np.array([float(v) for v in self.grad_J2(p, q, t)]),
+                    hess_J1=np.array(self.hess_J1(p, q, t)),
+                    hess_J2=np.array(self.hess_J2(p, q, t)),
                 )
             bound = self.backend.bound(self.error_model, p, q, rho)
         for name, value in values.items():

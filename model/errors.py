@@ -13,6 +13,7 @@ __all__ = [
     "InadmissibleError",
     "NumericalRangeError",
     "OptionError",
+    "ParameterError",
     "ProbabilityError",
 ]
 
@@ -27,6 +28,10 @@ class GameError(CcgameError):
 
 class OptionError(CcgameError):
     """An option (backend, method, truncation, ...) has an invalid value."""
+
+
+class ParameterError(OptionError):
+    """A game parameter is named that does not exist, or given a value it cannot take."""
 
 
 class ProbabilityError(CcgameError):

@@ -175,6 +175,7 @@ class Game:
     cost_per: str = "step"
     discretization: str = "exact"
     _key: bytes = field(init=False, repr=False, compare=False)
+    _structure_key: bytes = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -226,10 +227,14 @@ class Game:
                 f"discretization must be one of {list(DISCRETIZATIONS)}, "
                 f"got {self.discretization!r}"
             )
-        parts = [mats[k].tobytes() + repr(mats[k].shape).encode() for k in _MATRICES]
-        parts += [repr(lam[k]).encode() for k in _LAMBDAS]
-        parts += [repr(h).encode(), self.cost_per.encode(), self.discretization.encode()]
-        set_(self, "_key", b"|".join(parts))
+        self._set_keys()
+
+    def _set_keys(self) -> None:
+        parts = [getattr(self, k).tobytes() + repr(getattr(self, k).shape).encode() for k in _MATRICES]
+        parts += [repr(self.h).encode(), self.discretization.encode()]
+        object.__setattr__(self, "_structure_key", b"|".join(parts))
+        costs = [repr(getattr(self, k)).encode() for k in _LAMBDAS] + [self.cost_per.encode()]
+        object.__setattr__(self, "_key", b"|".join([*parts, *costs]))
 
     # Arrays make the generated __eq__/__hash__ unusable; compare by content.
     def __eq__(self, other: object) -> bool:
@@ -265,7 +270,36 @@ class Game:
         unknown = set(changes) - set(values)
         if unknown:
             raise GameError(f"unknown Game field(s) {sorted(unknown)}; expected some of {sorted(values)}")
+        if set(changes) <= {*_LAMBDAS, "cost_per"}:
+            return self._with_costs(changes)
         return Game(**{**values, **changes})
+
+    def _with_costs(self, changes: dict[str, Any]) -> Game:
+        """A copy with new communication costs or ``cost_per``: only those are validated again.
+
+        A sweep over the ``λ``'s makes one game per point; the matrices are
+        already valid and shared (they are read-only).
+        """
+        new = object.__new__(Game)
+        for name in (*_MATRICES, "h", "discretization"):
+            object.__setattr__(new, name, getattr(self, name))
+        lam = {name: _as_real(name, changes.get(name, getattr(self, name))) for name in _LAMBDAS}
+        for name in ("lambda11", "lambda22"):
+            if lam[name] <= 0:
+                raise GameError(f"{name} must be > 0 (cost of an own transmission), got {lam[name]}")
+        for name, val in lam.items():
+            object.__setattr__(new, name, val)
+        cost_per = changes.get("cost_per", self.cost_per)
+        if cost_per not in COST_PER:
+            raise GameError(f"cost_per must be one of {list(COST_PER)}, got {cost_per!r}")
+        object.__setattr__(new, "cost_per", cost_per)
+        new._set_keys()
+        return new
+
+    @property
+    def structure_key(self) -> bytes:
+        """Content of everything but the communication costs and ``cost_per``: games with equal keys share cost graphs."""
+        return self._structure_key
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The game as nested tables, in the layout of the TOML format."""

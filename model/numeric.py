@@ -15,10 +15,12 @@ several threads (processes each have their own).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import casadi as ca
 import numpy as np
 
-__all__ = ["CSE_MAX_NODES", "NumericFunction", "flat_function", "small_cse", "sx_function"]
+__all__ = ["CSE_MAX_NODES", "NumericFunction", "flat_function", "mapped", "small_cse", "sx_function"]
 
 #: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
 CSE_MAX_NODES = 10_000
@@ -31,11 +33,16 @@ class NumericFunction:
     ----------
     f : casadi.Function
         Every input dense; exactly one output (use :func:`flat_function`).
+    *bound : float or array_like
+        Values of the last ``len(bound)`` inputs (a parameter vector such as
+        the costs' ``theta``), set once; a call then passes only the others.
     """
 
-    def __init__(self, f: ca.Function) -> None:
+    def __init__(self, f: ca.Function, *bound: float | np.ndarray) -> None:
         if f.n_out() != 1:
             raise ValueError(f"NumericFunction needs one output, {f.name()} has {f.n_out()}")
+        if len(bound) > f.n_in():
+            raise ValueError(f"{f.name()} has {f.n_in()} inputs, {len(bound)} bound values given")
         self.function = f
         self._buf, self._eval = f.buffer()
         self._args = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
@@ -43,6 +50,13 @@ class NumericFunction:
         for i, a in enumerate(self._args):
             self._buf.set_arg(i, memoryview(a))
         self._buf.set_res(0, memoryview(self._res))
+        self.bind(*bound)
+
+    def bind(self, *bound: float | np.ndarray) -> None:
+        """Set the last ``len(bound)`` inputs to new values."""
+        first = len(self._args) - len(bound)
+        for a, v in zip(self._args[first:], bound):
+            a[:] = np.ravel(v)
 
     def __call__(self, *args: float | np.ndarray) -> np.ndarray:
         for a, v in zip(self._args, args):
@@ -75,3 +89,9 @@ def flat_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_na
     """A Function whose single output stacks ``outputs``, each densified and column-major."""
     flat = ca.vertcat(*[ca.vec(ca.densify(o)) for o in outputs])
     return sx_function(name, inputs, [flat], input_names, ["out"])
+
+
+@lru_cache(maxsize=64)
+def mapped(f: ca.Function, K: int) -> ca.Function:
+    """``f`` over ``K`` points in one call; the last input (a parameter vector) is shared, not mapped."""
+    return f.map(f"{f.name()}_map{K}", "serial", K, [f.n_in() - 1], [])

@@ -27,8 +27,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import CostModel, spectral_radius
-from model.numeric import NumericFunction, flat_function
+from model import CostGraphs, CostModel, spectral_radius
+from model.numeric import NumericFunction, flat_function, mapped
 
 __all__ = [
     "IPOPT_DEFAULTS",
@@ -37,6 +37,7 @@ __all__ = [
     "KKTSystem",
     "cost_scale",
     "free_coordinates",
+    "kkt_functions",
     "kkt_system",
     "natural_residuals",
     "newton_step",
@@ -189,15 +190,9 @@ class KKTSystem:
 
     def __init__(self, cm: CostModel) -> None:
         self.cm = cm
-        p, q = ca.SX.sym("p"), ca.SX.sym("q")
-        pt = cm.point.call({"p": p, "q": q})
-        # JF transposed in the flat vector so that it reads row by row.
-        self._point = NumericFunction(flat_function("kkt_point", [p, q], [pt["J1"], pt["J2"], pt["F"], pt["JF"].T],
-                                                    ["p", "q"]))
-        c = cm.costs.call({"p": p, "q": q})
-        self._costs_flat = flat_function("costs_flat", [p, q], [c["J1"], c["J2"], c["dJ1_dp"], c["dJ2_dq"]],
-                                         ["p", "q"])
-        self._costs = NumericFunction(self._costs_flat)
+        point_flat, self._costs_flat = kkt_functions(cm.graphs)
+        self._point = NumericFunction(point_flat, cm.theta)
+        self._costs = NumericFunction(self._costs_flat, cm.theta)
         self._maps: dict[int, NumericFunction] = {}
         self._last_rho: tuple[float, float, float] | None = None
 
@@ -227,7 +222,7 @@ class KKTSystem:
         K = len(ps)
         fm = self._maps.get(K)
         if fm is None:
-            fm = self._maps[K] = NumericFunction(self._costs_flat.map(K))
+            fm = self._maps[K] = NumericFunction(mapped(self._costs_flat, K), self.cm.theta)
         J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
         finite = np.isfinite(J1) & np.isfinite(J2)
         with np.errstate(invalid="ignore"):
@@ -323,6 +318,24 @@ class KKTSystem:
         if res > KKT_TOL:
             return False, f"relative natural KKT residual {res:.3g} > {KKT_TOL:g}"
         return True, f"KKT point, natural residual {res:.2g}, rho = {rho:.6g}"
+
+
+@lru_cache(maxsize=16)
+def kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
+    """The flat ``(p, q, theta)`` Functions a :class:`KKTSystem` evaluates, once per graph structure.
+
+    ``point``: ``(J1, J2, F, JF)`` with ``JF`` row by row; ``costs``:
+    ``(J1, J2, ∂J1/∂p, ∂J2/∂q)``.
+    """
+    p, q, theta = ca.SX.sym("p"), ca.SX.sym("q"), ca.SX.sym("theta", graphs.symbols["theta"].numel())
+    args = {"p": p, "q": q, "theta": theta}
+    pt = graphs.point.call(args)
+    # JF transposed in the flat vector so that it reads row by row.
+    point = flat_function("kkt_point", [p, q, theta], [pt["J1"], pt["J2"], pt["F"], pt["JF"].T], ["p", "q", "theta"])
+    c = graphs.costs.call(args)
+    costs = flat_function("costs_flat", [p, q, theta], [c["J1"], c["J2"], c["dJ1_dp"], c["dJ2_dq"]],
+                          ["p", "q", "theta"])
+    return point, costs
 
 
 @lru_cache(maxsize=32)

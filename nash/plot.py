@@ -192,8 +192,8 @@ def plot_landscape(game: Game, path: str | os.PathLike, points: int = 101, title
     g = np.linspace(0.0, 1.0, points)
     P, Q = np.meshgrid(g, g, indexing="xy")
     rho = spectral_radii(cm.error_model, P.ravel(), Q.ravel()).reshape(P.shape)
-    J1 = np.array(cm.J1.map(P.size)(P.ravel()[None, :], Q.ravel()[None, :])).reshape(P.shape)
-    J2 = np.array(cm.J2.map(P.size)(P.ravel()[None, :], Q.ravel()[None, :])).reshape(P.shape)
+    J1 = np.array(cm.J1.map(P.size)(P.ravel()[None, :], Q.ravel()[None, :], cm.theta)).reshape(P.shape)
+    J2 = np.array(cm.J2.map(P.size)(P.ravel()[None, :], Q.ravel()[None, :], cm.theta)).reshape(P.shape)
     eqs = _certified(game)
     fig = _figure(9.0, 4.0)
     for k, (J, name, goal) in enumerate(((J1, "J_1", "player 1 minimises"), (J2, "J_2", "player 2 maximises"))):

@@ -136,13 +136,15 @@ def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | Non
         Unknown backend or invalid truncation.
     """
     cm = cost_model(game, sigma, truncation)
-    p, q = cm.J1.sx_in()
+    p, q, _ = cm.J1.sx_in()
+    theta = ca.DM(cm.theta)
     out: dict[str, ca.SX] = {"p": p, "q": q}
-    # Evaluating an SX Function on its own input symbols returns its expression.
-    out["J1"] = cm.J1(p, q)
-    out["J2"] = cm.J2(p, q)
-    out["dJ1_dp"], out["dJ1_dq"] = cm.grad_J1(p, q)
-    out["dJ2_dp"], out["dJ2_dq"] = cm.grad_J2(p, q)
+    # Evaluating an SX Function on its own input symbols returns its expression;
+    # the game's cost parameters theta enter as numbers.
+    out["J1"] = cm.J1(p, q, theta)
+    out["J2"] = cm.J2(p, q, theta)
+    out["dJ1_dp"], out["dJ1_dq"] = cm.grad_J1(p, q, theta)
+    out["dJ2_dp"], out["dJ2_dq"] = cm.grad_J2(p, q, theta)
     return out
 
 
@@ -261,7 +263,8 @@ def export_c_code(
     --------
     >>> paths = export_c_code(game, "build/c")                         # doctest: +SKIP
     >>> # cc -shared -fPIC -O2 -o libcosts.so build/c/ccgame_costs.c
-    >>> casadi.external("grad_J1", "./libcosts.so")(0.3, 0.6)          # doctest: +SKIP
+    >>> theta = cost_model(game).theta       # (lambda11, lambda12, lambda21, lambda22, c)
+    >>> casadi.external("grad_J1", "./libcosts.so")(0.3, 0.6, theta)   # doctest: +SKIP
     """
     if not isinstance(name, str) or not _C_NAME.fullmatch(name):
         raise OptionError(f"name must be a C identifier, got {name!r}")

@@ -50,8 +50,7 @@ def pgd_best_response(
     problem: PlayerProblem, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
 ) -> BestResponseResult:
     """Algorithm 1 on the player's own objective, with the verdict on its end point."""
-    df = problem.df
-    x, k, status = projected_gradient(lambda v: float(df(v, y)), x0, eta, kappa, max_iter)
+    x, k, status = projected_gradient(lambda v: problem.gradient(v, y), x0, eta, kappa, max_iter)
     tally = Tally(nit=k, nfev=1, ngev=k)
     none = {"multiplier": 0.0, "active_bound": None, "interval": None, "edge": None}
     if status == "non_finite":
@@ -62,13 +61,13 @@ def pgd_best_response(
                        message=f"the iterate x = {x:g} left the admissible set (rho >= 1); the cost graph means "
                                "nothing there", **none)
     if status == "max_iter":
-        return problem.result(y, "pgd", t0, tally, x=x, f=float(problem.f(x, y)), success=False,
+        return problem.result(y, "pgd", t0, tally, x=x, f=problem.value(x, y), success=False,
                        status="max_iter", message=f"no convergence in {max_iter} projected-gradient steps", **none)
     active = "upper" if x == 1.0 else "lower" if x == 0.0 else None
     # At an active bound the multiplier is the derivative pushing against it (CasADi's sign).
-    mult = -float(df(x, y)) if active else 0.0
+    mult = -problem.gradient(x, y) if active else 0.0
     return problem.result(
-        y, "pgd", t0, tally, x=x, f=float(problem.f(x, y)), success=True, status="converged",
+        y, "pgd", t0, tally, x=x, f=problem.value(x, y), success=True, status="converged",
         message=f"|x_new - x| <= kappa = {kappa:g} after {k} steps (Algorithm 1; a stationary point "
                 "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
         multiplier=mult, active_bound=active, interval=None, edge=None,

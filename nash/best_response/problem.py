@@ -10,13 +10,13 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import Game, OptionError, admissible_intervals, cost_model, spectral_radius
-from model.numeric import NumericFunction, flat_function, sx_function
+from model import CostGraphs, Game, OptionError, admissible_intervals, cost_model, spectral_radius
+from model.numeric import NumericFunction, flat_function, mapped, sx_function
 
 from ..kkt import IPOPT_DEFAULTS
 from .results import BestResponseResult, Tally
 
-__all__ = ["BR_IPOPT_OPTIONS", "PlayerProblem", "ipopt_options_key", "player_problem"]
+__all__ = ["BR_IPOPT_OPTIONS", "PlayerGraphs", "PlayerProblem", "ipopt_options_key", "player_graphs", "player_problem"]
 
 #: IPOPT options of the one-dimensional best response on top of :data:`IPOPT_DEFAULTS`:
 #: it starts at a scanned point close to the minimiser, so a small barrier parameter
@@ -31,22 +31,71 @@ BR_IPOPT_OPTIONS: dict[str, Any] = {
 }
 
 
+class PlayerGraphs:
+    """One player's objective as ``(x, y, theta)`` Functions and its parametric IPOPT solver.
+
+    Built once per graph structure (:class:`model.CostGraphs`), player and
+    IPOPT options by :func:`player_graphs`, so that games differing only in
+    their communication costs share them; :class:`PlayerProblem` binds one
+    game's ``theta``.
+    """
+
+    def __init__(self, graphs: CostGraphs, player: int, options: tuple = ()) -> None:
+        x, y = ca.SX.sym("x"), ca.SX.sym("y")
+        theta = ca.SX.sym("theta", graphs.symbols["theta"].numel())
+        if player == 1:
+            f = graphs.J1.call({"p": x, "q": y, "theta": theta})["J1"]
+        else:
+            f = -graphs.J2.call({"p": y, "q": x, "theta": theta})["J2"]
+        df = ca.gradient(f, x)
+        d2f = ca.gradient(df, x)
+        ins, names = [x, y, theta], ["x", "y", "theta"]
+        self.f = sx_function(f"f{player}", ins, [f], names, ["f"])
+        self.df = sx_function(f"df{player}", ins, [df], names, ["df"])
+        self.fgh = sx_function(f"fgh{player}", ins, [f, df, d2f], names, ["f", "df", "d2f"])
+        self.fgh_flat = flat_function(f"fgh{player}_flat", ins, [f, df, d2f], names)
+        self.player = player
+        self._nlp_parts = (x, y, theta, f)
+        self._options = dict(options)
+
+    @cached_property
+    def solver(self) -> ca.Function:
+        """IPOPT on ``min f(x; y, theta)/s`` over ``lo ≤ x ≤ hi``, parameters ``(y, s, theta)``; built on first use."""
+        x, y, theta, f = self._nlp_parts
+        # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
+        # is relative: costs scaled by 1e4 are the same game and must solve the same.
+        s = ca.SX.sym("s")
+        try:
+            return ca.nlpsol(f"br{self.player}", "ipopt", {"x": x, "p": ca.vertcat(y, s, theta), "f": f / s},
+                             {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **self._options})
+        except RuntimeError as exc:
+            first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
+            raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None
+
+
+@lru_cache(maxsize=32)
+def player_graphs(graphs: CostGraphs, player: int, options: tuple = ()) -> PlayerGraphs:
+    """The :class:`PlayerGraphs` of one graph structure and player, built once and cached."""
+    return PlayerGraphs(graphs, player, options)
+
+
 class PlayerProblem:
-    """Graphs and the parametric IPOPT solver of one player's best response.
+    """One player's best-response problem in one game: its graphs bound to the game's ``theta``.
 
     The objective to minimise is ``f(x; y) = J1(x, y)`` for player 1 and
     ``f(x; y) = −J2(y, x)`` for player 2; ``x`` is the player's own
-    probability, ``y`` the opponent's.  Built once per game, backend and
-    player by :func:`player_problem`.
+    probability, ``y`` the opponent's.  Built per game, backend and player
+    by :func:`player_problem`; the graphs and the IPOPT solver are shared
+    (:class:`PlayerGraphs`).
 
     Attributes
     ----------
     f, df : casadi.Function
-        ``(x, y) -> f`` and ``(x, y) -> f'``.
+        ``(x, y, theta) -> f`` and ``(x, y, theta) -> f'``.
     fgh : casadi.Function
-        ``(x, y) -> (f, f', f'')`` in one call (the Newton polish).
-    solver : casadi.Function
-        IPOPT on ``min f(x; y)/s`` over ``lo ≤ x ≤ hi`` with parameters ``(y, s)``.
+        ``(x, y, theta) -> (f, f', f'')`` in one call (the Newton polish).
+    theta : casadi.DM
+        The game's cost parameters, the third input of those Functions.
     """
 
     def __init__(
@@ -54,44 +103,30 @@ class PlayerProblem:
     ) -> None:
         self.cm = cost_model(game, sigma, truncation)
         self.player = player
-        x = ca.SX.sym("x")
-        y = ca.SX.sym("y")
-        if player == 1:
-            f = self.cm.J1.call({"p": x, "q": y})["J1"]
-        else:
-            f = -self.cm.J2.call({"p": y, "q": x})["J2"]
-        df = ca.gradient(f, x)
-        d2f = ca.gradient(df, x)
-        self.f = sx_function(f"f{player}", [x, y], [f], ["x", "y"], ["f"])
-        self.df = sx_function(f"df{player}", [x, y], [df], ["x", "y"], ["df"])
-        self.fgh = sx_function(f"fgh{player}", [x, y], [f, df, d2f], ["x", "y"], ["f", "df", "d2f"])
+        self.graphs = player_graphs(self.cm.graphs, player, options)
+        self.f, self.df, self.fgh = self.graphs.f, self.graphs.df, self.graphs.fgh
+        self.theta = ca.DM(self.cm.theta)
         # Numeric twins for the hot paths (see model.numeric).
-        self._f = NumericFunction(self.f)
-        self._fgh = NumericFunction(flat_function(f"fgh{player}_flat", [x, y], [f, df, d2f], ["x", "y"]))
+        self._f = NumericFunction(self.f, self.cm.theta)
+        self._fgh = NumericFunction(self.graphs.fgh_flat, self.cm.theta)
         self._maps: dict[int, NumericFunction] = {}
-        self._nlp_parts = (x, y, f)
-        self._options = dict(options)
 
-    @cached_property
-    def solver(self) -> ca.Function:
-        """The parametric IPOPT solver, built on first use (the certificates never need it)."""
-        x, y, f = self._nlp_parts
-        # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
-        # is relative: costs scaled by 1e4 are the same game and must solve the same.
-        s = ca.SX.sym("s")
-        try:
-            return ca.nlpsol(f"br{self.player}", "ipopt", {"x": x, "p": ca.vertcat(y, s), "f": f / s},
-                             {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **self._options})
-        except RuntimeError as exc:
-            first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
-            raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None
+    def ipopt(self, x0: float, y: float, scale: float, lo: float, hi: float) -> tuple[dict, dict]:
+        """IPOPT from ``x0`` on ``[lo, hi]`` against ``y``, objective divided by ``scale``: ``(solution, stats)``."""
+        solver = self.graphs.solver
+        sol = solver(x0=x0, p=ca.vertcat(y, scale, self.theta), lbx=lo, ubx=hi)
+        return sol, solver.stats()
+
+    def gradient(self, x: float, y: float) -> float:
+        """``f'(x; y)`` by a plain Function call."""
+        return float(self.df(x, y, self.theta))
 
     def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
         """``f`` at every point of ``xs`` in one vectorised evaluation."""
         n = len(xs)
         fm = self._maps.get(n)
         if fm is None:
-            fm = self._maps[n] = NumericFunction(self.f.map(n))
+            fm = self._maps[n] = NumericFunction(mapped(self.f, n), self.cm.theta)
         return fm(xs, y)
 
     def value(self, x: float, y: float) -> float:

@@ -98,8 +98,7 @@ def _candidates(segments: list[_Segment]) -> list[tuple[float, int, _Segment]]:
 def _polish_ipopt(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
                   ) -> tuple[float, float, float, str] | str:
     """IPOPT from the scanned point: ``(x, f, multiplier, status)``, or IPOPT's status if it failed."""
-    sol = problem.solver(x0=seg.xs[i], p=[y, scale], lbx=seg.lo, ubx=seg.hi)
-    st = problem.solver.stats()
+    sol, st = problem.ipopt(seg.xs[i], y, scale, seg.lo, seg.hi)
     tally.nit += int(st.get("iter_count", 0))
     tally.nfev += int(st.get("n_call_nlp_f", 0))
     tally.ngev += int(st.get("n_call_nlp_grad_f", 0))
@@ -109,7 +108,7 @@ def _polish_ipopt(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale
         return x, f, lam, status
     # IPOPT sometimes stalls at rounding level (e.g. Search_Direction_Becomes_Too_Small);
     # accept the point only if it is stationary to rounding and inside the interval.
-    g = float(problem.df(x, y))
+    g = problem.gradient(x, y)
     tally.ngev += 1
     if seg.lo < x < seg.hi and math.isfinite(f) and abs(g) <= 1e-9 * scale:
         return x, f, 0.0, f"{status} (accepted: |f'| = {abs(g):.1e} at rounding level)"

@@ -104,7 +104,7 @@ def scipy_best_response(cm: CostModel, player: int, y: float, centre: float) -> 
     nit = nfev = 0
 
     def f(x: float) -> float:
-        return float(cm.J1(x, y)) if player == 1 else -float(cm.J2(y, x))
+        return float(cm.J1(x, y, cm.theta)) if player == 1 else -float(cm.J2(y, x, cm.theta))
 
     best: tuple[float, float, tuple[float, float]] | None = None
     for lo, hi in intervals:

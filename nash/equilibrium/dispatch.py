@@ -264,8 +264,8 @@ def solve(
     # construction is reported apart from the solve itself.
     cm = cost_model(game, s.sigma, s.truncation)
     system = kkt_system(cm)
-    mcp_solver(cm)
-    fischer_burmeister(cm)
+    mcp_solver(cm.graphs)
+    fischer_burmeister(cm.graphs)
     player_problem(game, s.sigma, s.truncation, 1)
     player_problem(game, s.sigma, s.truncation, 2)
     setup_time = time.perf_counter() - t0

@@ -38,7 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import CostModel
+from model import CostGraphs
 from model.numeric import small_cse
 
 from ..kkt import IPOPT_DEFAULTS, KKTSystem
@@ -91,21 +91,23 @@ class McpSolver:
     of an iteration.
     """
 
-    def __init__(self, cm: CostModel) -> None:
+    def __init__(self, graphs: CostGraphs) -> None:
         p, q = ca.SX.sym("p"), ca.SX.sym("q")
-        F = cm.kkt.call({"p": p, "q": q})["F"]
+        theta = ca.SX.sym("theta", graphs.symbols["theta"].numel())
+        F = graphs.kkt.call({"p": p, "q": q, "theta": theta})["F"]
         a = ca.SX.sym("a", 2)
         b = ca.SX.sym("b", 2)
         z = ca.vertcat(p, q, a[0], b[0], a[1], b[1])          # z = (p, q, a1, b1, a2, b2)
-        diag = ca.diag(cm.Sigma.call({"p": p, "q": q})["Sigma"])
+        diag = ca.diag(graphs.Sigma.call({"p": p, "q": q, "theta": theta})["Sigma"])
         s = ca.SX.sym("s")
+        params = ca.vertcat(s, theta)
         g = ca.vertcat(F / s - a + b, diag)
         self.n_diag = int(diag.numel())
         comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
-        hess = ca.Function("nlp_hess_l", [z, s, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(comp, z)[0])],
+        hess = ca.Function("nlp_hess_l", [z, params, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(comp, z)[0])],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        self._nlp = {"x": z, "p": s, "f": comp, "g": small_cse([g])[0]}
+        self._nlp = {"x": z, "p": params, "f": comp, "g": small_cse([g])[0]}
         self._common = {**IPOPT_DEFAULTS, "hess_lag": hess}
         self.lbx = [0.0] * 6
         self.ubx = [1.0, 1.0] + [math.inf] * 4
@@ -124,10 +126,10 @@ class McpSolver:
         return ca.nlpsol("mcp_warm", "ipopt", self._nlp, {**self._common, **WARM_OPTIONS})
 
 
-@lru_cache(maxsize=32)
-def mcp_solver(cm: CostModel) -> McpSolver:
-    """The :class:`McpSolver` of a cost model, built once."""
-    return McpSolver(cm)
+@lru_cache(maxsize=16)
+def mcp_solver(graphs: CostGraphs) -> McpSolver:
+    """The :class:`McpSolver` of a graph structure, built once (its parameters are ``(s, theta)``)."""
+    return McpSolver(graphs)
 
 
 def run_mcp(system: KKTSystem, start: tuple[float, float],
@@ -140,7 +142,7 @@ def run_mcp(system: KKTSystem, start: tuple[float, float],
     with the warm options; otherwise IPOPT starts at ``start`` itself.
     """
     t0 = time.perf_counter()
-    mcp = mcp_solver(system.cm)
+    mcp = mcp_solver(system.cm.graphs)
     pred = system.predict(*start)
     if pred is not None:
         x = (pred.p, pred.q)
@@ -162,7 +164,7 @@ def run_mcp(system: KKTSystem, start: tuple[float, float],
         # multipliers are minus the gradient of the complementarity objective.
         grad = [z0[2] - z0[3], z0[4] - z0[5], z0[0], 1.0 - z0[0], z0[1], 1.0 - z0[1]]
         extra = {"lam_x0": [-v for v in grad], "lam_g0": mcp.lbg}
-    sol = solver(x0=z0, p=s0, lbx=mcp.lbx, ubx=mcp.ubx, lbg=mcp.lbg, ubg=mcp.ubg, **extra)
+    sol = solver(x0=z0, p=[s0, *system.cm.theta], lbx=mcp.lbx, ubx=mcp.ubx, lbg=mcp.lbg, ubg=mcp.ubg, **extra)
     st = solver.stats()
     z = np.array(sol["x"]).ravel()
     nit = int(st.get("iter_count", 0))

@@ -20,7 +20,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from model import CostModel
+from model import CostGraphs
 from model.numeric import sx_function
 
 from ..kkt import KKT_TOL, KKTSystem
@@ -29,18 +29,19 @@ from .results import Run
 __all__ = ["fischer_burmeister", "run_newton"]
 
 
-@lru_cache(maxsize=32)
-def fischer_burmeister(cm: CostModel) -> ca.Function:
-    """``(x, eps) -> (R, JR)``: the smoothed box Fischer–Burmeister residual and its Jacobian."""
+@lru_cache(maxsize=16)
+def fischer_burmeister(graphs: CostGraphs) -> ca.Function:
+    """``(x, eps, theta) -> (R, JR)``: the smoothed box Fischer–Burmeister residual and its Jacobian."""
     x = ca.SX.sym("x", 2)
     eps = ca.SX.sym("eps")
-    F = cm.kkt.call({"p": x[0], "q": x[1]})["F"]
+    theta = ca.SX.sym("theta", graphs.symbols["theta"].numel())
+    F = graphs.kkt.call({"p": x[0], "q": x[1], "theta": theta})["F"]
 
     def fb(u, v):
         return u + v - ca.sqrt(u**2 + v**2 + 2 * eps**2)
 
     R = ca.vertcat(*[fb(x[i], -fb(1 - x[i], -F[i])) for i in range(2)])
-    return sx_function("fb", [x, eps], [R, ca.jacobian(R, x)], ["x", "eps"], ["R", "JR"])
+    return sx_function("fb", [x, eps, theta], [R, ca.jacobian(R, x)], ["x", "eps", "theta"], ["R", "JR"])
 
 
 def run_newton(
@@ -48,7 +49,8 @@ def run_newton(
 ) -> Run:
     """Damped, projected Newton on the smoothed Fischer–Burmeister system from ``start``."""
     t0 = time.perf_counter()
-    fb = fischer_burmeister(system.cm)
+    fb = fischer_burmeister(system.cm.graphs)
+    theta = system.cm.theta
     x = np.clip(np.array(start, dtype=float), 0.0, 1.0)
     eps = eps0
     nfev = 0
@@ -57,7 +59,7 @@ def run_newton(
     def residual(xv, e):
         nonlocal nfev
         nfev += 1
-        out = fb.call({"x": xv, "eps": e})
+        out = fb.call({"x": xv, "eps": e, "theta": theta})
         return np.array(out["R"]).ravel(), np.array(out["JR"])
 
     def admissible(xv):

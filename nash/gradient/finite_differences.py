@@ -125,7 +125,7 @@ def finite_difference_derivatives(
 
     def J(a: float, b: float) -> tuple[float, float]:
         if (a, b) not in cache:
-            cache[(a, b)] = (float(cm.J1(a, b)), float(cm.J2(a, b)))
+            cache[(a, b)] = (float(cm.J1(a, b, cm.theta)), float(cm.J2(a, b, cm.theta)))
         return cache[(a, b)]
 
     def first(kind: str, axis: int, step_: float) -> np.ndarray:

@@ -17,12 +17,13 @@ __all__ = ["ad_derivatives", "inspect_gradients"]
 
 
 def ad_derivatives(cm: CostModel, p: float, q: float, source: str) -> SourceDerivatives:
-    g1 = [float(v) for v in cm.grad_J1(p, q)]
-    g2 = [float(v) for v in cm.grad_J2(p, q)]
+    t = cm.theta
+    g1 = [float(v) for v in cm.grad_J1(p, q, t)]
+    g2 = [float(v) for v in cm.grad_J2(p, q, t)]
     return SourceDerivatives(
         source=source, label=f"{source} [{cm.backend.label()}]",
         dJ1_dp=g1[0], dJ1_dq=g1[1], dJ2_dp=g2[0], dJ2_dq=g2[1],
-        hess_J1=np.array(cm.hess_J1(p, q)), hess_J2=np.array(cm.hess_J2(p, q)),
+        hess_J1=np.array(cm.hess_J1(p, q, t)), hess_J2=np.array(cm.hess_J2(p, q, t)),
     )
 
 
@@ -79,7 +80,7 @@ def inspect_gradients(
     trunc = cost_model(game, "truncated", truncation)
     sources: dict[str, SourceDerivatives] = {}
     with np.errstate(all="ignore"):
-        J1, J2 = float(exact.J1(p, q)), float(exact.J2(p, q))
+        J1, J2 = float(exact.J1(p, q, exact.theta)), float(exact.J2(p, q, exact.theta))
         bound = truncation_bound(discretize(game), p, q, int(trunc.truncation), rho)
         check_finite(game, p, q, rho, {"J1": J1, "J2": J2, "truncation_bound": bound})
         # The analytic sources first: if they overflow, that (not the stencil) is the answer.

@@ -45,7 +45,7 @@ def test_gradients_and_hessians_match_finite_differences(sigma, t, which, games)
             np.testing.assert_allclose(grad, want, rtol=FD_GRAD_RTOL, atol=1e-6 * max(1, np.abs(want).max()))
             hess = getattr(ev, f"hess_J{k}")
             gfun = getattr(cm, f"grad_J{k}")
-            Href = np.column_stack(fd_grad(lambda a, b, g=gfun: np.array([float(v) for v in g(a, b)]), p, q))
+            Href = np.column_stack(fd_grad(lambda a, b, g=gfun: np.array([float(v) for v in g(a, b, cm.theta)]), p, q))
             np.testing.assert_allclose(hess, Href, rtol=FD_HESS_RTOL, atol=1e-5 * max(1, np.abs(Href).max()))
             np.testing.assert_allclose(hess, hess.T, rtol=1e-10, atol=1e-10)
 
@@ -172,7 +172,7 @@ def test_evaluation_text_and_dict(scalar_game):
 
 def test_functions_are_named_with_named_io(scalar_game):
     cm = CostModel(scalar_game)
-    assert cm.J1.name() == "J1" and cm.J1.name_in() == ["p", "q"] and cm.J1.name_out() == ["J1"]
+    assert cm.J1.name() == "J1" and cm.J1.name_in() == ["p", "q", "theta"] and cm.J1.name_out() == ["J1"]
     assert cm.grad_J2.name_out() == ["dJ2_dp", "dJ2_dq"]
     assert cm.hess_J1.size_out(0) == (2, 2)
 
@@ -184,7 +184,7 @@ def test_first_order_map_is_in_the_complementarity_sign(games, which):
     game = games[which]
     cm, ref = cost_model(game), reference(game)
     for p, q in POINTS:
-        F, JF = (np.array(v) for v in cm.kkt(p, q))
+        F, JF = (np.array(v) for v in cm.kkt(p, q, cm.theta))
         G = ref.gradients(p, q)
         np.testing.assert_allclose(F.ravel(), [G[0, 0], -G[1, 1]], rtol=GRAD_RTOL, atol=GRAD_RTOL * np.abs(G).max())
 

@@ -7,29 +7,42 @@ import numpy as np
 import pytest
 
 from model import cost_model
-from model.numeric import CSE_MAX_NODES, NumericFunction, flat_function, sx_function
+from model.numeric import CSE_MAX_NODES, NumericFunction, flat_function, mapped, sx_function
 
 
 def test_numeric_function_equals_the_function_call(scalar_game):
     cm = cost_model(scalar_game)
-    p, q = ca.SX.sym("p"), ca.SX.sym("q")
-    out = cm.point.call({"p": p, "q": q})
-    flat = flat_function("point_flat", [p, q], [out["J1"], out["J2"], out["F"], out["JF"]], ["p", "q"])
-    fast = NumericFunction(flat)
+    p, q, t = ca.SX.sym("p"), ca.SX.sym("q"), ca.SX.sym("theta", 5)
+    out = cm.point.call({"p": p, "q": q, "theta": t})
+    flat = flat_function("point_flat", [p, q, t], [out["J1"], out["J2"], out["F"], out["JF"]], ["p", "q", "theta"])
+    fast = NumericFunction(flat, cm.theta)
     for pt in [(0.1, 0.2), (0.4, 0.5), (0.8, 0.95)]:
-        J1, J2, F, JF = cm.point(*pt)
+        J1, J2, F, JF = cm.point(*pt, cm.theta)
         want = np.concatenate([[float(J1), float(J2)], np.array(F).ravel(), np.array(JF).ravel(order="F")])
         np.testing.assert_array_equal(fast(*pt), want)
 
 
 def test_numeric_function_returns_a_copy_and_maps_over_points(scalar_game):
     cm = cost_model(scalar_game)
-    mapped = NumericFunction(cm.J1.map(5))
+    many = NumericFunction(mapped(cm.J1, 5), cm.theta)
     xs = np.linspace(0.1, 0.5, 5)
-    first = mapped(xs, 0.3)
-    second = mapped(xs[::-1], 0.3)
+    first = many(xs, 0.3)
+    second = many(xs[::-1], 0.3)
     np.testing.assert_array_equal(first, second[::-1])
-    np.testing.assert_array_equal(first, [float(cm.J1(x, 0.3)) for x in xs])
+    np.testing.assert_array_equal(first, [float(cm.J1(x, 0.3, cm.theta)) for x in xs])
+
+
+def test_a_bound_parameter_can_be_rebound(scalar_game):
+    """The bound theta is what the evaluation uses: rebinding it moves J1 by c*lambda11*(1-p)."""
+    cm = cost_model(scalar_game)
+    fast = NumericFunction(cm.J1, cm.theta)
+    base = fast(0.4, 0.5)[0]
+    theta = np.array(cm.theta)
+    theta[0] += 10.0
+    fast.bind(theta)
+    assert fast(0.4, 0.5)[0] - base == pytest.approx(10.0 * (1 - 0.4), rel=1e-12)
+    with pytest.raises(ValueError, match="inputs"):
+        NumericFunction(cm.J1, 1, 2, 3, 4)
 
 
 def test_numeric_function_needs_one_output(scalar_game):
@@ -42,7 +55,7 @@ def test_common_subexpression_elimination_keeps_the_values(pe_game):
     p, q = ca.SX.sym("p"), ca.SX.sym("q")
     # Derivatives taken afresh repeat subexpressions that the elimination merges.
     x = ca.vertcat(p, q)
-    g = ca.gradient(cm.J1(p, q), x)
+    g = ca.gradient(cm.J1(p, q, ca.DM(cm.theta)), x)
     outs = [g, ca.jacobian(g, x)]
     plain = ca.Function("plain", [p, q], outs)
     merged = sx_function("merged", [p, q], outs, ["p", "q"], ["F", "JF"])

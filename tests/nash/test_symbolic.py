@@ -127,7 +127,7 @@ def test_graph_stats_grow_with_t_p(scalar_game):
     exact = graph_stats(scalar_game, "exact")
     for s in [*stats, exact]:
         for f in s.functions.values():
-            assert f.n_free == 0 and f.symbols == ("p", "q")
+            assert f.n_free == 0 and {"p", "q"} <= set(f.symbols) <= {"p", "q", "theta"}
     assert exact.truncation is None and stats[1].label == "truncated(t_p=25)"
     assert set(exact.to_dict()["functions"]) == {"J1", "J2", "grad_J1", "grad_J2", "hess_J1", "hess_J2"}
 
@@ -149,13 +149,13 @@ def test_codegen_round_trip_matches_in_memory_functions(pe_game, tmp_path):
         ext = ca.external(name, str(lib))
         mem = getattr(cm, name)
         for p, q in [(0.3, 0.6), (0.0, 0.0), (0.8, 0.4)]:
-            a, b = ext(p, q), mem(p, q)
+            a, b = ext(p, q, cm.theta), mem(p, q, cm.theta)
             a, b = (a, b) if isinstance(a, tuple) else ((a,), (b,))
             for x, y in zip(a, b):
                 np.testing.assert_allclose(np.array(x), np.array(y), rtol=1e-12, atol=1e-12)
     # And the compiled costs are the game's costs.
     J1 = ca.external("J1", str(lib))
-    np.testing.assert_allclose(float(J1(0.3, 0.6)), ref.costs(0.3, 0.6)[0], rtol=1e-10)
+    np.testing.assert_allclose(float(J1(0.3, 0.6, cm.theta)), ref.costs(0.3, 0.6)[0], rtol=1e-10)
 
 
 @pytest.mark.parametrize("sub", ["a_file/sub", "a_file"])
