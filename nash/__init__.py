@@ -4,6 +4,7 @@ The pipeline continues from :mod:`model`:
 
     kkt (the first-order map's kernel) → best_response → certificate
     → equilibrium (one module a method, and the dispatcher ``solve``)
+    → sensitivity (the equilibrium's derivatives by the implicit function theorem)
 
 then the uses: gradient (four derivative sources), symbolic (expressions,
 graph sizes, C code), compare (solvers side by side), plot (figures), and
@@ -17,6 +18,7 @@ from .compare import compare as compare_solvers
 from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
 from .gradient import GradientReport, inspect_gradients, sylvester_derivatives
 from .output import OutputError
+from .sensitivity import Sensitivity, SensitivityError, sensitivity
 from .symbolic import CodegenError, export_c_code, expression_string, graph_stats
 
 __all__ = [
@@ -33,6 +35,8 @@ __all__ = [
     "GradientReport",
     "OutputError",
     "Run",
+    "Sensitivity",
+    "SensitivityError",
     "SolveResult",
     "best_response",
     "certify",
@@ -41,6 +45,7 @@ __all__ = [
     "expression_string",
     "graph_stats",
     "inspect_gradients",
+    "sensitivity",
     "solve",
     "sylvester_derivatives",
 ]
