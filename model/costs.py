@@ -56,7 +56,7 @@ from .formatting import format_matrix
 from .game import Game
 from .numeric import sx_function
 from .riccati import SaddlePoint, saddle_point
-from .sigma import SigmaBackend, make_sigma_backend
+from .sigma import SigmaBackend, check_size, make_sigma_backend, resolve_sigma
 from .validation import check_probability
 
 __all__ = ["COST_PARAMETERS", "GRAPH_CACHE_SIZE", "CostEvaluation", "CostGraphs", "CostModel", "cost_graphs", "cost_model", "cost_parameters",
@@ -183,15 +183,19 @@ class CostGraphs:
     the graphs that games of one :func:`cost_structure` share.
     """
 
-    def __init__(self, structure: Game, sigma: str = "exact", truncation: int | None = None) -> None:
-        self.backend: SigmaBackend = make_sigma_backend(sigma, truncation)
+    def __init__(self, structure: Game, sigma: str = "auto", truncation: int | None = None) -> None:
+        self.backend: SigmaBackend = make_sigma_backend(resolve_sigma(sigma, structure.n, truncation), truncation)
+        # Before the saddle point, the discretisation and the graph: a game too large for the
+        # backend is refused in milliseconds, with the estimate and the backend that would serve.
+        check_size(self.backend, structure.n)
         self.saddle: SaddlePoint = saddle_point(structure)
         self.error_model: ErrorModel = discretize(structure)
         t0 = time.perf_counter()
         em = self.error_model
-        p = ca.SX.sym("p")
-        q = ca.SX.sym("q")
-        theta = ca.SX.sym("theta", len(COST_PARAMETERS))
+        sym = self.symbol = self.backend.symbol
+        p = sym.sym("p")
+        q = sym.sym("q")
+        theta = sym.sym("theta", len(COST_PARAMETERS))
         S = self.backend.build(em, p, q)
         trace = ca.sum1(ca.sum2(ca.DM(em.Lambda_tilde) * S))
         lam11, lam12, lam21, lam22, c = (theta[i] for i in range(len(COST_PARAMETERS)))
@@ -262,13 +266,13 @@ GRAPH_CACHE_SIZE = 16
 _GRAPHS: OrderedDict[tuple[bytes, str, int | None], CostGraphs] = OrderedDict()
 
 
-def cost_graphs(game: Game, sigma: str = "exact", truncation: int | None = None) -> CostGraphs:
+def cost_graphs(game: Game, sigma: str = "auto", truncation: int | None = None) -> CostGraphs:
     """The :class:`CostGraphs` of ``game``'s structure (:attr:`Game.structure_key`), built once and cached.
 
     Games that differ only in their communication costs and ``cost_per``
     get the same object; the last :data:`GRAPH_CACHE_SIZE` structures are kept.
     """
-    backend = make_sigma_backend(sigma, truncation)
+    backend = make_sigma_backend(resolve_sigma(sigma, game.n, truncation), truncation)
     key = (game.structure_key, backend.name, backend.truncation)
     graphs = _GRAPHS.get(key)
     if graphs is None:
@@ -292,8 +296,9 @@ class CostModel:
     Parameters
     ----------
     game : Game
-    sigma : {"exact", "truncated"}
-        Σ∞ backend (see :mod:`model.sigma`).
+    sigma : {"auto", "exact", "structured", "truncated"}
+        Σ∞ backend (see :mod:`model.sigma`); ``"auto"`` (default) takes exact
+        for small games and structured above (:func:`model.sigma.choose_sigma`).
     truncation : int, optional
         ``t_p`` of the truncated backend (default 400).
 
@@ -337,7 +342,7 @@ class CostModel:
     >>> float(cm.J1(0.4, 0.5, cm.theta))                       # doctest: +SKIP
     """
 
-    def __init__(self, game: Game, sigma: str = "exact", truncation: int | None = None) -> None:
+    def __init__(self, game: Game, sigma: str = "auto", truncation: int | None = None) -> None:
         self.game = game
         self.theta = cost_parameters(game)
         self.graphs = cost_graphs(game, sigma, truncation)
@@ -467,12 +472,13 @@ class CostModel:
         )
 
 
-def cost_model(game: Game, sigma: str = "exact", truncation: int | None = None) -> CostModel:
+def cost_model(game: Game, sigma: str = "auto", truncation: int | None = None) -> CostModel:
     """The :class:`CostModel` of ``game`` and backend, built once and cached.
 
     ``truncation=None`` with ``sigma="truncated"`` is the default ``t_p`` and
     shares its cache entry.
     """
+    sigma = resolve_sigma(sigma, game.n, truncation)
     return _cached_cost_model(game, sigma, make_sigma_backend(sigma, truncation).truncation)
 
 

@@ -15,6 +15,7 @@ __all__ = [
     "OptionError",
     "ParameterError",
     "ProbabilityError",
+    "ProblemSizeError",
 ]
 
 
@@ -49,4 +50,12 @@ class NumericalRangeError(GameError):
     derivatives) instead of letting ``inf`` or ``NaN`` travel on.  The message
     names the quantity, the input responsible (usually ``h``, or entries of
     very different sizes) and the range that works.
+    """
+
+
+class ProblemSizeError(OptionError):
+    """The game is too large for the Σ∞ backend asked for (estimated before anything is built).
+
+    The message names the estimate (memory, work per evaluation, graph size),
+    the limit, and the backend that would serve the game, if any.
     """

@@ -327,7 +327,8 @@ def kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
     ``point``: ``(J1, J2, F, JF)`` with ``JF`` row by row; ``costs``:
     ``(J1, J2, ∂J1/∂p, ∂J2/∂q)``.
     """
-    p, q, theta = ca.SX.sym("p"), ca.SX.sym("q"), ca.SX.sym("theta", graphs.symbols["theta"].numel())
+    sym = graphs.symbol
+    p, q, theta = sym.sym("p"), sym.sym("q"), sym.sym("theta", graphs.symbols["theta"].numel())
     args = {"p": p, "q": q, "theta": theta}
     pt = graphs.point.call(args)
     # JF transposed in the flat vector so that it reads row by row.

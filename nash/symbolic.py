@@ -115,6 +115,13 @@ class GraphStats:
 
 
 
+def scalar_backend(sigma: str) -> str:
+    """The backend whose graph is scalar (SX) for ``sigma``: the exact backend's graph holds a
+    numeric LU node, so its expressions and C code come from the symbolic solve
+    (:class:`model.sigma.SymbolicExactSigma`, the same equation, small n only)."""
+    return "exact-symbolic" if sigma == "exact" else sigma
+
+
 def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | None = None) -> dict[str, ca.SX]:
     """The SX expressions of the costs and their partials, in the symbols ``p``, ``q``.
 
@@ -135,8 +142,9 @@ def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | Non
     OptionError
         Unknown backend or invalid truncation.
     """
-    cm = cost_model(game, sigma, truncation)
-    p, q, _ = cm.J1.sx_in()
+    cm = cost_model(game, scalar_backend(sigma), truncation)
+    # SX for the scalar backends; MX where the graph holds a numeric node (exact: one LU).
+    p, q, _ = cm.J1.sx_in() if cm.J1.is_a("SXFunction") else cm.J1.mx_in()
     theta = ca.DM(cm.theta)
     out: dict[str, ca.SX] = {"p": p, "q": q}
     # Evaluating an SX Function on its own input symbols returns its expression;
@@ -194,7 +202,7 @@ def _function_stats(f: ca.Function) -> FunctionStats:
     used = tuple(name for i, name in enumerate(f.name_in())
                  if any(f.jac_sparsity(o, i).nnz() > 0 for o in range(f.n_out())))
     return FunctionStats(name=f.name(), n_nodes=int(f.n_nodes()), n_instructions=int(f.n_instructions()),
-                         n_free=len(f.free_sx()), symbols=used)
+                         n_free=len(f.free_sx() if f.is_a("SXFunction") else f.free_mx()), symbols=used)
 
 
 def graph_stats(game: Game, sigma: str = "exact", truncation: int | None = None) -> GraphStats:
@@ -268,7 +276,7 @@ def export_c_code(
     """
     if not isinstance(name, str) or not _C_NAME.fullmatch(name):
         raise OptionError(f"name must be a C identifier, got {name!r}")
-    cm = cost_model(game, sigma, truncation)
+    cm = cost_model(game, scalar_backend(sigma), truncation)
     funcs = (cm.J1, cm.J2, cm.grad_J1, cm.grad_J2, cm.hess_J1, cm.hess_J2)
     path = Path(directory)
     if path.exists() and not path.is_dir():

@@ -9,13 +9,55 @@ through :meth:`SigmaBackend.bound`.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi as ca
 
 from ..discretization import ErrorModel
 
-__all__ = ["SigmaBackend"]
+__all__ = ["MAX_FLOPS", "MAX_INSTRUCTIONS", "MAX_MEMORY", "SigmaBackend", "SizeEstimate"]
+
+#: Largest estimated memory a backend may need for one game (bytes).
+MAX_MEMORY = 2 * 2**30
+#: Largest estimated floating-point work of one evaluation of Σ∞ and its first and
+#: second derivatives (about a second at a few GFlop/s).
+MAX_FLOPS = 2e10
+#: Largest estimated number of instructions of a scalar (SX) cost graph (building
+#: one takes about 1.5 µs an instruction, evaluating it about 1 ns).
+MAX_INSTRUCTIONS = 3e7
+
+
+@dataclass(frozen=True)
+class SizeEstimate:
+    """What a backend would need for a game of size n, estimated before anything is built.
+
+    Attributes
+    ----------
+    memory : float
+        Bytes.
+    flops : float
+        Floating-point operations of one evaluation of Σ∞ with its first and
+        second derivatives.
+    instructions : float
+        Instructions of the scalar graph (0 for a backend whose graph holds a
+        numeric node).
+    """
+
+    memory: float
+    flops: float
+    instructions: float
+
+    def excess(self) -> str | None:
+        """Which limit the estimate exceeds, as text; ``None`` if it fits."""
+        if self.memory > MAX_MEMORY:
+            return f"about {self.memory / 2**30:.3g} GiB of memory (limit {MAX_MEMORY / 2**30:.3g} GiB)"
+        if self.flops > MAX_FLOPS:
+            return (f"about {self.flops:.2g} floating-point operations per evaluation "
+                    f"(limit {MAX_FLOPS:.2g})")
+        if self.instructions > MAX_INSTRUCTIONS:
+            return f"a graph of about {self.instructions:.2g} instructions (limit {MAX_INSTRUCTIONS:.2g})"
+        return None
 
 
 class SigmaBackend(ABC):
@@ -27,11 +69,19 @@ class SigmaBackend(ABC):
     """
 
     name: ClassVar[str]
+    #: Symbol type of the graph the backend builds into: ``ca.SX`` (scalar expressions), or
+    #: ``ca.MX`` for a backend whose graph holds matrix-valued or external nodes; the
+    #: cost graphs and every solver built on them use the same type.
+    symbol: ClassVar[type] = ca.SX
     truncation: int | None = None
 
     @abstractmethod
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
-        """Return the symbolic 2n×2n matrix Σ∞(p, q)."""
+        """Return the symbolic 2n×2n matrix Σ∞(p, q) (``p``, ``q`` and the result of type :attr:`symbol`)."""
+
+    @abstractmethod
+    def estimate(self, n: int) -> SizeEstimate:
+        """What building and evaluating this backend for a game of size ``n`` would need."""
 
     def bound(self, model: ErrorModel, p: float, q: float, rho: float) -> float | None:
         """Bound on ``‖Σ∞ − built graph‖_F`` at ``(p, q)``; ``None`` if exact."""

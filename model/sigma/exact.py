@@ -22,10 +22,10 @@ import casadi as ca
 import numpy as np
 
 from ..discretization import ErrorModel
-from ..stein import mask_vech, stein_matrix, tri_indices, vech
-from .base import SigmaBackend
+from ..stein import mask_vech, stein_matrix, tri_indices, unvech_sx, vech
+from .base import SigmaBackend, SizeEstimate
 
-__all__ = ["ExactSigma", "unvech_index"]
+__all__ = ["ExactSigma", "SymbolicExactSigma", "unvech_index"]
 
 
 def unvech_index(N: int) -> list[int]:
@@ -43,6 +43,12 @@ class ExactSigma(SigmaBackend):
     name = "exact"
     symbol: ClassVar[type] = ca.MX
 
+    def estimate(self, n: int) -> SizeEstimate:
+        # k = N(N+1)/2 unknowns: the operator T, the matrix of the solve and its LU (k² each,
+        # a few copies), and one O(k³) factorisation per solve node (Σ∞ and its derivatives: ~6).
+        k = n * (2 * n + 1)
+        return SizeEstimate(memory=6 * 8.0 * k * k, flops=6 * (2 / 3) * float(k) ** 3, instructions=0.0)
+
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
         T = stein_matrix(model)
         k = T.shape[0]
@@ -52,3 +58,32 @@ class ExactSigma(SigmaBackend):
         v = ca.solve(lhs, rhs, "lapacklu")
         N = 2 * model.n
         return ca.reshape(v[unvech_index(N)], N, N)
+
+
+class SymbolicExactSigma(ExactSigma):
+    """The same solve written symbolically into an SX graph: closed-form expressions and C code.
+
+    CasADi factorises the vech system symbolically (no pivoting on values), so
+    the graph grows as about n⁶ (n = 5: 1.7 M instructions) and loses digits
+    near ρ → 1 (relative 3e-7 at ρ = 0.998 on ``tests.helpers.NEAR_ONE_GAME``,
+    where the LU node of :class:`ExactSigma` keeps 1e-11).  It exists for what
+    only a scalar graph can give: printed expressions and self-contained C code
+    (:mod:`nash.symbolic`); solvers use :class:`ExactSigma`.
+    """
+
+    name = "exact-symbolic"
+    symbol: ClassVar[type] = ca.SX
+
+    def estimate(self, n: int) -> SizeEstimate:
+        # Measured: about 10 k³ instructions for Σ∞ (k = N(N+1)/2), three times that with
+        # the derivative graphs; ~100 bytes a node.
+        k = n * (2 * n + 1)
+        instructions = 30.0 * float(k) ** 3
+        return SizeEstimate(memory=100.0 * instructions, flops=instructions, instructions=instructions)
+
+    def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
+        T = stein_matrix(model)
+        m = mask_vech(p, q, model.n)
+        lhs = ca.SX.eye(T.shape[0]) - ca.diag(m) @ ca.DM(T)
+        rhs = m * ca.DM(vech(model.W))
+        return unvech_sx(ca.solve(lhs, rhs), 2 * model.n)

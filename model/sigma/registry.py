@@ -1,4 +1,4 @@
-"""Σ∞ backends by name."""
+"""Σ∞ backends by name, the automatic choice by size, and the size guard."""
 
 from __future__ import annotations
 
@@ -6,14 +6,83 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import OptionError
+from ..errors import OptionError, ProblemSizeError
 from .base import SigmaBackend
-from .exact import ExactSigma
+from .exact import ExactSigma, SymbolicExactSigma
+from .structured import StructuredSigma
 from .truncated import DEFAULT_TRUNCATION, MAX_TRUNCATION, TruncatedSigma
 
-__all__ = ["SIGMA_BACKENDS", "make_sigma_backend", "resolve_truncation"]
+__all__ = [
+    "AUTO",
+    "AUTO_EXACT_MAX_N",
+    "SIGMA_BACKENDS",
+    "SIGMA_CHOICES",
+    "check_size",
+    "choose_sigma",
+    "make_sigma_backend",
+    "resolve_sigma",
+    "resolve_truncation",
+]
 
-SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {"exact": ExactSigma, "truncated": TruncatedSigma}
+SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {
+    "exact": ExactSigma, "exact-symbolic": SymbolicExactSigma, "structured": StructuredSigma,
+    "truncated": TruncatedSigma,
+}
+#: The automatic choice: resolved by the game's size (:func:`choose_sigma`).
+AUTO = "auto"
+#: Every accepted value of ``sigma``.
+SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
+#: Largest n for which ``"auto"`` takes the exact backend: below it the LU of the
+#: N(N+1)/2-unknown system (a few µs to a ms) is cheaper than the structured solver's
+#: fixed cost per evaluation (a Python callback and a few GMRES iterations); measured
+#: by benchmarks/bench_scale.py.
+AUTO_EXACT_MAX_N = 4
+
+
+def choose_sigma(n: int) -> str:
+    """The backend ``sigma="auto"`` takes for a game of size ``n``: exact while small, then structured.
+
+    Raises
+    ------
+    ProblemSizeError
+        No backend fits the game (see :func:`check_size`).
+    """
+    order = ("exact", "structured") if n <= AUTO_EXACT_MAX_N else ("structured", "exact")
+    for name in order:
+        if SIGMA_BACKENDS[name]().estimate(n).excess() is None:
+            return name
+    check_size(make_sigma_backend("structured"), n)
+    raise AssertionError("unreachable: check_size raised")  # pragma: no cover
+
+
+def resolve_sigma(sigma: Any, n: int, truncation: Any = None) -> str:
+    """A concrete backend name: ``sigma`` itself, or :func:`choose_sigma` for ``"auto"``/``None``."""
+    if sigma is None or (isinstance(sigma, str) and sigma == AUTO):
+        if truncation is not None:
+            raise OptionError(f"truncation applies only to sigma='truncated', got truncation={truncation!r} "
+                              f"with sigma={sigma!r}")
+        return choose_sigma(n)
+    make_sigma_backend(sigma, truncation)
+    return sigma
+
+
+def check_size(backend: SigmaBackend, n: int) -> None:
+    """Refuse, before anything is built, a game too large for ``backend``.
+
+    Raises
+    ------
+    ProblemSizeError
+        One line: the backend, ``n``, the estimate that exceeds its limit, and
+        the backend that would serve the game (or that none would).
+    """
+    excess = backend.estimate(n).excess()
+    if excess is None:
+        return
+    serving = [name for name, cls in SIGMA_BACKENDS.items() if name not in (backend.name, "exact-symbolic")
+               and (cls(DEFAULT_TRUNCATION) if name == "truncated" else cls()).estimate(n).excess() is None]
+    hint = (f"sigma={serving[0]!r} would serve it" if serving else
+            f"no backend serves it (structured: {StructuredSigma().estimate(n).excess()})")
+    raise ProblemSizeError(f"n = {n} is too large for sigma={backend.label()!r}: it would need {excess}; {hint}")
 
 
 def make_sigma_backend(name: Any, truncation: Any = None) -> SigmaBackend:
@@ -21,17 +90,19 @@ def make_sigma_backend(name: Any, truncation: Any = None) -> SigmaBackend:
 
     Parameters
     ----------
-    name : {"exact", "truncated"}
+    name : {"exact", "structured", "truncated"}
     truncation : int, optional
-        ``t_p`` for ``"truncated"`` (default 400); not accepted for ``"exact"``.
+        ``t_p`` for ``"truncated"`` (default 400); not accepted for the others.
 
     Raises
     ------
     OptionError
         Unknown name (the message lists the valid ones) or invalid truncation.
     """
+    if isinstance(name, str) and name == AUTO:
+        raise OptionError("sigma='auto' is chosen by the game's size: resolve it with resolve_sigma(sigma, n)")
     if not isinstance(name, str) or name not in SIGMA_BACKENDS:
-        raise OptionError(f"sigma must be one of {sorted(SIGMA_BACKENDS)}, got {name!r}")
+        raise OptionError(f"sigma must be one of {list(SIGMA_CHOICES)}, got {name!r}")
     cls = SIGMA_BACKENDS[name]
     if name == "truncated":
         t = DEFAULT_TRUNCATION if truncation is None else truncation

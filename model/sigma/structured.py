@@ -25,7 +25,8 @@ import numpy as np
 
 from ..discretization import ErrorModel
 from ..structured_stein import StructuredStein, structured_stein
-from .base import SigmaBackend
+from ..structured_stein import GMRES_MAXITER
+from .base import SigmaBackend, SizeEstimate
 
 __all__ = ["SigmaDerivatives", "StructuredSigma", "sigma_function"]
 
@@ -122,6 +123,14 @@ class StructuredSigma(SigmaBackend):
 
     name = "structured"
     symbol: ClassVar[type] = ca.MX
+
+    def estimate(self, n: int) -> SizeEstimate:
+        # The Krylov basis (GMRES_MAXITER + 1 matrices N×N), the complex factorisation and the
+        # derivative cache; per GMRES iteration four complex and two real N×N products
+        # (~36 N³), ~50 iterations per solve, 6 solves for Σ∞ and its first and second derivatives.
+        N = 2.0 * n
+        return SizeEstimate(memory=8.0 * N * N * (GMRES_MAXITER + 1 + 60), flops=6 * 50 * 36 * N**3,
+                            instructions=0.0)
 
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
         return sigma_function(model)(p, q)

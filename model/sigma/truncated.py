@@ -12,7 +12,7 @@ import casadi as ca
 from ..admissible import truncation_bound
 from ..discretization import ErrorModel
 from ..stein import mask_vech, stein_matrix, unvech_sx, vech
-from .base import SigmaBackend
+from .base import SigmaBackend, SizeEstimate
 
 __all__ = ["DEFAULT_TRUNCATION", "MAX_TRUNCATION", "TruncatedSigma"]
 
@@ -29,6 +29,14 @@ class TruncatedSigma(SigmaBackend):
 
     def __init__(self, truncation: int = DEFAULT_TRUNCATION) -> None:
         self.truncation = truncation
+
+    def estimate(self, n: int) -> SizeEstimate:
+        # Each term multiplies the dense k×k operator T into the last one: 2k² instructions,
+        # about three times that with the gradient and Hessian graphs; ~100 bytes a node.
+        k = n * (2 * n + 1)
+        instructions = 3.0 * self.truncation * 2 * k * k
+        return SizeEstimate(memory=100.0 * instructions + 8.0 * k * k, flops=instructions,
+                            instructions=instructions)
 
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
         T = ca.DM(stein_matrix(model))

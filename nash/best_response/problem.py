@@ -41,8 +41,9 @@ class PlayerGraphs:
     """
 
     def __init__(self, graphs: CostGraphs, player: int, options: tuple = ()) -> None:
-        x, y = ca.SX.sym("x"), ca.SX.sym("y")
-        theta = ca.SX.sym("theta", graphs.symbols["theta"].numel())
+        sym = self.symbol = graphs.symbol
+        x, y = sym.sym("x"), sym.sym("y")
+        theta = sym.sym("theta", graphs.symbols["theta"].numel())
         if player == 1:
             f = graphs.J1.call({"p": x, "q": y, "theta": theta})["J1"]
         else:
@@ -64,7 +65,7 @@ class PlayerGraphs:
         x, y, theta, f = self._nlp_parts
         # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
         # is relative: costs scaled by 1e4 are the same game and must solve the same.
-        s = ca.SX.sym("s")
+        s = self.symbol.sym("s")
         try:
             return ca.nlpsol(f"br{self.player}", "ipopt", {"x": x, "p": ca.vertcat(y, s, theta), "f": f / s},
                              {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **self._options})

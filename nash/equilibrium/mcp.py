@@ -92,19 +92,20 @@ class McpSolver:
     """
 
     def __init__(self, graphs: CostGraphs) -> None:
-        p, q = ca.SX.sym("p"), ca.SX.sym("q")
-        theta = ca.SX.sym("theta", graphs.symbols["theta"].numel())
+        sym = graphs.symbol
+        # One symbol for all six variables (an MX graph differentiates only with respect to symbols).
+        z = sym.sym("z", 6)                                    # z = (p, q, a1, b1, a2, b2)
+        p, q = z[0], z[1]
+        a, b = ca.vertcat(z[2], z[4]), ca.vertcat(z[3], z[5])
+        theta = sym.sym("theta", graphs.symbols["theta"].numel())
         F = graphs.kkt.call({"p": p, "q": q, "theta": theta})["F"]
-        a = ca.SX.sym("a", 2)
-        b = ca.SX.sym("b", 2)
-        z = ca.vertcat(p, q, a[0], b[0], a[1], b[1])          # z = (p, q, a1, b1, a2, b2)
         diag = ca.diag(graphs.Sigma.call({"p": p, "q": q, "theta": theta})["Sigma"])
-        s = ca.SX.sym("s")
+        s = sym.sym("s")
         params = ca.vertcat(s, theta)
         g = ca.vertcat(F / s - a + b, diag)
         self.n_diag = int(diag.numel())
         comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
-        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+        lam_f, lam_g = sym.sym("lam_f"), sym.sym("lam_g", g.numel())
         hess = ca.Function("nlp_hess_l", [z, params, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(comp, z)[0])],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         self._nlp = {"x": z, "p": params, "f": comp, "g": small_cse([g])[0]}

@@ -32,9 +32,10 @@ __all__ = ["fischer_burmeister", "run_newton"]
 @lru_cache(maxsize=16)
 def fischer_burmeister(graphs: CostGraphs) -> ca.Function:
     """``(x, eps, theta) -> (R, JR)``: the smoothed box Fischer–Burmeister residual and its Jacobian."""
-    x = ca.SX.sym("x", 2)
-    eps = ca.SX.sym("eps")
-    theta = ca.SX.sym("theta", graphs.symbols["theta"].numel())
+    sym = graphs.symbol
+    x = sym.sym("x", 2)
+    eps = sym.sym("eps")
+    theta = sym.sym("theta", graphs.symbols["theta"].numel())
     F = graphs.kkt.call({"p": x[0], "q": x[1], "theta": theta})["F"]
 
     def fb(u, v):

@@ -68,12 +68,9 @@ def test_near_one_game_is_well_conditioned_for_a_dense_solve():
                                    atol=SOLVE_RTOL * np.abs(want).max())
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: the exact backend's symbolic solve (ExactSigma: ca.solve on SX) loses digits near (p, q) = (1, 1): "
-    "relative error 3e-7 at (1, 1) (rho = 0.998) and 2e-6 at rho = 0.999, while a dense LU solve of the same "
-    "vech system is accurate to 1e-11; towards rho = 1 - 1e-9 the graph's J1 is off by a factor 3 and "
-    "changes sign (the edge values best_response scans)"))
 def test_exact_backend_keeps_its_digits_near_p_q_one():
+    """Formerly a strict xfail: the symbolic SX solve lost digits here (relative 3e-7 at (1, 1),
+    rho = 0.998); the numeric LU node pivots on values and keeps SOLVE_RTOL."""
     game = Game(**NEAR_ONE_GAME)
     cm, ref = cost_model(game, "exact"), reference(game)
     for p, q in _near_one_points(ref):
@@ -140,7 +137,8 @@ def test_truncated_evaluation_reports_its_bound_and_exact_reports_none(scalar_ga
 
 
 def test_unknown_backend_and_bad_truncation():
-    with pytest.raises(OptionError, match=r"sigma must be one of \['exact', 'truncated'\], got 'kron'"):
+    choices = r"\['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\]"
+    with pytest.raises(OptionError, match=rf"sigma must be one of {choices}, got 'kron'"):
         make_sigma_backend("kron")
     with pytest.raises(OptionError, match="truncation must be an integer >= 1, got 0"):
         make_sigma_backend("truncated", 0)

@@ -266,7 +266,7 @@ def test_player_must_be_one_or_two(scalar_game, player):
 @pytest.mark.parametrize("kwargs, error, match", [
     ({"method": "brent"}, OptionError, r"method must be one of \['ipopt', 'newton', 'pgd'\], got 'brent'"),
     ({"method": None}, OptionError, "method must be one of"),
-    ({"sigma": "dense"}, OptionError, r"sigma must be one of \['exact', 'truncated'\], got 'dense'"),
+    ({"sigma": "dense"}, OptionError, r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\], got 'dense'"),
     ({"sigma": "truncated", "truncation": 0}, OptionError, "truncation must be an integer >= 1, got 0"),
     ({"sigma": "truncated", "truncation": 2.5}, OptionError, "truncation must be an integer >= 1"),
     ({"truncation": 25}, OptionError, "truncation applies only to sigma='truncated'"),

@@ -102,7 +102,7 @@ def test_certificate_dict_is_json_ready(scalar_game):
     ({"p": "x"}, ProbabilityError, r"p must be a number in \[0, 1\]"),
     ({"q": -0.1}, ProbabilityError, r"q must be a number in \[0, 1\], got -0.1"),
     ({"q": float("nan")}, ProbabilityError, r"q must be a number in \[0, 1\]"),
-    ({"sigma": "dense"}, OptionError, r"sigma must be one of \['exact', 'truncated'\], got 'dense'"),
+    ({"sigma": "dense"}, OptionError, r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\], got 'dense'"),
     ({"sigma": "truncated", "truncation": 0}, OptionError, "truncation must be an integer >= 1, got 0"),
     ({"truncation": 25}, OptionError, "truncation applies only to sigma='truncated'"),
     ({"rtol": 0.0}, OptionError, "rtol must be a positive number, got 0.0"),

@@ -250,7 +250,7 @@ def test_pareto_dominance(scalar_game):
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"method": "simplex"}, "method must be one of .*mcp-newton"),
-    ({"sigma": "dense"}, r"sigma must be one of \['exact', 'truncated'\]"),
+    ({"sigma": "dense"}, r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\]"),
     ({"truncation": 25}, "truncation applies only to sigma='truncated'"),
     ({"sigma": "truncated", "truncation": 0}, "truncation must be an integer >= 1"),
     ({"starts": 0}, "starts must be >= 1"),
