@@ -24,8 +24,7 @@ import casadi as ca
 import numpy as np
 
 from ..discretization import ErrorModel
-from ..structured_stein import StructuredStein, structured_stein
-from ..structured_stein import GMRES_MAXITER
+from ..structured_stein import GMRES_MAXITER, StructuredStein, structured_stein
 from .base import SigmaBackend, SizeEstimate
 
 __all__ = ["SigmaDerivatives", "StructuredSigma", "sigma_function"]
