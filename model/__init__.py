@@ -31,6 +31,7 @@ from .errors import (
     OptionError,
     ParameterError,
     ProbabilityError,
+    ProblemSizeError,
 )
 from .game import Game, load_game
 from .parameters import (
@@ -49,7 +50,9 @@ from .sigma import (
     ExactSigma,
     SigmaBackend,
     TruncatedSigma,
+    choose_sigma,
     make_sigma_backend,
+    resolve_sigma,
     resolve_truncation,
 )
 from .simulate import SimulationResult, Trajectories, simulate
@@ -80,6 +83,7 @@ __all__ = [
     "OptionError",
     "ParameterError",
     "ProbabilityError",
+    "ProblemSizeError",
     "SaddlePoint",
     "SigmaBackend",
     "SimulationResult",
@@ -91,6 +95,7 @@ __all__ = [
     "check_int",
     "check_positive",
     "check_probability",
+    "choose_sigma",
     "cost_graphs",
     "cost_model",
     "cost_parameters",
@@ -102,6 +107,7 @@ __all__ = [
     "make_sigma_backend",
     "mask",
     "parameter_names",
+    "resolve_sigma",
     "resolve_truncation",
     "saddle_point",
     "simulate",

@@ -242,11 +242,13 @@ def admissible_intervals(
 def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> list[tuple[float, float]]:
     """:func:`admissible_intervals` above :data:`DENSE_MAX_N`: a scan of ρ, each crossing refined by Brent.
 
-    The pencil of the dense route would be N(N+1)/2 square (1275 at n = 25); here
-    ``ρ`` is sampled at :data:`EDGE_SCAN` + 1 points and every change of side of
-    the level ``r`` between neighbours is located by :func:`scipy.optimize.brentq`
-    (ρ is smooth where its Perron root is simple).  Unlike the dense route it can
-    miss a component of ``D`` narrower than the scan's step.
+    The pencil of the dense route would be N(N+1)/2 square (1275 at n = 25);
+    here ``ρ`` (Arnoldi, :meth:`~model.structured_stein.StructuredStein.rho`)
+    is sampled at :data:`EDGE_SCAN` + 1 points and every change of side of the
+    level ``r`` between neighbours is located by :func:`scipy.optimize.brentq`
+    (ρ is smooth where its Perron root is simple), then moved inside as by the
+    dense route.  Unlike the dense route it can miss a component of ``D``
+    narrower than the scan's step.
     """
     from scipy.optimize import brentq
 
@@ -265,8 +267,7 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
     cuts.append(1.0)
     out: list[tuple[float, float]] = []
     for lo, hi in itertools.pairwise(cuts):
-        mid = 0.5 * (lo + hi)
-        if (lo == hi) or not radius(mid) < r:
+        if lo == hi or not radius(0.5 * (lo + hi)) < r:
             continue
         lo_in = _inside(radius, r, lo, hi) if lo > 0.0 else lo
         hi_in = _inside(radius, r, hi, lo_in) if hi < 1.0 else hi

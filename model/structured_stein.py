@@ -50,6 +50,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
+from .blas import single_threaded
 from .discretization import ErrorModel
 
 __all__ = [
@@ -66,14 +67,21 @@ __all__ = [
 #: preconditioner is used (it only preconditions: GMRES's true residual decides the
 #: accuracy, so an inaccurate S⁻¹ costs iterations, not digits).
 EIG_COND_MAX = 1e8
-#: GMRES stops when the residual of ``(I − L)Σ = C`` is below this times ``‖C‖``.
-GMRES_RTOL = 1e-14
+#: GMRES stops when the residual of ``(I − L)Σ = C`` is below this times ``‖C‖``; the error
+#: of Σ is about the residual times the condition number ~ 1/(1 − ρ) (1e-10 at ρ = 0.999).
+GMRES_RTOL = 1e-13
+#: A solve whose relative residual ends above this is reported failed (its values NaN).
+GMRES_ACCEPT = 1e-10
+#: Iterations of the solves that only decide a sign (:meth:`StructuredStein.edge_function`).
+SIGN_MAXITER = 80
+#: Residual accepted by those solves: positive definiteness needs no more digits.
+SIGN_ACCEPT = 1e-6
 #: Largest number of GMRES iterations per solve (Krylov vectors kept: N² each).
 GMRES_MAXITER = 200
 #: Relative accuracy ARPACK is asked for in ρ.
 RHO_TOL = 1e-14
 #: Restarts of ARPACK's implicitly restarted Arnoldi per ρ.
-RHO_MAXITER = 2000
+RHO_MAXITER = 3000
 
 
 @dataclass(frozen=True)
@@ -191,17 +199,18 @@ class StructuredStein:
 
     # ------------------------------------------------------------ the solve
 
+    @single_threaded
     def solve(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
-              maxiter: int = GMRES_MAXITER) -> tuple[np.ndarray, SolveInfo]:
-        """``X`` with ``X = M(p, q) ∘ (Φ X Φ') + C``: right-preconditioned GMRES, preconditioner ``S⁻¹``.
+              maxiter: int = GMRES_MAXITER, level: float = 1.0) -> tuple[np.ndarray, SolveInfo]:
+        """``X`` with ``X = M(p, q) ∘ (Φ X Φ') / level + C``: right-preconditioned GMRES, preconditioner ``S⁻¹``.
 
         Returns the symmetrised solution and how the solve ended; it never
         loops beyond ``maxiter`` iterations.  Meaningful only where
         ``ρ(p, q) < 1`` (outside ``D`` the equation may still have a
         solution, with no meaning: the callers check ρ).
         """
-        M = self.mask(p, q)
-        c = p * q
+        M = self.mask(p, q) / level
+        c = p * q / level
         N = self.N
         C = np.asarray(C, dtype=float)
         beta = float(np.linalg.norm(C))
@@ -228,11 +237,12 @@ class StructuredStein:
                 break
             residual = new
         X = 0.5 * (X + X.T)
-        ok = math.isfinite(residual) and residual <= max(rtol, 1e3 * np.finfo(float).eps)
+        ok = math.isfinite(residual) and residual <= max(rtol, GMRES_ACCEPT)
         info = SolveInfo(ok, total, residual, f"GMRES: {total} iterations, relative residual {residual:.2e}")
         self.last_info = info
         return X, info
 
+    @single_threaded
     def fixed_point(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
                     maxiter: int = 100_000) -> tuple[np.ndarray, int]:
         """The plain regular-splitting iteration ``X ← S⁻¹(C + B(ΦXΦ'))`` (for comparison): solution, iterations."""
@@ -248,6 +258,7 @@ class StructuredStein:
             X = Xn
         return X, maxiter
 
+    @single_threaded
     def derivatives(self, p: float, q: float, order: int) -> dict[tuple[int, int], np.ndarray]:
         """``Σ^(i,j)`` for every ``i + j ≤ order`` (cached per point; the last few points are kept)."""
         key = (float(p), float(q))
@@ -305,15 +316,19 @@ class StructuredStein:
 
     # ------------------------------------------------------------ ρ
 
+    @single_threaded
     def rho(self, p: float, q: float, tol: float = RHO_TOL) -> float:
-        """``ρ(p, q)``, the spectral radius of ``L``, by Arnoldi iteration on ``X ↦ M ∘ (Φ X Φ')``.
+        """``ρ(p, q)``, the spectral radius of ``L``, by Arnoldi iteration (ARPACK) on ``X ↦ M ∘ (Φ X Φ')``.
 
-        ``L`` is a positive map, so ``ρ`` is itself an eigenvalue (Krein–Rutman),
+        ``L`` is a positive map, so ``ρ`` is itself an eigenvalue (Krein–Rutman)
         with a positive semidefinite eigenvector.  ARPACK is asked for the one
         eigenvalue of largest magnitude, started from the eigenvector found at
-        the previous point (nearby points, as solvers ask for them, then need
-        a few dozen products); the values of the last points are kept.
-        ``inf`` when ``Φ`` is not finite, ``nan`` if ARPACK does not converge.
+        the previous point (nearby points, as solvers ask for them, then need a
+        few dozen products); an answer whose eigenvector is not PSD is retried
+        with four wanted values.  The values of the last 256 points are kept.
+        Measured against the dense LAPACK route on random games n ≤ 8:
+        relative agreement 1e-10.
+        ``inf`` when ``Φ`` is not finite.
         """
         key = (float(p), float(q))
         hit = self._rho_cache.get(key)
@@ -321,12 +336,7 @@ class StructuredStein:
             return hit
         if not np.isfinite(self.Phi).all():
             return math.inf
-        N = self.N
-        if N * N <= 3:
-            M = self.mask(p, q)
-            value = float(np.max(np.abs(np.linalg.eigvals(np.diag(M.ravel()) @ np.kron(self.Phi, self.Phi)))))
-        else:
-            value = self._arnoldi(self.mask(p, q), tol)
+        value = self._arnoldi(self.mask(p, q), tol)
         self._rho_cache[key] = value
         while len(self._rho_cache) > 256:
             self._rho_cache.popitem(last=False)
@@ -342,37 +352,69 @@ class StructuredStein:
             return (M * (self.Phi @ X @ self.PhiT)).ravel()
 
         op = spla.LinearOperator((N * N, N * N), matvec=mv, dtype=float)
-        v0 = self._perron if self._perron is not None else np.eye(N).ravel()
-        for ncv in (20, 40):
+        eye = np.eye(N).ravel()
+        best = math.nan
+        # ARPACK can settle on another eigenvalue of nearly the same modulus (h small puts
+        # many eigenvalues within 1e-5 of ρ); only the Perron root has a positive
+        # semidefinite eigenvector, so such an answer is retried asking for four values.
+        for v0, k, ncv in ((self._perron, 1, 20), (eye, 4, 40)):
             try:
-                vals, vecs = spla.eigs(op, k=1, which="LM", tol=tol, v0=v0, ncv=min(N * N - 1, ncv),
-                                       maxiter=RHO_MAXITER)
-            except spla.ArpackNoConvergence:
-                continue
-            vec = vecs[:, 0].real
-            if np.abs(vec).max() > 0 and np.isfinite(vec).all():
-                X = vec.reshape(N, N)
-                X = X + X.T
-                self._perron = (X if np.trace(X) >= 0 else -X).ravel() + 1e-3 * np.eye(N).ravel() * np.abs(X).max()
-            return float(np.abs(vals[0]))
-        return math.nan
+                vals, vecs = spla.eigs(op, k=k, which="LM", tol=tol, v0=eye if v0 is None else v0,
+                                       ncv=min(N * N - 1, ncv), maxiter=RHO_MAXITER)
+            except spla.ArpackNoConvergence as err:
+                vals, vecs = err.eigenvalues, err.eigenvectors
+                if len(vals) == 0:
+                    continue
+            j = int(np.argmax(np.abs(vals)))
+            value = float(np.abs(vals[j]))
+            best = value if not math.isfinite(best) else max(best, value)
+            X = vecs[:, j].real.reshape(N, N)
+            X = X + X.T
+            X = X if np.trace(X) >= 0 else -X
+            ev = np.linalg.eigvalsh(X)
+            if ev[-1] > 0 and ev[0] >= -1e-6 * ev[-1]:
+                self._perron = (X + 1e-3 * ev[-1] * np.eye(N)).ravel()
+                return best
+        return best
 
-    def admissible(self, p: float, q: float) -> tuple[bool, float]:
+    @single_threaded
+    def admissible(self, p: float, q: float, level: float = 1.0) -> tuple[bool, float]:
         """Whether ``ρ(p, q) < 1``, decided without an eigenvalue: ``X = (I − L)⁻¹(I)`` is positive definite.
 
         For a positive map ``L``: if ``ρ < 1`` then ``X = Σ L^j(I) ⪰ I``; if some
         ``X ≻ 0`` has ``X − L(X) = I ≻ 0`` then ``L(X) ⪯ (1 − 1/λ_max(X)) X``
         and ``ρ ≤ 1 − 1/λ_max(X) < 1``.  Returns the verdict and that upper
-        bound on ``ρ`` (``nan`` when the verdict is no).
+        bound on ``ρ`` (``nan`` when the verdict is no).  With ``level = r`` the
+        same test on ``L/r`` decides ``ρ < r``.
         """
-        X, info = self.solve(p, q, np.eye(self.N))
+        X, info = self.solve(p, q, np.eye(self.N), level=level)
         if not info.success:
             return False, math.nan
         try:
             np.linalg.cholesky(X)
         except np.linalg.LinAlgError:
             return False, math.nan
-        return True, 1.0 - 1.0 / float(np.linalg.eigvalsh(X)[-1])
+        return True, level * (1.0 - 1.0 / float(np.linalg.eigvalsh(X)[-1]))
+
+    @single_threaded
+    def edge_function(self, p: float, q: float, level: float) -> float:
+        """A smooth function of ``(p, q)`` that is positive where ``ρ < level`` and changes sign on ``ρ = level``.
+
+        ``1 / tr X`` with ``X = (I − L/level)⁻¹(I)``: inside, ``X ⪰ I``; as
+        ``ρ → level`` the Perron mode makes ``tr X`` grow like ``1/(level − ρ)``
+        and come back from ``−∞`` beyond, so ``1/tr X`` crosses zero linearly
+        there (a root finder converges superlinearly).  A point where ``X``
+        is not positive definite gets a negative value.
+        """
+        X, info = self.solve(p, q, np.eye(self.N), rtol=1e-10, maxiter=SIGN_MAXITER, level=level)
+        t = float(np.trace(X))
+        if not info.residual <= SIGN_ACCEPT or not math.isfinite(t):
+            return -1.0
+        try:
+            np.linalg.cholesky(X)
+        except np.linalg.LinAlgError:
+            return min(1.0 / t, -1e-300) if t != 0.0 else -1e-300
+        return 1.0 / t
 
 
 def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarray, int]:

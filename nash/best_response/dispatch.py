@@ -14,6 +14,7 @@ from model import (
     check_int,
     check_positive,
     check_probability,
+    resolve_sigma,
     resolve_truncation,
 )
 
@@ -39,7 +40,7 @@ def best_response(
     player: int,
     opponent: float,
     method: str = "ipopt",
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     *,
     scan: int = DEFAULT_SCAN,
@@ -61,8 +62,9 @@ def best_response(
     method : {"ipopt", "newton", "pgd"}
         Global scan + IPOPT (default), global scan + safeguarded Newton (the
         certificates' choice), or the paper's Algorithm 1.
-    sigma : {"exact", "truncated"}
-        Σ∞ backend; ``truncation`` is its ``t_p`` (default 400).
+    sigma : {"auto", "exact", "structured", "truncated"}
+        Σ∞ backend (default ``"auto"``: by the game's size); ``truncation``
+        is its ``t_p`` (default 400).  The result names the one used.
     scan : int
         Points of the coarse scan per admissible interval (``"ipopt"``, ``"newton"``).
     x0, eta, kappa, max_iter
@@ -92,6 +94,7 @@ def best_response(
     player = check_player(player)
     y = check_probability("opponent", opponent)
     method = check_choice("method", method, BR_METHODS)
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     problem = player_problem(game, sigma, truncation, player, ipopt_options_key(ipopt_options))
     if method in ("ipopt", "newton"):

@@ -81,7 +81,9 @@ class BestResponseResult:
         """The best response (or why there is none) and the solver statistics, as text."""
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
         goal = "minimises J1" if self.player == 1 else "maximises J2"
-        lines = [f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}"]
+        backend = self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
+        lines = [(f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}   "
+                 f"Sigma backend: {backend}")]
         if self.success:
             lines.append(f"best response {own} = {self.x:.12g}   J{self.player} = {self.J:.12g}   rho = {self.rho:.6g}")
             if self.active_bound:

@@ -138,15 +138,16 @@ def fmt_matrix(M: np.ndarray, indent: str = "    ") -> str:
     return "\n".join(indent + "  ".join(f"{v: .8g}" for v in row) for row in np.atleast_2d(M))
 
 
-def add_backend_args(ap: argparse.ArgumentParser, default: str | None = "exact") -> None:
+def add_backend_args(ap: argparse.ArgumentParser, default: str | None = "auto") -> None:
     """``--sigma`` and ``--truncation``; ``default=None`` lets the called function choose."""
-    shown = default or "exact"
-    ap.add_argument("--sigma", default=default, help=f"Sigma backend: exact or truncated (default {shown})")
+    shown = default or "auto"
+    ap.add_argument("--sigma", default=default,
+                    help=f"Sigma backend: auto (by the game's size), exact, structured or truncated (default {shown})")
     ap.add_argument("--truncation", type=positive_int_arg("--truncation"), default=None,
                     help="t_p of the truncated backend (default 400)")
 
 
-def backend_choice(args: argparse.Namespace, default: str = "exact") -> tuple[str | None, int | None]:
+def backend_choice(args: argparse.Namespace, default: str = "auto") -> tuple[str | None, int | None]:
     """``(sigma, truncation)`` from the parsed arguments; ``--truncation`` needs ``--sigma truncated``."""
     sigma = args.sigma if args.sigma is not None else default
     if args.truncation is not None and sigma != "truncated":

@@ -41,7 +41,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.method not in METHODS:
         raise OptionError(f"--method must be one of {list(METHODS)}, got {args.method!r}")
-    sigma, truncation = backend_choice(args, "truncated" if args.method == "pgd" else "exact")
+    sigma, truncation = backend_choice(args, "truncated" if args.method == "pgd" else "auto")
     game = load_game(args.game)
     res = solve(game, args.method, sigma, truncation, starts=args.starts, seed=args.seed, screen=args.screen)
     status = EXIT_OK if res.success else EXIT_NO_ANSWER

@@ -24,8 +24,11 @@ from model import (
     check_int,
     check_positive,
     cost_model,
+    make_sigma_backend,
+    resolve_sigma,
     resolve_truncation,
 )
+from model.sigma import AUTO
 
 from ..best_response import player_problem
 from ..certificate import DEFAULT_GAIN_RTOL, Certificate, certificate
@@ -61,13 +64,20 @@ class _Settings:
     rtol: float
     certify: bool
     screen: int
+    sigma_choice: str
 
 
 def _settings(game, method, sigma, truncation, starts, seed, tol, max_iter, grid, eta, kappa, epsilon, rtol,
               certify_results, screen) -> _Settings:
     method = check_choice("method", method, METHODS)
-    if sigma is None:
-        sigma = "truncated" if method == "pgd" else "exact"
+    choice = "requested"
+    if sigma is None and method == "pgd":
+        # The paper's setting, where its graph fits; else the automatic choice.
+        fits = make_sigma_backend("truncated", truncation).estimate(game.n).excess() is None
+        sigma = "truncated" if fits else AUTO
+    if sigma is None or sigma == AUTO:
+        choice = f"auto for n = {game.n}"
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     if seed is not None:
         seed = check_int("seed", seed, 0)
@@ -76,7 +86,7 @@ def _settings(game, method, sigma, truncation, starts, seed, tol, max_iter, grid
         tol=check_positive("tol", tol), max_iter=None if max_iter is None else check_int("max_iter", max_iter),
         grid=check_int("grid", grid, 3), eta=check_positive("eta", eta), kappa=check_positive("kappa", kappa),
         epsilon=check_positive("epsilon", epsilon), rtol=check_positive("rtol", rtol),
-        certify=bool(certify_results), screen=check_int("screen", screen, 3),
+        certify=bool(certify_results), screen=check_int("screen", screen, 3), sigma_choice=choice,
     )
 
 
@@ -210,9 +220,11 @@ def solve(
     game : Game
     method : {"mcp", "mcp-newton", "iterative", "exhaustive", "pgd"}
         See :mod:`nash.equilibrium`.  Default ``"mcp"``.
-    sigma : {"exact", "truncated"}, optional
-        Σ∞ backend; default ``"exact"``, except ``"truncated"`` for ``pgd``
-        (the paper's setting).
+    sigma : {"auto", "exact", "structured", "truncated"}, optional
+        Σ∞ backend; default ``"auto"`` (exact for small games, structured
+        above: :func:`model.sigma.choose_sigma`), except ``"truncated"`` for
+        ``pgd`` (the paper's setting) where its graph fits.  The result says
+        which was used and how it was chosen (``sigma``, ``sigma_choice``).
     truncation : int, optional
         ``t_p`` of the truncated backend (default 400).
     starts : int or list of (p, q)
@@ -283,4 +295,5 @@ def solve(
         nit=sum(r.nit for r in runs), nfev=sum(r.nfev for r in runs), ngev=sum(r.ngev for r in runs),
         setup_time_s=setup_time, solve_time_s=solve_time, certify_time_s=certify_time,
         wall_time_s=time.perf_counter() - t0, options=options, rejected=tuple(rejected), screen_time_s=screen_time,
+        sigma_choice=s.sigma_choice,
     )

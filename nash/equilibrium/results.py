@@ -111,6 +111,8 @@ class SolveResult:
         their certificates (the reason is in ``certificate.reason``).
     screen_time_s : float
         The part of ``solve_time_s`` spent choosing start points.
+    sigma_choice : str
+        How the backend was chosen: ``"auto (n = 30)"`` or ``"requested"``.
     """
 
     equilibria: tuple[Equilibrium, ...]
@@ -132,12 +134,13 @@ class SolveResult:
     options: dict[str, Any] = field(default_factory=dict)
     rejected: tuple[Equilibrium, ...] = ()
     screen_time_s: float = 0.0
+    sigma_choice: str = "requested"
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "equilibria": [e.to_dict() for e in self.equilibria],
             "best": self.best, "pareto": list(self.pareto), "success": self.success,
-            "message": self.message, "method": self.method, "sigma": self.sigma,
+            "message": self.message, "method": self.method, "sigma": self.sigma, "sigma_choice": self.sigma_choice,
             "truncation": self.truncation, "nit": self.nit, "nfev": self.nfev, "ngev": self.ngev,
             "setup_time_s": self.setup_time_s, "screen_time_s": self.screen_time_s,
             "solve_time_s": self.solve_time_s, "certify_time_s": self.certify_time_s,
@@ -155,7 +158,8 @@ class SolveResult:
         """The result as text: every equilibrium with its certificate, then the run statistics."""
         lines = []
         if game_name is not None:
-            lines.append(f"game: {game_name}   method: {self.method}   Sigma backend: {self.backend_label}")
+            lines.append(f"game: {game_name}   method: {self.method}   Sigma backend: {self.backend_label} "
+                         f"({self.sigma_choice})")
         lines.append(self.message)
         for k, e in enumerate(self.equilibria):
             c = e.certificate
