@@ -43,7 +43,7 @@ __all__ = [
 #: (:meth:`model.structured_stein.StructuredStein.rho`), the dense matrix never formed.
 DENSE_MAX_N = 8
 #: Points per unit of the scan that brackets the edges of D along a line above DENSE_MAX_N.
-EDGE_SCAN = 16
+EDGE_SCAN = 10
 
 _dgeev = sla.lapack.dgeev
 _dggev = sla.lapack.dggev
