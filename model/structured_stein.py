@@ -388,7 +388,7 @@ class StructuredStein:
         same test on ``L/r`` decides ``ρ < r``.
         """
         X, info = self.solve(p, q, np.eye(self.N), level=level)
-        if not info.success:
+        if not info.residual <= SIGN_ACCEPT:      # definiteness needs few digits: X ⪰ I inside D
             return False, math.nan
         try:
             np.linalg.cholesky(X)

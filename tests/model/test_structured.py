@@ -1,0 +1,189 @@
+"""The structured Σ∞ backend against independent computations: the reference's dense
+Kronecker solve (tests/reference.py), finite differences, the dense LAPACK ρ; its
+behaviour outside D; the size guard and the automatic choice of backend."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from model import (
+    Game,
+    InadmissibleError,
+    ProblemSizeError,
+    choose_sigma,
+    cost_model,
+    discretize,
+    spectral_radius,
+)
+from model.admissible import DENSE_MAX_N, _radius
+from model.sigma import AUTO_EXACT_MAX_N, check_size, make_sigma_backend
+from model.sigma.structured import StructuredSigma, sigma_function
+from model.stein import mask_vech, stein_matrix
+from model.structured_stein import StructuredStein, structured_stein
+from tests.helpers import NEAR_ONE_GAME, random_game
+from tests.reference import reference
+
+#: Structured and Kronecker solves agree to rounding times the condition ~1/(1 − ρ):
+#: GMRES stops at a relative residual of 1e-13, so 1e-10 at ρ = 0.999.
+SIGMA_RTOL = 1e-10
+#: Central differences with step 1e-6 on costs of size 1e2..1e3: truncation ~1e-12 H''',
+#: rounding ~1e-16 J / 1e-6; relative 1e-6 of the derivative covers both.
+FD_RTOL = 1e-6
+FD_STEP = 1e-6
+#: ρ from Arnoldi iteration against the dense LAPACK eigenvalues of the vech operator.
+RHO_RTOL = 1e-10
+SEEDS_N = [(11, 2), (12, 4), (13, 6), (14, 8)]
+RHO_LEVELS = (0.5, 0.9, 0.99, 0.999)
+
+
+def _points(game):
+    """Interior points and points along q = 0.5 where ρ = 0.5 ... 0.999 (located with the package's
+    dense ρ; only the values of Σ∞ there are compared with the reference)."""
+    em = discretize(game)
+    pts = [(0.0, 0.0), (0.2, 0.7), (0.6, 0.3)]
+    r0, r1 = spectral_radius(em, 0.0, 0.5), spectral_radius(em, 1.0, 0.5)
+    for level in RHO_LEVELS:
+        if r0 < level < r1:
+            pts.append((brentq(lambda x, r=level: spectral_radius(em, x, 0.5) - r, 0.0, 1.0, xtol=1e-14), 0.5))
+    return pts
+
+
+@pytest.mark.parametrize("seed, n", SEEDS_N)
+def test_structured_sigma_equals_the_kronecker_solve_up_to_rho_0999(seed, n):
+    game = random_game(seed, n)
+    ref = reference(game)
+    f = sigma_function(discretize(game))
+    pts = _points(game)
+    assert max(spectral_radius(discretize(game), p, q) for p, q in pts) > 0.998
+    for p, q in pts:
+        want = ref.Sigma(p, q)
+        np.testing.assert_allclose(np.array(f(p, q)), want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max(),
+                                   err_msg=f"n = {n}, (p, q) = ({p}, {q}), rho = {ref.rho(p, q)}")
+
+
+def test_structured_sigma_near_p_q_one():
+    """The game on which the former symbolic exact solve lost digits (rho = 0.998 at (1, 1))."""
+    game = Game(**NEAR_ONE_GAME)
+    ref = reference(game)
+    f = sigma_function(discretize(game))
+    want = ref.Sigma(1.0, 1.0)
+    np.testing.assert_allclose(np.array(f(1.0, 1.0)), want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
+
+
+@pytest.mark.parametrize("method", ["eig", "schur"])
+def test_both_factorisations_solve_the_same_equation(method):
+    game = random_game(13, 6)
+    em = discretize(game)
+    s = StructuredStein(em.Phi, em.W, method=method)
+    assert s.method == method
+    ref = reference(game)
+    for p, q in [(0.3, 0.8), (0.9, 0.6)]:
+        X, info = s.solve(p, q, s.mask(p, q) * em.W)
+        assert info.success, info.message
+        want = ref.Sigma(p, q)
+        np.testing.assert_allclose(X, want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
+
+
+def test_gmres_needs_far_fewer_iterations_than_the_splitting_fixed_point():
+    """The regular splitting converges at a rate near ρ (iterations ~ 1/(1 − ρ)); GMRES
+    preconditioned by it needs tens."""
+    game = random_game(12, 4)
+    em, ref = discretize(game), reference(game)
+    s = StructuredStein(em.Phi, em.W)
+    p = ref.edge(1, 0.5, 0.0, 1.0, 0.99)
+    C = s.mask(p, 0.5) * em.W
+    X, info = s.solve(p, 0.5, C)
+    Xf, k = s.fixed_point(p, 0.5, C, rtol=1e-13, maxiter=20_000)
+    assert info.success and info.nit < 100 < k
+    np.testing.assert_allclose(X, Xf, rtol=1e-9, atol=1e-9 * np.abs(X).max())
+
+
+@pytest.mark.parametrize("seed, n", SEEDS_N[:3])
+def test_rho_by_arnoldi_equals_the_dense_eigenvalues(seed, n):
+    em = discretize(random_game(seed, n))
+    s = StructuredStein(em.Phi, em.W)
+    T = stein_matrix(em)
+    for p, q in [(0.3, 0.4), (0.9, 0.8), (0.0, 0.7), (1.0, 1.0), (0.5, 0.0)]:
+        want = _radius(mask_vech(p, q, n)[:, None] * T)
+        np.testing.assert_allclose(s.rho(p, q), want, rtol=RHO_RTOL, err_msg=f"(p, q) = ({p}, {q})")
+
+
+def test_derivatives_through_the_callback_match_finite_differences_and_the_reference():
+    game = random_game(12, 4)
+    ref = reference(game)
+    em = discretize(game)
+    p, q = ca.MX.sym("p"), ca.MX.sym("q")
+    S = StructuredSigma().build(em, p, q)
+    tr = ca.sum1(ca.sum2(ca.DM(em.Lambda_tilde) * S))
+    x = ca.vertcat(p, q)
+    f = ca.Function("f", [p, q], [tr, ca.gradient(tr, x), ca.hessian(tr, x)[0]])
+    for a, b in [(0.3, 0.6), (0.8, 0.4)]:
+        _val, grad, hess = (np.array(v) for v in f(a, b))
+        G = ref.gradients(a, b)
+        lam = game.cost_scale * np.array([game.lambda11, game.lambda12])
+        np.testing.assert_allclose(grad.ravel(), G[0] + lam, rtol=SIGMA_RTOL * 10)
+        gp = (np.array(f(a + FD_STEP, b)[1]) - np.array(f(a - FD_STEP, b)[1])).ravel() / (2 * FD_STEP)
+        gq = (np.array(f(a, b + FD_STEP)[1]) - np.array(f(a, b - FD_STEP)[1])).ravel() / (2 * FD_STEP)
+        np.testing.assert_allclose(hess, np.column_stack([gp, gq]), rtol=FD_RTOL, atol=FD_RTOL * np.abs(hess).max())
+
+
+def test_structured_cost_model_agrees_with_exact_through_every_function():
+    game = random_game(13, 3)
+    a, b = cost_model(game, "structured"), cost_model(game, "exact")
+    assert a.sigma == "structured" and b.sigma == "exact"
+    for p, q in [(0.2, 0.5), (0.7, 0.9)]:
+        ea, eb = a.evaluate(p, q, derivatives=True), b.evaluate(p, q, derivatives=True)
+        for name in ("J1", "J2", "grad_J1", "grad_J2", "hess_J1", "hess_J2"):
+            want = np.asarray(getattr(eb, name))
+            np.testing.assert_allclose(getattr(ea, name), want, rtol=1e-9, atol=1e-9 * np.abs(want).max(),
+                                       err_msg=name)
+
+
+def test_outside_d_the_callback_returns_nan_and_a_status_naming_rho():
+    game = random_game(11, 2)
+    ref = reference(game)
+    em = discretize(game)
+    p = 1.0
+    assert ref.rho(p, 1.0) > 1.0                     # the premise: (1, 1) is outside D
+    S = np.array(sigma_function(em)(p, 1.0))
+    assert np.isnan(S).all()
+    info = structured_stein(em).last_info
+    assert not info.success and "rho = " in info.message and "outside the admissible set" in info.message
+    with pytest.raises(InadmissibleError, match="rho"):
+        cost_model(game, "structured").evaluate(p, 1.0, strict=True)
+
+
+def test_the_solve_never_runs_past_its_iteration_cap():
+    game = random_game(11, 2)
+    em = discretize(game)
+    s = StructuredStein(em.Phi, em.W)
+    _X, info = s.solve(1.0, 1.0, s.mask(1.0, 1.0) * em.W, maxiter=5)
+    assert info.nit <= 5
+
+
+def test_spectral_radius_above_the_dense_size_uses_the_structured_route():
+    game = random_game(3, DENSE_MAX_N + 1)
+    em = discretize(game)
+    assert spectral_radius(em, 0.4, 0.6) == structured_stein(em).rho(0.4, 0.6)
+
+
+def test_auto_chooses_by_size_and_never_a_backend_that_cannot_fit():
+    assert choose_sigma(1) == choose_sigma(AUTO_EXACT_MAX_N) == "exact"
+    assert choose_sigma(AUTO_EXACT_MAX_N + 1) == choose_sigma(50) == "structured"
+    for n in (1, 5, 30, 50):
+        check_size(make_sigma_backend(choose_sigma(n)), n)
+    with pytest.raises(ProblemSizeError, match=r"n = 700 is too large for every|no backend serves"):
+        choose_sigma(700)
+
+
+def test_size_guard_refuses_before_building_naming_the_estimate_and_the_backend_that_would_serve():
+    with pytest.raises(ProblemSizeError, match=r"n = 30 is too large for sigma='exact': it would need about .* "
+                                               r"sigma='structured' would serve it"):
+        check_size(make_sigma_backend("exact"), 30)
+    with pytest.raises(ProblemSizeError, match=r"sigma='truncated\(t_p=400\)': it would need about"):
+        check_size(make_sigma_backend("truncated"), 12)
+    with pytest.raises(ProblemSizeError, match="no backend serves it"):
+        check_size(make_sigma_backend("structured"), 700)
