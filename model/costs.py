@@ -479,7 +479,18 @@ def cost_model(game: Game, sigma: str = "auto", truncation: int | None = None) -
     shares its cache entry.
     """
     sigma = resolve_sigma(sigma, game.n, truncation)
-    return _cached_cost_model(game, sigma, make_sigma_backend(sigma, truncation).truncation)
+    t = make_sigma_backend(sigma, truncation).truncation
+    cm = _cached_cost_model(game, sigma, t)
+    # A cost model kept here can outlive its graphs' entry in the (smaller) structure cache;
+    # put them back, so that games of the same structure keep sharing one CostGraphs.
+    key = (game.structure_key, sigma, t)
+    if _GRAPHS.get(key) is not cm.graphs:
+        _GRAPHS[key] = cm.graphs
+        while len(_GRAPHS) > GRAPH_CACHE_SIZE:
+            _GRAPHS.popitem(last=False)
+    else:
+        _GRAPHS.move_to_end(key)
+    return cm
 
 
 @lru_cache(maxsize=32)

@@ -52,6 +52,7 @@ import scipy.sparse.linalg as spla
 
 from .blas import single_threaded
 from .discretization import ErrorModel
+from .stein import mask_vech, stein_reduced
 
 __all__ = [
     "EIG_COND_MAX",
@@ -80,6 +81,8 @@ SIGN_ACCEPT = 1e-6
 GMRES_MAXITER = 200
 #: Relative accuracy ARPACK is asked for in ρ.
 RHO_TOL = 1e-14
+#: Up to this n, ρ comes from the dense vech operator (as in :mod:`model.admissible`).
+DENSE_RHO_MAX_N = 8
 #: Restarts of ARPACK's implicitly restarted Arnoldi per ρ.
 RHO_MAXITER = 3000
 
@@ -141,6 +144,7 @@ class StructuredStein:
             self._eye = np.eye(N, dtype=complex)
         self._rho_cache: OrderedDict[tuple[float, float], float] = OrderedDict()
         self._perron: np.ndarray | None = None
+        self._T: np.ndarray | None = None
         self._cache: OrderedDict[tuple[float, float], dict[tuple[int, int], np.ndarray]] = OrderedDict()
         self.last_info: SolveInfo | None = None
 
@@ -272,7 +276,7 @@ class StructuredStein:
         M = None
         infos = []
         if (0, 0) not in have:
-            inside, _bound = self.admissible(p, q)
+            inside = self.rho(p, q) < 1.0 if self.n <= DENSE_RHO_MAX_N else self.admissible(p, q)[0]
             if not inside:
                 # Outside D the linear equation may still have a (finite, meaningless) solution:
                 # refuse it, and say why.
@@ -336,7 +340,14 @@ class StructuredStein:
             return hit
         if not np.isfinite(self.Phi).all():
             return math.inf
-        value = self._arnoldi(self.mask(p, q), tol)
+        if self.n <= DENSE_RHO_MAX_N:
+            # The vech operator is at most 136 square: LAPACK's eigenvalues cost less than Arnoldi.
+            if self._T is None:
+                self._T = stein_reduced(self.Phi)
+            A = mask_vech(float(p), float(q), self.n)[:, None] * self._T
+            value = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.any() else 0.0
+        else:
+            value = self._arnoldi(self.mask(p, q), tol)
         self._rho_cache[key] = value
         while len(self._rho_cache) > 256:
             self._rho_cache.popitem(last=False)

@@ -32,11 +32,12 @@ SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {
 AUTO = "auto"
 #: Every accepted value of ``sigma``.
 SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
-#: Largest n for which ``"auto"`` takes the exact backend: below it the LU of the
-#: N(N+1)/2-unknown system (a few µs to a ms) is cheaper than the structured solver's
-#: fixed cost per evaluation (a Python callback and a few GMRES iterations); measured
-#: by benchmarks/bench_scale.py.
-AUTO_EXACT_MAX_N = 4
+#: Largest n for which ``"auto"`` takes the exact backend.  Measured by
+#: benchmarks/bench_scale.py on the formation games (2 loaded cores): one J1 + ∇J1
+#: 0.12 ms exact / 3.5 ms structured at n = 5 (the structured solver's Python
+#: GMRES has a fixed cost), 12 / 8.7 ms at n = 8, 44 / 11 ms at n = 16; the
+#: certified solve 4.1 / 7.5 s at n = 8 and 17 / 8.9 s at n = 16.
+AUTO_EXACT_MAX_N = 8
 
 
 def choose_sigma(n: int) -> str:

@@ -1,0 +1,198 @@
+"""Scaling in n: one cost evaluation and a full certified solve per Σ∞ backend, and NashOpt.
+
+Games: the seeded formation games of ``examples/make_formation.py`` with
+n ∈ {1, 2, 4, 5, 8, 16, 32, 50} (n = 5 for the ratio the issue names).  Per
+game and backend (``exact``: one LU node; ``exact-symbolic``: the former SX
+symbolic solve, for the ratio at n = 5; ``structured``), in a fresh process:
+
+* build: the cost graphs (``CostModel``), seconds;
+* eval: one ``J1`` and ``∇J1`` evaluation, the median over calls at points
+  that differ by 1e-9 (the structured backend keeps its last points' solves,
+  so a repeated point would be free);
+* mem: the process's peak resident memory above its size after the imports (MiB);
+* solve: ``nash.solve(game, sigma=backend)`` (method ``mcp``, certified), seconds.
+
+A backend whose size estimate exceeds its limits is shown as refused (the
+size guard's message).  NashOpt (extra ``peers``), where installed, solves the
+same game (``GNEP.solve``, ``solver="dogbox"``) from the certified
+equilibrium's neighbourhood (0.5, 0.5) up to n = :data:`NASHOPT_MAX_N` (its
+objective is the dense vech solve in JAX, O(n⁶)).  Growth exponents are
+least-squares slopes of log(time) against log(n) over n ≥ 4.  The goals of
+issue 11 are printed beside the measured values.
+
+Run:  python benchmarks/bench_scale.py            (about 15 minutes on 2 cores)
+      python benchmarks/bench_scale.py --quick    (n ≤ 8)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+NS = (1, 2, 4, 5, 8, 16, 32, 50)
+BACKENDS = ("exact", "exact-symbolic", "structured")
+NASHOPT_MAX_N = 16
+TIMEOUT_S = 900
+
+
+def _rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def one(n: int, sigma: str) -> dict:
+    """Measure one (n, backend) in this process."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    from make_formation import formation_game
+
+    from model import CostModel, ProblemSizeError, make_sigma_backend
+    from model.sigma import check_size
+    from nash import solve
+
+    game = formation_game(n)
+    out: dict = {"n": n, "sigma": sigma}
+    try:
+        check_size(make_sigma_backend(sigma), n)
+    except ProblemSizeError as exc:
+        return {**out, "refused": str(exc)}
+    base = _rss_mib()
+    t0 = time.perf_counter()
+    cm = CostModel(game, sigma)
+    out["build_s"] = time.perf_counter() - t0
+    th = cm.theta
+    samples = []
+    for k in range(7 if n >= 16 else 25):
+        p, q = 0.4 + 1e-9 * k, 0.6
+        t0 = time.perf_counter()
+        cm.J1(p, q, th)
+        cm.grad_J1(p, q, th)
+        samples.append(time.perf_counter() - t0)
+    out["eval_s"] = statistics.median(samples[1:])
+    t0 = time.perf_counter()
+    res = solve(game, sigma=sigma)
+    out["solve_s"] = time.perf_counter() - t0
+    out["certified"] = bool(res.success)
+    out["equilibria"] = [[e.p, e.q] for e in res.equilibria]
+    out["mem_mib"] = _rss_mib() - base
+    return out
+
+
+def nashopt(n: int) -> dict:
+    """NashOpt (dogbox) on the same game, or why not."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    import numpy as np
+    from make_formation import formation_game
+
+    from nash.compare.peers import import_nashopt, jax_objectives
+
+    module, why = import_nashopt()
+    if module is None:
+        return {"n": n, "skipped": why}
+    game = formation_game(n)
+    f1, f2 = jax_objectives(game)
+    gnep = module.GNEP([1, 1], f=[f1, f2], lb=np.zeros(2), ub=np.ones(2))
+    sol = gnep.solve(x0=np.array([0.5, 0.5]), solver="dogbox", verbose=0)  # JIT on the first call
+    t0 = time.perf_counter()
+    sol = gnep.solve(x0=np.array([0.5, 0.5]), solver="dogbox", verbose=0)
+    wall = time.perf_counter() - t0
+    st = sol.stats
+    return {"n": n, "solve_s": wall - float(st.jax_jit_time), "x": [float(v) for v in sol.x],
+            "residual": float(sol.norm_residual)}
+
+
+def _child(args: list[str]) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    try:
+        r = subprocess.run([sys.executable, __file__, *args], check=False, capture_output=True, text=True,
+                           timeout=TIMEOUT_S, env=env)
+    except subprocess.TimeoutExpired:
+        return {"error": f"timeout after {TIMEOUT_S} s"}
+    lines = [ln for ln in r.stdout.splitlines() if ln.startswith("{")]
+    if r.returncode != 0 or not lines:
+        return {"error": (r.stderr.strip().splitlines() or ["failed"])[-1][:200]}
+    return json.loads(lines[-1])
+
+
+def _slope(ns: list[int], ts: list[float]) -> float:
+    xs = [math.log(n) for n, t in zip(ns, ts) if n >= 4 and t > 0]
+    ys = [math.log(t) for n, t in zip(ns, ts) if n >= 4 and t > 0]
+    if len(xs) < 2:
+        return math.nan
+    mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    ns = [n for n in NS if n <= 8] if quick else list(NS)
+    rows = {}
+    for n in ns:
+        for sigma in BACKENDS:
+            if sigma == "exact-symbolic" and n > 5:
+                continue
+            rows[(n, sigma)] = _child(["--one", str(n), sigma])
+            print(f"  measured n = {n} {sigma}: {rows[(n, sigma)]}", file=sys.stderr, flush=True)
+        if n <= NASHOPT_MAX_N:
+            rows[(n, "nashopt")] = _child(["--nashopt", str(n)])
+            print(f"  measured n = {n} nashopt: {rows[(n, 'nashopt')]}", file=sys.stderr, flush=True)
+
+    def cell(r: dict, key: str, fmt: str) -> str:
+        if "refused" in r:
+            return "refused"
+        if "error" in r or "skipped" in r:
+            return "—"
+        v = r.get(key)
+        return "—" if v is None else format(v, fmt)
+
+    print("| n | backend | build (s) | J1 + grad J1 (ms) | peak mem (MiB) | certified solve (s) | certified |")
+    print("|---|---|---|---|---|---|---|")
+    for (n, sigma), r in rows.items():
+        if sigma == "nashopt":
+            note = f"residual {r['residual']:.1e}" if "residual" in r else r.get("skipped", r.get("error", ""))
+            print(f"| {n} | NashOpt (dogbox) | — | — | — | {cell(r, 'solve_s', '.3f')} | {note} |")
+            continue
+        ev = r.get("eval_s")
+        print(f"| {n} | {sigma} | {cell(r, 'build_s', '.3f')} | {'—' if ev is None else f'{ev * 1e3:.3f}'} | "
+              f"{cell(r, 'mem_mib', '.0f')} | {cell(r, 'solve_s', '.2f')} | "
+              f"{r.get('certified', r.get('refused', r.get('error', '')))} |")
+    print()
+    for sigma in ("exact", "structured"):
+        pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == sigma and "eval_s" in r]
+        sol = [(n, r["solve_s"]) for (n, s), r in rows.items() if s == sigma and "solve_s" in r]
+        print(f"growth exponent ({sigma}, n >= 4): eval {_slope(*zip(*pts)) if len(pts) > 1 else math.nan:.2f}, "
+              f"certified solve {_slope(*zip(*sol)) if len(sol) > 1 else math.nan:.2f}")
+    print()
+    st5, ex5, sy5 = (rows.get((5, s), {}) for s in ("structured", "exact", "exact-symbolic"))
+    if "eval_s" in st5:
+        for name, r in (("exact-symbolic (the former exact)", sy5), ("exact (LU node)", ex5)):
+            if "eval_s" in r:
+                print(f"goal: structured <= 1/10 of {name} at n = 5 (one J1 + grad J1): measured "
+                      f"{st5['eval_s'] / r['eval_s']:.3g}")
+    for n in ns:
+        no, st = rows.get((n, "nashopt"), {}), rows.get((n, "structured"), {})
+        if n >= 4 and "solve_s" in no and "solve_s" in st:
+            print(f"goal: ahead of NashOpt at n = {n}: structured certified solve {st['solve_s']:.2f} s, "
+                  f"NashOpt (uncertified) {no['solve_s']:.2f} s")
+    pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == "structured" and "eval_s" in r]
+    if len(pts) > 1:
+        print(f"goal: growth exponent <= 3.5: structured eval {_slope(*zip(*pts)):.2f}")
+    s50 = rows.get((50, "structured"), {})
+    if "solve_s" in s50:
+        print(f"goal: certified solve at n = 50 under 10 s on 2 cores: {s50['solve_s']:.1f} s "
+              f"(certified: {s50['certified']})")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "--one":
+        print(json.dumps(one(int(sys.argv[2]), sys.argv[3])))
+    elif len(sys.argv) > 1 and sys.argv[1] == "--nashopt":
+        print(json.dumps(nashopt(int(sys.argv[2]))))
+    else:
+        main()
