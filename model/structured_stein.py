@@ -324,14 +324,16 @@ class StructuredStein:
     def rho(self, p: float, q: float, tol: float = RHO_TOL) -> float:
         """``ρ(p, q)``, the spectral radius of ``L``, by Arnoldi iteration (ARPACK) on ``X ↦ M ∘ (Φ X Φ')``.
 
-        ``L`` is a positive map, so ``ρ`` is itself an eigenvalue (Krein–Rutman)
-        with a positive semidefinite eigenvector.  ARPACK is asked for the one
-        eigenvalue of largest magnitude, started from the eigenvector found at
-        the previous point (nearby points, as solvers ask for them, then need a
-        few dozen products); an answer whose eigenvector is not PSD is retried
-        with four wanted values.  The values of the last 256 points are kept.
-        Measured against the dense LAPACK route on random games n ≤ 8:
-        relative agreement 1e-10.
+        Up to :data:`DENSE_RHO_MAX_N`, the dense vech operator's LAPACK
+        eigenvalues.  Above, ARPACK is asked for the one eigenvalue of largest
+        magnitude (``L`` is a positive map, so ``ρ`` is itself an eigenvalue,
+        Krein–Rutman), started from the eigenvector found at the previous point;
+        the values of the last 256 points are kept.  Limitation, measured: with
+        ``h = 0.01`` many eigenvalues lie within 1e-5 of ``ρ`` and ARPACK can
+        return a neighbour of the Perron root, up to 2e-6 relative below it
+        (formation game, n = 16); random games n ≤ 8 agree with LAPACK to 1e-12.
+        Σ∞ itself does not rely on this value: the Callback refuses a point by
+        the positive-definiteness test of :meth:`admissible`, which is exact.
         ``inf`` when ``Φ`` is not finite.
         """
         key = (float(p), float(q))
@@ -363,30 +365,20 @@ class StructuredStein:
             return (M * (self.Phi @ X @ self.PhiT)).ravel()
 
         op = spla.LinearOperator((N * N, N * N), matvec=mv, dtype=float)
-        eye = np.eye(N).ravel()
-        best = math.nan
-        # ARPACK can settle on another eigenvalue of nearly the same modulus (h small puts
-        # many eigenvalues within 1e-5 of ρ); only the Perron root has a positive
-        # semidefinite eigenvector, so such an answer is retried asking for four values.
-        for v0, k, ncv in ((self._perron, 1, 20), (eye, 4, 40)):
-            try:
-                vals, vecs = spla.eigs(op, k=k, which="LM", tol=tol, v0=eye if v0 is None else v0,
-                                       ncv=min(N * N - 1, ncv), maxiter=RHO_MAXITER)
-            except spla.ArpackNoConvergence as err:
-                vals, vecs = err.eigenvalues, err.eigenvectors
-                if len(vals) == 0:
-                    continue
-            j = int(np.argmax(np.abs(vals)))
-            value = float(np.abs(vals[j]))
-            best = value if not math.isfinite(best) else max(best, value)
-            X = vecs[:, j].real.reshape(N, N)
-            X = X + X.T
-            X = X if np.trace(X) >= 0 else -X
-            ev = np.linalg.eigvalsh(X)
-            if ev[-1] > 0 and ev[0] >= -1e-6 * ev[-1]:
-                self._perron = (X + 1e-3 * ev[-1] * np.eye(N)).ravel()
-                return best
-        return best
+        v0 = self._perron if self._perron is not None else np.eye(N).ravel()
+        try:
+            vals, vecs = spla.eigs(op, k=1, which="LM", tol=tol, v0=v0, ncv=min(N * N - 1, 20),
+                                   maxiter=RHO_MAXITER)
+        except spla.ArpackNoConvergence as err:
+            vals, vecs = err.eigenvalues, err.eigenvectors
+            if len(vals) == 0:
+                return math.nan
+        X = vecs[:, 0].real.reshape(N, N)
+        X = X + X.T
+        scale = float(np.abs(X).max())
+        if scale > 0 and np.isfinite(scale):
+            self._perron = (X if np.trace(X) >= 0 else -X).ravel() / scale + np.eye(N).ravel()
+        return float(np.abs(vals[0]))
 
     @single_threaded
     def admissible(self, p: float, q: float, level: float = 1.0) -> tuple[bool, float]:
