@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from model import discretize, load_game, well_posedness
+from model.blas import single_threaded
 
 from .common import EXIT_OK, print_json
 
@@ -18,6 +19,9 @@ def add_parser(sub) -> None:
     c.set_defaults(run=run)
 
 
+# The checks are O(n³)–O(n⁴) dense linear algebra on matrices of a few hundred rows, where
+# OpenBLAS's threads only wait for each other on a busy machine (n = 120: 28 s threaded, 4 s on one).
+@single_threaded
 def run(args: argparse.Namespace) -> int:
     game = load_game(args.game)
     report = well_posedness(game)
