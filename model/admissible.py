@@ -247,8 +247,13 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
     is sampled at :data:`EDGE_SCAN` + 1 points and every change of side of the
     level ``r`` between neighbours is located by :func:`scipy.optimize.brentq`
     (ρ is smooth where its Perron root is simple), then moved inside as by the
-    dense route.  Unlike the dense route it can miss a component of ``D``
-    narrower than the scan's step.
+    dense route, and further until the exact test ``(I − L/r)⁻¹(I) ≻ 0``
+    (:meth:`~model.structured_stein.StructuredStein.admissible`) passes there:
+    Arnoldi's ρ can be a neighbour of the Perron root on clustered spectra, and
+    an end outside ``D`` would show a best-response scan the meaningless values
+    of the linear solve there (measured: formation game, n = 16, exact
+    backend, a certificate "beaten by scan").  Unlike the dense route it can
+    miss a component of ``D`` narrower than the scan's step.
     """
     from scipy.optimize import brentq
 
@@ -265,12 +270,29 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
         if inside[k] != inside[k + 1]:
             cuts.append(float(brentq(lambda x: radius(x) - r, xs[k], xs[k + 1], xtol=1e-15, rtol=1e-15)))
     cuts.append(1.0)
+    def certified(x: float) -> bool:
+        return s.admissible(x, y, level=r)[0] if player == 1 else s.admissible(y, x, level=r)[0]
+
+    def certify_end(x: float, towards: float) -> float:
+        # Arnoldi's ρ can be a neighbour of the Perron root (clustered spectra), so an end is
+        # also checked by the exact test (I − L/r)⁻¹(I) ≻ 0 and moved inwards until it passes.
+        step = 4 * np.finfo(float).eps * max(abs(x), abs(towards - x))
+        direction = 1.0 if towards > x else -1.0
+        for _ in range(200):
+            if certified(x):
+                return float(x)
+            x += direction * step
+            step *= 2.0
+            if (towards - x) * direction <= 0.0:
+                return float(towards)
+        return float(towards)
+
     out: list[tuple[float, float]] = []
     for lo, hi in itertools.pairwise(cuts):
         if lo == hi or not radius(0.5 * (lo + hi)) < r:
             continue
-        lo_in = _inside(radius, r, lo, hi) if lo > 0.0 else lo
-        hi_in = _inside(radius, r, hi, lo_in) if hi < 1.0 else hi
+        lo_in = certify_end(_inside(radius, r, lo, hi), hi) if lo > 0.0 else lo
+        hi_in = certify_end(_inside(radius, r, hi, lo_in), lo_in) if hi < 1.0 else hi
         out.append((lo_in, max(lo_in, hi_in)))
     return out
 
