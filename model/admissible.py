@@ -25,7 +25,7 @@ import scipy.linalg as sla
 from .discretization import ErrorModel
 from .errors import OptionError
 from .stein import mask, mask_kind, mask_vech, stein_matrix
-from .structured_stein import structured_stein
+from .structured_stein import SIGN_MAXITER, structured_stein
 
 __all__ = [
     "DENSE_MAX_N",
@@ -271,7 +271,10 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
             cuts.append(float(brentq(lambda x: radius(x) - r, xs[k], xs[k + 1], xtol=1e-15, rtol=1e-15)))
     cuts.append(1.0)
     def certified(x: float) -> bool:
-        return s.admissible(x, y, level=r)[0] if player == 1 else s.admissible(y, x, level=r)[0]
+        # A solve that needs more than SIGN_MAXITER iterations (within ~1e-4 of the level)
+        # counts as a failure: the end moves inwards, never out.
+        a, b = (x, y) if player == 1 else (y, x)
+        return s.admissible(a, b, level=r, maxiter=SIGN_MAXITER)[0]
 
     def certify_end(x: float, towards: float) -> float:
         # Arnoldi's ρ can be a neighbour of the Perron root (clustered spectra), so an end is

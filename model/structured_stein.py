@@ -138,6 +138,8 @@ class StructuredStein:
                 self.VinvH = self.Vinv.conj().T
                 self.VH = V.conj().T
                 self._lamlam = lam[:, None] * lam.conj()[None, :]
+                self._Vinv_re, self._Vinv_im = self.Vinv.real.copy(), self.Vinv.imag.copy()
+                self._VH_re, self._VH_im = self.VH.real.copy(), self.VH.imag.copy()
         if self.method == "schur":
             T, Z = sla.schur(self.Phi.astype(complex), output="complex")
             self.T, self.Z, self.ZH = T, Z, Z.conj().T
@@ -176,9 +178,10 @@ class StructuredStein:
     def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
         """``X`` with ``X − c Φ X Φ' = C`` (C of shape (N, N) or (K, N, N)); needs ``c λ_i λ̄_j ≠ 1``."""
         if self.method == "eig":
-            Ch = self.Vinv @ C @ self.VinvH
-            Xh = Ch / (1.0 - c * self._lamlam)
-            return (self.V @ Xh @ self.VH).real
+            # C is real: V⁻¹C as two real products, and only the real part of the last one.
+            Ch = (self._Vinv_re @ C + 1j * (self._Vinv_im @ C)) @ self.VinvH
+            Xh = (self.V @ (Ch / (1.0 - c * self._lamlam)))
+            return Xh.real @ self._VH_re - Xh.imag @ self._VH_im
         return self._stein_schur(c, C)
 
     def _stein_schur(self, c: float, C: np.ndarray) -> np.ndarray:
@@ -381,7 +384,8 @@ class StructuredStein:
         return float(np.abs(vals[0]))
 
     @single_threaded
-    def admissible(self, p: float, q: float, level: float = 1.0) -> tuple[bool, float]:
+    def admissible(self, p: float, q: float, level: float = 1.0,
+                   maxiter: int = GMRES_MAXITER) -> tuple[bool, float]:
         """Whether ``ρ(p, q) < 1``, decided without an eigenvalue: ``X = (I − L)⁻¹(I)`` is positive definite.
 
         For a positive map ``L``: if ``ρ < 1`` then ``X = Σ L^j(I) ⪰ I``; if some
@@ -390,7 +394,7 @@ class StructuredStein:
         bound on ``ρ`` (``nan`` when the verdict is no).  With ``level = r`` the
         same test on ``L/r`` decides ``ρ < r``.
         """
-        X, info = self.solve(p, q, np.eye(self.N), level=level)
+        X, info = self.solve(p, q, np.eye(self.N), level=level, maxiter=maxiter)
         if not info.residual <= SIGN_ACCEPT:      # definiteness needs few digits: X ⪰ I inside D
             return False, math.nan
         try:
@@ -435,13 +439,17 @@ def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarr
     k = 0
     for k in range(m):
         w = op(prec(V[k].reshape(shape))).ravel()
-        # Classical Gram–Schmidt, twice ("CGS2"): as stable as modified, in two matrix products.
+        # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
+        # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
+        w_norm = float(np.linalg.norm(w))
         h = V[: k + 1] @ w
         w = w - V[: k + 1].T @ h
-        h2 = V[: k + 1] @ w
-        w = w - V[: k + 1].T @ h2
-        h = h + h2
         hn = float(np.linalg.norm(w))
+        if hn < 0.7 * w_norm:
+            h2 = V[: k + 1] @ w
+            w = w - V[: k + 1].T @ h2
+            h = h + h2
+            hn = float(np.linalg.norm(w))
         col = np.concatenate([h, [hn]])
         for i in range(k):
             t = cs[i] * col[i] + sn[i] * col[i + 1]
