@@ -4,7 +4,8 @@ The pipeline, one module a step:
 
     game (validated input; parameters by name) → riccati (saddle-point controllers)
     → wellposedness (the assumptions, checked) → discretization (error model)
-    → stein (the covariance recursion as a linear map) → admissible (ρ, D, bounds)
+    → stein (the covariance recursion as a linear map)
+    → structured_stein (the same equation in O(n³)) → admissible (ρ, D, bounds)
     → sigma (Σ∞(p, q) graph backends) → costs (J1, J2 and the first-order map)
 
 Nothing here solves for an equilibrium; that is :mod:`nash`.  ``docs/model.md``

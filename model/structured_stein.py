@@ -73,7 +73,7 @@ EIG_COND_MAX = 1e8
 GMRES_RTOL = 1e-13
 #: A solve whose relative residual ends above this is reported failed (its values NaN).
 GMRES_ACCEPT = 1e-10
-#: Iterations of the solves that only decide a sign (:meth:`StructuredStein.edge_function`).
+#: Iterations of the solves that only decide whether an end of D is inside (model.admissible).
 SIGN_MAXITER = 80
 #: Residual accepted by those solves: positive definiteness needs no more digits.
 SIGN_ACCEPT = 1e-6
@@ -402,26 +402,6 @@ class StructuredStein:
         except np.linalg.LinAlgError:
             return False, math.nan
         return True, level * (1.0 - 1.0 / float(np.linalg.eigvalsh(X)[-1]))
-
-    @single_threaded
-    def edge_function(self, p: float, q: float, level: float) -> float:
-        """A smooth function of ``(p, q)`` that is positive where ``ρ < level`` and changes sign on ``ρ = level``.
-
-        ``1 / tr X`` with ``X = (I − L/level)⁻¹(I)``: inside, ``X ⪰ I``; as
-        ``ρ → level`` the Perron mode makes ``tr X`` grow like ``1/(level − ρ)``
-        and come back from ``−∞`` beyond, so ``1/tr X`` crosses zero linearly
-        there (a root finder converges superlinearly).  A point where ``X``
-        is not positive definite gets a negative value.
-        """
-        X, info = self.solve(p, q, np.eye(self.N), rtol=1e-10, maxiter=SIGN_MAXITER, level=level)
-        t = float(np.trace(X))
-        if not info.residual <= SIGN_ACCEPT or not math.isfinite(t):
-            return -1.0
-        try:
-            np.linalg.cholesky(X)
-        except np.linalg.LinAlgError:
-            return min(1.0 / t, -1e-300) if t != 0.0 else -1e-300
-        return 1.0 / t
 
 
 def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarray, int]:

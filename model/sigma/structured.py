@@ -21,7 +21,6 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import casadi as ca
-import numpy as np
 
 from ..discretization import ErrorModel
 from ..structured_stein import GMRES_MAXITER, StructuredStein, structured_stein
@@ -125,21 +124,12 @@ class StructuredSigma(SigmaBackend):
 
     def estimate(self, n: int) -> SizeEstimate:
         # The Krylov basis (GMRES_MAXITER + 1 matrices N×N), the complex factorisation and the
-        # derivative cache; per GMRES iteration four complex and two real N×N products
-        # (~36 N³), ~50 iterations per solve, 6 solves for Σ∞ and its first and second derivatives.
+        # derivative cache; per GMRES iteration the preconditioner's and L's N×N products
+        # (~36 N³ with margin), ~50 iterations per solve, 6 solves for Σ∞ and its first and
+        # second derivatives.
         N = 2.0 * n
         return SizeEstimate(memory=8.0 * N * N * (GMRES_MAXITER + 1 + 60), flops=6 * 50 * 36 * N**3,
                             instructions=0.0)
 
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
         return sigma_function(model)(p, q)
-
-    def info(self, model: ErrorModel) -> str:
-        """How the last solve ended (iterations, residual)."""
-        last = structured_stein(model).last_info
-        return "no solve yet" if last is None else last.message
-
-    @staticmethod
-    def numeric(model: ErrorModel, p: float, q: float) -> np.ndarray:
-        """Σ∞(p, q) as numbers (no graph)."""
-        return structured_stein(model).derivatives(float(p), float(q), 0)[(0, 0)]
