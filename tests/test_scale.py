@@ -5,8 +5,17 @@ from __future__ import annotations
 
 import importlib.util
 
+import numpy as np
+import pytest
+
 from model import load_game
-from tests.helpers import EXAMPLES, ROOT, run_cli
+from nash import solve
+from tests.helpers import EXAMPLES, ROOT, one_error_line, run_cli, write_game
+from tests.reference import reference_equilibrium
+
+#: The structured backend's equilibrium against the reference's brute-force one (brentq on
+#: best responses to 1e-13, with grid-bracketed best responses).
+EQUILIBRIUM_ATOL = 1e-8
 
 
 def _make_formation():
@@ -28,3 +37,21 @@ def test_cli_certifies_the_n30_formation_game_and_names_the_backend(capsys):
     assert code == 0, err
     assert "Sigma backend: structured (auto for n = 30)" in out
     assert "1 distinct equilibrium (certified)" in out and "CERTIFIED" in out
+
+
+@pytest.mark.parametrize("method, options", [("mcp-newton", {}), ("iterative", {}), ("exhaustive", {"grid": 11})])
+def test_every_exact_method_finds_the_reference_equilibrium_with_the_structured_backend(scalar_game, method,
+                                                                                         options):
+    res = solve(scalar_game, method, "structured", **options)
+    assert res.sigma == "structured" and res.sigma_choice == "requested"
+    (e,) = res.equilibria
+    np.testing.assert_allclose((e.p, e.q), reference_equilibrium(scalar_game), atol=EQUILIBRIUM_ATOL)
+    assert e.certified
+
+
+def test_a_game_too_large_for_every_backend_is_refused_at_once_in_one_line(capsys, tmp_path):
+    game = _make_formation().formation_game(120)
+    code, _, err = run_cli(capsys, "solve", write_game(tmp_path, game))
+    assert code == 2
+    line = one_error_line(err)
+    assert "n = 120 is too large for sigma='structured'" in line and "no backend serves it" in line
