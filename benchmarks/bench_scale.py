@@ -120,9 +120,9 @@ def _child(args: list[str]) -> dict:
     return json.loads(lines[-1])
 
 
-def _slope(ns: list[int], ts: list[float]) -> float:
-    xs = [math.log(n) for n, t in zip(ns, ts) if n >= 4 and t > 0]
-    ys = [math.log(t) for n, t in zip(ns, ts) if n >= 4 and t > 0]
+def _slope(ns: list[int], ts: list[float], first: int = 4) -> float:
+    xs = [math.log(n) for n, t in zip(ns, ts) if n >= first and t > 0]
+    ys = [math.log(t) for n, t in zip(ns, ts) if n >= first and t > 0]
     if len(xs) < 2:
         return math.nan
     mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
@@ -166,8 +166,10 @@ def main() -> None:
     for sigma in ("exact", "structured"):
         pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == sigma and "eval_s" in r]
         sol = [(n, r["solve_s"]) for (n, s), r in rows.items() if s == sigma and "solve_s" in r]
-        print(f"growth exponent ({sigma}, n >= 4): eval {_slope(*zip(*pts)) if len(pts) > 1 else math.nan:.2f}, "
-              f"certified solve {_slope(*zip(*sol)) if len(sol) > 1 else math.nan:.2f}")
+        for first in (4, 16):
+            e = _slope(*zip(*pts), first) if len(pts) > 1 else math.nan
+            c = _slope(*zip(*sol), first) if len(sol) > 1 else math.nan
+            print(f"growth exponent ({sigma}, n >= {first}): eval {e:.2f}, certified solve {c:.2f}")
     print()
     st5, ex5, sy5 = (rows.get((5, s), {}) for s in ("structured", "exact", "exact-symbolic"))
     if "eval_s" in st5:
@@ -182,7 +184,8 @@ def main() -> None:
                   f"NashOpt (uncertified) {no['solve_s']:.2f} s")
     pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == "structured" and "eval_s" in r]
     if len(pts) > 1:
-        print(f"goal: growth exponent <= 3.5: structured eval {_slope(*zip(*pts)):.2f}")
+        print(f"goal: growth exponent <= 3.5: structured eval {_slope(*zip(*pts)):.2f} (n >= 4), "
+              f"{_slope(*zip(*pts), 16):.2f} (n >= 16)")
     s50 = rows.get((50, "structured"), {})
     if "solve_s" in s50:
         print(f"goal: certified solve at n = 50 under 10 s on 2 cores: {s50['solve_s']:.1f} s "

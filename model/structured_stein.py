@@ -279,7 +279,8 @@ class StructuredStein:
         M = None
         infos = []
         if (0, 0) not in have:
-            inside = self.rho(p, q) < 1.0 if self.n <= DENSE_RHO_MAX_N else self.admissible(p, q)[0]
+            # The dense eigenvalues cost more than one solve from n ≈ 5 (136-square at n = 8).
+            inside = self.rho(p, q) < 1.0 if self.n <= 4 else self.admissible(p, q)[0]
             if not inside:
                 # Outside D the linear equation may still have a (finite, meaningless) solution:
                 # refuse it, and say why.
