@@ -33,10 +33,10 @@ AUTO = "auto"
 #: Every accepted value of ``sigma``.
 SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
 #: Largest n for which ``"auto"`` takes the exact backend.  Measured by
-#: benchmarks/bench_scale.py on the formation games (2 loaded cores): one J1 + ∇J1
-#: 0.12 ms exact / 3.5 ms structured at n = 5 (the structured solver's Python
-#: GMRES has a fixed cost), 12 / 8.7 ms at n = 8, 44 / 11 ms at n = 16; the
-#: certified solve 4.1 / 7.5 s at n = 8 and 17 / 8.9 s at n = 16.
+#: benchmarks/bench_scale.py on the formation games (2 shared cores, three runs): one
+#: J1 + ∇J1 0.12–0.26 / 2.4–3.8 ms exact / structured at n = 5 (the structured solver's
+#: Python GMRES has a fixed cost), 0.8–12 / 2.8–9 ms at n = 8, 22–44 / 5–11 ms at n = 16;
+#: the certified solve 1.2–1.7 / 1.1–1.9 s at n = 8 and 12–17 / 3.4–8.9 s at n = 16.
 AUTO_EXACT_MAX_N = 8
 
 
