@@ -61,7 +61,8 @@ def median_call(f, number: int = 2000) -> float:
 
 def kernel_time(cm, p: float, q: float) -> float:
     """One evaluation of ``costs`` through the buffer interface (the solvers' path)."""
-    x, y, t = ca.SX.sym("p"), ca.SX.sym("q"), ca.SX.sym("theta", len(cm.theta))
+    sym = cm.graphs.symbol            # MX for the exact backend (one LU node)
+    x, y, t = sym.sym("p"), sym.sym("q"), sym.sym("theta", len(cm.theta))
     out = cm.costs.call({"p": x, "q": y, "theta": t})
     fast = NumericFunction(flat_function("costs_flat", [x, y, t], list(out.values()), ["p", "q", "theta"]), cm.theta)
     return median_call(lambda: fast(p, q))
