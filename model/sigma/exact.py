@@ -76,10 +76,11 @@ class SymbolicExactSigma(ExactSigma):
 
     def estimate(self, n: int) -> SizeEstimate:
         # Measured: about 10 k³ instructions for Σ∞ (k = N(N+1)/2), three times that with
-        # the derivative graphs; ~100 bytes a node.
+        # the derivative graphs; a certified solve's peak memory 1.36 GiB at n = 4 and
+        # 4.7 GiB at n = 5 (benchmarks/bench_scale.py), i.e. about 2.8e4 k³ bytes.
         k = n * (2 * n + 1)
         instructions = 30.0 * float(k) ** 3
-        return SizeEstimate(memory=100.0 * instructions, flops=instructions, instructions=instructions)
+        return SizeEstimate(memory=2.8e4 * float(k) ** 3, flops=instructions, instructions=instructions)
 
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
         T = stein_matrix(model)
