@@ -1,0 +1,100 @@
+"""Both costs on a uniform grid of the box, with the admissible set marked.
+
+The analyses of :mod:`nash.analysis` check what an optimiser returns against
+every point of a grid (no grid point may dominate a frontier point, no grid
+point may beat the ε of an ε-equilibrium), and start their optimisers from the
+grid's best point so that the answer is global.  One vectorised evaluation of
+the cost graphs gives ``J1`` and ``J2`` at every point; ``ρ`` is computed at
+every point, and the costs are NaN where ``ρ ≥ 1``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from model import Game, OptionError, cost_model, spectral_radii
+from model.numeric import NumericFunction, mapped
+
+from ..kkt import kkt_functions
+
+__all__ = ["MAX_GRID", "MIN_GRID", "CostGrid", "check_grid", "cost_grid"]
+
+#: Points per axis of a cost grid, at least and at most.  At the maximum the grid has
+#: 251 001 points: two costs, ρ and masks take about 10 MB and the evaluation a few
+#: seconds; a finer grid is refused rather than left to exhaust memory or patience.
+MIN_GRID = 5
+MAX_GRID = 501
+
+
+def check_grid(name: str, value: object, maximum: int = MAX_GRID, minimum: int = MIN_GRID) -> int:
+    """``value`` as a number of grid points per axis in ``[minimum, maximum]``, else :class:`OptionError`."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise OptionError(f"{name} must be an integer number of grid points per axis in [{minimum}, {maximum}], "
+                          f"got {value!r}")
+    k = int(value)
+    if k < minimum:
+        raise OptionError(f"{name} must be at least {minimum} points per axis, got {k}")
+    if k > maximum:
+        raise OptionError(
+            f"{name} must be at most {maximum} points per axis, got {k}: a {k}x{k} grid has {k * k:,} points "
+            f"(about {k * k * 8 * 6 / 1e9:.2g} GB of working arrays); use a coarser grid")
+    return k
+
+
+@dataclass(frozen=True)
+class CostGrid:
+    """``J1``, ``J2`` and ``ρ`` on the grid ``p[i]``, ``q[j]`` (arrays indexed ``[i, j]``).
+
+    ``J1`` and ``J2`` are NaN outside the admissible set (``admissible`` false).
+    """
+
+    p: np.ndarray
+    q: np.ndarray
+    J1: np.ndarray
+    J2: np.ndarray
+    rho: np.ndarray
+
+    @property
+    def admissible(self) -> np.ndarray:
+        return self.rho < 1.0
+
+    @property
+    def P(self) -> np.ndarray:
+        return np.broadcast_to(self.p[:, None], self.J1.shape)
+
+    @property
+    def Q(self) -> np.ndarray:
+        return np.broadcast_to(self.q[None, :], self.J1.shape)
+
+
+def cost_grid(game: Game, points: int = 101, sigma: str = "exact", truncation: int | None = None,
+              p: np.ndarray | None = None, q: np.ndarray | None = None) -> CostGrid:
+    """The costs on ``points``×``points`` uniform points of ``[0, 1]²`` (or on the given ``p``, ``q`` axes).
+
+    Raises
+    ------
+    OptionError
+        ``points`` outside ``[MIN_GRID, MAX_GRID]``.
+    """
+    if p is None or q is None:
+        k = check_grid("grid", points)
+        p = np.linspace(0.0, 1.0, k) if p is None else p
+        q = np.linspace(0.0, 1.0, k) if q is None else q
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    cm = cost_model(game, sigma, truncation)
+    P, Q = np.meshgrid(p, q, indexing="ij")
+    with np.errstate(all="ignore"):
+        rho = spectral_radii(cm.error_model, P.ravel(), Q.ravel()).reshape(P.shape)
+        n = P.size
+        costs = NumericFunction(mapped(kkt_functions(cm.graphs)[1], n), cm.theta)
+        values = costs(P.ravel(), Q.ravel()).reshape(n, 4)
+    inside = rho < 1.0
+    J1 = np.where(inside, values[:, 0].reshape(P.shape), np.nan)
+    J2 = np.where(inside, values[:, 1].reshape(P.shape), np.nan)
+    bad = inside & ~(np.isfinite(J1) & np.isfinite(J2))
+    J1[bad] = np.nan
+    J2[bad] = np.nan
+    return CostGrid(p=p, q=q, J1=J1, J2=J2, rho=rho)
