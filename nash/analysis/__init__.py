@@ -3,6 +3,9 @@
 * :mod:`.efficiency` — what the equilibrium costs: the Pareto frontier of
   ``(J1, −J2)``, whether a point leaves both players better off, the Nash
   bargaining point, the overpayment ratio;
+* :mod:`.no_equilibrium` — when there is no pure equilibrium: where each best
+  response jumps or fails to exist and why, the smallest pure ε, the mixed
+  equilibrium of the game restricted to a grid;
 * :mod:`.grid` — both costs on a grid of the box, the check every analysis
   starts from;
 * :mod:`.results` — the result types and :class:`AnalysisError`;
@@ -11,18 +14,39 @@
 
 from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
 from .grid import MAX_GRID, CostGrid, cost_grid
-from .results import AnalysisError, EfficiencyResult, EfficiencySweep, FrontierPoint, TradePoint
+from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
+from .results import (
+    AnalysisError,
+    BestResponseCurve,
+    BestResponseEvent,
+    EfficiencyResult,
+    EfficiencySweep,
+    EpsilonEquilibrium,
+    FrontierPoint,
+    MixedEquilibrium,
+    NoEquilibriumResult,
+    TradePoint,
+)
 
 __all__ = [
     "MAX_GRID",
+    "MAX_MIXED_GRID",
     "AnalysisError",
+    "BestResponseCurve",
+    "BestResponseEvent",
     "CostGrid",
     "EfficiencyResult",
     "EfficiencySweep",
+    "EpsilonEquilibrium",
     "FrontierPoint",
+    "MixedEquilibrium",
+    "NoEquilibriumResult",
     "TradePoint",
     "certified_equilibrium",
     "cost_grid",
     "efficiency",
     "efficiency_sweep",
+    "grid_mixed_equilibrium",
+    "no_equilibrium",
+    "objective_unbounded",
 ]

@@ -1,0 +1,353 @@
+"""When a game has no pure equilibrium: why, and what to play instead.
+
+Three answers, each from its own computation:
+
+1. **Where each best response jumps or fails to exist, and why.**  Both
+   players' global best responses (:func:`nash.best_response`) on a grid of
+   the opponent's probability; between neighbours whose answers differ by
+   more than a grid step, or whose status changes, bisection on the
+   opponent's probability locates the event.  A best response fails to exist
+   when nothing is admissible against the opponent, or when the objective
+   keeps improving towards an edge of ``D``; there the objective is probed
+   along a geometric approach to the edge (1e-2 … 1e-8 of the interval) to
+   tell a *bounded* supremum that is not attained from an *unbounded*
+   objective (Σ∞ grows like ``1/(1 − ρ)``, so the improvement per decade
+   grows instead of shrinking).
+2. **The pure ε-equilibrium with the smallest ε**, ``ε(p, q) = max(g1, g2)``
+   with the deviation gains of :mod:`nash.certificate`: on the grid, then on
+   zoomed grids around the best point, and finally certified (the reported ε
+   is the certificate's largest gain).  The closest approach of the two
+   best-response curves is reported with it.
+3. **The mixed equilibrium of the game restricted to a grid** of ``(p, q)``.
+   ``J1 − J2 = c((λ11 + λ21)(1 − p) + (λ12 + λ22)(1 − q))``, so on a grid the
+   bimatrix game ``(−J1, J2)`` differs from the zero-sum game with the payoff
+   ``Z = −E − cλ11(1 − p) + cλ22(1 − q)`` to the row player (``E`` the
+   estimation part) only by terms that depend on one player's own
+   opponent's strategy: both players' best responses, hence the equilibria,
+   are the same.  The mixed equilibrium is therefore the minimax solution of
+   ``Z``, a linear program (``nashpy``'s ``linear_program``), with a unique
+   value; it is solved on grids of increasing size to show how it moves.  The
+   grid keeps only probabilities whose every pair is admissible (rows or
+   columns with an inadmissible pair are dropped, the one with most first).
+   Where a player's objective is unbounded at an edge of ``D`` the result
+   says so: on grids that approach that edge the payoffs, and possibly the
+   mixed equilibrium's values, grow without bound as the grid is refined —
+   the largest payoff on each grid is reported beside its equilibrium, so
+   that the growth shows.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from model import Game, check_int, cost_model, resolve_truncation
+
+from ..best_response import BestResponseResult, best_response, player_problem
+from ..certificate import certify
+from ..equilibrium import solve
+from .grid import check_grid, cost_grid
+from .results import (
+    BestResponseCurve,
+    BestResponseEvent,
+    EpsilonEquilibrium,
+    MixedEquilibrium,
+    NoEquilibriumResult,
+)
+
+__all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "grid_mixed_equilibrium",
+           "no_equilibrium", "objective_unbounded"]
+
+#: Opponent probabilities at which both best responses are computed.
+DEFAULT_CURVE_POINTS = 101
+#: Points per axis of the grids the mixed equilibrium is solved on, coarse to fine.
+DEFAULT_MIXED_GRIDS = (21, 51, 101, 201)
+#: The finest grid of a mixed equilibrium: its linear program has one variable per point of an axis
+#: and one constraint per point of the other, and its payoff matrix K² entries.
+MAX_MIXED_GRID = 301
+#: Bisection steps that locate a jump of a best response.
+BISECTION_STEPS = 30
+#: Weights below this are not in a mixed strategy's support.
+SUPPORT_TOL = 1e-9
+_EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
+
+
+def objective_unbounded(game: Game, br: BestResponseResult, sigma: str = "exact",
+                        truncation: int | None = None) -> bool:
+    """Whether the objective of a best response without a minimiser grows without bound at its edge of ``D``.
+
+    Along ``x_k = edge ∓ w 10^-k`` (``w`` the interval's width, ``k = 2..8``)
+    a bounded objective approaching its supremum improves by less each
+    decade; one that grows like ``1/(1 − ρ)`` (or like its logarithm) does not.
+    """
+    if br.edge is None or br.interval is None:
+        return False
+    lo, hi = br.interval
+    width = hi - lo
+    edge = float(br.edge)
+    inward = -1.0 if abs(edge - hi) <= abs(edge - lo) else 1.0
+    xs = edge + inward * width * _EDGE_OFFSETS
+    prob = player_problem(game, sigma, truncation, br.player)
+    with np.errstate(all="ignore"):
+        f = prob.scan(np.clip(xs, lo, hi), br.against)
+    if not np.all(np.isfinite(f)):
+        return True
+    d = -np.diff(f)                 # improvement per decade towards the edge (positive: improves)
+    return bool(d[0] > 0 and d[-1] >= 0.3 * d[0])
+
+
+def _classify(game: Game, br: BestResponseResult, sigma: str, truncation: int | None) -> str:
+    if br.success:
+        return "exists"
+    if br.status == "no_admissible_point":
+        return "none_admissible"
+    if br.status == "no_minimiser":
+        return "unbounded" if objective_unbounded(game, br, sigma, truncation) else "not_attained"
+    return "failed"
+
+
+def _curve(game: Game, player: int, ys: np.ndarray, sigma: str, truncation: int | None
+           ) -> tuple[BestResponseCurve, list[BestResponseResult]]:
+    brs = [best_response(game, player, float(y), "newton", sigma, truncation) for y in ys]
+    kinds = [_classify(game, b, sigma, truncation) for b in brs]
+    x = np.array([b.x if k in ("exists", "not_attained", "unbounded") else math.nan for b, k in zip(brs, kinds)])
+    J = np.array([b.J if k in ("exists", "not_attained") else math.nan for b, k in zip(brs, kinds)])
+    return BestResponseCurve(player=player, against=ys, x=x, J=J, kind=tuple(kinds)), brs
+
+
+def _state(game: Game, player: int, y: float, sigma: str, truncation: int | None) -> tuple[str, float]:
+    br = best_response(game, player, float(y), "newton", sigma, truncation)
+    return _classify(game, br, sigma, truncation), br.x
+
+
+_WHY = {
+    "exists": "a best response exists",
+    "unbounded": "the objective grows without bound towards the edge of D (Sigma_inf ~ 1/(1 - rho)): no best "
+                 "response",
+    "not_attained": "the objective improves up to the edge of D without reaching its supremum: no best response",
+    "none_admissible": "no probability is admissible against this opponent",
+    "failed": "the best response could not be verified",
+}
+
+
+def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | None) -> list[BestResponseEvent]:
+    """Jumps and changes of existence between neighbouring grid points, located by bisection."""
+    ys, xs, kinds = curve.against, curve.x, curve.kind
+    step = float(ys[1] - ys[0]) if len(ys) > 1 else 1.0
+    out = []
+    for k in range(len(ys) - 1):
+        a, b = kinds[k], kinds[k + 1]
+        jump = a == b == "exists" and abs(xs[k + 1] - xs[k]) > max(3 * step, 0.02)
+        if a == b and not jump:
+            continue
+        lo, hi = float(ys[k]), float(ys[k + 1])
+        s_lo, x_lo = a, float(xs[k])
+        s_hi, x_hi = b, float(xs[k + 1])
+        for _ in range(BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            s, x = _state(game, curve.player, mid, sigma, truncation)
+            same_as_lo = s == s_lo and (s != "exists" or abs(x - x_lo) <= abs(x - x_hi))
+            if same_as_lo:
+                lo, x_lo = mid, x
+            else:
+                hi, s_hi, x_hi = mid, s, x
+        if s_lo == s_hi == "exists" and abs(x_hi - x_lo) <= 1e-4:
+            continue                                   # steep but continuous
+        kind = "jump" if s_lo == s_hi == "exists" else "existence"
+        if kind == "jump":
+            why = (f"the best of two local optima of its objective switches, from {x_lo:.6g} to {x_hi:.6g}")
+        else:
+            why = f"{_WHY[s_lo]} below, {_WHY[s_hi]} above"
+        out.append(BestResponseEvent(player=curve.player, at=0.5 * (lo + hi), width=hi - lo, before=s_lo,
+                                     after=s_hi, x_before=x_lo, x_after=x_hi, kind=kind, reason=why))
+    return out
+
+
+def _epsilon_grid(game: Game, ps: np.ndarray, qs: np.ndarray, V1: np.ndarray, V2: np.ndarray, sigma: str,
+                  truncation: int | None) -> tuple[np.ndarray, Any]:
+    """``ε = max(J1 − V1(q), V2(p) − J2)`` on the grid ``ps × qs`` (``inf`` where a value is unbounded)."""
+    g = cost_grid(game, sigma=sigma, truncation=truncation, p=ps, q=qs)
+    with np.errstate(invalid="ignore"):
+        eps = np.maximum(g.J1 - V1[None, :], V2[:, None] - g.J2)
+    eps = np.where(g.admissible & ~np.isnan(eps), eps, np.inf)
+    return eps, g
+
+
+def _values(game: Game, player: int, ys: np.ndarray, sigma: str, truncation: int | None) -> np.ndarray:
+    """Each opponent value's best value of the player's own cost (``∓inf`` when unbounded, NaN when undefined)."""
+    out = []
+    for y in ys:
+        br = best_response(game, player, float(y), "newton", sigma, truncation)
+        kind = _classify(game, br, sigma, truncation)
+        if kind in ("exists", "not_attained"):
+            out.append(br.J)
+        elif kind == "unbounded":
+            out.append(-math.inf if player == 1 else math.inf)
+        else:
+            out.append(math.nan)
+    return np.array(out, dtype=float)
+
+
+def _epsilon(game: Game, c1: BestResponseCurve, c2: BestResponseCurve, sigma: str, truncation: int | None
+             ) -> EpsilonEquilibrium | None:
+    ps, qs = c2.against, c1.against
+    V1 = np.where([k in ("exists", "not_attained") for k in c1.kind], c1.J,
+                  np.where([k == "unbounded" for k in c1.kind], -np.inf, np.nan))
+    V2 = np.where([k in ("exists", "not_attained") for k in c2.kind], c2.J,
+                  np.where([k == "unbounded" for k in c2.kind], np.inf, np.nan))
+    eps, _ = _epsilon_grid(game, ps, qs, V1, V2, sigma, truncation)
+    if not np.isfinite(eps).any():
+        return None
+    history = []
+    for _ in range(4):
+        i, j = np.unravel_index(int(np.argmin(eps)), eps.shape)
+        p0, q0 = float(ps[i]), float(qs[j])
+        history.append(float(eps[i, j]))
+        dp = float(ps[1] - ps[0]) if len(ps) > 1 else 0.1
+        dq = float(qs[1] - qs[0]) if len(qs) > 1 else 0.1
+        ps = np.unique(np.clip(np.linspace(p0 - dp, p0 + dp, 11), 0.0, 1.0))
+        qs = np.unique(np.clip(np.linspace(q0 - dq, q0 + dq, 11), 0.0, 1.0))
+        V1 = _values(game, 1, qs, sigma, truncation)
+        V2 = _values(game, 2, ps, sigma, truncation)
+        eps, _ = _epsilon_grid(game, ps, qs, V1, V2, sigma, truncation)
+        if not np.isfinite(eps).any():
+            break
+    i, j = np.unravel_index(int(np.argmin(eps)), eps.shape)
+    p, q = (float(ps[i]), float(qs[j])) if np.isfinite(eps[i, j]) else (p0, q0)
+    cert = certify(game, p, q, sigma, truncation)
+    gains = tuple(max(float(g), 0.0) if not math.isnan(g) else math.inf for g in cert.deviation_gain)
+    history.append(max(gains))
+    return EpsilonEquilibrium(p=p, q=q, epsilon=max(gains), gain1=gains[0], gain2=gains[1], J1=cert.J1,
+                              J2=cert.J2, refinements=tuple(history))
+
+
+def _closest_approach(c1: BestResponseCurve, c2: BestResponseCurve) -> tuple[float, float, float]:
+    """Smallest max-norm distance between the points ``(BR1(q), q)`` and ``(p, BR2(p))``, and where."""
+    a = np.array([(x, y) for x, y in zip(c1.x, c1.against) if math.isfinite(x)])
+    b = np.array([(y, x) for x, y in zip(c2.x, c2.against) if math.isfinite(x)])
+    if not len(a) or not len(b):
+        return math.inf, math.nan, math.nan
+    d = np.max(np.abs(a[:, None, :] - b[None, :, :]), axis=2)
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    mid = 0.5 * (a[i] + b[j])
+    return float(d[i, j]), float(mid[0]), float(mid[1])
+
+
+def _product_grid(admissible: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns to keep so that every kept pair is admissible (greedy: drop the worst line first)."""
+    rows = np.ones(admissible.shape[0], dtype=bool)
+    cols = np.ones(admissible.shape[1], dtype=bool)
+    while True:
+        bad = ~admissible & rows[:, None] & cols[None, :]
+        if not bad.any():
+            return rows, cols
+        r, c = bad.sum(axis=1), bad.sum(axis=0)
+        if r.max() >= c.max():
+            rows[int(np.argmax(r))] = False
+        else:
+            cols[int(np.argmax(c))] = False
+
+
+def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", truncation: int | None = None
+                           ) -> MixedEquilibrium:
+    """The mixed equilibrium of the game restricted to ``points``×``points`` probabilities (see the module docstring).
+
+    Raises
+    ------
+    OptionError
+        ``points`` below 3 or above :data:`MAX_MIXED_GRID`.
+    """
+    import nashpy
+
+    k = check_grid("mixed grid", points, maximum=MAX_MIXED_GRID, minimum=3)
+    truncation = resolve_truncation(sigma, truncation)
+    g = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(0, 1, k), q=np.linspace(0, 1, k))
+    rows, cols = _product_grid(g.admissible & np.isfinite(g.J1) & np.isfinite(g.J2))
+    ps, qs = g.p[rows], g.q[cols]
+    if not len(ps) or not len(qs):
+        return MixedEquilibrium(points=k, p=ps, q=qs, x=np.array([]), y=np.array([]), J1=math.nan, J2=math.nan,
+                                gap=math.nan, lower=math.nan, upper=math.nan, largest=math.nan)
+    J1, J2 = g.J1[np.ix_(rows, cols)], g.J2[np.ix_(rows, cols)]
+    c = cost_model(game, sigma, truncation).theta[4]
+    lam11, lam22 = game.lambda11, game.lambda22
+    E = J1 - c * (lam11 * (1 - ps)[:, None] + game.lambda12 * (1 - qs)[None, :])
+    Z = -E - c * lam11 * (1 - ps)[:, None] + c * lam22 * (1 - qs)[None, :]
+    scale = max(1.0, float(np.max(np.abs(Z))))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        x, y = nashpy.Game(Z / scale).linear_program()
+    x = np.clip(np.asarray(x, dtype=float), 0.0, None)
+    y = np.clip(np.asarray(y, dtype=float), 0.0, None)
+    x, y = x / x.sum(), y / y.sum()
+    # The bimatrix game's own deviation gains at (x, y), on the payoffs -J1, J2 themselves.
+    u1 = -J1 @ y
+    u2 = x @ J2
+    gap = max(float(np.max(u1) - x @ u1), float(np.max(u2) - u2 @ y))
+    lower = float(np.max(np.min(-Z, axis=0)))      # player 2's guaranteed value of E-part, pure strategies
+    upper = float(np.min(np.max(-Z, axis=1)))
+    return MixedEquilibrium(points=k, p=ps, q=qs, x=x, y=y, J1=float(x @ J1 @ y), J2=float(x @ J2 @ y),
+                            gap=gap, lower=lower, upper=upper,
+                            largest=float(max(np.max(np.abs(J1)), np.max(np.abs(J2)))))
+
+
+def no_equilibrium(
+    game: Game,
+    sigma: str = "exact",
+    truncation: int | None = None,
+    *,
+    points: int = DEFAULT_CURVE_POINTS,
+    mixed_grids: Sequence[int] = DEFAULT_MIXED_GRIDS,
+) -> NoEquilibriumResult:
+    """Why ``game`` has no pure equilibrium, and what to play instead (see the module docstring).
+
+    Parameters
+    ----------
+    game : Game
+    sigma, truncation
+        Σ∞ backend.
+    points : int
+        Opponent probabilities at which both best responses are computed (at most 1001).
+    mixed_grids : sequence of int
+        Points per axis of the grids the mixed equilibrium is solved on (each at most
+        :data:`MAX_MIXED_GRID`); empty for none.
+
+    Returns
+    -------
+    NoEquilibriumResult
+        With ``equilibria`` non-empty when the game has a certified pure
+        equilibrium after all (nothing else is computed then).
+
+    Raises
+    ------
+    OptionError
+        A grid too fine or too coarse.
+    """
+    t0 = time.perf_counter()
+    n = check_grid("points", points, maximum=1001)
+    grids = [check_grid("mixed grid", int(k) if isinstance(k, (int, np.integer)) else k, maximum=MAX_MIXED_GRID,
+                        minimum=3) for k in mixed_grids]
+    check_int("number of mixed grids", len(grids), 0)
+    truncation = resolve_truncation(sigma, truncation)
+    res = solve(game, sigma=sigma, truncation=truncation)
+    certified = tuple((e.p, e.q, e.J1, e.J2) for e in res.equilibria if e.certified)
+    rejected = tuple((e.p, e.q, e.certificate.reason) for e in res.rejected)
+    if certified:
+        return NoEquilibriumResult(equilibria=certified, rejected=rejected, curves=(), events=(), epsilon=None,
+                                   closest=(math.nan, math.nan, math.nan), unbounded=(), mixed=(),
+                                   wall_time_s=time.perf_counter() - t0)
+    ys = np.linspace(0.0, 1.0, n)
+    c1, _ = _curve(game, 1, ys, sigma, truncation)
+    c2, _ = _curve(game, 2, ys, sigma, truncation)
+    events = tuple(_events(game, c1, sigma, truncation) + _events(game, c2, sigma, truncation))
+    unbounded = tuple(c.player for c in (c1, c2) if "unbounded" in c.kind)
+    eps = _epsilon(game, c1, c2, sigma, truncation)
+    closest = _closest_approach(c1, c2)
+    mixed = tuple(grid_mixed_equilibrium(game, k, sigma, truncation) for k in grids)
+    return NoEquilibriumResult(equilibria=(), rejected=rejected, curves=(c1, c2), events=events, epsilon=eps,
+                               closest=closest, unbounded=unbounded, mixed=mixed,
+                               wall_time_s=time.perf_counter() - t0)
