@@ -6,12 +6,16 @@
 * :mod:`.no_equilibrium` — when there is no pure equilibrium: where each best
   response jumps or fails to exist and why, the smallest pure ε, the mixed
   equilibrium of the game restricted to a grid;
+* :mod:`.design` — inverse design: the prices ``λ11``, ``λ22`` whose certified
+  equilibrium transmits at target rates (a bilevel problem, IPOPT outside,
+  the equilibrium and its implicit derivatives inside);
 * :mod:`.grid` — both costs on a grid of the box, the check every analysis
   starts from;
 * :mod:`.results` — the result types and :class:`AnalysisError`;
 * :mod:`.figures` — their figures.
 """
 
+from .design import DESIGN_PARAMETERS, DesignError, design
 from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
 from .grid import MAX_GRID, CostGrid, cost_grid
 from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
@@ -19,6 +23,7 @@ from .results import (
     AnalysisError,
     BestResponseCurve,
     BestResponseEvent,
+    DesignResult,
     EfficiencyResult,
     EfficiencySweep,
     EpsilonEquilibrium,
@@ -29,12 +34,15 @@ from .results import (
 )
 
 __all__ = [
+    "DESIGN_PARAMETERS",
     "MAX_GRID",
     "MAX_MIXED_GRID",
     "AnalysisError",
     "BestResponseCurve",
     "BestResponseEvent",
     "CostGrid",
+    "DesignError",
+    "DesignResult",
     "EfficiencyResult",
     "EfficiencySweep",
     "EpsilonEquilibrium",
@@ -44,6 +52,7 @@ __all__ = [
     "TradePoint",
     "certified_equilibrium",
     "cost_grid",
+    "design",
     "efficiency",
     "efficiency_sweep",
     "grid_mixed_equilibrium",

@@ -15,6 +15,7 @@ __all__ = [
     "AnalysisError",
     "BestResponseCurve",
     "BestResponseEvent",
+    "DesignResult",
     "EfficiencyResult",
     "EfficiencySweep",
     "EpsilonEquilibrium",
@@ -468,4 +469,79 @@ class NoEquilibriumResult:
                 lines.append("  (a grid keeps only rows and columns whose every pair is admissible; where the "
                              "largest |J| grows with the grid, so does the payoff near the edge of D)")
         lines.append(f"wall time {self.wall_time_s:.2f} s")
+        return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- design
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """Prices designed for target transmission rates (see :mod:`nash.analysis.design`).
+
+    Attributes
+    ----------
+    target : (float, float)
+        The rates asked for, ``(1 − p*, 1 − q*)``.
+    free, start, prices : tuple
+        The free prices' names, their values in the given game, and the designed values.
+    p, q, J1, J2 : float
+        The equilibrium of the designed game, re-solved from scratch and certified (NaN if none).
+    rates : (float, float)
+        Its transmission rates; ``error`` their max-norm distance to the target.
+    reached, certified : bool
+    at_bound : tuple of str
+        Free prices that ended on a bound.
+    message, status : str
+        What happened; IPOPT's return status of the outer problem.
+    nit, inner_solves, inner_failures : int
+        Outer IPOPT iterations; equilibrium solves of the inner map, and those without a certified equilibrium.
+    wall_time_s : float
+    """
+
+    target: tuple[float, float]
+    free: tuple[str, ...]
+    start: tuple[float, ...]
+    prices: tuple[float, ...]
+    p: float
+    q: float
+    J1: float
+    J2: float
+    rates: tuple[float, float]
+    error: float
+    reached: bool
+    certified: bool
+    at_bound: tuple[str, ...]
+    message: str
+    status: str
+    nit: int
+    inner_solves: int
+    inner_failures: int
+    wall_time_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "target": list(self.target), "free": list(self.free),
+            "start": dict(zip(self.free, self.start)), "prices": dict(zip(self.free, self.prices)),
+            "equilibrium": {"p": _num(self.p), "q": _num(self.q), "J1": _num(self.J1), "J2": _num(self.J2)},
+            "rates": [_num(v) for v in self.rates], "error": _num(self.error), "reached": self.reached,
+            "certified": self.certified, "at_bound": list(self.at_bound), "message": self.message,
+            "status": self.status, "outer_iterations": self.nit, "inner_solves": self.inner_solves,
+            "inner_failures": self.inner_failures, "wall_time_s": self.wall_time_s,
+        }
+
+    def format(self, game_name: str | None = None) -> str:
+        lines = [] if game_name is None else [f"game: {game_name}"]
+        lines.append(f"target rates (1 - p*, 1 - q*) = ({self.target[0]:g}, {self.target[1]:g}); free: "
+                     + ", ".join(self.free))
+        lines.append(("REACHED: " if self.reached else "NOT REACHED: ") + self.message)
+        for n, a, b in zip(self.free, self.start, self.prices):
+            lines.append(f"  {n:<9} {a:.10g} -> {b:.10g}")
+        if self.certified:
+            lines.append(f"designed equilibrium p* = {self.p:.10f}  q* = {self.q:.10f}   J1 = {self.J1:.10g}  "
+                         f"J2 = {self.J2:.10g}   CERTIFIED (re-solved)")
+            lines.append(f"  rates ({self.rates[0]:.10g}, {self.rates[1]:.10g}), max-norm error {self.error:.2e}")
+        lines.append(f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
+                     f"{self.inner_solves} ({self.inner_failures} without a certified equilibrium); wall time "
+                     f"{self.wall_time_s:.3f} s")
         return "\n".join(lines)

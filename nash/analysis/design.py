@@ -1,0 +1,331 @@
+"""Inverse design of the communication prices: which ``λ11``, ``λ22`` make the equilibrium transmit at given rates.
+
+A bilevel problem.  The inner map takes the free prices to the certified
+equilibrium of the game with those prices (:func:`nash.solve`; where the game
+has several, the one nearest the previous answer) and its derivatives by the
+implicit function theorem (:func:`nash.sensitivity`).  The outer problem is
+the least-squares fit of the transmission rates ``(1 − p*, 1 − q*)`` to the
+target,
+
+    min_u  ½ ‖(1 − p*(e^u), 1 − q*(e^u)) − target‖²,     u = log λ_free ∈ [log lo, log hi],
+
+solved by IPOPT (limited-memory Hessian), the inner map a ``casadi.Callback``
+that supplies its Jacobian from the sensitivity (``dλ/du = λ``).
+
+A probability held at a bound (``p* = 0`` with ``F1 > 0``: player 1 always
+transmits) does not move with the prices, so its derivative is zero and the
+outer problem would stall there.  The inner map therefore reports, for a held
+coordinate, the *virtual* position one Newton step on its own first-order
+condition away, ``p̃ = p* − F1/(∂F1/∂p)`` (below 0 while the bound holds, 0
+where it stops holding), with the derivative ``−(∂F1/∂θ)/(∂F1/∂p)``: the map
+is continuous across the bound and its slope tells the outer problem which
+way the bound lets go.  The reported rates are always the re-solved
+equilibrium's own.  Log-prices
+keep ``λ > 0`` and make steps relative.  The answer is re-solved from scratch
+and certified; a target the prices cannot reach is reported with the closest
+reachable rates (the least-squares optimum).
+
+Only ``lambda11`` and ``lambda22`` move best responses: ``λ12`` and ``λ21``
+change what a player pays for the opponent's transmissions, never what it
+chooses, so naming them is an error, as is any other parameter.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from model import (
+    COST_PARAMETERS,
+    Game,
+    check_int,
+    cost_model,
+    game_parameter,
+    resolve_truncation,
+    with_parameters,
+)
+
+from ..equilibrium import solve
+from ..kkt import IPOPT_DEFAULTS, kkt_system
+from ..sensitivity import SensitivityError, sensitivity
+from .results import AnalysisError, DesignResult
+
+__all__ = ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "RATE_TOL", "DesignError", "design"]
+
+#: The prices a design may move: the ones that enter the players' own first-order conditions.
+DESIGN_PARAMETERS = ("lambda11", "lambda22")
+#: Default bounds of every free price.
+DEFAULT_PRICE_BOUNDS = (1e-3, 1e4)
+#: A target is reached when every rate is within this of it.
+RATE_TOL = 1e-6
+
+
+class DesignError(AnalysisError):
+    """A design request that cannot be answered as asked (bad target, a price that cannot move the rates)."""
+
+
+def _check_target(target: Any) -> tuple[float, float]:
+    try:
+        r1, r2 = target
+        r1, r2 = float(r1), float(r2)
+    except (TypeError, ValueError):
+        raise DesignError(f"target must be a pair of transmission rates (1 - p*, 1 - q*), got {target!r}") from None
+    for i, r in enumerate((r1, r2), start=1):
+        if not (math.isfinite(r) and 0.0 < r < 1.0):
+            raise DesignError(f"target rate of player {i} must be in (0, 1) (the probability of transmitting at a "
+                              f"step, strictly between never and always), got {r}")
+    return r1, r2
+
+
+def _check_free(game: Game, free: Any) -> list[str]:
+    if isinstance(free, str):
+        free = [free]
+    names = [game_parameter(n, game).name for n in free]
+    if not names:
+        raise DesignError("free must name at least one price: lambda11, lambda22")
+    if len(set(names)) != len(names):
+        raise DesignError(f"free names a price twice: {names}")
+    for n in names:
+        if n in ("lambda12", "lambda21"):
+            raise DesignError(f"free parameter {n} cannot move the rates: a price of the opponent's transmissions "
+                              "changes the costs' values, never a best response; free prices are lambda11, lambda22")
+        if n not in DESIGN_PARAMETERS:
+            raise DesignError(f"free parameter {n} is not a communication price; design moves lambda11 and/or "
+                              "lambda22 (use nash.sensitivity for the effect of other parameters)")
+    return names
+
+
+class _EquilibriumMap:
+    """Log-prices ``u`` → the certified equilibrium and its derivatives, cached per point."""
+
+    def __init__(self, game: Game, names: list[str], sigma: str, truncation: int | None) -> None:
+        self.game, self.names, self.sigma, self.truncation = game, names, sigma, truncation
+        self.cache: dict[tuple[float, ...], Any] = {}
+        self.last: tuple[float, float] | None = None
+        self.solves = 0
+        self.failures = 0
+
+    def game_at(self, u: np.ndarray) -> Game:
+        return with_parameters(self.game, {n: float(math.exp(v)) for n, v in zip(self.names, u)})
+
+    def point(self, u: np.ndarray) -> Any:
+        key = tuple(float(v) for v in u)
+        if key in self.cache:
+            return self.cache[key]
+        g = self.game_at(u)
+        self.solves += 1
+        res = solve(g, sigma=self.sigma, truncation=self.truncation)
+        eqs = [e for e in res.equilibria if e.certified]
+        value = None
+        if eqs:
+            ref = self.last
+            eq = eqs[0] if ref is None else min(eqs, key=lambda e: max(abs(e.p - ref[0]), abs(e.q - ref[1])))
+            try:
+                sens = sensitivity(g, eq, wrt=self.names, sigma=self.sigma, truncation=self.truncation)
+            except SensitivityError:
+                sens = None
+            value = (eq, sens, self._virtual(g, eq, sens))
+            self.last = (eq.p, eq.q)
+        else:
+            self.failures += 1
+        self.cache[key] = value
+        return value
+
+    def _virtual(self, g: Game, eq: Any, sens: Any) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(x̃, dx̃/dθ)``: the equilibrium, a held coordinate replaced by its virtual position (module docstring)."""
+        if sens is None:
+            return None
+        x = np.array([eq.p, eq.q])
+        dx = np.vstack([sens.dp, sens.dq])
+        if sens.held == (None, None):
+            return x, dx
+        cm = cost_model(g, self.sigma, self.truncation)
+        pt = kkt_system(cm).at(eq.p, eq.q)
+        dF = np.array(cm.graphs.dF_dtheta(eq.p, eq.q, cm.theta))[:, [COST_PARAMETERS.index(n) for n in self.names]]
+        JF = pt.jacobian
+        for i, held in enumerate(sens.held):
+            if held is not None and JF[i, i] > 0:
+                x[i] -= pt.F[i] / JF[i, i]
+                dx[i] = -dF[i] / JF[i, i]
+        return x, dx
+
+    def rates(self, u: np.ndarray) -> np.ndarray:
+        v = self.point(u)
+        if v is None:
+            return np.full(2, np.nan)
+        x = np.array([v[0].p, v[0].q]) if v[2] is None else v[2][0]
+        return 1.0 - x
+
+    def jacobian(self, u: np.ndarray) -> np.ndarray:
+        v = self.point(u)
+        if v is None or v[2] is None:
+            return np.full((2, len(u)), np.nan)
+        lam = np.exp(np.asarray(u, dtype=float))
+        return -v[2][1] * lam[None, :]
+
+
+class _Rates(ca.Callback):
+    """``u -> (1 − p*, 1 − q*)`` for IPOPT, with the implicit-function Jacobian."""
+
+    def __init__(self, inner: _EquilibriumMap, n: int) -> None:
+        ca.Callback.__init__(self)
+        self.inner, self.n = inner, n
+        self.construct("rates", {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.n, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(2, 1)
+
+    def eval(self, arg: list) -> list:
+        return [ca.DM(self.inner.rates(np.array(arg[0]).ravel()))]
+
+    def has_jacobian(self) -> bool:
+        return True
+
+    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
+        self._jac = _RatesJacobian(name, self.inner, self.n, opts)
+        return self._jac
+
+
+class _RatesJacobian(ca.Callback):
+    def __init__(self, name: str, inner: _EquilibriumMap, n: int, opts: dict) -> None:
+        ca.Callback.__init__(self)
+        self.inner, self.n = inner, n
+        self.construct(name, opts)
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.n, 1) if i == 0 else ca.Sparsity.dense(2, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(2, self.n)
+
+    def eval(self, arg: list) -> list:
+        return [ca.DM(self.inner.jacobian(np.array(arg[0]).ravel()))]
+
+
+def design(
+    game: Game,
+    target: Sequence[float],
+    free: Sequence[str] = DESIGN_PARAMETERS,
+    sigma: str = "exact",
+    truncation: int | None = None,
+    *,
+    bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
+    max_iter: int = 50,
+) -> DesignResult:
+    """The communication prices whose certified equilibrium transmits at the target rates.
+
+    Parameters
+    ----------
+    game : Game
+        The game; its prices are the starting point.
+    target : (float, float)
+        Transmission rates ``(1 − p*, 1 − q*)``, each in ``(0, 1)``.
+    free : sequence of str
+        The prices to move: ``lambda11`` and/or ``lambda22``.
+    sigma, truncation
+        Σ∞ backend.
+    bounds : (float, float)
+        Lower and upper bound of every free price (``0 < lo < hi``).
+    max_iter : int
+        IPOPT iterations of the outer problem.
+
+    Returns
+    -------
+    DesignResult
+        The prices, the re-solved and certified equilibrium, the rates it
+        transmits at, whether the target was reached (within
+        :data:`RATE_TOL`) and, if not, the closest reachable rates.
+
+    Raises
+    ------
+    DesignError
+        A target outside ``(0, 1)``, a free parameter that cannot move the
+        rates, bad bounds, or no certified equilibrium at the starting prices.
+    ParameterError
+        A free parameter that does not exist.
+
+    Examples
+    --------
+    >>> from model import load_game
+    >>> d = design(load_game("examples/scalar.toml"), target=(0.5, 0.5))   # doctest: +SKIP
+    >>> d.prices, d.rates, d.reached                                       # doctest: +SKIP
+    """
+    t0 = time.perf_counter()
+    r_target = np.array(_check_target(target))
+    names = _check_free(game, free)
+    try:
+        lo, hi = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise DesignError(f"bounds must be a pair (lo, hi) of prices, got {bounds!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise DesignError(f"bounds must satisfy 0 < lo < hi (finite), got ({lo}, {hi})")
+    max_iter = check_int("max_iter", max_iter, 1)
+    truncation = resolve_truncation(sigma, truncation)
+    start = np.array([game_parameter(n, game).value(game) for n in names])
+    u0 = np.log(np.clip(start, lo, hi))
+    inner = _EquilibriumMap(game, names, sigma, truncation)
+    if inner.point(u0) is None:
+        raise DesignError("the game has no certified equilibrium at its own prices "
+                          f"({', '.join(f'{n} = {v:g}' for n, v in zip(names, np.exp(u0)))}): the design starts "
+                          "from one (ccgame analyse no-equilibrium explains why there is none)")
+    cb = _Rates(inner, len(names))
+    u = ca.MX.sym("u", len(names))
+    res = cb(u) - ca.DM(r_target)
+    solver = ca.nlpsol("design", "ipopt", {"x": u, "f": 0.5 * ca.sumsqr(res)},
+                       {**IPOPT_DEFAULTS, "ipopt.hessian_approximation": "limited-memory",
+                        "ipopt.tol": 1e-14, "ipopt.acceptable_tol": 1e-12, "ipopt.max_iter": max_iter,
+                        "ipopt.mu_strategy": "adaptive"})
+    sol = solver(x0=u0, lbx=[math.log(lo)] * len(names), ubx=[math.log(hi)] * len(names))
+    st = solver.stats()
+    u_best = np.array(sol["x"]).ravel()
+    # IPOPT may end on a trial point whose inner solve failed; keep the best point that was solved.
+    solved = [(np.linalg.norm(np.array([1 - v[0].p, 1 - v[0].q]) - r_target), k) for k, v in inner.cache.items()
+              if v is not None]
+    if inner.point(u_best) is None or (solved and min(solved)[0] < np.linalg.norm(inner.rates(u_best) - r_target)):
+        u_best = np.array(min(solved)[1])
+    prices = np.exp(u_best)
+    designed = inner.game_at(u_best)
+    check = solve(designed, sigma=sigma, truncation=truncation)
+    eqs = [e for e in check.equilibria if e.certified]
+    eq = min(eqs, key=lambda e: max(abs(1 - e.p - r_target[0]), abs(1 - e.q - r_target[1]))) if eqs else None
+    rates = (math.nan, math.nan) if eq is None else (1.0 - eq.p, 1.0 - eq.q)
+    error = float(np.max(np.abs(np.array(rates) - r_target))) if eq is not None else math.inf
+    reached = error <= RATE_TOL
+    at_bound = tuple(n for n, v in zip(names, u_best) if v <= math.log(lo) + 1e-9 or v >= math.log(hi) - 1e-9)
+    if eq is None:
+        message = "the designed game has no certified equilibrium when re-solved"
+    elif reached:
+        message = f"target reached: rates within {error:.1e} of the target, equilibrium re-solved and certified"
+    else:
+        why = (f"; {', '.join(at_bound)} at a bound of [{lo:g}, {hi:g}]" if at_bound else "")
+        message = (f"target NOT reachable with {', '.join(names)} free: the closest reachable rates are "
+                   f"({rates[0]:.6g}, {rates[1]:.6g}), {error:.3g} from the target{why}")
+    return DesignResult(
+        target=(float(r_target[0]), float(r_target[1])), free=tuple(names), start=tuple(float(v) for v in start),
+        prices=tuple(float(v) for v in prices), p=math.nan if eq is None else eq.p,
+        q=math.nan if eq is None else eq.q, J1=math.nan if eq is None else eq.J1,
+        J2=math.nan if eq is None else eq.J2, rates=rates, error=error, reached=reached,
+        certified=eq is not None, at_bound=at_bound, message=message, status=str(st["return_status"]),
+        nit=int(st.get("iter_count", 0)), inner_solves=inner.solves, inner_failures=inner.failures,
+        wall_time_s=time.perf_counter() - t0,
+    )
