@@ -29,6 +29,7 @@ from .results import (
     EpsilonEquilibrium,
     FrontierPoint,
     MixedEquilibrium,
+    NoEquilibriumError,
     NoEquilibriumResult,
     TradePoint,
 )
@@ -48,6 +49,7 @@ __all__ = [
     "EpsilonEquilibrium",
     "FrontierPoint",
     "MixedEquilibrium",
+    "NoEquilibriumError",
     "NoEquilibriumResult",
     "TradePoint",
     "certified_equilibrium",

@@ -328,4 +328,6 @@ def design(
         certified=eq is not None, at_bound=at_bound, message=message, status=str(st["return_status"]),
         nit=int(st.get("iter_count", 0)), inner_solves=inner.solves, inner_failures=inner.failures,
         wall_time_s=time.perf_counter() - t0,
+        path=tuple((tuple(float(math.exp(v)) for v in k), (1.0 - v[0].p, 1.0 - v[0].q))
+                   for k, v in inner.cache.items() if v is not None),
     )

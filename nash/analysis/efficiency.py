@@ -59,7 +59,14 @@ from ..certificate import certify
 from ..equilibrium import Equilibrium, solve
 from ..kkt import IPOPT_DEFAULTS, kkt_system
 from .grid import CostGrid, check_grid, cost_grid
-from .results import AnalysisError, EfficiencyResult, EfficiencySweep, FrontierPoint, TradePoint
+from .results import (
+    AnalysisError,
+    EfficiencyResult,
+    EfficiencySweep,
+    FrontierPoint,
+    NoEquilibriumError,
+    TradePoint,
+)
 
 __all__ = ["DEFAULT_FRONTIER_POINTS", "DEFAULT_SWEEP_FACTORS", "certified_equilibrium", "efficiency",
            "efficiency_sweep"]
@@ -136,13 +143,15 @@ def certified_equilibrium(game: Game, equilibrium: Any, sigma: str, truncation: 
     Raises
     ------
     AnalysisError
-        The point given is not a certified equilibrium of ``game``, or there is none.
+        The point given is not a certified equilibrium of ``game``.
+    NoEquilibriumError
+        None given, and :func:`nash.solve` finds no certified equilibrium.
     """
     if equilibrium is None:
         res = solve(game, sigma=sigma, truncation=truncation)
         eqs = [e for e in res.equilibria if e.certified]
         if not eqs:
-            raise AnalysisError("the game has no certified equilibrium to analyse (ccgame analyse no-equilibrium "
+            raise NoEquilibriumError("the game has no certified equilibrium to analyse (ccgame analyse no-equilibrium "
                                 f"explains why): {res.message}")
         return eqs[res.best if res.best is not None and res.best < len(eqs) else 0]
     if isinstance(equilibrium, Equilibrium):
@@ -239,8 +248,11 @@ def _trade(ctx: _Context, name: str, label: str) -> TradePoint | None:
             value = {"utilitarian": gain1 + gain2, "egalitarian": min(gain1, gain2),
                      "bargaining": (math.log(gain1) + math.log(gain2)) if gain1 > 0 and gain2 > 0 else -math.inf}[name]
             if best is None or value > best.value:
-                best = TradePoint(sense=label, p=cand[0], q=cand[1], J1=c[0], J2=c[1], gain1=max(gain1, 0.0),
-                                  gain2=max(gain2, 0.0), value=value, rho=c[2],
+                # A gain of 1e-7 on costs of 1e2 is the solver's tolerance on an active bound: zero.
+                zero = 1e-6 * ctx.scale
+                best = TradePoint(sense=label, p=cand[0], q=cand[1], J1=c[0], J2=c[1],
+                                  gain1=gain1 if gain1 > zero else 0.0, gain2=gain2 if gain2 > zero else 0.0,
+                                  value=value, rho=c[2],
                                   polished=cand != (p0, q0) and ok)
     return best
 
@@ -318,7 +330,9 @@ def efficiency(
     Raises
     ------
     AnalysisError
-        The point given is not a certified equilibrium, or the game has none.
+        The point given is not a certified equilibrium.
+    NoEquilibriumError
+        None given and the game has no certified equilibrium.
     OptionError
         A grid too fine (or too coarse), a bad backend or count.
 

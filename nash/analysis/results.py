@@ -21,13 +21,18 @@ __all__ = [
     "EpsilonEquilibrium",
     "FrontierPoint",
     "MixedEquilibrium",
+    "NoEquilibriumError",
     "NoEquilibriumResult",
     "TradePoint",
 ]
 
 
 class AnalysisError(CcgameError):
-    """An analysis cannot run on the input given (an equilibrium that is not certified, no equilibrium, ...)."""
+    """An analysis cannot run on the input given (an equilibrium that is not certified, a bad target, ...)."""
+
+
+class NoEquilibriumError(AnalysisError):
+    """The analysis needs a certified equilibrium and the game has none (a valid request without an answer)."""
 
 
 def _num(x: float | None) -> float | None:
@@ -497,6 +502,8 @@ class DesignResult:
     nit, inner_solves, inner_failures : int
         Outer IPOPT iterations; equilibrium solves of the inner map, and those without a certified equilibrium.
     wall_time_s : float
+    path : tuple of (prices, rates)
+        Every point the inner map solved, in order, with its equilibrium's rates.
     """
 
     target: tuple[float, float]
@@ -518,6 +525,7 @@ class DesignResult:
     inner_solves: int
     inner_failures: int
     wall_time_s: float
+    path: tuple[tuple[tuple[float, ...], tuple[float, float]], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -1,0 +1,102 @@
+"""``ccgame analyse efficiency|no-equilibrium GAME``: what the equilibrium costs, and when there is none."""
+
+from __future__ import annotations
+
+import argparse
+
+from model import OptionError, load_game
+
+from ..analysis import NoEquilibriumError, efficiency, efficiency_sweep, no_equilibrium
+from ..analysis.efficiency import DEFAULT_FRONTIER_POINTS, DEFAULT_SWEEP_FACTORS
+from ..analysis.figures import plot_efficiency, plot_no_equilibrium
+from ..analysis.no_equilibrium import DEFAULT_CURVE_POINTS, DEFAULT_MIXED_GRIDS
+from ..output import check_output_path
+from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json, prob_arg
+
+__all__ = ["ANALYSES", "add_parser", "run"]
+
+ANALYSES = ("efficiency", "no-equilibrium")
+
+
+def _numbers(name: str, kind: type):
+    """argparse type: a comma-separated list of numbers (``kind`` int or float)."""
+    def parse(text: str) -> list:
+        try:
+            values = [kind(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be comma-separated {kind.__name__}s, got {text!r}") from None
+        if not values:
+            raise argparse.ArgumentTypeError(f"{name} must list at least one number, got {text!r}")
+        return values
+    return parse
+
+
+def add_parser(sub) -> None:
+    a = sub.add_parser("analyse", help="analyses: the equilibrium's efficiency, or why there is no equilibrium")
+    a.add_argument("analysis", help=f"one of {', '.join(ANALYSES)}")
+    a.add_argument("game", help="game TOML file")
+    a.add_argument("--p", type=prob_arg("--p"), default=None,
+                   help="efficiency: the equilibrium's p (with --q; it must be certified); default: solve")
+    a.add_argument("--q", type=prob_arg("--q"), default=None, help="efficiency: the equilibrium's q (with --p)")
+    a.add_argument("--grid", type=int_arg("--grid", 5), default=101,
+                   help="efficiency: points per axis of the check grid (default 101, at most 501)")
+    a.add_argument("--frontier", type=int_arg("--frontier", 0), default=DEFAULT_FRONTIER_POINTS,
+                   help=f"efficiency: points of the Pareto frontier (default {DEFAULT_FRONTIER_POINTS}; 0: none)")
+    a.add_argument("--sweep", type=_numbers("--sweep", float), default=None,
+                   help="efficiency: factors on all four prices, e.g. 0.5,1,2 (default with --plot: "
+                        f"{','.join(f'{f:g}' for f in DEFAULT_SWEEP_FACTORS)})")
+    a.add_argument("--points", type=int_arg("--points", 5), default=DEFAULT_CURVE_POINTS,
+                   help=f"no-equilibrium: opponent values of the best-response curves (default {DEFAULT_CURVE_POINTS})")
+    a.add_argument("--mixed-grids", type=_numbers("--mixed-grids", int), default=list(DEFAULT_MIXED_GRIDS),
+                   help="no-equilibrium: points per axis of the grids of the mixed equilibrium (default "
+                        f"{','.join(str(k) for k in DEFAULT_MIXED_GRIDS)}; at most 301)")
+    add_backend_args(a)
+    a.add_argument("--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)")
+    a.add_argument("--json", action="store_true", help="machine-readable output")
+    a.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.analysis not in ANALYSES:
+        raise OptionError(f"analysis must be one of {list(ANALYSES)}, got {args.analysis!r}")
+    if (args.p is None) != (args.q is None):
+        raise OptionError("--p and --q go together: give both, or neither to solve for the equilibrium")
+    sigma, truncation = backend_choice(args)
+    sigma = sigma or "exact"
+    if args.plot is not None:
+        check_output_path(args.plot, "plot file", plot=True)
+    game = load_game(args.game)
+    if args.analysis == "efficiency":
+        eq = None if args.p is None else (args.p, args.q)
+        try:
+            res = efficiency(game, eq, sigma, truncation, grid=args.grid, frontier_points=args.frontier)
+        except NoEquilibriumError as exc:
+            if args.json:
+                print_json({"equilibrium": None, "message": str(exc)})
+            else:
+                print(f"game: {args.game}\nNO CERTIFIED EQUILIBRIUM: {exc}")
+            return EXIT_NO_ANSWER
+        factors = args.sweep if args.sweep is not None else (DEFAULT_SWEEP_FACTORS if args.plot else None)
+        sweep = None if factors is None else efficiency_sweep(game, factors, sigma, truncation, grid=args.grid)
+        if args.plot is not None:
+            plot_efficiency(game, res, args.plot, sweep, title=f"{args.game}: cost plane")
+        if args.json:
+            d = res.to_dict()
+            if sweep is not None:
+                d.update(sweep.to_dict())
+            print_json(d)
+        else:
+            print(res.format(args.game))
+            if sweep is not None:
+                print(sweep.format())
+    else:
+        res = no_equilibrium(game, sigma, truncation, points=args.points, mixed_grids=args.mixed_grids)
+        if args.plot is not None:
+            plot_no_equilibrium(game, res, args.plot)
+        if args.json:
+            print_json(res.to_dict())
+        else:
+            print(res.format(args.game))
+    if args.plot is not None and not args.json:
+        print(f"figure written to {args.plot}")
+    return EXIT_OK

@@ -1,0 +1,69 @@
+"""``ccgame design GAME --target-rates R1,R2``: the prices whose equilibrium transmits at the target rates."""
+
+from __future__ import annotations
+
+import argparse
+
+from model import load_game
+
+from ..analysis import design
+from ..analysis.design import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
+from ..analysis.figures import plot_design
+from ..output import check_output_path
+from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
+
+__all__ = ["add_parser", "run"]
+
+
+def _pair(name: str):
+    def parse(text: str) -> tuple[float, float]:
+        parts = [v for v in text.split(",")]
+        try:
+            values = tuple(float(v) for v in parts)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be two numbers A,B, got {text!r}") from None
+        if len(values) != 2:
+            raise argparse.ArgumentTypeError(f"{name} must be two numbers A,B, got {text!r}")
+        return values
+    return parse
+
+
+def _names(text: str) -> list[str]:
+    names = [v.strip() for v in text.split(",") if v.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"--free must name lambda11 and/or lambda22, got {text!r}")
+    return names
+
+
+def add_parser(sub) -> None:
+    d = sub.add_parser("design", help="the communication prices whose equilibrium transmits at target rates")
+    d.add_argument("game", help="game TOML file (its prices are the starting point)")
+    d.add_argument("--target-rates", type=_pair("--target-rates"), required=True, metavar="R1,R2",
+                   help="transmission rates 1 - p*, 1 - q*, each in (0, 1)")
+    d.add_argument("--free", type=_names, default=list(DESIGN_PARAMETERS),
+                   help=f"prices to move (default {','.join(DESIGN_PARAMETERS)})")
+    d.add_argument("--bounds", type=_pair("--bounds"), default=DEFAULT_PRICE_BOUNDS, metavar="LO,HI",
+                   help=f"bounds of every free price (default {DEFAULT_PRICE_BOUNDS[0]:g},{DEFAULT_PRICE_BOUNDS[1]:g})")
+    d.add_argument("--max-iter", type=int_arg("--max-iter", 1), default=50, help="outer IPOPT iterations (default 50)")
+    add_backend_args(d)
+    d.add_argument("--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)")
+    d.add_argument("--json", action="store_true", help="machine-readable output")
+    d.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    sigma, truncation = backend_choice(args)
+    if args.plot is not None:
+        check_output_path(args.plot, "plot file", plot=True)
+    game = load_game(args.game)
+    res = design(game, args.target_rates, args.free, sigma or "exact", truncation, bounds=args.bounds,
+                 max_iter=args.max_iter)
+    if args.plot is not None:
+        plot_design(game, res, args.plot)
+    if args.json:
+        print_json(res.to_dict())
+    else:
+        print(res.format(args.game))
+        if args.plot is not None:
+            print(f"figure written to {args.plot}")
+    return EXIT_OK if res.reached else EXIT_NO_ANSWER
