@@ -1,0 +1,91 @@
+"""Inverse design of the prices: round trips (prices -> rates -> prices) and re-solving the designed game.
+
+Every designed game is re-solved here independently, by the reference's brute-force equilibrium
+(tests/reference.py), never by the package's own solver alone.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from model import ParameterError
+from nash import solve
+from nash.analysis import DesignError, design
+from tests.reference import reference_equilibrium
+
+#: Rates of the reference equilibrium against the target (brentq to 1e-13 on a brute-force map).
+RATE_ATOL = 1e-7
+#: Prices recovered by a round trip.
+PRICE_RTOL = 1e-6
+
+
+def test_round_trip_recovers_the_prices(scalar_game):
+    eq = solve(scalar_game).equilibria[0]
+    target = (1.0 - eq.p, 1.0 - eq.q)
+    d = design(scalar_game.replace(lambda11=10.0, lambda22=40.0), target)
+    assert d.reached and d.certified
+    np.testing.assert_allclose(d.prices, [scalar_game.lambda11, scalar_game.lambda22], rtol=PRICE_RTOL)
+    assert d.nit <= 30
+
+
+def test_designed_game_transmits_at_the_target_by_the_reference(scalar_game):
+    d = design(scalar_game, (0.5, 0.5))
+    assert d.reached and d.error <= 1e-9
+    designed = scalar_game.replace(lambda11=d.prices[0], lambda22=d.prices[1])
+    p, q = reference_equilibrium(designed)
+    np.testing.assert_allclose([1 - p, 1 - q], [0.5, 0.5], atol=RATE_ATOL)
+
+
+def test_one_free_price_round_trip(scalar_game):
+    moved = scalar_game.replace(lambda11=40.0)
+    eq = solve(moved).equilibria[0]
+    d = design(scalar_game, (1 - eq.p, 1 - eq.q), free=["lambda11"])
+    assert d.reached and d.free == ("lambda11",)
+    assert d.prices[0] == pytest.approx(40.0, rel=PRICE_RTOL)
+
+
+def test_a_rate_at_the_bound_side_is_reached_across_the_bound(scalar_game):
+    """Rate 0.999 needs p* = 0.001, next to where p* = 0 is held (the virtual coordinate's case)."""
+    d = design(scalar_game, (0.999, 0.001))
+    assert d.reached and d.p == pytest.approx(0.001, abs=1e-9) and d.q == pytest.approx(0.999, abs=1e-9)
+
+
+def test_an_unreachable_target_reports_the_closest_reachable_rates(scalar_game):
+    """Rate 0.001 needs p* = 0.999, outside the admissible set (p < 0.91): not reachable."""
+    d = design(scalar_game, (0.001, 0.999))
+    assert not d.reached and d.certified and "NOT reachable" in d.message
+    assert d.rates[0] > 0.05 and d.error > 0.05
+    # The closest rates are the designed game's own equilibrium, re-solved.
+    designed = scalar_game.replace(lambda11=d.prices[0], lambda22=d.prices[1])
+    eq = solve(designed).equilibria[0]
+    np.testing.assert_allclose(d.rates, [1 - eq.p, 1 - eq.q], atol=1e-9)
+
+
+@pytest.mark.parametrize("target", [(0.0, 0.5), (0.5, 1.0), (1.5, 0.5), (math.nan, 0.5), (0.5,), "ab"])
+def test_target_outside_the_open_unit_interval_is_refused(scalar_game, target):
+    with pytest.raises(DesignError, match="target"):
+        design(scalar_game, target)
+
+
+@pytest.mark.parametrize("free, match", [(["lambda12"], "cannot move the rates"),
+                                         (["lambda21"], "cannot move the rates"),
+                                         (["h"], "not a communication price"),
+                                         ([], "at least one"),
+                                         (["lambda11", "lambda11"], "twice")])
+def test_free_parameter_that_cannot_move_the_rates_is_refused(scalar_game, free, match):
+    with pytest.raises(DesignError, match=match):
+        design(scalar_game, (0.5, 0.5), free=free)
+
+
+def test_unknown_free_parameter_is_refused(scalar_game):
+    with pytest.raises(ParameterError, match="unknown parameter 'mu'"):
+        design(scalar_game, (0.5, 0.5), free=["mu"])
+
+
+@pytest.mark.parametrize("bounds", [(0.0, 10.0), (5.0, 1.0), (1.0, math.inf)])
+def test_bad_bounds_are_refused(scalar_game, bounds):
+    with pytest.raises(DesignError, match="bounds"):
+        design(scalar_game, (0.5, 0.5), bounds=bounds)

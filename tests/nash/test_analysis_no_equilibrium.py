@@ -1,0 +1,132 @@
+"""Games without a pure equilibrium: the diagnosis of the shipped example against brute force.
+
+examples/no_equilibrium.toml is a constructed (searched, rounded) game.  The best-response jump, the
+unbounded objective and the epsilon are checked with the independent reference's brute-force best
+responses; the grid mixed equilibrium against the bimatrix game built from the reference's costs and
+against nashpy's support enumeration (exhaustive) on a coarse grid.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import nashpy
+import numpy as np
+import pytest
+
+from model import OptionError, load_game
+from nash import best_response, solve
+from nash.analysis import grid_mixed_equilibrium, no_equilibrium, objective_unbounded
+from tests.helpers import EXAMPLES
+from tests.reference import reference
+
+#: Deviation gains of the bimatrix game at its equilibrium (payoffs of order 10).
+BIMATRIX_ATOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def game():
+    return load_game(EXAMPLES / "no_equilibrium.toml")
+
+
+@pytest.fixture(scope="module")
+def diagnosis(game):
+    return no_equilibrium(game, points=41, mixed_grids=(11, 41))
+
+
+def test_the_example_has_no_certified_equilibrium(game, diagnosis):
+    res = solve(game)
+    assert not res.success and not res.equilibria and res.rejected
+    assert not diagnosis.has_equilibrium and diagnosis.rejected
+
+
+def test_player_2_best_response_jumps_from_1_to_0_where_brute_force_says(game, diagnosis):
+    jumps = [e for e in diagnosis.events if e.player == 2 and e.kind == "jump"]
+    assert len(jumps) == 1
+    (j,) = jumps
+    assert j.x_before == pytest.approx(1.0) and j.x_after == pytest.approx(0.0, abs=1e-9)
+    ref = reference(game)
+    assert ref.best_response(2, j.at - 1e-4).x == pytest.approx(1.0, abs=1e-6)
+    assert ref.best_response(2, j.at + 1e-4).x == pytest.approx(0.0, abs=1e-6)
+
+
+def test_player_1_best_reply_lies_beyond_the_jump(game, diagnosis):
+    """Why the curves never meet: against q = 1, player 1 plays past the p where player 2 leaves q = 1."""
+    (j,) = [e for e in diagnosis.events if e.player == 2 and e.kind == "jump"]
+    assert reference(game).best_response(1, 1.0).x > j.at + 0.01
+
+
+def test_unbounded_objective_grows_without_bound_by_the_reference(game, diagnosis):
+    assert diagnosis.unbounded == (2,)
+    br = best_response(game, 2, 0.6, "newton")
+    assert br.status == "no_minimiser" and objective_unbounded(game, br)
+    ref = reference(game)
+    edge = ref.edge(2, 0.6, 0.9, br.edge - 0.01)
+    assert edge == pytest.approx(br.edge, abs=1e-7)
+    vals = [ref.costs(0.6, edge + d)[1] for d in (1e-2, 1e-4, 1e-6)]
+    assert vals[0] < vals[1] < vals[2] and vals[2] > 100 * abs(vals[0])
+    # A bounded case for contrast: player 1 at the scalar example has a best response.
+    assert "unbounded" not in diagnosis.curves[0].kind
+
+
+def test_epsilon_is_the_certified_largest_gain_and_positive(game, diagnosis):
+    e = diagnosis.epsilon
+    assert e is not None and e.epsilon > 1e-3, "no pure equilibrium: the smallest epsilon is not zero"
+    ref = reference(game)
+    g1 = ref.costs(e.p, e.q)[0] - ref.best_response(1, e.q).f
+    g2 = -ref.best_response(2, e.p).f - ref.costs(e.p, e.q)[1]
+    np.testing.assert_allclose([e.gain1, e.gain2], [g1, g2], rtol=1e-5, atol=1e-8)
+    assert e.epsilon == pytest.approx(max(g1, g2), rel=1e-5)
+
+
+def _is_equilibrium(A, B, x, y) -> bool:
+    """No pure deviation of either player gains more than the tolerance."""
+    tol = BIMATRIX_ATOL * max(1.0, np.abs(A).max(), np.abs(B).max())
+    return bool(np.max(A @ y) - x @ A @ y <= tol and np.max(x @ B) - x @ B @ y <= tol)
+
+
+def _bimatrix(game, m):
+    """The grid game's payoffs (-J1, J2) from the reference, on the kept probabilities."""
+    P, Q = np.meshgrid(m.p, m.q, indexing="ij")
+    J1, J2 = reference(game).costs_many(P.ravel(), Q.ravel())
+    return -J1.reshape(P.shape), J2.reshape(P.shape)
+
+
+@pytest.mark.parametrize("which", ["example", "scalar", "pe"])
+def test_mixed_equilibrium_is_an_equilibrium_of_the_brute_force_bimatrix(which, game, scalar_game, pe_game):
+    g = {"example": game, "scalar": scalar_game, "pe": pe_game}[which]
+    m = grid_mixed_equilibrium(g, 7)
+    A, B = _bimatrix(g, m)
+    assert np.isfinite(A).all() and np.isfinite(B).all(), "every kept pair is admissible"
+    x, y = m.x, m.y
+    np.testing.assert_allclose([x.sum(), y.sum()], [1.0, 1.0], rtol=1e-12)
+    assert _is_equilibrium(A, B, x, y)
+    np.testing.assert_allclose([m.J1, m.J2], [-(x @ A @ y), x @ B @ y], rtol=1e-8)
+    # Exhaustive support enumeration of the same bimatrix.  The grid game is strategically zero-sum
+    # (the module's claim, which makes it a linear program), so its equilibria are interchangeable:
+    # our strategy of either player with the other's from any enumerated equilibrium is one too.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        found = list(nashpy.Game(A, B).support_enumeration())
+    assert found
+    for xs, ys in found:
+        assert _is_equilibrium(A, B, xs, ys) and _is_equilibrium(A, B, xs, y) and _is_equilibrium(A, B, x, ys)
+
+
+def test_the_grid_game_of_the_example_mixes_on_a_fine_grid(game):
+    """On a fine grid player 2 mixes q = 0 and q = 1, player 1 two values of p below the jump."""
+    m = grid_mixed_equilibrium(game, 201)
+    s1, s2 = m.support(1), m.support(2)
+    assert len(s2) == 2 and {round(v) for v, _ in s2} == {0, 1}
+    assert len(s1) >= 2 and m.upper > m.lower, "the pure max-min and min-max values differ: no pure equilibrium"
+
+
+def test_a_game_with_an_equilibrium_is_said_to_have_one(scalar_game):
+    r = no_equilibrium(scalar_game, mixed_grids=())
+    assert r.has_equilibrium and "HAS 1 certified" in r.format()
+
+
+@pytest.mark.parametrize("k", [2, 302, 10**5])
+def test_mixed_grid_outside_its_range_is_refused(game, k):
+    with pytest.raises(OptionError, match="mixed grid must be"):
+        grid_mixed_equilibrium(game, k)
