@@ -1,0 +1,81 @@
+"""Cost of the analyses of issue #10, in equilibrium solves and in outer iterations.
+
+* efficiency: wall time of :func:`nash.analysis.efficiency` (frontier of 31 points, the three points of
+  the dominating set, the 101x101 check grid) against one warm :func:`nash.solve` of the same game —
+  the frontier's cost expressed in equilibrium solves — and its IPOPT solves and iterations;
+* design: outer IPOPT iterations, inner equilibrium solves and wall time for a few targets, with the
+  round trip (the game's own rates from other prices) and its price error;
+* no-equilibrium: wall time of the diagnosis of examples/no_equilibrium.toml.
+
+Everything is timed warm (graphs and solvers built by a first call, which is reported apart).
+
+Run:  python benchmarks/bench_analysis.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+from model import load_game
+from nash import solve
+from nash.analysis import design, efficiency, no_equilibrium
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = {"scalar": ROOT / "examples" / "scalar.toml", "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml"}
+
+
+def timed(f, repeat: int = 3) -> tuple[float, object]:
+    out = None
+    samples = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = f()
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples), out
+
+
+def main() -> None:
+    print("## efficiency (warm)\n")
+    print("| example | solve (ms) | efficiency (ms) | in solves | IPOPT solves | IPOPT iterations | first call (s) |")
+    print("|---|---|---|---|---|---|---|")
+    for name, path in EXAMPLES.items():
+        game = load_game(path)
+        t0 = time.perf_counter()
+        efficiency(game)
+        first = time.perf_counter() - t0
+        t_solve, _ = timed(lambda g=game: solve(g), 5)
+        t_eff, r = timed(lambda g=game: efficiency(g))
+        print(f"| {name} | {t_solve * 1e3:.1f} | {t_eff * 1e3:.0f} | {t_eff / t_solve:.0f} | {r.ipopt_solves} | "
+              f"{r.ipopt_iterations} | {first:.2f} |")
+    print("\n## design (scalar example)\n")
+    print("| start (lambda11, lambda22) | target rates | reached | outer iterations | inner solves | error | "
+          "time (s) |")
+    print("|---|---|---|---|---|---|---|")
+    game = load_game(EXAMPLES["scalar"])
+    eq = solve(game).equilibria[0]
+    own = (1 - eq.p, 1 - eq.q)
+    cases = [((10.0, 40.0), own), ((25.0, 15.0), (0.5, 0.5)), ((25.0, 15.0), (0.999, 0.001)),
+             ((25.0, 15.0), (0.999, 0.999)), ((25.0, 15.0), (0.001, 0.999))]
+    for start, target in cases:
+        g = game.replace(lambda11=start[0], lambda22=start[1])
+        t0 = time.perf_counter()
+        d = design(g, target)
+        t = time.perf_counter() - t0
+        extra = ""
+        if target == own:
+            err = max(abs(d.prices[0] / game.lambda11 - 1), abs(d.prices[1] / game.lambda22 - 1))
+            extra = f" (round trip: prices {d.prices[0]:.9g}, {d.prices[1]:.9g}; relative error {err:.1e})"
+        print(f"| {start} | ({target[0]:.6g}, {target[1]:.6g}) | {d.reached} | {d.nit} | {d.inner_solves} | "
+              f"{d.error:.1e}{extra} | {t:.2f} |")
+    print("\n## no-equilibrium (examples/no_equilibrium.toml)\n")
+    g = load_game(ROOT / "examples" / "no_equilibrium.toml")
+    t0 = time.perf_counter()
+    r = no_equilibrium(g)
+    print(f"diagnosis with mixed grids 21, 51, 101, 201: {time.perf_counter() - t0:.2f} s; "
+          f"smallest pure epsilon {r.epsilon.epsilon:.4g}")
+
+
+if __name__ == "__main__":
+    main()
