@@ -103,16 +103,28 @@ class EfficiencyNLP:
         args = {"p": p, "q": q, "theta": theta}
         J1 = graphs.J1.call(args)["J1"]
         J2 = graphs.J2.call(args)["J2"]
-        diag = ca.diag(graphs.Sigma.call(args)["Sigma"])
+        Sigma = graphs.Sigma.call(args)["Sigma"]
+        diag = ca.diag(Sigma)
         self.n_diag = int(diag.numel())
         par = ca.vertcat(theta, t, J1r, J2r, s)
         x = ca.vertcat(p, q)
         g1, g2 = (J1r - J1) / s, (J2 - J2r) / s
+        # Inside D, Σ∞ ⪰ 0; Σ∞ ≻ 0 with Σ∞ − L(Σ∞) = M∘W ≻ 0 implies ρ < 1 (L is a positive map).
+        # IPOPT's iterates may violate constraints, and past the edge of D the graph returns finite
+        # garbage, so a trial point whose Σ∞ fails the leading-minor test gets a NaN objective: IPOPT
+        # then cuts the step back instead of wandering outside D.
+        minors = [ca.det(Sigma[:k, :k]) for k in range(1, Sigma.size1() + 1)]
+        scale2 = ca.fmax(ca.mmax(ca.fabs(diag)), 1e-300)
+        inside = ca.logic_all(ca.vertcat(*[m >= -1e-10 * scale2 ** (k + 1) for k, m in enumerate(minors)], diag >= 0))
+
+        def guard(f):
+            return ca.if_else(inside, f, math.nan)
+
         self._nlps = {
-            "frontier": {"x": x, "p": par, "f": J1 / s, "g": ca.vertcat((J2 - t) / s, diag)},
-            "utilitarian": {"x": x, "p": par, "f": (J1 - J2) / s, "g": ca.vertcat(g1, g2, diag)},
-            "egalitarian": {"x": ca.vertcat(p, q, z), "p": par, "f": -z, "g": ca.vertcat(g1 - z, g2 - z, diag)},
-            "bargaining": {"x": x, "p": par, "f": -(ca.log(g1) + ca.log(g2)), "g": ca.vertcat(g1, g2, diag)},
+            "frontier": {"x": x, "p": par, "f": guard(J1 / s), "g": ca.vertcat((J2 - t) / s, diag)},
+            "utilitarian": {"x": x, "p": par, "f": guard((J1 - J2) / s), "g": ca.vertcat(g1, g2, diag)},
+            "egalitarian": {"x": ca.vertcat(p, q, z), "p": par, "f": guard(-z), "g": ca.vertcat(g1 - z, g2 - z, diag)},
+            "bargaining": {"x": x, "p": par, "f": guard(-(ca.log(g1) + ca.log(g2))), "g": ca.vertcat(g1, g2, diag)},
         }
         for nlp in self._nlps.values():
             nlp["g"] = small_cse([nlp["g"]])[0]
