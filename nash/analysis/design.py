@@ -9,8 +9,10 @@ target,
 
     min_u  ½ ‖(1 − p*(e^u), 1 − q*(e^u)) − target‖²,     u = log λ_free ∈ [log lo, log hi],
 
-solved by IPOPT (limited-memory Hessian), the inner map a ``casadi.Callback``
-that supplies its Jacobian from the sensitivity (``dλ/du = λ``).
+solved by IPOPT as a Gauss–Newton method (the residual a variable, its
+definition a constraint, the Hessian that of ``½‖r‖²`` alone), the inner map a
+``casadi.Callback`` that supplies its Jacobian from the sensitivity
+(``dλ/du = λ``).
 
 A probability held at a bound (``p* = 0`` with ``F1 > 0``: player 1 always
 transmits) does not move with the prices, so its derivative is zero and the
@@ -63,6 +65,10 @@ DESIGN_PARAMETERS = ("lambda11", "lambda22")
 DEFAULT_PRICE_BOUNDS = (1e-3, 1e4)
 #: A target is reached when every rate is within this of it.
 RATE_TOL = 1e-6
+#: After this many prices without a certified equilibrium the inner map stops solving (it answers NaN,
+#: which ends IPOPT's line search) and the best point solved so far is the answer: far in a region
+#: without equilibria each failed solve costs a full search of starts.
+MAX_INNER_FAILURES = 100
 
 
 class DesignError(AnalysisError):
@@ -117,6 +123,8 @@ class _EquilibriumMap:
         key = tuple(float(v) for v in u)
         if key in self.cache:
             return self.cache[key]
+        if self.failures >= MAX_INNER_FAILURES:
+            return None
         g = self.game_at(u)
         self.solves += 1
         res = solve(g, sigma=self.sigma, truncation=self.truncation)
@@ -289,15 +297,26 @@ def design(
                           f"({', '.join(f'{n} = {v:g}' for n, v in zip(names, np.exp(u0)))}): the design starts "
                           "from one (ccgame analyse no-equilibrium explains why there is none)")
     cb = _Rates(inner, len(names))
-    u = ca.MX.sym("u", len(names))
-    res = cb(u) - ca.DM(r_target)
-    solver = ca.nlpsol("design", "ipopt", {"x": u, "f": 0.5 * ca.sumsqr(res)},
-                       {**IPOPT_DEFAULTS, "ipopt.hessian_approximation": "limited-memory",
-                        "ipopt.tol": 1e-14, "ipopt.acceptable_tol": 1e-12, "ipopt.max_iter": max_iter,
-                        "ipopt.mu_strategy": "adaptive"})
-    sol = solver(x0=u0, lbx=[math.log(lo)] * len(names), ubx=[math.log(hi)] * len(names))
+    n = len(names)
+    # Gauss-Newton in IPOPT: the residual r is a variable, r = R(u) - target a constraint whose Jacobian
+    # comes from the sensitivity, and the Hessian of the Lagrangian is that of 0.5 |r|^2 alone (the
+    # curvature of the equilibrium map, which nothing supplies, is left out), as nash.equilibrium.mcp
+    # leaves out the constraints' curvature.
+    u = ca.MX.sym("u", n)
+    r = ca.MX.sym("r", 2)
+    x = ca.vertcat(u, r)
+    xs, lam_f, lam_g = ca.SX.sym("x", n + 2), ca.SX.sym("lam_f"), ca.SX.sym("lam_g", 2)
+    H = ca.diag(ca.vertcat(ca.SX.zeros(n), lam_f * ca.SX.ones(2)))
+    hess = ca.Function("nlp_hess_l", [xs, ca.SX.sym("p", 0), lam_f, lam_g], [ca.triu(ca.sparsify(H))],
+                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    solver = ca.nlpsol("design", "ipopt", {"x": x, "f": 0.5 * ca.sumsqr(r), "g": cb(u) - ca.DM(r_target) - r},
+                       {**IPOPT_DEFAULTS, "hess_lag": hess, "ipopt.tol": 1e-14, "ipopt.acceptable_tol": 1e-12,
+                        "ipopt.max_iter": max_iter, "ipopt.mu_strategy": "adaptive"})
+    r0 = inner.rates(u0) - r_target
+    sol = solver(x0=[*u0, *r0], lbx=[math.log(lo)] * n + [-math.inf] * 2, ubx=[math.log(hi)] * n + [math.inf] * 2,
+                 lbg=[0.0, 0.0], ubg=[0.0, 0.0])
     st = solver.stats()
-    u_best = np.array(sol["x"]).ravel()
+    u_best = np.array(sol["x"]).ravel()[:n]
     # IPOPT may end on a trial point whose inner solve failed; keep the best point that was solved.
     solved = [(np.linalg.norm(np.array([1 - v[0].p, 1 - v[0].q]) - r_target), k) for k, v in inner.cache.items()
               if v is not None]
@@ -318,6 +337,9 @@ def design(
         message = f"target reached: rates within {error:.1e} of the target, equilibrium re-solved and certified"
     else:
         why = (f"; {', '.join(at_bound)} at a bound of [{lo:g}, {hi:g}]" if at_bound else "")
+        if inner.failures >= MAX_INNER_FAILURES:
+            why += (f"; stopped after {inner.failures} prices without a certified equilibrium on the way "
+                    "(the region the target asks for has none)")
         message = (f"target NOT reachable with {', '.join(names)} free: the closest reachable rates are "
                    f"({rates[0]:.6g}, {rates[1]:.6g}), {error:.3g} from the target{why}")
     return DesignResult(
