@@ -6,11 +6,13 @@ The pipeline continues from :mod:`model`:
     → equilibrium (one module a method, and the dispatcher ``solve``)
     → sensitivity (the equilibrium's derivatives by the implicit function theorem)
 
-then the uses: gradient (four derivative sources), symbolic (expressions,
+then the analyses of an equilibrium and of its absence (:mod:`nash.analysis`:
+efficiency, no_equilibrium, design), and the uses: gradient (four derivative sources), symbolic (expressions,
 graph sizes, C code), compare (solvers side by side), plot (figures), and
 the ``ccgame`` command line (:mod:`nash.cli`).
 """
 
+from .analysis import AnalysisError, design, efficiency, no_equilibrium
 from .best_response import BR_METHODS, BestResponseResult, best_response
 from .certificate import DEFAULT_GAIN_RTOL, Certificate, certify
 from .compare import COMPARE_METHODS, CompareResult, CompareRow
@@ -26,6 +28,7 @@ __all__ = [
     "COMPARE_METHODS",
     "DEFAULT_GAIN_RTOL",
     "METHODS",
+    "AnalysisError",
     "BestResponseResult",
     "Certificate",
     "CodegenError",
@@ -41,10 +44,13 @@ __all__ = [
     "best_response",
     "certify",
     "compare_solvers",
+    "design",
+    "efficiency",
     "export_c_code",
     "expression_string",
     "graph_stats",
     "inspect_gradients",
+    "no_equilibrium",
     "sensitivity",
     "solve",
     "sylvester_derivatives",
