@@ -135,36 +135,59 @@ _WHY = {
 }
 
 
+_NO_BR = {"unbounded", "not_attained"}
+
+
+def _same(a: str, b: str) -> bool:
+    return a == b or {a, b} <= _NO_BR
+
+
+def _differs(s_a: str, x_a: float, s_b: str, x_b: float, step: float) -> bool:
+    """Whether two best-response states differ: in existence, or (both existing) by a jump."""
+    if s_a == s_b == "exists":
+        return abs(x_b - x_a) > max(3 * step, 0.02)
+    return not _same(s_a, s_b)
+
+
+#: Events located within one grid cell at most (each bisection finds the first change in what is left).
+MAX_EVENTS_PER_CELL = 4
+
+
 def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | None) -> list[BestResponseEvent]:
-    """Jumps and changes of existence between neighbouring grid points, located by bisection."""
+    """Jumps and changes of existence between neighbouring grid points, located by bisection.
+
+    Unbounded and merely not attained count as the same state (no best response either way; next to
+    where nothing is admissible the interval is too narrow for the probe to tell them apart).  A
+    cell can hold several changes: after the first is located, the rest of the cell is searched again.
+    """
     ys, xs, kinds = curve.against, curve.x, curve.kind
     step = float(ys[1] - ys[0]) if len(ys) > 1 else 1.0
     out = []
     for k in range(len(ys) - 1):
-        a, b = kinds[k], kinds[k + 1]
-        jump = a == b == "exists" and abs(xs[k + 1] - xs[k]) > max(3 * step, 0.02)
-        if a == b and not jump:
+        if not _differs(kinds[k], float(xs[k]), kinds[k + 1], float(xs[k + 1]), step):
             continue
-        lo, hi = float(ys[k]), float(ys[k + 1])
-        s_lo, x_lo = a, float(xs[k])
-        s_hi, x_hi = b, float(xs[k + 1])
-        for _ in range(BISECTION_STEPS):
-            mid = 0.5 * (lo + hi)
-            s, x = _state(game, curve.player, mid, sigma, truncation)
-            same_as_lo = s == s_lo and (s != "exists" or abs(x - x_lo) <= abs(x - x_hi))
-            if same_as_lo:
-                lo, x_lo = mid, x
-            else:
-                hi, s_hi, x_hi = mid, s, x
-        if s_lo == s_hi == "exists" and abs(x_hi - x_lo) <= 1e-4:
-            continue                                   # steep but continuous
-        kind = "jump" if s_lo == s_hi == "exists" else "existence"
-        if kind == "jump":
-            why = (f"the best of two local optima of its objective switches, from {x_lo:.6g} to {x_hi:.6g}")
-        else:
-            why = f"{_WHY[s_lo]} below, {_WHY[s_hi]} above"
-        out.append(BestResponseEvent(player=curve.player, at=0.5 * (lo + hi), width=hi - lo, before=s_lo,
-                                     after=s_hi, x_before=x_lo, x_after=x_hi, kind=kind, reason=why))
+        left, s_left, x_left = float(ys[k]), kinds[k], float(xs[k])
+        right, s_right, x_right = float(ys[k + 1]), kinds[k + 1], float(xs[k + 1])
+        for _ in range(MAX_EVENTS_PER_CELL):
+            lo, s_lo, x_lo = left, s_left, x_left
+            hi, s_hi, x_hi = right, s_right, x_right
+            for _ in range(BISECTION_STEPS):
+                mid = 0.5 * (lo + hi)
+                s, x = _state(game, curve.player, mid, sigma, truncation)
+                same_as_lo = _same(s, s_lo) and (s != "exists" or abs(x - x_lo) <= abs(x - x_hi))
+                if same_as_lo:
+                    lo, x_lo = mid, x
+                else:
+                    hi, s_hi, x_hi = mid, s, x
+            if not (s_lo == s_hi == "exists" and abs(x_hi - x_lo) <= 1e-4 or _same(s_lo, s_hi) and s_lo != "exists"):
+                kind = "jump" if s_lo == s_hi == "exists" else "existence"
+                why = (f"the best of two local optima of its objective switches, from {x_lo:.6g} to {x_hi:.6g}"
+                       if kind == "jump" else f"{_WHY[s_lo]} below, {_WHY[s_hi]} above")
+                out.append(BestResponseEvent(player=curve.player, at=0.5 * (lo + hi), width=hi - lo, before=s_lo,
+                                             after=s_hi, x_before=x_lo, x_after=x_hi, kind=kind, reason=why))
+            left, s_left, x_left = hi, s_hi, x_hi
+            if not _differs(s_left, x_left, s_right, x_right, step) or right - left <= 1e-12:
+                break
     return out
 
 

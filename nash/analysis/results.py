@@ -286,8 +286,11 @@ class BestResponseEvent:
 
     def line(self) -> str:
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
-        xb = f"{own} = {self.x_before:.6g}" if math.isfinite(self.x_before) else "none"
-        xa = f"{own} = {self.x_after:.6g}" if math.isfinite(self.x_after) else "none"
+        def state(kind: str, x: float) -> str:
+            if kind == "exists":
+                return f"{own} = {x:.6g}"
+            return "nothing admissible" if kind == "none_admissible" else "no best response"
+        xb, xa = state(self.before, self.x_before), state(self.after, self.x_after)
         return (f"  player {self.player}'s best response {'JUMPS' if self.kind == 'jump' else 'CHANGES'} at "
                 f"{other} = {self.at:.9g} (+-{self.width:.1g}): {xb} -> {xa}; {self.reason}")
 
