@@ -226,8 +226,12 @@ def _grid_best(values: np.ndarray, feasible: np.ndarray, grid: CostGrid) -> tupl
     return float(grid.p[i]), float(grid.q[j])
 
 
-def _trade(ctx: _Context, name: str, label: str) -> TradePoint | None:
-    """The point of the dominating set best in the sense ``name``, started from the grid's best."""
+def _trade(ctx: _Context, name: str, label: str, found: Sequence[TradePoint | None] = ()) -> TradePoint | None:
+    """The point of the dominating set best in the sense ``name``, started from the grid's best.
+
+    Also started from the points of the other senses ``found`` already: on a coarse grid, or where the
+    dominating set is a sliver, no grid point may lie strictly inside it.
+    """
     g = ctx.grid
     eq = ctx.eq
     with np.errstate(invalid="ignore"):
@@ -239,6 +243,7 @@ def _trade(ctx: _Context, name: str, label: str) -> TradePoint | None:
     best_grid = _grid_best(score, dom & ((g1 > 0) & (g2 > 0) if name == "bargaining" else dom), g)
     if best_grid is not None:
         starts.append(best_grid)
+    starts += [(t.p, t.q) for t in found if t is not None]
     starts.append((eq.p, eq.q))
     best: TradePoint | None = None
     for p0, q0 in starts:
@@ -372,8 +377,9 @@ def efficiency(
     with np.errstate(invalid="ignore"):
         dom_grid = cg.admissible & (cg.J1 <= eq.J1) & (cg.J2 >= eq.J2)
     egal = _trade(ctx, "egalitarian", "largest gain both players get, max min(g1, g2)")
-    util = _trade(ctx, "utilitarian", "largest total gain g1 + g2 (smallest communication bill J1 - J2)")
-    barg = _trade(ctx, "bargaining", "Nash bargaining, max g1 g2, the equilibrium as disagreement point")
+    util = _trade(ctx, "utilitarian", "largest total gain g1 + g2 (smallest communication bill J1 - J2)", [egal])
+    barg = _trade(ctx, "bargaining", "Nash bargaining, max g1 g2, the equilibrium as disagreement point",
+                  [egal, util])
     tol = 1e-9 * ctx.scale
     dominated = egal is not None and (egal.gain1 > tol or egal.gain2 > tol) or (
         util is not None and util.gain1 + util.gain2 > tol)

@@ -114,3 +114,12 @@ def test_sweep_reports_each_factor(scalar_game):
         np.testing.assert_allclose(r.bill, f * (scalar_game.lambda11 + scalar_game.lambda21) * (1 - r.p)
                                    + f * (scalar_game.lambda12 + scalar_game.lambda22) * (1 - r.q), rtol=1e-10)
     assert "factor" in s.format() and len(s.to_dict()["sweep"]) == 2
+
+
+def test_a_grid_too_coarse_to_see_the_dominating_set_still_finds_its_points(results, pe_game):
+    """On a 5x5 grid no point dominates the pursuit-evasion equilibrium; the optimisers still find them."""
+    _, fine = results["pe"]
+    coarse = efficiency(pe_game, grid=5, frontier_points=0)
+    assert coarse.grid_dominating == 0 and coarse.dominated
+    for a, b in ((coarse.dominating, fine.dominating), (coarse.bargaining, fine.bargaining)):
+        np.testing.assert_allclose([a.gain1, a.gain2], [b.gain1, b.gain2], rtol=1e-6)
