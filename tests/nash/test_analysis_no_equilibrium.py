@@ -130,3 +130,21 @@ def test_a_game_with_an_equilibrium_is_said_to_have_one(scalar_game):
 def test_mixed_grid_outside_its_range_is_refused(game, k):
     with pytest.raises(OptionError, match="mixed grid must be"):
         grid_mixed_equilibrium(game, k)
+
+
+def test_no_reference_grid_point_has_a_smaller_epsilon(game, diagnosis):
+    """epsilon(p, q) = max(g1, g2) by brute force on a 31x31 grid (brute-force best responses per row and
+    column) never beats the reported smallest epsilon."""
+    ref = reference(game)
+    x = np.linspace(0.0, 1.0, 31)
+    V1 = np.array([ref.best_response(1, q, 401).f for q in x])           # min_p J1(p, q)
+    V2 = []
+    for p in x:
+        try:
+            V2.append(-ref.best_response(2, p, 401).f)                    # sup_q J2(p, q) on the grid
+        except ValueError:                                                # nothing admissible against p
+            V2.append(np.nan)
+    P, Q = np.meshgrid(x, x, indexing="ij")
+    J1, J2 = (a.reshape(P.shape) for a in ref.costs_many(P.ravel(), Q.ravel()))
+    eps = np.maximum(J1 - V1[None, :], np.array(V2)[:, None] - J2)
+    assert np.nanmin(eps) >= diagnosis.epsilon.epsilon * (1 - 1e-6)
