@@ -15,7 +15,7 @@
 * :mod:`.figures` — their figures.
 """
 
-from .design import DESIGN_PARAMETERS, DesignError, design
+from .design import DESIGN_PARAMETERS, DesignError, design, design_for_cost
 from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
 from .grid import MAX_GRID, CostGrid, cost_grid
 from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
@@ -23,6 +23,7 @@ from .results import (
     AnalysisError,
     BestResponseCurve,
     BestResponseEvent,
+    CostDesignResult,
     DesignResult,
     EfficiencyResult,
     EfficiencySweep,
@@ -41,6 +42,7 @@ __all__ = [
     "AnalysisError",
     "BestResponseCurve",
     "BestResponseEvent",
+    "CostDesignResult",
     "CostGrid",
     "DesignError",
     "DesignResult",
@@ -55,6 +57,7 @@ __all__ = [
     "certified_equilibrium",
     "cost_grid",
     "design",
+    "design_for_cost",
     "efficiency",
     "efficiency_sweep",
     "grid_mixed_equilibrium",

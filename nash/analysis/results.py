@@ -15,6 +15,7 @@ __all__ = [
     "AnalysisError",
     "BestResponseCurve",
     "BestResponseEvent",
+    "CostDesignResult",
     "DesignResult",
     "EfficiencyResult",
     "EfficiencySweep",
@@ -555,4 +556,75 @@ class DesignResult:
         lines.append(f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
                      f"{self.inner_solves} ({self.inner_failures} without a certified equilibrium); wall time "
                      f"{self.wall_time_s:.3f} s")
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class CostDesignResult:
+    """Prices that minimise a designer's linear cost of the equilibrium (:func:`~nash.analysis.design.design_for_cost`).
+
+    ``cost`` holds the (term, weight) pairs; ``start_value``, ``value`` the cost at the given and at the
+    designed prices (the latter at the re-solved, certified equilibrium); ``gradient`` its derivative
+    with respect to the log-prices there; ``stationary`` whether it vanishes on the prices not at a bound;
+    ``flat`` the prices whose player's probability is held at a bound (any value past the threshold will do).
+    """
+
+    cost: tuple[tuple[str, float], ...]
+    free: tuple[str, ...]
+    start: tuple[float, ...]
+    prices: tuple[float, ...]
+    start_value: float
+    value: float
+    p: float
+    q: float
+    J1: float
+    J2: float
+    gradient: tuple[float, ...]
+    at_bound: tuple[str, ...]
+    flat: tuple[str, ...]
+    stationary: bool
+    certified: bool
+    status: str
+    nit: int
+    inner_solves: int
+    inner_failures: int
+    wall_time_s: float
+
+    @property
+    def success(self) -> bool:
+        return self.certified and self.stationary
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "cost": dict(self.cost), "free": list(self.free), "start": dict(zip(self.free, self.start)),
+            "prices": dict(zip(self.free, self.prices)), "start_value": _num(self.start_value),
+            "value": _num(self.value),
+            "equilibrium": {"p": _num(self.p), "q": _num(self.q), "J1": _num(self.J1), "J2": _num(self.J2)},
+            "gradient": [_num(g) for g in self.gradient], "at_bound": list(self.at_bound), "flat": list(self.flat),
+            "stationary": self.stationary, "certified": self.certified, "success": self.success,
+            "status": self.status, "outer_iterations": self.nit, "inner_solves": self.inner_solves,
+            "inner_failures": self.inner_failures, "wall_time_s": self.wall_time_s,
+        }
+
+    def format(self, game_name: str | None = None) -> str:
+        lines = [] if game_name is None else [f"game: {game_name}"]
+        terms = " + ".join(f"{w:g}*{k}" for k, w in self.cost)
+        lines.append(f"designer's cost {terms} at the equilibrium; free: {', '.join(self.free)}")
+        if not self.certified:
+            lines.append("FAILED: the designed game has no certified equilibrium when re-solved")
+        else:
+            where = ("zero gradient in every free price" if self.stationary and not self.at_bound else
+                     f"optimal with {', '.join(self.at_bound)} at a bound" if self.stationary else
+                     "NOT stationary (the outer problem stopped early)")
+            lines.append(f"{'MINIMISED' if self.stationary else 'NOT MINIMISED'}: cost {self.start_value:.10g} -> "
+                         f"{self.value:.10g}, {where}")
+        for n, a, b in zip(self.free, self.start, self.prices):
+            note = ("   (flat: it holds its player's probability at a bound; any larger value past the threshold "
+                    "does the same)" if n in self.flat else "")
+            lines.append(f"  {n:<9} {a:.10g} -> {b:.10g}{note}")
+        if self.certified:
+            lines.append(f"designed equilibrium p* = {self.p:.10f}  q* = {self.q:.10f}   J1 = {self.J1:.10g}  "
+                         f"J2 = {self.J2:.10g}   CERTIFIED (re-solved); rates ({1 - self.p:.6g}, {1 - self.q:.6g})")
+        lines.append(f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
+                     f"{self.inner_solves}; wall time {self.wall_time_s:.3f} s")
         return "\n".join(lines)

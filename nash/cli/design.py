@@ -1,13 +1,13 @@
-"""``ccgame design GAME --target-rates R1,R2``: the prices whose equilibrium transmits at the target rates."""
+"""``ccgame design GAME --target-rates R1,R2 | --cost TERM=W,...``: prices for target rates, or for a designer's cost."""
 
 from __future__ import annotations
 
 import argparse
 
-from model import load_game
+from model import OptionError, load_game
 
-from ..analysis import design
-from ..analysis.design import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
+from ..analysis import design, design_for_cost
+from ..analysis.design import COST_TERMS, DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
 from ..analysis.figures import plot_design
 from ..output import check_output_path
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
@@ -28,6 +28,22 @@ def _pair(name: str):
     return parse
 
 
+def _cost(text: str) -> dict[str, float]:
+    out = {}
+    for part in (v.strip() for v in text.split(",") if v.strip()):
+        key, eq, value = part.partition("=")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--cost must be TERM=WEIGHT,... with terms {', '.join(COST_TERMS)}, "
+                                             f"got {text!r}") from None
+        if not eq:
+            raise argparse.ArgumentTypeError(f"--cost must be TERM=WEIGHT,..., got {text!r}")
+    if not out:
+        raise argparse.ArgumentTypeError(f"--cost must name at least one term, got {text!r}")
+    return out
+
+
 def _names(text: str) -> list[str]:
     names = [v.strip() for v in text.split(",") if v.strip()]
     if not names:
@@ -38,13 +54,17 @@ def _names(text: str) -> list[str]:
 def add_parser(sub) -> None:
     d = sub.add_parser("design", help="the communication prices whose equilibrium transmits at target rates")
     d.add_argument("game", help="game TOML file (its prices are the starting point)")
-    d.add_argument("--target-rates", type=_pair("--target-rates"), required=True, metavar="R1,R2",
+    d.add_argument("--target-rates", type=_pair("--target-rates"), default=None, metavar="R1,R2",
                    help="transmission rates 1 - p*, 1 - q*, each in (0, 1)")
+    d.add_argument("--cost", type=_cost, default=None, metavar="TERM=W,...",
+                   help=f"instead of target rates: minimise a designer's cost, weights of {', '.join(COST_TERMS)} "
+                        "(E: the estimation part both costs share; rate1 = 1 - p*), e.g. E=1,rate1=20,rate2=20")
     d.add_argument("--free", type=_names, default=list(DESIGN_PARAMETERS),
                    help=f"prices to move (default {','.join(DESIGN_PARAMETERS)})")
     d.add_argument("--bounds", type=_pair("--bounds"), default=DEFAULT_PRICE_BOUNDS, metavar="LO,HI",
                    help=f"bounds of every free price (default {DEFAULT_PRICE_BOUNDS[0]:g},{DEFAULT_PRICE_BOUNDS[1]:g})")
-    d.add_argument("--max-iter", type=int_arg("--max-iter", 1), default=50, help="outer IPOPT iterations (default 50)")
+    d.add_argument("--max-iter", type=int_arg("--max-iter", 1), default=None,
+                   help="outer IPOPT iterations (default 50 for target rates, 100 for a cost)")
     add_backend_args(d)
     d.add_argument("--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)")
     d.add_argument("--json", action="store_true", help="machine-readable output")
@@ -52,12 +72,24 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if (args.target_rates is None) == (args.cost is None):
+        raise OptionError("give exactly one of --target-rates R1,R2 and --cost TERM=W,...")
     sigma, truncation = backend_choice(args)
     if args.plot is not None:
+        if args.cost is not None:
+            raise OptionError("--plot draws the reachable rates of --target-rates; it has no figure for --cost")
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
+    if args.cost is not None:
+        cres = design_for_cost(game, args.cost, args.free, sigma or "exact", truncation, bounds=args.bounds,
+                               max_iter=args.max_iter or 100)
+        if args.json:
+            print_json(cres.to_dict())
+        else:
+            print(cres.format(args.game))
+        return EXIT_OK if cres.success else EXIT_NO_ANSWER
     res = design(game, args.target_rates, args.free, sigma or "exact", truncation, bounds=args.bounds,
-                 max_iter=args.max_iter)
+                 max_iter=args.max_iter or 50)
     if args.plot is not None:
         plot_design(game, res, args.plot)
     if args.json:

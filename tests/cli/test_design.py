@@ -44,3 +44,20 @@ def test_design_one_free_price(capsys):
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     code, _, err = run_cli(capsys, "design", SCALAR, *argv)
     assert code == 2 and message in one_error_line(err)
+
+
+def test_design_for_a_cost(capsys):
+    code, out, _ = run_cli(capsys, "design", SCALAR, "--cost", "E=1,rate1=20,rate2=20", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["success"] is True and d["value"] < d["start_value"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([], "give exactly one of --target-rates"),
+    (["--cost", "E=1", "--target-rates", "0.5,0.5"], "give exactly one of --target-rates"),
+    (["--cost", "E"], "--cost must be TERM=WEIGHT"),
+    (["--cost", "Z=1"], "cost term 'Z' is not one of"),
+])
+def test_bad_cost_is_one_line_and_exit_2(capsys, argv, message):
+    code, _, err = run_cli(capsys, "design", SCALAR, *argv)
+    assert code == 2 and message in one_error_line(err)

@@ -13,8 +13,8 @@ import pytest
 
 from model import ParameterError
 from nash import solve
-from nash.analysis import DesignError, design
-from tests.reference import reference_equilibrium
+from nash.analysis import DesignError, design, design_for_cost
+from tests.reference import reference, reference_equilibrium
 
 #: Rates of the reference equilibrium against the target (brentq to 1e-13 on a brute-force map).
 RATE_ATOL = 1e-7
@@ -89,3 +89,40 @@ def test_unknown_free_parameter_is_refused(scalar_game):
 def test_bad_bounds_are_refused(scalar_game, bounds):
     with pytest.raises(DesignError, match="bounds"):
         design(scalar_game, (0.5, 0.5), bounds=bounds)
+
+
+# ----------------------------------------------------------------------------- a designer's cost
+
+
+def test_pigouvian_price_minimises_estimation_plus_network_cost(scalar_game):
+    """With q* held at 1 (lambda22 large), J1 = E + lambda11 rate1 + const: the designer's cost
+    E + w rate1 is player 1's own at lambda11 = w, so w is the designed price (Pigou)."""
+    game = scalar_game.replace(lambda22=1e4)
+    r = design_for_cost(game, {"E": 1.0, "rate1": 20.0}, free=["lambda11"])
+    assert r.certified and r.stationary and r.q == 1.0
+    assert r.prices[0] == pytest.approx(20.0, rel=1e-5)
+    # Brute force with the reference: the designer's cost at player 1's best reply to q = 1, on a grid of prices.
+    ref = reference(game)
+
+    def designer(lam11):
+        p = reference(game.replace(lambda11=lam11)).best_response(1, 1.0).x
+        J1 = ref.costs(p, 1.0)[0]
+        E = J1 - game.lambda11 * (1 - p)           # J1 of `game` carries its own lambda11
+        return E + 20.0 * (1 - p)
+
+    grid = [designer(v) for v in (10.0, 15.0, 18.0, 22.0, 30.0)]
+    assert min(grid) >= r.value - 1e-9 * abs(r.value)
+    np.testing.assert_allclose(r.value, designer(r.prices[0]), rtol=1e-8)
+
+
+def test_cost_design_lowers_the_cost_and_stops_at_a_stationary_point(scalar_game):
+    r = design_for_cost(scalar_game, {"E": 1.0, "rate1": 100.0, "rate2": 100.0})
+    assert r.success and r.value < r.start_value
+    assert "lambda22" in r.flat or max(abs(g) for g in r.gradient) <= 1e-6 * abs(r.value)
+
+
+@pytest.mark.parametrize("cost, match", [({}, "non-empty"), ({"X": 1.0}, "not one of"),
+                                         ({"E": math.inf}, "finite"), ({"E": "a"}, "finite")])
+def test_bad_designer_cost_is_refused(scalar_game, cost, match):
+    with pytest.raises(DesignError, match=match):
+        design_for_cost(scalar_game, cost)
