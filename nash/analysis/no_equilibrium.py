@@ -27,8 +27,8 @@ Three answers, each from its own computation:
    are the same.  The mixed equilibrium is therefore the minimax solution of
    ``Z``, a linear program (``nashpy``'s ``linear_program``), with a unique
    value; it is solved on grids of increasing size to show how it moves.  The
-   grid keeps only probabilities whose every pair is admissible (rows or
-   columns with an inadmissible pair are dropped, the one with most first).
+   grid covers the box that holds ``D`` (:func:`admissible_box`) and keeps
+   the largest product set of its points inside ``D`` that the search finds.
    Where a player's objective is unbounded at an edge of ``D`` the result
    says so: on grids that approach that edge the payoffs, and possibly the
    mixed equilibrium's values, grow without bound as the grid is refined —
@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, check_int, cost_model, resolve_truncation
+from model import Game, admissible_intervals, check_int, cost_model, resolve_truncation
 
 from ..best_response import BestResponseResult, best_response, player_problem
 from ..certificate import certify
@@ -60,7 +60,7 @@ from .results import (
     NoEquilibriumResult,
 )
 
-__all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "grid_mixed_equilibrium",
+__all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "admissible_box", "grid_mixed_equilibrium",
            "no_equilibrium", "objective_unbounded"]
 
 #: Opponent probabilities at which both best responses are computed.
@@ -75,6 +75,30 @@ BISECTION_STEPS = 30
 #: Weights below this are not in a mixed strategy's support.
 SUPPORT_TOL = 1e-9
 _EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
+
+
+#: Values of the other probability at which the reach of ``D`` along an axis is sampled, and the margin added.
+BOX_SAMPLES = 41
+BOX_MARGIN = 0.05
+
+
+def admissible_box(game: Game, sigma: str = "exact", truncation: int | None = None) -> tuple[float, float]:
+    """``(p_max, q_max)``: a box ``[0, p_max] × [0, q_max]`` that holds the admissible set ``D``.
+
+    ``ρ`` is not monotone in ``q`` (nor ``p``): the errors are coupled, and in
+    examples/no_equilibrium.toml ``(0.6, 0.9)`` is admissible while ``(0.6, 0)`` is not.  So the
+    reach along each axis is the largest admissible end over :data:`BOX_SAMPLES` values of the other
+    probability (exact on each line, :func:`model.admissible_intervals`), plus :data:`BOX_MARGIN` of
+    the axis for what lies between the samples.  The grids of this module cover that box, so that a
+    game whose ``D`` is a corner 0.01 wide is still resolved.
+    """
+    em = cost_model(game, sigma, truncation).error_model
+    others = np.linspace(0.0, 1.0, BOX_SAMPLES)
+    reach = []
+    for player in (1, 2):
+        hi = max((b for y in others for _, b in admissible_intervals(em, player, float(y))), default=0.0)
+        reach.append(1.0 if hi >= 1.0 else min(1.0, hi + BOX_MARGIN * max(hi, 1e-12)))
+    return reach[0], reach[1]
 
 
 def objective_unbounded(game: Game, br: BestResponseResult, sigma: str = "exact",
@@ -246,7 +270,7 @@ def _epsilon(game: Game, c1: BestResponseCurve, c2: BestResponseCurve, sigma: st
     gains = tuple(max(float(g), 0.0) if not math.isnan(g) else math.inf for g in cert.deviation_gain)
     history.append(max(gains))
     return EpsilonEquilibrium(p=p, q=q, epsilon=max(gains), gain1=gains[0], gain2=gains[1], J1=cert.J1,
-                              J2=cert.J2, refinements=tuple(history))
+                              J2=cert.J2, refinements=tuple(history), certified=cert.certified)
 
 
 def _closest_approach(c1: BestResponseCurve, c2: BestResponseCurve) -> tuple[float, float, float]:
@@ -262,23 +286,33 @@ def _closest_approach(c1: BestResponseCurve, c2: BestResponseCurve) -> tuple[flo
 
 
 def _product_grid(admissible: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows and columns to keep so that every kept pair is admissible (greedy: drop the worst line first)."""
-    rows = np.ones(admissible.shape[0], dtype=bool)
-    cols = np.ones(admissible.shape[1], dtype=bool)
-    while True:
-        bad = ~admissible & rows[:, None] & cols[None, :]
-        if not bad.any():
-            return rows, cols
-        r, c = bad.sum(axis=1), bad.sum(axis=0)
-        if r.max() >= c.max():
-            rows[int(np.argmax(r))] = False
-        else:
-            cols[int(np.argmax(c))] = False
+    """Rows and columns to keep so that every kept pair is admissible, with as many pairs as the search finds.
+
+    Columns in decreasing order of their admissible count; for each prefix of ``k`` columns the rows
+    admissible in all of them (a cumulative AND); the prefix with the largest ``k × rows`` wins, and
+    the same over rows.  For a staircase-shaped ``D`` this is the largest product set of the grid.
+    """
+    def best(A: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+        order = np.argsort(-A.sum(axis=0), kind="stable")
+        ok = np.logical_and.accumulate(A[:, order], axis=1)          # ok[i, k]: row i admissible in the first k+1
+        area = ok.sum(axis=0) * np.arange(1, A.shape[1] + 1)
+        k = int(np.argmax(area))
+        cols = np.zeros(A.shape[1], dtype=bool)
+        cols[order[: k + 1]] = True
+        return int(area[k]), ok[:, k], cols
+
+    if not admissible.any():
+        return np.zeros(admissible.shape[0], dtype=bool), np.zeros(admissible.shape[1], dtype=bool)
+    a1, rows1, cols1 = best(admissible)
+    a2, cols2, rows2 = best(admissible.T)
+    return (rows1, cols1) if a1 >= a2 else (rows2, cols2)
 
 
 def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", truncation: int | None = None
                            ) -> MixedEquilibrium:
     """The mixed equilibrium of the game restricted to ``points``×``points`` probabilities (see the module docstring).
+
+    The grid is uniform on the box :func:`admissible_box` that contains ``D``.
 
     Raises
     ------
@@ -289,7 +323,8 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", trunca
 
     k = check_grid("mixed grid", points, maximum=MAX_MIXED_GRID, minimum=3)
     truncation = resolve_truncation(sigma, truncation)
-    g = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(0, 1, k), q=np.linspace(0, 1, k))
+    p_max, q_max = admissible_box(game, sigma, truncation)
+    g = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(0, p_max, k), q=np.linspace(0, q_max, k))
     rows, cols = _product_grid(g.admissible & np.isfinite(g.J1) & np.isfinite(g.J2))
     ps, qs = g.p[rows], g.q[cols]
     if not len(ps) or not len(qs):
@@ -334,7 +369,8 @@ def no_equilibrium(
     sigma, truncation
         Σ∞ backend.
     points : int
-        Opponent probabilities at which both best responses are computed (at most 1001).
+        Opponent probabilities at which both best responses are computed (at most 1001), uniform
+        on the reach of ``D`` along the opponent's axis (:func:`admissible_box`).
     mixed_grids : sequence of int
         Points per axis of the grids the mixed equilibrium is solved on (each at most
         :data:`MAX_MIXED_GRID`); empty for none.
@@ -363,9 +399,9 @@ def no_equilibrium(
         return NoEquilibriumResult(equilibria=certified, rejected=rejected, curves=(), events=(), epsilon=None,
                                    closest=(math.nan, math.nan, math.nan), unbounded=(), mixed=(),
                                    wall_time_s=time.perf_counter() - t0)
-    ys = np.linspace(0.0, 1.0, n)
-    c1, _ = _curve(game, 1, ys, sigma, truncation)
-    c2, _ = _curve(game, 2, ys, sigma, truncation)
+    p_max, q_max = admissible_box(game, sigma, truncation)
+    c1, _ = _curve(game, 1, np.linspace(0.0, q_max, n), sigma, truncation)
+    c2, _ = _curve(game, 2, np.linspace(0.0, p_max, n), sigma, truncation)
     events = tuple(_events(game, c1, sigma, truncation) + _events(game, c2, sigma, truncation))
     unbounded = tuple(c.player for c in (c1, c2) if "unbounded" in c.kind)
     eps = _epsilon(game, c1, c2, sigma, truncation)

@@ -313,6 +313,7 @@ class EpsilonEquilibrium:
     J1: float
     J2: float
     refinements: tuple[float, ...]
+    certified: bool = False
 
     @property
     def infimum_zero(self) -> bool:
@@ -323,7 +324,8 @@ class EpsilonEquilibrium:
     def to_dict(self) -> dict[str, Any]:
         return {"p": self.p, "q": self.q, "epsilon": _num(self.epsilon), "gain1": _num(self.gain1),
                 "gain2": _num(self.gain2), "J1": _num(self.J1), "J2": _num(self.J2),
-                "refinements": [_num(v) for v in self.refinements], "infimum_zero": self.infimum_zero}
+                "refinements": [_num(v) for v in self.refinements], "infimum_zero": self.infimum_zero,
+                "certified": self.certified}
 
 
 @dataclass(frozen=True)
@@ -459,7 +461,10 @@ class NoEquilibriumResult:
         else:
             lines.append(f"smallest pure epsilon-equilibrium found: (p, q) = ({e.p:.9g}, {e.q:.9g})  epsilon = "
                          f"{e.epsilon:.4g} (player 1 gains {e.gain1:.4g}, player 2 gains {e.gain2:.4g} by deviating)")
-            if e.infimum_zero:
+            if e.certified:
+                lines.append("  this point is a CERTIFIED equilibrium: the equilibrium solver missed it (please report "
+                             "the game)")
+            elif e.infimum_zero:
                 lines.append("  epsilon fell by 10x at each zoom of the grid ("
                              + " -> ".join(f"{v:.2g}" for v in e.refinements)
                              + "): the infimum is 0, approached at a jump, and not attained")

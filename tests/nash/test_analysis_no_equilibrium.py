@@ -18,7 +18,7 @@ from model import OptionError, load_game
 from nash import best_response, solve
 from nash.analysis import grid_mixed_equilibrium, no_equilibrium, objective_unbounded
 from tests.helpers import EXAMPLES
-from tests.reference import reference
+from tests.reference import reference, reference_equilibrium
 
 #: Deviation gains of the bimatrix game at its equilibrium (payoffs of order 10).
 BIMATRIX_ATOL = 1e-9
@@ -148,3 +148,16 @@ def test_no_reference_grid_point_has_a_smaller_epsilon(game, diagnosis):
     J1, J2 = (a.reshape(P.shape) for a in ref.costs_many(P.ravel(), Q.ravel()))
     eps = np.maximum(J1 - V1[None, :], np.array(V2)[:, None] - J2)
     assert np.nanmin(eps) >= diagnosis.epsilon.epsilon * (1 - 1e-6)
+
+
+@pytest.mark.parametrize("which", ["scalar", "pe"])
+def test_grid_game_of_a_game_with_an_equilibrium_plays_it(which, scalar_game, pe_game):
+    """Where a pure equilibrium exists, the grid game's equilibrium lies within a grid step of it."""
+    g = {"scalar": scalar_game, "pe": pe_game}[which]
+    p_star, q_star = reference_equilibrium(g)
+    m = grid_mixed_equilibrium(g, 101)
+    dp, dq = m.p[1] - m.p[0], m.q[1] - m.q[0]
+    for v, w in m.support(1):
+        assert abs(v - p_star) <= 1.5 * dp, (v, w)
+    for v, w in m.support(2):
+        assert abs(v - q_star) <= 1.5 * dq, (v, w)
