@@ -20,7 +20,7 @@ from pathlib import Path
 
 from model import load_game
 from nash import solve
-from nash.analysis import design, efficiency, no_equilibrium
+from nash.analysis import design, design_for_cost, efficiency, no_equilibrium
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = {"scalar": ROOT / "examples" / "scalar.toml", "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml"}
@@ -69,6 +69,11 @@ def main() -> None:
             extra = f" (round trip: prices {d.prices[0]:.9g}, {d.prices[1]:.9g}; relative error {err:.1e})"
         print(f"| {start} | ({target[0]:.6g}, {target[1]:.6g}) | {d.reached} | {d.nit} | {d.inner_solves} | "
               f"{d.error:.1e}{extra} | {t:.2f} |")
+    t0 = time.perf_counter()
+    c = design_for_cost(game, {"E": 1.0, "rate1": 20.0, "rate2": 20.0})
+    print(f"\ndesigner's cost E + 20 rate1 + 20 rate2: {c.start_value:.6g} -> {c.value:.6g} at prices "
+          f"{c.prices[0]:.6g}, {c.prices[1]:.6g}; {c.nit} outer iterations, {c.inner_solves} inner solves, "
+          f"{time.perf_counter() - t0:.2f} s")
     print("\n## no-equilibrium (examples/no_equilibrium.toml)\n")
     g = load_game(ROOT / "examples" / "no_equilibrium.toml")
     t0 = time.perf_counter()

@@ -52,7 +52,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import CostGraphs, Game, check_int, cost_model, resolve_truncation, with_parameters
+from model import CostGraphs, Game, check_int, check_positive, cost_model, resolve_truncation, with_parameters
 from model.numeric import small_cse
 
 from ..certificate import certify
@@ -431,8 +431,6 @@ def efficiency_sweep(
     OptionError
         A factor that is not a positive number; a bad grid.
     """
-    from model import check_positive
-
     fs = [check_positive("factor", f) for f in factors]
     if not fs:
         raise AnalysisError("factors must name at least one factor on the prices")
