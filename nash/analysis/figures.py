@@ -80,7 +80,7 @@ def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLik
     ax.set_xlabel("J1 (player 1 minimises)")
     ax.set_ylabel("J2 (player 2 maximises)")
     ax.set_title(title or "cost plane: better for both is up and to the left")
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left")  # above the frontier nothing is attainable: the corner is free
     ax.grid(True, alpha=0.3)
     if sweep is not None:
         ax2 = fig.add_subplot(1, 2, 2)
@@ -91,6 +91,8 @@ def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLik
             tot = [r.utilitarian.gain1 + r.utilitarian.gain2 if r.utilitarian else 0.0 for _, r in rows]
             ax2.plot(f, tot, "^-", color="C1", label="total gain (bill saved)")
             ax2.set_xscale("log")
+            ax2.set_xticks(f, [f"{v:g}" for v in f])
+            ax2.minorticks_off()
             ax2.set_xlabel("factor on all four prices lambda")
             ax2.set_ylabel("gain over the equilibrium")
             ax3 = ax2.twinx()
