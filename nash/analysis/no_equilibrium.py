@@ -212,6 +212,27 @@ def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | 
             left, s_left, x_left = hi, s_hi, x_hi
             if not _differs(s_left, x_left, s_right, x_right, step) or right - left <= 1e-12:
                 break
+    return _merge(out)
+
+
+#: Events of one player closer than this are one: a sliver of states, told as one change.
+MERGE_TOL = 1e-7
+
+
+def _merge(events: list[BestResponseEvent]) -> list[BestResponseEvent]:
+    out: list[BestResponseEvent] = []
+    for e in events:
+        last = out[-1] if out else None
+        if last is not None and last.player == e.player and abs(e.at - last.at) <= MERGE_TOL:
+            width = max(last.at + last.width / 2, e.at + e.width / 2) - min(last.at - last.width / 2,
+                                                                             e.at - e.width / 2)
+            reason = (last.reason if last.reason.startswith("within ") else
+                      f"within {MERGE_TOL:g} of each other: {last.reason}") + f"; then {e.reason}"
+            out[-1] = BestResponseEvent(player=e.player, at=0.5 * (last.at + e.at), width=width, before=last.before,
+                                        after=e.after, x_before=last.x_before, x_after=e.x_after,
+                                        kind="existence", reason=reason)
+        else:
+            out.append(e)
     return out
 
 
