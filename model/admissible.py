@@ -176,30 +176,29 @@ def admissible_intervals(
     """
     r = 1.0 - margin
     T = stein_matrix(model)
-    kind = mask_kind(model.n)
-    y = float(other)
-    if player == 1:
-        a, b = np.array([0.0, y, 0.0])[kind], np.array([1.0, 0.0, y])[kind]
-    else:
-        a, b = np.array([y, 0.0, 0.0])[kind], np.array([0.0, 1.0, y])[kind]
     if not np.isfinite(T).all():
         return []
-    with np.errstate(over="ignore", invalid="ignore"):
-        A0, A1 = a[:, None] * T, b[:, None] * T
+    # One errstate for the whole computation (entering one costs as much as a small eigenvalue problem).
+    with np.errstate(all="ignore"):
+        return _intervals(T, mask_kind(model.n), player, float(other), r)
+
+
+def _intervals(T: np.ndarray, kind: np.ndarray, player: int, y: float, r: float) -> list[tuple[float, float]]:
+    if player == 1:
+        a, b = np.array((0.0, y, 0.0))[kind], np.array((1.0, 0.0, y))[kind]
+    else:
+        a, b = np.array((y, 0.0, 0.0))[kind], np.array((0.0, 1.0, y))[kind]
+    A0, A1 = a[:, None] * T, b[:, None] * T
     # LAPACK's dggev directly (scipy.linalg.eigvals costs ten times more here):
     # x = (alphar + i alphai) / beta, infinite where beta = 0 (A1 is singular).
     alphar, alphai, beta, _, _, _, info = _dggev(r * np.eye(len(a)) - A0, A1, compute_vl=0, compute_vr=0)
-    if info != 0:
-        vals = sla.eigvals(r * np.eye(len(a)) - A0, A1)
-    else:
-        with np.errstate(all="ignore"):
-            vals = (alphar + 1j * alphai) / beta
-    keep = np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(vals.real)))
-    cuts = [0.0, *sorted({float(x) for x in vals[keep].real if 0.0 < x < 1.0}), 1.0]
+    vals = sla.eigvals(r * np.eye(len(a)) - A0, A1) if info != 0 else (alphar + 1j * alphai) / beta
+    re = vals.real
+    keep = np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(re))) & (re > 0.0) & (re < 1.0)
+    cuts = [0.0, *np.unique(re[keep]).tolist(), 1.0]
 
     def radius(x: float) -> float:
-        with np.errstate(over="ignore", invalid="ignore"):
-            return _radius(A0 + x * A1)
+        return _radius(A0 + x * A1)
 
     out: list[tuple[float, float]] = []
     for lo, hi in itertools.pairwise(cuts):
@@ -219,7 +218,7 @@ def admissible_intervals(
 
 
 def _inside(radius, r: float, x: float, towards: float) -> float:
-    """``x`` moved towards ``towards`` by doubling steps from 4 ulp until ``ρ ≤ r`` there.
+    """``x`` moved towards ``towards`` by doubling steps from 128 ulp until ``ρ ≤ r`` there.
 
     Steps are relative to the interval (``D`` can be 1e-260 wide at large ``h``)
     and never pass ``towards``.  The check keeps a few ulp of room below ``r``,
@@ -228,7 +227,9 @@ def _inside(radius, r: float, x: float, towards: float) -> float:
     """
     eps = np.finfo(float).eps
     width = abs(towards - x)
-    step = 4 * eps * max(abs(x), width, np.finfo(float).tiny)
+    # The first step clears the 64-ulp room at once where ρ has a slope of order
+    # one (the usual case: one or two evaluations); flatter edges double on.
+    step = 128 * eps * max(abs(x), width, np.finfo(float).tiny)
     level = r - 64 * eps
     direction = 1.0 if towards > x else -1.0
     for _ in range(1100):

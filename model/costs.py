@@ -29,9 +29,9 @@ Parameters in the graph
 The communication costs and ``c`` enter the graphs as one input, ``theta =
 (λ11, λ12, λ21, λ22, c)`` (:func:`cost_parameters`), beside ``p`` and ``q``.
 Games that differ only in them share one :class:`CostGraphs` (keyed by
-:func:`cost_structure`), and so does every solver built on it: a sweep over
+:attr:`Game.structure_key`), and so does every solver built on it: a sweep over
 the ``λ``'s builds once, and derivatives with respect to ``theta`` come from
-the same graph (:attr:`CostGraphs.dF_dtheta`).  A :class:`CostModel` binds
+the same graph (:mod:`nash.sensitivity`).  A :class:`CostModel` binds
 the ``theta`` of one game; :func:`cost_model` caches it.
 :meth:`CostModel.evaluate` never returns a number outside the admissible set
 ``D = {ρ < 1}`` without flagging it.
@@ -240,21 +240,6 @@ class CostGraphs:
         JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
         return sx_function("point", [s["p"], s["q"], s["theta"]], [s["J1"], s["J2"], s["F"], JF],
                            ["p", "q", "theta"], ["J1", "J2", "F", "JF"])
-
-    @cached_property
-    def dF_dtheta(self) -> ca.Function:
-        """``(p, q, theta) -> dF/dtheta`` (2×5): how the first-order map moves with the parameters."""
-        s = self.symbols
-        return sx_function("dF_dtheta", [s["p"], s["q"], s["theta"]], [ca.jacobian(s["F"], s["theta"])],
-                           ["p", "q", "theta"], ["dF_dtheta"])
-
-    @cached_property
-    def dJ_dtheta(self) -> ca.Function:
-        """``(p, q, theta) -> (dJ1/dtheta, dJ2/dtheta)`` (1×5 each) at fixed ``(p, q)``."""
-        s = self.symbols
-        return sx_function("dJ_dtheta", [s["p"], s["q"], s["theta"]],
-                           [ca.jacobian(s["J1"], s["theta"]), ca.jacobian(s["J2"], s["theta"])],
-                           ["p", "q", "theta"], ["dJ1_dtheta", "dJ2_dtheta"])
 
 
 #: How many graph structures :func:`cost_graphs` keeps.

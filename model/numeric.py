@@ -10,7 +10,11 @@ compiled evaluation.  Solvers use it on their hot paths; the named
 ``casadi.Function`` objects stay the public interface.
 
 An instance holds one set of buffers: it is not for concurrent use from
-several threads (processes each have their own).
+several threads (processes each have their own).  :class:`BoundFunction`
+shares one instance between every holder of the same Function — the games
+of a sweep that differ only in their parameter vector — and binds the
+holder's parameters when the holder changes, so that a new holder costs no
+new buffers.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-__all__ = ["CSE_MAX_NODES", "NumericFunction", "flat_function", "mapped", "small_cse", "sx_function"]
+__all__ = ["CSE_MAX_NODES", "BoundFunction", "NumericFunction", "flat_function", "mapped", "shared_numeric", "small_cse", "sx_function"]
 
 #: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
 CSE_MAX_NODES = 10_000
@@ -50,6 +54,7 @@ class NumericFunction:
         for i, a in enumerate(self._args):
             self._buf.set_arg(i, memoryview(a))
         self._buf.set_res(0, memoryview(self._res))
+        self.owner: object | None = None
         self.bind(*bound)
 
     def bind(self, *bound: float | np.ndarray) -> None:
@@ -63,6 +68,39 @@ class NumericFunction:
             a[:] = v
         self._eval()
         return self._res.copy()
+
+
+class BoundFunction:
+    """``f(*args) -> ndarray`` with the last inputs bound to this holder's values, on shared buffers.
+
+    Every ``BoundFunction`` of one ``casadi.Function`` evaluates through the
+    same :class:`NumericFunction` (:func:`shared_numeric`); the bound values
+    are copied in only when the previous call came from another holder.
+    Not for concurrent use from several threads.
+    """
+
+    __slots__ = ("_bound", "_shared")
+
+    def __init__(self, f: ca.Function, *bound: float | np.ndarray) -> None:
+        self._shared = shared_numeric(f)
+        self._bound = bound
+
+    @property
+    def function(self) -> ca.Function:
+        return self._shared.function
+
+    def __call__(self, *args: float | np.ndarray) -> np.ndarray:
+        nf = self._shared
+        if nf.owner is not self:
+            nf.bind(*self._bound)
+            nf.owner = self
+        return nf(*args)
+
+
+@lru_cache(maxsize=256)
+def shared_numeric(f: ca.Function) -> NumericFunction:
+    """The one :class:`NumericFunction` of ``f`` that :class:`BoundFunction` holders share."""
+    return NumericFunction(f)
 
 
 def sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str],

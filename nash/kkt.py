@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from model import CostGraphs, CostModel, spectral_radius
-from model.numeric import NumericFunction, flat_function, mapped
+from model.numeric import BoundFunction, flat_function, mapped
 
 __all__ = [
     "IPOPT_DEFAULTS",
@@ -191,9 +191,9 @@ class KKTSystem:
     def __init__(self, cm: CostModel) -> None:
         self.cm = cm
         point_flat, self._costs_flat = kkt_functions(cm.graphs)
-        self._point = NumericFunction(point_flat, cm.theta)
-        self._costs = NumericFunction(self._costs_flat, cm.theta)
-        self._maps: dict[int, NumericFunction] = {}
+        self._point = BoundFunction(point_flat, cm.theta)
+        self._costs = BoundFunction(self._costs_flat, cm.theta)
+        self._maps: dict[int, BoundFunction] = {}
         self._last_rho: tuple[float, float, float] | None = None
 
     def at(self, p: float, q: float) -> KKTPoint:
@@ -222,7 +222,7 @@ class KKTSystem:
         K = len(ps)
         fm = self._maps.get(K)
         if fm is None:
-            fm = self._maps[K] = NumericFunction(mapped(self._costs_flat, K), self.cm.theta)
+            fm = self._maps[K] = BoundFunction(mapped(self._costs_flat, K), self.cm.theta)
         J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
         finite = np.isfinite(J1) & np.isfinite(J2)
         with np.errstate(invalid="ignore"):

@@ -6,7 +6,8 @@ row.  The paper's figures: :func:`plot_best_responses` (both best-response
 curves and the equilibria where they cross), :func:`plot_trajectories` (one
 simulated path: state, estimates, errors, transmissions, controls) and
 :func:`plot_landscape` (heat maps of both costs with the edge of the
-admissible set).  Every file is written through :func:`save_figure`, whose failures are
+admissible set); and from a sweep's CSV, :func:`plot_surface` (``p*`` and
+``q*`` over two swept parameters).  Every file is written through :func:`save_figure`, whose failures are
 :class:`nash.output.OutputError` naming the path.
 """
 
@@ -19,15 +20,16 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, InadmissibleError, cost_model, discretize, simulate, spectral_radii
+from model import Game, InadmissibleError, OptionError, cost_model, discretize, simulate, spectral_radii
 
 from .best_response import best_response
 from .compare import COMPARE_METHODS, CompareResult
 from .equilibrium import solve
 from .output import OutputError, check_output_path
+from .sweep import SweepFileError, read_rows
 
 __all__ = ["ERROR_FLOOR", "best_response_curves", "draw_comparison", "plot_best_responses", "plot_comparison",
-           "plot_landscape", "plot_trajectories", "save_figure"]
+           "plot_landscape", "plot_surface", "plot_trajectories", "save_figure"]
 
 #: Errors below this (zero for the reference's own row) are drawn at it on log axes.
 ERROR_FLOOR = 1e-16
@@ -263,5 +265,92 @@ def plot_trajectories(game: Game, path: str | os.PathLike, p: float | None = Non
         ax.grid(True, alpha=0.3)
     what = "" if game.n == 1 else " (first state component)"
     fig.suptitle(title or f"closed loop at (p, q) = ({p:.4f}, {q:.4f}){what}")
+    save_figure(fig, path)
+    return path
+
+
+# ----------------------------------------------------------------------------- sweeps
+
+SURFACE_STYLES = ("surface", "heatmap")
+
+
+def plot_surface(sweep_csv: str | os.PathLike, path: str | os.PathLike, style: str = "surface") -> Path:
+    """``p*`` and ``q*`` over the swept parameters of a sweep CSV (:func:`nash.sweep`), as in the paper.
+
+    Two swept parameters give two surfaces (or heat maps) over their grid;
+    one gives two curves.  Each point shows its first equilibrium (the
+    smallest ``p*``, ``k = 0``); points with more than one equilibrium are
+    marked, and points with none or that failed are left blank.
+
+    Raises
+    ------
+    SweepFileError
+        Not a sweep CSV, or no point with an equilibrium.
+    OptionError
+        Three or more swept parameters, or an unknown ``style``.
+    OutputError
+        The image cannot be written.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+
+    if style not in SURFACE_STYLES:
+        raise OptionError(f"style must be one of {list(SURFACE_STYLES)}, got {style!r}")
+    path = check_output_path(path, "plot file", plot=True)
+    names, rows = read_rows(sweep_csv)
+    if len(names) not in (1, 2):
+        raise OptionError(f"a surface needs one or two swept parameters; {sweep_csv} sweeps {len(names)} "
+                          f"({', '.join(names)})")
+    first = [r for r in rows if r["k"] == 0]
+    if not any(math.isfinite(r["p"]) for r in first):
+        raise SweepFileError(f"{sweep_csv} has no point with a certified equilibrium to draw")
+    axes_values = [sorted({r[n] for r in first}) for n in names]
+    title = f"equilibrium over {' and '.join(names)}: {Path(sweep_csv).name}"
+    fig = Figure(figsize=(10.0, 4.3), layout="constrained")
+    FigureCanvasAgg(fig)
+    if len(names) == 1:
+        x = np.array(axes_values[0])
+        by = {r[names[0]]: r for r in first}
+        ax = fig.add_subplot()
+        for key, label in (("p", "p* (player 1 does not transmit)"), ("q", "q* (player 2 does not transmit)")):
+            ax.plot(x, [by[v][key] for v in x], marker=".", label=label)
+        multi = [v for v in x if by[v]["n_equilibria"] > 1]
+        if multi:
+            ax.plot(multi, [by[v]["p"] for v in multi], "kx", label="more than one equilibrium")
+        ax.set_xlabel(names[0])
+        ax.set_ylabel("probability of not transmitting")
+        ax.legend(fontsize=8)
+        ax.grid(True, alpha=0.3)
+        fig.suptitle(title, fontsize=10)
+        save_figure(fig, path)
+        return path
+    xs, ys = (np.array(v) for v in axes_values)
+    grids = {key: np.full((len(ys), len(xs)), np.nan) for key in ("p", "q", "n")}
+    ix, iy = {v: i for i, v in enumerate(xs)}, {v: i for i, v in enumerate(ys)}
+    for r in first:
+        i, j = iy[r[names[1]]], ix[r[names[0]]]
+        grids["p"][i, j], grids["q"][i, j], grids["n"][i, j] = r["p"], r["q"], r["n_equilibria"]
+    X, Y = np.meshgrid(xs, ys)
+    for k, (key, label) in enumerate((("p", "p*"), ("q", "q*"))):
+        Z = grids[key]
+        if style == "surface":
+            ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+            ax.plot_surface(X, Y, np.ma.masked_invalid(Z), cmap="viridis", linewidth=0.2, edgecolor="k",
+                            antialiased=True)
+            ax.set_zlabel(label)
+            ax.view_init(elev=25, azim=-130)
+        else:
+            ax = fig.add_subplot(1, 2, k + 1)
+            mesh = ax.pcolormesh(X, Y, Z, cmap="viridis", shading="nearest")
+            fig.colorbar(mesh, ax=ax, label=label)
+            multi = grids["n"] > 1
+            if multi.any():
+                ax.plot(X[multi], Y[multi], "kx", ms=3, label="more than one equilibrium")
+                ax.legend(fontsize=7)
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+        ax.set_title(label, fontsize=10)
+    fig.suptitle(title, fontsize=10)
     save_figure(fig, path)
     return path

@@ -21,17 +21,20 @@ and the result flags it.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from model import (
     COST_PARAMETERS,
     GRAPH_PARAMETERS,
     CcgameError,
+    CostGraphs,
+    CostModel,
     Game,
     check_positive,
     check_probability,
@@ -39,15 +42,26 @@ from model import (
     game_parameter,
     with_parameters,
 )
+from model.numeric import BoundFunction, flat_function
 
 from .kkt import KKTPoint, kkt_system
 
-__all__ = ["DEFAULT_WRT", "SENSITIVITY_KKT_TOL", "Sensitivity", "SensitivityError", "sensitivity"]
+__all__ = [
+    "DEFAULT_WRT",
+    "SENSITIVITY_KKT_TOL",
+    "Sensitivity",
+    "SensitivityError",
+    "graph_slope",
+    "sensitivity",
+    "theta_partials",
+]
 
 #: Parameters differentiated when none are named.
 DEFAULT_WRT = GRAPH_PARAMETERS
 #: Largest relative natural residual of a point accepted as an equilibrium here.
 SENSITIVITY_KKT_TOL = 1e-7
+#: A free 2×2 Jacobian whose determinant is below this fraction of its size squared is singular (a fold).
+SINGULAR_RTOL = 1e-12
 #: ``|F_i|`` below this fraction of the cost scale at a bound counts as degenerate.
 DEGENERATE_RTOL = 1e-9
 
@@ -216,19 +230,18 @@ def _active_set(pt: KKTPoint) -> tuple[tuple[str | None, str | None], tuple[bool
     return (held[0], held[1]), (degenerate[0], degenerate[1])
 
 
-def _partials(game: Game, cm: Any, p: float, q: float, names: list[str], sigma: str, truncation: int | None,
+def _partials(game: Game, cm: CostModel, p: float, q: float, names: list[str], sigma: str, truncation: int | None,
               step: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """``∂F/∂θ`` (2×k) and ``∂J/∂θ`` (2×k) at fixed ``(p, q)``, and where each column came from."""
     k = len(names)
     dF, dJ = np.zeros((2, k)), np.zeros((2, k))
     sources = []
-    graph_dF = np.array(cm.graphs.dF_dtheta(p, q, cm.theta))
-    gJ1, gJ2 = (np.array(v).ravel() for v in cm.graphs.dJ_dtheta(p, q, cm.theta))
+    graph_dF, graph_dJ = theta_partials(cm, p, q)
     for j, name in enumerate(names):
         if name in GRAPH_PARAMETERS:
             i = COST_PARAMETERS.index(name)
             dF[:, j] = graph_dF[:, i]
-            dJ[:, j] = (gJ1[i], gJ2[i])
+            dJ[:, j] = graph_dJ[:, i]
             sources.append("graph")
             continue
         v = game_parameter(name, game).value(game)
@@ -248,20 +261,58 @@ def _partials(game: Game, cm: Any, p: float, q: float, names: list[str], sigma: 
     return dF, dJ, sources
 
 
+def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
+    """``∂F/∂theta`` and ``(∂J1/∂theta, ∂J2/∂theta)`` (each 2×5) at fixed ``(p, q)``, from the cost graph."""
+    v = BoundFunction(_theta_partials(cm.graphs), cm.theta)(p, q)
+    n = len(COST_PARAMETERS)
+    return v[:2 * n].reshape(n, 2).T, v[2 * n:].reshape(2, n)
+
+
+@lru_cache(maxsize=16)
+def _theta_partials(graphs: CostGraphs) -> ca.Function:
+    s = graphs.symbols
+    dF = ca.jacobian(s["F"], s["theta"])
+    dJ = ca.vertcat(ca.jacobian(s["J1"], s["theta"]), ca.jacobian(s["J2"], s["theta"])).T
+    return flat_function("theta_partials", [s["p"], s["q"], s["theta"]], [dF, dJ], ["p", "q", "theta"])
+
+
+def graph_slope(cm: CostModel, pt: KKTPoint, names: Sequence[str]) -> np.ndarray:
+    """``dx*/dθ`` (2×k) at the equilibrium ``pt`` for parameters of the cost graphs only.
+
+    The lean form of :func:`sensitivity` for a caller that holds the
+    first-order map at the point already (the sweep's predictor); the point
+    is not checked.
+
+    Raises
+    ------
+    SensitivityError
+        A name outside :data:`model.GRAPH_PARAMETERS`, or a singular free Jacobian (a fold).
+    """
+    outside = [n for n in names if n not in GRAPH_PARAMETERS]
+    if outside:
+        raise SensitivityError(f"graph_slope takes only {list(GRAPH_PARAMETERS)}, got {outside}")
+    dF, _ = theta_partials(cm, pt.p, pt.q)
+    held, _ = _active_set(pt)
+    return _implicit(pt, held, dF[:, [COST_PARAMETERS.index(n) for n in names]])
+
+
 def _implicit(pt: KKTPoint, held: tuple[str | None, str | None], dF: np.ndarray) -> np.ndarray:
     """``dx/dθ`` (2×k): zero on held coordinates, the implicit function theorem on the free ones."""
     free = [i for i in range(2) if held[i] is None]
     dx = np.zeros_like(dF)
     if not free:
         return dx
-    J = pt.jacobian[np.ix_(free, free)]
-    size = float(np.max(np.abs(J))) if J.size else 0.0
-    cond = np.linalg.cond(J) if size > 0 else math.inf
-    if not (size > 0 and cond < 1e12):
+    (a, b), (c, e) = pt.jacobian
+    if len(free) == 2:
+        det, size = a * e - b * c, max(abs(a), abs(b), abs(c), abs(e))
+        inverse = np.array([[e, -b], [-c, a]]) / det if abs(det) > SINGULAR_RTOL * size * size else None
+    else:
+        d = a if free == [0] else e
+        inverse = np.array([[1.0 / d]]) if abs(d) > 0.0 else None
+    if inverse is None or not np.all(np.isfinite(inverse)):
         raise SensitivityError(
-            f"the Jacobian of the free first-order conditions at (p, q) = ({pt.p:g}, {pt.q:g}) is singular "
-            f"(condition number {cond:.3g}): a fold, where the equilibrium is not a differentiable function of "
-            "the parameters"
+            f"the Jacobian of the free first-order conditions at (p, q) = ({pt.p:g}, {pt.q:g}) is singular: "
+            "a fold, where the equilibrium is not a differentiable function of the parameters"
         )
-    dx[free, :] = -np.linalg.solve(J, dF[free, :])
+    dx[free, :] = -inverse @ dF[free, :]
     return dx

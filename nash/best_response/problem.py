@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 
 from model import CostGraphs, Game, OptionError, admissible_intervals, cost_model, spectral_radius
-from model.numeric import NumericFunction, flat_function, mapped, sx_function
+from model.numeric import BoundFunction, flat_function, mapped, sx_function
 
 from ..kkt import IPOPT_DEFAULTS
 from .results import BestResponseResult, Tally
@@ -105,11 +105,15 @@ class PlayerProblem:
         self.player = player
         self.graphs = player_graphs(self.cm.graphs, player, options)
         self.f, self.df, self.fgh = self.graphs.f, self.graphs.df, self.graphs.fgh
-        self.theta = ca.DM(self.cm.theta)
         # Numeric twins for the hot paths (see model.numeric).
-        self._f = NumericFunction(self.f, self.cm.theta)
-        self._fgh = NumericFunction(self.graphs.fgh_flat, self.cm.theta)
-        self._maps: dict[int, NumericFunction] = {}
+        self._f = BoundFunction(self.f, self.cm.theta)
+        self._fgh = BoundFunction(self.graphs.fgh_flat, self.cm.theta)
+        self._maps: dict[int, BoundFunction] = {}
+
+    @cached_property
+    def theta(self) -> ca.DM:
+        """The game's cost parameters as a ``DM`` (converted once; a plain Function call takes it as is)."""
+        return ca.DM(self.cm.theta)
 
     def ipopt(self, x0: float, y: float, scale: float, lo: float, hi: float) -> tuple[dict, dict]:
         """IPOPT from ``x0`` on ``[lo, hi]`` against ``y``, objective divided by ``scale``: ``(solution, stats)``."""
@@ -126,7 +130,7 @@ class PlayerProblem:
         n = len(xs)
         fm = self._maps.get(n)
         if fm is None:
-            fm = self._maps[n] = NumericFunction(mapped(self.f, n), self.cm.theta)
+            fm = self._maps[n] = BoundFunction(mapped(self.f, n), self.cm.theta)
         return fm(xs, y)
 
     def value(self, x: float, y: float) -> float:

@@ -17,13 +17,13 @@ import numpy as np
 
 from model import CcgameError, GameError
 
-from . import br, check, compare, evaluate, gradient, plot, simulate, solve
+from . import br, check, compare, evaluate, gradient, plot, simulate, solve, sweep
 from .common import EXIT_BUG, EXIT_INPUT, Parser, UsageError, join_negative_numbers
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The command modules, in the order of ``ccgame --help``.
-COMMANDS = (check, evaluate, solve, br, gradient, compare, simulate, plot)
+COMMANDS = (check, evaluate, solve, br, gradient, compare, simulate, sweep, plot)
 
 
 def build_parser() -> Parser:

@@ -12,7 +12,7 @@ from nash.cli import COMMANDS, main
 from nash.cli import check as check_command
 from tests.helpers import SCALAR, one_error_line, run_cli
 
-COMMAND_NAMES = ("check", "eval", "solve", "br", "gradient", "compare", "simulate", "plot")
+COMMAND_NAMES = ("check", "eval", "solve", "br", "gradient", "compare", "simulate", "sweep", "plot")
 
 
 @pytest.mark.parametrize(
@@ -48,7 +48,7 @@ def test_help_lists_every_command_and_exits_0(capsys):
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert [c.__name__.rsplit(".", 1)[-1] for c in COMMANDS] == ["check", "evaluate", "solve", "br", "gradient",
-                                                                  "compare", "simulate", "plot"]
+                                                                  "compare", "simulate", "sweep", "plot"]
     positions = [out.index(name) for name in COMMAND_NAMES]
     assert positions == sorted(positions)
 

@@ -1,0 +1,233 @@
+"""One chunk of a sweep: equilibria at consecutive grid points, by predictor–corrector continuation.
+
+The first point of a chunk is solved cold (:func:`nash.solve`: screening,
+every equilibrium, certified).  At each next point every equilibrium of the
+previous one is carried over:
+
+* **predictor** — for parameters in the cost graphs (the ``λ``'s) the
+  derivative of the equilibrium (:func:`nash.sensitivity`) times the step;
+  for the others (``h``, matrix entries, whose derivative would cost two
+  rebuilt games) the secant through the two previous points when the step
+  repeats, else the previous point itself;
+* **corrector** — projected Newton steps on the first-order conditions
+  (:meth:`nash.kkt.KKTSystem.predict`) and the polish on the active set;
+* **check** — the corrected point is certified (:mod:`nash.certificate`,
+  global deviations), keeps the active set of its branch and the sign of
+  the determinant of its free Jacobian, and no two branches meet.
+
+A change in the number of equilibria happens where a branch folds (the
+determinant changes sign or two branches meet) or changes its active set;
+any of these, a failed corrector or an uncertified point sends the point
+to a cold solve instead, and so does a point after one with no equilibrium.
+An equilibrium born away from every known branch is found by the cold solve
+at the next chunk's start, not before: each chunk is one line of the grid.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from model import GRAPH_PARAMETERS, CcgameError, Game, cost_model, resolve_truncation, with_parameters
+
+from ..certificate import DEFAULT_GAIN_RTOL, certificate
+from ..equilibrium import solve
+from ..equilibrium.screening import SCREEN_GRID
+from ..kkt import KKTPoint, kkt_system
+from ..sensitivity import SensitivityError, graph_slope
+
+__all__ = ["BRANCH_TOL", "PointResult", "SweepOptions", "run_chunk"]
+
+#: Two continued equilibria closer than this (max-norm) have met: a fold.
+BRANCH_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How each point is solved (the same at every point and on every worker)."""
+
+    sigma: str = "exact"
+    truncation: int | None = None
+    screen: int = SCREEN_GRID
+    rtol: float = DEFAULT_GAIN_RTOL
+    continuation: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "truncation", resolve_truncation(self.sigma, self.truncation))
+
+    def describe(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """The certified equilibria at one grid point.
+
+    Attributes
+    ----------
+    index : int
+        Row-major number of the point on the grid.
+    values : tuple of float
+        Its parameter values, in the grid's order.
+    equilibria : tuple of (p, q, J1, J2)
+        Every certified equilibrium found, sorted by ``(p, q)``.
+    start : {"cold", "warm", "failed"}
+        Solved from scratch, continued from the previous point, or not solved.
+    rejected : int
+        Candidates a cold solve found but could not certify.
+    note : str
+        Why a cold solve found no certified equilibrium, or why continuation fell back.
+    error : str
+        Why the point could not be solved (an invalid game at these values, ...); empty otherwise.
+    """
+
+    index: int
+    values: tuple[float, ...]
+    equilibria: tuple[tuple[float, float, float, float], ...]
+    start: str
+    wall_time_s: float
+    rejected: int = 0
+    note: str = ""
+    error: str = ""
+
+    @property
+    def n_equilibria(self) -> int:
+        return len(self.equilibria)
+
+    @property
+    def certified(self) -> bool:
+        return bool(self.equilibria) and not self.error
+
+
+@dataclass
+class _Branch:
+    p: float
+    q: float
+    held: tuple[bool, bool]
+    det_sign: float
+    slope: np.ndarray | None = None          # dx/dθ (2×k), graph parameters only
+    previous: tuple[float, float] | None = None
+
+
+@dataclass
+class _State:
+    branches: list[_Branch] = field(default_factory=list)
+    values: tuple[float, ...] = ()
+    step: tuple[float, ...] | None = None
+
+
+def run_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tuple[float, ...]]],
+              options: SweepOptions) -> list[PointResult]:
+    """Solve the points of one chunk in order (each a grid neighbour of the one before).
+
+    Module-level and pickle-friendly: this is the task a process pool or a
+    Dask worker runs.  An error at one point (an invalid game at those
+    values, an overflow, anything else) is recorded in that point's result
+    and the chunk goes on.
+    """
+    graph_only = all(n in GRAPH_PARAMETERS for n in names)
+    out: list[PointResult] = []
+    state: _State | None = None
+    for index, values in points:
+        t0 = time.perf_counter()
+        try:
+            g = with_parameters(game, dict(zip(names, values)))
+            eqs, start, rejected, note = None, "cold", 0, ""
+            if state is not None and state.branches and options.continuation:
+                eqs, note = _continue(g, state, values, options)
+                start = "warm"
+            if eqs is None:
+                eqs, rejected, cold_note = _cold(g, options)
+                start, note = "cold", "; ".join(t for t in (note, cold_note) if t)
+            state = _next_state(g, eqs, state, values, names, graph_only, options)
+            out.append(PointResult(index, tuple(values), tuple(eqs), start, time.perf_counter() - t0,
+                                   rejected, note))
+        except CcgameError as exc:
+            out.append(PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
+                                   error=" ".join(str(exc).split())))
+            state = None
+        except Exception as exc:  # noqa: BLE001 - recorded in the row; the sweep goes on
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            out.append(PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
+                                   error=f"internal error {type(exc).__name__}: {' '.join(str(exc).split())} "
+                                         f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})"))
+            state = None
+    return out
+
+
+def _cold(g: Game, options: SweepOptions) -> tuple[list[tuple[float, float, float, float]], int, str]:
+    res = solve(g, sigma=options.sigma, truncation=options.truncation, screen=options.screen, rtol=options.rtol)
+    eqs = [(e.p, e.q, e.J1, e.J2) for e in res.equilibria if e.certified]
+    note = "" if eqs else " ".join(res.message.split())
+    return eqs, len(res.rejected), note
+
+
+def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepOptions
+              ) -> tuple[list[tuple[float, float, float, float]] | None, str]:
+    """The previous point's equilibria carried to ``g``, or ``None`` and why not."""
+    system = kkt_system(cost_model(g, options.sigma, options.truncation))
+    delta = np.array(values, dtype=float) - np.array(state.values, dtype=float)
+    found: list[tuple[float, float, float, float]] = []
+    for b in state.branches:
+        x0 = _predict(b, delta, state.step)
+        pt = system.predict(*x0)
+        if pt is None:
+            return None, "continuation: the corrector did not converge"
+        p, q, pt = system.polish(pt.p, pt.q)
+        held, det = _signature(pt)
+        if held != b.held:
+            return None, "continuation: a bound became active or free"
+        if det * b.det_sign <= 0:
+            return None, "continuation: the Jacobian changed sign (a fold)"
+        if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f in found):
+            return None, "continuation: two branches met (a fold)"
+        cert = certificate(system, g, p, q, rtol=options.rtol)
+        if not cert.certified:
+            return None, "continuation: the continued point is not certified"
+        found.append((p, q, cert.J1, cert.J2))
+    found.sort(key=lambda e: (e[0], e[1]))
+    return found, ""
+
+
+def _predict(b: _Branch, delta: np.ndarray, last_step: tuple[float, ...] | None) -> tuple[float, float]:
+    if b.slope is not None:
+        d = b.slope @ delta
+    elif b.previous is not None and last_step is not None and np.allclose(delta, last_step, rtol=1e-9, atol=0):
+        d = np.array([b.p - b.previous[0], b.q - b.previous[1]])
+    else:
+        d = np.zeros(2)
+    return float(np.clip(b.p + d[0], 0.0, 1.0)), float(np.clip(b.q + d[1], 0.0, 1.0))
+
+
+def _signature(pt: KKTPoint) -> tuple[tuple[bool, bool], float]:
+    """Which coordinates sit on a bound, and the sign of the free Jacobian's determinant (1 if none is free)."""
+    held = (pt.p in (0.0, 1.0), pt.q in (0.0, 1.0))
+    a, b, c, e = pt.JF
+    det = {(False, False): a * e - b * c, (False, True): a, (True, False): e}.get(held, 1.0)
+    return held, math.copysign(1.0, det) if det != 0.0 else 0.0
+
+
+def _next_state(g: Game, eqs: list[tuple[float, float, float, float]], state: _State | None,
+                values: tuple[float, ...], names: Sequence[str], graph_only: bool, options: SweepOptions) -> _State:
+    system = kkt_system(cost_model(g, options.sigma, options.truncation))
+    step = None if state is None else tuple(np.array(values) - np.array(state.values))
+    old = state.branches if state is not None and len(state.branches) == len(eqs) else None
+    branches = []
+    for k, (p, q, _, _) in enumerate(eqs):
+        pt = system.at(p, q)
+        held, det = _signature(pt)
+        slope = None
+        if graph_only:
+            try:
+                slope = graph_slope(system.cm, pt, names)
+            except SensitivityError:
+                slope = None
+        previous = (old[k].p, old[k].q) if old is not None else None
+        branches.append(_Branch(p, q, held, det, slope, previous))
+    return _State(branches, tuple(values), step)

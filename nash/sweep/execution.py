@@ -1,0 +1,184 @@
+"""Where the chunks of a sweep run: in this process, a local process pool, or a Dask cluster.
+
+Every executor takes the same tasks — ``(chunk number, points)`` solved by
+:func:`nash.sweep.continuation.run_chunk` — and yields each chunk's results
+as it finishes, so the caller writes them at once.  The chunks do not depend
+on the executor, so all three compute the same rows.
+
+* :class:`InProcess` — one chunk after the other, here.
+* :class:`ProcessPool` — ``workers`` processes of this machine, forked where
+  the system can (Linux: the workers inherit the graphs already built, and a
+  script needs no ``if __name__ == "__main__"`` guard), started afresh
+  (``spawn``) elsewhere.  A worker that dies (killed, out of memory) breaks the
+  pool; the pool is started again and the chunks that had not come back are
+  sent again, each at most :data:`MAX_ATTEMPTS` times, after which its points
+  are recorded as failed.
+* :class:`DaskCluster` — a ``dask.distributed`` cluster given by the
+  scheduler's address or by a ``Client``.  Dask itself re-runs the tasks of
+  a worker that dies.  The workers must have ccgame installed (the same
+  version): a task is this package's function, sent by reference.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+from model import CcgameError, Game
+
+from .continuation import PointResult, SweepOptions, run_chunk
+
+__all__ = ["CONNECT_TIMEOUT_S", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
+           "make_executor"]
+
+#: How long to wait for a Dask scheduler before giving up.
+CONNECT_TIMEOUT_S = 10.0
+#: How many times a chunk is sent to a process pool before its points are recorded as failed.
+MAX_ATTEMPTS = 3
+
+Task = tuple[int, list[tuple[int, tuple[float, ...]]]]
+
+
+class SweepError(CcgameError):
+    """A sweep cannot run: no executor (an unreachable scheduler, dask missing), or a bad option."""
+
+
+def failed_chunk(points: Sequence[tuple[int, tuple[float, ...]]], why: str) -> list[PointResult]:
+    """Results that record every point of a chunk as failed, with the reason."""
+    return [PointResult(i, tuple(v), (), "failed", 0.0, error=why) for i, v in points]
+
+
+class InProcess:
+    """Chunks one after the other in this process."""
+
+    description = "in-process"
+
+    def run(self, game: Game, names: tuple[str, ...], tasks: Sequence[Task], options: SweepOptions
+            ) -> Iterator[tuple[int, list[PointResult]]]:
+        for cid, points in tasks:
+            yield cid, run_chunk(game, names, points, options)
+
+    def close(self) -> None:
+        pass
+
+
+class ProcessPool:
+    """Chunks on ``workers`` local processes."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.description = f"process pool, {workers} worker{'s' if workers != 1 else ''}"
+        self._pool: cf.ProcessPoolExecutor | None = None
+
+    def _start(self) -> cf.ProcessPoolExecutor:
+        method = "fork" if sys.platform.startswith("linux") else "spawn"
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(method))
+        return self._pool
+
+    def run(self, game: Game, names: tuple[str, ...], tasks: Sequence[Task], options: SweepOptions
+            ) -> Iterator[tuple[int, list[PointResult]]]:
+        pending = {cid: points for cid, points in tasks}
+        attempts = dict.fromkeys(pending, 0)
+        while pending:
+            pool = self._start()
+            futures = {}
+            for cid, points in pending.items():
+                attempts[cid] += 1
+                futures[pool.submit(run_chunk, game, names, points, options)] = cid
+            broken = False
+            for fut in cf.as_completed(futures):
+                cid = futures[fut]
+                try:
+                    result = fut.result()
+                except cf.process.BrokenProcessPool:
+                    broken = True
+                    continue
+                except Exception as exc:  # noqa: BLE001 - recorded in the rows; the sweep goes on
+                    result = failed_chunk(pending[cid], f"internal error in a worker: {type(exc).__name__}: {exc}")
+                del pending[cid]
+                yield cid, result
+            self.close()
+            if broken:
+                for cid in [c for c in pending if attempts[c] >= MAX_ATTEMPTS]:
+                    yield cid, failed_chunk(pending.pop(cid), f"a worker process died (killed or crashed) while "
+                                                             f"solving this chunk, {MAX_ATTEMPTS} times")
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+
+class DaskCluster:
+    """Chunks on a ``dask.distributed`` cluster."""
+
+    def __init__(self, scheduler: Any, timeout: float = CONNECT_TIMEOUT_S) -> None:
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise SweepError("a Dask scheduler was given but dask.distributed is not installed "
+                             "(pip install -e '.[cluster]')") from None
+        self._own = not isinstance(scheduler, Client)
+        if self._own:
+            if not isinstance(scheduler, str) or not scheduler.strip():
+                raise SweepError(f"scheduler must be an address such as tcp://host:8786 or a dask.distributed "
+                                 f"Client, got {scheduler!r}")
+            try:
+                self.client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as exc:
+                why = " ".join(str(exc).split()) or type(exc).__name__
+                raise SweepError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({why[:160]})"
+                                 ) from None
+        else:
+            self.client = scheduler
+        n = len(self.client.scheduler_info().get("workers", {}))
+        self.description = f"Dask cluster at {self.client.scheduler.address}, {n} worker{'s' if n != 1 else ''}"
+
+    def run(self, game: Game, names: tuple[str, ...], tasks: Sequence[Task], options: SweepOptions
+            ) -> Iterator[tuple[int, list[PointResult]]]:
+        from dask.distributed import as_completed
+
+        game_future = self.client.scatter(game, broadcast=True)
+        futures = {}
+        for cid, points in tasks:
+            fut = self.client.submit(run_chunk, game_future, names, points, options, pure=False,
+                                     key=f"ccgame-sweep-chunk-{cid}-{os.getpid()}-{id(tasks)}")
+            futures[fut] = (cid, points)
+        try:
+            for fut in as_completed(futures, loop=self.client.loop):
+                cid, points = futures[fut]
+                try:
+                    result = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a lost or failed task: recorded, the sweep goes on
+                    result = failed_chunk(points, f"the Dask task failed: {type(exc).__name__}: "
+                                                  f"{' '.join(str(exc).split())[:200]}")
+                yield cid, result
+        finally:
+            self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        if self._own:
+            self.client.close()
+
+
+def make_executor(workers: int | None, scheduler: Any) -> InProcess | ProcessPool | DaskCluster:
+    """The executor for ``workers`` (0: in-process; ``None``: every core) or a Dask ``scheduler``.
+
+    Raises
+    ------
+    SweepError
+        Both given, a negative worker count, an unreachable scheduler, or dask missing.
+    """
+    if scheduler is not None:
+        if workers is not None:
+            raise SweepError("give either workers (a local process pool) or scheduler (a Dask cluster), not both")
+        return DaskCluster(scheduler)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise SweepError(f"workers must be an integer >= 0 (0: in this process), got {workers!r}")
+    return InProcess() if workers == 0 else ProcessPool(workers)

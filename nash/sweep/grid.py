@@ -1,0 +1,168 @@
+"""The grid of a sweep: named parameters, their values, and the order the points are visited in.
+
+A grid is the Cartesian product of one list of values per parameter
+(:mod:`model.parameters` names them).  Points are numbered in row-major order
+of that product (the last parameter varies fastest), which is the ``index``
+column of the sweep's CSV.  They are *visited* in snake order — every other
+line reversed — so that consecutive points differ in one parameter by one
+step, and cut into chunks of consecutive points: continuation runs along a
+chunk, chunks run in parallel.  The chunks depend only on the grid and the
+chunk size, never on the number of workers, so every way of running a sweep
+computes the same rows.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from model import Game, ParameterError, game_parameter
+
+__all__ = ["MAX_POINTS", "SweepGrid", "parse_values"]
+
+#: Largest number of grid points accepted (the CSV and the bookkeeping stay in memory-sized bounds).
+MAX_POINTS = 10_000_000
+_RANGE = re.compile(r"^\s*([^:]+):([^:]+):([^:]+)\s*$")
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ParameterError(f"{what}: {text.strip()!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{what}: {text.strip()!r} is not a finite number")
+    return v
+
+
+def parse_values(text: str, name: str = "values") -> tuple[float, ...]:
+    """Values from ``"start:stop:count"`` (``count`` evenly spaced, both ends included) or ``"a,b,c"``.
+
+    Raises
+    ------
+    ParameterError
+        Malformed text; the message shows the two accepted forms.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise ParameterError(f"{name}: expected start:stop:count or a comma-separated list, got {text!r}")
+    m = _RANGE.match(text)
+    if m:
+        start = _number(m.group(1), f"{name} start")
+        stop = _number(m.group(2), f"{name} stop")
+        count_text = m.group(3).strip()
+        if not count_text.isdigit() or int(count_text) < 1:
+            raise ParameterError(f"{name}: count in start:stop:count must be an integer >= 1, got {count_text!r}")
+        count = int(count_text)
+        if count == 1 and start != stop:
+            raise ParameterError(f"{name}: count 1 needs start == stop, got {start:g}:{stop:g}:1")
+        return tuple(float(v) for v in np.linspace(start, stop, count))
+    if ":" in text:
+        raise ParameterError(f"{name}: expected start:stop:count (three fields), got {text!r}")
+    return tuple(_number(part, name) for part in text.split(","))
+
+
+@dataclass(frozen=True)
+class SweepGrid:
+    """Named parameters and the values of each; the grid is their Cartesian product.
+
+    Build it with :meth:`from_spec`.
+    """
+
+    names: tuple[str, ...]
+    values: tuple[tuple[float, ...], ...]
+
+    @classmethod
+    def from_spec(cls, game: Game, spec: Mapping[str, Any] | Sequence[str]) -> SweepGrid:
+        """A grid from ``{"lambda11": values, ...}`` or ``["lambda11=5:45:41", ...]``.
+
+        ``values`` may be a sequence of numbers or a string as in :func:`parse_values`.
+
+        Raises
+        ------
+        ParameterError
+            Unknown or repeated parameter, malformed values, an empty grid, or
+            more than :data:`MAX_POINTS` points.
+        """
+        items: list[tuple[str, Any]] = []
+        if isinstance(spec, Mapping):
+            items = list(spec.items())
+        elif isinstance(spec, (list, tuple)):
+            for entry in spec:
+                if not isinstance(entry, str) or "=" not in entry:
+                    raise ParameterError(f"parameter spec must look like name=start:stop:count or name=a,b,c, "
+                                         f"got {entry!r}")
+                name, _, vals = entry.partition("=")
+                items.append((name.strip(), vals))
+        else:
+            raise ParameterError(f"grid must be a mapping of parameter names to values or a list of name=values "
+                                 f"strings, got {type(spec).__name__}")
+        if not items:
+            raise ParameterError("grid must name at least one parameter")
+        names, values = [], []
+        for name, vals in items:
+            par = game_parameter(name, game)
+            if par.name in names:
+                raise ParameterError(f"parameter {par.name} is given twice")
+            if isinstance(vals, str):
+                vs = parse_values(vals, par.name)
+            else:
+                try:
+                    vs = tuple(float(v) for v in np.atleast_1d(np.asarray(vals, dtype=float)))
+                except (TypeError, ValueError):
+                    raise ParameterError(f"{par.name}: values must be numbers, got {vals!r}") from None
+                if not vs or not all(math.isfinite(v) for v in vs):
+                    raise ParameterError(f"{par.name}: values must be a non-empty list of finite numbers, got {vals!r}")
+            if len(set(vs)) != len(vs):
+                raise ParameterError(f"{par.name}: values repeat ({', '.join(f'{v:g}' for v in vs)})")
+            names.append(par.name)
+            values.append(vs)
+        grid = cls(tuple(names), tuple(values))
+        if grid.size > MAX_POINTS:
+            raise ParameterError(f"the grid has {grid.size} points; at most {MAX_POINTS} are accepted")
+        return grid
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(v) for v in self.values)
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
+
+    def multi_index(self, index: int) -> tuple[int, ...]:
+        return tuple(int(i) for i in np.unravel_index(index, self.shape))
+
+    def point(self, index: int) -> dict[str, float]:
+        """Parameter values of point ``index`` (row-major numbering)."""
+        return {n: v[i] for n, v, i in zip(self.names, self.values, self.multi_index(index))}
+
+    def snake(self) -> Iterator[int]:
+        """Every index once, consecutive ones neighbours on the grid (one step in one parameter)."""
+        for mi in _snake(self.shape):
+            yield int(np.ravel_multi_index(mi, self.shape))
+
+    def chunks(self, size: int | None = None) -> list[list[int]]:
+        """The snake order cut into runs of ``size`` points (default: one line of the last parameter, 8–64)."""
+        if size is None:
+            size = min(64, max(8, self.shape[-1]))
+        order = list(self.snake())
+        return [order[i:i + size] for i in range(0, len(order), size)]
+
+    def describe(self) -> dict[str, list[float]]:
+        return {n: list(v) for n, v in zip(self.names, self.values)}
+
+
+def _snake(shape: tuple[int, ...]) -> Iterator[tuple[int, ...]]:
+    if len(shape) == 1:
+        yield from ((i,) for i in range(shape[0]))
+        return
+    inner = list(_snake(shape[1:]))
+    for i in range(shape[0]):
+        for rest in (inner if i % 2 == 0 else reversed(inner)):
+            yield (i, *rest)
+
