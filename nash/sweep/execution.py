@@ -116,7 +116,8 @@ class ProcessPool:
 class DaskCluster:
     """Chunks on a ``dask.distributed`` cluster."""
 
-    def __init__(self, scheduler: Any, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    def __init__(self, scheduler: Any, timeout: float | None = None) -> None:
+        timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
         try:
             from dask.distributed import Client
         except ImportError:

@@ -217,7 +217,8 @@ def read_rows(path: str | os.PathLike) -> tuple[list[str], list[dict[str, Any]]]
         raise SweepFileError(f"{p} is not a CSV file: {exc}") from None
     fixed_head, fixed_tail = ["index", "k"], columns([])[2:]
     if header[:2] != fixed_head or header[-len(fixed_tail):] != fixed_tail or len(header) < len(fixed_tail) + 3:
-        raise SweepFileError(f"{p} is not a ccgame sweep file (its header is {', '.join(header[:6]) or 'empty'}...)")
+        first = ",".join(header[:6])[:60] or "empty"
+        raise SweepFileError(f"{p} is not a CSV written by ccgame sweep (its first line starts {first!r})")
     names = header[2:-len(fixed_tail)]
     rows = []
     for r in raw:

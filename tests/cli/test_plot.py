@@ -24,7 +24,7 @@ def test_each_figure_is_a_nonempty_png(capsys, tmp_path, figure, extra, game):
 
 
 def test_unknown_figure_and_bad_output_are_one_line_errors(capsys, tmp_path):
-    code, _, err = run_cli(capsys, "plot", "surface", SCALAR, "--out", str(tmp_path / "x.png"))
+    code, _, err = run_cli(capsys, "plot", "contour", SCALAR, "--out", str(tmp_path / "x.png"))
     assert code == 2 and "figure must be one of" in one_error_line(err)
     code, _, err = run_cli(capsys, "plot", "br", SCALAR, "--out", str(tmp_path / "nodir" / "x.png"))
     assert code == 2 and "cannot write the plot file" in one_error_line(err)
