@@ -178,24 +178,39 @@ def admissible_intervals(
     T = stein_matrix(model)
     if not np.isfinite(T).all():
         return []
+    by_kind = _rows_by_kind(model)
+    y = float(other)
+    own, theirs = (0, 1) if player == 1 else (1, 0)
     # One errstate for the whole computation (entering one costs as much as a small eigenvalue problem).
     with np.errstate(all="ignore"):
-        return _intervals(T, mask_kind(model.n), player, float(other), r)
+        return _intervals(y * by_kind[theirs], by_kind[own] + y * by_kind[2], r)
 
 
-def _intervals(T: np.ndarray, kind: np.ndarray, player: int, y: float, r: float) -> list[tuple[float, float]]:
-    if player == 1:
-        a, b = np.array((0.0, y, 0.0))[kind], np.array((1.0, 0.0, y))[kind]
-    else:
-        a, b = np.array((y, 0.0, 0.0))[kind], np.array((0.0, 1.0, y))[kind]
-    A0, A1 = a[:, None] * T, b[:, None] * T
+def _rows_by_kind(model: ErrorModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``T`` with only the rows of one mask kind kept, for kinds 0, 1, 2 (see :func:`~model.stein.mask_kind`).
+
+    ``diag(vech M) T`` is ``p·T0 + q·T1 + pq·T2``; kept on the error model like ``T`` itself.
+    """
+    parts = model.__dict__.get("_stein_rows_by_kind")
+    if parts is None:
+        T, kind = stein_matrix(model), mask_kind(model.n)
+        parts = tuple(np.where((kind == k)[:, None], T, 0.0) for k in range(3))
+        for part in parts:
+            part.setflags(write=False)
+        object.__setattr__(model, "_stein_rows_by_kind", parts)
+    return parts
+
+
+def _intervals(A0: np.ndarray, A1: np.ndarray, r: float) -> list[tuple[float, float]]:
+    """The admissible pieces of ``[0, 1]`` for ``ρ(A0 + x A1) < r``."""
     # LAPACK's dggev directly (scipy.linalg.eigvals costs ten times more here):
     # x = (alphar + i alphai) / beta, infinite where beta = 0 (A1 is singular).
-    alphar, alphai, beta, _, _, _, info = _dggev(r * np.eye(len(a)) - A0, A1, compute_vl=0, compute_vr=0)
-    vals = sla.eigvals(r * np.eye(len(a)) - A0, A1) if info != 0 else (alphar + 1j * alphai) / beta
+    B = r * np.eye(len(A0)) - A0
+    alphar, alphai, beta, _, _, _, info = _dggev(B, A1, compute_vl=0, compute_vr=0)
+    vals = sla.eigvals(B, A1) if info != 0 else (alphar + 1j * alphai) / beta
     re = vals.real
     keep = np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(re))) & (re > 0.0) & (re < 1.0)
-    cuts = [0.0, *np.unique(re[keep]).tolist(), 1.0]
+    cuts = [0.0, *sorted(set(re[keep].tolist())), 1.0]
 
     def radius(x: float) -> float:
         return _radius(A0 + x * A1)

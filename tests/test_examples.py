@@ -89,3 +89,13 @@ def test_gradient_example_runs_headless(monkeypatch, capsys):
     out = capsys.readouterr().out
     assert "paper's sign (+c*l11)" in out and "p = 0.000000" in out
     assert "certified = True" in out
+
+
+def test_sweep_lambda_example_reproduces_the_paper_trend(tmp_path):
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        out = load("sweep_lambda").main(["--points", "5", "--workers", "0", "--out", str(tmp_path / "s.csv"),
+                                         "--figure", str(tmp_path / "s.png")])
+    assert out["result"].all_certified and out["result"].n_points == 25
+    assert out["p_rises"] and out["q_rises"]
+    assert (tmp_path / "s.png").stat().st_size > 10_000 and "rises with lambda11" in buf.getvalue()

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -43,15 +44,24 @@ _EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
 
 
 def _scan_points(lo: float, hi: float, n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
-    width = hi - lo
     # Near an edge of D the objective can turn sharply (Σ∞ grows like 1/(1 − ρ));
     # a geometric approach to the edge sees what a uniform grid would miss.
-    parts = [np.linspace(lo, hi, n)]
+    xs = lo + (hi - lo) * _unit_scan(n, d_edge_lo, d_edge_hi)
+    xs[0], xs[-1] = lo, hi
+    return np.minimum(np.maximum(xs, lo), hi)
+
+
+@lru_cache(maxsize=64)
+def _unit_scan(n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
+    """The scan's points on ``[0, 1]``: ``n`` uniform ones and the geometric approaches to the edges of D."""
+    parts = [np.linspace(0.0, 1.0, n)]
     if d_edge_hi:
-        parts.append(hi - width * _EDGE_OFFSETS)
+        parts.append(1.0 - _EDGE_OFFSETS)
     if d_edge_lo:
-        parts.append(lo + width * _EDGE_OFFSETS)
-    return np.unique(np.clip(np.concatenate(parts), lo, hi))
+        parts.append(_EDGE_OFFSETS)
+    unit = np.unique(np.concatenate(parts))
+    unit.setflags(write=False)
+    return unit
 
 
 def _scan(problem: PlayerProblem, y: float, intervals: list[tuple[float, float]], n: int,
@@ -88,9 +98,11 @@ def _candidates(segments: list[_Segment]) -> list[tuple[float, int, _Segment]]:
     out = []
     for seg in segments:
         fs = seg.fs
-        for i in range(len(fs)):
-            if (i == 0 or fs[i] <= fs[i - 1]) and (i == len(fs) - 1 or fs[i] <= fs[i + 1]):
-                out.append((float(fs[i]), i, seg))
+        lower = np.ones(len(fs), dtype=bool)        # no higher than the left neighbour
+        lower[1:] = fs[1:] <= fs[:-1]
+        upper = np.ones(len(fs), dtype=bool)        # ... and than the right one
+        upper[:-1] = fs[:-1] <= fs[1:]
+        out.extend((float(fs[i]), int(i), seg) for i in np.flatnonzero(lower & upper))
     out.sort(key=lambda c: c[0])
     return out[:POLISHED_CANDIDATES]
 

@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
     s.add_argument("--resume", action="store_true", help="continue the sweep in --out, skipping finished points")
     s.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     s.add_argument("--chunk-size", type=int_arg("--chunk-size", 1), default=None,
-                   help="neighbouring points per task (default: one line of the last parameter, 8 to 64)")
+                   help="neighbouring points per task (default 64); each starts with a cold solve")
     s.add_argument("--no-continuation", action="store_true", help="solve every point from scratch")
     add_backend_args(s, default="exact")
     s.add_argument("--screen", type=int_arg("--screen", 3), default=SCREEN_GRID,

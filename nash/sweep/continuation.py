@@ -20,7 +20,7 @@ determinant changes sign or two branches meet) or changes its active set;
 any of these, a failed corrector or an uncertified point sends the point
 to a cold solve instead, and so does a point after one with no equilibrium.
 An equilibrium born away from every known branch is found by the cold solve
-at the next chunk's start, not before: each chunk is one line of the grid.
+that starts the next chunk (every ``chunk_size`` points), not before.
 """
 
 from __future__ import annotations
@@ -138,14 +138,14 @@ def run_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tupl
         t0 = time.perf_counter()
         try:
             g = with_parameters(game, dict(zip(names, values)))
-            eqs, start, rejected, note = None, "cold", 0, ""
+            eqs, pts, start, rejected, note = None, None, "cold", 0, ""
             if state is not None and state.branches and options.continuation:
-                eqs, note = _continue(g, state, values, options)
+                eqs, pts, note = _continue(g, state, values, options)
                 start = "warm"
             if eqs is None:
                 eqs, rejected, cold_note = _cold(g, options)
                 start, note = "cold", "; ".join(t for t in (note, cold_note) if t)
-            state = _next_state(g, eqs, state, values, names, graph_only, options)
+            state = _next_state(g, eqs, pts, state, values, names, graph_only, options)
             out.append(PointResult(index, tuple(values), tuple(eqs), start, time.perf_counter() - t0,
                                    rejected, note))
         except CcgameError as exc:
@@ -169,30 +169,30 @@ def _cold(g: Game, options: SweepOptions) -> tuple[list[tuple[float, float, floa
 
 
 def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepOptions
-              ) -> tuple[list[tuple[float, float, float, float]] | None, str]:
-    """The previous point's equilibria carried to ``g``, or ``None`` and why not."""
+              ) -> tuple[list[tuple[float, float, float, float]] | None, list[KKTPoint] | None, str]:
+    """The previous point's equilibria carried to ``g`` with their first-order maps, or ``None`` and why not."""
     system = kkt_system(cost_model(g, options.sigma, options.truncation))
     delta = np.array(values, dtype=float) - np.array(state.values, dtype=float)
-    found: list[tuple[float, float, float, float]] = []
+    found: list[tuple[tuple[float, float, float, float], KKTPoint]] = []
     for b in state.branches:
         x0 = _predict(b, delta, state.step)
         pt = system.predict(*x0)
         if pt is None:
-            return None, "continuation: the corrector did not converge"
+            return None, None, "continuation: the corrector did not converge"
         p, q, pt = system.polish(pt.p, pt.q)
         held, det = _signature(pt)
         if held != b.held:
-            return None, "continuation: a bound became active or free"
+            return None, None, "continuation: a bound became active or free"
         if det * b.det_sign <= 0:
-            return None, "continuation: the Jacobian changed sign (a fold)"
-        if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f in found):
-            return None, "continuation: two branches met (a fold)"
+            return None, None, "continuation: the Jacobian changed sign (a fold)"
+        if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f, _ in found):
+            return None, None, "continuation: two branches met (a fold)"
         cert = certificate(system, g, p, q, rtol=options.rtol)
         if not cert.certified:
-            return None, "continuation: the continued point is not certified"
-        found.append((p, q, cert.J1, cert.J2))
-    found.sort(key=lambda e: (e[0], e[1]))
-    return found, ""
+            return None, None, "continuation: the continued point is not certified"
+        found.append(((p, q, cert.J1, cert.J2), pt))
+    found.sort(key=lambda e: (e[0][0], e[0][1]))
+    return [f for f, _ in found], [pt for _, pt in found], ""
 
 
 def _predict(b: _Branch, delta: np.ndarray, last_step: tuple[float, ...] | None) -> tuple[float, float]:
@@ -213,14 +213,15 @@ def _signature(pt: KKTPoint) -> tuple[tuple[bool, bool], float]:
     return held, math.copysign(1.0, det) if det != 0.0 else 0.0
 
 
-def _next_state(g: Game, eqs: list[tuple[float, float, float, float]], state: _State | None,
-                values: tuple[float, ...], names: Sequence[str], graph_only: bool, options: SweepOptions) -> _State:
+def _next_state(g: Game, eqs: list[tuple[float, float, float, float]], pts: list[KKTPoint] | None,
+                state: _State | None, values: tuple[float, ...], names: Sequence[str], graph_only: bool,
+                options: SweepOptions) -> _State:
     system = kkt_system(cost_model(g, options.sigma, options.truncation))
     step = None if state is None else tuple(np.array(values) - np.array(state.values))
     old = state.branches if state is not None and len(state.branches) == len(eqs) else None
     branches = []
     for k, (p, q, _, _) in enumerate(eqs):
-        pt = system.at(p, q)
+        pt = pts[k] if pts is not None else system.at(p, q)
         held, det = _signature(pt)
         slope = None
         if graph_only:

@@ -23,8 +23,11 @@ import numpy as np
 
 from model import Game, ParameterError, game_parameter
 
-__all__ = ["MAX_POINTS", "SweepGrid", "parse_values"]
+__all__ = ["DEFAULT_CHUNK", "MAX_POINTS", "SweepGrid", "parse_values"]
 
+#: Points per chunk by default: each chunk starts with one cold solve, so longer chunks
+#: continue more (64: under 2 % of the points are cold), shorter ones spread over more workers.
+DEFAULT_CHUNK = 64
 #: Largest number of grid points accepted (the CSV and the bookkeeping stay in memory-sized bounds).
 MAX_POINTS = 10_000_000
 _RANGE = re.compile(r"^\s*([^:]+):([^:]+):([^:]+)\s*$")
@@ -147,9 +150,9 @@ class SweepGrid:
             yield int(np.ravel_multi_index(mi, self.shape))
 
     def chunks(self, size: int | None = None) -> list[list[int]]:
-        """The snake order cut into runs of ``size`` points (default: one line of the last parameter, 8–64)."""
+        """The snake order cut into runs of ``size`` points (default :data:`DEFAULT_CHUNK`)."""
         if size is None:
-            size = min(64, max(8, self.shape[-1]))
+            size = DEFAULT_CHUNK
         order = list(self.snake())
         return [order[i:i + size] for i in range(0, len(order), size)]
 

@@ -62,8 +62,8 @@ def sweep(
     overwrite : bool
         Replace an existing ``out``.
     chunk_size : int, optional
-        Neighbouring points per task (default: one line of the last
-        parameter, 8 to 64 points).
+        Neighbouring points per task (default 64).  Each chunk starts with a
+        cold solve; the chunks, and so the rows, do not depend on where they run.
     sigma, truncation, screen, rtol
         As in :func:`nash.solve`, at every point.
     continuation : bool
