@@ -22,23 +22,28 @@ on the executor, so all three compute the same rows.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import itertools
 import multiprocessing
 import os
 import sys
-from collections.abc import Iterator, Sequence
+import uuid
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 from model import CcgameError, Game
 
 from .continuation import PointResult, SweepOptions, run_chunk
 
-__all__ = ["CONNECT_TIMEOUT_S", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
+__all__ = ["CONNECT_TIMEOUT_S", "IN_FLIGHT", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
            "make_executor"]
 
 #: How long to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT_S = 10.0
 #: How many times a chunk is sent to a process pool before its points are recorded as failed.
 MAX_ATTEMPTS = 3
+#: Chunks submitted ahead per worker: enough to keep every worker busy, few enough that a grid of
+#: millions of points is never held as tasks at once.
+IN_FLIGHT = 4
 
 Task = tuple[int, list[tuple[int, tuple[float, ...]]]]
 
@@ -57,7 +62,7 @@ class InProcess:
 
     description = "in-process"
 
-    def run(self, game: Game, names: tuple[str, ...], tasks: Sequence[Task], options: SweepOptions
+    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
             ) -> Iterator[tuple[int, list[PointResult]]]:
         for cid, points in tasks:
             yield cid, run_chunk(game, names, points, options)
@@ -67,7 +72,7 @@ class InProcess:
 
 
 class ProcessPool:
-    """Chunks on ``workers`` local processes."""
+    """Chunks on ``workers`` local processes, at most :data:`IN_FLIGHT` per worker submitted at a time."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -79,33 +84,47 @@ class ProcessPool:
         self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(method))
         return self._pool
 
-    def run(self, game: Game, names: tuple[str, ...], tasks: Sequence[Task], options: SweepOptions
+    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
             ) -> Iterator[tuple[int, list[PointResult]]]:
-        pending = {cid: points for cid, points in tasks}
-        attempts = dict.fromkeys(pending, 0)
-        while pending:
+        source = iter(tasks)
+        retry: list[Task] = []                       # chunks lost with a broken pool, to send again
+        attempts: dict[int, int] = {}
+        while True:
             pool = self._start()
-            futures = {}
-            for cid, points in pending.items():
-                attempts[cid] += 1
-                futures[pool.submit(run_chunk, game, names, points, options)] = cid
+            futures: dict[cf.Future, Task] = {}
+
+            def top_up(pool: cf.ProcessPoolExecutor, futures: dict[cf.Future, Task]) -> None:
+                while len(futures) < IN_FLIGHT * self.workers:
+                    task = retry.pop() if retry else next(source, None)
+                    if task is None:
+                        return
+                    attempts[task[0]] = attempts.get(task[0], 0) + 1
+                    futures[pool.submit(run_chunk, game, names, task[1], options)] = task
+
+            top_up(pool, futures)
+            if not futures:
+                self.close()
+                return
             broken = False
-            for fut in cf.as_completed(futures):
-                cid = futures[fut]
-                try:
-                    result = fut.result()
-                except cf.process.BrokenProcessPool:
-                    broken = True
-                    continue
-                except Exception as exc:  # noqa: BLE001 - recorded in the rows; the sweep goes on
-                    result = failed_chunk(pending[cid], f"internal error in a worker: {type(exc).__name__}: {exc}")
-                del pending[cid]
-                yield cid, result
+            while futures and not broken:
+                finished, _ = cf.wait(futures, return_when=cf.FIRST_COMPLETED)
+                for fut in finished:
+                    cid, points = futures.pop(fut)
+                    try:
+                        yield cid, fut.result()
+                    except cf.process.BrokenProcessPool:
+                        broken = True
+                        retry.append((cid, points))
+                    except Exception as exc:  # noqa: BLE001 - recorded in the rows; the sweep goes on
+                        yield cid, failed_chunk(points, f"internal error in a worker: {type(exc).__name__}: {exc}")
+                if not broken:
+                    top_up(pool, futures)
+            retry.extend(futures.values())            # whatever the broken pool still held
             self.close()
-            if broken:
-                for cid in [c for c in pending if attempts[c] >= MAX_ATTEMPTS]:
-                    yield cid, failed_chunk(pending.pop(cid), f"a worker process died (killed or crashed) while "
-                                                             f"solving this chunk, {MAX_ATTEMPTS} times")
+            for task in [t for t in retry if attempts[t[0]] >= MAX_ATTEMPTS]:
+                retry.remove(task)
+                yield task[0], failed_chunk(task[1], f"a worker process died (killed or crashed) while solving "
+                                                     f"this chunk, {MAX_ATTEMPTS} times")
 
     def close(self) -> None:
         if self._pool is not None:
@@ -114,7 +133,7 @@ class ProcessPool:
 
 
 class DaskCluster:
-    """Chunks on a ``dask.distributed`` cluster."""
+    """Chunks on a ``dask.distributed`` cluster, at most :data:`IN_FLIGHT` per worker thread submitted at a time."""
 
     def __init__(self, scheduler: Any, timeout: float | None = None) -> None:
         timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
@@ -136,27 +155,41 @@ class DaskCluster:
                                  ) from None
         else:
             self.client = scheduler
-        n = len(self.client.scheduler_info().get("workers", {}))
+        workers = self.client.scheduler_info().get("workers", {})
+        self.threads = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+        n = len(workers)
         self.description = f"Dask cluster at {self.client.scheduler.address}, {n} worker{'s' if n != 1 else ''}"
 
-    def run(self, game: Game, names: tuple[str, ...], tasks: Sequence[Task], options: SweepOptions
+    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
             ) -> Iterator[tuple[int, list[PointResult]]]:
         from dask.distributed import as_completed
 
         game_future = self.client.scatter(game, broadcast=True)
-        futures = {}
-        for cid, points in tasks:
-            fut = self.client.submit(run_chunk, game_future, names, points, options, pure=False,
-                                     key=f"ccgame-sweep-chunk-{cid}-{os.getpid()}-{id(tasks)}")
-            futures[fut] = (cid, points)
+        run_id = uuid.uuid4().hex
+        source = iter(tasks)
+        futures: dict[Any, Task] = {}
+
+        def submit(task: Task) -> Any:
+            fut = self.client.submit(run_chunk, game_future, names, task[1], options, pure=False,
+                                     key=f"ccgame-sweep-{run_id}-chunk-{task[0]}")
+            futures[fut] = task
+            return fut
+
+        first = [submit(t) for t in itertools.islice(source, IN_FLIGHT * self.threads)]
+        if not first:
+            return
+        queue = as_completed(first, loop=self.client.loop)
         try:
-            for fut in as_completed(futures, loop=self.client.loop):
-                cid, points = futures[fut]
+            for fut in queue:
+                cid, points = futures.pop(fut)
                 try:
                     result = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a lost or failed task: recorded, the sweep goes on
                     result = failed_chunk(points, f"the Dask task failed: {type(exc).__name__}: "
                                                   f"{' '.join(str(exc).split())[:200]}")
+                nxt = next(source, None)
+                if nxt is not None:
+                    queue.add(submit(nxt))
                 yield cid, result
         finally:
             self.client.cancel(list(futures))

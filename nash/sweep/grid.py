@@ -13,6 +13,7 @@ computes the same rows.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from collections.abc import Iterator, Mapping, Sequence
@@ -149,12 +150,12 @@ class SweepGrid:
         for mi in _snake(self.shape):
             yield int(np.ravel_multi_index(mi, self.shape))
 
-    def chunks(self, size: int | None = None) -> list[list[int]]:
-        """The snake order cut into runs of ``size`` points (default :data:`DEFAULT_CHUNK`)."""
-        if size is None:
-            size = DEFAULT_CHUNK
-        order = list(self.snake())
-        return [order[i:i + size] for i in range(0, len(order), size)]
+    def chunks(self, size: int | None = None) -> Iterator[list[int]]:
+        """The snake order cut into runs of ``size`` points (default :data:`DEFAULT_CHUNK`), generated as needed."""
+        size = DEFAULT_CHUNK if size is None else size
+        order = self.snake()
+        while chunk := list(itertools.islice(order, size)):
+            yield chunk
 
     def describe(self) -> dict[str, list[float]]:
         return {n: list(v) for n, v in zip(self.names, self.values)}

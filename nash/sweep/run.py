@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 from model import Game, OptionError, check_int, check_positive, make_sigma_backend
@@ -107,12 +107,8 @@ def sweep(
     except BaseException:
         executor.close()
         raise
-    tasks = []
-    for cid, chunk in enumerate(g.chunks(chunk_size)):
-        points = [(i, tuple(g.point(i).values())) for i in chunk if i not in done]
-        if points:
-            tasks.append((cid, points))
-    todo = sum(len(p) for _, p in tasks)
+    todo = g.size - len(done)
+    tasks = _tasks(g, chunk_size, done)
     kept: list[PointResult] = []
     counts = dict.fromkeys(("computed", "certified", "none", "failed", "warm", "cold"), 0)
     bar = _bar(todo, progress)
@@ -145,6 +141,14 @@ def sweep(
     if interrupted:
         raise SweepInterrupted(result)
     return result
+
+
+def _tasks(g: SweepGrid, chunk_size: int | None, done: set[int]) -> Iterator[tuple[int, list]]:
+    """``(chunk number, [(index, values), ...])`` of the points not done yet, generated as needed."""
+    for cid, chunk in enumerate(g.chunks(chunk_size)):
+        points = [(i, tuple(g.point(i).values())) for i in chunk if i not in done]
+        if points:
+            yield cid, points
 
 
 def _options(sigma: str, truncation: int | None, screen: int, rtol: float, continuation: bool) -> SweepOptions:
