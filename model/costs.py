@@ -258,12 +258,16 @@ def cost_graphs(game: Game, sigma: str = "exact", truncation: int | None = None)
     graphs = _GRAPHS.get(key)
     if graphs is None:
         graphs = CostGraphs(cost_structure(game), backend.name, backend.truncation)
+    _remember(graphs, key)
+    return graphs
+
+
+def _remember(graphs: CostGraphs, key: tuple[bytes, str, int | None]) -> None:
+    if _GRAPHS.get(key) is not graphs:
         _GRAPHS[key] = graphs
         while len(_GRAPHS) > GRAPH_CACHE_SIZE:
             _GRAPHS.popitem(last=False)
-    else:
-        _GRAPHS.move_to_end(key)
-    return graphs
+    _GRAPHS.move_to_end(key)
 
 
 class CostModel:
@@ -458,7 +462,11 @@ def cost_model(game: Game, sigma: str = "exact", truncation: int | None = None) 
     ``truncation=None`` with ``sigma="truncated"`` is the default ``t_p`` and
     shares its cache entry.
     """
-    return _cached_cost_model(game, sigma, make_sigma_backend(sigma, truncation).truncation)
+    cm = _cached_cost_model(game, sigma, make_sigma_backend(sigma, truncation).truncation)
+    # A cached model keeps its graphs alive: make them the current ones of their
+    # structure again, so that games built later share them instead of a rebuild.
+    _remember(cm.graphs, (game.structure_key, cm.backend.name, cm.backend.truncation))
+    return cm
 
 
 @lru_cache(maxsize=32)
