@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -42,7 +42,7 @@ from ..equilibrium.screening import SCREEN_GRID
 from ..kkt import KKTPoint, kkt_system
 from ..sensitivity import SensitivityError, graph_slope
 
-__all__ = ["BRANCH_TOL", "PointResult", "SweepOptions", "run_chunk"]
+__all__ = ["BRANCH_TOL", "PointResult", "SweepOptions", "iter_chunk", "run_chunk"]
 
 #: Two continued equilibria closer than this (max-norm) have met: a fold.
 BRANCH_TOL = 1e-6
@@ -131,8 +131,13 @@ def run_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tupl
     values, an overflow, anything else) is recorded in that point's result
     and the chunk goes on.
     """
+    return list(iter_chunk(game, names, points, options))
+
+
+def iter_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tuple[float, ...]]],
+               options: SweepOptions) -> Iterator[PointResult]:
+    """:func:`run_chunk`, each point's result as soon as it is solved."""
     graph_only = all(n in GRAPH_PARAMETERS for n in names)
-    out: list[PointResult] = []
     state: _State | None = None
     for index, values in points:
         t0 = time.perf_counter()
@@ -146,19 +151,17 @@ def run_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tupl
                 eqs, rejected, cold_note = _cold(g, options)
                 start, note = "cold", "; ".join(t for t in (note, cold_note) if t)
             state = _next_state(g, eqs, pts, state, values, names, graph_only, options)
-            out.append(PointResult(index, tuple(values), tuple(eqs), start, time.perf_counter() - t0,
-                                   rejected, note))
+            yield PointResult(index, tuple(values), tuple(eqs), start, time.perf_counter() - t0, rejected, note)
         except CcgameError as exc:
-            out.append(PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
-                                   error=" ".join(str(exc).split())))
             state = None
+            yield PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
+                              error=" ".join(str(exc).split()))
         except Exception as exc:  # noqa: BLE001 - recorded in the row; the sweep goes on
             where = traceback.extract_tb(exc.__traceback__)[-1]
-            out.append(PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
-                                   error=f"internal error {type(exc).__name__}: {' '.join(str(exc).split())} "
-                                         f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})"))
             state = None
-    return out
+            yield PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
+                              error=f"internal error {type(exc).__name__}: {' '.join(str(exc).split())} "
+                                    f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})")
 
 
 def _cold(g: Game, options: SweepOptions) -> tuple[list[tuple[float, float, float, float]], int, str]:

@@ -1,8 +1,10 @@
 """Where the chunks of a sweep run: in this process, a local process pool, or a Dask cluster.
 
 Every executor takes the same tasks — ``(chunk number, points)`` solved by
-:func:`nash.sweep.continuation.run_chunk` — and yields each chunk's results
-as it finishes, so the caller writes them at once.  The chunks do not depend
+:func:`nash.sweep.continuation.run_chunk` — and yields results as they
+finish, so the caller writes them at once: each point in this process, each
+chunk from a pool or a cluster (a killed run loses at most the chunks that
+were being solved, never one that came back).  The chunks do not depend
 on the executor, so all three compute the same rows.
 
 * :class:`InProcess` — one chunk after the other, here.
@@ -32,7 +34,7 @@ from typing import Any
 
 from model import CcgameError, Game
 
-from .continuation import PointResult, SweepOptions, run_chunk
+from .continuation import PointResult, SweepOptions, iter_chunk, run_chunk
 
 __all__ = ["CONNECT_TIMEOUT_S", "IN_FLIGHT", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
            "make_executor"]
@@ -58,14 +60,15 @@ def failed_chunk(points: Sequence[tuple[int, tuple[float, ...]]], why: str) -> l
 
 
 class InProcess:
-    """Chunks one after the other in this process."""
+    """Chunks one after the other in this process, each point handed back as soon as it is solved."""
 
     description = "in-process"
 
     def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
             ) -> Iterator[tuple[int, list[PointResult]]]:
         for cid, points in tasks:
-            yield cid, run_chunk(game, names, points, options)
+            for point in iter_chunk(game, names, points, options):
+                yield cid, [point]
 
     def close(self) -> None:
         pass

@@ -25,7 +25,7 @@ from nash.sweep import (
     read_rows,
     sweep,
 )
-from nash.sweep.continuation import run_chunk
+from nash.sweep.continuation import iter_chunk, run_chunk
 from nash.sweep.execution import DaskCluster
 from tests.helpers import ROOT, SCALAR
 from tests.reference import reference_equilibrium
@@ -185,20 +185,22 @@ def test_a_killed_pool_worker_is_replaced_and_its_chunk_sent_again(scalar_game, 
 
 
 def test_ctrl_c_keeps_every_finished_point(scalar_game, tmp_path, monkeypatch):
-    calls = {"n": 0}
+    """In-process, every point is written as it is solved: Ctrl-C in the middle of a chunk keeps those before it."""
+    solved = {"n": 0}
 
     def interrupts(game, names, points, options):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise KeyboardInterrupt
-        return run_chunk(game, names, points, options)
+        for point in iter_chunk(game, names, points, options):
+            if solved["n"] == 6:
+                raise KeyboardInterrupt
+            solved["n"] += 1
+            yield point
 
-    monkeypatch.setattr("nash.sweep.execution.run_chunk", interrupts)
+    monkeypatch.setattr("nash.sweep.execution.iter_chunk", interrupts)
     with pytest.raises(SweepInterrupted) as exc:
         sweep(scalar_game, GRID, tmp_path / "s.csv", workers=0, chunk_size=4, progress=False)
     r = exc.value.result
-    assert r.interrupted and r.n_computed == 4 and "INTERRUPTED" in r.format()
-    assert len(read_rows(tmp_path / "s.csv")[1]) == 4
+    assert r.interrupted and r.n_computed == 6 and "INTERRUPTED" in r.format()
+    assert len(read_rows(tmp_path / "s.csv")[1]) == 6
 
 
 def test_an_unreachable_scheduler_is_one_error_within_the_timeout():
