@@ -8,10 +8,11 @@ were being solved, never one that came back).  The chunks do not depend
 on the executor, so all three compute the same rows.
 
 * :class:`InProcess` — one chunk after the other, here.
-* :class:`ProcessPool` — ``workers`` processes of this machine, forked where
-  the system can (Linux: the workers inherit the graphs already built, and a
-  script needs no ``if __name__ == "__main__"`` guard), started afresh
-  (``spawn``) elsewhere.  A worker that dies (killed, out of memory) breaks the
+* :class:`ProcessPool` — ``workers`` processes of this machine.  On Linux
+  they are forked (they inherit the graphs already built, and a script
+  needs no ``if __name__ == "__main__"`` guard), or started from a fork
+  server when the process runs threads a fork can deadlock (JAX, a Dask
+  client; :func:`start_method`); other systems spawn them.  A worker that dies (killed, out of memory) breaks the
   pool; the pool is started again and the chunks that had not come back are
   sent again, each at most :data:`MAX_ATTEMPTS` times, after which its points
   are recorded as failed.
@@ -28,6 +29,7 @@ import itertools
 import multiprocessing
 import os
 import sys
+import threading
 import uuid
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
@@ -37,7 +39,7 @@ from model import CcgameError, Game
 from .continuation import PointResult, SweepOptions, iter_chunk, run_chunk
 
 __all__ = ["CONNECT_TIMEOUT_S", "IN_FLIGHT", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
-           "make_executor"]
+           "make_executor", "start_method"]
 
 #: How long to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT_S = 10.0
@@ -79,12 +81,15 @@ class ProcessPool:
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
+        self.method = start_method()
         self.description = f"process pool, {workers} worker{'s' if workers != 1 else ''}"
         self._pool: cf.ProcessPoolExecutor | None = None
 
     def _start(self) -> cf.ProcessPoolExecutor:
-        method = "fork" if sys.platform.startswith("linux") else "spawn"
-        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(method))
+        context = multiprocessing.get_context(self.method)
+        if self.method == "forkserver":
+            context.set_forkserver_preload(["nash.sweep.continuation"])
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=context)
         return self._pool
 
     def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
@@ -200,6 +205,26 @@ class DaskCluster:
     def close(self) -> None:
         if self._own:
             self.client.close()
+
+
+def start_method() -> str:
+    """How a :class:`ProcessPool` starts its workers.
+
+    ``"fork"`` on Linux unless the process runs something a fork can
+    deadlock: other Python threads (a Dask client, a thread pool) or JAX,
+    whose threads are its own; then ``"forkserver"``.  BLAS thread pools are
+    not counted: they re-initialise in the child.  ``"spawn"`` on other
+    systems.
+    """
+    if not sys.platform.startswith("linux"):
+        return "spawn"
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not _benign(t)]
+    return "forkserver" if others or "jax" in sys.modules else "fork"
+
+
+def _benign(thread: threading.Thread) -> bool:
+    # tqdm's monitor only wakes to refresh bars; a forked child never touches it.
+    return type(thread).__name__ == "TMonitor"
 
 
 def make_executor(workers: int | None, scheduler: Any) -> InProcess | ProcessPool | DaskCluster:

@@ -7,8 +7,10 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,7 +28,7 @@ from nash.sweep import (
     sweep,
 )
 from nash.sweep.continuation import iter_chunk, run_chunk
-from nash.sweep.execution import DaskCluster
+from nash.sweep.execution import DaskCluster, start_method
 from tests.helpers import ROOT, SCALAR
 from tests.reference import reference_equilibrium
 
@@ -163,9 +165,13 @@ def test_resume_after_sigkill_completes_with_no_duplicate_or_partial_row(scalar_
     assert rows_of(out) == rows_of(tmp_path / "fresh.csv")
 
 
+# Set at import, before any pool (or fork server) starts, so that every worker process sees it.
+os.environ.setdefault("CCGAME_TEST_KILL_DIR", tempfile.mkdtemp(prefix="ccgame-kill-"))
+
+
 def dies_once(game, names, points, options):
     """A chunk task whose worker is killed the first time any worker runs it (the marker file says)."""
-    marker = os.environ["CCGAME_TEST_KILL_MARKER"]
+    marker = os.path.join(os.environ["CCGAME_TEST_KILL_DIR"], "killed-once")
     try:
         fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
     except FileExistsError:
@@ -175,9 +181,9 @@ def dies_once(game, names, points, options):
 
 
 def test_a_killed_pool_worker_is_replaced_and_its_chunk_sent_again(scalar_game, tmp_path, monkeypatch):
-    marker = tmp_path / "killed-once"
-    monkeypatch.setenv("CCGAME_TEST_KILL_MARKER", str(marker))
-    # The pool forks: its workers find this module's function by name.
+    marker = Path(os.environ["CCGAME_TEST_KILL_DIR"]) / "killed-once"
+    marker.unlink(missing_ok=True)
+    # The pool is handed this module's function instead (workers import it by name).
     monkeypatch.setattr("nash.sweep.execution.run_chunk", dies_once)
     res = sweep(scalar_game, GRID, tmp_path / "s.csv", workers=2, chunk_size=4, progress=False)
     assert marker.exists() and res.complete and res.all_certified
@@ -231,3 +237,22 @@ def test_continuation_follows_parameters_outside_the_graph(scalar_game):
     for r in out:
         e = solve(with_parameters(scalar_game, {"A[0,0]": r.values[0]})).equilibria[0]
         np.testing.assert_allclose(r.equilibria[0][:2], (e.p, e.q), atol=1e-9)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is Linux's")
+def test_the_pool_forks_only_a_process_without_threads_that_a_fork_can_deadlock(monkeypatch):
+    import threading
+
+    monkeypatch.delitem(sys.modules, "jax", raising=False)
+    assert start_method() == "fork"
+    monkeypatch.setitem(sys.modules, "jax", sys)
+    assert start_method() == "forkserver"
+    monkeypatch.delitem(sys.modules, "jax")
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert start_method() == "forkserver"
+    finally:
+        stop.set()
+        t.join()
