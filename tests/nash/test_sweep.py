@@ -243,16 +243,13 @@ def test_continuation_follows_parameters_outside_the_graph(scalar_game):
 def test_the_pool_forks_only_a_process_without_threads_that_a_fork_can_deadlock(monkeypatch):
     import threading
 
+    main = threading.main_thread()
     monkeypatch.delitem(sys.modules, "jax", raising=False)
+    monkeypatch.setattr("nash.sweep.execution.threading.enumerate", lambda: [main])
     assert start_method() == "fork"
     monkeypatch.setitem(sys.modules, "jax", sys)
     assert start_method() == "forkserver"
     monkeypatch.delitem(sys.modules, "jax")
-    stop = threading.Event()
-    t = threading.Thread(target=stop.wait)
-    t.start()
-    try:
-        assert start_method() == "forkserver"
-    finally:
-        stop.set()
-        t.join()
+    other = threading.Thread(target=lambda: None)
+    monkeypatch.setattr("nash.sweep.execution.threading.enumerate", lambda: [main, other])
+    assert start_method() == "forkserver"
