@@ -144,7 +144,7 @@ def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scal
     tol_g = 1e-14 * scale
     eps = np.finfo(float).eps
     for k in range(NEWTON_MAX_ITER):
-        f, g, h = problem.derivatives(x, y)
+        f, g, h = problem.derivatives(x, y).tolist()       # floats: numpy scalars are slower here
         tally.nit, tally.nfev, tally.ngev = tally.nit + 1, tally.nfev + 1, tally.ngev + 1
         if not math.isfinite(f):
             return "non_finite"
