@@ -36,7 +36,7 @@ import casadi as ca
 
 from model import cost_model, load_game, with_parameters
 from nash import solve
-from nash.sweep import sweep
+from nash.sweeps import sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 GOAL_WARM_RATIO = 0.2

@@ -20,7 +20,7 @@ import numpy as np
 
 from model import load_game
 from nash.plot import plot_surface
-from nash.sweep import read_rows, sweep
+from nash.sweeps import read_rows, sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 

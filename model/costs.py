@@ -31,7 +31,7 @@ The communication costs and ``c`` enter the graphs as one input, ``theta =
 Games that differ only in them share one :class:`CostGraphs` (keyed by
 :attr:`Game.structure_key`), and so does every solver built on it: a sweep over
 the ``λ``'s builds once, and derivatives with respect to ``theta`` come from
-the same graph (:mod:`nash.sensitivity`).  A :class:`CostModel` binds
+the same graph (:mod:`nash.sensitivities`).  A :class:`CostModel` binds
 the ``theta`` of one game; :func:`cost_model` caches it.
 :meth:`CostModel.evaluate` never returns a number outside the admissible set
 ``D = {ρ < 1}`` without flagging it.

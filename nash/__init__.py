@@ -4,9 +4,10 @@ The pipeline continues from :mod:`model`:
 
     kkt (the first-order map's kernel) → best_response → certificate
     → equilibrium (one module a method, and the dispatcher ``solve``)
-    → sensitivity (the equilibrium's derivatives by the implicit function theorem)
+    → sensitivities (the equilibrium's derivatives by the implicit function theorem)
 
-then the uses: gradient (four derivative sources), symbolic (expressions,
+then the uses: sweeps (equilibria over parameter grids, on one machine or a
+Dask cluster), gradient (four derivative sources), symbolic (expressions,
 graph sizes, C code), compare (solvers side by side), plot (figures), and
 the ``ccgame`` command line (:mod:`nash.cli`).
 """
@@ -18,7 +19,8 @@ from .compare import compare as compare_solvers
 from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
 from .gradient import GradientReport, inspect_gradients, sylvester_derivatives
 from .output import OutputError
-from .sensitivity import Sensitivity, SensitivityError, sensitivity
+from .sensitivities import Sensitivity, SensitivityError, sensitivity
+from .sweeps import SweepResult, sweep
 from .symbolic import CodegenError, export_c_code, expression_string, graph_stats
 
 __all__ = [
@@ -38,6 +40,7 @@ __all__ = [
     "Sensitivity",
     "SensitivityError",
     "SolveResult",
+    "SweepResult",
     "best_response",
     "certify",
     "compare_solvers",
@@ -47,5 +50,6 @@ __all__ = [
     "inspect_gradients",
     "sensitivity",
     "solve",
+    "sweep",
     "sylvester_derivatives",
 ]

@@ -26,7 +26,7 @@ from .best_response import best_response
 from .compare import COMPARE_METHODS, CompareResult
 from .equilibrium import solve
 from .output import OutputError, check_output_path
-from .sweep import SweepFileError, read_rows
+from .sweeps import SweepFileError, read_rows
 
 __all__ = ["ERROR_FLOOR", "best_response_curves", "draw_comparison", "plot_best_responses", "plot_comparison",
            "plot_landscape", "plot_surface", "plot_trajectories", "save_figure"]

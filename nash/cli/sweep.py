@@ -8,7 +8,7 @@ import sys
 from model import load_game
 
 from ..equilibrium.screening import SCREEN_GRID
-from ..sweep import CONNECT_TIMEOUT_S, SweepInterrupted, sweep
+from ..sweeps import CONNECT_TIMEOUT_S, SweepInterrupted, sweep
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
 
 __all__ = ["add_parser", "run"]

@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from nash.sweep import read_rows
+from nash.sweeps import read_rows
 from tests.helpers import SCALAR, one_error_line, run_cli
 
 
@@ -73,7 +73,7 @@ def test_resume_of_another_sweep_and_an_existing_file_are_refused(capsys, tmp_pa
 
 def test_an_unreachable_scheduler_is_one_line_within_the_timeout(capsys, tmp_path, monkeypatch):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr("nash.sweep.execution.CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr("nash.sweeps.execution.CONNECT_TIMEOUT_S", 1.0)
     code, _, err = run_cli(capsys, "sweep", str(SCALAR), "--param", "lambda11=20,25", "--out",
                            str(tmp_path / "s.csv"), "--scheduler", "tcp://127.0.0.1:9", "--quiet")
     assert code == 2 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9 within 1 s" in one_error_line(err)

@@ -40,7 +40,7 @@ from ..certificate import DEFAULT_GAIN_RTOL, certificate
 from ..equilibrium import solve
 from ..equilibrium.screening import SCREEN_GRID
 from ..kkt import KKTPoint, kkt_system
-from ..sensitivity import SensitivityError, graph_slope
+from ..sensitivities import SensitivityError, graph_slope
 
 __all__ = ["BRANCH_TOL", "PointResult", "SweepOptions", "iter_chunk", "run_chunk"]
 

@@ -47,11 +47,11 @@ def sweep(
     grid : SweepGrid, mapping or list of str
         ``{"lambda11": [5, 10, ...], "lambda22": "5:45:41"}`` or
         ``["lambda11=5:45:41", "lambda22=5:45:41"]`` (see
-        :mod:`nash.sweep.grid`); parameters by name as in
+        :mod:`nash.sweeps.grid`); parameters by name as in
         :func:`model.parameter_names`.
     out : path, optional
         CSV to write the rows to as points finish (see
-        :mod:`nash.sweep.store`); ``None`` keeps them in
+        :mod:`nash.sweeps.store`); ``None`` keeps them in
         :attr:`SweepResult.points`.
     workers : int, optional
         Local processes (default: every core); ``0`` runs in this process.

@@ -1,7 +1,7 @@
 """Where the chunks of a sweep run: in this process, a local process pool, or a Dask cluster.
 
 Every executor takes the same tasks — ``(chunk number, points)`` solved by
-:func:`nash.sweep.continuation.run_chunk` — and yields results as they
+:func:`nash.sweeps.continuation.run_chunk` — and yields results as they
 finish, so the caller writes them at once: each point in this process, each
 chunk from a pool or a cluster (a killed run loses at most the chunks that
 were being solved, never one that came back).  The chunks do not depend
@@ -88,7 +88,7 @@ class ProcessPool:
     def _start(self) -> cf.ProcessPoolExecutor:
         context = multiprocessing.get_context(self.method)
         if self.method == "forkserver":
-            context.set_forkserver_preload(["nash.sweep.continuation"])
+            context.set_forkserver_preload(["nash.sweeps.continuation"])
         self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=context)
         return self._pool
 

@@ -24,7 +24,7 @@ class SweepResult:
     points : tuple of PointResult
         The points computed in this run, in the order they finished
         (empty when written to ``path``; read them back with
-        :func:`nash.sweep.read_rows`).
+        :func:`nash.sweeps.read_rows`).
     n_points, n_skipped, n_computed : int
         Points on the grid, already in the file (``resume``), and computed now.
     n_certified, n_none, n_failed : int

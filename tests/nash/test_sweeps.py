@@ -17,7 +17,7 @@ import pytest
 
 from model import ParameterError, with_parameters
 from nash import solve
-from nash.sweep import (
+from nash.sweeps import (
     SweepError,
     SweepFileError,
     SweepGrid,
@@ -27,8 +27,8 @@ from nash.sweep import (
     read_rows,
     sweep,
 )
-from nash.sweep.continuation import iter_chunk, run_chunk
-from nash.sweep.execution import DaskCluster, start_method
+from nash.sweeps.continuation import iter_chunk, run_chunk
+from nash.sweeps.execution import DaskCluster, start_method
 from tests.helpers import ROOT, SCALAR
 from tests.reference import reference_equilibrium
 
@@ -130,7 +130,7 @@ def test_an_existing_file_is_kept_and_another_sweep_is_not_resumed(scalar_game, 
 _KILLED_RUN = """
 import sys
 from model import load_game
-from nash.sweep import sweep
+from nash.sweeps import sweep
 sweep(load_game(sys.argv[1]), ["lambda11=10:40:16", "lambda22=10:40:16"], sys.argv[2], workers=0, chunk_size=4,
       overwrite=True, progress=False, continuation=False)
 """
@@ -184,7 +184,7 @@ def test_a_killed_pool_worker_is_replaced_and_its_chunk_sent_again(scalar_game, 
     marker = Path(os.environ["CCGAME_TEST_KILL_DIR"]) / "killed-once"
     marker.unlink(missing_ok=True)
     # The pool is handed this module's function instead (workers import it by name).
-    monkeypatch.setattr("nash.sweep.execution.run_chunk", dies_once)
+    monkeypatch.setattr("nash.sweeps.execution.run_chunk", dies_once)
     res = sweep(scalar_game, GRID, tmp_path / "s.csv", workers=2, chunk_size=4, progress=False)
     assert marker.exists() and res.complete and res.all_certified
     assert len({r["index"] for r in read_rows(tmp_path / "s.csv")[1]}) == 12
@@ -201,7 +201,7 @@ def test_ctrl_c_keeps_every_finished_point(scalar_game, tmp_path, monkeypatch):
             solved["n"] += 1
             yield point
 
-    monkeypatch.setattr("nash.sweep.execution.iter_chunk", interrupts)
+    monkeypatch.setattr("nash.sweeps.execution.iter_chunk", interrupts)
     with pytest.raises(SweepInterrupted) as exc:
         sweep(scalar_game, GRID, tmp_path / "s.csv", workers=0, chunk_size=4, progress=False)
     r = exc.value.result
@@ -245,11 +245,11 @@ def test_the_pool_forks_only_a_process_without_threads_that_a_fork_can_deadlock(
 
     main = threading.main_thread()
     monkeypatch.delitem(sys.modules, "jax", raising=False)
-    monkeypatch.setattr("nash.sweep.execution.threading.enumerate", lambda: [main])
+    monkeypatch.setattr("nash.sweeps.execution.threading.enumerate", lambda: [main])
     assert start_method() == "fork"
     monkeypatch.setitem(sys.modules, "jax", sys)
     assert start_method() == "forkserver"
     monkeypatch.delitem(sys.modules, "jax")
     other = threading.Thread(target=lambda: None)
-    monkeypatch.setattr("nash.sweep.execution.threading.enumerate", lambda: [main, other])
+    monkeypatch.setattr("nash.sweeps.execution.threading.enumerate", lambda: [main, other])
     assert start_method() == "forkserver"

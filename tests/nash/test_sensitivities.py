@@ -9,7 +9,7 @@ from model import ParameterError, cost_model, game_parameter, with_parameters
 from nash import solve
 from nash.equilibrium.mcp import mcp_solver
 from nash.kkt import kkt_functions
-from nash.sensitivity import SensitivityError, sensitivity
+from nash.sensitivities import SensitivityError, sensitivity
 
 # Central differences of re-solved equilibria: the step is relative to the value.
 FD_REL_STEP = 1e-4
