@@ -176,30 +176,44 @@ def admissible_intervals(
     """
     r = 1.0 - margin
     T = stein_matrix(model)
-    kind = mask_kind(model.n)
-    y = float(other)
-    if player == 1:
-        a, b = np.array([0.0, y, 0.0])[kind], np.array([1.0, 0.0, y])[kind]
-    else:
-        a, b = np.array([y, 0.0, 0.0])[kind], np.array([0.0, 1.0, y])[kind]
     if not np.isfinite(T).all():
         return []
-    with np.errstate(over="ignore", invalid="ignore"):
-        A0, A1 = a[:, None] * T, b[:, None] * T
+    by_kind = _rows_by_kind(model)
+    y = float(other)
+    own, theirs = (0, 1) if player == 1 else (1, 0)
+    # One errstate for the whole computation (entering one costs as much as a small eigenvalue problem).
+    with np.errstate(all="ignore"):
+        return _intervals(y * by_kind[theirs], by_kind[own] + y * by_kind[2], r)
+
+
+def _rows_by_kind(model: ErrorModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``T`` with only the rows of one mask kind kept, for kinds 0, 1, 2 (see :func:`~model.stein.mask_kind`).
+
+    ``diag(vech M) T`` is ``p·T0 + q·T1 + pq·T2``; kept on the error model like ``T`` itself.
+    """
+    parts = model.__dict__.get("_stein_rows_by_kind")
+    if parts is None:
+        T, kind = stein_matrix(model), mask_kind(model.n)
+        parts = tuple(np.where((kind == k)[:, None], T, 0.0) for k in range(3))
+        for part in parts:
+            part.setflags(write=False)
+        object.__setattr__(model, "_stein_rows_by_kind", parts)
+    return parts
+
+
+def _intervals(A0: np.ndarray, A1: np.ndarray, r: float) -> list[tuple[float, float]]:
+    """The admissible pieces of ``[0, 1]`` for ``ρ(A0 + x A1) < r``."""
     # LAPACK's dggev directly (scipy.linalg.eigvals costs ten times more here):
     # x = (alphar + i alphai) / beta, infinite where beta = 0 (A1 is singular).
-    alphar, alphai, beta, _, _, _, info = _dggev(r * np.eye(len(a)) - A0, A1, compute_vl=0, compute_vr=0)
-    if info != 0:
-        vals = sla.eigvals(r * np.eye(len(a)) - A0, A1)
-    else:
-        with np.errstate(all="ignore"):
-            vals = (alphar + 1j * alphai) / beta
-    keep = np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(vals.real)))
-    cuts = [0.0, *sorted({float(x) for x in vals[keep].real if 0.0 < x < 1.0}), 1.0]
+    B = r * np.eye(len(A0)) - A0
+    alphar, alphai, beta, _, _, _, info = _dggev(B, A1, compute_vl=0, compute_vr=0)
+    vals = sla.eigvals(B, A1) if info != 0 else (alphar + 1j * alphai) / beta
+    re = vals.real
+    keep = np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(re))) & (re > 0.0) & (re < 1.0)
+    cuts = [0.0, *sorted(set(re[keep].tolist())), 1.0]
 
     def radius(x: float) -> float:
-        with np.errstate(over="ignore", invalid="ignore"):
-            return _radius(A0 + x * A1)
+        return _radius(A0 + x * A1)
 
     out: list[tuple[float, float]] = []
     for lo, hi in itertools.pairwise(cuts):
@@ -219,7 +233,7 @@ def admissible_intervals(
 
 
 def _inside(radius, r: float, x: float, towards: float) -> float:
-    """``x`` moved towards ``towards`` by doubling steps from 4 ulp until ``ρ ≤ r`` there.
+    """``x`` moved towards ``towards`` by doubling steps from 128 ulp until ``ρ ≤ r`` there.
 
     Steps are relative to the interval (``D`` can be 1e-260 wide at large ``h``)
     and never pass ``towards``.  The check keeps a few ulp of room below ``r``,
@@ -228,7 +242,9 @@ def _inside(radius, r: float, x: float, towards: float) -> float:
     """
     eps = np.finfo(float).eps
     width = abs(towards - x)
-    step = 4 * eps * max(abs(x), width, np.finfo(float).tiny)
+    # The first step clears the 64-ulp room at once where ρ has a slope of order
+    # one (the usual case: one or two evaluations); flatter edges double on.
+    step = 128 * eps * max(abs(x), width, np.finfo(float).tiny)
     level = r - 64 * eps
     direction = 1.0 if towards > x else -1.0
     for _ in range(1100):

@@ -4,10 +4,12 @@ The pipeline continues from :mod:`model`:
 
     kkt (the first-order map's kernel) → best_response → certificate
     → equilibrium (one module a method, and the dispatcher ``solve``)
-    → sensitivity (the equilibrium's derivatives by the implicit function theorem)
+    → sensitivities (the equilibrium's derivatives by the implicit function theorem)
 
 then the analyses of an equilibrium and of its absence (:mod:`nash.analysis`:
-efficiency, no_equilibrium, design), and the uses: gradient (four derivative sources), symbolic (expressions,
+efficiency, no_equilibrium, design), and the uses: sweeps (equilibria over
+parameter grids, on one machine or a Dask cluster), gradient (four derivative
+sources), symbolic (expressions,
 graph sizes, C code), compare (solvers side by side), plot (figures), and
 the ``ccgame`` command line (:mod:`nash.cli`).
 """
@@ -20,7 +22,8 @@ from .compare import compare as compare_solvers
 from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
 from .gradient import GradientReport, inspect_gradients, sylvester_derivatives
 from .output import OutputError
-from .sensitivity import Sensitivity, SensitivityError, sensitivity
+from .sensitivities import Sensitivity, SensitivityError, sensitivity
+from .sweeps import SweepResult, sweep
 from .symbolic import CodegenError, export_c_code, expression_string, graph_stats
 
 __all__ = [
@@ -41,6 +44,7 @@ __all__ = [
     "Sensitivity",
     "SensitivityError",
     "SolveResult",
+    "SweepResult",
     "best_response",
     "certify",
     "compare_solvers",
@@ -53,5 +57,6 @@ __all__ = [
     "no_equilibrium",
     "sensitivity",
     "solve",
+    "sweep",
     "sylvester_derivatives",
 ]

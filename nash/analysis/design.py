@@ -61,7 +61,7 @@ from model import (
 
 from ..equilibrium import solve
 from ..kkt import IPOPT_DEFAULTS, kkt_system
-from ..sensitivity import SensitivityError, sensitivity
+from ..sensitivities import SensitivityError, sensitivity, theta_partials
 from .results import AnalysisError, CostDesignResult, DesignResult
 
 __all__ = ["COST_TERMS", "DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "RATE_TOL", "DesignError", "design",
@@ -164,7 +164,7 @@ class _EquilibriumMap:
             return x, dx
         cm = cost_model(g, self.sigma, self.truncation)
         pt = kkt_system(cm).at(eq.p, eq.q)
-        dF = np.array(cm.graphs.dF_dtheta(eq.p, eq.q, cm.theta))[:, [COST_PARAMETERS.index(n) for n in self.names]]
+        dF = theta_partials(cm, eq.p, eq.q)[0][:, [COST_PARAMETERS.index(n) for n in self.names]]
         JF = pt.jacobian
         for i, held in enumerate(sens.held):
             if held is not None and JF[i, i] > 0:

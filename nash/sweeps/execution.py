@@ -1,0 +1,246 @@
+"""Where the chunks of a sweep run: in this process, a local process pool, or a Dask cluster.
+
+Every executor takes the same tasks — ``(chunk number, points)`` solved by
+:func:`nash.sweeps.continuation.run_chunk` — and yields results as they
+finish, so the caller writes them at once: each point in this process, each
+chunk from a pool or a cluster (a killed run loses at most the chunks that
+were being solved, never one that came back).  The chunks do not depend
+on the executor, so all three compute the same rows.
+
+* :class:`InProcess` — one chunk after the other, here.
+* :class:`ProcessPool` — ``workers`` processes of this machine.  On Linux
+  they are forked (they inherit the graphs already built, and a script
+  needs no ``if __name__ == "__main__"`` guard), or started from a fork
+  server when the process runs threads a fork can deadlock (JAX, a Dask
+  client; :func:`start_method`); other systems spawn them.  A worker that dies (killed, out of memory) breaks the
+  pool; the pool is started again and the chunks that had not come back are
+  sent again, each at most :data:`MAX_ATTEMPTS` times, after which its points
+  are recorded as failed.
+* :class:`DaskCluster` — a ``dask.distributed`` cluster given by the
+  scheduler's address or by a ``Client``.  Dask itself re-runs the tasks of
+  a worker that dies.  The workers must have ccgame installed (the same
+  version): a task is this package's function, sent by reference.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import itertools
+import multiprocessing
+import os
+import sys
+import threading
+import uuid
+from collections.abc import Iterable, Iterator, Sequence
+from typing import Any
+
+from model import CcgameError, Game
+
+from .continuation import PointResult, SweepOptions, iter_chunk, run_chunk
+
+__all__ = ["CONNECT_TIMEOUT_S", "IN_FLIGHT", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
+           "make_executor", "start_method"]
+
+#: How long to wait for a Dask scheduler before giving up.
+CONNECT_TIMEOUT_S = 10.0
+#: How many times a chunk is sent to a process pool before its points are recorded as failed.
+MAX_ATTEMPTS = 3
+#: Chunks submitted ahead per worker: enough to keep every worker busy, few enough that a grid of
+#: millions of points is never held as tasks at once.
+IN_FLIGHT = 4
+
+Task = tuple[int, list[tuple[int, tuple[float, ...]]]]
+
+
+class SweepError(CcgameError):
+    """A sweep cannot run: no executor (an unreachable scheduler, dask missing), or a bad option."""
+
+
+def failed_chunk(points: Sequence[tuple[int, tuple[float, ...]]], why: str) -> list[PointResult]:
+    """Results that record every point of a chunk as failed, with the reason."""
+    return [PointResult(i, tuple(v), (), "failed", 0.0, error=why) for i, v in points]
+
+
+class InProcess:
+    """Chunks one after the other in this process, each point handed back as soon as it is solved."""
+
+    description = "in-process"
+
+    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
+            ) -> Iterator[tuple[int, list[PointResult]]]:
+        for cid, points in tasks:
+            for point in iter_chunk(game, names, points, options):
+                yield cid, [point]
+
+    def close(self) -> None:
+        pass
+
+
+class ProcessPool:
+    """Chunks on ``workers`` local processes, at most :data:`IN_FLIGHT` per worker submitted at a time."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.method = start_method()
+        self.description = f"process pool, {workers} worker{'s' if workers != 1 else ''}"
+        self._pool: cf.ProcessPoolExecutor | None = None
+
+    def _start(self) -> cf.ProcessPoolExecutor:
+        context = multiprocessing.get_context(self.method)
+        if self.method == "forkserver":
+            context.set_forkserver_preload(["nash.sweeps.continuation"])
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=context)
+        return self._pool
+
+    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
+            ) -> Iterator[tuple[int, list[PointResult]]]:
+        source = iter(tasks)
+        retry: list[Task] = []                       # chunks lost with a broken pool, to send again
+        attempts: dict[int, int] = {}
+        while True:
+            pool = self._start()
+            futures: dict[cf.Future, Task] = {}
+
+            def top_up(pool: cf.ProcessPoolExecutor, futures: dict[cf.Future, Task]) -> None:
+                while len(futures) < IN_FLIGHT * self.workers:
+                    task = retry.pop() if retry else next(source, None)
+                    if task is None:
+                        return
+                    attempts[task[0]] = attempts.get(task[0], 0) + 1
+                    futures[pool.submit(run_chunk, game, names, task[1], options)] = task
+
+            top_up(pool, futures)
+            if not futures:
+                self.close()
+                return
+            broken = False
+            while futures and not broken:
+                finished, _ = cf.wait(futures, return_when=cf.FIRST_COMPLETED)
+                for fut in finished:
+                    cid, points = futures.pop(fut)
+                    try:
+                        yield cid, fut.result()
+                    except cf.process.BrokenProcessPool:
+                        broken = True
+                        retry.append((cid, points))
+                    except Exception as exc:  # noqa: BLE001 - recorded in the rows; the sweep goes on
+                        yield cid, failed_chunk(points, f"internal error in a worker: {type(exc).__name__}: {exc}")
+                if not broken:
+                    top_up(pool, futures)
+            retry.extend(futures.values())            # whatever the broken pool still held
+            self.close()
+            for task in [t for t in retry if attempts[t[0]] >= MAX_ATTEMPTS]:
+                retry.remove(task)
+                yield task[0], failed_chunk(task[1], f"a worker process died (killed or crashed) while solving "
+                                                     f"this chunk, {MAX_ATTEMPTS} times")
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+
+class DaskCluster:
+    """Chunks on a ``dask.distributed`` cluster, at most :data:`IN_FLIGHT` per worker thread submitted at a time."""
+
+    def __init__(self, scheduler: Any, timeout: float | None = None) -> None:
+        timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise SweepError("a Dask scheduler was given but dask.distributed is not installed "
+                             "(pip install -e '.[cluster]')") from None
+        self._own = not isinstance(scheduler, Client)
+        if self._own:
+            if not isinstance(scheduler, str) or not scheduler.strip():
+                raise SweepError(f"scheduler must be an address such as tcp://host:8786 or a dask.distributed "
+                                 f"Client, got {scheduler!r}")
+            try:
+                self.client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as exc:
+                why = " ".join(str(exc).split()) or type(exc).__name__
+                raise SweepError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({why[:160]})"
+                                 ) from None
+        else:
+            self.client = scheduler
+        workers = self.client.scheduler_info().get("workers", {})
+        self.threads = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+        n = len(workers)
+        self.description = f"Dask cluster at {self.client.scheduler.address}, {n} worker{'s' if n != 1 else ''}"
+
+    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
+            ) -> Iterator[tuple[int, list[PointResult]]]:
+        from dask.distributed import as_completed
+
+        game_future = self.client.scatter(game, broadcast=True)
+        run_id = uuid.uuid4().hex
+        source = iter(tasks)
+        futures: dict[Any, Task] = {}
+
+        def submit(task: Task) -> Any:
+            fut = self.client.submit(run_chunk, game_future, names, task[1], options, pure=False,
+                                     key=f"ccgame-sweep-{run_id}-chunk-{task[0]}")
+            futures[fut] = task
+            return fut
+
+        first = [submit(t) for t in itertools.islice(source, IN_FLIGHT * self.threads)]
+        if not first:
+            return
+        queue = as_completed(first, loop=self.client.loop)
+        try:
+            for fut in queue:
+                cid, points = futures.pop(fut)
+                try:
+                    result = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a lost or failed task: recorded, the sweep goes on
+                    result = failed_chunk(points, f"the Dask task failed: {type(exc).__name__}: "
+                                                  f"{' '.join(str(exc).split())[:200]}")
+                nxt = next(source, None)
+                if nxt is not None:
+                    queue.add(submit(nxt))
+                yield cid, result
+        finally:
+            self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        if self._own:
+            self.client.close()
+
+
+def start_method() -> str:
+    """How a :class:`ProcessPool` starts its workers.
+
+    ``"fork"`` on Linux unless the process runs something a fork can
+    deadlock: other Python threads (a Dask client, a thread pool) or JAX,
+    whose threads are its own; then ``"forkserver"``.  BLAS thread pools are
+    not counted: they re-initialise in the child.  ``"spawn"`` on other
+    systems.
+    """
+    if not sys.platform.startswith("linux"):
+        return "spawn"
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not _benign(t)]
+    return "forkserver" if others or "jax" in sys.modules else "fork"
+
+
+def _benign(thread: threading.Thread) -> bool:
+    # tqdm's monitor only wakes to refresh bars; a forked child never touches it.
+    return type(thread).__name__ == "TMonitor"
+
+
+def make_executor(workers: int | None, scheduler: Any) -> InProcess | ProcessPool | DaskCluster:
+    """The executor for ``workers`` (0: in-process; ``None``: every core) or a Dask ``scheduler``.
+
+    Raises
+    ------
+    SweepError
+        Both given, a negative worker count, an unreachable scheduler, or dask missing.
+    """
+    if scheduler is not None:
+        if workers is not None:
+            raise SweepError("give either workers (a local process pool) or scheduler (a Dask cluster), not both")
+        return DaskCluster(scheduler)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise SweepError(f"workers must be an integer >= 0 (0: in this process), got {workers!r}")
+    return InProcess() if workers == 0 else ProcessPool(workers)
