@@ -1,4 +1,4 @@
-"""Cost of the analyses of issue #10, in equilibrium solves and in outer iterations.
+"""Cost of the analyses (efficiency, design), in equilibrium solves and in outer iterations.
 
 * efficiency: wall time of :func:`nash.analysis.efficiency` (frontier of 31 points, the three points of
   the dominating set, the 101x101 check grid) against one warm :func:`nash.solve` of the same game —

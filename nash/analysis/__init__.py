@@ -1,4 +1,4 @@
-"""Analyses of an equilibrium and of its absence (issue #10).
+"""Analyses of an equilibrium and of its absence: efficiency, no pure equilibrium, inverse design.
 
 * :mod:`.efficiency` — what the equilibrium costs: the Pareto frontier of
   ``(J1, −J2)``, whether a point leaves both players better off, the Nash

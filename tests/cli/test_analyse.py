@@ -13,7 +13,7 @@ from tests.reference import reference
 NO_EQ = str(EXAMPLES / "no_equilibrium.toml")
 
 
-def test_efficiency_json_has_the_issue_keys_and_reference_costs(capsys, scalar_game):
+def test_efficiency_json_has_the_documented_keys_and_reference_costs(capsys, scalar_game):
     code, out, err = run_cli(capsys, "analyse", "efficiency", SCALAR, "--json", "--frontier", "5", "--grid", "41")
     assert code == 0 and err == ""
     d = json.loads(out)

@@ -34,8 +34,8 @@ def _reference_grid(game):
     return P.ravel(), Q.ravel(), J1, J2
 
 
-@pytest.mark.parametrize("name, issue_gains", [("scalar", (7.25, 31.9)), ("pe", (1.35, 8.87))])
-def test_dominated_and_at_least_as_good_as_the_reference_grid(results, name, issue_gains):
+@pytest.mark.parametrize("name, grid_gains", [("scalar", (7.25, 31.9)), ("pe", (1.35, 8.87))])
+def test_dominated_and_at_least_as_good_as_the_reference_grid(results, name, grid_gains):
     game, r = results[name]
     _, _, J1, J2 = _reference_grid(game)
     ok = np.isfinite(J1)
@@ -43,8 +43,8 @@ def test_dominated_and_at_least_as_good_as_the_reference_grid(results, name, iss
     dom = (g1 >= 0) & (g2 >= 0)
     assert r.dominated and dom.sum() > 0
     tol = BEAT_RTOL * max(1.0, abs(r.J1), abs(r.J2))
-    # The grid point the issue measured (largest total gain) and our optimum of each criterion.
-    assert sum(issue_gains) <= r.utilitarian.gain1 + r.utilitarian.gain2 + 0.01
+    # Gains at the best point of a 101 x 101 grid (largest total gain), and our optimum of each criterion.
+    assert sum(grid_gains) <= r.utilitarian.gain1 + r.utilitarian.gain2 + 0.01
     assert (g1 + g2)[dom].max() <= r.utilitarian.gain1 + r.utilitarian.gain2 + tol
     assert np.minimum(g1, g2)[dom].max() <= min(r.dominating.gain1, r.dominating.gain2) + tol
     assert (g1 * g2)[dom].max() <= r.bargaining.gain1 * r.bargaining.gain2 + tol * max(1.0, g1.max())
