@@ -25,9 +25,12 @@ on the executor, so all three compute the same rows.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import gc
 import itertools
 import multiprocessing
 import os
+import re
+import socket
 import sys
 import threading
 import uuid
@@ -135,8 +138,10 @@ class ProcessPool:
                                                      f"this chunk, {MAX_ATTEMPTS} times")
 
     def close(self) -> None:
+        # Waiting lets the pool's manager thread end, so that the next pool of this
+        # process still forks (start_method counts running threads).
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
 
@@ -152,15 +157,7 @@ class DaskCluster:
                              "(pip install -e '.[cluster]')") from None
         self._own = not isinstance(scheduler, Client)
         if self._own:
-            if not isinstance(scheduler, str) or not scheduler.strip():
-                raise SweepError(f"scheduler must be an address such as tcp://host:8786 or a dask.distributed "
-                                 f"Client, got {scheduler!r}")
-            try:
-                self.client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
-            except (OSError, TimeoutError, ValueError) as exc:
-                why = " ".join(str(exc).split()) or type(exc).__name__
-                raise SweepError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({why[:160]})"
-                                 ) from None
+            self.client = _connect(scheduler, timeout)
         else:
             self.client = scheduler
         workers = self.client.scheduler_info().get("workers", {})
@@ -205,6 +202,54 @@ class DaskCluster:
     def close(self) -> None:
         if self._own:
             self.client.close()
+
+
+_ADDRESS = re.compile(r"^((tcp|tls|ws|wss|ucx)://)?\[?[A-Za-z0-9_.:-]+\]?:\d{1,5}$")
+
+
+def _connect(address: Any, timeout: float) -> Any:
+    """A ``Client`` of the scheduler at ``address``, or :class:`SweepError` within about ``timeout`` seconds.
+
+    A closed port fails at once; a server that accepts the connection but does
+    not speak Dask's protocol would keep ``Client`` waiting (or feed it
+    garbage), so the connection runs in a thread with a deadline, and any
+    failure of it is the same one-line error.
+    """
+    from dask.distributed import Client
+
+    if not isinstance(address, str) or not _ADDRESS.match(address.strip()):
+        raise SweepError(f"scheduler must be an address such as tcp://host:8786 or a dask.distributed Client, "
+                         f"got {address!r}")
+    address = address.strip()
+    host, _, port = address.rpartition("://")[2].rpartition(":")
+    why = f"cannot reach the Dask scheduler at {address} within {timeout:g} s"
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise SweepError(f"{why} ({exc.strerror or exc})") from None
+    outcome: dict[str, Any] = {}
+
+    def attempt() -> None:
+        try:
+            outcome["client"] = Client(address, timeout=f"{timeout}s", set_as_default=False)
+        except BaseException as exc:  # noqa: BLE001 - any failure is the one error below
+            outcome["error"] = exc
+
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: None      # a half-made Client complains as it is collected
+    try:
+        thread = threading.Thread(target=attempt, name="ccgame-dask-connect", daemon=True)
+        thread.start()
+        thread.join(timeout + 2.0)
+        if thread.is_alive() or "client" not in outcome:
+            exc = outcome.get("error")
+            detail = (" ".join(str(exc).split()) or type(exc).__name__)[:160] if exc is not None else \
+                "something listens there but does not answer as a Dask scheduler"
+            raise SweepError(f"{why} ({detail})")
+        return outcome["client"]
+    finally:
+        gc.collect()
+        sys.unraisablehook = hook
 
 
 def start_method() -> str:

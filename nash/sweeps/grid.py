@@ -44,13 +44,16 @@ def _number(text: str, what: str) -> float:
     return v
 
 
-def parse_values(text: str, name: str = "values") -> tuple[float, ...]:
+def parse_values(text: str, name: str = "values", others: int = 1) -> tuple[float, ...]:
     """Values from ``"start:stop:count"`` (``count`` evenly spaced, both ends included) or ``"a,b,c"``.
 
     Raises
     ------
     ParameterError
-        Malformed text; the message shows the two accepted forms.
+        Malformed text (the message shows the two accepted forms), or so
+        many values that, times ``others`` (the points of the other
+        parameters), the grid would pass :data:`MAX_POINTS` (checked before
+        any value is made).
     """
     if not isinstance(text, str) or not text.strip():
         raise ParameterError(f"{name}: expected start:stop:count or a comma-separated list, got {text!r}")
@@ -62,12 +65,21 @@ def parse_values(text: str, name: str = "values") -> tuple[float, ...]:
         if not count_text.isdigit() or int(count_text) < 1:
             raise ParameterError(f"{name}: count in start:stop:count must be an integer >= 1, got {count_text!r}")
         count = int(count_text)
+        _check_size(name, count, others)
         if count == 1 and start != stop:
             raise ParameterError(f"{name}: count 1 needs start == stop, got {start:g}:{stop:g}:1")
         return tuple(float(v) for v in np.linspace(start, stop, count))
     if ":" in text:
         raise ParameterError(f"{name}: expected start:stop:count (three fields), got {text!r}")
-    return tuple(_number(part, name) for part in text.split(","))
+    parts = text.split(",")
+    _check_size(name, len(parts), others)
+    return tuple(_number(part, name) for part in parts)
+
+
+def _check_size(name: str, count: int, others: int) -> None:
+    if count * others > MAX_POINTS:
+        grid = f"{count} values" + (f" make a grid of {count * others} points" if others > 1 else "")
+        raise ParameterError(f"{name}: {grid}; at most {MAX_POINTS} grid points are accepted")
 
 
 @dataclass(frozen=True)
@@ -108,12 +120,13 @@ class SweepGrid:
         if not items:
             raise ParameterError("grid must name at least one parameter")
         names, values = [], []
+        size = 1
         for name, vals in items:
             par = game_parameter(name, game)
             if par.name in names:
                 raise ParameterError(f"parameter {par.name} is given twice")
             if isinstance(vals, str):
-                vs = parse_values(vals, par.name)
+                vs = parse_values(vals, par.name, others=size)
             else:
                 try:
                     vs = tuple(float(v) for v in np.atleast_1d(np.asarray(vals, dtype=float)))
@@ -125,10 +138,10 @@ class SweepGrid:
                 raise ParameterError(f"{par.name}: values repeat ({', '.join(f'{v:g}' for v in vs)})")
             names.append(par.name)
             values.append(vs)
-        grid = cls(tuple(names), tuple(values))
-        if grid.size > MAX_POINTS:
-            raise ParameterError(f"the grid has {grid.size} points; at most {MAX_POINTS} are accepted")
-        return grid
+            size *= len(vs)
+            if size > MAX_POINTS:
+                raise ParameterError(f"the grid has {size} points or more; at most {MAX_POINTS} are accepted")
+        return cls(tuple(names), tuple(values))
 
     @property
     def shape(self) -> tuple[int, ...]:

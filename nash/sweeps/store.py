@@ -221,13 +221,16 @@ def read_rows(path: str | os.PathLike) -> tuple[list[str], list[dict[str, Any]]]
         raise SweepFileError(f"{p} is not a CSV written by ccgame sweep (its first line starts {first!r})")
     names = header[2:-len(fixed_tail)]
     rows = []
-    for r in raw:
+    for line, r in enumerate(raw, start=2):
         if None in r.values():
             continue                                  # a torn last line
-        row: dict[str, Any] = {"index": int(r["index"]), "k": int(r["k"])}
-        for key in (*names, "p", "q", "J1", "J2", "wall_time_s"):
-            row[key] = float(r[key]) if r[key] != "" else math.nan
-        row.update(certified=r["certified"] == "True", n_equilibria=int(r["n_equilibria"]), start=r["start"],
-                   rejected=int(r["rejected"]), note=r["note"], error=r["error"])
+        try:
+            row: dict[str, Any] = {"index": int(r["index"]), "k": int(r["k"])}
+            for key in (*names, "p", "q", "J1", "J2", "wall_time_s"):
+                row[key] = float(r[key]) if r[key] != "" else math.nan
+            row.update(certified=r["certified"] == "True", n_equilibria=int(r["n_equilibria"]), start=r["start"],
+                       rejected=int(r["rejected"]), note=r["note"], error=r["error"])
+        except (TypeError, ValueError) as exc:
+            raise SweepFileError(f"{p}, line {line}: not a row of ccgame sweep ({exc})") from None
         rows.append(row)
     return names, rows

@@ -253,3 +253,50 @@ def test_the_pool_forks_only_a_process_without_threads_that_a_fork_can_deadlock(
     other = threading.Thread(target=lambda: None)
     monkeypatch.setattr("nash.sweeps.execution.threading.enumerate", lambda: [main, other])
     assert start_method() == "forkserver"
+
+
+def test_a_grid_too_large_is_refused_before_any_value_is_made(scalar_game):
+    t0 = time.monotonic()
+    with pytest.raises(ParameterError, match="100000000 values; at most 10000000 grid points"):
+        SweepGrid.from_spec(scalar_game, ["lambda11=5:45:100000000"])
+    with pytest.raises(ParameterError, match="lambda22: 10000 values make a grid of 100000000 points"):
+        SweepGrid.from_spec(scalar_game, ["lambda11=5:45:10000", "lambda22=1:2:10000"])
+    assert time.monotonic() - t0 < 1.0
+
+
+def test_two_pool_sweeps_in_a_row_both_fork(scalar_game, monkeypatch):
+    """The first pool is shut down completely, so its threads do not push the second off fork."""
+    monkeypatch.delitem(sys.modules, "jax", raising=False)
+    from nash.sweeps.execution import ProcessPool
+
+    if start_method() != "fork":
+        pytest.skip("this process runs other threads")
+    sweep(scalar_game, {"lambda11": [20.0, 25.0]}, workers=1, progress=False)
+    assert ProcessPool(2).method == "fork"
+
+
+def test_a_server_that_is_not_a_dask_scheduler_is_one_error_within_the_timeout():
+    pytest.importorskip("dask.distributed")
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    port = server.getsockname()[1]
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(SweepError, match=f"127.0.0.1:{port} within 1 s .*does not answer as a Dask scheduler"):
+            DaskCluster(f"tcp://127.0.0.1:{port}", timeout=1.0)
+        assert time.monotonic() - t0 < 10
+    finally:
+        server.close()
+    with pytest.raises(SweepError, match="scheduler must be an address such as tcp://host:8786"):
+        DaskCluster("garbage", timeout=1.0)
+
+
+def test_a_damaged_sweep_file_is_one_error(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("index,k,lambda11,p,q,J1,J2,certified,n_equilibria,start,wall_time_s,rejected,note,error\n"
+                   "zero,0,1.0,0.5,0.5,1,1,True,1,cold,0.1,0,,\n")
+    with pytest.raises(SweepFileError, match="line 2: not a row of ccgame sweep"):
+        read_rows(bad)
