@@ -29,9 +29,9 @@ Parameters in the graph
 The communication costs and ``c`` enter the graphs as one input, ``theta =
 (λ11, λ12, λ21, λ22, c)`` (:func:`cost_parameters`), beside ``p`` and ``q``.
 Games that differ only in them share one :class:`CostGraphs` (keyed by
-:func:`cost_structure`), and so does every solver built on it: a sweep over
+:attr:`Game.structure_key`), and so does every solver built on it: a sweep over
 the ``λ``'s builds once, and derivatives with respect to ``theta`` come from
-the same graph (:attr:`CostGraphs.dF_dtheta`).  A :class:`CostModel` binds
+the same graph (:mod:`nash.sensitivities`).  A :class:`CostModel` binds
 the ``theta`` of one game; :func:`cost_model` caches it.
 :meth:`CostModel.evaluate` never returns a number outside the admissible set
 ``D = {ρ < 1}`` without flagging it.
@@ -245,21 +245,6 @@ class CostGraphs:
         return sx_function("point", [s["p"], s["q"], s["theta"]], [s["J1"], s["J2"], s["F"], JF],
                            ["p", "q", "theta"], ["J1", "J2", "F", "JF"])
 
-    @cached_property
-    def dF_dtheta(self) -> ca.Function:
-        """``(p, q, theta) -> dF/dtheta`` (2×5): how the first-order map moves with the parameters."""
-        s = self.symbols
-        return sx_function("dF_dtheta", [s["p"], s["q"], s["theta"]], [ca.jacobian(s["F"], s["theta"])],
-                           ["p", "q", "theta"], ["dF_dtheta"])
-
-    @cached_property
-    def dJ_dtheta(self) -> ca.Function:
-        """``(p, q, theta) -> (dJ1/dtheta, dJ2/dtheta)`` (1×5 each) at fixed ``(p, q)``."""
-        s = self.symbols
-        return sx_function("dJ_dtheta", [s["p"], s["q"], s["theta"]],
-                           [ca.jacobian(s["J1"], s["theta"]), ca.jacobian(s["J2"], s["theta"])],
-                           ["p", "q", "theta"], ["dJ1_dtheta", "dJ2_dtheta"])
-
 
 #: How many graph structures :func:`cost_graphs` keeps.
 GRAPH_CACHE_SIZE = 16
@@ -277,12 +262,16 @@ def cost_graphs(game: Game, sigma: str = "auto", truncation: int | None = None) 
     graphs = _GRAPHS.get(key)
     if graphs is None:
         graphs = CostGraphs(cost_structure(game), backend.name, backend.truncation)
+    _remember(graphs, key)
+    return graphs
+
+
+def _remember(graphs: CostGraphs, key: tuple[bytes, str, int | None]) -> None:
+    if _GRAPHS.get(key) is not graphs:
         _GRAPHS[key] = graphs
         while len(_GRAPHS) > GRAPH_CACHE_SIZE:
             _GRAPHS.popitem(last=False)
-    else:
-        _GRAPHS.move_to_end(key)
-    return graphs
+    _GRAPHS.move_to_end(key)
 
 
 class CostModel:
@@ -479,17 +468,10 @@ def cost_model(game: Game, sigma: str = "auto", truncation: int | None = None) -
     shares its cache entry.
     """
     sigma = resolve_sigma(sigma, game.n, truncation)
-    t = make_sigma_backend(sigma, truncation).truncation
-    cm = _cached_cost_model(game, sigma, t)
-    # A cost model kept here can outlive its graphs' entry in the (smaller) structure cache;
-    # put them back, so that games of the same structure keep sharing one CostGraphs.
-    key = (game.structure_key, sigma, t)
-    if _GRAPHS.get(key) is not cm.graphs:
-        _GRAPHS[key] = cm.graphs
-        while len(_GRAPHS) > GRAPH_CACHE_SIZE:
-            _GRAPHS.popitem(last=False)
-    else:
-        _GRAPHS.move_to_end(key)
+    cm = _cached_cost_model(game, sigma, make_sigma_backend(sigma, truncation).truncation)
+    # A cached model keeps its graphs alive: make them the current ones of their
+    # structure again, so that games built later share them instead of a rebuild.
+    _remember(cm.graphs, (game.structure_key, cm.backend.name, cm.backend.truncation))
     return cm
 
 

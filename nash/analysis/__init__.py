@@ -1,0 +1,66 @@
+"""Analyses of an equilibrium and of its absence: efficiency, no pure equilibrium, inverse design.
+
+* :mod:`.efficiency` — what the equilibrium costs: the Pareto frontier of
+  ``(J1, −J2)``, whether a point leaves both players better off, the Nash
+  bargaining point, the overpayment ratio;
+* :mod:`.no_equilibrium` — when there is no pure equilibrium: where each best
+  response jumps or fails to exist and why, the smallest pure ε, the mixed
+  equilibrium of the game restricted to a grid;
+* :mod:`.design` — inverse design: the prices ``λ11``, ``λ22`` whose certified
+  equilibrium transmits at target rates (a bilevel problem, IPOPT outside,
+  the equilibrium and its implicit derivatives inside);
+* :mod:`.grid` — both costs on a grid of the box, the check every analysis
+  starts from;
+* :mod:`.results` — the result types and :class:`AnalysisError`;
+* :mod:`.figures` — their figures.
+"""
+
+from .design import DESIGN_PARAMETERS, DesignError, design, design_for_cost
+from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
+from .grid import MAX_GRID, CostGrid, cost_grid
+from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
+from .results import (
+    AnalysisError,
+    BestResponseCurve,
+    BestResponseEvent,
+    CostDesignResult,
+    DesignResult,
+    EfficiencyResult,
+    EfficiencySweep,
+    EpsilonEquilibrium,
+    FrontierPoint,
+    MixedEquilibrium,
+    NoEquilibriumError,
+    NoEquilibriumResult,
+    TradePoint,
+)
+
+__all__ = [
+    "DESIGN_PARAMETERS",
+    "MAX_GRID",
+    "MAX_MIXED_GRID",
+    "AnalysisError",
+    "BestResponseCurve",
+    "BestResponseEvent",
+    "CostDesignResult",
+    "CostGrid",
+    "DesignError",
+    "DesignResult",
+    "EfficiencyResult",
+    "EfficiencySweep",
+    "EpsilonEquilibrium",
+    "FrontierPoint",
+    "MixedEquilibrium",
+    "NoEquilibriumError",
+    "NoEquilibriumResult",
+    "TradePoint",
+    "certified_equilibrium",
+    "cost_grid",
+    "design",
+    "design_for_cost",
+    "efficiency",
+    "efficiency_sweep",
+    "grid_mixed_equilibrium",
+    "no_equilibrium",
+    "objective_unbounded",
+]
