@@ -55,6 +55,7 @@ from model import (
     check_int,
     cost_model,
     game_parameter,
+    resolve_sigma,
     resolve_truncation,
     with_parameters,
 )
@@ -244,7 +245,7 @@ def design(
     game: Game,
     target: Sequence[float],
     free: Sequence[str] = DESIGN_PARAMETERS,
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     *,
     bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
@@ -298,6 +299,7 @@ def design(
     if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
         raise DesignError(f"bounds must satisfy 0 < lo < hi (finite), got ({lo}, {hi})")
     max_iter = check_int("max_iter", max_iter, 1)
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     start = np.array([game_parameter(n, game).value(game) for n in names])
     u0 = np.log(np.clip(start, lo, hi))
@@ -472,7 +474,7 @@ def design_for_cost(
     game: Game,
     cost: dict[str, float],
     free: Sequence[str] = DESIGN_PARAMETERS,
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     *,
     bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
@@ -512,6 +514,7 @@ def design_for_cost(
     if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
         raise DesignError(f"bounds must satisfy 0 < lo < hi (finite), got ({lo}, {hi})")
     max_iter = check_int("max_iter", max_iter, 1)
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     start = np.array([game_parameter(n, game).value(game) for n in names])
     u0 = np.log(np.clip(start, lo, hi))

@@ -43,6 +43,7 @@ grid, checked to lie in ``D`` and checked against that grid):
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Sequence
@@ -52,7 +53,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import CostGraphs, Game, check_int, check_positive, cost_model, resolve_truncation, with_parameters
+from model import (
+    CostGraphs,
+    Game,
+    check_int,
+    check_positive,
+    cost_model,
+    resolve_sigma,
+    resolve_truncation,
+    with_parameters,
+)
 from model.numeric import small_cse
 
 from ..certificate import certify
@@ -97,9 +107,10 @@ class EfficiencyNLP:
     """
 
     def __init__(self, graphs: CostGraphs) -> None:
-        p, q, z = ca.SX.sym("p"), ca.SX.sym("q"), ca.SX.sym("z")
-        theta = ca.SX.sym("theta", graphs.symbols["theta"].numel())
-        t, J1r, J2r, s = ca.SX.sym("t"), ca.SX.sym("J1r"), ca.SX.sym("J2r"), ca.SX.sym("s")
+        sym = graphs.symbol                   # SX or MX, as the backend builds its graph
+        p, q, z = sym.sym("p"), sym.sym("q"), sym.sym("z")
+        theta = sym.sym("theta", graphs.symbols["theta"].numel())
+        t, J1r, J2r, s = sym.sym("t"), sym.sym("J1r"), sym.sym("J2r"), sym.sym("s")
         args = {"p": p, "q": q, "theta": theta}
         J1 = graphs.J1.call(args)["J1"]
         J2 = graphs.J2.call(args)["J2"]
@@ -115,7 +126,8 @@ class EfficiencyNLP:
         # then cuts the step back instead of wandering outside D.
         minors = [ca.det(Sigma[:k, :k]) for k in range(1, Sigma.size1() + 1)]
         scale2 = ca.fmax(ca.mmax(ca.fabs(diag)), 1e-300)
-        inside = ca.logic_all(ca.vertcat(*[m >= -1e-10 * scale2 ** (k + 1) for k, m in enumerate(minors)], diag >= 0))
+        tests = [m >= -1e-10 * scale2 ** (k + 1) for k, m in enumerate(minors)] + [diag[i] >= 0 for i in range(self.n_diag)]
+        inside = functools.reduce(ca.logic_and, tests)          # logic_all exists for SX only
 
         def guard(f):
             return ca.if_else(inside, f, math.nan)
@@ -318,7 +330,7 @@ def _frontier(ctx: _Context, levels: np.ndarray) -> list[FrontierPoint]:
 def efficiency(
     game: Game,
     equilibrium: Any = None,
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     *,
     grid: int = 101,
@@ -369,6 +381,7 @@ def efficiency(
     t0 = time.perf_counter()
     k = check_grid("grid", grid)
     n_front = check_int("frontier_points", frontier_points, 0)
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     eq = certified_equilibrium(game, equilibrium, sigma, truncation)
     t_eq = time.perf_counter() - t0
@@ -417,7 +430,7 @@ def _trade_max_J2(ctx: _Context) -> float | None:
 def efficiency_sweep(
     game: Game,
     factors: Sequence[float] = DEFAULT_SWEEP_FACTORS,
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     *,
     grid: int = 101,

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, admissible_intervals, check_int, cost_model, resolve_truncation
+from model import Game, admissible_intervals, check_int, cost_model, resolve_sigma, resolve_truncation
 
 from ..best_response import BestResponseResult, best_response, player_problem
 from ..certificate import certify
@@ -82,7 +82,7 @@ BOX_SAMPLES = 41
 BOX_MARGIN = 0.05
 
 
-def admissible_box(game: Game, sigma: str = "exact", truncation: int | None = None) -> tuple[float, float]:
+def admissible_box(game: Game, sigma: str = "auto", truncation: int | None = None) -> tuple[float, float]:
     """``(p_max, q_max)``: a box ``[0, p_max] × [0, q_max]`` that holds the admissible set ``D``.
 
     ``ρ`` is not monotone in ``q`` (nor ``p``): the errors are coupled, and in
@@ -101,7 +101,7 @@ def admissible_box(game: Game, sigma: str = "exact", truncation: int | None = No
     return reach[0], reach[1]
 
 
-def objective_unbounded(game: Game, br: BestResponseResult, sigma: str = "exact",
+def objective_unbounded(game: Game, br: BestResponseResult, sigma: str = "auto",
                         truncation: int | None = None) -> bool:
     """Whether the objective of a best response without a minimiser grows without bound at its edge of ``D``.
 
@@ -329,7 +329,7 @@ def _product_grid(admissible: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (rows1, cols1) if a1 >= a2 else (rows2, cols2)
 
 
-def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", truncation: int | None = None
+def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "auto", truncation: int | None = None
                            ) -> MixedEquilibrium:
     """The mixed equilibrium of the game restricted to ``points``×``points`` probabilities (see the module docstring).
 
@@ -343,6 +343,7 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", trunca
     import nashpy
 
     k = check_grid("mixed grid", points, maximum=MAX_MIXED_GRID, minimum=3)
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     p_max, q_max = admissible_box(game, sigma, truncation)
     g = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(0, p_max, k), q=np.linspace(0, q_max, k))
@@ -376,7 +377,7 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", trunca
 
 def no_equilibrium(
     game: Game,
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     *,
     points: int = DEFAULT_CURVE_POINTS,
@@ -412,6 +413,7 @@ def no_equilibrium(
     grids = [check_grid("mixed grid", int(k) if isinstance(k, (int, np.integer)) else k, maximum=MAX_MIXED_GRID,
                         minimum=3) for k in mixed_grids]
     check_int("number of mixed grids", len(grids), 0)
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     res = solve(game, sigma=sigma, truncation=truncation)
     certified = tuple((e.p, e.q, e.J1, e.J2) for e in res.equilibria if e.certified)

@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither to solve for the equilibrium")
     sigma, truncation = backend_choice(args)
-    sigma = sigma or "exact"
+    sigma = sigma or "auto"
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)

@@ -81,14 +81,14 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
     if args.cost is not None:
-        cres = design_for_cost(game, args.cost, args.free, sigma or "exact", truncation, bounds=args.bounds,
+        cres = design_for_cost(game, args.cost, args.free, sigma or "auto", truncation, bounds=args.bounds,
                                max_iter=args.max_iter or 100)
         if args.json:
             print_json(cres.to_dict())
         else:
             print(cres.format(args.game))
         return EXIT_OK if cres.success else EXIT_NO_ANSWER
-    res = design(game, args.target_rates, args.free, sigma or "exact", truncation, bounds=args.bounds,
+    res = design(game, args.target_rates, args.free, sigma or "auto", truncation, bounds=args.bounds,
                  max_iter=args.max_iter or 50)
     if args.plot is not None:
         plot_design(game, res, args.plot)

@@ -33,7 +33,7 @@ def add_parser(sub) -> None:
     s.add_argument("--chunk-size", type=int_arg("--chunk-size", 1), default=None,
                    help="neighbouring points per task (default 64); each starts with a cold solve")
     s.add_argument("--no-continuation", action="store_true", help="solve every point from scratch")
-    add_backend_args(s, default="exact")
+    add_backend_args(s, default=None)
     s.add_argument("--screen", type=int_arg("--screen", 3), default=SCREEN_GRID,
                    help=f"points per axis of each cold solve's screening grid (default {SCREEN_GRID})")
     s.add_argument("--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
@@ -42,11 +42,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    sigma, truncation = backend_choice(args, "exact")
+    sigma, truncation = backend_choice(args)
     game = load_game(args.game)
     try:
         res = sweep(game, args.param, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                    overwrite=args.overwrite, chunk_size=args.chunk_size, sigma=sigma, truncation=truncation,
+                    overwrite=args.overwrite, chunk_size=args.chunk_size, sigma=sigma or "auto", truncation=truncation,
                     screen=args.screen, continuation=not args.no_continuation,
                     progress=False if args.quiet else None)
     except SweepInterrupted as exc:

@@ -8,7 +8,7 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-from model import Game, OptionError, check_int, check_positive, make_sigma_backend
+from model import Game, OptionError, check_int, check_positive, make_sigma_backend, resolve_sigma
 
 from ..certificate import DEFAULT_GAIN_RTOL
 from ..equilibrium.screening import SCREEN_GRID
@@ -31,7 +31,7 @@ def sweep(
     resume: bool = False,
     overwrite: bool = False,
     chunk_size: int | None = None,
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     screen: int = SCREEN_GRID,
     rtol: float = DEFAULT_GAIN_RTOL,
@@ -65,7 +65,7 @@ def sweep(
         Neighbouring points per task (default 64).  Each chunk starts with a
         cold solve; the chunks, and so the rows, do not depend on where they run.
     sigma, truncation, screen, rtol
-        As in :func:`nash.solve`, at every point.
+        As in :func:`nash.solve`, at every point (``"auto"`` is resolved once, from the game's size).
     continuation : bool
         Continue equilibria from the previous point (default); ``False``
         solves every point from scratch.
@@ -95,7 +95,7 @@ def sweep(
     """
     t0 = time.perf_counter()
     g = grid if isinstance(grid, SweepGrid) else SweepGrid.from_spec(game, grid)
-    options = _options(sigma, truncation, screen, rtol, continuation)
+    options = _options(resolve_sigma(sigma, game.n, truncation), truncation, screen, rtol, continuation)
     if chunk_size is not None:
         chunk_size = check_int("chunk_size", chunk_size, 1)
     if resume and out is None:
