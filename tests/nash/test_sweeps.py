@@ -264,15 +264,27 @@ def test_a_grid_too_large_is_refused_before_any_value_is_made(scalar_game):
     assert time.monotonic() - t0 < 1.0
 
 
-def test_two_pool_sweeps_in_a_row_both_fork(scalar_game, monkeypatch):
-    """The first pool is shut down completely, so its threads do not push the second off fork."""
-    monkeypatch.delitem(sys.modules, "jax", raising=False)
-    from nash.sweeps.execution import ProcessPool
+_TWO_POOLS = """
+from model import load_game
+from nash.sweeps import sweep
+from nash.sweeps.execution import ProcessPool, start_method
+game = load_game("examples/scalar.toml")
+print(start_method())
+sweep(game, {"lambda11": [20.0, 25.0]}, workers=1, progress=False)
+print(ProcessPool(2).method)
+"""
 
-    if start_method() != "fork":
-        pytest.skip("this process runs other threads")
-    sweep(scalar_game, {"lambda11": [20.0, 25.0]}, workers=1, progress=False)
-    assert ProcessPool(2).method == "fork"
+
+def test_two_pool_sweeps_in_a_row_both_fork():
+    """The first pool is shut down completely, so its threads do not push the second off fork.
+
+    Run in a fresh interpreter: this test process has other threads (JAX, Dask) by now.
+    """
+    proc = subprocess.run([sys.executable, "-c", _TWO_POOLS], cwd=ROOT, capture_output=True, text=True, timeout=120,
+                          check=False,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["fork", "fork"]
 
 
 def test_a_server_that_is_not_a_dask_scheduler_is_one_error_within_the_timeout():
