@@ -11,11 +11,12 @@
   the equilibrium and its implicit derivatives inside);
 * :mod:`.grid` — both costs on a grid of the box, the check every analysis
   starts from;
-* :mod:`.results` — the result types and :class:`AnalysisError`;
-* :mod:`.figures` — their figures.
+* :mod:`.results` — the result types and :class:`AnalysisError`.
+
+Their figures are in :mod:`nash.plot.analysis` (this package draws nothing).
 """
 
-from .design import DESIGN_PARAMETERS, DesignError, design, design_for_cost
+from .design import DESIGN_PARAMETERS, DesignError, design, design_for_cost, reachable_rates
 from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
 from .grid import MAX_GRID, CostGrid, cost_grid
 from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
@@ -63,4 +64,5 @@ __all__ = [
     "grid_mixed_equilibrium",
     "no_equilibrium",
     "objective_unbounded",
+    "reachable_rates",
 ]

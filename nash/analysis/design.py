@@ -52,6 +52,7 @@ import numpy as np
 from model import (
     COST_PARAMETERS,
     Game,
+    ParameterError,
     check_int,
     cost_model,
     game_parameter,
@@ -62,10 +63,10 @@ from model import (
 from ..equilibrium import solve
 from ..kkt import IPOPT_DEFAULTS, kkt_system
 from ..sensitivities import SensitivityError, sensitivity, theta_partials
-from .results import AnalysisError, CostDesignResult, DesignResult
+from .results import AnalysisError, CostDesignResult, DesignResult, NoEquilibriumError
 
 __all__ = ["COST_TERMS", "DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "RATE_TOL", "DesignError", "design",
-           "design_for_cost"]
+           "design_for_cost", "reachable_rates"]
 
 #: The prices a design may move: the ones that enter the players' own first-order conditions.
 DESIGN_PARAMETERS = ("lambda11", "lambda22")
@@ -101,7 +102,13 @@ def _check_target(target: Any) -> tuple[float, float]:
 def _check_free(game: Game, free: Any) -> list[str]:
     if isinstance(free, str):
         free = [free]
-    names = [game_parameter(n, game).name for n in free]
+    names = []
+    for n in free:
+        try:
+            names.append(game_parameter(n, game).name)
+        except ParameterError:
+            raise ParameterError(f"unknown free parameter {n!r}: design moves {' and/or '.join(DESIGN_PARAMETERS)}"
+                                 ) from None
     if not names:
         raise DesignError("free must name at least one price: lambda11, lambda22")
     if len(set(names)) != len(names):
@@ -114,6 +121,36 @@ def _check_free(game: Game, free: Any) -> list[str]:
             raise DesignError(f"free parameter {n} is not a communication price; design moves lambda11 and/or "
                               "lambda22 (use nash.sensitivity for the effect of other parameters)")
     return names
+
+
+def _check_bounds(bounds: Any) -> tuple[float, float]:
+    try:
+        lo, hi = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise DesignError(f"bounds must be a pair (lo, hi) of prices, got {bounds!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise DesignError(f"bounds must satisfy 0 < lo < hi (finite), got ({lo}, {hi})")
+    return lo, hi
+
+
+def _start(game: Game, names: list[str], lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """The game's own free prices, the log-prices the design starts from (clipped to the bounds), the clipped."""
+    start = np.array([game_parameter(n, game).value(game) for n in names])
+    clipped = tuple(n for n, v in zip(names, start) if not lo <= v <= hi)
+    return start, np.log(np.clip(start, lo, hi)), clipped
+
+
+def _no_start(names: list[str], start: np.ndarray, u0: np.ndarray, clipped: tuple[str, ...],
+              bounds: tuple[float, float]) -> NoEquilibriumError:
+    at = ", ".join(f"{n} = {v:g}" for n, v in zip(names, np.exp(u0)))
+    if clipped:
+        own = ", ".join(f"{n} = {v:g}" for n, v in zip(names, start) if n in clipped)
+        where = (f"at its starting prices ({at}: the game's {own} clipped to the price bounds "
+                 f"[{bounds[0]:g}, {bounds[1]:g}])")
+    else:
+        where = f"at its own prices ({at})"
+    return NoEquilibriumError(f"the game has no certified equilibrium {where}: the design starts from one "
+                              "(ccgame analyse no-equilibrium explains why there is none)")
 
 
 class _EquilibriumMap:
@@ -278,9 +315,12 @@ def design(
     ------
     DesignError
         A target outside ``(0, 1)``, a free parameter that cannot move the
-        rates, bad bounds, or no certified equilibrium at the starting prices.
+        rates, bad bounds.
     ParameterError
-        A free parameter that does not exist.
+        A free parameter that does not exist (the message names the prices design moves).
+    NoEquilibriumError
+        No certified equilibrium at the starting prices: the game's own, clipped
+        to ``bounds`` (the message says which were clipped).
 
     Examples
     --------
@@ -291,21 +331,13 @@ def design(
     t0 = time.perf_counter()
     r_target = np.array(_check_target(target))
     names = _check_free(game, free)
-    try:
-        lo, hi = (float(b) for b in bounds)
-    except (TypeError, ValueError):
-        raise DesignError(f"bounds must be a pair (lo, hi) of prices, got {bounds!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-        raise DesignError(f"bounds must satisfy 0 < lo < hi (finite), got ({lo}, {hi})")
+    lo, hi = _check_bounds(bounds)
     max_iter = check_int("max_iter", max_iter, 1)
     truncation = resolve_truncation(sigma, truncation)
-    start = np.array([game_parameter(n, game).value(game) for n in names])
-    u0 = np.log(np.clip(start, lo, hi))
+    start, u0, clipped = _start(game, names, lo, hi)
     inner = _EquilibriumMap(game, names, sigma, truncation)
     if inner.point(u0) is None:
-        raise DesignError("the game has no certified equilibrium at its own prices "
-                          f"({', '.join(f'{n} = {v:g}' for n, v in zip(names, np.exp(u0)))}): the design starts "
-                          "from one (ccgame analyse no-equilibrium explains why there is none)")
+        raise _no_start(names, start, u0, clipped, (lo, hi))
     cb = _Rates(inner, len(names))
     n = len(names)
     # Gauss-Newton in IPOPT: the residual r is a variable, r = R(u) - target a constraint whose Jacobian
@@ -346,11 +378,13 @@ def design(
     elif reached:
         message = f"target reached: rates within {error:.1e} of the target, equilibrium re-solved and certified"
     else:
-        why = (f"; {', '.join(at_bound)} at a bound of [{lo:g}, {hi:g}]" if at_bound else "")
+        # A price on its bound limits the answer: it is the closest within the bounds, not the closest at all.
+        within = f" within the price bounds [{lo:g}, {hi:g}]" if at_bound else ""
+        why = (f"; {', '.join(at_bound)} at a bound (wider bounds may come closer)" if at_bound else "")
         if inner.failures >= MAX_INNER_FAILURES:
             why += (f"; stopped after {inner.failures} prices without a certified equilibrium on the way "
                     "(the region the target asks for has none)")
-        message = (f"target NOT reachable with {', '.join(names)} free: the closest reachable rates are "
+        message = (f"target NOT reachable with {', '.join(names)} free: the closest reachable rates{within} are "
                    f"({rates[0]:.6g}, {rates[1]:.6g}), {error:.3g} from the target{why}")
     return DesignResult(
         target=(float(r_target[0]), float(r_target[1])), free=tuple(names), start=tuple(float(v) for v in start),
@@ -359,7 +393,7 @@ def design(
         J2=math.nan if eq is None else eq.J2, rates=rates, error=error, reached=reached,
         certified=eq is not None, at_bound=at_bound, message=message, status=str(st["return_status"]),
         nit=int(st.get("iter_count", 0)), inner_solves=inner.solves, inner_failures=inner.failures,
-        wall_time_s=time.perf_counter() - t0,
+        wall_time_s=time.perf_counter() - t0, bounds=(lo, hi), clipped=clipped,
         path=tuple((tuple(float(math.exp(v)) for v in k), (1.0 - v[0].p, 1.0 - v[0].q))
                    for k, v in inner.cache.items() if v is not None),
     )
@@ -505,23 +539,15 @@ def design_for_cost(
     t0 = time.perf_counter()
     weights = _check_cost(cost)
     names = _check_free(game, free)
-    try:
-        lo, hi = (float(b) for b in bounds)
-    except (TypeError, ValueError):
-        raise DesignError(f"bounds must be a pair (lo, hi) of prices, got {bounds!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-        raise DesignError(f"bounds must satisfy 0 < lo < hi (finite), got ({lo}, {hi})")
+    lo, hi = _check_bounds(bounds)
     max_iter = check_int("max_iter", max_iter, 1)
     truncation = resolve_truncation(sigma, truncation)
-    start = np.array([game_parameter(n, game).value(game) for n in names])
-    u0 = np.log(np.clip(start, lo, hi))
+    start, u0, clipped = _start(game, names, lo, hi)
     inner = _EquilibriumMap(game, names, sigma, truncation)
     cmap = _CostMap(inner, weights)
     c0 = cmap.value(u0)
     if not math.isfinite(c0):
-        raise DesignError("the game has no certified equilibrium at its own prices "
-                          f"({', '.join(f'{n} = {v:g}' for n, v in zip(names, np.exp(u0)))}): the design starts "
-                          "from one (ccgame analyse no-equilibrium explains why there is none)")
+        raise _no_start(names, start, u0, clipped, (lo, hi))
     n = len(names)
     cb = _Cost(cmap, n)
     u = ca.MX.sym("u", n)
@@ -557,4 +583,39 @@ def design_for_cost(
         gradient=tuple(float(g) for g in grad), at_bound=at_bound, flat=flat, stationary=stationary,
         certified=eq is not None, status=str(st["return_status"]), nit=int(st.get("iter_count", 0)),
         inner_solves=inner.solves, inner_failures=inner.failures, wall_time_s=time.perf_counter() - t0,
+        bounds=(lo, hi), clipped=clipped,
     )
+
+
+def reachable_rates(game: Game, free: Sequence[str], bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
+                    points: int = 12, sigma: str = "exact", truncation: int | None = None
+                    ) -> list[tuple[tuple[float, ...], tuple[float, float]]]:
+    """The rates ``(1 − p*, 1 − q*)`` of the certified equilibria on a log grid of the free prices.
+
+    ``points`` log-spaced values of each free price in ``bounds`` (``points**len(free)`` equilibrium
+    solves); at prices with several certified equilibria the first is kept, at prices with none nothing.
+
+    Returns
+    -------
+    list of (prices, rates)
+        ``prices`` in the order of ``free``.
+
+    Raises
+    ------
+    DesignError
+        ``free`` or ``bounds`` as in :func:`design`.
+    """
+    names = _check_free(game, free)
+    lo, hi = _check_bounds(bounds)
+    points = check_int("points", points, 1)
+    truncation = resolve_truncation(sigma, truncation)
+    axes = [np.geomspace(lo, hi, points) for _ in names]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    out = []
+    for idx in np.ndindex(*mesh[0].shape):
+        values = {n: float(m[idx]) for n, m in zip(names, mesh)}
+        eqs = [e for e in solve(with_parameters(game, values), sigma=sigma, truncation=truncation).equilibria
+               if e.certified]
+        for e in eqs[:1]:
+            out.append((tuple(values.values()), (1.0 - e.p, 1.0 - e.q)))
+    return out

@@ -489,6 +489,16 @@ class NoEquilibriumResult:
 # ----------------------------------------------------------------------------- design
 
 
+def _clipped_lines(free: tuple[str, ...], start: tuple[float, ...], clipped: tuple[str, ...],
+                   bounds: tuple[float, float]) -> list[str]:
+    if not clipped:
+        return []
+    own = ", ".join(f"{n} = {v:g}" for n, v in zip(free, start) if n in clipped)
+    verb = "lies" if len(clipped) == 1 else "lie"
+    return [(f"  (the game's {own} {verb} outside the price bounds [{bounds[0]:g}, {bounds[1]:g}]: the design "
+             "started from the nearest bound)")]
+
+
 @dataclass(frozen=True)
 class DesignResult:
     """Prices designed for target transmission rates (see :mod:`nash.analysis.design`).
@@ -511,6 +521,10 @@ class DesignResult:
     nit, inner_solves, inner_failures : int
         Outer IPOPT iterations; equilibrium solves of the inner map, and those without a certified equilibrium.
     wall_time_s : float
+    bounds : (float, float)
+        The bounds of every free price the design used.
+    clipped : tuple of str
+        Free prices whose value in the game lay outside ``bounds``: the design started from the bound.
     path : tuple of (prices, rates)
         Every point the inner map solved, in order, with its equilibrium's rates.
     """
@@ -534,6 +548,8 @@ class DesignResult:
     inner_solves: int
     inner_failures: int
     wall_time_s: float
+    bounds: tuple[float, float] = (math.nan, math.nan)
+    clipped: tuple[str, ...] = ()
     path: tuple[tuple[tuple[float, ...], tuple[float, float]], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
@@ -545,6 +561,7 @@ class DesignResult:
             "certified": self.certified, "at_bound": list(self.at_bound), "message": self.message,
             "status": self.status, "outer_iterations": self.nit, "inner_solves": self.inner_solves,
             "inner_failures": self.inner_failures, "wall_time_s": self.wall_time_s,
+            "bounds": list(self.bounds), "clipped": list(self.clipped),
         }
 
     def format(self, game_name: str | None = None) -> str:
@@ -552,6 +569,7 @@ class DesignResult:
         lines.append(f"target rates (1 - p*, 1 - q*) = ({self.target[0]:g}, {self.target[1]:g}); free: "
                      + ", ".join(self.free))
         lines.append(("REACHED: " if self.reached else "NOT REACHED: ") + self.message)
+        lines += _clipped_lines(self.free, self.start, self.clipped, self.bounds)
         for n, a, b in zip(self.free, self.start, self.prices):
             lines.append(f"  {n:<9} {a:.10g} -> {b:.10g}")
         if self.certified:
@@ -594,6 +612,8 @@ class CostDesignResult:
     inner_solves: int
     inner_failures: int
     wall_time_s: float
+    bounds: tuple[float, float] = (math.nan, math.nan)
+    clipped: tuple[str, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -609,6 +629,7 @@ class CostDesignResult:
             "stationary": self.stationary, "certified": self.certified, "success": self.success,
             "status": self.status, "outer_iterations": self.nit, "inner_solves": self.inner_solves,
             "inner_failures": self.inner_failures, "wall_time_s": self.wall_time_s,
+            "bounds": list(self.bounds), "clipped": list(self.clipped),
         }
 
     def format(self, game_name: str | None = None) -> str:
@@ -623,6 +644,7 @@ class CostDesignResult:
                      "NOT stationary (the outer problem stopped early)")
             lines.append(f"{'MINIMISED' if self.stationary else 'NOT MINIMISED'}: cost {self.start_value:.10g} -> "
                          f"{self.value:.10g}, {where}")
+        lines += _clipped_lines(self.free, self.start, self.clipped, self.bounds)
         for n, a, b in zip(self.free, self.start, self.prices):
             note = ("   (flat: it holds its player's probability at a bound; any larger value past the threshold "
                     "does the same)" if n in self.flat else "")

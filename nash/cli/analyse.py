@@ -8,9 +8,9 @@ from model import OptionError, load_game
 
 from ..analysis import NoEquilibriumError, efficiency, efficiency_sweep, no_equilibrium
 from ..analysis.efficiency import DEFAULT_FRONTIER_POINTS, DEFAULT_SWEEP_FACTORS
-from ..analysis.figures import plot_efficiency, plot_no_equilibrium
 from ..analysis.no_equilibrium import DEFAULT_CURVE_POINTS, DEFAULT_MIXED_GRIDS
 from ..output import check_output_path
+from ..plot import plot_efficiency, plot_no_equilibrium
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json, prob_arg
 
 __all__ = ["ANALYSES", "add_parser", "run"]

@@ -6,10 +6,10 @@ import argparse
 
 from model import OptionError, load_game
 
-from ..analysis import design, design_for_cost
+from ..analysis import NoEquilibriumError, design, design_for_cost
 from ..analysis.design import COST_TERMS, DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
-from ..analysis.figures import plot_design
 from ..output import check_output_path
+from ..plot import plot_design
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
 
 __all__ = ["add_parser", "run"]
@@ -47,7 +47,7 @@ def _cost(text: str) -> dict[str, float]:
 def _names(text: str) -> list[str]:
     names = [v.strip() for v in text.split(",") if v.strip()]
     if not names:
-        raise argparse.ArgumentTypeError(f"--free must name lambda11 and/or lambda22, got {text!r}")
+        raise argparse.ArgumentTypeError(f"--free must name {' and/or '.join(DESIGN_PARAMETERS)}, got {text!r}")
     return names
 
 
@@ -80,18 +80,29 @@ def run(args: argparse.Namespace) -> int:
             raise OptionError("--plot draws the reachable rates of --target-rates; it has no figure for --cost")
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
+    try:
+        return _run(args, game, sigma or "exact", truncation)
+    except NoEquilibriumError as exc:       # a valid request without an answer: exit 1, the reason on stdout
+        if args.json:
+            print_json({"equilibrium": None, "message": str(exc)})
+        else:
+            print(f"game: {args.game}\nNO CERTIFIED EQUILIBRIUM: {exc}")
+        return EXIT_NO_ANSWER
+
+
+def _run(args: argparse.Namespace, game, sigma: str, truncation: int | None) -> int:
     if args.cost is not None:
-        cres = design_for_cost(game, args.cost, args.free, sigma or "exact", truncation, bounds=args.bounds,
+        cres = design_for_cost(game, args.cost, args.free, sigma, truncation, bounds=args.bounds,
                                max_iter=args.max_iter or 100)
         if args.json:
             print_json(cres.to_dict())
         else:
             print(cres.format(args.game))
         return EXIT_OK if cres.success else EXIT_NO_ANSWER
-    res = design(game, args.target_rates, args.free, sigma or "exact", truncation, bounds=args.bounds,
+    res = design(game, args.target_rates, args.free, sigma, truncation, bounds=args.bounds,
                  max_iter=args.max_iter or 50)
     if args.plot is not None:
-        plot_design(game, res, args.plot)
+        plot_design(game, res, args.plot, bounds=res.bounds)
     if args.json:
         print_json(res.to_dict())
     else:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,7 +40,7 @@ def test_design_one_free_price(capsys):
     (["--target-rates", "0.5"], "--target-rates must be two numbers"),
     (["--target-rates", "x,y"], "--target-rates must be two numbers"),
     (["--target-rates", "0.5,0.5", "--free", "lambda21"], "cannot move the rates"),
-    (["--target-rates", "0.5,0.5", "--free", "nope"], "unknown parameter 'nope'"),
+    (["--target-rates", "0.5,0.5", "--free", "nope"], "unknown free parameter 'nope': design moves lambda11 and/or lambda22"),
     (["--target-rates", "0.5,0.5", "--bounds", "10,1"], "bounds must satisfy 0 < lo < hi"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
@@ -61,3 +63,57 @@ def test_design_for_a_cost(capsys):
 def test_bad_cost_is_one_line_and_exit_2(capsys, argv, message):
     code, _, err = run_cli(capsys, "design", SCALAR, *argv)
     assert code == 2 and message in one_error_line(err)
+
+
+def test_free_names_only_what_design_accepts(capsys):
+    code, _, err = run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--free", "foo")
+    line = one_error_line(err)
+    assert code == 2 and "lambda11 and/or lambda22" in line
+    assert "A[i,j]" not in line and " h," not in line and "lambda12" not in line
+
+
+def test_prices_outside_the_bounds_are_said_clipped_and_no_equilibrium_exits_1(capsys, tmp_path):
+    """lambda11 = lambda22 = 1e9 start at the bound 1e4, where the scalar game has no certified equilibrium:
+    a valid request without an answer (exit 1, stdout), and the message says the start was clipped."""
+    text = Path(SCALAR).read_text()
+    text = re.sub(r"lambda11 = [0-9.]+", "lambda11 = 1e9", text)
+    text = re.sub(r"lambda22 = [0-9.]+", "lambda22 = 1e9", text)
+    game = tmp_path / "expensive.toml"
+    game.write_text(text)
+    code, out, err = run_cli(capsys, "design", str(game), "--target-rates", "0.5,0.5")
+    assert code == 1 and err == "" and "NO CERTIFIED EQUILIBRIUM" in out
+    assert "lambda11 = 1e+09" in out and "clipped to the price bounds [0.001, 10000]" in out
+    code, out, _ = run_cli(capsys, "design", str(game), "--target-rates", "0.5,0.5", "--json")
+    assert code == 1 and json.loads(out)["equilibrium"] is None
+
+
+def test_a_clipped_start_that_works_is_reported(capsys, tmp_path):
+    text = re.sub(r"lambda22 = [0-9.]+", "lambda22 = 60", Path(SCALAR).read_text())
+    game = tmp_path / "g.toml"
+    game.write_text(text)
+    _, out, _ = run_cli(capsys, "design", str(game), "--target-rates", "0.5,0.5", "--bounds", "1,50")
+    assert "the game's lambda22 = 60 lies outside the price bounds [1, 50]" in out
+    d = json.loads(run_cli(capsys, "design", str(game), "--target-rates", "0.5,0.5", "--bounds", "1,50",
+                           "--json")[1])
+    assert d["clipped"] == ["lambda22"] and d["bounds"] == [1.0, 50.0]
+
+
+def test_an_answer_held_by_a_price_bound_says_within_the_bounds(capsys):
+    code, out, _ = run_cli(capsys, "design", SCALAR, "--target-rates", "0.001,0.999", "--bounds", "0.01,100")
+    assert code == 1 and "closest reachable rates within the price bounds [0.01, 100]" in out
+
+
+def test_the_figure_spans_the_bounds_the_design_used(capsys, tmp_path, monkeypatch):
+    import nash.plot.analysis as figures
+
+    seen = []
+
+    def fake(game, free, bounds, points=12, **kw):
+        seen.append(tuple(bounds))
+        return []
+
+    monkeypatch.setattr(figures, "reachable_rates", fake)
+    fig = tmp_path / "d.png"
+    run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--bounds", "2,80", "--plot", str(fig))
+    run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--plot", str(fig))
+    assert seen == [(2.0, 80.0), (1e-3, 1e4)]

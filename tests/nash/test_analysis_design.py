@@ -81,7 +81,7 @@ def test_free_parameter_that_cannot_move_the_rates_is_refused(scalar_game, free,
 
 
 def test_unknown_free_parameter_is_refused(scalar_game):
-    with pytest.raises(ParameterError, match="unknown parameter 'mu'"):
+    with pytest.raises(ParameterError, match="unknown free parameter 'mu': design moves lambda11 and/or lambda22$"):
         design(scalar_game, (0.5, 0.5), free=["mu"])
 
 

@@ -62,3 +62,30 @@ def test_output_path_under_a_file_is_not_a_directory(tmp_path):
     with pytest.raises(OutputError, match="is not a directory"):
         check_output_path(tmp_path / "a_file" / "rows.csv", "CSV file")
     assert check_output_path(tmp_path / "rows.csv", "CSV file") == tmp_path / "rows.csv"
+
+
+def test_the_analyses_draw_nothing_and_plot_reexports_every_figure():
+    """nash.analysis comes before nash.plot: it imports neither matplotlib nor nash.plot (checked in the source
+    and in a fresh interpreter), and ``from nash.plot import X`` finds every figure function of its submodules."""
+    import ast
+    import subprocess
+    from pathlib import Path
+
+    import nash.analysis
+    import nash.plot
+
+    root = Path(nash.analysis.__file__).parent
+    for path in root.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [("." * node.level) + (node.module or "")] if isinstance(node, ast.ImportFrom) else [])
+            for n in names:
+                assert not n.startswith("matplotlib") and "plot" not in n, f"{path.name} imports {n}"
+    code = ("import sys, nash.analysis; bad = [m for m in sys.modules if m.startswith(('matplotlib', 'nash.plot'))]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    run = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr
+    for sub in ("base", "comparison", "paper", "surface", "analysis"):
+        module = __import__(f"nash.plot.{sub}", fromlist=["__all__"])
+        for name in module.__all__:
+            assert getattr(nash.plot, name) is getattr(module, name), f"nash.plot.{name}"

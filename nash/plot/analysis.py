@@ -1,4 +1,4 @@
-"""The analyses' figures, drawn with matplotlib on an Agg canvas (no window ever opens).
+"""The analyses' figures (:mod:`nash.analysis`).
 
 :func:`plot_efficiency` — the cost plane with the attainable set, the Pareto
 frontier, the equilibrium, the set that dominates it and the points chosen in
@@ -6,8 +6,8 @@ it, and (with a sweep) how the inefficiency moves with the prices;
 :func:`plot_no_equilibrium` — both best-response curves with where they jump
 or stop existing, the smallest pure ε-equilibrium and the mixed equilibrium
 of the finest grid; :func:`plot_design` — the rates the prices can reach, the
-target and the outer iterates.  Files are written by
-:func:`nash.plot.save_figure` (failures name the path).
+target and the outer iterates (the rates from
+:func:`nash.analysis.design.reachable_rates`).
 """
 
 from __future__ import annotations
@@ -15,28 +15,17 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from model import Game, with_parameters
+from model import Game
 
-from ..equilibrium import solve
+from ..analysis import DesignResult, EfficiencyResult, EfficiencySweep, NoEquilibriumResult, cost_grid
+from ..analysis.design import reachable_rates
 from ..output import check_output_path
-from ..plot import save_figure
-from .grid import cost_grid
-from .results import DesignResult, EfficiencyResult, EfficiencySweep, NoEquilibriumResult
+from .base import new_figure, save_figure
 
-__all__ = ["plot_design", "plot_efficiency", "plot_no_equilibrium", "reachable_rates"]
-
-
-def _figure(width: float, height: float) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+__all__ = ["plot_design", "plot_efficiency", "plot_no_equilibrium"]
 
 
 def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLike,
@@ -44,7 +33,7 @@ def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLik
     """The cost plane (``J1`` right is worse for player 1, ``J2`` up is better for player 2), and the sweep."""
     path = check_output_path(path, "plot file", plot=True)
     g = cost_grid(game, result.grid)
-    fig = _figure(11.0 if sweep is not None else 6.5, 5.0)
+    fig = new_figure(11.0 if sweep is not None else 6.5, 5.0)
     ax = fig.add_subplot(1, 2 if sweep is not None else 1, 1)
     ok = g.admissible
     J1, J2 = g.J1[ok], g.J2[ok]
@@ -114,7 +103,7 @@ def plot_no_equilibrium(game: Game, result: NoEquilibriumResult, path: str | os.
                         title: str | None = None) -> Path:
     """Both best-response curves, their jumps, the ε-equilibrium and the grid's mixed equilibrium."""
     path = check_output_path(path, "plot file", plot=True)
-    fig = _figure(6.5, 5.6)
+    fig = new_figure(6.5, 5.6)
     ax = fig.add_subplot()
     g = cost_grid(game, 121)
     P, Q = np.meshgrid(g.p, g.q, indexing="ij")
@@ -164,26 +153,16 @@ def plot_no_equilibrium(game: Game, result: NoEquilibriumResult, path: str | os.
     return path
 
 
-def reachable_rates(game: Game, free: tuple[str, ...], bounds: tuple[float, float], points: int = 12
-                    ) -> list[tuple[tuple[float, ...], tuple[float, float]]]:
-    """Rates of the certified equilibria on a log grid of the free prices (one solve each)."""
-    axes = [np.geomspace(bounds[0], bounds[1], points) for _ in free]
-    mesh = np.meshgrid(*axes, indexing="ij")
-    out = []
-    for idx in np.ndindex(*mesh[0].shape):
-        values = {n: float(m[idx]) for n, m in zip(free, mesh)}
-        eqs = [e for e in solve(with_parameters(game, values)).equilibria if e.certified]
-        for e in eqs[:1]:
-            out.append((tuple(values.values()), (1.0 - e.p, 1.0 - e.q)))
-    return out
-
-
-def plot_design(game: Game, result: DesignResult, path: str | os.PathLike, bounds: tuple[float, float] = (0.1, 1e3),
+def plot_design(game: Game, result: DesignResult, path: str | os.PathLike, bounds: tuple[float, float] | None = None,
                 points: int = 12, title: str | None = None) -> Path:
-    """The rates a grid of prices reaches, the target, the outer iterates and the designed point."""
+    """The rates a grid of prices reaches, the target, the outer iterates and the designed point.
+
+    The grid spans ``bounds``, by default the bounds the design itself used (``result.bounds``).
+    """
     path = check_output_path(path, "plot file", plot=True)
+    bounds = tuple(result.bounds) if bounds is None else bounds
     reach = reachable_rates(game, result.free, bounds, points)
-    fig = _figure(6.5, 5.6)
+    fig = new_figure(6.5, 5.6)
     ax = fig.add_subplot()
     if reach:
         r = np.array([b for _, b in reach])

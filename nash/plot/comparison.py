@@ -1,0 +1,83 @@
+"""A solver comparison (:func:`nash.compare_solvers`) as a figure: accuracy against time, one marker per row."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from ..compare import COMPARE_METHODS, CompareResult
+from ..output import check_output_path
+from .base import ERROR_FLOOR, new_figure, save_figure
+
+__all__ = ["draw_comparison", "plot_comparison"]
+
+
+def draw_comparison(result: CompareResult, ax: Any, floor: float = ERROR_FLOOR) -> list[str]:
+    """Draw accuracy against time on the matplotlib Axes ``ax``.
+
+    ``error`` (log) over median ``wall_time_s`` (log), one labelled marker
+    per row: colour by method, marker by backend, hollow when the point is
+    not certified.  An error below ``floor`` (zero for the reference's own
+    row) is drawn at ``floor``.
+
+    Returns
+    -------
+    list of str
+        The rows left out (no point, no error or no time), as labels.
+    """
+    markers: dict[str, str] = {}
+    colours = {m: f"C{k}" for k, m in enumerate(COMPARE_METHODS)}
+    used: dict[str, str] = {}
+    left_out = []
+    for r in result.rows:
+        if not (math.isfinite(r.error) and math.isfinite(r.wall_time_s) and r.wall_time_s > 0):
+            left_out.append(f"{r.method} ({r.backend})")
+            continue
+        mk = markers.setdefault(r.backend, "osD^vP*X"[len(markers) % 8])
+        colour = used.setdefault(r.method, colours.get(r.method, "k"))
+        y = max(r.error, floor)
+        ax.scatter(r.wall_time_s, y, marker=mk, s=45, edgecolors=colour,
+                   facecolors=colour if r.certified else "none")
+        short = "ex" if r.truncation is None else str(r.truncation)
+        ax.annotate(f"{r.method}/{short}", (r.wall_time_s, y), textcoords="offset points",
+                    xytext=(4, 3), fontsize=6)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"median wall time over {result.repeat} repeat(s) [s] (build excluded)")
+    ax.set_ylabel(f"error: max-norm distance to the reference (floor {floor:g})")
+    title = "accuracy against time"
+    if result.game:
+        title += f": {Path(result.game).name}"
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="", marker="o", color=c, label=m) for m, c in used.items()]
+    handles += [Line2D([], [], ls="", marker=mk, color="k", label=f"{b} ({'ex' if b == 'exact' else b[10:]})")
+                for b, mk in markers.items()]
+    if handles:
+        ax.legend(handles=handles, title="method / Sigma (label)\nhollow: not certified", fontsize=6,
+                  title_fontsize=6, loc="best", ncols=2)
+    return left_out
+
+def plot_comparison(result: CompareResult, path: str | os.PathLike) -> Path:
+    """Write :func:`draw_comparison`'s figure to ``path`` (format from the suffix, default PNG).
+
+    Drawn on an Agg canvas without pyplot, so no window ever opens.
+
+    Raises
+    ------
+    OutputError
+        Unsupported file type or the file cannot be written (the message
+        names the path).
+    """
+    path = check_output_path(path, "plot file", plot=True)
+    fig = new_figure(9.0, 6.0)
+    left_out = draw_comparison(result, fig.add_subplot())
+    if left_out:
+        fig.text(0.01, 0.005, "not shown (no point or no time): " + ", ".join(left_out), fontsize=7)
+    save_figure(fig, path)
+    return path
+
