@@ -19,17 +19,24 @@ from model.numeric import NumericFunction, mapped
 
 from ..kkt import kkt_functions
 
-__all__ = ["MAX_GRID", "MIN_GRID", "CostGrid", "check_grid", "cost_grid"]
+__all__ = ["GRID_LIMIT_REASON", "MAX_GRID", "MIN_GRID", "CostGrid", "check_grid", "cost_grid"]
 
-#: Points per axis of a cost grid, at least and at most.  At the maximum the grid has
-#: 251 001 points: two costs, ρ and masks take about 10 MB and the evaluation a few
-#: seconds; a finer grid is refused rather than left to exhaust memory or patience.
+#: Points per axis of a cost grid, at least and at most.  The maximum is a fixed limit, not a
+#: memory estimate: at 501 the grid has 251 001 points, whose costs and ρ take about 10 MB and a few
+#: seconds to evaluate, and every analysis checks its answers against all of them.
 MIN_GRID = 5
 MAX_GRID = 501
+#: Why a grid is capped at :data:`MAX_GRID`, said when a finer one is refused.
+GRID_LIMIT_REASON = ("the fixed limit of a cost grid: at the limit its 251,001 points already take seconds to "
+                     "evaluate, and every answer is checked against all of them")
 
 
-def check_grid(name: str, value: object, maximum: int = MAX_GRID, minimum: int = MIN_GRID) -> int:
-    """``value`` as a number of grid points per axis in ``[minimum, maximum]``, else :class:`OptionError`."""
+def check_grid(name: str, value: object, maximum: int = MAX_GRID, minimum: int = MIN_GRID,
+               reason: str = GRID_LIMIT_REASON) -> int:
+    """``value`` as a number of grid points per axis in ``[minimum, maximum]``, else :class:`OptionError`.
+
+    ``reason`` says why ``maximum`` is the limit (a fixed cap of the computation that uses the grid).
+    """
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         raise OptionError(f"{name} must be an integer number of grid points per axis in [{minimum}, {maximum}], "
                           f"got {value!r}")
@@ -37,9 +44,7 @@ def check_grid(name: str, value: object, maximum: int = MAX_GRID, minimum: int =
     if k < minimum:
         raise OptionError(f"{name} must be at least {minimum} points per axis, got {k}")
     if k > maximum:
-        raise OptionError(
-            f"{name} must be at most {maximum} points per axis, got {k}: a {k}x{k} grid has {k * k:,} points "
-            f"(about {k * k * 8 * 6 / 1e9:.2g} GB of working arrays); use a coarser grid")
+        raise OptionError(f"{name} must be at most {maximum} points per axis ({reason}), got {k}")
     return k
 
 

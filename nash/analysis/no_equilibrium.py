@@ -70,6 +70,11 @@ DEFAULT_MIXED_GRIDS = (21, 51, 101, 201)
 #: The finest grid of a mixed equilibrium: its linear program has one variable per point of an axis
 #: and one constraint per point of the other, and its payoff matrix K² entries.
 MAX_MIXED_GRID = 301
+_MIXED_LIMIT = (f"the fixed limit of a mixed-equilibrium grid: its linear program has {MAX_MIXED_GRID ** 2:,} payoffs "
+                "at the limit")
+#: The most opponent values of a best-response curve (each is a global best response, and jumps are bisected).
+MAX_CURVE_POINTS = 1001
+_CURVE_LIMIT = "the fixed limit of a best-response curve: each value is a global best-response search"
 #: Bisection steps that locate a jump of a best response.
 BISECTION_STEPS = 30
 #: Weights below this are not in a mixed strategy's support.
@@ -342,7 +347,7 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", trunca
     """
     import nashpy
 
-    k = check_grid("mixed grid", points, maximum=MAX_MIXED_GRID, minimum=3)
+    k = check_grid("mixed grid", points, maximum=MAX_MIXED_GRID, minimum=3, reason=_MIXED_LIMIT)
     truncation = resolve_truncation(sigma, truncation)
     p_max, q_max = admissible_box(game, sigma, truncation)
     g = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(0, p_max, k), q=np.linspace(0, q_max, k))
@@ -408,9 +413,9 @@ def no_equilibrium(
         A grid too fine or too coarse.
     """
     t0 = time.perf_counter()
-    n = check_grid("points", points, maximum=1001)
+    n = check_grid("points", points, maximum=MAX_CURVE_POINTS, reason=_CURVE_LIMIT)
     grids = [check_grid("mixed grid", int(k) if isinstance(k, (int, np.integer)) else k, maximum=MAX_MIXED_GRID,
-                        minimum=3) for k in mixed_grids]
+                        minimum=3, reason=_MIXED_LIMIT) for k in mixed_grids]
     check_int("number of mixed grids", len(grids), 0)
     truncation = resolve_truncation(sigma, truncation)
     res = solve(game, sigma=sigma, truncation=truncation)

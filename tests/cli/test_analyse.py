@@ -64,3 +64,17 @@ def test_no_equilibrium_text_json_and_figure(capsys, tmp_path):
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     code, _, err = run_cli(capsys, *argv)
     assert code == 2 and message in one_error_line(err)
+
+
+@pytest.mark.parametrize("argv, limit", [
+    (["analyse", "efficiency", SCALAR, "--grid", "502"], "grid must be at most 501 points per axis (the fixed limit"),
+    (["analyse", "no-equilibrium", NO_EQ, "--mixed-grids", "302"], ("mixed grid must be at most 301 points per axis "
+                                                                   "(the fixed limit")),
+    (["analyse", "no-equilibrium", NO_EQ, "--points", "1002"], ("points must be at most 1001 points per axis (the "
+                                                               "fixed limit")),
+])
+def test_a_grid_over_its_cap_is_refused_for_the_cap_not_for_memory(capsys, argv, limit):
+    """502 needs no more memory than 501 does: the message states the fixed limit, not a memory estimate."""
+    code, _, err = run_cli(capsys, *argv)
+    line = one_error_line(err)
+    assert code == 2 and limit in line and "GB" not in line and "memory" not in line
