@@ -178,8 +178,9 @@ def _differs(s_a: str, x_a: float, s_b: str, x_b: float, step: float) -> bool:
     return not _same(s_a, s_b)
 
 
-#: Events located within one grid cell at most (each bisection finds the first change in what is left).
-MAX_EVENTS_PER_CELL = 4
+#: Events located within one grid cell at most (each bisection finds the first change in what is left); the
+#: examples' sliver next to p = 0.673 holds 5.
+MAX_EVENTS_PER_CELL = 8
 
 
 def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | None) -> list[BestResponseEvent]:
@@ -217,6 +218,12 @@ def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | 
             left, s_left, x_left = hi, s_hi, x_hi
             if not _differs(s_left, x_left, s_right, x_right, step) or right - left <= 1e-12:
                 break
+        else:
+            # More changes in one cell than are located: say where the rest lie rather than drop them.
+            out.append(BestResponseEvent(player=curve.player, at=0.5 * (left + right), width=right - left,
+                                         before=s_left, after=s_right, x_before=x_left, x_after=x_right,
+                                         kind="existence", reason=f"more than {MAX_EVENTS_PER_CELL} changes in one "
+                                         "grid cell: the rest are somewhere in this interval, not located"))
     return _merge(out)
 
 
@@ -224,21 +231,37 @@ def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | 
 MERGE_TOL = 1e-7
 
 
+_SHORT = {"exists": "exists", "unbounded": "unbounded", "not_attained": "not attained",
+          "none_admissible": "nothing admissible", "failed": "unverified"}
+
+
 def _merge(events: list[BestResponseEvent]) -> list[BestResponseEvent]:
+    """Changes of one player within :data:`MERGE_TOL` of each other, told as one event with every state between."""
     out: list[BestResponseEvent] = []
     for e in events:
         last = out[-1] if out else None
         if last is not None and last.player == e.player and abs(e.at - last.at) <= MERGE_TOL:
-            width = max(last.at + last.width / 2, e.at + e.width / 2) - min(last.at - last.width / 2,
-                                                                             e.at - e.width / 2)
-            reason = (last.reason if last.reason.startswith("within ") else
-                      f"within {MERGE_TOL:g} of each other: {last.reason}") + f"; then {e.reason}"
-            out[-1] = BestResponseEvent(player=e.player, at=0.5 * (last.at + e.at), width=width, before=last.before,
+            lo = min(last.at - last.width / 2, e.at - e.width / 2)
+            hi = max(last.at + last.width / 2, e.at + e.width / 2)
+            states = (last.states or ((last.before, last.x_before), (last.after, last.x_after))) + \
+                ((e.after, e.x_after),)
+            out[-1] = BestResponseEvent(player=e.player, at=0.5 * (lo + hi), width=hi - lo, before=last.before,
                                         after=e.after, x_before=last.x_before, x_after=e.x_after,
-                                        kind="existence", reason=reason)
+                                        kind="existence", reason=_sliver_reason(e.player, states, hi - lo),
+                                        states=states)
         else:
             out.append(e)
     return out
+
+
+def _sliver_reason(player: int, states: tuple[tuple[str, float], ...], width: float) -> str:
+    own = "p" if player == 1 else "q"
+    seq = " -> ".join(f"{_SHORT[k]} ({own} = {x:.6g})" if k == "exists" else _SHORT[k] for k, x in states)
+    kinds = {k for k, _ in states}
+    notes = [f"{_SHORT[k]}: {_WHY[k]}" for k in ("unbounded", "not_attained", "none_admissible", "failed")
+             if k in kinds]
+    return (f"{len(states) - 1} changes within {width:.1g}, told as one with every state the bisection saw, in "
+            f"order: {seq} (" + "; ".join(notes) + ")")
 
 
 def _epsilon_grid(game: Game, ps: np.ndarray, qs: np.ndarray, V1: np.ndarray, V2: np.ndarray, sigma: str,
@@ -353,7 +376,8 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", trunca
     g = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(0, p_max, k), q=np.linspace(0, q_max, k))
     rows, cols = _product_grid(g.admissible & np.isfinite(g.J1) & np.isfinite(g.J2))
     ps, qs = g.p[rows], g.q[cols]
-    if not len(ps) or not len(qs):
+    if len(ps) < 2 or len(qs) < 2:
+        # No pair, or one player with a single strategy: a decision problem at most, no game to solve.
         return MixedEquilibrium(points=k, p=ps, q=qs, x=np.array([]), y=np.array([]), J1=math.nan, J2=math.nan,
                                 gap=math.nan, lower=math.nan, upper=math.nan, largest=math.nan)
     J1, J2 = g.J1[np.ix_(rows, cols)], g.J2[np.ix_(rows, cols)]
@@ -374,9 +398,25 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "exact", trunca
     gap = max(float(np.max(u1) - x @ u1), float(np.max(u2) - u2 @ y))
     lower = float(np.max(np.min(-Z, axis=0)))      # player 2's guaranteed value of E-part, pure strategies
     upper = float(np.min(np.max(-Z, axis=1)))
+    cut = tuple((player, float(axis[i])) for player, axis, kept, w in ((1, g.p, rows, x), (2, g.q, cols, y))
+                for i in _cut_support(kept, w))
     return MixedEquilibrium(points=k, p=ps, q=qs, x=x, y=y, J1=float(x @ J1 @ y), J2=float(x @ J2 @ y),
                             gap=gap, lower=lower, upper=upper,
-                            largest=float(max(np.max(np.abs(J1)), np.max(np.abs(J2)))))
+                            largest=float(max(np.max(np.abs(J1)), np.max(np.abs(J2)))), cut=cut)
+
+
+def _cut_support(kept: np.ndarray, weights: np.ndarray) -> list[int]:
+    """Indices (on the full grid axis) of support points next to a grid point that was dropped.
+
+    Such a point may be played only because the strategies beyond it were removed (a pair with them
+    leaves ``D``): the restriction, not the game, makes it a best response.
+    """
+    full = np.flatnonzero(kept)
+    out = []
+    for i, w in zip(full, weights):
+        if w > SUPPORT_TOL and any(0 <= j < len(kept) and not kept[j] for j in (i - 1, i + 1)):
+            out.append(int(i))
+    return out
 
 
 def no_equilibrium(

@@ -267,7 +267,8 @@ class BestResponseCurve:
 class BestResponseEvent:
     """Where a best response jumps (``kind="jump"``) or starts or stops existing (``"existence"``).
 
-    ``at`` is the opponent's probability, located by bisection to within ``width``.
+    ``at`` is the opponent's probability, located by bisection to within ``width``.  Changes closer
+    than 1e-7 are one event; ``states`` then lists every state in order, ``(kind, x)``.
     """
 
     player: int
@@ -279,18 +280,21 @@ class BestResponseEvent:
     x_after: float
     kind: str
     reason: str
+    states: tuple[tuple[str, float], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {"player": self.player, "at": self.at, "width": self.width, "before": self.before,
                 "after": self.after, "x_before": _num(self.x_before), "x_after": _num(self.x_after),
-                "kind": self.kind, "reason": self.reason}
+                "kind": self.kind, "reason": self.reason,
+                "states": [{"kind": k, "x": _num(x)} for k, x in self.states]}
 
     def line(self) -> str:
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
         def state(kind: str, x: float) -> str:
             if kind == "exists":
                 return f"{own} = {x:.6g}"
-            return "nothing admissible" if kind == "none_admissible" else "no best response"
+            return {"none_admissible": "nothing admissible", "unbounded": "no best response (unbounded)",
+                    "not_attained": "no best response (supremum not attained)"}.get(kind, "unverified")
         xb, xa = state(self.before, self.x_before), state(self.after, self.x_after)
         return (f"  player {self.player}'s best response {'JUMPS' if self.kind == 'jump' else 'CHANGES'} at "
                 f"{other} = {self.at:.9g} (+-{self.width:.1g}): {xb} -> {xa}; {self.reason}")
@@ -338,7 +342,10 @@ class MixedEquilibrium:
     ``lower``, ``upper`` the pure max-min and min-max values of the
     strategic part ``V = E + cλ11(1 − p) − cλ22(1 − q)`` (player 1 minimises it,
     player 2 maximises it): ``upper > lower`` certifies that the grid game has
-    no pure equilibrium; ``largest`` the largest ``|J1|``, ``|J2|`` on the grid.
+    no pure equilibrium; ``largest`` the largest ``|J1|``, ``|J2|`` on the grid; ``cut`` the
+    ``(player, value)`` of support points next to a grid point that was dropped (a pair with it leaves
+    ``D``): there the restriction, not the game, may be what makes the point a best response.  No
+    strategies (``x`` empty) when the kept grid has fewer than 2 rows or columns: that is no game.
     """
 
     points: int
@@ -352,6 +359,7 @@ class MixedEquilibrium:
     lower: float
     upper: float
     largest: float = math.nan
+    cut: tuple[tuple[int, float], ...] = ()
 
     def support(self, player: int) -> list[tuple[float, float]]:
         values, weights = (self.p, self.x) if player == 1 else (self.q, self.y)
@@ -365,18 +373,33 @@ class MixedEquilibrium:
         return {"points": self.points, "rows": len(self.p), "columns": len(self.q),
                 "support_p": [list(s) for s in self.support(1)], "support_q": [list(s) for s in self.support(2)],
                 "J1": _num(self.J1), "J2": _num(self.J2), "gap": _num(self.gap),
-                "lower": _num(self.lower), "upper": _num(self.upper), "largest_payoff": _num(self.largest)}
+                "lower": _num(self.lower), "upper": _num(self.upper), "largest_payoff": _num(self.largest),
+                "support_at_cut": [{"player": i, "value": v} for i, v in self.cut],
+                "degenerate": self.degenerate}
+
+    @property
+    def degenerate(self) -> bool:
+        """Fewer than 2 kept rows or columns: one player has at most one strategy, no game was solved."""
+        return not len(self.x)
 
     def line(self) -> str:
         def sup(s: list[tuple[float, float]], name: str) -> str:
             return ", ".join(f"{name}={v:.4g} w {w:.3f}" for v, w in s)
-        if not len(self.x):
-            return f"  {self.points}x{self.points}: no grid point is admissible"
+        if self.degenerate:
+            if not len(self.p) or not len(self.q):
+                return f"  {self.points}x{self.points}: no grid point is admissible"
+            return (f"  {self.points:>3}x{self.points:<3} only {len(self.p)}x{len(self.q)} pairs kept (every pair "
+                    "inside D): a player with one strategy is no game, so no mixed equilibrium is reported")
+        cut = ""
+        if self.cut:
+            at = ", ".join(f"{'p' if i == 1 else 'q'} = {v:.4g}" for i, v in self.cut)
+            cut = (f"\n      ! support on the edge of the kept grid ({at}): the next grid point was dropped "
+                   "(a pair with it leaves D), so this may be an artefact of the restriction, not of the game")
         return (f"  {self.points:>3}x{self.points:<3} ({len(self.p)}x{len(self.q)} kept: p <= {self.p.max():.4g}, "
                 f"q <= {self.q.max():.4g})  "
                 f"E[J1] = {self.J1:.8g}  E[J2] = {self.J2:.8g}  pure gap {max(self.upper - self.lower, 0.0):.3g}  "
                 f"largest |J| on the grid {self.largest:.3g}\n"
-                f"      player 1: {sup(self.support(1), 'p')}\n      player 2: {sup(self.support(2), 'q')}")
+                f"      player 1: {sup(self.support(1), 'p')}\n      player 2: {sup(self.support(2), 'q')}{cut}")
 
 
 @dataclass(frozen=True)

@@ -134,8 +134,9 @@ def plot_no_equilibrium(game: Game, result: NoEquilibriumResult, path: str | os.
         ax.plot(eps.p, eps.q, "k*", ms=12, mfc="gold", zorder=6, label=f"smallest pure eps = {eps.epsilon:.3g}")
     for p, q, _ in result.rejected:
         ax.plot(p, q, "kx", ms=9, mew=2, label="KKT point set aside")
-    if result.mixed:
-        m = result.mixed[-1]
+    solved = [m for m in result.mixed if not m.degenerate]
+    if solved:
+        m = solved[-1]
         s1, s2 = m.support(1), m.support(2)
         for pv, w1 in s1:
             for qv, w2 in s2:

@@ -161,3 +161,53 @@ def test_grid_game_of_a_game_with_an_equilibrium_plays_it(which, scalar_game, pe
         assert abs(v - p_star) <= 1.5 * dp, (v, w)
     for v, w in m.support(2):
         assert abs(v - q_star) <= 1.5 * dq, (v, w)
+
+
+def test_a_sliver_of_changes_is_one_coherent_event(game):
+    """Next to p = 0.673 player 2's state flickers within 1e-8: one event, from its first state to its last,
+    every state the bisection saw listed in order, and no "below"/"above" clauses that contradict each other."""
+    r = no_equilibrium(game, mixed_grids=())
+    slivers = [e for e in r.events if e.states]
+    assert slivers
+    for e in slivers:
+        assert e.width <= 1e-6 and len(e.states) >= 3
+        assert e.states[0][0] == e.before and e.states[-1][0] == e.after
+        assert all(a[0] != b[0] for a, b in zip(e.states, e.states[1:]))
+        assert "below" not in e.reason and "above" not in e.reason
+        head = e.line().split(";")[0]
+        assert "no best response -> no best response" not in head
+    e = slivers[0]
+    ref = reference(game)
+    # Outside the sliver, the reference's brute-force best response agrees with its two ends.
+    assert (e.before, e.after) == ("unbounded", "none_admissible")
+    assert ref.best_response(2, e.at - 1e-4).at_edge, "no minimiser below"
+    with pytest.raises(ValueError, match="no admissible point"):
+        ref.best_response(2, e.at + 1e-4)
+    assert "no best response (unbounded) -> nothing admissible" in e.line()
+
+
+def test_a_support_on_the_cut_of_the_kept_grid_is_flagged(game):
+    """On 21x21 the grid game plays the last kept p: the next p of the grid was dropped because a pair with it
+    leaves D (by the reference's rho), so the point is flagged as sitting on the cut."""
+    m = grid_mixed_equilibrium(game, 21)
+    assert m.pure and m.cut
+    (player, v), = m.cut
+    assert player == 1 and v == pytest.approx(m.p.max()) and m.support(1)[0][0] == pytest.approx(v)
+    step = m.p[1] - m.p[0]
+    ref = reference(game)
+    assert max(ref.rho(v + step, q) for q in m.q) >= 1.0, "the next row has a pair outside D"
+    assert "support on the edge of the kept grid (p = " in m.line()
+    assert m.to_dict()["support_at_cut"] == [{"player": 1, "value": v}]
+    # A support point with its neighbours kept is not flagged: the 201x201 grid's support lies inside.
+    fine = grid_mixed_equilibrium(game, 201)
+    inside = [v for v, _ in fine.support(1) if v < fine.p.max() - 1e-12]
+    assert all((1, v) not in fine.cut for v in inside)
+
+
+def test_a_kept_grid_of_one_pair_is_no_game(game):
+    """With h = 100 only (0, 0) of every grid is kept: no mixed equilibrium is reported for a 1x1 'game'."""
+    g = game.replace(h=100.0)
+    m = grid_mixed_equilibrium(g, 21)
+    assert (len(m.p), len(m.q)) == (1, 1) and m.degenerate and not m.support(1) and not m.support(2)
+    assert "no mixed equilibrium is reported" in m.line() and "w 1.000" not in m.line()
+    assert m.to_dict()["degenerate"] is True
