@@ -188,6 +188,7 @@ class _Context:
         self.system = kkt_system(self.cm)
         self.nlp = efficiency_nlp(self.cm.graphs)
         self.grid = grid
+        self.zoom: CostGrid | None = None
         self.eq = eq
         self.scale = max(1.0, abs(eq.J1), abs(eq.J2))
         self.nit = 0
@@ -275,11 +276,23 @@ def _trade(ctx: _Context, name: str, label: str, found: Sequence[TradePoint | No
 
 
 def _dominated_on_grid(ctx: _Context, J1: float, J2: float) -> int:
-    g = ctx.grid
+    """Points of the check grids (the uniform one and the zoom) that dominate ``(J1, J2)``."""
     tol = DOMINANCE_RTOL * max(1.0, abs(J1), abs(J2))
-    with np.errstate(invalid="ignore"):
-        better = g.admissible & (g.J1 <= J1 + tol) & (g.J2 >= J2 - tol) & ((g.J1 < J1 - tol) | (g.J2 > J2 + tol))
-    return int(better.sum())
+    n = 0
+    for g in (ctx.grid, ctx.zoom):
+        if g is None:
+            continue
+        with np.errstate(invalid="ignore"):
+            better = g.admissible & (g.J1 <= J1 + tol) & (g.J2 >= J2 - tol) & ((g.J1 < J1 - tol) | (g.J2 > J2 + tol))
+        n += int(better.sum())
+    return n
+
+
+def _zoom_box(points: Sequence[tuple[float, float]], margin: float) -> tuple[float, float, float, float]:
+    """``(p0, p1, q0, q1)``: the bounding box of ``points`` widened by ``margin`` on each side, inside ``[0, 1]²``."""
+    ps, qs = [a for a, _ in points], [b for _, b in points]
+    return (max(0.0, min(ps) - margin), min(1.0, max(ps) + margin),
+            max(0.0, min(qs) - margin), min(1.0, max(qs) + margin))
 
 
 def _frontier(ctx: _Context, levels: np.ndarray) -> list[FrontierPoint]:
@@ -383,6 +396,16 @@ def efficiency(
     tol = 1e-9 * ctx.scale
     dominated = egal is not None and (egal.gain1 > tol or egal.gain2 > tol) or (
         util is not None and util.gain1 + util.gain2 > tol)
+    # The uniform grid can miss a dominating set narrower than its spacing (h = 1e-6: the set lies at
+    # p > 0.9999, between the grid's last two columns).  A second grid of as many points covers the
+    # equilibrium, the points found and two spacings of the uniform grid around them.
+    found = [(eq.p, eq.q)] + ([(t.p, t.q) for t in (egal, util, barg) if t is not None] if dominated else [])
+    zoom = _zoom_box(found, 2.0 / (k - 1))
+    zg = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(zoom[0], zoom[1], k),
+                   q=np.linspace(zoom[2], zoom[3], k))
+    ctx.zoom = zg
+    with np.errstate(invalid="ignore"):
+        dom_zoom = zg.admissible & (zg.J1 <= eq.J1) & (zg.J2 >= eq.J2)
     bill_eq = eq.J1 - eq.J2
     bill_min = util.J1 - util.J2 if util is not None else bill_eq
     ratio = bill_eq / bill_min if bill_min > 0 else math.inf
@@ -401,6 +424,7 @@ def efficiency(
         dominating=egal if dominated else None, utilitarian=util if dominated else None,
         bargaining=barg if dominated else None, bill=bill_eq, min_bill=bill_min, overpayment=ratio,
         frontier=tuple(frontier), grid=k, grid_dominating=int(dom_grid.sum()),
+        zoom=zoom, zoom_dominating=int(dom_zoom.sum()),
         ipopt_solves=ctx.solves, ipopt_iterations=ctx.nit, equilibrium_time_s=t_eq,
         wall_time_s=time.perf_counter() - t0,
     )

@@ -116,7 +116,10 @@ class EfficiencyResult:
         ``bill / min_bill`` (``inf`` when ``min_bill`` is 0): the price-of-anarchy ratio.
     frontier : tuple of FrontierPoint
     grid, grid_dominating : int
-        Points per axis of the check grid, and how many of its points dominate the equilibrium.
+        Points per axis of the check grids, and how many points of the uniform one dominate the equilibrium.
+    zoom, zoom_dominating
+        ``(p0, p1, q0, q1)`` of the second check grid (``grid`` points per axis), around the
+        equilibrium and the dominating points found, and how many of its points dominate the equilibrium.
     ipopt_solves, ipopt_iterations : int
     equilibrium_time_s, wall_time_s : float
         Finding and certifying the equilibrium, and everything.
@@ -140,6 +143,8 @@ class EfficiencyResult:
     ipopt_iterations: int
     equilibrium_time_s: float
     wall_time_s: float
+    zoom: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)
+    zoom_dominating: int = 0
 
     @property
     def gain1(self) -> float:
@@ -160,6 +165,7 @@ class EfficiencyResult:
             "bill": self.bill, "min_bill": self.min_bill, "overpayment": _num(self.overpayment),
             "frontier": [f.to_dict() for f in self.frontier],
             "grid": self.grid, "grid_dominating": self.grid_dominating,
+            "zoom": list(self.zoom), "zoom_dominating": self.zoom_dominating,
             "ipopt_solves": self.ipopt_solves, "ipopt_iterations": self.ipopt_iterations,
             "equilibrium_time_s": self.equilibrium_time_s, "wall_time_s": self.wall_time_s,
         }
@@ -168,12 +174,20 @@ class EfficiencyResult:
         lines = [] if game_name is None else [f"game: {game_name}"]
         lines.append(f"equilibrium p* = {self.p:.6f}  q* = {self.q:.6f}   J1 = {self.J1:.8g}  J2 = {self.J2:.8g}   "
                      f"communication bill J1 - J2 = {self.bill:.6g}")
+        k = self.grid
+        zoom = (f"a {k}x{k} grid of [{self.zoom[0]:.6g}, {self.zoom[1]:.6g}] x [{self.zoom[2]:.6g}, "
+                f"{self.zoom[3]:.6g}] around the equilibrium" + (" and the points found" if self.dominated else ""))
         if not self.dominated:
             lines.append("NOT DOMINATED: no admissible point gives both players at least their equilibrium payoff "
-                         f"and one of them more (checked on a {self.grid}x{self.grid} grid)")
+                         f"and one of them more (optimisers started from the {k}x{k} grid of the box; checked on it "
+                         f"and on {zoom})")
         else:
-            lines.append(f"DOMINATED: {self.grid_dominating} of the {self.grid}x{self.grid} grid points leave both "
-                         "players better off; points of the dominating set:")
+            counted = (f"{self.grid_dominating} of the {k}x{k} grid points of the box and {self.zoom_dominating} "
+                       f"of {zoom} leave both players better off")
+            if self.grid_dominating + self.zoom_dominating == 0:
+                counted = (f"found by the optimisers; no point of the {k}x{k} grid of the box nor of {zoom} lies in "
+                           "the dominating set, which is narrower than their spacing")
+            lines.append(f"DOMINATED: {counted}; points of the dominating set:")
             for name, t in (("common gain", self.dominating), ("total gain", self.utilitarian),
                             ("bargaining", self.bargaining)):
                 if t is not None:

@@ -123,3 +123,24 @@ def test_a_grid_too_coarse_to_see_the_dominating_set_still_finds_its_points(resu
     assert coarse.grid_dominating == 0 and coarse.dominated
     for a, b in ((coarse.dominating, fine.dominating), (coarse.bargaining, fine.bargaining)):
         np.testing.assert_allclose([a.gain1, a.gain2], [b.gain1, b.gain2], rtol=1e-6)
+
+
+def test_a_dominating_set_narrower_than_the_grid_is_counted_on_the_zoom_grid(scalar_game):
+    """At h = 1e-6 the dominating set lies at p > 0.9999, between the uniform grid's last two columns: the
+    zoom grid around the equilibrium and the points found samples it, counted as the reference counts it,
+    and the printed statement agrees with the points reported."""
+    g = scalar_game.replace(h=1e-6)
+    r = efficiency(g, frontier_points=0)
+    assert r.dominated and r.dominating.gain1 > 0.1 and r.dominating.gain2 > 0.1
+    assert r.grid_dominating == 0 and r.zoom_dominating > 0
+    p0, p1, q0, q1 = r.zoom
+    assert p0 <= r.p <= p1 and q0 <= r.q <= q1 and p0 <= r.dominating.p <= p1 and q0 <= r.dominating.q <= q1
+    ps, qs = np.linspace(p0, p1, r.grid), np.linspace(q0, q1, r.grid)
+    P, Q = np.meshgrid(ps, qs, indexing="ij")
+    J1, J2 = reference(g).costs_many(P.ravel(), Q.ravel())
+    with np.errstate(invalid="ignore"):
+        n_ref = int(np.sum((J1 <= r.J1) & (J2 >= r.J2)))
+    assert abs(n_ref - r.zoom_dominating) <= 2, (n_ref, r.zoom_dominating)
+    text = r.format()
+    assert f"{r.zoom_dominating} of a {r.grid}x{r.grid} grid of [" in text and "0 of the 101x101 grid points leave" \
+        not in text
