@@ -8,7 +8,8 @@
   equilibrium of the game restricted to a grid;
 * :mod:`.design` — inverse design: the prices ``λ11``, ``λ22`` whose certified
   equilibrium transmits at target rates (a bilevel problem, IPOPT outside,
-  the equilibrium and its implicit derivatives inside);
+  the equilibrium and its implicit derivatives inside, :mod:`.price_map`);
+  :mod:`.design_cost` — the prices that minimise a designer's cost of it;
 * :mod:`.grid` — both costs on a grid of the box, the check every analysis
   starts from;
 * :mod:`.results` — the result types and :class:`AnalysisError`.
@@ -16,10 +17,12 @@
 Their figures are in :mod:`nash.plot.analysis` (this package draws nothing).
 """
 
-from .design import DESIGN_PARAMETERS, DesignError, design, design_for_cost, reachable_rates
+from .design import RATE_TOL, design, reachable_rates
+from .design_cost import COST_TERMS, design_for_cost
 from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
 from .grid import MAX_GRID, CostGrid, cost_grid
 from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
+from .price_map import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS, DesignError
 from .results import (
     AnalysisError,
     BestResponseCurve,
@@ -37,9 +40,12 @@ from .results import (
 )
 
 __all__ = [
+    "COST_TERMS",
+    "DEFAULT_PRICE_BOUNDS",
     "DESIGN_PARAMETERS",
     "MAX_GRID",
     "MAX_MIXED_GRID",
+    "RATE_TOL",
     "AnalysisError",
     "BestResponseCurve",
     "BestResponseEvent",

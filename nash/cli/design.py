@@ -6,8 +6,14 @@ import argparse
 
 from model import OptionError, load_game
 
-from ..analysis import NoEquilibriumError, design, design_for_cost
-from ..analysis.design import COST_TERMS, DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
+from ..analysis import (
+    COST_TERMS,
+    DEFAULT_PRICE_BOUNDS,
+    DESIGN_PARAMETERS,
+    NoEquilibriumError,
+    design,
+    design_for_cost,
+)
 from ..output import check_output_path
 from ..plot import plot_design
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json

@@ -1,0 +1,184 @@
+"""The inner map of a price design: log-prices → the certified equilibrium and its derivatives.
+
+:class:`EquilibriumMap` takes the free prices ``λ = e^u`` to the certified
+equilibrium of the game with those prices (:func:`nash.solve`; where the game
+has several, the one nearest the previous answer) and its derivatives by the
+implicit function theorem (:func:`nash.sensitivity`), cached per point.
+
+A probability held at a bound (``p* = 0`` with ``F1 > 0``: player 1 always
+transmits) does not move with the prices, so its derivative is zero and an
+outer problem would stall there.  The map therefore reports, for a held
+coordinate, the *virtual* position one Newton step on its own first-order
+condition away, ``p̃ = p* − F1/(∂F1/∂p)`` (below 0 while the bound holds, 0
+where it stops holding), with the derivative ``−(∂F1/∂θ)/(∂F1/∂p)``: the map
+is continuous across the bound and its slope tells the outer problem which
+way the bound lets go.
+
+Also the checks both designs (:mod:`.design`, :mod:`.design_cost`) make of
+their free prices and bounds, and where they start.  Only ``lambda11`` and
+``lambda22`` move best responses: ``λ12`` and ``λ21`` change what a player
+pays for the opponent's transmissions, never what it chooses, so naming them
+is an error, as is any other parameter.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from model import (
+    COST_PARAMETERS,
+    Game,
+    ParameterError,
+    cost_model,
+    game_parameter,
+    with_parameters,
+)
+
+from ..equilibrium import solve
+from ..kkt import kkt_system
+from ..sensitivities import SensitivityError, sensitivity, theta_partials
+from .results import AnalysisError, NoEquilibriumError
+
+__all__ = ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "MAX_INNER_FAILURES", "DesignError", "EquilibriumMap",
+           "check_bounds", "check_free", "no_start_error", "start_prices"]
+
+#: The prices a design may move: the ones that enter the players' own first-order conditions.
+DESIGN_PARAMETERS = ("lambda11", "lambda22")
+#: Default bounds of every free price.
+DEFAULT_PRICE_BOUNDS = (1e-3, 1e4)
+#: After this many prices without a certified equilibrium the inner map stops solving (it answers NaN,
+#: which ends IPOPT's line search) and the best point solved so far is the answer: far in a region
+#: without equilibria each failed solve costs a full search of starts.
+MAX_INNER_FAILURES = 100
+
+
+class DesignError(AnalysisError):
+    """A design request that cannot be answered as asked (bad target, a price that cannot move the rates)."""
+
+
+def check_free(game: Game, free: Any) -> list[str]:
+    if isinstance(free, str):
+        free = [free]
+    names = []
+    for n in free:
+        try:
+            names.append(game_parameter(n, game).name)
+        except ParameterError:
+            raise ParameterError(f"unknown free parameter {n!r}: design moves {' and/or '.join(DESIGN_PARAMETERS)}"
+                                 ) from None
+    if not names:
+        raise DesignError("free must name at least one price: lambda11, lambda22")
+    if len(set(names)) != len(names):
+        raise DesignError(f"free names a price twice: {names}")
+    for n in names:
+        if n in ("lambda12", "lambda21"):
+            raise DesignError(f"free parameter {n} cannot move the rates: a price of the opponent's transmissions "
+                              "changes the costs' values, never a best response; free prices are lambda11, lambda22")
+        if n not in DESIGN_PARAMETERS:
+            raise DesignError(f"free parameter {n} is not a communication price; design moves lambda11 and/or "
+                              "lambda22 (use nash.sensitivity for the effect of other parameters)")
+    return names
+
+
+def check_bounds(bounds: Any) -> tuple[float, float]:
+    try:
+        lo, hi = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise DesignError(f"bounds must be a pair (lo, hi) of prices, got {bounds!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise DesignError(f"bounds must satisfy 0 < lo < hi (finite), got ({lo}, {hi})")
+    return lo, hi
+
+
+def start_prices(game: Game, names: list[str], lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """The game's own free prices, the log-prices the design starts from (clipped to the bounds), the clipped."""
+    start = np.array([game_parameter(n, game).value(game) for n in names])
+    clipped = tuple(n for n, v in zip(names, start) if not lo <= v <= hi)
+    return start, np.log(np.clip(start, lo, hi)), clipped
+
+
+def no_start_error(names: list[str], start: np.ndarray, u0: np.ndarray, clipped: tuple[str, ...],
+              bounds: tuple[float, float]) -> NoEquilibriumError:
+    at = ", ".join(f"{n} = {v:g}" for n, v in zip(names, np.exp(u0)))
+    if clipped:
+        own = ", ".join(f"{n} = {v:g}" for n, v in zip(names, start) if n in clipped)
+        where = (f"at its starting prices ({at}: the game's {own} clipped to the price bounds "
+                 f"[{bounds[0]:g}, {bounds[1]:g}])")
+    else:
+        where = f"at its own prices ({at})"
+    return NoEquilibriumError(f"the game has no certified equilibrium {where}: the design starts from one "
+                              "(ccgame analyse no-equilibrium explains why there is none)")
+
+
+class EquilibriumMap:
+    """Log-prices ``u`` → the certified equilibrium and its derivatives, cached per point."""
+
+    def __init__(self, game: Game, names: list[str], sigma: str, truncation: int | None) -> None:
+        self.game, self.names, self.sigma, self.truncation = game, names, sigma, truncation
+        self.cache: dict[tuple[float, ...], Any] = {}
+        self.last: tuple[float, float] | None = None
+        self.solves = 0
+        self.failures = 0
+
+    def game_at(self, u: np.ndarray) -> Game:
+        return with_parameters(self.game, {n: float(math.exp(v)) for n, v in zip(self.names, u)})
+
+    def point(self, u: np.ndarray) -> Any:
+        key = tuple(float(v) for v in u)
+        if key in self.cache:
+            return self.cache[key]
+        if self.failures >= MAX_INNER_FAILURES:
+            return None
+        g = self.game_at(u)
+        self.solves += 1
+        res = solve(g, sigma=self.sigma, truncation=self.truncation)
+        eqs = [e for e in res.equilibria if e.certified]
+        value = None
+        if eqs:
+            ref = self.last
+            eq = eqs[0] if ref is None else min(eqs, key=lambda e: max(abs(e.p - ref[0]), abs(e.q - ref[1])))
+            try:
+                sens = sensitivity(g, eq, wrt=self.names, sigma=self.sigma, truncation=self.truncation)
+            except SensitivityError:
+                sens = None
+            value = (eq, sens, self._virtual(g, eq, sens))
+            self.last = (eq.p, eq.q)
+        else:
+            self.failures += 1
+        self.cache[key] = value
+        return value
+
+    def _virtual(self, g: Game, eq: Any, sens: Any) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(x̃, dx̃/dθ)``: the equilibrium, a held coordinate replaced by its virtual position (module docstring)."""
+        if sens is None:
+            return None
+        x = np.array([eq.p, eq.q])
+        dx = np.vstack([sens.dp, sens.dq])
+        if sens.held == (None, None):
+            return x, dx
+        cm = cost_model(g, self.sigma, self.truncation)
+        pt = kkt_system(cm).at(eq.p, eq.q)
+        dF = theta_partials(cm, eq.p, eq.q)[0][:, [COST_PARAMETERS.index(n) for n in self.names]]
+        JF = pt.jacobian
+        for i, held in enumerate(sens.held):
+            if held is not None and JF[i, i] > 0:
+                x[i] -= pt.F[i] / JF[i, i]
+                dx[i] = -dF[i] / JF[i, i]
+        return x, dx
+
+    def rates(self, u: np.ndarray) -> np.ndarray:
+        v = self.point(u)
+        if v is None:
+            return np.full(2, np.nan)
+        x = np.array([v[0].p, v[0].q]) if v[2] is None else v[2][0]
+        return 1.0 - x
+
+    def jacobian(self, u: np.ndarray) -> np.ndarray:
+        v = self.point(u)
+        if v is None or v[2] is None:
+            return np.full((2, len(u)), np.nan)
+        lam = np.exp(np.asarray(u, dtype=float))
+        return -v[2][1] * lam[None, :]
