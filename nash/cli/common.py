@@ -6,7 +6,8 @@ Exit statuses, for every command:
 ``1``  a valid request without an answer (``eval`` or ``gradient`` at a point
        outside the admissible set, no certified equilibrium, no best
        response — including none admissible against the opponent —, no
-       certified reference) — said on stdout;
+       certified reference, a design that starts from no certified equilibrium
+       or does not reach its target) — said on stdout;
 ``2``  bad input (file, field, option, number out of range, a game whose
        numbers overflow double precision) — one line on stderr naming the
        field, the expected and the found;
