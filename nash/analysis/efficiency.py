@@ -296,14 +296,17 @@ def _zoom_box(points: Sequence[tuple[float, float]], margin: float) -> tuple[flo
 
 
 def _frontier(ctx: _Context, levels: np.ndarray) -> list[FrontierPoint]:
-    """``min J1 s.t. J2 ≥ t`` for each level, by continuation (and from the grid's best feasible point)."""
+    """``min J1 s.t. J2 ≥ t`` for each level, by continuation (and from each check grid's best feasible point)."""
     g = ctx.grid
     out: list[FrontierPoint] = []
     prev: tuple[float, float] | None = None
     for t in levels:
-        with np.errstate(invalid="ignore"):
-            feasible = g.admissible & (g.J2 >= t)
-        starts = [s for s in (prev, _grid_best(g.J1, feasible, g)) if s is not None]
+        starts = [prev]
+        for grid in (g, ctx.zoom):
+            if grid is not None:
+                with np.errstate(invalid="ignore"):
+                    starts.append(_grid_best(grid.J1, grid.admissible & (grid.J2 >= t), grid))
+        starts = [s for s in starts if s is not None]
         best = None
         for x0 in starts:
             x, _, ok, lam = ctx.run("frontier", x0, float(t))

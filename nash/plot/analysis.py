@@ -48,9 +48,16 @@ def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLik
     ax.scatter(J1, J2, s=3, color="0.8", label=f"attainable (J1, J2), {result.grid}x{result.grid} grid", zorder=1)
     with np.errstate(invalid="ignore"):
         dom = ok & (g.J1 <= result.J1) & (g.J2 >= result.J2)
-    if dom.any():
-        ax.scatter(g.J1[dom], g.J2[dom], s=6, color="C2", alpha=0.6, label="grid points dominating the equilibrium",
-                   zorder=2)
+    # The zoom grid around the equilibrium and the points found (it sees a set narrower than the box grid's spacing).
+    p0, p1, q0, q1 = result.zoom
+    z = cost_grid(game, p=np.linspace(p0, p1, result.grid), q=np.linspace(q0, q1, result.grid))
+    with np.errstate(invalid="ignore"):
+        zdom = z.admissible & (z.J1 <= result.J1) & (z.J2 >= result.J2)
+    J1d = np.concatenate([g.J1[dom], z.J1[zdom]])
+    J2d = np.concatenate([g.J2[dom], z.J2[zdom]])
+    if J1d.size:
+        ax.scatter(J1d, J2d, s=6, color="C2", alpha=0.6, zorder=2,
+                   label="check-grid points dominating the equilibrium (box and zoom grids)")
     if result.frontier:
         ax.plot([f.J1 for f in result.frontier], [f.J2 for f in result.frontier], "k-", lw=1.6,
                 label="Pareto frontier (min J1 s.t. J2 >= t)", zorder=3)

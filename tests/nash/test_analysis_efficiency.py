@@ -144,3 +144,12 @@ def test_a_dominating_set_narrower_than_the_grid_is_counted_on_the_zoom_grid(sca
     text = r.format()
     assert f"{r.zoom_dominating} of a {r.grid}x{r.grid} grid of [" in text and "0 of the 101x101 grid points leave" \
         not in text
+
+
+def test_the_frontier_of_a_narrow_dominating_set_starts_from_the_zoom_grid(scalar_game):
+    """At h = 1e-6 the box grid has no point near the frontier; started from the zoom grid too, every
+    frontier point is undominated on both grids and J1 rises with the level, as on a frontier."""
+    r = efficiency(scalar_game.replace(h=1e-6), frontier_points=5)
+    assert len(r.frontier) >= 4 and all(f.dominated_by_grid == 0 for f in r.frontier)
+    J1 = [f.J1 for f in r.frontier]
+    assert np.all(np.diff(J1) > 0)

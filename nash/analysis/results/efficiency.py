@@ -172,8 +172,8 @@ class EfficiencyResult:
         if self.frontier:
             bad = sum(f.dominated_by_grid > 0 for f in self.frontier)
             lines.append(f"Pareto frontier of (J1, -J2): {len(self.frontier)} points (min J1 s.t. J2 >= t), "
-                         + ("every one non-dominated on the grid" if not bad else
-                            f"{bad} dominated by a grid point (not optimal)"))
+                         + ("every one non-dominated on the check grids" if not bad else
+                            f"{bad} dominated by a check-grid point (not optimal)"))
             step = max(1, len(self.frontier) // 8)
             for f in self.frontier[::step]:
                 w = f"{f.weight:.4g}" if math.isfinite(f.weight) else "-"
