@@ -1,4 +1,4 @@
-"""The analyses' figures, drawn with matplotlib on an Agg canvas (no window ever opens).
+"""The analyses' figures (:mod:`nash.analysis`).
 
 :func:`plot_efficiency` — the cost plane with the attainable set, the Pareto
 frontier, the equilibrium, the set that dominates it and the points chosen in
@@ -6,8 +6,8 @@ it, and (with a sweep) how the inefficiency moves with the prices;
 :func:`plot_no_equilibrium` — both best-response curves with where they jump
 or stop existing, the smallest pure ε-equilibrium and the mixed equilibrium
 of the finest grid; :func:`plot_design` — the rates the prices can reach, the
-target and the outer iterates.  Files are written by
-:func:`nash.plot.save_figure` (failures name the path).
+target and the outer iterates (the rates from
+:func:`nash.analysis.design.reachable_rates`).
 """
 
 from __future__ import annotations
@@ -15,28 +15,17 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from model import Game, with_parameters
+from model import Game
 
-from ..equilibrium import solve
+from ..analysis import DesignResult, EfficiencyResult, EfficiencySweep, NoEquilibriumResult, cost_grid
+from ..analysis.design import reachable_rates
 from ..output import check_output_path
-from ..plot import save_figure
-from .grid import cost_grid
-from .results import DesignResult, EfficiencyResult, EfficiencySweep, NoEquilibriumResult
+from .base import new_figure, save_figure
 
-__all__ = ["plot_design", "plot_efficiency", "plot_no_equilibrium", "reachable_rates"]
-
-
-def _figure(width: float, height: float) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+__all__ = ["plot_design", "plot_efficiency", "plot_no_equilibrium"]
 
 
 def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLike,
@@ -44,7 +33,7 @@ def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLik
     """The cost plane (``J1`` right is worse for player 1, ``J2`` up is better for player 2), and the sweep."""
     path = check_output_path(path, "plot file", plot=True)
     g = cost_grid(game, result.grid)
-    fig = _figure(11.0 if sweep is not None else 6.5, 5.0)
+    fig = new_figure(11.0 if sweep is not None else 6.5, 5.0)
     ax = fig.add_subplot(1, 2 if sweep is not None else 1, 1)
     ok = g.admissible
     J1, J2 = g.J1[ok], g.J2[ok]
@@ -59,9 +48,16 @@ def plot_efficiency(game: Game, result: EfficiencyResult, path: str | os.PathLik
     ax.scatter(J1, J2, s=3, color="0.8", label=f"attainable (J1, J2), {result.grid}x{result.grid} grid", zorder=1)
     with np.errstate(invalid="ignore"):
         dom = ok & (g.J1 <= result.J1) & (g.J2 >= result.J2)
-    if dom.any():
-        ax.scatter(g.J1[dom], g.J2[dom], s=6, color="C2", alpha=0.6, label="grid points dominating the equilibrium",
-                   zorder=2)
+    # The zoom grid around the equilibrium and the points found (it sees a set narrower than the box grid's spacing).
+    p0, p1, q0, q1 = result.zoom
+    z = cost_grid(game, p=np.linspace(p0, p1, result.grid), q=np.linspace(q0, q1, result.grid))
+    with np.errstate(invalid="ignore"):
+        zdom = z.admissible & (z.J1 <= result.J1) & (z.J2 >= result.J2)
+    J1d = np.concatenate([g.J1[dom], z.J1[zdom]])
+    J2d = np.concatenate([g.J2[dom], z.J2[zdom]])
+    if J1d.size:
+        ax.scatter(J1d, J2d, s=6, color="C2", alpha=0.6, zorder=2,
+                   label="check-grid points dominating the equilibrium (box and zoom grids)")
     if result.frontier:
         ax.plot([f.J1 for f in result.frontier], [f.J2 for f in result.frontier], "k-", lw=1.6,
                 label="Pareto frontier (min J1 s.t. J2 >= t)", zorder=3)
@@ -114,7 +110,7 @@ def plot_no_equilibrium(game: Game, result: NoEquilibriumResult, path: str | os.
                         title: str | None = None) -> Path:
     """Both best-response curves, their jumps, the ε-equilibrium and the grid's mixed equilibrium."""
     path = check_output_path(path, "plot file", plot=True)
-    fig = _figure(6.5, 5.6)
+    fig = new_figure(6.5, 5.6)
     ax = fig.add_subplot()
     g = cost_grid(game, 121)
     P, Q = np.meshgrid(g.p, g.q, indexing="ij")
@@ -145,8 +141,9 @@ def plot_no_equilibrium(game: Game, result: NoEquilibriumResult, path: str | os.
         ax.plot(eps.p, eps.q, "k*", ms=12, mfc="gold", zorder=6, label=f"smallest pure eps = {eps.epsilon:.3g}")
     for p, q, _ in result.rejected:
         ax.plot(p, q, "kx", ms=9, mew=2, label="KKT point set aside")
-    if result.mixed:
-        m = result.mixed[-1]
+    solved = [m for m in result.mixed if not m.degenerate]
+    if solved:
+        m = solved[-1]
         s1, s2 = m.support(1), m.support(2)
         for pv, w1 in s1:
             for qv, w2 in s2:
@@ -164,26 +161,16 @@ def plot_no_equilibrium(game: Game, result: NoEquilibriumResult, path: str | os.
     return path
 
 
-def reachable_rates(game: Game, free: tuple[str, ...], bounds: tuple[float, float], points: int = 12
-                    ) -> list[tuple[tuple[float, ...], tuple[float, float]]]:
-    """Rates of the certified equilibria on a log grid of the free prices (one solve each)."""
-    axes = [np.geomspace(bounds[0], bounds[1], points) for _ in free]
-    mesh = np.meshgrid(*axes, indexing="ij")
-    out = []
-    for idx in np.ndindex(*mesh[0].shape):
-        values = {n: float(m[idx]) for n, m in zip(free, mesh)}
-        eqs = [e for e in solve(with_parameters(game, values)).equilibria if e.certified]
-        for e in eqs[:1]:
-            out.append((tuple(values.values()), (1.0 - e.p, 1.0 - e.q)))
-    return out
-
-
-def plot_design(game: Game, result: DesignResult, path: str | os.PathLike, bounds: tuple[float, float] = (0.1, 1e3),
+def plot_design(game: Game, result: DesignResult, path: str | os.PathLike, bounds: tuple[float, float] | None = None,
                 points: int = 12, title: str | None = None) -> Path:
-    """The rates a grid of prices reaches, the target, the outer iterates and the designed point."""
+    """The rates a grid of prices reaches, the target, the outer iterates and the designed point.
+
+    The grid spans ``bounds``, by default the bounds the design itself used (``result.bounds``).
+    """
     path = check_output_path(path, "plot file", plot=True)
+    bounds = tuple(result.bounds) if bounds is None else bounds
     reach = reachable_rates(game, result.free, bounds, points)
-    fig = _figure(6.5, 5.6)
+    fig = new_figure(6.5, 5.6)
     ax = fig.add_subplot()
     if reach:
         r = np.array([b for _, b in reach])
