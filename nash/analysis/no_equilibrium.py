@@ -179,8 +179,8 @@ def _differs(s_a: str, x_a: float, s_b: str, x_b: float, step: float) -> bool:
 
 
 #: Events located within one grid cell at most (each bisection finds the first change in what is left); the
-#: examples' sliver next to p = 0.673 holds 5.
-MAX_EVENTS_PER_CELL = 8
+#: example's sliver next to p = 0.673, where q sits within 1e-8 of the edge of D, holds 9.
+MAX_EVENTS_PER_CELL = 16
 
 
 def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | None) -> list[BestResponseEvent]:
