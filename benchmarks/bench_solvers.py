@@ -105,7 +105,7 @@ def bench_game(name: str, path: Path, repeat: int, pgd_repeat: int, certify: boo
     solve(game)
     build = time.perf_counter() - t0
     e = ref.equilibria[0]
-    cm = cost_model(game, "exact")
+    cm = cost_model(game)                   # the backend the default solve takes ("auto")
     theta = ca.DM(cm.theta)      # built once, as a solver holds it
     floor = median_call(lambda: cm.costs(e.p, e.q, theta))
     kernel = kernel_time(cm, e.p, e.q)

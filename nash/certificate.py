@@ -23,7 +23,15 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from model import Game, OptionError, check_positive, check_probability, cost_model, resolve_truncation
+from model import (
+    Game,
+    OptionError,
+    check_positive,
+    check_probability,
+    cost_model,
+    resolve_sigma,
+    resolve_truncation,
+)
 
 from .best_response import BestResponseResult, global_best_response, player_problem
 from .kkt import KKTSystem, kkt_system
@@ -110,7 +118,7 @@ def certify(
     game: Game,
     p: float,
     q: float,
-    sigma: str = "exact",
+    sigma: str = "auto",
     truncation: int | None = None,
     *,
     rtol: float = DEFAULT_GAIN_RTOL,
@@ -145,6 +153,7 @@ def certify(
     """
     p = check_probability("p", p)
     q = check_probability("q", q)
+    sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     rtol, xtol = check_positive("rtol", rtol), check_positive("xtol", xtol)
     if best_responses is not None:

@@ -14,6 +14,7 @@ from .exact import ExactSigma, SymbolicExactSigma
 from .registry import (
     AUTO,
     AUTO_EXACT_MAX_N,
+    AUTO_SYMBOLIC_MAX_N,
     SIGMA_BACKENDS,
     SIGMA_CHOICES,
     check_size,
@@ -28,6 +29,7 @@ from .truncated import DEFAULT_TRUNCATION, MAX_TRUNCATION, TruncatedSigma
 __all__ = [
     "AUTO",
     "AUTO_EXACT_MAX_N",
+    "AUTO_SYMBOLIC_MAX_N",
     "DEFAULT_TRUNCATION",
     "MAX_TRUNCATION",
     "SIGMA_BACKENDS",

@@ -15,6 +15,7 @@ from .truncated import DEFAULT_TRUNCATION, MAX_TRUNCATION, TruncatedSigma
 __all__ = [
     "AUTO",
     "AUTO_EXACT_MAX_N",
+    "AUTO_SYMBOLIC_MAX_N",
     "SIGMA_BACKENDS",
     "SIGMA_CHOICES",
     "check_size",
@@ -38,16 +39,23 @@ SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
 #: Python GMRES has a fixed cost), 0.8–12 / 2.8–9 ms at n = 8, 22–44 / 5–11 ms at n = 16;
 #: the certified solve 1.2–1.7 / 1.1–1.9 s at n = 8 and 12–17 / 3.4–8.9 s at n = 16.
 AUTO_EXACT_MAX_N = 8
+#: Largest n for which ``"auto"`` takes the refined symbolic solve (``"exact-symbolic"``): its
+#: scalar graph is small there (n = 2: about 3000 instructions) and faster to evaluate than the
+#: LU node's MX graph, with the same accuracy (see :class:`~model.sigma.exact.SymbolicExactSigma`).
+AUTO_SYMBOLIC_MAX_N = 2
 
 
 def choose_sigma(n: int) -> str:
-    """The backend ``sigma="auto"`` takes for a game of size ``n``: exact while small, then structured.
+    """The backend ``sigma="auto"`` takes for a game of size ``n``: the refined symbolic solve for the
+    smallest games, the LU node while small, then structured.
 
     Raises
     ------
     ProblemSizeError
         No backend fits the game (see :func:`check_size`).
     """
+    if n <= AUTO_SYMBOLIC_MAX_N:
+        return "exact-symbolic"
     order = ("exact", "structured") if n <= AUTO_EXACT_MAX_N else ("structured", "exact")
     for name in order:
         if SIGMA_BACKENDS[name]().estimate(n).excess() is None:

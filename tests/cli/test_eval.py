@@ -22,7 +22,7 @@ def test_eval_json_matches_the_reference(capsys, scalar_game):
     np.testing.assert_allclose(d["Sigma"], ref.Sigma(0.5, 0.6), rtol=EVAL_RTOL)
     np.testing.assert_allclose(d["rho"], ref.rho(0.5, 0.6), rtol=1e-9)
     np.testing.assert_allclose(d["J_tilde_star"], ref.J_tilde_star, rtol=EVAL_RTOL)
-    assert d["admissible"] is True and d["truncation_bound"] is None and d["sigma"] == "exact"
+    assert d["admissible"] is True and d["truncation_bound"] is None and d["sigma"] == "exact-symbolic"
 
 
 def test_eval_backends_agree_within_reported_bound(capsys, scalar_game):

@@ -24,7 +24,7 @@ PRINTED_ATOL = 1e-9
 def test_cli_solve_json(capsys, scalar_game):
     code, out, _ = run_cli(capsys, "solve", SCALAR, "--json")
     d = json.loads(out)
-    assert code == 0 and d["method"] == "mcp" and d["sigma"] == "exact" and d["success"] is True
+    assert code == 0 and d["method"] == "mcp" and d["sigma"] == "exact-symbolic" and d["success"] is True
     (e,) = d["equilibria"]
     assert e["certified"] is True and len(e["deviation_gain"]) == 2
     np.testing.assert_allclose([e["p"], e["q"]], reference_equilibrium(scalar_game), atol=1e-8)

@@ -18,8 +18,8 @@ from model import (
     discretize,
     spectral_radius,
 )
-from model.admissible import DENSE_MAX_N, _radius
-from model.sigma import AUTO_EXACT_MAX_N, check_size, make_sigma_backend
+from model.admissible import DENSE_MAX_N
+from model.sigma import AUTO_EXACT_MAX_N, AUTO_SYMBOLIC_MAX_N, check_size, make_sigma_backend
 from model.sigma.structured import StructuredSigma, sigma_function
 from model.stein import mask_vech, stein_matrix
 from model.structured_stein import StructuredStein, structured_stein
@@ -107,7 +107,7 @@ def test_rho_by_arnoldi_equals_the_dense_eigenvalues(seed, n):
     s = StructuredStein(em.Phi, em.W)
     T = stein_matrix(em)
     for p, q in [(0.3, 0.4), (0.9, 0.8), (0.0, 0.7), (1.0, 1.0), (0.5, 0.0)]:
-        want = _radius(mask_vech(p, q, n)[:, None] * T)
+        want = float(np.max(np.abs(np.linalg.eigvals(mask_vech(p, q, n)[:, None] * T))))   # dense, by numpy
         np.testing.assert_allclose(s.rho(p, q), want, rtol=RHO_RTOL, err_msg=f"(p, q) = ({p}, {q})")
 
 
@@ -171,7 +171,8 @@ def test_spectral_radius_above_the_dense_size_uses_the_structured_route():
 
 
 def test_auto_chooses_by_size_and_never_a_backend_that_cannot_fit():
-    assert choose_sigma(1) == choose_sigma(AUTO_EXACT_MAX_N) == "exact"
+    assert choose_sigma(1) == choose_sigma(AUTO_SYMBOLIC_MAX_N) == "exact-symbolic"
+    assert choose_sigma(AUTO_SYMBOLIC_MAX_N + 1) == choose_sigma(AUTO_EXACT_MAX_N) == "exact"
     assert choose_sigma(AUTO_EXACT_MAX_N + 1) == choose_sigma(50) == "structured"
     for n in (1, 5, 30, 50):
         check_size(make_sigma_backend(choose_sigma(n)), n)

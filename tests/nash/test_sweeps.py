@@ -121,7 +121,7 @@ def test_an_existing_file_is_kept_and_another_sweep_is_not_resumed(scalar_game, 
         sweep(scalar_game, {"lambda11": [20.0, 25.0, 30.0]}, out, workers=0, resume=True, progress=False)
     with pytest.raises(SweepFileError, match="different sweep: the game's lambda22 is 15.0 there, 16.0 here"):
         sweep(scalar_game.replace(lambda22=16.0), {"lambda11": [20.0, 25.0]}, out, workers=0, resume=True)
-    with pytest.raises(SweepFileError, match="option sigma is 'exact' there, 'truncated' here"):
+    with pytest.raises(SweepFileError, match="option sigma is 'exact-symbolic' there, 'truncated' here"):
         sweep(scalar_game, {"lambda11": [20.0, 25.0]}, out, workers=0, resume=True, sigma="truncated")
     done = sweep(scalar_game, {"lambda11": [20.0, 25.0]}, out, workers=0, resume=True, progress=False)
     assert done.n_skipped == 2 and done.n_computed == 0 and done.complete
