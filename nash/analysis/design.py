@@ -45,6 +45,7 @@ from .price_map import (
     MAX_INNER_FAILURES,
     DesignError,
     EquilibriumMap,
+    PriceCallback,
     check_bounds,
     check_free,
     no_start_error,
@@ -70,59 +71,6 @@ def _check_target(target: Any) -> tuple[float, float]:
                               f"step, strictly between never and always), got {r}")
     return r1, r2
 
-
-
-class _Rates(ca.Callback):
-    """``u -> (1 − p*, 1 − q*)`` for IPOPT, with the implicit-function Jacobian."""
-
-    def __init__(self, inner: EquilibriumMap, n: int) -> None:
-        ca.Callback.__init__(self)
-        self.inner, self.n = inner, n
-        self.construct("rates", {"enable_fd": False})
-
-    def get_n_in(self) -> int:
-        return 1
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.n, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(2, 1)
-
-    def eval(self, arg: list) -> list:
-        return [ca.DM(self.inner.rates(np.array(arg[0]).ravel()))]
-
-    def has_jacobian(self) -> bool:
-        return True
-
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
-        self._jac = _RatesJacobian(name, self.inner, self.n, opts)
-        return self._jac
-
-
-class _RatesJacobian(ca.Callback):
-    def __init__(self, name: str, inner: EquilibriumMap, n: int, opts: dict) -> None:
-        ca.Callback.__init__(self)
-        self.inner, self.n = inner, n
-        self.construct(name, opts)
-
-    def get_n_in(self) -> int:
-        return 2
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.n, 1) if i == 0 else ca.Sparsity.dense(2, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(2, self.n)
-
-    def eval(self, arg: list) -> list:
-        return [ca.DM(self.inner.jacobian(np.array(arg[0]).ravel()))]
 
 
 def design(
@@ -187,7 +135,7 @@ def design(
     inner = EquilibriumMap(game, names, sigma, truncation)
     if inner.point(u0) is None:
         raise no_start_error(names, start, u0, clipped, (lo, hi))
-    cb = _Rates(inner, len(names))
+    cb = PriceCallback("rates", len(names), 2, inner.rates, inner.jacobian)
     n = len(names)
     # Gauss-Newton in IPOPT: the residual r is a variable, r = R(u) - target a constraint whose Jacobian
     # comes from the sensitivity, and the Hessian of the Lagrangian is that of 0.5 |r|^2 alone (the

@@ -26,6 +26,7 @@ from .price_map import (
     DESIGN_PARAMETERS,
     DesignError,
     EquilibriumMap,
+    PriceCallback,
     check_bounds,
     check_free,
     no_start_error,
@@ -91,57 +92,6 @@ class _CostMap:
         return w @ t[1]
 
 
-class _Cost(ca.Callback):
-    def __init__(self, cost: _CostMap, n: int) -> None:
-        ca.Callback.__init__(self)
-        self.cost, self.n = cost, n
-        self.construct("designer_cost", {"enable_fd": False})
-
-    def get_n_in(self) -> int:
-        return 1
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.n, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(1, 1)
-
-    def eval(self, arg: list) -> list:
-        return [ca.DM(self.cost.value(np.array(arg[0]).ravel()))]
-
-    def has_jacobian(self) -> bool:
-        return True
-
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
-        self._jac = _CostGradient(name, self.cost, self.n, opts)
-        return self._jac
-
-
-class _CostGradient(ca.Callback):
-    def __init__(self, name: str, cost: _CostMap, n: int, opts: dict) -> None:
-        ca.Callback.__init__(self)
-        self.cost, self.n = cost, n
-        self.construct(name, opts)
-
-    def get_n_in(self) -> int:
-        return 2
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.n, 1) if i == 0 else ca.Sparsity.dense(1, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(1, self.n)
-
-    def eval(self, arg: list) -> list:
-        return [ca.DM(self.cost.gradient(np.array(arg[0]).ravel())).T]
-
-
 def design_for_cost(
     game: Game,
     cost: dict[str, float],
@@ -190,7 +140,7 @@ def design_for_cost(
     if not math.isfinite(c0):
         raise no_start_error(names, start, u0, clipped, (lo, hi))
     n = len(names)
-    cb = _Cost(cmap, n)
+    cb = PriceCallback("designer_cost", n, 1, cmap.value, cmap.gradient)
     u = ca.MX.sym("u", n)
     scale = max(1.0, abs(c0))
     solver = ca.nlpsol("design_cost", "ipopt", {"x": u, "f": cb(u) / scale},

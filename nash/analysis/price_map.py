@@ -24,8 +24,10 @@ is an error, as is any other parameter.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from model import (
@@ -43,7 +45,7 @@ from ..sensitivities import SensitivityError, sensitivity, theta_partials
 from .results import AnalysisError, NoEquilibriumError
 
 __all__ = ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "MAX_INNER_FAILURES", "DesignError", "EquilibriumMap",
-           "check_bounds", "check_free", "no_start_error", "start_prices"]
+           "PriceCallback", "check_bounds", "check_free", "no_start_error", "start_prices"]
 
 #: The prices a design may move: the ones that enter the players' own first-order conditions.
 DESIGN_PARAMETERS = ("lambda11", "lambda22")
@@ -182,3 +184,65 @@ class EquilibriumMap:
             return np.full((2, len(u)), np.nan)
         lam = np.exp(np.asarray(u, dtype=float))
         return -v[2][1] * lam[None, :]
+
+
+class PriceCallback(ca.Callback):
+    """``u -> value(u)`` (``m`` outputs of ``n`` log-prices) for IPOPT, its Jacobian from ``jacobian(u)`` (m×n).
+
+    The outer problems of both designs see the equilibrium map through this:
+    the values and the implicit-function Jacobian are numbers computed outside
+    CasADi, so the Jacobian is supplied as a second Callback rather than
+    differentiated.
+    """
+
+    def __init__(self, name: str, n: int, m: int, value: Callable[[np.ndarray], np.ndarray],
+                 jacobian: Callable[[np.ndarray], np.ndarray]) -> None:
+        ca.Callback.__init__(self)
+        self.n, self.m, self.value, self.jac = n, m, value, jacobian
+        self.construct(name, {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.n, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.m, 1)
+
+    def eval(self, arg: list) -> list:
+        return [ca.DM(np.asarray(self.value(np.array(arg[0]).ravel()), dtype=float).reshape(self.m, 1))]
+
+    def has_jacobian(self) -> bool:
+        return True
+
+    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
+        # CasADi keeps no reference to the Jacobian Callback: this object must.
+        self._jacobian_callback = _PriceJacobian(name, self, opts)
+        return self._jacobian_callback
+
+
+class _PriceJacobian(ca.Callback):
+    def __init__(self, name: str, of: PriceCallback, opts: dict) -> None:
+        ca.Callback.__init__(self)
+        self.of = of
+        self.construct(name, opts)
+
+    def get_n_in(self) -> int:
+        return 2                                  # the input and the (unused) output of the Callback
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.of.n, 1) if i == 0 else ca.Sparsity.dense(self.of.m, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.of.m, self.of.n)
+
+    def eval(self, arg: list) -> list:
+        J = np.asarray(self.of.jac(np.array(arg[0]).ravel()), dtype=float).reshape(self.of.m, self.of.n)
+        return [ca.DM(J)]
