@@ -293,16 +293,7 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
     def certify_end(x: float, towards: float) -> float:
         # Arnoldi's ρ can be a neighbour of the Perron root (clustered spectra), so an end is
         # also checked by the exact test (I − L/r)⁻¹(I) ≻ 0 and moved inwards until it passes.
-        step = 4 * np.finfo(float).eps * max(abs(x), abs(towards - x))
-        direction = 1.0 if towards > x else -1.0
-        for _ in range(200):
-            if certified(x):
-                return float(x)
-            x += direction * step
-            step *= 2.0
-            if (towards - x) * direction <= 0.0:
-                return float(towards)
-        return float(towards)
+        return _move_until(certified, x, towards, 4 * np.finfo(float).eps * max(abs(x), abs(towards - x)), 200)
 
     out: list[tuple[float, float]] = []
     for lo, hi in itertools.pairwise(cuts):
@@ -323,14 +314,18 @@ def _inside(radius, r: float, x: float, towards: float) -> float:
     finds the end inside.
     """
     eps = np.finfo(float).eps
-    width = abs(towards - x)
+    level = r - 64 * eps
     # The first step clears the 64-ulp room at once where ρ has a slope of order
     # one (the usual case: one or two evaluations); flatter edges double on.
-    step = 128 * eps * max(abs(x), width, np.finfo(float).tiny)
-    level = r - 64 * eps
+    step = 128 * eps * max(abs(x), abs(towards - x), np.finfo(float).tiny)
+    return _move_until(lambda v: radius(v) <= level, x, towards, step, 1100)
+
+
+def _move_until(ok, x: float, towards: float, step: float, steps: int) -> float:
+    """``x`` moved towards ``towards`` by steps doubling from ``step`` until ``ok`` holds, never past ``towards``."""
     direction = 1.0 if towards > x else -1.0
-    for _ in range(1100):
-        if radius(x) <= level:
+    for _ in range(steps):
+        if ok(x):
             return float(x)
         x += direction * step
         step *= 2.0
