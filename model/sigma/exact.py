@@ -71,8 +71,8 @@ class SymbolicExactSigma(ExactSigma):
     elimination: about 20 % more instructions), brings that to 7e-12, as
     accurate as the LU node of :class:`ExactSigma`.  For the smallest games
     (n ≤ :data:`~model.sigma.registry.AUTO_SYMBOLIC_MAX_N`) the scalar graph
-    evaluates several times faster than the MX graph with its LU node, so
-    ``sigma="auto"`` takes it there; it also gives what only a scalar graph
+    is small and the paper's examples solve 15–30 % faster on it than on the
+    MX graph with its LU node, so ``sigma="auto"`` takes it there; it also gives what only a scalar graph
     can: printed expressions and self-contained C code (:mod:`nash.symbolic`).
     """
 

@@ -40,8 +40,9 @@ SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
 #: the certified solve 1.2–1.7 / 1.1–1.9 s at n = 8 and 12–17 / 3.4–8.9 s at n = 16.
 AUTO_EXACT_MAX_N = 8
 #: Largest n for which ``"auto"`` takes the refined symbolic solve (``"exact-symbolic"``): its
-#: scalar graph is small there (n = 2: about 3000 instructions) and faster to evaluate than the
-#: LU node's MX graph, with the same accuracy (see :class:`~model.sigma.exact.SymbolicExactSigma`).
+#: scalar graph is small there (n = 2: about 3000 instructions), the paper's examples solve
+#: 15–30 % faster on it than on the LU node's MX graph, and it is as accurate (see
+#: :class:`~model.sigma.exact.SymbolicExactSigma`); at n = 4 its solve already takes seconds.
 AUTO_SYMBOLIC_MAX_N = 2
 
 
