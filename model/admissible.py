@@ -44,6 +44,8 @@ __all__ = [
 DENSE_MAX_N = 8
 #: Points per unit of the scan that brackets the edges of D along a line above DENSE_MAX_N.
 EDGE_SCAN = 10
+#: Width to which :func:`admissible_intervals` bisects an edge of ``D`` above :data:`DENSE_MAX_N`.
+EDGE_XTOL = 1e-13
 
 _dgeev = sla.lapack.dgeev
 _dggev = sla.lapack.dggev
@@ -254,54 +256,53 @@ def _intervals(A0: np.ndarray, A1: np.ndarray, r: float) -> list[tuple[float, fl
 
 
 def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> list[tuple[float, float]]:
-    """:func:`admissible_intervals` above :data:`DENSE_MAX_N`: a scan of ρ, each crossing refined by Brent.
+    """:func:`admissible_intervals` above :data:`DENSE_MAX_N`: a scan of the exact test, each change bisected.
 
-    The pencil of the dense route would be N(N+1)/2 square (1275 at n = 25);
-    here ``ρ`` (Arnoldi, :meth:`~model.structured_stein.StructuredStein.rho`)
-    is sampled at :data:`EDGE_SCAN` + 1 points and every change of side of the
-    level ``r`` between neighbours is located by :func:`scipy.optimize.brentq`
-    (ρ is smooth where its Perron root is simple), then moved inside as by the
-    dense route, and further until the exact test ``(I − L/r)⁻¹(I) ≻ 0``
-    (:meth:`~model.structured_stein.StructuredStein.admissible`) passes there:
-    Arnoldi's ρ can be a neighbour of the Perron root on clustered spectra, and
-    an end outside ``D`` would show a best-response scan the meaningless values
-    of the linear solve there (measured: formation game, n = 16, exact
-    backend, a certificate "beaten by scan").  Unlike the dense route it can
-    miss a component of ``D`` narrower than the scan's step.
+    The pencil of the dense route would be N(N+1)/2 square (1275 at n = 25).
+    Here no eigenvalue is computed at all: ``ρ < r`` holds exactly when ``(I −
+    L/r)⁻¹(I) ≻ 0`` (:meth:`~model.structured_stein.StructuredStein.admissible`,
+    one preconditioned solve), so that test is sampled at :data:`EDGE_SCAN` + 1
+    points and every change between neighbours is bisected down to
+    :data:`EDGE_XTOL`, keeping the side that passes.  Every end returned
+    passes the test; Arnoldi's ``ρ``, which on clustered spectra can return a
+    neighbour of the Perron root, plays no part (measured, formation game at
+    n = 30: the intervals of a certificate in 1 s instead of 9 s of ARPACK).
+    Unlike the dense route this can miss a component of ``D`` narrower than the
+    scan's step.
     """
-    from scipy.optimize import brentq
-
     s = structured_stein(model)
 
-    def radius(x: float) -> float:
-        with np.errstate(over="ignore", invalid="ignore"):
-            return s.rho(x, y) if player == 1 else s.rho(y, x)
-
-    xs = np.linspace(0.0, 1.0, EDGE_SCAN + 1)
-    inside = [radius(float(x)) < r for x in xs]
-    cuts = [0.0]
-    for k in range(EDGE_SCAN):
-        if inside[k] != inside[k + 1]:
-            cuts.append(float(brentq(lambda x: radius(x) - r, xs[k], xs[k + 1], xtol=1e-15, rtol=1e-15)))
-    cuts.append(1.0)
-    def certified(x: float) -> bool:
+    def inside(x: float) -> bool:
         # A solve that needs more than SIGN_MAXITER iterations (within ~1e-4 of the level)
-        # counts as a failure: the end moves inwards, never out.
+        # counts as a failure: an end moves inwards, never out.
         a, b = (x, y) if player == 1 else (y, x)
-        return s.admissible(a, b, level=r, maxiter=SIGN_MAXITER)[0]
+        with np.errstate(over="ignore", invalid="ignore"):
+            return s.admissible(a, b, level=r, maxiter=SIGN_MAXITER)[0]
 
-    def certify_end(x: float, towards: float) -> float:
-        # Arnoldi's ρ can be a neighbour of the Perron root (clustered spectra), so an end is
-        # also checked by the exact test (I − L/r)⁻¹(I) ≻ 0 and moved inwards until it passes.
-        return _move_until(certified, x, towards, 4 * np.finfo(float).eps * max(abs(x), abs(towards - x)), 200)
+    def edge(good: float, bad: float) -> float:
+        while abs(bad - good) > EDGE_XTOL * max(1.0, abs(good)):
+            mid = 0.5 * (good + bad)
+            if inside(mid):
+                good = mid
+            else:
+                bad = mid
+        return good
 
+    xs = np.linspace(0.0, 1.0, EDGE_SCAN + 1).tolist()
+    ok = [inside(x) for x in xs]
     out: list[tuple[float, float]] = []
-    for lo, hi in itertools.pairwise(cuts):
-        if lo == hi or not radius(0.5 * (lo + hi)) < r:
+    k = 0
+    while k <= EDGE_SCAN:
+        if not ok[k]:
+            k += 1
             continue
-        lo_in = certify_end(_inside(radius, r, lo, hi), hi) if lo > 0.0 else lo
-        hi_in = certify_end(_inside(radius, r, hi, lo_in), lo_in) if hi < 1.0 else hi
-        out.append((lo_in, max(lo_in, hi_in)))
+        lo = xs[k] if k == 0 or ok[k - 1] else edge(xs[k], xs[k - 1])
+        j = k
+        while j < EDGE_SCAN and ok[j + 1]:
+            j += 1
+        hi = xs[j] if j == EDGE_SCAN else edge(xs[j], xs[j + 1])
+        out.append((lo, hi))
+        k = j + 1
     return out
 
 

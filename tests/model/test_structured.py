@@ -10,9 +10,11 @@ import pytest
 from scipy.optimize import brentq
 
 from model import (
+    EDGE_MARGIN,
     Game,
     InadmissibleError,
     ProblemSizeError,
+    admissible_intervals,
     choose_sigma,
     cost_model,
     discretize,
@@ -188,3 +190,20 @@ def test_size_guard_refuses_before_building_naming_the_estimate_and_the_backend_
         check_size(make_sigma_backend("truncated"), 12)
     with pytest.raises(ProblemSizeError, match="no backend serves it"):
         check_size(make_sigma_backend("structured"), 700)
+
+
+@pytest.mark.parametrize("seed, y", [(0, 0.3), (3, 0.9)])
+def test_edges_of_D_above_the_dense_size_match_the_reference(seed, y):
+    """Above DENSE_MAX_N the edges come from bisecting the exact definiteness test: checked against the
+    reference's dense rho (Kronecker eigenvalues) on both sides of the edge."""
+    from scipy.optimize import brentq
+
+    game = random_game(seed, DENSE_MAX_N + 1)
+    em, ref = discretize(game), reference(game)
+    (lo, hi), = admissible_intervals(em, 1, y)
+    assert lo == 0.0
+    want = brentq(lambda x: ref.rho(x, y) - (1.0 - EDGE_MARGIN), 0.0, 1.0, xtol=1e-14)
+    # Inside, and by little: right at the level the test's solve converges too slowly for its
+    # iteration cap and counts as a failure, so the end can sit up to ~1e-9 inside.
+    assert want - 1e-8 <= hi <= want + 1e-12
+    assert ref.rho(hi, y) < 1.0 - EDGE_MARGIN + 1e-12
