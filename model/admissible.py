@@ -45,7 +45,7 @@ DENSE_MAX_N = 8
 #: Points per unit of the scan that brackets the edges of D along a line above DENSE_MAX_N.
 EDGE_SCAN = 10
 #: Width to which :func:`admissible_intervals` bisects an edge of ``D`` above :data:`DENSE_MAX_N`.
-EDGE_XTOL = 1e-13
+EDGE_XTOL = 1e-10
 
 _dgeev = sla.lapack.dgeev
 _dggev = sla.lapack.dggev
