@@ -72,7 +72,6 @@ def _check_target(target: Any) -> tuple[float, float]:
     return r1, r2
 
 
-
 def design(
     game: Game,
     target: Sequence[float],
