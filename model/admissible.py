@@ -25,7 +25,7 @@ import scipy.linalg as sla
 from .discretization import ErrorModel
 from .errors import OptionError
 from .stein import mask, mask_kind, mask_vech, stein_matrix
-from .structured_stein import SIGN_MAXITER, structured_stein
+from .structured_stein import structured_stein
 
 __all__ = [
     "DENSE_MAX_N",
@@ -256,54 +256,80 @@ def _intervals(A0: np.ndarray, A1: np.ndarray, r: float) -> list[tuple[float, fl
 
 
 def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> list[tuple[float, float]]:
-    """:func:`admissible_intervals` above :data:`DENSE_MAX_N`: a scan of the exact test, each change bisected.
+    """:func:`admissible_intervals` above :data:`DENSE_MAX_N`: a scan of the exact test, each change located by a root-finder.
 
     The pencil of the dense route would be N(N+1)/2 square (1275 at n = 25).
-    Here no eigenvalue is computed at all: ``ρ < r`` holds exactly when ``(I −
-    L/r)⁻¹(I) ≻ 0`` (:meth:`~model.structured_stein.StructuredStein.admissible`,
-    one preconditioned solve), so that test is sampled at :data:`EDGE_SCAN` + 1
-    points and every change between neighbours is bisected down to
-    :data:`EDGE_XTOL`, keeping the side that passes.  Every end returned
-    passes the test; Arnoldi's ``ρ``, which on clustered spectra can return a
-    neighbour of the Perron root, plays no part (measured, formation game at
-    n = 30: the intervals of a certificate in 1 s instead of 9 s of ARPACK).
-    Unlike the dense route this can miss a component of ``D`` narrower than the
-    scan's step.
+    Here no eigenvalue is computed: ``ρ < r`` holds exactly when ``(I −
+    L/r)⁻¹(I) ≻ 0`` (:meth:`~model.structured_stein.StructuredStein.level_test`,
+    one preconditioned solve), so that test is sampled at :data:`EDGE_SCAN` +
+    1 points and every change between neighbours is located by
+    :func:`_edge_between`.  Every end returned passes the test, and lies
+    within :data:`EDGE_XTOL` of a point that fails it.  Unlike the dense route
+    this can miss a component of ``D`` narrower than the scan's step.
     """
     s = structured_stein(model)
 
-    def inside(x: float) -> bool:
-        # A solve that needs more than SIGN_MAXITER iterations (within ~1e-4 of the level)
-        # counts as a failure: an end moves inwards, never out.
+    def test(x: float) -> tuple[bool, float]:
         a, b = (x, y) if player == 1 else (y, x)
         with np.errstate(over="ignore", invalid="ignore"):
-            return s.admissible(a, b, level=r, maxiter=SIGN_MAXITER)[0]
-
-    def edge(good: float, bad: float) -> float:
-        while abs(bad - good) > EDGE_XTOL * max(1.0, abs(good)):
-            mid = 0.5 * (good + bad)
-            if inside(mid):
-                good = mid
-            else:
-                bad = mid
-        return good
+            return s.level_test(a, b, level=r)
 
     xs = np.linspace(0.0, 1.0, EDGE_SCAN + 1).tolist()
-    ok = [inside(x) for x in xs]
+    tests = [test(x) for x in xs]
+    ok = [t[0] for t in tests]
     out: list[tuple[float, float]] = []
     k = 0
     while k <= EDGE_SCAN:
         if not ok[k]:
             k += 1
             continue
-        lo = xs[k] if k == 0 or ok[k - 1] else edge(xs[k], xs[k - 1])
+        lo = xs[k] if k == 0 or ok[k - 1] else _edge_between(test, xs[k], tests[k][1], xs[k - 1], tests[k - 1][1])
         j = k
         while j < EDGE_SCAN and ok[j + 1]:
             j += 1
-        hi = xs[j] if j == EDGE_SCAN else edge(xs[j], xs[j + 1])
+        hi = xs[j] if j == EDGE_SCAN else _edge_between(test, xs[j], tests[j][1], xs[j + 1], tests[j + 1][1])
         out.append((lo, hi))
         k = j + 1
     return out
+
+
+def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) -> float:
+    """The point nearest ``bad`` that passes ``test``, within :data:`EDGE_XTOL` of one that fails.
+
+    ``test(x)`` returns the exact verdict and ``g(x) = 1/tr X``, which
+    crosses zero at the edge (see
+    :meth:`~model.structured_stein.StructuredStein.level_test`).  Each step
+    tries the secant root of ``g`` through the bracket's ends (Illinois
+    variant: an end kept twice has its value halved) and falls back to the
+    midpoint where ``g`` gives no sign change or the step would not shrink
+    the bracket; the verdict, never ``g``, moves the ends.  A handful of
+    solves instead of the ~33 of plain bisection.
+    """
+    tol = EDGE_XTOL * max(1.0, abs(good))
+    side = 0
+    for _ in range(200):
+        width = abs(bad - good)
+        if width <= tol:
+            break
+        x = 0.5 * (good + bad)
+        if math.isfinite(g_good) and math.isfinite(g_bad) and g_good > 0.0 > g_bad:
+            cand = good + (bad - good) * g_good / (g_good - g_bad)
+            # Keep the try strictly inside, and off the ends by a little more than the tolerance.
+            lo, hi = min(good, bad) + 0.5 * tol, max(good, bad) - 0.5 * tol
+            if lo < cand < hi:
+                x = cand
+        inside, g = test(x)
+        if inside:
+            good, g_good = x, g
+            if side == 1:
+                g_bad *= 0.5
+            side = 1
+        else:
+            bad, g_bad = x, (g if math.isfinite(g) and g < 0.0 else math.nan)
+            if side == -1:
+                g_good *= 0.5
+            side = -1
+    return good
 
 
 def _inside(radius, r: float, x: float, towards: float) -> float:

@@ -13,18 +13,27 @@ holds in ``D``: ``L ⪰ pq Φ·Φ'`` as positive maps), so ``I − L = S − B(�
 is a regular splitting: the fixed point ``Σ ← S⁻¹(M∘W + B(ΦΣΦ'))``
 converges exactly when ``ρ(L) < 1``, at the rate ``ρ(S⁻¹B(Φ·Φ'))``.
 
-Here the splitting is used as the preconditioner of GMRES on the true
-equation ``(I − L)Σ = C`` (right preconditioning), which converges in a few
-iterations where the fixed point needs hundreds; the residual GMRES drives to
-zero is that of the unpreconditioned equation, so the answer's accuracy does
-not depend on how accurately ``S⁻¹`` is applied.
+The splitting is one preconditioner of GMRES on the true equation
+``(I − L)Σ = C`` (right preconditioning), which converges in a few
+iterations where the fixed point needs hundreds.  The one used first keeps
+more of the mask: applied block by block with the diagonal blocks of ``Φ``
+only, ``P(X)_ij = X_ij − M_ij Φ_ii X_ij Φ_jj'``, three n×n Stein–Sylvester
+equations with each block's own weight ``p``, ``pq``, ``q`` where ``S``
+weighs all by ``pq``.  Where one player rarely transmits (``p → 1``, the
+edge of D) ``S`` misses most of that player's block and GMRES needs 40–210
+iterations; the block form, 10–21 (:meth:`StructuredStein.preconditioner`
+says where each serves).  The residual GMRES drives to zero is that of the
+unpreconditioned equation, so the answer's accuracy does not depend on how
+accurately either is applied.
 
-``S⁻¹`` comes from one factorisation of ``Φ`` per game, reused for every
-``(p, q)``: the eigendecomposition ``Φ = V diag(λ) V⁻¹`` makes it an
-entrywise division, ``S⁻¹(C) = V [(V⁻¹ C V⁻ᴴ) ⊘ (1 − pq λ λ̄ᵀ)] Vᴴ`` (four
+Both come from factorisations computed once per game and reused for every
+``(p, q)``.  For ``S⁻¹`` the eigendecomposition ``Φ = V diag(λ) V⁻¹`` makes it
+an entrywise division, ``S⁻¹(C) = V [(V⁻¹ C V⁻ᴴ) ⊘ (1 − pq λ λ̄ᵀ)] Vᴴ`` (four
 matrix products, BLAS 3, vectorised over several right-hand sides).  When
 ``V`` is ill-conditioned (a nearly defective ``Φ``) the complex Schur form
 ``Φ = Z T Zᴴ`` is used instead, with a column recursion (O(N³), N steps).
+The block form uses the eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` the same
+way, on n×n blocks.
 
 Derivatives follow by the implicit function theorem: differentiating the
 equation, ``Σ^(i,j) = ∂^{i+j}Σ/∂p^i ∂q^j`` solves the same equation,
@@ -71,13 +80,26 @@ EIG_COND_MAX = 1e8
 #: GMRES stops when the residual of ``(I − L)Σ = C`` is below this times ``‖C‖``; the error
 #: of Σ is about the residual times the condition number ~ 1/(1 − ρ) (1e-10 at ρ = 0.999).
 GMRES_RTOL = 1e-13
+#: The block preconditioner is used only where ``w_ij |λ_i λ_j| ≤ BLOCK_GROWTH_MAX`` in every
+#: block.  Measured: the formation game's edge of D lies where its (1,1) block grows by 1.00002
+#: (block: 16 iterations there, Stein: 400); a random n = 2 game at (1, 1), where the block grows
+#: by 1.2 and ρ = 0.998, keeps 2.6e-10 relative accuracy with it, 4e-13 with the Stein one.
+BLOCK_GROWTH_MAX = 1.01
+#: Iterations the first solve of a point gets before the admissibility of the point is decided
+#: otherwise (points outside D, or at its edge, need many and mean nothing).
+DECIDE_MAXITER = 120
+#: Iterations the block preconditioner is given before the solve goes on with the Stein one
+#: (where the blocks' coupling through Φ₁₂, Φ₂₁ dominates, near some edges of D, it stalls).
+BLOCK_MAXITER = 60
 #: A solve whose relative residual ends above this is reported failed (its values NaN).
 GMRES_ACCEPT = 1e-10
-#: Iterations of the solves that only decide whether an end of D is inside (model.admissible).
-SIGN_MAXITER = 80
 #: Residual accepted by those solves: positive definiteness needs no more digits.
 SIGN_ACCEPT = 1e-6
-#: Largest number of GMRES iterations per solve (Krylov vectors kept: N² each).
+#: Residual those solves aim at: inside D, X ⪰ I and the error of X is about the residual
+#: times 1/(1 − ρ), far below 1 wherever GMRES converges.
+SIGN_RTOL = 1e-10
+#: Largest number of GMRES iterations per solve (Krylov vectors kept: 2n² each).  Within
+#: 1e-5 of the edge of D a solve takes 100-250 (formation game, n = 16 and 50).
 GMRES_MAXITER = 200
 #: Relative accuracy ARPACK is asked for in ρ.
 RHO_TOL = 1e-14
@@ -149,6 +171,10 @@ class StructuredStein:
         self._T: np.ndarray | None = None
         self._cache: OrderedDict[tuple[float, float], dict[tuple[int, int], np.ndarray]] = OrderedDict()
         self.last_info: SolveInfo | None = None
+        self._basis: np.ndarray | None = None
+        self._blocks: tuple[np.ndarray, ...] | None = None
+        #: ‖Φ‖₂², for the rounding allowance of the test by Σ∞ (:meth:`_inside_by`).
+        self._phi_norm2 = float(np.linalg.norm(self.Phi, 2)) ** 2 if np.isfinite(self.Phi).all() else math.inf
 
     # ------------------------------------------------------------ the operators
 
@@ -206,10 +232,92 @@ class StructuredStein:
 
     # ------------------------------------------------------------ the solve
 
+    def _workspace(self, rows: int) -> np.ndarray:
+        """Rows for the Krylov basis, kept between solves (a fresh 16 MB basis per solve costs its page faults)."""
+        basis = self._basis
+        if basis is None or basis.shape[0] < rows:
+            basis = self._basis = np.empty((max(rows, 1), self.N * self.N))
+        return basis
+
+    def _block_factors(self) -> tuple[np.ndarray, ...] | None:
+        """Eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` for :meth:`preconditioner`, stacked for the three blocks.
+
+        ``None`` when either eigenvector matrix has condition number above
+        :data:`EIG_COND_MAX` (the Stein preconditioner serves then).
+        """
+        if self._blocks is not None:
+            return self._blocks or None
+        n = self.n
+        parts = []
+        for P in (self.Phi[:n, :n], self.Phi[n:, n:]):
+            lam, V = np.linalg.eig(P)
+            if not (np.isfinite(V).all() and np.linalg.cond(V) <= EIG_COND_MAX):
+                self._blocks = ()
+                return None
+            parts.append((lam.astype(complex), V.astype(complex), np.linalg.inv(V).astype(complex)))
+        (l1, V1, U1), (l2, V2, U2) = parts
+        # Blocks (1,1), (1,2), (2,2): X_ij − w_ij Φ_ii X_ij Φ_jj' = C_ij is solved by
+        # X_ij = V_i [(U_i C_ij U_j') ⊘ (1 − w_ij λ_i λ_jᵀ)] V_j'.
+        left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
+        left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
+        lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]])
+        self._blocks = (left_in, right_in, left_out, right_out, lamlam)
+        return self._blocks
+
+    def preconditioner(self, p: float, q: float, level: float = 1.0):
+        """The map ``Y ↦ P⁻¹(Y)`` that right-preconditions GMRES at ``(p, q)``, and its name.
+
+        ``"block"``: the mask applied block by block to the diagonal blocks of
+        ``Φ`` only, ``P(X)_ij = X_ij − M_ij Φ_ii X_ij Φ_jj' / level``, three
+        n×n Stein–Sylvester equations solved through the eigendecompositions
+        of ``Φ₁₁`` and ``Φ₂₂`` (on the input's symmetric part; the
+        antisymmetric part, rounding in the Krylov vectors, passes unchanged).
+        It keeps each block's own weight ``p``, ``pq``, ``q``, where ``S⁻¹``
+        below weighs every block by ``pq``: measured on the formation games
+        (n = 16, 50) and random games (n = 9), 5–9 iterations inside D where
+        ``S⁻¹`` needs 9–14, and 10–21 within 1e-5 of the edge where it needs
+        40–210.  It is used where both factorisations are well-conditioned, no
+        ``1 − w_ij λ_i λ_j`` is below 1e-8 and no block operator grows by more
+        than :data:`BLOCK_GROWTH_MAX` (the block equations need not be stable,
+        even inside D), and gives way to ``S⁻¹`` within a solve that it does
+        not finish in :data:`BLOCK_MAXITER` iterations.
+
+        ``"stein"``: ``S⁻¹`` with ``S(X) = X − (pq/level) Φ X Φ'``, always
+        solvable inside D (``pq ρ(Φ)² ≤ ρ(L) < 1``), whose complement
+        ``B(Φ·Φ')`` in ``I − L`` makes a regular splitting (see the module's
+        notes).
+        """
+        blocks = self._block_factors()
+        if blocks is not None:
+            left_in, right_in, left_out, right_out, lamlam = blocks
+            w = np.array([p, p * q, q])[:, None, None] / level
+            E = 1.0 - w * lamlam
+            # Not where a block operator grows by much (w |λ_i λ_j| well above 1): it then
+            # approximates I − L poorly, and near ρ → 1 the answer keeps fewer digits.
+            growth = float((w * np.abs(lamlam)).max())
+            if np.isfinite(E).all() and float(np.abs(E).min()) >= 1e-8 and growth <= BLOCK_GROWTH_MAX:
+                n = self.n
+
+                def block(Y: np.ndarray) -> np.ndarray:
+                    # The symmetric part through the blocks; the antisymmetric part (rounding in
+                    # the Krylov vectors) unchanged, so that the map stays non-singular.
+                    S = 0.5 * (Y + Y.T)
+                    C = np.stack([S[:n, :n], S[:n, n:], S[n:, n:]])
+                    Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
+                    return np.block([[Xb[0], Xb[1]], [Xb[1].T, Xb[2]]]) + (Y - S)
+                return block, "block"
+        c = p * q / level
+        return (lambda Y: self.stein_inverse(c, Y)), "stein"
+
     @single_threaded
     def solve(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
               maxiter: int = GMRES_MAXITER, level: float = 1.0) -> tuple[np.ndarray, SolveInfo]:
-        """``X`` with ``X = M(p, q) ∘ (Φ X Φ') / level + C``: right-preconditioned GMRES, preconditioner ``S⁻¹``.
+        """``X`` with ``X = M(p, q) ∘ (Φ X Φ') / level + C``: right-preconditioned GMRES (:meth:`preconditioner`).
+
+        The residual GMRES drives to zero is that of the unpreconditioned
+        equation; the true residual is recomputed at the end and the solve
+        repeated on it (at most twice) while it is well above the target, so
+        an inaccurate preconditioner costs iterations, not digits.
 
         Returns the symmetrised solution and how the solve ended; it never
         loops beyond ``maxiter`` iterations.  Meaningful only where
@@ -217,7 +325,6 @@ class StructuredStein:
         solution, with no meaning: the callers check ρ).
         """
         M = self.mask(p, q) / level
-        c = p * q / level
         N = self.N
         C = np.asarray(C, dtype=float)
         beta = float(np.linalg.norm(C))
@@ -225,27 +332,41 @@ class StructuredStein:
             info = SolveInfo(beta == 0.0, 0, 0.0 if beta == 0.0 else math.nan, "zero right-hand side"
                              if beta == 0.0 else "right-hand side not finite")
             return np.zeros((N, N)) if beta == 0.0 else np.full((N, N), np.nan), info
-
-        def op(X):
-            return X - M * (self.Phi @ X @ self.PhiT)
-
+        prec, kind = self.preconditioner(p, q, level)
         X = np.zeros((N, N))
         total = 0
         residual = 1.0
         r = C
-        for _restart in range(3):
-            dX, nit = _gmres(op, lambda v: self.stein_inverse(c, v), r, rtol * beta, maxiter - total)
+        used = [kind]
+        for _restart in range(4):
+            # The block preconditioner gets BLOCK_MAXITER iterations; if they do not reach the
+            # target, the solve goes on from there with the Stein preconditioner.
+            budget = maxiter - total if kind == "stein" else min(BLOCK_MAXITER, maxiter - total)
+
+            def op(Y: np.ndarray, prec=prec) -> np.ndarray:
+                Z = prec(Y)
+                return Z - M * (self.Phi @ Z @ self.PhiT)
+
+            Y, nit = _gmres(op, r, rtol * beta, budget, self._workspace(budget + 1))
             total += nit
-            X = X + dX
-            r = C - op(X)
+            X = X + prec(Y)
+            r = C - (X - M * (self.Phi @ X @ self.PhiT))
             new = float(np.linalg.norm(r)) / beta
-            if new <= rtol or total >= maxiter or not new < 0.5 * residual:
+            if new <= rtol or total >= maxiter:
+                residual = new
+                break
+            if kind == "block" and (nit >= budget or not new < 0.5 * residual):
+                c = p * q / level
+                prec, kind = (lambda Z, c=c: self.stein_inverse(c, Z)), "stein"
+                used.append(kind)
+            elif not new < 0.5 * residual:
                 residual = new
                 break
             residual = new
         X = 0.5 * (X + X.T)
         ok = math.isfinite(residual) and residual <= max(rtol, GMRES_ACCEPT)
-        info = SolveInfo(ok, total, residual, f"GMRES: {total} iterations, relative residual {residual:.2e}")
+        info = SolveInfo(ok, total, residual, f"GMRES ({', then '.join(used)} preconditioner): {total} "
+                         f"iterations, relative residual {residual:.2e}")
         self.last_info = info
         return X, info
 
@@ -279,8 +400,25 @@ class StructuredStein:
         M = None
         infos = []
         if (0, 0) not in have:
-            # The dense eigenvalues cost more than one solve from n ≈ 5 (136-square at n = 8).
-            inside = self.rho(p, q) < 1.0 if self.n <= 4 else self.admissible(p, q)[0]
+            M = self.mask(p, q)
+            if self.n <= 4:
+                inside = self.rho(p, q) < 1.0
+            else:
+                # The dense eigenvalues cost more than one solve from n ≈ 5 (136-square at n = 8).
+                # Σ∞ itself usually shows the point inside (M ∘ W ≻ 0, Σ∞ ≻ 0); else the identity test.
+                # Near the edge of D the solves need a few hundred iterations; Arnoldi's ρ decides
+                # only where the identity test's solve does not converge.
+                C = M * self.W
+                X, info = self.solve(p, q, C, maxiter=DECIDE_MAXITER)
+                inside = self._inside_by(C, X, info)
+                if not inside:
+                    verdict, _ = self.admissible(p, q, maxiter=DECIDE_MAXITER)
+                    inside = verdict or (not self.last_info.residual <= SIGN_ACCEPT and self.rho(p, q) < 1.0)
+                    if inside and not info.success:
+                        X, info = self.solve(p, q, C)
+                if inside:
+                    infos.append(info)
+                    have[(0, 0)] = X if info.success else np.full((self.N, self.N), np.nan)
             if not inside:
                 # Outside D the linear equation may still have a (finite, meaningless) solution:
                 # refuse it, and say why.
@@ -288,9 +426,13 @@ class StructuredStein:
                 for total in range(order + 1):
                     for i in range(total + 1):
                         have.setdefault((total - i, i), nan)
-                rho = self.rho(p, q)
+                # ρ's value where it is cheap (dense up to n = 8, or known): Arnoldi costs ten solves.
+                known = self._rho_cache.get((float(p), float(q)))
+                if known is None and self.n <= DENSE_RHO_MAX_N:
+                    known = self.rho(p, q)
+                rho = "rho >= 1" if known is None else f"rho = {known:.6g} >= 1"
                 self.last_info = SolveInfo(False, 0, math.nan, f"(p, q) = ({p:g}, {q:g}) is outside the admissible "
-                                           f"set: rho = {rho:.6g} >= 1 ((I - L)^-1(I) is not positive definite); "
+                                           f"set: {rho} ((I - L)^-1(I) is not positive definite); "
                                            "Sigma_inf is not defined there (NaN)")
                 return have
         for total in range(order + 1):
@@ -384,33 +526,85 @@ class StructuredStein:
             self._perron = (X if np.trace(X) >= 0 else -X).ravel() / scale + np.eye(N).ravel()
         return float(np.abs(vals[0]))
 
+    def _identity_solve(self, p: float, q: float, level: float, maxiter: int) -> tuple[np.ndarray, bool]:
+        """``X = (I − L/level)⁻¹(I)`` to the few digits definiteness needs, and whether ``X ≻ 0``."""
+        X, info = self.solve(p, q, np.eye(self.N), rtol=SIGN_RTOL, level=level, maxiter=maxiter)
+        if not info.residual <= SIGN_ACCEPT:      # definiteness needs few digits: X ⪰ I inside D
+            return X, False
+        try:
+            np.linalg.cholesky(X)
+        except np.linalg.LinAlgError:
+            return X, False
+        return X, True
+
     @single_threaded
     def admissible(self, p: float, q: float, level: float = 1.0,
                    maxiter: int = GMRES_MAXITER) -> tuple[bool, float]:
         """Whether ``ρ(p, q) < 1``, decided without an eigenvalue: ``X = (I − L)⁻¹(I)`` is positive definite.
 
         For a positive map ``L``: if ``ρ < 1`` then ``X = Σ L^j(I) ⪰ I``; if some
-        ``X ≻ 0`` has ``X − L(X) = I ≻ 0`` then ``L(X) ⪯ (1 − 1/λ_max(X)) X``
-        and ``ρ ≤ 1 − 1/λ_max(X) < 1``.  Returns the verdict and that upper
-        bound on ``ρ`` (``nan`` when the verdict is no).  With ``level = r`` the
-        same test on ``L/r`` decides ``ρ < r``.
+        ``X ≻ 0`` has ``X − L(X) = I − R ≻ 0`` (``R`` the residual, here at most
+        :data:`SIGN_ACCEPT`) then ``L(X) ⪯ (1 − c/λ_max(X)) X`` with ``c ≈ 1``
+        and ``ρ < 1``: a computed ``X`` that passes Cholesky proves the point
+        inside.  Returns the verdict and an upper bound on ``ρ``, ``1 − 1/‖X‖_∞``
+        (``‖X‖_∞ ≥ λ_max``; ``nan`` when the verdict is no).  With
+        ``level = r`` the same test on ``L/r`` decides ``ρ < r``.  A solve that
+        does not converge within ``maxiter`` iterations gives no.
         """
-        X, info = self.solve(p, q, np.eye(self.N), level=level, maxiter=maxiter)
-        if not info.residual <= SIGN_ACCEPT:      # definiteness needs few digits: X ⪰ I inside D
+        X, inside = self._identity_solve(p, q, level, maxiter)
+        if not inside:
             return False, math.nan
+        return True, level * (1.0 - 1.0 / float(np.abs(X).sum(axis=1).max()))
+
+    @single_threaded
+    def level_test(self, p: float, q: float, level: float = 1.0,
+                   maxiter: int = DECIDE_MAXITER) -> tuple[bool, float]:
+        """The verdict of :meth:`admissible` and ``g = 1/tr X``, a smooth function through the edge of ``D``.
+
+        Near ``ρ = level`` the solution is ``X ≈ Π/(1 − ρ/level)`` (``Π ⪰ 0`` the
+        Perron part), so ``g`` is positive inside, goes to zero linearly at
+        the edge and is negative just past it: a root-finder on ``g`` locates
+        the edge in a few solves where bisection of the verdict needs one per
+        bit.  ``g`` is ``nan``, and the verdict no, when the solve does not
+        converge within ``maxiter`` iterations (edges move inwards, never out).
+        """
+        X, inside = self._identity_solve(p, q, level, maxiter)
+        if not self.last_info.residual <= SIGN_ACCEPT:
+            return False, math.nan
+        t = float(np.trace(X))
+        return inside, (1.0 / t if t != 0.0 and math.isfinite(t) else math.nan)
+
+    def _inside_by(self, C: np.ndarray, X: np.ndarray, info: SolveInfo) -> bool:
+        """Whether a solve of ``(I − L)X = C`` with ``C ≻ 0`` already shows ``ρ(p, q) < 1``.
+
+        The argument of :meth:`admissible` holds for any ``C ≻ 0``: ``X ≻ 0``
+        and ``X − L(X) = C − R ≻ 0`` (``R`` the residual) give ``ρ < 1``.  Both
+        definiteness checks are Cholesky factorisations, ``C`` shifted down by
+        100 times the residual plus the rounding of ``L(X)``; where ``C`` is
+        singular or nearly so (``p`` or ``q`` at 0, a noise that misses some
+        states) this says nothing and the identity test decides.
+        """
+        if not info.success:
+            return False
+        N = self.N
+        slack = 100.0 * (info.residual * float(np.linalg.norm(C))
+                         + 1e-15 * N * self._phi_norm2 * float(np.linalg.norm(X)))
         try:
+            np.linalg.cholesky(C - slack * np.eye(N))
             np.linalg.cholesky(X)
         except np.linalg.LinAlgError:
-            return False, math.nan
-        return True, level * (1.0 - 1.0 / float(np.linalg.eigvalsh(X)[-1]))
+            return False
+        return True
 
 
-def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarray, int]:
-    """Right-preconditioned GMRES (no restart) on matrices: ``X = prec(V y)``, iterations used."""
+def _gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[np.ndarray, int]:
+    """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used.
+
+    ``V`` is the workspace for the Krylov basis, at least ``maxiter + 1`` rows of ``b.size``;
+    only rows written in this call are read.
+    """
     shape = b.shape
-    n = b.size
     m = max(1, maxiter)
-    V = np.zeros((m + 1, n))
     H = np.zeros((m + 1, m))
     cs, sn = np.zeros(m), np.zeros(m)
     beta = float(np.linalg.norm(b))
@@ -419,7 +613,7 @@ def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarr
     V[0] = b.ravel() / beta
     k = 0
     for k in range(m):
-        w = op(prec(V[k].reshape(shape))).ravel()
+        w = op(V[k].reshape(shape)).ravel()
         # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
         # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
         w_norm = float(np.linalg.norm(w))
@@ -438,9 +632,8 @@ def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarr
             col[i] = t
         d = math.hypot(col[k], col[k + 1])
         if d == 0.0:
-            cs[k], sn[k] = 1.0, 0.0
-        else:
-            cs[k], sn[k] = col[k] / d, col[k + 1] / d
+            break                  # the new direction adds nothing: the solution is in the first k
+        cs[k], sn[k] = col[k] / d, col[k + 1] / d
         col[k] = d
         col[k + 1] = 0.0
         H[: k + 2, k] = col
@@ -453,7 +646,7 @@ def _gmres(op, prec, b: np.ndarray, atol: float, maxiter: int) -> tuple[np.ndarr
     else:
         k = m
     y = sla.solve_triangular(H[:k, :k], g[:k])
-    return prec((V[:k].T @ y).reshape(shape)), k
+    return (V[:k].T @ y).reshape(shape), k
 
 
 def structured_stein(model: ErrorModel) -> StructuredStein:
