@@ -85,3 +85,13 @@ NEAR_ONE_GAME = {
     "lambda11": 27.36823450909174, "lambda12": 0.0, "lambda21": 0.0, "lambda22": 24.194298182289323, "h": 0.01,
     "cost_per": "time",
 }
+
+
+def formation_game(n: int) -> Game:
+    """The seeded formation game of ``examples/make_formation.py`` (a script, not a module of the package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_formation", EXAMPLES / "make_formation.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.formation_game(n)

@@ -1,16 +1,14 @@
-"""Issue 11 end to end: the shipped n = 30 formation game is what its script writes, and
+"""Scale in n end to end: the shipped n = 30 formation game is what its script writes, and
 ``ccgame solve`` certifies an equilibrium of it with the backend it chose by size."""
 
 from __future__ import annotations
-
-import importlib.util
 
 import numpy as np
 import pytest
 
 from model import load_game
 from nash import solve
-from tests.helpers import EXAMPLES, ROOT, one_error_line, run_cli, write_game
+from tests.helpers import EXAMPLES, formation_game, one_error_line, run_cli, write_game
 from tests.reference import reference_equilibrium
 
 #: The structured backend's equilibrium against the reference's brute-force one (brentq on
@@ -18,15 +16,8 @@ from tests.reference import reference_equilibrium
 EQUILIBRIUM_ATOL = 1e-8
 
 
-def _make_formation():
-    spec = importlib.util.spec_from_file_location("make_formation", ROOT / "examples" / "make_formation.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_formation_30_file_is_what_its_script_generates():
-    game = _make_formation().formation_game(30)
+    game = formation_game(30)
     assert (EXAMPLES / "formation_30.toml").read_text() == game.to_toml()
     assert load_game(EXAMPLES / "formation_30.toml").n == 30
 
@@ -50,7 +41,7 @@ def test_every_exact_method_finds_the_reference_equilibrium_with_the_structured_
 
 
 def test_a_game_too_large_for_every_backend_is_refused_at_once_in_one_line(capsys, tmp_path):
-    game = _make_formation().formation_game(120)
+    game = formation_game(120)
     code, _, err = run_cli(capsys, "solve", write_game(tmp_path, game))
     assert code == 2
     line = one_error_line(err)

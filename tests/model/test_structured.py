@@ -25,7 +25,7 @@ from model.sigma import AUTO_EXACT_MAX_N, AUTO_SYMBOLIC_MAX_N, check_size, make_
 from model.sigma.structured import StructuredSigma, sigma_function
 from model.stein import mask_vech, stein_matrix
 from model.structured_stein import StructuredStein, structured_stein
-from tests.helpers import NEAR_ONE_GAME, random_game
+from tests.helpers import NEAR_ONE_GAME, formation_game, random_game
 from tests.reference import reference
 
 #: Structured and Kronecker solves agree to rounding times the condition ~1/(1 − ρ):
@@ -194,7 +194,7 @@ def test_size_guard_refuses_before_building_naming_the_estimate_and_the_backend_
 
 @pytest.mark.parametrize("seed, y", [(0, 0.3), (3, 0.9)])
 def test_edges_of_D_above_the_dense_size_match_the_reference(seed, y):
-    """Above DENSE_MAX_N the edges come from bisecting the exact definiteness test: checked against the
+    """Above DENSE_MAX_N the edges come from a root-finder on the exact definiteness test: checked against the
     reference's dense rho (Kronecker eigenvalues) on both sides of the edge."""
     from scipy.optimize import brentq
 
@@ -207,3 +207,15 @@ def test_edges_of_D_above_the_dense_size_match_the_reference(seed, y):
     # iteration cap and counts as a failure, so the end can sit up to ~1e-9 inside.
     assert want - 1e-8 <= hi <= want + 1e-12
     assert ref.rho(hi, y) < 1.0 - EDGE_MARGIN + 1e-12
+
+
+def test_an_edge_where_the_solves_converge_slowly_is_still_placed_at_rho_one():
+    """The formation game's edge in p (q = 0.7) lies where player 1's block of Phi turns unstable and
+    the Stein-preconditioned solves need hundreds of iterations; an iteration cap counted as a failure
+    once put this edge where rho = 0.998.  Checked on both sides with the reference's dense rho."""
+    game = formation_game(16)
+    em, ref = discretize(game), reference(game)
+    (lo, hi), = admissible_intervals(em, 1, 0.7)
+    assert lo == 0.0 and hi < 1.0
+    assert ref.rho(hi, 0.7) < 1.0 - EDGE_MARGIN + 1e-12
+    assert ref.rho(hi + 1e-8, 0.7) > 1.0 - EDGE_MARGIN
