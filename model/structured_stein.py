@@ -88,6 +88,8 @@ BLOCK_GROWTH_MAX = 1.01
 #: Iterations the first solve of a point gets before the admissibility of the point is decided
 #: otherwise (points outside D, or at its edge, need many and mean nothing).
 DECIDE_MAXITER = 120
+#: A solve stops once its true residual is below this many times the rounding of computing it.
+ROUNDING_FACTOR = 8.0
 #: Iterations the block preconditioner is given before the solve goes on with the Stein one
 #: (where the blocks' coupling through Φ₁₂, Φ₂₁ dominates, near some edges of D, it stalls).
 BLOCK_MAXITER = 60
@@ -116,18 +118,23 @@ class SolveInfo:
     Attributes
     ----------
     success : bool
-        The relative residual reached :data:`GMRES_RTOL` (or stagnated at rounding level).
+        The relative residual reached the target, or at least :data:`GMRES_ACCEPT`.
     nit : int
-        GMRES iterations (each one application of ``L`` and of ``S⁻¹``).
+        GMRES iterations (each one application of ``L`` and of the preconditioner).
     residual : float
         ``‖C − (I − L)X‖_F / ‖C‖_F``.
     message : str
+    at_rounding : bool
+        The solve stopped because the residual had reached the rounding level
+        of computing it (``ε ‖L(X)‖``, large against ``‖C‖`` where ``X`` is
+        huge: right at the edge of D): more iterations cannot lower it.
     """
 
     success: bool
     nit: int
     residual: float
     message: str
+    at_rounding: bool = False
 
 
 class StructuredStein:
@@ -334,6 +341,7 @@ class StructuredStein:
             return np.zeros((N, N)) if beta == 0.0 else np.full((N, N), np.nan), info
         prec, kind = self.preconditioner(p, q, level)
         X = np.zeros((N, N))
+        at_rounding = False
         total = 0
         residual = 1.0
         r = C
@@ -350,10 +358,16 @@ class StructuredStein:
             Y, nit = _gmres(op, r, rtol * beta, budget, self._workspace(budget + 1))
             total += nit
             X = X + prec(Y)
-            r = C - (X - M * (self.Phi @ X @ self.PhiT))
+            LX = M * (self.Phi @ X @ self.PhiT)
+            r = C - (X - LX)
             new = float(np.linalg.norm(r)) / beta
             if new <= rtol or total >= maxiter:
                 residual = new
+                break
+            # The residual cannot be computed below the rounding of X − L(X) itself.
+            floor = ROUNDING_FACTOR * np.finfo(float).eps * (float(np.linalg.norm(X)) + float(np.linalg.norm(LX))) / beta
+            if new <= floor:
+                residual, at_rounding = new, True
                 break
             if kind == "block" and (nit >= budget or not new < 0.5 * residual):
                 c = p * q / level
@@ -366,7 +380,8 @@ class StructuredStein:
         X = 0.5 * (X + X.T)
         ok = math.isfinite(residual) and residual <= max(rtol, GMRES_ACCEPT)
         info = SolveInfo(ok, total, residual, f"GMRES ({', then '.join(used)} preconditioner): {total} "
-                         f"iterations, relative residual {residual:.2e}")
+                         f"iterations, relative residual {residual:.2e}"
+                         + (" (its rounding level)" if at_rounding else ""), at_rounding)
         self.last_info = info
         return X, info
 
@@ -414,7 +429,7 @@ class StructuredStein:
                 if not inside:
                     verdict, _ = self.admissible(p, q, maxiter=DECIDE_MAXITER)
                     inside = verdict or (not self.last_info.residual <= SIGN_ACCEPT and self.rho(p, q) < 1.0)
-                    if inside and not info.success:
+                    if inside and not info.success and not info.at_rounding:
                         X, info = self.solve(p, q, C)
                 if inside:
                     infos.append(info)
