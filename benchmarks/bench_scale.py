@@ -1,26 +1,31 @@
 """Scaling in n: one cost evaluation and a full certified solve per Σ∞ backend, and NashOpt.
 
 Games: the seeded formation games of ``examples/make_formation.py`` with
-n ∈ {1, 2, 4, 5, 8, 16, 32, 50} (n = 5 for the ratio the issue names).  Per
-game and backend (``exact``: one LU node; ``exact-symbolic``: the former SX
-symbolic solve, for the ratio at n = 5; ``structured``), in a fresh process:
+n ∈ {1, 2, 4, 5, 8, 16, 32, 50} (n = 5 is where the former symbolic exact
+solve still builds).  Per game and backend (``exact``: one LU node;
+``exact-symbolic``: the former SX symbolic solve, up to n = 5;
+``structured``), in a fresh process:
 
 * build: the cost graphs (``CostModel``), seconds;
 * eval: one ``J1`` and ``∇J1`` evaluation, the median over calls at points
   that differ by 1e-9 (the structured backend keeps its last points' solves,
   so a repeated point would be free);
 * mem: the process's peak resident memory above its size after the imports (MiB);
-* solve: ``nash.solve(game, sigma=backend)`` (method ``mcp``, certified), seconds.
+* solve: ``nash.solve(game, sigma=backend)`` (method ``mcp``, screened starts,
+  certified), seconds;
+* start: one uncertified start from (0.5, 0.5)
+  (``starts=[(0.5, 0.5)], certify_results=False``), seconds: the like-for-like
+  figure against NashOpt, which solves from one start and certifies nothing.
 
 A backend whose size estimate exceeds its limits is shown as refused (the
 size guard's message).  NashOpt (extra ``peers``), where installed, solves the
-same game (``GNEP.solve``, ``solver="dogbox"``) from the certified
-equilibrium's neighbourhood (0.5, 0.5) up to n = :data:`NASHOPT_MAX_N` (its
-objective is the dense vech solve in JAX, O(n⁶)).  Growth exponents are
-least-squares slopes of log(time) against log(n) over n ≥ 4.  The goals of
-issue 11 are printed beside the measured values.
+same game (``GNEP.solve``, ``solver="dogbox"``) from (0.5, 0.5) up to
+n = :data:`NASHOPT_MAX_N` (its objective is the dense vech solve in JAX,
+O(n⁶)); its JIT compilation (first call) and one solve after it are timed
+apart.  Growth exponents are least-squares slopes of log(time) against log(n)
+over n ≥ 4.  The speed goals are printed beside the measured values.
 
-Run:  python benchmarks/bench_scale.py            (about 15 minutes on 2 cores)
+Run:  python benchmarks/bench_scale.py            (about 10 minutes on 2 cores)
       python benchmarks/bench_scale.py --quick    (n ≤ 8)
 """
 
@@ -81,6 +86,10 @@ def one(n: int, sigma: str) -> dict:
     out["certified"] = bool(res.success)
     out["equilibria"] = [[e.p, e.q] for e in res.equilibria]
     out["mem_mib"] = _rss_mib() - base
+    t0 = time.perf_counter()
+    one_start = solve(game, sigma=sigma, starts=[(0.5, 0.5)], certify_results=False)
+    out["start_s"] = time.perf_counter() - t0
+    out["start_found"] = bool(one_start.equilibria)
     return out
 
 
@@ -98,12 +107,14 @@ def nashopt(n: int) -> dict:
     game = formation_game(n)
     f1, f2 = jax_objectives(game)
     gnep = module.GNEP([1, 1], f=[f1, f2], lb=np.zeros(2), ub=np.ones(2))
+    t0 = time.perf_counter()
     sol = gnep.solve(x0=np.array([0.5, 0.5]), solver="dogbox", verbose=0)  # JIT on the first call
+    first = time.perf_counter() - t0
     t0 = time.perf_counter()
     sol = gnep.solve(x0=np.array([0.5, 0.5]), solver="dogbox", verbose=0)
     wall = time.perf_counter() - t0
     st = sol.stats
-    return {"n": n, "solve_s": wall - float(st.jax_jit_time), "x": [float(v) for v in sol.x],
+    return {"n": n, "solve_s": wall - float(st.jax_jit_time), "first_s": first, "x": [float(v) for v in sol.x],
             "residual": float(sol.norm_residual)}
 
 
@@ -130,6 +141,8 @@ def _slope(ns: list[int], ts: list[float], first: int = 4) -> float:
 
 
 def main() -> None:
+    from model.sigma import AUTO_EXACT_MAX_N
+
     quick = "--quick" in sys.argv
     ns = [n for n in NS if n <= 8] if quick else list(NS)
     rows = {}
@@ -151,17 +164,19 @@ def main() -> None:
         v = r.get(key)
         return "—" if v is None else format(v, fmt)
 
-    print("| n | backend | build (s) | J1 + grad J1 (ms) | peak mem (MiB) | certified solve (s) | certified |")
-    print("|---|---|---|---|---|---|---|")
+    print("| n | backend | build (s) | J1 + grad J1 (ms) | peak mem (MiB) | certified solve (s) | certified "
+          "| one start (s) |")
+    print("|---|---|---|---|---|---|---|---|")
     for (n, sigma), r in rows.items():
         if sigma == "nashopt":
             note = f"residual {r['residual']:.1e}" if "residual" in r else r.get("skipped", r.get("error", ""))
-            print(f"| {n} | NashOpt (dogbox) | — | — | — | {cell(r, 'solve_s', '.3f')} | {note} |")
+            print(f"| {n} | NashOpt (dogbox) | {cell(r, 'first_s', '.3f')} (JIT + 1st start) | — | — | — "
+                  f"| {note} | {cell(r, 'solve_s', '.3f')} |")
             continue
         ev = r.get("eval_s")
         print(f"| {n} | {sigma} | {cell(r, 'build_s', '.3f')} | {'—' if ev is None else f'{ev * 1e3:.3f}'} | "
               f"{cell(r, 'mem_mib', '.0f')} | {cell(r, 'solve_s', '.2f')} | "
-              f"{r.get('certified', r.get('refused', r.get('error', '')))} |")
+              f"{r.get('certified', r.get('refused', r.get('error', '')))} | {cell(r, 'start_s', '.3f')} |")
     print()
     for sigma in ("exact", "structured"):
         pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == sigma and "eval_s" in r]
@@ -178,10 +193,16 @@ def main() -> None:
                 print(f"goal: structured <= 1/10 of {name} at n = 5 (one J1 + grad J1): measured "
                       f"{st5['eval_s'] / r['eval_s']:.3g}")
     for n in ns:
-        no, st = rows.get((n, "nashopt"), {}), rows.get((n, "structured"), {})
-        if n >= 4 and "solve_s" in no and "solve_s" in st:
-            print(f"goal: ahead of NashOpt at n = {n}: structured certified solve {st['solve_s']:.2f} s, "
-                  f"NashOpt (uncertified) {no['solve_s']:.2f} s")
+        no = rows.get((n, "nashopt"), {})
+        # What a user gets: the backend sigma="auto" takes at this n.
+        auto = "exact" if n <= AUTO_EXACT_MAX_N else "structured"
+        ours = rows.get((n, auto), {})
+        if n >= 4 and "solve_s" in no and "start_s" in ours:
+            print(f"goal: ahead of NashOpt at n = {n} ({auto}, sigma='auto'): one start "
+                  f"{ours['start_s']:.3f} s vs NashOpt's {no['solve_s']:.3f} s after JIT "
+                  f"({'ahead' if ours['start_s'] < no['solve_s'] else 'behind'}); build + certified solve "
+                  f"{ours['build_s'] + ours['solve_s']:.2f} s vs NashOpt's JIT + one start {no['first_s']:.2f} s "
+                  f"({'ahead' if ours['build_s'] + ours['solve_s'] < no['first_s'] else 'behind'})")
     pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == "structured" and "eval_s" in r]
     if len(pts) > 1:
         print(f"goal: growth exponent <= 3.5: structured eval {_slope(*zip(*pts)):.2f} (n >= 4), "

@@ -271,7 +271,7 @@ class StructuredStein:
         self._blocks = (left_in, right_in, left_out, right_out, lamlam)
         return self._blocks
 
-    def preconditioner(self, p: float, q: float, level: float = 1.0):
+    def preconditioner(self, p: float, q: float, level: float = 1.0, kind: str = "auto"):
         """The map ``Y ↦ P⁻¹(Y)`` that right-preconditions GMRES at ``(p, q)``, and its name.
 
         ``"block"``: the mask applied block by block to the diagonal blocks of
@@ -289,12 +289,14 @@ class StructuredStein:
         even inside D), and gives way to ``S⁻¹`` within a solve that it does
         not finish in :data:`BLOCK_MAXITER` iterations.
 
+        ``kind="stein"`` asks for the second always.
+
         ``"stein"``: ``S⁻¹`` with ``S(X) = X − (pq/level) Φ X Φ'``, always
         solvable inside D (``pq ρ(Φ)² ≤ ρ(L) < 1``), whose complement
         ``B(Φ·Φ')`` in ``I − L`` makes a regular splitting (see the module's
         notes).
         """
-        blocks = self._block_factors()
+        blocks = self._block_factors() if kind != "stein" else None
         if blocks is not None:
             left_in, right_in, left_out, right_out, lamlam = blocks
             w = np.array([p, p * q, q])[:, None, None] / level
@@ -318,7 +320,8 @@ class StructuredStein:
 
     @single_threaded
     def solve(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
-              maxiter: int = GMRES_MAXITER, level: float = 1.0) -> tuple[np.ndarray, SolveInfo]:
+              maxiter: int = GMRES_MAXITER, level: float = 1.0,
+              preconditioner: str = "auto") -> tuple[np.ndarray, SolveInfo]:
         """``X`` with ``X = M(p, q) ∘ (Φ X Φ') / level + C``: right-preconditioned GMRES (:meth:`preconditioner`).
 
         The residual GMRES drives to zero is that of the unpreconditioned
@@ -339,7 +342,9 @@ class StructuredStein:
             info = SolveInfo(beta == 0.0, 0, 0.0 if beta == 0.0 else math.nan, "zero right-hand side"
                              if beta == 0.0 else "right-hand side not finite")
             return np.zeros((N, N)) if beta == 0.0 else np.full((N, N), np.nan), info
-        prec, kind = self.preconditioner(p, q, level)
+        if preconditioner not in ("auto", "stein"):
+            raise ValueError(f"preconditioner must be 'auto' or 'stein', got {preconditioner!r}")
+        prec, kind = self.preconditioner(p, q, level, preconditioner)
         X = np.zeros((N, N))
         at_rounding = False
         total = 0

@@ -33,12 +33,12 @@ SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {
 AUTO = "auto"
 #: Every accepted value of ``sigma``.
 SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
-#: Largest n for which ``"auto"`` takes the exact backend.  Measured by
-#: benchmarks/bench_scale.py on the formation games (2 shared cores, three runs): one
-#: J1 + ∇J1 0.12–0.26 / 2.4–3.8 ms exact / structured at n = 5 (the structured solver's
-#: Python GMRES has a fixed cost), 0.8–12 / 2.8–9 ms at n = 8, 22–44 / 5–11 ms at n = 16;
-#: the certified solve 1.2–1.7 / 1.1–1.9 s at n = 8 and 12–17 / 3.4–8.9 s at n = 16.
-AUTO_EXACT_MAX_N = 8
+#: Largest n for which ``"auto"`` takes the exact backend.  Measured (2 shared cores) with the
+#: block-preconditioned structured solver: certified solves exact / structured 0.12 / 0.36 s at
+#: n = 5 and 0.27–0.34 / 0.53–0.58 s at n = 6 (random games), 0.92–1.25 / 0.41–0.74 s at n = 7
+#: and 0.99–1.37 / 0.49–0.71 s at n = 8 (formation and random games), same equilibria; one
+#: J1 + ∇J1 0.11 / 1.5 ms at n = 5 (the structured solver's Python GMRES has a fixed cost).
+AUTO_EXACT_MAX_N = 6
 #: Largest n for which ``"auto"`` takes the refined symbolic solve (``"exact-symbolic"``): its
 #: scalar graph is small there (n = 2: about 3000 instructions), the paper's examples solve
 #: 15–30 % faster on it than on the LU node's MX graph, and it is as accurate (see
