@@ -21,7 +21,7 @@ only, ``P(X)_ij = X_ij − M_ij Φ_ii X_ij Φ_jj'``, three n×n Stein–Sylveste
 equations with each block's own weight ``p``, ``pq``, ``q`` where ``S``
 weighs all by ``pq``.  Where one player rarely transmits (``p → 1``, the
 edge of D) ``S`` misses most of that player's block and GMRES needs 40–210
-iterations; the block form, 10–21 (:meth:`StructuredStein.preconditioner`
+iterations; the block form, 10–21 (:meth:`model.krylov.Preconditioners.get`
 says where each serves).  The residual GMRES drives to zero is that of the
 unpreconditioned equation, so the answer's accuracy does not depend on how
 accurately either is applied.
@@ -56,11 +56,11 @@ from dataclasses import dataclass
 from math import comb
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .blas import single_threaded
 from .discretization import ErrorModel
+from .krylov import EIG_COND_MAX, Preconditioners, gmres
 from .stein import mask_vech, stein_reduced
 
 __all__ = [
@@ -73,18 +73,9 @@ __all__ = [
     "structured_stein",
 ]
 
-#: Largest condition number of Φ's eigenvectors for which the eigendecomposition
-#: preconditioner is used (it only preconditions: GMRES's true residual decides the
-#: accuracy, so an inaccurate S⁻¹ costs iterations, not digits).
-EIG_COND_MAX = 1e8
 #: GMRES stops when the residual of ``(I − L)Σ = C`` is below this times ``‖C‖``; the error
 #: of Σ is about the residual times the condition number ~ 1/(1 − ρ) (1e-10 at ρ = 0.999).
 GMRES_RTOL = 1e-13
-#: The block preconditioner is used only where ``w_ij |λ_i λ_j| ≤ BLOCK_GROWTH_MAX`` in every
-#: block.  Measured: the formation game's edge of D lies where its (1,1) block grows by 1.00002
-#: (block: 16 iterations there, Stein: 400); a random n = 2 game at (1, 1), where the block grows
-#: by 1.2 and ρ = 0.998, keeps 2.6e-10 relative accuracy with it, 4e-13 with the Stein one.
-BLOCK_GROWTH_MAX = 1.01
 #: Iterations the first solve of a point gets before the admissibility of the point is decided
 #: otherwise (points outside D, or at its edge, need many and mean nothing).
 DECIDE_MAXITER = 120
@@ -156,30 +147,14 @@ class StructuredStein:
         self.W = np.asarray(W, dtype=float)
         self.N = N = self.Phi.shape[0]
         self.n = N // 2
-        self.method = "schur"
-        if method in ("auto", "eig"):
-            lam, V = np.linalg.eig(self.Phi)
-            cond = np.linalg.cond(V) if np.isfinite(V).all() else math.inf
-            if method == "eig" or cond <= EIG_COND_MAX:
-                self.method = "eig"
-                self.lam, self.V = lam, V
-                self.Vinv = np.linalg.inv(V)
-                self.VinvH = self.Vinv.conj().T
-                self.VH = V.conj().T
-                self._lamlam = lam[:, None] * lam.conj()[None, :]
-                self._Vinv_re, self._Vinv_im = self.Vinv.real.copy(), self.Vinv.imag.copy()
-                self._VH_re, self._VH_im = self.VH.real.copy(), self.VH.imag.copy()
-        if self.method == "schur":
-            T, Z = sla.schur(self.Phi.astype(complex), output="complex")
-            self.T, self.Z, self.ZH = T, Z, Z.conj().T
-            self._eye = np.eye(N, dtype=complex)
+        self.krylov = Preconditioners(self.Phi, method)
+        self.method = self.krylov.method
         self._rho_cache: OrderedDict[tuple[float, float], float] = OrderedDict()
         self._perron: np.ndarray | None = None
         self._T: np.ndarray | None = None
         self._cache: OrderedDict[tuple[float, float], dict[tuple[int, int], np.ndarray]] = OrderedDict()
         self.last_info: SolveInfo | None = None
         self._basis: np.ndarray | None = None
-        self._blocks: tuple[np.ndarray, ...] | None = None
         #: ‖Φ‖₂², for the rounding allowance of the test by Σ∞ (:meth:`_inside_by`).
         self._phi_norm2 = float(np.linalg.norm(self.Phi, 2)) ** 2 if np.isfinite(self.Phi).all() else math.inf
 
@@ -209,33 +184,8 @@ class StructuredStein:
         return M * (self.Phi @ X @ self.PhiT)
 
     def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
-        """``X`` with ``X − c Φ X Φ' = C`` (C of shape (N, N) or (K, N, N)); needs ``c λ_i λ̄_j ≠ 1``."""
-        if self.method == "eig":
-            # C is real: V⁻¹C as two real products, and only the real part of the last one.
-            Ch = (self._Vinv_re @ C + 1j * (self._Vinv_im @ C)) @ self.VinvH
-            Xh = (self.V @ (Ch / (1.0 - c * self._lamlam)))
-            return Xh.real @ self._VH_re - Xh.imag @ self._VH_im
-        return self._stein_schur(c, C)
-
-    def _stein_schur(self, c: float, C: np.ndarray) -> np.ndarray:
-        """Column recursion on ``X̃ − c T X̃ Tᴴ = Zᴴ C Z`` with ``T`` upper triangular."""
-        T, N = self.T, self.N
-        stacked = C.ndim == 3
-        Cs = (C if stacked else C[None]).astype(complex)
-        Ct = self.ZH @ Cs @ self.Z                     # (K, N, N)
-        X = np.zeros_like(Ct)
-        Tc = T.conj()
-        trtrs = sla.lapack.ztrtrs
-        for j in range(N - 1, -1, -1):
-            # X[:, j] − c conj(T_jj) T X[:, j] = C̃[:, j] + c T (X[:, j+1:] conj(T[j, j+1:])ᵀ)
-            rhs = Ct[:, :, j]
-            if j + 1 < N:
-                rhs = rhs + c * (X[:, :, j + 1:] @ Tc[j, j + 1:]) @ T.T
-            A = self._eye - (c * Tc[j, j]) * T
-            sol, _ = trtrs(A, rhs.T)
-            X[:, :, j] = sol.T
-        out = (self.Z @ X @ self.ZH).real
-        return out if stacked else out[0]
+        """``X`` with ``X − c Φ X Φ' = C`` (:meth:`model.krylov.Preconditioners.stein_inverse`)."""
+        return self.krylov.stein_inverse(c, C)
 
     # ------------------------------------------------------------ the solve
 
@@ -246,83 +196,12 @@ class StructuredStein:
             basis = self._basis = np.empty((max(rows, 1), self.N * self.N))
         return basis
 
-    def _block_factors(self) -> tuple[np.ndarray, ...] | None:
-        """Eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` for :meth:`preconditioner`, stacked for the three blocks.
-
-        ``None`` when either eigenvector matrix has condition number above
-        :data:`EIG_COND_MAX` (the Stein preconditioner serves then).
-        """
-        if self._blocks is not None:
-            return self._blocks or None
-        n = self.n
-        parts = []
-        for P in (self.Phi[:n, :n], self.Phi[n:, n:]):
-            lam, V = np.linalg.eig(P)
-            if not (np.isfinite(V).all() and np.linalg.cond(V) <= EIG_COND_MAX):
-                self._blocks = ()
-                return None
-            parts.append((lam.astype(complex), V.astype(complex), np.linalg.inv(V).astype(complex)))
-        (l1, V1, U1), (l2, V2, U2) = parts
-        # Blocks (1,1), (1,2), (2,2): X_ij − w_ij Φ_ii X_ij Φ_jj' = C_ij is solved by
-        # X_ij = V_i [(U_i C_ij U_j') ⊘ (1 − w_ij λ_i λ_jᵀ)] V_j'.
-        left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
-        left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
-        lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]])
-        self._blocks = (left_in, right_in, left_out, right_out, lamlam)
-        return self._blocks
-
-    def preconditioner(self, p: float, q: float, level: float = 1.0, kind: str = "auto"):
-        """The map ``Y ↦ P⁻¹(Y)`` that right-preconditions GMRES at ``(p, q)``, and its name.
-
-        ``"block"``: the mask applied block by block to the diagonal blocks of
-        ``Φ`` only, ``P(X)_ij = X_ij − M_ij Φ_ii X_ij Φ_jj' / level``, three
-        n×n Stein–Sylvester equations solved through the eigendecompositions
-        of ``Φ₁₁`` and ``Φ₂₂`` (on the input's symmetric part; the
-        antisymmetric part, rounding in the Krylov vectors, passes unchanged).
-        It keeps each block's own weight ``p``, ``pq``, ``q``, where ``S⁻¹``
-        below weighs every block by ``pq``: measured on the formation games
-        (n = 16, 50) and random games (n = 9), 5–9 iterations inside D where
-        ``S⁻¹`` needs 9–14, and 10–21 within 1e-5 of the edge where it needs
-        40–210.  It is used where both factorisations are well-conditioned, no
-        ``1 − w_ij λ_i λ_j`` is below 1e-8 and no block operator grows by more
-        than :data:`BLOCK_GROWTH_MAX` (the block equations need not be stable,
-        even inside D), and gives way to ``S⁻¹`` within a solve that it does
-        not finish in :data:`BLOCK_MAXITER` iterations.
-
-        ``kind="stein"`` asks for the second always.
-
-        ``"stein"``: ``S⁻¹`` with ``S(X) = X − (pq/level) Φ X Φ'``, always
-        solvable inside D (``pq ρ(Φ)² ≤ ρ(L) < 1``), whose complement
-        ``B(Φ·Φ')`` in ``I − L`` makes a regular splitting (see the module's
-        notes).
-        """
-        blocks = self._block_factors() if kind != "stein" else None
-        if blocks is not None:
-            left_in, right_in, left_out, right_out, lamlam = blocks
-            w = np.array([p, p * q, q])[:, None, None] / level
-            E = 1.0 - w * lamlam
-            # Not where a block operator grows by much (w |λ_i λ_j| well above 1): it then
-            # approximates I − L poorly, and near ρ → 1 the answer keeps fewer digits.
-            growth = float((w * np.abs(lamlam)).max())
-            if np.isfinite(E).all() and float(np.abs(E).min()) >= 1e-8 and growth <= BLOCK_GROWTH_MAX:
-                n = self.n
-
-                def block(Y: np.ndarray) -> np.ndarray:
-                    # The symmetric part through the blocks; the antisymmetric part (rounding in
-                    # the Krylov vectors) unchanged, so that the map stays non-singular.
-                    S = 0.5 * (Y + Y.T)
-                    C = np.stack([S[:n, :n], S[:n, n:], S[n:, n:]])
-                    Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
-                    return np.block([[Xb[0], Xb[1]], [Xb[1].T, Xb[2]]]) + (Y - S)
-                return block, "block"
-        c = p * q / level
-        return (lambda Y: self.stein_inverse(c, Y)), "stein"
-
     @single_threaded
     def solve(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
               maxiter: int = GMRES_MAXITER, level: float = 1.0,
               preconditioner: str = "auto") -> tuple[np.ndarray, SolveInfo]:
-        """``X`` with ``X = M(p, q) ∘ (Φ X Φ') / level + C``: right-preconditioned GMRES (:meth:`preconditioner`).
+        """``X`` with ``X = M(p, q) ∘ (Φ X Φ') / level + C``: right-preconditioned GMRES
+        (:meth:`model.krylov.Preconditioners.get`).
 
         The residual GMRES drives to zero is that of the unpreconditioned
         equation; the true residual is recomputed at the end and the solve
@@ -344,7 +223,7 @@ class StructuredStein:
             return np.zeros((N, N)) if beta == 0.0 else np.full((N, N), np.nan), info
         if preconditioner not in ("auto", "stein"):
             raise ValueError(f"preconditioner must be 'auto' or 'stein', got {preconditioner!r}")
-        prec, kind = self.preconditioner(p, q, level, preconditioner)
+        prec, kind = self.krylov.get(p, q, level, preconditioner)
         X = np.zeros((N, N))
         at_rounding = False
         total = 0
@@ -360,7 +239,7 @@ class StructuredStein:
                 Z = prec(Y)
                 return Z - M * (self.Phi @ Z @ self.PhiT)
 
-            Y, nit = _gmres(op, r, rtol * beta, budget, self._workspace(budget + 1))
+            Y, nit = gmres(op, r, rtol * beta, budget, self._workspace(budget + 1))
             total += nit
             X = X + prec(Y)
             LX = M * (self.Phi @ X @ self.PhiT)
@@ -615,58 +494,6 @@ class StructuredStein:
         except np.linalg.LinAlgError:
             return False
         return True
-
-
-def _gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[np.ndarray, int]:
-    """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used.
-
-    ``V`` is the workspace for the Krylov basis, at least ``maxiter + 1`` rows of ``b.size``;
-    only rows written in this call are read.
-    """
-    shape = b.shape
-    m = max(1, maxiter)
-    H = np.zeros((m + 1, m))
-    cs, sn = np.zeros(m), np.zeros(m)
-    beta = float(np.linalg.norm(b))
-    g = np.zeros(m + 1)
-    g[0] = beta
-    V[0] = b.ravel() / beta
-    k = 0
-    for k in range(m):
-        w = op(V[k].reshape(shape)).ravel()
-        # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
-        # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
-        w_norm = float(np.linalg.norm(w))
-        h = V[: k + 1] @ w
-        w = w - V[: k + 1].T @ h
-        hn = float(np.linalg.norm(w))
-        if hn < 0.7 * w_norm:
-            h2 = V[: k + 1] @ w
-            w = w - V[: k + 1].T @ h2
-            h = h + h2
-            hn = float(np.linalg.norm(w))
-        col = np.concatenate([h, [hn]])
-        for i in range(k):
-            t = cs[i] * col[i] + sn[i] * col[i + 1]
-            col[i + 1] = -sn[i] * col[i] + cs[i] * col[i + 1]
-            col[i] = t
-        d = math.hypot(col[k], col[k + 1])
-        if d == 0.0:
-            break                  # the new direction adds nothing: the solution is in the first k
-        cs[k], sn[k] = col[k] / d, col[k + 1] / d
-        col[k] = d
-        col[k + 1] = 0.0
-        H[: k + 2, k] = col
-        g[k + 1] = -sn[k] * g[k]
-        g[k] = cs[k] * g[k]
-        if abs(g[k + 1]) <= atol or hn == 0.0 or not math.isfinite(hn):
-            k += 1
-            break
-        V[k + 1] = w / hn
-    else:
-        k = m
-    y = sla.solve_triangular(H[:k, :k], g[:k])
-    return (V[:k].T @ y).reshape(shape), k
 
 
 def structured_stein(model: ErrorModel) -> StructuredStein:

@@ -1,0 +1,218 @@
+"""GMRES and its two preconditioners for the covariance equation ``(I − L)X = C``.
+
+:class:`Preconditioners` holds the factorisations of one game's ``Φ``,
+computed once and reused for every ``(p, q)``: the eigendecomposition (or
+complex Schur form) of ``Φ`` behind the Stein operator's inverse, and the
+eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` behind the block-by-block one.
+:func:`gmres` is the Krylov iteration itself, on arrays of any shape.  The
+solver that uses them, and why these preconditioners, is
+:mod:`model.structured_stein`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["BLOCK_GROWTH_MAX", "EIG_COND_MAX", "Preconditioners", "gmres"]
+
+#: Largest condition number of Φ's eigenvectors for which the eigendecomposition
+#: preconditioner is used (it only preconditions: GMRES's true residual decides the
+#: accuracy, so an inaccurate S⁻¹ costs iterations, not digits).
+EIG_COND_MAX = 1e8
+#: The block preconditioner is used only where ``w_ij |λ_i λ_j| ≤ BLOCK_GROWTH_MAX`` in every
+#: block.  Measured: the formation game's edge of D lies where its (1,1) block grows by 1.00002
+#: (block: 16 iterations there, Stein: 400); a random n = 2 game at (1, 1), where the block grows
+#: by 1.2 and ρ = 0.998, keeps 2.6e-10 relative accuracy with it, 4e-13 with the Stein one.
+BLOCK_GROWTH_MAX = 1.01
+
+
+class Preconditioners:
+    """The factorisations of ``Φ`` (N×N) behind both preconditioners.
+
+    Parameters
+    ----------
+    Phi : ndarray
+    method : {"auto", "eig", "schur"}
+        Factorisation behind ``S⁻¹``; ``"auto"`` takes the eigendecomposition
+        when its eigenvector matrix has condition number at most
+        :data:`EIG_COND_MAX`, else the Schur form.
+    """
+
+    def __init__(self, Phi: np.ndarray, method: str = "auto") -> None:
+        self.Phi = np.asarray(Phi, dtype=float)
+        self.N = N = self.Phi.shape[0]
+        self.n = N // 2
+        self.method = "schur"
+        if method in ("auto", "eig"):
+            lam, V = np.linalg.eig(self.Phi)
+            cond = np.linalg.cond(V) if np.isfinite(V).all() else math.inf
+            if method == "eig" or cond <= EIG_COND_MAX:
+                self.method = "eig"
+                self.lam, self.V = lam, V
+                self.Vinv = np.linalg.inv(V)
+                self.VinvH = self.Vinv.conj().T
+                self.VH = V.conj().T
+                self._lamlam = lam[:, None] * lam.conj()[None, :]
+                self._Vinv_re, self._Vinv_im = self.Vinv.real.copy(), self.Vinv.imag.copy()
+                self._VH_re, self._VH_im = self.VH.real.copy(), self.VH.imag.copy()
+        if self.method == "schur":
+            T, Z = sla.schur(self.Phi.astype(complex), output="complex")
+            self.T, self.Z, self.ZH = T, Z, Z.conj().T
+            self._eye = np.eye(N, dtype=complex)
+        self._blocks: tuple[np.ndarray, ...] | None = None
+
+    def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
+        """``X`` with ``X − c Φ X Φ' = C`` (C of shape (N, N) or (K, N, N)); needs ``c λ_i λ̄_j ≠ 1``."""
+        if self.method == "eig":
+            # C is real: V⁻¹C as two real products, and only the real part of the last one.
+            Ch = (self._Vinv_re @ C + 1j * (self._Vinv_im @ C)) @ self.VinvH
+            Xh = (self.V @ (Ch / (1.0 - c * self._lamlam)))
+            return Xh.real @ self._VH_re - Xh.imag @ self._VH_im
+        return self._stein_schur(c, C)
+
+    def _stein_schur(self, c: float, C: np.ndarray) -> np.ndarray:
+        """Column recursion on ``X̃ − c T X̃ Tᴴ = Zᴴ C Z`` with ``T`` upper triangular."""
+        T, N = self.T, self.N
+        stacked = C.ndim == 3
+        Cs = (C if stacked else C[None]).astype(complex)
+        Ct = self.ZH @ Cs @ self.Z                     # (K, N, N)
+        X = np.zeros_like(Ct)
+        Tc = T.conj()
+        trtrs = sla.lapack.ztrtrs
+        for j in range(N - 1, -1, -1):
+            # X[:, j] − c conj(T_jj) T X[:, j] = C̃[:, j] + c T (X[:, j+1:] conj(T[j, j+1:])ᵀ)
+            rhs = Ct[:, :, j]
+            if j + 1 < N:
+                rhs = rhs + c * (X[:, :, j + 1:] @ Tc[j, j + 1:]) @ T.T
+            A = self._eye - (c * Tc[j, j]) * T
+            sol, _ = trtrs(A, rhs.T)
+            X[:, :, j] = sol.T
+        out = (self.Z @ X @ self.ZH).real
+        return out if stacked else out[0]
+
+    def _block_factors(self) -> tuple[np.ndarray, ...] | None:
+        """Eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` for :meth:`get`, stacked for the three blocks.
+
+        ``None`` when either eigenvector matrix has condition number above
+        :data:`EIG_COND_MAX` (the Stein preconditioner serves then).
+        """
+        if self._blocks is not None:
+            return self._blocks or None
+        n = self.n
+        parts = []
+        for P in (self.Phi[:n, :n], self.Phi[n:, n:]):
+            lam, V = np.linalg.eig(P)
+            if not (np.isfinite(V).all() and np.linalg.cond(V) <= EIG_COND_MAX):
+                self._blocks = ()
+                return None
+            parts.append((lam.astype(complex), V.astype(complex), np.linalg.inv(V).astype(complex)))
+        (l1, V1, U1), (l2, V2, U2) = parts
+        # Blocks (1,1), (1,2), (2,2): X_ij − w_ij Φ_ii X_ij Φ_jj' = C_ij is solved by
+        # X_ij = V_i [(U_i C_ij U_j') ⊘ (1 − w_ij λ_i λ_jᵀ)] V_j'.
+        left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
+        left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
+        lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]])
+        self._blocks = (left_in, right_in, left_out, right_out, lamlam)
+        return self._blocks
+
+    def get(self, p: float, q: float, level: float = 1.0, kind: str = "auto"):
+        """The map ``Y ↦ P⁻¹(Y)`` that right-preconditions GMRES at ``(p, q)``, and its name.
+
+        ``"block"``: the mask applied block by block to the diagonal blocks of
+        ``Φ`` only, ``P(X)_ij = X_ij − M_ij Φ_ii X_ij Φ_jj' / level``, three
+        n×n Stein–Sylvester equations solved through the eigendecompositions
+        of ``Φ₁₁`` and ``Φ₂₂`` (on the input's symmetric part; the
+        antisymmetric part, rounding in the Krylov vectors, passes unchanged).
+        It keeps each block's own weight ``p``, ``pq``, ``q``, where ``S⁻¹``
+        below weighs every block by ``pq``: measured on the formation games
+        (n = 16, 50) and random games (n = 9), 5–9 iterations inside D where
+        ``S⁻¹`` needs 9–14, and 10–21 within 1e-5 of the edge where it needs
+        40–210.  It is used where both factorisations are well-conditioned, no
+        ``1 − w_ij λ_i λ_j`` is below 1e-8 and no block operator grows by more
+        than :data:`BLOCK_GROWTH_MAX` (the block equations need not be stable,
+        even inside D), and gives way to ``S⁻¹`` within a solve that it does
+        not finish in ``model.structured_stein.BLOCK_MAXITER`` iterations.
+
+        ``kind="stein"`` asks for the second always.
+
+        ``"stein"``: ``S⁻¹`` with ``S(X) = X − (pq/level) Φ X Φ'``, always
+        solvable inside D (``pq ρ(Φ)² ≤ ρ(L) < 1``), whose complement
+        ``B(Φ·Φ')`` in ``I − L`` makes a regular splitting (see the module's
+        notes).
+        """
+        blocks = self._block_factors() if kind != "stein" else None
+        if blocks is not None:
+            left_in, right_in, left_out, right_out, lamlam = blocks
+            w = np.array([p, p * q, q])[:, None, None] / level
+            E = 1.0 - w * lamlam
+            # Not where a block operator grows by much (w |λ_i λ_j| well above 1): it then
+            # approximates I − L poorly, and near ρ → 1 the answer keeps fewer digits.
+            growth = float((w * np.abs(lamlam)).max())
+            if np.isfinite(E).all() and float(np.abs(E).min()) >= 1e-8 and growth <= BLOCK_GROWTH_MAX:
+                n = self.n
+
+                def block(Y: np.ndarray) -> np.ndarray:
+                    # The symmetric part through the blocks; the antisymmetric part (rounding in
+                    # the Krylov vectors) unchanged, so that the map stays non-singular.
+                    S = 0.5 * (Y + Y.T)
+                    C = np.stack([S[:n, :n], S[:n, n:], S[n:, n:]])
+                    Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
+                    return np.block([[Xb[0], Xb[1]], [Xb[1].T, Xb[2]]]) + (Y - S)
+                return block, "block"
+        c = p * q / level
+        return (lambda Y: self.stein_inverse(c, Y)), "stein"
+
+
+def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[np.ndarray, int]:
+    """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used.
+
+    ``V`` is the workspace for the Krylov basis, at least ``maxiter + 1`` rows of ``b.size``;
+    only rows written in this call are read.
+    """
+    shape = b.shape
+    m = max(1, maxiter)
+    H = np.zeros((m + 1, m))
+    cs, sn = np.zeros(m), np.zeros(m)
+    beta = float(np.linalg.norm(b))
+    g = np.zeros(m + 1)
+    g[0] = beta
+    V[0] = b.ravel() / beta
+    k = 0
+    for k in range(m):
+        w = op(V[k].reshape(shape)).ravel()
+        # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
+        # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
+        w_norm = float(np.linalg.norm(w))
+        h = V[: k + 1] @ w
+        w = w - V[: k + 1].T @ h
+        hn = float(np.linalg.norm(w))
+        if hn < 0.7 * w_norm:
+            h2 = V[: k + 1] @ w
+            w = w - V[: k + 1].T @ h2
+            h = h + h2
+            hn = float(np.linalg.norm(w))
+        col = np.concatenate([h, [hn]])
+        for i in range(k):
+            t = cs[i] * col[i] + sn[i] * col[i + 1]
+            col[i + 1] = -sn[i] * col[i] + cs[i] * col[i + 1]
+            col[i] = t
+        d = math.hypot(col[k], col[k + 1])
+        if d == 0.0:
+            break                  # the new direction adds nothing: the solution is in the first k
+        cs[k], sn[k] = col[k] / d, col[k + 1] / d
+        col[k] = d
+        col[k + 1] = 0.0
+        H[: k + 2, k] = col
+        g[k + 1] = -sn[k] * g[k]
+        g[k] = cs[k] * g[k]
+        if abs(g[k + 1]) <= atol or hn == 0.0 or not math.isfinite(hn):
+            k += 1
+            break
+        V[k + 1] = w / hn
+    else:
+        k = m
+    y = sla.solve_triangular(H[:k, :k], g[:k])
+    return (V[:k].T @ y).reshape(shape), k
