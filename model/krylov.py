@@ -160,7 +160,12 @@ class Preconditioners:
                     S = 0.5 * (Y + Y.T)
                     C = np.stack([S[:n, :n], S[:n, n:], S[n:, n:]])
                     Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
-                    return np.block([[Xb[0], Xb[1]], [Xb[1].T, Xb[2]]]) + (Y - S)
+                    out = Y - S
+                    out[:n, :n] += Xb[0]
+                    out[:n, n:] += Xb[1]
+                    out[n:, :n] += Xb[1].T
+                    out[n:, n:] += Xb[2]
+                    return out
                 return block, "block"
         c = p * q / level
         return (lambda Y: self.stein_inverse(c, Y)), "stein"
@@ -176,7 +181,7 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[
     m = max(1, maxiter)
     H = np.zeros((m + 1, m))
     cs, sn = np.zeros(m), np.zeros(m)
-    beta = float(np.linalg.norm(b))
+    beta = math.sqrt(float(np.vdot(b, b)))
     g = np.zeros(m + 1)
     g[0] = beta
     V[0] = b.ravel() / beta
@@ -185,15 +190,15 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[
         w = op(V[k].reshape(shape)).ravel()
         # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
         # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
-        w_norm = float(np.linalg.norm(w))
+        w_norm = math.sqrt(float(w @ w))
         h = V[: k + 1] @ w
         w = w - V[: k + 1].T @ h
-        hn = float(np.linalg.norm(w))
+        hn = math.sqrt(float(w @ w))
         if hn < 0.7 * w_norm:
             h2 = V[: k + 1] @ w
             w = w - V[: k + 1].T @ h2
             h = h + h2
-            hn = float(np.linalg.norm(w))
+            hn = math.sqrt(float(w @ w))
         col = np.concatenate([h, [hn]])
         for i in range(k):
             t = cs[i] * col[i] + sn[i] * col[i + 1]

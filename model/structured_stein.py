@@ -148,6 +148,13 @@ class StructuredStein:
         self.N = N = self.Phi.shape[0]
         self.n = N // 2
         self.krylov = Preconditioners(self.Phi, method)
+        # Indicators of the mask's three kinds of block (np.block per call costs more than a solve step).
+        n = self.n
+        P11, P12, P22 = (np.zeros((N, N)) for _ in range(3))
+        P11[:n, :n] = 1.0
+        P12[:n, n:] = P12[n:, :n] = 1.0
+        P22[n:, n:] = 1.0
+        self._patterns = (P11, P12, P22)
         self.method = self.krylov.method
         self._rho_cache: OrderedDict[tuple[float, float], float] = OrderedDict()
         self._perron: np.ndarray | None = None
@@ -161,19 +168,18 @@ class StructuredStein:
     # ------------------------------------------------------------ the operators
 
     def mask(self, p: float, q: float) -> np.ndarray:
-        n = self.n
-        one = np.ones((n, n))
-        return np.block([[p * one, p * q * one], [p * q * one, q * one]])
+        """``M(p, q)``: ``p`` on the (1,1) block, ``pq`` off the diagonal, ``q`` on the (2,2) block."""
+        P11, P12, P22 = self._patterns
+        return p * P11 + (p * q) * P12 + q * P22
 
     def _dmask(self, a: int, b: int, p: float, q: float) -> np.ndarray:
         """``∂^{a+b} M / ∂p^a ∂q^b`` at ``(p, q)`` for ``a, b ∈ {0, 1}``, not both 0."""
-        n = self.n
-        one, zero = np.ones((n, n)), np.zeros((n, n))
+        P11, P12, P22 = self._patterns
         if (a, b) == (1, 0):
-            return np.block([[one, q * one], [q * one, zero]])
+            return P11 + q * P12
         if (a, b) == (0, 1):
-            return np.block([[zero, p * one], [p * one, one]])
-        return np.block([[zero, one], [one, zero]])
+            return p * P12 + P22
+        return P12
 
     def congruence(self, X: np.ndarray) -> np.ndarray:
         """``Φ X Φ'`` (X of shape (N, N) or (K, N, N))."""
