@@ -4,8 +4,13 @@ The analyses of :mod:`nash.analysis` check what an optimiser returns against
 every point of a grid (no grid point may dominate a frontier point, no grid
 point may beat the ε of an ε-equilibrium), and start their optimisers from the
 grid's best point so that the answer is global.  One vectorised evaluation of
-the cost graphs gives ``J1`` and ``J2`` at every point; ``ρ`` is computed at
-every point, and the costs are NaN where ``ρ ≥ 1``.
+the cost graphs gives ``J1`` and ``J2`` at every admissible point, and the costs
+are NaN elsewhere.  Up to ``n = 8`` (:data:`model.admissible.DENSE_MAX_N`) ``ρ``
+is computed at every point and decides; above, ``ρ`` (Arnoldi, about ten solves
+a point) is not computed on grids: each row's admissible intervals
+(:func:`model.admissible_intervals`, the exact definiteness test) decide, and
+only the points inside them are evaluated (a point outside D costs the
+structured solver far more than one inside).
 """
 
 from __future__ import annotations
@@ -14,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model import Game, OptionError, cost_model, spectral_radii
+from model import Game, OptionError, admissible_intervals, cost_model, spectral_radii
+from model.admissible import DENSE_MAX_N
 from model.numeric import NumericFunction, mapped
 
 from ..kkt import kkt_functions
@@ -53,6 +59,8 @@ class CostGrid:
     """``J1``, ``J2`` and ``ρ`` on the grid ``p[i]``, ``q[j]`` (arrays indexed ``[i, j]``).
 
     ``J1`` and ``J2`` are NaN outside the admissible set (``admissible`` false).
+    ``rho`` is NaN everywhere above ``n = 8``, where it is not computed on grids
+    (see the module's notes); ``inside`` marks the admissible points always.
     """
 
     p: np.ndarray
@@ -60,10 +68,11 @@ class CostGrid:
     J1: np.ndarray
     J2: np.ndarray
     rho: np.ndarray
+    inside: np.ndarray
 
     @property
     def admissible(self) -> np.ndarray:
-        return self.rho < 1.0
+        return self.inside
 
     @property
     def P(self) -> np.ndarray:
@@ -91,15 +100,25 @@ def cost_grid(game: Game, points: int = 101, sigma: str = "exact", truncation: i
     q = np.asarray(q, dtype=float)
     cm = cost_model(game, sigma, truncation)
     P, Q = np.meshgrid(p, q, indexing="ij")
+    em = cm.error_model
     with np.errstate(all="ignore"):
-        rho = spectral_radii(cm.error_model, P.ravel(), Q.ravel()).reshape(P.shape)
-        n = P.size
-        costs = NumericFunction(mapped(kkt_functions(cm.graphs)[1], n), cm.theta)
-        values = costs(P.ravel(), Q.ravel()).reshape(n, 4)
-    inside = rho < 1.0
-    J1 = np.where(inside, values[:, 0].reshape(P.shape), np.nan)
-    J2 = np.where(inside, values[:, 1].reshape(P.shape), np.nan)
+        if em.n > DENSE_MAX_N:
+            rho = np.full(P.shape, np.nan)
+            inside = np.zeros(P.shape, dtype=bool)
+            for j, qj in enumerate(q):
+                for lo, hi in admissible_intervals(em, 1, float(qj)):
+                    inside[:, j] |= (p >= lo) & (p <= hi)
+        else:
+            rho = spectral_radii(em, P.ravel(), Q.ravel()).reshape(P.shape)
+            inside = rho < 1.0
+        J1 = np.full(P.shape, np.nan)
+        J2 = np.full(P.shape, np.nan)
+        k = int(inside.sum())
+        if k:
+            costs = NumericFunction(mapped(kkt_functions(cm.graphs)[1], k), cm.theta)
+            values = costs(P[inside], Q[inside]).reshape(k, 4)
+            J1[inside], J2[inside] = values[:, 0], values[:, 1]
     bad = inside & ~(np.isfinite(J1) & np.isfinite(J2))
     J1[bad] = np.nan
     J2[bad] = np.nan
-    return CostGrid(p=p, q=q, J1=J1, J2=J2, rho=rho)
+    return CostGrid(p=p, q=q, J1=J1, J2=J2, rho=rho, inside=inside)

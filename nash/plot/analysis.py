@@ -116,7 +116,10 @@ def plot_no_equilibrium(game: Game, result: NoEquilibriumResult, path: str | os.
     P, Q = np.meshgrid(g.p, g.q, indexing="ij")
     if (~g.admissible).any():
         ax.contourf(P, Q, (~g.admissible).astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"])
-        ax.contour(P, Q, g.rho, levels=[1.0], colors="0.3", linewidths=1.0)
+        if np.isfinite(g.rho).any():
+            ax.contour(P, Q, g.rho, levels=[1.0], colors="0.3", linewidths=1.0)
+        else:                                   # above n = 8 the grid has the verdict, not ρ
+            ax.contour(P, Q, g.admissible.astype(float), levels=[0.5], colors="0.3", linewidths=1.0)
     for c in result.curves:
         kinds = np.array(c.kind)
         exists = kinds == "exists"

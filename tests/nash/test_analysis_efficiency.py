@@ -153,3 +153,23 @@ def test_the_frontier_of_a_narrow_dominating_set_starts_from_the_zoom_grid(scala
     assert len(r.frontier) >= 4 and all(f.dominated_by_grid == 0 for f in r.frontier)
     J1 = [f.J1 for f in r.frontier]
     assert np.all(np.diff(J1) > 0)
+
+
+def test_cost_grid_above_the_dense_size_marks_d_by_its_rows_and_matches_the_reference():
+    """Above n = 8 a cost grid computes no rho (Arnoldi per point made a 101x101 grid at n = 16 take
+    minutes): each row's admissible intervals decide, and only the points inside are evaluated."""
+    from model.admissible import DENSE_MAX_N
+    from nash.analysis.grid import cost_grid
+    from tests.helpers import random_game
+
+    game = random_game(7, DENSE_MAX_N + 1)
+    g = cost_grid(game, 7, "structured")
+    ref = reference(game)
+    assert np.isnan(g.rho).all()
+    P, Q = np.meshgrid(g.p, g.q, indexing="ij")
+    want = np.array([ref.rho(a, b) for a, b in zip(P.ravel(), Q.ravel())]).reshape(P.shape) < 1.0
+    assert (g.admissible == want).all() and want.any() and not want.all()
+    J1, J2 = ref.costs_many(P[want], Q[want])
+    np.testing.assert_allclose(g.J1[want], J1, rtol=COST_RTOL)
+    np.testing.assert_allclose(g.J2[want], J2, rtol=COST_RTOL)
+    assert np.isnan(g.J1[~want]).all()
