@@ -8,10 +8,13 @@ Each row is one method on one backend.  The methods:
 ``"scipy-br"``, ``"nashopt"``
     Outside references (:mod:`nash.compare.peers`).
 
-Backends: ``exact`` and ``truncated`` with ``t_p ∈ {25, 100, 400}``.
+Backends: ``exact`` and ``truncated`` with ``t_p ∈ {25, 100, 400}``; above
+``n = 6`` (where ``sigma="auto"`` takes it) ``structured`` in place of ``exact``.
+A backend whose size estimate exceeds its limits is not run: its rows say why.
 
 Reference
-    The certified equilibria of ``solve(game, "mcp", "exact")``.  A row's
+    The certified equilibria of ``solve(game, "mcp", "exact")`` (``"structured"``
+    above ``n = 6``).  A row's
     ``error`` is the max-norm distance of its point to the nearest reference
     equilibrium; when a method returns several points, the one nearest the
     reference is shown (and counted in ``n_found``).
@@ -48,7 +51,8 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
-from model import Game, OptionError, check_int, make_sigma_backend
+from model import Game, OptionError, ProblemSizeError, check_int, make_sigma_backend
+from model.sigma import AUTO_EXACT_MAX_N, check_size
 
 from ..certificate import Certificate, certify
 from ..equilibrium import SolveResult, solve
@@ -130,9 +134,9 @@ def _machine() -> dict[str, Any]:
     }
 
 
-def _skipped_row(method: str, note: str) -> CompareRow:
+def _skipped_row(method: str, note: str, sigma: str = "exact", truncation: int | None = None) -> CompareRow:
     nan = math.nan
-    return CompareRow(method=method, sigma="exact", truncation=None, p=nan, q=nan, error=nan, deviation_gain=nan,
+    return CompareRow(method=method, sigma=sigma, truncation=truncation, p=nan, q=nan, error=nan, deviation_gain=nan,
                       deviation_gain_exact=nan, wall_time_s=nan, times_s=(), setup_time_s=nan, nit=None,
                       nfev=None, ngev=None, success=False, certified=False, n_found=0, truncation_bound=None,
                       notes=(note,))
@@ -160,6 +164,15 @@ def _max_gain(cert: Certificate | None) -> float:
     return float(max(g))
 
 
+def _fits(sigma: str, truncation: int | None, n: int) -> str | None:
+    """``None`` if the backend serves a game of size ``n``, else the size guard's one-line reason."""
+    try:
+        check_size(make_sigma_backend(sigma, truncation), n)
+    except ProblemSizeError as exc:
+        return str(exc)
+    return None
+
+
 def _row(game: Game, method: str, sigma: str, truncation: int | None, outcome: Outcome,
          times: list[float], reference: Reference) -> CompareRow:
     ref_pts = reference.equilibria if reference.certified else ()
@@ -173,10 +186,10 @@ def _row(game: Game, method: str, sigma: str, truncation: int | None, outcome: O
         cert = outcome.certificates[k]
         if cert is None:
             cert = certify(game, p, q, sigma, truncation)
-    if sigma == "exact" or cert is None:
+    if sigma == reference.sigma or cert is None:
         gain_exact = _max_gain(cert)
     else:
-        gain_exact = _max_gain(certify(game, p, q, "exact"))
+        gain_exact = _max_gain(certify(game, p, q, reference.sigma))
     if len(outcome.points) > 1:
         dists = [max(abs(a - rp), abs(b - rq)) for a, b in outcome.points for rp, rq in ref_pts]
         far = f"; the farthest is {max(dists):.1e} from the reference" if dists else ""
@@ -279,19 +292,26 @@ def compare(
         if not chosen:
             raise OptionError("backends must name at least one of 'exact', 'truncated:T'")
 
-    ref_res = solve(game, "mcp", "exact", seed=seed)
+    # The true game's backend: exact where sigma="auto" would not take structured and it fits,
+    # else structured (exact to its residual too, and the faster one there).
+    exact_serves = game.n <= AUTO_EXACT_MAX_N and _fits("exact", None, game.n) is None
+    true_sigma = "exact" if exact_serves else "structured"
+    ref_res = solve(game, "mcp", true_sigma, seed=seed)
     ref = Reference(
-        method="mcp", sigma="exact", truncation=None,
+        method="mcp", sigma=true_sigma, truncation=None,
         equilibria=tuple((e.p, e.q) for e in ref_res.equilibria if e.certified),
         certified=bool(ref_res.success and ref_res.equilibria and all(e.certified for e in ref_res.equilibria)),
         message=ref_res.message,
         starts=tuple((float(s[0]), float(s[1])) for s in ref_res.options.get("starts", ())),
     )
     if not ref.certified:
-        warnings.warn(f"the reference solve(game, 'mcp', 'exact') has no certified equilibrium "
+        warnings.warn(f"the reference solve(game, 'mcp', {true_sigma!r}) has no certified equilibrium "
                       f"({ref_res.message}); errors are NaN", RuntimeWarning, stacklevel=2)
     start = ref.starts[0] if ref.starts else (0.5, 0.5)
 
+    if true_sigma != "exact" and backends is None:
+        chosen[chosen.index(("exact", None))] = ("structured", None)
+    too_large = {b: _fits(*b, game.n) for b in chosen}
     rows: list[CompareRow] = []
     for method in names:
         if method == "nashopt":
@@ -300,11 +320,13 @@ def compare(
                         else _row(game, "nashopt", "exact", None, outcome, times, ref))
             continue
         for sigma, truncation in chosen:
-            if method == "scipy-br":
+            if too_large[(sigma, truncation)] is not None:
+                rows.append(_skipped_row(method, f"not run: {too_large[(sigma, truncation)]}", sigma, truncation))
+            elif method == "scipy-br":
                 outcome, times = scipy_outcome(game, sigma, truncation, repeat, start)
                 rows.append(_row(game, "scipy-br", sigma, truncation, outcome, times, ref))
             else:
-                warm = ref_res if (method, sigma) == ("mcp", "exact") else None
+                warm = ref_res if (method, sigma) == ("mcp", true_sigma) else None
                 rows.append(_solve_row(game, method, sigma, truncation, repeat, seed, ref, warm))
     return CompareResult(
         rows=tuple(rows), reference=ref, repeat=repeat, machine=_machine(),

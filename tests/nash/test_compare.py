@@ -257,3 +257,17 @@ def test_unwritable_csv_path_raises_output_error(full, tmp_path):
         full.write_csv(missing)
     with pytest.raises(OutputError, match="it is a directory"):
         full.write_csv(tmp_path)
+
+
+def test_a_large_game_is_compared_on_the_structured_reference_and_a_backend_too_large_is_not_run():
+    from tests.helpers import random_game
+
+    game = random_game(7, 9)
+    res = compare(game, repeat=1, methods=["mcp"], backends=["exact", "truncated:400"])
+    assert res.reference.sigma == "structured" and res.reference.certified
+    exact, big = res.rows
+    assert (exact.sigma, exact.certified) == ("exact", True)
+    (want,) = res.reference.equilibria
+    assert max(abs(exact.p - want[0]), abs(exact.q - want[1])) <= AGREE_ATOL
+    assert (big.sigma, big.truncation, big.success) == ("truncated", 400, False)
+    assert big.notes[0].startswith("not run: n = 9 is too large for sigma='truncated(t_p=400)'")
