@@ -302,33 +302,46 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
     tries the secant root of ``g`` through the bracket's ends (Illinois
     variant: an end kept twice has its value halved) and falls back to the
     midpoint where ``g`` gives no sign change or the step would not shrink
-    the bracket; the verdict, never ``g``, moves the ends.  A handful of
-    solves instead of the ~33 of plain bisection.
+    the bracket; the verdict, never ``g``, moves the ends.  A try whose
+    solve does not decide (``g`` NaN: right at the edge, where ``X`` is too
+    large for its residual to be computed) counts as failing, and the next
+    tries step back from it by doubling steps from half the tolerance.
+    Where three tries have not halved the bracket, one bisection.  About ten
+    solves an edge instead of the ~30 of plain bisection.
     """
     tol = EDGE_XTOL * max(1.0, abs(good))
     side = 0
+    back = 0.0            # after an undecided test: the step back towards good, doubling
+    widths: list[float] = []
     for _ in range(200):
         width = abs(bad - good)
         if width <= tol:
             break
+        widths.append(width)
         x = 0.5 * (good + bad)
-        if math.isfinite(g_good) and math.isfinite(g_bad) and g_good > 0.0 > g_bad:
+        stalled = len(widths) > 3 and width > 0.5 * widths[-4]    # bisect if three tries did not halve it
+        if back > 0.0:
+            # The last try was undecided, which happens right at the edge: step back from it.
+            x = bad + (good - bad) * min(0.5, back / width)
+        elif not stalled and math.isfinite(g_good) and math.isfinite(g_bad) and g_good > 0.0 > g_bad:
             cand = good + (bad - good) * g_good / (g_good - g_bad)
-            # Keep the try strictly inside, and off the ends by a little more than the tolerance.
+            # Strictly inside the bracket, and half the tolerance off its ends: a root next to
+            # an end is tried there, so that one more test can close the bracket.
             lo, hi = min(good, bad) + 0.5 * tol, max(good, bad) - 0.5 * tol
-            if lo < cand < hi:
-                x = cand
+            x = min(max(cand, lo), hi)
         inside, g = test(x)
         if inside:
-            good, g_good = x, g
+            good, g_good, back = x, g, 0.0
             if side == 1:
                 g_bad *= 0.5
             side = 1
-        else:
-            bad, g_bad = x, (g if math.isfinite(g) and g < 0.0 else math.nan)
+        elif math.isfinite(g):
+            bad, g_bad, back = x, (g if g < 0.0 else math.nan), 0.0
             if side == -1:
                 g_good *= 0.5
             side = -1
+        else:
+            bad, back = x, (0.5 * tol if back == 0.0 else 2.0 * back)
     return good
 
 

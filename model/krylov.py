@@ -16,7 +16,7 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["BLOCK_GROWTH_MAX", "EIG_COND_MAX", "Preconditioners", "gmres"]
+__all__ = ["BLOCK_GROWTH_MAX", "EIG_COND_MAX", "STALL_CHECK", "Preconditioners", "gmres"]
 
 #: Largest condition number of Φ's eigenvectors for which the eigendecomposition
 #: preconditioner is used (it only preconditions: GMRES's true residual decides the
@@ -27,6 +27,10 @@ EIG_COND_MAX = 1e8
 #: (block: 16 iterations there, Stein: 400); a random n = 2 game at (1, 1), where the block grows
 #: by 1.2 and ρ = 0.998, keeps 2.6e-10 relative accuracy with it, 4e-13 with the Stein one.
 BLOCK_GROWTH_MAX = 1.01
+
+#: Iterations between two checks of GMRES's true residual (each costs one more application of the
+#: operator).
+STALL_CHECK = 20
 
 
 class Preconditioners:
@@ -171,11 +175,18 @@ class Preconditioners:
         return (lambda Y: self.stein_inverse(c, Y)), "stein"
 
 
-def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[np.ndarray, int]:
-    """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used.
+def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
+          check_every: int = STALL_CHECK) -> tuple[np.ndarray, int, bool]:
+    """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used, and whether it stalled.
 
-    ``V`` is the workspace for the Krylov basis, at least ``maxiter + 1`` rows of ``b.size``;
-    only rows written in this call are read.
+    ``V`` is the workspace for the Krylov basis, at least ``maxiter + 1`` rows
+    of ``b.size``; only rows written in this call are read.  Every
+    ``check_every`` iterations the residual of the current iterate is
+    computed afresh, ``‖b − op(X_k)‖``: where rounding has parted it from
+    the recurrence's estimate (GMRES's own residual keeps falling, the true
+    one no longer does — right at the edge of D, where the solution is huge)
+    and it has not halved since the last check, the iteration stops there
+    and says so.
     """
     shape = b.shape
     m = max(1, maxiter)
@@ -186,8 +197,13 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[
     g[0] = beta
     V[0] = b.ravel() / beta
     k = 0
+    last_true = beta
+    stalled = False
     for k in range(m):
         w = op(V[k].reshape(shape)).ravel()
+        if not np.isfinite(w).all():
+            # The operator overflowed (Φ with huge entries): no answer, which the caller's residual says.
+            return np.full(shape, np.nan), k + 1, False
         # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
         # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
         w_norm = math.sqrt(float(w @ w))
@@ -206,7 +222,7 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[
             col[i] = t
         d = math.hypot(col[k], col[k + 1])
         if d == 0.0:
-            break                  # the new direction adds nothing: the solution is in the first k
+            break                  # a singular Hessenberg column: stop with the first k (the caller checks)
         cs[k], sn[k] = col[k] / d, col[k + 1] / d
         col[k] = d
         col[k + 1] = 0.0
@@ -217,7 +233,14 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray) -> tuple[
             k += 1
             break
         V[k + 1] = w / hn
+        if check_every and (k + 1) % check_every == 0 and k + 1 < m:
+            X = (V[: k + 1].T @ sla.solve_triangular(H[: k + 1, : k + 1], g[: k + 1])).reshape(shape)
+            r = (b - op(X)).ravel()
+            true = math.sqrt(float(r @ r))
+            if not true < 0.5 * last_true and true > 2.0 * abs(g[k + 1]):
+                return X, k + 1, True
+            last_true = true
     else:
         k = m
     y = sla.solve_triangular(H[:k, :k], g[:k])
-    return (V[:k].T @ y).reshape(shape), k
+    return (V[:k].T @ y).reshape(shape), k, stalled

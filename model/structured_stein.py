@@ -79,19 +79,19 @@ GMRES_RTOL = 1e-13
 #: Iterations the first solve of a point gets before the admissibility of the point is decided
 #: otherwise (points outside D, or at its edge, need many and mean nothing).
 DECIDE_MAXITER = 120
-#: A solve stops once its true residual is below this many times the rounding of computing it.
-ROUNDING_FACTOR = 8.0
 #: Iterations the block preconditioner is given before the solve goes on with the Stein one
 #: (where the blocks' coupling through Φ₁₂, Φ₂₁ dominates, near some edges of D, it stalls).
 BLOCK_MAXITER = 60
+#: A solve stopped at the rounding level of its residual counts as solved up to this residual:
+#: it is as accurate as double precision allows at that conditioning (right at the edge of D).
+ROUNDING_ACCEPT = 1e-6
 #: A solve whose relative residual ends above this is reported failed (its values NaN).
 GMRES_ACCEPT = 1e-10
-#: Residual accepted by those solves: positive definiteness needs no more digits.
-SIGN_ACCEPT = 1e-6
-#: Residual those solves aim at: inside D, X ⪰ I and the error of X is about the residual
-#: times 1/(1 − ρ), far below 1 wherever GMRES converges.
-SIGN_RTOL = 1e-10
-#: Largest number of GMRES iterations per solve (Krylov vectors kept: 2n² each).  Within
+#: Residual the identity test's solves aim at.  Its verdict needs only ‖R‖₂ < 1/2 (see
+#: :meth:`StructuredStein.admissible`), and ``g = 1/tr X`` of the edge search carries about this
+#: relative error (the error of ``X`` lies mostly along the Perron part, as ``X`` does).
+SIGN_RTOL = 1e-6
+#: Largest number of GMRES iterations per solve (Krylov vectors kept: N² = 4n² each).  Within
 #: 1e-5 of the edge of D a solve takes 100-250 (formation game, n = 16 and 50).
 GMRES_MAXITER = 200
 #: Relative accuracy ARPACK is asked for in ρ.
@@ -109,16 +109,18 @@ class SolveInfo:
     Attributes
     ----------
     success : bool
-        The relative residual reached the target, or at least :data:`GMRES_ACCEPT`.
+        The relative residual reached the target, or at least :data:`GMRES_ACCEPT`
+        (:data:`ROUNDING_ACCEPT` when it stopped at its rounding level).
     nit : int
         GMRES iterations (each one application of ``L`` and of the preconditioner).
     residual : float
         ``‖C − (I − L)X‖_F / ‖C‖_F``.
     message : str
     at_rounding : bool
-        The solve stopped because the residual had reached the rounding level
-        of computing it (``ε ‖L(X)‖``, large against ``‖C‖`` where ``X`` is
-        huge: right at the edge of D): more iterations cannot lower it.
+        The solve stopped because its true residual no longer fell while
+        GMRES's own estimate did (:func:`model.krylov.gmres`): rounding, large
+        against ``‖C‖`` where ``X`` is huge, right at the edge of D; more
+        iterations cannot lower it.
     """
 
     success: bool
@@ -163,7 +165,8 @@ class StructuredStein:
         self.last_info: SolveInfo | None = None
         self._basis: np.ndarray | None = None
         #: ‖Φ‖₂², for the rounding allowance of the test by Σ∞ (:meth:`_inside_by`).
-        self._phi_norm2 = float(np.linalg.norm(self.Phi, 2)) ** 2 if np.isfinite(self.Phi).all() else math.inf
+        norm = float(np.linalg.norm(self.Phi, 2)) if np.isfinite(self.Phi).all() else math.inf
+        self._phi_norm2 = norm * norm if norm < 1e150 else math.inf
 
     # ------------------------------------------------------------ the operators
 
@@ -210,8 +213,8 @@ class StructuredStein:
         (:meth:`model.krylov.Preconditioners.get`).
 
         The residual GMRES drives to zero is that of the unpreconditioned
-        equation; the true residual is recomputed at the end and the solve
-        repeated on it (at most twice) while it is well above the target, so
+        equation; the true residual is recomputed after each pass and the solve
+        repeated on it (at most four passes in all) while it falls, so
         an inaccurate preconditioner costs iterations, not digits.
 
         Returns the symmetrised solution and how the solve ended; it never
@@ -245,18 +248,17 @@ class StructuredStein:
                 Z = prec(Y)
                 return Z - M * (self.Phi @ Z @ self.PhiT)
 
-            Y, nit = gmres(op, r, rtol * beta, budget, self._workspace(budget + 1))
+            Y, nit, stalled = gmres(op, r, rtol * beta, budget, self._workspace(budget + 1))
             total += nit
             X = X + prec(Y)
-            LX = M * (self.Phi @ X @ self.PhiT)
-            r = C - (X - LX)
+            r = C - (X - M * (self.Phi @ X @ self.PhiT))
             new = float(np.linalg.norm(r)) / beta
             if new <= rtol or total >= maxiter:
                 residual = new
                 break
-            # The residual cannot be computed below the rounding of X − L(X) itself.
-            floor = ROUNDING_FACTOR * np.finfo(float).eps * (float(np.linalg.norm(X)) + float(np.linalg.norm(LX))) / beta
-            if new <= floor:
+            # The true residual stopped following GMRES's own (rounding, right at the edge of D):
+            # no further pass lowers it either.
+            if stalled:
                 residual, at_rounding = new, True
                 break
             if kind == "block" and (nit >= budget or not new < 0.5 * residual):
@@ -268,7 +270,8 @@ class StructuredStein:
                 break
             residual = new
         X = 0.5 * (X + X.T)
-        ok = math.isfinite(residual) and residual <= max(rtol, GMRES_ACCEPT)
+        ok = math.isfinite(residual) and (residual <= max(rtol, GMRES_ACCEPT)
+                                          or (at_rounding and residual <= ROUNDING_ACCEPT))
         info = SolveInfo(ok, total, residual, f"GMRES ({', then '.join(used)} preconditioner): {total} "
                          f"iterations, relative residual {residual:.2e}"
                          + (" (its rounding level)" if at_rounding else ""), at_rounding)
@@ -306,19 +309,20 @@ class StructuredStein:
         infos = []
         if (0, 0) not in have:
             M = self.mask(p, q)
+            undecided = False
             if self.n <= 4:
                 inside = self.rho(p, q) < 1.0
             else:
                 # The dense eigenvalues cost more than one solve from n ≈ 5 (136-square at n = 8).
                 # Σ∞ itself usually shows the point inside (M ∘ W ≻ 0, Σ∞ ≻ 0); else the identity test.
-                # Near the edge of D the solves need a few hundred iterations; Arnoldi's ρ decides
-                # only where the identity test's solve does not converge.
+                # Only a proof admits a point: a point whose identity solve does not decide is
+                # refused (at the edge of D, where Σ∞ has no digits left anyway).
                 C = M * self.W
                 X, info = self.solve(p, q, C, maxiter=DECIDE_MAXITER)
                 inside = self._inside_by(C, X, info)
                 if not inside:
-                    verdict, _ = self.admissible(p, q, maxiter=DECIDE_MAXITER)
-                    inside = verdict or (not self.last_info.residual <= SIGN_ACCEPT and self.rho(p, q) < 1.0)
+                    _, inside, decided = self._identity_solve(p, q, 1.0, GMRES_MAXITER)
+                    undecided = not decided
                     if inside and not info.success and not info.at_rounding:
                         X, info = self.solve(p, q, C)
                 if inside:
@@ -335,10 +339,16 @@ class StructuredStein:
                 known = self._rho_cache.get((float(p), float(q)))
                 if known is None and self.n <= DENSE_RHO_MAX_N:
                     known = self.rho(p, q)
-                rho = "rho >= 1" if known is None else f"rho = {known:.6g} >= 1"
-                self.last_info = SolveInfo(False, 0, math.nan, f"(p, q) = ({p:g}, {q:g}) is outside the admissible "
-                                           f"set: {rho} ((I - L)^-1(I) is not positive definite); "
-                                           "Sigma_inf is not defined there (NaN)")
+                if undecided:
+                    rho = "rho not computed" if known is None else f"rho = {known:.6g}"
+                    why = (f"(p, q) = ({p:g}, {q:g}) could not be shown inside the admissible set ({rho}): the "
+                           "solve of (I - L) X = I did not get its residual low enough to decide, as at the edge "
+                           "of D; Sigma_inf is not returned there (NaN)")
+                else:
+                    rho = "rho >= 1" if known is None else f"rho = {known:.6g}"
+                    why = (f"(p, q) = ({p:g}, {q:g}) is outside the admissible set: {rho} ((I - L)^-1(I) is not "
+                           "positive definite); Sigma_inf is not defined there (NaN)")
+                self.last_info = SolveInfo(False, 0, math.nan, why)
                 return have
         for total in range(order + 1):
             for i in range(total, -1, -1):
@@ -398,7 +408,10 @@ class StructuredStein:
             if self._T is None:
                 self._T = stein_reduced(self.Phi)
             A = mask_vech(float(p), float(q), self.n)[:, None] * self._T
-            value = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.any() else 0.0
+            if not np.isfinite(A).all():
+                value = math.inf                  # Φ ⊗ Φ overflows: ρ is beyond double precision
+            else:
+                value = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.any() else 0.0
         else:
             value = self._arnoldi(self.mask(p, q), tol)
         self._rho_cache[key] = value
@@ -431,16 +444,19 @@ class StructuredStein:
             self._perron = (X if np.trace(X) >= 0 else -X).ravel() / scale + np.eye(N).ravel()
         return float(np.abs(vals[0]))
 
-    def _identity_solve(self, p: float, q: float, level: float, maxiter: int) -> tuple[np.ndarray, bool]:
-        """``X = (I − L/level)⁻¹(I)`` to the few digits definiteness needs, and whether ``X ≻ 0``."""
+    def _identity_solve(self, p: float, q: float, level: float, maxiter: int) -> tuple[np.ndarray, bool, bool]:
+        """``X = (I − L/level)⁻¹(I)``, whether it proves ``ρ < level``, and whether its residual decides at all.
+
+        The residual decides when it is below 1/2 in the 2-norm with the
+        rounding of computing it (:meth:`_proves`); then ``X ≻ 0`` (Cholesky) is
+        the verdict, rigorous both ways: inside D the solution is ``⪰ I``, and
+        outside no ``X ≻ 0`` with ``X − L(X) = I − R ≻ 0`` exists.
+        """
         X, info = self.solve(p, q, np.eye(self.N), rtol=SIGN_RTOL, level=level, maxiter=maxiter)
-        if not info.residual <= SIGN_ACCEPT:      # definiteness needs few digits: X ⪰ I inside D
-            return X, False
-        try:
-            np.linalg.cholesky(X)
-        except np.linalg.LinAlgError:
-            return X, False
-        return X, True
+        slack = self._slack(X, info.residual * math.sqrt(self.N))
+        if not slack < 0.5:
+            return X, False, False
+        return X, self._proves(np.eye(self.N), X, slack), True
 
     @single_threaded
     def admissible(self, p: float, q: float, level: float = 1.0,
@@ -448,15 +464,15 @@ class StructuredStein:
         """Whether ``ρ(p, q) < 1``, decided without an eigenvalue: ``X = (I − L)⁻¹(I)`` is positive definite.
 
         For a positive map ``L``: if ``ρ < 1`` then ``X = Σ L^j(I) ⪰ I``; if some
-        ``X ≻ 0`` has ``X − L(X) = I − R ≻ 0`` (``R`` the residual, here at most
-        :data:`SIGN_ACCEPT`) then ``L(X) ⪯ (1 − c/λ_max(X)) X`` with ``c ≈ 1``
-        and ``ρ < 1``: a computed ``X`` that passes Cholesky proves the point
-        inside.  Returns the verdict and an upper bound on ``ρ``, ``1 − 1/‖X‖_∞``
-        (``‖X‖_∞ ≥ λ_max``; ``nan`` when the verdict is no).  With
-        ``level = r`` the same test on ``L/r`` decides ``ρ < r``.  A solve that
-        does not converge within ``maxiter`` iterations gives no.
+        ``X ≻ 0`` has ``X − L(X) = I − R ≻ 0`` (``R`` the residual, ``‖R‖₂ < 1/2``
+        with its rounding) then ``ρ < 1``: a computed ``X`` that passes
+        Cholesky proves the point inside.  Returns the verdict and an estimate
+        of the bound ``ρ ≤ 1 − 1/‖X‖_∞`` (``‖X‖_∞ ≥ λ_max``; it ignores ``R``;
+        ``nan`` when the verdict is no).  With ``level = r`` the same test on
+        ``L/r`` decides ``ρ < r``.  A solve that does not get its residual below
+        that level within ``maxiter`` iterations gives no.
         """
-        X, inside = self._identity_solve(p, q, level, maxiter)
+        X, inside, _ = self._identity_solve(p, q, level, maxiter)
         if not inside:
             return False, math.nan
         return True, level * (1.0 - 1.0 / float(np.abs(X).sum(axis=1).max()))
@@ -470,37 +486,44 @@ class StructuredStein:
         Perron part), so ``g`` is positive inside, goes to zero linearly at
         the edge and is negative just past it: a root-finder on ``g`` locates
         the edge in a few solves where bisection of the verdict needs one per
-        bit.  ``g`` is ``nan``, and the verdict no, when the solve does not
-        converge within ``maxiter`` iterations (edges move inwards, never out).
+        bit.  ``g`` is ``nan``, and the verdict no, when the solve's residual
+        does not decide (edges move inwards, never out).
         """
-        X, inside = self._identity_solve(p, q, level, maxiter)
-        if not self.last_info.residual <= SIGN_ACCEPT:
+        X, inside, decided = self._identity_solve(p, q, level, maxiter)
+        if not decided:
             return False, math.nan
         t = float(np.trace(X))
         return inside, (1.0 / t if t != 0.0 and math.isfinite(t) else math.nan)
 
-    def _inside_by(self, C: np.ndarray, X: np.ndarray, info: SolveInfo) -> bool:
-        """Whether a solve of ``(I − L)X = C`` with ``C ≻ 0`` already shows ``ρ(p, q) < 1``.
+    def _slack(self, X: np.ndarray, residual_norm: float) -> float:
+        """A bound on ``‖R‖₂`` for the residual ``R = C − (X − L(X))`` of ``X``: twice its computed
+        Frobenius norm plus the rounding of computing ``L(X)``."""
+        return 2.0 * residual_norm + 1e-15 * self.N * self._phi_norm2 * float(np.linalg.norm(X))
 
-        The argument of :meth:`admissible` holds for any ``C ≻ 0``: ``X ≻ 0``
-        and ``X − L(X) = C − R ≻ 0`` (``R`` the residual) give ``ρ < 1``.  Both
-        definiteness checks are Cholesky factorisations, ``C`` shifted down by
-        100 times the residual plus the rounding of ``L(X)``; where ``C`` is
-        singular or nearly so (``p`` or ``q`` at 0, a noise that misses some
-        states) this says nothing and the identity test decides.
+    def _proves(self, C: np.ndarray, X: np.ndarray, slack: float) -> bool:
+        """``X ≻ 0`` and ``C − slack·I ≻ 0`` (Cholesky): then ``X − L(X) ≻ 0`` and ``ρ < 1``.
+
+        For a positive map ``L`` any ``X ≻ 0`` with ``X − L(X) ≻ 0`` gives
+        ``L(X) ⪯ (1 − c) X`` for some ``c > 0``, so ``ρ(L) < 1``; ``X − L(X) =
+        C − R`` with ``‖R‖₂ ≤ slack``.
         """
-        if not info.success:
+        if not (math.isfinite(slack) and np.isfinite(X).all()):
             return False
-        N = self.N
-        slack = 100.0 * (info.residual * float(np.linalg.norm(C))
-                         + 1e-15 * N * self._phi_norm2 * float(np.linalg.norm(X)))
         try:
-            np.linalg.cholesky(C - slack * np.eye(N))
+            np.linalg.cholesky(C - slack * np.eye(self.N))
             np.linalg.cholesky(X)
         except np.linalg.LinAlgError:
             return False
         return True
 
+    def _inside_by(self, C: np.ndarray, X: np.ndarray, info: SolveInfo) -> bool:
+        """Whether a solve of ``(I − L)X = C`` with ``C ≻ 0`` already shows ``ρ(p, q) < 1`` (:meth:`_proves`).
+
+        Where ``C = M ∘ W`` is singular or nearly so (``p`` or ``q`` at 0, a
+        noise that misses some states) this says nothing and the identity test
+        decides.
+        """
+        return info.success and self._proves(C, X, self._slack(X, info.residual * float(np.linalg.norm(C))))
 
 def structured_stein(model: ErrorModel) -> StructuredStein:
     """The :class:`StructuredStein` of an error model, built once and kept on it."""

@@ -8,7 +8,7 @@ the row and result types with their text and CSV forms.  The figure is
 """
 
 from .results import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT, CompareResult, CompareRow, Reference
-from .runner import compare, parse_backend
+from .runner import compare, compare_backends, parse_backend
 
 __all__ = [
     "COMPARE_METHODS",
@@ -18,5 +18,6 @@ __all__ = [
     "CompareRow",
     "Reference",
     "compare",
+    "compare_backends",
     "parse_backend",
 ]

@@ -68,7 +68,7 @@ from .results import (
     backend_label,
 )
 
-__all__ = ["compare", "parse_backend"]
+__all__ = ["compare", "compare_backends", "parse_backend"]
 
 
 def parse_backend(spec: Any) -> tuple[str, int | None]:
@@ -164,6 +164,35 @@ def _max_gain(cert: Certificate | None) -> float:
     return float(max(g))
 
 
+def compare_backends(n: int, backends: Sequence[Any] | None = None) -> tuple[str, list[tuple[str, int | None]]]:
+    """The reference's backend and the backends compared, for a game of size ``n``.
+
+    The reference runs on ``"exact"`` where ``sigma="auto"`` would not take
+    the structured backend (``n ≤ 6``) and exact fits, else on
+    ``"structured"`` (exact to its residual too, and the faster one there).
+    The default backends (:data:`DEFAULT_BACKENDS`) then have ``"structured"``
+    in ``"exact"``'s place; given ``backends`` are kept as given.
+
+    Raises
+    ------
+    OptionError
+        A bad backend, or none.
+    """
+    if backends is None:
+        chosen = list(DEFAULT_BACKENDS)
+    else:
+        if isinstance(backends, str):
+            backends = [b for b in backends.split(",") if b.strip()]
+        chosen = list(dict.fromkeys(parse_backend(b) for b in backends))
+        if not chosen:
+            raise OptionError("backends must name at least one of 'exact', 'structured', 'truncated:T'")
+    exact_serves = n <= AUTO_EXACT_MAX_N and _fits("exact", None, n) is None
+    true_sigma = "exact" if exact_serves else "structured"
+    if true_sigma != "exact" and backends is None:
+        chosen[chosen.index(("exact", None))] = ("structured", None)
+    return true_sigma, chosen
+
+
 def _fits(sigma: str, truncation: int | None, n: int) -> str | None:
     """``None`` if the backend serves a game of size ``n``, else the size guard's one-line reason."""
     try:
@@ -247,8 +276,10 @@ def compare(
         comma-separated string is accepted too.
     backends : sequence, optional
         ``"exact"``, ``"truncated:T"`` or ``(sigma, truncation)`` pairs (see
-        :func:`parse_backend`); default :data:`DEFAULT_BACKENDS`.  NashOpt
-        always runs on the exact backend only.
+        :func:`parse_backend`); default :data:`DEFAULT_BACKENDS` (see
+        :func:`compare_backends` above n = 6).  A backend too large for the
+        game is not run; its rows say why.  NashOpt runs once, on its own
+        dense solve; its points are certified on the reference's backend.
     seed : int, optional
         Seed of the random starts of ``pgd``.
     game_name : str, optional
@@ -268,7 +299,8 @@ def compare(
 
     Notes
     -----
-    The reference is ``solve(game, "mcp", "exact")``.  A row's ``error`` is
+    The reference is ``solve(game, "mcp", "exact")`` (``"structured"`` above
+    ``n = 6``, see :func:`compare_backends`).  A row's ``error`` is
     ``min_k max(|p − p*_k|, |q − q*_k|)`` over the reference's certified
     equilibria; when the reference has none the errors are NaN and a warning
     is issued.  Deviation gains are those of :func:`nash.certify`,
@@ -283,19 +315,7 @@ def compare(
     t_start = time.perf_counter()
     repeat = check_int("repeat", repeat)
     names = _check_methods(methods)
-    if backends is None:
-        chosen = list(DEFAULT_BACKENDS)
-    else:
-        if isinstance(backends, str):
-            backends = [b for b in backends.split(",") if b.strip()]
-        chosen = list(dict.fromkeys(parse_backend(b) for b in backends))
-        if not chosen:
-            raise OptionError("backends must name at least one of 'exact', 'truncated:T'")
-
-    # The true game's backend: exact where sigma="auto" would not take structured and it fits,
-    # else structured (exact to its residual too, and the faster one there).
-    exact_serves = game.n <= AUTO_EXACT_MAX_N and _fits("exact", None, game.n) is None
-    true_sigma = "exact" if exact_serves else "structured"
+    true_sigma, chosen = compare_backends(game.n, backends)
     ref_res = solve(game, "mcp", true_sigma, seed=seed)
     ref = Reference(
         method="mcp", sigma=true_sigma, truncation=None,
@@ -309,15 +329,14 @@ def compare(
                       f"({ref_res.message}); errors are NaN", RuntimeWarning, stacklevel=2)
     start = ref.starts[0] if ref.starts else (0.5, 0.5)
 
-    if true_sigma != "exact" and backends is None:
-        chosen[chosen.index(("exact", None))] = ("structured", None)
     too_large = {b: _fits(*b, game.n) for b in chosen}
     rows: list[CompareRow] = []
     for method in names:
         if method == "nashopt":
             outcome, times, why = nashopt_outcome(game, repeat, ref)
+            # NashOpt solves the dense vech system itself; its points are certified on the reference's backend.
             rows.append(_skipped_row("nashopt", why) if outcome is None
-                        else _row(game, "nashopt", "exact", None, outcome, times, ref))
+                        else _row(game, "nashopt", true_sigma, None, outcome, times, ref))
             continue
         for sigma, truncation in chosen:
             if too_large[(sigma, truncation)] is not None:

@@ -219,3 +219,18 @@ def test_an_edge_where_the_solves_converge_slowly_is_still_placed_at_rho_one():
     assert lo == 0.0 and hi < 1.0
     assert ref.rho(hi, 0.7) < 1.0 - EDGE_MARGIN + 1e-12
     assert ref.rho(hi + 1e-8, 0.7) > 1.0 - EDGE_MARGIN
+
+
+@pytest.mark.parametrize("scale", [1e100, 1e140, 1e160])
+def test_an_operator_that_overflows_gives_an_answer_or_a_failed_solve_never_a_traceback(scale):
+    rng = np.random.default_rng(4)
+    Phi = scale * rng.standard_normal((6, 6))
+    s = StructuredStein(Phi, np.eye(6))
+    with np.errstate(all="ignore"):
+        X, info = s.solve(0.5, 0.5, s.mask(0.5, 0.5))
+        assert info.success == bool(np.isfinite(X).all())
+        assert s.admissible(0.5, 0.5)[0] is False            # rho is astronomically above 1
+        assert s.level_test(0.5, 0.5)[0] is False
+        d = s.derivatives(0.5, 0.5, 1)
+    assert all(np.isnan(v).all() for v in d.values())
+    assert "outside the admissible set" in s.last_info.message or "could not be shown" in s.last_info.message

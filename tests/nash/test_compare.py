@@ -15,7 +15,7 @@ import pytest
 
 from model import DEFAULT_TRUNCATION, Game, OptionError, discretize, truncation_bound
 from nash import METHODS, certify
-from nash.compare import COMPARE_METHODS, DEFAULT_BACKENDS, compare, parse_backend
+from nash.compare import COMPARE_METHODS, DEFAULT_BACKENDS, compare, compare_backends, parse_backend
 from nash.compare.peers import NASHOPT_SKIP_NOTE
 from nash.output import OutputError
 from tests.helpers import SCALAR, scalar_kwargs
@@ -271,3 +271,11 @@ def test_a_large_game_is_compared_on_the_structured_reference_and_a_backend_too_
     assert max(abs(exact.p - want[0]), abs(exact.q - want[1])) <= AGREE_ATOL
     assert (big.sigma, big.truncation, big.success) == ("truncated", 400, False)
     assert big.notes[0].startswith("not run: n = 9 is too large for sigma='truncated(t_p=400)'")
+
+
+def test_the_backends_compared_follow_the_size_of_the_game():
+    assert compare_backends(2) == ("exact", list(DEFAULT_BACKENDS))
+    ref, chosen = compare_backends(7)
+    assert ref == "structured" and chosen[0] == ("structured", None) and chosen[1:] == list(DEFAULT_BACKENDS[1:])
+    # Given backends are kept; exact beyond its size is refused later, by rows that say why.
+    assert compare_backends(40, ["exact"]) == ("structured", [("exact", None)])
