@@ -18,7 +18,9 @@ solve still builds).  Per game and backend (``exact``: one LU node;
   figure against NashOpt, which solves from one start and certifies nothing.
 
 A backend whose size estimate exceeds its limits is shown as refused (the
-size guard's message).  NashOpt (extra ``peers``), where installed, solves the
+size guard's message), except the former symbolic exact solve at n = 5
+(:data:`GUARD_LIFTED`), the baseline of the n = 5 goal, whose build and one
+evaluation are measured past the guard (4.3 GiB).  NashOpt (extra ``peers``), where installed, solves the
 same game (``GNEP.solve``, ``solver="dogbox"``) from (0.5, 0.5) up to
 n = :data:`NASHOPT_MAX_N` (its objective is the dense vech solve in JAX,
 O(n⁶)); its JIT compilation (first call) and one solve after it are timed
@@ -45,6 +47,9 @@ ROOT = Path(__file__).resolve().parents[1]
 NS = (1, 2, 4, 5, 8, 16, 32, 50)
 BACKENDS = ("exact", "exact-symbolic", "structured")
 NASHOPT_MAX_N = 16
+#: The one (n, backend) measured past the size guard: the former symbolic exact solve at n = 5,
+#: the baseline of the goal "structured <= 1/10 of exact at n = 5" (one J1 + grad J1 only).
+GUARD_LIFTED = (5, "exact-symbolic")
 TIMEOUT_S = 900
 
 
@@ -63,10 +68,20 @@ def one(n: int, sigma: str) -> dict:
 
     game = formation_game(n)
     out: dict = {"n": n, "sigma": sigma}
+    eval_only = False
     try:
         check_size(make_sigma_backend(sigma), n)
     except ProblemSizeError as exc:
-        return {**out, "refused": str(exc)}
+        if (n, sigma) != GUARD_LIFTED:
+            return {**out, "refused": str(exc)}
+        # The baseline of the n = 5 goal: its graph builds in 4.3 GiB, past the guard's 2 GiB;
+        # the guard is lifted here for this one measurement, and the certified solve (59-137 s)
+        # is skipped.
+        import model.sigma.base as limits
+
+        limits.MAX_MEMORY = 8 * 2**30
+        out["guard"] = str(exc)
+        eval_only = True
     base = _rss_mib()
     t0 = time.perf_counter()
     cm = CostModel(game, sigma)
@@ -80,6 +95,9 @@ def one(n: int, sigma: str) -> dict:
         cm.grad_J1(p, q, th)
         samples.append(time.perf_counter() - t0)
     out["eval_s"] = statistics.median(samples[1:])
+    if eval_only:
+        out["mem_mib"] = _rss_mib() - base
+        return out
     t0 = time.perf_counter()
     res = solve(game, sigma=sigma)
     out["solve_s"] = time.perf_counter() - t0
@@ -174,9 +192,11 @@ def main() -> None:
                   f"| {note} | {cell(r, 'solve_s', '.3f')} |")
             continue
         ev = r.get("eval_s")
+        status = r.get("certified", r.get("refused", r.get("error", "")))
+        if "guard" in r:
+            status = "size guard lifted for this row; solve not run"
         print(f"| {n} | {sigma} | {cell(r, 'build_s', '.3f')} | {'—' if ev is None else f'{ev * 1e3:.3f}'} | "
-              f"{cell(r, 'mem_mib', '.0f')} | {cell(r, 'solve_s', '.2f')} | "
-              f"{r.get('certified', r.get('refused', r.get('error', '')))} | {cell(r, 'start_s', '.3f')} |")
+              f"{cell(r, 'mem_mib', '.0f')} | {cell(r, 'solve_s', '.2f')} | {status} | {cell(r, 'start_s', '.3f')} |")
     print()
     for sigma in ("exact", "structured"):
         pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == sigma and "eval_s" in r]

@@ -59,7 +59,8 @@ class Preconditioners:
                 self.Vinv = np.linalg.inv(V)
                 self.VinvH = self.Vinv.conj().T
                 self.VH = V.conj().T
-                self._lamlam = lam[:, None] * lam.conj()[None, :]
+                with np.errstate(over="ignore", invalid="ignore"):     # inf where Φ's eigenvalues overflow
+                    self._lamlam = lam[:, None] * lam.conj()[None, :]
                 self._Vinv_re, self._Vinv_im = self.Vinv.real.copy(), self.Vinv.imag.copy()
                 self._VH_re, self._VH_im = self.VH.real.copy(), self.VH.imag.copy()
         if self.method == "schur":
@@ -118,7 +119,8 @@ class Preconditioners:
         # X_ij = V_i [(U_i C_ij U_j') ⊘ (1 − w_ij λ_i λ_jᵀ)] V_j'.
         left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
         left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
-        lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]])
+        with np.errstate(over="ignore", invalid="ignore"):
+            lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]])
         self._blocks = (left_in, right_in, left_out, right_out, lamlam)
         return self._blocks
 
@@ -160,15 +162,16 @@ class Preconditioners:
 
                 def block(Y: np.ndarray) -> np.ndarray:
                     # The symmetric part through the blocks; the antisymmetric part (rounding in
-                    # the Krylov vectors) unchanged, so that the map stays non-singular.
-                    S = 0.5 * (Y + Y.T)
-                    C = np.stack([S[:n, :n], S[:n, n:], S[n:, n:]])
+                    # the Krylov vectors) unchanged, so that the map stays non-singular.  Y is
+                    # (N, N) or a stack (K, N, N).
+                    S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
+                    C = np.stack([S[..., :n, :n], S[..., :n, n:], S[..., n:, n:]], axis=-3)
                     Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
                     out = Y - S
-                    out[:n, :n] += Xb[0]
-                    out[:n, n:] += Xb[1]
-                    out[n:, :n] += Xb[1].T
-                    out[n:, n:] += Xb[2]
+                    out[..., :n, :n] += Xb[..., 0, :, :]
+                    out[..., :n, n:] += Xb[..., 1, :, :]
+                    out[..., n:, :n] += np.swapaxes(Xb[..., 1, :, :], -1, -2)
+                    out[..., n:, n:] += Xb[..., 2, :, :]
                     return out
                 return block, "block"
         c = p * q / level

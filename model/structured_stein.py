@@ -198,12 +198,15 @@ class StructuredStein:
 
     # ------------------------------------------------------------ the solve
 
-    def _workspace(self, rows: int) -> np.ndarray:
-        """Rows for the Krylov basis, kept between solves (a fresh 16 MB basis per solve costs its page faults)."""
+    def _workspace(self, rows: int, stack: int = 1) -> np.ndarray:
+        """Rows for the Krylov basis of a stack of ``stack`` right-hand sides, kept between solves
+        (a fresh 16 MB basis per solve costs its page faults)."""
+        width = stack * self.N * self.N
         basis = self._basis
-        if basis is None or basis.shape[0] < rows:
-            basis = self._basis = np.empty((max(rows, 1), self.N * self.N))
-        return basis
+        if basis is None or basis.shape[0] < rows or basis.shape[1] < width:
+            basis = self._basis = np.empty((max(rows, 1, 0 if basis is None else basis.shape[0]),
+                                            max(width, 0 if basis is None else basis.shape[1])))
+        return basis[:, :width] if basis.shape[1] != width else basis
 
     @single_threaded
     def solve(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
@@ -217,28 +220,49 @@ class StructuredStein:
         repeated on it (at most four passes in all) while it falls, so
         an inaccurate preconditioner costs iterations, not digits.
 
+        ``C`` may be a stack (K, N, N) of right-hand sides with the same
+        ``(p, q)``: they are solved together, each scaled to unit norm, in one
+        GMRES run on the stack (the derivatives of one order share theirs), and
+        the residual reported is the largest relative one.
+
         Returns the symmetrised solution and how the solve ended; it never
         loops beyond ``maxiter`` iterations.  Meaningful only where
         ``ρ(p, q) < 1`` (outside ``D`` the equation may still have a
         solution, with no meaning: the callers check ρ).
         """
-        M = self.mask(p, q) / level
-        N = self.N
-        C = np.asarray(C, dtype=float)
-        beta = float(np.linalg.norm(C))
-        if beta == 0.0 or not math.isfinite(beta):
-            info = SolveInfo(beta == 0.0, 0, 0.0 if beta == 0.0 else math.nan, "zero right-hand side"
-                             if beta == 0.0 else "right-hand side not finite")
-            return np.zeros((N, N)) if beta == 0.0 else np.full((N, N), np.nan), info
         if preconditioner not in ("auto", "stein"):
             raise ValueError(f"preconditioner must be 'auto' or 'stein', got {preconditioner!r}")
+        C = np.asarray(C, dtype=float)
+        stacked = C.ndim == 3
+        Cs = C if stacked else C[None]
+        scales = np.sqrt(np.einsum("kij,kij->k", Cs, Cs))
+        if not np.isfinite(scales).all() or not scales.any():
+            zero = not scales.any()
+            info = SolveInfo(zero, 0, 0.0 if zero else math.nan,
+                             "zero right-hand side" if zero else "right-hand side not finite")
+            self.last_info = info
+            return (np.zeros(C.shape) if zero else np.full(C.shape, np.nan)), info
+        scales = np.where(scales > 0.0, scales, 1.0)[:, None, None]
+        X, info = self._gmres_passes(p, q, Cs / scales, rtol, maxiter, level, preconditioner)
+        X = X * scales
+        self.last_info = info
+        return (X if stacked else X[0]), info
+
+    def _gmres_passes(self, p: float, q: float, C: np.ndarray, rtol: float, maxiter: int, level: float,
+                      preconditioner: str) -> tuple[np.ndarray, SolveInfo]:
+        """:meth:`solve` on a stack of right-hand sides of unit norm."""
+        M = self.mask(p, q) / level
         prec, kind = self.krylov.get(p, q, level, preconditioner)
-        X = np.zeros((N, N))
+        X = np.zeros(C.shape)
         at_rounding = False
         total = 0
         residual = 1.0
         r = C
         used = [kind]
+
+        def relres(R: np.ndarray) -> float:
+            return float(np.sqrt(np.einsum("kij,kij->k", R, R)).max())
+
         for _restart in range(4):
             # The block preconditioner gets BLOCK_MAXITER iterations; if they do not reach the
             # target, the solve goes on from there with the Stein preconditioner.
@@ -248,11 +272,12 @@ class StructuredStein:
                 Z = prec(Y)
                 return Z - M * (self.Phi @ Z @ self.PhiT)
 
-            Y, nit, stalled = gmres(op, r, rtol * beta, budget, self._workspace(budget + 1))
+            # The stack's norm below rtol keeps every member's below rtol.
+            Y, nit, stalled = gmres(op, r, rtol, budget, self._workspace(budget + 1, C.shape[0]))
             total += nit
             X = X + prec(Y)
             r = C - (X - M * (self.Phi @ X @ self.PhiT))
-            new = float(np.linalg.norm(r)) / beta
+            new = relres(r)
             if new <= rtol or total >= maxiter:
                 residual = new
                 break
@@ -269,13 +294,12 @@ class StructuredStein:
                 residual = new
                 break
             residual = new
-        X = 0.5 * (X + X.T)
+        X = 0.5 * (X + np.swapaxes(X, -1, -2))
         ok = math.isfinite(residual) and (residual <= max(rtol, GMRES_ACCEPT)
                                           or (at_rounding and residual <= ROUNDING_ACCEPT))
         info = SolveInfo(ok, total, residual, f"GMRES ({', then '.join(used)} preconditioner): {total} "
                          f"iterations, relative residual {residual:.2e}"
                          + (" (its rounding level)" if at_rounding else ""), at_rounding)
-        self.last_info = info
         return X, info
 
     @single_threaded
@@ -351,30 +375,34 @@ class StructuredStein:
                 self.last_info = SolveInfo(False, 0, math.nan, why)
                 return have
         for total in range(order + 1):
-            for i in range(total, -1, -1):
-                j = total - i
-                if (i, j) in have:
-                    continue
-                if M is None:
-                    M = self.mask(p, q)
+            # Every derivative of one order has its right-hand side from lower orders only: one
+            # solve for all of them.
+            todo = [(i, total - i) for i in range(total, -1, -1) if (i, total - i) not in have]
+            if not todo:
+                continue
+            if M is None:
+                M = self.mask(p, q)
+            rhs = []
+            for i, j in todo:
                 if (i, j) == (0, 0):
-                    C = M * self.W
-                else:
-                    C = np.zeros((self.N, self.N))
-                    for a in range(min(i, 1) + 1):
-                        for b in range(min(j, 1) + 1):
-                            if (a, b) == (0, 0):
-                                continue
-                            src = have[(i - a, j - b)]
-                            Y = self.congruence(src)
-                            if (i - a, j - b) == (0, 0):
-                                Y = Y + self.W
-                            C += comb(i, a) * comb(j, b) * self._dmask(a, b, p, q) * Y
-                X, info = self.solve(p, q, C)
-                infos.append(info)
-                if not info.success:
-                    X = np.full((self.N, self.N), np.nan)   # never an unconverged number
-                have[(i, j)] = X
+                    rhs.append(M * self.W)
+                    continue
+                C = np.zeros((self.N, self.N))
+                for a in range(min(i, 1) + 1):
+                    for b in range(min(j, 1) + 1):
+                        if (a, b) == (0, 0):
+                            continue
+                        src = have[(i - a, j - b)]
+                        Y = self.congruence(src)
+                        if (i - a, j - b) == (0, 0):
+                            Y = Y + self.W
+                        C += comb(i, a) * comb(j, b) * self._dmask(a, b, p, q) * Y
+                rhs.append(C)
+            X, info = self.solve(p, q, np.stack(rhs))
+            infos.append(info)
+            for k, ij in enumerate(todo):
+                # never an unconverged number
+                have[ij] = X[k] if info.success else np.full((self.N, self.N), np.nan)
         if infos:
             self.last_info = max(infos, key=lambda s: s.residual)
         return have
