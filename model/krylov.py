@@ -179,17 +179,22 @@ class Preconditioners:
 
 
 def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
-          check_every: int = STALL_CHECK) -> tuple[np.ndarray, int, bool]:
-    """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used, and whether it stalled.
+          check_every: int = STALL_CHECK, reach: float | None = None) -> tuple[np.ndarray, int, str]:
+    """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used, and why it stopped early.
 
     ``V`` is the workspace for the Krylov basis, at least ``maxiter + 1`` rows
     of ``b.size``; only rows written in this call are read.  Every
     ``check_every`` iterations the residual of the current iterate is
-    computed afresh, ``‖b − op(X_k)‖``: where rounding has parted it from
-    the recurrence's estimate (GMRES's own residual keeps falling, the true
-    one no longer does — right at the edge of D, where the solution is huge)
-    and it has not halved since the last check, the iteration stops there
-    and says so.
+    computed afresh, ``‖b − op(X_k)‖``, and the iteration stops early when
+    it has not halved since the last check and
+
+    * ``"stalled"``: rounding has parted it from the recurrence's estimate
+      (GMRES's own residual keeps falling, the true one no longer does —
+      right at the edge of D, where the solution is huge), or
+    * ``"slow"``: at its rate over the last check it would not reach
+      ``reach`` (default ``atol``) within ``maxiter`` iterations.
+
+    The third value is ``""`` otherwise.
     """
     shape = b.shape
     m = max(1, maxiter)
@@ -201,12 +206,11 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
     V[0] = b.ravel() / beta
     k = 0
     last_true = beta
-    stalled = False
     for k in range(m):
         w = op(V[k].reshape(shape)).ravel()
         if not np.isfinite(w).all():
             # The operator overflowed (Φ with huge entries): no answer, which the caller's residual says.
-            return np.full(shape, np.nan), k + 1, False
+            return np.full(shape, np.nan), k + 1, ""
         # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
         # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
         w_norm = math.sqrt(float(w @ w))
@@ -240,10 +244,17 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
             X = (V[: k + 1].T @ sla.solve_triangular(H[: k + 1, : k + 1], g[: k + 1])).reshape(shape)
             r = (b - op(X)).ravel()
             true = math.sqrt(float(r @ r))
-            if not true < 0.5 * last_true and true > 2.0 * abs(g[k + 1]):
-                return X, k + 1, True
+            if not true < 0.5 * last_true:
+                if true > 2.0 * abs(g[k + 1]):
+                    return X, k + 1, "stalled"
+                rate = true / last_true
+                goal = atol if reach is None else reach
+                needed = (math.inf if not rate < 1.0
+                          else check_every * math.log(min(goal, true) / true) / math.log(rate))
+                if needed > m - k - 1:
+                    return X, k + 1, "slow"
             last_true = true
     else:
         k = m
     y = sla.solve_triangular(H[:k, :k], g[:k])
-    return (V[:k].T @ y).reshape(shape), k, stalled
+    return (V[:k].T @ y).reshape(shape), k, ""

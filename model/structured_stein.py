@@ -82,8 +82,8 @@ DECIDE_MAXITER = 120
 #: Iterations the block preconditioner is given before the solve goes on with the Stein one
 #: (where the blocks' coupling through Φ₁₂, Φ₂₁ dominates, near some edges of D, it stalls).
 BLOCK_MAXITER = 60
-#: A solve stopped at the rounding level of its residual counts as solved up to this residual:
-#: it is as accurate as double precision allows at that conditioning (right at the edge of D).
+#: A solve stopped early at the edge of D (``SolveInfo.at_rounding``) counts as solved up to this
+#: residual: measured against the Kronecker solve, as accurate as double precision allows there.
 ROUNDING_ACCEPT = 1e-6
 #: A solve whose relative residual ends above this is reported failed (its values NaN).
 GMRES_ACCEPT = 1e-10
@@ -117,10 +117,12 @@ class SolveInfo:
         ``‖C − (I − L)X‖_F / ‖C‖_F``.
     message : str
     at_rounding : bool
-        The solve stopped because its true residual no longer fell while
-        GMRES's own estimate did (:func:`model.krylov.gmres`): rounding, large
-        against ``‖C‖`` where ``X`` is huge, right at the edge of D; more
-        iterations cannot lower it.
+        The solve stopped early under the Stein preconditioner because its true
+        residual no longer fell while GMRES's own estimate did, or fell too
+        slowly to reach :data:`GMRES_ACCEPT` within the cap
+        (:func:`model.krylov.gmres`): right at the edge of D, where ``X`` is
+        huge and rounding is large against ``‖C‖``; more iterations would not
+        give more digits.
     """
 
     success: bool
@@ -273,7 +275,8 @@ class StructuredStein:
                 return Z - M * (self.Phi @ Z @ self.PhiT)
 
             # The stack's norm below rtol keeps every member's below rtol.
-            Y, nit, stalled = gmres(op, r, rtol, budget, self._workspace(budget + 1, C.shape[0]))
+            Y, nit, early = gmres(op, r, rtol, budget, self._workspace(budget + 1, C.shape[0]),
+                                  reach=max(rtol, GMRES_ACCEPT))
             total += nit
             X = X + prec(Y)
             r = C - (X - M * (self.Phi @ X @ self.PhiT))
@@ -281,17 +284,22 @@ class StructuredStein:
             if new <= rtol or total >= maxiter:
                 residual = new
                 break
-            # The true residual stopped following GMRES's own (rounding, right at the edge of D):
-            # no further pass lowers it either.
-            if stalled:
+            # The true residual stopped following GMRES's own, or falls too slowly to reach even
+            # GMRES_ACCEPT within the cap.  Under the block preconditioner that is its own
+            # inaccuracy (a growing block): the Stein one takes over.  Under the Stein one it is
+            # the edge of D (rounding, or a nearly singular operator): no pass would do better,
+            # and the answer counts as one at its rounding level.
+            if kind == "stein" and early:
                 residual, at_rounding = new, True
                 break
-            if kind == "block" and (nit >= budget or not new < 0.5 * residual):
+            if kind == "block" and (early or nit >= budget or not new < 0.5 * residual):
                 c = p * q / level
                 prec, kind = (lambda Z, c=c: self.stein_inverse(c, Z)), "stein"
                 used.append(kind)
             elif not new < 0.5 * residual:
-                residual = new
+                # A Stein pass that converged by GMRES's own estimate while the true residual
+                # did not halve: the rounding level again.
+                residual, at_rounding = new, True
                 break
             residual = new
         X = 0.5 * (X + np.swapaxes(X, -1, -2))

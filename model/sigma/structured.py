@@ -123,12 +123,13 @@ class StructuredSigma(SigmaBackend):
     symbol: ClassVar[type] = ca.MX
 
     def estimate(self, n: int) -> SizeEstimate:
-        # The Krylov basis (GMRES_MAXITER + 1 vectors, N² each), the eigenbases and the derivative
-        # cache (~60 N×N); per GMRES iteration the preconditioner's and L's products (~36 N³ with
-        # margin), ~50 iterations per solve, 6 solves for Σ∞ and its first and second derivatives
-        # (the estimate the size guard compares, not a measurement).
+        # The Krylov basis (GMRES_MAXITER + 1 vectors of the widest stack, the three second
+        # derivatives: 3 N² each), the eigenbases and the derivative cache (~60 N×N); per GMRES
+        # iteration the preconditioner's and L's products (~36 N³ with margin), ~50 iterations
+        # per solve, 6 solves for Σ∞ and its first and second derivatives (the estimate the size
+        # guard compares, not a measurement).
         N = 2.0 * n
-        return SizeEstimate(memory=8.0 * N * N * (GMRES_MAXITER + 1 + 60), flops=6 * 50 * 36 * N**3,
+        return SizeEstimate(memory=8.0 * N * N * (3 * (GMRES_MAXITER + 1) + 60), flops=6 * 50 * 36 * N**3,
                             instructions=0.0)
 
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:

@@ -234,3 +234,17 @@ def test_an_operator_that_overflows_gives_an_answer_or_a_failed_solve_never_a_tr
         d = s.derivatives(0.5, 0.5, 1)
     assert all(np.isnan(v).all() for v in d.values())
     assert "outside the admissible set" in s.last_info.message or "could not be shown" in s.last_info.message
+
+
+@pytest.mark.parametrize("seed, n, q, level", [(6, 7, 0.7, 0.998), (1, 8, 0.7, 0.999)])
+def test_a_stalled_block_preconditioner_hands_over_instead_of_accepting_few_digits(seed, n, q, level):
+    """Points where GMRES under the block preconditioner stalls (found by review): the solve must go
+    on with the Stein preconditioner and reach the Kronecker solve, not stop at its stalled residual."""
+    game = random_game(seed, n)
+    em, ref = discretize(game), reference(game)
+    p = brentq(lambda x: spectral_radius(em, x, q) - level, 0.0, 1.0, xtol=1e-15)
+    s = StructuredStein(em.Phi, em.W)
+    X, info = s.solve(p, q, s.mask(p, q) * em.W)
+    want = ref.Sigma(p, q)
+    assert info.success and not info.at_rounding
+    np.testing.assert_allclose(X, want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
