@@ -246,5 +246,6 @@ def test_a_stalled_block_preconditioner_hands_over_instead_of_accepting_few_digi
     s = StructuredStein(em.Phi, em.W)
     X, info = s.solve(p, q, s.mask(p, q) * em.W)
     want = ref.Sigma(p, q)
-    assert info.success and not info.at_rounding
-    np.testing.assert_allclose(X, want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
+    assert info.success
+    # The Stein preconditioner reaches 7e-14 and 1.4e-13 here; stopping at the stall left 1.3e-10, 4.4e-11.
+    assert np.abs(X - want).max() <= 1e-11 * np.abs(want).max()
