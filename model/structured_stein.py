@@ -45,7 +45,7 @@ with ``Y^(0,0) = ΦΣΦ' + W``, ``Y^(k,l) = Φ Σ^(k,l) Φ'`` otherwise, and
 ``M^(1,0) = ∂M/∂p``, ``M^(0,1) = ∂M/∂q``, ``M^(1,1) = ∂²M/∂p∂q`` (the mask is
 bilinear, so no other derivative of it is non-zero).
 
-``ρ(p, q)`` is found without forming the operator either (:meth:`StructuredStein.rho`).
+``ρ(p, q)`` is found without forming the operator either (:mod:`model.perron`).
 """
 
 from __future__ import annotations
@@ -56,12 +56,11 @@ from dataclasses import dataclass
 from math import comb
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from .blas import single_threaded
 from .discretization import ErrorModel
 from .krylov import EIG_COND_MAX, Preconditioners, gmres
-from .stein import mask_vech, stein_reduced
+from .perron import DENSE_RHO_MAX_N, RHO_TOL, PerronRoot
 
 __all__ = [
     "EIG_COND_MAX",
@@ -94,12 +93,6 @@ SIGN_RTOL = 1e-6
 #: Largest number of GMRES iterations per solve (Krylov vectors kept: N² = 4n² each).  Within
 #: 1e-5 of the edge of D a solve takes 100-250 (formation game, n = 16 and 50).
 GMRES_MAXITER = 200
-#: Relative accuracy ARPACK is asked for in ρ.
-RHO_TOL = 1e-14
-#: Up to this n, ρ comes from the dense vech operator (as in :mod:`model.admissible`).
-DENSE_RHO_MAX_N = 8
-#: Restarts of ARPACK's implicitly restarted Arnoldi per ρ.
-RHO_MAXITER = 3000
 
 
 @dataclass(frozen=True)
@@ -160,9 +153,7 @@ class StructuredStein:
         P22[n:, n:] = 1.0
         self._patterns = (P11, P12, P22)
         self.method = self.krylov.method
-        self._rho_cache: OrderedDict[tuple[float, float], float] = OrderedDict()
-        self._perron: np.ndarray | None = None
-        self._T: np.ndarray | None = None
+        self.perron = PerronRoot(self.Phi)
         self._cache: OrderedDict[tuple[float, float], dict[tuple[int, int], np.ndarray]] = OrderedDict()
         self.last_info: SolveInfo | None = None
         self._basis: np.ndarray | None = None
@@ -368,7 +359,7 @@ class StructuredStein:
                     for i in range(total + 1):
                         have.setdefault((total - i, i), nan)
                 # ρ's value where it is cheap (dense up to n = 8, or known): Arnoldi costs ten solves.
-                known = self._rho_cache.get((float(p), float(q)))
+                known = self.perron.known(p, q)
                 if known is None and self.n <= DENSE_RHO_MAX_N:
                     known = self.rho(p, q)
                 if undecided:
@@ -419,66 +410,8 @@ class StructuredStein:
 
     @single_threaded
     def rho(self, p: float, q: float, tol: float = RHO_TOL) -> float:
-        """``ρ(p, q)``, the spectral radius of ``L``, by Arnoldi iteration (ARPACK) on ``X ↦ M ∘ (Φ X Φ')``.
-
-        Up to :data:`DENSE_RHO_MAX_N`, the dense vech operator's LAPACK
-        eigenvalues.  Above, ARPACK is asked for the one eigenvalue of largest
-        magnitude (``L`` is a positive map, so ``ρ`` is itself an eigenvalue,
-        Krein–Rutman), started from the eigenvector found at the previous point;
-        the values of the last 256 points are kept.  Limitation, measured: with
-        ``h = 0.01`` many eigenvalues lie within 1e-5 of ``ρ`` and ARPACK can
-        return a neighbour of the Perron root, up to 2e-6 relative below it
-        (formation game, n = 16); random games n ≤ 8 agree with LAPACK to 1e-12.
-        Σ∞ itself does not rely on this value: the Callback refuses a point by
-        the positive-definiteness test of :meth:`admissible`, which is exact.
-        ``inf`` when ``Φ`` is not finite.
-        """
-        key = (float(p), float(q))
-        hit = self._rho_cache.get(key)
-        if hit is not None:
-            return hit
-        if not np.isfinite(self.Phi).all():
-            return math.inf
-        if self.n <= DENSE_RHO_MAX_N:
-            # The vech operator is at most 136 square: LAPACK's eigenvalues cost less than Arnoldi.
-            if self._T is None:
-                self._T = stein_reduced(self.Phi)
-            A = mask_vech(float(p), float(q), self.n)[:, None] * self._T
-            if not np.isfinite(A).all():
-                value = math.inf                  # Φ ⊗ Φ overflows: ρ is beyond double precision
-            else:
-                value = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.any() else 0.0
-        else:
-            value = self._arnoldi(self.mask(p, q), tol)
-        self._rho_cache[key] = value
-        while len(self._rho_cache) > 256:
-            self._rho_cache.popitem(last=False)
-        return value
-
-    def _arnoldi(self, M: np.ndarray, tol: float) -> float:
-        N = self.N
-        if not M.any():
-            return 0.0
-
-        def mv(v):
-            X = v.reshape(N, N)
-            return (M * (self.Phi @ X @ self.PhiT)).ravel()
-
-        op = spla.LinearOperator((N * N, N * N), matvec=mv, dtype=float)
-        v0 = self._perron if self._perron is not None else np.eye(N).ravel()
-        try:
-            vals, vecs = spla.eigs(op, k=1, which="LM", tol=tol, v0=v0, ncv=min(N * N - 1, 20),
-                                   maxiter=RHO_MAXITER)
-        except spla.ArpackNoConvergence as err:
-            vals, vecs = err.eigenvalues, err.eigenvectors
-            if len(vals) == 0:
-                return math.nan
-        X = vecs[:, 0].real.reshape(N, N)
-        X = X + X.T
-        scale = float(np.abs(X).max())
-        if scale > 0 and np.isfinite(scale):
-            self._perron = (X if np.trace(X) >= 0 else -X).ravel() / scale + np.eye(N).ravel()
-        return float(np.abs(vals[0]))
+        """``ρ(p, q)``, the spectral radius of ``L`` (:meth:`model.perron.PerronRoot.rho`)."""
+        return self.perron.rho(p, q, self.mask(p, q), tol)
 
     def _identity_solve(self, p: float, q: float, level: float, maxiter: int) -> tuple[np.ndarray, bool, bool]:
         """``X = (I − L/level)⁻¹(I)``, whether it proves ``ρ < level``, and whether its residual decides at all.
