@@ -181,10 +181,6 @@ class StructuredStein:
         """``Φ X Φ'`` (X of shape (N, N) or (K, N, N))."""
         return self.Phi @ X @ self.PhiT
 
-    def apply(self, M: np.ndarray, X: np.ndarray) -> np.ndarray:
-        """``L(X) = M ∘ (Φ X Φ')``."""
-        return M * (self.Phi @ X @ self.PhiT)
-
     def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
         """``X`` with ``X − c Φ X Φ' = C`` (:meth:`model.krylov.Preconditioners.stein_inverse`)."""
         return self.krylov.stein_inverse(c, C)
