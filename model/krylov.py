@@ -16,7 +16,7 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["BLOCK_GROWTH_MAX", "EIG_COND_MAX", "STALL_CHECK", "Preconditioners", "gmres"]
+__all__ = ["BLOCK_GROWTH_MAX", "BLOCK_WHOLE_MAX_N", "EIG_COND_MAX", "STALL_CHECK", "Preconditioners", "gmres"]
 
 #: Largest condition number of Φ's eigenvectors for which the eigendecomposition
 #: preconditioner is used (it only preconditions: GMRES's true residual decides the
@@ -27,6 +27,10 @@ EIG_COND_MAX = 1e8
 #: (block: 16 iterations there, Stein: 400); a random n = 2 game at (1, 1), where the block grows
 #: by 1.2 and ρ = 0.998, keeps 2.6e-10 relative accuracy with it, 4e-13 with the Stein one.
 BLOCK_GROWTH_MAX = 1.01
+#: Up to this n the block preconditioner solves its three blocks as one N×N problem (measured on
+#: the formation games: 15 µs against 26 at n = 5, 39 against 47 at n = 16; 0.87 ms against 0.76
+#: at n = 50, where block by block wins).
+BLOCK_WHOLE_MAX_N = 24
 
 #: Iterations between two checks of GMRES's true residual (each costs one more application of the
 #: operator).
@@ -68,6 +72,7 @@ class Preconditioners:
             self.T, self.Z, self.ZH = T, Z, Z.conj().T
             self._eye = np.eye(N, dtype=complex)
         self._blocks: tuple[np.ndarray, ...] | None = None
+        self._last: tuple | None = None
 
     def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
         """``X`` with ``X − c Φ X Φ' = C`` (C of shape (N, N) or (K, N, N)); needs ``c λ_i λ̄_j ≠ 1``."""
@@ -99,7 +104,7 @@ class Preconditioners:
         return out if stacked else out[0]
 
     def _block_factors(self) -> tuple[np.ndarray, ...] | None:
-        """Eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` for :meth:`get`, stacked for the three blocks.
+        """Eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` for :meth:`get`, laid out for its products.
 
         ``None`` when either eigenvector matrix has condition number above
         :data:`EIG_COND_MAX` (the Stein preconditioner serves then).
@@ -115,13 +120,23 @@ class Preconditioners:
                 return None
             parts.append((lam.astype(complex), V.astype(complex), np.linalg.inv(V).astype(complex)))
         (l1, V1, U1), (l2, V2, U2) = parts
-        # Blocks (1,1), (1,2), (2,2): X_ij − w_ij Φ_ii X_ij Φ_jj' = C_ij is solved by
-        # X_ij = V_i [(U_i C_ij U_j') ⊘ (1 − w_ij λ_i λ_jᵀ)] V_j'.
-        left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
-        left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
-        with np.errstate(over="ignore", invalid="ignore"):
-            lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]])
-        self._blocks = (left_in, right_in, left_out, right_out, lamlam)
+        # X_ij − w_ij Φ_ii X_ij Φ_jj' = C_ij is solved by X_ij = V_i [(U_i C_ij U_j') ⊘ (1 − w_ij λ_i λ_jᵀ)] V_j'.
+        if n <= BLOCK_WHOLE_MAX_N:
+            # All blocks at once, with V = blockdiag(V₁, V₂), U = V⁻¹: fewer, larger products.
+            U, V = sla.block_diag(U1, U2), sla.block_diag(V1, V2)
+            lam = np.concatenate([l1, l2])
+            with np.errstate(over="ignore", invalid="ignore"):
+                lamlam = lam[:, None] * lam[None, :]
+            self._blocks = (U.real.copy(), U.imag.copy(), np.ascontiguousarray(U.T), V,
+                            V.T.real.copy(), V.T.imag.copy(), lamlam)
+        else:
+            # The three blocks (1,1), (1,2), (2,2) as one stack of n×n products.
+            left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
+            left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
+            with np.errstate(over="ignore", invalid="ignore"):
+                lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :],
+                                   l2[:, None] * l2[None, :]])
+            self._blocks = (left_in, right_in, left_out, right_out, lamlam)
         return self._blocks
 
     def get(self, p: float, q: float, level: float = 1.0, kind: str = "auto"):
@@ -141,6 +156,9 @@ class Preconditioners:
         than :data:`BLOCK_GROWTH_MAX` (the block equations need not be stable,
         even inside D), and gives way to ``S⁻¹`` within a solve that it does
         not finish in ``model.structured_stein.BLOCK_MAXITER`` iterations.
+        Up to n = :data:`BLOCK_WHOLE_MAX_N` the three blocks are solved as one
+        N×N problem with ``blockdiag(V₁, V₂)`` (fewer calls, which is what
+        costs at small n); above it block by block (fewer flops).
 
         ``kind="stein"`` asks for the second always.
 
@@ -148,34 +166,65 @@ class Preconditioners:
         solvable inside D (``pq ρ(Φ)² ≤ ρ(L) < 1``), whose complement
         ``B(Φ·Φ')`` in ``I − L`` makes a regular splitting (see the module's
         notes).
-        """
-        blocks = self._block_factors() if kind != "stein" else None
-        if blocks is not None:
-            left_in, right_in, left_out, right_out, lamlam = blocks
-            w = np.array([p, p * q, q])[:, None, None] / level
-            E = 1.0 - w * lamlam
-            # Not where a block operator grows by much (w |λ_i λ_j| well above 1): it then
-            # approximates I − L poorly, and near ρ → 1 the answer keeps fewer digits.
-            growth = float((w * np.abs(lamlam)).max())
-            if np.isfinite(E).all() and float(np.abs(E).min()) >= 1e-8 and growth <= BLOCK_GROWTH_MAX:
-                n = self.n
 
-                def block(Y: np.ndarray) -> np.ndarray:
-                    # The symmetric part through the blocks; the antisymmetric part (rounding in
-                    # the Krylov vectors) unchanged, so that the map stays non-singular.  Y is
-                    # (N, N) or a stack (K, N, N).
-                    S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
-                    C = np.stack([S[..., :n, :n], S[..., :n, n:], S[..., n:, n:]], axis=-3)
-                    Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
-                    out = Y - S
-                    out[..., :n, :n] += Xb[..., 0, :, :]
-                    out[..., :n, n:] += Xb[..., 1, :, :]
-                    out[..., n:, :n] += np.swapaxes(Xb[..., 1, :, :], -1, -2)
-                    out[..., n:, n:] += Xb[..., 2, :, :]
-                    return out
-                return block, "block"
-        c = p * q / level
-        return (lambda Y: self.stein_inverse(c, Y)), "stein"
+        The map of the last point asked for is kept (the derivatives at a point
+        use the one its Σ∞ used).
+        """
+        key = (p, q, level, kind)
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        blocks = self._block_factors() if kind != "stein" else None
+        made = None
+        if blocks is not None:
+            made = self._block_map(p, q, level, blocks)
+        if made is None:
+            c = p * q / level
+            made = (lambda Y: self.stein_inverse(c, Y)), "stein"
+        self._last = (key, made)
+        return made
+
+    def _block_map(self, p: float, q: float, level: float, blocks: tuple[np.ndarray, ...]):
+        """The block preconditioner's map at ``(p, q)`` (:meth:`get`), or ``None`` where it does not serve."""
+        n = self.n
+        whole = len(blocks) == 7
+        lamlam = blocks[-1]
+        if whole:
+            w = np.empty((self.N, self.N))
+            w[:n, :n], w[:n, n:], w[n:, :n], w[n:, n:] = p, p * q, p * q, q
+        else:
+            w = np.array([p, p * q, q])[:, None, None]
+        w = w / level
+        E = 1.0 - w * lamlam
+        # Not where a block operator grows by much (w |λ_i λ_j| well above 1): it then
+        # approximates I − L poorly, and near ρ → 1 the answer keeps fewer digits.
+        growth = float((w * np.abs(lamlam)).max())
+        if not (np.isfinite(E).all() and float(np.abs(E).min()) >= 1e-8 and growth <= BLOCK_GROWTH_MAX):
+            return None
+        if whole:
+            U_re, U_im, UT, V, VT_re, VT_im, _ = blocks
+
+            def block(Y: np.ndarray) -> np.ndarray:
+                # The symmetric part through the blocks; the antisymmetric part (rounding in the
+                # Krylov vectors) unchanged, so that the map stays non-singular.  Y is (N, N) or a
+                # stack (K, N, N); U, Vᵀ split into real and imaginary parts where the other factor
+                # is real.
+                S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
+                Xh = V @ (((U_re @ S + 1j * (U_im @ S)) @ UT) / E)
+                return Xh.real @ VT_re - Xh.imag @ VT_im + (Y - S)
+            return block, "block"
+        left_in, right_in, left_out, right_out, _ = blocks
+
+        def blockwise(Y: np.ndarray) -> np.ndarray:
+            S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
+            C = np.stack([S[..., :n, :n], S[..., :n, n:], S[..., n:, n:]], axis=-3)
+            Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
+            out = Y - S
+            out[..., :n, :n] += Xb[..., 0, :, :]
+            out[..., :n, n:] += Xb[..., 1, :, :]
+            out[..., n:, :n] += np.swapaxes(Xb[..., 1, :, :], -1, -2)
+            out[..., n:, n:] += Xb[..., 2, :, :]
+            return out
+        return blockwise, "block"
 
 
 def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
@@ -199,7 +248,7 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
     shape = b.shape
     m = max(1, maxiter)
     H = np.zeros((m + 1, m))
-    cs, sn = np.zeros(m), np.zeros(m)
+    cs, sn = [0.0] * m, [0.0] * m
     beta = math.sqrt(float(np.vdot(b, b)))
     g = np.zeros(m + 1)
     g[0] = beta
@@ -208,21 +257,23 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
     last_true = beta
     for k in range(m):
         w = op(V[k].reshape(shape)).ravel()
-        if not np.isfinite(w).all():
+        w_norm = math.sqrt(float(w @ w))
+        if not math.isfinite(w_norm):
             # The operator overflowed (Φ with huge entries): no answer, which the caller's residual says.
             return np.full(shape, np.nan), k + 1, ""
         # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
         # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
-        w_norm = math.sqrt(float(w @ w))
-        h = V[: k + 1] @ w
-        w = w - V[: k + 1].T @ h
+        basis = V[: k + 1]
+        h = basis @ w
+        w = w - h @ basis
         hn = math.sqrt(float(w @ w))
         if hn < 0.7 * w_norm:
-            h2 = V[: k + 1] @ w
-            w = w - V[: k + 1].T @ h2
+            h2 = basis @ w
+            w = w - h2 @ basis
             h = h + h2
             hn = math.sqrt(float(w @ w))
-        col = np.concatenate([h, [hn]])
+        col = h.tolist()
+        col.append(hn)
         for i in range(k):
             t = cs[i] * col[i] + sn[i] * col[i + 1]
             col[i + 1] = -sn[i] * col[i] + cs[i] * col[i + 1]
@@ -234,14 +285,15 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
         col[k] = d
         col[k + 1] = 0.0
         H[: k + 2, k] = col
-        g[k + 1] = -sn[k] * g[k]
-        g[k] = cs[k] * g[k]
+        gk = g[k]
+        g[k + 1] = -sn[k] * gk
+        g[k] = cs[k] * gk
         if abs(g[k + 1]) <= atol or hn == 0.0 or not math.isfinite(hn):
             k += 1
             break
         V[k + 1] = w / hn
         if check_every and (k + 1) % check_every == 0 and k + 1 < m:
-            X = (V[: k + 1].T @ sla.solve_triangular(H[: k + 1, : k + 1], g[: k + 1])).reshape(shape)
+            X = (V[: k + 1].T @ sla.solve_triangular(H[: k + 1, : k + 1], g[: k + 1], check_finite=False)).reshape(shape)
             r = (b - op(X)).ravel()
             true = math.sqrt(float(r @ r))
             if not true < 0.5 * last_true:
@@ -256,5 +308,5 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
             last_true = true
     else:
         k = m
-    y = sla.solve_triangular(H[:k, :k], g[:k])
+    y = sla.solve_triangular(H[:k, :k], g[:k], check_finite=False)
     return (V[:k].T @ y).reshape(shape), k, ""

@@ -21,6 +21,7 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import casadi as ca
+import numpy as np
 
 from ..discretization import ErrorModel
 from ..structured_stein import GMRES_MAXITER, StructuredStein, structured_stein
@@ -67,11 +68,21 @@ class SigmaDerivatives(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self.N, self.N)
 
-    def eval(self, args: list[ca.DM]) -> list[ca.DM]:
-        p, q = float(args[0]), float(args[1])
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg: list[memoryview], res: list[memoryview | None]) -> int:
+        # Buffers, not DM: a DM built from an array costs more than a small solve step.  CasADi
+        # passes None for an output no one reads.  Every Σ^(i,j) is symmetric, so its
+        # column-major layout is its row-major one.
+        p = float(np.frombuffer(arg[0], dtype=float)[0])
+        q = float(np.frombuffer(arg[1], dtype=float)[0])
         k = self.order
         d = self.family.solver.derivatives(p, q, k)
-        return [ca.DM(d[(k - i, i)]) for i in range(k + 1)]
+        for i, out in enumerate(res):
+            if out is not None:
+                np.frombuffer(out, dtype=float)[:] = d[(k - i, i)].ravel()
+        return 0
 
     def has_jacobian(self) -> bool:
         return True
