@@ -111,6 +111,50 @@ def one(n: int, sigma: str) -> dict:
     return out
 
 
+def paired(n: int = 5, rounds: int = 12, block: int = 11) -> dict:
+    """The n = 5 goal's ratio, from evaluations interleaved in one process.
+
+    The structured backend, the former symbolic exact solve (past its size
+    guard, :data:`GUARD_LIFTED`) and the LU node are evaluated in turn, a
+    block of ``block`` J1 + grad J1 evaluations each per round, at points no
+    evaluation repeats, so that the machine's load falls on all three alike.
+    The first evaluation of each block is dropped (the symbolic solve's
+    megabytes of work memory leave the others' caches cold: interleaving
+    single calls made the structured evaluation twice as slow as alone).
+    Each backend's time is the median over its evaluations; the ratio, the
+    median over rounds of the ratio of the rounds' medians.
+    """
+    sys.path.insert(0, str(ROOT / "examples"))
+    from make_formation import formation_game
+
+    import model.sigma.base as limits
+    from model import CostModel
+
+    limits.MAX_MEMORY = 8 * 2**30
+    game = formation_game(n)
+    models = {s: CostModel(game, s) for s in ("structured", "exact-symbolic", "exact")}
+    times: dict[str, list[list[float]]] = {s: [] for s in models}
+    k = 0
+    for _ in range(rounds):
+        for s, cm in models.items():
+            ts = []
+            for _ in range(block):
+                k += 1
+                p, q = 0.4 + 1e-9 * k, 0.6
+                t0 = time.perf_counter()
+                cm.J1(p, q, cm.theta)
+                cm.grad_J1(p, q, cm.theta)
+                ts.append(time.perf_counter() - t0)
+            times[s].append(ts[1:])
+    out: dict = {"n": n, "rounds": rounds, "block": block}
+    for s, blocks in times.items():
+        out[f"{s}_s"] = statistics.median(t for b in blocks for t in b)
+    med = {s: [statistics.median(b) for b in blocks] for s, blocks in times.items()}
+    for s in ("exact-symbolic", "exact"):
+        out[f"ratio_{s}"] = statistics.median(a / b for a, b in zip(med["structured"], med[s]))
+    return out
+
+
 def nashopt(n: int) -> dict:
     """NashOpt (dogbox) on the same game, or why not."""
     sys.path.insert(0, str(ROOT / "examples"))
@@ -164,6 +208,8 @@ def main() -> None:
     quick = "--quick" in sys.argv
     ns = [n for n in NS if n <= 8] if quick else list(NS)
     rows = {}
+    pair = _child(["--paired"])
+    print(f"  measured paired n = 5: {pair}", file=sys.stderr, flush=True)
     for n in ns:
         for sigma in BACKENDS:
             if sigma == "exact-symbolic" and n > 5:
@@ -206,12 +252,14 @@ def main() -> None:
             c = _slope(*zip(*sol), first) if len(sol) > 1 else math.nan
             print(f"growth exponent ({sigma}, n >= {first}): eval {e:.2f}, certified solve {c:.2f}")
     print()
-    st5, ex5, sy5 = (rows.get((5, s), {}) for s in ("structured", "exact", "exact-symbolic"))
-    if "eval_s" in st5:
-        for name, r in (("exact-symbolic (the former exact)", sy5), ("exact (LU node)", ex5)):
-            if "eval_s" in r:
-                print(f"goal: structured <= 1/10 of {name} at n = 5 (one J1 + grad J1): measured "
-                      f"{st5['eval_s'] / r['eval_s']:.3g}")
+    if "ratio_exact-symbolic" in pair:
+        print(f"goal: structured <= 1/10 of exact-symbolic (the former exact) at n = 5, one J1 + grad J1, "
+              f"interleaved in one process over {pair['rounds']} rounds: measured "
+              f"{pair['ratio_exact-symbolic']:.3g} ({pair['structured_s'] * 1e3:.3f} ms against "
+              f"{pair['exact-symbolic_s'] * 1e3:.2f} ms; against the LU node's "
+              f"{pair['exact_s'] * 1e3:.3f} ms: {pair['ratio_exact']:.3g})")
+    else:
+        print(f"goal: structured <= 1/10 of exact-symbolic at n = 5: not measured ({pair.get('error', '')})")
     for n in ns:
         no = rows.get((n, "nashopt"), {})
         # What a user gets: the backend sigma="auto" takes at this n.
@@ -236,6 +284,8 @@ def main() -> None:
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--one":
         print(json.dumps(one(int(sys.argv[2]), sys.argv[3])))
+    elif len(sys.argv) > 1 and sys.argv[1] == "--paired":
+        print(json.dumps(paired()))
     elif len(sys.argv) > 1 and sys.argv[1] == "--nashopt":
         print(json.dumps(nashopt(int(sys.argv[2]))))
     else:

@@ -27,10 +27,10 @@ EIG_COND_MAX = 1e8
 #: (block: 16 iterations there, Stein: 400); a random n = 2 game at (1, 1), where the block grows
 #: by 1.2 and ρ = 0.998, keeps 2.6e-10 relative accuracy with it, 4e-13 with the Stein one.
 BLOCK_GROWTH_MAX = 1.01
-#: Up to this n the block preconditioner solves its three blocks as one N×N problem (measured on
-#: the formation games: 15 µs against 26 at n = 5, 39 against 47 at n = 16; 0.87 ms against 0.76
-#: at n = 50, where block by block wins).
-BLOCK_WHOLE_MAX_N = 24
+#: Up to this n the block preconditioner solves its three blocks as one N×N problem, above it
+#: block by block (measured on the formation games, one application: 15 µs against 54 at n = 5,
+#: 45 against 44 at n = 16, 0.49 ms against 0.33 at n = 50).
+BLOCK_WHOLE_MAX_N = 12
 
 #: Iterations between two checks of GMRES's true residual (each costs one more application of the
 #: operator).
@@ -71,7 +71,7 @@ class Preconditioners:
             T, Z = sla.schur(self.Phi.astype(complex), output="complex")
             self.T, self.Z, self.ZH = T, Z, Z.conj().T
             self._eye = np.eye(N, dtype=complex)
-        self._blocks: tuple[np.ndarray, ...] | None = None
+        self._blocks: tuple | None = None
         self._last: tuple | None = None
 
     def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
@@ -103,7 +103,7 @@ class Preconditioners:
         out = (self.Z @ X @ self.ZH).real
         return out if stacked else out[0]
 
-    def _block_factors(self) -> tuple[np.ndarray, ...] | None:
+    def _block_factors(self) -> tuple | None:
         """Eigendecompositions of ``Φ₁₁`` and ``Φ₂₂`` for :meth:`get`, laid out for its products.
 
         ``None`` when either eigenvector matrix has condition number above
@@ -127,16 +127,18 @@ class Preconditioners:
             lam = np.concatenate([l1, l2])
             with np.errstate(over="ignore", invalid="ignore"):
                 lamlam = lam[:, None] * lam[None, :]
-            self._blocks = (U.real.copy(), U.imag.copy(), np.ascontiguousarray(U.T), V,
-                            V.T.real.copy(), V.T.imag.copy(), lamlam)
+            self._blocks = ("whole", lamlam, (U.real.copy(), U.imag.copy(), np.ascontiguousarray(U.T), V,
+                                              V.T.real.copy(), V.T.imag.copy()))
         else:
             # The three blocks (1,1), (1,2), (2,2) as one stack of n×n products.
+            # The outer factors split into real and imaginary parts, where the other factor is real.
             left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
             left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
             with np.errstate(over="ignore", invalid="ignore"):
                 lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :],
                                    l2[:, None] * l2[None, :]])
-            self._blocks = (left_in, right_in, left_out, right_out, lamlam)
+            self._blocks = ("blockwise", lamlam, (left_in.real.copy(), left_in.imag.copy(), right_in, left_out,
+                                                  right_out.real.copy(), right_out.imag.copy()))
         return self._blocks
 
     def get(self, p: float, q: float, level: float = 1.0, kind: str = "auto"):
@@ -183,11 +185,11 @@ class Preconditioners:
         self._last = (key, made)
         return made
 
-    def _block_map(self, p: float, q: float, level: float, blocks: tuple[np.ndarray, ...]):
+    def _block_map(self, p: float, q: float, level: float, blocks: tuple):
         """The block preconditioner's map at ``(p, q)`` (:meth:`get`), or ``None`` where it does not serve."""
         n = self.n
-        whole = len(blocks) == 7
-        lamlam = blocks[-1]
+        layout, lamlam, factors = blocks
+        whole = layout == "whole"
         if whole:
             w = np.empty((self.N, self.N))
             w[:n, :n], w[:n, n:], w[n:, :n], w[n:, n:] = p, p * q, p * q, q
@@ -201,7 +203,7 @@ class Preconditioners:
         if not (np.isfinite(E).all() and float(np.abs(E).min()) >= 1e-8 and growth <= BLOCK_GROWTH_MAX):
             return None
         if whole:
-            U_re, U_im, UT, V, VT_re, VT_im, _ = blocks
+            U_re, U_im, UT, V, VT_re, VT_im = factors
 
             def block(Y: np.ndarray) -> np.ndarray:
                 # The symmetric part through the blocks; the antisymmetric part (rounding in the
@@ -212,12 +214,13 @@ class Preconditioners:
                 Xh = V @ (((U_re @ S + 1j * (U_im @ S)) @ UT) / E)
                 return Xh.real @ VT_re - Xh.imag @ VT_im + (Y - S)
             return block, "block"
-        left_in, right_in, left_out, right_out, _ = blocks
+        in_re, in_im, right_in, left_out, out_re, out_im = factors
 
         def blockwise(Y: np.ndarray) -> np.ndarray:
             S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
             C = np.stack([S[..., :n, :n], S[..., :n, n:], S[..., n:, n:]], axis=-3)
-            Xb = (left_out @ ((left_in @ C @ right_in) / E) @ right_out).real
+            Xh = left_out @ (((in_re @ C + 1j * (in_im @ C)) @ right_in) / E)
+            Xb = Xh.real @ out_re - Xh.imag @ out_im
             out = Y - S
             out[..., :n, :n] += Xb[..., 0, :, :]
             out[..., :n, n:] += Xb[..., 1, :, :]
