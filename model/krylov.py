@@ -141,6 +141,13 @@ class Preconditioners:
                                                   right_out.real.copy(), right_out.imag.copy()))
         return self._blocks
 
+    @property
+    def block_layout(self) -> str | None:
+        """How the block preconditioner applies: ``"whole"`` (one N×N transform), ``"blockwise"``, or
+        ``None`` where it cannot serve (an ill-conditioned factorisation of ``Φ₁₁`` or ``Φ₂₂``)."""
+        blocks = self._block_factors()
+        return blocks[0] if blocks else None
+
     def get(self, p: float, q: float, level: float = 1.0, kind: str = "auto"):
         """The map ``Y ↦ P⁻¹(Y)`` that right-preconditions GMRES at ``(p, q)``, and its name.
 

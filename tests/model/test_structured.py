@@ -249,3 +249,66 @@ def test_a_stalled_block_preconditioner_hands_over_instead_of_accepting_few_digi
     assert info.success
     # The Stein preconditioner reaches 7e-14 and 1.4e-13 here; stopping at the stall left 1.3e-10, 4.4e-11.
     assert np.abs(X - want).max() <= 1e-11 * np.abs(want).max()
+
+
+@pytest.mark.parametrize("n", [3, 13])
+@pytest.mark.parametrize("layout", ["whole", "blockwise"])
+def test_the_block_preconditioner_solves_its_block_equations_in_either_layout(monkeypatch, n, layout):
+    """P⁻¹(Y) for symmetric Y satisfies X_ij − M_ij Φ_ii X_ij Φ_jj' = Y_ij block by block (checked with
+    plain products), and an antisymmetric Y passes unchanged, whichever layout serves."""
+    from model import krylov
+
+    monkeypatch.setattr(krylov, "BLOCK_WHOLE_MAX_N", 100 if layout == "whole" else 0)
+    em = discretize(random_game(20 + n, n))
+    pre = krylov.Preconditioners(em.Phi)
+    assert pre.block_layout == layout
+    rng = np.random.default_rng(n)
+    Y = rng.standard_normal((2 * n, 2 * n))
+    Y = Y + Y.T
+    for p, q in [(0.3, 0.8), (0.9, 0.45)]:
+        apply, kind = pre.get(p, q)
+        assert kind == "block"
+        X = apply(Y)
+        weights = {(0, 0): p, (0, 1): p * q, (1, 0): p * q, (1, 1): q}
+        for (i, j), w in weights.items():
+            bi, bj = slice(i * n, (i + 1) * n), slice(j * n, (j + 1) * n)
+            got = X[bi, bj] - w * em.Phi[bi, bi] @ X[bi, bj] @ em.Phi[bj, bj].T
+            np.testing.assert_allclose(got, Y[bi, bj], atol=1e-11 * np.abs(Y).max())
+        K = Y - Y.T
+        np.testing.assert_allclose(apply(K), K, atol=1e-13 * np.abs(K).max())
+        # A stack of right-hand sides gives each one's answer.
+        np.testing.assert_allclose(apply(np.stack([Y, 2 * Y])), np.stack([X, 2 * X]), atol=1e-12 * np.abs(X).max())
+
+
+def test_structured_sigma_above_the_whole_transform_size_equals_a_dense_kronecker_solve():
+    """n = 13: the block preconditioner works block by block.  Σ∞ against a dense solve of the
+    (2n)²-unknown vec equation built here from Φ and W, at points up to ρ = 0.99."""
+    n = 13
+    em = discretize(random_game(31, n))
+    N = 2 * n
+    KP = np.kron(em.Phi, em.Phi)
+
+    def mask(p, q):
+        M = np.full((N, N), p * q)
+        M[:n, :n], M[n:, n:] = p, q
+        return M
+
+    def operator(p, q):
+        # vec(M ∘ (Φ X Φ')) = diag(vec M) (Φ ⊗ Φ) vec X, column-major vec
+        return mask(p, q).reshape(-1, order="F")[:, None] * KP
+
+    def rho(p, q):
+        return float(np.abs(np.linalg.eigvals(operator(p, q))).max())
+
+    s = StructuredStein(em.Phi, em.W)
+    pts = [(0.2, 0.7), (0.6, 0.3)]
+    if rho(0.0, 0.5) < 0.99 < rho(1.0, 0.5):
+        pts.append((brentq(lambda x: rho(x, 0.5) - 0.99, 0.0, 1.0, xtol=1e-12), 0.5))
+    assert len(pts) == 3
+    for p, q in pts:
+        M = mask(p, q)
+        want = np.linalg.solve(np.eye(N * N) - operator(p, q),
+                               (M * em.W).reshape(-1, order="F")).reshape((N, N), order="F")
+        got, info = s.solve(p, q, M * em.W)
+        assert info.success, info.message
+        np.testing.assert_allclose(got, want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
