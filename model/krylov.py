@@ -154,8 +154,9 @@ class Preconditioners:
         ``"block"``: the mask applied block by block to the diagonal blocks of
         ``Φ`` only, ``P(X)_ij = X_ij − M_ij Φ_ii X_ij Φ_jj' / level``, three
         n×n Stein–Sylvester equations solved through the eigendecompositions
-        of ``Φ₁₁`` and ``Φ₂₂`` (on the input's symmetric part; the
-        antisymmetric part, rounding in the Krylov vectors, passes unchanged).
+        of ``Φ₁₁`` and ``Φ₂₂`` (block by block on the input's symmetric part,
+        its antisymmetric part, rounding in the Krylov vectors, passing
+        unchanged; in one N×N transform on all of it).
         It keeps each block's own weight ``p``, ``pq``, ``q``, where ``S⁻¹``
         below weighs every block by ``pq``: measured on the formation games
         (n = 16, 50) and random games (n = 9), 5–9 iterations inside D where
@@ -213,17 +214,18 @@ class Preconditioners:
             U_re, U_im, UT, V, VT_re, VT_im = factors
 
             def block(Y: np.ndarray) -> np.ndarray:
-                # The symmetric part through the blocks; the antisymmetric part (rounding in the
-                # Krylov vectors) unchanged, so that the map stays non-singular.  Y is (N, N) or a
-                # stack (K, N, N); U, Vᵀ split into real and imaginary parts where the other factor
-                # is real.
-                S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
-                Xh = V @ (((U_re @ S + 1j * (U_im @ S)) @ UT) / E)
-                return Xh.real @ VT_re - Xh.imag @ VT_im + (Y - S)
+                # All four blocks solved, so any Y (not only a symmetric one) gets its exact
+                # inverse.  Y is (N, N) or a stack (K, N, N); U, Vᵀ split into real and imaginary
+                # parts where the other factor is real.
+                Xh = V @ (((U_re @ Y + 1j * (U_im @ Y)) @ UT) / E)
+                return Xh.real @ VT_re - Xh.imag @ VT_im
             return block, "block"
         in_re, in_im, right_in, left_out, out_re, out_im = factors
 
         def blockwise(Y: np.ndarray) -> np.ndarray:
+            # The (2,1) block mirrors the (1,2) one: the symmetric part goes through the blocks and
+            # the antisymmetric part (rounding in the Krylov vectors) passes unchanged, so that the
+            # map stays non-singular.
             S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
             C = np.stack([S[..., :n, :n], S[..., :n, n:], S[..., n:, n:]], axis=-3)
             Xh = left_out @ (((in_re @ C + 1j * (in_im @ C)) @ right_in) / E)
@@ -257,14 +259,23 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
     """
     shape = b.shape
     m = max(1, maxiter)
-    H = np.zeros((m + 1, m))
-    cs, sn = [0.0] * m, [0.0] * m
+    cols: list[list[float]] = []         # the rotated Hessenberg columns (upper triangular R)
+    cs: list[float] = []
+    sn: list[float] = []
     beta = math.sqrt(float(np.vdot(b, b)))
-    g = np.zeros(m + 1)
-    g[0] = beta
+    g = [beta]
     V[0] = b.ravel() / beta
     k = 0
     last_true = beta
+
+    def iterate(j: int) -> np.ndarray:
+        """``V y`` with ``R y = g`` on the first ``j`` columns."""
+        R = np.zeros((j, j))
+        for i, col in enumerate(cols[:j]):
+            R[: i + 1, i] = col[: i + 1]
+        y = sla.solve_triangular(R, np.asarray(g[:j]), check_finite=False)
+        return (y @ V[:j]).reshape(shape)
+
     for k in range(m):
         w = op(V[k].reshape(shape)).ravel()
         w_norm = math.sqrt(float(w @ w))
@@ -285,25 +296,27 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
         col = h.tolist()
         col.append(hn)
         for i in range(k):
-            t = cs[i] * col[i] + sn[i] * col[i + 1]
-            col[i + 1] = -sn[i] * col[i] + cs[i] * col[i + 1]
-            col[i] = t
+            c, s = cs[i], sn[i]
+            a, b_ = col[i], col[i + 1]
+            col[i] = c * a + s * b_
+            col[i + 1] = c * b_ - s * a
         d = math.hypot(col[k], col[k + 1])
         if d == 0.0:
             break                  # a singular Hessenberg column: stop with the first k (the caller checks)
-        cs[k], sn[k] = col[k] / d, col[k + 1] / d
+        c, s = col[k] / d, col[k + 1] / d
+        cs.append(c)
+        sn.append(s)
         col[k] = d
-        col[k + 1] = 0.0
-        H[: k + 2, k] = col
+        cols.append(col)
         gk = g[k]
-        g[k + 1] = -sn[k] * gk
-        g[k] = cs[k] * gk
+        g.append(-s * gk)
+        g[k] = c * gk
         if abs(g[k + 1]) <= atol or hn == 0.0 or not math.isfinite(hn):
             k += 1
             break
         V[k + 1] = w / hn
         if check_every and (k + 1) % check_every == 0 and k + 1 < m:
-            X = (V[: k + 1].T @ sla.solve_triangular(H[: k + 1, : k + 1], g[: k + 1], check_finite=False)).reshape(shape)
+            X = iterate(k + 1)
             r = (b - op(X)).ravel()
             true = math.sqrt(float(r @ r))
             if not true < 0.5 * last_true:
@@ -318,5 +331,4 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
             last_true = true
     else:
         k = m
-    y = sla.solve_triangular(H[:k, :k], g[:k], check_finite=False)
-    return (V[:k].T @ y).reshape(shape), k, ""
+    return iterate(k), k, ""

@@ -255,7 +255,7 @@ def test_a_stalled_block_preconditioner_hands_over_instead_of_accepting_few_digi
 @pytest.mark.parametrize("layout", ["whole", "blockwise"])
 def test_the_block_preconditioner_solves_its_block_equations_in_either_layout(monkeypatch, n, layout):
     """P⁻¹(Y) for symmetric Y satisfies X_ij − M_ij Φ_ii X_ij Φ_jj' = Y_ij block by block (checked with
-    plain products), and an antisymmetric Y passes unchanged, whichever layout serves."""
+    plain products), whichever layout serves; the map is non-singular on antisymmetric Y too."""
     from model import krylov
 
     monkeypatch.setattr(krylov, "BLOCK_WHOLE_MAX_N", 100 if layout == "whole" else 0)
@@ -274,8 +274,18 @@ def test_the_block_preconditioner_solves_its_block_equations_in_either_layout(mo
             bi, bj = slice(i * n, (i + 1) * n), slice(j * n, (j + 1) * n)
             got = X[bi, bj] - w * em.Phi[bi, bi] @ X[bi, bj] @ em.Phi[bj, bj].T
             np.testing.assert_allclose(got, Y[bi, bj], atol=1e-11 * np.abs(Y).max())
-        K = Y - Y.T
-        np.testing.assert_allclose(apply(K), K, atol=1e-13 * np.abs(K).max())
+        # A non-symmetric input: the whole transform solves all four blocks; block by block the
+        # antisymmetric part passes unchanged (either keeps the map non-singular).
+        K = rng.standard_normal((2 * n, 2 * n))
+        K = K - K.T
+        Z = apply(K)
+        if layout == "blockwise":
+            np.testing.assert_allclose(Z, K, atol=1e-13 * np.abs(K).max())
+        else:
+            for (i, j), w in weights.items():
+                bi, bj = slice(i * n, (i + 1) * n), slice(j * n, (j + 1) * n)
+                got = Z[bi, bj] - w * em.Phi[bi, bi] @ Z[bi, bj] @ em.Phi[bj, bj].T
+                np.testing.assert_allclose(got, K[bi, bj], atol=1e-11 * np.abs(K).max())
         # A stack of right-hand sides gives each one's answer.
         np.testing.assert_allclose(apply(np.stack([Y, 2 * Y])), np.stack([X, 2 * X]), atol=1e-12 * np.abs(X).max())
 
