@@ -25,7 +25,11 @@ same game (``GNEP.solve``, ``solver="dogbox"``) from (0.5, 0.5) up to
 n = :data:`NASHOPT_MAX_N` (its objective is the dense vech solve in JAX,
 O(n⁶)); its JIT compilation (first call) and one solve after it are timed
 apart.  Growth exponents are least-squares slopes of log(time) against log(n)
-over n ≥ 4.  The speed goals are printed beside the measured values.
+over n ≥ 4.  The n = 5 goal's ratio comes from :func:`paired`, which evaluates
+the structured backend and the former symbolic solve interleaved in one
+process, so that the machine's load falls on both alike (measured apart, in
+fresh processes, that baseline moved between 5.4 and 15 ms with the load).
+The speed goals are printed beside the measured values.
 
 Run:  python benchmarks/bench_scale.py            (about 10 minutes on 2 cores)
       python benchmarks/bench_scale.py --quick    (n ≤ 8)
@@ -250,6 +254,8 @@ def main() -> None:
         for first in (4, 16):
             e = _slope(*zip(*pts), first) if len(pts) > 1 else math.nan
             c = _slope(*zip(*sol), first) if len(sol) > 1 else math.nan
+            if math.isnan(e) and math.isnan(c):
+                continue            # fewer than two sizes measured (exact is refused above n = 28)
             print(f"growth exponent ({sigma}, n >= {first}): eval {e:.2f}, certified solve {c:.2f}")
     print()
     if "ratio_exact-symbolic" in pair:
