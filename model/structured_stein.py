@@ -244,6 +244,7 @@ class StructuredStein:
         prec, kind = self.krylov.get(p, q, level, preconditioner)
         X = np.zeros(C.shape)
         at_rounding = False
+        stop = ""
         total = 0
         residual = 1.0
         r = C
@@ -278,6 +279,8 @@ class StructuredStein:
             # and the answer counts as one at its rounding level.
             if kind == "stein" and early:
                 residual, at_rounding = new, True
+                stop = ("its rounding level" if early == "stalled"
+                        else f"stopped: at its rate it would not reach {GMRES_ACCEPT:.0e} within the cap")
                 break
             if kind == "block" and (early or nit >= budget or not new < 0.5 * residual):
                 c = p * q / level
@@ -287,6 +290,7 @@ class StructuredStein:
                 # A Stein pass that converged by GMRES's own estimate while the true residual
                 # did not halve: the rounding level again.
                 residual, at_rounding = new, True
+                stop = "its rounding level"
                 break
             residual = new
         X = 0.5 * (X + np.swapaxes(X, -1, -2))
@@ -294,7 +298,7 @@ class StructuredStein:
                                           or (at_rounding and residual <= ROUNDING_ACCEPT))
         info = SolveInfo(ok, total, residual, f"GMRES ({', then '.join(used)} preconditioner): {total} "
                          f"iterations, relative residual {residual:.2e}"
-                         + (" (its rounding level)" if at_rounding else ""), at_rounding)
+                         + (f" ({stop})" if at_rounding else ""), at_rounding)
         return X, info
 
     @single_threaded
