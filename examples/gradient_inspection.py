@@ -2,9 +2,10 @@
 
 Four things are shown:
 
-1. the derivatives of both costs at one point from four independent sources
-   (CasADi AD on the exact Σ∞ graph, AD on the truncated series, the
-   Sylvester-type fixed-point equations solved in numpy, finite differences)
+1. the derivatives of both costs at one point from five independent sources
+   (CasADi AD on the exact Σ∞ graph and on the structured backend, AD on the
+   truncated series, the Sylvester-type fixed-point equations solved in
+   numpy, finite differences)
    and how far apart they are;
 2. why the transmission term of ∂J1/∂p carries a minus sign.  Player 1's
    cost contains ``+c λ11 (1 − p)``: each step it transmits with probability
@@ -16,7 +17,7 @@ Four things are shown:
    fixed ``q``, with the paper's step ``η = 1e-4`` and stopping rule
    ``|p − p_new| ≤ κ = 1e-4``;
 4. the first-order conditions ``∂J1/∂p = 0``, ``∂J2/∂q = 0`` at the exact
-   equilibrium (from :func:`nash.solve`), checked with all four sources.
+   equilibrium (from :func:`nash.solve`), checked with every source.
 
 Run with ``python examples/gradient_inspection.py``.
 """
@@ -56,11 +57,11 @@ def main() -> None:
     c = game.cost_scale
     cm = cost_model(game)  # exact backend
 
-    # 1. Four sources at one point.
+    # 1. Five sources at one point.
     report = inspect_gradients(game, *POINT)
     print(f"Scalar example at (p, q) = {POINT}, rho = {report.rho:.6f}")
     print(report.format())
-    print(f"\nAll four sources agree to {report.max_discrepancy:.1e} (gradients) and "
+    print(f"\nAll five sources agree to {report.max_discrepancy:.1e} (gradients) and "
           f"{report.max_hessian_discrepancy:.1e} (Hessians); the finite differences set that level.")
 
     # 2. The sign of the transmission term.

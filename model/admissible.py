@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from .blas import single_threaded
 from .discretization import ErrorModel
 from .errors import OptionError
 from .stein import mask, mask_kind, mask_vech, stein_matrix
@@ -38,7 +39,8 @@ __all__ = [
 
 
 #: Largest n for which ρ and the edges of D come from the dense vech operator (LAPACK
-#: eigenvalues of an N(N+1)/2-square matrix, 136 at n = 8: about a millisecond); above
+#: eigenvalues of an N(N+1)/2-square matrix, 136 at n = 8: about 4 ms on one BLAS thread,
+#: 20-60 ms on two busy ones, hence :func:`model.blas.single_threaded`); above
 #: it, from Arnoldi iteration on the operator applied as two N×N products
 #: (:meth:`model.structured_stein.StructuredStein.rho`), the dense matrix never formed.
 DENSE_MAX_N = 8
@@ -65,6 +67,7 @@ def _radius(A: np.ndarray) -> float:
     return r
 
 
+@single_threaded
 def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     """``ρ`` at many points ``(ps[k], qs[k])``."""
     ps = np.atleast_1d(np.asarray(ps, dtype=float))
@@ -77,6 +80,7 @@ def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     return np.array([_radius(v[:, None] * T) for v in vals])
 
 
+@single_threaded
 def spectral_radius(model: ErrorModel, p: float, q: float) -> float:
     """``ρ(p, q)``: spectral radius of ``L(X) = M ∘ (Φ X Φ')``; ``inf`` if Φ is not finite.
 
@@ -161,6 +165,7 @@ def truncation_bound(
 EDGE_MARGIN = 1e-9
 
 
+@single_threaded
 def admissible_intervals(
     model: ErrorModel, player: int, other: float, margin: float = EDGE_MARGIN,
 ) -> list[tuple[float, float]]:

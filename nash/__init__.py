@@ -8,7 +8,7 @@ The pipeline continues from :mod:`model`:
 
 then the analyses of an equilibrium and of its absence (:mod:`nash.analysis`:
 efficiency, no_equilibrium, design), and the uses: sweeps (equilibria over
-parameter grids, on one machine or a Dask cluster), gradient (four derivative
+parameter grids, on one machine or a Dask cluster), gradient (five derivative
 sources), symbolic (expressions,
 graph sizes, C code), compare (solvers side by side), plot (figures), and
 the ``ccgame`` command line (:mod:`nash.cli`).

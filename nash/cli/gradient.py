@@ -1,4 +1,4 @@
-"""``ccgame gradient GAME --p P --q Q``: the derivatives of both costs at a point, from four sources.
+"""``ccgame gradient GAME --p P --q Q``: the derivatives of both costs at a point, from up to five sources.
 
     ccgame gradient GAME.toml --p P --q Q [--truncation N] [--json] [--expr] [--codegen DIR]
 
@@ -6,7 +6,9 @@ Everything is computed before anything is printed, so a bad input (an
 unwritable ``--codegen`` directory, a finite-difference step too large for the
 point) produces one error line and no partial output.  A point outside the
 admissible set is a valid request without an answer (no cost, so no
-derivative, exists there): exit status 1, said on stdout.
+derivative, exists there): exit status 1, said on stdout.  Sources too large
+for the game are listed as not run, with why; ``--expr`` and ``--codegen``
+need the exact backend and say so when it does not fit.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from model import DEFAULT_TRUNCATION, discretize, load_game, spectral_radius
+from model import DEFAULT_TRUNCATION, OptionError, discretize, load_game, spectral_radius
 
 from ..gradient import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, inspect_gradients
 from ..symbolic import MAX_PRINT_TRUNCATION, export_c_code, expression_string, graph_stats
@@ -30,8 +32,8 @@ PRINT_TRUNCATION = 3
 def add_parser(sub) -> None:
     g = sub.add_parser(
         "gradient",
-        help="derivatives of J1, J2 at (p, q): CasADi AD, truncated series, Sylvester formula, "
-             "finite differences; symbolic expressions; C code",
+        help="derivatives of J1, J2 at (p, q): CasADi AD (exact and structured backends), truncated "
+             "series, Sylvester formula, finite differences; symbolic expressions; C code",
     )
     g.add_argument("game", help="game TOML file")
     g.add_argument("--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting")
@@ -88,7 +90,14 @@ def run(args: argparse.Namespace) -> int:
     t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
     report = inspect_gradients(game, args.p, args.q, truncation=t_p,
                                fd_step=args.fd_step, fd_hessian_step=args.fd_hessian_step)
-    stats = {"exact": graph_stats(game, "exact"), "truncated": graph_stats(game, "truncated", t_p)}
+    if (args.expr or args.codegen is not None) and "ad" in report.not_run:
+        flag = "--expr" if args.expr else "--codegen"
+        raise OptionError(f"{flag} needs the exact backend's graph, which this game is too large for: "
+                          f"{report.not_run['ad']}")
+    # SX sizes of the symbolic graphs that were built (the structured one is a numeric Callback node).
+    stats = {sigma: graph_stats(game, sigma, t) for sigma, source, t in (("exact", "ad", None),
+                                                                        ("truncated", "truncated", t_p))
+             if source not in report.not_run}
     expressions = _expressions(game, args.truncation) if args.expr else None
     files = export_c_code(game, args.codegen) if args.codegen is not None else None
 
@@ -107,9 +116,10 @@ def run(args: argparse.Namespace) -> int:
     print()
     print(report.format())
     print()
-    print("graph sizes (SX nodes / instructions):")
-    for s in stats.values():
-        print(s.format())
+    if stats:
+        print("graph sizes (SX nodes / instructions):")
+        for s in stats.values():
+            print(s.format())
     if expressions is not None:
         print()
         print("J1, exact backend:")

@@ -1,17 +1,22 @@
-"""Inspection of the players' derivatives: four independent sources.
+"""Inspection of the players' derivatives: five independent sources.
 
 For a game and a point ``(p, q)`` of the admissible set, the partial
-derivatives of both costs and their 2×2 Hessians are computed four ways:
+derivatives of both costs and their 2×2 Hessians are computed five ways
+(each where it fits the game's size; the report lists the others as not run):
 
 ``"ad"``
-    CasADi's automatic differentiation of the exact Σ∞ graph;
+    CasADi's automatic differentiation of the exact Σ∞ graph (one LU node);
+``"structured"``
+    the same on the structured backend, whose Σ∞ derivatives come from the
+    implicit function theorem (GMRES, no Kronecker matrix);
 ``"truncated"``
     the same on the paper's truncated series (``t_p`` terms);
 ``"sylvester"``
     the fixed-point equations of the derivatives of Σ∞, solved by a dense
     numpy factorisation that never touches a CasADi graph;
 ``"fd"``
-    finite differences of the exact-backend cost values.
+    finite differences of the exact-backend cost values (the structured
+    backend's above the exact one's size).
 
 :func:`inspect_gradients` collects them, with the pairwise discrepancies, in
 a :class:`GradientReport` (:mod:`.inspect`); the sources are

@@ -1,4 +1,4 @@
-"""Derivatives of the costs by finite differences of the exact backend's values.
+"""Derivatives of the costs by finite differences of cost values (the exact backend's where it fits).
 
 Second-order stencils: central where every point of the stencil lies in the
 box and the admissible set, one-sided (mirrored) otherwise.
@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from model import Game, OptionError, cost_model, discretize, spectral_radius
+from model import CostModel, Game, OptionError, cost_model, discretize, spectral_radius
 
 from .checks import admissible_point, check_step
 from .results import SourceDerivatives
@@ -76,9 +76,9 @@ def _choose_stencil(game: Game, p: float, q: float, h: float,
 
 def finite_difference_derivatives(
     game: Game, p: float, q: float, step: float = DEFAULT_FD_STEP,
-    hessian_step: float = DEFAULT_FD_HESSIAN_STEP,
+    hessian_step: float = DEFAULT_FD_HESSIAN_STEP, values: CostModel | None = None,
 ) -> tuple[SourceDerivatives, dict[str, dict[str, str]]]:
-    """Derivatives by finite differences of the exact-backend costs.
+    """Derivatives by finite differences of cost values.
 
     Parameters
     ----------
@@ -89,6 +89,11 @@ def finite_difference_derivatives(
         Step of the first differences (gradients), default 1e-6.
     hessian_step : float
         Step of the second differences (Hessians), default 1e-4.
+    values : CostModel, optional
+        Whose values are differenced (default: the exact backend's; above
+        its size, :func:`nash.gradient.inspect.value_backend` gives the
+        structured one, whose values carry its GMRES tolerance, relative
+        1e-13, so its differences about 1e-7 of ``|J|/|J'|``).
 
     Returns
     -------
@@ -118,7 +123,7 @@ def finite_difference_derivatives(
     p, q, _ = admissible_point(game, p, q)
     h = check_step("fd_step", step)
     hh = check_step("fd_hessian_step", hessian_step)
-    cm = cost_model(game, "exact", None)
+    cm = values if values is not None else cost_model(game, "exact", None)
     gk = _choose_stencil(game, p, q, h, _gradient_points, "gradient")
     hk = _choose_stencil(game, p, q, hh, _hessian_points, "Hessian")
     cache: dict[tuple[float, float], tuple[float, float]] = {}
@@ -158,7 +163,8 @@ def finite_difference_derivatives(
     stencil = {"gradient": {"p": gk[0], "q": gk[1]}, "hessian": {"p": hk[0], "q": hk[1]}}
     kind = "central" if gk == ("central", "central") else "one-sided"
     d = SourceDerivatives(
-        source="fd", label=f"fd [{kind}, h={h:g}/{hh:g}]",
+        source="fd", label=f"fd [{kind}, h={h:g}/{hh:g}" + ("" if cm.backend.name == "exact" else
+                                                          f", {cm.backend.label()} values") + "]",
         dJ1_dp=float(d_p[0]), dJ1_dq=float(d_q[0]), dJ2_dp=float(d_p[1]), dJ2_dq=float(d_q[1]),
         hess_J1=H1, hess_J2=H2,
     )

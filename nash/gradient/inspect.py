@@ -1,4 +1,4 @@
-"""The four derivative sources at one point, side by side."""
+"""The derivative sources at one point, side by side."""
 
 from __future__ import annotations
 
@@ -6,14 +6,24 @@ import itertools
 
 import numpy as np
 
-from model import DEFAULT_TRUNCATION, CostModel, Game, cost_model, discretize, truncation_bound
+from model import (
+    DEFAULT_TRUNCATION,
+    CostModel,
+    Game,
+    ProblemSizeError,
+    cost_model,
+    discretize,
+    make_sigma_backend,
+    truncation_bound,
+)
+from model.sigma import check_size
 
 from .checks import admissible_point, check_finite, check_step, checked
 from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives
 from .results import SOURCES, GradientReport, SourceDerivatives, discrepancy
-from .sylvester import sylvester_derivatives
+from .sylvester import SYLVESTER_MAX_N, sylvester_derivatives
 
-__all__ = ["ad_derivatives", "inspect_gradients"]
+__all__ = ["ad_derivatives", "inspect_gradients", "value_backend"]
 
 
 def ad_derivatives(cm: CostModel, p: float, q: float, source: str) -> SourceDerivatives:
@@ -27,11 +37,38 @@ def ad_derivatives(cm: CostModel, p: float, q: float, source: str) -> SourceDeri
     )
 
 
+def _too_large(game: Game, sigma: str, truncation: int | None = None) -> str | None:
+    """The size guard's message if backend ``sigma`` does not fit the game, else ``None``."""
+    try:
+        check_size(make_sigma_backend(sigma, truncation), game.n)
+    except ProblemSizeError as exc:
+        return str(exc)
+    return None
+
+
+def value_backend(game: Game) -> str:
+    """The backend whose cost values the report quotes and the finite differences use: ``"exact"``
+    (one LU node, values to rounding) where it fits, else ``"structured"``.
+
+    Raises :class:`ProblemSizeError` when neither fits.
+    """
+    if _too_large(game, "exact") is None:
+        return "exact"
+    why = _too_large(game, "structured")
+    if why is None:
+        return "structured"
+    raise ProblemSizeError(f"the gradient inspection cannot run: {why}")
+
+
 def inspect_gradients(
     game: Game, p: float, q: float, truncation: int = DEFAULT_TRUNCATION,
     fd_step: float = DEFAULT_FD_STEP, fd_hessian_step: float = DEFAULT_FD_HESSIAN_STEP,
 ) -> GradientReport:
-    """Derivatives of ``J1``, ``J2`` at ``(p, q)`` from four independent sources.
+    """Derivatives of ``J1``, ``J2`` at ``(p, q)`` from up to five independent sources.
+
+    Sources whose size estimate exceeds its limits for the game's ``n`` are
+    not run; the report names them and says why (``GradientReport.not_run``),
+    and compares the others.
 
     Parameters
     ----------
@@ -49,6 +86,8 @@ def inspect_gradients(
 
     Raises
     ------
+    ProblemSizeError
+        Neither the exact nor the structured backend fits the game.
     ProbabilityError
         ``p`` or ``q`` not a number in ``[0, 1]``.
     InadmissibleError
@@ -76,29 +115,46 @@ def inspect_gradients(
     p, q, rho = admissible_point(game, p, q)
     check_step("fd_step", fd_step)
     check_step("fd_hessian_step", fd_hessian_step)
-    exact = cost_model(game, "exact", None)
-    trunc = cost_model(game, "truncated", truncation)
+    values = cost_model(game, value_backend(game), None)
+    not_run: dict[str, str] = {}
+    models: dict[str, CostModel] = {}
+    for source, sigma, t in (("ad", "exact", None), ("structured", "structured", None),
+                             ("truncated", "truncated", truncation)):
+        why = _too_large(game, sigma, t)
+        if why is None:
+            models[source] = cost_model(game, sigma, t)
+        else:
+            not_run[source] = why
+    if game.n > SYLVESTER_MAX_N:
+        try:
+            sylvester_derivatives(game, p, q)
+        except ProblemSizeError as exc:
+            not_run["sylvester"] = str(exc)
+    trunc = models.get("truncated")
+    t_p = int(make_sigma_backend("truncated", truncation).truncation)
     sources: dict[str, SourceDerivatives] = {}
     with np.errstate(all="ignore"):
-        J1, J2 = float(exact.J1(p, q, exact.theta)), float(exact.J2(p, q, exact.theta))
-        bound = truncation_bound(discretize(game), p, q, int(trunc.truncation), rho)
-        check_finite(game, p, q, rho, {"J1": J1, "J2": J2, "truncation_bound": bound})
+        J1, J2 = float(values.J1(p, q, values.theta)), float(values.J2(p, q, values.theta))
+        bound = truncation_bound(discretize(game), p, q, t_p, rho) if trunc is not None else None
+        check_finite(game, p, q, rho, {"J1": J1, "J2": J2, **({} if bound is None else {"truncation_bound": bound})})
         # The analytic sources first: if they overflow, that (not the stencil) is the answer.
-        for name, compute in (("ad", lambda: ad_derivatives(exact, p, q, "ad")),
-                              ("truncated", lambda: ad_derivatives(trunc, p, q, "truncated")),
-                              ("sylvester", lambda: sylvester_derivatives(game, p, q))):
-            sources[name] = checked(game, p, q, rho, compute())
-        fd, stencil = finite_difference_derivatives(game, p, q, fd_step, fd_hessian_step)
+        for name in SOURCES[:-1]:
+            if name in not_run:
+                continue
+            d = (sylvester_derivatives(game, p, q) if name == "sylvester"
+                 else ad_derivatives(models[name], p, q, name))
+            sources[name] = checked(game, p, q, rho, d)
+        fd, stencil = finite_difference_derivatives(game, p, q, fd_step, fd_hessian_step, values)
         sources["fd"] = checked(game, p, q, rho, fd)
     grad_d: dict[str, float] = {}
     hess_d: dict[str, float] = {}
-    for a, b in itertools.combinations(SOURCES, 2):
+    for a, b in itertools.combinations([s for s in SOURCES if s in sources], 2):
         grad_d[f"{a}-{b}"] = discrepancy(sources[a].gradient, sources[b].gradient)
         hess_d[f"{a}-{b}"] = discrepancy(sources[a].hessians, sources[b].hessians)
     return GradientReport(
-        p=p, q=q, rho=rho, J1=J1, J2=J2,
-        truncation=int(trunc.truncation), truncation_bound=bound,
+        p=p, q=q, rho=rho, J1=J1, J2=J2, values=values.backend.label(),
+        truncation=t_p, truncation_bound=bound,
         fd_step=float(fd_step), fd_hessian_step=float(fd_hessian_step), fd_stencil=stencil,
-        sources=sources, discrepancy=grad_d, hessian_discrepancy=hess_d,
+        sources=sources, not_run=not_run, discrepancy=grad_d, hessian_discrepancy=hess_d,
         max_discrepancy=max(grad_d.values()), max_hessian_discrepancy=max(hess_d.values()),
     )

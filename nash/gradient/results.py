@@ -1,4 +1,4 @@
-"""Derivatives from one source, and the report that compares the four."""
+"""Derivatives from one source, and the report that compares them."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ __all__ = ["DISCREPANCY_DEFINITION", "GRADIENT_KEYS", "SOURCES", "GradientReport
            "discrepancy"]
 
 #: The sources, in the order they are reported.
-SOURCES: tuple[str, ...] = ("ad", "truncated", "sylvester", "fd")
+SOURCES: tuple[str, ...] = ("ad", "structured", "truncated", "sylvester", "fd")
 
 DISCREPANCY_DEFINITION = "max over entries k of |a_k - b_k| / max(1, |a_k|, |b_k|)"
 
@@ -75,21 +75,27 @@ class GradientReport:
     rho : float
         ``ρ(p, q) < 1``.
     J1, J2 : float
-        Costs on the exact backend.
+        Costs on the backend named by ``values``.
+    values : str
+        The backend of ``J1``, ``J2`` and of the finite differences: exact
+        where it fits the game, else structured.
     truncation : int
         ``t_p`` of the ``"truncated"`` source.
-    truncation_bound : float
+    truncation_bound : float or None
         Bound on ``‖Σ∞ − Σ^(t_p)‖_F`` at the point (a bound on values; the
-        derivatives' truncation error is of the same order times ``t_p``).
+        derivatives' truncation error is of the same order times ``t_p``);
+        ``None`` when that source was not run.
     fd_step, fd_hessian_step : float
         Finite-difference steps for gradients and Hessians.
     fd_stencil : dict
         ``{"gradient": {"p": kind, "q": kind}, "hessian": {...}}`` with kind
         ``"central"``, ``"forward"`` or ``"backward"``.
     sources : dict of str to SourceDerivatives
-        Keyed by :data:`SOURCES`.
+        Keyed by the names of :data:`SOURCES` that were run.
+    not_run : dict of str to str
+        The sources not run, each with why (too large for the game's ``n``).
     discrepancy, hessian_discrepancy : dict of str to float
-        For every pair ``"a-b"`` of sources, :func:`discrepancy` of their
+        For every pair ``"a-b"`` of sources run, :func:`discrepancy` of their
         gradients (4 entries) and of their Hessians (8 entries).
     max_discrepancy, max_hessian_discrepancy : float
         The largest of each.
@@ -100,18 +106,22 @@ class GradientReport:
     rho: float
     J1: float
     J2: float
+    values: str
     truncation: int
-    truncation_bound: float
+    truncation_bound: float | None
     fd_step: float
     fd_hessian_step: float
     fd_stencil: dict[str, dict[str, str]]
     sources: dict[str, SourceDerivatives]
+    not_run: dict[str, str]
     discrepancy: dict[str, float]
     hessian_discrepancy: dict[str, float]
     max_discrepancy: float
     max_hessian_discrepancy: float
 
     def __getitem__(self, source: str) -> SourceDerivatives:
+        if source in self.not_run:
+            raise OptionError(f"source {source!r} was not run: {self.not_run[source]}")
         try:
             return self.sources[source]
         except KeyError:
@@ -120,7 +130,7 @@ class GradientReport:
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
             "p": self.p, "q": self.q, "rho": self.rho, "admissible": True,
-            "J1": self.J1, "J2": self.J2,
+            "J1": self.J1, "J2": self.J2, "values": self.values,
             "t_p": self.truncation, "truncation_bound": self.truncation_bound,
             "fd_step": self.fd_step, "fd_hessian_step": self.fd_hessian_step,
             "fd_stencil": self.fd_stencil,
@@ -128,6 +138,7 @@ class GradientReport:
         for name, d in self.sources.items():
             out[name] = d.to_dict()
         out["hessian"] = {name: d.hessian_dict() for name, d in self.sources.items()}
+        out["not_run"] = dict(self.not_run)
         out["discrepancy"] = dict(self.discrepancy)
         out["max_discrepancy"] = self.max_discrepancy
         out["hessian_discrepancy"] = dict(self.hessian_discrepancy)
@@ -140,9 +151,10 @@ class GradientReport:
         st = self.fd_stencil
         return "\n".join([
             f"(p, q) = ({self.p:g}, {self.q:g})   rho(p, q) = {self.rho:.10g}",
-            f"J1 = {self.J1:.12g}   J2 = {self.J2:.12g}   (exact backend)",
+            f"J1 = {self.J1:.12g}   J2 = {self.J2:.12g}   ({self.values})",
             (f"truncated source: t_p = {self.truncation}, "
-             f"||Sigma_inf - Sigma^(t_p)||_F <= {self.truncation_bound:.3e}"),
+             f"||Sigma_inf - Sigma^(t_p)||_F <= {self.truncation_bound:.3e}" if self.truncation_bound is not None
+             else f"truncated source: t_p = {self.truncation}, not run"),
             (f"finite differences: gradients step {self.fd_step:g} (p {st['gradient']['p']}, "
              f"q {st['gradient']['q']}), Hessians step {self.fd_hessian_step:g} "
              f"(p {st['hessian']['p']}, q {st['hessian']['q']})"),
@@ -155,6 +167,8 @@ class GradientReport:
         lines = [f"  {'source':<{w}}{head}"]
         for d in self.sources.values():
             lines.append(f"  {d.label:<{w}}" + "".join(f"{v:>20.12g}" for v in d.gradient))
+        for name, why in self.not_run.items():
+            lines.append(f"  {name:<{w}}not run: {why}")
         lines.append("")
         cols = ("J1_pp", "J1_pq", "J1_qq", "J2_pp", "J2_pq", "J2_qq")
         lines.append(f"  {'Hessians':<{w}}" + "".join(f"{k:>16}" for k in cols))

@@ -9,12 +9,16 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from model import Game, discretize, mask
+from model import Game, ProblemSizeError, discretize, mask
 
 from .checks import admissible_point, checked
 from .results import SourceDerivatives
 
-__all__ = ["sylvester_derivatives"]
+__all__ = ["SYLVESTER_MAX_N", "sylvester_derivatives"]
+
+#: Largest n of the dense source: its vec system has (2n)² unknowns, a (2n)⁴-entry matrix
+#: (n = 20: 1600 unknowns, 20 MB, about 3e9 flops to factor; n = 28 would take 10 s and 80 MB).
+SYLVESTER_MAX_N = 20
 
 
 def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
@@ -34,6 +38,8 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     ------
     ProbabilityError, InadmissibleError
         ``(p, q)`` outside ``[0, 1]²`` or with ``ρ(p, q) ≥ 1``.
+    ProblemSizeError
+        ``n`` above :data:`SYLVESTER_MAX_N`.
     NumericalRangeError
         A derivative overflows double precision.
 
@@ -64,6 +70,9 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     and both Hessians equal ``[[tr Λ̃Σ_pp, tr Λ̃Σ_pq], [tr Λ̃Σ_pq, tr Λ̃Σ_qq]]``
     (the transmission terms are affine in ``(p, q)``).
     """
+    if game.n > SYLVESTER_MAX_N:
+        raise ProblemSizeError(f"n = {game.n} is too large for the dense Sylvester source: its vec system has "
+                               f"(2n)^2 = {(2 * game.n) ** 2} unknowns (it runs up to n = {SYLVESTER_MAX_N})")
     p, q, rho = admissible_point(game, p, q)
     em = discretize(game)
     n, N = game.n, 2 * game.n

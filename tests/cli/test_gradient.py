@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nash.gradient import SOURCES
-from tests.helpers import SCALAR, run_cli
+from tests.helpers import SCALAR, one_error_line, run_cli
 from tests.reference import reference
 
 #: Sources against each other, as in tests/nash/test_gradient.py.
@@ -90,3 +90,15 @@ def test_cli_outside_the_admissible_set_exits_1_and_says_so(capsys, scalar_game)
     code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.97", "--q", "0.5", "--json")
     d = json.loads(out)
     assert code == 1 and d["admissible"] is False and d["rho"] >= 1
+
+
+def test_cli_on_a_game_above_the_exact_size_runs_the_sources_that_fit(capsys):
+    code, out, err = run_cli(capsys, "gradient", "examples/formation_30.toml", "--p", "0.5", "--q", "0.6")
+    assert code == 0, err
+    assert "structured [structured]" in out and "structured values" in out
+    for source in ("ad", "truncated", "sylvester"):
+        assert re.search(rf"^\s+{source}\s+not run: n = 30 is too large", out, re.MULTILINE), source
+    assert "graph sizes" not in out
+    code, out, err = run_cli(capsys, "gradient", "examples/formation_30.toml", "--p", "0.5", "--q", "0.6", "--expr")
+    assert code == 2 and out == ""
+    assert "--expr needs the exact backend's graph" in one_error_line(err)

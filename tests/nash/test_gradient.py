@@ -1,5 +1,6 @@
-"""Gradient inspection: four derivative sources (AD, truncated AD, Sylvester solve, finite
-differences) against each other and against the reference's docs/model.md §6 derivatives."""
+"""Gradient inspection: five derivative sources (AD on the exact and on the structured backend,
+truncated AD, Sylvester solve, finite differences) against each other and against the
+reference's docs/model.md §6 derivatives; above the sources' sizes, the ones that fit."""
 
 from __future__ import annotations
 
@@ -46,7 +47,7 @@ def _check_agreement(report, exact_tol=EXACT_TOL, fd_grad_tol=FD_GRAD_TOL, fd_he
 
 
 @pytest.mark.parametrize("which", ["scalar", "pe", "n3"])
-def test_four_sources_agree_at_interior_points(which, games):
+def test_every_source_agrees_at_interior_points(which, games):
     game = games[which]
     for p, q in INTERIOR_POINTS:
         report = inspect_gradients(game, p, q)
@@ -55,7 +56,7 @@ def test_four_sources_agree_at_interior_points(which, games):
         assert report.fd_stencil["gradient"] == {"p": "central", "q": "central"}
         _check_agreement(report)
         assert report.max_discrepancy == max(report.discrepancy.values())
-        assert len(report.discrepancy) == 6
+        assert len(report.discrepancy) == 10 and not report.not_run
 
 
 @pytest.mark.parametrize(
@@ -200,5 +201,37 @@ def test_report_text_names_every_source(scalar_game):
 
 def test_unknown_source_is_rejected(scalar_game):
     report = inspect_gradients(scalar_game, 0.3, 0.6)
-    with pytest.raises(OptionError, match=r"source must be one of \['ad', 'truncated', 'sylvester', 'fd'\]"):
+    with pytest.raises(OptionError, match=r"source must be one of \['ad', 'structured', 'truncated', 'sylvester', 'fd'\]"):
         report["adjoint"]
+
+
+def test_above_their_sizes_sources_are_not_run_and_say_why_the_others_agree():
+    """n = 12: the t_p = 400 series does not fit (its graph), the exact LU node, the structured
+    backend, the dense Sylvester solve and finite differences do, and agree."""
+    from tests.helpers import random_game
+
+    game = random_game(5, 12)
+    report = inspect_gradients(game, 0.4, 0.7)
+    assert set(report.sources) == {"ad", "structured", "sylvester", "fd"}
+    assert set(report.not_run) == {"truncated"} and "too large for sigma='truncated" in report.not_run["truncated"]
+    assert report.truncation_bound is None and report.values == "exact"
+    _check_agreement(report)
+    with pytest.raises(OptionError, match="'truncated' was not run: n = 12 is too large"):
+        report["truncated"]
+    text = report.format()
+    assert "truncated" in text and "not run: n = 12" in text
+    assert json.loads(json.dumps(report.to_dict()))["not_run"] == report.not_run
+
+
+def test_at_n_30_the_structured_derivatives_agree_with_finite_differences_of_its_values():
+    """Only the structured backend and finite differences of its values fit n = 30 (exact: 2.5e10
+    flops an evaluation; Sylvester: 3600 unknowns).  Its implicit derivatives against central
+    differences: values to GMRES's 1e-13, so differences to about 1e-13 |J| / h (1e-4 absolute
+    on J ~ 800 at h = 1e-6; ~1e-2 for the Hessians at h = 1e-4)."""
+    from tests.helpers import formation_game
+
+    report = inspect_gradients(formation_game(30), 0.5, 0.6)
+    assert set(report.sources) == {"structured", "fd"} and report.values == "structured"
+    assert set(report.not_run) == {"ad", "truncated", "sylvester"}
+    assert report.discrepancy["structured-fd"] <= 1e-6
+    assert report.hessian_discrepancy["structured-fd"] <= 1e-4
