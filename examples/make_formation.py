@@ -11,7 +11,7 @@ Run:  python examples/make_formation.py 30      # writes examples/formation_30.t
 
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
 import numpy as np
@@ -31,10 +31,15 @@ def formation_game(n: int, seed: int = 0) -> Game:
                 lambda11=25.0, lambda12=17.0, lambda21=25.0, lambda22=15.0, h=0.01)
 
 
-def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 30
-    path = Path(__file__).resolve().parent / f"formation_{n}.toml"
-    path.write_text(formation_game(n).to_toml())
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Write examples/formation_<n>.toml, the seeded ring of n agents.")
+    parser.add_argument("n", nargs="?", type=int, default=30, help="number of agents (states), default 30")
+    parser.add_argument("--out", type=Path, default=None, help="file to write (default examples/formation_<n>.toml)")
+    args = parser.parse_args(argv)
+    if args.n < 1:
+        parser.error(f"n must be a positive integer, got {args.n}")
+    path = args.out or Path(__file__).resolve().parent / f"formation_{args.n}.toml"
+    path.write_text(formation_game(args.n).to_toml())
     print(f"wrote {path}")
 
 

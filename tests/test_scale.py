@@ -45,4 +45,5 @@ def test_a_game_too_large_for_every_backend_is_refused_at_once_in_one_line(capsy
     code, _, err = run_cli(capsys, "solve", write_game(tmp_path, game))
     assert code == 2
     line = one_error_line(err)
-    assert "n = 120 is too large for sigma='structured'" in line and "no backend serves it" in line
+    assert "n = 120 is too large for every Sigma backend (sigma='auto'): no backend serves it" in line
+    assert line.count("floating-point operations") == 1 and "structured" in line

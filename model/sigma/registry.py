@@ -37,7 +37,7 @@ SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
 #: block-preconditioned structured solver: certified solves exact / structured 0.12 / 0.36 s at
 #: n = 5 and 0.27–0.34 / 0.53–0.58 s at n = 6 (random games), 0.92–1.25 / 0.41–0.74 s at n = 7
 #: and 0.99–1.37 / 0.49–0.71 s at n = 8 (formation and random games), same equilibria; one
-#: J1 + ∇J1 0.11 / 1.5 ms at n = 5 (the structured solver's Python GMRES has a fixed cost).
+#: J1 + ∇J1 0.11 / 0.7 ms at n = 5 (the structured solver's Python GMRES has a fixed cost).
 AUTO_EXACT_MAX_N = 6
 #: Largest n for which ``"auto"`` takes the refined symbolic solve (``"exact-symbolic"``): its
 #: scalar graph is small there (n = 2: about 3000 instructions), the paper's examples solve
@@ -61,8 +61,9 @@ def choose_sigma(n: int) -> str:
     for name in order:
         if SIGMA_BACKENDS[name]().estimate(n).excess() is None:
             return name
-    check_size(make_sigma_backend("structured"), n)
-    raise AssertionError("unreachable: check_size raised")  # pragma: no cover
+    raise ProblemSizeError(f"n = {n} is too large for every Sigma backend (sigma='auto'): no backend serves it; "
+                           f"structured, the one that reaches furthest, would need "
+                           f"{StructuredSigma().estimate(n).excess()}")
 
 
 def resolve_sigma(sigma: Any, n: int, truncation: Any = None) -> str:
@@ -90,8 +91,7 @@ def check_size(backend: SigmaBackend, n: int) -> None:
         return
     serving = [name for name, cls in SIGMA_BACKENDS.items() if name not in (backend.name, "exact-symbolic")
                and (cls(DEFAULT_TRUNCATION) if name == "truncated" else cls()).estimate(n).excess() is None]
-    hint = (f"sigma={serving[0]!r} would serve it" if serving else
-            f"no backend serves it (structured: {StructuredSigma().estimate(n).excess()})")
+    hint = (f"sigma={serving[0]!r} would serve it" if serving else "no backend serves it")
     raise ProblemSizeError(f"n = {n} is too large for sigma={backend.label()!r}: it would need {excess}; {hint}")
 
 

@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     print(report.format())
     print()
     if stats:
-        print("graph sizes (SX nodes / instructions):")
+        print("graph sizes (nodes / instructions; exact: MX around one LU node, truncated: SX):")
         for s in stats.values():
             print(s.format())
     if expressions is not None:
