@@ -278,10 +278,10 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
 
     for k in range(m):
         w = op(V[k].reshape(shape)).ravel()
-        w_norm = math.sqrt(float(w @ w))
-        if not math.isfinite(w_norm):
+        if not np.isfinite(w).all():
             # The operator overflowed (Φ with huge entries): no answer, which the caller's residual says.
             return np.full(shape, np.nan), k + 1, ""
+        w_norm = math.sqrt(float(w @ w))
         # Classical Gram–Schmidt in matrix products, repeated when the first pass cancelled
         # most of w ("twice is enough", Kahan–Parlett): as stable as modified Gram–Schmidt.
         basis = V[: k + 1]

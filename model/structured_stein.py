@@ -103,7 +103,7 @@ class SolveInfo:
     ----------
     success : bool
         The relative residual reached the target, or at least :data:`GMRES_ACCEPT`
-        (:data:`ROUNDING_ACCEPT` when it stopped at its rounding level).
+        (:data:`ROUNDING_ACCEPT` when it stopped early, ``at_rounding``).
     nit : int
         GMRES iterations (each one application of ``L`` and of the preconditioner).
     residual : float
@@ -112,10 +112,10 @@ class SolveInfo:
     at_rounding : bool
         The solve stopped early under the Stein preconditioner because its true
         residual no longer fell while GMRES's own estimate did, or fell too
-        slowly to reach :data:`GMRES_ACCEPT` within the cap
-        (:func:`model.krylov.gmres`): right at the edge of D, where ``X`` is
-        huge and rounding is large against ``‖C‖``; more iterations would not
-        give more digits.
+        slowly to reach its target (``max(rtol, GMRES_ACCEPT)``) within the
+        iterations allowed (:func:`model.krylov.gmres`): right at the edge of D,
+        where ``X`` is huge and rounding is large against ``‖C‖``, more
+        iterations would not give more digits.  The message says which.
     """
 
     success: bool
@@ -280,7 +280,8 @@ class StructuredStein:
             if kind == "stein" and early:
                 residual, at_rounding = new, True
                 stop = ("its rounding level" if early == "stalled"
-                        else f"stopped: at its rate it would not reach {GMRES_ACCEPT:.0e} within the cap")
+                        else f"stopped: at its rate it would not reach {max(rtol, GMRES_ACCEPT):.0e} within "
+                             f"the {maxiter} iterations allowed")
                 break
             if kind == "block" and (early or nit >= budget or not new < 0.5 * residual):
                 c = p * q / level
@@ -296,6 +297,9 @@ class StructuredStein:
         X = 0.5 * (X + np.swapaxes(X, -1, -2))
         ok = math.isfinite(residual) and (residual <= max(rtol, GMRES_ACCEPT)
                                           or (at_rounding and residual <= ROUNDING_ACCEPT))
+        if at_rounding and residual > max(rtol, GMRES_ACCEPT):
+            stop += (f"; accepted, as at most {ROUNDING_ACCEPT:.0e}" if ok
+                     else f"; above {ROUNDING_ACCEPT:.0e}, not accepted")
         info = SolveInfo(ok, total, residual, f"GMRES ({', then '.join(used)} preconditioner): {total} "
                          f"iterations, relative residual {residual:.2e}"
                          + (f" ({stop})" if at_rounding else ""), at_rounding)

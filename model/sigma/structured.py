@@ -68,20 +68,26 @@ class SigmaDerivatives(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self.N, self.N)
 
+    def eval(self, args: list[ca.DM]) -> list[ca.DM]:
+        # Only for a direct ``cb.eval([...])``: every call through CasADi goes to eval_buffer.
+        p, q = float(args[0]), float(args[1])
+        k = self.order
+        d = self.family.solver.derivatives(p, q, k)
+        return [ca.DM(d[(k - i, i)]) for i in range(k + 1)]
+
     def has_eval_buffer(self) -> bool:
         return True
 
     def eval_buffer(self, arg: list[memoryview], res: list[memoryview | None]) -> int:
         # Buffers, not DM: a DM built from an array costs more than a small solve step.  CasADi
-        # passes None for an output no one reads.  Every Σ^(i,j) is symmetric, so its
-        # column-major layout is its row-major one.
+        # passes None for an output no one reads; its buffers are column-major.
         p = float(np.frombuffer(arg[0], dtype=float)[0])
         q = float(np.frombuffer(arg[1], dtype=float)[0])
         k = self.order
         d = self.family.solver.derivatives(p, q, k)
         for i, out in enumerate(res):
             if out is not None:
-                np.frombuffer(out, dtype=float)[:] = d[(k - i, i)].ravel()
+                np.frombuffer(out, dtype=float).reshape(self.N, self.N).T[:] = d[(k - i, i)]
         return 0
 
     def has_jacobian(self) -> bool:

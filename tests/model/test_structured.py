@@ -322,3 +322,18 @@ def test_structured_sigma_above_the_whole_transform_size_equals_a_dense_kronecke
         got, info = s.solve(p, q, M * em.W)
         assert info.success, info.message
         np.testing.assert_allclose(got, want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
+
+
+def test_the_callback_writes_casadis_column_major_buffers_and_answers_a_direct_eval(monkeypatch):
+    """Through CasADi the Callback fills its output buffers (column-major); an array that is not
+    symmetric must come out unchanged, not transposed.  ``cb.eval`` called directly still works."""
+    em = discretize(random_game(12, 2))
+    cb = sigma_function(em)
+    N = 4
+    A = np.arange(N * N, dtype=float).reshape(N, N)
+    monkeypatch.setattr(cb.family.solver, "derivatives", lambda p, q, k: {(0, 0): A})
+    np.testing.assert_array_equal(np.array(cb(0.3, 0.4)), A)
+    x = ca.MX.sym("x")
+    f = ca.Function("f", [x], [cb(x, 0.4)[0, 1]])
+    assert float(f(0.3)) == A[0, 1]
+    np.testing.assert_array_equal(np.array(cb.eval([ca.DM(0.3), ca.DM(0.4)])[0]), A)
