@@ -15,6 +15,7 @@ in the paper's form and in a rigorous one.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from typing import Any
@@ -49,7 +50,23 @@ EDGE_SCAN = 10
 #: Width to which :func:`admissible_intervals` bisects an edge of ``D`` above :data:`DENSE_MAX_N`.
 EDGE_XTOL = 1e-10
 
+#: From this n on the dense eigenvalue problems run on one BLAS thread (:mod:`model.blas`); below,
+#: the matrices (at most 36-square) are too small for OpenBLAS to thread, and the switch would cost
+#: 2 µs a call (5 % of a certificate of the scalar example).
+ONE_THREAD_MIN_N = 5
+
 _dgeev = sla.lapack.dgeev
+
+
+def _one_thread_if_large(f):
+    """Decorator: ``f(model, ...)`` on one BLAS thread where ``model.n >= ONE_THREAD_MIN_N``."""
+    one = single_threaded(f)
+
+    @functools.wraps(f)
+    def wrapper(model: ErrorModel, *args: Any, **kwargs: Any) -> Any:
+        return (one if model.n >= ONE_THREAD_MIN_N else f)(model, *args, **kwargs)
+
+    return wrapper
 _dggev = sla.lapack.dggev
 
 
@@ -67,7 +84,7 @@ def _radius(A: np.ndarray) -> float:
     return r
 
 
-@single_threaded
+@_one_thread_if_large
 def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     """``ρ`` at many points ``(ps[k], qs[k])``."""
     ps = np.atleast_1d(np.asarray(ps, dtype=float))
@@ -80,7 +97,7 @@ def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     return np.array([_radius(v[:, None] * T) for v in vals])
 
 
-@single_threaded
+@_one_thread_if_large
 def spectral_radius(model: ErrorModel, p: float, q: float) -> float:
     """``ρ(p, q)``: spectral radius of ``L(X) = M ∘ (Φ X Φ')``; ``inf`` if Φ is not finite.
 
@@ -165,7 +182,7 @@ def truncation_bound(
 EDGE_MARGIN = 1e-9
 
 
-@single_threaded
+@_one_thread_if_large
 def admissible_intervals(
     model: ErrorModel, player: int, other: float, margin: float = EDGE_MARGIN,
 ) -> list[tuple[float, float]]:
