@@ -39,7 +39,10 @@ def main(argv: list[str] | None = None) -> None:
     if args.n < 1:
         parser.error(f"n must be a positive integer, got {args.n}")
     path = args.out or Path(__file__).resolve().parent / f"formation_{args.n}.toml"
-    path.write_text(formation_game(args.n).to_toml())
+    try:
+        path.write_text(formation_game(args.n).to_toml())
+    except OSError as exc:
+        parser.error(f"cannot write {path}: {exc.strerror}")
     print(f"wrote {path}")
 
 

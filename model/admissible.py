@@ -50,12 +50,13 @@ EDGE_SCAN = 10
 #: Width to which :func:`admissible_intervals` bisects an edge of ``D`` above :data:`DENSE_MAX_N`.
 EDGE_XTOL = 1e-10
 
+_dgeev = sla.lapack.dgeev
+_dggev = sla.lapack.dggev
+
 #: From this n on the dense eigenvalue problems run on one BLAS thread (:mod:`model.blas`); below,
 #: the matrices (at most 36-square) are too small for OpenBLAS to thread, and the switch would cost
 #: 2 µs a call (5 % of a certificate of the scalar example).
 ONE_THREAD_MIN_N = 5
-
-_dgeev = sla.lapack.dgeev
 
 
 def _one_thread_if_large(f):
@@ -67,7 +68,6 @@ def _one_thread_if_large(f):
         return (one if model.n >= ONE_THREAD_MIN_N else f)(model, *args, **kwargs)
 
     return wrapper
-_dggev = sla.lapack.dggev
 
 
 def _radius(A: np.ndarray) -> float:

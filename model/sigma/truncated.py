@@ -31,11 +31,14 @@ class TruncatedSigma(SigmaBackend):
         self.truncation = truncation
 
     def estimate(self, n: int) -> SizeEstimate:
-        # Each term multiplies the dense k×k operator T into the last one: 2k² instructions,
-        # about three times that with the gradient and Hessian graphs; ~100 bytes a node.
+        # Each term multiplies the dense k×k operator T into the last one: 2k² instructions for
+        # Σ^(t_p); the six cost Functions (J1, J2, their gradients and Hessians) hold about 47 t_p k²
+        # together (scalar example, t_p = 400: 168 860).  Peak memory of building them and one
+        # evaluation of each, measured: 342 MiB at n = 3, 952 MiB at n = 4 (t_p = 400), 245 MiB at
+        # n = 4 (t_p = 100), 3.3 and 6.5 GB at n = 5 and 6: 1900-2700 bytes per t_p k².
         k = n * (2 * n + 1)
-        instructions = 3.0 * self.truncation * 2 * k * k
-        return SizeEstimate(memory=100.0 * instructions + 8.0 * k * k, flops=instructions,
+        instructions = 47.0 * self.truncation * k * k
+        return SizeEstimate(memory=2800.0 * self.truncation * k * k, flops=instructions,
                             instructions=instructions)
 
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:

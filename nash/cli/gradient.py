@@ -8,7 +8,8 @@ point) produces one error line and no partial output.  A point outside the
 admissible set is a valid request without an answer (no cost, so no
 derivative, exists there): exit status 1, said on stdout.  Sources too large
 for the game are listed as not run, with why; ``--expr`` and ``--codegen``
-need the exact backend and say so when it does not fit.
+need the symbolic exact solve's SX graph (n ≤ 4) and say so, before any work,
+when it does not fit.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from model import DEFAULT_TRUNCATION, OptionError, discretize, load_game, spectral_radius
+from model import DEFAULT_TRUNCATION, OptionError, discretize, load_game, make_sigma_backend, spectral_radius
 
-from ..gradient import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, inspect_gradients
-from ..symbolic import MAX_PRINT_TRUNCATION, export_c_code, expression_string, graph_stats
+from ..gradient import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, inspect_gradients, value_backend
+from ..symbolic import MAX_PRINT_TRUNCATION, export_c_code, expression_string, graph_stats, scalar_backend
 from .common import EXIT_NO_ANSWER, EXIT_OK, positive_float_arg, positive_int_arg, print_json, prob_arg
 
 __all__ = ["add_parser", "run"]
@@ -82,18 +83,29 @@ def _not_admissible(args: argparse.Namespace, rho: float) -> int:
     return EXIT_NO_ANSWER
 
 
+def _check_symbolic_fits(game, args: argparse.Namespace) -> None:
+    """``--expr`` and ``--codegen`` print or compile the symbolic solve's SX graph: refuse, before any
+    work, a game too large for it."""
+    if not (args.expr or args.codegen is not None):
+        return
+    flag = "--expr" if args.expr else "--codegen"
+    backend = make_sigma_backend(scalar_backend("exact"))
+    excess = backend.estimate(game.n).excess()
+    if excess is not None:
+        raise OptionError(f"{flag} needs the symbolic (SX) graph of the exact solve ({backend.label()}), which "
+                          f"n = {game.n} is too large for: it would need {excess}")
+
+
 def run(args: argparse.Namespace) -> int:
     game = load_game(args.game)
+    value_backend(game)          # a game too large for every source is refused before ρ is computed
+    _check_symbolic_fits(game, args)
     rho = spectral_radius(discretize(game), args.p, args.q)
     if not rho < 1.0:
         return _not_admissible(args, rho)
     t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
     report = inspect_gradients(game, args.p, args.q, truncation=t_p,
                                fd_step=args.fd_step, fd_hessian_step=args.fd_hessian_step)
-    if (args.expr or args.codegen is not None) and "ad" in report.not_run:
-        flag = "--expr" if args.expr else "--codegen"
-        raise OptionError(f"{flag} needs the exact backend's graph, which this game is too large for: "
-                          f"{report.not_run['ad']}")
     # SX sizes of the symbolic graphs that were built (the structured one is a numeric Callback node).
     stats = {sigma: graph_stats(game, sigma, t) for sigma, source, t in (("exact", "ad", None),
                                                                         ("truncated", "truncated", t_p))

@@ -26,7 +26,7 @@ same graphs are in :mod:`nash.symbolic`.
 """
 
 from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives
-from .inspect import inspect_gradients
+from .inspect import inspect_gradients, value_backend
 from .results import DISCREPANCY_DEFINITION, SOURCES, GradientReport, SourceDerivatives, discrepancy
 from .sylvester import sylvester_derivatives
 
@@ -41,4 +41,5 @@ __all__ = [
     "finite_difference_derivatives",
     "inspect_gradients",
     "sylvester_derivatives",
+    "value_backend",
 ]

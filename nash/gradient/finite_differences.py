@@ -93,7 +93,9 @@ def finite_difference_derivatives(
         Whose values are differenced (default: the exact backend's; above
         its size, :func:`nash.gradient.inspect.value_backend` gives the
         structured one, whose values carry its GMRES tolerance, relative
-        1e-13, so its differences about 1e-7 of ``|J|/|J'|``).
+        1e-13 of the residual, partly cancelled in the differences of nearby
+        points: measured on a 30-state game, 3e-9 on the gradients and 4e-6 on
+        the Hessians).
 
     Returns
     -------

@@ -112,10 +112,11 @@ def inspect_gradients(
     >>> r = inspect_gradients(load_game("examples/scalar.toml"), 0.3, 0.6)   # doctest: +SKIP
     >>> r["sylvester"].dJ1_dp, r.max_discrepancy                              # doctest: +SKIP
     """
-    p, q, rho = admissible_point(game, p, q)
     check_step("fd_step", fd_step)
     check_step("fd_hessian_step", fd_hessian_step)
-    values = cost_model(game, value_backend(game), None)
+    t_p = int(make_sigma_backend("truncated", truncation).truncation)      # validated even if not run
+    values = cost_model(game, value_backend(game), None)    # before ρ: refuses a game too large for all
+    p, q, rho = admissible_point(game, p, q)
     not_run: dict[str, str] = {}
     models: dict[str, CostModel] = {}
     for source, sigma, t in (("ad", "exact", None), ("structured", "structured", None),
@@ -131,7 +132,6 @@ def inspect_gradients(
         except ProblemSizeError as exc:
             not_run["sylvester"] = str(exc)
     trunc = models.get("truncated")
-    t_p = int(make_sigma_backend("truncated", truncation).truncation)
     sources: dict[str, SourceDerivatives] = {}
     with np.errstate(all="ignore"):
         J1, J2 = float(values.J1(p, q, values.theta)), float(values.J2(p, q, values.theta))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nash.gradient import SOURCES
-from tests.helpers import SCALAR, one_error_line, run_cli
+from tests.helpers import EXAMPLES, SCALAR, one_error_line, run_cli
 from tests.reference import reference
 
 #: Sources against each other, as in tests/nash/test_gradient.py.
@@ -93,12 +93,26 @@ def test_cli_outside_the_admissible_set_exits_1_and_says_so(capsys, scalar_game)
 
 
 def test_cli_on_a_game_above_the_exact_size_runs_the_sources_that_fit(capsys):
-    code, out, err = run_cli(capsys, "gradient", "examples/formation_30.toml", "--p", "0.5", "--q", "0.6")
+    game = str(EXAMPLES / "formation_30.toml")
+    code, out, err = run_cli(capsys, "gradient", game, "--p", "0.5", "--q", "0.6")
     assert code == 0, err
     assert "structured [structured]" in out and "structured values" in out
     for source in ("ad", "truncated", "sylvester"):
         assert re.search(rf"^\s+{source}\s+not run: n = 30 is too large", out, re.MULTILINE), source
     assert "graph sizes" not in out
-    code, out, err = run_cli(capsys, "gradient", "examples/formation_30.toml", "--p", "0.5", "--q", "0.6", "--expr")
+
+
+@pytest.mark.parametrize("flag", [["--expr"], ["--codegen", "cg"]])
+def test_cli_expr_and_codegen_on_a_game_too_large_for_the_symbolic_solve_refuse_at_once(capsys, tmp_path, flag):
+    """Both need the symbolic exact solve's SX graph (n <= 4): n = 8 fits every other source, and the
+    refusal must come before the inspection runs and name that graph, not a --sigma the command lacks."""
+    from tests.helpers import formation_game, write_game
+
+    path = write_game(tmp_path, formation_game(8))
+    args = [a if a != "cg" else str(tmp_path / "cg") for a in flag]
+    code, out, err = run_cli(capsys, "gradient", path, "--p", "0.4", "--q", "0.7", *args)
     assert code == 2 and out == ""
-    assert "--expr needs the exact backend's graph" in one_error_line(err)
+    line = one_error_line(err)
+    assert f"{flag[0]} needs the symbolic (SX) graph of the exact solve" in line and "n = 8" in line
+    assert "would serve" not in line
+    assert not (tmp_path / "cg").exists()

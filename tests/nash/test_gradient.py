@@ -226,8 +226,10 @@ def test_above_their_sizes_sources_are_not_run_and_say_why_the_others_agree():
 def test_at_n_30_the_structured_derivatives_agree_with_finite_differences_of_its_values():
     """Only the structured backend and finite differences of its values fit n = 30 (exact: 2.5e10
     flops an evaluation; Sylvester: 3600 unknowns).  Its implicit derivatives against central
-    differences: values to GMRES's 1e-13, so differences to about 1e-13 |J| / h (1e-4 absolute
-    on J ~ 800 at h = 1e-6; ~1e-2 for the Hessians at h = 1e-4)."""
+    differences of its values.  A value's error is its residual times the condition of I - L
+    (relative 1e-13 times ~1/(1 - rho) = 2.5 here, and correlated between nearby points, which
+    the difference cancels in part): measured 3.0e-9 for the gradients (|J'| ~ 10-40 at
+    h = 1e-6) and 3.6e-6 for the Hessians (h = 1e-4, where rounding grows as 1/h^2)."""
     from tests.helpers import formation_game
 
     report = inspect_gradients(formation_game(30), 0.5, 0.6)
