@@ -16,14 +16,25 @@ import scipy.sparse.linalg as spla
 
 from .stein import mask_vech, stein_reduced
 
-__all__ = ["DENSE_RHO_MAX_N", "RHO_MAXITER", "RHO_TOL", "PerronRoot"]
+__all__ = ["ARNOLDI_ATTEMPTS", "DENSE_RHO_MAX_N", "PERRON_PSD_TOL", "RHO_TOL", "PerronRoot"]
 
 #: Relative accuracy ARPACK is asked for in ρ.
 RHO_TOL = 1e-14
 #: Up to this n, ρ comes from the dense vech operator (as in :mod:`model.admissible`).
 DENSE_RHO_MAX_N = 8
-#: Restarts of ARPACK's implicitly restarted Arnoldi per ρ.
-RHO_MAXITER = 3000
+#: The ARPACK runs tried in turn, (eigenvalues, Krylov basis, restarts), until one ends with the
+#: Perron pair (a real eigenvalue of largest modulus with a semidefinite eigenvector) among its
+#: converged pairs.  Measured on the formation game
+#: (n = 16) with Q scaled by 1e-6, whose Perron root ties in modulus, to 1e-10, with complex
+#: pairs (Φ nearly block diagonal): one eigenvalue does not converge in 3000 restarts (2.4 s),
+#: four converge in 0.07 s at (0.5, 0.5) but not near (1, 1), where eight with a basis of 60
+#: converge in 0.06-0.14 s.  On the plain formation game one eigenvalue converges to a neighbour
+#: 1.3e-8 below ρ at (0.5, 0.5), where four give ρ to 1e-14; at (0.39, 0.89), with six
+#: eigenvalues within 4e-6 of ρ, four miss it (1.7e-6 low) and twelve find it.
+ARNOLDI_ATTEMPTS = ((1, 20, 300), (4, 40, 300), (12, 60, 1000))
+#: The Perron eigenvector, as a symmetric matrix, is positive semidefinite: a computed one
+#: whose smallest eigenvalue is below −this × its largest belongs to another eigenvalue.
+PERRON_PSD_TOL = 1e-6
 
 
 class PerronRoot:
@@ -46,17 +57,21 @@ class PerronRoot:
         """``ρ(p, q)`` (``M`` the mask there): dense eigenvalues up to n = 8, else Arnoldi (ARPACK).
 
         Up to :data:`DENSE_RHO_MAX_N`, the dense vech operator's LAPACK
-        eigenvalues.  Above, ARPACK is asked for the one eigenvalue of largest
-        magnitude (``L`` is a positive map, so ``ρ`` is itself an eigenvalue,
-        Krein–Rutman), started from the eigenvector found at the previous point;
-        the values of the last 256 points are kept.  Limitation, measured: with
-        ``h = 0.01`` many eigenvalues lie within 1e-5 of ``ρ`` and ARPACK can
-        return a neighbour of the Perron root, up to 2e-6 relative below it
-        (formation game, n = 16); random games n ≤ 8 agree with LAPACK to 1e-12.
-        Σ∞ itself does not rely on this value: the Callback refuses a point by
-        the positive-definiteness test of
-        :meth:`model.structured_stein.StructuredStein.admissible`, which is exact.
-        ``inf`` when ``Φ`` is not finite.
+        eigenvalues.  Above, ARPACK on the eigenvalues of largest magnitude
+        (``L`` is a positive map, so ``ρ`` is itself an eigenvalue with a
+        positive semidefinite eigenvector, Krein–Rutman), started from the
+        eigenvector found at the previous point: one eigenvalue first, then
+        more with wider bases (:data:`ARNOLDI_ATTEMPTS`) until the Perron pair
+        is among the converged ones.  With ``h = 0.01`` many eigenvalues lie
+        within 1e-5 of ``ρ``, and weak controllers make some tie with it in
+        modulus; measured against LAPACK on 145 points of five games
+        (n = 9-16, two of them such formation games): 5e-14 at worst.  The
+        values of the last 256 points are kept.  Where no attempt finds the
+        Perron pair the largest converged modulus is returned (``nan`` if none
+        converged).  Σ∞ itself does not rely on this value: the Callback
+        refuses a point by the positive-definiteness test of
+        :meth:`model.structured_stein.StructuredStein.admissible`, which is
+        exact.  ``inf`` when ``Φ`` is not finite.
         """
         key = (float(p), float(q))
         hit = self._cache.get(key)
@@ -91,16 +106,54 @@ class PerronRoot:
 
         op = spla.LinearOperator((N * N, N * N), matvec=mv, dtype=float)
         v0 = self._perron if self._perron is not None else np.eye(N).ravel()
+        # One eigenvalue first.  Where ARPACK does not converge (eigenvalues of equal modulus: the
+        # Perron root beside complex pairs, as when Φ is nearly block diagonal) or converges to a
+        # neighbour (its eigenvector is not semidefinite), more at once with a wider basis, until
+        # the Perron pair is among them.  Every converged value is an eigenvalue, so the largest
+        # modulus seen is ρ or just below it.
+        best = math.nan
+        for k, ncv, maxiter in ARNOLDI_ATTEMPTS:
+            got, vecs = self._eigs(op, v0, tol, k, ncv, maxiter)
+            if len(got) == 0:
+                continue
+            top = float(np.abs(got).max())
+            best = top if not best >= top else best
+            perron = self._perron_vector(got, vecs)
+            if perron is not None:
+                self._perron = perron
+                return top
+        return best
+
+    def _eigs(self, op, v0: np.ndarray, tol: float, k: int, ncv: int, maxiter: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """ARPACK's ``k`` eigenvalues of largest modulus, those it converged if it did not finish."""
+        size = self.N * self.N
+        k = min(k, size - 2)
         try:
-            vals, vecs = spla.eigs(op, k=1, which="LM", tol=tol, v0=v0, ncv=min(N * N - 1, 20),
-                                   maxiter=RHO_MAXITER)
+            return spla.eigs(op, k=k, which="LM", tol=tol, v0=v0, ncv=min(size - 1, max(ncv, 2 * k + 1)),
+                             maxiter=maxiter)
         except spla.ArpackNoConvergence as err:
-            vals, vecs = err.eigenvalues, err.eigenvectors
-            if len(vals) == 0:
-                return math.nan
-        X = vecs[:, 0].real.reshape(N, N)
+            return err.eigenvalues, err.eigenvectors
+
+    def _perron_vector(self, vals: np.ndarray, vecs: np.ndarray) -> np.ndarray | None:
+        """The warm start for the next point, if the pair of largest modulus is the Perron pair: a
+        real eigenvalue whose eigenvector, as a symmetric matrix, is semidefinite; else ``None``."""
+        if len(vals) == 0:
+            return None
+        top = np.abs(vals).max()
+        tied = np.flatnonzero(np.abs(vals) >= (1.0 - 1e-10) * top)
+        i = int(tied[np.argmax(vals[tied].real)])          # of a tie in modulus, the real one
+        lam = vals[i]
+        if abs(lam.imag) > 1e-8 * abs(lam):
+            return None
+        X = vecs[:, i].real.reshape(self.N, self.N)
         X = X + X.T
+        if np.trace(X) < 0:
+            X = -X
         scale = float(np.abs(X).max())
-        if scale > 0 and np.isfinite(scale):
-            self._perron = (X if np.trace(X) >= 0 else -X).ravel() / scale + np.eye(N).ravel()
-        return float(np.abs(vals[0]))
+        if not (scale > 0 and np.isfinite(scale)):
+            return None
+        w = np.linalg.eigvalsh(X / scale)
+        if w[0] < -PERRON_PSD_TOL * w[-1]:
+            return None
+        return (X / scale).ravel() + np.eye(self.N).ravel()

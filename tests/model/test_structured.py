@@ -337,3 +337,22 @@ def test_the_callback_writes_casadis_column_major_buffers_and_answers_a_direct_e
     f = ca.Function("f", [x], [cb(x, 0.4)[0, 1]])
     assert float(f(0.3)) == A[0, 1]
     np.testing.assert_array_equal(np.array(cb.eval([ca.DM(0.3), ca.DM(0.4)])[0]), A)
+
+
+@pytest.mark.parametrize("scale_q, points", [
+    (1.0, [(0.5, 0.5), (0.9, 0.3), (0.391619, 0.890274)]),
+    # Weak controllers: Φ nearly block diagonal, and the Perron root ties in modulus (to 1e-10) with
+    # complex pairs; near (1, 1) with several.  One ARPACK eigenvalue did not converge there (NaN).
+    (1e-6, [(0.5, 0.5), (1.0, 1.0), (0.999998, 0.9999998)]),
+])
+def test_rho_by_arnoldi_above_the_dense_size_equals_the_dense_eigenvalues(scale_q, points):
+    """n = 16, Arnoldi (ARPACK) against numpy's eigenvalues of the dense 528-square vech operator.  On the
+    plain game a single ARPACK eigenvalue converged to a neighbour 1.3e-8 below ρ at (0.5, 0.5), four
+    to one 1.7e-6 below it at (0.39, 0.89), where six eigenvalues lie within 4e-6 of ρ."""
+    game = formation_game(16)
+    em = discretize(game.replace(Q=game.Q * scale_q))
+    s = StructuredStein(em.Phi, em.W)
+    T = stein_matrix(em)
+    for p, q in points:
+        want = float(np.max(np.abs(np.linalg.eigvals(mask_vech(p, q, 16)[:, None] * T))))
+        np.testing.assert_allclose(s.rho(p, q), want, rtol=1e-12, err_msg=f"(p, q) = ({p}, {q})")
