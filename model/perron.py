@@ -27,8 +27,8 @@ DENSE_RHO_MAX_N = 8
 #: converged pairs.  Measured on the formation game
 #: (n = 16) with Q scaled by 1e-6, whose Perron root ties in modulus, to 1e-10, with complex
 #: pairs (Φ nearly block diagonal): one eigenvalue does not converge in 3000 restarts (2.4 s),
-#: four converge in 0.07 s at (0.5, 0.5) but not near (1, 1), where eight with a basis of 60
-#: converge in 0.06-0.14 s.  On the plain formation game one eigenvalue converges to a neighbour
+#: four converge in 0.07 s at (0.5, 0.5) but not near (1, 1), where more with a basis of 60 do
+#: (eight: 0.06-0.14 s).  On the plain formation game one eigenvalue converges to a neighbour
 #: 1.3e-8 below ρ at (0.5, 0.5), where four give ρ to 1e-14; at (0.39, 0.89), with six
 #: eigenvalues within 4e-6 of ρ, four miss it (1.7e-6 low) and twelve find it.
 ARNOLDI_ATTEMPTS = ((1, 20, 300), (4, 40, 300), (12, 60, 1000))
@@ -117,7 +117,7 @@ class PerronRoot:
             if len(got) == 0:
                 continue
             top = float(np.abs(got).max())
-            best = top if not best >= top else best
+            best = top if math.isnan(best) else max(best, top)
             perron = self._perron_vector(got, vecs)
             if perron is not None:
                 self._perron = perron
