@@ -22,6 +22,7 @@ from .registry import (
     make_sigma_backend,
     resolve_sigma,
     resolve_truncation,
+    size_refusal,
 )
 from .structured import StructuredSigma
 from .truncated import DEFAULT_TRUNCATION, MAX_TRUNCATION, TruncatedSigma
@@ -45,4 +46,5 @@ __all__ = [
     "make_sigma_backend",
     "resolve_sigma",
     "resolve_truncation",
+    "size_refusal",
 ]

@@ -23,6 +23,7 @@ __all__ = [
     "make_sigma_backend",
     "resolve_sigma",
     "resolve_truncation",
+    "size_refusal",
 ]
 
 SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {
@@ -93,6 +94,16 @@ def check_size(backend: SigmaBackend, n: int) -> None:
                and (cls(DEFAULT_TRUNCATION) if name == "truncated" else cls()).estimate(n).excess() is None]
     hint = (f"sigma={serving[0]!r} would serve it" if serving else "no backend serves it")
     raise ProblemSizeError(f"n = {n} is too large for sigma={backend.label()!r}: it would need {excess}; {hint}")
+
+
+def size_refusal(sigma: str, n: int, truncation: Any = None) -> str | None:
+    """The size guard's one-line reason if backend ``sigma`` does not fit a game of size ``n``, else
+    ``None`` (for callers that skip such a backend instead of failing)."""
+    try:
+        check_size(make_sigma_backend(sigma, truncation), n)
+    except ProblemSizeError as exc:
+        return str(exc)
+    return None
 
 
 def make_sigma_backend(name: Any, truncation: Any = None) -> SigmaBackend:

@@ -51,8 +51,8 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
-from model import Game, OptionError, ProblemSizeError, check_int, make_sigma_backend
-from model.sigma import AUTO_EXACT_MAX_N, check_size
+from model import Game, OptionError, check_int, make_sigma_backend
+from model.sigma import AUTO_EXACT_MAX_N, size_refusal
 
 from ..certificate import Certificate, certify
 from ..equilibrium import SolveResult, solve
@@ -186,20 +186,11 @@ def compare_backends(n: int, backends: Sequence[Any] | None = None) -> tuple[str
         chosen = list(dict.fromkeys(parse_backend(b) for b in backends))
         if not chosen:
             raise OptionError("backends must name at least one of 'exact', 'structured', 'truncated:T'")
-    exact_serves = n <= AUTO_EXACT_MAX_N and _fits("exact", None, n) is None
+    exact_serves = n <= AUTO_EXACT_MAX_N and size_refusal("exact", n) is None
     true_sigma = "exact" if exact_serves else "structured"
     if true_sigma != "exact" and backends is None:
         chosen[chosen.index(("exact", None))] = ("structured", None)
     return true_sigma, chosen
-
-
-def _fits(sigma: str, truncation: int | None, n: int) -> str | None:
-    """``None`` if the backend serves a game of size ``n``, else the size guard's one-line reason."""
-    try:
-        check_size(make_sigma_backend(sigma, truncation), n)
-    except ProblemSizeError as exc:
-        return str(exc)
-    return None
 
 
 def _row(game: Game, method: str, sigma: str, truncation: int | None, outcome: Outcome,
@@ -329,7 +320,7 @@ def compare(
                       f"({ref_res.message}); errors are NaN", RuntimeWarning, stacklevel=2)
     start = ref.starts[0] if ref.starts else (0.5, 0.5)
 
-    too_large = {b: _fits(*b, game.n) for b in chosen}
+    too_large = {b: size_refusal(b[0], game.n, b[1]) for b in chosen}
     rows: list[CompareRow] = []
     for method in names:
         if method == "nashopt":

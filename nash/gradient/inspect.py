@@ -16,12 +16,12 @@ from model import (
     make_sigma_backend,
     truncation_bound,
 )
-from model.sigma import check_size
+from model.sigma import size_refusal
 
 from .checks import admissible_point, check_finite, check_step, checked
 from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives
 from .results import SOURCES, GradientReport, SourceDerivatives, discrepancy
-from .sylvester import SYLVESTER_MAX_N, sylvester_derivatives
+from .sylvester import sylvester_derivatives, sylvester_refusal
 
 __all__ = ["ad_derivatives", "inspect_gradients", "value_backend"]
 
@@ -37,24 +37,15 @@ def ad_derivatives(cm: CostModel, p: float, q: float, source: str) -> SourceDeri
     )
 
 
-def _too_large(game: Game, sigma: str, truncation: int | None = None) -> str | None:
-    """The size guard's message if backend ``sigma`` does not fit the game, else ``None``."""
-    try:
-        check_size(make_sigma_backend(sigma, truncation), game.n)
-    except ProblemSizeError as exc:
-        return str(exc)
-    return None
-
-
 def value_backend(game: Game) -> str:
     """The backend whose cost values the report quotes and the finite differences use: ``"exact"``
     (one LU node, values to rounding) where it fits, else ``"structured"``.
 
     Raises :class:`ProblemSizeError` when neither fits.
     """
-    if _too_large(game, "exact") is None:
+    if size_refusal("exact", game.n) is None:
         return "exact"
-    why = _too_large(game, "structured")
+    why = size_refusal("structured", game.n)
     if why is None:
         return "structured"
     raise ProblemSizeError(f"the gradient inspection cannot run: {why}")
@@ -121,16 +112,14 @@ def inspect_gradients(
     models: dict[str, CostModel] = {}
     for source, sigma, t in (("ad", "exact", None), ("structured", "structured", None),
                              ("truncated", "truncated", truncation)):
-        why = _too_large(game, sigma, t)
+        why = size_refusal(sigma, game.n, t)
         if why is None:
             models[source] = cost_model(game, sigma, t)
         else:
             not_run[source] = why
-    if game.n > SYLVESTER_MAX_N:
-        try:
-            sylvester_derivatives(game, p, q)
-        except ProblemSizeError as exc:
-            not_run["sylvester"] = str(exc)
+    why = sylvester_refusal(game.n)
+    if why is not None:
+        not_run["sylvester"] = why
     trunc = models.get("truncated")
     sources: dict[str, SourceDerivatives] = {}
     with np.errstate(all="ignore"):

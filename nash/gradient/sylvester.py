@@ -14,11 +14,19 @@ from model import Game, ProblemSizeError, discretize, mask
 from .checks import admissible_point, checked
 from .results import SourceDerivatives
 
-__all__ = ["SYLVESTER_MAX_N", "sylvester_derivatives"]
+__all__ = ["SYLVESTER_MAX_N", "sylvester_derivatives", "sylvester_refusal"]
 
 #: Largest n of the dense source: its vec system has (2n)² unknowns, a (2n)⁴-entry matrix
 #: (n = 20: 1600 unknowns, 20 MB, about 3e9 flops to factor; n = 28 would take 10 s and 80 MB).
 SYLVESTER_MAX_N = 20
+
+
+def sylvester_refusal(n: int) -> str | None:
+    """Why the dense source does not run for a game of size ``n`` (above :data:`SYLVESTER_MAX_N`), or ``None``."""
+    if n <= SYLVESTER_MAX_N:
+        return None
+    return (f"n = {n} is too large for the dense Sylvester source: its vec system has (2n)^2 = {(2 * n) ** 2} "
+            f"unknowns (it runs up to n = {SYLVESTER_MAX_N})")
 
 
 def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
@@ -70,9 +78,9 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     and both Hessians equal ``[[tr Λ̃Σ_pp, tr Λ̃Σ_pq], [tr Λ̃Σ_pq, tr Λ̃Σ_qq]]``
     (the transmission terms are affine in ``(p, q)``).
     """
-    if game.n > SYLVESTER_MAX_N:
-        raise ProblemSizeError(f"n = {game.n} is too large for the dense Sylvester source: its vec system has "
-                               f"(2n)^2 = {(2 * game.n) ** 2} unknowns (it runs up to n = {SYLVESTER_MAX_N})")
+    why = sylvester_refusal(game.n)
+    if why is not None:
+        raise ProblemSizeError(why)
     p, q, rho = admissible_point(game, p, q)
     em = discretize(game)
     n, N = game.n, 2 * game.n
