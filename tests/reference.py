@@ -38,11 +38,14 @@ import scipy.linalg as sla
 from scipy.integrate import quad_vec
 from scipy.optimize import brentq, minimize_scalar
 
-__all__ = ["BestResponse", "Reference", "reference", "reference_equilibrium"]
+__all__ = ["RHO_ROUNDING", "BestResponse", "Reference", "reference", "reference_equilibrium"]
 
 #: Relative accuracy requested from the quadratures (they reach it: the integrands
 #: are entire functions of s on a short interval).
 QUAD_EPSREL = 1e-13
+
+#: Below 1 by less than this, a computed spectral radius is 1 up to the eigenvalue solver's rounding.
+RHO_ROUNDING = 1e-12
 
 
 @dataclass(frozen=True)
@@ -292,10 +295,15 @@ class Reference:
     # ------------------------------------------------------------ admissible set
 
     def admissible_interval_ends(self, player: int, y: float, n: int = 401) -> list[tuple[float, float]]:
-        """Sub-intervals of [0, 1] with ρ < 1 for the player's own probability, ends by bisection."""
+        """Sub-intervals of [0, 1] with ρ < 1 for the player's own probability, ends by bisection.
+
+        A grid point counts as inside when ρ is below 1 by more than :data:`RHO_ROUNDING`: where ρ
+        is 1 in exact arithmetic (pursuit–evasion at ``(1, 1)``, ``A = 0`` gives ``Φ`` the
+        eigenvalue 1) the computed value falls on either side of 1 with the machine's rounding.
+        """
         xs = np.linspace(0.0, 1.0, n)
         ys = np.full(n, float(y))
-        inside = (self.rho_many(xs, ys) if player == 1 else self.rho_many(ys, xs)) < 1.0
+        inside = (self.rho_many(xs, ys) if player == 1 else self.rho_many(ys, xs)) < 1.0 - RHO_ROUNDING
         out = []
         k = 0
         while k < n:

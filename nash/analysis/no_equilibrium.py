@@ -60,8 +60,8 @@ from .results import (
     NoEquilibriumResult,
 )
 
-__all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "admissible_box", "grid_mixed_equilibrium",
-           "no_equilibrium", "objective_unbounded"]
+__all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "MERGE_TOL", "admissible_box",
+           "grid_mixed_equilibrium", "merge_events", "no_equilibrium", "objective_unbounded"]
 
 #: Opponent probabilities at which both best responses are computed.
 DEFAULT_CURVE_POINTS = 101
@@ -224,7 +224,7 @@ def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | 
                                          before=s_left, after=s_right, x_before=x_left, x_after=x_right,
                                          kind="existence", reason=f"more than {MAX_EVENTS_PER_CELL} changes in one "
                                          "grid cell: the rest are somewhere in this interval, not located"))
-    return _merge(out)
+    return merge_events(out)
 
 
 #: Events of one player closer than this are one: a sliver of states, told as one change.
@@ -235,7 +235,7 @@ _SHORT = {"exists": "exists", "unbounded": "unbounded", "not_attained": "not att
           "none_admissible": "nothing admissible", "failed": "unverified"}
 
 
-def _merge(events: list[BestResponseEvent]) -> list[BestResponseEvent]:
+def merge_events(events: list[BestResponseEvent]) -> list[BestResponseEvent]:
     """Changes of one player within :data:`MERGE_TOL` of each other, told as one event with every state between."""
     out: list[BestResponseEvent] = []
     for e in events:

@@ -18,7 +18,7 @@ from model import (
     truncation_bound,
 )
 from tests.helpers import random_game
-from tests.reference import reference
+from tests.reference import RHO_ROUNDING, reference
 
 #: Eigenvalues of the vech operator and of the full Kronecker matrix agree to rounding.
 RHO_RTOL = 1e-9
@@ -49,7 +49,9 @@ def test_admissible_set_shapes(scalar_game, pe_game):
     ref = reference(scalar_game)
     assert ref.rho(hi, 0.5) < 1 <= ref.rho(hi + 1e-6, 0.5)
     ref2 = reference(pe_game)
-    assert ref2.rho(1.0, 1.0) >= 1 and ref2.rho(0.9, 0.9) < 1
+    # rho(1, 1) = 1 exactly (A = 0: Phi has the eigenvalue 1), computed to within rounding of it.
+    assert ref2.rho(1.0, 1.0) >= 1 - RHO_ROUNDING and ref2.rho(0.9, 0.9) < 1
+    assert not spectral_radius(discretize(pe_game), 1.0, 1.0) < 1 - EDGE_MARGIN
     assert admissible_intervals(discretize(pe_game), 2, 0.5) == [(0.0, 1.0)]
 
 

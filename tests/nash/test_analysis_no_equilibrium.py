@@ -17,6 +17,8 @@ import pytest
 from model import OptionError, load_game
 from nash import best_response, solve
 from nash.analysis import grid_mixed_equilibrium, no_equilibrium, objective_unbounded
+from nash.analysis.no_equilibrium import MERGE_TOL, merge_events
+from nash.analysis.results import BestResponseEvent
 from tests.helpers import EXAMPLES
 from tests.reference import reference, reference_equilibrium
 
@@ -163,27 +165,46 @@ def test_grid_game_of_a_game_with_an_equilibrium_plays_it(which, scalar_game, pe
         assert abs(v - q_star) <= 1.5 * dq, (v, w)
 
 
-def test_a_sliver_of_changes_is_one_coherent_event(game):
-    """Next to p = 0.673 player 2's state flickers within 1e-8: one event, from its first state to its last,
-    every state the bisection saw listed in order, and no "below"/"above" clauses that contradict each other."""
+def test_changes_within_the_merge_tolerance_are_one_coherent_event():
+    """Four changes of player 2's state within 3e-9 (as rounding makes them flicker next to where nothing is
+    admissible): one event, from its first state to its last, every state listed in order, and no
+    "below"/"above" clauses that contradict each other.  A change farther than MERGE_TOL stays apart."""
+    seq = [("exists", 0.4), ("unbounded", np.nan), ("none_admissible", np.nan), ("unbounded", np.nan),
+           ("none_admissible", np.nan)]
+    events = [BestResponseEvent(player=2, at=0.673 + k * 1e-9, width=1e-11, before=a[0], after=b[0],
+                                x_before=a[1], x_after=b[1], kind="existence", reason=f"{a[0]} below, {b[0]} above")
+              for k, (a, b) in enumerate(zip(seq, seq[1:]))]
+    far = BestResponseEvent(player=2, at=0.673 + 10 * MERGE_TOL, width=1e-11, before="none_admissible",
+                            after="exists", x_before=np.nan, x_after=0.2, kind="existence", reason="r")
+    merged = merge_events([*events, far])
+    assert len(merged) == 2 and merged[1] == far
+    e = merged[0]
+    assert [k for k, _ in e.states] == [k for k, _ in seq]
+    assert (e.before, e.after) == ("exists", "none_admissible") and e.width <= 1e-8
+    assert abs(e.at - 0.673) <= 4e-9
+    assert "below" not in e.reason and "above" not in e.reason
+    assert "4 changes within" in e.reason and "exists (q = 0.4) -> unbounded -> nothing admissible" in e.reason
+    assert "q = 0.4 -> nothing admissible" in e.line()
+
+
+def test_every_change_of_the_example_agrees_with_the_reference_on_both_sides(game):
+    """Each located change (merged slivers included, however rounding splits the one next to p = 0.673 on
+    this machine) is consistent, and the reference's brute-force best response agrees with both its ends."""
     r = no_equilibrium(game, mixed_grids=())
-    slivers = [e for e in r.events if e.states]
-    assert slivers
-    for e in slivers:
-        assert e.width <= 1e-6 and len(e.states) >= 3
-        assert e.states[0][0] == e.before and e.states[-1][0] == e.after
-        assert all(a[0] != b[0] for a, b in zip(e.states, e.states[1:]))
-        assert "below" not in e.reason and "above" not in e.reason
-        head = e.line().split(";")[0]
-        assert "no best response -> no best response" not in head
-    e = slivers[0]
     ref = reference(game)
-    # Outside the sliver, the reference's brute-force best response agrees with its two ends.
-    assert (e.before, e.after) == ("unbounded", "none_admissible")
-    assert ref.best_response(2, e.at - 1e-4).at_edge, "no minimiser below"
+    last = r.events[-1]
+    assert (last.before, last.after) == ("unbounded", "none_admissible") and abs(last.at - 0.6731) < 1e-3
+    assert "no best response (unbounded) -> nothing admissible" in last.line()
+    assert ref.best_response(2, last.at - 1e-4).at_edge, "no minimiser below"
     with pytest.raises(ValueError, match="no admissible point"):
-        ref.best_response(2, e.at + 1e-4)
-    assert "no best response (unbounded) -> nothing admissible" in e.line()
+        ref.best_response(2, last.at + 1e-4)
+    for e in r.events:
+        assert e.width <= 1e-6
+        if e.states:
+            assert e.states[0][0] == e.before and e.states[-1][0] == e.after
+            assert all(a[0] != b[0] for a, b in zip(e.states, e.states[1:]))
+            assert "below" not in e.reason and "above" not in e.reason
+        assert "no best response -> no best response" not in e.line().split(";")[0]
 
 
 def test_a_support_on_the_cut_of_the_kept_grid_is_flagged(game):
