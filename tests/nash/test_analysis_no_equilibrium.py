@@ -8,6 +8,7 @@ against nashpy's support enumeration (exhaustive) on a coarse grid.
 
 from __future__ import annotations
 
+import itertools
 import warnings
 
 import nashpy
@@ -173,7 +174,7 @@ def test_changes_within_the_merge_tolerance_are_one_coherent_event():
            ("none_admissible", np.nan)]
     events = [BestResponseEvent(player=2, at=0.673 + k * 1e-9, width=1e-11, before=a[0], after=b[0],
                                 x_before=a[1], x_after=b[1], kind="existence", reason=f"{a[0]} below, {b[0]} above")
-              for k, (a, b) in enumerate(zip(seq, seq[1:]))]
+              for k, (a, b) in enumerate(itertools.pairwise(seq))]
     far = BestResponseEvent(player=2, at=0.673 + 10 * MERGE_TOL, width=1e-11, before="none_admissible",
                             after="exists", x_before=np.nan, x_after=0.2, kind="existence", reason="r")
     merged = merge_events([*events, far])
