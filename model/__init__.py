@@ -13,6 +13,7 @@ states the mathematics and the conventions.
 """
 
 from .admissible import EDGE_MARGIN, admissible_intervals, spectral_radii, spectral_radius, truncation_bound
+from .cache import CacheInfo, cache_info, clear_caches
 from .costs import (
     COST_PARAMETERS,
     CostEvaluation,
@@ -69,6 +70,7 @@ __all__ = [
     "MAX_TRUNCATION",
     "SCALAR_PARAMETERS",
     "SIGMA_BACKENDS",
+    "CacheInfo",
     "CcgameError",
     "Check",
     "CostEvaluation",
@@ -92,11 +94,13 @@ __all__ = [
     "TruncatedSigma",
     "WellPosednessReport",
     "admissible_intervals",
+    "cache_info",
     "check_choice",
     "check_int",
     "check_positive",
     "check_probability",
     "choose_sigma",
+    "clear_caches",
     "cost_graphs",
     "cost_model",
     "cost_parameters",

@@ -19,6 +19,8 @@ import functools
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+from .cache import memoized
+
 __all__ = ["single_threaded"]
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -31,7 +33,7 @@ _SYMBOLS = (
 )
 
 
-@functools.cache
+@memoized(1)
 def _controls() -> tuple[tuple[Any, Any], ...]:
     """(get, set) of every OpenBLAS mapped into this process."""
     import numpy  # noqa: F401 - load the libraries first

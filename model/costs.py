@@ -41,26 +41,27 @@ from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
+from collections.abc import Hashable
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from .admissible import spectral_radius
+from .cache import CACHE, MAX_GAMES, BoundedMemo, Derived
 from .discretization import ErrorModel, discretize
 from .errors import InadmissibleError, NumericalRangeError
 from .formatting import format_matrix
 from .game import Game
-from .numeric import sx_function
+from .numeric import NumericFunction, mapped, sx_function
 from .riccati import SaddlePoint, saddle_point
 from .sigma import SigmaBackend, check_size, make_sigma_backend, resolve_sigma
 from .validation import check_probability
 
-__all__ = ["COST_PARAMETERS", "GRAPH_CACHE_SIZE", "CostEvaluation", "CostGraphs", "CostModel", "cost_graphs", "cost_model", "cost_parameters",
-           "cost_structure"]
+__all__ = ["COST_PARAMETERS", "CostEvaluation", "CostGraphs", "CostModel", "cost_graphs", "cost_model",
+           "cost_parameters", "cost_structure"]
 
 
 @dataclass(frozen=True)
@@ -172,7 +173,7 @@ def cost_structure(game: Game) -> Game:
     return game.replace(lambda11=1.0, lambda12=0.0, lambda21=0.0, lambda22=1.0, cost_per="step")
 
 
-class CostGraphs:
+class CostGraphs(Derived):
     """The cost Functions of one game structure and Σ∞ backend, with ``theta`` as an input.
 
     Every Function takes ``(p, q, theta)``, ``theta`` as in
@@ -181,6 +182,19 @@ class CostGraphs:
     communication costs builds these graphs once.  Use
     :class:`CostModel`, which binds ``theta`` of one game; this class holds
     the graphs that games of one :func:`cost_structure` share.
+
+    It is also the owner of everything built from these graphs: later steps
+    keep their solvers here (:meth:`derived`), and the cost models of single
+    games live in :attr:`games` (see :mod:`model.cache`).
+
+    Parameters
+    ----------
+    structure : Game
+        The game with its communication costs normalised (:func:`cost_structure`).
+    sigma : str
+        Σ∞ backend (see :mod:`model.sigma`).
+    truncation : int, optional
+        ``t_p`` of the truncated backend.
     """
 
     def __init__(self, structure: Game, sigma: str = "auto", truncation: int | None = None) -> None:
@@ -215,6 +229,40 @@ class CostGraphs:
         self.grad_J2 = sx_function("grad_J2", ins, [g2[0], g2[1]], names, ["dJ2_dp", "dJ2_dq"])
         self.costs = sx_function("costs", ins, [J1, J2, g1[0], g2[1]], names, ["J1", "J2", "dJ1_dp", "dJ2_dq"])
         self.build_time_s = time.perf_counter() - t0
+        #: The cost models of single games of this structure (at most :data:`~model.cache.MAX_GAMES`).
+        self.games = BoundedMemo(MAX_GAMES)
+
+    def numeric(self, f: ca.Function) -> NumericFunction:
+        """The one :class:`~model.numeric.NumericFunction` (numeric buffers) of ``f``, a Function of these graphs.
+
+        Parameters
+        ----------
+        f : casadi.Function
+            One dense output (see :func:`~model.numeric.flat_function`).
+
+        Returns
+        -------
+        NumericFunction
+            Shared by every holder: see :class:`~model.numeric.BoundFunction`.
+        """
+        # Keyed by identity; the entry holds f, so the identity stays unique while it is kept.
+        return self.derived(("numeric", id(f)), lambda: NumericFunction(f))
+
+    def mapped(self, f: ca.Function, K: int) -> ca.Function:
+        """``f`` over ``K`` points in one call (:func:`~model.numeric.mapped`), built once.
+
+        Parameters
+        ----------
+        f : casadi.Function
+            A Function of these graphs whose last input is the shared parameter vector.
+        K : int
+            Number of points.
+
+        Returns
+        -------
+        casadi.Function
+        """
+        return self.derived(("mapped", id(f), int(K)), lambda: (f, mapped(f, int(K))))[1]
 
     # Second derivatives are needed by the equilibrium solvers and inspection
     # only; building them on first use keeps plain evaluation cheap.
@@ -246,35 +294,30 @@ class CostGraphs:
                            ["p", "q", "theta"], ["J1", "J2", "F", "JF"])
 
 
-#: How many graph structures :func:`cost_graphs` keeps.
-GRAPH_CACHE_SIZE = 16
-_GRAPHS: OrderedDict[tuple[bytes, str, int | None], CostGraphs] = OrderedDict()
-
-
 def cost_graphs(game: Game, sigma: str = "auto", truncation: int | None = None) -> CostGraphs:
-    """The :class:`CostGraphs` of ``game``'s structure (:attr:`Game.structure_key`), built once and cached.
+    """The :class:`CostGraphs` of ``game``'s structure (:attr:`Game.structure_key`), built once and kept.
 
     Games that differ only in their communication costs and ``cost_per``
-    get the same object; the last :data:`GRAPH_CACHE_SIZE` structures are kept.
+    get the same object (see :mod:`model.cache` for how long it is kept).
+
+    Parameters
+    ----------
+    game : Game
+    sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}
+        Σ∞ backend.
+    truncation : int, optional
+        ``t_p`` of the truncated backend (default 400).
+
+    Returns
+    -------
+    CostGraphs
     """
     backend = make_sigma_backend(resolve_sigma(sigma, game.n, truncation), truncation)
-    key = (game.structure_key, backend.name, backend.truncation)
-    graphs = _GRAPHS.get(key)
-    if graphs is None:
-        graphs = CostGraphs(cost_structure(game), backend.name, backend.truncation)
-    _remember(graphs, key)
-    return graphs
+    key: Hashable = (game.structure_key, backend.name, backend.truncation)
+    return CACHE.graphs(key, lambda: CostGraphs(cost_structure(game), backend.name, backend.truncation))
 
 
-def _remember(graphs: CostGraphs, key: tuple[bytes, str, int | None]) -> None:
-    if _GRAPHS.get(key) is not graphs:
-        _GRAPHS[key] = graphs
-        while len(_GRAPHS) > GRAPH_CACHE_SIZE:
-            _GRAPHS.popitem(last=False)
-    _GRAPHS.move_to_end(key)
-
-
-class CostModel:
+class CostModel(Derived):
     """Costs of one game as CasADi graphs, built once for a Σ∞ backend.
 
     The Functions are those of the game's :class:`CostGraphs` (shared by
@@ -462,19 +505,23 @@ class CostModel:
 
 
 def cost_model(game: Game, sigma: str = "auto", truncation: int | None = None) -> CostModel:
-    """The :class:`CostModel` of ``game`` and backend, built once and cached.
+    """The :class:`CostModel` of ``game`` and backend, built once and kept with its graphs.
 
     ``truncation=None`` with ``sigma="truncated"`` is the default ``t_p`` and
-    shares its cache entry.
+    shares its entry.
+
+    Parameters
+    ----------
+    game : Game
+    sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}
+        Σ∞ backend.
+    truncation : int, optional
+        ``t_p`` of the truncated backend (default 400).
+
+    Returns
+    -------
+    CostModel
     """
-    sigma = resolve_sigma(sigma, game.n, truncation)
-    cm = _cached_cost_model(game, sigma, make_sigma_backend(sigma, truncation).truncation)
-    # A cached model keeps its graphs alive: make them the current ones of their
-    # structure again, so that games built later share them instead of a rebuild.
-    _remember(cm.graphs, (game.structure_key, cm.backend.name, cm.backend.truncation))
-    return cm
-
-
-@lru_cache(maxsize=32)
-def _cached_cost_model(game: Game, sigma: str, truncation: int | None) -> CostModel:
-    return CostModel(game, sigma=sigma, truncation=truncation)
+    graphs = cost_graphs(game, sigma, truncation)
+    backend = graphs.backend
+    return graphs.games.get(game, lambda: CostModel(game, backend.name, backend.truncation))

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
 
+from .cache import CACHE
 from .errors import NumericalRangeError
 from .game import Game
 from .riccati import SaddlePoint, saddle_point
@@ -343,7 +343,6 @@ def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarr
     )
 
 
-@lru_cache(maxsize=64)
 def discretize(game: Game) -> ErrorModel:
     """Discretise the error model of ``game`` with step ``game.h``.
 
@@ -385,6 +384,10 @@ def discretize(game: Game) -> ErrorModel:
     closed form (eigen-decomposition) and 400-digit arithmetic on the scalar
     example: about ``eps ‖Ā‖ h`` relative (``5e-13`` at ``h = 200``).
     """
+    return CACHE.error_model(game.structure_key, lambda: _discretize(game))
+
+
+def _discretize(game: Game) -> ErrorModel:
     s = saddle_point(game)
     A_bar, G_bar, Lam = error_drift(game, s)
     h = game.h

@@ -2,8 +2,8 @@
 
 Calling a ``casadi.Function`` from Python on floats converts every argument to
 a ``DM`` and every result back, which costs far more than evaluating the small
-graphs of this package (measured: about 13 µs per call against about 1 µs of
-work for the scalar example's costs).  :class:`NumericFunction` binds numpy
+graphs of this package: the conversions cost several times the evaluation of the
+scalar example's costs.  :class:`NumericFunction` binds numpy
 arrays to the Function's inputs and outputs once (``Function.buffer``), so an
 evaluation is a copy of the arguments into place and one call into the
 compiled evaluation.  Solvers use it on their hot paths; the named
@@ -14,17 +14,16 @@ several threads (processes each have their own).  :class:`BoundFunction`
 shares one instance between every holder of the same Function — the games
 of a sweep that differ only in their parameter vector — and binds the
 holder's parameters when the holder changes, so that a new holder costs no
-new buffers.
+new buffers.  The shared instance of a Function of the cost graphs is kept
+by the graphs (:meth:`model.CostGraphs.numeric`).
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import casadi as ca
 import numpy as np
 
-__all__ = ["CSE_MAX_NODES", "BoundFunction", "NumericFunction", "flat_function", "mapped", "shared_numeric", "small_cse", "sx_function"]
+__all__ = ["CSE_MAX_NODES", "BoundFunction", "NumericFunction", "flat_function", "mapped", "small_cse", "sx_function"]
 
 #: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
 CSE_MAX_NODES = 10_000
@@ -73,16 +72,23 @@ class NumericFunction:
 class BoundFunction:
     """``f(*args) -> ndarray`` with the last inputs bound to this holder's values, on shared buffers.
 
-    Every ``BoundFunction`` of one ``casadi.Function`` evaluates through the
-    same :class:`NumericFunction` (:func:`shared_numeric`); the bound values
-    are copied in only when the previous call came from another holder.
-    Not for concurrent use from several threads.
+    Every ``BoundFunction`` made from one :class:`NumericFunction` evaluates
+    through its buffers; the bound values are copied in only when the
+    previous call came from another holder.  Not for concurrent use from
+    several threads.
+
+    Parameters
+    ----------
+    shared : NumericFunction
+        The shared buffers, e.g. :meth:`model.CostGraphs.numeric` of a Function.
+    *bound : float or array_like
+        This holder's values of the last inputs.
     """
 
     __slots__ = ("_bound", "_shared")
 
-    def __init__(self, f: ca.Function, *bound: float | np.ndarray) -> None:
-        self._shared = shared_numeric(f)
+    def __init__(self, shared: NumericFunction, *bound: float | np.ndarray) -> None:
+        self._shared = shared
         self._bound = bound
 
     @property
@@ -95,12 +101,6 @@ class BoundFunction:
             nf.bind(*self._bound)
             nf.owner = self
         return nf(*args)
-
-
-@lru_cache(maxsize=256)
-def shared_numeric(f: ca.Function) -> NumericFunction:
-    """The one :class:`NumericFunction` of ``f`` that :class:`BoundFunction` holders share."""
-    return NumericFunction(f)
 
 
 def sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str],
@@ -129,7 +129,18 @@ def flat_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_na
     return sx_function(name, inputs, [flat], input_names, ["out"])
 
 
-@lru_cache(maxsize=64)
 def mapped(f: ca.Function, K: int) -> ca.Function:
-    """``f`` over ``K`` points in one call; the last input (a parameter vector) is shared, not mapped."""
+    """``f`` over ``K`` points in one call; the last input (a parameter vector) is shared, not mapped.
+
+    Parameters
+    ----------
+    f : casadi.Function
+    K : int
+        Number of points.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs of ``f`` with ``K`` columns each, but the last; outputs with ``K`` columns.
+    """
     return f.map(f"{f.name()}_map{K}", "serial", K, [f.n_in() - 1], [])

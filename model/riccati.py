@@ -22,11 +22,11 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
 
+from .cache import CACHE
 from .errors import GameError, NumericalRangeError
 from .game import Game
 
@@ -229,7 +229,6 @@ def _solve_gare(game: Game) -> np.ndarray:
     raise GameError(f"{_NO_SADDLE} ({reasons[0]})")
 
 
-@lru_cache(maxsize=64)
 def saddle_point(game: Game) -> SaddlePoint:
     """Solve the GARE and return the saddle-point controllers.
 
@@ -261,6 +260,10 @@ def saddle_point(game: Game) -> SaddlePoint:
     >>> round(float(saddle_point(g).P[0, 0]), 4)  # 3 + sqrt(17)
     7.1231
     """
+    return CACHE.saddle_point(game.structure_key, lambda: _saddle_point(game))
+
+
+def _saddle_point(game: Game) -> SaddlePoint:
     P = _solve_gare(game)
     cond = np.linalg.cond(P)
     if not np.isfinite(cond) or cond > 1e12:

@@ -23,12 +23,12 @@ semidefinite eigenvector.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from .cache import memoized
 from .discretization import ErrorModel
 
 __all__ = [
@@ -53,7 +53,7 @@ def mask(p: Any, q: Any, n: int) -> Any:
     return np.block([[p * one, p * q * one], [p * q * one, q * one]])
 
 
-@lru_cache(maxsize=16)
+@memoized(16)
 def tri_indices(N: int) -> tuple[np.ndarray, np.ndarray]:
     """Row and column indices of the lower triangle of an N×N matrix, in ``vech`` order."""
     rows, cols = np.tril_indices(N)
@@ -122,7 +122,7 @@ def unvech_sx(v: ca.SX, N: int) -> ca.SX:
     return S
 
 
-@lru_cache(maxsize=16)
+@memoized(16)
 def mask_kind(n: int) -> np.ndarray:
     """Per vech entry: 0 in the (1,1) block (``p``), 1 in the (2,2) block (``q``), 2 off-diagonal (``pq``)."""
     rows, cols = tri_indices(2 * n)

@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from model import CostGraphs, CostModel, spectral_radius
-from model.numeric import BoundFunction, flat_function, mapped
+from model.cache import BoundedMemo
+from model.numeric import BoundFunction, flat_function
 
 __all__ = [
     "IPOPT_DEFAULTS",
@@ -61,6 +61,27 @@ IPOPT_DEFAULTS: dict[str, Any] = {
 
 #: Relative natural residual below which a point counts as a KKT point.
 KKT_TOL = 1e-9
+#: A pivot of the 2×2 Newton matrix below this fraction of its largest entry (squared, for the
+#: determinant) counts as singular.
+PIVOT_RTOL = 1e-14
+#: Newton steps of the predictor at most.
+PREDICT_MAX_STEPS = 30
+#: The predictor stops when a step moves less than this (max-norm) ...
+PREDICT_STEP_TOL = 1e-13
+#: ... or the relative natural residual falls below this.
+PREDICT_RESIDUAL_TOL = 1e-14
+#: The polish puts a coordinate within this of a bound on the bound when ``F`` points outwards ...
+POLISH_SNAP_TOL = 1e-8
+#: ... with ``F`` allowed this far (relative) on the wrong side, which is rounding.
+POLISH_SNAP_FTOL = 1e-6
+#: Newton steps of the polish at most (it starts on the active set, next to the solution).
+POLISH_MAX_STEPS = 6
+#: The polish stops at this relative residual, or when a step moves less than this.
+POLISH_TOL = 1e-15
+#: Residuals below this are rounding and count as no worse than the start's.
+ROUNDING_RESIDUAL = 1e-12
+#: Grid sizes whose vectorised first-order map a :class:`KKTSystem` keeps.
+GRID_SIZES_KEPT = 16
 
 
 def cost_scale(J1: float, J2: float) -> float:
@@ -85,8 +106,8 @@ def newton_step(F: np.ndarray, JF: np.ndarray, free: list[int]) -> np.ndarray | 
     """Newton step ``d`` on ``F = 0`` over ``free`` (zero elsewhere); ``None`` if singular or not finite.
 
     Two unknowns at most: solved in closed form (numpy's general solver costs
-    more than an evaluation of ``F`` here); a pivot below ``1e-14`` of the
-    matrix's size counts as singular.
+    more than an evaluation of ``F`` here); a pivot below :data:`PIVOT_RTOL`
+    of the matrix's size counts as singular.
     """
     d = _step(float(F[0]), float(F[1]), float(JF[0, 0]), float(JF[0, 1]), float(JF[1, 0]), float(JF[1, 1]),
               0 in free, 1 in free)
@@ -106,15 +127,15 @@ def _step(f1: float, f2: float, a: float, b: float, c: float, e: float, free1: b
     size = max(abs(a), abs(b), abs(c), abs(e))
     if free1 and free2:
         det = a * e - b * c
-        if not abs(det) > 1e-14 * size * size:
+        if not abs(det) > PIVOT_RTOL * size * size:
             return None
         d = ((-f1 * e + b * f2) / det, (c * f1 - a * f2) / det)
     elif free1:
-        if not abs(a) > 1e-14 * size:
+        if not abs(a) > PIVOT_RTOL * size:
             return None
         d = (-f1 / a, 0.0)
     elif free2:
-        if not abs(e) > 1e-14 * size:
+        if not abs(e) > PIVOT_RTOL * size:
             return None
         d = (0.0, -f2 / e)
     else:
@@ -190,10 +211,11 @@ class KKTSystem:
 
     def __init__(self, cm: CostModel) -> None:
         self.cm = cm
-        point_flat, self._costs_flat = kkt_functions(cm.graphs)
-        self._point = BoundFunction(point_flat, cm.theta)
-        self._costs = BoundFunction(self._costs_flat, cm.theta)
-        self._maps: dict[int, BoundFunction] = {}
+        graphs = cm.graphs
+        point_flat, self._costs_flat = kkt_functions(graphs)
+        self._point = BoundFunction(graphs.numeric(point_flat), cm.theta)
+        self._costs = BoundFunction(graphs.numeric(self._costs_flat), cm.theta)
+        self._maps = BoundedMemo(GRID_SIZES_KEPT)
         self._last_rho: tuple[float, float, float] | None = None
 
     def at(self, p: float, q: float) -> KKTPoint:
@@ -220,9 +242,8 @@ class KKTSystem:
     def grid(self, ps: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``F`` (2×K) and the cost scale (K) at K points, in one vectorised evaluation."""
         K = len(ps)
-        fm = self._maps.get(K)
-        if fm is None:
-            fm = self._maps[K] = BoundFunction(mapped(self._costs_flat, K), self.cm.theta)
+        graphs = self.cm.graphs
+        fm = self._maps.get(K, lambda: BoundFunction(graphs.numeric(graphs.mapped(self._costs_flat, K)), self.cm.theta))
         J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
         finite = np.isfinite(J1) & np.isfinite(J2)
         with np.errstate(invalid="ignore"):
@@ -243,7 +264,7 @@ class KKTSystem:
         d = self.at(p, q).newton_step()
         return math.inf if d is None else max(abs(d[0]), abs(d[1]))
 
-    def predict(self, p: float, q: float, max_steps: int = 30) -> KKTPoint | None:
+    def predict(self, p: float, q: float, max_steps: int = PREDICT_MAX_STEPS) -> KKTPoint | None:
         """Projected Newton steps on ``F = 0`` from ``(p, q)``: the KKT point they reach, or ``None``.
 
         Each step solves the linearised conditions on the coordinates no bound
@@ -262,13 +283,13 @@ class KKTSystem:
             here = self.at(_clip(here.p + d[0]), _clip(here.q + d[1]))
             if not here.finite:
                 return None
-            if max(abs(d[0]), abs(d[1])) <= 1e-13 or here.residual <= 1e-14:
+            if max(abs(d[0]), abs(d[1])) <= PREDICT_STEP_TOL or here.residual <= PREDICT_RESIDUAL_TOL:
                 break
         if here.residual > KKT_TOL or not self.rho(here.p, here.q) < 1.0:
             return None
         return here
 
-    def polish(self, p: float, q: float, tol: float = 1e-8) -> tuple[float, float, KKTPoint]:
+    def polish(self, p: float, q: float, tol: float = POLISH_SNAP_TOL) -> tuple[float, float, KKTPoint]:
         """Finish an approximate KKT point on its active set.
 
         Interior-point and smoothed methods stop a hair inside an active bound,
@@ -282,26 +303,26 @@ class KKTSystem:
         start = self.at(p, q)
 
         def snap(x: float, f: float) -> float:
-            if x <= tol and f >= -1e-6 * max(1.0, abs(f)):
+            if x <= tol and f >= -POLISH_SNAP_FTOL * max(1.0, abs(f)):
                 return 0.0
-            if x >= 1.0 - tol and f <= 1e-6 * max(1.0, abs(f)):
+            if x >= 1.0 - tol and f <= POLISH_SNAP_FTOL * max(1.0, abs(f)):
                 return 1.0
             return x
 
         y = (snap(start.p, start.F1), snap(start.q, start.F2))
         free = (0.0 < y[0] < 1.0, 0.0 < y[1] < 1.0)
         here = start if y == (start.p, start.q) else self.at(*y)
-        for _ in range(6):
-            if not (free[0] or free[1]) or here.residual <= 1e-15:
+        for _ in range(POLISH_MAX_STEPS):
+            if not (free[0] or free[1]) or here.residual <= POLISH_TOL:
                 break
             d = here.newton_step(free)
             if d is None:
                 break
             here = self.at(_clip(here.p + d[0]), _clip(here.q + d[1]))
-            if max(abs(d[0]), abs(d[1])) <= 1e-15:
+            if max(abs(d[0]), abs(d[1])) <= POLISH_TOL:
                 break
-        # Rounding makes residuals of 1e-15 incomparable: accept at that level too.
-        if (here is not start and here.finite and here.residual <= max(start.residual, 1e-12)
+        # Rounding makes residuals that small incomparable: accept at that level too.
+        if (here is not start and here.finite and here.residual <= max(start.residual, ROUNDING_RESIDUAL)
                 and self.rho(here.p, here.q) < 1.0):
             return here.p, here.q, here
         return float(p), float(q), start
@@ -320,13 +341,24 @@ class KKTSystem:
         return True, f"KKT point, natural residual {res:.2g}, rho = {rho:.6g}"
 
 
-@lru_cache(maxsize=16)
 def kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
-    """The flat ``(p, q, theta)`` Functions a :class:`KKTSystem` evaluates, once per graph structure.
+    """The flat ``(p, q, theta)`` Functions a :class:`KKTSystem` evaluates, built once per graph structure.
 
-    ``point``: ``(J1, J2, F, JF)`` with ``JF`` row by row; ``costs``:
-    ``(J1, J2, ∂J1/∂p, ∂J2/∂q)``.
+    Parameters
+    ----------
+    graphs : model.CostGraphs
+
+    Returns
+    -------
+    point : casadi.Function
+        ``(J1, J2, F, JF)`` with ``JF`` row by row.
+    costs : casadi.Function
+        ``(J1, J2, ∂J1/∂p, ∂J2/∂q)``.
     """
+    return graphs.derived("kkt_functions", lambda: _build_kkt_functions(graphs))
+
+
+def _build_kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
     sym = graphs.symbol
     p, q, theta = sym.sym("p"), sym.sym("q"), sym.sym("theta", graphs.symbols["theta"].numel())
     args = {"p": p, "q": q, "theta": theta}
@@ -339,7 +371,15 @@ def kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
     return point, costs
 
 
-@lru_cache(maxsize=32)
 def kkt_system(cm: CostModel) -> KKTSystem:
-    """The :class:`KKTSystem` of a cost model, built once (its grid maps are kept)."""
-    return KKTSystem(cm)
+    """The :class:`KKTSystem` of a cost model, built once and kept with it (its grid maps too).
+
+    Parameters
+    ----------
+    cm : model.CostModel
+
+    Returns
+    -------
+    KKTSystem
+    """
+    return cm.derived("kkt_system", lambda: KKTSystem(cm))

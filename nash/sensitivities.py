@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import casadi as ca
@@ -263,12 +262,13 @@ def _partials(game: Game, cm: CostModel, p: float, q: float, names: list[str], s
 
 def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
     """``∂F/∂theta`` and ``(∂J1/∂theta, ∂J2/∂theta)`` (each 2×5) at fixed ``(p, q)``, from the cost graph."""
-    v = BoundFunction(_theta_partials(cm.graphs), cm.theta)(p, q)
+    graphs = cm.graphs
+    f = graphs.derived("theta_partials", lambda: _theta_partials(graphs))
+    v = BoundFunction(graphs.numeric(f), cm.theta)(p, q)
     n = len(COST_PARAMETERS)
     return v[:2 * n].reshape(n, 2).T, v[2 * n:].reshape(2, n)
 
 
-@lru_cache(maxsize=16)
 def _theta_partials(graphs: CostGraphs) -> ca.Function:
     s = graphs.symbols
     dF = ca.jacobian(s["F"], s["theta"])

@@ -47,7 +47,7 @@ import functools
 import math
 import time
 from collections.abc import Sequence
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Any
 
 import casadi as ca
@@ -155,10 +155,18 @@ class EfficiencyNLP:
         return [0.0, 0.0], [1.0, 1.0], [0.0] * ng, [math.inf] * ng
 
 
-@lru_cache(maxsize=16)
 def efficiency_nlp(graphs: CostGraphs) -> EfficiencyNLP:
-    """The :class:`EfficiencyNLP` of a graph structure, built once."""
-    return EfficiencyNLP(graphs)
+    """The :class:`EfficiencyNLP` of a graph structure, built once and kept with the graphs.
+
+    Parameters
+    ----------
+    graphs : model.CostGraphs
+
+    Returns
+    -------
+    EfficiencyNLP
+    """
+    return graphs.derived("efficiency_nlp", lambda: EfficiencyNLP(graphs))
 
 
 def certified_equilibrium(game: Game, equilibrium: Any, sigma: str, truncation: int | None) -> Equilibrium:

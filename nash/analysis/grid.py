@@ -21,7 +21,7 @@ import numpy as np
 
 from model import Game, OptionError, admissible_intervals, cost_model, spectral_radii
 from model.admissible import DENSE_MAX_N
-from model.numeric import NumericFunction, mapped
+from model.numeric import BoundFunction
 
 from ..kkt import kkt_functions
 
@@ -115,7 +115,8 @@ def cost_grid(game: Game, points: int = 101, sigma: str = "exact", truncation: i
         J2 = np.full(P.shape, np.nan)
         k = int(inside.sum())
         if k:
-            costs = NumericFunction(mapped(kkt_functions(cm.graphs)[1], k), cm.theta)
+            graphs = cm.graphs
+            costs = BoundFunction(graphs.numeric(graphs.mapped(kkt_functions(graphs)[1], k)), cm.theta)
             values = costs(P[inside], Q[inside]).reshape(k, 4)
             J1[inside], J2[inside] = values[:, 0], values[:, 1]
     bad = inside & ~(np.isfinite(J1) & np.isfinite(J2))

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import math
 import time
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from model import CostGraphs, Game, OptionError, admissible_intervals, cost_model, spectral_radius
-from model.numeric import BoundFunction, flat_function, mapped, sx_function
+from model.cache import BoundedMemo, Derived
+from model.numeric import BoundFunction, flat_function, sx_function
 
 from ..kkt import IPOPT_DEFAULTS
 from .results import BestResponseResult, Tally
@@ -29,18 +30,25 @@ BR_IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.warm_start_mult_bound_push": 1e-9,
     "calc_lam_p": False,
 }
+#: Scan sizes whose vectorised objective a :class:`PlayerProblem` keeps.
+SCAN_SIZES_KEPT = 16
 
 
-class PlayerGraphs:
-    """One player's objective as ``(x, y, theta)`` Functions and its parametric IPOPT solver.
+class PlayerGraphs(Derived):
+    """One player's objective as ``(x, y, theta)`` Functions and its parametric IPOPT solvers.
 
-    Built once per graph structure (:class:`model.CostGraphs`), player and
-    IPOPT options by :func:`player_graphs`, so that games differing only in
-    their communication costs share them; :class:`PlayerProblem` binds one
-    game's ``theta``.
+    Built once per graph structure (:class:`model.CostGraphs`) and player by
+    :func:`player_graphs` and kept with the graphs, so that games differing
+    only in their communication costs share them; :class:`PlayerProblem`
+    binds one game's ``theta``.
+
+    Parameters
+    ----------
+    graphs : model.CostGraphs
+    player : {1, 2}
     """
 
-    def __init__(self, graphs: CostGraphs, player: int, options: tuple = ()) -> None:
+    def __init__(self, graphs: CostGraphs, player: int) -> None:
         sym = self.symbol = graphs.symbol
         x, y = sym.sym("x"), sym.sym("y")
         theta = sym.sym("theta", graphs.symbols["theta"].numel())
@@ -56,28 +64,56 @@ class PlayerGraphs:
         self.fgh = sx_function(f"fgh{player}", ins, [f, df, d2f], names, ["f", "df", "d2f"])
         self.fgh_flat = flat_function(f"fgh{player}_flat", ins, [f, df, d2f], names)
         self.player = player
+        self.graphs = graphs
         self._nlp_parts = (x, y, theta, f)
-        self._options = dict(options)
 
-    @cached_property
-    def solver(self) -> ca.Function:
-        """IPOPT on ``min f(x; y, theta)/s`` over ``lo ≤ x ≤ hi``, parameters ``(y, s, theta)``; built on first use."""
+    def solver(self, options: tuple = ()) -> ca.Function:
+        """IPOPT on ``min f(x; y, theta)/s`` over ``lo ≤ x ≤ hi``, parameters ``(y, s, theta)``.
+
+        Built on first use for each set of extra options and kept.
+
+        Parameters
+        ----------
+        options : tuple
+            Extra IPOPT options as sorted ``(name, value)`` pairs (:func:`ipopt_options_key`).
+
+        Returns
+        -------
+        casadi.Function
+
+        Raises
+        ------
+        OptionError
+            CasADi or IPOPT rejects an option.
+        """
+        return self.derived(("solver", options), lambda: self._build_solver(dict(options)))
+
+    def _build_solver(self, options: dict[str, Any]) -> ca.Function:
         x, y, theta, f = self._nlp_parts
         # The objective is divided by a parameter s ~ |f| so that IPOPT's tolerance
         # is relative: costs scaled by 1e4 are the same game and must solve the same.
         s = self.symbol.sym("s")
         try:
             return ca.nlpsol(f"br{self.player}", "ipopt", {"x": x, "p": ca.vertcat(y, s, theta), "f": f / s},
-                             {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **self._options})
+                             {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **options})
         except RuntimeError as exc:
             first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
             raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None
 
 
-@lru_cache(maxsize=32)
-def player_graphs(graphs: CostGraphs, player: int, options: tuple = ()) -> PlayerGraphs:
-    """The :class:`PlayerGraphs` of one graph structure and player, built once and cached."""
-    return PlayerGraphs(graphs, player, options)
+def player_graphs(graphs: CostGraphs, player: int) -> PlayerGraphs:
+    """The :class:`PlayerGraphs` of one graph structure and player, built once and kept with the graphs.
+
+    Parameters
+    ----------
+    graphs : model.CostGraphs
+    player : {1, 2}
+
+    Returns
+    -------
+    PlayerGraphs
+    """
+    return graphs.derived(("player_graphs", player), lambda: PlayerGraphs(graphs, player))
 
 
 class PlayerProblem:
@@ -104,12 +140,14 @@ class PlayerProblem:
     ) -> None:
         self.cm = cost_model(game, sigma, truncation)
         self.player = player
-        self.graphs = player_graphs(self.cm.graphs, player, options)
+        self.options = options
+        graphs = self.cm.graphs
+        self.graphs = player_graphs(graphs, player)
         self.f, self.df, self.fgh = self.graphs.f, self.graphs.df, self.graphs.fgh
         # Numeric twins for the hot paths (see model.numeric).
-        self._f = BoundFunction(self.f, self.cm.theta)
-        self._fgh = BoundFunction(self.graphs.fgh_flat, self.cm.theta)
-        self._maps: dict[int, BoundFunction] = {}
+        self._f = BoundFunction(graphs.numeric(self.f), self.cm.theta)
+        self._fgh = BoundFunction(graphs.numeric(self.graphs.fgh_flat), self.cm.theta)
+        self._maps = BoundedMemo(SCAN_SIZES_KEPT)
 
     @cached_property
     def theta(self) -> ca.DM:
@@ -118,7 +156,7 @@ class PlayerProblem:
 
     def ipopt(self, x0: float, y: float, scale: float, lo: float, hi: float) -> tuple[dict, dict]:
         """IPOPT from ``x0`` on ``[lo, hi]`` against ``y``, objective divided by ``scale``: ``(solution, stats)``."""
-        solver = self.graphs.solver
+        solver = self.graphs.solver(self.options)
         sol = solver(x0=x0, p=ca.vertcat(y, scale, self.theta), lbx=lo, ubx=hi)
         return sol, solver.stats()
 
@@ -129,9 +167,8 @@ class PlayerProblem:
     def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
         """``f`` at every point of ``xs`` in one vectorised evaluation."""
         n = len(xs)
-        fm = self._maps.get(n)
-        if fm is None:
-            fm = self._maps[n] = BoundFunction(mapped(self.f, n), self.cm.theta)
+        graphs = self.cm.graphs
+        fm = self._maps.get(n, lambda: BoundFunction(graphs.numeric(graphs.mapped(self.f, n)), self.cm.theta))
         return fm(xs, y)
 
     def value(self, x: float, y: float) -> float:
@@ -168,16 +205,29 @@ class PlayerProblem:
         )
 
 
-@lru_cache(maxsize=64)
 def player_problem(
     game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
 ) -> PlayerProblem:
-    """The :class:`PlayerProblem` of ``player``, built once and cached.
+    """The :class:`PlayerProblem` of ``player``, built once and kept with the game's cost model.
 
-    ``options`` are extra IPOPT options as a sorted tuple of pairs
-    (:func:`ipopt_options_key`).
+    Parameters
+    ----------
+    game : Game
+    sigma : str
+        A concrete Σ∞ backend name (resolved, not ``"auto"``).
+    truncation : int, optional
+        ``t_p`` of the truncated backend.
+    player : {1, 2}
+    options : tuple
+        Extra IPOPT options as a sorted tuple of pairs (:func:`ipopt_options_key`).
+
+    Returns
+    -------
+    PlayerProblem
     """
-    return PlayerProblem(game, sigma, truncation, player, options)
+    cm = cost_model(game, sigma, truncation)
+    return cm.derived(("player_problem", player, options),
+                      lambda: PlayerProblem(game, sigma, truncation, player, options))
 
 
 def ipopt_options_key(options: Any) -> tuple:

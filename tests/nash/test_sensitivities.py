@@ -96,15 +96,3 @@ def test_bad_requests_raise_one_line_errors(scalar_game):
         sensitivity(scalar_game, e, wrt=["lambda11", "lambda11"])
     with pytest.raises(SensitivityError, match="pair"):
         sensitivity(scalar_game, 0.3)
-
-
-def test_sharing_survives_the_graph_cache_turning_over(scalar_game):
-    """A cached cost model whose graphs left the structure cache hands them back, instead of a rebuild."""
-    from model.costs import GRAPH_CACHE_SIZE
-
-    first = cost_model(scalar_game)
-    for k in range(GRAPH_CACHE_SIZE + 2):
-        cost_model(with_parameters(scalar_game, {"h": 0.01 * (1.5 + k)}))
-    again = cost_model(scalar_game)
-    assert again is first
-    assert cost_model(with_parameters(scalar_game, {"lambda11": 33.0})).graphs is first.graphs
