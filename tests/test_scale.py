@@ -33,7 +33,7 @@ def test_cli_certifies_the_n30_formation_game_and_names_the_backend(capsys):
 @pytest.mark.parametrize("method, options", [("mcp-newton", {}), ("iterative", {}), ("exhaustive", {"grid": 11})])
 def test_every_exact_method_finds_the_reference_equilibrium_with_the_structured_backend(scalar_game, method,
                                                                                          options):
-    res = solve(scalar_game, method, "structured", **options)
+    res = solve(scalar_game, method, "structured", options=options)
     assert res.sigma == "structured" and res.sigma_choice == "requested"
     (e,) = res.equilibria
     np.testing.assert_allclose((e.p, e.q), reference_equilibrium(scalar_game), atol=EQUILIBRIUM_ATOL)

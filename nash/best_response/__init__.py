@@ -44,15 +44,20 @@ the baseline, with the derivative of the cost itself,
 its own cost; see :mod:`model.costs`).
 """
 
-from .dispatch import BR_METHODS, best_response, check_player
+from .base import BestResponseMethod
+from .dispatch import best_response, check_player
 from .pgd import projected_gradient
 from .problem import PlayerProblem, ipopt_options_key, player_problem
+from .registry import BEST_RESPONSE_METHODS, BR_METHODS, DEFAULT_BR_METHOD, make_best_response_method
 from .results import BestResponseResult, Tally
 from .scan import DEFAULT_SCAN, global_best_response
 
 __all__ = [
+    "BEST_RESPONSE_METHODS",
     "BR_METHODS",
+    "DEFAULT_BR_METHOD",
     "DEFAULT_SCAN",
+    "BestResponseMethod",
     "BestResponseResult",
     "PlayerProblem",
     "Tally",
@@ -60,6 +65,7 @@ __all__ = [
     "check_player",
     "global_best_response",
     "ipopt_options_key",
+    "make_best_response_method",
     "player_problem",
     "projected_gradient",
 ]

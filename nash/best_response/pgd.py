@@ -13,10 +13,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from ..options import integer_option, positive_option, probability_option
+from .base import BestResponseMethod
 from .problem import PlayerProblem
 from .results import BestResponseResult, Tally
 
-__all__ = ["pgd_best_response", "projected_gradient"]
+__all__ = ["ProjectedGradient", "pgd_best_response", "projected_gradient"]
+
+#: The paper's step and stopping tolerance of Algorithm 1.
+PAPER_ETA = PAPER_KAPPA = 1e-4
+#: Steps of one run of Algorithm 1 at most.
+PGD_MAX_STEPS = 100_000
 
 
 def projected_gradient(
@@ -72,3 +79,20 @@ def pgd_best_response(
                 "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
         multiplier=mult, active_bound=active, interval=None, edge=None,
     )
+
+
+class ProjectedGradient(BestResponseMethod):
+    """``"pgd"``: the paper's Algorithm 1 from ``x0``, the baseline; its answers are not verified as global."""
+
+    name = "pgd"
+    summary = "the paper's Algorithm 1: projected gradient steps, a local stationary point"
+    options = (
+        probability_option("x0", 0.5, "the start"),
+        positive_option("eta", PAPER_ETA, "the step"),
+        positive_option("kappa", PAPER_KAPPA, "stop when a step moves at most this much"),
+        integer_option("max_iter", PGD_MAX_STEPS, 1, "steps at most"),
+    )
+
+    def run(self, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
+        o = self.settings
+        return pgd_best_response(problem, y, o["x0"], o["eta"], o["kappa"], o["max_iter"], t0)

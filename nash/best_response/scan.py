@@ -8,14 +8,18 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
-from .problem import PlayerProblem
+from model.cache import memoized
+
+from ..options import MethodOption, integer_option
+from .base import BestResponseMethod
+from .problem import PlayerProblem, ipopt_options_key
 from .results import BestResponseResult, Tally
 
-__all__ = ["DEFAULT_SCAN", "NEWTON_MAX_ITER", "POLISHED_CANDIDATES", "SCAN_RTOL", "global_best_response"]
+__all__ = ["DEFAULT_SCAN", "NEWTON_MAX_ITER", "POLISHED_CANDIDATES", "SCAN_RTOL", "IpoptPolish", "NewtonPolish",
+           "global_best_response"]
 
 #: Points of the coarse scan on each admissible interval.
 DEFAULT_SCAN = 41
@@ -51,7 +55,7 @@ def _scan_points(lo: float, hi: float, n: int, d_edge_lo: bool, d_edge_hi: bool)
     return np.minimum(np.maximum(xs, lo), hi)
 
 
-@lru_cache(maxsize=64)
+@memoized(64)
 def _unit_scan(n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
     """The scan's points on ``[0, 1]``: ``n`` uniform ones and the geometric approaches to the edges of D."""
     parts = [np.linspace(0.0, 1.0, n)]
@@ -275,3 +279,40 @@ def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseR
         message=f"global best response on the admissible interval ({how})",
         multiplier=lam if active else 0.0, active_bound=active, interval=(seg.lo, seg.hi), edge=None,
     )
+
+
+_SCAN_OPTION = integer_option("scan", DEFAULT_SCAN, 3, "points of the coarse scan per admissible interval")
+
+
+class NewtonPolish(BestResponseMethod):
+    """``"newton"``: the global scan, its best brackets refined by a safeguarded Newton iteration.
+
+    About ten times cheaper than the IPOPT polish for the same bracket; the
+    certificates use it.  The scan is what makes the answer global.
+    """
+
+    name = "newton"
+    summary = "global: exact admissible intervals, a vectorised scan, a safeguarded Newton polish"
+    options = (_SCAN_OPTION,)
+
+    def run(self, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
+        return global_best_response(problem, y, self.name, self.settings["scan"], t0)
+
+
+class IpoptPolish(NewtonPolish):
+    """``"ipopt"`` (default): the global scan, its best brackets polished by IPOPT as a box-constrained NLP.
+
+    Where IPOPT stalls (valleys 1e-3 wide next to the edge of D) the Newton
+    refinement of the same bracket takes over, and the status says so.
+    """
+
+    name = "ipopt"
+    summary = "global: exact admissible intervals, a vectorised scan, an IPOPT polish (default)"
+    options = (
+        _SCAN_OPTION,
+        MethodOption("ipopt_options", (), lambda n, v: ipopt_options_key(v),
+                     "IPOPT options merged over the package's defaults (a solver is built once per distinct set)"),
+    )
+
+    def ipopt_options(self) -> tuple:
+        return self.settings["ipopt_options"]

@@ -6,8 +6,17 @@ import argparse
 
 from model import OptionError, load_game
 
-from ..best_response import BR_METHODS, best_response
-from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, print_json, prob_arg
+from ..best_response import best_response
+from ..best_response.registry import BR_METHODS
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    add_backend_args,
+    backend_choice,
+    method_option,
+    print_json,
+    prob_arg,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -26,6 +35,9 @@ def add_parser(sub) -> None:
                    help="the opponent's probability of not transmitting")
     b.add_argument("--method", default="ipopt", help=f"one of {', '.join(BR_METHODS)} (default ipopt)")
     add_backend_args(b)
+    b.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", type=method_option,
+                   help="one of the method's own options, repeatable: ipopt and newton scan; pgd x0, eta, kappa, "
+                        "max_iter")
     b.add_argument("--json", action="store_true", help="machine-readable output")
     b.set_defaults(run=run)
 
@@ -35,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         raise OptionError(f"--method must be one of {list(BR_METHODS)}, got {args.method!r}")
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
-    r = best_response(game, args.player, args.against, args.method, sigma, truncation)
+    r = best_response(game, args.player, args.against, args.method, sigma, truncation, options=dict(args.option))
     status = EXIT_OK if r.success else EXIT_NO_ANSWER
     if args.json:
         print_json(r.to_dict())

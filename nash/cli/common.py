@@ -39,6 +39,7 @@ __all__ = [
     "int_arg",
     "join_negative_numbers",
     "jsonable",
+    "method_option",
     "nonnegative_int_arg",
     "positive_float_arg",
     "positive_int_arg",
@@ -133,6 +134,21 @@ def positive_int_arg(name: str):
 def nonnegative_int_arg(name: str):
     """argparse type: an integer ``>= 0``."""
     return _int_arg(name, 0)
+
+
+def method_option(text: str) -> tuple[str, int | float]:
+    """argparse type: ``NAME=VALUE`` with a number as the value (an integer when written as one)."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"--option must be NAME=VALUE, got {text!r}")
+    try:
+        number: int | float = int(value)
+    except ValueError:
+        try:
+            number = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--option {name} must be a number, got {value!r}") from None
+    return name.strip(), number
 
 
 def fmt_matrix(M: np.ndarray, indent: str = "    ") -> str:

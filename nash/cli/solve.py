@@ -6,7 +6,8 @@ import argparse
 
 from model import OptionError, load_game
 
-from ..equilibrium import METHODS, solve
+from ..equilibrium import solve
+from ..equilibrium.registry import METHODS
 from ..equilibrium.screening import SCREEN_GRID
 from .common import (
     EXIT_NO_ANSWER,
@@ -14,6 +15,7 @@ from .common import (
     add_backend_args,
     backend_choice,
     int_arg,
+    method_option,
     nonnegative_int_arg,
     positive_int_arg,
     print_json,
@@ -33,6 +35,9 @@ def add_parser(sub) -> None:
     s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed of random starts (default 0)")
     s.add_argument("--screen", type=int_arg("--screen", 3), default=SCREEN_GRID,
                    help=f"points per axis of the start-point screening grid (default {SCREEN_GRID})")
+    s.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", type=method_option,
+                   help="one of the method's own options, repeatable: mcp-newton max_iter, eps0; iterative tol, "
+                        "max_iter; exhaustive grid; pgd eta, kappa, epsilon, max_iter (see the solvers page)")
     s.add_argument("--runs", action="store_true", help="include every start's run in the JSON")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
@@ -43,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
         raise OptionError(f"--method must be one of {list(METHODS)}, got {args.method!r}")
     sigma, truncation = backend_choice(args, "truncated" if args.method == "pgd" else "auto")
     game = load_game(args.game)
-    res = solve(game, args.method, sigma, truncation, starts=args.starts, seed=args.seed, screen=args.screen)
+    res = solve(game, args.method, sigma, truncation, options=dict(args.option), starts=args.starts, seed=args.seed,
+                screen=args.screen)
     status = EXIT_OK if res.success else EXIT_NO_ANSWER
     if args.json:
         d = res.to_dict()

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..certificate import Certificate
-from ..equilibrium import METHODS
+from ..equilibrium.registry import METHODS
 from ..output import OutputError, check_output_path
 
 __all__ = [

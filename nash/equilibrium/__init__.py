@@ -31,13 +31,34 @@ inside.  The methods:
     ``η = ε = κ = 1e-4``, random starts.  Its answers are approximate by
     construction.
 
-One module a method (:mod:`.mcp`, :mod:`.newton`, :mod:`.iterative`,
-:mod:`.exhaustive`, :mod:`.pgd`); start points in :mod:`.screening`; result
-types in :mod:`.results`; :func:`solve` (:mod:`.dispatch`) validates, runs,
-certifies every candidate and summarises.
+Each method is a subclass of :class:`~.base.EquilibriumMethod` in its own
+module (:mod:`.mcp`, :mod:`.newton`, :mod:`.iterative`, :mod:`.exhaustive`,
+:mod:`.pgd`), listed by name in :mod:`.registry`; its own options are passed
+as ``solve(..., options={...})``.  Start points are chosen in
+:mod:`.screening`; result types are in :mod:`.results`; :func:`solve`
+(:mod:`.dispatch`) validates, runs the method, certifies every candidate and
+summarises.
 """
 
+from .base import EquilibriumMethod, MethodRuns, SolveContext
 from .dispatch import solve
-from .results import DEDUP_TOL, METHODS, Equilibrium, Run, SolveResult, dedupe, pareto_front
+from .registry import DEFAULT_METHOD, EQUILIBRIUM_METHODS, METHODS, make_method, method_class
+from .results import DEDUP_TOL, Equilibrium, Run, SolveResult, dedupe, pareto_front
 
-__all__ = ["DEDUP_TOL", "METHODS", "Equilibrium", "Run", "SolveResult", "dedupe", "pareto_front", "solve"]
+__all__ = [
+    "DEDUP_TOL",
+    "DEFAULT_METHOD",
+    "EQUILIBRIUM_METHODS",
+    "METHODS",
+    "Equilibrium",
+    "EquilibriumMethod",
+    "MethodRuns",
+    "Run",
+    "SolveContext",
+    "SolveResult",
+    "dedupe",
+    "make_method",
+    "method_class",
+    "pareto_front",
+    "solve",
+]

@@ -12,17 +12,23 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
 from model import Game, InadmissibleError
 
-from ..best_response import best_response
+from ..best_response import best_response, player_problem
 from ..kkt import KKTSystem
-from .newton import run_newton
+from ..options import integer_option
+from .base import EquilibriumMethod, MethodRuns, SolveContext
+from .newton import fischer_burmeister, run_newton
 from .results import Run
 
-__all__ = ["crossing_candidates", "run_exhaustive"]
+__all__ = ["ExhaustiveMethod", "crossing_candidates", "run_exhaustive"]
+
+#: Grid points per axis of ``"exhaustive"`` (the paper's step ``ε = 1/(grid − 1)``).
+EXHAUSTIVE_GRID = 51
 
 
 def crossing_candidates(
@@ -75,6 +81,43 @@ def crossing_candidates(
 
 
 def run_exhaustive(game: Game, sigma: str, truncation: int | None, system: KKTSystem, grid: int) -> list[Run]:
-    """The grid run, then one Newton run from each crossing candidate."""
+    """The grid run, then one Newton run from each crossing candidate.
+
+    Parameters
+    ----------
+    game : Game
+    sigma : str
+        Concrete Σ∞ backend.
+    truncation : int or None
+    system : KKTSystem
+    grid : int
+        Grid points per axis.
+
+    Returns
+    -------
+    list of Run
+        The grid run first.
+    """
     grid_run, candidates = crossing_candidates(game, sigma, truncation, grid, 1.0 / (grid - 1))
     return [grid_run] + [run_newton(system, c) for c in candidates]
+
+
+class ExhaustiveMethod(EquilibriumMethod):
+    """``"exhaustive"``: the paper's Algorithm 2; takes no starts (the grid is its search)."""
+
+    name = "exhaustive"
+    summary = "the paper's Algorithm 2: best-response curves on a grid, crossings polished by Newton"
+    options = (integer_option("grid", EXHAUSTIVE_GRID, 3, "grid points per axis (the paper's step 1/(grid - 1))"),)
+
+    def prepare(self, context: SolveContext) -> None:
+        fischer_burmeister(context.system.cm.graphs)
+        for player in (1, 2):
+            player_problem(context.game, context.sigma, context.truncation, player).graphs.solver()
+
+    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+        return run_newton(context.system, start)
+
+    def runs(self, context: SolveContext) -> MethodRuns:
+        grid = self.settings["grid"]
+        runs = run_exhaustive(context.game, context.sigma, context.truncation, context.system, grid)
+        return MethodRuns(runs, {"seed": context.seed, "grid": grid, "crossing_tol": 1.0 / (grid - 1)})

@@ -12,15 +12,22 @@ contract; where they cycle it reports that it did not converge.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from model import Game, InadmissibleError
 
-from ..best_response import best_response
+from ..best_response import best_response, player_problem
+from ..options import integer_option, positive_option
+from .base import EquilibriumMethod, SolveContext
 from .results import Run
 
-__all__ = ["Reply", "iterate_best_responses", "run_iterative"]
+__all__ = ["IterativeMethod", "Reply", "iterate_best_responses", "run_iterative"]
+
+#: Both best responses moving at most this much ends ``"iterative"``.
+ITERATIVE_TOL = 1e-10
+#: Rounds of best responses of one ``"iterative"`` run.
+ITERATIVE_MAX_ITER = 200
 
 #: A best response of one player: ``reply(opponent, own_previous)`` returning an
 #: object with ``x, success, status, message, nit, nfev, ngev`` (as
@@ -31,7 +38,21 @@ Reply = Callable[[float, float], Any]
 def iterate_best_responses(
     reply1: Reply, reply2: Reply, start: tuple[float, float], tol: float, max_iter: int
 ) -> Run:
-    """Alternate ``p ← reply1(q, p)`` and ``q ← reply2(p, q)`` until both move at most ``tol``."""
+    """Alternate ``p ← reply1(q, p)`` and ``q ← reply2(p, q)`` until both move at most ``tol``.
+
+    Parameters
+    ----------
+    reply1, reply2 : callable
+        Each player's best response (see :data:`Reply`).
+    start : (float, float)
+    tol : float
+    max_iter : int
+        Rounds at most.
+
+    Returns
+    -------
+    Run
+    """
     t0 = time.perf_counter()
     p, q = start
     nit = nfev = ngev = 0
@@ -64,7 +85,24 @@ def iterate_best_responses(
 def run_iterative(
     game: Game, sigma: str, truncation: int | None, start: tuple[float, float], tol: float, max_iter: int
 ) -> Run:
-    """Algorithm 3 with global best responses (scan + IPOPT)."""
+    """Algorithm 3 with global best responses (scan + IPOPT).
+
+    Parameters
+    ----------
+    game : Game
+    sigma : str
+        Concrete Σ∞ backend.
+    truncation : int or None
+    start : (float, float)
+    tol : float
+        Both best responses moving at most this much ends the run.
+    max_iter : int
+        Rounds at most.
+
+    Returns
+    -------
+    Run
+    """
     def reply1(q: float, _p: float):
         return best_response(game, 1, q, "ipopt", sigma, truncation)
 
@@ -72,3 +110,22 @@ def run_iterative(
         return best_response(game, 2, p, "ipopt", sigma, truncation)
 
     return iterate_best_responses(reply1, reply2, start, tol, max_iter)
+
+
+class IterativeMethod(EquilibriumMethod):
+    """``"iterative"``: the paper's Algorithm 3 with global best responses (scan + IPOPT)."""
+
+    name = "iterative"
+    summary = "the paper's Algorithm 3: alternating global best responses"
+    options = (
+        positive_option("tol", ITERATIVE_TOL, "both best responses moving at most this much ends a run"),
+        integer_option("max_iter", ITERATIVE_MAX_ITER, 1, "rounds of best responses per start"),
+    )
+
+    def prepare(self, context: SolveContext) -> None:
+        for player in (1, 2):
+            player_problem(context.game, context.sigma, context.truncation, player).graphs.solver()
+
+    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+        return run_iterative(context.game, context.sigma, context.truncation, start, self.settings["tol"],
+                             self.settings["max_iter"])

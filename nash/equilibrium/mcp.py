@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Any
 
 import casadi as ca
@@ -42,9 +42,11 @@ from model import CostGraphs
 from model.numeric import small_cse
 
 from ..kkt import IPOPT_DEFAULTS, KKTSystem
+from .base import EquilibriumMethod, SolveContext
+from .newton import run_newton
 from .results import DEDUP_TOL, Run
 
-__all__ = ["McpSolver", "mcp_solver", "run_mcp"]
+__all__ = ["McpMethod", "McpSolver", "mcp_solver", "run_mcp"]
 
 
 #: IPOPT from a start that is not known to be close: a moderate barrier start and a
@@ -127,10 +129,19 @@ class McpSolver:
         return ca.nlpsol("mcp_warm", "ipopt", self._nlp, {**self._common, **WARM_OPTIONS})
 
 
-@lru_cache(maxsize=16)
 def mcp_solver(graphs: CostGraphs) -> McpSolver:
-    """The :class:`McpSolver` of a graph structure, built once (its parameters are ``(s, theta)``)."""
-    return McpSolver(graphs)
+    """The :class:`McpSolver` of a graph structure, built once and kept with the graphs.
+
+    Parameters
+    ----------
+    graphs : model.CostGraphs
+
+    Returns
+    -------
+    McpSolver
+        Its solvers' parameters are ``(s, theta)``.
+    """
+    return graphs.derived("mcp_solver", lambda: McpSolver(graphs))
 
 
 def run_mcp(system: KKTSystem, start: tuple[float, float],
@@ -175,3 +186,29 @@ def run_mcp(system: KKTSystem, start: tuple[float, float],
     p, q, point = system.polish(float(z[0]), float(z[1]))
     ok, message = system.accept(p, q, bool(st["success"]), status, point)
     return Run(start, p, q, ok, status, message, nit, nfev, ngev, time.perf_counter() - t0)
+
+
+class McpMethod(EquilibriumMethod):
+    """``"mcp"``: the stacked KKT conditions as one complementarity problem, solved by IPOPT.
+
+    A start IPOPT does not solve (near the edge of ``D`` it can be drawn past
+    it) is solved again by the damped Newton method of ``"mcp-newton"`` from
+    the same start, which keeps every iterate inside ``D``; the run says so.
+    """
+
+    name = "mcp"
+    summary = "both players' KKT conditions as one complementarity problem, solved by IPOPT (default)"
+
+    def prepare(self, context: SolveContext) -> None:
+        # The warm solver serves most starts; the robust one is built when a start needs it.
+        _ = mcp_solver(context.system.cm.graphs).warm
+
+    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+        system = context.system
+        r = run_mcp(system, start, known)
+        if r.success:
+            return r
+        n = run_newton(system, start)
+        return Run(start, n.p, n.q, n.success, f"{r.status} -> newton {n.status}",
+                   f"IPOPT: {r.message}; Newton (smoothed Fischer-Burmeister) from the same start: {n.message}",
+                   r.nit + n.nit, r.nfev + n.nfev, r.ngev + n.ngev, r.wall_time_s + n.wall_time_s)

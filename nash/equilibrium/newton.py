@@ -15,7 +15,7 @@ superlinear once close.  The end point is finished on its active set by
 from __future__ import annotations
 
 import time
-from functools import lru_cache
+from collections.abc import Sequence
 
 import casadi as ca
 import numpy as np
@@ -24,14 +24,47 @@ from model import CostGraphs
 from model.numeric import sx_function
 
 from ..kkt import KKT_TOL, KKTSystem
+from ..options import integer_option, positive_option
+from .base import EquilibriumMethod, SolveContext
 from .results import Run
 
-__all__ = ["fischer_burmeister", "run_newton"]
+__all__ = ["NewtonMethod", "fischer_burmeister", "run_newton"]
+
+#: Newton steps of one run.
+NEWTON_MAX_ITER = 100
+#: Initial smoothing of the Fischer–Burmeister function (it shrinks with the residual).
+NEWTON_EPS0 = 1e-2
+#: Converged when the unsmoothed residual is below this, relative to the size of ``F`` ...
+NEWTON_RESIDUAL_RTOL = 1e-13
+#: ... and the smoothing below this, likewise: the precision floor.
+NEWTON_SMOOTHING_FLOOR = 1e-12
+#: The backtracking gives up below this step length.
+NEWTON_MIN_STEP = 1e-8
+#: Sufficient decrease of the backtracking (Armijo's constant).
+NEWTON_ARMIJO = 1e-4
+#: A decrease within this of the size of ``F`` is rounding and accepted.
+NEWTON_ROUNDING = 1e-15
+#: Each step shrinks the smoothing to at most this fraction of its last value.
+NEWTON_SMOOTHING_RATE = 0.2
 
 
-@lru_cache(maxsize=16)
 def fischer_burmeister(graphs: CostGraphs) -> ca.Function:
-    """``(x, eps, theta) -> (R, JR)``: the smoothed box Fischer–Burmeister residual and its Jacobian."""
+    """``(x, eps, theta) -> (R, JR)``: the smoothed box Fischer–Burmeister residual and its Jacobian.
+
+    Built once per graph structure and kept with the graphs.
+
+    Parameters
+    ----------
+    graphs : model.CostGraphs
+
+    Returns
+    -------
+    casadi.Function
+    """
+    return graphs.derived("fischer_burmeister", lambda: _build_fischer_burmeister(graphs))
+
+
+def _build_fischer_burmeister(graphs: CostGraphs) -> ca.Function:
     sym = graphs.symbol
     x = sym.sym("x", 2)
     eps = sym.sym("eps")
@@ -46,9 +79,23 @@ def fischer_burmeister(graphs: CostGraphs) -> ca.Function:
 
 
 def run_newton(
-    system: KKTSystem, start: tuple[float, float], max_iter: int = 100, eps0: float = 1e-2
+    system: KKTSystem, start: tuple[float, float], max_iter: int = NEWTON_MAX_ITER, eps0: float = NEWTON_EPS0
 ) -> Run:
-    """Damped, projected Newton on the smoothed Fischer–Burmeister system from ``start``."""
+    """Damped, projected Newton on the smoothed Fischer–Burmeister system from ``start``.
+
+    Parameters
+    ----------
+    system : KKTSystem
+    start : (float, float)
+    max_iter : int
+        Newton steps at most.
+    eps0 : float
+        Initial smoothing.
+
+    Returns
+    -------
+    Run
+    """
     t0 = time.perf_counter()
     fb = fischer_burmeister(system.cm.graphs)
     theta = system.cm.theta
@@ -71,7 +118,7 @@ def run_newton(
         R, JR = residual(x, eps)
         R0 = residual(x, 0.0)[0]
         scale = max(1.0, float(np.max(np.abs(system.F(x[0], x[1])))))
-        if np.max(np.abs(R0)) <= 1e-13 * scale and eps <= 1e-12 * scale:
+        if np.max(np.abs(R0)) <= NEWTON_RESIDUAL_RTOL * scale and eps <= NEWTON_SMOOTHING_FLOOR * scale:
             status, message = "converged", "Fischer-Burmeister residual at rounding level"
             break
         try:
@@ -85,16 +132,17 @@ def run_newton(
         # Backtracking on the smoothed residual, staying in the box and in D.
         t = 1.0
         norm = np.linalg.norm(R)
-        while t > 1e-8:
+        while t > NEWTON_MIN_STEP:
             xn = np.clip(x + t * step, 0.0, 1.0)
             if admissible(xn):
                 Rn = residual(xn, eps)[0]
-                if np.all(np.isfinite(Rn)) and np.linalg.norm(Rn) <= (1 - 1e-4 * t) * norm + 1e-15 * scale:
+                if (np.all(np.isfinite(Rn))
+                        and np.linalg.norm(Rn) <= (1 - NEWTON_ARMIJO * t) * norm + NEWTON_ROUNDING * scale):
                     break
             t *= 0.5
         else:
             # No decrease: either at the precision floor (accept) or stuck.
-            if eps <= 1e-12 * scale and system.natural_residual(x[0], x[1]) <= KKT_TOL:
+            if eps <= NEWTON_SMOOTHING_FLOOR * scale and system.natural_residual(x[0], x[1]) <= KKT_TOL:
                 status, message = "converged", "no further decrease at the precision floor"
             else:
                 status, message = ("line_search_failed",
@@ -103,7 +151,7 @@ def run_newton(
         x = xn
         # Shrink the smoothing with the true residual (superlinear once close).
         r0 = float(np.max(np.abs(residual(x, 0.0)[0])))
-        eps = min(0.2 * eps, r0)
+        eps = min(NEWTON_SMOOTHING_RATE * eps, r0)
     p, q, point = system.polish(float(x[0]), float(x[1]))
     if status != "converged" and point.residual <= KKT_TOL:
         # Degenerate complementarity slows Newton down; the active-set polish finished it.
@@ -113,3 +161,20 @@ def run_newton(
     else:
         ok = False
     return Run(start, p, q, ok, status, message, k, nfev, nfev, time.perf_counter() - t0)
+
+
+class NewtonMethod(EquilibriumMethod):
+    """``"mcp-newton"``: the complementarity problem as a smoothed square system, damped projected Newton."""
+
+    name = "mcp-newton"
+    summary = "the same complementarity problem, Billups' smoothed Fischer-Burmeister form, damped Newton"
+    options = (
+        integer_option("max_iter", NEWTON_MAX_ITER, 1, "Newton steps per start"),
+        positive_option("eps0", NEWTON_EPS0, "initial smoothing of the Fischer-Burmeister function"),
+    )
+
+    def prepare(self, context: SolveContext) -> None:
+        fischer_burmeister(context.system.cm.graphs)
+
+    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+        return run_newton(context.system, start, **self.settings)

@@ -13,7 +13,6 @@ from ..certificate import Certificate
 
 __all__ = [
     "DEDUP_TOL",
-    "METHODS",
     "PGD_DEDUP_TOL",
     "Equilibrium",
     "Run",
@@ -21,8 +20,6 @@ __all__ = [
     "dedupe",
     "pareto_front",
 ]
-
-METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "pgd")
 
 #: Two candidates closer than this (max-norm in (p, q)) are the same equilibrium.
 DEDUP_TOL = 1e-6

@@ -151,7 +151,7 @@ def test_no_admissible_point_is_no_best_response(method):
 
 
 def test_ipopt_failure_is_recorded_and_the_bracket_refined_by_newton(scalar_game):
-    br = best_response(scalar_game, 1, 0.5, ipopt_options={"ipopt.max_iter": 1})
+    br = best_response(scalar_game, 1, 0.5, options={"ipopt_options": {"ipopt.max_iter": 1}})
     assert br.status.startswith("Maximum_Iterations_Exceeded -> newton")
     want = reference(scalar_game).best_response(1, 0.5)
     assert br.success and abs(br.x - want.x) <= 1e-7
@@ -213,7 +213,7 @@ def test_steep_best_responses_near_the_edge_of_the_box_are_found(kwargs, against
 
 def test_pgd_best_response_stops_when_the_gradient_is_below_one(scalar_game):
     """Alg. 1 with eta = kappa = 1e-4 stops once eta |grad| <= kappa."""
-    br = best_response(scalar_game, 1, 0.5, method="pgd", x0=0.9)
+    br = best_response(scalar_game, 1, 0.5, method="pgd", options={"x0": 0.9})
     assert br.success and br.status == "converged" and br.method == "pgd"
     grad = reference(scalar_game).own_derivative(1, br.x, 0.5)
     assert abs(grad) <= 1.0 + 1e-6
@@ -222,7 +222,7 @@ def test_pgd_best_response_stops_when_the_gradient_is_below_one(scalar_game):
 
 
 def test_pgd_best_response_reports_max_iter(scalar_game):
-    br = best_response(scalar_game, 1, 0.5, method="pgd", x0=0.5, max_iter=1)
+    br = best_response(scalar_game, 1, 0.5, method="pgd", options={"x0": 0.5, "max_iter": 1})
     assert not br.success and br.status == "max_iter"
     assert "no convergence" in br.message
 
@@ -231,7 +231,7 @@ def test_pgd_best_response_that_leaves_the_admissible_set_is_reported():
     """With lambda11 = 2000 the gradient steps from p = 0.85 overshoot the edge (p ~ 0.9) to
     the box bound p = 1, outside D, where the cost formula means nothing."""
     game = Game(**scalar_kwargs(lambda11=2000.0))
-    br = best_response(game, 1, 0.5, method="pgd", x0=0.85, eta=1e-3)
+    br = best_response(game, 1, 0.5, method="pgd", options={"x0": 0.85, "eta": 1e-3})
     assert not br.success and br.status == "left_admissible_set"
     assert "left the admissible set" in br.message
     assert reference(game).rho(br.x, 0.5) >= 1
@@ -244,7 +244,7 @@ def test_result_dict_and_text(scalar_game):
     json.dumps(d)
     assert d["success"] is True and d["player"] == 2 and d["interval"] == list(br.interval)
     assert "best response q =" in br.format()
-    fail = best_response(scalar_game, 1, 0.5, method="pgd", max_iter=1)
+    fail = best_response(scalar_game, 1, 0.5, method="pgd", options={"max_iter": 1})
     assert "FAILED (max_iter)" in fail.format()
 
 
@@ -286,5 +286,18 @@ def test_player_must_be_one_or_two(scalar_game, player):
     ({"ipopt_options": {"ipopt.no_such_option": 1}}, OptionError, "ipopt_options were rejected"),
 ])
 def test_bad_options_are_rejected_naming_the_option(scalar_game, kwargs, error, match):
+    # The method's own options go in options=; the rest are arguments of best_response.
+    own = {k: v for k, v in kwargs.items() if k not in ("method", "sigma", "truncation")}
+    args = {k: v for k, v in kwargs.items() if k in ("method", "sigma", "truncation")}
     with pytest.raises(error, match=match):
-        best_response(scalar_game, 1, 0.5, **kwargs)
+        best_response(scalar_game, 1, 0.5, **args, options=own or None)
+
+
+@pytest.mark.parametrize("method, options, match", [
+    ("ipopt", {"x0": 0.5}, "method 'ipopt' has no option 'x0'; its options: scan, ipopt_options"),
+    ("newton", {"ipopt_options": {}}, "method 'newton' has no option 'ipopt_options'; its options: scan"),
+    ("pgd", {"scan": 41}, "method 'pgd' has no option 'scan'; its options: x0, eta, kappa, max_iter"),
+])
+def test_an_option_of_another_method_is_refused_listing_the_methods_own(scalar_game, method, options, match):
+    with pytest.raises(OptionError, match=match):
+        best_response(scalar_game, 1, 0.5, method, options=options)

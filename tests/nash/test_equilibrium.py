@@ -158,13 +158,13 @@ def test_pgd_lands_near_the_equilibrium_but_is_not_certified(scalar_game):
 
 
 def test_pgd_that_never_converges_is_no_success(scalar_game):
-    res = solve(scalar_game, "pgd", starts=2, max_iter=1)
+    res = solve(scalar_game, "pgd", starts=2, options={"max_iter": 1})
     assert not res.success and not res.equilibria
     assert res.runs and not any(r.success for r in res.runs)
 
 
 def test_iterative_that_runs_out_of_rounds_is_no_success(scalar_game):
-    res = solve(scalar_game, "iterative", max_iter=1)
+    res = solve(scalar_game, "iterative", options={"max_iter": 1})
     assert not res.success and not res.equilibria and "no equilibrium found" in res.message
 
 
@@ -253,14 +253,19 @@ def test_pareto_dominance(scalar_game):
     ({"sigma": "dense"}, r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\]"),
     ({"truncation": 25}, "truncation applies only to sigma='truncated'"),
     ({"sigma": "truncated", "truncation": 0}, "truncation must be an integer >= 1"),
-    ({"starts": 0}, "starts must be >= 1"),
+    ({"starts": 0}, "starts must be an integer >= 1"),
+    ({"method": "pgd", "starts": 0}, "starts must be an integer >= 1"),
     ({"seed": -1}, "seed must be an integer >= 0"),
-    ({"tol": 0.0}, "tol must be a positive number"),
-    ({"max_iter": 0}, "max_iter must be an integer >= 1"),
-    ({"grid": 2}, "grid must be an integer >= 3"),
-    ({"eta": -1.0}, "eta must be a positive number"),
-    ({"kappa": "x"}, "kappa must be a positive number"),
-    ({"epsilon": float("inf")}, "epsilon must be a positive number"),
+    ({"method": "iterative", "options": {"tol": 0.0}}, "tol must be a positive number"),
+    ({"method": "iterative", "options": {"max_iter": 0}}, "max_iter must be an integer >= 1"),
+    ({"method": "exhaustive", "options": {"grid": 2}}, "grid must be an integer >= 3"),
+    ({"method": "pgd", "options": {"eta": -1.0}}, "eta must be a positive number"),
+    ({"method": "pgd", "options": {"kappa": "x"}}, "kappa must be a positive number"),
+    ({"method": "pgd", "options": {"epsilon": float("inf")}}, "epsilon must be a positive number"),
+    ({"method": "mcp-newton", "options": {"eps0": 0}}, "eps0 must be a positive number"),
+    ({"options": {"grid": 11}}, "method 'mcp' has no option 'grid'; its options: none"),
+    ({"method": "iterative", "options": {"eta": 1}}, "method 'iterative' has no option 'eta'; its options: tol, max_iter"),
+    ({"options": [("grid", 11)]}, "options must be a dict"),
     ({"rtol": 0}, "rtol must be a positive number"),
     ({"screen": 2}, "screen must be an integer >= 3"),
 ])

@@ -1,0 +1,125 @@
+"""Options of a method, declared once and checked in one place.
+
+Every method of :func:`nash.solve` and :func:`nash.best_response` declares
+its own options as :class:`MethodOption` values; callers pass them as
+``options={...}`` (the form of ``scipy.optimize.minimize``), and
+:func:`check_options` fills in the defaults and rejects an unknown name or a
+bad value with one line naming the method, the option, the expected and the
+found.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from model import OptionError, check_int, check_positive, check_probability
+
+__all__ = ["MethodOption", "check_options", "integer_option", "positive_option", "probability_option"]
+
+
+@dataclass(frozen=True)
+class MethodOption:
+    """One option of a method.
+
+    Attributes
+    ----------
+    name : str
+    default : object
+    check : callable
+        ``check(name, value)`` returns the value to use or raises a
+        :class:`~model.CcgameError` naming the option, the expected and the found.
+    doc : str
+        One line for the documentation.
+    """
+
+    name: str
+    default: Any
+    check: Callable[[str, Any], Any]
+    doc: str
+
+
+def positive_option(name: str, default: float, doc: str) -> MethodOption:
+    """A :class:`MethodOption` holding a positive finite number.
+
+    Parameters
+    ----------
+    name : str
+    default : float
+    doc : str
+
+    Returns
+    -------
+    MethodOption
+    """
+    return MethodOption(name, default, check_positive, doc)
+
+
+def integer_option(name: str, default: int, minimum: int, doc: str) -> MethodOption:
+    """A :class:`MethodOption` holding an integer ``>= minimum``.
+
+    Parameters
+    ----------
+    name : str
+    default : int
+    minimum : int
+    doc : str
+
+    Returns
+    -------
+    MethodOption
+    """
+    return MethodOption(name, default, lambda n, v: check_int(n, v, minimum), doc)
+
+
+def probability_option(name: str, default: float, doc: str) -> MethodOption:
+    """A :class:`MethodOption` holding a number in ``[0, 1]``.
+
+    Parameters
+    ----------
+    name : str
+    default : float
+    doc : str
+
+    Returns
+    -------
+    MethodOption
+    """
+    return MethodOption(name, default, check_probability, doc)
+
+
+def check_options(method: str, declared: Sequence[MethodOption], given: Mapping[str, Any] | None
+                  ) -> dict[str, Any]:
+    """Every declared option, from ``given`` or its default, checked.
+
+    Parameters
+    ----------
+    method : str
+        The method's name, for messages.
+    declared : sequence of MethodOption
+    given : mapping or None
+
+    Returns
+    -------
+    dict
+        Name to value, one entry per declared option, in their order.
+
+    Raises
+    ------
+    OptionError
+        ``given`` is not a mapping or names an option the method does not have
+        (the message lists the ones it has).
+    CcgameError
+        A value the option's check refuses.
+    """
+    if given is None:
+        given = {}
+    if not isinstance(given, Mapping):
+        raise OptionError(f"options must be a dict of option names to values, got {given!r}")
+    known = {o.name: o for o in declared}
+    unknown = sorted(str(k) for k in given if k not in known)
+    if unknown:
+        have = ", ".join(known) if known else "none"
+        raise OptionError(f"method {method!r} has no option {', '.join(map(repr, unknown))}; its options: {have}")
+    return {name: (o.check(name, given[name]) if name in given else o.default) for name, o in known.items()}

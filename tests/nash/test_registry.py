@@ -1,0 +1,84 @@
+"""Methods as strategy classes: the registries, options=, and a method added from outside."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import inspect
+
+import numpy as np
+import pytest
+
+from model import OptionError
+from nash import best_response, solve
+from nash.best_response.base import BestResponseMethod
+from nash.best_response.registry import BEST_RESPONSE_METHODS, BR_METHODS, make_best_response_method
+from nash.equilibrium.base import EquilibriumMethod
+from nash.equilibrium.registry import EQUILIBRIUM_METHODS, METHODS, method_class
+from nash.equilibrium.results import Run
+from tests.reference import reference_equilibrium
+
+EQUILIBRIUM_ATOL = 1e-8
+
+
+@pytest.mark.parametrize("name", METHODS)
+def test_every_equilibrium_method_name_is_its_class_and_its_options_have_defaults(name):
+    cls = method_class(name)
+    assert issubclass(cls, EquilibriumMethod) and cls.name == name and cls.summary
+    m = cls()
+    assert set(m.settings) == {o.name for o in cls.options}
+    assert all(m.settings[o.name] == o.default for o in cls.options)
+
+
+@pytest.mark.parametrize("name", BR_METHODS)
+def test_every_best_response_method_name_is_its_class(name):
+    m = make_best_response_method(name)
+    assert isinstance(m, BestResponseMethod) and m.name == name and m.summary
+
+
+def test_the_dispatchers_never_compare_a_method_name():
+    """No ``method == "pgd"`` (or ``in (...)``) in the dispatchers: what differs lives in the classes."""
+    for module, names in (("nash.equilibrium.dispatch", METHODS), ("nash.best_response.dispatch", BR_METHODS)):
+        tree = ast.parse(inspect.getsource(importlib.import_module(module)))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Compare):
+                consts = [c for c in ast.walk(node) if isinstance(c, ast.Constant) and c.value in names]
+                assert not consts, (module, ast.unparse(node))
+
+
+class ToyMethod(EquilibriumMethod):
+    """Finds the equilibrium by alternating the reference's own best responses from one start."""
+
+    name = "toy"
+    summary = "a method added from outside the package"
+    default_starts = 1
+
+    def run(self, context, start, known):
+        p, q = start
+        for _ in range(100):
+            p = best_response(context.game, 1, q, "newton", context.sigma, context.truncation).x
+            q = best_response(context.game, 2, p, "newton", context.sigma, context.truncation).x
+        return Run(start, p, q, True, "converged", "toy", 200, 0, 0, 0.0)
+
+
+def test_a_new_method_is_one_class_and_one_registry_entry(scalar_game, monkeypatch):
+    monkeypatch.setitem(EQUILIBRIUM_METHODS, "toy", f"{__name__}:ToyMethod")
+    res = solve(scalar_game, "toy")
+    assert res.method == "toy" and res.success
+    (e,) = res.equilibria
+    assert e.certified
+    np.testing.assert_allclose((e.p, e.q), reference_equilibrium(scalar_game), atol=EQUILIBRIUM_ATOL)
+
+
+def test_options_of_the_method_are_recorded_and_used(scalar_game):
+    res = solve(scalar_game, "exhaustive", options={"grid": 11})
+    assert res.options["grid"] == 11 and "11-point grid" in res.runs[0].message
+    res = solve(scalar_game, "iterative", options={"tol": 1e-6})
+    assert res.options["tol"] == 1e-6 and all("<= 1e-06" in r.message for r in res.runs if r.success)
+
+
+def test_unknown_names_list_the_registry(scalar_game):
+    with pytest.raises(OptionError, match=r"method must be one of \['mcp', 'mcp-newton', 'iterative', 'exhaustive', "
+                                          r"'pgd'\], got 'toy'"):
+        solve(scalar_game, "toy")
+    assert list(BEST_RESPONSE_METHODS) == list(BR_METHODS) == ["ipopt", "newton", "pgd"]
