@@ -45,12 +45,21 @@ from .game import Game
 from .riccati import saddle_point
 from .validation import check_int, check_positive, check_probability
 
-__all__ = ["MAX_TRAJECTORY_BYTES", "SimulationResult", "Trajectories", "simulate"]
+__all__ = ["CONFIDENCE", "DEFAULT_BURN_IN_FRACTION", "MAX_TRAJECTORY_BYTES", "MIN_PATHS_ACROSS", "TIME_BATCHES",
+           "SimulationResult", "Trajectories", "simulate"]
 
 #: Largest memory, in bytes, that kept trajectories may take; beyond it ``simulate`` refuses.
 MAX_TRAJECTORY_BYTES = 2 * 1024**3
 #: Confidence level of the intervals.
 CONFIDENCE = 0.99
+#: From this many paths on the intervals are across paths; below it, by batch means over time.
+MIN_PATHS_ACROSS = 10
+#: Batches of the time after the burn-in for the batch means of a run with fewer than MIN_PATHS_ACROSS paths.
+TIME_BATCHES = 20
+#: Share of the horizon discarded as burn-in by default.
+DEFAULT_BURN_IN_FRACTION = 0.1
+#: Updates of the progress bar over a run.
+PROGRESS_UPDATES = 200
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,6 +227,39 @@ def _interval(samples: np.ndarray) -> tuple[float, float]:
     return float(mean - half), float(mean + half)
 
 
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """What the stepping needs: the validated request, the grid of steps and the loop's matrices."""
+
+    game: Game
+    p: float
+    q: float
+    paths: int
+    substeps: int
+    seed: int | None
+    steps: int
+    first: int
+    dt: float
+    powers: np.ndarray
+    noise_map: np.ndarray
+    weight: np.ndarray
+    batches: int
+    batch_of: np.ndarray
+    record: _Recorder
+
+
+@dataclass(eq=False)
+class _Sums:
+    """What the stepping adds up after the burn-in, per path (and per batch of time when batched)."""
+
+    running: np.ndarray
+    count1: np.ndarray
+    count2: np.ndarray
+    zz: np.ndarray
+    batch_running: np.ndarray
+    batch_counts: np.ndarray
+
+
 def simulate(
     game: Game,
     p: float,
@@ -230,8 +272,13 @@ def simulate(
     thin: int = 1,
     burn_in: float | None = None,
     progress: bool | None = None,
+    trajectory_paths: int | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop at ``(p, q)`` and estimate both costs.
+
+    Three steps: the set-up (validation, the loop's exact transition and noise
+    maps), the stepping (every scheduling step of every path at once, the sums
+    streamed) and the statistics (costs, intervals, covariance).
 
     Parameters
     ----------
@@ -247,13 +294,19 @@ def simulate(
     seed : int, optional
         Seed of numpy's generator: the same seed gives the same numbers.
     keep_trajectories : bool
-        Also return the paths (every ``thin``-th fine step).
+        Also return the paths (every ``thin``-th fine step).  Keeping them
+        changes no statistic: the same seed gives the same numbers either way.
     thin : int
         Keep one fine step in ``thin``.
     burn_in : float, optional
-        Discarded start of the horizon, seconds (default 10 % of it).
+        Discarded start of the horizon, seconds (default
+        :data:`DEFAULT_BURN_IN_FRACTION` of it).  Kept trajectories cover the
+        whole horizon, burn-in included.
     progress : bool, optional
         Show a progress bar on stderr (default: when stderr is a terminal).
+    trajectory_paths : int, optional
+        With ``keep_trajectories``: keep the first ``trajectory_paths`` paths
+        only (default all); the statistics still use every path.
 
     Returns
     -------
@@ -265,19 +318,34 @@ def simulate(
         Bad probabilities, a point outside the admissible set (the loop has no
         steady state there), bad sizes, or trajectories that would not fit in
         :data:`MAX_TRAJECTORY_BYTES`.
+
+    Examples
+    --------
+    >>> from model import load_game
+    >>> r = simulate(load_game("examples/scalar.toml"), 0.4, 0.5, horizon=10.0, paths=20)  # doctest: +SKIP
+    >>> r.J1_ci[0] <= r.J1 <= r.J1_ci[1]                                                    # doctest: +SKIP
     """
     t0 = time.perf_counter()
+    plan = _set_up(game, p, q, horizon, paths, substeps, seed, keep_trajectories, thin, burn_in, trajectory_paths)
+    sums = _step(plan, progress)
+    return _statistics(plan, sums, time.perf_counter() - t0)
+
+
+def _set_up(game: Game, p: float, q: float, horizon: float, paths: int, substeps: int, seed: int | None,
+            keep_trajectories: bool, thin: int, burn_in: float | None, trajectory_paths: int | None) -> _Plan:
+    """Validate the request and build the loop's maps (the arguments are :func:`simulate`'s)."""
     p, q = check_probability("p", p), check_probability("q", q)
     horizon = check_positive("horizon", horizon)
     paths, substeps, thin = check_int("paths", paths), check_int("substeps", substeps), check_int("thin", thin)
     if seed is not None:
         seed = check_int("seed", seed, 0)
-    burn = 0.1 * horizon if burn_in is None else float(burn_in)
+    kept_paths = paths if trajectory_paths is None else check_int("trajectory_paths", trajectory_paths)
+    if kept_paths > paths:
+        raise OptionError(f"trajectory_paths must be at most paths = {paths}, got {kept_paths}")
+    burn = DEFAULT_BURN_IN_FRACTION * horizon if burn_in is None else float(burn_in)
     if not (math.isfinite(burn) and 0.0 <= burn < horizon):
         raise OptionError(f"burn_in must be a number in [0, horizon = {horizon:g}), got {burn_in!r}")
-    cm = cost_model(game)
-    em = cm.error_model
-    rho = spectral_radius(em, p, q)
+    rho = spectral_radius(cost_model(game).error_model, p, q)
     if not rho < 1.0:
         raise InadmissibleError(
             f"(p, q) = ({p:g}, {q:g}) is outside the admissible set (rho = {rho:.6g} >= 1): the errors of the "
@@ -291,7 +359,7 @@ def simulate(
                           f"got horizon {horizon:g} and burn-in {burn:g}")
     kept = (steps * substeps) // thin + 1
     if keep_trajectories:
-        need = kept * paths * (3 * n + game.m1 + game.m2) * 8
+        need = kept * kept_paths * (3 * n + game.m1 + game.m2) * 8
         if need > MAX_TRAJECTORY_BYTES:
             raise OptionError(f"keeping the trajectories would take {need / 1024**3:.1f} GiB (limit "
                               f"{MAX_TRAJECTORY_BYTES / 1024**3:.0f} GiB): use a larger thin, fewer paths or a "
@@ -299,25 +367,28 @@ def simulate(
     dt = h / substeps
     Phi, root, weight = _loop_matrices(game, dt)
     powers, noise_map = _block_propagators(Phi, root, substeps)
-    s = saddle_point(game)
-    rng = np.random.default_rng(seed)
-    z = np.zeros((paths, 3 * n))
-    running = np.zeros(paths)
-    count1 = np.zeros(paths)
-    count2 = np.zeros(paths)
-    batches = 20 if paths < 10 else 1
-    batch_running = np.zeros((batches, paths))
-    batch_counts = np.zeros((batches, 2, paths))
+    batches = TIME_BATCHES if paths < MIN_PATHS_ACROSS else 1
     batch_of = (np.arange(steps) - first) * batches // max(steps - first, 1)
-    record = _Recorder(keep_trajectories, kept, paths, n, steps, thin, s)
+    record = _Recorder(keep_trajectories, kept, kept_paths, n, steps, thin, saddle_point(game))
+    return _Plan(game=game, p=p, q=q, paths=paths, substeps=substeps, seed=seed, steps=steps, first=first, dt=dt,
+                 powers=powers, noise_map=noise_map, weight=weight, batches=batches, batch_of=batch_of,
+                 record=record)
+
+
+def _step(plan: _Plan, progress: bool | None) -> _Sums:
+    """Every scheduling step of every path: transmissions, resets, the fine steps, the running sums."""
+    n, paths, substeps, steps, first = plan.game.n, plan.paths, plan.substeps, plan.steps, plan.first
+    powers, noise_map, weight, batch_of, record = plan.powers, plan.noise_map, plan.weight, plan.batch_of, plan.record
+    rng = np.random.default_rng(plan.seed)
+    z = np.zeros((paths, 3 * n))
+    sums = _Sums(running=np.zeros(paths), count1=np.zeros(paths), count2=np.zeros(paths),
+                 zz=np.zeros((3 * n, 3 * n)), batch_running=np.zeros((plan.batches, paths)),
+                 batch_counts=np.zeros((plan.batches, 2, paths)))
     record.fine(0, z)
     bar = _progress_bar(steps, progress)
-    chunk = max(1, steps // 200)
-    # The errors are linear in z: e = z D', so their covariance is D (Σ z'z) D'.
-    D = np.block([[np.eye(n), -np.eye(n), np.zeros((n, n))], [np.eye(n), np.zeros((n, n)), -np.eye(n)]])
-    zz = np.zeros((3 * n, 3 * n))
-    keep = np.array([p, q])
-    batched = batches > 1
+    chunk = max(1, steps // PROGRESS_UPDATES)
+    keep = np.array([plan.p, plan.q])
+    batched = plan.batches > 1
     for k in range(steps):
         if k % chunk == 0:
             bar.update(min(chunk, steps - k))
@@ -329,12 +400,12 @@ def simulate(
             record.schedule(k, tx1, tx2)
         on = k >= first
         if on:
-            count1 += tx1
-            count2 += tx2
-            zz += z.T @ z
+            sums.count1 += tx1
+            sums.count2 += tx2
+            sums.zz += z.T @ z
             if batched:
-                batch_counts[batch_of[k], 0] += tx1
-                batch_counts[batch_of[k], 1] += tx2
+                sums.batch_counts[batch_of[k], 0] += tx1
+                sums.batch_counts[batch_of[k], 1] += tx2
         # All fine steps of this scheduling step at once: z_j = z_0 Φ'^j + Σ_{i<j} w_i Φ'^{j−1−i}.
         flat = z @ powers + rng.standard_normal((paths, substeps * 3 * n)) @ noise_map
         states = flat.reshape(paths, substeps, 3 * n)
@@ -345,33 +416,43 @@ def simulate(
                 record.fine(k * substeps + j + 1, states[:, j])
         z = states[:, -1].copy()
         if on:
-            acc = dt * (0.5 * c0 + cs[:, :-1].sum(axis=1) + 0.5 * cs[:, -1])
-            running += acc
+            acc = plan.dt * (0.5 * c0 + cs[:, :-1].sum(axis=1) + 0.5 * cs[:, -1])
+            sums.running += acc
             if batched:
-                batch_running[batch_of[k]] += acc
+                sums.batch_running[batch_of[k]] += acc
     bar.close()
-    span = steps - first
+    return sums
+
+
+def _statistics(plan: _Plan, sums: _Sums, wall_time_s: float) -> SimulationResult:
+    """Costs per path, their intervals (across paths, or by batch means over time), the error covariance."""
+    game, p, q, paths, first, batches = plan.game, plan.p, plan.q, plan.paths, plan.first, plan.batches
+    h, n = game.h, game.n
+    span = plan.steps - first
     c = game.cost_scale
-    run_avg = running / (span * h)
-    rate1, rate2 = count1 / span, count2 / span
+    run_avg = sums.running / (span * h)
+    rate1, rate2 = sums.count1 / span, sums.count2 / span
     J1_paths = run_avg + c * (game.lambda11 * rate1 + game.lambda12 * rate2)
     J2_paths = run_avg - c * (game.lambda21 * rate1 + game.lambda22 * rate2)
-    if paths >= 10:
+    if paths >= MIN_PATHS_ACROSS:
         J1_ci, J2_ci, method = _interval(J1_paths), _interval(J2_paths), "across paths"
     else:
-        per_batch = np.bincount(batch_of[first:], minlength=batches).astype(float)
-        run_b = batch_running.mean(axis=1) / (per_batch * h)
-        r1_b, r2_b = batch_counts[:, 0].mean(axis=1) / per_batch, batch_counts[:, 1].mean(axis=1) / per_batch
+        per_batch = np.bincount(plan.batch_of[first:], minlength=batches).astype(float)
+        run_b = sums.batch_running.mean(axis=1) / (per_batch * h)
+        counts = sums.batch_counts
+        r1_b, r2_b = counts[:, 0].mean(axis=1) / per_batch, counts[:, 1].mean(axis=1) / per_batch
         J1_ci = _interval(run_b + c * (game.lambda11 * r1_b + game.lambda12 * r2_b))
         J2_ci = _interval(run_b - c * (game.lambda21 * r1_b + game.lambda22 * r2_b))
         method = f"batch means over time ({batches} batches)"
-    ev = cm.evaluate(p, q)
+    # The errors are linear in z: e = z D', so their covariance is D (Σ z'z) D'.
+    D = np.block([[np.eye(n), -np.eye(n), np.zeros((n, n))], [np.eye(n), np.zeros((n, n)), -np.eye(n)]])
+    ev = cost_model(game).evaluate(p, q)
     return SimulationResult(
         p=p, q=q, J1=ev.J1, J2=ev.J2, J1_mc=float(J1_paths.mean()), J2_mc=float(J2_paths.mean()),
         J1_ci=J1_ci, J2_ci=J2_ci, rate1=float(rate1.mean()), rate2=float(rate2.mean()),
-        Sigma_mc=D @ zz @ D.T / (span * paths), Sigma=ev.Sigma, horizon=steps * h, burn_in=first * h, h=h,
-        substeps=substeps, paths=paths, seed=seed, wall_time_s=time.perf_counter() - t0, ci_method=method,
-        trajectories=record.result(h, dt),
+        Sigma_mc=D @ sums.zz @ D.T / (span * paths), Sigma=ev.Sigma, horizon=plan.steps * h, burn_in=first * h,
+        h=h, substeps=plan.substeps, paths=paths, seed=plan.seed, wall_time_s=wall_time_s, ci_method=method,
+        trajectories=plan.record.result(h, plan.dt),
     )
 
 
@@ -387,10 +468,10 @@ def _progress_bar(total: int, show: bool | None):
 
 
 class _Recorder:
-    """Keeps thinned trajectories when asked (and does nothing otherwise)."""
+    """Keeps thinned trajectories of the first ``paths`` paths when asked (and does nothing otherwise)."""
 
     def __init__(self, on: bool, kept: int, paths: int, n: int, steps: int, thin: int, saddle) -> None:
-        self.on, self.thin, self.n, self.s = on, thin, n, saddle
+        self.on, self.thin, self.n, self.s, self.paths = on, thin, n, saddle, paths
         if on:
             self.z = np.zeros((paths, kept, 3 * n))
             self.tx = np.zeros((2, paths, steps), dtype=bool)
@@ -398,12 +479,12 @@ class _Recorder:
     def fine(self, i: int, z: np.ndarray) -> None:
         """State after fine step ``i`` (before the reset at a scheduling instant)."""
         if self.on and i % self.thin == 0:
-            self.z[:, i // self.thin] = z
+            self.z[:, i // self.thin] = z[: self.paths]
 
     def schedule(self, k: int, tx1: np.ndarray, tx2: np.ndarray) -> None:
         """Who transmitted at scheduling instant ``k``."""
         if self.on:
-            self.tx[0, :, k], self.tx[1, :, k] = tx1, tx2
+            self.tx[0, :, k], self.tx[1, :, k] = tx1[: self.paths], tx2[: self.paths]
 
     def result(self, h: float, dt: float) -> Trajectories | None:
         if not self.on:
