@@ -33,7 +33,7 @@ from matplotlib.figure import Figure
 from model import load_game
 from nash.compare import DEFAULT_REPEAT, compare
 from nash.output import check_output_path
-from nash.plot import draw_comparison, save_figure
+from nash.plot import plot_comparison, save_figure
 
 HERE = Path(__file__).resolve().parent
 GAMES = ("scalar.toml", "pursuit_evasion.toml")
@@ -69,10 +69,11 @@ def main(argv: Sequence[str] | None = None) -> list:
             print(f"largest error of an exact-backend method other than pgd: {worst.error:.1e} ({worst.method})")
         print()
 
+    # One figure of our own, both comparisons side by side: each plot draws into the axes it is given.
     fig = Figure(figsize=(14.0, 6.0), layout="constrained")
     FigureCanvasAgg(fig)
     for k, res in enumerate(results):
-        draw_comparison(res, fig.add_subplot(1, len(results), k + 1))
+        plot_comparison(res, ax=fig.add_subplot(1, len(results), k + 1))
     save_figure(fig, plot)
     print(f"plot written to {plot}")
     return results

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from model import load_game
-from nash.plot import plot_surface
-from nash.sweeps import read_rows, sweep
+from nash.plot import plot_surface, save_figure
+from nash.sweeps import read_rows, read_surface, sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> dict:
     grid = {"lambda11": f"5:45:{args.points}", "lambda22": f"5:45:{args.points}"}
     res = sweep(game, grid, args.out, workers=args.workers, scheduler=args.scheduler, overwrite=True)
     print(res.format())
-    plot_surface(args.out, args.figure)
+    save_figure(plot_surface(read_surface(args.out)), args.figure)
     print(f"surfaces written to {args.figure}")
 
     _, rows = read_rows(args.out)

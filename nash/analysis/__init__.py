@@ -11,7 +11,8 @@
   the equilibrium and its implicit derivatives inside, :mod:`.price_map`);
   :mod:`.design_cost` — the prices that minimise a designer's cost of it;
 * :mod:`.grid` — both costs on a grid of the box, the check every analysis
-  starts from;
+  starts from; :mod:`.landscape` — that grid with the certified equilibria,
+  what the landscape figure draws;
 * :mod:`.results` — the result types and :class:`AnalysisError`.
 
 Their figures are in :mod:`nash.plot.analysis` (this package draws nothing).
@@ -21,6 +22,7 @@ from .design import RATE_TOL, design, reachable_rates
 from .design_cost import COST_TERMS, design_for_cost
 from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
 from .grid import MAX_GRID, CostGrid, cost_grid
+from .landscape import CostLandscape, cost_landscape
 from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
 from .price_map import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS, DesignError
 from .results import (
@@ -36,6 +38,7 @@ from .results import (
     MixedEquilibrium,
     NoEquilibriumError,
     NoEquilibriumResult,
+    ReachableRates,
     TradePoint,
 )
 
@@ -51,6 +54,7 @@ __all__ = [
     "BestResponseEvent",
     "CostDesignResult",
     "CostGrid",
+    "CostLandscape",
     "DesignError",
     "DesignResult",
     "EfficiencyResult",
@@ -60,9 +64,11 @@ __all__ = [
     "MixedEquilibrium",
     "NoEquilibriumError",
     "NoEquilibriumResult",
+    "ReachableRates",
     "TradePoint",
     "certified_equilibrium",
     "cost_grid",
+    "cost_landscape",
     "design",
     "design_for_cost",
     "efficiency",

@@ -51,7 +51,7 @@ from .price_map import (
     no_start_error,
     start_prices,
 )
-from .results import DesignResult
+from .results import DesignResult, ReachableRates
 
 __all__ = ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "RATE_TOL", "DesignError", "design", "reachable_rates"]
 
@@ -196,8 +196,7 @@ def design(
 
 
 def reachable_rates(game: Game, free: Sequence[str], bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
-                    points: int = 12, sigma: str = "auto", truncation: int | None = None
-                    ) -> list[tuple[tuple[float, ...], tuple[float, float]]]:
+                    points: int = 12, sigma: str = "auto", truncation: int | None = None) -> ReachableRates:
     """The rates ``(1 − p*, 1 − q*)`` of the certified equilibria on a log grid of the free prices.
 
     ``points`` log-spaced values of each free price in ``bounds`` (``points**len(free)`` equilibrium
@@ -205,14 +204,15 @@ def reachable_rates(game: Game, free: Sequence[str], bounds: tuple[float, float]
 
     Returns
     -------
-    list of (prices, rates)
-        ``prices`` in the order of ``free``.
+    ReachableRates
+        Iterates as ``(prices, rates)`` pairs, ``prices`` in the order of ``free``.
 
     Raises
     ------
     DesignError
         ``free`` or ``bounds`` as in :func:`design`.
     """
+    t0 = time.perf_counter()
     names = check_free(game, free)
     lo, hi = check_bounds(bounds)
     points = check_int("points", points, 1)
@@ -220,11 +220,13 @@ def reachable_rates(game: Game, free: Sequence[str], bounds: tuple[float, float]
     truncation = resolve_truncation(sigma, truncation)
     axes = [np.geomspace(lo, hi, points) for _ in names]
     mesh = np.meshgrid(*axes, indexing="ij")
-    out = []
+    prices, rates = [], []
     for idx in np.ndindex(*mesh[0].shape):
         values = {n: float(m[idx]) for n, m in zip(names, mesh)}
         eqs = [e for e in solve(with_parameters(game, values), sigma=sigma, truncation=truncation).equilibria
                if e.certified]
         for e in eqs[:1]:
-            out.append((tuple(values.values()), (1.0 - e.p, 1.0 - e.q)))
-    return out
+            prices.append(tuple(values.values()))
+            rates.append((1.0 - e.p, 1.0 - e.q))
+    return ReachableRates(free=tuple(names), bounds=(lo, hi), points=points, prices=tuple(prices),
+                          rates=tuple(rates), missing=mesh[0].size - len(rates), wall_time_s=time.perf_counter() - t0)

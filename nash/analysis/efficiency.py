@@ -442,7 +442,7 @@ def efficiency(
         frontier=tuple(frontier), grid=k, grid_dominating=int(dom_grid.sum()),
         zoom=zoom, zoom_dominating=int(dom_zoom.sum()),
         ipopt_solves=ctx.solves, ipopt_iterations=ctx.nit, equilibrium_time_s=t_eq,
-        wall_time_s=time.perf_counter() - t0,
+        wall_time_s=time.perf_counter() - t0, grid_costs=cg, zoom_costs=zg,
     )
 
 

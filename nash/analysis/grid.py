@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model import Game, OptionError, admissible_intervals, cost_model, spectral_radii
-from model.admissible import DENSE_MAX_N
+from model import Game, OptionError, cost_model
 from model.numeric import NumericFunction, mapped
 
+from ..best_response.curves import admissible_grid
 from ..kkt import kkt_functions
 
 __all__ = ["GRID_LIMIT_REASON", "MAX_GRID", "MIN_GRID", "CostGrid", "check_grid", "cost_grid"]
@@ -100,17 +100,9 @@ def cost_grid(game: Game, points: int = 101, sigma: str = "exact", truncation: i
     q = np.asarray(q, dtype=float)
     cm = cost_model(game, sigma, truncation)
     P, Q = np.meshgrid(p, q, indexing="ij")
-    em = cm.error_model
+    edge = admissible_grid(cm.error_model, p, q)
+    rho, inside = edge.rho, edge.inside
     with np.errstate(all="ignore"):
-        if em.n > DENSE_MAX_N:
-            rho = np.full(P.shape, np.nan)
-            inside = np.zeros(P.shape, dtype=bool)
-            for j, qj in enumerate(q):
-                for lo, hi in admissible_intervals(em, 1, float(qj)):
-                    inside[:, j] |= (p >= lo) & (p <= hi)
-        else:
-            rho = spectral_radii(em, P.ravel(), Q.ravel()).reshape(P.shape)
-            inside = rho < 1.0
         J1 = np.full(P.shape, np.nan)
         J2 = np.full(P.shape, np.nan)
         k = int(inside.sum())

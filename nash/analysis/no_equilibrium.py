@@ -48,12 +48,21 @@ import numpy as np
 
 from model import Game, admissible_intervals, check_int, cost_model, resolve_sigma, resolve_truncation
 
-from ..best_response import BestResponseResult, best_response, player_problem
+from ..best_response import best_response
+from ..best_response.curves import (
+    CURVE_LIMIT_REASON,
+    DEFAULT_EDGE_POINTS,
+    MAX_CURVE_POINTS,
+    BestResponseCurve,
+    admissible_grid,
+    best_response_curve,
+    best_response_kind,
+    objective_unbounded,
+)
 from ..certificate import certify
 from ..equilibrium import solve
 from .grid import check_grid, cost_grid
 from .results import (
-    BestResponseCurve,
     BestResponseEvent,
     EpsilonEquilibrium,
     MixedEquilibrium,
@@ -72,14 +81,10 @@ DEFAULT_MIXED_GRIDS = (21, 51, 101, 201)
 MAX_MIXED_GRID = 301
 _MIXED_LIMIT = (f"the fixed limit of a mixed-equilibrium grid: its linear program has {MAX_MIXED_GRID ** 2:,} payoffs "
                 "at the limit")
-#: The most opponent values of a best-response curve (each is a global best response, and jumps are bisected).
-MAX_CURVE_POINTS = 1001
-_CURVE_LIMIT = "the fixed limit of a best-response curve: each value is a global best-response search"
 #: Bisection steps that locate a jump of a best response.
 BISECTION_STEPS = 30
 #: Weights below this are not in a mixed strategy's support.
 SUPPORT_TOL = 1e-9
-_EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
 
 
 #: Values of the other probability at which the reach of ``D`` along an axis is sampled, and the margin added.
@@ -106,52 +111,9 @@ def admissible_box(game: Game, sigma: str = "auto", truncation: int | None = Non
     return reach[0], reach[1]
 
 
-def objective_unbounded(game: Game, br: BestResponseResult, sigma: str = "auto",
-                        truncation: int | None = None) -> bool:
-    """Whether the objective of a best response without a minimiser grows without bound at its edge of ``D``.
-
-    Along ``x_k = edge ∓ w 10^-k`` (``w`` the interval's width, ``k = 2..8``)
-    a bounded objective approaching its supremum improves by less each
-    decade; one that grows like ``1/(1 − ρ)`` (or like its logarithm) does not.
-    """
-    if br.edge is None or br.interval is None:
-        return False
-    lo, hi = br.interval
-    width = hi - lo
-    edge = float(br.edge)
-    inward = -1.0 if abs(edge - hi) <= abs(edge - lo) else 1.0
-    xs = edge + inward * width * _EDGE_OFFSETS
-    prob = player_problem(game, sigma, truncation, br.player)
-    with np.errstate(all="ignore"):
-        f = prob.scan(np.clip(xs, lo, hi), br.against)
-    if not np.all(np.isfinite(f)):
-        return True
-    d = -np.diff(f)                 # improvement per decade towards the edge (positive: improves)
-    return bool(d[0] > 0 and d[-1] >= 0.3 * d[0])
-
-
-def _classify(game: Game, br: BestResponseResult, sigma: str, truncation: int | None) -> str:
-    if br.success:
-        return "exists"
-    if br.status == "no_admissible_point":
-        return "none_admissible"
-    if br.status == "no_minimiser":
-        return "unbounded" if objective_unbounded(game, br, sigma, truncation) else "not_attained"
-    return "failed"
-
-
-def _curve(game: Game, player: int, ys: np.ndarray, sigma: str, truncation: int | None
-           ) -> tuple[BestResponseCurve, list[BestResponseResult]]:
-    brs = [best_response(game, player, float(y), "newton", sigma, truncation) for y in ys]
-    kinds = [_classify(game, b, sigma, truncation) for b in brs]
-    x = np.array([b.x if k in ("exists", "not_attained", "unbounded") else math.nan for b, k in zip(brs, kinds)])
-    J = np.array([b.J if k in ("exists", "not_attained") else math.nan for b, k in zip(brs, kinds)])
-    return BestResponseCurve(player=player, against=ys, x=x, J=J, kind=tuple(kinds)), brs
-
-
 def _state(game: Game, player: int, y: float, sigma: str, truncation: int | None) -> tuple[str, float]:
     br = best_response(game, player, float(y), "newton", sigma, truncation)
-    return _classify(game, br, sigma, truncation), br.x
+    return best_response_kind(game, br, sigma, truncation), br.x
 
 
 _WHY = {
@@ -279,7 +241,7 @@ def _values(game: Game, player: int, ys: np.ndarray, sigma: str, truncation: int
     out = []
     for y in ys:
         br = best_response(game, player, float(y), "newton", sigma, truncation)
-        kind = _classify(game, br, sigma, truncation)
+        kind = best_response_kind(game, br, sigma, truncation)
         if kind in ("exists", "not_attained"):
             out.append(br.J)
         elif kind == "unbounded":
@@ -454,7 +416,7 @@ def no_equilibrium(
         A grid too fine or too coarse.
     """
     t0 = time.perf_counter()
-    n = check_grid("points", points, maximum=MAX_CURVE_POINTS, reason=_CURVE_LIMIT)
+    n = check_grid("points", points, maximum=MAX_CURVE_POINTS, reason=CURVE_LIMIT_REASON)
     grids = [check_grid("mixed grid", int(k) if isinstance(k, (int, np.integer)) else k, maximum=MAX_MIXED_GRID,
                         minimum=3, reason=_MIXED_LIMIT) for k in mixed_grids]
     check_int("number of mixed grids", len(grids), 0)
@@ -468,13 +430,15 @@ def no_equilibrium(
                                    closest=(math.nan, math.nan, math.nan), unbounded=(), mixed=(),
                                    wall_time_s=time.perf_counter() - t0)
     p_max, q_max = admissible_box(game, sigma, truncation)
-    c1, _ = _curve(game, 1, np.linspace(0.0, q_max, n), sigma, truncation)
-    c2, _ = _curve(game, 2, np.linspace(0.0, p_max, n), sigma, truncation)
+    c1 = best_response_curve(game, 1, np.linspace(0.0, q_max, n), sigma, truncation)
+    c2 = best_response_curve(game, 2, np.linspace(0.0, p_max, n), sigma, truncation)
     events = tuple(_events(game, c1, sigma, truncation) + _events(game, c2, sigma, truncation))
     unbounded = tuple(c.player for c in (c1, c2) if "unbounded" in c.kind)
     eps = _epsilon(game, c1, c2, sigma, truncation)
     closest = _closest_approach(c1, c2)
     mixed = tuple(grid_mixed_equilibrium(game, k, sigma, truncation) for k in grids)
+    box = np.linspace(0.0, 1.0, DEFAULT_EDGE_POINTS)
+    edge = admissible_grid(cost_model(game, sigma, truncation).error_model, box, box)
     return NoEquilibriumResult(equilibria=(), rejected=rejected, curves=(c1, c2), events=events, epsilon=eps,
                                closest=closest, unbounded=unbounded, mixed=mixed,
-                               wall_time_s=time.perf_counter() - t0)
+                               wall_time_s=time.perf_counter() - t0, edge=edge)

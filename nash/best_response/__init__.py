@@ -3,7 +3,8 @@
 :mod:`.problem` holds the graphs and solver of one player's problem,
 :mod:`.scan` the global method (``"ipopt"``, ``"newton"``), :mod:`.pgd` the
 paper's Algorithm 1, :mod:`.results` the result type, :mod:`.dispatch` the
-validating :func:`best_response`.
+validating :func:`best_response`, :mod:`.curves` both players' best responses
+on a grid of the opponent's probability (:func:`best_response_curves`).
 
 Player 1 minimises ``J1(p, q)`` over ``p``; player 2 maximises ``J2(p, q)`` over
 ``q``.  Internally both are written as minimising ``f(x; y)`` over the player's
@@ -44,6 +45,16 @@ the baseline, with the derivative of the cost itself,
 its own cost; see :mod:`model.costs`).
 """
 
+from .curves import (
+    AdmissibleGrid,
+    BestResponseCurve,
+    BestResponseCurves,
+    admissible_grid,
+    best_response_curve,
+    best_response_curves,
+    best_response_kind,
+    objective_unbounded,
+)
 from .dispatch import BR_METHODS, best_response, check_player
 from .pgd import projected_gradient
 from .problem import PlayerProblem, ipopt_options_key, player_problem
@@ -53,13 +64,21 @@ from .scan import DEFAULT_SCAN, global_best_response
 __all__ = [
     "BR_METHODS",
     "DEFAULT_SCAN",
+    "AdmissibleGrid",
+    "BestResponseCurve",
+    "BestResponseCurves",
     "BestResponseResult",
     "PlayerProblem",
     "Tally",
+    "admissible_grid",
     "best_response",
+    "best_response_curve",
+    "best_response_curves",
+    "best_response_kind",
     "check_player",
     "global_best_response",
     "ipopt_options_key",
+    "objective_unbounded",
     "player_problem",
     "projected_gradient",
 ]

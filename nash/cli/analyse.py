@@ -79,7 +79,9 @@ def run(args: argparse.Namespace) -> int:
         factors = args.sweep if args.sweep is not None else (DEFAULT_SWEEP_FACTORS if args.plot else None)
         sweep = None if factors is None else efficiency_sweep(game, factors, sigma, truncation, grid=args.grid)
         if args.plot is not None:
-            plot_efficiency(game, res, args.plot, sweep, title=f"{args.game}: cost plane")
+            from ..plot import save_figure
+
+            save_figure(plot_efficiency(res, sweep, title=f"{args.game}: cost plane"), args.plot)
         if args.json:
             d = res.to_dict()
             if sweep is not None:
@@ -92,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         res = no_equilibrium(game, sigma, truncation, points=args.points, mixed_grids=args.mixed_grids)
         if args.plot is not None:
-            plot_no_equilibrium(game, res, args.plot)
+            from ..plot import save_figure
+
+            save_figure(plot_no_equilibrium(res), args.plot)
         if args.json:
             print_json(res.to_dict())
         else:

@@ -25,7 +25,9 @@ def run(args: argparse.Namespace) -> int:
     if args.csv is not None:
         res.write_csv(args.csv)
     if args.plot is not None:
-        plot_comparison(res, args.plot)
+        from ..plot import save_figure
+
+        save_figure(plot_comparison(res), args.plot)
     if args.json:
         print_json(res.to_dict())
     else:

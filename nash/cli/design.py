@@ -72,7 +72,9 @@ def add_parser(sub) -> None:
     d.add_argument("--max-iter", type=int_arg("--max-iter", 1), default=None,
                    help="outer IPOPT iterations (default 50 for target rates, 100 for a cost)")
     add_backend_args(d)
-    d.add_argument("--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)")
+    d.add_argument("--plot", metavar="FILE", default=None,
+                   help="also write the figure (format from the suffix): the target, the iterates and the rates "
+                        "the prices reach on a log grid of the bounds (with --json, under the key reachable)")
     d.add_argument("--json", action="store_true", help="machine-readable output")
     d.set_defaults(run=run)
 
@@ -107,12 +109,19 @@ def _run(args: argparse.Namespace, game, sigma: str, truncation: int | None) -> 
         return EXIT_OK if cres.success else EXIT_NO_ANSWER
     res = design(game, args.target_rates, args.free, sigma, truncation, bounds=args.bounds,
                  max_iter=args.max_iter or 50)
+    reach = None
     if args.plot is not None:
-        plot_design(game, res, args.plot, bounds=res.bounds)
+        from ..analysis import reachable_rates
+        from ..plot import save_figure
+
+        # The rates the prices reach, over the bounds the design itself used.
+        reach = reachable_rates(game, res.free, res.bounds, sigma=sigma, truncation=truncation)
+        save_figure(plot_design(res, reach), args.plot)
     if args.json:
-        print_json(res.to_dict())
+        print_json(res.to_dict() if reach is None else {**res.to_dict(), "reachable": reach.to_dict()})
     else:
         print(res.format(args.game))
-        if args.plot is not None:
+        if reach is not None:
+            print(reach.format())
             print(f"figure written to {args.plot}")
     return EXIT_OK if res.reached else EXIT_NO_ANSWER

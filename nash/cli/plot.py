@@ -1,4 +1,9 @@
-"""``ccgame plot br|trajectories|landscape GAME --out FILE`` and ``ccgame plot surface SWEEP.csv --out FILE``."""
+"""``ccgame plot br|trajectories|landscape GAME --out FILE`` and ``ccgame plot surface SWEEP.csv --out FILE``.
+
+Each figure is computed once (the best-response curves, the cost landscape, one simulated path, the
+sweep read back), printed (its ``format()``, or with ``--json`` its ``to_dict()`` and ``out``, the file
+written), and that same result drawn and saved.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +18,8 @@ from .common import EXIT_OK, int_arg, nonnegative_int_arg, prob_arg
 __all__ = ["add_parser", "run"]
 
 FIGURES = ("br", "trajectories", "landscape", "surface")
+#: Fine steps per scheduling step of the trajectory figure's path.
+TRAJECTORY_SUBSTEPS = 4
 
 
 def add_parser(sub) -> None:
@@ -31,26 +38,74 @@ def add_parser(sub) -> None:
     pl.add_argument("--style", default="surface", help=f"surface: one of {', '.join(SURFACE_STYLES)} "
                     "(default surface)")
     pl.add_argument("--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
+    pl.add_argument("--json", action="store_true", help="machine-readable output: the computed result (br: "
+                    "player1, player2, equilibria, edge; landscape: p, q, J1, J2, rho, admissible, equilibria; "
+                    "trajectories: the keys of ccgame simulate --json; surface: names, axes, p, q, n_equilibria) "
+                    "and out, the file written")
     pl.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..plot import save_figure
+    from .common import print_json
+
     if args.figure not in FIGURES:
         raise OptionError(f"figure must be one of {list(FIGURES)}, got {args.figure!r}")
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
+    if args.style not in SURFACE_STYLES:
+        raise OptionError(f"--style must be one of {list(SURFACE_STYLES)}, got {args.style!r}")
     check_output_path(args.out, "plot file", plot=True)
     if args.figure == "surface":
-        path = plot_surface(args.game, args.out, args.style)
-        print(f"surface of {args.game} written to {path}")
-        return EXIT_OK
-    game = load_game(args.game)
-    if args.figure == "br":
-        path = plot_best_responses(game, args.out, args.points)
-    elif args.figure == "landscape":
-        path = plot_landscape(game, args.out, args.points)
+        from ..sweeps import read_surface
+
+        result = read_surface(args.game)
+        fig, text = plot_surface(result, style=args.style), result.format()
     else:
-        path = plot_trajectories(game, args.out, args.p, args.q, horizon=float(args.horizon), seed=args.seed,
-                                 progress=False if args.quiet else None)
-    print(f"{args.figure} of {args.game} written to {path}")
+        game = load_game(args.game)
+        result, fig, text = _FIGURES[args.figure](game, args)
+    path = save_figure(fig, args.out)
+    if args.json:
+        print_json({**result.to_dict(), "out": str(path)})
+    else:
+        print(text)
+        print(f"{args.figure} of {args.game} written to {path}")
     return EXIT_OK
+
+
+def _br(game, args: argparse.Namespace):
+    from ..best_response import best_response_curves
+
+    curves = best_response_curves(game, args.points)
+    return curves, plot_best_responses(curves), curves.format(args.game)
+
+
+def _landscape(game, args: argparse.Namespace):
+    from ..analysis import cost_landscape
+
+    land = cost_landscape(game, args.points)
+    return land, plot_landscape(land), land.format(args.game)
+
+
+def _trajectories(game, args: argparse.Namespace):
+    """One path over the horizon from t = 0 (no burn-in), thinned to what the figure can show."""
+    from model import InadmissibleError, simulate
+
+    from ..equilibrium import solve
+    from ..plot import trajectory_thin
+
+    p, q = args.p, args.q
+    if p is None:
+        eqs = [e for e in solve(game).equilibria if e.certified]
+        if not eqs:
+            raise InadmissibleError("no certified equilibrium to simulate at: give --p and --q")
+        p, q = eqs[0].p, eqs[0].q
+    horizon = float(args.horizon)
+    substeps = TRAJECTORY_SUBSTEPS
+    r = simulate(game, p, q, horizon=horizon, paths=1, substeps=substeps, seed=args.seed, keep_trajectories=True,
+                 thin=trajectory_thin(horizon, game.h, substeps), burn_in=0.0,
+                 progress=False if args.quiet else None)
+    return r, plot_trajectories(r), f"game: {args.game}\n{r.format()}"
+
+
+_FIGURES = {"br": _br, "landscape": _landscape, "trajectories": _trajectories}

@@ -35,7 +35,8 @@ def add_parser(sub) -> None:
                    help="fine steps per scheduling step h (default 4)")
     s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed (default 0)")
     s.add_argument("--plot", default=None, metavar="FILE",
-                   help="also draw one path over the horizon (state, estimates, errors, transmissions, controls)")
+                   help="also draw the first path of the same run over the whole horizon, burn-in included "
+                        "(state, estimates, errors, transmissions, controls)")
     s.add_argument("--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
@@ -57,15 +58,25 @@ def run(args: argparse.Namespace) -> int:
             return EXIT_NO_ANSWER
         p, q = certified[0].p, certified[0].q
     progress = False if args.quiet else None
+    # One run: with --plot it also keeps the first path's trajectory (thinned to what the figure shows),
+    # which changes no statistic; the figure draws that path of the run whose numbers are printed.
+    keep = args.plot is not None
+    thin = 1
+    if keep:
+        from ..plot import trajectory_thin
+
+        thin = trajectory_thin(args.horizon, game.h, args.substeps)
     r = simulate(game, p, q, horizon=args.horizon, paths=args.paths, substeps=args.substeps, seed=args.seed,
-                 progress=progress)
-    if args.plot is not None:
-        plot_trajectories(game, args.plot, p, q, horizon=args.horizon, seed=args.seed, progress=progress)
+                 progress=progress, keep_trajectories=keep, thin=thin, trajectory_paths=1 if keep else None)
+    if keep:
+        from ..plot import save_figure
+
+        save_figure(plot_trajectories(r), args.plot)
     if args.json:
         print_json(r.to_dict())
         return EXIT_OK
     print(f"game: {args.game}")
     print(r.format())
-    if args.plot is not None:
+    if keep:
         print(f"one path drawn to {args.plot}")
     return EXIT_OK

@@ -3,30 +3,39 @@
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..compare import COMPARE_METHODS, CompareResult
-from ..output import check_output_path
-from .base import ERROR_FLOOR, new_figure, save_figure
+from ..compare import COMPARE_METHODS
+from .base import ERROR_FLOOR, figure_axes
 
-__all__ = ["draw_comparison", "plot_comparison"]
+if TYPE_CHECKING:
+    from ..compare import CompareResult
+
+__all__ = ["plot_comparison"]
 
 
-def draw_comparison(result: CompareResult, ax: Any, floor: float = ERROR_FLOOR) -> list[str]:
-    """Draw accuracy against time on the matplotlib Axes ``ax``.
+def plot_comparison(result: CompareResult, ax: Any = None, floor: float = ERROR_FLOOR) -> Any:
+    """Accuracy against time of a solver comparison (:func:`nash.compare_solvers`).
 
     ``error`` (log) over median ``wall_time_s`` (log), one labelled marker
     per row: colour by method, marker by backend, hollow when the point is
     not certified.  An error below ``floor`` (zero for the reference's own
-    row) is drawn at ``floor``.
+    row) is drawn at ``floor``.  The rows left out (no point, no error or no
+    time) are listed under the axes.
+
+    Parameters
+    ----------
+    result : CompareResult
+    ax : matplotlib Axes, optional
+        Drawn into; a new figure (9 × 6 in) if not given.
+    floor : float
 
     Returns
     -------
-    list of str
-        The rows left out (no point, no error or no time), as labels.
+    matplotlib.figure.Figure
     """
+    fig, (ax,), _ = figure_axes(ax, 1, 1, 9.0, 6.0)
     markers: dict[str, str] = {}
     colours = {m: f"C{k}" for k, m in enumerate(COMPARE_METHODS)}
     used: dict[str, str] = {}
@@ -60,24 +69,7 @@ def draw_comparison(result: CompareResult, ax: Any, floor: float = ERROR_FLOOR) 
     if handles:
         ax.legend(handles=handles, title="method / Sigma (label)\nhollow: not certified", fontsize=6,
                   title_fontsize=6, loc="best", ncols=2)
-    return left_out
-
-def plot_comparison(result: CompareResult, path: str | os.PathLike) -> Path:
-    """Write :func:`draw_comparison`'s figure to ``path`` (format from the suffix, default PNG).
-
-    Drawn on an Agg canvas without pyplot, so no window ever opens.
-
-    Raises
-    ------
-    OutputError
-        Unsupported file type or the file cannot be written (the message
-        names the path).
-    """
-    path = check_output_path(path, "plot file", plot=True)
-    fig = new_figure(9.0, 6.0)
-    left_out = draw_comparison(result, fig.add_subplot())
     if left_out:
-        fig.text(0.01, 0.005, "not shown (no point or no time): " + ", ".join(left_out), fontsize=7)
-    save_figure(fig, path)
-    return path
-
+        ax.annotate("not shown (no point or no time): " + ", ".join(left_out), xy=(0.0, 0.0),
+                    xycoords="axes fraction", xytext=(0, -32), textcoords="offset points", fontsize=7, va="top")
+    return fig

@@ -6,7 +6,8 @@ The steps, one module each:
     predictor–corrector along neighbouring points) → execution (in-process,
     process pool, Dask) → store (the CSV, resumable) → run (:func:`sweep`)
 
-``results`` holds :class:`SweepResult`.
+``results`` holds :class:`SweepResult`; ``surface`` reads a CSV back into
+grids of ``p*``, ``q*`` (:func:`read_surface`, what the surface figure draws).
 """
 
 from .continuation import PointResult, SweepOptions
@@ -15,6 +16,7 @@ from .grid import SweepGrid, parse_values
 from .results import SweepInterrupted, SweepResult
 from .run import sweep
 from .store import SweepFileError, read_rows
+from .surface import SweepSurface, read_surface
 
 __all__ = [
     "CONNECT_TIMEOUT_S",
@@ -25,7 +27,9 @@ __all__ = [
     "SweepInterrupted",
     "SweepOptions",
     "SweepResult",
+    "SweepSurface",
     "parse_values",
     "read_rows",
+    "read_surface",
     "sweep",
 ]

@@ -104,16 +104,23 @@ def test_an_answer_held_by_a_price_bound_says_within_the_bounds(capsys):
 
 
 def test_the_figure_spans_the_bounds_the_design_used(capsys, tmp_path, monkeypatch):
-    import nash.plot.analysis as figures
+    """The command computes the reachable rates over the design's own bounds, prints them and draws them."""
+    import nash.analysis
+    from nash.analysis import ReachableRates
 
     seen = []
 
     def fake(game, free, bounds, points=12, **kw):
         seen.append(tuple(bounds))
-        return []
+        return ReachableRates(free=tuple(free), bounds=tuple(bounds), points=points, prices=(), rates=(),
+                              missing=points ** len(free), wall_time_s=0.0)
 
-    monkeypatch.setattr(figures, "reachable_rates", fake)
+    monkeypatch.setattr(nash.analysis, "reachable_rates", fake)
     fig = tmp_path / "d.png"
-    run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--bounds", "2,80", "--plot", str(fig))
-    run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--plot", str(fig))
+    code, out, _ = run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--bounds", "2,80", "--plot",
+                           str(fig), "--json")
+    d = json.loads(out)
+    assert code == 0 and d["reachable"]["bounds"] == d["bounds"] == [2.0, 80.0] and fig.stat().st_size > 10_000
+    code, out, _ = run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--plot", str(fig))
+    assert code == 0 and "reachable rates: 0 certified equilibria" in out and "figure written to" in out
     assert seen == [(2.0, 80.0), (1e-3, 1e4)]

@@ -63,6 +63,23 @@ def test_same_seed_same_numbers_and_few_paths_use_batch_means(scalar_game):
     assert "batch means" in a.ci_method and a.J1_ci[0] < a.J1_mc < a.J1_ci[1]
 
 
+def test_keeping_trajectories_changes_no_statistic_and_keeps_the_first_paths(scalar_game):
+    """The same seed gives the same numbers bit for bit with or without kept paths, thinned or not, all or some."""
+    args = {"horizon": 3.0, "paths": 5, "seed": 9, "progress": False}
+    plain = simulate(scalar_game, 0.4, 0.5, **args)
+    every = simulate(scalar_game, 0.4, 0.5, keep_trajectories=True, **args)
+    first = simulate(scalar_game, 0.4, 0.5, keep_trajectories=True, thin=3, trajectory_paths=2, **args)
+    for r in (every, first):
+        a, b = plain.to_dict(), r.to_dict()
+        a.pop("wall_time_s")
+        b.pop("wall_time_s")
+        assert a == b
+    assert plain.trajectories is None and every.trajectories.x.shape[0] == 5 and first.trajectories.x.shape[0] == 2
+    np.testing.assert_array_equal(first.trajectories.x, every.trajectories.x[:2, ::3])
+    np.testing.assert_allclose(first.trajectories.t, every.trajectories.t[::3], rtol=1e-12)
+    np.testing.assert_array_equal(first.trajectories.transmit2, every.trajectories.transmit2[:2])
+
+
 def test_trajectories_convert_to_a_time_response(pe_game):
     r = simulate(pe_game, 0.8, 0.85, horizon=0.5, paths=2, seed=0, keep_trajectories=True, thin=5)
     resp = r.trajectories.to_time_response(1)
@@ -85,6 +102,8 @@ def test_result_dict_has_the_documented_keys(scalar_game):
     ({"burn_in": 5.0, "horizon": 2.0}, OptionError, "burn_in must be a number in"),
     ({"horizon": 0.005}, OptionError, "at least 2 scheduling steps"),
     ({"keep_trajectories": True, "horizon": 1e5, "paths": 100}, OptionError, "GiB"),
+    ({"keep_trajectories": True, "horizon": 1.0, "paths": 2, "trajectory_paths": 3}, OptionError,
+     "trajectory_paths must be at most paths = 2"),
 ])
 def test_bad_input_is_one_specific_error(scalar_game, kwargs, error, match):
     args = {"p": 0.4, "q": 0.5, **kwargs}

@@ -13,7 +13,7 @@ import pytest
 
 from model import ParameterError
 from nash import solve
-from nash.analysis import DesignError, design, design_for_cost
+from nash.analysis import DesignError, design, design_for_cost, reachable_rates
 from tests.reference import reference, reference_equilibrium
 
 #: Rates of the reference equilibrium against the target (brentq to 1e-13 on a brute-force map).
@@ -126,3 +126,14 @@ def test_cost_design_lowers_the_cost_and_stops_at_a_stationary_point(scalar_game
 def test_bad_designer_cost_is_refused(scalar_game, cost, match):
     with pytest.raises(DesignError, match=match):
         design_for_cost(scalar_game, cost)
+
+
+def test_reachable_rates_are_the_reference_equilibria_of_the_price_grid(scalar_game):
+    """The design figure's rates: on a 2 x 2 log grid of the prices, each the reference equilibrium's."""
+    reach = reachable_rates(scalar_game, ["lambda11", "lambda22"], (10.0, 40.0), points=2)
+    assert reach.free == ("lambda11", "lambda22") and reach.bounds == (10.0, 40.0) and len(reach) + reach.missing == 4
+    assert len(reach) == 4
+    for (l11, l22), rates in reach:
+        p, q = reference_equilibrium(scalar_game.replace(lambda11=l11, lambda22=l22))
+        np.testing.assert_allclose(rates, [1 - p, 1 - q], atol=RATE_ATOL)
+    assert sorted({v for pair in reach.prices for v in pair}) == pytest.approx([10.0, 40.0])

@@ -4,7 +4,7 @@
 """
 
 from .base import AnalysisError, NoEquilibriumError, finite_or_none
-from .design import CostDesignResult, DesignResult
+from .design import CostDesignResult, DesignResult, ReachableRates
 from .efficiency import EfficiencyResult, EfficiencySweep, FrontierPoint, TradePoint
 from .no_equilibrium import (
     BestResponseCurve,
@@ -27,6 +27,7 @@ __all__ = [
     "MixedEquilibrium",
     "NoEquilibriumError",
     "NoEquilibriumResult",
+    "ReachableRates",
     "TradePoint",
     "finite_or_none",
 ]

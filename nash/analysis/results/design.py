@@ -8,7 +8,7 @@ from typing import Any
 
 from .base import finite_or_none
 
-__all__ = ["CostDesignResult", "DesignResult"]
+__all__ = ["CostDesignResult", "DesignResult", "ReachableRates"]
 
 
 def _clipped_lines(free: tuple[str, ...], start: tuple[float, ...], clipped: tuple[str, ...],
@@ -177,3 +177,43 @@ class CostDesignResult:
         lines.append(f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
                      f"{self.inner_solves}; wall time {self.wall_time_s:.3f} s")
         return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class ReachableRates:
+    """The rates of the certified equilibria on a log grid of the free prices (:func:`~nash.analysis.reachable_rates`).
+
+    ``points`` log-spaced values of each free price in ``bounds``; ``rates[k]`` ``(1 − p*, 1 − q*)``
+    of the first certified equilibrium at ``prices[k]`` (in the order of ``free``); prices without a
+    certified equilibrium are left out (``missing`` of them).
+    """
+
+    free: tuple[str, ...]
+    bounds: tuple[float, float]
+    points: int
+    prices: tuple[tuple[float, ...], ...]
+    rates: tuple[tuple[float, float], ...]
+    missing: int
+    wall_time_s: float
+
+    def __iter__(self):
+        """``(prices, rates)`` pairs, in grid order."""
+        return iter(zip(self.prices, self.rates))
+
+    def __len__(self) -> int:
+        return len(self.rates)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"free": list(self.free), "bounds": list(self.bounds), "points": self.points,
+                "prices": [dict(zip(self.free, v)) for v in self.prices], "rates": [list(r) for r in self.rates],
+                "missing": self.missing, "wall_time_s": self.wall_time_s}
+
+    def format(self) -> str:
+        grid = " x ".join(f"{self.points} {n}" for n in self.free)
+        line = (f"reachable rates: {len(self.rates)} certified equilibria on a log grid of {grid} in "
+                f"[{self.bounds[0]:g}, {self.bounds[1]:g}] ({self.missing} price points without one)")
+        if self.rates:
+            r1 = [a for a, _ in self.rates]
+            r2 = [b for _, b in self.rates]
+            line += (f"; rate 1 from {min(r1):.4g} to {max(r1):.4g}, rate 2 from {min(r2):.4g} to {max(r2):.4g}")
+        return line

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 from .base import finite_or_none
+
+if TYPE_CHECKING:
+    from ..grid import CostGrid
 
 __all__ = ["EfficiencyResult", "EfficiencySweep", "FrontierPoint", "TradePoint"]
 
@@ -94,6 +97,9 @@ class EfficiencyResult:
     ipopt_solves, ipopt_iterations : int
     equilibrium_time_s, wall_time_s : float
         Finding and certifying the equilibrium, and everything.
+    grid_costs, zoom_costs : CostGrid or None
+        The two check grids themselves (the uniform one of the box and the zoom), for the figure;
+        not in :meth:`to_dict`.
     """
 
     p: float
@@ -116,6 +122,8 @@ class EfficiencyResult:
     wall_time_s: float
     zoom: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)
     zoom_dominating: int = 0
+    grid_costs: CostGrid | None = field(default=None, repr=False, compare=False)
+    zoom_costs: CostGrid | None = field(default=None, repr=False, compare=False)
 
     @property
     def gain1(self) -> float:

@@ -4,42 +4,15 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from ...best_response.curves import AdmissibleGrid, BestResponseCurve
 from .base import finite_or_none
 
 __all__ = ["BestResponseCurve", "BestResponseEvent", "EpsilonEquilibrium", "MixedEquilibrium", "NoEquilibriumResult"]
-
-
-@dataclass(frozen=True)
-class BestResponseCurve:
-    """One player's best response on a grid of the opponent's probability.
-
-    ``kind[k]`` is ``"exists"``, ``"unbounded"`` (the objective grows without
-    bound at an edge of ``D``), ``"not_attained"`` (bounded, supremum at the
-    edge), ``"none_admissible"`` or ``"failed"``; ``x`` is the best response
-    (the edge where there is none, NaN if nothing is admissible), ``J`` the
-    player's own cost there (NaN where unbounded).
-    """
-
-    player: int
-    against: np.ndarray
-    x: np.ndarray
-    J: np.ndarray
-    kind: tuple[str, ...]
-
-    def counts(self) -> dict[str, int]:
-        out: dict[str, int] = {}
-        for k in self.kind:
-            out[k] = out.get(k, 0) + 1
-        return out
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"player": self.player, "against": self.against.tolist(),
-                "x": [finite_or_none(v) for v in self.x], "J": [finite_or_none(v) for v in self.J], "kind": list(self.kind)}
 
 
 @dataclass(frozen=True)
@@ -201,6 +174,9 @@ class NoEquilibriumResult:
     mixed : tuple of MixedEquilibrium
         On each grid (empty when a payoff is unbounded).
     wall_time_s : float
+    edge : AdmissibleGrid or None
+        ``D`` on a grid of the box, for the figure (None when there is an equilibrium); not in
+        :meth:`to_dict`.
     """
 
     equilibria: tuple[tuple[float, float, float, float], ...]
@@ -212,6 +188,7 @@ class NoEquilibriumResult:
     unbounded: tuple[int, ...]
     mixed: tuple[MixedEquilibrium, ...]
     wall_time_s: float
+    edge: AdmissibleGrid | None = field(default=None, repr=False, compare=False)
 
     @property
     def has_equilibrium(self) -> bool:
