@@ -3,16 +3,17 @@
 Three answers, each from its own computation:
 
 1. **Where each best response jumps or fails to exist, and why.**  Both
-   players' global best responses (:func:`nash.best_response`) on a grid of
-   the opponent's probability; between neighbours whose answers differ by
-   more than a grid step, or whose status changes, bisection on the
-   opponent's probability locates the event.  A best response fails to exist
-   when nothing is admissible against the opponent, or when the objective
-   keeps improving towards an edge of ``D``; there the objective is probed
-   along a geometric approach to the edge (1e-2 … 1e-8 of the interval) to
-   tell a *bounded* supremum that is not attained from an *unbounded*
-   objective (Σ∞ grows like ``1/(1 − ρ)``, so the improvement per decade
-   grows instead of shrinking).
+   players' best-response curves (:func:`nash.best_response.best_response_curve`:
+   the global best response on a grid of the opponent's probability, and its
+   kind); between neighbours whose answers differ by more than a grid step,
+   or whose kind changes, bisection on the opponent's probability locates the
+   event.  A best response fails to exist when nothing is admissible against
+   the opponent, or when the objective keeps improving towards an edge of
+   ``D``; there the objective is probed along a geometric approach to the
+   edge (1e-2 … 1e-8 of the interval,
+   :func:`nash.best_response.objective_unbounded`) to tell a *bounded*
+   supremum that is not attained from an *unbounded* objective (Σ∞ grows like
+   ``1/(1 − ρ)``, so the improvement per decade grows instead of shrinking).
 2. **The pure ε-equilibrium with the smallest ε**, ``ε(p, q) = max(g1, g2)``
    with the deviation gains of :mod:`nash.certificate`: on the grid, then on
    zoomed grids around the best point, and finally certified (the reported ε
