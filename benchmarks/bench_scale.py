@@ -66,7 +66,8 @@ def one(n: int, sigma: str) -> dict:
     sys.path.insert(0, str(ROOT / "examples"))
     from make_formation import formation_game
 
-    from model import CostModel, ProblemSizeError, make_sigma_backend
+    from model import CostModel, ProblemSizeError
+    from model.sigma import make_sigma_backend
     from model.sigma import check_size
     from nash import solve
 

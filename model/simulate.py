@@ -35,7 +35,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.stats import t as student_t
 
 from .admissible import spectral_radius
 from .costs import cost_model
@@ -212,6 +211,8 @@ def _block_propagators(Phi: np.ndarray, root: np.ndarray, m: int) -> tuple[np.nd
 
 
 def _interval(samples: np.ndarray) -> tuple[float, float]:
+    from scipy.stats import t as student_t  # slow to import: only a simulation pays for it
+
     k = len(samples)
     half = student_t.ppf(0.5 + CONFIDENCE / 2, k - 1) * samples.std(ddof=1) / math.sqrt(k)
     mean = float(samples.mean())

@@ -12,43 +12,48 @@ parameter grids, on one machine or a Dask cluster), gradient (five derivative
 sources), symbolic (expressions,
 graph sizes, C code), compare (solvers side by side), plot (figures), and
 the ``ccgame`` command line (:mod:`nash.cli`).
+
+``__all__`` lists what a user calls: the functions above and the results and
+errors they return; everything else is imported from its subpackage or module
+(``from nash.equilibrium import pareto_front``).  Every name is imported from
+its module on first use (:mod:`model.lazy`), so ``import nash`` loads neither
+CasADi nor NumPy.
 """
 
-from .analysis import AnalysisError, design, efficiency, no_equilibrium
-from .best_response import BR_METHODS, BestResponseResult, best_response
-from .certificate import DEFAULT_GAIN_RTOL, Certificate, certify
-from .compare import COMPARE_METHODS, CompareResult, CompareRow
-from .compare import compare as compare_solvers
-from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
-from .gradient import GradientReport, inspect_gradients, sylvester_derivatives
-from .output import OutputError
-from .sensitivities import Sensitivity, SensitivityError, sensitivity
-from .sweeps import SweepResult, sweep
-from .symbolic import CodegenError, export_c_code, expression_string, graph_stats
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "BR_METHODS",
     "COMPARE_METHODS",
-    "DEFAULT_GAIN_RTOL",
     "METHODS",
     "AnalysisError",
     "BestResponseResult",
     "Certificate",
     "CodegenError",
     "CompareResult",
-    "CompareRow",
+    "CostDesignResult",
+    "DesignError",
+    "DesignResult",
+    "EfficiencyResult",
     "Equilibrium",
     "GradientReport",
+    "NoEquilibriumError",
+    "NoEquilibriumResult",
     "OutputError",
     "Run",
     "Sensitivity",
     "SensitivityError",
     "SolveResult",
+    "SweepError",
+    "SweepFileError",
     "SweepResult",
     "best_response",
     "certify",
     "compare_solvers",
     "design",
+    "design_for_cost",
     "efficiency",
     "export_c_code",
     "expression_string",
@@ -58,5 +63,45 @@ __all__ = [
     "sensitivity",
     "solve",
     "sweep",
-    "sylvester_derivatives",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".analysis": ["AnalysisError", "CostDesignResult", "DesignError", "DesignResult", "EfficiencyResult",
+                  "NoEquilibriumError", "NoEquilibriumResult", "design", "design_for_cost", "efficiency",
+                  "no_equilibrium"],
+    ".best_response": ["BR_METHODS", "BestResponseResult", "best_response"],
+    ".certificate": ["Certificate", "certify"],
+    ".cli": [],
+    ".compare": ["COMPARE_METHODS", "CompareResult", "compare_solvers"],
+    ".equilibrium": ["METHODS", "Equilibrium", "Run", "SolveResult", "solve"],
+    ".gradient": ["GradientReport", "inspect_gradients"],
+    ".output": ["OutputError"],
+    ".plot": [],
+    ".sensitivities": ["Sensitivity", "SensitivityError", "sensitivity"],
+    ".sweeps": ["SweepError", "SweepFileError", "SweepResult", "sweep"],
+    ".symbolic": ["CodegenError", "export_c_code", "expression_string", "graph_stats"],
+})
+
+if TYPE_CHECKING:
+    from .analysis import (
+        AnalysisError,
+        CostDesignResult,
+        DesignError,
+        DesignResult,
+        EfficiencyResult,
+        NoEquilibriumError,
+        NoEquilibriumResult,
+        design,
+        design_for_cost,
+        efficiency,
+        no_equilibrium,
+    )
+    from .best_response import BR_METHODS, BestResponseResult, best_response
+    from .certificate import Certificate, certify
+    from .compare import COMPARE_METHODS, CompareResult, compare_solvers
+    from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
+    from .gradient import GradientReport, inspect_gradients
+    from .output import OutputError
+    from .sensitivities import Sensitivity, SensitivityError, sensitivity
+    from .sweeps import SweepError, SweepFileError, SweepResult, sweep
+    from .symbolic import CodegenError, export_c_code, expression_string, graph_stats

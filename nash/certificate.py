@@ -23,15 +23,9 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from model import (
-    Game,
-    OptionError,
-    check_positive,
-    check_probability,
-    cost_model,
-    resolve_sigma,
-    resolve_truncation,
-)
+from model import Game, OptionError, cost_model
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_positive, check_probability
 
 from .best_response import BestResponseResult, global_best_response, player_problem
 from .kkt import KKTSystem, kkt_system

@@ -29,20 +29,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import (
-    COST_PARAMETERS,
-    GRAPH_PARAMETERS,
-    CcgameError,
-    CostGraphs,
-    CostModel,
-    Game,
-    check_positive,
-    check_probability,
-    cost_model,
-    game_parameter,
-    with_parameters,
-)
+from model import CcgameError, CostModel, Game, cost_model, with_parameters
+from model.costs import COST_PARAMETERS, CostGraphs
 from model.numeric import BoundFunction, flat_function
+from model.parameters import GRAPH_PARAMETERS, game_parameter
+from model.validation import check_positive, check_probability
 
 from .kkt import KKTPoint, kkt_system
 
@@ -286,7 +277,7 @@ def graph_slope(cm: CostModel, pt: KKTPoint, names: Sequence[str]) -> np.ndarray
     Raises
     ------
     SensitivityError
-        A name outside :data:`model.GRAPH_PARAMETERS`, or a singular free Jacobian (a fold).
+        A name outside :data:`model.parameters.GRAPH_PARAMETERS`, or a singular free Jacobian (a fold).
     """
     outside = [n for n in names if n not in GRAPH_PARAMETERS]
     if outside:

@@ -20,6 +20,9 @@ import casadi as ca
 import numpy as np
 
 from model import DEFAULT_TRUNCATION, Game, OptionError, cost_model
+from model.formatting import backend_label
+
+from .names import MAX_PRINT_TRUNCATION
 
 __all__ = [
     "EXPRESSION_NAMES",
@@ -33,10 +36,6 @@ __all__ = [
     "symbolic_expressions",
 ]
 
-#: Largest ``t_p`` whose truncated expressions :func:`expression_string`
-#: prints; the string grows linearly in ``t_p`` (hundreds of characters per
-#: term for n = 1).
-MAX_PRINT_TRUNCATION = 5
 
 #: The expressions :func:`symbolic_expressions` returns.
 EXPRESSION_NAMES: tuple[str, ...] = ("J1", "J2", "dJ1_dp", "dJ1_dq", "dJ2_dp", "dJ2_dq")
@@ -101,7 +100,8 @@ class GraphStats:
 
     @property
     def label(self) -> str:
-        return self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
+        """``"exact"`` or ``"truncated(t_p=25)"``."""
+        return backend_label(self.sigma, self.truncation)
 
     def format(self) -> str:
         """One line: every Function's SX nodes / instructions."""

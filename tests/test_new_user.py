@@ -15,7 +15,8 @@ import warnings
 import numpy as np
 import pytest
 
-from model import CcgameError, Game, GameError, cost_model, discretize, error_drift, load_game, saddle_point
+from model import CcgameError, Game, GameError, cost_model, discretize, load_game, saddle_point
+from model.discretization import error_drift
 from model.errors import NumericalRangeError
 from nash.cli import main
 from tests.helpers import EXAMPLES, scalar_kwargs

@@ -15,6 +15,7 @@ from typing import ClassVar
 import casadi as ca
 
 from ..discretization import ErrorModel
+from ..formatting import backend_label
 
 __all__ = ["MAX_FLOPS", "MAX_INSTRUCTIONS", "MAX_MEMORY", "SigmaBackend", "SizeEstimate"]
 
@@ -88,5 +89,5 @@ class SigmaBackend(ABC):
         return None
 
     def label(self) -> str:
-        """``"exact"`` or ``"truncated(t_p=400)"``."""
-        return self.name if self.truncation is None else f"{self.name}(t_p={self.truncation})"
+        """``"exact"`` or ``"truncated(t_p=400)"`` (:func:`model.formatting.backend_label`)."""
+        return backend_label(self.name, self.truncation)

@@ -7,10 +7,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import OptionError, ProblemSizeError
+from ..names import AUTO, DEFAULT_TRUNCATION, MAX_TRUNCATION, SIGMA_CHOICES, SIGMA_NAMES
 from .base import SigmaBackend
 from .exact import ExactSigma, SymbolicExactSigma
 from .structured import StructuredSigma
-from .truncated import DEFAULT_TRUNCATION, MAX_TRUNCATION, TruncatedSigma
+from .truncated import TruncatedSigma
 
 __all__ = [
     "AUTO",
@@ -26,14 +27,13 @@ __all__ = [
     "size_refusal",
 ]
 
+#: The backends by name (:data:`model.names.SIGMA_NAMES`, in that order).
 SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {
-    "exact": ExactSigma, "exact-symbolic": SymbolicExactSigma, "structured": StructuredSigma,
-    "truncated": TruncatedSigma,
+    cls.name: cls for cls in (ExactSigma, SymbolicExactSigma, StructuredSigma, TruncatedSigma)
 }
-#: The automatic choice: resolved by the game's size (:func:`choose_sigma`).
-AUTO = "auto"
-#: Every accepted value of ``sigma``.
-SIGMA_CHOICES = (AUTO, *SIGMA_BACKENDS)
+if tuple(SIGMA_BACKENDS) != SIGMA_NAMES:
+    raise ImportError(f"model.names.SIGMA_NAMES {SIGMA_NAMES} does not list the registered backends "
+                      f"{tuple(SIGMA_BACKENDS)}")
 #: Largest n for which ``"auto"`` takes the exact backend.  Measured (2 shared cores) with the
 #: block-preconditioned structured solver: certified solves exact / structured 0.12 / 0.36 s at
 #: n = 5 and 0.27–0.34 / 0.53–0.58 s at n = 6 (random games), 0.92–1.25 / 0.41–0.74 s at n = 7

@@ -11,15 +11,11 @@ import casadi as ca
 
 from ..admissible import truncation_bound
 from ..discretization import ErrorModel
+from ..names import DEFAULT_TRUNCATION, MAX_TRUNCATION
 from ..stein import mask_vech, stein_matrix, unvech_sx, vech
 from .base import SigmaBackend, SizeEstimate
 
 __all__ = ["DEFAULT_TRUNCATION", "MAX_TRUNCATION", "TruncatedSigma"]
-
-#: The paper's ``t_p``.
-DEFAULT_TRUNCATION = 400
-#: Largest t_p accepted: the unrolled graph has ~20 SX nodes per term and vech entry.
-MAX_TRUNCATION = 20_000
 
 
 class TruncatedSigma(SigmaBackend):

@@ -15,29 +15,13 @@
 * :mod:`.results` — the result types and :class:`AnalysisError`.
 
 Their figures are in :mod:`nash.plot.analysis` (this package draws nothing).
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .design import RATE_TOL, design, reachable_rates
-from .design_cost import COST_TERMS, design_for_cost
-from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
-from .grid import MAX_GRID, CostGrid, cost_grid
-from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
-from .price_map import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS, DesignError
-from .results import (
-    AnalysisError,
-    BestResponseCurve,
-    BestResponseEvent,
-    CostDesignResult,
-    DesignResult,
-    EfficiencyResult,
-    EfficiencySweep,
-    EpsilonEquilibrium,
-    FrontierPoint,
-    MixedEquilibrium,
-    NoEquilibriumError,
-    NoEquilibriumResult,
-    TradePoint,
-)
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "COST_TERMS",
@@ -72,3 +56,39 @@ __all__ = [
     "objective_unbounded",
     "reachable_rates",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".design": ["RATE_TOL", "design", "reachable_rates"],
+    ".design_cost": ["COST_TERMS", "design_for_cost"],
+    ".efficiency": ["certified_equilibrium", "efficiency", "efficiency_sweep"],
+    ".grid": ["MAX_GRID", "CostGrid", "cost_grid"],
+    ".no_equilibrium": ["MAX_MIXED_GRID", "grid_mixed_equilibrium", "no_equilibrium", "objective_unbounded"],
+    ".price_map": ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "DesignError"],
+    ".results": ["AnalysisError", "BestResponseCurve", "BestResponseEvent", "CostDesignResult",
+                 "DesignResult", "EfficiencyResult", "EfficiencySweep", "EpsilonEquilibrium",
+                 "FrontierPoint", "MixedEquilibrium", "NoEquilibriumError", "NoEquilibriumResult",
+                 "TradePoint"],
+})
+
+if TYPE_CHECKING:
+    from .design import RATE_TOL, design, reachable_rates
+    from .design_cost import COST_TERMS, design_for_cost
+    from .efficiency import certified_equilibrium, efficiency, efficiency_sweep
+    from .grid import MAX_GRID, CostGrid, cost_grid
+    from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
+    from .price_map import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS, DesignError
+    from .results import (
+        AnalysisError,
+        BestResponseCurve,
+        BestResponseEvent,
+        CostDesignResult,
+        DesignResult,
+        EfficiencyResult,
+        EfficiencySweep,
+        EpsilonEquilibrium,
+        FrontierPoint,
+        MixedEquilibrium,
+        NoEquilibriumError,
+        NoEquilibriumResult,
+        TradePoint,
+    )

@@ -53,21 +53,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import (
-    CostGraphs,
-    Game,
-    check_int,
-    check_positive,
-    cost_model,
-    resolve_sigma,
-    resolve_truncation,
-    with_parameters,
-)
+from model import Game, cost_model, with_parameters
+from model.costs import CostGraphs
 from model.numeric import small_cse
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_int, check_positive
 
 from ..certificate import certify
 from ..equilibrium import Equilibrium, solve
 from ..kkt import IPOPT_DEFAULTS, kkt_system
+from ..names import DEFAULT_FRONTIER_POINTS, DEFAULT_SWEEP_FACTORS
 from .grid import CostGrid, check_grid, cost_grid
 from .results import (
     AnalysisError,
@@ -81,10 +76,6 @@ from .results import (
 __all__ = ["DEFAULT_FRONTIER_POINTS", "DEFAULT_SWEEP_FACTORS", "certified_equilibrium", "efficiency",
            "efficiency_sweep"]
 
-#: Points of the traced frontier.
-DEFAULT_FRONTIER_POINTS = 31
-#: Factors on all four communication prices of the efficiency sweep.
-DEFAULT_SWEEP_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 #: A grid point dominates a frontier point only if it is better by more than this, relative to the costs.
 DOMINANCE_RTOL = 1e-7
 

@@ -46,11 +46,14 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, admissible_intervals, check_int, cost_model, resolve_sigma, resolve_truncation
+from model import Game, admissible_intervals, cost_model
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_int
 
 from ..best_response import BestResponseResult, best_response, player_problem
 from ..certificate import certify
 from ..equilibrium import solve
+from ..names import DEFAULT_CURVE_POINTS, DEFAULT_MIXED_GRIDS
 from .grid import check_grid, cost_grid
 from .results import (
     BestResponseCurve,
@@ -63,10 +66,6 @@ from .results import (
 __all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "MERGE_TOL", "admissible_box",
            "grid_mixed_equilibrium", "merge_events", "no_equilibrium", "objective_unbounded"]
 
-#: Opponent probabilities at which both best responses are computed.
-DEFAULT_CURVE_POINTS = 101
-#: Points per axis of the grids the mixed equilibrium is solved on, coarse to fine.
-DEFAULT_MIXED_GRIDS = (21, 51, 101, 201)
 #: The finest grid of a mixed equilibrium: its linear program has one variable per point of an axis
 #: and one constraint per point of the other, and its payoff matrix K² entries.
 MAX_MIXED_GRID = 301

@@ -42,13 +42,13 @@ nothing to choose (``status = "no_admissible_point"``).  Both are reported as
 the baseline, with the derivative of the cost itself,
 ``∂J1/∂p = tr(Λ̃Σ_p) − cλ11`` (the paper writes ``+λ11``, which contradicts
 its own cost; see :mod:`model.costs`).
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .dispatch import BR_METHODS, best_response, check_player
-from .pgd import projected_gradient
-from .problem import PlayerProblem, ipopt_options_key, player_problem
-from .results import BestResponseResult, Tally
-from .scan import DEFAULT_SCAN, global_best_response
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "BR_METHODS",
@@ -63,3 +63,18 @@ __all__ = [
     "player_problem",
     "projected_gradient",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".dispatch": ["BR_METHODS", "best_response", "check_player"],
+    ".pgd": ["projected_gradient"],
+    ".problem": ["PlayerProblem", "ipopt_options_key", "player_problem"],
+    ".results": ["BestResponseResult", "Tally"],
+    ".scan": ["DEFAULT_SCAN", "global_best_response"],
+})
+
+if TYPE_CHECKING:
+    from .dispatch import BR_METHODS, best_response, check_player
+    from .pgd import projected_gradient
+    from .problem import PlayerProblem, ipopt_options_key, player_problem
+    from .results import BestResponseResult, Tally
+    from .scan import DEFAULT_SCAN, global_best_response

@@ -7,25 +7,17 @@ from typing import Any
 
 import numpy as np
 
-from model import (
-    Game,
-    OptionError,
-    check_choice,
-    check_int,
-    check_positive,
-    check_probability,
-    resolve_sigma,
-    resolve_truncation,
-)
+from model import Game, OptionError
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_choice, check_int, check_positive, check_probability
 
+from ..names import BR_METHODS
 from .pgd import pgd_best_response
 from .problem import ipopt_options_key, player_problem
 from .results import BestResponseResult
 from .scan import DEFAULT_SCAN, global_best_response
 
 __all__ = ["BR_METHODS", "best_response", "check_player"]
-
-BR_METHODS = ("ipopt", "newton", "pgd")
 
 
 def check_player(player: Any) -> int:

@@ -6,6 +6,8 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from model.formatting import backend_label
+
 __all__ = ["BestResponseResult", "Tally"]
 
 
@@ -81,9 +83,8 @@ class BestResponseResult:
         """The best response (or why there is none) and the solver statistics, as text."""
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
         goal = "minimises J1" if self.player == 1 else "maximises J2"
-        backend = self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
         lines = [(f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}   "
-                 f"Sigma backend: {backend}")]
+                 f"Sigma backend: {backend_label(self.sigma, self.truncation)}")]
         if self.success:
             lines.append(f"best response {own} = {self.x:.12g}   J{self.player} = {self.J:.12g}   rho = {self.rho:.6g}")
             if self.active_bound:

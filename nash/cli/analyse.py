@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game
+from model.errors import OptionError
 
-from ..analysis import NoEquilibriumError, efficiency, efficiency_sweep, no_equilibrium
-from ..analysis.efficiency import DEFAULT_FRONTIER_POINTS, DEFAULT_SWEEP_FACTORS
-from ..analysis.no_equilibrium import DEFAULT_CURVE_POINTS, DEFAULT_MIXED_GRIDS
-from ..output import check_output_path
-from ..plot import plot_efficiency, plot_no_equilibrium
-from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json, prob_arg
+from ..names import DEFAULT_CURVE_POINTS, DEFAULT_FRONTIER_POINTS, DEFAULT_MIXED_GRIDS, DEFAULT_SWEEP_FACTORS
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    add_backend_args,
+    backend_choice,
+    choice_arg,
+    int_arg,
+    print_json,
+    prob_arg,
+)
 
 __all__ = ["ANALYSES", "add_parser", "run"]
 
@@ -33,7 +38,7 @@ def _numbers(name: str, kind: type):
 
 def add_parser(sub) -> None:
     a = sub.add_parser("analyse", help="analyses: the equilibrium's efficiency, or why there is no equilibrium")
-    a.add_argument("analysis", help=f"one of {', '.join(ANALYSES)}")
+    a.add_argument("analysis", type=choice_arg("analysis", ANALYSES), help=f"one of {', '.join(ANALYSES)}")
     a.add_argument("game", help="game TOML file")
     a.add_argument("--p", type=prob_arg("--p"), default=None,
                    help="efficiency: the equilibrium's p (with --q; it must be certified); default: solve")
@@ -57,8 +62,12 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.analysis not in ANALYSES:
-        raise OptionError(f"analysis must be one of {list(ANALYSES)}, got {args.analysis!r}")
+    from model import load_game
+
+    from ..analysis import NoEquilibriumError, efficiency, efficiency_sweep, no_equilibrium
+    from ..output import check_output_path
+    from ..plot import plot_efficiency, plot_no_equilibrium
+
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither to solve for the equilibrium")
     sigma, truncation = backend_choice(args)

@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game
-
-from ..best_response import BR_METHODS, best_response
-from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, print_json, prob_arg
+from ..names import BR_METHODS
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    add_backend_args,
+    backend_choice,
+    choice_arg,
+    print_json,
+    prob_arg,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -24,15 +30,18 @@ def add_parser(sub) -> None:
     b.add_argument("--player", type=_player, required=True, help="1 (chooses p) or 2 (chooses q)")
     b.add_argument("--against", type=prob_arg("--against"), required=True,
                    help="the opponent's probability of not transmitting")
-    b.add_argument("--method", default="ipopt", help=f"one of {', '.join(BR_METHODS)} (default ipopt)")
+    b.add_argument("--method", type=choice_arg("--method", BR_METHODS), default="ipopt",
+                   help=f"one of {', '.join(BR_METHODS)} (default ipopt)")
     add_backend_args(b)
     b.add_argument("--json", action="store_true", help="machine-readable output")
     b.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.method not in BR_METHODS:
-        raise OptionError(f"--method must be one of {list(BR_METHODS)}, got {args.method!r}")
+    from model import load_game
+
+    from ..best_response import best_response
+
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
     r = best_response(game, args.player, args.against, args.method, sigma, truncation)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from model import discretize, load_game, well_posedness
 from model.blas import single_threaded
 
 from .common import EXIT_OK, print_json
@@ -20,9 +19,11 @@ def add_parser(sub) -> None:
 
 
 # The checks are O(n³)–O(n⁴) dense linear algebra on matrices of a few hundred rows, where
-# OpenBLAS's threads only wait for each other on a busy machine (n = 120: 28 s threaded, 4 s on one).
+# OpenBLAS's threads only wait for each other on a busy machine.
 @single_threaded
 def run(args: argparse.Namespace) -> int:
+    from model import discretize, load_game, well_posedness
+
     game = load_game(args.game)
     report = well_posedness(game)
     # The error model at the file's h is what every other command needs; a step

@@ -20,11 +20,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
-from model import OptionError, check_probability
+from model.errors import OptionError
+from model.names import AUTO, DEFAULT_TRUNCATION, SIGMA_CHOICES
 
 __all__ = [
     "EXIT_BUG",
@@ -35,7 +35,7 @@ __all__ = [
     "UsageError",
     "add_backend_args",
     "backend_choice",
-    "fmt_matrix",
+    "choice_arg",
     "int_arg",
     "join_negative_numbers",
     "jsonable",
@@ -63,20 +63,25 @@ class Parser(argparse.ArgumentParser):
 
 def jsonable(obj: Any) -> Any:
     """``obj`` with numpy types as Python ones and non-finite floats as ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
+    import numpy as np  # only a command that has computed something prints JSON
+
+    def convert(obj: Any) -> Any:
+        if isinstance(obj, dict):
+            return {str(k): convert(v) for k, v in obj.items()}
+        if isinstance(obj, (list, tuple)):
+            return [convert(v) for v in obj]
+        if isinstance(obj, np.ndarray):
+            return convert(obj.tolist())
+        if isinstance(obj, (np.floating, float)):
+            x = float(obj)
+            return x if math.isfinite(x) else None
+        if isinstance(obj, np.integer):
+            return int(obj)
+        if isinstance(obj, np.bool_):
+            return bool(obj)
+        return obj
+
+    return convert(obj)
 
 
 def print_json(obj: Any) -> None:
@@ -87,9 +92,21 @@ def prob_arg(name: str):
     """argparse type: a probability in ``[0, 1]``."""
     def parse(text: str) -> float:
         try:
-            return check_probability(name, float(text))
+            value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number in [0, 1], got {text!r}") from None
+            value = math.nan
+        if not 0.0 <= value <= 1.0:         # NaN fails too
+            raise argparse.ArgumentTypeError(f"{name} must be a number in [0, 1], got {text!r}")
+        return value
+    return parse
+
+
+def choice_arg(name: str, choices: Sequence[str]):
+    """argparse type: one of ``choices`` (refused while parsing, before anything is imported or read)."""
+    def parse(text: str) -> str:
+        if text not in choices:
+            raise argparse.ArgumentTypeError(f"{name} must be one of {list(choices)}, got {text!r}")
+        return text
     return parse
 
 
@@ -135,20 +152,17 @@ def nonnegative_int_arg(name: str):
     return _int_arg(name, 0)
 
 
-def fmt_matrix(M: np.ndarray, indent: str = "    ") -> str:
-    return "\n".join(indent + "  ".join(f"{v: .8g}" for v in row) for row in np.atleast_2d(M))
-
-
 def add_backend_args(ap: argparse.ArgumentParser, default: str | None = "auto") -> None:
     """``--sigma`` and ``--truncation``; ``default=None`` lets the called function choose."""
-    shown = default or "auto"
-    ap.add_argument("--sigma", default=default,
-                    help=f"Sigma backend: auto (by the game's size), exact, structured or truncated (default {shown})")
+    shown = default or AUTO
+    ap.add_argument("--sigma", type=choice_arg("--sigma", SIGMA_CHOICES), default=default,
+                    help=f"Sigma backend: one of {', '.join(SIGMA_CHOICES)}; {AUTO} chooses by the game's size "
+                         f"(default {shown})")
     ap.add_argument("--truncation", type=positive_int_arg("--truncation"), default=None,
-                    help="t_p of the truncated backend (default 400)")
+                    help=f"t_p of the truncated backend (default {DEFAULT_TRUNCATION})")
 
 
-def backend_choice(args: argparse.Namespace, default: str = "auto") -> tuple[str | None, int | None]:
+def backend_choice(args: argparse.Namespace, default: str = AUTO) -> tuple[str | None, int | None]:
     """``(sigma, truncation)`` from the parsed arguments; ``--truncation`` needs ``--sigma truncated``."""
     sigma = args.sigma if args.sigma is not None else default
     if args.truncation is not None and sigma != "truncated":

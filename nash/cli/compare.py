@@ -4,17 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from model import load_game
-
-from ..compare import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT, compare
-from ..output import check_output_path
-from ..plot import plot_comparison
+from ..names import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT
 from .common import EXIT_NO_ANSWER, EXIT_OK, positive_int_arg, print_json
 
 __all__ = ["add_parser", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
+    from model import load_game
+
+    from ..compare import compare
+    from ..output import check_output_path
+    from ..plot import plot_comparison
+
     # Output paths and options are checked before the (long) run, not after it.
     if args.csv is not None:
         check_output_path(args.csv, "CSV file")

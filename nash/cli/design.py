@@ -4,18 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game
+from model.errors import OptionError
 
-from ..analysis import (
-    COST_TERMS,
-    DEFAULT_PRICE_BOUNDS,
-    DESIGN_PARAMETERS,
-    NoEquilibriumError,
-    design,
-    design_for_cost,
-)
-from ..output import check_output_path
-from ..plot import plot_design
+from ..names import COST_TERMS, DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
 
 __all__ = ["add_parser", "run"]
@@ -78,6 +69,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from model import load_game
+
+    from ..analysis import NoEquilibriumError
+    from ..output import check_output_path
+
     if (args.target_rates is None) == (args.cost is None):
         raise OptionError("give exactly one of --target-rates R1,R2 and --cost TERM=W,...")
     sigma, truncation = backend_choice(args)
@@ -97,6 +93,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, game, sigma: str, truncation: int | None) -> int:
+    from ..analysis import design, design_for_cost
+    from ..plot import plot_design
+
     if args.cost is not None:
         cres = design_for_cost(game, args.cost, args.free, sigma, truncation, bounds=args.bounds,
                                max_iter=args.max_iter or 100)

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
-
-import numpy as np
-
-from model import cost_model, load_game
+import sys
 
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, print_json, prob_arg
 
@@ -38,7 +35,7 @@ def _edge_note(rho: float) -> tuple[str | None, int]:
     gap = 1.0 - rho
     if not (0.0 < gap < NEAR_EDGE):
         return None, 16
-    digits = max(0, math.floor(-math.log10(np.finfo(float).eps) - math.log10(1.0 / gap)))
+    digits = max(0, math.floor(-math.log10(sys.float_info.epsilon) - math.log10(1.0 / gap)))
     kept = (f"keep only about {digits} correct significant digit{'' if digits == 1 else 's'}" if digits
             else "are rounding noise: no digit can be trusted, so none is reported")
     return (f"near the edge of the admissible set (1 - rho = {gap:.2g}): Sigma_inf grows like 1/(1 - rho) "
@@ -46,6 +43,8 @@ def _edge_note(rho: float) -> tuple[str | None, int]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from model import cost_model, load_game
+
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
     cm = cost_model(game, sigma, truncation)

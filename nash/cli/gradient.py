@@ -17,10 +17,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from model import DEFAULT_TRUNCATION, OptionError, discretize, load_game, make_sigma_backend, spectral_radius
+from model.errors import OptionError
+from model.names import DEFAULT_TRUNCATION
 
-from ..gradient import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, inspect_gradients, value_backend
-from ..symbolic import MAX_PRINT_TRUNCATION, export_c_code, expression_string, graph_stats, scalar_backend
+from ..names import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, MAX_PRINT_TRUNCATION
 from .common import EXIT_NO_ANSWER, EXIT_OK, positive_float_arg, positive_int_arg, print_json, prob_arg
 
 __all__ = ["add_parser", "run"]
@@ -57,6 +57,8 @@ def add_parser(sub) -> None:
 
 
 def _expressions(game, truncation: int | None) -> dict[str, Any]:
+    from ..symbolic import expression_string, graph_stats
+
     t_print = truncation if truncation is not None and truncation <= MAX_PRINT_TRUNCATION else PRINT_TRUNCATION
     out: dict[str, Any] = {
         "exact": {w: expression_string(game, w, "exact") for w in ("J1", "dJ1_dp")},
@@ -88,6 +90,10 @@ def _check_symbolic_fits(game, args: argparse.Namespace) -> None:
     work, a game too large for it."""
     if not (args.expr or args.codegen is not None):
         return
+    from model.sigma import make_sigma_backend
+
+    from ..symbolic import scalar_backend
+
     flag = "--expr" if args.expr else "--codegen"
     backend = make_sigma_backend(scalar_backend("exact"))
     excess = backend.estimate(game.n).excess()
@@ -97,6 +103,11 @@ def _check_symbolic_fits(game, args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from model import discretize, load_game, spectral_radius
+
+    from ..gradient import inspect_gradients, value_backend
+    from ..symbolic import export_c_code, graph_stats
+
     game = load_game(args.game)
     value_backend(game)          # a game too large for every source is refused before ρ is computed
     _check_symbolic_fits(game, args)

@@ -2,24 +2,32 @@
 
 Every command is a module of :mod:`nash.cli` with ``add_parser(sub)`` and
 ``run(args) -> int``; :data:`COMMANDS` lists them in the order of
-``ccgame --help``.  Exit statuses are those of :mod:`nash.cli.common`: input
-errors (:class:`model.CcgameError`, argparse) print one line and exit 2, an
-unexpected exception prints one line saying it is a bug and exits 3.
+``ccgame --help``.  A command module imports only the standard library and
+the light name lists (:mod:`model.names`, :mod:`nash.names`) at module level;
+its ``run`` imports what the command computes with.  So the complete parser
+(:func:`build_parser`) is built, and ``--help`` or a refused argument
+answered, without CasADi, NumPy or SciPy.
+
+Exit statuses are those of :mod:`nash.cli.common`: input errors
+(:class:`model.CcgameError`, argparse) print one line and exit 2, an
+unexpected exception prints one line saying it is a bug and exits 3.  A
+reader that stops early (``ccgame check GAME | head -2``) ends the command
+quietly with status 0.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 from collections.abc import Sequence
 
-import numpy as np
-
-from model import CcgameError, GameError
+from ccgame.version import __version__
+from model.errors import CcgameError, GameError
 
 from . import analyse, br, check, compare, evaluate, gradient, plot, simulate, solve, sweep
 from . import design as design_command
-from .common import EXIT_BUG, EXIT_INPUT, Parser, UsageError, join_negative_numbers
+from .common import EXIT_BUG, EXIT_INPUT, EXIT_OK, Parser, UsageError, join_negative_numbers
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -28,7 +36,15 @@ COMMANDS = (check, evaluate, solve, br, gradient, compare, simulate, sweep, plot
 
 
 def build_parser() -> Parser:
+    """The complete ``ccgame`` parser: every command with all its arguments.
+
+    Returns
+    -------
+    Parser
+        An :class:`argparse.ArgumentParser` whose errors raise :class:`~nash.cli.common.UsageError`.
+    """
     ap = Parser(prog="ccgame", description="Nash equilibria of communication-control co-design games.")
+    ap.add_argument("--version", action="version", version=f"ccgame {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=Parser)
     for command in COMMANDS:
         command.add_parser(sub)
@@ -36,18 +52,31 @@ def build_parser() -> Parser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``ccgame`` console script; returns the exit status."""
+    """Entry point of the ``ccgame`` console script; returns the exit status.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 answered, 1 a valid request without an answer, 2 bad input, 3 a bug, 130 interrupted.
+    """
     argv = join_negative_numbers(list(sys.argv[1:] if argv is None else argv))
+    args = None
     try:
         args = build_parser().parse_args(argv)
-        # Floating-point warnings are not the user's concern: every result is
-        # checked for finiteness where it is computed, and said when it is not.
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore", RuntimeWarning)
-            return int(args.run(args))
+        status = _run(args)
+        sys.stdout.flush()          # a reader that has gone shows here, not at the interpreter's exit
+        return status
+    except BrokenPipeError:
+        _discard_stdout()
+        return EXIT_OK
     except (UsageError, CcgameError) as exc:
         msg = " ".join(str(exc).split())
-        game_file = getattr(locals().get("args"), "game", None)
+        game_file = getattr(args, "game", None)
         if isinstance(exc, GameError) and game_file and game_file not in msg:
             # Raised after the file was read (no saddle point, an overflow at its h): name the file too.
             msg = f"{game_file}: {msg}"
@@ -57,10 +86,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("ccgame: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - the last resort: one line, its own status
-        where = f" in {args.command}" if "args" in locals() else ""
+        where = f" in {args.command}" if args is not None else ""
         print(f"ccgame: internal error{where} (a bug in ccgame; please report it with the command line): "
               f"{type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_BUG
+
+
+def _run(args) -> int:
+    # Floating-point warnings are not the user's concern: every result is
+    # checked for finiteness where it is computed, and said when it is not.
+    # (NumPy's floating-point errors are RuntimeWarnings too.)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return int(args.run(args))
+
+
+def _discard_stdout() -> None:
+    """Point stdout at the null device, so that the interpreter's last flush has nowhere to fail.
+
+    The reader of a pipe left (``ccgame ... | head``); what is still buffered is
+    not wanted (the Python documentation's note on SIGPIPE).
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):   # stdout is not a file descriptor (captured in-process)
+        pass
 
 
 if __name__ == "__main__":

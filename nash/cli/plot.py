@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game
+from model.errors import OptionError
 
-from ..output import check_output_path
-from ..plot import SURFACE_STYLES, plot_best_responses, plot_landscape, plot_surface, plot_trajectories
+from ..names import SURFACE_STYLES
 from .common import EXIT_OK, int_arg, nonnegative_int_arg, prob_arg
 
 __all__ = ["add_parser", "run"]
@@ -35,6 +34,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from model import load_game
+
+    from ..output import check_output_path
+    from ..plot import plot_best_responses, plot_landscape, plot_surface, plot_trajectories
+
     if args.figure not in FIGURES:
         raise OptionError(f"figure must be one of {list(FIGURES)}, got {args.figure!r}")
     if (args.p is None) != (args.q is None):

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game, simulate
+from model.errors import OptionError
 
-from ..equilibrium import solve
-from ..output import check_output_path
-from ..plot import plot_trajectories
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
@@ -42,6 +39,12 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from model import load_game, simulate
+
+    from ..equilibrium import solve
+    from ..output import check_output_path
+    from ..plot import plot_trajectories
+
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
     if args.plot is not None:

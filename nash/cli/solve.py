@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game
+from model.errors import OptionError
 
-from ..equilibrium import METHODS, solve
-from ..equilibrium.screening import SCREEN_GRID
+from ..names import METHODS, SCREEN_GRID
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
     add_backend_args,
     backend_choice,
+    choice_arg,
     int_arg,
     nonnegative_int_arg,
     positive_int_arg,
@@ -25,7 +25,8 @@ __all__ = ["add_parser", "run"]
 def add_parser(sub) -> None:
     s = sub.add_parser("solve", help="Nash equilibria, each with its certificate")
     s.add_argument("game", help="game TOML file")
-    s.add_argument("--method", default="mcp", help=f"one of {', '.join(METHODS)} (default mcp)")
+    s.add_argument("--method", type=choice_arg("--method", METHODS), default="mcp",
+                   help=f"one of {', '.join(METHODS)} (default mcp)")
     add_backend_args(s, default=None)
     s.add_argument("--starts", type=positive_int_arg("--starts"), default=None,
                    help="at most K starts: the admissible local minima of the KKT residual on a grid, "
@@ -33,14 +34,20 @@ def add_parser(sub) -> None:
     s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed of random starts (default 0)")
     s.add_argument("--screen", type=int_arg("--screen", 3), default=SCREEN_GRID,
                    help=f"points per axis of the start-point screening grid (default {SCREEN_GRID})")
-    s.add_argument("--runs", action="store_true", help="include every start's run in the JSON")
+    s.add_argument("--runs", action="store_true",
+                   help="with --json: include every start's run (the text output counts them on its last line)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.method not in METHODS:
-        raise OptionError(f"--method must be one of {list(METHODS)}, got {args.method!r}")
+    if args.runs and not args.json:
+        raise OptionError("--runs adds every start's run to the JSON output: give --json with it "
+                          "(the text output counts the runs on its last line)")
+    from model import load_game
+
+    from ..equilibrium import solve
+
     sigma, truncation = backend_choice(args, "truncated" if args.method == "pgd" else "auto")
     game = load_game(args.game)
     res = solve(game, args.method, sigma, truncation, starts=args.starts, seed=args.seed, screen=args.screen)

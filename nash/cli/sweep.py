@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from model import load_game
+from model.names import SCALAR_PARAMETERS
 
-from ..equilibrium.screening import SCREEN_GRID
-from ..sweeps import CONNECT_TIMEOUT_S, SweepInterrupted, sweep
+from ..names import CONNECT_TIMEOUT_S, SCREEN_GRID
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
 
 __all__ = ["add_parser", "run"]
@@ -19,8 +18,8 @@ def add_parser(sub) -> None:
                                      "local processes or a Dask cluster)")
     s.add_argument("game", help="game TOML file")
     s.add_argument("--param", action="append", required=True, metavar="NAME=SPEC",
-                   help="a swept parameter: NAME=start:stop:count or NAME=a,b,c; NAME is lambda11, lambda12, "
-                        "lambda21, lambda22, h, or a matrix entry such as A[0,0]; repeat for a grid")
+                   help="a swept parameter: NAME=start:stop:count or NAME=a,b,c; NAME is "
+                        f"{', '.join(SCALAR_PARAMETERS)}, or a matrix entry such as A[0,0]; repeat for a grid")
     s.add_argument("--out", required=True, metavar="FILE", help="CSV file of the rows (one per equilibrium)")
     where = s.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int_arg("--workers", 0), default=None,
@@ -42,6 +41,10 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from model import load_game
+
+    from ..sweeps import SweepInterrupted, sweep
+
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
     try:

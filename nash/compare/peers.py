@@ -12,7 +12,7 @@
     solver ``GNEP.solve`` (Fischer–Burmeister KKT system, scipy ``root``) on
     the same game, with the objectives written in ``jax.numpy`` and the exact
     Σ∞ as a dense solve of the vech system ``(I − diag(vech M) T) vech Σ =
-    vech(M ∘ W)`` (:func:`model.stein_reduced`).  When it cannot be imported
+    vech(M ∘ W)`` (:func:`model.stein.stein_reduced`).  When it cannot be imported
     the comparison shows its row as skipped, with the reason.
 
 Each returns an :class:`nash.compare.results.Outcome` (what the untimed run
@@ -31,15 +31,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from model import (
-    CostModel,
-    Game,
-    InadmissibleError,
-    admissible_intervals,
-    cost_model,
-    spectral_radius,
-    stein_reduced,
-)
+from model import CostModel, Game, InadmissibleError, admissible_intervals, cost_model, spectral_radius
+from model.stein import stein_reduced
 
 from ..equilibrium.iterative import iterate_best_responses
 from .results import Outcome, Reference

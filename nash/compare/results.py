@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..certificate import Certificate
-from ..equilibrium import METHODS
+from ..names import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT
 from ..output import OutputError, check_output_path
 
 __all__ = [
@@ -21,18 +21,9 @@ __all__ = [
     "CompareRow",
     "Outcome",
     "Reference",
-    "backend_label",
+    "backend_spec",
 ]
 
-#: Every method a comparison knows, in table order.
-COMPARE_METHODS: tuple[str, ...] = (*METHODS, "scipy-br", "nashopt")
-#: (sigma, truncation) of every backend compared by default.
-DEFAULT_BACKENDS: tuple[tuple[str, int | None], ...] = (
-    ("exact", None), ("truncated", 25), ("truncated", 100), ("truncated", 400),
-)
-#: Timed repeats per row.  With 3, the full default table of the scalar example
-#: takes about 20 s on a 2-core machine (NashOpt's JAX compilation included).
-DEFAULT_REPEAT = 3
 
 # --------------------------------------------------------------------------- results
 
@@ -105,7 +96,7 @@ class CompareRow:
     @property
     def backend(self) -> str:
         """``"exact"`` or ``"truncated:t_p"``."""
-        return backend_label(self.sigma, self.truncation)
+        return backend_spec(self.sigma, self.truncation)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -183,7 +174,7 @@ class CompareResult:
         for r in self.rows:
             if r.method == method and r.sigma == sigma and r.truncation == truncation:
                 return r
-        raise KeyError(f"no row for {method} on {backend_label(sigma, truncation)}")
+        raise KeyError(f"no row for {method} on {backend_spec(sigma, truncation)}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form.
@@ -211,7 +202,7 @@ class CompareResult:
         if self.game:
             lines.append(f"game: {self.game}")
         eqs = ", ".join(f"(p, q) = ({p:.10f}, {q:.10f})" for p, q in ref.equilibria) or "none"
-        lines.append(f"reference: {ref.method} on {backend_label(ref.sigma, ref.truncation)} Sigma, "
+        lines.append(f"reference: {ref.method} on {backend_spec(ref.sigma, ref.truncation)} Sigma, "
                      f"{'certified' if ref.certified else 'NOT certified'}: {eqs}")
         lines.append(f"time: {self.timing}; {self.repeat} timed repeat(s)")
         lines.append(f"gains: {self.gains}")
@@ -279,8 +270,8 @@ def _fi(x: int | None) -> str:
     return "-" if x is None else str(x)
 
 
-def backend_label(sigma: str, truncation: int | None) -> str:
-    """``"exact"`` or ``"truncated:25"``."""
+def backend_spec(sigma: str, truncation: int | None) -> str:
+    """``"exact"`` or ``"truncated:25"``: a backend as ``--backends`` names it (:func:`~nash.compare.parse_backend` reads it)."""
     return sigma if truncation is None else f"{sigma}:{truncation}"
 
 

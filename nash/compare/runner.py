@@ -51,8 +51,9 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
-from model import Game, OptionError, check_int, make_sigma_backend
-from model.sigma import AUTO_EXACT_MAX_N, size_refusal
+from model import Game, OptionError
+from model.sigma import AUTO_EXACT_MAX_N, make_sigma_backend, size_refusal
+from model.validation import check_int
 
 from ..certificate import Certificate, certify
 from ..equilibrium import SolveResult, solve
@@ -65,10 +66,10 @@ from .results import (
     CompareRow,
     Outcome,
     Reference,
-    backend_label,
+    backend_spec,
 )
 
-__all__ = ["compare", "compare_backends", "parse_backend"]
+__all__ = ["compare", "compare_backends", "compare_solvers", "parse_backend"]
 
 
 def parse_backend(spec: Any) -> tuple[str, int | None]:
@@ -341,5 +342,9 @@ def compare(
     return CompareResult(
         rows=tuple(rows), reference=ref, repeat=repeat, machine=_machine(),
         total_time_s=time.perf_counter() - t_start, game=game_name,
-        options={"methods": list(names), "backends": [backend_label(s, t) for s, t in chosen], "seed": seed},
+        options={"methods": list(names), "backends": [backend_spec(s, t) for s, t in chosen], "seed": seed},
     )
+
+
+#: :func:`compare` under the name :mod:`nash` exports it (beside ``nash.solve``, a bare ``compare`` says too little).
+compare_solvers = compare

@@ -35,9 +35,30 @@ One module a method (:mod:`.mcp`, :mod:`.newton`, :mod:`.iterative`,
 :mod:`.exhaustive`, :mod:`.pgd`); start points in :mod:`.screening`; result
 types in :mod:`.results`; :func:`solve` (:mod:`.dispatch`) validates, runs,
 certifies every candidate and summarises.
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .dispatch import solve
-from .results import DEDUP_TOL, METHODS, Equilibrium, Run, SolveResult, dedupe, pareto_front
+from typing import TYPE_CHECKING
 
-__all__ = ["DEDUP_TOL", "METHODS", "Equilibrium", "Run", "SolveResult", "dedupe", "pareto_front", "solve"]
+from model.lazy import attach
+
+__all__ = [
+    "DEDUP_TOL",
+    "METHODS",
+    "Equilibrium",
+    "Run",
+    "SolveResult",
+    "dedupe",
+    "pareto_front",
+    "solve",
+]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".dispatch": ["solve"],
+    ".results": ["DEDUP_TOL", "METHODS", "Equilibrium", "Run", "SolveResult", "dedupe", "pareto_front"],
+})
+
+if TYPE_CHECKING:
+    from .dispatch import solve
+    from .results import DEDUP_TOL, METHODS, Equilibrium, Run, SolveResult, dedupe, pareto_front

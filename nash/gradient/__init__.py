@@ -23,12 +23,13 @@ a :class:`GradientReport` (:mod:`.inspect`); the sources are
 :mod:`.sylvester` and :mod:`.finite_differences` (and CasADi's AD), the
 result types :mod:`.results`.  The expressions, graph sizes and C code of the
 same graphs are in :mod:`nash.symbolic`.
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives
-from .inspect import inspect_gradients, value_backend
-from .results import DISCREPANCY_DEFINITION, SOURCES, GradientReport, SourceDerivatives, discrepancy
-from .sylvester import sylvester_derivatives
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "DEFAULT_FD_HESSIAN_STEP",
@@ -43,3 +44,16 @@ __all__ = [
     "sylvester_derivatives",
     "value_backend",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".finite_differences": ["DEFAULT_FD_HESSIAN_STEP", "DEFAULT_FD_STEP", "finite_difference_derivatives"],
+    ".inspect": ["inspect_gradients", "value_backend"],
+    ".results": ["DISCREPANCY_DEFINITION", "SOURCES", "GradientReport", "SourceDerivatives", "discrepancy"],
+    ".sylvester": ["sylvester_derivatives"],
+})
+
+if TYPE_CHECKING:
+    from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives
+    from .inspect import inspect_gradients, value_backend
+    from .results import DISCREPANCY_DEFINITION, SOURCES, GradientReport, SourceDerivatives, discrepancy
+    from .sylvester import sylvester_derivatives

@@ -7,8 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, InadmissibleError, OptionError, check_probability, discretize, spectral_radius
+from model import Game, InadmissibleError, OptionError, discretize, spectral_radius
 from model.errors import NumericalRangeError
+from model.validation import check_probability
 
 from .results import SourceDerivatives
 

@@ -13,20 +13,12 @@ import numpy as np
 
 from model import CostModel, Game, OptionError, cost_model, discretize, spectral_radius
 
+from ..names import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP
 from .checks import admissible_point, check_step
 from .results import SourceDerivatives
 
 __all__ = ["DEFAULT_FD_HESSIAN_STEP", "DEFAULT_FD_STEP", "finite_difference_derivatives"]
 
-#: Step of the central differences of J for the gradients.  The error is
-#: about ``eps |J| / h`` (rounding) plus ``h² |J'''| / 6`` (truncation); with
-#: ``|J| ~ 10²`` both stay below ~1e-8 at this step.
-DEFAULT_FD_STEP = 1e-6
-
-#: Step of the second differences of J for the Hessians.  Rounding now grows
-#: as ``eps |J| / h²``, so the step is larger (≈ eps^{1/4}); the error is
-#: ~1e-6 relative for costs of order 10².
-DEFAULT_FD_HESSIAN_STEP = 1e-4
 
 
 _FIRST = {

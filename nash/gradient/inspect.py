@@ -13,10 +13,9 @@ from model import (
     ProblemSizeError,
     cost_model,
     discretize,
-    make_sigma_backend,
     truncation_bound,
 )
-from model.sigma import size_refusal
+from model.sigma import make_sigma_backend, size_refusal
 
 from .checks import admissible_point, check_finite, check_step, checked
 from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from model import Game, ProblemSizeError, discretize, mask
+from model import Game, ProblemSizeError, discretize
+from model.stein import mask
 
 from .checks import admissible_point, checked
 from .results import SourceDerivatives

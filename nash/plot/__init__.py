@@ -8,13 +8,13 @@
 * :mod:`.surface` — a sweep's ``p*``, ``q*`` over its parameters: :func:`plot_surface`, :data:`SURFACE_STYLES`;
 * :mod:`.analysis` — the analyses' figures: :func:`plot_efficiency`,
   :func:`plot_no_equilibrium`, :func:`plot_design`.
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .analysis import plot_design, plot_efficiency, plot_no_equilibrium
-from .base import ERROR_FLOOR, FIGURE_DPI, new_figure, save_figure
-from .comparison import draw_comparison, plot_comparison
-from .paper import best_response_curves, plot_best_responses, plot_landscape, plot_trajectories
-from .surface import SURFACE_STYLES, plot_surface
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "ERROR_FLOOR",
@@ -33,3 +33,18 @@ __all__ = [
     "plot_trajectories",
     "save_figure",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".analysis": ["plot_design", "plot_efficiency", "plot_no_equilibrium"],
+    ".base": ["ERROR_FLOOR", "FIGURE_DPI", "new_figure", "save_figure"],
+    ".comparison": ["draw_comparison", "plot_comparison"],
+    ".paper": ["best_response_curves", "plot_best_responses", "plot_landscape", "plot_trajectories"],
+    ".surface": ["SURFACE_STYLES", "plot_surface"],
+})
+
+if TYPE_CHECKING:
+    from .analysis import plot_design, plot_efficiency, plot_no_equilibrium
+    from .base import ERROR_FLOOR, FIGURE_DPI, new_figure, save_figure
+    from .comparison import draw_comparison, plot_comparison
+    from .paper import best_response_curves, plot_best_responses, plot_landscape, plot_trajectories
+    from .surface import SURFACE_STYLES, plot_surface

@@ -7,14 +7,13 @@ The steps, one module each:
     process pool, Dask) → store (the CSV, resumable) → run (:func:`sweep`)
 
 ``results`` holds :class:`SweepResult`.
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .continuation import PointResult, SweepOptions
-from .execution import CONNECT_TIMEOUT_S, SweepError
-from .grid import SweepGrid, parse_values
-from .results import SweepInterrupted, SweepResult
-from .run import sweep
-from .store import SweepFileError, read_rows
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "CONNECT_TIMEOUT_S",
@@ -29,3 +28,20 @@ __all__ = [
     "read_rows",
     "sweep",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".continuation": ["PointResult", "SweepOptions"],
+    ".execution": ["CONNECT_TIMEOUT_S", "SweepError"],
+    ".grid": ["SweepGrid", "parse_values"],
+    ".results": ["SweepInterrupted", "SweepResult"],
+    ".run": ["sweep"],
+    ".store": ["SweepFileError", "read_rows"],
+})
+
+if TYPE_CHECKING:
+    from .continuation import PointResult, SweepOptions
+    from .execution import CONNECT_TIMEOUT_S, SweepError
+    from .grid import SweepGrid, parse_values
+    from .results import SweepInterrupted, SweepResult
+    from .run import sweep
+    from .store import SweepFileError, read_rows

@@ -34,7 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from model import GRAPH_PARAMETERS, CcgameError, Game, cost_model, resolve_truncation, with_parameters
+from model import CcgameError, Game, cost_model, with_parameters
+from model.parameters import GRAPH_PARAMETERS
+from model.sigma import resolve_truncation
 
 from ..certificate import DEFAULT_GAIN_RTOL, certificate
 from ..equilibrium import solve

@@ -39,13 +39,12 @@ from typing import Any
 
 from model import CcgameError, Game
 
+from ..names import CONNECT_TIMEOUT_S
 from .continuation import PointResult, SweepOptions, iter_chunk, run_chunk
 
 __all__ = ["CONNECT_TIMEOUT_S", "IN_FLIGHT", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
            "make_executor", "start_method"]
 
-#: How long to wait for a Dask scheduler before giving up.
-CONNECT_TIMEOUT_S = 10.0
 #: How many times a chunk is sent to a process pool before its points are recorded as failed.
 MAX_ATTEMPTS = 3
 #: Chunks submitted ahead per worker: enough to keep every worker busy, few enough that a grid of

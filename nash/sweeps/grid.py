@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, ParameterError, game_parameter
+from model import Game, ParameterError
+from model.parameters import game_parameter
 
 __all__ = ["DEFAULT_CHUNK", "MAX_POINTS", "SweepGrid", "parse_values"]
 

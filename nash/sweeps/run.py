@@ -8,7 +8,9 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-from model import Game, OptionError, check_int, check_positive, make_sigma_backend, resolve_sigma
+from model import Game, OptionError
+from model.sigma import make_sigma_backend, resolve_sigma
+from model.validation import check_int, check_positive
 
 from ..certificate import DEFAULT_GAIN_RTOL
 from ..equilibrium.screening import SCREEN_GRID

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from model import (
-    EDGE_MARGIN,
     OptionError,
     admissible_intervals,
     discretize,
@@ -17,6 +16,7 @@ from model import (
     spectral_radius,
     truncation_bound,
 )
+from model.admissible import EDGE_MARGIN
 from tests.helpers import random_game
 from tests.reference import RHO_ROUNDING, reference
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model import Game, discretize, error_drift
+from model import Game, discretize
+from model.discretization import error_drift
 from tests.helpers import random_game, scalar_kwargs
 from tests.reference import reference
 

@@ -8,17 +8,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from model import (
-    DEFAULT_TRUNCATION,
-    MAX_TRUNCATION,
-    Game,
-    OptionError,
-    cost_model,
-    discretize,
-    make_sigma_backend,
-    resolve_truncation,
-    steady_state_covariance,
-)
+from model import DEFAULT_TRUNCATION, Game, OptionError, cost_model, discretize, steady_state_covariance
+from model.sigma import MAX_TRUNCATION, make_sigma_backend, resolve_truncation
 from tests.helpers import NEAR_ONE_GAME, random_game
 from tests.reference import reference
 

@@ -7,7 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from model import discretize, mask, steady_state_covariance, stein_reduced
+from model import discretize, steady_state_covariance
+from model.stein import mask, stein_reduced
 from model.stein import unvech, vech
 from tests.reference import reference
 

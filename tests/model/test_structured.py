@@ -10,7 +10,6 @@ import pytest
 from scipy.optimize import brentq
 
 from model import (
-    EDGE_MARGIN,
     Game,
     InadmissibleError,
     ProblemSizeError,
@@ -20,6 +19,7 @@ from model import (
     discretize,
     spectral_radius,
 )
+from model.admissible import EDGE_MARGIN
 from model.admissible import DENSE_MAX_N
 from model.sigma import AUTO_EXACT_MAX_N, AUTO_SYMBOLIC_MAX_N, check_size, make_sigma_backend
 from model.sigma.structured import StructuredSigma, sigma_function

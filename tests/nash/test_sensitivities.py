@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model import ParameterError, cost_model, game_parameter, with_parameters
+from model import ParameterError, cost_model, with_parameters
+from model.parameters import game_parameter
 from nash import solve
 from nash.equilibrium.mcp import mcp_solver
 from nash.kkt import kkt_functions

@@ -1,18 +1,13 @@
 """What the analyses return: frozen dataclasses with ``format()`` and ``to_dict()``, and their errors.
 
 :mod:`.base` (the errors, :func:`finite_or_none`), :mod:`.efficiency`, :mod:`.no_equilibrium`, :mod:`.design`.
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .base import AnalysisError, NoEquilibriumError, finite_or_none
-from .design import CostDesignResult, DesignResult
-from .efficiency import EfficiencyResult, EfficiencySweep, FrontierPoint, TradePoint
-from .no_equilibrium import (
-    BestResponseCurve,
-    BestResponseEvent,
-    EpsilonEquilibrium,
-    MixedEquilibrium,
-    NoEquilibriumResult,
-)
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "AnalysisError",
@@ -30,3 +25,23 @@ __all__ = [
     "TradePoint",
     "finite_or_none",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".base": ["AnalysisError", "NoEquilibriumError", "finite_or_none"],
+    ".design": ["CostDesignResult", "DesignResult"],
+    ".efficiency": ["EfficiencyResult", "EfficiencySweep", "FrontierPoint", "TradePoint"],
+    ".no_equilibrium": ["BestResponseCurve", "BestResponseEvent", "EpsilonEquilibrium", "MixedEquilibrium",
+                        "NoEquilibriumResult"],
+})
+
+if TYPE_CHECKING:
+    from .base import AnalysisError, NoEquilibriumError, finite_or_none
+    from .design import CostDesignResult, DesignResult
+    from .efficiency import EfficiencyResult, EfficiencySweep, FrontierPoint, TradePoint
+    from .no_equilibrium import (
+        BestResponseCurve,
+        BestResponseEvent,
+        EpsilonEquilibrium,
+        MixedEquilibrium,
+        NoEquilibriumResult,
+    )

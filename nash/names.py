@@ -1,0 +1,86 @@
+"""Names and defaults nash's functions offer, in a module that imports nothing heavy.
+
+The command line lists these in its help and checks its arguments against
+them before CasADi or NumPy is imported; the modules that implement them
+take them from here, so each list is written once.  (:mod:`model.names`
+holds the model's: Σ∞ backends, parameters, prices.)
+"""
+
+from __future__ import annotations
+
+from model.names import DEFAULT_TRUNCATION, OWN_PRICES
+
+__all__ = [
+    "BR_METHODS",
+    "COMPARE_METHODS",
+    "CONNECT_TIMEOUT_S",
+    "COST_TERMS",
+    "DEFAULT_BACKENDS",
+    "DEFAULT_CURVE_POINTS",
+    "DEFAULT_FD_HESSIAN_STEP",
+    "DEFAULT_FD_STEP",
+    "DEFAULT_FRONTIER_POINTS",
+    "DEFAULT_MIXED_GRIDS",
+    "DEFAULT_PRICE_BOUNDS",
+    "DEFAULT_REPEAT",
+    "DEFAULT_SWEEP_FACTORS",
+    "DESIGN_PARAMETERS",
+    "MAX_PRINT_TRUNCATION",
+    "METHODS",
+    "SCREEN_GRID",
+    "SURFACE_STYLES",
+]
+
+# ---------------------------------------------------------------- equilibria and best responses
+#: The equilibrium methods of :func:`nash.solve` (``nash.equilibrium.results.METHODS`` is the same tuple).
+METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "pgd")
+#: Points per axis of the start-point screening grid (``nash.equilibrium.screening.SCREEN_GRID``).
+SCREEN_GRID = 11
+#: The methods of :func:`nash.best_response`.
+BR_METHODS = ("ipopt", "newton", "pgd")
+
+# ---------------------------------------------------------------- comparison
+#: Every method a comparison knows, in table order.
+COMPARE_METHODS: tuple[str, ...] = (*METHODS, "scipy-br", "nashopt")
+#: (sigma, truncation) of every backend compared by default.
+DEFAULT_BACKENDS: tuple[tuple[str, int | None], ...] = (
+    ("exact", None), ("truncated", 25), ("truncated", 100), ("truncated", DEFAULT_TRUNCATION),
+)
+#: Timed repeats per row (the median is reported).
+DEFAULT_REPEAT = 3
+
+# ---------------------------------------------------------------- derivatives and expressions
+#: Step of the central differences of J for the gradients.  The error is
+#: about ``eps |J| / h`` (rounding) plus ``h² |J'''| / 6`` (truncation); with
+#: ``|J| ~ 10²`` both stay below ~1e-8 at this step.
+DEFAULT_FD_STEP = 1e-6
+#: Step of the second differences of J for the Hessians.  Rounding now grows
+#: as ``eps |J| / h²``, so the step is larger (≈ eps^{1/4}); the error is
+#: ~1e-6 relative for costs of order 10².
+DEFAULT_FD_HESSIAN_STEP = 1e-4
+#: Largest ``t_p`` whose truncated expressions :func:`nash.symbolic.expression_string`
+#: prints; the string grows linearly in ``t_p`` (hundreds of characters per
+#: term for n = 1).
+MAX_PRINT_TRUNCATION = 5
+
+# ---------------------------------------------------------------- sweeps and figures
+#: How long to wait for a Dask scheduler before giving up, in seconds.
+CONNECT_TIMEOUT_S = 10.0
+#: How :func:`nash.plot.plot_surface` draws a sweep (``nash.plot.surface.SURFACE_STYLES``).
+SURFACE_STYLES = ("surface", "heatmap")
+
+# ---------------------------------------------------------------- analyses
+#: Points of the traced Pareto frontier.
+DEFAULT_FRONTIER_POINTS = 31
+#: Factors on all four communication prices of the efficiency sweep.
+DEFAULT_SWEEP_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
+#: Opponent probabilities at which both best-response curves are computed.
+DEFAULT_CURVE_POINTS = 101
+#: Points per axis of the grids the mixed equilibrium is solved on, coarse to fine.
+DEFAULT_MIXED_GRIDS = (21, 51, 101, 201)
+#: The prices a design may move: the ones that enter the players' own first-order conditions.
+DESIGN_PARAMETERS = OWN_PRICES
+#: Default bounds of every free price.
+DEFAULT_PRICE_BOUNDS = (1e-3, 1e4)
+#: The terms a designer's cost may weight: both costs, their shared estimation part, both rates.
+COST_TERMS = ("J1", "J2", "E", "rate1", "rate2")
