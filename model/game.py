@@ -19,14 +19,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import GameError
+from .names import MATRIX_FIELDS, OWN_PRICES, PRICES
 
-__all__ = ["COST_PER", "DISCRETIZATIONS", "Game", "load_game"]
+__all__ = ["COST_PER", "DISCRETIZATIONS", "Game", "check_prices", "load_game"]
 
 COST_PER = ("step", "time")
 DISCRETIZATIONS = ("exact", "euler")
-
-_MATRICES = ("A", "B1", "B2", "G", "Q", "R1", "R2")
-_LAMBDAS = ("lambda11", "lambda12", "lambda21", "lambda22")
 
 # Relative tolerance for symmetry and definiteness checks of the weights.
 _SYM_RTOL = 1e-10
@@ -91,6 +89,37 @@ def _as_real(name: str, value: Any) -> float:
     if not math.isfinite(x):
         raise GameError(f"{name} must be finite, got {x}")
     return x
+
+
+def check_prices(values: Mapping[str, Any]) -> dict[str, float]:
+    """The four communication prices as floats, checked as every game checks them.
+
+    Parameters
+    ----------
+    values : mapping
+        ``lambda11``, ``lambda12``, ``lambda21``, ``lambda22`` (:data:`model.names.PRICES`).
+
+    Returns
+    -------
+    dict
+        The prices by name, as floats.
+
+    Raises
+    ------
+    GameError
+        A price that is not a finite real number, or an own-transmission price
+        (``lambda11``, ``lambda22``) that is not ``> 0``.
+
+    Examples
+    --------
+    >>> check_prices({"lambda11": 25, "lambda12": 17, "lambda21": 25, "lambda22": 15})["lambda22"]
+    15.0
+    """
+    prices = {name: _as_real(name, values[name]) for name in PRICES}
+    for name in OWN_PRICES:
+        if prices[name] <= 0:
+            raise GameError(f"{name} must be > 0 (cost of an own transmission), got {prices[name]}")
+    return prices
 
 
 def _check_shape(name: str, arr: np.ndarray, rows: int, cols: int | None, what: str) -> None:
@@ -179,7 +208,7 @@ class Game:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        mats = {name: _as_matrix(name, getattr(self, name)) for name in _MATRICES}
+        mats = {name: _as_matrix(name, getattr(self, name)) for name in MATRIX_FIELDS}
         A = mats["A"]
         n = A.shape[0]
         if A.shape[1] != n:
@@ -209,11 +238,7 @@ class Game:
         for name, arr in mats.items():
             set_(self, name, arr)
 
-        lam = {name: _as_real(name, getattr(self, name)) for name in _LAMBDAS}
-        for name in ("lambda11", "lambda22"):
-            if lam[name] <= 0:
-                raise GameError(f"{name} must be > 0 (cost of an own transmission), got {lam[name]}")
-        for name, val in lam.items():
+        for name, val in check_prices({name: getattr(self, name) for name in PRICES}).items():
             set_(self, name, val)
 
         h = _as_real("h", self.h)
@@ -230,10 +255,10 @@ class Game:
         self._set_keys()
 
     def _set_keys(self) -> None:
-        parts = [getattr(self, k).tobytes() + repr(getattr(self, k).shape).encode() for k in _MATRICES]
+        parts = [getattr(self, k).tobytes() + repr(getattr(self, k).shape).encode() for k in MATRIX_FIELDS]
         parts += [repr(self.h).encode(), self.discretization.encode()]
         object.__setattr__(self, "_structure_key", b"|".join(parts))
-        costs = [repr(getattr(self, k)).encode() for k in _LAMBDAS] + [self.cost_per.encode()]
+        costs = [repr(getattr(self, k)).encode() for k in PRICES] + [self.cost_per.encode()]
         object.__setattr__(self, "_key", b"|".join([*parts, *costs]))
 
     # Arrays make the generated __eq__/__hash__ unusable; compare by content.
@@ -265,12 +290,12 @@ class Game:
 
     def replace(self, **changes: Any) -> Game:
         """Return a copy with some fields changed (validated again)."""
-        values = {name: getattr(self, name) for name in _MATRICES + _LAMBDAS}
+        values = {name: getattr(self, name) for name in MATRIX_FIELDS + PRICES}
         values.update(h=self.h, cost_per=self.cost_per, discretization=self.discretization)
         unknown = set(changes) - set(values)
         if unknown:
             raise GameError(f"unknown Game field(s) {sorted(unknown)}; expected some of {sorted(values)}")
-        if set(changes) <= {*_LAMBDAS, "cost_per"}:
+        if set(changes) <= {*PRICES, "cost_per"}:
             return self._with_costs(changes)
         return Game(**{**values, **changes})
 
@@ -281,13 +306,9 @@ class Game:
         already valid and shared (they are read-only).
         """
         new = object.__new__(Game)
-        for name in (*_MATRICES, "h", "discretization"):
+        for name in (*MATRIX_FIELDS, "h", "discretization"):
             object.__setattr__(new, name, getattr(self, name))
-        lam = {name: _as_real(name, changes.get(name, getattr(self, name))) for name in _LAMBDAS}
-        for name in ("lambda11", "lambda22"):
-            if lam[name] <= 0:
-                raise GameError(f"{name} must be > 0 (cost of an own transmission), got {lam[name]}")
-        for name, val in lam.items():
+        for name, val in check_prices({name: changes.get(name, getattr(self, name)) for name in PRICES}).items():
             object.__setattr__(new, name, val)
         cost_per = changes.get("cost_per", self.cost_per)
         if cost_per not in COST_PER:
@@ -307,7 +328,7 @@ class Game:
             "system": {k: getattr(self, k).tolist() for k in ("A", "B1", "B2", "G")},
             "weights": {k: getattr(self, k).tolist() for k in ("Q", "R1", "R2")},
             "communication": {
-                **{k: getattr(self, k) for k in _LAMBDAS},
+                **{k: getattr(self, k) for k in PRICES},
                 "cost_per": self.cost_per,
             },
             "discretization": {"h": self.h, "method": self.discretization},
@@ -358,7 +379,7 @@ _SCHEMA: dict[str, dict[str, bool]] = {
     # table -> key -> required
     "system": {"A": True, "B1": True, "B2": True, "G": True},
     "weights": {"Q": True, "R1": True, "R2": True},
-    "communication": {k: True for k in _LAMBDAS} | {"cost_per": False},
+    "communication": {k: True for k in PRICES} | {"cost_per": False},
     "discretization": {"h": True, "method": False},
 }
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .game import Game
+from .names import MATRIX_FIELDS, PRICES, SCALAR_PARAMETERS
 
 __all__ = [
     "GRAPH_PARAMETERS",
@@ -39,12 +40,8 @@ __all__ = [
     "with_parameters",
 ]
 
-#: Parameters that are inputs of the cost graphs (no rebuild when they change).
-GRAPH_PARAMETERS = ("lambda11", "lambda12", "lambda21", "lambda22")
-#: Every scalar field of a game that can be moved by name.
-SCALAR_PARAMETERS = (*GRAPH_PARAMETERS, "h")
-#: Matrices whose entries can be moved as ``NAME[i,j]``.
-MATRIX_FIELDS = ("A", "B1", "B2", "G", "Q", "R1", "R2")
+#: Parameters that are inputs of the cost graphs (no rebuild when they change): the prices.
+GRAPH_PARAMETERS = PRICES
 _SYMMETRIC = ("Q", "R1", "R2")
 _ENTRY = re.compile(r"^\s*([A-Z][A-Z0-9]?)\s*\[\s*(\d+)\s*,\s*(\d+)\s*\]\s*$")
 
@@ -56,11 +53,6 @@ class GameParameter:
     name: str
     field: str
     index: tuple[int, int] | None = None
-
-    @property
-    def in_graph(self) -> bool:
-        """Whether the parameter is an input of the cost graphs (changing it rebuilds nothing)."""
-        return self.field in GRAPH_PARAMETERS
 
     def value(self, game: Game) -> float:
         """The parameter's value in ``game``."""
