@@ -35,7 +35,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import Game, check_int, resolve_sigma, resolve_truncation, with_parameters
+from model import Game, with_parameters
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_int
 
 from ..equilibrium import solve
 from ..kkt import IPOPT_DEFAULTS
@@ -44,12 +46,10 @@ from .price_map import (
     DESIGN_PARAMETERS,
     MAX_INNER_FAILURES,
     DesignError,
-    EquilibriumMap,
     PriceCallback,
     check_bounds,
     check_free,
-    no_start_error,
-    start_prices,
+    design_start,
 )
 from .results import DesignResult
 
@@ -125,15 +125,10 @@ def design(
     """
     t0 = time.perf_counter()
     r_target = np.array(_check_target(target))
-    names = check_free(game, free)
-    lo, hi = check_bounds(bounds)
-    max_iter = check_int("max_iter", max_iter, 1)
-    sigma = resolve_sigma(sigma, game.n, truncation)
-    truncation = resolve_truncation(sigma, truncation)
-    start, u0, clipped = start_prices(game, names, lo, hi)
-    inner = EquilibriumMap(game, names, sigma, truncation)
-    if inner.point(u0) is None:
-        raise no_start_error(names, start, u0, clipped, (lo, hi))
+    ds = design_start(game, free, bounds, max_iter, sigma, truncation)
+    names, (lo, hi), inner = ds.names, ds.bounds, ds.inner
+    if inner.point(ds.u0) is None:
+        raise ds.no_start_error()
     cb = PriceCallback("rates", len(names), 2, inner.rates, inner.jacobian)
     n = len(names)
     # Gauss-Newton in IPOPT: the residual r is a variable, r = R(u) - target a constraint whose Jacobian
@@ -149,26 +144,20 @@ def design(
                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
     solver = ca.nlpsol("design", "ipopt", {"x": x, "f": 0.5 * ca.sumsqr(r), "g": cb(u) - ca.DM(r_target) - r},
                        {**IPOPT_DEFAULTS, "hess_lag": hess, "ipopt.tol": 1e-14, "ipopt.acceptable_tol": 1e-12,
-                        "ipopt.max_iter": max_iter, "ipopt.mu_strategy": "adaptive"})
-    r0 = inner.rates(u0) - r_target
-    sol = solver(x0=[*u0, *r0], lbx=[math.log(lo)] * n + [-math.inf] * 2, ubx=[math.log(hi)] * n + [math.inf] * 2,
-                 lbg=[0.0, 0.0], ubg=[0.0, 0.0])
+                        "ipopt.max_iter": ds.max_iter, "ipopt.mu_strategy": "adaptive"})
+    r0 = inner.rates(ds.u0) - r_target
+    lbx, ubx = ds.log_bounds
+    sol = solver(x0=[*ds.u0, *r0], lbx=lbx + [-math.inf] * 2, ubx=ubx + [math.inf] * 2, lbg=[0.0, 0.0], ubg=[0.0, 0.0])
     st = solver.stats()
-    u_best = np.array(sol["x"]).ravel()[:n]
-    # IPOPT may end on a trial point whose inner solve failed; keep the best point that was solved.
-    solved = [(np.linalg.norm(np.array([1 - v[0].p, 1 - v[0].q]) - r_target), k) for k, v in inner.cache.items()
-              if v is not None]
-    if inner.point(u_best) is None or (solved and min(solved)[0] < np.linalg.norm(inner.rates(u_best) - r_target)):
-        u_best = np.array(min(solved)[1])
+    u_best = ds.best_solved(np.array(sol["x"]).ravel()[:n],
+                            lambda u: float(np.linalg.norm(inner.rates(u) - r_target)))
     prices = np.exp(u_best)
-    designed = inner.game_at(u_best)
-    check = solve(designed, sigma=sigma, truncation=truncation)
-    eqs = [e for e in check.equilibria if e.certified]
+    eqs = ds.resolved(u_best)
     eq = min(eqs, key=lambda e: max(abs(1 - e.p - r_target[0]), abs(1 - e.q - r_target[1]))) if eqs else None
     rates = (math.nan, math.nan) if eq is None else (1.0 - eq.p, 1.0 - eq.q)
     error = float(np.max(np.abs(np.array(rates) - r_target))) if eq is not None else math.inf
     reached = error <= RATE_TOL
-    at_bound = tuple(n for n, v in zip(names, u_best) if v <= math.log(lo) + 1e-9 or v >= math.log(hi) - 1e-9)
+    at_bound = ds.at_bound(u_best)
     if eq is None:
         message = "the designed game has no certified equilibrium when re-solved"
     elif reached:
@@ -183,13 +172,13 @@ def design(
         message = (f"target NOT reachable with {', '.join(names)} free: the closest reachable rates{within} are "
                    f"({rates[0]:.6g}, {rates[1]:.6g}), {error:.3g} from the target{why}")
     return DesignResult(
-        target=(float(r_target[0]), float(r_target[1])), free=tuple(names), start=tuple(float(v) for v in start),
+        target=(float(r_target[0]), float(r_target[1])), free=tuple(names), start=tuple(float(v) for v in ds.start),
         prices=tuple(float(v) for v in prices), p=math.nan if eq is None else eq.p,
         q=math.nan if eq is None else eq.q, J1=math.nan if eq is None else eq.J1,
         J2=math.nan if eq is None else eq.J2, rates=rates, error=error, reached=reached,
         certified=eq is not None, at_bound=at_bound, message=message, status=str(st["return_status"]),
         nit=int(st.get("iter_count", 0)), inner_solves=inner.solves, inner_failures=inner.failures,
-        wall_time_s=time.perf_counter() - t0, bounds=(lo, hi), clipped=clipped,
+        wall_time_s=time.perf_counter() - t0, bounds=(lo, hi), clipped=ds.clipped,
         path=tuple((tuple(float(math.exp(v)) for v in k), (1.0 - v[0].p, 1.0 - v[0].q))
                    for k, v in inner.cache.items() if v is not None),
     )

@@ -17,27 +17,21 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import Game, check_int, resolve_sigma, resolve_truncation
+from model import Game
 
-from ..equilibrium import solve
 from ..kkt import IPOPT_DEFAULTS
+from ..names import COST_TERMS
 from .price_map import (
     DEFAULT_PRICE_BOUNDS,
     DESIGN_PARAMETERS,
     DesignError,
     EquilibriumMap,
     PriceCallback,
-    check_bounds,
-    check_free,
-    no_start_error,
-    start_prices,
+    design_start,
 )
 from .results import CostDesignResult
 
 __all__ = ["COST_TERMS", "design_for_cost"]
-
-#: The terms a designer's cost may weight: both costs, their shared estimation part, both rates.
-COST_TERMS = ("J1", "J2", "E", "rate1", "rate2")
 
 
 def _check_cost(cost: Any) -> dict[str, float]:
@@ -128,45 +122,36 @@ def design_for_cost(
     """
     t0 = time.perf_counter()
     weights = _check_cost(cost)
-    names = check_free(game, free)
-    lo, hi = check_bounds(bounds)
-    max_iter = check_int("max_iter", max_iter, 1)
-    sigma = resolve_sigma(sigma, game.n, truncation)
-    truncation = resolve_truncation(sigma, truncation)
-    start, u0, clipped = start_prices(game, names, lo, hi)
-    inner = EquilibriumMap(game, names, sigma, truncation)
+    ds = design_start(game, free, bounds, max_iter, sigma, truncation)
+    names, inner = ds.names, ds.inner
     cmap = _CostMap(inner, weights)
-    c0 = cmap.value(u0)
+    c0 = cmap.value(ds.u0)
     if not math.isfinite(c0):
-        raise no_start_error(names, start, u0, clipped, (lo, hi))
+        raise ds.no_start_error()
     n = len(names)
     cb = PriceCallback("designer_cost", n, 1, cmap.value, cmap.gradient)
     u = ca.MX.sym("u", n)
     scale = max(1.0, abs(c0))
     solver = ca.nlpsol("design_cost", "ipopt", {"x": u, "f": cb(u) / scale},
                        {**IPOPT_DEFAULTS, "ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-10,
-                        "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": max_iter})
-    sol = solver(x0=u0, lbx=[math.log(lo)] * n, ubx=[math.log(hi)] * n)
+                        "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": ds.max_iter})
+    lbx, ubx = ds.log_bounds
+    sol = solver(x0=ds.u0, lbx=lbx, ubx=ubx)
     st = solver.stats()
-    u_best = np.array(sol["x"]).ravel()
-    values = [(cmap.value(np.array(k)), k) for k, v in inner.cache.items() if v is not None]
-    best_seen = min(values)
-    if not math.isfinite(cmap.value(u_best)) or best_seen[0] < cmap.value(u_best):
-        u_best = np.array(best_seen[1])
+    u_best = ds.best_solved(np.array(sol["x"]).ravel(), cmap.value)
     prices = np.exp(u_best)
-    designed = inner.game_at(u_best)
-    eqs = [e for e in solve(designed, sigma=sigma, truncation=truncation).equilibria if e.certified]
+    eqs = ds.resolved(u_best)
     ref = inner.point(u_best)
     eq = min(eqs, key=lambda e: max(abs(e.p - ref[0].p), abs(e.q - ref[0].q))) if eqs and ref else None
     grad = cmap.gradient(u_best)
-    at_bound = tuple(nm for nm, v in zip(names, u_best) if v <= math.log(lo) + 1e-9 or v >= math.log(hi) - 1e-9)
+    at_bound = ds.at_bound(u_best)
     # A price whose own player's probability is held at a bound moves nothing there: the cost is flat in it.
     held = ref[1].held if ref and ref[1] is not None else (None, None)
-    flat = tuple(nm for nm in names if held[0 if nm == "lambda11" else 1] is not None and nm not in at_bound)
+    flat = tuple(nm for nm in names if held[DESIGN_PARAMETERS.index(nm)] is not None and nm not in at_bound)
     free_grad = [abs(g) for nm, g in zip(names, grad) if nm not in at_bound]
     stationary = bool(free_grad) and max(free_grad) <= 1e-6 * scale or not free_grad
     return CostDesignResult(
-        cost=tuple(weights.items()), free=tuple(names), start=tuple(float(v) for v in start),
+        cost=tuple(weights.items()), free=tuple(names), start=tuple(float(v) for v in ds.start),
         prices=tuple(float(v) for v in prices), start_value=c0,
         value=math.nan if eq is None else cmap.value(u_best),
         p=math.nan if eq is None else eq.p, q=math.nan if eq is None else eq.q,
@@ -174,5 +159,5 @@ def design_for_cost(
         gradient=tuple(float(g) for g in grad), at_bound=at_bound, flat=flat, stationary=stationary,
         certified=eq is not None, status=str(st["return_status"]), nit=int(st.get("iter_count", 0)),
         inner_solves=inner.solves, inner_failures=inner.failures, wall_time_s=time.perf_counter() - t0,
-        bounds=(lo, hi), clipped=clipped,
+        bounds=ds.bounds, clipped=ds.clipped,
     )

@@ -14,8 +14,10 @@ where it stops holding), with the derivative ``−(∂F1/∂θ)/(∂F1/∂p)``: 
 is continuous across the bound and its slope tells the outer problem which
 way the bound lets go.
 
-Also the checks both designs (:mod:`.design`, :mod:`.design_cost`) make of
-their free prices and bounds, and where they start.  Only ``lambda11`` and
+Also what both designs (:mod:`.design`, :mod:`.design_cost`) share: the
+checks of their free prices and bounds and where they start
+(:func:`design_start`), and the end (:class:`DesignStart`: the best point
+solved, the prices at a bound, the re-solved equilibria).  Only ``lambda11`` and
 ``lambda22`` move best responses: ``λ12`` and ``λ21`` change what a player
 pays for the opponent's transmissions, never what it chooses, so naming them
 is an error, as is any other parameter.
@@ -24,37 +26,47 @@ is an error, as is any other parameter.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from model import (
-    COST_PARAMETERS,
-    Game,
-    ParameterError,
-    cost_model,
-    game_parameter,
-    with_parameters,
-)
+from model import Game, ParameterError, cost_model, with_parameters
+from model.costs import COST_PARAMETERS
+from model.names import PRICES
+from model.parameters import game_parameter
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_int
 
 from ..equilibrium import solve
 from ..kkt import kkt_system
+from ..names import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
 from ..sensitivities import SensitivityError, sensitivity, theta_partials
 from .results import AnalysisError, NoEquilibriumError
 
-__all__ = ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "MAX_INNER_FAILURES", "DesignError", "EquilibriumMap",
-           "PriceCallback", "check_bounds", "check_free", "no_start_error", "start_prices"]
+__all__ = [
+    "BOUND_TOL",
+    "DEFAULT_PRICE_BOUNDS",
+    "DESIGN_PARAMETERS",
+    "MAX_INNER_FAILURES",
+    "DesignError",
+    "DesignStart",
+    "EquilibriumMap",
+    "PriceCallback",
+    "check_bounds",
+    "check_free",
+    "design_start",
+    "start_prices",
+]
 
-#: The prices a design may move: the ones that enter the players' own first-order conditions.
-DESIGN_PARAMETERS = ("lambda11", "lambda22")
-#: Default bounds of every free price.
-DEFAULT_PRICE_BOUNDS = (1e-3, 1e4)
 #: After this many prices without a certified equilibrium the inner map stops solving (it answers NaN,
 #: which ends IPOPT's line search) and the best point solved so far is the answer: far in a region
 #: without equilibria each failed solve costs a full search of starts.
 MAX_INNER_FAILURES = 100
+#: A log-price within this of a log-bound is at that bound.
+BOUND_TOL = 1e-9
 
 
 class DesignError(AnalysisError):
@@ -71,17 +83,19 @@ def check_free(game: Game, free: Any) -> list[str]:
         except ParameterError:
             raise ParameterError(f"unknown free parameter {n!r}: design moves {' and/or '.join(DESIGN_PARAMETERS)}"
                                  ) from None
+    own = " and/or ".join(DESIGN_PARAMETERS)
     if not names:
-        raise DesignError("free must name at least one price: lambda11, lambda22")
+        raise DesignError(f"free must name at least one price: {', '.join(DESIGN_PARAMETERS)}")
     if len(set(names)) != len(names):
         raise DesignError(f"free names a price twice: {names}")
     for n in names:
-        if n in ("lambda12", "lambda21"):
+        if n in PRICES and n not in DESIGN_PARAMETERS:
             raise DesignError(f"free parameter {n} cannot move the rates: a price of the opponent's transmissions "
-                              "changes the costs' values, never a best response; free prices are lambda11, lambda22")
+                              f"changes the costs' values, never a best response; free prices are "
+                              f"{', '.join(DESIGN_PARAMETERS)}")
         if n not in DESIGN_PARAMETERS:
-            raise DesignError(f"free parameter {n} is not a communication price; design moves lambda11 and/or "
-                              "lambda22 (use nash.sensitivity for the effect of other parameters)")
+            raise DesignError(f"free parameter {n} is not a communication price; design moves {own} "
+                              "(use nash.sensitivity for the effect of other parameters)")
     return names
 
 
@@ -100,19 +114,6 @@ def start_prices(game: Game, names: list[str], lo: float, hi: float) -> tuple[np
     start = np.array([game_parameter(n, game).value(game) for n in names])
     clipped = tuple(n for n, v in zip(names, start) if not lo <= v <= hi)
     return start, np.log(np.clip(start, lo, hi)), clipped
-
-
-def no_start_error(names: list[str], start: np.ndarray, u0: np.ndarray, clipped: tuple[str, ...],
-              bounds: tuple[float, float]) -> NoEquilibriumError:
-    at = ", ".join(f"{n} = {v:g}" for n, v in zip(names, np.exp(u0)))
-    if clipped:
-        own = ", ".join(f"{n} = {v:g}" for n, v in zip(names, start) if n in clipped)
-        where = (f"at its starting prices ({at}: the game's {own} clipped to the price bounds "
-                 f"[{bounds[0]:g}, {bounds[1]:g}])")
-    else:
-        where = f"at its own prices ({at})"
-    return NoEquilibriumError(f"the game has no certified equilibrium {where}: the design starts from one "
-                              "(ccgame analyse no-equilibrium explains why there is none)")
 
 
 class EquilibriumMap:
@@ -184,6 +185,109 @@ class EquilibriumMap:
             return np.full((2, len(u)), np.nan)
         lam = np.exp(np.asarray(u, dtype=float))
         return -v[2][1] * lam[None, :]
+
+
+@dataclass(frozen=True)
+class DesignStart:
+    """Where both designs start, and the steps of their end they share.
+
+    Attributes
+    ----------
+    names : list of str
+        The free prices, checked.
+    bounds : (float, float)
+        Bounds of every free price, checked.
+    max_iter : int
+        Iterations of the outer problem.
+    sigma : str
+        The concrete Σ∞ backend (``"auto"`` resolved).
+    truncation : int or None
+    start : numpy.ndarray
+        The game's own free prices.
+    u0 : numpy.ndarray
+        The log-prices the design starts from: ``start`` clipped to the bounds.
+    clipped : tuple of str
+        The free prices that were clipped.
+    inner : EquilibriumMap
+        The equilibrium map of the game, log-prices → certified equilibrium.
+    """
+
+    names: list[str]
+    bounds: tuple[float, float]
+    max_iter: int
+    sigma: str
+    truncation: int | None
+    start: np.ndarray
+    u0: np.ndarray
+    clipped: tuple[str, ...]
+    inner: EquilibriumMap
+
+    @property
+    def log_bounds(self) -> tuple[list[float], list[float]]:
+        """``(lbx, ubx)`` of the log-prices, for IPOPT."""
+        n = len(self.names)
+        return [math.log(self.bounds[0])] * n, [math.log(self.bounds[1])] * n
+
+    def no_start_error(self) -> NoEquilibriumError:
+        """The error of a design whose starting prices have no certified equilibrium, saying which prices."""
+        lo, hi = self.bounds
+        at = ", ".join(f"{n} = {v:g}" for n, v in zip(self.names, np.exp(self.u0)))
+        if self.clipped:
+            own = ", ".join(f"{n} = {v:g}" for n, v in zip(self.names, self.start) if n in self.clipped)
+            where = f"at its starting prices ({at}: the game's {own} clipped to the price bounds [{lo:g}, {hi:g}])"
+        else:
+            where = f"at its own prices ({at})"
+        return NoEquilibriumError(f"the game has no certified equilibrium {where}: the design starts from one "
+                                  "(ccgame analyse no-equilibrium explains why there is none)")
+
+    def best_solved(self, u_end: Sequence[float], objective: Callable[[np.ndarray], float]) -> np.ndarray:
+        """IPOPT's end point, or the solved point with a smaller ``objective``.
+
+        IPOPT may end on a trial point whose inner solve failed (``objective``
+        NaN there), or accept a point worse than one it passed; the answer is
+        the best of the points the inner map solved.
+        """
+        u_end = np.asarray(u_end, dtype=float)
+        end = objective(u_end)
+        solved = [(objective(np.array(k)), k) for k, v in self.inner.cache.items() if v is not None]
+        solved = [(f, k) for f, k in solved if math.isfinite(f)]
+        if solved:
+            best, key = min(solved)
+            if not math.isfinite(end) or best < end:
+                return np.array(key)
+        return u_end
+
+    def at_bound(self, u: Sequence[float]) -> tuple[str, ...]:
+        """The free prices of log-prices ``u`` that lie on a bound."""
+        lo, hi = (math.log(b) for b in self.bounds)
+        return tuple(n for n, v in zip(self.names, u) if v <= lo + BOUND_TOL or v >= hi - BOUND_TOL)
+
+    def resolved(self, u: Sequence[float]) -> list[Any]:
+        """The certified equilibria of the game at log-prices ``u``, solved afresh (not from the map's cache)."""
+        designed = self.inner.game_at(np.asarray(u, dtype=float))
+        return [e for e in solve(designed, sigma=self.sigma, truncation=self.truncation).equilibria if e.certified]
+
+
+def design_start(game: Game, free: Any, bounds: Any, max_iter: Any, sigma: Any, truncation: Any) -> DesignStart:
+    """Check a design's arguments and set up its inner map at the game's own (clipped) prices.
+
+    Raises
+    ------
+    DesignError
+        ``free`` or ``bounds`` as :func:`check_free` and :func:`check_bounds` say.
+    ParameterError
+        A free parameter that does not exist.
+    OptionError
+        ``max_iter`` not an integer ``>= 1``, or a bad backend.
+    """
+    names = check_free(game, free)
+    lo, hi = check_bounds(bounds)
+    max_iter = check_int("max_iter", max_iter, 1)
+    sigma = resolve_sigma(sigma, game.n, truncation)
+    truncation = resolve_truncation(sigma, truncation)
+    start, u0, clipped = start_prices(game, names, lo, hi)
+    return DesignStart(names=names, bounds=(lo, hi), max_iter=max_iter, sigma=sigma, truncation=truncation,
+                       start=start, u0=u0, clipped=clipped, inner=EquilibriumMap(game, names, sigma, truncation))
 
 
 class PriceCallback(ca.Callback):
