@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["EDGE_ITEMS", "SUMMARY_THRESHOLD", "backend_label", "format_matrix"]
+__all__ = ["EDGE_ITEMS", "LIST_EDGE_ITEMS", "SUMMARY_THRESHOLD", "backend_label", "format_list", "format_matrix"]
 
-#: A matrix with more rows or columns than this is summarised instead of printed whole.
+#: A matrix with more rows or columns than this, or a list with more entries, is summarised.
 SUMMARY_THRESHOLD = 12
 #: Rows (and columns) shown at each end of a summarised matrix.
 EDGE_ITEMS = 3
+#: Entries shown at each end of a summarised list (it runs along one line of text).
+LIST_EDGE_ITEMS = 2
 #: Significant digits of a printed entry.
 _DIGITS = 8
 _ELLIPSIS = "..."
@@ -26,6 +28,27 @@ def backend_label(sigma: str, truncation: int | None) -> str:
     'exact'
     """
     return sigma if truncation is None else f"{sigma}(t_p={truncation})"
+
+
+def format_list(items: Any, *, threshold: int = SUMMARY_THRESHOLD, edge_items: int = LIST_EDGE_ITEMS) -> str:
+    """``"[a, b, c]"``; a list longer than ``threshold`` as its ends and its length, ``"[a, b, ..., y, z] (40 values)"``.
+
+    Parameters
+    ----------
+    items : sequence of str
+        The entries, already as text.
+    threshold, edge_items : int
+        When to summarise, and how many entries of each end the summary shows.
+
+    Examples
+    --------
+    >>> format_list([str(k) for k in range(20)])
+    '[0, 1, ..., 18, 19] (20 values)'
+    """
+    items = list(items)
+    if len(items) <= threshold:
+        return "[" + ", ".join(items) + "]"
+    return "[" + ", ".join([*items[:edge_items], _ELLIPSIS, *items[-edge_items:]]) + f"] ({len(items)} values)"
 
 
 def _shown(size: int, threshold: int, edge: int) -> list[int | None]:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .formatting import format_matrix
+from .formatting import format_list, format_matrix
 from .game import Game
 from .riccati import GARE_RTOL, SaddlePoint, saddle_point, weight_difference
 from .riccati import scaled_norm as norm
@@ -152,7 +152,7 @@ def _fmt_eigs(vals) -> str:
     for v in vals:
         v = complex(v)
         out.append(f"{v.real:.6g}" if abs(v.imag) < 1e-12 else f"{v.real:.6g}{v.imag:+.6g}j")
-    return "[" + ", ".join(out) + "]"
+    return format_list(out)
 
 
 def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray], bool]:

@@ -16,6 +16,7 @@ __all__ = [
     "CONNECT_TIMEOUT_S",
     "COST_TERMS",
     "DEFAULT_BACKENDS",
+    "DEFAULT_CHECK_GRID",
     "DEFAULT_CURVE_POINTS",
     "DEFAULT_FD_HESSIAN_STEP",
     "DEFAULT_FD_STEP",
@@ -25,8 +26,11 @@ __all__ = [
     "DEFAULT_REPEAT",
     "DEFAULT_SWEEP_FACTORS",
     "DESIGN_PARAMETERS",
+    "MAX_GRID",
+    "MAX_MIXED_GRID",
     "MAX_PRINT_TRUNCATION",
     "METHODS",
+    "MIN_GRID",
     "SCREEN_GRID",
     "SURFACE_STYLES",
 ]
@@ -70,6 +74,13 @@ CONNECT_TIMEOUT_S = 10.0
 SURFACE_STYLES = ("surface", "heatmap")
 
 # ---------------------------------------------------------------- analyses
+#: Points per axis of a cost grid, at least and at most.  The maximum is a fixed limit, not a
+#: memory estimate: at 501 the grid has 251 001 points, and every analysis checks its answers
+#: against all of them.
+MIN_GRID = 5
+MAX_GRID = 501
+#: Points per axis of the efficiency analysis' check grid.
+DEFAULT_CHECK_GRID = 101
 #: Points of the traced Pareto frontier.
 DEFAULT_FRONTIER_POINTS = 31
 #: Factors on all four communication prices of the efficiency sweep.
@@ -78,6 +89,9 @@ DEFAULT_SWEEP_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 DEFAULT_CURVE_POINTS = 101
 #: Points per axis of the grids the mixed equilibrium is solved on, coarse to fine.
 DEFAULT_MIXED_GRIDS = (21, 51, 101, 201)
+#: The finest grid of a mixed equilibrium: its linear program has one variable per point of an axis
+#: and one constraint per point of the other, and its payoff matrix K² entries.
+MAX_MIXED_GRID = 301
 #: The prices a design may move: the ones that enter the players' own first-order conditions.
 DESIGN_PARAMETERS = OWN_PRICES
 #: Default bounds of every free price.

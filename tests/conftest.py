@@ -6,19 +6,10 @@ Plain helpers (paths, game constructors, the CLI runner) are in
 
 from __future__ import annotations
 
-import sys
-
 import pytest
 
 from model import Game, load_game
-from tests.helpers import EXAMPLES, ROOT, random_game, scalar_kwargs
-
-# Test modules written before tests/ became a package import helpers as ``from conftest
-# import ...``; keep that working (this module, under its bare name) until they move
-# to ``from tests.helpers import ...``.
-sys.modules.setdefault("conftest", sys.modules[__name__])
-
-__all__ = ["EXAMPLES", "ROOT", "random_game", "scalar_kwargs"]
+from tests.helpers import EXAMPLES, random_game
 
 
 @pytest.fixture(scope="session")

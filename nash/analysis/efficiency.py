@@ -62,7 +62,7 @@ from model.validation import check_int, check_positive
 from ..certificate import certify
 from ..equilibrium import Equilibrium, solve
 from ..kkt import IPOPT_DEFAULTS, kkt_system
-from ..names import DEFAULT_FRONTIER_POINTS, DEFAULT_SWEEP_FACTORS
+from ..names import DEFAULT_CHECK_GRID, DEFAULT_FRONTIER_POINTS, DEFAULT_SWEEP_FACTORS
 from .grid import CostGrid, check_grid, cost_grid
 from .results import (
     AnalysisError,
@@ -340,7 +340,7 @@ def efficiency(
     sigma: str = "auto",
     truncation: int | None = None,
     *,
-    grid: int = 101,
+    grid: int = DEFAULT_CHECK_GRID,
     frontier_points: int = DEFAULT_FRONTIER_POINTS,
 ) -> EfficiencyResult:
     """The equilibrium's efficiency: the Pareto frontier, dominance, gains, bargaining, overpayment.
@@ -451,7 +451,7 @@ def efficiency_sweep(
     sigma: str = "auto",
     truncation: int | None = None,
     *,
-    grid: int = 101,
+    grid: int = DEFAULT_CHECK_GRID,
 ) -> EfficiencySweep:
     """:func:`efficiency` (without the frontier) of ``game`` with all four prices multiplied by each factor.
 

@@ -24,14 +24,10 @@ from model.admissible import DENSE_MAX_N
 from model.numeric import NumericFunction, mapped
 
 from ..kkt import kkt_functions
+from ..names import MAX_GRID, MIN_GRID
 
 __all__ = ["GRID_LIMIT_REASON", "MAX_GRID", "MIN_GRID", "CostGrid", "check_grid", "cost_grid"]
 
-#: Points per axis of a cost grid, at least and at most.  The maximum is a fixed limit, not a
-#: memory estimate: at 501 the grid has 251 001 points, whose costs and ρ take about 10 MB and a few
-#: seconds to evaluate, and every analysis checks its answers against all of them.
-MIN_GRID = 5
-MAX_GRID = 501
 #: Why a grid is capped at :data:`MAX_GRID`, said when a finer one is refused.
 GRID_LIMIT_REASON = ("the fixed limit of a cost grid: at the limit its 251,001 points already take seconds to "
                      "evaluate, and every answer is checked against all of them")

@@ -53,7 +53,7 @@ from model.validation import check_int
 from ..best_response import BestResponseResult, best_response, player_problem
 from ..certificate import certify
 from ..equilibrium import solve
-from ..names import DEFAULT_CURVE_POINTS, DEFAULT_MIXED_GRIDS
+from ..names import DEFAULT_CURVE_POINTS, DEFAULT_MIXED_GRIDS, MAX_MIXED_GRID
 from .grid import check_grid, cost_grid
 from .results import (
     BestResponseCurve,
@@ -66,9 +66,6 @@ from .results import (
 __all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "MERGE_TOL", "admissible_box",
            "grid_mixed_equilibrium", "merge_events", "no_equilibrium", "objective_unbounded"]
 
-#: The finest grid of a mixed equilibrium: its linear program has one variable per point of an axis
-#: and one constraint per point of the other, and its payoff matrix K² entries.
-MAX_MIXED_GRID = 301
 _MIXED_LIMIT = (f"the fixed limit of a mixed-equilibrium grid: its linear program has {MAX_MIXED_GRID ** 2:,} payoffs "
                 "at the limit")
 #: The most opponent values of a best-response curve (each is a global best response, and jumps are bisected).

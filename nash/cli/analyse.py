@@ -6,7 +6,16 @@ import argparse
 
 from model.errors import OptionError
 
-from ..names import DEFAULT_CURVE_POINTS, DEFAULT_FRONTIER_POINTS, DEFAULT_MIXED_GRIDS, DEFAULT_SWEEP_FACTORS
+from ..names import (
+    DEFAULT_CHECK_GRID,
+    DEFAULT_CURVE_POINTS,
+    DEFAULT_FRONTIER_POINTS,
+    DEFAULT_MIXED_GRIDS,
+    DEFAULT_SWEEP_FACTORS,
+    MAX_GRID,
+    MAX_MIXED_GRID,
+    MIN_GRID,
+)
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
@@ -21,6 +30,12 @@ from .common import (
 __all__ = ["ANALYSES", "add_parser", "run"]
 
 ANALYSES = ("efficiency", "no-equilibrium")
+#: The options of one analysis (by destination), and their defaults: the other analysis refuses them.
+_OPTIONS = {
+    "efficiency": {"p": None, "q": None, "grid": DEFAULT_CHECK_GRID, "frontier": DEFAULT_FRONTIER_POINTS,
+                   "sweep": None},
+    "no-equilibrium": {"points": DEFAULT_CURVE_POINTS, "mixed_grids": list(DEFAULT_MIXED_GRIDS)},
+}
 
 
 def _numbers(name: str, kind: type):
@@ -43,25 +58,38 @@ def add_parser(sub) -> None:
     a.add_argument("--p", type=prob_arg("--p"), default=None,
                    help="efficiency: the equilibrium's p (with --q; it must be certified); default: solve")
     a.add_argument("--q", type=prob_arg("--q"), default=None, help="efficiency: the equilibrium's q (with --p)")
-    a.add_argument("--grid", type=int_arg("--grid", 5), default=101,
-                   help="efficiency: points per axis of the check grid (default 101, at most 501)")
-    a.add_argument("--frontier", type=int_arg("--frontier", 0), default=DEFAULT_FRONTIER_POINTS,
+    a.add_argument("--grid", type=int_arg("--grid", MIN_GRID), default=None,
+                   help=f"efficiency: points per axis of the check grid (default {DEFAULT_CHECK_GRID}, "
+                        f"at most {MAX_GRID})")
+    a.add_argument("--frontier", type=int_arg("--frontier", 0), default=None,
                    help=f"efficiency: points of the Pareto frontier (default {DEFAULT_FRONTIER_POINTS}; 0: none)")
     a.add_argument("--sweep", type=_numbers("--sweep", float), default=None,
                    help="efficiency: factors on all four prices, e.g. 0.5,1,2 (default with --plot: "
                         f"{','.join(f'{f:g}' for f in DEFAULT_SWEEP_FACTORS)})")
-    a.add_argument("--points", type=int_arg("--points", 5), default=DEFAULT_CURVE_POINTS,
+    a.add_argument("--points", type=int_arg("--points", 5), default=None,
                    help=f"no-equilibrium: opponent values of the best-response curves (default {DEFAULT_CURVE_POINTS})")
-    a.add_argument("--mixed-grids", type=_numbers("--mixed-grids", int), default=list(DEFAULT_MIXED_GRIDS),
+    a.add_argument("--mixed-grids", type=_numbers("--mixed-grids", int), default=None,
                    help="no-equilibrium: points per axis of the grids of the mixed equilibrium (default "
-                        f"{','.join(str(k) for k in DEFAULT_MIXED_GRIDS)}; at most 301)")
+                        f"{','.join(str(k) for k in DEFAULT_MIXED_GRIDS)}; at most {MAX_MIXED_GRID})")
     add_backend_args(a)
     a.add_argument("--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)")
     a.add_argument("--json", action="store_true", help="machine-readable output")
     a.set_defaults(run=run)
 
 
+def _options_of_the_analysis(args: argparse.Namespace) -> argparse.Namespace:
+    """Refuse an option of the other analysis (it would do nothing); fill in this one's defaults."""
+    for analysis, options in _OPTIONS.items():
+        given = [f"--{dest.replace('_', '-')}" for dest in options if getattr(args, dest) is not None]
+        if analysis != args.analysis and given:
+            raise OptionError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} only to "
+                              f"analyse {analysis}, not to analyse {args.analysis}")
+    return argparse.Namespace(**{**vars(args), **{dest: default for dest, default in _OPTIONS[args.analysis].items()
+                                                  if getattr(args, dest) is None}})
+
+
 def run(args: argparse.Namespace) -> int:
+    args = _options_of_the_analysis(args)
     from model import load_game
 
     from ..analysis import NoEquilibriumError, efficiency, efficiency_sweep, no_equilibrium

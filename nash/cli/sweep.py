@@ -27,8 +27,9 @@ def add_parser(sub) -> None:
     where.add_argument("--scheduler", metavar="ADDR", default=None,
                        help=f"address of a Dask scheduler, e.g. tcp://host:8786 (given up after "
                             f"{CONNECT_TIMEOUT_S:g} s if unreachable)")
-    s.add_argument("--resume", action="store_true", help="continue the sweep in --out, skipping finished points")
-    s.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    existing = s.add_mutually_exclusive_group()
+    existing.add_argument("--resume", action="store_true", help="continue the sweep in --out, skipping finished points")
+    existing.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     s.add_argument("--chunk-size", type=int_arg("--chunk-size", 1), default=None,
                    help="neighbouring points per task (default 64); each starts with a cold solve")
     s.add_argument("--no-continuation", action="store_true", help="solve every point from scratch")

@@ -3,14 +3,18 @@
 
 from __future__ import annotations
 
+import json
+import os
 import re
+import subprocess
 import sys
 
 import pytest
 
-from nash.cli import COMMANDS, main
+import ccgame
+from nash.cli import COMMANDS, build_parser, main
 from nash.cli import check as check_command
-from tests.helpers import SCALAR, one_error_line, run_cli
+from tests.helpers import ROOT, SCALAR, one_error_line, run_cli
 
 COMMAND_NAMES = ("check", "eval", "solve", "br", "gradient", "compare", "simulate", "sweep", "plot", "analyse",
                  "design")
@@ -29,6 +33,12 @@ COMMAND_NAMES = ("check", "eval", "solve", "br", "gradient", "compare", "simulat
         (["frobnicate"], "invalid choice"),
         ([], "the following arguments are required: command"),
         (["eval", SCALAR, "--p", "0.5"], "the following arguments are required: --q"),
+        (["solve", SCALAR, "--runs"], "--runs adds every start's run to the JSON output: give --json with it"),
+        (["analyse", "no-equilibrium", SCALAR, "--grid", "9"], "--grid applies only to analyse efficiency"),
+        (["analyse", "efficiency", SCALAR, "--points", "9", "--mixed-grids", "5"],
+         "--points, --mixed-grids apply only to analyse no-equilibrium"),
+        (["sweep", SCALAR, "--param", "lambda11=1,2", "--out", "x.csv", "--resume", "--overwrite"],
+         "--overwrite: not allowed with argument --resume"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
@@ -79,3 +89,70 @@ def test_main_reads_sys_argv_without_arguments(capsys, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["ccgame", "check", SCALAR, "--json"])
     assert main() == 0
     assert '"gare_stabilising": true' in capsys.readouterr().out
+
+
+#: Libraries that the parser, its help and its refusals must not load.
+HEAVY = ("casadi", "numpy", "scipy", "control", "matplotlib")
+
+
+def _heavy_modules_after(argv: list[str]) -> tuple[int, list[str]]:
+    """Run ``main(argv)`` in a fresh interpreter: its exit status and the heavy libraries it loaded."""
+    probe = ("import json, sys\n"
+             "from nash.cli.main import main\n"
+             "try:\n    code = main(sys.argv[1:])\nexcept SystemExit as exc:\n    code = exc.code\n"
+             f"heavy = sorted({{m.split('.')[0] for m in sys.modules}} & set({list(HEAVY)!r}))\n"
+             "print(json.dumps([code, heavy]), file=sys.stderr)\n")
+    out = subprocess.run([sys.executable, "-c", probe, *argv], check=False, capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    code, heavy = json.loads(out.stderr.strip().splitlines()[-1])
+    return code, heavy
+
+
+@pytest.mark.parametrize("argv", [
+    ["--help"],
+    ["--version"],
+    *[[name, "--help"] for name in COMMAND_NAMES],
+    ["solve", "x.toml", "--starts", "0"],
+    ["solve", SCALAR, "--method", "simplex"],
+    ["eval", SCALAR, "--p", "2", "--q", "0.5"],
+    ["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--sigma", "dense"],
+    ["solve", SCALAR, "--runs"],
+    ["analyse", "no-equilibrium", SCALAR, "--grid", "9"],
+], ids=" ".join)
+def test_help_and_refused_arguments_import_no_numerical_library(argv):
+    code, heavy = _heavy_modules_after(argv)
+    assert code in (0, 2) and heavy == []
+
+
+def test_the_parser_is_complete():
+    # Every command with all its arguments, as the generated reference pages need it.
+    ap = build_parser()
+    commands = next(a for a in ap._actions if a.dest == "command").choices
+    assert list(commands) == list(COMMAND_NAMES)
+    assert {"--method", "--sigma", "--truncation", "--starts", "--seed", "--screen", "--runs", "--json"} <= {
+        opt for action in commands["solve"]._actions for opt in action.option_strings}
+
+
+def test_version_prints_the_package_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out == f"ccgame {ccgame.__version__}\n"
+
+
+def test_a_closed_pipe_ends_quietly_with_status_0():
+    # The reader is gone before the command writes: every write fails with EPIPE.
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        out = subprocess.run([sys.executable, "-m", "ccgame", "check", SCALAR], check=False,
+                             stdout=write_end, stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=300)
+    finally:
+        os.close(write_end)
+    assert out.returncode == 0 and out.stderr == ""
+
+
+def test_a_reader_that_stops_early_ends_the_command_quietly():
+    pipeline = f"set -o pipefail; {sys.executable} -m ccgame check {SCALAR} | head -2"
+    out = subprocess.run(["bash", "-c", pipeline], check=False, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 0 and out.stderr == ""
+    assert out.stdout.splitlines()[0] == f"game: {SCALAR}  (n = 1, m1 = 1, m2 = 1, h = 0.01)"

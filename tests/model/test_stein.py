@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from model import discretize, steady_state_covariance
-from model.stein import mask, stein_reduced
-from model.stein import unvech, vech
+from model.stein import mask, stein_reduced, unvech, vech
 from tests.reference import reference
 
 #: Dense solves of O(1)-conditioned systems of at most 36 unknowns; near the edge of D

@@ -19,8 +19,7 @@ from model import (
     discretize,
     spectral_radius,
 )
-from model.admissible import EDGE_MARGIN
-from model.admissible import DENSE_MAX_N
+from model.admissible import DENSE_MAX_N, EDGE_MARGIN
 from model.sigma import AUTO_EXACT_MAX_N, AUTO_SYMBOLIC_MAX_N, check_size, make_sigma_backend
 from model.sigma.structured import StructuredSigma, sigma_function
 from model.stein import mask_vech, stein_matrix
