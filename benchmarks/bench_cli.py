@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     env = _environment()
     rows = []
-    print(f"{"case":<74} {'min (s)':>8} {'median (s)':>11}")
+    print(f"{'case':<74} {'min (s)':>8} {'median (s)':>11}")
     for name, command in _cases():
         times = _time(command, args.runs, env)
         rows.append({"case": name, "command": command, "min_s": min(times), "median_s": statistics.median(times),
