@@ -150,3 +150,9 @@ def test_python_m_ccgame_runs_the_command_line():
                          text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0 and out.stderr == ""
     assert out.stdout.startswith(f"game: {SCALAR}") and "P (GARE solution):" in out.stdout
+
+
+def test_reading_a_game_loads_numpy_alone_and_python_control_waits_for_the_riccati_step():
+    read = "from model import load_game\ngame = load_game('examples/scalar.toml')"
+    assert _loaded_in_a_fresh_interpreter(read) == ["numpy"]
+    assert "control" in _loaded_in_a_fresh_interpreter(f"{read}\nfrom model import saddle_point\nsaddle_point(game)")
