@@ -67,8 +67,7 @@ def one(n: int, sigma: str) -> dict:
     from make_formation import formation_game
 
     from model import CostModel, ProblemSizeError
-    from model.sigma import make_sigma_backend
-    from model.sigma import check_size
+    from model.sigma import check_size, make_sigma_backend
     from nash import solve
 
     game = formation_game(n)
