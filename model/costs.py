@@ -53,7 +53,7 @@ from .admissible import spectral_radius
 from .cache import CACHE, MAX_GAMES, BoundedMemo, Derived
 from .discretization import ErrorModel, discretize
 from .errors import InadmissibleError, NumericalRangeError
-from .formatting import format_matrix
+from .formatting import backend_label, format_matrix
 from .game import Game
 from .numeric import NumericFunction, mapped, sx_function
 from .riccati import SaddlePoint, saddle_point
@@ -105,7 +105,7 @@ class CostEvaluation:
 
     @property
     def backend_label(self) -> str:
-        return self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
+        return backend_label(self.sigma, self.truncation)
 
     def format(self, J_tilde_star: float | None = None) -> str:
         """The evaluation as text; outside the admissible set, says so instead of a cost."""

@@ -26,8 +26,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import CostGraphs, CostModel, spectral_radius
+from model import CostModel, spectral_radius
 from model.cache import BoundedMemo
+from model.costs import CostGraphs
 from model.numeric import BoundFunction, flat_function
 
 __all__ = [

@@ -14,7 +14,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from model import OptionError, check_int, check_positive, check_probability
+from model import OptionError
+from model.validation import check_int, check_positive, check_probability
 
 __all__ = ["MethodOption", "check_options", "integer_option", "positive_option", "probability_option"]
 

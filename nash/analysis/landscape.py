@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, resolve_sigma, resolve_truncation
+from model import Game
+from model.sigma import resolve_sigma, resolve_truncation
 
 from ..equilibrium import solve
 from .grid import CostGrid, check_grid, cost_grid

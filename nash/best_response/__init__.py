@@ -43,25 +43,13 @@ nothing to choose (``status = "no_admissible_point"``).  Both are reported as
 the baseline, with the derivative of the cost itself,
 ``∂J1/∂p = tr(Λ̃Σ_p) − cλ11`` (the paper writes ``+λ11``, which contradicts
 its own cost; see :mod:`model.costs`).
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .base import BestResponseMethod
-from .curves import (
-    AdmissibleGrid,
-    BestResponseCurve,
-    BestResponseCurves,
-    admissible_grid,
-    best_response_curve,
-    best_response_curves,
-    best_response_kind,
-    objective_unbounded,
-)
-from .dispatch import best_response, check_player
-from .pgd import projected_gradient
-from .problem import PlayerProblem, ipopt_options_key, player_problem
-from .registry import BEST_RESPONSE_METHODS, BR_METHODS, DEFAULT_BR_METHOD, make_best_response_method
-from .results import BestResponseResult, Tally
-from .scan import DEFAULT_SCAN, global_best_response
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "BEST_RESPONSE_METHODS",
@@ -88,3 +76,33 @@ __all__ = [
     "player_problem",
     "projected_gradient",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".base": ["BestResponseMethod"],
+    ".curves": ["AdmissibleGrid", "BestResponseCurve", "BestResponseCurves", "admissible_grid", "best_response_curve", "best_response_curves", "best_response_kind", "objective_unbounded"],
+    ".dispatch": ["best_response", "check_player"],
+    ".pgd": ["projected_gradient"],
+    ".problem": ["PlayerProblem", "ipopt_options_key", "player_problem"],
+    ".registry": ["BEST_RESPONSE_METHODS", "BR_METHODS", "DEFAULT_BR_METHOD", "make_best_response_method"],
+    ".results": ["BestResponseResult", "Tally"],
+    ".scan": ["DEFAULT_SCAN", "global_best_response"],
+})
+
+if TYPE_CHECKING:
+    from .base import BestResponseMethod
+    from .curves import (
+        AdmissibleGrid,
+        BestResponseCurve,
+        BestResponseCurves,
+        admissible_grid,
+        best_response_curve,
+        best_response_curves,
+        best_response_kind,
+        objective_unbounded,
+    )
+    from .dispatch import best_response, check_player
+    from .pgd import projected_gradient
+    from .problem import PlayerProblem, ipopt_options_key, player_problem
+    from .registry import BEST_RESPONSE_METHODS, BR_METHODS, DEFAULT_BR_METHOD, make_best_response_method
+    from .results import BestResponseResult, Tally
+    from .scan import DEFAULT_SCAN, global_best_response

@@ -23,18 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from model import (
-    ErrorModel,
-    Game,
-    OptionError,
-    admissible_intervals,
-    check_int,
-    cost_model,
-    resolve_sigma,
-    resolve_truncation,
-    spectral_radii,
-)
+from model import ErrorModel, Game, OptionError, admissible_intervals, cost_model, spectral_radii
 from model.admissible import DENSE_MAX_N
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_int
 
 from .dispatch import best_response, check_player
 from .problem import player_problem

@@ -8,7 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, OptionError, check_probability, resolve_sigma, resolve_truncation
+from model import Game, OptionError
+from model.sigma import resolve_sigma, resolve_truncation
+from model.validation import check_probability
 
 from .problem import player_problem
 from .registry import BR_METHODS, DEFAULT_BR_METHOD, make_best_response_method

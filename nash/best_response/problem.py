@@ -10,8 +10,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import CostGraphs, Game, OptionError, admissible_intervals, cost_model, spectral_radius
+from model import Game, OptionError, admissible_intervals, cost_model, spectral_radius
 from model.cache import BoundedMemo, Derived
+from model.costs import CostGraphs
 from model.numeric import BoundFunction, flat_function, sx_function
 
 from ..kkt import IPOPT_DEFAULTS

@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game
-
-from ..best_response import best_response
-from ..best_response.registry import BR_METHODS
+from ..names import BR_METHODS
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
     add_backend_args,
     backend_choice,
+    choice_arg,
     method_option,
     print_json,
     prob_arg,
@@ -33,7 +31,8 @@ def add_parser(sub) -> None:
     b.add_argument("--player", type=_player, required=True, help="1 (chooses p) or 2 (chooses q)")
     b.add_argument("--against", type=prob_arg("--against"), required=True,
                    help="the opponent's probability of not transmitting")
-    b.add_argument("--method", default="ipopt", help=f"one of {', '.join(BR_METHODS)} (default ipopt)")
+    b.add_argument("--method", type=choice_arg("--method", BR_METHODS), default="ipopt",
+                   help=f"one of {', '.join(BR_METHODS)} (default ipopt)")
     add_backend_args(b)
     b.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", type=method_option,
                    help="one of the method's own options, repeatable: ipopt and newton scan; pgd x0, eta, kappa, "
@@ -43,8 +42,10 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.method not in BR_METHODS:
-        raise OptionError(f"--method must be one of {list(BR_METHODS)}, got {args.method!r}")
+    from model import load_game
+
+    from ..best_response import best_response
+
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
     r = best_response(game, args.player, args.against, args.method, sigma, truncation, options=dict(args.option))

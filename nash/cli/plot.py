@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import argparse
 
-from model import OptionError, load_game
+from model.errors import OptionError
 
-from ..output import check_output_path
-from ..plot import SURFACE_STYLES, plot_best_responses, plot_landscape, plot_surface, plot_trajectories
-from .common import EXIT_OK, int_arg, nonnegative_int_arg, prob_arg
+from ..names import SURFACE_STYLES
+from .common import EXIT_OK, int_arg, nonnegative_int_arg, print_json, prob_arg
 
 __all__ = ["add_parser", "run"]
 
@@ -46,8 +45,10 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..plot import save_figure
-    from .common import print_json
+    from model import load_game
+
+    from ..output import check_output_path
+    from ..plot import plot_surface, save_figure
 
     if args.figure not in FIGURES:
         raise OptionError(f"figure must be one of {list(FIGURES)}, got {args.figure!r}")
@@ -75,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _br(game, args: argparse.Namespace):
     from ..best_response import best_response_curves
+    from ..plot import plot_best_responses
 
     curves = best_response_curves(game, args.points)
     return curves, plot_best_responses(curves), curves.format(args.game)
@@ -82,6 +84,7 @@ def _br(game, args: argparse.Namespace):
 
 def _landscape(game, args: argparse.Namespace):
     from ..analysis import cost_landscape
+    from ..plot import plot_landscape
 
     land = cost_landscape(game, args.points)
     return land, plot_landscape(land), land.format(args.game)
@@ -92,7 +95,7 @@ def _trajectories(game, args: argparse.Namespace):
     from model import InadmissibleError, simulate
 
     from ..equilibrium import solve
-    from ..plot import trajectory_thin
+    from ..plot import plot_trajectories, trajectory_thin
 
     p, q = args.p, args.q
     if p is None:

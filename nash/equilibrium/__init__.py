@@ -38,12 +38,13 @@ as ``solve(..., options={...})``.  Start points are chosen in
 :mod:`.screening`; result types are in :mod:`.results`; :func:`solve`
 (:mod:`.dispatch`) validates, runs the method, certifies every candidate and
 summarises.
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .base import EquilibriumMethod, MethodRuns, SolveContext
-from .dispatch import solve
-from .registry import DEFAULT_METHOD, EQUILIBRIUM_METHODS, METHODS, make_method, method_class
-from .results import DEDUP_TOL, Equilibrium, Run, SolveResult, dedupe, pareto_front
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "DEDUP_TOL",
@@ -62,3 +63,16 @@ __all__ = [
     "pareto_front",
     "solve",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".base": ["EquilibriumMethod", "MethodRuns", "SolveContext"],
+    ".dispatch": ["solve"],
+    ".registry": ["DEFAULT_METHOD", "EQUILIBRIUM_METHODS", "METHODS", "make_method", "method_class"],
+    ".results": ["DEDUP_TOL", "Equilibrium", "Run", "SolveResult", "dedupe", "pareto_front"],
+})
+
+if TYPE_CHECKING:
+    from .base import EquilibriumMethod, MethodRuns, SolveContext
+    from .dispatch import solve
+    from .registry import DEFAULT_METHOD, EQUILIBRIUM_METHODS, METHODS, make_method, method_class
+    from .results import DEDUP_TOL, Equilibrium, Run, SolveResult, dedupe, pareto_front

@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from model import ErrorModel, Game, check_int, check_positive, cost_model, resolve_sigma, resolve_truncation
-from model.sigma import AUTO
+from model import ErrorModel, Game, cost_model
+from model.sigma import AUTO, resolve_sigma, resolve_truncation
+from model.validation import check_int, check_positive
 
 from ..best_response import player_problem
 from ..certificate import DEFAULT_GAIN_RTOL, Certificate, certificate

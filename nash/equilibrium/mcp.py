@@ -38,7 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model import CostGraphs
+from model.costs import CostGraphs
 from model.numeric import small_cse
 
 from ..kkt import IPOPT_DEFAULTS, KKTSystem

@@ -16,7 +16,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from model import Game, make_sigma_backend
+from model import Game
+from model.sigma import make_sigma_backend
 
 from ..best_response import best_response
 from ..options import integer_option, positive_option

@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from model.formatting import backend_label
+
 from ..certificate import Certificate
 
 __all__ = [
@@ -149,7 +151,7 @@ class SolveResult:
     @property
     def backend_label(self) -> str:
         """``"exact"`` or ``"truncated(t_p=400)"``."""
-        return self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
+        return backend_label(self.sigma, self.truncation)
 
     def format(self, game_name: str | None = None) -> str:
         """The result as text: every equilibrium with its certificate, then the run statistics."""

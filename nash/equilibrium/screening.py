@@ -22,14 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from model import ErrorModel, OptionError, admissible_intervals, check_probability, spectral_radii
+from model import ErrorModel, OptionError, admissible_intervals, spectral_radii
+from model.validation import check_probability
 
 from ..kkt import KKTSystem, natural_residuals
+from ..names import SCREEN_GRID
 
 __all__ = ["SCREEN_GRID", "admissible_extent", "choose_starts", "random_admissible", "screened_starts"]
 
-#: Points per axis of the screening grid.
-SCREEN_GRID = 11
+
 
 
 def _local_minima(res: np.ndarray) -> np.ndarray:

@@ -24,20 +24,13 @@ Examples
 >>> from nash.best_response import best_response_curves               # doctest: +SKIP
 >>> curves = best_response_curves(load_game("examples/scalar.toml"))  # doctest: +SKIP
 >>> save_figure(plot_best_responses(curves), "br.png")                # doctest: +SKIP
+
+Names are imported from their modules on first use (:mod:`model.lazy`).
 """
 
-from .analysis import plot_design, plot_efficiency, plot_no_equilibrium
-from .base import ERROR_FLOOR, FIGURE_DPI, figure_axes, new_figure, save_figure
-from .comparison import plot_comparison
-from .paper import (
-    TRAJECTORY_POINTS,
-    draw_edge,
-    plot_best_responses,
-    plot_landscape,
-    plot_trajectories,
-    trajectory_thin,
-)
-from .surface import SURFACE_STYLES, plot_surface
+from typing import TYPE_CHECKING
+
+from model.lazy import attach
 
 __all__ = [
     "ERROR_FLOOR",
@@ -58,3 +51,25 @@ __all__ = [
     "save_figure",
     "trajectory_thin",
 ]
+
+__getattr__, __dir__ = attach(__name__, {
+    ".analysis": ["plot_design", "plot_efficiency", "plot_no_equilibrium"],
+    ".base": ["ERROR_FLOOR", "FIGURE_DPI", "figure_axes", "new_figure", "save_figure"],
+    ".comparison": ["plot_comparison"],
+    ".paper": ["TRAJECTORY_POINTS", "draw_edge", "plot_best_responses", "plot_landscape", "plot_trajectories", "trajectory_thin"],
+    ".surface": ["SURFACE_STYLES", "plot_surface"],
+})
+
+if TYPE_CHECKING:
+    from .analysis import plot_design, plot_efficiency, plot_no_equilibrium
+    from .base import ERROR_FLOOR, FIGURE_DPI, figure_axes, new_figure, save_figure
+    from .comparison import plot_comparison
+    from .paper import (
+        TRAJECTORY_POINTS,
+        draw_edge,
+        plot_best_responses,
+        plot_landscape,
+        plot_trajectories,
+        trajectory_thin,
+    )
+    from .surface import SURFACE_STYLES, plot_surface
