@@ -20,7 +20,7 @@ import model
 import nash
 from model.lazy import attach
 
-from .version import __version__
+from model.version import __version__
 
 __all__ = ["__version__"]
 __all__ += model.__all__

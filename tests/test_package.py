@@ -129,11 +129,14 @@ def test_the_internals_are_not_public():
 
 
 def test_the_light_name_lists_are_those_the_methods_use():
-    from nash.equilibrium import results, screening
-    from nash.names import METHODS, SCREEN_GRID, SURFACE_STYLES
+    from nash.best_response.registry import BEST_RESPONSE_METHODS
+    from nash.equilibrium import screening
+    from nash.equilibrium.registry import EQUILIBRIUM_METHODS
+    from nash.names import BR_METHODS, METHODS, SCREEN_GRID, SURFACE_STYLES
     from nash.plot import surface
 
-    assert METHODS == results.METHODS and SCREEN_GRID == screening.SCREEN_GRID
+    assert METHODS == tuple(EQUILIBRIUM_METHODS) and BR_METHODS == tuple(BEST_RESPONSE_METHODS)
+    assert SCREEN_GRID == screening.SCREEN_GRID
     assert SURFACE_STYLES == surface.SURFACE_STYLES
 
 

@@ -22,7 +22,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from ccgame.version import __version__
+from model.version import __version__
 from model.errors import CcgameError, GameError
 
 from . import analyse, br, check, compare, evaluate, gradient, plot, simulate, solve, sweep
