@@ -4,18 +4,27 @@ Each build is timed in a fresh ``CostModel`` (no cache), after one warm-up build
 so that imports and the Riccati/discretisation caches are not counted.  One
 evaluation is the median over many calls of ``J1`` followed by ``grad_J1``.
 
-Run:  python benchmarks/bench_graphs.py
+Run:  python benchmarks/bench_graphs.py [--json FILE]
+
+The results go to ``docs/data/bench_graphs.json`` (``--json`` for another
+file), a stamped record (``benchmarks/stamp.py``) the documentation renders.
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
+import sys
 import time
 from pathlib import Path
 
 from model import CostModel, load_game
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from benchmarks.stamp import DATA_DIR, data_table, write_record
+
+COLUMNS = ["example", "backend", "build (s)", "hess build (s)", "J1 + grad J1 once (us)", "instructions J1 / grad J1"]
 EXAMPLES = {"scalar": ROOT / "examples" / "scalar.toml", "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml"}
 BACKENDS = [("exact", None), ("truncated", 25), ("truncated", 100), ("truncated", 400)]
 
@@ -33,9 +42,14 @@ def eval_time(cm: CostModel, p: float, q: float, number: int = 500) -> float:
     return statistics.median(samples)
 
 
-def main() -> None:
-    print("| example | backend | build (s) | hess build (s) | J1 + grad J1 once (us) | instructions J1 / grad J1 |")
-    print("|---|---|---|---|---|---|")
+def main(argv: list[str] | None = None) -> list[list[str]]:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_graphs.json",
+                    help="the stamped data record to write (default docs/data/bench_graphs.json)")
+    args = ap.parse_args(argv)
+    print("| " + " | ".join(COLUMNS) + " |")
+    print("|" + "---|" * len(COLUMNS))
+    rows = []
     for name, path in EXAMPLES.items():
         game = load_game(path)
         CostModel(game)  # warm-up: Riccati, discretisation, imports
@@ -49,8 +63,16 @@ def main() -> None:
             cm.hess_J1  # noqa: B018 - built on first access
             hess = time.perf_counter() - t0
             label = sigma if t is None else f"{sigma}(t_p={t})"
-            print(f"| {name} | {label} | {statistics.median(builds):.4f} | {hess:.4f} "
-                  f"| {eval_time(cm, 0.4, 0.5) * 1e6:.1f} | {cm.J1.n_instructions()} / {cm.grad_J1.n_instructions()} |")
+            rows.append([name, label, f"{statistics.median(builds):.4f}", f"{hess:.4f}",
+                         f"{eval_time(cm, 0.4, 0.5) * 1e6:.1f}",
+                         f"{cm.J1.n_instructions()} / {cm.grad_J1.n_instructions()}"])
+            print("| " + " | ".join(rows[-1]) + " |")
+    write_record(args.json, command="python benchmarks/bench_graphs.py",
+                 tables={"graphs": data_table(COLUMNS, rows, "Building the cost graphs (median of 3 fresh builds) "
+                                              "and one J1 + grad J1 evaluation at (0.4, 0.5), per backend.")},
+                 results=rows)
+    print(f"results written to {args.json}")
+    return rows
 
 
 if __name__ == "__main__":

@@ -6,11 +6,15 @@ Along the line q = 0.5, at the points where ρ(p, 0.5) = 0.5, 0.9, 0.99, 0.999, 
 operator ``S(X) = X − pq·ΦXΦ'`` (``"stein"``), and the plain regular-splitting fixed point
 ``Σ ← S⁻¹(M∘W + B(ΦΣΦ'))``.  Games: a random one (n = 4) and the formation game (n = 16).
 
-Run:  python benchmarks/bench_preconditioners.py     (about a minute)
+Run:  python benchmarks/bench_preconditioners.py [--json FILE]    (about a minute)
+
+The results go to ``docs/data/bench_preconditioners.json`` (``--json`` for
+another file), a stamped record (``benchmarks/stamp.py``) the documentation renders.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -22,6 +26,7 @@ sys.path.insert(0, str(ROOT / "examples"))
 
 from make_formation import formation_game
 
+from benchmarks.stamp import DATA_DIR, data_table, write_record
 from model import discretize, spectral_radius
 from model.structured_stein import StructuredStein
 from tests.helpers import random_game
@@ -30,7 +35,7 @@ LEVELS = (0.5, 0.9, 0.99, 0.999, 0.9999)
 FIXED_POINT_MAXITER = 50_000
 
 
-def row(name, game) -> str:
+def row(name, game) -> list[str]:
     em = discretize(game)
     s = StructuredStein(em.Phi, em.W)
     cells = []
@@ -48,14 +53,28 @@ def row(name, game) -> str:
         def show(info):
             return str(info.nit) if info.success else f"{info.nit} (residual {info.residual:.0e})"
         cells.append(f"{show(auto)} / {show(stein)} / {fp}")
-    return f"| {name}: block / Stein / fixed point | " + " | ".join(cells) + " |"
+    return [f"{name}: block / Stein / fixed point", *cells]
 
 
-def main() -> None:
-    print("| game | " + " | ".join(f"ρ = {v:g}" for v in LEVELS) + " |")
+def main(argv: list[str] | None = None) -> list[list[str]]:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_preconditioners.json",
+                    help="the stamped data record to write (default docs/data/bench_preconditioners.json)")
+    args = ap.parse_args(argv)
+    columns = ["game", *(f"ρ = {v:g}" for v in LEVELS)]
+    print("| " + " | ".join(columns) + " |")
     print("|---|" + "---|" * len(LEVELS))
-    print(row("random, n = 4", random_game(12, 4)))
-    print(row("formation, n = 16", formation_game(16)))
+    rows = []
+    for name, game in (("random, n = 4", random_game(12, 4)), ("formation, n = 16", formation_game(16))):
+        rows.append(row(name, game))
+        print("| " + " | ".join(rows[-1]) + " |")
+    write_record(args.json, command="python benchmarks/bench_preconditioners.py",
+                 tables={"iterations": data_table(columns, rows, "GMRES iterations of one structured Sigma solve "
+                                                  "to a relative residual of 1e-13 along q = 0.5, per "
+                                                  "preconditioner, beside the plain fixed point.")},
+                 results=rows)
+    print(f"results written to {args.json}")
+    return rows
 
 
 if __name__ == "__main__":

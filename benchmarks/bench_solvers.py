@@ -21,14 +21,18 @@ responses and the first-order check), and compared with the goals: at most 150
 floors, at least 200 times faster than ``pgd``.
 
 Run:  python benchmarks/bench_solvers.py [--repeat 21] [--pgd-repeat 3] [--json FILE]
+
+The results go to ``docs/data/bench_solvers.json`` (``--json`` for another
+file), a stamped record (``benchmarks/stamp.py``) whose tables the
+documentation's performance page renders.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -40,6 +44,9 @@ from nash import solve
 from nash.best_response import player_problem
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from benchmarks.stamp import DATA_DIR, data_table, write_record
+
 EXAMPLES = {"scalar": ROOT / "examples" / "scalar.toml", "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml"}
 METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "pgd")
 #: Goals of the default solve on both examples.
@@ -161,17 +168,47 @@ def report(results: list[dict]) -> str:
     return "\n".join(out)
 
 
+def tables(results: list[dict]) -> dict[str, dict]:
+    """The documentation's tables: methods against the floor, the default solve's breakdown, the goals."""
+    methods = [[r["example"], f"{r['floor_s'] * 1e6:.1f} us",
+                *(f"{row['wall_time_s'] * 1e3:.2f} ms" for row in r["rows"]),
+                f"{r['breakdown_floors']['total']:.0f}", f"{r['pgd_over_mcp']:.0f}x"] for r in results]
+    breakdown = [[r["example"], *(f"{r['breakdown_floors'][k]:.0f}" for k in ("screen", "solve", "certify", "total"))]
+                 for r in results]
+    goals = []
+    for r in results:
+        floors, ratio = r["breakdown_floors"]["total"], r["pgd_over_mcp"]
+        goals.append([f"default solve at most {GOAL_FLOORS} floor evaluations", r["example"], f"{floors:.0f}",
+                      "met" if floors <= GOAL_FLOORS else "not met"])
+        goals.append([f"default solve at least {GOAL_PGD_RATIO}x faster than the paper's algorithm", r["example"],
+                      f"{ratio:.0f}x", "met" if ratio >= GOAL_PGD_RATIO else "not met"])
+    sigma = ", ".join(sorted({row["sigma"] for r in results for row in r["rows"] if row["method"] == "mcp"}))
+    return {
+        "methods": data_table(["example", "floor", *METHODS,
+                               "mcp in floors", "pgd / mcp"], methods,
+                              f"Median wall time of each method, certificates included, graphs built (Sigma "
+                              f"backend of the default solve: {sigma}); the floor is one Python call of the "
+                              f"Function computing J1, J2 and their own derivatives."),
+        "breakdown": data_table(["example", "screening", "solve", "certificate", "total"], breakdown,
+                                "The default solve (mcp) in floor evaluations, median."),
+        "goals": data_table(["goal", "example", "measured", "verdict"], goals, "The speed goals of the default solve."),
+    }
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=21)
     ap.add_argument("--pgd-repeat", type=int, default=3)
     ap.add_argument("--no-certify", action="store_true", help="time the methods without their certificates")
-    ap.add_argument("--json", type=Path, default=None, help="also write the results as JSON")
+    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_solvers.json",
+                    help="the stamped data record to write (default docs/data/bench_solvers.json)")
     args = ap.parse_args(argv)
     results = [bench_game(n, p, args.repeat, args.pgd_repeat, not args.no_certify) for n, p in EXAMPLES.items()]
     print(report(results))
-    if args.json:
-        args.json.write_text(json.dumps(results, indent=2, default=float))
+    command = f"python benchmarks/bench_solvers.py --repeat {args.repeat} --pgd-repeat {args.pgd_repeat}"
+    write_record(args.json, command=command + (" --no-certify" if args.no_certify else ""), tables=tables(results),
+                 results=results)
+    print(f"results written to {args.json}")
     return results
 
 

@@ -20,14 +20,17 @@ measured in the same run and reported as ratios.
   pool of 1 and of 2 worker processes (pool start-up included).
 
 Run:  python benchmarks/bench_sweep.py [--points 41] [--json FILE]
+
+The results go to ``docs/data/bench_sweep.json`` (``--json`` for another
+file), a stamped record (``benchmarks/stamp.py``) the documentation renders.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -39,6 +42,9 @@ from nash import solve
 from nash.sweeps import sweep
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+from benchmarks.stamp import DATA_DIR, data_table, write_record
+
 GOAL_WARM_RATIO = 0.2
 
 
@@ -60,7 +66,8 @@ def solve_time(game) -> float:
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=41, help="values per swept lambda (default 41)")
-    ap.add_argument("--json", default=None, help="write the numbers to this file too")
+    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_sweep.json",
+                    help="the stamped data record to write (default docs/data/bench_sweep.json)")
     args = ap.parse_args(argv)
     game = load_game(ROOT / "examples" / "scalar.toml")
     e = solve(game).equilibria[0]                          # builds the graphs and solvers once
@@ -99,21 +106,38 @@ def main(argv: list[str] | None = None) -> dict:
           f"{out['warm_points']} points continued, {out['cold_points']} solved cold; all certified: "
           f"{out['all_certified']}")
     print("| quantity | time | floors |\n|---|---|---|")
+    rows = []
     for label, key in (("floor: costs + own derivatives, one call", "floor_s"),
                        ("cold solve (graphs built)", "cold_solve_s"),
                        ("cold solve of a game with a new h (build included)", "cold_solve_with_build_s"),
                        ("warm sweep point (median)", "warm_point_median_s"),
                        ("sweep point, mean over the sweep (chunk starts included)", "sweep_point_mean_s"),
                        ("h-sweep point, mean (a build per point)", "h_sweep_point_mean_s")):
-        print(f"| {label} | {out[key] * 1e3:.3f} ms | {out[key] / floor:.0f} |")
+        rows.append([label, f"{out[key] * 1e3:.3f} ms", f"{out[key] / floor:.0f}"])
+        print("| " + " | ".join(rows[-1]) + " |")
     print(f"\nsweep point / cold solve: median warm {out['warm_over_cold']:.3f}, mean {out['mean_over_cold']:.3f} "
           f"(goal <= {GOAL_WARM_RATIO:g}: {ok}); against a cold solve with its build "
           f"{out['mean_over_cold_with_build']:.4f}")
     print(f"throughput: in-process {out['throughput_in_process']:.0f} points/s, 1 worker "
           f"{out['throughput_1_worker']:.0f}/s, 2 workers {out['throughput_2_workers']:.0f}/s "
           f"(2 workers / 1 worker = {out['throughput_2_workers'] / out['throughput_1_worker']:.2f}x)")
-    if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+    goals = [[f"sweep point (mean) at most {GOAL_WARM_RATIO:g} of a cold solve", f"{out['mean_over_cold']:.3f}",
+              ok.lower()],
+             ["warm sweep point (median) / cold solve (no goal)", f"{out['warm_over_cold']:.3f}", ""]]
+    throughput = [["in-process", f"{out['throughput_in_process']:.0f}"],
+                  ["1 worker process", f"{out['throughput_1_worker']:.0f}"],
+                  ["2 worker processes", f"{out['throughput_2_workers']:.0f}"]]
+    tables = {
+        "sweep": data_table(["quantity", "time", "floors"], rows,
+                            f"A {args.points} x {args.points} lambda11 x lambda22 sweep of the scalar example against "
+                            "a cold solve; all points certified: " + ("yes" if out["all_certified"] else "no") + "."),
+        "goals": data_table(["goal", "measured", "verdict"], goals, "The sweep's speed goal."),
+        "throughput": data_table(["where", "points per second"], throughput,
+                                 "Throughput of the same sweep (pool start-up included)."),
+    }
+    write_record(args.json, command=f"python benchmarks/bench_sweep.py --points {args.points}", tables=tables,
+                 results=out)
+    print(f"results written to {args.json}")
     return out
 
 

@@ -91,7 +91,7 @@ def machine_stamp() -> dict[str, Any]:
         "os": f"{platform.system()} {platform.release()}",
         "numpy": _version("numpy"),
         "casadi": _version("casadi"),
-        "date": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        "date": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
         "load": load,
     }
 

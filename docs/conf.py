@@ -22,7 +22,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 project = "ccgame"
 author = "the ccgame developers"
-copyright = "2026, the ccgame developers"  # noqa: A001 - Sphinx's name
+copyright = "2026, the ccgame developers"
 try:
     from importlib.metadata import version as _version
 

@@ -15,15 +15,20 @@ them; see that file).  Its equilibrium lies where ``ρ`` is close to 1, so the
 truncated series converges slowly there: at ``t_p = 25`` every method finds
 the equilibrium of the truncated game, a few 1e-3 away from the true one.
 
-Run with ``python examples/compare_solvers.py [PLOT] [--quick]``; the plot
-(both games side by side, error against time on log axes) goes to ``PLOT``,
-by default ``out/compare_solvers.png``.  ``--quick`` times one repeat on the
-exact and ``t_p = 25`` backends only.
+Run with ``python examples/compare_solvers.py [PLOT] [--quick] [--json FILE]``;
+the plot (both games side by side, error against time on log axes) goes to
+``PLOT``, by default ``out/compare_solvers.png``.  ``--quick`` times one repeat
+on the exact and ``t_p = 25`` backends only.  ``--json FILE`` also writes both
+tables as a stamped data record (machine and date), the one the
+documentation's "Solvers and certificates" page renders
+(``docs/data/compare_solvers.json``).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -39,6 +44,39 @@ HERE = Path(__file__).resolve().parent
 GAMES = ("scalar.toml", "pursuit_evasion.toml")
 DEFAULT_PLOT = HERE.parent / "out" / "compare_solvers.png"
 QUICK_BACKENDS = ("exact", "truncated:25")
+COLUMNS = ("method", "Sigma", "p", "q", "error", "gain", "gain (exact)", "time (s)", "setup (s)", "nit", "nfev",
+           "ngev", "certified")
+
+
+def _e(x) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.1e}"
+
+
+def table_rows(res) -> list[list[str]]:
+    """The cells of one comparison's table (see :data:`COLUMNS`)."""
+    out = []
+    for r in res.rows:
+        out.append([r.method, r.backend, "—" if math.isnan(r.p) else f"{r.p:.10f}",
+                    "—" if math.isnan(r.q) else f"{r.q:.10f}", _e(r.error), _e(r.deviation_gain),
+                    _e(r.deviation_gain_exact), _e(r.wall_time_s), _e(r.setup_time_s),
+                    "—" if r.nit is None else str(r.nit), "—" if r.nfev is None else str(r.nfev),
+                    "—" if r.ngev is None else str(r.ngev), "yes" if r.certified else "no"])
+    return out
+
+
+def write_json(path: str, results: list, quick: bool) -> None:
+    """Both comparisons' tables and raw rows as a stamped record (``benchmarks/stamp.py``)."""
+    sys.path.insert(0, str(HERE.parent))
+    from benchmarks.stamp import data_table, write_record
+
+    tables = {}
+    for name, res in zip(GAMES, results):
+        key = name.removesuffix(".toml")
+        tables[key] = data_table(COLUMNS, table_rows(res),
+                                 f"Every method on every Sigma backend, examples/{name}: median of "
+                                 f"{res.repeat} timed run(s) each.")
+    write_record(path, command="python examples/compare_solvers.py" + (" --quick" if quick else ""), tables=tables,
+                 results=[res.to_dict() for res in results])
 
 
 def main(argv: Sequence[str] | None = None) -> list:
@@ -50,6 +88,7 @@ def main(argv: Sequence[str] | None = None) -> list:
     ap.add_argument("plot", nargs="?", default=str(DEFAULT_PLOT), help=f"plot file (default {DEFAULT_PLOT})")
     ap.add_argument("--quick", action="store_true",
                     help="one repeat, exact and t_p = 25 backends only (for tests)")
+    ap.add_argument("--json", default=None, metavar="FILE", help="also write the tables as a stamped data record")
     args = ap.parse_args(argv)
     plot = Path(args.plot)
     if plot == DEFAULT_PLOT:
@@ -75,6 +114,8 @@ def main(argv: Sequence[str] | None = None) -> list:
         draw_comparison(res, fig.add_subplot(1, len(results), k + 1))
     save_figure(fig, plot)
     print(f"plot written to {plot}")
+    if args.json:
+        write_json(args.json, results, args.quick)
     return results
 
 

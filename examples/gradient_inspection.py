@@ -19,11 +19,16 @@ Four things are shown:
 4. the first-order conditions ``∂J1/∂p = 0``, ``∂J2/∂q = 0`` at the exact
    equilibrium (from :func:`nash.solve`), checked with every source.
 
-Run with ``python examples/gradient_inspection.py``.
+Run with ``python examples/gradient_inspection.py [--json FILE]``; ``--json FILE``
+also writes the derivatives and the descents as a stamped data record
+(machine and date), the one the documentation's "Gradients and code
+generation" page renders (``docs/data/gradient_inspection.json``).
 """
 
 from __future__ import annotations
 
+import argparse
+import sys
 from pathlib import Path
 
 from scipy.optimize import minimize_scalar
@@ -51,7 +56,33 @@ def projected_descent(gradient, p0: float, q: float, em) -> tuple[float, int, st
                       "max_iter": "step limit reached"}.get(status, status)
 
 
-def main() -> None:
+def write_json(path: str, report, descents: list[dict]) -> None:
+    """The five sources' derivatives and the descents as a stamped record (``benchmarks/stamp.py``)."""
+    sys.path.insert(0, str(HERE.parent))
+    from benchmarks.stamp import data_table, write_record
+
+    sources = [[d.label, *(f"{v:.12g}" for v in d.gradient)] for d in report.sources.values()]
+    sources += [[name, "not run", why, "", ""] for name, why in report.not_run.items()]
+    tables = {
+        "sources": data_table(("source", "dJ1/dp", "dJ1/dq", "dJ2/dp", "dJ2/dq"), sources,
+                              f"The derivatives of both costs of the scalar example at (p, q) = {POINT}, "
+                              f"from every source; largest discrepancy {report.max_discrepancy:.1e} (gradients), "
+                              f"{report.max_hessian_discrepancy:.1e} (Hessians)."),
+        "descent": data_table(("sign of the transmission term", "start p", "end p", "J1 at the end", "steps",
+                               "stopped"),
+                              [[d["sign"], f"{d['start']:g}", f"{d['p']:.6f}", f"{d['J1']:.6f}", d["steps"],
+                                d["status"]] for d in descents],
+                              f"Player 1's projected gradient descent against q = {Q_FIXED} with the paper's "
+                              f"eta = {ETA:g}, kappa = {KAPPA:g}, with either sign of the transmission term."),
+    }
+    write_record(path, command="python examples/gradient_inspection.py", tables=tables,
+                 results={"report": report.to_dict(), "descents": descents})
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", default=None, metavar="FILE", help="also write the results as a stamped data record")
+    args = ap.parse_args([] if argv is None else argv)
     game = load_game(HERE / "scalar.toml")
     em = discretize(game)
     c = game.cost_scale
@@ -90,12 +121,13 @@ def main() -> None:
     print(f"  exact minimiser of J1(., q): p = {exact_br.x:.6f}, J1 = {exact_br.fun:.6f}")
     print("  With eta = kappa the rule stops once |dJ1/dp| <= 1, so the correct descent")
     print(f"  lands within about 1/(d2J1/dp2) = {1.0 / float(cm.hess_J1(exact_br.x, q, cm.theta)[0, 0]):.3f} of it.")
-    worst = {}
+    worst, descents = {}, []
     for name, grad in (("correct sign (-c*l11)", correct), ("paper's sign (+c*l11)", paper)):
         for p0 in STARTS:
             p_end, steps, status = projected_descent(grad, p0, q, em)
             J1_end = float(cm.J1(p_end, q, cm.theta))
             worst[name] = max(worst.get(name, -float("inf")), J1_end)
+            descents.append({"sign": name, "start": p0, "p": p_end, "J1": J1_end, "steps": steps, "status": status})
             print(f"  {name}, start p = {p0}: p = {p_end:.6f}, J1 = {J1_end:.6f} "
                   f"after {steps} steps, {status}")
     excess = worst["paper's sign (+c*l11)"] - exact_br.fun
@@ -118,7 +150,9 @@ def main() -> None:
     print("  The paper prints p* = 0.4013, q* = 0.4934 from Algorithm 1 (t_p = 400); with eta = kappa")
     print("  those digits depend on the start.  An interior p* is what the correct sign gives; the")
     print("  paper's written sign would have sent player 1 to p = 0, as shown above.")
+    if args.json:
+        write_json(args.json, report, descents)
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

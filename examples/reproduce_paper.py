@@ -12,12 +12,17 @@ prints
   certified by global deviation searches),
 * the differences, with their reasons.
 
-Run:  python examples/reproduce_paper.py [--starts 10] [--seed 0] [--markdown]
+Run:  python examples/reproduce_paper.py [--starts 10] [--seed 0] [--markdown] [--json FILE]
+
+``--json FILE`` also writes the table and the raw numbers as a stamped data
+record (machine and date), the one the documentation's "Reproducing the
+paper" page renders (``docs/data/reproduce_paper.json``).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -68,23 +73,41 @@ def reproduce(starts: int = 10, seed: int = 0) -> list[dict]:
     return rows
 
 
-def markdown(rows: list[dict]) -> str:
-    lines = [
-        ("| example | printed (p*, q*) | paper's algorithm, 10 starts: p* min / median / max "
-        "| q* min / median / max | exact certified (p*, q*) | exact − printed |"),
-        "|---|---|---|---|---|---|",
-    ]
+COLUMNS = ("example", "printed (p*, q*)", "paper's algorithm: p* min / median / max", "q* min / median / max",
+           "exact certified (p*, q*)", "exact − printed")
+
+
+def table_rows(rows: list[dict]) -> list[list[str]]:
+    """The cells of the comparison table, one list per case (see :data:`COLUMNS`)."""
+    out = []
     for r in rows:
         pp, qp = r["printed"]
         pe, qe = r["exact"]
-        lines.append(
-            f"| {r['case']} | ({pp:.4f}, {qp:.4f}) "
-            f"| {r['pgd_min'][0]:.4f} / {r['pgd_median'][0]:.4f} / {r['pgd_max'][0]:.4f} "
-            f"| {r['pgd_min'][1]:.4f} / {r['pgd_median'][1]:.4f} / {r['pgd_max'][1]:.4f} "
-            f"| ({pe:.6f}, {qe:.6f}){'' if r['certified'] else ' NOT certified'} "
-            f"| ({pe - pp:+.4f}, {qe - qp:+.4f}) |"
-        )
+        out.append([
+            r["case"], f"({pp:.4f}, {qp:.4f})",
+            f"{r['pgd_min'][0]:.4f} / {r['pgd_median'][0]:.4f} / {r['pgd_max'][0]:.4f}",
+            f"{r['pgd_min'][1]:.4f} / {r['pgd_median'][1]:.4f} / {r['pgd_max'][1]:.4f}",
+            f"({pe:.6f}, {qe:.6f}){'' if r['certified'] else ' NOT certified'}",
+            f"({pe - pp:+.4f}, {qe - qp:+.4f})",
+        ])
+    return out
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in table_rows(rows)]
     return "\n".join(lines)
+
+
+def write_json(path: str, rows: list[dict], starts: int, seed: int) -> None:
+    """The table and the raw rows as a stamped record (``benchmarks/stamp.py``)."""
+    sys.path.insert(0, str(HERE.parent))
+    from benchmarks.stamp import data_table, write_record
+
+    caption = (f"The paper's printed equilibria, its algorithm over {starts} seeded random starts (seed {seed}), "
+               "and the exact certified equilibrium.")
+    write_record(path, command=f"python examples/reproduce_paper.py --starts {starts} --seed {seed}",
+                 tables={"paper": data_table(COLUMNS, table_rows(rows), caption)}, results=rows)
 
 
 REASONS = """\
@@ -114,8 +137,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--starts", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--markdown", action="store_true", help="print only the markdown table")
+    ap.add_argument("--json", default=None, metavar="FILE", help="also write the table as a stamped data record")
     args = ap.parse_args(argv)
     rows = reproduce(args.starts, args.seed)
+    if args.json:
+        write_json(args.json, rows, args.starts, args.seed)
     print(markdown(rows))
     if not args.markdown:
         print()

@@ -3,6 +3,7 @@
     python examples/sweep_lambda.py                        # 41 x 41 grid, every core
     python examples/sweep_lambda.py --points 11 --workers 0
     python examples/sweep_lambda.py --scheduler tcp://127.0.0.1:8786
+    python examples/sweep_lambda.py --json docs/data/sweep_lambda.json   # also a stamped record
 
 Writes the rows (one per certified equilibrium) to a CSV and draws p* and q*
 as surfaces, as ``ccgame sweep`` and ``ccgame plot surface`` do.  It then
@@ -14,6 +15,7 @@ lambda22.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +34,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--figure", default="sweep_lambda.png", help="the surfaces (default sweep_lambda.png)")
     ap.add_argument("--workers", type=int, default=None, help="local processes (default: every core; 0: here)")
     ap.add_argument("--scheduler", default=None, help="a Dask scheduler's address instead of local processes")
+    ap.add_argument("--json", default=None, metavar="FILE", help="also write the summary as a stamped data record")
     args = ap.parse_args(argv)
 
     game = load_game(ROOT / "examples" / "scalar.toml")
@@ -55,7 +58,33 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"p* rises with lambda11 at every lambda22: {p_rises}; q* rises with lambda22 at every lambda11: {q_rises}")
     print(f"p* from {np.nanmin(P):.4f} to {np.nanmax(P):.4f}, q* from {np.nanmin(Q):.4f} to {np.nanmax(Q):.4f}; "
           f"more than one equilibrium at {sum(r['n_equilibria'] > 1 for r in first)} points")
+    if args.json:
+        write_json(args.json, args.points, res, P, Q, p_rises, q_rises)
     return {"result": res, "p_rises": p_rises, "q_rises": q_rises, "P": P, "Q": Q}
+
+
+def write_json(path: str, points: int, res, P, Q, p_rises: bool, q_rises: bool) -> None:
+    """The sweep's summary as a stamped record (``benchmarks/stamp.py``)."""
+    sys.path.insert(0, str(ROOT))
+    from benchmarks.stamp import data_table, write_record
+
+    summary = {"points": res.n_points, "all_certified": res.all_certified, "wall_time_s": res.wall_time_s,
+               "executor": res.executor, "p_min": np.nanmin(P), "p_max": np.nanmax(P), "q_min": np.nanmin(Q),
+               "q_max": np.nanmax(Q), "p_rises": p_rises, "q_rises": q_rises, "n_warm": res.n_warm,
+               "n_cold": res.n_cold}
+    rows = [["grid", f"lambda11 x lambda22 = 5..45, {points} x {points} = {res.n_points} points"],
+            ["certified equilibrium at every point", "yes" if res.all_certified else "no"],
+            ["continued from a neighbour / solved from scratch", f"{res.n_warm} / {res.n_cold}"],
+            ["p* range", f"{summary['p_min']:.4f} to {summary['p_max']:.4f}"],
+            ["q* range", f"{summary['q_min']:.4f} to {summary['q_max']:.4f}"],
+            ["p* rises with lambda11 at every lambda22", "yes" if p_rises else "no"],
+            ["q* rises with lambda22 at every lambda11", "yes" if q_rises else "no"],
+            ["wall time", f"{res.wall_time_s:.2f} s ({res.executor})"]]
+    write_record(path, command=f"python examples/sweep_lambda.py --points {points}",
+                 tables={"summary": data_table(("quantity", "value"), rows,
+                                               "The scalar example's equilibrium over a grid of its own "
+                                               "transmission costs.")},
+                 results=summary)
 
 
 if __name__ == "__main__":

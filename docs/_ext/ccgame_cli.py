@@ -14,10 +14,9 @@ import argparse
 import importlib
 from collections.abc import Iterator
 
+from ccgame_nodes import literal_block, table_node
 from docutils import nodes
 from sphinx.util.docutils import SphinxDirective
-
-from ccgame_nodes import literal_block, table_node
 
 USAGE_WIDTH = 96
 #: Actions whose default says nothing (flags, help, version).

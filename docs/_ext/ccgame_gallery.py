@@ -14,10 +14,10 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from ccgame_nodes import RecordError, load_record
 from sphinx.util import logging
 
 from benchmarks.stamp import stamp_line
-from ccgame_nodes import RecordError, load_record
 
 DOCS = Path(__file__).resolve().parents[1]
 ROOT = DOCS.parent

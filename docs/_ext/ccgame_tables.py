@@ -24,14 +24,14 @@ number no script wrote.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
+from ccgame_nodes import RecordError, literal_block, load_record, stamp_paragraph, table_node
 from docutils import nodes
 from docutils.parsers.rst import directives
 from sphinx.util.docutils import SphinxDirective, SphinxRole
 
 from benchmarks.stamp import stamp_line
-from ccgame_nodes import RecordError, literal_block, load_record, stamp_paragraph, table_node
 
 TRANSCRIPTS = Path("data") / "transcripts"
 TRANSCRIPT_INDEX = "transcripts.json"
@@ -45,7 +45,7 @@ class DataTable(SphinxDirective):
     """``.. ccgame-table:: FILE`` — one table of a data record, with its stamp."""
 
     required_arguments = 1
-    option_spec = {"table": directives.unchanged, "literal": _int_list, "caption": directives.unchanged}
+    option_spec: ClassVar[dict] = {"table": directives.unchanged, "literal": _int_list, "caption": directives.unchanged}
 
     def run(self) -> list[nodes.Node]:
         rel, path = self.env.relfn2path(self.arguments[0], self.env.docname)
@@ -72,7 +72,7 @@ class Transcript(SphinxDirective):
     """``.. ccgame-transcript:: NAME`` — a command and its output, as a script ran it."""
 
     required_arguments = 1
-    option_spec = {"head": directives.positive_int}
+    option_spec: ClassVar[dict] = {"head": directives.positive_int}
 
     def run(self) -> list[nodes.Node]:
         name = self.arguments[0]
@@ -97,7 +97,8 @@ class Transcript(SphinxDirective):
         if head and len(lines) > head:
             text = "\n".join([*lines[:head], f"... ({len(lines) - head} more lines)"])
         status = runs[name].get("exit_status", 0)
-        line = stamp_line(record["stamp"]) + ("" if status == 0 else f"; exit status {status}")
+        stamp = runs[name].get("stamp", record["stamp"])
+        line = stamp_line(stamp) + ("" if status == 0 else f"; exit status {status}")
         return [literal_block(text, "console"), stamp_paragraph(line, record["command"])]
 
 
