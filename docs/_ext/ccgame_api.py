@@ -239,13 +239,17 @@ def _write_if_changed(path: Path, text: str) -> None:
         path.write_text(text, encoding="utf-8")
 
 
+def index_page(modnames: list[str]) -> str:
+    """The reference's index: the introduction and a table of contents of the module pages."""
+    return "\n".join([INDEX_INTRO, ".. toctree::", "   :maxdepth: 1", ""] + [f"   {m}" for m in modnames] + [""])
+
+
 def write_reference(app=None, config=None) -> None:
     """Write the reference pages (the ``config-inited`` hook: before Sphinx lists the sources)."""
     REFERENCE.mkdir(exist_ok=True)
     GENERATED.mkdir(exist_ok=True)
     pages = reference_pages()
-    index = [INDEX_INTRO, ".. toctree::", "   :maxdepth: 1", ""] + [f"   {m}" for m in pages] + [""]
-    _write_if_changed(REFERENCE / "index.rst", "\n".join(index))
+    _write_if_changed(REFERENCE / "index.rst", index_page(list(pages)))
     for modname, text in pages.items():
         _write_if_changed(REFERENCE / f"{modname}.rst", text)
     keep = {f"{m}.rst" for m in pages} | {"index.rst"}
