@@ -87,4 +87,6 @@ myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 
 pygments_style = "sphinx"
+# Curly quotes, but "--option" stays two hyphens (no en dashes from "--").
+smartquotes_action = "qe"
 nitpicky = False

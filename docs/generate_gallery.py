@@ -49,7 +49,7 @@ def run_example(name: str) -> int:
     command = shlex.join(["python", f"examples/{name}.py", *args])
     (ROOT / "out").mkdir(exist_ok=True)
     (ROOT / OUTPUTS).mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "COLUMNS": "120"}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "COLUMNS": "96"}
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, f"examples/{name}.py", *args], cwd=ROOT, env=env, capture_output=True,
                           text=True, timeout=TIMEOUT_S, check=False)

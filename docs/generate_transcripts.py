@@ -77,7 +77,7 @@ def argv_of(command: str) -> list[str]:
 
 def run(name: str, command: str, cwd: Path) -> dict:
     """Run one command in ``cwd``; write its transcript; return its exit status and wall time."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "COLUMNS": "120"}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "COLUMNS": "96"}
     t0 = time.perf_counter()
     proc = subprocess.run(argv_of(command), cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           text=True, timeout=TIMEOUT_S, check=False)

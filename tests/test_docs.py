@@ -89,6 +89,24 @@ def test_the_reference_covers_every_module_and_is_in_the_site_s_table_of_content
     assert re.search(r"^reference/index$", (DOCS / "index.md").read_text(encoding="utf-8"), re.MULTILINE)
 
 
+def test_lazily_exported_names_are_documented_like_the_others():
+    """A package whose __init__ exports through a module ``__getattr__`` gets the same lists."""
+    lazy = type(sys)("lazy_package")
+    targets = {"solve": ccgame_api.classify, "Thing": ValueError, "LIMIT": 3}
+
+    def lazy_getattr(name):
+        try:
+            return targets[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    lazy.__all__ = list(targets)
+    lazy.__getattr__ = lazy_getattr
+    assert "solve" not in vars(lazy)
+    kinds = ccgame_api.public_names(lazy)
+    assert kinds["functions"] == ["solve"] and kinds["exceptions"] == ["Thing"] and kinds["constants"] == ["LIMIT"]
+
+
 def test_a_name_missing_from_its_module_is_an_error_not_a_silent_gap():
     fake = type(sys)("fake_module")
     fake.__all__ = ["absent"]

@@ -18,7 +18,7 @@ from ccgame_nodes import literal_block, table_node
 from docutils import nodes
 from sphinx.util.docutils import SphinxDirective
 
-USAGE_WIDTH = 96
+USAGE_WIDTH = 84
 #: Actions whose default says nothing (flags, help, version).
 _FLAG_ACTIONS = (argparse._StoreTrueAction, argparse._StoreFalseAction, argparse._HelpAction,
                  argparse._VersionAction, argparse._CountAction, argparse._StoreConstAction)
