@@ -361,3 +361,19 @@ def test_readme_commands_and_python_run_in_order_on_a_clean_tree(tmp_path, monke
             _, err = capsys.readouterr()
             assert status == 0, f"{body}: exit {status}\n{err}"
     assert os.listdir(tmp_path)
+
+
+PAGES_WITH_PYTHON = sorted(p.name for p in DOCS.glob("*.md") if "```python\n" in p.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("page", PAGES_WITH_PYTHON)
+def test_the_python_blocks_of_a_page_run_in_order(page, tmp_path, monkeypatch):
+    """Each guide page's Python blocks run as shown, in order, in one namespace, from a directory
+    that holds only ``examples/``."""
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    text = (DOCS / page).read_text(encoding="utf-8")
+    namespace: dict = {"__name__": f"__docs_{page}__"}
+    for body in re.findall(r"```python\n(.*?)```", text, re.DOTALL):
+        exec(compile(body, page, "exec"), namespace)  # noqa: S102 - the page's own code
