@@ -22,7 +22,6 @@ Run:  python benchmarks/bench_cli.py [--runs 15] [--json FILE]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import statistics
@@ -31,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from stamp import machine_stamp
+from stamp import data_table, write_record
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Whole-process wall time ``ccgame --help`` should stay under on this machine.
@@ -109,10 +108,14 @@ def main(argv: list[str] | None = None) -> None:
     verdicts = {r["case"]: r["median_s"] <= GOAL_S for r in help_rows}
     for case, met in verdicts.items():
         print(f"goal: {case} <= {GOAL_S} s (median): {'met' if met else 'NOT met'}")
-    record = {"benchmark": "bench_cli", "machine": machine_stamp(), "goal_s": GOAL_S, "runs": args.runs,
-              "bytecode_cache": True, "rows": rows, "goal_met": verdicts}
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(record, indent=1) + "\n")
+    table = data_table(
+        ["case", "min (s)", "median (s)", "goal"],
+        [[r["case"], round(r["min_s"], 3), round(r["median_s"], 3),
+          (f"<= {GOAL_S} s: {'met' if verdicts[r['case']] else 'NOT met'}" if r["case"] in verdicts else "")]
+         for r in rows],
+        caption=f"Whole-process wall time, {args.runs} runs each, bytecode cache warm.")
+    write_record(args.json, command="python benchmarks/bench_cli.py", tables={"cli": table},
+                 results={"goal_s": GOAL_S, "runs": args.runs, "rows": rows, "goal_met": verdicts})
     print(f"written to {args.json}")
 
 

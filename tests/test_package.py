@@ -112,8 +112,9 @@ def test_the_public_names_of_model_and_nash_are_distinct_and_all_in_ccgame():
 
 def test_what_the_readme_python_api_imports_is_public():
     readme = (ROOT / "README.md").read_text()
-    block = readme.split("## Python API", 1)[1].split("```python", 1)[1].split("```", 1)[0]
-    imports = re.findall(r"^from (model|nash) import (.+?)(?:\s*#.*)?$", block, flags=re.MULTILINE)
+    blocks = [b.split("```", 1)[0] for b in readme.split("```python")[1:]]
+    imports = [m for block in blocks
+               for m in re.findall(r"^from (model|nash) import (.+?)(?:\s*#.*)?$", block, flags=re.MULTILINE)]
     assert imports
     for package, names in imports:
         public = importlib.import_module(package).__all__

@@ -19,9 +19,22 @@ from docutils import nodes
 from sphinx.util.docutils import SphinxDirective
 
 USAGE_WIDTH = 84
-#: Actions whose default says nothing (flags, help, version).
-_FLAG_ACTIONS = (argparse._StoreTrueAction, argparse._StoreFalseAction, argparse._HelpAction,
-                 argparse._VersionAction, argparse._CountAction, argparse._StoreConstAction)
+
+
+def is_flag(action: argparse.Action) -> bool:
+    """Whether an argument takes no value (a flag, ``--help``, ``--version``): its default says nothing."""
+    return action.nargs == 0
+
+
+def is_subcommands(action: argparse.Action) -> bool:
+    """Whether an argument is the parser's list of subcommands (its choices are parsers)."""
+    choices = getattr(action, "choices", None)
+    return isinstance(choices, dict) and all(isinstance(p, argparse.ArgumentParser) for p in choices.values())
+
+
+def is_help(action: argparse.Action) -> bool:
+    """Whether an argument is ``-h/--help``."""
+    return "--help" in action.option_strings
 
 
 def load_parser(spec: str) -> argparse.ArgumentParser:
@@ -35,7 +48,7 @@ def load_parser(spec: str) -> argparse.ArgumentParser:
 def subcommands(parser: argparse.ArgumentParser) -> Iterator[tuple[str, str, argparse.ArgumentParser]]:
     """``(name, one-line help, parser)`` of each subcommand, in the parser's order, aliases once."""
     for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
+        if is_subcommands(action):
             helps = {a.dest: a.help or "" for a in action._choices_actions}
             seen: set[int] = set()
             for name, sub in action.choices.items():
@@ -47,7 +60,7 @@ def subcommands(parser: argparse.ArgumentParser) -> Iterator[tuple[str, str, arg
 
 def default_text(action: argparse.Action) -> str:
     """The default an argument shows in the table ("" when it has none worth saying)."""
-    if isinstance(action, _FLAG_ACTIONS):
+    if is_flag(action):
         return ""
     default = action.default
     if default is None or default is argparse.SUPPRESS or default == []:
@@ -62,7 +75,7 @@ def argument_rows(parser: argparse.ArgumentParser) -> list[list[str]]:
     fmt = parser._get_formatter()
     rows = []
     for action in parser._actions:
-        if isinstance(action, (argparse._SubParsersAction, argparse._HelpAction)):
+        if is_subcommands(action) or is_help(action):
             continue
         if action.help is argparse.SUPPRESS:
             continue
