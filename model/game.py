@@ -423,12 +423,23 @@ def load_game(path: str | Path) -> Game:
     Parameters
     ----------
     path : str or Path
-        File in the format of ``examples/scalar.toml``.
+        File in the format of ``examples/scalar.toml`` (every key: the documentation's
+        "Games as TOML" page).
+
+    Returns
+    -------
+    Game
 
     Raises
     ------
     GameError
         If the file does not exist, is not TOML, or describes an invalid game.
+
+    Examples
+    --------
+    >>> game = load_game("examples/scalar.toml")
+    >>> game.n, game.lambda11, game.h
+    (1, 25.0, 0.01)
     """
     path = Path(path)
     try:

@@ -61,7 +61,23 @@ class GameParameter:
 
 
 def parameter_names(game: Game | None = None) -> list[str]:
-    """The names :func:`game_parameter` accepts (entries listed for ``game``'s shapes, else as patterns)."""
+    """The names :func:`game_parameter` accepts.
+
+    Parameters
+    ----------
+    game : Game, optional
+        With a game, every matrix entry is listed for its shapes (``"A[0,0]"``);
+        without, each matrix appears as a pattern (``"A[i,j]"``).
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> parameter_names()[:5]
+    ['lambda11', 'lambda12', 'lambda21', 'lambda22', 'h']
+    """
     names = list(SCALAR_PARAMETERS)
     for f in MATRIX_FIELDS:
         if game is None:
@@ -100,6 +116,17 @@ def game_parameter(name: Any, game: Game | None = None) -> GameParameter:
 
 def with_parameters(game: Game, values: Mapping[str, Any]) -> Game:
     """``game`` with the named parameters set to ``values`` (validated as a new game).
+
+    Parameters
+    ----------
+    game : Game
+    values : mapping of str to float
+        Parameter names (:func:`parameter_names`) to their new values;
+        ``"Q[0,1]"`` moves ``Q[1,0]`` with it.
+
+    Returns
+    -------
+    Game
 
     Raises
     ------

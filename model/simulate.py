@@ -65,8 +65,18 @@ PROGRESS_UPDATES = 200
 class Trajectories:
     """Sampled paths of the closed loop (``paths × times × dimension`` arrays).
 
-    ``transmit1``/``transmit2`` hold, at the scheduling instants ``t_sched``,
-    whether each player transmitted.
+    Attributes
+    ----------
+    t : ndarray
+        Sample times (seconds).
+    x, xhat1, xhat2 : ndarray
+        The state and each player's estimate of it.
+    u1, u2 : ndarray
+        The players' controls.
+    t_sched : ndarray
+        The scheduling instants (multiples of ``h``).
+    transmit1, transmit2 : ndarray of bool
+        At each scheduling instant, whether the player transmitted.
     """
 
     t: np.ndarray
@@ -127,8 +137,16 @@ class SimulationResult:
         scheduling instants, and ``Σ∞``.
     quadrature_order : str
         The bias of the running cost's trapezoid rule.
-    horizon, burn_in, h, substeps, paths, seed, wall_time_s
+    ci_method : str
+        How the intervals were computed: ``"across paths"`` or ``"batch means over time"``.
+    horizon, burn_in, h : float
+        Simulated time, the part of it discarded at the start, and the scheduling step (seconds).
+    substeps, paths : int
+        Fine steps per scheduling step, and independent paths.
+    seed : int or None
+    wall_time_s : float
     trajectories : Trajectories or None
+        The kept paths (``keep_trajectories=True``).
     """
 
     p: float
