@@ -9,7 +9,7 @@ for pursuit–evasion (``A = 0``) a strip along ``p ≈ 1`` is excluded.  Outsid
 returns a finite wrong answer, so every evaluation, best response and
 equilibrium of the package checks ``ρ`` first.
 
-Also here: the bound on the error of the paper's truncated series (Thm 3),
+The module also bounds the error of the paper's truncated series (Thm 3),
 in the paper's form and in a rigorous one.
 """
 
@@ -40,9 +40,9 @@ __all__ = [
 
 
 #: Largest n for which ρ and the edges of D come from the dense vech operator (LAPACK
-#: eigenvalues of an N(N+1)/2-square matrix, 136 at n = 8: about 4 ms on one BLAS thread,
-#: 20-60 ms on two busy ones, hence :func:`model.blas.single_threaded`); above
-#: it, from Arnoldi iteration on the operator applied as two N×N products
+#: eigenvalues of an N(N+1)/2-square matrix, 136-square at n = 8, whose O(n⁶) cost is still
+#: small; run on one BLAS thread, :func:`model.blas.single_threaded`); above it, from Arnoldi
+#: iteration on the operator applied as two N×N products
 #: (:meth:`model.structured_stein.StructuredStein.rho`), the dense matrix never formed.
 DENSE_MAX_N = 8
 #: Points per unit of the scan that brackets the edges of D along a line above DENSE_MAX_N.
@@ -54,9 +54,22 @@ _dgeev = sla.lapack.dgeev
 _dggev = sla.lapack.dggev
 
 #: From this n on the dense eigenvalue problems run on one BLAS thread (:mod:`model.blas`); below,
-#: the matrices (at most 36-square) are too small for OpenBLAS to thread, and the switch would cost
-#: 2 µs a call (5 % of a certificate of the scalar example).
+#: the matrices (at most 36-square) are too small for OpenBLAS to thread, and the switch's fixed
+#: cost would be a noticeable part of the small problems' own.
 ONE_THREAD_MIN_N = 5
+#: The Perron eigenvector's block on the mask's support counts as singular (a reducible ``L``)
+#: when its smallest eigenvalue is below this fraction of its largest entry.
+PERRON_SINGULAR_RTOL = 1e-12
+#: Where :func:`truncation_bound` tries ``r ∈ (ρ, 1)`` for the bound through ``Y_r``: these
+#: fractions of the way from ``ρ`` to 1 (the smallest bound found is kept).
+BOUND_LEVELS = (1e-3, 1e-2, 0.1, 0.5)
+#: An eigenvalue of the pencil whose imaginary part is within this of its size counts as real:
+#: a candidate edge of ``D`` (a spurious candidate costs one evaluation of ``ρ``, a missed one an edge).
+REAL_EIGENVALUE_RTOL = 1e-7
+#: Tries of :func:`_edge_between` at most (a bracket halves at least every four tries).
+EDGE_MAX_TRIES = 200
+#: Doubling steps of :func:`_inside` at most: from 128 ulp they span every exponent of a double.
+INSIDE_MAX_STEPS = 1100
 
 
 def _one_thread_if_large(f):
@@ -73,8 +86,8 @@ def _one_thread_if_large(f):
 def _radius(A: np.ndarray) -> float:
     """Spectral radius of a real square matrix; ``inf`` when it has non-finite entries.
 
-    LAPACK's ``dgeev`` directly: for the small matrices here numpy's wrapper
-    costs several times the computation.
+    LAPACK's ``dgeev`` directly: for matrices this small numpy's wrapper
+    costs more than the computation.
     """
     wr, wi, _, _, info = _dgeev(A, compute_vl=0, compute_vr=0)
     r = math.sqrt((wr * wr + wi * wi).max()) if info == 0 else math.nan
@@ -86,7 +99,22 @@ def _radius(A: np.ndarray) -> float:
 
 @_one_thread_if_large
 def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
-    """``ρ`` at many points ``(ps[k], qs[k])``."""
+    """``ρ`` at many points ``(ps[k], qs[k])``, as :func:`spectral_radius` computes it at each.
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model (:func:`model.discretize`).
+    ps : array_like
+        Player 1's probabilities.
+    qs : array_like
+        Player 2's probabilities, broadcast to the shape of ``ps``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``ρ(ps[k], qs[k])``, one-dimensional; ``inf`` where Φ is not finite.
+    """
     ps = np.atleast_1d(np.asarray(ps, dtype=float))
     qs = np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
     if model.n > DENSE_MAX_N:
@@ -103,6 +131,25 @@ def spectral_radius(model: ErrorModel, p: float, q: float) -> float:
 
     Dense LAPACK eigenvalues of the vech operator up to :data:`DENSE_MAX_N`,
     Arnoldi iteration on the operator above.
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model (:func:`model.discretize`).
+    p, q : float
+        The players' probabilities.
+
+    Returns
+    -------
+    float
+        The spectral radius; the point is admissible exactly when it is below 1.
+
+    Examples
+    --------
+    >>> from model import discretize, load_game, spectral_radius
+    >>> model = discretize(load_game("examples/scalar.toml"))
+    >>> round(spectral_radius(model, 0.5, 0.5), 6)
+    0.549715
     """
     if model.n > DENSE_MAX_N:
         return structured_stein(model).rho(float(p), float(q))
@@ -116,11 +163,19 @@ def truncation_bound(
 
     Parameters
     ----------
+    model : ErrorModel
+        The discretised error model (:func:`model.discretize`).
+    p, q : float
+        The players' probabilities.
+    truncation : int
+        The number of terms ``t_p`` of the truncated series.
+    rho : float, optional
+        ``ρ(p, q)`` if known (else computed).
     kind : {"rigorous", "paper"}
         ``"paper"`` is Thm 3's ``‖M∘W‖ ρ^{t_p+1} / (1 − ρ)``.  It treats
         ``‖L^j‖`` as ``ρ^j``, which holds only asymptotically: for a
-        non-normal ``L`` the true error can exceed it (measured on the scalar
-        example at ``t_p = 25``: 1.517e-10 against 1.507e-10).
+        non-normal ``L`` the true error can exceed it (it does on the scalar
+        example).
         ``"rigorous"`` (default) uses the Perron eigenvector ``Y ⪰ 0`` of the
         adjoint ``L*(Y) = Φ'(M∘Y)Φ``: every term ``L^j(M∘W)`` is PSD, so
         ``tr(Y · tail) = tr(Y (M∘W)) ρ^{t_p+1} / (1 − ρ)`` exactly, and
@@ -131,8 +186,17 @@ def truncation_bound(
     When ``Y_S`` is singular (a reducible ``L``, e.g. pursuit–evasion) the
     rigorous kind uses ``Y_r = (I − L*/r)⁻¹(I) ⪰ I`` for ``r ∈ (ρ, 1)``
     instead, with ``r^{t_p+1}/(1 − r)`` in place of the paper's factor; the
-    smaller of the available bounds is returned.  Returns ``inf`` outside the
-    admissible set (``ρ ≥ 1``).
+    smaller of the available bounds is returned.
+
+    Returns
+    -------
+    float
+        The bound; ``inf`` outside the admissible set (``ρ ≥ 1``).
+
+    Raises
+    ------
+    OptionError
+        ``kind`` is neither ``"rigorous"`` nor ``"paper"``.
     """
     if kind not in ("rigorous", "paper"):
         raise OptionError(f"kind must be 'rigorous' or 'paper', got {kind!r}")
@@ -158,13 +222,13 @@ def truncation_bound(
     if np.trace(Y) < 0:
         Y = -Y
     lam_min = float(np.linalg.eigvalsh(Y[np.ix_(support, support)]).min())
-    if lam_min > 1e-12 * float(np.abs(Y).max()):
+    if lam_min > PERRON_SINGULAR_RTOL * float(np.abs(Y).max()):
         best = float(np.sum(Y * C) * tail_factor / lam_min)
     # When the Perron vector is singular (a reducible L), use Y_r = Σ_j (L*/r)^j (I) ⪰ I
     # for some r in (ρ, 1): L*(Y_r) = r (Y_r − I) ⪯ r Y_r, so tr(Y_r L^j C) ≤ r^j tr(Y_r C)
     # and ‖tail‖_F ≤ tr(tail) ≤ tr(Y_r tail) ≤ tr(Y_r C) r^{t_p+1} / (1 − r).
     eye = np.eye(N).reshape(-1)
-    for s in (1e-3, 1e-2, 0.1, 0.5):
+    for s in BOUND_LEVELS:
         r = rho + (1.0 - rho) * s
         try:
             Yr = np.linalg.solve(np.eye(N * N) - Lmat.T / r, eye).reshape(N, N)
@@ -191,6 +255,7 @@ def admissible_intervals(
     Parameters
     ----------
     model : ErrorModel
+        The discretised error model (:func:`model.discretize`).
     player : {1, 2}
         Whose probability varies (1: ``p``, 2: ``q``).
     other : float
@@ -248,13 +313,13 @@ def _rows_by_kind(model: ErrorModel) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def _intervals(A0: np.ndarray, A1: np.ndarray, r: float) -> list[tuple[float, float]]:
     """The admissible pieces of ``[0, 1]`` for ``ρ(A0 + x A1) < r``."""
-    # LAPACK's dggev directly (scipy.linalg.eigvals costs ten times more here):
+    # LAPACK's dggev directly (scipy.linalg.eigvals's checks cost more than the solve at these sizes):
     # x = (alphar + i alphai) / beta, infinite where beta = 0 (A1 is singular).
     B = r * np.eye(len(A0)) - A0
     alphar, alphai, beta, _, _, _, info = _dggev(B, A1, compute_vl=0, compute_vr=0)
     vals = sla.eigvals(B, A1) if info != 0 else (alphar + 1j * alphai) / beta
     re = vals.real
-    keep = np.isfinite(vals) & (np.abs(vals.imag) <= 1e-7 * np.maximum(1.0, np.abs(re))) & (re > 0.0) & (re < 1.0)
+    keep = np.isfinite(vals) & (np.abs(vals.imag) <= REAL_EIGENVALUE_RTOL * np.maximum(1.0, np.abs(re))) & (re > 0.0) & (re < 1.0)
     cuts = [0.0, *sorted(set(re[keep].tolist())), 1.0]
 
     def radius(x: float) -> float:
@@ -328,14 +393,16 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
     solve does not decide (``g`` NaN: right at the edge, where ``X`` is too
     large for its residual to be computed) counts as failing, and the next
     tries step back from it by doubling steps from half the tolerance.
-    Where three tries have not halved the bracket, one bisection.  About ten
-    solves an edge instead of the ~30 of plain bisection.
+    Where three tries have not halved the bracket, one bisection.  Where
+    ``g`` is smooth the secant steps converge superlinearly, so an edge takes
+    far fewer solves than the ~30 plain bisection needs from the scan's step
+    to :data:`EDGE_XTOL`.
     """
     tol = EDGE_XTOL * max(1.0, abs(good))
     side = 0
     back = 0.0            # after an undecided test: the step back towards good, doubling
     widths: list[float] = []
-    for _ in range(200):
+    for _ in range(EDGE_MAX_TRIES):
         width = abs(bad - good)
         if width <= tol:
             break
@@ -380,7 +447,7 @@ def _inside(radius, r: float, x: float, towards: float) -> float:
     # The first step clears the 64-ulp room at once where ρ has a slope of order
     # one (the usual case: one or two evaluations); flatter edges double on.
     step = 128 * eps * max(abs(x), abs(towards - x), np.finfo(float).tiny)
-    return _move_until(lambda v: radius(v) <= level, x, towards, step, 1100)
+    return _move_until(lambda v: radius(v) <= level, x, towards, step, INSIDE_MAX_STEPS)
 
 
 def _move_until(ok, x: float, towards: float, step: float, steps: int) -> float:

@@ -2,11 +2,11 @@
 
 The structured Σ∞ solver (:mod:`model.structured_stein`) spends its time in
 products of N×N matrices with N = 2n ≤ 200: too small for threads to pay, and
-on a machine whose cores are busy OpenBLAS's threads wait for each other
-(measured on 2 loaded cores: a 60×60 complex product took 31 ms threaded and
-0.1 ms on one thread).  The dense eigenvalues of ρ and of the edges of D up to
-n = 8 (:mod:`model.admissible`, 91- to 136-square at n = 6-8) behave the same:
-20-380 ms threaded, 4-34 ms on one thread.  :func:`single_threaded` sets every OpenBLAS the
+on a machine whose cores are busy OpenBLAS's threads spin waiting for each
+other, so that a threaded product can take orders of magnitude longer than
+the same product on one thread.  The dense eigenvalues of ρ and of the edges
+of D up to n = 8 (:mod:`model.admissible`, 91- to 136-square at n = 6-8)
+behave the same.  :func:`single_threaded` sets every OpenBLAS the
 process has loaded (numpy's and scipy's copies) to one thread for the
 duration of a call and restores the previous count; it does nothing where
 no OpenBLAS is found (MKL, Accelerate), whose defaults behave.
@@ -58,7 +58,20 @@ def _controls() -> tuple[tuple[Any, Any], ...]:
 
 
 def single_threaded(f: F) -> F:
-    """Decorator: run ``f`` with every OpenBLAS at one thread (re-entrant; restores the counts)."""
+    """Decorator: run ``f`` with every OpenBLAS at one thread (re-entrant; restores the counts).
+
+    Parameters
+    ----------
+    f : callable
+        The function to wrap.
+
+    Returns
+    -------
+    callable
+        ``f`` with the same signature, running with one BLAS thread; where
+        every OpenBLAS already runs one thread (or none is loaded) it calls
+        ``f`` directly.
+    """
 
     @functools.wraps(f)
     def wrapper(*args: Any, **kwargs: Any) -> Any:

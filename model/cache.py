@@ -73,6 +73,7 @@ class BoundedMemo:
         Parameters
         ----------
         key : hashable
+            Names the object.
         build : callable
             Called with no argument when ``key`` is missing; an exception it
             raises propagates and nothing is stored.
@@ -102,7 +103,13 @@ class BoundedMemo:
         return len(self._items)
 
     def values(self) -> list[Any]:
-        """The stored objects, least recently used first."""
+        """The stored objects, least recently used first.
+
+        Returns
+        -------
+        list
+            The values, without touching their recency.
+        """
         return list(self._items.values())
 
 
@@ -137,7 +144,13 @@ class Derived:
         return memo.get(key, build)
 
     def derived_count(self) -> int:
-        """How many derived objects are kept."""
+        """How many derived objects are kept.
+
+        Returns
+        -------
+        int
+            Entries of this object's table of derived objects (0 before the first).
+        """
         memo = self.__dict__.get("_derived")
         return 0 if memo is None else len(memo)
 
@@ -166,7 +179,13 @@ class CacheInfo:
     tables: int
 
     def format(self) -> str:
-        """One line per table."""
+        """One line per table.
+
+        Returns
+        -------
+        str
+            ``name: count`` lines, in the order of the fields.
+        """
         return "\n".join(f"{name.replace('_', ' ')}: {value}" for name, value in self.__dict__.items())
 
 
@@ -186,19 +205,64 @@ class ModelCache:
         self._tables: list[Any] = []
 
     def saddle_point(self, key: Hashable, build: Callable[[], T]) -> T:
-        """The saddle point of a structure, built by ``build()`` on first use."""
+        """The saddle point of a structure, built by ``build()`` on first use.
+
+        Parameters
+        ----------
+        key : hashable
+            Names it: the game's structure key.
+        build : callable
+            Builds it (no arguments); an exception it raises propagates and nothing is stored.
+
+        Returns
+        -------
+        object
+            The stored (or newly built) object.
+        """
         return self._saddle.get(key, build)
 
     def error_model(self, key: Hashable, build: Callable[[], T]) -> T:
-        """The error model of a structure, built by ``build()`` on first use."""
+        """The error model of a structure, built by ``build()`` on first use.
+
+        Parameters
+        ----------
+        key : hashable
+            Names it: the game's structure key.
+        build : callable
+            Builds it (no arguments); an exception it raises propagates and nothing is stored.
+
+        Returns
+        -------
+        object
+            The stored (or newly built) object.
+        """
         return self._error_models.get(key, build)
 
     def graphs(self, key: Hashable, build: Callable[[], T]) -> T:
-        """The cost graphs of a structure and backend, built by ``build()`` on first use."""
+        """The cost graphs of a structure and backend, built by ``build()`` on first use.
+
+        Parameters
+        ----------
+        key : hashable
+            Names it: the structure key, the backend's name and its truncation.
+        build : callable
+            Builds it (no arguments); an exception it raises propagates and nothing is stored.
+
+        Returns
+        -------
+        object
+            The stored (or newly built) object.
+        """
         return self._graphs.get(key, build)
 
     def register_table(self, memo: Any) -> None:
-        """Keep a memoised function (``functools.lru_cache``) so that :meth:`clear` empties it."""
+        """Keep a memoised function (``functools.lru_cache``) so that :meth:`clear` empties it.
+
+        Parameters
+        ----------
+        memo : functools._lru_cache_wrapper
+            The memoised function (anything with ``cache_clear`` and ``cache_info``).
+        """
         self._tables.append(memo)
 
     def clear(self) -> None:
@@ -210,7 +274,12 @@ class ModelCache:
             memo.cache_clear()
 
     def info(self) -> CacheInfo:
-        """Counts of what is kept."""
+        """Counts of what is kept.
+
+        Returns
+        -------
+        CacheInfo
+        """
         graphs = self._graphs.values()
         games = [cm for g in graphs for cm in _games_of(g)]
         return CacheInfo(

@@ -72,6 +72,30 @@ class CostEvaluation:
     derivatives are NaN: there the series diverges and no value is meaningful.
     Inside it every value is finite (:meth:`CostModel.evaluate` raises
     :class:`~model.errors.NumericalRangeError` otherwise).
+
+    Attributes
+    ----------
+    p, q : float
+        The point.
+    J1, J2 : float
+        Player 1's cost (minimised) and player 2's (maximised).
+    rho : float
+        ``ρ(p, q)``.
+    admissible : bool
+        Whether ``ρ < 1``.
+    Sigma : numpy.ndarray
+        Σ∞(p, q), ``2n × 2n``.
+    sigma : str
+        The Σ∞ backend that computed it.
+    truncation : int or None
+        ``t_p`` of the truncated backend, else ``None``.
+    truncation_bound : float or None
+        Bound on the truncated series' error (:func:`~model.truncation_bound`);
+        ``None`` for the other backends.
+    grad_J1, grad_J2 : numpy.ndarray or None
+        ``(∂Ji/∂p, ∂Ji/∂q)``, when derivatives were asked for.
+    hess_J1, hess_J2 : numpy.ndarray or None
+        The 2×2 Hessians in ``(p, q)``, when derivatives were asked for.
     """
 
     p: float
@@ -90,6 +114,14 @@ class CostEvaluation:
     hess_J2: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """The evaluation as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            The fields by name, arrays as nested lists, non-finite numbers as
+            ``None``; ``Sigma`` is ``None`` outside the admissible set.
+        """
         def arr(x):
             return None if x is None else _nan_to_none(np.asarray(x).tolist())
         return {
@@ -105,10 +137,22 @@ class CostEvaluation:
 
     @property
     def backend_label(self) -> str:
+        """The backend's name, with ``t_p`` for the truncated one (``"truncated(t_p=400)"``)."""
         return backend_label(self.sigma, self.truncation)
 
     def format(self, J_tilde_star: float | None = None) -> str:
-        """The evaluation as text; outside the admissible set, says so instead of a cost."""
+        """The evaluation as text; outside the admissible set, says so instead of a cost.
+
+        Parameters
+        ----------
+        J_tilde_star : float, optional
+            ``J̃* = J* + φ(h)/h``, shown when given.
+
+        Returns
+        -------
+        str
+            ``ρ``, both costs, the truncation bound where there is one, and Σ∞.
+        """
         lines = [f"p = {self.p:g}, q = {self.q:g}   rho(p, q) = {self.rho:.10g}"]
         if not self.admissible:
             lines.append("NOT ADMISSIBLE: rho >= 1, the error covariance has no steady state; "
@@ -144,6 +188,16 @@ COST_PARAMETERS = ("lambda11", "lambda12", "lambda21", "lambda22", "cost_scale")
 def cost_parameters(game: Game) -> np.ndarray:
     """``theta = (λ11, λ12, λ21, λ22, c)`` of ``game``: the cost graphs' parameter input.
 
+    Parameters
+    ----------
+    game : Game
+        The game.
+
+    Returns
+    -------
+    numpy.ndarray
+        The five values, read-only, named by :data:`COST_PARAMETERS`.
+
     Raises
     ------
     NumericalRangeError
@@ -169,6 +223,16 @@ def cost_structure(game: Game) -> Game:
 
     Two games that differ only in ``λ11, λ12, λ21, λ22`` and ``cost_per``
     share one :class:`CostGraphs` (and every solver built on it).
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+
+    Returns
+    -------
+    Game
+        ``game`` with ``λ11 = λ22 = 1``, ``λ12 = λ21 = 0`` and ``cost_per="step"``.
     """
     return game.replace(lambda11=1.0, lambda12=0.0, lambda21=0.0, lambda22=1.0, cost_per="step")
 
@@ -200,7 +264,7 @@ class CostGraphs(Derived):
     def __init__(self, structure: Game, sigma: str = "auto", truncation: int | None = None) -> None:
         self.backend: SigmaBackend = make_sigma_backend(resolve_sigma(sigma, structure.n, truncation), truncation)
         # Before the saddle point, the discretisation and the graph: a game too large for the
-        # backend is refused in milliseconds, with the estimate and the backend that would serve.
+        # backend is refused before any work, with the estimate and the backend that would serve.
         check_size(self.backend, structure.n)
         self.saddle: SaddlePoint = saddle_point(structure)
         self.error_model: ErrorModel = discretize(structure)
@@ -268,10 +332,12 @@ class CostGraphs(Derived):
     # only; building them on first use keeps plain evaluation cheap.
     @cached_property
     def hess_J1(self) -> ca.Function:
+        """``(p, q, theta) -> H``: the 2×2 Hessian of ``J1`` in ``(p, q)``."""
         return self._hessian("J1")
 
     @cached_property
     def hess_J2(self) -> ca.Function:
+        """``(p, q, theta) -> H``: the 2×2 Hessian of ``J2`` in ``(p, q)``."""
         return self._hessian("J2")
 
     def _hessian(self, name: str) -> ca.Function:
@@ -281,6 +347,7 @@ class CostGraphs(Derived):
 
     @cached_property
     def kkt(self) -> ca.Function:
+        """``(p, q, theta) -> (F, JF)``: the first-order map and its Jacobian (see the module docstring)."""
         s = self.symbols
         JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
         return sx_function("kkt", [s["p"], s["q"], s["theta"]], [s["F"], JF], ["p", "q", "theta"], ["F", "JF"])
@@ -303,6 +370,7 @@ def cost_graphs(game: Game, sigma: str = "auto", truncation: int | None = None) 
     Parameters
     ----------
     game : Game
+        The game; only its structure matters.
     sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}
         Σ∞ backend.
     truncation : int, optional
@@ -328,6 +396,7 @@ class CostModel(Derived):
     Parameters
     ----------
     game : Game
+        The game.
     sigma : {"auto", "exact", "structured", "truncated"}
         Σ∞ backend (see :mod:`model.sigma`); ``"auto"`` (default) takes exact
         for small games and structured above (:func:`model.sigma.choose_sigma`).
@@ -369,9 +438,11 @@ class CostModel(Derived):
     Examples
     --------
     >>> from model import load_game
-    >>> cm = CostModel(load_game("examples/scalar.toml"))      # doctest: +SKIP
-    >>> cm.evaluate(0.4, 0.5).J1                               # doctest: +SKIP
-    >>> float(cm.J1(0.4, 0.5, cm.theta))                       # doctest: +SKIP
+    >>> cm = CostModel(load_game("examples/scalar.toml"))
+    >>> round(cm.evaluate(0.4, 0.5).J1, 6)
+    141.820467
+    >>> round(float(cm.J1(0.4, 0.5, cm.theta)), 6)
+    141.820467
     """
 
     def __init__(self, game: Game, sigma: str = "auto", truncation: int | None = None) -> None:
@@ -382,28 +453,42 @@ class CostModel(Derived):
         self.backend: SigmaBackend = self.graphs.backend
         self.error_model: ErrorModel = self.graphs.error_model
 
-    Sigma = property(lambda self: self.graphs.Sigma)
-    J1 = property(lambda self: self.graphs.J1)
-    J2 = property(lambda self: self.graphs.J2)
-    grad_J1 = property(lambda self: self.graphs.grad_J1)
-    grad_J2 = property(lambda self: self.graphs.grad_J2)
-    hess_J1 = property(lambda self: self.graphs.hess_J1)
-    hess_J2 = property(lambda self: self.graphs.hess_J2)
-    costs = property(lambda self: self.graphs.costs)
-    kkt = property(lambda self: self.graphs.kkt)
-    point = property(lambda self: self.graphs.point)
-    build_time_s = property(lambda self: self.graphs.build_time_s)
+    Sigma = property(lambda self: self.graphs.Sigma, doc="``(p, q, theta) -> Sigma``, the graphs' Function.")
+    J1 = property(lambda self: self.graphs.J1, doc="``(p, q, theta) -> J1``, the graphs' Function.")
+    J2 = property(lambda self: self.graphs.J2, doc="``(p, q, theta) -> J2``, the graphs' Function.")
+    grad_J1 = property(lambda self: self.graphs.grad_J1, doc="``(p, q, theta) -> (dJ1_dp, dJ1_dq)``.")
+    grad_J2 = property(lambda self: self.graphs.grad_J2, doc="``(p, q, theta) -> (dJ2_dp, dJ2_dq)``.")
+    hess_J1 = property(lambda self: self.graphs.hess_J1, doc="``(p, q, theta) -> H``, built on first use.")
+    hess_J2 = property(lambda self: self.graphs.hess_J2, doc="``(p, q, theta) -> H``, built on first use.")
+    costs = property(lambda self: self.graphs.costs, doc="``(p, q, theta) -> (J1, J2, dJ1_dp, dJ2_dq)``.")
+    kkt = property(lambda self: self.graphs.kkt, doc="``(p, q, theta) -> (F, JF)``, the first-order map.")
+    point = property(lambda self: self.graphs.point, doc="``(p, q, theta) -> (J1, J2, F, JF)`` in one call.")
+    build_time_s = property(lambda self: self.graphs.build_time_s,
+                            doc="Wall time spent building the shared graphs, in seconds.")
 
     @property
     def sigma(self) -> str:
+        """The Σ∞ backend's name (``"auto"`` resolved)."""
         return self.backend.name
 
     @property
     def truncation(self) -> int | None:
+        """``t_p`` of the truncated backend, else ``None``."""
         return self.backend.truncation
 
     def rho(self, p: float, q: float) -> float:
-        """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1."""
+        """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1.
+
+        Parameters
+        ----------
+        p, q : float
+            The players' probabilities.
+
+        Returns
+        -------
+        float
+            ``ρ`` (:func:`~model.spectral_radius` on this game's error model).
+        """
         return spectral_radius(self.error_model, p, q)
 
     def evaluate(
@@ -420,6 +505,11 @@ class CostModel(Derived):
         strict : bool
             Raise :class:`InadmissibleError` instead of flagging a point with
             ``ρ ≥ 1``.
+
+        Returns
+        -------
+        CostEvaluation
+            The values; NaN costs and ``admissible=False`` outside ``D``.
 
         Raises
         ------
@@ -513,6 +603,7 @@ def cost_model(game: Game, sigma: str = "auto", truncation: int | None = None) -
     Parameters
     ----------
     game : Game
+        The game.
     sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}
         Σ∞ backend.
     truncation : int, optional

@@ -34,6 +34,12 @@ class ErrorModel:
 
     Attributes
     ----------
+    n : int
+        Dimension of the plant state (the error state has ``N = 2n``).
+    h : float
+        The step.
+    method : {"exact", "euler"}
+        The discretisation (``Game.discretization``).
     A_bar, G_bar : ndarray
         Continuous error dynamics ``de = Ā e dt + Ḡ dW`` (2n×2n, 2n×n_w).
     Phi : ndarray
@@ -45,8 +51,8 @@ class ErrorModel:
         ``Λ = diag(Λ1, −Λ2)``.
     Lambda_bar, Lambda_tilde : ndarray
         ``Λ̄(h) = ∫_0^h e^{Ā's} Λ e^{Ās} ds`` and ``Λ̃ = Λ̄(h)/h``.
-    phi_over_h : float
-        ``φ(h)/h`` with ``φ(h) = ∫_0^h tr(Λ W(t)) dt``.
+    phi, phi_over_h : float
+        ``φ(h) = ∫_0^h tr(Λ W(t)) dt`` and ``φ(h)/h``.
     J_star, J_tilde_star : float
         ``J* = tr(PGG')`` and ``J̃* = J* + φ(h)/h``.
     """
@@ -68,24 +74,60 @@ class ErrorModel:
 
     @property
     def W11(self) -> np.ndarray:
+        """Block (1, 1) of ``W`` (the paper's ``G̃1``)."""
         return self.W[: self.n, : self.n]
 
     @property
     def W12(self) -> np.ndarray:
+        """Block (1, 2) of ``W`` (the paper's ``G̃2``)."""
         return self.W[: self.n, self.n :]
 
     @property
     def W22(self) -> np.ndarray:
+        """Block (2, 2) of ``W`` (the paper's ``G̃3``)."""
         return self.W[self.n :, self.n :]
 
     def Phi_block(self, i: int, j: int) -> np.ndarray:
-        """Block ``Φ_ij`` (i, j in {1, 2})."""
+        """Block ``Φ_ij`` of ``Φ``.
+
+        Parameters
+        ----------
+        i, j : {1, 2}
+            Block row and column.
+
+        Returns
+        -------
+        numpy.ndarray
+            The ``n × n`` block (a read-only view).
+        """
         n = self.n
         return self.Phi[(i - 1) * n : i * n, (j - 1) * n : j * n]
 
 
 def error_drift(game: Game, saddle: SaddlePoint | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return ``(Ā, Ḡ, Λ)`` of the continuous error model."""
+    """Return ``(Ā, Ḡ, Λ)`` of the continuous error model ``de = Ā e dt + Ḡ dW``.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    saddle : SaddlePoint, optional
+        Its saddle point, if already computed.
+
+    Returns
+    -------
+    A_bar : numpy.ndarray
+        ``Ā``, 2n×2n: the errors of both estimators under the saddle-point gains.
+    G_bar : numpy.ndarray
+        ``Ḡ = [G; G]``.
+    Lambda : numpy.ndarray
+        ``Λ = diag(Λ1, −Λ2)``.
+
+    Raises
+    ------
+    GameError
+        The game has no saddle point (when ``saddle`` is not given).
+    """
     s = saddle or saddle_point(game)
     Pinv = s.P_inv
     A = game.A
@@ -107,9 +149,8 @@ def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarra
 
     Accurate only for a short step: the block matrix holds both ``e^{−Fh}``
     and ``e^{F'h}``, so the product that forms the integral loses about
-    ``log10 ‖e^{−Fh}‖‖e^{Fh}‖`` digits (measured on the scalar example: a
-    relative error of 2e-6 in ``Λ̄`` at ``h = 20``, none correct at ``h = 50``).
-    :func:`_exact_blocks` therefore calls it with ``‖F‖₁ h ≤`` :data:`VAN_LOAN_STEP`
+    ``log10 ‖e^{−Fh}‖‖e^{Fh}‖`` digits, all of them on a long step with an
+    unstable mode.  :func:`_exact_blocks` therefore calls it with ``‖F‖₁ h ≤`` :data:`VAN_LOAN_STEP`
     only.
     """
     N = F.shape[0]
@@ -151,10 +192,25 @@ VAN_LOAN_STEP = 0.5
 
 #: Largest ``‖Ā‖₁ h`` at which a mode that neither decays nor explodes over one
 #: step is trusted: ``e^{Āh}`` amplifies rounding by about ``‖Ā‖ h`` (its
-#: condition number), so beyond this its relative error exceeds about ``1e7 · eps ≈ 2e-9``
-#: (measured, scalar game with ``A = 0`` at ``‖Ā‖₁ h = 3e7``: 3.5e-8), the accuracy the
-#: GARE is solved to (``GARE_RTOL = 1e-8``).
+#: condition number), so beyond this its relative error exceeds about ``1e7 · eps ≈ 2e-9``,
+#: approaching the accuracy the GARE is solved to (``GARE_RTOL = 1e-8``).
 MAX_STEP_NORM = 1e7
+
+#: A mode with ``|Re λ| h`` beyond this grows or decays by ``e^50 ≈ 5e21`` over one step:
+#: a decaying one does no harm to the conditioning of ``e^{Āh}``, a growing one overflows
+#: before rounding matters.
+SETTLED_EXPONENT = 50.0
+
+#: An eigenvalue of ``Ā`` within this of the imaginary axis, relative to ``‖Ā‖₁``, is marginal
+#: whatever its computed sign.
+MARGINAL_RTOL = 1e-10
+
+#: Beyond this many time constants (``‖Ā‖₁ h``) a stable model has settled, so growth of
+#: ``W`` and ``φ`` with ``h`` is polynomial (a marginal mode), not the entries' size.
+SETTLED_STEP_NORM = 1e3
+
+#: Relative width to which :func:`_largest_finite_h` brackets the largest usable step.
+H_LIMIT_RTOL = 0.01
 
 #: ``log`` of the largest double (``≈ 709.78``): a quantity growing like
 #: ``e^{x}`` overflows once ``x`` exceeds it.
@@ -206,7 +262,7 @@ def _exact_blocks(
             break  # overflowed: discretize() says which quantity and why
     with np.errstate(over="ignore", under="ignore"):
         # Λ̃ = Λ̄/h and φ/h from the normalised values (t/h = 2^-k exactly), not by dividing
-        # a Λ̄ or φ that may have underflowed for a tiny h (h = 5e-324: Λ̃ was 51 for 50.74).
+        # a Λ̄ or φ that may have underflowed for a tiny h (subnormal, with few correct bits).
         return (Phi, _times(W, nu_V, t), _times(Lam_bar, nu_L, t),
                 float(_times(np.float64(phi), nu_V, nu_L, t, t)),
                 _times(Lam_bar, nu_L, 2.0**-k), float(_times(np.float64(phi), nu_V, nu_L, t, 2.0**-k)))
@@ -241,12 +297,12 @@ def _blocks_finite(Phi: np.ndarray, W: np.ndarray, Lam_bar: np.ndarray, phi: flo
 
 
 def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float | None:
-    """The largest step (to about 1 %) for which every quantity stays finite; ``None`` if none is."""
+    """The largest step (to :data:`H_LIMIT_RTOL`) for which every quantity stays finite; ``None`` if none is."""
     lo = min(h, VAN_LOAN_STEP / max(float(np.linalg.norm(A_bar, 1)), 1e-300)) * 2.0**-20
     if not _blocks_finite(*_exact_blocks(A_bar, GG, Lam, lo)[:4], lo):
         return None
     hi = h
-    while hi / lo > 1.01:
+    while hi / lo > 1.0 + H_LIMIT_RTOL:
         mid = math.sqrt(lo) * math.sqrt(hi)
         if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid)[:4], mid):
             lo = mid
@@ -281,7 +337,7 @@ def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
     computed ``e^{Āh}`` carries a relative error of about ``eps ‖Ā‖ h``; for
     ``A = 0`` (pursuit-evasion) the zero eigenvalue of ``Ā`` is computed as
     ``±1e-16`` and ``e^{Āh}`` at ``h = 1e38`` comes out as ``1e190`` instead of
-    ``O(1)``.  Modes that decay over the step (``Re λ h < −50``) do no harm,
+    ``O(1)``.  Modes that decay over the step (``Re λ h <`` −:data:`SETTLED_EXPONENT`) do no harm,
     and those that grow overflow first (:func:`_overflow_error`).
     """
     norm = float(np.linalg.norm(A_bar, 1))
@@ -289,7 +345,7 @@ def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
         return
     mu = float(np.max(np.linalg.eigvals(A_bar).real))
     # An eigenvalue within rounding of the imaginary axis is marginal whatever its sign.
-    if mu < -1e-10 * norm and mu * h < -50.0:
+    if mu < -MARGINAL_RTOL * norm and mu * h < -SETTLED_EXPONENT:
         return
     eps = float(np.finfo(float).eps)
     raise NumericalRangeError(
@@ -315,10 +371,10 @@ def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarr
         )
     sizes = (f"largest |G G'| = {float(np.max(np.abs(GG))):.3g}, |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
              f"|A_bar| = {float(np.max(np.abs(A_bar))):.3g}")
-    exponential = h_max is not None and mu > 0 and 2.0 * h_max * mu > 50.0
+    exponential = h_max is not None and mu > 0 and 2.0 * h_max * mu > SETTLED_EXPONENT
     # Far beyond the slowest time constant a stable model has settled; growth there is
     # polynomial, from a marginal mode (A = 0 in pursuit-evasion: W ~ h, phi ~ h^2).
-    polynomial = h_max is not None and h_max * float(np.linalg.norm(A_bar, 1)) > 1e3
+    polynomial = h_max is not None and h_max * float(np.linalg.norm(A_bar, 1)) > SETTLED_STEP_NORM
     if h_max is not None and not (exponential or polynomial):
         # Finite for short steps, and not because of an exponential growth: the sizes are to blame.
         return NumericalRangeError(
@@ -352,6 +408,11 @@ def discretize(game: Game) -> ErrorModel:
     ``Λ̃ ≈ Λ`` and ``φ(h)/h ≈ h tr(ΛḠḠ')/2`` (the leading term of the exact
     value; it vanishes as h → 0).
 
+    Parameters
+    ----------
+    game : Game
+        The game; its ``h`` and ``discretization`` choose the step and the method.
+
     Returns
     -------
     ErrorModel
@@ -380,9 +441,9 @@ def discretize(game: Game) -> ErrorModel:
     Notes
     -----
     Whether a value is finite is checked here, where it is computed, so that
-    no ``inf`` or ``NaN`` reaches the costs.  Accuracy, measured against the
-    closed form (eigen-decomposition) and 400-digit arithmetic on the scalar
-    example: about ``eps ‖Ā‖ h`` relative (``5e-13`` at ``h = 200``).
+    no ``inf`` or ``NaN`` reaches the costs.  The exact values are accurate
+    to about ``eps ‖Ā‖ h`` relative: the conditioning of ``e^{Āh}`` itself,
+    which the doubling keeps (each of its steps adds PSD terms).
     """
     return CACHE.error_model(game.structure_key, lambda: _discretize(game))
 
@@ -404,7 +465,7 @@ def _discretize(game: Game) -> ErrorModel:
         exploding = False
         if game.discretization == "exact":
             # A growing mode overflows first (and that is the message); any other is checked now.
-            exploding = float(np.max(np.linalg.eigvals(A_bar).real)) * h > 50.0
+            exploding = float(np.max(np.linalg.eigvals(A_bar).real)) * h > SETTLED_EXPONENT
             if not exploding:
                 _check_conditioning(A_bar, h)
             Phi, W, Lam_bar, phi, Lam_tilde, phi_over_h = _exact_blocks(A_bar, GG, Lam, h)

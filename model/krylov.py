@@ -23,18 +23,24 @@ __all__ = ["BLOCK_GROWTH_MAX", "BLOCK_WHOLE_MAX_N", "EIG_COND_MAX", "STALL_CHECK
 #: accuracy, so an inaccurate S⁻¹ costs iterations, not digits).
 EIG_COND_MAX = 1e8
 #: The block preconditioner is used only where ``w_ij |λ_i λ_j| ≤ BLOCK_GROWTH_MAX`` in every
-#: block.  Measured: the formation game's edge of D lies where its (1,1) block grows by 1.00002
-#: (block: 16 iterations there, Stein: 400); a random n = 2 game at (1, 1), where the block grows
-#: by 1.2 and ρ = 0.998, keeps 2.6e-10 relative accuracy with it, 4e-13 with the Stein one.
+#: block.  A block operator that grows over a step approximates ``I − L`` poorly, and near
+#: ``ρ → 1`` the solve then keeps fewer digits than with the Stein preconditioner; a little room
+#: above 1 keeps the block one at edges of D where a block barely grows, which is where the Stein
+#: preconditioner needs the most iterations.
 BLOCK_GROWTH_MAX = 1.01
-#: Up to this n the block preconditioner solves its three blocks as one N×N problem, above it
-#: block by block (measured on the formation games, one application: 15 µs against 54 at n = 5,
-#: 45 against 44 at n = 16, 0.49 ms against 0.33 at n = 50).
+#: Up to this n the block preconditioner solves its three blocks as one N×N problem (fewer,
+#: larger products: the cost of a call dominates at small n), above it block by block (fewer flops).
 BLOCK_WHOLE_MAX_N = 12
+#: The block preconditioner is not used where some ``|1 − w_ij λ_i λ_j|`` is below this: its
+#: division would amplify rounding without bound.
+BLOCK_PIVOT_MIN = 1e-8
 
 #: Iterations between two checks of GMRES's true residual (each costs one more application of the
 #: operator).
 STALL_CHECK = 20
+#: Gram–Schmidt runs a second pass when the first left less than this fraction of the vector's
+#: norm (Kahan–Parlett's "twice is enough" criterion, about ``1/√2``).
+REORTHOGONALIZE_BELOW = 0.7
 
 
 class Preconditioners:
@@ -43,6 +49,7 @@ class Preconditioners:
     Parameters
     ----------
     Phi : ndarray
+        The error model's ``Φ``, ``N × N`` with ``N = 2n``.
     method : {"auto", "eig", "schur"}
         Factorisation behind ``S⁻¹``; ``"auto"`` takes the eigendecomposition
         when its eigenvector matrix has condition number at most
@@ -75,7 +82,20 @@ class Preconditioners:
         self._last: tuple | None = None
 
     def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
-        """``X`` with ``X − c Φ X Φ' = C`` (C of shape (N, N) or (K, N, N)); needs ``c λ_i λ̄_j ≠ 1``."""
+        """``X`` with ``X − c Φ X Φ' = C``; needs ``c λ_i λ̄_j ≠ 1``.
+
+        Parameters
+        ----------
+        c : float
+            The weight of ``Φ X Φ'``.
+        C : numpy.ndarray
+            Right-hand side, real, of shape ``(N, N)`` or a stack ``(K, N, N)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``X``, real, of the shape of ``C``.
+        """
         if self.method == "eig":
             # C is real: V⁻¹C as two real products, and only the real part of the last one.
             Ch = (self._Vinv_re @ C + 1j * (self._Vinv_im @ C)) @ self.VinvH
@@ -158,11 +178,10 @@ class Preconditioners:
         its antisymmetric part, rounding in the Krylov vectors, passing
         unchanged; in one N×N transform on all of it).
         It keeps each block's own weight ``p``, ``pq``, ``q``, where ``S⁻¹``
-        below weighs every block by ``pq``: measured on the formation games
-        (n = 16, 50) and random games (n = 9), 5–9 iterations inside D where
-        ``S⁻¹`` needs 9–14, and 10–21 within 1e-5 of the edge where it needs
-        40–210.  It is used where both factorisations are well-conditioned, no
-        ``1 − w_ij λ_i λ_j`` is below 1e-8 and no block operator grows by more
+        below weighs every block by ``pq``, so it is the closer approximation
+        of ``I − L`` and GMRES needs fewer iterations with it, most of all near
+        the edge of D.  It is used where both factorisations are well-conditioned, no
+        ``1 − w_ij λ_i λ_j`` is below :data:`BLOCK_PIVOT_MIN` and no block operator grows by more
         than :data:`BLOCK_GROWTH_MAX` (the block equations need not be stable,
         even inside D), and gives way to ``S⁻¹`` within a solve that it does
         not finish in ``model.structured_stein.BLOCK_MAXITER`` iterations.
@@ -179,6 +198,22 @@ class Preconditioners:
 
         The map of the last point asked for is kept (the derivatives at a point
         use the one its Σ∞ used).
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        level : float
+            The operator is ``L / level`` (1 for Σ∞ itself; the level test of
+            an edge of D uses ``level < 1``).
+        kind : {"auto", "stein"}
+            ``"auto"`` takes the block preconditioner where it serves.
+
+        Returns
+        -------
+        tuple of (callable, str)
+            The map ``Y ↦ P⁻¹(Y)`` (on ``(N, N)`` arrays or stacks of them) and
+            its name, ``"block"`` or ``"stein"``.
         """
         key = (p, q, level, kind)
         if self._last is not None and self._last[0] == key:
@@ -208,7 +243,7 @@ class Preconditioners:
         # Not where a block operator grows by much (w |λ_i λ_j| well above 1): it then
         # approximates I − L poorly, and near ρ → 1 the answer keeps fewer digits.
         growth = float((w * np.abs(lamlam)).max())
-        if not (np.isfinite(E).all() and float(np.abs(E).min()) >= 1e-8 and growth <= BLOCK_GROWTH_MAX):
+        if not (np.isfinite(E).all() and float(np.abs(E).min()) >= BLOCK_PIVOT_MIN and growth <= BLOCK_GROWTH_MAX):
             return None
         if whole:
             U_re, U_im, UT, V, VT_re, VT_im = factors
@@ -255,7 +290,31 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
     * ``"slow"``: at its rate over the last check it would not reach
       ``reach`` (default ``atol``) within ``maxiter`` iterations.
 
-    The third value is ``""`` otherwise.
+    Parameters
+    ----------
+    op : callable
+        The (preconditioned) operator, from and to arrays of ``b``'s shape.
+    b : numpy.ndarray
+        Right-hand side, any shape, not zero.
+    atol : float
+        Stop when GMRES's residual estimate is at most this.
+    maxiter : int
+        Iterations at most.
+    V : numpy.ndarray
+        Workspace for the Krylov basis, shape at least ``(maxiter + 1, b.size)``.
+    check_every : int
+        Iterations between checks of the true residual (0: never).
+    reach : float, optional
+        The residual the ``"slow"`` test aims at (default ``atol``).
+
+    Returns
+    -------
+    X : numpy.ndarray
+        The iterate, of ``b``'s shape (NaN where the operator overflowed).
+    iterations : int
+        Iterations used.
+    reason : {"", "stalled", "slow"}
+        Why it stopped before ``atol`` or ``maxiter``; ``""`` otherwise.
     """
     shape = b.shape
     m = max(1, maxiter)
@@ -288,7 +347,7 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
         h = basis @ w
         w = w - h @ basis
         hn = math.sqrt(float(w @ w))
-        if hn < 0.7 * w_norm:
+        if hn < REORTHOGONALIZE_BELOW * w_norm:
             h2 = basis @ w
             w = w - h2 @ basis
             h = h + h2

@@ -1,9 +1,8 @@
 """Numeric evaluation of CasADi Functions through their buffer interface.
 
 Calling a ``casadi.Function`` from Python on floats converts every argument to
-a ``DM`` and every result back, which costs far more than evaluating the small
-graphs of this package: the conversions cost several times the evaluation of the
-scalar example's costs.  :class:`NumericFunction` binds numpy
+a ``DM`` and every result back, which costs more than evaluating the small
+graphs of this package.  :class:`NumericFunction` binds numpy
 arrays to the Function's inputs and outputs once (``Function.buffer``), so an
 evaluation is a copy of the arguments into place and one call into the
 compiled evaluation.  Solvers use it on their hot paths; the named
@@ -57,7 +56,13 @@ class NumericFunction:
         self.bind(*bound)
 
     def bind(self, *bound: float | np.ndarray) -> None:
-        """Set the last ``len(bound)`` inputs to new values."""
+        """Set the last ``len(bound)`` inputs to new values.
+
+        Parameters
+        ----------
+        *bound : float or array_like
+            The values, in the order of the inputs they fill.
+        """
         first = len(self._args) - len(bound)
         for a, v in zip(self._args[first:], bound):
             a[:] = np.ravel(v)
@@ -93,6 +98,7 @@ class BoundFunction:
 
     @property
     def function(self) -> ca.Function:
+        """The ``casadi.Function`` evaluated."""
         return self._shared.function
 
     def __call__(self, *args: float | np.ndarray) -> np.ndarray:
@@ -108,23 +114,64 @@ def sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_name
     """``casadi.Function`` with named inputs and outputs, after common-subexpression elimination.
 
     The cost graphs repeat subexpressions that CasADi's differentiation
-    creates apart; ``casadi.cse`` merges them (measured: the first-order map
-    of the pursuit–evasion example shrinks from 4751 to 1554 instructions,
-    the costs from 1003 to 369), with the same arithmetic.  The elimination
-    costs about 5 µs a node, some thirty times the build itself, so above
+    creates apart; ``casadi.cse`` merges them with the same arithmetic, so
+    that every evaluation does less work.  The elimination costs many times
+    what building the graph does, node for node, so above
     :data:`CSE_MAX_NODES` (the truncated series with hundreds of terms, the
     exact backend from n = 3) it is skipped.
+
+    Parameters
+    ----------
+    name : str
+        The Function's name.
+    inputs, outputs : list of casadi.SX
+        Its symbolic inputs and outputs.
+    input_names, output_names : list of str
+        Their names.
+
+    Returns
+    -------
+    casadi.Function
     """
     return ca.Function(name, inputs, small_cse(list(outputs)), input_names, output_names)
 
 
 def small_cse(exprs: list[ca.SX]) -> list[ca.SX]:
-    """``casadi.cse(exprs)`` when the graph has at most :data:`CSE_MAX_NODES` nodes, else ``exprs``."""
+    """``casadi.cse(exprs)`` when the graph has at most :data:`CSE_MAX_NODES` nodes, else ``exprs``.
+
+    Parameters
+    ----------
+    exprs : list of casadi.SX
+        The expressions, eliminated together.
+
+    Returns
+    -------
+    list of casadi.SX
+        The same values, with common subexpressions shared where eliminated.
+    """
     return ca.cse(exprs) if ca.n_nodes(ca.veccat(*exprs)) <= CSE_MAX_NODES else exprs
 
 
 def flat_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str]) -> ca.Function:
-    """A Function whose single output stacks ``outputs``, each densified and column-major."""
+    """A Function whose single output stacks ``outputs``, each densified and column-major.
+
+    The form :class:`NumericFunction` evaluates.
+
+    Parameters
+    ----------
+    name : str
+        The Function's name.
+    inputs : list of casadi.SX
+        Its symbolic inputs.
+    outputs : list of casadi.SX
+        The expressions stacked into the one output ``"out"``.
+    input_names : list of str
+        Names of the inputs.
+
+    Returns
+    -------
+    casadi.Function
+    """
     flat = ca.vertcat(*[ca.vec(ca.densify(o)) for o in outputs])
     return sx_function(name, inputs, [flat], input_names, ["out"])
 
@@ -135,6 +182,7 @@ def mapped(f: ca.Function, K: int) -> ca.Function:
     Parameters
     ----------
     f : casadi.Function
+        The Function; its last input is the shared parameter vector.
     K : int
         Number of points.
 

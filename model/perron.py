@@ -24,21 +24,30 @@ RHO_TOL = 1e-14
 DENSE_RHO_MAX_N = 8
 #: The ARPACK runs tried in turn, (eigenvalues, Krylov basis, restarts), until one ends with the
 #: Perron pair (a real eigenvalue of largest modulus with a semidefinite eigenvector) among its
-#: converged pairs.  Measured on the formation game
-#: (n = 16) with Q scaled by 1e-6, whose Perron root ties in modulus, to 1e-10, with complex
-#: pairs (Φ nearly block diagonal): one eigenvalue does not converge in 3000 restarts (2.4 s),
-#: four converge in 0.07 s at (0.5, 0.5) but not near (1, 1), where more with a basis of 60 do
-#: (eight: 0.06-0.14 s).  On the plain formation game one eigenvalue converges to a neighbour
-#: 1.3e-8 below ρ at (0.5, 0.5), where four give ρ to 1e-14; at (0.39, 0.89), with six
-#: eigenvalues within 4e-6 of ρ, four miss it (1.7e-6 low) and twelve find it.
+#: converged pairs.  One eigenvalue is the cheap run and usually suffices; it fails where the
+#: Perron root ties in modulus with complex pairs (weak controllers, Φ nearly block diagonal:
+#: ARPACK does not converge) or where several eigenvalues cluster just below ρ (a short step:
+#: it converges to a neighbour).  More eigenvalues with a wider basis separate them.
 ARNOLDI_ATTEMPTS = ((1, 20, 300), (4, 40, 300), (12, 60, 1000))
 #: The Perron eigenvector, as a symmetric matrix, is positive semidefinite: a computed one
 #: whose smallest eigenvalue is below −this × its largest belongs to another eigenvalue.
 PERRON_PSD_TOL = 1e-6
+#: Eigenvalues within this fraction of the largest modulus tie with it (the real one is taken).
+MODULUS_TIE_RTOL = 1e-10
+#: An eigenvalue whose imaginary part is below this fraction of its modulus counts as real.
+REAL_RTOL = 1e-8
+#: Points whose ρ a :class:`PerronRoot` keeps (a sweep or a root-finder revisits recent ones).
+RHO_KEPT = 256
 
 
 class PerronRoot:
-    """``ρ(p, q)`` of one game's ``Φ`` (N×N); the values of the last 256 points are kept."""
+    """``ρ(p, q)`` of one game's ``Φ`` (N×N); the values of the last :data:`RHO_KEPT` points are kept.
+
+    Parameters
+    ----------
+    Phi : numpy.ndarray
+        The error model's ``Φ``, ``N × N`` with ``N = 2n``.
+    """
 
     def __init__(self, Phi: np.ndarray) -> None:
         self.Phi = np.asarray(Phi, dtype=float)
@@ -50,7 +59,19 @@ class PerronRoot:
         self._T: np.ndarray | None = None
 
     def known(self, p: float, q: float) -> float | None:
-        """``ρ(p, q)`` if it was computed already, else ``None``."""
+        """``ρ(p, q)`` if it was computed already, else ``None``.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        float or None
+            The kept value, or ``None`` when the point is not among the last
+            :data:`RHO_KEPT`.
+        """
         return self._cache.get((float(p), float(q)))
 
     def rho(self, p: float, q: float, M: np.ndarray, tol: float = RHO_TOL) -> float:
@@ -62,16 +83,31 @@ class PerronRoot:
         positive semidefinite eigenvector, Krein–Rutman), started from the
         eigenvector found at the previous point: one eigenvalue first, then
         more with wider bases (:data:`ARNOLDI_ATTEMPTS`) until the Perron pair
-        is among the converged ones.  With ``h = 0.01`` many eigenvalues lie
-        within 1e-5 of ``ρ``, and weak controllers make some tie with it in
-        modulus; measured against LAPACK on 145 points of five games
-        (n = 9-16, two of them such formation games): 5e-14 at worst.  The
-        values of the last 256 points are kept.  Where no attempt finds the
+        is among the converged ones.  With a short step many eigenvalues lie
+        close to ``ρ`` (``Φ ≈ I + hĀ``), and weak controllers make some tie
+        with it in modulus; requiring the semidefinite eigenvector is what
+        tells the Perron pair from those neighbours.  The
+        values of the last :data:`RHO_KEPT` points are kept.  Where no attempt finds the
         Perron pair the largest converged modulus is returned (``nan`` if none
         converged).  Σ∞ itself does not rely on this value: the Callback
         refuses a point by the positive-definiteness test of
         :meth:`model.structured_stein.StructuredStein.admissible`, which is
-        exact.  ``inf`` when ``Φ`` is not finite.
+        exact.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        M : numpy.ndarray
+            The mask at ``(p, q)`` (:func:`model.stein.mask`), N×N.
+        tol : float
+            Relative accuracy asked of ARPACK.
+
+        Returns
+        -------
+        float
+            ``ρ(p, q)``; ``inf`` when ``Φ`` (or ``Φ ⊗ Φ``) is not finite,
+            ``nan`` when no Arnoldi run converged.
         """
         key = (float(p), float(q))
         hit = self._cache.get(key)
@@ -91,7 +127,7 @@ class PerronRoot:
         else:
             value = self._arnoldi(M, tol)
         self._cache[key] = value
-        while len(self._cache) > 256:
+        while len(self._cache) > RHO_KEPT:
             self._cache.popitem(last=False)
         return value
 
@@ -141,10 +177,10 @@ class PerronRoot:
         if len(vals) == 0:
             return None
         top = np.abs(vals).max()
-        tied = np.flatnonzero(np.abs(vals) >= (1.0 - 1e-10) * top)
+        tied = np.flatnonzero(np.abs(vals) >= (1.0 - MODULUS_TIE_RTOL) * top)
         i = int(tied[np.argmax(vals[tied].real)])          # of a tie in modulus, the real one
         lam = vals[i]
-        if abs(lam.imag) > 1e-8 * abs(lam):
+        if abs(lam.imag) > REAL_RTOL * abs(lam):
             return None
         X = vecs[:, i].real.reshape(self.N, self.N)
         X = X + X.T

@@ -7,8 +7,8 @@ The generalised algebraic Riccati equation (GARE)
 is an ordinary CARE with ``B = [B1 B2]`` and the indefinite weight
 ``R = diag(R1, −R2)``; python-control's ``care`` solves it.  Because that call
 can return a huge, meaningless matrix without complaint when the game has no
-saddle point (python-control without slycot falls back to scipy and
-returns ``X ≈ 3.5e16`` for the scalar example with ``R2 = 0.01``), every solution is verified here: residual,
+saddle point (python-control without slycot falls back to scipy, which does
+so for the scalar example with ``R2 = 0.01``), every solution is verified: residual,
 symmetry, ``P ⪰ 0`` and a Hurwitz closed loop.
 
 The equation is handed to the solver in a rescaled form whose coefficients
@@ -34,10 +34,14 @@ __all__ = [
     "GARE_RTOL", "HURWITZ_TOL", "SaddlePoint", "gare_residual", "saddle_point", "scaled_norm", "weight_difference",
 ]
 
-# Relative GARE residual accepted as a solution (relative to the size of the terms).
+#: Relative GARE residual accepted as a solution (relative to the size of the terms).
 GARE_RTOL = 1e-8
-# Largest real part of an eigenvalue accepted as "stable" (relative to |A|).
+#: Largest real part of an eigenvalue accepted as "stable" (relative to |A|).
 HURWITZ_TOL = 1e-9
+#: Smallest eigenvalue of ``P`` accepted as rounding of a PSD matrix (relative to the largest).
+PSD_RTOL = 1e-9
+#: Largest condition number of ``P`` accepted: the estimators need ``P⁻¹``.
+P_COND_MAX = 1e12
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,16 +75,43 @@ class SaddlePoint:
 
     @property
     def P_inv(self) -> np.ndarray:
+        """``P⁻¹`` (computed on each access)."""
         return np.linalg.inv(self.P)
 
 
 def weight_difference(game: Game) -> np.ndarray:
-    """``S = B1 R1⁻¹ B1' − B2 R2⁻¹ B2'``, the quadratic term of the GARE."""
+    """``S = B1 R1⁻¹ B1' − B2 R2⁻¹ B2'``, the quadratic term of the GARE.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``S``, n×n, symmetric up to rounding.
+    """
     return game.B1 @ np.linalg.solve(game.R1, game.B1.T) - game.B2 @ np.linalg.solve(game.R2, game.B2.T)
 
 
 def gare_residual(game: Game, P: np.ndarray) -> tuple[np.ndarray, float]:
-    """The GARE residual at ``P`` and its Frobenius norm relative to the size of its terms."""
+    """The GARE residual at ``P`` and its Frobenius norm relative to the size of its terms.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    P : numpy.ndarray
+        A candidate solution, n×n.
+
+    Returns
+    -------
+    residual : numpy.ndarray
+        ``A'P + PA + Q − P S P``.
+    relative : float
+        ``‖residual‖_F`` divided by the largest norm of the four terms.
+    """
     S = weight_difference(game)
     terms = [game.A.T @ P, P @ game.A, game.Q, P @ S @ P]
     res = terms[0] + terms[1] + terms[2] - terms[3]
@@ -163,7 +194,18 @@ def _log_norm(M: np.ndarray) -> float:
 
 
 def scaled_norm(M: np.ndarray) -> float:
-    """Frobenius norm without overflow (or underflow) for entries near the limits of double precision."""
+    """Frobenius norm without overflow (or underflow) for entries near the limits of double precision.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        Any finite array.
+
+    Returns
+    -------
+    float
+        ``‖M‖_F``, computed as ``m ‖M/m‖_F`` with ``m = max |M|``.
+    """
     m = float(np.max(np.abs(M)))
     return 0.0 if m == 0.0 else m * float(np.linalg.norm(M / m))
 
@@ -177,7 +219,7 @@ def _verify(game: Game, S: np.ndarray, P: np.ndarray) -> str | None:
     if not rel <= GARE_RTOL:
         return f"relative GARE residual {rel:.3g} > {GARE_RTOL:g}"
     eig_p = np.linalg.eigvalsh(P)
-    if eig_p.min() < -1e-9 * max(abs(eig_p.max()), np.finfo(float).tiny):
+    if eig_p.min() < -PSD_RTOL * max(abs(eig_p.max()), np.finfo(float).tiny):
         return f"solution has eigenvalue {eig_p.min():.6g} < 0"
     closed = game.A - S @ P
     scale = max(scaled_norm(game.A), scaled_norm(S @ P))
@@ -235,6 +277,7 @@ def saddle_point(game: Game) -> SaddlePoint:
     Parameters
     ----------
     game : Game
+        The game.
 
     Returns
     -------
@@ -266,7 +309,7 @@ def saddle_point(game: Game) -> SaddlePoint:
 def _saddle_point(game: Game) -> SaddlePoint:
     P = _solve_gare(game)
     cond = np.linalg.cond(P)
-    if not np.isfinite(cond) or cond > 1e12:
+    if not np.isfinite(cond) or cond > P_COND_MAX:
         raise GameError(
             f"the GARE solution P is singular (condition number {cond:.3g}); "
             "P^-1 is needed by the estimators, so (A, Q^1/2) must be observable"

@@ -45,7 +45,27 @@ __all__ = [
 
 
 def mask(p: Any, q: Any, n: int) -> Any:
-    """The Hadamard mask ``M(p, q)`` (numpy for numbers, CasADi for symbols)."""
+    """The Hadamard mask ``M(p, q)`` (numpy for numbers, CasADi for symbols).
+
+    Parameters
+    ----------
+    p, q : float or casadi.SX or casadi.MX
+        The probabilities that player 1, player 2 does not transmit.
+    n : int
+        Dimension of the plant state.
+
+    Returns
+    -------
+    numpy.ndarray or casadi.SX or casadi.MX
+        ``[[p·1, pq·1], [pq·1, q·1]]``, 2n×2n, of the type of the arguments.
+
+    Examples
+    --------
+    >>> from model import mask
+    >>> mask(0.5, 0.2, 1)
+    array([[0.5, 0.1],
+           [0.1, 0.2]])
+    """
     if isinstance(p, (ca.SX, ca.MX)) or isinstance(q, (ca.SX, ca.MX)):
         one = ca.DM.ones(n, n)
         return ca.vertcat(ca.horzcat(p * one, p * q * one), ca.horzcat(p * q * one, q * one))
@@ -55,7 +75,18 @@ def mask(p: Any, q: Any, n: int) -> Any:
 
 @memoized(16)
 def tri_indices(N: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the lower triangle of an N×N matrix, in ``vech`` order."""
+    """Row and column indices of the lower triangle of an N×N matrix, in ``vech`` order.
+
+    Parameters
+    ----------
+    N : int
+        The matrix's size.
+
+    Returns
+    -------
+    rows, cols : numpy.ndarray
+        Read-only index arrays of length ``N(N+1)/2``.
+    """
     rows, cols = np.tril_indices(N)
     rows.setflags(write=False)
     cols.setflags(write=False)
@@ -79,14 +110,36 @@ def _vech_maps(N: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def stein_reduced(Phi: np.ndarray) -> np.ndarray:
-    """``T`` with ``vech(Φ X Φ') = T vech(X)`` for symmetric ``X``."""
+    """``T`` with ``vech(Φ X Φ') = T vech(X)`` for symmetric ``X``.
+
+    Parameters
+    ----------
+    Phi : numpy.ndarray
+        N×N.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``T``, square of size ``N(N+1)/2``.
+    """
     N = Phi.shape[0]
     E, D = _vech_maps(N)
     return E @ np.kron(Phi, Phi) @ D
 
 
 def stein_matrix(model: ErrorModel) -> np.ndarray:
-    """:func:`stein_reduced` of ``model.Phi``, computed once per error model."""
+    """:func:`stein_reduced` of ``model.Phi``, computed once per error model.
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``T``, read-only, kept on ``model``.
+    """
     T = model.__dict__.get("_stein_T")
     if T is None:
         T = stein_reduced(model.Phi)
@@ -97,13 +150,44 @@ def stein_matrix(model: ErrorModel) -> np.ndarray:
 
 
 def vech(X: np.ndarray) -> np.ndarray:
-    """The lower-triangular entries of ``X`` (row by row)."""
+    """The lower-triangular entries of ``X`` (row by row).
+
+    Parameters
+    ----------
+    X : numpy.ndarray
+        A square matrix.
+
+    Returns
+    -------
+    numpy.ndarray
+        Its ``N(N+1)/2`` entries on and below the diagonal.
+    """
     rows, cols = tri_indices(X.shape[0])
     return np.asarray(X)[rows, cols]
 
 
 def unvech(v: np.ndarray, N: int) -> np.ndarray:
-    """The symmetric N×N matrix whose ``vech`` is ``v``."""
+    """The symmetric N×N matrix whose ``vech`` is ``v``.
+
+    Parameters
+    ----------
+    v : numpy.ndarray
+        ``N(N+1)/2`` entries, in :func:`vech` order.
+    N : int
+        The matrix's size.
+
+    Returns
+    -------
+    numpy.ndarray
+        The symmetric matrix.
+
+    Examples
+    --------
+    >>> from model.stein import unvech, vech
+    >>> unvech(vech(np.array([[1.0, 2.0], [2.0, 3.0]])), 2)
+    array([[1., 2.],
+           [2., 3.]])
+    """
     rows, cols = tri_indices(N)
     S = np.zeros((N, N))
     S[rows, cols] = v
@@ -112,7 +196,20 @@ def unvech(v: np.ndarray, N: int) -> np.ndarray:
 
 
 def unvech_sx(v: ca.SX, N: int) -> ca.SX:
-    """:func:`unvech` for a symbolic vector."""
+    """:func:`unvech` for a symbolic vector.
+
+    Parameters
+    ----------
+    v : casadi.SX
+        ``N(N+1)/2`` entries, in :func:`vech` order.
+    N : int
+        The matrix's size.
+
+    Returns
+    -------
+    casadi.SX
+        The symmetric N×N matrix.
+    """
     rows, cols = tri_indices(N)
     S = ca.SX(N, N)
     for a, (i, j) in enumerate(zip(rows, cols)):
@@ -132,7 +229,20 @@ def mask_kind(n: int) -> np.ndarray:
 
 
 def mask_vech(p: Any, q: Any, n: int) -> Any:
-    """``vech M(p, q)`` (numpy for numbers, CasADi for symbols)."""
+    """``vech M(p, q)`` (numpy for numbers, CasADi for symbols).
+
+    Parameters
+    ----------
+    p, q : float or casadi.SX or casadi.MX
+        The probabilities that player 1, player 2 does not transmit.
+    n : int
+        Dimension of the plant state.
+
+    Returns
+    -------
+    numpy.ndarray or casadi.SX or casadi.MX
+        The ``n(2n+1)`` entries of :func:`mask` in :func:`vech` order.
+    """
     if isinstance(p, (ca.SX, ca.MX)) or isinstance(q, (ca.SX, ca.MX)):
         values = (p, q, p * q)
         return ca.vertcat(*[values[k] for k in mask_kind(n)])
@@ -140,7 +250,24 @@ def mask_vech(p: Any, q: Any, n: int) -> Any:
 
 
 def steady_state_covariance(model: ErrorModel, p: float, q: float) -> np.ndarray:
-    """Σ∞(p, q) by a dense numeric solve (no CasADi); meaningful only where ρ(p, q) < 1."""
+    """Σ∞(p, q) by a dense numeric solve (no CasADi); meaningful only where ρ(p, q) < 1.
+
+    Solves ``(I − diag(vech M) T) vech Σ = vech(M ∘ W)``: outside the
+    admissible set the solve still returns a (meaningless) matrix, so check
+    :func:`~model.spectral_radius` first.
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model.
+    p, q : float
+        The players' probabilities.
+
+    Returns
+    -------
+    numpy.ndarray
+        Σ∞, 2n×2n, symmetric.
+    """
     T = stein_matrix(model)
     m = mask_vech(float(p), float(q), model.n)
     v = np.linalg.solve(np.eye(len(m)) - m[:, None] * T, m * vech(model.W))

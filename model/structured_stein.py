@@ -20,8 +20,8 @@ more of the mask: applied block by block with the diagonal blocks of ``Φ``
 only, ``P(X)_ij = X_ij − M_ij Φ_ii X_ij Φ_jj'``, three n×n Stein–Sylvester
 equations with each block's own weight ``p``, ``pq``, ``q`` where ``S``
 weighs all by ``pq``.  Where one player rarely transmits (``p → 1``, the
-edge of D) ``S`` misses most of that player's block and GMRES needs 40–210
-iterations; the block form, 10–21 (:meth:`model.krylov.Preconditioners.get`
+edge of D) ``S`` misses most of that player's block and GMRES needs many
+iterations with it, the block form far fewer (:meth:`model.krylov.Preconditioners.get`
 says where each serves).  The residual GMRES drives to zero is that of the
 unpreconditioned equation, so the answer's accuracy does not depend on how
 accurately either is applied.
@@ -82,7 +82,8 @@ DECIDE_MAXITER = 120
 #: (where the blocks' coupling through Φ₁₂, Φ₂₁ dominates, near some edges of D, it stalls).
 BLOCK_MAXITER = 60
 #: A solve stopped early at the edge of D (``SolveInfo.at_rounding``) counts as solved up to this
-#: residual: measured against the Kronecker solve, as accurate as double precision allows there.
+#: residual: there the condition number ~ 1/(1 − ρ) leaves no digits for more iterations to gain,
+#: and the answer is as accurate as a dense Kronecker solve in double precision.
 ROUNDING_ACCEPT = 1e-6
 #: A solve whose relative residual ends above this is reported failed (its values NaN).
 GMRES_ACCEPT = 1e-10
@@ -90,9 +91,19 @@ GMRES_ACCEPT = 1e-10
 #: :meth:`StructuredStein.admissible`), and ``g = 1/tr X`` of the edge search carries about this
 #: relative error (the error of ``X`` lies mostly along the Perron part, as ``X`` does).
 SIGN_RTOL = 1e-6
-#: Largest number of GMRES iterations per solve (Krylov vectors kept: N² = 4n² each).  Within
-#: 1e-5 of the edge of D a solve takes 100-250 (formation game, n = 16 and 50).
+#: Largest number of GMRES iterations per solve (Krylov vectors kept: N² = 4n² each, so the cap
+#: bounds the memory too).  Solves close to the edge of D need the most.
 GMRES_MAXITER = 200
+#: Passes of GMRES on the true residual per solve at most (:meth:`StructuredStein.solve`).
+GMRES_PASSES = 4
+#: Up to this n, :meth:`StructuredStein.derivatives` decides admissibility by ρ's dense eigenvalues
+#: before solving; above, by the solve for Σ∞ itself, which then costs less than the eigenvalues
+#: (O(n⁶) for the dense vech operator).
+RHO_FIRST_MAX_N = 4
+#: Points whose Σ∞ and derivatives a :class:`StructuredStein` keeps.
+DERIVATIVE_POINTS_KEPT = 8
+#: Rounding of one application of ``X ↦ Φ X Φ'``, per unit of ``N ‖Φ‖₂² ‖X‖_F`` (a few ulp).
+CONGRUENCE_ROUNDING = 1e-15
 
 
 @dataclass(frozen=True)
@@ -109,6 +120,7 @@ class SolveInfo:
     residual : float
         ``‖C − (I − L)X‖_F / ‖C‖_F``.
     message : str
+        How it ended: the preconditioners used, the iterations and the residual.
     at_rounding : bool
         The solve stopped early under the Stein preconditioner because its true
         residual no longer fell while GMRES's own estimate did, or fell too
@@ -164,7 +176,18 @@ class StructuredStein:
     # ------------------------------------------------------------ the operators
 
     def mask(self, p: float, q: float) -> np.ndarray:
-        """``M(p, q)``: ``p`` on the (1,1) block, ``pq`` off the diagonal, ``q`` on the (2,2) block."""
+        """``M(p, q)``: ``p`` on the (1,1) block, ``pq`` off the diagonal, ``q`` on the (2,2) block.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        numpy.ndarray
+            The mask, N×N.
+        """
         P11, P12, P22 = self._patterns
         return p * P11 + (p * q) * P12 + q * P22
 
@@ -178,18 +201,42 @@ class StructuredStein:
         return P12
 
     def congruence(self, X: np.ndarray) -> np.ndarray:
-        """``Φ X Φ'`` (X of shape (N, N) or (K, N, N))."""
+        """``Φ X Φ'``.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            Of shape (N, N) or a stack (K, N, N).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``Φ X Φ'``, of the shape of ``X``.
+        """
         return self.Phi @ X @ self.PhiT
 
     def stein_inverse(self, c: float, C: np.ndarray) -> np.ndarray:
-        """``X`` with ``X − c Φ X Φ' = C`` (:meth:`model.krylov.Preconditioners.stein_inverse`)."""
+        """``X`` with ``X − c Φ X Φ' = C`` (:meth:`model.krylov.Preconditioners.stein_inverse`).
+
+        Parameters
+        ----------
+        c : float
+            The weight of ``Φ X Φ'``.
+        C : numpy.ndarray
+            Of shape (N, N) or a stack (K, N, N).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``X``, of the shape of ``C``.
+        """
         return self.krylov.stein_inverse(c, C)
 
     # ------------------------------------------------------------ the solve
 
     def _workspace(self, rows: int, stack: int = 1) -> np.ndarray:
         """Rows for the Krylov basis of a stack of ``stack`` right-hand sides, kept between solves
-        (a fresh 16 MB basis per solve costs its page faults)."""
+        (a fresh basis of ``maxiter`` × N² doubles would cost its page faults on every solve)."""
         width = stack * self.N * self.N
         basis = self._basis
         if basis is None or basis.shape[0] < rows or basis.shape[1] < width:
@@ -206,7 +253,7 @@ class StructuredStein:
 
         The residual GMRES drives to zero is that of the unpreconditioned
         equation; the true residual is recomputed after each pass and the solve
-        repeated on it (at most four passes in all) while it falls, so
+        repeated on it (at most :data:`GMRES_PASSES` passes in all) while it falls, so
         an inaccurate preconditioner costs iterations, not digits.
 
         ``C`` may be a stack (K, N, N) of right-hand sides with the same
@@ -214,10 +261,38 @@ class StructuredStein:
         GMRES run on the stack (the derivatives of one order share theirs), and
         the residual reported is the largest relative one.
 
-        Returns the symmetrised solution and how the solve ended; it never
-        loops beyond ``maxiter`` iterations.  Meaningful only where
+        It never loops beyond ``maxiter`` iterations.  Meaningful only where
         ``ρ(p, q) < 1`` (outside ``D`` the equation may still have a
         solution, with no meaning: the callers check ρ).
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        C : numpy.ndarray
+            Right-hand side (N, N), or a stack (K, N, N).
+        rtol : float
+            Target of the relative residual.
+        maxiter : int
+            GMRES iterations at most, over all passes.
+        level : float
+            Solve with ``L / level`` (the level test of an edge of D).
+        preconditioner : {"auto", "stein"}
+            ``"auto"`` starts with the block preconditioner where it serves.
+
+        Returns
+        -------
+        X : numpy.ndarray
+            The symmetrised solution, of the shape of ``C`` (NaN where the
+            right-hand side is not finite).
+        info : SolveInfo
+            How the solve ended.
+
+        Raises
+        ------
+        ValueError
+            ``preconditioner`` is neither ``"auto"`` nor ``"stein"`` (an
+            internal argument, not user input).
         """
         if preconditioner not in ("auto", "stein"):
             raise ValueError(f"preconditioner must be 'auto' or 'stein', got {preconditioner!r}")
@@ -253,7 +328,7 @@ class StructuredStein:
         def relres(R: np.ndarray) -> float:
             return float(np.sqrt(np.einsum("kij,kij->k", R, R)).max())
 
-        for _restart in range(4):
+        for _restart in range(GMRES_PASSES):
             # The block preconditioner gets BLOCK_MAXITER iterations; if they do not reach the
             # target, the solve goes on from there with the Stein preconditioner.
             budget = maxiter - total if kind == "stein" else min(BLOCK_MAXITER, maxiter - total)
@@ -308,7 +383,26 @@ class StructuredStein:
     @single_threaded
     def fixed_point(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
                     maxiter: int = 100_000) -> tuple[np.ndarray, int]:
-        """The plain regular-splitting iteration ``X ← S⁻¹(C + B(ΦXΦ'))`` (for comparison): solution, iterations."""
+        """The plain regular-splitting iteration ``X ← S⁻¹(C + B(ΦXΦ'))``, for comparison with :meth:`solve`.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        C : numpy.ndarray
+            Right-hand side, N×N.
+        rtol : float
+            Stop when a step changes ``X`` by less than this, relative.
+        maxiter : int
+            Iterations at most.
+
+        Returns
+        -------
+        X : numpy.ndarray
+            The last iterate.
+        iterations : int
+            Iterations used (``maxiter`` if it did not converge).
+        """
         M = self.mask(p, q)
         c = p * q
         Bm = M - c
@@ -323,12 +417,31 @@ class StructuredStein:
 
     @single_threaded
     def derivatives(self, p: float, q: float, order: int) -> dict[tuple[int, int], np.ndarray]:
-        """``Σ^(i,j)`` for every ``i + j ≤ order`` (cached per point; the last few points are kept)."""
+        """``Σ^(i,j)`` for every ``i + j ≤ order``, by the implicit function theorem (module docstring).
+
+        The last :data:`DERIVATIVE_POINTS_KEPT` points are kept, so that a
+        higher order at a point reuses its lower ones.  A point outside ``D``,
+        or one that cannot be shown inside, gives NaN matrices and says why in
+        :attr:`last_info`.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        order : int
+            Highest total order ``i + j``.
+
+        Returns
+        -------
+        dict
+            ``(i, j) -> Σ^(i,j)`` (N×N); NaN where a solve failed or the point
+            is not admissible.
+        """
         key = (float(p), float(q))
         have = self._cache.get(key)
         if have is None:
             have = self._cache[key] = {}
-            while len(self._cache) > 8:
+            while len(self._cache) > DERIVATIVE_POINTS_KEPT:
                 self._cache.popitem(last=False)
         else:
             self._cache.move_to_end(key)
@@ -337,10 +450,9 @@ class StructuredStein:
         if (0, 0) not in have:
             M = self.mask(p, q)
             undecided = False
-            if self.n <= 4:
+            if self.n <= RHO_FIRST_MAX_N:
                 inside = self.rho(p, q) < 1.0
             else:
-                # The dense eigenvalues cost more than one solve from n ≈ 5 (136-square at n = 8).
                 # Σ∞ itself usually shows the point inside (M ∘ W ≻ 0, Σ∞ ≻ 0); else the identity test.
                 # Only a proof admits a point: a point whose identity solve does not decide is
                 # refused (at the edge of D, where Σ∞ has no digits left anyway).
@@ -362,7 +474,7 @@ class StructuredStein:
                 for total in range(order + 1):
                     for i in range(total + 1):
                         have.setdefault((total - i, i), nan)
-                # ρ's value where it is cheap (dense up to n = 8, or known): Arnoldi costs ten solves.
+                # ρ's value where it is cheap (dense up to n = 8, or known): Arnoldi costs many solves.
                 known = self.perron.known(p, q)
                 if known is None and self.n <= DENSE_RHO_MAX_N:
                     known = self.rho(p, q)
@@ -414,7 +526,20 @@ class StructuredStein:
 
     @single_threaded
     def rho(self, p: float, q: float, tol: float = RHO_TOL) -> float:
-        """``ρ(p, q)``, the spectral radius of ``L`` (:meth:`model.perron.PerronRoot.rho`)."""
+        """``ρ(p, q)``, the spectral radius of ``L`` (:meth:`model.perron.PerronRoot.rho`).
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        tol : float
+            Relative accuracy asked of ARPACK (above n = 8).
+
+        Returns
+        -------
+        float
+            ``ρ(p, q)``.
+        """
         return self.perron.rho(p, q, self.mask(p, q), tol)
 
     def _identity_solve(self, p: float, q: float, level: float, maxiter: int) -> tuple[np.ndarray, bool, bool]:
@@ -444,6 +569,22 @@ class StructuredStein:
         ``nan`` when the verdict is no).  With ``level = r`` the same test on
         ``L/r`` decides ``ρ < r``.  A solve that does not get its residual below
         that level within ``maxiter`` iterations gives no.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        level : float
+            Decide ``ρ < level``.
+        maxiter : int
+            GMRES iterations of the identity solve at most.
+
+        Returns
+        -------
+        inside : bool
+            Whether ``ρ(p, q) < level`` is proved.
+        bound : float
+            The estimate ``level (1 − 1/‖X‖_∞)``; ``nan`` when not inside.
         """
         X, inside, _ = self._identity_solve(p, q, level, maxiter)
         if not inside:
@@ -461,6 +602,22 @@ class StructuredStein:
         the edge in a few solves where bisection of the verdict needs one per
         bit.  ``g`` is ``nan``, and the verdict no, when the solve's residual
         does not decide (edges move inwards, never out).
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        level : float
+            Decide ``ρ < level``.
+        maxiter : int
+            GMRES iterations of the identity solve at most.
+
+        Returns
+        -------
+        inside : bool
+            Whether ``ρ(p, q) < level`` is proved.
+        g : float
+            ``1/tr X``; ``nan`` when the residual does not decide.
         """
         X, inside, decided = self._identity_solve(p, q, level, maxiter)
         if not decided:
@@ -471,7 +628,7 @@ class StructuredStein:
     def _slack(self, X: np.ndarray, residual_norm: float) -> float:
         """A bound on ``‖R‖₂`` for the residual ``R = C − (X − L(X))`` of ``X``: twice its computed
         Frobenius norm plus the rounding of computing ``L(X)``."""
-        return 2.0 * residual_norm + 1e-15 * self.N * self._phi_norm2 * float(np.linalg.norm(X))
+        return 2.0 * residual_norm + CONGRUENCE_ROUNDING * self.N * self._phi_norm2 * float(np.linalg.norm(X))
 
     def _proves(self, C: np.ndarray, X: np.ndarray, slack: float) -> bool:
         """``X ≻ 0`` and ``C − slack·I ≻ 0`` (Cholesky): then ``X − L(X) ≻ 0`` and ``ρ < 1``.
@@ -498,8 +655,20 @@ class StructuredStein:
         """
         return info.success and self._proves(C, X, self._slack(X, info.residual * float(np.linalg.norm(C))))
 
+
 def structured_stein(model: ErrorModel) -> StructuredStein:
-    """The :class:`StructuredStein` of an error model, built once and kept on it."""
+    """The :class:`StructuredStein` of an error model, built once and kept on it.
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model.
+
+    Returns
+    -------
+    StructuredStein
+        The solver for ``model``'s ``Φ`` and ``W``.
+    """
     s = model.__dict__.get("_structured_stein")
     if s is None:
         s = StructuredStein(model.Phi, model.W)

@@ -21,22 +21,56 @@ import numpy as np
 
 from .formatting import format_list, format_matrix
 from .game import Game
-from .riccati import GARE_RTOL, SaddlePoint, saddle_point, weight_difference
+from .riccati import GARE_RTOL, P_COND_MAX, PSD_RTOL, SaddlePoint, saddle_point, weight_difference
 from .riccati import scaled_norm as norm
 
 __all__ = ["Check", "WellPosednessReport", "thm2_solutions", "well_posedness"]
 
+#: Singular values below this fraction of a PBH matrix's norm count as zero (rank deficiency).
+RANK_RTOL = 1e-9
+#: A mode of ``A`` whose real part is above ``−this · ‖A‖`` counts as not stable (it must be controllable).
+MARGINAL_RTOL = 1e-12
+#: Condition number of the Hamiltonian's eigenvectors (or of the basis ``V1`` of a subspace) above
+#: which they are not trusted: the Hamiltonian is treated as defective, the subspace skipped.
+EIGENVECTOR_COND_MAX = 1e10
+#: A candidate ``X`` of Thm 2's equation is a real solution when its imaginary part and its
+#: residual are below this, relative to its size and to the size of the equation's terms.
+THM2_RTOL = 1e-7
+#: Two solutions within this (relative) are the same one.
+SAME_SOLUTION_RTOL = 1e-8
+#: Eigenvalues within this of their conjugates (relative to the Hamiltonian's size) close a subset
+#: under conjugation.
+CONJUGATE_RTOL = 1e-9
+
 
 @dataclass(frozen=True)
 class Check:
-    """One named assumption of the theory, with its verdict."""
+    """One named assumption of the theory, with its verdict.
+
+    Attributes
+    ----------
+    name : str
+        The check's name (see :func:`well_posedness`).
+    passed : bool
+        Whether the game meets it.
+    detail : str
+        What was found (eigenvalues, residual, condition number).
+    severity : {"error", "warning"}
+        ``"error"``: the theory needs it; ``"warning"``: reported only.
+    """
 
     name: str
     passed: bool
     detail: str
-    severity: str = "error"  # "error": the theory needs it; "warning": reported only
+    severity: str = "error"
 
     def to_dict(self) -> dict[str, Any]:
+        """The verdict, severity and detail (the name is the key of the report's dictionary).
+
+        Returns
+        -------
+        dict
+        """
         return {"passed": self.passed, "severity": self.severity, "detail": self.detail}
 
 
@@ -46,7 +80,14 @@ class WellPosednessReport:
 
     ``ok`` is true when every check of severity ``"error"`` passes; failed
     ``"warning"`` checks (Thm 2's hypothesis, which both paper examples fail)
-    are listed in ``warnings``.
+    are listed in ``warnings``.  ``report[name]`` is the check of that name.
+
+    Attributes
+    ----------
+    checks : tuple of Check
+        Every check, in the order :func:`well_posedness` runs them.
+    saddle : SaddlePoint
+        The saddle point the checks are about.
     """
 
     checks: tuple[Check, ...]
@@ -54,10 +95,12 @@ class WellPosednessReport:
 
     @property
     def ok(self) -> bool:
+        """Whether every check of severity ``"error"`` passes."""
         return all(c.passed for c in self.checks if c.severity == "error")
 
     @property
     def warnings(self) -> tuple[Check, ...]:
+        """The failed checks of severity ``"warning"``."""
         return tuple(c for c in self.checks if not c.passed and c.severity == "warning")
 
     def __getitem__(self, name: str) -> Check:
@@ -67,6 +110,15 @@ class WellPosednessReport:
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, Any]:
+        """The saddle point and every check, as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``ok``, the saddle point's matrices as nested lists, ``checks``
+            (name → passed), ``details`` (name → :meth:`Check.to_dict`) and
+            the names of the failed ``warnings``.
+        """
         s = self.saddle
         return {
             "ok": self.ok,
@@ -92,7 +144,12 @@ class WellPosednessReport:
         return verdict
 
     def format_checks(self) -> str:
-        """One line a check: ``[pass]``, ``[WARN]`` or ``[FAIL]``, its name and detail."""
+        """One line a check: ``[pass]``, ``[WARN]`` or ``[FAIL]``, its name and detail.
+
+        Returns
+        -------
+        str
+        """
         lines = []
         for c in self.checks:
             mark = "pass" if c.passed else ("WARN" if c.severity == "warning" else "FAIL")
@@ -100,7 +157,12 @@ class WellPosednessReport:
         return "\n".join(lines)
 
     def format(self) -> str:
-        """The saddle point (``P``, ``J*``, gains), every check and the verdict, as text."""
+        """The saddle point (``P``, ``J*``, gains), every check and the verdict, as text.
+
+        Returns
+        -------
+        str
+        """
         s = self.saddle
         return "\n".join([
             "P (GARE solution):", format_matrix(s.P),
@@ -119,7 +181,7 @@ def _unit(M: np.ndarray) -> np.ndarray:
 
 
 def _rank_deficient(M: np.ndarray, n: int) -> bool:
-    return np.linalg.matrix_rank(M, tol=1e-9 * (norm(M) or 1.0)) < n
+    return np.linalg.matrix_rank(M, tol=RANK_RTOL * (norm(M) or 1.0)) < n
 
 
 def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
@@ -128,7 +190,7 @@ def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
     n = A.shape[0]
     bad = []
     for lam in np.linalg.eigvals(A):
-        if lam.real >= -1e-12 * (norm(A) or 1.0) and _rank_deficient(
+        if lam.real >= -MARGINAL_RTOL * (norm(A) or 1.0) and _rank_deficient(
                 np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n):
             bad.append(lam)
     if bad:
@@ -158,16 +220,38 @@ def _fmt_eigs(vals) -> str:
 def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray], bool]:
     """All real symmetric solutions X of ``A'X + XA + Q + X B2R2⁻¹B2' X = 0``.
 
-    Returns ``(solutions, complete)``: solutions are built from the n-dimensional
-    invariant subspaces of the Hamiltonian ``[[A, S], [-Q, -A']]``; ``complete``
-    is false when the enumeration was cut at ``max_subsets`` or the Hamiltonian
-    is defective (then some solutions may be missing).
+    The solutions are built from the n-dimensional invariant subspaces of
+    the Hamiltonian ``[[A, S], [-Q, -A']]``, ``S = B2 R2⁻¹ B2'``, one subset
+    of its eigenvalues at a time.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    max_subsets : int
+        Subsets of eigenvalues tried at most (there are ``C(2n, n)``).
+
+    Returns
+    -------
+    solutions : list of numpy.ndarray
+        The distinct real symmetric solutions found.
+    complete : bool
+        False when the enumeration was cut at ``max_subsets`` or the
+        Hamiltonian is defective (then some solutions may be missing).
+
+    Examples
+    --------
+    >>> from model import load_game
+    >>> from model.wellposedness import thm2_solutions
+    >>> sols, complete = thm2_solutions(load_game("examples/scalar.toml"))
+    >>> sorted(round(float(X[0, 0]), 6) for X in sols), complete
+    ([-4.0, -2.0], True)
     """
     A, Q, n = game.A, game.Q, game.n
     S = game.B2 @ np.linalg.solve(game.R2, game.B2.T)
     H = np.block([[A, S], [-Q, -A.T]])
     vals, vecs = np.linalg.eig(H)
-    complete = np.linalg.cond(vecs) < 1e10
+    complete = np.linalg.cond(vecs) < EIGENVECTOR_COND_MAX
     sols: list[np.ndarray] = []
     scale = max(norm(A), norm(Q), norm(S)) or 1.0
     for count, idx in enumerate(itertools.combinations(range(2 * n), n)):
@@ -176,21 +260,21 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
             break
         chosen = vals[list(idx)]
         # A real solution needs a conjugation-closed set of eigenvalues.
-        if not np.allclose(np.sort_complex(chosen), np.sort_complex(chosen.conj()), atol=1e-9 * scale):
+        if not np.allclose(np.sort_complex(chosen), np.sort_complex(chosen.conj()), atol=CONJUGATE_RTOL * scale):
             continue
         V = vecs[:, list(idx)]
         V1, V2 = V[:n], V[n:]
-        if np.linalg.cond(V1) > 1e10:
+        if np.linalg.cond(V1) > EIGENVECTOR_COND_MAX:
             continue
         X = V2 @ np.linalg.inv(V1)
-        if np.max(np.abs(X.imag)) > 1e-7 * max(1.0, np.max(np.abs(X.real))):
+        if np.max(np.abs(X.imag)) > THM2_RTOL * max(1.0, np.max(np.abs(X.real))):
             continue
         X = X.real
         X = 0.5 * (X + X.T)
         res = A.T @ X + X @ A + Q + X @ S @ X
-        if norm(res) > 1e-7 * max(scale, norm(X) * norm(X) * norm(S)):
+        if norm(res) > THM2_RTOL * max(scale, norm(X) * norm(X) * norm(S)):
             continue
-        if not any(np.allclose(X, Y, atol=1e-8 * (norm(Y) or 1.0)) for Y in sols):
+        if not any(np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols):
             sols.append(X)
     return sols, bool(complete)
 
@@ -203,6 +287,16 @@ def well_posedness(game: Game) -> WellPosednessReport:
     ``P_invertible``, ``A_tilde_hurwitz``, and ``thm2_hypothesis`` (a
     negative semidefinite ``P̃11``; severity ``"warning"``, because both of the
     paper's examples fail it).
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+
+    Returns
+    -------
+    WellPosednessReport
+        Every check, and the saddle point.
 
     Raises
     ------
@@ -223,15 +317,15 @@ def well_posedness(game: Game) -> WellPosednessReport:
         f"relative residual {s.gare_residual:.3g} (tolerance {GARE_RTOL:g})",
     ))
     eig_p = np.linalg.eigvalsh(s.P)
-    checks.append(Check("gare_psd", bool(eig_p.min() >= -1e-9 * max(1.0, eig_p.max())),
+    checks.append(Check("gare_psd", bool(eig_p.min() >= -PSD_RTOL * max(1.0, eig_p.max())),
                         f"eigenvalues of P: {_fmt_eigs(eig_p)}"))
     cl = np.linalg.eigvals(game.A - weight_difference(game) @ s.P)
     checks.append(Check("gare_stabilising", bool(cl.real.max() < 0),
                         f"eigenvalues of A - (B1R1^-1B1' - B2R2^-1B2')P: {_fmt_eigs(cl)}"))
     cond = float(np.linalg.cond(s.P))
-    checks.append(Check("P_invertible", bool(cond < 1e12), f"condition number of P: {cond:.6g}"))
+    checks.append(Check("P_invertible", bool(cond < P_COND_MAX), f"condition number of P: {cond:.6g}"))
     sols, complete = thm2_solutions(game)
-    psd = [X for X in sols if np.linalg.eigvalsh(X).min() >= -1e-9 * max(1.0, np.abs(X).max())]
+    psd = [X for X in sols if np.linalg.eigvalsh(X).min() >= -PSD_RTOL * max(1.0, np.abs(X).max())]
     if psd:
         detail = (f"P11~ = -X with X >= 0 solving A'X + XA + Q + X B2R2^-1B2' X = 0 exists "
                   f"(eigenvalues of X: {_fmt_eigs(np.linalg.eigvalsh(psd[0]))})")

@@ -24,8 +24,9 @@ MAX_MEMORY = 2 * 2**30
 #: Largest estimated floating-point work of one evaluation of Σ∞ and its first and
 #: second derivatives (about a second at a few GFlop/s).
 MAX_FLOPS = 2e10
-#: Largest estimated number of instructions of a scalar (SX) cost graph (building
-#: one takes about 1.5 µs an instruction, evaluating it about 1 ns).
+#: Largest estimated number of instructions of a scalar (SX) cost graph: the limit bounds the
+#: time to build it, which grows with its instructions and costs far more per instruction
+#: than an evaluation does.
 MAX_INSTRUCTIONS = 3e7
 
 
@@ -50,7 +51,14 @@ class SizeEstimate:
     instructions: float
 
     def excess(self) -> str | None:
-        """Which limit the estimate exceeds, as text; ``None`` if it fits."""
+        """Which limit the estimate exceeds, as text; ``None`` if it fits.
+
+        Returns
+        -------
+        str or None
+            The first limit exceeded (memory, then work, then graph size) with
+            the estimate and the limit, e.g. ``"about 3 GiB of memory (limit 2 GiB)"``.
+        """
         if self.memory > MAX_MEMORY:
             return f"about {self.memory / 2**30:.3g} GiB of memory (limit {MAX_MEMORY / 2**30:.3g} GiB)"
         if self.flops > MAX_FLOPS:
@@ -78,16 +86,61 @@ class SigmaBackend(ABC):
 
     @abstractmethod
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
-        """Return the symbolic 2n×2n matrix Σ∞(p, q) (``p``, ``q`` and the result of type :attr:`symbol`)."""
+        """Return the symbolic 2n×2n matrix Σ∞(p, q).
+
+        Parameters
+        ----------
+        model : ErrorModel
+            The discretised error model.
+        p, q : casadi.SX or casadi.MX
+            Symbolic probabilities, of type :attr:`symbol`.
+
+        Returns
+        -------
+        casadi.SX or casadi.MX
+            Σ∞(p, q), of type :attr:`symbol`.
+        """
 
     @abstractmethod
     def estimate(self, n: int) -> SizeEstimate:
-        """What building and evaluating this backend for a game of size ``n`` would need."""
+        """What building and evaluating this backend for a game of size ``n`` would need.
+
+        Parameters
+        ----------
+        n : int
+            Dimension of the plant state.
+
+        Returns
+        -------
+        SizeEstimate
+            Computed from ``n`` alone, before anything is built.
+        """
 
     def bound(self, model: ErrorModel, p: float, q: float, rho: float) -> float | None:
-        """Bound on ``‖Σ∞ − built graph‖_F`` at ``(p, q)``; ``None`` if exact."""
+        """Bound on ``‖Σ∞ − built graph‖_F`` at ``(p, q)``; ``None`` if exact.
+
+        Parameters
+        ----------
+        model : ErrorModel
+            The discretised error model.
+        p, q : float
+            The point.
+        rho : float
+            ``ρ(p, q)``, already computed by the caller.
+
+        Returns
+        -------
+        float or None
+            The bound (``None`` for a backend exact up to rounding).
+        """
         return None
 
     def label(self) -> str:
-        """``"exact"`` or ``"truncated(t_p=400)"`` (:func:`model.formatting.backend_label`)."""
+        """The backend's name, with its ``t_p`` if it has one (:func:`model.formatting.backend_label`).
+
+        Returns
+        -------
+        str
+            ``"exact"`` or ``"truncated(t_p=400)"``, say.
+        """
         return backend_label(self.name, self.truncation)

@@ -34,22 +34,30 @@ SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {
 if tuple(SIGMA_BACKENDS) != SIGMA_NAMES:
     raise ImportError(f"model.names.SIGMA_NAMES {SIGMA_NAMES} does not list the registered backends "
                       f"{tuple(SIGMA_BACKENDS)}")
-#: Largest n for which ``"auto"`` takes the exact backend.  Measured (2 shared cores) with the
-#: block-preconditioned structured solver: certified solves exact / structured 0.12 / 0.36 s at
-#: n = 5 and 0.27–0.34 / 0.53–0.58 s at n = 6 (random games), 0.92–1.25 / 0.41–0.74 s at n = 7
-#: and 0.99–1.37 / 0.49–0.71 s at n = 8 (formation and random games), same equilibria; one
-#: J1 + ∇J1 0.11 / 0.7 ms at n = 5 (the structured solver's Python GMRES has a fixed cost).
+#: Largest n for which ``"auto"`` takes the exact backend.  Both give the same equilibria; up to
+#: here the LU node's O(n⁶) factorisation costs less than the structured solver's fixed cost per
+#: solve (its GMRES loop runs in Python), above it the structured solver's O(n³) per iteration wins.
 AUTO_EXACT_MAX_N = 6
 #: Largest n for which ``"auto"`` takes the refined symbolic solve (``"exact-symbolic"``): its
-#: scalar graph is small there (n = 2: about 3000 instructions), the paper's examples solve
-#: 15–30 % faster on it than on the LU node's MX graph, and it is as accurate (see
-#: :class:`~model.sigma.exact.SymbolicExactSigma`); at n = 4 its solve already takes seconds.
+#: scalar graph is small there and evaluates faster than the LU node's MX graph, as accurately
+#: (see :class:`~model.sigma.exact.SymbolicExactSigma`); it grows as about n⁶, so the advantage
+#: is soon lost and its build time with it (the LU node takes over above this n).
 AUTO_SYMBOLIC_MAX_N = 2
 
 
 def choose_sigma(n: int) -> str:
     """The backend ``sigma="auto"`` takes for a game of size ``n``: the refined symbolic solve for the
     smallest games, the LU node while small, then structured.
+
+    Parameters
+    ----------
+    n : int
+        Dimension of the plant state.
+
+    Returns
+    -------
+    str
+        A key of :data:`SIGMA_BACKENDS` whose size estimate fits the game.
 
     Raises
     ------
@@ -68,7 +76,36 @@ def choose_sigma(n: int) -> str:
 
 
 def resolve_sigma(sigma: Any, n: int, truncation: Any = None) -> str:
-    """A concrete backend name: ``sigma`` itself, or :func:`choose_sigma` for ``"auto"``/``None``."""
+    """A concrete backend name: ``sigma`` itself, or :func:`choose_sigma` for ``"auto"``/``None``.
+
+    Parameters
+    ----------
+    sigma : str or None
+        A name of :data:`SIGMA_CHOICES`, or ``None`` for ``"auto"``.
+    n : int
+        Dimension of the plant state (for ``"auto"``).
+    truncation : int, optional
+        ``t_p``, accepted only with ``sigma="truncated"``.
+
+    Returns
+    -------
+    str
+        A key of :data:`SIGMA_BACKENDS`.
+
+    Raises
+    ------
+    OptionError
+        Unknown ``sigma``, or a ``truncation`` with a backend other than
+        ``"truncated"`` (including ``"auto"``), or an invalid ``truncation``.
+    ProblemSizeError
+        With ``"auto"``, no backend fits the game.
+
+    Examples
+    --------
+    >>> from model.sigma import resolve_sigma
+    >>> resolve_sigma("auto", 1), resolve_sigma("auto", 4), resolve_sigma("auto", 12)
+    ('exact-symbolic', 'exact', 'structured')
+    """
     if sigma is None or (isinstance(sigma, str) and sigma == AUTO):
         if truncation is not None:
             raise OptionError(f"truncation applies only to sigma='truncated', got truncation={truncation!r} "
@@ -80,6 +117,13 @@ def resolve_sigma(sigma: Any, n: int, truncation: Any = None) -> str:
 
 def check_size(backend: SigmaBackend, n: int) -> None:
     """Refuse, before anything is built, a game too large for ``backend``.
+
+    Parameters
+    ----------
+    backend : SigmaBackend
+        The backend asked for.
+    n : int
+        Dimension of the plant state.
 
     Raises
     ------
@@ -98,7 +142,27 @@ def check_size(backend: SigmaBackend, n: int) -> None:
 
 def size_refusal(sigma: str, n: int, truncation: Any = None) -> str | None:
     """The size guard's one-line reason if backend ``sigma`` does not fit a game of size ``n``, else
-    ``None`` (for callers that skip such a backend instead of failing)."""
+    ``None`` (for callers that skip such a backend instead of failing).
+
+    Parameters
+    ----------
+    sigma : str
+        A key of :data:`SIGMA_BACKENDS`.
+    n : int
+        Dimension of the plant state.
+    truncation : int, optional
+        ``t_p`` for ``"truncated"``.
+
+    Returns
+    -------
+    str or None
+        The message :func:`check_size` would raise, or ``None`` if the backend fits.
+
+    Raises
+    ------
+    OptionError
+        Unknown ``sigma`` or invalid ``truncation`` (from :func:`make_sigma_backend`).
+    """
     try:
         check_size(make_sigma_backend(sigma, truncation), n)
     except ProblemSizeError as exc:
@@ -111,9 +175,16 @@ def make_sigma_backend(name: Any, truncation: Any = None) -> SigmaBackend:
 
     Parameters
     ----------
-    name : {"exact", "structured", "truncated"}
+    name : {"exact", "exact-symbolic", "structured", "truncated"}
+        A key of :data:`SIGMA_BACKENDS` (``"auto"`` is resolved first by
+        :func:`resolve_sigma`).
     truncation : int, optional
         ``t_p`` for ``"truncated"`` (default 400); not accepted for the others.
+
+    Returns
+    -------
+    SigmaBackend
+        A new instance of the backend.
 
     Raises
     ------
@@ -143,5 +214,23 @@ def make_sigma_backend(name: Any, truncation: Any = None) -> SigmaBackend:
 
 
 def resolve_truncation(sigma: Any, truncation: Any) -> int | None:
-    """Validate a backend choice and return its canonical ``t_p`` (``None`` when exact)."""
+    """Validate a backend choice and return its canonical ``t_p`` (``None`` when exact).
+
+    Parameters
+    ----------
+    sigma : str
+        A key of :data:`SIGMA_BACKENDS`.
+    truncation : int or None
+        ``t_p`` as given (``None``: the default for ``"truncated"``).
+
+    Returns
+    -------
+    int or None
+        ``t_p`` of the truncated backend, ``None`` for the others.
+
+    Raises
+    ------
+    OptionError
+        As :func:`make_sigma_backend`.
+    """
     return make_sigma_backend(sigma, truncation).truncation

@@ -29,6 +29,17 @@ from .base import SigmaBackend, SizeEstimate
 
 __all__ = ["SigmaDerivatives", "StructuredSigma", "sigma_function"]
 
+#: The size guard's estimate for the structured backend (an estimate, not a measurement):
+#: N×N matrices kept besides the Krylov basis (eigenbases, the derivative cache) ...
+ESTIMATE_MATRICES = 60
+#: ... floating-point work of one GMRES iteration, per N³ (the preconditioner's and L's products,
+#: with margin) ...
+ESTIMATE_FLOPS_PER_ITERATION_N3 = 36
+#: ... GMRES iterations per solve ...
+ESTIMATE_ITERATIONS = 50
+#: ... and solves for Σ∞ with its first and second derivatives.
+ESTIMATE_SOLVES = 6
+
 
 class SigmaDerivatives(ca.Callback):
     """``(p, q) -> (Σ^(k,0), Σ^(k−1,1), ..., Σ^(0,k))``: every derivative of order ``k``.
@@ -40,6 +51,7 @@ class SigmaDerivatives(ca.Callback):
         pointers to them; a Callback collected by Python would leave a
         dangling one).
     order : int
+        The order ``k`` of the derivatives returned (0: Σ∞ itself).
     """
 
     def __init__(self, family: _Family, order: int) -> None:
@@ -50,37 +62,133 @@ class SigmaDerivatives(ca.Callback):
         self.construct(f"{family.name}_d{order}", {"enable_fd": False})
 
     def get_n_in(self) -> int:
+        """CasADi's query: the number of inputs.
+
+        Returns
+        -------
+        int
+            2: ``p`` and ``q``.
+        """
         return 2
 
     def get_n_out(self) -> int:
+        """CasADi's query: the number of outputs.
+
+        Returns
+        -------
+        int
+            ``order + 1``, one derivative ``Σ^(k−i, i)`` each.
+        """
         return self.order + 1
 
     def get_name_in(self, i: int) -> str:
+        """CasADi's query: the name of input ``i``.
+
+        Parameters
+        ----------
+        i : int
+            The input's index.
+
+        Returns
+        -------
+        str
+            ``"p"`` or ``"q"``.
+        """
         return ("p", "q")[i]
 
     def get_name_out(self, i: int) -> str:
+        """CasADi's query: the name of output ``i``.
+
+        Parameters
+        ----------
+        i : int
+            The output's index.
+
+        Returns
+        -------
+        str
+            ``"Sigma"`` at order 0, else ``"Sigma_p{k−i}_q{i}"``.
+        """
         k = self.order
         return "Sigma" if k == 0 else f"Sigma_p{k - i}_q{i}"
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        """CasADi's query: the sparsity of input ``i``.
+
+        Parameters
+        ----------
+        i : int
+            The input's index.
+
+        Returns
+        -------
+        casadi.Sparsity
+            Dense 1×1 (a scalar).
+        """
         return ca.Sparsity.dense(1, 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        """CasADi's query: the sparsity of output ``i``.
+
+        Parameters
+        ----------
+        i : int
+            The output's index.
+
+        Returns
+        -------
+        casadi.Sparsity
+            Dense N×N.
+        """
         return ca.Sparsity.dense(self.N, self.N)
 
     def eval(self, args: list[ca.DM]) -> list[ca.DM]:
-        # Only for a direct ``cb.eval([...])``: every call through CasADi goes to eval_buffer.
+        """The derivatives at ``(p, q)`` as DMs, for a direct ``cb.eval([p, q])``.
+
+        Every call through CasADi goes to :meth:`eval_buffer` instead.
+
+        Parameters
+        ----------
+        args : list of casadi.DM
+            ``[p, q]``.
+
+        Returns
+        -------
+        list of casadi.DM
+            ``Σ^(k, 0), ..., Σ^(0, k)`` (NaN where the point is not admissible).
+        """
         p, q = float(args[0]), float(args[1])
         k = self.order
         d = self.family.solver.derivatives(p, q, k)
         return [ca.DM(d[(k - i, i)]) for i in range(k + 1)]
 
     def has_eval_buffer(self) -> bool:
+        """CasADi's query: whether :meth:`eval_buffer` is implemented.
+
+        Returns
+        -------
+        bool
+            True.
+        """
         return True
 
     def eval_buffer(self, arg: list[memoryview], res: list[memoryview | None]) -> int:
-        # Buffers, not DM: a DM built from an array costs more than a small solve step.  CasADi
-        # passes None for an output no one reads; its buffers are column-major.
+        """Evaluate into CasADi's buffers (column-major; ``None`` for an output no one reads).
+
+        Buffers, not DMs: a DM built from an array costs more than a small solve step.
+
+        Parameters
+        ----------
+        arg : list of memoryview
+            ``p`` and ``q``.
+        res : list of memoryview or None
+            The outputs' buffers.
+
+        Returns
+        -------
+        int
+            0 (success: failures are NaN values, which the callers check).
+        """
         p = float(np.frombuffer(arg[0], dtype=float)[0])
         q = float(np.frombuffer(arg[1], dtype=float)[0])
         k = self.order
@@ -91,9 +199,33 @@ class SigmaDerivatives(ca.Callback):
         return 0
 
     def has_jacobian(self) -> bool:
+        """CasADi's query: whether :meth:`get_jacobian` is implemented.
+
+        Returns
+        -------
+        bool
+            True.
+        """
         return True
 
     def get_jacobian(self, name: str, inames: list[str], onames: list[str], opts: dict[str, Any]) -> ca.Function:
+        """CasADi's request for the Jacobian: the Callback of the next order, outputs rearranged.
+
+        Parameters
+        ----------
+        name : str
+            The Function's name.
+        inames, onames : list of str
+            The names CasADi gives its inputs (``p``, ``q``, the nominal
+            outputs) and outputs.
+        opts : dict
+            Options of the Function.
+
+        Returns
+        -------
+        casadi.Function
+            ``(p, q, outputs...) -> (∂out_i/∂p, ∂out_i/∂q for each i)``.
+        """
         k = self.order
         nxt = self.family.callback(k + 1)
         p, q = ca.MX.sym("p"), ca.MX.sym("q")
@@ -124,7 +256,18 @@ class _Family:
 
 
 def sigma_function(model: ErrorModel) -> SigmaDerivatives:
-    """The Callback ``(p, q) -> Σ∞`` of an error model (built once, kept on the model with its family)."""
+    """The Callback ``(p, q) -> Σ∞`` of an error model (built once, kept on the model with its family).
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model.
+
+    Returns
+    -------
+    SigmaDerivatives
+        The order-0 Callback; its Jacobian is the order-1 one, and so on.
+    """
     fam = model.__dict__.get("_structured_family")
     if fam is None:
         fam = _Family(structured_stein(model), "Sigma_structured")
@@ -140,14 +283,39 @@ class StructuredSigma(SigmaBackend):
     symbol: ClassVar[type] = ca.MX
 
     def estimate(self, n: int) -> SizeEstimate:
-        # The Krylov basis (GMRES_MAXITER + 1 vectors of the widest stack, the three second
-        # derivatives: 3 N² each), the eigenbases and the derivative cache (~60 N×N); per GMRES
-        # iteration the preconditioner's and L's products (~36 N³ with margin), ~50 iterations
-        # per solve, 6 solves for Σ∞ and its first and second derivatives (the estimate the size
-        # guard compares, not a measurement).
+        """:meth:`SigmaBackend.estimate`: the Krylov basis and a few N×N matrices; O(N³) per iteration.
+
+        Parameters
+        ----------
+        n : int
+            Dimension of the plant state.
+
+        Returns
+        -------
+        SizeEstimate
+            Memory of the Krylov basis (``GMRES_MAXITER + 1`` vectors of the
+            widest stack, the three second derivatives: ``3 N²`` each) and
+            :data:`ESTIMATE_MATRICES` more; work of :data:`ESTIMATE_SOLVES`
+            solves of :data:`ESTIMATE_ITERATIONS` iterations.
+        """
         N = 2.0 * n
-        return SizeEstimate(memory=8.0 * N * N * (3 * (GMRES_MAXITER + 1) + 60), flops=6 * 50 * 36 * N**3,
+        return SizeEstimate(memory=8.0 * N * N * (3 * (GMRES_MAXITER + 1) + ESTIMATE_MATRICES),
+                            flops=ESTIMATE_SOLVES * ESTIMATE_ITERATIONS * ESTIMATE_FLOPS_PER_ITERATION_N3 * N**3,
                             instructions=0.0)
 
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
+        """:meth:`SigmaBackend.build`: the Callback node of :func:`sigma_function`.
+
+        Parameters
+        ----------
+        model : ErrorModel
+            The discretised error model.
+        p, q : casadi.MX
+            Symbolic probabilities.
+
+        Returns
+        -------
+        casadi.MX
+            Σ∞(p, q), 2n×2n.
+        """
         return sigma_function(model)(p, q)

@@ -17,9 +17,24 @@ from .base import SigmaBackend, SizeEstimate
 
 __all__ = ["DEFAULT_TRUNCATION", "MAX_TRUNCATION", "TruncatedSigma"]
 
+#: Instructions of the six cost Functions (J1, J2, their gradients and Hessians) per term and
+#: ``k²`` (``k = N(N+1)/2``): each term multiplies the dense k×k operator T into the last one,
+#: 2k² instructions for Σ^(t_p) itself (calibrated to built graphs).
+INSTRUCTIONS_PER_TERM_K2 = 47.0
+#: Peak memory of building the six cost Functions and one evaluation of each, bytes per term and
+#: ``k²`` (calibrated to measured peaks, rounded up).
+BYTES_PER_TERM_K2 = 2800.0
+
 
 class TruncatedSigma(SigmaBackend):
-    """The paper's truncated Neumann series ``Σ_{j=0..t_p} L^j(M ∘ W)``."""
+    """The paper's truncated Neumann series ``Σ_{j=0..t_p} L^j(M ∘ W)``.
+
+    Parameters
+    ----------
+    truncation : int
+        ``t_p``, the number of terms after the first (checked by
+        :func:`model.sigma.resolve_truncation`).
+    """
 
     name = "truncated"
 
@@ -27,17 +42,38 @@ class TruncatedSigma(SigmaBackend):
         self.truncation = truncation
 
     def estimate(self, n: int) -> SizeEstimate:
-        # Each term multiplies the dense k×k operator T into the last one: 2k² instructions for
-        # Σ^(t_p); the six cost Functions (J1, J2, their gradients and Hessians) hold about 47 t_p k²
-        # together (scalar example, t_p = 400: 168 860).  Peak memory of building them and one
-        # evaluation of each, measured: 342 MiB at n = 3, 952 MiB at n = 4 (t_p = 400), 245 MiB at
-        # n = 4 (t_p = 100), 3.3 and 6.5 GB at n = 5 and 6: 1900-2700 bytes per t_p k².
+        """:meth:`SigmaBackend.estimate`: the graph and the memory grow as ``t_p k²``, ``k = N(N+1)/2``.
+
+        Parameters
+        ----------
+        n : int
+            Dimension of the plant state.
+
+        Returns
+        -------
+        SizeEstimate
+            From :data:`INSTRUCTIONS_PER_TERM_K2` and :data:`BYTES_PER_TERM_K2`.
+        """
         k = n * (2 * n + 1)
-        instructions = 47.0 * self.truncation * k * k
-        return SizeEstimate(memory=2800.0 * self.truncation * k * k, flops=instructions,
+        instructions = INSTRUCTIONS_PER_TERM_K2 * self.truncation * k * k
+        return SizeEstimate(memory=BYTES_PER_TERM_K2 * self.truncation * k * k, flops=instructions,
                             instructions=instructions)
 
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
+        """:meth:`SigmaBackend.build`: the series unrolled term by term.
+
+        Parameters
+        ----------
+        model : ErrorModel
+            The discretised error model.
+        p, q : casadi.SX
+            Symbolic probabilities.
+
+        Returns
+        -------
+        casadi.SX
+            Σ^(t_p)(p, q), 2n×2n.
+        """
         T = ca.DM(stein_matrix(model))
         m = mask_vech(p, q, model.n)
         y = m * ca.DM(vech(model.W))
@@ -48,4 +84,20 @@ class TruncatedSigma(SigmaBackend):
         return unvech_sx(total, 2 * model.n)
 
     def bound(self, model: ErrorModel, p: float, q: float, rho: float) -> float | None:
+        """:meth:`SigmaBackend.bound`: the rigorous bound of :func:`model.admissible.truncation_bound`.
+
+        Parameters
+        ----------
+        model : ErrorModel
+            The discretised error model.
+        p, q : float
+            The point.
+        rho : float
+            ``ρ(p, q)``.
+
+        Returns
+        -------
+        float
+            The bound; ``inf`` outside the admissible set.
+        """
         return truncation_bound(model, p, q, self.truncation, rho)
