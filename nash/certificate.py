@@ -40,8 +40,8 @@ __all__ = ["CERTIFY_POLISH", "DEFAULT_GAIN_RTOL", "DEFAULT_XTOL", "Certificate",
 DEFAULT_GAIN_RTOL = 1e-9
 
 #: How the certificate's best responses polish their global scan: the safeguarded
-#: Newton iteration of :mod:`nash.best_response`, about ten times cheaper than an
-#: IPOPT solve for the same one-dimensional problem.  The certificate checks
+#: Newton iteration of :mod:`nash.best_response`, much cheaper than an IPOPT solve
+#: for the same one-dimensional problem (no solver call, closed-form steps).  The certificate checks
 #: somebody else's answer; what makes it global is the scan.
 CERTIFY_POLISH = "newton"
 
@@ -58,6 +58,7 @@ class Certificate:
     Attributes
     ----------
     p, q : float
+        The point.
     J1, J2 : float
         Costs at the point (NaN if inadmissible).
     deviation_gain : tuple of float
@@ -67,6 +68,7 @@ class Certificate:
     kkt_residual : tuple of float
         Natural residuals of the two players' first-order conditions.
     rho : float
+        ``ρ(p, q)``.
     truncation_bound : float or None
         Bound on ``‖Σ∞ − Σ^(t_p)‖_F`` for the truncated backend.
     tolerance : tuple of float
@@ -78,10 +80,13 @@ class Certificate:
     xtol : float
         The largest distance estimate accepted.
     certified : bool
+        Whether every condition of the module docstring holds.
     reason : str
         Why the point is, or is not, certified.
     sigma : str
+        The Σ∞ backend of the costs certified.
     truncation : int or None
+        ``t_p`` of the truncated backend, else ``None``.
     """
 
     p: float
@@ -102,6 +107,12 @@ class Certificate:
     xtol: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values (pairs as lists).
+
+        Returns
+        -------
+        dict
+        """
         d = asdict(self)
         for k in ("deviation_gain", "best_deviation", "kkt_residual", "tolerance"):
             d[k] = list(d[k])
@@ -124,6 +135,7 @@ def certify(
     Parameters
     ----------
     game : Game
+        The game.
     p, q : float
         Candidate equilibrium (probabilities of not transmitting).
     sigma, truncation
@@ -178,7 +190,25 @@ def certificate(
     system: KKTSystem, game: Game, p: float, q: float, rtol: float = DEFAULT_GAIN_RTOL,
     xtol: float = DEFAULT_XTOL, best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
 ) -> Certificate:
-    """:func:`certify` without the argument checks, for callers that validated them."""
+    """:func:`certify` without the argument checks, for callers that validated them.
+
+    Parameters
+    ----------
+    system : KKTSystem
+        The first-order conditions of the game on the backend certified.
+    game : Game
+        The game (for the players' best-response problems).
+    p, q : float
+        The candidate, in ``[0, 1]``.
+    rtol, xtol : float
+        As :func:`certify`.
+    best_responses : pair of BestResponseResult, optional
+        Already computed global best responses (not checked here).
+
+    Returns
+    -------
+    Certificate
+    """
     cm = system.cm
     rho = system.rho(p, q)
     common = {"p": p, "q": q, "rho": rho, "sigma": cm.sigma, "truncation": cm.truncation}

@@ -86,20 +86,64 @@ GRID_SIZES_KEPT = 16
 
 
 def cost_scale(J1: float, J2: float) -> float:
-    """``max(1, |J1|, |J2|)``; 1 when either is not finite."""
+    """``max(1, |J1|, |J2|)``; 1 when either is not finite.
+
+    Parameters
+    ----------
+    J1, J2 : float
+        The costs at a point.
+
+    Returns
+    -------
+    float
+        The scale residuals are divided by, so that a game whose costs are
+        multiplied by a constant is solved to the same digits.
+    """
     if not (math.isfinite(J1) and math.isfinite(J2)):
         return 1.0
     return max(1.0, abs(J1), abs(J2))
 
 
 def natural_residuals(x: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """``|x_i − Π[0,1](x_i − F_i)|`` for each coordinate (zero exactly at a KKT point)."""
+    """``|x_i − Π[0,1](x_i − F_i)|`` for each coordinate (zero exactly at a KKT point).
+
+    Parameters
+    ----------
+    x : array_like
+        The point ``(p, q)``.
+    F : array_like
+        The first-order map there.
+
+    Returns
+    -------
+    numpy.ndarray
+        One residual per coordinate.
+
+    Examples
+    --------
+    >>> from nash.kkt import natural_residuals
+    >>> natural_residuals([0.0, 0.5], [2.0, -0.25]).tolist()
+    [0.0, 0.25]
+    """
     x = np.asarray(x, dtype=float)
     return np.abs(x - np.clip(x - np.asarray(F, dtype=float), 0.0, 1.0))
 
 
 def free_coordinates(x: np.ndarray, F: np.ndarray) -> list[int]:
-    """The coordinates not held at a bound (``x_i = 0`` with ``F_i ≥ 0``, ``x_i = 1`` with ``F_i ≤ 0``)."""
+    """The coordinates not held at a bound (``x_i = 0`` with ``F_i ≥ 0``, ``x_i = 1`` with ``F_i ≤ 0``).
+
+    Parameters
+    ----------
+    x : array_like
+        The point ``(p, q)``.
+    F : array_like
+        The first-order map there.
+
+    Returns
+    -------
+    list of int
+        Indices of the free coordinates.
+    """
     return [i for i in range(len(x)) if not _held(float(x[i]), float(F[i]))]
 
 
@@ -109,6 +153,20 @@ def newton_step(F: np.ndarray, JF: np.ndarray, free: list[int]) -> np.ndarray | 
     Two unknowns at most: solved in closed form (numpy's general solver costs
     more than an evaluation of ``F`` here); a pivot below :data:`PIVOT_RTOL`
     of the matrix's size counts as singular.
+
+    Parameters
+    ----------
+    F : array_like
+        The first-order map, 2 entries.
+    JF : array_like
+        Its 2×2 Jacobian.
+    free : list of int
+        The coordinates to step in (:func:`free_coordinates`).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The step, zero in the held coordinates.
     """
     d = _step(float(F[0]), float(F[1]), float(JF[0, 0]), float(JF[0, 1]), float(JF[1, 0]), float(JF[1, 1]),
               0 in free, 1 in free)
@@ -151,6 +209,7 @@ class KKTPoint:
     Attributes
     ----------
     p, q, J1, J2 : float
+        The point and the costs there.
     F1, F2 : float
         ``F = [∂J1/∂p, −∂J2/∂q]``.
     JF : tuple of float
@@ -170,18 +229,22 @@ class KKTPoint:
 
     @property
     def x(self) -> np.ndarray:
+        """The point as an array ``[p, q]``."""
         return np.array([self.p, self.q])
 
     @property
     def F(self) -> np.ndarray:
+        """The first-order map as an array ``[F1, F2]``."""
         return np.array([self.F1, self.F2])
 
     @property
     def jacobian(self) -> np.ndarray:
+        """The Jacobian as a 2×2 array."""
         return np.array(self.JF).reshape(2, 2)
 
     @property
     def finite(self) -> bool:
+        """Whether both entries of ``F`` are finite numbers."""
         return math.isfinite(self.F1) and math.isfinite(self.F2)
 
     @property
@@ -196,7 +259,19 @@ class KKTPoint:
         return max(abs(self.p - _clip(self.p - self.F1 / s)), abs(self.q - _clip(self.q - self.F2 / s)))
 
     def newton_step(self, free: tuple[bool, bool] | None = None) -> tuple[float, float] | None:
-        """Newton step on the coordinates not held at a bound (or on ``free``); ``None`` if singular."""
+        """Newton step on the coordinates not held at a bound (or on ``free``); ``None`` if singular.
+
+        Parameters
+        ----------
+        free : pair of bool, optional
+            Which coordinates to step in (default: those no bound holds).
+
+        Returns
+        -------
+        tuple of float or None
+            The step ``(dp, dq)``; ``None`` if the matrix is singular or the
+            step not finite.
+        """
         if free is None:
             free = (not _held(self.p, self.F1), not _held(self.q, self.F2))
         return _step(self.F1, self.F2, *self.JF, *free)
@@ -208,6 +283,7 @@ class KKTSystem:
     Parameters
     ----------
     cm : model.CostModel
+        The cost model whose first-order map is evaluated.
     """
 
     def __init__(self, cm: CostModel) -> None:
@@ -220,28 +296,87 @@ class KKTSystem:
         self._last_rho: tuple[float, float, float] | None = None
 
     def at(self, p: float, q: float) -> KKTPoint:
-        """Costs, ``F``, ``JF`` and the cost scale at ``(p, q)`` (one evaluation)."""
+        """Costs, ``F``, ``JF`` and the cost scale at ``(p, q)`` (one evaluation).
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        KKTPoint
+        """
         v = self._point(p, q).tolist()
         J1, J2 = v[0], v[1]
         return KKTPoint(float(p), float(q), J1, J2, v[2], v[3], (v[4], v[5], v[6], v[7]), cost_scale(J1, J2))
 
     def F(self, p: float, q: float) -> np.ndarray:
-        """``F = [∂J1/∂p, −∂J2/∂q]`` at ``(p, q)``."""
+        """``F = [∂J1/∂p, −∂J2/∂q]`` at ``(p, q)``.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``F``, 2 entries.
+        """
         v = self._costs(p, q)
         return np.array([v[2], -v[3]])
 
     def F_and_scale(self, p: float, q: float) -> tuple[np.ndarray, float]:
-        """``F`` and the cost scale at ``(p, q)`` from one evaluation."""
+        """``F`` and the cost scale at ``(p, q)`` from one evaluation.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        F : numpy.ndarray
+            2 entries.
+        scale : float
+            :func:`cost_scale` of the costs there.
+        """
         v = self._costs(p, q)
         return np.array([v[2], -v[3]]), cost_scale(float(v[0]), float(v[1]))
 
     def natural_residual(self, p: float, q: float, relative: bool = True) -> float:
-        """Largest natural residual at ``(p, q)``, divided by the cost scale if ``relative``."""
+        """Largest natural residual at ``(p, q)``, divided by the cost scale if ``relative``.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+        relative : bool
+            Divide ``F`` by the cost scale first.
+
+        Returns
+        -------
+        float
+        """
         F, s = self.F_and_scale(p, q)
         return float(np.max(natural_residuals([p, q], F / (s if relative else 1.0))))
 
     def grid(self, ps: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``F`` (2×K) and the cost scale (K) at K points, in one vectorised evaluation."""
+        """``F`` and the cost scale at K points, in one vectorised evaluation.
+
+        Parameters
+        ----------
+        ps, qs : numpy.ndarray
+            The points' coordinates, K each.
+
+        Returns
+        -------
+        F : numpy.ndarray
+            2×K.
+        scale : numpy.ndarray
+            K entries (1 where a cost is not finite).
+        """
         K = len(ps)
         graphs = self.cm.graphs
         fm = self._maps.get(K, lambda: BoundFunction(graphs.numeric(graphs.mapped(self._costs_flat, K)), self.cm.theta))
@@ -252,7 +387,17 @@ class KKTSystem:
         return np.vstack([d1, -d2]), scale
 
     def rho(self, p: float, q: float) -> float:
-        """``ρ(p, q)``; the last point's value is kept, since solvers and certificates ask twice."""
+        """``ρ(p, q)``; the last point's value is kept, since solvers and certificates ask twice.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        float
+        """
         last = self._last_rho
         if last is not None and last[0] == p and last[1] == q:
             return last[2]
@@ -261,7 +406,18 @@ class KKTSystem:
         return value
 
     def distance_estimate(self, p: float, q: float) -> float:
-        """Max-norm of the Newton step on the free coordinates: an estimate of the distance to the KKT point."""
+        """Max-norm of the Newton step on the free coordinates: an estimate of the distance to the KKT point.
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        float
+            ``inf`` where the Newton matrix is singular.
+        """
         d = self.at(p, q).newton_step()
         return math.inf if d is None else max(abs(d[0]), abs(d[1]))
 
@@ -275,6 +431,19 @@ class KKTSystem:
         step here).  It is the cheap predictor that warm-starts IPOPT and tells
         which start points lead to an equilibrium already found; it decides
         nothing by itself.
+
+        Parameters
+        ----------
+        p, q : float
+            The start.
+        max_steps : int
+            Newton steps at most.
+
+        Returns
+        -------
+        KKTPoint or None
+            The end point if it is a KKT point (relative residual at most
+            :data:`KKT_TOL`) inside ``D``, else ``None``.
         """
         here = self.at(p, q)
         for _ in range(max_steps):
@@ -299,7 +468,21 @@ class KKTSystem:
         outwards is put on the bound; Newton steps on ``F = 0`` in the free
         coordinates finish the rest, staying in the box.  The polished point is
         kept only if it lies in the admissible set and its natural residual is
-        not larger.  Returns the point and the first-order map there.
+        not larger.
+
+        Parameters
+        ----------
+        p, q : float
+            The approximate KKT point.
+        tol : float
+            Distance to a bound within which a coordinate is put on it.
+
+        Returns
+        -------
+        p, q : float
+            The polished point (the start if polishing did not improve it).
+        point : KKTPoint
+            The first-order map there.
         """
         start = self.at(p, q)
 
@@ -330,7 +513,24 @@ class KKTSystem:
 
     def accept(self, p: float, q: float, converged: bool, status: str,
                point: KKTPoint | None = None) -> tuple[bool, str]:
-        """Whether a solver's end point is a KKT point inside the admissible set, and why (not)."""
+        """Whether a solver's end point is a KKT point inside the admissible set, and why (not).
+
+        Parameters
+        ----------
+        p, q : float
+            The end point.
+        converged : bool
+            Whether the solver reported convergence.
+        status : str
+            The solver's status, quoted when it did not converge.
+        point : KKTPoint, optional
+            The first-order map at the point, if already evaluated.
+
+        Returns
+        -------
+        accepted : bool
+        reason : str
+        """
         if not converged:
             return False, f"solver did not converge ({status})"
         rho = self.rho(p, q)
@@ -348,6 +548,7 @@ def kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
     Parameters
     ----------
     graphs : model.CostGraphs
+        The graphs of one structure and backend.
 
     Returns
     -------
@@ -378,6 +579,7 @@ def kkt_system(cm: CostModel) -> KKTSystem:
     Parameters
     ----------
     cm : model.CostModel
+        The cost model.
 
     Returns
     -------

@@ -27,7 +27,9 @@ class MethodOption:
     Attributes
     ----------
     name : str
+        The key in ``options=``.
     default : object
+        The value when the option is not given.
     check : callable
         ``check(name, value)`` returns the value to use or raises a
         :class:`~model.CcgameError` naming the option, the expected and the found.
@@ -47,8 +49,11 @@ def positive_option(name: str, default: float, doc: str) -> MethodOption:
     Parameters
     ----------
     name : str
+        The option's name.
     default : float
+        Its default.
     doc : str
+        One line for the documentation.
 
     Returns
     -------
@@ -63,9 +68,13 @@ def integer_option(name: str, default: int, minimum: int, doc: str) -> MethodOpt
     Parameters
     ----------
     name : str
+        The option's name.
     default : int
+        Its default.
     minimum : int
+        The smallest value accepted.
     doc : str
+        One line for the documentation.
 
     Returns
     -------
@@ -80,8 +89,11 @@ def probability_option(name: str, default: float, doc: str) -> MethodOption:
     Parameters
     ----------
     name : str
+        The option's name.
     default : float
+        Its default.
     doc : str
+        One line for the documentation.
 
     Returns
     -------
@@ -99,7 +111,9 @@ def check_options(method: str, declared: Sequence[MethodOption], given: Mapping[
     method : str
         The method's name, for messages.
     declared : sequence of MethodOption
+        The method's options.
     given : mapping or None
+        The caller's ``options=`` (``None``: all defaults).
 
     Returns
     -------

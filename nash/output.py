@@ -25,6 +25,27 @@ def check_output_path(path: str | os.PathLike, what: str, plot: bool = False) ->
     Checked before a comparison runs, so that a typo in an output path does
     not cost the whole run.  A plot's suffix must be a format matplotlib's Agg
     canvas writes.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Where the file would go.
+    what : str
+        What it is, for the message (``"table"``, ``"plot"``).
+    plot : bool
+        Also check that the suffix is an image format matplotlib writes.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OutputError
+        ``path`` is a directory, its directory does not exist or is not
+        writable, the file exists and is not writable, or a plot's format is
+        not supported.
     """
     p = Path(path)
     parent = p.parent if str(p.parent) else Path(".")

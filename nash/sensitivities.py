@@ -69,7 +69,9 @@ class Sensitivity:
     p, q, J1, J2 : float
         The equilibrium.
     wrt : tuple of str
-        Parameter names; ``values`` their values in the game.
+        Parameter names.
+    values : tuple of float
+        Their values in the game.
     dp, dq, dJ1, dJ2 : ndarray
         ``d(·)/dθ_k`` for each parameter ``θ_k`` of ``wrt``.
     held : tuple
@@ -96,7 +98,24 @@ class Sensitivity:
     sources: tuple[str, ...]
 
     def predict(self, changes: dict[str, float]) -> tuple[float, float]:
-        """First-order prediction of ``(p*, q*)`` after the parameters move by ``changes`` (clipped to the box)."""
+        """First-order prediction of ``(p*, q*)`` after the parameters move by ``changes`` (clipped to the box).
+
+        Parameters
+        ----------
+        changes : dict
+            Parameter name → change of its value; names of :attr:`wrt` only
+            (the others count as unchanged).
+
+        Returns
+        -------
+        tuple of float
+            The predicted ``(p*, q*)``.
+
+        Raises
+        ------
+        SensitivityError
+            ``changes`` names a parameter this result has no derivative for.
+        """
         unknown = set(changes) - set(self.wrt)
         if unknown:
             raise SensitivityError(f"no derivative with respect to {sorted(unknown)}; this one has {list(self.wrt)}")
@@ -104,6 +123,15 @@ class Sensitivity:
         return (float(np.clip(self.p + self.dp @ d, 0.0, 1.0)), float(np.clip(self.q + self.dq @ d, 0.0, 1.0)))
 
     def to_dict(self) -> dict[str, Any]:
+        """The equilibrium, its active set and each parameter's derivatives, as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``p``, ``q``, ``J1``, ``J2``, ``held``, ``degenerate`` and
+            ``derivatives``: parameter name → value, ``dp``, ``dq``, ``dJ1``,
+            ``dJ2`` and ``source``.
+        """
         return {
             "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2,
             "held": list(self.held), "degenerate": list(self.degenerate),
@@ -115,6 +143,12 @@ class Sensitivity:
         }
 
     def format(self) -> str:
+        """The equilibrium's coordinates and a table of the derivatives, one parameter a row.
+
+        Returns
+        -------
+        str
+        """
         def where(name: str, x: float, held: str | None, degenerate: bool) -> str:
             if degenerate:
                 return f"{name}* = {x:g} at its {held or 'bound'} bound with zero gradient (one-sided derivative)"
@@ -137,6 +171,7 @@ def sensitivity(
     Parameters
     ----------
     game : Game
+        The game.
     equilibrium : Equilibrium or (float, float)
         A point that satisfies the first-order conditions (an equilibrium of
         :func:`nash.solve`, or its ``(p, q)``).
@@ -148,6 +183,11 @@ def sensitivity(
     fd_step : float
         Step of the central differences for parameters outside the graph,
         relative to the parameter's value (absolute for a zero value).
+
+    Returns
+    -------
+    Sensitivity
+        The derivatives, with the active set and where each came from.
 
     Raises
     ------
@@ -252,7 +292,22 @@ def _partials(game: Game, cm: CostModel, p: float, q: float, names: list[str], s
 
 
 def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
-    """``∂F/∂theta`` and ``(∂J1/∂theta, ∂J2/∂theta)`` (each 2×5) at fixed ``(p, q)``, from the cost graph."""
+    """``∂F/∂theta`` and ``(∂J1/∂theta, ∂J2/∂theta)`` at fixed ``(p, q)``, from the cost graph.
+
+    Parameters
+    ----------
+    cm : CostModel
+        The cost model (its graph's Function is built once per structure).
+    p, q : float
+        The point.
+
+    Returns
+    -------
+    dF : numpy.ndarray
+        2×5, columns in the order of :data:`model.COST_PARAMETERS`.
+    dJ : numpy.ndarray
+        2×5, rows ``J1`` and ``J2``.
+    """
     graphs = cm.graphs
     f = graphs.derived("theta_partials", lambda: _theta_partials(graphs))
     v = BoundFunction(graphs.numeric(f), cm.theta)(p, q)
@@ -273,6 +328,20 @@ def graph_slope(cm: CostModel, pt: KKTPoint, names: Sequence[str]) -> np.ndarray
     The lean form of :func:`sensitivity` for a caller that holds the
     first-order map at the point already (the sweep's predictor); the point
     is not checked.
+
+    Parameters
+    ----------
+    cm : CostModel
+        The cost model.
+    pt : KKTPoint
+        The first-order map at the equilibrium.
+    names : sequence of str
+        Parameters of :data:`model.GRAPH_PARAMETERS`.
+
+    Returns
+    -------
+    numpy.ndarray
+        2×k: ``dp*/dθ`` and ``dq*/dθ`` for each name.
 
     Raises
     ------

@@ -52,6 +52,7 @@ class FunctionStats:
     Attributes
     ----------
     name : str
+        The Function's name.
     n_nodes : int
         SX nodes (``Function.n_nodes()``).
     n_instructions : int
@@ -70,6 +71,12 @@ class FunctionStats:
     symbols: tuple[str, ...]
 
     def to_dict(self) -> dict[str, Any]:
+        """The sizes and symbols (the name is the key of :meth:`GraphStats.to_dict`'s entry).
+
+        Returns
+        -------
+        dict
+        """
         return {"n_nodes": self.n_nodes, "n_instructions": self.n_instructions,
                 "n_free": self.n_free, "symbols": list(self.symbols)}
 
@@ -100,15 +107,26 @@ class GraphStats:
 
     @property
     def label(self) -> str:
-        """``"exact"`` or ``"truncated(t_p=25)"``."""
+        """``"exact"`` or ``"truncated(t_p=25)"``: the backend's name, with ``t_p`` for the truncated one."""
         return backend_label(self.sigma, self.truncation)
 
     def format(self) -> str:
-        """One line: every Function's SX nodes / instructions."""
+        """One line: every Function's SX nodes / instructions.
+
+        Returns
+        -------
+        str
+        """
         parts = [f"{name} {f.n_nodes}/{f.n_instructions}" for name, f in self.functions.items()]
         return f"  {self.label:<20}" + ", ".join(parts)
 
     def to_dict(self) -> dict[str, Any]:
+        """The backend, build time and each Function's sizes, as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {"sigma": self.sigma, "truncation": self.truncation, "build_time_s": self.build_time_s,
                 "functions": {k: v.to_dict() for k, v in self.functions.items()}}
 
@@ -128,7 +146,9 @@ def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | Non
     Parameters
     ----------
     game : Game
+        The game.
     sigma : {"exact", "truncated"}
+        Σ∞ backend (``"exact"``: its symbolic form, see :func:`scalar_backend`).
     truncation : int, optional
         ``t_p`` for ``"truncated"`` (default 400).
 
@@ -165,9 +185,11 @@ def expression_string(
     Parameters
     ----------
     game : Game
+        The game.
     which : str
         One of :data:`EXPRESSION_NAMES`.
     sigma : {"exact", "truncated"}
+        Σ∞ backend.
     truncation : int, optional
         ``t_p`` for ``"truncated"``; at most ``max_truncation``.
     max_truncation : int
@@ -197,8 +219,8 @@ def expression_string(
 
 
 def _function_stats(f: ca.Function) -> FunctionStats:
-    # Dependence from the structural Jacobian: no re-expansion of a large graph, and about
-    # 100x faster than which_depends (n = 5, t_p = 400: 28 s for the six Functions).
+    # Dependence from the structural Jacobian: no re-expansion of a large graph, which makes
+    # which_depends slow on the large ones.
     used = tuple(name for i, name in enumerate(f.name_in())
                  if any(f.jac_sparsity(o, i).nnz() > 0 for o in range(f.n_out())))
     return FunctionStats(name=f.name(), n_nodes=int(f.n_nodes()), n_instructions=int(f.n_instructions()),
@@ -211,7 +233,9 @@ def graph_stats(game: Game, sigma: str = "exact", truncation: int | None = None)
     Parameters
     ----------
     game : Game
+        The game.
     sigma : {"exact", "truncated"}
+        Σ∞ backend.
     truncation : int, optional
         ``t_p`` for ``"truncated"`` (default 400).
 
@@ -242,13 +266,15 @@ def export_c_code(
     Parameters
     ----------
     game : Game
+        The game.
     directory : path-like
         Created if missing.
     sigma : {"exact", "truncated"}
+        Σ∞ backend (``"exact"``: its symbolic form).
     truncation : int, optional
         ``t_p`` for ``"truncated"`` (default 400).  The C file grows linearly
-        in ``t_p``; at ``t_p = 400`` optimised compilation is slow (a minute
-        for n = 1).
+        in ``t_p``, and an optimising compiler takes long over the paper's
+        ``t_p = 400``.
     name : str
         Base name of the files (a C identifier).
 
@@ -269,10 +295,18 @@ def export_c_code(
 
     Examples
     --------
-    >>> paths = export_c_code(game, "build/c")                         # doctest: +SKIP
-    >>> # cc -shared -fPIC -O2 -o libcosts.so build/c/ccgame_costs.c
+    >>> import tempfile
+    >>> from model import load_game
+    >>> game = load_game("examples/scalar.toml")
+    >>> paths = export_c_code(game, tempfile.mkdtemp())
+    >>> [path.name for path in paths]
+    ['ccgame_costs.c', 'ccgame_costs.h']
+
+    Compiled (``cc -shared -fPIC -O2 -o libcosts.so ccgame_costs.c``), the
+    library evaluates the Functions with the game's ``theta``:
+
     >>> theta = cost_model(game).theta       # (lambda11, lambda12, lambda21, lambda22, c)
-    >>> casadi.external("grad_J1", "./libcosts.so")(0.3, 0.6, theta)   # doctest: +SKIP
+    >>> ca.external("grad_J1", "./libcosts.so")(0.3, 0.6, theta)   # doctest: +SKIP
     """
     if not isinstance(name, str) or not _C_NAME.fullmatch(name):
         raise OptionError(f"name must be a C identifier, got {name!r}")

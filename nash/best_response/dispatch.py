@@ -25,10 +25,12 @@ def check_player(player: Any) -> int:
     Parameters
     ----------
     player : object
+        The value given.
 
     Returns
     -------
     int
+        1 or 2.
 
     Raises
     ------
@@ -55,6 +57,7 @@ def best_response(
     Parameters
     ----------
     game : Game
+        The game.
     player : {1, 2}
         1 chooses ``p`` (minimises ``J1``), 2 chooses ``q`` (maximises ``J2``).
     opponent : float
@@ -64,8 +67,10 @@ def best_response(
         certificates' choice), or the paper's Algorithm 1
         (:data:`~nash.best_response.registry.BR_METHODS`).
     sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}
-        Σ∞ backend (default ``"auto"``: by the game's size); ``truncation``
-        is its ``t_p`` (default 400).  The result names the one used.
+        Σ∞ backend (default ``"auto"``: by the game's size).  The result names
+        the one used.
+    truncation : int, optional
+        ``t_p`` of the truncated backend (default 400).
     options : dict, optional
         The method's own options: ``"ipopt"``: ``scan`` (points of the
         coarse scan per admissible interval, 41), ``ipopt_options`` (a dict
@@ -76,6 +81,7 @@ def best_response(
     Returns
     -------
     BestResponseResult
+        The minimiser (or why there is none) and the solver statistics.
 
     Raises
     ------

@@ -4,8 +4,9 @@
 With ``η = κ`` it stops as soon as ``|f'| ≤ 1``: a stationary point only to
 that accuracy, and no global check.  Its derivative is the one of the cost
 itself (:mod:`model.costs`), not the paper's printed sign.  Each step is one
-plain ``casadi.Function`` call, as when the paper's algorithm was first
-measured here.
+plain ``casadi.Function`` call (no numeric buffers): as a baseline it is the
+algorithm written plainly, and its timings compare with the paper's, not
+with this package's fast paths.
 """
 
 from __future__ import annotations
@@ -30,6 +31,19 @@ def projected_gradient(
     gradient: Callable[[float], float], x0: float, eta: float, kappa: float, max_iter: int
 ) -> tuple[float, int, str]:
     """The paper's Algorithm 1: ``x ← Π[0,1](x − η f'(x))`` until ``|x_new − x| ≤ κ``.
+
+    Parameters
+    ----------
+    gradient : callable
+        ``f'(x)``.
+    x0 : float
+        The start.
+    eta : float
+        The step ``η``.
+    kappa : float
+        Stop when a step moves at most ``κ``.
+    max_iter : int
+        Steps at most.
 
     Returns
     -------
@@ -56,7 +70,26 @@ def projected_gradient(
 def pgd_best_response(
     problem: PlayerProblem, y: float, x0: float, eta: float, kappa: float, max_iter: int, t0: float
 ) -> BestResponseResult:
-    """Algorithm 1 on the player's own objective, with the verdict on its end point."""
+    """Algorithm 1 on the player's own objective, with the verdict on its end point.
+
+    Parameters
+    ----------
+    problem : PlayerProblem
+        The player's problem.
+    y : float
+        The opponent's probability.
+    x0, eta, kappa : float
+        Start, step and stopping tolerance (:func:`projected_gradient`).
+    max_iter : int
+        Steps at most.
+    t0 : float
+        ``time.perf_counter()`` when the request began.
+
+    Returns
+    -------
+    BestResponseResult
+        ``success`` when Algorithm 1 converged inside ``D``; never verified as global.
+    """
     x, k, status = projected_gradient(lambda v: problem.gradient(v, y), x0, eta, kappa, max_iter)
     tally = Tally(nit=k, nfev=1, ngev=k)
     none = {"multiplier": 0.0, "active_bound": None, "interval": None, "edge": None}
@@ -82,7 +115,13 @@ def pgd_best_response(
 
 
 class ProjectedGradient(BestResponseMethod):
-    """``"pgd"``: the paper's Algorithm 1 from ``x0``, the baseline; its answers are not verified as global."""
+    """``"pgd"``: the paper's Algorithm 1 from ``x0``, the baseline; its answers are not verified as global.
+
+    Parameters
+    ----------
+    options : mapping, optional
+        ``x0``, ``eta``, ``kappa``, ``max_iter`` (see :attr:`options`).
+    """
 
     name = "pgd"
     summary = "the paper's Algorithm 1: projected gradient steps, a local stationary point"

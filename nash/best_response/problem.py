@@ -22,8 +22,8 @@ __all__ = ["BR_IPOPT_OPTIONS", "PlayerGraphs", "PlayerProblem", "ipopt_options_k
 
 #: IPOPT options of the one-dimensional best response on top of :data:`IPOPT_DEFAULTS`:
 #: it starts at a scanned point close to the minimiser, so a small barrier parameter
-#: and a small push off the bounds save iterations (each IPOPT iteration costs about
-#: as much as five cost evaluations here).
+#: and a small push off the bounds save iterations (an IPOPT iteration costs the work of
+#: several cost evaluations).
 BR_IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.mu_init": 1e-6,
     "ipopt.warm_start_init_point": "yes",
@@ -46,7 +46,9 @@ class PlayerGraphs(Derived):
     Parameters
     ----------
     graphs : model.CostGraphs
+        The cost graphs of one structure and backend.
     player : {1, 2}
+        Whose objective (1: ``J1`` over ``p``, 2: ``−J2`` over ``q``).
     """
 
     def __init__(self, graphs: CostGraphs, player: int) -> None:
@@ -108,7 +110,9 @@ def player_graphs(graphs: CostGraphs, player: int) -> PlayerGraphs:
     Parameters
     ----------
     graphs : model.CostGraphs
+        The cost graphs of one structure and backend.
     player : {1, 2}
+        The player.
 
     Returns
     -------
@@ -125,6 +129,19 @@ class PlayerProblem:
     probability, ``y`` the opponent's.  Built per game, backend and player
     by :func:`player_problem`; the graphs and the IPOPT solver are shared
     (:class:`PlayerGraphs`).
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    sigma : str
+        A concrete Σ∞ backend name.
+    truncation : int or None
+        ``t_p`` of the truncated backend.
+    player : {1, 2}
+        The player.
+    options : tuple
+        Extra IPOPT options as sorted ``(name, value)`` pairs (:func:`ipopt_options_key`).
 
     Attributes
     ----------
@@ -156,45 +173,159 @@ class PlayerProblem:
         return ca.DM(self.cm.theta)
 
     def ipopt(self, x0: float, y: float, scale: float, lo: float, hi: float) -> tuple[dict, dict]:
-        """IPOPT from ``x0`` on ``[lo, hi]`` against ``y``, objective divided by ``scale``: ``(solution, stats)``."""
+        """IPOPT from ``x0`` on ``[lo, hi]`` against ``y``, objective divided by ``scale``.
+
+        Parameters
+        ----------
+        x0 : float
+            The start.
+        y : float
+            The opponent's probability.
+        scale : float
+            Divides the objective, so that IPOPT's tolerance is relative.
+        lo, hi : float
+            The bounds (an admissible interval).
+
+        Returns
+        -------
+        solution : dict
+            The ``nlpsol`` result (``x``, ``f``, multipliers).
+        stats : dict
+            ``solver.stats()``: ``success``, ``return_status``, counts.
+        """
         solver = self.graphs.solver(self.options)
         sol = solver(x0=x0, p=ca.vertcat(y, scale, self.theta), lbx=lo, ubx=hi)
         return sol, solver.stats()
 
     def gradient(self, x: float, y: float) -> float:
-        """``f'(x; y)`` by a plain Function call."""
+        """``f'(x; y)`` by a plain Function call.
+
+        Parameters
+        ----------
+        x, y : float
+            Own and opponent's probability.
+
+        Returns
+        -------
+        float
+        """
         return float(self.df(x, y, self.theta))
 
     def scan(self, xs: np.ndarray, y: float) -> np.ndarray:
-        """``f`` at every point of ``xs`` in one vectorised evaluation."""
+        """``f`` at every point of ``xs`` in one vectorised evaluation.
+
+        Parameters
+        ----------
+        xs : numpy.ndarray
+            Own probabilities.
+        y : float
+            The opponent's probability.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``f(xs[k]; y)``, one per point.
+        """
         n = len(xs)
         graphs = self.cm.graphs
         fm = self._maps.get(n, lambda: BoundFunction(graphs.numeric(graphs.mapped(self.f, n)), self.cm.theta))
         return fm(xs, y)
 
     def value(self, x: float, y: float) -> float:
-        """``f(x; y)`` as a float."""
+        """``f(x; y)`` as a float.
+
+        Parameters
+        ----------
+        x, y : float
+            Own and opponent's probability.
+
+        Returns
+        -------
+        float
+        """
         return float(self._f(x, y)[0])
 
     def derivatives(self, x: float, y: float) -> np.ndarray:
-        """``[f, f', f'']`` at ``x``."""
+        """``[f, f', f'']`` at ``x``.
+
+        Parameters
+        ----------
+        x, y : float
+            Own and opponent's probability.
+
+        Returns
+        -------
+        numpy.ndarray
+            Three values.
+        """
         return self._fgh(x, y)
 
     def own_cost(self, f_value: float) -> float:
-        """The player's own cost (``J1`` or ``J2``) from the objective value."""
+        """The player's own cost (``J1`` or ``J2``) from the objective value.
+
+        Parameters
+        ----------
+        f_value : float
+            ``f(x; y)``.
+
+        Returns
+        -------
+        float
+            ``f`` for player 1, ``−f`` for player 2.
+        """
         return f_value if self.player == 1 else -f_value
 
     def rho(self, x: float, y: float) -> float:
+        """``ρ`` at the player's ``x`` against the opponent's ``y`` (the arguments in the game's order).
+
+        Parameters
+        ----------
+        x, y : float
+            Own and opponent's probability.
+
+        Returns
+        -------
+        float
+        """
         em = self.cm.error_model
         return spectral_radius(em, x, y) if self.player == 1 else spectral_radius(em, y, x)
 
     def intervals(self, y: float) -> list[tuple[float, float]]:
-        """The admissible intervals of the player's own probability against ``y``."""
+        """The admissible intervals of the player's own probability against ``y``.
+
+        Parameters
+        ----------
+        y : float
+            The opponent's probability.
+
+        Returns
+        -------
+        list of (float, float)
+            :func:`model.admissible_intervals`.
+        """
         return admissible_intervals(self.cm.error_model, self.player, y)
 
-
     def result(self, y: float, method: str, t0: float, tally: Tally, **kw: Any) -> BestResponseResult:
-        """A :class:`BestResponseResult` at ``kw["x"]`` with objective ``kw["f"]`` (NaN outside D)."""
+        """A :class:`BestResponseResult` at ``kw["x"]`` with objective ``kw["f"]`` (NaN outside D).
+
+        Parameters
+        ----------
+        y : float
+            The opponent's probability.
+        method : str
+            The method's name, for the result.
+        t0 : float
+            ``time.perf_counter()`` when the request began.
+        tally : Tally
+            The work counted.
+        **kw
+            ``x`` and ``f``, and the result's other fields (``success``,
+            ``status``, ``message``, ...).
+
+        Returns
+        -------
+        BestResponseResult
+        """
         cm = self.cm
         x = kw.pop("x")
         fval = kw.pop("f")
@@ -214,11 +345,13 @@ def player_problem(
     Parameters
     ----------
     game : Game
+        The game.
     sigma : str
         A concrete Σ∞ backend name (resolved, not ``"auto"``).
     truncation : int, optional
         ``t_p`` of the truncated backend.
     player : {1, 2}
+        The player.
     options : tuple
         Extra IPOPT options as a sorted tuple of pairs (:func:`ipopt_options_key`).
 
@@ -232,7 +365,23 @@ def player_problem(
 
 
 def ipopt_options_key(options: Any) -> tuple:
-    """User IPOPT options as a hashable, sorted tuple (validated)."""
+    """User IPOPT options as a hashable, sorted tuple (validated).
+
+    Parameters
+    ----------
+    options : dict or None
+        CasADi/IPOPT option names to values.
+
+    Returns
+    -------
+    tuple
+        Sorted ``(name, value)`` pairs; ``()`` for ``None``.
+
+    Raises
+    ------
+    OptionError
+        Not a dict with string keys, or a value that cannot be hashed.
+    """
     if options is None:
         return ()
     if not isinstance(options, dict) or not all(isinstance(k, str) for k in options):

@@ -37,6 +37,7 @@ def make_best_response_method(name: Any, options: Mapping[str, Any] | None = Non
     name : str
         One of :data:`BR_METHODS`.
     options : mapping, optional
+        The method's options by name (the others take their defaults).
 
     Returns
     -------

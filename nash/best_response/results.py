@@ -50,8 +50,11 @@ class BestResponseResult:
     rho : float
         ``ρ`` at the answer.
     method, sigma : str
+        The best-response method and the concrete Σ∞ backend.
     truncation : int or None
+        ``t_p`` of the truncated backend.
     wall_time_s : float
+        Wall time of the request.
     """
 
     player: int
@@ -75,12 +78,23 @@ class BestResponseResult:
     wall_time_s: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         d = asdict(self)
         d["interval"] = list(self.interval) if self.interval is not None else None
         return d
 
     def format(self) -> str:
-        """The best response (or why there is none) and the solver statistics, as text."""
+        """The best response (or why there is none) and the solver statistics, as text.
+
+        Returns
+        -------
+        str
+        """
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
         goal = "minimises J1" if self.player == 1 else "maximises J2"
         lines = [(f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}   "
@@ -104,7 +118,15 @@ class BestResponseResult:
 
 @dataclass
 class Tally:
-    """Iterations and evaluations of the cost and of its derivatives, added up over a best response."""
+    """Iterations and evaluations of the cost and of its derivatives, added up over a best response.
+
+    Attributes
+    ----------
+    nit : int
+        Iterations.
+    nfev, ngev : int
+        Evaluations of the cost and of its derivatives.
+    """
 
     nit: int = 0
     nfev: int = 0

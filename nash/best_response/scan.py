@@ -29,6 +29,16 @@ POLISHED_CANDIDATES = 3
 SCAN_RTOL = 1e-9
 #: Iteration cap of the Newton polish (it halves the bracket at worst, so 60 steps reach rounding).
 NEWTON_MAX_ITER = 60
+#: The Newton polish stops when ``|f'|`` is below this, relative to the scale of ``f``.
+NEWTON_GRADIENT_RTOL = 1e-14
+#: A point where IPOPT stalled is accepted when ``|f'|`` is below this, relative: rounding level.
+STALLED_GRADIENT_RTOL = 1e-9
+#: Iterations of the golden-section search at most (each shrinks the bracket by 0.618).
+GOLDEN_MAX_ITER = 200
+#: Scanned points nearest an edge of D that must descend steadily for "no minimiser".
+EDGE_APPROACH_POINTS = 5
+#: A polished point within this fraction of its interval's width of an end is on that end.
+END_RTOL = 1e-9
 
 
 @dataclass
@@ -92,7 +102,7 @@ def _improves_towards_edge(seg: _Segment, x_best: float) -> str | None:
         return None
     # Trust it only if the objective improves steadily along the geometric approach
     # (not a single value spoilt by rounding near ρ = 1).
-    order = np.argsort(np.abs(seg.xs - x_best))[:5]
+    order = np.argsort(np.abs(seg.xs - x_best))[:EDGE_APPROACH_POINTS]
     approach = seg.fs[order][::-1]            # farthest first, the edge last
     return side if bool(np.all(np.diff(approach) < 0)) else None
 
@@ -126,7 +136,7 @@ def _polish_ipopt(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale
     # accept the point only if it is stationary to rounding and inside the interval.
     g = problem.gradient(x, y)
     tally.ngev += 1
-    if seg.lo < x < seg.hi and math.isfinite(f) and abs(g) <= 1e-9 * scale:
+    if seg.lo < x < seg.hi and math.isfinite(f) and abs(g) <= STALLED_GRADIENT_RTOL * scale:
         return x, f, 0.0, f"{status} (accepted: |f'| = {abs(g):.1e} at rounding level)"
     return status
 
@@ -145,7 +155,7 @@ def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scal
     xs = seg.xs
     a, b = float(xs[max(i - 1, 0)]), float(xs[min(i + 1, len(xs) - 1)])
     x = float(xs[i])
-    tol_g = 1e-14 * scale
+    tol_g = NEWTON_GRADIENT_RTOL * scale
     eps = np.finfo(float).eps
     for k in range(NEWTON_MAX_ITER):
         f, g, h = problem.derivatives(x, y).tolist()       # floats: numpy scalars are slower here
@@ -179,7 +189,7 @@ def _golden_section(problem: PlayerProblem, y: float, a: float, b: float, tally:
     c, d = b - ratio * (b - a), a + ratio * (b - a)
     fc, fd = problem.value(c, y), problem.value(d, y)
     eps = np.finfo(float).eps
-    for _ in range(200):
+    for _ in range(GOLDEN_MAX_ITER):
         if b - a <= 4 * eps * max(abs(a), abs(b), np.finfo(float).tiny):
             break
         if fc <= fd:
@@ -200,7 +210,25 @@ def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton
                          t0: float | None = None) -> BestResponseResult:
     """:func:`best_response` by scan and polish, for callers that validated the arguments.
 
-    Steps 1–3 of the module docstring, then the verdict on the polished point.
+    Steps 1–3 of :mod:`nash.best_response`, then the verdict on the polished point.
+
+    Parameters
+    ----------
+    problem : PlayerProblem
+        The player's problem.
+    y : float
+        The opponent's probability, in ``[0, 1]``.
+    polish : {"newton", "ipopt"}
+        How the best scanned brackets are refined.
+    scan : int
+        Points of the coarse scan per admissible interval.
+    t0 : float, optional
+        ``time.perf_counter()`` when the request began (default: now).
+
+    Returns
+    -------
+    BestResponseResult
+        Verified global best response, or why there is none.
     """
     t0 = time.perf_counter() if t0 is None else t0
     tally = Tally()
@@ -225,7 +253,7 @@ def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton
     for _, i, seg in _candidates(segments):
         out = refine(problem, y, seg, i, scale, tally)
         if isinstance(out, str) and polish == "ipopt":
-            # IPOPT stalls on steep valleys near the edge of D (1e-3 wide, or ending on a bound);
+            # IPOPT stalls on steep, narrow valleys near the edge of D (or ending on a bound);
             # the safeguarded Newton refinement of the same bracket does not.
             alt = _polish_newton(problem, y, seg, i, scale, tally)
             out = alt if isinstance(alt, str) else (*alt[:3], f"{out} -> newton {alt[3]}")
@@ -261,7 +289,7 @@ def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseR
                      f"(f = {f_min:.12g}); not a global best response"),
             multiplier=lam, active_bound=None, interval=(seg.lo, seg.hi), edge=None,
         )
-    tol_x = 1e-9 * (seg.hi - seg.lo)          # relative: D can be 1e-260 wide at a huge h
+    tol_x = END_RTOL * (seg.hi - seg.lo)          # relative: D can be 1e-260 wide at a huge h
     on_hi, on_lo = x >= seg.hi - tol_x, x <= seg.lo + tol_x
     if (on_hi and seg.hi_edge) or (on_lo and seg.lo_edge):
         return _no_minimiser(problem, y, method, t0, tally, seg.hi if on_hi else seg.lo, f, seg,
@@ -287,8 +315,14 @@ _SCAN_OPTION = integer_option("scan", DEFAULT_SCAN, 3, "points of the coarse sca
 class NewtonPolish(BestResponseMethod):
     """``"newton"``: the global scan, its best brackets refined by a safeguarded Newton iteration.
 
-    About ten times cheaper than the IPOPT polish for the same bracket; the
-    certificates use it.  The scan is what makes the answer global.
+    Much cheaper than the IPOPT polish for the same bracket (closed-form
+    steps, no solver call); the certificates use it.  The scan is what makes
+    the answer global.
+
+    Parameters
+    ----------
+    options : mapping, optional
+        ``scan``: points of the coarse scan per admissible interval.
     """
 
     name = "newton"
@@ -302,8 +336,13 @@ class NewtonPolish(BestResponseMethod):
 class IpoptPolish(NewtonPolish):
     """``"ipopt"`` (default): the global scan, its best brackets polished by IPOPT as a box-constrained NLP.
 
-    Where IPOPT stalls (valleys 1e-3 wide next to the edge of D) the Newton
+    Where IPOPT stalls (steep, narrow valleys next to the edge of D) the Newton
     refinement of the same bracket takes over, and the status says so.
+
+    Parameters
+    ----------
+    options : mapping, optional
+        ``scan`` and ``ipopt_options`` (merged over :data:`nash.kkt.IPOPT_DEFAULTS`).
     """
 
     name = "ipopt"

@@ -128,6 +128,7 @@ def solve(
     Parameters
     ----------
     game : Game
+        The game.
     method : {"mcp", "mcp-newton", "iterative", "exhaustive", "pgd"}
         See :mod:`nash.equilibrium` (:data:`~nash.equilibrium.registry.METHODS`).
         Default ``"mcp"``.
@@ -167,11 +168,16 @@ def solve(
     Returns
     -------
     SolveResult
+        The certified equilibria, the points set aside, every run and the timings.
 
     Raises
     ------
     OptionError
         Unknown method, backend or option (the message lists the valid ones), or a bad value.
+    ProblemSizeError
+        The game is too large for the backend (before anything is built).
+    ProbabilityError
+        A start point given is not in ``[0, 1]²``.
 
     Examples
     --------

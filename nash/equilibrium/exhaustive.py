@@ -42,6 +42,27 @@ def crossing_candidates(
     between grid neighbours or ``|d| ≤ σ`` (Algorithm 2's tolerance) — this
     includes crossings on the edges of the box, which an interpolated second
     curve misses.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    sigma : str
+        Concrete Σ∞ backend.
+    truncation : int or None
+        ``t_p`` of the truncated backend.
+    grid : int
+        Grid points of ``q``.
+    sigma_tol : float
+        Algorithm 2's tolerance ``σ`` on ``|d|``.
+
+    Returns
+    -------
+    grid_run : Run
+        The grid's work (best responses, evaluations, time), its start and
+        end NaN; ``success`` when there is a candidate.
+    candidates : list of (float, float)
+        The crossing points, interpolated between neighbours at a change of sign.
     """
     t0 = time.perf_counter()
     xs = np.linspace(0.0, 1.0, grid)
@@ -86,10 +107,13 @@ def run_exhaustive(game: Game, sigma: str, truncation: int | None, system: KKTSy
     Parameters
     ----------
     game : Game
+        The game.
     sigma : str
         Concrete Σ∞ backend.
     truncation : int or None
+        ``t_p`` of the truncated backend.
     system : KKTSystem
+        The first-order map the Newton runs solve.
     grid : int
         Grid points per axis.
 
@@ -103,7 +127,14 @@ def run_exhaustive(game: Game, sigma: str, truncation: int | None, system: KKTSy
 
 
 class ExhaustiveMethod(EquilibriumMethod):
-    """``"exhaustive"``: the paper's Algorithm 2; takes no starts (the grid is its search)."""
+    """``"exhaustive"``: the paper's Algorithm 2; takes no starts (the grid is its search).
+
+    Parameters
+    ----------
+    options : mapping, optional
+        Values of the method's :attr:`options` by name; the others take their
+        defaults.
+    """
 
     name = "exhaustive"
     summary = "the paper's Algorithm 2: best-response curves on a grid, crossings polished by Newton"

@@ -45,7 +45,9 @@ def iterate_best_responses(
     reply1, reply2 : callable
         Each player's best response (see :data:`Reply`).
     start : (float, float)
+        The start ``(p, q)``.
     tol : float
+        Both best responses moving at most this much ends the run.
     max_iter : int
         Rounds at most.
 
@@ -90,10 +92,13 @@ def run_iterative(
     Parameters
     ----------
     game : Game
+        The game.
     sigma : str
         Concrete Σ∞ backend.
     truncation : int or None
+        ``t_p`` of the truncated backend.
     start : (float, float)
+        The start ``(p, q)``.
     tol : float
         Both best responses moving at most this much ends the run.
     max_iter : int
@@ -113,7 +118,14 @@ def run_iterative(
 
 
 class IterativeMethod(EquilibriumMethod):
-    """``"iterative"``: the paper's Algorithm 3 with global best responses (scan + IPOPT)."""
+    """``"iterative"``: the paper's Algorithm 3 with global best responses (scan + IPOPT).
+
+    Parameters
+    ----------
+    options : mapping, optional
+        Values of the method's :attr:`options` by name; the others take their
+        defaults.
+    """
 
     name = "iterative"
     summary = "the paper's Algorithm 3: alternating global best responses"

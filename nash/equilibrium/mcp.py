@@ -15,14 +15,12 @@ sign, so it keeps IPOPT from settling on the meaningless KKT points outside
 ``D``.  The end point is finished on its active set by
 :meth:`nash.kkt.KKTSystem.polish`.
 
-Speed: IPOPT's fixed cost per call (about 0.2 ms here, some 15 evaluations of
-both costs, and 0.05–0.1 ms an iteration) dominates these two-variable
-problems, so the start matters more than anything.  Projected Newton steps on
-``F`` (the predictor of :mod:`nash.kkt`) first carry the screened start to a
-KKT point; IPOPT then starts there with that point's multipliers, checks its
-KKT conditions at iteration 0 and iterates only if they fail (on both paper
-examples it does not iterate: the default solve's work is the predictor's, and
-IPOPT is its check).  A start whose predictor fails is solved by IPOPT from
+Speed: IPOPT's fixed cost per call dominates these two-variable problems, so
+the start matters more than anything.  Projected Newton steps on ``F`` (the
+predictor of :mod:`nash.kkt`) first carry the screened start to a KKT point;
+IPOPT then starts there with that point's multipliers, checks its KKT
+conditions at iteration 0 and iterates only if they fail (where the predictor
+converged, the solve's work is the predictor's and IPOPT is its check).  A start whose predictor fails is solved by IPOPT from
 the start itself with robust options, and a start whose predictor lands on an
 equilibrium already found is not solved again.
 """
@@ -50,8 +48,7 @@ __all__ = ["McpMethod", "McpSolver", "mcp_solver", "run_mcp"]
 
 
 #: IPOPT from a start that is not known to be close: a moderate barrier start and a
-#: tolerance the active-set polish finishes (measured on the paper's examples and 40
-#: random games: no failure, 5-14 iterations).
+#: tolerance the active-set polish finishes.
 ROBUST_OPTIONS: dict[str, Any] = {
     "ipopt.tol": 1e-8,
     "ipopt.acceptable_tol": 1e-6,
@@ -89,8 +86,14 @@ class McpSolver:
     Hessian of the complementarity objective alone, without the constraints'
     curvature (the third derivatives of the costs): at a solution the
     equations and the active bounds fix all six variables, so that term only
-    costs time — measured, it changes no iteration count and halves the cost
-    of an iteration.
+    costs time: without it the convergence near a solution is the same and an
+    iteration is cheaper.
+
+    Parameters
+    ----------
+    graphs : model.CostGraphs
+        The cost graphs of one structure and backend; the solvers take
+        ``(s, theta)`` as their parameter.
     """
 
     def __init__(self, graphs: CostGraphs) -> None:
@@ -118,14 +121,16 @@ class McpSolver:
         self.ubg = [0.0, 0.0] + [math.inf] * self.n_diag
 
 
-    # Each solver is built on first use: most solves need only the warm one, and at
-    # n = 5 one build takes seconds.
+    # Each solver is built on first use: most solves need only the warm one, and building
+    # an IPOPT solver on a large graph is costly.
     @cached_property
     def robust(self) -> ca.Function:
+        """The ``nlpsol`` for a screened start (:data:`ROBUST_OPTIONS`), built on first use."""
         return ca.nlpsol("mcp", "ipopt", self._nlp, {**self._common, **ROBUST_OPTIONS})
 
     @cached_property
     def warm(self) -> ca.Function:
+        """The ``nlpsol`` for a start on a KKT point (:data:`WARM_OPTIONS`), built on first use."""
         return ca.nlpsol("mcp_warm", "ipopt", self._nlp, {**self._common, **WARM_OPTIONS})
 
 
@@ -135,6 +140,7 @@ def mcp_solver(graphs: CostGraphs) -> McpSolver:
     Parameters
     ----------
     graphs : model.CostGraphs
+        The cost graphs of one structure and backend.
 
     Returns
     -------
@@ -152,6 +158,20 @@ def run_mcp(system: KKTSystem, start: tuple[float, float],
     it reaches an equilibrium in ``known`` (found from an earlier start) the
     start is not solved again; when it reaches a KKT point, IPOPT starts there
     with the warm options; otherwise IPOPT starts at ``start`` itself.
+
+    Parameters
+    ----------
+    system : KKTSystem
+        The first-order map of the game.
+    start : (float, float)
+        The start point.
+    known : sequence of (p, q)
+        Equilibria already found in this solve.
+
+    Returns
+    -------
+    Run
+        The polished end point and whether it is accepted as a KKT point in ``D``.
     """
     t0 = time.perf_counter()
     mcp = mcp_solver(system.cm.graphs)
@@ -194,6 +214,12 @@ class McpMethod(EquilibriumMethod):
     A start IPOPT does not solve (near the edge of ``D`` it can be drawn past
     it) is solved again by the damped Newton method of ``"mcp-newton"`` from
     the same start, which keeps every iterate inside ``D``; the run says so.
+
+    Parameters
+    ----------
+    options : mapping, optional
+        Values of the method's :attr:`options` by name; the others take their
+        defaults.
     """
 
     name = "mcp"

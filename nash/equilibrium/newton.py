@@ -56,6 +56,7 @@ def fischer_burmeister(graphs: CostGraphs) -> ca.Function:
     Parameters
     ----------
     graphs : model.CostGraphs
+        The cost graphs of one structure and backend.
 
     Returns
     -------
@@ -86,7 +87,9 @@ def run_newton(
     Parameters
     ----------
     system : KKTSystem
+        The first-order map of the game.
     start : (float, float)
+        The start point (clipped to the box).
     max_iter : int
         Newton steps at most.
     eps0 : float
@@ -164,7 +167,14 @@ def run_newton(
 
 
 class NewtonMethod(EquilibriumMethod):
-    """``"mcp-newton"``: the complementarity problem as a smoothed square system, damped projected Newton."""
+    """``"mcp-newton"``: the complementarity problem as a smoothed square system, damped projected Newton.
+
+    Parameters
+    ----------
+    options : mapping, optional
+        Values of the method's :attr:`options` by name; the others take their
+        defaults.
+    """
 
     name = "mcp-newton"
     summary = "the same complementarity problem, Billups' smoothed Fischer-Burmeister form, damped Newton"

@@ -5,8 +5,9 @@ best responses (projected gradient, :func:`nash.best_response` with
 ``method="pgd"``), by default on the truncated series with the paper's
 settings ``t_p = 400``, ``η = ε = κ = 1e-4`` and 10 seeded random starts.
 With ``η = κ`` Algorithm 1 stops as soon as ``|∂J/∂x| ≤ 1``, so each best
-response stops short of the minimiser on the side of its start and the end
-points form a band of width ~1e-2: approximate equilibria by construction.
+response stops short of the minimiser on the side of its start (by about
+``1/H``, ``H`` the curvature of the player's cost) and the end points form a
+band of that width: approximate equilibria by construction.
 """
 
 from __future__ import annotations
@@ -45,10 +46,13 @@ def run_pgd(
     Parameters
     ----------
     game : Game
+        The game.
     sigma : str
         Concrete Σ∞ backend.
     truncation : int or None
+        ``t_p`` of the truncated backend.
     start : (float, float)
+        The start ``(p, q)``.
     epsilon : float
         Algorithm 3's tolerance: both best responses moving at most this much ends the run.
     max_iter : int
@@ -75,6 +79,12 @@ class PgdMethod(EquilibriumMethod):
     Its end points are approximate by construction: they are reported with
     their (usually failed) certificates, since reproducing the paper's numbers
     is the method's purpose.
+
+    Parameters
+    ----------
+    options : mapping, optional
+        Values of the method's :attr:`options` by name; the others take their
+        defaults.
     """
 
     name = "pgd"
@@ -91,7 +101,18 @@ class PgdMethod(EquilibriumMethod):
 
     @classmethod
     def default_sigma(cls, game: Game) -> str | None:
-        # The paper's truncated series where its graph fits; else the automatic choice.
+        """The paper's truncated series where its graph fits the game; else the automatic choice.
+
+        Parameters
+        ----------
+        game : Game
+            The game.
+
+        Returns
+        -------
+        str or None
+            ``"truncated"``, or ``None`` for ``sigma="auto"``.
+        """
         return "truncated" if make_sigma_backend("truncated").estimate(game.n).excess() is None else None
 
     def start_points(self, context: SolveContext) -> list[tuple[float, float]]:

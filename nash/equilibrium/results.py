@@ -25,13 +25,35 @@ __all__ = [
 
 #: Two candidates closer than this (max-norm in (p, q)) are the same equilibrium.
 DEDUP_TOL = 1e-6
-#: The same for the paper's approximate algorithm, whose end points scatter by ~1e-3.
+#: The same for the paper's approximate algorithm, whose end points stop short of the
+#: equilibrium by an amount that depends on the start (:mod:`nash.equilibrium.pgd`).
 PGD_DEDUP_TOL = 1e-3
+#: Costs within this (relative to ``max(1, |J1|, |J2|)``) are equal when equilibria are compared.
+PARETO_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
 class Run:
-    """One start of a method: where it began, where it ended, and how."""
+    """One start of a method: where it began, where it ended, and how.
+
+    Attributes
+    ----------
+    start : (float, float)
+        The start point (NaN for a run that has none, the exhaustive grid).
+    p, q : float
+        The end point.
+    success : bool
+        Whether the end point was accepted (a KKT point inside ``D``, or the
+        method's own convergence test for the approximate one).
+    status : str
+        The solver's status, e.g. IPOPT's ``return_status``.
+    message : str
+        What happened, in words.
+    nit, nfev, ngev : int
+        Iterations, cost evaluations and derivative evaluations.
+    wall_time_s : float
+        Wall time of the run.
+    """
 
     start: tuple[float, float]
     p: float
@@ -45,6 +67,12 @@ class Run:
     wall_time_s: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {
             "start": list(self.start), "p": self.p, "q": self.q, "success": self.success,
             "status": self.status, "message": self.message, "nit": self.nit, "nfev": self.nfev,
@@ -54,7 +82,19 @@ class Run:
 
 @dataclass(frozen=True)
 class Equilibrium:
-    """One equilibrium (or, for ``pgd``, one end point) with its certificate."""
+    """One equilibrium (or, for ``pgd``, one end point) with its certificate.
+
+    Attributes
+    ----------
+    p, q : float
+        The point.
+    J1, J2 : float
+        The costs there.
+    certificate : Certificate
+        The evidence that it is an equilibrium (or why not).
+    found_by : int
+        How many runs ended at it.
+    """
 
     p: float
     q: float
@@ -65,9 +105,16 @@ class Equilibrium:
 
     @property
     def certified(self) -> bool:
+        """Whether its certificate holds."""
         return self.certificate.certified
 
     def to_dict(self) -> dict[str, Any]:
+        """The point, costs, the certificate's main numbers and the whole certificate.
+
+        Returns
+        -------
+        dict
+        """
         c = self.certificate
         return {
             "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2, "certified": c.certified,
@@ -94,10 +141,13 @@ class SolveResult:
     success : bool
         At least one certified equilibrium (``pgd``: at least one run converged).
     message : str
+        The outcome in one line.
     runs : tuple of Run
         Every start, including the failed ones.
     method, sigma : str
+        The method and the concrete Σ∞ backend.
     truncation : int or None
+        ``t_p`` of the truncated backend.
     nit, nfev, ngev : int
         Totals over the runs (solver iterations, cost and derivative evaluations).
     setup_time_s, solve_time_s, certify_time_s, wall_time_s : float
@@ -136,6 +186,12 @@ class SolveResult:
     sigma_choice: str = "requested"
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field as JSON-ready values (equilibria, runs and rejected points by their ``to_dict``).
+
+        Returns
+        -------
+        dict
+        """
         return {
             "equilibria": [e.to_dict() for e in self.equilibria],
             "best": self.best, "pareto": list(self.pareto), "success": self.success,
@@ -154,7 +210,17 @@ class SolveResult:
         return backend_label(self.sigma, self.truncation)
 
     def format(self, game_name: str | None = None) -> str:
-        """The result as text: every equilibrium with its certificate, then the run statistics."""
+        """The result as text: every equilibrium with its certificate, then the run statistics.
+
+        Parameters
+        ----------
+        game_name : str, optional
+            Shown in a first line with the method and backend.
+
+        Returns
+        -------
+        str
+        """
         lines = []
         if game_name is not None:
             lines.append(f"game: {game_name}   method: {self.method}   Sigma backend: {self.backend_label} "
@@ -188,6 +254,27 @@ class SolveResult:
 
 
 def dedupe(points: list[tuple[float, float]], tol: float) -> list[tuple[tuple[float, float], int]]:
+    """Group points closer than ``tol`` (max-norm) to the first of each group.
+
+    Parameters
+    ----------
+    points : list of (float, float)
+        Points in the order found.
+    tol : float
+        Points within this of a group's first point join it.
+
+    Returns
+    -------
+    list of ((float, float), int)
+        Each group's first point and how many points it holds, in order of
+        first appearance.
+
+    Examples
+    --------
+    >>> from nash.equilibrium.results import dedupe
+    >>> dedupe([(0.5, 0.5), (0.5, 0.5 + 1e-9), (0.2, 0.3)], 1e-6)
+    [((0.5, 0.5), 2), ((0.2, 0.3), 1)]
+    """
     out: list[tuple[tuple[float, float], int]] = []
     for pt in points:
         for k, (ref, count) in enumerate(out):
@@ -200,8 +287,25 @@ def dedupe(points: list[tuple[float, float]], tol: float) -> list[tuple[tuple[fl
 
 
 def pareto_front(eqs: list[Equilibrium]) -> tuple[tuple[int, ...], int | None]:
+    """The equilibria no other dominates, and the one that dominates all others if there is one.
+
+    Player 1 prefers a lower ``J1``, player 2 a higher ``J2``; costs within
+    :data:`PARETO_RTOL` count as equal.
+
+    Parameters
+    ----------
+    eqs : list of Equilibrium
+        The equilibria.
+
+    Returns
+    -------
+    front : tuple of int
+        Indices of the undominated equilibria.
+    best : int or None
+        Index of the equilibrium that dominates every other (0 for a single one).
+    """
     def dominates(a: Equilibrium, b: Equilibrium) -> bool:
-        tol = 1e-9 * max(1.0, abs(a.J1), abs(a.J2))
+        tol = PARETO_RTOL * max(1.0, abs(a.J1), abs(a.J2))
         no_worse = a.J1 <= b.J1 + tol and a.J2 >= b.J2 - tol
         better = a.J1 < b.J1 - tol or a.J2 > b.J2 + tol
         return no_worse and better

@@ -8,12 +8,10 @@ random points of the admissible set are the fallback.
 
 The default grid is 11×11 (step 0.1): the Newton predictor and IPOPT that
 start from it converge from far wider basins than a grid cell, so the grid
-only has to separate distinct equilibria.  Measured on 140 random games, the
-11×11 and 21×21 grids find the same equilibria as the exhaustive method; two
-equilibria closer than about 0.1 may share a start, and ``screen=21`` (or
-more) is then the finer search.  The grid evaluation is one
-``Function.map`` call, whose cost grows with the number of points (441 points
-cost about 60 evaluations of one point on the pursuit–evasion example).
+only has to separate distinct equilibria.  Two equilibria closer than about a
+grid step may share a start, and ``screen=21`` (or more) is then the finer
+search.  The grid evaluation is one ``Function.map`` call, whose cost grows
+with the number of points, but far less than as many separate evaluations.
 """
 
 from __future__ import annotations
@@ -71,6 +69,20 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
 
     Adjacent minima (a flat valley of the residual) lead to the same
     equilibrium: the lowest of each 8-connected group is kept.
+
+    Parameters
+    ----------
+    system : KKTSystem
+        The first-order map of the game.
+    k : int
+        Starts at most.
+    n : int
+        Grid points per axis.
+
+    Returns
+    -------
+    list of (float, float)
+        Admissible grid points, lowest residual first; possibly empty.
     """
     g = np.linspace(0.0, 1.0, n)
     P, Q = np.meshgrid(g, g, indexing="ij")
@@ -101,6 +113,20 @@ def random_admissible(model: ErrorModel, n: int, seed: int | None) -> list[tuple
     is then always admissible, so every line has a point: a small ``D`` — a
     large ``h`` leaves only a thin cross along the axes — is sampled as well
     as a large one.  ``D`` always holds ``(0, 0)``, where ``ρ = 0``.
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model.
+    n : int
+        Number of points.
+    seed : int or None
+        Seed of the generator (``None``: not reproducible).
+
+    Returns
+    -------
+    list of (float, float)
+        ``n`` admissible points, alternating lines of constant ``q`` and ``p``.
     """
     rng = np.random.default_rng(seed)
     axes = {player: admissible_intervals(model, 3 - player, 0.0) for player in (1, 2)}
@@ -121,7 +147,18 @@ def random_admissible(model: ErrorModel, n: int, seed: int | None) -> list[tuple
 
 
 def admissible_extent(model: ErrorModel) -> str:
-    """How far ``D`` reaches along both axes, in words (for messages)."""
+    """How far ``D`` reaches along both axes, in words (for messages).
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model.
+
+    Returns
+    -------
+    str
+        The largest admissible ``p`` along ``q = 0`` and ``q`` along ``p = 0``.
+    """
     p_max = max((hi for _, hi in admissible_intervals(model, 1, 0.0)), default=0.0)
     q_max = max((hi for _, hi in admissible_intervals(model, 2, 0.0)), default=0.0)
     return f"along q = 0 the admissible set reaches p = {p_max:.3g}, along p = 0 it reaches q = {q_max:.3g}"
@@ -129,7 +166,33 @@ def admissible_extent(model: ErrorModel) -> str:
 
 def choose_starts(system: KKTSystem, starts: Any, seed: int | None, default: int, grid: int = SCREEN_GRID
                   ) -> list[tuple[float, float]]:
-    """Start points: screened grid minima of the KKT residual (else seeded random points), or the given ones."""
+    """Start points: screened grid minima of the KKT residual (else seeded random points), or the given ones.
+
+    Parameters
+    ----------
+    system : KKTSystem
+        The first-order map of the game.
+    starts : int, sequence of (p, q), or None
+        A number of screened starts, the start points themselves, or ``None``
+        for ``default``.
+    seed : int or None
+        Seed of the random fallback.
+    default : int
+        Number of starts when ``starts`` is ``None``.
+    grid : int
+        Points per axis of the screening grid.
+
+    Returns
+    -------
+    list of (float, float)
+
+    Raises
+    ------
+    OptionError
+        ``starts`` is a number below 1, an empty list, or not a list of pairs.
+    ProbabilityError
+        A given start is not in ``[0, 1]²``.
+    """
     if starts is None:
         starts = default
     if isinstance(starts, (int, np.integer)) and not isinstance(starts, bool):
