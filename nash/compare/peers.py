@@ -61,6 +61,16 @@ SCIPY_XATOL = 1e-12
 #: NashOpt's answer counts as converged when its KKT residual norm is below this
 #: (NashOpt itself warns only above 1e-4).
 NASHOPT_RESIDUAL_TOL = 1e-8
+#: A NashOpt point within this of the box counts as inside it (then clipped).
+NASHOPT_BOX_TOL = 1e-9
+#: Iterations of one bounded scalar minimisation at most.
+SCIPY_MAXITER = 500
+#: A minimiser within this of an end of ``[0, 1]`` is compared with the end itself, which the
+#: bounded method never evaluates.
+SCIPY_END_TOL = 1e-8
+#: A minimiser within this fraction of its interval of an edge of D means no minimiser exists.
+SCIPY_EDGE_RTOL = 1e-6
+#: The note of NashOpt's row when it cannot be imported.
 NASHOPT_SKIP_NOTE = "skipped: nashopt not installed (pip install -e '.[peers]')"
 
 
@@ -69,7 +79,19 @@ NASHOPT_SKIP_NOTE = "skipped: nashopt not installed (pip install -e '.[peers]')"
 
 @dataclass(frozen=True)
 class ScipyReply:
-    """One scipy best response, in the shape :func:`iterate_best_responses` reads."""
+    """One scipy best response, in the shape :func:`iterate_best_responses` reads.
+
+    Attributes
+    ----------
+    x : float
+        The minimiser (NaN when every interval failed).
+    success : bool
+        Whether it is a best response.
+    status, message : str
+        ``"converged"``, ``"no_minimiser"`` or ``"failed"``, and why.
+    nit, nfev, ngev : int
+        scipy's iterations and evaluations (no derivatives: ``ngev = 0``).
+    """
 
     x: float
     success: bool
@@ -84,10 +106,30 @@ def scipy_best_response(cm: CostModel, player: int, y: float, centre: float) -> 
     """Global minimiser of the player's objective over its admissible interval(s).
 
     Brent's tolerance has a relative
-    part ``sqrt(eps)·|x|`` (about 1e-8 here); minimising over the offset
+    part ``sqrt(eps)·|x|`` (about 1e-8 for ``x`` of order one); minimising over the offset
     ``u = x − centre`` from the previous iterate removes it, so successive
     answers settle to the 1e-10 stopping rule.  The bounded method never
     evaluates the ends, so an end of ``[0, 1]`` is taken when it is no worse.
+
+    Parameters
+    ----------
+    cm : CostModel
+        The cost model (its graphs evaluated as plain numbers).
+    player : {1, 2}
+        The player.
+    y : float
+        The opponent's probability.
+    centre : float
+        The player's previous answer, the origin of the offset.
+
+    Returns
+    -------
+    ScipyReply
+
+    Raises
+    ------
+    InadmissibleError
+        No probability of the player is admissible against ``y``.
     """
     em = cm.error_model
     other = "q" if player == 1 else "p"
@@ -107,13 +149,13 @@ def scipy_best_response(cm: CostModel, player: int, y: float, centre: float) -> 
         else:
             c = min(hi, max(lo, centre))
             r = minimize_scalar(lambda u, c=c: f(c + u), bounds=(lo - c, hi - c), method="bounded",
-                                options={"xatol": SCIPY_XATOL, "maxiter": 500})
+                                options={"xatol": SCIPY_XATOL, "maxiter": SCIPY_MAXITER})
             nit, nfev = nit + int(r.nit), nfev + int(r.nfev)
             if not r.success:
                 continue
             x, fx = c + float(r.x), float(r.fun)
             for end in (lo, hi):
-                if end in (0.0, 1.0) and abs(x - end) <= 1e-8:
+                if end in (0.0, 1.0) and abs(x - end) <= SCIPY_END_TOL:
                     fe = f(end)
                     nfev += 1
                     if fe <= fx:
@@ -125,7 +167,7 @@ def scipy_best_response(cm: CostModel, player: int, y: float, centre: float) -> 
         return ScipyReply(math.nan, False, "failed", "the bounded minimiser failed on every admissible interval",
                           nit, nfev)
     x, _, (lo, hi) = best
-    edge_tol = 1e-6 * max(hi - lo, 1e-12)
+    edge_tol = SCIPY_EDGE_RTOL * max(hi - lo, 1e-12)
     for end in (lo, hi):
         if end not in (0.0, 1.0) and abs(x - end) <= edge_tol:
             return ScipyReply(x, False, "no_minimiser",
@@ -133,9 +175,31 @@ def scipy_best_response(cm: CostModel, player: int, y: float, centre: float) -> 
                               f"improves up to the edge {end:.10g} of the admissible set", nit, nfev)
     return ScipyReply(x, True, "converged", "bounded scalar minimiser", nit, nfev)
 
+
 def scipy_outcome(game: Game, sigma: str, truncation: int | None, repeat: int,
                   start: tuple[float, float]) -> tuple[Outcome, list[float]]:
-    """scipy-br from ``start``: one untimed run, then ``repeat`` timed ones."""
+    """scipy-br from ``start``: one untimed run, then ``repeat`` timed ones.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    sigma : str
+        Concrete Σ∞ backend.
+    truncation : int or None
+        ``t_p`` of the truncated backend.
+    repeat : int
+        Timed repeats.
+    start : (float, float)
+        The start (the reference's first screened start).
+
+    Returns
+    -------
+    outcome : Outcome
+        What the untimed run found.
+    times : list of float
+        Wall times of the timed repeats.
+    """
     t0 = time.perf_counter()
     cm = cost_model(game, sigma, truncation)
     setup = time.perf_counter() - t0
@@ -162,7 +226,15 @@ def scipy_outcome(game: Game, sigma: str, truncation: int | None, repeat: int,
 
 
 def import_nashopt() -> tuple[Any | None, str | None]:
-    """NashOpt's module, or ``None`` and the reason it cannot be used."""
+    """NashOpt's module, or ``None`` and the reason it cannot be used.
+
+    Returns
+    -------
+    module : module or None
+        ``nashopt``, if it imports.
+    why : str or None
+        The skip note when it does not.
+    """
     try:
         return importlib.import_module("nashopt"), None
     except ModuleNotFoundError as exc:
@@ -181,6 +253,16 @@ def jax_objectives(game: Game):
     ``(I − diag(vech M(p, q)) T) vech Σ = vech M ∘ vech W`` solved densely,
     and ``tr(Λ̃ Σ)`` is a weighted sum of the vech entries (off-diagonal ones
     count twice).
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+
+    Returns
+    -------
+    f1, f2 : callable
+        ``x -> J1(x)`` and ``x -> −J2(x)`` on jax arrays ``x = [p, q]``.
     """
     import jax
     import jax.numpy as jnp
@@ -250,7 +332,7 @@ def _nashopt_run(gnep, em, starts) -> _NashOptRun:
         if not (np.all(np.isfinite(x)) and res <= NASHOPT_RESIDUAL_TOL):
             message = f"KKT residual {res:.2e} > {NASHOPT_RESIDUAL_TOL:g} at ({p:.6g}, {q:.6g})"
             continue
-        if np.any(x < -1e-9) or np.any(x > 1 + 1e-9):
+        if np.any(x < -NASHOPT_BOX_TOL) or np.any(x > 1 + NASHOPT_BOX_TOL):
             message = f"converged outside [0, 1]^2 at ({p:.6g}, {q:.6g})"
             continue
         p, q = (float(v) for v in np.clip(x, 0.0, 1.0))
@@ -263,7 +345,26 @@ def _nashopt_run(gnep, em, starts) -> _NashOptRun:
 
 
 def nashopt_outcome(game: Game, repeat: int, reference: Reference) -> tuple[Outcome | None, list[float], str]:
-    """NashOpt from the reference's starts: (outcome, times, "") or (None, [], why it was skipped)."""
+    """NashOpt from the reference's starts: (outcome, times, "") or (None, [], why it was skipped).
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    repeat : int
+        Timed repeats.
+    reference : Reference
+        Its start points are NashOpt's.
+
+    Returns
+    -------
+    outcome : Outcome or None
+        What the untimed run found; ``None`` when skipped.
+    times : list of float
+        Wall times of the timed repeats (JAX compilation excluded).
+    why : str
+        ``""``, or why the row is skipped.
+    """
     module, why = import_nashopt()
     if module is None:
         return None, [], why

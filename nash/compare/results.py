@@ -71,6 +71,7 @@ class CompareRow:
     truncation_bound : float or None
         Bound on ``‖Σ∞ − Σ^(t_p)‖_F`` at ``(p, q)`` for truncated rows.
     notes : tuple of str
+        What the table's note column refers to (why a row failed, what it timed).
     """
 
     method: str
@@ -99,6 +100,12 @@ class CompareRow:
         return backend_spec(self.sigma, self.truncation)
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values (tuples as lists).
+
+        Returns
+        -------
+        dict
+        """
         return {
             "method": self.method, "sigma": self.sigma, "truncation": self.truncation,
             "p": self.p, "q": self.q, "error": self.error, "deviation_gain": self.deviation_gain,
@@ -111,7 +118,23 @@ class CompareRow:
 
 @dataclass(frozen=True)
 class Reference:
-    """The equilibria every row is measured against."""
+    """The equilibria every row is measured against.
+
+    Attributes
+    ----------
+    method, sigma : str
+        The method and backend that found them.
+    truncation : int or None
+        ``t_p`` of the truncated backend.
+    equilibria : tuple of (float, float)
+        Every certified equilibrium found.
+    certified : bool
+        Whether there is at least one.
+    message : str
+        The reference solve's message.
+    starts : tuple of (float, float)
+        The start points of the reference solve.
+    """
 
     method: str
     sigma: str
@@ -122,6 +145,12 @@ class Reference:
     starts: tuple[tuple[float, float], ...]
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values (points as lists).
+
+        Returns
+        -------
+        dict
+        """
         return {
             "method": self.method, "sigma": self.sigma, "truncation": self.truncation,
             "equilibria": [list(e) for e in self.equilibria], "certified": self.certified,
@@ -149,6 +178,7 @@ class CompareResult:
     rows : tuple of CompareRow
         Method-major, in the order of ``methods`` and ``backends``.
     reference : Reference
+        The equilibria the rows are measured against.
     repeat : int
         Timed repeats per row.
     machine : dict
@@ -157,6 +187,10 @@ class CompareResult:
         Wall time of the whole comparison.
     timing, gains : str
         What ``wall_time_s`` and the two deviation gains mean.
+    game : str or None
+        The game's name, for the header.
+    options : dict
+        The comparison's settings (methods, backends, starts, seed).
     """
 
     rows: tuple[CompareRow, ...]
@@ -170,7 +204,26 @@ class CompareResult:
     options: dict[str, Any] = field(default_factory=dict)
 
     def row(self, method: str, sigma: str = "exact", truncation: int | None = None) -> CompareRow:
-        """The row of ``method`` on a backend; :class:`KeyError` if absent."""
+        """The row of ``method`` on a backend.
+
+        Parameters
+        ----------
+        method : str
+            One of :data:`COMPARE_METHODS`.
+        sigma : str
+            The row's backend.
+        truncation : int, optional
+            Its ``t_p``.
+
+        Returns
+        -------
+        CompareRow
+
+        Raises
+        ------
+        KeyError
+            The comparison has no such row.
+        """
         for r in self.rows:
             if r.method == method and r.sigma == sigma and r.truncation == truncation:
                 return r
@@ -187,6 +240,10 @@ class CompareResult:
         ngev, success, certified, n_found, truncation_bound, notes``.
         Non-finite numbers are left as floats here; the command line's JSON
         output turns them into ``null``.
+
+        Returns
+        -------
+        dict
         """
         return {
             "game": self.game, "reference": self.reference.to_dict(), "repeat": self.repeat,
@@ -196,7 +253,12 @@ class CompareResult:
         }
 
     def format(self) -> str:
-        """The rows as a fixed-width text table, with the reference and the notes."""
+        """The rows as a fixed-width text table, with the reference and the notes.
+
+        Returns
+        -------
+        str
+        """
         ref = self.reference
         lines = []
         if self.game:
@@ -232,6 +294,16 @@ class CompareResult:
 
     def write_csv(self, path: str | os.PathLike) -> Path:
         """Write the rows as CSV (one line per row; notes joined by ``"; "``).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file (its directory must exist).
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
 
         Raises
         ------
@@ -271,13 +343,41 @@ def _fi(x: int | None) -> str:
 
 
 def backend_spec(sigma: str, truncation: int | None) -> str:
-    """``"exact"`` or ``"truncated:25"``: a backend as ``--backends`` names it (:func:`~nash.compare.parse_backend` reads it)."""
+    """``"exact"`` or ``"truncated:25"``: a backend as ``--backends`` names it (:func:`~nash.compare.parse_backend` reads it).
+
+    Parameters
+    ----------
+    sigma : str
+        The backend's name.
+    truncation : int or None
+        Its ``t_p``.
+
+    Returns
+    -------
+    str
+    """
     return sigma if truncation is None else f"{sigma}:{truncation}"
 
 
 @dataclass(frozen=True)
 class Outcome:
-    """What one untimed run produced, before it is measured against the reference."""
+    """What one untimed run produced, before it is measured against the reference.
+
+    Attributes
+    ----------
+    points : tuple of (float, float)
+        Every distinct point the method returned.
+    certificates : tuple of Certificate or None
+        Their certificates on the row's backend (``None`` where not computed).
+    success : bool
+        The method's own verdict.
+    setup_time_s : float
+        Build time in the untimed run.
+    nit, nfev, ngev : int or None
+        Iterations and evaluations (``None`` where the solver does not report them).
+    notes : tuple of str
+        Notes for the table.
+    """
 
     points: tuple[tuple[float, float], ...]
     certificates: tuple[Certificate | None, ...]

@@ -76,6 +76,18 @@ def parse_backend(spec: Any) -> tuple[str, int | None]:
     """A backend as ``(sigma, truncation)`` from ``"exact"``, ``"truncated"``,
     ``"truncated:25"`` or a pair ``("truncated", 25)``.
 
+    Parameters
+    ----------
+    spec : str or (str, int or None)
+        The backend as the command line or a caller writes it.
+
+    Returns
+    -------
+    sigma : str
+        The backend's name.
+    truncation : int or None
+        Its canonical ``t_p`` (400 for a bare ``"truncated"``).
+
     Raises
     ------
     OptionError
@@ -174,6 +186,20 @@ def compare_backends(n: int, backends: Sequence[Any] | None = None) -> tuple[str
     The default backends (:data:`DEFAULT_BACKENDS`) then have ``"structured"``
     in ``"exact"``'s place; given ``backends`` are kept as given.
 
+    Parameters
+    ----------
+    n : int
+        Dimension of the plant state.
+    backends : sequence, optional
+        As :func:`compare` takes them (default :data:`DEFAULT_BACKENDS`).
+
+    Returns
+    -------
+    reference : str
+        ``"exact"`` or ``"structured"``.
+    backends : list of (str, int or None)
+        The backends compared, without duplicates, in order.
+
     Raises
     ------
     OptionError
@@ -261,6 +287,7 @@ def compare(
     Parameters
     ----------
     game : Game
+        The game.
     repeat : int
         Timed repeats per row (default 3), after one untimed warm-up run.
     methods : sequence of str, optional
@@ -302,7 +329,7 @@ def compare(
     --------
     >>> from model import load_game
     >>> res = compare(load_game("examples/scalar.toml"), repeat=1)   # doctest: +SKIP
-    >>> print(res.table())                                           # doctest: +SKIP
+    >>> print(res.format())                                          # doctest: +SKIP
     """
     t_start = time.perf_counter()
     repeat = check_int("repeat", repeat)

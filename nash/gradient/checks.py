@@ -19,9 +19,30 @@ __all__ = ["MAX_FD_STEP", "admissible_point", "check_finite", "check_step", "che
 MAX_FD_STEP = 0.01
 
 
-
-
 def admissible_point(game: Game, p: Any, q: Any) -> tuple[float, float, float]:
+    """``(p, q)`` checked as probabilities and as a point of the admissible set, with ``ρ`` there.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    p, q : object
+        The point as given.
+
+    Returns
+    -------
+    p, q : float
+        The point.
+    rho : float
+        ``ρ(p, q) < 1``.
+
+    Raises
+    ------
+    ProbabilityError
+        ``p`` or ``q`` not a number in ``[0, 1]``.
+    InadmissibleError
+        ``ρ(p, q) ≥ 1``.
+    """
     p = check_probability("p", p)
     q = check_probability("q", q)
     rho = spectral_radius(discretize(game), p, q)
@@ -39,6 +60,20 @@ def check_finite(game: Game, p: float, q: float, rho: float, values: dict[str, A
     At an admissible point every derivative exists; one that is ``inf`` or
     ``NaN`` has overflowed double precision (for instance ``∂J1/∂p ≈ 1e520`` for
     the scalar example at ``h = 200``), and is said so rather than reported.
+
+    Parameters
+    ----------
+    game : Game
+        The game (for the hint: an unstable mode, or entries too far apart).
+    p, q, rho : float
+        The point and ``ρ`` there, for the message.
+    values : dict
+        Name → value (a number or an array) to check.
+
+    Raises
+    ------
+    NumericalRangeError
+        A value is not finite.
     """
     for name, value in values.items():
         if not np.all(np.isfinite(value)):
@@ -53,13 +88,51 @@ def check_finite(game: Game, p: float, q: float, rho: float, values: dict[str, A
 
 
 def checked(game: Game, p: float, q: float, rho: float, d: SourceDerivatives) -> SourceDerivatives:
-    """``d`` if every derivative in it is finite, else :class:`NumericalRangeError`."""
+    """``d`` if every derivative in it is finite, else :class:`NumericalRangeError`.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    p, q, rho : float
+        The point and ``ρ`` there.
+    d : SourceDerivatives
+        One source's derivatives.
+
+    Returns
+    -------
+    SourceDerivatives
+        ``d``.
+
+    Raises
+    ------
+    NumericalRangeError
+        A gradient entry or a Hessian is not finite.
+    """
     check_finite(game, p, q, rho, {f"{k} ({d.label})": v for k, v in d.to_dict().items()})
     check_finite(game, p, q, rho, {f"Hessian of J1 ({d.label})": d.hess_J1, f"Hessian of J2 ({d.label})": d.hess_J2})
     return d
 
 
 def check_step(name: str, value: Any) -> float:
+    """A finite-difference step as a float in ``(0, MAX_FD_STEP]``.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        The step as given.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    OptionError
+        Not a number, or outside ``(0,`` :data:`MAX_FD_STEP` ``]``.
+    """
     try:
         h = float(value)
     except (TypeError, ValueError):

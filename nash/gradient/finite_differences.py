@@ -20,7 +20,7 @@ from .results import SourceDerivatives
 __all__ = ["DEFAULT_FD_HESSIAN_STEP", "DEFAULT_FD_STEP", "finite_difference_derivatives"]
 
 
-
+# Offsets (in steps) and weights (times h^-order) of second-order-accurate stencils.
 _FIRST = {
     "central": ((-1, 1), (-0.5, 0.5)),
     "forward": ((0, 1, 2), (-1.5, 2.0, -0.5)),
@@ -75,6 +75,7 @@ def finite_difference_derivatives(
     Parameters
     ----------
     game : Game
+        The game.
     p, q : float
         A point of the admissible set.
     step : float
@@ -86,12 +87,12 @@ def finite_difference_derivatives(
         its size, :func:`nash.gradient.inspect.value_backend` gives the
         structured one, whose values carry its GMRES tolerance, relative
         1e-13 of the residual, partly cancelled in the differences of nearby
-        points: measured on a 30-state game, 3e-9 on the gradients and 4e-6 on
-        the Hessians).
+        points; divided by the step, it sets the accuracy of the differences).
 
     Returns
     -------
     derivatives : SourceDerivatives
+        Labelled with the stencil kind and steps.
     stencil : dict
         ``{"gradient": {"p": kind, "q": kind}, "hessian": {...}}``.
 

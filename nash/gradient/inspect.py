@@ -26,6 +26,22 @@ __all__ = ["ad_derivatives", "inspect_gradients", "value_backend"]
 
 
 def ad_derivatives(cm: CostModel, p: float, q: float, source: str) -> SourceDerivatives:
+    """Gradients and Hessians of one backend's cost graphs by CasADi's algorithmic differentiation.
+
+    Parameters
+    ----------
+    cm : CostModel
+        The cost model of the backend.
+    p, q : float
+        The point (admissible; not checked here).
+    source : str
+        The source's name in the report (``"ad"``, ``"structured"``, ``"truncated"``).
+
+    Returns
+    -------
+    SourceDerivatives
+        Labelled with the source and the backend.
+    """
     t = cm.theta
     g1 = [float(v) for v in cm.grad_J1(p, q, t)]
     g2 = [float(v) for v in cm.grad_J2(p, q, t)]
@@ -40,7 +56,20 @@ def value_backend(game: Game) -> str:
     """The backend whose cost values the report quotes and the finite differences use: ``"exact"``
     (one LU node, values to rounding) where it fits, else ``"structured"``.
 
-    Raises :class:`ProblemSizeError` when neither fits.
+    Parameters
+    ----------
+    game : Game
+        The game.
+
+    Returns
+    -------
+    str
+        ``"exact"`` or ``"structured"``.
+
+    Raises
+    ------
+    ProblemSizeError
+        Neither fits the game.
     """
     if size_refusal("exact", game.n) is None:
         return "exact"
@@ -63,6 +92,7 @@ def inspect_gradients(
     Parameters
     ----------
     game : Game
+        The game.
     p, q : float
         Probabilities of not transmitting; the point must be admissible.
     truncation : int
@@ -73,6 +103,7 @@ def inspect_gradients(
     Returns
     -------
     GradientReport
+        Every source's derivatives and their pairwise discrepancies.
 
     Raises
     ------
@@ -99,8 +130,11 @@ def inspect_gradients(
     Examples
     --------
     >>> from model import load_game
-    >>> r = inspect_gradients(load_game("examples/scalar.toml"), 0.3, 0.6)   # doctest: +SKIP
-    >>> r["sylvester"].dJ1_dp, r.max_discrepancy                              # doctest: +SKIP
+    >>> r = inspect_gradients(load_game("examples/scalar.toml"), 0.3, 0.6)
+    >>> list(r.sources)
+    ['ad', 'structured', 'truncated', 'sylvester', 'fd']
+    >>> round(r["sylvester"].dJ1_dp, 6), r.max_discrepancy < 1e-6
+    (-7.391568, True)
     """
     check_step("fd_step", fd_step)
     check_step("fd_hessian_step", fd_hessian_step)

@@ -15,6 +15,7 @@ __all__ = ["DISCREPANCY_DEFINITION", "GRADIENT_KEYS", "SOURCES", "GradientReport
 #: The sources, in the order they are reported.
 SOURCES: tuple[str, ...] = ("ad", "structured", "truncated", "sylvester", "fd")
 
+#: How :func:`discrepancy` compares two sources, in words (the reports quote it).
 DISCREPANCY_DEFINITION = "max over entries k of |a_k - b_k| / max(1, |a_k|, |b_k|)"
 
 #: The four partial derivatives, by name.
@@ -57,10 +58,23 @@ class SourceDerivatives:
         return np.stack([self.hess_J1, self.hess_J2])
 
     def to_dict(self) -> dict[str, float]:
-        """The four partials, keyed by name."""
+        """The four partials, keyed by name.
+
+        Returns
+        -------
+        dict
+            :data:`GRADIENT_KEYS` → value.
+        """
         return {k: float(v) for k, v in zip(GRADIENT_KEYS, self.gradient)}
 
     def hessian_dict(self) -> dict[str, list[list[float]]]:
+        """Both Hessians as nested lists.
+
+        Returns
+        -------
+        dict
+            ``{"J1": [[..], [..]], "J2": [[..], [..]]}``.
+        """
         return {"J1": self.hess_J1.tolist(), "J2": self.hess_J2.tolist()}
 
 
@@ -128,6 +142,12 @@ class GradientReport:
             raise OptionError(f"source must be one of {list(SOURCES)}, got {source!r}") from None
 
     def to_dict(self) -> dict[str, Any]:
+        """The report as JSON-ready values: the point, each source's partials and Hessians, the discrepancies.
+
+        Returns
+        -------
+        dict
+        """
         out: dict[str, Any] = {
             "p": self.p, "q": self.q, "rho": self.rho, "admissible": True,
             "J1": self.J1, "J2": self.J2, "values": self.values,
@@ -147,7 +167,12 @@ class GradientReport:
         return out
 
     def format_header(self) -> str:
-        """The point, the costs, the truncated source's bound and the finite-difference stencils."""
+        """The point, the costs, the truncated source's bound and the finite-difference stencils.
+
+        Returns
+        -------
+        str
+        """
         st = self.fd_stencil
         return "\n".join([
             f"(p, q) = ({self.p:g}, {self.q:g})   rho(p, q) = {self.rho:.10g}",
@@ -161,7 +186,12 @@ class GradientReport:
         ])
 
     def format(self) -> str:
-        """Human-readable tables of the derivatives and discrepancies."""
+        """Human-readable tables of the derivatives and discrepancies.
+
+        Returns
+        -------
+        str
+        """
         w = max(len(d.label) for d in self.sources.values()) + 2
         head = "".join(f"{k:>20}" for k in GRADIENT_KEYS)
         lines = [f"  {'source':<{w}}{head}"]
@@ -186,7 +216,23 @@ class GradientReport:
 
 
 def discrepancy(a: np.ndarray, b: np.ndarray) -> float:
-    """``max_k |a_k − b_k| / max(1, |a_k|, |b_k|)``: relative for large entries, absolute for small."""
+    """``max_k |a_k − b_k| / max(1, |a_k|, |b_k|)``: relative for large entries, absolute for small.
+
+    Parameters
+    ----------
+    a, b : array_like
+        Two sources' values, of the same size (flattened).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> from nash.gradient.results import discrepancy
+    >>> round(discrepancy([100.0, 0.5], [101.0, 0.5 + 1e-3]), 6)    # 1/101, relative
+    0.009901
+    """
     a = np.asarray(a, dtype=float).ravel()
     b = np.asarray(b, dtype=float).ravel()
     scale = np.maximum(1.0, np.maximum(np.abs(a), np.abs(b)))

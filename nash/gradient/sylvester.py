@@ -18,12 +18,23 @@ from .results import SourceDerivatives
 __all__ = ["SYLVESTER_MAX_N", "sylvester_derivatives", "sylvester_refusal"]
 
 #: Largest n of the dense source: its vec system has (2n)² unknowns, a (2n)⁴-entry matrix
-#: (n = 20: 1600 unknowns, 20 MB, about 3e9 flops to factor; n = 28 would take 10 s and 80 MB).
+#: (n = 20: 1600 unknowns, 20 MB, about 3e9 flops to factor; the work grows as n⁶).
 SYLVESTER_MAX_N = 20
 
 
 def sylvester_refusal(n: int) -> str | None:
-    """Why the dense source does not run for a game of size ``n`` (above :data:`SYLVESTER_MAX_N`), or ``None``."""
+    """Why the dense source does not run for a game of size ``n`` (above :data:`SYLVESTER_MAX_N`), or ``None``.
+
+    Parameters
+    ----------
+    n : int
+        Dimension of the plant state.
+
+    Returns
+    -------
+    str or None
+        One line naming the size and the limit, or ``None`` when it runs.
+    """
     if n <= SYLVESTER_MAX_N:
         return None
     return (f"n = {n} is too large for the dense Sylvester source: its vec system has (2n)^2 = {(2 * n) ** 2} "
@@ -36,6 +47,7 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
     Parameters
     ----------
     game : Game
+        The game.
     p, q : float
         A point of the admissible set.
 
@@ -125,6 +137,3 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
         hess_J1=H, hess_J2=H.copy(),
     )
     return checked(game, p, q, rho, d)
-
-
-# Offsets (in steps) and weights (times h^-order) of second-order-accurate stencils.
