@@ -48,11 +48,27 @@ __all__ = ["BRANCH_TOL", "PointResult", "SweepOptions", "iter_chunk", "run_chunk
 
 #: Two continued equilibria closer than this (max-norm) have met: a fold.
 BRANCH_TOL = 1e-6
+#: The secant predictor is used when this step equals the last one to this relative tolerance.
+STEP_REPEAT_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
 class SweepOptions:
-    """How each point is solved (the same at every point and on every worker)."""
+    """How each point is solved (the same at every point and on every worker).
+
+    Attributes
+    ----------
+    sigma : str
+        Concrete Σ∞ backend.
+    truncation : int or None
+        ``t_p`` of the truncated backend (made canonical on construction).
+    screen : int
+        Points per axis of the cold solves' screening grid.
+    rtol : float
+        Deviation-gain tolerance of the certificates.
+    continuation : bool
+        Continue equilibria from the previous point; ``False`` solves every point cold.
+    """
 
     sigma: str = "exact"
     truncation: int | None = None
@@ -64,6 +80,12 @@ class SweepOptions:
         object.__setattr__(self, "truncation", resolve_truncation(self.sigma, self.truncation))
 
     def describe(self) -> dict[str, Any]:
+        """The options as a dict (as the sweep's metadata records them).
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
 
@@ -81,6 +103,8 @@ class PointResult:
         Every certified equilibrium found, sorted by ``(p, q)``.
     start : {"cold", "warm", "failed"}
         Solved from scratch, continued from the previous point, or not solved.
+    wall_time_s : float
+        Wall time of the point.
     rejected : int
         Candidates a cold solve found but could not certify.
     note : str
@@ -100,10 +124,12 @@ class PointResult:
 
     @property
     def n_equilibria(self) -> int:
+        """How many certified equilibria the point has."""
         return len(self.equilibria)
 
     @property
     def certified(self) -> bool:
+        """Whether the point has a certified equilibrium and no error."""
         return bool(self.equilibria) and not self.error
 
 
@@ -132,13 +158,48 @@ def run_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tupl
     Dask worker runs.  An error at one point (an invalid game at those
     values, an overflow, anything else) is recorded in that point's result
     and the chunk goes on.
+
+    Parameters
+    ----------
+    game : Game
+        The game the sweep starts from.
+    names : sequence of str
+        The swept parameters, in the grid's order.
+    points : sequence of (int, tuple of float)
+        The chunk's points: grid index and parameter values, consecutive
+        ones grid neighbours.
+    options : SweepOptions
+        How each point is solved.
+
+    Returns
+    -------
+    list of PointResult
+        One per point, in order.
     """
     return list(iter_chunk(game, names, points, options))
 
 
 def iter_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tuple[float, ...]]],
                options: SweepOptions) -> Iterator[PointResult]:
-    """:func:`run_chunk`, each point's result as soon as it is solved."""
+    """:func:`run_chunk`, each point's result as soon as it is solved.
+
+    Parameters
+    ----------
+    game : Game
+        The game the sweep starts from.
+    names : sequence of str
+        The swept parameters, in the grid's order.
+    points : sequence of (int, tuple of float)
+        The chunk's points: grid index and parameter values, consecutive
+        ones grid neighbours.
+    options : SweepOptions
+        How each point is solved.
+
+    Yields
+    ------
+    PointResult
+        One per point, in order.
+    """
     graph_only = all(n in GRAPH_PARAMETERS for n in names)
     state: _State | None = None
     for index, values in points:
@@ -203,7 +264,7 @@ def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepO
 def _predict(b: _Branch, delta: np.ndarray, last_step: tuple[float, ...] | None) -> tuple[float, float]:
     if b.slope is not None:
         d = b.slope @ delta
-    elif b.previous is not None and last_step is not None and np.allclose(delta, last_step, rtol=1e-9, atol=0):
+    elif b.previous is not None and last_step is not None and np.allclose(delta, last_step, rtol=STEP_REPEAT_RTOL, atol=0):
         d = np.array([b.p - b.previous[0], b.q - b.previous[1]])
     else:
         d = np.zeros(2)

@@ -59,7 +59,19 @@ class SweepError(CcgameError):
 
 
 def failed_chunk(points: Sequence[tuple[int, tuple[float, ...]]], why: str) -> list[PointResult]:
-    """Results that record every point of a chunk as failed, with the reason."""
+    """Results that record every point of a chunk as failed, with the reason.
+
+    Parameters
+    ----------
+    points : sequence of (int, tuple of float)
+        The chunk's points.
+    why : str
+        The error recorded on each.
+
+    Returns
+    -------
+    list of PointResult
+    """
     return [PointResult(i, tuple(v), (), "failed", 0.0, error=why) for i, v in points]
 
 
@@ -70,16 +82,40 @@ class InProcess:
 
     def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
             ) -> Iterator[tuple[int, list[PointResult]]]:
+        """Solve every task's chunk in turn, each point as soon as it is solved.
+
+        Parameters
+        ----------
+        game : Game
+            The game the sweep starts from.
+        names : tuple of str
+            The swept parameters.
+        tasks : iterable of (int, list)
+            ``(chunk number, points)``, consumed as they are submitted.
+        options : SweepOptions
+            How each point is solved.
+
+        Yields
+        ------
+        (int, list of PointResult)
+            A chunk number and results of its points, in the order they finish.
+        """
         for cid, points in tasks:
             for point in iter_chunk(game, names, points, options):
                 yield cid, [point]
 
     def close(self) -> None:
-        pass
+        """Nothing to release."""
 
 
 class ProcessPool:
-    """Chunks on ``workers`` local processes, at most :data:`IN_FLIGHT` per worker submitted at a time."""
+    """Chunks on ``workers`` local processes, at most :data:`IN_FLIGHT` per worker submitted at a time.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes (at least 1).
+    """
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -96,6 +132,24 @@ class ProcessPool:
 
     def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
             ) -> Iterator[tuple[int, list[PointResult]]]:
+        """Solve every task's chunk on the pool, restarting a broken pool and sending its lost chunks again.
+
+        Parameters
+        ----------
+        game : Game
+            The game the sweep starts from.
+        names : tuple of str
+            The swept parameters.
+        tasks : iterable of (int, list)
+            ``(chunk number, points)``, consumed as they are submitted.
+        options : SweepOptions
+            How each point is solved.
+
+        Yields
+        ------
+        (int, list of PointResult)
+            A chunk number and results of its points, in the order they finish.
+        """
         source = iter(tasks)
         retry: list[Task] = []                       # chunks lost with a broken pool, to send again
         attempts: dict[int, int] = {}
@@ -137,15 +191,31 @@ class ProcessPool:
                                                      f"this chunk, {MAX_ATTEMPTS} times")
 
     def close(self) -> None:
-        # Waiting lets the pool's manager thread end, so that the next pool of this
-        # process still forks (start_method counts running threads).
+        """Shut the pool down and wait for its processes.
+
+        Waiting lets the pool's manager thread end, so that the next pool of
+        this process still forks (:func:`start_method` counts running threads).
+        """
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
 
 class DaskCluster:
-    """Chunks on a ``dask.distributed`` cluster, at most :data:`IN_FLIGHT` per worker thread submitted at a time."""
+    """Chunks on a ``dask.distributed`` cluster, at most :data:`IN_FLIGHT` per worker thread submitted at a time.
+
+    Parameters
+    ----------
+    scheduler : str or dask.distributed.Client
+        The scheduler's address (``tcp://host:8786``) or a client (kept open on :meth:`close`).
+    timeout : float, optional
+        Seconds to wait for the scheduler (default :data:`CONNECT_TIMEOUT_S`).
+
+    Raises
+    ------
+    SweepError
+        dask.distributed is not installed, or the scheduler cannot be reached.
+    """
 
     def __init__(self, scheduler: Any, timeout: float | None = None) -> None:
         timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
@@ -166,6 +236,24 @@ class DaskCluster:
 
     def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
             ) -> Iterator[tuple[int, list[PointResult]]]:
+        """Solve every task's chunk on the cluster (the game scattered once; a failed task recorded as failed points).
+
+        Parameters
+        ----------
+        game : Game
+            The game the sweep starts from.
+        names : tuple of str
+            The swept parameters.
+        tasks : iterable of (int, list)
+            ``(chunk number, points)``, consumed as they are submitted.
+        options : SweepOptions
+            How each point is solved.
+
+        Yields
+        ------
+        (int, list of PointResult)
+            A chunk number and results of its points, in the order they finish.
+        """
         from dask.distributed import as_completed
 
         game_future = self.client.scatter(game, broadcast=True)
@@ -199,6 +287,7 @@ class DaskCluster:
             self.client.cancel(list(futures))
 
     def close(self) -> None:
+        """Close the client if this executor opened it."""
         if self._own:
             self.client.close()
 
@@ -259,6 +348,10 @@ def start_method() -> str:
     whose threads are its own; then ``"forkserver"``.  BLAS thread pools are
     not counted: they re-initialise in the child.  ``"spawn"`` on other
     systems.
+
+    Returns
+    -------
+    {"fork", "forkserver", "spawn"}
     """
     if not sys.platform.startswith("linux"):
         return "spawn"
@@ -273,6 +366,17 @@ def _benign(thread: threading.Thread) -> bool:
 
 def make_executor(workers: int | None, scheduler: Any) -> InProcess | ProcessPool | DaskCluster:
     """The executor for ``workers`` (0: in-process; ``None``: every core) or a Dask ``scheduler``.
+
+    Parameters
+    ----------
+    workers : int or None
+        Local worker processes; 0 runs in this process.
+    scheduler : str or dask.distributed.Client or None
+        A Dask cluster instead.
+
+    Returns
+    -------
+    InProcess or ProcessPool or DaskCluster
 
     Raises
     ------

@@ -48,6 +48,19 @@ def _number(text: str, what: str) -> float:
 def parse_values(text: str, name: str = "values", others: int = 1) -> tuple[float, ...]:
     """Values from ``"start:stop:count"`` (``count`` evenly spaced, both ends included) or ``"a,b,c"``.
 
+    Parameters
+    ----------
+    text : str
+        The values as the command line writes them.
+    name : str
+        The parameter's name, for messages.
+    others : int
+        Points of the grid's other parameters (for the size check).
+
+    Returns
+    -------
+    tuple of float
+
     Raises
     ------
     ParameterError
@@ -88,6 +101,23 @@ class SweepGrid:
     """Named parameters and the values of each; the grid is their Cartesian product.
 
     Build it with :meth:`from_spec`.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Canonical parameter names (:func:`model.game_parameter`).
+    values : tuple of tuple of float
+        Each parameter's values, distinct, in the order given.
+
+    Examples
+    --------
+    >>> from model import load_game
+    >>> from nash.sweeps.grid import SweepGrid
+    >>> g = SweepGrid.from_spec(load_game("examples/scalar.toml"), ["lambda11=5:45:3", "lambda22=1,2"])
+    >>> g.shape, g.point(3)
+    ((3, 2), {'lambda11': 25.0, 'lambda22': 2.0})
+    >>> list(g.snake())
+    [0, 1, 3, 2, 4, 5]
     """
 
     names: tuple[str, ...]
@@ -98,6 +128,17 @@ class SweepGrid:
         """A grid from ``{"lambda11": values, ...}`` or ``["lambda11=5:45:41", ...]``.
 
         ``values`` may be a sequence of numbers or a string as in :func:`parse_values`.
+
+        Parameters
+        ----------
+        game : Game
+            The game whose parameters are named.
+        spec : mapping or sequence of str
+            The parameters and their values.
+
+        Returns
+        -------
+        SweepGrid
 
         Raises
         ------
@@ -146,32 +187,80 @@ class SweepGrid:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """Values per parameter."""
         return tuple(len(v) for v in self.values)
 
     @property
     def size(self) -> int:
+        """Number of grid points."""
         return math.prod(self.shape)
 
     def multi_index(self, index: int) -> tuple[int, ...]:
+        """The position of point ``index`` in each parameter's values.
+
+        Parameters
+        ----------
+        index : int
+            Row-major number of the point.
+
+        Returns
+        -------
+        tuple of int
+        """
         return tuple(int(i) for i in np.unravel_index(index, self.shape))
 
     def point(self, index: int) -> dict[str, float]:
-        """Parameter values of point ``index`` (row-major numbering)."""
+        """Parameter values of point ``index`` (row-major numbering).
+
+        Parameters
+        ----------
+        index : int
+            Row-major number of the point.
+
+        Returns
+        -------
+        dict
+            Parameter name → value.
+        """
         return {n: v[i] for n, v, i in zip(self.names, self.values, self.multi_index(index))}
 
     def snake(self) -> Iterator[int]:
-        """Every index once, consecutive ones neighbours on the grid (one step in one parameter)."""
+        """Every index once, consecutive ones neighbours on the grid (one step in one parameter).
+
+        Yields
+        ------
+        int
+            Row-major indices in snake order.
+        """
         for mi in _snake(self.shape):
             yield int(np.ravel_multi_index(mi, self.shape))
 
     def chunks(self, size: int | None = None) -> Iterator[list[int]]:
-        """The snake order cut into runs of ``size`` points (default :data:`DEFAULT_CHUNK`), generated as needed."""
+        """The snake order cut into runs of ``size`` points (default :data:`DEFAULT_CHUNK`), generated as needed.
+
+        Parameters
+        ----------
+        size : int, optional
+            Points per chunk (the last may be shorter).
+
+        Yields
+        ------
+        list of int
+            One chunk's indices, in snake order.
+        """
         size = DEFAULT_CHUNK if size is None else size
         order = self.snake()
         while chunk := list(itertools.islice(order, size)):
             yield chunk
 
     def describe(self) -> dict[str, list[float]]:
+        """The grid as a dict (as the sweep's metadata records it).
+
+        Returns
+        -------
+        dict
+            Parameter name → list of values.
+        """
         return {n: list(v) for n, v in zip(self.names, self.values)}
 
 

@@ -33,8 +33,11 @@ class SweepResult:
     n_warm, n_cold : int
         Of those solved: continued from a neighbour, solved from scratch.
     wall_time_s : float
+        Wall time of the run.
     executor : str
+        Where the chunks ran (:mod:`nash.sweeps.execution`), in words.
     interrupted : bool
+        Whether Ctrl-C stopped the run (the points finished are written).
     """
 
     names: tuple[str, ...]
@@ -55,6 +58,7 @@ class SweepResult:
 
     @property
     def complete(self) -> bool:
+        """Every point of the grid is in the file (or in :attr:`points`) and the run was not interrupted."""
         return not self.interrupted and self.n_skipped + self.n_computed == self.n_points
 
     @property
@@ -63,6 +67,12 @@ class SweepResult:
         return self.complete and self.n_certified == self.n_computed
 
     def to_dict(self) -> dict[str, Any]:
+        """The counts, times and where the rows went, as JSON-ready values (the points are not included).
+
+        Returns
+        -------
+        dict
+        """
         return {
             "names": list(self.names), "shape": list(self.shape), "path": None if self.path is None else str(self.path),
             "n_points": self.n_points, "n_skipped": self.n_skipped, "n_computed": self.n_computed,
@@ -72,6 +82,12 @@ class SweepResult:
         }
 
     def format(self) -> str:
+        """The grid, the counts of each kind of point, the time and where the rows went, as text.
+
+        Returns
+        -------
+        str
+        """
         grid = " x ".join(f"{n} ({k})" for n, k in zip(self.names, self.shape))
         lines = [f"sweep over {grid} = {self.n_points} points ({self.executor})"]
         if self.n_skipped:
@@ -90,7 +106,13 @@ class SweepResult:
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a sweep: every finished point is written; ``result`` says how far it got."""
+    """Ctrl-C during a sweep: every finished point is written; ``result`` says how far it got.
+
+    Parameters
+    ----------
+    result : SweepResult
+        The sweep so far (``interrupted`` true).
+    """
 
     def __init__(self, result: SweepResult) -> None:
         super().__init__("sweep interrupted")

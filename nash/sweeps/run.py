@@ -77,6 +77,7 @@ def sweep(
     Returns
     -------
     SweepResult
+        Counts of each kind of point, where the rows went, the time.
 
     Raises
     ------
@@ -92,6 +93,12 @@ def sweep(
     Examples
     --------
     >>> from model import load_game
+    >>> res = sweep(load_game("examples/scalar.toml"), ["lambda11=20:30:3"], workers=0)
+    >>> res.n_certified, res.n_warm, res.n_cold
+    (3, 2, 1)
+
+    A grid written to a CSV as it goes, on every core:
+
     >>> res = sweep(load_game("examples/scalar.toml"), ["lambda11=5:45:5", "lambda22=5:45:5"],
     ...             "s.csv", overwrite=True)                          # doctest: +SKIP
     """

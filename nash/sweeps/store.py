@@ -46,6 +46,7 @@ from .grid import SweepGrid
 
 __all__ = ["SweepFile", "SweepFileError", "columns", "metadata_path", "read_rows"]
 
+#: Version of the metadata record's layout; ``resume`` refuses a record of another.
 FORMAT_VERSION = 1
 
 
@@ -54,11 +55,33 @@ class SweepFileError(CcgameError):
 
 
 def columns(names: Sequence[str]) -> list[str]:
+    """The CSV's columns for a sweep over ``names`` (see the module docstring).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The swept parameters.
+
+    Returns
+    -------
+    list of str
+    """
     return ["index", "k", *names, "p", "q", "J1", "J2", "certified", "n_equilibria", "start", "wall_time_s",
             "rejected", "note", "error"]
 
 
 def metadata_path(path: Path) -> Path:
+    """Where the record of the sweep written to ``path`` lives: ``FILE.csv.sweep.json``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The sweep's CSV.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     return path.with_name(path.name + ".sweep.json")
 
 
@@ -83,7 +106,19 @@ def format_rows(point: PointResult) -> str:
 
 @dataclass(frozen=True)
 class SweepFile:
-    """The CSV of one sweep and its metadata record."""
+    """The CSV of one sweep and its metadata record.
+
+    Build it with :meth:`open`.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The CSV.
+    names : tuple of str
+        The swept parameters (columns after ``index, k``).
+    record : dict
+        The metadata: format, game, grid and options.
+    """
 
     path: Path
     names: tuple[str, ...]
@@ -93,6 +128,27 @@ class SweepFile:
     def open(cls, path: str | os.PathLike, game: Game, grid: SweepGrid, options: dict[str, Any],
              resume: bool, overwrite: bool) -> tuple[SweepFile, set[int]]:
         """Prepare ``path`` for writing; with ``resume``, also the indices already done.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV.
+        game : Game
+            The game swept (recorded).
+        grid : SweepGrid
+            The grid (recorded).
+        options : dict
+            How each point is solved (recorded).
+        resume : bool
+            Continue the sweep in ``path``.
+        overwrite : bool
+            Replace ``path`` if it exists.
+
+        Returns
+        -------
+        store : SweepFile
+        done : set of int
+            Indices of the points complete in the file (empty unless resuming).
 
         Raises
         ------
@@ -165,7 +221,13 @@ class SweepFile:
         return done
 
     def append(self, points: Iterable[PointResult]) -> None:
-        """Append finished points, each in one write, flushed at once."""
+        """Append finished points, each in one write, flushed at once.
+
+        Parameters
+        ----------
+        points : iterable of PointResult
+            Points in the order they finished.
+        """
         with open(self.path, "a", newline="") as f:
             for point in points:
                 f.write(format_rows(point))
@@ -199,6 +261,18 @@ def _difference(old: dict[str, Any], new: dict[str, Any]) -> str:
 
 def read_rows(path: str | os.PathLike) -> tuple[list[str], list[dict[str, Any]]]:
     """The swept parameter names and every row of a sweep CSV, numbers as floats (NaN where empty).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A CSV written by :func:`nash.sweep`.
+
+    Returns
+    -------
+    names : list of str
+        The swept parameters.
+    rows : list of dict
+        One per row, keyed by column (a torn last line is skipped).
 
     Raises
     ------
