@@ -61,7 +61,7 @@ def mask(p: Any, q: Any, n: int) -> Any:
 
     Examples
     --------
-    >>> from model import mask
+    >>> from model.stein import mask
     >>> mask(0.5, 0.2, 1)
     array([[0.5, 0.1],
            [0.1, 0.2]])

@@ -152,6 +152,7 @@ def efficiency_nlp(graphs: CostGraphs) -> EfficiencyNLP:
     Parameters
     ----------
     graphs : model.CostGraphs
+        The cost graphs of one structure and backend.
 
     Returns
     -------
@@ -162,6 +163,22 @@ def efficiency_nlp(graphs: CostGraphs) -> EfficiencyNLP:
 
 def certified_equilibrium(game: Game, equilibrium: Any, sigma: str, truncation: int | None) -> Equilibrium:
     """``equilibrium`` re-certified on ``game``, or the best certified one :func:`nash.solve` finds.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    equilibrium : Equilibrium or (float, float) or None
+        The point to re-certify; ``None`` solves the game.
+    sigma : str
+        Concrete Σ∞ backend.
+    truncation : int or None
+        ``t_p`` of the truncated backend.
+
+    Returns
+    -------
+    Equilibrium
+        With its certificate on ``game``.
 
     Raises
     ------
@@ -356,6 +373,7 @@ def efficiency(
     Parameters
     ----------
     game : Game
+        The game.
     equilibrium : Equilibrium or (float, float), optional
         The disagreement point; it is re-certified on ``game``.  Default: the
         best certified equilibrium :func:`nash.solve` finds.
@@ -370,6 +388,7 @@ def efficiency(
     Returns
     -------
     EfficiencyResult
+        The dominating points, the overpayment, the frontier and the checks.
 
     Raises
     ------
@@ -391,7 +410,8 @@ def efficiency(
     --------
     >>> from model import load_game
     >>> r = efficiency(load_game("examples/scalar.toml"))      # doctest: +SKIP
-    >>> r.dominated, r.dominating.gain1, r.dominating.gain2    # doctest: +SKIP
+    >>> r.dominated, round(r.dominating.gain1, 4), round(r.dominating.gain2, 4)    # doctest: +SKIP
+    (True, 19.0241, 19.0241)
     """
     t0 = time.perf_counter()
     k = check_grid("grid", grid)
@@ -411,8 +431,8 @@ def efficiency(
     tol = 1e-9 * ctx.scale
     dominated = egal is not None and (egal.gain1 > tol or egal.gain2 > tol) or (
         util is not None and util.gain1 + util.gain2 > tol)
-    # The uniform grid can miss a dominating set narrower than its spacing (h = 1e-6: the set lies at
-    # p > 0.9999, between the grid's last two columns).  A second grid of as many points covers the
+    # The uniform grid can miss a dominating set narrower than its spacing (at a tiny h the set can lie
+    # between the grid's last two columns, next to p = 1).  A second grid of as many points covers the
     # equilibrium, the points found and two spacings of the uniform grid around them.
     found = [(eq.p, eq.q)] + ([(t.p, t.q) for t in (egal, util, barg) if t is not None] if dominated else [])
     zoom = _zoom_box(found, 2.0 / (k - 1))
@@ -465,10 +485,28 @@ def efficiency_sweep(
 
     A game without a certified equilibrium at some factor gives a row that says so.
 
+    Parameters
+    ----------
+    game : Game
+        The game at factor 1.
+    factors : sequence of float
+        Positive factors on ``λ11, λ12, λ21, λ22`` together.
+    sigma, truncation
+        Σ∞ backend, as in :func:`nash.solve`.
+    grid : int
+        Points per axis of each analysis' check grid.
+
+    Returns
+    -------
+    EfficiencySweep
+        One :class:`EfficiencyResult` (or the reason there is none) per factor.
+
     Raises
     ------
     OptionError
         A factor that is not a positive number; a bad grid.
+    AnalysisError
+        No factor given.
     """
     fs = [check_positive("factor", f) for f in factors]
     if not fs:

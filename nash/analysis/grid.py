@@ -6,8 +6,8 @@ point may beat the ε of an ε-equilibrium), and start their optimisers from the
 grid's best point so that the answer is global.  One vectorised evaluation of
 the cost graphs gives ``J1`` and ``J2`` at every admissible point, and the costs
 are NaN elsewhere.  Up to ``n = 8`` (:data:`model.admissible.DENSE_MAX_N`) ``ρ``
-is computed at every point and decides; above, ``ρ`` (Arnoldi, about ten solves
-a point) is not computed on grids: each row's admissible intervals
+is computed at every point and decides; above, ``ρ`` (Arnoldi, the work of
+many solves a point) is not computed on grids: each row's admissible intervals
 (:func:`model.admissible_intervals`, the exact definiteness test) decide, and
 only the points inside them are evaluated (a point outside D costs the
 structured solver far more than one inside).
@@ -37,7 +37,25 @@ def check_grid(name: str, value: object, maximum: int = MAX_GRID, minimum: int =
                reason: str = GRID_LIMIT_REASON) -> int:
     """``value`` as a number of grid points per axis in ``[minimum, maximum]``, else :class:`OptionError`.
 
-    ``reason`` says why ``maximum`` is the limit (a fixed cap of the computation that uses the grid).
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        The number of points as given.
+    maximum, minimum : int
+        The range accepted.
+    reason : str
+        Why ``maximum`` is the limit (a fixed cap of the computation that uses the grid).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    OptionError
+        Not an integer, or outside ``[minimum, maximum]``.
     """
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         raise OptionError(f"{name} must be an integer number of grid points per axis in [{minimum}, {maximum}], "
@@ -57,6 +75,17 @@ class CostGrid:
     ``J1`` and ``J2`` are NaN outside the admissible set (``admissible`` false).
     ``rho`` is NaN everywhere above ``n = 8``, where it is not computed on grids
     (see the module's notes); ``inside`` marks the admissible points always.
+
+    Attributes
+    ----------
+    p, q : numpy.ndarray
+        The axes.
+    J1, J2 : numpy.ndarray
+        The costs, ``len(p) × len(q)``.
+    rho : numpy.ndarray
+        ``ρ`` at each point (NaN above ``n = 8``).
+    inside : numpy.ndarray
+        Boolean: the point is admissible.
     """
 
     p: np.ndarray
@@ -68,14 +97,17 @@ class CostGrid:
 
     @property
     def admissible(self) -> np.ndarray:
+        """The same as :attr:`inside`."""
         return self.inside
 
     @property
     def P(self) -> np.ndarray:
+        """``p`` broadcast to the grid's shape (a read-only view)."""
         return np.broadcast_to(self.p[:, None], self.J1.shape)
 
     @property
     def Q(self) -> np.ndarray:
+        """``q`` broadcast to the grid's shape (a read-only view)."""
         return np.broadcast_to(self.q[None, :], self.J1.shape)
 
 
@@ -83,10 +115,35 @@ def cost_grid(game: Game, points: int = 101, sigma: str = "exact", truncation: i
               p: np.ndarray | None = None, q: np.ndarray | None = None) -> CostGrid:
     """The costs on ``points``×``points`` uniform points of ``[0, 1]²`` (or on the given ``p``, ``q`` axes).
 
+    Parameters
+    ----------
+    game : Game
+        The game.
+    points : int
+        Points per axis of the uniform grid.
+    sigma : str
+        Σ∞ backend.
+    truncation : int, optional
+        ``t_p`` of the truncated backend.
+    p, q : numpy.ndarray, optional
+        The axes themselves (both given: ``points`` is not used).
+
+    Returns
+    -------
+    CostGrid
+
     Raises
     ------
     OptionError
         ``points`` outside ``[MIN_GRID, MAX_GRID]``.
+
+    Examples
+    --------
+    >>> from model import load_game
+    >>> from nash.analysis.grid import cost_grid
+    >>> g = cost_grid(load_game("examples/scalar.toml"), points=11)
+    >>> g.J1.shape, bool(g.inside[0, 0]), bool(g.inside[-1, -1])
+    ((11, 11), True, False)
     """
     if p is None or q is None:
         k = check_grid("grid", points)

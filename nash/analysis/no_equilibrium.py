@@ -84,8 +84,9 @@ BISECTION_STEPS = 30
 SUPPORT_TOL = 1e-9
 
 
-#: Values of the other probability at which the reach of ``D`` along an axis is sampled, and the margin added.
+#: Values of the other probability at which the reach of ``D`` along an axis is sampled ...
 BOX_SAMPLES = 41
+#: ... and the margin added to the reach found, as a fraction of it, for what lies between the samples.
 BOX_MARGIN = 0.05
 
 
@@ -98,6 +99,18 @@ def admissible_box(game: Game, sigma: str = "auto", truncation: int | None = Non
     probability (exact on each line, :func:`model.admissible_intervals`), plus :data:`BOX_MARGIN` of
     the axis for what lies between the samples.  The grids of this module cover that box, so that a
     game whose ``D`` is a corner 0.01 wide is still resolved.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    sigma, truncation
+        Σ∞ backend, as in :func:`nash.solve`.
+
+    Returns
+    -------
+    p_max, q_max : float
+        The box's corner, in ``(0, 1]``.
     """
     em = cost_model(game, sigma, truncation).error_model
     others = np.linspace(0.0, 1.0, BOX_SAMPLES)
@@ -137,8 +150,8 @@ def _differs(s_a: str, x_a: float, s_b: str, x_b: float, step: float) -> bool:
     return not _same(s_a, s_b)
 
 
-#: Events located within one grid cell at most (each bisection finds the first change in what is left); the
-#: example's sliver next to p = 0.673, where q sits within 1e-8 of the edge of D, holds 9.
+#: Events located within one grid cell at most (each bisection finds the first change in what is left): a
+#: sliver where the opponent's best response sits within rounding of the edge of D can hold several.
 MAX_EVENTS_PER_CELL = 16
 
 
@@ -195,7 +208,19 @@ _SHORT = {"exists": "exists", "unbounded": "unbounded", "not_attained": "not att
 
 
 def merge_events(events: list[BestResponseEvent]) -> list[BestResponseEvent]:
-    """Changes of one player within :data:`MERGE_TOL` of each other, told as one event with every state between."""
+    """Changes of one player within :data:`MERGE_TOL` of each other, told as one event with every state between.
+
+    Parameters
+    ----------
+    events : list of BestResponseEvent
+        Located events, in order along the opponent's axis, player by player.
+
+    Returns
+    -------
+    list of BestResponseEvent
+        The same, each run of close events of one player merged into one
+        ``"existence"`` event whose ``states`` lists every state seen.
+    """
     out: list[BestResponseEvent] = []
     for e in events:
         last = out[-1] if out else None
@@ -322,6 +347,21 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "auto", truncat
 
     The grid is uniform on the box :func:`admissible_box` that contains ``D``.
 
+    Parameters
+    ----------
+    game : Game
+        The game.
+    points : int
+        Points per axis.
+    sigma, truncation
+        Σ∞ backend, as in :func:`nash.solve`.
+
+    Returns
+    -------
+    MixedEquilibrium
+        The strategies on the kept grid points, their payoffs and checks
+        (empty strategies when fewer than two points of an axis are kept).
+
     Raises
     ------
     OptionError
@@ -392,6 +432,7 @@ def no_equilibrium(
     Parameters
     ----------
     game : Game
+        The game.
     sigma, truncation
         Σ∞ backend.
     points : int

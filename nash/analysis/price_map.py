@@ -74,6 +74,28 @@ class DesignError(AnalysisError):
 
 
 def check_free(game: Game, free: Any) -> list[str]:
+    """The free prices of a design, by canonical name.
+
+    Parameters
+    ----------
+    game : Game
+        The game whose parameters are named.
+    free : str or sequence of str
+        The prices the design may move.
+
+    Returns
+    -------
+    list of str
+        Names among :data:`DESIGN_PARAMETERS`, in the order given.
+
+    Raises
+    ------
+    ParameterError
+        A name that is no parameter of the game.
+    DesignError
+        None named, one named twice, or a parameter that cannot move the rates
+        (an opponent's price, or no price at all).
+    """
     if isinstance(free, str):
         free = [free]
     names = []
@@ -100,6 +122,23 @@ def check_free(game: Game, free: Any) -> list[str]:
 
 
 def check_bounds(bounds: Any) -> tuple[float, float]:
+    """The bounds of every free price, checked.
+
+    Parameters
+    ----------
+    bounds : pair of float
+        ``(lo, hi)``.
+
+    Returns
+    -------
+    tuple of float
+        ``(lo, hi)`` with ``0 < lo < hi``, finite.
+
+    Raises
+    ------
+    DesignError
+        Not a pair of numbers, or not ``0 < lo < hi``.
+    """
     try:
         lo, hi = (float(b) for b in bounds)
     except (TypeError, ValueError):
@@ -110,14 +149,45 @@ def check_bounds(bounds: Any) -> tuple[float, float]:
 
 
 def start_prices(game: Game, names: list[str], lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """The game's own free prices, the log-prices the design starts from (clipped to the bounds), the clipped."""
+    """The game's own free prices, the log-prices the design starts from (clipped to the bounds), the clipped.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    names : list of str
+        The free prices.
+    lo, hi : float
+        Their bounds.
+
+    Returns
+    -------
+    start : numpy.ndarray
+        The game's values of the free prices.
+    u0 : numpy.ndarray
+        Their logarithms, clipped to ``[log lo, log hi]``.
+    clipped : tuple of str
+        The prices that lay outside the bounds.
+    """
     start = np.array([game_parameter(n, game).value(game) for n in names])
     clipped = tuple(n for n, v in zip(names, start) if not lo <= v <= hi)
     return start, np.log(np.clip(start, lo, hi)), clipped
 
 
 class EquilibriumMap:
-    """Log-prices ``u`` → the certified equilibrium and its derivatives, cached per point."""
+    """Log-prices ``u`` → the certified equilibrium and its derivatives, cached per point.
+
+    Parameters
+    ----------
+    game : Game
+        The game whose free prices move.
+    names : list of str
+        The free prices (checked by :func:`check_free`).
+    sigma : str
+        Concrete Σ∞ backend.
+    truncation : int or None
+        ``t_p`` of the truncated backend.
+    """
 
     def __init__(self, game: Game, names: list[str], sigma: str, truncation: int | None) -> None:
         self.game, self.names, self.sigma, self.truncation = game, names, sigma, truncation
@@ -127,9 +197,38 @@ class EquilibriumMap:
         self.failures = 0
 
     def game_at(self, u: np.ndarray) -> Game:
+        """The game with its free prices at ``exp(u)``.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Log-prices of the free prices, in the order of :attr:`names`.
+
+        Returns
+        -------
+        Game
+        """
         return with_parameters(self.game, {n: float(math.exp(v)) for n, v in zip(self.names, u)})
 
     def point(self, u: np.ndarray) -> Any:
+        """The certified equilibrium at ``u``, its sensitivity and its virtual position, solved once per ``u``.
+
+        Where the game has several equilibria the one nearest the last answer
+        is taken.  After :data:`MAX_INNER_FAILURES` prices without one, new
+        points are not solved.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Log-prices of the free prices, in the order of :attr:`names`.
+
+        Returns
+        -------
+        tuple or None
+            ``(equilibrium, sensitivity, (x̃, dx̃/dθ))`` (the last two ``None``
+            where the derivative does not exist), or ``None`` without a
+            certified equilibrium.
+        """
         key = tuple(float(v) for v in u)
         if key in self.cache:
             return self.cache[key]
@@ -173,6 +272,18 @@ class EquilibriumMap:
         return x, dx
 
     def rates(self, u: np.ndarray) -> np.ndarray:
+        """The players' transmission rates ``1 − x̃`` at ``u`` (virtual positions for held coordinates).
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Log-prices of the free prices, in the order of :attr:`names`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Two rates; NaN without a certified equilibrium.
+        """
         v = self.point(u)
         if v is None:
             return np.full(2, np.nan)
@@ -180,6 +291,18 @@ class EquilibriumMap:
         return 1.0 - x
 
     def jacobian(self, u: np.ndarray) -> np.ndarray:
+        """``d(rates)/du`` at ``u`` (the chain rule through ``λ = e^u``).
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Log-prices of the free prices, in the order of :attr:`names`.
+
+        Returns
+        -------
+        numpy.ndarray
+            2 × ``len(u)``; NaN where the derivative does not exist.
+        """
         v = self.point(u)
         if v is None or v[2] is None:
             return np.full((2, len(u)), np.nan)
@@ -202,6 +325,7 @@ class DesignStart:
     sigma : str
         The concrete Σ∞ backend (``"auto"`` resolved).
     truncation : int or None
+        ``t_p`` of the truncated backend.
     start : numpy.ndarray
         The game's own free prices.
     u0 : numpy.ndarray
@@ -229,7 +353,13 @@ class DesignStart:
         return [math.log(self.bounds[0])] * n, [math.log(self.bounds[1])] * n
 
     def no_start_error(self) -> NoEquilibriumError:
-        """The error of a design whose starting prices have no certified equilibrium, saying which prices."""
+        """The error of a design whose starting prices have no certified equilibrium, saying which prices.
+
+        Returns
+        -------
+        NoEquilibriumError
+            To be raised by the design.
+        """
         lo, hi = self.bounds
         at = ", ".join(f"{n} = {v:g}" for n, v in zip(self.names, np.exp(self.u0)))
         if self.clipped:
@@ -246,6 +376,18 @@ class DesignStart:
         IPOPT may end on a trial point whose inner solve failed (``objective``
         NaN there), or accept a point worse than one it passed; the answer is
         the best of the points the inner map solved.
+
+        Parameters
+        ----------
+        u_end : sequence of float
+            IPOPT's end point (log-prices).
+        objective : callable
+            The outer problem's objective of log-prices.
+
+        Returns
+        -------
+        numpy.ndarray
+            The log-prices of the answer.
         """
         u_end = np.asarray(u_end, dtype=float)
         end = objective(u_end)
@@ -258,18 +400,58 @@ class DesignStart:
         return u_end
 
     def at_bound(self, u: Sequence[float]) -> tuple[str, ...]:
-        """The free prices of log-prices ``u`` that lie on a bound."""
+        """The free prices of log-prices ``u`` that lie on a bound.
+
+        Parameters
+        ----------
+        u : sequence of float
+            Log-prices.
+
+        Returns
+        -------
+        tuple of str
+            Within :data:`BOUND_TOL` of a log-bound.
+        """
         lo, hi = (math.log(b) for b in self.bounds)
         return tuple(n for n, v in zip(self.names, u) if v <= lo + BOUND_TOL or v >= hi - BOUND_TOL)
 
     def resolved(self, u: Sequence[float]) -> list[Any]:
-        """The certified equilibria of the game at log-prices ``u``, solved afresh (not from the map's cache)."""
+        """The certified equilibria of the game at log-prices ``u``, solved afresh (not from the map's cache).
+
+        Parameters
+        ----------
+        u : sequence of float
+            Log-prices.
+
+        Returns
+        -------
+        list of Equilibrium
+        """
         designed = self.inner.game_at(np.asarray(u, dtype=float))
         return [e for e in solve(designed, sigma=self.sigma, truncation=self.truncation).equilibria if e.certified]
 
 
 def design_start(game: Game, free: Any, bounds: Any, max_iter: Any, sigma: Any, truncation: Any) -> DesignStart:
     """Check a design's arguments and set up its inner map at the game's own (clipped) prices.
+
+    Parameters
+    ----------
+    game : Game
+        The game.
+    free : str or sequence of str
+        The free prices (:func:`check_free`).
+    bounds : pair of float
+        Their bounds (:func:`check_bounds`).
+    max_iter : int
+        Iterations of the outer problem.
+    sigma : str
+        Σ∞ backend (``"auto"`` resolved here).
+    truncation : int or None
+        ``t_p`` of the truncated backend.
+
+    Returns
+    -------
+    DesignStart
 
     Raises
     ------
@@ -297,6 +479,17 @@ class PriceCallback(ca.Callback):
     the values and the implicit-function Jacobian are numbers computed outside
     CasADi, so the Jacobian is supplied as a second Callback rather than
     differentiated.
+
+    Parameters
+    ----------
+    name : str
+        The Function's name.
+    n, m : int
+        Inputs (log-prices) and outputs.
+    value : callable
+        ``u -> value(u)``, ``m`` numbers.
+    jacobian : callable
+        ``u -> jacobian(u)``, an m×n array.
     """
 
     def __init__(self, name: str, n: int, m: int, value: Callable[[np.ndarray], np.ndarray],
@@ -306,24 +499,93 @@ class PriceCallback(ca.Callback):
         self.construct(name, {"enable_fd": False})
 
     def get_n_in(self) -> int:
+        """CasADi's query: one input, the log-prices.
+
+        Returns
+        -------
+        int
+        """
         return 1
 
     def get_n_out(self) -> int:
+        """CasADi's query: one output, the values.
+
+        Returns
+        -------
+        int
+        """
         return 1
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        """CasADi's query: the input is a dense n-vector.
+
+        Parameters
+        ----------
+        i : int
+            The input's index (0).
+
+        Returns
+        -------
+        casadi.Sparsity
+        """
         return ca.Sparsity.dense(self.n, 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        """CasADi's query: the output is a dense m-vector.
+
+        Parameters
+        ----------
+        i : int
+            The output's index (0).
+
+        Returns
+        -------
+        casadi.Sparsity
+        """
         return ca.Sparsity.dense(self.m, 1)
 
     def eval(self, arg: list) -> list:
+        """``value`` at the log-prices CasADi passes.
+
+        Parameters
+        ----------
+        arg : list of casadi.DM
+            ``[u]``.
+
+        Returns
+        -------
+        list of casadi.DM
+            ``[value(u)]``, m×1.
+        """
         return [ca.DM(np.asarray(self.value(np.array(arg[0]).ravel()), dtype=float).reshape(self.m, 1))]
 
     def has_jacobian(self) -> bool:
+        """CasADi's query: the Jacobian is supplied (:meth:`get_jacobian`).
+
+        Returns
+        -------
+        bool
+            True.
+        """
         return True
 
     def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
+        """CasADi's request for the Jacobian: a Callback evaluating ``jacobian(u)``.
+
+        Parameters
+        ----------
+        name : str
+            The Function's name.
+        inames, onames : list of str
+            The names CasADi gives its inputs and outputs.
+        opts : dict
+            Options of the Function.
+
+        Returns
+        -------
+        casadi.Function
+            ``(u, value) -> jacobian(u)``, m×n.
+        """
         # CasADi keeps no reference to the Jacobian Callback: this object must.
         self._jacobian_callback = _PriceJacobian(name, self, opts)
         return self._jacobian_callback

@@ -18,5 +18,15 @@ class NoEquilibriumError(AnalysisError):
 
 
 def finite_or_none(x: float | None) -> float | None:
-    """``x`` as a float, or ``None`` when it is ``None`` or not finite (for ``to_dict``)."""
+    """``x`` as a float, or ``None`` when it is ``None`` or not finite (for ``to_dict``).
+
+    Parameters
+    ----------
+    x : float or None
+        A number.
+
+    Returns
+    -------
+    float or None
+    """
     return None if x is None or not math.isfinite(x) else float(x)

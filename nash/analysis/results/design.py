@@ -34,8 +34,12 @@ class DesignResult:
     p, q, J1, J2 : float
         The equilibrium of the designed game, re-solved from scratch and certified (NaN if none).
     rates : (float, float)
-        Its transmission rates; ``error`` their max-norm distance to the target.
+        Its transmission rates.
+    error : float
+        Their max-norm distance to the target.
     reached, certified : bool
+        Whether the target was reached (within the tolerance), and whether the
+        designed game's equilibrium is certified.
     at_bound : tuple of str
         Free prices that ended on a bound.
     message, status : str
@@ -43,6 +47,7 @@ class DesignResult:
     nit, inner_solves, inner_failures : int
         Outer IPOPT iterations; equilibrium solves of the inner map, and those without a certified equilibrium.
     wall_time_s : float
+        Wall time of the design.
     bounds : (float, float)
         The bounds of every free price the design used.
     clipped : tuple of str
@@ -75,6 +80,12 @@ class DesignResult:
     path: tuple[tuple[tuple[float, ...], tuple[float, float]], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field but the path, as JSON-ready values (prices keyed by name).
+
+        Returns
+        -------
+        dict
+        """
         return {
             "target": list(self.target), "free": list(self.free),
             "start": dict(zip(self.free, self.start)), "prices": dict(zip(self.free, self.prices)),
@@ -87,6 +98,17 @@ class DesignResult:
         }
 
     def format(self, game_name: str | None = None) -> str:
+        """The verdict, the prices moved and the designed equilibrium, as text.
+
+        Parameters
+        ----------
+        game_name : str, optional
+            Shown in a first line.
+
+        Returns
+        -------
+        str
+        """
         lines = [] if game_name is None else [f"game: {game_name}"]
         lines.append(f"target rates (1 - p*, 1 - q*) = ({self.target[0]:g}, {self.target[1]:g}); free: "
                      + ", ".join(self.free))
@@ -112,6 +134,36 @@ class CostDesignResult:
     designed prices (the latter at the re-solved, certified equilibrium); ``gradient`` its derivative
     with respect to the log-prices there; ``stationary`` whether it vanishes on the prices not at a bound;
     ``flat`` the prices whose player's probability is held at a bound (any value past the threshold will do).
+
+    Attributes
+    ----------
+    cost : tuple of (str, float)
+        The designer's terms and weights.
+    free, start, prices : tuple
+        The free prices' names, their values in the given game, and the designed values.
+    start_value, value : float
+        The cost at the given and at the designed prices.
+    p, q, J1, J2 : float
+        The re-solved, certified equilibrium of the designed game (NaN if none).
+    gradient : tuple of float
+        The cost's derivative with respect to the log-prices at the end.
+    at_bound : tuple of str
+        Free prices that ended on a bound.
+    flat : tuple of str
+        Free prices whose player's probability is held at a bound.
+    stationary, certified : bool
+        Whether the gradient vanishes on the prices off their bounds, and
+        whether the designed equilibrium is certified.
+    status : str
+        IPOPT's return status of the outer problem.
+    nit, inner_solves, inner_failures : int
+        Outer iterations; inner equilibrium solves, and those without a certified equilibrium.
+    wall_time_s : float
+        Wall time of the design.
+    bounds : (float, float)
+        The bounds of every free price.
+    clipped : tuple of str
+        Free prices whose value in the game lay outside ``bounds``.
     """
 
     cost: tuple[tuple[str, float], ...]
@@ -139,9 +191,16 @@ class CostDesignResult:
 
     @property
     def success(self) -> bool:
+        """Certified and stationary: a minimiser of the designer's cost."""
         return self.certified and self.stationary
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field and :attr:`success` as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {
             "cost": dict(self.cost), "free": list(self.free), "start": dict(zip(self.free, self.start)),
             "prices": dict(zip(self.free, self.prices)), "start_value": finite_or_none(self.start_value),
@@ -155,6 +214,17 @@ class CostDesignResult:
         }
 
     def format(self, game_name: str | None = None) -> str:
+        """The cost before and after, the prices moved and the designed equilibrium, as text.
+
+        Parameters
+        ----------
+        game_name : str, optional
+            Shown in a first line.
+
+        Returns
+        -------
+        str
+        """
         lines = [] if game_name is None else [f"game: {game_name}"]
         terms = " + ".join(f"{w:g}*{k}" for k, w in self.cost)
         lines.append(f"designer's cost {terms} at the equilibrium; free: {', '.join(self.free)}")
@@ -186,6 +256,23 @@ class ReachableRates:
     ``points`` log-spaced values of each free price in ``bounds``; ``rates[k]`` ``(1 − p*, 1 − q*)``
     of the first certified equilibrium at ``prices[k]`` (in the order of ``free``); prices without a
     certified equilibrium are left out (``missing`` of them).
+
+    Attributes
+    ----------
+    free : tuple of str
+        The free prices.
+    bounds : (float, float)
+        The range of each.
+    points : int
+        Values per free price.
+    prices : tuple of tuple of float
+        The grid points with a certified equilibrium.
+    rates : tuple of (float, float)
+        Its rates at each.
+    missing : int
+        Grid points without one.
+    wall_time_s : float
+        Wall time.
     """
 
     free: tuple[str, ...]
@@ -204,11 +291,23 @@ class ReachableRates:
         return len(self.rates)
 
     def to_dict(self) -> dict[str, Any]:
+        """The grid, the prices and rates found, as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {"free": list(self.free), "bounds": list(self.bounds), "points": self.points,
                 "prices": [dict(zip(self.free, v)) for v in self.prices], "rates": [list(r) for r in self.rates],
                 "missing": self.missing, "wall_time_s": self.wall_time_s}
 
     def format(self) -> str:
+        """One line: how many equilibria, and the range of each rate.
+
+        Returns
+        -------
+        str
+        """
         grid = " x ".join(f"{self.points} {n}" for n in self.free)
         line = (f"reachable rates: {len(self.rates)} certified equilibria on a log grid of {grid} in "
                 f"[{self.bounds[0]:g}, {self.bounds[1]:g}] ({self.missing} price points without one)")

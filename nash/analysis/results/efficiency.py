@@ -21,6 +21,21 @@ class TradePoint:
     ``gain1 = J1* − J1 ≥ 0`` and ``gain2 = J2 − J2* ≥ 0``; ``value`` is the
     criterion's value (``min(g1, g2)``, ``g1 + g2`` or ``log g1 + log g2``);
     ``polished`` is false when IPOPT did not improve the grid's best point.
+
+    Attributes
+    ----------
+    sense : {"egalitarian", "utilitarian", "bargaining"}
+        The criterion.
+    p, q, J1, J2 : float
+        The point and its costs.
+    gain1, gain2 : float
+        Each player's gain over the equilibrium.
+    value : float
+        The criterion's value.
+    rho : float
+        ``ρ`` at the point.
+    polished : bool
+        Whether IPOPT improved the grid's best point.
     """
 
     sense: str
@@ -35,10 +50,27 @@ class TradePoint:
     polished: bool
 
     def to_dict(self) -> dict[str, Any]:
+        """The point, its gains and ``ρ`` as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {"sense": self.sense, "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2,
                 "gain1": self.gain1, "gain2": self.gain2, "rho": self.rho, "polished": self.polished}
 
     def line(self, name: str) -> str:
+        """One indented line of :meth:`EfficiencyResult.format`: the point, its costs and gains.
+
+        Parameters
+        ----------
+        name : str
+            The label in front.
+
+        Returns
+        -------
+        str
+        """
         return (f"  {name:<12} p = {self.p:.6f}  q = {self.q:.6f}   J1 = {self.J1:.8g}  J2 = {self.J2:.8g}   "
                 f"gains: player 1 {self.gain1:.6g}, player 2 {self.gain2:.6g}")
 
@@ -51,6 +83,21 @@ class FrontierPoint:
     ``J1 − α J2`` with the same point (the frontier's slope ``dJ1/dJ2``; NaN
     if the grid's point was kept).  ``dominated_by_grid`` counts grid points
     that dominate it (0 on the frontier).
+
+    Attributes
+    ----------
+    level : float
+        The level ``t`` of ``J2 ≥ t``.
+    p, q, J1, J2 : float
+        The point and its costs.
+    rho : float
+        ``ρ`` at the point.
+    weight : float
+        The multiplier ``α`` (NaN if the grid's point was kept).
+    polished : bool
+        Whether IPOPT improved the grid's best feasible point.
+    dominated_by_grid : int
+        Check-grid points that dominate it.
     """
 
     level: float
@@ -64,6 +111,12 @@ class FrontierPoint:
     dominated_by_grid: int
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values (a NaN weight as ``None``).
+
+        Returns
+        -------
+        dict
+        """
         return {"level": self.level, "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2, "rho": self.rho,
                 "weight": finite_or_none(self.weight), "polished": self.polished, "dominated_by_grid": self.dominated_by_grid}
 
@@ -89,12 +142,14 @@ class EfficiencyResult:
     overpayment : float
         ``bill / min_bill`` (``inf`` when ``min_bill`` is 0): the price-of-anarchy ratio.
     frontier : tuple of FrontierPoint
+        The traced Pareto frontier, by increasing level (empty when not asked for).
     grid, grid_dominating : int
         Points per axis of the check grids, and how many points of the uniform one dominate the equilibrium.
     zoom, zoom_dominating
         ``(p0, p1, q0, q1)`` of the second check grid (``grid`` points per axis), around the
         equilibrium and the dominating points found, and how many of its points dominate the equilibrium.
     ipopt_solves, ipopt_iterations : int
+        IPOPT's work over the whole analysis.
     equilibrium_time_s, wall_time_s : float
         Finding and certifying the equilibrium, and everything.
     grid_costs, zoom_costs : CostGrid or None
@@ -127,13 +182,21 @@ class EfficiencyResult:
 
     @property
     def gain1(self) -> float:
+        """Player 1's gain at the common-gain point (0 when not dominated)."""
         return self.dominating.gain1 if self.dominating is not None else 0.0
 
     @property
     def gain2(self) -> float:
+        """Player 2's gain at the common-gain point (0 when not dominated)."""
         return self.dominating.gain2 if self.dominating is not None else 0.0
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field but the check grids, as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         def tp(t: TradePoint | None) -> dict[str, Any] | None:
             return None if t is None else t.to_dict()
         return {
@@ -150,6 +213,17 @@ class EfficiencyResult:
         }
 
     def format(self, game_name: str | None = None) -> str:
+        """The verdict, the dominating points, the overpayment and the frontier, as text.
+
+        Parameters
+        ----------
+        game_name : str, optional
+            Shown in a first line.
+
+        Returns
+        -------
+        str
+        """
         lines = [] if game_name is None else [f"game: {game_name}"]
         lines.append(f"equilibrium p* = {self.p:.6f}  q* = {self.q:.6f}   J1 = {self.J1:.8g}  J2 = {self.J2:.8g}   "
                      f"communication bill J1 - J2 = {self.bill:.6g}")
@@ -198,12 +272,25 @@ class EfficiencySweep:
 
     ``results[k]`` is an :class:`EfficiencyResult`, or the reason (a string)
     when the scaled game has no certified equilibrium.
+
+    Attributes
+    ----------
+    factors : tuple of float
+        The factors on the prices.
+    results : tuple
+        One :class:`EfficiencyResult` or reason per factor.
     """
 
     factors: tuple[float, ...]
     results: tuple[Any, ...]
 
     def to_dict(self) -> dict[str, Any]:
+        """One row per factor: the equilibrium, the gains and the overpayment, or the error.
+
+        Returns
+        -------
+        dict
+        """
         rows = []
         for f, r in zip(self.factors, self.results):
             if isinstance(r, EfficiencyResult):
@@ -214,6 +301,12 @@ class EfficiencySweep:
         return {"sweep": rows}
 
     def format(self) -> str:
+        """A table, one factor a row.
+
+        Returns
+        -------
+        str
+        """
         lines = ["prices x factor: equilibrium, common gain of the dominating set, overpayment ratio",
                  f"  {'factor':>8} {'p*':>9} {'q*':>9} {'gain1':>11} {'gain2':>11} {'overpayment':>12}"]
         for f, r in zip(self.factors, self.results):

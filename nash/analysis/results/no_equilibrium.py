@@ -21,6 +21,24 @@ class BestResponseEvent:
 
     ``at`` is the opponent's probability, located by bisection to within ``width``.  Changes closer
     than 1e-7 are one event; ``states`` then lists every state in order, ``(kind, x)``.
+
+    Attributes
+    ----------
+    player : int
+        Whose best response.
+    at, width : float
+        Where, on the opponent's axis, and to within how much.
+    before, after : str
+        The best response's kind below and above (``"exists"``, ``"unbounded"``,
+        ``"not_attained"``, ``"none_admissible"``, ``"failed"``).
+    x_before, x_after : float
+        The best responses on each side (NaN where none exists).
+    kind : {"jump", "existence"}
+        A jump between two optima, or a change of existence.
+    reason : str
+        Why, in words.
+    states : tuple of (str, float)
+        Every state seen, in order, for merged events; else empty.
     """
 
     player: int
@@ -35,12 +53,24 @@ class BestResponseEvent:
     states: tuple[tuple[str, float], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values (non-finite numbers as ``None``).
+
+        Returns
+        -------
+        dict
+        """
         return {"player": self.player, "at": self.at, "width": self.width, "before": self.before,
                 "after": self.after, "x_before": finite_or_none(self.x_before), "x_after": finite_or_none(self.x_after),
                 "kind": self.kind, "reason": self.reason,
                 "states": [{"kind": k, "x": finite_or_none(x)} for k, x in self.states]}
 
     def line(self) -> str:
+        """One indented line of :meth:`NoEquilibriumResult.format`.
+
+        Returns
+        -------
+        str
+        """
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
         def state(kind: str, x: float) -> str:
             if kind == "exists":
@@ -59,6 +89,21 @@ class EpsilonEquilibrium:
     ``refinements`` are the smallest ε of the grid and of each zoomed grid,
     then the certificate's: a sequence falling towards 0 says the infimum is
     0 and not attained.
+
+    Attributes
+    ----------
+    p, q : float
+        The point.
+    epsilon : float
+        ``max(gain1, gain2)``.
+    gain1, gain2 : float
+        The certificate's deviation gains (``inf`` where a best response does not exist).
+    J1, J2 : float
+        The costs at the point.
+    refinements : tuple of float
+        The smallest ε of each grid, then the certificate's.
+    certified : bool
+        Whether the point is in fact an equilibrium.
     """
 
     p: float
@@ -78,6 +123,12 @@ class EpsilonEquilibrium:
         return len(r) >= 3 and all(b <= 0.1 * a for a, b in itertools.pairwise(r) if a > 0) and r[-1] < r[0]
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields and :attr:`infimum_zero` as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {"p": self.p, "q": self.q, "epsilon": finite_or_none(self.epsilon), "gain1": finite_or_none(self.gain1),
                 "gain2": finite_or_none(self.gain2), "J1": finite_or_none(self.J1), "J2": finite_or_none(self.J2),
                 "refinements": [finite_or_none(v) for v in self.refinements], "infimum_zero": self.infimum_zero,
@@ -98,6 +149,25 @@ class MixedEquilibrium:
     ``(player, value)`` of support points next to a grid point that was dropped (a pair with it leaves
     ``D``): there the restriction, not the game, may be what makes the point a best response.  No
     strategies (``x`` empty) when the kept grid has fewer than 2 rows or columns: that is no game.
+
+    Attributes
+    ----------
+    points : int
+        Points per axis of the grid before rows and columns were dropped.
+    p, q : numpy.ndarray
+        The kept grid points of each player.
+    x, y : numpy.ndarray
+        The mixed strategies over them.
+    J1, J2 : float
+        Expected costs.
+    gap : float
+        Largest gain of a pure deviation in the grid game.
+    lower, upper : float
+        Pure max-min and min-max of the strategic part.
+    largest : float
+        Largest ``|J1|``, ``|J2|`` on the kept grid.
+    cut : tuple of (int, float)
+        Support points next to a dropped grid point.
     """
 
     points: int
@@ -114,14 +184,33 @@ class MixedEquilibrium:
     cut: tuple[tuple[int, float], ...] = ()
 
     def support(self, player: int) -> list[tuple[float, float]]:
+        """The points a player's mixed strategy plays, with their weights (weights above 1e-9).
+
+        Parameters
+        ----------
+        player : {1, 2}
+            Whose strategy.
+
+        Returns
+        -------
+        list of (float, float)
+            ``(probability, weight)`` pairs.
+        """
         values, weights = (self.p, self.x) if player == 1 else (self.q, self.y)
         return [(float(v), float(w)) for v, w in zip(values, weights) if w > 1e-9]
 
     @property
     def pure(self) -> bool:
+        """Whether both strategies play a single point."""
         return len(self.support(1)) == 1 and len(self.support(2)) == 1
 
     def to_dict(self) -> dict[str, Any]:
+        """The grid's size, both supports, the payoffs and the checks as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {"points": self.points, "rows": len(self.p), "columns": len(self.q),
                 "support_p": [list(s) for s in self.support(1)], "support_q": [list(s) for s in self.support(2)],
                 "J1": finite_or_none(self.J1), "J2": finite_or_none(self.J2), "gap": finite_or_none(self.gap),
@@ -135,6 +224,12 @@ class MixedEquilibrium:
         return not len(self.x)
 
     def line(self) -> str:
+        """The grid's line of :meth:`NoEquilibriumResult.format` (several lines for the supports).
+
+        Returns
+        -------
+        str
+        """
         def sup(s: list[tuple[float, float]], name: str) -> str:
             return ", ".join(f"{name}={v:.4g} w {w:.3f}" for v, w in s)
         if self.degenerate:
@@ -165,8 +260,11 @@ class NoEquilibriumResult:
     rejected : tuple of (p, q, reason)
         The KKT points :func:`nash.solve` set aside, and why.
     curves : tuple of BestResponseCurve
+        Both players' best responses on a grid of the opponent's probability.
     events : tuple of BestResponseEvent
+        Where they jump or stop existing.
     epsilon : EpsilonEquilibrium or None
+        The smallest pure ε-equilibrium found (``None`` when every ε is infinite).
     closest : (distance, p, q)
         Closest approach of the two best-response curves on the grid.
     unbounded : tuple of int
@@ -174,6 +272,7 @@ class NoEquilibriumResult:
     mixed : tuple of MixedEquilibrium
         On each grid (empty when a payoff is unbounded).
     wall_time_s : float
+        Wall time of the analysis.
     edge : AdmissibleGrid or None
         ``D`` on a grid of the box, for the figure (None when there is an equilibrium); not in
         :meth:`to_dict`.
@@ -192,9 +291,16 @@ class NoEquilibriumResult:
 
     @property
     def has_equilibrium(self) -> bool:
+        """Whether the game has a certified pure equilibrium after all."""
         return bool(self.equilibria)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field but the figure's grid, as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
         return {
             "has_equilibrium": self.has_equilibrium,
             "equilibria": [{"p": p, "q": q, "J1": a, "J2": b} for p, q, a, b in self.equilibria],
@@ -210,6 +316,17 @@ class NoEquilibriumResult:
         }
 
     def format(self, game_name: str | None = None) -> str:
+        """The diagnosis as text: events, the ε-equilibrium, unboundedness, the mixed equilibria.
+
+        Parameters
+        ----------
+        game_name : str, optional
+            Shown in a first line.
+
+        Returns
+        -------
+        str
+        """
         lines = [] if game_name is None else [f"game: {game_name}"]
         if self.has_equilibrium:
             lines.append(f"the game HAS {len(self.equilibria)} certified pure equilibri"
