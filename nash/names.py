@@ -59,13 +59,12 @@ DEFAULT_REPEAT = 3
 #: about ``eps |J| / h`` (rounding) plus ``h² |J'''| / 6`` (truncation); with
 #: ``|J| ~ 10²`` both stay below ~1e-8 at this step.
 DEFAULT_FD_STEP = 1e-6
-#: Step of the second differences of J for the Hessians.  Rounding now grows
+#: Step of the second differences of J for the Hessians.  Their rounding grows
 #: as ``eps |J| / h²``, so the step is larger (≈ eps^{1/4}); the error is
 #: ~1e-6 relative for costs of order 10².
 DEFAULT_FD_HESSIAN_STEP = 1e-4
 #: Largest ``t_p`` whose truncated expressions :func:`nash.symbolic.expression_string`
-#: prints; the string grows linearly in ``t_p`` (hundreds of characters per
-#: term for n = 1).
+#: prints; the string grows linearly in ``t_p``, and faster than that in ``n``.
 MAX_PRINT_TRUNCATION = 5
 
 # ---------------------------------------------------------------- sweeps and figures

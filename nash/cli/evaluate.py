@@ -25,8 +25,8 @@ def add_parser(sub) -> None:
 
 #: Below this distance ``1 − ρ`` to the edge of the admissible set, ``eval`` says how many
 #: digits the values keep: Σ∞ grows like ``1/(1 − ρ)`` and the linear solve loses about
-#: ``log10 1/(1 − ρ)`` of the 16 digits (measured on the scalar example at ``1 − ρ = 1e-15``:
-#: a relative error of 4e-4; the estimate below says 1 digit, so it errs on the safe side).
+#: ``log10 1/(1 − ρ)`` of the 16 digits; the count printed is that estimate, which errs on
+#: the safe side (it understates the digits kept).
 NEAR_EDGE = 1e-6
 
 
