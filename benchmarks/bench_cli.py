@@ -41,7 +41,7 @@ DEFAULT_JSON = ROOT / "docs" / "data" / "bench_cli.json"
 
 def _environment() -> dict[str, str]:
     env = dict(os.environ)
-    env.pop("PYTHONDONTWRITEBYTECODE", None)          # bytecode caching on
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # bytecode caching on
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
     return env
 
@@ -65,7 +65,7 @@ def _scripts() -> list[tuple[str, str]]:
 def _cases() -> list[tuple[str, list[str]]]:
     """(name, command) of every case."""
     scripts = _scripts()
-    if not scripts:                                   # not installed: the module stands in for the script
+    if not scripts:  # not installed: the module stands in for the script
         scripts.append(("python -m ccgame", None))
     cases = []
     for label, script in scripts:
@@ -73,16 +73,20 @@ def _cases() -> list[tuple[str, list[str]]]:
         cases += [
             (f"{label} --help", [*run, "--help"]),
             (f"{label} solve --help", [*run, "solve", "--help"]),
-            (f"{label} solve examples/scalar.toml --starts 0 (refused)",
-             [*run, "solve", "examples/scalar.toml", "--starts", "0"]),
+            (
+                f"{label} solve examples/scalar.toml --starts 0 (refused)",
+                [*run, "solve", "examples/scalar.toml", "--starts", "0"],
+            ),
         ]
-    cases += [("python -c 'import ccgame'", [sys.executable, "-c", "import ccgame"]),
-              ("python -c pass", [sys.executable, "-c", "pass"])]
+    cases += [
+        ("python -c 'import ccgame'", [sys.executable, "-c", "import ccgame"]),
+        ("python -c pass", [sys.executable, "-c", "pass"]),
+    ]
     return cases
 
 
 def _time(command: list[str], runs: int, env: dict[str, str]) -> list[float]:
-    subprocess.run(command, cwd=ROOT, env=env, capture_output=True, check=False)       # warm __pycache__
+    subprocess.run(command, cwd=ROOT, env=env, capture_output=True, check=False)  # warm __pycache__
     times = []
     for _ in range(runs):
         t0 = time.perf_counter()
@@ -93,7 +97,9 @@ def _time(command: list[str], runs: int, env: dict[str, str]) -> list[float]:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=DEFAULT_RUNS, help=f"timed runs per case (default {DEFAULT_RUNS})")
+    ap.add_argument(
+        "--runs", type=int, default=DEFAULT_RUNS, help=f"timed runs per case (default {DEFAULT_RUNS})"
+    )
     ap.add_argument("--json", type=Path, default=DEFAULT_JSON, help="where to write the numbers")
     args = ap.parse_args(argv)
     env = _environment()
@@ -101,8 +107,15 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'case':<74} {'min (s)':>8} {'median (s)':>11}")
     for name, command in _cases():
         times = _time(command, args.runs, env)
-        rows.append({"case": name, "command": command, "min_s": min(times), "median_s": statistics.median(times),
-                     "times_s": times})
+        rows.append(
+            {
+                "case": name,
+                "command": command,
+                "min_s": min(times),
+                "median_s": statistics.median(times),
+                "times_s": times,
+            }
+        )
         print(f"{name:<74} {min(times):8.3f} {statistics.median(times):11.3f}")
     help_rows = [r for r in rows if r["case"].endswith(" --help") and " solve " not in r["case"]]
     verdicts = {r["case"]: r["median_s"] <= GOAL_S for r in help_rows}
@@ -110,12 +123,27 @@ def main(argv: list[str] | None = None) -> None:
         print(f"goal: {case} <= {GOAL_S} s (median): {'met' if met else 'NOT met'}")
     table = data_table(
         ["case", "min (s)", "median (s)", "goal"],
-        [[r["case"], round(r["min_s"], 3), round(r["median_s"], 3),
-          (f"<= {GOAL_S} s: {'met' if verdicts[r['case']] else 'NOT met'}" if r["case"] in verdicts else "")]
-         for r in rows],
-        caption=f"Whole-process wall time, {args.runs} runs each, bytecode cache warm.")
-    write_record(args.json, command="python benchmarks/bench_cli.py", tables={"cli": table},
-                 results={"goal_s": GOAL_S, "runs": args.runs, "rows": rows, "goal_met": verdicts})
+        [
+            [
+                r["case"],
+                round(r["min_s"], 3),
+                round(r["median_s"], 3),
+                (
+                    f"<= {GOAL_S} s: {'met' if verdicts[r['case']] else 'NOT met'}"
+                    if r["case"] in verdicts
+                    else ""
+                ),
+            ]
+            for r in rows
+        ],
+        caption=f"Whole-process wall time, {args.runs} runs each, bytecode cache warm.",
+    )
+    write_record(
+        args.json,
+        command="python benchmarks/bench_cli.py",
+        tables={"cli": table},
+        results={"goal_s": GOAL_S, "runs": args.runs, "rows": rows, "goal_met": verdicts},
+    )
     print(f"written to {args.json}")
 
 

@@ -24,8 +24,18 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.stamp import DATA_DIR, data_table, write_record
 
-COLUMNS = ["example", "backend", "build (s)", "hess build (s)", "J1 + grad J1 once (us)", "instructions J1 / grad J1"]
-EXAMPLES = {"scalar": ROOT / "examples" / "scalar.toml", "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml"}
+COLUMNS = [
+    "example",
+    "backend",
+    "build (s)",
+    "hess build (s)",
+    "J1 + grad J1 once (us)",
+    "instructions J1 / grad J1",
+]
+EXAMPLES = {
+    "scalar": ROOT / "examples" / "scalar.toml",
+    "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml",
+}
 BACKENDS = [("exact", None), ("truncated", 25), ("truncated", 100), ("truncated", 400)]
 
 
@@ -44,8 +54,12 @@ def eval_time(cm: CostModel, p: float, q: float, number: int = 500) -> float:
 
 def main(argv: list[str] | None = None) -> list[list[str]]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_graphs.json",
-                    help="the stamped data record to write (default docs/data/bench_graphs.json)")
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=DATA_DIR / "bench_graphs.json",
+        help="the stamped data record to write (default docs/data/bench_graphs.json)",
+    )
     args = ap.parse_args(argv)
     print("| " + " | ".join(COLUMNS) + " |")
     print("|" + "---|" * len(COLUMNS))
@@ -63,14 +77,30 @@ def main(argv: list[str] | None = None) -> list[list[str]]:
             cm.hess_J1  # noqa: B018 - built on first access
             hess = time.perf_counter() - t0
             label = sigma if t is None else f"{sigma}(t_p={t})"
-            rows.append([name, label, f"{statistics.median(builds):.4f}", f"{hess:.4f}",
-                         f"{eval_time(cm, 0.4, 0.5) * 1e6:.1f}",
-                         f"{cm.J1.n_instructions()} / {cm.grad_J1.n_instructions()}"])
+            rows.append(
+                [
+                    name,
+                    label,
+                    f"{statistics.median(builds):.4f}",
+                    f"{hess:.4f}",
+                    f"{eval_time(cm, 0.4, 0.5) * 1e6:.1f}",
+                    f"{cm.J1.n_instructions()} / {cm.grad_J1.n_instructions()}",
+                ]
+            )
             print("| " + " | ".join(rows[-1]) + " |")
-    write_record(args.json, command="python benchmarks/bench_graphs.py",
-                 tables={"graphs": data_table(COLUMNS, rows, "Building the cost graphs (median of 3 fresh builds) "
-                                              "and one J1 + grad J1 evaluation at (0.4, 0.5), per backend.")},
-                 results=rows)
+    write_record(
+        args.json,
+        command="python benchmarks/bench_graphs.py",
+        tables={
+            "graphs": data_table(
+                COLUMNS,
+                rows,
+                "Building the cost graphs (median of 3 fresh builds) "
+                "and one J1 + grad J1 evaluation at (0.4, 0.5), per backend.",
+            )
+        },
+        results=rows,
+    )
     print(f"results written to {args.json}")
     return rows
 

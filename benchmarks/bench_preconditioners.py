@@ -52,14 +52,19 @@ def row(name, game) -> list[str]:
 
         def show(info):
             return str(info.nit) if info.success else f"{info.nit} (residual {info.residual:.0e})"
+
         cells.append(f"{show(auto)} / {show(stein)} / {fp}")
     return [f"{name}: block / Stein / fixed point", *cells]
 
 
 def main(argv: list[str] | None = None) -> list[list[str]]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_preconditioners.json",
-                    help="the stamped data record to write (default docs/data/bench_preconditioners.json)")
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=DATA_DIR / "bench_preconditioners.json",
+        help="the stamped data record to write (default docs/data/bench_preconditioners.json)",
+    )
     args = ap.parse_args(argv)
     columns = ["game", *(f"ρ = {v:g}" for v in LEVELS)]
     print("| " + " | ".join(columns) + " |")
@@ -68,11 +73,20 @@ def main(argv: list[str] | None = None) -> list[list[str]]:
     for name, game in (("random, n = 4", random_game(12, 4)), ("formation, n = 16", formation_game(16))):
         rows.append(row(name, game))
         print("| " + " | ".join(rows[-1]) + " |")
-    write_record(args.json, command="python benchmarks/bench_preconditioners.py",
-                 tables={"iterations": data_table(columns, rows, "GMRES iterations of one structured Sigma solve "
-                                                  "to a relative residual of 1e-13 along q = 0.5, per "
-                                                  "preconditioner, beside the plain fixed point.")},
-                 results=rows)
+    write_record(
+        args.json,
+        command="python benchmarks/bench_preconditioners.py",
+        tables={
+            "iterations": data_table(
+                columns,
+                rows,
+                "GMRES iterations of one structured Sigma solve "
+                "to a relative residual of 1e-13 along q = 0.5, per "
+                "preconditioner, beside the plain fixed point.",
+            )
+        },
+        results=rows,
+    )
     print(f"results written to {args.json}")
     return rows
 

@@ -56,8 +56,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.stamp import DATA_DIR, data_table, write_record
 
-SCALE_COLUMNS = ["n", "backend", "build (s)", "J1 + grad J1 (ms)", "peak mem (MiB)", "certified solve (s)",
-                 "certified", "one start (s)"]
+SCALE_COLUMNS = [
+    "n",
+    "backend",
+    "build (s)",
+    "J1 + grad J1 (ms)",
+    "peak mem (MiB)",
+    "certified solve (s)",
+    "certified",
+    "one start (s)",
+]
 NS = (1, 2, 4, 5, 8, 16, 32, 50)
 BACKENDS = ("exact", "exact-symbolic", "structured")
 NASHOPT_MAX_N = 16
@@ -190,15 +198,26 @@ def nashopt(n: int) -> dict:
     sol = gnep.solve(x0=np.array([0.5, 0.5]), solver="dogbox", verbose=0)
     wall = time.perf_counter() - t0
     st = sol.stats
-    return {"n": n, "solve_s": wall - float(st.jax_jit_time), "first_s": first, "x": [float(v) for v in sol.x],
-            "residual": float(sol.norm_residual)}
+    return {
+        "n": n,
+        "solve_s": wall - float(st.jax_jit_time),
+        "first_s": first,
+        "x": [float(v) for v in sol.x],
+        "residual": float(sol.norm_residual),
+    }
 
 
 def _child(args: list[str]) -> dict:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     try:
-        r = subprocess.run([sys.executable, __file__, *args], check=False, capture_output=True, text=True,
-                           timeout=TIMEOUT_S, env=env)
+        r = subprocess.run(
+            [sys.executable, __file__, *args],
+            check=False,
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT_S,
+            env=env,
+        )
     except subprocess.TimeoutExpired:
         return {"error": f"timeout after {TIMEOUT_S} s"}
     lines = [ln for ln in r.stdout.splitlines() if ln.startswith("{")]
@@ -250,17 +269,39 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|")
     for (n, sigma), r in rows.items():
         if sigma == "nashopt":
-            note = f"residual {r['residual']:.1e}" if "residual" in r else r.get("skipped", r.get("error", ""))
-            scale_rows.append([str(n), "NashOpt (dogbox)", f"{cell(r, 'first_s', '.3f')} (JIT + 1st start)", "—", "—",
-                               "—", note, cell(r, "solve_s", ".3f")])
+            note = (
+                f"residual {r['residual']:.1e}" if "residual" in r else r.get("skipped", r.get("error", ""))
+            )
+            scale_rows.append(
+                [
+                    str(n),
+                    "NashOpt (dogbox)",
+                    f"{cell(r, 'first_s', '.3f')} (JIT + 1st start)",
+                    "—",
+                    "—",
+                    "—",
+                    note,
+                    cell(r, "solve_s", ".3f"),
+                ]
+            )
             print("| " + " | ".join(scale_rows[-1]) + " |")
             continue
         ev = r.get("eval_s")
         status = r.get("certified", r.get("refused", r.get("error", "")))
         if "guard" in r:
             status = "size guard lifted for this row; solve not run"
-        scale_rows.append([str(n), sigma, cell(r, "build_s", ".3f"), "—" if ev is None else f"{ev * 1e3:.3f}",
-                           cell(r, "mem_mib", ".0f"), cell(r, "solve_s", ".2f"), str(status), cell(r, "start_s", ".3f")])
+        scale_rows.append(
+            [
+                str(n),
+                sigma,
+                cell(r, "build_s", ".3f"),
+                "—" if ev is None else f"{ev * 1e3:.3f}",
+                cell(r, "mem_mib", ".0f"),
+                cell(r, "solve_s", ".2f"),
+                str(status),
+                cell(r, "start_s", ".3f"),
+            ]
+        )
         print("| " + " | ".join(scale_rows[-1]) + " |")
     print()
     for sigma in ("exact", "structured"):
@@ -270,21 +311,29 @@ def main() -> None:
             e = _slope(*zip(*pts), first) if len(pts) > 1 else math.nan
             c = _slope(*zip(*sol), first) if len(sol) > 1 else math.nan
             if math.isnan(e) and math.isnan(c):
-                continue            # fewer than two sizes measured (exact is refused above n = 28)
+                continue  # fewer than two sizes measured (exact is refused above n = 28)
             print(f"growth exponent ({sigma}, n >= {first}): eval {e:.2f}, certified solve {c:.2f}")
             growth_rows.append([sigma, f"n >= {first}", f"{e:.2f}", f"{c:.2f}"])
     print()
     if "ratio_exact-symbolic" in pair:
-        print(f"goal: structured <= 1/10 of exact-symbolic (the former exact) at n = 5, one J1 + grad J1, "
-              f"interleaved in one process over {pair['rounds']} rounds: measured "
-              f"{pair['ratio_exact-symbolic']:.3g} ({pair['structured_s'] * 1e3:.3f} ms against "
-              f"{pair['exact-symbolic_s'] * 1e3:.2f} ms; against the LU node's "
-              f"{pair['exact_s'] * 1e3:.3f} ms: {pair['ratio_exact']:.3g})")
+        print(
+            f"goal: structured <= 1/10 of exact-symbolic (the former exact) at n = 5, one J1 + grad J1, "
+            f"interleaved in one process over {pair['rounds']} rounds: measured "
+            f"{pair['ratio_exact-symbolic']:.3g} ({pair['structured_s'] * 1e3:.3f} ms against "
+            f"{pair['exact-symbolic_s'] * 1e3:.2f} ms; against the LU node's "
+            f"{pair['exact_s'] * 1e3:.3f} ms: {pair['ratio_exact']:.3g})"
+        )
         ratio = pair["ratio_exact-symbolic"]
-        goal_rows.append(["structured <= 1/10 of exact-symbolic at n = 5 (one J1 + grad J1, interleaved)",
-                          (f"{ratio:.3g} ({pair['structured_s'] * 1e3:.3f} ms against "
-                          f"{pair['exact-symbolic_s'] * 1e3:.2f} ms; the LU node: {pair['exact_s'] * 1e3:.3f} ms)"),
-                          "met" if ratio <= 0.1 else "not met"])
+        goal_rows.append(
+            [
+                "structured <= 1/10 of exact-symbolic at n = 5 (one J1 + grad J1, interleaved)",
+                (
+                    f"{ratio:.3g} ({pair['structured_s'] * 1e3:.3f} ms against "
+                    f"{pair['exact-symbolic_s'] * 1e3:.2f} ms; the LU node: {pair['exact_s'] * 1e3:.3f} ms)"
+                ),
+                "met" if ratio <= 0.1 else "not met",
+            ]
+        )
     else:
         print(f"goal: structured <= 1/10 of exact-symbolic at n = 5: not measured ({pair.get('error', '')})")
     for n in ns:
@@ -293,41 +342,73 @@ def main() -> None:
         auto = "exact" if n <= AUTO_EXACT_MAX_N else "structured"
         ours = rows.get((n, auto), {})
         if n >= 4 and "solve_s" in no and "start_s" in ours:
-            print(f"goal: ahead of NashOpt at n = {n} ({auto}, sigma='auto'): one start "
-                  f"{ours['start_s']:.3f} s vs NashOpt's {no['solve_s']:.3f} s after JIT "
-                  f"({'ahead' if ours['start_s'] < no['solve_s'] else 'behind'}); build + certified solve "
-                  f"{ours['build_s'] + ours['solve_s']:.2f} s vs NashOpt's JIT + one start {no['first_s']:.2f} s "
-                  f"({'ahead' if ours['build_s'] + ours['solve_s'] < no['first_s'] else 'behind'})")
+            print(
+                f"goal: ahead of NashOpt at n = {n} ({auto}, sigma='auto'): one start "
+                f"{ours['start_s']:.3f} s vs NashOpt's {no['solve_s']:.3f} s after JIT "
+                f"({'ahead' if ours['start_s'] < no['solve_s'] else 'behind'}); build + certified solve "
+                f"{ours['build_s'] + ours['solve_s']:.2f} s vs NashOpt's JIT + one start {no['first_s']:.2f} s "
+                f"({'ahead' if ours['build_s'] + ours['solve_s'] < no['first_s'] else 'behind'})"
+            )
             ahead = ours["start_s"] < no["solve_s"] and ours["build_s"] + ours["solve_s"] < no["first_s"]
-            goal_rows.append([f"ahead of NashOpt at n = {n} (sigma='auto': {auto})",
-                              (f"one start {ours['start_s']:.3f} s against {no['solve_s']:.3f} s; build + certified "
-                              f"solve {ours['build_s'] + ours['solve_s']:.2f} s against JIT + one start "
-                              f"{no['first_s']:.2f} s"), "met" if ahead else "not met"])
+            goal_rows.append(
+                [
+                    f"ahead of NashOpt at n = {n} (sigma='auto': {auto})",
+                    (
+                        f"one start {ours['start_s']:.3f} s against {no['solve_s']:.3f} s; build + certified "
+                        f"solve {ours['build_s'] + ours['solve_s']:.2f} s against JIT + one start "
+                        f"{no['first_s']:.2f} s"
+                    ),
+                    "met" if ahead else "not met",
+                ]
+            )
     pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == "structured" and "eval_s" in r]
     if len(pts) > 1:
-        print(f"goal: growth exponent <= 3.5: structured eval {_slope(*zip(*pts)):.2f} (n >= 4), "
-              f"{_slope(*zip(*pts), 16):.2f} (n >= 16)")
+        print(
+            f"goal: growth exponent <= 3.5: structured eval {_slope(*zip(*pts)):.2f} (n >= 4), "
+            f"{_slope(*zip(*pts), 16):.2f} (n >= 16)"
+        )
         slopes = [_slope(*zip(*pts)), _slope(*zip(*pts), 16)]
         worst = max((v for v in slopes if not math.isnan(v)), default=math.nan)
-        goal_rows.append(["growth exponent of the structured evaluation <= 3.5",
-                          f"{slopes[0]:.2f} (n >= 4), {slopes[1]:.2f} (n >= 16)",
-                          "met" if worst <= 3.5 else "not met"])
+        goal_rows.append(
+            [
+                "growth exponent of the structured evaluation <= 3.5",
+                f"{slopes[0]:.2f} (n >= 4), {slopes[1]:.2f} (n >= 16)",
+                "met" if worst <= 3.5 else "not met",
+            ]
+        )
     s50 = rows.get((50, "structured"), {})
     if "solve_s" in s50:
-        print(f"goal: certified solve at n = 50 under 10 s on 2 cores: {s50['solve_s']:.1f} s "
-              f"(certified: {s50['certified']})")
-        goal_rows.append(["certified solve at n = 50 under 10 s on 2 cores",
-                          f"{s50['solve_s']:.1f} s (certified: {s50['certified']})",
-                          "met" if s50["solve_s"] < 10 and s50["certified"] else "not met"])
+        print(
+            f"goal: certified solve at n = 50 under 10 s on 2 cores: {s50['solve_s']:.1f} s "
+            f"(certified: {s50['certified']})"
+        )
+        goal_rows.append(
+            [
+                "certified solve at n = 50 under 10 s on 2 cores",
+                f"{s50['solve_s']:.1f} s (certified: {s50['certified']})",
+                "met" if s50["solve_s"] < 10 and s50["certified"] else "not met",
+            ]
+        )
     tables = {
-        "scale": data_table(SCALE_COLUMNS, scale_rows, "Per n and Sigma backend, each in a fresh process, on the "
-                            "seeded formation games; NashOpt (dogbox) beside it up to n = 16."),
-        "growth": data_table(["backend", "over", "one J1 + grad J1", "certified solve"], growth_rows,
-                             "Growth exponents: least-squares slopes of log time against log n."),
+        "scale": data_table(
+            SCALE_COLUMNS,
+            scale_rows,
+            "Per n and Sigma backend, each in a fresh process, on the "
+            "seeded formation games; NashOpt (dogbox) beside it up to n = 16.",
+        ),
+        "growth": data_table(
+            ["backend", "over", "one J1 + grad J1", "certified solve"],
+            growth_rows,
+            "Growth exponents: least-squares slopes of log time against log n.",
+        ),
         "goals": data_table(["goal", "measured", "verdict"], goal_rows, "The scaling goals."),
     }
-    write_record(out_path, command="python benchmarks/bench_scale.py" + (" --quick" if quick else ""), tables=tables,
-                 results={"rows": [{"n": n, "sigma": sg, **r} for (n, sg), r in rows.items()], "paired": pair})
+    write_record(
+        out_path,
+        command="python benchmarks/bench_scale.py" + (" --quick" if quick else ""),
+        tables=tables,
+        results={"rows": [{"n": n, "sigma": sg, **r} for (n, sg), r in rows.items()], "paired": pair},
+    )
     print(f"results written to {out_path}")
 
 

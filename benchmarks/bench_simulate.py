@@ -28,7 +28,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.stamp import DATA_DIR, data_table, write_record
 
-EXAMPLES = {"scalar": ROOT / "examples" / "scalar.toml", "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml"}
+EXAMPLES = {
+    "scalar": ROOT / "examples" / "scalar.toml",
+    "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml",
+}
 GOAL = 3.0
 
 
@@ -47,8 +50,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--paths", type=int, default=100)
     ap.add_argument("--substeps", type=int, default=4)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_simulate.json",
-                    help="the stamped data record to write (default docs/data/bench_simulate.json)")
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=DATA_DIR / "bench_simulate.json",
+        help="the stamped data record to write (default docs/data/bench_simulate.json)",
+    )
     args = ap.parse_args(argv)
     rows, results = [], []
     for name, path in EXAMPLES.items():
@@ -58,22 +65,58 @@ def main(argv: list[str] | None = None) -> list[dict]:
         count = fine * args.paths * 3 * game.n
         rng = np.random.default_rng(0)
         floor = median_time(lambda rng=rng, count=count: rng.standard_normal(count), args.repeat)
-        sim = median_time(lambda game=game, e=e: simulate(game, e.p, e.q, horizon=args.horizon, paths=args.paths,
-                                                          substeps=args.substeps, seed=0, progress=False),
-                          args.repeat)
+        sim = median_time(
+            lambda game=game, e=e: simulate(
+                game,
+                e.p,
+                e.q,
+                horizon=args.horizon,
+                paths=args.paths,
+                substeps=args.substeps,
+                seed=0,
+                progress=False,
+            ),
+            args.repeat,
+        )
         ratio = sim / floor
-        print(f"{name}: {args.paths} paths x {args.horizon:g} s ({fine} fine steps): simulate {sim:.3f} s, "
-              f"noise floor ({count:.3g} normals) {floor:.3f} s, ratio {ratio:.1f}x "
-              f"(goal <= {GOAL:g}x: {'met' if ratio <= GOAL else 'NOT met'})")
-        results.append({"example": name, "paths": args.paths, "horizon": args.horizon, "fine_steps": fine,
-                        "normals": count, "simulate_s": sim, "floor_s": floor, "ratio": ratio})
-        rows.append([name, f"{args.paths} x {args.horizon:g} s", f"{sim:.3f}", f"{floor:.3f}", f"{ratio:.1f}x",
-                     f"<= {GOAL:g}x", "met" if ratio <= GOAL else "not met"])
-    command = (f"python benchmarks/bench_simulate.py --horizon {args.horizon:g} --paths {args.paths} "
-               f"--substeps {args.substeps}")
-    table = data_table(["example", "paths x horizon", "simulate (s)", "noise floor (s)", "ratio", "goal", "verdict"],
-                       rows, "Simulation time against one numpy call drawing the same Gaussian numbers "
-                       f"(median of {args.repeat}).")
+        print(
+            f"{name}: {args.paths} paths x {args.horizon:g} s ({fine} fine steps): simulate {sim:.3f} s, "
+            f"noise floor ({count:.3g} normals) {floor:.3f} s, ratio {ratio:.1f}x "
+            f"(goal <= {GOAL:g}x: {'met' if ratio <= GOAL else 'NOT met'})"
+        )
+        results.append(
+            {
+                "example": name,
+                "paths": args.paths,
+                "horizon": args.horizon,
+                "fine_steps": fine,
+                "normals": count,
+                "simulate_s": sim,
+                "floor_s": floor,
+                "ratio": ratio,
+            }
+        )
+        rows.append(
+            [
+                name,
+                f"{args.paths} x {args.horizon:g} s",
+                f"{sim:.3f}",
+                f"{floor:.3f}",
+                f"{ratio:.1f}x",
+                f"<= {GOAL:g}x",
+                "met" if ratio <= GOAL else "not met",
+            ]
+        )
+    command = (
+        f"python benchmarks/bench_simulate.py --horizon {args.horizon:g} --paths {args.paths} "
+        f"--substeps {args.substeps}"
+    )
+    table = data_table(
+        ["example", "paths x horizon", "simulate (s)", "noise floor (s)", "ratio", "goal", "verdict"],
+        rows,
+        "Simulation time against one numpy call drawing the same Gaussian numbers "
+        f"(median of {args.repeat}).",
+    )
     write_record(args.json, command=command, tables={"throughput": table}, results=results)
     print(f"results written to {args.json}")
     return results

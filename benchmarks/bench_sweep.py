@@ -66,11 +66,15 @@ def solve_time(game) -> float:
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=41, help="values per swept lambda (default 41)")
-    ap.add_argument("--json", type=Path, default=DATA_DIR / "bench_sweep.json",
-                    help="the stamped data record to write (default docs/data/bench_sweep.json)")
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=DATA_DIR / "bench_sweep.json",
+        help="the stamped data record to write (default docs/data/bench_sweep.json)",
+    )
     args = ap.parse_args(argv)
     game = load_game(ROOT / "examples" / "scalar.toml")
-    e = solve(game).equilibria[0]                          # builds the graphs and solvers once
+    e = solve(game).equilibria[0]  # builds the graphs and solvers once
     cm = cost_model(game)
     theta = ca.DM(cm.theta)
     floor = median_call(lambda: cm.costs(e.p, e.q, theta))
@@ -86,57 +90,95 @@ def main(argv: list[str] | None = None) -> dict:
         warm = [p.wall_time_s for p in res.points if p.start == "warm"]
         per_point = statistics.mean(p.wall_time_s for p in res.points)
         t_in = res.wall_time_s
-        t_pool = {w: sweep(game, grid, Path(tmp) / f"w{w}.csv", workers=w, progress=False).wall_time_s
-                  for w in (1, 2)}
+        t_pool = {
+            w: sweep(game, grid, Path(tmp) / f"w{w}.csv", workers=w, progress=False).wall_time_s
+            for w in (1, 2)
+        }
         h_res = sweep(game, {"h": [0.01 * (1 + 0.002 * k) for k in range(20)]}, workers=0, progress=False)
     warm_med = statistics.median(warm)
     n = res.n_points
     out = {
-        "machine": platform.platform(), "python": platform.python_version(), "points": n,
-        "floor_s": floor, "cold_solve_s": cold, "cold_solve_with_build_s": cold_build,
-        "warm_point_median_s": warm_med, "sweep_point_mean_s": per_point, "warm_points": len(warm),
-        "cold_points": res.n_cold, "all_certified": res.all_certified,
-        "warm_over_cold": warm_med / cold, "mean_over_cold": per_point / cold,
+        "machine": platform.platform(),
+        "python": platform.python_version(),
+        "points": n,
+        "floor_s": floor,
+        "cold_solve_s": cold,
+        "cold_solve_with_build_s": cold_build,
+        "warm_point_median_s": warm_med,
+        "sweep_point_mean_s": per_point,
+        "warm_points": len(warm),
+        "cold_points": res.n_cold,
+        "all_certified": res.all_certified,
+        "warm_over_cold": warm_med / cold,
+        "mean_over_cold": per_point / cold,
         "mean_over_cold_with_build": per_point / cold_build,
-        "throughput_in_process": n / t_in, "throughput_1_worker": n / t_pool[1], "throughput_2_workers": n / t_pool[2],
-        "h_sweep_point_mean_s": statistics.mean(p.wall_time_s for p in h_res.points), "h_sweep_warm": h_res.n_warm,
+        "throughput_in_process": n / t_in,
+        "throughput_1_worker": n / t_pool[1],
+        "throughput_2_workers": n / t_pool[2],
+        "h_sweep_point_mean_s": statistics.mean(p.wall_time_s for p in h_res.points),
+        "h_sweep_warm": h_res.n_warm,
     }
     ok = "met" if out["mean_over_cold"] <= GOAL_WARM_RATIO else "NOT met"
-    print(f"scalar example, {n}-point sweep of lambda11 x lambda22 ({args.points} x {args.points}); "
-          f"{out['warm_points']} points continued, {out['cold_points']} solved cold; all certified: "
-          f"{out['all_certified']}")
+    print(
+        f"scalar example, {n}-point sweep of lambda11 x lambda22 ({args.points} x {args.points}); "
+        f"{out['warm_points']} points continued, {out['cold_points']} solved cold; all certified: "
+        f"{out['all_certified']}"
+    )
     print("| quantity | time | floors |\n|---|---|---|")
     rows = []
-    for label, key in (("floor: costs + own derivatives, one call", "floor_s"),
-                       ("cold solve (graphs built)", "cold_solve_s"),
-                       ("cold solve of a game with a new h (build included)", "cold_solve_with_build_s"),
-                       ("warm sweep point (median)", "warm_point_median_s"),
-                       ("sweep point, mean over the sweep (chunk starts included)", "sweep_point_mean_s"),
-                       ("h-sweep point, mean (a build per point)", "h_sweep_point_mean_s")):
+    for label, key in (
+        ("floor: costs + own derivatives, one call", "floor_s"),
+        ("cold solve (graphs built)", "cold_solve_s"),
+        ("cold solve of a game with a new h (build included)", "cold_solve_with_build_s"),
+        ("warm sweep point (median)", "warm_point_median_s"),
+        ("sweep point, mean over the sweep (chunk starts included)", "sweep_point_mean_s"),
+        ("h-sweep point, mean (a build per point)", "h_sweep_point_mean_s"),
+    ):
         rows.append([label, f"{out[key] * 1e3:.3f} ms", f"{out[key] / floor:.0f}"])
         print("| " + " | ".join(rows[-1]) + " |")
-    print(f"\nsweep point / cold solve: median warm {out['warm_over_cold']:.3f}, mean {out['mean_over_cold']:.3f} "
-          f"(goal <= {GOAL_WARM_RATIO:g}: {ok}); against a cold solve with its build "
-          f"{out['mean_over_cold_with_build']:.4f}")
-    print(f"throughput: in-process {out['throughput_in_process']:.0f} points/s, 1 worker "
-          f"{out['throughput_1_worker']:.0f}/s, 2 workers {out['throughput_2_workers']:.0f}/s "
-          f"(2 workers / 1 worker = {out['throughput_2_workers'] / out['throughput_1_worker']:.2f}x)")
-    goals = [[f"sweep point (mean) at most {GOAL_WARM_RATIO:g} of a cold solve", f"{out['mean_over_cold']:.3f}",
-              ok.lower()],
-             ["warm sweep point (median) / cold solve (no goal)", f"{out['warm_over_cold']:.3f}", ""]]
-    throughput = [["in-process", f"{out['throughput_in_process']:.0f}"],
-                  ["1 worker process", f"{out['throughput_1_worker']:.0f}"],
-                  ["2 worker processes", f"{out['throughput_2_workers']:.0f}"]]
+    print(
+        f"\nsweep point / cold solve: median warm {out['warm_over_cold']:.3f}, mean {out['mean_over_cold']:.3f} "
+        f"(goal <= {GOAL_WARM_RATIO:g}: {ok}); against a cold solve with its build "
+        f"{out['mean_over_cold_with_build']:.4f}"
+    )
+    print(
+        f"throughput: in-process {out['throughput_in_process']:.0f} points/s, 1 worker "
+        f"{out['throughput_1_worker']:.0f}/s, 2 workers {out['throughput_2_workers']:.0f}/s "
+        f"(2 workers / 1 worker = {out['throughput_2_workers'] / out['throughput_1_worker']:.2f}x)"
+    )
+    goals = [
+        [
+            f"sweep point (mean) at most {GOAL_WARM_RATIO:g} of a cold solve",
+            f"{out['mean_over_cold']:.3f}",
+            ok.lower(),
+        ],
+        ["warm sweep point (median) / cold solve (no goal)", f"{out['warm_over_cold']:.3f}", ""],
+    ]
+    throughput = [
+        ["in-process", f"{out['throughput_in_process']:.0f}"],
+        ["1 worker process", f"{out['throughput_1_worker']:.0f}"],
+        ["2 worker processes", f"{out['throughput_2_workers']:.0f}"],
+    ]
     tables = {
-        "sweep": data_table(["quantity", "time", "floors"], rows,
-                            f"A {args.points} x {args.points} lambda11 x lambda22 sweep of the scalar example against "
-                            "a cold solve; all points certified: " + ("yes" if out["all_certified"] else "no") + "."),
+        "sweep": data_table(
+            ["quantity", "time", "floors"],
+            rows,
+            f"A {args.points} x {args.points} lambda11 x lambda22 sweep of the scalar example against "
+            "a cold solve; all points certified: " + ("yes" if out["all_certified"] else "no") + ".",
+        ),
         "goals": data_table(["goal", "measured", "verdict"], goals, "The sweep's speed goal."),
-        "throughput": data_table(["where", "points per second"], throughput,
-                                 "Throughput of the same sweep (pool start-up included)."),
+        "throughput": data_table(
+            ["where", "points per second"],
+            throughput,
+            "Throughput of the same sweep (pool start-up included).",
+        ),
     }
-    write_record(args.json, command=f"python benchmarks/bench_sweep.py --points {args.points}", tables=tables,
-                 results=out)
+    write_record(
+        args.json,
+        command=f"python benchmarks/bench_sweep.py --points {args.points}",
+        tables=tables,
+        results=out,
+    )
     print(f"results written to {args.json}")
     return out
 

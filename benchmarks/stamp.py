@@ -116,8 +116,11 @@ def stamp_line(stamp: Mapping[str, Any]) -> str:
     ...             "casadi": "3.6.0", "date": "2026-12-18T10:00:00+00:00", "load": None})
     'measured on X (2 cores), Linux, Python 3.11.7, numpy 2.0, CasADi 3.6.0 on 2026-12-18'
     """
-    parts = [f"{stamp.get('cpu', 'unknown CPU')} ({stamp.get('cores', '?')} cores)", str(stamp.get("os", "?")),
-             f"Python {stamp.get('python', '?')}"]
+    parts = [
+        f"{stamp.get('cpu', 'unknown CPU')} ({stamp.get('cores', '?')} cores)",
+        str(stamp.get("os", "?")),
+        f"Python {stamp.get('python', '?')}",
+    ]
     if stamp.get("numpy"):
         parts.append(f"numpy {stamp['numpy']}")
     if stamp.get("casadi"):
@@ -181,7 +184,7 @@ def to_json(obj: Any) -> Any:
         return {str(k): to_json(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [to_json(v) for v in obj]
-    if hasattr(obj, "tolist"):                 # numpy arrays and scalars
+    if hasattr(obj, "tolist"):  # numpy arrays and scalars
         return to_json(obj.tolist())
     if isinstance(obj, bool) or obj is None or isinstance(obj, (int, str)):
         return obj
@@ -194,8 +197,9 @@ def to_json(obj: Any) -> Any:
     return str(obj)
 
 
-def write_record(path: str | os.PathLike, *, command: str, tables: Mapping[str, Mapping[str, Any]],
-                 results: Any = None) -> Path:
+def write_record(
+    path: str | os.PathLike, *, command: str, tables: Mapping[str, Mapping[str, Any]], results: Any = None
+) -> Path:
     """Write a stamped data record (the layout in this module's docstring).
 
     Parameters
@@ -218,8 +222,13 @@ def write_record(path: str | os.PathLike, *, command: str, tables: Mapping[str, 
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    record = {"format": FORMAT, "stamp": machine_stamp(), "command": command, "tables": to_json(tables),
-              "results": to_json(results)}
+    record = {
+        "format": FORMAT,
+        "stamp": machine_stamp(),
+        "command": command,
+        "tables": to_json(tables),
+        "results": to_json(results),
+    }
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(record, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
     os.replace(tmp, path)

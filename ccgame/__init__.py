@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING
 import model
 import nash
 from model.lazy import attach
-
 from model.version import __version__
 
 __all__ = ["__version__"]

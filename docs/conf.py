@@ -76,11 +76,11 @@ html_title = f"ccgame {release}"
 autosummary_generate = True
 autosummary_imported_members = False
 autodoc_default_options = {"member-order": "bysource"}
-autodoc_typehints = "none"             # numpydoc's Parameters sections carry the types
-numpydoc_show_class_members = False    # members are listed by the class template instead
+autodoc_typehints = "none"  # numpydoc's Parameters sections carry the types
+numpydoc_show_class_members = False  # members are listed by the class template instead
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
-numpydoc_validation_checks: set[str] = set()   # tests/test_docs.py checks the sections instead
+numpydoc_validation_checks: set[str] = set()  # tests/test_docs.py checks the sections instead
 
 # MyST: $...$ and $$...$$ maths, ::: fences, definition lists, header anchors.
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]

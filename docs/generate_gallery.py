@@ -35,8 +35,14 @@ RUNS: dict[str, list[str]] = {
     "make_formation": ["30", "--out", "examples/formation_30.toml"],
     "reproduce_paper": ["--json", str(DATA / "reproduce_paper.json")],
     "simulate_paper": ["--json", str(DATA / "simulate_paper.json")],
-    "sweep_lambda": ["--out", "out/sweep_lambda.csv", "--figure", str(OUTPUTS / "sweep_lambda.png"),
-                     "--json", str(DATA / "sweep_lambda.json")],
+    "sweep_lambda": [
+        "--out",
+        "out/sweep_lambda.csv",
+        "--figure",
+        str(OUTPUTS / "sweep_lambda.png"),
+        "--json",
+        str(DATA / "sweep_lambda.json"),
+    ],
 }
 TIMEOUT_S = 1800
 
@@ -44,19 +50,32 @@ TIMEOUT_S = 1800
 def run_example(name: str) -> int:
     """Run one example; write its output and its run record.  Returns its exit status."""
     if name not in RUNS:
-        raise SystemExit(f"examples/{name}.py has no entry in RUNS of {__file__}: say which arguments it runs with")
+        raise SystemExit(
+            f"examples/{name}.py has no entry in RUNS of {__file__}: say which arguments it runs with"
+        )
     args = RUNS[name]
     command = shlex.join(["python", f"examples/{name}.py", *args])
     (ROOT / "out").mkdir(exist_ok=True)
     (ROOT / OUTPUTS).mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "COLUMNS": "96"}
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, f"examples/{name}.py", *args], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=TIMEOUT_S, check=False)
+    proc = subprocess.run(
+        [sys.executable, f"examples/{name}.py", *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+        check=False,
+    )
     wall = time.perf_counter() - t0
     (ROOT / OUTPUTS / f"{name}.txt").write_text(proc.stdout, encoding="utf-8")
-    write_record(ROOT / OUTPUTS / f"{name}.json", command=command, tables={},
-                 results={"exit_status": proc.returncode, "wall_time_s": wall})
+    write_record(
+        ROOT / OUTPUTS / f"{name}.json",
+        command=command,
+        tables={},
+        results={"exit_status": proc.returncode, "wall_time_s": wall},
+    )
     if proc.returncode != 0:
         print(f"{command}: exit status {proc.returncode}\n{proc.stderr[-2000:]}", file=sys.stderr)
     else:

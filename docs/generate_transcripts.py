@@ -50,9 +50,14 @@ TRANSCRIPTS: list[tuple[str, str]] = [
     ("solve_pgd", "ccgame solve examples/scalar.toml --method pgd"),
     ("gradient_scalar", "ccgame gradient examples/scalar.toml --p 0.3 --q 0.6"),
     ("compare_scalar", "ccgame compare examples/scalar.toml"),
-    ("simulate_scalar", "ccgame simulate examples/scalar.toml --horizon 500 --paths 200 --substeps 4 --seed 11"),
-    ("sweep_scalar", ("ccgame sweep examples/scalar.toml --param lambda11=5:45:41 --param lambda22=5:45:41 "
-                      "--out s.csv")),
+    (
+        "simulate_scalar",
+        "ccgame simulate examples/scalar.toml --horizon 500 --paths 200 --substeps 4 --seed 11",
+    ),
+    (
+        "sweep_scalar",
+        ("ccgame sweep examples/scalar.toml --param lambda11=5:45:41 --param lambda22=5:45:41 --out s.csv"),
+    ),
     ("plot_surface", "ccgame plot surface s.csv --out s.png"),
     ("efficiency_scalar", "ccgame analyse efficiency examples/scalar.toml"),
     ("no_equilibrium", "ccgame analyse no-equilibrium examples/no_equilibrium.toml"),
@@ -79,19 +84,33 @@ def run(name: str, command: str, cwd: Path) -> dict:
     """Run one command in ``cwd``; write its transcript; return its exit status and wall time."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "COLUMNS": "96"}
     t0 = time.perf_counter()
-    proc = subprocess.run(argv_of(command), cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, timeout=TIMEOUT_S, check=False)
+    proc = subprocess.run(
+        argv_of(command),
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=TIMEOUT_S,
+        check=False,
+    )
     wall = time.perf_counter() - t0
     (OUT / f"{name}.txt").write_text(f"$ {command}\n{proc.stdout}", encoding="utf-8")
     print(f"{name}: {command}: exit {proc.returncode}, {wall:.1f} s", flush=True)
-    return {"command": command, "exit_status": proc.returncode, "wall_time_s": round(wall, 3),
-            "stamp": machine_stamp()}
+    return {
+        "command": command,
+        "exit_status": proc.returncode,
+        "wall_time_s": round(wall, 3),
+        "stamp": machine_stamp(),
+    }
 
 
 def update_readme(name: str = "solve_scalar") -> bool:
     """Copy one transcript into README between its markers; True if README has them."""
     text = README.read_text(encoding="utf-8")
-    pattern = re.compile(rf"(<!-- transcript: {name} -->\n```console\n).*?(```\n<!-- end transcript -->)", re.DOTALL)
+    pattern = re.compile(
+        rf"(<!-- transcript: {name} -->\n```console\n).*?(```\n<!-- end transcript -->)", re.DOTALL
+    )
     if not pattern.search(text):
         return False
     body = (OUT / f"{name}.txt").read_text(encoding="utf-8")
@@ -101,7 +120,9 @@ def update_readme(name: str = "solve_scalar") -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="+", default=None, metavar="NAME", help="run only these (in the list's order)")
+    ap.add_argument(
+        "--only", nargs="+", default=None, metavar="NAME", help="run only these (in the list's order)"
+    )
     args = ap.parse_args(argv)
     known = {name for name, _ in TRANSCRIPTS}
     unknown = set(args.only or ()) - known
@@ -113,7 +134,12 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="ccgame-transcripts-") as tmp:
         (Path(tmp) / "examples").symlink_to(ROOT / "examples")
         for name, command in TRANSCRIPTS:
-            if args.only is None or name in args.only or name == "sweep_scalar" and "plot_surface" in args.only:
+            if (
+                args.only is None
+                or name in args.only
+                or name == "sweep_scalar"
+                and "plot_surface" in args.only
+            ):
                 results[name] = run(name, command, Path(tmp))
     for stale in OUT.glob("*.txt"):
         if stale.stem not in known:

@@ -44,8 +44,21 @@ HERE = Path(__file__).resolve().parent
 GAMES = ("scalar.toml", "pursuit_evasion.toml")
 DEFAULT_PLOT = HERE.parent / "out" / "compare_solvers.png"
 QUICK_BACKENDS = ("exact", "truncated:25")
-COLUMNS = ("method", "Sigma", "p", "q", "error", "gain", "gain (exact)", "time (s)", "setup (s)", "nit", "nfev",
-           "ngev", "certified")
+COLUMNS = (
+    "method",
+    "Sigma",
+    "p",
+    "q",
+    "error",
+    "gain",
+    "gain (exact)",
+    "time (s)",
+    "setup (s)",
+    "nit",
+    "nfev",
+    "ngev",
+    "certified",
+)
 
 
 def _e(x) -> str:
@@ -56,11 +69,23 @@ def table_rows(res) -> list[list[str]]:
     """The cells of one comparison's table (see :data:`COLUMNS`)."""
     out = []
     for r in res.rows:
-        out.append([r.method, r.backend, "—" if math.isnan(r.p) else f"{r.p:.10f}",
-                    "—" if math.isnan(r.q) else f"{r.q:.10f}", _e(r.error), _e(r.deviation_gain),
-                    _e(r.deviation_gain_exact), _e(r.wall_time_s), _e(r.setup_time_s),
-                    "—" if r.nit is None else str(r.nit), "—" if r.nfev is None else str(r.nfev),
-                    "—" if r.ngev is None else str(r.ngev), "yes" if r.certified else "no"])
+        out.append(
+            [
+                r.method,
+                r.backend,
+                "—" if math.isnan(r.p) else f"{r.p:.10f}",
+                "—" if math.isnan(r.q) else f"{r.q:.10f}",
+                _e(r.error),
+                _e(r.deviation_gain),
+                _e(r.deviation_gain_exact),
+                _e(r.wall_time_s),
+                _e(r.setup_time_s),
+                "—" if r.nit is None else str(r.nit),
+                "—" if r.nfev is None else str(r.nfev),
+                "—" if r.ngev is None else str(r.ngev),
+                "yes" if r.certified else "no",
+            ]
+        )
     return out
 
 
@@ -72,11 +97,18 @@ def write_json(path: str, results: list, quick: bool) -> None:
     tables = {}
     for name, res in zip(GAMES, results):
         key = name.removesuffix(".toml")
-        tables[key] = data_table(COLUMNS, table_rows(res),
-                                 f"Every method on every Sigma backend, examples/{name}: median of "
-                                 f"{res.repeat} timed run(s) each.")
-    write_record(path, command="python examples/compare_solvers.py" + (" --quick" if quick else ""), tables=tables,
-                 results=[res.to_dict() for res in results])
+        tables[key] = data_table(
+            COLUMNS,
+            table_rows(res),
+            f"Every method on every Sigma backend, examples/{name}: median of "
+            f"{res.repeat} timed run(s) each.",
+        )
+    write_record(
+        path,
+        command="python examples/compare_solvers.py" + (" --quick" if quick else ""),
+        tables=tables,
+        results=[res.to_dict() for res in results],
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> list:
@@ -86,9 +118,12 @@ def main(argv: Sequence[str] | None = None) -> list:
     """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("plot", nargs="?", default=str(DEFAULT_PLOT), help=f"plot file (default {DEFAULT_PLOT})")
-    ap.add_argument("--quick", action="store_true",
-                    help="one repeat, exact and t_p = 25 backends only (for tests)")
-    ap.add_argument("--json", default=None, metavar="FILE", help="also write the tables as a stamped data record")
+    ap.add_argument(
+        "--quick", action="store_true", help="one repeat, exact and t_p = 25 backends only (for tests)"
+    )
+    ap.add_argument(
+        "--json", default=None, metavar="FILE", help="also write the tables as a stamped data record"
+    )
     args = ap.parse_args(argv)
     plot = Path(args.plot)
     if plot == DEFAULT_PLOT:
@@ -105,7 +140,9 @@ def main(argv: Sequence[str] | None = None) -> list:
         exact = [r for r in res.rows if r.method != "pgd" and r.sigma == "exact" and r.n_found]
         worst = max(exact, key=lambda r: r.error, default=None)
         if worst is not None:
-            print(f"largest error of an exact-backend method other than pgd: {worst.error:.1e} ({worst.method})")
+            print(
+                f"largest error of an exact-backend method other than pgd: {worst.error:.1e} ({worst.method})"
+            )
         print()
 
     # One figure of our own, both comparisons side by side: each plot draws into the axes it is given.

@@ -52,8 +52,13 @@ def projected_descent(gradient, p0: float, q: float, em) -> tuple[float, int, st
     p, steps, status = projected_gradient(gradient, p0, ETA, KAPPA, MAX_STEPS)
     if spectral_radius(em, p, q) >= 1.0:
         return p, steps, f"stopped outside the admissible set at p = {p:.6f}: its cost means nothing"
-    return p, steps, {"converged": "converged (|p - p_new| <= kappa)",
-                      "max_iter": "step limit reached"}.get(status, status)
+    return (
+        p,
+        steps,
+        {"converged": "converged (|p - p_new| <= kappa)", "max_iter": "step limit reached"}.get(
+            status, status
+        ),
+    )
 
 
 def write_json(path: str, report, descents: list[dict]) -> None:
@@ -64,24 +69,36 @@ def write_json(path: str, report, descents: list[dict]) -> None:
     sources = [[d.label, *(f"{v:.12g}" for v in d.gradient)] for d in report.sources.values()]
     sources += [[name, "not run", why, "", ""] for name, why in report.not_run.items()]
     tables = {
-        "sources": data_table(("source", "dJ1/dp", "dJ1/dq", "dJ2/dp", "dJ2/dq"), sources,
-                              f"The derivatives of both costs of the scalar example at (p, q) = {POINT}, "
-                              f"from every source; largest discrepancy {report.max_discrepancy:.1e} (gradients), "
-                              f"{report.max_hessian_discrepancy:.1e} (Hessians)."),
-        "descent": data_table(("sign of the transmission term", "start p", "end p", "J1 at the end", "steps",
-                               "stopped"),
-                              [[d["sign"], f"{d['start']:g}", f"{d['p']:.6f}", f"{d['J1']:.6f}", d["steps"],
-                                d["status"]] for d in descents],
-                              f"Player 1's projected gradient descent against q = {Q_FIXED} with the paper's "
-                              f"eta = {ETA:g}, kappa = {KAPPA:g}, with either sign of the transmission term."),
+        "sources": data_table(
+            ("source", "dJ1/dp", "dJ1/dq", "dJ2/dp", "dJ2/dq"),
+            sources,
+            f"The derivatives of both costs of the scalar example at (p, q) = {POINT}, "
+            f"from every source; largest discrepancy {report.max_discrepancy:.1e} (gradients), "
+            f"{report.max_hessian_discrepancy:.1e} (Hessians).",
+        ),
+        "descent": data_table(
+            ("sign of the transmission term", "start p", "end p", "J1 at the end", "steps", "stopped"),
+            [
+                [d["sign"], f"{d['start']:g}", f"{d['p']:.6f}", f"{d['J1']:.6f}", d["steps"], d["status"]]
+                for d in descents
+            ],
+            f"Player 1's projected gradient descent against q = {Q_FIXED} with the paper's "
+            f"eta = {ETA:g}, kappa = {KAPPA:g}, with either sign of the transmission term.",
+        ),
     }
-    write_record(path, command="python examples/gradient_inspection.py", tables=tables,
-                 results={"report": report.to_dict(), "descents": descents})
+    write_record(
+        path,
+        command="python examples/gradient_inspection.py",
+        tables=tables,
+        results={"report": report.to_dict(), "descents": descents},
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", default=None, metavar="FILE", help="also write the results as a stamped data record")
+    ap.add_argument(
+        "--json", default=None, metavar="FILE", help="also write the results as a stamped data record"
+    )
     args = ap.parse_args([] if argv is None else argv)
     game = load_game(HERE / "scalar.toml")
     em = discretize(game)
@@ -92,8 +109,10 @@ def main(argv: list[str] | None = None) -> None:
     report = inspect_gradients(game, *POINT)
     print(f"Scalar example at (p, q) = {POINT}, rho = {report.rho:.6f}")
     print(report.format())
-    print(f"\nAll five sources agree to {report.max_discrepancy:.1e} (gradients) and "
-          f"{report.max_hessian_discrepancy:.1e} (Hessians); the finite differences set that level.")
+    print(
+        f"\nAll five sources agree to {report.max_discrepancy:.1e} (gradients) and "
+        f"{report.max_hessian_discrepancy:.1e} (Hessians); the finite differences set that level."
+    )
 
     # 2. The sign of the transmission term.
     s = report["sylvester"]
@@ -115,21 +134,27 @@ def main(argv: list[str] | None = None) -> None:
         return correct(p) + 2.0 * c * game.lambda11
 
     lo, hi = admissible_intervals(em, 1, q)[0]
-    exact_br = minimize_scalar(lambda p: float(cm.J1(p, q, cm.theta)), bounds=(lo, hi), method="bounded",
-                               options={"xatol": 1e-10})
+    exact_br = minimize_scalar(
+        lambda p: float(cm.J1(p, q, cm.theta)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-10}
+    )
     print(f"\nPlayer 1's best response to q = {q} (eta = {ETA:g}, kappa = {KAPPA:g}):")
     print(f"  exact minimiser of J1(., q): p = {exact_br.x:.6f}, J1 = {exact_br.fun:.6f}")
     print("  With eta = kappa the rule stops once |dJ1/dp| <= 1, so the correct descent")
-    print(f"  lands within about 1/(d2J1/dp2) = {1.0 / float(cm.hess_J1(exact_br.x, q, cm.theta)[0, 0]):.3f} of it.")
+    print(
+        f"  lands within about 1/(d2J1/dp2) = {1.0 / float(cm.hess_J1(exact_br.x, q, cm.theta)[0, 0]):.3f} of it."
+    )
     worst, descents = {}, []
     for name, grad in (("correct sign (-c*l11)", correct), ("paper's sign (+c*l11)", paper)):
         for p0 in STARTS:
             p_end, steps, status = projected_descent(grad, p0, q, em)
             J1_end = float(cm.J1(p_end, q, cm.theta))
             worst[name] = max(worst.get(name, -float("inf")), J1_end)
-            descents.append({"sign": name, "start": p0, "p": p_end, "J1": J1_end, "steps": steps, "status": status})
-            print(f"  {name}, start p = {p0}: p = {p_end:.6f}, J1 = {J1_end:.6f} "
-                  f"after {steps} steps, {status}")
+            descents.append(
+                {"sign": name, "start": p0, "p": p_end, "J1": J1_end, "steps": steps, "status": status}
+            )
+            print(
+                f"  {name}, start p = {p0}: p = {p_end:.6f}, J1 = {J1_end:.6f} after {steps} steps, {status}"
+            )
     excess = worst["paper's sign (+c*l11)"] - exact_br.fun
     print(f"  The paper's sign drives p to 0 (transmit at every step): J1 ends {excess:.4f} above the")
     print("  best response, whereas the correct sign stops close to it (as close as eta = kappa allows).")
@@ -139,14 +164,18 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\nEquilibria (nash.solve, {result.method}): {len(result.equilibria)} found")
     for eq in result.equilibria:
         r = inspect_gradients(game, eq.p, eq.q)
-        print(f"  p* = {eq.p:.6f}, q* = {eq.q:.6f}, J1 = {eq.J1:.6f}, J2 = {eq.J2:.6f}, "
-              f"certified = {eq.certified}")
+        print(
+            f"  p* = {eq.p:.6f}, q* = {eq.q:.6f}, J1 = {eq.J1:.6f}, J2 = {eq.J2:.6f}, "
+            f"certified = {eq.certified}"
+        )
         for name in ("ad", "truncated", "sylvester", "fd"):
             d = r[name]
             print(f"    {d.label:<32} dJ1/dp = {d.dJ1_dp: .2e}   dJ2/dq = {d.dJ2_dq: .2e}")
         H = r["ad"].hess_J1
-        print(f"    second order: d2J1/dp2 = {H[0, 0]:.4f} > 0 (player 1 minimises), "
-              f"d2J2/dq2 = {r['ad'].hess_J2[1, 1]:.4f} < 0 (player 2 maximises)")
+        print(
+            f"    second order: d2J1/dp2 = {H[0, 0]:.4f} > 0 (player 1 minimises), "
+            f"d2J2/dq2 = {r['ad'].hess_J2[1, 1]:.4f} < 0 (player 2 maximises)"
+        )
     print("  The paper prints p* = 0.4013, q* = 0.4934 from Algorithm 1 (t_p = 400); with eta = kappa")
     print("  those digits depend on the start.  An interior p* is what the correct sign gives; the")
     print("  paper's written sign would have sent player 1 to p = 0, as shown above.")

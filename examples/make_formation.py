@@ -27,14 +27,30 @@ def formation_game(n: int, seed: int = 0) -> Game:
     B1 = np.eye(n)[:, ::2]
     B2 = 0.5 * np.eye(n)[:, ::3]
     G = 4.0 * rng.normal(size=(n, n)) / np.sqrt(n)
-    return Game(A=A, B1=B1, B2=B2, G=G, Q=np.eye(n), R1=np.eye(B1.shape[1]), R2=4.0 * np.eye(B2.shape[1]),
-                lambda11=25.0, lambda12=17.0, lambda21=25.0, lambda22=15.0, h=0.01)
+    return Game(
+        A=A,
+        B1=B1,
+        B2=B2,
+        G=G,
+        Q=np.eye(n),
+        R1=np.eye(B1.shape[1]),
+        R2=4.0 * np.eye(B2.shape[1]),
+        lambda11=25.0,
+        lambda12=17.0,
+        lambda21=25.0,
+        lambda22=15.0,
+        h=0.01,
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Write examples/formation_<n>.toml, the seeded ring of n agents.")
+    parser = argparse.ArgumentParser(
+        description="Write examples/formation_<n>.toml, the seeded ring of n agents."
+    )
     parser.add_argument("n", nargs="?", type=int, default=30, help="number of agents (states), default 30")
-    parser.add_argument("--out", type=Path, default=None, help="file to write (default examples/formation_<n>.toml)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="file to write (default examples/formation_<n>.toml)"
+    )
     args = parser.parse_args(argv)
     if args.n < 1:
         parser.error(f"n must be a positive integer, got {args.n}")

@@ -35,14 +35,38 @@ HERE = Path(__file__).resolve().parent
 #: (label, file, discretisation, printed p*, printed q*, note on the assumption)
 CASES = [
     ("scalar", "scalar.toml", "exact", 0.4013, 0.4934, "all data given in the paper"),
-    ("scalar, Euler", "scalar.toml", "euler", 0.4013, 0.4934,
-     "the paper mentions an Euler approximation; Phi = I + h A_bar, W = h G_bar G_bar', Lambda~ = Lambda"),
-    ("pursuit-evasion", "pursuit_evasion.toml", "exact", 0.8289, 0.8785,
-     "G = 4 I assumed (never given); lambda22 = 15 as in the scalar example"),
-    ("pursuit-evasion, Euler", "pursuit_evasion.toml", "euler", 0.8289, 0.8785,
-     "as above, Euler discretisation"),
-    ("pursuit-evasion (text)", "pursuit_evasion_text.toml", "exact", 0.8289, 0.8785,
-     "G = 4 I assumed; lambda21 = 15, lambda22 = 25 as the paper's text reads"),
+    (
+        "scalar, Euler",
+        "scalar.toml",
+        "euler",
+        0.4013,
+        0.4934,
+        "the paper mentions an Euler approximation; Phi = I + h A_bar, W = h G_bar G_bar', Lambda~ = Lambda",
+    ),
+    (
+        "pursuit-evasion",
+        "pursuit_evasion.toml",
+        "exact",
+        0.8289,
+        0.8785,
+        "G = 4 I assumed (never given); lambda22 = 15 as in the scalar example",
+    ),
+    (
+        "pursuit-evasion, Euler",
+        "pursuit_evasion.toml",
+        "euler",
+        0.8289,
+        0.8785,
+        "as above, Euler discretisation",
+    ),
+    (
+        "pursuit-evasion (text)",
+        "pursuit_evasion_text.toml",
+        "exact",
+        0.8289,
+        0.8785,
+        "G = 4 I assumed; lambda21 = 15, lambda22 = 25 as the paper's text reads",
+    ),
 ]
 
 
@@ -58,23 +82,39 @@ def reproduce(starts: int = 10, seed: int = 0) -> list[dict]:
             ends = np.full((1, 2), np.nan)
         e = exact.equilibria[0] if exact.equilibria else None
         bound = truncation_bound(discretize(game), e.p, e.q, 400) if e else np.nan
-        rows.append({
-            "case": label, "note": note, "printed": (p_print, q_print),
-            "pgd_min": ends.min(axis=0), "pgd_median": np.median(ends, axis=0), "pgd_max": ends.max(axis=0),
-            "pgd_converged": f"{len(ends)}/{len(paper.runs)}", "pgd_time_s": paper.solve_time_s,
-            "exact": (e.p, e.q) if e else (np.nan, np.nan), "certified": bool(e and e.certified),
-            "exact_J": (e.J1, e.J2) if e else (np.nan, np.nan), "n_equilibria": len(exact.equilibria),
-            "exact_time_s": exact.solve_time_s + exact.certify_time_s, "bound_400": bound,
-            "printed_inside_pgd_spread": bool(
-                ends[:, 0].min() - 5e-4 <= p_print <= ends[:, 0].max() + 5e-4
-                and ends[:, 1].min() - 5e-4 <= q_print <= ends[:, 1].max() + 5e-4
-            ),
-        })
+        rows.append(
+            {
+                "case": label,
+                "note": note,
+                "printed": (p_print, q_print),
+                "pgd_min": ends.min(axis=0),
+                "pgd_median": np.median(ends, axis=0),
+                "pgd_max": ends.max(axis=0),
+                "pgd_converged": f"{len(ends)}/{len(paper.runs)}",
+                "pgd_time_s": paper.solve_time_s,
+                "exact": (e.p, e.q) if e else (np.nan, np.nan),
+                "certified": bool(e and e.certified),
+                "exact_J": (e.J1, e.J2) if e else (np.nan, np.nan),
+                "n_equilibria": len(exact.equilibria),
+                "exact_time_s": exact.solve_time_s + exact.certify_time_s,
+                "bound_400": bound,
+                "printed_inside_pgd_spread": bool(
+                    ends[:, 0].min() - 5e-4 <= p_print <= ends[:, 0].max() + 5e-4
+                    and ends[:, 1].min() - 5e-4 <= q_print <= ends[:, 1].max() + 5e-4
+                ),
+            }
+        )
     return rows
 
 
-COLUMNS = ("example", "printed (p*, q*)", "paper's algorithm: p* min / median / max", "q* min / median / max",
-           "exact certified (p*, q*)", "exact − printed")
+COLUMNS = (
+    "example",
+    "printed (p*, q*)",
+    "paper's algorithm: p* min / median / max",
+    "q* min / median / max",
+    "exact certified (p*, q*)",
+    "exact − printed",
+)
 
 
 def table_rows(rows: list[dict]) -> list[list[str]]:
@@ -83,13 +123,16 @@ def table_rows(rows: list[dict]) -> list[list[str]]:
     for r in rows:
         pp, qp = r["printed"]
         pe, qe = r["exact"]
-        out.append([
-            r["case"], f"({pp:.4f}, {qp:.4f})",
-            f"{r['pgd_min'][0]:.4f} / {r['pgd_median'][0]:.4f} / {r['pgd_max'][0]:.4f}",
-            f"{r['pgd_min'][1]:.4f} / {r['pgd_median'][1]:.4f} / {r['pgd_max'][1]:.4f}",
-            f"({pe:.6f}, {qe:.6f}){'' if r['certified'] else ' NOT certified'}",
-            f"({pe - pp:+.4f}, {qe - qp:+.4f})",
-        ])
+        out.append(
+            [
+                r["case"],
+                f"({pp:.4f}, {qp:.4f})",
+                f"{r['pgd_min'][0]:.4f} / {r['pgd_median'][0]:.4f} / {r['pgd_max'][0]:.4f}",
+                f"{r['pgd_min'][1]:.4f} / {r['pgd_median'][1]:.4f} / {r['pgd_max'][1]:.4f}",
+                f"({pe:.6f}, {qe:.6f}){'' if r['certified'] else ' NOT certified'}",
+                f"({pe - pp:+.4f}, {qe - qp:+.4f})",
+            ]
+        )
     return out
 
 
@@ -104,10 +147,16 @@ def write_json(path: str, rows: list[dict], starts: int, seed: int) -> None:
     sys.path.insert(0, str(HERE.parent))
     from benchmarks.stamp import data_table, write_record
 
-    caption = (f"The paper's printed equilibria, its algorithm over {starts} seeded random starts (seed {seed}), "
-               "and the exact certified equilibrium.")
-    write_record(path, command=f"python examples/reproduce_paper.py --starts {starts} --seed {seed}",
-                 tables={"paper": data_table(COLUMNS, table_rows(rows), caption)}, results=rows)
+    caption = (
+        f"The paper's printed equilibria, its algorithm over {starts} seeded random starts (seed {seed}), "
+        "and the exact certified equilibrium."
+    )
+    write_record(
+        path,
+        command=f"python examples/reproduce_paper.py --starts {starts} --seed {seed}",
+        tables={"paper": data_table(COLUMNS, table_rows(rows), caption)},
+        results=rows,
+    )
 
 
 REASONS = """\
@@ -137,7 +186,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--starts", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--markdown", action="store_true", help="print only the markdown table")
-    ap.add_argument("--json", default=None, metavar="FILE", help="also write the table as a stamped data record")
+    ap.add_argument(
+        "--json", default=None, metavar="FILE", help="also write the table as a stamped data record"
+    )
     args = ap.parse_args(argv)
     rows = reproduce(args.starts, args.seed)
     if args.json:
@@ -146,11 +197,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     if not args.markdown:
         print()
         for r in rows:
-            print(f"{r['case']}: {r['note']}; {r['n_equilibria']} equilibrium; exact J1 = {r['exact_J'][0]:.6f}, "
-                  f"J2 = {r['exact_J'][1]:.6f}; printed value inside the paper-algorithm spread: "
-                  f"{'yes' if r['printed_inside_pgd_spread'] else 'no'}; paper algorithm "
-                  f"{r['pgd_time_s']:.2f} s ({r['pgd_converged']} converged), exact {r['exact_time_s'] * 1e3:.1f} ms; "
-                  f"truncation bound at t_p = 400: {r['bound_400']:.1e}")
+            print(
+                f"{r['case']}: {r['note']}; {r['n_equilibria']} equilibrium; exact J1 = {r['exact_J'][0]:.6f}, "
+                f"J2 = {r['exact_J'][1]:.6f}; printed value inside the paper-algorithm spread: "
+                f"{'yes' if r['printed_inside_pgd_spread'] else 'no'}; paper algorithm "
+                f"{r['pgd_time_s']:.2f} s ({r['pgd_converged']} converged), exact {r['exact_time_s'] * 1e3:.1f} ms; "
+                f"truncation bound at t_p = 400: {r['bound_400']:.1e}"
+            )
         print()
         print(REASONS)
     return rows

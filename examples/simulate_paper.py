@@ -27,8 +27,15 @@ from nash import solve
 
 HERE = Path(__file__).resolve().parent
 GAMES = (("scalar", "scalar.toml"), ("pursuit-evasion", "pursuit_evasion.toml"))
-COLUMNS = ("example", "J1 analytic", "J1 simulated [99% CI]", "J2 analytic", "J2 simulated [99% CI]",
-           "rates (expected)", "time (s)")
+COLUMNS = (
+    "example",
+    "J1 analytic",
+    "J1 simulated [99% CI]",
+    "J2 analytic",
+    "J2 simulated [99% CI]",
+    "rates (expected)",
+    "time (s)",
+)
 
 
 def run(horizon: float, paths: int, substeps: int, seed: int) -> list[dict]:
@@ -37,8 +44,9 @@ def run(horizon: float, paths: int, substeps: int, seed: int) -> list[dict]:
     for name, file in GAMES:
         game = load_game(HERE / file)
         eq = next(e for e in solve(game).equilibria if e.certified)
-        sim = simulate(game, eq.p, eq.q, horizon=horizon, paths=paths, substeps=substeps, seed=seed,
-                       progress=False)
+        sim = simulate(
+            game, eq.p, eq.q, horizon=horizon, paths=paths, substeps=substeps, seed=seed, progress=False
+        )
         rows.append({"example": name, "game": f"examples/{file}", **sim.to_dict()})
     return rows
 
@@ -47,12 +55,17 @@ def table_rows(rows: list[dict]) -> list[list[str]]:
     """The cells of the simulation table (see :data:`COLUMNS`)."""
     out = []
     for r in rows:
-        out.append([
-            r["example"], f"{r['J1']:.3f}", f"{r['J1_mc']:.3f} [{r['J1_ci'][0]:.3f}, {r['J1_ci'][1]:.3f}]",
-            f"{r['J2']:.3f}", f"{r['J2_mc']:.3f} [{r['J2_ci'][0]:.3f}, {r['J2_ci'][1]:.3f}]",
-            f"{r['rate1']:.4f} ({r['expected_rate1']:.4f}), {r['rate2']:.4f} ({r['expected_rate2']:.4f})",
-            f"{r['wall_time_s']:.1f}",
-        ])
+        out.append(
+            [
+                r["example"],
+                f"{r['J1']:.3f}",
+                f"{r['J1_mc']:.3f} [{r['J1_ci'][0]:.3f}, {r['J1_ci'][1]:.3f}]",
+                f"{r['J2']:.3f}",
+                f"{r['J2_mc']:.3f} [{r['J2_ci'][0]:.3f}, {r['J2_ci'][1]:.3f}]",
+                f"{r['rate1']:.4f} ({r['expected_rate1']:.4f}), {r['rate2']:.4f} ({r['expected_rate2']:.4f})",
+                f"{r['wall_time_s']:.1f}",
+            ]
+        )
     return out
 
 
@@ -62,29 +75,45 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--paths", type=int, default=200, help="paths (default 200)")
     ap.add_argument("--substeps", type=int, default=4, help="fine steps per scheduling step (default 4)")
     ap.add_argument("--seed", type=int, default=11, help="seed (default 11)")
-    ap.add_argument("--json", default=None, metavar="FILE", help="also write the table as a stamped data record")
+    ap.add_argument(
+        "--json", default=None, metavar="FILE", help="also write the table as a stamped data record"
+    )
     args = ap.parse_args(argv)
     rows = run(args.horizon, args.paths, args.substeps, args.seed)
     for r in rows:
         inside = [r[f"J{k}_ci"][0] <= r[f"J{k}"] <= r[f"J{k}_ci"][1] for k in (1, 2)]
-        print(f"{r['example']} at (p*, q*) = ({r['p']:.6f}, {r['q']:.6f}): {r['paths']} paths over "
-              f"{r['horizon']:g} s (burn-in {r['burn_in']:g} s), seed {r['seed']}")
+        print(
+            f"{r['example']} at (p*, q*) = ({r['p']:.6f}, {r['q']:.6f}): {r['paths']} paths over "
+            f"{r['horizon']:g} s (burn-in {r['burn_in']:g} s), seed {r['seed']}"
+        )
         for k, ok in zip((1, 2), inside):
             lo, hi = r[f"J{k}_ci"]
-            print(f"  J{k}: analytic {r[f'J{k}']:.4f}   simulated {r[f'J{k}_mc']:.4f}   99% CI [{lo:.4f}, {hi:.4f}]"
-                  f"   analytic value {'inside' if ok else 'OUTSIDE'} the interval")
-        print(f"  transmissions per step: player 1 {r['rate1']:.4f} (expected {r['expected_rate1']:.4f}), "
-              f"player 2 {r['rate2']:.4f} (expected {r['expected_rate2']:.4f}); {r['wall_time_s']:.1f} s")
+            print(
+                f"  J{k}: analytic {r[f'J{k}']:.4f}   simulated {r[f'J{k}_mc']:.4f}   99% CI [{lo:.4f}, {hi:.4f}]"
+                f"   analytic value {'inside' if ok else 'OUTSIDE'} the interval"
+            )
+        print(
+            f"  transmissions per step: player 1 {r['rate1']:.4f} (expected {r['expected_rate1']:.4f}), "
+            f"player 2 {r['rate2']:.4f} (expected {r['expected_rate2']:.4f}); {r['wall_time_s']:.1f} s"
+        )
     if args.json:
         sys.path.insert(0, str(HERE.parent))
         from benchmarks.stamp import data_table, write_record
 
-        caption = (f"Closed loop at the certified equilibria: {args.paths} paths over {args.horizon:g} s, "
-                   f"h/{args.substeps} fine steps, seed {args.seed}.")
-        command = (f"python examples/simulate_paper.py --horizon {args.horizon:g} --paths {args.paths} "
-                   f"--substeps {args.substeps} --seed {args.seed}")
-        write_record(args.json, command=command, tables={"simulation": data_table(COLUMNS, table_rows(rows), caption)},
-                     results=rows)
+        caption = (
+            f"Closed loop at the certified equilibria: {args.paths} paths over {args.horizon:g} s, "
+            f"h/{args.substeps} fine steps, seed {args.seed}."
+        )
+        command = (
+            f"python examples/simulate_paper.py --horizon {args.horizon:g} --paths {args.paths} "
+            f"--substeps {args.substeps} --seed {args.seed}"
+        )
+        write_record(
+            args.json,
+            command=command,
+            tables={"simulation": data_table(COLUMNS, table_rows(rows), caption)},
+            results=rows,
+        )
     return rows
 
 

@@ -32,9 +32,13 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--points", type=int, default=41, help="values per parameter, from 5 to 45 (default 41)")
     ap.add_argument("--out", default="sweep_lambda.csv", help="CSV of the rows (default sweep_lambda.csv)")
     ap.add_argument("--figure", default="sweep_lambda.png", help="the surfaces (default sweep_lambda.png)")
-    ap.add_argument("--workers", type=int, default=None, help="local processes (default: every core; 0: here)")
+    ap.add_argument(
+        "--workers", type=int, default=None, help="local processes (default: every core; 0: here)"
+    )
     ap.add_argument("--scheduler", default=None, help="a Dask scheduler's address instead of local processes")
-    ap.add_argument("--json", default=None, metavar="FILE", help="also write the summary as a stamped data record")
+    ap.add_argument(
+        "--json", default=None, metavar="FILE", help="also write the summary as a stamped data record"
+    )
     args = ap.parse_args(argv)
 
     game = load_game(ROOT / "examples" / "scalar.toml")
@@ -55,9 +59,13 @@ def main(argv: list[str] | None = None) -> dict:
         Q[at[r["lambda11"]], at[r["lambda22"]]] = r["q"]
     p_rises = bool(np.all(np.diff(P, axis=0) >= -1e-12))
     q_rises = bool(np.all(np.diff(Q, axis=1) >= -1e-12))
-    print(f"p* rises with lambda11 at every lambda22: {p_rises}; q* rises with lambda22 at every lambda11: {q_rises}")
-    print(f"p* from {np.nanmin(P):.4f} to {np.nanmax(P):.4f}, q* from {np.nanmin(Q):.4f} to {np.nanmax(Q):.4f}; "
-          f"more than one equilibrium at {sum(r['n_equilibria'] > 1 for r in first)} points")
+    print(
+        f"p* rises with lambda11 at every lambda22: {p_rises}; q* rises with lambda22 at every lambda11: {q_rises}"
+    )
+    print(
+        f"p* from {np.nanmin(P):.4f} to {np.nanmax(P):.4f}, q* from {np.nanmin(Q):.4f} to {np.nanmax(Q):.4f}; "
+        f"more than one equilibrium at {sum(r['n_equilibria'] > 1 for r in first)} points"
+    )
     if args.json:
         write_json(args.json, args.points, res, P, Q, p_rises, q_rises)
     return {"result": res, "p_rises": p_rises, "q_rises": q_rises, "P": P, "Q": Q}
@@ -68,23 +76,42 @@ def write_json(path: str, points: int, res, P, Q, p_rises: bool, q_rises: bool) 
     sys.path.insert(0, str(ROOT))
     from benchmarks.stamp import data_table, write_record
 
-    summary = {"points": res.n_points, "all_certified": res.all_certified, "wall_time_s": res.wall_time_s,
-               "executor": res.executor, "p_min": np.nanmin(P), "p_max": np.nanmax(P), "q_min": np.nanmin(Q),
-               "q_max": np.nanmax(Q), "p_rises": p_rises, "q_rises": q_rises, "n_warm": res.n_warm,
-               "n_cold": res.n_cold}
-    rows = [["grid", f"lambda11 x lambda22 = 5..45, {points} x {points} = {res.n_points} points"],
-            ["certified equilibrium at every point", "yes" if res.all_certified else "no"],
-            ["continued from a neighbour / solved from scratch", f"{res.n_warm} / {res.n_cold}"],
-            ["p* range", f"{summary['p_min']:.4f} to {summary['p_max']:.4f}"],
-            ["q* range", f"{summary['q_min']:.4f} to {summary['q_max']:.4f}"],
-            ["p* rises with lambda11 at every lambda22", "yes" if p_rises else "no"],
-            ["q* rises with lambda22 at every lambda11", "yes" if q_rises else "no"],
-            ["wall time", f"{res.wall_time_s:.2f} s ({res.executor})"]]
-    write_record(path, command=f"python examples/sweep_lambda.py --points {points}",
-                 tables={"summary": data_table(("quantity", "value"), rows,
-                                               "The scalar example's equilibrium over a grid of its own "
-                                               "transmission costs.")},
-                 results=summary)
+    summary = {
+        "points": res.n_points,
+        "all_certified": res.all_certified,
+        "wall_time_s": res.wall_time_s,
+        "executor": res.executor,
+        "p_min": np.nanmin(P),
+        "p_max": np.nanmax(P),
+        "q_min": np.nanmin(Q),
+        "q_max": np.nanmax(Q),
+        "p_rises": p_rises,
+        "q_rises": q_rises,
+        "n_warm": res.n_warm,
+        "n_cold": res.n_cold,
+    }
+    rows = [
+        ["grid", f"lambda11 x lambda22 = 5..45, {points} x {points} = {res.n_points} points"],
+        ["certified equilibrium at every point", "yes" if res.all_certified else "no"],
+        ["continued from a neighbour / solved from scratch", f"{res.n_warm} / {res.n_cold}"],
+        ["p* range", f"{summary['p_min']:.4f} to {summary['p_max']:.4f}"],
+        ["q* range", f"{summary['q_min']:.4f} to {summary['q_max']:.4f}"],
+        ["p* rises with lambda11 at every lambda22", "yes" if p_rises else "no"],
+        ["q* rises with lambda22 at every lambda11", "yes" if q_rises else "no"],
+        ["wall time", f"{res.wall_time_s:.2f} s ({res.executor})"],
+    ]
+    write_record(
+        path,
+        command=f"python examples/sweep_lambda.py --points {points}",
+        tables={
+            "summary": data_table(
+                ("quantity", "value"),
+                rows,
+                "The scalar example's equilibrium over a grid of its own transmission costs.",
+            )
+        },
+        results=summary,
+    )
 
 
 if __name__ == "__main__":

@@ -62,21 +62,32 @@ __all__ = [
     "with_parameters",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".admissible": ["admissible_intervals", "spectral_radii", "spectral_radius", "truncation_bound"],
-    ".cache": ["CacheInfo", "cache_info", "clear_caches"],
-    ".costs": ["CostEvaluation", "CostModel", "cost_model"],
-    ".discretization": ["ErrorModel", "discretize"],
-    ".errors": ["CcgameError", "GameError", "InadmissibleError", "NumericalRangeError", "OptionError",
-                "ParameterError", "ProbabilityError", "ProblemSizeError"],
-    ".game": ["Game", "load_game"],
-    ".parameters": ["parameter_names", "with_parameters"],
-    ".riccati": ["SaddlePoint", "saddle_point"],
-    ".sigma": ["DEFAULT_TRUNCATION", "SIGMA_BACKENDS", "SIGMA_CHOICES", "SigmaBackend", "choose_sigma"],
-    ".simulate": ["SimulationResult", "Trajectories", "simulate"],
-    ".stein": ["steady_state_covariance"],
-    ".wellposedness": ["Check", "WellPosednessReport", "well_posedness"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".admissible": ["admissible_intervals", "spectral_radii", "spectral_radius", "truncation_bound"],
+        ".cache": ["CacheInfo", "cache_info", "clear_caches"],
+        ".costs": ["CostEvaluation", "CostModel", "cost_model"],
+        ".discretization": ["ErrorModel", "discretize"],
+        ".errors": [
+            "CcgameError",
+            "GameError",
+            "InadmissibleError",
+            "NumericalRangeError",
+            "OptionError",
+            "ParameterError",
+            "ProbabilityError",
+            "ProblemSizeError",
+        ],
+        ".game": ["Game", "load_game"],
+        ".parameters": ["parameter_names", "with_parameters"],
+        ".riccati": ["SaddlePoint", "saddle_point"],
+        ".sigma": ["DEFAULT_TRUNCATION", "SIGMA_BACKENDS", "SIGMA_CHOICES", "SigmaBackend", "choose_sigma"],
+        ".simulate": ["SimulationResult", "Trajectories", "simulate"],
+        ".stein": ["steady_state_covariance"],
+        ".wellposedness": ["Check", "WellPosednessReport", "well_posedness"],
+    },
+)
 
 if TYPE_CHECKING:
     from .admissible import admissible_intervals, spectral_radii, spectral_radius, truncation_bound

@@ -248,7 +248,10 @@ EDGE_MARGIN = 1e-9
 
 @_one_thread_if_large
 def admissible_intervals(
-    model: ErrorModel, player: int, other: float, margin: float = EDGE_MARGIN,
+    model: ErrorModel,
+    player: int,
+    other: float,
+    margin: float = EDGE_MARGIN,
 ) -> list[tuple[float, float]]:
     """Sub-intervals of ``[0, 1]`` where the player's own probability keeps ``ρ < 1 − margin``.
 
@@ -319,7 +322,12 @@ def _intervals(A0: np.ndarray, A1: np.ndarray, r: float) -> list[tuple[float, fl
     alphar, alphai, beta, _, _, _, info = _dggev(B, A1, compute_vl=0, compute_vr=0)
     vals = sla.eigvals(B, A1) if info != 0 else (alphar + 1j * alphai) / beta
     re = vals.real
-    keep = np.isfinite(vals) & (np.abs(vals.imag) <= REAL_EIGENVALUE_RTOL * np.maximum(1.0, np.abs(re))) & (re > 0.0) & (re < 1.0)
+    keep = (
+        np.isfinite(vals)
+        & (np.abs(vals.imag) <= REAL_EIGENVALUE_RTOL * np.maximum(1.0, np.abs(re)))
+        & (re > 0.0)
+        & (re < 1.0)
+    )
     cuts = [0.0, *sorted(set(re[keep].tolist())), 1.0]
 
     def radius(x: float) -> float:
@@ -329,7 +337,7 @@ def _intervals(A0: np.ndarray, A1: np.ndarray, r: float) -> list[tuple[float, fl
     for lo, hi in itertools.pairwise(cuts):
         if radius(0.5 * (lo + hi)) < r:
             if out and out[-1][1] == lo:
-                out[-1] = (out[-1][0], hi)        # a touch of the level, not a crossing
+                out[-1] = (out[-1][0], hi)  # a touch of the level, not a crossing
             else:
                 out.append((lo, hi))
     # The box ends 0 and 1 are no crossing; an edge computed a rounding error past
@@ -370,7 +378,11 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
         if not ok[k]:
             k += 1
             continue
-        lo = xs[k] if k == 0 or ok[k - 1] else _edge_between(test, xs[k], tests[k][1], xs[k - 1], tests[k - 1][1])
+        lo = (
+            xs[k]
+            if k == 0 or ok[k - 1]
+            else _edge_between(test, xs[k], tests[k][1], xs[k - 1], tests[k - 1][1])
+        )
         j = k
         while j < EDGE_SCAN and ok[j + 1]:
             j += 1
@@ -400,7 +412,7 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
     """
     tol = EDGE_XTOL * max(1.0, abs(good))
     side = 0
-    back = 0.0            # after an undecided test: the step back towards good, doubling
+    back = 0.0  # after an undecided test: the step back towards good, doubling
     widths: list[float] = []
     for _ in range(EDGE_MAX_TRIES):
         width = abs(bad - good)
@@ -408,7 +420,7 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
             break
         widths.append(width)
         x = 0.5 * (good + bad)
-        stalled = len(widths) > 3 and width > 0.5 * widths[-4]    # bisect if three tries did not halve it
+        stalled = len(widths) > 3 and width > 0.5 * widths[-4]  # bisect if three tries did not halve it
         if back > 0.0:
             # The last try was undecided, which happens right at the edge: step back from it.
             x = bad + (good - bad) * min(0.5, back / width)

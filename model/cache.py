@@ -283,8 +283,11 @@ class ModelCache:
         graphs = self._graphs.values()
         games = [cm for g in graphs for cm in _games_of(g)]
         return CacheInfo(
-            saddle_points=len(self._saddle), error_models=len(self._error_models), graphs=len(graphs),
-            games=len(games), derived=sum(o.derived_count() for o in [*graphs, *games]),
+            saddle_points=len(self._saddle),
+            error_models=len(self._error_models),
+            graphs=len(graphs),
+            games=len(games),
+            derived=sum(o.derived_count() for o in [*graphs, *games]),
             tables=sum(m.cache_info().currsize for m in self._tables),
         )
 

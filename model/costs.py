@@ -60,8 +60,16 @@ from .riccati import SaddlePoint, saddle_point
 from .sigma import SigmaBackend, check_size, make_sigma_backend, resolve_sigma
 from .validation import check_probability
 
-__all__ = ["COST_PARAMETERS", "CostEvaluation", "CostGraphs", "CostModel", "cost_graphs", "cost_model",
-           "cost_parameters", "cost_structure"]
+__all__ = [
+    "COST_PARAMETERS",
+    "CostEvaluation",
+    "CostGraphs",
+    "CostModel",
+    "cost_graphs",
+    "cost_model",
+    "cost_parameters",
+    "cost_structure",
+]
 
 
 @dataclass(frozen=True)
@@ -122,17 +130,25 @@ class CostEvaluation:
             The fields by name, arrays as nested lists, non-finite numbers as
             ``None``; ``Sigma`` is ``None`` outside the admissible set.
         """
+
         def arr(x):
             return None if x is None else _nan_to_none(np.asarray(x).tolist())
+
         return {
-            "p": self.p, "q": self.q,
-            "J1": _num(self.J1), "J2": _num(self.J2),
-            "rho": self.rho, "admissible": self.admissible,
-            "sigma": self.sigma, "truncation": self.truncation,
+            "p": self.p,
+            "q": self.q,
+            "J1": _num(self.J1),
+            "J2": _num(self.J2),
+            "rho": self.rho,
+            "admissible": self.admissible,
+            "sigma": self.sigma,
+            "truncation": self.truncation,
             "truncation_bound": _num(self.truncation_bound),
             "Sigma": arr(self.Sigma) if self.admissible else None,
-            "grad_J1": arr(self.grad_J1), "grad_J2": arr(self.grad_J2),
-            "hess_J1": arr(self.hess_J1), "hess_J2": arr(self.hess_J2),
+            "grad_J1": arr(self.grad_J1),
+            "grad_J2": arr(self.grad_J2),
+            "hess_J1": arr(self.hess_J1),
+            "hess_J2": arr(self.hess_J2),
         }
 
     @property
@@ -155,8 +171,9 @@ class CostEvaluation:
         """
         lines = [f"p = {self.p:g}, q = {self.q:g}   rho(p, q) = {self.rho:.10g}"]
         if not self.admissible:
-            lines.append("NOT ADMISSIBLE: rho >= 1, the error covariance has no steady state; "
-                         "no cost is defined here.")
+            lines.append(
+                "NOT ADMISSIBLE: rho >= 1, the error covariance has no steady state; no cost is defined here."
+            )
             return "\n".join(lines)
         lines.append(f"J1 = {self.J1:.12g}   (player 1 minimises)")
         lines.append(f"J2 = {self.J2:.12g}   (player 2 maximises)")
@@ -262,7 +279,9 @@ class CostGraphs(Derived):
     """
 
     def __init__(self, structure: Game, sigma: str = "auto", truncation: int | None = None) -> None:
-        self.backend: SigmaBackend = make_sigma_backend(resolve_sigma(sigma, structure.n, truncation), truncation)
+        self.backend: SigmaBackend = make_sigma_backend(
+            resolve_sigma(sigma, structure.n, truncation), truncation
+        )
         # Before the saddle point, the discretisation and the graph: a game too large for the
         # backend is refused before any work, with the estimate and the backend that would serve.
         check_size(self.backend, structure.n)
@@ -283,15 +302,26 @@ class CostGraphs(Derived):
         g1 = ca.gradient(J1, x)
         g2 = ca.gradient(J2, x)
         F = ca.vertcat(g1[0], -g2[1])
-        self.symbols = {"p": p, "q": q, "theta": theta, "Sigma": S, "J1": J1, "J2": J2,
-                        "grad_J1": g1, "grad_J2": g2, "F": F}
+        self.symbols = {
+            "p": p,
+            "q": q,
+            "theta": theta,
+            "Sigma": S,
+            "J1": J1,
+            "J2": J2,
+            "grad_J1": g1,
+            "grad_J2": g2,
+            "F": F,
+        }
         ins, names = [p, q, theta], ["p", "q", "theta"]
         self.Sigma = sx_function("Sigma", ins, [S], names, ["Sigma"])
         self.J1 = sx_function("J1", ins, [J1], names, ["J1"])
         self.J2 = sx_function("J2", ins, [J2], names, ["J2"])
         self.grad_J1 = sx_function("grad_J1", ins, [g1[0], g1[1]], names, ["dJ1_dp", "dJ1_dq"])
         self.grad_J2 = sx_function("grad_J2", ins, [g2[0], g2[1]], names, ["dJ2_dp", "dJ2_dq"])
-        self.costs = sx_function("costs", ins, [J1, J2, g1[0], g2[1]], names, ["J1", "J2", "dJ1_dp", "dJ2_dq"])
+        self.costs = sx_function(
+            "costs", ins, [J1, J2, g1[0], g2[1]], names, ["J1", "J2", "dJ1_dp", "dJ2_dq"]
+        )
         self.build_time_s = time.perf_counter() - t0
         #: The cost models of single games of this structure (at most :data:`~model.cache.MAX_GAMES`).
         self.games = BoundedMemo(MAX_GAMES)
@@ -350,15 +380,22 @@ class CostGraphs(Derived):
         """``(p, q, theta) -> (F, JF)``: the first-order map and its Jacobian (see the module docstring)."""
         s = self.symbols
         JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
-        return sx_function("kkt", [s["p"], s["q"], s["theta"]], [s["F"], JF], ["p", "q", "theta"], ["F", "JF"])
+        return sx_function(
+            "kkt", [s["p"], s["q"], s["theta"]], [s["F"], JF], ["p", "q", "theta"], ["F", "JF"]
+        )
 
     @cached_property
     def point(self) -> ca.Function:
         """``(p, q, theta) -> (J1, J2, F, JF)``: what a solver's last step or a certificate reads."""
         s = self.symbols
         JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
-        return sx_function("point", [s["p"], s["q"], s["theta"]], [s["J1"], s["J2"], s["F"], JF],
-                           ["p", "q", "theta"], ["J1", "J2", "F", "JF"])
+        return sx_function(
+            "point",
+            [s["p"], s["q"], s["theta"]],
+            [s["J1"], s["J2"], s["F"], JF],
+            ["p", "q", "theta"],
+            ["J1", "J2", "F", "JF"],
+        )
 
 
 def cost_graphs(game: Game, sigma: str = "auto", truncation: int | None = None) -> CostGraphs:
@@ -463,8 +500,9 @@ class CostModel(Derived):
     costs = property(lambda self: self.graphs.costs, doc="``(p, q, theta) -> (J1, J2, dJ1_dp, dJ2_dq)``.")
     kkt = property(lambda self: self.graphs.kkt, doc="``(p, q, theta) -> (F, JF)``, the first-order map.")
     point = property(lambda self: self.graphs.point, doc="``(p, q, theta) -> (J1, J2, F, JF)`` in one call.")
-    build_time_s = property(lambda self: self.graphs.build_time_s,
-                            doc="Wall time spent building the shared graphs, in seconds.")
+    build_time_s = property(
+        lambda self: self.graphs.build_time_s, doc="Wall time spent building the shared graphs, in seconds."
+    )
 
     @property
     def sigma(self) -> str:
@@ -491,9 +529,7 @@ class CostModel(Derived):
         """
         return spectral_radius(self.error_model, p, q)
 
-    def evaluate(
-        self, p: float, q: float, derivatives: bool = False, strict: bool = False
-    ) -> CostEvaluation:
+    def evaluate(self, p: float, q: float, derivatives: bool = False, strict: bool = False) -> CostEvaluation:
         """Costs (and optionally gradients and Hessians) at ``(p, q)``.
 
         Parameters
@@ -546,14 +582,23 @@ class CostModel(Derived):
             nan2 = np.full(2, np.nan) if derivatives else None
             nan22 = np.full((2, 2), np.nan) if derivatives else None
             return CostEvaluation(
-                J1=math.nan, J2=math.nan, admissible=False, Sigma=np.full((N, N), np.nan),
+                J1=math.nan,
+                J2=math.nan,
+                admissible=False,
+                Sigma=np.full((N, N), np.nan),
                 truncation_bound=(math.inf if self.truncation is not None else None),
-                grad_J1=nan2, grad_J2=nan2, hess_J1=nan22, hess_J2=nan22, **common,
+                grad_J1=nan2,
+                grad_J2=nan2,
+                hess_J1=nan22,
+                hess_J2=nan22,
+                **common,
             )
         t = self.theta
         with np.errstate(all="ignore"):
             values: dict[str, Any] = {
-                "J1": float(self.J1(p, q, t)), "J2": float(self.J2(p, q, t)), "Sigma": np.array(self.Sigma(p, q, t)),
+                "J1": float(self.J1(p, q, t)),
+                "J2": float(self.J2(p, q, t)),
+                "Sigma": np.array(self.Sigma(p, q, t)),
             }
             if derivatives:
                 values.update(
@@ -570,11 +615,16 @@ class CostModel(Derived):
             raise self._overflow("truncation_bound", p, q, rho, values)
         return CostEvaluation(admissible=True, truncation_bound=bound, **common, **values)
 
-    def _overflow(self, name: str, p: float, q: float, rho: float, values: dict[str, Any]) -> NumericalRangeError:
+    def _overflow(
+        self, name: str, p: float, q: float, rho: float, values: dict[str, Any]
+    ) -> NumericalRangeError:
         """The error for a quantity that is not finite at an admissible point: what overflowed, and why."""
         em = self.error_model
-        sizes = [f"J~* = {em.J_tilde_star:.3g}", f"largest |Lambda~| = {float(np.max(np.abs(em.Lambda_tilde))):.3g}",
-                 f"largest |W| = {float(np.max(np.abs(em.W))):.3g}"]
+        sizes = [
+            f"J~* = {em.J_tilde_star:.3g}",
+            f"largest |Lambda~| = {float(np.max(np.abs(em.Lambda_tilde))):.3g}",
+            f"largest |W| = {float(np.max(np.abs(em.W))):.3g}",
+        ]
         sigma = values.get("Sigma")
         if sigma is not None and np.all(np.isfinite(sigma)):
             sizes.append(f"largest |Sigma_inf| = {float(np.max(np.abs(sigma))):.3g}")
@@ -584,8 +634,10 @@ class CostModel(Derived):
         if lam > 1e300:
             hint = f"the transmission costs c lambda (up to {lam:.3g}, cost_per = {g.cost_per!r}) are near the largest double"
         elif mu > 0:
-            hint = (f"with the unstable mode mu = {mu:.4g} of A these grow like e^(2 h mu) (h = {g.h:g}); "
-                    "a smaller h keeps them in range")
+            hint = (
+                f"with the unstable mode mu = {mu:.4g} of A these grow like e^(2 h mu) (h = {g.h:g}); "
+                "a smaller h keeps them in range"
+            )
         else:
             hint = "the entries of A, G, Q, R1, R2 and the lambdas span too many orders of magnitude for double precision"
         return NumericalRangeError(

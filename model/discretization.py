@@ -131,8 +131,7 @@ def error_drift(game: Game, saddle: SaddlePoint | None = None) -> tuple[np.ndarr
     s = saddle or saddle_point(game)
     Pinv = s.P_inv
     A = game.A
-    A_bar = np.block([[A + Pinv @ s.Lambda2, -Pinv @ s.Lambda2],
-                      [Pinv @ s.Lambda1, A - Pinv @ s.Lambda1]])
+    A_bar = np.block([[A + Pinv @ s.Lambda2, -Pinv @ s.Lambda2], [Pinv @ s.Lambda1, A - Pinv @ s.Lambda1]])
     G_bar = np.vstack([game.G, game.G])
     Lam = sla.block_diag(s.Lambda1, -s.Lambda2)
     return A_bar, G_bar, Lam
@@ -182,8 +181,8 @@ def _phi_integral(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) 
     Z = np.zeros((N, N))
     C = np.block([[-A_bar.T * h, Lam / nu_L, Z], [Z, A_bar * h, GG / nu_V], [Z, Z, -A_bar.T * h]])
     E = sla.expm(C)
-    Phi = E[N:2 * N, N:2 * N]
-    return float(np.sum(E[:N, 2 * N:] * Phi))  # tr(H Φ') = Σ H ∘ Φ
+    Phi = E[N : 2 * N, N : 2 * N]
+    return float(np.sum(E[:N, 2 * N :] * Phi))  # tr(H Φ') = Σ H ∘ Φ
 
 
 #: Largest ``‖Ā‖₁ t`` for which the block exponentials are formed directly;
@@ -257,15 +256,24 @@ def _exact_blocks(
         Lam_bar = Lam_bar + Phi.T @ Lam_bar @ Phi
         Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
         Phi = Phi @ Phi
-        if not (math.isfinite(phi) and np.isfinite(W).all() and np.isfinite(Lam_bar).all()
-                and np.isfinite(Phi).all()):
+        if not (
+            math.isfinite(phi)
+            and np.isfinite(W).all()
+            and np.isfinite(Lam_bar).all()
+            and np.isfinite(Phi).all()
+        ):
             break  # overflowed: discretize() says which quantity and why
     with np.errstate(over="ignore", under="ignore"):
         # Λ̃ = Λ̄/h and φ/h from the normalised values (t/h = 2^-k exactly), not by dividing
         # a Λ̄ or φ that may have underflowed for a tiny h (subnormal, with few correct bits).
-        return (Phi, _times(W, nu_V, t), _times(Lam_bar, nu_L, t),
-                float(_times(np.float64(phi), nu_V, nu_L, t, t)),
-                _times(Lam_bar, nu_L, 2.0**-k), float(_times(np.float64(phi), nu_V, nu_L, t, 2.0**-k)))
+        return (
+            Phi,
+            _times(W, nu_V, t),
+            _times(Lam_bar, nu_L, t),
+            float(_times(np.float64(phi), nu_V, nu_L, t, t)),
+            _times(Lam_bar, nu_L, 2.0**-k),
+            float(_times(np.float64(phi), nu_V, nu_L, t, 2.0**-k)),
+        )
 
 
 def _times(x: np.ndarray, *factors: float) -> np.ndarray:
@@ -292,8 +300,11 @@ def _blocks_finite(Phi: np.ndarray, W: np.ndarray, Lam_bar: np.ndarray, phi: flo
         return False
     big = float(np.max(np.abs(Phi)))
     # Entries of Φ ⊗ Φ are products of two entries of Φ; a row of T sums N² of them.
-    return big * big * Phi.shape[0] ** 2 < np.finfo(float).max and math.isfinite(phi / h) \
+    return (
+        big * big * Phi.shape[0] ** 2 < np.finfo(float).max
+        and math.isfinite(phi / h)
         and _finite(Lam_bar / h)
+    )
 
 
 def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float | None:
@@ -369,8 +380,10 @@ def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarr
             f"h = {h:g} with the Euler discretisation: the error model (Phi = I + h A_bar, W = h G_bar G_bar', "
             "Lambda_bar = h Lambda) overflows double precision; h or the entries of A, G, Q, R1, R2 are too large"
         )
-    sizes = (f"largest |G G'| = {float(np.max(np.abs(GG))):.3g}, |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
-             f"|A_bar| = {float(np.max(np.abs(A_bar))):.3g}")
+    sizes = (
+        f"largest |G G'| = {float(np.max(np.abs(GG))):.3g}, |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
+        f"|A_bar| = {float(np.max(np.abs(A_bar))):.3g}"
+    )
     exponential = h_max is not None and mu > 0 and 2.0 * h_max * mu > SETTLED_EXPONENT
     # Far beyond the slowest time constant a stable model has settled; growth there is
     # polynomial, from a marginal mode (A = 0 in pursuit-evasion: W ~ h, phi ~ h^2).
@@ -387,12 +400,16 @@ def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarr
             f"large ({sizes}); rescale A, G, Q, R1, R2"
         )
     if exponential:
-        why = (f"W = int_0^h e^(A_bar s) G_bar G_bar' e^(A_bar' s) ds, phi(h) and Phi (x) Phi grow like "
-               f"e^(2 h mu) = e^{2 * h * mu:.6g}, mu = max Re eig(A_bar) = {mu:.6g} from an unstable mode of A; "
-               f"the largest double is about e^{LOG_MAX_FLOAT:.1f}")
+        why = (
+            f"W = int_0^h e^(A_bar s) G_bar G_bar' e^(A_bar' s) ds, phi(h) and Phi (x) Phi grow like "
+            f"e^(2 h mu) = e^{2 * h * mu:.6g}, mu = max Re eig(A_bar) = {mu:.6g} from an unstable mode of A; "
+            f"the largest double is about e^{LOG_MAX_FLOAT:.1f}"
+        )
     else:
-        why = ("W and phi(h) grow with h, polynomially (a marginally stable mode, max Re eig(A_bar) = "
-               f"{mu:.3g}), beyond the largest double")
+        why = (
+            "W and phi(h) grow with h, polynomially (a marginally stable mode, max Re eig(A_bar) = "
+            f"{mu:.3g}), beyond the largest double"
+        )
     return NumericalRangeError(
         f"h = {h:g} is too large for this game: the error model overflows double precision ({why}); "
         f"h up to about {h_max:.4g} works for this game"
@@ -479,16 +496,30 @@ def _discretize(game: Game) -> ErrorModel:
         W = 0.5 * (W + W.T)
         Lam_bar = 0.5 * (Lam_bar + Lam_bar.T)
         Lam_tilde = 0.5 * (Lam_tilde + Lam_tilde.T)
-        if (not _blocks_finite(Phi, W, Lam_bar, phi, h) or not math.isfinite(s.J_star + phi_over_h)
-                or not _finite(Lam_tilde)):
+        if (
+            not _blocks_finite(Phi, W, Lam_bar, phi, h)
+            or not math.isfinite(s.J_star + phi_over_h)
+            or not _finite(Lam_tilde)
+        ):
             raise _overflow_error(game, A_bar, GG, Lam)
         _check_underflow(game, {"W": W, "Lambda_bar(h)": Lam_bar})
         if exploding:
             _check_conditioning(A_bar, h)
     model = ErrorModel(
-        n=game.n, h=h, method=game.discretization, A_bar=A_bar, G_bar=G_bar,
-        Phi=Phi, W=W, Lambda=Lam, Lambda_bar=Lam_bar, Lambda_tilde=Lam_tilde,
-        phi=phi, phi_over_h=phi_over_h, J_star=s.J_star, J_tilde_star=s.J_star + phi_over_h,
+        n=game.n,
+        h=h,
+        method=game.discretization,
+        A_bar=A_bar,
+        G_bar=G_bar,
+        Phi=Phi,
+        W=W,
+        Lambda=Lam,
+        Lambda_bar=Lam_bar,
+        Lambda_tilde=Lam_tilde,
+        phi=phi,
+        phi_over_h=phi_over_h,
+        J_star=s.J_star,
+        J_tilde_star=s.J_star + phi_over_h,
     )
     for arr in (A_bar, G_bar, Phi, W, Lam, Lam_bar, model.Lambda_tilde):
         arr.setflags(write=False)

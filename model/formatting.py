@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["EDGE_ITEMS", "LIST_EDGE_ITEMS", "SUMMARY_THRESHOLD", "backend_label", "format_list", "format_matrix"]
+__all__ = [
+    "EDGE_ITEMS",
+    "LIST_EDGE_ITEMS",
+    "SUMMARY_THRESHOLD",
+    "backend_label",
+    "format_list",
+    "format_matrix",
+]
 
 #: A matrix with more rows or columns than this, or a list with more entries, is summarised.
 SUMMARY_THRESHOLD = 12
@@ -48,7 +55,9 @@ def format_list(items: Any, *, threshold: int = SUMMARY_THRESHOLD, edge_items: i
     items = list(items)
     if len(items) <= threshold:
         return "[" + ", ".join(items) + "]"
-    return "[" + ", ".join([*items[:edge_items], _ELLIPSIS, *items[-edge_items:]]) + f"] ({len(items)} values)"
+    return (
+        "[" + ", ".join([*items[:edge_items], _ELLIPSIS, *items[-edge_items:]]) + f"] ({len(items)} values)"
+    )
 
 
 def _shown(size: int, threshold: int, edge: int) -> list[int | None]:
@@ -66,8 +75,9 @@ def _split(text: str) -> tuple[str, str]:
     return text, ""
 
 
-def format_matrix(M: Any, indent: str = "    ", *, threshold: int = SUMMARY_THRESHOLD,
-                  edge_items: int = EDGE_ITEMS) -> str:
+def format_matrix(
+    M: Any, indent: str = "    ", *, threshold: int = SUMMARY_THRESHOLD, edge_items: int = EDGE_ITEMS
+) -> str:
     """The rows of ``M`` as text: 8 significant digits, columns aligned on the decimal point.
 
     A matrix with more than ``threshold`` rows or columns is summarised as
@@ -101,22 +111,32 @@ def format_matrix(M: Any, indent: str = "    ", *, threshold: int = SUMMARY_THRE
     row_idx = _shown(rows, threshold, edge_items)
     col_idx = _shown(cols, threshold, edge_items)
     # One (integer part, rest) pair a cell; None marks the elided row or column.
-    cells = [[None if i is None or j is None else _split(f"{A[i, j]:.{_DIGITS}g}") for j in col_idx]
-             for i in row_idx]
-    left = [max((len(r[c][0]) for r in cells if r[c] is not None), default=len(_ELLIPSIS))
-            for c in range(len(col_idx))]
+    cells = [
+        [None if i is None or j is None else _split(f"{A[i, j]:.{_DIGITS}g}") for j in col_idx]
+        for i in row_idx
+    ]
+    left = [
+        max((len(r[c][0]) for r in cells if r[c] is not None), default=len(_ELLIPSIS))
+        for c in range(len(col_idx))
+    ]
     right = [max((len(r[c][1]) for r in cells if r[c] is not None), default=0) for c in range(len(col_idx))]
     lines = []
     for i, r in zip(row_idx, cells):
         if i is None:
-            lines.append(indent + "  ".join(_ELLIPSIS.rjust(w1).ljust(w1 + w2) for w1, w2 in zip(left, right)))
+            lines.append(
+                indent + "  ".join(_ELLIPSIS.rjust(w1).ljust(w1 + w2) for w1, w2 in zip(left, right))
+            )
             continue
-        parts = [_ELLIPSIS.rjust(w1).ljust(w1 + w2) if cell is None else cell[0].rjust(w1) + cell[1].ljust(w2)
-                 for cell, w1, w2 in zip(r, left, right)]
+        parts = [
+            _ELLIPSIS.rjust(w1).ljust(w1 + w2) if cell is None else cell[0].rjust(w1) + cell[1].ljust(w2)
+            for cell, w1, w2 in zip(r, left, right)
+        ]
         lines.append(indent + "  ".join(parts))
     lines = [line.rstrip() for line in lines]
     elided = [what for what, size in (("rows", rows), ("columns", cols)) if size > threshold]
     if elided:
-        lines.append(f"{indent}({rows} x {cols}: the first and last {edge_items} {' and '.join(elided)} shown; "
-                     "every entry is in to_dict() and in ccgame's --json)")
+        lines.append(
+            f"{indent}({rows} x {cols}: the first and last {edge_items} {' and '.join(elided)} shown; "
+            "every entry is in to_dict() and in ccgame's --json)"
+        )
     return "\n".join(lines)

@@ -47,8 +47,7 @@ def _as_matrix(name: str, value: Any) -> np.ndarray:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise GameError(
-            f"{name} must be a real matrix (nested list of numbers) or scalar, "
-            f"got {_describe(value)}"
+            f"{name} must be a real matrix (nested list of numbers) or scalar, got {_describe(value)}"
         ) from None
     if _contains_bool_or_str(value):
         raise GameError(f"{name} must contain only real numbers, got {_describe(value)}")
@@ -78,9 +77,7 @@ def _contains_bool_or_str(value: Any) -> bool:
 
 
 def _as_real(name: str, value: Any) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(
-        value, (int, float, np.integer, np.floating)
-    ):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
         if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "if":
             value = value.item()
         else:
@@ -225,16 +222,12 @@ class Game:
         q_min = _min_eig(mats["Q"])
         q_scale = max(1.0, float(np.max(np.abs(mats["Q"]))))
         if q_min < -_SYM_RTOL * q_scale:
-            raise GameError(
-                f"Q must be positive semidefinite, got smallest eigenvalue {q_min:.6g}"
-            )
+            raise GameError(f"Q must be positive semidefinite, got smallest eigenvalue {q_min:.6g}")
         for name in ("R1", "R2"):
             r_min = _min_eig(mats[name])
             r_scale = float(np.max(np.abs(mats[name])))
             if r_min <= _SYM_RTOL * r_scale:
-                raise GameError(
-                    f"{name} must be positive definite, got smallest eigenvalue {r_min:.6g}"
-                )
+                raise GameError(f"{name} must be positive definite, got smallest eigenvalue {r_min:.6g}")
         for name, arr in mats.items():
             set_(self, name, arr)
 
@@ -249,8 +242,7 @@ class Game:
             raise GameError(f"cost_per must be one of {list(COST_PER)}, got {self.cost_per!r}")
         if self.discretization not in DISCRETIZATIONS:
             raise GameError(
-                f"discretization must be one of {list(DISCRETIZATIONS)}, "
-                f"got {self.discretization!r}"
+                f"discretization must be one of {list(DISCRETIZATIONS)}, got {self.discretization!r}"
             )
         self._set_keys()
 
@@ -308,7 +300,9 @@ class Game:
         new = object.__new__(Game)
         for name in (*MATRIX_FIELDS, "h", "discretization"):
             object.__setattr__(new, name, getattr(self, name))
-        for name, val in check_prices({name: changes.get(name, getattr(self, name)) for name in PRICES}).items():
+        for name, val in check_prices(
+            {name: changes.get(name, getattr(self, name)) for name in PRICES}
+        ).items():
             object.__setattr__(new, name, val)
         cost_per = changes.get("cost_per", self.cost_per)
         if cost_per not in COST_PER:
@@ -359,10 +353,16 @@ class Game:
         except GameError as exc:
             message = str(exc)
             first = message.split(" ", 1)[0]
-            table = next((f"[{t}] " for t, keys in _SCHEMA.items()
-                          if first in keys or (t, first) == ("discretization", "discretization")), "")
+            table = next(
+                (
+                    f"[{t}] "
+                    for t, keys in _SCHEMA.items()
+                    if first in keys or (t, first) == ("discretization", "discretization")
+                ),
+                "",
+            )
             if first == "discretization":  # the field's TOML key is [discretization] method
-                message = "method" + message[len(first):]
+                message = "method" + message[len(first) :]
             raise type(exc)(f"{source}: {table}{message}") from None
 
 

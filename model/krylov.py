@@ -70,7 +70,7 @@ class Preconditioners:
                 self.Vinv = np.linalg.inv(V)
                 self.VinvH = self.Vinv.conj().T
                 self.VH = V.conj().T
-                with np.errstate(over="ignore", invalid="ignore"):     # inf where Φ's eigenvalues overflow
+                with np.errstate(over="ignore", invalid="ignore"):  # inf where Φ's eigenvalues overflow
                     self._lamlam = lam[:, None] * lam.conj()[None, :]
                 self._Vinv_re, self._Vinv_im = self.Vinv.real.copy(), self.Vinv.imag.copy()
                 self._VH_re, self._VH_im = self.VH.real.copy(), self.VH.imag.copy()
@@ -99,7 +99,7 @@ class Preconditioners:
         if self.method == "eig":
             # C is real: V⁻¹C as two real products, and only the real part of the last one.
             Ch = (self._Vinv_re @ C + 1j * (self._Vinv_im @ C)) @ self.VinvH
-            Xh = (self.V @ (Ch / (1.0 - c * self._lamlam)))
+            Xh = self.V @ (Ch / (1.0 - c * self._lamlam))
             return Xh.real @ self._VH_re - Xh.imag @ self._VH_im
         return self._stein_schur(c, C)
 
@@ -108,7 +108,7 @@ class Preconditioners:
         T, N = self.T, self.N
         stacked = C.ndim == 3
         Cs = (C if stacked else C[None]).astype(complex)
-        Ct = self.ZH @ Cs @ self.Z                     # (K, N, N)
+        Ct = self.ZH @ Cs @ self.Z  # (K, N, N)
         X = np.zeros_like(Ct)
         Tc = T.conj()
         trtrs = sla.lapack.ztrtrs
@@ -116,7 +116,7 @@ class Preconditioners:
             # X[:, j] − c conj(T_jj) T X[:, j] = C̃[:, j] + c T (X[:, j+1:] conj(T[j, j+1:])ᵀ)
             rhs = Ct[:, :, j]
             if j + 1 < N:
-                rhs = rhs + c * (X[:, :, j + 1:] @ Tc[j, j + 1:]) @ T.T
+                rhs = rhs + c * (X[:, :, j + 1 :] @ Tc[j, j + 1 :]) @ T.T
             A = self._eye - (c * Tc[j, j]) * T
             sol, _ = trtrs(A, rhs.T)
             X[:, :, j] = sol.T
@@ -147,18 +147,39 @@ class Preconditioners:
             lam = np.concatenate([l1, l2])
             with np.errstate(over="ignore", invalid="ignore"):
                 lamlam = lam[:, None] * lam[None, :]
-            self._blocks = ("whole", lamlam, (U.real.copy(), U.imag.copy(), np.ascontiguousarray(U.T), V,
-                                              V.T.real.copy(), V.T.imag.copy()))
+            self._blocks = (
+                "whole",
+                lamlam,
+                (
+                    U.real.copy(),
+                    U.imag.copy(),
+                    np.ascontiguousarray(U.T),
+                    V,
+                    V.T.real.copy(),
+                    V.T.imag.copy(),
+                ),
+            )
         else:
             # The three blocks (1,1), (1,2), (2,2) as one stack of n×n products.
             # The outer factors split into real and imaginary parts, where the other factor is real.
             left_in, right_in = np.stack([U1, U1, U2]), np.stack([U1.T, U2.T, U2.T])
             left_out, right_out = np.stack([V1, V1, V2]), np.stack([V1.T, V2.T, V2.T])
             with np.errstate(over="ignore", invalid="ignore"):
-                lamlam = np.stack([l1[:, None] * l1[None, :], l1[:, None] * l2[None, :],
-                                   l2[:, None] * l2[None, :]])
-            self._blocks = ("blockwise", lamlam, (left_in.real.copy(), left_in.imag.copy(), right_in, left_out,
-                                                  right_out.real.copy(), right_out.imag.copy()))
+                lamlam = np.stack(
+                    [l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]]
+                )
+            self._blocks = (
+                "blockwise",
+                lamlam,
+                (
+                    left_in.real.copy(),
+                    left_in.imag.copy(),
+                    right_in,
+                    left_out,
+                    right_out.real.copy(),
+                    right_out.imag.copy(),
+                ),
+            )
         return self._blocks
 
     @property
@@ -243,7 +264,9 @@ class Preconditioners:
         # Not where a block operator grows by much (w |λ_i λ_j| well above 1): it then
         # approximates I − L poorly, and near ρ → 1 the answer keeps fewer digits.
         growth = float((w * np.abs(lamlam)).max())
-        if not (np.isfinite(E).all() and float(np.abs(E).min()) >= BLOCK_PIVOT_MIN and growth <= BLOCK_GROWTH_MAX):
+        if not (
+            np.isfinite(E).all() and float(np.abs(E).min()) >= BLOCK_PIVOT_MIN and growth <= BLOCK_GROWTH_MAX
+        ):
             return None
         if whole:
             U_re, U_im, UT, V, VT_re, VT_im = factors
@@ -254,6 +277,7 @@ class Preconditioners:
                 # parts where the other factor is real.
                 Xh = V @ (((U_re @ Y + 1j * (U_im @ Y)) @ UT) / E)
                 return Xh.real @ VT_re - Xh.imag @ VT_im
+
             return block, "block"
         in_re, in_im, right_in, left_out, out_re, out_im = factors
 
@@ -271,11 +295,19 @@ class Preconditioners:
             out[..., n:, :n] += np.swapaxes(Xb[..., 1, :, :], -1, -2)
             out[..., n:, n:] += Xb[..., 2, :, :]
             return out
+
         return blockwise, "block"
 
 
-def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
-          check_every: int = STALL_CHECK, reach: float | None = None) -> tuple[np.ndarray, int, str]:
+def gmres(
+    op,
+    b: np.ndarray,
+    atol: float,
+    maxiter: int,
+    V: np.ndarray,
+    check_every: int = STALL_CHECK,
+    reach: float | None = None,
+) -> tuple[np.ndarray, int, str]:
     """GMRES (no restart) on arrays of any shape: ``X = V y``, iterations used, and why it stopped early.
 
     ``V`` is the workspace for the Krylov basis, at least ``maxiter + 1`` rows
@@ -318,7 +350,7 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
     """
     shape = b.shape
     m = max(1, maxiter)
-    cols: list[list[float]] = []         # the rotated Hessenberg columns (upper triangular R)
+    cols: list[list[float]] = []  # the rotated Hessenberg columns (upper triangular R)
     cs: list[float] = []
     sn: list[float] = []
     beta = math.sqrt(float(np.vdot(b, b)))
@@ -361,7 +393,7 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
             col[i + 1] = c * b_ - s * a
         d = math.hypot(col[k], col[k + 1])
         if d == 0.0:
-            break                  # a singular Hessenberg column: stop with the first k (the caller checks)
+            break  # a singular Hessenberg column: stop with the first k (the caller checks)
         c, s = col[k] / d, col[k + 1] / d
         cs.append(c)
         sn.append(s)
@@ -383,8 +415,11 @@ def gmres(op, b: np.ndarray, atol: float, maxiter: int, V: np.ndarray,
                     return X, k + 1, "stalled"
                 rate = true / last_true
                 goal = atol if reach is None else reach
-                needed = (math.inf if not rate < 1.0
-                          else check_every * math.log(min(goal, true) / true) / math.log(rate))
+                needed = (
+                    math.inf
+                    if not rate < 1.0
+                    else check_every * math.log(min(goal, true) / true) / math.log(rate)
+                )
                 if needed > m - k - 1:
                     return X, k + 1, "slow"
             last_true = true

@@ -49,14 +49,18 @@ class LazyPackage(types.ModuleType):
     """
 
     def __setattr__(self, name: str, value: Any) -> None:
-        if (isinstance(value, types.ModuleType) and value.__name__ == f"{self.__name__}.{name}"
-                and name in self.__dict__.get("_lazy_names", ())):
+        if (
+            isinstance(value, types.ModuleType)
+            and value.__name__ == f"{self.__name__}.{name}"
+            and name in self.__dict__.get("_lazy_names", ())
+        ):
             return
         super().__setattr__(name, value)
 
 
-def attach(package_name: str, submodules: Mapping[str, Sequence[str]]
-           ) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
+def attach(
+    package_name: str, submodules: Mapping[str, Sequence[str]]
+) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
     """``__getattr__`` and ``__dir__`` for a package whose names are imported on first use.
 
     Parameters
@@ -104,7 +108,7 @@ def attach(package_name: str, submodules: Mapping[str, Sequence[str]]
             value = importlib.import_module(children[name])
         else:
             raise AttributeError(f"module {package_name!r} has no attribute {name!r}")
-        package.__dict__[name] = value          # later reads are plain attribute look-ups
+        package.__dict__[name] = value  # later reads are plain attribute look-ups
         return value
 
     def __dir__() -> list[str]:

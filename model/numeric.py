@@ -22,7 +22,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["CSE_MAX_NODES", "BoundFunction", "NumericFunction", "flat_function", "mapped", "small_cse", "sx_function"]
+__all__ = [
+    "CSE_MAX_NODES",
+    "BoundFunction",
+    "NumericFunction",
+    "flat_function",
+    "mapped",
+    "small_cse",
+    "sx_function",
+]
 
 #: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
 CSE_MAX_NODES = 10_000
@@ -109,8 +117,9 @@ class BoundFunction:
         return nf(*args)
 
 
-def sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str],
-                output_names: list[str]) -> ca.Function:
+def sx_function(
+    name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str], output_names: list[str]
+) -> ca.Function:
     """``casadi.Function`` with named inputs and outputs, after common-subexpression elimination.
 
     The cost graphs repeat subexpressions that CasADi's differentiation
@@ -152,7 +161,9 @@ def small_cse(exprs: list[ca.SX]) -> list[ca.SX]:
     return ca.cse(exprs) if ca.n_nodes(ca.veccat(*exprs)) <= CSE_MAX_NODES else exprs
 
 
-def flat_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str]) -> ca.Function:
+def flat_function(
+    name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str]
+) -> ca.Function:
     """A Function whose single output stacks ``outputs``, each densified and column-major.
 
     The form :class:`NumericFunction` evaluates.

@@ -109,8 +109,10 @@ def game_parameter(name: Any, game: Game | None = None) -> GameParameter:
     if game is not None:
         rows, cols = getattr(game, field).shape
         if i >= rows or j >= cols:
-            raise ParameterError(f"parameter {name!r}: {field} is {rows}x{cols}, so the entry [{i},{j}] does "
-                                 f"not exist (indices from 0, up to [{rows - 1},{cols - 1}])")
+            raise ParameterError(
+                f"parameter {name!r}: {field} is {rows}x{cols}, so the entry [{i},{j}] does "
+                f"not exist (indices from 0, up to [{rows - 1},{cols - 1}])"
+            )
     return GameParameter(f"{field}[{i},{j}]", field, (i, j))
 
 
@@ -139,7 +141,9 @@ def with_parameters(game: Game, values: Mapping[str, Any]) -> Game:
     for name, raw in values.items():
         par = game_parameter(name, game)
         if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, float, np.integer, np.floating)):
-            raise ParameterError(f"value of {par.name} must be a real number, got {type(raw).__name__} {raw!r}")
+            raise ParameterError(
+                f"value of {par.name} must be a real number, got {type(raw).__name__} {raw!r}"
+            )
         v = float(raw)
         if not math.isfinite(v):
             raise ParameterError(f"value of {par.name} must be finite, got {v}")

@@ -121,7 +121,7 @@ class PerronRoot:
                 self._T = stein_reduced(self.Phi)
             A = mask_vech(float(p), float(q), self.n)[:, None] * self._T
             if not np.isfinite(A).all():
-                value = math.inf                  # Φ ⊗ Φ overflows: ρ is beyond double precision
+                value = math.inf  # Φ ⊗ Φ overflows: ρ is beyond double precision
             else:
                 value = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.any() else 0.0
         else:
@@ -160,14 +160,16 @@ class PerronRoot:
                 return top
         return best
 
-    def _eigs(self, op, v0: np.ndarray, tol: float, k: int, ncv: int, maxiter: int
-              ) -> tuple[np.ndarray, np.ndarray]:
+    def _eigs(
+        self, op, v0: np.ndarray, tol: float, k: int, ncv: int, maxiter: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         """ARPACK's ``k`` eigenvalues of largest modulus, those it converged if it did not finish."""
         size = self.N * self.N
         k = min(k, size - 2)
         try:
-            return spla.eigs(op, k=k, which="LM", tol=tol, v0=v0, ncv=min(size - 1, max(ncv, 2 * k + 1)),
-                             maxiter=maxiter)
+            return spla.eigs(
+                op, k=k, which="LM", tol=tol, v0=v0, ncv=min(size - 1, max(ncv, 2 * k + 1)), maxiter=maxiter
+            )
         except spla.ArpackNoConvergence as err:
             return err.eigenvalues, err.eigenvectors
 
@@ -178,7 +180,7 @@ class PerronRoot:
             return None
         top = np.abs(vals).max()
         tied = np.flatnonzero(np.abs(vals) >= (1.0 - MODULUS_TIE_RTOL) * top)
-        i = int(tied[np.argmax(vals[tied].real)])          # of a tie in modulus, the real one
+        i = int(tied[np.argmax(vals[tied].real)])  # of a tie in modulus, the real one
         lam = vals[i]
         if abs(lam.imag) > REAL_RTOL * abs(lam):
             return None

@@ -31,7 +31,13 @@ from .errors import GameError, NumericalRangeError
 from .game import Game
 
 __all__ = [
-    "GARE_RTOL", "HURWITZ_TOL", "SaddlePoint", "gare_residual", "saddle_point", "scaled_norm", "weight_difference",
+    "GARE_RTOL",
+    "HURWITZ_TOL",
+    "SaddlePoint",
+    "gare_residual",
+    "saddle_point",
+    "scaled_norm",
+    "weight_difference",
 ]
 
 #: Relative GARE residual accepted as a solution (relative to the size of the terms).
@@ -145,7 +151,9 @@ def _finite_weight_difference(game: Game) -> np.ndarray:
     return 0.5 * (S + S.T)
 
 
-def _scaled_problem(game: Game, S: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _scaled_problem(
+    game: Game, S: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A well-scaled CARE equivalent to the GARE: ``(c, A/a, B̂, Q σ/a², R̂)`` with ``P = c X``.
 
     With ``S = V diag(d) V'``, ``σ = max |d|``, ``B̂ = V |d/σ|^½`` and
@@ -244,13 +252,18 @@ def _solve_gare(game: Game) -> np.ndarray:
     S = _finite_weight_difference(game)
     if not np.any(S):
         # No quadratic term: A'P + PA + Q = 0 has a stabilising solution iff A is Hurwitz.
-        attempts = [lambda: control.care(game.A, np.hstack([game.B1, game.B2]), game.Q,
-                                         sla.block_diag(game.R1, -game.R2))[0]]
+        attempts = [
+            lambda: control.care(
+                game.A, np.hstack([game.B1, game.B2]), game.Q, sla.block_diag(game.R1, -game.R2)
+            )[0]
+        ]
         c = 1.0
     else:
         c, A_s, B_s, Q_s, R_s = _scaled_problem(game, S)
-        attempts = [lambda: control.care(A_s, B_s, Q_s, R_s)[0],
-                    lambda: sla.solve_continuous_are(A_s, B_s, Q_s, R_s, balanced=False)]
+        attempts = [
+            lambda: control.care(A_s, B_s, Q_s, R_s)[0],
+            lambda: sla.solve_continuous_are(A_s, B_s, Q_s, R_s, balanced=False),
+        ]
     reasons = []
     for attempt in attempts:
         try:
@@ -323,8 +336,13 @@ def _saddle_point(game: Game) -> SaddlePoint:
         Pinv = np.linalg.inv(P)
         A_tilde = game.A - Pinv @ L1 + Pinv @ L2
         J_star = float(np.trace(P @ game.G @ game.G.T))
-    values = {"K1 = R1^-1 B1' P": K1, "K2 = R2^-1 B2' P": K2, "Lambda1 = P B1 R1^-1 B1' P": L1,
-              "Lambda2 = P B2 R2^-1 B2' P": L2, "A~ = A - P^-1 Lambda1 + P^-1 Lambda2": A_tilde}
+    values = {
+        "K1 = R1^-1 B1' P": K1,
+        "K2 = R2^-1 B2' P": K2,
+        "Lambda1 = P B1 R1^-1 B1' P": L1,
+        "Lambda2 = P B2 R2^-1 B2' P": L2,
+        "A~ = A - P^-1 Lambda1 + P^-1 Lambda2": A_tilde,
+    }
     for name, value in values.items():
         if not np.all(np.isfinite(value)):
             raise NumericalRangeError(
@@ -338,7 +356,14 @@ def _saddle_point(game: Game) -> SaddlePoint:
         )
     _, rel = gare_residual(game, P)
     out = SaddlePoint(
-        P=P, Lambda1=L1, Lambda2=L2, K1=K1, K2=K2, A_tilde=A_tilde, J_star=J_star, gare_residual=rel,
+        P=P,
+        Lambda1=L1,
+        Lambda2=L2,
+        K1=K1,
+        K2=K2,
+        A_tilde=A_tilde,
+        J_star=J_star,
+        gare_residual=rel,
     )
     for arr in (P, L1, L2, K1, K2, A_tilde):
         arr.setflags(write=False)

@@ -44,8 +44,16 @@ from .game import Game
 from .riccati import saddle_point
 from .validation import check_int, check_positive, check_probability
 
-__all__ = ["CONFIDENCE", "DEFAULT_BURN_IN_FRACTION", "MAX_TRAJECTORY_BYTES", "MIN_PATHS_ACROSS", "TIME_BATCHES",
-           "SimulationResult", "Trajectories", "simulate"]
+__all__ = [
+    "CONFIDENCE",
+    "DEFAULT_BURN_IN_FRACTION",
+    "MAX_TRAJECTORY_BYTES",
+    "MIN_PATHS_ACROSS",
+    "TIME_BATCHES",
+    "SimulationResult",
+    "Trajectories",
+    "simulate",
+]
 
 #: Largest memory, in bytes, that kept trajectories may take; beyond it ``simulate`` refuses.
 MAX_TRAJECTORY_BYTES = 2 * 1024**3
@@ -106,10 +114,18 @@ class Trajectories:
         n, m1, m2 = self.x.shape[2], self.u1.shape[2], self.u2.shape[2]
         states = np.concatenate([self.x[path], self.xhat1[path], self.xhat2[path]], axis=1).T
         inputs = np.concatenate([self.u1[path], self.u2[path]], axis=1).T
-        names = ([f"x[{i}]" for i in range(n)] + [f"xhat1[{i}]" for i in range(n)]
-                 + [f"xhat2[{i}]" for i in range(n)])
+        names = (
+            [f"x[{i}]" for i in range(n)]
+            + [f"xhat1[{i}]" for i in range(n)]
+            + [f"xhat2[{i}]" for i in range(n)]
+        )
         return control.TimeResponseData(
-            self.t, states, states, inputs, output_labels=names, state_labels=names,
+            self.t,
+            states,
+            states,
+            inputs,
+            output_labels=names,
+            state_labels=names,
             input_labels=[f"u1[{i}]" for i in range(m1)] + [f"u2[{i}]" for i in range(m2)],
             title=f"closed loop, path {path}",
         )
@@ -174,32 +190,61 @@ class SimulationResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2, "J1_mc": self.J1_mc, "J2_mc": self.J2_mc,
-            "J1_ci": list(self.J1_ci), "J2_ci": list(self.J2_ci), "rate1": self.rate1, "rate2": self.rate2,
-            "expected_rate1": 1.0 - self.p, "expected_rate2": 1.0 - self.q,
-            "Sigma_mc": self.Sigma_mc.tolist(), "Sigma": self.Sigma.tolist(), "horizon": self.horizon,
-            "burn_in": self.burn_in, "h": self.h, "substeps": self.substeps, "paths": self.paths,
-            "seed": self.seed, "confidence": CONFIDENCE, "ci_method": self.ci_method,
-            "quadrature_order": self.quadrature_order, "wall_time_s": self.wall_time_s,
+            "p": self.p,
+            "q": self.q,
+            "J1": self.J1,
+            "J2": self.J2,
+            "J1_mc": self.J1_mc,
+            "J2_mc": self.J2_mc,
+            "J1_ci": list(self.J1_ci),
+            "J2_ci": list(self.J2_ci),
+            "rate1": self.rate1,
+            "rate2": self.rate2,
+            "expected_rate1": 1.0 - self.p,
+            "expected_rate2": 1.0 - self.q,
+            "Sigma_mc": self.Sigma_mc.tolist(),
+            "Sigma": self.Sigma.tolist(),
+            "horizon": self.horizon,
+            "burn_in": self.burn_in,
+            "h": self.h,
+            "substeps": self.substeps,
+            "paths": self.paths,
+            "seed": self.seed,
+            "confidence": CONFIDENCE,
+            "ci_method": self.ci_method,
+            "quadrature_order": self.quadrature_order,
+            "wall_time_s": self.wall_time_s,
         }
 
     def format(self) -> str:
         """Analytic and simulated values side by side."""
+
         def row(name, a, mc, ci):
             inside = "inside" if ci[0] <= a <= ci[1] else "OUTSIDE"
-            return (f"  {name}: analytic {a:.8g}   simulated {mc:.8g}   99% CI [{ci[0]:.8g}, {ci[1]:.8g}]"
-                    f"  ({inside})")
-        return "\n".join([
-            (f"(p, q) = ({self.p:.10g}, {self.q:.10g}); {self.paths} path(s) over {self.horizon:g} s, "
-            f"burn-in {self.burn_in:g} s, dt = h/{self.substeps} = {self.h / self.substeps:g} s, seed {self.seed}"),
-            row("J1", self.J1, self.J1_mc, self.J1_ci),
-            row("J2", self.J2, self.J2_mc, self.J2_ci),
-            (f"  transmissions per step: player 1 {self.rate1:.6f} (expected {1 - self.p:.6f}), "
-            f"player 2 {self.rate2:.6f} (expected {1 - self.q:.6f})"),
-            "  error covariance, simulated:", format_matrix(self.Sigma_mc, "    "),
-            "  error covariance, Sigma_inf:", format_matrix(self.Sigma, "    "),
-            f"  wall time {self.wall_time_s:.2f} s",
-        ])
+            return (
+                f"  {name}: analytic {a:.8g}   simulated {mc:.8g}   99% CI [{ci[0]:.8g}, {ci[1]:.8g}]"
+                f"  ({inside})"
+            )
+
+        return "\n".join(
+            [
+                (
+                    f"(p, q) = ({self.p:.10g}, {self.q:.10g}); {self.paths} path(s) over {self.horizon:g} s, "
+                    f"burn-in {self.burn_in:g} s, dt = h/{self.substeps} = {self.h / self.substeps:g} s, seed {self.seed}"
+                ),
+                row("J1", self.J1, self.J1_mc, self.J1_ci),
+                row("J2", self.J2, self.J2_mc, self.J2_ci),
+                (
+                    f"  transmissions per step: player 1 {self.rate1:.6f} (expected {1 - self.p:.6f}), "
+                    f"player 2 {self.rate2:.6f} (expected {1 - self.q:.6f})"
+                ),
+                "  error covariance, simulated:",
+                format_matrix(self.Sigma_mc, "    "),
+                "  error covariance, Sigma_inf:",
+                format_matrix(self.Sigma, "    "),
+                f"  wall time {self.wall_time_s:.2f} s",
+            ]
+        )
 
 
 def _loop_matrices(game: Game, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -207,8 +252,13 @@ def _loop_matrices(game: Game, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
     s = saddle_point(game)
     n, nw = game.n, game.G.shape[1]
     Z = np.zeros
-    A = np.block([[game.A, -game.B1 @ s.K1, game.B2 @ s.K2],
-                  [Z((n, n)), s.A_tilde, Z((n, n))], [Z((n, n)), Z((n, n)), s.A_tilde]])
+    A = np.block(
+        [
+            [game.A, -game.B1 @ s.K1, game.B2 @ s.K2],
+            [Z((n, n)), s.A_tilde, Z((n, n))],
+            [Z((n, n)), Z((n, n)), s.A_tilde],
+        ]
+    )
     Gz = np.vstack([game.G, Z((2 * n, nw))])
     N = 3 * n
     vl = sla.expm(np.block([[-A, Gz @ Gz.T], [Z((N, N)), A.T]]) * dt)
@@ -233,7 +283,7 @@ def _block_propagators(Phi: np.ndarray, root: np.ndarray, m: int) -> tuple[np.nd
     noise_map = np.zeros((m * N, m * N))
     for i in range(m):
         for j in range(i, m):
-            noise_map[i * N:(i + 1) * N, j * N:(j + 1) * N] = root.T @ PT[j - i]
+            noise_map[i * N : (i + 1) * N, j * N : (j + 1) * N] = root.T @ PT[j - i]
     return powers, noise_map
 
 
@@ -345,17 +395,34 @@ def simulate(
     >>> r.J1_ci[0] <= r.J1 <= r.J1_ci[1]                                                    # doctest: +SKIP
     """
     t0 = time.perf_counter()
-    plan = _set_up(game, p, q, horizon, paths, substeps, seed, keep_trajectories, thin, burn_in, trajectory_paths)
+    plan = _set_up(
+        game, p, q, horizon, paths, substeps, seed, keep_trajectories, thin, burn_in, trajectory_paths
+    )
     sums = _step(plan, progress)
     return _statistics(plan, sums, time.perf_counter() - t0)
 
 
-def _set_up(game: Game, p: float, q: float, horizon: float, paths: int, substeps: int, seed: int | None,
-            keep_trajectories: bool, thin: int, burn_in: float | None, trajectory_paths: int | None) -> _Plan:
+def _set_up(
+    game: Game,
+    p: float,
+    q: float,
+    horizon: float,
+    paths: int,
+    substeps: int,
+    seed: int | None,
+    keep_trajectories: bool,
+    thin: int,
+    burn_in: float | None,
+    trajectory_paths: int | None,
+) -> _Plan:
     """Validate the request and build the loop's maps (the arguments are :func:`simulate`'s)."""
     p, q = check_probability("p", p), check_probability("q", q)
     horizon = check_positive("horizon", horizon)
-    paths, substeps, thin = check_int("paths", paths), check_int("substeps", substeps), check_int("thin", thin)
+    paths, substeps, thin = (
+        check_int("paths", paths),
+        check_int("substeps", substeps),
+        check_int("thin", thin),
+    )
     if seed is not None:
         seed = check_int("seed", seed, 0)
     kept_paths = paths if trajectory_paths is None else check_int("trajectory_paths", trajectory_paths)
@@ -374,35 +441,64 @@ def _set_up(game: Game, p: float, q: float, horizon: float, paths: int, substeps
     steps = round(horizon / h)
     first = round(burn / h)
     if steps - first < 2:
-        raise OptionError(f"horizon must cover at least 2 scheduling steps h = {h:g} after the burn-in, "
-                          f"got horizon {horizon:g} and burn-in {burn:g}")
+        raise OptionError(
+            f"horizon must cover at least 2 scheduling steps h = {h:g} after the burn-in, "
+            f"got horizon {horizon:g} and burn-in {burn:g}"
+        )
     kept = (steps * substeps) // thin + 1
     if keep_trajectories:
         need = kept * kept_paths * (3 * n + game.m1 + game.m2) * 8
         if need > MAX_TRAJECTORY_BYTES:
-            raise OptionError(f"keeping the trajectories would take {need / 1024**3:.1f} GiB (limit "
-                              f"{MAX_TRAJECTORY_BYTES / 1024**3:.0f} GiB): use a larger thin, fewer paths or a "
-                              "shorter horizon")
+            raise OptionError(
+                f"keeping the trajectories would take {need / 1024**3:.1f} GiB (limit "
+                f"{MAX_TRAJECTORY_BYTES / 1024**3:.0f} GiB): use a larger thin, fewer paths or a "
+                "shorter horizon"
+            )
     dt = h / substeps
     Phi, root, weight = _loop_matrices(game, dt)
     powers, noise_map = _block_propagators(Phi, root, substeps)
     batches = TIME_BATCHES if paths < MIN_PATHS_ACROSS else 1
     batch_of = (np.arange(steps) - first) * batches // max(steps - first, 1)
     record = _Recorder(keep_trajectories, kept, kept_paths, n, steps, thin, saddle_point(game))
-    return _Plan(game=game, p=p, q=q, paths=paths, substeps=substeps, seed=seed, steps=steps, first=first, dt=dt,
-                 powers=powers, noise_map=noise_map, weight=weight, batches=batches, batch_of=batch_of,
-                 record=record)
+    return _Plan(
+        game=game,
+        p=p,
+        q=q,
+        paths=paths,
+        substeps=substeps,
+        seed=seed,
+        steps=steps,
+        first=first,
+        dt=dt,
+        powers=powers,
+        noise_map=noise_map,
+        weight=weight,
+        batches=batches,
+        batch_of=batch_of,
+        record=record,
+    )
 
 
 def _step(plan: _Plan, progress: bool | None) -> _Sums:
     """Every scheduling step of every path: transmissions, resets, the fine steps, the running sums."""
     n, paths, substeps, steps, first = plan.game.n, plan.paths, plan.substeps, plan.steps, plan.first
-    powers, noise_map, weight, batch_of, record = plan.powers, plan.noise_map, plan.weight, plan.batch_of, plan.record
+    powers, noise_map, weight, batch_of, record = (
+        plan.powers,
+        plan.noise_map,
+        plan.weight,
+        plan.batch_of,
+        plan.record,
+    )
     rng = np.random.default_rng(plan.seed)
     z = np.zeros((paths, 3 * n))
-    sums = _Sums(running=np.zeros(paths), count1=np.zeros(paths), count2=np.zeros(paths),
-                 zz=np.zeros((3 * n, 3 * n)), batch_running=np.zeros((plan.batches, paths)),
-                 batch_counts=np.zeros((plan.batches, 2, paths)))
+    sums = _Sums(
+        running=np.zeros(paths),
+        count1=np.zeros(paths),
+        count2=np.zeros(paths),
+        zz=np.zeros((3 * n, 3 * n)),
+        batch_running=np.zeros((plan.batches, paths)),
+        batch_counts=np.zeros((plan.batches, 2, paths)),
+    )
     record.fine(0, z)
     bar = _progress_bar(steps, progress)
     chunk = max(1, steps // PROGRESS_UPDATES)
@@ -413,8 +509,8 @@ def _step(plan: _Plan, progress: bool | None) -> _Sums:
             bar.update(min(chunk, steps - k))
         tx = rng.random((2, paths)) > keep[:, None]
         tx1, tx2 = tx[0], tx[1]
-        z[:, n:2 * n] = np.where(tx1[:, None], z[:, :n], z[:, n:2 * n])
-        z[:, 2 * n:] = np.where(tx2[:, None], z[:, :n], z[:, 2 * n:])
+        z[:, n : 2 * n] = np.where(tx1[:, None], z[:, :n], z[:, n : 2 * n])
+        z[:, 2 * n :] = np.where(tx2[:, None], z[:, :n], z[:, 2 * n :])
         if record.on:
             record.schedule(k, tx1, tx2)
         on = k >= first
@@ -467,10 +563,26 @@ def _statistics(plan: _Plan, sums: _Sums, wall_time_s: float) -> SimulationResul
     D = np.block([[np.eye(n), -np.eye(n), np.zeros((n, n))], [np.eye(n), np.zeros((n, n)), -np.eye(n)]])
     ev = cost_model(game).evaluate(p, q)
     return SimulationResult(
-        p=p, q=q, J1=ev.J1, J2=ev.J2, J1_mc=float(J1_paths.mean()), J2_mc=float(J2_paths.mean()),
-        J1_ci=J1_ci, J2_ci=J2_ci, rate1=float(rate1.mean()), rate2=float(rate2.mean()),
-        Sigma_mc=D @ sums.zz @ D.T / (span * paths), Sigma=ev.Sigma, horizon=plan.steps * h, burn_in=first * h,
-        h=h, substeps=plan.substeps, paths=paths, seed=plan.seed, wall_time_s=wall_time_s, ci_method=method,
+        p=p,
+        q=q,
+        J1=ev.J1,
+        J2=ev.J2,
+        J1_mc=float(J1_paths.mean()),
+        J2_mc=float(J2_paths.mean()),
+        J1_ci=J1_ci,
+        J2_ci=J2_ci,
+        rate1=float(rate1.mean()),
+        rate2=float(rate2.mean()),
+        Sigma_mc=D @ sums.zz @ D.T / (span * paths),
+        Sigma=ev.Sigma,
+        horizon=plan.steps * h,
+        burn_in=first * h,
+        h=h,
+        substeps=plan.substeps,
+        paths=paths,
+        seed=plan.seed,
+        wall_time_s=wall_time_s,
+        ci_method=method,
         trajectories=plan.record.result(h, plan.dt),
     )
 
@@ -509,7 +621,16 @@ class _Recorder:
         if not self.on:
             return None
         n, z = self.n, self.z
-        x, xh1, xh2 = z[..., :n], z[..., n:2 * n], z[..., 2 * n:]
+        x, xh1, xh2 = z[..., :n], z[..., n : 2 * n], z[..., 2 * n :]
         t = np.arange(z.shape[1]) * dt * self.thin
-        return Trajectories(t=t, x=x, xhat1=xh1, xhat2=xh2, u1=-xh1 @ self.s.K1.T, u2=xh2 @ self.s.K2.T,
-                            t_sched=np.arange(self.tx.shape[2]) * h, transmit1=self.tx[0], transmit2=self.tx[1])
+        return Trajectories(
+            t=t,
+            x=x,
+            xhat1=xh1,
+            xhat2=xh2,
+            u1=-xh1 @ self.s.K1.T,
+            u2=xh2 @ self.s.K2.T,
+            t_sched=np.arange(self.tx.shape[2]) * h,
+            transmit1=self.tx[0],
+            transmit2=self.tx[1],
+        )

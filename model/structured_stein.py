@@ -240,14 +240,25 @@ class StructuredStein:
         width = stack * self.N * self.N
         basis = self._basis
         if basis is None or basis.shape[0] < rows or basis.shape[1] < width:
-            basis = self._basis = np.empty((max(rows, 1, 0 if basis is None else basis.shape[0]),
-                                            max(width, 0 if basis is None else basis.shape[1])))
+            basis = self._basis = np.empty(
+                (
+                    max(rows, 1, 0 if basis is None else basis.shape[0]),
+                    max(width, 0 if basis is None else basis.shape[1]),
+                )
+            )
         return basis[:, :width] if basis.shape[1] != width else basis
 
     @single_threaded
-    def solve(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
-              maxiter: int = GMRES_MAXITER, level: float = 1.0,
-              preconditioner: str = "auto") -> tuple[np.ndarray, SolveInfo]:
+    def solve(
+        self,
+        p: float,
+        q: float,
+        C: np.ndarray,
+        rtol: float = GMRES_RTOL,
+        maxiter: int = GMRES_MAXITER,
+        level: float = 1.0,
+        preconditioner: str = "auto",
+    ) -> tuple[np.ndarray, SolveInfo]:
         """``X`` with ``X = M(p, q) ∘ (Φ X Φ') / level + C``: right-preconditioned GMRES
         (:meth:`model.krylov.Preconditioners.get`).
 
@@ -302,8 +313,12 @@ class StructuredStein:
         scales = np.sqrt(np.einsum("kij,kij->k", Cs, Cs))
         if not np.isfinite(scales).all() or not scales.any():
             zero = not scales.any()
-            info = SolveInfo(zero, 0, 0.0 if zero else math.nan,
-                             "zero right-hand side" if zero else "right-hand side not finite")
+            info = SolveInfo(
+                zero,
+                0,
+                0.0 if zero else math.nan,
+                "zero right-hand side" if zero else "right-hand side not finite",
+            )
             self.last_info = info
             return (np.zeros(C.shape) if zero else np.full(C.shape, np.nan)), info
         scales = np.where(scales > 0.0, scales, 1.0)[:, None, None]
@@ -312,8 +327,9 @@ class StructuredStein:
         self.last_info = info
         return (X if stacked else X[0]), info
 
-    def _gmres_passes(self, p: float, q: float, C: np.ndarray, rtol: float, maxiter: int, level: float,
-                      preconditioner: str) -> tuple[np.ndarray, SolveInfo]:
+    def _gmres_passes(
+        self, p: float, q: float, C: np.ndarray, rtol: float, maxiter: int, level: float, preconditioner: str
+    ) -> tuple[np.ndarray, SolveInfo]:
         """:meth:`solve` on a stack of right-hand sides of unit norm."""
         M = self.mask(p, q) / level
         prec, kind = self.krylov.get(p, q, level, preconditioner)
@@ -338,8 +354,9 @@ class StructuredStein:
                 return Z - M * (self.Phi @ Z @ self.PhiT)
 
             # The stack's norm below rtol keeps every member's below rtol.
-            Y, nit, early = gmres(op, r, rtol, budget, self._workspace(budget + 1, C.shape[0]),
-                                  reach=max(rtol, GMRES_ACCEPT))
+            Y, nit, early = gmres(
+                op, r, rtol, budget, self._workspace(budget + 1, C.shape[0]), reach=max(rtol, GMRES_ACCEPT)
+            )
             total += nit
             X = X + prec(Y)
             r = C - (X - M * (self.Phi @ X @ self.PhiT))
@@ -354,9 +371,12 @@ class StructuredStein:
             # and the answer counts as one at its rounding level.
             if kind == "stein" and early:
                 residual, at_rounding = new, True
-                stop = ("its rounding level" if early == "stalled"
-                        else f"stopped: at its rate it would not reach {max(rtol, GMRES_ACCEPT):.0e} within "
-                             f"the {maxiter} iterations allowed")
+                stop = (
+                    "its rounding level"
+                    if early == "stalled"
+                    else f"stopped: at its rate it would not reach {max(rtol, GMRES_ACCEPT):.0e} within "
+                    f"the {maxiter} iterations allowed"
+                )
                 break
             if kind == "block" and (early or nit >= budget or not new < 0.5 * residual):
                 c = p * q / level
@@ -370,19 +390,29 @@ class StructuredStein:
                 break
             residual = new
         X = 0.5 * (X + np.swapaxes(X, -1, -2))
-        ok = math.isfinite(residual) and (residual <= max(rtol, GMRES_ACCEPT)
-                                          or (at_rounding and residual <= ROUNDING_ACCEPT))
+        ok = math.isfinite(residual) and (
+            residual <= max(rtol, GMRES_ACCEPT) or (at_rounding and residual <= ROUNDING_ACCEPT)
+        )
         if at_rounding and residual > max(rtol, GMRES_ACCEPT):
-            stop += (f"; accepted, as at most {ROUNDING_ACCEPT:.0e}" if ok
-                     else f"; above {ROUNDING_ACCEPT:.0e}, not accepted")
-        info = SolveInfo(ok, total, residual, f"GMRES ({', then '.join(used)} preconditioner): {total} "
-                         f"iterations, relative residual {residual:.2e}"
-                         + (f" ({stop})" if at_rounding else ""), at_rounding)
+            stop += (
+                f"; accepted, as at most {ROUNDING_ACCEPT:.0e}"
+                if ok
+                else f"; above {ROUNDING_ACCEPT:.0e}, not accepted"
+            )
+        info = SolveInfo(
+            ok,
+            total,
+            residual,
+            f"GMRES ({', then '.join(used)} preconditioner): {total} "
+            f"iterations, relative residual {residual:.2e}" + (f" ({stop})" if at_rounding else ""),
+            at_rounding,
+        )
         return X, info
 
     @single_threaded
-    def fixed_point(self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL,
-                    maxiter: int = 100_000) -> tuple[np.ndarray, int]:
+    def fixed_point(
+        self, p: float, q: float, C: np.ndarray, rtol: float = GMRES_RTOL, maxiter: int = 100_000
+    ) -> tuple[np.ndarray, int]:
         """The plain regular-splitting iteration ``X ← S⁻¹(C + B(ΦXΦ'))``, for comparison with :meth:`solve`.
 
         Parameters
@@ -480,13 +510,17 @@ class StructuredStein:
                     known = self.rho(p, q)
                 if undecided:
                     rho = "rho not computed" if known is None else f"rho = {known:.6g}"
-                    why = (f"(p, q) = ({p:g}, {q:g}) could not be shown inside the admissible set ({rho}): the "
-                           "solve of (I - L) X = I did not get its residual low enough to decide, as at the edge "
-                           "of D; Sigma_inf is not returned there (NaN)")
+                    why = (
+                        f"(p, q) = ({p:g}, {q:g}) could not be shown inside the admissible set ({rho}): the "
+                        "solve of (I - L) X = I did not get its residual low enough to decide, as at the edge "
+                        "of D; Sigma_inf is not returned there (NaN)"
+                    )
                 else:
                     rho = "rho >= 1" if known is None else f"rho = {known:.6g}"
-                    why = (f"(p, q) = ({p:g}, {q:g}) is outside the admissible set: {rho} ((I - L)^-1(I) is not "
-                           "positive definite); Sigma_inf is not defined there (NaN)")
+                    why = (
+                        f"(p, q) = ({p:g}, {q:g}) is outside the admissible set: {rho} ((I - L)^-1(I) is not "
+                        "positive definite); Sigma_inf is not defined there (NaN)"
+                    )
                 self.last_info = SolveInfo(False, 0, math.nan, why)
                 return have
         for total in range(order + 1):
@@ -542,7 +576,9 @@ class StructuredStein:
         """
         return self.perron.rho(p, q, self.mask(p, q), tol)
 
-    def _identity_solve(self, p: float, q: float, level: float, maxiter: int) -> tuple[np.ndarray, bool, bool]:
+    def _identity_solve(
+        self, p: float, q: float, level: float, maxiter: int
+    ) -> tuple[np.ndarray, bool, bool]:
         """``X = (I − L/level)⁻¹(I)``, whether it proves ``ρ < level``, and whether its residual decides at all.
 
         The residual decides when it is below 1/2 in the 2-norm with the
@@ -557,8 +593,9 @@ class StructuredStein:
         return X, self._proves(np.eye(self.N), X, slack), True
 
     @single_threaded
-    def admissible(self, p: float, q: float, level: float = 1.0,
-                   maxiter: int = GMRES_MAXITER) -> tuple[bool, float]:
+    def admissible(
+        self, p: float, q: float, level: float = 1.0, maxiter: int = GMRES_MAXITER
+    ) -> tuple[bool, float]:
         """Whether ``ρ(p, q) < 1``, decided without an eigenvalue: ``X = (I − L)⁻¹(I)`` is positive definite.
 
         For a positive map ``L``: if ``ρ < 1`` then ``X = Σ L^j(I) ⪰ I``; if some
@@ -592,8 +629,9 @@ class StructuredStein:
         return True, level * (1.0 - 1.0 / float(np.abs(X).sum(axis=1).max()))
 
     @single_threaded
-    def level_test(self, p: float, q: float, level: float = 1.0,
-                   maxiter: int = DECIDE_MAXITER) -> tuple[bool, float]:
+    def level_test(
+        self, p: float, q: float, level: float = 1.0, maxiter: int = DECIDE_MAXITER
+    ) -> tuple[bool, float]:
         """The verdict of :meth:`admissible` and ``g = 1/tr X``, a smooth function through the edge of ``D``.
 
         Near ``ρ = level`` the solution is ``X ≈ Π/(1 − ρ/level)`` (``Π ⪰ 0`` the

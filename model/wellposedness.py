@@ -164,14 +164,20 @@ class WellPosednessReport:
         str
         """
         s = self.saddle
-        return "\n".join([
-            "P (GARE solution):", format_matrix(s.P),
-            f"J* = tr(P G G') = {s.J_star:.10g}",
-            "K1 = R1^-1 B1' P:", format_matrix(s.K1),
-            "K2 = R2^-1 B2' P:", format_matrix(s.K2),
-            "well-posedness checks:", self.format_checks(),
-            f"verdict: {self.verdict}",
-        ])
+        return "\n".join(
+            [
+                "P (GARE solution):",
+                format_matrix(s.P),
+                f"J* = tr(P G G') = {s.J_star:.10g}",
+                "K1 = R1^-1 B1' P:",
+                format_matrix(s.K1),
+                "K2 = R2^-1 B2' P:",
+                format_matrix(s.K2),
+                "well-posedness checks:",
+                self.format_checks(),
+                f"verdict: {self.verdict}",
+            ]
+        )
 
 
 def _unit(M: np.ndarray) -> np.ndarray:
@@ -191,7 +197,8 @@ def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
     bad = []
     for lam in np.linalg.eigvals(A):
         if lam.real >= -MARGINAL_RTOL * (norm(A) or 1.0) and _rank_deficient(
-                np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n):
+            np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n
+        ):
             bad.append(lam)
     if bad:
         return False, f"uncontrollable mode(s) with Re >= 0: {_fmt_eigs(bad)}"
@@ -260,7 +267,9 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
             break
         chosen = vals[list(idx)]
         # A real solution needs a conjugation-closed set of eigenvalues.
-        if not np.allclose(np.sort_complex(chosen), np.sort_complex(chosen.conj()), atol=CONJUGATE_RTOL * scale):
+        if not np.allclose(
+            np.sort_complex(chosen), np.sort_complex(chosen.conj()), atol=CONJUGATE_RTOL * scale
+        ):
             continue
         V = vecs[:, list(idx)]
         V1, V2 = V[:n], V[n:]
@@ -312,35 +321,59 @@ def well_posedness(game: Game) -> WellPosednessReport:
     Qh = V @ np.diag(np.sqrt(np.clip(w, 0.0, None))) @ V.T
     ok, detail = _pbh_observable(game.A, Qh)
     checks.append(Check("observable_A_Qhalf", ok, detail))
-    checks.append(Check(
-        "gare_residual", s.gare_residual <= GARE_RTOL,
-        f"relative residual {s.gare_residual:.3g} (tolerance {GARE_RTOL:g})",
-    ))
+    checks.append(
+        Check(
+            "gare_residual",
+            s.gare_residual <= GARE_RTOL,
+            f"relative residual {s.gare_residual:.3g} (tolerance {GARE_RTOL:g})",
+        )
+    )
     eig_p = np.linalg.eigvalsh(s.P)
-    checks.append(Check("gare_psd", bool(eig_p.min() >= -PSD_RTOL * max(1.0, eig_p.max())),
-                        f"eigenvalues of P: {_fmt_eigs(eig_p)}"))
+    checks.append(
+        Check(
+            "gare_psd",
+            bool(eig_p.min() >= -PSD_RTOL * max(1.0, eig_p.max())),
+            f"eigenvalues of P: {_fmt_eigs(eig_p)}",
+        )
+    )
     cl = np.linalg.eigvals(game.A - weight_difference(game) @ s.P)
-    checks.append(Check("gare_stabilising", bool(cl.real.max() < 0),
-                        f"eigenvalues of A - (B1R1^-1B1' - B2R2^-1B2')P: {_fmt_eigs(cl)}"))
+    checks.append(
+        Check(
+            "gare_stabilising",
+            bool(cl.real.max() < 0),
+            f"eigenvalues of A - (B1R1^-1B1' - B2R2^-1B2')P: {_fmt_eigs(cl)}",
+        )
+    )
     cond = float(np.linalg.cond(s.P))
     checks.append(Check("P_invertible", bool(cond < P_COND_MAX), f"condition number of P: {cond:.6g}"))
     sols, complete = thm2_solutions(game)
     psd = [X for X in sols if np.linalg.eigvalsh(X).min() >= -PSD_RTOL * max(1.0, np.abs(X).max())]
     if psd:
-        detail = (f"P11~ = -X with X >= 0 solving A'X + XA + Q + X B2R2^-1B2' X = 0 exists "
-                  f"(eigenvalues of X: {_fmt_eigs(np.linalg.eigvalsh(psd[0]))})")
+        detail = (
+            f"P11~ = -X with X >= 0 solving A'X + XA + Q + X B2R2^-1B2' X = 0 exists "
+            f"(eigenvalues of X: {_fmt_eigs(np.linalg.eigvalsh(psd[0]))})"
+        )
     elif sols:
-        detail = ("no negative semidefinite P11~: the real solutions X of "
-                  "A'X + XA + Q + X B2R2^-1B2' X = 0 have eigenvalues "
-                  + "; ".join(_fmt_eigs(np.linalg.eigvalsh(X)) for X in sols[:4])
-                  + " (X must be >= 0); Thm 2's guarantee does not apply")
+        detail = (
+            "no negative semidefinite P11~: the real solutions X of "
+            "A'X + XA + Q + X B2R2^-1B2' X = 0 have eigenvalues "
+            + "; ".join(_fmt_eigs(np.linalg.eigvalsh(X)) for X in sols[:4])
+            + " (X must be >= 0); Thm 2's guarantee does not apply"
+        )
     else:
-        detail = ("no real symmetric solution of A'X + XA + Q + X B2R2^-1B2' X = 0; "
-                  "Thm 2's guarantee does not apply")
+        detail = (
+            "no real symmetric solution of A'X + XA + Q + X B2R2^-1B2' X = 0; "
+            "Thm 2's guarantee does not apply"
+        )
     if not complete and not psd:
         detail += " (enumeration incomplete: the Hamiltonian is defective or large)"
     checks.append(Check("thm2_hypothesis", bool(psd), detail, severity="warning"))
     at = np.linalg.eigvals(s.A_tilde)
-    checks.append(Check("A_tilde_hurwitz", bool(at.real.max() < 0),
-                        f"eigenvalues of A~ = A - P^-1 Lambda1 + P^-1 Lambda2: {_fmt_eigs(at)}"))
+    checks.append(
+        Check(
+            "A_tilde_hurwitz",
+            bool(at.real.max() < 0),
+            f"eigenvalues of A~ = A - P^-1 Lambda1 + P^-1 Lambda2: {_fmt_eigs(at)}",
+        )
+    )
     return WellPosednessReport(checks=tuple(checks), saddle=s)

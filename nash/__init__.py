@@ -65,23 +65,36 @@ __all__ = [
     "sweep",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".analysis": ["AnalysisError", "CostDesignResult", "DesignError", "DesignResult", "EfficiencyResult",
-                  "NoEquilibriumError", "NoEquilibriumResult", "design", "design_for_cost", "efficiency",
-                  "no_equilibrium"],
-    ".best_response": ["BR_METHODS", "BestResponseResult", "best_response"],
-    ".certificate": ["Certificate", "certify"],
-    ".cli": [],
-    ".compare": ["COMPARE_METHODS", "CompareResult"],
-    ".compare.runner": ["compare_solvers"],
-    ".equilibrium": ["METHODS", "Equilibrium", "Run", "SolveResult", "solve"],
-    ".gradient": ["GradientReport", "inspect_gradients"],
-    ".output": ["OutputError"],
-    ".plot": [],
-    ".sensitivities": ["Sensitivity", "SensitivityError", "sensitivity"],
-    ".sweeps": ["SweepError", "SweepFileError", "SweepResult", "sweep"],
-    ".symbolic": ["CodegenError", "export_c_code", "expression_string", "graph_stats"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".analysis": [
+            "AnalysisError",
+            "CostDesignResult",
+            "DesignError",
+            "DesignResult",
+            "EfficiencyResult",
+            "NoEquilibriumError",
+            "NoEquilibriumResult",
+            "design",
+            "design_for_cost",
+            "efficiency",
+            "no_equilibrium",
+        ],
+        ".best_response": ["BR_METHODS", "BestResponseResult", "best_response"],
+        ".certificate": ["Certificate", "certify"],
+        ".cli": [],
+        ".compare": ["COMPARE_METHODS", "CompareResult"],
+        ".compare.runner": ["compare_solvers"],
+        ".equilibrium": ["METHODS", "Equilibrium", "Run", "SolveResult", "solve"],
+        ".gradient": ["GradientReport", "inspect_gradients"],
+        ".output": ["OutputError"],
+        ".plot": [],
+        ".sensitivities": ["Sensitivity", "SensitivityError", "sensitivity"],
+        ".sweeps": ["SweepError", "SweepFileError", "SweepResult", "sweep"],
+        ".symbolic": ["CodegenError", "export_c_code", "expression_string", "graph_stats"],
+    },
+)
 
 if TYPE_CHECKING:
     from .analysis import (

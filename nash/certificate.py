@@ -164,7 +164,9 @@ def certify(
     rtol, xtol = check_positive("rtol", rtol), check_positive("xtol", xtol)
     if best_responses is not None:
         _check_best_responses(best_responses, p, q, cost_model(game, sigma, truncation))
-    return certificate(kkt_system(cost_model(game, sigma, truncation)), game, p, q, rtol, xtol, best_responses)
+    return certificate(
+        kkt_system(cost_model(game, sigma, truncation)), game, p, q, rtol, xtol, best_responses
+    )
 
 
 def _check_best_responses(best_responses: Any, p: float, q: float, cm) -> None:
@@ -172,23 +174,34 @@ def _check_best_responses(best_responses: Any, p: float, q: float, cm) -> None:
     try:
         br1, br2 = best_responses
     except (TypeError, ValueError):
-        raise OptionError(f"best_responses must be a pair (player 1's, player 2's) of BestResponseResult, "
-                          f"got {best_responses!r}") from None
+        raise OptionError(
+            f"best_responses must be a pair (player 1's, player 2's) of BestResponseResult, "
+            f"got {best_responses!r}"
+        ) from None
     for i, (br, against) in enumerate(((br1, q), (br2, p)), start=1):
         if not isinstance(br, BestResponseResult):
             raise OptionError(f"best_responses[{i - 1}] must be a BestResponseResult, got {br!r}")
         other = "q" if i == 1 else "p"
         if br.player != i or br.against != against:
-            raise OptionError(f"best_responses[{i - 1}] must be player {i}'s best response against {other} = "
-                              f"{against!r}, got player {br.player}'s against {br.against!r}")
+            raise OptionError(
+                f"best_responses[{i - 1}] must be player {i}'s best response against {other} = "
+                f"{against!r}, got player {br.player}'s against {br.against!r}"
+            )
         if (br.sigma, br.truncation) != (cm.sigma, cm.truncation):
-            raise OptionError(f"best_responses[{i - 1}] was computed on sigma={br.sigma!r} (t_p={br.truncation}), "
-                              f"the certificate on sigma={cm.sigma!r} (t_p={cm.truncation})")
+            raise OptionError(
+                f"best_responses[{i - 1}] was computed on sigma={br.sigma!r} (t_p={br.truncation}), "
+                f"the certificate on sigma={cm.sigma!r} (t_p={cm.truncation})"
+            )
 
 
 def certificate(
-    system: KKTSystem, game: Game, p: float, q: float, rtol: float = DEFAULT_GAIN_RTOL,
-    xtol: float = DEFAULT_XTOL, best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
+    system: KKTSystem,
+    game: Game,
+    p: float,
+    q: float,
+    rtol: float = DEFAULT_GAIN_RTOL,
+    xtol: float = DEFAULT_XTOL,
+    best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
 ) -> Certificate:
     """:func:`certify` without the argument checks, for callers that validated them.
 
@@ -215,9 +228,16 @@ def certificate(
     if not rho < 1.0:
         nan2 = (math.nan, math.nan)
         return Certificate(
-            J1=math.nan, J2=math.nan, deviation_gain=(math.inf, math.inf), best_deviation=nan2,
-            kkt_residual=nan2, tolerance=nan2, certified=False, truncation_bound=cm.backend.bound(
-                cm.error_model, p, q, rho), reason=f"not admissible: rho(p, q) = {rho:.6g} >= 1", **common,
+            J1=math.nan,
+            J2=math.nan,
+            deviation_gain=(math.inf, math.inf),
+            best_deviation=nan2,
+            kkt_residual=nan2,
+            tolerance=nan2,
+            certified=False,
+            truncation_bound=cm.backend.bound(cm.error_model, p, q, rho),
+            reason=f"not admissible: rho(p, q) = {rho:.6g} >= 1",
+            **common,
         )
     point = system.at(p, q)
     kkt = point.residuals
@@ -247,17 +267,28 @@ def certificate(
     step = point.newton_step()
     dist = math.inf if step is None else max(abs(step[0]), abs(step[1]))
     if not dist <= xtol:
-        reasons.append(f"estimated distance to the equilibrium {dist:.2g} > xtol {xtol:g} "
-                       "(Newton step on the first-order conditions)")
+        reasons.append(
+            f"estimated distance to the equilibrium {dist:.2g} > xtol {xtol:g} "
+            "(Newton step on the first-order conditions)"
+        )
     certified = not reasons
     reason = (
         f"no unilateral deviation gains more than the tolerance (rtol {rtol:g}), estimated distance to "
         f"the equilibrium {dist:.1e} <= {xtol:g}; rho = {rho:.6g} < 1"
-        if certified else "; ".join(reasons)
+        if certified
+        else "; ".join(reasons)
     )
     return Certificate(
-        J1=J1, J2=J2, deviation_gain=(gains[0], gains[1]), best_deviation=(br1.x, br2.x),
-        kkt_residual=(float(kkt[0]), float(kkt[1])), tolerance=tol, certified=certified,
-        reason=reason, distance_estimate=dist, xtol=xtol,
-        truncation_bound=cm.backend.bound(cm.error_model, p, q, rho), **common,
+        J1=J1,
+        J2=J2,
+        deviation_gain=(gains[0], gains[1]),
+        best_deviation=(br1.x, br2.x),
+        kkt_residual=(float(kkt[0]), float(kkt[1])),
+        tolerance=tol,
+        certified=certified,
+        reason=reason,
+        distance_estimate=dist,
+        xtol=xtol,
+        truncation_bound=cm.backend.bound(cm.error_model, p, q, rho),
+        **common,
     )

@@ -168,8 +168,16 @@ def newton_step(F: np.ndarray, JF: np.ndarray, free: list[int]) -> np.ndarray | 
     numpy.ndarray or None
         The step, zero in the held coordinates.
     """
-    d = _step(float(F[0]), float(F[1]), float(JF[0, 0]), float(JF[0, 1]), float(JF[1, 0]), float(JF[1, 1]),
-              0 in free, 1 in free)
+    d = _step(
+        float(F[0]),
+        float(F[1]),
+        float(JF[0, 0]),
+        float(JF[0, 1]),
+        float(JF[1, 0]),
+        float(JF[1, 1]),
+        0 in free,
+        1 in free,
+    )
     return None if d is None else np.array(d)
 
 
@@ -181,8 +189,9 @@ def _held(x: float, f: float) -> bool:
     return (x == 0.0 and f >= 0.0) or (x == 1.0 and f <= 0.0)
 
 
-def _step(f1: float, f2: float, a: float, b: float, c: float, e: float, free1: bool, free2: bool
-          ) -> tuple[float, float] | None:
+def _step(
+    f1: float, f2: float, a: float, b: float, c: float, e: float, free1: bool, free2: bool
+) -> tuple[float, float] | None:
     size = max(abs(a), abs(b), abs(c), abs(e))
     if free1 and free2:
         det = a * e - b * c
@@ -379,7 +388,9 @@ class KKTSystem:
         """
         K = len(ps)
         graphs = self.cm.graphs
-        fm = self._maps.get(K, lambda: BoundFunction(graphs.numeric(graphs.mapped(self._costs_flat, K)), self.cm.theta))
+        fm = self._maps.get(
+            K, lambda: BoundFunction(graphs.numeric(graphs.mapped(self._costs_flat, K)), self.cm.theta)
+        )
         J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
         finite = np.isfinite(J1) & np.isfinite(J2)
         with np.errstate(invalid="ignore"):
@@ -506,13 +517,18 @@ class KKTSystem:
             if max(abs(d[0]), abs(d[1])) <= POLISH_TOL:
                 break
         # Rounding makes residuals that small incomparable: accept at that level too.
-        if (here is not start and here.finite and here.residual <= max(start.residual, ROUNDING_RESIDUAL)
-                and self.rho(here.p, here.q) < 1.0):
+        if (
+            here is not start
+            and here.finite
+            and here.residual <= max(start.residual, ROUNDING_RESIDUAL)
+            and self.rho(here.p, here.q) < 1.0
+        ):
             return here.p, here.q, here
         return float(p), float(q), start
 
-    def accept(self, p: float, q: float, converged: bool, status: str,
-               point: KKTPoint | None = None) -> tuple[bool, str]:
+    def accept(
+        self, p: float, q: float, converged: bool, status: str, point: KKTPoint | None = None
+    ) -> tuple[bool, str]:
         """Whether a solver's end point is a KKT point inside the admissible set, and why (not).
 
         Parameters
@@ -566,10 +582,13 @@ def _build_kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
     args = {"p": p, "q": q, "theta": theta}
     pt = graphs.point.call(args)
     # JF transposed in the flat vector so that it reads row by row.
-    point = flat_function("kkt_point", [p, q, theta], [pt["J1"], pt["J2"], pt["F"], pt["JF"].T], ["p", "q", "theta"])
+    point = flat_function(
+        "kkt_point", [p, q, theta], [pt["J1"], pt["J2"], pt["F"], pt["JF"].T], ["p", "q", "theta"]
+    )
     c = graphs.costs.call(args)
-    costs = flat_function("costs_flat", [p, q, theta], [c["J1"], c["J2"], c["dJ1_dp"], c["dJ2_dq"]],
-                          ["p", "q", "theta"])
+    costs = flat_function(
+        "costs_flat", [p, q, theta], [c["J1"], c["J2"], c["dJ1_dp"], c["dJ2_dq"]], ["p", "q", "theta"]
+    )
     return point, costs
 
 

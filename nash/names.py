@@ -49,7 +49,10 @@ SCREEN_GRID = 11
 COMPARE_METHODS: tuple[str, ...] = (*METHODS, "scipy-br", "nashopt")
 #: (sigma, truncation) of every backend compared by default.
 DEFAULT_BACKENDS: tuple[tuple[str, int | None], ...] = (
-    ("exact", None), ("truncated", 25), ("truncated", 100), ("truncated", DEFAULT_TRUNCATION),
+    ("exact", None),
+    ("truncated", 25),
+    ("truncated", 100),
+    ("truncated", DEFAULT_TRUNCATION),
 )
 #: Timed repeats per row (the median is reported).
 DEFAULT_REPEAT = 3

@@ -102,8 +102,9 @@ def probability_option(name: str, default: float, doc: str) -> MethodOption:
     return MethodOption(name, default, check_probability, doc)
 
 
-def check_options(method: str, declared: Sequence[MethodOption], given: Mapping[str, Any] | None
-                  ) -> dict[str, Any]:
+def check_options(
+    method: str, declared: Sequence[MethodOption], given: Mapping[str, Any] | None
+) -> dict[str, Any]:
     """Every declared option, from ``given`` or its default, checked.
 
     Parameters
@@ -136,5 +137,7 @@ def check_options(method: str, declared: Sequence[MethodOption], given: Mapping[
     unknown = sorted(str(k) for k in given if k not in known)
     if unknown:
         have = ", ".join(known) if known else "none"
-        raise OptionError(f"method {method!r} has no option {', '.join(map(repr, unknown))}; its options: {have}")
+        raise OptionError(
+            f"method {method!r} has no option {', '.join(map(repr, unknown))}; its options: {have}"
+        )
     return {name: (o.check(name, given[name]) if name in given else o.default) for name, o in known.items()}

@@ -52,7 +52,11 @@ def check_output_path(path: str | os.PathLike, what: str, plot: bool = False) ->
     if p.is_dir():
         raise OutputError(f"cannot write the {what} {str(p)!r}: it is a directory")
     if not parent.is_dir():
-        why = "is not a directory" if parent.exists() or any(a.is_file() for a in parent.parents) else "does not exist"
+        why = (
+            "is not a directory"
+            if parent.exists() or any(a.is_file() for a in parent.parents)
+            else "does not exist"
+        )
         raise OutputError(f"cannot write the {what} {str(p)!r}: {str(parent)!r} {why}")
     if not os.access(parent, os.W_OK):
         raise OutputError(f"cannot write the {what} {str(p)!r}: directory {str(parent)!r} is not writable")
@@ -64,7 +68,8 @@ def check_output_path(path: str | os.PathLike, what: str, plot: bool = False) ->
 
         formats = FigureCanvasAgg(Figure()).get_supported_filetypes()
         if p.suffix[1:].lower() not in formats:
-            raise OutputError(f"cannot write the {what} {str(p)!r}: unsupported format {p.suffix!r} "
-                              f"(one of {sorted(formats)})")
+            raise OutputError(
+                f"cannot write the {what} {str(p)!r}: unsupported format {p.suffix!r} "
+                f"(one of {sorted(formats)})"
+            )
     return p
-

@@ -118,9 +118,14 @@ class Sensitivity:
         """
         unknown = set(changes) - set(self.wrt)
         if unknown:
-            raise SensitivityError(f"no derivative with respect to {sorted(unknown)}; this one has {list(self.wrt)}")
+            raise SensitivityError(
+                f"no derivative with respect to {sorted(unknown)}; this one has {list(self.wrt)}"
+            )
         d = np.array([changes.get(n, 0.0) for n in self.wrt], dtype=float)
-        return (float(np.clip(self.p + self.dp @ d, 0.0, 1.0)), float(np.clip(self.q + self.dq @ d, 0.0, 1.0)))
+        return (
+            float(np.clip(self.p + self.dp @ d, 0.0, 1.0)),
+            float(np.clip(self.q + self.dq @ d, 0.0, 1.0)),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The equilibrium, its active set and each parameter's derivatives, as JSON-ready values.
@@ -133,12 +138,17 @@ class Sensitivity:
             ``dJ2`` and ``source``.
         """
         return {
-            "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2,
-            "held": list(self.held), "degenerate": list(self.degenerate),
+            "p": self.p,
+            "q": self.q,
+            "J1": self.J1,
+            "J2": self.J2,
+            "held": list(self.held),
+            "degenerate": list(self.degenerate),
             "derivatives": {
                 n: {"value": v, "dp": float(a), "dq": float(b), "dJ1": float(c), "dJ2": float(e), "source": s}
-                for n, v, a, b, c, e, s in zip(self.wrt, self.values, self.dp, self.dq, self.dJ1, self.dJ2,
-                                               self.sources)
+                for n, v, a, b, c, e, s in zip(
+                    self.wrt, self.values, self.dp, self.dq, self.dJ1, self.dJ2, self.sources
+                )
             },
         }
 
@@ -149,22 +159,31 @@ class Sensitivity:
         -------
         str
         """
+
         def where(name: str, x: float, held: str | None, degenerate: bool) -> str:
             if degenerate:
                 return f"{name}* = {x:g} at its {held or 'bound'} bound with zero gradient (one-sided derivative)"
             return f"{name}* = {x:.10g} " + (f"held at its {held} bound" if held else "free")
 
-        lines = [where("p", self.p, self.held[0], self.degenerate[0]),
-                 where("q", self.q, self.held[1], self.degenerate[1]),
-                 f"{'parameter':<12} {'value':>12} {'dp*/dθ':>14} {'dq*/dθ':>14} {'dJ1/dθ':>14} {'dJ2/dθ':>14}  source"]
-        for n, v, a, b, c, e, s in zip(self.wrt, self.values, self.dp, self.dq, self.dJ1, self.dJ2, self.sources):
+        lines = [
+            where("p", self.p, self.held[0], self.degenerate[0]),
+            where("q", self.q, self.held[1], self.degenerate[1]),
+            f"{'parameter':<12} {'value':>12} {'dp*/dθ':>14} {'dq*/dθ':>14} {'dJ1/dθ':>14} {'dJ2/dθ':>14}  source",
+        ]
+        for n, v, a, b, c, e, s in zip(
+            self.wrt, self.values, self.dp, self.dq, self.dJ1, self.dJ2, self.sources
+        ):
             lines.append(f"{n:<12} {v:>12.6g} {a:>14.6e} {b:>14.6e} {c:>14.6e} {e:>14.6e}  {s}")
         return "\n".join(lines)
 
 
 def sensitivity(
-    game: Game, equilibrium: Any, wrt: Sequence[str] = DEFAULT_WRT, sigma: str = "exact",
-    truncation: int | None = None, fd_step: float = 1e-6,
+    game: Game,
+    equilibrium: Any,
+    wrt: Sequence[str] = DEFAULT_WRT,
+    sigma: str = "exact",
+    truncation: int | None = None,
+    fd_step: float = 1e-6,
 ) -> Sensitivity:
     """Derivatives of an equilibrium ``(p*, q*)`` and of its costs with respect to named parameters.
 
@@ -207,7 +226,9 @@ def sensitivity(
     system = kkt_system(cm)
     rho = system.rho(p, q)
     if not rho < 1.0:
-        raise SensitivityError(f"(p, q) = ({p:g}, {q:g}) is outside the admissible set (rho = {rho:.6g} >= 1)")
+        raise SensitivityError(
+            f"(p, q) = ({p:g}, {q:g}) is outside the admissible set (rho = {rho:.6g} >= 1)"
+        )
     pt = system.at(p, q)
     if not pt.finite or pt.residual > SENSITIVITY_KKT_TOL:
         raise SensitivityError(
@@ -221,9 +242,19 @@ def sensitivity(
     dJ1 = dJ[0] + grads[0] @ dx
     dJ2 = dJ[1] + grads[1] @ dx
     return Sensitivity(
-        p=p, q=q, J1=pt.J1, J2=pt.J2, wrt=tuple(names),
+        p=p,
+        q=q,
+        J1=pt.J1,
+        J2=pt.J2,
+        wrt=tuple(names),
         values=tuple(game_parameter(n, game).value(game) for n in names),
-        dp=dx[0], dq=dx[1], dJ1=dJ1, dJ2=dJ2, held=held, degenerate=degenerate, sources=tuple(sources),
+        dp=dx[0],
+        dq=dx[1],
+        dJ1=dJ1,
+        dJ2=dJ2,
+        held=held,
+        degenerate=degenerate,
+        sources=tuple(sources),
     )
 
 
@@ -233,7 +264,9 @@ def _point(equilibrium: Any) -> tuple[float, float]:
     try:
         p, q = equilibrium
     except (TypeError, ValueError):
-        raise SensitivityError(f"equilibrium must be an Equilibrium or a pair (p, q), got {equilibrium!r}") from None
+        raise SensitivityError(
+            f"equilibrium must be an Equilibrium or a pair (p, q), got {equilibrium!r}"
+        ) from None
     return check_probability("p", p), check_probability("q", q)
 
 
@@ -260,8 +293,16 @@ def _active_set(pt: KKTPoint) -> tuple[tuple[str | None, str | None], tuple[bool
     return (held[0], held[1]), (degenerate[0], degenerate[1])
 
 
-def _partials(game: Game, cm: CostModel, p: float, q: float, names: list[str], sigma: str, truncation: int | None,
-              step: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _partials(
+    game: Game,
+    cm: CostModel,
+    p: float,
+    q: float,
+    names: list[str],
+    sigma: str,
+    truncation: int | None,
+    step: float,
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """``∂F/∂θ`` (2×k) and ``∂J/∂θ`` (2×k) at fixed ``(p, q)``, and where each column came from."""
     k = len(names)
     dF, dJ = np.zeros((2, k)), np.zeros((2, k))
@@ -280,8 +321,10 @@ def _partials(game: Game, cm: CostModel, p: float, q: float, names: list[str], s
         for sign in (1.0, -1.0):
             other = kkt_system(cost_model(with_parameters(game, {name: v + sign * d}), sigma, truncation))
             if not other.rho(p, q) < 1.0:
-                raise SensitivityError(f"moving {name} by {sign * d:+.3g} puts (p, q) = ({p:g}, {q:g}) outside the "
-                                       "admissible set; the point is too close to the edge of D to differentiate")
+                raise SensitivityError(
+                    f"moving {name} by {sign * d:+.3g} puts (p, q) = ({p:g}, {q:g}) outside the "
+                    "admissible set; the point is too close to the edge of D to differentiate"
+                )
             a = other.at(p, q)
             F_pm.append(a.F)
             J_pm.append((a.J1, a.J2))
@@ -312,7 +355,7 @@ def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.nd
     f = graphs.derived("theta_partials", lambda: _theta_partials(graphs))
     v = BoundFunction(graphs.numeric(f), cm.theta)(p, q)
     n = len(COST_PARAMETERS)
-    return v[:2 * n].reshape(n, 2).T, v[2 * n:].reshape(2, n)
+    return v[: 2 * n].reshape(n, 2).T, v[2 * n :].reshape(2, n)
 
 
 def _theta_partials(graphs: CostGraphs) -> ca.Function:

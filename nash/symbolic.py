@@ -77,8 +77,12 @@ class FunctionStats:
         -------
         dict
         """
-        return {"n_nodes": self.n_nodes, "n_instructions": self.n_instructions,
-                "n_free": self.n_free, "symbols": list(self.symbols)}
+        return {
+            "n_nodes": self.n_nodes,
+            "n_instructions": self.n_instructions,
+            "n_free": self.n_free,
+            "symbols": list(self.symbols),
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,10 +131,12 @@ class GraphStats:
         -------
         dict
         """
-        return {"sigma": self.sigma, "truncation": self.truncation, "build_time_s": self.build_time_s,
-                "functions": {k: v.to_dict() for k, v in self.functions.items()}}
-
-
+        return {
+            "sigma": self.sigma,
+            "truncation": self.truncation,
+            "build_time_s": self.build_time_s,
+            "functions": {k: v.to_dict() for k, v in self.functions.items()},
+        }
 
 
 def scalar_backend(sigma: str) -> str:
@@ -177,7 +183,10 @@ def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | Non
 
 
 def expression_string(
-    game: Game, which: str = "J1", sigma: str = "exact", truncation: int | None = None,
+    game: Game,
+    which: str = "J1",
+    sigma: str = "exact",
+    truncation: int | None = None,
     max_truncation: int = MAX_PRINT_TRUNCATION,
 ) -> str:
     """CasADi's printout of one expression (shared subexpressions as ``@k``).
@@ -221,10 +230,18 @@ def expression_string(
 def _function_stats(f: ca.Function) -> FunctionStats:
     # Dependence from the structural Jacobian: no re-expansion of a large graph, which makes
     # which_depends slow on the large ones.
-    used = tuple(name for i, name in enumerate(f.name_in())
-                 if any(f.jac_sparsity(o, i).nnz() > 0 for o in range(f.n_out())))
-    return FunctionStats(name=f.name(), n_nodes=int(f.n_nodes()), n_instructions=int(f.n_instructions()),
-                         n_free=len(f.free_sx() if f.is_a("SXFunction") else f.free_mx()), symbols=used)
+    used = tuple(
+        name
+        for i, name in enumerate(f.name_in())
+        if any(f.jac_sparsity(o, i).nnz() > 0 for o in range(f.n_out()))
+    )
+    return FunctionStats(
+        name=f.name(),
+        n_nodes=int(f.n_nodes()),
+        n_instructions=int(f.n_instructions()),
+        n_free=len(f.free_sx() if f.is_a("SXFunction") else f.free_mx()),
+        symbols=used,
+    )
 
 
 def graph_stats(game: Game, sigma: str = "exact", truncation: int | None = None) -> GraphStats:
@@ -250,15 +267,22 @@ def graph_stats(game: Game, sigma: str = "exact", truncation: int | None = None)
     """
     cm = cost_model(game, sigma, truncation)
     funcs = (cm.J1, cm.J2, cm.grad_J1, cm.grad_J2, cm.hess_J1, cm.hess_J2)
-    return GraphStats(sigma=cm.sigma, truncation=cm.truncation, build_time_s=cm.build_time_s,
-                      functions={f.name(): _function_stats(f) for f in funcs})
+    return GraphStats(
+        sigma=cm.sigma,
+        truncation=cm.truncation,
+        build_time_s=cm.build_time_s,
+        functions={f.name(): _function_stats(f) for f in funcs},
+    )
 
 
 _C_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 def export_c_code(
-    game: Game, directory: str | os.PathLike[str], sigma: str = "exact", truncation: int | None = None,
+    game: Game,
+    directory: str | os.PathLike[str],
+    sigma: str = "exact",
+    truncation: int | None = None,
     name: str = "ccgame_costs",
 ) -> list[Path]:
     """Write the cost, gradient and Hessian Functions as C code (CasADi ``CodeGenerator``).

@@ -20,8 +20,20 @@ PURSUIT_EVASION = str(EXAMPLES / "pursuit_evasion.toml")
 
 def scalar_kwargs(**changes):
     """The paper's scalar example as ``Game`` keyword arguments, with ``changes`` applied."""
-    base = {"A": 1.5, "B1": 1.0, "B2": 0.5, "G": 4.0, "Q": 4.0, "R1": 1.0, "R2": 0.5,
-            "lambda11": 25.0, "lambda12": 17.0, "lambda21": 25.0, "lambda22": 15.0, "h": 0.01}
+    base = {
+        "A": 1.5,
+        "B1": 1.0,
+        "B2": 0.5,
+        "G": 4.0,
+        "Q": 4.0,
+        "R1": 1.0,
+        "R2": 0.5,
+        "lambda11": 25.0,
+        "lambda12": 17.0,
+        "lambda21": 25.0,
+        "lambda22": 15.0,
+        "h": 0.01,
+    }
     base.update(changes)
     return base
 
@@ -40,8 +52,20 @@ def random_game(seed: int, n: int | None = None) -> Game:
         R1 = np.diag(rng.uniform(0.5, 2.0, B1.shape[1]))
         R2 = np.diag(rng.uniform(1.0, 3.0, B2.shape[1]))
         lam = rng.uniform(5.0, 30.0, 4)
-        game = Game(A=A, B1=B1, B2=B2, G=G, Q=Q, R1=R1, R2=R2,
-                    lambda11=lam[0], lambda12=lam[1] - 15, lambda21=lam[2] - 15, lambda22=lam[3], h=0.01)
+        game = Game(
+            A=A,
+            B1=B1,
+            B2=B2,
+            G=G,
+            Q=Q,
+            R1=R1,
+            R2=R2,
+            lambda11=lam[0],
+            lambda12=lam[1] - 15,
+            lambda21=lam[2] - 15,
+            lambda22=lam[3],
+            h=0.01,
+        )
         try:
             saddle_point(game)
         except GameError:
@@ -81,8 +105,14 @@ NEAR_ONE_GAME = {
     "B1": [[1.3029505506087475], [-1.0882991951291932]],
     "B2": [[1.9361125005641047, -0.45636126143687866], [-0.9057639672462334, 1.3971583326361279]],
     "G": [[-0.9577163776941331, 0.4305816853921289], [-1.4980772058156278, 0.6489451034504877]],
-    "Q": 1.0184350535787954 * np.eye(2), "R1": 1.4735612380736545, "R2": 2.929062644152143 * np.eye(2),
-    "lambda11": 27.36823450909174, "lambda12": 0.0, "lambda21": 0.0, "lambda22": 24.194298182289323, "h": 0.01,
+    "Q": 1.0184350535787954 * np.eye(2),
+    "R1": 1.4735612380736545,
+    "R2": 2.929062644152143 * np.eye(2),
+    "lambda11": 27.36823450909174,
+    "lambda12": 0.0,
+    "lambda21": 0.0,
+    "lambda22": 24.194298182289323,
+    "h": 0.01,
     "cost_per": "time",
 }
 

@@ -94,8 +94,9 @@ class Reference:
         self.A_tilde = game.A - Pinv @ self.Lambda1 + Pinv @ self.Lambda2
         self.J_star = float(np.trace(P @ game.G @ game.G.T))
         A = game.A
-        self.A_bar = np.block([[A + Pinv @ self.Lambda2, -Pinv @ self.Lambda2],
-                               [Pinv @ self.Lambda1, A - Pinv @ self.Lambda1]])
+        self.A_bar = np.block(
+            [[A + Pinv @ self.Lambda2, -Pinv @ self.Lambda2], [Pinv @ self.Lambda1, A - Pinv @ self.Lambda1]]
+        )
         self.G_bar = np.vstack([game.G, game.G])
         self.Lambda = sla.block_diag(self.Lambda1, -self.Lambda2)
         GG = self.G_bar @ self.G_bar.T
@@ -117,7 +118,7 @@ class Reference:
 
             v = quad_vec(integrand, 0.0, h, epsabs=0.0, epsrel=QUAD_EPSREL)[0]
             self.W = v[: N * N].reshape(N, N)
-            self.Lambda_bar = v[N * N: 2 * N * N].reshape(N, N)
+            self.Lambda_bar = v[N * N : 2 * N * N].reshape(N, N)
             self.phi = float(v[-1])
         self.W = 0.5 * (self.W + self.W.T)
         self.Lambda_bar = 0.5 * (self.Lambda_bar + self.Lambda_bar.T)
@@ -174,7 +175,9 @@ class Reference:
 
     def rho_many(self, ps: np.ndarray, qs: np.ndarray) -> np.ndarray:
         """:meth:`rho` at many points (batched eigenvalues)."""
-        ps, qs = (a.ravel() for a in np.broadcast_arrays(np.asarray(ps, dtype=float), np.asarray(qs, dtype=float)))
+        ps, qs = (
+            a.ravel() for a in np.broadcast_arrays(np.asarray(ps, dtype=float), np.asarray(qs, dtype=float))
+        )
         return np.abs(np.linalg.eigvals(self._operators(ps, qs)[0])).max(axis=1)
 
     def formula_costs(self, p: float, q: float) -> tuple[float, float]:
@@ -182,12 +185,16 @@ class Reference:
         the solve is finite and meaningless: what a naive implementation would report)."""
         g, c = self.game, self.c
         base = self.J_tilde_star + float(np.sum(self.Lambda_tilde * self.Sigma(p, q)))
-        return (base + c * (g.lambda11 * (1 - p) + g.lambda12 * (1 - q)),
-                base - c * (g.lambda21 * (1 - p) + g.lambda22 * (1 - q)))
+        return (
+            base + c * (g.lambda11 * (1 - p) + g.lambda12 * (1 - q)),
+            base - c * (g.lambda21 * (1 - p) + g.lambda22 * (1 - q)),
+        )
 
     def costs_many(self, ps: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`costs` at many points (batched eigenvalues and solves); NaN outside D."""
-        ps, qs = (a.ravel() for a in np.broadcast_arrays(np.asarray(ps, dtype=float), np.asarray(qs, dtype=float)))
+        ps, qs = (
+            a.ravel() for a in np.broadcast_arrays(np.asarray(ps, dtype=float), np.asarray(qs, dtype=float))
+        )
         N = 2 * self.n
         K, masks = self._operators(ps, qs)
         rho = np.abs(np.linalg.eigvals(K)).max(axis=1)
@@ -200,8 +207,10 @@ class Reference:
             trace[inside] = v @ self.Lambda_tilde.ravel()
         g, c = self.game, self.c
         base = self.J_tilde_star + trace
-        return (base + c * (g.lambda11 * (1 - ps) + g.lambda12 * (1 - qs)),
-                base - c * (g.lambda21 * (1 - ps) + g.lambda22 * (1 - qs)))
+        return (
+            base + c * (g.lambda11 * (1 - ps) + g.lambda12 * (1 - qs)),
+            base - c * (g.lambda21 * (1 - ps) + g.lambda22 * (1 - qs)),
+        )
 
     def gradients(self, p: float, q: float) -> np.ndarray:
         """``[[dJ1/dp, dJ1/dq], [dJ2/dp, dJ2/dq]]`` by docs/model.md §6.
@@ -222,8 +231,9 @@ class Reference:
             out.append(float(np.sum(self.Lambda_tilde * v.reshape((N, N), order="F"))))
         tr_p, tr_q = out
         g, c = self.game, self.c
-        return np.array([[tr_p - c * g.lambda11, tr_q - c * g.lambda12],
-                         [tr_p + c * g.lambda21, tr_q + c * g.lambda22]])
+        return np.array(
+            [[tr_p - c * g.lambda11, tr_q - c * g.lambda12], [tr_p + c * g.lambda21, tr_q + c * g.lambda22]]
+        )
 
     def objective(self, player: int, x: float, y: float) -> float:
         """What the player minimises at own ``x`` against ``y``: ``J1``, or ``−J2``; inf outside D."""
@@ -283,13 +293,22 @@ class Reference:
             if d_lo < 0.0 < d_hi:
                 x = float(brentq(lambda v: self.own_derivative(player, v, y), lo, hi, xtol=1e-15, rtol=1e-15))
             else:
-                x = float(minimize_scalar(lambda v: self.objective(player, v, y), bounds=(lo, hi),
-                                          method="bounded", options={"xatol": 1e-13}).x)
+                x = float(
+                    minimize_scalar(
+                        lambda v: self.objective(player, v, y),
+                        bounds=(lo, hi),
+                        method="bounded",
+                        options={"xatol": 1e-13},
+                    ).x
+                )
             candidates.append(BestResponse(x, self.objective(player, x, y)))
             for end, is_edge, d in ((lo, edge_lo, d_lo), (hi, edge_hi, d_hi)):
                 falls_towards = d > 0 if end == lo else d < 0
-                candidates.append(BestResponse(float(end), self.objective(player, end, y),
-                                               at_edge=is_edge and falls_towards))
+                candidates.append(
+                    BestResponse(
+                        float(end), self.objective(player, end, y), at_edge=is_edge and falls_towards
+                    )
+                )
         return min(candidates, key=lambda b: b.f)
 
     # ------------------------------------------------------------ admissible set
@@ -327,7 +346,9 @@ def reference(game) -> Reference:
 
 
 @lru_cache(maxsize=64)
-def reference_equilibrium(game, q_bracket: tuple[float, float] = (0.05, 0.95), n: int = 401) -> tuple[float, float]:
+def reference_equilibrium(
+    game, q_bracket: tuple[float, float] = (0.05, 0.95), n: int = 401
+) -> tuple[float, float]:
     """An equilibrium as a root of ``q ↦ BR2(BR1(q)) − q`` (brentq on the bracket)."""
     ref = reference(game)
 

@@ -104,7 +104,11 @@ def test_lazily_exported_names_are_documented_like_the_others():
     lazy.__getattr__ = lazy_getattr
     assert "solve" not in vars(lazy)
     kinds = ccgame_api.public_names(lazy)
-    assert kinds["functions"] == ["solve"] and kinds["exceptions"] == ["Thing"] and kinds["constants"] == ["LIMIT"]
+    assert (
+        kinds["functions"] == ["solve"]
+        and kinds["exceptions"] == ["Thing"]
+        and kinds["constants"] == ["LIMIT"]
+    )
 
 
 def test_a_name_missing_from_its_module_is_an_error_not_a_silent_gap():
@@ -144,8 +148,11 @@ def _returns_something(func) -> bool:
             continue
         if isinstance(node, (ast.Yield, ast.YieldFrom)):
             return True
-        if isinstance(node, ast.Return) and node.value is not None and not (
-                isinstance(node.value, ast.Constant) and node.value.value is None):
+        if (
+            isinstance(node, ast.Return)
+            and node.value is not None
+            and not (isinstance(node.value, ast.Constant) and node.value.value is None)
+        ):
             return True
     return False
 
@@ -160,8 +167,12 @@ def _parameters(obj) -> list[str]:
 
 def _own_init(cls) -> bool:
     """Whether the class takes constructor arguments of its own (not an exception's inherited *args)."""
-    return any("__init__" in vars(k) for k in cls.__mro__ if k not in (object, BaseException, Exception)
-               and not (issubclass(k, BaseException) and k.__module__ == "builtins"))
+    return any(
+        "__init__" in vars(k)
+        for k in cls.__mro__
+        if k not in (object, BaseException, Exception)
+        and not (issubclass(k, BaseException) and k.__module__ == "builtins")
+    )
 
 
 def docstring_problems(obj) -> list[str]:
@@ -170,8 +181,11 @@ def docstring_problems(obj) -> list[str]:
         return ["no docstring"]
     problems = []
     try:
-        doc = docscrape.ClassDoc(obj, config={"show_class_members": False}) if inspect.isclass(obj) \
+        doc = (
+            docscrape.ClassDoc(obj, config={"show_class_members": False})
+            if inspect.isclass(obj)
             else docscrape.FunctionDoc(obj)
+        )
     except Exception as exc:  # noqa: BLE001 - numpydoc's parse errors are the finding
         return [f"docstring does not parse as numpydoc: {exc}"]
     if inspect.isclass(obj):
@@ -257,7 +271,7 @@ def test_some_docstring_examples_run():
 
 @pytest.mark.parametrize("name, test", DOCTESTS, ids=[name for name, _ in DOCTESTS])
 def test_docstring_examples_run(name, test, monkeypatch):
-    monkeypatch.chdir(ROOT)              # examples name files as examples/scalar.toml
+    monkeypatch.chdir(ROOT)  # examples name files as examples/scalar.toml
     runner = doctest.DocTestRunner(optionflags=DOCTEST_FLAGS)
     out: list[str] = []
     runner.run(test, out=out.append)
@@ -346,7 +360,7 @@ def test_readme_commands_and_python_run_in_order_on_a_clean_tree(tmp_path, monke
             continue
         for line in body.splitlines():
             if lang == "console" and not line.startswith("$ "):
-                continue                      # a command's output
+                continue  # a command's output
             cmd = line.removeprefix("$ ").split("#")[0].strip()
             for part in cmd.split("&&"):
                 part = part.strip()
@@ -363,7 +377,9 @@ def test_readme_commands_and_python_run_in_order_on_a_clean_tree(tmp_path, monke
     assert os.listdir(tmp_path)
 
 
-PAGES_WITH_PYTHON = sorted(p.name for p in DOCS.glob("*.md") if "```python\n" in p.read_text(encoding="utf-8"))
+PAGES_WITH_PYTHON = sorted(
+    p.name for p in DOCS.glob("*.md") if "```python\n" in p.read_text(encoding="utf-8")
+)
 
 
 @pytest.mark.parametrize("page", PAGES_WITH_PYTHON)

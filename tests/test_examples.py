@@ -37,8 +37,13 @@ def paper_rows():
 def test_reproduce_paper_runs_and_certifies(paper_rows):
     rows, out = paper_rows
     assert "| scalar |" in out and "Why the numbers differ" in out
-    assert [r["case"] for r in rows] == ["scalar", "scalar, Euler", "pursuit-evasion", "pursuit-evasion, Euler",
-                                         "pursuit-evasion (text)"]
+    assert [r["case"] for r in rows] == [
+        "scalar",
+        "scalar, Euler",
+        "pursuit-evasion",
+        "pursuit-evasion, Euler",
+        "pursuit-evasion (text)",
+    ]
     assert all(r["certified"] for r in rows)
 
 
@@ -56,9 +61,14 @@ def test_euler_rows_lie_nearer_the_printed_values_than_the_exact_rows(paper_rows
     assert np.linalg.norm(d_euler) < np.linalg.norm(d_exact)
 
 
-@pytest.mark.parametrize("case, file, disc", [("scalar", "scalar.toml", "exact"),
-                                              ("scalar, Euler", "scalar.toml", "euler"),
-                                              ("pursuit-evasion, Euler", "pursuit_evasion.toml", "euler")])
+@pytest.mark.parametrize(
+    "case, file, disc",
+    [
+        ("scalar", "scalar.toml", "exact"),
+        ("scalar, Euler", "scalar.toml", "euler"),
+        ("pursuit-evasion, Euler", "pursuit_evasion.toml", "euler"),
+    ],
+)
 def test_reproduction_rows_are_the_equilibria_of_their_games(paper_rows, case, file, disc):
     rows, _ = paper_rows
     row = next(r for r in rows if r["case"] == case)
@@ -94,8 +104,18 @@ def test_gradient_example_runs_headless(monkeypatch, capsys):
 def test_sweep_lambda_example_reproduces_the_paper_trend(tmp_path):
     buf = io.StringIO()
     with redirect_stdout(buf):
-        out = load("sweep_lambda").main(["--points", "5", "--workers", "0", "--out", str(tmp_path / "s.csv"),
-                                         "--figure", str(tmp_path / "s.png")])
+        out = load("sweep_lambda").main(
+            [
+                "--points",
+                "5",
+                "--workers",
+                "0",
+                "--out",
+                str(tmp_path / "s.csv"),
+                "--figure",
+                str(tmp_path / "s.png"),
+            ]
+        )
     assert out["result"].all_certified and out["result"].n_points == 25
     assert out["p_rises"] and out["q_rises"]
     assert (tmp_path / "s.png").stat().st_size > 10_000 and "rises with lambda11" in buf.getvalue()

@@ -26,7 +26,11 @@ def _tree(path: Path) -> ast.Module:
 def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
     body = node.body
     first = body[0]
-    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+    if (
+        isinstance(first, ast.Expr)
+        and isinstance(first.value, ast.Constant)
+        and isinstance(first.value.value, str)
+    ):
         if len(body) == 1:
             return 0
         first = body[1]
@@ -34,9 +38,12 @@ def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
 
 
 def test_no_function_body_is_longer_than_the_limit():
-    long = [f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({_body_lines(node)} lines)"
-            for path in _sources(*PACKAGES) for node in ast.walk(_tree(path))
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and _body_lines(node) > MAX_BODY_LINES]
+    long = [
+        f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({_body_lines(node)} lines)"
+        for path in _sources(*PACKAGES)
+        for node in ast.walk(_tree(path))
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and _body_lines(node) > MAX_BODY_LINES
+    ]
     assert not long, long
 
 
@@ -59,8 +66,12 @@ def _imported_modules(tree: ast.Module, path: Path) -> list[str]:
 @pytest.mark.parametrize("lower, upper", [("model", "nash"), ("model", "ccgame"), ("nash", "ccgame")])
 def test_imports_run_one_way(lower, upper):
     """The model never imports the solvers, and neither imports the facade that re-exports them."""
-    wrong = [f"{path.relative_to(ROOT)} imports {name}" for path in _sources(lower)
-             for name in _imported_modules(_tree(path), path) if name == upper or name.startswith(upper + ".")]
+    wrong = [
+        f"{path.relative_to(ROOT)} imports {name}"
+        for path in _sources(lower)
+        for name in _imported_modules(_tree(path), path)
+        if name == upper or name.startswith(upper + ".")
+    ]
     assert not wrong, wrong
 
 
@@ -71,12 +82,20 @@ def test_nothing_private_is_imported_from_another_module():
         modules = set()
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.module != "__future__":
-                private += [f"{path.relative_to(ROOT)}:{node.lineno} from {node.module} import {a.name}"
-                            for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+                private += [
+                    f"{path.relative_to(ROOT)}:{node.lineno} from {node.module} import {a.name}"
+                    for a in node.names
+                    if a.name.startswith("_") and not a.name.startswith("__")
+                ]
             if isinstance(node, ast.Import):
                 modules |= {(a.asname or a.name).split(".")[0] for a in node.names}
         for node in ast.walk(tree):
-            if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
-                    and isinstance(node.value, ast.Name) and node.value.id in modules):
+            if (
+                isinstance(node, ast.Attribute)
+                and node.attr.startswith("_")
+                and not node.attr.startswith("__")
+                and isinstance(node.value, ast.Name)
+                and node.value.id in modules
+            ):
                 private.append(f"{path.relative_to(ROOT)}:{node.lineno} {ast.unparse(node)}")
     assert not private, private

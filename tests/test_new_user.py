@@ -111,14 +111,19 @@ def test_cost_at_h_200_with_both_always_transmitting_is_finite_and_exact():
 def test_derivative_that_overflows_raises_instead_of_nan():
     # dJ1/dp(0, 0) = tr(Λ̃ W11) − λ11 ≈ 1e520 at h = 200: not a double.
     cm = cost_model(Game(**scalar_kwargs(h=200.0)))
-    with pytest.raises(NumericalRangeError, match=r"grad_J1 at \(p, q\) = \(0, 0\) is not a finite number.*h = 200"):
+    with pytest.raises(
+        NumericalRangeError, match=r"grad_J1 at \(p, q\) = \(0, 0\) is not a finite number.*h = 200"
+    ):
         cm.evaluate(0.0, 0.0, derivatives=True)
 
 
 @pytest.mark.parametrize("h", [236.0, 1e4, 1e300])
 def test_step_too_long_names_h_and_the_range_that_works(h):
-    with pytest.raises(NumericalRangeError, match=r"h = .* is too large for this game.*max Re eig\(A_bar\) = 1\.5"
-                                                  r".*h up to about 23\d(\.\d+)? works"):
+    with pytest.raises(
+        NumericalRangeError,
+        match=r"h = .* is too large for this game.*max Re eig\(A_bar\) = 1\.5"
+        r".*h up to about 23\d(\.\d+)? works",
+    ):
         discretize(Game(**scalar_kwargs(h=h)))
 
 
@@ -140,6 +145,7 @@ def test_stable_game_at_huge_step_reaches_the_stationary_covariance():
     em = discretize(game)
     A_bar, G_bar, _ = error_drift(game)
     import scipy.linalg as sla
+
     W_inf = sla.solve_continuous_lyapunov(A_bar, -G_bar @ G_bar.T)
     np.testing.assert_allclose(em.W, W_inf, rtol=1e-10)
     assert np.abs(em.Phi).max() == 0.0
@@ -183,12 +189,16 @@ def test_time_rescaled_game_has_exactly_rescaled_costs(alpha, base_costs):
     # A -> αA, B_i -> √α B_i, Q -> αQ, G -> √α G, h -> h/α, λ -> αλ leaves Φ, W, ρ unchanged and
     # multiplies every cost by α: entries from 1e-300 to 1e300 must give the paper's game back.
     r = math.sqrt(alpha)
-    game = Game(**scalar_kwargs(A=1.5 * alpha, B1=r, B2=0.5 * r, Q=4 * alpha, G=4 * r, h=0.01 / alpha,
-                                **_scaled_lambdas(alpha)))
+    game = Game(
+        **scalar_kwargs(
+            A=1.5 * alpha, B1=r, B2=0.5 * r, Q=4 * alpha, G=4 * r, h=0.01 / alpha, **_scaled_lambdas(alpha)
+        )
+    )
     ev = cost_model(game).evaluate(0.3, 0.5)
     np.testing.assert_allclose(ev.rho, base_costs.rho, rtol=INVARIANCE_RTOL)
-    np.testing.assert_allclose([ev.J1, ev.J2], alpha * np.array([base_costs.J1, base_costs.J2]),
-                               rtol=INVARIANCE_RTOL)
+    np.testing.assert_allclose(
+        [ev.J1, ev.J2], alpha * np.array([base_costs.J1, base_costs.J2]), rtol=INVARIANCE_RTOL
+    )
 
 
 @pytest.mark.parametrize("kappa", [1e150, 1e-150, 1e300, 1e-300])
@@ -196,8 +206,9 @@ def test_weight_rescaled_game_has_exactly_rescaled_costs(kappa, base_costs):
     # Q, R1, R2, λ -> κ(Q, R1, R2, λ): P -> κP, Ā unchanged, every cost -> κ cost.
     game = Game(**scalar_kwargs(Q=4 * kappa, R1=kappa, R2=0.5 * kappa, **_scaled_lambdas(kappa)))
     ev = cost_model(game).evaluate(0.3, 0.5)
-    np.testing.assert_allclose([ev.J1, ev.J2], kappa * np.array([base_costs.J1, base_costs.J2]),
-                               rtol=INVARIANCE_RTOL)
+    np.testing.assert_allclose(
+        [ev.J1, ev.J2], kappa * np.array([base_costs.J1, base_costs.J2]), rtol=INVARIANCE_RTOL
+    )
 
 
 @pytest.mark.parametrize("gamma", [1e150, 1e-150, 1e75])
@@ -205,29 +216,36 @@ def test_noise_rescaled_game_has_exactly_rescaled_costs(gamma, base_costs):
     # G -> γG, λ -> γ²λ: W, Σ∞, J* and every cost -> γ² times.
     game = Game(**scalar_kwargs(G=4 * gamma, **_scaled_lambdas(gamma * gamma)))
     ev = cost_model(game).evaluate(0.3, 0.5)
-    np.testing.assert_allclose([ev.J1, ev.J2], gamma**2 * np.array([base_costs.J1, base_costs.J2]),
-                               rtol=INVARIANCE_RTOL)
+    np.testing.assert_allclose(
+        [ev.J1, ev.J2], gamma**2 * np.array([base_costs.J1, base_costs.J2]), rtol=INVARIANCE_RTOL
+    )
 
 
-@pytest.mark.parametrize("changes, P", [
-    # Scalar GARE 2aP + Q − sP² = 0, s = B1²/R1 − B2²/R2: P = (a + √(a² + sQ))/s.
-    ({"Q": 4e-150}, 6.0),
-    ({"Q": 4e150}, (1.5 + math.sqrt(1.5**2 + 0.5 * 4e150)) / 0.5),
-    ({"R1": 1e-150}, (1.5 + math.sqrt(1.5**2 + (1e150 - 0.5) * 4)) / (1e150 - 0.5)),
-    ({"B1": 1e150}, (1.5 + math.sqrt(1.5**2 + (1e300 - 0.5) * 4)) / (1e300 - 0.5)),
-    ({"A": 1.5e150}, 6e150),
-])
+@pytest.mark.parametrize(
+    "changes, P",
+    [
+        # Scalar GARE 2aP + Q − sP² = 0, s = B1²/R1 − B2²/R2: P = (a + √(a² + sQ))/s.
+        ({"Q": 4e-150}, 6.0),
+        ({"Q": 4e150}, (1.5 + math.sqrt(1.5**2 + 0.5 * 4e150)) / 0.5),
+        ({"R1": 1e-150}, (1.5 + math.sqrt(1.5**2 + (1e150 - 0.5) * 4)) / (1e150 - 0.5)),
+        ({"B1": 1e150}, (1.5 + math.sqrt(1.5**2 + (1e300 - 0.5) * 4)) / (1e300 - 0.5)),
+        ({"A": 1.5e150}, 6e150),
+    ],
+)
 def test_gare_with_weights_of_very_different_sizes_is_solved(changes, P):
     # control.care on the unscaled equation failed on every one of these ("no saddle point").
     np.testing.assert_allclose(saddle_point(Game(**scalar_kwargs(**changes))).P, [[P]], rtol=1e-12)
 
 
-@pytest.mark.parametrize("changes, match", [
-    ({"B1": 1e300}, r"B1 R1\^-1 B1' is not finite: the entries of B1 \(largest \|B1\| = 1e\+300\)"),
-    ({"B2": 5e299}, r"B2 R2\^-1 B2' is not finite"),
-    ({"G": 4e300}, r"J\* = tr\(P G G'\) is not finite \(largest \|G\| = 4e\+300.*rescale G"),
-    ({"A": 1.5e300}, r"the GARE does not fit in double precision.*largest \|A\| = 1.5e\+300"),
-])
+@pytest.mark.parametrize(
+    "changes, match",
+    [
+        ({"B1": 1e300}, r"B1 R1\^-1 B1' is not finite: the entries of B1 \(largest \|B1\| = 1e\+300\)"),
+        ({"B2": 5e299}, r"B2 R2\^-1 B2' is not finite"),
+        ({"G": 4e300}, r"J\* = tr\(P G G'\) is not finite \(largest \|G\| = 4e\+300.*rescale G"),
+        ({"A": 1.5e300}, r"the GARE does not fit in double precision.*largest \|A\| = 1.5e\+300"),
+    ],
+)
 def test_entries_too_large_for_double_precision_name_the_field(changes, match):
     with pytest.raises(NumericalRangeError, match=match):
         discretize(Game(**scalar_kwargs(**changes)))
@@ -241,23 +259,32 @@ def test_weights_without_a_saddle_point_still_say_so(changes):
 
 
 def test_overflow_from_entries_blames_the_entries_not_h():
-    with pytest.raises(NumericalRangeError, match=r"at h = 1000 because the entries of the game are too large"
-                                                  r".*finite only for h up to about 3\.\d"):
+    with pytest.raises(
+        NumericalRangeError,
+        match=r"at h = 1000 because the entries of the game are too large"
+        r".*finite only for h up to about 3\.\d",
+    ):
         discretize(Game(**scalar_kwargs(A=-1.0, G=1e154, h=1e3)))
 
 
 def test_marginal_mode_at_an_enormous_step_is_refused():
     # A = 0: Ā's zero eigenvalue is computed as ±1e-16 and e^(Āh) at h = 1e38 came out as 1e190.
-    with pytest.raises(NumericalRangeError, match=r"h = 1e\+07 is too long for this game to be computed "
-                                                  r"reliably.*h up to about 2\.\d+e\+06"):
+    with pytest.raises(
+        NumericalRangeError,
+        match=r"h = 1e\+07 is too long for this game to be computed "
+        r"reliably.*h up to about 2\.\d+e\+06",
+    ):
         discretize(Game(**scalar_kwargs(A=0.0, h=1e7)))
 
 
 @pytest.mark.parametrize("changes", [{"Q": 4e150}, {"R1": 1e-150}, {"B1": 1e150}])
 def test_stiff_game_is_refused_with_the_step_that_works(changes):
     # P^-1 Λ_i ~ 1e75 beside the mode A = 1.5: at |Ā| h = 1e73 that mode is rounding noise.
-    with pytest.raises(NumericalRangeError, match=r"h = 0.01 is too long for this game to be computed reliably"
-                                                  r".*slow mode of A beside fast estimator gains.*h up to about"):
+    with pytest.raises(
+        NumericalRangeError,
+        match=r"h = 0.01 is too long for this game to be computed reliably"
+        r".*slow mode of A beside fast estimator gains.*h up to about",
+    ):
         discretize(Game(**scalar_kwargs(**changes)))
 
 
@@ -267,6 +294,7 @@ def test_marginal_mode_at_a_long_step_is_exact():
     em = discretize(game)
     A_bar, _, _ = error_drift(game)
     import scipy.linalg as sla
+
     np.testing.assert_allclose(em.Phi, sla.expm(A_bar * 1e4), rtol=1e-10, atol=1e-12)
     assert math.isfinite(em.J_tilde_star)
 
@@ -275,6 +303,7 @@ def test_marginal_mode_at_a_long_step_is_exact():
 def test_well_posedness_report_is_scale_invariant(alpha):
     r = math.sqrt(alpha)
     from model import well_posedness
+
     game = Game(**scalar_kwargs(A=1.5 * alpha, B1=r, B2=0.5 * r, Q=4 * alpha, G=4 * r, h=0.01 / alpha))
     report = well_posedness(game)
     assert report.ok and [c.name for c in report.warnings] == ["thm2_hypothesis"]
@@ -294,6 +323,7 @@ def test_cli_br_without_an_admissible_response_exits_1(capsys):
 
 def test_cli_br_without_an_admissible_response_json(capsys):
     import json
+
     status, out, _ = run_cli(capsys, "br", SCALAR, "--player", "2", "--against", "1", "--json")
     d = json.loads(out)
     assert status == 1 and d["success"] is False and d["status"] == "no_admissible_point" and d["x"] is None
@@ -307,6 +337,7 @@ def test_cli_gradient_outside_the_admissible_set_exits_1(capsys):
 
 def test_cli_gradient_outside_the_admissible_set_json(capsys):
     import json
+
     status, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.97", "--q", "0.5", "--json")
     d = json.loads(out)
     assert status == 1 and d["admissible"] is False and d["rho"] >= 1
@@ -354,15 +385,26 @@ def _edited_example(tmp_path, old, new, name="edited.toml"):
     return path
 
 
-@pytest.mark.parametrize("old, new, fragment", [
-    ("B1 = [[1.0]]", "B1 = [[1.0], [2.0]]", "[system] B1 must be 1x(any) (n x m1, n = rows of A), got 2x1"),
-    ("A = [[1.5]]", "A = [[1.5, 0.0]]", "[system] A must be square (n x n), got 1x2"),
-    ("Q = [[4.0]]", "Q = [[4.0, 1.0], [1.0]]", "[weights] Q must be a real matrix"),
-    ("R1 = [[1.0]]", "R1 = [[1.0, 0.0], [0.0, 1.0]]", "[weights] R1 must be 1x1"),
-    ("h = 0.01", "h = -0.01", "[discretization] h must be > 0, got -0.01"),
-    ('# method = "exact"', 'method = "rk4"', "[discretization] method must be one of ['exact', 'euler'], got 'rk4'"),
-    ("lambda11 = 25.0", "lambda11 = 0.0", "[communication] lambda11 must be > 0"),
-])
+@pytest.mark.parametrize(
+    "old, new, fragment",
+    [
+        (
+            "B1 = [[1.0]]",
+            "B1 = [[1.0], [2.0]]",
+            "[system] B1 must be 1x(any) (n x m1, n = rows of A), got 2x1",
+        ),
+        ("A = [[1.5]]", "A = [[1.5, 0.0]]", "[system] A must be square (n x n), got 1x2"),
+        ("Q = [[4.0]]", "Q = [[4.0, 1.0], [1.0]]", "[weights] Q must be a real matrix"),
+        ("R1 = [[1.0]]", "R1 = [[1.0, 0.0], [0.0, 1.0]]", "[weights] R1 must be 1x1"),
+        ("h = 0.01", "h = -0.01", "[discretization] h must be > 0, got -0.01"),
+        (
+            '# method = "exact"',
+            'method = "rk4"',
+            "[discretization] method must be one of ['exact', 'euler'], got 'rk4'",
+        ),
+        ("lambda11 = 25.0", "lambda11 = 0.0", "[communication] lambda11 must be > 0"),
+    ],
+)
 def test_field_error_in_a_game_file_names_the_file_and_table(tmp_path, capsys, old, new, fragment):
     path = _edited_example(tmp_path, old, new)
     with pytest.raises(GameError) as info:
@@ -394,8 +436,11 @@ def test_cost_per_time_with_tiny_h_is_exact(base_costs):
 
 
 def test_cost_per_time_whose_costs_overflow_names_h_and_cost_per():
-    with pytest.raises(NumericalRangeError, match=r"cost_per = 'time' with h = \S+: .*lambda/h.*"
-                                                  r"use h >= 1\.39e-307 or cost_per = 'step'"):
+    with pytest.raises(
+        NumericalRangeError,
+        match=r"cost_per = 'time' with h = \S+: .*lambda/h.*"
+        r"use h >= 1\.39e-307 or cost_per = 'step'",
+    ):
         cost_model(Game(**scalar_kwargs(h=1e-307, cost_per="time")))
 
 
@@ -425,6 +470,7 @@ def test_subnormal_step_is_refused(h):
 
 def _edge_p(q=0.5):
     from scipy.optimize import brentq
+
     cm = cost_model(load_game(SCALAR))
     return brentq(lambda p: cm.rho(p, q) - 1.0, 0.5, 0.99, xtol=1e-17, rtol=8.9e-16)
 
@@ -433,11 +479,14 @@ def test_cli_eval_near_the_edge_says_how_many_digits_are_left(capsys):
     p = _edge_p() - 1e-11
     status, out, _ = run_cli(capsys, "eval", SCALAR, "--p", repr(p), "--q", "0.5")
     assert status == 0 and "J1 =" in out
-    assert re.search(r"note: near the edge of the admissible set \(1 - rho = 1\.\de-11\).*about 4 correct", out)
+    assert re.search(
+        r"note: near the edge of the admissible set \(1 - rho = 1\.\de-11\).*about 4 correct", out
+    )
 
 
 def test_cli_eval_at_rounding_distance_from_the_edge_is_no_answer(capsys):
     import json
+
     # The largest double p with rho(p, 0.5) < 1: 1 - rho is of the order of eps.
     cm = cost_model(load_game(SCALAR))
     p = _edge_p()
@@ -446,7 +495,9 @@ def test_cli_eval_at_rounding_distance_from_the_edge_is_no_answer(capsys):
     assert 1.0 - cm.rho(p, 0.5) < 1e-15
     status, out, _ = run_cli(capsys, "eval", SCALAR, "--p", repr(float(p)), "--q", "0.5", "--json")
     d = json.loads(out)
-    assert status == 1 and d["admissible"] is True and d["J1"] is None and "rounding noise" in d["accuracy_note"]
+    assert (
+        status == 1 and d["admissible"] is True and d["J1"] is None and "rounding noise" in d["accuracy_note"]
+    )
 
 
 # --------------------------------------------------------------------------
@@ -457,6 +508,7 @@ def test_cli_eval_at_rounding_distance_from_the_edge_is_no_answer(capsys):
 
 def test_solve_at_h_10_does_not_claim_an_empty_admissible_set():
     from nash import solve
+
     res = solve(Game(**scalar_kwargs(h=10.0)))
     assert res is not None  # an equilibrium, or success = False with the reason
 
@@ -468,15 +520,17 @@ def test_cli_solve_at_h_10_is_not_an_input_error(tmp_path, capsys):
 
 def test_admissible_interval_narrower_than_the_tolerance_is_found():
     from model import admissible_intervals
+
     em = discretize(Game(**scalar_kwargs(h=10.0)))
     cm = cost_model(Game(**scalar_kwargs(h=10.0)))
     assert cm.rho(2e-14, 0.0) < 1.0  # admissible, by the package's own rho
-    (lo, hi), = admissible_intervals(em, 1, 0.0)
+    ((lo, hi),) = admissible_intervals(em, 1, 0.0)
     assert lo == 0.0 and hi >= 2e-14
 
 
 def test_best_response_at_h_10_against_zero_is_zero():
     from nash import best_response
+
     game = Game(**scalar_kwargs(h=10.0))
     cm = cost_model(game)
     assert cm.evaluate(0.0, 0.0).J1 < cm.evaluate(1e-15, 0.0).J1 < cm.evaluate(1e-14, 0.0).J1
@@ -486,6 +540,7 @@ def test_best_response_at_h_10_against_zero_is_zero():
 
 def test_best_response_with_cost_per_time_and_tiny_h_is_found():
     from nash import best_response
+
     game = Game(**scalar_kwargs(h=1e-6, cost_per="time"))
     br = best_response(game, 1, 0.5)
     assert br.success
@@ -494,6 +549,7 @@ def test_best_response_with_cost_per_time_and_tiny_h_is_found():
 
 def test_best_response_at_h_200_against_zero_is_zero():
     from nash import best_response
+
     game = Game(**scalar_kwargs(h=200.0))
     cm = cost_model(game)
     assert cm.evaluate(0.0, 0.0).J1 <= cm.evaluate(1e-270, 0.0).J1
@@ -503,6 +559,7 @@ def test_best_response_at_h_200_against_zero_is_zero():
 
 def test_best_response_at_h_234_finds_the_only_admissible_point():
     from nash import best_response
+
     game = Game(**scalar_kwargs(h=234.0))
     assert cost_model(game).evaluate(0.0, 0.0).admissible
     br = best_response(game, 1, 0.0)
@@ -517,17 +574,34 @@ def test_cli_solve_at_h_200_keeps_stderr_clean(tmp_path, capfd):
 
 def test_solve_at_h_234_emits_no_runtime_warning():
     from nash import solve
+
     game = Game(**scalar_kwargs(h=234.0))
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         solve(game)
 
 
-@pytest.mark.parametrize("changes, error, match", [
-    ({"Q": 1.5e308}, NumericalRangeError, r"the GARE does not fit in double precision.*\|Q\| = 1\.5e\+308"),
-    ({"A": [[1.5, 0.0], [0.0, 1.5]], "B1": [[1.0], [1.0]], "B2": [[0.5], [0.5]], "G": [[4.0, 0.0], [0.0, 4.0]],
-      "Q": [[1e308, 1e308], [-1e308, 1e308]]}, GameError, r"Q must be symmetric, got max \|Q - Q'\| = 2 \* 1e\+308"),
-])
+@pytest.mark.parametrize(
+    "changes, error, match",
+    [
+        (
+            {"Q": 1.5e308},
+            NumericalRangeError,
+            r"the GARE does not fit in double precision.*\|Q\| = 1\.5e\+308",
+        ),
+        (
+            {
+                "A": [[1.5, 0.0], [0.0, 1.5]],
+                "B1": [[1.0], [1.0]],
+                "B2": [[0.5], [0.5]],
+                "G": [[4.0, 0.0], [0.0, 4.0]],
+                "Q": [[1e308, 1e308], [-1e308, 1e308]],
+            },
+            GameError,
+            r"Q must be symmetric, got max \|Q - Q'\| = 2 \* 1e\+308",
+        ),
+    ],
+)
 def test_entries_near_the_largest_double_raise_without_runtime_warnings(changes, error, match):
     # Q + Q' overflowed into inf and eigvalsh raised LinAlgError (a traceback, exit 3).
     with warnings.catch_warnings():

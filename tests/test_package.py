@@ -27,8 +27,20 @@ from model.lazy import attach
 from tests.helpers import ROOT, SCALAR
 
 #: Every lazy package of the project.
-LAZY_PACKAGES = ("model", "model.sigma", "nash", "nash.analysis", "nash.analysis.results", "nash.best_response",
-                 "nash.cli", "nash.compare", "nash.equilibrium", "nash.gradient", "nash.plot", "nash.sweeps")
+LAZY_PACKAGES = (
+    "model",
+    "model.sigma",
+    "nash",
+    "nash.analysis",
+    "nash.analysis.results",
+    "nash.best_response",
+    "nash.cli",
+    "nash.compare",
+    "nash.equilibrium",
+    "nash.gradient",
+    "nash.plot",
+    "nash.sweeps",
+)
 #: Libraries that ``--help``, a refused argument and ``import`` must not load.
 HEAVY = ("casadi", "numpy", "scipy", "control", "matplotlib", "tqdm", "dask", "nashpy")
 
@@ -37,17 +49,26 @@ def _type_checking_names(package: str) -> set[str]:
     """The names the package's ``if TYPE_CHECKING:`` block imports (what type checkers see)."""
     path = Path(importlib.import_module(package).__file__)
     tree = ast.parse(path.read_text())
-    block = next(node for node in tree.body if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING")
-    return {alias.asname or alias.name for node in ast.walk(block) if isinstance(node, ast.ImportFrom)
-            for alias in node.names}
+    block = next(
+        node for node in tree.body if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING"
+    )
+    return {
+        alias.asname or alias.name
+        for node in ast.walk(block)
+        if isinstance(node, ast.ImportFrom)
+        for alias in node.names
+    }
 
 
 def _loaded_in_a_fresh_interpreter(code: str) -> list[str]:
     """The heavy top-level modules present in ``sys.modules`` after ``code`` runs in a new interpreter."""
-    probe = (f"import sys, json\n{code}\n"
-             f"print(json.dumps(sorted({{m.split('.')[0] for m in sys.modules}} & set({list(HEAVY)!r}))))")
-    out = subprocess.run([sys.executable, "-c", probe], check=False, capture_output=True, text=True, cwd=ROOT,
-                         timeout=120)
+    probe = (
+        f"import sys, json\n{code}\n"
+        f"print(json.dumps(sorted({{m.split('.')[0] for m in sys.modules}} & set({list(HEAVY)!r}))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], check=False, capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -58,7 +79,7 @@ def test_a_lazy_package_declares_each_name_once_in_all_three_places(package):
     provided = set(mod.__dict__["_lazy_names"])
     assert _type_checking_names(package) == provided
     assert set(mod.__all__) <= provided
-    assert list(mod.__all__) == sorted(set(mod.__all__), key=mod.__all__.index)      # no name twice
+    assert list(mod.__all__) == sorted(set(mod.__all__), key=mod.__all__.index)  # no name twice
     assert set(mod.__all__) <= set(dir(mod))
 
 
@@ -77,13 +98,16 @@ def test_an_unknown_name_is_an_attribute_error_naming_the_package():
 def test_a_submodule_never_hides_the_function_spelt_like_it():
     # model.simulate (module and function) and nash.analysis.design (module and function): importing the
     # module first, as any ``from model.simulate import ...`` does, must leave the package's name the function.
-    code = ("import model.simulate, nash.analysis.design\n"
-            "import model, nash.analysis\n"
-            "assert callable(model.simulate) and model.simulate.__module__ == 'model.simulate'\n"
-            "assert callable(nash.analysis.design) and nash.analysis.design.__module__ == 'nash.analysis.design'\n"
-            "from model import simulate; assert simulate is model.simulate\n")
-    out = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, cwd=ROOT,
-                         timeout=120)
+    code = (
+        "import model.simulate, nash.analysis.design\n"
+        "import model, nash.analysis\n"
+        "assert callable(model.simulate) and model.simulate.__module__ == 'model.simulate'\n"
+        "assert callable(nash.analysis.design) and nash.analysis.design.__module__ == 'nash.analysis.design'\n"
+        "from model import simulate; assert simulate is model.simulate\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=False, capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
     assert out.returncode == 0, out.stderr
 
 
@@ -97,8 +121,16 @@ def test_a_subpackage_is_an_attribute_of_its_package_on_first_use():
     assert nash.plot.__name__ == "nash.plot" and model.sigma.__name__ == "model.sigma"
 
 
-@pytest.mark.parametrize("code", ["import model", "import nash", "import ccgame", "import model.names, nash.names",
-                                  "import nash.cli.main"])
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import model",
+        "import nash",
+        "import ccgame",
+        "import model.names, nash.names",
+        "import nash.cli.main",
+    ],
+)
 def test_importing_a_package_loads_no_heavy_library(code):
     assert _loaded_in_a_fresh_interpreter(code) == []
 
@@ -113,8 +145,11 @@ def test_the_public_names_of_model_and_nash_are_distinct_and_all_in_ccgame():
 def test_what_the_readme_python_api_imports_is_public():
     readme = (ROOT / "README.md").read_text()
     blocks = [b.split("```", 1)[0] for b in readme.split("```python")[1:]]
-    imports = [m for block in blocks
-               for m in re.findall(r"^from (model|nash) import (.+?)(?:\s*#.*)?$", block, flags=re.MULTILINE)]
+    imports = [
+        m
+        for block in blocks
+        for m in re.findall(r"^from (model|nash) import (.+?)(?:\s*#.*)?$", block, flags=re.MULTILINE)
+    ]
     assert imports
     for package, names in imports:
         public = importlib.import_module(package).__all__
@@ -142,16 +177,28 @@ def test_the_light_name_lists_are_those_the_methods_use():
 
 
 def test_the_version_is_one_number_everywhere():
-    out = subprocess.run([sys.executable, "-m", "ccgame", "--version"], check=False, capture_output=True,
-                         text=True, cwd=ROOT, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "ccgame", "--version"],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
     assert out.returncode == 0
     installed = importlib.metadata.version("ccgame")
     assert out.stdout.strip() == f"ccgame {ccgame.__version__}" == f"ccgame {installed}"
 
 
 def test_python_m_ccgame_runs_the_command_line():
-    out = subprocess.run([sys.executable, "-m", "ccgame", "check", SCALAR], check=False, capture_output=True,
-                         text=True, cwd=ROOT, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "ccgame", "check", SCALAR],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
     assert out.returncode == 0 and out.stderr == ""
     assert out.stdout.startswith(f"game: {SCALAR}") and "P (GARE solution):" in out.stdout
 
@@ -159,4 +206,6 @@ def test_python_m_ccgame_runs_the_command_line():
 def test_reading_a_game_loads_numpy_alone_and_python_control_waits_for_the_riccati_step():
     read = "from model import load_game\ngame = load_game('examples/scalar.toml')"
     assert _loaded_in_a_fresh_interpreter(read) == ["numpy"]
-    assert "control" in _loaded_in_a_fresh_interpreter(f"{read}\nfrom model import saddle_point\nsaddle_point(game)")
+    assert "control" in _loaded_in_a_fresh_interpreter(
+        f"{read}\nfrom model import saddle_point\nsaddle_point(game)"
+    )

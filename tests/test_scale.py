@@ -24,15 +24,20 @@ def test_formation_30_file_is_what_its_script_generates():
 
 def test_cli_certifies_the_n30_formation_game_and_names_the_backend(capsys):
     # A 5x5 screening grid (default 11x11): one start suffices here, and the certificate is the same.
-    code, out, err = run_cli(capsys, "solve", str(EXAMPLES / "formation_30.toml"), "--screen", "5", "--starts", "1")
+    code, out, err = run_cli(
+        capsys, "solve", str(EXAMPLES / "formation_30.toml"), "--screen", "5", "--starts", "1"
+    )
     assert code == 0, err
     assert "Sigma backend: structured (auto for n = 30)" in out
     assert "1 distinct equilibrium (certified)" in out and "CERTIFIED" in out
 
 
-@pytest.mark.parametrize("method, options", [("mcp-newton", {}), ("iterative", {}), ("exhaustive", {"grid": 11})])
-def test_every_exact_method_finds_the_reference_equilibrium_with_the_structured_backend(scalar_game, method,
-                                                                                         options):
+@pytest.mark.parametrize(
+    "method, options", [("mcp-newton", {}), ("iterative", {}), ("exhaustive", {"grid": 11})]
+)
+def test_every_exact_method_finds_the_reference_equilibrium_with_the_structured_backend(
+    scalar_game, method, options
+):
     res = solve(scalar_game, method, "structured", options=options)
     assert res.sigma == "structured" and res.sigma_choice == "requested"
     (e,) = res.equilibria

@@ -42,8 +42,13 @@ OPTIONAL_MODULES = frozenset({"ccgame"})
 #: The kinds of public name, in the order of a module's page; those in PAGE_KINDS get a page each.
 KINDS = ("classes", "functions", "exceptions", "constants", "modules")
 PAGE_KINDS = ("classes", "functions", "exceptions")
-KIND_TITLES = {"classes": "Classes", "functions": "Functions", "exceptions": "Exceptions",
-               "constants": "Constants", "modules": "Submodules"}
+KIND_TITLES = {
+    "classes": "Classes",
+    "functions": "Functions",
+    "exceptions": "Exceptions",
+    "constants": "Constants",
+    "modules": "Submodules",
+}
 VALUE_WIDTH = 70
 
 DOCS = Path(__file__).resolve().parents[1]
@@ -98,7 +103,9 @@ def public_names(module: ModuleType) -> dict[str, list[str]]:
         try:
             obj = getattr(module, name)
         except AttributeError as exc:
-            raise AttributeError(f"{module.__name__}.__all__ lists {name!r}, which it does not export") from exc
+            raise AttributeError(
+                f"{module.__name__}.__all__ lists {name!r}, which it does not export"
+            ) from exc
         out[classify(obj)].append(name)
     return {k: sorted(v, key=str.lower) for k, v in out.items()}
 
@@ -207,8 +214,13 @@ def module_page(modname: str, entries: dict[str, list[tuple[str, str | None]]], 
 
 def own_pages(entries: dict[str, dict[str, list[tuple[str, str | None]]]]) -> set[str]:
     """The full names documented on a page of their own."""
-    return {f"{modname}.{name}" for modname, kinds in entries.items() for kind in PAGE_KINDS
-            for name, home in kinds.get(kind, []) if home is None}
+    return {
+        f"{modname}.{name}"
+        for modname, kinds in entries.items()
+        for kind in PAGE_KINDS
+        for name, home in kinds.get(kind, [])
+        if home is None
+    }
 
 
 def reference_pages() -> dict[str, str]:
@@ -241,7 +253,9 @@ def _write_if_changed(path: Path, text: str) -> None:
 
 def index_page(modnames: list[str]) -> str:
     """The reference's index: the introduction and a table of contents of the module pages."""
-    return "\n".join([INDEX_INTRO, ".. toctree::", "   :maxdepth: 1", ""] + [f"   {m}" for m in modnames] + [""])
+    return "\n".join(
+        [INDEX_INTRO, ".. toctree::", "   :maxdepth: 1", ""] + [f"   {m}" for m in modnames] + [""]
+    )
 
 
 def write_reference(app=None, config=None) -> None:
@@ -263,5 +277,5 @@ def write_reference(app=None, config=None) -> None:
 
 
 def setup(app):
-    app.connect("config-inited", write_reference)   # before the sources are listed
+    app.connect("config-inited", write_reference)  # before the sources are listed
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -110,8 +110,9 @@ class CliReference(SphinxDirective):
         sec += nodes.title(text=title)
         self.state.document.note_implicit_target(sec, sec)
         if help_line:
-            sec += nodes.paragraph(text=help_line[0].upper() + help_line[1:] + ("" if help_line.endswith(".")
-                                                                               else "."))
+            sec += nodes.paragraph(
+                text=help_line[0].upper() + help_line[1:] + ("" if help_line.endswith(".") else ".")
+            )
         sec += literal_block(usage(parser), "text")
         if parser.description:
             for para in parser.description.split("\n\n"):
@@ -135,8 +136,12 @@ class CliReference(SphinxDirective):
         rows = argument_rows(parser)
         if rows:
             out.append(table_node(["argument", "help", "default"], rows, None, (0, 2), ["ccgame-cli"]))
-        out.extend(self.section(f"{parser.prog} {name}", sub_help, sub) for name, sub_help, sub in subcommands(parser))
+        out.extend(
+            self.section(f"{parser.prog} {name}", sub_help, sub)
+            for name, sub_help, sub in subcommands(parser)
+        )
         return out
+
 
 def setup(app):
     app.add_directive("ccgame-cli", CliReference)

@@ -51,12 +51,31 @@ def page(script: Path) -> tuple[str, list[str]]:
     except RecordError as exc:
         problems.append(str(exc))
     if record is not None:
-        lines += ["Run from the repository's root:", "", ".. code-block:: console", "",
-                  f"   $ {record['command']}", ""]
-    lines += ["Source", "------", "", f".. literalinclude:: ../../../examples/{script.name}",
-              "   :language: python", ""]
+        lines += [
+            "Run from the repository's root:",
+            "",
+            ".. code-block:: console",
+            "",
+            f"   $ {record['command']}",
+            "",
+        ]
+    lines += [
+        "Source",
+        "------",
+        "",
+        f".. literalinclude:: ../../../examples/{script.name}",
+        "   :language: python",
+        "",
+    ]
     if out_txt.exists():
-        lines += ["Output", "------", "", f".. literalinclude:: ../outputs/{out_txt.name}", "   :language: text", ""]
+        lines += [
+            "Output",
+            "------",
+            "",
+            f".. literalinclude:: ../outputs/{out_txt.name}",
+            "   :language: text",
+            "",
+        ]
         if record is not None:
             lines += [".. rst-class:: ccgame-stamp", "", stamp_line(record["stamp"]).capitalize() + ".", ""]
     else:
@@ -80,8 +99,10 @@ def write_gallery(app=None, config=None) -> None:
         if not target.exists() or target.read_text(encoding="utf-8") != text:
             target.write_text(text, encoding="utf-8")
         for problem in problems:
-            logger.warning(f"gallery: examples/{script.name}: {problem}; run python docs/generate_gallery.py "
-                           f"--only {script.stem}")
+            logger.warning(
+                f"gallery: examples/{script.name}: {problem}; run python docs/generate_gallery.py "
+                f"--only {script.stem}"
+            )
     for stale in GENERATED.glob("*.rst"):
         if stale.name not in wanted:
             stale.unlink()

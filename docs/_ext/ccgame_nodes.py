@@ -42,8 +42,10 @@ def load_record(path: Path) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise RecordError(f"data file {path} is not JSON: {exc}") from exc
     if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
-        raise RecordError(f"data file {path} must be a {RECORD_FORMAT} record, got format "
-                          f"{record.get('format') if isinstance(record, dict) else type(record).__name__!r}")
+        raise RecordError(
+            f"data file {path} must be a {RECORD_FORMAT} record, got format "
+            f"{record.get('format') if isinstance(record, dict) else type(record).__name__!r}"
+        )
     for key in ("stamp", "command", "tables"):
         if key not in record:
             raise RecordError(f"data file {path} has no {key!r}")
@@ -61,8 +63,13 @@ def cell_text(value: Any) -> str:
     return str(value)
 
 
-def table_node(columns: Sequence[str], rows: Sequence[Sequence[Any]], title: str | None = None,
-               literal_columns: Sequence[int] = (), classes: Sequence[str] = ()) -> nodes.table:
+def table_node(
+    columns: Sequence[str],
+    rows: Sequence[Sequence[Any]],
+    title: str | None = None,
+    literal_columns: Sequence[int] = (),
+    classes: Sequence[str] = (),
+) -> nodes.table:
     """A docutils table of plain-text cells (no markup is interpreted in them).
 
     Parameters
@@ -96,7 +103,11 @@ def table_node(columns: Sequence[str], rows: Sequence[Sequence[Any]], title: str
             entry = nodes.entry()
             text = cell_text(value)
             para = nodes.paragraph()
-            para += nodes.literal(text=text) if (k in literal_columns and not header and text) else nodes.Text(text)
+            para += (
+                nodes.literal(text=text)
+                if (k in literal_columns and not header and text)
+                else nodes.Text(text)
+            )
             entry += para
             row += entry
         return row

@@ -45,7 +45,11 @@ class DataTable(SphinxDirective):
     """``.. ccgame-table:: FILE`` — one table of a data record, with its stamp."""
 
     required_arguments = 1
-    option_spec: ClassVar[dict] = {"table": directives.unchanged, "literal": _int_list, "caption": directives.unchanged}
+    option_spec: ClassVar[dict] = {
+        "table": directives.unchanged,
+        "literal": _int_list,
+        "caption": directives.unchanged,
+    }
 
     def run(self) -> list[nodes.Node]:
         rel, path = self.env.relfn2path(self.arguments[0], self.env.docname)
@@ -86,8 +90,10 @@ class Transcript(SphinxDirective):
             raise self.error(str(exc)) from exc
         runs = record.get("results") or {}
         if name not in runs:
-            raise self.error(f"transcript {name!r} is not in {TRANSCRIPTS / TRANSCRIPT_INDEX}: "
-                             "add it to docs/generate_transcripts.py and run it")
+            raise self.error(
+                f"transcript {name!r} is not in {TRANSCRIPTS / TRANSCRIPT_INDEX}: "
+                "add it to docs/generate_transcripts.py and run it"
+            )
         try:
             text = Path(txt).read_text(encoding="utf-8").rstrip("\n")
         except FileNotFoundError as exc:

@@ -39,15 +39,27 @@ __all__ = [
     "size_refusal",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".base": ["SigmaBackend", "SizeEstimate"],
-    ".exact": ["ExactSigma", "SymbolicExactSigma"],
-    "model.names": ["AUTO", "DEFAULT_TRUNCATION", "MAX_TRUNCATION", "SIGMA_CHOICES", "SIGMA_NAMES"],
-    ".registry": ["AUTO_EXACT_MAX_N", "AUTO_SYMBOLIC_MAX_N", "SIGMA_BACKENDS", "check_size", "choose_sigma",
-                  "make_sigma_backend", "resolve_sigma", "resolve_truncation", "size_refusal"],
-    ".structured": ["StructuredSigma"],
-    ".truncated": ["TruncatedSigma"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".base": ["SigmaBackend", "SizeEstimate"],
+        ".exact": ["ExactSigma", "SymbolicExactSigma"],
+        "model.names": ["AUTO", "DEFAULT_TRUNCATION", "MAX_TRUNCATION", "SIGMA_CHOICES", "SIGMA_NAMES"],
+        ".registry": [
+            "AUTO_EXACT_MAX_N",
+            "AUTO_SYMBOLIC_MAX_N",
+            "SIGMA_BACKENDS",
+            "check_size",
+            "choose_sigma",
+            "make_sigma_backend",
+            "resolve_sigma",
+            "resolve_truncation",
+            "size_refusal",
+        ],
+        ".structured": ["StructuredSigma"],
+        ".truncated": ["TruncatedSigma"],
+    },
+)
 
 if TYPE_CHECKING:
     from model.names import AUTO, DEFAULT_TRUNCATION, MAX_TRUNCATION, SIGMA_CHOICES, SIGMA_NAMES

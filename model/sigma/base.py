@@ -62,8 +62,7 @@ class SizeEstimate:
         if self.memory > MAX_MEMORY:
             return f"about {self.memory / 2**30:.3g} GiB of memory (limit {MAX_MEMORY / 2**30:.3g} GiB)"
         if self.flops > MAX_FLOPS:
-            return (f"about {self.flops:.2g} floating-point operations per evaluation "
-                    f"(limit {MAX_FLOPS:.2g})")
+            return f"about {self.flops:.2g} floating-point operations per evaluation (limit {MAX_FLOPS:.2g})"
         if self.instructions > MAX_INSTRUCTIONS:
             return f"a graph of about {self.instructions:.2g} instructions (limit {MAX_INSTRUCTIONS:.2g})"
         return None

@@ -79,8 +79,9 @@ class ExactSigma(SigmaBackend):
             No scalar graph (its one node is numeric).
         """
         k = n * (2 * n + 1)
-        return SizeEstimate(memory=LU_SOLVES * 8.0 * k * k, flops=LU_SOLVES * (2 / 3) * float(k) ** 3,
-                            instructions=0.0)
+        return SizeEstimate(
+            memory=LU_SOLVES * 8.0 * k * k, flops=LU_SOLVES * (2 / 3) * float(k) ** 3, instructions=0.0
+        )
 
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
         """:meth:`SigmaBackend.build`: one LAPACK LU solve node on the vech system.
@@ -141,8 +142,9 @@ class SymbolicExactSigma(ExactSigma):
         """
         k = n * (2 * n + 1)
         instructions = SYMBOLIC_INSTRUCTIONS_PER_K3 * float(k) ** 3
-        return SizeEstimate(memory=SYMBOLIC_BYTES_PER_K3 * float(k) ** 3, flops=instructions,
-                            instructions=instructions)
+        return SizeEstimate(
+            memory=SYMBOLIC_BYTES_PER_K3 * float(k) ** 3, flops=instructions, instructions=instructions
+        )
 
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
         """:meth:`SigmaBackend.build`: the symbolic solve and one step of refinement.

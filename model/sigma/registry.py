@@ -32,8 +32,9 @@ SIGMA_BACKENDS: dict[str, type[SigmaBackend]] = {
     cls.name: cls for cls in (ExactSigma, SymbolicExactSigma, StructuredSigma, TruncatedSigma)
 }
 if tuple(SIGMA_BACKENDS) != SIGMA_NAMES:
-    raise ImportError(f"model.names.SIGMA_NAMES {SIGMA_NAMES} does not list the registered backends "
-                      f"{tuple(SIGMA_BACKENDS)}")
+    raise ImportError(
+        f"model.names.SIGMA_NAMES {SIGMA_NAMES} does not list the registered backends {tuple(SIGMA_BACKENDS)}"
+    )
 #: Largest n for which ``"auto"`` takes the exact backend.  Both give the same equilibria; up to
 #: here the LU node's O(n⁶) factorisation costs less than the structured solver's fixed cost per
 #: solve (its GMRES loop runs in Python), above it the structured solver's O(n³) per iteration wins.
@@ -70,9 +71,11 @@ def choose_sigma(n: int) -> str:
     for name in order:
         if SIGMA_BACKENDS[name]().estimate(n).excess() is None:
             return name
-    raise ProblemSizeError(f"n = {n} is too large for every Sigma backend (sigma='auto'): no backend serves it; "
-                           f"structured, the one that reaches furthest, would need "
-                           f"{StructuredSigma().estimate(n).excess()}")
+    raise ProblemSizeError(
+        f"n = {n} is too large for every Sigma backend (sigma='auto'): no backend serves it; "
+        f"structured, the one that reaches furthest, would need "
+        f"{StructuredSigma().estimate(n).excess()}"
+    )
 
 
 def resolve_sigma(sigma: Any, n: int, truncation: Any = None) -> str:
@@ -108,8 +111,10 @@ def resolve_sigma(sigma: Any, n: int, truncation: Any = None) -> str:
     """
     if sigma is None or (isinstance(sigma, str) and sigma == AUTO):
         if truncation is not None:
-            raise OptionError(f"truncation applies only to sigma='truncated', got truncation={truncation!r} "
-                              f"with sigma={sigma!r}")
+            raise OptionError(
+                f"truncation applies only to sigma='truncated', got truncation={truncation!r} "
+                f"with sigma={sigma!r}"
+            )
         return choose_sigma(n)
     make_sigma_backend(sigma, truncation)
     return sigma
@@ -134,10 +139,16 @@ def check_size(backend: SigmaBackend, n: int) -> None:
     excess = backend.estimate(n).excess()
     if excess is None:
         return
-    serving = [name for name, cls in SIGMA_BACKENDS.items() if name not in (backend.name, "exact-symbolic")
-               and (cls(DEFAULT_TRUNCATION) if name == "truncated" else cls()).estimate(n).excess() is None]
-    hint = (f"sigma={serving[0]!r} would serve it" if serving else "no backend serves it")
-    raise ProblemSizeError(f"n = {n} is too large for sigma={backend.label()!r}: it would need {excess}; {hint}")
+    serving = [
+        name
+        for name, cls in SIGMA_BACKENDS.items()
+        if name not in (backend.name, "exact-symbolic")
+        and (cls(DEFAULT_TRUNCATION) if name == "truncated" else cls()).estimate(n).excess() is None
+    ]
+    hint = f"sigma={serving[0]!r} would serve it" if serving else "no backend serves it"
+    raise ProblemSizeError(
+        f"n = {n} is too large for sigma={backend.label()!r}: it would need {excess}; {hint}"
+    )
 
 
 def size_refusal(sigma: str, n: int, truncation: Any = None) -> str | None:
@@ -192,7 +203,9 @@ def make_sigma_backend(name: Any, truncation: Any = None) -> SigmaBackend:
         Unknown name (the message lists the valid ones) or invalid truncation.
     """
     if isinstance(name, str) and name == AUTO:
-        raise OptionError("sigma='auto' is chosen by the game's size: resolve it with resolve_sigma(sigma, n)")
+        raise OptionError(
+            "sigma='auto' is chosen by the game's size: resolve it with resolve_sigma(sigma, n)"
+        )
     if not isinstance(name, str) or name not in SIGMA_BACKENDS:
         raise OptionError(f"sigma must be one of {list(SIGMA_CHOICES)}, got {name!r}")
     cls = SIGMA_BACKENDS[name]

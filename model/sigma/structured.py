@@ -208,7 +208,9 @@ class SigmaDerivatives(ca.Callback):
         """
         return True
 
-    def get_jacobian(self, name: str, inames: list[str], onames: list[str], opts: dict[str, Any]) -> ca.Function:
+    def get_jacobian(
+        self, name: str, inames: list[str], onames: list[str], opts: dict[str, Any]
+    ) -> ca.Function:
         """CasADi's request for the Jacobian: the Callback of the next order, outputs rearranged.
 
         Parameters
@@ -299,9 +301,11 @@ class StructuredSigma(SigmaBackend):
             solves of :data:`ESTIMATE_ITERATIONS` iterations.
         """
         N = 2.0 * n
-        return SizeEstimate(memory=8.0 * N * N * (3 * (GMRES_MAXITER + 1) + ESTIMATE_MATRICES),
-                            flops=ESTIMATE_SOLVES * ESTIMATE_ITERATIONS * ESTIMATE_FLOPS_PER_ITERATION_N3 * N**3,
-                            instructions=0.0)
+        return SizeEstimate(
+            memory=8.0 * N * N * (3 * (GMRES_MAXITER + 1) + ESTIMATE_MATRICES),
+            flops=ESTIMATE_SOLVES * ESTIMATE_ITERATIONS * ESTIMATE_FLOPS_PER_ITERATION_N3 * N**3,
+            instructions=0.0,
+        )
 
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
         """:meth:`SigmaBackend.build`: the Callback node of :func:`sigma_function`.

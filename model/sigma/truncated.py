@@ -56,8 +56,9 @@ class TruncatedSigma(SigmaBackend):
         """
         k = n * (2 * n + 1)
         instructions = INSTRUCTIONS_PER_TERM_K2 * self.truncation * k * k
-        return SizeEstimate(memory=BYTES_PER_TERM_K2 * self.truncation * k * k, flops=instructions,
-                            instructions=instructions)
+        return SizeEstimate(
+            memory=BYTES_PER_TERM_K2 * self.truncation * k * k, flops=instructions, instructions=instructions
+        )
 
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
         """:meth:`SigmaBackend.build`: the series unrolled term by term.

@@ -61,16 +61,39 @@ __all__ = [
     "reachable_rates",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".design": ["RATE_TOL", "design", "reachable_rates"],
-    ".design_cost": ["COST_TERMS", "design_for_cost"],
-    ".efficiency": ["certified_equilibrium", "efficiency", "efficiency_sweep"],
-    ".grid": ["MAX_GRID", "CostGrid", "cost_grid"],
-    ".landscape": ["CostLandscape", "cost_landscape"],
-    ".no_equilibrium": ["MAX_MIXED_GRID", "grid_mixed_equilibrium", "no_equilibrium", "objective_unbounded"],
-    ".price_map": ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "DesignError"],
-    ".results": ["AnalysisError", "BestResponseCurve", "BestResponseEvent", "CostDesignResult", "DesignResult", "EfficiencyResult", "EfficiencySweep", "EpsilonEquilibrium", "FrontierPoint", "MixedEquilibrium", "NoEquilibriumError", "NoEquilibriumResult", "ReachableRates", "TradePoint"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".design": ["RATE_TOL", "design", "reachable_rates"],
+        ".design_cost": ["COST_TERMS", "design_for_cost"],
+        ".efficiency": ["certified_equilibrium", "efficiency", "efficiency_sweep"],
+        ".grid": ["MAX_GRID", "CostGrid", "cost_grid"],
+        ".landscape": ["CostLandscape", "cost_landscape"],
+        ".no_equilibrium": [
+            "MAX_MIXED_GRID",
+            "grid_mixed_equilibrium",
+            "no_equilibrium",
+            "objective_unbounded",
+        ],
+        ".price_map": ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "DesignError"],
+        ".results": [
+            "AnalysisError",
+            "BestResponseCurve",
+            "BestResponseEvent",
+            "CostDesignResult",
+            "DesignResult",
+            "EfficiencyResult",
+            "EfficiencySweep",
+            "EpsilonEquilibrium",
+            "FrontierPoint",
+            "MixedEquilibrium",
+            "NoEquilibriumError",
+            "NoEquilibriumResult",
+            "ReachableRates",
+            "TradePoint",
+        ],
+    },
+)
 
 if TYPE_CHECKING:
     from .design import RATE_TOL, design, reachable_rates

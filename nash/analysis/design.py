@@ -53,7 +53,14 @@ from .price_map import (
 )
 from .results import DesignResult, ReachableRates
 
-__all__ = ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "RATE_TOL", "DesignError", "design", "reachable_rates"]
+__all__ = [
+    "DEFAULT_PRICE_BOUNDS",
+    "DESIGN_PARAMETERS",
+    "RATE_TOL",
+    "DesignError",
+    "design",
+    "reachable_rates",
+]
 
 #: A target is reached when every rate is within this of it.
 RATE_TOL = 1e-6
@@ -64,11 +71,15 @@ def _check_target(target: Any) -> tuple[float, float]:
         r1, r2 = target
         r1, r2 = float(r1), float(r2)
     except (TypeError, ValueError):
-        raise DesignError(f"target must be a pair of transmission rates (1 - p*, 1 - q*), got {target!r}") from None
+        raise DesignError(
+            f"target must be a pair of transmission rates (1 - p*, 1 - q*), got {target!r}"
+        ) from None
     for i, r in enumerate((r1, r2), start=1):
         if not (math.isfinite(r) and 0.0 < r < 1.0):
-            raise DesignError(f"target rate of player {i} must be in (0, 1) (the probability of transmitting at a "
-                              f"step, strictly between never and always), got {r}")
+            raise DesignError(
+                f"target rate of player {i} must be in (0, 1) (the probability of transmitting at a "
+                f"step, strictly between never and always), got {r}"
+            )
     return r1, r2
 
 
@@ -140,17 +151,35 @@ def design(
     x = ca.vertcat(u, r)
     xs, lam_f, lam_g = ca.SX.sym("x", n + 2), ca.SX.sym("lam_f"), ca.SX.sym("lam_g", 2)
     H = ca.diag(ca.vertcat(ca.SX.zeros(n), lam_f * ca.SX.ones(2)))
-    hess = ca.Function("nlp_hess_l", [xs, ca.SX.sym("p", 0), lam_f, lam_g], [ca.triu(ca.sparsify(H))],
-                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-    solver = ca.nlpsol("design", "ipopt", {"x": x, "f": 0.5 * ca.sumsqr(r), "g": cb(u) - ca.DM(r_target) - r},
-                       {**IPOPT_DEFAULTS, "hess_lag": hess, "ipopt.tol": 1e-14, "ipopt.acceptable_tol": 1e-12,
-                        "ipopt.max_iter": ds.max_iter, "ipopt.mu_strategy": "adaptive"})
+    hess = ca.Function(
+        "nlp_hess_l",
+        [xs, ca.SX.sym("p", 0), lam_f, lam_g],
+        [ca.triu(ca.sparsify(H))],
+        ["x", "p", "lam_f", "lam_g"],
+        ["triu_hess_gamma_x_x"],
+    )
+    solver = ca.nlpsol(
+        "design",
+        "ipopt",
+        {"x": x, "f": 0.5 * ca.sumsqr(r), "g": cb(u) - ca.DM(r_target) - r},
+        {
+            **IPOPT_DEFAULTS,
+            "hess_lag": hess,
+            "ipopt.tol": 1e-14,
+            "ipopt.acceptable_tol": 1e-12,
+            "ipopt.max_iter": ds.max_iter,
+            "ipopt.mu_strategy": "adaptive",
+        },
+    )
     r0 = inner.rates(ds.u0) - r_target
     lbx, ubx = ds.log_bounds
-    sol = solver(x0=[*ds.u0, *r0], lbx=lbx + [-math.inf] * 2, ubx=ubx + [math.inf] * 2, lbg=[0.0, 0.0], ubg=[0.0, 0.0])
+    sol = solver(
+        x0=[*ds.u0, *r0], lbx=lbx + [-math.inf] * 2, ubx=ubx + [math.inf] * 2, lbg=[0.0, 0.0], ubg=[0.0, 0.0]
+    )
     st = solver.stats()
-    u_best = ds.best_solved(np.array(sol["x"]).ravel()[:n],
-                            lambda u: float(np.linalg.norm(inner.rates(u) - r_target)))
+    u_best = ds.best_solved(
+        np.array(sol["x"]).ravel()[:n], lambda u: float(np.linalg.norm(inner.rates(u) - r_target))
+    )
     prices = np.exp(u_best)
     eqs = ds.resolved(u_best)
     eq = min(eqs, key=lambda e: max(abs(1 - e.p - r_target[0]), abs(1 - e.q - r_target[1]))) if eqs else None
@@ -161,31 +190,60 @@ def design(
     if eq is None:
         message = "the designed game has no certified equilibrium when re-solved"
     elif reached:
-        message = f"target reached: rates within {error:.1e} of the target, equilibrium re-solved and certified"
+        message = (
+            f"target reached: rates within {error:.1e} of the target, equilibrium re-solved and certified"
+        )
     else:
         # A price on its bound limits the answer: it is the closest within the bounds, not the closest at all.
         within = f" within the price bounds [{lo:g}, {hi:g}]" if at_bound else ""
-        why = (f"; {', '.join(at_bound)} at a bound (wider bounds may come closer)" if at_bound else "")
+        why = f"; {', '.join(at_bound)} at a bound (wider bounds may come closer)" if at_bound else ""
         if inner.failures >= MAX_INNER_FAILURES:
-            why += (f"; stopped after {inner.failures} prices without a certified equilibrium on the way "
-                    "(the region the target asks for has none)")
-        message = (f"target NOT reachable with {', '.join(names)} free: the closest reachable rates{within} are "
-                   f"({rates[0]:.6g}, {rates[1]:.6g}), {error:.3g} from the target{why}")
+            why += (
+                f"; stopped after {inner.failures} prices without a certified equilibrium on the way "
+                "(the region the target asks for has none)"
+            )
+        message = (
+            f"target NOT reachable with {', '.join(names)} free: the closest reachable rates{within} are "
+            f"({rates[0]:.6g}, {rates[1]:.6g}), {error:.3g} from the target{why}"
+        )
     return DesignResult(
-        target=(float(r_target[0]), float(r_target[1])), free=tuple(names), start=tuple(float(v) for v in ds.start),
-        prices=tuple(float(v) for v in prices), p=math.nan if eq is None else eq.p,
-        q=math.nan if eq is None else eq.q, J1=math.nan if eq is None else eq.J1,
-        J2=math.nan if eq is None else eq.J2, rates=rates, error=error, reached=reached,
-        certified=eq is not None, at_bound=at_bound, message=message, status=str(st["return_status"]),
-        nit=int(st.get("iter_count", 0)), inner_solves=inner.solves, inner_failures=inner.failures,
-        wall_time_s=time.perf_counter() - t0, bounds=(lo, hi), clipped=ds.clipped,
-        path=tuple((tuple(float(math.exp(v)) for v in k), (1.0 - v[0].p, 1.0 - v[0].q))
-                   for k, v in inner.cache.items() if v is not None),
+        target=(float(r_target[0]), float(r_target[1])),
+        free=tuple(names),
+        start=tuple(float(v) for v in ds.start),
+        prices=tuple(float(v) for v in prices),
+        p=math.nan if eq is None else eq.p,
+        q=math.nan if eq is None else eq.q,
+        J1=math.nan if eq is None else eq.J1,
+        J2=math.nan if eq is None else eq.J2,
+        rates=rates,
+        error=error,
+        reached=reached,
+        certified=eq is not None,
+        at_bound=at_bound,
+        message=message,
+        status=str(st["return_status"]),
+        nit=int(st.get("iter_count", 0)),
+        inner_solves=inner.solves,
+        inner_failures=inner.failures,
+        wall_time_s=time.perf_counter() - t0,
+        bounds=(lo, hi),
+        clipped=ds.clipped,
+        path=tuple(
+            (tuple(float(math.exp(v)) for v in k), (1.0 - v[0].p, 1.0 - v[0].q))
+            for k, v in inner.cache.items()
+            if v is not None
+        ),
     )
 
 
-def reachable_rates(game: Game, free: Sequence[str], bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
-                    points: int = 12, sigma: str = "auto", truncation: int | None = None) -> ReachableRates:
+def reachable_rates(
+    game: Game,
+    free: Sequence[str],
+    bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
+    points: int = 12,
+    sigma: str = "auto",
+    truncation: int | None = None,
+) -> ReachableRates:
     """The rates ``(1 − p*, 1 − q*)`` of the certified equilibria on a log grid of the free prices.
 
     ``points`` log-spaced values of each free price in ``bounds`` (``points**len(free)`` equilibrium
@@ -212,10 +270,20 @@ def reachable_rates(game: Game, free: Sequence[str], bounds: tuple[float, float]
     prices, rates = [], []
     for idx in np.ndindex(*mesh[0].shape):
         values = {n: float(m[idx]) for n, m in zip(names, mesh)}
-        eqs = [e for e in solve(with_parameters(game, values), sigma=sigma, truncation=truncation).equilibria
-               if e.certified]
+        eqs = [
+            e
+            for e in solve(with_parameters(game, values), sigma=sigma, truncation=truncation).equilibria
+            if e.certified
+        ]
         for e in eqs[:1]:
             prices.append(tuple(values.values()))
             rates.append((1.0 - e.p, 1.0 - e.q))
-    return ReachableRates(free=tuple(names), bounds=(lo, hi), points=points, prices=tuple(prices),
-                          rates=tuple(rates), missing=mesh[0].size - len(rates), wall_time_s=time.perf_counter() - t0)
+    return ReachableRates(
+        free=tuple(names),
+        bounds=(lo, hi),
+        points=points,
+        prices=tuple(prices),
+        rates=tuple(rates),
+        missing=mesh[0].size - len(rates),
+        wall_time_s=time.perf_counter() - t0,
+    )

@@ -36,13 +36,18 @@ __all__ = ["COST_TERMS", "design_for_cost"]
 
 def _check_cost(cost: Any) -> dict[str, float]:
     if not isinstance(cost, dict) or not cost:
-        raise DesignError(f"cost must be a non-empty mapping of terms {list(COST_TERMS)} to weights, got {cost!r}")
+        raise DesignError(
+            f"cost must be a non-empty mapping of terms {list(COST_TERMS)} to weights, got {cost!r}"
+        )
     out = {}
     for k, w in cost.items():
         if k not in COST_TERMS:
             raise DesignError(f"cost term {k!r} is not one of {list(COST_TERMS)}")
-        if isinstance(w, (bool, np.bool_)) or not isinstance(w, (int, float, np.integer, np.floating)) \
-                or not math.isfinite(float(w)):
+        if (
+            isinstance(w, (bool, np.bool_))
+            or not isinstance(w, (int, float, np.integer, np.floating))
+            or not math.isfinite(float(w))
+        ):
             raise DesignError(f"weight of {k} must be a finite number, got {w!r}")
         out[k] = float(w)
     return out
@@ -132,9 +137,18 @@ def design_for_cost(
     cb = PriceCallback("designer_cost", n, 1, cmap.value, cmap.gradient)
     u = ca.MX.sym("u", n)
     scale = max(1.0, abs(c0))
-    solver = ca.nlpsol("design_cost", "ipopt", {"x": u, "f": cb(u) / scale},
-                       {**IPOPT_DEFAULTS, "ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-10,
-                        "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": ds.max_iter})
+    solver = ca.nlpsol(
+        "design_cost",
+        "ipopt",
+        {"x": u, "f": cb(u) / scale},
+        {
+            **IPOPT_DEFAULTS,
+            "ipopt.hessian_approximation": "limited-memory",
+            "ipopt.tol": 1e-10,
+            "ipopt.acceptable_tol": 1e-8,
+            "ipopt.max_iter": ds.max_iter,
+        },
+    )
     lbx, ubx = ds.log_bounds
     sol = solver(x0=ds.u0, lbx=lbx, ubx=ubx)
     st = solver.stats()
@@ -151,13 +165,26 @@ def design_for_cost(
     free_grad = [abs(g) for nm, g in zip(names, grad) if nm not in at_bound]
     stationary = bool(free_grad) and max(free_grad) <= 1e-6 * scale or not free_grad
     return CostDesignResult(
-        cost=tuple(weights.items()), free=tuple(names), start=tuple(float(v) for v in ds.start),
-        prices=tuple(float(v) for v in prices), start_value=c0,
+        cost=tuple(weights.items()),
+        free=tuple(names),
+        start=tuple(float(v) for v in ds.start),
+        prices=tuple(float(v) for v in prices),
+        start_value=c0,
         value=math.nan if eq is None else cmap.value(u_best),
-        p=math.nan if eq is None else eq.p, q=math.nan if eq is None else eq.q,
-        J1=math.nan if eq is None else eq.J1, J2=math.nan if eq is None else eq.J2,
-        gradient=tuple(float(g) for g in grad), at_bound=at_bound, flat=flat, stationary=stationary,
-        certified=eq is not None, status=str(st["return_status"]), nit=int(st.get("iter_count", 0)),
-        inner_solves=inner.solves, inner_failures=inner.failures, wall_time_s=time.perf_counter() - t0,
-        bounds=ds.bounds, clipped=ds.clipped,
+        p=math.nan if eq is None else eq.p,
+        q=math.nan if eq is None else eq.q,
+        J1=math.nan if eq is None else eq.J1,
+        J2=math.nan if eq is None else eq.J2,
+        gradient=tuple(float(g) for g in grad),
+        at_bound=at_bound,
+        flat=flat,
+        stationary=stationary,
+        certified=eq is not None,
+        status=str(st["return_status"]),
+        nit=int(st.get("iter_count", 0)),
+        inner_solves=inner.solves,
+        inner_failures=inner.failures,
+        wall_time_s=time.perf_counter() - t0,
+        bounds=ds.bounds,
+        clipped=ds.clipped,
     )

@@ -73,8 +73,13 @@ from .results import (
     TradePoint,
 )
 
-__all__ = ["DEFAULT_FRONTIER_POINTS", "DEFAULT_SWEEP_FACTORS", "certified_equilibrium", "efficiency",
-           "efficiency_sweep"]
+__all__ = [
+    "DEFAULT_FRONTIER_POINTS",
+    "DEFAULT_SWEEP_FACTORS",
+    "certified_equilibrium",
+    "efficiency",
+    "efficiency_sweep",
+]
 
 #: A grid point dominates a frontier point only if it is better by more than this, relative to the costs.
 DOMINANCE_RTOL = 1e-7
@@ -98,7 +103,7 @@ class EfficiencyNLP:
     """
 
     def __init__(self, graphs: CostGraphs) -> None:
-        sym = graphs.symbol                   # SX or MX, as the backend builds its graph
+        sym = graphs.symbol  # SX or MX, as the backend builds its graph
         p, q, z = sym.sym("p"), sym.sym("q"), sym.sym("z")
         theta = sym.sym("theta", graphs.symbols["theta"].numel())
         t, J1r, J2r, s = sym.sym("t"), sym.sym("J1r"), sym.sym("J2r"), sym.sym("s")
@@ -117,8 +122,10 @@ class EfficiencyNLP:
         # then cuts the step back instead of wandering outside D.
         minors = [ca.det(Sigma[:k, :k]) for k in range(1, Sigma.size1() + 1)]
         scale2 = ca.fmax(ca.mmax(ca.fabs(diag)), 1e-300)
-        tests = [m >= -1e-10 * scale2 ** (k + 1) for k, m in enumerate(minors)] + [diag[i] >= 0 for i in range(self.n_diag)]
-        inside = functools.reduce(ca.logic_and, tests)          # logic_all exists for SX only
+        tests = [m >= -1e-10 * scale2 ** (k + 1) for k, m in enumerate(minors)] + [
+            diag[i] >= 0 for i in range(self.n_diag)
+        ]
+        inside = functools.reduce(ca.logic_and, tests)  # logic_all exists for SX only
 
         def guard(f):
             return ca.if_else(inside, f, math.nan)
@@ -126,8 +133,18 @@ class EfficiencyNLP:
         self._nlps = {
             "frontier": {"x": x, "p": par, "f": guard(J1 / s), "g": ca.vertcat((J2 - t) / s, diag)},
             "utilitarian": {"x": x, "p": par, "f": guard((J1 - J2) / s), "g": ca.vertcat(g1, g2, diag)},
-            "egalitarian": {"x": ca.vertcat(p, q, z), "p": par, "f": guard(-z), "g": ca.vertcat(g1 - z, g2 - z, diag)},
-            "bargaining": {"x": x, "p": par, "f": guard(-(ca.log(g1) + ca.log(g2))), "g": ca.vertcat(g1, g2, diag)},
+            "egalitarian": {
+                "x": ca.vertcat(p, q, z),
+                "p": par,
+                "f": guard(-z),
+                "g": ca.vertcat(g1 - z, g2 - z, diag),
+            },
+            "bargaining": {
+                "x": x,
+                "p": par,
+                "f": guard(-(ca.log(g1) + ca.log(g2))),
+                "g": ca.vertcat(g1, g2, diag),
+            },
         }
         for nlp in self._nlps.values():
             nlp["g"] = small_cse([nlp["g"]])[0]
@@ -191,8 +208,10 @@ def certified_equilibrium(game: Game, equilibrium: Any, sigma: str, truncation: 
         res = solve(game, sigma=sigma, truncation=truncation)
         eqs = [e for e in res.equilibria if e.certified]
         if not eqs:
-            raise NoEquilibriumError("the game has no certified equilibrium to analyse (ccgame analyse no-equilibrium "
-                                f"explains why): {res.message}")
+            raise NoEquilibriumError(
+                "the game has no certified equilibrium to analyse (ccgame analyse no-equilibrium "
+                f"explains why): {res.message}"
+            )
         return eqs[res.best if res.best is not None and res.best < len(eqs) else 0]
     if isinstance(equilibrium, Equilibrium):
         p, q = equilibrium.p, equilibrium.q
@@ -200,18 +219,24 @@ def certified_equilibrium(game: Game, equilibrium: Any, sigma: str, truncation: 
         try:
             p, q = (float(v) for v in equilibrium)
         except (TypeError, ValueError):
-            raise AnalysisError(f"equilibrium must be an Equilibrium or a pair (p, q), got {equilibrium!r}") from None
+            raise AnalysisError(
+                f"equilibrium must be an Equilibrium or a pair (p, q), got {equilibrium!r}"
+            ) from None
     cert = certify(game, p, q, sigma, truncation)
     if not cert.certified:
-        raise AnalysisError(f"equilibrium (p, q) = ({p:.10g}, {q:.10g}) is not a certified equilibrium of this "
-                            f"game: {cert.reason}")
+        raise AnalysisError(
+            f"equilibrium (p, q) = ({p:.10g}, {q:.10g}) is not a certified equilibrium of this "
+            f"game: {cert.reason}"
+        )
     return Equilibrium(p=cert.p, q=cert.q, J1=cert.J1, J2=cert.J2, certificate=cert, found_by=0)
 
 
 class _Context:
     """One game's efficiency problems: the NLPs, the grid, the disagreement point, the counts."""
 
-    def __init__(self, game: Game, eq: Equilibrium, grid: CostGrid, sigma: str, truncation: int | None) -> None:
+    def __init__(
+        self, game: Game, eq: Equilibrium, grid: CostGrid, sigma: str, truncation: int | None
+    ) -> None:
         self.cm = cost_model(game, sigma, truncation)
         self.system = kkt_system(self.cm)
         self.nlp = efficiency_nlp(self.cm.graphs)
@@ -255,7 +280,9 @@ def _grid_best(values: np.ndarray, feasible: np.ndarray, grid: CostGrid) -> tupl
     return float(grid.p[i]), float(grid.q[j])
 
 
-def _trade(ctx: _Context, name: str, label: str, found: Sequence[TradePoint | None] = ()) -> TradePoint | None:
+def _trade(
+    ctx: _Context, name: str, label: str, found: Sequence[TradePoint | None] = ()
+) -> TradePoint | None:
     """The point of the dominating set best in the sense ``name``, started from the grid's best.
 
     Also started from the points of the other senses ``found`` already: on a coarse grid, or where the
@@ -266,8 +293,11 @@ def _trade(ctx: _Context, name: str, label: str, found: Sequence[TradePoint | No
     with np.errstate(invalid="ignore"):
         g1, g2 = eq.J1 - g.J1, g.J2 - eq.J2
         dom = g.admissible & (g1 >= 0) & (g2 >= 0)
-        score = {"utilitarian": -(g1 + g2), "egalitarian": -np.minimum(g1, g2),
-                 "bargaining": -(np.log(np.maximum(g1, 1e-300)) + np.log(np.maximum(g2, 1e-300)))}[name]
+        score = {
+            "utilitarian": -(g1 + g2),
+            "egalitarian": -np.minimum(g1, g2),
+            "bargaining": -(np.log(np.maximum(g1, 1e-300)) + np.log(np.maximum(g2, 1e-300))),
+        }[name]
     starts = []
     best_grid = _grid_best(score, dom & ((g1 > 0) & (g2 > 0) if name == "bargaining" else dom), g)
     if best_grid is not None:
@@ -291,15 +321,26 @@ def _trade(ctx: _Context, name: str, label: str, found: Sequence[TradePoint | No
             tol = 1e-10 * ctx.scale
             if gain1 < -tol or gain2 < -tol:
                 continue
-            value = {"utilitarian": gain1 + gain2, "egalitarian": min(gain1, gain2),
-                     "bargaining": (math.log(gain1) + math.log(gain2)) if gain1 > 0 and gain2 > 0 else -math.inf}[name]
+            value = {
+                "utilitarian": gain1 + gain2,
+                "egalitarian": min(gain1, gain2),
+                "bargaining": (math.log(gain1) + math.log(gain2)) if gain1 > 0 and gain2 > 0 else -math.inf,
+            }[name]
             if best is None or value > best.value:
                 # A gain of 1e-7 on costs of 1e2 is the solver's tolerance on an active bound: zero.
                 zero = 1e-6 * ctx.scale
-                best = TradePoint(sense=label, p=cand[0], q=cand[1], J1=c[0], J2=c[1],
-                                  gain1=gain1 if gain1 > zero else 0.0, gain2=gain2 if gain2 > zero else 0.0,
-                                  value=value, rho=c[2],
-                                  polished=cand != (p0, q0) and ok)
+                best = TradePoint(
+                    sense=label,
+                    p=cand[0],
+                    q=cand[1],
+                    J1=c[0],
+                    J2=c[1],
+                    gain1=gain1 if gain1 > zero else 0.0,
+                    gain2=gain2 if gain2 > zero else 0.0,
+                    value=value,
+                    rho=c[2],
+                    polished=cand != (p0, q0) and ok,
+                )
     return best
 
 
@@ -311,7 +352,12 @@ def _dominated_on_grid(ctx: _Context, J1: float, J2: float) -> int:
         if g is None:
             continue
         with np.errstate(invalid="ignore"):
-            better = g.admissible & (g.J1 <= J1 + tol) & (g.J2 >= J2 - tol) & ((g.J1 < J1 - tol) | (g.J2 > J2 + tol))
+            better = (
+                g.admissible
+                & (g.J1 <= J1 + tol)
+                & (g.J2 >= J2 - tol)
+                & ((g.J1 < J1 - tol) | (g.J2 > J2 + tol))
+            )
         n += int(better.sum())
     return n
 
@@ -319,8 +365,12 @@ def _dominated_on_grid(ctx: _Context, J1: float, J2: float) -> int:
 def _zoom_box(points: Sequence[tuple[float, float]], margin: float) -> tuple[float, float, float, float]:
     """``(p0, p1, q0, q1)``: the bounding box of ``points`` widened by ``margin`` on each side, inside ``[0, 1]²``."""
     ps, qs = [a for a, _ in points], [b for _, b in points]
-    return (max(0.0, min(ps) - margin), min(1.0, max(ps) + margin),
-            max(0.0, min(qs) - margin), min(1.0, max(qs) + margin))
+    return (
+        max(0.0, min(ps) - margin),
+        min(1.0, max(ps) + margin),
+        max(0.0, min(qs) - margin),
+        min(1.0, max(qs) + margin),
+    )
 
 
 def _frontier(ctx: _Context, levels: np.ndarray) -> list[FrontierPoint]:
@@ -349,8 +399,19 @@ def _frontier(ctx: _Context, levels: np.ndarray) -> list[FrontierPoint]:
             continue
         prev = (best[0], best[1])
         n_dom = _dominated_on_grid(ctx, best[2], best[3])
-        out.append(FrontierPoint(level=float(t), p=best[0], q=best[1], J1=best[2], J2=best[3], rho=best[4],
-                                 weight=best[5], polished=best[6], dominated_by_grid=n_dom))
+        out.append(
+            FrontierPoint(
+                level=float(t),
+                p=best[0],
+                q=best[1],
+                J1=best[2],
+                J2=best[3],
+                rho=best[4],
+                weight=best[5],
+                polished=best[6],
+                dominated_by_grid=n_dom,
+            )
+        )
     # Two levels can give the same point (a kink); keep it once.
     unique: list[FrontierPoint] = []
     for f in out:
@@ -425,19 +486,30 @@ def efficiency(
     with np.errstate(invalid="ignore"):
         dom_grid = cg.admissible & (cg.J1 <= eq.J1) & (cg.J2 >= eq.J2)
     egal = _trade(ctx, "egalitarian", "largest gain both players get, max min(g1, g2)")
-    util = _trade(ctx, "utilitarian", "largest total gain g1 + g2 (smallest communication bill J1 - J2)", [egal])
-    barg = _trade(ctx, "bargaining", "Nash bargaining, max g1 g2, the equilibrium as disagreement point",
-                  [egal, util])
+    util = _trade(
+        ctx, "utilitarian", "largest total gain g1 + g2 (smallest communication bill J1 - J2)", [egal]
+    )
+    barg = _trade(
+        ctx, "bargaining", "Nash bargaining, max g1 g2, the equilibrium as disagreement point", [egal, util]
+    )
     tol = 1e-9 * ctx.scale
-    dominated = egal is not None and (egal.gain1 > tol or egal.gain2 > tol) or (
-        util is not None and util.gain1 + util.gain2 > tol)
+    dominated = (
+        egal is not None
+        and (egal.gain1 > tol or egal.gain2 > tol)
+        or (util is not None and util.gain1 + util.gain2 > tol)
+    )
     # The uniform grid can miss a dominating set narrower than its spacing (at a tiny h the set can lie
     # between the grid's last two columns, next to p = 1).  A second grid of as many points covers the
     # equilibrium, the points found and two spacings of the uniform grid around them.
     found = [(eq.p, eq.q)] + ([(t.p, t.q) for t in (egal, util, barg) if t is not None] if dominated else [])
     zoom = _zoom_box(found, 2.0 / (k - 1))
-    zg = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(zoom[0], zoom[1], k),
-                   q=np.linspace(zoom[2], zoom[3], k))
+    zg = cost_grid(
+        game,
+        sigma=sigma,
+        truncation=truncation,
+        p=np.linspace(zoom[0], zoom[1], k),
+        q=np.linspace(zoom[2], zoom[3], k),
+    )
     ctx.zoom = zg
     with np.errstate(invalid="ignore"):
         dom_zoom = zg.admissible & (zg.J1 <= eq.J1) & (zg.J2 >= eq.J2)
@@ -455,13 +527,28 @@ def efficiency(
         levels = np.linspace(eq.J2 - 0.5 * width, eq.J2 + 1.5 * width, n_front)
         frontier = _frontier(ctx, levels)
     return EfficiencyResult(
-        p=eq.p, q=eq.q, J1=eq.J1, J2=eq.J2, dominated=bool(dominated),
-        dominating=egal if dominated else None, utilitarian=util if dominated else None,
-        bargaining=barg if dominated else None, bill=bill_eq, min_bill=bill_min, overpayment=ratio,
-        frontier=tuple(frontier), grid=k, grid_dominating=int(dom_grid.sum()),
-        zoom=zoom, zoom_dominating=int(dom_zoom.sum()),
-        ipopt_solves=ctx.solves, ipopt_iterations=ctx.nit, equilibrium_time_s=t_eq,
-        wall_time_s=time.perf_counter() - t0, grid_costs=cg, zoom_costs=zg,
+        p=eq.p,
+        q=eq.q,
+        J1=eq.J1,
+        J2=eq.J2,
+        dominated=bool(dominated),
+        dominating=egal if dominated else None,
+        utilitarian=util if dominated else None,
+        bargaining=barg if dominated else None,
+        bill=bill_eq,
+        min_bill=bill_min,
+        overpayment=ratio,
+        frontier=tuple(frontier),
+        grid=k,
+        grid_dominating=int(dom_grid.sum()),
+        zoom=zoom,
+        zoom_dominating=int(dom_zoom.sum()),
+        ipopt_solves=ctx.solves,
+        ipopt_iterations=ctx.nit,
+        equilibrium_time_s=t_eq,
+        wall_time_s=time.perf_counter() - t0,
+        grid_costs=cg,
+        zoom_costs=zg,
     )
 
 
@@ -513,8 +600,9 @@ def efficiency_sweep(
         raise AnalysisError("factors must name at least one factor on the prices")
     rows = []
     for f in fs:
-        scaled = with_parameters(game, {n: f * getattr(game, n) for n in ("lambda11", "lambda12", "lambda21",
-                                                                        "lambda22")})
+        scaled = with_parameters(
+            game, {n: f * getattr(game, n) for n in ("lambda11", "lambda12", "lambda21", "lambda22")}
+        )
         try:
             rows.append((f, efficiency(scaled, None, sigma, truncation, grid=grid, frontier_points=0)))
         except AnalysisError as exc:

@@ -29,12 +29,19 @@ from ..names import MAX_GRID, MIN_GRID
 __all__ = ["GRID_LIMIT_REASON", "MAX_GRID", "MIN_GRID", "CostGrid", "check_grid", "cost_grid"]
 
 #: Why a grid is capped at :data:`MAX_GRID`, said when a finer one is refused.
-GRID_LIMIT_REASON = ("the fixed limit of a cost grid: at the limit its 251,001 points already take seconds to "
-                     "evaluate, and every answer is checked against all of them")
+GRID_LIMIT_REASON = (
+    "the fixed limit of a cost grid: at the limit its 251,001 points already take seconds to "
+    "evaluate, and every answer is checked against all of them"
+)
 
 
-def check_grid(name: str, value: object, maximum: int = MAX_GRID, minimum: int = MIN_GRID,
-               reason: str = GRID_LIMIT_REASON) -> int:
+def check_grid(
+    name: str,
+    value: object,
+    maximum: int = MAX_GRID,
+    minimum: int = MIN_GRID,
+    reason: str = GRID_LIMIT_REASON,
+) -> int:
     """``value`` as a number of grid points per axis in ``[minimum, maximum]``, else :class:`OptionError`.
 
     Parameters
@@ -58,8 +65,10 @@ def check_grid(name: str, value: object, maximum: int = MAX_GRID, minimum: int =
         Not an integer, or outside ``[minimum, maximum]``.
     """
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise OptionError(f"{name} must be an integer number of grid points per axis in [{minimum}, {maximum}], "
-                          f"got {value!r}")
+        raise OptionError(
+            f"{name} must be an integer number of grid points per axis in [{minimum}, {maximum}], "
+            f"got {value!r}"
+        )
     k = int(value)
     if k < minimum:
         raise OptionError(f"{name} must be at least {minimum} points per axis, got {k}")
@@ -111,8 +120,14 @@ class CostGrid:
         return np.broadcast_to(self.q[None, :], self.J1.shape)
 
 
-def cost_grid(game: Game, points: int = 101, sigma: str = "exact", truncation: int | None = None,
-              p: np.ndarray | None = None, q: np.ndarray | None = None) -> CostGrid:
+def cost_grid(
+    game: Game,
+    points: int = 101,
+    sigma: str = "exact",
+    truncation: int | None = None,
+    p: np.ndarray | None = None,
+    q: np.ndarray | None = None,
+) -> CostGrid:
     """The costs on ``points``×``points`` uniform points of ``[0, 1]²`` (or on the given ``p``, ``q`` axes).
 
     Parameters

@@ -75,22 +75,35 @@ class CostLandscape:
     def to_dict(self) -> dict[str, Any]:
         def rows(a: np.ndarray) -> list[list[float | None]]:
             return [[finite_or_none(v) for v in row] for row in a]
+
         rho = rows(self.rho) if np.isfinite(self.rho).any() else None
-        return {"p": self.p.tolist(), "q": self.q.tolist(), "J1": rows(self.J1), "J2": rows(self.J2), "rho": rho,
-                "admissible": self.admissible.tolist(),
-                "equilibria": [{"p": p, "q": q, "J1": a, "J2": b} for p, q, a, b in self.equilibria],
-                "sigma": self.sigma, "truncation": self.truncation, "wall_time_s": self.wall_time_s}
+        return {
+            "p": self.p.tolist(),
+            "q": self.q.tolist(),
+            "J1": rows(self.J1),
+            "J2": rows(self.J2),
+            "rho": rho,
+            "admissible": self.admissible.tolist(),
+            "equilibria": [{"p": p, "q": q, "J1": a, "J2": b} for p, q, a, b in self.equilibria],
+            "sigma": self.sigma,
+            "truncation": self.truncation,
+            "wall_time_s": self.wall_time_s,
+        }
 
     def format(self, game_name: str | None = None) -> str:
         """The grid, the range of both costs over the admissible points, and the equilibria."""
         lines = [] if game_name is None else [f"game: {game_name}"]
         ok = self.admissible & np.isfinite(self.J1) & np.isfinite(self.J2)
         k = len(self.p)
-        lines.append(f"cost landscape on a {k}x{len(self.q)} grid of [0, 1]^2: {int(self.admissible.sum())} points "
-                     "admissible")
+        lines.append(
+            f"cost landscape on a {k}x{len(self.q)} grid of [0, 1]^2: {int(self.admissible.sum())} points "
+            "admissible"
+        )
         if ok.any():
             for name, J in (("J1", self.J1), ("J2", self.J2)):
-                lines.append(f"  {name} from {np.min(J[ok]):.8g} to {np.max(J[ok]):.8g} over the admissible points")
+                lines.append(
+                    f"  {name} from {np.min(J[ok]):.8g} to {np.max(J[ok]):.8g} over the admissible points"
+                )
         for p, q, J1, J2 in self.equilibria:
             lines.append(f"  certified equilibrium p = {p:.6f}  q = {q:.6f}   J1 = {J1:.8g}  J2 = {J2:.8g}")
         if not self.equilibria:
@@ -99,8 +112,9 @@ class CostLandscape:
         return "\n".join(lines)
 
 
-def cost_landscape(game: Game, points: int = DEFAULT_LANDSCAPE_POINTS, sigma: str = "auto",
-                   truncation: int | None = None) -> CostLandscape:
+def cost_landscape(
+    game: Game, points: int = DEFAULT_LANDSCAPE_POINTS, sigma: str = "auto", truncation: int | None = None
+) -> CostLandscape:
     """Both costs on ``points``×``points`` uniform points of ``[0, 1]²``, with the certified equilibria.
 
     Parameters
@@ -131,7 +145,11 @@ def cost_landscape(game: Game, points: int = DEFAULT_LANDSCAPE_POINTS, sigma: st
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     g = cost_grid(game, k, sigma, truncation)
-    eqs = tuple((e.p, e.q, e.J1, e.J2) for e in solve(game, sigma=sigma, truncation=truncation).equilibria
-                if e.certified)
-    return CostLandscape(grid=g, equilibria=eqs, sigma=sigma, truncation=truncation,
-                         wall_time_s=time.perf_counter() - t0)
+    eqs = tuple(
+        (e.p, e.q, e.J1, e.J2)
+        for e in solve(game, sigma=sigma, truncation=truncation).equilibria
+        if e.certified
+    )
+    return CostLandscape(
+        grid=g, equilibria=eqs, sigma=sigma, truncation=truncation, wall_time_s=time.perf_counter() - t0
+    )

@@ -73,11 +73,22 @@ from .results import (
     NoEquilibriumResult,
 )
 
-__all__ = ["DEFAULT_CURVE_POINTS", "DEFAULT_MIXED_GRIDS", "MAX_MIXED_GRID", "MERGE_TOL", "admissible_box",
-           "grid_mixed_equilibrium", "merge_events", "no_equilibrium", "objective_unbounded"]
+__all__ = [
+    "DEFAULT_CURVE_POINTS",
+    "DEFAULT_MIXED_GRIDS",
+    "MAX_MIXED_GRID",
+    "MERGE_TOL",
+    "admissible_box",
+    "grid_mixed_equilibrium",
+    "merge_events",
+    "no_equilibrium",
+    "objective_unbounded",
+]
 
-_MIXED_LIMIT = (f"the fixed limit of a mixed-equilibrium grid: its linear program has {MAX_MIXED_GRID ** 2:,} payoffs "
-                "at the limit")
+_MIXED_LIMIT = (
+    f"the fixed limit of a mixed-equilibrium grid: its linear program has {MAX_MIXED_GRID**2:,} payoffs "
+    "at the limit"
+)
 #: Bisection steps that locate a jump of a best response.
 BISECTION_STEPS = 30
 #: Weights below this are not in a mixed strategy's support.
@@ -129,7 +140,7 @@ def _state(game: Game, player: int, y: float, sigma: str, truncation: int | None
 _WHY = {
     "exists": "a best response exists",
     "unbounded": "the objective grows without bound towards the edge of D (Sigma_inf ~ 1/(1 - rho)): no best "
-                 "response",
+    "response",
     "not_attained": "the objective improves up to the edge of D without reaching its supremum: no best response",
     "none_admissible": "no probability is admissible against this opponent",
     "failed": "the best response could not be verified",
@@ -155,7 +166,9 @@ def _differs(s_a: str, x_a: float, s_b: str, x_b: float, step: float) -> bool:
 MAX_EVENTS_PER_CELL = 16
 
 
-def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | None) -> list[BestResponseEvent]:
+def _events(
+    game: Game, curve: BestResponseCurve, sigma: str, truncation: int | None
+) -> list[BestResponseEvent]:
     """Jumps and changes of existence between neighbouring grid points, located by bisection.
 
     Unbounded and merely not attained count as the same state (no best response either way; next to
@@ -181,21 +194,50 @@ def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | 
                     lo, x_lo = mid, x
                 else:
                     hi, s_hi, x_hi = mid, s, x
-            if not (s_lo == s_hi == "exists" and abs(x_hi - x_lo) <= 1e-4 or _same(s_lo, s_hi) and s_lo != "exists"):
+            if not (
+                s_lo == s_hi == "exists"
+                and abs(x_hi - x_lo) <= 1e-4
+                or _same(s_lo, s_hi)
+                and s_lo != "exists"
+            ):
                 kind = "jump" if s_lo == s_hi == "exists" else "existence"
-                why = (f"the best of two local optima of its objective switches, from {x_lo:.6g} to {x_hi:.6g}"
-                       if kind == "jump" else f"{_WHY[s_lo]} below, {_WHY[s_hi]} above")
-                out.append(BestResponseEvent(player=curve.player, at=0.5 * (lo + hi), width=hi - lo, before=s_lo,
-                                             after=s_hi, x_before=x_lo, x_after=x_hi, kind=kind, reason=why))
+                why = (
+                    f"the best of two local optima of its objective switches, from {x_lo:.6g} to {x_hi:.6g}"
+                    if kind == "jump"
+                    else f"{_WHY[s_lo]} below, {_WHY[s_hi]} above"
+                )
+                out.append(
+                    BestResponseEvent(
+                        player=curve.player,
+                        at=0.5 * (lo + hi),
+                        width=hi - lo,
+                        before=s_lo,
+                        after=s_hi,
+                        x_before=x_lo,
+                        x_after=x_hi,
+                        kind=kind,
+                        reason=why,
+                    )
+                )
             left, s_left, x_left = hi, s_hi, x_hi
             if not _differs(s_left, x_left, s_right, x_right, step) or right - left <= 1e-12:
                 break
         else:
             # More changes in one cell than are located: say where the rest lie rather than drop them.
-            out.append(BestResponseEvent(player=curve.player, at=0.5 * (left + right), width=right - left,
-                                         before=s_left, after=s_right, x_before=x_left, x_after=x_right,
-                                         kind="existence", reason=f"more than {MAX_EVENTS_PER_CELL} changes in one "
-                                         "grid cell: the rest are somewhere in this interval, not located"))
+            out.append(
+                BestResponseEvent(
+                    player=curve.player,
+                    at=0.5 * (left + right),
+                    width=right - left,
+                    before=s_left,
+                    after=s_right,
+                    x_before=x_left,
+                    x_after=x_right,
+                    kind="existence",
+                    reason=f"more than {MAX_EVENTS_PER_CELL} changes in one "
+                    "grid cell: the rest are somewhere in this interval, not located",
+                )
+            )
     return merge_events(out)
 
 
@@ -203,8 +245,13 @@ def _events(game: Game, curve: BestResponseCurve, sigma: str, truncation: int | 
 MERGE_TOL = 1e-7
 
 
-_SHORT = {"exists": "exists", "unbounded": "unbounded", "not_attained": "not attained",
-          "none_admissible": "nothing admissible", "failed": "unverified"}
+_SHORT = {
+    "exists": "exists",
+    "unbounded": "unbounded",
+    "not_attained": "not attained",
+    "none_admissible": "nothing admissible",
+    "failed": "unverified",
+}
 
 
 def merge_events(events: list[BestResponseEvent]) -> list[BestResponseEvent]:
@@ -227,12 +274,21 @@ def merge_events(events: list[BestResponseEvent]) -> list[BestResponseEvent]:
         if last is not None and last.player == e.player and abs(e.at - last.at) <= MERGE_TOL:
             lo = min(last.at - last.width / 2, e.at - e.width / 2)
             hi = max(last.at + last.width / 2, e.at + e.width / 2)
-            states = (last.states or ((last.before, last.x_before), (last.after, last.x_after))) + \
-                ((e.after, e.x_after),)
-            out[-1] = BestResponseEvent(player=e.player, at=0.5 * (lo + hi), width=hi - lo, before=last.before,
-                                        after=e.after, x_before=last.x_before, x_after=e.x_after,
-                                        kind="existence", reason=_sliver_reason(e.player, states, hi - lo),
-                                        states=states)
+            states = (last.states or ((last.before, last.x_before), (last.after, last.x_after))) + (
+                (e.after, e.x_after),
+            )
+            out[-1] = BestResponseEvent(
+                player=e.player,
+                at=0.5 * (lo + hi),
+                width=hi - lo,
+                before=last.before,
+                after=e.after,
+                x_before=last.x_before,
+                x_after=e.x_after,
+                kind="existence",
+                reason=_sliver_reason(e.player, states, hi - lo),
+                states=states,
+            )
         else:
             out.append(e)
     return out
@@ -242,14 +298,26 @@ def _sliver_reason(player: int, states: tuple[tuple[str, float], ...], width: fl
     own = "p" if player == 1 else "q"
     seq = " -> ".join(f"{_SHORT[k]} ({own} = {x:.6g})" if k == "exists" else _SHORT[k] for k, x in states)
     kinds = {k for k, _ in states}
-    notes = [f"{_SHORT[k]}: {_WHY[k]}" for k in ("unbounded", "not_attained", "none_admissible", "failed")
-             if k in kinds]
-    return (f"{len(states) - 1} changes within {width:.1g}, told as one with every state the bisection saw, in "
-            f"order: {seq} (" + "; ".join(notes) + ")")
+    notes = [
+        f"{_SHORT[k]}: {_WHY[k]}"
+        for k in ("unbounded", "not_attained", "none_admissible", "failed")
+        if k in kinds
+    ]
+    return (
+        f"{len(states) - 1} changes within {width:.1g}, told as one with every state the bisection saw, in "
+        f"order: {seq} (" + "; ".join(notes) + ")"
+    )
 
 
-def _epsilon_grid(game: Game, ps: np.ndarray, qs: np.ndarray, V1: np.ndarray, V2: np.ndarray, sigma: str,
-                  truncation: int | None) -> tuple[np.ndarray, Any]:
+def _epsilon_grid(
+    game: Game,
+    ps: np.ndarray,
+    qs: np.ndarray,
+    V1: np.ndarray,
+    V2: np.ndarray,
+    sigma: str,
+    truncation: int | None,
+) -> tuple[np.ndarray, Any]:
     """``ε = max(J1 − V1(q), V2(p) − J2)`` on the grid ``ps × qs`` (``inf`` where a value is unbounded)."""
     g = cost_grid(game, sigma=sigma, truncation=truncation, p=ps, q=qs)
     with np.errstate(invalid="ignore"):
@@ -273,13 +341,20 @@ def _values(game: Game, player: int, ys: np.ndarray, sigma: str, truncation: int
     return np.array(out, dtype=float)
 
 
-def _epsilon(game: Game, c1: BestResponseCurve, c2: BestResponseCurve, sigma: str, truncation: int | None
-             ) -> EpsilonEquilibrium | None:
+def _epsilon(
+    game: Game, c1: BestResponseCurve, c2: BestResponseCurve, sigma: str, truncation: int | None
+) -> EpsilonEquilibrium | None:
     ps, qs = c2.against, c1.against
-    V1 = np.where([k in ("exists", "not_attained") for k in c1.kind], c1.J,
-                  np.where([k == "unbounded" for k in c1.kind], -np.inf, np.nan))
-    V2 = np.where([k in ("exists", "not_attained") for k in c2.kind], c2.J,
-                  np.where([k == "unbounded" for k in c2.kind], np.inf, np.nan))
+    V1 = np.where(
+        [k in ("exists", "not_attained") for k in c1.kind],
+        c1.J,
+        np.where([k == "unbounded" for k in c1.kind], -np.inf, np.nan),
+    )
+    V2 = np.where(
+        [k in ("exists", "not_attained") for k in c2.kind],
+        c2.J,
+        np.where([k == "unbounded" for k in c2.kind], np.inf, np.nan),
+    )
     eps, _ = _epsilon_grid(game, ps, qs, V1, V2, sigma, truncation)
     if not np.isfinite(eps).any():
         return None
@@ -302,8 +377,17 @@ def _epsilon(game: Game, c1: BestResponseCurve, c2: BestResponseCurve, sigma: st
     cert = certify(game, p, q, sigma, truncation)
     gains = tuple(max(float(g), 0.0) if not math.isnan(g) else math.inf for g in cert.deviation_gain)
     history.append(max(gains))
-    return EpsilonEquilibrium(p=p, q=q, epsilon=max(gains), gain1=gains[0], gain2=gains[1], J1=cert.J1,
-                              J2=cert.J2, refinements=tuple(history), certified=cert.certified)
+    return EpsilonEquilibrium(
+        p=p,
+        q=q,
+        epsilon=max(gains),
+        gain1=gains[0],
+        gain2=gains[1],
+        J1=cert.J1,
+        J2=cert.J2,
+        refinements=tuple(history),
+        certified=cert.certified,
+    )
 
 
 def _closest_approach(c1: BestResponseCurve, c2: BestResponseCurve) -> tuple[float, float, float]:
@@ -325,9 +409,10 @@ def _product_grid(admissible: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     admissible in all of them (a cumulative AND); the prefix with the largest ``k × rows`` wins, and
     the same over rows.  For a staircase-shaped ``D`` this is the largest product set of the grid.
     """
+
     def best(A: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
         order = np.argsort(-A.sum(axis=0), kind="stable")
-        ok = np.logical_and.accumulate(A[:, order], axis=1)          # ok[i, k]: row i admissible in the first k+1
+        ok = np.logical_and.accumulate(A[:, order], axis=1)  # ok[i, k]: row i admissible in the first k+1
         area = ok.sum(axis=0) * np.arange(1, A.shape[1] + 1)
         k = int(np.argmax(area))
         cols = np.zeros(A.shape[1], dtype=bool)
@@ -341,8 +426,9 @@ def _product_grid(admissible: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (rows1, cols1) if a1 >= a2 else (rows2, cols2)
 
 
-def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "auto", truncation: int | None = None
-                           ) -> MixedEquilibrium:
+def grid_mixed_equilibrium(
+    game: Game, points: int, sigma: str = "auto", truncation: int | None = None
+) -> MixedEquilibrium:
     """The mixed equilibrium of the game restricted to ``points``×``points`` probabilities (see the module docstring).
 
     The grid is uniform on the box :func:`admissible_box` that contains ``D``.
@@ -373,13 +459,26 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "auto", truncat
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     p_max, q_max = admissible_box(game, sigma, truncation)
-    g = cost_grid(game, sigma=sigma, truncation=truncation, p=np.linspace(0, p_max, k), q=np.linspace(0, q_max, k))
+    g = cost_grid(
+        game, sigma=sigma, truncation=truncation, p=np.linspace(0, p_max, k), q=np.linspace(0, q_max, k)
+    )
     rows, cols = _product_grid(g.admissible & np.isfinite(g.J1) & np.isfinite(g.J2))
     ps, qs = g.p[rows], g.q[cols]
     if len(ps) < 2 or len(qs) < 2:
         # No pair, or one player with a single strategy: a decision problem at most, no game to solve.
-        return MixedEquilibrium(points=k, p=ps, q=qs, x=np.array([]), y=np.array([]), J1=math.nan, J2=math.nan,
-                                gap=math.nan, lower=math.nan, upper=math.nan, largest=math.nan)
+        return MixedEquilibrium(
+            points=k,
+            p=ps,
+            q=qs,
+            x=np.array([]),
+            y=np.array([]),
+            J1=math.nan,
+            J2=math.nan,
+            gap=math.nan,
+            lower=math.nan,
+            upper=math.nan,
+            largest=math.nan,
+        )
     J1, J2 = g.J1[np.ix_(rows, cols)], g.J2[np.ix_(rows, cols)]
     c = cost_model(game, sigma, truncation).theta[4]
     lam11, lam22 = game.lambda11, game.lambda22
@@ -396,13 +495,27 @@ def grid_mixed_equilibrium(game: Game, points: int, sigma: str = "auto", truncat
     u1 = -J1 @ y
     u2 = x @ J2
     gap = max(float(np.max(u1) - x @ u1), float(np.max(u2) - u2 @ y))
-    lower = float(np.max(np.min(-Z, axis=0)))      # player 2's guaranteed value of E-part, pure strategies
+    lower = float(np.max(np.min(-Z, axis=0)))  # player 2's guaranteed value of E-part, pure strategies
     upper = float(np.min(np.max(-Z, axis=1)))
-    cut = tuple((player, float(axis[i])) for player, axis, kept, w in ((1, g.p, rows, x), (2, g.q, cols, y))
-                for i in _cut_support(kept, w))
-    return MixedEquilibrium(points=k, p=ps, q=qs, x=x, y=y, J1=float(x @ J1 @ y), J2=float(x @ J2 @ y),
-                            gap=gap, lower=lower, upper=upper,
-                            largest=float(max(np.max(np.abs(J1)), np.max(np.abs(J2)))), cut=cut)
+    cut = tuple(
+        (player, float(axis[i]))
+        for player, axis, kept, w in ((1, g.p, rows, x), (2, g.q, cols, y))
+        for i in _cut_support(kept, w)
+    )
+    return MixedEquilibrium(
+        points=k,
+        p=ps,
+        q=qs,
+        x=x,
+        y=y,
+        J1=float(x @ J1 @ y),
+        J2=float(x @ J2 @ y),
+        gap=gap,
+        lower=lower,
+        upper=upper,
+        largest=float(max(np.max(np.abs(J1)), np.max(np.abs(J2)))),
+        cut=cut,
+    )
 
 
 def _cut_support(kept: np.ndarray, weights: np.ndarray) -> list[int]:
@@ -455,8 +568,16 @@ def no_equilibrium(
     """
     t0 = time.perf_counter()
     n = check_grid("points", points, maximum=MAX_CURVE_POINTS, reason=CURVE_LIMIT_REASON)
-    grids = [check_grid("mixed grid", int(k) if isinstance(k, (int, np.integer)) else k, maximum=MAX_MIXED_GRID,
-                        minimum=3, reason=_MIXED_LIMIT) for k in mixed_grids]
+    grids = [
+        check_grid(
+            "mixed grid",
+            int(k) if isinstance(k, (int, np.integer)) else k,
+            maximum=MAX_MIXED_GRID,
+            minimum=3,
+            reason=_MIXED_LIMIT,
+        )
+        for k in mixed_grids
+    ]
     check_int("number of mixed grids", len(grids), 0)
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
@@ -464,9 +585,17 @@ def no_equilibrium(
     certified = tuple((e.p, e.q, e.J1, e.J2) for e in res.equilibria if e.certified)
     rejected = tuple((e.p, e.q, e.certificate.reason) for e in res.rejected)
     if certified:
-        return NoEquilibriumResult(equilibria=certified, rejected=rejected, curves=(), events=(), epsilon=None,
-                                   closest=(math.nan, math.nan, math.nan), unbounded=(), mixed=(),
-                                   wall_time_s=time.perf_counter() - t0)
+        return NoEquilibriumResult(
+            equilibria=certified,
+            rejected=rejected,
+            curves=(),
+            events=(),
+            epsilon=None,
+            closest=(math.nan, math.nan, math.nan),
+            unbounded=(),
+            mixed=(),
+            wall_time_s=time.perf_counter() - t0,
+        )
     p_max, q_max = admissible_box(game, sigma, truncation)
     c1 = best_response_curve(game, 1, np.linspace(0.0, q_max, n), sigma, truncation)
     c2 = best_response_curve(game, 2, np.linspace(0.0, p_max, n), sigma, truncation)
@@ -477,6 +606,15 @@ def no_equilibrium(
     mixed = tuple(grid_mixed_equilibrium(game, k, sigma, truncation) for k in grids)
     box = np.linspace(0.0, 1.0, DEFAULT_EDGE_POINTS)
     edge = admissible_grid(cost_model(game, sigma, truncation).error_model, box, box)
-    return NoEquilibriumResult(equilibria=(), rejected=rejected, curves=(c1, c2), events=events, epsilon=eps,
-                               closest=closest, unbounded=unbounded, mixed=mixed,
-                               wall_time_s=time.perf_counter() - t0, edge=edge)
+    return NoEquilibriumResult(
+        equilibria=(),
+        rejected=rejected,
+        curves=(c1, c2),
+        events=events,
+        epsilon=eps,
+        closest=closest,
+        unbounded=unbounded,
+        mixed=mixed,
+        wall_time_s=time.perf_counter() - t0,
+        edge=edge,
+    )

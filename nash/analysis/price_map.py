@@ -103,8 +103,9 @@ def check_free(game: Game, free: Any) -> list[str]:
         try:
             names.append(game_parameter(n, game).name)
         except ParameterError:
-            raise ParameterError(f"unknown free parameter {n!r}: design moves {' and/or '.join(DESIGN_PARAMETERS)}"
-                                 ) from None
+            raise ParameterError(
+                f"unknown free parameter {n!r}: design moves {' and/or '.join(DESIGN_PARAMETERS)}"
+            ) from None
     own = " and/or ".join(DESIGN_PARAMETERS)
     if not names:
         raise DesignError(f"free must name at least one price: {', '.join(DESIGN_PARAMETERS)}")
@@ -112,12 +113,16 @@ def check_free(game: Game, free: Any) -> list[str]:
         raise DesignError(f"free names a price twice: {names}")
     for n in names:
         if n in PRICES and n not in DESIGN_PARAMETERS:
-            raise DesignError(f"free parameter {n} cannot move the rates: a price of the opponent's transmissions "
-                              f"changes the costs' values, never a best response; free prices are "
-                              f"{', '.join(DESIGN_PARAMETERS)}")
+            raise DesignError(
+                f"free parameter {n} cannot move the rates: a price of the opponent's transmissions "
+                f"changes the costs' values, never a best response; free prices are "
+                f"{', '.join(DESIGN_PARAMETERS)}"
+            )
         if n not in DESIGN_PARAMETERS:
-            raise DesignError(f"free parameter {n} is not a communication price; design moves {own} "
-                              "(use nash.sensitivity for the effect of other parameters)")
+            raise DesignError(
+                f"free parameter {n} is not a communication price; design moves {own} "
+                "(use nash.sensitivity for the effect of other parameters)"
+            )
     return names
 
 
@@ -148,7 +153,9 @@ def check_bounds(bounds: Any) -> tuple[float, float]:
     return lo, hi
 
 
-def start_prices(game: Game, names: list[str], lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+def start_prices(
+    game: Game, names: list[str], lo: float, hi: float
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
     """The game's own free prices, the log-prices the design starts from (clipped to the bounds), the clipped.
 
     Parameters
@@ -367,8 +374,10 @@ class DesignStart:
             where = f"at its starting prices ({at}: the game's {own} clipped to the price bounds [{lo:g}, {hi:g}])"
         else:
             where = f"at its own prices ({at})"
-        return NoEquilibriumError(f"the game has no certified equilibrium {where}: the design starts from one "
-                                  "(ccgame analyse no-equilibrium explains why there is none)")
+        return NoEquilibriumError(
+            f"the game has no certified equilibrium {where}: the design starts from one "
+            "(ccgame analyse no-equilibrium explains why there is none)"
+        )
 
     def best_solved(self, u_end: Sequence[float], objective: Callable[[np.ndarray], float]) -> np.ndarray:
         """IPOPT's end point, or the solved point with a smaller ``objective``.
@@ -428,10 +437,14 @@ class DesignStart:
         list of Equilibrium
         """
         designed = self.inner.game_at(np.asarray(u, dtype=float))
-        return [e for e in solve(designed, sigma=self.sigma, truncation=self.truncation).equilibria if e.certified]
+        return [
+            e for e in solve(designed, sigma=self.sigma, truncation=self.truncation).equilibria if e.certified
+        ]
 
 
-def design_start(game: Game, free: Any, bounds: Any, max_iter: Any, sigma: Any, truncation: Any) -> DesignStart:
+def design_start(
+    game: Game, free: Any, bounds: Any, max_iter: Any, sigma: Any, truncation: Any
+) -> DesignStart:
     """Check a design's arguments and set up its inner map at the game's own (clipped) prices.
 
     Parameters
@@ -468,8 +481,17 @@ def design_start(game: Game, free: Any, bounds: Any, max_iter: Any, sigma: Any, 
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     start, u0, clipped = start_prices(game, names, lo, hi)
-    return DesignStart(names=names, bounds=(lo, hi), max_iter=max_iter, sigma=sigma, truncation=truncation,
-                       start=start, u0=u0, clipped=clipped, inner=EquilibriumMap(game, names, sigma, truncation))
+    return DesignStart(
+        names=names,
+        bounds=(lo, hi),
+        max_iter=max_iter,
+        sigma=sigma,
+        truncation=truncation,
+        start=start,
+        u0=u0,
+        clipped=clipped,
+        inner=EquilibriumMap(game, names, sigma, truncation),
+    )
 
 
 class PriceCallback(ca.Callback):
@@ -492,8 +514,14 @@ class PriceCallback(ca.Callback):
         ``u -> jacobian(u)``, an m×n array.
     """
 
-    def __init__(self, name: str, n: int, m: int, value: Callable[[np.ndarray], np.ndarray],
-                 jacobian: Callable[[np.ndarray], np.ndarray]) -> None:
+    def __init__(
+        self,
+        name: str,
+        n: int,
+        m: int,
+        value: Callable[[np.ndarray], np.ndarray],
+        jacobian: Callable[[np.ndarray], np.ndarray],
+    ) -> None:
         ca.Callback.__init__(self)
         self.n, self.m, self.value, self.jac = n, m, value, jacobian
         self.construct(name, {"enable_fd": False})
@@ -598,7 +626,7 @@ class _PriceJacobian(ca.Callback):
         self.construct(name, opts)
 
     def get_n_in(self) -> int:
-        return 2                                  # the input and the (unused) output of the Callback
+        return 2  # the input and the (unused) output of the Callback
 
     def get_n_out(self) -> int:
         return 1

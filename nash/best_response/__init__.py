@@ -77,16 +77,33 @@ __all__ = [
     "projected_gradient",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".base": ["BestResponseMethod"],
-    ".curves": ["AdmissibleGrid", "BestResponseCurve", "BestResponseCurves", "admissible_grid", "best_response_curve", "best_response_curves", "best_response_kind", "objective_unbounded"],
-    ".dispatch": ["best_response", "check_player"],
-    ".pgd": ["projected_gradient"],
-    ".problem": ["PlayerProblem", "ipopt_options_key", "player_problem"],
-    ".registry": ["BEST_RESPONSE_METHODS", "BR_METHODS", "DEFAULT_BR_METHOD", "make_best_response_method"],
-    ".results": ["BestResponseResult", "Tally"],
-    ".scan": ["DEFAULT_SCAN", "global_best_response"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".base": ["BestResponseMethod"],
+        ".curves": [
+            "AdmissibleGrid",
+            "BestResponseCurve",
+            "BestResponseCurves",
+            "admissible_grid",
+            "best_response_curve",
+            "best_response_curves",
+            "best_response_kind",
+            "objective_unbounded",
+        ],
+        ".dispatch": ["best_response", "check_player"],
+        ".pgd": ["projected_gradient"],
+        ".problem": ["PlayerProblem", "ipopt_options_key", "player_problem"],
+        ".registry": [
+            "BEST_RESPONSE_METHODS",
+            "BR_METHODS",
+            "DEFAULT_BR_METHOD",
+            "make_best_response_method",
+        ],
+        ".results": ["BestResponseResult", "Tally"],
+        ".scan": ["DEFAULT_SCAN", "global_best_response"],
+    },
+)
 
 if TYPE_CHECKING:
     from .base import BestResponseMethod

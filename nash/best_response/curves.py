@@ -76,8 +76,9 @@ def _finite(values: Any) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in values]
 
 
-def objective_unbounded(game: Game, br: BestResponseResult, sigma: str = "auto",
-                        truncation: int | None = None) -> bool:
+def objective_unbounded(
+    game: Game, br: BestResponseResult, sigma: str = "auto", truncation: int | None = None
+) -> bool:
     """Whether the objective of a best response without a minimiser grows without bound at its edge of ``D``.
 
     Along ``x_k = edge ∓ w 10^-k`` (``w`` the interval's width, ``k = 2..8``,
@@ -109,11 +110,13 @@ def objective_unbounded(game: Game, br: BestResponseResult, sigma: str = "auto",
         f = prob.scan(np.clip(xs, lo, hi), br.against)
     if not np.all(np.isfinite(f)):
         return True
-    d = -np.diff(f)                 # improvement per decade towards the edge (positive: improves)
+    d = -np.diff(f)  # improvement per decade towards the edge (positive: improves)
     return bool(d[0] > 0 and d[-1] >= UNBOUNDED_GROWTH * d[0])
 
 
-def best_response_kind(game: Game, br: BestResponseResult, sigma: str = "auto", truncation: int | None = None) -> str:
+def best_response_kind(
+    game: Game, br: BestResponseResult, sigma: str = "auto", truncation: int | None = None
+) -> str:
     """What ``br`` is, one of :data:`CURVE_KINDS` (probing the objective when there is no minimiser).
 
     Parameters
@@ -158,23 +161,35 @@ class BestResponseCurve:
         return {k: self.kind.count(k) for k in CURVE_KINDS if k in self.kind}
 
     def to_dict(self) -> dict[str, Any]:
-        return {"player": self.player, "against": self.against.tolist(), "x": _finite(self.x),
-                "J": _finite(self.J), "kind": list(self.kind)}
+        return {
+            "player": self.player,
+            "against": self.against.tolist(),
+            "x": _finite(self.x),
+            "J": _finite(self.J),
+            "kind": list(self.kind),
+        }
 
     def format(self) -> str:
         """One line: the player, the grid and how many points of each kind."""
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
-        words = {"exists": "exist", "unbounded": "unbounded (no best response)",
-                 "not_attained": "supremum not attained (no best response)",
-                 "none_admissible": "nothing admissible", "failed": "not verified"}
+        words = {
+            "exists": "exist",
+            "unbounded": "unbounded (no best response)",
+            "not_attained": "supremum not attained (no best response)",
+            "none_admissible": "nothing admissible",
+            "failed": "not verified",
+        }
         counts = ", ".join(f"{n} {words[k]}" for k, n in self.counts().items())
         span = f"[{self.against[0]:g}, {self.against[-1]:g}]" if len(self.against) else "[]"
-        return (f"  player {self.player} ({own} = BR{self.player}({other})) at {len(self.against)} values of {other} "
-                f"in {span}: {counts}")
+        return (
+            f"  player {self.player} ({own} = BR{self.player}({other})) at {len(self.against)} values of {other} "
+            f"in {span}: {counts}"
+        )
 
 
-def best_response_curve(game: Game, player: int, against: Any, sigma: str = "auto",
-                        truncation: int | None = None) -> BestResponseCurve:
+def best_response_curve(
+    game: Game, player: int, against: Any, sigma: str = "auto", truncation: int | None = None
+) -> BestResponseCurve:
     """``player``'s global best response at each opponent probability of ``against``, with its kind.
 
     Parameters
@@ -225,8 +240,10 @@ class AdmissibleGrid:
         return {"p": self.p.tolist(), "q": self.q.tolist(), "rho": rho, "inside": self.inside.tolist()}
 
     def format(self) -> str:
-        return (f"  edge of D: {int(self.inside.sum())} of the {len(self.p)}x{len(self.q)} grid points are "
-                "admissible")
+        return (
+            f"  edge of D: {int(self.inside.sum())} of the {len(self.p)}x{len(self.q)} grid points are "
+            "admissible"
+        )
 
 
 def admissible_grid(error_model: ErrorModel, p: Any, q: Any) -> AdmissibleGrid:
@@ -292,19 +309,30 @@ class BestResponseCurves:
     wall_time_s: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"player1": self.player1.to_dict(), "player2": self.player2.to_dict(),
-                "equilibria": [{"p": p, "q": q, "J1": a, "J2": b} for p, q, a, b in self.equilibria],
-                "edge": self.edge.to_dict(), "sigma": self.sigma, "truncation": self.truncation,
-                "wall_time_s": self.wall_time_s}
+        return {
+            "player1": self.player1.to_dict(),
+            "player2": self.player2.to_dict(),
+            "equilibria": [{"p": p, "q": q, "J1": a, "J2": b} for p, q, a, b in self.equilibria],
+            "edge": self.edge.to_dict(),
+            "sigma": self.sigma,
+            "truncation": self.truncation,
+            "wall_time_s": self.wall_time_s,
+        }
 
     def format(self, game_name: str | None = None) -> str:
         """Both curves' counts by kind, the equilibria and the edge grid, as text."""
         backend = self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
         lines = [] if game_name is None else [f"game: {game_name}"]
-        lines += [f"best-response curves (Sigma backend {backend}):", self.player1.format(), self.player2.format()]
+        lines += [
+            f"best-response curves (Sigma backend {backend}):",
+            self.player1.format(),
+            self.player2.format(),
+        ]
         if self.equilibria:
-            lines.append("  certified equilibria where they cross: "
-                         + ", ".join(f"(p, q) = ({p:.6f}, {q:.6f})" for p, q, _, _ in self.equilibria))
+            lines.append(
+                "  certified equilibria where they cross: "
+                + ", ".join(f"(p, q) = ({p:.6f}, {q:.6f})" for p, q, _, _ in self.equilibria)
+            )
         else:
             lines.append("  no certified equilibrium: the curves do not cross")
         lines += [self.edge.format(), f"  wall time {self.wall_time_s:.2f} s"]
@@ -318,9 +346,14 @@ def _check_points(name: str, value: Any, maximum: int, reason: str) -> int:
     return k
 
 
-def best_response_curves(game: Game, points: int = DEFAULT_CURVE_POINTS, sigma: str = "auto",
-                         truncation: int | None = None, *, edge_points: int = DEFAULT_EDGE_POINTS
-                         ) -> BestResponseCurves:
+def best_response_curves(
+    game: Game,
+    points: int = DEFAULT_CURVE_POINTS,
+    sigma: str = "auto",
+    truncation: int | None = None,
+    *,
+    edge_points: int = DEFAULT_EDGE_POINTS,
+) -> BestResponseCurves:
     """Both players' global best responses on ``points`` uniform values of the opponent's probability in ``[0, 1]``.
 
     Parameters
@@ -353,16 +386,30 @@ def best_response_curves(game: Game, points: int = DEFAULT_CURVE_POINTS, sigma: 
 
     t0 = time.perf_counter()
     n = _check_points("points", points, MAX_CURVE_POINTS, CURVE_LIMIT_REASON)
-    k = _check_points("edge_points", edge_points, MAX_EDGE_POINTS, "the fixed limit of the grid that marks D: "
-                      "rho is computed at every point")
+    k = _check_points(
+        "edge_points",
+        edge_points,
+        MAX_EDGE_POINTS,
+        "the fixed limit of the grid that marks D: rho is computed at every point",
+    )
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     ys = np.linspace(0.0, 1.0, n)
     c1 = best_response_curve(game, 1, ys, sigma, truncation)
     c2 = best_response_curve(game, 2, ys, sigma, truncation)
-    eqs = tuple((e.p, e.q, e.J1, e.J2) for e in solve(game, sigma=sigma, truncation=truncation).equilibria
-                if e.certified)
+    eqs = tuple(
+        (e.p, e.q, e.J1, e.J2)
+        for e in solve(game, sigma=sigma, truncation=truncation).equilibria
+        if e.certified
+    )
     axis = np.linspace(0.0, 1.0, k)
     edge = admissible_grid(cost_model(game, sigma, truncation).error_model, axis, axis)
-    return BestResponseCurves(player1=c1, player2=c2, equilibria=eqs, edge=edge, sigma=sigma,
-                              truncation=truncation, wall_time_s=time.perf_counter() - t0)
+    return BestResponseCurves(
+        player1=c1,
+        player2=c2,
+        equilibria=eqs,
+        edge=edge,
+        sigma=sigma,
+        truncation=truncation,
+        wall_time_s=time.perf_counter() - t0,
+    )

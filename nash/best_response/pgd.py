@@ -94,23 +94,63 @@ def pgd_best_response(
     tally = Tally(nit=k, nfev=1, ngev=k)
     none = {"multiplier": 0.0, "active_bound": None, "interval": None, "edge": None}
     if status == "non_finite":
-        return problem.result(y, "pgd", t0, tally, x=x, f=math.nan, success=False, status="non_finite",
-                       message=f"the gradient is not finite at x = {x:g}", **none)
+        return problem.result(
+            y,
+            "pgd",
+            t0,
+            tally,
+            x=x,
+            f=math.nan,
+            success=False,
+            status="non_finite",
+            message=f"the gradient is not finite at x = {x:g}",
+            **none,
+        )
     if not problem.rho(x, y) < 1.0:
-        return problem.result(y, "pgd", t0, tally, x=x, f=math.nan, success=False, status="left_admissible_set",
-                       message=f"the iterate x = {x:g} left the admissible set (rho >= 1); the cost graph means "
-                               "nothing there", **none)
+        return problem.result(
+            y,
+            "pgd",
+            t0,
+            tally,
+            x=x,
+            f=math.nan,
+            success=False,
+            status="left_admissible_set",
+            message=f"the iterate x = {x:g} left the admissible set (rho >= 1); the cost graph means "
+            "nothing there",
+            **none,
+        )
     if status == "max_iter":
-        return problem.result(y, "pgd", t0, tally, x=x, f=problem.value(x, y), success=False,
-                       status="max_iter", message=f"no convergence in {max_iter} projected-gradient steps", **none)
+        return problem.result(
+            y,
+            "pgd",
+            t0,
+            tally,
+            x=x,
+            f=problem.value(x, y),
+            success=False,
+            status="max_iter",
+            message=f"no convergence in {max_iter} projected-gradient steps",
+            **none,
+        )
     active = "upper" if x == 1.0 else "lower" if x == 0.0 else None
     # At an active bound the multiplier is the derivative pushing against it (CasADi's sign).
     mult = -problem.gradient(x, y) if active else 0.0
     return problem.result(
-        y, "pgd", t0, tally, x=x, f=problem.value(x, y), success=True, status="converged",
+        y,
+        "pgd",
+        t0,
+        tally,
+        x=x,
+        f=problem.value(x, y),
+        success=True,
+        status="converged",
         message=f"|x_new - x| <= kappa = {kappa:g} after {k} steps (Algorithm 1; a stationary point "
-                "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
-        multiplier=mult, active_bound=active, interval=None, edge=None,
+        "to the accuracy eta*|gradient| <= kappa, not a verified global best response)",
+        multiplier=mult,
+        active_bound=active,
+        interval=None,
+        edge=None,
     )
 
 

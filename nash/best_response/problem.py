@@ -18,7 +18,14 @@ from model.numeric import BoundFunction, flat_function, sx_function
 from ..kkt import IPOPT_DEFAULTS
 from .results import BestResponseResult, Tally
 
-__all__ = ["BR_IPOPT_OPTIONS", "PlayerGraphs", "PlayerProblem", "ipopt_options_key", "player_graphs", "player_problem"]
+__all__ = [
+    "BR_IPOPT_OPTIONS",
+    "PlayerGraphs",
+    "PlayerProblem",
+    "ipopt_options_key",
+    "player_graphs",
+    "player_problem",
+]
 
 #: IPOPT options of the one-dimensional best response on top of :data:`IPOPT_DEFAULTS`:
 #: it starts at a scanned point close to the minimiser, so a small barrier parameter
@@ -97,8 +104,12 @@ class PlayerGraphs(Derived):
         # is relative: costs scaled by 1e4 are the same game and must solve the same.
         s = self.symbol.sym("s")
         try:
-            return ca.nlpsol(f"br{self.player}", "ipopt", {"x": x, "p": ca.vertcat(y, s, theta), "f": f / s},
-                             {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **options})
+            return ca.nlpsol(
+                f"br{self.player}",
+                "ipopt",
+                {"x": x, "p": ca.vertcat(y, s, theta), "f": f / s},
+                {**IPOPT_DEFAULTS, **BR_IPOPT_OPTIONS, **options},
+            )
         except RuntimeError as exc:
             first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "rejected"
             raise OptionError(f"ipopt_options were rejected by CasADi/IPOPT: {first}") from None
@@ -331,9 +342,19 @@ class PlayerProblem:
         fval = kw.pop("f")
         rho = self.rho(x, y) if math.isfinite(x) else math.nan
         return BestResponseResult(
-            player=self.player, against=y, x=float(x), J=float(self.own_cost(fval)) if rho < 1.0 else math.nan,
-            rho=float(rho), method=method, sigma=cm.sigma, truncation=cm.truncation,
-            nit=tally.nit, nfev=tally.nfev, ngev=tally.ngev, wall_time_s=time.perf_counter() - t0, **kw,
+            player=self.player,
+            against=y,
+            x=float(x),
+            J=float(self.own_cost(fval)) if rho < 1.0 else math.nan,
+            rho=float(rho),
+            method=method,
+            sigma=cm.sigma,
+            truncation=cm.truncation,
+            nit=tally.nit,
+            nfev=tally.nfev,
+            ngev=tally.ngev,
+            wall_time_s=time.perf_counter() - t0,
+            **kw,
         )
 
 
@@ -360,8 +381,9 @@ def player_problem(
     PlayerProblem
     """
     cm = cost_model(game, sigma, truncation)
-    return cm.derived(("player_problem", player, options),
-                      lambda: PlayerProblem(game, sigma, truncation, player, options))
+    return cm.derived(
+        ("player_problem", player, options), lambda: PlayerProblem(game, sigma, truncation, player, options)
+    )
 
 
 def ipopt_options_key(options: Any) -> tuple:

@@ -97,13 +97,22 @@ class BestResponseResult:
         """
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
         goal = "minimises J1" if self.player == 1 else "maximises J2"
-        lines = [(f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}   "
-                 f"Sigma backend: {backend_label(self.sigma, self.truncation)}")]
+        lines = [
+            (
+                f"player {self.player} ({goal}) against {other} = {self.against:g}   method: {self.method}   "
+                f"Sigma backend: {backend_label(self.sigma, self.truncation)}"
+            )
+        ]
         if self.success:
-            lines.append(f"best response {own} = {self.x:.12g}   J{self.player} = {self.J:.12g}   rho = {self.rho:.6g}")
+            lines.append(
+                f"best response {own} = {self.x:.12g}   J{self.player} = {self.J:.12g}   rho = {self.rho:.6g}"
+            )
             if self.active_bound:
-                mult = (f"multiplier {self.multiplier:.4g}" if math.isfinite(self.multiplier)
-                        else "its derivative there overflows double precision")
+                mult = (
+                    f"multiplier {self.multiplier:.4g}"
+                    if math.isfinite(self.multiplier)
+                    else "its derivative there overflows double precision"
+                )
                 lines.append(f"on the {self.active_bound} bound of [0, 1] ({mult})")
             lines.append(self.message)
         elif self.status in ("no_minimiser", "no_admissible_point"):
@@ -111,8 +120,10 @@ class BestResponseResult:
             lines.append(f"NO BEST RESPONSE: {msg}")
         else:
             lines.append(f"FAILED ({self.status}): {self.message}")
-        lines.append(f"iterations {self.nit}, evaluations {self.nfev} + {self.ngev}; "
-                     f"wall time {self.wall_time_s * 1e3:.2f} ms")
+        lines.append(
+            f"iterations {self.nit}, evaluations {self.nfev} + {self.ngev}; "
+            f"wall time {self.wall_time_s * 1e3:.2f} ms"
+        )
         return "\n".join(lines)
 
 

@@ -18,8 +18,15 @@ from .base import BestResponseMethod
 from .problem import PlayerProblem, ipopt_options_key
 from .results import BestResponseResult, Tally
 
-__all__ = ["DEFAULT_SCAN", "NEWTON_MAX_ITER", "POLISHED_CANDIDATES", "SCAN_RTOL", "IpoptPolish", "NewtonPolish",
-           "global_best_response"]
+__all__ = [
+    "DEFAULT_SCAN",
+    "NEWTON_MAX_ITER",
+    "POLISHED_CANDIDATES",
+    "SCAN_RTOL",
+    "IpoptPolish",
+    "NewtonPolish",
+    "global_best_response",
+]
 
 #: Points of the coarse scan on each admissible interval.
 DEFAULT_SCAN = 41
@@ -47,7 +54,7 @@ class _Segment:
 
     lo: float
     hi: float
-    lo_edge: bool             # the end is an edge of D (not of the box)
+    lo_edge: bool  # the end is an edge of D (not of the box)
     hi_edge: bool
     xs: np.ndarray
     fs: np.ndarray
@@ -78,8 +85,9 @@ def _unit_scan(n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
     return unit
 
 
-def _scan(problem: PlayerProblem, y: float, intervals: list[tuple[float, float]], n: int,
-          tally: Tally) -> list[_Segment]:
+def _scan(
+    problem: PlayerProblem, y: float, intervals: list[tuple[float, float]], n: int, tally: Tally
+) -> list[_Segment]:
     """Scan every admissible interval, all points in one call."""
     pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
     xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
@@ -87,7 +95,7 @@ def _scan(problem: PlayerProblem, y: float, intervals: list[tuple[float, float]]
     tally.nfev += len(fs)
     out, k = [], 0
     for (lo, hi, le, he), x in zip(pts, xs):
-        f = fs[k: k + len(x)]
+        f = fs[k : k + len(x)]
         k += len(x)
         ok = np.isfinite(f)
         if ok.any():
@@ -97,13 +105,19 @@ def _scan(problem: PlayerProblem, y: float, intervals: list[tuple[float, float]]
 
 def _improves_towards_edge(seg: _Segment, x_best: float) -> str | None:
     """``"upper"``/``"lower"`` when the scan's best point is an edge of D approached by steady descent."""
-    side = "upper" if (seg.hi_edge and x_best == seg.hi) else "lower" if (seg.lo_edge and x_best == seg.lo) else None
+    side = (
+        "upper"
+        if (seg.hi_edge and x_best == seg.hi)
+        else "lower"
+        if (seg.lo_edge and x_best == seg.lo)
+        else None
+    )
     if side is None:
         return None
     # Trust it only if the objective improves steadily along the geometric approach
     # (not a single value spoilt by rounding near ρ = 1).
     order = np.argsort(np.abs(seg.xs - x_best))[:EDGE_APPROACH_POINTS]
-    approach = seg.fs[order][::-1]            # farthest first, the edge last
+    approach = seg.fs[order][::-1]  # farthest first, the edge last
     return side if bool(np.all(np.diff(approach) < 0)) else None
 
 
@@ -112,17 +126,18 @@ def _candidates(segments: list[_Segment]) -> list[tuple[float, int, _Segment]]:
     out = []
     for seg in segments:
         fs = seg.fs
-        lower = np.ones(len(fs), dtype=bool)        # no higher than the left neighbour
+        lower = np.ones(len(fs), dtype=bool)  # no higher than the left neighbour
         lower[1:] = fs[1:] <= fs[:-1]
-        upper = np.ones(len(fs), dtype=bool)        # ... and than the right one
+        upper = np.ones(len(fs), dtype=bool)  # ... and than the right one
         upper[:-1] = fs[:-1] <= fs[1:]
         out.extend((float(fs[i]), int(i), seg) for i in np.flatnonzero(lower & upper))
     out.sort(key=lambda c: c[0])
     return out[:POLISHED_CANDIDATES]
 
 
-def _polish_ipopt(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
-                  ) -> tuple[float, float, float, str] | str:
+def _polish_ipopt(
+    problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
+) -> tuple[float, float, float, str] | str:
     """IPOPT from the scanned point: ``(x, f, multiplier, status)``, or IPOPT's status if it failed."""
     sol, st = problem.ipopt(seg.xs[i], y, scale, seg.lo, seg.hi)
     tally.nit += int(st.get("iter_count", 0))
@@ -141,8 +156,9 @@ def _polish_ipopt(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale
     return status
 
 
-def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
-                   ) -> tuple[float, float, float, str] | str:
+def _polish_newton(
+    problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
+) -> tuple[float, float, float, str] | str:
     """Safeguarded Newton on ``f'`` inside the scan's bracket around point ``i``.
 
     The scanned point ``x_i`` is no higher than its neighbours, so the bracket
@@ -158,7 +174,7 @@ def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scal
     tol_g = NEWTON_GRADIENT_RTOL * scale
     eps = np.finfo(float).eps
     for k in range(NEWTON_MAX_ITER):
-        f, g, h = problem.derivatives(x, y).tolist()       # floats: numpy scalars are slower here
+        f, g, h = problem.derivatives(x, y).tolist()  # floats: numpy scalars are slower here
         tally.nit, tally.nfev, tally.ngev = tally.nit + 1, tally.nfev + 1, tally.ngev + 1
         if not math.isfinite(f):
             return "non_finite"
@@ -182,8 +198,9 @@ def _polish_newton(problem: PlayerProblem, y: float, seg: _Segment, i: int, scal
     return "max_iter"
 
 
-def _golden_section(problem: PlayerProblem, y: float, a: float, b: float, tally: Tally
-                    ) -> tuple[float, float, float, str] | str:
+def _golden_section(
+    problem: PlayerProblem, y: float, a: float, b: float, tally: Tally
+) -> tuple[float, float, float, str] | str:
     """Golden-section search of ``f`` on ``[a, b]`` down to rounding (no derivative needed)."""
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
     c, d = b - ratio * (b - a), a + ratio * (b - a)
@@ -206,8 +223,13 @@ def _golden_section(problem: PlayerProblem, y: float, a: float, b: float, tally:
     return (x, f, 0.0, "golden_section") if math.isfinite(f) else "non_finite"
 
 
-def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton", scan: int = DEFAULT_SCAN,
-                         t0: float | None = None) -> BestResponseResult:
+def global_best_response(
+    problem: PlayerProblem,
+    y: float,
+    polish: str = "newton",
+    scan: int = DEFAULT_SCAN,
+    t0: float | None = None,
+) -> BestResponseResult:
     """:func:`best_response` by scan and polish, for callers that validated the arguments.
 
     Steps 1–3 of :mod:`nash.best_response`, then the verdict on the polished point.
@@ -236,14 +258,28 @@ def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton
     intervals = problem.intervals(y)
     segments = _scan(problem, y, intervals, scan, tally) if intervals else []
     if not segments:
-        why = ("rho >= 1 for every" if not intervals else "the cost is not finite at any scanned")
-        return problem.result(y, polish, t0, tally, x=math.nan, f=math.nan, success=False, status="no_admissible_point",
-            message=(f"no admissible {name} against {other} = {y:g}: {why} {name} in [0, 1], so the error "
-                     f"covariance has no steady state whatever player {problem.player} does"),
-            multiplier=0.0, active_bound=None, interval=None, edge=None,
+        why = "rho >= 1 for every" if not intervals else "the cost is not finite at any scanned"
+        return problem.result(
+            y,
+            polish,
+            t0,
+            tally,
+            x=math.nan,
+            f=math.nan,
+            success=False,
+            status="no_admissible_point",
+            message=(
+                f"no admissible {name} against {other} = {y:g}: {why} {name} in [0, 1], so the error "
+                f"covariance has no steady state whatever player {problem.player} does"
+            ),
+            multiplier=0.0,
+            active_bound=None,
+            interval=None,
+            edge=None,
         )
-    f_min, x_min, seg_min = min(((float(s.fs.min()), float(s.xs[np.argmin(s.fs)]), s) for s in segments),
-                                key=lambda t: t[0])
+    f_min, x_min, seg_min = min(
+        ((float(s.fs.min()), float(s.xs[np.argmin(s.fs)]), s) for s in segments), key=lambda t: t[0]
+    )
     side = _improves_towards_edge(seg_min, x_min)
     if side is not None:
         return _no_minimiser(problem, y, polish, t0, tally, x_min, f_min, seg_min, side)
@@ -262,21 +298,47 @@ def global_best_response(problem: PlayerProblem, y: float, polish: str = "newton
         elif best is None or out[1] < best[1]:
             best = (*out, seg)
     if best is None:
-        return problem.result(y, polish, t0, tally, x=x_min, f=f_min, success=False, status=statuses[0],
-            message=(f"the {polish} polish failed from every scanned minimum ({', '.join(statuses)}); the best "
-                     "scanned point is not a verified best response"),
-            multiplier=0.0, active_bound=None, interval=(seg_min.lo, seg_min.hi), edge=None,
+        return problem.result(
+            y,
+            polish,
+            t0,
+            tally,
+            x=x_min,
+            f=f_min,
+            success=False,
+            status=statuses[0],
+            message=(
+                f"the {polish} polish failed from every scanned minimum ({', '.join(statuses)}); the best "
+                "scanned point is not a verified best response"
+            ),
+            multiplier=0.0,
+            active_bound=None,
+            interval=(seg_min.lo, seg_min.hi),
+            edge=None,
         )
     return _verdict(problem, y, polish, t0, tally, best, f_min, x_min)
 
 
 def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:
     name, other = ("p", "q") if problem.player == 1 else ("q", "p")
-    return problem.result(y, method, t0, tally, x=x, f=f, success=False, status="no_minimiser",
-        message=(f"no best response: player {problem.player}'s objective keeps improving as rho -> 1 at the "
-                 f"{side} edge {name} = {x:.10g} of the admissible set (against {other} = {y:g}); "
-                 "there is no optimum"),
-        multiplier=0.0, active_bound=None, interval=(seg.lo, seg.hi), edge=float(x),
+    return problem.result(
+        y,
+        method,
+        t0,
+        tally,
+        x=x,
+        f=f,
+        success=False,
+        status="no_minimiser",
+        message=(
+            f"no best response: player {problem.player}'s objective keeps improving as rho -> 1 at the "
+            f"{side} edge {name} = {x:.10g} of the admissible set (against {other} = {y:g}); "
+            "there is no optimum"
+        ),
+        multiplier=0.0,
+        active_bound=None,
+        interval=(seg.lo, seg.hi),
+        edge=float(x),
     )
 
 
@@ -284,16 +346,30 @@ def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseR
     """Accept the polished point unless the scan beats it or it sits on an edge of D."""
     x, f, lam, status, seg = best
     if f > f_min + SCAN_RTOL * max(1.0, abs(f)):
-        return problem.result(y, method, t0, tally, x=x, f=f, success=False, status="beaten_by_scan",
-            message=(f"the polished answer f = {f:.12g} is worse than the scanned point x = {x_min:.10g} "
-                     f"(f = {f_min:.12g}); not a global best response"),
-            multiplier=lam, active_bound=None, interval=(seg.lo, seg.hi), edge=None,
+        return problem.result(
+            y,
+            method,
+            t0,
+            tally,
+            x=x,
+            f=f,
+            success=False,
+            status="beaten_by_scan",
+            message=(
+                f"the polished answer f = {f:.12g} is worse than the scanned point x = {x_min:.10g} "
+                f"(f = {f_min:.12g}); not a global best response"
+            ),
+            multiplier=lam,
+            active_bound=None,
+            interval=(seg.lo, seg.hi),
+            edge=None,
         )
-    tol_x = END_RTOL * (seg.hi - seg.lo)          # relative: D can be 1e-260 wide at a huge h
+    tol_x = END_RTOL * (seg.hi - seg.lo)  # relative: D can be 1e-260 wide at a huge h
     on_hi, on_lo = x >= seg.hi - tol_x, x <= seg.lo + tol_x
     if (on_hi and seg.hi_edge) or (on_lo and seg.lo_edge):
-        return _no_minimiser(problem, y, method, t0, tally, seg.hi if on_hi else seg.lo, f, seg,
-                             "upper" if on_hi else "lower")
+        return _no_minimiser(
+            problem, y, method, t0, tally, seg.hi if on_hi else seg.lo, f, seg, "upper" if on_hi else "lower"
+        )
     active = "upper" if (on_hi and seg.hi == 1.0) else "lower" if (on_lo and seg.lo == 0.0) else None
     if active:
         # Interior-point iterates stop a hair inside an active bound; the minimiser is the bound.
@@ -303,9 +379,20 @@ def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseR
         if lam == 0.0:
             lam = -float(g0)
     how = "scan + IPOPT" if method == "ipopt" else "scan + safeguarded Newton"
-    return problem.result(y, method, t0, tally, x=x, f=f, success=True, status=status,
+    return problem.result(
+        y,
+        method,
+        t0,
+        tally,
+        x=x,
+        f=f,
+        success=True,
+        status=status,
         message=f"global best response on the admissible interval ({how})",
-        multiplier=lam if active else 0.0, active_bound=active, interval=(seg.lo, seg.hi), edge=None,
+        multiplier=lam if active else 0.0,
+        active_bound=active,
+        interval=(seg.lo, seg.hi),
+        edge=None,
     )
 
 
@@ -349,8 +436,12 @@ class IpoptPolish(NewtonPolish):
     summary = "global: exact admissible intervals, a vectorised scan, an IPOPT polish (default)"
     options = (
         _SCAN_OPTION,
-        MethodOption("ipopt_options", (), lambda n, v: ipopt_options_key(v),
-                     "IPOPT options merged over the package's defaults (a solver is built once per distinct set)"),
+        MethodOption(
+            "ipopt_options",
+            (),
+            lambda n, v: ipopt_options_key(v),
+            "IPOPT options merged over the package's defaults (a solver is built once per distinct set)",
+        ),
     )
 
     def ipopt_options(self) -> tuple:

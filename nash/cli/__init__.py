@@ -18,9 +18,12 @@ __all__ = [
     "main",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".main": ["COMMANDS", "build_parser", "main"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".main": ["COMMANDS", "build_parser", "main"],
+    },
+)
 
 if TYPE_CHECKING:
     from .main import COMMANDS, build_parser, main

@@ -32,47 +32,86 @@ __all__ = ["ANALYSES", "add_parser", "run"]
 ANALYSES = ("efficiency", "no-equilibrium")
 #: The options of one analysis (by destination), and their defaults: the other analysis refuses them.
 _OPTIONS = {
-    "efficiency": {"p": None, "q": None, "grid": DEFAULT_CHECK_GRID, "frontier": DEFAULT_FRONTIER_POINTS,
-                   "sweep": None},
+    "efficiency": {
+        "p": None,
+        "q": None,
+        "grid": DEFAULT_CHECK_GRID,
+        "frontier": DEFAULT_FRONTIER_POINTS,
+        "sweep": None,
+    },
     "no-equilibrium": {"points": DEFAULT_CURVE_POINTS, "mixed_grids": list(DEFAULT_MIXED_GRIDS)},
 }
 
 
 def _numbers(name: str, kind: type):
     """argparse type: a comma-separated list of numbers (``kind`` int or float)."""
+
     def parse(text: str) -> list:
         try:
             values = [kind(v) for v in text.split(",") if v.strip()]
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be comma-separated {kind.__name__}s, got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"{name} must be comma-separated {kind.__name__}s, got {text!r}"
+            ) from None
         if not values:
             raise argparse.ArgumentTypeError(f"{name} must list at least one number, got {text!r}")
         return values
+
     return parse
 
 
 def add_parser(sub) -> None:
-    a = sub.add_parser("analyse", help="analyses: the equilibrium's efficiency, or why there is no equilibrium")
+    a = sub.add_parser(
+        "analyse", help="analyses: the equilibrium's efficiency, or why there is no equilibrium"
+    )
     a.add_argument("analysis", type=choice_arg("analysis", ANALYSES), help=f"one of {', '.join(ANALYSES)}")
     a.add_argument("game", help="game TOML file")
-    a.add_argument("--p", type=prob_arg("--p"), default=None,
-                   help="efficiency: the equilibrium's p (with --q; it must be certified); default: solve")
-    a.add_argument("--q", type=prob_arg("--q"), default=None, help="efficiency: the equilibrium's q (with --p)")
-    a.add_argument("--grid", type=int_arg("--grid", MIN_GRID), default=None,
-                   help=f"efficiency: points per axis of the check grid (default {DEFAULT_CHECK_GRID}, "
-                        f"at most {MAX_GRID})")
-    a.add_argument("--frontier", type=int_arg("--frontier", 0), default=None,
-                   help=f"efficiency: points of the Pareto frontier (default {DEFAULT_FRONTIER_POINTS}; 0: none)")
-    a.add_argument("--sweep", type=_numbers("--sweep", float), default=None,
-                   help="efficiency: factors on all four prices, e.g. 0.5,1,2 (default with --plot: "
-                        f"{','.join(f'{f:g}' for f in DEFAULT_SWEEP_FACTORS)})")
-    a.add_argument("--points", type=int_arg("--points", 5), default=None,
-                   help=f"no-equilibrium: opponent values of the best-response curves (default {DEFAULT_CURVE_POINTS})")
-    a.add_argument("--mixed-grids", type=_numbers("--mixed-grids", int), default=None,
-                   help="no-equilibrium: points per axis of the grids of the mixed equilibrium (default "
-                        f"{','.join(str(k) for k in DEFAULT_MIXED_GRIDS)}; at most {MAX_MIXED_GRID})")
+    a.add_argument(
+        "--p",
+        type=prob_arg("--p"),
+        default=None,
+        help="efficiency: the equilibrium's p (with --q; it must be certified); default: solve",
+    )
+    a.add_argument(
+        "--q", type=prob_arg("--q"), default=None, help="efficiency: the equilibrium's q (with --p)"
+    )
+    a.add_argument(
+        "--grid",
+        type=int_arg("--grid", MIN_GRID),
+        default=None,
+        help=f"efficiency: points per axis of the check grid (default {DEFAULT_CHECK_GRID}, "
+        f"at most {MAX_GRID})",
+    )
+    a.add_argument(
+        "--frontier",
+        type=int_arg("--frontier", 0),
+        default=None,
+        help=f"efficiency: points of the Pareto frontier (default {DEFAULT_FRONTIER_POINTS}; 0: none)",
+    )
+    a.add_argument(
+        "--sweep",
+        type=_numbers("--sweep", float),
+        default=None,
+        help="efficiency: factors on all four prices, e.g. 0.5,1,2 (default with --plot: "
+        f"{','.join(f'{f:g}' for f in DEFAULT_SWEEP_FACTORS)})",
+    )
+    a.add_argument(
+        "--points",
+        type=int_arg("--points", 5),
+        default=None,
+        help=f"no-equilibrium: opponent values of the best-response curves (default {DEFAULT_CURVE_POINTS})",
+    )
+    a.add_argument(
+        "--mixed-grids",
+        type=_numbers("--mixed-grids", int),
+        default=None,
+        help="no-equilibrium: points per axis of the grids of the mixed equilibrium (default "
+        f"{','.join(str(k) for k in DEFAULT_MIXED_GRIDS)}; at most {MAX_MIXED_GRID})",
+    )
     add_backend_args(a)
-    a.add_argument("--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)")
+    a.add_argument(
+        "--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)"
+    )
     a.add_argument("--json", action="store_true", help="machine-readable output")
     a.set_defaults(run=run)
 
@@ -82,10 +121,20 @@ def _options_of_the_analysis(args: argparse.Namespace) -> argparse.Namespace:
     for analysis, options in _OPTIONS.items():
         given = [f"--{dest.replace('_', '-')}" for dest in options if getattr(args, dest) is not None]
         if analysis != args.analysis and given:
-            raise OptionError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} only to "
-                              f"analyse {analysis}, not to analyse {args.analysis}")
-    return argparse.Namespace(**{**vars(args), **{dest: default for dest, default in _OPTIONS[args.analysis].items()
-                                                  if getattr(args, dest) is None}})
+            raise OptionError(
+                f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} only to "
+                f"analyse {analysis}, not to analyse {args.analysis}"
+            )
+    return argparse.Namespace(
+        **{
+            **vars(args),
+            **{
+                dest: default
+                for dest, default in _OPTIONS[args.analysis].items()
+                if getattr(args, dest) is None
+            },
+        }
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -114,7 +163,9 @@ def run(args: argparse.Namespace) -> int:
                 print(f"game: {args.game}\nNO CERTIFIED EQUILIBRIUM: {exc}")
             return EXIT_NO_ANSWER
         factors = args.sweep if args.sweep is not None else (DEFAULT_SWEEP_FACTORS if args.plot else None)
-        sweep = None if factors is None else efficiency_sweep(game, factors, sigma, truncation, grid=args.grid)
+        sweep = (
+            None if factors is None else efficiency_sweep(game, factors, sigma, truncation, grid=args.grid)
+        )
         if args.plot is not None:
             from ..plot import save_figure
 

@@ -29,14 +29,28 @@ def add_parser(sub) -> None:
     b = sub.add_parser("br", help="one player's best response to a fixed opponent")
     b.add_argument("game", help="game TOML file")
     b.add_argument("--player", type=_player, required=True, help="1 (chooses p) or 2 (chooses q)")
-    b.add_argument("--against", type=prob_arg("--against"), required=True,
-                   help="the opponent's probability of not transmitting")
-    b.add_argument("--method", type=choice_arg("--method", BR_METHODS), default="ipopt",
-                   help=f"one of {', '.join(BR_METHODS)} (default ipopt)")
+    b.add_argument(
+        "--against",
+        type=prob_arg("--against"),
+        required=True,
+        help="the opponent's probability of not transmitting",
+    )
+    b.add_argument(
+        "--method",
+        type=choice_arg("--method", BR_METHODS),
+        default="ipopt",
+        help=f"one of {', '.join(BR_METHODS)} (default ipopt)",
+    )
     add_backend_args(b)
-    b.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", type=method_option,
-                   help="one of the method's own options, repeatable: ipopt and newton scan; pgd x0, eta, kappa, "
-                        "max_iter")
+    b.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        type=method_option,
+        help="one of the method's own options, repeatable: ipopt and newton scan; pgd x0, eta, kappa, "
+        "max_iter",
+    )
     b.add_argument("--json", action="store_true", help="machine-readable output")
     b.set_defaults(run=run)
 
@@ -48,7 +62,9 @@ def run(args: argparse.Namespace) -> int:
 
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
-    r = best_response(game, args.player, args.against, args.method, sigma, truncation, options=dict(args.option))
+    r = best_response(
+        game, args.player, args.against, args.method, sigma, truncation, options=dict(args.option)
+    )
     status = EXIT_OK if r.success else EXIT_NO_ANSWER
     if args.json:
         print_json(r.to_dict())

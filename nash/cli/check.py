@@ -31,10 +31,18 @@ def run(args: argparse.Namespace) -> int:
     # works) is reported here too rather than only by the next command.
     em = discretize(game)
     if args.json:
-        print_json({**report.to_dict(), "h": game.h, "discretization": game.discretization,
-                    "J_tilde_star": em.J_tilde_star})
+        print_json(
+            {
+                **report.to_dict(),
+                "h": game.h,
+                "discretization": game.discretization,
+                "J_tilde_star": em.J_tilde_star,
+            }
+        )
         return EXIT_OK
     print(f"game: {args.game}  (n = {game.n}, m1 = {game.m1}, m2 = {game.m2}, h = {game.h:g})")
     print(report.format())
-    print(f"error model at h = {game.h:g} ({game.discretization}): J~* = J* + phi(h)/h = {em.J_tilde_star:.10g}")
+    print(
+        f"error model at h = {game.h:g} ({game.discretization}): J~* = J* + phi(h)/h = {em.J_tilde_star:.10g}"
+    )
     return EXIT_OK

@@ -91,23 +91,27 @@ def print_json(obj: Any) -> None:
 
 def prob_arg(name: str):
     """argparse type: a probability in ``[0, 1]``."""
+
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             value = math.nan
-        if not 0.0 <= value <= 1.0:         # NaN fails too
+        if not 0.0 <= value <= 1.0:  # NaN fails too
             raise argparse.ArgumentTypeError(f"{name} must be a number in [0, 1], got {text!r}")
         return value
+
     return parse
 
 
 def choice_arg(name: str, choices: Sequence[str]):
     """argparse type: one of ``choices`` (refused while parsing, before anything is imported or read)."""
+
     def parse(text: str) -> str:
         if text not in choices:
             raise argparse.ArgumentTypeError(f"{name} must be one of {list(choices)}, got {text!r}")
         return text
+
     return parse
 
 
@@ -121,10 +125,13 @@ def _int_arg(name: str, minimum: int):
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"{name} must be an integer >= {minimum}, got {text!r}"
+            ) from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, got {value}")
         return value
+
     return parse
 
 
@@ -140,6 +147,7 @@ def positive_float_arg(name: str, maximum: float = math.inf):
         if not (math.isfinite(value) and 0.0 < value <= maximum):
             raise argparse.ArgumentTypeError(f"{name} must be {want}, got {text!r}")
         return value
+
     return parse
 
 
@@ -171,11 +179,19 @@ def method_option(text: str) -> tuple[str, int | float]:
 def add_backend_args(ap: argparse.ArgumentParser, default: str | None = "auto") -> None:
     """``--sigma`` and ``--truncation``; ``default=None`` lets the called function choose."""
     shown = default or AUTO
-    ap.add_argument("--sigma", type=choice_arg("--sigma", SIGMA_CHOICES), default=default,
-                    help=f"Sigma backend: one of {', '.join(SIGMA_CHOICES)}; {AUTO} chooses by the game's size "
-                         f"(default {shown})")
-    ap.add_argument("--truncation", type=positive_int_arg("--truncation"), default=None,
-                    help=f"t_p of the truncated backend (default {DEFAULT_TRUNCATION})")
+    ap.add_argument(
+        "--sigma",
+        type=choice_arg("--sigma", SIGMA_CHOICES),
+        default=default,
+        help=f"Sigma backend: one of {', '.join(SIGMA_CHOICES)}; {AUTO} chooses by the game's size "
+        f"(default {shown})",
+    )
+    ap.add_argument(
+        "--truncation",
+        type=positive_int_arg("--truncation"),
+        default=None,
+        help=f"t_p of the truncated backend (default {DEFAULT_TRUNCATION})",
+    )
 
 
 def backend_choice(args: argparse.Namespace, default: str = AUTO) -> tuple[str | None, int | None]:
@@ -195,8 +211,13 @@ def join_negative_numbers(argv: list[str]) -> list[str]:
     """
     out: list[str] = []
     for tok in argv:
-        if (out and tok.startswith("-") and out[-1].startswith("--") and "=" not in out[-1]
-                and _is_number(tok)):
+        if (
+            out
+            and tok.startswith("-")
+            and out[-1].startswith("--")
+            and "=" not in out[-1]
+            and _is_number(tok)
+        ):
             out[-1] = f"{out[-1]}={tok}"
         else:
             out.append(tok)

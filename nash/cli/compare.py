@@ -42,17 +42,33 @@ def run(args: argparse.Namespace) -> int:
 
 def add_parser(sub) -> None:
     default_backends = ",".join(s if t is None else f"{s}:{t}" for s, t in DEFAULT_BACKENDS)
-    c = sub.add_parser("compare", help="compare every equilibrium method (and outside solvers) on every backend")
+    c = sub.add_parser(
+        "compare", help="compare every equilibrium method (and outside solvers) on every backend"
+    )
     c.add_argument("game", help="game TOML file")
-    c.add_argument("--repeat", type=positive_int_arg("--repeat"), default=DEFAULT_REPEAT,
-                   help=f"timed repeats per row after one warm-up run (default {DEFAULT_REPEAT}); "
-                        "the median is reported")
-    c.add_argument("--methods", default=None,
-                   help=f"comma-separated subset of {','.join(COMPARE_METHODS)} (default all)")
-    c.add_argument("--backends", default=None,
-                   help=f"comma-separated Sigma backends, exact or truncated:T (default {default_backends})")
+    c.add_argument(
+        "--repeat",
+        type=positive_int_arg("--repeat"),
+        default=DEFAULT_REPEAT,
+        help=f"timed repeats per row after one warm-up run (default {DEFAULT_REPEAT}); "
+        "the median is reported",
+    )
+    c.add_argument(
+        "--methods", default=None, help=f"comma-separated subset of {','.join(COMPARE_METHODS)} (default all)"
+    )
+    c.add_argument(
+        "--backends",
+        default=None,
+        help=f"comma-separated Sigma backends, exact or truncated:T (default {default_backends})",
+    )
     c.add_argument("--csv", default=None, metavar="FILE", help="also write the rows as CSV")
-    c.add_argument("--plot", default=None, metavar="FILE",
-                   help="also plot error against median time (log-log), one labelled marker per row")
-    c.add_argument("--json", action="store_true", help="machine-readable output: {reference, machine, rows, ...}")
+    c.add_argument(
+        "--plot",
+        default=None,
+        metavar="FILE",
+        help="also plot error against median time (log-log), one labelled marker per row",
+    )
+    c.add_argument(
+        "--json", action="store_true", help="machine-readable output: {reference, machine, rows, ...}"
+    )
     c.set_defaults(run=run)

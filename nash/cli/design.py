@@ -22,6 +22,7 @@ def _pair(name: str):
         if len(values) != 2:
             raise argparse.ArgumentTypeError(f"{name} must be two numbers A,B, got {text!r}")
         return values
+
     return parse
 
 
@@ -32,8 +33,9 @@ def _cost(text: str) -> dict[str, float]:
         try:
             out[key.strip()] = float(value)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"--cost must be TERM=WEIGHT,... with terms {', '.join(COST_TERMS)}, "
-                                             f"got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"--cost must be TERM=WEIGHT,... with terms {', '.join(COST_TERMS)}, got {text!r}"
+            ) from None
         if not eq:
             raise argparse.ArgumentTypeError(f"--cost must be TERM=WEIGHT,..., got {text!r}")
     if not out:
@@ -44,28 +46,57 @@ def _cost(text: str) -> dict[str, float]:
 def _names(text: str) -> list[str]:
     names = [v.strip() for v in text.split(",") if v.strip()]
     if not names:
-        raise argparse.ArgumentTypeError(f"--free must name {' and/or '.join(DESIGN_PARAMETERS)}, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"--free must name {' and/or '.join(DESIGN_PARAMETERS)}, got {text!r}"
+        )
     return names
 
 
 def add_parser(sub) -> None:
     d = sub.add_parser("design", help="the communication prices whose equilibrium transmits at target rates")
     d.add_argument("game", help="game TOML file (its prices are the starting point)")
-    d.add_argument("--target-rates", type=_pair("--target-rates"), default=None, metavar="R1,R2",
-                   help="transmission rates 1 - p*, 1 - q*, each in (0, 1)")
-    d.add_argument("--cost", type=_cost, default=None, metavar="TERM=W,...",
-                   help=f"instead of target rates: minimise a designer's cost, weights of {', '.join(COST_TERMS)} "
-                        "(E: the estimation part both costs share; rate1 = 1 - p*), e.g. E=1,rate1=20,rate2=20")
-    d.add_argument("--free", type=_names, default=list(DESIGN_PARAMETERS),
-                   help=f"prices to move (default {','.join(DESIGN_PARAMETERS)})")
-    d.add_argument("--bounds", type=_pair("--bounds"), default=DEFAULT_PRICE_BOUNDS, metavar="LO,HI",
-                   help=f"bounds of every free price (default {DEFAULT_PRICE_BOUNDS[0]:g},{DEFAULT_PRICE_BOUNDS[1]:g})")
-    d.add_argument("--max-iter", type=int_arg("--max-iter", 1), default=None,
-                   help="outer IPOPT iterations (default 50 for target rates, 100 for a cost)")
+    d.add_argument(
+        "--target-rates",
+        type=_pair("--target-rates"),
+        default=None,
+        metavar="R1,R2",
+        help="transmission rates 1 - p*, 1 - q*, each in (0, 1)",
+    )
+    d.add_argument(
+        "--cost",
+        type=_cost,
+        default=None,
+        metavar="TERM=W,...",
+        help=f"instead of target rates: minimise a designer's cost, weights of {', '.join(COST_TERMS)} "
+        "(E: the estimation part both costs share; rate1 = 1 - p*), e.g. E=1,rate1=20,rate2=20",
+    )
+    d.add_argument(
+        "--free",
+        type=_names,
+        default=list(DESIGN_PARAMETERS),
+        help=f"prices to move (default {','.join(DESIGN_PARAMETERS)})",
+    )
+    d.add_argument(
+        "--bounds",
+        type=_pair("--bounds"),
+        default=DEFAULT_PRICE_BOUNDS,
+        metavar="LO,HI",
+        help=f"bounds of every free price (default {DEFAULT_PRICE_BOUNDS[0]:g},{DEFAULT_PRICE_BOUNDS[1]:g})",
+    )
+    d.add_argument(
+        "--max-iter",
+        type=int_arg("--max-iter", 1),
+        default=None,
+        help="outer IPOPT iterations (default 50 for target rates, 100 for a cost)",
+    )
     add_backend_args(d)
-    d.add_argument("--plot", metavar="FILE", default=None,
-                   help="also write the figure (format from the suffix): the target, the iterates and the rates "
-                        "the prices reach on a log grid of the bounds (with --json, under the key reachable)")
+    d.add_argument(
+        "--plot",
+        metavar="FILE",
+        default=None,
+        help="also write the figure (format from the suffix): the target, the iterates and the rates "
+        "the prices reach on a log grid of the bounds (with --json, under the key reachable)",
+    )
     d.add_argument("--json", action="store_true", help="machine-readable output")
     d.set_defaults(run=run)
 
@@ -81,12 +112,14 @@ def run(args: argparse.Namespace) -> int:
     sigma, truncation = backend_choice(args)
     if args.plot is not None:
         if args.cost is not None:
-            raise OptionError("--plot draws the reachable rates of --target-rates; it has no figure for --cost")
+            raise OptionError(
+                "--plot draws the reachable rates of --target-rates; it has no figure for --cost"
+            )
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
     try:
         return _run(args, game, sigma or "auto", truncation)
-    except NoEquilibriumError as exc:       # a valid request without an answer: exit 1, the reason on stdout
+    except NoEquilibriumError as exc:  # a valid request without an answer: exit 1, the reason on stdout
         if args.json:
             print_json({"equilibrium": None, "message": str(exc)})
         else:
@@ -99,15 +132,23 @@ def _run(args: argparse.Namespace, game, sigma: str, truncation: int | None) -> 
     from ..plot import plot_design
 
     if args.cost is not None:
-        cres = design_for_cost(game, args.cost, args.free, sigma, truncation, bounds=args.bounds,
-                               max_iter=args.max_iter or 100)
+        cres = design_for_cost(
+            game, args.cost, args.free, sigma, truncation, bounds=args.bounds, max_iter=args.max_iter or 100
+        )
         if args.json:
             print_json(cres.to_dict())
         else:
             print(cres.format(args.game))
         return EXIT_OK if cres.success else EXIT_NO_ANSWER
-    res = design(game, args.target_rates, args.free, sigma, truncation, bounds=args.bounds,
-                 max_iter=args.max_iter or 50)
+    res = design(
+        game,
+        args.target_rates,
+        args.free,
+        sigma,
+        truncation,
+        bounds=args.bounds,
+        max_iter=args.max_iter or 50,
+    )
     reach = None
     if args.plot is not None:
         from ..analysis import reachable_rates

@@ -16,8 +16,12 @@ _JSON_KEYS = ("p", "q", "J1", "J2", "rho", "admissible", "Sigma", "truncation_bo
 def add_parser(sub) -> None:
     e = sub.add_parser("eval", help="evaluate J1, J2 and Sigma_inf at (p, q)")
     e.add_argument("game", help="game TOML file")
-    e.add_argument("--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting")
-    e.add_argument("--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting")
+    e.add_argument(
+        "--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting"
+    )
+    e.add_argument(
+        "--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting"
+    )
     add_backend_args(e)
     e.add_argument("--json", action="store_true", help="machine-readable output")
     e.set_defaults(run=run)
@@ -36,10 +40,15 @@ def _edge_note(rho: float) -> tuple[str | None, int]:
     if not (0.0 < gap < NEAR_EDGE):
         return None, 16
     digits = max(0, math.floor(-math.log10(sys.float_info.epsilon) - math.log10(1.0 / gap)))
-    kept = (f"keep only about {digits} correct significant digit{'' if digits == 1 else 's'}" if digits
-            else "are rounding noise: no digit can be trusted, so none is reported")
-    return (f"near the edge of the admissible set (1 - rho = {gap:.2g}): Sigma_inf grows like 1/(1 - rho) "
-            f"and the values {kept}"), digits
+    kept = (
+        f"keep only about {digits} correct significant digit{'' if digits == 1 else 's'}"
+        if digits
+        else "are rounding noise: no digit can be trusted, so none is reported"
+    )
+    return (
+        f"near the edge of the admissible set (1 - rho = {gap:.2g}): Sigma_inf grows like 1/(1 - rho) "
+        f"and the values {kept}"
+    ), digits
 
 
 def run(args: argparse.Namespace) -> int:

@@ -34,32 +34,55 @@ def add_parser(sub) -> None:
     g = sub.add_parser(
         "gradient",
         help="derivatives of J1, J2 at (p, q): CasADi AD (exact and structured backends), truncated "
-             "series, Sylvester formula, finite differences; symbolic expressions; C code",
+        "series, Sylvester formula, finite differences; symbolic expressions; C code",
     )
     g.add_argument("game", help="game TOML file")
-    g.add_argument("--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting")
-    g.add_argument("--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting")
-    g.add_argument("--truncation", type=positive_int_arg("--truncation"), default=None,
-                   help=f"t_p of the truncated source (default {DEFAULT_TRUNCATION})")
-    g.add_argument("--fd-step", type=positive_float_arg("--fd-step", 0.01), default=DEFAULT_FD_STEP,
-                   help=f"finite-difference step for gradients (default {DEFAULT_FD_STEP:g})")
-    g.add_argument("--fd-hessian-step", type=positive_float_arg("--fd-hessian-step", 0.01),
-                   default=DEFAULT_FD_HESSIAN_STEP,
-                   help=f"finite-difference step for Hessians (default {DEFAULT_FD_HESSIAN_STEP:g})")
+    g.add_argument(
+        "--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting"
+    )
+    g.add_argument(
+        "--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting"
+    )
+    g.add_argument(
+        "--truncation",
+        type=positive_int_arg("--truncation"),
+        default=None,
+        help=f"t_p of the truncated source (default {DEFAULT_TRUNCATION})",
+    )
+    g.add_argument(
+        "--fd-step",
+        type=positive_float_arg("--fd-step", 0.01),
+        default=DEFAULT_FD_STEP,
+        help=f"finite-difference step for gradients (default {DEFAULT_FD_STEP:g})",
+    )
+    g.add_argument(
+        "--fd-hessian-step",
+        type=positive_float_arg("--fd-hessian-step", 0.01),
+        default=DEFAULT_FD_HESSIAN_STEP,
+        help=f"finite-difference step for Hessians (default {DEFAULT_FD_HESSIAN_STEP:g})",
+    )
     g.add_argument("--json", action="store_true", help="machine-readable output")
-    g.add_argument("--expr", action="store_true",
-                   help="print the symbolic expressions of J1 and dJ1/dp (exact backend, and truncated "
-                        f"backend at the given --truncation if <= {MAX_PRINT_TRUNCATION}, "
-                        f"else t_p = {PRINT_TRUNCATION})")
-    g.add_argument("--codegen", metavar="DIR",
-                   help="write C code of the exact backend's J1, J2, gradients and Hessians into DIR")
+    g.add_argument(
+        "--expr",
+        action="store_true",
+        help="print the symbolic expressions of J1 and dJ1/dp (exact backend, and truncated "
+        f"backend at the given --truncation if <= {MAX_PRINT_TRUNCATION}, "
+        f"else t_p = {PRINT_TRUNCATION})",
+    )
+    g.add_argument(
+        "--codegen",
+        metavar="DIR",
+        help="write C code of the exact backend's J1, J2, gradients and Hessians into DIR",
+    )
     g.set_defaults(run=run)
 
 
 def _expressions(game, truncation: int | None) -> dict[str, Any]:
     from ..symbolic import expression_string, graph_stats
 
-    t_print = truncation if truncation is not None and truncation <= MAX_PRINT_TRUNCATION else PRINT_TRUNCATION
+    t_print = (
+        truncation if truncation is not None and truncation <= MAX_PRINT_TRUNCATION else PRINT_TRUNCATION
+    )
     out: dict[str, Any] = {
         "exact": {w: expression_string(game, w, "exact") for w in ("J1", "dJ1_dp")},
         "truncated": {w: expression_string(game, w, "truncated", t_print) for w in ("J1", "dJ1_dp")},
@@ -67,18 +90,23 @@ def _expressions(game, truncation: int | None) -> dict[str, Any]:
     }
     if t_print != truncation:
         t_used = DEFAULT_TRUNCATION if truncation is None else truncation
-        out["note"] = (f"truncated expressions printed at t_p = {t_print}; the t_p = {t_used} graph of "
-                       f"J1 has {graph_stats(game, 'truncated', t_used)['J1'].n_nodes} SX nodes")
+        out["note"] = (
+            f"truncated expressions printed at t_p = {t_print}; the t_p = {t_used} graph of "
+            f"J1 has {graph_stats(game, 'truncated', t_used)['J1'].n_nodes} SX nodes"
+        )
     return out
 
 
 def _not_admissible(args: argparse.Namespace, rho: float) -> int:
     """Outside the admissible set no cost, hence no derivative, exists: exit 1, said on stdout."""
-    message = (f"(p, q) = ({args.p:g}, {args.q:g}) is outside the admissible set: rho(p, q) = {rho:.6g} >= 1, "
-               "the error covariance has no steady state, so no cost and no derivative is defined here")
+    message = (
+        f"(p, q) = ({args.p:g}, {args.q:g}) is outside the admissible set: rho(p, q) = {rho:.6g} >= 1, "
+        "the error covariance has no steady state, so no cost and no derivative is defined here"
+    )
     if args.json:
-        print_json({"game": args.game, "p": args.p, "q": args.q, "rho": rho, "admissible": False,
-                    "message": message})
+        print_json(
+            {"game": args.game, "p": args.p, "q": args.q, "rho": rho, "admissible": False, "message": message}
+        )
     else:
         print(f"game: {args.game}   (p, q) = ({args.p:g}, {args.q:g})   rho(p, q) = {rho:.10g}")
         print(f"NOT ADMISSIBLE: {message}")
@@ -98,8 +126,10 @@ def _check_symbolic_fits(game, args: argparse.Namespace) -> None:
     backend = make_sigma_backend(scalar_backend("exact"))
     excess = backend.estimate(game.n).excess()
     if excess is not None:
-        raise OptionError(f"{flag} needs the symbolic (SX) graph of the exact solve ({backend.label()}), which "
-                          f"n = {game.n} is too large for: it would need {excess}")
+        raise OptionError(
+            f"{flag} needs the symbolic (SX) graph of the exact solve ({backend.label()}), which "
+            f"n = {game.n} is too large for: it would need {excess}"
+        )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -109,18 +139,21 @@ def run(args: argparse.Namespace) -> int:
     from ..symbolic import export_c_code, graph_stats
 
     game = load_game(args.game)
-    value_backend(game)          # a game too large for every source is refused before ρ is computed
+    value_backend(game)  # a game too large for every source is refused before ρ is computed
     _check_symbolic_fits(game, args)
     rho = spectral_radius(discretize(game), args.p, args.q)
     if not rho < 1.0:
         return _not_admissible(args, rho)
     t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
-    report = inspect_gradients(game, args.p, args.q, truncation=t_p,
-                               fd_step=args.fd_step, fd_hessian_step=args.fd_hessian_step)
+    report = inspect_gradients(
+        game, args.p, args.q, truncation=t_p, fd_step=args.fd_step, fd_hessian_step=args.fd_hessian_step
+    )
     # SX sizes of the symbolic graphs that were built (the structured one is a numeric Callback node).
-    stats = {sigma: graph_stats(game, sigma, t) for sigma, source, t in (("exact", "ad", None),
-                                                                        ("truncated", "truncated", t_p))
-             if source not in report.not_run}
+    stats = {
+        sigma: graph_stats(game, sigma, t)
+        for sigma, source, t in (("exact", "ad", None), ("truncated", "truncated", t_p))
+        if source not in report.not_run
+    }
     expressions = _expressions(game, args.truncation) if args.expr else None
     files = export_c_code(game, args.codegen) if args.codegen is not None else None
 
@@ -130,8 +163,7 @@ def run(args: argparse.Namespace) -> int:
         if expressions is not None:
             out["expressions"] = expressions
         if files is not None:
-            out["codegen"] = {"directory": args.codegen, "files": [str(f) for f in files],
-                              "backend": "exact"}
+            out["codegen"] = {"directory": args.codegen, "files": [str(f) for f in files], "backend": "exact"}
         print_json(out)
         return EXIT_OK
 

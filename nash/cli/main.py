@@ -22,8 +22,8 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from model.version import __version__
 from model.errors import CcgameError, GameError
+from model.version import __version__
 
 from . import analyse, br, check, compare, evaluate, gradient, plot, simulate, solve, sweep
 from . import design as design_command
@@ -69,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         status = _run(args)
-        sys.stdout.flush()          # a reader that has gone shows here, not at the interpreter's exit
+        sys.stdout.flush()  # a reader that has gone shows here, not at the interpreter's exit
         return status
     except BrokenPipeError:
         _discard_stdout()
@@ -87,8 +87,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except Exception as exc:  # noqa: BLE001 - the last resort: one line, its own status
         where = f" in {args.command}" if args is not None else ""
-        print(f"ccgame: internal error{where} (a bug in ccgame; please report it with the command line): "
-              f"{type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
+        print(
+            f"ccgame: internal error{where} (a bug in ccgame; please report it with the command line): "
+            f"{type(exc).__name__}: {' '.join(str(exc).split())}",
+            file=sys.stderr,
+        )
         return EXIT_BUG
 
 
@@ -110,7 +113,7 @@ def _discard_stdout() -> None:
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError):   # stdout is not a file descriptor (captured in-process)
+    except (OSError, ValueError):  # stdout is not a file descriptor (captured in-process)
         pass
 
 

@@ -22,25 +22,49 @@ TRAJECTORY_SUBSTEPS = 4
 
 
 def add_parser(sub) -> None:
-    pl = sub.add_parser("plot", help="the paper's figures: best-response curves, trajectories, cost landscapes, "
-                                     "equilibrium surfaces of a sweep")
+    pl = sub.add_parser(
+        "plot",
+        help="the paper's figures: best-response curves, trajectories, cost landscapes, "
+        "equilibrium surfaces of a sweep",
+    )
     pl.add_argument("figure", help=f"one of {', '.join(FIGURES)}")
     pl.add_argument("game", help="game TOML file (surface: the CSV of ccgame sweep)")
-    pl.add_argument("--out", required=True, metavar="FILE", help="image file to write (format from the suffix)")
-    pl.add_argument("--p", type=prob_arg("--p"), default=None, help="trajectories: player 1's probability "
-                    "of NOT transmitting (default: the certified equilibrium)")
+    pl.add_argument(
+        "--out", required=True, metavar="FILE", help="image file to write (format from the suffix)"
+    )
+    pl.add_argument(
+        "--p",
+        type=prob_arg("--p"),
+        default=None,
+        help="trajectories: player 1's probability of NOT transmitting (default: the certified equilibrium)",
+    )
     pl.add_argument("--q", type=prob_arg("--q"), default=None, help="trajectories: player 2's, likewise")
-    pl.add_argument("--horizon", type=int_arg("--horizon", 1), default=500, help="trajectories: seconds (default 500)")
-    pl.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="trajectories: seed (default 0)")
-    pl.add_argument("--points", type=int_arg("--points", 5), default=101,
-                    help="br, landscape: grid points per axis (default 101)")
-    pl.add_argument("--style", default="surface", help=f"surface: one of {', '.join(SURFACE_STYLES)} "
-                    "(default surface)")
-    pl.add_argument("--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
-    pl.add_argument("--json", action="store_true", help="machine-readable output: the computed result (br: "
-                    "player1, player2, equilibria, edge; landscape: p, q, J1, J2, rho, admissible, equilibria; "
-                    "trajectories: the keys of ccgame simulate --json; surface: names, axes, p, q, n_equilibria) "
-                    "and out, the file written")
+    pl.add_argument(
+        "--horizon", type=int_arg("--horizon", 1), default=500, help="trajectories: seconds (default 500)"
+    )
+    pl.add_argument(
+        "--seed", type=nonnegative_int_arg("--seed"), default=0, help="trajectories: seed (default 0)"
+    )
+    pl.add_argument(
+        "--points",
+        type=int_arg("--points", 5),
+        default=101,
+        help="br, landscape: grid points per axis (default 101)",
+    )
+    pl.add_argument(
+        "--style", default="surface", help=f"surface: one of {', '.join(SURFACE_STYLES)} (default surface)"
+    )
+    pl.add_argument(
+        "--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)"
+    )
+    pl.add_argument(
+        "--json",
+        action="store_true",
+        help="machine-readable output: the computed result (br: "
+        "player1, player2, equilibria, edge; landscape: p, q, J1, J2, rho, admissible, equilibria; "
+        "trajectories: the keys of ccgame simulate --json; surface: names, axes, p, q, n_equilibria) "
+        "and out, the file written",
+    )
     pl.set_defaults(run=run)
 
 
@@ -105,9 +129,19 @@ def _trajectories(game, args: argparse.Namespace):
         p, q = eqs[0].p, eqs[0].q
     horizon = float(args.horizon)
     substeps = TRAJECTORY_SUBSTEPS
-    r = simulate(game, p, q, horizon=horizon, paths=1, substeps=substeps, seed=args.seed, keep_trajectories=True,
-                 thin=trajectory_thin(horizon, game.h, substeps), burn_in=0.0,
-                 progress=False if args.quiet else None)
+    r = simulate(
+        game,
+        p,
+        q,
+        horizon=horizon,
+        paths=1,
+        substeps=substeps,
+        seed=args.seed,
+        keep_trajectories=True,
+        thin=trajectory_thin(horizon, game.h, substeps),
+        burn_in=0.0,
+        progress=False if args.quiet else None,
+    )
     return r, plot_trajectories(r), f"game: {args.game}\n{r.format()}"
 
 

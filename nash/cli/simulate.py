@@ -23,18 +23,34 @@ __all__ = ["add_parser", "run"]
 def add_parser(sub) -> None:
     s = sub.add_parser("simulate", help="Monte Carlo closed loop: simulated costs, rates and covariance")
     s.add_argument("game", help="game TOML file")
-    s.add_argument("--p", type=prob_arg("--p"), default=None,
-                   help="player 1's probability of NOT transmitting (default: the certified equilibrium)")
+    s.add_argument(
+        "--p",
+        type=prob_arg("--p"),
+        default=None,
+        help="player 1's probability of NOT transmitting (default: the certified equilibrium)",
+    )
     s.add_argument("--q", type=prob_arg("--q"), default=None, help="player 2's, likewise")
-    s.add_argument("--horizon", type=positive_float_arg("--horizon"), default=100.0, help="seconds (default 100)")
+    s.add_argument(
+        "--horizon", type=positive_float_arg("--horizon"), default=100.0, help="seconds (default 100)"
+    )
     s.add_argument("--paths", type=positive_int_arg("--paths"), default=100, help="paths (default 100)")
-    s.add_argument("--substeps", type=int_arg("--substeps", 1), default=4,
-                   help="fine steps per scheduling step h (default 4)")
+    s.add_argument(
+        "--substeps",
+        type=int_arg("--substeps", 1),
+        default=4,
+        help="fine steps per scheduling step h (default 4)",
+    )
     s.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed (default 0)")
-    s.add_argument("--plot", default=None, metavar="FILE",
-                   help="also draw the first path of the same run over the whole horizon, burn-in included "
-                        "(state, estimates, errors, transmissions, controls)")
-    s.add_argument("--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
+    s.add_argument(
+        "--plot",
+        default=None,
+        metavar="FILE",
+        help="also draw the first path of the same run over the whole horizon, burn-in included "
+        "(state, estimates, errors, transmissions, controls)",
+    )
+    s.add_argument(
+        "--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)"
+    )
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
 
@@ -69,8 +85,19 @@ def run(args: argparse.Namespace) -> int:
         from ..plot import trajectory_thin
 
         thin = trajectory_thin(args.horizon, game.h, args.substeps)
-    r = simulate(game, p, q, horizon=args.horizon, paths=args.paths, substeps=args.substeps, seed=args.seed,
-                 progress=progress, keep_trajectories=keep, thin=thin, trajectory_paths=1 if keep else None)
+    r = simulate(
+        game,
+        p,
+        q,
+        horizon=args.horizon,
+        paths=args.paths,
+        substeps=args.substeps,
+        seed=args.seed,
+        progress=progress,
+        keep_trajectories=keep,
+        thin=thin,
+        trajectory_paths=1 if keep else None,
+    )
     if keep:
         from ..plot import save_figure
 

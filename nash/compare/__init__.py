@@ -25,11 +25,20 @@ __all__ = [
     "parse_backend",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".results": ["COMPARE_METHODS", "DEFAULT_BACKENDS", "DEFAULT_REPEAT", "CompareResult", "CompareRow",
-                 "Reference"],
-    ".runner": ["compare", "compare_backends", "parse_backend"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".results": [
+            "COMPARE_METHODS",
+            "DEFAULT_BACKENDS",
+            "DEFAULT_REPEAT",
+            "CompareResult",
+            "CompareRow",
+            "Reference",
+        ],
+        ".runner": ["compare", "compare_backends", "parse_backend"],
+    },
+)
 
 if TYPE_CHECKING:
     from .results import (

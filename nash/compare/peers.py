@@ -148,8 +148,12 @@ def scipy_best_response(cm: CostModel, player: int, y: float, centre: float) -> 
             nfev += 1
         else:
             c = min(hi, max(lo, centre))
-            r = minimize_scalar(lambda u, c=c: f(c + u), bounds=(lo - c, hi - c), method="bounded",
-                                options={"xatol": SCIPY_XATOL, "maxiter": SCIPY_MAXITER})
+            r = minimize_scalar(
+                lambda u, c=c: f(c + u),
+                bounds=(lo - c, hi - c),
+                method="bounded",
+                options={"xatol": SCIPY_XATOL, "maxiter": SCIPY_MAXITER},
+            )
             nit, nfev = nit + int(r.nit), nfev + int(r.nfev)
             if not r.success:
                 continue
@@ -164,20 +168,28 @@ def scipy_best_response(cm: CostModel, player: int, y: float, centre: float) -> 
         if best is None or cand[1] < best[1]:
             best = cand
     if best is None:
-        return ScipyReply(math.nan, False, "failed", "the bounded minimiser failed on every admissible interval",
-                          nit, nfev)
+        return ScipyReply(
+            math.nan, False, "failed", "the bounded minimiser failed on every admissible interval", nit, nfev
+        )
     x, _, (lo, hi) = best
     edge_tol = SCIPY_EDGE_RTOL * max(hi - lo, 1e-12)
     for end in (lo, hi):
         if end not in (0.0, 1.0) and abs(x - end) <= edge_tol:
-            return ScipyReply(x, False, "no_minimiser",
-                              f"no best response of player {player} against {other} = {y:.10g}: the objective "
-                              f"improves up to the edge {end:.10g} of the admissible set", nit, nfev)
+            return ScipyReply(
+                x,
+                False,
+                "no_minimiser",
+                f"no best response of player {player} against {other} = {y:.10g}: the objective "
+                f"improves up to the edge {end:.10g} of the admissible set",
+                nit,
+                nfev,
+            )
     return ScipyReply(x, True, "converged", "bounded scalar minimiser", nit, nfev)
 
 
-def scipy_outcome(game: Game, sigma: str, truncation: int | None, repeat: int,
-                  start: tuple[float, float]) -> tuple[Outcome, list[float]]:
+def scipy_outcome(
+    game: Game, sigma: str, truncation: int | None, repeat: int, start: tuple[float, float]
+) -> tuple[Outcome, list[float]]:
     """scipy-br from ``start``: one untimed run, then ``repeat`` timed ones.
 
     Parameters
@@ -205,18 +217,30 @@ def scipy_outcome(game: Game, sigma: str, truncation: int | None, repeat: int,
     setup = time.perf_counter() - t0
 
     def run():
-        return iterate_best_responses(lambda q, p: scipy_best_response(cm, 1, q, p),
-                                      lambda p, q: scipy_best_response(cm, 2, p, q),
-                                      start, SCIPY_BR_TOL, SCIPY_BR_MAX_ITER)
+        return iterate_best_responses(
+            lambda q, p: scipy_best_response(cm, 1, q, p),
+            lambda p, q: scipy_best_response(cm, 2, p, q),
+            start,
+            SCIPY_BR_TOL,
+            SCIPY_BR_MAX_ITER,
+        )
 
     warm = run()
     times = [run().wall_time_s for _ in range(repeat)]
-    admissible = math.isfinite(warm.p) and math.isfinite(warm.q) and spectral_radius(
-        cm.error_model, warm.p, warm.q) < 1.0
+    admissible = (
+        math.isfinite(warm.p)
+        and math.isfinite(warm.q)
+        and spectral_radius(cm.error_model, warm.p, warm.q) < 1.0
+    )
     notes = (f"{warm.message} (from the reference's first screened start ({start[0]:.4g}, {start[1]:.4g}))",)
     outcome = Outcome(
-        points=((warm.p, warm.q),) if admissible else (), certificates=(None,) if admissible else (),
-        success=warm.success and admissible, setup_time_s=setup, nit=warm.nit, nfev=warm.nfev, ngev=0,
+        points=((warm.p, warm.q),) if admissible else (),
+        certificates=(None,) if admissible else (),
+        success=warm.success and admissible,
+        setup_time_s=setup,
+        nit=warm.nit,
+        nfev=warm.nfev,
+        ngev=0,
         notes=notes,
     )
     return outcome, times
@@ -240,8 +264,9 @@ def import_nashopt() -> tuple[Any | None, str | None]:
     except ModuleNotFoundError as exc:
         if exc.name == "nashopt":
             return None, NASHOPT_SKIP_NOTE
-        return None, (f"skipped: nashopt is installed but cannot be imported ({exc}); "
-                      "pip install -e '.[peers]'")
+        return None, (
+            f"skipped: nashopt is installed but cannot be imported ({exc}); pip install -e '.[peers]'"
+        )
     except ImportError as exc:
         return None, f"skipped: nashopt cannot be imported ({exc}); pip install -e '.[peers]'"
 
@@ -381,12 +406,21 @@ def nashopt_outcome(game: Game, repeat: int, reference: Reference) -> tuple[Outc
     warm = _nashopt_run(gnep, em, starts)
     runs = [_nashopt_run(gnep, em, starts) for _ in range(repeat)]
     version = getattr(module, "__version__", None) or _version("nashopt")
-    notes = [(f"NashOpt {version} GNEP.solve from the reference's screened starts, {warm.tried} of "
-              f"{len(starts)} tried: {warm.message}"),
-             f"JAX tracing and compilation on every call ({warm.jit_s:.2f} s here) counted as setup"]
+    notes = [
+        (
+            f"NashOpt {version} GNEP.solve from the reference's screened starts, {warm.tried} of "
+            f"{len(starts)} tried: {warm.message}"
+        ),
+        f"JAX tracing and compilation on every call ({warm.jit_s:.2f} s here) counted as setup",
+    ]
     outcome = Outcome(
-        points=((warm.p, warm.q),) if warm.success else (), certificates=(None,) if warm.success else (),
-        success=warm.success, setup_time_s=build + warm.jit_s, nit=None, nfev=warm.nfev, ngev=None,
+        points=((warm.p, warm.q),) if warm.success else (),
+        certificates=(None,) if warm.success else (),
+        success=warm.success,
+        setup_time_s=build + warm.jit_s,
+        nit=None,
+        nfev=warm.nfev,
+        ngev=None,
         notes=tuple(notes),
     )
     return outcome, [r.time_s for r in runs], ""

@@ -107,12 +107,25 @@ class CompareRow:
         dict
         """
         return {
-            "method": self.method, "sigma": self.sigma, "truncation": self.truncation,
-            "p": self.p, "q": self.q, "error": self.error, "deviation_gain": self.deviation_gain,
-            "deviation_gain_exact": self.deviation_gain_exact, "wall_time_s": self.wall_time_s,
-            "times_s": list(self.times_s), "setup_time_s": self.setup_time_s, "nit": self.nit,
-            "nfev": self.nfev, "ngev": self.ngev, "success": self.success, "certified": self.certified,
-            "n_found": self.n_found, "truncation_bound": self.truncation_bound, "notes": list(self.notes),
+            "method": self.method,
+            "sigma": self.sigma,
+            "truncation": self.truncation,
+            "p": self.p,
+            "q": self.q,
+            "error": self.error,
+            "deviation_gain": self.deviation_gain,
+            "deviation_gain_exact": self.deviation_gain_exact,
+            "wall_time_s": self.wall_time_s,
+            "times_s": list(self.times_s),
+            "setup_time_s": self.setup_time_s,
+            "nit": self.nit,
+            "nfev": self.nfev,
+            "ngev": self.ngev,
+            "success": self.success,
+            "certified": self.certified,
+            "n_found": self.n_found,
+            "truncation_bound": self.truncation_bound,
+            "notes": list(self.notes),
         }
 
 
@@ -152,21 +165,46 @@ class Reference:
         dict
         """
         return {
-            "method": self.method, "sigma": self.sigma, "truncation": self.truncation,
-            "equilibria": [list(e) for e in self.equilibria], "certified": self.certified,
-            "message": self.message, "starts": [list(s) for s in self.starts],
+            "method": self.method,
+            "sigma": self.sigma,
+            "truncation": self.truncation,
+            "equilibria": [list(e) for e in self.equilibria],
+            "certified": self.certified,
+            "message": self.message,
+            "starts": [list(s) for s in self.starts],
         }
 
 
-_TIMING = ("median of the timed repeats after one untimed warm-up run; the method's own run time, "
-           "excluding graph/solver/JIT build (setup_time_s) and certification")
-_GAINS = ("deviation_gain: max(g1, g2) of nash.certify on the row's own backend; "
-          "deviation_gain_exact: the same on the exact backend; unbnd: a player has no best response "
-          "(its objective improves without bound towards the edge of D)")
+_TIMING = (
+    "median of the timed repeats after one untimed warm-up run; the method's own run time, "
+    "excluding graph/solver/JIT build (setup_time_s) and certification"
+)
+_GAINS = (
+    "deviation_gain: max(g1, g2) of nash.certify on the row's own backend; "
+    "deviation_gain_exact: the same on the exact backend; unbnd: a player has no best response "
+    "(its objective improves without bound towards the edge of D)"
+)
 
-_CSV_COLUMNS = ("method", "sigma", "truncation", "p", "q", "error", "deviation_gain", "deviation_gain_exact",
-                "wall_time_s", "setup_time_s", "nit", "nfev", "ngev", "success", "certified", "n_found",
-                "truncation_bound", "notes")
+_CSV_COLUMNS = (
+    "method",
+    "sigma",
+    "truncation",
+    "p",
+    "q",
+    "error",
+    "deviation_gain",
+    "deviation_gain_exact",
+    "wall_time_s",
+    "setup_time_s",
+    "nit",
+    "nfev",
+    "ngev",
+    "success",
+    "certified",
+    "n_found",
+    "truncation_bound",
+    "notes",
+)
 
 
 @dataclass(frozen=True)
@@ -246,9 +284,14 @@ class CompareResult:
         dict
         """
         return {
-            "game": self.game, "reference": self.reference.to_dict(), "repeat": self.repeat,
-            "timing": self.timing, "gains": self.gains, "machine": dict(self.machine),
-            "total_time_s": self.total_time_s, "options": dict(self.options),
+            "game": self.game,
+            "reference": self.reference.to_dict(),
+            "repeat": self.repeat,
+            "timing": self.timing,
+            "gains": self.gains,
+            "machine": dict(self.machine),
+            "total_time_s": self.total_time_s,
+            "options": dict(self.options),
             "rows": [r.to_dict() for r in self.rows],
         }
 
@@ -264,15 +307,19 @@ class CompareResult:
         if self.game:
             lines.append(f"game: {self.game}")
         eqs = ", ".join(f"(p, q) = ({p:.10f}, {q:.10f})" for p, q in ref.equilibria) or "none"
-        lines.append(f"reference: {ref.method} on {backend_spec(ref.sigma, ref.truncation)} Sigma, "
-                     f"{'certified' if ref.certified else 'NOT certified'}: {eqs}")
+        lines.append(
+            f"reference: {ref.method} on {backend_spec(ref.sigma, ref.truncation)} Sigma, "
+            f"{'certified' if ref.certified else 'NOT certified'}: {eqs}"
+        )
         lines.append(f"time: {self.timing}; {self.repeat} timed repeat(s)")
         lines.append(f"gains: {self.gains}")
-        head = (f"{'method':<11} {'Sigma':<13} {'p':>12} {'q':>12} {'error':>8} {'gain':>8} {'gain(ex)':>8} "
-                f"{'time[s]':>8} {'setup[s]':>8} {'nit':>6} {'nfev':>6} {'ngev':>6} {'ok':>3} {'cert':>4}  note")
+        head = (
+            f"{'method':<11} {'Sigma':<13} {'p':>12} {'q':>12} {'error':>8} {'gain':>8} {'gain(ex)':>8} "
+            f"{'time[s]':>8} {'setup[s]':>8} {'nit':>6} {'nfev':>6} {'ngev':>6} {'ok':>3} {'cert':>4}  note"
+        )
         lines.append(head)
         lines.append("-" * len(head))
-        notes: dict[str, int] = {}   # identical notes (pgd on every backend) share a number
+        notes: dict[str, int] = {}  # identical notes (pgd on every backend) share a number
         for r in self.rows:
             mark = ""
             if r.notes:
@@ -288,8 +335,10 @@ class CompareResult:
             lines.append("notes:")
             lines.extend(f"  [{k}] {text}" for text, k in notes.items())
         cpu = self.machine.get("cpu_count")
-        lines.append(f"total wall time {self.total_time_s:.1f} s on {self.machine.get('platform')} "
-                     f"({cpu} CPU{'s' if cpu != 1 else ''}), Python {self.machine.get('python')}")
+        lines.append(
+            f"total wall time {self.total_time_s:.1f} s on {self.machine.get('platform')} "
+            f"({cpu} CPU{'s' if cpu != 1 else ''}), Python {self.machine.get('python')}"
+        )
         return "\n".join(lines)
 
     def write_csv(self, path: str | os.PathLike) -> Path:

@@ -124,7 +124,9 @@ def _check_methods(methods: Any) -> tuple[str, ...]:
     try:
         names = [m.strip() if isinstance(m, str) else m for m in methods]
     except TypeError:
-        raise OptionError(f"methods must be a list of names from {list(COMPARE_METHODS)}, got {methods!r}") from None
+        raise OptionError(
+            f"methods must be a list of names from {list(COMPARE_METHODS)}, got {methods!r}"
+        ) from None
     bad = [m for m in names if m not in COMPARE_METHODS]
     if bad:
         raise OptionError(f"unknown method(s) {bad}: methods must be among {list(COMPARE_METHODS)}")
@@ -141,18 +143,38 @@ def _machine() -> dict[str, Any]:
             return None
 
     return {
-        "platform": platform.platform(), "machine": platform.machine(), "processor": platform.processor(),
-        "cpu_count": os.cpu_count(), "python": platform.python_version(),
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
         **{name: version(name) for name in ("casadi", "numpy", "scipy", "nashopt", "jax")},
     }
 
 
 def _skipped_row(method: str, note: str, sigma: str = "exact", truncation: int | None = None) -> CompareRow:
     nan = math.nan
-    return CompareRow(method=method, sigma=sigma, truncation=truncation, p=nan, q=nan, error=nan, deviation_gain=nan,
-                      deviation_gain_exact=nan, wall_time_s=nan, times_s=(), setup_time_s=nan, nit=None,
-                      nfev=None, ngev=None, success=False, certified=False, n_found=0, truncation_bound=None,
-                      notes=(note,))
+    return CompareRow(
+        method=method,
+        sigma=sigma,
+        truncation=truncation,
+        p=nan,
+        q=nan,
+        error=nan,
+        deviation_gain=nan,
+        deviation_gain_exact=nan,
+        wall_time_s=nan,
+        times_s=(),
+        setup_time_s=nan,
+        nit=None,
+        nfev=None,
+        ngev=None,
+        success=False,
+        certified=False,
+        n_found=0,
+        truncation_bound=None,
+        notes=(note,),
+    )
 
 
 def _nearest(points, reference) -> tuple[int | None, float]:
@@ -177,7 +199,9 @@ def _max_gain(cert: Certificate | None) -> float:
     return float(max(g))
 
 
-def compare_backends(n: int, backends: Sequence[Any] | None = None) -> tuple[str, list[tuple[str, int | None]]]:
+def compare_backends(
+    n: int, backends: Sequence[Any] | None = None
+) -> tuple[str, list[tuple[str, int | None]]]:
     """The reference's backend and the backends compared, for a game of size ``n``.
 
     The reference runs on ``"exact"`` where ``sigma="auto"`` would not take
@@ -220,8 +244,15 @@ def compare_backends(n: int, backends: Sequence[Any] | None = None) -> tuple[str
     return true_sigma, chosen
 
 
-def _row(game: Game, method: str, sigma: str, truncation: int | None, outcome: Outcome,
-         times: list[float], reference: Reference) -> CompareRow:
+def _row(
+    game: Game,
+    method: str,
+    sigma: str,
+    truncation: int | None,
+    outcome: Outcome,
+    times: list[float],
+    reference: Reference,
+) -> CompareRow:
     ref_pts = reference.equilibria if reference.certified else ()
     k, error = _nearest(outcome.points, ref_pts)
     notes = list(outcome.notes)
@@ -242,12 +273,24 @@ def _row(game: Game, method: str, sigma: str, truncation: int | None, outcome: O
         far = f"; the farthest is {max(dists):.1e} from the reference" if dists else ""
         notes.append(f"{len(outcome.points)} distinct points, the nearest to the reference shown{far}")
     return CompareRow(
-        method=method, sigma=sigma, truncation=truncation, p=float(p), q=float(q), error=float(error),
-        deviation_gain=_max_gain(cert), deviation_gain_exact=gain_exact,
-        wall_time_s=float(statistics.median(times)) if times else math.nan, times_s=tuple(times),
-        setup_time_s=outcome.setup_time_s, nit=outcome.nit, nfev=outcome.nfev, ngev=outcome.ngev,
-        success=outcome.success, certified=bool(cert is not None and cert.certified),
-        n_found=len(outcome.points), truncation_bound=None if cert is None else cert.truncation_bound,
+        method=method,
+        sigma=sigma,
+        truncation=truncation,
+        p=float(p),
+        q=float(q),
+        error=float(error),
+        deviation_gain=_max_gain(cert),
+        deviation_gain_exact=gain_exact,
+        wall_time_s=float(statistics.median(times)) if times else math.nan,
+        times_s=tuple(times),
+        setup_time_s=outcome.setup_time_s,
+        nit=outcome.nit,
+        nfev=outcome.nfev,
+        ngev=outcome.ngev,
+        success=outcome.success,
+        certified=bool(cert is not None and cert.certified),
+        n_found=len(outcome.points),
+        truncation_bound=None if cert is None else cert.truncation_bound,
         notes=tuple(notes),
     )
 
@@ -259,8 +302,13 @@ def _solve_outcome(res: SolveResult) -> Outcome:
     if not res.success:
         notes.append(res.message)
     return Outcome(
-        points=tuple((e.p, e.q) for e in res.equilibria), certificates=tuple(e.certificate for e in res.equilibria),
-        success=res.success, setup_time_s=res.setup_time_s, nit=res.nit, nfev=res.nfev, ngev=res.ngev,
+        points=tuple((e.p, e.q) for e in res.equilibria),
+        certificates=tuple(e.certificate for e in res.equilibria),
+        success=res.success,
+        setup_time_s=res.setup_time_s,
+        nit=res.nit,
+        nfev=res.nfev,
+        ngev=res.ngev,
         notes=tuple(notes),
     )
 
@@ -268,8 +316,10 @@ def _solve_outcome(res: SolveResult) -> Outcome:
 def _solve_row(game, method, sigma, truncation, repeat, seed, reference, warm: SolveResult | None):
     if warm is None:
         warm = solve(game, method, sigma, truncation, seed=seed)
-    times = [solve(game, method, sigma, truncation, seed=seed, certify_results=False).solve_time_s
-             for _ in range(repeat)]
+    times = [
+        solve(game, method, sigma, truncation, seed=seed, certify_results=False).solve_time_s
+        for _ in range(repeat)
+    ]
     return _row(game, method, sigma, truncation, _solve_outcome(warm), times, reference)
 
 
@@ -337,15 +387,23 @@ def compare(
     true_sigma, chosen = compare_backends(game.n, backends)
     ref_res = solve(game, "mcp", true_sigma, seed=seed)
     ref = Reference(
-        method="mcp", sigma=true_sigma, truncation=None,
+        method="mcp",
+        sigma=true_sigma,
+        truncation=None,
         equilibria=tuple((e.p, e.q) for e in ref_res.equilibria if e.certified),
-        certified=bool(ref_res.success and ref_res.equilibria and all(e.certified for e in ref_res.equilibria)),
+        certified=bool(
+            ref_res.success and ref_res.equilibria and all(e.certified for e in ref_res.equilibria)
+        ),
         message=ref_res.message,
         starts=tuple((float(s[0]), float(s[1])) for s in ref_res.options.get("starts", ())),
     )
     if not ref.certified:
-        warnings.warn(f"the reference solve(game, 'mcp', {true_sigma!r}) has no certified equilibrium "
-                      f"({ref_res.message}); errors are NaN", RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"the reference solve(game, 'mcp', {true_sigma!r}) has no certified equilibrium "
+            f"({ref_res.message}); errors are NaN",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     start = ref.starts[0] if ref.starts else (0.5, 0.5)
 
     too_large = {b: size_refusal(b[0], game.n, b[1]) for b in chosen}
@@ -354,12 +412,17 @@ def compare(
         if method == "nashopt":
             outcome, times, why = nashopt_outcome(game, repeat, ref)
             # NashOpt solves the dense vech system itself; its points are certified on the reference's backend.
-            rows.append(_skipped_row("nashopt", why) if outcome is None
-                        else _row(game, "nashopt", true_sigma, None, outcome, times, ref))
+            rows.append(
+                _skipped_row("nashopt", why)
+                if outcome is None
+                else _row(game, "nashopt", true_sigma, None, outcome, times, ref)
+            )
             continue
         for sigma, truncation in chosen:
             if too_large[(sigma, truncation)] is not None:
-                rows.append(_skipped_row(method, f"not run: {too_large[(sigma, truncation)]}", sigma, truncation))
+                rows.append(
+                    _skipped_row(method, f"not run: {too_large[(sigma, truncation)]}", sigma, truncation)
+                )
             elif method == "scipy-br":
                 outcome, times = scipy_outcome(game, sigma, truncation, repeat, start)
                 rows.append(_row(game, "scipy-br", sigma, truncation, outcome, times, ref))
@@ -367,8 +430,12 @@ def compare(
                 warm = ref_res if (method, sigma) == ("mcp", true_sigma) else None
                 rows.append(_solve_row(game, method, sigma, truncation, repeat, seed, ref, warm))
     return CompareResult(
-        rows=tuple(rows), reference=ref, repeat=repeat, machine=_machine(),
-        total_time_s=time.perf_counter() - t_start, game=game_name,
+        rows=tuple(rows),
+        reference=ref,
+        repeat=repeat,
+        machine=_machine(),
+        total_time_s=time.perf_counter() - t_start,
+        game=game_name,
         options={"methods": list(names), "backends": [backend_spec(s, t) for s, t in chosen], "seed": seed},
     )
 

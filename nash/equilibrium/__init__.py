@@ -64,12 +64,15 @@ __all__ = [
     "solve",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".base": ["EquilibriumMethod", "MethodRuns", "SolveContext"],
-    ".dispatch": ["solve"],
-    ".registry": ["DEFAULT_METHOD", "EQUILIBRIUM_METHODS", "METHODS", "make_method", "method_class"],
-    ".results": ["DEDUP_TOL", "Equilibrium", "Run", "SolveResult", "dedupe", "pareto_front"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".base": ["EquilibriumMethod", "MethodRuns", "SolveContext"],
+        ".dispatch": ["solve"],
+        ".registry": ["DEFAULT_METHOD", "EQUILIBRIUM_METHODS", "METHODS", "make_method", "method_class"],
+        ".results": ["DEDUP_TOL", "Equilibrium", "Run", "SolveResult", "dedupe", "pareto_front"],
+    },
+)
 
 if TYPE_CHECKING:
     from .base import EquilibriumMethod, MethodRuns, SolveContext

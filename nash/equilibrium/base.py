@@ -154,7 +154,9 @@ class EquilibriumMethod(ABC):
         """
 
     @abstractmethod
-    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+    def run(
+        self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]
+    ) -> Run:
         """One run from ``start``.
 
         Parameters
@@ -180,7 +182,9 @@ class EquilibriumMethod(ABC):
         -------
         list of (float, float)
         """
-        return choose_starts(context.system, context.starts, context.seed, self.default_starts, context.screen)
+        return choose_starts(
+            context.system, context.starts, context.seed, self.default_starts, context.screen
+        )
 
     def runs(self, context: SolveContext) -> MethodRuns:
         """Every run of the method: from each start in turn, and from random starts if all of those fail.
@@ -203,13 +207,16 @@ class EquilibriumMethod(ABC):
         runs = self.run_each(context, starts, [])
         if not any(r.success for r in runs) and isinstance(context.starts, (int, np.integer, type(None))):
             seed = None if context.seed is None else context.seed + 1
-            extra = random_admissible(context.system.cm.error_model, int(context.starts or self.default_starts), seed)
+            extra = random_admissible(
+                context.system.cm.error_model, int(context.starts or self.default_starts), seed
+            )
             options["retry_starts"] = [list(s) for s in extra]
             runs = self.run_each(context, extra, runs)
         return MethodRuns(runs, options, screen)
 
-    def run_each(self, context: SolveContext, starts: Sequence[tuple[float, float]], runs: Sequence[Run]
-                 ) -> list[Run]:
+    def run_each(
+        self, context: SolveContext, starts: Sequence[tuple[float, float]], runs: Sequence[Run]
+    ) -> list[Run]:
         """``runs`` followed by one run from each of ``starts``; each run knows the equilibria found before it.
 
         Parameters

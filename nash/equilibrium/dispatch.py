@@ -45,16 +45,22 @@ class _Settings:
     certify: bool
 
 
-def _settings(game: Game, method: EquilibriumMethod, sigma: Any, truncation: Any, rtol: Any, certify_results: Any
-              ) -> _Settings:
+def _settings(
+    game: Game, method: EquilibriumMethod, sigma: Any, truncation: Any, rtol: Any, certify_results: Any
+) -> _Settings:
     choice = "requested"
     if sigma is None:
         sigma = method.default_sigma(game)
     if sigma is None or sigma == AUTO:
         choice = f"auto for n = {game.n}"
     sigma = resolve_sigma(sigma, game.n, truncation)
-    return _Settings(sigma=sigma, truncation=resolve_truncation(sigma, truncation), sigma_choice=choice,
-                     rtol=check_positive("rtol", rtol), certify=bool(certify_results))
+    return _Settings(
+        sigma=sigma,
+        truncation=resolve_truncation(sigma, truncation),
+        sigma_choice=choice,
+        rtol=check_positive("rtol", rtol),
+        certify=bool(certify_results),
+    )
 
 
 def _check_starts(starts: Any) -> Any:
@@ -66,13 +72,27 @@ def _check_starts(starts: Any) -> Any:
 def _uncertified(p: float, q: float, system: KKTSystem, s: _Settings) -> Certificate:
     nan2 = (math.nan, math.nan)
     ev = system.cm.evaluate(p, q)
-    return Certificate(p=p, q=q, J1=ev.J1, J2=ev.J2, deviation_gain=nan2, best_deviation=nan2, kkt_residual=nan2,
-                       rho=ev.rho, truncation_bound=ev.truncation_bound, tolerance=nan2, certified=False,
-                       reason="not certified (certify_results=False)", sigma=s.sigma, truncation=s.truncation)
+    return Certificate(
+        p=p,
+        q=q,
+        J1=ev.J1,
+        J2=ev.J2,
+        deviation_gain=nan2,
+        best_deviation=nan2,
+        kkt_residual=nan2,
+        rho=ev.rho,
+        truncation_bound=ev.truncation_bound,
+        tolerance=nan2,
+        certified=False,
+        reason="not certified (certify_results=False)",
+        sigma=s.sigma,
+        truncation=s.truncation,
+    )
 
 
-def _judge(s: _Settings, method: EquilibriumMethod, game: Game, system: KKTSystem, runs: list[Run]
-           ) -> tuple[list[Equilibrium], list[Equilibrium]]:
+def _judge(
+    s: _Settings, method: EquilibriumMethod, game: Game, system: KKTSystem, runs: list[Run]
+) -> tuple[list[Equilibrium], list[Equilibrium]]:
     """Distinct end points, certified: (equilibria, rejected)."""
     found = [(r.p, r.q) for r in runs if r.success and math.isfinite(r.p)]
     equilibria: list[Equilibrium] = []
@@ -88,25 +108,38 @@ def _judge(s: _Settings, method: EquilibriumMethod, game: Game, system: KKTSyste
     return equilibria, rejected
 
 
-def _verdict(s: _Settings, method: EquilibriumMethod, runs: list[Run], equilibria: list[Equilibrium],
-             rejected: list[Equilibrium], em: ErrorModel) -> tuple[bool, str]:
+def _verdict(
+    s: _Settings,
+    method: EquilibriumMethod,
+    runs: list[Run],
+    equilibria: list[Equilibrium],
+    rejected: list[Equilibrium],
+    em: ErrorModel,
+) -> tuple[bool, str]:
     n_ok = sum(r.success for r in runs)
     if not method.exact:
-        return bool(equilibria), (f"{n_ok} of {len(runs)} runs converged to {len(equilibria)} distinct end "
-                                  "point(s) (approximate equilibria by construction; see their certificates)")
+        return bool(equilibria), (
+            f"{n_ok} of {len(runs)} runs converged to {len(equilibria)} distinct end "
+            "point(s) (approximate equilibria by construction; see their certificates)"
+        )
     success = any(e.certified for e in equilibria) if s.certify else bool(equilibria)
     message = f"{len(equilibria)} distinct equilibri{'um' if len(equilibria) == 1 else 'a'}"
     message += " (certified)" if s.certify else " (NOT certified: certify_results=False)"
     dropped = ""
     if rejected:
-        dropped = (f"{len(rejected)} KKT point(s) failed certification and were set aside (see rejected): "
-                   + "; ".join(f"({e.p:.6g}, {e.q:.6g}): {e.certificate.reason}" for e in rejected[:3]))
+        dropped = (
+            f"{len(rejected)} KKT point(s) failed certification and were set aside (see rejected): "
+            + "; ".join(f"({e.p:.6g}, {e.q:.6g}): {e.certificate.reason}" for e in rejected[:3])
+        )
         message += "; " + dropped
     if not equilibria:
         reasons = sorted({r.message for r in runs if not r.success})
         parts = ([dropped] if dropped else []) + reasons[:3]
-        message = (f"no equilibrium found from {len(runs)} start(s)" + (f": {'; '.join(parts)}" if parts else "")
-                   + f" ({admissible_extent(em)})")
+        message = (
+            f"no equilibrium found from {len(runs)} start(s)"
+            + (f": {'; '.join(parts)}" if parts else "")
+            + f" ({admissible_extent(em)})"
+        )
     return success, message
 
 
@@ -192,8 +225,11 @@ def solve(
     t0 = time.perf_counter()
     m = make_method(method, options)
     s = _settings(game, m, sigma, truncation, rtol, certify_results)
-    context_args = {"starts": _check_starts(starts), "seed": None if seed is None else check_int("seed", seed, 0),
-                    "screen": check_int("screen", screen, 3)}
+    context_args = {
+        "starts": _check_starts(starts),
+        "seed": None if seed is None else check_int("seed", seed, 0),
+        "screen": check_int("screen", screen, 3),
+    }
     # What the method's runs and the certificates use is built (once per game structure and
     # backend) before the clock of the solve starts.
     cm = cost_model(game, s.sigma, s.truncation)
@@ -214,10 +250,24 @@ def solve(
     success, message = _verdict(s, m, out.runs, equilibria, rejected, cm.error_model)
     runs = out.runs
     return SolveResult(
-        equilibria=tuple(equilibria), best=best, pareto=front, success=success, message=message,
-        runs=tuple(runs), method=m.name, sigma=s.sigma, truncation=s.truncation,
-        nit=sum(r.nit for r in runs), nfev=sum(r.nfev for r in runs), ngev=sum(r.ngev for r in runs),
-        setup_time_s=setup_time, solve_time_s=solve_time, certify_time_s=certify_time,
-        wall_time_s=time.perf_counter() - t0, options=out.options, rejected=tuple(rejected),
-        screen_time_s=out.screen_time_s, sigma_choice=s.sigma_choice,
+        equilibria=tuple(equilibria),
+        best=best,
+        pareto=front,
+        success=success,
+        message=message,
+        runs=tuple(runs),
+        method=m.name,
+        sigma=s.sigma,
+        truncation=s.truncation,
+        nit=sum(r.nit for r in runs),
+        nfev=sum(r.nfev for r in runs),
+        ngev=sum(r.ngev for r in runs),
+        setup_time_s=setup_time,
+        solve_time_s=solve_time,
+        certify_time_s=certify_time,
+        wall_time_s=time.perf_counter() - t0,
+        options=out.options,
+        rejected=tuple(rejected),
+        screen_time_s=out.screen_time_s,
+        sigma_choice=s.sigma_choice,
     )

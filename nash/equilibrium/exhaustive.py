@@ -67,7 +67,7 @@ def crossing_candidates(
     t0 = time.perf_counter()
     xs = np.linspace(0.0, 1.0, grid)
     nfev = ngev = n_br = 0
-    d: list[tuple[float, float, float] | None] = []   # (q_j, BR1(q_j), BR2(BR1(q_j)) - q_j)
+    d: list[tuple[float, float, float] | None] = []  # (q_j, BR1(q_j), BR2(BR1(q_j)) - q_j)
     for y in xs:
         entry = None
         try:
@@ -94,10 +94,19 @@ def crossing_candidates(
             w = dj / (dj - dn)
             candidates.append((pj + w * (pn - pj), qj + w * (qn - qj)))
     n_curve = sum(e is not None for e in d)
-    run = Run((math.nan, math.nan), math.nan, math.nan, bool(candidates), "grid",
-              f"{n_br} best responses: BR1 on a {grid}-point grid of q ({n_curve} with BR2 defined), "
-              f"{len(candidates)} crossing candidate(s)",
-              n_br, nfev, ngev, time.perf_counter() - t0)
+    run = Run(
+        (math.nan, math.nan),
+        math.nan,
+        math.nan,
+        bool(candidates),
+        "grid",
+        f"{n_br} best responses: BR1 on a {grid}-point grid of q ({n_curve} with BR2 defined), "
+        f"{len(candidates)} crossing candidate(s)",
+        n_br,
+        nfev,
+        ngev,
+        time.perf_counter() - t0,
+    )
     return run, candidates
 
 
@@ -138,14 +147,18 @@ class ExhaustiveMethod(EquilibriumMethod):
 
     name = "exhaustive"
     summary = "the paper's Algorithm 2: best-response curves on a grid, crossings polished by Newton"
-    options = (integer_option("grid", EXHAUSTIVE_GRID, 3, "grid points per axis (the paper's step 1/(grid - 1))"),)
+    options = (
+        integer_option("grid", EXHAUSTIVE_GRID, 3, "grid points per axis (the paper's step 1/(grid - 1))"),
+    )
 
     def prepare(self, context: SolveContext) -> None:
         fischer_burmeister(context.system.cm.graphs)
         for player in (1, 2):
             player_problem(context.game, context.sigma, context.truncation, player).graphs.solver()
 
-    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+    def run(
+        self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]
+    ) -> Run:
         return run_newton(context.system, start)
 
     def runs(self, context: SolveContext) -> MethodRuns:

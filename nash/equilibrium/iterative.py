@@ -80,8 +80,18 @@ def iterate_best_responses(
                 break
     except InadmissibleError as exc:
         status, message = "inadmissible", f"round {k}: {exc}"
-    return Run(tuple(start), float(p), float(q), status == "converged", status, message, nit, nfev, ngev,
-               time.perf_counter() - t0)
+    return Run(
+        tuple(start),
+        float(p),
+        float(q),
+        status == "converged",
+        status,
+        message,
+        nit,
+        nfev,
+        ngev,
+        time.perf_counter() - t0,
+    )
 
 
 def run_iterative(
@@ -108,6 +118,7 @@ def run_iterative(
     -------
     Run
     """
+
     def reply1(q: float, _p: float):
         return best_response(game, 1, q, "ipopt", sigma, truncation)
 
@@ -138,6 +149,14 @@ class IterativeMethod(EquilibriumMethod):
         for player in (1, 2):
             player_problem(context.game, context.sigma, context.truncation, player).graphs.solver()
 
-    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
-        return run_iterative(context.game, context.sigma, context.truncation, start, self.settings["tol"],
-                             self.settings["max_iter"])
+    def run(
+        self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]
+    ) -> Run:
+        return run_iterative(
+            context.game,
+            context.sigma,
+            context.truncation,
+            start,
+            self.settings["tol"],
+            self.settings["max_iter"],
+        )

@@ -72,7 +72,7 @@ WARM_OPTIONS: dict[str, Any] = {
     "ipopt.warm_start_slack_bound_push": 1e-12,
     "ipopt.warm_start_slack_bound_frac": 1e-12,
     "ipopt.warm_start_mult_bound_push": 1e-12,
-    "ipopt.nlp_scaling_method": "none",      # the equations are already scaled by s
+    "ipopt.nlp_scaling_method": "none",  # the equations are already scaled by s
     "calc_lam_p": False,
 }
 
@@ -99,7 +99,7 @@ class McpSolver:
     def __init__(self, graphs: CostGraphs) -> None:
         sym = graphs.symbol
         # One symbol for all six variables (an MX graph differentiates only with respect to symbols).
-        z = sym.sym("z", 6)                                    # z = (p, q, a1, b1, a2, b2)
+        z = sym.sym("z", 6)  # z = (p, q, a1, b1, a2, b2)
         p, q = z[0], z[1]
         a, b = ca.vertcat(z[2], z[4]), ca.vertcat(z[3], z[5])
         theta = sym.sym("theta", graphs.symbols["theta"].numel())
@@ -111,15 +111,19 @@ class McpSolver:
         self.n_diag = int(diag.numel())
         comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
         lam_f, lam_g = sym.sym("lam_f"), sym.sym("lam_g", g.numel())
-        hess = ca.Function("nlp_hess_l", [z, params, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(comp, z)[0])],
-                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        hess = ca.Function(
+            "nlp_hess_l",
+            [z, params, lam_f, lam_g],
+            [ca.triu(lam_f * ca.hessian(comp, z)[0])],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        )
         self._nlp = {"x": z, "p": params, "f": comp, "g": small_cse([g])[0]}
         self._common = {**IPOPT_DEFAULTS, "hess_lag": hess}
         self.lbx = [0.0] * 6
         self.ubx = [1.0, 1.0] + [math.inf] * 4
         self.lbg = [0.0] * (2 + self.n_diag)
         self.ubg = [0.0, 0.0] + [math.inf] * self.n_diag
-
 
     # Each solver is built on first use: most solves need only the warm one, and building
     # an IPOPT solver on a large graph is costly.
@@ -150,8 +154,7 @@ def mcp_solver(graphs: CostGraphs) -> McpSolver:
     return graphs.derived("mcp_solver", lambda: McpSolver(graphs))
 
 
-def run_mcp(system: KKTSystem, start: tuple[float, float],
-            known: Sequence[tuple[float, float]] = ()) -> Run:
+def run_mcp(system: KKTSystem, start: tuple[float, float], known: Sequence[tuple[float, float]] = ()) -> Run:
     """One IPOPT solve of the complementarity problem from ``start``.
 
     The Newton predictor (:meth:`nash.kkt.KKTSystem.predict`) runs first.  When
@@ -180,9 +183,18 @@ def run_mcp(system: KKTSystem, start: tuple[float, float],
         x = (pred.p, pred.q)
         for k in known:
             if max(abs(x[0] - k[0]), abs(x[1] - k[1])) <= DEDUP_TOL:
-                return Run(start, float(k[0]), float(k[1]), True, "known",
-                           "the Newton predictor leads to an equilibrium already found", 0, 1, 1,
-                           time.perf_counter() - t0)
+                return Run(
+                    start,
+                    float(k[0]),
+                    float(k[1]),
+                    True,
+                    "known",
+                    "the Newton predictor leads to an equilibrium already found",
+                    0,
+                    1,
+                    1,
+                    time.perf_counter() - t0,
+                )
         solver, z_start, F0, s0 = mcp.warm, x, pred.F, pred.scale
     else:
         F0, s0 = system.F_and_scale(*start)
@@ -229,12 +241,23 @@ class McpMethod(EquilibriumMethod):
         # The warm solver serves most starts; the robust one is built when a start needs it.
         _ = mcp_solver(context.system.cm.graphs).warm
 
-    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+    def run(
+        self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]
+    ) -> Run:
         system = context.system
         r = run_mcp(system, start, known)
         if r.success:
             return r
         n = run_newton(system, start)
-        return Run(start, n.p, n.q, n.success, f"{r.status} -> newton {n.status}",
-                   f"IPOPT: {r.message}; Newton (smoothed Fischer-Burmeister) from the same start: {n.message}",
-                   r.nit + n.nit, r.nfev + n.nfev, r.ngev + n.ngev, r.wall_time_s + n.wall_time_s)
+        return Run(
+            start,
+            n.p,
+            n.q,
+            n.success,
+            f"{r.status} -> newton {n.status}",
+            f"IPOPT: {r.message}; Newton (smoothed Fischer-Burmeister) from the same start: {n.message}",
+            r.nit + n.nit,
+            r.nfev + n.nfev,
+            r.ngev + n.ngev,
+            r.wall_time_s + n.wall_time_s,
+        )

@@ -139,8 +139,10 @@ def run_newton(
             xn = np.clip(x + t * step, 0.0, 1.0)
             if admissible(xn):
                 Rn = residual(xn, eps)[0]
-                if (np.all(np.isfinite(Rn))
-                        and np.linalg.norm(Rn) <= (1 - NEWTON_ARMIJO * t) * norm + NEWTON_ROUNDING * scale):
+                if (
+                    np.all(np.isfinite(Rn))
+                    and np.linalg.norm(Rn) <= (1 - NEWTON_ARMIJO * t) * norm + NEWTON_ROUNDING * scale
+                ):
                     break
             t *= 0.5
         else:
@@ -148,8 +150,10 @@ def run_newton(
             if eps <= NEWTON_SMOOTHING_FLOOR * scale and system.natural_residual(x[0], x[1]) <= KKT_TOL:
                 status, message = "converged", "no further decrease at the precision floor"
             else:
-                status, message = ("line_search_failed",
-                                   f"no decrease along the Newton step at ({x[0]:g}, {x[1]:g})")
+                status, message = (
+                    "line_search_failed",
+                    f"no decrease along the Newton step at ({x[0]:g}, {x[1]:g})",
+                )
             break
         x = xn
         # Shrink the smoothing with the true residual (superlinear once close).
@@ -186,5 +190,7 @@ class NewtonMethod(EquilibriumMethod):
     def prepare(self, context: SolveContext) -> None:
         fischer_burmeister(context.system.cm.graphs)
 
-    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+    def run(
+        self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]
+    ) -> Run:
         return run_newton(context.system, start, **self.settings)

@@ -38,8 +38,14 @@ PGD_MAX_ITER = 10_000
 
 
 def run_pgd(
-    game: Game, sigma: str, truncation: int | None, start: tuple[float, float], epsilon: float,
-    max_iter: int, eta: float, kappa: float,
+    game: Game,
+    sigma: str,
+    truncation: int | None,
+    start: tuple[float, float],
+    epsilon: float,
+    max_iter: int,
+    eta: float,
+    kappa: float,
 ) -> Run:
     """Algorithm 3 + Algorithm 1 from ``start``; each best response starts at the player's last value.
 
@@ -64,11 +70,16 @@ def run_pgd(
     -------
     Run
     """
+
     def reply1(q: float, p: float):
-        return best_response(game, 1, q, "pgd", sigma, truncation, options={"x0": p, "eta": eta, "kappa": kappa})
+        return best_response(
+            game, 1, q, "pgd", sigma, truncation, options={"x0": p, "eta": eta, "kappa": kappa}
+        )
 
     def reply2(p: float, q: float):
-        return best_response(game, 2, p, "pgd", sigma, truncation, options={"x0": q, "eta": eta, "kappa": kappa})
+        return best_response(
+            game, 2, p, "pgd", sigma, truncation, options={"x0": q, "eta": eta, "kappa": kappa}
+        )
 
     return iterate_best_responses(reply1, reply2, start, epsilon, max_iter)
 
@@ -118,13 +129,25 @@ class PgdMethod(EquilibriumMethod):
     def start_points(self, context: SolveContext) -> list[tuple[float, float]]:
         starts = context.starts
         if starts is None or (isinstance(starts, (int, np.integer)) and not isinstance(starts, bool)):
-            return random_admissible(context.system.cm.error_model, int(starts or self.default_starts), context.seed)
+            return random_admissible(
+                context.system.cm.error_model, int(starts or self.default_starts), context.seed
+            )
         return choose_starts(context.system, starts, context.seed, self.default_starts, context.screen)
 
-    def run(self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]) -> Run:
+    def run(
+        self, context: SolveContext, start: tuple[float, float], known: Sequence[tuple[float, float]]
+    ) -> Run:
         o = self.settings
-        return run_pgd(context.game, context.sigma, context.truncation, start, o["epsilon"], o["max_iter"],
-                       o["eta"], o["kappa"])
+        return run_pgd(
+            context.game,
+            context.sigma,
+            context.truncation,
+            start,
+            o["epsilon"],
+            o["max_iter"],
+            o["eta"],
+            o["kappa"],
+        )
 
     def runs(self, context: SolveContext) -> MethodRuns:
         t0 = time.perf_counter()

@@ -74,9 +74,16 @@ class Run:
         dict
         """
         return {
-            "start": list(self.start), "p": self.p, "q": self.q, "success": self.success,
-            "status": self.status, "message": self.message, "nit": self.nit, "nfev": self.nfev,
-            "ngev": self.ngev, "wall_time_s": self.wall_time_s,
+            "start": list(self.start),
+            "p": self.p,
+            "q": self.q,
+            "success": self.success,
+            "status": self.status,
+            "message": self.message,
+            "nit": self.nit,
+            "nfev": self.nfev,
+            "ngev": self.ngev,
+            "wall_time_s": self.wall_time_s,
         }
 
 
@@ -117,9 +124,16 @@ class Equilibrium:
         """
         c = self.certificate
         return {
-            "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2, "certified": c.certified,
-            "deviation_gain": list(c.deviation_gain), "kkt_residual": list(c.kkt_residual),
-            "rho": c.rho, "truncation_bound": c.truncation_bound, "found_by": self.found_by,
+            "p": self.p,
+            "q": self.q,
+            "J1": self.J1,
+            "J2": self.J2,
+            "certified": c.certified,
+            "deviation_gain": list(c.deviation_gain),
+            "kkt_residual": list(c.kkt_residual),
+            "rho": c.rho,
+            "truncation_bound": c.truncation_bound,
+            "found_by": self.found_by,
             "certificate": c.to_dict(),
         }
 
@@ -194,12 +208,23 @@ class SolveResult:
         """
         return {
             "equilibria": [e.to_dict() for e in self.equilibria],
-            "best": self.best, "pareto": list(self.pareto), "success": self.success,
-            "message": self.message, "method": self.method, "sigma": self.sigma, "sigma_choice": self.sigma_choice,
-            "truncation": self.truncation, "nit": self.nit, "nfev": self.nfev, "ngev": self.ngev,
-            "setup_time_s": self.setup_time_s, "screen_time_s": self.screen_time_s,
-            "solve_time_s": self.solve_time_s, "certify_time_s": self.certify_time_s,
-            "wall_time_s": self.wall_time_s, "options": self.options,
+            "best": self.best,
+            "pareto": list(self.pareto),
+            "success": self.success,
+            "message": self.message,
+            "method": self.method,
+            "sigma": self.sigma,
+            "sigma_choice": self.sigma_choice,
+            "truncation": self.truncation,
+            "nit": self.nit,
+            "nfev": self.nfev,
+            "ngev": self.ngev,
+            "setup_time_s": self.setup_time_s,
+            "screen_time_s": self.screen_time_s,
+            "solve_time_s": self.solve_time_s,
+            "certify_time_s": self.certify_time_s,
+            "wall_time_s": self.wall_time_s,
+            "options": self.options,
             "runs": [r.to_dict() for r in self.runs],
             "rejected": [e.to_dict() for e in self.rejected],
         }
@@ -223,24 +248,34 @@ class SolveResult:
         """
         lines = []
         if game_name is not None:
-            lines.append(f"game: {game_name}   method: {self.method}   Sigma backend: {self.backend_label} "
-                         f"({self.sigma_choice})")
+            lines.append(
+                f"game: {game_name}   method: {self.method}   Sigma backend: {self.backend_label} "
+                f"({self.sigma_choice})"
+            )
         lines.append(self.message)
         for k, e in enumerate(self.equilibria):
             c = e.certificate
             tag = "CERTIFIED" if c.certified else "not certified"
             if c.certified and self.truncation is not None:
                 tag += f" (for the t_p = {self.truncation} costs)"
-            mark = ("  <- best (Pareto-dominates the others)"
-                    if self.best == k and len(self.equilibria) > 1 and c.certified else "")
-            lines.append(f"  [{k}] p* = {e.p:.10f}  q* = {e.q:.10f}   J1 = {e.J1:.10g}  J2 = {e.J2:.10g}   "
-                         f"{tag}{mark}")
+            mark = (
+                "  <- best (Pareto-dominates the others)"
+                if self.best == k and len(self.equilibria) > 1 and c.certified
+                else ""
+            )
+            lines.append(
+                f"  [{k}] p* = {e.p:.10f}  q* = {e.q:.10f}   J1 = {e.J1:.10g}  J2 = {e.J2:.10g}   {tag}{mark}"
+            )
             # Gains of -1e-14 are rounding; to_dict keeps the raw values.
-            lines.append(f"      deviation gains: player 1 {max(c.deviation_gain[0], 0.0):.3g}, "
-                         f"player 2 {max(c.deviation_gain[1], 0.0):.3g}"
-                         f"   KKT residual: {max(c.kkt_residual):.2g}   rho = {c.rho:.6g}")
+            lines.append(
+                f"      deviation gains: player 1 {max(c.deviation_gain[0], 0.0):.3g}, "
+                f"player 2 {max(c.deviation_gain[1], 0.0):.3g}"
+                f"   KKT residual: {max(c.kkt_residual):.2g}   rho = {c.rho:.6g}"
+            )
             if c.truncation_bound is not None:
-                lines.append(f"      truncation bound ||Sigma_inf - Sigma^(t_p)||_F <= {c.truncation_bound:.3e}")
+                lines.append(
+                    f"      truncation bound ||Sigma_inf - Sigma^(t_p)||_F <= {c.truncation_bound:.3e}"
+                )
             if not c.certified:
                 lines.append(f"      why not certified: {c.reason}")
         if len(self.equilibria) > 1 and self.best is None:
@@ -249,7 +284,8 @@ class SolveResult:
             f"runs: {sum(r.success for r in self.runs)}/{len(self.runs)} succeeded; iterations {self.nit}, "
             f"evaluations {self.nfev} (cost) + {self.ngev} (derivative); wall time {self.wall_time_s:.3f} s "
             f"(build {self.setup_time_s:.3f} s, solve {self.solve_time_s:.4f} s of which starts "
-            f"{self.screen_time_s:.4f} s, certify {self.certify_time_s:.4f} s)")
+            f"{self.screen_time_s:.4f} s, certify {self.certify_time_s:.4f} s)"
+        )
         return "\n".join(lines)
 
 
@@ -304,6 +340,7 @@ def pareto_front(eqs: list[Equilibrium]) -> tuple[tuple[int, ...], int | None]:
     best : int or None
         Index of the equilibrium that dominates every other (0 for a single one).
     """
+
     def dominates(a: Equilibrium, b: Equilibrium) -> bool:
         tol = PARETO_RTOL * max(1.0, abs(a.J1), abs(a.J2))
         no_worse = a.J1 <= b.J1 + tol and a.J2 >= b.J2 - tol

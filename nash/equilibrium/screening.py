@@ -29,8 +29,6 @@ from ..names import SCREEN_GRID
 __all__ = ["SCREEN_GRID", "admissible_extent", "choose_starts", "random_admissible", "screened_starts"]
 
 
-
-
 def _local_minima(res: np.ndarray) -> np.ndarray:
     """Mask of the grid points no 8-neighbour is below (ties count as minima)."""
     n = res.shape[0]
@@ -38,7 +36,7 @@ def _local_minima(res: np.ndarray) -> np.ndarray:
     lowest = np.full_like(res, np.inf)
     for di in (-1, 0, 1):
         for dj in (-1, 0, 1):
-            lowest = np.minimum(lowest, padded[1 + di: 1 + di + n, 1 + dj: 1 + dj + n])
+            lowest = np.minimum(lowest, padded[1 + di : 1 + di + n, 1 + dj : 1 + dj + n])
     return np.isfinite(res) & (res <= lowest)
 
 
@@ -97,8 +95,9 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
         minima.append((res[a, b], (float(g[a]), float(g[b]))))
     # Outside D the residual is meaningless: keep only admissible minima.
     if minima:
-        rho = spectral_radii(system.cm.error_model, np.array([m[1][0] for m in minima]),
-                             np.array([m[1][1] for m in minima]))
+        rho = spectral_radii(
+            system.cm.error_model, np.array([m[1][0] for m in minima]), np.array([m[1][1] for m in minima])
+        )
         minima = [m for m, r in zip(minima, rho) if r < 1.0]
     minima.sort(key=lambda m: m[0])
     return [pt for _, pt in minima[:k]]
@@ -164,8 +163,9 @@ def admissible_extent(model: ErrorModel) -> str:
     return f"along q = 0 the admissible set reaches p = {p_max:.3g}, along p = 0 it reaches q = {q_max:.3g}"
 
 
-def choose_starts(system: KKTSystem, starts: Any, seed: int | None, default: int, grid: int = SCREEN_GRID
-                  ) -> list[tuple[float, float]]:
+def choose_starts(
+    system: KKTSystem, starts: Any, seed: int | None, default: int, grid: int = SCREEN_GRID
+) -> list[tuple[float, float]]:
     """Start points: screened grid minima of the KKT residual (else seeded random points), or the given ones.
 
     Parameters

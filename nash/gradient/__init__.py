@@ -45,12 +45,25 @@ __all__ = [
     "value_backend",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".finite_differences": ["DEFAULT_FD_HESSIAN_STEP", "DEFAULT_FD_STEP", "finite_difference_derivatives"],
-    ".inspect": ["inspect_gradients", "value_backend"],
-    ".results": ["DISCREPANCY_DEFINITION", "SOURCES", "GradientReport", "SourceDerivatives", "discrepancy"],
-    ".sylvester": ["sylvester_derivatives"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".finite_differences": [
+            "DEFAULT_FD_HESSIAN_STEP",
+            "DEFAULT_FD_STEP",
+            "finite_difference_derivatives",
+        ],
+        ".inspect": ["inspect_gradients", "value_backend"],
+        ".results": [
+            "DISCREPANCY_DEFINITION",
+            "SOURCES",
+            "GradientReport",
+            "SourceDerivatives",
+            "discrepancy",
+        ],
+        ".sylvester": ["sylvester_derivatives"],
+    },
+)
 
 if TYPE_CHECKING:
     from .finite_differences import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, finite_difference_derivatives

@@ -78,9 +78,12 @@ def check_finite(game: Game, p: float, q: float, rho: float, values: dict[str, A
     for name, value in values.items():
         if not np.all(np.isfinite(value)):
             mu = float(np.max(np.linalg.eigvals(discretize(game).A_bar).real))
-            hint = (f"with the unstable mode mu = {mu:.4g} of A the error model grows like e^(2 h mu) "
-                    f"(h = {game.h:g}); a smaller h keeps it in range" if mu > 0 else
-                    "the entries of A, G, Q, R1, R2 span too many orders of magnitude for double precision")
+            hint = (
+                f"with the unstable mode mu = {mu:.4g} of A the error model grows like e^(2 h mu) "
+                f"(h = {game.h:g}); a smaller h keeps it in range"
+                if mu > 0
+                else "the entries of A, G, Q, R1, R2 span too many orders of magnitude for double precision"
+            )
             raise NumericalRangeError(
                 f"{name} at (p, q) = ({p:g}, {q:g}) is not a finite number although rho = {rho:.6g} < 1: "
                 f"it overflows double precision; {hint}"
@@ -110,7 +113,9 @@ def checked(game: Game, p: float, q: float, rho: float, d: SourceDerivatives) ->
         A gradient entry or a Hessian is not finite.
     """
     check_finite(game, p, q, rho, {f"{k} ({d.label})": v for k, v in d.to_dict().items()})
-    check_finite(game, p, q, rho, {f"Hessian of J1 ({d.label})": d.hess_J1, f"Hessian of J2 ({d.label})": d.hess_J2})
+    check_finite(
+        game, p, q, rho, {f"Hessian of J1 ({d.label})": d.hess_J1, f"Hessian of J2 ({d.label})": d.hess_J2}
+    )
     return d
 
 

@@ -32,9 +32,13 @@ _SECOND = {
     "backward": ((0, -1, -2, -3), (2.0, -5.0, 4.0, -1.0)),
 }
 # Central first; then one-sided in one variable; then in both.
-_PREFERENCE = [("central", "central"), ("forward", "central"), ("backward", "central"),
-               ("central", "forward"), ("central", "backward")] + [
-    (a, b) for a in ("forward", "backward") for b in ("forward", "backward")]
+_PREFERENCE = [
+    ("central", "central"),
+    ("forward", "central"),
+    ("backward", "central"),
+    ("central", "forward"),
+    ("central", "backward"),
+] + [(a, b) for a in ("forward", "backward") for b in ("forward", "backward")]
 
 
 def _gradient_points(kinds: tuple[str, str], h: float) -> list[tuple[float, float]]:
@@ -49,14 +53,20 @@ def _hessian_points(kinds: tuple[str, str], h: float) -> list[tuple[float, float
     return pts + [(a * h, b * h) for a, b in itertools.product(fp, fq)]
 
 
-def _choose_stencil(game: Game, p: float, q: float, h: float,
-                    points: Callable[[tuple[str, str], float], list[tuple[float, float]]],
-                    what: str) -> tuple[str, str]:
+def _choose_stencil(
+    game: Game,
+    p: float,
+    q: float,
+    h: float,
+    points: Callable[[tuple[str, str], float], list[tuple[float, float]]],
+    what: str,
+) -> tuple[str, str]:
     em = discretize(game)
     for kinds in _PREFERENCE:
         pts = [(p + dp, q + dq) for dp, dq in points(kinds, h)]
         if all(0.0 <= a <= 1.0 and 0.0 <= b <= 1.0 for a, b in pts) and all(
-                spectral_radius(em, a, b) < 1.0 for a, b in pts):
+            spectral_radius(em, a, b) < 1.0 for a, b in pts
+        ):
             return kinds
     step_name = "fd_step (--fd-step)" if what == "gradient" else "fd_hessian_step (--fd-hessian-step)"
     raise OptionError(
@@ -67,8 +77,12 @@ def _choose_stencil(game: Game, p: float, q: float, h: float,
 
 
 def finite_difference_derivatives(
-    game: Game, p: float, q: float, step: float = DEFAULT_FD_STEP,
-    hessian_step: float = DEFAULT_FD_HESSIAN_STEP, values: CostModel | None = None,
+    game: Game,
+    p: float,
+    q: float,
+    step: float = DEFAULT_FD_STEP,
+    hessian_step: float = DEFAULT_FD_HESSIAN_STEP,
+    values: CostModel | None = None,
 ) -> tuple[SourceDerivatives, dict[str, dict[str, str]]]:
     """Derivatives by finite differences of cost values.
 
@@ -158,9 +172,15 @@ def finite_difference_derivatives(
     stencil = {"gradient": {"p": gk[0], "q": gk[1]}, "hessian": {"p": hk[0], "q": hk[1]}}
     kind = "central" if gk == ("central", "central") else "one-sided"
     d = SourceDerivatives(
-        source="fd", label=f"fd [{kind}, h={h:g}/{hh:g}" + ("" if cm.backend.name == "exact" else
-                                                          f", {cm.backend.label()} values") + "]",
-        dJ1_dp=float(d_p[0]), dJ1_dq=float(d_q[0]), dJ2_dp=float(d_p[1]), dJ2_dq=float(d_q[1]),
-        hess_J1=H1, hess_J2=H2,
+        source="fd",
+        label=f"fd [{kind}, h={h:g}/{hh:g}"
+        + ("" if cm.backend.name == "exact" else f", {cm.backend.label()} values")
+        + "]",
+        dJ1_dp=float(d_p[0]),
+        dJ1_dq=float(d_q[0]),
+        dJ2_dp=float(d_p[1]),
+        dJ2_dq=float(d_q[1]),
+        hess_J1=H1,
+        hess_J2=H2,
     )
     return d, stencil

@@ -46,9 +46,14 @@ def ad_derivatives(cm: CostModel, p: float, q: float, source: str) -> SourceDeri
     g1 = [float(v) for v in cm.grad_J1(p, q, t)]
     g2 = [float(v) for v in cm.grad_J2(p, q, t)]
     return SourceDerivatives(
-        source=source, label=f"{source} [{cm.backend.label()}]",
-        dJ1_dp=g1[0], dJ1_dq=g1[1], dJ2_dp=g2[0], dJ2_dq=g2[1],
-        hess_J1=np.array(cm.hess_J1(p, q, t)), hess_J2=np.array(cm.hess_J2(p, q, t)),
+        source=source,
+        label=f"{source} [{cm.backend.label()}]",
+        dJ1_dp=g1[0],
+        dJ1_dq=g1[1],
+        dJ2_dp=g2[0],
+        dJ2_dq=g2[1],
+        hess_J1=np.array(cm.hess_J1(p, q, t)),
+        hess_J2=np.array(cm.hess_J2(p, q, t)),
     )
 
 
@@ -80,8 +85,12 @@ def value_backend(game: Game) -> str:
 
 
 def inspect_gradients(
-    game: Game, p: float, q: float, truncation: int = DEFAULT_TRUNCATION,
-    fd_step: float = DEFAULT_FD_STEP, fd_hessian_step: float = DEFAULT_FD_HESSIAN_STEP,
+    game: Game,
+    p: float,
+    q: float,
+    truncation: int = DEFAULT_TRUNCATION,
+    fd_step: float = DEFAULT_FD_STEP,
+    fd_hessian_step: float = DEFAULT_FD_HESSIAN_STEP,
 ) -> GradientReport:
     """Derivatives of ``J1``, ``J2`` at ``(p, q)`` from up to five independent sources.
 
@@ -138,13 +147,16 @@ def inspect_gradients(
     """
     check_step("fd_step", fd_step)
     check_step("fd_hessian_step", fd_hessian_step)
-    t_p = int(make_sigma_backend("truncated", truncation).truncation)      # validated even if not run
-    values = cost_model(game, value_backend(game), None)    # before ρ: refuses a game too large for all
+    t_p = int(make_sigma_backend("truncated", truncation).truncation)  # validated even if not run
+    values = cost_model(game, value_backend(game), None)  # before ρ: refuses a game too large for all
     p, q, rho = admissible_point(game, p, q)
     not_run: dict[str, str] = {}
     models: dict[str, CostModel] = {}
-    for source, sigma, t in (("ad", "exact", None), ("structured", "structured", None),
-                             ("truncated", "truncated", truncation)):
+    for source, sigma, t in (
+        ("ad", "exact", None),
+        ("structured", "structured", None),
+        ("truncated", "truncated", truncation),
+    ):
         why = size_refusal(sigma, game.n, t)
         if why is None:
             models[source] = cost_model(game, sigma, t)
@@ -158,13 +170,18 @@ def inspect_gradients(
     with np.errstate(all="ignore"):
         J1, J2 = float(values.J1(p, q, values.theta)), float(values.J2(p, q, values.theta))
         bound = truncation_bound(discretize(game), p, q, t_p, rho) if trunc is not None else None
-        check_finite(game, p, q, rho, {"J1": J1, "J2": J2, **({} if bound is None else {"truncation_bound": bound})})
+        check_finite(
+            game, p, q, rho, {"J1": J1, "J2": J2, **({} if bound is None else {"truncation_bound": bound})}
+        )
         # The analytic sources first: if they overflow, that (not the stencil) is the answer.
         for name in SOURCES[:-1]:
             if name in not_run:
                 continue
-            d = (sylvester_derivatives(game, p, q) if name == "sylvester"
-                 else ad_derivatives(models[name], p, q, name))
+            d = (
+                sylvester_derivatives(game, p, q)
+                if name == "sylvester"
+                else ad_derivatives(models[name], p, q, name)
+            )
             sources[name] = checked(game, p, q, rho, d)
         fd, stencil = finite_difference_derivatives(game, p, q, fd_step, fd_hessian_step, values)
         sources["fd"] = checked(game, p, q, rho, fd)
@@ -174,9 +191,21 @@ def inspect_gradients(
         grad_d[f"{a}-{b}"] = discrepancy(sources[a].gradient, sources[b].gradient)
         hess_d[f"{a}-{b}"] = discrepancy(sources[a].hessians, sources[b].hessians)
     return GradientReport(
-        p=p, q=q, rho=rho, J1=J1, J2=J2, values=values.backend.label(),
-        truncation=t_p, truncation_bound=bound,
-        fd_step=float(fd_step), fd_hessian_step=float(fd_hessian_step), fd_stencil=stencil,
-        sources=sources, not_run=not_run, discrepancy=grad_d, hessian_discrepancy=hess_d,
-        max_discrepancy=max(grad_d.values()), max_hessian_discrepancy=max(hess_d.values()),
+        p=p,
+        q=q,
+        rho=rho,
+        J1=J1,
+        J2=J2,
+        values=values.backend.label(),
+        truncation=t_p,
+        truncation_bound=bound,
+        fd_step=float(fd_step),
+        fd_hessian_step=float(fd_hessian_step),
+        fd_stencil=stencil,
+        sources=sources,
+        not_run=not_run,
+        discrepancy=grad_d,
+        hessian_discrepancy=hess_d,
+        max_discrepancy=max(grad_d.values()),
+        max_hessian_discrepancy=max(hess_d.values()),
     )

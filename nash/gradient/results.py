@@ -9,8 +9,14 @@ import numpy as np
 
 from model import OptionError
 
-__all__ = ["DISCREPANCY_DEFINITION", "GRADIENT_KEYS", "SOURCES", "GradientReport", "SourceDerivatives",
-           "discrepancy"]
+__all__ = [
+    "DISCREPANCY_DEFINITION",
+    "GRADIENT_KEYS",
+    "SOURCES",
+    "GradientReport",
+    "SourceDerivatives",
+    "discrepancy",
+]
 
 #: The sources, in the order they are reported.
 SOURCES: tuple[str, ...] = ("ad", "structured", "truncated", "sylvester", "fd")
@@ -149,10 +155,17 @@ class GradientReport:
         dict
         """
         out: dict[str, Any] = {
-            "p": self.p, "q": self.q, "rho": self.rho, "admissible": True,
-            "J1": self.J1, "J2": self.J2, "values": self.values,
-            "t_p": self.truncation, "truncation_bound": self.truncation_bound,
-            "fd_step": self.fd_step, "fd_hessian_step": self.fd_hessian_step,
+            "p": self.p,
+            "q": self.q,
+            "rho": self.rho,
+            "admissible": True,
+            "J1": self.J1,
+            "J2": self.J2,
+            "values": self.values,
+            "t_p": self.truncation,
+            "truncation_bound": self.truncation_bound,
+            "fd_step": self.fd_step,
+            "fd_hessian_step": self.fd_hessian_step,
             "fd_stencil": self.fd_stencil,
         }
         for name, d in self.sources.items():
@@ -174,16 +187,23 @@ class GradientReport:
         str
         """
         st = self.fd_stencil
-        return "\n".join([
-            f"(p, q) = ({self.p:g}, {self.q:g})   rho(p, q) = {self.rho:.10g}",
-            f"J1 = {self.J1:.12g}   J2 = {self.J2:.12g}   ({self.values})",
-            (f"truncated source: t_p = {self.truncation}, "
-             f"||Sigma_inf - Sigma^(t_p)||_F <= {self.truncation_bound:.3e}" if self.truncation_bound is not None
-             else f"truncated source: t_p = {self.truncation}, not run"),
-            (f"finite differences: gradients step {self.fd_step:g} (p {st['gradient']['p']}, "
-             f"q {st['gradient']['q']}), Hessians step {self.fd_hessian_step:g} "
-             f"(p {st['hessian']['p']}, q {st['hessian']['q']})"),
-        ])
+        return "\n".join(
+            [
+                f"(p, q) = ({self.p:g}, {self.q:g})   rho(p, q) = {self.rho:.10g}",
+                f"J1 = {self.J1:.12g}   J2 = {self.J2:.12g}   ({self.values})",
+                (
+                    f"truncated source: t_p = {self.truncation}, "
+                    f"||Sigma_inf - Sigma^(t_p)||_F <= {self.truncation_bound:.3e}"
+                    if self.truncation_bound is not None
+                    else f"truncated source: t_p = {self.truncation}, not run"
+                ),
+                (
+                    f"finite differences: gradients step {self.fd_step:g} (p {st['gradient']['p']}, "
+                    f"q {st['gradient']['q']}), Hessians step {self.fd_hessian_step:g} "
+                    f"(p {st['hessian']['p']}, q {st['hessian']['q']})"
+                ),
+            ]
+        )
 
     def format(self) -> str:
         """Human-readable tables of the derivatives and discrepancies.
@@ -203,8 +223,14 @@ class GradientReport:
         cols = ("J1_pp", "J1_pq", "J1_qq", "J2_pp", "J2_pq", "J2_qq")
         lines.append(f"  {'Hessians':<{w}}" + "".join(f"{k:>16}" for k in cols))
         for d in self.sources.values():
-            vals = [d.hess_J1[0, 0], d.hess_J1[0, 1], d.hess_J1[1, 1],
-                    d.hess_J2[0, 0], d.hess_J2[0, 1], d.hess_J2[1, 1]]
+            vals = [
+                d.hess_J1[0, 0],
+                d.hess_J1[0, 1],
+                d.hess_J1[1, 1],
+                d.hess_J2[0, 0],
+                d.hess_J2[0, 1],
+                d.hess_J2[1, 1],
+            ]
             lines.append(f"  {d.label:<{w}}" + "".join(f"{v:>16.10g}" for v in vals))
         lines.append("")
         lines.append(f"  discrepancies ({DISCREPANCY_DEFINITION}):")

@@ -37,8 +37,10 @@ def sylvester_refusal(n: int) -> str | None:
     """
     if n <= SYLVESTER_MAX_N:
         return None
-    return (f"n = {n} is too large for the dense Sylvester source: its vec system has (2n)^2 = {(2 * n) ** 2} "
-            f"unknowns (it runs up to n = {SYLVESTER_MAX_N})")
+    return (
+        f"n = {n} is too large for the dense Sylvester source: its vec system has (2n)^2 = {(2 * n) ** 2} "
+        f"unknowns (it runs up to n = {SYLVESTER_MAX_N})"
+    )
 
 
 def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
@@ -131,9 +133,13 @@ def sylvester_derivatives(game: Game, p: float, q: float) -> SourceDerivatives:
         t_p, t_q = tr(S_p), tr(S_q)
         H = np.array([[tr(S_pp), tr(S_pq)], [tr(S_pq), tr(S_qq)]])
     d = SourceDerivatives(
-        source="sylvester", label="sylvester [dense numpy]",
-        dJ1_dp=t_p - c * game.lambda11, dJ1_dq=t_q - c * game.lambda12,
-        dJ2_dp=t_p + c * game.lambda21, dJ2_dq=t_q + c * game.lambda22,
-        hess_J1=H, hess_J2=H.copy(),
+        source="sylvester",
+        label="sylvester [dense numpy]",
+        dJ1_dp=t_p - c * game.lambda11,
+        dJ1_dq=t_q - c * game.lambda12,
+        dJ2_dp=t_p + c * game.lambda21,
+        dJ2_dq=t_q + c * game.lambda22,
+        hess_J1=H,
+        hess_J2=H.copy(),
     )
     return checked(game, p, q, rho, d)

@@ -52,13 +52,23 @@ __all__ = [
     "trajectory_thin",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".analysis": ["plot_design", "plot_efficiency", "plot_no_equilibrium"],
-    ".base": ["ERROR_FLOOR", "FIGURE_DPI", "figure_axes", "new_figure", "save_figure"],
-    ".comparison": ["plot_comparison"],
-    ".paper": ["TRAJECTORY_POINTS", "draw_edge", "plot_best_responses", "plot_landscape", "plot_trajectories", "trajectory_thin"],
-    ".surface": ["SURFACE_STYLES", "plot_surface"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".analysis": ["plot_design", "plot_efficiency", "plot_no_equilibrium"],
+        ".base": ["ERROR_FLOOR", "FIGURE_DPI", "figure_axes", "new_figure", "save_figure"],
+        ".comparison": ["plot_comparison"],
+        ".paper": [
+            "TRAJECTORY_POINTS",
+            "draw_edge",
+            "plot_best_responses",
+            "plot_landscape",
+            "plot_trajectories",
+            "trajectory_thin",
+        ],
+        ".surface": ["SURFACE_STYLES", "plot_surface"],
+    },
+)
 
 if TYPE_CHECKING:
     from .analysis import plot_design, plot_efficiency, plot_no_equilibrium

@@ -32,8 +32,9 @@ __all__ = ["plot_design", "plot_efficiency", "plot_no_equilibrium"]
 PLANE_MARGIN = 0.3
 
 
-def plot_efficiency(result: EfficiencyResult, sweep: EfficiencySweep | None = None, ax: Any = None,
-                    title: str | None = None) -> Any:
+def plot_efficiency(
+    result: EfficiencyResult, sweep: EfficiencySweep | None = None, ax: Any = None, title: str | None = None
+) -> Any:
     """The cost plane (``J1`` right is worse for player 1, ``J2`` up is better for player 2), and the sweep.
 
     Parameters
@@ -62,8 +63,9 @@ def plot_efficiency(result: EfficiencyResult, sweep: EfficiencySweep | None = No
 def _draw_plane(ax: Any, result: EfficiencyResult, title: str | None) -> None:
     """The cost plane of :func:`plot_efficiency`."""
     # The costs blow up towards the edge of D: show the part of the plane around the equilibrium.
-    pts = [(result.J1, result.J2)] + [(t.J1, t.J2) for t in (result.dominating, result.utilitarian,
-                                                              result.bargaining) if t is not None]
+    pts = [(result.J1, result.J2)] + [
+        (t.J1, t.J2) for t in (result.dominating, result.utilitarian, result.bargaining) if t is not None
+    ]
     pts += [(f.J1, f.J2) for f in result.frontier]
     xs, ys = np.array([a for a, _ in pts]), np.array([b for _, b in pts])
     span = max(np.ptp(xs), np.ptp(ys), 0.05 * max(1.0, abs(result.J1)))
@@ -72,27 +74,62 @@ def _draw_plane(ax: Any, result: EfficiencyResult, title: str | None) -> None:
     grids = [g for g in (result.grid_costs, result.zoom_costs) if g is not None]
     if result.grid_costs is not None:
         g = result.grid_costs
-        ax.scatter(g.J1[g.admissible], g.J2[g.admissible], s=3, color="0.8",
-                   label=f"attainable (J1, J2), {result.grid}x{result.grid} grid", zorder=1)
+        ax.scatter(
+            g.J1[g.admissible],
+            g.J2[g.admissible],
+            s=3,
+            color="0.8",
+            label=f"attainable (J1, J2), {result.grid}x{result.grid} grid",
+            zorder=1,
+        )
     # Both check grids: the zoom sees a dominating set narrower than the box grid's spacing.
     with np.errstate(invalid="ignore"):
         dom = [g.admissible & (g.J1 <= result.J1) & (g.J2 >= result.J2) for g in grids]
     J1d = np.concatenate([g.J1[d] for g, d in zip(grids, dom)]) if grids else np.array([])
     J2d = np.concatenate([g.J2[d] for g, d in zip(grids, dom)]) if grids else np.array([])
     if J1d.size:
-        ax.scatter(J1d, J2d, s=6, color="C2", alpha=0.6, zorder=2,
-                   label="check-grid points dominating the equilibrium (box and zoom grids)")
+        ax.scatter(
+            J1d,
+            J2d,
+            s=6,
+            color="C2",
+            alpha=0.6,
+            zorder=2,
+            label="check-grid points dominating the equilibrium (box and zoom grids)",
+        )
     if result.frontier:
-        ax.plot([f.J1 for f in result.frontier], [f.J2 for f in result.frontier], "k-", lw=1.6,
-                label="Pareto frontier (min J1 s.t. J2 >= t)", zorder=3)
-    ax.plot(result.J1, result.J2, "ko", ms=8, mfc="gold", zorder=5,
-            label=f"equilibrium ({result.p:.3f}, {result.q:.3f})")
-    for t, mk, colour, name in ((result.dominating, "s", "C0", "common gain"),
-                                (result.utilitarian, "^", "C1", "total gain"),
-                                (result.bargaining, "*", "C3", "Nash bargaining")):
+        ax.plot(
+            [f.J1 for f in result.frontier],
+            [f.J2 for f in result.frontier],
+            "k-",
+            lw=1.6,
+            label="Pareto frontier (min J1 s.t. J2 >= t)",
+            zorder=3,
+        )
+    ax.plot(
+        result.J1,
+        result.J2,
+        "ko",
+        ms=8,
+        mfc="gold",
+        zorder=5,
+        label=f"equilibrium ({result.p:.3f}, {result.q:.3f})",
+    )
+    for t, mk, colour, name in (
+        (result.dominating, "s", "C0", "common gain"),
+        (result.utilitarian, "^", "C1", "total gain"),
+        (result.bargaining, "*", "C3", "Nash bargaining"),
+    ):
         if t is not None:
-            ax.plot(t.J1, t.J2, mk, color=colour, ms=10 if mk == "*" else 7, zorder=6,
-                    label=f"{name} ({t.p:.3f}, {t.q:.3f}): gains {t.gain1:.3g}, {t.gain2:.3g}")
+            ax.plot(
+                t.J1,
+                t.J2,
+                mk,
+                color=colour,
+                ms=10 if mk == "*" else 7,
+                zorder=6,
+                label=f"{name} ({t.p:.3f}, {t.q:.3f}): gains {t.gain1:.3g}, {t.gain2:.3g}",
+            )
     ax.axvline(result.J1, color="0.5", lw=0.6, ls=":")
     ax.axhline(result.J2, color="0.5", lw=0.6, ls=":")
     ax.set_xlim(*xlim)
@@ -125,8 +162,10 @@ def _draw_sweep(ax2: Any, sweep: EfficiencySweep) -> None:
         h2, l2 = ax3.get_legend_handles_labels()
         ax2.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left")
     missing = [f"{a:g}" for a, r in zip(sweep.factors, sweep.results) if not isinstance(r, EfficiencyResult)]
-    ax2.set_title("inefficiency along a sweep of the prices"
-                  + (f" (no equilibrium at x{', x'.join(missing)})" if missing else ""))
+    ax2.set_title(
+        "inefficiency along a sweep of the prices"
+        + (f" (no equilibrium at x{', x'.join(missing)})" if missing else "")
+    )
     ax2.grid(True, alpha=0.3)
 
 
@@ -157,12 +196,25 @@ def plot_no_equilibrium(result: NoEquilibriumResult, ax: Any = None, title: str 
         if c.player == 1:
             ax.plot(x, c.against, "-", color="C0", lw=1.8, label="player 1: p = BR1(q)")
             if unb.any():
-                ax.plot(c.x[unb], c.against[unb], "x", color="C0", ms=4, label="player 1: no BR, unbounded at the edge")
+                ax.plot(
+                    c.x[unb],
+                    c.against[unb],
+                    "x",
+                    color="C0",
+                    ms=4,
+                    label="player 1: no BR, unbounded at the edge",
+                )
         else:
             ax.plot(c.against, x, ".", color="C3", ms=3, label="player 2: q = BR2(p)")
             if unb.any():
-                ax.plot(c.against[unb], c.x[unb], "x", color="C3", ms=4,
-                        label="player 2: no BR (objective unbounded at this edge of D)")
+                ax.plot(
+                    c.against[unb],
+                    c.x[unb],
+                    "x",
+                    color="C3",
+                    ms=4,
+                    label="player 2: no BR (objective unbounded at this edge of D)",
+                )
     for e in result.events:
         if e.player == 2:
             ax.axvline(e.at, color="C3", ls="--", lw=0.8)
@@ -170,7 +222,9 @@ def plot_no_equilibrium(result: NoEquilibriumResult, ax: Any = None, title: str 
             ax.axhline(e.at, color="C0", ls="--", lw=0.8)
     eps = result.epsilon
     if eps is not None:
-        ax.plot(eps.p, eps.q, "k*", ms=12, mfc="gold", zorder=6, label=f"smallest pure eps = {eps.epsilon:.3g}")
+        ax.plot(
+            eps.p, eps.q, "k*", ms=12, mfc="gold", zorder=6, label=f"smallest pure eps = {eps.epsilon:.3g}"
+        )
     for p, q, _ in result.rejected:
         ax.plot(p, q, "kx", ms=9, mew=2, label="KKT point set aside")
     solved = [m for m in result.mixed if not m.degenerate]
@@ -180,8 +234,14 @@ def plot_no_equilibrium(result: NoEquilibriumResult, ax: Any = None, title: str 
         for pv, w1 in s1:
             for qv, w2 in s2:
                 ax.scatter(pv, qv, s=20 + 400 * w1 * w2, facecolors="none", edgecolors="C2", zorder=5)
-        ax.scatter([], [], s=60, facecolors="none", edgecolors="C2",
-                   label=f"mixed equilibrium, {m.points}x{m.points} grid (area ~ weight)")
+        ax.scatter(
+            [],
+            [],
+            s=60,
+            facecolors="none",
+            edgecolors="C2",
+            label=f"mixed equilibrium, {m.points}x{m.points} grid (area ~ weight)",
+        )
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1.02)
     ax.set_xlabel("p: player 1's probability of not transmitting")
@@ -192,8 +252,9 @@ def plot_no_equilibrium(result: NoEquilibriumResult, ax: Any = None, title: str 
     return fig
 
 
-def plot_design(result: DesignResult, reach: ReachableRates | None = None, ax: Any = None,
-                title: str | None = None) -> Any:
+def plot_design(
+    result: DesignResult, reach: ReachableRates | None = None, ax: Any = None, title: str | None = None
+) -> Any:
     """The target, the outer iterates, the designed point and (given) the rates a grid of prices reaches.
 
     Parameters
@@ -216,12 +277,27 @@ def plot_design(result: DesignResult, reach: ReachableRates | None = None, ax: A
         r = np.array(reach.rates)
         c = np.log10([v[0] for v in reach.prices])
         lo, hi = reach.bounds
-        sc = ax.scatter(r[:, 0], r[:, 1], c=c, s=14, cmap="viridis",
-                        label=f"equilibrium rates, {', '.join(reach.free)} on a log grid [{lo:g}, {hi:g}]")
+        sc = ax.scatter(
+            r[:, 0],
+            r[:, 1],
+            c=c,
+            s=14,
+            cmap="viridis",
+            label=f"equilibrium rates, {', '.join(reach.free)} on a log grid [{lo:g}, {hi:g}]",
+        )
         fig.colorbar(sc, ax=ax, label=f"log10 {reach.free[0]}")
     if result.path:
         rp = np.array([b for _, b in result.path])
-        ax.plot(rp[:, 0], rp[:, 1], "-", color="0.4", lw=0.8, marker=".", ms=3, label="outer iterates (inner solves)")
+        ax.plot(
+            rp[:, 0],
+            rp[:, 1],
+            "-",
+            color="0.4",
+            lw=0.8,
+            marker=".",
+            ms=3,
+            label="outer iterates (inner solves)",
+        )
     ax.plot(*result.target, "r+", ms=14, mew=2, label=f"target ({result.target[0]:g}, {result.target[1]:g})")
     if result.certified:
         ax.plot(*result.rates, "ko", ms=7, mfc="gold", label="designed equilibrium (re-solved, certified)")

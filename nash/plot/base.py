@@ -37,8 +37,9 @@ def new_figure(width: float, height: float) -> Any:
     return fig
 
 
-def figure_axes(ax: Any, nrows: int, ncols: int, width: float, height: float, **subplots: Any
-                ) -> tuple[Any, list[Any], bool]:
+def figure_axes(
+    ax: Any, nrows: int, ncols: int, width: float, height: float, **subplots: Any
+) -> tuple[Any, list[Any], bool]:
     """The figure and the ``nrows × ncols`` axes a plot draws into.
 
     Parameters
@@ -67,12 +68,16 @@ def figure_axes(ax: Any, nrows: int, ncols: int, width: float, height: float, **
     count = nrows * ncols
     if ax is None:
         fig = new_figure(width, height)
-        axes = np.asarray(fig.subplots(nrows, ncols, squeeze=False, **subplots), dtype=object).ravel().tolist()
+        axes = (
+            np.asarray(fig.subplots(nrows, ncols, squeeze=False, **subplots), dtype=object).ravel().tolist()
+        )
         return fig, axes, True
     axes = np.asarray(ax, dtype=object).ravel().tolist()
     if len(axes) != count or not all(hasattr(a, "figure") and hasattr(a, "plot") for a in axes):
-        raise OptionError(f"ax must be {'one matplotlib Axes' if count == 1 else f'{count} matplotlib Axes'} for "
-                          f"this figure, got {ax!r}")
+        raise OptionError(
+            f"ax must be {'one matplotlib Axes' if count == 1 else f'{count} matplotlib Axes'} for "
+            f"this figure, got {ax!r}"
+        )
     return axes[0].figure, axes, False
 
 
@@ -91,4 +96,3 @@ def save_figure(fig: Any, path: str | os.PathLike) -> Path:
         reason = getattr(exc, "strerror", None) or str(exc)
         raise OutputError(f"cannot write the plot file {str(path)!r}: {reason}") from None
     return path
-

@@ -47,11 +47,13 @@ def plot_comparison(result: CompareResult, ax: Any = None, floor: float = ERROR_
         mk = markers.setdefault(r.backend, "osD^vP*X"[len(markers) % 8])
         colour = used.setdefault(r.method, colours.get(r.method, "k"))
         y = max(r.error, floor)
-        ax.scatter(r.wall_time_s, y, marker=mk, s=45, edgecolors=colour,
-                   facecolors=colour if r.certified else "none")
+        ax.scatter(
+            r.wall_time_s, y, marker=mk, s=45, edgecolors=colour, facecolors=colour if r.certified else "none"
+        )
         short = "ex" if r.truncation is None else str(r.truncation)
-        ax.annotate(f"{r.method}/{short}", (r.wall_time_s, y), textcoords="offset points",
-                    xytext=(4, 3), fontsize=6)
+        ax.annotate(
+            f"{r.method}/{short}", (r.wall_time_s, y), textcoords="offset points", xytext=(4, 3), fontsize=6
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(f"median wall time over {result.repeat} repeat(s) [s] (build excluded)")
@@ -64,12 +66,27 @@ def plot_comparison(result: CompareResult, ax: Any = None, floor: float = ERROR_
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], ls="", marker="o", color=c, label=m) for m, c in used.items()]
-    handles += [Line2D([], [], ls="", marker=mk, color="k", label=f"{b} ({'ex' if b == 'exact' else b[10:]})")
-                for b, mk in markers.items()]
+    handles += [
+        Line2D([], [], ls="", marker=mk, color="k", label=f"{b} ({'ex' if b == 'exact' else b[10:]})")
+        for b, mk in markers.items()
+    ]
     if handles:
-        ax.legend(handles=handles, title="method / Sigma (label)\nhollow: not certified", fontsize=6,
-                  title_fontsize=6, loc="best", ncols=2)
+        ax.legend(
+            handles=handles,
+            title="method / Sigma (label)\nhollow: not certified",
+            fontsize=6,
+            title_fontsize=6,
+            loc="best",
+            ncols=2,
+        )
     if left_out:
-        ax.annotate("not shown (no point or no time): " + ", ".join(left_out), xy=(0.0, 0.0),
-                    xycoords="axes fraction", xytext=(0, -32), textcoords="offset points", fontsize=7, va="top")
+        ax.annotate(
+            "not shown (no point or no time): " + ", ".join(left_out),
+            xy=(0.0, 0.0),
+            xycoords="axes fraction",
+            xytext=(0, -32),
+            textcoords="offset points",
+            fontsize=7,
+            va="top",
+        )
     return fig

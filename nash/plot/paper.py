@@ -32,7 +32,14 @@ if TYPE_CHECKING:
     from ..analysis import CostLandscape
     from ..best_response import BestResponseCurves
 
-__all__ = ["TRAJECTORY_POINTS", "draw_edge", "plot_best_responses", "plot_landscape", "plot_trajectories", "trajectory_thin"]
+__all__ = [
+    "TRAJECTORY_POINTS",
+    "draw_edge",
+    "plot_best_responses",
+    "plot_landscape",
+    "plot_trajectories",
+    "trajectory_thin",
+]
 
 #: Fine steps of a path a trajectory figure needs at most: more blur into the width of the line.
 TRAJECTORY_POINTS = 20_000
@@ -105,7 +112,9 @@ def plot_best_responses(curves: BestResponseCurves, ax: Any = None, title: str |
     e = curves.edge
     draw_edge(ax, e.p, e.q, e.rho, e.inside)
     for k, (p, q, _, _) in enumerate(curves.equilibria):
-        ax.plot(p, q, "ko", ms=7, mfc="gold", zorder=5, label=f"equilibrium ({p:.4f}, {q:.4f})" if k < 3 else None)
+        ax.plot(
+            p, q, "ko", ms=7, mfc="gold", zorder=5, label=f"equilibrium ({p:.4f}, {q:.4f})" if k < 3 else None
+        )
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.set_xlabel(r"$p$: player 1's probability of not transmitting")
@@ -135,14 +144,24 @@ def plot_landscape(landscape: CostLandscape, ax: Any = None, title: str | None =
     fig, axes, new = figure_axes(ax, 1, 2, 9.0, 4.0)
     g = landscape.grid
     P, Q = g.P, g.Q
-    for a, J, name, goal in ((axes[0], g.J1, "J_1", "player 1 minimises"), (axes[1], g.J2, "J_2", "player 2 maximises")):
+    for a, J, name, goal in (
+        (axes[0], g.J1, "J_1", "player 1 minimises"),
+        (axes[1], g.J2, "J_2", "player 2 maximises"),
+    ):
         Z = np.where(g.admissible, J, np.nan)
         finite = Z[np.isfinite(Z)]
         lo, hi = np.percentile(finite, LANDSCAPE_PERCENTILES) if finite.size else (0.0, 1.0)
         im = a.pcolormesh(P, Q, np.clip(Z, lo, hi), shading="auto", cmap="viridis")
         if hi > lo:
-            a.contour(P, Q, Z, levels=np.linspace(lo, hi, LANDSCAPE_CONTOURS), colors="white", linewidths=0.4,
-                      alpha=0.7)
+            a.contour(
+                P,
+                Q,
+                Z,
+                levels=np.linspace(lo, hi, LANDSCAPE_CONTOURS),
+                colors="white",
+                linewidths=0.4,
+                alpha=0.7,
+            )
         fig.colorbar(im, ax=a, label=f"${name}$ (colours up to its {LANDSCAPE_PERCENTILES[1]}th percentile)")
         draw_edge(a, g.p, g.q, g.rho, g.admissible)
         for p, q, _, _ in landscape.equilibria:
@@ -155,7 +174,9 @@ def plot_landscape(landscape: CostLandscape, ax: Any = None, title: str | None =
     return fig
 
 
-def plot_trajectories(result: SimulationResult, ax: Any = None, path_index: int = 0, title: str | None = None) -> Any:
+def plot_trajectories(
+    result: SimulationResult, ax: Any = None, path_index: int = 0, title: str | None = None
+) -> Any:
     """One simulated path: state and estimates, errors, transmissions, controls (first state component).
 
     Parameters
@@ -183,8 +204,14 @@ def plot_trajectories(result: SimulationResult, ax: Any = None, path_index: int 
     if tr is None:
         raise OptionError("result has no trajectories to draw: simulate with keep_trajectories=True")
     kept = tr.x.shape[0]
-    if isinstance(path_index, bool) or not isinstance(path_index, (int, np.integer)) or not 0 <= path_index < kept:
-        raise OptionError(f"path_index must be an integer in [0, {kept - 1}] (the kept paths), got {path_index!r}")
+    if (
+        isinstance(path_index, bool)
+        or not isinstance(path_index, (int, np.integer))
+        or not 0 <= path_index < kept
+    ):
+        raise OptionError(
+            f"path_index must be an integer in [0, {kept - 1}] (the kept paths), got {path_index!r}"
+        )
     fig, axes, new = figure_axes(ax, 4, 1, 9.0, 8.0, sharex=True)
     i, h, p, q = int(path_index), result.h, result.p, result.q
     t = tr.t
@@ -201,8 +228,10 @@ def plot_trajectories(result: SimulationResult, ax: Any = None, path_index: int 
     per_bin = max(1, round(width / h))
     nb = len(tr.t_sched) // per_bin
     edges = np.arange(nb) * per_bin * h
-    for sent, keep, colour, who, own in ((tr.transmit1[i], p, "C0", "player 1", "p"),
-                                         (tr.transmit2[i], q, "C3", "player 2", "q")):
+    for sent, keep, colour, who, own in (
+        (tr.transmit1[i], p, "C0", "player 1", "p"),
+        (tr.transmit2[i], q, "C3", "player 2", "q"),
+    ):
         counts = sent[: nb * per_bin].reshape(nb, per_bin).sum(axis=1) / width
         axes[2].step(edges, counts, where="post", color=colour, lw=0.6, label=who)
         axes[2].axhline((1 - keep) / h, color=colour, ls="--", lw=1.0, label=f"{who} expected, (1 - {own})/h")

@@ -19,7 +19,9 @@ __all__ = ["SURFACE_STYLES", "plot_surface"]
 SURFACE_STYLES = ("surface", "heatmap")
 
 
-def plot_surface(surface: SweepSurface, ax: Any = None, style: str = "surface", title: str | None = None) -> Any:
+def plot_surface(
+    surface: SweepSurface, ax: Any = None, style: str = "surface", title: str | None = None
+) -> Any:
     """``p*`` and ``q*`` over the swept parameters of a sweep (:func:`nash.sweeps.read_surface`), as in the paper.
 
     Two swept parameters give two surfaces (or heat maps) over their grid; one
@@ -54,8 +56,10 @@ def plot_surface(surface: SweepSurface, ax: Any = None, style: str = "surface", 
     if len(names) == 1:
         fig, (ax,), new = figure_axes(ax, 1, 1, 10.0, 4.3)
         x = surface.axes[0]
-        for values, label in ((surface.p, "p* (player 1 does not transmit)"),
-                              (surface.q, "q* (player 2 does not transmit)")):
+        for values, label in (
+            (surface.p, "p* (player 1 does not transmit)"),
+            (surface.q, "q* (player 2 does not transmit)"),
+        ):
             ax.plot(x, values, marker=".", label=label)
         multi = surface.multiple
         if multi.any():
@@ -70,14 +74,16 @@ def plot_surface(surface: SweepSurface, ax: Any = None, style: str = "surface", 
     three_d = style == "surface"
     fig, axes, new = figure_axes(ax, 1, 2, 10.0, 4.3, subplot_kw={"projection": "3d"} if three_d else {})
     if three_d and not all(hasattr(a, "plot_surface") for a in axes):
-        raise OptionError("style 'surface' draws into 3D axes: give axes made with projection='3d', or "
-                          "style='heatmap'")
+        raise OptionError(
+            "style 'surface' draws into 3D axes: give axes made with projection='3d', or style='heatmap'"
+        )
     X, Y = np.meshgrid(*surface.axes)
     multi = surface.multiple
     for a, Z, label in ((axes[0], surface.p, "p*"), (axes[1], surface.q, "q*")):
         if three_d:
-            a.plot_surface(X, Y, np.ma.masked_invalid(Z), cmap="viridis", linewidth=0.2, edgecolor="k",
-                           antialiased=True)
+            a.plot_surface(
+                X, Y, np.ma.masked_invalid(Z), cmap="viridis", linewidth=0.2, edgecolor="k", antialiased=True
+            )
             a.set_zlabel(label)
             a.view_init(elev=25, azim=-130)
         else:

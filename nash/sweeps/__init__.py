@@ -32,15 +32,18 @@ __all__ = [
     "sweep",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".continuation": ["PointResult", "SweepOptions"],
-    ".execution": ["CONNECT_TIMEOUT_S", "SweepError"],
-    ".grid": ["SweepGrid", "parse_values"],
-    ".results": ["SweepInterrupted", "SweepResult"],
-    ".run": ["sweep"],
-    ".store": ["SweepFileError", "read_rows"],
-    ".surface": ["SweepSurface", "read_surface"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".continuation": ["PointResult", "SweepOptions"],
+        ".execution": ["CONNECT_TIMEOUT_S", "SweepError"],
+        ".grid": ["SweepGrid", "parse_values"],
+        ".results": ["SweepInterrupted", "SweepResult"],
+        ".run": ["sweep"],
+        ".store": ["SweepFileError", "read_rows"],
+        ".surface": ["SweepSurface", "read_surface"],
+    },
+)
 
 if TYPE_CHECKING:
     from .continuation import PointResult, SweepOptions

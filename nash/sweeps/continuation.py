@@ -139,7 +139,7 @@ class _Branch:
     q: float
     held: tuple[bool, bool]
     det_sign: float
-    slope: np.ndarray | None = None          # dx/dθ (2×k), graph parameters only
+    slope: np.ndarray | None = None  # dx/dθ (2×k), graph parameters only
     previous: tuple[float, float] | None = None
 
 
@@ -150,8 +150,9 @@ class _State:
     step: tuple[float, ...] | None = None
 
 
-def run_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tuple[float, ...]]],
-              options: SweepOptions) -> list[PointResult]:
+def run_chunk(
+    game: Game, names: Sequence[str], points: Sequence[tuple[int, tuple[float, ...]]], options: SweepOptions
+) -> list[PointResult]:
     """Solve the points of one chunk in order (each a grid neighbour of the one before).
 
     Module-level and pickle-friendly: this is the task a process pool or a
@@ -179,8 +180,9 @@ def run_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tupl
     return list(iter_chunk(game, names, points, options))
 
 
-def iter_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tuple[float, ...]]],
-               options: SweepOptions) -> Iterator[PointResult]:
+def iter_chunk(
+    game: Game, names: Sequence[str], points: Sequence[tuple[int, tuple[float, ...]]], options: SweepOptions
+) -> Iterator[PointResult]:
     """:func:`run_chunk`, each point's result as soon as it is solved.
 
     Parameters
@@ -214,28 +216,40 @@ def iter_chunk(game: Game, names: Sequence[str], points: Sequence[tuple[int, tup
                 eqs, rejected, cold_note = _cold(g, options)
                 start, note = "cold", "; ".join(t for t in (note, cold_note) if t)
             state = _next_state(g, eqs, pts, state, values, names, graph_only, options)
-            yield PointResult(index, tuple(values), tuple(eqs), start, time.perf_counter() - t0, rejected, note)
+            yield PointResult(
+                index, tuple(values), tuple(eqs), start, time.perf_counter() - t0, rejected, note
+            )
         except CcgameError as exc:
             state = None
-            yield PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
-                              error=" ".join(str(exc).split()))
+            yield PointResult(
+                index, tuple(values), (), "failed", time.perf_counter() - t0, error=" ".join(str(exc).split())
+            )
         except Exception as exc:  # noqa: BLE001 - recorded in the row; the sweep goes on
             where = traceback.extract_tb(exc.__traceback__)[-1]
             state = None
-            yield PointResult(index, tuple(values), (), "failed", time.perf_counter() - t0,
-                              error=f"internal error {type(exc).__name__}: {' '.join(str(exc).split())} "
-                                    f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})")
+            yield PointResult(
+                index,
+                tuple(values),
+                (),
+                "failed",
+                time.perf_counter() - t0,
+                error=f"internal error {type(exc).__name__}: {' '.join(str(exc).split())} "
+                f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})",
+            )
 
 
 def _cold(g: Game, options: SweepOptions) -> tuple[list[tuple[float, float, float, float]], int, str]:
-    res = solve(g, sigma=options.sigma, truncation=options.truncation, screen=options.screen, rtol=options.rtol)
+    res = solve(
+        g, sigma=options.sigma, truncation=options.truncation, screen=options.screen, rtol=options.rtol
+    )
     eqs = [(e.p, e.q, e.J1, e.J2) for e in res.equilibria if e.certified]
     note = "" if eqs else " ".join(res.message.split())
     return eqs, len(res.rejected), note
 
 
-def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepOptions
-              ) -> tuple[list[tuple[float, float, float, float]] | None, list[KKTPoint] | None, str]:
+def _continue(
+    g: Game, state: _State, values: tuple[float, ...], options: SweepOptions
+) -> tuple[list[tuple[float, float, float, float]] | None, list[KKTPoint] | None, str]:
     """The previous point's equilibria carried to ``g`` with their first-order maps, or ``None`` and why not."""
     system = kkt_system(cost_model(g, options.sigma, options.truncation))
     delta = np.array(values, dtype=float) - np.array(state.values, dtype=float)
@@ -264,7 +278,11 @@ def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepO
 def _predict(b: _Branch, delta: np.ndarray, last_step: tuple[float, ...] | None) -> tuple[float, float]:
     if b.slope is not None:
         d = b.slope @ delta
-    elif b.previous is not None and last_step is not None and np.allclose(delta, last_step, rtol=STEP_REPEAT_RTOL, atol=0):
+    elif (
+        b.previous is not None
+        and last_step is not None
+        and np.allclose(delta, last_step, rtol=STEP_REPEAT_RTOL, atol=0)
+    ):
         d = np.array([b.p - b.previous[0], b.q - b.previous[1]])
     else:
         d = np.zeros(2)
@@ -279,9 +297,16 @@ def _signature(pt: KKTPoint) -> tuple[tuple[bool, bool], float]:
     return held, math.copysign(1.0, det) if det != 0.0 else 0.0
 
 
-def _next_state(g: Game, eqs: list[tuple[float, float, float, float]], pts: list[KKTPoint] | None,
-                state: _State | None, values: tuple[float, ...], names: Sequence[str], graph_only: bool,
-                options: SweepOptions) -> _State:
+def _next_state(
+    g: Game,
+    eqs: list[tuple[float, float, float, float]],
+    pts: list[KKTPoint] | None,
+    state: _State | None,
+    values: tuple[float, ...],
+    names: Sequence[str],
+    graph_only: bool,
+    options: SweepOptions,
+) -> _State:
     system = kkt_system(cost_model(g, options.sigma, options.truncation))
     step = None if state is None else tuple(np.array(values) - np.array(state.values))
     old = state.branches if state is not None and len(state.branches) == len(eqs) else None

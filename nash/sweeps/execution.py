@@ -42,8 +42,17 @@ from model import CcgameError, Game
 from ..names import CONNECT_TIMEOUT_S
 from .continuation import PointResult, SweepOptions, iter_chunk, run_chunk
 
-__all__ = ["CONNECT_TIMEOUT_S", "IN_FLIGHT", "MAX_ATTEMPTS", "DaskCluster", "InProcess", "ProcessPool", "SweepError",
-           "make_executor", "start_method"]
+__all__ = [
+    "CONNECT_TIMEOUT_S",
+    "IN_FLIGHT",
+    "MAX_ATTEMPTS",
+    "DaskCluster",
+    "InProcess",
+    "ProcessPool",
+    "SweepError",
+    "make_executor",
+    "start_method",
+]
 
 #: How many times a chunk is sent to a process pool before its points are recorded as failed.
 MAX_ATTEMPTS = 3
@@ -80,8 +89,9 @@ class InProcess:
 
     description = "in-process"
 
-    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
-            ) -> Iterator[tuple[int, list[PointResult]]]:
+    def run(
+        self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
+    ) -> Iterator[tuple[int, list[PointResult]]]:
         """Solve every task's chunk in turn, each point as soon as it is solved.
 
         Parameters
@@ -130,8 +140,9 @@ class ProcessPool:
         self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=context)
         return self._pool
 
-    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
-            ) -> Iterator[tuple[int, list[PointResult]]]:
+    def run(
+        self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
+    ) -> Iterator[tuple[int, list[PointResult]]]:
         """Solve every task's chunk on the pool, restarting a broken pool and sending its lost chunks again.
 
         Parameters
@@ -151,7 +162,7 @@ class ProcessPool:
             A chunk number and results of its points, in the order they finish.
         """
         source = iter(tasks)
-        retry: list[Task] = []                       # chunks lost with a broken pool, to send again
+        retry: list[Task] = []  # chunks lost with a broken pool, to send again
         attempts: dict[int, int] = {}
         while True:
             pool = self._start()
@@ -180,15 +191,24 @@ class ProcessPool:
                         broken = True
                         retry.append((cid, points))
                     except Exception as exc:  # noqa: BLE001 - recorded in the rows; the sweep goes on
-                        yield cid, failed_chunk(points, f"internal error in a worker: {type(exc).__name__}: {exc}")
+                        yield (
+                            cid,
+                            failed_chunk(points, f"internal error in a worker: {type(exc).__name__}: {exc}"),
+                        )
                 if not broken:
                     top_up(pool, futures)
-            retry.extend(futures.values())            # whatever the broken pool still held
+            retry.extend(futures.values())  # whatever the broken pool still held
             self.close()
             for task in [t for t in retry if attempts[t[0]] >= MAX_ATTEMPTS]:
                 retry.remove(task)
-                yield task[0], failed_chunk(task[1], f"a worker process died (killed or crashed) while solving "
-                                                     f"this chunk, {MAX_ATTEMPTS} times")
+                yield (
+                    task[0],
+                    failed_chunk(
+                        task[1],
+                        f"a worker process died (killed or crashed) while solving "
+                        f"this chunk, {MAX_ATTEMPTS} times",
+                    ),
+                )
 
     def close(self) -> None:
         """Shut the pool down and wait for its processes.
@@ -222,8 +242,10 @@ class DaskCluster:
         try:
             from dask.distributed import Client
         except ImportError:
-            raise SweepError("a Dask scheduler was given but dask.distributed is not installed "
-                             "(pip install -e '.[cluster]')") from None
+            raise SweepError(
+                "a Dask scheduler was given but dask.distributed is not installed "
+                "(pip install -e '.[cluster]')"
+            ) from None
         self._own = not isinstance(scheduler, Client)
         if self._own:
             self.client = _connect(scheduler, timeout)
@@ -232,10 +254,13 @@ class DaskCluster:
         workers = self.client.scheduler_info().get("workers", {})
         self.threads = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
         n = len(workers)
-        self.description = f"Dask cluster at {self.client.scheduler.address}, {n} worker{'s' if n != 1 else ''}"
+        self.description = (
+            f"Dask cluster at {self.client.scheduler.address}, {n} worker{'s' if n != 1 else ''}"
+        )
 
-    def run(self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
-            ) -> Iterator[tuple[int, list[PointResult]]]:
+    def run(
+        self, game: Game, names: tuple[str, ...], tasks: Iterable[Task], options: SweepOptions
+    ) -> Iterator[tuple[int, list[PointResult]]]:
         """Solve every task's chunk on the cluster (the game scattered once; a failed task recorded as failed points).
 
         Parameters
@@ -262,8 +287,15 @@ class DaskCluster:
         futures: dict[Any, Task] = {}
 
         def submit(task: Task) -> Any:
-            fut = self.client.submit(run_chunk, game_future, names, task[1], options, pure=False,
-                                     key=f"ccgame-sweep-{run_id}-chunk-{task[0]}")
+            fut = self.client.submit(
+                run_chunk,
+                game_future,
+                names,
+                task[1],
+                options,
+                pure=False,
+                key=f"ccgame-sweep-{run_id}-chunk-{task[0]}",
+            )
             futures[fut] = task
             return fut
 
@@ -277,8 +309,10 @@ class DaskCluster:
                 try:
                     result = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a lost or failed task: recorded, the sweep goes on
-                    result = failed_chunk(points, f"the Dask task failed: {type(exc).__name__}: "
-                                                  f"{' '.join(str(exc).split())[:200]}")
+                    result = failed_chunk(
+                        points,
+                        f"the Dask task failed: {type(exc).__name__}: {' '.join(str(exc).split())[:200]}",
+                    )
                 nxt = next(source, None)
                 if nxt is not None:
                     queue.add(submit(nxt))
@@ -306,8 +340,10 @@ def _connect(address: Any, timeout: float) -> Any:
     from dask.distributed import Client
 
     if not isinstance(address, str) or not _ADDRESS.match(address.strip()):
-        raise SweepError(f"scheduler must be an address such as tcp://host:8786 or a dask.distributed Client, "
-                         f"got {address!r}")
+        raise SweepError(
+            f"scheduler must be an address such as tcp://host:8786 or a dask.distributed Client, "
+            f"got {address!r}"
+        )
     address = address.strip()
     host, _, port = address.rpartition("://")[2].rpartition(":")
     why = f"cannot reach the Dask scheduler at {address} within {timeout:g} s"
@@ -324,15 +360,18 @@ def _connect(address: Any, timeout: float) -> Any:
             outcome["error"] = exc
 
     hook = sys.unraisablehook
-    sys.unraisablehook = lambda unraisable: None      # a half-made Client complains as it is collected
+    sys.unraisablehook = lambda unraisable: None  # a half-made Client complains as it is collected
     try:
         thread = threading.Thread(target=attempt, name="ccgame-dask-connect", daemon=True)
         thread.start()
         thread.join(timeout + 2.0)
         if thread.is_alive() or "client" not in outcome:
             exc = outcome.get("error")
-            detail = (" ".join(str(exc).split()) or type(exc).__name__)[:160] if exc is not None else \
-                "something listens there but does not answer as a Dask scheduler"
+            detail = (
+                (" ".join(str(exc).split()) or type(exc).__name__)[:160]
+                if exc is not None
+                else "something listens there but does not answer as a Dask scheduler"
+            )
             raise SweepError(f"{why} ({detail})")
         return outcome["client"]
     finally:
@@ -385,7 +424,9 @@ def make_executor(workers: int | None, scheduler: Any) -> InProcess | ProcessPoo
     """
     if scheduler is not None:
         if workers is not None:
-            raise SweepError("give either workers (a local process pool) or scheduler (a Dask cluster), not both")
+            raise SweepError(
+                "give either workers (a local process pool) or scheduler (a Dask cluster), not both"
+            )
         return DaskCluster(scheduler)
     if workers is None:
         workers = os.cpu_count() or 1

@@ -77,7 +77,9 @@ def parse_values(text: str, name: str = "values", others: int = 1) -> tuple[floa
         stop = _number(m.group(2), f"{name} stop")
         count_text = m.group(3).strip()
         if not count_text.isdigit() or int(count_text) < 1:
-            raise ParameterError(f"{name}: count in start:stop:count must be an integer >= 1, got {count_text!r}")
+            raise ParameterError(
+                f"{name}: count in start:stop:count must be an integer >= 1, got {count_text!r}"
+            )
         count = int(count_text)
         _check_size(name, count, others)
         if count == 1 and start != stop:
@@ -152,13 +154,16 @@ class SweepGrid:
         elif isinstance(spec, (list, tuple)):
             for entry in spec:
                 if not isinstance(entry, str) or "=" not in entry:
-                    raise ParameterError(f"parameter spec must look like name=start:stop:count or name=a,b,c, "
-                                         f"got {entry!r}")
+                    raise ParameterError(
+                        f"parameter spec must look like name=start:stop:count or name=a,b,c, got {entry!r}"
+                    )
                 name, _, vals = entry.partition("=")
                 items.append((name.strip(), vals))
         else:
-            raise ParameterError(f"grid must be a mapping of parameter names to values or a list of name=values "
-                                 f"strings, got {type(spec).__name__}")
+            raise ParameterError(
+                f"grid must be a mapping of parameter names to values or a list of name=values "
+                f"strings, got {type(spec).__name__}"
+            )
         if not items:
             raise ParameterError("grid must name at least one parameter")
         names, values = [], []
@@ -175,7 +180,9 @@ class SweepGrid:
                 except (TypeError, ValueError):
                     raise ParameterError(f"{par.name}: values must be numbers, got {vals!r}") from None
                 if not vs or not all(math.isfinite(v) for v in vs):
-                    raise ParameterError(f"{par.name}: values must be a non-empty list of finite numbers, got {vals!r}")
+                    raise ParameterError(
+                        f"{par.name}: values must be a non-empty list of finite numbers, got {vals!r}"
+                    )
             if len(set(vs)) != len(vs):
                 raise ParameterError(f"{par.name}: values repeat ({', '.join(f'{v:g}' for v in vs)})")
             names.append(par.name)
@@ -270,6 +277,5 @@ def _snake(shape: tuple[int, ...]) -> Iterator[tuple[int, ...]]:
         return
     inner = list(_snake(shape[1:]))
     for i in range(shape[0]):
-        for rest in (inner if i % 2 == 0 else reversed(inner)):
+        for rest in inner if i % 2 == 0 else reversed(inner):
             yield (i, *rest)
-

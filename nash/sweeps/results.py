@@ -74,11 +74,21 @@ class SweepResult:
         dict
         """
         return {
-            "names": list(self.names), "shape": list(self.shape), "path": None if self.path is None else str(self.path),
-            "n_points": self.n_points, "n_skipped": self.n_skipped, "n_computed": self.n_computed,
-            "n_certified": self.n_certified, "n_none": self.n_none, "n_failed": self.n_failed,
-            "n_warm": self.n_warm, "n_cold": self.n_cold, "wall_time_s": self.wall_time_s,
-            "executor": self.executor, "interrupted": self.interrupted, "complete": self.complete,
+            "names": list(self.names),
+            "shape": list(self.shape),
+            "path": None if self.path is None else str(self.path),
+            "n_points": self.n_points,
+            "n_skipped": self.n_skipped,
+            "n_computed": self.n_computed,
+            "n_certified": self.n_certified,
+            "n_none": self.n_none,
+            "n_failed": self.n_failed,
+            "n_warm": self.n_warm,
+            "n_cold": self.n_cold,
+            "wall_time_s": self.wall_time_s,
+            "executor": self.executor,
+            "interrupted": self.interrupted,
+            "complete": self.complete,
         }
 
     def format(self) -> str:
@@ -93,10 +103,14 @@ class SweepResult:
         if self.n_skipped:
             lines.append(f"  {self.n_skipped} points already done (resumed)")
         per = self.wall_time_s / self.n_computed if self.n_computed else 0.0
-        lines.append(f"  {self.n_computed} points computed in {self.wall_time_s:.2f} s ({per * 1e3:.2f} ms a point): "
-                     f"{self.n_warm} continued from a neighbour, {self.n_cold} solved from scratch")
-        lines.append(f"  {self.n_certified} with a certified equilibrium, {self.n_none} with none, "
-                     f"{self.n_failed} failed (see the error column)")
+        lines.append(
+            f"  {self.n_computed} points computed in {self.wall_time_s:.2f} s ({per * 1e3:.2f} ms a point): "
+            f"{self.n_warm} continued from a neighbour, {self.n_cold} solved from scratch"
+        )
+        lines.append(
+            f"  {self.n_certified} with a certified equilibrium, {self.n_none} with none, "
+            f"{self.n_failed} failed (see the error column)"
+        )
         if self.path is not None:
             lines.append(f"  rows in {self.path}")
         if self.interrupted:

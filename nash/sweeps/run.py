@@ -111,8 +111,11 @@ def sweep(
         raise OptionError("resume needs out: the CSV file of the sweep to continue")
     executor = make_executor(workers, scheduler)
     try:
-        store, done = (None, set()) if out is None else SweepFile.open(out, game, g, options.describe(), resume,
-                                                                       overwrite)
+        store, done = (
+            (None, set())
+            if out is None
+            else SweepFile.open(out, game, g, options.describe(), resume, overwrite)
+        )
     except BaseException:
         executor.close()
         raise
@@ -142,10 +145,21 @@ def sweep(
         if bar is not None:
             bar.close()
     result = SweepResult(
-        names=g.names, shape=g.shape, path=None if store is None else store.path, points=tuple(kept),
-        n_points=g.size, n_skipped=len(done), n_computed=counts["computed"], n_certified=counts["certified"],
-        n_none=counts["none"], n_failed=counts["failed"], n_warm=counts["warm"], n_cold=counts["cold"],
-        wall_time_s=time.perf_counter() - t0, executor=executor.description, interrupted=interrupted,
+        names=g.names,
+        shape=g.shape,
+        path=None if store is None else store.path,
+        points=tuple(kept),
+        n_points=g.size,
+        n_skipped=len(done),
+        n_computed=counts["computed"],
+        n_certified=counts["certified"],
+        n_none=counts["none"],
+        n_failed=counts["failed"],
+        n_warm=counts["warm"],
+        n_cold=counts["cold"],
+        wall_time_s=time.perf_counter() - t0,
+        executor=executor.description,
+        interrupted=interrupted,
     )
     if interrupted:
         raise SweepInterrupted(result)
@@ -160,10 +174,17 @@ def _tasks(g: SweepGrid, chunk_size: int | None, done: set[int]) -> Iterator[tup
             yield cid, points
 
 
-def _options(sigma: str, truncation: int | None, screen: int, rtol: float, continuation: bool) -> SweepOptions:
+def _options(
+    sigma: str, truncation: int | None, screen: int, rtol: float, continuation: bool
+) -> SweepOptions:
     backend = make_sigma_backend(sigma, truncation)
-    return SweepOptions(sigma=backend.name, truncation=backend.truncation, screen=check_int("screen", screen, 2),
-                        rtol=check_positive("rtol", rtol), continuation=bool(continuation))
+    return SweepOptions(
+        sigma=backend.name,
+        truncation=backend.truncation,
+        screen=check_int("screen", screen, 2),
+        rtol=check_positive("rtol", rtol),
+        continuation=bool(continuation),
+    )
 
 
 def _bar(total: int, progress: bool | None):

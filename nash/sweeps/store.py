@@ -66,8 +66,22 @@ def columns(names: Sequence[str]) -> list[str]:
     -------
     list of str
     """
-    return ["index", "k", *names, "p", "q", "J1", "J2", "certified", "n_equilibria", "start", "wall_time_s",
-            "rejected", "note", "error"]
+    return [
+        "index",
+        "k",
+        *names,
+        "p",
+        "q",
+        "J1",
+        "J2",
+        "certified",
+        "n_equilibria",
+        "start",
+        "wall_time_s",
+        "rejected",
+        "note",
+        "error",
+    ]
 
 
 def metadata_path(path: Path) -> Path:
@@ -93,8 +107,15 @@ def format_rows(point: PointResult) -> str:
     """The CSV text of one point's rows (one string, so that it is written at once)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    common = [point.certified, point.n_equilibria, point.start, f"{point.wall_time_s:.6g}", point.rejected,
-              point.note, point.error]
+    common = [
+        point.certified,
+        point.n_equilibria,
+        point.start,
+        f"{point.wall_time_s:.6g}",
+        point.rejected,
+        point.note,
+        point.error,
+    ]
     params = [_num(v) for v in point.values]
     if point.equilibria:
         for k, (p, q, J1, J2) in enumerate(point.equilibria):
@@ -125,8 +146,15 @@ class SweepFile:
     record: dict[str, Any]
 
     @classmethod
-    def open(cls, path: str | os.PathLike, game: Game, grid: SweepGrid, options: dict[str, Any],
-             resume: bool, overwrite: bool) -> tuple[SweepFile, set[int]]:
+    def open(
+        cls,
+        path: str | os.PathLike,
+        game: Game,
+        grid: SweepGrid,
+        options: dict[str, Any],
+        resume: bool,
+        overwrite: bool,
+    ) -> tuple[SweepFile, set[int]]:
         """Prepare ``path`` for writing; with ``resume``, also the indices already done.
 
         Parameters
@@ -160,19 +188,27 @@ class SweepFile:
             The path cannot be written.
         """
         p = check_output_path(path, "sweep output")
-        record = {"format": FORMAT_VERSION, "game": game.to_dict(), "grid": grid.describe(), "options": options}
-        record = json.loads(json.dumps(record))        # the form it has once read back
+        record = {
+            "format": FORMAT_VERSION,
+            "game": game.to_dict(),
+            "grid": grid.describe(),
+            "options": options,
+        }
+        record = json.loads(json.dumps(record))  # the form it has once read back
         meta = metadata_path(p)
         sf = cls(p, grid.names, record)
         if resume and p.exists():
             old = sf._read_record(meta)
             diff = _difference(old, record)
             if diff:
-                raise SweepFileError(f"{p} is from a different sweep: {diff}; use another --out, or --overwrite "
-                                     "to start again")
+                raise SweepFileError(
+                    f"{p} is from a different sweep: {diff}; use another --out, or --overwrite to start again"
+                )
             return sf, sf._repair()
         if p.exists() and not overwrite and not resume:
-            raise SweepFileError(f"{p} exists; pass --resume to continue that sweep or --overwrite to replace it")
+            raise SweepFileError(
+                f"{p} exists; pass --resume to continue that sweep or --overwrite to replace it"
+            )
         try:
             meta.write_text(json.dumps(record, indent=1) + "\n")
             with open(p, "w", newline="") as f:
@@ -185,10 +221,13 @@ class SweepFile:
         try:
             return json.loads(meta.read_text())
         except FileNotFoundError:
-            raise SweepFileError(f"cannot resume {self.path}: its record {meta.name} is missing (was it made by "
-                                 "ccgame sweep?)") from None
+            raise SweepFileError(
+                f"cannot resume {self.path}: its record {meta.name} is missing (was it made by ccgame sweep?)"
+            ) from None
         except (OSError, ValueError) as exc:
-            raise SweepFileError(f"cannot resume {self.path}: its record {meta.name} is unreadable ({exc})") from None
+            raise SweepFileError(
+                f"cannot resume {self.path}: its record {meta.name} is unreadable ({exc})"
+            ) from None
 
     def _repair(self) -> set[int]:
         """Drop a torn last line and incomplete points; return the indices of complete points."""
@@ -210,7 +249,9 @@ class SweepFile:
             try:
                 index, k, n = int(rec[0]), int(rec[1]), int(rec[len(self.names) + 7])
             except (ValueError, IndexError):
-                raise SweepFileError(f"cannot resume {self.path}: malformed row {line.strip()[:80]!r}") from None
+                raise SweepFileError(
+                    f"cannot resume {self.path}: malformed row {line.strip()[:80]!r}"
+                ) from None
             rows.setdefault(index, []).append((k, n, line))
         done = {i for i, rs in rows.items() if sorted(k for k, _, _ in rs) == list(range(max(1, rs[0][1])))}
         if torn or len(done) != len(rows):
@@ -251,8 +292,11 @@ def _difference(old: dict[str, Any], new: dict[str, Any]) -> str:
     for name in ng:
         if og[name] != ng[name]:
             a, b = og[name], ng[name]
-            return (f"{name} has {len(a)} values {a[0]:g}..{a[-1]:g} there, {len(b)} values {b[0]:g}..{b[-1]:g} here"
-                    if a and b else f"{name} values differ")
+            return (
+                f"{name} has {len(a)} values {a[0]:g}..{a[-1]:g} there, {len(b)} values {b[0]:g}..{b[-1]:g} here"
+                if a and b
+                else f"{name} values differ"
+            )
     for key, value in new["options"].items():
         if old.get("options", {}).get(key) != value:
             return f"option {key} is {old.get('options', {}).get(key)!r} there, {value!r} here"
@@ -290,20 +334,30 @@ def read_rows(path: str | os.PathLike) -> tuple[list[str], list[dict[str, Any]]]
     except csv.Error as exc:
         raise SweepFileError(f"{p} is not a CSV file: {exc}") from None
     fixed_head, fixed_tail = ["index", "k"], columns([])[2:]
-    if header[:2] != fixed_head or header[-len(fixed_tail):] != fixed_tail or len(header) < len(fixed_tail) + 3:
+    if (
+        header[:2] != fixed_head
+        or header[-len(fixed_tail) :] != fixed_tail
+        or len(header) < len(fixed_tail) + 3
+    ):
         first = ",".join(header[:6])[:60] or "empty"
         raise SweepFileError(f"{p} is not a CSV written by ccgame sweep (its first line starts {first!r})")
-    names = header[2:-len(fixed_tail)]
+    names = header[2 : -len(fixed_tail)]
     rows = []
     for line, r in enumerate(raw, start=2):
         if None in r.values():
-            continue                                  # a torn last line
+            continue  # a torn last line
         try:
             row: dict[str, Any] = {"index": int(r["index"]), "k": int(r["k"])}
             for key in (*names, "p", "q", "J1", "J2", "wall_time_s"):
                 row[key] = float(r[key]) if r[key] != "" else math.nan
-            row.update(certified=r["certified"] == "True", n_equilibria=int(r["n_equilibria"]), start=r["start"],
-                       rejected=int(r["rejected"]), note=r["note"], error=r["error"])
+            row.update(
+                certified=r["certified"] == "True",
+                n_equilibria=int(r["n_equilibria"]),
+                start=r["start"],
+                rejected=int(r["rejected"]),
+                note=r["note"],
+                error=r["error"],
+            )
         except (TypeError, ValueError) as exc:
             raise SweepFileError(f"{p}, line {line}: not a row of ccgame sweep ({exc})") from None
         rows.append(row)

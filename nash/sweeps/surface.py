@@ -62,18 +62,27 @@ class SweepSurface:
             return self.n_equilibria > 1
 
     def to_dict(self) -> dict[str, Any]:
-        return {"source": self.source, "names": list(self.names), "axes": [a.tolist() for a in self.axes],
-                "p": _finite_rows(self.p), "q": _finite_rows(self.q),
-                "n_equilibria": _finite_rows(self.n_equilibria)}
+        return {
+            "source": self.source,
+            "names": list(self.names),
+            "axes": [a.tolist() for a in self.axes],
+            "p": _finite_rows(self.p),
+            "q": _finite_rows(self.q),
+            "n_equilibria": _finite_rows(self.n_equilibria),
+        }
 
     def format(self) -> str:
         grid = " x ".join(f"{n} ({len(a)})" for n, a in zip(self.names, self.axes))
         ok = np.isfinite(self.p)
-        lines = [f"sweep {self.source}: {grid} = {self.p.size} points, {int(ok.sum())} with a certified equilibrium"]
+        lines = [
+            f"sweep {self.source}: {grid} = {self.p.size} points, {int(ok.sum())} with a certified equilibrium"
+        ]
         if ok.any():
-            lines.append(f"  p* from {np.nanmin(self.p):.6g} to {np.nanmax(self.p):.6g}, q* from "
-                         f"{np.nanmin(self.q):.6g} to {np.nanmax(self.q):.6g}; more than one equilibrium at "
-                         f"{int(self.multiple.sum())} points")
+            lines.append(
+                f"  p* from {np.nanmin(self.p):.6g} to {np.nanmax(self.p):.6g}, q* from "
+                f"{np.nanmin(self.q):.6g} to {np.nanmax(self.q):.6g}; more than one equilibrium at "
+                f"{int(self.multiple.sum())} points"
+            )
         return "\n".join(lines)
 
 
@@ -103,8 +112,10 @@ def read_surface(sweep_csv: str | os.PathLike) -> SweepSurface:
     """
     names, rows = read_rows(sweep_csv)
     if len(names) not in (1, 2):
-        raise OptionError(f"a surface needs one or two swept parameters; {sweep_csv} sweeps {len(names)} "
-                          f"({', '.join(names)})")
+        raise OptionError(
+            f"a surface needs one or two swept parameters; {sweep_csv} sweeps {len(names)} "
+            f"({', '.join(names)})"
+        )
     first = [r for r in rows if r["k"] == 0]
     if not any(math.isfinite(r["p"]) for r in first):
         raise SweepFileError(f"{sweep_csv} has no point with a certified equilibrium to draw")
@@ -116,5 +127,11 @@ def read_surface(sweep_csv: str | os.PathLike) -> SweepSurface:
         idx = tuple(at[d][r[names[d]]] for d in reversed(range(len(names))))
         for key, values in grids.items():
             values[idx] = r[key]
-    return SweepSurface(source=str(Path(sweep_csv)), names=tuple(names), axes=axes, p=grids["p"], q=grids["q"],
-                        n_equilibria=grids["n_equilibria"])
+    return SweepSurface(
+        source=str(Path(sweep_csv)),
+        names=tuple(names),
+        axes=axes,
+        p=grids["p"],
+        q=grids["q"],
+        n_equilibria=grids["n_equilibria"],
+    )

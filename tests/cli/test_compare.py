@@ -35,7 +35,9 @@ def test_cli_json_has_the_documented_keys(capsys, scalar_game):
 
 def test_cli_table_and_files(capsys, tmp_path, scalar_game):
     csv_path, plot_path = tmp_path / "rows.csv", tmp_path / "accuracy.png"
-    code, out, err = run_cli(capsys, "compare", SCALAR, *QUICK, "--csv", str(csv_path), "--plot", str(plot_path))
+    code, out, err = run_cli(
+        capsys, "compare", SCALAR, *QUICK, "--csv", str(csv_path), "--plot", str(plot_path)
+    )
     assert code == 0 and err == ""
     assert "reference: mcp on exact Sigma, certified" in out and "scipy-br" in out
     assert f"CSV written to {csv_path}" in out and f"plot written to {plot_path}" in out
@@ -51,7 +53,9 @@ def test_cli_table_and_files(capsys, tmp_path, scalar_game):
 def test_cli_without_certified_reference_exits_1(capsys, tmp_path):
     """Costs per unit time: no equilibrium, so no certified reference to measure against."""
     path = write_game(tmp_path, Game(**scalar_kwargs(cost_per="time")))
-    code, out, err = run_cli(capsys, "compare", path, "--methods", "mcp", "--backends", "exact", "--repeat", "1")
+    code, out, err = run_cli(
+        capsys, "compare", path, "--methods", "mcp", "--backends", "exact", "--repeat", "1"
+    )
     assert code == 1 and err == ""
     assert "reference: mcp on exact Sigma, NOT certified" in out
 

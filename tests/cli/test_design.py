@@ -34,15 +34,21 @@ def test_design_one_free_price(capsys):
     assert code == 1 and "lambda11" in out and "lambda22" not in out.split("free:")[1].splitlines()[0]
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--target-rates", "0,0.5"], "target rate of player 1 must be in (0, 1)"),
-    (["--target-rates", "0.5,1"], "target rate of player 2 must be in (0, 1)"),
-    (["--target-rates", "0.5"], "--target-rates must be two numbers"),
-    (["--target-rates", "x,y"], "--target-rates must be two numbers"),
-    (["--target-rates", "0.5,0.5", "--free", "lambda21"], "cannot move the rates"),
-    (["--target-rates", "0.5,0.5", "--free", "nope"], "unknown free parameter 'nope': design moves lambda11 and/or lambda22"),
-    (["--target-rates", "0.5,0.5", "--bounds", "10,1"], "bounds must satisfy 0 < lo < hi"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--target-rates", "0,0.5"], "target rate of player 1 must be in (0, 1)"),
+        (["--target-rates", "0.5,1"], "target rate of player 2 must be in (0, 1)"),
+        (["--target-rates", "0.5"], "--target-rates must be two numbers"),
+        (["--target-rates", "x,y"], "--target-rates must be two numbers"),
+        (["--target-rates", "0.5,0.5", "--free", "lambda21"], "cannot move the rates"),
+        (
+            ["--target-rates", "0.5,0.5", "--free", "nope"],
+            "unknown free parameter 'nope': design moves lambda11 and/or lambda22",
+        ),
+        (["--target-rates", "0.5,0.5", "--bounds", "10,1"], "bounds must satisfy 0 < lo < hi"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     code, _, err = run_cli(capsys, "design", SCALAR, *argv)
     assert code == 2 and message in one_error_line(err)
@@ -54,12 +60,15 @@ def test_design_for_a_cost(capsys):
     assert code == 0 and d["success"] is True and d["value"] < d["start_value"]
 
 
-@pytest.mark.parametrize("argv, message", [
-    ([], "give exactly one of --target-rates"),
-    (["--cost", "E=1", "--target-rates", "0.5,0.5"], "give exactly one of --target-rates"),
-    (["--cost", "E"], "--cost must be TERM=WEIGHT"),
-    (["--cost", "Z=1"], "cost term 'Z' is not one of"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        ([], "give exactly one of --target-rates"),
+        (["--cost", "E=1", "--target-rates", "0.5,0.5"], "give exactly one of --target-rates"),
+        (["--cost", "E"], "--cost must be TERM=WEIGHT"),
+        (["--cost", "Z=1"], "cost term 'Z' is not one of"),
+    ],
+)
 def test_bad_cost_is_one_line_and_exit_2(capsys, argv, message):
     code, _, err = run_cli(capsys, "design", SCALAR, *argv)
     assert code == 2 and message in one_error_line(err)
@@ -93,8 +102,9 @@ def test_a_clipped_start_that_works_is_reported(capsys, tmp_path):
     game.write_text(text)
     _, out, _ = run_cli(capsys, "design", str(game), "--target-rates", "0.5,0.5", "--bounds", "1,50")
     assert "the game's lambda22 = 60 lies outside the price bounds [1, 50]" in out
-    d = json.loads(run_cli(capsys, "design", str(game), "--target-rates", "0.5,0.5", "--bounds", "1,50",
-                           "--json")[1])
+    d = json.loads(
+        run_cli(capsys, "design", str(game), "--target-rates", "0.5,0.5", "--bounds", "1,50", "--json")[1]
+    )
     assert d["clipped"] == ["lambda22"] and d["bounds"] == [1.0, 50.0]
 
 
@@ -112,15 +122,34 @@ def test_the_figure_spans_the_bounds_the_design_used(capsys, tmp_path, monkeypat
 
     def fake(game, free, bounds, points=12, **kw):
         seen.append(tuple(bounds))
-        return ReachableRates(free=tuple(free), bounds=tuple(bounds), points=points, prices=(), rates=(),
-                              missing=points ** len(free), wall_time_s=0.0)
+        return ReachableRates(
+            free=tuple(free),
+            bounds=tuple(bounds),
+            points=points,
+            prices=(),
+            rates=(),
+            missing=points ** len(free),
+            wall_time_s=0.0,
+        )
 
     monkeypatch.setattr(nash.analysis, "reachable_rates", fake)
     fig = tmp_path / "d.png"
-    code, out, _ = run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--bounds", "2,80", "--plot",
-                           str(fig), "--json")
+    code, out, _ = run_cli(
+        capsys,
+        "design",
+        SCALAR,
+        "--target-rates",
+        "0.5,0.5",
+        "--bounds",
+        "2,80",
+        "--plot",
+        str(fig),
+        "--json",
+    )
     d = json.loads(out)
-    assert code == 0 and d["reachable"]["bounds"] == d["bounds"] == [2.0, 80.0] and fig.stat().st_size > 10_000
+    assert (
+        code == 0 and d["reachable"]["bounds"] == d["bounds"] == [2.0, 80.0] and fig.stat().st_size > 10_000
+    )
     code, out, _ = run_cli(capsys, "design", SCALAR, "--target-rates", "0.5,0.5", "--plot", str(fig))
     assert code == 0 and "reachable rates: 0 certified equilibria" in out and "figure written to" in out
     assert seen == [(2.0, 80.0), (1e-3, 1e4)]

@@ -26,8 +26,20 @@ def test_eval_json_matches_the_reference(capsys, scalar_game):
 
 
 def test_eval_backends_agree_within_reported_bound(capsys, scalar_game):
-    _, out_t, _ = run_cli(capsys, "eval", SCALAR, "--p", "0.5", "--q", "0.6", "--sigma", "truncated",
-                          "--truncation", "30", "--json")
+    _, out_t, _ = run_cli(
+        capsys,
+        "eval",
+        SCALAR,
+        "--p",
+        "0.5",
+        "--q",
+        "0.6",
+        "--sigma",
+        "truncated",
+        "--truncation",
+        "30",
+        "--json",
+    )
     t = json.loads(out_t)
     ref = reference(scalar_game)
     err = np.linalg.norm(ref.Sigma(0.5, 0.6) - np.array(t["Sigma"]))

@@ -53,7 +53,9 @@ def test_cli_expr_prints_expressions_and_says_which_t_p(capsys):
     assert code == 0
     assert "J1, exact backend:" in out and "truncated backend at t_p = 3" in out
     assert "printed at t_p = 3" in out
-    code, out, _ = run_cli(capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--expr", "--truncation", "2")
+    code, out, _ = run_cli(
+        capsys, "gradient", SCALAR, "--p", "0.3", "--q", "0.6", "--expr", "--truncation", "2"
+    )
     assert code == 0 and "truncated backend at t_p = 2" in out and "printed at" not in out
 
 
@@ -67,10 +69,12 @@ def test_cli_codegen_writes_files(capsys, tmp_path):
 
 @pytest.mark.parametrize(
     "args, message",
-    [(["--p", "1.5", "--q", "0.5"], "--p must be a number in \\[0, 1\\]"),
-     (["--p", "0.3", "--q", "0.6", "--fd-step", "-1"], "--fd-step"),
-     (["--p", "0.3", "--q", "0.6", "--codegen", "{tmp}/a_file/sub"], "cannot write C code to"),
-     (["--p", "0.3", "--q", "0.6", "--expr", "--codegen", "{tmp}/a_file"], "not a directory")],
+    [
+        (["--p", "1.5", "--q", "0.5"], "--p must be a number in \\[0, 1\\]"),
+        (["--p", "0.3", "--q", "0.6", "--fd-step", "-1"], "--fd-step"),
+        (["--p", "0.3", "--q", "0.6", "--codegen", "{tmp}/a_file/sub"], "cannot write C code to"),
+        (["--p", "0.3", "--q", "0.6", "--expr", "--codegen", "{tmp}/a_file"], "not a directory"),
+    ],
 )
 def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path, args, message):
     (tmp_path / "a_file").write_text("x")
@@ -103,7 +107,9 @@ def test_cli_on_a_game_above_the_exact_size_runs_the_sources_that_fit(capsys):
 
 
 @pytest.mark.parametrize("flag", [["--expr"], ["--codegen", "cg"]])
-def test_cli_expr_and_codegen_on_a_game_too_large_for_the_symbolic_solve_refuse_at_once(capsys, tmp_path, flag):
+def test_cli_expr_and_codegen_on_a_game_too_large_for_the_symbolic_solve_refuse_at_once(
+    capsys, tmp_path, flag
+):
     """Both need the symbolic exact solve's SX graph (n <= 4): n = 8 fits every other source, and the
     refusal must come before the inspection runs and name that graph, not a --sigma the command lacks."""
     from tests.helpers import formation_game, write_game

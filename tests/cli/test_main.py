@@ -16,8 +16,19 @@ from nash.cli import COMMANDS, build_parser, main
 from nash.cli import check as check_command
 from tests.helpers import ROOT, SCALAR, one_error_line, run_cli
 
-COMMAND_NAMES = ("check", "eval", "solve", "br", "gradient", "compare", "simulate", "sweep", "plot", "analyse",
-                 "design")
+COMMAND_NAMES = (
+    "check",
+    "eval",
+    "solve",
+    "br",
+    "gradient",
+    "compare",
+    "simulate",
+    "sweep",
+    "plot",
+    "analyse",
+    "design",
+)
 
 
 @pytest.mark.parametrize(
@@ -26,19 +37,28 @@ COMMAND_NAMES = ("check", "eval", "solve", "br", "gradient", "compare", "simulat
         (["eval", SCALAR, "--p", "1.5", "--q", "0.5"], "--p must be a number in \\[0, 1\\]"),
         (["eval", SCALAR, "--p", "nan", "--q", "0.5"], "--p must be a number in \\[0, 1\\]"),
         (["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--sigma", "dense"], "sigma"),
-        (["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--truncation", "0", "--sigma", "truncated"],
-         "truncation"),
+        (
+            ["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--truncation", "0", "--sigma", "truncated"],
+            "truncation",
+        ),
         (["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--truncation", "10"], "--truncation applies only"),
         (["check", "does-not-exist.toml"], "does not exist"),
         (["frobnicate"], "invalid choice"),
         ([], "the following arguments are required: command"),
         (["eval", SCALAR, "--p", "0.5"], "the following arguments are required: --q"),
-        (["solve", SCALAR, "--runs"], "--runs adds every start's run to the JSON output: give --json with it"),
+        (
+            ["solve", SCALAR, "--runs"],
+            "--runs adds every start's run to the JSON output: give --json with it",
+        ),
         (["analyse", "no-equilibrium", SCALAR, "--grid", "9"], "--grid applies only to analyse efficiency"),
-        (["analyse", "efficiency", SCALAR, "--points", "9", "--mixed-grids", "5"],
-         "--points, --mixed-grids apply only to analyse no-equilibrium"),
-        (["sweep", SCALAR, "--param", "lambda11=1,2", "--out", "x.csv", "--resume", "--overwrite"],
-         "--overwrite: not allowed with argument --resume"),
+        (
+            ["analyse", "efficiency", SCALAR, "--points", "9", "--mixed-grids", "5"],
+            "--points, --mixed-grids apply only to analyse no-equilibrium",
+        ),
+        (
+            ["sweep", SCALAR, "--param", "lambda11=1,2", "--out", "x.csv", "--resume", "--overwrite"],
+            "--overwrite: not allowed with argument --resume",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
@@ -58,9 +78,19 @@ def test_help_lists_every_command_and_exits_0(capsys):
         main(["--help"])
     assert exc.value.code == 0
     out = capsys.readouterr().out
-    assert [c.__name__.rsplit(".", 1)[-1] for c in COMMANDS] == ["check", "evaluate", "solve", "br", "gradient",
-                                                                  "compare", "simulate", "sweep", "plot", "analyse",
-                                                                  "design"]
+    assert [c.__name__.rsplit(".", 1)[-1] for c in COMMANDS] == [
+        "check",
+        "evaluate",
+        "solve",
+        "br",
+        "gradient",
+        "compare",
+        "simulate",
+        "sweep",
+        "plot",
+        "analyse",
+        "design",
+    ]
     positions = [out.index(name) for name in COMMAND_NAMES]
     assert positions == sorted(positions)
 
@@ -73,7 +103,11 @@ def test_an_internal_error_is_one_line_and_exit_3(capsys, monkeypatch):
     code, out, err = run_cli(capsys, "check", SCALAR)
     line = one_error_line(err)
     assert code == 3 and out == ""
-    assert "internal error in check" in line and "a bug in ccgame" in line and "RuntimeError: something went wrong" in line
+    assert (
+        "internal error in check" in line
+        and "a bug in ccgame" in line
+        and "RuntimeError: something went wrong" in line
+    )
 
 
 def test_an_interrupt_exits_130(capsys, monkeypatch):
@@ -97,28 +131,40 @@ HEAVY = ("casadi", "numpy", "scipy", "control", "matplotlib")
 
 def _heavy_modules_after(argv: list[str]) -> tuple[int, list[str]]:
     """Run ``main(argv)`` in a fresh interpreter: its exit status and the heavy libraries it loaded."""
-    probe = ("import json, sys\n"
-             "from nash.cli.main import main\n"
-             "try:\n    code = main(sys.argv[1:])\nexcept SystemExit as exc:\n    code = exc.code\n"
-             f"heavy = sorted({{m.split('.')[0] for m in sys.modules}} & set({list(HEAVY)!r}))\n"
-             "print(json.dumps([code, heavy]), file=sys.stderr)\n")
-    out = subprocess.run([sys.executable, "-c", probe, *argv], check=False, capture_output=True, text=True,
-                         cwd=ROOT, timeout=120)
+    probe = (
+        "import json, sys\n"
+        "from nash.cli.main import main\n"
+        "try:\n    code = main(sys.argv[1:])\nexcept SystemExit as exc:\n    code = exc.code\n"
+        f"heavy = sorted({{m.split('.')[0] for m in sys.modules}} & set({list(HEAVY)!r}))\n"
+        "print(json.dumps([code, heavy]), file=sys.stderr)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe, *argv],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
     code, heavy = json.loads(out.stderr.strip().splitlines()[-1])
     return code, heavy
 
 
-@pytest.mark.parametrize("argv", [
-    ["--help"],
-    ["--version"],
-    *[[name, "--help"] for name in COMMAND_NAMES],
-    ["solve", "x.toml", "--starts", "0"],
-    ["solve", SCALAR, "--method", "simplex"],
-    ["eval", SCALAR, "--p", "2", "--q", "0.5"],
-    ["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--sigma", "dense"],
-    ["solve", SCALAR, "--runs"],
-    ["analyse", "no-equilibrium", SCALAR, "--grid", "9"],
-], ids=" ".join)
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--help"],
+        ["--version"],
+        *[[name, "--help"] for name in COMMAND_NAMES],
+        ["solve", "x.toml", "--starts", "0"],
+        ["solve", SCALAR, "--method", "simplex"],
+        ["eval", SCALAR, "--p", "2", "--q", "0.5"],
+        ["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--sigma", "dense"],
+        ["solve", SCALAR, "--runs"],
+        ["analyse", "no-equilibrium", SCALAR, "--grid", "9"],
+    ],
+    ids=" ".join,
+)
 def test_help_and_refused_arguments_import_no_numerical_library(argv):
     code, heavy = _heavy_modules_after(argv)
     assert code in (0, 2) and heavy == []
@@ -130,7 +176,8 @@ def test_the_parser_is_complete():
     commands = next(a for a in ap._actions if a.dest == "command").choices
     assert list(commands) == list(COMMAND_NAMES)
     assert {"--method", "--sigma", "--truncation", "--starts", "--seed", "--screen", "--runs", "--json"} <= {
-        opt for action in commands["solve"]._actions for opt in action.option_strings}
+        opt for action in commands["solve"]._actions for opt in action.option_strings
+    }
 
 
 def test_version_prints_the_package_version(capsys):
@@ -144,8 +191,15 @@ def test_a_closed_pipe_ends_quietly_with_status_0():
     read_end, write_end = os.pipe()
     os.close(read_end)
     try:
-        out = subprocess.run([sys.executable, "-m", "ccgame", "check", SCALAR], check=False,
-                             stdout=write_end, stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=300)
+        out = subprocess.run(
+            [sys.executable, "-m", "ccgame", "check", SCALAR],
+            check=False,
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+            timeout=300,
+        )
     finally:
         os.close(write_end)
     assert out.returncode == 0 and out.stderr == ""
@@ -153,6 +207,8 @@ def test_a_closed_pipe_ends_quietly_with_status_0():
 
 def test_a_reader_that_stops_early_ends_the_command_quietly():
     pipeline = f"set -o pipefail; {sys.executable} -m ccgame check {SCALAR} | head -2"
-    out = subprocess.run(["bash", "-c", pipeline], check=False, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    out = subprocess.run(
+        ["bash", "-c", pipeline], check=False, capture_output=True, text=True, cwd=ROOT, timeout=300
+    )
     assert out.returncode == 0 and out.stderr == ""
     assert out.stdout.splitlines()[0] == f"game: {SCALAR}  (n = 1, m1 = 1, m2 = 1, h = 0.01)"

@@ -14,11 +14,14 @@ from tests.reference import reference, reference_equilibrium
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("figure, extra", [
-    ("br", ["--points", "11"]),
-    ("landscape", ["--points", "21"]),
-    ("trajectories", ["--horizon", "5"]),
-])
+@pytest.mark.parametrize(
+    "figure, extra",
+    [
+        ("br", ["--points", "11"]),
+        ("landscape", ["--points", "21"]),
+        ("trajectories", ["--horizon", "5"]),
+    ],
+)
 @pytest.mark.parametrize("game", [SCALAR, PURSUIT_EVASION])
 def test_each_figure_is_a_nonempty_png(capsys, tmp_path, figure, extra, game):
     out = tmp_path / f"{figure}.png"
@@ -39,15 +42,31 @@ def test_unknown_figure_and_bad_output_are_one_line_errors(capsys, tmp_path):
 JSON_KEYS = {
     "br": {"player1", "player2", "equilibria", "edge"},
     "landscape": {"p", "q", "J1", "J2", "rho", "admissible", "equilibria"},
-    "trajectories": {"p", "q", "J1", "J2", "J1_mc", "J2_mc", "J1_ci", "J2_ci", "rate1", "rate2", "Sigma_mc", "Sigma"},
+    "trajectories": {
+        "p",
+        "q",
+        "J1",
+        "J2",
+        "J1_mc",
+        "J2_mc",
+        "J1_ci",
+        "J2_ci",
+        "rate1",
+        "rate2",
+        "Sigma_mc",
+        "Sigma",
+    },
 }
 
 
-@pytest.mark.parametrize("figure, extra", [
-    ("br", ["--points", "6"]),
-    ("landscape", ["--points", "11"]),
-    ("trajectories", ["--horizon", "2"]),
-])
+@pytest.mark.parametrize(
+    "figure, extra",
+    [
+        ("br", ["--points", "6"]),
+        ("landscape", ["--points", "11"]),
+        ("trajectories", ["--horizon", "2"]),
+    ],
+)
 def test_json_is_the_computed_result_and_the_file_written(capsys, tmp_path, scalar_game, figure, extra):
     out = tmp_path / f"{figure}.png"
     code, stdout, err = run_cli(capsys, "plot", figure, SCALAR, "--out", str(out), "--json", *extra)
@@ -84,10 +103,20 @@ def test_surface_json_has_the_sweep_grid(capsys, tmp_path, scalar_game):
     assert code == 0 and err == "" and d["out"] == str(out) and d["names"] == ["lambda11"]
     assert d["axes"] == [[20.0, 25.0, 30.0]] and len(d["p"]) == 3 and res.all_certified
     for lam, p, q in zip(d["axes"][0], d["p"], d["q"]):
-        np.testing.assert_allclose([p, q], reference_equilibrium(scalar_game.replace(lambda11=lam)), atol=1e-8)
+        np.testing.assert_allclose(
+            [p, q], reference_equilibrium(scalar_game.replace(lambda11=lam)), atol=1e-8
+        )
 
 
 def test_a_bad_style_is_refused_before_the_file_is_read(capsys, tmp_path):
-    code, _, err = run_cli(capsys, "plot", "surface", str(tmp_path / "missing.csv"), "--out", str(tmp_path / "x.png"),
-                           "--style", "contour")
+    code, _, err = run_cli(
+        capsys,
+        "plot",
+        "surface",
+        str(tmp_path / "missing.csv"),
+        "--out",
+        str(tmp_path / "x.png"),
+        "--style",
+        "contour",
+    )
     assert code == 2 and "--style must be one of" in one_error_line(err)

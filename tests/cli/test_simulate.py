@@ -38,12 +38,16 @@ def test_simulate_rejects_a_bad_horizon(capsys):
 
 def test_simulate_plot_writes_one_path(capsys, tmp_path):
     out = tmp_path / "path.png"
-    code, stdout, err = run_cli(capsys, "simulate", SCALAR, "--horizon", "3", "--paths", "10", "--plot", str(out))
+    code, stdout, err = run_cli(
+        capsys, "simulate", SCALAR, "--horizon", "3", "--paths", "10", "--plot", str(out)
+    )
     assert code == 0 and err == "" and "drawn to" in stdout
     assert out.read_bytes().startswith(b"\x89PNG")
 
 
-def test_simulate_with_plot_simulates_once_and_prints_the_numbers_it_prints_without(capsys, tmp_path, monkeypatch):
+def test_simulate_with_plot_simulates_once_and_prints_the_numbers_it_prints_without(
+    capsys, tmp_path, monkeypatch
+):
     """--plot keeps the first path of the one run: one call of model.simulate, and the same seed gives the
     same printed numbers with and without the figure."""
     import sys
@@ -61,7 +65,21 @@ def test_simulate_with_plot_simulates_once_and_prints_the_numbers_it_prints_with
     monkeypatch.setattr(model, "simulate", counting)
     monkeypatch.setattr(sys.modules["model.simulate"], "simulate", counting)
     monkeypatch.setattr(sys.modules["nash.cli.simulate"], "simulate", counting, raising=False)
-    argv = ("simulate", SCALAR, "--p", "0.4", "--q", "0.5", "--horizon", "4", "--paths", "12", "--seed", "5", "--json")
+    argv = (
+        "simulate",
+        SCALAR,
+        "--p",
+        "0.4",
+        "--q",
+        "0.5",
+        "--horizon",
+        "4",
+        "--paths",
+        "12",
+        "--seed",
+        "5",
+        "--json",
+    )
     code, out, err = run_cli(capsys, *argv, "--plot", str(tmp_path / "path.png"))
     assert code == 0 and err == "" and len(calls) == 1 and calls[0]["keep_trajectories"] is True
     with_plot = json.loads(out)

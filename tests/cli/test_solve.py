@@ -42,7 +42,9 @@ def test_cli_solve_human_readable(capsys, scalar_game):
     assert code == 0 and "CERTIFIED" in out
     m = re.search(r"p\* = ([0-9.]+)\s+q\* = ([0-9.]+)", out)
     assert m, out
-    np.testing.assert_allclose([float(m[1]), float(m[2])], reference_equilibrium(scalar_game), atol=PRINTED_ATOL)
+    np.testing.assert_allclose(
+        [float(m[1]), float(m[2])], reference_equilibrium(scalar_game), atol=PRINTED_ATOL
+    )
 
 
 def test_cli_solve_truncated_says_what_it_certifies(capsys):
@@ -85,10 +87,18 @@ def _console_script() -> str:
 
 
 def test_console_script_solves_the_scalar_example(scalar_game):
-    proc = subprocess.run([_console_script(), "solve", "examples/scalar.toml"], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300, check=False)
+    proc = subprocess.run(
+        [_console_script(), "solve", "examples/scalar.toml"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "CERTIFIED" in proc.stdout and proc.stderr == ""
     m = re.search(r"p\* = ([0-9.]+)\s+q\* = ([0-9.]+)", proc.stdout)
     assert m, proc.stdout
-    np.testing.assert_allclose([float(m[1]), float(m[2])], reference_equilibrium(scalar_game), atol=PRINTED_ATOL)
+    np.testing.assert_allclose(
+        [float(m[1]), float(m[2])], reference_equilibrium(scalar_game), atol=PRINTED_ATOL
+    )

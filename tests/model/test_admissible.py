@@ -44,7 +44,7 @@ def test_spectral_radius_matches_the_kronecker_eigenvalues(games, which):
 def test_admissible_set_shapes(scalar_game, pe_game):
     # docs/model.md §4: unstable scalar A -> roughly p < 0.91; pursuit-evasion excludes the corner (1, 1).
     em = discretize(scalar_game)
-    (lo, hi), = admissible_intervals(em, 1, 0.5)
+    ((lo, hi),) = admissible_intervals(em, 1, 0.5)
     assert lo == 0.0 and 0.90 < hi < 0.92
     ref = reference(scalar_game)
     assert ref.rho(hi, 0.5) < 1 <= ref.rho(hi + 1e-6, 0.5)
@@ -55,8 +55,15 @@ def test_admissible_set_shapes(scalar_game, pe_game):
     assert admissible_intervals(discretize(pe_game), 2, 0.5) == [(0.0, 1.0)]
 
 
-CASES = [("scalar", 1, 0.5), ("scalar", 2, 0.9), ("scalar", 1, 1.0), ("pe", 1, 0.9), ("pe", 2, 1.0),
-         ("n3", 1, 0.5), ("n3", 2, 0.95)]
+CASES = [
+    ("scalar", 1, 0.5),
+    ("scalar", 2, 0.9),
+    ("scalar", 1, 1.0),
+    ("pe", 1, 0.9),
+    ("pe", 2, 1.0),
+    ("n3", 1, 0.5),
+    ("n3", 2, 0.95),
+]
 
 
 @pytest.mark.parametrize("which, player, other", CASES)

@@ -21,8 +21,8 @@ def test_a_bounded_memo_drops_the_least_recently_used_and_stores_nothing_on_fail
     memo = BoundedMemo(2)
     memo.get("a", lambda: 1)
     memo.get("b", lambda: 2)
-    memo.get("a", lambda: -1)                       # a is now the most recent
-    memo.get("c", lambda: 3)                        # b goes
+    memo.get("a", lambda: -1)  # a is now the most recent
+    memo.get("c", lambda: 3)  # b goes
     assert memo.get("a", lambda: -1) == 1 and memo.get("b", lambda: 20) == 20 and len(memo) == 2
 
     def fail():
@@ -44,7 +44,9 @@ def test_structures_beyond_the_bound_are_dropped_with_everything_built_on_them(s
     assert cache_info().graphs == MAX_STRUCTURES
     again = cost_model(scalar_game)
     # Rebuilt whole: the cost model and what hangs off it belong to the new graphs, never to the old ones.
-    assert again is not first and again.graphs is cost_graphs(scalar_game) and again.graphs is not first.graphs
+    assert (
+        again is not first and again.graphs is cost_graphs(scalar_game) and again.graphs is not first.graphs
+    )
     assert kkt_system(again) is not system and kkt_system(again).cm is again
     np.testing.assert_allclose(again.evaluate(0.4, 0.5).J1, first.evaluate(0.4, 0.5).J1, rtol=1e-14)
 
@@ -58,8 +60,13 @@ def test_games_of_one_structure_share_graphs_and_solvers_and_are_bounded_per_str
     assert mcp_solver(models[0].graphs) is mcp_solver(models[-1].graphs)
     assert len(graphs.games) == MAX_GAMES and cache_info().graphs == 1
     # Each game's own objects hang off its cost model.
-    a, b = player_problem(games[-1], graphs.backend.name, None, 1), player_problem(games[-2], graphs.backend.name, None, 1)
-    assert a is player_problem(games[-1], graphs.backend.name, None, 1) and a is not b and a.graphs is b.graphs
+    a, b = (
+        player_problem(games[-1], graphs.backend.name, None, 1),
+        player_problem(games[-2], graphs.backend.name, None, 1),
+    )
+    assert (
+        a is player_problem(games[-1], graphs.backend.name, None, 1) and a is not b and a.graphs is b.graphs
+    )
 
 
 def test_clear_caches_drops_everything_and_the_next_solve_agrees(scalar_game):
@@ -68,7 +75,9 @@ def test_clear_caches_drops_everything_and_the_next_solve_agrees(scalar_game):
     assert info.graphs >= 1 and info.games >= 1 and info.derived > 0
     clear_caches()
     info = cache_info()
-    assert (info.saddle_points, info.error_models, info.graphs, info.games, info.derived, info.tables) == (0,) * 6
+    assert (info.saddle_points, info.error_models, info.graphs, info.games, info.derived, info.tables) == (
+        0,
+    ) * 6
     after = solve(scalar_game).equilibria[0]
     assert (after.p, after.q) == (before.p, before.q)
     assert "graphs: 1" in cache_info().format()
@@ -87,8 +96,12 @@ def _module_level_caches(path: Path) -> list[str]:
     for node in tree.body:
         if isinstance(node, (ast.Assign, ast.AnnAssign)):
             value = node.value
-            if isinstance(value, ast.Call) and ast.unparse(value.func) in ("OrderedDict", "dict", "WeakKeyDictionary",
-                                                                           "weakref.WeakKeyDictionary"):
+            if isinstance(value, ast.Call) and ast.unparse(value.func) in (
+                "OrderedDict",
+                "dict",
+                "WeakKeyDictionary",
+                "weakref.WeakKeyDictionary",
+            ):
                 found.append(f"{path.name}:{node.lineno} {ast.unparse(node)[:60]}")
     return found
 

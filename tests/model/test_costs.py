@@ -45,7 +45,9 @@ def test_gradients_and_hessians_match_finite_differences(sigma, t, which, games)
             np.testing.assert_allclose(grad, want, rtol=FD_GRAD_RTOL, atol=1e-6 * max(1, np.abs(want).max()))
             hess = getattr(ev, f"hess_J{k}")
             gfun = getattr(cm, f"grad_J{k}")
-            Href = np.column_stack(fd_grad(lambda a, b, g=gfun: np.array([float(v) for v in g(a, b, cm.theta)]), p, q))
+            Href = np.column_stack(
+                fd_grad(lambda a, b, g=gfun: np.array([float(v) for v in g(a, b, cm.theta)]), p, q)
+            )
             np.testing.assert_allclose(hess, Href, rtol=FD_HESS_RTOL, atol=1e-5 * max(1, np.abs(Href).max()))
             np.testing.assert_allclose(hess, hess.T, rtol=1e-10, atol=1e-10)
 
@@ -57,8 +59,9 @@ def test_gradients_match_the_derivative_of_the_stein_equation(games, which):
     for p, q in POINTS:
         ev = cm.evaluate(p, q, derivatives=True)
         want = ref.gradients(p, q)
-        np.testing.assert_allclose(np.vstack([ev.grad_J1, ev.grad_J2]), want, rtol=GRAD_RTOL,
-                                   atol=GRAD_RTOL * np.abs(want).max())
+        np.testing.assert_allclose(
+            np.vstack([ev.grad_J1, ev.grad_J2]), want, rtol=GRAD_RTOL, atol=GRAD_RTOL * np.abs(want).max()
+        )
 
 
 @pytest.mark.parametrize("sigma,t", [("exact", None), ("truncated", 400)])
@@ -128,7 +131,7 @@ def test_monte_carlo_error_covariance_matches_sigma(scalar_game):
     e = np.zeros((chains, 2))
     for _ in range(steps):
         e = e @ ref.Phi.T + rng.standard_normal((chains, 2)) @ L.T
-        e[:, 0] *= rng.random(chains) < p   # player 1 transmits with probability 1 - p
+        e[:, 0] *= rng.random(chains) < p  # player 1 transmits with probability 1 - p
         e[:, 1] *= rng.random(chains) < q
     emp = e.T @ e / chains
     got = cost_model(scalar_game).evaluate(p, q).Sigma
@@ -186,12 +189,18 @@ def test_first_order_map_is_in_the_complementarity_sign(games, which):
     for p, q in POINTS:
         F, JF = (np.array(v) for v in cm.kkt(p, q, cm.theta))
         G = ref.gradients(p, q)
-        np.testing.assert_allclose(F.ravel(), [G[0, 0], -G[1, 1]], rtol=GRAD_RTOL, atol=GRAD_RTOL * np.abs(G).max())
+        np.testing.assert_allclose(
+            F.ravel(), [G[0, 0], -G[1, 1]], rtol=GRAD_RTOL, atol=GRAD_RTOL * np.abs(G).max()
+        )
 
         def Fref(a, b):
             g = ref.gradients(a, b)
             return np.array([g[0, 0], -g[1, 1]])
 
-        JF_fd = np.column_stack([(Fref(p + FD_STEP, q) - Fref(p - FD_STEP, q)) / (2 * FD_STEP),
-                                 (Fref(p, q + FD_STEP) - Fref(p, q - FD_STEP)) / (2 * FD_STEP)])
+        JF_fd = np.column_stack(
+            [
+                (Fref(p + FD_STEP, q) - Fref(p - FD_STEP, q)) / (2 * FD_STEP),
+                (Fref(p, q + FD_STEP) - Fref(p, q - FD_STEP)) / (2 * FD_STEP),
+            ]
+        )
         np.testing.assert_allclose(JF, JF_fd, rtol=FD_HESS_RTOL, atol=FD_HESS_RTOL * np.abs(JF_fd).max())

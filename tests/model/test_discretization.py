@@ -42,8 +42,9 @@ def test_van_loan_matches_quadrature(which, games):
     em, ref = discretize(game), reference(game)
     for name in ("Phi", "W", "Lambda_bar", "Lambda_tilde"):
         want = getattr(ref, name)
-        np.testing.assert_allclose(getattr(em, name), want, rtol=QUAD_RTOL, atol=QUAD_RTOL * np.abs(want).max(),
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            getattr(em, name), want, rtol=QUAD_RTOL, atol=QUAD_RTOL * np.abs(want).max(), err_msg=name
+        )
     np.testing.assert_allclose(em.phi, ref.phi, rtol=QUAD_RTOL)
     np.testing.assert_allclose(em.phi_over_h, ref.phi_over_h, rtol=QUAD_RTOL)
     np.testing.assert_allclose(em.J_star, ref.J_star, rtol=QUAD_RTOL)

@@ -53,7 +53,9 @@ def test_a_large_matrix_shows_its_corners_and_its_shape(shape):
     if cols > SUMMARY_THRESHOLD:
         assert first[EDGE_ITEMS] == "..."
         np.testing.assert_allclose([float(v) for v in first[:EDGE_ITEMS]], M[0, :EDGE_ITEMS], rtol=PRINT_RTOL)
-        np.testing.assert_allclose([float(v) for v in first[-EDGE_ITEMS:]], M[0, -EDGE_ITEMS:], rtol=PRINT_RTOL)
+        np.testing.assert_allclose(
+            [float(v) for v in first[-EDGE_ITEMS:]], M[0, -EDGE_ITEMS:], rtol=PRINT_RTOL
+        )
     if rows > SUMMARY_THRESHOLD:
         assert set(lines[EDGE_ITEMS].split()) == {"..."}
         last = [float(c.group()) for c in _cells(lines[-2])[0] if c.group() != "..."]

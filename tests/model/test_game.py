@@ -33,8 +33,9 @@ def test_to_toml_round_trips(path, tmp_path):
 
 
 def test_round_trip_keeps_options_and_awkward_floats(tmp_path):
-    game = Game(**scalar_kwargs(A=0.1 + 0.2, lambda12=-1e-17, h=1 / 3, cost_per="time",
-                                discretization="euler"))
+    game = Game(
+        **scalar_kwargs(A=0.1 + 0.2, lambda12=-1e-17, h=1 / 3, cost_per="time", discretization="euler")
+    )
     out = tmp_path / "g.toml"
     out.write_text(game.to_toml())
     again = load_game(out)
@@ -63,8 +64,15 @@ def test_wrong_shapes_are_rejected(field, value, match):
 
 @pytest.mark.parametrize("field", ["Q", "R1", "R2"])
 def test_non_symmetric_weights_are_rejected(field):
-    two = {"A": np.eye(2), "B1": np.eye(2), "B2": np.eye(2), "G": np.eye(2), "Q": np.eye(2),
-               "R1": np.eye(2), "R2": np.eye(2)}
+    two = {
+        "A": np.eye(2),
+        "B1": np.eye(2),
+        "B2": np.eye(2),
+        "G": np.eye(2),
+        "Q": np.eye(2),
+        "R1": np.eye(2),
+        "R2": np.eye(2),
+    }
     two[field] = np.array([[1.0, 0.5], [0.0, 1.0]])
     with pytest.raises(GameError, match=f"{field} must be symmetric"):
         Game(**scalar_kwargs(**two))
@@ -95,8 +103,9 @@ def test_non_finite_scalars_are_rejected(field, bad):
         Game(**scalar_kwargs(**{field: bad}))
 
 
-@pytest.mark.parametrize("field,value", [("lambda11", 0.0), ("lambda11", -3.0), ("lambda22", 0.0),
-                                         ("lambda22", -1.0)])
+@pytest.mark.parametrize(
+    "field,value", [("lambda11", 0.0), ("lambda11", -3.0), ("lambda22", 0.0), ("lambda22", -1.0)]
+)
 def test_own_transmission_cost_must_be_positive(field, value):
     with pytest.raises(GameError, match=f"{field} must be > 0"):
         Game(**scalar_kwargs(**{field: value}))
@@ -113,16 +122,19 @@ def test_step_must_be_positive(h):
         Game(**scalar_kwargs(h=h))
 
 
-@pytest.mark.parametrize("field,value,match", [
-    ("A", "1.5", "A must be a real matrix or scalar, got str"),
-    ("Q", True, "Q must be a real matrix or scalar, got bool"),
-    ("B1", [["x"]], "B1 must"),
-    ("lambda11", "25", "lambda11 must be a real number, got str"),
-    ("h", None, "h must be a real number, got NoneType"),
-    ("lambda12", True, "lambda12 must be a real number, got bool"),
-    ("cost_per", "day", r"cost_per must be one of \['step', 'time'\], got 'day'"),
-    ("discretization", "rk4", r"discretization must be one of \['exact', 'euler'\], got 'rk4'"),
-])
+@pytest.mark.parametrize(
+    "field,value,match",
+    [
+        ("A", "1.5", "A must be a real matrix or scalar, got str"),
+        ("Q", True, "Q must be a real matrix or scalar, got bool"),
+        ("B1", [["x"]], "B1 must"),
+        ("lambda11", "25", "lambda11 must be a real number, got str"),
+        ("h", None, "h must be a real number, got NoneType"),
+        ("lambda12", True, "lambda12 must be a real number, got bool"),
+        ("cost_per", "day", r"cost_per must be one of \['step', 'time'\], got 'day'"),
+        ("discretization", "rk4", r"discretization must be one of \['exact', 'euler'\], got 'rk4'"),
+    ],
+)
 def test_non_numeric_and_unknown_options_are_rejected(field, value, match):
     with pytest.raises(GameError, match=match):
         Game(**scalar_kwargs(**{field: value}))
@@ -137,16 +149,24 @@ def _write(tmp_path, text):
 BASE_TOML = (EXAMPLES / "scalar.toml").read_text()
 
 
-@pytest.mark.parametrize("edit,match", [
-    (lambda t: t.replace("lambda22 = 15.0", "lambda22 = 15.0\nlambda23 = 1.0"),
-     r"unknown key 'lambda23' in \[communication\]"),
-    (lambda t: t + "\n[solver]\nmethod = 'x'\n", r"unknown table \[solver\]"),
-    (lambda t: t.replace("B2 = [[0.5]]\n", ""), r"missing key 'B2' in \[system\]"),
-    (lambda t: t.replace("h = 0.01", "step = 0.01"), r"unknown key 'step' in \[discretization\]"),
-    (lambda t: t[: t.index("[weights]")], r"missing table \[weights\]"),
-    (lambda t: t.replace("lambda11 = 25.0", 'lambda11 = "25"'), "lambda11 must be a real number, got str"),
-    (lambda t: t.replace("# cost_per = \"step\"", "cost_per = 3"), "cost_per must be a string"),
-])
+@pytest.mark.parametrize(
+    "edit,match",
+    [
+        (
+            lambda t: t.replace("lambda22 = 15.0", "lambda22 = 15.0\nlambda23 = 1.0"),
+            r"unknown key 'lambda23' in \[communication\]",
+        ),
+        (lambda t: t + "\n[solver]\nmethod = 'x'\n", r"unknown table \[solver\]"),
+        (lambda t: t.replace("B2 = [[0.5]]\n", ""), r"missing key 'B2' in \[system\]"),
+        (lambda t: t.replace("h = 0.01", "step = 0.01"), r"unknown key 'step' in \[discretization\]"),
+        (lambda t: t[: t.index("[weights]")], r"missing table \[weights\]"),
+        (
+            lambda t: t.replace("lambda11 = 25.0", 'lambda11 = "25"'),
+            "lambda11 must be a real number, got str",
+        ),
+        (lambda t: t.replace('# cost_per = "step"', "cost_per = 3"), "cost_per must be a string"),
+    ],
+)
 def test_toml_schema_errors(tmp_path, edit, match):
     path = _write(tmp_path, edit(BASE_TOML))
     with pytest.raises(GameError, match=match):

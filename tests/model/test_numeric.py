@@ -12,10 +12,12 @@ from model.numeric import CSE_MAX_NODES, NumericFunction, flat_function, mapped,
 
 def test_numeric_function_equals_the_function_call(scalar_game):
     cm = cost_model(scalar_game)
-    sym = cm.graphs.symbol              # MX: the exact backend's graph holds an LU node
+    sym = cm.graphs.symbol  # MX: the exact backend's graph holds an LU node
     p, q, t = sym.sym("p"), sym.sym("q"), sym.sym("theta", 5)
     out = cm.point.call({"p": p, "q": q, "theta": t})
-    flat = flat_function("point_flat", [p, q, t], [out["J1"], out["J2"], out["F"], out["JF"]], ["p", "q", "theta"])
+    flat = flat_function(
+        "point_flat", [p, q, t], [out["J1"], out["J2"], out["F"], out["JF"]], ["p", "q", "theta"]
+    )
     fast = NumericFunction(flat, cm.theta)
     for pt in [(0.1, 0.2), (0.4, 0.5), (0.8, 0.95)]:
         J1, J2, F, JF = cm.point(*pt, cm.theta)
@@ -52,7 +54,7 @@ def test_numeric_function_needs_one_output(scalar_game):
 
 
 def test_common_subexpression_elimination_keeps_the_values(pe_game):
-    cm = cost_model(pe_game, "exact-symbolic")     # a scalar graph, as the elimination is for
+    cm = cost_model(pe_game, "exact-symbolic")  # a scalar graph, as the elimination is for
     p, q = ca.SX.sym("p"), ca.SX.sym("q")
     # Derivatives taken afresh repeat subexpressions that the elimination merges.
     x = ca.vertcat(p, q)

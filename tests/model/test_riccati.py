@@ -41,7 +41,9 @@ def test_gare_residual_vanishes_and_closed_loop_is_stable(seed):
     assert np.all(np.linalg.eigvalsh(s.P) >= -1e-12)
     assert np.max(np.linalg.eigvals(s.A_tilde).real) < 0
     np.testing.assert_allclose(s.K1, np.linalg.solve(game.R1, game.B1.T @ s.P))
-    np.testing.assert_allclose(s.Lambda2, s.P @ game.B2 @ np.linalg.solve(game.R2, game.B2.T) @ s.P, atol=1e-12)
+    np.testing.assert_allclose(
+        s.Lambda2, s.P @ game.B2 @ np.linalg.solve(game.R2, game.B2.T) @ s.P, atol=1e-12
+    )
     Pinv = np.linalg.inv(s.P)
     np.testing.assert_allclose(s.A_tilde, game.A - Pinv @ s.Lambda1 + Pinv @ s.Lambda2, atol=1e-10)
 
@@ -54,8 +56,9 @@ def test_saddle_point_matches_the_hamiltonian_stable_subspace(seed):
     np.testing.assert_allclose(s.P, ref.P, rtol=P_RTOL, atol=P_RTOL * scale)
     for name in ("Lambda1", "Lambda2", "K1", "K2", "A_tilde"):
         want = getattr(ref, name)
-        np.testing.assert_allclose(getattr(s, name), want, rtol=P_RTOL, atol=P_RTOL * max(1.0, np.abs(want).max()),
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            getattr(s, name), want, rtol=P_RTOL, atol=P_RTOL * max(1.0, np.abs(want).max()), err_msg=name
+        )
     np.testing.assert_allclose(s.J_star, ref.J_star, rtol=P_RTOL)
 
 

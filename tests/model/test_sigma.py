@@ -39,8 +39,13 @@ def test_exact_backend_matches_the_kronecker_solve_up_to_rho_0999(games, which):
     for p, q in pts:
         assert ref.rho(p, q) < 1
         want = ref.Sigma(p, q)
-        np.testing.assert_allclose(np.array(cm.Sigma(p, q, 0)), want, rtol=SOLVE_RTOL,
-                                   atol=SOLVE_RTOL * np.abs(want).max(), err_msg=f"(p, q) = ({p}, {q})")
+        np.testing.assert_allclose(
+            np.array(cm.Sigma(p, q, 0)),
+            want,
+            rtol=SOLVE_RTOL,
+            atol=SOLVE_RTOL * np.abs(want).max(),
+            err_msg=f"(p, q) = ({p}, {q})",
+        )
 
 
 def _near_one_points(ref):
@@ -55,8 +60,12 @@ def test_near_one_game_is_well_conditioned_for_a_dense_solve():
     for p, q in _near_one_points(ref):
         assert 0.99 < ref.rho(p, q) <= 0.999 + 1e-9
         want = ref.Sigma(p, q)
-        np.testing.assert_allclose(steady_state_covariance(discretize(game), p, q), want, rtol=SOLVE_RTOL,
-                                   atol=SOLVE_RTOL * np.abs(want).max())
+        np.testing.assert_allclose(
+            steady_state_covariance(discretize(game), p, q),
+            want,
+            rtol=SOLVE_RTOL,
+            atol=SOLVE_RTOL * np.abs(want).max(),
+        )
 
 
 def test_exact_backend_keeps_its_digits_near_p_q_one():
@@ -66,8 +75,13 @@ def test_exact_backend_keeps_its_digits_near_p_q_one():
     cm, ref = cost_model(game, "exact"), reference(game)
     for p, q in _near_one_points(ref):
         want = ref.Sigma(p, q)
-        np.testing.assert_allclose(np.array(cm.Sigma(p, q, 0)), want, rtol=SOLVE_RTOL,
-                                   atol=SOLVE_RTOL * np.abs(want).max(), err_msg=f"(p, q) = ({p}, {q})")
+        np.testing.assert_allclose(
+            np.array(cm.Sigma(p, q, 0)),
+            want,
+            rtol=SOLVE_RTOL,
+            atol=SOLVE_RTOL * np.abs(want).max(),
+            err_msg=f"(p, q) = ({p}, {q})",
+        )
 
 
 @settings(max_examples=25, deadline=None)
@@ -77,8 +91,12 @@ def test_exact_backend_on_random_games(seed, p, q):
     ref = reference(game)
     assume(ref.rho(p, q) < 0.999)
     want = ref.Sigma(p, q)
-    np.testing.assert_allclose(np.array(cost_model(game, "exact").Sigma(p, q, 0)), want, rtol=RANDOM_RTOL,
-                               atol=RANDOM_RTOL * np.abs(want).max())
+    np.testing.assert_allclose(
+        np.array(cost_model(game, "exact").Sigma(p, q, 0)),
+        want,
+        rtol=RANDOM_RTOL,
+        atol=RANDOM_RTOL * np.abs(want).max(),
+    )
 
 
 @pytest.mark.parametrize("t", [1, 7, 25])
@@ -88,8 +106,12 @@ def test_truncated_is_the_partial_neumann_sum(games, which, t):
     ref = reference(game)
     for p, q in [(0.6, 0.4), (0.9, 0.9)]:
         want = ref.truncated_Sigma(p, q, t)
-        np.testing.assert_allclose(np.array(cost_model(game, "truncated", t).Sigma(p, q, 0)), want, rtol=1e-12,
-                                   atol=1e-13 * np.abs(want).max())
+        np.testing.assert_allclose(
+            np.array(cost_model(game, "truncated", t).Sigma(p, q, 0)),
+            want,
+            rtol=1e-12,
+            atol=1e-13 * np.abs(want).max(),
+        )
 
 
 @pytest.mark.parametrize("which", ["scalar", "pe"])
@@ -115,7 +137,10 @@ def test_truncation_error_falls_like_rho_to_the_t_p(games, which):
     level = 0.97
     p, q = ref.edge(1, 0.5, 0.5, 1.0, level), 0.5
     exact = ref.Sigma(p, q)
-    err = {t: np.linalg.norm(np.array(cost_model(game, "truncated", t).Sigma(p, q, 0)) - exact) for t in (100, 400)}
+    err = {
+        t: np.linalg.norm(np.array(cost_model(game, "truncated", t).Sigma(p, q, 0)) - exact)
+        for t in (100, 400)
+    }
     assert err[400] > 1e-9 * np.linalg.norm(exact)  # still above rounding: the rate is measurable
     rate = np.log(err[400] / err[100]) / 300
     np.testing.assert_allclose(rate, np.log(level), rtol=RATE_RTOL)

@@ -46,7 +46,7 @@ def test_estimates_reset_at_transmissions_and_follow_A_tilde_between(scalar_game
     step = sla.expm(saddle_point(scalar_game).A_tilde * (scalar_game.h / 2))
     checked = 0
     for k in range(len(tr.t_sched) - 1):
-        i = 2 * k           # fine index of the scheduling instant (state before the reset)
+        i = 2 * k  # fine index of the scheduling instant (state before the reset)
         for xhat, sent in ((tr.xhat1, tr.transmit1), (tr.xhat2, tr.transmit2)):
             start = np.where(sent[:, k, None], tr.x[:, i], xhat[:, i])
             np.testing.assert_allclose(xhat[:, i + 1], start @ step.T, rtol=1e-12, atol=1e-12)
@@ -74,7 +74,11 @@ def test_keeping_trajectories_changes_no_statistic_and_keeps_the_first_paths(sca
         a.pop("wall_time_s")
         b.pop("wall_time_s")
         assert a == b
-    assert plain.trajectories is None and every.trajectories.x.shape[0] == 5 and first.trajectories.x.shape[0] == 2
+    assert (
+        plain.trajectories is None
+        and every.trajectories.x.shape[0] == 5
+        and first.trajectories.x.shape[0] == 2
+    )
     np.testing.assert_array_equal(first.trajectories.x, every.trajectories.x[:2, ::3])
     np.testing.assert_allclose(first.trajectories.t, every.trajectories.t[::3], rtol=1e-12)
     np.testing.assert_array_equal(first.trajectories.transmit2, every.trajectories.transmit2[:2])
@@ -84,7 +88,12 @@ def test_trajectories_convert_to_a_time_response(pe_game):
     r = simulate(pe_game, 0.8, 0.85, horizon=0.5, paths=2, seed=0, keep_trajectories=True, thin=5)
     resp = r.trajectories.to_time_response(1)
     assert resp.states.shape == (6, len(r.trajectories.t))
-    assert resp.state_labels[:2] == ["x[0]", "x[1]"] and resp.input_labels == ["u1[0]", "u1[1]", "u2[0]", "u2[1]"]
+    assert resp.state_labels[:2] == ["x[0]", "x[1]"] and resp.input_labels == [
+        "u1[0]",
+        "u1[1]",
+        "u2[0]",
+        "u2[1]",
+    ]
 
 
 def test_result_dict_has_the_documented_keys(scalar_game):
@@ -93,18 +102,24 @@ def test_result_dict_has_the_documented_keys(scalar_game):
     assert len(d["J1_ci"]) == 2 and isinstance(d["J1_ci"][0], float)
 
 
-@pytest.mark.parametrize("kwargs, error, match", [
-    ({"p": 1.5}, ProbabilityError, r"p must be a number in \[0, 1\]"),
-    ({"p": 0.99, "q": 0.5}, InadmissibleError, "outside the admissible set"),
-    ({"horizon": 0.0}, OptionError, "horizon must be a positive number"),
-    ({"paths": 0}, OptionError, "paths must be an integer >= 1"),
-    ({"substeps": 0}, OptionError, "substeps must be an integer >= 1"),
-    ({"burn_in": 5.0, "horizon": 2.0}, OptionError, "burn_in must be a number in"),
-    ({"horizon": 0.005}, OptionError, "at least 2 scheduling steps"),
-    ({"keep_trajectories": True, "horizon": 1e5, "paths": 100}, OptionError, "GiB"),
-    ({"keep_trajectories": True, "horizon": 1.0, "paths": 2, "trajectory_paths": 3}, OptionError,
-     "trajectory_paths must be at most paths = 2"),
-])
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        ({"p": 1.5}, ProbabilityError, r"p must be a number in \[0, 1\]"),
+        ({"p": 0.99, "q": 0.5}, InadmissibleError, "outside the admissible set"),
+        ({"horizon": 0.0}, OptionError, "horizon must be a positive number"),
+        ({"paths": 0}, OptionError, "paths must be an integer >= 1"),
+        ({"substeps": 0}, OptionError, "substeps must be an integer >= 1"),
+        ({"burn_in": 5.0, "horizon": 2.0}, OptionError, "burn_in must be a number in"),
+        ({"horizon": 0.005}, OptionError, "at least 2 scheduling steps"),
+        ({"keep_trajectories": True, "horizon": 1e5, "paths": 100}, OptionError, "GiB"),
+        (
+            {"keep_trajectories": True, "horizon": 1.0, "paths": 2, "trajectory_paths": 3},
+            OptionError,
+            "trajectory_paths must be at most paths = 2",
+        ),
+    ],
+)
 def test_bad_input_is_one_specific_error(scalar_game, kwargs, error, match):
     args = {"p": 0.4, "q": 0.5, **kwargs}
     with pytest.raises(error, match=match):

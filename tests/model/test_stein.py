@@ -92,8 +92,9 @@ def test_steady_state_covariance_matches_the_kronecker_solve(games, which):
     for p, q in points(ref):
         want = ref.Sigma(p, q)
         got = steady_state_covariance(em, p, q)
-        np.testing.assert_allclose(got, want, rtol=SOLVE_RTOL, atol=SOLVE_RTOL * np.abs(want).max(),
-                                   err_msg=f"(p, q) = ({p}, {q})")
+        np.testing.assert_allclose(
+            got, want, rtol=SOLVE_RTOL, atol=SOLVE_RTOL * np.abs(want).max(), err_msg=f"(p, q) = ({p}, {q})"
+        )
 
 
 @pytest.mark.parametrize("which", ["scalar", "pe", "n3"])

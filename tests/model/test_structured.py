@@ -48,7 +48,9 @@ def _points(game):
     r0, r1 = spectral_radius(em, 0.0, 0.5), spectral_radius(em, 1.0, 0.5)
     for level in RHO_LEVELS:
         if r0 < level < r1:
-            pts.append((brentq(lambda x, r=level: spectral_radius(em, x, 0.5) - r, 0.0, 1.0, xtol=1e-14), 0.5))
+            pts.append(
+                (brentq(lambda x, r=level: spectral_radius(em, x, 0.5) - r, 0.0, 1.0, xtol=1e-14), 0.5)
+            )
     return pts
 
 
@@ -61,8 +63,13 @@ def test_structured_sigma_equals_the_kronecker_solve_up_to_rho_0999(seed, n):
     assert max(spectral_radius(discretize(game), p, q) for p, q in pts) > 0.998
     for p, q in pts:
         want = ref.Sigma(p, q)
-        np.testing.assert_allclose(np.array(f(p, q)), want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max(),
-                                   err_msg=f"n = {n}, (p, q) = ({p}, {q}), rho = {ref.rho(p, q)}")
+        np.testing.assert_allclose(
+            np.array(f(p, q)),
+            want,
+            rtol=SIGMA_RTOL,
+            atol=SIGMA_RTOL * np.abs(want).max(),
+            err_msg=f"n = {n}, (p, q) = ({p}, {q}), rho = {ref.rho(p, q)}",
+        )
 
 
 def test_structured_sigma_near_p_q_one():
@@ -71,7 +78,9 @@ def test_structured_sigma_near_p_q_one():
     ref = reference(game)
     f = sigma_function(discretize(game))
     want = ref.Sigma(1.0, 1.0)
-    np.testing.assert_allclose(np.array(f(1.0, 1.0)), want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
+    np.testing.assert_allclose(
+        np.array(f(1.0, 1.0)), want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max()
+    )
 
 
 @pytest.mark.parametrize("method", ["eig", "schur"])
@@ -108,7 +117,7 @@ def test_rho_by_arnoldi_equals_the_dense_eigenvalues(seed, n):
     s = StructuredStein(em.Phi, em.W)
     T = stein_matrix(em)
     for p, q in [(0.3, 0.4), (0.9, 0.8), (0.0, 0.7), (1.0, 1.0), (0.5, 0.0)]:
-        want = float(np.max(np.abs(np.linalg.eigvals(mask_vech(p, q, n)[:, None] * T))))   # dense, by numpy
+        want = float(np.max(np.abs(np.linalg.eigvals(mask_vech(p, q, n)[:, None] * T))))  # dense, by numpy
         np.testing.assert_allclose(s.rho(p, q), want, rtol=RHO_RTOL, err_msg=f"(p, q) = ({p}, {q})")
 
 
@@ -128,7 +137,9 @@ def test_derivatives_through_the_callback_match_finite_differences_and_the_refer
         np.testing.assert_allclose(grad.ravel(), G[0] + lam, rtol=SIGMA_RTOL * 10)
         gp = (np.array(f(a + FD_STEP, b)[1]) - np.array(f(a - FD_STEP, b)[1])).ravel() / (2 * FD_STEP)
         gq = (np.array(f(a, b + FD_STEP)[1]) - np.array(f(a, b - FD_STEP)[1])).ravel() / (2 * FD_STEP)
-        np.testing.assert_allclose(hess, np.column_stack([gp, gq]), rtol=FD_RTOL, atol=FD_RTOL * np.abs(hess).max())
+        np.testing.assert_allclose(
+            hess, np.column_stack([gp, gq]), rtol=FD_RTOL, atol=FD_RTOL * np.abs(hess).max()
+        )
 
 
 def test_structured_cost_model_agrees_with_exact_through_every_function():
@@ -139,8 +150,9 @@ def test_structured_cost_model_agrees_with_exact_through_every_function():
         ea, eb = a.evaluate(p, q, derivatives=True), b.evaluate(p, q, derivatives=True)
         for name in ("J1", "J2", "grad_J1", "grad_J2", "hess_J1", "hess_J2"):
             want = np.asarray(getattr(eb, name))
-            np.testing.assert_allclose(getattr(ea, name), want, rtol=1e-9, atol=1e-9 * np.abs(want).max(),
-                                       err_msg=name)
+            np.testing.assert_allclose(
+                getattr(ea, name), want, rtol=1e-9, atol=1e-9 * np.abs(want).max(), err_msg=name
+            )
 
 
 def test_outside_d_the_callback_returns_nan_and_a_status_naming_rho():
@@ -148,7 +160,7 @@ def test_outside_d_the_callback_returns_nan_and_a_status_naming_rho():
     ref = reference(game)
     em = discretize(game)
     p = 1.0
-    assert ref.rho(p, 1.0) > 1.0                     # the premise: (1, 1) is outside D
+    assert ref.rho(p, 1.0) > 1.0  # the premise: (1, 1) is outside D
     S = np.array(sigma_function(em)(p, 1.0))
     assert np.isnan(S).all()
     info = structured_stein(em).last_info
@@ -182,8 +194,11 @@ def test_auto_chooses_by_size_and_never_a_backend_that_cannot_fit():
 
 
 def test_size_guard_refuses_before_building_naming_the_estimate_and_the_backend_that_would_serve():
-    with pytest.raises(ProblemSizeError, match=r"n = 30 is too large for sigma='exact': it would need about .* "
-                                               r"sigma='structured' would serve it"):
+    with pytest.raises(
+        ProblemSizeError,
+        match=r"n = 30 is too large for sigma='exact': it would need about .* "
+        r"sigma='structured' would serve it",
+    ):
         check_size(make_sigma_backend("exact"), 30)
     with pytest.raises(ProblemSizeError, match=r"sigma='truncated\(t_p=400\)': it would need about"):
         check_size(make_sigma_backend("truncated"), 12)
@@ -199,7 +214,7 @@ def test_edges_of_D_above_the_dense_size_match_the_reference(seed, y):
 
     game = random_game(seed, DENSE_MAX_N + 1)
     em, ref = discretize(game), reference(game)
-    (lo, hi), = admissible_intervals(em, 1, y)
+    ((lo, hi),) = admissible_intervals(em, 1, y)
     assert lo == 0.0
     want = brentq(lambda x: ref.rho(x, y) - (1.0 - EDGE_MARGIN), 0.0, 1.0, xtol=1e-14)
     # Inside, and by little: right at the level the test's solve converges too slowly for its
@@ -214,7 +229,7 @@ def test_an_edge_where_the_solves_converge_slowly_is_still_placed_at_rho_one():
     once put this edge where rho = 0.998.  Checked on both sides with the reference's dense rho."""
     game = formation_game(16)
     em, ref = discretize(game), reference(game)
-    (lo, hi), = admissible_intervals(em, 1, 0.7)
+    ((lo, hi),) = admissible_intervals(em, 1, 0.7)
     assert lo == 0.0 and hi < 1.0
     assert ref.rho(hi, 0.7) < 1.0 - EDGE_MARGIN + 1e-12
     assert ref.rho(hi + 1e-8, 0.7) > 1.0 - EDGE_MARGIN
@@ -228,7 +243,7 @@ def test_an_operator_that_overflows_gives_an_answer_or_a_failed_solve_never_a_tr
     with np.errstate(all="ignore"):
         X, info = s.solve(0.5, 0.5, s.mask(0.5, 0.5))
         assert info.success == bool(np.isfinite(X).all())
-        assert s.admissible(0.5, 0.5)[0] is False            # rho is astronomically above 1
+        assert s.admissible(0.5, 0.5)[0] is False  # rho is astronomically above 1
         assert s.level_test(0.5, 0.5)[0] is False
         d = s.derivatives(0.5, 0.5, 1)
     assert all(np.isnan(v).all() for v in d.values())
@@ -286,7 +301,9 @@ def test_the_block_preconditioner_solves_its_block_equations_in_either_layout(mo
                 got = Z[bi, bj] - w * em.Phi[bi, bi] @ Z[bi, bj] @ em.Phi[bj, bj].T
                 np.testing.assert_allclose(got, K[bi, bj], atol=1e-11 * np.abs(K).max())
         # A stack of right-hand sides gives each one's answer.
-        np.testing.assert_allclose(apply(np.stack([Y, 2 * Y])), np.stack([X, 2 * X]), atol=1e-12 * np.abs(X).max())
+        np.testing.assert_allclose(
+            apply(np.stack([Y, 2 * Y])), np.stack([X, 2 * X]), atol=1e-12 * np.abs(X).max()
+        )
 
 
 def test_structured_sigma_above_the_whole_transform_size_equals_a_dense_kronecker_solve():
@@ -316,8 +333,9 @@ def test_structured_sigma_above_the_whole_transform_size_equals_a_dense_kronecke
     assert len(pts) == 3
     for p, q in pts:
         M = mask(p, q)
-        want = np.linalg.solve(np.eye(N * N) - operator(p, q),
-                               (M * em.W).reshape(-1, order="F")).reshape((N, N), order="F")
+        want = np.linalg.solve(np.eye(N * N) - operator(p, q), (M * em.W).reshape(-1, order="F")).reshape(
+            (N, N), order="F"
+        )
         got, info = s.solve(p, q, M * em.W)
         assert info.success, info.message
         np.testing.assert_allclose(got, want, rtol=SIGMA_RTOL, atol=SIGMA_RTOL * np.abs(want).max())
@@ -338,12 +356,15 @@ def test_the_callback_writes_casadis_column_major_buffers_and_answers_a_direct_e
     np.testing.assert_array_equal(np.array(cb.eval([ca.DM(0.3), ca.DM(0.4)])[0]), A)
 
 
-@pytest.mark.parametrize("scale_q, points", [
-    (1.0, [(0.5, 0.5), (0.9, 0.3), (0.391619, 0.890274)]),
-    # Weak controllers: Φ nearly block diagonal, and the Perron root ties in modulus (to 1e-10) with
-    # complex pairs; near (1, 1) with several.  One ARPACK eigenvalue did not converge there (NaN).
-    (1e-6, [(0.5, 0.5), (1.0, 1.0), (0.999998, 0.9999998)]),
-])
+@pytest.mark.parametrize(
+    "scale_q, points",
+    [
+        (1.0, [(0.5, 0.5), (0.9, 0.3), (0.391619, 0.890274)]),
+        # Weak controllers: Φ nearly block diagonal, and the Perron root ties in modulus (to 1e-10) with
+        # complex pairs; near (1, 1) with several.  One ARPACK eigenvalue did not converge there (NaN).
+        (1e-6, [(0.5, 0.5), (1.0, 1.0), (0.999998, 0.9999998)]),
+    ],
+)
 def test_rho_by_arnoldi_above_the_dense_size_equals_the_dense_eigenvalues(scale_q, points):
     """n = 16, Arnoldi (ARPACK) against numpy's eigenvalues of the dense 528-square vech operator.  On the
     plain game a single ARPACK eigenvalue converged to a neighbour 1.3e-8 below ρ at (0.5, 0.5), four

@@ -12,8 +12,16 @@ from tests.helpers import scalar_kwargs
 def test_report_on_scalar_example(scalar_game):
     r = well_posedness(scalar_game)
     names = [c.name for c in r.checks]
-    assert names == ["stabilisable_A_B1", "observable_A_Qhalf", "gare_residual", "gare_psd",
-                     "gare_stabilising", "P_invertible", "thm2_hypothesis", "A_tilde_hurwitz"]
+    assert names == [
+        "stabilisable_A_B1",
+        "observable_A_Qhalf",
+        "gare_residual",
+        "gare_psd",
+        "gare_stabilising",
+        "P_invertible",
+        "thm2_hypothesis",
+        "A_tilde_hurwitz",
+    ]
     assert r.ok
     assert not r["thm2_hypothesis"].passed and r["thm2_hypothesis"].severity == "warning"
     # The roots of 0.5 X^2 + 3 X + 4 = 0 are -2 and -4: no X >= 0.
@@ -64,10 +72,23 @@ def test_unstabilisable_mode_is_refused_as_no_saddle_point():
     GARE applied to v gives Qv = 0, impossible with Q = I. So no PSD solution exists and the
     refusal must be the no-saddle-point error.
     """
-    game = Game(A=np.diag([-1.0, 0.5]), B1=[[1.0], [0.0]], B2=[[0.0], [0.2]], G=np.eye(2),
-                Q=np.eye(2), R1=1.0, R2=1.0, lambda11=1.0, lambda12=0.0, lambda21=0.0,
-                lambda22=1.0, h=0.01)
-    with pytest.raises(GameError, match="zero-sum game has no saddle point.*no stabilising positive semidefinite"):
+    game = Game(
+        A=np.diag([-1.0, 0.5]),
+        B1=[[1.0], [0.0]],
+        B2=[[0.0], [0.2]],
+        G=np.eye(2),
+        Q=np.eye(2),
+        R1=1.0,
+        R2=1.0,
+        lambda11=1.0,
+        lambda12=0.0,
+        lambda21=0.0,
+        lambda22=1.0,
+        h=0.01,
+    )
+    with pytest.raises(
+        GameError, match="zero-sum game has no saddle point.*no stabilising positive semidefinite"
+    ):
         well_posedness(game)
 
 

@@ -70,18 +70,25 @@ def test_target_outside_the_open_unit_interval_is_refused(scalar_game, target):
         design(scalar_game, target)
 
 
-@pytest.mark.parametrize("free, match", [(["lambda12"], "cannot move the rates"),
-                                         (["lambda21"], "cannot move the rates"),
-                                         (["h"], "not a communication price"),
-                                         ([], "at least one"),
-                                         (["lambda11", "lambda11"], "twice")])
+@pytest.mark.parametrize(
+    "free, match",
+    [
+        (["lambda12"], "cannot move the rates"),
+        (["lambda21"], "cannot move the rates"),
+        (["h"], "not a communication price"),
+        ([], "at least one"),
+        (["lambda11", "lambda11"], "twice"),
+    ],
+)
 def test_free_parameter_that_cannot_move_the_rates_is_refused(scalar_game, free, match):
     with pytest.raises(DesignError, match=match):
         design(scalar_game, (0.5, 0.5), free=free)
 
 
 def test_unknown_free_parameter_is_refused(scalar_game):
-    with pytest.raises(ParameterError, match="unknown free parameter 'mu': design moves lambda11 and/or lambda22$"):
+    with pytest.raises(
+        ParameterError, match="unknown free parameter 'mu': design moves lambda11 and/or lambda22$"
+    ):
         design(scalar_game, (0.5, 0.5), free=["mu"])
 
 
@@ -107,7 +114,7 @@ def test_pigouvian_price_minimises_estimation_plus_network_cost(scalar_game):
     def designer(lam11):
         p = reference(game.replace(lambda11=lam11)).best_response(1, 1.0).x
         J1 = ref.costs(p, 1.0)[0]
-        E = J1 - game.lambda11 * (1 - p)           # J1 of `game` carries its own lambda11
+        E = J1 - game.lambda11 * (1 - p)  # J1 of `game` carries its own lambda11
         return E + 20.0 * (1 - p)
 
     grid = [designer(v) for v in (10.0, 15.0, 18.0, 22.0, 30.0)]
@@ -121,8 +128,10 @@ def test_cost_design_lowers_the_cost_and_stops_at_a_stationary_point(scalar_game
     assert "lambda22" in r.flat or max(abs(g) for g in r.gradient) <= 1e-6 * abs(r.value)
 
 
-@pytest.mark.parametrize("cost, match", [({}, "non-empty"), ({"X": 1.0}, "not one of"),
-                                         ({"E": math.inf}, "finite"), ({"E": "a"}, "finite")])
+@pytest.mark.parametrize(
+    "cost, match",
+    [({}, "non-empty"), ({"X": 1.0}, "not one of"), ({"E": math.inf}, "finite"), ({"E": "a"}, "finite")],
+)
 def test_bad_designer_cost_is_refused(scalar_game, cost, match):
     with pytest.raises(DesignError, match=match):
         design_for_cost(scalar_game, cost)
@@ -131,7 +140,11 @@ def test_bad_designer_cost_is_refused(scalar_game, cost, match):
 def test_reachable_rates_are_the_reference_equilibria_of_the_price_grid(scalar_game):
     """The design figure's rates: on a 2 x 2 log grid of the prices, each the reference equilibrium's."""
     reach = reachable_rates(scalar_game, ["lambda11", "lambda22"], (10.0, 40.0), points=2)
-    assert reach.free == ("lambda11", "lambda22") and reach.bounds == (10.0, 40.0) and len(reach) + reach.missing == 4
+    assert (
+        reach.free == ("lambda11", "lambda22")
+        and reach.bounds == (10.0, 40.0)
+        and len(reach) + reach.missing == 4
+    )
     assert len(reach) == 4
     for (l11, l22), rates in reach:
         p, q = reference_equilibrium(scalar_game.replace(lambda11=l11, lambda22=l22))

@@ -63,7 +63,9 @@ def test_frontier_is_not_dominated_by_any_reference_grid_point(results, name):
     assert len(r.frontier) >= 10
     for f in r.frontier:
         tol = BEAT_RTOL * max(1.0, abs(f.J1), abs(f.J2))
-        better = (J1[ok] <= f.J1 - tol) & (J2[ok] >= f.J2 - tol) | (J1[ok] <= f.J1 + tol) & (J2[ok] >= f.J2 + tol)
+        better = (J1[ok] <= f.J1 - tol) & (J2[ok] >= f.J2 - tol) | (J1[ok] <= f.J1 + tol) & (
+            J2[ok] >= f.J2 + tol
+        )
         assert not better.any(), f
         assert f.dominated_by_grid == 0 and reference(game).rho(f.p, f.q) < 1.0
     J2s = [f.J2 for f in r.frontier]
@@ -111,8 +113,12 @@ def test_sweep_reports_each_factor(scalar_game):
     assert s.factors == (0.5, 2.0) and len(s.results) == 2
     for f, r in zip(s.factors, s.results):
         assert r.gain1 >= 0 and r.gain2 >= 0
-        np.testing.assert_allclose(r.bill, f * (scalar_game.lambda11 + scalar_game.lambda21) * (1 - r.p)
-                                   + f * (scalar_game.lambda12 + scalar_game.lambda22) * (1 - r.q), rtol=1e-10)
+        np.testing.assert_allclose(
+            r.bill,
+            f * (scalar_game.lambda11 + scalar_game.lambda21) * (1 - r.p)
+            + f * (scalar_game.lambda12 + scalar_game.lambda22) * (1 - r.q),
+            rtol=1e-10,
+        )
     assert "factor" in s.format() and len(s.to_dict()["sweep"]) == 2
 
 
@@ -142,8 +148,10 @@ def test_a_dominating_set_narrower_than_the_grid_is_counted_on_the_zoom_grid(sca
         n_ref = int(np.sum((J1 <= r.J1) & (J2 >= r.J2)))
     assert abs(n_ref - r.zoom_dominating) <= 2, (n_ref, r.zoom_dominating)
     text = r.format()
-    assert f"{r.zoom_dominating} of a {r.grid}x{r.grid} grid of [" in text and "0 of the 101x101 grid points leave" \
-        not in text
+    assert (
+        f"{r.zoom_dominating} of a {r.grid}x{r.grid} grid of [" in text
+        and "0 of the 101x101 grid points leave" not in text
+    )
 
 
 def test_the_frontier_of_a_narrow_dominating_set_starts_from_the_zoom_grid(scalar_game):

@@ -121,7 +121,9 @@ def test_the_grid_game_of_the_example_mixes_on_a_fine_grid(game):
     m = grid_mixed_equilibrium(game, 201)
     s1, s2 = m.support(1), m.support(2)
     assert len(s2) == 2 and {round(v) for v, _ in s2} == {0, 1}
-    assert len(s1) >= 2 and m.upper > m.lower, "the pure max-min and min-max values differ: no pure equilibrium"
+    assert len(s1) >= 2 and m.upper > m.lower, (
+        "the pure max-min and min-max values differ: no pure equilibrium"
+    )
 
 
 def test_a_game_with_an_equilibrium_is_said_to_have_one(scalar_game):
@@ -140,12 +142,12 @@ def test_no_reference_grid_point_has_a_smaller_epsilon(game, diagnosis):
     column) never beats the reported smallest epsilon."""
     ref = reference(game)
     x = np.linspace(0.0, 1.0, 31)
-    V1 = np.array([ref.best_response(1, q, 401).f for q in x])           # min_p J1(p, q)
+    V1 = np.array([ref.best_response(1, q, 401).f for q in x])  # min_p J1(p, q)
     V2 = []
     for p in x:
         try:
-            V2.append(-ref.best_response(2, p, 401).f)                    # sup_q J2(p, q) on the grid
-        except ValueError:                                                # nothing admissible against p
+            V2.append(-ref.best_response(2, p, 401).f)  # sup_q J2(p, q) on the grid
+        except ValueError:  # nothing admissible against p
             V2.append(np.nan)
     P, Q = np.meshgrid(x, x, indexing="ij")
     J1, J2 = (a.reshape(P.shape) for a in ref.costs_many(P.ravel(), Q.ravel()))
@@ -170,13 +172,38 @@ def test_changes_within_the_merge_tolerance_are_one_coherent_event():
     """Four changes of player 2's state within 3e-9 (as rounding makes them flicker next to where nothing is
     admissible): one event, from its first state to its last, every state listed in order, and no
     "below"/"above" clauses that contradict each other.  A change farther than MERGE_TOL stays apart."""
-    seq = [("exists", 0.4), ("unbounded", np.nan), ("none_admissible", np.nan), ("unbounded", np.nan),
-           ("none_admissible", np.nan)]
-    events = [BestResponseEvent(player=2, at=0.673 + k * 1e-9, width=1e-11, before=a[0], after=b[0],
-                                x_before=a[1], x_after=b[1], kind="existence", reason=f"{a[0]} below, {b[0]} above")
-              for k, (a, b) in enumerate(itertools.pairwise(seq))]
-    far = BestResponseEvent(player=2, at=0.673 + 10 * MERGE_TOL, width=1e-11, before="none_admissible",
-                            after="exists", x_before=np.nan, x_after=0.2, kind="existence", reason="r")
+    seq = [
+        ("exists", 0.4),
+        ("unbounded", np.nan),
+        ("none_admissible", np.nan),
+        ("unbounded", np.nan),
+        ("none_admissible", np.nan),
+    ]
+    events = [
+        BestResponseEvent(
+            player=2,
+            at=0.673 + k * 1e-9,
+            width=1e-11,
+            before=a[0],
+            after=b[0],
+            x_before=a[1],
+            x_after=b[1],
+            kind="existence",
+            reason=f"{a[0]} below, {b[0]} above",
+        )
+        for k, (a, b) in enumerate(itertools.pairwise(seq))
+    ]
+    far = BestResponseEvent(
+        player=2,
+        at=0.673 + 10 * MERGE_TOL,
+        width=1e-11,
+        before="none_admissible",
+        after="exists",
+        x_before=np.nan,
+        x_after=0.2,
+        kind="existence",
+        reason="r",
+    )
     merged = merge_events([*events, far])
     assert len(merged) == 2 and merged[1] == far
     e = merged[0]
@@ -184,7 +211,9 @@ def test_changes_within_the_merge_tolerance_are_one_coherent_event():
     assert (e.before, e.after) == ("exists", "none_admissible") and e.width <= 1e-8
     assert abs(e.at - 0.673) <= 4e-9
     assert "below" not in e.reason and "above" not in e.reason
-    assert "4 changes within" in e.reason and "exists (q = 0.4) -> unbounded -> nothing admissible" in e.reason
+    assert (
+        "4 changes within" in e.reason and "exists (q = 0.4) -> unbounded -> nothing admissible" in e.reason
+    )
     assert "q = 0.4 -> nothing admissible" in e.line()
 
 
@@ -213,7 +242,7 @@ def test_a_support_on_the_cut_of_the_kept_grid_is_flagged(game):
     leaves D (by the reference's rho), so the point is flagged as sitting on the cut."""
     m = grid_mixed_equilibrium(game, 21)
     assert m.pure and m.cut
-    (player, v), = m.cut
+    ((player, v),) = m.cut
     assert player == 1 and v == pytest.approx(m.p.max()) and m.support(1)[0][0] == pytest.approx(v)
     step = m.p[1] - m.p[0]
     ref = reference(game)

@@ -27,8 +27,14 @@ UPPER_EDGE_GAME = {
     "B1": [[-1.2531331287645449], [1.3285259609313695]],
     "B2": [[-0.9428027674786568, 0.5306751740014318], [-0.06177085735139875, -1.0445489576875715]],
     "G": [[-0.34824927418715956, -0.5142336346467203], [-0.4873658684579376, 0.753608210927443]],
-    "Q": 2.7881522149715874 * np.eye(2), "R1": 1.9062629685191264, "R2": 1.3720563587315904 * np.eye(2),
-    "lambda11": 21.951981378026193, "lambda12": 0.0, "lambda21": 0.0, "lambda22": 38.37291861039604, "h": 0.01,
+    "Q": 2.7881522149715874 * np.eye(2),
+    "R1": 1.9062629685191264,
+    "R2": 1.3720563587315904 * np.eye(2),
+    "lambda11": 21.951981378026193,
+    "lambda12": 0.0,
+    "lambda21": 0.0,
+    "lambda22": 38.37291861039604,
+    "h": 0.01,
 }
 
 
@@ -77,7 +83,7 @@ def test_best_response_on_the_lower_bound_of_the_box(scalar_game):
     ref = reference(scalar_game)
     br = best_response(scalar_game, 2, 0.85)
     assert br.success and br.x == 0.0 and br.active_bound == "lower"
-    d = ref.own_derivative(2, 0.0, 0.85)   # derivative of -J2 in q
+    d = ref.own_derivative(2, 0.0, 0.85)  # derivative of -J2 in q
     assert d > 0 and ref.best_response(2, 0.85).x == 0.0
     # CasADi's sign: the multiplier of an active lower bound is minus the derivative.
     np.testing.assert_allclose(br.multiplier, -d, rtol=1e-6)
@@ -160,27 +166,75 @@ def test_ipopt_failure_is_recorded_and_the_bracket_refined_by_newton(scalar_game
 #: Scalar games whose global best response of player 1 lies in a steep valley next to the
 #: edge of D, where IPOPT alone stalled: (id, game, opponent, what makes it hard).
 STEEP_CASES = [
-    ("monotone-to-box-bound",
-     {"A": -0.30416376781513543, "B1": 1.4892161286271512, "B2": 0.7156604256138404, "G": 3.0950665974954576,
-      "Q": 2.168941564336443, "R1": 0.9059712357260088, "R2": 0.6227520780667444, "lambda11": 53.94351767711638,
-      "lambda12": 0.0, "lambda21": 0.0, "lambda22": 1.9897051607574312, "h": 0.01, "cost_per": "time"},
-     1.0,
-     ("J1(., q=1) falls monotonically on [0, 1] (dJ1/dp(1) = -1873, rho(1, 1) = 0.994 < 1), so the best "
-      "response is the box bound p = 1, where IPOPT stopped with Search_Direction_Becomes_Too_Small")),
-    ("box-bound-beside-a-local-minimum",
-     {"A": -0.2586182877964278, "B1": 0.6345734071497258, "B2": 0.45293015226176475, "G": 0.695868483663904,
-      "Q": 1.6641058526098649, "R1": 2.269617515492018, "R2": 1.231513989923673, "lambda11": 25.2422084747175,
-      "lambda12": 0.0, "lambda21": 0.0, "lambda22": 48.38150533423027, "h": 0.01, "cost_per": "step"},
-     1.0,
-     ("the global best response is the box bound p = 1 (J1 = 1.5579, rho = 0.995), beside a local "
-      "minimum near p = 0.99 (J1 = 1.587); IPOPT failed from the bound")),
-    ("narrow-interior-valley",
-     {"A": -0.6689872487585489, "B1": 0.924951884825332, "B2": 1.658696090153352, "G": 3.1526011579307656,
-      "Q": 0.6674969281535599, "R1": 0.6162327447278672, "R2": 1.984841207421991, "lambda11": 29.24510340779411,
-      "lambda12": 0.0, "lambda21": 0.0, "lambda22": 1.0468540282517118, "h": 0.01, "cost_per": "time"},
-     0.75,
-     ("J1(., q=0.75) has a smooth interior minimum at p = 0.996534 (J1 = 24.749, rho = 0.99665), 1e-3 "
-      "wide, where IPOPT hit Maximum_Iterations_Exceeded from every start")),
+    (
+        "monotone-to-box-bound",
+        {
+            "A": -0.30416376781513543,
+            "B1": 1.4892161286271512,
+            "B2": 0.7156604256138404,
+            "G": 3.0950665974954576,
+            "Q": 2.168941564336443,
+            "R1": 0.9059712357260088,
+            "R2": 0.6227520780667444,
+            "lambda11": 53.94351767711638,
+            "lambda12": 0.0,
+            "lambda21": 0.0,
+            "lambda22": 1.9897051607574312,
+            "h": 0.01,
+            "cost_per": "time",
+        },
+        1.0,
+        (
+            "J1(., q=1) falls monotonically on [0, 1] (dJ1/dp(1) = -1873, rho(1, 1) = 0.994 < 1), so the best "
+            "response is the box bound p = 1, where IPOPT stopped with Search_Direction_Becomes_Too_Small"
+        ),
+    ),
+    (
+        "box-bound-beside-a-local-minimum",
+        {
+            "A": -0.2586182877964278,
+            "B1": 0.6345734071497258,
+            "B2": 0.45293015226176475,
+            "G": 0.695868483663904,
+            "Q": 1.6641058526098649,
+            "R1": 2.269617515492018,
+            "R2": 1.231513989923673,
+            "lambda11": 25.2422084747175,
+            "lambda12": 0.0,
+            "lambda21": 0.0,
+            "lambda22": 48.38150533423027,
+            "h": 0.01,
+            "cost_per": "step",
+        },
+        1.0,
+        (
+            "the global best response is the box bound p = 1 (J1 = 1.5579, rho = 0.995), beside a local "
+            "minimum near p = 0.99 (J1 = 1.587); IPOPT failed from the bound"
+        ),
+    ),
+    (
+        "narrow-interior-valley",
+        {
+            "A": -0.6689872487585489,
+            "B1": 0.924951884825332,
+            "B2": 1.658696090153352,
+            "G": 3.1526011579307656,
+            "Q": 0.6674969281535599,
+            "R1": 0.6162327447278672,
+            "R2": 1.984841207421991,
+            "lambda11": 29.24510340779411,
+            "lambda12": 0.0,
+            "lambda21": 0.0,
+            "lambda22": 1.0468540282517118,
+            "h": 0.01,
+            "cost_per": "time",
+        },
+        0.75,
+        (
+            "J1(., q=0.75) has a smooth interior minimum at p = 0.996534 (J1 = 24.749, rho = 0.99665), 1e-3 "
+            "wide, where IPOPT hit Maximum_Iterations_Exceeded from every start"
+        ),
+    ),
 ]
 
 
@@ -263,28 +317,43 @@ def test_player_must_be_one_or_two(scalar_game, player):
         best_response(scalar_game, player, 0.5)
 
 
-@pytest.mark.parametrize("kwargs, error, match", [
-    ({"method": "brent"}, OptionError, r"method must be one of \['ipopt', 'newton', 'pgd'\], got 'brent'"),
-    ({"method": None}, OptionError, "method must be one of"),
-    ({"sigma": "dense"}, OptionError, r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\], got 'dense'"),
-    ({"sigma": "truncated", "truncation": 0}, OptionError, "truncation must be an integer >= 1, got 0"),
-    ({"sigma": "truncated", "truncation": 2.5}, OptionError, "truncation must be an integer >= 1"),
-    ({"truncation": 25}, OptionError, "truncation applies only to sigma='truncated'"),
-    ({"scan": 2}, OptionError, "scan must be an integer >= 3, got 2"),
-    ({"scan": 10.0}, OptionError, "scan must be an integer >= 3"),
-    ({"method": "pgd", "x0": 1.5}, ProbabilityError, r"x0 must be a number in \[0, 1\]"),
-    ({"method": "pgd", "x0": "a"}, ProbabilityError, r"x0 must be a number in \[0, 1\]"),
-    ({"method": "pgd", "eta": 0.0}, OptionError, "eta must be a positive number, got 0.0"),
-    ({"method": "pgd", "eta": float("inf")}, OptionError, "eta must be a positive number"),
-    ({"method": "pgd", "kappa": -1e-4}, OptionError, "kappa must be a positive number"),
-    ({"method": "pgd", "kappa": "small"}, OptionError, "kappa must be a positive number"),
-    ({"method": "pgd", "max_iter": 0}, OptionError, "max_iter must be an integer >= 1, got 0"),
-    ({"method": "pgd", "max_iter": 10.5}, OptionError, "max_iter must be an integer >= 1"),
-    ({"ipopt_options": "max_iter=5"}, OptionError, "ipopt_options must be a dict"),
-    ({"ipopt_options": {1: 2}}, OptionError, "ipopt_options must be a dict"),
-    ({"ipopt_options": {"ipopt.max_iter": [1]}}, OptionError, "ipopt_options values must be numbers or strings"),
-    ({"ipopt_options": {"ipopt.no_such_option": 1}}, OptionError, "ipopt_options were rejected"),
-])
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        (
+            {"method": "brent"},
+            OptionError,
+            r"method must be one of \['ipopt', 'newton', 'pgd'\], got 'brent'",
+        ),
+        ({"method": None}, OptionError, "method must be one of"),
+        (
+            {"sigma": "dense"},
+            OptionError,
+            r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\], got 'dense'",
+        ),
+        ({"sigma": "truncated", "truncation": 0}, OptionError, "truncation must be an integer >= 1, got 0"),
+        ({"sigma": "truncated", "truncation": 2.5}, OptionError, "truncation must be an integer >= 1"),
+        ({"truncation": 25}, OptionError, "truncation applies only to sigma='truncated'"),
+        ({"scan": 2}, OptionError, "scan must be an integer >= 3, got 2"),
+        ({"scan": 10.0}, OptionError, "scan must be an integer >= 3"),
+        ({"method": "pgd", "x0": 1.5}, ProbabilityError, r"x0 must be a number in \[0, 1\]"),
+        ({"method": "pgd", "x0": "a"}, ProbabilityError, r"x0 must be a number in \[0, 1\]"),
+        ({"method": "pgd", "eta": 0.0}, OptionError, "eta must be a positive number, got 0.0"),
+        ({"method": "pgd", "eta": float("inf")}, OptionError, "eta must be a positive number"),
+        ({"method": "pgd", "kappa": -1e-4}, OptionError, "kappa must be a positive number"),
+        ({"method": "pgd", "kappa": "small"}, OptionError, "kappa must be a positive number"),
+        ({"method": "pgd", "max_iter": 0}, OptionError, "max_iter must be an integer >= 1, got 0"),
+        ({"method": "pgd", "max_iter": 10.5}, OptionError, "max_iter must be an integer >= 1"),
+        ({"ipopt_options": "max_iter=5"}, OptionError, "ipopt_options must be a dict"),
+        ({"ipopt_options": {1: 2}}, OptionError, "ipopt_options must be a dict"),
+        (
+            {"ipopt_options": {"ipopt.max_iter": [1]}},
+            OptionError,
+            "ipopt_options values must be numbers or strings",
+        ),
+        ({"ipopt_options": {"ipopt.no_such_option": 1}}, OptionError, "ipopt_options were rejected"),
+    ],
+)
 def test_bad_options_are_rejected_naming_the_option(scalar_game, kwargs, error, match):
     # The method's own options go in options=; the rest are arguments of best_response.
     own = {k: v for k, v in kwargs.items() if k not in ("method", "sigma", "truncation")}
@@ -293,11 +362,14 @@ def test_bad_options_are_rejected_naming_the_option(scalar_game, kwargs, error, 
         best_response(scalar_game, 1, 0.5, **args, options=own or None)
 
 
-@pytest.mark.parametrize("method, options, match", [
-    ("ipopt", {"x0": 0.5}, "method 'ipopt' has no option 'x0'; its options: scan, ipopt_options"),
-    ("newton", {"ipopt_options": {}}, "method 'newton' has no option 'ipopt_options'; its options: scan"),
-    ("pgd", {"scan": 41}, "method 'pgd' has no option 'scan'; its options: x0, eta, kappa, max_iter"),
-])
+@pytest.mark.parametrize(
+    "method, options, match",
+    [
+        ("ipopt", {"x0": 0.5}, "method 'ipopt' has no option 'x0'; its options: scan, ipopt_options"),
+        ("newton", {"ipopt_options": {}}, "method 'newton' has no option 'ipopt_options'; its options: scan"),
+        ("pgd", {"scan": 41}, "method 'pgd' has no option 'scan'; its options: x0, eta, kappa, max_iter"),
+    ],
+)
 def test_an_option_of_another_method_is_refused_listing_the_methods_own(scalar_game, method, options, match):
     with pytest.raises(OptionError, match=match):
         best_response(scalar_game, 1, 0.5, method, options=options)

@@ -43,7 +43,9 @@ def test_each_point_of_a_curve_is_the_brute_force_best_response(games, curves, w
             assert "no admissible point" in str(exc)
             assert kind == "none_admissible" and np.isnan(x)
             continue
-        assert kind == ("not_attained" if want.at_edge else "exists") or (want.at_edge and kind == "unbounded")
+        assert kind == ("not_attained" if want.at_edge else "exists") or (
+            want.at_edge and kind == "unbounded"
+        )
         np.testing.assert_allclose(x, want.x, atol=BR_XTOL)
         checked += 1
     assert checked >= POINTS - 2
@@ -78,7 +80,7 @@ def test_above_n_8_the_rows_intervals_decide_and_rho_is_not_computed():
     axis = np.linspace(0.0, 1.0, 5)
     edge = admissible_grid(em, axis, axis)
     assert np.isnan(edge.rho).all() and edge.inside.dtype == bool
-    assert edge.inside[0, 0]                       # always transmitting: the errors stay bounded
+    assert edge.inside[0, 0]  # always transmitting: the errors stay bounded
 
 
 def test_no_equilibrium_diagnosis_is_built_on_the_same_curves():
@@ -101,12 +103,15 @@ def test_an_unbounded_point_sits_at_the_reference_edge_of_D():
     np.testing.assert_allclose(c.x[0], ref.edge(2, 0.6, 0.9, c.x[0] - 0.01), atol=1e-7)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"points": 1}, "points must be an integer >= 2"),
-    ({"points": 5000}, "points must be at most 1001"),
-    ({"edge_points": 10_000}, "edge_points must be at most 501"),
-    ({"sigma": "fast"}, "sigma must be one of"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"points": 1}, "points must be an integer >= 2"),
+        ({"points": 5000}, "points must be at most 1001"),
+        ({"edge_points": 10_000}, "edge_points must be at most 501"),
+        ({"sigma": "fast"}, "sigma must be one of"),
+    ],
+)
 def test_bad_curve_requests_are_refused(scalar_game, kwargs, match):
     with pytest.raises(OptionError, match=match):
         best_response_curves(scalar_game, **kwargs)

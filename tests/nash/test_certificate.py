@@ -34,7 +34,9 @@ def test_reference_equilibrium_is_certified(games, which):
     assert max(c.deviation_gain) <= max(c.tolerance)
     ref = reference(game)
     np.testing.assert_allclose([c.J1, c.J2], ref.costs(p, q), rtol=1e-12)
-    np.testing.assert_allclose(c.best_deviation, [ref.best_response(1, q).x, ref.best_response(2, p).x], atol=1e-8)
+    np.testing.assert_allclose(
+        c.best_deviation, [ref.best_response(1, q).x, ref.best_response(2, p).x], atol=1e-8
+    )
     assert max(c.kkt_residual) <= 1e-9 * max(1.0, abs(c.J1), abs(c.J2))
     assert c.distance_estimate <= c.xtol and c.truncation_bound is None and c.rho < 1
 
@@ -97,19 +99,26 @@ def test_certificate_dict_is_json_ready(scalar_game):
     assert d["certified"] is False and len(d["deviation_gain"]) == 2 and "reason" in d
 
 
-@pytest.mark.parametrize("kwargs, error, match", [
-    ({"p": 1.5}, ProbabilityError, r"p must be a number in \[0, 1\], got 1.5"),
-    ({"p": "x"}, ProbabilityError, r"p must be a number in \[0, 1\]"),
-    ({"q": -0.1}, ProbabilityError, r"q must be a number in \[0, 1\], got -0.1"),
-    ({"q": float("nan")}, ProbabilityError, r"q must be a number in \[0, 1\]"),
-    ({"sigma": "dense"}, OptionError, r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\], got 'dense'"),
-    ({"sigma": "truncated", "truncation": 0}, OptionError, "truncation must be an integer >= 1, got 0"),
-    ({"truncation": 25}, OptionError, "truncation applies only to sigma='truncated'"),
-    ({"rtol": 0.0}, OptionError, "rtol must be a positive number, got 0.0"),
-    ({"rtol": "tight"}, OptionError, "rtol must be a positive number"),
-    ({"xtol": -1e-7}, OptionError, "xtol must be a positive number"),
-    ({"xtol": float("nan")}, OptionError, "xtol must be a positive number"),
-])
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        ({"p": 1.5}, ProbabilityError, r"p must be a number in \[0, 1\], got 1.5"),
+        ({"p": "x"}, ProbabilityError, r"p must be a number in \[0, 1\]"),
+        ({"q": -0.1}, ProbabilityError, r"q must be a number in \[0, 1\], got -0.1"),
+        ({"q": float("nan")}, ProbabilityError, r"q must be a number in \[0, 1\]"),
+        (
+            {"sigma": "dense"},
+            OptionError,
+            r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\], got 'dense'",
+        ),
+        ({"sigma": "truncated", "truncation": 0}, OptionError, "truncation must be an integer >= 1, got 0"),
+        ({"truncation": 25}, OptionError, "truncation applies only to sigma='truncated'"),
+        ({"rtol": 0.0}, OptionError, "rtol must be a positive number, got 0.0"),
+        ({"rtol": "tight"}, OptionError, "rtol must be a positive number"),
+        ({"xtol": -1e-7}, OptionError, "xtol must be a positive number"),
+        ({"xtol": float("nan")}, OptionError, "xtol must be a positive number"),
+    ],
+)
 def test_bad_input_is_rejected_naming_the_argument(scalar_game, kwargs, error, match):
     args = {"p": 0.4, "q": 0.5, **kwargs}
     p, q = args.pop("p"), args.pop("q")
@@ -129,14 +138,28 @@ def test_newton_polished_certificate_equals_one_from_ipopt_best_responses(pe_gam
     np.testing.assert_allclose(light.deviation_gain, heavy.deviation_gain, atol=1e-10 * abs(light.J1))
 
 
-@pytest.mark.parametrize("make, match", [
-    (lambda g, p, q: "junk", "best_responses must be a pair"),
-    (lambda g, p, q: (1, 2), r"best_responses\[0\] must be a BestResponseResult"),
-    (lambda g, p, q: (best_response(g, 1, 0.3), best_response(g, 2, p)), "player 1's best response against q"),
-    (lambda g, p, q: (best_response(g, 2, p), best_response(g, 1, q)), "player 1's best response against q"),
-    (lambda g, p, q: (best_response(g, 1, q, sigma="truncated", truncation=25), best_response(g, 2, p)),
-     "computed on sigma='truncated'"),
-])
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda g, p, q: "junk", "best_responses must be a pair"),
+        (lambda g, p, q: (1, 2), r"best_responses\[0\] must be a BestResponseResult"),
+        (
+            lambda g, p, q: (best_response(g, 1, 0.3), best_response(g, 2, p)),
+            "player 1's best response against q",
+        ),
+        (
+            lambda g, p, q: (best_response(g, 2, p), best_response(g, 1, q)),
+            "player 1's best response against q",
+        ),
+        (
+            lambda g, p, q: (
+                best_response(g, 1, q, sigma="truncated", truncation=25),
+                best_response(g, 2, p),
+            ),
+            "computed on sigma='truncated'",
+        ),
+    ],
+)
 def test_supplied_best_responses_must_belong_to_the_point(scalar_game, make, match):
     """Best responses against another opponent would certify anything (negative gains)."""
     p, q = reference_equilibrium(scalar_game)

@@ -69,12 +69,17 @@ def test_full_default_run_has_a_row_for_every_method_and_backend(full):
     want = [(m, s, t) for m in COMPARE_METHODS if m != "nashopt" for s, t in DEFAULT_BACKENDS]
     want.append(("nashopt", "exact", None))
     assert [(r.method, r.sigma, r.truncation) for r in full.rows] == want
-    assert set(DEFAULT_BACKENDS) == {("exact", None), ("truncated", 25), ("truncated", 100), ("truncated", 400)}
+    assert set(DEFAULT_BACKENDS) == {
+        ("exact", None),
+        ("truncated", 25),
+        ("truncated", 100),
+        ("truncated", 400),
+    }
     assert set(METHODS) < set(COMPARE_METHODS) and {"scipy-br", "nashopt"} < set(COMPARE_METHODS)
     for r in full.rows:
         if r.method != "nashopt" or r.success:
             assert len(r.times_s) == 1 and r.wall_time_s == r.times_s[0] and r.wall_time_s > 0
-    json.dumps(full.to_dict())   # no numpy scalars left
+    json.dumps(full.to_dict())  # no numpy scalars left
 
 
 def test_reference_is_the_independent_equilibrium(full, scalar_game):
@@ -172,7 +177,7 @@ def test_game_without_certified_reference_warns_and_has_no_errors():
 
 
 def test_nashopt_row_is_skipped_with_a_note_when_not_installed(scalar_game, monkeypatch):
-    monkeypatch.setitem(sys.modules, "nashopt", None)   # import nashopt -> ModuleNotFoundError
+    monkeypatch.setitem(sys.modules, "nashopt", None)  # import nashopt -> ModuleNotFoundError
     res = compare(scalar_game, repeat=1, methods=["nashopt"])
     (r,) = res.rows
     assert (r.method, r.sigma, r.success, r.certified) == ("nashopt", "exact", False, False)
@@ -186,7 +191,7 @@ def test_nashopt_with_a_missing_dependency_is_skipped_with_the_reason(scalar_gam
     real_import = importlib.import_module
 
     def broken(name, *args):
-        if name == "nashopt":   # what nashopt 1.3.9 does without qpsolvers
+        if name == "nashopt":  # what nashopt 1.3.9 does without qpsolvers
             raise ModuleNotFoundError("No module named 'qpsolvers'", name="qpsolvers")
         return real_import(name, *args)
 
@@ -220,7 +225,9 @@ def test_jax_costs_match_the_reference(scalar_game, pe_game):
 
 
 def test_unknown_method_lists_the_valid_ones(scalar_game):
-    with pytest.raises(OptionError, match=r"unknown method\(s\) \['simplex'\]: methods must be among .*scipy-br"):
+    with pytest.raises(
+        OptionError, match=r"unknown method\(s\) \['simplex'\]: methods must be among .*scipy-br"
+    ):
         compare(scalar_game, methods=["mcp", "simplex"])
     with pytest.raises(OptionError, match="methods must name at least one of"):
         compare(scalar_game, methods=[])
@@ -276,6 +283,8 @@ def test_a_large_game_is_compared_on_the_structured_reference_and_a_backend_too_
 def test_the_backends_compared_follow_the_size_of_the_game():
     assert compare_backends(2) == ("exact", list(DEFAULT_BACKENDS))
     ref, chosen = compare_backends(7)
-    assert ref == "structured" and chosen[0] == ("structured", None) and chosen[1:] == list(DEFAULT_BACKENDS[1:])
+    assert (
+        ref == "structured" and chosen[0] == ("structured", None) and chosen[1:] == list(DEFAULT_BACKENDS[1:])
+    )
     # Given backends are kept; exact beyond its size is refused later, by rows that say why.
     assert compare_backends(40, ["exact"]) == ("structured", [("exact", None)])

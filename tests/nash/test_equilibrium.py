@@ -76,8 +76,9 @@ def test_methods_agree_on_random_games(seed):
 
 def test_scaling_all_costs_does_not_change_the_equilibrium(scalar_game):
     """G x100 and every lambda x1e4 multiply both costs by 1e4: the same game."""
-    scaled = scalar_game.replace(G=100 * scalar_game.G, lambda11=2.5e5, lambda12=1.7e5, lambda21=2.5e5,
-                                 lambda22=1.5e5)
+    scaled = scalar_game.replace(
+        G=100 * scalar_game.G, lambda11=2.5e5, lambda12=1.7e5, lambda21=2.5e5, lambda22=1.5e5
+    )
     want = reference_equilibrium(scalar_game)
     for method in EXACT_METHODS:
         res = solve(scaled, method)
@@ -87,8 +88,21 @@ def test_scaling_all_costs_does_not_change_the_equilibrium(scalar_game):
 
 def test_equilibrium_close_to_the_edge_of_D():
     """(p*, q*) = (BR1(1), 1) with rho = 0.996: found by every exact method, confirmed by brute force."""
-    game = Game(A=0.5842, B1=0.9137, B2=0.609, G=2.4424, Q=0.5231, R1=0.3756, R2=2.952, lambda11=64.2196,
-                lambda12=0.0, lambda21=0.0, lambda22=40.36, h=0.01, cost_per="time")
+    game = Game(
+        A=0.5842,
+        B1=0.9137,
+        B2=0.609,
+        G=2.4424,
+        Q=0.5231,
+        R1=0.3756,
+        R2=2.952,
+        lambda11=64.2196,
+        lambda12=0.0,
+        lambda21=0.0,
+        lambda22=40.36,
+        h=0.01,
+        cost_per="time",
+    )
     ref = reference(game)
     p_ref = ref.best_response(1, 1.0).x
     assert ref.best_response(2, p_ref).x == 1.0 and ref.rho(p_ref, 1.0) > 0.99
@@ -172,16 +186,18 @@ def test_without_certification_nothing_is_certified(scalar_game):
     res = solve(scalar_game, "mcp", certify_results=False)
     assert res.equilibria and not any(e.certified for e in res.equilibria)
     assert "NOT certified" in res.message
-    np.testing.assert_allclose([res.equilibria[0].p, res.equilibria[0].q], reference_equilibrium(scalar_game),
-                               atol=REF_ATOL)
+    np.testing.assert_allclose(
+        [res.equilibria[0].p, res.equilibria[0].q], reference_equilibrium(scalar_game), atol=REF_ATOL
+    )
 
 
 def test_explicit_start_points_are_used(scalar_game):
     starts = [(0.3, 0.6), (0.5, 0.5)]
     res = solve(scalar_game, "mcp", starts=starts)
     assert res.success and [tuple(r.start) for r in res.runs][: len(starts)] == starts
-    np.testing.assert_allclose([res.equilibria[0].p, res.equilibria[0].q], reference_equilibrium(scalar_game),
-                               atol=REF_ATOL)
+    np.testing.assert_allclose(
+        [res.equilibria[0].p, res.equilibria[0].q], reference_equilibrium(scalar_game), atol=REF_ATOL
+    )
 
 
 def test_solve_reports_statistics_and_json(scalar_game):
@@ -208,8 +224,9 @@ def test_mcp_verifies_the_predicted_point_and_skips_starts_that_lead_to_a_known_
 def test_screening_grid_size_does_not_change_the_equilibrium(scalar_game, screen):
     res = solve(scalar_game, "mcp", screen=screen)
     assert res.success and len(res.equilibria) == 1
-    np.testing.assert_allclose([res.equilibria[0].p, res.equilibria[0].q], reference_equilibrium(scalar_game),
-                               atol=REF_ATOL)
+    np.testing.assert_allclose(
+        [res.equilibria[0].p, res.equilibria[0].q], reference_equilibrium(scalar_game), atol=REF_ATOL
+    )
 
 
 def test_random_admissible_points_lie_in_D_even_when_D_is_thin():
@@ -243,32 +260,41 @@ def test_pareto_dominance(scalar_game):
         return Equilibrium(0.5, 0.5, J1, J2, replace(cert, J1=J1, J2=J2), 1)
 
     front, best = pareto_front([eq(10, 5), eq(12, 4), eq(11, 6)])
-    assert front == (0, 2) and best is None      # 0 and 2 trade off
+    assert front == (0, 2) and best is None  # 0 and 2 trade off
     front, best = pareto_front([eq(10, 6), eq(12, 4)])
-    assert front == (0,) and best == 0           # lower J1 and higher J2
+    assert front == (0,) and best == 0  # lower J1 and higher J2
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"method": "simplex"}, "method must be one of .*mcp-newton"),
-    ({"sigma": "dense"}, r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\]"),
-    ({"truncation": 25}, "truncation applies only to sigma='truncated'"),
-    ({"sigma": "truncated", "truncation": 0}, "truncation must be an integer >= 1"),
-    ({"starts": 0}, "starts must be an integer >= 1"),
-    ({"method": "pgd", "starts": 0}, "starts must be an integer >= 1"),
-    ({"seed": -1}, "seed must be an integer >= 0"),
-    ({"method": "iterative", "options": {"tol": 0.0}}, "tol must be a positive number"),
-    ({"method": "iterative", "options": {"max_iter": 0}}, "max_iter must be an integer >= 1"),
-    ({"method": "exhaustive", "options": {"grid": 2}}, "grid must be an integer >= 3"),
-    ({"method": "pgd", "options": {"eta": -1.0}}, "eta must be a positive number"),
-    ({"method": "pgd", "options": {"kappa": "x"}}, "kappa must be a positive number"),
-    ({"method": "pgd", "options": {"epsilon": float("inf")}}, "epsilon must be a positive number"),
-    ({"method": "mcp-newton", "options": {"eps0": 0}}, "eps0 must be a positive number"),
-    ({"options": {"grid": 11}}, "method 'mcp' has no option 'grid'; its options: none"),
-    ({"method": "iterative", "options": {"eta": 1}}, "method 'iterative' has no option 'eta'; its options: tol, max_iter"),
-    ({"options": [("grid", 11)]}, "options must be a dict"),
-    ({"rtol": 0}, "rtol must be a positive number"),
-    ({"screen": 2}, "screen must be an integer >= 3"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"method": "simplex"}, "method must be one of .*mcp-newton"),
+        (
+            {"sigma": "dense"},
+            r"sigma must be one of \['auto', 'exact', 'exact-symbolic', 'structured', 'truncated'\]",
+        ),
+        ({"truncation": 25}, "truncation applies only to sigma='truncated'"),
+        ({"sigma": "truncated", "truncation": 0}, "truncation must be an integer >= 1"),
+        ({"starts": 0}, "starts must be an integer >= 1"),
+        ({"method": "pgd", "starts": 0}, "starts must be an integer >= 1"),
+        ({"seed": -1}, "seed must be an integer >= 0"),
+        ({"method": "iterative", "options": {"tol": 0.0}}, "tol must be a positive number"),
+        ({"method": "iterative", "options": {"max_iter": 0}}, "max_iter must be an integer >= 1"),
+        ({"method": "exhaustive", "options": {"grid": 2}}, "grid must be an integer >= 3"),
+        ({"method": "pgd", "options": {"eta": -1.0}}, "eta must be a positive number"),
+        ({"method": "pgd", "options": {"kappa": "x"}}, "kappa must be a positive number"),
+        ({"method": "pgd", "options": {"epsilon": float("inf")}}, "epsilon must be a positive number"),
+        ({"method": "mcp-newton", "options": {"eps0": 0}}, "eps0 must be a positive number"),
+        ({"options": {"grid": 11}}, "method 'mcp' has no option 'grid'; its options: none"),
+        (
+            {"method": "iterative", "options": {"eta": 1}},
+            "method 'iterative' has no option 'eta'; its options: tol, max_iter",
+        ),
+        ({"options": [("grid", 11)]}, "options must be a dict"),
+        ({"rtol": 0}, "rtol must be a positive number"),
+        ({"screen": 2}, "screen must be an integer >= 3"),
+    ],
+)
 def test_bad_options_are_rejected_naming_the_option(scalar_game, kwargs, match):
     with pytest.raises(OptionError, match=match):
         solve(scalar_game, **kwargs)

@@ -61,10 +61,12 @@ def test_every_source_agrees_at_interior_points(which, games):
 
 @pytest.mark.parametrize(
     "which, point, stencil",
-    [("scalar", (0.0, 0.4), ("forward", "central")),
-     ("scalar", (0.8, 1.0), ("central", "backward")),
-     ("pe", (0.0, 1.0), ("forward", "backward")),
-     ("n3", (1e-7, 0.999_999_9), ("forward", "backward"))],
+    [
+        ("scalar", (0.0, 0.4), ("forward", "central")),
+        ("scalar", (0.8, 1.0), ("central", "backward")),
+        ("pe", (0.0, 1.0), ("forward", "backward")),
+        ("n3", (1e-7, 0.999_999_9), ("forward", "backward")),
+    ],
 )
 def test_finite_differences_go_one_sided_at_the_box_edges(which, point, stencil, games):
     game = games[which]
@@ -120,8 +122,10 @@ def test_truncated_source_departs_near_the_edge_and_converges_with_t_p(scalar_ga
     assert near_edge.rho > 0.98
     assert near_edge.discrepancy["ad-truncated"] > 1e-3
     assert near_edge.discrepancy["ad-sylvester"] <= EXACT_TOL
-    errs = [inspect_gradients(scalar_game, 0.5, 0.5, truncation=t).discrepancy["ad-truncated"]
-            for t in (5, 25, 100)]
+    errs = [
+        inspect_gradients(scalar_game, 0.5, 0.5, truncation=t).discrepancy["ad-truncated"]
+        for t in (5, 25, 100)
+    ]
     assert errs[0] > errs[1] > errs[2] and errs[2] <= EXACT_TOL
 
 
@@ -141,9 +145,11 @@ def test_discrepancy_is_relative_above_one_and_absolute_below():
 
 @pytest.mark.parametrize(
     "p, q, error, match",
-    [(1.5, 0.5, ProbabilityError, "p must be a number in \\[0, 1\\]"),
-     (0.5, float("nan"), ProbabilityError, "q must be"),
-     (0.97, 0.5, InadmissibleError, "rho\\(p, q\\) = 1.0\\d+ >= 1.*nothing meaningful to inspect")],
+    [
+        (1.5, 0.5, ProbabilityError, "p must be a number in \\[0, 1\\]"),
+        (0.5, float("nan"), ProbabilityError, "q must be"),
+        (0.97, 0.5, InadmissibleError, "rho\\(p, q\\) = 1.0\\d+ >= 1.*nothing meaningful to inspect"),
+    ],
 )
 def test_bad_points_raise(scalar_game, p, q, error, match):
     with pytest.raises(error, match=match):
@@ -152,8 +158,11 @@ def test_bad_points_raise(scalar_game, p, q, error, match):
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [({"fd_step": 0.0}, "fd_step"), ({"fd_hessian_step": 0.5}, "fd_hessian_step"),
-     ({"truncation": 0}, "truncation")],
+    [
+        ({"fd_step": 0.0}, "fd_step"),
+        ({"fd_hessian_step": 0.5}, "fd_hessian_step"),
+        ({"truncation": 0}, "truncation"),
+    ],
 )
 def test_bad_options_raise(scalar_game, kwargs, match):
     with pytest.raises(OptionError, match=match):
@@ -201,7 +210,9 @@ def test_report_text_names_every_source(scalar_game):
 
 def test_unknown_source_is_rejected(scalar_game):
     report = inspect_gradients(scalar_game, 0.3, 0.6)
-    with pytest.raises(OptionError, match=r"source must be one of \['ad', 'structured', 'truncated', 'sylvester', 'fd'\]"):
+    with pytest.raises(
+        OptionError, match=r"source must be one of \['ad', 'structured', 'truncated', 'sylvester', 'fd'\]"
+    ):
         report["adjoint"]
 
 
@@ -213,7 +224,10 @@ def test_above_their_sizes_sources_are_not_run_and_say_why_the_others_agree():
     game = random_game(5, 12)
     report = inspect_gradients(game, 0.4, 0.7)
     assert set(report.sources) == {"ad", "structured", "sylvester", "fd"}
-    assert set(report.not_run) == {"truncated"} and "too large for sigma='truncated" in report.not_run["truncated"]
+    assert (
+        set(report.not_run) == {"truncated"}
+        and "too large for sigma='truncated" in report.not_run["truncated"]
+    )
     assert report.truncation_bound is None and report.values == "exact"
     _check_agreement(report)
     with pytest.raises(OptionError, match="'truncated' was not run: n = 12 is too large"):

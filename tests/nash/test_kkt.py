@@ -85,7 +85,9 @@ def test_distance_estimate_is_the_distance_to_the_equilibrium(scalar_game, offse
     system = KKTSystem(cost_model(scalar_game))
     p, q = reference_equilibrium(scalar_game)
     # A Newton step: its error is quadratic in the distance.
-    np.testing.assert_allclose(system.distance_estimate(p + offset, q - offset), offset, rtol=10 * offset + 1e-6)
+    np.testing.assert_allclose(
+        system.distance_estimate(p + offset, q - offset), offset, rtol=10 * offset + 1e-6
+    )
 
 
 def test_polish_lands_on_the_reference_equilibrium(scalar_game):
@@ -108,8 +110,9 @@ def test_polish_puts_a_coordinate_held_by_its_bound_on_the_bound():
 
 def test_relative_residual_is_scale_invariant(scalar_game):
     """G x100 and every lambda x1e4 multiply both costs by 1e4: the same relative residual."""
-    scaled = scalar_game.replace(G=100 * scalar_game.G, lambda11=2.5e5, lambda12=1.7e5, lambda21=2.5e5,
-                                 lambda22=1.5e5)
+    scaled = scalar_game.replace(
+        G=100 * scalar_game.G, lambda11=2.5e5, lambda12=1.7e5, lambda21=2.5e5, lambda22=1.5e5
+    )
     a, b = KKTSystem(cost_model(scalar_game)), KKTSystem(cost_model(scaled))
     for p, q in [(0.3, 0.6), (0.39, 0.52)]:
         np.testing.assert_allclose(b.natural_residual(p, q), a.natural_residual(p, q), rtol=1e-6)

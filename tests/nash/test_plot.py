@@ -43,12 +43,33 @@ from nash.sweeps import read_surface, sweep
 from tests.helpers import EXAMPLES, ROOT
 
 #: Functions that compute a result; no plot may call one (checked by profiling the plot call).
-COMPUTATIONS = frozenset({
-    "solve", "simulate", "best_response", "best_response_curve", "best_response_curves", "cost_grid",
-    "cost_landscape", "cost_model", "spectral_radii", "spectral_radius", "admissible_grid", "admissible_intervals",
-    "reachable_rates", "read_rows", "read_surface", "efficiency", "efficiency_sweep", "no_equilibrium", "compare",
-    "certify", "design", "discretize", "player_problem",
-})
+COMPUTATIONS = frozenset(
+    {
+        "solve",
+        "simulate",
+        "best_response",
+        "best_response_curve",
+        "best_response_curves",
+        "cost_grid",
+        "cost_landscape",
+        "cost_model",
+        "spectral_radii",
+        "spectral_radius",
+        "admissible_grid",
+        "admissible_intervals",
+        "reachable_rates",
+        "read_rows",
+        "read_surface",
+        "efficiency",
+        "efficiency_sweep",
+        "no_equilibrium",
+        "compare",
+        "certify",
+        "design",
+        "discretize",
+        "player_problem",
+    }
+)
 PACKAGE_ROOTS = tuple(str(Path(m.__file__).parent) for m in (model, nash))
 
 
@@ -75,8 +96,13 @@ def small(scalar_game):
     mp = pytest.MonkeyPatch()
     mp.setitem(sys.modules, "nashopt", None)
     try:
-        return compare(scalar_game, repeat=1, methods=["mcp", "scipy-br", "nashopt"], backends=["exact"],
-                       game_name="examples/scalar.toml")
+        return compare(
+            scalar_game,
+            repeat=1,
+            methods=["mcp", "scipy-br", "nashopt"],
+            backends=["exact"],
+            game_name="examples/scalar.toml",
+        )
     finally:
         mp.undo()
 
@@ -88,17 +114,26 @@ def results(scalar_game, tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("surfaces")
     sweep(scalar_game, {"lambda11": "20:30:3"}, tmp / "one.csv", workers=0, overwrite=True, progress=False)
-    sweep(scalar_game, {"lambda11": "20:30:3", "lambda22": "10:20:3"}, tmp / "two.csv", workers=0, overwrite=True,
-          progress=False)
+    sweep(
+        scalar_game,
+        {"lambda11": "20:30:3", "lambda22": "10:20:3"},
+        tmp / "two.csv",
+        workers=0,
+        overwrite=True,
+        progress=False,
+    )
     res = design(scalar_game, (0.5, 0.5))
     return {
         "curves": best_response_curves(scalar_game, 11, edge_points=31),
         "landscape": cost_landscape(scalar_game, 11),
-        "simulation": simulate(scalar_game, 0.4, 0.5, horizon=2.0, paths=3, seed=1, keep_trajectories=True,
-                               progress=False),
+        "simulation": simulate(
+            scalar_game, 0.4, 0.5, horizon=2.0, paths=3, seed=1, keep_trajectories=True, progress=False
+        ),
         "efficiency": efficiency(scalar_game, grid=21, frontier_points=5),
         "sweep": efficiency_sweep(scalar_game, (0.5, 2.0), grid=11),
-        "no_equilibrium": no_equilibrium(load_game(EXAMPLES / "no_equilibrium.toml"), points=11, mixed_grids=(11,)),
+        "no_equilibrium": no_equilibrium(
+            load_game(EXAMPLES / "no_equilibrium.toml"), points=11, mixed_grids=(11,)
+        ),
         "design": res,
         "reach": reachable_rates(scalar_game, res.free, res.bounds, points=3),
         "surface1": read_surface(tmp / "one.csv"),
@@ -126,7 +161,9 @@ def _drawn(ax) -> int:
 
 
 @pytest.mark.parametrize("name, draw, panels, projection", FIGURES, ids=[f[0] for f in FIGURES])
-def test_each_plot_draws_its_result_into_the_given_axes_and_computes_nothing(results, name, draw, panels, projection):
+def test_each_plot_draws_its_result_into_the_given_axes_and_computes_nothing(
+    results, name, draw, panels, projection
+):
     fig = new_figure(8.0, 6.0)
     axes = [fig.add_subplot(1, panels, k + 1, projection=projection) for k in range(panels)]
     with computations_recorded() as called:
@@ -137,7 +174,9 @@ def test_each_plot_draws_its_result_into_the_given_axes_and_computes_nothing(res
 
 
 @pytest.mark.parametrize("name, draw, panels, projection", FIGURES, ids=[f[0] for f in FIGURES])
-def test_without_axes_each_plot_makes_its_own_figure_and_computes_nothing(results, name, draw, panels, projection):
+def test_without_axes_each_plot_makes_its_own_figure_and_computes_nothing(
+    results, name, draw, panels, projection
+):
     with computations_recorded() as called:
         fig = draw(results, None)
     assert called == [], called
@@ -166,8 +205,20 @@ def test_trajectories_need_a_result_that_kept_them(scalar_game):
         plot_trajectories(r)
 
 
-@pytest.mark.parametrize("key", ["curves", "landscape", "reach", "surface1", "surface2", "simulation", "efficiency",
-                                 "no_equilibrium", "design"])
+@pytest.mark.parametrize(
+    "key",
+    [
+        "curves",
+        "landscape",
+        "reach",
+        "surface1",
+        "surface2",
+        "simulation",
+        "efficiency",
+        "no_equilibrium",
+        "design",
+    ],
+)
 def test_the_results_figures_draw_round_trip_through_json(results, key):
     d = results[key].to_dict()
     assert json.loads(json.dumps(d, allow_nan=False)) == d
@@ -201,7 +252,9 @@ def test_plot_comparison_marks_every_row_with_a_point_and_lists_the_others(small
     assert min(ys) >= ERROR_FLOOR
 
 
-@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG\r\n\x1a\n"), (".svg", b"<?xml"), (".pdf", b"%PDF")])
+@pytest.mark.parametrize(
+    "suffix, magic", [(".png", b"\x89PNG\r\n\x1a\n"), (".svg", b"<?xml"), (".pdf", b"%PDF")]
+)
 def test_save_figure_writes_the_format_of_the_suffix(small, tmp_path, suffix, magic):
     path = save_figure(plot_comparison(small), tmp_path / f"plot{suffix}")
     assert path.read_bytes()[: len(magic)] == magic
@@ -237,14 +290,23 @@ def test_what_figures_draw_is_computed_without_matplotlib_and_plot_reexports_eve
     for package in ("analysis", "analysis/results", "best_response", "sweeps"):
         for path in (ROOT / "nash" / package).glob("*.py"):
             for node in ast.walk(ast.parse(path.read_text())):
-                names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
-                         [("." * node.level) + (node.module or "")] if isinstance(node, ast.ImportFrom) else [])
+                names = (
+                    [a.name for a in node.names]
+                    if isinstance(node, ast.Import)
+                    else [("." * node.level) + (node.module or "")]
+                    if isinstance(node, ast.ImportFrom)
+                    else []
+                )
                 for n in names:
                     assert not n.startswith("matplotlib") and "plot" not in n, f"{path.name} imports {n}"
-    code = ("import sys, nash.analysis, nash.best_response, nash.sweeps; "
-            "bad = [m for m in sys.modules if m.startswith(('matplotlib', 'nash.plot'))]; "
-            "print(bad); sys.exit(1 if bad else 0)")
-    run = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
+    code = (
+        "import sys, nash.analysis, nash.best_response, nash.sweeps; "
+        "bad = [m for m in sys.modules if m.startswith(('matplotlib', 'nash.plot'))]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120
+    )
     assert run.returncode == 0, run.stdout + run.stderr
     for sub in ("base", "comparison", "paper", "surface", "analysis"):
         module = __import__(f"nash.plot.{sub}", fromlist=["__all__"])

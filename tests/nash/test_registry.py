@@ -38,7 +38,10 @@ def test_every_best_response_method_name_is_its_class(name):
 
 def test_the_dispatchers_never_compare_a_method_name():
     """No ``method == "pgd"`` (or ``in (...)``) in the dispatchers: what differs lives in the classes."""
-    for module, names in (("nash.equilibrium.dispatch", METHODS), ("nash.best_response.dispatch", BR_METHODS)):
+    for module, names in (
+        ("nash.equilibrium.dispatch", METHODS),
+        ("nash.best_response.dispatch", BR_METHODS),
+    ):
         tree = ast.parse(inspect.getsource(importlib.import_module(module)))
         for node in ast.walk(tree):
             if isinstance(node, ast.Compare):
@@ -78,7 +81,10 @@ def test_options_of_the_method_are_recorded_and_used(scalar_game):
 
 
 def test_unknown_names_list_the_registry(scalar_game):
-    with pytest.raises(OptionError, match=r"method must be one of \['mcp', 'mcp-newton', 'iterative', 'exhaustive', "
-                                          r"'pgd'\], got 'toy'"):
+    with pytest.raises(
+        OptionError,
+        match=r"method must be one of \['mcp', 'mcp-newton', 'iterative', 'exhaustive', "
+        r"'pgd'\], got 'toy'",
+    ):
         solve(scalar_game, "toy")
     assert list(BEST_RESPONSE_METHODS) == list(BR_METHODS) == ["ipopt", "newton", "pgd"]

@@ -39,16 +39,25 @@ def rows_of(path):
     """Rows without the timing, sorted: what must agree between ways of running one sweep."""
     _, rows = read_rows(path)
     drop = ("wall_time_s",)
-    return sorted((tuple((k, v) for k, v in r.items() if k not in drop) for r in rows), key=lambda t: (t[0], t[1]))
+    return sorted(
+        (tuple((k, v) for k, v in r.items() if k not in drop) for r in rows), key=lambda t: (t[0], t[1])
+    )
 
 
 def test_values_parse_in_both_forms_and_reject_malformed_text():
     assert parse_values("5:45:5") == (5.0, 15.0, 25.0, 35.0, 45.0)
     assert parse_values("1, 2.5,4") == (1.0, 2.5, 4.0)
     assert parse_values("3:3:1") == (3.0,)
-    for bad, match in [("5:45", "three fields"), ("5:45:0", "integer >= 1"), ("5:45:2.5", "integer >= 1"),
-                       ("a:2:3", "not a number"), ("1,,2", "not a number"), ("", "expected"), ("1:2:1", "count 1"),
-                       ("inf:2:3", "finite")]:
+    for bad, match in [
+        ("5:45", "three fields"),
+        ("5:45:0", "integer >= 1"),
+        ("5:45:2.5", "integer >= 1"),
+        ("a:2:3", "not a number"),
+        ("1,,2", "not a number"),
+        ("", "expected"),
+        ("1:2:1", "count 1"),
+        ("inf:2:3", "finite"),
+    ]:
         with pytest.raises(ParameterError, match=match):
             parse_values(bad, "lambda11")
 
@@ -60,7 +69,7 @@ def test_grid_validates_names_and_visits_neighbours(scalar_game):
     assert sorted(order) == list(range(12))
     for a, b in itertools.pairwise(order):
         step = np.abs(np.subtract(g.multi_index(a), g.multi_index(b)))
-        assert step.sum() == 1                      # one step in one parameter
+        assert step.sum() == 1  # one step in one parameter
     assert [i for c in g.chunks(5) for i in c] == order
     with pytest.raises(ParameterError, match="unknown parameter 'lambda_11'; valid parameters are lambda11"):
         SweepGrid.from_spec(scalar_game, ["lambda_11=1:2:2"])
@@ -93,8 +102,12 @@ def test_process_pool_and_a_dask_local_cluster_give_identical_rows(scalar_game, 
     distributed = pytest.importorskip("dask.distributed")
     sweep(scalar_game, GRID, tmp_path / "here.csv", workers=0, chunk_size=4, progress=False)
     sweep(scalar_game, GRID, tmp_path / "pool.csv", workers=2, chunk_size=4, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
-            distributed.Client(lc) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as lc,
+        distributed.Client(lc) as client,
+    ):
         res = sweep(scalar_game, GRID, tmp_path / "dask.csv", scheduler=client, chunk_size=4, progress=False)
     assert "Dask cluster" in res.executor and res.all_certified
     here = rows_of(tmp_path / "here.csv")
@@ -104,7 +117,9 @@ def test_process_pool_and_a_dask_local_cluster_give_identical_rows(scalar_game, 
 
 
 def test_a_point_where_the_game_is_invalid_is_recorded_and_the_sweep_goes_on(scalar_game, tmp_path):
-    res = sweep(scalar_game, {"lambda11": [-1.0, 0.0, 25.0, 30.0]}, tmp_path / "s.csv", workers=0, progress=False)
+    res = sweep(
+        scalar_game, {"lambda11": [-1.0, 0.0, 25.0, 30.0]}, tmp_path / "s.csv", workers=0, progress=False
+    )
     assert res.complete and res.n_failed == 2 and res.n_certified == 2 and not res.all_certified
     _, rows = read_rows(tmp_path / "s.csv")
     by = {r["index"]: r for r in rows}
@@ -117,7 +132,9 @@ def test_an_existing_file_is_kept_and_another_sweep_is_not_resumed(scalar_game, 
     sweep(scalar_game, {"lambda11": [20.0, 25.0]}, out, workers=0, progress=False)
     with pytest.raises(SweepFileError, match="exists; pass --resume"):
         sweep(scalar_game, {"lambda11": [20.0, 25.0]}, out, workers=0, progress=False)
-    with pytest.raises(SweepFileError, match=r"different sweep: lambda11 has 2 values 20\.\.25 there, 3 values"):
+    with pytest.raises(
+        SweepFileError, match=r"different sweep: lambda11 has 2 values 20\.\.25 there, 3 values"
+    ):
         sweep(scalar_game, {"lambda11": [20.0, 25.0, 30.0]}, out, workers=0, resume=True, progress=False)
     with pytest.raises(SweepFileError, match="different sweep: the game's lambda22 is 15.0 there, 16.0 here"):
         sweep(scalar_game.replace(lambda22=16.0), {"lambda11": [20.0, 25.0]}, out, workers=0, resume=True)
@@ -138,8 +155,11 @@ sweep(load_game(sys.argv[1]), ["lambda11=10:40:16", "lambda22=10:40:16"], sys.ar
 
 def test_resume_after_sigkill_completes_with_no_duplicate_or_partial_row(scalar_game, tmp_path):
     out = tmp_path / "s.csv"
-    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(_KILLED_RUN), str(SCALAR), str(out)], cwd=ROOT,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(_KILLED_RUN), str(SCALAR), str(out)],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if out.exists() and out.read_text().count("\n") > 20:
@@ -151,16 +171,31 @@ def test_resume_after_sigkill_completes_with_no_duplicate_or_partial_row(scalar_
     # A torn last line, as a kill in the middle of a write leaves it, is dropped on resume.
     with open(out, "a") as f:
         f.write("999,0,12.0")
-    res = sweep(scalar_game, ["lambda11=10:40:16", "lambda22=10:40:16"], out, workers=0, chunk_size=4,
-                resume=True, progress=False, continuation=False)
+    res = sweep(
+        scalar_game,
+        ["lambda11=10:40:16", "lambda22=10:40:16"],
+        out,
+        workers=0,
+        chunk_size=4,
+        resume=True,
+        progress=False,
+        continuation=False,
+    )
     assert res.complete and res.n_skipped >= 20 and res.n_skipped + res.n_computed == 256
     _, rows = read_rows(out)
     keys = [(r["index"], r["k"]) for r in rows]
     assert len(keys) == len(set(keys)) == 256 and {i for i, _ in keys} == set(range(256))
     assert all(r["certified"] for r in rows)
     assert out.read_text().endswith("\n") and out.read_text().count("\n") == 257
-    fresh = sweep(scalar_game, ["lambda11=10:40:16", "lambda22=10:40:16"], tmp_path / "fresh.csv", workers=0,
-                  chunk_size=4, progress=False, continuation=False)
+    fresh = sweep(
+        scalar_game,
+        ["lambda11=10:40:16", "lambda22=10:40:16"],
+        tmp_path / "fresh.csv",
+        workers=0,
+        chunk_size=4,
+        progress=False,
+        continuation=False,
+    )
     assert fresh.complete
     assert rows_of(out) == rows_of(tmp_path / "fresh.csv")
 
@@ -212,7 +247,9 @@ def test_ctrl_c_keeps_every_finished_point(scalar_game, tmp_path, monkeypatch):
 def test_an_unreachable_scheduler_is_one_error_within_the_timeout():
     pytest.importorskip("dask.distributed")
     t0 = time.monotonic()
-    with pytest.raises(SweepError, match=r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9 within 1 s"):
+    with pytest.raises(
+        SweepError, match=r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9 within 1 s"
+    ):
         DaskCluster("tcp://127.0.0.1:9", timeout=1.0)
     assert time.monotonic() - t0 < 15
 
@@ -280,9 +317,15 @@ def test_two_pool_sweeps_in_a_row_both_fork():
 
     Run in a fresh interpreter: this test process has other threads (JAX, Dask) by now.
     """
-    proc = subprocess.run([sys.executable, "-c", _TWO_POOLS], cwd=ROOT, capture_output=True, text=True, timeout=120,
-                          check=False,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc = subprocess.run(
+        [sys.executable, "-c", _TWO_POOLS],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["fork", "fork"]
 
@@ -297,7 +340,9 @@ def test_a_server_that_is_not_a_dask_scheduler_is_one_error_within_the_timeout()
     port = server.getsockname()[1]
     try:
         t0 = time.monotonic()
-        with pytest.raises(SweepError, match=f"127.0.0.1:{port} within 1 s .*does not answer as a Dask scheduler"):
+        with pytest.raises(
+            SweepError, match=f"127.0.0.1:{port} within 1 s .*does not answer as a Dask scheduler"
+        ):
             DaskCluster(f"tcp://127.0.0.1:{port}", timeout=1.0)
         assert time.monotonic() - t0 < 10
     finally:
@@ -308,7 +353,9 @@ def test_a_server_that_is_not_a_dask_scheduler_is_one_error_within_the_timeout()
 
 def test_a_damaged_sweep_file_is_one_error(tmp_path):
     bad = tmp_path / "bad.csv"
-    bad.write_text("index,k,lambda11,p,q,J1,J2,certified,n_equilibria,start,wall_time_s,rejected,note,error\n"
-                   "zero,0,1.0,0.5,0.5,1,1,True,1,cold,0.1,0,,\n")
+    bad.write_text(
+        "index,k,lambda11,p,q,J1,J2,certified,n_equilibria,start,wall_time_s,rejected,note,error\n"
+        "zero,0,1.0,0.5,0.5,1,1,True,1,cold,0.1,0,,\n"
+    )
     with pytest.raises(SweepFileError, match="line 2: not a row of ccgame sweep"):
         read_rows(bad)

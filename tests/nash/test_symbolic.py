@@ -69,8 +69,10 @@ def _reference_value(game, which, sigma, t, p, q):
         if sigma == "exact":
             return ref.costs(a, b)
         base = ref.J_tilde_star + float(np.sum(ref.Lambda_tilde * ref.truncated_Sigma(a, b, t)))
-        return (base + c * (g.lambda11 * (1 - a) + g.lambda12 * (1 - b)),
-                base - c * (g.lambda21 * (1 - a) + g.lambda22 * (1 - b)))
+        return (
+            base + c * (g.lambda11 * (1 - a) + g.lambda12 * (1 - b)),
+            base - c * (g.lambda21 * (1 - a) + g.lambda22 * (1 - b)),
+        )
 
     if which in ("J1", "J2"):
         return costs(p, q)[int(which[1]) - 1]
@@ -90,8 +92,9 @@ def test_printed_expressions_evaluate_to_the_reference(games, game_name, which, 
     game = games[game_name]
     text = expression_string(game, which, sigma, t)
     for p, q in POINTS:
-        np.testing.assert_allclose(evaluate_printout(text, p, q), _reference_value(game, which, sigma, t, p, q),
-                                   rtol=PRINT_RTOL)
+        np.testing.assert_allclose(
+            evaluate_printout(text, p, q), _reference_value(game, which, sigma, t, p, q), rtol=PRINT_RTOL
+        )
 
 
 @pytest.mark.parametrize("sigma, t", [("exact", None), ("truncated", 5)])
@@ -141,8 +144,11 @@ def test_codegen_round_trip_matches_in_memory_functions(pe_game, tmp_path):
     paths = export_c_code(pe_game, tmp_path / "c")
     assert [p.suffix for p in paths] == [".c", ".h"] and all(p.is_file() for p in paths)
     lib = tmp_path / "libcosts.so"
-    subprocess.run([_c_compiler(), "-shared", "-fPIC", "-O1", "-o", str(lib), str(paths[0])],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [_c_compiler(), "-shared", "-fPIC", "-O1", "-o", str(lib), str(paths[0])],
+        check=True,
+        capture_output=True,
+    )
     cm = cost_model(pe_game)
     ref = reference(pe_game)
     for name in ("J1", "J2", "grad_J1", "grad_J2", "hess_J1", "hess_J2"):

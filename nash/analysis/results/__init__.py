@@ -27,12 +27,21 @@ __all__ = [
     "finite_or_none",
 ]
 
-__getattr__, __dir__ = attach(__name__, {
-    ".base": ["AnalysisError", "NoEquilibriumError", "finite_or_none"],
-    ".design": ["CostDesignResult", "DesignResult", "ReachableRates"],
-    ".efficiency": ["EfficiencyResult", "EfficiencySweep", "FrontierPoint", "TradePoint"],
-    ".no_equilibrium": ["BestResponseCurve", "BestResponseEvent", "EpsilonEquilibrium", "MixedEquilibrium", "NoEquilibriumResult"],
-})
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        ".base": ["AnalysisError", "NoEquilibriumError", "finite_or_none"],
+        ".design": ["CostDesignResult", "DesignResult", "ReachableRates"],
+        ".efficiency": ["EfficiencyResult", "EfficiencySweep", "FrontierPoint", "TradePoint"],
+        ".no_equilibrium": [
+            "BestResponseCurve",
+            "BestResponseEvent",
+            "EpsilonEquilibrium",
+            "MixedEquilibrium",
+            "NoEquilibriumResult",
+        ],
+    },
+)
 
 if TYPE_CHECKING:
     from .base import AnalysisError, NoEquilibriumError, finite_or_none

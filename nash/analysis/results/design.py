@@ -11,14 +11,19 @@ from .base import finite_or_none
 __all__ = ["CostDesignResult", "DesignResult", "ReachableRates"]
 
 
-def _clipped_lines(free: tuple[str, ...], start: tuple[float, ...], clipped: tuple[str, ...],
-                   bounds: tuple[float, float]) -> list[str]:
+def _clipped_lines(
+    free: tuple[str, ...], start: tuple[float, ...], clipped: tuple[str, ...], bounds: tuple[float, float]
+) -> list[str]:
     if not clipped:
         return []
     own = ", ".join(f"{n} = {v:g}" for n, v in zip(free, start) if n in clipped)
     verb = "lies" if len(clipped) == 1 else "lie"
-    return [(f"  (the game's {own} {verb} outside the price bounds [{bounds[0]:g}, {bounds[1]:g}]: the design "
-             "started from the nearest bound)")]
+    return [
+        (
+            f"  (the game's {own} {verb} outside the price bounds [{bounds[0]:g}, {bounds[1]:g}]: the design "
+            "started from the nearest bound)"
+        )
+    ]
 
 
 @dataclass(frozen=True)
@@ -87,14 +92,29 @@ class DesignResult:
         dict
         """
         return {
-            "target": list(self.target), "free": list(self.free),
-            "start": dict(zip(self.free, self.start)), "prices": dict(zip(self.free, self.prices)),
-            "equilibrium": {"p": finite_or_none(self.p), "q": finite_or_none(self.q), "J1": finite_or_none(self.J1), "J2": finite_or_none(self.J2)},
-            "rates": [finite_or_none(v) for v in self.rates], "error": finite_or_none(self.error), "reached": self.reached,
-            "certified": self.certified, "at_bound": list(self.at_bound), "message": self.message,
-            "status": self.status, "outer_iterations": self.nit, "inner_solves": self.inner_solves,
-            "inner_failures": self.inner_failures, "wall_time_s": self.wall_time_s,
-            "bounds": list(self.bounds), "clipped": list(self.clipped),
+            "target": list(self.target),
+            "free": list(self.free),
+            "start": dict(zip(self.free, self.start)),
+            "prices": dict(zip(self.free, self.prices)),
+            "equilibrium": {
+                "p": finite_or_none(self.p),
+                "q": finite_or_none(self.q),
+                "J1": finite_or_none(self.J1),
+                "J2": finite_or_none(self.J2),
+            },
+            "rates": [finite_or_none(v) for v in self.rates],
+            "error": finite_or_none(self.error),
+            "reached": self.reached,
+            "certified": self.certified,
+            "at_bound": list(self.at_bound),
+            "message": self.message,
+            "status": self.status,
+            "outer_iterations": self.nit,
+            "inner_solves": self.inner_solves,
+            "inner_failures": self.inner_failures,
+            "wall_time_s": self.wall_time_s,
+            "bounds": list(self.bounds),
+            "clipped": list(self.clipped),
         }
 
     def format(self, game_name: str | None = None) -> str:
@@ -110,19 +130,27 @@ class DesignResult:
         str
         """
         lines = [] if game_name is None else [f"game: {game_name}"]
-        lines.append(f"target rates (1 - p*, 1 - q*) = ({self.target[0]:g}, {self.target[1]:g}); free: "
-                     + ", ".join(self.free))
+        lines.append(
+            f"target rates (1 - p*, 1 - q*) = ({self.target[0]:g}, {self.target[1]:g}); free: "
+            + ", ".join(self.free)
+        )
         lines.append(("REACHED: " if self.reached else "NOT REACHED: ") + self.message)
         lines += _clipped_lines(self.free, self.start, self.clipped, self.bounds)
         for n, a, b in zip(self.free, self.start, self.prices):
             lines.append(f"  {n:<9} {a:.10g} -> {b:.10g}")
         if self.certified:
-            lines.append(f"designed equilibrium p* = {self.p:.10f}  q* = {self.q:.10f}   J1 = {self.J1:.10g}  "
-                         f"J2 = {self.J2:.10g}   CERTIFIED (re-solved)")
-            lines.append(f"  rates ({self.rates[0]:.10g}, {self.rates[1]:.10g}), max-norm error {self.error:.2e}")
-        lines.append(f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
-                     f"{self.inner_solves} ({self.inner_failures} without a certified equilibrium); wall time "
-                     f"{self.wall_time_s:.3f} s")
+            lines.append(
+                f"designed equilibrium p* = {self.p:.10f}  q* = {self.q:.10f}   J1 = {self.J1:.10g}  "
+                f"J2 = {self.J2:.10g}   CERTIFIED (re-solved)"
+            )
+            lines.append(
+                f"  rates ({self.rates[0]:.10g}, {self.rates[1]:.10g}), max-norm error {self.error:.2e}"
+            )
+        lines.append(
+            f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
+            f"{self.inner_solves} ({self.inner_failures} without a certified equilibrium); wall time "
+            f"{self.wall_time_s:.3f} s"
+        )
         return "\n".join(lines)
 
 
@@ -202,15 +230,31 @@ class CostDesignResult:
         dict
         """
         return {
-            "cost": dict(self.cost), "free": list(self.free), "start": dict(zip(self.free, self.start)),
-            "prices": dict(zip(self.free, self.prices)), "start_value": finite_or_none(self.start_value),
+            "cost": dict(self.cost),
+            "free": list(self.free),
+            "start": dict(zip(self.free, self.start)),
+            "prices": dict(zip(self.free, self.prices)),
+            "start_value": finite_or_none(self.start_value),
             "value": finite_or_none(self.value),
-            "equilibrium": {"p": finite_or_none(self.p), "q": finite_or_none(self.q), "J1": finite_or_none(self.J1), "J2": finite_or_none(self.J2)},
-            "gradient": [finite_or_none(g) for g in self.gradient], "at_bound": list(self.at_bound), "flat": list(self.flat),
-            "stationary": self.stationary, "certified": self.certified, "success": self.success,
-            "status": self.status, "outer_iterations": self.nit, "inner_solves": self.inner_solves,
-            "inner_failures": self.inner_failures, "wall_time_s": self.wall_time_s,
-            "bounds": list(self.bounds), "clipped": list(self.clipped),
+            "equilibrium": {
+                "p": finite_or_none(self.p),
+                "q": finite_or_none(self.q),
+                "J1": finite_or_none(self.J1),
+                "J2": finite_or_none(self.J2),
+            },
+            "gradient": [finite_or_none(g) for g in self.gradient],
+            "at_bound": list(self.at_bound),
+            "flat": list(self.flat),
+            "stationary": self.stationary,
+            "certified": self.certified,
+            "success": self.success,
+            "status": self.status,
+            "outer_iterations": self.nit,
+            "inner_solves": self.inner_solves,
+            "inner_failures": self.inner_failures,
+            "wall_time_s": self.wall_time_s,
+            "bounds": list(self.bounds),
+            "clipped": list(self.clipped),
         }
 
     def format(self, game_name: str | None = None) -> str:
@@ -231,21 +275,35 @@ class CostDesignResult:
         if not self.certified:
             lines.append("FAILED: the designed game has no certified equilibrium when re-solved")
         else:
-            where = ("zero gradient in every free price" if self.stationary and not self.at_bound else
-                     f"optimal with {', '.join(self.at_bound)} at a bound" if self.stationary else
-                     "NOT stationary (the outer problem stopped early)")
-            lines.append(f"{'MINIMISED' if self.stationary else 'NOT MINIMISED'}: cost {self.start_value:.10g} -> "
-                         f"{self.value:.10g}, {where}")
+            where = (
+                "zero gradient in every free price"
+                if self.stationary and not self.at_bound
+                else f"optimal with {', '.join(self.at_bound)} at a bound"
+                if self.stationary
+                else "NOT stationary (the outer problem stopped early)"
+            )
+            lines.append(
+                f"{'MINIMISED' if self.stationary else 'NOT MINIMISED'}: cost {self.start_value:.10g} -> "
+                f"{self.value:.10g}, {where}"
+            )
         lines += _clipped_lines(self.free, self.start, self.clipped, self.bounds)
         for n, a, b in zip(self.free, self.start, self.prices):
-            note = ("   (flat: it holds its player's probability at a bound; any larger value past the threshold "
-                    "does the same)" if n in self.flat else "")
+            note = (
+                "   (flat: it holds its player's probability at a bound; any larger value past the threshold "
+                "does the same)"
+                if n in self.flat
+                else ""
+            )
             lines.append(f"  {n:<9} {a:.10g} -> {b:.10g}{note}")
         if self.certified:
-            lines.append(f"designed equilibrium p* = {self.p:.10f}  q* = {self.q:.10f}   J1 = {self.J1:.10g}  "
-                         f"J2 = {self.J2:.10g}   CERTIFIED (re-solved); rates ({1 - self.p:.6g}, {1 - self.q:.6g})")
-        lines.append(f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
-                     f"{self.inner_solves}; wall time {self.wall_time_s:.3f} s")
+            lines.append(
+                f"designed equilibrium p* = {self.p:.10f}  q* = {self.q:.10f}   J1 = {self.J1:.10g}  "
+                f"J2 = {self.J2:.10g}   CERTIFIED (re-solved); rates ({1 - self.p:.6g}, {1 - self.q:.6g})"
+            )
+        lines.append(
+            f"outer IPOPT: {self.nit} iterations ({self.status}); inner equilibrium solves "
+            f"{self.inner_solves}; wall time {self.wall_time_s:.3f} s"
+        )
         return "\n".join(lines)
 
 
@@ -297,9 +355,15 @@ class ReachableRates:
         -------
         dict
         """
-        return {"free": list(self.free), "bounds": list(self.bounds), "points": self.points,
-                "prices": [dict(zip(self.free, v)) for v in self.prices], "rates": [list(r) for r in self.rates],
-                "missing": self.missing, "wall_time_s": self.wall_time_s}
+        return {
+            "free": list(self.free),
+            "bounds": list(self.bounds),
+            "points": self.points,
+            "prices": [dict(zip(self.free, v)) for v in self.prices],
+            "rates": [list(r) for r in self.rates],
+            "missing": self.missing,
+            "wall_time_s": self.wall_time_s,
+        }
 
     def format(self) -> str:
         """One line: how many equilibria, and the range of each rate.
@@ -309,10 +373,14 @@ class ReachableRates:
         str
         """
         grid = " x ".join(f"{self.points} {n}" for n in self.free)
-        line = (f"reachable rates: {len(self.rates)} certified equilibria on a log grid of {grid} in "
-                f"[{self.bounds[0]:g}, {self.bounds[1]:g}] ({self.missing} price points without one)")
+        line = (
+            f"reachable rates: {len(self.rates)} certified equilibria on a log grid of {grid} in "
+            f"[{self.bounds[0]:g}, {self.bounds[1]:g}] ({self.missing} price points without one)"
+        )
         if self.rates:
             r1 = [a for a, _ in self.rates]
             r2 = [b for _, b in self.rates]
-            line += (f"; rate 1 from {min(r1):.4g} to {max(r1):.4g}, rate 2 from {min(r2):.4g} to {max(r2):.4g}")
+            line += (
+                f"; rate 1 from {min(r1):.4g} to {max(r1):.4g}, rate 2 from {min(r2):.4g} to {max(r2):.4g}"
+            )
         return line

@@ -56,8 +56,17 @@ class TradePoint:
         -------
         dict
         """
-        return {"sense": self.sense, "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2,
-                "gain1": self.gain1, "gain2": self.gain2, "rho": self.rho, "polished": self.polished}
+        return {
+            "sense": self.sense,
+            "p": self.p,
+            "q": self.q,
+            "J1": self.J1,
+            "J2": self.J2,
+            "gain1": self.gain1,
+            "gain2": self.gain2,
+            "rho": self.rho,
+            "polished": self.polished,
+        }
 
     def line(self, name: str) -> str:
         """One indented line of :meth:`EfficiencyResult.format`: the point, its costs and gains.
@@ -71,8 +80,10 @@ class TradePoint:
         -------
         str
         """
-        return (f"  {name:<12} p = {self.p:.6f}  q = {self.q:.6f}   J1 = {self.J1:.8g}  J2 = {self.J2:.8g}   "
-                f"gains: player 1 {self.gain1:.6g}, player 2 {self.gain2:.6g}")
+        return (
+            f"  {name:<12} p = {self.p:.6f}  q = {self.q:.6f}   J1 = {self.J1:.8g}  J2 = {self.J2:.8g}   "
+            f"gains: player 1 {self.gain1:.6g}, player 2 {self.gain2:.6g}"
+        )
 
 
 @dataclass(frozen=True)
@@ -117,8 +128,17 @@ class FrontierPoint:
         -------
         dict
         """
-        return {"level": self.level, "p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2, "rho": self.rho,
-                "weight": finite_or_none(self.weight), "polished": self.polished, "dominated_by_grid": self.dominated_by_grid}
+        return {
+            "level": self.level,
+            "p": self.p,
+            "q": self.q,
+            "J1": self.J1,
+            "J2": self.J2,
+            "rho": self.rho,
+            "weight": finite_or_none(self.weight),
+            "polished": self.polished,
+            "dominated_by_grid": self.dominated_by_grid,
+        }
 
 
 @dataclass(frozen=True)
@@ -197,19 +217,30 @@ class EfficiencyResult:
         -------
         dict
         """
+
         def tp(t: TradePoint | None) -> dict[str, Any] | None:
             return None if t is None else t.to_dict()
+
         return {
             "equilibrium": {"p": self.p, "q": self.q, "J1": self.J1, "J2": self.J2},
-            "dominated": self.dominated, "dominating": tp(self.dominating),
-            "gain1": self.gain1, "gain2": self.gain2,
-            "utilitarian": tp(self.utilitarian), "bargaining": tp(self.bargaining),
-            "bill": self.bill, "min_bill": self.min_bill, "overpayment": finite_or_none(self.overpayment),
+            "dominated": self.dominated,
+            "dominating": tp(self.dominating),
+            "gain1": self.gain1,
+            "gain2": self.gain2,
+            "utilitarian": tp(self.utilitarian),
+            "bargaining": tp(self.bargaining),
+            "bill": self.bill,
+            "min_bill": self.min_bill,
+            "overpayment": finite_or_none(self.overpayment),
             "frontier": [f.to_dict() for f in self.frontier],
-            "grid": self.grid, "grid_dominating": self.grid_dominating,
-            "zoom": list(self.zoom), "zoom_dominating": self.zoom_dominating,
-            "ipopt_solves": self.ipopt_solves, "ipopt_iterations": self.ipopt_iterations,
-            "equilibrium_time_s": self.equilibrium_time_s, "wall_time_s": self.wall_time_s,
+            "grid": self.grid,
+            "grid_dominating": self.grid_dominating,
+            "zoom": list(self.zoom),
+            "zoom_dominating": self.zoom_dominating,
+            "ipopt_solves": self.ipopt_solves,
+            "ipopt_iterations": self.ipopt_iterations,
+            "equilibrium_time_s": self.equilibrium_time_s,
+            "wall_time_s": self.wall_time_s,
         }
 
     def format(self, game_name: str | None = None) -> str:
@@ -225,44 +256,74 @@ class EfficiencyResult:
         str
         """
         lines = [] if game_name is None else [f"game: {game_name}"]
-        lines.append(f"equilibrium p* = {self.p:.6f}  q* = {self.q:.6f}   J1 = {self.J1:.8g}  J2 = {self.J2:.8g}   "
-                     f"communication bill J1 - J2 = {self.bill:.6g}")
+        lines.append(
+            f"equilibrium p* = {self.p:.6f}  q* = {self.q:.6f}   J1 = {self.J1:.8g}  J2 = {self.J2:.8g}   "
+            f"communication bill J1 - J2 = {self.bill:.6g}"
+        )
         k = self.grid
-        zoom = (f"a {k}x{k} grid of [{self.zoom[0]:.6g}, {self.zoom[1]:.6g}] x [{self.zoom[2]:.6g}, "
-                f"{self.zoom[3]:.6g}] around the equilibrium" + (" and the points found" if self.dominated else ""))
+        zoom = (
+            f"a {k}x{k} grid of [{self.zoom[0]:.6g}, {self.zoom[1]:.6g}] x [{self.zoom[2]:.6g}, "
+            f"{self.zoom[3]:.6g}] around the equilibrium"
+            + (" and the points found" if self.dominated else "")
+        )
         if not self.dominated:
-            lines.append("NOT DOMINATED: no admissible point gives both players at least their equilibrium payoff "
-                         f"and one of them more (optimisers started from the {k}x{k} grid of the box; checked on it "
-                         f"and on {zoom})")
+            lines.append(
+                "NOT DOMINATED: no admissible point gives both players at least their equilibrium payoff "
+                f"and one of them more (optimisers started from the {k}x{k} grid of the box; checked on it "
+                f"and on {zoom})"
+            )
         else:
-            counted = (f"{self.grid_dominating} of the {k}x{k} grid points of the box and {self.zoom_dominating} "
-                       f"of {zoom} leave both players better off")
+            counted = (
+                f"{self.grid_dominating} of the {k}x{k} grid points of the box and {self.zoom_dominating} "
+                f"of {zoom} leave both players better off"
+            )
             if self.grid_dominating + self.zoom_dominating == 0:
-                counted = (f"found by the optimisers; no point of the {k}x{k} grid of the box nor of {zoom} lies in "
-                           "the dominating set, which is narrower than their spacing")
+                counted = (
+                    f"found by the optimisers; no point of the {k}x{k} grid of the box nor of {zoom} lies in "
+                    "the dominating set, which is narrower than their spacing"
+                )
             lines.append(f"DOMINATED: {counted}; points of the dominating set:")
-            for name, t in (("common gain", self.dominating), ("total gain", self.utilitarian),
-                            ("bargaining", self.bargaining)):
+            for name, t in (
+                ("common gain", self.dominating),
+                ("total gain", self.utilitarian),
+                ("bargaining", self.bargaining),
+            ):
                 if t is not None:
                     lines.append(t.line(name))
-            lines.append("  (common gain: max min(g1, g2); total gain: max g1 + g2, the smallest bill; bargaining: "
-                         "max g1*g2 with the equilibrium as disagreement point)")
-            over = "inf (a dominating point needs no communication)" if not math.isfinite(self.overpayment) \
+            lines.append(
+                "  (common gain: max min(g1, g2); total gain: max g1 + g2, the smallest bill; bargaining: "
+                "max g1*g2 with the equilibrium as disagreement point)"
+            )
+            over = (
+                "inf (a dominating point needs no communication)"
+                if not math.isfinite(self.overpayment)
                 else f"{self.overpayment:.6g}"
-            lines.append(f"overpayment ratio (bill at the equilibrium / smallest bill leaving neither worse off): "
-                         f"{over}   [{self.bill:.6g} / {self.min_bill:.6g}]")
+            )
+            lines.append(
+                f"overpayment ratio (bill at the equilibrium / smallest bill leaving neither worse off): "
+                f"{over}   [{self.bill:.6g} / {self.min_bill:.6g}]"
+            )
         if self.frontier:
             bad = sum(f.dominated_by_grid > 0 for f in self.frontier)
-            lines.append(f"Pareto frontier of (J1, -J2): {len(self.frontier)} points (min J1 s.t. J2 >= t), "
-                         + ("every one non-dominated on the check grids" if not bad else
-                            f"{bad} dominated by a check-grid point (not optimal)"))
+            lines.append(
+                f"Pareto frontier of (J1, -J2): {len(self.frontier)} points (min J1 s.t. J2 >= t), "
+                + (
+                    "every one non-dominated on the check grids"
+                    if not bad
+                    else f"{bad} dominated by a check-grid point (not optimal)"
+                )
+            )
             step = max(1, len(self.frontier) // 8)
             for f in self.frontier[::step]:
                 w = f"{f.weight:.4g}" if math.isfinite(f.weight) else "-"
-                lines.append(f"  J2 >= {f.level:<12.6g} p = {f.p:.6f}  q = {f.q:.6f}   J1 = {f.J1:.8g}  "
-                             f"J2 = {f.J2:.8g}   weight {w}")
-        lines.append(f"IPOPT: {self.ipopt_solves} solves, {self.ipopt_iterations} iterations; wall time "
-                     f"{self.wall_time_s:.3f} s (equilibrium {self.equilibrium_time_s:.3f} s)")
+                lines.append(
+                    f"  J2 >= {f.level:<12.6g} p = {f.p:.6f}  q = {f.q:.6f}   J1 = {f.J1:.8g}  "
+                    f"J2 = {f.J2:.8g}   weight {w}"
+                )
+        lines.append(
+            f"IPOPT: {self.ipopt_solves} solves, {self.ipopt_iterations} iterations; wall time "
+            f"{self.wall_time_s:.3f} s (equilibrium {self.equilibrium_time_s:.3f} s)"
+        )
         return "\n".join(lines)
 
 
@@ -294,8 +355,19 @@ class EfficiencySweep:
         rows = []
         for f, r in zip(self.factors, self.results):
             if isinstance(r, EfficiencyResult):
-                rows.append({"factor": f, "p": r.p, "q": r.q, "J1": r.J1, "J2": r.J2, "dominated": r.dominated,
-                             "gain1": r.gain1, "gain2": r.gain2, "overpayment": finite_or_none(r.overpayment)})
+                rows.append(
+                    {
+                        "factor": f,
+                        "p": r.p,
+                        "q": r.q,
+                        "J1": r.J1,
+                        "J2": r.J2,
+                        "dominated": r.dominated,
+                        "gain1": r.gain1,
+                        "gain2": r.gain2,
+                        "overpayment": finite_or_none(r.overpayment),
+                    }
+                )
             else:
                 rows.append({"factor": f, "error": r})
         return {"sweep": rows}
@@ -307,12 +379,16 @@ class EfficiencySweep:
         -------
         str
         """
-        lines = ["prices x factor: equilibrium, common gain of the dominating set, overpayment ratio",
-                 f"  {'factor':>8} {'p*':>9} {'q*':>9} {'gain1':>11} {'gain2':>11} {'overpayment':>12}"]
+        lines = [
+            "prices x factor: equilibrium, common gain of the dominating set, overpayment ratio",
+            f"  {'factor':>8} {'p*':>9} {'q*':>9} {'gain1':>11} {'gain2':>11} {'overpayment':>12}",
+        ]
         for f, r in zip(self.factors, self.results):
             if isinstance(r, EfficiencyResult):
-                lines.append(f"  {f:>8g} {r.p:>9.5f} {r.q:>9.5f} {r.gain1:>11.5g} {r.gain2:>11.5g} "
-                             f"{r.overpayment:>12.5g}")
+                lines.append(
+                    f"  {f:>8g} {r.p:>9.5f} {r.q:>9.5f} {r.gain1:>11.5g} {r.gain2:>11.5g} "
+                    f"{r.overpayment:>12.5g}"
+                )
             else:
                 lines.append(f"  {f:>8g}  {r}")
         return "\n".join(lines)

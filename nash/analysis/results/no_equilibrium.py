@@ -12,7 +12,13 @@ import numpy as np
 from ...best_response.curves import AdmissibleGrid, BestResponseCurve
 from .base import finite_or_none
 
-__all__ = ["BestResponseCurve", "BestResponseEvent", "EpsilonEquilibrium", "MixedEquilibrium", "NoEquilibriumResult"]
+__all__ = [
+    "BestResponseCurve",
+    "BestResponseEvent",
+    "EpsilonEquilibrium",
+    "MixedEquilibrium",
+    "NoEquilibriumResult",
+]
 
 
 @dataclass(frozen=True)
@@ -59,10 +65,18 @@ class BestResponseEvent:
         -------
         dict
         """
-        return {"player": self.player, "at": self.at, "width": self.width, "before": self.before,
-                "after": self.after, "x_before": finite_or_none(self.x_before), "x_after": finite_or_none(self.x_after),
-                "kind": self.kind, "reason": self.reason,
-                "states": [{"kind": k, "x": finite_or_none(x)} for k, x in self.states]}
+        return {
+            "player": self.player,
+            "at": self.at,
+            "width": self.width,
+            "before": self.before,
+            "after": self.after,
+            "x_before": finite_or_none(self.x_before),
+            "x_after": finite_or_none(self.x_after),
+            "kind": self.kind,
+            "reason": self.reason,
+            "states": [{"kind": k, "x": finite_or_none(x)} for k, x in self.states],
+        }
 
     def line(self) -> str:
         """One indented line of :meth:`NoEquilibriumResult.format`.
@@ -72,14 +86,21 @@ class BestResponseEvent:
         str
         """
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
+
         def state(kind: str, x: float) -> str:
             if kind == "exists":
                 return f"{own} = {x:.6g}"
-            return {"none_admissible": "nothing admissible", "unbounded": "no best response (unbounded)",
-                    "not_attained": "no best response (supremum not attained)"}.get(kind, "unverified")
+            return {
+                "none_admissible": "nothing admissible",
+                "unbounded": "no best response (unbounded)",
+                "not_attained": "no best response (supremum not attained)",
+            }.get(kind, "unverified")
+
         xb, xa = state(self.before, self.x_before), state(self.after, self.x_after)
-        return (f"  player {self.player}'s best response {'JUMPS' if self.kind == 'jump' else 'CHANGES'} at "
-                f"{other} = {self.at:.9g} (+-{self.width:.1g}): {xb} -> {xa}; {self.reason}")
+        return (
+            f"  player {self.player}'s best response {'JUMPS' if self.kind == 'jump' else 'CHANGES'} at "
+            f"{other} = {self.at:.9g} (+-{self.width:.1g}): {xb} -> {xa}; {self.reason}"
+        )
 
 
 @dataclass(frozen=True)
@@ -129,10 +150,18 @@ class EpsilonEquilibrium:
         -------
         dict
         """
-        return {"p": self.p, "q": self.q, "epsilon": finite_or_none(self.epsilon), "gain1": finite_or_none(self.gain1),
-                "gain2": finite_or_none(self.gain2), "J1": finite_or_none(self.J1), "J2": finite_or_none(self.J2),
-                "refinements": [finite_or_none(v) for v in self.refinements], "infimum_zero": self.infimum_zero,
-                "certified": self.certified}
+        return {
+            "p": self.p,
+            "q": self.q,
+            "epsilon": finite_or_none(self.epsilon),
+            "gain1": finite_or_none(self.gain1),
+            "gain2": finite_or_none(self.gain2),
+            "J1": finite_or_none(self.J1),
+            "J2": finite_or_none(self.J2),
+            "refinements": [finite_or_none(v) for v in self.refinements],
+            "infimum_zero": self.infimum_zero,
+            "certified": self.certified,
+        }
 
 
 @dataclass(frozen=True)
@@ -211,12 +240,21 @@ class MixedEquilibrium:
         -------
         dict
         """
-        return {"points": self.points, "rows": len(self.p), "columns": len(self.q),
-                "support_p": [list(s) for s in self.support(1)], "support_q": [list(s) for s in self.support(2)],
-                "J1": finite_or_none(self.J1), "J2": finite_or_none(self.J2), "gap": finite_or_none(self.gap),
-                "lower": finite_or_none(self.lower), "upper": finite_or_none(self.upper), "largest_payoff": finite_or_none(self.largest),
-                "support_at_cut": [{"player": i, "value": v} for i, v in self.cut],
-                "degenerate": self.degenerate}
+        return {
+            "points": self.points,
+            "rows": len(self.p),
+            "columns": len(self.q),
+            "support_p": [list(s) for s in self.support(1)],
+            "support_q": [list(s) for s in self.support(2)],
+            "J1": finite_or_none(self.J1),
+            "J2": finite_or_none(self.J2),
+            "gap": finite_or_none(self.gap),
+            "lower": finite_or_none(self.lower),
+            "upper": finite_or_none(self.upper),
+            "largest_payoff": finite_or_none(self.largest),
+            "support_at_cut": [{"player": i, "value": v} for i, v in self.cut],
+            "degenerate": self.degenerate,
+        }
 
     @property
     def degenerate(self) -> bool:
@@ -230,23 +268,31 @@ class MixedEquilibrium:
         -------
         str
         """
+
         def sup(s: list[tuple[float, float]], name: str) -> str:
             return ", ".join(f"{name}={v:.4g} w {w:.3f}" for v, w in s)
+
         if self.degenerate:
             if not len(self.p) or not len(self.q):
                 return f"  {self.points}x{self.points}: no grid point is admissible"
-            return (f"  {self.points:>3}x{self.points:<3} only {len(self.p)}x{len(self.q)} pairs kept (every pair "
-                    "inside D): a player with one strategy is no game, so no mixed equilibrium is reported")
+            return (
+                f"  {self.points:>3}x{self.points:<3} only {len(self.p)}x{len(self.q)} pairs kept (every pair "
+                "inside D): a player with one strategy is no game, so no mixed equilibrium is reported"
+            )
         cut = ""
         if self.cut:
             at = ", ".join(f"{'p' if i == 1 else 'q'} = {v:.4g}" for i, v in self.cut)
-            cut = (f"\n      ! support on the edge of the kept grid ({at}): the next grid point was dropped "
-                   "(a pair with it leaves D), so this may be an artefact of the restriction, not of the game")
-        return (f"  {self.points:>3}x{self.points:<3} ({len(self.p)}x{len(self.q)} kept: p <= {self.p.max():.4g}, "
-                f"q <= {self.q.max():.4g})  "
-                f"E[J1] = {self.J1:.8g}  E[J2] = {self.J2:.8g}  pure gap {max(self.upper - self.lower, 0.0):.3g}  "
-                f"largest |J| on the grid {self.largest:.3g}\n"
-                f"      player 1: {sup(self.support(1), 'p')}\n      player 2: {sup(self.support(2), 'q')}{cut}")
+            cut = (
+                f"\n      ! support on the edge of the kept grid ({at}): the next grid point was dropped "
+                "(a pair with it leaves D), so this may be an artefact of the restriction, not of the game"
+            )
+        return (
+            f"  {self.points:>3}x{self.points:<3} ({len(self.p)}x{len(self.q)} kept: p <= {self.p.max():.4g}, "
+            f"q <= {self.q.max():.4g})  "
+            f"E[J1] = {self.J1:.8g}  E[J2] = {self.J2:.8g}  pure gap {max(self.upper - self.lower, 0.0):.3g}  "
+            f"largest |J| on the grid {self.largest:.3g}\n"
+            f"      player 1: {sup(self.support(1), 'p')}\n      player 2: {sup(self.support(2), 'q')}{cut}"
+        )
 
 
 @dataclass(frozen=True)
@@ -308,8 +354,11 @@ class NoEquilibriumResult:
             "events": [e.to_dict() for e in self.events],
             "curves": [c.to_dict() for c in self.curves],
             "epsilon_equilibrium": None if self.epsilon is None else self.epsilon.to_dict(),
-            "closest_approach": {"distance": finite_or_none(self.closest[0]), "p": finite_or_none(self.closest[1]),
-                                 "q": finite_or_none(self.closest[2])},
+            "closest_approach": {
+                "distance": finite_or_none(self.closest[0]),
+                "p": finite_or_none(self.closest[1]),
+                "q": finite_or_none(self.closest[2]),
+            },
             "unbounded": list(self.unbounded),
             "mixed": [m.to_dict() for m in self.mixed],
             "wall_time_s": self.wall_time_s,
@@ -329,8 +378,10 @@ class NoEquilibriumResult:
         """
         lines = [] if game_name is None else [f"game: {game_name}"]
         if self.has_equilibrium:
-            lines.append(f"the game HAS {len(self.equilibria)} certified pure equilibri"
-                         f"{'um' if len(self.equilibria) == 1 else 'a'}; nothing to diagnose:")
+            lines.append(
+                f"the game HAS {len(self.equilibria)} certified pure equilibri"
+                f"{'um' if len(self.equilibria) == 1 else 'a'}; nothing to diagnose:"
+            )
             for p, q, a, b in self.equilibria:
                 lines.append(f"  p* = {p:.10f}  q* = {q:.10f}   J1 = {a:.10g}  J2 = {b:.10g}")
             return "\n".join(lines)
@@ -349,34 +400,50 @@ class NoEquilibriumResult:
             lines.append("neither best response jumps on the grid")
         d, p, q = self.closest
         if math.isfinite(d):
-            lines.append(f"the two best-response curves never meet: closest approach {d:.3g} (max-norm, on the grid) "
-                         f"near (p, q) = ({p:.6g}, {q:.6g})")
+            lines.append(
+                f"the two best-response curves never meet: closest approach {d:.3g} (max-norm, on the grid) "
+                f"near (p, q) = ({p:.6g}, {q:.6g})"
+            )
         e = self.epsilon
         if e is None:
-            lines.append("pure epsilon-equilibrium: none with a finite epsilon (a payoff is unbounded everywhere)")
+            lines.append(
+                "pure epsilon-equilibrium: none with a finite epsilon (a payoff is unbounded everywhere)"
+            )
         else:
-            lines.append(f"smallest pure epsilon-equilibrium found: (p, q) = ({e.p:.9g}, {e.q:.9g})  epsilon = "
-                         f"{e.epsilon:.4g} (player 1 gains {e.gain1:.4g}, player 2 gains {e.gain2:.4g} by deviating)")
+            lines.append(
+                f"smallest pure epsilon-equilibrium found: (p, q) = ({e.p:.9g}, {e.q:.9g})  epsilon = "
+                f"{e.epsilon:.4g} (player 1 gains {e.gain1:.4g}, player 2 gains {e.gain2:.4g} by deviating)"
+            )
             if e.certified:
-                lines.append("  this point is a CERTIFIED equilibrium: the equilibrium solver missed it (please report "
-                             "the game)")
+                lines.append(
+                    "  this point is a CERTIFIED equilibrium: the equilibrium solver missed it (please report "
+                    "the game)"
+                )
             elif e.infimum_zero:
-                lines.append("  epsilon fell by 10x at each zoom of the grid ("
-                             + " -> ".join(f"{v:.2g}" for v in e.refinements)
-                             + "): the infimum is 0, approached at a jump, and not attained")
+                lines.append(
+                    "  epsilon fell by 10x at each zoom of the grid ("
+                    + " -> ".join(f"{v:.2g}" for v in e.refinements)
+                    + "): the infimum is 0, approached at a jump, and not attained"
+                )
         for i in self.unbounded:
             c = self.curves[i - 1]
             other = "q" if i == 1 else "p"
             at = [y for y, k in zip(c.against, c.kind) if k == "unbounded"]
-            lines.append(f"UNBOUNDED: player {i}'s objective grows without bound at the edge of the admissible set "
-                         f"against {other} in [{min(at):.6g}, {max(at):.6g}] (on the grid): there player {i} "
-                         f"gains without bound, and no finite value describes it")
+            lines.append(
+                f"UNBOUNDED: player {i}'s objective grows without bound at the edge of the admissible set "
+                f"against {other} in [{min(at):.6g}, {max(at):.6g}] (on the grid): there player {i} "
+                f"gains without bound, and no finite value describes it"
+            )
         if self.mixed:
-            lines.append("mixed equilibrium of the game restricted to a grid of pairs inside D (strategically "
-                         "zero-sum: a linear program), as the grid is refined:")
+            lines.append(
+                "mixed equilibrium of the game restricted to a grid of pairs inside D (strategically "
+                "zero-sum: a linear program), as the grid is refined:"
+            )
             lines += [m.line() for m in self.mixed]
             if self.unbounded:
-                lines.append("  (a grid keeps only rows and columns whose every pair is admissible; where the "
-                             "largest |J| grows with the grid, so does the payoff near the edge of D)")
+                lines.append(
+                    "  (a grid keeps only rows and columns whose every pair is admissible; where the "
+                    "largest |J| grows with the grid, so does the payoff near the edge of D)"
+                )
         lines.append(f"wall time {self.wall_time_s:.2f} s")
         return "\n".join(lines)
