@@ -34,6 +34,7 @@ def paper_rows():
     return rows, buf.getvalue()
 
 
+@pytest.mark.slow
 def test_reproduce_paper_runs_and_certifies(paper_rows):
     rows, out = paper_rows
     assert "| scalar |" in out and "Why the numbers differ" in out
@@ -76,6 +77,7 @@ def test_reproduction_rows_are_the_equilibria_of_their_games(paper_rows, case, f
     np.testing.assert_allclose(row["exact"], reference_equilibrium(game), atol=1e-8)
 
 
+@pytest.mark.slow
 def test_compare_example_runs_headless(monkeypatch, capsys, tmp_path):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     ns = runpy.run_path(str(EXAMPLES / "compare_solvers.py"), run_name="compare_solvers")

@@ -22,6 +22,7 @@ def test_formation_30_file_is_what_its_script_generates():
     assert load_game(EXAMPLES / "formation_30.toml").n == 30
 
 
+@pytest.mark.slow
 def test_cli_certifies_the_n30_formation_game_and_names_the_backend(capsys):
     # A 5x5 screening grid (default 11x11): one start suffices here, and the certificate is the same.
     code, out, err = run_cli(

@@ -22,6 +22,7 @@ def test_design_json_reaches_the_target_by_the_reference(capsys, scalar_game):
     np.testing.assert_allclose([1 - p, 1 - q], [0.5, 0.5], atol=1e-7)
 
 
+@pytest.mark.slow
 def test_design_unreachable_exits_1_with_the_closest_rates(capsys, tmp_path):
     fig = tmp_path / "design.png"
     code, out, _ = run_cli(capsys, "design", SCALAR, "--target-rates", "0.001,0.999", "--plot", str(fig))

@@ -96,6 +96,7 @@ def test_cli_outside_the_admissible_set_exits_1_and_says_so(capsys, scalar_game)
     assert code == 1 and d["admissible"] is False and d["rho"] >= 1
 
 
+@pytest.mark.slow
 def test_cli_on_a_game_above_the_exact_size_runs_the_sources_that_fit(capsys):
     game = str(EXAMPLES / "formation_30.toml")
     code, out, err = run_cli(capsys, "gradient", game, "--p", "0.5", "--q", "0.6")

@@ -186,6 +186,7 @@ def test_version_prints_the_package_version(capsys):
     assert exc.value.code == 0 and capsys.readouterr().out == f"ccgame {ccgame.__version__}\n"
 
 
+@pytest.mark.slow
 def test_a_closed_pipe_ends_quietly_with_status_0():
     # The reader is gone before the command writes: every write fails with EPIPE.
     read_end, write_end = os.pipe()
@@ -205,6 +206,7 @@ def test_a_closed_pipe_ends_quietly_with_status_0():
     assert out.returncode == 0 and out.stderr == ""
 
 
+@pytest.mark.slow
 def test_a_reader_that_stops_early_ends_the_command_quietly():
     pipeline = f"set -o pipefail; {sys.executable} -m ccgame check {SCALAR} | head -2"
     out = subprocess.run(

@@ -30,6 +30,7 @@ def fd_grad(f, p, q, h=FD_STEP):
     return np.array([(f(p + h, q) - f(p - h, q)) / (2 * h), (f(p, q + h) - f(p, q - h)) / (2 * h)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sigma,t", [("exact", None), ("truncated", 400)])
 @pytest.mark.parametrize("which", ["scalar", "pe", "n3"])
 def test_gradients_and_hessians_match_finite_differences(sigma, t, which, games):

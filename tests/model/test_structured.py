@@ -356,6 +356,7 @@ def test_the_callback_writes_casadis_column_major_buffers_and_answers_a_direct_e
     np.testing.assert_array_equal(np.array(cb.eval([ca.DM(0.3), ca.DM(0.4)])[0]), A)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "scale_q, points",
     [

@@ -163,6 +163,7 @@ def test_the_frontier_of_a_narrow_dominating_set_starts_from_the_zoom_grid(scala
     assert np.all(np.diff(J1) > 0)
 
 
+@pytest.mark.slow
 def test_cost_grid_above_the_dense_size_marks_d_by_its_rows_and_matches_the_reference():
     """Above n = 8 a cost grid computes no rho (Arnoldi per point made a 101x101 grid at n = 16 take
     minutes): each row's admissible intervals decide, and only the points inside are evaluated."""

@@ -65,6 +65,7 @@ def _exact_gain(game, p, q):
 # ----------------------------------------------------------------- rows and reference
 
 
+@pytest.mark.slow
 def test_full_default_run_has_a_row_for_every_method_and_backend(full):
     want = [(m, s, t) for m in COMPARE_METHODS if m != "nashopt" for s, t in DEFAULT_BACKENDS]
     want.append(("nashopt", "exact", None))

@@ -59,6 +59,7 @@ def test_no_deviation_on_a_dense_grid_beats_the_equilibrium(which, games):
     assert ref.objectives(2, grid, e.p).min() >= -J2 - 1e-9 * abs(J2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [2, 8, 9, 11, 21])
 def test_methods_agree_on_random_games(seed):
     game = random_game(seed, n=int(1 + seed % 2))
@@ -86,6 +87,7 @@ def test_scaling_all_costs_does_not_change_the_equilibrium(scalar_game):
         np.testing.assert_allclose([res.equilibria[0].p, res.equilibria[0].q], want, atol=EQ_ATOL)
 
 
+@pytest.mark.slow
 def test_equilibrium_close_to_the_edge_of_D():
     """(p*, q*) = (BR1(1), 1) with rho = 0.996: found by every exact method, confirmed by brute force."""
     game = Game(

@@ -46,6 +46,7 @@ def _check_agreement(report, exact_tol=EXACT_TOL, fd_grad_tol=FD_GRAD_TOL, fd_he
         assert d <= tol, (pair, d)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["scalar", "pe", "n3"])
 def test_every_source_agrees_at_interior_points(which, games):
     game = games[which]
@@ -237,6 +238,7 @@ def test_above_their_sizes_sources_are_not_run_and_say_why_the_others_agree():
     assert json.loads(json.dumps(report.to_dict()))["not_run"] == report.not_run
 
 
+@pytest.mark.slow
 def test_at_n_30_the_structured_derivatives_agree_with_finite_differences_of_its_values():
     """Only the structured backend and finite differences of its values fit n = 30 (exact: 2.5e10
     flops an evaluation; Sylvester: 3600 unknowns).  Its implicit derivatives against central

@@ -98,6 +98,7 @@ def test_rows_are_the_equilibria_of_each_point(scalar_game):
         np.testing.assert_allclose(pt.equilibria[0][:2], want, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_process_pool_and_a_dask_local_cluster_give_identical_rows(scalar_game, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     sweep(scalar_game, GRID, tmp_path / "here.csv", workers=0, chunk_size=4, progress=False)
@@ -153,6 +154,7 @@ sweep(load_game(sys.argv[1]), ["lambda11=10:40:16", "lambda22=10:40:16"], sys.ar
 """
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_completes_with_no_duplicate_or_partial_row(scalar_game, tmp_path):
     out = tmp_path / "s.csv"
     proc = subprocess.Popen(
@@ -215,6 +217,7 @@ def dies_once(game, names, points, options):
     os.kill(os.getpid(), signal.SIGKILL)
 
 
+@pytest.mark.slow
 def test_a_killed_pool_worker_is_replaced_and_its_chunk_sent_again(scalar_game, tmp_path, monkeypatch):
     marker = Path(os.environ["CCGAME_TEST_KILL_DIR"]) / "killed-once"
     marker.unlink(missing_ok=True)
@@ -330,6 +333,7 @@ def test_two_pool_sweeps_in_a_row_both_fork():
     assert proc.stdout.split() == ["fork", "fork"]
 
 
+@pytest.mark.slow
 def test_a_server_that_is_not_a_dask_scheduler_is_one_error_within_the_timeout():
     pytest.importorskip("dask.distributed")
     import socket
