@@ -1,7 +1,9 @@
 """Time to build the cost graphs and to evaluate ``J1, ∇J1`` once, per backend and example.
 
-Each build is timed in a fresh ``CostModel`` (no cache), after one warm-up build
-so that imports and the Riccati/discretisation caches are not counted.  One
+Each build is a fresh ``CostGraphs`` of the game's structure, made directly (the
+package's cache, :mod:`model.cache`, would answer a second ``cost_model`` call),
+after one warm-up build so that imports, the Riccati solution and the
+discretisation are not counted.  One
 evaluation is the median over many calls of ``J1`` followed by ``grad_J1``.
 
 Run:  python benchmarks/bench_graphs.py [--json FILE]
@@ -18,7 +20,8 @@ import sys
 import time
 from pathlib import Path
 
-from model import CostModel, load_game
+from model import CostModel, cost_model, load_game
+from model.costs import CostGraphs, cost_structure
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -66,16 +69,18 @@ def main(argv: list[str] | None = None) -> list[list[str]]:
     rows = []
     for name, path in EXAMPLES.items():
         game = load_game(path)
+        structure = cost_structure(game)
         CostModel(game)  # warm-up: Riccati, discretisation, imports
         for sigma, t in BACKENDS:
             builds = []
             for _ in range(3):
                 t0 = time.perf_counter()
-                cm = CostModel(game, sigma, t)
+                graphs = CostGraphs(structure, sigma, t)
                 builds.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            cm.hess_J1  # noqa: B018 - built on first access
+            graphs.hess_J1  # noqa: B018 - built on first access
             hess = time.perf_counter() - t0
+            cm = cost_model(game, sigma, t)
             label = sigma if t is None else f"{sigma}(t_p={t})"
             rows.append(
                 [
