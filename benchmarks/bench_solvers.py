@@ -83,7 +83,7 @@ def kernel_time(cm, p: float, q: float) -> float:
 def pgd_step_times(game, q: float) -> tuple[float, float]:
     """One projected-gradient step's derivative: plain Function call, and through the buffer."""
     problem = player_problem(game, "truncated", 400, 1)
-    fast = NumericFunction(problem.df, problem.theta)
+    fast = NumericFunction(problem.df, problem.cm.theta)
     return median_call(lambda: problem.gradient(0.4, q), 500), median_call(
         lambda: float(fast(0.4, q)[0]), 500
     )

@@ -73,7 +73,7 @@ class NumericFunction:
         """
         first = len(self._args) - len(bound)
         for a, v in zip(self._args[first:], bound):
-            a[:] = np.ravel(v)
+            a[:] = np.asarray(v, dtype=float).ravel()
 
     def __call__(self, *args: float | np.ndarray) -> np.ndarray:
         for a, v in zip(self._args, args):
