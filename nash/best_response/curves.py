@@ -8,16 +8,17 @@ to the edge without reaching its supremum (``"not_attained"``), nothing is
 admissible against that opponent (``"none_admissible"``), or the answer could
 not be verified (``"failed"``).  :func:`objective_unbounded` tells the two
 kinds without a minimiser apart.  :func:`best_response_curves` computes both
-players' curves on a uniform grid of ``[0, 1]``, the certified equilibria where
-they cross and the edge of ``D`` they are drawn against
-(:func:`admissible_grid`); :mod:`nash.analysis.no_equilibrium` builds on the
-same curves.
+players' curves on a uniform grid of ``[0, 1]`` and the edge of ``D`` they are
+drawn against (:func:`admissible_grid`), with the certified equilibria where they
+cross when the caller passes them (equilibria come after best responses in the
+pipeline); :mod:`nash.analysis.no_equilibrium` builds on the same curves.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,9 +29,11 @@ from model.admissible import DENSE_MAX_N
 from model.sigma import resolve_sigma, resolve_truncation
 from model.validation import check_int
 
+from ..names import DEFAULT_CURVE_POINTS
 from .dispatch import best_response, check_player
 from .problem import player_problem
 from .results import BestResponseResult
+from .scan import EDGE_OFFSETS
 
 __all__ = [
     "CURVE_KINDS",
@@ -51,7 +54,6 @@ __all__ = [
 #: What a point of a best-response curve can be (see the module docstring).
 CURVE_KINDS = ("exists", "unbounded", "not_attained", "none_admissible", "failed")
 #: Opponent probabilities of a curve, by default.
-DEFAULT_CURVE_POINTS = 101
 #: The most opponent values of a curve (each is a global best-response search).
 MAX_CURVE_POINTS = 1001
 #: Why a curve is capped at :data:`MAX_CURVE_POINTS`.
@@ -60,8 +62,8 @@ CURVE_LIMIT_REASON = "the fixed limit of a best-response curve: each value is a 
 DEFAULT_EDGE_POINTS = 121
 MAX_EDGE_POINTS = 501
 #: Distances to the edge of ``D``, as shares of the admissible interval, at which an objective
-#: without a minimiser is probed (one a decade).
-EDGE_PROBE_OFFSETS = 10.0 ** -np.arange(2, 9)
+#: without a minimiser is probed: the decades the global scan approaches the edge by.
+EDGE_PROBE_OFFSETS = EDGE_OFFSETS
 #: An objective is unbounded when its improvement over the last decade towards the edge is at least
 #: this share of the improvement over the first (a bounded one improves by less each decade).
 UNBOUNDED_GROWTH = 0.3
@@ -291,8 +293,8 @@ class BestResponseCurves:
         ``p = BR1(q)`` on the grid of ``q``.
     player2 : BestResponseCurve
         ``q = BR2(p)`` on the grid of ``p``.
-    equilibria : tuple of (p, q, J1, J2)
-        The certified equilibria (:func:`nash.solve`).
+    equilibria : tuple of (p, q, J1, J2), or None
+        The certified equilibria given to :func:`best_response_curves` (``None``: none given).
     edge : AdmissibleGrid
         ``D`` on a grid of the box, for its edge and the part outside it.
     sigma : str
@@ -302,7 +304,7 @@ class BestResponseCurves:
 
     player1: BestResponseCurve
     player2: BestResponseCurve
-    equilibria: tuple[tuple[float, float, float, float], ...]
+    equilibria: tuple[tuple[float, float, float, float], ...] | None
     edge: AdmissibleGrid
     sigma: str
     truncation: int | None
@@ -312,7 +314,9 @@ class BestResponseCurves:
         return {
             "player1": self.player1.to_dict(),
             "player2": self.player2.to_dict(),
-            "equilibria": [{"p": p, "q": q, "J1": a, "J2": b} for p, q, a, b in self.equilibria],
+            "equilibria": None
+            if self.equilibria is None
+            else [{"p": p, "q": q, "J1": a, "J2": b} for p, q, a, b in self.equilibria],
             "edge": self.edge.to_dict(),
             "sigma": self.sigma,
             "truncation": self.truncation,
@@ -328,7 +332,9 @@ class BestResponseCurves:
             self.player1.format(),
             self.player2.format(),
         ]
-        if self.equilibria:
+        if self.equilibria is None:
+            lines.append("  equilibria: none given to mark")
+        elif self.equilibria:
             lines.append(
                 "  certified equilibria where they cross: "
                 + ", ".join(f"(p, q) = ({p:.6f}, {q:.6f})" for p, q, _, _ in self.equilibria)
@@ -352,6 +358,7 @@ def best_response_curves(
     sigma: str = "auto",
     truncation: int | None = None,
     *,
+    equilibria: Iterable[Any] | None = None,
     edge_points: int = DEFAULT_EDGE_POINTS,
 ) -> BestResponseCurves:
     """Both players' global best responses on ``points`` uniform values of the opponent's probability in ``[0, 1]``.
@@ -363,6 +370,10 @@ def best_response_curves(
         Opponent values of each curve (at most :data:`MAX_CURVE_POINTS`).
     sigma, truncation
         Σ∞ backend, as in :func:`nash.best_response` and :func:`nash.solve`.
+    equilibria : iterable of Equilibrium, optional
+        Equilibria to mark where the curves cross, e.g. ``nash.solve(game).equilibria``; the
+        certified ones are kept.  The curves do not solve for them: best responses come before
+        equilibria in the pipeline, so a caller that wants them marked passes them.
     edge_points : int
         Points per axis of the grid that marks ``D`` (at most :data:`MAX_EDGE_POINTS`).
 
@@ -378,12 +389,12 @@ def best_response_curves(
     Examples
     --------
     >>> from model import load_game
-    >>> c = best_response_curves(load_game("examples/scalar.toml"), points=11)   # doctest: +SKIP
-    >>> c.player1.kind[0], [round(p, 4) for p, *_ in c.equilibria]               # doctest: +SKIP
+    >>> from nash import solve
+    >>> game = load_game("examples/scalar.toml")
+    >>> c = best_response_curves(game, points=11, equilibria=solve(game).equilibria)
+    >>> print(c.player1.kind[0], [round(p, 4) for p, *_ in c.equilibria])
+    exists [0.3921]
     """
-    # Equilibria build on best responses: nash.equilibrium imports this package, so it is imported here.
-    from ..equilibrium import solve
-
     t0 = time.perf_counter()
     n = _check_points("points", points, MAX_CURVE_POINTS, CURVE_LIMIT_REASON)
     k = _check_points(
@@ -397,11 +408,7 @@ def best_response_curves(
     ys = np.linspace(0.0, 1.0, n)
     c1 = best_response_curve(game, 1, ys, sigma, truncation)
     c2 = best_response_curve(game, 2, ys, sigma, truncation)
-    eqs = tuple(
-        (e.p, e.q, e.J1, e.J2)
-        for e in solve(game, sigma=sigma, truncation=truncation).equilibria
-        if e.certified
-    )
+    eqs = None if equilibria is None else tuple((e.p, e.q, e.J1, e.J2) for e in equilibria if e.certified)
     axis = np.linspace(0.0, 1.0, k)
     edge = admissible_grid(cost_model(game, sigma, truncation).error_model, axis, axis)
     return BestResponseCurves(

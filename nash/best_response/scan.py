@@ -20,6 +20,7 @@ from .results import BestResponseResult, Tally
 
 __all__ = [
     "DEFAULT_SCAN",
+    "EDGE_OFFSETS",
     "NEWTON_MAX_ITER",
     "POLISHED_CANDIDATES",
     "SCAN_RTOL",
@@ -60,8 +61,8 @@ class _Segment:
     fs: np.ndarray
 
 
-#: Relative offsets ``10^-2 .. 10^-8`` of the geometric approach to an edge of D.
-_EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
+#: Relative offsets ``10^-2 .. 10^-8`` (one a decade) of the geometric approach to an edge of D.
+EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
 
 
 def _scan_points(lo: float, hi: float, n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
@@ -77,9 +78,9 @@ def _unit_scan(n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
     """The scan's points on ``[0, 1]``: ``n`` uniform ones and the geometric approaches to the edges of D."""
     parts = [np.linspace(0.0, 1.0, n)]
     if d_edge_hi:
-        parts.append(1.0 - _EDGE_OFFSETS)
+        parts.append(1.0 - EDGE_OFFSETS)
     if d_edge_lo:
-        parts.append(_EDGE_OFFSETS)
+        parts.append(EDGE_OFFSETS)
     unit = np.unique(np.concatenate(parts))
     unit.setflags(write=False)
     return unit

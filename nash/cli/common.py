@@ -40,6 +40,7 @@ __all__ = [
     "join_negative_numbers",
     "jsonable",
     "method_option",
+    "no_answer",
     "nonnegative_int_arg",
     "positive_float_arg",
     "positive_int_arg",
@@ -58,6 +59,21 @@ class UsageError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
+    """The parser of every command: errors as one line, and options only by their full names.
+
+    Abbreviations are off: with them ``--p`` would silently mean ``--points`` where a command has no
+    ``--p`` of its own.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        As for :class:`argparse.ArgumentParser`.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # one line, not argparse's usage block
         raise UsageError(f"{self.prog}: {message}")
 
@@ -83,6 +99,17 @@ def jsonable(obj: Any) -> Any:
         return obj
 
     return convert(obj)
+
+
+def no_answer(args: argparse.Namespace, message: str) -> int:
+    """Say why a valid request has no answer (its JSON with ``--json``) and return :data:`EXIT_NO_ANSWER`."""
+    if getattr(args, "json", False):
+        print_json({"game": getattr(args, "game", None), "answered": False, "message": message})
+    else:
+        if getattr(args, "game", None) is not None:
+            print(f"game: {args.game}")
+        print(message)
+    return EXIT_NO_ANSWER
 
 
 def print_json(obj: Any) -> None:

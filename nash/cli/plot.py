@@ -1,8 +1,9 @@
 """``ccgame plot br|trajectories|landscape GAME --out FILE`` and ``ccgame plot surface SWEEP.csv --out FILE``.
 
-Each figure is computed once (the best-response curves, the cost landscape, one simulated path, the
-sweep read back), printed (its ``format()``, or with ``--json`` its ``to_dict()`` and ``out``, the file
-written), and that same result drawn and saved.
+Each figure is its own subcommand with only the options that apply to it.  Each is computed once
+(the best-response curves with the certified equilibria they cross at, the cost landscape, one
+simulated path, the sweep read back), printed (its ``format()``, or with ``--json`` its ``to_dict()``
+and ``out``, the file written), and that same result drawn and saved.
 """
 
 from __future__ import annotations
@@ -11,14 +12,43 @@ import argparse
 
 from model.errors import OptionError
 
-from ..names import SURFACE_STYLES
-from .common import EXIT_OK, int_arg, nonnegative_int_arg, print_json, prob_arg
+from ..names import DEFAULT_CURVE_POINTS, SURFACE_STYLES
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    Parser,
+    choice_arg,
+    int_arg,
+    no_answer,
+    nonnegative_int_arg,
+    positive_float_arg,
+    print_json,
+    prob_arg,
+)
 
-__all__ = ["add_parser", "run"]
+__all__ = ["FIGURES", "add_parser", "run"]
 
+#: The figures, in the order of ``ccgame plot --help``.
 FIGURES = ("br", "trajectories", "landscape", "surface")
 #: Fine steps per scheduling step of the trajectory figure's path.
 TRAJECTORY_SUBSTEPS = 4
+#: Seconds of the trajectory figure's path.
+TRAJECTORY_HORIZON = 500.0
+#: Grid points per axis of the cost landscape.
+LANDSCAPE_POINTS = 101
+
+
+def _common(p: argparse.ArgumentParser, what: str, keys: str) -> None:
+    p.add_argument("game", help=what)
+    p.add_argument(
+        "--out", required=True, metavar="FILE", help="image file to write (format from the suffix)"
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help=f"machine-readable output: the computed result ({keys}) and out, the file written",
+    )
+    p.set_defaults(run=run)
 
 
 def add_parser(sub) -> None:
@@ -27,68 +57,65 @@ def add_parser(sub) -> None:
         help="the paper's figures: best-response curves, trajectories, cost landscapes, "
         "equilibrium surfaces of a sweep",
     )
-    pl.add_argument("figure", help=f"one of {', '.join(FIGURES)}")
-    pl.add_argument("game", help="game TOML file (surface: the CSV of ccgame sweep)")
-    pl.add_argument(
-        "--out", required=True, metavar="FILE", help="image file to write (format from the suffix)"
+    figures = pl.add_subparsers(dest="figure", required=True, metavar="FIGURE", parser_class=Parser)
+    br = figures.add_parser("br", help="both best-response curves, the certified equilibria where they cross")
+    _common(br, "game TOML file", "player1, player2, equilibria, edge")
+    br.add_argument(
+        "--points",
+        type=int_arg("--points", 5),
+        default=DEFAULT_CURVE_POINTS,
+        help=f"opponent values of each curve (default {DEFAULT_CURVE_POINTS})",
     )
-    pl.add_argument(
+    tr = figures.add_parser(
+        "trajectories", help="one simulated path: state, estimates, errors, transmissions"
+    )
+    _common(tr, "game TOML file", "the keys of ccgame simulate --json")
+    tr.add_argument(
         "--p",
         type=prob_arg("--p"),
         default=None,
-        help="trajectories: player 1's probability of NOT transmitting (default: the certified equilibrium)",
+        help="player 1's probability of NOT transmitting (default: the certified equilibrium)",
     )
-    pl.add_argument("--q", type=prob_arg("--q"), default=None, help="trajectories: player 2's, likewise")
-    pl.add_argument(
-        "--horizon", type=int_arg("--horizon", 1), default=500, help="trajectories: seconds (default 500)"
+    tr.add_argument("--q", type=prob_arg("--q"), default=None, help="player 2's, likewise")
+    tr.add_argument(
+        "--horizon",
+        type=positive_float_arg("--horizon"),
+        default=TRAJECTORY_HORIZON,
+        help=f"seconds (default {TRAJECTORY_HORIZON:g})",
     )
-    pl.add_argument(
-        "--seed", type=nonnegative_int_arg("--seed"), default=0, help="trajectories: seed (default 0)"
-    )
-    pl.add_argument(
-        "--points",
-        type=int_arg("--points", 5),
-        default=101,
-        help="br, landscape: grid points per axis (default 101)",
-    )
-    pl.add_argument(
-        "--style", default="surface", help=f"surface: one of {', '.join(SURFACE_STYLES)} (default surface)"
-    )
-    pl.add_argument(
+    tr.add_argument("--seed", type=nonnegative_int_arg("--seed"), default=0, help="seed (default 0)")
+    tr.add_argument(
         "--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)"
     )
-    pl.add_argument(
-        "--json",
-        action="store_true",
-        help="machine-readable output: the computed result (br: "
-        "player1, player2, equilibria, edge; landscape: p, q, J1, J2, rho, admissible, equilibria; "
-        "trajectories: the keys of ccgame simulate --json; surface: names, axes, p, q, n_equilibria) "
-        "and out, the file written",
+    la = figures.add_parser(
+        "landscape", help="J1 and J2 over the box, the edge of D, the certified equilibria"
     )
-    pl.set_defaults(run=run)
+    _common(la, "game TOML file", "p, q, J1, J2, rho, admissible, equilibria")
+    la.add_argument(
+        "--points",
+        type=int_arg("--points", 5),
+        default=LANDSCAPE_POINTS,
+        help=f"grid points per axis (default {LANDSCAPE_POINTS})",
+    )
+    su = figures.add_parser("surface", help="p* and q* over the swept parameters of a sweep")
+    _common(su, "the CSV a ccgame sweep wrote", "names, axes, p, q, n_equilibria")
+    su.add_argument(
+        "--style",
+        type=choice_arg("--style", SURFACE_STYLES),
+        default=SURFACE_STYLES[0],
+        help=f"one of {', '.join(SURFACE_STYLES)} (default {SURFACE_STYLES[0]})",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import load_game
-
     from ..output import check_output_path
-    from ..plot import plot_surface, save_figure
+    from ..plot import save_figure
 
-    if args.figure not in FIGURES:
-        raise OptionError(f"figure must be one of {list(FIGURES)}, got {args.figure!r}")
-    if (args.p is None) != (args.q is None):
-        raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
-    if args.style not in SURFACE_STYLES:
-        raise OptionError(f"--style must be one of {list(SURFACE_STYLES)}, got {args.style!r}")
     check_output_path(args.out, "plot file", plot=True)
-    if args.figure == "surface":
-        from ..sweeps import read_surface
-
-        result = read_surface(args.game)
-        fig, text = plot_surface(result, style=args.style), result.format()
-    else:
-        game = load_game(args.game)
-        result, fig, text = _FIGURES[args.figure](game, args)
+    out = _FIGURES[args.figure](args)
+    if out is None:
+        return EXIT_NO_ANSWER
+    result, fig, text = out
     path = save_figure(fig, args.out)
     if args.json:
         print_json({**result.to_dict(), "out": str(path)})
@@ -98,51 +125,72 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _br(game, args: argparse.Namespace):
+def _br(args: argparse.Namespace):
+    from model import load_game
+
     from ..best_response import best_response_curves
+    from ..equilibrium import solve
     from ..plot import plot_best_responses
 
-    curves = best_response_curves(game, args.points)
+    game = load_game(args.game)
+    curves = best_response_curves(game, args.points, equilibria=solve(game).equilibria)
     return curves, plot_best_responses(curves), curves.format(args.game)
 
 
-def _landscape(game, args: argparse.Namespace):
+def _landscape(args: argparse.Namespace):
+    from model import load_game
+
     from ..analysis import cost_landscape
     from ..plot import plot_landscape
 
-    land = cost_landscape(game, args.points)
+    land = cost_landscape(load_game(args.game), args.points)
     return land, plot_landscape(land), land.format(args.game)
 
 
-def _trajectories(game, args: argparse.Namespace):
-    """One path over the horizon from t = 0 (no burn-in), thinned to what the figure can show."""
-    from model import InadmissibleError, simulate
+def _trajectories(args: argparse.Namespace):
+    """One path over the horizon from t = 0 (no burn-in), thinned to what the figure can show.
+
+    Without ``--p``/``--q`` it is drawn at the certified equilibrium; a game without one gets
+    ``None`` (the caller exits 1) after the reason is printed.
+    """
+    from model import load_game, simulate
 
     from ..equilibrium import solve
     from ..plot import plot_trajectories, trajectory_thin
 
+    if (args.p is None) != (args.q is None):
+        raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
+    game = load_game(args.game)
     p, q = args.p, args.q
     if p is None:
-        eqs = [e for e in solve(game).equilibria if e.certified]
+        res = solve(game)
+        eqs = [e for e in res.equilibria if e.certified]
         if not eqs:
-            raise InadmissibleError("no certified equilibrium to simulate at: give --p and --q")
+            no_answer(args, f"nothing to draw at: {res.message}; give --p and --q")
+            return None
         p, q = eqs[0].p, eqs[0].q
-    horizon = float(args.horizon)
-    substeps = TRAJECTORY_SUBSTEPS
     r = simulate(
         game,
         p,
         q,
-        horizon=horizon,
+        horizon=args.horizon,
         paths=1,
-        substeps=substeps,
+        substeps=TRAJECTORY_SUBSTEPS,
         seed=args.seed,
         keep_trajectories=True,
-        thin=trajectory_thin(horizon, game.h, substeps),
+        thin=trajectory_thin(args.horizon, game.h, TRAJECTORY_SUBSTEPS),
         burn_in=0.0,
         progress=False if args.quiet else None,
     )
     return r, plot_trajectories(r), f"game: {args.game}\n{r.format()}"
 
 
-_FIGURES = {"br": _br, "landscape": _landscape, "trajectories": _trajectories}
+def _surface(args: argparse.Namespace):
+    from ..plot import plot_surface
+    from ..sweeps import read_surface
+
+    result = read_surface(args.game)
+    return result, plot_surface(result, style=args.style), result.format()
+
+
+_FIGURES = {"br": _br, "trajectories": _trajectories, "landscape": _landscape, "surface": _surface}

@@ -7,9 +7,9 @@ import argparse
 from model.errors import OptionError
 
 from .common import (
-    EXIT_NO_ANSWER,
     EXIT_OK,
     int_arg,
+    no_answer,
     nonnegative_int_arg,
     positive_float_arg,
     positive_int_arg,
@@ -72,9 +72,7 @@ def run(args: argparse.Namespace) -> int:
         res = solve(game)
         certified = [e for e in res.equilibria if e.certified]
         if not certified:
-            print(f"game: {args.game}")
-            print(f"nothing to simulate at: {res.message}; give --p and --q")
-            return EXIT_NO_ANSWER
+            return no_answer(args, f"nothing to simulate at: {res.message}; give --p and --q")
         p, q = certified[0].p, certified[0].q
     progress = False if args.quiet else None
     # One run: with --plot it also keeps the first path's trajectory (thinned to what the figure shows),

@@ -111,7 +111,7 @@ def plot_best_responses(curves: BestResponseCurves, ax: Any = None, title: str |
     ax.plot(c2.against, br2, color="C3", lw=1.8, ls="--", label=r"player 2: $q = \mathrm{BR}_2(p)$")
     e = curves.edge
     draw_edge(ax, e.p, e.q, e.rho, e.inside)
-    for k, (p, q, _, _) in enumerate(curves.equilibria):
+    for k, (p, q, _, _) in enumerate(curves.equilibria or ()):
         ax.plot(
             p, q, "ko", ms=7, mfc="gold", zorder=5, label=f"equilibrium ({p:.4f}, {q:.4f})" if k < 3 else None
         )

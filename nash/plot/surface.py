@@ -9,14 +9,13 @@ import numpy as np
 
 from model import OptionError
 
+from ..names import SURFACE_STYLES
 from .base import figure_axes
 
 if TYPE_CHECKING:
     from ..sweeps import SweepSurface
 
 __all__ = ["SURFACE_STYLES", "plot_surface"]
-
-SURFACE_STYLES = ("surface", "heatmap")
 
 
 def plot_surface(

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from tests.helpers import PURSUIT_EVASION, SCALAR, one_error_line, run_cli
+from tests.helpers import EXAMPLES, PURSUIT_EVASION, SCALAR, one_error_line, run_cli
 from tests.reference import reference, reference_equilibrium
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -33,7 +33,7 @@ def test_each_figure_is_a_nonempty_png(capsys, tmp_path, figure, extra, game):
 
 def test_unknown_figure_and_bad_output_are_one_line_errors(capsys, tmp_path):
     code, _, err = run_cli(capsys, "plot", "contour", SCALAR, "--out", str(tmp_path / "x.png"))
-    assert code == 2 and "figure must be one of" in one_error_line(err)
+    assert code == 2 and "invalid choice: 'contour'" in one_error_line(err)
     code, _, err = run_cli(capsys, "plot", "br", SCALAR, "--out", str(tmp_path / "nodir" / "x.png"))
     assert code == 2 and "cannot write the plot file" in one_error_line(err)
 
@@ -120,3 +120,51 @@ def test_a_bad_style_is_refused_before_the_file_is_read(capsys, tmp_path):
         "contour",
     )
     assert code == 2 and "--style must be one of" in one_error_line(err)
+
+
+@pytest.mark.parametrize(
+    "figure, option",
+    [
+        ("br", ["--style", "heatmap"]),
+        ("br", ["--horizon", "10"]),
+        ("landscape", ["--p", "0.3", "--q", "0.4"]),
+        ("landscape", ["--seed", "9"]),
+        ("trajectories", ["--points", "11"]),
+        ("surface", ["--horizon", "10"]),
+    ],
+)
+def test_an_option_of_another_figure_is_refused_in_one_line(capsys, tmp_path, figure, option):
+    code, out, err = run_cli(capsys, "plot", figure, SCALAR, "--out", str(tmp_path / "x.png"), *option)
+    assert code == 2 and out == "" and "unrecognized arguments" in one_error_line(err)
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_trajectories_of_a_game_without_an_equilibrium_have_no_answer(capsys, tmp_path):
+    """Exit 1 with the reason on stdout (as ccgame simulate), not an input error; --json says it too."""
+    game = str(EXAMPLES / "no_equilibrium.toml")
+    code, out, err = run_cli(capsys, "plot", "trajectories", game, "--out", str(tmp_path / "t.png"))
+    assert code == 1 and err == "" and "nothing to draw at: no equilibrium found" in out
+    code, out, _ = run_cli(capsys, "plot", "trajectories", game, "--out", str(tmp_path / "t.png"), "--json")
+    d = json.loads(out)
+    assert code == 1 and d["answered"] is False and "give --p and --q" in d["message"]
+    assert not (tmp_path / "t.png").exists()
+
+
+def test_the_trajectory_horizon_takes_seconds_as_a_real_number(capsys, tmp_path):
+    out = tmp_path / "t.png"
+    code, stdout, _ = run_cli(
+        capsys,
+        "plot",
+        "trajectories",
+        SCALAR,
+        "--out",
+        str(out),
+        "--horizon",
+        "2.5",
+        "--p",
+        "0.4",
+        "--q",
+        "0.5",
+        "--json",
+    )
+    assert code == 0 and json.loads(stdout)["horizon"] == 2.5 and out.exists()

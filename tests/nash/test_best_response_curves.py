@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from model import OptionError, cost_model, load_game
+from nash import solve
 from nash.analysis import no_equilibrium
 from nash.best_response import admissible_grid, best_response_curve, best_response_curves
 from tests.helpers import EXAMPLES
@@ -22,7 +23,12 @@ EQ_ATOL = 1e-8
 
 @pytest.fixture(scope="module")
 def curves(games):
-    return {which: best_response_curves(games[which], POINTS, edge_points=21) for which in ("scalar", "pe")}
+    return {
+        which: best_response_curves(
+            games[which], POINTS, equilibria=solve(games[which]).equilibria, edge_points=21
+        )
+        for which in ("scalar", "pe")
+    }
 
 
 @pytest.mark.parametrize("which", ["scalar", "pe"])
@@ -58,9 +64,13 @@ def test_against_p_1_player_2_of_the_scalar_example_has_nothing_admissible(curve
 
 @pytest.mark.parametrize("which", ["scalar", "pe"])
 def test_the_equilibrium_where_the_curves_cross_is_the_reference_one(games, curves, which):
+    """The equilibria given are kept, certified ones only; without them the result says none were given."""
     (eq,) = curves[which].equilibria
     np.testing.assert_allclose(eq[:2], reference_equilibrium(games[which]), atol=EQ_ATOL)
     np.testing.assert_allclose(eq[2:], reference(games[which]).costs(*eq[:2]), rtol=1e-9)
+    bare = best_response_curves(games[which], 3, edge_points=5)
+    assert bare.equilibria is None and "none given" in bare.format()
+    assert bare.to_dict()["equilibria"] is None
 
 
 @pytest.mark.parametrize("which", ["scalar", "pe"])

@@ -15,6 +15,7 @@ import pytest
 import model
 import nash
 from model import OptionError, simulate
+from nash import solve
 from nash.analysis import (
     cost_landscape,
     design,
@@ -124,7 +125,9 @@ def results(scalar_game, tmp_path_factory):
     )
     res = design(scalar_game, (0.5, 0.5))
     return {
-        "curves": best_response_curves(scalar_game, 11, edge_points=31),
+        "curves": best_response_curves(
+            scalar_game, 11, equilibria=solve(scalar_game).equilibria, edge_points=31
+        ),
         "landscape": cost_landscape(scalar_game, 11),
         "simulation": simulate(
             scalar_game, 0.4, 0.5, horizon=2.0, paths=3, seed=1, keep_trajectories=True, progress=False
