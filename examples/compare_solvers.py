@@ -36,7 +36,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from model import load_game
-from nash.compare import DEFAULT_REPEAT, compare
+from nash.compare import DEFAULT_REPEAT, compare_solvers
 from nash.output import check_output_path
 from nash.plot import plot_comparison, save_figure
 
@@ -134,7 +134,9 @@ def main(argv: Sequence[str] | None = None) -> list:
     backends = QUICK_BACKENDS if args.quick else None
     results = []
     for name in GAMES:
-        res = compare(load_game(HERE / name), repeat=repeat, backends=backends, game_name=f"examples/{name}")
+        res = compare_solvers(
+            load_game(HERE / name), repeat=repeat, backends=backends, game_name=f"examples/{name}"
+        )
         results.append(res)
         print(res.format())
         exact = [r for r in res.rows if r.method != "pgd" and r.sigma == "exact" and r.n_found]

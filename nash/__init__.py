@@ -84,8 +84,7 @@ __getattr__, __dir__ = attach(
         ".best_response": ["BR_METHODS", "BestResponseResult", "best_response"],
         ".certificate": ["Certificate", "certify"],
         ".cli": [],
-        ".compare": ["COMPARE_METHODS", "CompareResult"],
-        ".compare.runner": ["compare_solvers"],
+        ".compare": ["COMPARE_METHODS", "CompareResult", "compare_solvers"],
         ".equilibrium": ["METHODS", "Equilibrium", "Run", "SolveResult", "solve"],
         ".gradient": ["GradientReport", "inspect_gradients"],
         ".output": ["OutputError"],
@@ -112,8 +111,7 @@ if TYPE_CHECKING:
     )
     from .best_response import BR_METHODS, BestResponseResult, best_response
     from .certificate import Certificate, certify
-    from .compare import COMPARE_METHODS, CompareResult
-    from .compare.runner import compare_solvers
+    from .compare import COMPARE_METHODS, CompareResult, compare_solvers
     from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
     from .gradient import GradientReport, inspect_gradients
     from .output import OutputError

@@ -28,9 +28,10 @@ from model.sigma import resolve_sigma, resolve_truncation
 from model.validation import check_positive, check_probability
 
 from .best_response import BestResponseResult, global_best_response, player_problem
+from .best_response.scan import NewtonPolish
 from .kkt import KKTSystem, kkt_system
 
-__all__ = ["CERTIFY_POLISH", "DEFAULT_GAIN_RTOL", "DEFAULT_XTOL", "Certificate", "certificate", "certify"]
+__all__ = ["CERTIFY_METHOD", "DEFAULT_GAIN_RTOL", "DEFAULT_XTOL", "Certificate", "certificate", "certify"]
 
 #: Tolerance on a deviation gain, relative to ``max(1, |J|)``.  The best
 #: response is polished to IPOPT's tolerance 1e-12 in the gradient; a point
@@ -39,11 +40,11 @@ __all__ = ["CERTIFY_POLISH", "DEFAULT_GAIN_RTOL", "DEFAULT_XTOL", "Certificate",
 #: genuinely non-equilibrium point shows gains orders of magnitude larger.
 DEFAULT_GAIN_RTOL = 1e-9
 
-#: How the certificate's best responses polish their global scan: the safeguarded
+#: The best-response method of the certificates: the global scan polished by the safeguarded
 #: Newton iteration of :mod:`nash.best_response`, much cheaper than an IPOPT solve
 #: for the same one-dimensional problem (no solver call, closed-form steps).  The certificate checks
 #: somebody else's answer; what makes it global is the scan.
-CERTIFY_POLISH = "newton"
+CERTIFY_METHOD = NewtonPolish()
 
 #: Largest accepted estimate of the distance to the equilibrium: the Newton step
 #: on the first-order conditions of the free coordinates (the deviation gain is
@@ -244,8 +245,8 @@ def certificate(
     if best_responses is None:
         # The deviations are found by the global scan; the light Newton polish refines
         # the scan's bracket (see nash.best_response), so the check stays global.
-        br1 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 1), q, CERTIFY_POLISH)
-        br2 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 2), p, CERTIFY_POLISH)
+        br1 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 1), q, CERTIFY_METHOD)
+        br2 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 2), p, CERTIFY_METHOD)
     else:
         br1, br2 = best_responses
     J1, J2 = point.J1, point.J2

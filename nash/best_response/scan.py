@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import math
 import time
+from abc import abstractmethod
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -24,6 +26,7 @@ __all__ = [
     "NEWTON_MAX_ITER",
     "POLISHED_CANDIDATES",
     "SCAN_RTOL",
+    "GlobalScan",
     "IpoptPolish",
     "NewtonPolish",
     "global_best_response",
@@ -227,8 +230,7 @@ def _golden_section(
 def global_best_response(
     problem: PlayerProblem,
     y: float,
-    polish: str = "newton",
-    scan: int = DEFAULT_SCAN,
+    method: GlobalScan | None = None,
     t0: float | None = None,
 ) -> BestResponseResult:
     """:func:`best_response` by scan and polish, for callers that validated the arguments.
@@ -241,10 +243,9 @@ def global_best_response(
         The player's problem.
     y : float
         The opponent's probability, in ``[0, 1]``.
-    polish : {"newton", "ipopt"}
-        How the best scanned brackets are refined.
-    scan : int
-        Points of the coarse scan per admissible interval.
+    method : GlobalScan, optional
+        How the best scanned brackets are refined, and how finely the scan samples:
+        :class:`NewtonPolish` (the default, what certificates use) or :class:`IpoptPolish`.
     t0 : float, optional
         ``time.perf_counter()`` when the request began (default: now).
 
@@ -253,16 +254,19 @@ def global_best_response(
     BestResponseResult
         Verified global best response, or why there is none.
     """
-    t0 = time.perf_counter() if t0 is None else t0
+    return (method or NewtonPolish()).run(problem, y, time.perf_counter() if t0 is None else t0)
+
+
+def _scan_and_polish(method: GlobalScan, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
     tally = Tally()
     name, other = ("p", "q") if problem.player == 1 else ("q", "p")
     intervals = problem.intervals(y)
-    segments = _scan(problem, y, intervals, scan, tally) if intervals else []
+    segments = _scan(problem, y, intervals, method.settings["scan"], tally) if intervals else []
     if not segments:
         why = "rho >= 1 for every" if not intervals else "the cost is not finite at any scanned"
         return problem.result(
             y,
-            polish,
+            method.name,
             t0,
             tally,
             x=math.nan,
@@ -283,17 +287,11 @@ def global_best_response(
     )
     side = _improves_towards_edge(seg_min, x_min)
     if side is not None:
-        return _no_minimiser(problem, y, polish, t0, tally, x_min, f_min, seg_min, side)
+        return _no_minimiser(problem, y, method.name, t0, tally, x_min, f_min, seg_min, side)
     scale = max(1.0, abs(f_min))
-    refine = _polish_ipopt if polish == "ipopt" else _polish_newton
     best, statuses = None, []
     for _, i, seg in _candidates(segments):
-        out = refine(problem, y, seg, i, scale, tally)
-        if isinstance(out, str) and polish == "ipopt":
-            # IPOPT stalls on steep, narrow valleys near the edge of D (or ending on a bound);
-            # the safeguarded Newton refinement of the same bracket does not.
-            alt = _polish_newton(problem, y, seg, i, scale, tally)
-            out = alt if isinstance(alt, str) else (*alt[:3], f"{out} -> newton {alt[3]}")
+        out = method.refine(problem, y, seg, i, scale, tally)
         if isinstance(out, str):
             statuses.append(out)
         elif best is None or out[1] < best[1]:
@@ -301,7 +299,7 @@ def global_best_response(
     if best is None:
         return problem.result(
             y,
-            polish,
+            method.name,
             t0,
             tally,
             x=x_min,
@@ -309,7 +307,7 @@ def global_best_response(
             success=False,
             status=statuses[0],
             message=(
-                f"the {polish} polish failed from every scanned minimum ({', '.join(statuses)}); the best "
+                f"the {method.name} polish failed from every scanned minimum ({', '.join(statuses)}); the best "
                 "scanned point is not a verified best response"
             ),
             multiplier=0.0,
@@ -317,7 +315,7 @@ def global_best_response(
             interval=(seg_min.lo, seg_min.hi),
             edge=None,
         )
-    return _verdict(problem, y, polish, t0, tally, best, f_min, x_min)
+    return _verdict(problem, y, method, t0, tally, best, f_min, x_min)
 
 
 def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:
@@ -343,8 +341,9 @@ def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestRespons
     )
 
 
-def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseResult:
+def _verdict(problem, y, method: GlobalScan, t0, tally, best, f_min, x_min) -> BestResponseResult:
     """Accept the polished point unless the scan beats it or it sits on an edge of D."""
+    how, method = method.how, method.name
     x, f, lam, status, seg = best
     if f > f_min + SCAN_RTOL * max(1.0, abs(f)):
         return problem.result(
@@ -379,7 +378,6 @@ def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseR
         f = float(f0)
         if lam == 0.0:
             lam = -float(g0)
-    how = "scan + IPOPT" if method == "ipopt" else "scan + safeguarded Newton"
     return problem.result(
         y,
         method,
@@ -400,7 +398,53 @@ def _verdict(problem, y, method, t0, tally, best, f_min, x_min) -> BestResponseR
 _SCAN_OPTION = integer_option("scan", DEFAULT_SCAN, 3, "points of the coarse scan per admissible interval")
 
 
-class NewtonPolish(BestResponseMethod):
+class GlobalScan(BestResponseMethod):
+    """The global best response: exact admissible intervals, a scan, and a polish of its best brackets.
+
+    What makes the answer global is the scan; a subclass says only how a bracket is refined
+    (:meth:`refine`) and how the result names it (:attr:`how`).
+
+    Parameters
+    ----------
+    options : mapping, optional
+        ``scan``: points of the coarse scan per admissible interval (and the subclass's own).
+    """
+
+    #: How a result names the method, e.g. ``"scan + IPOPT"``.
+    how: ClassVar[str]
+    options = (_SCAN_OPTION,)
+
+    def run(self, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
+        return _scan_and_polish(self, problem, y, t0)
+
+    @abstractmethod
+    def refine(
+        self, problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
+    ) -> tuple[float, float, float, str] | str:
+        """Refine the bracket of scanned point ``i`` of ``seg``.
+
+        Parameters
+        ----------
+        problem : PlayerProblem
+        y : float
+            The opponent's probability.
+        seg : _Segment
+            One admissible interval and the scan on it.
+        i : int
+            The scanned local minimum to refine.
+        scale : float
+            ``max(1, |f|)`` at the best scanned point: tolerances are relative to it.
+        tally : Tally
+            Counts of iterations and evaluations, updated.
+
+        Returns
+        -------
+        (x, f, multiplier, status) or str
+            The refined point, or the status of a refinement that failed.
+        """
+
+
+class NewtonPolish(GlobalScan):
     """``"newton"``: the global scan, its best brackets refined by a safeguarded Newton iteration.
 
     Much cheaper than the IPOPT polish for the same bracket (closed-form
@@ -415,17 +459,18 @@ class NewtonPolish(BestResponseMethod):
 
     name = "newton"
     summary = "global: exact admissible intervals, a vectorised scan, a safeguarded Newton polish"
-    options = (_SCAN_OPTION,)
+    how = "scan + safeguarded Newton"
 
-    def run(self, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
-        return global_best_response(problem, y, self.name, self.settings["scan"], t0)
+    def refine(self, problem, y, seg, i, scale, tally):
+        return _polish_newton(problem, y, seg, i, scale, tally)
 
 
-class IpoptPolish(NewtonPolish):
+class IpoptPolish(GlobalScan):
     """``"ipopt"`` (default): the global scan, its best brackets polished by IPOPT as a box-constrained NLP.
 
-    Where IPOPT stalls (steep, narrow valleys next to the edge of D) the Newton
-    refinement of the same bracket takes over, and the status says so.
+    Where IPOPT stalls (steep, narrow valleys next to the edge of D, or ending
+    on a bound) the Newton refinement of the same bracket takes over, and the
+    status says so.
 
     Parameters
     ----------
@@ -435,6 +480,7 @@ class IpoptPolish(NewtonPolish):
 
     name = "ipopt"
     summary = "global: exact admissible intervals, a vectorised scan, an IPOPT polish (default)"
+    how = "scan + IPOPT"
     options = (
         _SCAN_OPTION,
         MethodOption(
@@ -447,3 +493,10 @@ class IpoptPolish(NewtonPolish):
 
     def ipopt_options(self) -> tuple:
         return self.settings["ipopt_options"]
+
+    def refine(self, problem, y, seg, i, scale, tally):
+        out = _polish_ipopt(problem, y, seg, i, scale, tally)
+        if not isinstance(out, str):
+            return out
+        alt = _polish_newton(problem, y, seg, i, scale, tally)
+        return alt if isinstance(alt, str) else (*alt[:3], f"{out} -> newton {alt[3]}")

@@ -13,7 +13,7 @@ __all__ = ["add_parser", "run"]
 def run(args: argparse.Namespace) -> int:
     from model import load_game
 
-    from ..compare import compare
+    from ..compare import compare_solvers
     from ..output import check_output_path
     from ..plot import plot_comparison
 
@@ -23,7 +23,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
-    res = compare(game, repeat=args.repeat, methods=args.methods, backends=args.backends, game_name=args.game)
+    res = compare_solvers(
+        game, repeat=args.repeat, methods=args.methods, backends=args.backends, game_name=args.game
+    )
     if args.csv is not None:
         res.write_csv(args.csv)
     if args.plot is not None:

@@ -20,8 +20,8 @@ __all__ = [
     "CompareResult",
     "CompareRow",
     "Reference",
-    "compare",
     "compare_backends",
+    "compare_solvers",
     "parse_backend",
 ]
 
@@ -36,7 +36,7 @@ __getattr__, __dir__ = attach(
             "CompareRow",
             "Reference",
         ],
-        ".runner": ["compare", "compare_backends", "parse_backend"],
+        ".runner": ["compare_backends", "compare_solvers", "parse_backend"],
     },
 )
 
@@ -49,4 +49,4 @@ if TYPE_CHECKING:
         CompareRow,
         Reference,
     )
-    from .runner import compare, compare_backends, parse_backend
+    from .runner import compare_backends, compare_solvers, parse_backend

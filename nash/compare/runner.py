@@ -57,6 +57,7 @@ from model.validation import check_int
 
 from ..certificate import Certificate, certify
 from ..equilibrium import SolveResult, solve
+from ..equilibrium.registry import DEFAULT_METHOD, method_class
 from .peers import nashopt_outcome, scipy_outcome
 from .results import (
     COMPARE_METHODS,
@@ -69,7 +70,10 @@ from .results import (
     backend_spec,
 )
 
-__all__ = ["compare", "compare_backends", "compare_solvers", "parse_backend"]
+__all__ = ["REFERENCE_METHOD", "compare_backends", "compare_solvers", "parse_backend"]
+
+#: The method whose certified equilibria every row is measured against: the default one.
+REFERENCE_METHOD = DEFAULT_METHOD
 
 
 def parse_backend(spec: Any) -> tuple[str, int | None]:
@@ -297,8 +301,9 @@ def _row(
 
 def _solve_outcome(res: SolveResult) -> Outcome:
     notes = []
-    if res.method == "pgd":
-        notes.append("approximate by construction (Alg. 1 stops once eta*|gradient| <= kappa)")
+    caveat = method_class(res.method).caveat
+    if caveat:
+        notes.append(caveat)
     if not res.success:
         notes.append(res.message)
     return Outcome(
@@ -323,7 +328,7 @@ def _solve_row(game, method, sigma, truncation, repeat, seed, reference, warm: S
     return _row(game, method, sigma, truncation, _solve_outcome(warm), times, reference)
 
 
-def compare(
+def compare_solvers(
     game: Game,
     repeat: int = DEFAULT_REPEAT,
     methods: Sequence[str] | None = None,
@@ -378,16 +383,16 @@ def compare(
     Examples
     --------
     >>> from model import load_game
-    >>> res = compare(load_game("examples/scalar.toml"), repeat=1)   # doctest: +SKIP
+    >>> res = compare_solvers(load_game("examples/scalar.toml"), repeat=1)   # doctest: +SKIP
     >>> print(res.format())                                          # doctest: +SKIP
     """
     t_start = time.perf_counter()
     repeat = check_int("repeat", repeat)
     names = _check_methods(methods)
     true_sigma, chosen = compare_backends(game.n, backends)
-    ref_res = solve(game, "mcp", true_sigma, seed=seed)
+    ref_res = solve(game, REFERENCE_METHOD, true_sigma, seed=seed)
     ref = Reference(
-        method="mcp",
+        method=REFERENCE_METHOD,
         sigma=true_sigma,
         truncation=None,
         equilibria=tuple((e.p, e.q) for e in ref_res.equilibria if e.certified),
@@ -427,7 +432,7 @@ def compare(
                 outcome, times = scipy_outcome(game, sigma, truncation, repeat, start)
                 rows.append(_row(game, "scipy-br", sigma, truncation, outcome, times, ref))
             else:
-                warm = ref_res if (method, sigma) == ("mcp", true_sigma) else None
+                warm = ref_res if (method, sigma) == (REFERENCE_METHOD, true_sigma) else None
                 rows.append(_solve_row(game, method, sigma, truncation, repeat, seed, ref, warm))
     return CompareResult(
         rows=tuple(rows),
@@ -441,4 +446,3 @@ def compare(
 
 
 #: :func:`compare` under the name :mod:`nash` exports it (beside ``nash.solve``, a bare ``compare`` says too little).
-compare_solvers = compare

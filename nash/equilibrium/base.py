@@ -113,6 +113,8 @@ class EquilibriumMethod(ABC):
     exact: ClassVar[bool] = True
     #: End points closer than this (max-norm) are one equilibrium.
     dedup_tol: ClassVar[float] = DEDUP_TOL
+    #: What a reader of a comparison should know about the method's answers (``None``: nothing).
+    caveat: ClassVar[str | None] = None
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
         self.settings: dict[str, Any] = self.check_options(options)

@@ -109,6 +109,7 @@ class PgdMethod(EquilibriumMethod):
     default_starts = PAPER_STARTS
     exact = False
     dedup_tol = PGD_DEDUP_TOL
+    caveat = "approximate by construction (Alg. 1 stops once eta*|gradient| <= kappa)"
 
     @classmethod
     def default_sigma(cls, game: Game) -> str | None:

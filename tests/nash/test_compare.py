@@ -15,7 +15,7 @@ import pytest
 
 from model import DEFAULT_TRUNCATION, Game, OptionError, discretize, truncation_bound
 from nash import METHODS, certify
-from nash.compare import COMPARE_METHODS, DEFAULT_BACKENDS, compare, compare_backends, parse_backend
+from nash.compare import COMPARE_METHODS, DEFAULT_BACKENDS, compare_backends, compare_solvers, parse_backend
 from nash.compare.peers import NASHOPT_SKIP_NOTE
 from nash.output import OutputError
 from tests.helpers import SCALAR, scalar_kwargs
@@ -48,7 +48,7 @@ def nashopt_available() -> bool:
 @pytest.fixture(scope="module")
 def full(scalar_game):
     """The full default comparison (every method, every backend) with one timed repeat."""
-    return compare(scalar_game, repeat=1, game_name=SCALAR)
+    return compare_solvers(scalar_game, repeat=1, game_name=SCALAR)
 
 
 def _distance(r, point):
@@ -167,7 +167,7 @@ def test_game_without_certified_reference_warns_and_has_no_errors():
     """The scalar game with costs per unit time has no equilibrium (see test_equilibrium)."""
     game = Game(**scalar_kwargs(cost_per="time"))
     with pytest.warns(RuntimeWarning, match="no certified equilibrium"):
-        res = compare(game, repeat=1, methods=["mcp"], backends=["exact"])
+        res = compare_solvers(game, repeat=1, methods=["mcp"], backends=["exact"])
     assert not res.reference.certified and res.reference.equilibria == ()
     (r,) = res.rows
     assert math.isnan(r.error) and not r.certified
@@ -179,7 +179,7 @@ def test_game_without_certified_reference_warns_and_has_no_errors():
 
 def test_nashopt_row_is_skipped_with_a_note_when_not_installed(scalar_game, monkeypatch):
     monkeypatch.setitem(sys.modules, "nashopt", None)  # import nashopt -> ModuleNotFoundError
-    res = compare(scalar_game, repeat=1, methods=["nashopt"])
+    res = compare_solvers(scalar_game, repeat=1, methods=["nashopt"])
     (r,) = res.rows
     assert (r.method, r.sigma, r.success, r.certified) == ("nashopt", "exact", False, False)
     assert r.notes == (NASHOPT_SKIP_NOTE,)
@@ -197,7 +197,7 @@ def test_nashopt_with_a_missing_dependency_is_skipped_with_the_reason(scalar_gam
         return real_import(name, *args)
 
     monkeypatch.setattr(importlib, "import_module", broken)
-    (r,) = compare(scalar_game, repeat=1, methods=["nashopt"]).rows
+    (r,) = compare_solvers(scalar_game, repeat=1, methods=["nashopt"]).rows
     assert not r.success and "qpsolvers" in r.notes[0] and "cannot be imported" in r.notes[0]
 
 
@@ -229,17 +229,17 @@ def test_unknown_method_lists_the_valid_ones(scalar_game):
     with pytest.raises(
         OptionError, match=r"unknown method\(s\) \['simplex'\]: methods must be among .*scipy-br"
     ):
-        compare(scalar_game, methods=["mcp", "simplex"])
+        compare_solvers(scalar_game, methods=["mcp", "simplex"])
     with pytest.raises(OptionError, match="methods must name at least one of"):
-        compare(scalar_game, methods=[])
+        compare_solvers(scalar_game, methods=[])
     with pytest.raises(OptionError, match="backends must name at least one of"):
-        compare(scalar_game, backends=[])
+        compare_solvers(scalar_game, backends=[])
 
 
 @pytest.mark.parametrize("repeat", [0, -1, 1.5, True])
 def test_repeat_must_be_a_positive_integer(scalar_game, repeat):
     with pytest.raises(OptionError, match="repeat must be an integer >= 1"):
-        compare(scalar_game, repeat=repeat)
+        compare_solvers(scalar_game, repeat=repeat)
 
 
 def test_backend_specs():
@@ -271,7 +271,7 @@ def test_a_large_game_is_compared_on_the_structured_reference_and_a_backend_too_
     from tests.helpers import random_game
 
     game = random_game(7, 9)
-    res = compare(game, repeat=1, methods=["mcp"], backends=["exact", "truncated:400"])
+    res = compare_solvers(game, repeat=1, methods=["mcp"], backends=["exact", "truncated:400"])
     assert res.reference.sigma == "structured" and res.reference.certified
     exact, big = res.rows
     assert (exact.sigma, exact.certified) == ("exact", True)

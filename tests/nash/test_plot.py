@@ -25,7 +25,7 @@ from nash.analysis import (
     reachable_rates,
 )
 from nash.best_response import best_response_curves
-from nash.compare import compare
+from nash.compare import compare_solvers
 from nash.output import OutputError, check_output_path
 from nash.plot import (
     ERROR_FLOOR,
@@ -97,7 +97,7 @@ def small(scalar_game):
     mp = pytest.MonkeyPatch()
     mp.setitem(sys.modules, "nashopt", None)
     try:
-        return compare(
+        return compare_solvers(
             scalar_game,
             repeat=1,
             methods=["mcp", "scipy-br", "nashopt"],

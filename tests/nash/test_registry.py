@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import ast
-import importlib
-import inspect
 
 import numpy as np
 import pytest
@@ -16,6 +14,7 @@ from nash.best_response.registry import BEST_RESPONSE_METHODS, BR_METHODS, make_
 from nash.equilibrium.base import EquilibriumMethod
 from nash.equilibrium.registry import EQUILIBRIUM_METHODS, METHODS, method_class
 from nash.equilibrium.results import Run
+from tests.helpers import ROOT
 from tests.reference import reference_equilibrium
 
 EQUILIBRIUM_ATOL = 1e-8
@@ -36,17 +35,20 @@ def test_every_best_response_method_name_is_its_class(name):
     assert isinstance(m, BestResponseMethod) and m.name == name and m.summary
 
 
-def test_the_dispatchers_never_compare_a_method_name():
-    """No ``method == "pgd"`` (or ``in (...)``) in the dispatchers: what differs lives in the classes."""
-    for module, names in (
-        ("nash.equilibrium.dispatch", METHODS),
-        ("nash.best_response.dispatch", BR_METHODS),
-    ):
-        tree = ast.parse(inspect.getsource(importlib.import_module(module)))
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Compare):
-                consts = [c for c in ast.walk(node) if isinstance(c, ast.Constant) and c.value in names]
-                assert not consts, (module, ast.unparse(node))
+def test_no_module_compares_a_method_name():
+    """No ``method == "pgd"`` (or ``in (...)``) anywhere in nash: what differs between methods lives in their
+    classes, which the registries name."""
+    names = set(METHODS) | set(BR_METHODS)
+    found = []
+    for path in sorted((ROOT / "nash").rglob("*.py")):
+        if path.name in ("registry.py", "names.py"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Compare) and any(
+                isinstance(c, ast.Constant) and c.value in names for c in ast.walk(node)
+            ):
+                found.append(f"{path.relative_to(ROOT)}:{node.lineno} {ast.unparse(node)}")
+    assert not found, found
 
 
 class ToyMethod(EquilibriumMethod):
