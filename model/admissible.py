@@ -181,12 +181,11 @@ def truncation_bound(
         ``tr(Y · tail) = tr(Y (M∘W)) ρ^{t_p+1} / (1 − ρ)`` exactly, and
         ``‖tail‖_F ≤ tr(tail) ≤ tr(Y · tail) / λ_min(Y_S)`` where ``S`` is the
         support of the mask.  It is the paper's bound times a condition
-        factor ``tr(Y C) / (λ_min(Y_S) ‖C‖_F) ≥ 1``.
-
-    When ``Y_S`` is singular (a reducible ``L``, e.g. pursuit–evasion) the
-    rigorous kind uses ``Y_r = (I − L*/r)⁻¹(I) ⪰ I`` for ``r ∈ (ρ, 1)``
-    instead, with ``r^{t_p+1}/(1 − r)`` in place of the paper's factor; the
-    smaller of the available bounds is returned.
+        factor ``tr(Y C) / (λ_min(Y_S) ‖C‖_F) ≥ 1``.  When ``Y_S`` is
+        singular (a reducible ``L``, e.g. pursuit–evasion) the rigorous kind
+        uses ``Y_r = (I − L*/r)⁻¹(I) ⪰ I`` for ``r ∈ (ρ, 1)`` instead, with
+        ``r^{t_p+1}/(1 − r)`` in place of the paper's factor; the smaller of
+        the available bounds is returned.
 
     Returns
     -------

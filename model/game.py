@@ -281,7 +281,36 @@ class Game:
         return 1.0 if self.cost_per == "step" else 1.0 / self.h
 
     def replace(self, **changes: Any) -> Game:
-        """Return a copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        A change of the communication costs or ``cost_per`` alone checks only
+        those and shares the matrices (a sweep over the prices makes one game
+        per point); any other change validates the whole game again.
+
+        Parameters
+        ----------
+        **changes
+            New values by field name: a matrix (``A``, ``B1``, ``B2``, ``G``,
+            ``Q``, ``R1``, ``R2``), a price (``lambda11`` ... ``lambda22``),
+            ``h``, ``cost_per`` or ``discretization``.
+
+        Returns
+        -------
+        Game
+            The new game; ``self`` is unchanged.
+
+        Raises
+        ------
+        GameError
+            An unknown field name, or a new value that is not valid (the
+            message names the field, the expected and the found).
+
+        Examples
+        --------
+        >>> from model import load_game
+        >>> load_game("examples/scalar.toml").replace(lambda11=30.0).lambda11
+        30.0
+        """
         values = {name: getattr(self, name) for name in MATRIX_FIELDS + PRICES}
         values.update(h=self.h, cost_per=self.cost_per, discretization=self.discretization)
         unknown = set(changes) - set(values)
@@ -317,7 +346,16 @@ class Game:
         return self._structure_key
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
-        """The game as nested tables, in the layout of the TOML format."""
+        """The game as nested tables, in the layout of the TOML format.
+
+        Returns
+        -------
+        dict
+            ``{"system": {A, B1, B2, G}, "weights": {Q, R1, R2},
+            "communication": {lambda11 ... lambda22, cost_per},
+            "discretization": {h, method}}``, matrices as nested lists;
+            :meth:`from_dict` reads it back.
+        """
         return {
             "system": {k: getattr(self, k).tolist() for k in ("A", "B1", "B2", "G")},
             "weights": {k: getattr(self, k).tolist() for k in ("Q", "R1", "R2")},
@@ -329,7 +367,14 @@ class Game:
         }
 
     def to_toml(self) -> str:
-        """Serialise to the TOML format read by :func:`load_game` (exact round trip)."""
+        """Serialise to the TOML format read by :func:`load_game` (exact round trip).
+
+        Returns
+        -------
+        str
+            The tables of :meth:`to_dict` as TOML text, numbers written so
+            that they read back to the same floats.
+        """
         lines: list[str] = []
         for table, entries in self.to_dict().items():
             if lines:
@@ -343,9 +388,25 @@ class Game:
     def from_dict(cls, data: Mapping[str, Any], source: str = "game") -> Game:
         """Build a game from nested tables (the parsed TOML format).
 
-        Unknown or missing tables and keys raise :class:`GameError`; so does
-        an invalid field, with ``source`` and the field's table in the message
-        (``"examples/bad.toml: [system] B1 must be 1x(any) ..."``).
+        Parameters
+        ----------
+        data : mapping
+            The tables, in the layout of :meth:`to_dict` (see the TOML format
+            in the documentation's "Games as TOML").
+        source : str, optional
+            Where the tables come from, for messages (a file name).
+
+        Returns
+        -------
+        Game
+            The validated game.
+
+        Raises
+        ------
+        GameError
+            An unknown or missing table or key, or an invalid field, with
+            ``source`` and the field's table in the message
+            (``"examples/bad.toml: [system] B1 must be 1x(any) ..."``).
         """
         fields = _fields_from_tables(data, source)
         try:

@@ -108,7 +108,23 @@ class Trajectories:
         return self.x - self.xhat2
 
     def to_time_response(self, path: int = 0) -> Any:
-        """One path as a ``control.TimeResponseData`` (states ``x, x̂1, x̂2``, inputs ``u1, u2``)."""
+        """One path as a ``control.TimeResponseData`` (states ``x, x̂1, x̂2``, inputs ``u1, u2``).
+
+        The outputs are the states, so python-control's ``time_response_plot``
+        and its indexing by label (``"x[0]"``, ``"xhat1[0]"``, ``"u1[0]"``) work
+        on it.
+
+        Parameters
+        ----------
+        path : int, optional
+            Which sampled path (0 to ``paths − 1``; default the first).
+
+        Returns
+        -------
+        control.TimeResponseData
+            Times :attr:`t`; states and outputs ``x``, ``xhat1``, ``xhat2``
+            stacked (``3n`` rows); inputs ``u1``, ``u2``.
+        """
         import control
 
         n, m1, m2 = self.x.shape[2], self.u1.shape[2], self.u2.shape[2]
@@ -189,6 +205,15 @@ class SimulationResult:
     trajectories: Trajectories | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
+        """The result as plain values (JSON-ready; the trajectories are left out).
+
+        Returns
+        -------
+        dict
+            Every attribute but ``trajectories``, matrices as nested lists and
+            intervals as lists, plus ``expected_rate1 = 1 − p``,
+            ``expected_rate2 = 1 − q`` and the ``confidence`` of the intervals.
+        """
         return {
             "p": self.p,
             "q": self.q,
@@ -217,7 +242,16 @@ class SimulationResult:
         }
 
     def format(self) -> str:
-        """Analytic and simulated values side by side."""
+        """Analytic and simulated values side by side.
+
+        Returns
+        -------
+        str
+            The settings, each cost's analytic value beside its simulated one
+            and confidence interval (and whether it contains the analytic
+            value), the transmission rates beside ``1 − p`` and ``1 − q``, and
+            both error covariances.
+        """
 
         def row(name, a, mc, ci):
             inside = "inside" if ci[0] <= a <= ci[1] else "OUTSIDE"

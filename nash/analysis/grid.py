@@ -128,7 +128,7 @@ def cost_grid(
     p: np.ndarray | None = None,
     q: np.ndarray | None = None,
 ) -> CostGrid:
-    """The costs on ``points``×``points`` uniform points of ``[0, 1]²`` (or on the given ``p``, ``q`` axes).
+    """The costs on ``points × points`` uniform points of ``[0, 1]²`` (or on the given ``p``, ``q`` axes).
 
     Parameters
     ----------

@@ -73,6 +73,17 @@ class CostLandscape:
         return self.grid.admissible
 
     def to_dict(self) -> dict[str, Any]:
+        """The landscape as plain values (JSON-ready).
+
+        Returns
+        -------
+        dict
+            ``p``, ``q`` (the axes), ``J1``, ``J2`` (rows over ``p``, ``None``
+            outside ``D``), ``rho`` (``None`` when not computed),
+            ``admissible``, ``equilibria`` (``{p, q, J1, J2}`` each),
+            ``sigma``, ``truncation`` and ``wall_time_s``.
+        """
+
         def rows(a: np.ndarray) -> list[list[float | None]]:
             return [[finite_or_none(v) for v in row] for row in a]
 
@@ -91,7 +102,17 @@ class CostLandscape:
         }
 
     def format(self, game_name: str | None = None) -> str:
-        """The grid, the range of both costs over the admissible points, and the equilibria."""
+        """The grid, the range of both costs over the admissible points, and the equilibria.
+
+        Parameters
+        ----------
+        game_name : str, optional
+            A first line ``game: NAME`` (the file the game came from).
+
+        Returns
+        -------
+        str
+        """
         lines = [] if game_name is None else [f"game: {game_name}"]
         ok = self.admissible & np.isfinite(self.J1) & np.isfinite(self.J2)
         k = len(self.p)
@@ -115,7 +136,7 @@ class CostLandscape:
 def cost_landscape(
     game: Game, points: int = DEFAULT_LANDSCAPE_POINTS, sigma: str = "auto", truncation: int | None = None
 ) -> CostLandscape:
-    """Both costs on ``points``×``points`` uniform points of ``[0, 1]²``, with the certified equilibria.
+    """Both costs on ``points × points`` uniform points of ``[0, 1]²``, with the certified equilibria.
 
     Parameters
     ----------

@@ -429,7 +429,7 @@ def _product_grid(admissible: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def grid_mixed_equilibrium(
     game: Game, points: int, sigma: str = "auto", truncation: int | None = None
 ) -> MixedEquilibrium:
-    """The mixed equilibrium of the game restricted to ``points``×``points`` probabilities (see the module docstring).
+    """The mixed equilibrium of the game restricted to ``points × points`` probabilities (see the module docstring).
 
     The grid is uniform on the box :func:`admissible_box` that contains ``D``.
 

@@ -28,7 +28,21 @@ FIGURE_DPI = 110
 
 
 def new_figure(width: float, height: float) -> Any:
-    """A matplotlib ``Figure`` of ``width`` × ``height`` inches on an Agg canvas, constrained layout."""
+    """A matplotlib ``Figure`` of ``width`` × ``height`` inches on an Agg canvas, constrained layout.
+
+    The figure is not registered with ``pyplot``: nothing keeps it alive but
+    the caller, and no display backend is needed.
+
+    Parameters
+    ----------
+    width, height : float
+        Its size in inches.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        An empty figure, ready for ``add_subplot`` and :func:`save_figure`.
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -83,6 +97,18 @@ def figure_axes(
 
 def save_figure(fig: Any, path: str | os.PathLike) -> Path:
     """Write ``fig`` to ``path`` (format from the suffix, default PNG) and return the path.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure to write, at :data:`FIGURE_DPI` dots per inch.
+    path : str or os.PathLike
+        The file; checked first by :func:`nash.output.check_output_path`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``, as written.
 
     Raises
     ------

@@ -62,6 +62,15 @@ class SweepSurface:
             return self.n_equilibria > 1
 
     def to_dict(self) -> dict[str, Any]:
+        """The surface as plain values (JSON-ready).
+
+        Returns
+        -------
+        dict
+            ``source``, ``names``, ``axes`` (lists), and ``p``, ``q``,
+            ``n_equilibria`` as nested lists laid out as the arrays, ``None``
+            where they are NaN.
+        """
         return {
             "source": self.source,
             "names": list(self.names),
@@ -72,6 +81,12 @@ class SweepSurface:
         }
 
     def format(self) -> str:
+        """The grid, how many points have a certified equilibrium, and the range of ``p*`` and ``q*``.
+
+        Returns
+        -------
+        str
+        """
         grid = " x ".join(f"{n} ({len(a)})" for n, a in zip(self.names, self.axes))
         ok = np.isfinite(self.p)
         lines = [
