@@ -1,6 +1,6 @@
 """Sphinx configuration of the ccgame documentation site.
 
-Build (no network needed):  pip install -e ".[docs]" && sphinx-build -W -b html docs docs/_build/html
+Build (no network needed):  pip install -e ".[docs]" && sphinx-build -W docs docs/_build
 
 The API reference (``docs/reference/``) and the gallery pages (``docs/gallery/generated/``)
 are written at build time by the extensions in ``docs/_ext/``, from the packages' ``__all__``
@@ -41,6 +41,7 @@ extensions = [
     "numpydoc",
     "myst_parser",
     "ccgame_api",
+    "ccgame_xref",
     "ccgame_cli",
     "ccgame_tables",
     "ccgame_gallery",
@@ -89,4 +90,11 @@ myst_heading_anchors = 3
 pygments_style = "sphinx"
 # Curly quotes, but "--option" stays two hyphens (no en dashes from "--").
 smartquotes_action = "qe"
-nitpicky = False
+# Every cross-reference must resolve (``-W`` makes a dead one an error): names of model and nash
+# resolve under any name the code gives them (docs/_ext/ccgame_xref.py).  Outside names have no
+# page without intersphinx, which needs the network: the base classes and types of the libraries
+# below appear in signatures and class headers ("Bases: abc.ABC") and are not links.
+nitpicky = True
+OUTSIDE_PACKAGES = ("abc", "argparse", "collections", "os", "pathlib", "types", "typing")
+OUTSIDE_PACKAGES += ("casadi", "control", "dask", "matplotlib", "numpy", "scipy")
+nitpick_ignore_regex = [(r"py:(class|obj|data|func|mod)", rf"({'|'.join(OUTSIDE_PACKAGES)})(\..*)?")]

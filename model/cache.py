@@ -1,17 +1,17 @@
 """The one owner of what the package builds and keeps between calls.
 
 Everything that outlives a call hangs off :data:`CACHE`, in a tree whose
-every level is bounded:
+every level is bounded::
 
     CACHE
     ├── saddle points and error models, one per game structure
-    ├── memoised index tables (pure functions of a size, see :func:`memoized`)
+    ├── memoised index tables (pure functions of a size, see memoized)
     └── CostGraphs, one per game structure and Σ∞ backend
-        ├── what later steps build from the graphs (:meth:`Derived.derived`):
+        ├── what later steps build from the graphs (Derived.derived):
         │   KKT Functions, the MCP and Fischer–Burmeister solvers, each
         │   player's graphs and IPOPT solvers, mapped Functions, numeric buffers
-        └── one CostModel per game (the graphs bound to its ``theta``)
-            └── what is built for that game (:meth:`Derived.derived`):
+        └── one CostModel per game (the graphs bound to its theta)
+            └── what is built for that game (Derived.derived):
                 its KKT system, each player's best-response problem
 
 A game *structure* is everything but the communication costs and

@@ -9,7 +9,7 @@ the transmission count by the horizon).  ``λ12`` and ``λ21`` change values,
 never best responses.
 
 The first-order map
-------------------
+-------------------
 Both players' first-order conditions are written once, in the sign of the
 mixed complementarity problem on the box:
 

@@ -42,7 +42,7 @@ __all__ = [
 
 #: Relative GARE residual accepted as a solution (relative to the size of the terms).
 GARE_RTOL = 1e-8
-#: Largest real part of an eigenvalue accepted as "stable" (relative to |A|).
+#: Largest real part of an eigenvalue accepted as "stable" (relative to ``|A|``).
 HURWITZ_TOL = 1e-9
 #: Smallest eigenvalue of ``P`` accepted as rounding of a PSD matrix (relative to the largest).
 PSD_RTOL = 1e-9

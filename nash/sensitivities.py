@@ -347,7 +347,7 @@ def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.nd
     Returns
     -------
     dF : numpy.ndarray
-        2×5, columns in the order of :data:`model.COST_PARAMETERS`.
+        2×5, columns in the order of :data:`model.costs.COST_PARAMETERS`.
     dJ : numpy.ndarray
         2×5, rows ``J1`` and ``J2``.
     """
@@ -379,7 +379,7 @@ def graph_slope(cm: CostModel, pt: KKTPoint, names: Sequence[str]) -> np.ndarray
     pt : KKTPoint
         The first-order map at the equilibrium.
     names : sequence of str
-        Parameters of :data:`model.GRAPH_PARAMETERS`.
+        Parameters of :data:`model.parameters.GRAPH_PARAMETERS`.
 
     Returns
     -------

@@ -154,7 +154,7 @@ def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | Non
     game : Game
         The game.
     sigma : {"exact", "truncated"}
-        Σ∞ backend (``"exact"``: its symbolic form, see :func:`scalar_backend`).
+        Σ∞ backend (``"exact"``: its symbolic form, see ``scalar_backend``).
     truncation : int, optional
         ``t_p`` for ``"truncated"`` (default 400).
 

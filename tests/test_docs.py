@@ -30,47 +30,79 @@ sys.path.insert(0, str(DOCS / "_ext"))
 
 import ccgame_api  # the site's own generator, from docs/_ext
 
-#: The packages whose __all__ is the public API the reference must cover.
-PUBLIC_PACKAGES = ("ccgame", "model", "nash")
 #: Packages whose modules' docstring examples run as doctests.
 DOCTEST_PACKAGES = ("model", "nash", "ccgame")
 README_MAX_LINES = 250
 DOCTEST_FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+#: The packages whose code the numpydoc checks cover (a method inherited from elsewhere is not ours).
+OWN_PACKAGES = ("model", "nash", "ccgame")
 
 
 def public_objects() -> list[tuple[str, object]]:
-    """``(full name, object)`` of every class and function in the public packages' __all__, once each."""
+    """``(full name, object)`` of every class and function of the reference's public modules, once each.
+
+    Each under the name the reference documents it as (its home: ``model.Game``,
+    not ``ccgame.Game``), whichever module of :data:`ccgame_api.API_MODULES`
+    exports it.
+    """
+    ref = ccgame_api.reference()
+    out = {}
+    for modname in ccgame_api.API_MODULES:
+        module = importlib.import_module(modname)
+        for kind in ccgame_api.PAGE_KINDS:
+            for name, home in ref.entries[modname][kind]:
+                out.setdefault(home or f"{modname}.{name}", getattr(module, name))
+    return sorted(out.items())
+
+
+def _own_function(obj) -> object | None:
+    """The plain function behind a method, classmethod or staticmethod defined in our packages."""
+    func = obj.__func__ if isinstance(obj, (classmethod, staticmethod)) else obj
+    if not inspect.isfunction(func):
+        return None
+    return func if func.__module__.split(".")[0] in OWN_PACKAGES else None
+
+
+def public_methods(objects) -> list[tuple[str, object]]:
+    """``(Class.method, function)`` of every public method of the public classes, once each.
+
+    A method is public when its name has no leading underscore; properties are
+    attributes (their docstring is the attribute's description) and are left out.
+    A method inherited from a base class is checked once, under the first class
+    listed that has it.
+    """
     seen: set[int] = set()
     out = []
-    for modname in PUBLIC_PACKAGES:
-        module = ccgame_api.import_optional(modname)
-        if module is None:
+    for full, cls in objects:
+        if not inspect.isclass(cls):
             continue
-        for name in module.__all__:
-            obj = getattr(module, name)
-            if ccgame_api.classify(obj) in ccgame_api.PAGE_KINDS and id(obj) not in seen:
-                seen.add(id(obj))
-                out.append((f"{modname}.{name}", obj))
+        for name in sorted(dir(cls)):
+            if name.startswith("_"):
+                continue
+            owner = next((k for k in cls.__mro__ if name in vars(k)), None)
+            func = _own_function(vars(owner)[name]) if owner is not None else None
+            if func is None or id(func) in seen:
+                continue
+            seen.add(id(func))
+            out.append((f"{full}.{name}", func))
     return out
 
 
 PUBLIC = public_objects()
+METHODS = public_methods(PUBLIC)
 
 
 # ----------------------------------------------------------------------------- reference pages
 
 
 def test_every_public_class_and_function_has_a_reference_page():
-    entries = ccgame_api.api_entries()
+    ref = ccgame_api.reference()
     pages = ccgame_api.reference_pages()
     documented = ccgame_api.documented_names(pages)
     missing = []
-    for modname in PUBLIC_PACKAGES:
-        if modname not in entries:
-            assert ccgame_api.import_optional(modname) is None, f"{modname} is importable but has no page"
-            continue
+    for modname in ccgame_api.API_MODULES:
         for kind in ccgame_api.PAGE_KINDS:
-            for name, home in entries[modname][kind]:
+            for name, home in ref.entries[modname][kind]:
                 target = home or f"{modname}.{name}"
                 if target not in documented:
                     missing.append(f"{modname}.{name}")
@@ -79,14 +111,64 @@ def test_every_public_class_and_function_has_a_reference_page():
     assert not missing, f"public names without a reference page: {missing}"
 
 
+def test_the_model_and_nash_pages_are_the_homes_and_the_facade_links_to_them():
+    """``model.Game`` and ``nash.solve`` are the documented names; ``ccgame.Game`` is an alias of one."""
+    import ccgame
+    import model
+    import nash
+
+    ref = ccgame_api.reference()
+    for modname in ("model", "nash"):
+        for kind in ccgame_api.PAGE_KINDS:
+            assert all(home is None for _, home in ref.entries[modname][kind]), (modname, kind)
+    facade = ref.entries[ccgame_api.FACADE]
+    assert all(home is not None for kind in ccgame_api.PAGE_KINDS for _, home in facade[kind])
+    for name in ("Game", "load_game", "CcgameError"):
+        assert (
+            getattr(ccgame, name) is getattr(model, name)
+            and ref.canonical(f"ccgame.{name}") == f"model.{name}"
+        )
+    assert ref.canonical("ccgame.solve") == ref.canonical("nash.equilibrium.solve") == "nash.solve"
+    assert ref.canonical(f"{nash.solve.__module__}.solve") == "nash.solve"
+    assert ref.canonical("ccgame.Game.replace") == "model.Game.replace"  # members follow their class
+    # A name only a subpackage exports is documented there.
+    assert "nash.sweeps.read_rows" in ref.homes and "read_rows" not in nash.__all__
+
+
+def test_every_module_of_the_packages_has_a_page_and_every_alias_a_documented_home():
+    ref = ccgame_api.reference()
+    pages = ccgame_api.reference_pages()
+    for package in ccgame_api.MODULE_PACKAGES:
+        for info in pkgutil.walk_packages(importlib.import_module(package).__path__, prefix=package + "."):
+            if not info.name.startswith(tuple(f"{p}." for p in ccgame_api.UNDOCUMENTED_PACKAGES)):
+                assert info.name in pages, f"{info.name} has no reference page"
+    for name in ("model.cache", "model.lazy", "nash.options", "nash.equilibrium.registry"):
+        assert name in pages, name
+    assert all(home in ref.homes for home in ref.aliases.values())
+    # A constant is documented where it is assigned unless a public module exports it.
+    assert ref.canonical("model.cache.MAX_STRUCTURES") == "model.cache.MAX_STRUCTURES"
+    assert ref.canonical("nash.equilibrium.registry.METHODS") == "nash.METHODS"
+
+
 def test_the_reference_covers_every_module_and_is_in_the_site_s_table_of_contents():
     pages = ccgame_api.reference_pages()
-    for modname in ccgame_api.API_MODULES:
-        if modname not in ccgame_api.OPTIONAL_MODULES:
-            assert modname in pages, modname
+    assert all(m in pages for m in ccgame_api.API_MODULES)
     index = ccgame_api.index_page(list(pages))
     assert all(f"   {m}" in index.splitlines() for m in pages)
     assert re.search(r"^reference/index$", (DOCS / "index.md").read_text(encoding="utf-8"), re.MULTILINE)
+
+
+def test_a_docstring_role_is_read_in_the_namespace_of_its_module():
+    import ccgame_xref
+
+    # model.sigma.exact imports SigmaBackend from model.sigma.base; a sibling module by its short name.
+    text = ":meth:`SigmaBackend.estimate` and :mod:`structured` and :data:`~LU_SOLVES`"
+    out = ccgame_xref.qualify_roles(text, "model.sigma.exact")
+    assert ":meth:`SigmaBackend.estimate() <model.sigma.base.SigmaBackend.estimate>`" in out
+    assert ":mod:`structured <model.sigma.structured>`" in out
+    assert ":data:`LU_SOLVES <model.sigma.exact.LU_SOLVES>`" in out
+    # A name the module does not have is left for Sphinx (and its warning).
+    assert ccgame_xref.qualify_roles(":func:`no_such_name`", "model.game") == ":func:`no_such_name`"
 
 
 def test_lazily_exported_names_are_documented_like_the_others():
@@ -212,6 +294,29 @@ def test_public_docstring_has_its_numpydoc_sections(name, obj):
     assert not problems, f"{name}: {'; '.join(problems)}"
 
 
+@pytest.mark.parametrize("name, func", METHODS, ids=[name for name, _ in METHODS])
+def test_public_method_docstring_has_its_numpydoc_sections(name, func):
+    """A public method of a public class: a docstring, Parameters for its arguments, Returns where it returns."""
+    problems = docstring_problems(func)
+    assert not problems, f"{name}: {'; '.join(problems)}"
+
+
+def test_the_checks_cover_every_public_module_and_the_methods_of_its_classes():
+    names = {name for name, _ in PUBLIC}
+    for expected in (
+        "model.Game",
+        "model.sigma.resolve_sigma",
+        "nash.sweeps.read_rows",
+        "nash.plot.save_figure",
+    ):
+        assert expected in names, expected
+    assert not any(name.startswith("ccgame.") for name in names)  # the facade's names are checked at home
+    methods = {name for name, _ in METHODS}
+    for expected in ("model.Game.replace", "model.Game.from_dict", "nash.SolveResult.format"):
+        assert expected in methods, expected
+    assert not any(name.rpartition(".")[2].startswith("_") for name in methods)
+
+
 def test_the_docstring_check_finds_missing_sections():
     def undocumented(a, b):
         return a + b
@@ -240,9 +345,7 @@ def test_the_docstring_check_finds_missing_sections():
 
 
 def _package_modules(package: str) -> list[str]:
-    module = ccgame_api.import_optional(package)
-    if module is None:
-        return []
+    module = importlib.import_module(package)
     names = [package]
     for info in pkgutil.walk_packages(module.__path__, prefix=package + "."):
         names.append(info.name)

@@ -1,28 +1,49 @@
-"""The API reference, written at build time from each public module's ``__all__``.
+"""The API reference, written at build time from each module's ``__all__``.
 
-When the configuration is read (before Sphinx lists the sources), :func:`write_reference` writes ``docs/reference/index.rst``
-and one page per module of :data:`API_MODULES`: the module's docstring, then
-its ``__all__`` sorted into classes, functions and exceptions (each an
-autosummary entry with a generated page of its own, under
-``docs/reference/generated/``) and constants (their value and ``#:`` comment).
-Names are looked up with ``getattr`` on the module, so names a package
-exports lazily (a module ``__getattr__``) are documented like the others.
-Generated pages of names no longer exported are removed, so a narrowed
-``__all__`` never leaves an orphan page behind.
+When the configuration is read (before Sphinx lists the sources),
+:func:`write_reference` writes ``docs/reference/index.rst`` and one page per
+module:
 
-``tests/test_docs.py`` reads :func:`reference_pages` to check that every public
-class and function has a page.
+* the public modules (:data:`API_MODULES`): the module's docstring, then its
+  ``__all__`` sorted into classes, functions and exceptions (each an
+  autosummary entry with a generated page of its own, under
+  ``docs/reference/generated/``) and constants (their value and ``#:``
+  comment);
+* every other module of :data:`MODULE_PACKAGES` (``model.cache``,
+  ``nash.options``, ...): its docstring, its constants, and the classes and
+  functions of its ``__all__`` that no public module exports, documented on
+  the page itself.
+
+Each object is documented once, on its *home*: the first public module of
+:data:`API_MODULES` that exports it (``model.Game``, ``nash.solve``,
+``nash.sweeps.read_rows``), the facade :data:`FACADE` last, then the module
+that defines it.  Every other module that exports it links to that page, and
+every other name of it (``ccgame.Game``, ``model.game.Game``,
+``nash.equilibrium.solve``) is an *alias* that :mod:`ccgame_xref` resolves to
+the home, so a cross-reference may use any of them.
+
+Names are looked up with ``getattr`` on the module, so names a package exports
+lazily (a module ``__getattr__``) are documented like the others.  Pages of
+names no longer exported are removed, so a narrowed ``__all__`` never leaves
+an orphan page behind.  ``tests/test_docs.py`` reads :func:`reference` to check
+that every public class and function has a page.
 """
 
 from __future__ import annotations
 
+import ast
+import dataclasses
+import functools
 import importlib
+import importlib.util
 import inspect
+import pkgutil
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 
-#: The documented modules, in the order of the reference's table of contents.
+#: The public modules, in the order of the reference's table of contents (the facade first).
 API_MODULES = (
     "ccgame",
     "model",
@@ -37,8 +58,13 @@ API_MODULES = (
     "nash.plot",
     "nash.cli",
 )
-#: Modules documented when they can be imported (the facade is optional in a source tree without it).
-OPTIONAL_MODULES = frozenset({"ccgame"})
+#: The facade: it re-exports ``model`` and ``nash``, so its names are homed on their pages, never here.
+FACADE = "ccgame"
+#: The packages every module of which gets a page.
+MODULE_PACKAGES = ("model", "nash")
+#: Packages whose modules get no page of their own: the command modules, which the command-line
+#: reference (``docs/cli.md``) documents from the parser they build.
+UNDOCUMENTED_PACKAGES = ("nash.cli",)
 #: The kinds of public name, in the order of a module's page; those in PAGE_KINDS get a page each.
 KINDS = ("classes", "functions", "exceptions", "constants", "modules")
 PAGE_KINDS = ("classes", "functions", "exceptions")
@@ -49,20 +75,41 @@ KIND_TITLES = {
     "constants": "Constants",
     "modules": "Submodules",
 }
+#: The role that links to a name of each kind.
+ROLES = {"classes": "class", "functions": "func", "exceptions": "exc", "constants": "data", "modules": "mod"}
+#: The autodoc directive that documents an internal name of each kind on its module's page.
+AUTODOC = {"classes": "autoclass", "functions": "autofunction", "exceptions": "autoexception"}
 VALUE_WIDTH = 70
 
 DOCS = Path(__file__).resolve().parents[1]
+ROOT = DOCS.parent
 REFERENCE = DOCS / "reference"
 GENERATED = REFERENCE / "generated"
 
-INDEX_INTRO = """\
-API reference
+INDEX_INTRO = """API reference
 =============
 
 Every public name of the packages, generated from their ``__all__``: the
-facade :mod:`ccgame` (where present), the model (:mod:`model`, up to the
-costs) and the solving side (:mod:`nash`), with the subpackages users call
-directly.  The guide to using them is :doc:`../api_guide`.
+model (:mod:`model`, up to the costs) and the solving side (:mod:`nash`), with
+the subpackages users call directly, and the facade :mod:`ccgame`, which
+re-exports both (its page links to theirs).  The guide to using them is
+:doc:`../api_guide`.
+
+.. toctree::
+   :maxdepth: 1
+"""
+
+MODULES_INTRO = """
+Every module
+------------
+
+Each module of :mod:`model` and :mod:`nash` has a page of its own: its
+docstring, its constants, and the names of its ``__all__``.  A name one of the
+modules above exports links to its page there; the others are internal
+helpers, documented for readers of the code (they may change without notice).
+
+.. toctree::
+   :maxdepth: 1
 """
 
 
@@ -75,16 +122,6 @@ def classify(obj: object) -> str:
     if callable(obj):
         return "functions"
     return "constants"
-
-
-def import_optional(modname: str) -> ModuleType | None:
-    """The module, or ``None`` for an optional one that is not there."""
-    try:
-        return importlib.import_module(modname)
-    except ModuleNotFoundError as exc:
-        if modname in OPTIONAL_MODULES and exc.name == modname:
-            return None
-        raise
 
 
 def public_names(module: ModuleType) -> dict[str, list[str]]:
@@ -110,20 +147,115 @@ def public_names(module: ModuleType) -> dict[str, list[str]]:
     return {k: sorted(v, key=str.lower) for k, v in out.items()}
 
 
-def constant_comment(module: ModuleType, name: str) -> str:
-    """The ``#:`` comment of a constant, searched in the module and its loaded submodules."""
+def internal_modules() -> list[str]:
+    """Every module of :data:`MODULE_PACKAGES` but those of :data:`API_MODULES` and :data:`UNDOCUMENTED_PACKAGES`."""
+    out = []
+    for package in MODULE_PACKAGES:
+        path = importlib.import_module(package).__path__
+        out += [info.name for info in pkgutil.walk_packages(path, prefix=package + ".")]
+    skip = tuple(f"{p}." for p in UNDOCUMENTED_PACKAGES)
+    return sorted(m for m in out if m not in API_MODULES and not m.startswith(skip))
+
+
+# ----------------------------------------------------------------------------- where constants live
+
+
+@functools.cache
+def _module_tree(modname: str) -> ast.Module | None:
+    module = importlib.import_module(modname)
+    file = getattr(module, "__file__", None)
+    if not file or not file.endswith(".py"):
+        return None
+    return ast.parse(Path(file).read_text(encoding="utf-8"))
+
+
+def _assigns(tree: ast.Module, name: str) -> bool:
+    for node in tree.body:
+        targets = node.targets if isinstance(node, ast.Assign) else [getattr(node, "target", None)]
+        if isinstance(node, (ast.Assign, ast.AnnAssign)) and any(
+            isinstance(t, ast.Name) and t.id == name for t in targets
+        ):
+            return True
+    return False
+
+
+def _imported_from(modname: str, tree: ast.Module, name: str) -> str | None:
+    """The module ``modname`` imports ``name`` from (``from X import name``, also under TYPE_CHECKING)."""
+    package = modname if _is_package(modname) else modname.rpartition(".")[0]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and any(a.name == name and a.asname is None for a in node.names):
+            if node.level:
+                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                return f"{base}.{node.module}" if node.module else base
+            return node.module
+    return None
+
+
+def _is_package(modname: str) -> bool:
+    return hasattr(importlib.import_module(modname), "__path__")
+
+
+def constant_origin(modname: str, name: str) -> str:
+    """The module whose source assigns the constant ``name`` that ``modname`` exports.
+
+    Follows ``from X import name`` from module to module; where that chain ends
+    (a star import), the module of :data:`MODULE_PACKAGES` that assigns a name
+    spelt alike to the very same value; else ``modname`` itself.
+    """
+    start, seen = modname, set()
+    while modname not in seen:
+        seen.add(modname)
+        tree = _module_tree(modname)
+        if tree is None:
+            break
+        if _assigns(tree, name):
+            return modname
+        source = _imported_from(modname, tree, name)
+        if source is None or importlib.util.find_spec(source) is None:
+            break
+        modname = source
+    value = getattr(importlib.import_module(start), name)
+    for other in _package_modules():
+        tree = _module_tree(other)
+        if tree is not None and _assigns(tree, name) and getattr(sys.modules[other], name, None) is value:
+            return other
+    return start
+
+
+@functools.cache
+def _package_modules() -> tuple[str, ...]:
+    for package in MODULE_PACKAGES:
+        importlib.import_module(package)
+    return tuple(API_MODULES[1:]) + tuple(internal_modules())
+
+
+def constant_comment(modname: str, name: str) -> str:
+    """The ``#:`` comment of a constant in the module that assigns it ("" when it has none)."""
     from sphinx.pycode import ModuleAnalyzer, PycodeError
 
-    prefix = module.__name__ + "."
-    candidates = [module.__name__] + sorted(m for m in list(sys.modules) if m.startswith(prefix))
-    for modname in candidates:
-        try:
-            docs = ModuleAnalyzer.for_module(modname).find_attr_docs()
-        except PycodeError:
-            continue
-        if ("", name) in docs:
-            return "\n".join(docs[("", name)]).strip()
-    return ""
+    try:
+        docs = ModuleAnalyzer.for_module(modname).find_attr_docs()
+    except PycodeError:
+        return ""
+    return "\n".join(docs.get(("", name), [])).strip()
+
+
+def commented_constants(modname: str) -> list[str]:
+    """The module's own constants outside ``__all__`` that have a ``#:`` comment (the docstrings name them)."""
+    from sphinx.pycode import ModuleAnalyzer, PycodeError
+
+    module = importlib.import_module(modname)
+    try:
+        docs = ModuleAnalyzer.for_module(modname).find_attr_docs()
+    except PycodeError:
+        return []
+    exported = set(getattr(module, "__all__", ()))
+    names = [
+        name
+        for scope, name in docs
+        if scope == "" and not name.startswith("_") and name not in exported and hasattr(module, name)
+    ]
+    return sorted((n for n in names if classify(getattr(module, n)) == "constants"), key=str.lower)
 
 
 def _value_text(value: object) -> str:
@@ -131,54 +263,147 @@ def _value_text(value: object) -> str:
     return text if len(text) <= VALUE_WIDTH else text[: VALUE_WIDTH - 4] + " ..."
 
 
-ROLES = {"classes": "class", "functions": "func", "exceptions": "exc"}
+def summary_line(obj: object) -> str:
+    """The first sentence line of an object's docstring ("" when it has none)."""
+    doc = inspect.getdoc(obj) if not isinstance(obj, (int, float, str, tuple, dict, frozenset)) else None
+    return doc.strip().splitlines()[0].strip() if doc else ""
 
 
-def api_entries() -> dict[str, dict[str, list[tuple[str, str | None]]]]:
-    """Every documented module's public names by kind, each with the page that documents it.
+# ----------------------------------------------------------------------------- homes and aliases
 
-    An object exported by several modules (``model.ExactSigma`` and
-    ``model.sigma.ExactSigma``) gets one page, under the first module of
-    :data:`API_MODULES` that exports it; the others link to that page.
 
-    Returns
-    -------
-    dict
-        ``{module name: {kind: [(name, home), ...]}}`` where ``home`` is
-        ``None`` for a name documented on a page of its own, else the full
-        name whose page documents the same object.
+@dataclass
+class Reference:
+    """Every documented module's names, where each is documented, and every other name it goes by.
+
+    Attributes
+    ----------
+    modules : list of str
+        The public modules present, then :func:`internal_modules`.
+    entries : dict
+        ``{module: {kind: [(name, home), ...]}}``; ``home`` is ``None`` where
+        this module documents the name, else the full name it is documented as.
+    homes : dict
+        ``{full name documented: kind}``.
+    aliases : dict
+        ``{other full name: full name documented}``: the name under every
+        module that exports it, and for classes and functions the real
+        ``__module__.__qualname__``.
     """
-    homes: dict[int, str] = {}
-    out = {}
-    for modname in API_MODULES:
-        module = import_optional(modname)
-        if module is None:
-            continue
-        kinds = public_names(module)
-        entries: dict[str, list[tuple[str, str | None]]] = {}
-        for kind, names in kinds.items():
-            entries[kind] = []
-            for name in names:
-                home = None
-                if kind in PAGE_KINDS:
-                    key = id(getattr(module, name))
-                    home = homes.get(key)
-                    if home is None:
-                        homes[key] = f"{modname}.{name}"
-                entries[kind].append((name, home))
-        out[modname] = entries
-    return out
+
+    modules: list[str] = field(default_factory=list)
+    entries: dict[str, dict[str, list[tuple[str, str | None]]]] = field(default_factory=dict)
+    homes: dict[str, str] = field(default_factory=dict)
+    aliases: dict[str, str] = field(default_factory=dict)
+
+    def canonical(self, name: str) -> str:
+        """The documented full name of ``name``, or of its longest aliased prefix with the rest kept."""
+        if name in self.homes:
+            return name
+        parts = name.split(".")
+        for k in range(len(parts), 0, -1):
+            head = ".".join(parts[:k])
+            if head in self.aliases:
+                return ".".join([self.aliases[head], *parts[k:]])
+        return name
+
+
+def _key(module: ModuleType, name: str, kind: str) -> tuple:
+    if kind == "constants":
+        return ("constant", constant_origin(module.__name__, name), name)
+    return ("object", id(getattr(module, name)))
+
+
+def _home_order(modnames: list[str]) -> list[str]:
+    """Public modules but the facade, then the facade, then the internal ones (the defining module first)."""
+    public = [m for m in modnames if m in API_MODULES and m != FACADE]
+    return public + [m for m in modnames if m == FACADE] + [m for m in modnames if m not in API_MODULES]
+
+
+def _real_name(obj: object) -> str | None:
+    module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+    return f"{module}.{qualname}" if module and qualname and "<" not in qualname else None
+
+
+@functools.cache
+def reference() -> Reference:
+    """The reference's names, homes and aliases (computed once per build)."""
+    modnames = list(API_MODULES) + internal_modules()
+    kinds = {m: public_names(importlib.import_module(m)) for m in modnames}
+    for m in modnames:
+        kinds[m]["constants"] = sorted(kinds[m]["constants"] + commented_constants(m), key=str.lower)
+    homes: dict[tuple, str] = {}
+    # The defining module documents an internal object before any other internal module that re-exports it.
+    for modname in _home_order(modnames):
+        module = importlib.import_module(modname)
+        for kind in (*PAGE_KINDS, "constants"):
+            for name in kinds[modname][kind]:
+                key = _key(module, name, kind)
+                defined_here = (
+                    constant_origin(modname, name) == modname
+                    if kind == "constants"
+                    else getattr(getattr(module, name), "__module__", None) == modname
+                )
+                if key not in homes and (modname in API_MODULES or defined_here):
+                    homes[key] = f"{modname}.{name}"
+    ref = Reference(modules=modnames)
+    for modname in _home_order(modnames):
+        module = importlib.import_module(modname)
+        for kind in (*PAGE_KINDS, "constants"):
+            for name in kinds[modname][kind]:
+                full = f"{modname}.{name}"
+                home = homes.setdefault(_key(module, name, kind), full)
+                ref.homes.setdefault(home, kind)
+                if home != full:
+                    ref.aliases[full] = home
+                real = _real_name(getattr(module, name)) if kind != "constants" else None
+                if real and real != home:
+                    ref.aliases.setdefault(real, home)
+                if kind == "constants":
+                    origin = f"{constant_origin(modname, name)}.{name}"
+                    if origin != home:
+                        ref.aliases.setdefault(origin, home)
+    for modname in modnames:  # in table-of-contents order
+        module = importlib.import_module(modname)
+        ref.entries[modname] = {
+            kind: [
+                (name, None if (home := ref.canonical(f"{modname}.{name}")) == f"{modname}.{name}" else home)
+                for name in kinds[modname][kind]
+            ]
+            for kind in KINDS
+        }
+    return ref
+
+
+# ----------------------------------------------------------------------------- the pages
+
+
+def _alias_lines(module: ModuleType, kind: str, aliases: list[tuple[str, str]]) -> list[str]:
+    if module.__name__ == FACADE:
+        lines = ["Each is documented where the code lives:", ""]
+    else:
+        lines = ["Also exported here, documented under another name:", ""]
+    from ccgame_xref import qualify_roles  # the summary's roles, read where the object is defined
+
+    for name, home in aliases:
+        obj = getattr(module, name)
+        summary = summary_line(obj) if kind != "constants" else ""
+        if summary and getattr(obj, "__module__", None):
+            summary = qualify_roles(summary, obj.__module__)
+        lines.append(f"* ``{name}``: :{ROLES[kind]}:`{home}`" + (f" — {summary}" if summary else ""))
+    return [*lines, ""]
 
 
 def module_page(modname: str, entries: dict[str, list[tuple[str, str | None]]], page_names: set[str]) -> str:
     """The reStructuredText of one module's reference page.
 
-    ``page_names`` are the full names with a page of their own: a module
-    whose name is also one of them (``nash.best_response`` is a subpackage and
-    a function) is described without an index entry, so that the two do not
-    collide.
+    ``page_names`` are the full names documented as objects: a module whose
+    name is also one of them (``nash.best_response`` is a subpackage and a
+    function) is described without an index entry, so that the two do not
+    collide (:mod:`ccgame_xref` links to the page itself).
     """
     module = importlib.import_module(modname)
+    public = modname in API_MODULES
     lines = [f"``{modname}``", "=" * (len(modname) + 4), "", f".. automodule:: {modname}", "   :no-members:"]
     if modname in page_names:
         lines.append("   :no-index:")
@@ -188,46 +413,36 @@ def module_page(modname: str, entries: dict[str, list[tuple[str, str | None]]], 
         if not items:
             continue
         lines += [KIND_TITLES[kind], "-" * len(KIND_TITLES[kind]), ""]
-        if kind in PAGE_KINDS:
-            own = [name for name, home in items if home is None]
-            if own:
-                lines += [".. autosummary::", "   :toctree: generated/", "   :nosignatures:", ""]
-                lines += [f"   {name}" for name in own]
-                lines.append("")
-            aliases = [(name, home) for name, home in items if home is not None]
-            if aliases:
-                lines += ["Also exported here, documented under another name:", ""]
-                lines += [f"* ``{name}``: :{ROLES[kind]}:`{home}`" for name, home in aliases]
-                lines.append("")
-        elif kind == "modules":
+        own = [name for name, home in items if home is None]
+        aliases = [(name, home) for name, home in items if home is not None]
+        if kind == "modules":
             lines += [f"* :mod:`{getattr(module, name).__name__}`" for name, _ in items]
             lines.append("")
+            continue
+        if kind in PAGE_KINDS and own and public:
+            lines += [".. autosummary::", "   :toctree: generated/", "   :nosignatures:", ""]
+            lines += [f"   {name}" for name in own]
+            lines.append("")
+        elif kind in PAGE_KINDS:
+            for name in own:
+                lines += [f".. {AUTODOC[kind]}:: {name}"]
+                lines += ["   :members:", "   :show-inheritance:", ""] if kind != "functions" else [""]
         else:
-            for name, _ in items:
-                comment = constant_comment(module, name)
+            for name in own:
                 lines += [f".. py:data:: {name}", f"   :value: {_value_text(getattr(module, name))}", ""]
+                comment = constant_comment(modname, name)
                 if comment:
                     lines += ["   " + ln if ln else "" for ln in comment.splitlines()]
                     lines.append("")
+        if aliases:
+            lines += _alias_lines(module, kind, aliases)
     return "\n".join(lines)
 
 
-def own_pages(entries: dict[str, dict[str, list[tuple[str, str | None]]]]) -> set[str]:
-    """The full names documented on a page of their own."""
-    return {
-        f"{modname}.{name}"
-        for modname, kinds in entries.items()
-        for kind in PAGE_KINDS
-        for name, home in kinds.get(kind, [])
-        if home is None
-    }
-
-
 def reference_pages() -> dict[str, str]:
-    """``{module name: page text}`` for every importable module of :data:`API_MODULES`."""
-    entries = api_entries()
-    pages = own_pages(entries)
-    return {modname: module_page(modname, kinds, pages) for modname, kinds in entries.items()}
+    """``{module name: page text}`` for every documented module."""
+    ref = reference()
+    return {modname: module_page(modname, ref.entries[modname], set(ref.homes)) for modname in ref.modules}
 
 
 def documented_names(pages: dict[str, str]) -> set[str]:
@@ -252,10 +467,13 @@ def _write_if_changed(path: Path, text: str) -> None:
 
 
 def index_page(modnames: list[str]) -> str:
-    """The reference's index: the introduction and a table of contents of the module pages."""
-    return "\n".join(
-        [INDEX_INTRO, ".. toctree::", "   :maxdepth: 1", ""] + [f"   {m}" for m in modnames] + [""]
-    )
+    """The reference's index: the public modules, then every other module."""
+    public = [m for m in modnames if m in API_MODULES]
+    internal = [m for m in modnames if m not in API_MODULES]
+    lines = [INDEX_INTRO, *(f"   {m}" for m in public)]
+    if internal:
+        lines += [MODULES_INTRO, *(f"   {m}" for m in internal)]
+    return "\n".join([*lines, ""])
 
 
 def write_reference(app=None, config=None) -> None:
@@ -276,6 +494,23 @@ def write_reference(app=None, config=None) -> None:
             stale.unlink()
 
 
+def dataclass_signature(app, what, name, obj, options, signature, return_annotation):
+    """The ``autodoc-process-signature`` hook: a dataclass's ``<factory>`` defaults as the call they make.
+
+    ``inspect.signature`` shows a ``field(default_factory=dict)`` default as
+    ``<factory>``, which is not Python: Sphinx's parser then misreads the whole
+    signature.  It is shown as ``dict()``.
+    """
+    if what != "class" or not signature or "<factory>" not in signature or not dataclasses.is_dataclass(obj):
+        return None
+    for f in dataclasses.fields(obj):
+        if f.init and f.default_factory is not dataclasses.MISSING:
+            factory = getattr(f.default_factory, "__qualname__", "factory")
+            signature = signature.replace("<factory>", f"{factory}()", 1)
+    return signature, return_annotation
+
+
 def setup(app):
+    app.connect("autodoc-process-signature", dataclass_signature)
     app.connect("config-inited", write_reference)  # before the sources are listed
     return {"parallel_read_safe": True, "parallel_write_safe": True}

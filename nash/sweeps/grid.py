@@ -107,7 +107,7 @@ class SweepGrid:
     Attributes
     ----------
     names : tuple of str
-        Canonical parameter names (:func:`model.game_parameter`).
+        Canonical parameter names (:func:`model.parameters.game_parameter`).
     values : tuple of tuple of float
         Each parameter's values, distinct, in the order given.
 

@@ -156,7 +156,7 @@ class DesignResult:
 
 @dataclass(frozen=True)
 class CostDesignResult:
-    """Prices that minimise a designer's linear cost of the equilibrium (:func:`~nash.analysis.design.design_for_cost`).
+    """Prices that minimise a designer's linear cost of the equilibrium (:func:`~nash.analysis.design_cost.design_for_cost`).
 
     ``cost`` holds the (term, weight) pairs; ``start_value``, ``value`` the cost at the given and at the
     designed prices (the latter at the re-solved, certified equilibrium); ``gradient`` its derivative
