@@ -426,7 +426,11 @@ def module_page(modname: str, entries: dict[str, list[tuple[str, str | None]]], 
         elif kind in PAGE_KINDS:
             for name in own:
                 lines += [f".. {AUTODOC[kind]}:: {name}"]
-                lines += ["   :members:", "   :show-inheritance:", ""] if kind != "functions" else [""]
+                if kind != "functions":
+                    lines.append("   :members:")
+                    if getattr(module, name).__bases__ != (object,):  # "Bases: object" says nothing
+                        lines.append("   :show-inheritance:")
+                lines.append("")
         else:
             for name in own:
                 lines += [f".. py:data:: {name}", f"   :value: {_value_text(getattr(module, name))}", ""]
