@@ -44,6 +44,7 @@ extensions = [
     "ccgame_xref",
     "ccgame_cli",
     "ccgame_tables",
+    "ccgame_code",
     "ccgame_gallery",
 ]
 

@@ -14,6 +14,8 @@ prints
 
 Run:  python examples/reproduce_paper.py [--starts 10] [--seed 0] [--markdown] [--json FILE]
 
+``--markdown`` prints only the table, as Markdown.
+
 ``--json FILE`` also writes the table and the raw numbers as a stamped data
 record (machine and date), the one the documentation's "Reproducing the
 paper" page renders (``docs/data/reproduce_paper.json``).
@@ -27,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from model import discretize, load_game, truncation_bound
+from model import admissible_intervals, cost_model, discretize, load_game, truncation_bound
 from nash import solve
 
 HERE = Path(__file__).resolve().parent
@@ -70,18 +72,45 @@ CASES = [
 ]
 
 
+def largest_admissible_p(model, q: float) -> float:
+    """The largest ``p`` with ``ρ(p, q) < 1`` (the edge of ``D`` against ``q``; NaN when none is)."""
+    intervals = admissible_intervals(model, 1, q)
+    return intervals[-1][1] if intervals else float("nan")
+
+
+#: Where the paper's truncation bound is compared with the true error: (p, q) and t_p.
+TAIL_POINT = (0.4, 0.5)
+TAIL_TRUNCATION = 25
+
+
+def tail_check(game, model) -> dict:
+    """The true error of the truncated series at :data:`TAIL_POINT`, beside the paper's bound and ours."""
+    p, q = TAIL_POINT
+    exact = np.asarray(cost_model(game, "exact").evaluate(p, q).Sigma)
+    truncated = np.asarray(cost_model(game, "truncated", TAIL_TRUNCATION).evaluate(p, q).Sigma)
+    return {
+        "p": p,
+        "q": q,
+        "truncation": TAIL_TRUNCATION,
+        "error": float(np.linalg.norm(exact - truncated)),
+        "paper_bound": truncation_bound(model, p, q, TAIL_TRUNCATION, kind="paper"),
+        "rigorous_bound": truncation_bound(model, p, q, TAIL_TRUNCATION),
+    }
+
+
 def reproduce(starts: int = 10, seed: int = 0) -> list[dict]:
     """Run both algorithms on every case; return one record per case."""
     rows = []
     for label, fname, disc, p_print, q_print, note in CASES:
         game = load_game(HERE / fname).replace(discretization=disc)
+        model = discretize(game)
         exact = solve(game, "mcp")
         paper = solve(game, "pgd", starts=starts, seed=seed)
         ends = np.array([[r.p, r.q] for r in paper.runs if r.success]).reshape(-1, 2)
         if not len(ends):  # no run converged: keep the row, with NaN spread
             ends = np.full((1, 2), np.nan)
         e = exact.equilibria[0] if exact.equilibria else None
-        bound = truncation_bound(discretize(game), e.p, e.q, 400) if e else np.nan
+        bound = truncation_bound(model, e.p, e.q, 400) if e else np.nan
         rows.append(
             {
                 "case": label,
@@ -98,6 +127,8 @@ def reproduce(starts: int = 10, seed: int = 0) -> list[dict]:
                 "n_equilibria": len(exact.equilibria),
                 "exact_time_s": exact.solve_time_s + exact.certify_time_s,
                 "bound_400": bound,
+                "admissible_p_max": (largest_admissible_p(model, 0.0), largest_admissible_p(model, 1.0)),
+                "tail_check": tail_check(game, model),
                 "printed_inside_pgd_spread": bool(
                     ends[:, 0].min() - 5e-4 <= p_print <= ends[:, 0].max() + 5e-4
                     and ends[:, 1].min() - 5e-4 <= q_print <= ends[:, 1].max() + 5e-4
@@ -137,8 +168,18 @@ def table_rows(rows: list[dict]) -> list[list[str]]:
 
 
 def markdown(rows: list[dict]) -> str:
+    """The comparison table as Markdown."""
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(cells) + " |" for cells in table_rows(rows)]
+    return "\n".join(lines)
+
+
+def text_table(rows: list[dict]) -> str:
+    """The comparison table as text columns, one line per case."""
+    cells = [list(COLUMNS), *table_rows(rows)]
+    widths = [max(len(row[k]) for row in cells) for k in range(len(COLUMNS))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in cells]
+    lines.insert(1, "-" * len(lines[0]))
     return "\n".join(lines)
 
 
@@ -159,6 +200,8 @@ def write_json(path: str, rows: list[dict], starts: int, seed: int) -> None:
     )
 
 
+#: Why the numbers differ; ``{exact}`` and ``{euler}`` are the scalar game's exact equilibria
+#: with the exact and the Euler discretisation, filled in from the run.
 REASONS = """\
 Why the numbers differ:
 * The paper's Algorithm 1 uses step eta = 1e-4 and stops when |p_new - p| <= kappa = 1e-4,
@@ -171,7 +214,7 @@ Why the numbers differ:
 * t_p = 400 is not a source of error: the rigorous truncation bound at the equilibrium is
   printed per case above and is negligible.
 * The discretisation matters at the 1e-2 level: with the Euler approximation the paper
-  mentions, the exact scalar equilibrium moves from (0.3921, 0.5217) to about (0.4038, 0.5156),
+  mentions, the exact scalar equilibrium moves from {exact} to {euler},
   nearer the printed values, which suggests the paper used it. The package's default is the
   exact (Van Loan) discretisation; both are shown.
 * Where the printed value lies outside the spread seen here, the start distribution may also
@@ -193,19 +236,25 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = reproduce(args.starts, args.seed)
     if args.json:
         write_json(args.json, rows, args.starts, args.seed)
-    print(markdown(rows))
-    if not args.markdown:
-        print()
-        for r in rows:
-            print(
-                f"{r['case']}: {r['note']}; {r['n_equilibria']} equilibrium; exact J1 = {r['exact_J'][0]:.6f}, "
-                f"J2 = {r['exact_J'][1]:.6f}; printed value inside the paper-algorithm spread: "
-                f"{'yes' if r['printed_inside_pgd_spread'] else 'no'}; paper algorithm "
-                f"{r['pgd_time_s']:.2f} s ({r['pgd_converged']} converged), exact {r['exact_time_s'] * 1e3:.1f} ms; "
-                f"truncation bound at t_p = 400: {r['bound_400']:.1e}"
-            )
-        print()
-        print(REASONS)
+    if args.markdown:
+        print(markdown(rows))
+        return rows
+    print(text_table(rows))
+    print()
+    for r in rows:
+        print(
+            f"{r['case']}: {r['note']}; {r['n_equilibria']} equilibrium; exact J1 = {r['exact_J'][0]:.6f}, "
+            f"J2 = {r['exact_J'][1]:.6f}; printed value inside the paper-algorithm spread: "
+            f"{'yes' if r['printed_inside_pgd_spread'] else 'no'}; paper algorithm "
+            f"{r['pgd_time_s']:.2f} s ({r['pgd_converged']} converged), exact {r['exact_time_s'] * 1e3:.1f} ms; "
+            f"truncation bound at t_p = 400: {r['bound_400']:.1e}; at {TAIL_POINT} with t_p = {TAIL_TRUNCATION} "
+            f"the truncated series is {r['tail_check']['error']:.4g} from the exact one, the paper's bound "
+            f"{r['tail_check']['paper_bound']:.4g}, the rigorous bound {r['tail_check']['rigorous_bound']:.4g}"
+        )
+    print()
+    scalar = {r["case"]: r["exact"] for r in rows}
+    exact, euler = (f"({p:.4f}, {q:.4f})" for p, q in (scalar["scalar"], scalar["scalar, Euler"]))
+    print(REASONS.format(exact=exact, euler=euler))
     return rows
 
 

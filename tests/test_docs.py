@@ -410,6 +410,50 @@ def test_every_table_the_site_renders_exists_with_its_stamp():
             assert all(len(row) == len(t["columns"]) for row in t["rows"])
 
 
+def test_constants_the_site_quotes_are_formatted_from_the_code():
+    import ccgame_code
+
+    from model.sigma.base import MAX_FLOPS, MAX_MEMORY
+
+    assert ccgame_code.import_value("model.sigma.base.MAX_MEMORY") == MAX_MEMORY
+    assert ccgame_code.format_value(MAX_MEMORY, "GiB") == f"{MAX_MEMORY / 2**30:g} GiB"
+    mantissa, exponent = f"{MAX_FLOPS:.0e}".split("e")
+    assert ccgame_code.format_value(MAX_FLOPS, ".0e") == f"{mantissa}e{int(exponent)}"
+    assert ccgame_code.format_value(0.1, ".0%") == "10%" and ccgame_code.short_float(1e-4) == "1e-4"
+    with pytest.raises(ImportError, match="NO_SUCH"):
+        ccgame_code.import_value("model.sigma.base.NO_SUCH")
+    uses = _roles("ccgame-const")
+    assert uses
+    for _, name in uses:
+        ccgame_code.import_value(name.partition("|")[0])  # every constant a page quotes exists
+
+
+def test_the_option_tables_list_every_method_and_option_the_classes_declare():
+    import ccgame_code
+
+    from nash.best_response.registry import BR_METHODS, make_best_response_method
+    from nash.equilibrium.registry import METHODS, method_class
+
+    eq = dict(ccgame_code.method_options("equilibrium"))
+    assert list(eq) == list(METHODS)
+    assert all([o.name for o in eq[m]] == [o.name for o in method_class(m).options] for m in METHODS)
+    br = dict(ccgame_code.method_options("best-response"))
+    assert list(br) == list(BR_METHODS)
+    assert all(br[m] == list(make_best_response_method(m).options) for m in BR_METHODS)
+    with pytest.raises(ValueError, match="equilibrium"):
+        ccgame_code.method_options("sweep")
+    assert {arg for _, arg, _ in _directives("ccgame-method-options")} == {"equilibrium", "best-response"}
+
+
+def _roles(name: str) -> list[tuple[str, str]]:
+    """``(page, text)`` of every use of a role in the site's Markdown pages."""
+    return [
+        (page.name, m.group(1))
+        for page in sorted(DOCS.glob("*.md"))
+        for m in re.finditer(rf"{{{name}}}`([^`]+)`", page.read_text(encoding="utf-8"))
+    ]
+
+
 def test_every_transcript_the_site_shows_was_recorded():
     uses = _directives("ccgame-transcript")
     assert uses

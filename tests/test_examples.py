@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import io
+import re
 import runpy
 from contextlib import redirect_stdout
 
@@ -12,7 +13,7 @@ import pytest
 
 from model import load_game
 from tests.helpers import EXAMPLES, ROOT
-from tests.reference import reference_equilibrium
+from tests.reference import reference, reference_equilibrium
 
 #: Exact-backend methods of the comparison that must land on the equilibrium.
 EXACT_METHODS = ("mcp", "mcp-newton", "iterative", "exhaustive", "scipy-br")
@@ -37,7 +38,8 @@ def paper_rows():
 @pytest.mark.slow
 def test_reproduce_paper_runs_and_certifies(paper_rows):
     rows, out = paper_rows
-    assert "| scalar |" in out and "Why the numbers differ" in out
+    assert re.search(r"^scalar +\(0\.4013, 0\.4934\)", out, re.MULTILINE) and "Why the numbers differ" in out
+    assert "| scalar |" not in out  # text columns, not Markdown (that is --markdown)
     assert [r["case"] for r in rows] == [
         "scalar",
         "scalar, Euler",
@@ -60,6 +62,38 @@ def test_euler_rows_lie_nearer_the_printed_values_than_the_exact_rows(paper_rows
     d_euler = np.subtract(euler["exact"], euler["printed"])
     assert np.max(np.abs(d_euler)) < np.max(np.abs(d_exact))
     assert np.linalg.norm(d_euler) < np.linalg.norm(d_exact)
+
+
+#: The reported edge of the admissible set and the reference's bisection agree to this.
+EDGE_ATOL = 1e-6
+
+
+def test_reproduction_rows_report_the_edge_of_the_admissible_set(paper_rows):
+    """The scalar game's ``admissible_p_max`` (docs/model.md quotes it) is where the reference's
+    bisection on ``ρ`` puts the edge of ``D``, at ``q = 0`` and at ``q = 1``."""
+    rows, _ = paper_rows
+    row = next(r for r in rows if r["case"] == "scalar")
+    ref = reference(load_game(EXAMPLES / "scalar.toml"))
+    for q, reported in zip((0.0, 1.0), row["admissible_p_max"]):
+        ends = ref.admissible_interval_ends(1, q)
+        want = ends[-1][1] if ends else float("nan")
+        np.testing.assert_allclose(reported, want, atol=EDGE_ATOL, equal_nan=True)
+
+
+#: Relative agreement of the reported tail error with the reference's dense sums.
+TAIL_RTOL = 1e-3
+
+
+def test_reproduction_rows_report_the_truncation_error_beside_the_paper_s_bound(paper_rows):
+    """docs/model.md: on the scalar game the truncated series' true error exceeds the paper's bound
+    (which treats ``‖L^j‖`` as ``ρ^j``) and not the rigorous one."""
+    rows, _ = paper_rows
+    tail = next(r for r in rows if r["case"] == "scalar")["tail_check"]
+    ref = reference(load_game(EXAMPLES / "scalar.toml"))
+    p, q, t = tail["p"], tail["q"], tail["truncation"]
+    want = np.linalg.norm(ref.Sigma(p, q) - ref.truncated_Sigma(p, q, t))
+    np.testing.assert_allclose(tail["error"], want, rtol=TAIL_RTOL)
+    assert tail["paper_bound"] < tail["error"] <= tail["rigorous_bound"]
 
 
 @pytest.mark.parametrize(
