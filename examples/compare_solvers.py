@@ -19,9 +19,9 @@ Run with ``python examples/compare_solvers.py [PLOT] [--quick] [--json FILE]``;
 the plot (both games side by side, error against time on log axes) goes to
 ``PLOT``, by default ``out/compare_solvers.png``.  ``--quick`` times one repeat
 on the exact and ``t_p = 25`` backends only.  ``--json FILE`` also writes both
-tables as a stamped data record (machine and date), the one the
-documentation's "Solvers and certificates" page renders
-(``docs/data/compare_solvers.json``).
+tables, with their note column and the notes, as a stamped data record
+(machine and date), the one the documentation's "Solvers and certificates"
+page renders (``docs/data/compare_solvers.json``).
 """
 
 from __future__ import annotations
@@ -57,7 +57,13 @@ COLUMNS = (
     "nit",
     "nfev",
     "ngev",
-    "certified",
+    "certified (on its own Sigma)",
+    "note",
+)
+#: What the "certified" column means, under every table.
+CERTIFIED_NOTE = (
+    "certified: the point's certificate (nash.certify) on the row's own Sigma backend; a truncated:25 "
+    "row is certified for the truncated game, not the exact one ('gain (exact)' is its gain there)"
 )
 
 
@@ -66,9 +72,10 @@ def _e(x) -> str:
 
 
 def table_rows(res) -> list[list[str]]:
-    """The cells of one comparison's table (see :data:`COLUMNS`)."""
+    """The cells of one comparison's table (see :data:`COLUMNS`); the notes are :func:`table_notes`."""
     out = []
-    for r in res.rows:
+    marks, _ = res.note_marks()
+    for r, mark in zip(res.rows, marks):
         out.append(
             [
                 r.method,
@@ -84,9 +91,17 @@ def table_rows(res) -> list[list[str]]:
                 "—" if r.nfev is None else str(r.nfev),
                 "—" if r.ngev is None else str(r.ngev),
                 "yes" if r.certified else "no",
+                mark,
             ]
         )
     return out
+
+
+def table_notes(res) -> list[str]:
+    """What the note column's marks refer to (``"[1] approximate by construction ..."``), and what
+    "certified" means: on the row's own backend (a truncated row is certified for the truncated game)."""
+    _, notes = res.note_marks()
+    return [*notes, CERTIFIED_NOTE]
 
 
 def write_json(path: str, results: list, quick: bool) -> None:
@@ -103,6 +118,7 @@ def write_json(path: str, results: list, quick: bool) -> None:
             f"Every method on every Sigma backend, examples/{name}: median of "
             f"{res.repeat} timed run(s) each.",
         )
+        tables[key]["notes"] = table_notes(res)
     write_record(
         path,
         command="python examples/compare_solvers.py" + (" --quick" if quick else ""),

@@ -4,9 +4,10 @@ Directives and a role:
 
 ``.. ccgame-table:: data/bench_solvers.json``
     One table of a record (``:table: NAME``; optional when the record has a
-    single table), its caption, and under it the line "Measured on <machine>
-    on <date>; written by <command>."  ``:literal: 0,1`` shows those columns
-    as code.
+    single table), its caption, the table's ``notes`` (a list of lines, when it
+    has them: what a note column's ``[k]`` marks refer to), and under it the
+    line "Measured on <machine> on <date>; written by <command>."
+    ``:literal: 0,1`` shows those columns as code.
 
 ``.. ccgame-transcript:: NAME``
     The text ``docs/data/transcripts/NAME.txt`` that ``docs/generate_transcripts.py``
@@ -69,7 +70,13 @@ class DataTable(SphinxDirective):
         t = tables[name]
         caption = self.options.get("caption", t.get("caption") or None)
         table = table_node(t["columns"], t["rows"], caption, self.options.get("literal", ()), ["ccgame-data"])
-        return [table, stamp_paragraph(stamp_line(record["stamp"]), record["command"])]
+        out: list[nodes.Node] = [table]
+        if t.get("notes"):
+            notes = nodes.bullet_list(classes=["ccgame-notes"])
+            for line in t["notes"]:
+                notes += nodes.list_item("", nodes.paragraph(text=str(line)))
+            out.append(notes)
+        return [*out, stamp_paragraph(stamp_line(record["stamp"]), record["command"])]
 
 
 class Transcript(SphinxDirective):

@@ -295,6 +295,27 @@ class CompareResult:
             "rows": [r.to_dict() for r in self.rows],
         }
 
+    def note_marks(self) -> tuple[list[str], list[str]]:
+        """The note column of the table and the notes it refers to.
+
+        A row's notes (joined by ``"; "``) get a number; rows with the same
+        notes (``pgd`` on every backend) share it.
+
+        Returns
+        -------
+        marks : list of str
+            One per row, in the order of :attr:`rows`: ``"[k]"``, or ``""``
+            for a row without notes.
+        notes : list of str
+            ``"[k] text"`` for each number, in order.
+        """
+        numbers: dict[str, int] = {}
+        marks = []
+        for r in self.rows:
+            text = "; ".join(r.notes)
+            marks.append(f"[{numbers.setdefault(text, len(numbers) + 1)}]" if text else "")
+        return marks, [f"[{k}] {text}" for text, k in numbers.items()]
+
     def format(self) -> str:
         """The rows as a fixed-width text table, with the reference and the notes.
 
@@ -319,12 +340,8 @@ class CompareResult:
         )
         lines.append(head)
         lines.append("-" * len(head))
-        notes: dict[str, int] = {}  # identical notes (pgd on every backend) share a number
-        for r in self.rows:
-            mark = ""
-            if r.notes:
-                text = "; ".join(r.notes)
-                mark = f"[{notes.setdefault(text, len(notes) + 1)}]"
+        marks, notes = self.note_marks()
+        for r, mark in zip(self.rows, marks):
             lines.append(
                 f"{r.method:<11} {r.backend:<13} {_fx(r.p):>12} {_fx(r.q):>12} {_fe(r.error):>8} "
                 f"{_fe(r.deviation_gain):>8} {_fe(r.deviation_gain_exact):>8} {_fe(r.wall_time_s):>8} "
@@ -333,7 +350,7 @@ class CompareResult:
             )
         if notes:
             lines.append("notes:")
-            lines.extend(f"  [{k}] {text}" for text, k in notes.items())
+            lines.extend(f"  {note}" for note in notes)
         cpu = self.machine.get("cpu_count")
         lines.append(
             f"total wall time {self.total_time_s:.1f} s on {self.machine.get('platform')} "

@@ -289,3 +289,18 @@ def test_the_backends_compared_follow_the_size_of_the_game():
     )
     # Given backends are kept; exact beyond its size is refused later, by rows that say why.
     assert compare_backends(40, ["exact"]) == ("structured", [("exact", None)])
+
+
+def test_rows_with_the_same_notes_share_a_number_and_the_table_lists_each_note_once(full):
+    marks, notes = full.note_marks()
+    assert len(marks) == len(full.rows)
+    texts = {"; ".join(r.notes) for r in full.rows if r.notes}
+    assert len(notes) == len(texts)
+    for r, mark in zip(full.rows, marks):
+        assert bool(mark) == bool(r.notes)
+        if r.notes:
+            assert f"{mark} {'; '.join(r.notes)}" in notes
+    pgd = {mark for r, mark in zip(full.rows, marks) if r.method == "pgd"}
+    assert len({"; ".join(r.notes) for r in full.rows if r.method == "pgd"}) == len(pgd)
+    text = full.format()
+    assert all(f"  {note}" in text.splitlines() for note in notes)
