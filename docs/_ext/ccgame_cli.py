@@ -6,6 +6,14 @@ subcommand at every depth (``ccgame plot br``, ``ccgame analyse efficiency``):
 a section titled with the command, its one-line help, its usage, its
 description, and a table of every argument with its help, choices and
 default.
+
+argparse has no public API to list a parser's arguments and subcommands or
+to format one argument the way ``--help`` does, so this module reads the
+parser's private attributes: ``_actions``, ``_choices_actions``,
+``_mutually_exclusive_groups`` and the formatter's ``_format_args``,
+``_metavar_formatter`` and ``_expand_help`` (from ``_get_formatter()``).
+They have been stable across Python 3's releases, and a change would break
+this build (an error under ``-W``), not the reference silently.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from ccgame_nodes import RecordError, load_record
+from ccgame_nodes import RecordError, load_record, sentence
 from sphinx.util import logging
 
 from benchmarks.stamp import stamp_line
@@ -77,7 +77,7 @@ def page(script: Path) -> tuple[str, list[str]]:
             "",
         ]
         if record is not None:
-            lines += [".. rst-class:: ccgame-stamp", "", stamp_line(record["stamp"]).capitalize() + ".", ""]
+            lines += [".. rst-class:: ccgame-stamp", "", sentence(stamp_line(record["stamp"])) + ".", ""]
     else:
         problems.append(f"{out_txt} does not exist")
     figures = sorted(OUTPUTS.glob(f"{stem}*.png"))

@@ -129,10 +129,15 @@ def literal_block(text: str, language: str = "text") -> nodes.literal_block:
     return block
 
 
+def sentence(line: str) -> str:
+    """``line`` with its first letter capitalised and nothing else changed ("Measured on AMD EPYC ...")."""
+    return line[:1].upper() + line[1:]
+
+
 def stamp_paragraph(line: str, command: str | None = None) -> nodes.paragraph:
     """The small grey line under a measured table or transcript."""
     para = nodes.paragraph(classes=["ccgame-stamp"])
-    para += nodes.Text(line[0].upper() + line[1:] if line else line)
+    para += nodes.Text(sentence(line))
     if command:
         para += nodes.Text("; written by ")
         para += nodes.literal(text=command)
