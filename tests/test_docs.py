@@ -150,6 +150,23 @@ def test_every_module_of_the_packages_has_a_page_and_every_alias_a_documented_ho
     assert ref.canonical("nash.equilibrium.registry.METHODS") == "nash.METHODS"
 
 
+def test_a_function_reference_never_lands_on_a_module_page():
+    """``:func:`nash.compare``` names no function (the module is not one): it stays unresolved."""
+    from types import SimpleNamespace
+
+    import ccgame_xref
+
+    entry = SimpleNamespace(docname="reference/nash.compare", node_id="module-nash.compare", objtype="module")
+    domain = SimpleNamespace(objects={"nash.compare": entry}, modules={"nash.compare": entry})
+    assert ccgame_xref.documented_entry(domain, "nash.compare", "mod") == (
+        "reference/nash.compare",
+        "module-nash.compare",
+    )
+    assert ccgame_xref.documented_entry(domain, "nash.compare", "func") is None
+    assert ccgame_xref.undocumented_by_design("model.riccati._scaled_problem")
+    assert not ccgame_xref.undocumented_by_design("model.riccati.saddle_point")
+
+
 def test_the_reference_covers_every_module_and_is_in_the_site_s_table_of_contents():
     pages = ccgame_api.reference_pages()
     assert all(m in pages for m in ccgame_api.API_MODULES)

@@ -16,7 +16,8 @@ see :mod:`ccgame_api`).  Two hooks make the other names lead there:
   module and class and as Python would import it (``model.CostGraphs``); a
   member is also looked up on the class's bases, and an attribute without an
   entry of its own (a dataclass field, an instance attribute) links to its
-  class; a module links to its page.
+  class; a module (for ``:mod:`` only: a ``:func:`` never lands on a module)
+  links to its page.
 
 A name the code has but the reference leaves out by design (a ``_private``
 name, a name of a command module of :data:`ccgame_api.UNDOCUMENTED_PACKAGES`)
@@ -197,18 +198,20 @@ def _member_entry(domain, name: str):
     return None
 
 
-def _entry(domain, name: str, reftype: str):
+def documented_entry(domain, name: str, reftype: str):
+    """Where ``name`` is documented, for a role of type ``reftype``: a module only for ``:mod:``."""
     ref = reference()
-    if reftype == "mod":
+    if reftype in ("mod", "obj"):
         entry = domain.modules.get(name)
         if entry is not None:
             return entry.docname, entry.node_id
-        return (f"{REFERENCE_DIR}/{name}", "") if name in ref.modules else None
+        if name in ref.modules:
+            return f"{REFERENCE_DIR}/{name}", ""
+        if reftype == "mod":
+            return None
     entry = domain.objects.get(name)
-    if entry is not None:
+    if entry is not None and entry.objtype != "module":
         return entry.docname, entry.node_id
-    if name in ref.modules:
-        return f"{REFERENCE_DIR}/{name}", ""
     return _member_entry(domain, name)
 
 
@@ -230,7 +233,7 @@ def resolve(app, env, node, contnode):
     names = candidates(node)
     for candidate in names:
         name = ref.canonical(candidate)
-        hit = _entry(domain, name, node["reftype"])
+        hit = documented_entry(domain, name, node["reftype"])
         if hit is not None:
             docname, anchor = hit
             return make_refnode(app.builder, node["refdoc"], docname, anchor or None, contnode, name)
