@@ -107,6 +107,8 @@ Each module of :mod:`model` and :mod:`nash` has a page of its own: its
 docstring, its constants, and the names of its ``__all__``.  A name one of the
 modules above exports links to its page there; the others are internal
 helpers, documented for readers of the code (they may change without notice).
+The command modules of :mod:`nash.cli` are documented by :doc:`../cli`,
+generated from the parser they build.
 
 .. toctree::
    :maxdepth: 1
