@@ -65,16 +65,9 @@ def timed(f, repeat: int = 3) -> tuple[float, object]:
     return statistics.median(samples), out
 
 
-def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--json",
-        type=Path,
-        default=DATA_DIR / "bench_analysis.json",
-        help="the stamped data record to write (default docs/data/bench_analysis.json)",
-    )
-    args = ap.parse_args(argv)
-    eff_rows, design_rows, other_rows = [], [], []
+def efficiency_rows() -> list[list[str]]:
+    """The efficiency analysis of each example, warm, against one warm solve."""
+    rows = []
     print("## efficiency (warm)\n")
     print("| " + " | ".join(EFFICIENCY_COLUMNS) + " |")
     print("|---|---|---|---|---|---|---|")
@@ -85,7 +78,7 @@ def main(argv: list[str] | None = None) -> dict:
         first = time.perf_counter() - t0
         t_solve, _ = timed(lambda g=game: solve(g), 5)
         t_eff, r = timed(lambda g=game: efficiency(g))
-        eff_rows.append(
+        rows.append(
             [
                 name,
                 f"{t_solve * 1e3:.1f}",
@@ -96,11 +89,16 @@ def main(argv: list[str] | None = None) -> dict:
                 f"{first:.2f}",
             ]
         )
-        print("| " + " | ".join(eff_rows[-1]) + " |")
+        print("| " + " | ".join(rows[-1]) + " |")
+    return rows
+
+
+def design_rows(game) -> list[list[str]]:
+    """Designing the scalar example's prices for target rates, from several starts."""
+    rows = []
     print("\n## design (scalar example)\n")
     print("| " + " | ".join(DESIGN_COLUMNS) + " |")
     print("|---|---|---|---|---|---|---|")
-    game = load_game(EXAMPLES["scalar"])
     eq = solve(game).equilibria[0]
     own = (1 - eq.p, 1 - eq.q)
     cases = [
@@ -119,7 +117,7 @@ def main(argv: list[str] | None = None) -> dict:
         if target == own:
             err = max(abs(d.prices[0] / game.lambda11 - 1), abs(d.prices[1] / game.lambda22 - 1))
             extra = f" (round trip: prices {d.prices[0]:.9g}, {d.prices[1]:.9g}; relative error {err:.1e})"
-        design_rows.append(
+        rows.append(
             [
                 str(start),
                 f"({target[0]:.6g}, {target[1]:.6g})",
@@ -130,7 +128,12 @@ def main(argv: list[str] | None = None) -> dict:
                 f"{t:.2f}",
             ]
         )
-        print("| " + " | ".join(design_rows[-1]) + " |")
+        print("| " + " | ".join(rows[-1]) + " |")
+    return rows
+
+
+def other_rows(game) -> list[list[str]]:
+    """A designer's cost on the scalar example, and the diagnosis of the game without an equilibrium."""
     t0 = time.perf_counter()
     c = design_for_cost(game, {"E": 1.0, "rate1": 20.0, "rate2": 20.0})
     t_cost = time.perf_counter() - t0
@@ -139,7 +142,7 @@ def main(argv: list[str] | None = None) -> dict:
         f"{c.prices[0]:.6g}, {c.prices[1]:.6g}; {c.nit} outer iterations, {c.inner_solves} inner solves, "
         f"{t_cost:.2f} s"
     )
-    other_rows.append(
+    rows = [
         [
             "design_for_cost, E + 20 rate1 + 20 rate2 (scalar)",
             (
@@ -148,7 +151,7 @@ def main(argv: list[str] | None = None) -> dict:
             ),
             f"{t_cost:.2f}",
         ]
-    )
+    ]
     print("\n## no-equilibrium (examples/no_equilibrium.toml)\n")
     g = load_game(ROOT / "examples" / "no_equilibrium.toml")
     t0 = time.perf_counter()
@@ -158,30 +161,44 @@ def main(argv: list[str] | None = None) -> dict:
         f"diagnosis with mixed grids 21, 51, 101, 201: {t_no:.2f} s; "
         f"smallest pure epsilon {r.epsilon.epsilon:.4g}"
     )
-    other_rows.append(
+    rows.append(
         [
             "no_equilibrium, examples/no_equilibrium.toml (mixed grids 21, 51, 101, 201)",
             f"smallest pure epsilon {r.epsilon.epsilon:.4g}",
             f"{t_no:.2f}",
         ]
     )
+    return rows
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=DATA_DIR / "bench_analysis.json",
+        help="the stamped data record to write (default docs/data/bench_analysis.json)",
+    )
+    args = ap.parse_args(argv)
+    eff = efficiency_rows()
+    scalar = load_game(EXAMPLES["scalar"])
+    des = design_rows(scalar)
+    other = other_rows(scalar)
     tables = {
         "efficiency": data_table(
             EFFICIENCY_COLUMNS,
-            eff_rows,
+            eff,
             "The efficiency analysis (frontier, dominating set, "
             "check grids), warm, against one warm equilibrium solve.",
         ),
-        "design": data_table(
-            DESIGN_COLUMNS, design_rows, "Designing the prices for target rates (scalar example)."
-        ),
-        "other": data_table(["analysis", "result", "time (s)"], other_rows, "The other analyses, warm."),
+        "design": data_table(DESIGN_COLUMNS, des, "Designing the prices for target rates (scalar example)."),
+        "other": data_table(["analysis", "result", "time (s)"], other, "The other analyses, warm."),
     }
     write_record(
         args.json,
         command="python benchmarks/bench_analysis.py",
         tables=tables,
-        results={"efficiency": eff_rows, "design": design_rows, "other": other_rows},
+        results={"efficiency": eff, "design": des, "other": other},
     )
     print(f"results written to {args.json}")
     return tables

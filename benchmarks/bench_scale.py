@@ -235,15 +235,8 @@ def _slope(ns: list[int], ts: list[float], first: int = 4) -> float:
     return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
 
 
-def main() -> None:
-    from model.sigma import AUTO_EXACT_MAX_N
-
-    quick = "--quick" in sys.argv
-    out_path = DATA_DIR / ("bench_scale_quick.json" if quick else "bench_scale.json")
-    if "--json" in sys.argv:
-        out_path = Path(sys.argv[sys.argv.index("--json") + 1])
-    scale_rows, growth_rows, goal_rows = [], [], []
-    ns = [n for n in NS if n <= 8] if quick else list(NS)
+def measure(ns: list[int]) -> tuple[dict, dict]:
+    """Every row, each in a fresh process, and the paired n = 5 evaluation."""
     rows = {}
     pair = _child(["--paired"])
     print(f"  measured paired n = 5: {pair}", file=sys.stderr, flush=True)
@@ -257,14 +250,21 @@ def main() -> None:
             rows[(n, "nashopt")] = _child(["--nashopt", str(n)])
             print(f"  measured n = {n} nashopt: {rows[(n, 'nashopt')]}", file=sys.stderr, flush=True)
 
-    def cell(r: dict, key: str, fmt: str) -> str:
-        if "refused" in r:
-            return "refused"
-        if "error" in r or "skipped" in r:
-            return "—"
-        v = r.get(key)
-        return "—" if v is None else format(v, fmt)
+    return rows, pair
 
+
+def _cell(r: dict, key: str, fmt: str) -> str:
+    if "refused" in r:
+        return "refused"
+    if "error" in r or "skipped" in r:
+        return "—"
+    v = r.get(key)
+    return "—" if v is None else format(v, fmt)
+
+
+def scale_rows(rows: dict) -> list[list[str]]:
+    """The table of every n and backend."""
+    scale_rows = []
     print("| " + " | ".join(SCALE_COLUMNS) + " |")
     print("|---|---|---|---|---|---|---|---|")
     for (n, sigma), r in rows.items():
@@ -276,12 +276,12 @@ def main() -> None:
                 [
                     str(n),
                     "NashOpt (dogbox)",
-                    f"{cell(r, 'first_s', '.3f')} (JIT + 1st start)",
+                    f"{_cell(r, 'first_s', '.3f')} (JIT + 1st start)",
                     "—",
                     "—",
                     "—",
                     note,
-                    cell(r, "solve_s", ".3f"),
+                    _cell(r, "solve_s", ".3f"),
                 ]
             )
             print("| " + " | ".join(scale_rows[-1]) + " |")
@@ -294,16 +294,22 @@ def main() -> None:
             [
                 str(n),
                 sigma,
-                cell(r, "build_s", ".3f"),
+                _cell(r, "build_s", ".3f"),
                 "—" if ev is None else f"{ev * 1e3:.3f}",
-                cell(r, "mem_mib", ".0f"),
-                cell(r, "solve_s", ".2f"),
+                _cell(r, "mem_mib", ".0f"),
+                _cell(r, "solve_s", ".2f"),
                 str(status),
-                cell(r, "start_s", ".3f"),
+                _cell(r, "start_s", ".3f"),
             ]
         )
         print("| " + " | ".join(scale_rows[-1]) + " |")
     print()
+    return scale_rows
+
+
+def growth_rows(rows: dict) -> list[list[str]]:
+    """Least-squares growth exponents per backend."""
+    growth_rows = []
     for sigma in ("exact", "structured"):
         pts = [(n, r["eval_s"]) for (n, s), r in rows.items() if s == sigma and "eval_s" in r]
         sol = [(n, r["solve_s"]) for (n, s), r in rows.items() if s == sigma and "solve_s" in r]
@@ -315,6 +321,14 @@ def main() -> None:
             print(f"growth exponent ({sigma}, n >= {first}): eval {e:.2f}, certified solve {c:.2f}")
             growth_rows.append([sigma, f"n >= {first}", f"{e:.2f}", f"{c:.2f}"])
     print()
+    return growth_rows
+
+
+def goal_rows(rows: dict, pair: dict, ns: list[int]) -> list[list[str]]:
+    """Each scaling goal beside its measured value."""
+    from model.sigma import AUTO_EXACT_MAX_N
+
+    goal_rows = []
     if "ratio_exact-symbolic" in pair:
         print(
             f"goal: structured <= 1/10 of exact-symbolic (the former exact) at n = 5, one J1 + grad J1, "
@@ -389,19 +403,32 @@ def main() -> None:
                 "met" if s50["solve_s"] < 10 and s50["certified"] else "not met",
             ]
         )
+    return goal_rows
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    out_path = DATA_DIR / ("bench_scale_quick.json" if quick else "bench_scale.json")
+    if "--json" in sys.argv:
+        out_path = Path(sys.argv[sys.argv.index("--json") + 1])
+    ns = [n for n in NS if n <= 8] if quick else list(NS)
+    rows, pair = measure(ns)
+    scale = scale_rows(rows)
+    growth = growth_rows(rows)
+    goals = goal_rows(rows, pair, ns)
     tables = {
         "scale": data_table(
             SCALE_COLUMNS,
-            scale_rows,
+            scale,
             "Per n and Sigma backend, each in a fresh process, on the "
             "seeded formation games; NashOpt (dogbox) beside it up to n = 16.",
         ),
         "growth": data_table(
             ["backend", "over", "one J1 + grad J1", "certified solve"],
-            growth_rows,
+            growth,
             "Growth exponents: least-squares slopes of log time against log n.",
         ),
-        "goals": data_table(["goal", "measured", "verdict"], goal_rows, "The scaling goals."),
+        "goals": data_table(["goal", "measured", "verdict"], goals, "The scaling goals."),
     }
     write_record(
         out_path,

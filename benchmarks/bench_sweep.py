@@ -63,16 +63,8 @@ def solve_time(game) -> float:
     return time.perf_counter() - t0
 
 
-def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--points", type=int, default=41, help="values per swept lambda (default 41)")
-    ap.add_argument(
-        "--json",
-        type=Path,
-        default=DATA_DIR / "bench_sweep.json",
-        help="the stamped data record to write (default docs/data/bench_sweep.json)",
-    )
-    args = ap.parse_args(argv)
+def measure(points: int) -> dict:
+    """Every timing of the benchmark, in one run: the floor, cold solves, the sweeps."""
     game = load_game(ROOT / "examples" / "scalar.toml")
     e = solve(game).equilibria[0]  # builds the graphs and solvers once
     cm = cost_model(game)
@@ -84,7 +76,7 @@ def main(argv: list[str] | None = None) -> dict:
     cold = statistics.median(solve_time(with_parameters(game, {"lambda11": lam})) for lam in lambdas)
     hs = [0.01 * (1 + 0.01 * k) for k in range(1, 8)]
     cold_build = statistics.median(solve_time(with_parameters(game, {"h": h})) for h in hs)
-    grid = [f"lambda11=5:45:{args.points}", f"lambda22=5:45:{args.points}"]
+    grid = [f"lambda11=5:45:{points}", f"lambda22=5:45:{points}"]
     with tempfile.TemporaryDirectory() as tmp:
         res = sweep(game, grid, workers=0, progress=False)
         warm = [p.wall_time_s for p in res.points if p.start == "warm"]
@@ -118,9 +110,16 @@ def main(argv: list[str] | None = None) -> dict:
         "h_sweep_point_mean_s": statistics.mean(p.wall_time_s for p in h_res.points),
         "h_sweep_warm": h_res.n_warm,
     }
+    return out
+
+
+def report(out: dict, points: int) -> dict:
+    """Print the tables and return them for the data record."""
+    floor = out["floor_s"]
+    n = out["points"]
     ok = "met" if out["mean_over_cold"] <= GOAL_WARM_RATIO else "NOT met"
     print(
-        f"scalar example, {n}-point sweep of lambda11 x lambda22 ({args.points} x {args.points}); "
+        f"scalar example, {n}-point sweep of lambda11 x lambda22 ({points} x {points}); "
         f"{out['warm_points']} points continued, {out['cold_points']} solved cold; all certified: "
         f"{out['all_certified']}"
     )
@@ -163,7 +162,7 @@ def main(argv: list[str] | None = None) -> dict:
         "sweep": data_table(
             ["quantity", "time", "floors"],
             rows,
-            f"A {args.points} x {args.points} lambda11 x lambda22 sweep of the scalar example against "
+            f"A {points} x {points} lambda11 x lambda22 sweep of the scalar example against "
             "a cold solve; all points certified: " + ("yes" if out["all_certified"] else "no") + ".",
         ),
         "goals": data_table(["goal", "measured", "verdict"], goals, "The sweep's speed goal."),
@@ -173,6 +172,21 @@ def main(argv: list[str] | None = None) -> dict:
             "Throughput of the same sweep (pool start-up included).",
         ),
     }
+    return tables
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--points", type=int, default=41, help="values per swept lambda (default 41)")
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=DATA_DIR / "bench_sweep.json",
+        help="the stamped data record to write (default docs/data/bench_sweep.json)",
+    )
+    args = ap.parse_args(argv)
+    out = measure(args.points)
+    tables = report(out, args.points)
     write_record(
         args.json,
         command=f"python benchmarks/bench_sweep.py --points {args.points}",

@@ -13,6 +13,7 @@ import doctest
 import importlib
 import inspect
 import json
+import fnmatch
 import os
 import pkgutil
 import re
@@ -374,7 +375,13 @@ def test_readme_commands_and_python_run_in_order_on_a_clean_tree(tmp_path, monke
             status = main(shlex.split(body)[1:])
             _, err = capsys.readouterr()
             assert status == 0, f"{body}: exit {status}\n{err}"
-    assert os.listdir(tmp_path)
+    # What README's commands write stays out of a clone's `git status`: each file is ignored.
+    written = sorted(set(os.listdir(tmp_path)) - {"examples"})
+    ignored = [ln.strip().lstrip("/") for ln in (ROOT / ".gitignore").read_text().splitlines()]
+    ignored = [pat for pat in ignored if pat and not pat.startswith("#")]
+    assert written, "README's commands wrote nothing"
+    for name in written:
+        assert any(fnmatch.fnmatch(name, pat.rstrip("/")) for pat in ignored), f"{name} is not in .gitignore"
 
 
 PAGES_WITH_PYTHON = sorted(

@@ -13,10 +13,18 @@ from tests.helpers import ROOT
 #: The longest function body allowed (lines, its docstring not counted).
 MAX_BODY_LINES = 100
 PACKAGES = ("model", "nash", "ccgame")
+#: Everything else of the project's Python that a reader opens: the rule on function length holds there too.
+SCRIPTS = ("benchmarks", "examples", "docs")
 
 
 def _sources(*packages: str) -> list[Path]:
-    return sorted(p for pkg in packages if (ROOT / pkg).is_dir() for p in (ROOT / pkg).rglob("*.py"))
+    return sorted(
+        p
+        for pkg in packages
+        if (ROOT / pkg).is_dir()
+        for p in (ROOT / pkg).rglob("*.py")
+        if "_build" not in p.parts
+    )
 
 
 def _tree(path: Path) -> ast.Module:
@@ -40,7 +48,7 @@ def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
 def test_no_function_body_is_longer_than_the_limit():
     long = [
         f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({_body_lines(node)} lines)"
-        for path in _sources(*PACKAGES)
+        for path in _sources(*PACKAGES, *SCRIPTS)
         for node in ast.walk(_tree(path))
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and _body_lines(node) > MAX_BODY_LINES
     ]

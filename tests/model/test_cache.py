@@ -96,12 +96,20 @@ def _module_level_caches(path: Path) -> list[str]:
     for node in tree.body:
         if isinstance(node, (ast.Assign, ast.AnnAssign)):
             value = node.value
-            if isinstance(value, ast.Call) and ast.unparse(value.func) in (
+            empty_literal = isinstance(value, (ast.Dict, ast.List, ast.Set)) and not (
+                getattr(value, "keys", None) or getattr(value, "elts", None)
+            )
+            empty_call = isinstance(value, ast.Call) and ast.unparse(value.func) in (
                 "OrderedDict",
                 "dict",
+                "list",
+                "set",
                 "WeakKeyDictionary",
                 "weakref.WeakKeyDictionary",
-            ):
+                "WeakValueDictionary",
+                "weakref.WeakValueDictionary",
+            )
+            if empty_literal or empty_call:
                 found.append(f"{path.name}:{node.lineno} {ast.unparse(node)[:60]}")
     return found
 

@@ -11,8 +11,9 @@ from model import OptionError
 from nash import best_response, solve
 from nash.best_response.base import BestResponseMethod
 from nash.best_response.registry import BEST_RESPONSE_METHODS, BR_METHODS, make_best_response_method
+from nash.equilibrium import registry
 from nash.equilibrium.base import EquilibriumMethod
-from nash.equilibrium.registry import EQUILIBRIUM_METHODS, METHODS, method_class
+from nash.equilibrium.registry import EQUILIBRIUM_METHODS, METHODS, method_class, register_method
 from nash.equilibrium.results import Run
 from tests.helpers import ROOT
 from tests.reference import reference_equilibrium
@@ -67,7 +68,15 @@ class ToyMethod(EquilibriumMethod):
 
 
 def test_a_new_method_is_one_class_and_one_registry_entry(scalar_game, monkeypatch):
-    monkeypatch.setitem(EQUILIBRIUM_METHODS, "toy", f"{__name__}:ToyMethod")
+    monkeypatch.setattr(registry, "EQUILIBRIUM_METHODS", dict(EQUILIBRIUM_METHODS))  # undone after the test
+    register_method("toy", f"{__name__}:ToyMethod")
+    with pytest.raises(OptionError, match="method 'toy' is already registered"):
+        register_method("toy", f"{__name__}:ToyMethod")
+    with pytest.raises(OptionError, match="target must be 'module:Class'"):
+        register_method("toy2", "ToyMethod")
+    register_method("wrong", f"{__name__}:ToyMethod")
+    with pytest.raises(OptionError, match="not an EquilibriumMethod subclass whose name is 'wrong'"):
+        solve(scalar_game, "wrong")
     res = solve(scalar_game, "toy")
     assert res.method == "toy" and res.success
     (e,) = res.equilibria
