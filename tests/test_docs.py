@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import ast
 import doctest
+import fnmatch
 import importlib
 import inspect
 import json
-import fnmatch
 import os
 import pkgutil
 import re
