@@ -389,8 +389,12 @@ def _fields_from_tables(data: Mapping[str, Any], source: str) -> dict[str, Any]:
         raise GameError(f"{source}: expected a table of tables, got {_describe(data)}")
     unknown = sorted(set(data) - set(_SCHEMA))
     if unknown:
+        name = unknown[0]
+        home = next((t for t, keys in _SCHEMA.items() if name in keys), None)
+        if home is not None and not isinstance(data[name], Mapping):
+            raise GameError(f"{source}: key {name} belongs in the table [{home}], found at the top level")
         raise GameError(
-            f"{source}: unknown table [{unknown[0]}]; expected only {', '.join(f'[{t}]' for t in _SCHEMA)}"
+            f"{source}: unknown table [{name}]; expected only {', '.join(f'[{t}]' for t in _SCHEMA)}"
         )
     fields: dict[str, Any] = {}
     for table, keys in _SCHEMA.items():

@@ -28,6 +28,8 @@ __all__ = [
     "DEFAULT_PRICE_BOUNDS",
     "DEFAULT_REPEAT",
     "DEFAULT_SWEEP_FACTORS",
+    "DESIGN_COST_MAX_ITER",
+    "DESIGN_MAX_ITER",
     "DESIGN_PARAMETERS",
     "MAX_GRID",
     "MAX_MIXED_GRID",
@@ -101,3 +103,7 @@ DESIGN_PARAMETERS = OWN_PRICES
 DEFAULT_PRICE_BOUNDS = (1e-3, 1e4)
 #: The terms a designer's cost may weight: both costs, their shared estimation part, both rates.
 COST_TERMS = ("J1", "J2", "E", "rate1", "rate2")
+#: Outer IPOPT iterations of a design for target rates (Gauss–Newton on the rates) ...
+DESIGN_MAX_ITER = 50
+#: ... and of a design that minimises a designer's cost (a limited-memory quasi-Newton method).
+DESIGN_COST_MAX_ITER = 100

@@ -10,6 +10,7 @@ found.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -17,7 +18,17 @@ from typing import Any
 from model import OptionError
 from model.validation import check_int, check_positive, check_probability
 
-__all__ = ["MethodOption", "check_options", "integer_option", "positive_option", "probability_option"]
+from .names import MAX_GRID, MIN_GRID
+
+__all__ = [
+    "GRID_LIMIT_REASON",
+    "MethodOption",
+    "check_grid",
+    "check_options",
+    "integer_option",
+    "positive_option",
+    "probability_option",
+]
 
 
 @dataclass(frozen=True)
@@ -141,3 +152,52 @@ def check_options(
             f"method {method!r} has no option {', '.join(map(repr, unknown))}; its options: {have}"
         )
     return {name: (o.check(name, given[name]) if name in given else o.default) for name, o in known.items()}
+
+
+#: Why a grid is capped at :data:`~nash.names.MAX_GRID`, said when a finer one is refused.
+GRID_LIMIT_REASON = (
+    "the fixed limit of a cost grid: at the limit its 251,001 points already take seconds to "
+    "evaluate, and every answer is checked against all of them"
+)
+
+
+def check_grid(
+    name: str,
+    value: object,
+    maximum: int = MAX_GRID,
+    minimum: int = MIN_GRID,
+    reason: str = GRID_LIMIT_REASON,
+) -> int:
+    """``value`` as a number of grid points per axis in ``[minimum, maximum]``, else :class:`OptionError`.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        The number of points as given.
+    maximum, minimum : int
+        The range accepted.
+    reason : str
+        Why ``maximum`` is the limit (a fixed cap of the computation that uses the grid).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    OptionError
+        Not an integer, or outside ``[minimum, maximum]``.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise OptionError(
+            f"{name} must be an integer number of grid points per axis in [{minimum}, {maximum}], "
+            f"got {value!r}"
+        )
+    k = int(value)
+    if k < minimum:
+        raise OptionError(f"{name} must be at least {minimum} points per axis, got {k}")
+    if k > maximum:
+        raise OptionError(f"{name} must be at most {maximum} points per axis ({reason}), got {k}")
+    return k

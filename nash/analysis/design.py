@@ -41,6 +41,7 @@ from model.validation import check_int
 
 from ..equilibrium import solve
 from ..kkt import IPOPT_DEFAULTS
+from ..names import DESIGN_MAX_ITER
 from .price_map import (
     DEFAULT_PRICE_BOUNDS,
     DESIGN_PARAMETERS,
@@ -64,6 +65,10 @@ __all__ = [
 
 #: A target is reached when every rate is within this of it.
 RATE_TOL = 1e-6
+#: IPOPT's tolerance on the outer least-squares problem: the rates are wanted to rounding.
+OUTER_TOL = 1e-14
+#: ... and the level IPOPT may stop at when it cannot reach that.
+OUTER_ACCEPTABLE_TOL = 1e-12
 
 
 def _check_target(target: Any) -> tuple[float, float]:
@@ -91,7 +96,7 @@ def design(
     truncation: int | None = None,
     *,
     bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
-    max_iter: int = 50,
+    max_iter: int = DESIGN_MAX_ITER,
 ) -> DesignResult:
     """The communication prices whose certified equilibrium transmits at the target rates.
 
@@ -165,8 +170,8 @@ def design(
         {
             **IPOPT_DEFAULTS,
             "hess_lag": hess,
-            "ipopt.tol": 1e-14,
-            "ipopt.acceptable_tol": 1e-12,
+            "ipopt.tol": OUTER_TOL,
+            "ipopt.acceptable_tol": OUTER_ACCEPTABLE_TOL,
             "ipopt.max_iter": ds.max_iter,
             "ipopt.mu_strategy": "adaptive",
         },

@@ -20,7 +20,7 @@ import numpy as np
 from model import Game
 
 from ..kkt import IPOPT_DEFAULTS
-from ..names import COST_TERMS
+from ..names import COST_TERMS, DESIGN_COST_MAX_ITER
 from .price_map import (
     DEFAULT_PRICE_BOUNDS,
     DESIGN_PARAMETERS,
@@ -32,6 +32,12 @@ from .price_map import (
 from .results import CostDesignResult
 
 __all__ = ["COST_TERMS", "design_for_cost"]
+
+#: IPOPT's tolerances on the designer's cost (relative: the cost is divided by its size at the start).
+OUTER_TOL = 1e-10
+OUTER_ACCEPTABLE_TOL = 1e-8
+#: The cost counts as minimised when every free price's derivative is below this, relative to the cost.
+STATIONARY_RTOL = 1e-6
 
 
 def _check_cost(cost: Any) -> dict[str, float]:
@@ -99,7 +105,7 @@ def design_for_cost(
     truncation: int | None = None,
     *,
     bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
-    max_iter: int = 100,
+    max_iter: int = DESIGN_COST_MAX_ITER,
 ) -> CostDesignResult:
     """The free prices that minimise a designer's linear cost of the certified equilibrium.
 
@@ -144,8 +150,8 @@ def design_for_cost(
         {
             **IPOPT_DEFAULTS,
             "ipopt.hessian_approximation": "limited-memory",
-            "ipopt.tol": 1e-10,
-            "ipopt.acceptable_tol": 1e-8,
+            "ipopt.tol": OUTER_TOL,
+            "ipopt.acceptable_tol": OUTER_ACCEPTABLE_TOL,
             "ipopt.max_iter": ds.max_iter,
         },
     )
@@ -163,7 +169,7 @@ def design_for_cost(
     held = ref[1].held if ref and ref[1] is not None else (None, None)
     flat = tuple(nm for nm in names if held[DESIGN_PARAMETERS.index(nm)] is not None and nm not in at_bound)
     free_grad = [abs(g) for nm, g in zip(names, grad) if nm not in at_bound]
-    stationary = bool(free_grad) and max(free_grad) <= 1e-6 * scale or not free_grad
+    stationary = bool(free_grad) and max(free_grad) <= STATIONARY_RTOL * scale or not free_grad
     return CostDesignResult(
         cost=tuple(weights.items()),
         free=tuple(names),

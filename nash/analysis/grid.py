@@ -19,62 +19,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model import Game, OptionError, cost_model
+from model import Game, cost_model
 from model.numeric import BoundFunction
 
 from ..best_response.curves import admissible_grid
 from ..kkt import kkt_functions
 from ..names import MAX_GRID, MIN_GRID
+from ..options import GRID_LIMIT_REASON, check_grid
 
 __all__ = ["GRID_LIMIT_REASON", "MAX_GRID", "MIN_GRID", "CostGrid", "check_grid", "cost_grid"]
-
-#: Why a grid is capped at :data:`MAX_GRID`, said when a finer one is refused.
-GRID_LIMIT_REASON = (
-    "the fixed limit of a cost grid: at the limit its 251,001 points already take seconds to "
-    "evaluate, and every answer is checked against all of them"
-)
-
-
-def check_grid(
-    name: str,
-    value: object,
-    maximum: int = MAX_GRID,
-    minimum: int = MIN_GRID,
-    reason: str = GRID_LIMIT_REASON,
-) -> int:
-    """``value`` as a number of grid points per axis in ``[minimum, maximum]``, else :class:`OptionError`.
-
-    Parameters
-    ----------
-    name : str
-        The argument's name, for the message.
-    value : object
-        The number of points as given.
-    maximum, minimum : int
-        The range accepted.
-    reason : str
-        Why ``maximum`` is the limit (a fixed cap of the computation that uses the grid).
-
-    Returns
-    -------
-    int
-
-    Raises
-    ------
-    OptionError
-        Not an integer, or outside ``[minimum, maximum]``.
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise OptionError(
-            f"{name} must be an integer number of grid points per axis in [{minimum}, {maximum}], "
-            f"got {value!r}"
-        )
-    k = int(value)
-    if k < minimum:
-        raise OptionError(f"{name} must be at least {minimum} points per axis, got {k}")
-    if k > maximum:
-        raise OptionError(f"{name} must be at most {maximum} points per axis ({reason}), got {k}")
-    return k
 
 
 @dataclass(frozen=True)

@@ -22,10 +22,10 @@ The global best response (methods ``"ipopt"`` and ``"newton"``) has three steps:
 3. a polish of the best scanned local minima, by IPOPT as a box-constrained
    NLP in one variable (``"ipopt"``: one parametric ``nlpsol`` per player and
    backend, the opponent's probability and a cost scale as parameters; where
-   IPOPT stalls, on valleys 1e-3 wide next to the edge of D, the Newton
+   IPOPT stalls, on steep narrow valleys next to the edge of D, the Newton
    refinement below takes over and the status says so) or by a safeguarded
-   Newton iteration on ``f'`` inside the scan's bracket (``"newton"``, about
-   ten times cheaper; the certificates use it).
+   Newton iteration on ``f'`` inside the scan's bracket (``"newton"``, much
+   cheaper: closed-form steps, no solver call; the certificates use it).
 
 What makes the answer global is the scan, not the polish: the polish only
 refines a bracket the scan found, and an answer that any scanned point beats

@@ -24,12 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from model import ErrorModel, Game, OptionError, admissible_intervals, cost_model, spectral_radii
+from model import ErrorModel, Game, admissible_intervals, cost_model, spectral_radii
 from model.admissible import DENSE_MAX_N
 from model.sigma import resolve_sigma, resolve_truncation
-from model.validation import check_int
 
 from ..names import DEFAULT_CURVE_POINTS
+from ..options import check_grid
 from .dispatch import best_response, check_player
 from .problem import player_problem
 from .results import BestResponseResult
@@ -345,13 +345,6 @@ class BestResponseCurves:
         return "\n".join(lines)
 
 
-def _check_points(name: str, value: Any, maximum: int, reason: str) -> int:
-    k = check_int(name, value, 2)
-    if k > maximum:
-        raise OptionError(f"{name} must be at most {maximum} points ({reason}), got {k}")
-    return k
-
-
 def best_response_curves(
     game: Game,
     points: int = DEFAULT_CURVE_POINTS,
@@ -396,12 +389,12 @@ def best_response_curves(
     exists [0.3921]
     """
     t0 = time.perf_counter()
-    n = _check_points("points", points, MAX_CURVE_POINTS, CURVE_LIMIT_REASON)
-    k = _check_points(
+    n = check_grid("points", points, maximum=MAX_CURVE_POINTS, reason=CURVE_LIMIT_REASON)
+    k = check_grid(
         "edge_points",
         edge_points,
-        MAX_EDGE_POINTS,
-        "the fixed limit of the grid that marks D: rho is computed at every point",
+        maximum=MAX_EDGE_POINTS,
+        reason="the fixed limit of the grid that marks D: rho is computed at every point",
     )
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)

@@ -6,7 +6,7 @@ import argparse
 
 from model.errors import OptionError
 
-from ..names import COST_TERMS, DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS
+from ..names import COST_TERMS, DEFAULT_PRICE_BOUNDS, DESIGN_COST_MAX_ITER, DESIGN_MAX_ITER, DESIGN_PARAMETERS
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
 
 __all__ = ["add_parser", "run"]
@@ -87,7 +87,8 @@ def add_parser(sub) -> None:
         "--max-iter",
         type=int_arg("--max-iter", 1),
         default=None,
-        help="outer IPOPT iterations (default 50 for target rates, 100 for a cost)",
+        help=f"outer IPOPT iterations (default {DESIGN_MAX_ITER} for target rates, {DESIGN_COST_MAX_ITER} "
+        "for a cost)",
     )
     add_backend_args(d)
     d.add_argument(
@@ -133,7 +134,13 @@ def _run(args: argparse.Namespace, game, sigma: str, truncation: int | None) -> 
 
     if args.cost is not None:
         cres = design_for_cost(
-            game, args.cost, args.free, sigma, truncation, bounds=args.bounds, max_iter=args.max_iter or 100
+            game,
+            args.cost,
+            args.free,
+            sigma,
+            truncation,
+            bounds=args.bounds,
+            max_iter=args.max_iter or DESIGN_COST_MAX_ITER,
         )
         if args.json:
             print_json(cres.to_dict())
@@ -147,7 +154,7 @@ def _run(args: argparse.Namespace, game, sigma: str, truncation: int | None) -> 
         sigma,
         truncation,
         bounds=args.bounds,
-        max_iter=args.max_iter or 50,
+        max_iter=args.max_iter or DESIGN_MAX_ITER,
     )
     reach = None
     if args.plot is not None:

@@ -157,6 +157,10 @@ BASE_TOML = (EXAMPLES / "scalar.toml").read_text()
             r"unknown key 'lambda23' in \[communication\]",
         ),
         (lambda t: t + "\n[solver]\nmethod = 'x'\n", r"unknown table \[solver\]"),
+        (
+            lambda t: "h = 0.02\n" + t,
+            r"key h belongs in the table \[discretization\], found at the top level",
+        ),
         (lambda t: t.replace("B2 = [[0.5]]\n", ""), r"missing key 'B2' in \[system\]"),
         (lambda t: t.replace("h = 0.01", "step = 0.01"), r"unknown key 'step' in \[discretization\]"),
         (lambda t: t[: t.index("[weights]")], r"missing table \[weights\]"),

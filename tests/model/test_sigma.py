@@ -69,8 +69,8 @@ def test_near_one_game_is_well_conditioned_for_a_dense_solve():
 
 
 def test_exact_backend_keeps_its_digits_near_p_q_one():
-    """Formerly a strict xfail: the symbolic SX solve lost digits here (relative 3e-7 at (1, 1),
-    rho = 0.998); the numeric LU node pivots on values and keeps SOLVE_RTOL."""
+    """Near (1, 1), rho = 0.998, a plain symbolic (SX) factorisation loses digits; the numeric LU node
+    pivots on values and keeps SOLVE_RTOL."""
     game = Game(**NEAR_ONE_GAME)
     cm, ref = cost_model(game, "exact"), reference(game)
     for p, q in _near_one_points(ref):

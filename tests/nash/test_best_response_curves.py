@@ -68,7 +68,7 @@ def test_the_equilibrium_where_the_curves_cross_is_the_reference_one(games, curv
     (eq,) = curves[which].equilibria
     np.testing.assert_allclose(eq[:2], reference_equilibrium(games[which]), atol=EQ_ATOL)
     np.testing.assert_allclose(eq[2:], reference(games[which]).costs(*eq[:2]), rtol=1e-9)
-    bare = best_response_curves(games[which], 3, edge_points=5)
+    bare = best_response_curves(games[which], 5, edge_points=5)
     assert bare.equilibria is None and "none given" in bare.format()
     assert bare.to_dict()["equilibria"] is None
 
@@ -116,7 +116,7 @@ def test_an_unbounded_point_sits_at_the_reference_edge_of_D():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"points": 1}, "points must be an integer >= 2"),
+        ({"points": 1}, "points must be at least 5 points per axis"),
         ({"points": 5000}, "points must be at most 1001"),
         ({"edge_points": 10_000}, "edge_points must be at most 501"),
         ({"sigma": "fast"}, "sigma must be one of"),
