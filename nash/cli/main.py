@@ -71,7 +71,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         status = _run(args)
         sys.stdout.flush()  # a reader that has gone shows here, not at the interpreter's exit
         return status
-    except BrokenPipeError:
+    except BrokenPipeError as exc:
+        if not _reader_gone():
+            # A broken pipe that is not our stdout (a worker's, a socket's) is a failure, not a reader leaving.
+            return _bug(args, exc)
         _discard_stdout()
         return EXIT_OK
     except (UsageError, CcgameError) as exc:
@@ -86,13 +89,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("ccgame: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - the last resort: one line, its own status
-        where = f" in {args.command}" if args is not None else ""
-        print(
-            f"ccgame: internal error{where} (a bug in ccgame; please report it with the command line): "
-            f"{type(exc).__name__}: {' '.join(str(exc).split())}",
-            file=sys.stderr,
-        )
-        return EXIT_BUG
+        return _bug(args, exc)
+
+
+def _bug(args, exc: BaseException) -> int:
+    where = f" in {args.command}" if args is not None else ""
+    print(
+        f"ccgame: internal error{where} (a bug in ccgame; please report it with the command line): "
+        f"{type(exc).__name__}: {' '.join(str(exc).split())}",
+        file=sys.stderr,
+    )
+    return EXIT_BUG
+
+
+def _reader_gone() -> bool:
+    """Whether the reader of stdout has gone (a pipe whose other end is closed reports an error)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError, AttributeError):
+        return True  # no descriptor left: stdout itself is what failed
+    try:
+        import select
+
+        poller = select.poll()
+    except (ImportError, AttributeError):  # no poll() on this platform: trust the exception
+        return True
+    poller.register(fd, select.POLLOUT)
+    return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
 
 
 def _run(args) -> int:

@@ -214,3 +214,33 @@ def test_a_reader_that_stops_early_ends_the_command_quietly():
     )
     assert out.returncode == 0 and out.stderr == ""
     assert out.stdout.splitlines()[0] == f"game: {SCALAR}  (n = 1, m1 = 1, m2 = 1, h = 0.01)"
+
+
+_BROKEN_ELSEWHERE = """
+import sys
+import nash.cli.check as command
+from nash.cli import main
+
+def run(args):
+    raise BrokenPipeError(32, "Broken pipe (a worker's pipe)")
+
+command.run = run
+sys.exit(main(["check", sys.argv[1]]))
+"""
+
+
+def test_a_broken_pipe_that_is_not_stdout_is_a_bug_not_a_reader_leaving(tmp_path):
+    """stdout is a file that is still open: the BrokenPipeError came from elsewhere, so it is reported (exit 3)."""
+    with open(tmp_path / "out.txt", "w") as out:
+        proc = subprocess.run(
+            [sys.executable, "-c", _BROKEN_ELSEWHERE, SCALAR],
+            check=False,
+            stdout=out,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+            timeout=300,
+        )
+    assert (
+        proc.returncode == 3 and "internal error in check" in proc.stderr and "BrokenPipeError" in proc.stderr
+    )
