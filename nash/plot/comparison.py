@@ -6,6 +6,8 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from model.formatting import backend_label
+
 from ..compare import COMPARE_METHODS
 from .base import ERROR_FLOOR, figure_axes
 
@@ -13,6 +15,13 @@ if TYPE_CHECKING:
     from ..compare import CompareResult
 
 __all__ = ["plot_comparison"]
+
+
+def _short(sigma: str, truncation: int | None) -> str:
+    """A row's backend in its point label: ``t_p`` for the truncated series, the backend's initials otherwise."""
+    if truncation is not None:
+        return f"t{truncation}"
+    return "".join(part[0] for part in sigma.split("-"))
 
 
 def plot_comparison(result: CompareResult, ax: Any = None, floor: float = ERROR_FLOOR) -> Any:
@@ -44,15 +53,19 @@ def plot_comparison(result: CompareResult, ax: Any = None, floor: float = ERROR_
         if not (math.isfinite(r.error) and math.isfinite(r.wall_time_s) and r.wall_time_s > 0):
             left_out.append(f"{r.method} ({r.backend})")
             continue
-        mk = markers.setdefault(r.backend, "osD^vP*X"[len(markers) % 8])
+        label = backend_label(r.sigma, r.truncation)
+        mk = markers.setdefault(label, "osD^vP*X"[len(markers) % 8])
         colour = used.setdefault(r.method, colours.get(r.method, "k"))
         y = max(r.error, floor)
         ax.scatter(
             r.wall_time_s, y, marker=mk, s=45, edgecolors=colour, facecolors=colour if r.certified else "none"
         )
-        short = "ex" if r.truncation is None else str(r.truncation)
         ax.annotate(
-            f"{r.method}/{short}", (r.wall_time_s, y), textcoords="offset points", xytext=(4, 3), fontsize=6
+            f"{r.method}/{_short(r.sigma, r.truncation)}",
+            (r.wall_time_s, y),
+            textcoords="offset points",
+            xytext=(4, 3),
+            fontsize=6,
         )
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -66,14 +79,11 @@ def plot_comparison(result: CompareResult, ax: Any = None, floor: float = ERROR_
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], ls="", marker="o", color=c, label=m) for m, c in used.items()]
-    handles += [
-        Line2D([], [], ls="", marker=mk, color="k", label=f"{b} ({'ex' if b == 'exact' else b[10:]})")
-        for b, mk in markers.items()
-    ]
+    handles += [Line2D([], [], ls="", marker=mk, color="k", label=b) for b, mk in markers.items()]
     if handles:
         ax.legend(
             handles=handles,
-            title="method / Sigma (label)\nhollow: not certified",
+            title="method / Sigma backend\nhollow: not certified",
             fontsize=6,
             title_fontsize=6,
             loc="best",

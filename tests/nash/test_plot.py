@@ -315,3 +315,15 @@ def test_what_figures_draw_is_computed_without_matplotlib_and_plot_reexports_eve
         module = __import__(f"nash.plot.{sub}", fromlist=["__all__"])
         for name in module.__all__:
             assert getattr(nash.plot, name) is getattr(module, name), f"nash.plot.{name}"
+
+
+def test_the_comparison_legend_names_each_backend_as_results_print_it(scalar_game):
+    """One legend entry per backend, each its label as results print it (no sliced strings)."""
+    res = compare_solvers(
+        scalar_game, repeat=1, methods=["mcp"], backends=["exact", "exact-symbolic", "truncated:25"]
+    )
+    fig = plot_comparison(res)
+    labels = {t.get_text() for t in fig.axes[0].get_legend().get_texts()}
+    assert {"exact", "exact-symbolic", "truncated(t_p=25)"} <= labels
+    points = {t.get_text() for t in fig.axes[0].texts}
+    assert {"mcp/e", "mcp/es", "mcp/t25"} <= points
