@@ -216,7 +216,11 @@ def _pbh_observable(A: np.ndarray, C: np.ndarray) -> tuple[bool, str]:
     return True, "every mode of A is observable through Q^1/2 (PBH test)"
 
 
-def _fmt_eigs(vals) -> str:
+def _fmt_eigs(vals, by_real_part: bool = False) -> str:
+    """The values as text; ``by_real_part`` puts the largest real part first (what decides stability)."""
+    vals = [complex(v) for v in vals]
+    if by_real_part:
+        vals.sort(key=lambda v: (-v.real, -v.imag))
     out = []
     for v in vals:
         v = complex(v)
@@ -341,7 +345,8 @@ def well_posedness(game: Game) -> WellPosednessReport:
         Check(
             "gare_stabilising",
             bool(cl.real.max() < 0),
-            f"eigenvalues of A - (B1R1^-1B1' - B2R2^-1B2')P: {_fmt_eigs(cl)}",
+            f"eigenvalues of A - (B1R1^-1B1' - B2R2^-1B2')P, largest real part first: "
+            f"{_fmt_eigs(cl, by_real_part=True)}",
         )
     )
     cond = float(np.linalg.cond(s.P))
@@ -360,20 +365,26 @@ def well_posedness(game: Game) -> WellPosednessReport:
             + "; ".join(_fmt_eigs(np.linalg.eigvalsh(X)) for X in sols[:4])
             + " (X must be >= 0); Thm 2's guarantee does not apply"
         )
-    else:
+    elif complete:
         detail = (
             "no real symmetric solution of A'X + XA + Q + X B2R2^-1B2' X = 0; "
             "Thm 2's guarantee does not apply"
         )
-    if not complete and not psd:
-        detail += " (enumeration incomplete: the Hamiltonian is defective or large)"
+    else:
+        detail = (
+            "no real symmetric solution of A'X + XA + Q + X B2R2^-1B2' X = 0 found (an incomplete search: "
+            "its Hamiltonian is defective or large); Thm 2's guarantee is not established"
+        )
+    if sols and not complete and not psd:
+        detail += " (the search for solutions was incomplete)"
     checks.append(Check("thm2_hypothesis", bool(psd), detail, severity="warning"))
     at = np.linalg.eigvals(s.A_tilde)
     checks.append(
         Check(
             "A_tilde_hurwitz",
             bool(at.real.max() < 0),
-            f"eigenvalues of A~ = A - P^-1 Lambda1 + P^-1 Lambda2: {_fmt_eigs(at)}",
+            f"eigenvalues of A~ = A - P^-1 Lambda1 + P^-1 Lambda2, largest real part first: "
+            f"{_fmt_eigs(at, by_real_part=True)}",
         )
     )
     return WellPosednessReport(checks=tuple(checks), saddle=s)

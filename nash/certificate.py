@@ -262,12 +262,22 @@ def certificate(
         elif br.status == "no_minimiser":
             gains.append(math.inf)
             reasons.append(f"player {i} has no best response (objective improves towards rho -> 1)")
+        elif br.status == "no_admissible_point":
+            gains.append(math.nan)
+            reasons.append(
+                f"nothing is admissible for player {i} against the other's probability there (rho >= 1)"
+            )
         else:
             gains.append(math.nan)
             reasons.append(f"player {i}'s best response was not verified ({br.status})")
     step = point.newton_step()
     dist = math.inf if step is None else max(abs(step[0]), abs(step[1]))
-    if not dist <= xtol:
+    if step is None:
+        reasons.append(
+            "no estimate of the distance to the equilibrium: the Newton step on the first-order conditions "
+            "is singular or not finite there"
+        )
+    elif not dist <= xtol:
         reasons.append(
             f"estimated distance to the equilibrium {dist:.2g} > xtol {xtol:g} "
             "(Newton step on the first-order conditions)"

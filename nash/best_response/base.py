@@ -47,6 +47,20 @@ class BestResponseMethod(ABC):
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
         self.settings: dict[str, Any] = check_options(self.name, self.options, options)
 
+    @classmethod
+    def default_sigma(cls, game: Any) -> str | None:
+        """The Σ∞ backend the method takes when none is asked for (``None``: the automatic choice).
+
+        Parameters
+        ----------
+        game : Game
+
+        Returns
+        -------
+        str or None
+        """
+        return None
+
     def ipopt_options(self) -> tuple:
         """Extra IPOPT options of the player problem, as sorted ``(name, value)`` pairs (none by default).
 

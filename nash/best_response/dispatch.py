@@ -47,7 +47,7 @@ def best_response(
     player: int,
     opponent: float,
     method: str = DEFAULT_BR_METHOD,
-    sigma: str = "auto",
+    sigma: str | None = None,
     truncation: int | None = None,
     *,
     options: Mapping[str, Any] | None = None,
@@ -66,9 +66,9 @@ def best_response(
         Global scan + IPOPT (default), global scan + safeguarded Newton (the
         certificates' choice), or the paper's Algorithm 1
         (:data:`~nash.best_response.registry.BR_METHODS`).
-    sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}
-        Σ∞ backend (default ``"auto"``: by the game's size).  The result names
-        the one used.
+    sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}, optional
+        Σ∞ backend; default ``"auto"`` (by the game's size), except ``"truncated"`` for ``pgd``
+        (the paper's setting) where its graph fits.  The result names the one used.
     truncation : int, optional
         ``t_p`` of the truncated backend (default 400).
     options : dict, optional
@@ -101,6 +101,8 @@ def best_response(
     player = check_player(player)
     y = check_probability("opponent", opponent)
     m = make_best_response_method(method, options)
+    if sigma is None:
+        sigma = m.default_sigma(game)
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
     return m.run(player_problem(game, sigma, truncation, player, m.ipopt_options()), y, t0)

@@ -13,6 +13,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
+
+from model.sigma import make_sigma_backend
 
 from ..options import integer_option, positive_option, probability_option
 from .base import BestResponseMethod
@@ -171,6 +174,11 @@ class ProjectedGradient(BestResponseMethod):
         positive_option("kappa", PAPER_KAPPA, "stop when a step moves at most this much"),
         integer_option("max_iter", PGD_MAX_STEPS, 1, "steps at most"),
     )
+
+    @classmethod
+    def default_sigma(cls, game: Any) -> str | None:
+        # The paper's truncated series where its graph fits, as the paper's equilibrium method.
+        return "truncated" if make_sigma_backend("truncated").estimate(game.n).excess() is None else None
 
     def run(self, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
         o = self.settings

@@ -122,7 +122,7 @@ class BestResponseResult:
             lines.append(f"FAILED ({self.status}): {self.message}")
         lines.append(
             f"iterations {self.nit}, evaluations {self.nfev} + {self.ngev}; "
-            f"wall time {self.wall_time_s * 1e3:.2f} ms"
+            f"wall time {self.wall_time_s:.4f} s"
         )
         return "\n".join(lines)
 

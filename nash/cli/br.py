@@ -41,7 +41,7 @@ def add_parser(sub) -> None:
         default="ipopt",
         help=f"one of {', '.join(BR_METHODS)} (default ipopt)",
     )
-    add_backend_args(b)
+    add_backend_args(b, default=None, shown="auto; pgd: truncated, the paper's series, where it fits")
     b.add_argument(
         "--option",
         action="append",
@@ -59,9 +59,11 @@ def run(args: argparse.Namespace) -> int:
     from model import load_game
 
     from ..best_response import best_response
+    from ..best_response.registry import make_best_response_method
 
-    sigma, truncation = backend_choice(args)
     game = load_game(args.game)
+    default = make_best_response_method(args.method).default_sigma(game) or "auto"
+    sigma, truncation = backend_choice(args, default)
     r = best_response(
         game, args.player, args.against, args.method, sigma, truncation, options=dict(args.option)
     )

@@ -188,24 +188,31 @@ def nonnegative_int_arg(name: str):
     return _int_arg(name, 0)
 
 
-def method_option(text: str) -> tuple[str, int | float]:
-    """argparse type: ``NAME=VALUE`` with a number as the value (an integer when written as one)."""
+def method_option(text: str) -> tuple[str, int | float | str]:
+    """argparse type: ``NAME=VALUE``; the value as a number when it reads as one (an integer when written as
+    one), else as given, so that the method checks the name before the value."""
     name, sep, value = text.partition("=")
     if not sep or not name.strip():
         raise argparse.ArgumentTypeError(f"--option must be NAME=VALUE, got {text!r}")
+    number: int | float | str
     try:
-        number: int | float = int(value)
+        number = int(value)
     except ValueError:
         try:
             number = float(value)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"--option {name} must be a number, got {value!r}") from None
+            number = value
     return name.strip(), number
 
 
-def add_backend_args(ap: argparse.ArgumentParser, default: str | None = "auto") -> None:
-    """``--sigma`` and ``--truncation``; ``default=None`` lets the called function choose."""
-    shown = default or AUTO
+def add_backend_args(
+    ap: argparse.ArgumentParser, default: str | None = "auto", shown: str | None = None
+) -> None:
+    """``--sigma`` and ``--truncation``; ``default=None`` lets the called function choose.
+
+    ``shown`` is the default as the help states it (e.g. a method's own default backend).
+    """
+    shown = shown or default or AUTO
     ap.add_argument(
         "--sigma",
         type=choice_arg("--sigma", SIGMA_CHOICES),

@@ -32,7 +32,7 @@ def add_parser(sub) -> None:
         default="mcp",
         help=f"one of {', '.join(METHODS)} (default mcp)",
     )
-    add_backend_args(s, default=None)
+    add_backend_args(s, default=None, shown="auto; pgd: truncated, the paper's series, where it fits")
     s.add_argument(
         "--starts",
         type=positive_int_arg("--starts"),

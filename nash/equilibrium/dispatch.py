@@ -51,6 +51,8 @@ def _settings(
     choice = "requested"
     if sigma is None:
         sigma = method.default_sigma(game)
+        if sigma is not None:
+            choice = f"{method.name}'s default"
     if sigma is None or sigma == AUTO:
         choice = f"auto for n = {game.n}"
     sigma = resolve_sigma(sigma, game.n, truncation)

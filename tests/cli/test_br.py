@@ -59,3 +59,26 @@ def test_cli_br_without_admissible_point_exits_1(capsys, tmp_path):
 def test_cli_bad_input_one_line_exit_2(capsys, argv, message):
     code, out, err = run_cli(capsys, *argv)
     assert code == 2 and message in one_error_line(err) and out == "", err
+
+
+def test_the_paper_algorithm_takes_its_start_as_an_option_and_the_papers_backend(capsys):
+    code, out, _ = run_cli(
+        capsys,
+        "br",
+        SCALAR,
+        "--player",
+        "1",
+        "--against",
+        "0.5",
+        "--method",
+        "pgd",
+        "--option",
+        "x0=0.9",
+        "--json",
+    )
+    d = json.loads(out)
+    assert code == 0 and d["method"] == "pgd" and d["sigma"] == "truncated" and d["truncation"] == 400
+    code, _, err = run_cli(
+        capsys, "br", SCALAR, "--player", "1", "--against", "0.5", "--method", "pgd", "--option", "scan=41"
+    )
+    assert code == 2 and "method 'pgd' has no option 'scan'" in err

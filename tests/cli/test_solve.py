@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from model import Game
+from model import Game, load_game
 from tests.helpers import ROOT, SCALAR, one_error_line, run_cli, scalar_kwargs, write_game
 from tests.reference import reference_equilibrium
 
@@ -102,3 +102,29 @@ def test_console_script_solves_the_scalar_example(scalar_game):
     np.testing.assert_allclose(
         [float(m[1]), float(m[2])], reference_equilibrium(scalar_game), atol=PRINTED_ATOL
     )
+
+
+def test_a_methods_own_option_is_passed_through_and_checked_by_the_method(capsys):
+    code, out, _ = run_cli(capsys, "solve", SCALAR, "--method", "exhaustive", "--option", "grid=11", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["options"]["grid"] == 11 and d["success"]
+    np.testing.assert_allclose(
+        (d["equilibria"][0]["p"], d["equilibria"][0]["q"]),
+        reference_equilibrium(load_game(SCALAR)),
+        atol=1e-8,
+    )
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--option", "grid=abc"], "method 'mcp' has no option 'grid'; its options: none"),
+        (["--method", "exhaustive", "--option", "grid=abc"], "grid must be an integer >= 3, got 'abc'"),
+        (["--method", "exhaustive", "--option", "grid=2"], "grid must be an integer >= 3, got 2"),
+        (["--method", "pgd", "--option", "eta=0"], "eta must be a positive number"),
+        (["--option", "grid"], "--option must be NAME=VALUE"),
+    ],
+)
+def test_a_bad_method_option_is_one_line_naming_the_option(capsys, argv, fragment):
+    code, out, err = run_cli(capsys, "solve", SCALAR, *argv)
+    assert code == 2 and out == "" and fragment in one_error_line(err)
