@@ -283,9 +283,10 @@ def test_pgd_best_response_reports_max_iter(scalar_game):
 
 def test_pgd_best_response_that_leaves_the_admissible_set_is_reported():
     """With lambda11 = 2000 the gradient steps from p = 0.85 overshoot the edge (p ~ 0.9) to
-    the box bound p = 1, outside D, where the cost formula means nothing."""
+    the box bound p = 1, outside D, where the cost formula means nothing (on the exact costs: the
+    paper's truncated series, pgd's default backend, is a polynomial that goes on past the edge)."""
     game = Game(**scalar_kwargs(lambda11=2000.0))
-    br = best_response(game, 1, 0.5, method="pgd", options={"x0": 0.85, "eta": 1e-3})
+    br = best_response(game, 1, 0.5, "pgd", "exact", options={"x0": 0.85, "eta": 1e-3})
     assert not br.success and br.status == "left_admissible_set"
     assert "left the admissible set" in br.message
     assert reference(game).rho(br.x, 0.5) >= 1
