@@ -73,10 +73,12 @@ def best_response(
         ``t_p`` of the truncated backend (default 400).
     options : dict, optional
         The method's own options: ``"ipopt"``: ``scan`` (points of the
-        coarse scan per admissible interval, 41), ``ipopt_options`` (a dict
+        coarse scan per admissible interval), ``ipopt_options`` (a dict
         merged over :data:`nash.kkt.IPOPT_DEFAULTS`; a solver is built once
-        per distinct set); ``"newton"``: ``scan``; ``"pgd"``: ``x0`` (0.5),
-        ``eta``, ``kappa`` (the paper's 1e-4), ``max_iter`` (100000).
+        per distinct set); ``"newton"``: ``scan``; ``"pgd"``: ``x0``, ``eta``,
+        ``kappa``, ``max_iter``.  Each method's class declares them with their
+        defaults (``make_best_response_method(name).options``); the solvers page
+        of the documentation lists them.
 
     Returns
     -------

@@ -176,15 +176,16 @@ def solve(
         ``t_p`` of the truncated backend (default 400).
     options : dict, optional
         The method's own options, as ``scipy.optimize.minimize`` takes them:
-        ``"mcp-newton"``: ``max_iter`` (100), ``eps0`` (1e-2); ``"iterative"``:
-        ``tol`` (1e-10), ``max_iter`` (200); ``"exhaustive"``: ``grid`` (51,
-        the paper's step ``ε = 1/(grid − 1)``); ``"pgd"``: ``eta``, ``kappa``,
-        ``epsilon`` (the paper's 1e-4 each), ``max_iter`` (10000).  ``"mcp"``
-        has none.
+        ``"mcp-newton"``: ``max_iter``, ``eps0``; ``"iterative"``: ``tol``,
+        ``max_iter``; ``"exhaustive"``: ``grid`` (the paper's step is
+        ``1/(grid − 1)``); ``"pgd"``: ``eta``, ``kappa``, ``epsilon``,
+        ``max_iter``; ``"mcp"`` has none.  Each method's class declares them
+        with their defaults (``method_class(name).options``); the solvers page
+        of the documentation lists them.
     starts : int or list of (p, q)
         Number of start points (default 9; ``pgd``: 10) or the points
         themselves.  An integer ``k`` takes the (at most ``k``) local minima of
-        the natural KKT residual on the ``screen``×``screen`` grid inside the
+        the natural KKT residual on the ``screen × screen`` grid inside the
         admissible set, best first — each equilibrium is a zero of that
         residual — and, if every one of them fails, ``k`` seeded random
         admissible points; ``pgd`` takes ``k`` seeded random admissible
