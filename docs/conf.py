@@ -99,6 +99,3 @@ nitpicky = True
 OUTSIDE_PACKAGES = ("abc", "argparse", "collections", "os", "pathlib", "types", "typing")
 OUTSIDE_PACKAGES += ("casadi", "control", "dask", "matplotlib", "numpy", "scipy")
 nitpick_ignore_regex = [(r"py:(class|obj|data|func|mod)", rf"({'|'.join(OUTSIDE_PACKAGES)})(\..*)?")]
-# Pending, not an outside name: nash/compare/runner.py (compare_backends, "As :func:`compare` takes
-# them") still names compare, which is now compare_solvers; remove this line with that fix.
-nitpick_ignore = [("py:func", "compare")]

@@ -65,6 +65,8 @@ __all__ = [
 
 #: A target is reached when every rate is within this of it.
 RATE_TOL = 1e-6
+#: Values of each free price on the grid of :func:`reachable_rates` (the design figure's).
+REACHABLE_POINTS = 12
 #: IPOPT's tolerance on the outer least-squares problem: the rates are wanted to rounding.
 OUTER_TOL = 1e-14
 #: ... and the level IPOPT may stop at when it cannot reach that.
@@ -245,7 +247,7 @@ def reachable_rates(
     game: Game,
     free: Sequence[str],
     bounds: tuple[float, float] = DEFAULT_PRICE_BOUNDS,
-    points: int = 12,
+    points: int = REACHABLE_POINTS,
     sigma: str = "auto",
     truncation: int | None = None,
 ) -> ReachableRates:
@@ -253,6 +255,18 @@ def reachable_rates(
 
     ``points`` log-spaced values of each free price in ``bounds`` (``points**len(free)`` equilibrium
     solves); at prices with several certified equilibria the first is kept, at prices with none nothing.
+
+    Parameters
+    ----------
+    game : Game
+    free : sequence of str
+        The prices that vary (:data:`~nash.names.DESIGN_PARAMETERS`).
+    bounds : (float, float)
+        The range of every free price.
+    points : int
+        Values of each free price.
+    sigma, truncation
+        Σ∞ backend, as in :func:`nash.solve`.
 
     Returns
     -------

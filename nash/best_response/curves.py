@@ -150,6 +150,19 @@ class BestResponseCurve:
     (bounded, supremum at the edge), ``"none_admissible"`` or ``"failed"``;
     ``x`` is the best response (the edge where there is none, NaN if nothing is
     admissible), ``J`` the player's own cost there (NaN where unbounded).
+
+    Attributes
+    ----------
+    player : int
+        1 (``x`` is ``p``, against ``q``) or 2.
+    against : ndarray
+        The opponent's probabilities.
+    x : ndarray
+        The best response at each (or the edge of ``D`` it improves towards; NaN if nothing is admissible).
+    J : ndarray
+        The player's own cost there (NaN where there is no best response).
+    kind : tuple of str
+        What each answer is (:data:`CURVE_KINDS`).
     """
 
     player: int
@@ -159,10 +172,23 @@ class BestResponseCurve:
     kind: tuple[str, ...]
 
     def counts(self) -> dict[str, int]:
-        """How many points of each kind, in the order of :data:`CURVE_KINDS`."""
+        """How many points of each kind.
+
+        Returns
+        -------
+        dict of str to int
+            In the order of :data:`CURVE_KINDS`, kinds that occur only.
+        """
         return {k: self.kind.count(k) for k in CURVE_KINDS if k in self.kind}
 
     def to_dict(self) -> dict[str, Any]:
+        """The curve as JSON-ready values (NaN as ``None``).
+
+        Returns
+        -------
+        dict
+            ``player``, ``against``, ``x``, ``J``, ``kind``.
+        """
         return {
             "player": self.player,
             "against": self.against.tolist(),
@@ -172,7 +198,12 @@ class BestResponseCurve:
         }
 
     def format(self) -> str:
-        """One line: the player, the grid and how many points of each kind."""
+        """One line: the player, the grid and how many points of each kind.
+
+        Returns
+        -------
+        str
+        """
         own, other = ("p", "q") if self.player == 1 else ("q", "p")
         words = {
             "exists": "exist",
@@ -230,6 +261,15 @@ class AdmissibleGrid:
     ``inside`` marks the admissible points; ``rho`` is ``ρ`` there, NaN
     everywhere above ``n = 8`` (:data:`model.admissible.DENSE_MAX_N`), where
     each row's admissible intervals decide instead (see :func:`admissible_grid`).
+
+    Attributes
+    ----------
+    p, q : ndarray
+        The grid's axes.
+    rho : ndarray
+        ``ρ(p[i], q[j])``; NaN above ``n = 8``.
+    inside : ndarray of bool
+        Whether each point is admissible.
     """
 
     p: np.ndarray
@@ -238,10 +278,23 @@ class AdmissibleGrid:
     inside: np.ndarray
 
     def to_dict(self) -> dict[str, Any]:
+        """The grid as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``p``, ``q``, ``rho`` (``None`` where it was not computed), ``inside``.
+        """
         rho = None if not np.isfinite(self.rho).any() else [_finite(row) for row in self.rho]
         return {"p": self.p.tolist(), "q": self.q.tolist(), "rho": rho, "inside": self.inside.tolist()}
 
     def format(self) -> str:
+        """One line: how many grid points are admissible.
+
+        Returns
+        -------
+        str
+        """
         return (
             f"  edge of D: {int(self.inside.sum())} of the {len(self.p)}x{len(self.q)} grid points are "
             "admissible"
@@ -311,6 +364,14 @@ class BestResponseCurves:
     wall_time_s: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The curves, the equilibria and the edge grid as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``player1``, ``player2``, ``equilibria`` (``None`` when none were given), ``edge``,
+            ``sigma``, ``truncation``, ``wall_time_s``.
+        """
         return {
             "player1": self.player1.to_dict(),
             "player2": self.player2.to_dict(),
@@ -324,7 +385,17 @@ class BestResponseCurves:
         }
 
     def format(self, game_name: str | None = None) -> str:
-        """Both curves' counts by kind, the equilibria and the edge grid, as text."""
+        """Both curves' counts by kind, the equilibria and the edge grid, as text.
+
+        Parameters
+        ----------
+        game_name : str, optional
+            Named on the first line.
+
+        Returns
+        -------
+        str
+        """
         backend = self.sigma if self.truncation is None else f"{self.sigma}(t_p={self.truncation})"
         lines = [] if game_name is None else [f"game: {game_name}"]
         lines += [

@@ -219,7 +219,7 @@ def compare_backends(
     n : int
         Dimension of the plant state.
     backends : sequence, optional
-        As :func:`compare` takes them (default :data:`DEFAULT_BACKENDS`).
+        As :func:`compare_solvers` takes them (default :data:`DEFAULT_BACKENDS`).
 
     Returns
     -------
@@ -443,6 +443,3 @@ def compare_solvers(
         game=game_name,
         options={"methods": list(names), "backends": [backend_spec(s, t) for s, t in chosen], "seed": seed},
     )
-
-
-#: :func:`compare` under the name :mod:`nash` exports it (beside ``nash.solve``, a bare ``compare`` says too little).

@@ -71,6 +71,17 @@ def draw_edge(ax: Any, p: np.ndarray, q: np.ndarray, rho: np.ndarray, inside: np
     """Draw the edge of D on the grid ``p × q`` (arrays ``[i, j]``) and hatch what lies outside it.
 
     The edge is the contour ``ρ = 1``, or above ``n = 8`` (``rho`` all NaN) the edge of ``inside``.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Drawn into.
+    p, q : ndarray
+        The grid's axes.
+    rho : ndarray
+        ``ρ`` on the grid (NaN where not computed).
+    inside : ndarray of bool
+        Whether each point is admissible.
     """
     P, Q = np.meshgrid(p, q, indexing="ij")
     outside = ~inside
