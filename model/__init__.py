@@ -25,6 +25,7 @@ __all__ = [
     "DEFAULT_TRUNCATION",
     "SIGMA_BACKENDS",
     "SIGMA_CHOICES",
+    "Bernoulli",
     "CacheInfo",
     "CcgameError",
     "Check",
@@ -37,9 +38,13 @@ __all__ = [
     "NumericalRangeError",
     "OptionError",
     "ParameterError",
+    "Periodic",
+    "PolicyError",
+    "PolicyEvaluation",
     "ProbabilityError",
     "ProblemSizeError",
     "SaddlePoint",
+    "SchedulingPolicy",
     "SigmaBackend",
     "SimulationResult",
     "Trajectories",
@@ -76,11 +81,14 @@ __getattr__, __dir__ = attach(
             "NumericalRangeError",
             "OptionError",
             "ParameterError",
+            "PolicyError",
             "ProbabilityError",
             "ProblemSizeError",
         ],
         ".game": ["Game", "load_game"],
         ".parameters": ["parameter_names", "with_parameters"],
+        ".periodic": ["PolicyEvaluation"],
+        ".policies": ["Bernoulli", "Periodic", "SchedulingPolicy"],
         ".riccati": ["SaddlePoint", "saddle_point"],
         ".sigma": ["DEFAULT_TRUNCATION", "SIGMA_BACKENDS", "SIGMA_CHOICES", "SigmaBackend", "choose_sigma"],
         ".simulate": ["SimulationResult", "Trajectories", "simulate"],
@@ -101,11 +109,14 @@ if TYPE_CHECKING:
         NumericalRangeError,
         OptionError,
         ParameterError,
+        PolicyError,
         ProbabilityError,
         ProblemSizeError,
     )
     from .game import Game, load_game
     from .parameters import parameter_names, with_parameters
+    from .periodic import PolicyEvaluation
+    from .policies import Bernoulli, Periodic, SchedulingPolicy
     from .riccati import SaddlePoint, saddle_point
     from .sigma import (
         DEFAULT_TRUNCATION,

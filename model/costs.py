@@ -514,6 +514,40 @@ class CostModel(Derived):
         """``t_p`` of the truncated backend, else ``None``."""
         return self.backend.truncation
 
+    def evaluate_policies(self, policy1: Any, policy2: Any, strict: bool = False) -> Any:
+        """Both players' costs under a pair of scheduling policies, exactly (:func:`model.periodic.evaluate_policies`).
+
+        Parameters
+        ----------
+        policy1, policy2 : SchedulingPolicy or float
+            Open-loop policies (:mod:`model.policies`); a probability stands for its Bernoulli policy.
+        strict : bool
+            Raise :class:`InadmissibleError` instead of flagging a pair with ``ρ >= 1``.
+
+        Returns
+        -------
+        PolicyEvaluation
+
+        Raises
+        ------
+        PolicyError
+            A closed-loop policy, or a pair whose period is out of reach.
+        InadmissibleError
+            With ``strict``, a pair outside the admissible set.
+
+        Examples
+        --------
+        >>> from model import load_game
+        >>> from model.policies import Periodic
+        >>> cm = cost_model(load_game("examples/scalar.toml"))
+        >>> ev = cm.evaluate_policies(Periodic(3), Periodic(3, 1))
+        >>> print(ev.L, ev.admissible, f"{ev.J1:.6f}")
+        3 True 134.821250
+        """
+        from .periodic import evaluate_policies
+
+        return evaluate_policies(self, policy1, policy2, strict)
+
     def rho(self, p: float, q: float) -> float:
         """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1.
 

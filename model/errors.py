@@ -14,6 +14,7 @@ __all__ = [
     "NumericalRangeError",
     "OptionError",
     "ParameterError",
+    "PolicyError",
     "ProbabilityError",
     "ProblemSizeError",
 ]
@@ -29,6 +30,11 @@ class GameError(CcgameError):
 
 class OptionError(CcgameError):
     """An option (backend, method, truncation, ...) has an invalid value."""
+
+
+class PolicyError(OptionError):
+    """A scheduling policy is invalid: a period or offset that is not a whole number in range, an unknown
+    kind, or a pair of policies the requested computation cannot take."""
 
 
 class ParameterError(OptionError):
