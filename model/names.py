@@ -14,6 +14,7 @@ __all__ = [
     "MATRIX_FIELDS",
     "MAX_TRUNCATION",
     "OWN_PRICES",
+    "POLICY_CLASSES",
     "PRICES",
     "SCALAR_PARAMETERS",
     "SIGMA_CHOICES",
@@ -37,5 +38,7 @@ SIGMA_NAMES = ("exact", "exact-symbolic", "structured", "truncated")
 SIGMA_CHOICES = (AUTO, *SIGMA_NAMES)
 #: The paper's ``t_p``: the truncated backend's number of terms when none is given.
 DEFAULT_TRUNCATION = 400
+#: The scheduling-policy classes (:mod:`model.policies`), the paper's coin flip first (the default).
+POLICY_CLASSES = ("bernoulli", "periodic")
 #: Largest t_p accepted: the unrolled graph has ~20 SX nodes per term and vech entry.
 MAX_TRUNCATION = 20_000

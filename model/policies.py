@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from .errors import PolicyError
+from .names import POLICY_CLASSES
 from .validation import check_probability
 
 __all__ = [
@@ -207,8 +208,12 @@ class Periodic(SchedulingPolicy):
         return f"periodic({self.period}" + (f", offset {self.offset})" if self.offset else ")")
 
 
-#: Policy classes by their ``kind``.
-POLICY_KINDS: dict[str, type[SchedulingPolicy]] = {"bernoulli": Bernoulli, "periodic": Periodic}
+#: Policy classes by their ``kind`` (in the order of :data:`model.names.POLICY_CLASSES`).
+POLICY_KINDS: dict[str, type[SchedulingPolicy]] = {cls.kind: cls for cls in (Bernoulli, Periodic)}
+if tuple(POLICY_KINDS) != POLICY_CLASSES:
+    raise ImportError(
+        f"model.names.POLICY_CLASSES {POLICY_CLASSES} is not the policy classes {tuple(POLICY_KINDS)}"
+    )
 
 
 def policy_from_dict(data: Mapping[str, Any]) -> SchedulingPolicy:

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from model.errors import OptionError
-from model.names import AUTO, DEFAULT_TRUNCATION, SIGMA_CHOICES
+from model.names import AUTO, DEFAULT_TRUNCATION, POLICY_CLASSES, SIGMA_CHOICES
 
 __all__ = [
     "EXIT_BUG",
@@ -34,6 +34,7 @@ __all__ = [
     "Parser",
     "UsageError",
     "add_backend_args",
+    "add_policy_args",
     "backend_choice",
     "choice_arg",
     "int_arg",
@@ -42,6 +43,8 @@ __all__ = [
     "method_option",
     "no_answer",
     "nonnegative_int_arg",
+    "policy_classes",
+    "policy_pair",
     "positive_float_arg",
     "positive_int_arg",
     "print_json",
@@ -226,6 +229,100 @@ def add_backend_args(
         default=None,
         help=f"t_p of the truncated backend (default {DEFAULT_TRUNCATION})",
     )
+
+
+def add_policy_args(ap: argparse.ArgumentParser, point: str = "the point") -> None:
+    """The scheduling policies of both players: ``--policy``, ``--policy1/2``, ``--p/--q``, ``--period1/2``, ``--offset1/2``.
+
+    A Bernoulli player is given by its probability of not transmitting (``--p`` for player 1, ``--q`` for
+    player 2), a periodic one by its period and offset.  ``point`` says what the values are, in the help.
+    """
+    classes = ", ".join(POLICY_CLASSES)
+    ap.add_argument(
+        "--policy",
+        type=choice_arg("--policy", POLICY_CLASSES),
+        default=None,
+        help=f"both players' scheduling class: one of {classes} (default {POLICY_CLASSES[0]}, the paper's coin flip)",
+    )
+    for i, prob in ((1, "--p"), (2, "--q")):
+        ap.add_argument(
+            f"--policy{i}",
+            type=choice_arg(f"--policy{i}", POLICY_CLASSES),
+            default=None,
+            help=f"player {i}'s class, overriding --policy",
+        )
+    ap.add_argument(
+        "--p",
+        type=prob_arg("--p"),
+        default=None,
+        help=f"a Bernoulli player 1's probability of NOT transmitting ({point})",
+    )
+    ap.add_argument(
+        "--q", type=prob_arg("--q"), default=None, help=f"a Bernoulli player 2's, likewise ({point})"
+    )
+    for i in (1, 2):
+        ap.add_argument(
+            f"--period{i}",
+            type=int_arg(f"--period{i}", 1),
+            default=None,
+            help=f"a periodic player {i}'s steps between transmissions ({point})",
+        )
+        ap.add_argument(
+            f"--offset{i}",
+            type=int_arg(f"--offset{i}", 0),
+            default=None,
+            help=f"a periodic player {i}'s first transmitting step, in [0, period{i}) (default 0)",
+        )
+
+
+def policy_classes(args: argparse.Namespace) -> tuple[str, str]:
+    """Each player's scheduling class from ``--policy``, ``--policy1``, ``--policy2``."""
+    both = args.policy or POLICY_CLASSES[0]
+    return args.policy1 or both, args.policy2 or both
+
+
+def policy_pair(args: argparse.Namespace, required: bool = True) -> tuple[Any, Any]:
+    """Both players' policies from the arguments (:func:`add_policy_args`), each checked against its class.
+
+    A value of the other class is refused (``--p`` for a periodic player 1, ``--period1`` for a Bernoulli one).
+    With ``required`` every player needs its values; otherwise a player given none is ``None``.
+
+    Raises
+    ------
+    OptionError
+        A value that does not fit the player's class, or a missing one.
+    PolicyError
+        A period or offset out of range.
+    """
+    from model.policies import Bernoulli, Periodic
+
+    out = []
+    for i, (kind, prob, pname) in enumerate(zip(policy_classes(args), ("p", "q"), ("--p", "--q")), start=1):
+        value = getattr(args, prob)
+        period, offset = getattr(args, f"period{i}"), getattr(args, f"offset{i}")
+        chosen = f"player {i} is {kind} (--policy{i} or --policy)"
+        if kind == "bernoulli":
+            given = [f for f, v in ((f"--period{i}", period), (f"--offset{i}", offset)) if v is not None]
+            if given:
+                raise OptionError(
+                    f"{' and '.join(given)} apply to a periodic player {i}; {chosen}: give {pname}"
+                )
+            if value is None:
+                if required:
+                    raise OptionError(f"{chosen}: give {pname}, its probability of NOT transmitting")
+                out.append(None)
+            else:
+                out.append(Bernoulli(value))
+        else:
+            if value is not None:
+                raise OptionError(f"{pname} applies to a Bernoulli player {i}; {chosen}: give --period{i}")
+            if period is None:
+                if offset is not None or required:
+                    raise OptionError(f"{chosen}: give --period{i} (and --offset{i} if not 0)")
+                out.append(None)
+            else:
+                out.append(Periodic(period, offset or 0))
+    return out[0], out[1]
 
 
 def backend_choice(args: argparse.Namespace, default: str = AUTO) -> tuple[str | None, int | None]:
