@@ -260,6 +260,23 @@ class Reference:
         """Where ρ crosses ``level`` between ``inside`` (ρ < level) and ``outside`` (ρ ≥ level)."""
         return float(brentq(lambda x: self.rho_own(player, x, y) - level, inside, outside, xtol=1e-15))
 
+    # ------------------------------------------------------------ schedules
+
+    def periodic_covariances(self, policy1, policy2, L: int, rtol: float = 1e-13) -> list[np.ndarray]:
+        """Post-reset covariances over one period of a pair of open-loop schedules, by iterating
+        ``Σ_{k+1} = M_k ∘ (Φ Σ_k Φ' + W)`` on full matrices, period after period, until a period changes
+        nothing at ``rtol``.  ``policy_i.keep(k)`` is player i's probability of not transmitting at step k."""
+        S = np.zeros((2 * self.n, 2 * self.n))
+        for _ in range(100_000):
+            start = S.copy()
+            out = []
+            for k in range(L):
+                out.append(S)
+                S = self.mask(policy1.keep(k), policy2.keep(k)) * (self.Phi @ S @ self.Phi.T + self.W)
+            if np.max(np.abs(S - start)) <= rtol * max(1.0, float(np.max(np.abs(S)))):
+                return out
+        raise ArithmeticError("the recursion did not converge: the pair is outside the admissible set")
+
     # ------------------------------------------------------------ best responses
 
     def best_response(self, player: int, y: float, n: int = 2001) -> BestResponse:

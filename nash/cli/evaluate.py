@@ -1,4 +1,8 @@
-"""``ccgame eval GAME --p P --q Q``: both costs, ρ and Σ∞ at one point."""
+"""``ccgame eval GAME --p P --q Q``: both costs, ρ and Σ∞ at one point; or at a pair of scheduling policies.
+
+With a periodic player (``--policy periodic --period1 K1 --period2 K2``, or per player
+``--policy1/--policy2``) the pair's exact periodic costs are evaluated (:mod:`model.periodic`).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,18 @@ import argparse
 import math
 import sys
 
-from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, print_json, prob_arg
+from model.errors import OptionError
+
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    add_backend_args,
+    add_policy_args,
+    backend_choice,
+    policy_classes,
+    policy_pair,
+    print_json,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -14,15 +29,14 @@ _JSON_KEYS = ("p", "q", "J1", "J2", "rho", "admissible", "Sigma", "truncation_bo
 
 
 def add_parser(sub) -> None:
-    e = sub.add_parser("eval", help="evaluate J1, J2 and Sigma_inf at (p, q)")
+    e = sub.add_parser(
+        "eval", help="evaluate J1, J2 and Sigma_inf at (p, q), or at a pair of scheduling policies"
+    )
     e.add_argument("game", help="game TOML file")
-    e.add_argument(
-        "--p", type=prob_arg("--p"), required=True, help="player 1's probability of NOT transmitting"
+    add_policy_args(e, "required")
+    add_backend_args(
+        e, default=None, shown="auto; a pair with a periodic player is solved exactly, not by a backend"
     )
-    e.add_argument(
-        "--q", type=prob_arg("--q"), required=True, help="player 2's probability of NOT transmitting"
-    )
-    add_backend_args(e)
     e.add_argument("--json", action="store_true", help="machine-readable output")
     e.set_defaults(run=run)
 
@@ -54,6 +68,10 @@ def _edge_note(rho: float) -> tuple[str | None, int]:
 def run(args: argparse.Namespace) -> int:
     from model import cost_model, load_game
 
+    pol1, pol2 = policy_pair(args)
+    if "periodic" in policy_classes(args):
+        return _run_policies(args, pol1, pol2)
+    args.p, args.q = pol1.p, pol2.p
     sigma, truncation = backend_choice(args)
     game = load_game(args.game)
     cm = cost_model(game, sigma, truncation)
@@ -77,4 +95,24 @@ def run(args: argparse.Namespace) -> int:
     print(ev.format(cm.error_model.J_tilde_star))
     if note is not None:
         print(f"note: {note}")
+    return status
+
+
+def _run_policies(args: argparse.Namespace, pol1, pol2) -> int:
+    """A pair with a periodic player: its exact periodic costs."""
+    from model import cost_model, load_game
+
+    if args.sigma is not None or args.truncation is not None:
+        raise OptionError(
+            "--sigma and --truncation choose how Sigma_inf of a Bernoulli pair enters the cost graphs; a pair "
+            "with a periodic player is evaluated exactly (its period's Stein equation), so they do not apply"
+        )
+    game = load_game(args.game)
+    ev = cost_model(game).evaluate_policies(pol1, pol2)
+    status = EXIT_OK if ev.admissible else EXIT_NO_ANSWER
+    if args.json:
+        print_json({**ev.to_dict(), "J_tilde_star": cost_model(game).error_model.J_tilde_star})
+        return status
+    print(f"game: {args.game}   exact periodic evaluation ({ev.method})")
+    print(ev.format())
     return status

@@ -72,3 +72,43 @@ def test_file_that_is_not_toml(capsys, tmp_path):
     bad.write_text("[system\nA = 1")
     code, _, err = run_cli(capsys, "eval", str(bad), "--p", "0.5", "--q", "0.5")
     assert code == 2 and "TOML" in one_error_line(err)
+
+
+def test_a_pair_with_a_periodic_player_is_evaluated_exactly(capsys):
+    """The exact periodic costs, in text and JSON, against the recursion iterated on the reference's matrices."""
+    from model import load_game
+    from model.policies import Periodic
+
+    code, out, _ = run_cli(
+        capsys,
+        "eval",
+        SCALAR,
+        "--policy",
+        "periodic",
+        "--period1",
+        "3",
+        "--period2",
+        "2",
+        "--offset2",
+        "1",
+        "--json",
+    )
+    d = json.loads(out)
+    assert (
+        code == 0
+        and d["L"] == 6
+        and d["admissible"]
+        and d["policy2"] == {"kind": "periodic", "period": 2, "offset": 1}
+    )
+    game = load_game(SCALAR)
+    ref = reference(game)
+    sigmas = ref.periodic_covariances(Periodic(3), Periodic(2, 1), 6)
+    E = ref.J_tilde_star + np.mean([np.sum(ref.Lambda_tilde * S) for S in sigmas])
+    np.testing.assert_allclose(d["J1"], E + 25.0 / 3 + 17.0 / 2, rtol=1e-10)
+    code, out, _ = run_cli(capsys, "eval", SCALAR, "--policy1", "periodic", "--period1", "3", "--q", "0.5")
+    assert code == 0 and "player 1: periodic(3)   player 2: Bernoulli(p=0.5)" in out
+
+
+def test_a_periodic_pair_outside_the_admissible_set_exits_1(capsys):
+    code, out, _ = run_cli(capsys, "eval", SCALAR, "--policy1", "periodic", "--period1", "50", "--q", "0.999")
+    assert code == 1 and "NOT ADMISSIBLE" in out

@@ -45,7 +45,38 @@ COMMAND_NAMES = (
         (["check", "does-not-exist.toml"], "does not exist"),
         (["frobnicate"], "invalid choice"),
         ([], "the following arguments are required: command"),
-        (["eval", SCALAR, "--p", "0.5"], "the following arguments are required: --q"),
+        (
+            ["eval", SCALAR, "--p", "0.5"],
+            re.escape("player 2 is bernoulli (--policy2 or --policy): give --q"),
+        ),
+        (
+            ["eval", SCALAR, "--policy", "periodic", "--period1", "3"],
+            re.escape("player 2 is periodic (--policy2 or --policy): give --period2"),
+        ),
+        (
+            ["eval", SCALAR, "--policy1", "periodic", "--p", "0.5", "--q", "0.5"],
+            "--p applies to a Bernoulli player 1",
+        ),
+        (
+            ["eval", SCALAR, "--period1", "3", "--p", "0.5", "--q", "0.5"],
+            "--period1 apply to a periodic player 1",
+        ),
+        (
+            ["eval", SCALAR, "--policy", "periodic", "--period1", "3", "--offset1", "3", "--period2", "2"],
+            re.escape(r"offset must be an integer in [0, 3) for period 3, got 3"),
+        ),
+        (
+            ["eval", SCALAR, "--policy", "periodic", "--period1", "0", "--period2", "2"],
+            "--period1 must be an integer >= 1",
+        ),
+        (
+            ["eval", SCALAR, "--policy", "random", "--p", "0.5", "--q", "0.5"],
+            r"--policy must be one of \['bernoulli', 'periodic'\], got 'random'",
+        ),
+        (
+            ["eval", SCALAR, "--policy", "periodic", "--period1", "3", "--period2", "2", "--sigma", "exact"],
+            "--sigma and --truncation choose how Sigma_inf of a Bernoulli pair",
+        ),
         (
             ["solve", SCALAR, "--runs"],
             "--runs adds every start's run to the JSON output: give --json with it",

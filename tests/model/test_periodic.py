@@ -29,18 +29,8 @@ RECURSION_RTOL = 1e-13
 
 
 def recursion_to_convergence(ref, policy1, policy2, L: int) -> list[np.ndarray]:
-    """Σ_{k+1} = M_k ∘ (Φ Σ_k Φ' + W) on full matrices, period after period, until it stops changing."""
-    n = ref.n
-    S = np.zeros((2 * n, 2 * n))
-    for _ in range(100_000):
-        start = S.copy()
-        out = []
-        for k in range(L):
-            out.append(S)
-            S = ref.mask(policy1.keep(k), policy2.keep(k)) * (ref.Phi @ S @ ref.Phi.T + ref.W)
-        if np.max(np.abs(S - start)) <= RECURSION_RTOL * max(1.0, np.max(np.abs(S))):
-            return out
-    raise AssertionError("the recursion did not converge")
+    """The reference's plain recursion on full matrices, iterated until it stops changing."""
+    return ref.periodic_covariances(policy1, policy2, L, RECURSION_RTOL)
 
 
 def test_gauss_markov_reset_every_T_steps_has_the_closed_form_mean_variance():
