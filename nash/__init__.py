@@ -43,6 +43,7 @@ __all__ = [
     "NoEquilibriumResult",
     "OutputError",
     "Run",
+    "ScheduleSolveResult",
     "Sensitivity",
     "SensitivityError",
     "SolveResult",
@@ -62,6 +63,7 @@ __all__ = [
     "no_equilibrium",
     "sensitivity",
     "solve",
+    "solve_schedules",
     "sweep",
 ]
 
@@ -90,6 +92,7 @@ __getattr__, __dir__ = attach(
         ".output": ["OutputError"],
         ".plot": [],
         ".sensitivities": ["Sensitivity", "SensitivityError", "sensitivity"],
+        ".schedules": ["ScheduleSolveResult", "solve_schedules"],
         ".sweeps": ["SweepError", "SweepFileError", "SweepResult", "sweep"],
         ".symbolic": ["CodegenError", "export_c_code", "expression_string", "graph_stats"],
     },
@@ -115,6 +118,7 @@ if TYPE_CHECKING:
     from .equilibrium import METHODS, Equilibrium, Run, SolveResult, solve
     from .gradient import GradientReport, inspect_gradients
     from .output import OutputError
+    from .schedules import ScheduleSolveResult, solve_schedules
     from .sensitivities import Sensitivity, SensitivityError, sensitivity
     from .sweeps import SweepError, SweepFileError, SweepResult, sweep
     from .symbolic import CodegenError, export_c_code, expression_string, graph_stats

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -62,6 +61,7 @@ from ..best_response.curves import (
     best_response_kind,
     objective_unbounded,
 )
+from ..bimatrix import zero_sum_mixed
 from ..certificate import certify
 from ..equilibrium import solve
 from ..names import DEFAULT_CURVE_POINTS, DEFAULT_MIXED_GRIDS, MAX_MIXED_GRID
@@ -453,8 +453,6 @@ def grid_mixed_equilibrium(
     OptionError
         ``points`` below 3 or above :data:`MAX_MIXED_GRID`.
     """
-    import nashpy
-
     k = check_grid("mixed grid", points, maximum=MAX_MIXED_GRID, minimum=3, reason=_MIXED_LIMIT)
     sigma = resolve_sigma(sigma, game.n, truncation)
     truncation = resolve_truncation(sigma, truncation)
@@ -481,22 +479,9 @@ def grid_mixed_equilibrium(
         )
     J1, J2 = g.J1[np.ix_(rows, cols)], g.J2[np.ix_(rows, cols)]
     c = cost_model(game, sigma, truncation).theta[4]
-    lam11, lam22 = game.lambda11, game.lambda22
-    E = J1 - c * (lam11 * (1 - ps)[:, None] + game.lambda12 * (1 - qs)[None, :])
-    Z = -E - c * lam11 * (1 - ps)[:, None] + c * lam22 * (1 - qs)[None, :]
-    scale = max(1.0, float(np.max(np.abs(Z))))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        x, y = nashpy.Game(Z / scale).linear_program()
-    x = np.clip(np.asarray(x, dtype=float), 0.0, None)
-    y = np.clip(np.asarray(y, dtype=float), 0.0, None)
-    x, y = x / x.sum(), y / y.sum()
-    # The bimatrix game's own deviation gains at (x, y), on the payoffs -J1, J2 themselves.
-    u1 = -J1 @ y
-    u2 = x @ J2
-    gap = max(float(np.max(u1) - x @ u1), float(np.max(u2) - u2 @ y))
-    lower = float(np.max(np.min(-Z, axis=0)))  # player 2's guaranteed value of E-part, pure strategies
-    upper = float(np.min(np.max(-Z, axis=1)))
+    E = J1 - c * (game.lambda11 * (1 - ps)[:, None] + game.lambda12 * (1 - qs)[None, :])
+    sol = zero_sum_mixed(E, c * game.lambda11 * (1 - ps), c * game.lambda22 * (1 - qs), J1, J2)
+    x, y = sol.x, sol.y
     cut = tuple(
         (player, float(axis[i]))
         for player, axis, kept, w in ((1, g.p, rows, x), (2, g.q, cols, y))
@@ -508,11 +493,11 @@ def grid_mixed_equilibrium(
         q=qs,
         x=x,
         y=y,
-        J1=float(x @ J1 @ y),
-        J2=float(x @ J2 @ y),
-        gap=gap,
-        lower=lower,
-        upper=upper,
+        J1=sol.J1,
+        J2=sol.J2,
+        gap=sol.gap,
+        lower=sol.lower,
+        upper=sol.upper,
         largest=float(max(np.max(np.abs(J1)), np.max(np.abs(J2)))),
         cut=cut,
     )

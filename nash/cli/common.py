@@ -35,6 +35,7 @@ __all__ = [
     "UsageError",
     "add_backend_args",
     "add_policy_args",
+    "add_policy_class_args",
     "backend_choice",
     "choice_arg",
     "int_arg",
@@ -272,6 +273,24 @@ def add_policy_args(ap: argparse.ArgumentParser, point: str = "the point") -> No
             type=int_arg(f"--offset{i}", 0),
             default=None,
             help=f"a periodic player {i}'s first transmitting step, in [0, period{i}) (default 0)",
+        )
+
+
+def add_policy_class_args(ap: argparse.ArgumentParser) -> None:
+    """The players' scheduling classes only: ``--policy``, ``--policy1``, ``--policy2`` (a game's strategy spaces)."""
+    classes = ", ".join(POLICY_CLASSES)
+    ap.add_argument(
+        "--policy",
+        type=choice_arg("--policy", POLICY_CLASSES),
+        default=None,
+        help=f"both players' scheduling class: one of {classes} (default {POLICY_CLASSES[0]}, the paper's coin flip)",
+    )
+    for i in (1, 2):
+        ap.add_argument(
+            f"--policy{i}",
+            type=choice_arg(f"--policy{i}", POLICY_CLASSES),
+            default=None,
+            help=f"player {i}'s class, overriding --policy",
         )
 
 

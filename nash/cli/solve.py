@@ -11,11 +11,13 @@ from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
     add_backend_args,
+    add_policy_class_args,
     backend_choice,
     choice_arg,
     int_arg,
     method_option,
     nonnegative_int_arg,
+    policy_classes,
     positive_int_arg,
     print_json,
 )
@@ -63,11 +65,26 @@ def add_parser(sub) -> None:
         action="store_true",
         help="with --json: include every start's run (the text output counts them on its last line)",
     )
+    add_policy_class_args(s)
+    s.add_argument(
+        "--max-period",
+        type=int_arg("--max-period", 1),
+        default=None,
+        help="with a periodic player: the longest period it may choose (default: 4 times its expected interval "
+        "between transmissions at the Bernoulli equilibrium)",
+    )
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    classes = policy_classes(args)
+    if "periodic" in classes:
+        return _run_schedules(args, classes)
+    if args.max_period is not None:
+        raise OptionError(
+            "--max-period applies to a periodic player: give --policy periodic (or --policy1/--policy2)"
+        )
     if args.runs and not args.json:
         raise OptionError(
             "--runs adds every start's run to the JSON output: give --json with it "
@@ -98,4 +115,36 @@ def run(args: argparse.Namespace) -> int:
         print_json(d)
         return status
     print(res.format(args.game))
+    return status
+
+
+def _run_schedules(args: argparse.Namespace, classes: tuple[str, str]) -> int:
+    """A game with a periodic player: every equilibrium by enumeration of the periods."""
+    from model import load_game
+
+    from ..equilibrium import solve
+
+    bernoulli_only = [
+        f"--{name.replace('_', '-')}"
+        for name, default in (
+            ("method", "mcp"),
+            ("sigma", None),
+            ("truncation", None),
+            ("starts", None),
+            ("screen", SCREEN_GRID),
+            ("runs", False),
+        )
+        if getattr(args, name) != default
+    ] + (["--option"] if args.option else [])
+    if bernoulli_only:
+        raise OptionError(
+            f"{', '.join(bernoulli_only)} {'applies' if len(bernoulli_only) == 1 else 'apply'} to the Bernoulli "
+            "game; with a periodic player the periods are enumerated (give --max-period for their range)"
+        )
+    res = solve(load_game(args.game), policy=classes, max_period=args.max_period)
+    status = EXIT_OK if res.success else EXIT_NO_ANSWER
+    if args.json:
+        print_json(res.to_dict())
+    else:
+        print(res.format(args.game))
     return status

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from model import ErrorModel, Game, cost_model
+from model.errors import PolicyError
 from model.sigma import AUTO, resolve_sigma, resolve_truncation
 from model.validation import check_int, check_positive
 
@@ -157,7 +158,9 @@ def solve(
     screen: int = SCREEN_GRID,
     rtol: float = DEFAULT_GAIN_RTOL,
     certify_results: bool = True,
-) -> SolveResult:
+    policy: Any = None,
+    max_period: int | None = None,
+) -> Any:
     """Find the Nash equilibria of ``game``.
 
     Parameters
@@ -200,16 +203,29 @@ def solve(
     certify_results : bool
         Certify every equilibrium (default).  Without it, nothing is marked
         certified.
+    policy : str or (str, str), optional
+        The players' scheduling classes (:mod:`model.policies`): ``"bernoulli"`` (the default, the
+        paper's game, solved by ``method``), ``"periodic"``, or one class per player, e.g.
+        ``("periodic", "bernoulli")``.  With a periodic player the game is solved by enumeration
+        (:func:`nash.schedules.solve_schedules`) and a :class:`~nash.schedules.ScheduleSolveResult`
+        is returned.
+    max_period : int, optional
+        With a periodic player: the longest period it may choose (default: four times its expected
+        interval between transmissions at the Bernoulli equilibrium).
 
     Returns
     -------
-    SolveResult
-        The certified equilibria, the points set aside, every run and the timings.
+    SolveResult or ScheduleSolveResult
+        The certified equilibria, the points set aside, every run and the timings; for a game with a
+        periodic player, its equilibria certified over the range of periods searched.
 
     Raises
     ------
     OptionError
         Unknown method, backend or option (the message lists the valid ones), or a bad value.
+    PolicyError
+        An unknown policy class, a method or backend given for a game with a periodic player, or a
+        range of periods out of reach.
     ProblemSizeError
         The game is too large for the backend (before anything is built).
     ProbabilityError
@@ -225,6 +241,12 @@ def solve(
     >>> solve(load_game("examples/scalar.toml"), "pgd", options={"eta": 1e-3}).method
     'pgd'
     """
+    if policy is not None and _with_schedules(policy):
+        return _solve_schedules(game, method, sigma, truncation, options, policy, max_period, rtol)
+    if max_period is not None:
+        raise PolicyError(
+            "max_period applies to a periodic player: give policy='periodic' (or a pair of classes)"
+        )
     t0 = time.perf_counter()
     m = make_method(method, options)
     s = _settings(game, m, sigma, truncation, rtol, certify_results)
@@ -274,3 +296,36 @@ def solve(
         screen_time_s=out.screen_time_s,
         sigma_choice=s.sigma_choice,
     )
+
+
+def _with_schedules(policy: Any) -> bool:
+    """Whether ``policy`` asks for a game with a periodic player (checked: one class, or a pair of them)."""
+    from model.names import POLICY_CLASSES
+
+    if isinstance(policy, str):
+        classes: tuple = (policy, policy)
+    elif isinstance(policy, (tuple, list)):
+        classes = tuple(policy)
+    else:
+        classes = ()
+    if len(classes) != 2 or any(c not in POLICY_CLASSES for c in classes):
+        raise PolicyError(f"policy must be one of {list(POLICY_CLASSES)} or a pair of them, got {policy!r}")
+    return classes != (POLICY_CLASSES[0], POLICY_CLASSES[0])
+
+
+def _solve_schedules(game, method, sigma, truncation, options, policy, max_period, rtol):
+    from ..schedules import solve_schedules
+
+    defaults = (
+        ("method", method, DEFAULT_METHOD),
+        ("sigma", sigma, None),
+        ("truncation", truncation, None),
+        ("options", options, None),
+    )
+    given = [name for name, value, default in defaults if value != default]
+    if given:
+        raise PolicyError(
+            f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} to the Bernoulli game; a game with a "
+            "periodic player is solved by enumerating its periods, its costs exactly"
+        )
+    return solve_schedules(game, policy, max_period, rtol)
