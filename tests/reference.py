@@ -277,6 +277,28 @@ class Reference:
                 return out
         raise ArithmeticError("the recursion did not converge: the pair is outside the admissible set")
 
+    def periodic_steady_state(self, policy1, policy2, L: int) -> tuple[list[np.ndarray], float]:
+        """The same covariances by one dense Kronecker solve of the ``L``-step equation, and ``ρ`` of its map.
+
+        ``vec Σ_L = 𝒜 vec Σ_0 + b`` with ``𝒜 = Π_k diag(vec M_k)(Φ ⊗ Φ)`` on column-major ``vec``; the
+        covariances are meaningful only when ``ρ(𝒜) < 1``.
+        """
+        N = 2 * self.n
+        A = np.eye(N * N)
+        b = np.zeros(N * N)
+        w = self.W.ravel(order="F")
+        for k in range(L):
+            m = self.mask(policy1.keep(k), policy2.keep(k)).ravel(order="F")
+            A = m[:, None] * (self._kron @ A)
+            b = m * (self._kron @ b + w)
+        rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+        s = np.linalg.solve(np.eye(N * N) - A, b).reshape(N, N, order="F")
+        out = []
+        for k in range(L):
+            out.append(s)
+            s = self.mask(policy1.keep(k), policy2.keep(k)) * (self.Phi @ s @ self.Phi.T + self.W)
+        return out, rho
+
     # ------------------------------------------------------------ best responses
 
     def best_response(self, player: int, y: float, n: int = 2001) -> BestResponse:
