@@ -128,3 +128,29 @@ def test_a_methods_own_option_is_passed_through_and_checked_by_the_method(capsys
 def test_a_bad_method_option_is_one_line_naming_the_option(capsys, argv, fragment):
     code, out, err = run_cli(capsys, "solve", SCALAR, *argv)
     assert code == 2 and out == "" and fragment in one_error_line(err)
+
+
+def test_solve_with_periodic_players_prints_the_equilibria_beside_the_bernoulli_one(capsys):
+    code, out, _ = run_cli(capsys, "solve", SCALAR, "--policy1", "periodic", "--max-period", "4")
+    assert code == 0 and "policies: player 1 periodic, player 2 bernoulli" in out
+    assert "CERTIFIED" in out and "beside it, the Bernoulli equilibrium: p* = 0.392127" in out
+    code, out, _ = run_cli(capsys, "solve", SCALAR, "--policy", "periodic", "--max-period", "4", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["equilibria"] == [] and d["mixed"]["player1"] and d["max_periods"] == [4, 4]
+    assert {"kind", "period", "offset", "weight"} <= set(d["mixed"]["player2"][0])
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--policy", "periodic", "--method", "pgd"], "--method applies to the Bernoulli game"),
+        (["--policy", "periodic", "--starts", "3"], "--starts applies to the Bernoulli game"),
+        (["--policy", "periodic", "--option", "grid=3"], "--option applies to the Bernoulli game"),
+        (["--max-period", "4"], "--max-period applies to a periodic player"),
+        (["--policy", "periodic", "--max-period", "0"], "--max-period must be an integer >= 1"),
+        (["--policy", "periodic", "--max-period", "500"], "floating-point operations at n = 1"),
+    ],
+)
+def test_a_bad_request_of_the_schedules_game_is_one_line(capsys, argv, fragment):
+    code, out, err = run_cli(capsys, "solve", SCALAR, *argv)
+    assert code == 2 and out == "" and fragment in one_error_line(err)
