@@ -9,9 +9,13 @@ linear SDE
 (controls ``u1 = −K1 x̂1``, ``u2 = K2 x̂2`` from each player's own estimate,
 estimates following ``Ã``).  Each fine step uses the exact transition ``e^{𝒜dt}``
 and the exact noise covariance of the step (Van Loan), so the paths are exact
-samples of the loop at the grid points.  At every multiple of ``h`` player 1
-transmits with probability ``1 − p`` and player 2 with ``1 − q``, independently,
-and a transmission resets that player's estimate to ``x``.
+samples of the loop at the grid points.  At every scheduling step ``k`` (the
+multiples of ``h``, counted from the start of the simulation, burn-in included)
+each player transmits by its scheduling policy (:mod:`model.policies`): a
+Bernoulli player with probability ``1 − p``, independently of everything; a
+periodic one exactly when ``k mod period = offset``.  A transmission resets that
+player's estimate to ``x``.  Only open-loop schedules are simulated: a policy
+that depends on the estimation error is refused.
 
 The running cost ``|x|²_Q + |u1|²_R1 − |u2|²_R2`` is integrated by the trapezoid
 rule on the fine grid, with the value just after a reset starting the next
@@ -23,7 +27,9 @@ priced as in :mod:`model.costs` (``c = 1`` per step or ``1/h`` per unit time).
 Statistics are streamed (memory independent of the horizon); trajectories are
 kept only on request, optionally thinned.  A burn-in at the start of the
 horizon (default 10 %) is discarded so that the estimates are those of the
-steady state.
+steady state; with a schedule of period ``L > 1`` (the least common multiple of
+the players' periods) it is lengthened by less than ``L`` steps so that the
+measured span is a whole number of periods, whose average is the exact cost's.
 """
 
 from __future__ import annotations
@@ -38,11 +44,13 @@ import scipy.linalg as sla
 
 from .admissible import spectral_radius
 from .costs import cost_model
-from .errors import InadmissibleError, OptionError
+from .errors import InadmissibleError, OptionError, PolicyError
 from .formatting import format_matrix
 from .game import Game
+from .periodic import PolicyEvaluation
+from .policies import Bernoulli, SchedulingPolicy, as_policy, schedule_period
 from .riccati import saddle_point
-from .validation import check_int, check_positive, check_probability
+from .validation import check_int, check_positive
 
 __all__ = [
     "CONFIDENCE",
@@ -61,7 +69,8 @@ MAX_TRAJECTORY_BYTES = 2 * 1024**3
 CONFIDENCE = 0.99
 #: From this many paths on the intervals are across paths; below it, by batch means over time.
 MIN_PATHS_ACROSS = 10
-#: Batches of the time after the burn-in for the batch means of a run with fewer than MIN_PATHS_ACROSS paths.
+#: Batches of the time after the burn-in for the batch means of a run with fewer than MIN_PATHS_ACROSS paths
+#: (at most one per period of the schedule: each batch is a whole number of periods).
 TIME_BATCHES = 20
 #: Share of the horizon discarded as burn-in by default.
 DEFAULT_BURN_IN_FRACTION = 0.1
@@ -149,24 +158,37 @@ class Trajectories:
 
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """Simulated costs, rates and error covariance beside the analytic ones.
+    """Simulated costs, rates and error covariance beside the exact ones.
 
     Attributes
     ----------
+    policy1, policy2 : SchedulingPolicy
+        The players' scheduling policies.
     p, q : float
+        Each player's probability of not transmitting averaged over its
+        schedule's period, i.e. ``1 − rate``: a Bernoulli player's own ``p``
+        (``q``), ``1 − 1/period`` for a periodic one.
+    L : int
+        The schedule's period in steps (the least common multiple of the
+        players'; 1 for a Bernoulli pair).
     J1, J2 : float
-        Analytic costs (:meth:`model.CostModel.evaluate`).
+        Exact costs (:meth:`model.CostModel.evaluate` for a Bernoulli pair,
+        :meth:`model.CostModel.evaluate_policies` for any other).
     J1_mc, J2_mc : float
         Simulated costs: the time average of the running cost after the
         burn-in, plus the transmission costs at the simulated rates.
     J1_ci, J2_ci : tuple of float
         99 % confidence intervals (across paths, Student's t; by batch means
-        over time when there are fewer than 10 paths).
+        over time when there are fewer than 10 paths, each batch a whole
+        number of schedule periods).
     rate1, rate2 : float
-        Simulated transmissions per step (expected ``1 − p`` and ``1 − q``).
+        Simulated transmissions per step (expected ``policy1.rate`` and
+        ``policy2.rate``; a periodic player's is exactly ``1/period``).
     Sigma_mc, Sigma : ndarray
-        Empirical covariance of the errors ``[x − x̂1; x − x̂2]`` just after the
-        scheduling instants, and ``Σ∞``.
+        The mean, over the scheduling instants after the burn-in, of the outer
+        products of the errors ``[x − x̂1; x − x̂2]`` just after the resets; and
+        its exact value, the mean post-reset covariance over the schedule's
+        period (``Σ∞`` for a Bernoulli pair).
     quadrature_order : str
         The bias of the running cost's trapezoid rule.
     ci_method : str
@@ -181,6 +203,8 @@ class SimulationResult:
         The kept paths (``keep_trajectories=True``).
     """
 
+    policy1: SchedulingPolicy
+    policy2: SchedulingPolicy
     p: float
     q: float
     J1: float
@@ -200,6 +224,7 @@ class SimulationResult:
     paths: int
     seed: int | None
     wall_time_s: float
+    L: int = 1
     quadrature_order: str = "O(dt^2), dt = h / substeps"
     ci_method: str = "across paths"
     trajectories: Trajectories | None = field(default=None, repr=False)
@@ -210,13 +235,17 @@ class SimulationResult:
         Returns
         -------
         dict
-            Every attribute but ``trajectories``, matrices as nested lists and
-            intervals as lists, plus ``expected_rate1 = 1 − p``,
-            ``expected_rate2 = 1 − q`` and the ``confidence`` of the intervals.
+            Every attribute but ``trajectories``, the policies as their
+            ``to_dict()``, matrices as nested lists and intervals as lists,
+            plus ``expected_rate1 = policy1.rate``, ``expected_rate2 =
+            policy2.rate`` and the ``confidence`` of the intervals.
         """
         return {
+            "policy1": self.policy1.to_dict(),
+            "policy2": self.policy2.to_dict(),
             "p": self.p,
             "q": self.q,
+            "L": self.L,
             "J1": self.J1,
             "J2": self.J2,
             "J1_mc": self.J1_mc,
@@ -225,8 +254,8 @@ class SimulationResult:
             "J2_ci": list(self.J2_ci),
             "rate1": self.rate1,
             "rate2": self.rate2,
-            "expected_rate1": 1.0 - self.p,
-            "expected_rate2": 1.0 - self.q,
+            "expected_rate1": self.policy1.rate,
+            "expected_rate2": self.policy2.rate,
             "Sigma_mc": self.Sigma_mc.tolist(),
             "Sigma": self.Sigma.tolist(),
             "horizon": self.horizon,
@@ -242,15 +271,15 @@ class SimulationResult:
         }
 
     def format(self) -> str:
-        """Analytic and simulated values side by side.
+        """Exact and simulated values side by side.
 
         Returns
         -------
         str
-            The settings, each cost's analytic value beside its simulated one
-            and confidence interval (and whether it contains the analytic
-            value), the transmission rates beside ``1 − p`` and ``1 − q``, and
-            both error covariances.
+            The policies and settings, each cost's exact value beside its
+            simulated one and confidence interval (and whether it contains the
+            exact value), the transmission rates beside the policies' rates,
+            and both error covariances.
         """
 
         def row(name, a, mc, ci):
@@ -260,21 +289,27 @@ class SimulationResult:
                 f"  ({inside})"
             )
 
+        period = f"; schedule period L = {self.L} steps" if self.L > 1 else ""
+        exact = "Sigma_inf" if self.L == 1 else "exact mean over the period"
         return "\n".join(
             [
                 (
-                    f"(p, q) = ({self.p:.10g}, {self.q:.10g}); {self.paths} path(s) over {self.horizon:g} s, "
-                    f"burn-in {self.burn_in:g} s, dt = h/{self.substeps} = {self.h / self.substeps:g} s, seed {self.seed}"
+                    f"player 1: {self.policy1.label()}   player 2: {self.policy2.label()}   "
+                    f"(p, q) = ({self.p:.10g}, {self.q:.10g}){period}"
+                ),
+                (
+                    f"{self.paths} path(s) over {self.horizon:g} s, burn-in {self.burn_in:g} s, "
+                    f"dt = h/{self.substeps} = {self.h / self.substeps:g} s, seed {self.seed}"
                 ),
                 row("J1", self.J1, self.J1_mc, self.J1_ci),
                 row("J2", self.J2, self.J2_mc, self.J2_ci),
                 (
-                    f"  transmissions per step: player 1 {self.rate1:.6f} (expected {1 - self.p:.6f}), "
-                    f"player 2 {self.rate2:.6f} (expected {1 - self.q:.6f})"
+                    f"  transmissions per step: player 1 {self.rate1:.6f} (expected {self.policy1.rate:.6f}), "
+                    f"player 2 {self.rate2:.6f} (expected {self.policy2.rate:.6f})"
                 ),
-                "  error covariance, simulated:",
+                "  error covariance after the resets, simulated:",
                 format_matrix(self.Sigma_mc, "    "),
-                "  error covariance, Sigma_inf:",
+                f"  error covariance after the resets, {exact}:",
                 format_matrix(self.Sigma, "    "),
                 f"  wall time {self.wall_time_s:.2f} s",
             ]
@@ -332,11 +367,20 @@ def _interval(samples: np.ndarray) -> tuple[float, float]:
 
 @dataclass(frozen=True, eq=False)
 class _Plan:
-    """What the stepping needs: the validated request, the grid of steps and the loop's matrices."""
+    """What the stepping needs: the validated request, the schedule, the grid of steps and the loop's matrices.
+
+    ``keep`` holds each player's probability of not transmitting at the steps ``0 … L−1`` of the
+    schedule's period (``L × 2``); ``drawn`` says which players draw their schedule at random.
+    ``exact`` is the exact evaluation of a pair that is not Bernoulli–Bernoulli (``None`` for one that is).
+    """
 
     game: Game
-    p: float
-    q: float
+    policy1: SchedulingPolicy
+    policy2: SchedulingPolicy
+    L: int
+    keep: np.ndarray
+    drawn: np.ndarray
+    exact: PolicyEvaluation | None
     paths: int
     substeps: int
     seed: int | None
@@ -365,8 +409,8 @@ class _Sums:
 
 def simulate(
     game: Game,
-    p: float,
-    q: float,
+    p: SchedulingPolicy | float,
+    q: SchedulingPolicy | float,
     horizon: float = 100.0,
     paths: int = 100,
     substeps: int = 4,
@@ -377,17 +421,23 @@ def simulate(
     progress: bool | None = None,
     trajectory_paths: int | None = None,
 ) -> SimulationResult:
-    """Simulate the closed loop at ``(p, q)`` and estimate both costs.
+    """Simulate the closed loop under the scheduling policies ``p``, ``q`` and estimate both costs.
 
-    Three steps: the set-up (validation, the loop's exact transition and noise
-    maps), the stepping (every scheduling step of every path at once, the sums
-    streamed) and the statistics (costs, intervals, covariance).
+    Three steps: the set-up (validation, the exact costs of a pair that is not
+    Bernoulli–Bernoulli, the loop's exact transition and noise maps), the
+    stepping (every scheduling step of every path at once, the sums streamed)
+    and the statistics (costs, intervals, covariance).
 
     Parameters
     ----------
     game : Game
-    p, q : float
-        Probabilities of not transmitting; ``(p, q)`` must be admissible.
+    p, q : SchedulingPolicy or float
+        Player 1's and player 2's scheduling policies (:mod:`model.policies`);
+        a probability of not transmitting stands for its Bernoulli policy.  At
+        scheduling step ``k`` (counted from the start of the simulation, burn-in
+        included, so that a periodic policy's offset is its phase) a Bernoulli
+        player transmits with probability ``1 − p``, a periodic one exactly when
+        ``k mod period = offset``.  The pair must be admissible.
     horizon : float
         Simulated time per path, seconds.
     paths : int
@@ -403,8 +453,9 @@ def simulate(
         Keep one fine step in ``thin``.
     burn_in : float, optional
         Discarded start of the horizon, seconds (default
-        :data:`DEFAULT_BURN_IN_FRACTION` of it).  Kept trajectories cover the
-        whole horizon, burn-in included.
+        :data:`DEFAULT_BURN_IN_FRACTION` of it), lengthened by less than one
+        period of the schedule so that the rest is a whole number of periods.
+        Kept trajectories cover the whole horizon, burn-in included.
     progress : bool, optional
         Show a progress bar on stderr (default: when stderr is a terminal).
     trajectory_paths : int, optional
@@ -417,16 +468,23 @@ def simulate(
 
     Raises
     ------
-    ProbabilityError, InadmissibleError, OptionError
-        Bad probabilities, a point outside the admissible set (the loop has no
-        steady state there), bad sizes, or trajectories that would not fit in
-        :data:`MAX_TRAJECTORY_BYTES`.
+    ProbabilityError, PolicyError, InadmissibleError, OptionError
+        Bad probabilities; a policy that depends on the estimation error (not
+        simulated) or a pair whose exact costs are out of reach
+        (:func:`model.periodic.check_schedule`); a pair outside the admissible
+        set (the loop has no steady state there); bad sizes, a horizon shorter
+        than two periods of the schedule after the burn-in, or trajectories
+        that would not fit in :data:`MAX_TRAJECTORY_BYTES`.
 
     Examples
     --------
     >>> from model import load_game
-    >>> r = simulate(load_game("examples/scalar.toml"), 0.4, 0.5, horizon=10.0, paths=20)  # doctest: +SKIP
-    >>> r.J1_ci[0] <= r.J1 <= r.J1_ci[1]                                                    # doctest: +SKIP
+    >>> from model.policies import Periodic
+    >>> game = load_game("examples/scalar.toml")
+    >>> r = simulate(game, 0.4, 0.5, horizon=10.0, paths=20)                  # doctest: +SKIP
+    >>> r.J1_ci[0] <= r.J1 <= r.J1_ci[1]                                      # doctest: +SKIP
+    >>> r = simulate(game, Periodic(3), Periodic(2, 1), horizon=10.0, paths=20)  # doctest: +SKIP
+    >>> r.rate1 == 1 / 3                                                      # doctest: +SKIP
     """
     t0 = time.perf_counter()
     plan = _set_up(
@@ -436,10 +494,40 @@ def simulate(
     return _statistics(plan, sums, time.perf_counter() - t0)
 
 
+def _schedule(
+    game: Game, p: SchedulingPolicy | float, q: SchedulingPolicy | float
+) -> tuple[SchedulingPolicy, SchedulingPolicy, int, PolicyEvaluation | None]:
+    """The policies, the schedule's period, and the exact evaluation of a pair that is not Bernoulli–Bernoulli,
+    after refusing a closed-loop policy or a pair outside the admissible set."""
+    pol1, pol2 = as_policy(p, "p"), as_policy(q, "q")
+    for i, pol in ((1, pol1), (2, pol2)):
+        if not pol.open_loop:
+            raise PolicyError(
+                f"player {i}'s policy {pol.label()} depends on the estimation error: the simulation does not "
+                "yet take error-dependent schedules (only open-loop ones: bernoulli, periodic)"
+            )
+    if isinstance(pol1, Bernoulli) and isinstance(pol2, Bernoulli):
+        rho = spectral_radius(cost_model(game).error_model, pol1.p, pol2.p)
+        if not rho < 1.0:
+            raise InadmissibleError(
+                f"(p, q) = ({pol1.p:g}, {pol2.p:g}) is outside the admissible set (rho = {rho:.6g} >= 1): the "
+                "errors of the closed loop grow without bound there, so there is no steady-state cost to estimate"
+            )
+        return pol1, pol2, 1, None
+    exact = cost_model(game).evaluate_policies(pol1, pol2)
+    if not exact.admissible:
+        raise InadmissibleError(
+            f"the pair {pol1.label()}, {pol2.label()} is outside the admissible set (rho of the period map = "
+            f"{exact.rho:.6g} >= 1): the errors of the closed loop grow without bound there, so there is no "
+            "steady-state cost to estimate"
+        )
+    return pol1, pol2, schedule_period(pol1, pol2), exact
+
+
 def _set_up(
     game: Game,
-    p: float,
-    q: float,
+    p: SchedulingPolicy | float,
+    q: SchedulingPolicy | float,
     horizon: float,
     paths: int,
     substeps: int,
@@ -450,7 +538,7 @@ def _set_up(
     trajectory_paths: int | None,
 ) -> _Plan:
     """Validate the request and build the loop's maps (the arguments are :func:`simulate`'s)."""
-    p, q = check_probability("p", p), check_probability("q", q)
+    pol1, pol2, L, exact = _schedule(game, p, q)
     horizon = check_positive("horizon", horizon)
     paths, substeps, thin = (
         check_int("paths", paths),
@@ -465,19 +553,19 @@ def _set_up(
     burn = DEFAULT_BURN_IN_FRACTION * horizon if burn_in is None else float(burn_in)
     if not (math.isfinite(burn) and 0.0 <= burn < horizon):
         raise OptionError(f"burn_in must be a number in [0, horizon = {horizon:g}), got {burn_in!r}")
-    rho = spectral_radius(cost_model(game).error_model, p, q)
-    if not rho < 1.0:
-        raise InadmissibleError(
-            f"(p, q) = ({p:g}, {q:g}) is outside the admissible set (rho = {rho:.6g} >= 1): the errors of the "
-            "closed loop grow without bound there, so there is no steady-state cost to estimate"
-        )
     h, n = game.h, game.n
     steps = round(horizon / h)
-    first = round(burn / h)
-    if steps - first < 2:
+    # The measured span is a whole number of the schedule's periods: its time average is the period's.
+    periods = (steps - round(burn / h)) // L
+    first = steps - periods * L
+    if periods < 2:
+        unit = (
+            f"scheduling steps h = {h:g}"
+            if L == 1
+            else f"periods of the schedule (L = {L} steps of h = {h:g})"
+        )
         raise OptionError(
-            f"horizon must cover at least 2 scheduling steps h = {h:g} after the burn-in, "
-            f"got horizon {horizon:g} and burn-in {burn:g}"
+            f"horizon must cover at least 2 {unit} after the burn-in, got horizon {horizon:g} and burn-in {burn:g}"
         )
     kept = (steps * substeps) // thin + 1
     if keep_trajectories:
@@ -491,13 +579,18 @@ def _set_up(
     dt = h / substeps
     Phi, root, weight = _loop_matrices(game, dt)
     powers, noise_map = _block_propagators(Phi, root, substeps)
-    batches = TIME_BATCHES if paths < MIN_PATHS_ACROSS else 1
-    batch_of = (np.arange(steps) - first) * batches // max(steps - first, 1)
+    # Batches of whole periods (a batch's mean would otherwise depend on the phases it covers).
+    batches = min(TIME_BATCHES, periods) if paths < MIN_PATHS_ACROSS else 1
+    batch_of = ((np.arange(steps) - first) // L) * batches // periods
     record = _Recorder(keep_trajectories, kept, kept_paths, n, steps, thin, saddle_point(game))
     return _Plan(
         game=game,
-        p=p,
-        q=q,
+        policy1=pol1,
+        policy2=pol2,
+        L=L,
+        keep=np.array([[pol1.keep(k), pol2.keep(k)] for k in range(L)]),
+        drawn=np.array([[isinstance(pol, Bernoulli)] for pol in (pol1, pol2)]),
+        exact=exact,
         paths=paths,
         substeps=substeps,
         seed=seed,
@@ -536,12 +629,18 @@ def _step(plan: _Plan, progress: bool | None) -> _Sums:
     record.fine(0, z)
     bar = _progress_bar(steps, progress)
     chunk = max(1, steps // PROGRESS_UPDATES)
-    keep = np.array([plan.p, plan.q])
+    L, keep_table, drawn = plan.L, plan.keep, plan.drawn
     batched = plan.batches > 1
     for k in range(steps):
         if k % chunk == 0:
             bar.update(min(chunk, steps - k))
-        tx = rng.random((2, paths)) > keep[:, None]
+        # Every player draws, so a Bernoulli player's coins do not depend on the other's policy.  A Bernoulli
+        # player transmits when its draw exceeds p; any other when its draw is at least the step's
+        # keep-probability, so that a step of keep-probability 0 (a periodic player's k ≡ offset) transmits
+        # whatever the draw (draws lie in [0, 1)) and one of 1 never does.
+        draw = rng.random((2, paths))
+        keep = keep_table[k % L][:, None]
+        tx = np.where(drawn, draw > keep, draw >= keep)
         tx1, tx2 = tx[0], tx[1]
         z[:, n : 2 * n] = np.where(tx1[:, None], z[:, :n], z[:, n : 2 * n])
         z[:, 2 * n :] = np.where(tx2[:, None], z[:, :n], z[:, 2 * n :])
@@ -573,9 +672,16 @@ def _step(plan: _Plan, progress: bool | None) -> _Sums:
     return sums
 
 
+def _mean_keep(policy: SchedulingPolicy) -> float:
+    """The probability of not transmitting averaged over the policy's period (a Bernoulli player's own ``p``)."""
+    return sum(policy.keep(k) for k in range(policy.cycle)) / policy.cycle
+
+
 def _statistics(plan: _Plan, sums: _Sums, wall_time_s: float) -> SimulationResult:
     """Costs per path, their intervals (across paths, or by batch means over time), the error covariance."""
-    game, p, q, paths, first, batches = plan.game, plan.p, plan.q, plan.paths, plan.first, plan.batches
+    game, paths, first, batches = plan.game, plan.paths, plan.first, plan.batches
+    pol1, pol2 = plan.policy1, plan.policy2
+    p, q = _mean_keep(pol1), _mean_keep(pol2)
     h, n = game.h, game.n
     span = plan.steps - first
     c = game.cost_scale
@@ -592,21 +698,34 @@ def _statistics(plan: _Plan, sums: _Sums, wall_time_s: float) -> SimulationResul
         r1_b, r2_b = counts[:, 0].mean(axis=1) / per_batch, counts[:, 1].mean(axis=1) / per_batch
         J1_ci = _interval(run_b + c * (game.lambda11 * r1_b + game.lambda12 * r2_b))
         J2_ci = _interval(run_b - c * (game.lambda21 * r1_b + game.lambda22 * r2_b))
-        method = f"batch means over time ({batches} batches)"
+        whole = "" if plan.L == 1 else f" of whole schedule periods L = {plan.L}"
+        method = f"batch means over time ({batches} batches{whole})"
     # The errors are linear in z: e = z D', so their covariance is D (Σ z'z) D'.
     D = np.block([[np.eye(n), -np.eye(n), np.zeros((n, n))], [np.eye(n), np.zeros((n, n)), -np.eye(n)]])
-    ev = cost_model(game).evaluate(p, q)
+    ev = plan.exact if plan.exact is not None else cost_model(game).evaluate(p, q)
+    # A Bernoulli player's rate is the mean of its paths'; any other's is its pooled count over the span (a
+    # periodic player's count is span/period in every path, so this is exactly 1/period).
+    rates = [
+        float(r.mean()) if drawn else float(count.sum()) / (span * paths)
+        for r, count, drawn in (
+            (rate1, sums.count1, plan.drawn[0, 0]),
+            (rate2, sums.count2, plan.drawn[1, 0]),
+        )
+    ]
     return SimulationResult(
+        policy1=pol1,
+        policy2=pol2,
         p=p,
         q=q,
+        L=plan.L,
         J1=ev.J1,
         J2=ev.J2,
         J1_mc=float(J1_paths.mean()),
         J2_mc=float(J2_paths.mean()),
         J1_ci=J1_ci,
         J2_ci=J2_ci,
-        rate1=float(rate1.mean()),
-        rate2=float(rate2.mean()),
+        rate1=rates[0],
+        rate2=rates[1],
         Sigma_mc=D @ sums.zz @ D.T / (span * paths),
         Sigma=ev.Sigma,
         horizon=plan.steps * h,

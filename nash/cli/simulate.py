@@ -1,4 +1,5 @@
-"""``ccgame simulate GAME``: the closed loop simulated, its costs beside the analytic ones."""
+"""``ccgame simulate GAME``: the closed loop simulated under a pair of scheduling policies, its costs beside the
+exact ones."""
 
 from __future__ import annotations
 
@@ -8,13 +9,15 @@ from model.errors import OptionError
 
 from .common import (
     EXIT_OK,
+    add_policy_args,
     int_arg,
     no_answer,
     nonnegative_int_arg,
+    policy_classes,
+    policy_pair,
     positive_float_arg,
     positive_int_arg,
     print_json,
-    prob_arg,
 )
 
 __all__ = ["add_parser", "run"]
@@ -23,13 +26,9 @@ __all__ = ["add_parser", "run"]
 def add_parser(sub) -> None:
     s = sub.add_parser("simulate", help="Monte Carlo closed loop: simulated costs, rates and covariance")
     s.add_argument("game", help="game TOML file")
-    s.add_argument(
-        "--p",
-        type=prob_arg("--p"),
-        default=None,
-        help="player 1's probability of NOT transmitting (default: the certified equilibrium)",
+    add_policy_args(
+        s, point="of the pair simulated; a Bernoulli pair given none is its certified equilibrium"
     )
-    s.add_argument("--q", type=prob_arg("--q"), default=None, help="player 2's, likewise")
     s.add_argument(
         "--horizon", type=positive_float_arg("--horizon"), default=100.0, help="seconds (default 100)"
     )
@@ -62,18 +61,20 @@ def run(args: argparse.Namespace) -> int:
     from ..output import check_output_path
     from ..plot import plot_trajectories
 
-    if (args.p is None) != (args.q is None):
+    bernoulli_pair = policy_classes(args) == ("bernoulli", "bernoulli")
+    # A Bernoulli pair given no values simulates its certified equilibrium; any other pair needs every value.
+    pol1, pol2 = policy_pair(args, required=not bernoulli_pair)
+    if (pol1 is None) != (pol2 is None):
         raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
-    p, q = args.p, args.q
-    if p is None:
+    if pol1 is None:
         res = solve(game)
         certified = [e for e in res.equilibria if e.certified]
         if not certified:
             return no_answer(args, f"nothing to simulate at: {res.message}; give --p and --q")
-        p, q = certified[0].p, certified[0].q
+        pol1, pol2 = certified[0].p, certified[0].q
     progress = False if args.quiet else None
     # One run: with --plot it also keeps the first path's trajectory (thinned to what the figure shows),
     # which changes no statistic; the figure draws that path of the run whose numbers are printed.
@@ -85,8 +86,8 @@ def run(args: argparse.Namespace) -> int:
         thin = trajectory_thin(args.horizon, game.h, args.substeps)
     r = simulate(
         game,
-        p,
-        q,
+        pol1,
+        pol2,
         horizon=args.horizon,
         paths=args.paths,
         substeps=args.substeps,
