@@ -1,12 +1,16 @@
-"""``ccgame simulate``: the closed loop at the certified equilibrium (default) or a given point."""
+"""``ccgame simulate``: the closed loop at the certified equilibrium (default), a given point, or a given pair of
+scheduling policies."""
 
 from __future__ import annotations
 
 import json
 
 import numpy as np
+import pytest
 
-from tests.helpers import SCALAR, one_error_line, run_cli
+from model import load_game, simulate
+from model.policies import Bernoulli, Periodic
+from tests.helpers import PURSUIT_EVASION, SCALAR, one_error_line, run_cli
 from tests.reference import reference, reference_equilibrium
 
 
@@ -90,3 +94,87 @@ def test_simulate_with_plot_simulates_once_and_prints_the_numbers_it_prints_with
         d.pop("wall_time_s")
     assert with_plot == without
     assert (tmp_path / "path.png").read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize(
+    "game_file, argv, policy1, policy2",
+    [
+        (
+            SCALAR,
+            ("--policy", "periodic", "--period1", "3", "--period2", "3", "--offset2", "1"),
+            Periodic(3),
+            Periodic(3, 1),
+        ),
+        (
+            SCALAR,
+            ("--policy1", "periodic", "--period1", "2", "--offset1", "1", "--q", "0.5"),
+            Periodic(2, 1),
+            0.5,
+        ),
+        (
+            PURSUIT_EVASION,
+            ("--policy2", "periodic", "--p", "0.8", "--period2", "5", "--offset2", "2"),
+            0.8,
+            Periodic(5, 2),
+        ),
+    ],
+    ids=[
+        "scalar, both periodic",
+        "scalar, periodic against Bernoulli",
+        "pursuit-evasion, Bernoulli against periodic",
+    ],
+)
+def test_simulate_runs_the_pair_of_policies_it_is_given(capsys, game_file, argv, policy1, policy2):
+    """The command simulates exactly the pair the arguments name: its JSON is model.simulate's at that pair (the
+    same seed, the same numbers), with both policies, and a periodic player's rate is exactly 1/period."""
+    run = ("--horizon", "3", "--paths", "12", "--seed", "4")
+    code, out, err = run_cli(capsys, "simulate", game_file, *argv, *run, "--json")
+    assert code == 0 and err == ""
+    d = json.loads(out)
+    want = simulate(load_game(game_file), policy1, policy2, horizon=3.0, paths=12, seed=4, progress=False)
+    want = json.loads(json.dumps(want.to_dict()))
+    for x in (d, want):
+        x.pop("wall_time_s")
+    assert d == want
+    for key, pol in (("1", policy1), ("2", policy2)):
+        if isinstance(pol, Periodic):
+            assert d[f"policy{key}"] == {"kind": "periodic", "period": pol.period, "offset": pol.offset}
+            assert d[f"rate{key}"] == 1 / pol.period
+        else:
+            assert d[f"policy{key}"] == {"kind": "bernoulli", "p": pol}
+    code, out, _ = run_cli(capsys, "simulate", game_file, *argv, *run)
+    labels = [p.label() if isinstance(p, Periodic) else Bernoulli(p).label() for p in (policy1, policy2)]
+    assert code == 0 and all(label in out for label in labels) and "99% CI" in out
+
+
+def test_simulate_plots_a_periodic_pair(capsys, tmp_path):
+    out = tmp_path / "periodic.png"
+    argv = ("--policy", "periodic", "--period1", "3", "--period2", "2", "--horizon", "2", "--paths", "3")
+    code, stdout, err = run_cli(capsys, "simulate", SCALAR, *argv, "--plot", str(out))
+    assert code == 0 and err == "" and "drawn to" in stdout and "periodic(3)" in stdout
+    assert out.read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (("--policy1", "periodic", "--p", "0.4", "--q", "0.5"), "--p applies to a Bernoulli player 1"),
+        (("--period1", "3", "--p", "0.4", "--q", "0.5"), "--period1 apply to a periodic player 1"),
+        (
+            ("--policy", "periodic", "--period1", "3"),
+            "player 2 is periodic (--policy2 or --policy): give --period2",
+        ),
+        (("--policy", "periodic"), "give --period1"),
+        (
+            ("--policy", "periodic", "--offset1", "3", "--period1", "3", "--period2", "2"),
+            "offset must be an integer in [0, 3) for period 3, got 3",
+        ),
+        (
+            ("--policy2", "periodic", "--period2", "2"),
+            "player 1 is bernoulli (--policy1 or --policy): give --p",
+        ),
+    ],
+)
+def test_simulate_refuses_policy_values_that_do_not_fit_in_one_line(capsys, argv, message):
+    code, _, err = run_cli(capsys, "simulate", SCALAR, *argv, "--horizon", "1", "--paths", "2")
+    assert code == 2 and message in one_error_line(err)
