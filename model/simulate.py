@@ -70,7 +70,7 @@ CONFIDENCE = 0.99
 #: From this many paths on the intervals are across paths; below it, by batch means over time.
 MIN_PATHS_ACROSS = 10
 #: Batches of the time after the burn-in for the batch means of a run with fewer than MIN_PATHS_ACROSS paths
-#: (at most one per period of the schedule: each batch is a whole number of periods).
+#: (as many as the periods of the schedule measured, if fewer: each batch is a whole number of periods).
 TIME_BATCHES = 20
 #: Share of the horizon discarded as burn-in by default.
 DEFAULT_BURN_IN_FRACTION = 0.1
@@ -494,11 +494,10 @@ def simulate(
     return _statistics(plan, sums, time.perf_counter() - t0)
 
 
-def _schedule(
-    game: Game, p: SchedulingPolicy | float, q: SchedulingPolicy | float
-) -> tuple[SchedulingPolicy, SchedulingPolicy, int, PolicyEvaluation | None]:
-    """The policies, the schedule's period, and the exact evaluation of a pair that is not Bernoulli–Bernoulli,
-    after refusing a closed-loop policy or a pair outside the admissible set."""
+def _policies(
+    p: SchedulingPolicy | float, q: SchedulingPolicy | float
+) -> tuple[SchedulingPolicy, SchedulingPolicy]:
+    """Both players' policies, after refusing a closed-loop one."""
     pol1, pol2 = as_policy(p, "p"), as_policy(q, "q")
     for i, pol in ((1, pol1), (2, pol2)):
         if not pol.open_loop:
@@ -506,6 +505,12 @@ def _schedule(
                 f"player {i}'s policy {pol.label()} depends on the estimation error: the simulation does not "
                 "yet take error-dependent schedules (only open-loop ones: bernoulli, periodic)"
             )
+    return pol1, pol2
+
+
+def _exact(game: Game, pol1: SchedulingPolicy, pol2: SchedulingPolicy) -> PolicyEvaluation | None:
+    """The exact evaluation of a pair that is not Bernoulli–Bernoulli (``None`` for one that is), after refusing a
+    pair outside the admissible set."""
     if isinstance(pol1, Bernoulli) and isinstance(pol2, Bernoulli):
         rho = spectral_radius(cost_model(game).error_model, pol1.p, pol2.p)
         if not rho < 1.0:
@@ -513,7 +518,7 @@ def _schedule(
                 f"(p, q) = ({pol1.p:g}, {pol2.p:g}) is outside the admissible set (rho = {rho:.6g} >= 1): the "
                 "errors of the closed loop grow without bound there, so there is no steady-state cost to estimate"
             )
-        return pol1, pol2, 1, None
+        return None
     exact = cost_model(game).evaluate_policies(pol1, pol2)
     if not exact.admissible:
         raise InadmissibleError(
@@ -521,7 +526,7 @@ def _schedule(
             f"{exact.rho:.6g} >= 1): the errors of the closed loop grow without bound there, so there is no "
             "steady-state cost to estimate"
         )
-    return pol1, pol2, schedule_period(pol1, pol2), exact
+    return exact
 
 
 def _set_up(
@@ -538,7 +543,7 @@ def _set_up(
     trajectory_paths: int | None,
 ) -> _Plan:
     """Validate the request and build the loop's maps (the arguments are :func:`simulate`'s)."""
-    pol1, pol2, L, exact = _schedule(game, p, q)
+    pol1, pol2 = _policies(p, q)
     horizon = check_positive("horizon", horizon)
     paths, substeps, thin = (
         check_int("paths", paths),
@@ -553,6 +558,8 @@ def _set_up(
     burn = DEFAULT_BURN_IN_FRACTION * horizon if burn_in is None else float(burn_in)
     if not (math.isfinite(burn) and 0.0 <= burn < horizon):
         raise OptionError(f"burn_in must be a number in [0, horizon = {horizon:g}), got {burn_in!r}")
+    exact = _exact(game, pol1, pol2)  # the pair's exact costs also bound its period (check_schedule)
+    L = schedule_period(pol1, pol2)
     h, n = game.h, game.n
     steps = round(horizon / h)
     # The measured span is a whole number of the schedule's periods: its time average is the period's.
