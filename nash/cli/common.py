@@ -313,6 +313,7 @@ def policy_pair(args: argparse.Namespace, required: bool = True) -> tuple[Any, A
     PolicyError
         A period or offset out of range.
     """
+    from model.errors import PolicyError
     from model.policies import Bernoulli, Periodic
 
     out = []
@@ -340,7 +341,10 @@ def policy_pair(args: argparse.Namespace, required: bool = True) -> tuple[Any, A
                     raise OptionError(f"{chosen}: give --period{i} (and --offset{i} if not 0)")
                 out.append(None)
             else:
-                out.append(Periodic(period, offset or 0))
+                try:
+                    out.append(Periodic(period, offset or 0))
+                except PolicyError as exc:
+                    raise PolicyError(f"--offset{i} {offset}: {exc}") from None
     return out[0], out[1]
 
 

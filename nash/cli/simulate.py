@@ -61,20 +61,33 @@ def run(args: argparse.Namespace) -> int:
     from ..output import check_output_path
     from ..plot import plot_trajectories
 
-    bernoulli_pair = policy_classes(args) == ("bernoulli", "bernoulli")
-    # A Bernoulli pair given no values simulates its certified equilibrium; any other pair needs every value.
-    pol1, pol2 = policy_pair(args, required=not bernoulli_pair)
+    classes = policy_classes(args)
+    # A pair given no values simulates its certified equilibrium (for a game with a periodic player: its
+    # first pure one); values are all or nothing.
+    pol1, pol2 = policy_pair(args, required=False)
     if (pol1 is None) != (pol2 is None):
-        raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
+        raise OptionError(
+            "give both players' values (--p/--q or --period1/--period2), or neither for the certified equilibrium"
+        )
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
     if pol1 is None:
-        res = solve(game)
-        certified = [e for e in res.equilibria if e.certified]
-        if not certified:
-            return no_answer(args, f"nothing to simulate at: {res.message}; give --p and --q")
-        pol1, pol2 = certified[0].p, certified[0].q
+        if classes == ("bernoulli", "bernoulli"):
+            res = solve(game)
+            certified = [e for e in res.equilibria if e.certified]
+            if not certified:
+                return no_answer(args, f"nothing to simulate at: {res.message}; give --p and --q")
+            pol1, pol2 = certified[0].p, certified[0].q
+        else:
+            res = solve(game, policy=classes)
+            certified = [e for e in res.equilibria if e.certified]
+            if not certified:
+                return no_answer(
+                    args,
+                    f"nothing to simulate at: {res.message} (no pure equilibrium); give the policies' values",
+                )
+            pol1, pol2 = certified[0].policy1, certified[0].policy2
     progress = False if args.quiet else None
     # One run: with --plot it also keeps the first path's trajectory (thinned to what the figure shows),
     # which changes no statistic; the figure draws that path of the run whose numbers are printed.

@@ -32,7 +32,7 @@ def test_simulate_outside_D_is_one_error_line(capsys):
 
 def test_simulate_needs_both_or_neither_probability(capsys):
     code, _, err = run_cli(capsys, "simulate", SCALAR, "--p", "0.4")
-    assert code == 2 and "--p and --q go together" in one_error_line(err)
+    assert code == 2 and "give both players' values (--p/--q or --period1/--period2)" in one_error_line(err)
 
 
 def test_simulate_rejects_a_bad_horizon(capsys):
@@ -159,22 +159,32 @@ def test_simulate_plots_a_periodic_pair(capsys, tmp_path):
     "argv, message",
     [
         (("--policy1", "periodic", "--p", "0.4", "--q", "0.5"), "--p applies to a Bernoulli player 1"),
-        (("--period1", "3", "--p", "0.4", "--q", "0.5"), "--period1 apply to a periodic player 1"),
-        (
-            ("--policy", "periodic", "--period1", "3"),
-            "player 2 is periodic (--policy2 or --policy): give --period2",
-        ),
-        (("--policy", "periodic"), "give --period1"),
+        (("--period1", "3", "--p", "0.4", "--q", "0.5"), "--period1 applies to a periodic player 1"),
+        (("--policy", "periodic", "--period1", "3"), "give both players' values"),
         (
             ("--policy", "periodic", "--offset1", "3", "--period1", "3", "--period2", "2"),
-            "offset must be an integer in [0, 3) for period 3, got 3",
+            "--offset1 3: offset must be an integer in [0, 3) for period 3, got 3",
         ),
-        (
-            ("--policy2", "periodic", "--period2", "2"),
-            "player 1 is bernoulli (--policy1 or --policy): give --p",
-        ),
+        (("--policy2", "periodic", "--period2", "2"), "give both players' values"),
     ],
 )
 def test_simulate_refuses_policy_values_that_do_not_fit_in_one_line(capsys, argv, message):
     code, _, err = run_cli(capsys, "simulate", SCALAR, *argv, "--horizon", "1", "--paths", "2")
     assert code == 2 and message in one_error_line(err)
+
+
+def test_without_values_a_periodic_pair_is_simulated_at_its_equilibrium(capsys):
+    """Player 1 periodic against a Bernoulli player 2: the certified equilibrium of that game, simulated."""
+    from nash import solve
+
+    e = solve(load_game(SCALAR), policy=("periodic", "bernoulli")).equilibria[0]
+    code, out, _ = run_cli(
+        capsys, "simulate", SCALAR, "--policy1", "periodic", "--horizon", "2", "--paths", "3", "--json"
+    )
+    d = json.loads(out)
+    assert code == 0 and d["policy1"] == e.policy1.to_dict() and d["policy2"] == e.policy2.to_dict()
+    # Both periodic, the scalar example has no pure equilibrium: nothing to simulate, said on stdout, exit 1.
+    code, out, err = run_cli(
+        capsys, "simulate", SCALAR, "--policy", "periodic", "--horizon", "2", "--paths", "3"
+    )
+    assert code == 1 and err == "" and "nothing to simulate at" in out and "give the policies' values" in out
