@@ -324,8 +324,9 @@ def policy_pair(args: argparse.Namespace, required: bool = True) -> tuple[Any, A
         if kind == "bernoulli":
             given = [f for f, v in ((f"--period{i}", period), (f"--offset{i}", offset)) if v is not None]
             if given:
+                verb = "applies" if len(given) == 1 else "apply"
                 raise OptionError(
-                    f"{' and '.join(given)} apply to a periodic player {i}; {chosen}: give {pname}"
+                    f"{' and '.join(given)} {verb} to a periodic player {i}; {chosen}: give {pname}"
                 )
             if value is None:
                 if required:

@@ -59,7 +59,7 @@ COMMAND_NAMES = (
         ),
         (
             ["eval", SCALAR, "--period1", "3", "--p", "0.5", "--q", "0.5"],
-            "--period1 apply to a periodic player 1",
+            "--period1 applies to a periodic player 1",
         ),
         (
             ["eval", SCALAR, "--policy", "periodic", "--period1", "3", "--offset1", "3", "--period2", "2"],
