@@ -29,7 +29,7 @@ from .common import (
 __all__ = ["FIGURES", "add_parser", "run"]
 
 #: The figures, in the order of ``ccgame plot --help``.
-FIGURES = ("br", "trajectories", "landscape", "surface")
+FIGURES = ("br", "trajectories", "landscape", "surface", "tradeoff")
 #: Fine steps per scheduling step of the trajectory figure's path.
 TRAJECTORY_SUBSTEPS = 4
 #: Seconds of the trajectory figure's path.
@@ -96,6 +96,24 @@ def add_parser(sub) -> None:
         type=int_arg("--points", 5),
         default=LANDSCAPE_POINTS,
         help=f"grid points per axis (default {LANDSCAPE_POINTS})",
+    )
+    to = figures.add_parser(
+        "tradeoff", help="each player's estimation part against its rate, Bernoulli and periodic classes"
+    )
+    _common(
+        to, "game TOML file", "players (their curves, best policies, preferred class, equilibria), bernoulli"
+    )
+    to.add_argument(
+        "--points",
+        type=int_arg("--points", 5),
+        default=LANDSCAPE_POINTS,
+        help=f"probabilities of each Bernoulli curve (default {LANDSCAPE_POINTS})",
+    )
+    to.add_argument(
+        "--max-period",
+        type=int_arg("--max-period", 1),
+        default=None,
+        help="each player's longest period (default: 4 expected intervals at the Bernoulli equilibrium)",
     )
     su = figures.add_parser("surface", help="p* and q* over the swept parameters of a sweep")
     _common(su, "the CSV a ccgame sweep wrote", "names, axes, p, q, n_equilibria")
@@ -193,4 +211,20 @@ def _surface(args: argparse.Namespace):
     return result, plot_surface(result, style=args.style), result.format()
 
 
-_FIGURES = {"br": _br, "trajectories": _trajectories, "landscape": _landscape, "surface": _surface}
+def _tradeoff(args: argparse.Namespace):
+    from model import load_game
+
+    from ..plot import plot_tradeoff
+    from ..schedules import tradeoff
+
+    result = tradeoff(load_game(args.game), args.points, args.max_period)
+    return result, plot_tradeoff(result), result.format(args.game)
+
+
+_FIGURES = {
+    "br": _br,
+    "trajectories": _trajectories,
+    "landscape": _landscape,
+    "surface": _surface,
+    "tradeoff": _tradeoff,
+}

@@ -47,6 +47,7 @@ __all__ = [
     "plot_landscape",
     "plot_no_equilibrium",
     "plot_surface",
+    "plot_tradeoff",
     "plot_trajectories",
     "save_figure",
     "trajectory_thin",
@@ -66,6 +67,7 @@ __getattr__, __dir__ = attach(
             "plot_trajectories",
             "trajectory_thin",
         ],
+        ".schedules": ["plot_tradeoff"],
         ".surface": ["SURFACE_STYLES", "plot_surface"],
     },
 )
@@ -82,4 +84,5 @@ if TYPE_CHECKING:
         plot_trajectories,
         trajectory_thin,
     )
+    from .schedules import plot_tradeoff
     from .surface import SURFACE_STYLES, plot_surface

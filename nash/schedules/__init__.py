@@ -16,10 +16,13 @@ from typing import TYPE_CHECKING
 from model.lazy import attach
 
 __all__ = [
+    "PlayerTradeoff",
     "ScheduleEquilibrium",
     "ScheduleMixed",
     "ScheduleSolveResult",
+    "Tradeoff",
     "solve_schedules",
+    "tradeoff",
 ]
 
 __getattr__, __dir__ = attach(
@@ -27,9 +30,11 @@ __getattr__, __dir__ = attach(
     {
         ".game": ["solve_schedules"],
         ".results": ["ScheduleEquilibrium", "ScheduleMixed", "ScheduleSolveResult"],
+        ".tradeoff": ["PlayerTradeoff", "Tradeoff", "tradeoff"],
     },
 )
 
 if TYPE_CHECKING:
     from .game import solve_schedules
     from .results import ScheduleEquilibrium, ScheduleMixed, ScheduleSolveResult
+    from .tradeoff import PlayerTradeoff, Tradeoff, tradeoff

@@ -168,3 +168,15 @@ def test_the_trajectory_horizon_takes_seconds_as_a_real_number(capsys, tmp_path)
         "--json",
     )
     assert code == 0 and json.loads(stdout)["horizon"] == 2.5 and out.exists()
+
+
+def test_the_tradeoff_figure_and_its_json(capsys, tmp_path):
+    out = tmp_path / "tradeoff.png"
+    code, stdout, _ = run_cli(
+        capsys, "plot", "tradeoff", SCALAR, "--out", str(out), "--points", "11", "--max-period", "4", "--json"
+    )
+    d = json.loads(stdout)
+    assert code == 0 and out.read_bytes().startswith(PNG_MAGIC)
+    assert [p["player"] for p in d["players"]] == [1, 2] and d["max_periods"] == [4, 4]
+    assert all(p["prefers"] in ("bernoulli", "periodic") for p in d["players"])
+    assert d["players"][0]["periodic"]["period"] == [1, 2, 3, 4]

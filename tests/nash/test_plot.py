@@ -37,9 +37,11 @@ from nash.plot import (
     plot_landscape,
     plot_no_equilibrium,
     plot_surface,
+    plot_tradeoff,
     plot_trajectories,
     save_figure,
 )
+from nash.schedules import tradeoff
 from nash.sweeps import read_surface, sweep
 from tests.helpers import EXAMPLES, ROOT
 
@@ -69,6 +71,9 @@ COMPUTATIONS = frozenset(
         "design",
         "discretize",
         "player_problem",
+        "evaluate_policies",
+        "solve_schedules",
+        "tradeoff",
     }
 )
 PACKAGE_ROOTS = tuple(str(Path(m.__file__).parent) for m in (model, nash))
@@ -141,6 +146,7 @@ def results(scalar_game, tmp_path_factory):
         "reach": reachable_rates(scalar_game, res.free, res.bounds, points=3),
         "surface1": read_surface(tmp / "one.csv"),
         "surface2": read_surface(tmp / "two.csv"),
+        "tradeoff": tradeoff(scalar_game, points=11, max_period=4),
     }
 
 
@@ -156,6 +162,7 @@ FIGURES = [
     ("surface, one parameter", lambda r, ax: plot_surface(r["surface1"], ax=ax), 1, None),
     ("surface, two", lambda r, ax: plot_surface(r["surface2"], ax=ax), 2, "3d"),
     ("heat map, two", lambda r, ax: plot_surface(r["surface2"], ax=ax, style="heatmap"), 2, None),
+    ("tradeoff", lambda r, ax: plot_tradeoff(r["tradeoff"], ax=ax), 2, None),
 ]
 
 

@@ -17,6 +17,7 @@ from model import OptionError, load_game
 from model.errors import PolicyError
 from model.policies import Bernoulli, Periodic
 from nash import solve, solve_schedules
+from nash.schedules import tradeoff
 from tests.helpers import EXAMPLES
 from tests.reference import reference
 
@@ -189,3 +190,29 @@ def test_bad_requests_are_one_line(scalar, kwargs, error, match):
         solve(scalar, **kwargs)
     with pytest.raises(PolicyError, match="both players Bernoulli is the paper's game"):
         solve_schedules(scalar, "bernoulli")
+
+
+def test_the_tradeoff_curves_are_the_reference_costs_and_the_preference_is_the_better_best_policy(scalar):
+    t = tradeoff(scalar, points=11, max_period=5)
+    p, q = t.bernoulli
+    ref = reference(scalar)
+    for pt in t.players:
+        own_cost = 0 if pt.player == 1 else 1
+        for rate, E, J in list(zip(pt.bernoulli_rates, pt.bernoulli_E, pt.bernoulli_J))[::3]:
+            own = Bernoulli(1.0 - rate)
+            pair = (own, pt.opponent) if pt.player == 1 else (pt.opponent, own)
+            if not math.isfinite(E):
+                assert ref.rho(pair[0].p, pair[1].p) >= 1.0 - 1e-9
+                continue
+            np.testing.assert_allclose(J, ref_costs(scalar, *pair)[own_cost], rtol=COST_RTOL)
+        js = []
+        for k in range(1, 6):
+            pair = (Periodic(k), pt.opponent) if pt.player == 1 else (pt.opponent, Periodic(k))
+            js.append(ref_costs(scalar, *pair)[own_cost])
+        np.testing.assert_allclose(pt.periodic_J, js, rtol=COST_RTOL)
+        best_periodic = min(js) if pt.player == 1 else max(js)
+        eq = ref.costs(p, q)[own_cost]
+        better_periodic = best_periodic < eq if pt.player == 1 else best_periodic > eq
+        assert pt.prefers == ("periodic" if better_periodic else "bernoulli")
+        assert pt.best_periodic[1] == pytest.approx(best_periodic, rel=COST_RTOL)
+    assert "prefers the" in t.format() and json.dumps(t.to_dict())

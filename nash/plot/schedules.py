@@ -1,0 +1,69 @@
+"""The scheduling classes' trade-off (:func:`nash.schedules.tradeoff`) as a figure: one panel per player."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .base import figure_axes
+
+if TYPE_CHECKING:
+    from ..schedules.tradeoff import Tradeoff
+
+__all__ = ["plot_tradeoff"]
+
+_MARKERS = {"Bernoulli equilibrium": ("o", "gold"), "periodic": ("s", "tomato")}
+
+
+def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
+    """Each player's estimation part ``E`` against its own transmission rate, for both classes.
+
+    The Bernoulli class is a curve (every probability), the periodic class a point per period; the
+    other player is held at its Bernoulli equilibrium policy.  The equilibria are marked, and each
+    panel's title says which class the player prefers.  The vertical range is the one the periodic
+    points, the marks and the Bernoulli curve at comparable rates span (``E`` grows without bound
+    towards the edge of ``D``).
+
+    Parameters
+    ----------
+    result : Tradeoff
+    ax : sequence of two matplotlib Axes, optional
+        Drawn into (player 1's, player 2's); a new figure (11 × 4.4 in) if not given.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, axes, _ = figure_axes(ax, 1, 2, 11.0, 4.4)
+    for a, pt in zip(axes, result.players):
+        ok = np.isfinite(pt.bernoulli_E)
+        a.plot(pt.bernoulli_rates[ok], pt.bernoulli_E[ok], color="C0", lw=1.6, label="Bernoulli: rate 1 - p")
+        okp = np.isfinite(pt.periodic_E)
+        a.plot(
+            pt.periodic_rates[okp], pt.periodic_E[okp], "D", color="C3", ms=4, label="periodic: rate 1/period"
+        )
+        for k, r, e in zip(pt.periods[okp][:6], pt.periodic_rates[okp][:6], pt.periodic_E[okp][:6]):
+            a.annotate(str(int(k)), (r, e), textcoords="offset points", xytext=(3, 3), fontsize=6, color="C3")
+        for name, pol, rate, E in pt.equilibria:
+            marker, colour = (
+                _MARKERS["Bernoulli equilibrium"] if pol.kind == "bernoulli" else _MARKERS["periodic"]
+            )
+            a.plot(rate, E, marker, ms=9, mfc=colour, mec="k", zorder=5, label=f"{name}: {pol.label()}")
+        # E grows without bound towards the edge of D: show the range the periodic points and the marks span.
+        shown = np.concatenate([pt.periodic_E[okp], [E for *_, E in pt.equilibria]])
+        near = ok & (pt.bernoulli_rates >= 0.8 * np.min(pt.periodic_rates[okp]))
+        shown = np.concatenate([shown, pt.bernoulli_E[near]])
+        lo, hi = float(np.min(shown)), float(np.max(shown))
+        pad = 0.08 * (hi - lo) or 1.0
+        a.set_ylim(lo - pad, hi + pad)
+        wants = "lower" if pt.player == 1 else "higher"
+        a.set_xlabel(f"player {pt.player}'s transmissions per step")
+        a.set_ylabel("estimation part E of both costs")
+        a.set_title(
+            f"player {pt.player} (wants E {wants}) against {pt.opponent.label()}: prefers {pt.prefers}",
+            fontsize=9,
+        )
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7, loc="best")
+    return fig

@@ -1,0 +1,267 @@
+"""What a player's scheduling class buys it: the estimation part of the costs against its transmission rate.
+
+With the other player held at its Bernoulli equilibrium policy, each player's own policy runs over
+its Bernoulli class (every probability, a curve) and its periodic class (every period up to its
+range, points).  The estimation part ``E = J̃* + mean tr(Λ̃ Σ)`` is shared by both costs: player 1
+wants it low (its transmissions lower it), player 2 high (its transmissions raise it, ``Λ`` enters
+with ``−Λ2``).  At equal rate the class that moves ``E`` further in the player's favour serves it
+better; the player's best policy of each class against that opponent says which it prefers, and the
+equilibria of both classes are marked.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from model import Game, cost_model
+from model.errors import PolicyError
+from model.policies import Bernoulli, Periodic, SchedulingPolicy
+
+from .game import default_max_periods, solve_schedules
+
+__all__ = ["PlayerTradeoff", "Tradeoff", "tradeoff"]
+
+#: Probabilities of the Bernoulli class's curve.
+DEFAULT_TRADEOFF_POINTS = 101
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+@dataclass(frozen=True, eq=False)
+class PlayerTradeoff:
+    """One player's costs over both of its classes, the other held at its Bernoulli equilibrium policy.
+
+    Attributes
+    ----------
+    player : int
+    opponent : SchedulingPolicy
+        The other player's policy, held fixed.
+    bernoulli_rates, bernoulli_E, bernoulli_J : ndarray
+        Over a grid of the player's probability: its rate, the estimation part, its own cost (NaN outside D).
+    periods, periodic_rates, periodic_E, periodic_J : ndarray
+        Over its periods ``1 … K``.
+    best_bernoulli, best_periodic : (SchedulingPolicy, float)
+        The player's best policy of each class against the opponent, and its own cost there.
+    prefers : str
+        ``"bernoulli"`` or ``"periodic"``: the class whose best policy serves it better.
+    equilibria : tuple of (str, SchedulingPolicy, float, float)
+        Marks: the name of an equilibrium, the player's policy there, its rate and ``E`` there.
+    """
+
+    player: int
+    opponent: SchedulingPolicy
+    bernoulli_rates: np.ndarray
+    bernoulli_E: np.ndarray
+    bernoulli_J: np.ndarray
+    periods: np.ndarray
+    periodic_rates: np.ndarray
+    periodic_E: np.ndarray
+    periodic_J: np.ndarray
+    best_bernoulli: tuple[SchedulingPolicy, float]
+    best_periodic: tuple[SchedulingPolicy, float]
+    prefers: str
+    equilibria: tuple[tuple[str, SchedulingPolicy, float, float], ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The curves and marks as JSON-ready values.
+
+        Returns
+        -------
+        dict
+        """
+
+        def arr(a):
+            return [_num(v) for v in np.asarray(a, dtype=float)]
+
+        return {
+            "player": self.player,
+            "opponent": self.opponent.to_dict(),
+            "bernoulli": {
+                "rate": arr(self.bernoulli_rates),
+                "E": arr(self.bernoulli_E),
+                "J": arr(self.bernoulli_J),
+            },
+            "periodic": {
+                "period": [int(k) for k in self.periods],
+                "rate": arr(self.periodic_rates),
+                "E": arr(self.periodic_E),
+                "J": arr(self.periodic_J),
+            },
+            "best_bernoulli": {"policy": self.best_bernoulli[0].to_dict(), "J": self.best_bernoulli[1]},
+            "best_periodic": {"policy": self.best_periodic[0].to_dict(), "J": self.best_periodic[1]},
+            "prefers": self.prefers,
+            "equilibria": [
+                {"name": n, "policy": p.to_dict(), "rate": r, "E": e} for n, p, r, e in self.equilibria
+            ],
+        }
+
+    def format(self) -> str:
+        """A few lines: the opponent, each class's best policy and which the player prefers.
+
+        Returns
+        -------
+        str
+        """
+        cost = "J1" if self.player == 1 else "J2"
+        return "\n".join(
+            [
+                f"player {self.player} against {self.opponent.label()}:",
+                f"  best Bernoulli policy {self.best_bernoulli[0].label()}   {cost} = {self.best_bernoulli[1]:.10g}",
+                f"  best periodic policy  {self.best_periodic[0].label()}   {cost} = {self.best_periodic[1]:.10g}",
+                f"  prefers the {self.prefers} class",
+            ]
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Tradeoff:
+    """Both players' trade-offs (see the module docstring).
+
+    Attributes
+    ----------
+    players : (PlayerTradeoff, PlayerTradeoff)
+    bernoulli : (float, float)
+        The Bernoulli equilibrium ``(p*, q*)`` the other player is held at.
+    max_periods : (int, int)
+        Each player's range of periods.
+    wall_time_s : float
+    """
+
+    players: tuple[PlayerTradeoff, PlayerTradeoff]
+    bernoulli: tuple[float, float]
+    max_periods: tuple[int, int]
+    wall_time_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Both players' curves and marks as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``players``, ``bernoulli``, ``max_periods``, ``wall_time_s``.
+        """
+        return {
+            "players": [p.to_dict() for p in self.players],
+            "bernoulli": list(self.bernoulli),
+            "max_periods": list(self.max_periods),
+            "wall_time_s": self.wall_time_s,
+        }
+
+    def format(self, game_name: str | None = None) -> str:
+        """Each player's best policy of each class, and which class it prefers.
+
+        Parameters
+        ----------
+        game_name : str, optional
+
+        Returns
+        -------
+        str
+        """
+        lines = [] if game_name is None else [f"game: {game_name}"]
+        lines.append(
+            f"each player's classes against the other's Bernoulli equilibrium policy (p*, q*) = "
+            f"({self.bernoulli[0]:.6g}, {self.bernoulli[1]:.6g}):"
+        )
+        lines += [p.format() for p in self.players]
+        return "\n".join(lines)
+
+
+def _player(
+    cm, player: int, opponent: SchedulingPolicy, own_eq: float, K: int, points: int, marks
+) -> PlayerTradeoff:
+    def pair(own):
+        return (own, opponent) if player == 1 else (opponent, own)
+
+    def cost(ev):
+        return ev.J1 if player == 1 else ev.J2
+
+    better = min if player == 1 else max
+    xs = np.linspace(0.0, 1.0, points)
+    bern = [cm.evaluate_policies(*pair(Bernoulli(float(x)))) for x in xs]
+    per = [cm.evaluate_policies(*pair(Periodic(k))) for k in range(1, K + 1)]
+
+    def column(evs, f):
+        return np.array([f(e) if e.admissible else math.nan for e in evs])
+
+    own = cm.evaluate_policies(*pair(Bernoulli(own_eq)))
+    best_b = (Bernoulli(own_eq), cost(own))
+    admissible = [(cost(e), k) for k, e in enumerate(per, start=1) if e.admissible]
+    jp, kp = better(admissible)
+    prefers = "periodic" if better(jp, best_b[1]) == jp and jp != best_b[1] else "bernoulli"
+    return PlayerTradeoff(
+        player=player,
+        opponent=opponent,
+        bernoulli_rates=1.0 - xs,
+        bernoulli_E=column(bern, lambda e: e.estimation),
+        bernoulli_J=column(bern, cost),
+        periods=np.arange(1, K + 1),
+        periodic_rates=1.0 / np.arange(1, K + 1),
+        periodic_E=column(per, lambda e: e.estimation),
+        periodic_J=column(per, cost),
+        best_bernoulli=best_b,
+        best_periodic=(Periodic(kp), jp),
+        prefers=prefers,
+        equilibria=tuple(marks),
+    )
+
+
+def tradeoff(game: Game, points: int = DEFAULT_TRADEOFF_POINTS, max_period: int | None = None) -> Tradeoff:
+    """Both players' estimation part against their own rate, over both classes (see the module docstring).
+
+    Parameters
+    ----------
+    game : Game
+    points : int
+        Probabilities of each Bernoulli curve.
+    max_period : int, optional
+        Each player's longest period (default: as :func:`~nash.schedules.solve_schedules` takes it).
+
+    Returns
+    -------
+    Tradeoff
+
+    Raises
+    ------
+    PolicyError
+        The Bernoulli game has no certified equilibrium to hold the other player at.
+    OptionError
+        ``points`` or ``max_period`` out of range.
+    """
+    from model.validation import check_int
+
+    from ..equilibrium import solve
+    from ..options import check_grid
+
+    t0 = time.perf_counter()
+    points = check_grid("points", points)
+    eqs = [e for e in solve(game).equilibria if e.certified]
+    if not eqs:
+        raise PolicyError("the Bernoulli game has no certified equilibrium to hold the other player at")
+    p, q = eqs[0].p, eqs[0].q
+    if max_period is None:
+        bern = [{"rate1": 1 - p, "rate2": 1 - q}]
+        (K1, K2), _ = default_max_periods(game, ("periodic", "periodic"), bern)
+    else:
+        K1 = K2 = check_int("max_period", max_period, 1)
+    cm = cost_model(game)
+    eq_b = cm.evaluate_policies(Bernoulli(p), Bernoulli(q))
+    out = []
+    for player, opponent, own, K in ((1, Bernoulli(q), p, K1), (2, Bernoulli(p), q, K2)):
+        marks = [("Bernoulli equilibrium", Bernoulli(own), 1.0 - own, eq_b.estimation)]
+        classes = ("periodic", "bernoulli") if player == 1 else ("bernoulli", "periodic")
+        for e in solve_schedules(game, classes, max_period=K).equilibria:
+            pol = e.policy1 if player == 1 else e.policy2
+            ev = cm.evaluate_policies(e.policy1, e.policy2)
+            marks.append((f"equilibrium, player {player} periodic", pol, pol.rate, ev.estimation))
+        out.append(_player(cm, player, opponent, own, K, points, marks))
+    return Tradeoff(
+        players=(out[0], out[1]), bernoulli=(p, q), max_periods=(K1, K2), wall_time_s=time.perf_counter() - t0
+    )
