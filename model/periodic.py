@@ -68,6 +68,10 @@ MAX_SCHEDULE_PERIOD = 100_000
 GMRES_ITERATIONS_ESTIMATE = 100
 #: GMRES's target, relative to the right-hand side, for the matrix-free solve.
 PERIODIC_GMRES_RTOL = 1e-12
+#: The matrix-free solve is refused when its true residual, relative to the right-hand side, is above this.
+PERIODIC_RESIDUAL_MAX = 1e-8
+#: Iterations of the power method when ARPACK does not converge on the period map.
+POWER_ITERATIONS_MAX = 2000
 
 
 def schedule_work(n: int, L: int) -> float:
@@ -234,8 +238,6 @@ def _forward(T: Any, w: np.ndarray, masks: np.ndarray, sigma0: np.ndarray) -> np
 
 
 def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
-    from scipy.sparse.linalg import LinearOperator, eigs
-
     from .krylov import gmres
 
     N = 2 * model.n
@@ -259,17 +261,63 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
     for v in masks:
         b = v * (congruence(b) + w)
     L = len(masks)
-    op = LinearOperator((K, K), matvec=period_map, dtype=float)
-    try:
-        rho = float(np.max(np.abs(eigs(op, k=1, which="LM", return_eigenvectors=False, tol=1e-10))))
-    except Exception:  # noqa: BLE001 - ARPACK's own failures (no convergence) leave the pair undecided
-        rho = math.nan
+    rho = _radius(period_map, vech(np.eye(N)), K)
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "matrix-free")
     scale = float(np.linalg.norm(b)) or 1.0
     V = np.empty((GMRES_ITERATIONS_ESTIMATE * 4 + 1, K))
     x, _, _ = gmres(lambda y: y - period_map(y), b, PERIODIC_GMRES_RTOL * scale, V.shape[0] - 1, V)
-    return PeriodicCovariance(L, rho, True, _forward(congruence, w, masks, np.ravel(x)), "matrix-free")
+    x = np.ravel(x)
+    residual = float(np.linalg.norm(b - (x - period_map(x))))
+    if not residual <= PERIODIC_RESIDUAL_MAX * scale:
+        raise NumericalRangeError(
+            f"the matrix-free periodic solve (L = {L}, rho = {rho:.6g}) reached a relative residual of "
+            f"{residual / scale:.3g}, above {PERIODIC_RESIDUAL_MAX:g}; the covariance is not computed"
+        )
+    return PeriodicCovariance(L, rho, True, _forward(congruence, w, masks, x), "matrix-free")
+
+
+def _radius(period_map: Any, identity: np.ndarray, K: int) -> float:
+    """Spectral radius of the (positive) period map applied matrix-free.
+
+    The map sends positive semidefinite matrices to positive semidefinite ones
+    (congruence, then a Schur product with a PSD mask), so ``𝓐(I) = 0`` means
+    ``𝓐 = 0``: a step at which both players transmit zeroes every entry, and
+    then ``ρ = 0`` exactly (ARPACK breaks down on such a map).  Otherwise ARPACK;
+    where it does not converge, the power iteration from ``I``, whose norm ratio
+    tends to ``ρ`` for a positive map.
+    """
+    from scipy.sparse.linalg import LinearOperator, eigs
+
+    with np.errstate(all="ignore"):
+        y = period_map(identity)
+    if not np.all(np.isfinite(y)):
+        return math.inf
+    if not np.any(y):
+        return 0.0
+    op = LinearOperator((K, K), matvec=period_map, dtype=float)
+    try:
+        with np.errstate(all="ignore"):
+            values = eigs(op, k=1, which="LM", return_eigenvectors=False, tol=1e-10)
+    except Exception:  # noqa: BLE001 - ARPACK's failures (no convergence, breakdown): the power iteration decides
+        values = np.array([math.nan])
+    rho = float(np.max(np.abs(values)))
+    if math.isfinite(rho):
+        return rho
+    x = identity / np.linalg.norm(identity)
+    ratio = math.nan
+    with np.errstate(all="ignore"):
+        for _ in range(POWER_ITERATIONS_MAX):
+            y = period_map(x)
+            size = float(np.linalg.norm(y))
+            if not math.isfinite(size):
+                return math.inf
+            if size == 0.0:
+                return 0.0
+            if abs(size - ratio) <= 1e-12 * size:
+                return size
+            ratio, x = size, y / size
+    return ratio
 
 
 def _trace_weights(Lambda_tilde: np.ndarray) -> np.ndarray:

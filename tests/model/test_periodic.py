@@ -137,16 +137,47 @@ def test_only_the_relative_offset_matters_when_both_players_are_periodic(scalar_
     assert abs(together.J1 - apart.J1) > 1e-3
 
 
-def test_matrix_free_solve_agrees_with_the_dense_one(monkeypatch):
+@pytest.mark.parametrize(
+    "pols",
+    [
+        (Periodic(3, 1), Bernoulli(0.7)),
+        # Both transmit at step 0: the period map is zero, on which ARPACK breaks down.
+        (Periodic(3), Periodic(5)),
+        (Periodic(2), Periodic(4, 1)),
+        (Bernoulli(0.5), Bernoulli(0.3)),
+    ],
+    ids=["periodic-bernoulli", "coprime-zero-map", "out-of-phase", "bernoulli-pair"],
+)
+def test_matrix_free_solve_agrees_with_the_dense_one(monkeypatch, pols):
     game = random_game(2, n=2)
     em = cost_model(game).error_model
-    pols = (Periodic(3, 1), Bernoulli(0.7))
     dense = periodic_covariance(em, *pols)
     monkeypatch.setattr("model.periodic.DENSE_MAX_N", 0)
     free = periodic_covariance(em, *pols)
     assert (dense.method, free.method) == ("dense", "matrix-free")
+    assert dense.admissible and free.admissible
     np.testing.assert_allclose(free.sigmas, dense.sigmas, rtol=1e-9, atol=1e-13)
-    np.testing.assert_allclose(free.rho, dense.rho, rtol=1e-8)
+    np.testing.assert_allclose(free.rho, dense.rho, rtol=1e-8, atol=1e-12)
+
+
+def test_matrix_free_radius_falls_back_to_the_power_iteration_when_arpack_fails(monkeypatch):
+    """ARPACK not converging leaves the radius to the power iteration from I, not to NaN."""
+    import scipy.sparse.linalg
+
+    game = random_game(4, n=2)
+    em = cost_model(game).error_model
+    pols = (Periodic(2), Bernoulli(0.6))
+    dense = periodic_covariance(em, *pols)
+
+    def no_convergence(*args, **kwargs):
+        raise scipy.sparse.linalg.ArpackNoConvergence("no convergence", [], [])
+
+    monkeypatch.setattr("model.periodic.DENSE_MAX_N", 0)
+    monkeypatch.setattr(scipy.sparse.linalg, "eigs", no_convergence)
+    free = periodic_covariance(em, *pols)
+    assert free.admissible and math.isfinite(free.rho)
+    np.testing.assert_allclose(free.rho, dense.rho, rtol=1e-6)
+    np.testing.assert_allclose(free.sigmas, dense.sigmas, rtol=1e-9, atol=1e-13)
 
 
 def test_a_pair_outside_the_admissible_set_has_no_cost_and_says_so(scalar_game):
