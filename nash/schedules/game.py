@@ -64,6 +64,8 @@ MIN_MAX_PERIOD = 4
 FALLBACK_MAX_PERIOD = 20
 #: Largest estimated work of the enumeration (floating-point operations).
 MAX_GAME_WORK = 5 * MAX_FLOPS
+#: Above this many period pairs the estimate bounds the sum of their gcds from below instead of forming it.
+EXACT_GCD_SUM_MAX = 10**6
 #: Points of the scan of a Bernoulli player's admissible interval.
 PROBABILITY_SCAN = 41
 #: Distances to the edge of ``D`` at which the scan looks, as shares of the interval (one a decade).
@@ -93,15 +95,21 @@ def game_work(n: int, K1: int | None, K2: int | None) -> float:
     -------
     float
     """
+    # schedule_work is affine in the period, alpha L + beta; sums of it have closed forms, so that an
+    # absurd range is refused at once instead of estimated for as long as it would run.
+    alpha = schedule_work(n, 2) - schedule_work(n, 1)
+    beta = schedule_work(n, 1) - alpha
     if K1 is not None and K2 is not None:
-        return sum(
-            math.gcd(a, b) * schedule_work(n, math.lcm(a, b))
-            for a in range(1, K1 + 1)
-            for b in range(1, K2 + 1)
+        # A pair (a, b) is gcd(a, b) relative phases of period lcm(a, b), and gcd * lcm = a * b.
+        gcds = (
+            sum(math.gcd(a, b) for a in range(1, K1 + 1) for b in range(1, K2 + 1))
+            if K1 * K2 <= EXACT_GCD_SUM_MAX
+            else K1 * K2  # a lower bound: every gcd is at least 1
         )
+        return alpha * (K1 * (K1 + 1) / 2) * (K2 * (K2 + 1) / 2) + beta * gcds
     K = K1 if K1 is not None else K2
     assert K is not None
-    return sum((PROBABILITY_SCAN + 100 + K) * schedule_work(n, k) for k in range(1, K + 1))
+    return (PROBABILITY_SCAN + 100 + K) * (alpha * K * (K + 1) / 2 + beta * K)
 
 
 @dataclass
@@ -461,6 +469,12 @@ def solve_schedules(
     classes = _check_classes(policy)
     if classes == (POLICY_CLASSES[0], POLICY_CLASSES[0]):
         raise PolicyError("both players Bernoulli is the paper's game: solve it with nash.solve(game)")
+    if max_period is not None:
+        # A given range is checked before the Bernoulli game is solved: a refusal should be quick.
+        k = check_int("max_period", max_period, 1)
+        ks = [k if c == "periodic" else None for c in classes]
+        note = f"periods 1..{k} (as given)"
+        _check_range(game, ks)
     res = solve(game)
     bernoulli = [
         {"p": e.p, "q": e.q, "J1": e.J1, "J2": e.J2, "rate1": 1.0 - e.p, "rate2": 1.0 - e.q}
@@ -469,11 +483,7 @@ def solve_schedules(
     ]
     if max_period is None:
         ks, note = default_max_periods(game, classes, bernoulli)
-    else:
-        k = check_int("max_period", max_period, 1)
-        ks = [k if c == "periodic" else None for c in classes]
-        note = f"periods 1..{k} (as given)"
-    _check_range(game, ks)
+        _check_range(game, ks)
     table = _Table(cost_model(game))
     if all(ks):
         eqs, mixed = _solve_periodic_pair(table, ks, rtol)

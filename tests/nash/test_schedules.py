@@ -180,6 +180,13 @@ def test_the_result_as_json_and_text(scalar):
             PolicyError,
             r"would need about .* floating-point operations",
         ),
+        # Absurd ranges are refused at once (the estimate has closed forms, it does not loop over them).
+        ({"policy": "periodic", "max_period": 10**6}, PolicyError, r"about 1\.\de\+2\d floating-point"),
+        (
+            {"policy": ("periodic", "bernoulli"), "max_period": 10**12},
+            PolicyError,
+            r"periods up to 1000000000000 would need about",
+        ),
         ({"policy": "periodic", "method": "pgd"}, PolicyError, "method applies to the Bernoulli game"),
         ({"policy": "periodic", "sigma": "exact"}, PolicyError, "sigma applies to the Bernoulli game"),
         ({"max_period": 3}, PolicyError, "max_period applies to a periodic player"),
@@ -216,3 +223,21 @@ def test_the_tradeoff_curves_are_the_reference_costs_and_the_preference_is_the_b
         assert pt.prefers == ("periodic" if better_periodic else "bernoulli")
         assert pt.best_periodic[1] == pytest.approx(best_periodic, rel=COST_RTOL)
     assert "prefers the" in t.format() and json.dumps(t.to_dict())
+
+
+@pytest.mark.parametrize("n, K1, K2", [(1, 7, 9), (2, 12, 5), (30, 6, 4), (1, 6, None), (30, None, 8)])
+def test_the_work_estimate_is_the_sum_over_every_pair_of_the_range(n, K1, K2):
+    """The closed forms of :func:`game_work` against the plain sum of one period map's work per phase."""
+    from model.periodic import schedule_work
+    from nash.schedules.game import PROBABILITY_SCAN, game_work
+
+    if K1 and K2:
+        plain = sum(
+            math.gcd(a, b) * schedule_work(n, math.lcm(a, b))
+            for a in range(1, K1 + 1)
+            for b in range(1, K2 + 1)
+        )
+    else:
+        K = K1 or K2
+        plain = sum((PROBABILITY_SCAN + 100 + K) * schedule_work(n, k) for k in range(1, K + 1))
+    assert game_work(n, K1, K2) == pytest.approx(plain, rel=1e-12)
