@@ -22,8 +22,8 @@ def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
     The Bernoulli class is a curve (every probability), the periodic class a point per period; the
     other player is held at its Bernoulli equilibrium policy.  The equilibria are marked, and each
     panel's title says which class the player prefers.  The vertical range is the one the periodic
-    points, the marks and the Bernoulli curve at comparable rates span (``E`` grows without bound
-    towards the edge of ``D``).
+    points and the marks span, widened by at most that span towards the Bernoulli curve at the same
+    rates (``E`` grows without bound towards the edge of ``D``, where the curve leaves the panel).
 
     Parameters
     ----------
@@ -43,25 +43,35 @@ def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
         a.plot(
             pt.periodic_rates[okp], pt.periodic_E[okp], "D", color="C3", ms=4, label="periodic: rate 1/period"
         )
+        # The first periods are labelled, except one an equilibrium mark sits on (its legend names the period).
+        marked = {pol.period for _, pol, *_ in pt.equilibria if pol.kind == "periodic"}
         for k, r, e in zip(pt.periods[okp][:6], pt.periodic_rates[okp][:6], pt.periodic_E[okp][:6]):
-            a.annotate(str(int(k)), (r, e), textcoords="offset points", xytext=(3, 3), fontsize=6, color="C3")
+            if int(k) not in marked:
+                a.annotate(
+                    str(int(k)), (r, e), textcoords="offset points", xytext=(3, 3), fontsize=6, color="C3"
+                )
         for name, pol, rate, E in pt.equilibria:
             marker, colour = (
                 _MARKERS["Bernoulli equilibrium"] if pol.kind == "bernoulli" else _MARKERS["periodic"]
             )
             a.plot(rate, E, marker, ms=9, mfc=colour, mec="k", zorder=5, label=f"{name}: {pol.label()}")
-        # E grows without bound towards the edge of D: show the range the periodic points and the marks span.
+        # E grows without bound towards the edge of D: the range is the one the periodic points and the
+        # marks span, widened by at most that span to show the Bernoulli curve at the same rates.
         shown = np.concatenate([pt.periodic_E[okp], [E for *_, E in pt.equilibria]])
-        near = ok & (pt.bernoulli_rates >= 0.8 * np.min(pt.periodic_rates[okp]))
-        shown = np.concatenate([shown, pt.bernoulli_E[near]])
         lo, hi = float(np.min(shown)), float(np.max(shown))
+        span = (hi - lo) or 0.1 * abs(hi) or 1.0
+        near = ok & (pt.bernoulli_rates >= np.min(pt.periodic_rates[okp]))
+        if np.any(near):
+            lo = max(min(lo, float(np.min(pt.bernoulli_E[near]))), lo - span)
+            hi = min(max(hi, float(np.max(pt.bernoulli_E[near]))), hi + span)
         pad = 0.08 * (hi - lo) or 1.0
         a.set_ylim(lo - pad, hi + pad)
         wants = "lower" if pt.player == 1 else "higher"
         a.set_xlabel(f"player {pt.player}'s transmissions per step")
         a.set_ylabel("estimation part E of both costs")
         a.set_title(
-            f"player {pt.player} (wants E {wants}) against {pt.opponent.label()}: prefers {pt.prefers}",
+            f"player {pt.player} (wants E {wants}): prefers {pt.prefers}\n"
+            f"player {3 - pt.player} held at {pt.opponent.label()}",
             fontsize=9,
         )
         a.grid(True, alpha=0.3)
