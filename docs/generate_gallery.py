@@ -34,6 +34,7 @@ RUNS: dict[str, list[str]] = {
     "gradient_inspection": ["--json", str(DATA / "gradient_inspection.json")],
     "make_formation": ["30", "--out", "examples/formation_30.toml"],
     "reproduce_paper": ["--json", str(DATA / "reproduce_paper.json")],
+    "scheduling_policies": ["--figure-dir", str(OUTPUTS), "--json", str(DATA / "scheduling_policies.json")],
     "simulate_paper": ["--json", str(DATA / "simulate_paper.json")],
     "sweep_lambda": [
         "--out",

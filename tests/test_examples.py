@@ -163,3 +163,44 @@ def test_sweep_lambda_example_reproduces_the_paper_trend(tmp_path):
     assert out["result"].all_certified and out["result"].n_points == 25
     assert out["p_rises"] and out["q_rises"]
     assert (tmp_path / "s.png").stat().st_size > 10_000 and "rises with lambda11" in buf.getvalue()
+
+
+#: The example's costs and the reference's iterated recursion agree to this.
+POLICY_RTOL = 1e-9
+
+
+def test_scheduling_policies_example_prints_the_reference_costs_and_draws_both_trade_offs(tmp_path):
+    """Every pair the script evaluates costs what the reference's plain recursion gives, the Bernoulli
+    pair is the paper's evaluation, and each example's trade-off figure and the record are written."""
+    from model.policies import policy_from_dict
+
+    buf = io.StringIO()
+    data = tmp_path / "policies.json"
+    with redirect_stdout(buf):
+        results = load("scheduling_policies").main(
+            ["--max-period", "4", "--points", "11", "--figure-dir", str(tmp_path), "--json", str(data)]
+        )
+    out = buf.getvalue()
+    assert [r["example"] for r in results] == ["scalar", "pursuit-evasion"]
+    for r, file in zip(results, ("scalar.toml", "pursuit_evasion.toml")):
+        game = load_game(EXAMPLES / file)
+        ref = reference(game)
+        assert r["evaluations"][0]["difference_from_evaluate"] <= 1e-9
+        for ev in r["evaluations"]:
+            pol1, pol2 = policy_from_dict(ev["policy1"]), policy_from_dict(ev["policy2"])
+            sigmas = ref.periodic_covariances(pol1, pol2, ev["L"])
+            E = ref.J_tilde_star + np.mean([np.sum(ref.Lambda_tilde * S) for S in sigmas])
+            J1 = E + ref.c * (game.lambda11 * pol1.rate + game.lambda12 * pol2.rate)
+            J2 = E - ref.c * (game.lambda21 * pol1.rate + game.lambda22 * pol2.rate)
+            np.testing.assert_allclose([ev["J1"], ev["J2"]], [J1, J2], rtol=POLICY_RTOL, err_msg=ev["what"])
+        assert r["periodic_game"]["max_periods"] == [4, 4]
+        for pt in r["tradeoff"]["players"]:
+            jb, jp = pt["best_bernoulli"]["J"], pt["best_periodic"]["J"]
+            better = jp < jb if pt["player"] == 1 else jp > jb
+            assert pt["prefers"] == ("periodic" if better else "bernoulli")
+        figure = tmp_path / f"scheduling_policies_{r['example'].replace('-', '_')}.png"
+        assert figure.stat().st_size > 10_000 and f"trade-off figure written to {figure}" in out
+    assert "out of phase rather than in phase moves both costs by" in out
+    tables = json.loads(data.read_text(encoding="utf-8"))["tables"]
+    assert sorted(tables) == ["games", "pairs", "preferences"]
+    assert len(tables["pairs"]["rows"]) == sum(len(r["evaluations"]) for r in results)
