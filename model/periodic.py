@@ -264,7 +264,10 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
     rho = _radius(period_map, vech(np.eye(N)), K)
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "matrix-free")
-    scale = float(np.linalg.norm(b)) or 1.0
+    if not np.any(b):
+        # Both players transmit at the period's last step: every error is reset, Σ_0 = 0.
+        return PeriodicCovariance(L, rho, True, _forward(congruence, w, masks, b), "matrix-free")
+    scale = float(np.linalg.norm(b))
     V = np.empty((GMRES_ITERATIONS_ESTIMATE * 4 + 1, K))
     x, _, _ = gmres(lambda y: y - period_map(y), b, PERIODIC_GMRES_RTOL * scale, V.shape[0] - 1, V)
     x = np.ravel(x)

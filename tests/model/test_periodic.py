@@ -145,8 +145,11 @@ def test_only_the_relative_offset_matters_when_both_players_are_periodic(scalar_
         (Periodic(3), Periodic(5)),
         (Periodic(2), Periodic(4, 1)),
         (Bernoulli(0.5), Bernoulli(0.3)),
+        # Both transmit at every step: no error at all, Σ_k = 0.
+        (Periodic(1), Periodic(1)),
+        (Periodic(2), Periodic(2)),
     ],
-    ids=["periodic-bernoulli", "coprime-zero-map", "out-of-phase", "bernoulli-pair"],
+    ids=["periodic-bernoulli", "coprime-zero-map", "out-of-phase", "bernoulli-pair", "always", "together"],
 )
 def test_matrix_free_solve_agrees_with_the_dense_one(monkeypatch, pols):
     game = random_game(2, n=2)
