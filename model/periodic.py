@@ -218,12 +218,27 @@ def _dense(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
         for v in masks:
             A = v[:, None] * (T @ A)
             b = v * (T @ b + w)
-        rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if np.all(np.isfinite(A)) else math.inf
     L = len(masks)
+    if _resets_everything(masks):
+        # The map is zero; forming it can overflow to inf * 0 = NaN at a huge h.
+        rho = 0.0
+    elif np.all(np.isfinite(A)):
+        rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+    else:
+        raise NumericalRangeError(
+            f"the period map of this pair (L = {L}) overflows double precision: its entries grow like "
+            f"|Phi|^(2L) with |Phi| = {float(np.max(np.abs(model.Phi))):.3g}, so its spectral radius cannot be "
+            "computed (see model.discretization); a smaller h keeps it in range"
+        )
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "dense")
     sigma = np.linalg.solve(np.eye(K) - A, b)
     return PeriodicCovariance(L, rho, True, _forward(T, w, masks, sigma), "dense")
+
+
+def _resets_everything(masks: np.ndarray) -> bool:
+    """Whether both players transmit at some step of the period: then the period map is zero."""
+    return bool(np.any(~np.any(masks, axis=1)))
 
 
 def _forward(T: Any, w: np.ndarray, masks: np.ndarray, sigma0: np.ndarray) -> np.ndarray:
@@ -258,12 +273,18 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
         return x
 
     b = np.zeros(K)
-    for v in masks:
-        b = v * (congruence(b) + w)
+    with np.errstate(all="ignore"):
+        for v in masks:
+            b = v * (congruence(b) + w)
     L = len(masks)
-    rho = _radius(period_map, vech(np.eye(N)), K)
+    rho = 0.0 if _resets_everything(masks) else _radius(period_map, vech(np.eye(N)), K)
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "matrix-free")
+    if not np.all(np.isfinite(b)):
+        raise NumericalRangeError(
+            f"the covariances of this pair (L = {L}) overflow double precision between resets "
+            "(see model.discretization); a smaller h keeps them in range"
+        )
     if not np.any(b):
         # Both players transmit at the period's last step: every error is reset, Σ_0 = 0.
         return PeriodicCovariance(L, rho, True, _forward(congruence, w, masks, b), "matrix-free")

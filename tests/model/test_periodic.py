@@ -277,3 +277,20 @@ def test_policies_round_trip_and_repeat_with_the_least_common_multiple():
         schedule_period(Periodic(4), Periodic(6)) == 12 and schedule_period(Bernoulli(0.2), Periodic(7)) == 7
     )
     assert as_policy(0.25) == Bernoulli(0.25) and Periodic(4).rate == 0.25 and Bernoulli(0.25).rate == 0.75
+
+
+@pytest.mark.parametrize("dense", [True, False], ids=["dense", "matrix-free"])
+def test_at_a_huge_h_a_pair_that_resets_every_error_is_an_overflow_not_inadmissible(monkeypatch, dense):
+    """At h = 50 the scalar example's Φ is about e^75: coprime periods still have a zero period map
+    (rho = 0, the pair is admissible), but the covariances between resets overflow; that is a numerical
+    range error, not a pair outside D."""
+    from model.errors import NumericalRangeError
+
+    cm = cost_model(Game(**scalar_kwargs(h=50.0)))
+    if not dense:
+        monkeypatch.setattr("model.periodic.DENSE_MAX_N", 0)
+    with pytest.raises(NumericalRangeError, match="overflow double precision"):
+        cm.evaluate_policies(Periodic(3), Periodic(4, 1))
+    # Both transmitting at every step leaves no error at all: the costs are J~* (finite, huge).
+    ev = cm.evaluate_policies(Periodic(1), Periodic(1))
+    assert ev.admissible and ev.rho == 0 and np.all(ev.Sigma == 0) and math.isfinite(ev.J1)
