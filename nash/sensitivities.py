@@ -163,7 +163,11 @@ class Sensitivity:
         def where(name: str, x: float, held: str | None, degenerate: bool) -> str:
             if degenerate:
                 return f"{name}* = {x:g} at its {held or 'bound'} bound with zero gradient (one-sided derivative)"
-            return f"{name}* = {x:.10g} " + (f"held at its {held} bound" if held else "free")
+            return f"{name}* = {x:.10g} " + (
+                f"held at its {held} bound (its derivatives are zero)"
+                if held
+                else "interior (free: its derivatives from the implicit function theorem)"
+            )
 
         lines = [
             where("p", self.p, self.held[0], self.degenerate[0]),

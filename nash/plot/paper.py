@@ -48,6 +48,8 @@ TRAJECTORY_POINTS = 20_000
 LANDSCAPE_PERCENTILES = (1, 75)
 #: Contour lines of a landscape panel.
 LANDSCAPE_CONTOURS = 12
+#: Share of a trajectory panel's data range added above it for the legend.
+LEGEND_HEADROOM = 0.3
 
 
 def trajectory_thin(horizon: float, h: float, substeps: int) -> int:
@@ -252,6 +254,9 @@ def plot_trajectories(
     axes[3].set_ylabel("controls")
     axes[3].set_xlabel("time t [s]")
     for a in axes:
+        # Headroom above the data, so that the legend sits in an empty band instead of on the traces.
+        lo, hi = a.get_ylim()
+        a.set_ylim(lo, hi + LEGEND_HEADROOM * (hi - lo))
         a.legend(loc="upper right", fontsize=7, ncols=4)
         a.grid(True, alpha=0.3)
     if new:
