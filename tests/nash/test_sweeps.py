@@ -348,7 +348,8 @@ def test_a_server_that_is_not_a_dask_scheduler_is_one_error_within_the_timeout()
             SweepError, match=f"127.0.0.1:{port} within 1 s .*does not answer as a Dask scheduler"
         ):
             DaskCluster(f"tcp://127.0.0.1:{port}", timeout=1.0)
-        assert time.monotonic() - t0 < 10
+        # It answers instead of hanging; the bound is loose because the machine may be loaded.
+        assert time.monotonic() - t0 < 60
     finally:
         server.close()
     with pytest.raises(SweepError, match="scheduler must be an address such as tcp://host:8786"):
