@@ -52,8 +52,10 @@ if TYPE_CHECKING:
     from .discretization import ErrorModel
 
 __all__ = [
+    "EVALUATION_OVERHEAD_FLOPS",
     "GMRES_ITERATIONS_ESTIMATE",
     "MAX_SCHEDULE_PERIOD",
+    "STEP_OVERHEAD_FLOPS",
     "PeriodicCovariance",
     "PolicyEvaluation",
     "check_schedule",
@@ -70,6 +72,10 @@ GMRES_ITERATIONS_ESTIMATE = 100
 PERIODIC_GMRES_RTOL = 1e-12
 #: The matrix-free solve is refused when its true residual, relative to the right-hand side, is above this.
 PERIODIC_RESIDUAL_MAX = 1e-8
+#: Work one evaluation costs whatever its size (its fixed calls: about 250 µs), in floating-point operations.
+EVALUATION_OVERHEAD_FLOPS = 1e6
+#: Work one step of the period costs at least (its products' calls: about 17 µs at n <= 2).
+STEP_OVERHEAD_FLOPS = 1e5
 #: Iterations of the power method when ARPACK does not converge on the period map.
 POWER_ITERATIONS_MAX = 2000
 
@@ -80,6 +86,10 @@ def schedule_work(n: int, L: int) -> float:
     Dense (``n <=`` :data:`~model.admissible.DENSE_MAX_N`): ``L`` products of ``K×K`` matrices,
     ``K = N(N+1)/2``, to form the period map, and its eigenvalues.  Matrix-free above: ``L``
     congruences with ``Φ`` (``4N³``) per application, :data:`GMRES_ITERATIONS_ESTIMATE` of them.
+    At small ``n`` the time goes to the calls, not the arithmetic: each evaluation and each step
+    counts at least :data:`EVALUATION_OVERHEAD_FLOPS` and :data:`STEP_OVERHEAD_FLOPS` (their time,
+    measured by ``benchmarks/bench_policies.py``, at the few GFlop/s the size guards assume).
+    The estimate is affine in ``L``.
 
     Parameters
     ----------
@@ -93,10 +103,11 @@ def schedule_work(n: int, L: int) -> float:
     float
     """
     N = 2 * n
+    overhead = EVALUATION_OVERHEAD_FLOPS + STEP_OVERHEAD_FLOPS * L
     if n <= DENSE_MAX_N:
         K = N * (N + 1) // 2
-        return 2.0 * L * K**3 + 10.0 * K**3
-    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3
+        return 2.0 * L * K**3 + 10.0 * K**3 + overhead
+    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3 + overhead
 
 
 def check_schedule(n: int, policy1: SchedulingPolicy, policy2: SchedulingPolicy) -> int:

@@ -214,10 +214,16 @@ def _surface(args: argparse.Namespace):
 def _tradeoff(args: argparse.Namespace):
     from model import load_game
 
+    from ..equilibrium import solve
     from ..plot import plot_tradeoff
     from ..schedules import tradeoff
 
-    result = tradeoff(load_game(args.game), args.points, args.max_period)
+    game = load_game(args.game)
+    res = solve(game)  # the built graphs are cached: tradeoff's own solve of it costs milliseconds
+    if not any(e.certified for e in res.equilibria):
+        no_answer(args, f"nothing to hold the other player at: {res.message}")
+        return None
+    result = tradeoff(game, args.points, args.max_period)
     return result, plot_tradeoff(result), result.format(args.game)
 
 

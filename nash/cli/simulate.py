@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from model.errors import OptionError
+from model.errors import InadmissibleError, OptionError
 
 from .common import (
     EXIT_OK,
@@ -85,7 +85,8 @@ def run(args: argparse.Namespace) -> int:
             if not certified:
                 return no_answer(
                     args,
-                    f"nothing to simulate at: {res.message} (no pure equilibrium); give the policies' values",
+                    f"nothing to simulate at: the game of these classes has no certified pure equilibrium "
+                    f"({res.message}); give the policies' values (--p/--q, --period1/--period2)",
                 )
             pol1, pol2 = certified[0].policy1, certified[0].policy2
     progress = False if args.quiet else None
@@ -97,19 +98,23 @@ def run(args: argparse.Namespace) -> int:
         from ..plot import trajectory_thin
 
         thin = trajectory_thin(args.horizon, game.h, args.substeps)
-    r = simulate(
-        game,
-        pol1,
-        pol2,
-        horizon=args.horizon,
-        paths=args.paths,
-        substeps=args.substeps,
-        seed=args.seed,
-        progress=progress,
-        keep_trajectories=keep,
-        thin=thin,
-        trajectory_paths=1 if keep else None,
-    )
+    try:
+        r = simulate(
+            game,
+            pol1,
+            pol2,
+            horizon=args.horizon,
+            paths=args.paths,
+            substeps=args.substeps,
+            seed=args.seed,
+            progress=progress,
+            keep_trajectories=keep,
+            thin=thin,
+            trajectory_paths=1 if keep else None,
+        )
+    except InadmissibleError as exc:
+        # A valid question without an answer: the pair has no steady state to estimate.
+        return no_answer(args, str(exc))
     if keep:
         from ..plot import save_figure
 

@@ -187,6 +187,9 @@ def _bernoulli_best_response(evaluate: Callable[[float], PolicyEvaluation], play
         xs = xs[xs <= 1.0]
     fs = np.array([f(float(x)) for x in xs])
     i = int(np.argmin(fs))
+    if edge == 0.0:
+        # Only p = 0 (transmitting at every step) can be admissible: it is the best response if it is.
+        return {"x": 0.0, "f": float(fs[0]), "exists": bool(math.isfinite(fs[0])), "edge": 0.0}
     if edge < 1.0 and i == len(xs) - 1:
         return {"x": float(edge), "f": float(fs[i]), "exists": False, "edge": float(edge)}
     a, b = float(xs[max(i - 1, 0)]), float(xs[min(i + 1, len(xs) - 1)])

@@ -180,3 +180,11 @@ def test_the_tradeoff_figure_and_its_json(capsys, tmp_path):
     assert [p["player"] for p in d["players"]] == [1, 2] and d["max_periods"] == [4, 4]
     assert all(p["prefers"] in ("bernoulli", "periodic") for p in d["players"])
     assert d["players"][0]["periodic"]["period"] == [1, 2, 3, 4]
+
+
+def test_the_tradeoff_of_a_game_without_an_equilibrium_has_no_answer(capsys, tmp_path):
+    """No Bernoulli equilibrium to hold the other player at: exit 1 with the reason, no file."""
+    game = str(EXAMPLES / "no_equilibrium.toml")
+    code, out, err = run_cli(capsys, "plot", "tradeoff", game, "--out", str(tmp_path / "t.png"))
+    assert code == 1 and err == "" and "nothing to hold the other player at: no equilibrium found" in out
+    assert not (tmp_path / "t.png").exists()

@@ -25,9 +25,18 @@ def test_simulate_defaults_to_the_certified_equilibrium_and_prints_both_costs(ca
     assert code == 0 and "analytic" in out and "simulated" in out and "99% CI" in out
 
 
-def test_simulate_outside_D_is_one_error_line(capsys):
-    code, _, err = run_cli(capsys, "simulate", SCALAR, "--p", "0.99", "--q", "0.5")
-    assert code == 2 and "outside the admissible set" in one_error_line(err)
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--p", "0.99", "--q", "0.5"],
+        ["--policy", "periodic", "--period1", "200", "--period2", "200", "--offset2", "100"],
+    ],
+    ids=["bernoulli", "periodic"],
+)
+def test_simulate_outside_D_is_a_valid_question_without_an_answer(capsys, args):
+    """A pair outside D has no steady state to estimate: said on stdout, exit 1, as ccgame eval does."""
+    code, out, err = run_cli(capsys, "simulate", SCALAR, *args)
+    assert code == 1 and not err and "outside the admissible set" in out and "rho" in out
 
 
 def test_simulate_needs_both_or_neither_probability(capsys):

@@ -241,3 +241,33 @@ def test_the_work_estimate_is_the_sum_over_every_pair_of_the_range(n, K1, K2):
         K = K1 or K2
         plain = sum((PROBABILITY_SCAN + 100 + K) * schedule_work(n, k) for k in range(1, K + 1))
     assert game_work(n, K1, K2) == pytest.approx(plain, rel=1e-12)
+
+
+def test_a_bernoulli_player_whose_only_admissible_probability_is_zero_best_responds_with_it():
+    """At h = 1 the scalar example against a period of 10 or more is admissible for player 1 only at
+    p = 0 (transmitting at every step): its best response there is p = 0, not "none", and the
+    equilibrium at the end of player 2's range says so."""
+    from model import Game
+    from tests.helpers import scalar_kwargs
+
+    game = Game(**scalar_kwargs(h=1.0))
+    K = 10
+    # The reference's radius: any p > 0 leaves D against period K.
+    with pytest.raises(ArithmeticError):
+        ref_costs(game, Bernoulli(1e-12), Periodic(K))
+    res = solve_schedules(game, ("bernoulli", "periodic"), max_period=K)
+    (e,) = res.equilibria
+    assert e.certified and e.policy1 == Bernoulli(0.0) and e.policy2 == Periodic(K)
+    assert any("end of its range" in note for note in e.notes)
+    assert (e.J1, e.J2) == pytest.approx(ref_costs(game, Bernoulli(0.0), Periodic(K)), rel=COST_RTOL)
+
+
+def test_the_work_estimate_counts_the_calls_so_a_long_range_at_a_tiny_h_is_refused(scalar):
+    """At h = 1e-6 the default ranges are hundreds of periods: cheap in flops at n = 1, but about a
+    million evaluations; the estimate counts each evaluation's and each step's calls and refuses."""
+    from model import Game
+    from tests.helpers import scalar_kwargs
+
+    game = Game(**scalar_kwargs(h=1e-6))
+    with pytest.raises(PolicyError, match=r"periods up to \d{3} would need about .* \(limit"):
+        solve_schedules(game, ("bernoulli", "periodic"))
