@@ -128,15 +128,24 @@ class CostEvaluation:
         -------
         dict
             The fields by name, arrays as nested lists, non-finite numbers as
-            ``None``; ``Sigma`` is ``None`` outside the admissible set.
+            ``None``; ``Sigma`` is ``None`` outside the admissible set.  ``policy1``,
+            ``policy2``, ``rate1`` and ``rate2`` write the point as the pair of Bernoulli
+            policies it is.
         """
 
         def arr(x):
             return None if x is None else _nan_to_none(np.asarray(x).tolist())
 
+        from .policies import Bernoulli
+
         return {
             "p": self.p,
             "q": self.q,
+            # The same pair as the policy evaluations write it (model.periodic.PolicyEvaluation.to_dict).
+            "policy1": {"kind": Bernoulli.kind, "p": self.p},
+            "policy2": {"kind": Bernoulli.kind, "p": self.q},
+            "rate1": 1.0 - self.p,
+            "rate2": 1.0 - self.q,
             "J1": _num(self.J1),
             "J2": _num(self.J2),
             "rho": self.rho,

@@ -25,7 +25,22 @@ from .common import (
 
 __all__ = ["add_parser", "run"]
 
-_JSON_KEYS = ("p", "q", "J1", "J2", "rho", "admissible", "Sigma", "truncation_bound", "sigma", "truncation")
+_JSON_KEYS = (
+    "p",
+    "q",
+    "policy1",
+    "policy2",
+    "rate1",
+    "rate2",
+    "J1",
+    "J2",
+    "rho",
+    "admissible",
+    "Sigma",
+    "truncation_bound",
+    "sigma",
+    "truncation",
+)
 
 
 def add_parser(sub) -> None:

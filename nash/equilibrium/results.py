@@ -116,16 +116,24 @@ class Equilibrium:
         return self.certificate.certified
 
     def to_dict(self) -> dict[str, Any]:
-        """The point, costs, the certificate's main numbers and the whole certificate.
+        """The point (also as its pair of Bernoulli policies and their rates), costs, the certificate's main
+        numbers and the whole certificate.
 
         Returns
         -------
         dict
         """
+        from model.policies import Bernoulli
+
         c = self.certificate
         return {
             "p": self.p,
             "q": self.q,
+            # The pair as the games of other policy classes write theirs (nash.schedules).
+            "policy1": {"kind": Bernoulli.kind, "p": self.p},
+            "policy2": {"kind": Bernoulli.kind, "p": self.q},
+            "rate1": 1.0 - self.p,
+            "rate2": 1.0 - self.q,
             "J1": self.J1,
             "J2": self.J2,
             "certified": c.certified,

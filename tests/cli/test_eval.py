@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from tests.helpers import SCALAR, one_error_line, run_cli
 from tests.reference import reference
@@ -23,6 +24,9 @@ def test_eval_json_matches_the_reference(capsys, scalar_game):
     np.testing.assert_allclose(d["rho"], ref.rho(0.5, 0.6), rtol=1e-9)
     np.testing.assert_allclose(d["J_tilde_star"], ref.J_tilde_star, rtol=EVAL_RTOL)
     assert d["admissible"] is True and d["truncation_bound"] is None and d["sigma"] == "exact-symbolic"
+    # The pair as every policy class writes it.
+    assert d["policy1"] == {"kind": "bernoulli", "p": 0.5} and d["policy2"] == {"kind": "bernoulli", "p": 0.6}
+    assert (d["rate1"], d["rate2"]) == pytest.approx((0.5, 0.4))
 
 
 def test_eval_backends_agree_within_reported_bound(capsys, scalar_game):

@@ -28,6 +28,11 @@ def test_cli_solve_json(capsys, scalar_game):
     (e,) = d["equilibria"]
     assert e["certified"] is True and len(e["deviation_gain"]) == 2
     np.testing.assert_allclose([e["p"], e["q"]], reference_equilibrium(scalar_game), atol=1e-8)
+    assert e["policy1"] == {"kind": "bernoulli", "p": e["p"]} and e["policy2"] == {
+        "kind": "bernoulli",
+        "p": e["q"],
+    }
+    np.testing.assert_allclose([e["rate1"], e["rate2"]], [1 - e["p"], 1 - e["q"]], rtol=1e-15)
     assert "wall_time_s" in d and "runs" not in d
 
 
