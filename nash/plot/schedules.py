@@ -29,13 +29,13 @@ def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
     ----------
     result : Tradeoff
     ax : sequence of two matplotlib Axes, optional
-        Drawn into (player 1's, player 2's); a new figure (11 × 4.4 in) if not given.
+        Drawn into (player 1's, player 2's); a new figure (11 × 5.6 in) if not given.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    fig, axes, _ = figure_axes(ax, 1, 2, 11.0, 4.4)
+    fig, axes, _ = figure_axes(ax, 1, 2, 11.0, 5.6)
     for a, pt in zip(axes, result.players):
         ok = np.isfinite(pt.bernoulli_E)
         a.plot(pt.bernoulli_rates[ok], pt.bernoulli_E[ok], color="C0", lw=1.6, label="Bernoulli: rate 1 - p")
@@ -43,18 +43,28 @@ def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
         a.plot(
             pt.periodic_rates[okp], pt.periodic_E[okp], "D", color="C3", ms=4, label="periodic: rate 1/period"
         )
-        # The first periods are labelled, except one an equilibrium mark sits on (its legend names the period).
-        marked = {pol.period for _, pol, *_ in pt.equilibria if pol.kind == "periodic"}
-        for k, r, e in zip(pt.periods[okp][:6], pt.periodic_rates[okp][:6], pt.periodic_E[okp][:6]):
-            if int(k) not in marked:
-                a.annotate(
-                    str(int(k)), (r, e), textcoords="offset points", xytext=(3, 3), fontsize=6, color="C3"
-                )
+        # The first periods are labelled (an equilibrium mark's legend names its period too).
+        for k, r, e in zip(pt.periods[okp][:8], pt.periodic_rates[okp][:8], pt.periodic_E[okp][:8]):
+            a.annotate(str(int(k)), (r, e), textcoords="offset points", xytext=(3, 3), fontsize=6, color="C3")
         for name, pol, rate, E in pt.equilibria:
             marker, colour = (
                 _MARKERS["Bernoulli equilibrium"] if pol.kind == "bernoulli" else _MARKERS["periodic"]
             )
-            a.plot(rate, E, marker, ms=9, mfc=colour, mec="k", zorder=5, label=f"{name}: {pol.label()}")
+            if pol.kind == "bernoulli":
+                a.plot(rate, E, marker, ms=9, mfc=colour, mec="k", zorder=5, label=f"{name}: {pol.label()}")
+            else:
+                # Hollow, so that the periodic point of the same period shows through it.
+                a.plot(
+                    rate,
+                    E,
+                    marker,
+                    ms=10,
+                    mfc="none",
+                    mec=colour,
+                    mew=1.8,
+                    zorder=5,
+                    label=f"{name}: {pol.label()}",
+                )
         # E grows without bound towards the edge of D: the range is the one the periodic points and the
         # marks span, widened by at most that span to show the Bernoulli curve at the same rates.
         shown = np.concatenate([pt.periodic_E[okp], [E for *_, E in pt.equilibria]])
@@ -75,5 +85,6 @@ def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
             fontsize=9,
         )
         a.grid(True, alpha=0.3)
-        a.legend(fontsize=7, loc="best")
+        # Below the panel: inside, the legend covers the curve or the points at some rate.
+        a.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), frameon=False)
     return fig

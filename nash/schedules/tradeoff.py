@@ -260,7 +260,10 @@ def tradeoff(game: Game, points: int = DEFAULT_TRADEOFF_POINTS, max_period: int 
         for e in solve_schedules(game, classes, max_period=K).equilibria:
             pol = e.policy1 if player == 1 else e.policy2
             ev = cm.evaluate_policies(e.policy1, e.policy2)
-            marks.append((f"equilibrium, player {player} periodic", pol, pol.rate, ev.estimation))
+            other = e.policy2 if player == 1 else e.policy1
+            # Its opponent is at its own best response there, not at the curve's Bernoulli equilibrium.
+            name = f"equilibrium, player {player} periodic, player {3 - player} at {other.label()}"
+            marks.append((name, pol, pol.rate, ev.estimation))
         out.append(_player(cm, player, opponent, own, K, points, marks))
     return Tradeoff(
         players=(out[0], out[1]), bernoulli=(p, q), max_periods=(K1, K2), wall_time_s=time.perf_counter() - t0
