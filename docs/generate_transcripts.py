@@ -68,6 +68,14 @@ TRANSCRIPTS: list[tuple[str, str]] = [
         "eval_periodic_apart",
         "ccgame eval examples/scalar.toml --policy periodic --period1 3 --period2 3 --offset2 1",
     ),
+    (
+        "eval_pe_periodic",
+        "ccgame eval examples/pursuit_evasion.toml --policy periodic --period1 9 --period2 9",
+    ),
+    (
+        "eval_pe_periodic_apart",
+        "ccgame eval examples/pursuit_evasion.toml --policy periodic --period1 9 --period2 9 --offset2 4",
+    ),
     ("eval_mixed_classes", "ccgame eval examples/scalar.toml --policy1 periodic --period1 2 --q 0.5"),
     ("eval_periodic_outside", "ccgame eval examples/scalar.toml --policy2 periodic --period2 2 --p 0.99"),
     (

@@ -313,6 +313,16 @@ class SimulationResult:
                 format_matrix(self.Sigma, "    "),
                 f"  wall time {self.wall_time_s:.2f} s",
             ]
+            + (
+                [
+                    "  an analytic cost outside its interval: the running cost's trapezoid rule is biased "
+                    f"by O(dt^2); a larger --substeps than {self.substeps} (or more paths) tells bias from chance"
+                ]
+                if not (
+                    self.J1_ci[0] <= self.J1 <= self.J1_ci[1] and self.J2_ci[0] <= self.J2 <= self.J2_ci[1]
+                )
+                else []
+            )
         )
 
 

@@ -318,3 +318,17 @@ def test_bad_input_is_one_specific_error(scalar_game, kwargs, error, match):
     with pytest.raises(error, match=match) as excinfo:
         simulate(scalar_game, args.pop("p"), args.pop("q"), **args)
     assert "\n" not in str(excinfo.value)
+
+
+def test_an_analytic_cost_outside_its_interval_prints_what_tells_bias_from_chance(scalar_game):
+    import dataclasses
+
+    r = simulate(scalar_game, 0.4, 0.5, horizon=5.0, paths=20, seed=0)
+    hint = "a larger --substeps than 4 (or more paths) tells bias from chance"
+    assert (hint in r.format()) == (
+        not (r.J1_ci[0] <= r.J1 <= r.J1_ci[1] and r.J2_ci[0] <= r.J2 <= r.J2_ci[1])
+    )
+    outside = dataclasses.replace(r, J1_ci=(r.J1 + 1.0, r.J1 + 2.0))
+    assert "(OUTSIDE)" in outside.format() and hint in outside.format()
+    inside = dataclasses.replace(r, J1_ci=(r.J1 - 1.0, r.J1 + 1.0), J2_ci=(r.J2 - 1.0, r.J2 + 1.0))
+    assert hint not in inside.format()

@@ -181,7 +181,11 @@ def test_the_result_as_json_and_text(scalar):
             r"would need about .* floating-point operations",
         ),
         # Absurd ranges are refused at once (the estimate has closed forms, it does not loop over them).
-        ({"policy": "periodic", "max_period": 10**6}, PolicyError, r"periods up to 1000000, 1000000 would need about \d\.\de\+\d+ floating-point"),
+        (
+            {"policy": "periodic", "max_period": 10**6},
+            PolicyError,
+            r"periods up to 1000000, 1000000 would need about \d\.\de\+\d+ floating-point",
+        ),
         (
             {"policy": ("periodic", "bernoulli"), "max_period": 10**12},
             PolicyError,
