@@ -499,7 +499,10 @@ def solve_schedules(
     elif mixed is not None:
         message = "no pure equilibrium in the range: the mixed equilibrium of the finite game"
     else:
-        message = "no pure equilibrium in the range, and no finite game to mix over (some pairs leave D)"
+        message = (
+            "no pure equilibrium in the range, and no finite game to mix over: some pairs of the range leave D "
+            "(no cost); a smaller --max-period may keep every pair inside"
+        )
     return ScheduleSolveResult(
         classes=classes,
         equilibria=tuple(eqs),
