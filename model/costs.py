@@ -548,6 +548,65 @@ class CostModel(Derived):
 
         return evaluate_policies(self, policy1, policy2, strict)
 
+    def estimate_policies(self, policy1: Any, policy2: Any, method: str = "auto", **options: Any) -> Any:
+        """Both players' costs under any pair of policies, threshold ones included (:func:`model.montecarlo.estimate_policies`).
+
+        Exact where a route exists (``exact=True``: two open-loop policies, or a scalar threshold player
+        against one that transmits at every step), else by Monte Carlo with 99 % intervals.
+
+        Parameters
+        ----------
+        policy1, policy2 : SchedulingPolicy or float
+            Any policies (:mod:`model.policies`); a probability stands for its Bernoulli policy.
+        method : {"auto", "exact", "montecarlo"}
+        **options
+            ``paths``, ``steps``, ``burn_in``, ``seed``, ``block_paths``, ``executor``, ``progress`` of the
+            Monte Carlo (:func:`model.montecarlo.monte_carlo_batch`).
+
+        Returns
+        -------
+        PolicyEstimate
+
+        Raises
+        ------
+        OptionError, PolicyError, InadmissibleError
+            As :func:`model.montecarlo.estimate_policies`.
+
+        Examples
+        --------
+        >>> from model import load_game
+        >>> from model.policies import Bernoulli, Threshold
+        >>> cm = cost_model(load_game("examples/scalar.toml"))
+        >>> est = cm.estimate_policies(Threshold(0.3), Bernoulli(0.0))
+        >>> est.exact, f"{est.J1:.6f}"
+        (True, '145.738119')
+        """
+        from .montecarlo import estimate_policies
+
+        return estimate_policies(self, policy1, policy2, method, **options)
+
+    def estimate_batch(self, pairs: Any, **options: Any) -> Any:
+        """Monte Carlo costs of a batch of policy pairs with common random numbers (:func:`model.montecarlo.monte_carlo_batch`).
+
+        Parameters
+        ----------
+        pairs : sequence of (policy, policy)
+        **options
+            ``paths``, ``steps``, ``burn_in``, ``seed``, ``block_paths``, ``executor``, ``progress``.
+
+        Returns
+        -------
+        MonteCarloBatch
+
+        Raises
+        ------
+        OptionError, PolicyError, InadmissibleError
+            As :func:`model.montecarlo.monte_carlo_batch`.
+        """
+        from .montecarlo import monte_carlo_batch
+
+        return monte_carlo_batch(self, pairs, **options)
+
     def rho(self, p: float, q: float) -> float:
         """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1.
 

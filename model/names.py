@@ -11,6 +11,7 @@ from __future__ import annotations
 __all__ = [
     "AUTO",
     "DEFAULT_TRUNCATION",
+    "GAME_POLICY_CLASSES",
     "MATRIX_FIELDS",
     "MAX_TRUNCATION",
     "OWN_PRICES",
@@ -39,6 +40,8 @@ SIGMA_CHOICES = (AUTO, *SIGMA_NAMES)
 #: The paper's ``t_p``: the truncated backend's number of terms when none is given.
 DEFAULT_TRUNCATION = 400
 #: The scheduling-policy classes (:mod:`model.policies`), the paper's coin flip first (the default).
-POLICY_CLASSES = ("bernoulli", "periodic")
+POLICY_CLASSES = ("bernoulli", "periodic", "threshold")
+#: The classes whose games are solved (the strategy spaces of ``solve``, ``br``, ``simulate``): the open-loop ones.
+GAME_POLICY_CLASSES = ("bernoulli", "periodic")
 #: Largest t_p accepted: the unrolled graph has ~20 SX nodes per term and vech entry.
 MAX_TRUNCATION = 20_000

@@ -123,7 +123,7 @@ def check_schedule(n: int, policy1: SchedulingPolicy, policy2: SchedulingPolicy)
         if not pol.open_loop:
             raise PolicyError(
                 f"policy{i} ({pol.label()}) depends on the estimation error: its costs have no exact "
-                "evaluation (no covariance recursion closes); simulate it instead"
+                "evaluation here (no covariance recursion closes): use CostModel.estimate_policies"
             )
     L = schedule_period(policy1, policy2)
     if L > MAX_SCHEDULE_PERIOD:

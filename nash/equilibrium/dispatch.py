@@ -300,7 +300,7 @@ def solve(
 
 def _with_schedules(policy: Any) -> bool:
     """Whether ``policy`` asks for a game with a periodic player (checked: one class, or a pair of them)."""
-    from model.names import POLICY_CLASSES
+    from model.names import GAME_POLICY_CLASSES
 
     if isinstance(policy, str):
         classes: tuple = (policy, policy)
@@ -308,9 +308,11 @@ def _with_schedules(policy: Any) -> bool:
         classes = tuple(policy)
     else:
         classes = ()
-    if len(classes) != 2 or any(c not in POLICY_CLASSES for c in classes):
-        raise PolicyError(f"policy must be one of {list(POLICY_CLASSES)} or a pair of them, got {policy!r}")
-    return classes != (POLICY_CLASSES[0], POLICY_CLASSES[0])
+    if len(classes) != 2 or any(c not in GAME_POLICY_CLASSES for c in classes):
+        raise PolicyError(
+            f"policy must be one of {list(GAME_POLICY_CLASSES)} or a pair of them, got {policy!r}"
+        )
+    return classes != (GAME_POLICY_CLASSES[0], GAME_POLICY_CLASSES[0])
 
 
 def _solve_schedules(game, method, sigma, truncation, options, policy, max_period, rtol):

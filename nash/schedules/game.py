@@ -38,7 +38,7 @@ import numpy as np
 from model import Game, cost_model
 from model.admissible import EDGE_MARGIN
 from model.errors import PolicyError
-from model.names import POLICY_CLASSES
+from model.names import GAME_POLICY_CLASSES
 from model.periodic import PolicyEvaluation, schedule_work
 from model.policies import Bernoulli, Periodic
 from model.sigma.base import MAX_FLOPS
@@ -404,8 +404,10 @@ def _mixed_grid(table: _Table, periodic: int, K: int, rows) -> ScheduleMixed | N
 
 def _check_classes(policy: Any) -> tuple[str, str]:
     classes = (policy, policy) if isinstance(policy, str) else tuple(policy)
-    if len(classes) != 2 or any(c not in POLICY_CLASSES for c in classes):
-        raise PolicyError(f"policy must be one of {list(POLICY_CLASSES)} or a pair of them, got {policy!r}")
+    if len(classes) != 2 or any(c not in GAME_POLICY_CLASSES for c in classes):
+        raise PolicyError(
+            f"policy must be one of {list(GAME_POLICY_CLASSES)} or a pair of them, got {policy!r}"
+        )
     return classes
 
 
@@ -459,7 +461,7 @@ def solve_schedules(
 
     t0 = time.perf_counter()
     classes = _check_classes(policy)
-    if classes == (POLICY_CLASSES[0], POLICY_CLASSES[0]):
+    if classes == (GAME_POLICY_CLASSES[0], GAME_POLICY_CLASSES[0]):
         raise PolicyError("both players Bernoulli is the paper's game: solve it with nash.solve(game)")
     res = solve(game)
     bernoulli = [

@@ -257,7 +257,7 @@ def test_guards_refuse_in_one_line(scalar_game):
         (lambda: Periodic(3, 3), r"offset must be an integer in \[0, 3\) for period 3, got 3"),
         (lambda: Periodic(3, -1), "offset must be an integer >= 0, got -1"),
         (lambda: Periodic(True), "period must be an integer >= 1, got True"),
-        (lambda: policy_from_dict({"kind": "threshold"}), "policy kind must be one of"),
+        (lambda: policy_from_dict({"kind": "random"}), "policy kind must be one of"),
         (lambda: policy_from_dict({"kind": "periodic", "period": 2, "phase": 1}), "takes period, offset"),
         (lambda: as_policy(None), "must be a scheduling policy or a probability"),
     ],
