@@ -47,6 +47,7 @@ import numpy as np
 from .admissible import EDGE_MARGIN
 from .errors import InadmissibleError, OptionError, PolicyError
 from .formatting import format_matrix
+from .names import ESTIMATE_METHODS, MONTE_CARLO_PATHS, MONTE_CARLO_STEPS
 from .policies import Bernoulli, Periodic, SchedulingPolicy, Threshold, as_policy, schedule_period
 from .validation import check_int
 
@@ -80,9 +81,9 @@ CONFIDENCE = 0.99
 #: Paths per block: the unit of work and of seeding (results depend on it, not on where blocks run).
 BLOCK_PATHS = 1000
 #: Default number of paths.
-DEFAULT_PATHS = 1000
+DEFAULT_PATHS = MONTE_CARLO_PATHS
 #: Default number of measured steps per path (after the burn-in).
-DEFAULT_STEPS = 20_000
+DEFAULT_STEPS = MONTE_CARLO_STEPS
 #: From this many paths on, intervals are across paths; below, by batch means over time.
 MIN_PATHS_ACROSS = 10
 #: Stretches of time of the batch means (fewer than MIN_PATHS_ACROSS paths).
@@ -860,10 +861,6 @@ def monte_carlo_batch(
         ci_method=method,
         wall_time_s=time.perf_counter() - t0,
     )
-
-
-#: How :func:`estimate_policies` may answer: the exact route where one exists, only it, or always Monte Carlo.
-ESTIMATE_METHODS = ("auto", "exact", "montecarlo")
 
 
 def _open_loop_estimate(

@@ -11,9 +11,12 @@ from __future__ import annotations
 __all__ = [
     "AUTO",
     "DEFAULT_TRUNCATION",
+    "ESTIMATE_METHODS",
     "GAME_POLICY_CLASSES",
     "MATRIX_FIELDS",
     "MAX_TRUNCATION",
+    "MONTE_CARLO_PATHS",
+    "MONTE_CARLO_STEPS",
     "OWN_PRICES",
     "POLICY_CLASSES",
     "PRICES",
@@ -43,5 +46,10 @@ DEFAULT_TRUNCATION = 400
 POLICY_CLASSES = ("bernoulli", "periodic", "threshold")
 #: The classes whose games are solved (the strategy spaces of ``solve``, ``br``, ``simulate``): the open-loop ones.
 GAME_POLICY_CLASSES = ("bernoulli", "periodic")
+#: How a pair with a threshold player may be answered: the exact route where one exists, only it, or Monte Carlo.
+ESTIMATE_METHODS = ("auto", "exact", "montecarlo")
+#: Default paths and measured steps per path of the Monte Carlo of threshold policies (:mod:`model.montecarlo`).
+MONTE_CARLO_PATHS = 1000
+MONTE_CARLO_STEPS = 20_000
 #: Largest t_p accepted: the unrolled graph has ~20 SX nodes per term and vech entry.
 MAX_TRUNCATION = 20_000

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from model.errors import OptionError
-from model.names import AUTO, DEFAULT_TRUNCATION, POLICY_CLASSES, SIGMA_CHOICES
+from model.names import AUTO, DEFAULT_TRUNCATION, GAME_POLICY_CLASSES, POLICY_CLASSES, SIGMA_CHOICES
 
 __all__ = [
     "EXIT_BUG",
@@ -41,6 +41,7 @@ __all__ = [
     "int_arg",
     "join_negative_numbers",
     "jsonable",
+    "matrix_arg",
     "method_option",
     "no_answer",
     "nonnegative_int_arg",
@@ -50,6 +51,7 @@ __all__ = [
     "positive_int_arg",
     "print_json",
     "prob_arg",
+    "threshold_arg",
 ]
 
 EXIT_OK = 0
@@ -232,23 +234,62 @@ def add_backend_args(
     )
 
 
-def add_policy_args(ap: argparse.ArgumentParser, point: str = "the point") -> None:
-    """The scheduling policies of both players: ``--policy``, ``--policy1/2``, ``--p/--q``, ``--period1/2``, ``--offset1/2``.
+def threshold_arg(name: str):
+    """argparse type: a threshold ``δ >= 0``, or ``inf`` (never transmit)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not value >= 0.0:  # NaN fails too
+            raise argparse.ArgumentTypeError(
+                f"{name} must be a number >= 0 (or inf: never transmit), got {text!r}"
+            )
+        return value
+
+    return parse
+
+
+def matrix_arg(name: str):
+    """argparse type: a matrix written by rows, entries separated by commas and rows by semicolons (``"2,0;0,1"``);
+    a single number is a 1×1 matrix."""
+
+    def parse(text: str) -> list[list[float]]:
+        try:
+            rows = [[float(v) for v in row.split(",")] for row in text.split(";")]
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{name} must be a matrix written by rows, such as '2,0;0,1' (or one number), got {text!r}"
+            ) from None
+        if len({len(r) for r in rows}) != 1:
+            raise argparse.ArgumentTypeError(f"{name} must have rows of equal length, got {text!r}")
+        return rows
+
+    return parse
+
+
+def add_policy_args(
+    ap: argparse.ArgumentParser, point: str = "the point", classes: Sequence[str] = GAME_POLICY_CLASSES
+) -> None:
+    """The scheduling policies of both players: ``--policy``, ``--policy1/2``, ``--p/--q``, ``--period1/2``, ``--offset1/2``
+    and, where ``classes`` has ``threshold``, ``--delta1/2`` and ``--weight1/2``.
 
     A Bernoulli player is given by its probability of not transmitting (``--p`` for player 1, ``--q`` for
-    player 2), a periodic one by its period and offset.  ``point`` says what the values are, in the help.
+    player 2), a periodic one by its period and offset, a threshold one by its threshold and weight.
+    ``point`` says what the values are, in the help.
     """
-    classes = ", ".join(POLICY_CLASSES)
+    names = ", ".join(classes)
     ap.add_argument(
         "--policy",
-        type=choice_arg("--policy", POLICY_CLASSES),
+        type=choice_arg("--policy", classes),
         default=None,
-        help=f"both players' scheduling class: one of {classes} (default {POLICY_CLASSES[0]}, the paper's coin flip)",
+        help=f"both players' scheduling class: one of {names} (default {classes[0]}, the paper's coin flip)",
     )
     for i, prob in ((1, "--p"), (2, "--q")):
         ap.add_argument(
             f"--policy{i}",
-            type=choice_arg(f"--policy{i}", POLICY_CLASSES),
+            type=choice_arg(f"--policy{i}", classes),
             default=None,
             help=f"player {i}'s class, overriding --policy",
         )
@@ -274,21 +315,37 @@ def add_policy_args(ap: argparse.ArgumentParser, point: str = "the point") -> No
             default=None,
             help=f"a periodic player {i}'s first transmitting step, in [0, period{i}) (default 0)",
         )
+    if "threshold" in classes:
+        for i in (1, 2):
+            ap.add_argument(
+                f"--delta{i}",
+                type=threshold_arg(f"--delta{i}"),
+                default=None,
+                help=f"a threshold player {i}'s threshold: it transmits when e{i}' S{i} e{i} >= delta{i}^2 "
+                "(0: every step, inf: never)",
+            )
+            ap.add_argument(
+                f"--weight{i}",
+                type=matrix_arg(f"--weight{i}"),
+                default=None,
+                help=f"a threshold player {i}'s weight S{i}, n x n symmetric positive definite, by rows "
+                "('2,0;0,1'; default the identity)",
+            )
 
 
 def add_policy_class_args(ap: argparse.ArgumentParser) -> None:
     """The players' scheduling classes only: ``--policy``, ``--policy1``, ``--policy2`` (a game's strategy spaces)."""
-    classes = ", ".join(POLICY_CLASSES)
+    classes = ", ".join(GAME_POLICY_CLASSES)
     ap.add_argument(
         "--policy",
-        type=choice_arg("--policy", POLICY_CLASSES),
+        type=choice_arg("--policy", GAME_POLICY_CLASSES),
         default=None,
-        help=f"both players' scheduling class: one of {classes} (default {POLICY_CLASSES[0]}, the paper's coin flip)",
+        help=f"both players' scheduling class: one of {classes} (default {GAME_POLICY_CLASSES[0]}, the paper's coin flip)",
     )
     for i in (1, 2):
         ap.add_argument(
             f"--policy{i}",
-            type=choice_arg(f"--policy{i}", POLICY_CLASSES),
+            type=choice_arg(f"--policy{i}", GAME_POLICY_CLASSES),
             default=None,
             help=f"player {i}'s class, overriding --policy",
         )
@@ -314,29 +371,34 @@ def policy_pair(args: argparse.Namespace, required: bool = True) -> tuple[Any, A
         A period or offset out of range.
     """
     from model.errors import PolicyError
-    from model.policies import Bernoulli, Periodic
+    from model.policies import Bernoulli, Periodic, Threshold
 
     out = []
     for i, (kind, prob, pname) in enumerate(zip(policy_classes(args), ("p", "q"), ("--p", "--q")), start=1):
         value = getattr(args, prob)
         period, offset = getattr(args, f"period{i}"), getattr(args, f"offset{i}")
+        delta, weight = getattr(args, f"delta{i}", None), getattr(args, f"weight{i}", None)
         chosen = f"player {i} is {kind} (--policy{i} or --policy)"
+        flags = {
+            "bernoulli": [(pname, value)],
+            "periodic": [(f"--period{i}", period), (f"--offset{i}", offset)],
+            "threshold": [(f"--delta{i}", delta), (f"--weight{i}", weight)],
+        }
+        wants = {"bernoulli": pname, "periodic": f"--period{i}", "threshold": f"--delta{i}"}[kind]
+        foreign = [(f, c) for c, pairs in flags.items() if c != kind for f, v in pairs if v is not None]
+        if foreign:
+            names = " and ".join(f for f, _ in foreign)
+            verb = "applies" if len(foreign) == 1 else "apply"
+            what = " or ".join(sorted({"a " + c if c != "bernoulli" else "a Bernoulli" for _, c in foreign}))
+            raise OptionError(f"{names} {verb} to {what} player {i}; {chosen}: give {wants}")
         if kind == "bernoulli":
-            given = [f for f, v in ((f"--period{i}", period), (f"--offset{i}", offset)) if v is not None]
-            if given:
-                verb = "applies" if len(given) == 1 else "apply"
-                raise OptionError(
-                    f"{' and '.join(given)} {verb} to a periodic player {i}; {chosen}: give {pname}"
-                )
             if value is None:
                 if required:
                     raise OptionError(f"{chosen}: give {pname}, its probability of NOT transmitting")
                 out.append(None)
             else:
                 out.append(Bernoulli(value))
-        else:
-            if value is not None:
-                raise OptionError(f"{pname} applies to a Bernoulli player {i}; {chosen}: give --period{i}")
+        elif kind == "periodic":
             if period is None:
                 if offset is not None or required:
                     raise OptionError(f"{chosen}: give --period{i} (and --offset{i} if not 0)")
@@ -346,6 +408,16 @@ def policy_pair(args: argparse.Namespace, required: bool = True) -> tuple[Any, A
                     out.append(Periodic(period, offset or 0))
                 except PolicyError as exc:
                     raise PolicyError(f"--offset{i} {offset}: {exc}") from None
+        else:
+            if delta is None:
+                if weight is not None or required:
+                    raise OptionError(f"{chosen}: give --delta{i} (and --weight{i} if not the identity)")
+                out.append(None)
+            else:
+                try:
+                    out.append(Threshold(delta, weight))
+                except PolicyError as exc:
+                    raise PolicyError(f"--weight{i}: {exc}") from None
     return out[0], out[1]
 
 

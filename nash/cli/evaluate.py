@@ -2,6 +2,9 @@
 
 With a periodic player (``--policy periodic --period1 K1 --period2 K2``, or per player
 ``--policy1/--policy2``) the pair's exact periodic costs are evaluated (:mod:`model.periodic`).
+With a threshold player (``--policy threshold --delta1 D1 --delta2 D2``) the costs are exact where
+a route exists and simulated otherwise (:meth:`model.CostModel.estimate_policies`); the answer says
+which.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import math
 import sys
 
 from model.errors import OptionError
+from model.names import ESTIMATE_METHODS, MONTE_CARLO_PATHS, MONTE_CARLO_STEPS, POLICY_CLASSES
 
 from .common import (
     EXIT_NO_ANSWER,
@@ -18,8 +22,12 @@ from .common import (
     add_backend_args,
     add_policy_args,
     backend_choice,
+    choice_arg,
+    no_answer,
+    nonnegative_int_arg,
     policy_classes,
     policy_pair,
+    positive_int_arg,
     print_json,
 )
 
@@ -33,9 +41,39 @@ def add_parser(sub) -> None:
         "eval", help="evaluate J1, J2 and Sigma_inf at (p, q), or at a pair of scheduling policies"
     )
     e.add_argument("game", help="game TOML file")
-    add_policy_args(e, "required")
+    add_policy_args(e, "required", POLICY_CLASSES)
     add_backend_args(
         e, default=None, shown="auto; a pair with a periodic player is solved exactly, not by a backend"
+    )
+    e.add_argument(
+        "--paths",
+        type=positive_int_arg("--paths"),
+        default=None,
+        help=f"a threshold pair's Monte Carlo paths (default {MONTE_CARLO_PATHS})",
+    )
+    e.add_argument(
+        "--steps",
+        type=positive_int_arg("--steps"),
+        default=None,
+        help=f"a threshold pair's measured steps per path (default {MONTE_CARLO_STEPS})",
+    )
+    e.add_argument(
+        "--burn-in",
+        type=nonnegative_int_arg("--burn-in"),
+        default=None,
+        help="a threshold pair's steps discarded at the start of each path (default steps/10)",
+    )
+    e.add_argument(
+        "--seed",
+        type=nonnegative_int_arg("--seed"),
+        default=None,
+        help="a threshold pair's seed (default: drawn)",
+    )
+    e.add_argument(
+        "--estimator",
+        type=choice_arg("--estimator", ESTIMATE_METHODS),
+        default=None,
+        help="a threshold pair: auto (exact where a route exists, else Monte Carlo), exact, or montecarlo",
     )
     e.add_argument("--json", action="store_true", help="machine-readable output")
     e.set_defaults(run=run)
@@ -69,7 +107,16 @@ def run(args: argparse.Namespace) -> int:
     from model import cost_model, load_game
 
     pol1, pol2 = policy_pair(args)
-    if "periodic" in policy_classes(args):
+    classes = policy_classes(args)
+    if "threshold" in classes:
+        return _run_threshold(args, pol1, pol2)
+    given = [f for f, v in _monte_carlo_flags(args) if v is not None]
+    if given:
+        raise OptionError(
+            f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} only to a pair with a threshold "
+            "player (--policy threshold or --policy1/--policy2 threshold): the other pairs are evaluated exactly"
+        )
+    if "periodic" in classes:
         return _run_policies(args, pol1, pol2)
     args.p, args.q = pol1.p, pol2.p
     sigma, truncation = backend_choice(args)
@@ -116,3 +163,51 @@ def _run_policies(args: argparse.Namespace, pol1, pol2) -> int:
     print(f"game: {args.game}   exact periodic evaluation ({ev.method})")
     print(ev.format())
     return status
+
+
+def _monte_carlo_flags(args: argparse.Namespace) -> list[tuple[str, object]]:
+    return [
+        ("--paths", args.paths),
+        ("--steps", args.steps),
+        ("--burn-in", args.burn_in),
+        ("--seed", args.seed),
+        ("--estimator", args.estimator),
+    ]
+
+
+def _run_threshold(args: argparse.Namespace, pol1, pol2) -> int:
+    """A pair with a threshold player: exact where a route exists, else Monte Carlo; a divergent pair has no answer."""
+    from model import cost_model, load_game
+    from model.errors import InadmissibleError
+    from model.policies import Threshold
+
+    if args.sigma is not None or args.truncation is not None:
+        raise OptionError(
+            "--sigma and --truncation choose how Sigma_inf of a Bernoulli pair enters the cost graphs; a pair "
+            "with a threshold player is evaluated exactly or simulated on the error model, so they do not apply"
+        )
+    game = load_game(args.game)
+    for i, pol in ((1, pol1), (2, pol2)):
+        if isinstance(pol, Threshold):
+            pol.weight_matrix(game.n, f"--weight{i}")
+    cm = cost_model(game)
+    options = {
+        k: v
+        for k, v in (
+            ("paths", args.paths),
+            ("steps", args.steps),
+            ("burn_in", args.burn_in),
+            ("seed", args.seed),
+        )
+        if v is not None
+    }
+    try:
+        est = cm.estimate_policies(pol1, pol2, args.estimator or "auto", **options)
+    except InadmissibleError as exc:
+        return no_answer(args, f"NO ANSWER: {exc}")
+    if args.json:
+        print_json({**est.to_dict(), "J_tilde_star": cm.error_model.J_tilde_star})
+        return EXIT_OK
+    print(f"game: {args.game}")
+    print(est.format())
+    return EXIT_OK

@@ -34,7 +34,7 @@ import socket
 import sys
 import threading
 import uuid
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 from model import CcgameError, Game
@@ -113,6 +113,21 @@ class InProcess:
         for cid, points in tasks:
             for point in iter_chunk(game, names, points, options):
                 yield cid, [point]
+
+    def map_tasks(self, fn: Callable[..., Any], args: Sequence[tuple]) -> list[Any]:
+        """``[fn(*a) for a in args]`` here (the generic task interface, e.g. of :func:`model.montecarlo.monte_carlo_batch`).
+
+        Parameters
+        ----------
+        fn : callable
+        args : sequence of tuple
+
+        Returns
+        -------
+        list
+            The results in the order of ``args``.
+        """
+        return [fn(*a) for a in args]
 
     def close(self) -> None:
         """Nothing to release."""
@@ -209,6 +224,28 @@ class ProcessPool:
                         f"this chunk, {MAX_ATTEMPTS} times",
                     ),
                 )
+
+    def map_tasks(self, fn: Callable[..., Any], args: Sequence[tuple]) -> list[Any]:
+        """``fn(*a)`` for every ``a`` on the pool; the results in the order of ``args``.
+
+        ``fn`` must be a module-level function (it is sent by reference).  A failure in a task is raised
+        here, as it would be in this process.
+
+        Parameters
+        ----------
+        fn : callable
+        args : sequence of tuple
+
+        Returns
+        -------
+        list
+        """
+        pool = self._start()
+        try:
+            futures = [pool.submit(fn, *a) for a in args]
+            return [f.result() for f in futures]
+        finally:
+            self.close()
 
     def close(self) -> None:
         """Shut the pool down and wait for its processes.
@@ -319,6 +356,29 @@ class DaskCluster:
                 yield cid, result
         finally:
             self.client.cancel(list(futures))
+
+    def map_tasks(self, fn: Callable[..., Any], args: Sequence[tuple]) -> list[Any]:
+        """``fn(*a)`` for every ``a`` on the cluster; the results in the order of ``args``.
+
+        Parameters
+        ----------
+        fn : callable
+            A function the workers can import (this package's).
+        args : sequence of tuple
+
+        Returns
+        -------
+        list
+        """
+        run_id = uuid.uuid4().hex
+        futures = [
+            self.client.submit(fn, *a, pure=False, key=f"ccgame-task-{run_id}-{k}")
+            for k, a in enumerate(args)
+        ]
+        try:
+            return self.client.gather(futures)
+        finally:
+            self.client.cancel(futures)
 
     def close(self) -> None:
         """Close the client if this executor opened it."""
