@@ -6,7 +6,8 @@ The post-reset error ``e = (e1, e2)`` (``2n`` entries, :mod:`model.discretizatio
 
 where the reset zeroes player ``i``'s block when it transmits: a Bernoulli player with
 probability ``1 − p`` independently of everything, a periodic one at the steps
-``k ≡ offset (mod period)``, a threshold player when ``e_i⁻' S_i e_i⁻ ≥ δ_i²``
+``k ≡ offset (mod period)`` (``k`` counted from the start, burn-in included; its measured
+rate is off ``1/period`` by less than ``1/steps``), a threshold player when ``e_i⁻' S_i e_i⁻ ≥ δ_i²``
 (:mod:`model.policies`).  The costs are time averages under the stationary law of the
 post-reset error, as for the exact open-loop costs (:mod:`model.periodic`):
 
@@ -20,8 +21,8 @@ same noise ``w`` and the same uniform draws of its Bernoulli players, so that th
 difference of two nearby pairs' costs (:meth:`MonteCarloBatch.difference`) has a far
 smaller interval than either cost.  The paths are split into blocks of
 ``block_paths``; block ``b`` draws its noise from ``SeedSequence(seed, spawn_key=(b, 0))``
-and its uniforms from ``(b, 1)``, so a pair's numbers depend on the seed and the block
-size only — not on the batch it is in, nor on where the blocks run (in this process, a
+and player ``i``'s uniforms from ``(b, i)``, so a pair's numbers depend on the seed and the
+block size only — not on the batch it is in, nor on where the blocks run (in this process, a
 ``concurrent.futures`` pool, a Dask client, or :mod:`nash.sweeps.execution`'s
 executors).
 
@@ -48,7 +49,7 @@ from .admissible import EDGE_MARGIN
 from .errors import InadmissibleError, OptionError, PolicyError
 from .formatting import format_matrix
 from .names import ESTIMATE_METHODS, MONTE_CARLO_PATHS, MONTE_CARLO_STEPS
-from .policies import Bernoulli, Periodic, SchedulingPolicy, Threshold, as_policy, schedule_period
+from .policies import Bernoulli, Periodic, SchedulingPolicy, Threshold, as_policy
 from .validation import check_int
 
 if TYPE_CHECKING:
@@ -280,10 +281,19 @@ def run_block(
     InadmissibleError
         A path blew up (an error entry not finite or beyond :data:`BLOWUP`).
     """
+    with np.errstate(over="ignore", invalid="ignore"):  # a path that overflows is caught as diverged
+        return _run_block(spec, block, paths, progress)
+
+
+def _run_block(
+    spec: BlockSpec, block: int, paths: int, progress: Callable[[int], None] | None
+) -> BlockResult:
     n, N = spec.n, 2 * spec.n
     B = spec.kind.shape[1]
     noise = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(block, 0)))
-    coins = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(block, 1)))
+    coins = [
+        np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(block, 1 + i))) for i in range(2)
+    ]
     drawn = [bool(np.any(spec.kind[i] == _BERNOULLI)) for i in range(2)]
     rows, cols = np.triu_indices(N)
     K = len(rows)
@@ -301,7 +311,7 @@ def run_block(
         np.matmul(Phi, e.reshape(N, -1), out=x.reshape(N, -1))
         x += w[:, None, :]
         for i in range(2):
-            u = coins.random(paths) if drawn[i] else None
+            u = coins[i].random(paths) if drawn[i] else None
             t = _decide(spec, i, x, step, u, tx[i])
             for a in range(i * n, (i + 1) * n):
                 np.copyto(x[a], 0.0, where=t)
@@ -812,11 +822,6 @@ def monte_carlo_batch(
         )
     for k, (pol1, pol2) in enumerate(checked):
         _refuse_divergent(em, pol1, pol2, f"pairs[{k}]: " if len(checked) > 1 else "")
-    # Periodic players: measure whole periods of the batch's schedule where it is short enough.
-    L = schedule_period(*(p for pair in checked for p in pair))
-    if 1 < L <= steps:
-        steps = -(-steps // L) * L
-        burn_in = -(-burn_in // L) * L
     batches = 1 if paths >= MIN_PATHS_ACROSS else min(TIME_BATCHES, steps)
     spec = _spec(em, checked, steps, burn_in, seed, batches)
     sizes = [min(block_paths, paths - s) for s in range(0, paths, block_paths)]
