@@ -35,11 +35,13 @@ __all__ = [
     "Game",
     "GameError",
     "InadmissibleError",
+    "MonteCarloBatch",
     "NumericalRangeError",
     "OptionError",
     "ParameterError",
     "Periodic",
     "PolicyError",
+    "PolicyEstimate",
     "PolicyEvaluation",
     "ProbabilityError",
     "ProblemSizeError",
@@ -47,6 +49,7 @@ __all__ = [
     "SchedulingPolicy",
     "SigmaBackend",
     "SimulationResult",
+    "Threshold",
     "Trajectories",
     "WellPosednessReport",
     "admissible_intervals",
@@ -87,8 +90,9 @@ __getattr__, __dir__ = attach(
         ],
         ".game": ["Game", "load_game"],
         ".parameters": ["parameter_names", "with_parameters"],
+        ".montecarlo": ["MonteCarloBatch", "PolicyEstimate"],
         ".periodic": ["PolicyEvaluation"],
-        ".policies": ["Bernoulli", "Periodic", "SchedulingPolicy"],
+        ".policies": ["Bernoulli", "Periodic", "SchedulingPolicy", "Threshold"],
         ".riccati": ["SaddlePoint", "saddle_point"],
         ".sigma": ["DEFAULT_TRUNCATION", "SIGMA_BACKENDS", "SIGMA_CHOICES", "SigmaBackend", "choose_sigma"],
         ".simulate": ["SimulationResult", "Trajectories", "simulate"],
@@ -114,9 +118,10 @@ if TYPE_CHECKING:
         ProblemSizeError,
     )
     from .game import Game, load_game
+    from .montecarlo import MonteCarloBatch, PolicyEstimate
     from .parameters import parameter_names, with_parameters
     from .periodic import PolicyEvaluation
-    from .policies import Bernoulli, Periodic, SchedulingPolicy
+    from .policies import Bernoulli, Periodic, SchedulingPolicy, Threshold
     from .riccati import SaddlePoint, saddle_point
     from .sigma import (
         DEFAULT_TRUNCATION,
