@@ -71,7 +71,7 @@ COMMAND_NAMES = (
         ),
         (
             ["eval", SCALAR, "--policy", "random", "--p", "0.5", "--q", "0.5"],
-            r"--policy must be one of \['bernoulli', 'periodic'\], got 'random'",
+            r"--policy must be one of \['bernoulli', 'periodic', 'threshold'\], got 'random'",
         ),
         (
             ["eval", SCALAR, "--policy", "periodic", "--period1", "3", "--period2", "2", "--sigma", "exact"],
