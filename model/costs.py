@@ -531,7 +531,8 @@ class CostModel(Derived):
         Raises
         ------
         PolicyError
-            A closed-loop policy, or a pair whose period is out of reach.
+            A closed-loop policy (a threshold: :meth:`estimate_policies` takes it), or a pair whose period
+            is out of reach.
         InadmissibleError
             With ``strict``, a pair outside the admissible set.
 

@@ -787,8 +787,9 @@ def monte_carlo_batch(
     Raises
     ------
     OptionError
-        Zero paths, steps or pairs, a negative burn-in or seed, or a batch above :data:`MAX_MONTE_CARLO_BYTES`
-        (the message gives the estimate).
+        Zero paths, steps or pairs, a negative burn-in or seed, fewer than :data:`TIME_BATCHES` steps with
+        fewer than :data:`MIN_PATHS_ACROSS` paths, or a batch above :data:`MAX_MONTE_CARLO_BYTES` (the
+        message gives the estimate).
     PolicyError
         A threshold weight whose size is not the game's.
     InadmissibleError
@@ -812,6 +813,11 @@ def monte_carlo_batch(
     steps = check_int("steps", steps)
     block_paths = check_int("block_paths", block_paths)
     burn_in = steps // 10 if burn_in is None else check_int("burn_in", burn_in, 0)
+    if paths < MIN_PATHS_ACROSS and steps < TIME_BATCHES:
+        raise OptionError(
+            f"with fewer than {MIN_PATHS_ACROSS} paths the intervals are batch means over {TIME_BATCHES} stretches "
+            f"of time: steps must be at least {TIME_BATCHES}, got {steps} (or give more paths)"
+        )
     seed = int(np.random.SeedSequence().entropy % 2**63) if seed is None else check_int("seed", seed, 0)
     need = batch_bytes(n, len(checked), paths, block_paths)
     if need > MAX_MONTE_CARLO_BYTES:
@@ -822,7 +828,7 @@ def monte_carlo_batch(
         )
     for k, (pol1, pol2) in enumerate(checked):
         _refuse_divergent(em, pol1, pol2, f"pairs[{k}]: " if len(checked) > 1 else "")
-    batches = 1 if paths >= MIN_PATHS_ACROSS else min(TIME_BATCHES, steps)
+    batches = 1 if paths >= MIN_PATHS_ACROSS else TIME_BATCHES
     spec = _spec(em, checked, steps, burn_in, seed, batches)
     sizes = [min(block_paths, paths - s) for s in range(0, paths, block_paths)]
     results = sorted(_run_blocks(spec, sizes, executor, progress), key=lambda r: r.block)

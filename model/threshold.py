@@ -3,7 +3,7 @@
 When the other player transmits at every step (``Bernoulli(0)``, ``Periodic(1)``, a
 threshold of 0) its block of the post-reset error is always 0, so with ``n = 1``
 player ``i``'s post-reset error is a scalar Markov chain: with ``a = Φ_ii`` and
-``σ² = W_ii``,
+``σ² = W_ii``::
 
     e⁻ = a e + σ ξ,    e⁺ = e⁻ if |e⁻| < d else 0,    d = δ / √S,
 

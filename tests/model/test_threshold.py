@@ -365,6 +365,7 @@ def test_the_same_seed_gives_the_same_numbers_on_a_pool_and_a_local_cluster(scal
         ({"burn_in": -1}, OptionError, "burn_in must be an integer >= 0, got -1"),
         ({"seed": -3}, OptionError, "seed must be an integer >= 0, got -3"),
         ({"paths": 10**9}, OptionError, r"would take about \d+ MiB \(limit 1024 MiB\)"),
+        ({"paths": 3, "steps": 19}, OptionError, "steps must be at least 20, got 19"),
     ],
 )
 def test_bad_monte_carlo_sizes_are_refused(scalar_game, kwargs, error, match):
