@@ -967,7 +967,14 @@ def estimate_policies(
         eff = (effective_policy(pol1), effective_policy(pol2))
         if all(p.open_loop for p in eff):
             return _open_loop_estimate(cm, eff[0], eff[1], (pol1, pol2))
-        exact = exact_threshold_route(cm, pol1, pol2)
+        try:
+            exact = exact_threshold_route(cm, pol1, pol2)
+        except OptionError as exc:
+            if method == "exact":
+                raise PolicyError(
+                    f"the exact route for {pol1.label()}, {pol2.label()} is out of reach: {exc}"
+                ) from None
+            exact = None  # out of reach: simulated instead, and the answer says so
         if exact is not None:
             return exact
         if method == "exact":

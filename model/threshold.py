@@ -182,7 +182,13 @@ def exact_threshold_route(cm: CostModel, policy1: SchedulingPolicy, policy2: Sch
     Returns
     -------
     PolicyEstimate or None
-        ``exact=True``, ``method="fredholm"``.
+        ``exact=True``, ``method="fredholm"``; ``None`` where the route does not apply.
+
+    Raises
+    ------
+    OptionError
+        The route applies but is out of reach (:func:`threshold_law`: too many nodes, or the two solves
+        disagree).
     """
 
     em = cm.error_model
@@ -195,10 +201,7 @@ def exact_threshold_route(cm: CostModel, policy1: SchedulingPolicy, policy2: Sch
             continue
         S = float(pol.weight_matrix(1, f"policy{i + 1}.weight")[0, 0])
         a, sigma2 = float(em.Phi[i, i]), float(em.W[i, i])
-        try:
-            law = threshold_law(a, sigma2, pol.delta / math.sqrt(S))
-        except OptionError:
-            return None
+        law = threshold_law(a, sigma2, pol.delta / math.sqrt(S))
         rates = [1.0, 1.0]
         rates[i] = law.rate
         Sigma = np.zeros((2, 2))

@@ -198,6 +198,17 @@ def test_never_transmitting_on_an_unstable_error_is_refused(scalar_game):
         cm.estimate_policies(Threshold(0.3), Threshold(0.3), "exact")
 
 
+def test_a_threshold_beyond_the_exact_routes_reach_is_simulated(scalar_game):
+    # 100 / σ ≈ 250 noise deviations would need over 12 000 Nyström nodes.
+    cm = cost_model(scalar_game)
+    with pytest.raises(
+        PolicyError, match=r"out of reach: the exact route needs \d+ Nystrom nodes .* \(limit 4000\)"
+    ):
+        cm.estimate_policies(Threshold(100.0), Bernoulli(0.0), "exact")
+    est = cm.estimate_policies(Threshold(100.0), Bernoulli(0.0), paths=10, steps=200, seed=1)
+    assert not est.exact and est.method == "monte carlo"
+
+
 def test_a_blow_up_during_the_simulation_is_caught():
     # Built by hand, past the check that refuses such a pair: nobody ever resets an expanding error.
     spec = BlockSpec(
