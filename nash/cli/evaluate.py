@@ -69,6 +69,20 @@ def add_parser(sub) -> None:
         default=None,
         help="a threshold pair's seed (default: drawn)",
     )
+    where = e.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=nonnegative_int_arg("--workers"),
+        default=None,
+        help="a threshold pair's Monte Carlo on this many local processes, by blocks of paths (default: in this "
+        "process; the numbers do not depend on where the blocks run)",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        default=None,
+        help="a threshold pair's Monte Carlo on a Dask scheduler, e.g. tcp://host:8786",
+    )
     e.add_argument(
         "--estimator",
         type=choice_arg("--estimator", ESTIMATE_METHODS),
@@ -172,6 +186,8 @@ def _monte_carlo_flags(args: argparse.Namespace) -> list[tuple[str, object]]:
         ("--burn-in", args.burn_in),
         ("--seed", args.seed),
         ("--estimator", args.estimator),
+        ("--workers", args.workers),
+        ("--scheduler", args.scheduler),
     ]
 
 
@@ -201,10 +217,18 @@ def _run_threshold(args: argparse.Namespace, pol1, pol2) -> int:
         )
         if v is not None
     }
+    executor = None
+    if args.workers or args.scheduler is not None:
+        from ..sweeps.execution import make_executor
+
+        executor = make_executor(args.workers, args.scheduler)
     try:
-        est = cm.estimate_policies(pol1, pol2, args.estimator or "auto", **options)
+        est = cm.estimate_policies(pol1, pol2, args.estimator or "auto", executor=executor, **options)
     except InadmissibleError as exc:
         return no_answer(args, f"NO ANSWER: {exc}")
+    finally:
+        if executor is not None:
+            executor.close()
     if args.json:
         print_json({**est.to_dict(), "J_tilde_star": cm.error_model.J_tilde_star})
         return EXIT_OK

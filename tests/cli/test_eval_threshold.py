@@ -157,3 +157,13 @@ def test_monte_carlo_flags_are_refused_where_nothing_is_simulated(capsys):
 def test_the_game_commands_keep_their_open_loop_classes(capsys):
     code, _, err = run_cli(capsys, "solve", SCALAR, "--policy", "threshold")
     assert code == 2 and "--policy must be one of ['bernoulli', 'periodic']" in one_error_line(err)
+
+
+def test_the_monte_carlo_on_a_local_pool_gives_the_same_numbers(capsys):
+    argv = ["eval", SCALAR, "--policy", "threshold", "--delta1", "0.3", "--delta2", "0.4"]
+    argv += ["--paths", "20", "--steps", "300", "--seed", "2", "--json"]
+    _, here, _ = run_cli(capsys, *argv)
+    code, pool, _ = run_cli(capsys, *argv, "--workers", "2")
+    assert code == 0 and json.loads(pool)["J1"] == json.loads(here)["J1"]
+    code, _, err = run_cli(capsys, *argv, "--scheduler", "tcp://127.0.0.1:1")
+    assert code == 2 and "cannot reach the Dask scheduler" in one_error_line(err)
