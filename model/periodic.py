@@ -52,8 +52,10 @@ if TYPE_CHECKING:
     from .discretization import ErrorModel
 
 __all__ = [
+    "EVALUATION_OVERHEAD_FLOPS",
     "GMRES_ITERATIONS_ESTIMATE",
     "MAX_SCHEDULE_PERIOD",
+    "STEP_OVERHEAD_FLOPS",
     "PeriodicCovariance",
     "PolicyEvaluation",
     "check_schedule",
@@ -70,6 +72,10 @@ GMRES_ITERATIONS_ESTIMATE = 100
 PERIODIC_GMRES_RTOL = 1e-12
 #: The matrix-free solve is refused when its true residual, relative to the right-hand side, is above this.
 PERIODIC_RESIDUAL_MAX = 1e-8
+#: Work one evaluation costs whatever its size (its fixed calls: about 250 µs), in floating-point operations.
+EVALUATION_OVERHEAD_FLOPS = 1e6
+#: Work one step of the period costs at least (its products' calls: about 17 µs at n <= 2).
+STEP_OVERHEAD_FLOPS = 1e5
 #: Iterations of the power method when ARPACK does not converge on the period map.
 POWER_ITERATIONS_MAX = 2000
 
@@ -80,6 +86,10 @@ def schedule_work(n: int, L: int) -> float:
     Dense (``n <=`` :data:`~model.admissible.DENSE_MAX_N`): ``L`` products of ``K×K`` matrices,
     ``K = N(N+1)/2``, to form the period map, and its eigenvalues.  Matrix-free above: ``L``
     congruences with ``Φ`` (``4N³``) per application, :data:`GMRES_ITERATIONS_ESTIMATE` of them.
+    At small ``n`` the time goes to the calls, not the arithmetic: each evaluation and each step
+    counts at least :data:`EVALUATION_OVERHEAD_FLOPS` and :data:`STEP_OVERHEAD_FLOPS` (their time,
+    measured by ``benchmarks/bench_policies.py``, at the few GFlop/s the size guards assume).
+    The estimate is affine in ``L``.
 
     Parameters
     ----------
@@ -93,10 +103,11 @@ def schedule_work(n: int, L: int) -> float:
     float
     """
     N = 2 * n
+    overhead = EVALUATION_OVERHEAD_FLOPS + STEP_OVERHEAD_FLOPS * L
     if n <= DENSE_MAX_N:
         K = N * (N + 1) // 2
-        return 2.0 * L * K**3 + 10.0 * K**3
-    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3
+        return 2.0 * L * K**3 + 10.0 * K**3 + overhead
+    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3 + overhead
 
 
 def check_schedule(n: int, policy1: SchedulingPolicy, policy2: SchedulingPolicy) -> int:
@@ -218,12 +229,27 @@ def _dense(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
         for v in masks:
             A = v[:, None] * (T @ A)
             b = v * (T @ b + w)
-        rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if np.all(np.isfinite(A)) else math.inf
     L = len(masks)
+    if _resets_everything(masks):
+        # The map is zero; forming it can overflow to inf * 0 = NaN at a huge h.
+        rho = 0.0
+    elif np.all(np.isfinite(A)):
+        rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+    else:
+        raise NumericalRangeError(
+            f"the period map of this pair (L = {L}) overflows double precision: its entries grow like "
+            f"|Phi|^(2L) with |Phi| = {float(np.max(np.abs(model.Phi))):.3g}, so its spectral radius cannot be "
+            "computed (see model.discretization); a smaller h keeps it in range"
+        )
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "dense")
     sigma = np.linalg.solve(np.eye(K) - A, b)
     return PeriodicCovariance(L, rho, True, _forward(T, w, masks, sigma), "dense")
+
+
+def _resets_everything(masks: np.ndarray) -> bool:
+    """Whether both players transmit at some step of the period: then the period map is zero."""
+    return bool(np.any(~np.any(masks, axis=1)))
 
 
 def _forward(T: Any, w: np.ndarray, masks: np.ndarray, sigma0: np.ndarray) -> np.ndarray:
@@ -258,13 +284,22 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
         return x
 
     b = np.zeros(K)
-    for v in masks:
-        b = v * (congruence(b) + w)
+    with np.errstate(all="ignore"):
+        for v in masks:
+            b = v * (congruence(b) + w)
     L = len(masks)
-    rho = _radius(period_map, vech(np.eye(N)), K)
+    rho = 0.0 if _resets_everything(masks) else _radius(period_map, vech(np.eye(N)), K)
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "matrix-free")
-    scale = float(np.linalg.norm(b)) or 1.0
+    if not np.all(np.isfinite(b)):
+        raise NumericalRangeError(
+            f"the covariances of this pair (L = {L}) overflow double precision between resets "
+            "(see model.discretization); a smaller h keeps them in range"
+        )
+    if not np.any(b):
+        # Both players transmit at the period's last step: every error is reset, Σ_0 = 0.
+        return PeriodicCovariance(L, rho, True, _forward(congruence, w, masks, b), "matrix-free")
+    scale = float(np.linalg.norm(b))
     V = np.empty((GMRES_ITERATIONS_ESTIMATE * 4 + 1, K))
     x, _, _ = gmres(lambda y: y - period_map(y), b, PERIODIC_GMRES_RTOL * scale, V.shape[0] - 1, V)
     x = np.ravel(x)

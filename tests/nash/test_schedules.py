@@ -180,6 +180,13 @@ def test_the_result_as_json_and_text(scalar):
             PolicyError,
             r"would need about .* floating-point operations",
         ),
+        # Absurd ranges are refused at once (the estimate has closed forms, it does not loop over them).
+        ({"policy": "periodic", "max_period": 10**6}, PolicyError, r"about 1\.\de\+2\d floating-point"),
+        (
+            {"policy": ("periodic", "bernoulli"), "max_period": 10**12},
+            PolicyError,
+            r"periods up to 1000000000000 would need about",
+        ),
         ({"policy": "periodic", "method": "pgd"}, PolicyError, "method applies to the Bernoulli game"),
         ({"policy": "periodic", "sigma": "exact"}, PolicyError, "sigma applies to the Bernoulli game"),
         ({"max_period": 3}, PolicyError, "max_period applies to a periodic player"),
@@ -216,3 +223,51 @@ def test_the_tradeoff_curves_are_the_reference_costs_and_the_preference_is_the_b
         assert pt.prefers == ("periodic" if better_periodic else "bernoulli")
         assert pt.best_periodic[1] == pytest.approx(best_periodic, rel=COST_RTOL)
     assert "prefers the" in t.format() and json.dumps(t.to_dict())
+
+
+@pytest.mark.parametrize("n, K1, K2", [(1, 7, 9), (2, 12, 5), (30, 6, 4), (1, 6, None), (30, None, 8)])
+def test_the_work_estimate_is_the_sum_over_every_pair_of_the_range(n, K1, K2):
+    """The closed forms of :func:`game_work` against the plain sum of one period map's work per phase."""
+    from model.periodic import schedule_work
+    from nash.schedules.game import PROBABILITY_SCAN, game_work
+
+    if K1 and K2:
+        plain = sum(
+            math.gcd(a, b) * schedule_work(n, math.lcm(a, b))
+            for a in range(1, K1 + 1)
+            for b in range(1, K2 + 1)
+        )
+    else:
+        K = K1 or K2
+        plain = sum((PROBABILITY_SCAN + 100 + K) * schedule_work(n, k) for k in range(1, K + 1))
+    assert game_work(n, K1, K2) == pytest.approx(plain, rel=1e-12)
+
+
+def test_a_bernoulli_player_whose_only_admissible_probability_is_zero_best_responds_with_it():
+    """At h = 1 the scalar example against a period of 10 or more is admissible for player 1 only at
+    p = 0 (transmitting at every step): its best response there is p = 0, not "none", and the
+    equilibrium at the end of player 2's range says so."""
+    from model import Game
+    from tests.helpers import scalar_kwargs
+
+    game = Game(**scalar_kwargs(h=1.0))
+    K = 10
+    # The reference's radius: any p > 0 leaves D against period K.
+    with pytest.raises(ArithmeticError):
+        ref_costs(game, Bernoulli(1e-12), Periodic(K))
+    res = solve_schedules(game, ("bernoulli", "periodic"), max_period=K)
+    (e,) = res.equilibria
+    assert e.certified and e.policy1 == Bernoulli(0.0) and e.policy2 == Periodic(K)
+    assert any("end of its range" in note for note in e.notes)
+    assert (e.J1, e.J2) == pytest.approx(ref_costs(game, Bernoulli(0.0), Periodic(K)), rel=COST_RTOL)
+
+
+def test_the_work_estimate_counts_the_calls_so_a_long_range_at_a_tiny_h_is_refused(scalar):
+    """At h = 1e-6 the default ranges are hundreds of periods: cheap in flops at n = 1, but about a
+    million evaluations; the estimate counts each evaluation's and each step's calls and refuses."""
+    from model import Game
+    from tests.helpers import scalar_kwargs
+
+    game = Game(**scalar_kwargs(h=1e-6))
+    with pytest.raises(PolicyError, match=r"periods up to \d{3} would need about .* \(limit"):
+        solve_schedules(game, ("bernoulli", "periodic"))
