@@ -315,8 +315,10 @@ class SimulationResult:
             ]
             + (
                 [
-                    "  an analytic cost outside its interval: the running cost's trapezoid rule is biased "
-                    f"by O(dt^2); a larger --substeps than {self.substeps} (or more paths) tells bias from chance"
+                    (
+                        "  an analytic cost outside its interval: the running cost's trapezoid rule is biased "
+                        f"by O(dt^2); a larger --substeps than {self.substeps} (or more paths) tells bias from chance"
+                    )
                 ]
                 if not (
                     self.J1_ci[0] <= self.J1 <= self.J1_ci[1] and self.J2_ci[0] <= self.J2 <= self.J2_ci[1]
