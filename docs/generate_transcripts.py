@@ -82,6 +82,13 @@ TRANSCRIPTS: list[tuple[str, str]] = [
         "eval_periodic_bad",
         "ccgame eval examples/scalar.toml --policy periodic --period1 2 --period2 3 --offset1 2",
     ),
+    ("eval_threshold_exact", "ccgame eval examples/scalar.toml --policy1 threshold --delta1 0.3 --q 0"),
+    (
+        "eval_threshold_simulated",
+        "ccgame eval examples/scalar.toml --policy threshold --delta1 0.3 --delta2 0.4 --seed 1",
+    ),
+    ("eval_threshold_never", "ccgame eval examples/scalar.toml --policy threshold --delta1 inf --delta2 0"),
+    ("eval_threshold_bad", "ccgame eval examples/scalar.toml --policy threshold --delta1 -1 --delta2 0.4"),
     ("solve_scalar_periodic", "ccgame solve examples/scalar.toml --policy periodic"),
     ("solve_pursuit_evasion_periodic", "ccgame solve examples/pursuit_evasion.toml --policy periodic"),
     ("solve_scalar_periodic_bernoulli", "ccgame solve examples/scalar.toml --policy1 periodic"),
