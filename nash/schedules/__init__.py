@@ -20,8 +20,11 @@ __all__ = [
     "ScheduleEquilibrium",
     "ScheduleMixed",
     "ScheduleSolveResult",
+    "ThresholdEquilibrium",
+    "ThresholdSolveResult",
     "Tradeoff",
     "solve_schedules",
+    "solve_thresholds",
     "tradeoff",
 ]
 
@@ -29,12 +32,26 @@ __getattr__, __dir__ = attach(
     __name__,
     {
         ".game": ["solve_schedules"],
-        ".results": ["ScheduleEquilibrium", "ScheduleMixed", "ScheduleSolveResult"],
+        ".results": [
+            "ScheduleEquilibrium",
+            "ScheduleMixed",
+            "ScheduleSolveResult",
+            "ThresholdEquilibrium",
+            "ThresholdSolveResult",
+        ],
+        ".threshold": ["solve_thresholds"],
         ".tradeoff": ["PlayerTradeoff", "Tradeoff", "tradeoff"],
     },
 )
 
 if TYPE_CHECKING:
     from .game import solve_schedules
-    from .results import ScheduleEquilibrium, ScheduleMixed, ScheduleSolveResult
+    from .results import (
+        ScheduleEquilibrium,
+        ScheduleMixed,
+        ScheduleSolveResult,
+        ThresholdEquilibrium,
+        ThresholdSolveResult,
+    )
+    from .threshold import solve_thresholds
     from .tradeoff import PlayerTradeoff, Tradeoff, tradeoff
