@@ -17,6 +17,7 @@ __all__ = [
     "MAX_TRUNCATION",
     "MONTE_CARLO_PATHS",
     "MONTE_CARLO_STEPS",
+    "OPEN_LOOP_CLASSES",
     "OWN_PRICES",
     "POLICY_CLASSES",
     "PRICES",
@@ -44,8 +45,10 @@ SIGMA_CHOICES = (AUTO, *SIGMA_NAMES)
 DEFAULT_TRUNCATION = 400
 #: The scheduling-policy classes (:mod:`model.policies`), the paper's coin flip first (the default).
 POLICY_CLASSES = ("bernoulli", "periodic", "threshold")
-#: The classes whose games are solved (the strategy spaces of ``solve``, ``br``, ``simulate``): the open-loop ones.
-GAME_POLICY_CLASSES = ("bernoulli", "periodic")
+#: The classes whose games are solved (the strategy spaces of ``solve``): a threshold player's by Monte Carlo.
+GAME_POLICY_CLASSES = ("bernoulli", "periodic", "threshold")
+#: The open-loop classes (the strategy spaces of ``br`` and ``simulate``, whose costs are exact or simulated in time).
+OPEN_LOOP_CLASSES = ("bernoulli", "periodic")
 #: How a pair with a threshold player may be answered: the exact route where one exists, only it, or Monte Carlo.
 ESTIMATE_METHODS = ("auto", "exact", "montecarlo")
 #: Default paths and measured steps per path of the Monte Carlo of threshold policies (:mod:`model.montecarlo`).

@@ -28,6 +28,8 @@ __all__ = [
     "DEFAULT_PRICE_BOUNDS",
     "DEFAULT_REPEAT",
     "DEFAULT_SWEEP_FACTORS",
+    "DEFAULT_THRESHOLD_PATHS",
+    "DEFAULT_THRESHOLD_STEPS",
     "DESIGN_COST_MAX_ITER",
     "DESIGN_MAX_ITER",
     "DESIGN_PARAMETERS",
@@ -107,3 +109,7 @@ COST_TERMS = ("J1", "J2", "E", "rate1", "rate2")
 DESIGN_MAX_ITER = 50
 #: ... and of a design that minimises a designer's cost (a limited-memory quasi-Newton method).
 DESIGN_COST_MAX_ITER = 100
+#: Default Monte Carlo paths of every batch of the threshold game (:mod:`nash.schedules.threshold`).
+DEFAULT_THRESHOLD_PATHS = 400
+#: Default measured steps per path of the threshold game (after a burn-in of a tenth of them).
+DEFAULT_THRESHOLD_STEPS = 2000

@@ -24,7 +24,14 @@ from collections.abc import Sequence
 from typing import Any
 
 from model.errors import OptionError
-from model.names import AUTO, DEFAULT_TRUNCATION, GAME_POLICY_CLASSES, POLICY_CLASSES, SIGMA_CHOICES
+from model.names import (
+    AUTO,
+    DEFAULT_TRUNCATION,
+    GAME_POLICY_CLASSES,
+    OPEN_LOOP_CLASSES,
+    POLICY_CLASSES,
+    SIGMA_CHOICES,
+)
 
 __all__ = [
     "EXIT_BUG",
@@ -270,7 +277,7 @@ def matrix_arg(name: str):
 
 
 def add_policy_args(
-    ap: argparse.ArgumentParser, point: str = "the point", classes: Sequence[str] = GAME_POLICY_CLASSES
+    ap: argparse.ArgumentParser, point: str = "the point", classes: Sequence[str] = OPEN_LOOP_CLASSES
 ) -> None:
     """The scheduling policies of both players: ``--policy``, ``--policy1/2``, ``--p/--q``, ``--period1/2``, ``--offset1/2``
     and, where ``classes`` has ``threshold``, ``--delta1/2`` and ``--weight1/2``.

@@ -6,7 +6,7 @@ import argparse
 
 from model.errors import OptionError
 
-from ..names import METHODS, SCREEN_GRID
+from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS, METHODS, SCREEN_GRID
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
@@ -73,12 +73,32 @@ def add_parser(sub) -> None:
         help="with a periodic player: the longest period it may choose (default: 4 times its expected interval "
         "between transmissions at the Bernoulli equilibrium)",
     )
+    s.add_argument(
+        "--paths",
+        type=positive_int_arg("--paths"),
+        default=None,
+        help=f"with a threshold player: Monte Carlo paths of every batch (default {DEFAULT_THRESHOLD_PATHS})",
+    )
+    s.add_argument(
+        "--steps",
+        type=positive_int_arg("--steps"),
+        default=None,
+        help="with a threshold player: measured steps per path, after a burn-in of a tenth (default "
+        f"{DEFAULT_THRESHOLD_STEPS})",
+    )
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     classes = policy_classes(args)
+    if "threshold" in classes:
+        return _run_thresholds(args, classes)
+    if args.paths is not None or args.steps is not None:
+        raise OptionError(
+            "--paths and --steps apply to a threshold player's Monte Carlo: give --policy threshold "
+            "(or --policy1/--policy2)"
+        )
     if "periodic" in classes:
         return _run_schedules(args, classes)
     if args.max_period is not None:
@@ -118,13 +138,9 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def _run_schedules(args: argparse.Namespace, classes: tuple[str, str]) -> int:
-    """A game with a periodic player: every equilibrium by enumeration of the periods."""
-    from model import load_game
-
-    from ..equilibrium import solve
-
-    bernoulli_only = [
+def _bernoulli_only(args: argparse.Namespace) -> list[str]:
+    """The Bernoulli game's flags that were given."""
+    return [
         f"--{name.replace('_', '-')}"
         for name, default in (
             ("method", "mcp"),
@@ -136,6 +152,45 @@ def _run_schedules(args: argparse.Namespace, classes: tuple[str, str]) -> int:
         )
         if getattr(args, name) != default
     ] + (["--option"] if args.option else [])
+
+
+def _run_thresholds(args: argparse.Namespace, classes: tuple[str, str]) -> int:
+    """A game with a threshold player: best-response iteration on Monte Carlo costs, an epsilon-equilibrium."""
+    from model import load_game
+
+    from ..equilibrium import solve
+
+    given = _bernoulli_only(args)
+    if given:
+        raise OptionError(
+            f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} to the Bernoulli game; with a "
+            "threshold player the costs are simulated (give --paths, --steps, --seed)"
+        )
+    if args.max_period is not None and "periodic" not in classes:
+        raise OptionError("--max-period applies to a periodic player: give --policy1 or --policy2 periodic")
+    res = solve(
+        load_game(args.game),
+        policy=classes,
+        max_period=args.max_period,
+        seed=args.seed,
+        paths=args.paths,
+        steps=args.steps,
+    )
+    status = EXIT_OK if res.success else EXIT_NO_ANSWER
+    if args.json:
+        print_json(res.to_dict())
+    else:
+        print(res.format(args.game))
+    return status
+
+
+def _run_schedules(args: argparse.Namespace, classes: tuple[str, str]) -> int:
+    """A game with a periodic player: every equilibrium by enumeration of the periods."""
+    from model import load_game
+
+    from ..equilibrium import solve
+
+    bernoulli_only = _bernoulli_only(args)
     if bernoulli_only:
         raise OptionError(
             f"{', '.join(bernoulli_only)} {'applies' if len(bernoulli_only) == 1 else 'apply'} to the Bernoulli "

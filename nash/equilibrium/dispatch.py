@@ -160,6 +160,8 @@ def solve(
     certify_results: bool = True,
     policy: Any = None,
     max_period: int | None = None,
+    paths: int | None = None,
+    steps: int | None = None,
 ) -> Any:
     """Find the Nash equilibria of ``game``.
 
@@ -208,10 +210,15 @@ def solve(
         paper's game, solved by ``method``), ``"periodic"``, or one class per player, e.g.
         ``("periodic", "bernoulli")``.  With a periodic player the game is solved by enumeration
         (:func:`nash.schedules.solve_schedules`) and a :class:`~nash.schedules.ScheduleSolveResult`
-        is returned.
+        is returned; with a threshold player (``"threshold"``, ``("threshold", "bernoulli")``, ...) by
+        best-response iteration on Monte Carlo costs (:func:`nash.schedules.solve_thresholds`, ``seed`` its
+        seed) and a :class:`~nash.schedules.ThresholdSolveResult` is returned.
     max_period : int, optional
         With a periodic player: the longest period it may choose (default: four times its expected
         interval between transmissions at the Bernoulli equilibrium).
+    paths, steps : int, optional
+        With a threshold player: the Monte Carlo paths and steps of every batch (defaults of
+        :func:`nash.schedules.solve_thresholds`).
 
     Returns
     -------
@@ -241,6 +248,12 @@ def solve(
     >>> solve(load_game("examples/scalar.toml"), "pgd", options={"eta": 1e-3}).method
     'pgd'
     """
+    if policy is not None and _with_threshold(policy):
+        return _solve_thresholds(
+            game, method, sigma, truncation, options, policy, max_period, seed, paths, steps
+        )
+    if paths is not None or steps is not None:
+        raise PolicyError("paths and steps apply to a game with a threshold player: give policy='threshold'")
     if policy is not None and _with_schedules(policy):
         return _solve_schedules(game, method, sigma, truncation, options, policy, max_period, rtol)
     if max_period is not None:
@@ -313,6 +326,42 @@ def _with_schedules(policy: Any) -> bool:
             f"policy must be one of {list(GAME_POLICY_CLASSES)} or a pair of them, got {policy!r}"
         )
     return classes != (GAME_POLICY_CLASSES[0], GAME_POLICY_CLASSES[0])
+
+
+def _with_threshold(policy: Any) -> bool:
+    """Whether ``policy`` names a threshold player (one class, or a pair of classes)."""
+    if isinstance(policy, str):
+        return policy == "threshold"
+    return isinstance(policy, (tuple, list)) and "threshold" in policy
+
+
+def _solve_thresholds(game, method, sigma, truncation, options, policy, max_period, seed, paths, steps):
+    from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
+    from ..schedules import solve_thresholds
+
+    _refuse_bernoulli_options(method, sigma, truncation, options, "a threshold player's costs are simulated")
+    return solve_thresholds(
+        game,
+        policy,
+        paths=DEFAULT_THRESHOLD_PATHS if paths is None else paths,
+        steps=DEFAULT_THRESHOLD_STEPS if steps is None else steps,
+        seed=0 if seed is None else seed,
+        max_period=max_period,
+    )
+
+
+def _refuse_bernoulli_options(method, sigma, truncation, options, why: str) -> None:
+    defaults = (
+        ("method", method, DEFAULT_METHOD),
+        ("sigma", sigma, None),
+        ("truncation", truncation, None),
+        ("options", options, None),
+    )
+    given = [name for name, value, default in defaults if value != default]
+    if given:
+        raise PolicyError(
+            f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} to the Bernoulli game; {why}"
+        )
 
 
 def _solve_schedules(game, method, sigma, truncation, options, policy, max_period, rtol):

@@ -38,7 +38,7 @@ import numpy as np
 from model import Game, cost_model
 from model.admissible import EDGE_MARGIN
 from model.errors import PolicyError
-from model.names import GAME_POLICY_CLASSES
+from model.names import GAME_POLICY_CLASSES, OPEN_LOOP_CLASSES
 from model.periodic import PolicyEvaluation, schedule_work
 from model.policies import Bernoulli, Periodic
 from model.sigma.base import MAX_FLOPS
@@ -415,9 +415,14 @@ def _mixed_grid(table: _Table, periodic: int, K: int, rows) -> ScheduleMixed | N
 
 def _check_classes(policy: Any) -> tuple[str, str]:
     classes = (policy, policy) if isinstance(policy, str) else tuple(policy)
-    if len(classes) != 2 or any(c not in GAME_POLICY_CLASSES for c in classes):
+    if len(classes) != 2 or any(c not in OPEN_LOOP_CLASSES for c in classes):
+        hint = (
+            " (a game with a threshold player is nash.schedules.solve_thresholds')"
+            if "threshold" in classes
+            else ""
+        )
         raise PolicyError(
-            f"policy must be one of {list(GAME_POLICY_CLASSES)} or a pair of them, got {policy!r}"
+            f"policy must be one of {list(OPEN_LOOP_CLASSES)} or a pair of them, got {policy!r}{hint}"
         )
     return classes
 

@@ -51,12 +51,11 @@ from model.names import POLICY_CLASSES
 from model.policies import Bernoulli, Periodic, SchedulingPolicy, Threshold
 from model.validation import check_int
 
+from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
 from .results import ThresholdEquilibrium, ThresholdSolveResult
 
 __all__ = [
     "BERNOULLI_GRID",
-    "DEFAULT_THRESHOLD_PATHS",
-    "DEFAULT_THRESHOLD_STEPS",
     "DELTA_GRID",
     "DELTA_SPAN",
     "EPSILON_RTOL",
@@ -72,10 +71,6 @@ __all__ = [
 
 #: The classes a player of the threshold game may use (one of the two must be ``threshold``).
 THRESHOLD_CLASSES = POLICY_CLASSES
-#: Default Monte Carlo paths of every batch of the threshold game.
-DEFAULT_THRESHOLD_PATHS = 200
-#: Default measured steps per path (after a burn-in of a tenth of them).
-DEFAULT_THRESHOLD_STEPS = 2000
 #: The δ grid spans ``[0, DELTA_SPAN · s]``, ``s`` the player's error scale at the Bernoulli equilibrium.
 DELTA_SPAN = 6.0
 #: Points of the coarse δ grid.

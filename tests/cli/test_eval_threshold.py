@@ -154,8 +154,8 @@ def test_monte_carlo_flags_are_refused_where_nothing_is_simulated(capsys):
     assert code == 2 and "--delta1 applies to a threshold player 1" in one_error_line(err)
 
 
-def test_the_game_commands_keep_their_open_loop_classes(capsys):
-    code, _, err = run_cli(capsys, "solve", SCALAR, "--policy", "threshold")
+def test_simulate_keeps_its_open_loop_classes(capsys):
+    code, _, err = run_cli(capsys, "simulate", SCALAR, "--policy", "threshold")
     assert code == 2 and "--policy must be one of ['bernoulli', 'periodic']" in one_error_line(err)
 
 
