@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 from model.lazy import attach
 
 __all__ = [
+    "CLASS_PAIRS",
     "COST_TERMS",
     "DEFAULT_PRICE_BOUNDS",
     "DESIGN_PARAMETERS",
@@ -46,19 +47,24 @@ __all__ = [
     "MixedEquilibrium",
     "NoEquilibriumError",
     "NoEquilibriumResult",
+    "PolicyComparison",
+    "PolicyRow",
     "ReachableRates",
     "TradePoint",
     "certified_equilibrium",
+    "compare_policies",
     "cost_grid",
     "cost_landscape",
     "design",
     "design_for_cost",
     "efficiency",
     "efficiency_sweep",
+    "frontier_gap",
     "grid_mixed_equilibrium",
     "no_equilibrium",
     "objective_unbounded",
     "reachable_rates",
+    "versus_bernoulli",
 ]
 
 __getattr__, __dir__ = attach(
@@ -74,6 +80,14 @@ __getattr__, __dir__ = attach(
             "grid_mixed_equilibrium",
             "no_equilibrium",
             "objective_unbounded",
+        ],
+        ".policies": [
+            "CLASS_PAIRS",
+            "PolicyComparison",
+            "PolicyRow",
+            "compare_policies",
+            "frontier_gap",
+            "versus_bernoulli",
         ],
         ".price_map": ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "DesignError"],
         ".results": [
@@ -102,6 +116,14 @@ if TYPE_CHECKING:
     from .grid import MAX_GRID, CostGrid, cost_grid
     from .landscape import CostLandscape, cost_landscape
     from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
+    from .policies import (
+        CLASS_PAIRS,
+        PolicyComparison,
+        PolicyRow,
+        compare_policies,
+        frontier_gap,
+        versus_bernoulli,
+    )
     from .price_map import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS, DesignError
     from .results import (
         AnalysisError,
