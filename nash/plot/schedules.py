@@ -17,9 +17,10 @@ _MARKERS = {"Bernoulli equilibrium": ("o", "gold"), "periodic": ("s", "tomato")}
 
 
 def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
-    """Each player's estimation part ``E`` against its own transmission rate, for both classes.
+    """Each player's estimation part ``E`` against its own transmission rate, for each class.
 
-    The Bernoulli class is a curve (every probability), the periodic class a point per period; the
+    The Bernoulli class is a curve (every probability), the periodic class a point per period, the
+    threshold class (when the result has it) a simulated curve over its grid of thresholds; the
     other player is held at its Bernoulli equilibrium policy.  The equilibria are marked, and each
     panel's title says which class the player prefers.  The vertical range is the one the periodic
     points and the marks span, widened by at most that span towards the Bernoulli curve at the same
@@ -43,6 +44,18 @@ def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
         a.plot(
             pt.periodic_rates[okp], pt.periodic_E[okp], "D", color="C3", ms=4, label="periodic: rate 1/period"
         )
+        okt = None
+        if pt.threshold_rates is not None:
+            okt = np.isfinite(pt.threshold_E)
+            a.plot(
+                pt.threshold_rates[okt],
+                pt.threshold_E[okt],
+                ".-",
+                color="C2",
+                lw=1.2,
+                ms=4,
+                label="threshold: rate estimated (Monte Carlo)",
+            )
         # The first periods are labelled (an equilibrium mark's legend names its period too).
         for k, r, e in zip(pt.periods[okp][:8], pt.periodic_rates[okp][:8], pt.periodic_E[okp][:8]):
             a.annotate(str(int(k)), (r, e), textcoords="offset points", xytext=(3, 3), fontsize=6, color="C3")
@@ -68,6 +81,9 @@ def plot_tradeoff(result: Tradeoff, ax: Any = None) -> Any:
         # E grows without bound towards the edge of D: the range is the one the periodic points and the
         # marks span, widened by at most that span to show the Bernoulli curve at the same rates.
         shown = np.concatenate([pt.periodic_E[okp], [E for *_, E in pt.equilibria]])
+        if okt is not None:
+            inside = okt & (pt.threshold_rates >= np.min(pt.periodic_rates[okp]))
+            shown = np.concatenate([shown, pt.threshold_E[inside]])
         lo, hi = float(np.min(shown)), float(np.max(shown))
         span = (hi - lo) or 0.1 * abs(hi) or 1.0
         near = ok & (pt.bernoulli_rates >= np.min(pt.periodic_rates[okp]))

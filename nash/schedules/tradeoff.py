@@ -1,8 +1,9 @@
 """What a player's scheduling class buys it: the estimation part of the costs against its transmission rate.
 
 With the other player held at its Bernoulli equilibrium policy, each player's own policy runs over
-its Bernoulli class (every probability, a curve) and its periodic class (every period up to its
-range, points).  The estimation part ``E = J̃* + mean tr(Λ̃ Σ)`` is shared by both costs: player 1
+its Bernoulli class (every probability, a curve), its periodic class (every period up to its
+range, points) and, when asked, its threshold class (a grid of thresholds, a curve simulated in one
+Monte Carlo batch with common random numbers: its rate and ``E`` are estimates).  The estimation part ``E = J̃* + mean tr(Λ̃ Σ)`` is shared by both costs: player 1
 wants it low (its transmissions lower it), player 2 high (its transmissions raise it, ``Λ`` enters
 with ``−Λ2``).  At equal rate the class that moves ``E`` further in the player's favour serves it
 better; the player's best policy of each class against that opponent says which it prefers, and the
@@ -20,7 +21,7 @@ import numpy as np
 
 from model import Game, cost_model
 from model.errors import PolicyError
-from model.policies import Bernoulli, Periodic, SchedulingPolicy
+from model.policies import Bernoulli, Periodic, SchedulingPolicy, Threshold
 
 from .game import default_max_periods, solve_schedules
 
@@ -28,6 +29,9 @@ __all__ = ["PlayerTradeoff", "Tradeoff", "tradeoff"]
 
 #: Probabilities of the Bernoulli class's curve.
 DEFAULT_TRADEOFF_POINTS = 101
+#: Thresholds of the threshold class's curve, over ``[0, THRESHOLD_SPAN · sqrt(tr Σ_ii)]`` at the Bernoulli equilibrium.
+THRESHOLD_POINTS = 31
+THRESHOLD_SPAN = 6.0
 
 
 def _num(x: float) -> float | None:
@@ -53,6 +57,10 @@ class PlayerTradeoff:
         ``"bernoulli"`` or ``"periodic"``: the class whose best policy serves it better.
     equilibria : tuple of (str, SchedulingPolicy, float, float)
         Marks: the name of an equilibrium, the player's policy there, its rate and ``E`` there.
+    threshold_deltas, threshold_rates, threshold_E, threshold_J : ndarray or None
+        Over a grid of the player's threshold (simulated; ``None`` when not asked for).
+    best_threshold : (SchedulingPolicy, float) or None
+        The threshold of the grid that serves the player best, and its own cost there.
     """
 
     player: int
@@ -68,6 +76,11 @@ class PlayerTradeoff:
     best_periodic: tuple[SchedulingPolicy, float]
     prefers: str
     equilibria: tuple[tuple[str, SchedulingPolicy, float, float], ...]
+    threshold_deltas: np.ndarray | None = None
+    threshold_rates: np.ndarray | None = None
+    threshold_E: np.ndarray | None = None
+    threshold_J: np.ndarray | None = None
+    best_threshold: tuple[SchedulingPolicy, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The curves and marks as JSON-ready values.
@@ -80,6 +93,16 @@ class PlayerTradeoff:
         def arr(a):
             return [_num(v) for v in np.asarray(a, dtype=float)]
 
+        threshold = None
+        if self.threshold_deltas is not None and self.best_threshold is not None:
+            threshold = {
+                "delta": arr(self.threshold_deltas),
+                "rate": arr(self.threshold_rates),
+                "E": arr(self.threshold_E),
+                "J": arr(self.threshold_J),
+                "best": {"policy": self.best_threshold[0].to_dict(), "J": self.best_threshold[1]},
+                "exact": False,
+            }
         return {
             "player": self.player,
             "opponent": self.opponent.to_dict(),
@@ -96,6 +119,7 @@ class PlayerTradeoff:
             },
             "best_bernoulli": {"policy": self.best_bernoulli[0].to_dict(), "J": self.best_bernoulli[1]},
             "best_periodic": {"policy": self.best_periodic[0].to_dict(), "J": self.best_periodic[1]},
+            "threshold": threshold,
             "prefers": self.prefers,
             "equilibria": [
                 {"name": n, "policy": p.to_dict(), "rate": r, "E": e} for n, p, r, e in self.equilibria
@@ -115,8 +139,18 @@ class PlayerTradeoff:
                 f"player {self.player} against {self.opponent.label()}:",
                 f"  best Bernoulli policy {self.best_bernoulli[0].label()}   {cost} = {self.best_bernoulli[1]:.10g}",
                 f"  best periodic policy  {self.best_periodic[0].label()}   {cost} = {self.best_periodic[1]:.10g}",
-                f"  prefers the {self.prefers} class",
             ]
+            + (
+                []
+                if self.best_threshold is None
+                else [
+                    (
+                        f"  best threshold policy {self.best_threshold[0].label()}   {cost} = "
+                        f"{self.best_threshold[1]:.8g} (simulated, on its grid)"
+                    )
+                ]
+            )
+            + [f"  prefers the {self.prefers} class"]
         )
 
 
@@ -175,7 +209,7 @@ class Tradeoff:
 
 
 def _player(
-    cm, player: int, opponent: SchedulingPolicy, own_eq: float, K: int, points: int, marks
+    cm, player: int, opponent: SchedulingPolicy, own_eq: float, K: int, points: int, marks, mc
 ) -> PlayerTradeoff:
     def pair(own):
         return (own, opponent) if player == 1 else (opponent, own)
@@ -196,7 +230,30 @@ def _player(
     admissible = [(cost(e), k) for k, e in enumerate(per, start=1) if e.admissible]
     jp, kp = better(admissible)
     prefers = "periodic" if better(jp, best_b[1]) == jp and jp != best_b[1] else "bernoulli"
+    curve: dict[str, Any] = {}
+    if mc is not None:
+        n = cm.error_model.n
+        Sigma = cm.evaluate_policies(*pair(Bernoulli(own_eq))).Sigma
+        block = Sigma[(player - 1) * n : player * n, (player - 1) * n : player * n]
+        deltas = np.linspace(0.0, THRESHOLD_SPAN * float(np.sqrt(np.trace(block))), THRESHOLD_POINTS)
+        batch = cm.estimate_batch([pair(Threshold(float(d))) for d in deltas], **mc)
+        Js = batch.J1 if player == 1 else batch.J2
+        k = int(np.argmin(Js)) if player == 1 else int(np.argmax(Js))
+        best_t = (Threshold(float(deltas[k])), float(Js[k]))
+        curve = {
+            "threshold_deltas": deltas,
+            "threshold_rates": batch.rate_samples[:, player - 1].mean(axis=1),
+            "threshold_E": batch.estimation_samples.mean(axis=1),
+            "threshold_J": Js,
+            "best_threshold": best_t,
+        }
+        best_class = prefers
+        best_J = jp if prefers == "periodic" else best_b[1]
+        if better(best_t[1], best_J) == best_t[1] and best_t[1] != best_J:
+            best_class = "threshold"
+        prefers = best_class
     return PlayerTradeoff(
+        **curve,
         player=player,
         opponent=opponent,
         bernoulli_rates=1.0 - xs,
@@ -213,8 +270,18 @@ def _player(
     )
 
 
-def tradeoff(game: Game, points: int = DEFAULT_TRADEOFF_POINTS, max_period: int | None = None) -> Tradeoff:
-    """Both players' estimation part against their own rate, over both classes (see the module docstring).
+def tradeoff(
+    game: Game,
+    points: int = DEFAULT_TRADEOFF_POINTS,
+    max_period: int | None = None,
+    *,
+    threshold: bool = False,
+    paths: int = 400,
+    steps: int = 2000,
+    seed: int = 0,
+    progress: bool | None = None,
+) -> Tradeoff:
+    """Both players' estimation part against their own rate, over their classes (see the module docstring).
 
     Parameters
     ----------
@@ -223,6 +290,13 @@ def tradeoff(game: Game, points: int = DEFAULT_TRADEOFF_POINTS, max_period: int 
         Probabilities of each Bernoulli curve.
     max_period : int, optional
         Each player's longest period (default: as :func:`~nash.schedules.solve_schedules` takes it).
+    threshold : bool
+        Also the threshold class's curve, by Monte Carlo (one batch of :data:`THRESHOLD_POINTS` thresholds
+        with common random numbers per player).
+    paths, steps, seed : int
+        That Monte Carlo (:func:`model.montecarlo.monte_carlo_batch`).
+    progress : bool, optional
+        A progress bar.
 
     Returns
     -------
@@ -264,7 +338,8 @@ def tradeoff(game: Game, points: int = DEFAULT_TRADEOFF_POINTS, max_period: int 
             # Its opponent is at its own best response there, not at the curve's Bernoulli equilibrium.
             name = f"equilibrium, player {player} periodic, player {3 - player} at {other.label()}"
             marks.append((name, pol, pol.rate, ev.estimation))
-        out.append(_player(cm, player, opponent, own, K, points, marks))
+        mc = {"paths": paths, "steps": steps, "seed": seed, "progress": progress} if threshold else None
+        out.append(_player(cm, player, opponent, own, K, points, marks, mc))
     return Tradeoff(
         players=(out[0], out[1]), bernoulli=(p, q), max_periods=(K1, K2), wall_time_s=time.perf_counter() - t0
     )
