@@ -1,4 +1,5 @@
-"""``ccgame analyse efficiency|no-equilibrium GAME``: what the equilibrium costs, and when there is none."""
+"""``ccgame analyse efficiency|no-equilibrium|policies GAME``: what the equilibrium costs, when there is none,
+and which scheduling class wins."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ from ..names import (
     DEFAULT_FRONTIER_POINTS,
     DEFAULT_MIXED_GRIDS,
     DEFAULT_SWEEP_FACTORS,
+    DEFAULT_THRESHOLD_PATHS,
+    DEFAULT_THRESHOLD_STEPS,
     MAX_GRID,
     MAX_MIXED_GRID,
     MIN_GRID,
@@ -23,13 +26,15 @@ from .common import (
     backend_choice,
     choice_arg,
     int_arg,
+    nonnegative_int_arg,
+    positive_int_arg,
     print_json,
     prob_arg,
 )
 
 __all__ = ["ANALYSES", "add_parser", "run"]
 
-ANALYSES = ("efficiency", "no-equilibrium")
+ANALYSES = ("efficiency", "no-equilibrium", "policies")
 #: The options of one analysis (by destination), and their defaults: the other analysis refuses them.
 _OPTIONS = {
     "efficiency": {
@@ -40,6 +45,7 @@ _OPTIONS = {
         "sweep": None,
     },
     "no-equilibrium": {"points": DEFAULT_CURVE_POINTS, "mixed_grids": list(DEFAULT_MIXED_GRIDS)},
+    "policies": {"paths": DEFAULT_THRESHOLD_PATHS, "steps": DEFAULT_THRESHOLD_STEPS, "seed": 0},
 }
 
 
@@ -62,7 +68,8 @@ def _numbers(name: str, kind: type):
 
 def add_parser(sub) -> None:
     a = sub.add_parser(
-        "analyse", help="analyses: the equilibrium's efficiency, or why there is no equilibrium"
+        "analyse",
+        help="analyses: the equilibrium's efficiency, why there is no equilibrium, which scheduling class wins",
     )
     a.add_argument("analysis", type=choice_arg("analysis", ANALYSES), help=f"one of {', '.join(ANALYSES)}")
     a.add_argument("game", help="game TOML file")
@@ -108,6 +115,24 @@ def add_parser(sub) -> None:
         help="no-equilibrium: points per axis of the grids of the mixed equilibrium (default "
         f"{','.join(str(k) for k in DEFAULT_MIXED_GRIDS)}; at most {MAX_MIXED_GRID})",
     )
+    a.add_argument(
+        "--paths",
+        type=positive_int_arg("--paths"),
+        default=None,
+        help=f"policies: Monte Carlo paths of every batch of the threshold rows (default {DEFAULT_THRESHOLD_PATHS})",
+    )
+    a.add_argument(
+        "--steps",
+        type=positive_int_arg("--steps"),
+        default=None,
+        help=f"policies: measured steps per path (default {DEFAULT_THRESHOLD_STEPS})",
+    )
+    a.add_argument(
+        "--seed",
+        type=nonnegative_int_arg("--seed"),
+        default=None,
+        help="policies: seed of the threshold rows' search (their evidence uses seed + 1; default 0)",
+    )
     add_backend_args(a)
     a.add_argument(
         "--plot", metavar="FILE", default=None, help="also write the figure (format from the suffix)"
@@ -152,6 +177,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
     game = load_game(args.game)
+    if args.analysis == "policies":
+        return _run_policies(args, game, sigma, truncation)
     if args.analysis == "efficiency":
         eq = None if args.p is None else (args.p, args.q)
         try:
@@ -191,4 +218,45 @@ def run(args: argparse.Namespace) -> int:
             print(res.format(args.game))
     if args.plot is not None and not args.json:
         print(f"figure written to {args.plot}")
+    return EXIT_OK
+
+
+def _run_policies(args: argparse.Namespace, game, sigma: str, truncation) -> int:
+    """Every class pair's equilibrium against the Bernoulli game's; with --plot the single-player trade-offs."""
+    from model.errors import PolicyError
+
+    from ..analysis import compare_policies
+    from ..schedules import tradeoff
+
+    if sigma != "auto" or truncation is not None:
+        raise OptionError(
+            "--sigma and --truncation apply to analyse efficiency and no-equilibrium, not policies"
+        )
+    try:
+        res = compare_policies(game, paths=args.paths, steps=args.steps, seed=args.seed)
+    except PolicyError as exc:
+        if "no certified equilibrium" not in str(exc):
+            raise
+        if args.json:
+            print_json({"rows": [], "message": str(exc)})
+        else:
+            print(f"game: {args.game}\nNO CERTIFIED EQUILIBRIUM: {exc}")
+        return EXIT_NO_ANSWER
+    trade = None
+    if args.plot is not None:
+        from ..plot import save_figure
+        from ..plot.schedules import plot_tradeoff
+
+        trade = tradeoff(game, threshold=True, paths=args.paths, steps=args.steps, seed=args.seed)
+        save_figure(plot_tradeoff(trade), args.plot)
+    if args.json:
+        d = res.to_dict()
+        if trade is not None:
+            d["tradeoff"] = trade.to_dict()
+        print_json(d)
+    else:
+        print(res.format(args.game))
+        if trade is not None:
+            print(trade.format())
+            print(f"figure written to {args.plot} (trade-off wall time {trade.wall_time_s:.1f} s)")
     return EXIT_OK
