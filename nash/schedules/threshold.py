@@ -426,7 +426,7 @@ def _epsilon(J: float, rtol: float) -> float:
 
 def _evidence(cm, fams, pols, searches, s: _Settings, check_seed: int, rtol: float, epsilon):
     """The deviation gains of both players on independent random numbers (see the module docstring)."""
-    gains, cis, devs, est = [], [], [], None
+    gains, cis, devs, est, checked = [], [], [], None, 0
     for player in (1, 2):
         fam = fams[player - 1]
         own, other = pols[player - 1], pols[2 - player]
@@ -441,6 +441,7 @@ def _evidence(cm, fams, pols, searches, s: _Settings, check_seed: int, rtol: flo
             ]
         xs = sorted({float(x) for x in xs if not np.isclose(x, x0, rtol=1e-12, atol=0.0)})
         batch = _batch(cm, [pols] + [_pair(player, fam.policy(x), other) for x in xs], s, check_seed)
+        checked += len(batch)
         if player == 1:
             est = batch.estimate(0)
             gain = batch.J1[0] - batch.J1[1:]
@@ -460,7 +461,49 @@ def _evidence(cm, fams, pols, searches, s: _Settings, check_seed: int, rtol: flo
         if epsilon is None
         else (float(epsilon), float(epsilon))
     )
-    return est, gains, cis, devs, eps
+    return est, gains, cis, devs, eps, checked
+
+
+def _start(fams: list[_Family], bernoulli: list[dict[str, Any]]) -> list[SchedulingPolicy]:
+    """Each player's Bernoulli equilibrium policy where its class has it, else a threshold a quarter up its grid."""
+    start: list[SchedulingPolicy] = []
+    for i, fam in enumerate(fams, start=1):
+        if fam.kind == "bernoulli" and bernoulli:
+            start.append(Bernoulli(bernoulli[0]["p" if i == 1 else "q"]))
+        elif fam.kind == "periodic" and bernoulli:
+            start.append(Periodic(max(1, round(1.0 / bernoulli[0][f"rate{i}"]))))
+        else:
+            start.append(fam.policy(fam.grid[len(fam.grid) // 4]))
+    return start
+
+
+def _iterate(cm, fams: list[_Family], start: list[SchedulingPolicy], s: _Settings, max_iter: int):
+    """Gauss-Seidel best responses until both repeat within the search's resolution (module docstring)."""
+    pols = list(start)
+    history = [tuple(p.to_dict() for p in pols)]
+    searches: list[BestResponseSearch] = []
+    simulated = 0
+    it = 0
+    for it in range(1, max_iter + 1):
+        moved = False
+        searches = []
+        for player in (1, 2):
+            fam = fams[player - 1]
+            br = _search(cm, fam, player, pols[2 - player], s)
+            simulated += br.pairs
+            searches.append(br)
+            x_old, x_new = fam.value(pols[player - 1]), fam.value(br.policy)
+            if fam.discrete:
+                moved = moved or x_new != x_old
+            elif abs(x_new - x_old) > br.resolution * (1.0 + 1e-9):
+                moved = True
+                if it > UNDAMPED_ITERATIONS:
+                    x_new = x_old + 0.5 * (x_new - x_old)
+            pols[player - 1] = fam.policy(x_new)
+        history.append(tuple(p.to_dict() for p in pols))
+        if not moved:
+            return pols, searches, history, simulated, True, it
+    return pols, searches, history, simulated, False, it
 
 
 def solve_thresholds(
@@ -547,45 +590,13 @@ def solve_thresholds(
         if kind == "periodic":
             K = max_period if max_period is not None else _periods(game, i, bernoulli)
         fams.append(_family(cm, kind, i, scales[i - 1], K))
-    # Start: each player's Bernoulli equilibrium policy where its class has it, else a mid-grid threshold.
-    start = []
-    for i, fam in enumerate(fams, start=1):
-        if fam.kind == "bernoulli" and bernoulli:
-            start.append(Bernoulli(bernoulli[0]["p" if i == 1 else "q"]))
-        elif fam.kind == "periodic" and bernoulli:
-            start.append(Periodic(max(1, round(1.0 / bernoulli[0][f"rate{i}"]))))
-        else:
-            start.append(fam.policy(fam.grid[len(fam.grid) // 4]))
-    pols = list(start)
-    history = [tuple(p.to_dict() for p in pols)]
-    searches: list[BestResponseSearch | None] = [None, None]
-    simulated = 0
-    converged = False
-    it = 0
-    for it in range(1, max_iter + 1):
-        moved = False
-        for player in (1, 2):
-            fam = fams[player - 1]
-            br = _search(cm, fam, player, pols[2 - player], s)
-            simulated += br.pairs
-            searches[player - 1] = br
-            x_old, x_new = fam.value(pols[player - 1]), fam.value(br.policy)
-            if fam.discrete:
-                moved = moved or x_new != x_old
-            elif abs(x_new - x_old) > br.resolution * (1.0 + 1e-9):
-                moved = True
-                if it > UNDAMPED_ITERATIONS:
-                    x_new = x_old + 0.5 * (x_new - x_old)
-            pols[player - 1] = fam.policy(x_new)
-        history.append(tuple(p.to_dict() for p in pols))
-        if not moved:
-            converged = True
-            break
+    pols, searches, history, simulated, converged, it = _iterate(
+        cm, fams, _start(fams, bernoulli), s, max_iter
+    )
     final = tuple(pols)
-    assert searches[0] is not None and searches[1] is not None
     check_seed = s.seed + 1
-    est, gains, cis, devs, eps = _evidence(cm, fams, final, searches, s, check_seed, rtol, epsilon)
-    simulated += sum(len(f.grid) + REFINE_POINTS + 1 for f in fams)
+    est, gains, cis, devs, eps, checked = _evidence(cm, fams, final, searches, s, check_seed, rtol, epsilon)
+    simulated += checked
     certified = bool(converged and cis[0][1] < eps[0] and cis[1][1] < eps[1])
     notes = []
     for i, br in enumerate(searches, start=1):
