@@ -315,6 +315,8 @@ class ThresholdEquilibrium:
         interval at the best response: how much the common random numbers buy.
     paths, steps, burn_in, seed, check_seed : int
         The Monte Carlo of the search (``seed``) and of the evidence (``check_seed``).
+    check_paths : int
+        The evidence's paths (more than the search's).
     notes : tuple of str
     """
 
@@ -342,6 +344,7 @@ class ThresholdEquilibrium:
     burn_in: int
     seed: int
     check_seed: int
+    check_paths: int = 0
     notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
@@ -354,7 +357,7 @@ class ThresholdEquilibrium:
             ``J2_ci``, ``rate1``, ``rate2``, ``rate1_ci``, ``rate2_ci``, ``estimation``, ``epsilon``, ``gains``,
             ``gains_ci``, ``best_deviations``, ``certified``, ``exact`` (always false), ``resolution``,
             ``difference_width``, ``cost_width``, ``paths``, ``steps``, ``burn_in``, ``seed``, ``check_seed``,
-            ``notes``.
+            ``check_paths``, ``notes``.
         """
         return {
             "policy1": self.policy1.to_dict(),
@@ -382,6 +385,7 @@ class ThresholdEquilibrium:
             "burn_in": self.burn_in,
             "seed": self.seed,
             "check_seed": self.check_seed,
+            "check_paths": self.check_paths,
             "notes": list(self.notes),
         }
 
@@ -509,7 +513,8 @@ class ThresholdSolveResult:
         lines.append(self.message)
         lines.append(
             f"SIMULATED: every cost by Monte Carlo, {self.paths} paths x {self.steps} steps (burn-in {self.burn_in}), "
-            f"seed {self.seed} (evidence seed {self.seed + 1}), common random numbers; epsilon = {self.epsilon_rule}; "
+            f"seed {self.seed} (evidence: seed {self.seed + 1}, "
+            f"{self.equilibria[0].check_paths if self.equilibria else 0} paths), common random numbers; epsilon = {self.epsilon_rule}; "
             f"best-response iteration: {self.iterations} iteration(s), "
             f"{'converged' if self.converged else 'NOT converged'}; delta grid unit {self.scale_note}"
         )

@@ -28,7 +28,7 @@ same seed, so the iteration is a deterministic map and a run repeats.
 **Evidence.**  At the point the iteration stops, each player's deviations — its whole coarse grid
 and a fine grid around its equilibrium value — are simulated against the other's equilibrium policy
 in one batch with the equilibrium pair itself, on random numbers *independent of the search's*
-(seed ``seed + 1``): the deviation gain of player 1 is ``J1(equilibrium) − J1(best deviation)``,
+(seed ``seed + 1``, :data:`EVIDENCE_PATHS_FACTOR` times the search's paths): the deviation gain of player 1 is ``J1(equilibrium) − J1(best deviation)``,
 of player 2 ``J2(best deviation) − J2(equilibrium)``, each with the 99 % interval of its common-
 random-number difference.  The point is **certified to Monte Carlo precision** only when the upper
 end of both players' gain intervals lies below ``ε_i``; by default ``ε_i = EPSILON_RTOL · max(1,
@@ -59,6 +59,7 @@ __all__ = [
     "DELTA_GRID",
     "DELTA_SPAN",
     "EPSILON_RTOL",
+    "EVIDENCE_PATHS_FACTOR",
     "MAX_ITERATIONS",
     "MAX_WIDENINGS",
     "REFINE_POINTS",
@@ -83,6 +84,8 @@ REFINE_POINTS = 11
 MAX_WIDENINGS = 2
 #: Default ``ε_i = EPSILON_RTOL · max(1, |J_i|)``.
 EPSILON_RTOL = 1e-3
+#: The evidence simulates this many times the search's paths (its intervals are half as wide).
+EVIDENCE_PATHS_FACTOR = 4
 #: Best-response iterations before giving up.
 MAX_ITERATIONS = 30
 #: Iterations taken in full before a step moves half-way to the best response.
@@ -426,6 +429,7 @@ def _epsilon(J: float, rtol: float) -> float:
 
 def _evidence(cm, fams, pols, searches, s: _Settings, check_seed: int, rtol: float, epsilon):
     """The deviation gains of both players on independent random numbers (see the module docstring)."""
+    s = _Settings(s.paths * EVIDENCE_PATHS_FACTOR, s.steps, s.burn_in, s.seed, s.executor, s.progress)
     gains, cis, devs, est, checked = [], [], [], None, 0
     for player in (1, 2):
         fam = fams[player - 1]
@@ -629,6 +633,7 @@ def solve_thresholds(
         burn_in=s.steps // 10 if s.burn_in is None else s.burn_in,
         seed=s.seed,
         check_seed=check_seed,
+        check_paths=s.paths * EVIDENCE_PATHS_FACTOR,
         notes=tuple(notes),
     )
     eps_rule = f"{rtol:g} x max(1, |J_i|)" if epsilon is None else f"{epsilon:g} (as given)"
