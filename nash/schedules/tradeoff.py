@@ -23,6 +23,7 @@ from model import Game, cost_model
 from model.errors import PolicyError
 from model.policies import Bernoulli, Periodic, SchedulingPolicy, Threshold
 
+from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
 from .game import default_max_periods, solve_schedules
 
 __all__ = ["PlayerTradeoff", "Tradeoff", "tradeoff"]
@@ -276,8 +277,8 @@ def tradeoff(
     max_period: int | None = None,
     *,
     threshold: bool = False,
-    paths: int = 400,
-    steps: int = 2000,
+    paths: int = DEFAULT_THRESHOLD_PATHS,
+    steps: int = DEFAULT_THRESHOLD_STEPS,
     seed: int = 0,
     progress: bool | None = None,
 ) -> Tradeoff:
