@@ -270,16 +270,18 @@ def _search(cm, fam: _Family, player: int, opponent: SchedulingPolicy, s: _Setti
     )
 
 
-def _bernoulli_edge(cm, player: int, opponent: SchedulingPolicy) -> float:
-    """The largest probability a Bernoulli player may keep silent against a threshold or periodic player."""
+def _bernoulli_edge(cm, player: int) -> float:
+    """The largest probability of keeping silent of a Bernoulli player against a finite threshold player.
+
+    The threshold player's block stays bounded, so the pair's error is stationary when the Bernoulli
+    player's own block is: ``p ρ(Φ_ii)² < 1`` (:func:`model.montecarlo.check_divergence`).  Below the edge
+    by :data:`BERNOULLI_EDGE_SHARE`, where the error's variance (and the Monte Carlo's) grows without bound.
+    """
     em = cm.error_model
-    if isinstance(opponent, Threshold) and opponent.delta < math.inf:
-        radius = float(np.max(np.abs(np.linalg.eigvals(em.Phi_block(player, player)))))
-        edge = 1.0 if radius**2 < 1.0 - EDGE_MARGIN else (1.0 - EDGE_MARGIN) / radius**2
-        return edge if edge == 1.0 else edge * (1.0 - BERNOULLI_EDGE_SHARE)
-    raise PolicyError(
-        f"a Bernoulli player's range is defined here against a threshold player, got {opponent.label()}"
-    )
+    radius = float(np.max(np.abs(np.linalg.eigvals(em.Phi_block(player, player)))))
+    if radius**2 < 1.0 - EDGE_MARGIN:
+        return 1.0
+    return (1.0 - EDGE_MARGIN) / radius**2 * (1.0 - BERNOULLI_EDGE_SHARE)
 
 
 def _scales(cm, game: Game, bernoulli: list[dict[str, Any]]) -> tuple[tuple[float, float], str]:
@@ -306,7 +308,7 @@ def _family(cm, kind: str, player: int, scale: float, K: int | None) -> _Family:
         assert K is not None
         return _Family(kind, np.arange(1, K + 1, dtype=float), 1.0, float(K))
     # A Bernoulli player meets a threshold player (the threshold game has at least one).
-    edge = _bernoulli_edge(cm, player, Threshold(1.0))
+    edge = _bernoulli_edge(cm, player)
     return _Family(kind, np.linspace(0.0, edge, BERNOULLI_GRID), 0.0, edge)
 
 

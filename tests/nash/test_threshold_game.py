@@ -223,3 +223,33 @@ def test_the_cli_analyse_policies_refuses_another_analysis_s_options(capsys):
     assert code == 2 and out == "" and "--grid applies only to analyse efficiency" in one_error_line(err)
     code, _, err = run_cli(capsys, "analyse", "efficiency", SCALAR, "--paths", "5")
     assert code == 2 and "--paths applies only to analyse policies" in one_error_line(err)
+
+
+@pytest.mark.slow
+def test_the_cli_analyse_policies_json_has_a_row_per_class_pair(capsys):
+    code, out, _ = run_cli(capsys, "analyse", "policies", SCALAR, "--paths", "20", "--steps", "200", "--json")
+    d = json.loads(out)
+    assert code == 0 and len(d["rows"]) == 9
+    pairs = {tuple(r["classes"]) for r in d["rows"]}
+    assert ("threshold", "threshold") in pairs and ("periodic", "bernoulli") in pairs
+    for r in d["rows"]:
+        assert {"policy1", "policy2", "J1", "J2", "rate1", "rate2", "bill", "vs_bernoulli"} <= set(r)
+        assert r["exact"] is (r["solution"] in ("exact", "mixed"))
+    assert d["answer"]["verdict"] in ("shrinks", "widens")
+
+
+def test_the_threshold_trade_off_curve_lies_below_the_bernoulli_one_for_player_1(scalar_game):
+    from nash.schedules import tradeoff
+
+    t = tradeoff(scalar_game, points=41, max_period=4, threshold=True, paths=40, steps=600, seed=1)
+    pt = t.players[0]
+    assert pt.threshold_rates is not None and pt.best_threshold is not None
+    # At equal rate the threshold player's estimation part is lower (player 1 wants it low): compare the
+    # curves where both are defined, interpolating the Bernoulli curve (rates increasing) in the test.
+    ok = np.isfinite(pt.bernoulli_E)
+    rates, E = pt.bernoulli_rates[ok][::-1], pt.bernoulli_E[ok][::-1]
+    inside = (pt.threshold_rates > max(rates.min(), 0.1)) & (pt.threshold_rates < 0.95)
+    assert inside.sum() >= 5
+    assert np.all(pt.threshold_E[inside] < np.interp(pt.threshold_rates[inside], rates, E))
+    d = pt.to_dict()
+    assert d["threshold"]["exact"] is False and len(d["threshold"]["delta"]) == len(pt.threshold_deltas)
