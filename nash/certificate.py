@@ -28,10 +28,23 @@ from model.sigma import resolve_sigma, resolve_truncation
 from model.validation import check_positive, check_probability
 
 from .best_response import BestResponseResult, global_best_response, player_problem
-from .best_response.scan import NewtonPolish
+from .best_response.scan import (
+    NewtonPolish,
+    ScanReference,
+    continued_best_response,
+    referenced_best_response,
+)
 from .kkt import KKTSystem, kkt_system
 
-__all__ = ["CERTIFY_METHOD", "DEFAULT_GAIN_RTOL", "DEFAULT_XTOL", "Certificate", "certificate", "certify"]
+__all__ = [
+    "CERTIFY_METHOD",
+    "DEFAULT_GAIN_RTOL",
+    "DEFAULT_XTOL",
+    "Certificate",
+    "certificate",
+    "certify",
+    "continued_certificate",
+]
 
 #: Tolerance on a deviation gain, relative to ``max(1, |J|)``.  The best
 #: response is polished to IPOPT's tolerance 1e-12 in the gradient; a point
@@ -80,6 +93,10 @@ class Certificate:
         distance to the equilibrium.
     xtol : float
         The largest distance estimate accepted.
+    deviation_search : tuple of str
+        How each player's deviation was searched: ``"full"`` (admissible intervals, scan,
+        polish) or ``"continued"`` from a nearby point's scan
+        (:func:`continued_certificate`).
     certified : bool
         Whether every condition of the module docstring holds.
     reason : str
@@ -106,6 +123,7 @@ class Certificate:
     truncation: int | None
     distance_estimate: float = math.nan
     xtol: float = math.nan
+    deviation_search: tuple[str, str] = ("full", "full")
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as JSON-ready values (pairs as lists).
@@ -115,7 +133,7 @@ class Certificate:
         dict
         """
         d = asdict(self)
-        for k in ("deviation_gain", "best_deviation", "kkt_residual", "tolerance"):
+        for k in ("deviation_gain", "best_deviation", "kkt_residual", "tolerance", "deviation_search"):
             d[k] = list(d[k])
         return d
 
@@ -203,6 +221,8 @@ def certificate(
     rtol: float = DEFAULT_GAIN_RTOL,
     xtol: float = DEFAULT_XTOL,
     best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
+    *,
+    searches: tuple[str, str] = ("full", "full"),
 ) -> Certificate:
     """:func:`certify` without the argument checks, for callers that validated them.
 
@@ -218,6 +238,8 @@ def certificate(
         As :func:`certify`.
     best_responses : pair of BestResponseResult, optional
         Already computed global best responses (not checked here).
+    searches : pair of str
+        How those were searched (recorded as :attr:`Certificate.deviation_search`).
 
     Returns
     -------
@@ -301,5 +323,69 @@ def certificate(
         distance_estimate=dist,
         xtol=xtol,
         truncation_bound=cm.backend.bound(cm.error_model, p, q, rho),
+        deviation_search=searches,
         **common,
     )
+
+
+def continued_certificate(
+    system: KKTSystem,
+    game: Game,
+    p: float,
+    q: float,
+    references: tuple[ScanReference | None, ScanReference | None] | None = None,
+    rtol: float = DEFAULT_GAIN_RTOL,
+    xtol: float = DEFAULT_XTOL,
+) -> tuple[Certificate, tuple[ScanReference | None, ScanReference | None], tuple[str, str]]:
+    """:func:`certificate` with each deviation search continued from a nearby point's scan where that is sound.
+
+    Each player's deviation is searched by
+    :func:`~nash.best_response.scan.continued_best_response` from ``references[i]`` (the
+    scan of a nearby point: a sweep's previous one); where the continuation's bound does
+    not suffice (see :class:`~nash.best_response.scan.ScanReference`), or there is no
+    reference, by the full global search, whose scan becomes the new reference.  Both
+    reach the same verdict: the continued search accepts a best response only when no
+    bracket of the scan could beat it.
+
+    Parameters
+    ----------
+    system : KKTSystem
+        The first-order conditions of the game on the backend certified.
+    game : Game
+        The game.
+    p, q : float
+        The candidate, in ``[0, 1]``.
+    references : pair of ScanReference or None, optional
+        Player 1's scan (against a nearby ``q``) and player 2's (against a nearby ``p``).
+    rtol, xtol : float
+        As :func:`certify`.
+
+    Returns
+    -------
+    certificate : Certificate
+        Its :attr:`~Certificate.deviation_search` says which searches were continued.
+    references : pair of ScanReference or None
+        What the next point continues from.
+    reasons : pair of str
+        Why a search was not continued (empty where it was, or where there was no reference).
+    """
+    cm = system.cm
+    if not system.rho(p, q) < 1.0:
+        return certificate(system, game, p, q, rtol, xtol), (None, None), ("", "")
+    refs = references or (None, None)
+    brs, new_refs, searches, reasons = [], [], [], []
+    for player, y, own, ref in ((1, q, p, refs[0]), (2, p, q, refs[1])):
+        problem = player_problem(game, cm.sigma, cm.truncation, player)
+        br, why = None, ""
+        if ref is not None:
+            br, ref, why = continued_best_response(problem, y, ref, own)
+        if br is None:
+            br, ref = referenced_best_response(problem, y, CERTIFY_METHOD)
+            searches.append("full")
+        else:
+            searches.append("continued")
+        brs.append(br)
+        new_refs.append(ref)
+        reasons.append(why)
+    cert = certificate(system, game, p, q, rtol, xtol, (brs[0], brs[1]), searches=(searches[0], searches[1]))
+    return cert, (new_refs[0], new_refs[1]), (reasons[0], reasons[1])

@@ -77,6 +77,35 @@ class PlayerGraphs(Derived):
         self.graphs = graphs
         self._nlp_parts = (x, y, theta, f)
 
+    @cached_property
+    def node_data(self) -> ca.Function:
+        """``(x, y, theta) -> [f, f', ∂f/∂y, ∂f/∂θ]`` stacked in one output, built on first use.
+
+        What a continued deviation search (:mod:`nash.best_response.scan`) keeps of
+        each node of a full scan.
+
+        Returns
+        -------
+        casadi.Function
+            One output of ``3 + k`` values, ``k`` the length of ``theta``.
+        """
+        x, y, theta, f = self._nlp_parts
+        outs = [f, ca.gradient(f, x), ca.gradient(f, y), ca.gradient(f, theta)]
+        return flat_function(f"nodes{self.player}", [x, y, theta], outs, ["x", "y", "theta"])
+
+    @cached_property
+    def theta_structure(self) -> tuple[np.ndarray]:
+        """Where ``f`` is not affine in ``theta``, structurally.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(hessian,)``: ``k × k`` booleans, entry ``(i, j)`` true where ``∂²f/∂θ_i∂θ_j``
+            is not structurally zero.
+        """
+        x, y, theta, f = self._nlp_parts
+        return (np.array(ca.jacobian(ca.gradient(f, theta), theta).sparsity(), dtype=bool),)
+
     def solver(self, options: tuple = ()) -> ca.Function:
         """IPOPT on ``min f(x; y, theta)/s`` over ``lo ≤ x ≤ hi``, parameters ``(y, s, theta)``.
 
@@ -241,6 +270,29 @@ class PlayerProblem:
         graphs = self.cm.graphs
         fm = self._maps.get(n, lambda: BoundFunction(graphs.numeric(graphs.mapped(self.f, n)), self.cm.theta))
         return fm(xs, y)
+
+    def nodes(self, xs: np.ndarray, y: float) -> np.ndarray:
+        """:attr:`PlayerGraphs.node_data` at every point of ``xs`` in one vectorised evaluation.
+
+        Parameters
+        ----------
+        xs : numpy.ndarray
+            Own probabilities.
+        y : float
+            The opponent's probability.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``len(xs) × (3 + k)``: one row per point, columns as :attr:`PlayerGraphs.node_data`.
+        """
+        n = len(xs)
+        graphs = self.cm.graphs
+        fn = self.graphs.node_data
+        fm = self._maps.get(
+            ("nodes", n), lambda: BoundFunction(graphs.numeric(graphs.mapped(fn, n)), self.cm.theta)
+        )
+        return fm(xs, y).reshape(n, -1)
 
     def value(self, x: float, y: float) -> float:
         """``f(x; y)`` as a float.

@@ -62,6 +62,7 @@ class _Segment:
     hi_edge: bool
     xs: np.ndarray
     fs: np.ndarray
+    data: np.ndarray | None = None  # node data (PlayerProblem.nodes) when the scan is kept
 
 
 #: Relative offsets ``10^-2 .. 10^-8`` (one a decade) of the geometric approach to an edge of D.
@@ -90,20 +91,30 @@ def _unit_scan(n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
 
 
 def _scan(
-    problem: PlayerProblem, y: float, intervals: list[tuple[float, float]], n: int, tally: Tally
+    problem: PlayerProblem,
+    y: float,
+    intervals: list[tuple[float, float]],
+    n: int,
+    tally: Tally,
+    keep: bool = False,
 ) -> list[_Segment]:
-    """Scan every admissible interval, all points in one call."""
+    """Scan every admissible interval, all points in one call (with the node data when ``keep``)."""
     pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
     xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
-    fs = problem.scan(np.concatenate(xs), y)
+    if keep:
+        data = problem.nodes(np.concatenate(xs), y)
+        fs = data[:, 0]
+    else:
+        data, fs = None, problem.scan(np.concatenate(xs), y)
     tally.nfev += len(fs)
     out, k = [], 0
     for (lo, hi, le, he), x in zip(pts, xs):
         f = fs[k : k + len(x)]
+        d = None if data is None else data[k : k + len(x)]
         k += len(x)
-        ok = np.isfinite(f)
+        ok = np.isfinite(f) if d is None else np.isfinite(d).all(axis=1)
         if ok.any():
-            out.append(_Segment(lo, hi, le, he, x[ok], f[ok]))
+            out.append(_Segment(lo, hi, le, he, x[ok], f[ok], None if d is None else d[ok]))
     return out
 
 
@@ -161,7 +172,7 @@ def _polish_ipopt(
 
 
 def _polish_newton(
-    problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally
+    problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally, x0: float | None = None
 ) -> tuple[float, float, float, str] | str:
     """Safeguarded Newton on ``f'`` inside the scan's bracket around point ``i``.
 
@@ -170,11 +181,13 @@ def _polish_newton(
     where ``f'`` points outwards the minimiser is that end.  Otherwise each
     step shrinks the bracket to the side ``f'`` points to, takes the Newton
     step ``−f'/f''`` when it lands inside the bracket and bisects when it does
-    not, so it converges in every case (quadratically once close).
+    not, so it converges in every case (quadratically once close).  ``x0``, inside the
+    bracket, is a better start than ``x_i`` (not used at an end of the interval).
     """
     xs = seg.xs
     a, b = float(xs[max(i - 1, 0)]), float(xs[min(i + 1, len(xs) - 1)])
-    x = float(xs[i])
+    interior = 0 < i < len(xs) - 1
+    x = float(x0) if x0 is not None and interior and a < x0 < b else float(xs[i])
     tol_g = NEWTON_GRADIENT_RTOL * scale
     eps = np.finfo(float).eps
     for k in range(NEWTON_MAX_ITER):
@@ -257,11 +270,16 @@ def global_best_response(
     return (method or NewtonPolish()).run(problem, y, time.perf_counter() if t0 is None else t0)
 
 
-def _scan_and_polish(method: GlobalScan, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
+def _scan_and_polish(
+    method: GlobalScan, problem: PlayerProblem, y: float, t0: float, kept: list | None = None
+) -> BestResponseResult:
     tally = Tally()
     name, other = ("p", "q") if problem.player == 1 else ("q", "p")
     intervals = problem.intervals(y)
-    segments = _scan(problem, y, intervals, method.settings["scan"], tally) if intervals else []
+    keep = kept is not None
+    segments = _scan(problem, y, intervals, method.settings["scan"], tally, keep) if intervals else []
+    if keep:
+        kept.extend(segments)
     if not segments:
         why = "rho >= 1 for every" if not intervals else "the cost is not finite at any scanned"
         return problem.result(
@@ -500,3 +518,333 @@ class IpoptPolish(GlobalScan):
             return out
         alt = _polish_newton(problem, y, seg, i, scale, tally)
         return alt if isinstance(alt, str) else (*alt[:3], f"{out} -> newton {alt[3]}")
+
+
+# --- Continued deviation searches -------------------------------------------------------------
+
+#: A deviation search is continued from one full scan for at most this many points, then scanned again.
+CONTINUE_MAX_POINTS = 32
+#: Allowance of the continued bound: the change of ``f`` in the opponent's probability is taken to
+#: be at most ``1 + CONTINUE_ALLOWANCE`` times its first-order estimate (see :class:`ScanReference`).
+CONTINUE_ALLOWANCE = 0.5
+#: Nodes on each side of the reference's best node that a continued search evaluates again.
+CONTINUE_WINDOW = 2
+#: A continued search re-scans at most this fraction of the reference's nodes; more is a full scan.
+RESCAN_MAX_FRACTION = 0.5
+
+
+@dataclass
+class ScanReference:
+    """A full scan of one player's deviation objective, kept so that nearby points continue it.
+
+    Made by :func:`referenced_best_response`: the scan of :func:`global_best_response` at
+    the opponent's probability ``y_r`` and cost parameters ``θ_r``, with, at every node
+    ``x_j``, ``F_j = f(x_j)``, the slope ``F'_j`` and the sensitivities ``G_j = ∂f/∂y`` and
+    ``Θ_j = ∂f/∂θ``.
+
+    **The bound.**  At a point ``(y, θ)``, ``Δy = y − y_r``, ``Δθ = θ − θ_r``, the
+    objective at a node is bounded below by
+
+        L_j = F_j + Θ_j·Δθ + G_j Δy − a Ĝ_j |Δy|,
+
+    ``a`` = :data:`CONTINUE_ALLOWANCE`, ``Ĝ_j`` the largest ``|G|`` of the node and its
+    neighbours.  The ``θ`` part is exact: the search is continued only where ``f`` is
+    structurally affine in the entries of ``θ`` that changed (the communication prices
+    are); the ``y`` part is the first-order change with the Lipschitz constant of ``f`` in
+    ``y`` allowed to grow by the factor ``1 + a`` along the step and between neighbours.
+    Between neighbouring nodes ``a < b`` (width ``h``) the objective is bounded below by
+    ``min(L_a, L_b)``, less ``(F'_b − F'_a) h / 4`` where the slopes say a minimum may
+    lie inside (``F'_a ≤ 0 ≤ F'_b``): the interpolation bound ``M h²/8`` with the
+    curvature ``M`` taken as twice the slopes' difference quotient.  Near an edge of
+    ``D`` the nodes of the last gap before the edge and of the geometric approach form a
+    *barrier run* when ``f`` rises strictly along them towards the edge at the
+    reference; the run, and whatever of ``D`` lies beyond the reference's edge at the new
+    point, is bounded below by ``L`` at the run's inner node.
+
+    **The continued search** (:func:`continued_best_response`) evaluates ``f`` exactly on
+    :data:`CONTINUE_WINDOW` nodes either side of the reference's best node and checks
+    there that the bound holds and that they hold one scanned minimum, polishes its
+    bracket by the safeguarded Newton iteration, and accepts the result as the global best
+    response when every other gap's lower bound is at least the polished value.  Gaps
+    whose bound is not are re-scanned (their nodes evaluated exactly); if one still could
+    beat the polished value — the objective's ordering may have changed, the best response
+    may jump — **a full scan is needed**.  It is needed as well when more than
+    :data:`RESCAN_MAX_FRACTION` of the nodes would be re-scanned, when the bound fails in
+    the window, when the best node leaves the window or its bracket touches a barrier
+    run, when the game's graphs (and so ``D`` as a function of ``y``) changed or ``f`` is
+    not affine in the parameters that changed, when the reference was not a verified best
+    response, and after :data:`CONTINUE_MAX_POINTS` points continued from one scan.
+
+    The continued search assumes what the full scan assumes — that the scan resolves
+    ``f`` (no valley narrower than a gap) — with the allowance above, and that the
+    admissible set changes only at the edges of the reference's intervals (no new
+    component of ``D`` appears away from them).
+
+    Attributes
+    ----------
+    player : int
+        Whose deviation.
+    y : float
+        The opponent's probability at the reference.
+    theta : numpy.ndarray
+        The cost parameters at the reference.
+    graphs : object
+        The player's graphs (a continued search needs the same ones).
+    segment : tuple
+        ``(lo, hi, lo_edge, hi_edge, first, last, shift)`` of the interval holding the best
+        node (``first``, ``last``: its node range; the gap after node ``a`` of it is gap
+        ``a − shift``).
+    best : int
+        The reference's best node.
+    xs, F, G, Theta : numpy.ndarray
+        Every node of every interval, their values and sensitivities.
+    gaps : numpy.ndarray
+        ``(m, 2)`` node pairs of the gaps between neighbours of one interval.
+    dip : numpy.ndarray
+        The interpolation term of each gap.
+    anchor : numpy.ndarray
+        For a gap in a barrier run, its inner node; ``-1`` elsewhere.
+    in_run : numpy.ndarray
+        Whether a node is the inner node of a barrier run.
+    uses : int
+        Points continued from this reference so far.
+    """
+
+    player: int
+    y: float
+    theta: np.ndarray
+    graphs: object
+    segment: tuple
+    best: int
+    xs: np.ndarray
+    F: np.ndarray
+    G: np.ndarray
+    Theta: np.ndarray
+    gaps: np.ndarray
+    dip: np.ndarray
+    anchor: np.ndarray
+    in_run: np.ndarray
+    uses: int = 0
+
+
+def referenced_best_response(
+    problem: PlayerProblem, y: float, method: GlobalScan | None = None
+) -> tuple[BestResponseResult, ScanReference | None]:
+    """:func:`global_best_response` by a full scan, with the scan kept for continuation.
+
+    Parameters
+    ----------
+    problem : PlayerProblem
+        The player's problem.
+    y : float
+        The opponent's probability.
+    method : GlobalScan, optional
+        The polish and the scan's size (default :class:`NewtonPolish`).
+
+    Returns
+    -------
+    result : BestResponseResult
+    reference : ScanReference or None
+        ``None`` when the result is not a verified best response (nothing to continue).
+    """
+    method = method or NewtonPolish()
+    segments: list[_Segment] = []
+    res = _scan_and_polish(method, problem, y, time.perf_counter(), segments)
+    if not res.success or not segments:
+        return res, None
+    n_uniform = method.settings["scan"]
+    xs, F, data, gaps, dip, anchor, spans = [], [], [], [], [], [], []
+    first = 0
+    for s_i, seg in enumerate(segments):
+        m = len(seg.xs)
+        slope = seg.data[:, 1]
+        h = np.diff(seg.xs)
+        valley = (slope[:-1] <= 0.0) & (slope[1:] >= 0.0)
+        dip.append(np.where(valley, (slope[1:] - slope[:-1]) * h / 4.0, 0.0))
+        anc = np.full(m - 1, -1)
+        lo_run, hi_run = _barrier_start(seg, n_uniform, "lo"), _barrier_start(seg, n_uniform, "hi")
+        if hi_run is not None:
+            anc[hi_run:] = first + hi_run
+        if lo_run is not None:
+            anc[:lo_run] = first + lo_run
+        anchor.append(anc)
+        gaps.append(first + np.stack([np.arange(m - 1), np.arange(1, m)], axis=1))
+        spans.append((seg, first, first + m - 1, lo_run, hi_run, s_i))
+        xs.append(seg.xs)
+        F.append(seg.fs)
+        data.append(seg.data)
+        first += m
+    data = np.concatenate(data)
+    F = np.concatenate(F)
+    best = int(np.argmin(F))
+    seg, lo_i, hi_i, lo_run, hi_run, s_best = next(sp for sp in spans if sp[1] <= best <= sp[2])
+    w0, w1 = max(lo_i, best - CONTINUE_WINDOW), min(hi_i, best + CONTINUE_WINDOW)
+    if (hi_run is not None and w1 >= lo_i + hi_run) or (lo_run is not None and w0 <= lo_i + lo_run):
+        return res, None  # the best bracket is in the approach to an edge of D: always scanned
+    ref = ScanReference(
+        player=problem.player,
+        y=float(y),
+        theta=np.array(problem.cm.theta, dtype=float),
+        graphs=problem.graphs,
+        segment=(seg.lo, seg.hi, seg.lo_edge, seg.hi_edge, lo_i, hi_i, s_best),
+        best=best,
+        xs=np.concatenate(xs),
+        F=F,
+        G=data[:, 2].copy(),
+        Theta=data[:, 3:].copy(),
+        gaps=np.concatenate(gaps),
+        dip=np.concatenate(dip),
+        anchor=np.concatenate(anchor),
+        in_run=np.isin(np.arange(first), np.concatenate(anchor)),
+    )
+    return res, ref
+
+
+def _barrier_start(seg: _Segment, n_uniform: int, side: str) -> int | None:
+    """The inner node (index in ``seg``) of the barrier run at the ``side`` edge of ``seg``, or ``None``."""
+    xs, fs = seg.xs, seg.fs
+    gap = (seg.hi - seg.lo) / max(n_uniform - 1, 1) * (1.0 + 1e-9)
+    if side == "hi":
+        if not seg.hi_edge:
+            return None
+        near = np.flatnonzero(xs >= seg.hi - gap)
+        start = max(int(near[0]) - 1, 0) if len(near) else len(xs) - 1
+        run = fs[start:]
+        return start if len(run) >= 2 and bool(np.all(np.diff(run) > 0.0)) else None
+    if not seg.lo_edge:
+        return None
+    near = np.flatnonzero(xs <= seg.lo + gap)
+    end = min(int(near[-1]) + 1, len(xs) - 1) if len(near) else 0
+    run = fs[: end + 1]
+    return end if len(run) >= 2 and bool(np.all(np.diff(run) < 0.0)) else None
+
+
+def _failing(ref: ScanReference, low: np.ndarray, known: np.ndarray, skip: np.ndarray, v: float) -> np.ndarray:
+    """Nodes not known exactly whose gaps' lower bounds are below ``v`` (all of them if a known gap fails)."""
+    ga, gb = ref.gaps[:, 0], ref.gaps[:, 1]
+    barrier = ref.anchor >= 0
+    lb = np.where(barrier, low[np.maximum(ref.anchor, 0)], np.minimum(low[ga], low[gb]) - ref.dip)
+    fail = ~(lb >= v) & ~skip
+    if not fail.any():
+        return np.empty(0, dtype=int)
+    nodes = np.unique(np.concatenate([np.where(barrier, ref.anchor, ga)[fail], np.where(barrier, ref.anchor, gb)[fail]]))
+    unknown = nodes[~known[nodes]]
+    return unknown if len(unknown) else nodes
+
+
+def _values(problem: PlayerProblem, xs: np.ndarray, y: float) -> np.ndarray:
+    """``f`` at ``xs`` by the vectorised Function of the next power-of-two size (few sizes, few builds)."""
+    n = len(xs)
+    size = 1 << max(2, (n - 1).bit_length())
+    return problem.scan(np.concatenate([xs, np.full(size - n, xs[-1])]), y)[:n]
+
+
+def continued_best_response(
+    problem: PlayerProblem, y: float, reference: ScanReference, hint: float | None = None
+) -> tuple[BestResponseResult | None, ScanReference | None, str]:
+    """The global best response continued from a nearby full scan, or why a full scan is needed.
+
+    See :class:`ScanReference` for the bound and for when it does not suffice.
+
+    Parameters
+    ----------
+    problem : PlayerProblem
+        The player's problem at the new point.
+    y : float
+        The opponent's probability there.
+    reference : ScanReference
+        The full scan continued.
+    hint : float, optional
+        Where the best response is expected (a certificate's candidate: at an equilibrium
+        each player's own probability is its best response); the window is centred on the
+        node nearest it in the reference's best interval (default: the reference's best node).
+
+    Returns
+    -------
+    result : BestResponseResult or None
+        The best response; ``None`` when a full scan is needed.
+    reference : ScanReference or None
+        The reference with one more use (``None`` with ``result``).
+    reason : str
+        Why a full scan is needed (empty when continued).
+    """
+    t0 = time.perf_counter()
+    ref = reference
+    if problem.graphs is not ref.graphs or problem.player != ref.player:
+        return None, None, "the game's graphs changed"
+    if ref.uses >= CONTINUE_MAX_POINTS:
+        return None, None, f"{CONTINUE_MAX_POINTS} points continued from one scan"
+    dy = y - ref.y
+    dth = problem.cm.theta - ref.theta
+    changed = dth.nonzero()[0]
+    if len(changed) and problem.graphs.theta_structure[0][changed][:, changed].any():
+        return None, None, "the objective is not affine in the parameters that changed"
+    tally = Tally()
+    pred = ref.F + ref.Theta @ dth + ref.G * dy
+    lo, hi, lo_edge, hi_edge, first, last, gap_shift = ref.segment
+    centre = ref.best
+    if hint is not None and lo <= hint <= hi:
+        centre = first + int(np.abs(ref.xs[first : last + 1] - hint).argmin())
+    w0, w1 = max(first, centre - CONTINUE_WINDOW), min(last, centre + CONTINUE_WINDOW)
+    window_gaps = slice(w0 - gap_shift, w1 - gap_shift)  # the gaps between the window's nodes
+    if ref.anchor[window_gaps].max() >= 0:
+        return None, None, "the best bracket touches the approach to an edge of D"
+    wx = ref.xs[w0 : w1 + 1]
+    wf = _values(problem, wx, y)
+    tally.nfev += len(wx)
+    # The remainder of the prediction, measured at the centre; elsewhere it differs from that by at
+    # most the allowance (and rounding).
+    remainder = wf - pred[w0 : w1 + 1]
+    r_c = float(remainder[centre - w0])
+    if not math.isfinite(r_c):
+        return None, None, "the objective is not finite next to the best response"
+    allowance = (CONTINUE_ALLOWANCE * abs(dy)) * np.abs(ref.G - ref.G[centre])
+    allowance += SCAN_RTOL * max(1.0, abs(float(wf.min())))
+    if not (np.abs(remainder - r_c) <= allowance[w0 : w1 + 1]).all():
+        return None, None, "the bound failed next to the best response"
+    low = pred + (r_c - allowance)
+    j = int(wf.argmin())
+    if (j == 0 and w0 > first) or (j == len(wx) - 1 and w1 < last):
+        return None, None, "the best node moved out of the window"
+    if (np.diff(wf[: j + 1]) > 0.0).any() or (np.diff(wf[j:]) < 0.0).any():
+        return None, None, "the window holds a second scanned minimum"
+    # The window as the polish's segment: its end nodes are the interval's ends only where they are.
+    window = _Segment(lo, hi, lo_edge, hi_edge, wx, wf)
+    out = _polish_newton(problem, y, window, j, max(1.0, abs(float(wf[j]))), tally, hint)
+    if isinstance(out, str):
+        return None, None, f"the polish failed ({out})"
+    v = out[1]
+    low[w0 : w1 + 1] = wf
+    known = np.zeros(len(ref.xs), dtype=bool)
+    known[w0 : w1 + 1] = True
+    # Every gap but the window's (exact, holding one scanned minimum, polished) must be bounded by v.
+    skip = np.zeros(len(ref.gaps), dtype=bool)
+    skip[window_gaps] = True
+    nodes = _failing(ref, low, known, skip, v)
+    if len(nodes):
+        if known[nodes].all():
+            return None, None, "a bracket could beat the continued best response"
+        if len(nodes) > RESCAN_MAX_FRACTION * len(ref.xs):
+            return None, None, "too many brackets could beat the continued best response"
+        low[nodes] = _values(problem, ref.xs[nodes], y)
+        known[nodes] = True
+        tally.nfev += len(nodes)
+        for x in ref.xs[nodes[ref.in_run[nodes]]]:
+            if not problem.rho(float(x), y) < 1.0:
+                return None, None, "a re-scanned node next to an edge of D left D"
+        if not np.isfinite(low[nodes]).all() or len(_failing(ref, low, known, skip, v)):
+            return None, None, "a re-scanned bracket could beat the continued best response"
+    res = _verdict(problem, y, _CONTINUED, t0, tally, (*out, window), float(wf[j]), float(wx[j]))
+    if not res.success:
+        return None, None, f"the continued best response is not verified ({res.status})"
+    ref.uses += 1
+    return res, ref, ""
+
+
+class _ContinuedNewton(NewtonPolish):
+    """How a continued search names itself in its results."""
+
+    how = "continued scan + safeguarded Newton"
+
+
+_CONTINUED = _ContinuedNewton()

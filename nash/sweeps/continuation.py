@@ -38,7 +38,7 @@ from model import CcgameError, Game, cost_model, with_parameters
 from model.parameters import GRAPH_PARAMETERS
 from model.sigma import resolve_truncation
 
-from ..certificate import DEFAULT_GAIN_RTOL, certificate
+from ..certificate import DEFAULT_GAIN_RTOL, certificate, continued_certificate
 from ..equilibrium import solve
 from ..equilibrium.screening import SCREEN_GRID
 from ..kkt import KKTPoint, kkt_system
@@ -68,6 +68,10 @@ class SweepOptions:
         Deviation-gain tolerance of the certificates.
     continuation : bool
         Continue equilibria from the previous point; ``False`` solves every point cold.
+    continued_certificates : bool
+        Continue the certificates' deviation searches from the previous point's scans where
+        the bound allows (:func:`nash.certificate.continued_certificate`); ``False`` scans
+        every deviation in full.
     """
 
     sigma: str = "exact"
@@ -75,6 +79,7 @@ class SweepOptions:
     screen: int = SCREEN_GRID
     rtol: float = DEFAULT_GAIN_RTOL
     continuation: bool = True
+    continued_certificates: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "truncation", resolve_truncation(self.sigma, self.truncation))
@@ -111,6 +116,10 @@ class PointResult:
         Why a cold solve found no certified equilibrium, or why continuation fell back.
     error : str
         Why the point could not be solved (an invalid game at these values, ...); empty otherwise.
+    certificate : {"full", "continued", "mixed", ""}
+        How the certificates' deviation searches ran: every one a full scan (every cold
+        point), every one continued from the previous point's scans, some of each; empty
+        for a failed point.
     """
 
     index: int
@@ -121,6 +130,7 @@ class PointResult:
     rejected: int = 0
     note: str = ""
     error: str = ""
+    certificate: str = ""
 
     @property
     def n_equilibria(self) -> int:
@@ -141,6 +151,7 @@ class _Branch:
     det_sign: float
     slope: np.ndarray | None = None  # dx/dθ (2×k), graph parameters only
     previous: tuple[float, float] | None = None
+    refs: tuple | None = None  # the certificate's deviation scans, continued at the next point
 
 
 @dataclass
@@ -208,16 +219,23 @@ def iter_chunk(
         t0 = time.perf_counter()
         try:
             g = with_parameters(game, dict(zip(names, values)))
-            eqs, pts, start, rejected, note = None, None, "cold", 0, ""
+            eqs, pts, start, rejected, note, refs, how = None, None, "cold", 0, "", None, "full"
             if state is not None and state.branches and options.continuation:
-                eqs, pts, note = _continue(g, state, values, options)
+                eqs, pts, refs, how, note = _continue(g, state, values, options)
                 start = "warm"
             if eqs is None:
                 eqs, rejected, cold_note = _cold(g, options)
-                start, note = "cold", "; ".join(t for t in (note, cold_note) if t)
-            state = _next_state(g, eqs, pts, state, values, names, graph_only, options)
+                start, note, refs, how = "cold", "; ".join(t for t in (note, cold_note) if t), None, "full"
+            state = _next_state(g, eqs, pts, refs, state, values, names, graph_only, options)
             yield PointResult(
-                index, tuple(values), tuple(eqs), start, time.perf_counter() - t0, rejected, note
+                index,
+                tuple(values),
+                tuple(eqs),
+                start,
+                time.perf_counter() - t0,
+                rejected,
+                note,
+                certificate=how,
             )
         except CcgameError as exc:
             state = None
@@ -247,32 +265,41 @@ def _cold(g: Game, options: SweepOptions) -> tuple[list[tuple[float, float, floa
     return eqs, len(res.rejected), note
 
 
-def _continue(
-    g: Game, state: _State, values: tuple[float, ...], options: SweepOptions
-) -> tuple[list[tuple[float, float, float, float]] | None, list[KKTPoint] | None, str]:
-    """The previous point's equilibria carried to ``g`` with their first-order maps, or ``None`` and why not."""
+def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepOptions) -> tuple:
+    """The previous point's equilibria carried to ``g``, or ``None`` and why not.
+
+    Returns the equilibria, their first-order maps, the certificates' scans to continue
+    at the next point, how the certificates searched (``PointResult.certificate``) and a note.
+    """
     system = kkt_system(cost_model(g, options.sigma, options.truncation))
     delta = np.array(values, dtype=float) - np.array(state.values, dtype=float)
-    found: list[tuple[tuple[float, float, float, float], KKTPoint]] = []
+    found: list[tuple[tuple[float, float, float, float], KKTPoint, Any]] = []
+    searches: list[str] = []
+    fail = None, None, None, "", None
     for b in state.branches:
         x0 = _predict(b, delta, state.step)
         pt = system.predict(*x0)
         if pt is None:
-            return None, None, "continuation: the corrector did not converge"
+            return (*fail[:4], "continuation: the corrector did not converge")
         p, q, pt = system.polish(pt.p, pt.q)
         held, det = _signature(pt)
         if held != b.held:
-            return None, None, "continuation: a bound became active or free"
+            return (*fail[:4], "continuation: a bound became active or free")
         if det * b.det_sign <= 0:
-            return None, None, "continuation: the Jacobian changed sign (a fold)"
-        if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f, _ in found):
-            return None, None, "continuation: two branches met (a fold)"
-        cert = certificate(system, g, p, q, rtol=options.rtol)
+            return (*fail[:4], "continuation: the Jacobian changed sign (a fold)")
+        if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f, _, _ in found):
+            return (*fail[:4], "continuation: two branches met (a fold)")
+        if options.continued_certificates:
+            cert, refs, _ = continued_certificate(system, g, p, q, b.refs, rtol=options.rtol)
+        else:
+            cert, refs = certificate(system, g, p, q, rtol=options.rtol), None
         if not cert.certified:
-            return None, None, "continuation: the continued point is not certified"
-        found.append(((p, q, cert.J1, cert.J2), pt))
+            return (*fail[:4], "continuation: the continued point is not certified")
+        searches.extend(cert.deviation_search)
+        found.append(((p, q, cert.J1, cert.J2), pt, refs))
     found.sort(key=lambda e: (e[0][0], e[0][1]))
-    return [f for f, _ in found], [pt for _, pt in found], ""
+    how = searches[0] if len(set(searches)) == 1 else "mixed"
+    return [f for f, _, _ in found], [pt for _, pt, _ in found], [r for _, _, r in found], how, ""
 
 
 def _predict(b: _Branch, delta: np.ndarray, last_step: tuple[float, ...] | None) -> tuple[float, float]:
@@ -301,6 +328,7 @@ def _next_state(
     g: Game,
     eqs: list[tuple[float, float, float, float]],
     pts: list[KKTPoint] | None,
+    refs: list | None,
     state: _State | None,
     values: tuple[float, ...],
     names: Sequence[str],
@@ -321,5 +349,5 @@ def _next_state(
             except SensitivityError:
                 slope = None
         previous = (old[k].p, old[k].q) if old is not None else None
-        branches.append(_Branch(p, q, held, det, slope, previous))
+        branches.append(_Branch(p, q, held, det, slope, previous, None if refs is None else refs[k]))
     return _State(branches, tuple(values), step)

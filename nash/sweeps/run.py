@@ -38,6 +38,7 @@ def sweep(
     screen: int = SCREEN_GRID,
     rtol: float = DEFAULT_GAIN_RTOL,
     continuation: bool = True,
+    continued_certificates: bool = True,
     progress: bool | None = None,
 ) -> SweepResult:
     """Certified equilibria at every point of a grid of game parameters.
@@ -71,6 +72,11 @@ def sweep(
     continuation : bool
         Continue equilibria from the previous point (default); ``False``
         solves every point from scratch.
+    continued_certificates : bool
+        Continue each certificate's deviation searches from the previous point's scans
+        where the continuation's bound allows (default; see
+        :func:`nash.certificate.continued_certificate`); ``False`` scans every deviation in
+        full.  The ``certificate`` column says which ran.
     progress : bool, optional
         A progress bar with the time left, on stderr (default: when stderr is a terminal).
 
@@ -104,7 +110,9 @@ def sweep(
     """
     t0 = time.perf_counter()
     g = grid if isinstance(grid, SweepGrid) else SweepGrid.from_spec(game, grid)
-    options = _options(resolve_sigma(sigma, game.n, truncation), truncation, screen, rtol, continuation)
+    options = _options(
+        resolve_sigma(sigma, game.n, truncation), truncation, screen, rtol, continuation, continued_certificates
+    )
     if chunk_size is not None:
         chunk_size = check_int("chunk_size", chunk_size, 1)
     if resume and out is None:
@@ -175,7 +183,7 @@ def _tasks(g: SweepGrid, chunk_size: int | None, done: set[int]) -> Iterator[tup
 
 
 def _options(
-    sigma: str, truncation: int | None, screen: int, rtol: float, continuation: bool
+    sigma: str, truncation: int | None, screen: int, rtol: float, continuation: bool, continued: bool = True
 ) -> SweepOptions:
     backend = make_sigma_backend(sigma, truncation)
     return SweepOptions(
@@ -184,6 +192,7 @@ def _options(
         screen=check_int("screen", screen, 2),
         rtol=check_positive("rtol", rtol),
         continuation=bool(continuation),
+        continued_certificates=bool(continued),
     )
 
 

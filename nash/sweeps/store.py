@@ -8,9 +8,11 @@ none, or one that failed, has one row with ``k = 0`` and empty ``p``, ``q``,
 ``J1``, ``J2``.  Columns::
 
     index, k, <parameter names…>, p, q, J1, J2, certified, n_equilibria,
-    start, wall_time_s, rejected, note, error
+    start, certificate, wall_time_s, rejected, note, error
 
-``index`` is the point's row-major number on the grid.  Numbers are written
+``index`` is the point's row-major number on the grid; ``certificate`` says
+whether the point's certificates searched the deviations in full or continued
+them from the previous point's scans (:class:`~nash.sweeps.continuation.PointResult`).  Numbers are written
 with ``repr`` so that they read back to the same double.
 
 Beside the CSV, ``FILE.csv.sweep.json`` records what the sweep is: the game,
@@ -47,7 +49,7 @@ from .grid import SweepGrid
 __all__ = ["SweepFile", "SweepFileError", "columns", "metadata_path", "read_rows"]
 
 #: Version of the metadata record's layout; ``resume`` refuses a record of another.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 class SweepFileError(CcgameError):
@@ -77,6 +79,7 @@ def columns(names: Sequence[str]) -> list[str]:
         "certified",
         "n_equilibria",
         "start",
+        "certificate",
         "wall_time_s",
         "rejected",
         "note",
@@ -111,6 +114,7 @@ def format_rows(point: PointResult) -> str:
         point.certified,
         point.n_equilibria,
         point.start,
+        point.certificate,
         f"{point.wall_time_s:.6g}",
         point.rejected,
         point.note,
@@ -333,7 +337,11 @@ def read_rows(path: str | os.PathLike) -> tuple[list[str], list[dict[str, Any]]]
         raise SweepFileError(f"cannot read {p}: {exc.strerror or exc}") from None
     except csv.Error as exc:
         raise SweepFileError(f"{p} is not a CSV file: {exc}") from None
-    fixed_head, fixed_tail = ["index", "k"], columns([])[2:]
+    fixed_head, tail = ["index", "k"], columns([])[2:]
+    # Files of format 1 have no certificate column.
+    fixed_tail = next(
+        (t for t in (tail, [c for c in tail if c != "certificate"]) if header[-len(t) :] == t), tail
+    )
     if (
         header[:2] != fixed_head
         or header[-len(fixed_tail) :] != fixed_tail
@@ -354,6 +362,7 @@ def read_rows(path: str | os.PathLike) -> tuple[list[str], list[dict[str, Any]]]
                 certified=r["certified"] == "True",
                 n_equilibria=int(r["n_equilibria"]),
                 start=r["start"],
+                certificate=r.get("certificate", ""),
                 rejected=int(r["rejected"]),
                 note=r["note"],
                 error=r["error"],
