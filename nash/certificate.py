@@ -34,7 +34,7 @@ from .best_response.scan import (
     continued_best_response,
     referenced_best_response,
 )
-from .kkt import KKTSystem, kkt_system
+from .kkt import KKTPoint, KKTSystem, kkt_system
 
 __all__ = [
     "CERTIFY_METHOD",
@@ -223,6 +223,7 @@ def certificate(
     best_responses: tuple[BestResponseResult, BestResponseResult] | None = None,
     *,
     searches: tuple[str, str] = ("full", "full"),
+    point: KKTPoint | None = None,
 ) -> Certificate:
     """:func:`certify` without the argument checks, for callers that validated them.
 
@@ -240,6 +241,8 @@ def certificate(
         Already computed global best responses (not checked here).
     searches : pair of str
         How those were searched (recorded as :attr:`Certificate.deviation_search`).
+    point : KKTPoint, optional
+        ``system.at(p, q)`` when the caller holds it already.
 
     Returns
     -------
@@ -262,7 +265,8 @@ def certificate(
             reason=f"not admissible: rho(p, q) = {rho:.6g} >= 1",
             **common,
         )
-    point = system.at(p, q)
+    if point is None or (point.p, point.q) != (p, q):
+        point = system.at(p, q)
     kkt = point.residuals
     if best_responses is None:
         # The deviations are found by the global scan; the light Newton polish refines
@@ -336,6 +340,7 @@ def continued_certificate(
     references: tuple[ScanReference | None, ScanReference | None] | None = None,
     rtol: float = DEFAULT_GAIN_RTOL,
     xtol: float = DEFAULT_XTOL,
+    point: KKTPoint | None = None,
 ) -> tuple[Certificate, tuple[ScanReference | None, ScanReference | None], tuple[str, str]]:
     """:func:`certificate` with each deviation search continued from a nearby point's scan where that is sound.
 
@@ -359,6 +364,8 @@ def continued_certificate(
         Player 1's scan (against a nearby ``q``) and player 2's (against a nearby ``p``).
     rtol, xtol : float
         As :func:`certify`.
+    point : KKTPoint, optional
+        ``system.at(p, q)`` when the caller holds it already.
 
     Returns
     -------
@@ -375,7 +382,7 @@ def continued_certificate(
     refs = references or (None, None)
     brs, new_refs, searches, reasons = [], [], [], []
     for player, y, own, ref in ((1, q, p, refs[0]), (2, p, q, refs[1])):
-        problem = player_problem(game, cm.sigma, cm.truncation, player)
+        problem = player_problem(game, cm.sigma, cm.truncation, player, cm=cm)
         br, why = None, ""
         if ref is not None:
             br, ref, why = continued_best_response(problem, y, ref, own)
@@ -387,5 +394,7 @@ def continued_certificate(
         brs.append(br)
         new_refs.append(ref)
         reasons.append(why)
-    cert = certificate(system, game, p, q, rtol, xtol, (brs[0], brs[1]), searches=(searches[0], searches[1]))
+    cert = certificate(
+        system, game, p, q, rtol, xtol, (brs[0], brs[1]), searches=(searches[0], searches[1]), point=point
+    )
     return cert, (new_refs[0], new_refs[1]), (reasons[0], reasons[1])

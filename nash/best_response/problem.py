@@ -411,7 +411,7 @@ class PlayerProblem:
 
 
 def player_problem(
-    game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+    game: Game, sigma: str, truncation: int | None, player: int, options: tuple = (), cm: Any = None
 ) -> PlayerProblem:
     """The :class:`PlayerProblem` of ``player``, built once and kept with the game's cost model.
 
@@ -427,12 +427,14 @@ def player_problem(
         The player.
     options : tuple
         Extra IPOPT options as a sorted tuple of pairs (:func:`ipopt_options_key`).
+    cm : model.CostModel, optional
+        ``cost_model(game, sigma, truncation)`` when the caller holds it already (saves the look-up).
 
     Returns
     -------
     PlayerProblem
     """
-    cm = cost_model(game, sigma, truncation)
+    cm = cost_model(game, sigma, truncation) if cm is None else cm
     return cm.derived(
         ("player_problem", player, options), lambda: PlayerProblem(game, sigma, truncation, player, options)
     )

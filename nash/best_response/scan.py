@@ -5,6 +5,7 @@ See :mod:`nash.best_response` for the three steps and why the answer is global.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from abc import abstractmethod
@@ -606,6 +607,17 @@ class ScanReference:
         For a gap in a barrier run, its inner node; ``-1`` elsewhere.
     in_run : numpy.ndarray
         Whether a node is the inner node of a barrier run.
+    barrier : numpy.ndarray
+        Whether a gap is in a barrier run.
+    safe : tuple of int
+        The nodes of the best interval a window may use (no barrier gap between them).
+    segment_xs : list
+        The best interval's nodes.
+    dip_max : float
+        The largest interpolation term.
+    curved : frozenset
+        Pairs ``(i, j)`` of entries of ``θ`` whose second derivative of ``f`` is not
+        structurally zero (a search is continued only where no changed pair is).
     uses : int
         Points continued from this reference so far.
     """
@@ -624,7 +636,23 @@ class ScanReference:
     dip: np.ndarray
     anchor: np.ndarray
     in_run: np.ndarray
+    curved: frozenset
     uses: int = 0
+
+    barrier: np.ndarray = None
+    safe: tuple[int, int] = (0, 0)
+    segment_xs: list = None
+    dip_max: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.barrier = self.anchor >= 0
+        self.dip_max = float(self.dip.max(initial=0.0))
+        first, last = self.segment[4], self.segment[5]
+        self.segment_xs = self.xs[first : last + 1].tolist()
+        # The nodes of the best interval that no gap of a barrier run touches.
+        runs = self.barrier[first - self.segment[6] : last - self.segment[6]]
+        inner = np.flatnonzero(~runs)
+        self.safe = (first + int(inner[0]), first + int(inner[-1]) + 1) if len(inner) else (first, first - 1)
 
 
 def referenced_best_response(
@@ -696,6 +724,7 @@ def referenced_best_response(
         dip=np.concatenate(dip),
         anchor=np.concatenate(anchor),
         in_run=np.isin(np.arange(first), np.concatenate(anchor)),
+        curved=frozenset(zip(*(a.tolist() for a in problem.graphs.theta_structure[0].nonzero()))),
     )
     return res, ref
 
@@ -719,15 +748,22 @@ def _barrier_start(seg: _Segment, n_uniform: int, side: str) -> int | None:
     return end if len(run) >= 2 and bool(np.all(np.diff(run) < 0.0)) else None
 
 
-def _failing(ref: ScanReference, low: np.ndarray, known: np.ndarray, skip: np.ndarray, v: float) -> np.ndarray:
-    """Nodes not known exactly whose gaps' lower bounds are below ``v`` (all of them if a known gap fails)."""
-    ga, gb = ref.gaps[:, 0], ref.gaps[:, 1]
-    barrier = ref.anchor >= 0
-    lb = np.where(barrier, low[np.maximum(ref.anchor, 0)], np.minimum(low[ga], low[gb]) - ref.dip)
-    fail = ~(lb >= v) & ~skip
+def _failing(ref: ScanReference, low: np.ndarray, known: np.ndarray, skip: slice, v: float) -> np.ndarray:
+    """Nodes not known exactly whose gaps' lower bounds are below ``v`` (all of them if a known gap fails).
+
+    ``skip``: the gaps not checked (the window's).
+    """
+    lb = np.minimum(low[ref.gaps[:, 0]], low[ref.gaps[:, 1]])
+    lb -= ref.dip
+    barrier = ref.barrier
+    lb[barrier] = low[ref.anchor[barrier]]
+    fail = lb < v
+    fail[skip] = False
     if not fail.any():
         return np.empty(0, dtype=int)
-    nodes = np.unique(np.concatenate([np.where(barrier, ref.anchor, ga)[fail], np.where(barrier, ref.anchor, gb)[fail]]))
+    gaps = ref.gaps.copy()
+    gaps[barrier] = ref.anchor[barrier][:, None]
+    nodes = np.unique(gaps[fail])
     unknown = nodes[~known[nodes]]
     return unknown if len(unknown) else nodes
 
@@ -776,51 +812,62 @@ def continued_best_response(
         return None, None, f"{CONTINUE_MAX_POINTS} points continued from one scan"
     dy = y - ref.y
     dth = problem.cm.theta - ref.theta
-    changed = dth.nonzero()[0]
-    if len(changed) and problem.graphs.theta_structure[0][changed][:, changed].any():
+    changed = dth.nonzero()[0].tolist()
+    if any((i, j) in ref.curved for i in changed for j in changed):
         return None, None, "the objective is not affine in the parameters that changed"
     tally = Tally()
-    pred = ref.F + ref.Theta @ dth + ref.G * dy
     lo, hi, lo_edge, hi_edge, first, last, gap_shift = ref.segment
     centre = ref.best
     if hint is not None and lo <= hint <= hi:
-        centre = first + int(np.abs(ref.xs[first : last + 1] - hint).argmin())
+        xl = ref.segment_xs
+        k = bisect.bisect_left(xl, hint)
+        centre = first + (k - 1 if k == len(xl) or (k > 0 and hint - xl[k - 1] < xl[k] - hint) else k)
     w0, w1 = max(first, centre - CONTINUE_WINDOW), min(last, centre + CONTINUE_WINDOW)
     window_gaps = slice(w0 - gap_shift, w1 - gap_shift)  # the gaps between the window's nodes
-    if ref.anchor[window_gaps].max() >= 0:
+    if w0 < ref.safe[0] or w1 > ref.safe[1]:
         return None, None, "the best bracket touches the approach to an edge of D"
     wx = ref.xs[w0 : w1 + 1]
     wf = _values(problem, wx, y)
     tally.nfev += len(wx)
+    pred = ref.F + ref.G * dy
+    for i in changed:
+        pred += ref.Theta[:, i] * dth[i]
     # The remainder of the prediction, measured at the centre; elsewhere it differs from that by at
     # most the allowance (and rounding).
     remainder = wf - pred[w0 : w1 + 1]
     r_c = float(remainder[centre - w0])
     if not math.isfinite(r_c):
         return None, None, "the objective is not finite next to the best response"
-    allowance = (CONTINUE_ALLOWANCE * abs(dy)) * np.abs(ref.G - ref.G[centre])
-    allowance += SCAN_RTOL * max(1.0, abs(float(wf.min())))
-    if not (np.abs(remainder - r_c) <= allowance[w0 : w1 + 1]).all():
+    allowance = np.abs(ref.G - ref.G[centre])
+    allowance *= CONTINUE_ALLOWANCE * abs(dy)
+    allowance += SCAN_RTOL * max(1.0, abs(float(wf[centre - w0])))
+    remainder -= r_c
+    if not (np.abs(remainder) <= allowance[w0 : w1 + 1]).all():
         return None, None, "the bound failed next to the best response"
-    low = pred + (r_c - allowance)
-    j = int(wf.argmin())
-    if (j == 0 and w0 > first) or (j == len(wx) - 1 and w1 < last):
+    low = pred
+    low += r_c
+    low -= allowance
+    wl = wf.tolist()
+    j = wl.index(min(wl))
+    if (j == 0 and w0 > first) or (j == len(wl) - 1 and w1 < last):
         return None, None, "the best node moved out of the window"
-    if (np.diff(wf[: j + 1]) > 0.0).any() or (np.diff(wf[j:]) < 0.0).any():
+    if any(a < b for a, b in zip(wl[:j], wl[1 : j + 1])) or any(a > b for a, b in zip(wl[j:], wl[j + 1 :])):
         return None, None, "the window holds a second scanned minimum"
     # The window as the polish's segment: its end nodes are the interval's ends only where they are.
     window = _Segment(lo, hi, lo_edge, hi_edge, wx, wf)
-    out = _polish_newton(problem, y, window, j, max(1.0, abs(float(wf[j]))), tally, hint)
+    out = _polish_newton(problem, y, window, j, max(1.0, abs(wl[j])), tally, hint)
     if isinstance(out, str):
         return None, None, f"the polish failed ({out})"
     v = out[1]
     low[w0 : w1 + 1] = wf
-    known = np.zeros(len(ref.xs), dtype=bool)
-    known[w0 : w1 + 1] = True
-    # Every gap but the window's (exact, holding one scanned minimum, polished) must be bounded by v.
-    skip = np.zeros(len(ref.gaps), dtype=bool)
-    skip[window_gaps] = True
-    nodes = _failing(ref, low, known, skip, v)
+    # Every gap but the window's (exact, holding one scanned minimum, polished) must be bounded by v;
+    # at once when the lowest node bound, less the largest interpolation term, is (window nodes >= v).
+    if float(low.min()) - ref.dip_max >= v:
+        nodes = ()
+    else:
+        known = np.zeros(len(ref.xs), dtype=bool)
+        known[w0 : w1 + 1] = True
+        nodes = _failing(ref, low, known, window_gaps, v)
     if len(nodes):
         if known[nodes].all():
             return None, None, "a bracket could beat the continued best response"
@@ -832,9 +879,9 @@ def continued_best_response(
         for x in ref.xs[nodes[ref.in_run[nodes]]]:
             if not problem.rho(float(x), y) < 1.0:
                 return None, None, "a re-scanned node next to an edge of D left D"
-        if not np.isfinite(low[nodes]).all() or len(_failing(ref, low, known, skip, v)):
+        if not np.isfinite(low[nodes]).all() or len(_failing(ref, low, known, window_gaps, v)):
             return None, None, "a re-scanned bracket could beat the continued best response"
-    res = _verdict(problem, y, _CONTINUED, t0, tally, (*out, window), float(wf[j]), float(wx[j]))
+    res = _verdict(problem, y, _CONTINUED, t0, tally, (*out, window), wl[j], float(wx[j]))
     if not res.success:
         return None, None, f"the continued best response is not verified ({res.status})"
     ref.uses += 1

@@ -290,7 +290,7 @@ def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepO
         if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f, _, _ in found):
             return (*fail[:4], "continuation: two branches met (a fold)")
         if options.continued_certificates:
-            cert, refs, _ = continued_certificate(system, g, p, q, b.refs, rtol=options.rtol)
+            cert, refs, _ = continued_certificate(system, g, p, q, b.refs, rtol=options.rtol, point=pt)
         else:
             cert, refs = certificate(system, g, p, q, rtol=options.rtol), None
         if not cert.certified:
