@@ -182,6 +182,8 @@ class PlayerProblem:
         The player.
     options : tuple
         Extra IPOPT options as sorted ``(name, value)`` pairs (:func:`ipopt_options_key`).
+    cm : model.CostModel, optional
+        ``cost_model(game, sigma, truncation)``, when the caller holds it.
 
     Attributes
     ----------
@@ -194,9 +196,9 @@ class PlayerProblem:
     """
 
     def __init__(
-        self, game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+        self, game: Game, sigma: str, truncation: int | None, player: int, options: tuple = (), cm: Any = None
     ) -> None:
-        self.cm = cost_model(game, sigma, truncation)
+        self.cm = cost_model(game, sigma, truncation) if cm is None else cm
         self.player = player
         self.options = options
         graphs = self.cm.graphs
@@ -436,7 +438,8 @@ def player_problem(
     """
     cm = cost_model(game, sigma, truncation) if cm is None else cm
     return cm.derived(
-        ("player_problem", player, options), lambda: PlayerProblem(game, sigma, truncation, player, options)
+        ("player_problem", player, options),
+        lambda: PlayerProblem(game, sigma, truncation, player, options, cm),
     )
 
 

@@ -613,8 +613,8 @@ class ScanReference:
         The nodes of the best interval a window may use (no barrier gap between them).
     segment_xs : list
         The best interval's nodes.
-    dip_max : float
-        The largest interpolation term.
+    valleys : list
+        ``(gap, a, b, dip)`` of the gaps with an interpolation term (outside barrier runs).
     curved : frozenset
         Pairs ``(i, j)`` of entries of ``θ`` whose second derivative of ``f`` is not
         structurally zero (a search is continued only where no changed pair is).
@@ -642,11 +642,14 @@ class ScanReference:
     barrier: np.ndarray = None
     safe: tuple[int, int] = (0, 0)
     segment_xs: list = None
-    dip_max: float = 0.0
+    valleys: list = None
 
     def __post_init__(self) -> None:
         self.barrier = self.anchor >= 0
-        self.dip_max = float(self.dip.max(initial=0.0))
+        self.valleys = [
+            (g, int(self.gaps[g, 0]), int(self.gaps[g, 1]), float(self.dip[g]))
+            for g in np.flatnonzero((self.dip > 0.0) & ~self.barrier).tolist()
+        ]
         first, last = self.segment[4], self.segment[5]
         self.segment_xs = self.xs[first : last + 1].tolist()
         # The nodes of the best interval that no gap of a barrier run touches.
@@ -862,7 +865,9 @@ def continued_best_response(
     low[w0 : w1 + 1] = wf
     # Every gap but the window's (exact, holding one scanned minimum, polished) must be bounded by v;
     # at once when the lowest node bound, less the largest interpolation term, is (window nodes >= v).
-    if float(low.min()) - ref.dip_max >= v:
+    if float(low.min()) >= v and all(
+        min(low[a], low[b]) - d >= v for g, a, b, d in ref.valleys if not (w0 <= a and b <= w1)
+    ):
         nodes = ()
     else:
         known = np.zeros(len(ref.xs), dtype=bool)
