@@ -103,7 +103,7 @@ class PlayerGraphs(Derived):
             ``(hessian,)``: ``k × k`` booleans, entry ``(i, j)`` true where ``∂²f/∂θ_i∂θ_j``
             is not structurally zero.
         """
-        x, y, theta, f = self._nlp_parts
+        _, _, theta, f = self._nlp_parts
         return (np.array(ca.jacobian(ca.gradient(f, theta), theta).sparsity(), dtype=bool),)
 
     def solver(self, options: tuple = ()) -> ca.Function:
@@ -204,10 +204,16 @@ class PlayerProblem:
         graphs = self.cm.graphs
         self.graphs = player_graphs(graphs, player)
         self.f, self.df, self.fgh = self.graphs.f, self.graphs.df, self.graphs.fgh
-        # Numeric twins for the hot paths (see model.numeric).
-        self._f = BoundFunction(graphs.numeric(self.f), self.cm.theta)
-        self._fgh = BoundFunction(graphs.numeric(self.graphs.fgh_flat), self.cm.theta)
         self._maps = BoundedMemo(SCAN_SIZES_KEPT)
+
+    # Numeric twins for the hot paths (see model.numeric), bound on first use.
+    @cached_property
+    def _f(self) -> BoundFunction:
+        return BoundFunction(self.cm.graphs.numeric(self.f), self.cm.theta)
+
+    @cached_property
+    def _fgh(self) -> BoundFunction:
+        return BoundFunction(self.cm.graphs.numeric(self.graphs.fgh_flat), self.cm.theta)
 
     @cached_property
     def theta(self) -> ca.DM:

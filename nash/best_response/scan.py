@@ -6,6 +6,7 @@ See :mod:`nash.best_response` for the three steps and why the answer is global.
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 import time
 from abc import abstractmethod
@@ -173,7 +174,13 @@ def _polish_ipopt(
 
 
 def _polish_newton(
-    problem: PlayerProblem, y: float, seg: _Segment, i: int, scale: float, tally: Tally, x0: float | None = None
+    problem: PlayerProblem,
+    y: float,
+    seg: _Segment,
+    i: int,
+    scale: float,
+    tally: Tally,
+    x0: float | None = None,
 ) -> tuple[float, float, float, str] | str:
     """Safeguarded Newton on ``f'`` inside the scan's bracket around point ``i``.
 
@@ -524,7 +531,7 @@ class IpoptPolish(GlobalScan):
 # --- Continued deviation searches -------------------------------------------------------------
 
 #: A deviation search is continued from one full scan for at most this many points, then scanned again.
-CONTINUE_MAX_POINTS = 32
+CONTINUE_MAX_POINTS = 64
 #: Allowance of the continued bound: the change of ``f`` in the opponent's probability is taken to
 #: be at most ``1 + CONTINUE_ALLOWANCE`` times its first-order estimate (see :class:`ScanReference`).
 CONTINUE_ALLOWANCE = 0.5
@@ -854,11 +861,22 @@ def continued_best_response(
     j = wl.index(min(wl))
     if (j == 0 and w0 > first) or (j == len(wl) - 1 and w1 < last):
         return None, None, "the best node moved out of the window"
-    if any(a < b for a, b in zip(wl[:j], wl[1 : j + 1])) or any(a > b for a, b in zip(wl[j:], wl[j + 1 :])):
+    if any(a < b for a, b in itertools.pairwise(wl[: j + 1])) or any(
+        a > b for a, b in itertools.pairwise(wl[j:])
+    ):
         return None, None, "the window holds a second scanned minimum"
     # The window as the polish's segment: its end nodes are the interval's ends only where they are.
     window = _Segment(lo, hi, lo_edge, hi_edge, wx, wf)
-    out = _polish_newton(problem, y, window, j, max(1.0, abs(wl[j])), tally, hint)
+    scale = max(1.0, abs(wl[j]))
+    out = None
+    if hint is not None and 0 < j < len(wl) - 1 and wx[j - 1] < hint < wx[j + 1]:
+        # At an equilibrium the player's own probability is stationary already: one evaluation shows it.
+        f, g, _ = problem.derivatives(hint, y).tolist()
+        tally.nit, tally.nfev, tally.ngev = tally.nit + 1, tally.nfev + 1, tally.ngev + 1
+        if math.isfinite(f) and abs(g) <= NEWTON_GRADIENT_RTOL * scale:
+            out = (float(hint), f, 0.0, "converged")
+    if out is None:
+        out = _polish_newton(problem, y, window, j, scale, tally, hint)
     if isinstance(out, str):
         return None, None, f"the polish failed ({out})"
     v = out[1]

@@ -111,7 +111,12 @@ def sweep(
     t0 = time.perf_counter()
     g = grid if isinstance(grid, SweepGrid) else SweepGrid.from_spec(game, grid)
     options = _options(
-        resolve_sigma(sigma, game.n, truncation), truncation, screen, rtol, continuation, continued_certificates
+        resolve_sigma(sigma, game.n, truncation),
+        truncation,
+        screen,
+        rtol,
+        continuation,
+        continued_certificates,
     )
     if chunk_size is not None:
         chunk_size = check_int("chunk_size", chunk_size, 1)
