@@ -224,6 +224,7 @@ def certificate(
     *,
     searches: tuple[str, str] = ("full", "full"),
     point: KKTPoint | None = None,
+    rho: float | None = None,
 ) -> Certificate:
     """:func:`certify` without the argument checks, for callers that validated them.
 
@@ -243,13 +244,15 @@ def certificate(
         How those were searched (recorded as :attr:`Certificate.deviation_search`).
     point : KKTPoint, optional
         ``system.at(p, q)`` when the caller holds it already.
+    rho : float, optional
+        ``ρ(p, q)`` when the caller computed it.
 
     Returns
     -------
     Certificate
     """
     cm = system.cm
-    rho = system.rho(p, q)
+    rho = system.rho(p, q) if rho is None else rho
     common = {"p": p, "q": q, "rho": rho, "sigma": cm.sigma, "truncation": cm.truncation}
     if not rho < 1.0:
         nan2 = (math.nan, math.nan)
@@ -377,7 +380,8 @@ def continued_certificate(
         Why a search was not continued (empty where it was, or where there was no reference).
     """
     cm = system.cm
-    if not system.rho(p, q) < 1.0:
+    rho = system.rho(p, q)
+    if not rho < 1.0:
         return certificate(system, game, p, q, rtol, xtol), (None, None), ("", "")
     refs = references or (None, None)
     brs, new_refs, searches, reasons = [], [], [], []
@@ -385,7 +389,7 @@ def continued_certificate(
         problem = player_problem(game, cm.sigma, cm.truncation, player, cm=cm)
         br, why = None, ""
         if ref is not None:
-            br, ref, why = continued_best_response(problem, y, ref, own)
+            br, ref, why = continued_best_response(problem, y, ref, own, rho)
         if br is None:
             br, ref = referenced_best_response(problem, y, CERTIFY_METHOD)
             searches.append("full")
@@ -395,6 +399,15 @@ def continued_certificate(
         new_refs.append(ref)
         reasons.append(why)
     cert = certificate(
-        system, game, p, q, rtol, xtol, (brs[0], brs[1]), searches=(searches[0], searches[1]), point=point
+        system,
+        game,
+        p,
+        q,
+        rtol,
+        xtol,
+        (brs[0], brs[1]),
+        searches=(searches[0], searches[1]),
+        point=point,
+        rho=rho,
     )
     return cert, (new_refs[0], new_refs[1]), (reasons[0], reasons[1])

@@ -391,7 +391,8 @@ class PlayerProblem:
             The work counted.
         **kw
             ``x`` and ``f``, and the result's other fields (``success``,
-            ``status``, ``message``, ...).
+            ``status``, ``message``, ...); ``known_rho = (x, ρ)`` saves computing
+            ``ρ`` again at that ``x``.
 
         Returns
         -------
@@ -400,7 +401,14 @@ class PlayerProblem:
         cm = self.cm
         x = kw.pop("x")
         fval = kw.pop("f")
-        rho = self.rho(x, y) if math.isfinite(x) else math.nan
+        known = kw.pop("known_rho", None)  # (x, ρ there) when the caller computed it
+        rho = (
+            known[1]
+            if known is not None and known[0] == x
+            else self.rho(x, y)
+            if math.isfinite(x)
+            else math.nan
+        )
         return BestResponseResult(
             player=self.player,
             against=y,

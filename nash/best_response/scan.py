@@ -367,7 +367,7 @@ def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestRespons
     )
 
 
-def _verdict(problem, y, method: GlobalScan, t0, tally, best, f_min, x_min) -> BestResponseResult:
+def _verdict(problem, y, method: GlobalScan, t0, tally, best, f_min, x_min, known_rho=None) -> BestResponseResult:
     """Accept the polished point unless the scan beats it or it sits on an edge of D."""
     how, method = method.how, method.name
     x, f, lam, status, seg = best
@@ -413,6 +413,7 @@ def _verdict(problem, y, method: GlobalScan, t0, tally, best, f_min, x_min) -> B
         f=f,
         success=True,
         status=status,
+        known_rho=known_rho,
         message=f"global best response on the admissible interval ({how})",
         multiplier=lam if active else 0.0,
         active_bound=active,
@@ -786,7 +787,11 @@ def _values(problem: PlayerProblem, xs: np.ndarray, y: float) -> np.ndarray:
 
 
 def continued_best_response(
-    problem: PlayerProblem, y: float, reference: ScanReference, hint: float | None = None
+    problem: PlayerProblem,
+    y: float,
+    reference: ScanReference,
+    hint: float | None = None,
+    rho: float | None = None,
 ) -> tuple[BestResponseResult | None, ScanReference | None, str]:
     """The global best response continued from a nearby full scan, or why a full scan is needed.
 
@@ -804,6 +809,8 @@ def continued_best_response(
         Where the best response is expected (a certificate's candidate: at an equilibrium
         each player's own probability is its best response); the window is centred on the
         node nearest it in the reference's best interval (default: the reference's best node).
+    rho : float, optional
+        ``ρ`` at ``(hint, y)`` (in the game's order), when the caller computed it.
 
     Returns
     -------
@@ -837,7 +844,7 @@ def continued_best_response(
     if w0 < ref.safe[0] or w1 > ref.safe[1]:
         return None, None, "the best bracket touches the approach to an edge of D"
     wx = ref.xs[w0 : w1 + 1]
-    wf = _values(problem, wx, y)
+    wf = problem.scan(wx, y)
     tally.nfev += len(wx)
     pred = ref.F + ref.G * dy
     for i in changed:
@@ -904,7 +911,8 @@ def continued_best_response(
                 return None, None, "a re-scanned node next to an edge of D left D"
         if not np.isfinite(low[nodes]).all() or len(_failing(ref, low, known, window_gaps, v)):
             return None, None, "a re-scanned bracket could beat the continued best response"
-    res = _verdict(problem, y, _CONTINUED, t0, tally, (*out, window), wl[j], float(wx[j]))
+    known = None if rho is None or hint is None else (float(hint), rho)
+    res = _verdict(problem, y, _CONTINUED, t0, tally, (*out, window), wl[j], float(wx[j]), known)
     if not res.success:
         return None, None, f"the continued best response is not verified ({res.status})"
     ref.uses += 1
