@@ -367,7 +367,9 @@ def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestRespons
     )
 
 
-def _verdict(problem, y, method: GlobalScan, t0, tally, best, f_min, x_min, known_rho=None) -> BestResponseResult:
+def _verdict(
+    problem, y, method: GlobalScan, t0, tally, best, f_min, x_min, known_rho=None
+) -> BestResponseResult:
     """Accept the polished point unless the scan beats it or it sits on an edge of D."""
     how, method = method.how, method.name
     x, f, lam, status, seg = best
@@ -533,8 +535,8 @@ class IpoptPolish(GlobalScan):
 
 #: A deviation search is continued from one full scan for at most this many points, then scanned again.
 CONTINUE_MAX_POINTS = 64
-#: Allowance of the continued bound: the change of ``f`` in the opponent's probability is taken to
-#: be at most ``1 + CONTINUE_ALLOWANCE`` times its first-order estimate (see :class:`ScanReference`).
+#: Allowance of the continued bound: the difference of the ``y``-slopes of ``f`` between two nodes
+#: is taken to change by at most this fraction along a step (see :class:`ScanReference`).
 CONTINUE_ALLOWANCE = 0.5
 #: Nodes on each side of the reference's best node that a continued search evaluates again.
 CONTINUE_WINDOW = 2
@@ -551,38 +553,46 @@ class ScanReference:
     ``x_j``, ``F_j = f(x_j)``, the slope ``F'_j`` and the sensitivities ``G_j = ∂f/∂y`` and
     ``Θ_j = ∂f/∂θ``.
 
-    **The bound.**  At a point ``(y, θ)``, ``Δy = y − y_r``, ``Δθ = θ − θ_r``, the
-    objective at a node is bounded below by
+    **The bound.**  At a point ``(y, θ)``, ``Δy = y − y_r``, ``Δθ = θ − θ_r``, write the
+    objective at a node as its first-order prediction plus a remainder,
+    ``f(x_j; y, θ) = F_j + G_j Δy + Θ_j·Δθ + R_j``.  A continued search evaluates ``f``
+    exactly at the window's centre ``c`` (the node nearest the candidate) and bounds every
+    other node by
 
-        L_j = F_j + Θ_j·Δθ + G_j Δy − a Ĝ_j |Δy|,
+        f(x_j; y, θ) ≥ L_j = F_j + G_j Δy + Θ_j·Δθ + R_c − a |G_j − G_c| |Δy| − ε,
 
-    ``a`` = :data:`CONTINUE_ALLOWANCE`, ``Ĝ_j`` the largest ``|G|`` of the node and its
-    neighbours.  The ``θ`` part is exact: the search is continued only where ``f`` is
-    structurally affine in the entries of ``θ`` that changed (the communication prices
-    are); the ``y`` part is the first-order change with the Lipschitz constant of ``f`` in
-    ``y`` allowed to grow by the factor ``1 + a`` along the step and between neighbours.
+    ``a`` = :data:`CONTINUE_ALLOWANCE`, ``ε`` = :data:`SCAN_RTOL` ``· max(1, |f(x_c)|)``
+    (rounding).  That is: the remainder differs between two nodes by at most ``a`` times
+    the first-order change of their difference — the difference of the ``y``-slopes of
+    ``f`` at ``x_j`` and ``x_c`` changes by at most the fraction ``a`` along the step.
+    The ``θ`` part is exact: a search is continued only where ``f`` is structurally affine
+    in the entries of ``θ`` that changed (the communication prices are: they enter as
+    ``c λ (1 − x)`` or ``c λ (1 − y)``, so what of ``∂f/∂θ`` depends on ``y`` is the same at
+    every node and falls into ``R_c``).  The bound is checked at every point on the
+    window's :data:`CONTINUE_WINDOW` nodes either side of ``c``, where ``f`` is known
+    exactly; where it fails, the search is not continued.
+
     Between neighbouring nodes ``a < b`` (width ``h``) the objective is bounded below by
-    ``min(L_a, L_b)``, less ``(F'_b − F'_a) h / 4`` where the slopes say a minimum may
-    lie inside (``F'_a ≤ 0 ≤ F'_b``): the interpolation bound ``M h²/8`` with the
-    curvature ``M`` taken as twice the slopes' difference quotient.  Near an edge of
+    ``min(L_a, L_b)``, less ``(F'_b − F'_a) h / 4`` where the reference's slopes say a
+    minimum may lie inside (``F'_a ≤ 0 ≤ F'_b``): the interpolation bound ``M h²/8`` with
+    the curvature ``M`` taken as twice the slopes' difference quotient.  Near an edge of
     ``D`` the nodes of the last gap before the edge and of the geometric approach form a
-    *barrier run* when ``f`` rises strictly along them towards the edge at the
-    reference; the run, and whatever of ``D`` lies beyond the reference's edge at the new
-    point, is bounded below by ``L`` at the run's inner node.
+    *barrier run* when ``f`` rises strictly along them towards the edge at the reference;
+    the run, and whatever of ``D`` lies beyond the reference's edge at the new point, is
+    bounded below by ``L`` at the run's inner node.
 
-    **The continued search** (:func:`continued_best_response`) evaluates ``f`` exactly on
-    :data:`CONTINUE_WINDOW` nodes either side of the reference's best node and checks
-    there that the bound holds and that they hold one scanned minimum, polishes its
-    bracket by the safeguarded Newton iteration, and accepts the result as the global best
-    response when every other gap's lower bound is at least the polished value.  Gaps
-    whose bound is not are re-scanned (their nodes evaluated exactly); if one still could
-    beat the polished value — the objective's ordering may have changed, the best response
+    **The continued search** (:func:`continued_best_response`) accepts the polished
+    minimum ``v`` of the window's bracket as the global best response when the window
+    holds one scanned minimum and every gap outside it has a lower bound of at least ``v``.
+    Gaps whose bound is below ``v`` are re-scanned (their nodes evaluated exactly); if one
+    still could beat ``v`` — the objective's ordering may have changed, the best response
     may jump — **a full scan is needed**.  It is needed as well when more than
     :data:`RESCAN_MAX_FRACTION` of the nodes would be re-scanned, when the bound fails in
-    the window, when the best node leaves the window or its bracket touches a barrier
-    run, when the game's graphs (and so ``D`` as a function of ``y``) changed or ``f`` is
-    not affine in the parameters that changed, when the reference was not a verified best
-    response, and after :data:`CONTINUE_MAX_POINTS` points continued from one scan.
+    the window, when the best node leaves the window or its bracket touches a barrier run,
+    when the game's graphs (and so ``D`` as a function of ``y``) changed or ``f`` is not
+    affine in the parameters that changed, when the reference was not a verified best
+    response, and after :data:`CONTINUE_MAX_POINTS` points continued from one scan.  The
+    full scan becomes the next reference.
 
     The continued search assumes what the full scan assumes — that the scan resolves
     ``f`` (no valley narrower than a gap) — with the allowance above, and that the
