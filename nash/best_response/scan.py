@@ -921,8 +921,8 @@ def continued_best_response(
                 return None, None, "a re-scanned node next to an edge of D left D"
         if not np.isfinite(low[nodes]).all() or len(_failing(ref, low, known, window_gaps, v)):
             return None, None, "a re-scanned bracket could beat the continued best response"
-    known = None if rho is None or hint is None else (float(hint), rho)
-    res = _verdict(problem, y, _CONTINUED, t0, tally, (*out, window), wl[j], float(wx[j]), known)
+    known_rho = None if rho is None or hint is None else (float(hint), rho)
+    res = _verdict(problem, y, _CONTINUED, t0, tally, (*out, window), wl[j], float(wx[j]), known_rho)
     if not res.success:
         return None, None, f"the continued best response is not verified ({res.status})"
     ref.uses += 1
