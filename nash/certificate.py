@@ -385,11 +385,16 @@ def continued_certificate(
         return certificate(system, game, p, q, rtol, xtol), (None, None), ("", "")
     refs = references or (None, None)
     brs, new_refs, searches, reasons = [], [], [], []
-    for player, y, own, ref in ((1, q, p, refs[0]), (2, p, q, refs[1])):
+    # f and f' of each player's objective at its own probability, from the KKT point when given:
+    # player 1's (J1, ∂J1/∂p), player 2's (−J2, −∂J2/∂q).
+    known = (None, None)
+    if point is not None and (point.p, point.q) == (p, q):
+        known = ((point.J1, point.F1), (-point.J2, point.F2))
+    for player, y, own, ref, at_own in ((1, q, p, refs[0], known[0]), (2, p, q, refs[1], known[1])):
         problem = player_problem(game, cm.sigma, cm.truncation, player, cm=cm)
         br, why = None, ""
         if ref is not None:
-            br, ref, why = continued_best_response(problem, y, ref, own, rho)
+            br, ref, why = continued_best_response(problem, y, ref, own, rho, at_own)
         if br is None:
             br, ref = referenced_best_response(problem, y, CERTIFY_METHOD)
             searches.append("full")

@@ -802,6 +802,7 @@ def continued_best_response(
     reference: ScanReference,
     hint: float | None = None,
     rho: float | None = None,
+    at_hint: tuple[float, float] | None = None,
 ) -> tuple[BestResponseResult | None, ScanReference | None, str]:
     """The global best response continued from a nearby full scan, or why a full scan is needed.
 
@@ -821,6 +822,8 @@ def continued_best_response(
         node nearest it in the reference's best interval (default: the reference's best node).
     rho : float, optional
         ``ρ`` at ``(hint, y)`` (in the game's order), when the caller computed it.
+    at_hint : (float, float), optional
+        ``f`` and ``f'`` at ``hint``, when the caller computed them (a certificate's KKT point).
 
     Returns
     -------
@@ -888,8 +891,12 @@ def continued_best_response(
     out = None
     if hint is not None and 0 < j < len(wl) - 1 and wx[j - 1] < hint < wx[j + 1]:
         # At an equilibrium the player's own probability is stationary already: one evaluation shows it.
-        f, g, _ = problem.derivatives(hint, y).tolist()
-        tally.nit, tally.nfev, tally.ngev = tally.nit + 1, tally.nfev + 1, tally.ngev + 1
+        if at_hint is None:
+            f, g, _ = problem.derivatives(hint, y).tolist()
+            tally.nfev, tally.ngev = tally.nfev + 1, tally.ngev + 1
+        else:
+            f, g = at_hint
+        tally.nit += 1
         if math.isfinite(f) and abs(g) <= NEWTON_GRADIENT_RTOL * scale:
             out = (float(hint), f, 0.0, "converged")
     if out is None:
