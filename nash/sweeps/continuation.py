@@ -41,7 +41,7 @@ from model.sigma import resolve_truncation
 from ..certificate import DEFAULT_GAIN_RTOL, certificate, continued_certificate
 from ..equilibrium import solve
 from ..equilibrium.screening import SCREEN_GRID
-from ..kkt import KKTPoint, kkt_system
+from ..kkt import KKTPoint, KKTSystem, kkt_system
 from ..sensitivities import SensitivityError, graph_slope
 
 __all__ = ["BRANCH_TOL", "PointResult", "SweepOptions", "iter_chunk", "run_chunk"]
@@ -220,13 +220,15 @@ def iter_chunk(
         try:
             g = with_parameters(game, dict(zip(names, values)))
             eqs, pts, start, rejected, note, refs, how = None, None, "cold", 0, "", None, "full"
+            system = None
             if state is not None and state.branches and options.continuation:
-                eqs, pts, refs, how, note = _continue(g, state, values, options)
+                system = kkt_system(cost_model(g, options.sigma, options.truncation))
+                eqs, pts, refs, how, note = _continue(g, system, state, values, options)
                 start = "warm"
             if eqs is None:
                 eqs, rejected, cold_note = _cold(g, options)
                 start, note, refs, how = "cold", "; ".join(t for t in (note, cold_note) if t), None, "full"
-            state = _next_state(g, eqs, pts, refs, state, values, names, graph_only, options)
+            state = _next_state(g, system, eqs, pts, refs, state, values, names, graph_only, options)
             yield PointResult(
                 index,
                 tuple(values),
@@ -265,13 +267,14 @@ def _cold(g: Game, options: SweepOptions) -> tuple[list[tuple[float, float, floa
     return eqs, len(res.rejected), note
 
 
-def _continue(g: Game, state: _State, values: tuple[float, ...], options: SweepOptions) -> tuple:
+def _continue(
+    g: Game, system: KKTSystem, state: _State, values: tuple[float, ...], options: SweepOptions
+) -> tuple:
     """The previous point's equilibria carried to ``g``, or ``None`` and why not.
 
     Returns the equilibria, their first-order maps, the certificates' scans to continue
     at the next point, how the certificates searched (``PointResult.certificate``) and a note.
     """
-    system = kkt_system(cost_model(g, options.sigma, options.truncation))
     delta = np.array(values, dtype=float) - np.array(state.values, dtype=float)
     found: list[tuple[tuple[float, float, float, float], KKTPoint, Any]] = []
     searches: list[str] = []
@@ -326,6 +329,7 @@ def _signature(pt: KKTPoint) -> tuple[tuple[bool, bool], float]:
 
 def _next_state(
     g: Game,
+    system: KKTSystem | None,
     eqs: list[tuple[float, float, float, float]],
     pts: list[KKTPoint] | None,
     refs: list | None,
@@ -335,7 +339,8 @@ def _next_state(
     graph_only: bool,
     options: SweepOptions,
 ) -> _State:
-    system = kkt_system(cost_model(g, options.sigma, options.truncation))
+    if system is None:
+        system = kkt_system(cost_model(g, options.sigma, options.truncation))
     step = None if state is None else tuple(np.array(values) - np.array(state.values))
     old = state.branches if state is not None and len(state.branches) == len(eqs) else None
     branches = []
