@@ -223,7 +223,7 @@ def iter_chunk(
             system = None
             if state is not None and state.branches and options.continuation:
                 system = kkt_system(cost_model(g, options.sigma, options.truncation))
-                eqs, pts, refs, how, note = _continue(g, system, state, values, options)
+                eqs, pts, refs, how, note = _continue(g, system, state, values, options, graph_only)
                 start = "warm"
             if eqs is None:
                 eqs, rejected, cold_note = _cold(g, options)
@@ -268,9 +268,17 @@ def _cold(g: Game, options: SweepOptions) -> tuple[list[tuple[float, float, floa
 
 
 def _continue(
-    g: Game, system: KKTSystem, state: _State, values: tuple[float, ...], options: SweepOptions
+    g: Game,
+    system: KKTSystem,
+    state: _State,
+    values: tuple[float, ...],
+    options: SweepOptions,
+    graph_only: bool = True,
 ) -> tuple:
     """The previous point's equilibria carried to ``g``, or ``None`` and why not.
+
+    The certificates' searches are continued only in sweeps of graph parameters (the
+    prices): any other parameter builds new graphs at every point, where no scan continues.
 
     Returns the equilibria, their first-order maps, the certificates' scans to continue
     at the next point, how the certificates searched (``PointResult.certificate``) and a note.
@@ -292,7 +300,7 @@ def _continue(
             return (*fail[:4], "continuation: the Jacobian changed sign (a fold)")
         if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f, _, _ in found):
             return (*fail[:4], "continuation: two branches met (a fold)")
-        if options.continued_certificates:
+        if options.continued_certificates and graph_only:
             cert, refs, _ = continued_certificate(system, g, p, q, b.refs, rtol=options.rtol, point=pt)
         else:
             cert, refs = certificate(system, g, p, q, rtol=options.rtol), None
