@@ -103,8 +103,13 @@ def _scan(
     """Scan every admissible interval, all points in one call (with the node data when ``keep``)."""
     pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
     xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
+    data = None
     if keep:
-        data = problem.nodes(np.concatenate(xs), y)
+        try:
+            data = problem.nodes(np.concatenate(xs), y)
+        except (RuntimeError, NotImplementedError):
+            data = None  # a backend whose graph CasADi cannot differentiate in y, θ: nothing kept
+    if data is not None:
         fs = data[:, 0]
     else:
         data, fs = None, problem.scan(np.concatenate(xs), y)
@@ -699,7 +704,7 @@ def referenced_best_response(
     method = method or NewtonPolish()
     segments: list[_Segment] = []
     res = _scan_and_polish(method, problem, y, time.perf_counter(), segments)
-    if not res.success or not segments:
+    if not res.success or not segments or any(seg.data is None for seg in segments):
         return res, None
     n_uniform = method.settings["scan"]
     xs, F, data, gaps, dip, anchor, spans = [], [], [], [], [], [], []
