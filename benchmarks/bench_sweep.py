@@ -94,13 +94,16 @@ def measure(points: int, repeat: int = 5) -> dict:
 
     grid = [f"lambda11=5:45:{points}", f"lambda22=5:45:{points}"]
     sweep(game, ["lambda11=5:45:5", "lambda22=5:45:5"], workers=0, progress=False)  # first-use builds
-    runs, loads = [], []
+    runs, loads, all_cold, all_warm = [], [], [], []
     for _ in range(repeat):
         loads.append(_load())
         before = cold_solves()
         res = sweep(game, grid, workers=0, progress=False)
         full = sweep(game, grid, workers=0, progress=False, continued_certificates=False)
-        cold = statistics.median(before + cold_solves())
+        colds = before + cold_solves()
+        all_cold += colds
+        all_warm += [p.wall_time_s for p in res.points if p.start == "warm"]
+        cold = statistics.median(colds)
         warm = statistics.median(p.wall_time_s for p in res.points if p.start == "warm")
         warm_full = statistics.median(p.wall_time_s for p in full.points if p.start == "warm")
         mean = statistics.mean(p.wall_time_s for p in res.points)
@@ -142,6 +145,7 @@ def measure(points: int, repeat: int = 5) -> dict:
         "warm_over_cold": warm_med / cold,
         "warm_over_cold_min": ratios[0],
         "warm_over_cold_median": statistics.median(ratios),
+        "warm_over_cold_pooled": statistics.median(all_warm) / statistics.median(all_cold),
         "warm_full_over_cold_min": ratios_full[0],
         "warm_full_over_cold_median": statistics.median(ratios_full),
         "mean_over_cold": per_point / cold,
@@ -191,7 +195,8 @@ def report(out: dict, points: int) -> dict:
 
     print(
         f"\nwarm sweep point / cold solve, min / median over repeats: {mm('warm_over_cold')} "
-        f"(goal <= {GOAL_WARM_RATIO:g}: {ok}); with full certificates {mm('warm_full_over_cold')}; "
+        f"(goal <= {GOAL_WARM_RATIO:g}: {ok}); pooled over the repeats {out['warm_over_cold_pooled']:.3f}; "
+        f"with full certificates {mm('warm_full_over_cold')}; "
         f"mean point {mm('mean_over_cold')}; against a cold solve with its build "
         f"{out['mean_over_cold_with_build']:.4f}"
     )
@@ -205,6 +210,11 @@ def report(out: dict, points: int) -> dict:
             f"warm sweep point at most {GOAL_WARM_RATIO:g} of a cold solve (min / median)",
             mm("warm_over_cold"),
             ok.lower(),
+        ],
+        [
+            "the same, medians pooled over every repeat",
+            f"{out['warm_over_cold_pooled']:.3f}",
+            "met" if out["warm_over_cold_pooled"] <= GOAL_WARM_RATIO else "not met",
         ],
         ["the same with every deviation scanned in full (no goal)", mm("warm_full_over_cold"), ""],
         ["sweep point, mean with the chunks' cold starts (no goal)", mm("mean_over_cold"), ""],
