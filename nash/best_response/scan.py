@@ -23,15 +23,22 @@ from .problem import PlayerProblem, ipopt_options_key
 from .results import BestResponseResult, Tally
 
 __all__ = [
+    "CONTINUE_ALLOWANCE",
+    "CONTINUE_MAX_POINTS",
+    "CONTINUE_WINDOW",
     "DEFAULT_SCAN",
     "EDGE_OFFSETS",
     "NEWTON_MAX_ITER",
     "POLISHED_CANDIDATES",
+    "RESCAN_MAX_FRACTION",
     "SCAN_RTOL",
     "GlobalScan",
     "IpoptPolish",
     "NewtonPolish",
+    "ScanReference",
+    "continued_best_response",
     "global_best_response",
+    "referenced_best_response",
 ]
 
 #: Points of the coarse scan on each admissible interval.
