@@ -286,31 +286,35 @@ def _continue(
     delta = np.array(values, dtype=float) - np.array(state.values, dtype=float)
     found: list[tuple[tuple[float, float, float, float], KKTPoint, Any]] = []
     searches: list[str] = []
-    fail = None, None, None, "", None
     for b in state.branches:
         x0 = _predict(b, delta, state.step)
         pt = system.predict(*x0)
         if pt is None:
-            return (*fail[:4], "continuation: the corrector did not converge")
+            return _not_continued("the corrector did not converge")
         p, q, pt = system.polish(pt.p, pt.q)
         held, det = _signature(pt)
         if held != b.held:
-            return (*fail[:4], "continuation: a bound became active or free")
+            return _not_continued("a bound became active or free")
         if det * b.det_sign <= 0:
-            return (*fail[:4], "continuation: the Jacobian changed sign (a fold)")
+            return _not_continued("the Jacobian changed sign (a fold)")
         if any(max(abs(p - f[0]), abs(q - f[1])) <= BRANCH_TOL for f, _, _ in found):
-            return (*fail[:4], "continuation: two branches met (a fold)")
+            return _not_continued("two branches met (a fold)")
         if options.continued_certificates and graph_only:
             cert, refs, _ = continued_certificate(system, g, p, q, b.refs, rtol=options.rtol, point=pt)
         else:
             cert, refs = certificate(system, g, p, q, rtol=options.rtol), None
         if not cert.certified:
-            return (*fail[:4], "continuation: the continued point is not certified")
+            return _not_continued("the continued point is not certified")
         searches.extend(cert.deviation_search)
         found.append(((p, q, cert.J1, cert.J2), pt, refs))
     found.sort(key=lambda e: (e[0][0], e[0][1]))
     how = searches[0] if len(set(searches)) == 1 else "mixed"
     return [f for f, _, _ in found], [pt for _, pt, _ in found], [r for _, _, r in found], how, ""
+
+
+def _not_continued(why: str) -> tuple:
+    """What :func:`_continue` returns when the point goes to a cold solve, and why."""
+    return None, None, None, "", f"continuation: {why}"
 
 
 def _predict(b: _Branch, delta: np.ndarray, last_step: tuple[float, ...] | None) -> tuple[float, float]:
