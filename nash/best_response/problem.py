@@ -77,6 +77,35 @@ class PlayerGraphs(Derived):
         self.graphs = graphs
         self._nlp_parts = (x, y, theta, f)
 
+    @cached_property
+    def node_data(self) -> ca.Function:
+        """``(x, y, theta) -> [f, f', ∂f/∂y, ∂f/∂θ]`` stacked in one output, built on first use.
+
+        What a continued deviation search (:mod:`nash.best_response.scan`) keeps of
+        each node of a full scan.
+
+        Returns
+        -------
+        casadi.Function
+            One output of ``3 + k`` values, ``k`` the length of ``theta``.
+        """
+        x, y, theta, f = self._nlp_parts
+        outs = [f, ca.gradient(f, x), ca.gradient(f, y), ca.gradient(f, theta)]
+        return flat_function(f"nodes{self.player}", [x, y, theta], outs, ["x", "y", "theta"])
+
+    @cached_property
+    def theta_structure(self) -> tuple[np.ndarray]:
+        """Where ``f`` is not affine in ``theta``, structurally.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(hessian,)``: ``k × k`` booleans, entry ``(i, j)`` true where ``∂²f/∂θ_i∂θ_j``
+            is not structurally zero.
+        """
+        _, _, theta, f = self._nlp_parts
+        return (np.array(ca.jacobian(ca.gradient(f, theta), theta).sparsity(), dtype=bool),)
+
     def solver(self, options: tuple = ()) -> ca.Function:
         """IPOPT on ``min f(x; y, theta)/s`` over ``lo ≤ x ≤ hi``, parameters ``(y, s, theta)``.
 
@@ -153,6 +182,8 @@ class PlayerProblem:
         The player.
     options : tuple
         Extra IPOPT options as sorted ``(name, value)`` pairs (:func:`ipopt_options_key`).
+    cm : model.CostModel, optional
+        ``cost_model(game, sigma, truncation)``, when the caller holds it.
 
     Attributes
     ----------
@@ -165,18 +196,24 @@ class PlayerProblem:
     """
 
     def __init__(
-        self, game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+        self, game: Game, sigma: str, truncation: int | None, player: int, options: tuple = (), cm: Any = None
     ) -> None:
-        self.cm = cost_model(game, sigma, truncation)
+        self.cm = cost_model(game, sigma, truncation) if cm is None else cm
         self.player = player
         self.options = options
         graphs = self.cm.graphs
         self.graphs = player_graphs(graphs, player)
         self.f, self.df, self.fgh = self.graphs.f, self.graphs.df, self.graphs.fgh
-        # Numeric twins for the hot paths (see model.numeric).
-        self._f = BoundFunction(graphs.numeric(self.f), self.cm.theta)
-        self._fgh = BoundFunction(graphs.numeric(self.graphs.fgh_flat), self.cm.theta)
         self._maps = BoundedMemo(SCAN_SIZES_KEPT)
+
+    # Numeric twins for the hot paths (see model.numeric), bound on first use.
+    @cached_property
+    def _f(self) -> BoundFunction:
+        return BoundFunction(self.cm.graphs.numeric(self.f), self.cm.theta)
+
+    @cached_property
+    def _fgh(self) -> BoundFunction:
+        return BoundFunction(self.cm.graphs.numeric(self.graphs.fgh_flat), self.cm.theta)
 
     @cached_property
     def theta(self) -> ca.DM:
@@ -241,6 +278,29 @@ class PlayerProblem:
         graphs = self.cm.graphs
         fm = self._maps.get(n, lambda: BoundFunction(graphs.numeric(graphs.mapped(self.f, n)), self.cm.theta))
         return fm(xs, y)
+
+    def nodes(self, xs: np.ndarray, y: float) -> np.ndarray:
+        """:attr:`PlayerGraphs.node_data` at every point of ``xs`` in one vectorised evaluation.
+
+        Parameters
+        ----------
+        xs : numpy.ndarray
+            Own probabilities.
+        y : float
+            The opponent's probability.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``len(xs) × (3 + k)``: one row per point, columns as :attr:`PlayerGraphs.node_data`.
+        """
+        n = len(xs)
+        graphs = self.cm.graphs
+        fn = self.graphs.node_data
+        fm = self._maps.get(
+            ("nodes", n), lambda: BoundFunction(graphs.numeric(graphs.mapped(fn, n)), self.cm.theta)
+        )
+        return fm(xs, y).reshape(n, -1)
 
     def value(self, x: float, y: float) -> float:
         """``f(x; y)`` as a float.
@@ -331,7 +391,8 @@ class PlayerProblem:
             The work counted.
         **kw
             ``x`` and ``f``, and the result's other fields (``success``,
-            ``status``, ``message``, ...).
+            ``status``, ``message``, ...); ``known_rho = (x, ρ)`` saves computing
+            ``ρ`` again at that ``x``.
 
         Returns
         -------
@@ -340,7 +401,14 @@ class PlayerProblem:
         cm = self.cm
         x = kw.pop("x")
         fval = kw.pop("f")
-        rho = self.rho(x, y) if math.isfinite(x) else math.nan
+        known = kw.pop("known_rho", None)  # (x, ρ there) when the caller computed it
+        rho = (
+            known[1]
+            if known is not None and known[0] == x
+            else self.rho(x, y)
+            if math.isfinite(x)
+            else math.nan
+        )
         return BestResponseResult(
             player=self.player,
             against=y,
@@ -359,7 +427,7 @@ class PlayerProblem:
 
 
 def player_problem(
-    game: Game, sigma: str, truncation: int | None, player: int, options: tuple = ()
+    game: Game, sigma: str, truncation: int | None, player: int, options: tuple = (), cm: Any = None
 ) -> PlayerProblem:
     """The :class:`PlayerProblem` of ``player``, built once and kept with the game's cost model.
 
@@ -375,14 +443,17 @@ def player_problem(
         The player.
     options : tuple
         Extra IPOPT options as a sorted tuple of pairs (:func:`ipopt_options_key`).
+    cm : model.CostModel, optional
+        ``cost_model(game, sigma, truncation)`` when the caller holds it already (saves the look-up).
 
     Returns
     -------
     PlayerProblem
     """
-    cm = cost_model(game, sigma, truncation)
+    cm = cost_model(game, sigma, truncation) if cm is None else cm
     return cm.derived(
-        ("player_problem", player, options), lambda: PlayerProblem(game, sigma, truncation, player, options)
+        ("player_problem", player, options),
+        lambda: PlayerProblem(game, sigma, truncation, player, options, cm),
     )
 
 
