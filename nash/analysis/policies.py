@@ -341,14 +341,20 @@ class PolicyComparison:
         lines += [head, "-" * len(head)]
         for r in self.rows:
             pols = f"{_label(r.policy1)} / {_label(r.policy2)}"
+            long = len(pols) > 33  # a mixed equilibrium's supports: written out in full below the row
             tag = r.solution + (
                 "" if r.solution in ("none", "mixed") else (" certified" if r.certified else " NOT certified")
             )
             lines.append(
-                f"{r.classes[0]:<10}{r.classes[1]:<10}{pols[:33]:<34}{r.rate1:>8.4f}{r.rate2:>8.4f}{r.J1:>11.5f}"
+                f"{r.classes[0]:<10}{r.classes[1]:<10}{'(policies below)' if long else pols:<34}{r.rate1:>8.4f}{r.rate2:>8.4f}{r.J1:>11.5f}"
                 f"{r.J2:>11.5f}{r.bill[0]:>8.3f}{r.bill[1]:>8.3f}{r.overpayment:>9.3f}{r.frontier_gap:>8.3f}  "
                 f"{r.vs_bernoulli:<11} {tag}"
             )
+            if long:
+                lines += [
+                    f"{'':20}  player 1: {_label(r.policy1)}",
+                    f"{'':20}  player 2: {_label(r.policy2)}",
+                ]
             if r.solution == "simulated":
                 e = r.evidence
                 lines.append(
