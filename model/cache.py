@@ -20,6 +20,17 @@ their graphs, so a sweep over the prices builds once.  Dropping a structure
 (least recently used first, beyond :data:`MAX_STRUCTURES`) drops everything
 built on it; :func:`clear_caches` drops everything.  Nothing else in the
 package keeps state between calls.
+
+Between processes
+-----------------
+What a structure needs is also kept on disk (:mod:`model.persistent`, the
+directory of :func:`disk_cache_info`): the saddle point and the error model
+as arrays, and the CasADi Functions and IPOPT solvers that the graphs and the
+objects built on them make through :meth:`Derived.persistent`, so that a new
+process that meets a known structure reads them instead of building them (and
+never imports python-control).  A graph that cannot be serialised (a Python
+``Callback``) is built as before.  ``clear_caches(disk=True)`` empties the
+directory too; ``CCGAME_NO_CACHE=1`` switches it off.
 """
 
 from __future__ import annotations
@@ -29,6 +40,8 @@ from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any, TypeVar
+
+from .persistent import DiskCache, DiskCacheInfo, decode_functions, encode_functions
 
 __all__ = [
     "CACHE",
@@ -41,6 +54,7 @@ __all__ = [
     "ModelCache",
     "cache_info",
     "clear_caches",
+    "disk_cache_info",
     "memoized",
 ]
 
@@ -143,6 +157,30 @@ class Derived:
             memo = self.__dict__["_derived"] = BoundedMemo(MAX_DERIVED)
         return memo.get(key, build)
 
+    def persistent(self, key: Hashable, build: Callable[[], T]) -> T:
+        """Like :meth:`derived`, for CasADi Functions that are also kept on disk between processes.
+
+        The owner's ``disk_scope`` (bytes naming its structure, set by the
+        owner when its graphs can be serialised) and ``key`` name the entry;
+        without a scope this is :meth:`derived`.
+
+        Parameters
+        ----------
+        key : hashable
+            Names the object; its ``repr`` must be the same in every process.
+        build : callable
+            Builds it (no arguments): a ``casadi.Function``, or a tuple or dict of them.
+
+        Returns
+        -------
+        object
+            The stored, loaded or newly built object.
+        """
+        scope = self.__dict__.get("disk_scope")
+        if scope is None:
+            return self.derived(key, build)
+        return self.derived(key, lambda: CACHE.functions(scope + b"\0" + repr(key).encode(), build))
+
     def derived_count(self) -> int:
         """How many derived objects are kept.
 
@@ -203,6 +241,97 @@ class ModelCache:
         self._error_models = BoundedMemo(max_structures)
         self._graphs = BoundedMemo(max_structures)
         self._tables: list[Any] = []
+        #: The entries kept between processes (:mod:`model.persistent`).
+        self.disk = DiskCache()
+
+    def persisted(
+        self,
+        kind: str,
+        key: bytes,
+        build: Callable[[], T],
+        encode: Callable[[T], bytes | None],
+        decode: Callable[[bytes], T],
+    ) -> T:
+        """The object of the disk entry ``(kind, key)``, else built by ``build()`` and written there.
+
+        An entry that does not decode is deleted and the object rebuilt; an
+        object that does not encode (``encode`` returns ``None``) is returned
+        without being written.
+
+        Parameters
+        ----------
+        kind : str
+            What the entry holds (``"arrays"``, ``"functions"``).
+        key : bytes
+            Names the entry.
+        build : callable
+            Builds the object (no arguments); an exception it raises propagates and nothing is written.
+        encode, decode : callable
+            Object to payload bytes and back.
+
+        Returns
+        -------
+        object
+        """
+        disk = self.disk
+        data = disk.load(kind, key)
+        if data is not None:
+            try:
+                return decode(data)
+            except Exception:  # noqa: BLE001 - an entry that does not decode is never trusted: rebuild
+                disk.discard(disk.path(kind, key))
+        obj = build()
+        if disk.enabled:
+            payload = encode(obj)
+            if payload is not None:
+                disk.store(kind, key, payload)
+        return obj
+
+    def functions(self, key: bytes, build: Callable[[], T]) -> T:
+        """CasADi Functions kept on disk under ``key`` (see :meth:`Derived.persistent`).
+
+        Parameters
+        ----------
+        key : bytes
+            Names the entry.
+        build : callable
+            Builds a ``casadi.Function`` or a tuple or dict of them.
+
+        Returns
+        -------
+        object
+        """
+        return self.persisted("functions", key, build, encode_functions, decode_functions)
+
+    def arrays(
+        self, name: str, key: bytes, build: Callable[[], T], decode: Callable[[dict[str, Any]], T]
+    ) -> T:
+        """An object of arrays kept on disk: ``build()``'s result has ``to_arrays()``, ``decode`` reads it back.
+
+        Parameters
+        ----------
+        name : str
+            What the object is (``"saddle_point"``), part of the entry's key.
+        key : bytes
+            The game's structure key.
+        build : callable
+            Builds the object (no arguments).
+        decode : callable
+            Mapping of arrays (as written by ``to_arrays()``) to the object.
+
+        Returns
+        -------
+        object
+        """
+        from .persistent import decode_arrays, encode_arrays
+
+        return self.persisted(
+            "arrays",
+            name.encode() + b"\0" + key,
+            build,
+            lambda obj: encode_arrays(obj.to_arrays()),
+            lambda data: decode(decode_arrays(data)),
+        )
 
     def saddle_point(self, key: Hashable, build: Callable[[], T]) -> T:
         """The saddle point of a structure, built by ``build()`` on first use.
@@ -323,11 +452,17 @@ def memoized(maxsize: int) -> Callable[[Callable[..., T]], Callable[..., T]]:
     return wrap
 
 
-def clear_caches() -> None:
+def clear_caches(disk: bool = False) -> None:
     """Drop every built graph, solver, problem and table the package keeps.
 
-    The next call that needs one builds it again.  Objects a caller still
-    holds (a :class:`~model.CostModel`, say) keep working.
+    The next call that needs one builds it again (or reads it from the disk
+    cache).  Objects a caller still holds (a :class:`~model.CostModel`, say)
+    keep working.
+
+    Parameters
+    ----------
+    disk : bool
+        Also delete every entry of the disk cache (:func:`disk_cache_info`).
 
     Examples
     --------
@@ -337,6 +472,18 @@ def clear_caches() -> None:
     0
     """
     CACHE.clear()
+    if disk:
+        CACHE.disk.clear()
+
+
+def disk_cache_info() -> DiskCacheInfo:
+    """Where the disk cache is, whether it is on, and what it holds (:class:`~model.persistent.DiskCacheInfo`).
+
+    Returns
+    -------
+    DiskCacheInfo
+    """
+    return CACHE.disk.info()
 
 
 def cache_info() -> CacheInfo:

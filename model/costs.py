@@ -288,8 +288,36 @@ class CostGraphs(Derived):
         self.saddle: SaddlePoint = saddle_point(structure)
         self.error_model: ErrorModel = discretize(structure)
         t0 = time.perf_counter()
+        self.symbol = self.backend.symbol
+        #: Entries of ``theta`` (:data:`COST_PARAMETERS`).
+        self.n_theta = len(COST_PARAMETERS)
+        #: Names this structure and backend in the disk cache (:meth:`persistent`); ``None``
+        #: for a backend whose graphs cannot be serialised.
+        self.disk_scope: bytes | None = (
+            b"\0".join(
+                [structure.structure_key, self.backend.name.encode(), repr(self.backend.truncation).encode()]
+            )
+            if self.backend.serializable
+            else None
+        )
+        functions = self.persistent("graphs", self._build_functions)
+        self.Sigma: ca.Function = functions["Sigma"]
+        self.J1: ca.Function = functions["J1"]
+        self.J2: ca.Function = functions["J2"]
+        self.grad_J1: ca.Function = functions["grad_J1"]
+        self.grad_J2: ca.Function = functions["grad_J2"]
+        self.costs: ca.Function = functions["costs"]
+        self.build_time_s = time.perf_counter() - t0
+        #: The cost models of single games of this structure (at most :data:`~model.cache.MAX_GAMES`).
+        self.games = BoundedMemo(MAX_GAMES)
+
+    @cached_property
+    def symbols(self) -> dict[str, Any]:
+        """The symbolic expressions of the graphs: ``p``, ``q``, ``theta``, ``Sigma``, ``J1``, ``J2``,
+        ``grad_J1``, ``grad_J2``, ``F``; built on first use (a structure read from the disk cache
+        needs them only to build a Function that is not there)."""
         em = self.error_model
-        sym = self.symbol = self.backend.symbol
+        sym = self.symbol
         p = sym.sym("p")
         q = sym.sym("q")
         theta = sym.sym("theta", len(COST_PARAMETERS))
@@ -302,7 +330,7 @@ class CostGraphs(Derived):
         g1 = ca.gradient(J1, x)
         g2 = ca.gradient(J2, x)
         F = ca.vertcat(g1[0], -g2[1])
-        self.symbols = {
+        return {
             "p": p,
             "q": q,
             "theta": theta,
@@ -313,18 +341,21 @@ class CostGraphs(Derived):
             "grad_J2": g2,
             "F": F,
         }
-        ins, names = [p, q, theta], ["p", "q", "theta"]
-        self.Sigma = sx_function("Sigma", ins, [S], names, ["Sigma"])
-        self.J1 = sx_function("J1", ins, [J1], names, ["J1"])
-        self.J2 = sx_function("J2", ins, [J2], names, ["J2"])
-        self.grad_J1 = sx_function("grad_J1", ins, [g1[0], g1[1]], names, ["dJ1_dp", "dJ1_dq"])
-        self.grad_J2 = sx_function("grad_J2", ins, [g2[0], g2[1]], names, ["dJ2_dp", "dJ2_dq"])
-        self.costs = sx_function(
-            "costs", ins, [J1, J2, g1[0], g2[1]], names, ["J1", "J2", "dJ1_dp", "dJ2_dq"]
-        )
-        self.build_time_s = time.perf_counter() - t0
-        #: The cost models of single games of this structure (at most :data:`~model.cache.MAX_GAMES`).
-        self.games = BoundedMemo(MAX_GAMES)
+
+    def _build_functions(self) -> dict[str, ca.Function]:
+        s = self.symbols
+        ins, names = [s["p"], s["q"], s["theta"]], ["p", "q", "theta"]
+        g1, g2 = s["grad_J1"], s["grad_J2"]
+        return {
+            "Sigma": sx_function("Sigma", ins, [s["Sigma"]], names, ["Sigma"]),
+            "J1": sx_function("J1", ins, [s["J1"]], names, ["J1"]),
+            "J2": sx_function("J2", ins, [s["J2"]], names, ["J2"]),
+            "grad_J1": sx_function("grad_J1", ins, [g1[0], g1[1]], names, ["dJ1_dp", "dJ1_dq"]),
+            "grad_J2": sx_function("grad_J2", ins, [g2[0], g2[1]], names, ["dJ2_dp", "dJ2_dq"]),
+            "costs": sx_function(
+                "costs", ins, [s["J1"], s["J2"], g1[0], g2[1]], names, ["J1", "J2", "dJ1_dp", "dJ2_dq"]
+            ),
+        }
 
     def numeric(self, f: ca.Function) -> NumericFunction:
         """The one :class:`~model.numeric.NumericFunction` (numeric buffers) of ``f``, a Function of these graphs.
@@ -363,12 +394,12 @@ class CostGraphs(Derived):
     @cached_property
     def hess_J1(self) -> ca.Function:
         """``(p, q, theta) -> H``: the 2×2 Hessian of ``J1`` in ``(p, q)``."""
-        return self._hessian("J1")
+        return self.persistent("hess_J1", lambda: self._hessian("J1"))
 
     @cached_property
     def hess_J2(self) -> ca.Function:
         """``(p, q, theta) -> H``: the 2×2 Hessian of ``J2`` in ``(p, q)``."""
-        return self._hessian("J2")
+        return self.persistent("hess_J2", lambda: self._hessian("J2"))
 
     def _hessian(self, name: str) -> ca.Function:
         s = self.symbols
@@ -378,6 +409,9 @@ class CostGraphs(Derived):
     @cached_property
     def kkt(self) -> ca.Function:
         """``(p, q, theta) -> (F, JF)``: the first-order map and its Jacobian (see the module docstring)."""
+        return self.persistent("kkt", self._kkt)
+
+    def _kkt(self) -> ca.Function:
         s = self.symbols
         JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
         return sx_function(
@@ -387,6 +421,9 @@ class CostGraphs(Derived):
     @cached_property
     def point(self) -> ca.Function:
         """``(p, q, theta) -> (J1, J2, F, JF)``: what a solver's last step or a certificate reads."""
+        return self.persistent("point", self._point)
+
+    def _point(self) -> ca.Function:
         s = self.symbols
         JF = ca.jacobian(s["F"], ca.vertcat(s["p"], s["q"]))
         return sx_function(

@@ -87,6 +87,38 @@ class ErrorModel:
         """Block (2, 2) of ``W`` (the paper's ``G̃3``)."""
         return self.W[self.n :, self.n :]
 
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fields as arrays, for the disk cache (:mod:`model.persistent`).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+        """
+        return {name: np.asarray(value) for name, value in self.__dict__.items()}
+
+    @classmethod
+    def from_arrays(cls, values: dict[str, np.ndarray]) -> ErrorModel:
+        """The error model :meth:`to_arrays` wrote, its arrays read-only.
+
+        Parameters
+        ----------
+        values : dict of str to numpy.ndarray
+            The arrays by field name.
+
+        Returns
+        -------
+        ErrorModel
+        """
+        fields: dict[str, object] = {}
+        for name, value in values.items():
+            if name in ("n", "method") or value.ndim == 0:
+                fields[name] = value.item()
+            else:
+                arr = np.array(value, dtype=float)
+                arr.setflags(write=False)
+                fields[name] = arr
+        return cls(**fields)
+
     def Phi_block(self, i: int, j: int) -> np.ndarray:
         """Block ``Φ_ij`` of ``Φ``.
 
@@ -462,7 +494,10 @@ def discretize(game: Game) -> ErrorModel:
     to about ``eps ‖Ā‖ h`` relative: the conditioning of ``e^{Āh}`` itself,
     which the doubling keeps (each of its steps adds PSD terms).
     """
-    return CACHE.error_model(game.structure_key, lambda: _discretize(game))
+    key = game.structure_key
+    return CACHE.error_model(
+        key, lambda: CACHE.arrays("error_model", key, lambda: _discretize(game), ErrorModel.from_arrays)
+    )
 
 
 def _discretize(game: Game) -> ErrorModel:

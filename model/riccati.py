@@ -84,6 +84,30 @@ class SaddlePoint:
         """``P⁻¹`` (computed on each access)."""
         return np.linalg.inv(self.P)
 
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fields as arrays, for the disk cache (:mod:`model.persistent`).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+        """
+        return {name: np.asarray(value) for name, value in self.__dict__.items()}
+
+    @classmethod
+    def from_arrays(cls, values: dict[str, np.ndarray]) -> SaddlePoint:
+        """The saddle point :meth:`to_arrays` wrote, its arrays read-only.
+
+        Parameters
+        ----------
+        values : dict of str to numpy.ndarray
+            The arrays by field name.
+
+        Returns
+        -------
+        SaddlePoint
+        """
+        return cls(**_read_only(values, scalars=("J_star", "gare_residual")))
+
 
 def weight_difference(game: Game) -> np.ndarray:
     """``S = B1 R1⁻¹ B1' − B2 R2⁻¹ B2'``, the quadratic term of the GARE.
@@ -316,7 +340,22 @@ def saddle_point(game: Game) -> SaddlePoint:
     >>> round(float(saddle_point(g).P[0, 0]), 4)  # 3 + sqrt(17)
     7.1231
     """
-    return CACHE.saddle_point(game.structure_key, lambda: _saddle_point(game))
+    key = game.structure_key
+    return CACHE.saddle_point(
+        key, lambda: CACHE.arrays("saddle_point", key, lambda: _saddle_point(game), SaddlePoint.from_arrays)
+    )
+
+
+def _read_only(values: dict[str, np.ndarray], scalars: tuple[str, ...]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for name, value in values.items():
+        if name in scalars:
+            out[name] = value.item()
+        else:
+            arr = np.array(value, dtype=float)
+            arr.setflags(write=False)
+            out[name] = arr
+    return out
 
 
 def _saddle_point(game: Game) -> SaddlePoint:

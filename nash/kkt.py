@@ -573,12 +573,12 @@ def kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
     costs : casadi.Function
         ``(J1, J2, ∂J1/∂p, ∂J2/∂q)``.
     """
-    return graphs.derived("kkt_functions", lambda: _build_kkt_functions(graphs))
+    return graphs.persistent("kkt_functions", lambda: _build_kkt_functions(graphs))
 
 
 def _build_kkt_functions(graphs: CostGraphs) -> tuple[ca.Function, ca.Function]:
     sym = graphs.symbol
-    p, q, theta = sym.sym("p"), sym.sym("q"), sym.sym("theta", graphs.symbols["theta"].numel())
+    p, q, theta = sym.sym("p"), sym.sym("q"), sym.sym("theta", graphs.n_theta)
     args = {"p": p, "q": q, "theta": theta}
     pt = graphs.point.call(args)
     # JF transposed in the flat vector so that it reads row by row.

@@ -352,7 +352,7 @@ def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.nd
         2×5, rows ``J1`` and ``J2``.
     """
     graphs = cm.graphs
-    f = graphs.derived("theta_partials", lambda: _theta_partials(graphs))
+    f = graphs.persistent("theta_partials", lambda: _theta_partials(graphs))
     v = BoundFunction(graphs.numeric(f), cm.theta)(p, q)
     n = len(COST_PARAMETERS)
     return v[: 2 * n].reshape(n, 2).T, v[2 * n :].reshape(2, n)

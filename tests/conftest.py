@@ -6,10 +6,24 @@ Plain helpers (paths, game constructors, the CLI runner) are in
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
+import tempfile
+
 import pytest
 
 from model import Game, load_game
 from tests.helpers import EXAMPLES, random_game
+
+# The suite never reads or writes the user's cache of built games: one fresh directory per test
+# process (the xdist workers each have theirs), shared by the subprocesses it starts, and removed
+# at the end.  It starts empty, so the first build of a structure writes its entry and the builds
+# after clear_caches() read it: the suite's numbers come from both paths.
+CACHE_DIR = tempfile.mkdtemp(prefix="ccgame-test-cache-")
+os.environ["CCGAME_CACHE_DIR"] = CACHE_DIR
+os.environ.pop("CCGAME_NO_CACHE", None)
+atexit.register(shutil.rmtree, CACHE_DIR, True)
 
 
 @pytest.fixture(scope="session")

@@ -81,6 +81,9 @@ class SigmaBackend(ABC):
     #: ``ca.MX`` for a backend whose graph holds matrix-valued or external nodes; the
     #: cost graphs and every solver built on them use the same type.
     symbol: ClassVar[type] = ca.SX
+    #: Whether the graphs built on this backend can be serialised and kept in the disk cache
+    #: (:mod:`model.persistent`); a graph holding a Python ``Callback`` cannot.
+    serializable: ClassVar[bool] = True
     truncation: int | None = None
 
     @abstractmethod

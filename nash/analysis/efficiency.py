@@ -105,7 +105,7 @@ class EfficiencyNLP:
     def __init__(self, graphs: CostGraphs) -> None:
         sym = graphs.symbol  # SX or MX, as the backend builds its graph
         p, q, z = sym.sym("p"), sym.sym("q"), sym.sym("z")
-        theta = sym.sym("theta", graphs.symbols["theta"].numel())
+        theta = sym.sym("theta", graphs.n_theta)
         t, J1r, J2r, s = sym.sym("t"), sym.sym("J1r"), sym.sym("J2r"), sym.sym("s")
         args = {"p": p, "q": q, "theta": theta}
         J1 = graphs.J1.call(args)["J1"]

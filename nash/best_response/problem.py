@@ -59,28 +59,45 @@ class PlayerGraphs(Derived):
     """
 
     def __init__(self, graphs: CostGraphs, player: int) -> None:
-        sym = self.symbol = graphs.symbol
+        self.symbol = graphs.symbol
+        self.player = player
+        self.graphs = graphs
+        functions = graphs.persistent(("player_graphs", player), self._build_functions)
+        self.f: ca.Function = functions["f"]
+        self.df: ca.Function = functions["df"]
+        self.fgh: ca.Function = functions["fgh"]
+        self.fgh_flat: ca.Function = functions["fgh_flat"]
+
+    @cached_property
+    def _nlp_parts(self) -> tuple[Any, Any, Any, Any]:
+        """``(x, y, theta, f)``: the symbols and the objective; built only when something is built from them."""
+        sym, graphs = self.symbol, self.graphs
         x, y = sym.sym("x"), sym.sym("y")
-        theta = sym.sym("theta", graphs.symbols["theta"].numel())
-        if player == 1:
+        theta = sym.sym("theta", graphs.n_theta)
+        if self.player == 1:
             f = graphs.J1.call({"p": x, "q": y, "theta": theta})["J1"]
         else:
             f = -graphs.J2.call({"p": y, "q": x, "theta": theta})["J2"]
+        return x, y, theta, f
+
+    def _build_functions(self) -> dict[str, ca.Function]:
+        x, y, theta, f = self._nlp_parts
+        player = self.player
         df = ca.gradient(f, x)
         d2f = ca.gradient(df, x)
         ins, names = [x, y, theta], ["x", "y", "theta"]
-        self.f = sx_function(f"f{player}", ins, [f], names, ["f"])
-        self.df = sx_function(f"df{player}", ins, [df], names, ["df"])
-        self.fgh = sx_function(f"fgh{player}", ins, [f, df, d2f], names, ["f", "df", "d2f"])
-        self.fgh_flat = flat_function(f"fgh{player}_flat", ins, [f, df, d2f], names)
-        self.player = player
-        self.graphs = graphs
-        self._nlp_parts = (x, y, theta, f)
+        return {
+            "f": sx_function(f"f{player}", ins, [f], names, ["f"]),
+            "df": sx_function(f"df{player}", ins, [df], names, ["df"]),
+            "fgh": sx_function(f"fgh{player}", ins, [f, df, d2f], names, ["f", "df", "d2f"]),
+            "fgh_flat": flat_function(f"fgh{player}_flat", ins, [f, df, d2f], names),
+        }
 
     def solver(self, options: tuple = ()) -> ca.Function:
         """IPOPT on ``min f(x; y, theta)/s`` over ``lo ≤ x ≤ hi``, parameters ``(y, s, theta)``.
 
-        Built on first use for each set of extra options and kept.
+        Built on first use for each set of extra options and kept (on disk too, see
+        :meth:`model.cache.Derived.persistent`).
 
         Parameters
         ----------
@@ -96,7 +113,12 @@ class PlayerGraphs(Derived):
         OptionError
             CasADi or IPOPT rejects an option.
         """
-        return self.derived(("solver", options), lambda: self._build_solver(dict(options)))
+        return self.derived(
+            ("solver", options),
+            lambda: self.graphs.persistent(
+                ("br_solver", self.player, options), lambda: self._build_solver(dict(options))
+            ),
+        )
 
     def _build_solver(self, options: dict[str, Any]) -> ca.Function:
         x, y, theta, f = self._nlp_parts

@@ -23,16 +23,31 @@ import warnings
 from collections.abc import Sequence
 
 from model.errors import CcgameError, GameError
+from model.persistent import CacheWarning
 from model.version import __version__
 
 from . import analyse, br, check, compare, evaluate, gradient, plot, simulate, solve, sweep
+from . import cache as cache_command
 from . import design as design_command
 from .common import EXIT_BUG, EXIT_INPUT, EXIT_OK, Parser, UsageError, join_negative_numbers
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The command modules, in the order of ``ccgame --help``.
-COMMANDS = (check, evaluate, solve, br, gradient, compare, simulate, sweep, plot, analyse, design_command)
+COMMANDS = (
+    check,
+    evaluate,
+    solve,
+    br,
+    gradient,
+    compare,
+    simulate,
+    sweep,
+    plot,
+    analyse,
+    design_command,
+    cache_command,
+)
 
 
 def build_parser() -> Parser:
@@ -45,6 +60,11 @@ def build_parser() -> Parser:
     """
     ap = Parser(prog="ccgame", description="Nash equilibria of communication-control co-design games.")
     ap.add_argument("--version", action="version", version=f"ccgame {__version__}")
+    ap.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="neither read nor write the cache of built games (also: CCGAME_NO_CACHE=1; see ccgame cache)",
+    )
     sub = ap.add_subparsers(dest="command", required=True, parser_class=Parser)
     for command in COMMANDS:
         command.add_parser(sub)
@@ -124,7 +144,25 @@ def _run(args) -> int:
     # (NumPy's floating-point errors are RuntimeWarnings too.)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return int(args.run(args))
+        warnings.showwarning = _one_line_for_the_cache(warnings.showwarning)
+        if not getattr(args, "no_cache", False):
+            return int(args.run(args))
+        from model.cache import CACHE
+
+        with CACHE.disk.disabled():
+            return int(args.run(args))
+
+
+def _one_line_for_the_cache(show):
+    """``warnings.showwarning`` that prints a :class:`~model.persistent.CacheWarning` as its one line."""
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, CacheWarning):
+            print(str(message), file=sys.stderr if file is None else file)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    return showwarning
 
 
 def _discard_stdout() -> None:

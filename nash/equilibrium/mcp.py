@@ -97,18 +97,29 @@ class McpSolver:
     """
 
     def __init__(self, graphs: CostGraphs) -> None:
+        self.graphs = graphs
+        # Σ∞ is 2n × 2n: its diagonal has 2n entries.
+        self.n_diag = int(graphs.Sigma.size1_out(0))
+        self.lbx = [0.0] * 6
+        self.ubx = [1.0, 1.0] + [math.inf] * 4
+        self.lbg = [0.0] * (2 + self.n_diag)
+        self.ubg = [0.0, 0.0] + [math.inf] * self.n_diag
+
+    @cached_property
+    def _formulation(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The NLP and the options common to both solvers; built only when a solver is built, not read."""
+        graphs = self.graphs
         sym = graphs.symbol
         # One symbol for all six variables (an MX graph differentiates only with respect to symbols).
         z = sym.sym("z", 6)  # z = (p, q, a1, b1, a2, b2)
         p, q = z[0], z[1]
         a, b = ca.vertcat(z[2], z[4]), ca.vertcat(z[3], z[5])
-        theta = sym.sym("theta", graphs.symbols["theta"].numel())
+        theta = sym.sym("theta", graphs.n_theta)
         F = graphs.kkt.call({"p": p, "q": q, "theta": theta})["F"]
         diag = ca.diag(graphs.Sigma.call({"p": p, "q": q, "theta": theta})["Sigma"])
         s = sym.sym("s")
         params = ca.vertcat(s, theta)
         g = ca.vertcat(F / s - a + b, diag)
-        self.n_diag = int(diag.numel())
         comp = a[0] * p + b[0] * (1 - p) + a[1] * q + b[1] * (1 - q)
         lam_f, lam_g = sym.sym("lam_f"), sym.sym("lam_g", g.numel())
         hess = ca.Function(
@@ -118,24 +129,24 @@ class McpSolver:
             ["x", "p", "lam_f", "lam_g"],
             ["triu_hess_gamma_x_x"],
         )
-        self._nlp = {"x": z, "p": params, "f": comp, "g": small_cse([g])[0]}
-        self._common = {**IPOPT_DEFAULTS, "hess_lag": hess}
-        self.lbx = [0.0] * 6
-        self.ubx = [1.0, 1.0] + [math.inf] * 4
-        self.lbg = [0.0] * (2 + self.n_diag)
-        self.ubg = [0.0, 0.0] + [math.inf] * self.n_diag
+        nlp = {"x": z, "p": params, "f": comp, "g": small_cse([g])[0]}
+        return nlp, {**IPOPT_DEFAULTS, "hess_lag": hess}
 
-    # Each solver is built on first use: most solves need only the warm one, and building
-    # an IPOPT solver on a large graph is costly.
+    # Each solver is built (or read from the disk cache) on first use: most solves need only
+    # the warm one, and building an IPOPT solver on a large graph is costly.
     @cached_property
     def robust(self) -> ca.Function:
         """The ``nlpsol`` for a screened start (:data:`ROBUST_OPTIONS`), built on first use."""
-        return ca.nlpsol("mcp", "ipopt", self._nlp, {**self._common, **ROBUST_OPTIONS})
+        return self.graphs.persistent(("mcp", "robust"), lambda: self._solver("mcp", ROBUST_OPTIONS))
 
     @cached_property
     def warm(self) -> ca.Function:
         """The ``nlpsol`` for a start on a KKT point (:data:`WARM_OPTIONS`), built on first use."""
-        return ca.nlpsol("mcp_warm", "ipopt", self._nlp, {**self._common, **WARM_OPTIONS})
+        return self.graphs.persistent(("mcp", "warm"), lambda: self._solver("mcp_warm", WARM_OPTIONS))
+
+    def _solver(self, name: str, options: dict[str, Any]) -> ca.Function:
+        nlp, common = self._formulation
+        return ca.nlpsol(name, "ipopt", nlp, {**common, **options})
 
 
 def mcp_solver(graphs: CostGraphs) -> McpSolver:

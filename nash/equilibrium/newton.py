@@ -62,14 +62,14 @@ def fischer_burmeister(graphs: CostGraphs) -> ca.Function:
     -------
     casadi.Function
     """
-    return graphs.derived("fischer_burmeister", lambda: _build_fischer_burmeister(graphs))
+    return graphs.persistent("fischer_burmeister", lambda: _build_fischer_burmeister(graphs))
 
 
 def _build_fischer_burmeister(graphs: CostGraphs) -> ca.Function:
     sym = graphs.symbol
     x = sym.sym("x", 2)
     eps = sym.sym("eps")
-    theta = sym.sym("theta", graphs.symbols["theta"].numel())
+    theta = sym.sym("theta", graphs.n_theta)
     F = graphs.kkt.call({"p": x[0], "q": x[1], "theta": theta})["F"]
 
     def fb(u, v):

@@ -28,6 +28,7 @@ COMMAND_NAMES = (
     "plot",
     "analyse",
     "design",
+    "cache",
 )
 
 
@@ -121,6 +122,7 @@ def test_help_lists_every_command_and_exits_0(capsys):
         "plot",
         "analyse",
         "design",
+        "cache",
     ]
     positions = [out.index(name) for name in COMMAND_NAMES]
     assert positions == sorted(positions)
@@ -193,6 +195,7 @@ def _heavy_modules_after(argv: list[str]) -> tuple[int, list[str]]:
         ["eval", SCALAR, "--p", "0.5", "--q", "0.5", "--sigma", "dense"],
         ["solve", SCALAR, "--runs"],
         ["analyse", "no-equilibrium", SCALAR, "--grid", "9"],
+        ["cache", "info"],
     ],
     ids=" ".join,
 )
