@@ -55,6 +55,7 @@ __all__ = [
     "clear_caches",
     "cost_model",
     "discretize",
+    "disk_cache_info",
     "load_game",
     "parameter_names",
     "saddle_point",
@@ -71,7 +72,7 @@ __getattr__, __dir__ = attach(
     __name__,
     {
         ".admissible": ["admissible_intervals", "spectral_radii", "spectral_radius", "truncation_bound"],
-        ".cache": ["CacheInfo", "cache_info", "clear_caches"],
+        ".cache": ["CacheInfo", "cache_info", "clear_caches", "disk_cache_info"],
         ".costs": ["CostEvaluation", "CostModel", "cost_model"],
         ".discretization": ["ErrorModel", "discretize"],
         ".errors": [
@@ -99,7 +100,7 @@ __getattr__, __dir__ = attach(
 
 if TYPE_CHECKING:
     from .admissible import admissible_intervals, spectral_radii, spectral_radius, truncation_bound
-    from .cache import CacheInfo, cache_info, clear_caches
+    from .cache import CacheInfo, cache_info, clear_caches, disk_cache_info
     from .costs import CostEvaluation, CostModel, cost_model
     from .discretization import ErrorModel, discretize
     from .errors import (

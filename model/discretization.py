@@ -111,7 +111,9 @@ class ErrorModel:
         """
         fields: dict[str, object] = {}
         for name, value in values.items():
-            if name in ("n", "method") or value.ndim == 0:
+            if isinstance(value, str):
+                fields[name] = value
+            elif value.ndim == 0:
                 fields[name] = value.item()
             else:
                 arr = np.array(value, dtype=float)

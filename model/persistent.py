@@ -6,8 +6,8 @@ takes seconds), the discretised error model, and the CasADi cost graphs and
 IPOPT solvers.  :class:`DiskCache` keeps them in files, so that the next
 process that meets the same structure reads them instead:
 
-* the saddle point and the error model as arrays (NumPy's ``.npz``, read
-  without pickle);
+* the saddle point and the error model as arrays (raw bytes behind a JSON
+  header naming each array's dtype and shape: no pickle, nothing executed);
 * CasADi Functions, IPOPT ``nlpsol`` solvers included, by CasADi's own
   serialisation (``Function.serialize`` / ``Function.deserialize``).  A
   graph that holds a Python ``Callback`` (the structured Σ∞ backend) cannot
@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import io
 import json
 import os
 import sys
@@ -174,16 +173,21 @@ def _source_fingerprint() -> str:
     edit changes this, so entries built by other code are not met.
     """
     root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for package in ("model", "nash"):
-        for dirpath, dirnames, filenames in os.walk(root / package):
-            dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
-            for name in sorted(filenames):
-                if name.endswith(".py"):
-                    path = os.path.join(dirpath, name)
-                    st = os.stat(path)
-                    h.update(f"{os.path.relpath(path, root)}:{st.st_size}:{st.st_mtime_ns};".encode())
-    return h.hexdigest()[:16]
+    parts: list[str] = []
+    stack = [str(root / "model"), str(root / "nash")]
+    while stack:
+        folder = stack.pop()
+        try:
+            entries = sorted(os.scandir(folder), key=lambda e: e.name)
+        except OSError:
+            continue
+        for e in entries:
+            if e.name.endswith(".py"):
+                st = e.stat()
+                parts.append(f"{e.path}:{st.st_size}:{st.st_mtime_ns}")
+            elif e.name != "__pycache__" and e.is_dir():
+                stack.append(e.path)
+    return hashlib.sha256(";".join(parts).encode()).hexdigest()[:16]
 
 
 def _versions() -> dict[str, str]:
@@ -521,13 +525,31 @@ class DiskCache:
         )
 
 
+def _pack(header: Any, blobs: list[bytes]) -> bytes:
+    """A JSON header line (with each blob's length) and the blobs after it."""
+    head = json.dumps({"header": header, "lengths": [len(b) for b in blobs]}).encode()
+    return b"".join([head, b"\n", *blobs])
+
+
+def _unpack(data: bytes) -> tuple[Any, list[bytes]]:
+    end = data.index(b"\n")
+    doc = json.loads(data[:end])
+    blobs, at = [], end + 1
+    for n in doc["lengths"]:
+        blobs.append(data[at : at + n])
+        at += n
+    if at != len(data):
+        raise ValueError(f"payload of {len(data)} bytes, its header accounts for {at}")
+    return doc["header"], blobs
+
+
 def encode_arrays(values: Mapping[str, Any]) -> bytes:
-    """Arrays and numbers by name as the bytes of an ``.npz`` file.
+    """Numeric arrays, numbers and strings by name, as bytes: a JSON header, then the raw arrays.
 
     Parameters
     ----------
-    values : mapping of str to array_like
-        Numeric arrays, numbers or strings (no Python objects).
+    values : mapping of str to array_like or str
+        Numeric arrays and numbers (stored with their dtype and shape) or strings.
 
     Returns
     -------
@@ -535,13 +557,21 @@ def encode_arrays(values: Mapping[str, Any]) -> bytes:
     """
     import numpy as np
 
-    buf = io.BytesIO()
-    np.savez(buf, **{k: np.asarray(v) for k, v in values.items()})
-    return buf.getvalue()
+    header, blobs = [], []
+    for name, value in values.items():
+        if isinstance(value, str) or (isinstance(value, np.ndarray) and value.dtype.kind == "U"):
+            header.append([name, "str", str(value)])
+            continue
+        arr = np.array(value, order="C")
+        if arr.dtype.kind not in "biuf":
+            raise TypeError(f"{name}: only numeric arrays and strings are kept, got dtype {arr.dtype}")
+        header.append([name, arr.dtype.str, list(arr.shape)])
+        blobs.append(arr.tobytes())
+    return _pack(header, blobs)
 
 
 def decode_arrays(data: bytes) -> dict[str, Any]:
-    """The arrays of :func:`encode_arrays`, read without pickle.
+    """The values of :func:`encode_arrays`: numeric arrays (new, writable) and strings.
 
     Parameters
     ----------
@@ -550,12 +580,25 @@ def decode_arrays(data: bytes) -> dict[str, Any]:
 
     Returns
     -------
-    dict of str to numpy.ndarray
+    dict
+        ``numpy.ndarray`` (0-d for numbers) or ``str`` by name.
+
+    Raises
+    ------
+    ValueError
+        The payload is not one :func:`encode_arrays` wrote.
     """
     import numpy as np
 
-    with np.load(io.BytesIO(data), allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+    header, blobs = _unpack(data)
+    out: dict[str, Any] = {}
+    it = iter(blobs)
+    for name, dtype, shape in header:
+        if dtype == "str":
+            out[name] = shape
+        else:
+            out[name] = np.frombuffer(next(it), dtype=np.dtype(dtype)).reshape(shape).copy()
+    return out
 
 
 def encode_functions(obj: Any) -> bytes | None:
@@ -569,7 +612,7 @@ def encode_functions(obj: Any) -> bytes | None:
     Returns
     -------
     bytes or None
-        The Functions' ``serialize()`` texts by name, as JSON, compressed with zlib.
+        The Functions' names and ``serialize()`` texts, compressed with zlib.
     """
     import casadi as ca
 
@@ -582,11 +625,11 @@ def encode_functions(obj: Any) -> bytes | None:
     else:
         return None
     try:
-        serialized = [[name, f.serialize()] for name, f in items]
+        texts = [f.serialize().encode() for _, f in items]
     except RuntimeError:  # a Callback (or another node without serialisation) in the graph
         return None
     # CasADi's text form spends a letter per half byte: compressed, it shrinks about six times.
-    return zlib.compress(json.dumps({"shape": shape, "items": serialized}).encode(), 1)
+    return zlib.compress(_pack({"shape": shape, "names": [name for name, _ in items]}, texts), 1)
 
 
 def decode_functions(data: bytes) -> Any:
@@ -609,10 +652,10 @@ def decode_functions(data: bytes) -> Any:
     import casadi as ca
 
     try:
-        doc = json.loads(zlib.decompress(data))
-        shape, items = doc["shape"], doc["items"]
-        functions = [(name, ca.Function.deserialize(text)) for name, text in items]
-    except (KeyError, TypeError, RuntimeError, zlib.error) as exc:
+        header, texts = _unpack(zlib.decompress(data))
+        shape = header["shape"]
+        functions = [(name, ca.Function.deserialize(t.decode())) for name, t in zip(header["names"], texts)]
+    except (KeyError, TypeError, RuntimeError, UnicodeDecodeError, zlib.error) as exc:
         raise ValueError(f"not a serialised Function bundle: {exc}") from None
     if shape == "one" and len(functions) == 1:
         return functions[0][1]

@@ -12,6 +12,7 @@ import ast
 import importlib
 import importlib.metadata
 import json
+import os
 import re
 import subprocess
 import sys
@@ -60,14 +61,20 @@ def _type_checking_names(package: str) -> set[str]:
     }
 
 
-def _loaded_in_a_fresh_interpreter(code: str) -> list[str]:
+def _loaded_in_a_fresh_interpreter(code: str, env: dict[str, str] | None = None) -> list[str]:
     """The heavy top-level modules present in ``sys.modules`` after ``code`` runs in a new interpreter."""
     probe = (
         f"import sys, json\n{code}\n"
         f"print(json.dumps(sorted({{m.split('.')[0] for m in sys.modules}} & set({list(HEAVY)!r}))))"
     )
     out = subprocess.run(
-        [sys.executable, "-c", probe], check=False, capture_output=True, text=True, cwd=ROOT, timeout=120
+        [sys.executable, "-c", probe],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+        env=None if env is None else {**os.environ, **env},
     )
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -206,6 +213,8 @@ def test_python_m_ccgame_runs_the_command_line():
 def test_reading_a_game_loads_numpy_alone_and_python_control_waits_for_the_riccati_step():
     read = "from model import load_game\ngame = load_game('examples/scalar.toml')"
     assert _loaded_in_a_fresh_interpreter(read) == ["numpy"]
-    assert "control" in _loaded_in_a_fresh_interpreter(
-        f"{read}\nfrom model import saddle_point\nsaddle_point(game)"
-    )
+    solve_gare = f"{read}\nfrom model import saddle_point\nsaddle_point(game)"
+    # Built (the disk cache off): the Riccati step imports python-control; read from the cache: it does not.
+    assert "control" in _loaded_in_a_fresh_interpreter(solve_gare, {"CCGAME_NO_CACHE": "1"})
+    _loaded_in_a_fresh_interpreter(solve_gare)  # builds and writes, or reads
+    assert "control" not in _loaded_in_a_fresh_interpreter(solve_gare)

@@ -124,7 +124,8 @@ def test_help_lists_every_command_and_exits_0(capsys):
         "design",
         "cache",
     ]
-    positions = [out.index(name) for name in COMMAND_NAMES]
+    commands = out.index("{")  # the list of commands (``--no-cache`` comes before it)
+    positions = [out.index(name, commands) for name in COMMAND_NAMES]
     assert positions == sorted(positions)
 
 

@@ -57,9 +57,14 @@ def _numbers(game) -> dict[str, np.ndarray]:
     }
 
 
+def _fields(obj) -> dict:
+    return {k: (type(v), np.asarray(v).shape, np.asarray(v).tolist()) for k, v in obj.__dict__.items()}
+
+
 def test_a_warm_load_gives_the_numbers_of_a_build(cache_dir, scalar_game):
     with CACHE.disk.disabled():
         built = _numbers(scalar_game)
+        models = _fields(saddle_point(scalar_game)), _fields(discretize(scalar_game))
     assert _entries(cache_dir) == []  # switched off: nothing written
     clear_caches()
     cold = _numbers(scalar_game)  # builds and writes
@@ -71,6 +76,9 @@ def test_a_warm_load_gives_the_numbers_of_a_build(cache_dir, scalar_game):
     # Read, not built: the symbolic expressions the graphs are built from were never made.
     assert "symbols" not in graphs.__dict__
     assert _entries(cache_dir) == written
+    # The saddle point and the error model read back are the built ones, field by field, type by type.
+    assert (_fields(saddle_point(scalar_game)), _fields(discretize(scalar_game))) == models
+    assert not discretize(scalar_game).Phi.flags.writeable
     for name in built:
         np.testing.assert_allclose(cold[name], built[name], rtol=WARM_RTOL, atol=0, err_msg=name)
         np.testing.assert_allclose(warm[name], built[name], rtol=WARM_RTOL, atol=0, err_msg=name)
