@@ -13,7 +13,10 @@ installed package has it), with the machine's one-minute load before it:
 * from Python, a game whose structure is cached: ``load_game`` and the first
   ``solve`` timed inside the process, after the imports — goal: at most
   :data:`PYTHON_GOAL_MS`; the imports are reported beside it;
-* with ``--formation``: ``ccgame solve examples/formation_30.toml``, cold and warm.
+* with ``--formation``: ``ccgame solve examples/formation_30.toml``, today, cold and warm.
+
+Cases compared with each other run in turn, round by round (today, cold,
+``--no-cache``, warm, then again), so that they see the same load.
 
 Wall time is what a user waits for; CPU time (user + system, of the process and
 its children) is printed beside it because on a shared machine the wall time
@@ -96,38 +99,47 @@ def _one(command: list[str], env: dict[str, str], cwd: Path) -> tuple[float, flo
     return wall, cpu, out.stdout
 
 
-def _case(name, command, env, cwd, runs, fresh_cache=None) -> dict:
-    """``runs`` timed runs after one warm-up; ``fresh_cache`` empties that directory before every run."""
-    if fresh_cache is not None:
-        shutil.rmtree(fresh_cache, ignore_errors=True)
-    _one(command, env, cwd)  # __pycache__ (and, unless emptied below, the cache) warm
+def _cases(cases: list[tuple], runs: int) -> list[dict]:
+    """Each case ``(name, command, env, cwd, fresh_cache)`` run once to warm up, then ``runs`` rounds
+    in which every case runs once, in turn: cases compared with each other see the same load.
+
+    ``fresh_cache`` (a directory, or ``None``) is emptied before every run of its case.
+    """
+    for _, command, env, cwd, fresh in cases:
+        if fresh is not None:
+            shutil.rmtree(fresh, ignore_errors=True)
+        _one(command, env, cwd)  # __pycache__ (and, unless emptied below, the cache) warm
     load = _load()
-    walls, cpus, outs = [], [], []
+    times: list[list[tuple[float, float]]] = [[] for _ in cases]
     for _ in range(runs):
-        if fresh_cache is not None:
-            shutil.rmtree(fresh_cache, ignore_errors=True)
-        wall, cpu, out = _one(command, env, cwd)
-        walls.append(wall)
-        cpus.append(cpu)
-        outs.append(out)
-    row = {
-        "case": name,
-        "command": command,
-        "runs": runs,
-        "load_before": load,
-        "load_after": _load(),
-        "min_s": min(walls),
-        "median_s": statistics.median(walls),
-        "cpu_median_s": statistics.median(cpus),
-        "times_s": walls,
-        "cpu_s": cpus,
-    }
-    print(
-        f"{name:<58} {row['min_s']:7.3f} {row['median_s']:8.3f} {row['cpu_median_s']:8.3f}"
-        f"   load {load} -> {row['load_after']}",
-        flush=True,
-    )
-    return {**row, "stdout": outs}
+        for k, (_, command, env, cwd, fresh) in enumerate(cases):
+            if fresh is not None:
+                shutil.rmtree(fresh, ignore_errors=True)
+            wall, cpu, _ = _one(command, env, cwd)
+            times[k].append((wall, cpu))
+    after = _load()
+    rows = []
+    for (name, command, *_), measured in zip(cases, times):
+        walls, cpus = [w for w, _ in measured], [c for _, c in measured]
+        row = {
+            "case": name,
+            "command": command,
+            "runs": runs,
+            "load_before": load,
+            "load_after": after,
+            "min_s": min(walls),
+            "median_s": statistics.median(walls),
+            "cpu_median_s": statistics.median(cpus),
+            "times_s": walls,
+            "cpu_s": cpus,
+        }
+        print(
+            f"{name:<58} {row['min_s']:7.3f} {row['median_s']:8.3f} {row['cpu_median_s']:8.3f}"
+            f"   load {load} -> {after}",
+            flush=True,
+        )
+        rows.append(row)
+    return rows
 
 
 def _today(work: Path) -> Path:
@@ -176,69 +188,27 @@ def _python_case(env, runs) -> dict:
 def _rows(args, work: Path) -> list[dict]:
     warm_dir, cold_dir = work / "warm", work / "cold"
     solve = [sys.executable, "-m", "ccgame", "solve"]
-    rows = []
     today = _today(work)
-    rows.append(
-        _case(
-            "today (before the cache): solve scalar",
-            [*solve, SCALAR],
-            _environment(today, None),
-            today,
-            args.runs,
-        )
+    before, cold, warm = _environment(today, None), _environment(ROOT, cold_dir), _environment(ROOT, warm_dir)
+    no_cache = [sys.executable, "-m", "ccgame", "--no-cache", "solve"]
+    rows = _cases(
+        [
+            ("today (before the cache): solve scalar", [*solve, SCALAR], before, today, None),
+            ("cold cache: solve scalar", [*solve, SCALAR], cold, ROOT, cold_dir),
+            ("--no-cache: solve scalar", [*no_cache, SCALAR], warm, ROOT, None),
+            ("warm cache: solve scalar", [*solve, SCALAR], warm, ROOT, None),
+        ],
+        args.runs,
     )
-    rows.append(
-        _case(
-            "cold cache: solve scalar",
-            [*solve, SCALAR],
-            _environment(ROOT, cold_dir),
-            ROOT,
-            args.runs,
-            cold_dir,
-        )
-    )
-    rows.append(
-        _case(
-            "--no-cache: solve scalar",
-            [sys.executable, "-m", "ccgame", "--no-cache", "solve", SCALAR],
-            _environment(ROOT, warm_dir),
-            ROOT,
-            args.runs,
-        )
-    )
-    rows.append(
-        _case("warm cache: solve scalar", [*solve, SCALAR], _environment(ROOT, warm_dir), ROOT, args.runs)
-    )
-    rows.append(_python_case(_environment(ROOT, warm_dir), args.runs))
+    rows.append(_python_case(warm, args.runs))
     if args.formation:
-        f_runs = max(2, args.runs // 3)
-        rows.append(
-            _case(
-                "today (before the cache): solve formation_30",
-                [*solve, FORMATION],
-                _environment(today, None),
-                today,
-                f_runs,
-            )
-        )
-        rows.append(
-            _case(
-                "cold cache: solve formation_30",
-                [*solve, FORMATION],
-                _environment(ROOT, cold_dir),
-                ROOT,
-                f_runs,
-                cold_dir,
-            )
-        )
-        rows.append(
-            _case(
-                "warm cache: solve formation_30",
-                [*solve, FORMATION],
-                _environment(ROOT, warm_dir),
-                ROOT,
-                f_runs,
-            )
+        rows += _cases(
+            [
+                ("today (before the cache): solve formation_30", [*solve, FORMATION], before, today, None),
+                ("cold cache: solve formation_30", [*solve, FORMATION], cold, ROOT, cold_dir),
+                ("warm cache: solve formation_30", [*solve, FORMATION], warm, ROOT, None),
+            ],
+            max(2, args.runs // 2),
         )
     return rows
 
@@ -247,12 +217,16 @@ def _verdicts(rows: list[dict]) -> dict[str, str]:
     by = {r["case"]: r for r in rows}
     today = by["today (before the cache): solve scalar"]["median_s"]
     cold = by["cold cache: solve scalar"]["median_s"]
+    cpu_ratio = (
+        by["cold cache: solve scalar"]["cpu_median_s"]
+        / by["today (before the cache): solve scalar"]["cpu_median_s"]
+    )
     warm = by["warm cache: solve scalar"]["median_s"]
     ready = by["python: load_game + first solve, structure cached (ms)"]["median_ms"]
     out = {
         "warm cache: solve scalar": f"<= {WARM_GOAL_S} s: {'met' if warm <= WARM_GOAL_S else 'NOT met'}",
         "cold cache: solve scalar": f"<= today ({today:.2f} s): {'met' if cold <= today else 'NOT met'} "
-        f"({cold / today:.2f} x)",
+        f"({cold / today:.2f} x wall, {cpu_ratio:.2f} x CPU)",
         "python: load_game + first solve, structure cached (ms)": (
             f"<= {PYTHON_GOAL_MS:g} ms: {'met' if ready <= PYTHON_GOAL_MS else 'NOT met'}"
         ),
@@ -295,8 +269,9 @@ def main(argv: list[str] | None = None) -> None:
             ]
             for r in rows
         ],
-        caption=f"Whole processes, {args.runs} runs each after a warm-up (bytecode cached); the load is the "
-        "one-minute load average before the case (2 cores).",
+        caption=f"Whole processes after a warm-up (bytecode cached), {args.runs} rounds (formation_30: "
+        f"{max(2, args.runs // 2)}) in which the cases run in turn; the load is the one-minute load average "
+        "before the rounds (2 cores).",
     )
     write_record(
         args.json,
