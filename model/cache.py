@@ -39,9 +39,10 @@ import functools
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-from .persistent import DiskCache, DiskCacheInfo, decode_functions, encode_functions
+if TYPE_CHECKING:  # the disk half is imported on first use: ``ccgame --help`` needs none of it
+    from .persistent import DiskCache, DiskCacheInfo
 
 __all__ = [
     "CACHE",
@@ -241,8 +242,20 @@ class ModelCache:
         self._error_models = BoundedMemo(max_structures)
         self._graphs = BoundedMemo(max_structures)
         self._tables: list[Any] = []
-        #: The entries kept between processes (:mod:`model.persistent`).
-        self.disk = DiskCache()
+        self._disk: DiskCache | None = None
+
+    @property
+    def disk(self) -> DiskCache:
+        """The entries kept between processes (:class:`model.persistent.DiskCache`), made on first use."""
+        if self._disk is None:
+            from .persistent import DiskCache
+
+            self._disk = DiskCache()
+        return self._disk
+
+    @disk.setter
+    def disk(self, value: DiskCache) -> None:
+        self._disk = value
 
     def persisted(
         self,
@@ -301,6 +314,8 @@ class ModelCache:
         -------
         object
         """
+        from .persistent import decode_functions, encode_functions
+
         return self.persisted("functions", key, build, encode_functions, decode_functions)
 
     def arrays(

@@ -23,7 +23,6 @@ import warnings
 from collections.abc import Sequence
 
 from model.errors import CcgameError, GameError
-from model.persistent import CacheWarning
 from model.version import __version__
 
 from . import analyse, br, check, compare, evaluate, gradient, plot, simulate, solve, sweep
@@ -157,6 +156,8 @@ def _one_line_for_the_cache(show):
     """``warnings.showwarning`` that prints a :class:`~model.persistent.CacheWarning` as its one line."""
 
     def showwarning(message, category, filename, lineno, file=None, line=None):
+        from model.persistent import CacheWarning  # imported only when something warns
+
         if issubclass(category, CacheWarning):
             print(str(message), file=sys.stderr if file is None else file)
         else:
