@@ -23,7 +23,7 @@ its children) is printed beside it because on a shared machine the wall time
 of a run also holds the time it waited for a core.  The numbers and the
 machine go to ``docs/data/bench_cache.json``.
 
-Run:  python benchmarks/bench_cache.py [--runs 7] [--formation] [--json FILE]
+Run:  python benchmarks/bench_cache.py [--runs 7] [--formation [--formation-runs 5]] [--json FILE]
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ WARM_GOAL_S = 1.0
 #: ``load_game`` + first ``solve`` of a cached structure, inside a process whose imports are done.
 PYTHON_GOAL_MS = 50.0
 DEFAULT_RUNS = 7
+DEFAULT_FORMATION_RUNS = 5
 DEFAULT_JSON = ROOT / "docs" / "data" / "bench_cache.json"
 SCALAR = "examples/scalar.toml"
 FORMATION = "examples/formation_30.toml"
@@ -208,7 +209,7 @@ def _rows(args, work: Path) -> list[dict]:
                 ("cold cache: solve formation_30", [*solve, FORMATION], cold, ROOT, cold_dir),
                 ("warm cache: solve formation_30", [*solve, FORMATION], warm, ROOT, None),
             ],
-            max(2, args.runs // 2),
+            args.formation_runs,
         )
     return rows
 
@@ -232,10 +233,14 @@ def _verdicts(rows: list[dict]) -> dict[str, str]:
         ),
     }
     if "cold cache: solve formation_30" in by:
-        t = by["today (before the cache): solve formation_30"]["median_s"]
-        c = by["cold cache: solve formation_30"]["median_s"]
+        t_row, c_row = (
+            by["today (before the cache): solve formation_30"],
+            by["cold cache: solve formation_30"],
+        )
+        t, c = t_row["median_s"], c_row["median_s"]
         out["cold cache: solve formation_30"] = (
-            f"<= today ({t:.2f} s): {'met' if c <= t else 'NOT met'} ({c / t:.2f} x)"
+            f"<= today ({t:.2f} s): {'met' if c <= t else 'NOT met'} ({c / t:.2f} x wall, "
+            f"{c_row['cpu_median_s'] / t_row['cpu_median_s']:.2f} x CPU)"
         )
     return out
 
@@ -246,6 +251,12 @@ def main(argv: list[str] | None = None) -> None:
         "--runs", type=int, default=DEFAULT_RUNS, help=f"timed runs per case (default {DEFAULT_RUNS})"
     )
     ap.add_argument("--formation", action="store_true", help="also time examples/formation_30.toml")
+    ap.add_argument(
+        "--formation-runs",
+        type=int,
+        default=DEFAULT_FORMATION_RUNS,
+        help=f"rounds of the formation_30 cases (default {DEFAULT_FORMATION_RUNS})",
+    )
     ap.add_argument("--json", type=Path, default=DEFAULT_JSON, help="where to write the numbers")
     args = ap.parse_args(argv)
     print(f"{'case':<58} {'min (s)':>7} {'median':>8} {'cpu med':>8}")
@@ -270,7 +281,7 @@ def main(argv: list[str] | None = None) -> None:
             for r in rows
         ],
         caption=f"Whole processes after a warm-up (bytecode cached), {args.runs} rounds (formation_30: "
-        f"{max(2, args.runs // 2)}) in which the cases run in turn; the load is the one-minute load average "
+        f"{args.formation_runs}) in which the cases run in turn; the load is the one-minute load average "
         "before the rounds (2 cores).",
     )
     write_record(
