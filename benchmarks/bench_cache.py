@@ -48,6 +48,9 @@ ROOT = Path(__file__).resolve().parents[1]
 WARM_GOAL_S = 1.0
 #: ``load_game`` + first ``solve`` of a cached structure, inside a process whose imports are done.
 PYTHON_GOAL_MS = 50.0
+#: "No slower than today" holds within this fraction: the run-to-run spread of a whole process
+#: on a shared machine is larger, so a stricter test would report the noise.
+SAME_RTOL = 0.05
 DEFAULT_RUNS = 7
 DEFAULT_FORMATION_RUNS = 5
 DEFAULT_JSON = ROOT / "docs" / "data" / "bench_cache.json"
@@ -226,7 +229,7 @@ def _verdicts(rows: list[dict]) -> dict[str, str]:
     ready = by["python: load_game + first solve, structure cached (ms)"]["median_ms"]
     out = {
         "warm cache: solve scalar": f"<= {WARM_GOAL_S} s: {'met' if warm <= WARM_GOAL_S else 'NOT met'}",
-        "cold cache: solve scalar": f"<= today ({today:.2f} s): {'met' if cold <= today else 'NOT met'} "
+        "cold cache: solve scalar": f"<= today ({today:.2f} s) +5 %: {'met' if cold <= today * (1 + SAME_RTOL) else 'NOT met'} "
         f"({cold / today:.2f} x wall, {cpu_ratio:.2f} x CPU)",
         "python: load_game + first solve, structure cached (ms)": (
             f"<= {PYTHON_GOAL_MS:g} ms: {'met' if ready <= PYTHON_GOAL_MS else 'NOT met'}"
@@ -239,7 +242,7 @@ def _verdicts(rows: list[dict]) -> dict[str, str]:
         )
         t, c = t_row["median_s"], c_row["median_s"]
         out["cold cache: solve formation_30"] = (
-            f"<= today ({t:.2f} s): {'met' if c <= t else 'NOT met'} ({c / t:.2f} x wall, "
+            f"<= today ({t:.2f} s) +5 %: {'met' if c <= t * (1 + SAME_RTOL) else 'NOT met'} ({c / t:.2f} x wall, "
             f"{c_row['cpu_median_s'] / t_row['cpu_median_s']:.2f} x CPU)"
         )
     return out

@@ -43,6 +43,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import sys
 import time
@@ -246,13 +247,19 @@ class DiskCache:
 
     @property
     def max_bytes(self) -> int:
-        """The size bound, bytes."""
+        """The size bound, bytes (:data:`ENV_MAX_MB` MiB; raises :class:`~model.errors.OptionError` for a value that is not a number >= 0)."""
         text = os.environ.get(ENV_MAX_MB)
+        if not text:
+            return DEFAULT_MAX_MB * 2**20
         try:
-            mb = float(text) if text else DEFAULT_MAX_MB
+            mb = float(text)
         except ValueError:
-            mb = DEFAULT_MAX_MB
-        return max(0, int(mb * 2**20))
+            mb = math.nan
+        if not (math.isfinite(mb) and mb >= 0):
+            from .errors import OptionError
+
+            raise OptionError(f"{ENV_MAX_MB} must be a number of MiB >= 0, got {text!r}")
+        return int(mb * 2**20)
 
     @contextlib.contextmanager
     def disabled(self) -> Iterator[None]:

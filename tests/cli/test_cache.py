@@ -85,3 +85,11 @@ def test_an_unwritable_cache_directory_is_one_warning_line_and_the_answer(tmp_pa
     assert out.returncode == 0 and "CERTIFIED" in out.stdout
     line = one_error_line(out.stderr)
     assert "cache directory" in line and "cannot be written" in line and "working without it" in line
+
+
+@pytest.mark.parametrize("value", ["many", "-1", "nan"])
+def test_a_size_bound_that_is_not_a_size_is_one_line_and_exit_2(capsys, cache_dir, monkeypatch, value):
+    monkeypatch.setenv("CCGAME_CACHE_MAX_MB", value)
+    code, _, err = run_cli(capsys, "cache", "info")
+    line = one_error_line(err)
+    assert code == 2 and f"CCGAME_CACHE_MAX_MB must be a number of MiB >= 0, got {value!r}" in line
