@@ -60,6 +60,7 @@ __all__ = [
     "ENV_MAX_MB",
     "ENV_OFF",
     "FORMAT",
+    "MAX_PERSISTED_INSTRUCTIONS",
     "CacheWarning",
     "DiskCache",
     "DiskCacheInfo",
@@ -89,6 +90,10 @@ STALE_TEMP_S = 3600.0
 
 class CacheWarning(UserWarning):
     """The cache directory cannot be used (unwritable, full): the package works without it."""
+
+
+#: Functions with more instructions than this are not written to disk (rebuilding them is cheaper).
+MAX_PERSISTED_INSTRUCTIONS = 50_000
 
 
 def default_directory() -> Path:
@@ -631,12 +636,21 @@ def encode_functions(obj: Any) -> bytes | None:
         shape, items = "dict", [(str(k), f) for k, f in obj.items()]
     else:
         return None
+    if any(_instructions(f) > MAX_PERSISTED_INSTRUCTIONS for _, f in items):
+        # A graph this large (the truncated series at t_p = 400 has about 4e5 instructions at n = 3) takes
+        # longer to serialise, compress, write and read back than to build: it is rebuilt instead.
+        return None
     try:
         texts = [f.serialize().encode() for _, f in items]
     except RuntimeError:  # a Callback (or another node without serialisation) in the graph
         return None
     # CasADi's text form spends a letter per half byte: compressed, it shrinks about six times.
     return zlib.compress(_pack({"shape": shape, "names": [name for name, _ in items]}, texts), 1)
+
+
+def _instructions(f: Any) -> int:
+    """Instructions of an expression graph (SX or MX); 0 for other Functions (solvers, whose own size is small)."""
+    return f.n_instructions() if f.is_a("SXFunction") or f.is_a("MXFunction") else 0
 
 
 def decode_functions(data: bytes) -> Any:

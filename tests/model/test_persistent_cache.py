@@ -269,3 +269,18 @@ def test_disk_cache_info_and_clear(cache_dir, scalar_game):
     assert disk_cache_info().entries == info.entries  # memory only
     clear_caches(disk=True)
     assert disk_cache_info().entries == 0 and _entries(cache_dir) == []
+
+
+def test_a_graph_too_large_to_be_worth_reading_back_is_not_written(cache_dir, monkeypatch):
+    """The truncated series at t_p = 400 serialises to tens of MB per Function, slower to write and read
+    than to build: graphs above MAX_PERSISTED_INSTRUCTIONS are rebuilt, and nothing of them is written."""
+    import casadi as ca
+
+    from model import persistent
+
+    x = ca.SX.sym("x")
+    f = ca.Function("f", [x], [ca.sin(x) * x + x**2])
+    assert persistent.encode_functions(f) is not None
+    monkeypatch.setattr(persistent, "MAX_PERSISTED_INSTRUCTIONS", f.n_instructions() - 1)
+    assert persistent.encode_functions(f) is None
+    assert persistent.encode_functions((f, f)) is None
