@@ -16,14 +16,21 @@ import pytest
 from model import Game, load_game
 from tests.helpers import EXAMPLES, random_game
 
-# The suite never reads or writes the user's cache of built games: one fresh directory per test
-# process (the xdist workers each have theirs), shared by the subprocesses it starts, and removed
-# at the end.  It starts empty, so the first build of a structure writes its entry and the builds
-# after clear_caches() read it: the suite's numbers come from both paths.
-CACHE_DIR = tempfile.mkdtemp(prefix="ccgame-test-cache-")
+# The suite never reads or writes the user's cache of built games: one fresh directory per run,
+# made by the first test process (xdist's controller, whose environment the workers inherit) and
+# shared by the workers and the subprocesses they start, removed at the end by its maker.  It
+# starts empty, so the first build of a structure writes its entry and later builds (in the other
+# worker, or after clear_caches()) read it: the suite's numbers come from both paths, and the
+# writers racing for one entry are the concurrent case the cache is built for.
+_SHARED = "CCGAME_TEST_CACHE_DIR"
+if os.environ.get(_SHARED) and os.path.isdir(os.environ[_SHARED]):
+    CACHE_DIR = os.environ[_SHARED]
+else:
+    CACHE_DIR = tempfile.mkdtemp(prefix="ccgame-test-cache-")
+    os.environ[_SHARED] = CACHE_DIR
+    atexit.register(shutil.rmtree, CACHE_DIR, True)
 os.environ["CCGAME_CACHE_DIR"] = CACHE_DIR
 os.environ.pop("CCGAME_NO_CACHE", None)
-atexit.register(shutil.rmtree, CACHE_DIR, True)
 
 
 @pytest.fixture(scope="session")
