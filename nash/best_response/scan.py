@@ -569,7 +569,7 @@ class ScanReference:
     objective at a node as its first-order prediction plus a remainder,
     ``f(x_j; y, θ) = F_j + G_j Δy + Θ_j·Δθ + R_j``.  A continued search evaluates ``f``
     exactly at the window's centre ``c`` (the node nearest the candidate) and bounds every
-    other node by
+    other node by ::
 
         f(x_j; y, θ) ≥ L_j = F_j + G_j Δy + Θ_j·Δθ + R_c − a |G_j − G_c| |Δy| − ε,
 
