@@ -30,6 +30,9 @@ __all__ = ["Check", "WellPosednessReport", "thm2_solutions", "well_posedness"]
 RANK_RTOL = 1e-9
 #: A mode of ``A`` whose real part is above ``−this · ‖A‖`` counts as not stable (it must be controllable).
 MARGINAL_RTOL = 1e-12
+#: Up to this n the PBH tests take one rank decision (an SVD) per eigenvalue; above, one
+#: eigendecomposition with left eigenvectors serves them all (``O(n³)`` instead of ``O(n⁴)``).
+PBH_DIRECT_MAX_N = 60
 #: Condition number of the Hamiltonian's eigenvectors (or of the basis ``V1`` of a subspace) above
 #: which they are not trusted: the Hamiltonian is treated as defective, the subspace skipped.
 EIGENVECTOR_COND_MAX = 1e10
@@ -190,16 +193,61 @@ def _rank_deficient(M: np.ndarray, n: int) -> bool:
     return np.linalg.matrix_rank(M, tol=RANK_RTOL * (norm(M) or 1.0)) < n
 
 
+def _eigenspace_deficient(A: np.ndarray, M: np.ndarray, lams: np.ndarray, left: bool) -> list[complex]:
+    """The eigenvalues among ``lams`` whose (left) eigenspace has a vector ``w`` with ``w* M = 0``.
+
+    The PBH rank test of :func:`_rank_deficient` costs an SVD of an ``n × 2n`` matrix per
+    eigenvalue, ``O(n⁴)`` in all; this is the same test by one eigendecomposition: ``[A − λI, M]``
+    loses rank exactly when a left eigenvector of ``λ`` is orthogonal to ``M``'s columns.
+    Eigenvalues within ``RANK_RTOL · ‖A‖`` form one cluster, whose eigenspace is the numerical
+    range of its eigenvectors (so a repeated or defective eigenvalue is tested on its whole
+    geometric eigenspace).
+    """
+    import scipy.linalg as sla
+
+    n = A.shape[0]
+    An, Mn = _unit(A), _unit(M)
+    if left:
+        w, V = sla.eig(An, left=True, right=False)
+    else:  # right eigenvectors of A are the left ones of A'; the test is then on M's rows
+        w, V = sla.eig(An.T, left=True, right=False)
+        Mn = Mn.T
+    scale = float(np.max(np.abs(A))) or 1.0
+    tol = RANK_RTOL * max(1.0, float(np.max(np.abs(w))))
+    bad: list[complex] = []
+    seen = np.zeros(n, dtype=bool)
+    wanted = np.asarray(lams) / scale
+    for i in range(n):
+        if seen[i]:
+            continue
+        cluster = np.abs(w - w[i]) <= max(tol, 1e3 * RANK_RTOL * abs(w[i]))
+        seen |= cluster
+        members = int(np.sum(np.abs(wanted - w[i]) <= max(tol, 1e3 * RANK_RTOL * abs(w[i]))))
+        if not members:
+            continue
+        U, sv, _ = np.linalg.svd(V[:, cluster], full_matrices=False)
+        basis = U[:, sv > RANK_RTOL * sv[0]]
+        # Some combination of the eigenspace is orthogonal to every column of M.
+        proj = basis.conj().T @ Mn
+        r = basis.shape[1]
+        s_min = np.linalg.svd(proj, compute_uv=False)
+        if proj.shape[1] < r or s_min[min(r, len(s_min)) - 1] <= RANK_RTOL * max(1.0, float(np.max(s_min))):
+            bad += [complex(w[i] * scale)] * members  # as often as the direct test lists it
+    return bad
+
+
 def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
     # Rank of [A - λI, B] is unchanged by scaling either block; scaled to equal weight,
     # a game with A ~ 1e300 and B ~ 1e150 is tested as reliably as the paper's.
     n = A.shape[0]
-    bad = []
-    for lam in np.linalg.eigvals(A):
-        if lam.real >= -MARGINAL_RTOL * (norm(A) or 1.0) and _rank_deficient(
-            np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n
-        ):
-            bad.append(lam)
+    lams = np.linalg.eigvals(A)
+    unstable = lams[lams.real >= -MARGINAL_RTOL * (norm(A) or 1.0)]
+    if n > PBH_DIRECT_MAX_N:
+        bad = _eigenspace_deficient(A, B, unstable, left=True)
+    else:
+        bad = [
+            lam for lam in unstable if _rank_deficient(np.hstack([_unit(A - lam * np.eye(n)), _unit(B)]), n)
+        ]
     if bad:
         return False, f"uncontrollable mode(s) with Re >= 0: {_fmt_eigs(bad)}"
     return True, "every mode with Re >= 0 is controllable from u1 (PBH test)"
@@ -207,10 +255,11 @@ def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
 
 def _pbh_observable(A: np.ndarray, C: np.ndarray) -> tuple[bool, str]:
     n = A.shape[0]
-    bad = []
-    for lam in np.linalg.eigvals(A):
-        if _rank_deficient(np.vstack([_unit(A - lam * np.eye(n)), _unit(C)]), n):
-            bad.append(lam)
+    lams = np.linalg.eigvals(A)
+    if n > PBH_DIRECT_MAX_N:
+        bad = _eigenspace_deficient(A, C, lams, left=False)
+    else:
+        bad = [lam for lam in lams if _rank_deficient(np.vstack([_unit(A - lam * np.eye(n)), _unit(C)]), n)]
     if bad:
         return False, f"unobservable mode(s) from Q^1/2: {_fmt_eigs(bad)}"
     return True, "every mode of A is observable through Q^1/2 (PBH test)"

@@ -101,3 +101,44 @@ def test_report_format_and_dict_agree(scalar_game):
     assert r.verdict in text and "well posed (warnings: thm2_hypothesis)" in text
     d = r.to_dict()
     assert d["ok"] is True and set(d["checks"]) == {c.name for c in r.checks}
+
+
+def _both_pbh_tests(fn, A, M, monkeypatch):
+    """The direct rank test (an SVD per eigenvalue) and the eigenspace one that serves large n."""
+    import model.wellposedness as wp
+
+    direct = fn(A, M)
+    monkeypatch.setattr(wp, "PBH_DIRECT_MAX_N", 0)
+    eigenspace = fn(A, M)
+    return direct, eigenspace
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_large_n_pbh_test_agrees_with_the_direct_one_on_random_systems(seed, monkeypatch):
+    import model.wellposedness as wp
+
+    rng = np.random.default_rng(seed)
+    n = 12
+    A, B, C = rng.standard_normal((n, n)), rng.standard_normal((n, 2)), rng.standard_normal((3, n))
+    for fn, M in ((wp._pbh_stabilisable, B), (wp._pbh_observable, C)):
+        direct, eigenspace = _both_pbh_tests(fn, A, M, monkeypatch)
+        assert direct == eigenspace and direct[0] is True
+
+
+def test_the_large_n_pbh_test_sees_a_direction_of_a_repeated_mode_that_no_input_reaches(monkeypatch):
+    """A double unstable eigenvalue whose two-dimensional eigenspace one input column cannot span: the
+    rank test fails at it, and so must the eigenspace test (on the whole eigenspace, not one vector)."""
+    import model.wellposedness as wp
+
+    rng = np.random.default_rng(0)
+    n = 10
+    T = rng.standard_normal((n, n))
+    Ti = np.linalg.inv(T)
+    A = T @ np.diag([1.0, 1.0, *(-np.arange(2.0, n))]) @ Ti
+    B = (T[:, 0] + T[:, 2:] @ rng.standard_normal(n - 2))[:, None]
+    direct, eigenspace = _both_pbh_tests(wp._pbh_stabilisable, A, B, monkeypatch)
+    assert direct == eigenspace and direct[0] is False and "[1, 1]" in direct[1]
+    C = Ti[2:3]  # sees one stable mode only: every other mode is unobservable
+    monkeypatch.setattr(wp, "PBH_DIRECT_MAX_N", 60)
+    direct, eigenspace = _both_pbh_tests(wp._pbh_observable, A, C, monkeypatch)
+    assert direct == eigenspace and direct[0] is False
