@@ -30,6 +30,9 @@ __all__ = ["Check", "WellPosednessReport", "thm2_solutions", "well_posedness"]
 RANK_RTOL = 1e-9
 #: A mode of ``A`` whose real part is above ``−this · ‖A‖`` counts as not stable (it must be controllable).
 MARGINAL_RTOL = 1e-12
+#: Floating-point work of the candidates of Thm 2's enumeration (each an ``n × n`` condition number,
+#: inverse and residual, about ``10 n³``): at large ``n`` the search stops there and says it is incomplete.
+THM2_WORK = 5e9
 #: Up to this n the PBH tests take one rank decision (an SVD) per eigenvalue; above, one
 #: eigendecomposition with left eigenvectors serves them all (``O(n³)`` instead of ``O(n⁴)``).
 PBH_DIRECT_MAX_N = 60
@@ -296,7 +299,8 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
     solutions : list of numpy.ndarray
         The distinct real symmetric solutions found.
     complete : bool
-        False when the enumeration was cut at ``max_subsets`` or the
+        False when the enumeration was cut at ``max_subsets`` (or at the candidates
+        :data:`THM2_WORK` allows), or the
         Hamiltonian is defective (then some solutions may be missing).
 
     Examples
@@ -314,6 +318,7 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
     complete = np.linalg.cond(vecs) < EIGENVECTOR_COND_MAX
     sols: list[np.ndarray] = []
     scale = max(norm(A), norm(Q), norm(S)) or 1.0
+    tried, max_tried = 0, max(1, int(THM2_WORK / (10.0 * n**3)))
     for count, idx in enumerate(itertools.combinations(range(2 * n), n)):
         if count >= max_subsets:
             complete = False
@@ -324,6 +329,10 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
             np.sort_complex(chosen), np.sort_complex(chosen.conj()), atol=CONJUGATE_RTOL * scale
         ):
             continue
+        if tried >= max_tried:
+            complete = False  # the work bound: each candidate costs O(n³)
+            break
+        tried += 1
         V = vecs[:, list(idx)]
         V1, V2 = V[:n], V[n:]
         if np.linalg.cond(V1) > EIGENVECTOR_COND_MAX:

@@ -142,3 +142,16 @@ def test_the_large_n_pbh_test_sees_a_direction_of_a_repeated_mode_that_no_input_
     monkeypatch.setattr(wp, "PBH_DIRECT_MAX_N", 60)
     direct, eigenspace = _both_pbh_tests(wp._pbh_observable, A, C, monkeypatch)
     assert direct == eigenspace and direct[0] is False
+
+
+def test_thm2_search_stops_at_its_work_bound_and_says_it_is_incomplete(monkeypatch):
+    """Each candidate subspace costs O(n³): at large n the enumeration stops at THM2_WORK and reports
+    an incomplete search (the check's warning says so) instead of running for minutes."""
+    import model.wellposedness as wp
+
+    game = Game(**scalar_kwargs())
+    sols, complete = wp.thm2_solutions(game)
+    assert complete and len(sols) == 2
+    monkeypatch.setattr(wp, "THM2_WORK", 10.0)  # one candidate at n = 1
+    sols, complete = wp.thm2_solutions(game)
+    assert not complete and len(sols) <= 1
