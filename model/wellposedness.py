@@ -24,7 +24,14 @@ from .game import Game
 from .riccati import GARE_RTOL, P_COND_MAX, PSD_RTOL, SaddlePoint, saddle_point, weight_difference
 from .riccati import scaled_norm as norm
 
-__all__ = ["Check", "WellPosednessReport", "thm2_solutions", "well_posedness"]
+__all__ = [
+    "Check",
+    "WellPosednessReport",
+    "pbh_observable",
+    "pbh_stabilisable",
+    "thm2_solutions",
+    "well_posedness",
+]
 
 #: Singular values below this fraction of a PBH matrix's norm count as zero (rank deficiency).
 RANK_RTOL = 1e-9
@@ -239,7 +246,24 @@ def _eigenspace_deficient(A: np.ndarray, M: np.ndarray, lams: np.ndarray, left: 
     return bad
 
 
-def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
+def pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
+    """The PBH test of stabilisability: every mode of ``A`` with ``Re λ >= 0`` is controllable from ``B``.
+
+    Up to ``n =`` :data:`PBH_DIRECT_MAX_N` the rank of ``[A − λI, B]`` is decided by an SVD at
+    each such eigenvalue; above, by one eigendecomposition with left eigenvectors.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        ``n × n``.
+    B : numpy.ndarray
+        ``n × m``.
+
+    Returns
+    -------
+    (bool, str)
+        Whether the pair is stabilisable, and the uncontrollable modes if not.
+    """
     # Rank of [A - λI, B] is unchanged by scaling either block; scaled to equal weight,
     # a game with A ~ 1e300 and B ~ 1e150 is tested as reliably as the paper's.
     n = A.shape[0]
@@ -256,7 +280,23 @@ def _pbh_stabilisable(A: np.ndarray, B: np.ndarray) -> tuple[bool, str]:
     return True, "every mode with Re >= 0 is controllable from u1 (PBH test)"
 
 
-def _pbh_observable(A: np.ndarray, C: np.ndarray) -> tuple[bool, str]:
+def pbh_observable(A: np.ndarray, C: np.ndarray) -> tuple[bool, str]:
+    """The PBH test of observability: no eigenvector of ``A`` lies in the kernel of ``C``.
+
+    Decided as in :func:`pbh_stabilisable`, at every eigenvalue.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        ``n × n``.
+    C : numpy.ndarray
+        ``p × n``.
+
+    Returns
+    -------
+    (bool, str)
+        Whether ``(A, C)`` is observable, and the unobservable modes if not.
+    """
     n = A.shape[0]
     lams = np.linalg.eigvals(A)
     if n > PBH_DIRECT_MAX_N:
@@ -377,11 +417,11 @@ def well_posedness(game: Game) -> WellPosednessReport:
     """
     s = saddle_point(game)
     checks: list[Check] = []
-    ok, detail = _pbh_stabilisable(game.A, game.B1)
+    ok, detail = pbh_stabilisable(game.A, game.B1)
     checks.append(Check("stabilisable_A_B1", ok, detail))
     w, V = np.linalg.eigh(game.Q)
     Qh = V @ np.diag(np.sqrt(np.clip(w, 0.0, None))) @ V.T
-    ok, detail = _pbh_observable(game.A, Qh)
+    ok, detail = pbh_observable(game.A, Qh)
     checks.append(Check("observable_A_Qhalf", ok, detail))
     checks.append(
         Check(

@@ -120,7 +120,7 @@ def test_the_large_n_pbh_test_agrees_with_the_direct_one_on_random_systems(seed,
     rng = np.random.default_rng(seed)
     n = 12
     A, B, C = rng.standard_normal((n, n)), rng.standard_normal((n, 2)), rng.standard_normal((3, n))
-    for fn, M in ((wp._pbh_stabilisable, B), (wp._pbh_observable, C)):
+    for fn, M in ((wp.pbh_stabilisable, B), (wp.pbh_observable, C)):
         direct, eigenspace = _both_pbh_tests(fn, A, M, monkeypatch)
         assert direct == eigenspace and direct[0] is True
 
@@ -136,11 +136,11 @@ def test_the_large_n_pbh_test_sees_a_direction_of_a_repeated_mode_that_no_input_
     Ti = np.linalg.inv(T)
     A = T @ np.diag([1.0, 1.0, *(-np.arange(2.0, n))]) @ Ti
     B = (T[:, 0] + T[:, 2:] @ rng.standard_normal(n - 2))[:, None]
-    direct, eigenspace = _both_pbh_tests(wp._pbh_stabilisable, A, B, monkeypatch)
+    direct, eigenspace = _both_pbh_tests(wp.pbh_stabilisable, A, B, monkeypatch)
     assert direct == eigenspace and direct[0] is False and "[1, 1]" in direct[1]
     C = Ti[2:3]  # sees one stable mode only: every other mode is unobservable
     monkeypatch.setattr(wp, "PBH_DIRECT_MAX_N", 60)
-    direct, eigenspace = _both_pbh_tests(wp._pbh_observable, A, C, monkeypatch)
+    direct, eigenspace = _both_pbh_tests(wp.pbh_observable, A, C, monkeypatch)
     assert direct == eigenspace and direct[0] is False
 
 
