@@ -9,9 +9,16 @@ from __future__ import annotations
 import atexit
 import os
 import shutil
+import sys
 import tempfile
 
 import pytest
+
+# The suite starts dozens of Python subprocesses (the command line, examples, import checks): let
+# them and this process keep the package's bytecode, which an environment that sets
+# PYTHONDONTWRITEBYTECODE would have each of them compile again.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 from model import Game, load_game
 from tests.helpers import EXAMPLES, random_game

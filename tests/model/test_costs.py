@@ -31,8 +31,18 @@ def fd_grad(f, p, q, h=FD_STEP):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sigma,t", [("exact", None), ("truncated", 400)])
-@pytest.mark.parametrize("which", ["scalar", "pe", "n3"])
+@pytest.mark.parametrize(
+    "which, sigma, t",
+    [
+        ("scalar", "exact", None),
+        ("pe", "exact", None),
+        ("n3", "exact", None),
+        ("scalar", "truncated", 400),
+        ("pe", "truncated", 400),
+        # n3 with t_p = 400 is left out: its graph has about 4e5 instructions (8 s to build and
+        # differentiate) and the series' derivatives are those of the same code at n = 1 and 2.
+    ],
+)
 def test_gradients_and_hessians_match_finite_differences(sigma, t, which, games):
     game = games[which]
     cm, ref = cost_model(game, sigma, t), reference(game)
