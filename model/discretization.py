@@ -23,7 +23,7 @@ import scipy.linalg as sla
 from .cache import CACHE
 from .errors import NumericalRangeError
 from .game import Game
-from .riccati import SaddlePoint, saddle_point
+from .riccati import SaddlePoint, fields_from_arrays, saddle_point
 
 __all__ = ["ErrorModel", "discretize", "error_drift"]
 
@@ -109,17 +109,7 @@ class ErrorModel:
         -------
         ErrorModel
         """
-        fields: dict[str, object] = {}
-        for name, value in values.items():
-            if isinstance(value, str):
-                fields[name] = value
-            elif value.ndim == 0:
-                fields[name] = value.item()
-            else:
-                arr = np.array(value, dtype=float)
-                arr.setflags(write=False)
-                fields[name] = arr
-        return cls(**fields)
+        return cls(**fields_from_arrays(values))
 
     def Phi_block(self, i: int, j: int) -> np.ndarray:
         """Block ``Φ_ij`` of ``Φ``.

@@ -34,6 +34,7 @@ __all__ = [
     "GARE_RTOL",
     "HURWITZ_TOL",
     "SaddlePoint",
+    "fields_from_arrays",
     "gare_residual",
     "saddle_point",
     "scaled_norm",
@@ -106,7 +107,7 @@ class SaddlePoint:
         -------
         SaddlePoint
         """
-        return cls(**_read_only(values, scalars=("J_star", "gare_residual")))
+        return cls(**fields_from_arrays(values))
 
 
 def weight_difference(game: Game) -> np.ndarray:
@@ -346,10 +347,26 @@ def saddle_point(game: Game) -> SaddlePoint:
     )
 
 
-def _read_only(values: dict[str, np.ndarray], scalars: tuple[str, ...]) -> dict[str, object]:
+def fields_from_arrays(values: dict[str, np.ndarray]) -> dict[str, object]:
+    """Dataclass fields from the arrays a ``to_arrays()`` wrote for the disk cache.
+
+    A 0-d array becomes its scalar, a string stays one, every other array becomes a read-only
+    float array.
+
+    Parameters
+    ----------
+    values : dict of str to numpy.ndarray
+        The arrays by field name.
+
+    Returns
+    -------
+    dict of str to object
+    """
     out: dict[str, object] = {}
     for name, value in values.items():
-        if name in scalars:
+        if isinstance(value, str):
+            out[name] = value
+        elif value.ndim == 0:
             out[name] = value.item()
         else:
             arr = np.array(value, dtype=float)
