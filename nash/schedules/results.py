@@ -256,25 +256,33 @@ class ScheduleSolveResult:
         -------
         str
         """
-        lines = []
-        if game_name is not None:
-            lines.append(
-                f"game: {game_name}   policies: player 1 {self.classes[0]}, player 2 {self.classes[1]}"
-            )
-        lines.append(self.message)
+        lines = _head(game_name, self.classes, self.message)
         lines.append(f"range: {self.range_note}")
         lines += [e.format() for e in self.equilibria]
         if self.mixed is not None:
             lines.append(self.mixed.format())
-        for b in self.bernoulli:
-            lines.append(
-                f"beside it, the Bernoulli equilibrium: p* = {b['p']:.6g}  q* = {b['q']:.6g}   J1 = {b['J1']:.10g}  "
-                f"J2 = {b['J2']:.10g}   rates {b['rate1']:.6g}, {b['rate2']:.6g}"
-            )
+        lines += _beside_bernoulli(self.bernoulli)
         lines.append(
             f"{self.evaluations} exact evaluations of schedule pairs; wall time {self.wall_time_s:.3f} s"
         )
         return "\n".join(lines)
+
+
+def _head(game_name: str | None, classes: tuple[str, str], message: str) -> list[str]:
+    """The first lines of a policy game's text: the game and its classes, then the verdict."""
+    lines = []
+    if game_name is not None:
+        lines.append(f"game: {game_name}   policies: player 1 {classes[0]}, player 2 {classes[1]}")
+    return [*lines, message]
+
+
+def _beside_bernoulli(bernoulli) -> list[str]:
+    """The Bernoulli game's certified equilibria, one line each, as every policy game prints them."""
+    return [
+        f"beside it, the Bernoulli equilibrium: p* = {b['p']:.6g}  q* = {b['q']:.6g}   J1 = {b['J1']:.10g}  "
+        f"J2 = {b['J2']:.10g}   rates {b['rate1']:.6g}, {b['rate2']:.6g}"
+        for b in bernoulli
+    ]
 
 
 def _pair(ci: tuple[float, float]) -> list[float]:
@@ -505,12 +513,7 @@ class ThresholdSolveResult:
         -------
         str
         """
-        lines = []
-        if game_name is not None:
-            lines.append(
-                f"game: {game_name}   policies: player 1 {self.classes[0]}, player 2 {self.classes[1]}"
-            )
-        lines.append(self.message)
+        lines = _head(game_name, self.classes, self.message)
         lines.append(
             f"SIMULATED: every cost by Monte Carlo, {self.paths} paths x {self.steps} steps (burn-in {self.burn_in}), "
             f"seed {self.seed} (evidence: seed {self.seed + 1}, "
@@ -519,10 +522,6 @@ class ThresholdSolveResult:
             f"{'converged' if self.converged else 'NOT converged'}; delta grid unit {self.scale_note}"
         )
         lines += [e.format() for e in self.equilibria]
-        for b in self.bernoulli:
-            lines.append(
-                f"beside it, the Bernoulli equilibrium: p* = {b['p']:.6g}  q* = {b['q']:.6g}   J1 = {b['J1']:.10g}  "
-                f"J2 = {b['J2']:.10g}   rates {b['rate1']:.6g}, {b['rate2']:.6g}"
-            )
+        lines += _beside_bernoulli(self.bernoulli)
         lines.append(f"{self.simulated_pairs} simulated policy pairs; wall time {self.wall_time_s:.2f} s")
         return "\n".join(lines)
