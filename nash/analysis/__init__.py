@@ -2,7 +2,8 @@
 
 * :mod:`.efficiency` — what the equilibrium costs: the Pareto frontier of
   ``(J1, −J2)``, whether a point leaves both players better off, the Nash
-  bargaining point, the overpayment ratio;
+  bargaining point, the overpayment ratio (its IPOPT problems in
+  :mod:`.efficiency_problems`);
 * :mod:`.no_equilibrium` — when there is no pure equilibrium: where each best
   response jumps or fails to exist and why, the smallest pure ε, the mixed
   equilibrium of the game restricted to a grid;
