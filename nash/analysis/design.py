@@ -42,12 +42,12 @@ from model.validation import check_int
 from ..equilibrium import solve
 from ..kkt import IPOPT_DEFAULTS
 from ..names import DESIGN_MAX_ITER
+from .price_callback import PriceCallback
 from .price_map import (
     DEFAULT_PRICE_BOUNDS,
     DESIGN_PARAMETERS,
     MAX_INNER_FAILURES,
     DesignError,
-    PriceCallback,
     check_bounds,
     check_free,
     design_start,

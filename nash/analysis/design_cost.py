@@ -21,12 +21,12 @@ from model import Game
 
 from ..kkt import IPOPT_DEFAULTS
 from ..names import COST_TERMS, DESIGN_COST_MAX_ITER
+from .price_callback import PriceCallback
 from .price_map import (
     DEFAULT_PRICE_BOUNDS,
     DESIGN_PARAMETERS,
     DesignError,
     EquilibriumMap,
-    PriceCallback,
     design_start,
 )
 from .results import CostDesignResult
