@@ -82,14 +82,7 @@ __getattr__, __dir__ = attach(
             "no_equilibrium",
             "objective_unbounded",
         ],
-        ".policies": [
-            "CLASS_PAIRS",
-            "PolicyComparison",
-            "PolicyRow",
-            "compare_policies",
-            "frontier_gap",
-            "versus_bernoulli",
-        ],
+        ".policies": ["CLASS_PAIRS", "compare_policies", "frontier_gap", "versus_bernoulli"],
         ".price_map": ["DEFAULT_PRICE_BOUNDS", "DESIGN_PARAMETERS", "DesignError"],
         ".results": [
             "AnalysisError",
@@ -104,6 +97,8 @@ __getattr__, __dir__ = attach(
             "MixedEquilibrium",
             "NoEquilibriumError",
             "NoEquilibriumResult",
+            "PolicyComparison",
+            "PolicyRow",
             "ReachableRates",
             "TradePoint",
         ],
@@ -117,14 +112,7 @@ if TYPE_CHECKING:
     from .grid import MAX_GRID, CostGrid, cost_grid
     from .landscape import CostLandscape, cost_landscape
     from .no_equilibrium import MAX_MIXED_GRID, grid_mixed_equilibrium, no_equilibrium, objective_unbounded
-    from .policies import (
-        CLASS_PAIRS,
-        PolicyComparison,
-        PolicyRow,
-        compare_policies,
-        frontier_gap,
-        versus_bernoulli,
-    )
+    from .policies import CLASS_PAIRS, compare_policies, frontier_gap, versus_bernoulli
     from .price_map import DEFAULT_PRICE_BOUNDS, DESIGN_PARAMETERS, DesignError
     from .results import (
         AnalysisError,
@@ -139,6 +127,8 @@ if TYPE_CHECKING:
         MixedEquilibrium,
         NoEquilibriumError,
         NoEquilibriumResult,
+        PolicyComparison,
+        PolicyRow,
         ReachableRates,
         TradePoint,
     )

@@ -1,6 +1,7 @@
 """What the analyses return: frozen dataclasses with ``format()`` and ``to_dict()``, and their errors.
 
-:mod:`.base` (the errors, :func:`finite_or_none`), :mod:`.efficiency`, :mod:`.no_equilibrium`, :mod:`.design`.
+:mod:`.base` (the errors, :func:`finite_or_none`), :mod:`.efficiency`, :mod:`.no_equilibrium`, :mod:`.design`,
+:mod:`.policies`.
 
 Names are imported from their modules on first use (:mod:`model.lazy`).
 """
@@ -22,6 +23,8 @@ __all__ = [
     "MixedEquilibrium",
     "NoEquilibriumError",
     "NoEquilibriumResult",
+    "PolicyComparison",
+    "PolicyRow",
     "ReachableRates",
     "TradePoint",
     "finite_or_none",
@@ -40,6 +43,7 @@ __getattr__, __dir__ = attach(
             "MixedEquilibrium",
             "NoEquilibriumResult",
         ],
+        ".policies": ["PolicyComparison", "PolicyRow"],
     },
 )
 
@@ -54,3 +58,4 @@ if TYPE_CHECKING:
         MixedEquilibrium,
         NoEquilibriumResult,
     )
+    from .policies import PolicyComparison, PolicyRow
