@@ -96,7 +96,8 @@ __getattr__, __dir__ = attach(
         ".policies": ["Bernoulli", "Periodic", "SchedulingPolicy", "Threshold"],
         ".riccati": ["SaddlePoint", "saddle_point"],
         ".sigma": ["DEFAULT_TRUNCATION", "SIGMA_BACKENDS", "SIGMA_CHOICES", "SigmaBackend", "choose_sigma"],
-        ".simulate": ["SimulationResult", "Trajectories", "simulate"],
+        ".simulate": ["simulate"],
+        ".simulation_results": ["SimulationResult", "Trajectories"],
         ".stein": ["steady_state_covariance"],
         ".wellposedness": ["Check", "WellPosednessReport", "well_posedness"],
     },
@@ -131,6 +132,7 @@ if TYPE_CHECKING:
         SigmaBackend,
         choose_sigma,
     )
-    from .simulate import SimulationResult, Trajectories, simulate
+    from .simulate import simulate
+    from .simulation_results import SimulationResult, Trajectories
     from .stein import steady_state_covariance
     from .wellposedness import Check, WellPosednessReport, well_posedness

@@ -30,14 +30,15 @@ horizon (default 10 %) is discarded so that the estimates are those of the
 steady state; with a schedule of period ``L > 1`` (the least common multiple of
 the players' periods) it is lengthened by less than ``L`` steps so that the
 measured span is a whole number of periods, whose average is the exact cost's.
+What a run returns, :class:`SimulationResult` and :class:`Trajectories`, is
+:mod:`model.simulation_results`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
@@ -45,11 +46,11 @@ import scipy.linalg as sla
 from .admissible import spectral_radius
 from .costs import cost_model
 from .errors import InadmissibleError, OptionError, PolicyError
-from .formatting import format_matrix
 from .game import Game
 from .periodic import PolicyEvaluation
 from .policies import Bernoulli, SchedulingPolicy, as_policy, schedule_period
 from .riccati import saddle_point
+from .simulation_results import CONFIDENCE, SimulationResult, Trajectories
 from .validation import check_int, check_positive
 
 __all__ = [
@@ -65,8 +66,6 @@ __all__ = [
 
 #: Largest memory, in bytes, that kept trajectories may take; beyond it ``simulate`` refuses.
 MAX_TRAJECTORY_BYTES = 2 * 1024**3
-#: Confidence level of the intervals.
-CONFIDENCE = 0.99
 #: From this many paths on the intervals are across paths; below it, by batch means over time.
 MIN_PATHS_ACROSS = 10
 #: Batches of the time after the burn-in for the batch means of a run with fewer than MIN_PATHS_ACROSS paths
@@ -76,256 +75,6 @@ TIME_BATCHES = 20
 DEFAULT_BURN_IN_FRACTION = 0.1
 #: Updates of the progress bar over a run.
 PROGRESS_UPDATES = 200
-
-
-@dataclass(frozen=True, eq=False)
-class Trajectories:
-    """Sampled paths of the closed loop (``paths × times × dimension`` arrays).
-
-    Attributes
-    ----------
-    t : ndarray
-        Sample times (seconds).
-    x, xhat1, xhat2 : ndarray
-        The state and each player's estimate of it.
-    u1, u2 : ndarray
-        The players' controls.
-    t_sched : ndarray
-        The scheduling instants (multiples of ``h``).
-    transmit1, transmit2 : ndarray of bool
-        At each scheduling instant, whether the player transmitted.
-    """
-
-    t: np.ndarray
-    x: np.ndarray
-    xhat1: np.ndarray
-    xhat2: np.ndarray
-    u1: np.ndarray
-    u2: np.ndarray
-    t_sched: np.ndarray
-    transmit1: np.ndarray
-    transmit2: np.ndarray
-
-    @property
-    def e1(self) -> np.ndarray:
-        """Player 1's estimation error ``x − x̂1``."""
-        return self.x - self.xhat1
-
-    @property
-    def e2(self) -> np.ndarray:
-        """Player 2's estimation error ``x − x̂2``."""
-        return self.x - self.xhat2
-
-    def to_time_response(self, path: int = 0) -> Any:
-        """One path as a ``control.TimeResponseData`` (states ``x, x̂1, x̂2``, inputs ``u1, u2``).
-
-        The outputs are the states, so python-control's ``time_response_plot``
-        and its indexing by label (``"x[0]"``, ``"xhat1[0]"``, ``"u1[0]"``) work
-        on it.
-
-        Parameters
-        ----------
-        path : int, optional
-            Which sampled path (0 to ``paths − 1``; default the first).
-
-        Returns
-        -------
-        control.TimeResponseData
-            Times :attr:`t`; states and outputs ``x``, ``xhat1``, ``xhat2``
-            stacked (``3n`` rows); inputs ``u1``, ``u2``.
-        """
-        import control
-
-        n, m1, m2 = self.x.shape[2], self.u1.shape[2], self.u2.shape[2]
-        states = np.concatenate([self.x[path], self.xhat1[path], self.xhat2[path]], axis=1).T
-        inputs = np.concatenate([self.u1[path], self.u2[path]], axis=1).T
-        names = (
-            [f"x[{i}]" for i in range(n)]
-            + [f"xhat1[{i}]" for i in range(n)]
-            + [f"xhat2[{i}]" for i in range(n)]
-        )
-        return control.TimeResponseData(
-            self.t,
-            states,
-            states,
-            inputs,
-            output_labels=names,
-            state_labels=names,
-            input_labels=[f"u1[{i}]" for i in range(m1)] + [f"u2[{i}]" for i in range(m2)],
-            title=f"closed loop, path {path}",
-        )
-
-
-@dataclass(frozen=True, eq=False)
-class SimulationResult:
-    """Simulated costs, rates and error covariance beside the exact ones.
-
-    Attributes
-    ----------
-    policy1, policy2 : SchedulingPolicy
-        The players' scheduling policies.
-    p, q : float
-        Each player's probability of not transmitting averaged over its
-        schedule's period, i.e. ``1 − rate``: a Bernoulli player's own ``p``
-        (``q``), ``1 − 1/period`` for a periodic one.
-    L : int
-        The schedule's period in steps (the least common multiple of the
-        players'; 1 for a Bernoulli pair).
-    J1, J2 : float
-        Exact costs (:meth:`model.CostModel.evaluate` for a Bernoulli pair,
-        :meth:`model.CostModel.evaluate_policies` for any other).
-    J1_mc, J2_mc : float
-        Simulated costs: the time average of the running cost after the
-        burn-in, plus the transmission costs at the simulated rates.
-    J1_ci, J2_ci : tuple of float
-        99 % confidence intervals (across paths, Student's t; by batch means
-        over time when there are fewer than 10 paths, each batch a whole
-        number of schedule periods).
-    rate1, rate2 : float
-        Simulated transmissions per step (expected ``policy1.rate`` and
-        ``policy2.rate``; a periodic player's is exactly ``1/period``).
-    Sigma_mc, Sigma : ndarray
-        The mean, over the scheduling instants after the burn-in, of the outer
-        products of the errors ``[x − x̂1; x − x̂2]`` just after the resets; and
-        its exact value, the mean post-reset covariance over the schedule's
-        period (``Σ∞`` for a Bernoulli pair).
-    quadrature_order : str
-        The bias of the running cost's trapezoid rule.
-    ci_method : str
-        How the intervals were computed: ``"across paths"`` or ``"batch means over time"``.
-    horizon, burn_in, h : float
-        Simulated time, the part of it discarded at the start, and the scheduling step (seconds).
-    substeps, paths : int
-        Fine steps per scheduling step, and independent paths.
-    seed : int or None
-    wall_time_s : float
-    trajectories : Trajectories or None
-        The kept paths (``keep_trajectories=True``).
-    """
-
-    policy1: SchedulingPolicy
-    policy2: SchedulingPolicy
-    p: float
-    q: float
-    J1: float
-    J2: float
-    J1_mc: float
-    J2_mc: float
-    J1_ci: tuple[float, float]
-    J2_ci: tuple[float, float]
-    rate1: float
-    rate2: float
-    Sigma_mc: np.ndarray
-    Sigma: np.ndarray
-    horizon: float
-    burn_in: float
-    h: float
-    substeps: int
-    paths: int
-    seed: int | None
-    wall_time_s: float
-    L: int = 1
-    quadrature_order: str = "O(dt^2), dt = h / substeps"
-    ci_method: str = "across paths"
-    trajectories: Trajectories | None = field(default=None, repr=False)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The result as plain values (JSON-ready; the trajectories are left out).
-
-        Returns
-        -------
-        dict
-            Every attribute but ``trajectories``, the policies as their
-            ``to_dict()``, matrices as nested lists and intervals as lists,
-            plus ``expected_rate1 = policy1.rate``, ``expected_rate2 =
-            policy2.rate`` and the ``confidence`` of the intervals.
-        """
-        return {
-            "policy1": self.policy1.to_dict(),
-            "policy2": self.policy2.to_dict(),
-            "p": self.p,
-            "q": self.q,
-            "L": self.L,
-            "J1": self.J1,
-            "J2": self.J2,
-            "J1_mc": self.J1_mc,
-            "J2_mc": self.J2_mc,
-            "J1_ci": list(self.J1_ci),
-            "J2_ci": list(self.J2_ci),
-            "rate1": self.rate1,
-            "rate2": self.rate2,
-            "expected_rate1": self.policy1.rate,
-            "expected_rate2": self.policy2.rate,
-            "Sigma_mc": self.Sigma_mc.tolist(),
-            "Sigma": self.Sigma.tolist(),
-            "horizon": self.horizon,
-            "burn_in": self.burn_in,
-            "h": self.h,
-            "substeps": self.substeps,
-            "paths": self.paths,
-            "seed": self.seed,
-            "confidence": CONFIDENCE,
-            "ci_method": self.ci_method,
-            "quadrature_order": self.quadrature_order,
-            "wall_time_s": self.wall_time_s,
-        }
-
-    def format(self) -> str:
-        """Exact and simulated values side by side.
-
-        Returns
-        -------
-        str
-            The policies and settings, each cost's exact value beside its
-            simulated one and confidence interval (and whether it contains the
-            exact value), the transmission rates beside the policies' rates,
-            and both error covariances.
-        """
-
-        def row(name, a, mc, ci):
-            inside = "inside" if ci[0] <= a <= ci[1] else "OUTSIDE"
-            return (
-                f"  {name}: analytic {a:.8g}   simulated {mc:.8g}   99% CI [{ci[0]:.8g}, {ci[1]:.8g}]"
-                f"  ({inside})"
-            )
-
-        period = f"; schedule period L = {self.L} steps" if self.L > 1 else ""
-        exact = "Sigma_inf" if self.L == 1 else "exact mean over the period"
-        return "\n".join(
-            [
-                (
-                    f"player 1: {self.policy1.label()}   player 2: {self.policy2.label()}   "
-                    f"(p, q) = ({self.p:.10g}, {self.q:.10g}){period}"
-                ),
-                (
-                    f"{self.paths} path(s) over {self.horizon:g} s, burn-in {self.burn_in:g} s, "
-                    f"dt = h/{self.substeps} = {self.h / self.substeps:g} s, seed {self.seed}"
-                ),
-                row("J1", self.J1, self.J1_mc, self.J1_ci),
-                row("J2", self.J2, self.J2_mc, self.J2_ci),
-                (
-                    f"  transmissions per step: player 1 {self.rate1:.6f} (expected {self.policy1.rate:.6f}), "
-                    f"player 2 {self.rate2:.6f} (expected {self.policy2.rate:.6f})"
-                ),
-                "  error covariance after the resets, simulated:",
-                format_matrix(self.Sigma_mc, "    "),
-                f"  error covariance after the resets, {exact}:",
-                format_matrix(self.Sigma, "    "),
-                f"  wall time {self.wall_time_s:.2f} s",
-            ]
-            + (
-                [
-                    (
-                        "  an analytic cost outside its interval: the running cost's trapezoid rule is biased "
-                        f"by O(dt^2); a larger --substeps than {self.substeps} (or more paths) tells bias from chance"
-                    )
-                ]
-                if not (
-                    self.J1_ci[0] <= self.J1 <= self.J1_ci[1] and self.J2_ci[0] <= self.J2 <= self.J2_ci[1]
-                )
-                else []
-            )
-        )
 
 
 def _loop_matrices(game: Game, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
