@@ -1,22 +1,14 @@
-"""The game with a threshold (event-triggered) player: best responses by a global search on common random numbers.
+"""The game with a threshold (event-triggered) player: its ε-equilibrium by best-response iteration.
 
 At least one player uses a threshold policy (:class:`model.policies.Threshold`, weight ``S = I``);
 the other uses a threshold, a Bernoulli or a periodic one.  No cost of a threshold player has a
 closed form, so every cost is a Monte Carlo estimate (:func:`model.montecarlo.monte_carlo_batch`),
 and an equilibrium is reported as an **ε-equilibrium with statistical evidence**, never as exact.
 
-**Best responses.**  A player's strategy is one number: its threshold ``δ ≥ 0``, its probability
-``p`` of not transmitting, or its period ``k``.  Its best response to the other's policy is a
-global search over that number with the other's policy fixed:
-
-* every point of a grid — ``δ ∈ s · [0, DELTA_SPAN]`` with ``s = sqrt(tr Σ_ii)`` of the player's
-  block of the Bernoulli equilibrium's covariance, ``δ = 0`` included; ``p`` over the admissible
-  interval; every period ``1 … K`` — is simulated in **one** batch, so that all of them see the same
-  noise (and the same coins of every Bernoulli player): their differences are known far better
-  than the costs themselves;
-* then a second, finer batch on the same random numbers around the best grid point (threshold and
-  Bernoulli players; a period is enumerated), and the best of both batches is the best response.
-  A best ``δ`` at the top of the range widens the range (up to :data:`MAX_WIDENINGS` times).
+**Best responses** (:mod:`nash.schedules.threshold_search`).  A player's strategy is one number:
+its threshold ``δ ≥ 0``, its probability ``p`` of not transmitting, or its period ``k``.  Its best
+response to the other's policy is a global search over that number, every point of a grid simulated
+in one batch on common random numbers, then a finer batch around the best.
 
 **Equilibria** by best-response iteration (Gauss–Seidel: player 1 answers, then player 2), from each
 player's best response to the other's Bernoulli equilibrium policy.  The iteration stops when both
@@ -37,24 +29,43 @@ end of both players' gain intervals lies below ``ε_i``; by default ``ε_i = EPS
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from model import Game, cost_model
-from model.admissible import EDGE_MARGIN
 from model.errors import OptionError, PolicyError
-from model.names import POLICY_CLASSES
-from model.policies import Bernoulli, Periodic, SchedulingPolicy, Threshold
+from model.policies import Bernoulli, Periodic, SchedulingPolicy
 from model.validation import check_int
 
 from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
 from .results import ThresholdEquilibrium, ThresholdSolveResult
+from .threshold_search import (
+    BERNOULLI_EDGE_SHARE,
+    BERNOULLI_GRID,
+    DELTA_GRID,
+    DELTA_SPAN,
+    MAX_WIDENINGS,
+    REFINE_POINTS,
+    THRESHOLD_CLASSES,
+    BestResponseSearch,
+    SearchSettings,
+    StrategyFamily,
+    bernoulli_equilibria,
+    best_response_search,
+    default_period,
+    error_scales,
+    ordered_pair,
+    search_best_response,
+    strategy_family,
+)
 
+# Also exported: the best-response search's names that callers import from here.
 __all__ = [
+    "BERNOULLI_EDGE_SHARE",
     "BERNOULLI_GRID",
     "DELTA_GRID",
     "DELTA_SPAN",
@@ -70,18 +81,6 @@ __all__ = [
     "solve_thresholds",
 ]
 
-#: The classes a player of the threshold game may use (one of the two must be ``threshold``).
-THRESHOLD_CLASSES = POLICY_CLASSES
-#: The δ grid spans ``[0, DELTA_SPAN · s]``, ``s`` the player's error scale at the Bernoulli equilibrium.
-DELTA_SPAN = 6.0
-#: Points of the coarse δ grid.
-DELTA_GRID = 25
-#: Points of the coarse grid of a Bernoulli player's probability.
-BERNOULLI_GRID = 25
-#: Points of the fine batch around the best coarse point (it spans one coarse spacing on each side).
-REFINE_POINTS = 11
-#: How often a best δ at the top of the range doubles the range.
-MAX_WIDENINGS = 2
 #: Default ``ε_i = EPSILON_RTOL · max(1, |J_i|)``.
 EPSILON_RTOL = 1e-3
 #: The evidence simulates this many times the search's paths (its intervals are half as wide).
@@ -90,323 +89,6 @@ EVIDENCE_PATHS_FACTOR = 4
 MAX_ITERATIONS = 30
 #: Iterations taken in full before a step moves half-way to the best response.
 UNDAMPED_ITERATIONS = 6
-#: A Bernoulli player's probabilities stay this share of the admissible interval below its edge.
-BERNOULLI_EDGE_SHARE = 0.02
-
-
-@dataclass(frozen=True, eq=False)
-class _Family:
-    """One player's strategies: a number ``x`` and the policy it stands for."""
-
-    kind: str
-    grid: np.ndarray
-    lo: float
-    hi: float
-
-    def policy(self, x: float) -> SchedulingPolicy:
-        if self.kind == "threshold":
-            return Threshold(float(x))
-        if self.kind == "bernoulli":
-            return Bernoulli(float(min(max(x, 0.0), 1.0)))
-        return Periodic(int(np.rint(x)))
-
-    def value(self, pol: SchedulingPolicy) -> float:
-        if isinstance(pol, Threshold):
-            return pol.delta
-        if isinstance(pol, Bernoulli):
-            return pol.p
-        return float(pol.period)
-
-    @property
-    def discrete(self) -> bool:
-        return self.kind == "periodic"
-
-
-@dataclass(frozen=True, eq=False)
-class BestResponseSearch:
-    """One player's global best response to a fixed policy of the other, on common random numbers.
-
-    Attributes
-    ----------
-    player : int
-    opponent : SchedulingPolicy
-    policy : SchedulingPolicy
-        The best response.
-    value : float
-        The player's own cost there (``J1`` for player 1, ``J2`` for player 2).
-    grid, fine : ndarray
-        The parameter values of the coarse and the fine batch (``fine`` empty for a periodic player).
-    costs, fine_costs : ndarray
-        The player's own cost at each.
-    resolution : float
-        Spacing of the fine batch (1 for periods): best responses closer than this are the same.
-    difference_width : float
-        Median width of the 99 % intervals of ``J(x) − J(best)`` over the fine batch (the coarse one for a
-        periodic player): how precisely the search compares nearby strategies.
-    cost_width : float
-        Width of the 99 % interval of the cost at the best response itself (without common random numbers).
-    at_edge : bool
-        The best point is the top of the range after every widening.
-    pairs : int
-        Pairs simulated.
-    """
-
-    player: int
-    opponent: SchedulingPolicy
-    policy: SchedulingPolicy
-    value: float
-    grid: np.ndarray
-    costs: np.ndarray
-    fine: np.ndarray
-    fine_costs: np.ndarray
-    resolution: float
-    difference_width: float
-    cost_width: float
-    at_edge: bool
-    pairs: int
-
-
-@dataclass(frozen=True)
-class _Settings:
-    paths: int
-    steps: int
-    burn_in: int | None
-    seed: int
-    executor: Any
-    progress: bool | None
-
-
-def _batch(cm, pairs, s: _Settings, seed: int):
-    return cm.estimate_batch(
-        pairs,
-        paths=s.paths,
-        steps=s.steps,
-        burn_in=s.burn_in,
-        seed=seed,
-        executor=s.executor,
-        progress=s.progress,
-    )
-
-
-def _pair(player: int, own: SchedulingPolicy, opponent: SchedulingPolicy):
-    return (own, opponent) if player == 1 else (opponent, own)
-
-
-def _own(batch, player: int) -> np.ndarray:
-    """The costs as the player minimises them: ``J1``, or ``−J2``."""
-    return batch.J1 if player == 1 else -batch.J2
-
-
-def _widths(batch, player: int, best: int) -> tuple[float, float]:
-    w = []
-    for k in range(len(batch)):
-        if k != best:
-            _, (lo, hi) = batch.difference(k, best, player)
-            w.append(hi - lo)
-    est = batch.estimate(best)
-    ci = est.J1_ci if player == 1 else est.J2_ci
-    return (float(np.median(w)) if w else 0.0), float(ci[1] - ci[0])
-
-
-def _search(cm, fam: _Family, player: int, opponent: SchedulingPolicy, s: _Settings) -> BestResponseSearch:
-    grid = fam.grid
-    pairs_done = 0
-    widenings = 0
-    while True:
-        coarse = _batch(cm, [_pair(player, fam.policy(x), opponent) for x in grid], s, s.seed)
-        pairs_done += len(grid)
-        f = _own(coarse, player)
-        i = int(np.argmin(f))
-        at_edge = fam.kind == "threshold" and i == len(grid) - 1
-        if not at_edge or widenings >= MAX_WIDENINGS:
-            break
-        widenings += 1
-        grid = np.linspace(0.0, 2.0 * grid[-1], len(grid))
-    sign = 1.0 if player == 1 else -1.0
-    if fam.discrete:
-        dw, cw = _widths(coarse, player, i)
-        return BestResponseSearch(
-            player=player,
-            opponent=opponent,
-            policy=fam.policy(grid[i]),
-            value=float(sign * f[i]),
-            grid=grid,
-            costs=sign * f,
-            fine=np.array([]),
-            fine_costs=np.array([]),
-            resolution=1.0,
-            difference_width=dw,
-            cost_width=cw,
-            at_edge=False,
-            pairs=pairs_done,
-        )
-    step = float(grid[1] - grid[0])
-    hi = grid[-1] if fam.kind == "threshold" else fam.hi
-    fine = np.linspace(max(fam.lo, grid[i] - step), min(hi, grid[i] + step), REFINE_POINTS)
-    refined = _batch(cm, [_pair(player, fam.policy(x), opponent) for x in fine], s, s.seed)
-    pairs_done += len(fine)
-    g = _own(refined, player)
-    j = int(np.argmin(g))
-    # Both batches share the random numbers: their means compare as those of one batch.
-    if f[i] < g[j]:
-        x, v = float(grid[i]), float(f[i])
-    else:
-        x, v = float(fine[j]), float(g[j])
-    dw, cw = _widths(refined, player, j)
-    return BestResponseSearch(
-        player=player,
-        opponent=opponent,
-        policy=fam.policy(x),
-        value=sign * v,
-        grid=grid,
-        costs=sign * f,
-        fine=fine,
-        fine_costs=sign * g,
-        resolution=float(fine[1] - fine[0]),
-        difference_width=dw,
-        cost_width=cw,
-        at_edge=bool(at_edge),
-        pairs=pairs_done,
-    )
-
-
-def _bernoulli_edge(cm, player: int) -> float:
-    """The largest probability of keeping silent of a Bernoulli player against a finite threshold player.
-
-    The threshold player's block stays bounded, so the pair's error is stationary when the Bernoulli
-    player's own block is: ``p ρ(Φ_ii)² < 1`` (:func:`model.montecarlo.check_divergence`).  Below the edge
-    by :data:`BERNOULLI_EDGE_SHARE`, where the error's variance (and the Monte Carlo's) grows without bound.
-    """
-    em = cm.error_model
-    radius = float(np.max(np.abs(np.linalg.eigvals(em.Phi_block(player, player)))))
-    if radius**2 < 1.0 - EDGE_MARGIN:
-        return 1.0
-    return (1.0 - EDGE_MARGIN) / radius**2 * (1.0 - BERNOULLI_EDGE_SHARE)
-
-
-def _scales(cm, game: Game, bernoulli: list[dict[str, Any]]) -> tuple[tuple[float, float], str]:
-    """Each player's error scale ``sqrt(tr Σ_ii)`` at the Bernoulli equilibrium (the δ grid's unit)."""
-    n = game.n
-    if bernoulli:
-        Sigma = cm.evaluate_policies(Bernoulli(bernoulli[0]["p"]), Bernoulli(bernoulli[0]["q"])).Sigma
-        how = "sqrt(tr Sigma_ii) at the Bernoulli equilibrium"
-    else:
-        # Without a Bernoulli equilibrium: the error one step of noise leaves (the grid is widened if too short).
-        Sigma = cm.error_model.W * 10.0
-        how = "sqrt(10 tr W_ii) (the Bernoulli game has no certified equilibrium)"
-    scales = []
-    for i in range(2):
-        block = Sigma[i * n : (i + 1) * n, i * n : (i + 1) * n]
-        scales.append(float(math.sqrt(max(np.trace(block), 1e-300))))
-    return (scales[0], scales[1]), how
-
-
-def _family(cm, kind: str, player: int, scale: float, K: int | None) -> _Family:
-    if kind == "threshold":
-        return _Family(kind, np.linspace(0.0, DELTA_SPAN * scale, DELTA_GRID), 0.0, math.inf)
-    if kind == "periodic":
-        assert K is not None
-        return _Family(kind, np.arange(1, K + 1, dtype=float), 1.0, float(K))
-    # A Bernoulli player meets a threshold player (the threshold game has at least one).
-    edge = _bernoulli_edge(cm, player)
-    return _Family(kind, np.linspace(0.0, edge, BERNOULLI_GRID), 0.0, edge)
-
-
-def best_response_search(
-    game: Game,
-    player: int,
-    own_class: str,
-    opponent: SchedulingPolicy,
-    *,
-    paths: int = DEFAULT_THRESHOLD_PATHS,
-    steps: int = DEFAULT_THRESHOLD_STEPS,
-    burn_in: int | None = None,
-    seed: int = 0,
-    scale: float | None = None,
-    max_period: int | None = None,
-    executor: Any = None,
-    progress: bool | None = None,
-) -> BestResponseSearch:
-    """One player's best response in its class to a fixed policy of the other (see the module docstring).
-
-    Parameters
-    ----------
-    game : Game
-    player : {1, 2}
-    own_class : {"threshold", "bernoulli", "periodic"}
-        The player's class; the pair must hold a threshold player (``own_class`` or ``opponent``).
-    opponent : SchedulingPolicy
-        The other player's policy.
-    paths, steps, burn_in, seed
-        The Monte Carlo of every batch (:func:`model.montecarlo.monte_carlo_batch`).
-    scale : float, optional
-        The δ grid's unit (default ``sqrt(tr Σ_ii)`` at the Bernoulli equilibrium).
-    max_period : int, optional
-        A periodic player's longest period (default as :func:`~nash.schedules.solve_schedules`).
-    executor, progress
-        Where the Monte Carlo blocks run, and a progress bar.
-
-    Returns
-    -------
-    BestResponseSearch
-
-    Raises
-    ------
-    PolicyError
-        A bad class or player, or a pair without a threshold player.
-    OptionError
-        Bad Monte Carlo sizes or seed.
-    """
-    if player not in (1, 2):
-        raise PolicyError(f"player must be 1 or 2, got {player!r}")
-    if own_class not in THRESHOLD_CLASSES:
-        raise PolicyError(f"own_class must be one of {list(THRESHOLD_CLASSES)}, got {own_class!r}")
-    if own_class != "threshold" and not isinstance(opponent, Threshold):
-        raise PolicyError("the threshold game needs a threshold player: own_class or the opponent")
-    s = _settings(paths, steps, burn_in, seed, executor, progress)
-    cm = cost_model(game)
-    bern = (
-        _bernoulli_equilibria(game)
-        if scale is None or (own_class == "periodic" and max_period is None)
-        else []
-    )
-    if scale is None:
-        scales, _ = _scales(cm, game, bern)
-        scale = scales[player - 1]
-    K = None
-    if own_class == "periodic":
-        K = max_period if max_period is not None else _periods(game, player, bern)
-    fam = _family(cm, own_class, player, scale, K)
-    return _search(cm, fam, player, opponent, s)
-
-
-def _settings(paths, steps, burn_in, seed, executor, progress) -> _Settings:
-    return _Settings(
-        paths=check_int("paths", paths),
-        steps=check_int("steps", steps),
-        burn_in=None if burn_in is None else check_int("burn_in", burn_in, 0),
-        seed=check_int("seed", seed, 0),
-        executor=executor,
-        progress=progress,
-    )
-
-
-def _bernoulli_equilibria(game: Game) -> list[dict[str, Any]]:
-    from ..equilibrium import solve
-
-    return [
-        {"p": e.p, "q": e.q, "J1": e.J1, "J2": e.J2, "rate1": 1.0 - e.p, "rate2": 1.0 - e.q}
-        for e in solve(game).equilibria
-        if e.certified
-    ]
-
-
-def _periods(game: Game, player: int, bernoulli: list[dict[str, Any]]) -> int:
-    from .game import default_max_periods
-
-    classes = ("periodic", "bernoulli") if player == 1 else ("bernoulli", "periodic")
-    ks, _ = default_max_periods(game, classes, bernoulli)
-    return int(ks[player - 1])
 
 
 def _check_classes(policy: Any) -> tuple[str, str]:
@@ -429,9 +111,9 @@ def _epsilon(J: float, rtol: float) -> float:
     return rtol * max(1.0, abs(J))
 
 
-def _evidence(cm, fams, pols, searches, s: _Settings, check_seed: int, rtol: float, epsilon):
+def _evidence(cm, fams, pols, searches, s: SearchSettings, check_seed: int, rtol: float, epsilon):
     """The deviation gains of both players on independent random numbers (see the module docstring)."""
-    s = _Settings(s.paths * EVIDENCE_PATHS_FACTOR, s.steps, s.burn_in, s.seed, s.executor, s.progress)
+    s = dataclasses.replace(s, paths=s.paths * EVIDENCE_PATHS_FACTOR)
     gains, cis, devs, est, checked = [], [], [], None, 0
     for player in (1, 2):
         fam = fams[player - 1]
@@ -446,7 +128,7 @@ def _evidence(cm, fams, pols, searches, s: _Settings, check_seed: int, rtol: flo
                 if fam.lo <= x <= fam.hi
             ]
         xs = sorted({float(x) for x in xs if not np.isclose(x, x0, rtol=1e-12, atol=0.0)})
-        batch = _batch(cm, [pols] + [_pair(player, fam.policy(x), other) for x in xs], s, check_seed)
+        batch = s.batch(cm, [pols] + [ordered_pair(player, fam.policy(x), other) for x in xs], check_seed)
         checked += len(batch)
         if player == 1:
             est = batch.estimate(0)
@@ -470,7 +152,7 @@ def _evidence(cm, fams, pols, searches, s: _Settings, check_seed: int, rtol: flo
     return est, gains, cis, devs, eps, checked
 
 
-def _start(fams: list[_Family], bernoulli: list[dict[str, Any]]) -> list[SchedulingPolicy]:
+def _start(fams: list[StrategyFamily], bernoulli: list[dict[str, Any]]) -> list[SchedulingPolicy]:
     """Each player's Bernoulli equilibrium policy where its class has it, else a threshold a quarter up its grid."""
     start: list[SchedulingPolicy] = []
     for i, fam in enumerate(fams, start=1):
@@ -483,7 +165,7 @@ def _start(fams: list[_Family], bernoulli: list[dict[str, Any]]) -> list[Schedul
     return start
 
 
-def _iterate(cm, fams: list[_Family], start: list[SchedulingPolicy], s: _Settings, max_iter: int):
+def _iterate(cm, fams: list[StrategyFamily], start: list[SchedulingPolicy], s: SearchSettings, max_iter: int):
     """Gauss-Seidel best responses until both repeat within the search's resolution (module docstring)."""
     pols = list(start)
     history = [tuple(p.to_dict() for p in pols)]
@@ -495,7 +177,7 @@ def _iterate(cm, fams: list[_Family], start: list[SchedulingPolicy], s: _Setting
         searches = []
         for player in (1, 2):
             fam = fams[player - 1]
-            br = _search(cm, fam, player, pols[2 - player], s)
+            br = search_best_response(cm, fam, player, pols[2 - player], s)
             simulated += br.pairs
             searches.append(br)
             x_old, x_new = fam.value(pols[player - 1]), fam.value(br.policy)
@@ -575,7 +257,7 @@ def solve_thresholds(
     """
     t0 = time.perf_counter()
     classes = _check_classes(policy)
-    s = _settings(paths, steps, burn_in, seed, executor, progress)
+    s = SearchSettings.checked(paths, steps, burn_in, seed, executor, progress)
     if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and rtol > 0):
         raise OptionError(f"rtol must be a number > 0, got {rtol!r}")
     if epsilon is not None and not (
@@ -588,14 +270,14 @@ def solve_thresholds(
     if max_period is not None and "periodic" not in classes:
         raise PolicyError("max_period applies to a periodic player: give one of the classes as 'periodic'")
     cm = cost_model(game)
-    bernoulli = _bernoulli_equilibria(game)
-    scales, scale_note = _scales(cm, game, bernoulli)
+    bernoulli = bernoulli_equilibria(game)
+    scales, scale_note = error_scales(cm, game, bernoulli)
     fams = []
     for i, kind in enumerate(classes, start=1):
         K = None
         if kind == "periodic":
-            K = max_period if max_period is not None else _periods(game, i, bernoulli)
-        fams.append(_family(cm, kind, i, scales[i - 1], K))
+            K = max_period if max_period is not None else default_period(game, i, bernoulli)
+        fams.append(strategy_family(cm, kind, i, scales[i - 1], K))
     pols, searches, history, simulated, converged, it = _iterate(
         cm, fams, _start(fams, bernoulli), s, max_iter
     )
