@@ -314,7 +314,7 @@ class ModelCache:
         -------
         object
         """
-        from .persistent import decode_functions, encode_functions
+        from .serialization import decode_functions, encode_functions
 
         return self.persisted("functions", key, build, encode_functions, decode_functions)
 
@@ -338,7 +338,7 @@ class ModelCache:
         -------
         object
         """
-        from .persistent import decode_arrays, encode_arrays
+        from .serialization import decode_arrays, encode_arrays
 
         return self.persisted(
             "arrays",

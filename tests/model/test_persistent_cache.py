@@ -276,11 +276,11 @@ def test_a_graph_too_large_to_be_worth_reading_back_is_not_written(cache_dir, mo
     than to build: graphs above MAX_PERSISTED_INSTRUCTIONS are rebuilt, and nothing of them is written."""
     import casadi as ca
 
-    from model import persistent
+    from model import serialization
 
     x = ca.SX.sym("x")
     f = ca.Function("f", [x], [ca.sin(x) * x + x**2])
-    assert persistent.encode_functions(f) is not None
-    monkeypatch.setattr(persistent, "MAX_PERSISTED_INSTRUCTIONS", f.n_instructions() - 1)
-    assert persistent.encode_functions(f) is None
-    assert persistent.encode_functions((f, f)) is None
+    assert serialization.encode_functions(f) is not None
+    monkeypatch.setattr(serialization, "MAX_PERSISTED_INSTRUCTIONS", f.n_instructions() - 1)
+    assert serialization.encode_functions(f) is None
+    assert serialization.encode_functions((f, f)) is None
