@@ -1,22 +1,45 @@
 """``ρ(p, q)``, the spectral radius of ``L(X) = M ∘ (Φ X Φ')``, without forming ``L`` above n = 8.
 
 Up to :data:`DENSE_RHO_MAX_N` the dense vech operator's LAPACK eigenvalues
-(at most 136 square); above, Arnoldi iteration (ARPACK) on ``X ↦ M ∘ (Φ X Φ')``
-applied as two N×N products.  :class:`model.structured_stein.StructuredStein`
-delegates its ``rho`` here.
+(at most 136 square).  Above, with a solver of ``(σ I − L) Y = C`` at hand
+(:class:`model.structured_stein.StructuredStein` passes its own), a
+shift-and-invert subspace iteration (:meth:`PerronRoot.subspace`); without
+one, or where that does not converge, Arnoldi iteration (ARPACK) on
+``X ↦ M ∘ (Φ X Φ')`` applied as two N×N products.
+
+Why not Arnoldi alone: with a short step ``Φ ≈ I + hĀ``, and the eigenvalues
+of ``L`` are the products of pairs of eigenvalues of ``Φ`` weighted by the
+mask, thousands of them within a fraction of a percent of ``ρ``.  ARPACK then
+needs thousands of products and restarts (15–40 s at n = 50 on the chain of
+the benchmark); after the shift ``σ`` just above ``ρ`` and the inversion, the
+Perron root stands alone, and a dozen solves of the structured Stein solver
+find it.
+
+:class:`model.structured_stein.StructuredStein` delegates its ``rho`` here.
 """
 
 from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse.linalg as spla
 
 from .stein import mask_vech, stein_reduced
 
-__all__ = ["ARNOLDI_ATTEMPTS", "DENSE_RHO_MAX_N", "PERRON_PSD_TOL", "RHO_TOL", "PerronRoot"]
+__all__ = [
+    "ARNOLDI_ATTEMPTS",
+    "DENSE_RHO_MAX_N",
+    "PERRON_PSD_TOL",
+    "RHO_TOL",
+    "SUBSPACE_MAX_SOLVES",
+    "SUBSPACE_RESIDUAL_RTOL",
+    "SUBSPACE_SHIFT",
+    "SUBSPACE_SOLVE_RTOL",
+    "PerronRoot",
+]
 
 #: Relative accuracy ARPACK is asked for in ρ.
 RHO_TOL = 1e-14
@@ -36,6 +59,28 @@ PERRON_PSD_TOL = 1e-6
 MODULUS_TIE_RTOL = 1e-10
 #: An eigenvalue whose imaginary part is below this fraction of its modulus counts as real.
 REAL_RTOL = 1e-8
+#: The subspace iteration's shift sits this fraction above its best upper bound of ``ρ``: close
+#: enough that the Perron root stands apart after the inversion, far enough that the solves stay
+#: well conditioned (about ten GMRES iterations each on the benchmark's games).
+SUBSPACE_SHIFT = 1e-4
+#: Once a Perron Ritz pair ``(θ, x)`` has relative residual ``r``, the shift is taken above
+#: ``θ (1 + max(this × r, SUBSPACE_SHIFT))`` where that is below the upper bound.
+SUBSPACE_SHIFT_MARGIN = 10.0
+#: Inverse-iteration steps that open the subspace (each tightens the upper bound and the shift).
+SUBSPACE_OPENING = 3
+#: Solves of the subspace iteration at most, before it gives way to ARPACK.
+SUBSPACE_MAX_SOLVES = 40
+#: It stops when the Ritz pair's residual ``‖L(x) − θ x‖`` is below this times ``θ ‖x‖``.
+SUBSPACE_RESIDUAL_RTOL = 1e-13
+#: Where the subspace stops growing (the next direction lies in it to rounding) or the solves run
+#: out, a Ritz pair whose residual is below this, relative, is accepted all the same: in a tight
+#: cluster (a player that never transmits, ``q = 1``, on the benchmark's chain) the residual
+#: stalls near 1e-8 with ``θ`` within 2e-9 of ARPACK's ``ρ``.
+SUBSPACE_STALL_RTOL = 1e-7
+#: Accuracy asked of each solve (relative residual).
+SUBSPACE_SOLVE_RTOL = 1e-13
+#: A Ritz value above the Collatz–Wielandt upper bound by more than this, relative, is not ρ.
+SUBSPACE_BOUND_RTOL = 1e-9
 #: Points whose ρ a :class:`PerronRoot` keeps (a sweep or a root-finder revisits recent ones).
 RHO_KEPT = 256
 
@@ -74,11 +119,20 @@ class PerronRoot:
         """
         return self._cache.get((float(p), float(q)))
 
-    def rho(self, p: float, q: float, M: np.ndarray, tol: float = RHO_TOL) -> float:
-        """``ρ(p, q)`` (``M`` the mask there): dense eigenvalues up to n = 8, else Arnoldi (ARPACK).
+    def rho(
+        self,
+        p: float,
+        q: float,
+        M: np.ndarray,
+        tol: float = RHO_TOL,
+        solve: Callable[[np.ndarray, float], tuple[np.ndarray, bool]] | None = None,
+    ) -> float:
+        """``ρ(p, q)`` (``M`` the mask there): dense eigenvalues up to n = 8, else a subspace
+        iteration on ``(σ I − L)⁻¹`` or Arnoldi (ARPACK).
 
         Up to :data:`DENSE_RHO_MAX_N`, the dense vech operator's LAPACK
-        eigenvalues.  Above, ARPACK on the eigenvalues of largest magnitude
+        eigenvalues.  Above, given ``solve``, :meth:`subspace`; where it does
+        not converge, or without ``solve``, ARPACK on the eigenvalues of largest magnitude
         (``L`` is a positive map, so ``ρ`` is itself an eigenvalue with a
         positive semidefinite eigenvector, Krein–Rutman), started from the
         eigenvector found at the previous point: one eigenvalue first, then
@@ -102,6 +156,9 @@ class PerronRoot:
             The mask at ``(p, q)`` (:func:`model.stein.mask`), N×N.
         tol : float
             Relative accuracy asked of ARPACK.
+        solve : callable, optional
+            ``solve(C, level) -> (Y, converged)`` with ``Y = M ∘ (Φ Y Φ') / level + C``
+            at this point (:meth:`model.structured_stein.StructuredStein.solve`).
 
         Returns
         -------
@@ -125,11 +182,149 @@ class PerronRoot:
             else:
                 value = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.any() else 0.0
         else:
-            value = self._arnoldi(M, tol)
+            value = self.subspace(M, solve) if solve is not None else None
+            if value is None:
+                value = self._arnoldi(M, tol)
         self._cache[key] = value
         while len(self._cache) > RHO_KEPT:
             self._cache.popitem(last=False)
         return value
+
+    def subspace(
+        self, M: np.ndarray, solve: Callable[[np.ndarray, float], tuple[np.ndarray, bool]]
+    ) -> float | None:
+        """``ρ`` by a shift-and-invert subspace iteration; ``None`` where it does not converge.
+
+        ``L`` is a positive map, so for any ``X ≻ 0`` the largest generalised
+        eigenvalue ``t`` of ``(L(X), X)`` bounds ``ρ`` from above
+        (Collatz–Wielandt), and for ``σ > ρ`` the inverse ``(σ I − L)⁻¹`` is a
+        positive map too: inverse iteration from ``X ≻ 0`` (the previous
+        point's Perron vector, else ``I``) stays positive definite and tightens
+        ``t``.  :data:`SUBSPACE_OPENING` such steps, each with the shift
+        ``σ = t (1 + SUBSPACE_SHIFT)``, open the subspace; then each step adds
+        ``(σ I − L)⁻¹ r``, the inverted residual of the current Ritz pair
+        ``(θ, x)`` (the real Ritz value of largest modulus whose Ritz vector, as a
+        symmetric matrix, is semidefinite), until ``‖L(x) − θ x‖ ≤``
+        :data:`SUBSPACE_RESIDUAL_RTOL` ``θ ‖x‖``; where the subspace stops
+        growing or :data:`SUBSPACE_MAX_SOLVES` solves are spent, the best pair
+        seen is taken if its residual is below :data:`SUBSPACE_STALL_RTOL`.  A
+        Ritz value above the upper bound ``t`` is not taken; a failed solve, or
+        no pair taken, gives ``None``.
+
+        Parameters
+        ----------
+        M : numpy.ndarray
+            The mask at the point, N×N.
+        solve : callable
+            ``solve(C, level) -> (Y, converged)`` with ``Y = L(Y) / level + C``.
+
+        Returns
+        -------
+        float or None
+            ``ρ``, or ``None``.
+        """
+        N = self.N
+        if not M.any():
+            return 0.0
+        Phi, PhiT = self.Phi, self.PhiT
+
+        def L(X: np.ndarray) -> np.ndarray:
+            return M * (Phi @ X @ PhiT)
+
+        X = self._perron.reshape(N, N) if self._perron is not None else np.eye(N)
+        bound = self._upper_bound(X, L(X))
+        if bound is None:
+            return None
+        if bound == 0.0:
+            return 0.0
+        Q = np.empty((N * N, SUBSPACE_MAX_SOLVES + 1))
+        LQ = np.empty_like(Q)
+        m = 0
+
+        def extend(Y: np.ndarray) -> bool:
+            nonlocal m
+            v = Y.ravel().copy()
+            norm0 = np.linalg.norm(v)
+            for _ in range(2):  # Gram–Schmidt, twice
+                v -= Q[:, :m] @ (Q[:, :m].T @ v)
+            norm = np.linalg.norm(v)
+            if not (norm > 1e-12 * norm0 and np.isfinite(norm)):
+                return False
+            Q[:, m] = v / norm
+            LQ[:, m] = L(Q[:, m].reshape(N, N)).ravel()
+            m += 1
+            return True
+
+        extend(X)
+        residual = None
+        best: tuple[float, float, np.ndarray] | None = None  # (relative residual, θ, warm start)
+
+        def stalled() -> float | None:
+            if best is not None and best[0] <= SUBSPACE_STALL_RTOL:
+                self._perron = best[2]
+                return best[1]
+            return None
+
+        level = bound  # the shift sits just above this: the bound, or a Ritz value near ρ
+        for step in range(SUBSPACE_MAX_SOLVES):
+            sigma = level * (1.0 + SUBSPACE_SHIFT)
+            opening = step < SUBSPACE_OPENING or residual is None
+            if opening:
+                C = X / np.linalg.norm(X)
+            else:
+                C = residual.reshape(N, N)
+                C = 0.5 * (C + C.T)
+            Y, ok = solve(C, sigma)
+            if not ok or not np.isfinite(Y).all():
+                return None
+            Y = 0.5 * (Y + Y.T)
+            if opening:
+                tighter = self._upper_bound(Y, L(Y))
+                if tighter is not None:
+                    bound = min(bound, tighter)
+                    level = min(level, bound)
+                X = Y
+            if not extend(Y):
+                return stalled()
+            H = Q[:, :m].T @ LQ[:, :m]
+            vals, U = np.linalg.eig(H)
+            real = np.abs(vals.imag) <= REAL_RTOL * np.abs(vals)
+            if not real.any():
+                residual = None  # the next step is one of inverse iteration again
+                continue
+            top = np.abs(vals).max()
+            tied = np.flatnonzero(np.abs(vals) >= (1.0 - MODULUS_TIE_RTOL) * top)
+            i = int(tied[np.argmax(vals[tied].real)])
+            if not real[i]:
+                i = int(np.argmax(np.where(real, vals.real, -np.inf)))
+            theta, u = float(vals[i].real), U[:, i].real
+            x = Q[:, :m] @ u
+            residual = LQ[:, :m] @ u - theta * x
+            perron = self._perron_vector(vals, Q[:, :m] @ U)
+            if perron is None or theta > bound * (1.0 + SUBSPACE_BOUND_RTOL):
+                continue  # not yet the Perron pair: expand on this residual
+            rel = float(np.linalg.norm(residual) / (abs(theta) * np.linalg.norm(x)))
+            if rel <= SUBSPACE_RESIDUAL_RTOL:
+                self._perron = perron
+                return theta
+            if best is None or rel < best[0]:
+                best = (rel, theta, perron)
+            # Where the bound lags (a singular Perron vector), the shift follows the Ritz value,
+            # with the residual as the margin that keeps it above ρ.
+            level = min(level, theta * (1.0 + max(SUBSPACE_SHIFT_MARGIN * rel, SUBSPACE_SHIFT)))
+        return stalled()
+
+    def _upper_bound(self, X: np.ndarray, LX: np.ndarray) -> float | None:
+        """The Collatz–Wielandt bound ``λ_max(X^{-1/2} L(X) X^{-1/2}) ≥ ρ`` for ``X ≻ 0``; ``None`` if
+        ``X`` is not positive definite."""
+        try:
+            C = np.linalg.cholesky(0.5 * (X + X.T))
+        except np.linalg.LinAlgError:
+            return None
+        Ci = np.linalg.inv(C)
+        B = Ci @ LX @ Ci.T
+        value = float(np.linalg.eigvalsh(0.5 * (B + B.T))[-1])
+        return value if math.isfinite(value) else None
 
     def _arnoldi(self, M: np.ndarray, tol: float) -> float:
         N = self.N

@@ -60,7 +60,7 @@ import numpy as np
 from .blas import single_threaded
 from .discretization import ErrorModel
 from .krylov import EIG_COND_MAX, Preconditioners, gmres
-from .perron import DENSE_RHO_MAX_N, RHO_TOL, PerronRoot
+from .perron import DENSE_RHO_MAX_N, RHO_TOL, SUBSPACE_SOLVE_RTOL, PerronRoot
 
 __all__ = [
     "EIG_COND_MAX",
@@ -574,7 +574,12 @@ class StructuredStein:
         float
             ``ρ(p, q)``.
         """
-        return self.perron.rho(p, q, self.mask(p, q), tol)
+
+        def solve(C: np.ndarray, level: float) -> tuple[np.ndarray, bool]:
+            X, info = self.solve(p, q, C, rtol=SUBSPACE_SOLVE_RTOL, level=level)
+            return X, info.success
+
+        return self.perron.rho(p, q, self.mask(p, q), tol, solve)
 
     def _identity_solve(
         self, p: float, q: float, level: float, maxiter: int

@@ -20,6 +20,7 @@ from model import (
     spectral_radius,
 )
 from model.admissible import DENSE_MAX_N, EDGE_MARGIN
+from model.perron import SUBSPACE_SOLVE_RTOL, PerronRoot
 from model.sigma import AUTO_EXACT_MAX_N, AUTO_SYMBOLIC_MAX_N, check_size, make_sigma_backend
 from model.sigma.structured import StructuredSigma, sigma_function
 from model.stein import mask_vech, stein_matrix
@@ -112,7 +113,7 @@ def test_gmres_needs_far_fewer_iterations_than_the_splitting_fixed_point():
 
 
 @pytest.mark.parametrize("seed, n", SEEDS_N[:3])
-def test_rho_by_arnoldi_equals_the_dense_eigenvalues(seed, n):
+def test_rho_equals_the_dense_eigenvalues(seed, n):
     em = discretize(random_game(seed, n))
     s = StructuredStein(em.Phi, em.W)
     T = stein_matrix(em)
@@ -366,14 +367,61 @@ def test_the_callback_writes_casadis_column_major_buffers_and_answers_a_direct_e
         (1e-6, [(0.5, 0.5), (1.0, 1.0), (0.999998, 0.9999998)]),
     ],
 )
-def test_rho_by_arnoldi_above_the_dense_size_equals_the_dense_eigenvalues(scale_q, points):
-    """n = 16, Arnoldi (ARPACK) against numpy's eigenvalues of the dense 528-square vech operator.  On the
+@pytest.mark.parametrize("route", ["subspace", "arnoldi"])
+def test_rho_above_the_dense_size_equals_the_dense_eigenvalues(scale_q, points, route):
+    """n = 16, the shift-and-invert subspace iteration (what ``StructuredStein.rho`` takes) and Arnoldi
+    (ARPACK, its fallback) against numpy's eigenvalues of the dense 528-square vech operator.  On the
     plain game a single ARPACK eigenvalue converged to a neighbour 1.3e-8 below ρ at (0.5, 0.5), four
     to one 1.7e-6 below it at (0.39, 0.89), where six eigenvalues lie within 4e-6 of ρ."""
     game = formation_game(16)
     em = discretize(game.replace(Q=game.Q * scale_q))
     s = StructuredStein(em.Phi, em.W)
+    plain = PerronRoot(em.Phi)
     T = stein_matrix(em)
     for p, q in points:
         want = float(np.max(np.abs(np.linalg.eigvals(mask_vech(p, q, 16)[:, None] * T))))
-        np.testing.assert_allclose(s.rho(p, q), want, rtol=1e-12, err_msg=f"(p, q) = ({p}, {q})")
+        got = s.rho(p, q) if route == "subspace" else plain.rho(p, q, s.mask(p, q))
+        np.testing.assert_allclose(got, want, rtol=1e-12, err_msg=f"(p, q) = ({p}, {q})")
+
+
+def _short_step_chain(n: int) -> Game:
+    """A chain of n mildly unstable agents with neighbour coupling at h = 0.01: thousands of eigenvalues
+    of L lie within a fraction of a percent of ρ (Φ ≈ I + hĀ)."""
+    rng = np.random.default_rng(5)
+    c = rng.uniform(0.1, 0.4, n - 1)
+    A = np.diag(rng.uniform(0.05, 0.3, n)) + np.diag(c, 1) - 0.5 * np.diag(c, -1)
+    return Game(
+        A=A,
+        B1=np.eye(n),
+        B2=0.5 * np.eye(n)[:, ::3],
+        G=4.0 * rng.normal(size=(n, n)) / np.sqrt(n),
+        Q=np.eye(n),
+        R1=np.eye(n),
+        R2=4.0 * np.eye(len(range(0, n, 3))),
+        lambda11=25.0,
+        lambda12=17.0,
+        lambda21=25.0,
+        lambda22=15.0,
+        h=0.01,
+    )
+
+
+def test_the_subspace_iteration_finds_rho_in_a_tight_cluster_without_arnoldi():
+    """n = 12 (the dense operator is 576 square, numpy's eigenvalues the reference), points in and out
+    of D and on the box's edges, where the Perron vector is singular (q = 0: player 2 resets its block
+    at every step) or its neighbours lie within 1e-5 of it (q = 1).  Each ρ must come from the subspace
+    iteration itself, not from its ARPACK fallback."""
+    em = discretize(_short_step_chain(12))
+    s = StructuredStein(em.Phi, em.W)
+    K = np.kron(em.Phi, em.Phi)
+    for p, q in [(0.3, 0.0), (0.0, 0.5), (0.3, 0.5), (0.9, 0.5), (0.9, 1.0), (1.0, 0.0), (1.0, 1.0)]:
+        M = s.mask(p, q)
+        want = float(np.max(np.abs(np.linalg.eigvals(M.ravel()[:, None] * K))))
+
+        def solve(C, level, p=p, q=q):
+            X, info = s.solve(p, q, C, rtol=SUBSPACE_SOLVE_RTOL, level=level)
+            return X, info.success
+
+        got = s.perron.subspace(M, solve)
+        assert got is not None, f"(p, q) = ({p}, {q}): the subspace iteration gave way to ARPACK"
+        np.testing.assert_allclose(got, want, rtol=1e-10, err_msg=f"(p, q) = ({p}, {q})")
