@@ -131,7 +131,8 @@ class PerronRoot:
         iteration on ``(σ I − L)⁻¹`` or Arnoldi (ARPACK).
 
         Up to :data:`DENSE_RHO_MAX_N`, the dense vech operator's LAPACK
-        eigenvalues.  Above, given ``solve``, :meth:`subspace`; where it does
+        eigenvalues.  Above, on an edge ``p = 0`` or ``q = 0`` of the box, the
+        closed form :meth:`edge_rho`; elsewhere, given ``solve``, :meth:`subspace`; where it does
         not converge, or without ``solve``, ARPACK on the eigenvalues of largest magnitude
         (``L`` is a positive map, so ``ρ`` is itself an eigenvalue with a
         positive semidefinite eigenvector, Krein–Rutman), started from the
@@ -181,6 +182,8 @@ class PerronRoot:
                 value = math.inf  # Φ ⊗ Φ overflows: ρ is beyond double precision
             else:
                 value = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.any() else 0.0
+        elif p == 0.0 or q == 0.0:
+            value = self.edge_rho(float(p), float(q))
         else:
             value = self.subspace(M, solve) if solve is not None else None
             if value is None:
@@ -189,6 +192,34 @@ class PerronRoot:
         while len(self._cache) > RHO_KEPT:
             self._cache.popitem(last=False)
         return value
+
+    def edge_rho(self, p: float, q: float) -> float:
+        """``ρ`` on an edge of the box where a player transmits at every step: ``q ρ(Φ₂₂)²`` at
+        ``p = 0``, ``p ρ(Φ₁₁)²`` at ``q = 0``.
+
+        At ``p = 0`` the mask keeps only the block ``(2, 2)``, so ``L(X) = E₂ Y E₂'``
+        with ``Y = q (Φ X Φ')₂₂``, and from the second application on ``L`` acts
+        through ``Y ↦ q Φ₂₂ Y Φ₂₂'``, whose spectral radius is ``q ρ(Φ₂₂)²``;
+        ``ρ(L) = lim ‖Lᵏ‖^{1/k}`` is the same.  Likewise at ``q = 0``.  The
+        eigenvalues of one n×n block, where the Perron vector is singular and
+        both iterative routes struggle (it ties in modulus with complex pairs
+        on a ring of agents).
+
+        Parameters
+        ----------
+        p, q : float
+            The point; one of them is 0.
+
+        Returns
+        -------
+        float
+            ``ρ(p, q)``.
+        """
+        n = self.n
+        weight, block = (q, self.Phi[n:, n:]) if p == 0.0 else (p, self.Phi[:n, :n])
+        if weight == 0.0:
+            return 0.0
+        return weight * float(np.max(np.abs(np.linalg.eigvals(block)))) ** 2
 
     def subspace(
         self, M: np.ndarray, solve: Callable[[np.ndarray, float], tuple[np.ndarray, bool]]

@@ -425,3 +425,15 @@ def test_the_subspace_iteration_finds_rho_in_a_tight_cluster_without_arnoldi():
         got = s.perron.subspace(M, solve)
         assert got is not None, f"(p, q) = ({p}, {q}): the subspace iteration gave way to ARPACK"
         np.testing.assert_allclose(got, want, rtol=1e-10, err_msg=f"(p, q) = ({p}, {q})")
+
+
+@pytest.mark.parametrize("game", [_short_step_chain(12), formation_game(10)], ids=["chain", "ring"])
+def test_rho_on_the_edges_of_the_box_is_the_closed_form_and_equals_the_dense_eigenvalues(game):
+    """At p = 0 or q = 0 above the dense size, ρ comes from one n×n block (``PerronRoot.edge_rho``);
+    the reference is numpy's eigenvalues of the dense N²-square operator ``diag(vec M) (Φ ⊗ Φ)``."""
+    em = discretize(game)
+    s = StructuredStein(em.Phi, em.W)
+    K = np.kron(em.Phi, em.Phi)
+    for p, q in [(0.0, 0.4), (0.7, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, 0.0)]:
+        want = float(np.max(np.abs(np.linalg.eigvals(s.mask(p, q).ravel()[:, None] * K))))
+        np.testing.assert_allclose(s.rho(p, q), want, rtol=1e-12, atol=1e-300, err_msg=f"(p, q) = ({p}, {q})")
