@@ -33,23 +33,27 @@ discarded.
 
 Before anything is simulated, a pair whose error has no stationary second moment is
 refused (:func:`check_divergence`); a path that still blows up is caught while it runs.
+
+This module is the batch driver (checks, blocks, samples).  A block of paths is described and run
+by :mod:`model.montecarlo_blocks`, whose step loop is compiled (:mod:`model.montecarlo_kernel`,
+numba, imported when the first block runs); the results are :mod:`model.montecarlo_results`'.
+Their public names are importable from here too.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .admissible import EDGE_MARGIN
 from .errors import InadmissibleError, OptionError, PolicyError
-from .formatting import format_matrix
+from .montecarlo_blocks import STEP_CHUNK, BlockResult, BlockSpec, block_spec, run_block
+from .montecarlo_results import CONFIDENCE, MonteCarloBatch, PolicyEstimate
 from .names import ESTIMATE_METHODS, MONTE_CARLO_PATHS, MONTE_CARLO_STEPS
-from .policies import Bernoulli, Periodic, SchedulingPolicy, Threshold, as_policy
+from .policies import Bernoulli, SchedulingPolicy, Threshold, as_policy
 from .validation import check_int
 
 if TYPE_CHECKING:
@@ -77,8 +81,6 @@ __all__ = [
     "run_block",
 ]
 
-#: Confidence level of every interval.
-CONFIDENCE = 0.99
 #: Paths per block: the unit of work and of seeding (results depend on it, not on where blocks run).
 BLOCK_PATHS = 1000
 #: Default number of paths.
@@ -91,10 +93,6 @@ MIN_PATHS_ACROSS = 10
 TIME_BATCHES = 20
 #: Largest memory a batch may take (working arrays of a block and the stored per-path samples).
 MAX_MONTE_CARLO_BYTES = 1024**3
-#: An error entry beyond this size means the simulation diverged.
-BLOWUP = 1e100
-#: Steps between the checks for a blow-up (and between updates of the progress bar).
-CHECK_EVERY = 256
 
 
 def effective_policy(policy: SchedulingPolicy) -> SchedulingPolicy:
@@ -156,489 +154,6 @@ def _refuse_divergent(em: ErrorModel, pol1: SchedulingPolicy, pol2: SchedulingPo
         )
 
 
-@dataclass(frozen=True, eq=False)
-class BlockSpec:
-    """What a block of paths needs, as plain arrays (picklable: sent to pool or cluster workers).
-
-    Attributes
-    ----------
-    Phi, root : ndarray
-        ``Φ`` and a square root ``R`` of ``W`` (``w = R ξ``).
-    n, steps, burn_in, batches : int
-        Plant dimension, measured steps, discarded steps, time batches of the batch means (1: none).
-    seed : int
-    kind : ndarray
-        ``2 × B`` class codes per player: 0 Bernoulli, 1 periodic, 2 threshold.
-    p, period, offset, delta2 : ndarray
-        ``2 × B`` parameters (unused entries 0).
-    weights : tuple
-        Per player, a tuple of ``(S, member indices)`` groups of its threshold members.
-    """
-
-    Phi: np.ndarray
-    root: np.ndarray
-    n: int
-    steps: int
-    burn_in: int
-    batches: int
-    seed: int
-    kind: np.ndarray
-    p: np.ndarray
-    period: np.ndarray
-    offset: np.ndarray
-    delta2: np.ndarray
-    weights: tuple
-
-
-_BERNOULLI, _PERIODIC, _THRESHOLD = 0, 1, 2
-
-
-@dataclass(frozen=True, eq=False)
-class BlockResult:
-    """The sums of one block: per time batch, member and path, of ``vech(e e')`` pooled over paths and of
-    the transmissions and quadratic terms per path.
-
-    Attributes
-    ----------
-    block, paths : int
-    vech : ndarray
-        ``batches × K × B × paths``: sums over the measured steps of each entry of ``vech(e e')``.
-    counts : ndarray
-        ``batches × 2 × B × paths``: transmissions of each player.
-    """
-
-    block: int
-    paths: int
-    vech: np.ndarray
-    counts: np.ndarray
-
-
-def _decide(
-    spec: BlockSpec, i: int, x: np.ndarray, step: int, u: np.ndarray | None, out: np.ndarray
-) -> np.ndarray:
-    """Player ``i``'s transmissions at ``step`` (``B × paths`` bools) from the pre-decision error ``x``."""
-    n = spec.n
-    kind = spec.kind[i]
-    block = x[i * n : (i + 1) * n]
-    if np.all(kind == _THRESHOLD):
-        _threshold_test(spec, i, block, out)
-        return out
-    B = kind.shape[0]
-    tx = np.zeros((B, x.shape[2]), dtype=bool)
-    if np.any(kind == _THRESHOLD):
-        _threshold_test(spec, i, block, out)
-        tx |= out & (kind == _THRESHOLD)[:, None]
-    bern = kind == _BERNOULLI
-    if np.any(bern):
-        tx |= bern[:, None] & (u[None, :] >= spec.p[i][:, None])
-    per = kind == _PERIODIC
-    if np.any(per):
-        phase = np.zeros(B, dtype=bool)
-        phase[per] = (step % spec.period[i][per]) == spec.offset[i][per]
-        tx |= phase[:, None]
-    out[...] = tx
-    return out
-
-
-def _threshold_test(spec: BlockSpec, i: int, block: np.ndarray, out: np.ndarray) -> None:
-    """``out = e_i⁻' S e_i⁻ >= δ²`` for player ``i``'s threshold members (other rows are left as computed)."""
-    d2 = spec.delta2[i][:, None]
-    groups = spec.weights[i]
-    if len(groups) == 1 and groups[0][0] is None:  # S = I for every threshold member
-        if block.shape[0] == 1:
-            np.greater_equal(block[0] * block[0], d2, out=out)
-        else:
-            np.greater_equal(np.einsum("abp,abp->bp", block, block), d2, out=out)
-        return
-    for S, members in groups:
-        sub = block[:, members]
-        Sx = sub if S is None else np.einsum("ac,cbp->abp", S, sub)
-        out[members] = np.einsum("abp,abp->bp", Sx, sub) >= d2[members]
-
-
-def run_block(
-    spec: BlockSpec, block: int, paths: int, progress: Callable[[int], None] | None = None
-) -> BlockResult:
-    """Simulate one block of paths for every pair of the batch (see the module docstring).
-
-    Parameters
-    ----------
-    spec : BlockSpec
-        The batch.
-    block : int
-        The block's number (it chooses the block's random streams).
-    paths : int
-        Paths in this block.
-    progress : callable, optional
-        Called with the number of steps done since the last call.
-
-    Returns
-    -------
-    BlockResult
-
-    Raises
-    ------
-    InadmissibleError
-        A path blew up (an error entry not finite or beyond :data:`BLOWUP`).
-    """
-    with np.errstate(over="ignore", invalid="ignore"):  # a path that overflows is caught as diverged
-        return _run_block(spec, block, paths, progress)
-
-
-def _run_block(
-    spec: BlockSpec, block: int, paths: int, progress: Callable[[int], None] | None
-) -> BlockResult:
-    n, N = spec.n, 2 * spec.n
-    B = spec.kind.shape[1]
-    noise = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(block, 0)))
-    coins = [
-        np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(block, 1 + i))) for i in range(2)
-    ]
-    drawn = [bool(np.any(spec.kind[i] == _BERNOULLI)) for i in range(2)]
-    rows, cols = np.triu_indices(N)
-    K = len(rows)
-    vech = np.zeros((spec.batches, K, B, paths))
-    counts = np.zeros((spec.batches, 2, B, paths))
-    e = np.zeros((N, B, paths))
-    x = np.empty_like(e)
-    tx = [np.empty((B, paths), dtype=bool) for _ in range(2)]
-    prod = np.empty((B, paths))
-    Phi, root = spec.Phi, spec.root
-    total = spec.burn_in + spec.steps
-    done = 0
-    for step in range(total):
-        w = root @ noise.standard_normal((N, paths))
-        np.matmul(Phi, e.reshape(N, -1), out=x.reshape(N, -1))
-        x += w[:, None, :]
-        for i in range(2):
-            u = coins[i].random(paths) if drawn[i] else None
-            t = _decide(spec, i, x, step, u, tx[i])
-            for a in range(i * n, (i + 1) * n):
-                np.copyto(x[a], 0.0, where=t)
-        e, x = x, e
-        k = step - spec.burn_in
-        if k >= 0:
-            b = k * spec.batches // spec.steps
-            acc = vech[b]
-            for j, (r, c) in enumerate(zip(rows, cols)):
-                np.multiply(e[r], e[c], out=prod)
-                acc[j] += prod
-            counts[b, 0] += tx[0]
-            counts[b, 1] += tx[1]
-        if (step + 1) % CHECK_EVERY == 0 or step + 1 == total:
-            size = float(np.max(np.abs(e))) if e.size else 0.0
-            if not size <= BLOWUP:
-                raise InadmissibleError(
-                    f"the simulation diverged at step {step + 1} (an error entry reached {size:.3g}): the "
-                    "pair has no stationary error"
-                )
-            if progress is not None:
-                progress(step + 1 - done)
-            done = step + 1
-    return BlockResult(block, paths, vech, counts)
-
-
-def _interval(samples: np.ndarray) -> tuple[float, float]:
-    """99 % Student-t interval of the mean of ``samples`` (last axis); a point when they are all equal."""
-    from scipy.stats import t as student_t
-
-    k = samples.shape[-1]
-    mean = samples.mean(axis=-1)
-    half = student_t.ppf(0.5 + CONFIDENCE / 2, k - 1) * samples.std(axis=-1, ddof=1) / math.sqrt(k)
-    return float(mean - half), float(mean + half)
-
-
-@dataclass(frozen=True, eq=False)
-class PolicyEstimate:
-    """The costs of one pair of scheduling policies: exact where a route exists, else by Monte Carlo.
-
-    Attributes
-    ----------
-    policy1, policy2 : SchedulingPolicy
-    J1, J2 : float
-        Both players' costs per step.
-    J1_ci, J2_ci : tuple of float
-        99 % intervals (a point ``(J, J)`` for an exact answer).
-    estimation : float
-        ``J̃* + E tr(Λ̃ e e')``: the part both costs share.
-    rate1, rate2 : float
-        Transmissions per step.
-    rate1_ci, rate2_ci : tuple of float
-    Sigma : ndarray
-        The mean post-reset error covariance ``E e e'``.
-    exact : bool
-        Whether the numbers are the exact route's (:mod:`model.periodic`, :mod:`model.threshold`).
-    method : str
-        ``"open-loop exact"``, ``"fredholm"`` or ``"monte carlo"``.
-    error_bound : float
-        The exact route's estimated absolute error of ``E tr(Λ̃ e e')`` and the rates (0 for open loop);
-        NaN for Monte Carlo.
-    paths, steps, burn_in : int
-        Monte Carlo sizes (0 for an exact answer).
-    seed : int or None
-    ci_method : str
-    wall_time_s : float
-    """
-
-    policy1: SchedulingPolicy
-    policy2: SchedulingPolicy
-    J1: float
-    J2: float
-    J1_ci: tuple[float, float]
-    J2_ci: tuple[float, float]
-    estimation: float
-    rate1: float
-    rate2: float
-    rate1_ci: tuple[float, float]
-    rate2_ci: tuple[float, float]
-    Sigma: np.ndarray
-    exact: bool
-    method: str
-    error_bound: float = math.nan
-    paths: int = 0
-    steps: int = 0
-    burn_in: int = 0
-    seed: int | None = None
-    ci_method: str = "exact"
-    wall_time_s: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """The estimate as JSON-ready values.
-
-        Returns
-        -------
-        dict
-            ``policy1``, ``policy2`` (their ``to_dict()``), ``J1``, ``J2``, ``J1_ci``, ``J2_ci`` (two-element
-            lists), ``estimation``, ``rate1``, ``rate2``, ``rate1_ci``, ``rate2_ci``, ``Sigma``, ``exact``,
-            ``method``, ``error_bound``, ``paths``, ``steps``, ``burn_in``, ``seed``, ``confidence``,
-            ``ci_method``, ``wall_time_s``.
-        """
-        return {
-            "policy1": self.policy1.to_dict(),
-            "policy2": self.policy2.to_dict(),
-            "J1": self.J1,
-            "J2": self.J2,
-            "J1_ci": list(self.J1_ci),
-            "J2_ci": list(self.J2_ci),
-            "estimation": self.estimation,
-            "rate1": self.rate1,
-            "rate2": self.rate2,
-            "rate1_ci": list(self.rate1_ci),
-            "rate2_ci": list(self.rate2_ci),
-            "Sigma": self.Sigma.tolist(),
-            "exact": self.exact,
-            "method": self.method,
-            "error_bound": None if math.isnan(self.error_bound) else self.error_bound,
-            "paths": self.paths,
-            "steps": self.steps,
-            "burn_in": self.burn_in,
-            "seed": self.seed,
-            "confidence": CONFIDENCE,
-            "ci_method": self.ci_method,
-            "wall_time_s": self.wall_time_s,
-        }
-
-    def format(self) -> str:
-        """The estimate as text, saying first whether it is exact or simulated.
-
-        Returns
-        -------
-        str
-        """
-        head = f"player 1: {self.policy1.label()}   player 2: {self.policy2.label()}"
-        if self.exact:
-            how = {
-                "fredholm": "EXACT (scalar threshold against a player that transmits every step: Fredholm "
-                "equation of the stationary law, Nystrom with Gauss-Legendre nodes)",
-                "open-loop exact": "EXACT (open-loop schedules: periodic Stein equation)",
-            }.get(self.method, f"EXACT ({self.method})")
-            bound = f"; estimated error {self.error_bound:.1e}" if self.error_bound > 0 else ""
-            lines = [head, how + bound]
-
-            def row(name: str, v: float, ci: tuple[float, float]) -> str:
-                return f"{name} = {v:.12g}"
-        else:
-            lines = [
-                head,
-                (
-                    f"SIMULATED (Monte Carlo on the error model): {self.paths} path(s) x {self.steps} steps after "
-                    f"a burn-in of {self.burn_in}, seed {self.seed}; {CONFIDENCE:.0%} intervals {self.ci_method}"
-                ),
-            ]
-
-            def row(name: str, v: float, ci: tuple[float, float]) -> str:
-                return f"{name} = {v:.8g}   99% CI [{ci[0]:.8g}, {ci[1]:.8g}]"
-
-        lines += [
-            row("J1", self.J1, self.J1_ci) + "   (player 1 minimises)",
-            row("J2", self.J2, self.J2_ci) + "   (player 2 maximises)",
-            row("transmissions per step, player 1", self.rate1, self.rate1_ci),
-            row("transmissions per step, player 2", self.rate2, self.rate2_ci),
-            f"estimation part J~* + E tr(Lambda~ e e') = {self.estimation:.10g}",
-            "mean post-reset error covariance E e e':",
-            format_matrix(self.Sigma),
-        ]
-        if not self.exact:
-            lines.append(f"wall time {self.wall_time_s:.2f} s")
-        return "\n".join(lines)
-
-
-@dataclass(frozen=True, eq=False)
-class MonteCarloBatch:
-    """Monte Carlo costs of a batch of policy pairs simulated with common random numbers.
-
-    The samples are per path (or per stretch of time, see ``ci_method``), in the same order for every
-    pair, so a difference of two pairs' samples is a sample of the difference of their costs.
-
-    Attributes
-    ----------
-    pairs : tuple of (SchedulingPolicy, SchedulingPolicy)
-    J1_samples, J2_samples : ndarray
-        ``B × S`` samples of each pair's costs.
-    rate_samples : ndarray
-        ``B × 2 × S`` samples of both players' rates.
-    estimation_samples : ndarray
-        ``B × S`` samples of ``J̃* + tr(Λ̃ e e')``.
-    Sigma : ndarray
-        ``B × 2n × 2n`` mean post-reset error covariances.
-    paths, steps, burn_in, block_paths : int
-    seed : int
-    ci_method : str
-    wall_time_s : float
-    """
-
-    pairs: tuple
-    J1_samples: np.ndarray
-    J2_samples: np.ndarray
-    rate_samples: np.ndarray
-    estimation_samples: np.ndarray
-    Sigma: np.ndarray
-    paths: int
-    steps: int
-    burn_in: int
-    block_paths: int
-    seed: int
-    ci_method: str
-    wall_time_s: float
-
-    def __len__(self) -> int:
-        return len(self.pairs)
-
-    @property
-    def J1(self) -> np.ndarray:
-        """Every pair's ``J1``."""
-        return self.J1_samples.mean(axis=1)
-
-    @property
-    def J2(self) -> np.ndarray:
-        """Every pair's ``J2``."""
-        return self.J2_samples.mean(axis=1)
-
-    def estimate(self, k: int) -> PolicyEstimate:
-        """Pair ``k``'s costs, rates and intervals.
-
-        Parameters
-        ----------
-        k : int
-            The pair's index in the batch.
-
-        Returns
-        -------
-        PolicyEstimate
-        """
-        pol1, pol2 = self.pairs[k]
-        r = self.rate_samples[k]
-        return PolicyEstimate(
-            policy1=pol1,
-            policy2=pol2,
-            J1=float(self.J1_samples[k].mean()),
-            J2=float(self.J2_samples[k].mean()),
-            J1_ci=_interval(self.J1_samples[k]),
-            J2_ci=_interval(self.J2_samples[k]),
-            estimation=float(self.estimation_samples[k].mean()),
-            rate1=float(r[0].mean()),
-            rate2=float(r[1].mean()),
-            rate1_ci=_interval(r[0]),
-            rate2_ci=_interval(r[1]),
-            Sigma=self.Sigma[k],
-            exact=False,
-            method="monte carlo",
-            paths=self.paths,
-            steps=self.steps,
-            burn_in=self.burn_in,
-            seed=self.seed,
-            ci_method=self.ci_method,
-            wall_time_s=self.wall_time_s,
-        )
-
-    def difference(self, k: int, j: int, player: int) -> tuple[float, tuple[float, float]]:
-        """``J_player(pair k) − J_player(pair j)`` with its 99 % interval (common random numbers).
-
-        Parameters
-        ----------
-        k, j : int
-            Indices of two pairs of the batch.
-        player : {1, 2}
-
-        Returns
-        -------
-        (float, (float, float))
-            The difference and its interval.
-        """
-        if player not in (1, 2):
-            raise OptionError(f"player must be 1 or 2, got {player!r}")
-        s = self.J1_samples if player == 1 else self.J2_samples
-        d = s[k] - s[j]
-        return float(d.mean()), _interval(d)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The batch as JSON-ready values: ``pairs`` (each :meth:`PolicyEstimate.to_dict` without ``Sigma``)
-        and the settings.
-
-        Returns
-        -------
-        dict
-        """
-        rows = []
-        for k in range(len(self)):
-            d = self.estimate(k).to_dict()
-            d.pop("Sigma")
-            rows.append(d)
-        return {
-            "pairs": rows,
-            "paths": self.paths,
-            "steps": self.steps,
-            "burn_in": self.burn_in,
-            "block_paths": self.block_paths,
-            "seed": self.seed,
-            "confidence": CONFIDENCE,
-            "ci_method": self.ci_method,
-            "wall_time_s": self.wall_time_s,
-        }
-
-    def format(self) -> str:
-        """One line per pair: policies, both costs with intervals, both rates.
-
-        Returns
-        -------
-        str
-        """
-        lines = [
-            (
-                f"{len(self)} pair(s), {self.paths} path(s) x {self.steps} steps (burn-in {self.burn_in}), seed "
-                f"{self.seed}, common random numbers; SIMULATED, {CONFIDENCE:.0%} intervals {self.ci_method}"
-            )
-        ]
-        for k in range(len(self)):
-            est = self.estimate(k)
-            lines.append(
-                f"  {est.policy1.label()} vs {est.policy2.label()}: J1 = {est.J1:.8g} "
-                f"[{est.J1_ci[0]:.8g}, {est.J1_ci[1]:.8g}], J2 = {est.J2:.8g} [{est.J2_ci[0]:.8g}, "
-                f"{est.J2_ci[1]:.8g}], rates {est.rate1:.5f}, {est.rate2:.5f}"
-            )
-        return "\n".join(lines)
-
-
 def batch_bytes(n: int, pairs: int, paths: int, block_paths: int) -> int:
     """Bytes a batch takes: a block's working arrays and every pair's stored per-path sums.
 
@@ -657,66 +172,9 @@ def batch_bytes(n: int, pairs: int, paths: int, block_paths: int) -> int:
     batches = 1 if paths >= MIN_PATHS_ACROSS else TIME_BATCHES
     per_path = batches * (K + 2)
     block = min(block_paths, paths)
-    working = pairs * block * (2 * N + per_path + 4) * 8
+    working = pairs * block * (N + per_path) * 8 + STEP_CHUNK * block * (N + 2) * 8  # errors, sums, numbers
     stored = pairs * paths * per_path * 8
     return working + stored
-
-
-def _spec(
-    em: ErrorModel,
-    pairs: Sequence[tuple[SchedulingPolicy, SchedulingPolicy]],
-    steps: int,
-    burn_in: int,
-    seed: int,
-    batches: int,
-) -> BlockSpec:
-    n = em.n
-    B = len(pairs)
-    kind = np.zeros((2, B), dtype=np.int64)
-    p = np.zeros((2, B))
-    period = np.ones((2, B), dtype=np.int64)
-    offset = np.zeros((2, B), dtype=np.int64)
-    delta2 = np.zeros((2, B))
-    weights = []
-    for i in range(2):
-        groups: dict[Any, list[int]] = {}
-        for k, pair in enumerate(pairs):
-            pol = pair[i]  # a threshold of 0 or inf stays one: the threshold test transmits always or never
-            if isinstance(pol, Bernoulli):
-                kind[i, k], p[i, k] = _BERNOULLI, pol.p
-            elif isinstance(pol, Periodic):
-                kind[i, k], period[i, k], offset[i, k] = _PERIODIC, pol.period, pol.offset
-            elif isinstance(pol, Threshold):
-                kind[i, k], delta2[i, k] = _THRESHOLD, pol.delta**2
-                groups.setdefault(pol.weight, []).append(k)
-            else:
-                raise PolicyError(f"the Monte Carlo does not know the policy class of {pol.label()}")
-        if not groups or set(groups) == {None}:
-            weights.append(((None, np.arange(B)),))
-        else:
-            weights.append(
-                tuple(
-                    (None if S is None else np.array(S, dtype=float), np.array(members))
-                    for S, members in groups.items()
-                )
-            )
-    w, V = np.linalg.eigh(0.5 * (em.W + em.W.T))
-    root = V * np.sqrt(np.clip(w, 0.0, None))
-    return BlockSpec(
-        Phi=np.ascontiguousarray(em.Phi),
-        root=root,
-        n=n,
-        steps=steps,
-        burn_in=burn_in,
-        batches=batches,
-        seed=seed,
-        kind=kind,
-        p=p,
-        period=period,
-        offset=offset,
-        delta2=delta2,
-        weights=tuple(weights),
-    )
 
 
 def _run_blocks(spec: BlockSpec, sizes: list[int], executor: Any, progress: bool | None) -> list[BlockResult]:
@@ -829,7 +287,7 @@ def monte_carlo_batch(
     for k, (pol1, pol2) in enumerate(checked):
         _refuse_divergent(em, pol1, pol2, f"pairs[{k}]: " if len(checked) > 1 else "")
     batches = 1 if paths >= MIN_PATHS_ACROSS else TIME_BATCHES
-    spec = _spec(em, checked, steps, burn_in, seed, batches)
+    spec = block_spec(em, checked, steps, burn_in, seed, batches)
     sizes = [min(block_paths, paths - s) for s in range(0, paths, block_paths)]
     results = sorted(_run_blocks(spec, sizes, executor, progress), key=lambda r: r.block)
     vech = np.concatenate([r.vech for r in results], axis=3)  # batches × K × B × paths

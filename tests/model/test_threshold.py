@@ -224,7 +224,7 @@ def test_a_blow_up_during_the_simulation_is_caught():
         period=np.ones((2, 1), dtype=np.int64),
         offset=np.zeros((2, 1), dtype=np.int64),
         delta2=np.zeros((2, 1)),
-        weights=(((None, np.arange(1)),),) * 2,
+        weight=np.ones((2, 1, 1, 1)),
     )
     with pytest.raises(InadmissibleError, match="the simulation diverged at step 512"):
         run_block(spec, 0, 4)

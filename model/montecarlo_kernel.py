@@ -1,0 +1,219 @@
+"""The compiled step loop of the Monte Carlo (:mod:`model.montecarlo_blocks`): numba, imported on the first block.
+
+One call of :func:`advance` takes every pair of a batch and every path of a block through a chunk of
+steps whose random numbers numpy has drawn (``ξ ~ N(0, I)`` and, for Bernoulli players, uniforms
+``u``).  Per step, pair and path:
+
+    w = R ξ,   e⁻ = Φ e + w,   player i transmits (its block of e⁻ zeroed) when
+    Bernoulli: u_i ≥ p_i;  periodic: step ≡ offset_i (mod period_i);  threshold: e_i⁻' S_i e_i⁻ ≥ δ_i²,
+
+and over the measured steps the sums of every entry of ``vech(e e')`` of the post-reset error and of
+each player's transmissions accumulate per time batch, pair and path (the driver,
+:mod:`model.montecarlo`, forms ``tr(Λ̃ e e')``, the rates and their intervals from them).  ``w`` is
+mixed once per step and path and shared by every pair: the common random numbers.
+
+The paths go :data:`TILE` at a time; within a tile every loop over paths is innermost, has constant
+bounds and strides and vectorises, and the tile's noise and state stay in cache while the pairs run
+through it.  The compiled code is specialised on ``2n`` (``Φ`` and ``R`` are passed as tuples), so
+the loops over the error's entries unroll.  The arithmetic is plain IEEE in a fixed order (no
+``fastmath``, no fused multiply-adds): the threshold test compares the computed quadratic form
+exactly, and a path's numbers do not depend on the tile size, on the other paths or pairs, or on
+the processor the block runs on.
+
+The functions are compiled on their first call and cached on disk (``cache=True``): beside this
+file in ``__pycache__``, or where that is not writable in numba's user cache directory, or in
+``NUMBA_CACHE_DIR`` when it is set; with no writable directory at all they are compiled in every
+process instead.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .montecarlo_blocks import BERNOULLI_CODE, THRESHOLD_CODE, BlockSpec
+
+__all__ = ["TILE", "advance"]
+
+#: Paths advanced together through a chunk of steps (their noise and state stay in cache).
+TILE = 128
+
+
+def _inlined(fn):
+    """``fn`` compiled into its caller (in numba's IR: the caller's arrays of constant shape stay so)."""
+    return numba.njit(inline="always")(fn)
+
+
+def _compiled(fn):
+    """``fn`` compiled in nopython mode without the GIL, cached on disk where a cache directory is writable."""
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # numba finds no writable cache directory: compile in every process instead
+        return numba.njit(nogil=True)(fn)
+
+
+@_inlined
+def _load_noise(root, xi, u, count, t0, m, w, coin):
+    """The tile's noise ``w = R ξ`` and Bernoulli uniforms for the chunk's steps (lanes past ``m`` padded)."""
+    N = len(root)
+    for s in range(count):
+        for j in range(m):
+            for a in range(N):
+                row = root[a]
+                acc = row[0] * xi[s, 0, t0 + j]
+                for c in range(1, N):
+                    acc += row[c] * xi[s, c, t0 + j]
+                w[s, a, j] = acc
+        for a in range(N):
+            for j in range(m, TILE):
+                w[s, a, j] = 0.0
+        if u.shape[2] > 0:
+            for i in range(2):
+                for j in range(m):
+                    coin[s, i, j] = u[i, s, t0 + j]
+                for j in range(m, TILE):
+                    coin[s, i, j] = 1.0
+
+
+@_compiled
+def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech, counts):
+    """The chunk for every tile of paths and every pair (see :func:`advance`; ``batch`` and ``flush`` per step
+    of the chunk: its time batch, -1 in the burn-in, and whether the sums go to it after the step).
+
+    A tile's errors and sums live in an array of constant shape, rows by quantity and :data:`TILE` lanes
+    (past the block's last path: padding), so every loop over the lanes has constant bounds and strides
+    and vectorises; nothing in the step loop creates an array, so it does no reference counting.
+    """
+    kind, p, period, offset, delta2, weight, identity = spec_arrays
+    N = len(Phi)
+    n = N // 2
+    K = N * (N + 1) // 2
+    B, P = e.shape[0], e.shape[2]
+    F = 2 * N  # rows F + i: player i transmits (1.0) or not (0.0) at this step
+    V = 2 * N + 2  # rows V + k: sums of the entries of vech(e e'); rows V + K + i: of the transmissions
+    w = np.empty((count, N, TILE))
+    coin = np.empty((count, 2, TILE))
+    tile = np.zeros((2 * N + 4 + K, TILE))  # rows 0 … N − 1: e; N … 2N − 1: e⁻
+    for t0 in range(0, P, TILE):
+        m = min(TILE, P - t0)
+        _load_noise(root, xi, u, count, t0, m, w, coin)
+        for b in range(B):
+            for a in range(N):
+                for j in range(TILE):
+                    tile[a, j] = e[b, a, t0 + j] if j < m else 0.0
+            for s in range(count):
+                for j in range(TILE):  # e⁻ = Φ e + w
+                    for a in range(N):
+                        row = Phi[a]
+                        acc = row[0] * tile[0, j]
+                        for c in range(1, N):
+                            acc += row[c] * tile[c, j]
+                        tile[N + a, j] = acc + w[s, a, j]
+                for i in range(2):
+                    lo = N + i * n  # player i's block of e⁻
+                    code = kind[i, b]
+                    if code == THRESHOLD_CODE:
+                        d2 = delta2[i, b]
+                        if identity[i, b]:
+                            for j in range(TILE):
+                                q = tile[lo, j] * tile[lo, j]
+                                for a in range(1, n):
+                                    q += tile[lo + a, j] * tile[lo + a, j]
+                                tile[F + i, j] = 1.0 if q >= d2 else 0.0
+                        else:
+                            for j in range(TILE):
+                                q = 0.0
+                                for a in range(n):
+                                    t = 0.0
+                                    for c in range(n):
+                                        t += weight[i, b, a, c] * tile[lo + c, j]
+                                    q += t * tile[lo + a, j]
+                                tile[F + i, j] = 1.0 if q >= d2 else 0.0
+                    elif code == BERNOULLI_CODE:
+                        pb = p[i, b]
+                        for j in range(TILE):
+                            tile[F + i, j] = 1.0 if coin[s, i, j] >= pb else 0.0
+                    else:
+                        now = 1.0 if (step0 + s) % period[i, b] == offset[i, b] else 0.0
+                        for j in range(TILE):
+                            tile[F + i, j] = now
+                    for j in range(TILE):  # e: e⁻ with the block zeroed where the player transmits
+                        keep = 1.0 - tile[F + i, j]  # a product, not a branch: no masked loads or stores
+                        for a in range(i * n, (i + 1) * n):
+                            tile[a, j] = tile[N + a, j] * keep
+                bt = batch[s]
+                if bt < 0:
+                    continue
+                for j in range(TILE):
+                    k = V
+                    for r in range(N):
+                        for c in range(r, N):
+                            tile[k, j] += tile[r, j] * tile[c, j]
+                            k += 1
+                    tile[k, j] += tile[F, j]
+                    tile[k + 1, j] += tile[F + 1, j]
+                if flush[s]:
+                    for k in range(K + 2):
+                        for j in range(m):
+                            if k < K:
+                                vech[bt, k, b, t0 + j] += tile[V + k, j]
+                            else:
+                                counts[bt, k - K, b, t0 + j] += tile[V + k, j]
+                        for j in range(TILE):
+                            tile[V + k, j] = 0.0
+            for a in range(N):
+                for j in range(m):
+                    e[b, a, t0 + j] = tile[a, j]
+
+
+def advance(
+    spec: BlockSpec,
+    xi: np.ndarray,
+    u: np.ndarray,
+    count: int,
+    step0: int,
+    e: np.ndarray,
+    vech: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """Advance a block by the chunk of steps ``step0 … step0 + count − 1`` (see the module docstring).
+
+    Parameters
+    ----------
+    spec : BlockSpec
+        The batch.
+    xi : ndarray
+        ``C × 2n × paths`` standard normal numbers, the first ``count`` steps used.
+    u : ndarray
+        ``2 × C × paths`` uniforms of the Bernoulli players (``2 × C × 0`` when there are none).
+    count : int
+        Steps in this chunk (``≤ C``).
+    step0 : int
+        The chunk's first step, counted from the start of the path (burn-in included).
+    e : ndarray
+        ``B × 2n × paths`` post-reset errors, advanced in place.
+    vech, counts : ndarray
+        ``batches × K × B × paths`` and ``batches × 2 × B × paths`` sums, accumulated in place.
+
+    Returns
+    -------
+    None
+    """
+    identity = np.all(spec.weight == np.eye(spec.n), axis=(2, 3))  # the form is then the sum of squares
+    k = np.arange(step0, step0 + count + 1) - spec.burn_in
+    batch = np.where(k >= 0, k * spec.batches // spec.steps, -1)  # of the chunk's steps and the next
+    flush = (batch[:-1] >= 0) & ((np.arange(count) == count - 1) | (batch[1:] != batch[:-1]))
+    _advance(
+        tuple(tuple(float(v) for v in row) for row in spec.Phi),
+        tuple(tuple(float(v) for v in row) for row in spec.root),
+        xi,
+        u,
+        count,
+        step0,
+        batch[:-1].copy(),
+        flush,
+        (spec.kind, spec.p, spec.period, spec.offset, spec.delta2, spec.weight, identity),
+        e,
+        vech,
+        counts,
+    )
