@@ -3,21 +3,26 @@
 Not a test.  For each example, a batch of ``--pairs`` threshold pairs (player 1's threshold on a
 grid, player 2's fixed: the batch of a best-response search) runs ``--paths`` paths of
 ``--steps`` steps with common random numbers (:meth:`model.CostModel.estimate_batch`).  The
-throughput is counted in *error-steps* (one pair, one path, one step); the floor is one call of
-``numpy.random.Generator.standard_normal`` drawing the ``2n`` numbers each error-step needs,
-``pairs × paths × steps × 2n``, in the same run.  Goal: at most 3× the floor.  Beside it, the
-ratio against drawing only the numbers the batch does draw (``paths × steps × 2n``: every pair
-shares them), which says what the common random numbers save.
+throughput is counted in *error-steps* (one pair, one path, one step).
+
+The goal (issue 19): at most 3× the floor of drawing the same Gaussian numbers with numpy, in one
+run.  The batch draws ``paths × steps × 2n`` numbers (every pair shares them: common random
+numbers), so the goal's floor is one call of ``numpy.random.Generator.standard_normal`` drawing
+that many, timed in the same run.  Beside it, a secondary column: the floor of drawing
+``pairs × paths × steps × 2n`` numbers, what simulating each pair on noise of its own would draw
+(far easier to beat, and not the goal).
 
 Run:  python benchmarks/bench_threshold.py [--pairs 16] [--paths 1000] [--steps 2000] [--json FILE]
 
 The results go to ``docs/data/bench_threshold.json`` (``--json`` for another file), a stamped
-record (``benchmarks/stamp.py``) the documentation renders.
+record (``benchmarks/stamp.py``, with the load average) the documentation renders.  Each example's
+first call, which compiles the step loop or loads it from numba's cache, is timed apart.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -48,6 +53,43 @@ def median_time(f, repeat: int) -> float:
     return statistics.median(times)
 
 
+def measure(name: str, path: Path, args: argparse.Namespace) -> dict:
+    cm = cost_model(load_game(path))
+    n = cm.error_model.n
+    sigma = float(np.sqrt(cm.error_model.W[0, 0]))
+    pairs = [(Threshold(sigma * (0.5 + k / args.pairs)), Threshold(sigma)) for k in range(args.pairs)]
+    t0 = time.perf_counter()
+    cm.estimate_batch(pairs[:1], paths=10, steps=20, seed=0, progress=False)
+    first = time.perf_counter() - t0
+    total = args.steps + args.steps // 10  # the burn-in is simulated too
+    error_steps = args.pairs * args.paths * total
+    drawn = args.paths * total * 2 * n
+    rng = np.random.default_rng(0)
+    floor = median_time(lambda: rng.standard_normal(drawn), args.repeat)
+    floor_each = median_time(lambda: rng.standard_normal(drawn * args.pairs), args.repeat)
+    run = median_time(
+        lambda: cm.estimate_batch(pairs, paths=args.paths, steps=args.steps, seed=0, progress=False),
+        args.repeat,
+    )
+    return {
+        "example": name,
+        "pairs": args.pairs,
+        "paths": args.paths,
+        "steps": total,
+        "error_steps": error_steps,
+        "normals_drawn": drawn,
+        "run_s": run,
+        "floor_s": floor,
+        "ratio": run / floor,
+        "goal": GOAL,
+        "met": run / floor <= GOAL,
+        "floor_independent_s": floor_each,
+        "ratio_independent": run / floor_each,
+        "error_steps_per_s": error_steps / run,
+        "first_call_s": first,
+    }
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=16)
@@ -61,61 +103,30 @@ def main(argv: list[str] | None = None) -> list[dict]:
         help="the stamped data record to write (default docs/data/bench_threshold.json)",
     )
     args = ap.parse_args(argv)
-    rows, results = [], []
-    for name, path in EXAMPLES.items():
-        cm = cost_model(load_game(path))
-        n = cm.error_model.n
-        sigma = float(np.sqrt(cm.error_model.W[0, 0]))
-        pairs = [(Threshold(sigma * (0.5 + k / args.pairs)), Threshold(sigma)) for k in range(args.pairs)]
-        total = args.steps + args.steps // 10  # the burn-in is simulated too
-        error_steps = args.pairs * args.paths * total
-        rng = np.random.default_rng(0)
-        floor = median_time(
-            lambda rng=rng, count=error_steps * 2 * n: rng.standard_normal(count), args.repeat
-        )
-        drawn = median_time(
-            lambda rng=rng, count=args.paths * total * 2 * n: rng.standard_normal(count), args.repeat
-        )
-        run = median_time(
-            lambda cm=cm, pairs=pairs: cm.estimate_batch(
-                pairs, paths=args.paths, steps=args.steps, seed=0, progress=False
-            ),
-            args.repeat,
-        )
-        ratio, ratio_drawn = run / floor, run / drawn
-        verdict = "met" if ratio <= GOAL else "NOT met"
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    results = [measure(name, path, args) for name, path in EXAMPLES.items()]
+    rows = []
+    for r in results:
+        verdict = "met" if r["met"] else "NOT met"
         print(
-            f"{name}: {args.pairs} threshold pairs x {args.paths} paths x {total} steps ({error_steps:.3g} error-steps): "
-            f"{run:.3f} s, {error_steps / run:.3g} error-steps/s; floor {floor:.3f} s, ratio {ratio:.2f}x "
-            f"(goal <= {GOAL:g}x: {verdict}); against the {args.paths * total * 2 * n:.3g} normals drawn "
-            f"({drawn:.3f} s): {ratio_drawn:.1f}x"
-        )
-        results.append(
-            {
-                "example": name,
-                "pairs": args.pairs,
-                "paths": args.paths,
-                "steps": total,
-                "error_steps": error_steps,
-                "run_s": run,
-                "floor_s": floor,
-                "drawn_s": drawn,
-                "ratio": ratio,
-                "ratio_drawn": ratio_drawn,
-                "error_steps_per_s": error_steps / run,
-            }
+            f"{r['example']}: {r['pairs']} threshold pairs x {r['paths']} paths x {r['steps']} steps "
+            f"({r['error_steps']:.3g} error-steps): {r['run_s']:.3f} s, {r['error_steps_per_s']:.3g} error-steps/s; "
+            f"floor (the {r['normals_drawn']:.3g} normals the batch draws) {r['floor_s']:.3f} s: "
+            f"ratio {r['ratio']:.2f}x (goal <= {GOAL:g}x: {verdict}); secondary, against drawing "
+            f"{r['pairs']}x as many (noise per pair, {r['floor_independent_s']:.3f} s): "
+            f"{r['ratio_independent']:.2f}x; first call {r['first_call_s']:.2f} s"
         )
         rows.append(
             [
-                name,
-                f"{args.pairs} x {args.paths} x {total}",
-                f"{run:.3f}",
-                f"{error_steps / run:.3g}",
-                f"{floor:.3f}",
-                f"{ratio:.2f}x",
+                r["example"],
+                f"{r['pairs']} x {r['paths']} x {r['steps']}",
+                f"{r['run_s']:.3f}",
+                f"{r['error_steps_per_s']:.3g}",
+                f"{r['floor_s']:.3f}",
+                f"{r['ratio']:.2f}x",
                 f"<= {GOAL:g}x",
-                "met" if ratio <= GOAL else "not met",
-                f"{ratio_drawn:.1f}x",
+                "met" if r["met"] else "not met",
+                f"{r['ratio_independent']:.2f}x",
             ]
         )
     command = (
@@ -127,16 +138,17 @@ def main(argv: list[str] | None = None) -> list[dict]:
             "pairs x paths x steps",
             "batch (s)",
             "error-steps/s",
-            "noise floor (s)",
-            "ratio",
+            "floor: numbers drawn (s)",
+            "ratio (the goal's)",
             "goal",
             "verdict",
-            "vs numbers drawn",
+            "vs a floor of noise per pair",
         ],
         rows,
         "Monte Carlo of a batch of threshold pairs with common random numbers against one numpy call "
-        f"drawing the Gaussian numbers of every error-step (median of {args.repeat}); the last column "
-        "against drawing only the numbers the batch shares.",
+        "drawing the Gaussian numbers the batch draws (the goal's floor; median of "
+        f"{args.repeat}); the last column, secondary, against drawing {args.pairs}x as many, the numbers "
+        "of every pair simulated on noise of its own.",
     )
     write_record(args.json, command=command, tables={"throughput": table}, results=results)
     print(f"results written to {args.json}")

@@ -54,23 +54,29 @@ def _compiled(fn):
 
 @_inlined
 def _load_noise(root, xi, u, count, t0, m, w, coin):
-    """The tile's noise ``w = R ξ`` and Bernoulli uniforms for the chunk's steps (lanes past ``m`` padded)."""
+    """The tile's noise ``w = R ξ`` and Bernoulli uniforms for the chunk's steps (lanes past ``m`` padded).
+
+    The paths are read through views starting at ``t0``, so the indices are plain loop counters (known
+    non-negative: no wrap-around test) and the loads are contiguous.
+    """
     N = len(root)
     for s in range(count):
+        src = xi[s, :, t0 : t0 + m]
         for j in range(m):
             for a in range(N):
                 row = root[a]
-                acc = row[0] * xi[s, 0, t0 + j]
+                acc = row[0] * src[0, j]
                 for c in range(1, N):
-                    acc += row[c] * xi[s, c, t0 + j]
+                    acc += row[c] * src[c, j]
                 w[s, a, j] = acc
         for a in range(N):
             for j in range(m, TILE):
                 w[s, a, j] = 0.0
         if u.shape[2] > 0:
             for i in range(2):
+                src = u[i, s, t0 : t0 + m]
                 for j in range(m):
-                    coin[s, i, j] = u[i, s, t0 + j]
+                    coin[s, i, j] = src[j]
                 for j in range(m, TILE):
                     coin[s, i, j] = 1.0
 
@@ -98,9 +104,10 @@ def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech,
         m = min(TILE, P - t0)
         _load_noise(root, xi, u, count, t0, m, w, coin)
         for b in range(B):
+            state = e[b, :, t0 : t0 + m]
             for a in range(N):
                 for j in range(TILE):
-                    tile[a, j] = e[b, a, t0 + j] if j < m else 0.0
+                    tile[a, j] = state[a, j] if j < m else 0.0
             for s in range(count):
                 for j in range(TILE):  # e⁻ = Φ e + w
                     for a in range(N):
@@ -153,17 +160,18 @@ def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech,
                     tile[k, j] += tile[F, j]
                     tile[k + 1, j] += tile[F + 1, j]
                 if flush[s]:
+                    sums, tally = vech[bt, :, b, t0 : t0 + m], counts[bt, :, b, t0 : t0 + m]
                     for k in range(K + 2):
                         for j in range(m):
                             if k < K:
-                                vech[bt, k, b, t0 + j] += tile[V + k, j]
+                                sums[k, j] += tile[V + k, j]
                             else:
-                                counts[bt, k - K, b, t0 + j] += tile[V + k, j]
+                                tally[k - K, j] += tile[V + k, j]
                         for j in range(TILE):
                             tile[V + k, j] = 0.0
             for a in range(N):
                 for j in range(m):
-                    e[b, a, t0 + j] = tile[a, j]
+                    state[a, j] = tile[a, j]
 
 
 def advance(
