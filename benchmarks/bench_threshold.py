@@ -15,8 +15,9 @@ that many, timed in the same run.  Beside it, a secondary column: the floor of d
 Run:  python benchmarks/bench_threshold.py [--pairs 16] [--paths 1000] [--steps 2000] [--json FILE]
 
 The results go to ``docs/data/bench_threshold.json`` (``--json`` for another file), a stamped
-record (``benchmarks/stamp.py``, with the load average) the documentation renders.  Each example's
-first call, which compiles the step loop or loads it from numba's cache, is timed apart.
+record (``benchmarks/stamp.py``, with the load average) the documentation renders.  The floors and
+the batch are timed in turn, ``--repeat`` times, and each is the median of its times.  Each
+example's first call, which compiles the step loop or loads it from numba's cache, is timed apart.
 """
 
 from __future__ import annotations
@@ -44,13 +45,10 @@ EXAMPLES = {
 GOAL = 3.0
 
 
-def median_time(f, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+def timed(f) -> float:
+    t0 = time.perf_counter()
+    f()
+    return time.perf_counter() - t0
 
 
 def measure(name: str, path: Path, args: argparse.Namespace) -> dict:
@@ -65,12 +63,16 @@ def measure(name: str, path: Path, args: argparse.Namespace) -> dict:
     error_steps = args.pairs * args.paths * total
     drawn = args.paths * total * 2 * n
     rng = np.random.default_rng(0)
-    floor = median_time(lambda: rng.standard_normal(drawn), args.repeat)
-    floor_each = median_time(lambda: rng.standard_normal(drawn * args.pairs), args.repeat)
-    run = median_time(
-        lambda: cm.estimate_batch(pairs, paths=args.paths, steps=args.steps, seed=0, progress=False),
-        args.repeat,
-    )
+    times: dict[str, list[float]] = {"floor": [], "run": [], "floor_each": []}
+    for _ in range(args.repeat):  # interleaved, so that a change of the machine's load hits all three
+        times["floor"].append(timed(lambda: rng.standard_normal(drawn)))
+        times["run"].append(
+            timed(
+                lambda: cm.estimate_batch(pairs, paths=args.paths, steps=args.steps, seed=0, progress=False)
+            )
+        )
+        times["floor_each"].append(timed(lambda: rng.standard_normal(drawn * args.pairs)))
+    floor, run, floor_each = (statistics.median(times[k]) for k in ("floor", "run", "floor_each"))
     return {
         "example": name,
         "pairs": args.pairs,
@@ -95,7 +97,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--pairs", type=int, default=16)
     ap.add_argument("--paths", type=int, default=1000)
     ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument(
         "--json",
         type=Path,

@@ -36,7 +36,7 @@ refused (:func:`check_divergence`); a path that still blows up is caught while i
 
 This module is the batch driver (checks, blocks, samples).  A block of paths is described and run
 by :mod:`model.montecarlo_blocks`, whose step loop is compiled (:mod:`model.montecarlo_kernel`,
-numba, imported when the first block runs); the results are :mod:`model.montecarlo_results`'.
+numba, imported when the first block runs); the results live in :mod:`model.montecarlo_results`.
 Their public names are importable from here too.
 """
 
