@@ -33,6 +33,7 @@ __all__ = [
     "DENSE_MAX_N",
     "EDGE_MARGIN",
     "admissible_intervals",
+    "admissible_points",
     "spectral_radii",
     "spectral_radius",
     "truncation_bound",
@@ -123,6 +124,39 @@ def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     T = stein_matrix(model)
     vals = np.stack([ps, qs, ps * qs], axis=-1)[:, mask_kind(model.n)]
     return np.array([_radius(v[:, None] * T) for v in vals])
+
+
+@_one_thread_if_large
+def admissible_points(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
+    """Whether each point ``(ps[k], qs[k])`` lies in ``D`` (``ρ < 1``), decided without ``ρ`` above the
+    dense size.
+
+    Up to :data:`DENSE_MAX_N`, ``ρ`` from the dense eigenvalues
+    (:func:`spectral_radii`); above, the structured solver's test
+    (:meth:`model.structured_stein.StructuredStein.admissible`: ``(I − L)⁻¹(I)``
+    is positive definite), one solve a point, which says no where it cannot
+    prove the point inside.
+
+    Parameters
+    ----------
+    model : ErrorModel
+        The discretised error model (:func:`model.discretize`).
+    ps : array_like
+        Player 1's probabilities.
+    qs : array_like
+        Player 2's probabilities, broadcast to the shape of ``ps``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Booleans, one-dimensional.
+    """
+    ps = np.atleast_1d(np.asarray(ps, dtype=float))
+    qs = np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
+    if model.n > DENSE_MAX_N:
+        s = structured_stein(model)
+        return np.array([bool(s.admissible(a, b)[0]) for a, b in zip(ps, qs)], dtype=bool)
+    return spectral_radii(model, ps, qs) < 1.0
 
 
 @_one_thread_if_large

@@ -53,7 +53,9 @@ class Preconditioners:
     method : {"auto", "eig", "schur"}
         Factorisation behind ``S⁻¹``; ``"auto"`` takes the eigendecomposition
         when its eigenvector matrix has condition number at most
-        :data:`EIG_COND_MAX`, else the Schur form.
+        :data:`EIG_COND_MAX`, else Schur forms: the real ones of ``Φ⁻¹`` and ``Φ``
+        for LAPACK's Sylvester solver where ``Φ`` is well-conditioned, else the
+        complex one of ``Φ`` with a column recursion.
     """
 
     def __init__(self, Phi: np.ndarray, method: str = "auto") -> None:
@@ -74,10 +76,18 @@ class Preconditioners:
                     self._lamlam = lam[:, None] * lam.conj()[None, :]
                 self._Vinv_re, self._Vinv_im = self.Vinv.real.copy(), self.Vinv.imag.copy()
                 self._VH_re, self._VH_im = self.VH.real.copy(), self.VH.imag.copy()
+        self._sylvester: tuple | None = None
         if self.method == "schur":
             T, Z = sla.schur(self.Phi.astype(complex), output="complex")
             self.T, self.Z, self.ZH = T, Z, Z.conj().T
             self._eye = np.eye(N, dtype=complex)
+            if np.isfinite(self.Phi).all() and np.linalg.cond(self.Phi) <= EIG_COND_MAX:
+                # X − c Φ X Φ' = C as the Sylvester equation Φ⁻¹ X − X (c Φ)' = Φ⁻¹ C on real
+                # Schur forms Φ⁻¹ = U S U', Φ = W R W' (LAPACK's trsyl, see _stein_sylvester).
+                Phinv = np.linalg.inv(self.Phi)
+                S, U = sla.schur(Phinv, output="real")
+                R, W = sla.schur(self.Phi, output="real")
+                self._sylvester = (S, U, U.T @ Phinv, R, W)
         self._blocks: tuple | None = None
         self._last: tuple | None = None
 
@@ -101,7 +111,21 @@ class Preconditioners:
             Ch = (self._Vinv_re @ C + 1j * (self._Vinv_im @ C)) @ self.VinvH
             Xh = self.V @ (Ch / (1.0 - c * self._lamlam))
             return Xh.real @ self._VH_re - Xh.imag @ self._VH_im
+        if self._sylvester is not None:
+            return self._stein_sylvester(c, C)
         return self._stein_schur(c, C)
+
+    def _stein_sylvester(self, c: float, C: np.ndarray) -> np.ndarray:
+        """``S_Y − Y (c R)' = U' Φ⁻¹ C W`` in ``Y = U' X W`` (real Schur forms), LAPACK's ``trsyl``."""
+        S, U, L, R, W = self._sylvester
+        cR = c * R
+        stacked = C.ndim == 3
+        Cs = C if stacked else C[None]
+        out = np.empty_like(Cs, dtype=float)
+        for k in range(Cs.shape[0]):
+            Y, scale, info = sla.lapack.dtrsyl(S, cR, L @ Cs[k] @ W, tranb="T", isgn=-1)
+            out[k] = U @ (Y / scale) @ W.T if info >= 0 else np.nan
+        return out if stacked else out[0]
 
     def _stein_schur(self, c: float, C: np.ndarray) -> np.ndarray:
         """Column recursion on ``X̃ − c T X̃ Tᴴ = Zᴴ C Z`` with ``T`` upper triangular."""
@@ -136,8 +160,8 @@ class Preconditioners:
         for P in (self.Phi[:n, :n], self.Phi[n:, n:]):
             lam, V = np.linalg.eig(P)
             if not (np.isfinite(V).all() and np.linalg.cond(V) <= EIG_COND_MAX):
-                self._blocks = ()
-                return None
+                self._blocks = self._schur_block_factors() or ()
+                return self._blocks or None
             parts.append((lam.astype(complex), V.astype(complex), np.linalg.inv(V).astype(complex)))
         (l1, V1, U1), (l2, V2, U2) = parts
         # X_ij − w_ij Φ_ii X_ij Φ_jj' = C_ij is solved by X_ij = V_i [(U_i C_ij U_j') ⊘ (1 − w_ij λ_i λ_jᵀ)] V_j'.
@@ -182,10 +206,40 @@ class Preconditioners:
             )
         return self._blocks
 
+    def _schur_block_factors(self) -> tuple | None:
+        """Real Schur forms for the block equations where an eigenbasis of ``Φ₁₁`` or ``Φ₂₂`` is
+        ill-conditioned (a strongly non-normal coupling, as a long chain of agents); ``None`` where a
+        diagonal block of ``Φ`` is singular or ill-conditioned.
+
+        ``X − w Φ_ii X Φ_jj' = C`` is, multiplied by ``Φ_ii⁻¹``, the Sylvester equation
+        ``Φ_ii⁻¹ X − X (w Φ_jj)' = Φ_ii⁻¹ C``; with ``Φ_ii⁻¹ = U_i S_i U_i'`` and
+        ``Φ_jj = W_j R_j W_j'`` (real Schur forms) it is ``S_i Y − Y (w R_j)' = U_i' Φ_ii⁻¹ C W_j``
+        in ``Y = U_i' X W_j``, quasi-triangular on both sides: LAPACK's ``trsyl``, O(n³), in real
+        arithmetic.  Its eigenvalues are ``1/λ_i`` and ``w λ_j``, so it is solvable exactly where
+        the eigenvalue route is, ``w λ_i λ_j ≠ 1``.
+        """
+        n = self.n
+        factors, eigs = [], []
+        for P in (self.Phi[:n, :n], self.Phi[n:, n:]):
+            if not (np.isfinite(P).all() and np.linalg.cond(P) <= EIG_COND_MAX):
+                return None
+            Pinv = np.linalg.inv(P)
+            S, U = sla.schur(Pinv, output="real")
+            R, W = sla.schur(P, output="real")
+            factors.append((S, U, U.T @ Pinv, R, W))
+            eigs.append(np.linalg.eigvals(P).astype(complex))
+        l1, l2 = eigs
+        with np.errstate(over="ignore", invalid="ignore"):
+            lamlam = np.stack(
+                [l1[:, None] * l1[None, :], l1[:, None] * l2[None, :], l2[:, None] * l2[None, :]]
+            )
+        return ("schur", lamlam, tuple(factors))
+
     @property
     def block_layout(self) -> str | None:
-        """How the block preconditioner applies: ``"whole"`` (one N×N transform), ``"blockwise"``, or
-        ``None`` where it cannot serve (an ill-conditioned factorisation of ``Φ₁₁`` or ``Φ₂₂``)."""
+        """How the block preconditioner applies: ``"whole"`` (one N×N transform), ``"blockwise"``,
+        ``"schur"`` (real Schur forms, where an eigenbasis of ``Φ₁₁`` or ``Φ₂₂`` is ill-conditioned),
+        or ``None`` where it cannot serve (a singular or ill-conditioned block of ``Φ``)."""
         blocks = self._block_factors()
         return blocks[0] if blocks else None
 
@@ -268,6 +322,8 @@ class Preconditioners:
             np.isfinite(E).all() and float(np.abs(E).min()) >= BLOCK_PIVOT_MIN and growth <= BLOCK_GROWTH_MAX
         ):
             return None
+        if layout == "schur":
+            return self._schur_block_map(w[:, 0, 0], factors), "block"
         if whole:
             U_re, U_im, UT, V, VT_re, VT_im = factors
 
@@ -297,6 +353,34 @@ class Preconditioners:
             return out
 
         return blockwise, "block"
+
+    def _schur_block_map(self, weights: np.ndarray, factors: tuple):
+        """The block map through real Schur forms (:meth:`_schur_block_factors`), block by block."""
+        n = self.n
+        trsyl = sla.lapack.dtrsyl
+        pairs = ((0, 0), (0, 1), (1, 1))
+        # (S_i, U_i, U_i' Φ_ii⁻¹, w R_j, W_j) for the blocks (1,1), (1,2), (2,2)
+        solvers = [
+            (factors[i][0], factors[i][1], factors[i][2], w * factors[j][3], factors[j][4])
+            for (i, j), w in zip(pairs, weights)
+        ]
+        slices = ((slice(0, n), slice(0, n)), (slice(0, n), slice(n, None)), (slice(n, None), slice(n, None)))
+
+        def schur_blocks(Y: np.ndarray) -> np.ndarray:
+            # As the eigenbasis route: the symmetric part through the blocks, the (2,1) block
+            # mirroring the (1,2) one, the antisymmetric part unchanged.
+            S = 0.5 * (Y + np.swapaxes(Y, -1, -2))
+            out = Y - S
+            for k in np.ndindex(Y.shape[:-2]):
+                for (Si, Ui, Li, wRj, Wj), (rows, cols) in zip(solvers, slices):
+                    Z, scale, info = trsyl(Si, wRj, Li @ S[k][rows, cols] @ Wj, tranb="T", isgn=-1)
+                    X = Ui @ (Z / scale) @ Wj.T if info >= 0 else np.full((n, n), np.nan)
+                    out[k][rows, cols] += X
+                    if rows != cols:
+                        out[k][cols, rows] += X.T
+            return out
+
+        return schur_blocks
 
 
 def gmres(

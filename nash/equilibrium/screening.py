@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from model import ErrorModel, OptionError, admissible_intervals, spectral_radii
+from model import ErrorModel, OptionError, admissible_intervals
+from model.admissible import admissible_points
 from model.validation import check_probability
 
 from ..kkt import KKTSystem, natural_residuals
@@ -95,10 +96,10 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
         minima.append((res[a, b], (float(g[a]), float(g[b]))))
     # Outside D the residual is meaningless: keep only admissible minima.
     if minima:
-        rho = spectral_radii(
+        inside = admissible_points(
             system.cm.error_model, np.array([m[1][0] for m in minima]), np.array([m[1][1] for m in minima])
         )
-        minima = [m for m, r in zip(minima, rho) if r < 1.0]
+        minima = [m for m, ok in zip(minima, inside) if ok]
     minima.sort(key=lambda m: m[0])
     return [pt for _, pt in minima[:k]]
 

@@ -19,7 +19,8 @@ from model import (
     discretize,
     spectral_radius,
 )
-from model.admissible import DENSE_MAX_N, EDGE_MARGIN
+from model.admissible import DENSE_MAX_N, EDGE_MARGIN, admissible_points
+from model.krylov import Preconditioners
 from model.perron import SUBSPACE_SOLVE_RTOL, PerronRoot
 from model.sigma import AUTO_EXACT_MAX_N, AUTO_SYMBOLIC_MAX_N, check_size, make_sigma_backend
 from model.sigma.structured import StructuredSigma, sigma_function
@@ -437,3 +438,72 @@ def test_rho_on_the_edges_of_the_box_is_the_closed_form_and_equals_the_dense_eig
     for p, q in [(0.0, 0.4), (0.7, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, 0.0)]:
         want = float(np.max(np.abs(np.linalg.eigvals(s.mask(p, q).ravel()[:, None] * K))))
         np.testing.assert_allclose(s.rho(p, q), want, rtol=1e-12, atol=1e-300, err_msg=f"(p, q) = ({p}, {q})")
+
+
+def _long_chain(n: int) -> Game:
+    """A stable chain whose coupling (c above the diagonal, −c/2 below) is strongly non-normal: the
+    eigenvectors of Φ and of its diagonal blocks have condition numbers growing as about 2^(n/2)."""
+    rng = np.random.default_rng(0)
+    c = rng.uniform(0.1, 0.4, n - 1)
+    A = -np.diag(rng.uniform(0.1, 0.5, n)) + np.diag(c, 1) - 0.5 * np.diag(c, -1)
+    return _short_step_chain(n).replace(A=A)
+
+
+def test_the_schur_block_preconditioner_solves_the_block_equations_and_equals_the_eigenbasis_one():
+    """Where both serve (n = 20) the two block routes give the same map; on a long chain (n = 100),
+    where an eigenbasis of a diagonal block is too ill-conditioned, the Schur route serves and solves
+    X_ij − w_ij Φ_ii X_ij Φ_jj' = Y_ij for each block, checked by substitution."""
+    em = discretize(_short_step_chain(20))
+    eig, schur = Preconditioners(em.Phi), Preconditioners(em.Phi)
+    schur._blocks = schur._schur_block_factors()
+    rng = np.random.default_rng(3)
+    Y = rng.normal(size=(2, 40, 40))
+    for p, q in [(0.5, 0.7), (0.9, 0.95)]:
+        (f, kf), (g, kg) = eig.get(p, q), schur.get(p, q)
+        assert kf == kg == "block"
+        np.testing.assert_allclose(g(Y), f(Y), rtol=0, atol=1e-11 * np.abs(f(Y)).max())
+
+    em = discretize(_long_chain(100))
+    pre = Preconditioners(em.Phi)
+    assert pre.block_layout == "schur"
+    p, q = 0.5, 0.7
+    f, kind = pre.get(p, q)
+    assert kind == "block"
+    Y = rng.normal(size=(200, 200))
+    Y = Y + Y.T
+    X = f(Y)
+    Phi, n = em.Phi, 100
+    for (i, j), w in [((0, 0), p), ((0, 1), p * q), ((1, 1), q)]:
+        r, c = slice(i * n, (i + 1) * n), slice(j * n, (j + 1) * n)
+        residual = X[r, c] - w * Phi[r, r] @ X[r, c] @ Phi[c, c].T - Y[r, c]
+        assert np.abs(residual).max() <= 1e-12 * np.abs(Y).max(), (i, j)
+
+
+def test_the_stein_inverse_by_sylvester_equals_the_column_recursion_and_solves_the_equation():
+    """Φ's eigenbasis ill-conditioned (a long chain): ``S⁻¹`` by LAPACK's Sylvester solver on
+    real Schur forms, against the column recursion on the complex one and by substitution (n = 100)."""
+    em = discretize(_long_chain(100))
+    pre = Preconditioners(em.Phi)
+    assert pre.method == "schur"
+    rng = np.random.default_rng(4)
+    C = rng.normal(size=(2, 200, 200))
+    C = C + np.swapaxes(C, 1, 2)
+    c = 0.3
+    X = pre.stein_inverse(c, C)
+    np.testing.assert_allclose(X, pre._stein_schur(c, C), rtol=0, atol=1e-11 * np.abs(X).max())
+    for k in range(2):
+        residual = X[k] - c * em.Phi @ X[k] @ em.Phi.T - C[k]
+        assert np.abs(residual).max() <= 1e-12 * np.abs(C).max()
+
+
+def test_admissible_points_above_the_dense_size_agree_with_the_dense_eigenvalues():
+    """n = 12: ``admissible_points`` (the structured solver's positive-definiteness test) against
+    numpy's eigenvalues of the dense operator, on points well inside and well outside D."""
+    em = discretize(_short_step_chain(12))
+    s = StructuredStein(em.Phi, em.W)
+    K = np.kron(em.Phi, em.Phi)
+    pts = [(0.3, 0.5), (0.9, 0.5), (1.0, 1.0), (0.95, 0.95), (0.2, 0.99), (1.0, 0.3)]
+    rho = [float(np.max(np.abs(np.linalg.eigvals(s.mask(a, b).ravel()[:, None] * K)))) for a, b in pts]
+    assert min(abs(r - 1.0) for r in rho) > 1e-3  # the premise: no point at the edge
+    got = admissible_points(em, [a for a, _ in pts], [b for _, b in pts])
+    assert got.tolist() == [r < 1.0 for r in rho]
