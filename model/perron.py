@@ -78,7 +78,7 @@ SUBSPACE_RESIDUAL_RTOL = 1e-13
 #: stalls near 1e-8 with ``θ`` within 2e-9 of ARPACK's ``ρ``.
 SUBSPACE_STALL_RTOL = 1e-7
 #: Accuracy asked of each solve (relative residual).
-SUBSPACE_SOLVE_RTOL = 1e-13
+SUBSPACE_SOLVE_RTOL = 1e-6
 #: A Ritz value above the Collatz–Wielandt upper bound by more than this, relative, is not ρ.
 SUBSPACE_BOUND_RTOL = 1e-9
 #: Points whose ρ a :class:`PerronRoot` keeps (a sweep or a root-finder revisits recent ones).
