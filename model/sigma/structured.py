@@ -35,8 +35,9 @@ ESTIMATE_MATRICES = 60
 #: ... floating-point work of one GMRES iteration, per N³ (the preconditioner's and L's products,
 #: with margin) ...
 ESTIMATE_FLOPS_PER_ITERATION_N3 = 36
-#: ... GMRES iterations per solve ...
-ESTIMATE_ITERATIONS = 50
+#: ... GMRES iterations per solve (measured: about 8 a solve at n = 100 on the rings, chains and
+#: random sparse couplings of ``benchmarks/bench_families.py``; 10 with margin) ...
+ESTIMATE_ITERATIONS = 10
 #: ... and solves for Σ∞ with its first and second derivatives.
 ESTIMATE_SOLVES = 6
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from model.errors import OptionError
+from model.errors import OptionError, PolicyError
+from model.policies import Threshold
 
 from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS, METHODS, SCREEN_GRID
 from .common import (
@@ -15,6 +16,7 @@ from .common import (
     backend_choice,
     choice_arg,
     int_arg,
+    matrix_arg,
     method_option,
     nonnegative_int_arg,
     policy_classes,
@@ -86,6 +88,14 @@ def add_parser(sub) -> None:
         help="with a threshold player: measured steps per path, after a burn-in of a tenth (default "
         f"{DEFAULT_THRESHOLD_STEPS})",
     )
+    for i in (1, 2):
+        s.add_argument(
+            f"--weight{i}",
+            type=matrix_arg(f"--weight{i}"),
+            default=None,
+            help=f"with a threshold player {i}: its weight S{i}, n x n symmetric positive definite, by rows "
+            "('2,0;0,1'; default the identity); the search is over its threshold",
+        )
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(run=run)
 
@@ -94,9 +104,14 @@ def run(args: argparse.Namespace) -> int:
     classes = policy_classes(args)
     if "threshold" in classes:
         return _run_thresholds(args, classes)
-    if args.paths is not None or args.steps is not None:
+    if (
+        args.paths is not None
+        or args.steps is not None
+        or args.weight1 is not None
+        or args.weight2 is not None
+    ):
         raise OptionError(
-            "--paths and --steps apply to a threshold player's Monte Carlo: give --policy threshold "
+            "--paths, --steps and --weight1/--weight2 apply to a threshold player: give --policy threshold "
             "(or --policy1/--policy2)"
         )
     if "periodic" in classes:
@@ -168,13 +183,27 @@ def _run_thresholds(args: argparse.Namespace, classes: tuple[str, str]) -> int:
         )
     if args.max_period is not None and "periodic" not in classes:
         raise OptionError("--max-period applies to a periodic player: give --policy1 or --policy2 periodic")
+    game = load_game(args.game)
+    weights = []
+    for i, w in ((1, args.weight1), (2, args.weight2)):
+        if w is not None:
+            if classes[i - 1] != "threshold":
+                raise OptionError(
+                    f"--weight{i} applies to a threshold player; player {i} is {classes[i - 1]}"
+                )
+            try:
+                w = Threshold(0.0, w).weight_matrix(game.n, f"--weight{i}")
+            except PolicyError as exc:
+                raise PolicyError(exc if f"--weight{i}" in str(exc) else f"--weight{i}: {exc}") from None
+        weights.append(w)
     res = solve(
-        load_game(args.game),
+        game,
         policy=classes,
         max_period=args.max_period,
         seed=args.seed,
         paths=args.paths,
         steps=args.steps,
+        weights=tuple(weights),
     )
     status = EXIT_OK if res.success else EXIT_NO_ANSWER
     if args.json:

@@ -162,6 +162,7 @@ def solve(
     max_period: int | None = None,
     paths: int | None = None,
     steps: int | None = None,
+    weights: tuple[Any, Any] | None = None,
 ) -> Any:
     """Find the Nash equilibria of ``game``.
 
@@ -219,6 +220,8 @@ def solve(
     paths, steps : int, optional
         With a threshold player: the Monte Carlo paths and steps of every batch (defaults of
         :func:`nash.schedules.solve_thresholds`).
+    weights : (array_like or None, array_like or None), optional
+        With a threshold player: each threshold player's weight ``S_i`` (default the identity).
 
     Returns
     -------
@@ -250,10 +253,12 @@ def solve(
     """
     if policy is not None and _with_threshold(policy):
         return _solve_thresholds(
-            game, method, sigma, truncation, options, policy, max_period, seed, paths, steps
+            game, method, sigma, truncation, options, policy, max_period, seed, paths, steps, weights
         )
-    if paths is not None or steps is not None:
-        raise PolicyError("paths and steps apply to a game with a threshold player: give policy='threshold'")
+    if paths is not None or steps is not None or weights is not None:
+        raise PolicyError(
+            "paths, steps and weights apply to a game with a threshold player: give policy='threshold'"
+        )
     if policy is not None and _with_schedules(policy):
         return _solve_schedules(game, method, sigma, truncation, options, policy, max_period, rtol)
     if max_period is not None:
@@ -335,7 +340,9 @@ def _with_threshold(policy: Any) -> bool:
     return isinstance(policy, (tuple, list)) and "threshold" in policy
 
 
-def _solve_thresholds(game, method, sigma, truncation, options, policy, max_period, seed, paths, steps):
+def _solve_thresholds(
+    game, method, sigma, truncation, options, policy, max_period, seed, paths, steps, weights
+):
     from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
     from ..schedules import solve_thresholds
 
@@ -347,6 +354,7 @@ def _solve_thresholds(game, method, sigma, truncation, options, policy, max_peri
         steps=DEFAULT_THRESHOLD_STEPS if steps is None else steps,
         seed=0 if seed is None else seed,
         max_period=max_period,
+        weights=(None, None) if weights is None else weights,
     )
 
 

@@ -1,6 +1,6 @@
 """The game with a threshold (event-triggered) player: its ε-equilibrium by best-response iteration.
 
-At least one player uses a threshold policy (:class:`model.policies.Threshold`, weight ``S = I``);
+At least one player uses a threshold policy (:class:`model.policies.Threshold`, its weight ``S`` fixed);
 the other uses a threshold, a Bernoulli or a periodic one.  No cost of a threshold player has a
 closed form, so every cost is a Monte Carlo estimate (:func:`model.montecarlo.monte_carlo_batch`),
 and an equilibrium is reported as an **ε-equilibrium with statistical evidence**, never as exact.
@@ -38,7 +38,7 @@ import numpy as np
 
 from model import Game, cost_model
 from model.errors import OptionError, PolicyError
-from model.policies import Bernoulli, Periodic, SchedulingPolicy
+from model.policies import Bernoulli, Periodic, SchedulingPolicy, Threshold
 from model.validation import check_int
 
 from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
@@ -194,6 +194,25 @@ def _iterate(cm, fams: list[StrategyFamily], start: list[SchedulingPolicy], s: S
     return pols, searches, history, simulated, False, it
 
 
+def _check_weights(weights: Any, classes: tuple[str, str], n: int) -> tuple[Any, Any]:
+    """The players' weights, each ``None`` or a checked n×n matrix of a threshold player."""
+    if not (isinstance(weights, (tuple, list)) and len(weights) == 2):
+        raise PolicyError(f"weights must be a pair (S1 or None, S2 or None), got {weights!r}")
+    out = []
+    for i, (kind, w) in enumerate(zip(classes, weights), start=1):
+        if w is None:
+            out.append(None)
+            continue
+        if kind != "threshold":
+            raise PolicyError(f"weights[{i - 1}] applies to a threshold player; player {i} is {kind}")
+        try:
+            policy = Threshold(0.0, w)
+        except PolicyError as exc:
+            raise PolicyError(f"weights[{i - 1}]: {exc}") from None
+        out.append(policy.weight_matrix(n, f"weights[{i - 1}]"))
+    return out[0], out[1]
+
+
 def solve_thresholds(
     game: Game,
     policy: Any = "threshold",
@@ -208,6 +227,7 @@ def solve_thresholds(
     max_iter: int = MAX_ITERATIONS,
     executor: Any = None,
     progress: bool | None = None,
+    weights: tuple[Any, Any] = (None, None),
 ) -> ThresholdSolveResult:
     """The ε-equilibrium of the game with a threshold player, with its statistical evidence (module docstring).
 
@@ -234,6 +254,9 @@ def solve_thresholds(
         Best-response iterations before giving up.
     executor, progress
         Where the Monte Carlo blocks run (:func:`model.montecarlo.monte_carlo_batch`), and a progress bar.
+    weights : (array_like or None, array_like or None)
+        Each threshold player's weight ``S_i``, n×n symmetric positive definite (``None``: the
+        identity); fixed, the search is over ``δ_i``.
 
     Returns
     -------
@@ -269,15 +292,16 @@ def solve_thresholds(
         max_period = check_int("max_period", max_period)
     if max_period is not None and "periodic" not in classes:
         raise PolicyError("max_period applies to a periodic player: give one of the classes as 'periodic'")
+    weights = _check_weights(weights, classes, game.n)
     cm = cost_model(game)
     bernoulli = bernoulli_equilibria(game)
-    scales, scale_note = error_scales(cm, game, bernoulli)
+    scales, scale_note = error_scales(cm, game, bernoulli, weights)
     fams = []
     for i, kind in enumerate(classes, start=1):
         K = None
         if kind == "periodic":
             K = max_period if max_period is not None else default_period(game, i, bernoulli)
-        fams.append(strategy_family(cm, kind, i, scales[i - 1], K))
+        fams.append(strategy_family(cm, kind, i, scales[i - 1], K, weights[i - 1]))
     pols, searches, history, simulated, converged, it = _iterate(
         cm, fams, _start(fams, bernoulli), s, max_iter
     )

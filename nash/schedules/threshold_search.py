@@ -1,6 +1,6 @@
 """A best response in the game with a threshold player: a global search on common random numbers.
 
-At least one player uses a threshold policy (:class:`model.policies.Threshold`, weight ``S = I``);
+At least one player uses a threshold policy (:class:`model.policies.Threshold`, its weight ``S`` fixed);
 the other uses a threshold, a Bernoulli or a periodic one.  No cost of a threshold player has a
 closed form, so every cost is a Monte Carlo estimate (:func:`model.montecarlo.monte_carlo_batch`).
 
@@ -86,15 +86,18 @@ class StrategyFamily:
         The values of ``x`` the search's coarse batch simulates.
     lo, hi : float
         The range of ``x``.
+    weight : numpy.ndarray or None
+        A threshold player's weight ``S`` (``None``: the identity).
     """
 
     kind: str
     grid: np.ndarray
     lo: float
     hi: float
+    weight: np.ndarray | None = None
 
     def policy(self, x: float) -> SchedulingPolicy:
-        """The policy ``x`` stands for: ``Threshold(x)``, ``Bernoulli(x)`` (clipped) or ``Periodic(round(x))``.
+        """The policy ``x`` stands for: ``Threshold(x, S)``, ``Bernoulli(x)`` (clipped) or ``Periodic(round(x))``.
 
         Parameters
         ----------
@@ -106,7 +109,7 @@ class StrategyFamily:
         SchedulingPolicy
         """
         if self.kind == "threshold":
-            return Threshold(float(x))
+            return Threshold(float(x), self.weight)
         if self.kind == "bernoulli":
             return Bernoulli(float(min(max(x, 0.0), 1.0)))
         return Periodic(int(np.rint(x)))
@@ -398,8 +401,10 @@ def _bernoulli_edge(cm, player: int) -> float:
     return (1.0 - EDGE_MARGIN) / radius**2 * (1.0 - BERNOULLI_EDGE_SHARE)
 
 
-def error_scales(cm: Any, game: Game, bernoulli: list[dict[str, Any]]) -> tuple[tuple[float, float], str]:
-    """Each player's error scale ``sqrt(tr Σ_ii)`` at the Bernoulli equilibrium (the δ grid's unit).
+def error_scales(
+    cm: Any, game: Game, bernoulli: list[dict[str, Any]], weights: tuple[Any, Any] = (None, None)
+) -> tuple[tuple[float, float], str]:
+    """Each player's error scale ``sqrt(tr S_i Σ_ii)`` at the Bernoulli equilibrium (the δ grid's unit).
 
     Parameters
     ----------
@@ -409,6 +414,8 @@ def error_scales(cm: Any, game: Game, bernoulli: list[dict[str, Any]]) -> tuple[
         The game.
     bernoulli : list of dict
         The Bernoulli game's certified equilibria (:func:`bernoulli_equilibria`); the first is used.
+    weights : (array or None, array or None)
+        The players' threshold weights ``S_i`` (``None``: the identity).
 
     Returns
     -------
@@ -426,14 +433,19 @@ def error_scales(cm: Any, game: Game, bernoulli: list[dict[str, Any]]) -> tuple[
         # Without a Bernoulli equilibrium: the error one step of noise leaves (the grid is widened if too short).
         Sigma = cm.error_model.W * 10.0
         how = "sqrt(10 tr W_ii) (the Bernoulli game has no certified equilibrium)"
+    if any(w is not None for w in weights):
+        how = how.replace("tr Sigma_ii", "tr S_i Sigma_ii").replace("tr W_ii", "tr S_i W_ii")
     scales = []
     for i in range(2):
         block = Sigma[i * n : (i + 1) * n, i * n : (i + 1) * n]
-        scales.append(float(math.sqrt(max(np.trace(block), 1e-300))))
+        S = np.eye(n) if weights[i] is None else np.asarray(weights[i], dtype=float)
+        scales.append(float(math.sqrt(max(float(np.sum(S * block)), 1e-300))))
     return (scales[0], scales[1]), how
 
 
-def strategy_family(cm: Any, kind: str, player: int, scale: float, K: int | None) -> StrategyFamily:
+def strategy_family(
+    cm: Any, kind: str, player: int, scale: float, K: int | None, weight: Any = None
+) -> StrategyFamily:
     """A player's strategies in its class, with the grid of the search's coarse batch.
 
     Parameters
@@ -448,6 +460,8 @@ def strategy_family(cm: Any, kind: str, player: int, scale: float, K: int | None
         The δ grid's unit (:func:`error_scales`).
     K : int or None
         A periodic player's longest period (required for ``"periodic"``).
+    weight : array_like or None
+        A threshold player's weight ``S`` (``None``: the identity).
 
     Returns
     -------
@@ -456,7 +470,7 @@ def strategy_family(cm: Any, kind: str, player: int, scale: float, K: int | None
         :data:`BERNOULLI_EDGE_SHARE` below the edge where its error stops being stationary.
     """
     if kind == "threshold":
-        return StrategyFamily(kind, np.linspace(0.0, DELTA_SPAN * scale, DELTA_GRID), 0.0, math.inf)
+        return StrategyFamily(kind, np.linspace(0.0, DELTA_SPAN * scale, DELTA_GRID), 0.0, math.inf, weight)
     if kind == "periodic":
         if K is None:
             raise PolicyError("a periodic player's strategies need its longest period K")

@@ -129,6 +129,31 @@ def test_a_game_without_a_threshold_player_is_refused(scalar_game):
         solve_thresholds(scalar_game, ("threshold", "random"))
 
 
+def test_a_weight_scales_the_equilibrium_threshold_by_its_square_root(scalar_game):
+    """``e' S e >= δ²`` with ``S = 4`` is ``e² >= (δ/2)²``: the same decisions, so with the search's
+    grid scaled by ``sqrt(tr S Σ)`` the same paths give the same costs and twice the threshold (every
+    scaling here is by a power of two, exact in floating point)."""
+    plain = solve_thresholds(scalar_game, paths=PATHS, steps=STEPS, seed=1, progress=False)
+    weighted = solve_thresholds(
+        scalar_game, paths=PATHS, steps=STEPS, seed=1, progress=False, weights=([[4.0]], None)
+    )
+    a, b = plain.equilibria[0], weighted.equilibria[0]
+    assert b.policy1.delta == 2.0 * a.policy1.delta and b.policy2.delta == a.policy2.delta
+    assert (b.J1, b.J2) == (a.J1, a.J2)
+    assert np.array_equal(b.policy1.weight_matrix(1), [[4.0]])
+
+
+def test_weights_are_checked_against_the_classes_and_the_game(scalar_game):
+    with pytest.raises(
+        PolicyError, match=r"weights\[1\] applies to a threshold player; player 2 is bernoulli"
+    ):
+        solve_thresholds(scalar_game, ("threshold", "bernoulli"), weights=(None, [[1.0]]))
+    with pytest.raises(PolicyError, match=r"weights\[0\]"):
+        solve_thresholds(scalar_game, weights=(np.eye(2), None))
+    with pytest.raises(PolicyError):
+        solve_thresholds(scalar_game, weights=([[-1.0]], None))
+
+
 def test_the_cli_solve_with_a_threshold_player(capsys):
     argv = ["solve", SCALAR, "--policy1", "threshold", "--policy2", "bernoulli"]
     code, out, _ = run_cli(
@@ -145,7 +170,11 @@ def test_the_cli_solve_with_a_threshold_player(capsys):
         (["--policy", "threshold", "--paths", "0"], "--paths must be an integer >= 1"),
         (["--policy", "threshold", "--method", "iterative"], "--method applies to the Bernoulli game"),
         (["--policy1", "threshold", "--policy2", "bernoulli", "--max-period", "3"], "--max-period applies"),
-        (["--policy", "bernoulli", "--steps", "10"], "--paths and --steps apply to a threshold player"),
+        (["--policy", "bernoulli", "--steps", "10"], "--paths, --steps and --weight1/--weight2 apply"),
+        (["--policy", "bernoulli", "--weight1", "2"], "--paths, --steps and --weight1/--weight2 apply"),
+        (["--policy", "threshold", "--weight1", "1,0;0,1"], "--weight1"),
+        (["--policy1", "threshold", "--policy2", "bernoulli", "--weight2", "1"], "--weight2 applies"),
+        (["--policy", "threshold", "--weight2", "-1"], "--weight2"),
         (["--policy", "thresh"], "--policy must be one of"),
     ],
 )
