@@ -15,11 +15,12 @@ controller's input, ``B2 = 0.5 I[:, ::3]`` the disturbance's, ``G`` a seeded ran
   same local modes, ``B1 = I``.
 
 Per game: the whole process's wall time, its peak resident memory, and whether the equilibrium
-was certified, beside the goal for its size (10 s at n ≤ 50, 30 s at n = 100).  A run past
-``--timeout`` is shown as such.
+was certified, beside the goal for its size (10 s at n = 50, 30 s at n = 100); and per family the
+growth exponent of the wall time over the sizes run from n = 16 up.  A run past ``--timeout`` is
+shown as such.
 
-Run:  python benchmarks/bench_families.py                  (n = 50, about 1 minute on 2 cores)
-      python benchmarks/bench_families.py --n 50 100       (add n = 100: many minutes)
+Run:  python benchmarks/bench_families.py                        (n = 50, about 1 minute on 2 cores)
+      python benchmarks/bench_families.py --n 16 32 50 100       (about 8 minutes)
 
 The results go to ``docs/data/bench_families.json`` (``--json`` for another file), a stamped
 record (``benchmarks/stamp.py``).
@@ -46,6 +47,8 @@ from model import Game
 
 FAMILIES = ("ring", "chain", "chain-unstable", "sparse", "sparse-unstable")
 GOALS = {50: 10.0, 100: 30.0}
+#: The growth exponents are fitted over the sizes from this one up.
+GROWTH_MIN_N = 16
 COLUMNS = ["n", "family", "wall (s)", "peak mem (MiB)", "certified", "goal (s)", "verdict"]
 
 
@@ -115,6 +118,25 @@ def solve_in_a_process(path: Path, timeout: float) -> dict:
     return record
 
 
+def growth_exponents(results: list[dict]) -> dict[str, tuple[list[int], float]]:
+    """Per family, the least-squares slope of log(wall time) against log(n) over the certified solves
+    with ``n >= GROWTH_MIN_N`` (where there are at least two sizes)."""
+    out = {}
+    for family in FAMILIES:
+        pts = [
+            (r["n"], r["wall_s"])
+            for r in results
+            if r["family"] == family
+            and r["n"] >= GROWTH_MIN_N
+            and r["outcome"] == "solved"
+            and r["certified"]
+        ]
+        if len({n for n, _ in pts}) >= 2:
+            x, y = np.log([n for n, _ in pts]), np.log([t for _, t in pts])
+            out[family] = (sorted(n for n, _ in pts), float(np.polyfit(x, y, 1)[0]))
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[50], help="sizes (default 50)")
@@ -147,8 +169,18 @@ def main(argv: list[str] | None = None) -> None:
                 )
                 print("  ".join(str(c) for c in rows[-1]), flush=True)
     table = data_table(COLUMNS, rows, caption="whole-process certified solves, cache off, one process each")
+    tables = {"families": table}
+    slopes = growth_exponents(results)
+    if slopes:
+        tables["growth"] = data_table(
+            ["family", "sizes", "exponent"],
+            [[f, ", ".join(str(n) for n in ns), f"{k:.2f}"] for f, (ns, k) in slopes.items()],
+            caption=f"least-squares slope of log(wall time) against log(n), n >= {GROWTH_MIN_N}",
+        )
+        for f, (ns, k) in slopes.items():
+            print(f"growth {f}: n^{k:.2f} over n = {ns}")
     command = "python benchmarks/bench_families.py --n " + " ".join(str(n) for n in args.n)
-    write_record(args.json, command=command, tables={"families": table}, results=results)
+    write_record(args.json, command=command, tables=tables, results=results)
     print(f"wrote {args.json}")
 
 

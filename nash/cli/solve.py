@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 
 from model.errors import OptionError, PolicyError
-from model.policies import Threshold
 
 from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS, METHODS, SCREEN_GRID
 from .common import (
@@ -183,6 +182,8 @@ def _run_thresholds(args: argparse.Namespace, classes: tuple[str, str]) -> int:
         )
     if args.max_period is not None and "periodic" not in classes:
         raise OptionError("--max-period applies to a periodic player: give --policy1 or --policy2 periodic")
+    from model.policies import Threshold
+
     game = load_game(args.game)
     weights = []
     for i, w in ((1, args.weight1), (2, args.weight2)):
