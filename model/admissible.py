@@ -42,9 +42,9 @@ __all__ = [
 
 #: Largest n for which ρ and the edges of D come from the dense vech operator (LAPACK
 #: eigenvalues of an N(N+1)/2-square matrix, 136-square at n = 8, whose O(n⁶) cost is still
-#: small; run on one BLAS thread, :func:`model.blas.single_threaded`); above it, from Arnoldi
-#: iteration on the operator applied as two N×N products
-#: (:meth:`model.structured_stein.StructuredStein.rho`), the dense matrix never formed.
+#: small; run on one BLAS thread, :func:`model.blas.single_threaded`); above it, from the
+#: structured solver (:meth:`model.structured_stein.StructuredStein.rho`: a shift-and-invert
+#: subspace iteration, :mod:`model.perron`), the dense matrix never formed.
 DENSE_MAX_N = 8
 #: Points per unit of the scan that brackets the edges of D along a line above DENSE_MAX_N.
 EDGE_SCAN = 10
@@ -164,7 +164,8 @@ def spectral_radius(model: ErrorModel, p: float, q: float) -> float:
     """``ρ(p, q)``: spectral radius of ``L(X) = M ∘ (Φ X Φ')``; ``inf`` if Φ is not finite.
 
     Dense LAPACK eigenvalues of the vech operator up to :data:`DENSE_MAX_N`,
-    Arnoldi iteration on the operator above.
+    above it :meth:`model.perron.PerronRoot.rho` (a subspace iteration on the
+    structured solver, closed forms on the edges of the box).
 
     Parameters
     ----------

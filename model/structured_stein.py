@@ -504,7 +504,7 @@ class StructuredStein:
                 for total in range(order + 1):
                     for i in range(total + 1):
                         have.setdefault((total - i, i), nan)
-                # ρ's value where it is cheap (dense up to n = 8, or known): Arnoldi costs many solves.
+                # ρ's value where it is cheap (dense up to n = 8, or known): above, it costs many solves.
                 known = self.perron.known(p, q)
                 if known is None and self.n <= DENSE_RHO_MAX_N:
                     known = self.rho(p, q)
@@ -567,7 +567,7 @@ class StructuredStein:
         p, q : float
             The point.
         tol : float
-            Relative accuracy asked of ARPACK (above n = 8).
+            Relative accuracy asked of ARPACK (its fallback above n = 8).
 
         Returns
         -------
