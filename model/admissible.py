@@ -98,6 +98,12 @@ def _radius(A: np.ndarray) -> float:
     return r
 
 
+def _points(ps: Any, qs: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``ps`` as a one-dimensional float array and ``qs`` broadcast to it."""
+    ps = np.atleast_1d(np.asarray(ps, dtype=float))
+    return ps, np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
+
+
 @_one_thread_if_large
 def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     """``ρ`` at many points ``(ps[k], qs[k])``, as :func:`spectral_radius` computes it at each.
@@ -116,8 +122,7 @@ def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     numpy.ndarray
         ``ρ(ps[k], qs[k])``, one-dimensional; ``inf`` where Φ is not finite.
     """
-    ps = np.atleast_1d(np.asarray(ps, dtype=float))
-    qs = np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
+    ps, qs = _points(ps, qs)
     if model.n > DENSE_MAX_N:
         s = structured_stein(model)
         return np.array([s.rho(a, b) for a, b in zip(ps, qs)])
@@ -151,8 +156,7 @@ def admissible_points(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     numpy.ndarray
         Booleans, one-dimensional.
     """
-    ps = np.atleast_1d(np.asarray(ps, dtype=float))
-    qs = np.broadcast_to(np.asarray(qs, dtype=float), ps.shape)
+    ps, qs = _points(ps, qs)
     if model.n > DENSE_MAX_N:
         s = structured_stein(model)
         return np.array([bool(s.admissible(a, b)[0]) for a, b in zip(ps, qs)], dtype=bool)

@@ -55,7 +55,7 @@ from .discretization import ErrorModel, discretize
 from .errors import InadmissibleError, NumericalRangeError
 from .formatting import backend_label, format_matrix
 from .game import Game
-from .numeric import NumericFunction, mapped, sx_function
+from .numeric import BoundFunction, NumericFunction, mapped, sx_function
 from .riccati import SaddlePoint, saddle_point
 from .sigma import SigmaBackend, check_size, make_sigma_backend, resolve_sigma
 from .validation import check_probability
@@ -653,6 +653,26 @@ class CostModel(Derived):
         from .montecarlo import monte_carlo_batch
 
         return monte_carlo_batch(self, pairs, **options)
+
+    def bound_function(self, f: ca.Function, points: int | None = None) -> BoundFunction:
+        """``f``, a Function of this model's graphs, evaluated numerically with buffers of its own and
+        this model's parameters bound; with ``points``, over that many points in one call.
+
+        Parameters
+        ----------
+        f : casadi.Function
+            A Function of :attr:`graphs` whose last input is the parameter vector.
+        points : int, optional
+            Map ``f`` over this many points (:meth:`CostGraphs.mapped`).
+
+        Returns
+        -------
+        BoundFunction
+            The caller keeps it (its buffers are its own; see :class:`~model.numeric.BoundFunction`).
+        """
+        graphs = self.graphs
+        g = f if points is None else graphs.mapped(f, points)
+        return BoundFunction(graphs.numeric(g), self.theta)
 
     def rho(self, p: float, q: float) -> float:
         """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1.

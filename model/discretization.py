@@ -23,13 +23,13 @@ import scipy.linalg as sla
 from .cache import CACHE
 from .errors import NumericalRangeError
 from .game import Game
-from .riccati import SaddlePoint, fields_from_arrays, saddle_point
+from .riccati import ArrayRecord, SaddlePoint, saddle_point
 
 __all__ = ["ErrorModel", "discretize", "error_drift"]
 
 
 @dataclass(frozen=True, eq=False)
-class ErrorModel:
+class ErrorModel(ArrayRecord):
     """The discretised error model of one game.
 
     Attributes
@@ -86,30 +86,6 @@ class ErrorModel:
     def W22(self) -> np.ndarray:
         """Block (2, 2) of ``W`` (the paper's ``G̃3``)."""
         return self.W[self.n :, self.n :]
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """The fields as arrays, for the disk cache (:mod:`model.persistent`).
-
-        Returns
-        -------
-        dict of str to numpy.ndarray
-        """
-        return {name: np.asarray(value) for name, value in self.__dict__.items()}
-
-    @classmethod
-    def from_arrays(cls, values: dict[str, np.ndarray]) -> ErrorModel:
-        """The error model :meth:`to_arrays` wrote, its arrays read-only.
-
-        Parameters
-        ----------
-        values : dict of str to numpy.ndarray
-            The arrays by field name.
-
-        Returns
-        -------
-        ErrorModel
-        """
-        return cls(**fields_from_arrays(values))
 
     def Phi_block(self, i: int, j: int) -> np.ndarray:
         """Block ``Φ_ij`` of ``Φ``.

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -33,6 +34,7 @@ from .game import Game
 __all__ = [
     "GARE_RTOL",
     "HURWITZ_TOL",
+    "ArrayRecord",
     "SaddlePoint",
     "fields_from_arrays",
     "gare_residual",
@@ -51,8 +53,38 @@ PSD_RTOL = 1e-9
 P_COND_MAX = 1e12
 
 
+class ArrayRecord:
+    """A frozen dataclass of arrays and scalars that the disk cache stores field by field
+    (:mod:`model.persistent`): :class:`SaddlePoint`, :class:`model.ErrorModel`."""
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fields as arrays, for the disk cache.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+        """
+        return {name: np.asarray(value) for name, value in self.__dict__.items()}
+
+    @classmethod
+    def from_arrays(cls, values: dict[str, np.ndarray]) -> Any:
+        """The record :meth:`to_arrays` wrote, its arrays read-only (:func:`fields_from_arrays`).
+
+        Parameters
+        ----------
+        values : dict of str to numpy.ndarray
+            The arrays by field name.
+
+        Returns
+        -------
+        ArrayRecord
+            An instance of the class it is called on.
+        """
+        return cls(**fields_from_arrays(values))
+
+
 @dataclass(frozen=True, eq=False)
-class SaddlePoint:
+class SaddlePoint(ArrayRecord):
     """Saddle-point solution of the continuous-communication game.
 
     Attributes
@@ -84,30 +116,6 @@ class SaddlePoint:
     def P_inv(self) -> np.ndarray:
         """``P⁻¹`` (computed on each access)."""
         return np.linalg.inv(self.P)
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """The fields as arrays, for the disk cache (:mod:`model.persistent`).
-
-        Returns
-        -------
-        dict of str to numpy.ndarray
-        """
-        return {name: np.asarray(value) for name, value in self.__dict__.items()}
-
-    @classmethod
-    def from_arrays(cls, values: dict[str, np.ndarray]) -> SaddlePoint:
-        """The saddle point :meth:`to_arrays` wrote, its arrays read-only.
-
-        Parameters
-        ----------
-        values : dict of str to numpy.ndarray
-            The arrays by field name.
-
-        Returns
-        -------
-        SaddlePoint
-        """
-        return cls(**fields_from_arrays(values))
 
 
 def weight_difference(game: Game) -> np.ndarray:

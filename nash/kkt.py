@@ -33,7 +33,7 @@ import numpy as np
 from model import CostModel, spectral_radius
 from model.cache import BoundedMemo
 from model.costs import CostGraphs
-from model.numeric import BoundFunction, flat_function
+from model.numeric import flat_function
 
 from .kkt_point import (
     PIVOT_RTOL,
@@ -108,10 +108,9 @@ class KKTSystem:
 
     def __init__(self, cm: CostModel) -> None:
         self.cm = cm
-        graphs = cm.graphs
-        point_flat, self._costs_flat = kkt_functions(graphs)
-        self._point = BoundFunction(graphs.numeric(point_flat), cm.theta)
-        self._costs = BoundFunction(graphs.numeric(self._costs_flat), cm.theta)
+        point_flat, self._costs_flat = kkt_functions(cm.graphs)
+        self._point = cm.bound_function(point_flat)
+        self._costs = cm.bound_function(self._costs_flat)
         self._maps = BoundedMemo(GRID_SIZES_KEPT)
         self._last_rho: tuple[float, float, float] | None = None
 
@@ -198,10 +197,7 @@ class KKTSystem:
             K entries (1 where a cost is not finite).
         """
         K = len(ps)
-        graphs = self.cm.graphs
-        fm = self._maps.get(
-            K, lambda: BoundFunction(graphs.numeric(graphs.mapped(self._costs_flat, K)), self.cm.theta)
-        )
+        fm = self._maps.get(K, lambda: self.cm.bound_function(self._costs_flat, K))
         J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
         finite = np.isfinite(J1) & np.isfinite(J2)
         with np.errstate(invalid="ignore"):

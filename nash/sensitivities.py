@@ -30,7 +30,7 @@ import numpy as np
 
 from model import CcgameError, CostModel, Game, cost_model, with_parameters
 from model.costs import COST_PARAMETERS, CostGraphs
-from model.numeric import BoundFunction, flat_function
+from model.numeric import flat_function
 from model.parameters import GRAPH_PARAMETERS, game_parameter
 from model.validation import check_positive, check_probability
 
@@ -357,7 +357,7 @@ def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.nd
     """
     graphs = cm.graphs
     f = graphs.persistent("theta_partials", lambda: _theta_partials(graphs))
-    v = BoundFunction(graphs.numeric(f), cm.theta)(p, q)
+    v = cm.bound_function(f)(p, q)
     n = len(COST_PARAMETERS)
     return v[: 2 * n].reshape(n, 2).T, v[2 * n :].reshape(2, n)
 

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from model import Game, cost_model
-from model.numeric import BoundFunction
 
 from ..best_response.curves import admissible_grid
 from ..kkt import kkt_functions
@@ -128,8 +127,7 @@ def cost_grid(
         J2 = np.full(P.shape, np.nan)
         k = int(inside.sum())
         if k:
-            graphs = cm.graphs
-            costs = BoundFunction(graphs.numeric(graphs.mapped(kkt_functions(graphs)[1], k)), cm.theta)
+            costs = cm.bound_function(kkt_functions(cm.graphs)[1], k)
             values = costs(P[inside], Q[inside]).reshape(k, 4)
             J1[inside], J2[inside] = values[:, 0], values[:, 1]
     bad = inside & ~(np.isfinite(J1) & np.isfinite(J2))

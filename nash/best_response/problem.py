@@ -231,11 +231,11 @@ class PlayerProblem:
     # Numeric twins for the hot paths (see model.numeric), bound on first use.
     @cached_property
     def _f(self) -> BoundFunction:
-        return BoundFunction(self.cm.graphs.numeric(self.f), self.cm.theta)
+        return self.cm.bound_function(self.f)
 
     @cached_property
     def _fgh(self) -> BoundFunction:
-        return BoundFunction(self.cm.graphs.numeric(self.graphs.fgh_flat), self.cm.theta)
+        return self.cm.bound_function(self.graphs.fgh_flat)
 
     @cached_property
     def theta(self) -> ca.DM:
@@ -297,8 +297,7 @@ class PlayerProblem:
             ``f(xs[k]; y)``, one per point.
         """
         n = len(xs)
-        graphs = self.cm.graphs
-        fm = self._maps.get(n, lambda: BoundFunction(graphs.numeric(graphs.mapped(self.f, n)), self.cm.theta))
+        fm = self._maps.get(n, lambda: self.cm.bound_function(self.f, n))
         return fm(xs, y)
 
     def nodes(self, xs: np.ndarray, y: float) -> np.ndarray:
@@ -317,11 +316,7 @@ class PlayerProblem:
             ``len(xs) × (3 + k)``: one row per point, columns as :attr:`PlayerGraphs.node_data`.
         """
         n = len(xs)
-        graphs = self.cm.graphs
-        fn = self.graphs.node_data
-        fm = self._maps.get(
-            ("nodes", n), lambda: BoundFunction(graphs.numeric(graphs.mapped(fn, n)), self.cm.theta)
-        )
+        fm = self._maps.get(("nodes", n), lambda: self.cm.bound_function(self.graphs.node_data, n))
         return fm(xs, y).reshape(n, -1)
 
     def value(self, x: float, y: float) -> float:
