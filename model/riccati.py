@@ -15,6 +15,11 @@ The equation is handed to the solver in a rescaled form whose coefficients
 are all of order one (:func:`_scaled_problem`), so weights spanning hundreds
 of orders of magnitude are solved too; a quantity that does not fit in double
 precision raises :class:`~model.errors.NumericalRangeError` naming it.
+
+From :data:`SIGN_MIN_N` states on, the first attempt is the matrix sign function of the
+Hamiltonian (:func:`sign_function_care`): a few inversions of a 2n×2n matrix, where the
+QZ algorithm of ``care`` on the (2n + m)-dimensional pencil costs about ten times more
+(35 s against 5 s at n = 700).  Its answer is verified like every other.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ __all__ = [
     "gare_residual",
     "saddle_point",
     "scaled_norm",
+    "sign_function_care",
     "weight_difference",
 ]
 
@@ -51,6 +57,16 @@ HURWITZ_TOL = 1e-9
 PSD_RTOL = 1e-9
 #: Largest condition number of ``P`` accepted: the estimators need ``P⁻¹``.
 P_COND_MAX = 1e12
+#: From this many states on, the GARE is first solved by the matrix sign function.
+SIGN_MIN_N = 150
+#: Largest number of Newton steps of the sign iteration (it converges in about 10).
+SIGN_MAX_ITER = 100
+#: Relative change of the iterate at which the sign iteration has converged.
+SIGN_RTOL = 1e-12
+#: Largest n at which the QZ solvers are tried after the sign function failed: above it they
+#: would take minutes (their cost grows like (2n + m)³), and the sign function's failure is
+#: the answer (with its reason).
+QZ_MAX_N = 400
 
 
 class ArrayRecord:
@@ -269,6 +285,79 @@ def _verify(game: Game, S: np.ndarray, P: np.ndarray) -> str | None:
     return None
 
 
+def sign_function_care(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """The stabilising solution of ``A'X + XA + Q − X S X = 0`` from the sign of its Hamiltonian.
+
+    Parameters
+    ----------
+    A, S, Q : numpy.ndarray
+        ``n × n``; ``S`` and ``Q`` symmetric, of any inertia.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``X``, symmetric, with ``A − SX`` stable if the Hamiltonian has no eigenvalue on the
+        imaginary axis; not verified (the caller checks the residual and what else it needs).
+
+    Raises
+    ------
+    ArithmeticError
+        The iteration broke down or did not converge (eigenvalues on or near the axis).
+    numpy.linalg.LinAlgError
+        An iterate, or the final Lyapunov equation, is singular.
+
+    Notes
+    -----
+    ``Z = sign(H)``, ``H = [[A, −S], [−Q, −A']]``, by Newton's iteration
+    ``Z ← (μZ + (μZ)⁻¹)/2`` with the norm scaling ``μ = (‖Z⁻¹‖_F/‖Z‖_F)^½`` while it helps;
+    the stable invariant subspace of ``H`` is the null space of ``Z + I``, so
+    ``[Z12; Z22 + I] X = −[Z11 + I; Z21]`` (solved in least squares), followed by one
+    Newton step of the Riccati equation itself (a Lyapunov solve on the closed loop
+    ``A − SX``), which brings the residual to rounding level.  The caller verifies the
+    result; an ``H`` with eigenvalues on the imaginary axis (no stabilising solution) makes
+    the iteration stall, reported as :class:`ArithmeticError`.
+    """
+    n = A.shape[0]
+    Z = np.block([[A, -S], [-Q, -A.T]])
+    scaling = True
+    for _ in range(SIGN_MAX_ITER):
+        Zi = sla.inv(Z, check_finite=False)
+        with np.errstate(all="ignore"):
+            mu = math.sqrt(float(np.linalg.norm(Zi)) / float(np.linalg.norm(Z))) if scaling else 1.0
+            Z_next = 0.5 * (mu * Z + Zi / mu)
+            size = float(np.linalg.norm(Z_next, 1))
+            change = float(np.linalg.norm(Z_next - Z, 1)) / size if size > 0.0 else math.inf
+        Z = Z_next
+        if not (math.isfinite(change) and math.isfinite(mu) and mu > 0.0):
+            raise ArithmeticError(
+                "the sign iteration of the Hamiltonian broke down (eigenvalues on the imaginary axis)"
+            )
+        scaling = change > 1e-2
+        if change <= SIGN_RTOL:
+            break
+    else:
+        raise ArithmeticError(
+            f"the sign iteration of the Hamiltonian did not converge in {SIGN_MAX_ITER} steps "
+            f"(relative change {change:.3g}): eigenvalues on or near the imaginary axis"
+        )
+    eye = np.eye(n)
+    lhs = np.vstack([Z[:n, n:], Z[n:, n:] + eye])
+    rhs = -np.vstack([Z[:n, :n] + eye, Z[n:, :n]])
+    X = sla.lstsq(lhs, rhs, lapack_driver="gelsy", check_finite=False)[0]
+    X = 0.5 * (X + X.T)
+    residual = A.T @ X + X @ A + Q - X @ S @ X
+    step = sla.solve_continuous_lyapunov((A - S @ X).T, -0.5 * (residual + residual.T))
+    X = X + 0.5 * (step + step.T)
+    return X
+
+
+def _control_care(*args: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``control.care(*args)``; python-control is imported only when it is called."""
+    import control
+
+    return control.care(*args)
+
+
 def _solve_gare(game: Game) -> np.ndarray:
     """The stabilising PSD solution of the GARE, verified; else :class:`GameError`.
 
@@ -278,15 +367,15 @@ def _solve_gare(game: Game) -> np.ndarray:
     ``Q = 4e-150`` or ``A = 1.5e150`` in the scalar example).  The first
     candidate that passes :func:`_verify` is returned; every candidate is
     verified, because a solver can return a meaningless matrix without an
-    error (see the module docstring).
+    error (see the module docstring).  From :data:`SIGN_MIN_N` states on,
+    :func:`sign_function_care` is tried first, and above :data:`QZ_MAX_N` it is
+    the only solver.
     """
-    import control
-
     S = _finite_weight_difference(game)
     if not np.any(S):
         # No quadratic term: A'P + PA + Q = 0 has a stabilising solution iff A is Hurwitz.
         attempts = [
-            lambda: control.care(
+            lambda: _control_care(
                 game.A, np.hstack([game.B1, game.B2]), game.Q, sla.block_diag(game.R1, -game.R2)
             )[0]
         ]
@@ -294,9 +383,12 @@ def _solve_gare(game: Game) -> np.ndarray:
     else:
         c, A_s, B_s, Q_s, R_s = _scaled_problem(game, S)
         attempts = [
-            lambda: control.care(A_s, B_s, Q_s, R_s)[0],
+            lambda: _control_care(A_s, B_s, Q_s, R_s)[0],
             lambda: sla.solve_continuous_are(A_s, B_s, Q_s, R_s, balanced=False),
         ]
+        if game.n >= SIGN_MIN_N:
+            sign = [lambda: sign_function_care(A_s, (B_s * np.diag(R_s)) @ B_s.T, Q_s)]
+            attempts = sign + attempts if game.n <= QZ_MAX_N else sign
     reasons = []
     for attempt in attempts:
         try:

@@ -21,7 +21,15 @@ import numpy as np
 
 from .formatting import format_list, format_matrix
 from .game import Game
-from .riccati import GARE_RTOL, P_COND_MAX, PSD_RTOL, SaddlePoint, saddle_point, weight_difference
+from .riccati import (
+    GARE_RTOL,
+    P_COND_MAX,
+    PSD_RTOL,
+    SaddlePoint,
+    saddle_point,
+    sign_function_care,
+    weight_difference,
+)
 from .riccati import scaled_norm as norm
 
 __all__ = [
@@ -40,6 +48,10 @@ MARGINAL_RTOL = 1e-12
 #: Floating-point work of the candidates of Thm 2's enumeration (each an ``n × n`` condition number,
 #: inverse and residual, about ``10 n³``): at large ``n`` the search stops there and says it is incomplete.
 THM2_WORK = 5e9
+#: Above this many states the invariant subspaces of the Thm 2 Hamiltonian are not
+#: enumerated (``C(2n, n)`` subsets, each O(n³)); only its stable and unstable ones are
+#: tried (:func:`_thm2_extreme_solutions`).
+THM2_ENUMERATE_MAX_N = 40
 #: Up to this n the PBH tests take one rank decision (an SVD) per eigenvalue; above, one
 #: eigendecomposition with left eigenvectors serves them all (``O(n³)`` instead of ``O(n⁴)``).
 PBH_DIRECT_MAX_N = 60
@@ -325,7 +337,10 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
 
     The solutions are built from the n-dimensional invariant subspaces of
     the Hamiltonian ``[[A, S], [-Q, -A']]``, ``S = B2 R2⁻¹ B2'``, one subset
-    of its eigenvalues at a time.
+    of its eigenvalues at a time.  When that enumeration is cut short, the solutions of the
+    stable and the unstable invariant subspace are added (the stabilising solution is the
+    PSD one whenever ``A`` is stable and a PSD solution exists); above
+    :data:`THM2_ENUMERATE_MAX_N` states only those two are tried.
 
     Parameters
     ----------
@@ -340,7 +355,7 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
         The distinct real symmetric solutions found.
     complete : bool
         False when the enumeration was cut at ``max_subsets`` (or at the candidates
-        :data:`THM2_WORK` allows), or the
+        :data:`THM2_WORK` allows) or not run, or the
         Hamiltonian is defective (then some solutions may be missing).
 
     Examples
@@ -353,11 +368,13 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
     """
     A, Q, n = game.A, game.Q, game.n
     S = game.B2 @ np.linalg.solve(game.R2, game.B2.T)
+    scale = max(norm(A), norm(Q), norm(S)) or 1.0
+    if n > THM2_ENUMERATE_MAX_N:
+        return _thm2_extreme_solutions(A, S, Q, scale), False
     H = np.block([[A, S], [-Q, -A.T]])
     vals, vecs = np.linalg.eig(H)
     complete = np.linalg.cond(vecs) < EIGENVECTOR_COND_MAX
     sols: list[np.ndarray] = []
-    scale = max(norm(A), norm(Q), norm(S)) or 1.0
     tried, max_tried = 0, max(1, int(THM2_WORK / (10.0 * n**3)))
     for count, idx in enumerate(itertools.combinations(range(2 * n), n)):
         if count >= max_subsets:
@@ -387,7 +404,37 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
             continue
         if not any(np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols):
             sols.append(X)
+    if not complete:
+        for X in _thm2_extreme_solutions(A, S, Q, scale):
+            if not any(np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols):
+                sols.append(X)
     return sols, bool(complete)
+
+
+def _thm2_extreme_solutions(A: np.ndarray, S: np.ndarray, Q: np.ndarray, scale: float) -> list[np.ndarray]:
+    """The stabilising and anti-stabilising solutions of ``A'X + XA + Q + XSX = 0`` that exist.
+
+    They are the solutions of the stable and the unstable invariant subspace of the
+    Hamiltonian (:func:`~model.riccati.sign_function_care` with ``−S``; the anti-stabilising
+    one is ``−Y`` with ``Y`` the stabilising solution for ``−A``), and the PSD solution that
+    Thm 2 asks for, when ``A`` is stable, is the stabilising one.  Each is kept only if its
+    residual is at rounding level.
+    """
+    sols: list[np.ndarray] = []
+    for sign in (1.0, -1.0):
+        try:
+            with np.errstate(all="ignore"):
+                X = sign * sign_function_care(sign * A, -S, Q)
+        except (ArithmeticError, np.linalg.LinAlgError, ValueError):
+            continue
+        if not np.all(np.isfinite(X)):
+            continue
+        res = A.T @ X + X @ A + Q + X @ S @ X
+        if norm(res) <= THM2_RTOL * max(scale, norm(X) * norm(X) * norm(S)) and not any(
+            np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols
+        ):
+            sols.append(X)
+    return sols
 
 
 def well_posedness(game: Game) -> WellPosednessReport:

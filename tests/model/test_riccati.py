@@ -74,3 +74,40 @@ def test_singular_P_is_a_clear_error():
     game = Game(**scalar_kwargs(A=-1.0, Q=0.0))
     with pytest.raises(GameError, match=r"P is singular.*\(A, Q\^1/2\) must be observable"):
         saddle_point(game)
+
+
+@pytest.fixture
+def sign_function_first(monkeypatch):
+    """Every game is large: the sign function of the Hamiltonian is the only GARE solver."""
+    from model import riccati
+    from model.cache import CACHE
+
+    monkeypatch.setattr(riccati, "SIGN_MIN_N", 1)
+    monkeypatch.setattr(riccati, "QZ_MAX_N", 0)
+    monkeypatch.setenv("CCGAME_NO_CACHE", "1")
+    CACHE.clear()
+    yield
+    CACHE.clear()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_sign_function_solve_matches_the_hamiltonian_stable_subspace(seed, sign_function_first):
+    game = random_game(seed)
+    s, ref = saddle_point(game), reference(game)
+    scale = np.abs(ref.P).max()
+    np.testing.assert_allclose(s.P, ref.P, rtol=P_RTOL, atol=P_RTOL * scale)
+    assert np.linalg.norm(gare_residual(game, s.P)) <= RES_TOL * max(1.0, np.linalg.norm(s.P) ** 2)
+
+
+def test_sign_function_solve_of_the_scalar_and_extreme_scales(sign_function_first):
+    np.testing.assert_allclose(saddle_point(Game(**scalar_kwargs())).P, [[3 + np.sqrt(17)]], rtol=1e-12)
+    # Q = 4e150, R1 = 1e-150: the scaled problem has coefficients of order one.
+    big = saddle_point(Game(**scalar_kwargs(Q=4e150, R1=1e-150, R2=0.5e-150, B2=0.5)))
+    # The scalar GARE 2AP + Q - S P^2 = 0 with S = B1^2/R1 - B2^2/R2 = 0.5e150.
+    S, Q = 0.5e150, 4e150
+    np.testing.assert_allclose(big.P, [[(3.0 + np.sqrt(9.0 + 4.0 * S * Q)) / (2.0 * S)]], rtol=1e-12)
+
+
+def test_sign_function_refuses_a_game_without_saddle_point(sign_function_first):
+    with pytest.raises(GameError, match="zero-sum game has no saddle point with these weights"):
+        saddle_point(Game(**scalar_kwargs(R2=0.01)))

@@ -154,4 +154,35 @@ def test_thm2_search_stops_at_its_work_bound_and_says_it_is_incomplete(monkeypat
     assert complete and len(sols) == 2
     monkeypatch.setattr(wp, "THM2_WORK", 10.0)  # one candidate at n = 1
     sols, complete = wp.thm2_solutions(game)
-    assert not complete and len(sols) <= 1
+    # Cut short, the search still has the solutions of the stable and unstable subspaces:
+    # 0.5 X^2 + 3 X + 4 = 0 (S = B2^2/R2 = 0.5), X = -2 and X = -4.
+    assert not complete
+    np.testing.assert_allclose(sorted(float(X[0, 0]) for X in sols), [-4.0, -2.0], rtol=1e-12)
+
+
+def test_thm2_at_large_n_finds_the_psd_solution_from_the_stable_subspace(monkeypatch):
+    """Above THM2_ENUMERATE_MAX_N only the two extreme subspaces are tried; on a stable game with a
+    small S = B2 R2^-1 B2' the stabilising solution is PSD, and the check passes with it."""
+    import scipy.linalg as sla
+
+    import model.wellposedness as wp
+
+    rng = np.random.default_rng(7)
+    n = 6
+    A = -2.0 * np.eye(n) + 0.3 * rng.normal(size=(n, n))
+    B2 = 0.2 * rng.normal(size=(n, 2))
+    game = Game(
+        **scalar_kwargs(A=A, B1=np.eye(n), B2=B2, G=np.eye(n), Q=np.eye(n), R1=np.eye(n), R2=np.eye(2))
+    )
+    monkeypatch.setattr(wp, "THM2_ENUMERATE_MAX_N", 0)
+    sols, complete = wp.thm2_solutions(game)
+    assert not complete
+    # Independent: the stable invariant subspace of [[A, S], [-Q, -A']] by an ordered Schur form.
+    S = B2 @ B2.T
+    _, Z, sdim = sla.schur(np.block([[A, S], [-np.eye(n), -A.T]]), sort="lhp")
+    assert sdim == n
+    X_ref = Z[n:, :n] @ np.linalg.inv(Z[:n, :n])
+    assert min(np.abs(X - X_ref).max() for X in sols) <= 1e-10 * np.abs(X_ref).max()
+    assert np.linalg.eigvalsh(0.5 * (X_ref + X_ref.T)).min() > 0
+    check = {c.name: c for c in wp.well_posedness(game).checks}["thm2_hypothesis"]
+    assert check.passed, check.detail
