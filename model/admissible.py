@@ -67,8 +67,15 @@ BOUND_LEVELS = (1e-3, 1e-2, 0.1, 0.5)
 #: An eigenvalue of the pencil whose imaginary part is within this of its size counts as real:
 #: a candidate edge of ``D`` (a spurious candidate costs one evaluation of ``ρ``, a missed one an edge).
 REAL_EIGENVALUE_RTOL = 1e-7
-#: Tries of :func:`_edge_between` at most (a bracket halves at least every four tries).
+#: Width at which :func:`_edge_between` closes a bracket whose failing end is a test that did
+#: not decide: there ``ρ`` lies within the solve's reach of the level over a stretch (a flat
+#: approach to the edge), so the edge is not determined more finely than that stretch.
+EDGE_UNDECIDED_XTOL = 1e-7
+#: Tries of :func:`_edge_between` at most (a bracket halves at least every three tries).
 EDGE_MAX_TRIES = 200
+#: Fraction of the distance to the extrapolated edge by which :func:`_edge_between` aims short,
+#: so that its tries land inside (where ``g`` is informative) and close in geometrically.
+EDGE_AIM_SHORT = 0.05
 #: Doubling steps of :func:`_inside` at most: from 128 ulp they span every exponent of a double.
 INSIDE_MAX_STEPS = 1100
 
@@ -397,7 +404,8 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
     one preconditioned solve), so that test is sampled at :data:`EDGE_SCAN` +
     1 points and every change between neighbours is located by
     :func:`_edge_between`.  Every end returned passes the test, and lies
-    within :data:`EDGE_XTOL` of a point that fails it.  Unlike the dense route
+    within :data:`EDGE_XTOL` of a point that fails it (or within :data:`EDGE_UNDECIDED_XTOL`
+    of one where the test cannot decide).  Unlike the dense route
     this can miss a component of ``D`` narrower than the scan's step.
     """
     s = structured_stein(model)
@@ -433,54 +441,54 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
 def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) -> float:
     """The point nearest ``bad`` that passes ``test``, within :data:`EDGE_XTOL` of one that fails.
 
-    ``test(x)`` returns the exact verdict and ``g(x) = 1/tr X``, which
-    crosses zero at the edge (see
-    :meth:`~model.structured_stein.StructuredStein.level_test`).  Each step
-    tries the secant root of ``g`` through the bracket's ends (Illinois
-    variant: an end kept twice has its value halved) and falls back to the
-    midpoint where ``g`` gives no sign change or the step would not shrink
-    the bracket; the verdict, never ``g``, moves the ends.  A try whose
-    solve does not decide (``g`` NaN: right at the edge, where ``X`` is too
-    large for its residual to be computed) counts as failing, and the next
-    tries step back from it by doubling steps from half the tolerance.
-    Where three tries have not halved the bracket, one bisection.  Where
-    ``g`` is smooth the secant steps converge superlinearly, so an edge takes
-    far fewer solves than the ~30 plain bisection needs from the scan's step
-    to :data:`EDGE_XTOL`.
+    ``test(x)`` returns the exact verdict and ``g(x) = 1/tr X``, which goes to zero
+    linearly at the edge from inside (see
+    :meth:`~model.structured_stein.StructuredStein.level_test`); outside, and right at
+    the edge, ``g`` carries little information (it is flat there, or NaN where the solve
+    does not decide, which counts as failing).  So each try aims at the root of ``g``
+    extrapolated from the two passing points nearest the edge, stopping
+    :data:`EDGE_AIM_SHORT` of the way short of it so that the try lands inside and the
+    next extrapolation is closer still; with only one passing point, regula falsi
+    through a decided failure.  Once the extrapolated root is within the tolerance, one
+    try just past ``good`` closes the bracket.  Where a try would not shrink the bracket
+    (the extrapolation stalls against an undecidable zone), or two tries have not
+    halved it, one bisection.  The verdict, never ``g``, moves the ends.  Where ``g``
+    is smooth an edge takes a handful of solves, against the ~30 of plain bisection
+    from the scan's step to :data:`EDGE_XTOL`.  A bracket whose failing end did not
+    decide is closed at :data:`EDGE_UNDECIDED_XTOL` instead.
     """
     tol = EDGE_XTOL * max(1.0, abs(good))
-    side = 0
-    back = 0.0  # after an undecided test: the step back towards good, doubling
+    tol_undecided = EDGE_UNDECIDED_XTOL * max(1.0, abs(good))
+    undecided = False  # whether bad is a try that did not decide
+    prev: tuple[float, float] | None = None  # the passing point before good, with its g
     widths: list[float] = []
     for _ in range(EDGE_MAX_TRIES):
         width = abs(bad - good)
-        if width <= tol:
+        if width <= tol or (undecided and width <= tol_undecided):
             break
         widths.append(width)
+        lo, hi = min(good, bad) + 0.5 * tol, max(good, bad) - 0.5 * tol
         x = 0.5 * (good + bad)
-        stalled = len(widths) > 3 and width > 0.5 * widths[-4]  # bisect if three tries did not halve it
-        if back > 0.0:
-            # The last try was undecided, which happens right at the edge: step back from it.
-            x = bad + (good - bad) * min(0.5, back / width)
-        elif not stalled and math.isfinite(g_good) and math.isfinite(g_bad) and g_good > 0.0 > g_bad:
-            cand = good + (bad - good) * g_good / (g_good - g_bad)
-            # Strictly inside the bracket, and half the tolerance off its ends: a root next to
-            # an end is tried there, so that one more test can close the bracket.
-            lo, hi = min(good, bad) + 0.5 * tol, max(good, bad) - 0.5 * tol
+        stalled = len(widths) > 2 and width > 0.5 * widths[-3]
+        cand = None
+        if not stalled and math.isfinite(g_good) and g_good > 0.0:
+            if prev is not None and prev[1] > g_good:
+                # The root of the line through the two passing points nearest the edge.
+                root = good + (good - prev[0]) * g_good / (prev[1] - g_good)
+                cand = good + (root - good) * (1.0 - EDGE_AIM_SHORT)
+                if abs(root - good) <= tol:
+                    cand = good + (bad - good) * min(1.0, 0.75 * tol / width)
+            elif math.isfinite(g_bad) and g_bad < 0.0:
+                cand = good + (bad - good) * g_good / (g_good - g_bad)
+        if cand is not None and (bad - cand) * (cand - good) > 0.0:
             x = min(max(cand, lo), hi)
         inside, g = test(x)
         if inside:
-            good, g_good, back = x, g, 0.0
-            if side == 1:
-                g_bad *= 0.5
-            side = 1
-        elif math.isfinite(g):
-            bad, g_bad, back = x, (g if g < 0.0 else math.nan), 0.0
-            if side == -1:
-                g_good *= 0.5
-            side = -1
+            prev = (good, g_good) if math.isfinite(g) and g > 0.0 else None
+            good, g_good = x, g
         else:
-            bad, back = x, (0.5 * tol if back == 0.0 else 2.0 * back)
+            bad, g_bad = x, (g if math.isfinite(g) and g < 0.0 else math.nan)
+            undecided = not math.isfinite(g)
     return good
 
 

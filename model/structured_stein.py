@@ -91,6 +91,10 @@ GMRES_ACCEPT = 1e-10
 #: :meth:`StructuredStein.admissible`), and ``g = 1/tr X`` of the edge search carries about this
 #: relative error (the error of ``X`` lies mostly along the Perron part, as ``X`` does).
 SIGN_RTOL = 1e-6
+#: Residual the solves of :meth:`StructuredStein.level_test` aim at: the verdict needs only
+#: ``‖R‖₂ < 1/2``, and the edge search that uses ``g = 1/tr X`` aims short of its
+#: extrapolated root by more than this relative error (:data:`model.admissible.EDGE_AIM_SHORT`).
+LEVEL_TEST_RTOL = 1e-3
 #: Largest number of GMRES iterations per solve (Krylov vectors kept: N² = 4n² each, so the cap
 #: bounds the memory too).  Solves close to the edge of D need the most.
 GMRES_MAXITER = 200
@@ -582,7 +586,7 @@ class StructuredStein:
         return self.perron.rho(p, q, self.mask(p, q), tol, solve)
 
     def _identity_solve(
-        self, p: float, q: float, level: float, maxiter: int
+        self, p: float, q: float, level: float, maxiter: int, rtol: float = SIGN_RTOL
     ) -> tuple[np.ndarray, bool, bool]:
         """``X = (I − L/level)⁻¹(I)``, whether it proves ``ρ < level``, and whether its residual decides at all.
 
@@ -591,7 +595,7 @@ class StructuredStein:
         the verdict, rigorous both ways: inside D the solution is ``⪰ I``, and
         outside no ``X ≻ 0`` with ``X − L(X) = I − R ≻ 0`` exists.
         """
-        X, info = self.solve(p, q, np.eye(self.N), rtol=SIGN_RTOL, level=level, maxiter=maxiter)
+        X, info = self.solve(p, q, np.eye(self.N), rtol=rtol, level=level, maxiter=maxiter)
         slack = self._slack(X, info.residual * math.sqrt(self.N))
         if not slack < 0.5:
             return X, False, False
@@ -662,7 +666,7 @@ class StructuredStein:
         g : float
             ``1/tr X``; ``nan`` when the residual does not decide.
         """
-        X, inside, decided = self._identity_solve(p, q, level, maxiter)
+        X, inside, decided = self._identity_solve(p, q, level, maxiter, LEVEL_TEST_RTOL)
         if not decided:
             return False, math.nan
         t = float(np.trace(X))

@@ -39,6 +39,8 @@ __all__ = [
     "METHODS",
     "MIN_GRID",
     "SCREEN_GRID",
+    "SCREEN_GRID_LARGE",
+    "SCREEN_LARGE_N",
     "SURFACE_STYLES",
 ]
 
@@ -47,6 +49,11 @@ __all__ = [
 # nash.best_response.registry), which import nothing heavy either.
 #: Points per axis of the start-point screening grid.
 SCREEN_GRID = 11
+#: Points per axis of the screening grid by default above :data:`SCREEN_LARGE_N` states, where
+#: each point costs a structured solve of Σ∞ and its derivatives (0.1–0.2 s at n = 100).
+SCREEN_GRID_LARGE = 6
+#: Above this many states the default screening grid is :data:`SCREEN_GRID_LARGE`.
+SCREEN_LARGE_N = 50
 
 # ---------------------------------------------------------------- comparison
 #: Every method a comparison knows, in table order.

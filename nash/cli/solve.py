@@ -6,7 +6,14 @@ import argparse
 
 from model.errors import OptionError, PolicyError
 
-from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS, METHODS, SCREEN_GRID
+from ..names import (
+    DEFAULT_THRESHOLD_PATHS,
+    DEFAULT_THRESHOLD_STEPS,
+    METHODS,
+    SCREEN_GRID,
+    SCREEN_GRID_LARGE,
+    SCREEN_LARGE_N,
+)
 from .common import (
     EXIT_NO_ANSWER,
     EXIT_OK,
@@ -49,8 +56,9 @@ def add_parser(sub) -> None:
     s.add_argument(
         "--screen",
         type=int_arg("--screen", 3),
-        default=SCREEN_GRID,
-        help=f"points per axis of the start-point screening grid (default {SCREEN_GRID})",
+        default=None,
+        help=f"points per axis of the start-point screening grid (default {SCREEN_GRID}, "
+        f"{SCREEN_GRID_LARGE} above n = {SCREEN_LARGE_N})",
     )
     s.add_argument(
         "--option",
@@ -161,7 +169,7 @@ def _bernoulli_only(args: argparse.Namespace) -> list[str]:
             ("sigma", None),
             ("truncation", None),
             ("starts", None),
-            ("screen", SCREEN_GRID),
+            ("screen", None),
             ("runs", False),
         )
         if getattr(args, name) != default

@@ -7,7 +7,7 @@ import sys
 
 from model.names import SCALAR_PARAMETERS
 
-from ..names import CONNECT_TIMEOUT_S, SCREEN_GRID
+from ..names import CONNECT_TIMEOUT_S, SCREEN_GRID, SCREEN_GRID_LARGE, SCREEN_LARGE_N
 from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
 
 __all__ = ["add_parser", "run"]
@@ -59,8 +59,9 @@ def add_parser(sub) -> None:
     s.add_argument(
         "--screen",
         type=int_arg("--screen", 3),
-        default=SCREEN_GRID,
-        help=f"points per axis of each cold solve's screening grid (default {SCREEN_GRID})",
+        default=None,
+        help=f"points per axis of each cold solve's screening grid (default {SCREEN_GRID}, "
+        f"{SCREEN_GRID_LARGE} above n = {SCREEN_LARGE_N})",
     )
     s.add_argument(
         "--quiet", action="store_true", help="no progress bar (it is shown only on a terminal anyway)"

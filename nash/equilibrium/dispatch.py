@@ -32,7 +32,7 @@ from ..kkt import KKTSystem, kkt_system
 from .base import EquilibriumMethod, SolveContext
 from .registry import DEFAULT_METHOD, make_method
 from .results import Equilibrium, Run, SolveResult, dedupe, pareto_front
-from .screening import SCREEN_GRID, admissible_extent
+from .screening import admissible_extent, screen_grid
 
 __all__ = ["solve"]
 
@@ -155,7 +155,7 @@ def solve(
     options: Mapping[str, Any] | None = None,
     starts: int | list[tuple[float, float]] | None = None,
     seed: int | None = 0,
-    screen: int = SCREEN_GRID,
+    screen: int | None = None,
     rtol: float = DEFAULT_GAIN_RTOL,
     certify_results: bool = True,
     policy: Any = None,
@@ -198,9 +198,9 @@ def solve(
         points, as the paper does; ``exhaustive`` takes none.
     seed : int, optional
         Seed of the random starts.
-    screen : int
-        Points per axis of the screening grid (default 11; see
-        :mod:`nash.equilibrium.screening`).
+    screen : int, optional
+        Points per axis of the screening grid; by default 11, and 6 above 50 states
+        (:func:`~nash.equilibrium.screening.screen_grid`).
     rtol : float
         Deviation-gain tolerance of the certificates.
     certify_results : bool
@@ -271,7 +271,7 @@ def solve(
     context_args = {
         "starts": _check_starts(starts),
         "seed": None if seed is None else check_int("seed", seed, 0),
-        "screen": check_int("screen", screen, 3),
+        "screen": screen_grid(game.n) if screen is None else check_int("screen", screen, 3),
     }
     # What the method's runs and the certificates use is built (once per game structure and
     # backend) before the clock of the solve starts.

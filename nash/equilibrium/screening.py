@@ -25,9 +25,36 @@ from model.admissible import admissible_points
 from model.validation import check_probability
 
 from ..kkt import KKTSystem, natural_residuals
-from ..names import SCREEN_GRID
+from ..names import SCREEN_GRID, SCREEN_GRID_LARGE, SCREEN_LARGE_N
 
-__all__ = ["SCREEN_GRID", "admissible_extent", "choose_starts", "random_admissible", "screened_starts"]
+__all__ = [
+    "SCREEN_GRID",
+    "admissible_extent",
+    "choose_starts",
+    "random_admissible",
+    "screen_grid",
+    "screened_starts",
+]
+
+
+def screen_grid(n: int) -> int:
+    """Points per axis of the default screening grid for a game with ``n`` states.
+
+    :data:`~nash.names.SCREEN_GRID` (step 0.1), and :data:`~nash.names.SCREEN_GRID_LARGE`
+    (step 0.2) above :data:`~nash.names.SCREEN_LARGE_N` states, where the grid was half of a
+    certified solve.  The certificate of what is found does not depend on the grid; two
+    equilibria closer than a grid step may share a start (pass ``screen`` to refine).
+
+    Parameters
+    ----------
+    n : int
+        Dimension of the plant state.
+
+    Returns
+    -------
+    int
+    """
+    return SCREEN_GRID_LARGE if n > SCREEN_LARGE_N else SCREEN_GRID
 
 
 def _local_minima(res: np.ndarray) -> np.ndarray:

@@ -40,7 +40,6 @@ from model.sigma import resolve_truncation
 
 from ..certificate import DEFAULT_GAIN_RTOL, certificate, continued_certificate
 from ..equilibrium import solve
-from ..equilibrium.screening import SCREEN_GRID
 from ..kkt import KKTPoint, KKTSystem, kkt_system
 from ..sensitivities import SensitivityError, graph_slope
 
@@ -62,8 +61,9 @@ class SweepOptions:
         Concrete Σ∞ backend.
     truncation : int or None
         ``t_p`` of the truncated backend (made canonical on construction).
-    screen : int
-        Points per axis of the cold solves' screening grid.
+    screen : int or None
+        Points per axis of the cold solves' screening grid; ``None`` for the default of the
+        game's size (:func:`~nash.equilibrium.screening.screen_grid`).
     rtol : float
         Deviation-gain tolerance of the certificates.
     continuation : bool
@@ -76,7 +76,7 @@ class SweepOptions:
 
     sigma: str = "exact"
     truncation: int | None = None
-    screen: int = SCREEN_GRID
+    screen: int | None = None
     rtol: float = DEFAULT_GAIN_RTOL
     continuation: bool = True
     continued_certificates: bool = True

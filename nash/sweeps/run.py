@@ -13,7 +13,6 @@ from model.sigma import make_sigma_backend, resolve_sigma
 from model.validation import check_int, check_positive
 
 from ..certificate import DEFAULT_GAIN_RTOL
-from ..equilibrium.screening import SCREEN_GRID
 from .continuation import PointResult, SweepOptions
 from .execution import make_executor
 from .grid import SweepGrid
@@ -35,7 +34,7 @@ def sweep(
     chunk_size: int | None = None,
     sigma: str = "auto",
     truncation: int | None = None,
-    screen: int = SCREEN_GRID,
+    screen: int | None = None,
     rtol: float = DEFAULT_GAIN_RTOL,
     continuation: bool = True,
     continued_certificates: bool = True,
@@ -188,13 +187,18 @@ def _tasks(g: SweepGrid, chunk_size: int | None, done: set[int]) -> Iterator[tup
 
 
 def _options(
-    sigma: str, truncation: int | None, screen: int, rtol: float, continuation: bool, continued: bool = True
+    sigma: str,
+    truncation: int | None,
+    screen: int | None,
+    rtol: float,
+    continuation: bool,
+    continued: bool = True,
 ) -> SweepOptions:
     backend = make_sigma_backend(sigma, truncation)
     return SweepOptions(
         sigma=backend.name,
         truncation=backend.truncation,
-        screen=check_int("screen", screen, 2),
+        screen=None if screen is None else check_int("screen", screen, 2),
         rtol=check_positive("rtol", rtol),
         continuation=bool(continuation),
         continued_certificates=bool(continued),

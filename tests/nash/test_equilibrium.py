@@ -300,3 +300,9 @@ def test_pareto_dominance(scalar_game):
 def test_bad_options_are_rejected_naming_the_option(scalar_game, kwargs, match):
     with pytest.raises(OptionError, match=match):
         solve(scalar_game, **kwargs)
+
+
+def test_the_default_screening_grid_is_coarser_above_fifty_states():
+    from nash.equilibrium.screening import screen_grid
+
+    assert [screen_grid(n) for n in (1, 50, 51, 100)] == [11, 11, 6, 6]
