@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .blas import single_threaded
 from .errors import GameError
 from .names import MATRIX_FIELDS, OWN_PRICES, PRICES
 
@@ -28,6 +29,9 @@ DISCRETIZATIONS = ("exact", "euler")
 
 # Relative tolerance for symmetry and definiteness checks of the weights.
 _SYM_RTOL = 1e-10
+# From this order on, the definiteness checks run on one BLAS thread (model.blas): on a
+# machine whose cores are busy, a threaded eigvalsh of a few hundred rows can take seconds.
+_ONE_THREAD_MIN_ORDER = 128
 
 
 def _describe(value: Any) -> str:
@@ -68,11 +72,25 @@ def _as_matrix(name: str, value: Any) -> np.ndarray:
     return arr
 
 
+_NOT_NUMBERS = (bool, np.bool_, str)
+
+
 def _contains_bool_or_str(value: Any) -> bool:
-    if isinstance(value, (bool, np.bool_, str)):
+    """Whether a bool or a str is anywhere in ``value`` (nested lists and tuples looked into).
+
+    One pass over the types of each list's items (``set(map(type, ...))``) instead of a
+    call per item: a matrix read from a large file has millions of entries.
+    """
+    if isinstance(value, _NOT_NUMBERS):
         return True
-    if isinstance(value, (list, tuple)):
-        return any(_contains_bool_or_str(v) for v in value)
+    stack = [value] if isinstance(value, (list, tuple)) else []
+    while stack:
+        items = stack.pop()
+        kinds = set(map(type, items))
+        if any(issubclass(kind, _NOT_NUMBERS) for kind in kinds):
+            return True
+        if any(issubclass(kind, (list, tuple)) for kind in kinds):
+            stack += [v for v in items if isinstance(v, (list, tuple))]
     return False
 
 
@@ -145,7 +163,12 @@ def _check_symmetric(name: str, arr: np.ndarray) -> None:
 
 def _min_eig(arr: np.ndarray) -> float:
     unit, m = _unit(arr)
-    return float(np.min(np.linalg.eigvalsh(0.5 * unit + 0.5 * unit.T))) * m
+    sym = 0.5 * unit + 0.5 * unit.T
+    eigvalsh = np.linalg.eigvalsh if len(sym) < _ONE_THREAD_MIN_ORDER else _eigvalsh_one_thread
+    return float(np.min(eigvalsh(sym))) * m
+
+
+_eigvalsh_one_thread = single_threaded(np.linalg.eigvalsh)
 
 
 @dataclass(frozen=True, eq=False)

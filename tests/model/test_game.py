@@ -140,6 +140,15 @@ def test_non_numeric_and_unknown_options_are_rejected(field, value, match):
         Game(**scalar_kwargs(**{field: value}))
 
 
+@pytest.mark.parametrize("entry", [True, np.bool_(False), "0.5", np.str_("0.5")])
+def test_a_bool_or_str_anywhere_in_a_large_matrix_is_refused(entry):
+    """The last entry of a 300x300 matrix, in a row that is a tuple: np.array(..., dtype=float) would accept it."""
+    rows = [[0.0] * 300 for _ in range(299)] + [tuple([0.0] * 299 + [entry])]
+    assert np.array(rows, dtype=float).shape == (300, 300)
+    with pytest.raises(GameError, match=r"^A must contain only real numbers, got list \[\[0\.0, "):
+        Game(**scalar_kwargs(A=rows))
+
+
 def _write(tmp_path, text):
     path = tmp_path / "game.toml"
     path.write_text(text)
