@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 from .blas import single_threaded
 from .errors import GameError
 from .names import MATRIX_FIELDS, OWN_PRICES, PRICES
+from .toml_arrays import loads as toml_loads
 
 __all__ = ["COST_PER", "DISCRETIZATIONS", "Game", "check_prices", "load_game"]
 
@@ -523,6 +524,11 @@ def load_game(path: str | Path) -> Game:
     GameError
         If the file does not exist, is not TOML, or describes an invalid game.
 
+    Notes
+    -----
+    The text is parsed by :func:`model.toml_arrays.loads`: the result and the
+    errors of :func:`tomllib.loads`, with a large file's numeric arrays read in bulk.
+
     Examples
     --------
     >>> game = load_game("examples/scalar.toml")
@@ -539,7 +545,7 @@ def load_game(path: str | Path) -> Game:
     except OSError as exc:
         raise GameError(f"game file {str(path)!r} cannot be read: {exc.strerror}") from None
     try:
-        data = tomllib.loads(text.decode("utf-8"))
+        data = toml_loads(text.decode("utf-8"))
     except UnicodeDecodeError:
         raise GameError(f"game file {str(path)!r} is not text (UTF-8 TOML expected)") from None
     except tomllib.TOMLDecodeError as exc:
