@@ -85,7 +85,8 @@ def family_game(family: str, n: int, seed: int = 0) -> Game:
 
 def solve_in_a_process(path: Path, timeout: float) -> dict:
     """``ccgame solve PATH --json`` in a fresh process: wall time, its own peak memory, the outcome."""
-    env = dict(os.environ, CCGAME_NO_CACHE="1", PYTHONPATH=str(ROOT))
+    # The time limit is lifted: this measures the solves that the limit is predicted from.
+    env = dict(os.environ, CCGAME_NO_CACHE="1", CCGAME_TIME_LIMIT="0", PYTHONPATH=str(ROOT))
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         t0 = time.perf_counter()
         proc = subprocess.Popen(

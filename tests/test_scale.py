@@ -46,10 +46,25 @@ def test_every_exact_method_finds_the_reference_equilibrium_with_the_structured_
     assert e.certified
 
 
-def test_a_game_too_large_for_every_backend_is_refused_at_once_in_one_line(capsys, tmp_path):
-    game = formation_game(120)
-    code, _, err = run_cli(capsys, "solve", write_game(tmp_path, game))
+def test_a_game_whose_solve_would_exceed_the_time_limit_is_refused_at_once_in_one_line(capsys, tmp_path):
+    """The command line predicts a certified solve's time from the measured costs (model.budget) and
+    refuses, before any work, one over the limit; the limit can be lifted."""
+    from model.budget import stage_costs
+
+    stages, _ = stage_costs()
+    solve_cost = stages["certified_solve"]
+    n = 3 * int(solve_cost.n_ref)  # predicted at 3^k times the measured solve: beyond 30 s
+    path = write_game(tmp_path, formation_game(n))
+    code, _, err = run_cli(capsys, "solve", path)
     assert code == 2
     line = one_error_line(err)
-    assert "n = 120 is too large for every Sigma backend (sigma='auto'): no backend serves it" in line
-    assert line.count("floating-point operations") == 1 and "structured" in line
+    assert f"ccgame solve on a game with n = {n} would take about" in line
+    assert "more than the 30 s limit" in line and "CCGAME_TIME_LIMIT" in line
+    assert f"at {solve_cost.n_ref:g} states" in line
+
+
+def test_a_game_too_large_for_every_backend_is_refused_before_anything_is_built():
+    from model import ProblemSizeError, cost_model
+
+    with pytest.raises(ProblemSizeError, match=r"n = 400 is too large for every Sigma backend.*GiB of memory"):
+        cost_model(formation_game(400))

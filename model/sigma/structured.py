@@ -29,17 +29,9 @@ from .base import SigmaBackend, SizeEstimate
 
 __all__ = ["SigmaDerivatives", "StructuredSigma", "sigma_function"]
 
-#: The size guard's estimate for the structured backend (an estimate, not a measurement):
-#: N×N matrices kept besides the Krylov basis (eigenbases, the derivative cache) ...
+#: The size guard's memory estimate for the structured backend: N×N matrices kept besides
+#: the Krylov basis (eigenbases, the derivative cache).
 ESTIMATE_MATRICES = 60
-#: ... floating-point work of one GMRES iteration, per N³ (the preconditioner's and L's products,
-#: with margin) ...
-ESTIMATE_FLOPS_PER_ITERATION_N3 = 36
-#: ... GMRES iterations per solve (measured: about 8 a solve at n = 100 on the rings, chains and
-#: random sparse couplings of ``benchmarks/bench_families.py``; 10 with margin) ...
-ESTIMATE_ITERATIONS = 10
-#: ... and solves for Σ∞ with its first and second derivatives.
-ESTIMATE_SOLVES = 6
 
 
 class SigmaDerivatives(ca.Callback):
@@ -299,13 +291,15 @@ class StructuredSigma(SigmaBackend):
         SizeEstimate
             Memory of the Krylov basis (``GMRES_MAXITER + 1`` vectors of the
             widest stack, the three second derivatives: ``3 N²`` each) and
-            :data:`ESTIMATE_MATRICES` more; work of :data:`ESTIMATE_SOLVES`
-            solves of :data:`ESTIMATE_ITERATIONS` iterations.
+            :data:`ESTIMATE_MATRICES` more.  No work: this backend's time is
+            not estimated but predicted from measured solves, by the command
+            line before it starts (:mod:`model.budget`); from Python a game
+            that fits in memory is served however long it takes.
         """
         N = 2.0 * n
         return SizeEstimate(
             memory=8.0 * N * N * (3 * (GMRES_MAXITER + 1) + ESTIMATE_MATRICES),
-            flops=ESTIMATE_SOLVES * ESTIMATE_ITERATIONS * ESTIMATE_FLOPS_PER_ITERATION_N3 * N**3,
+            flops=0.0,
             instructions=0.0,
         )
 

@@ -26,6 +26,7 @@ from .common import (
     backend_choice,
     choice_arg,
     int_arg,
+    load_game_for,
     nonnegative_int_arg,
     positive_int_arg,
     print_json,
@@ -164,7 +165,6 @@ def _options_of_the_analysis(args: argparse.Namespace) -> argparse.Namespace:
 
 def run(args: argparse.Namespace) -> int:
     args = _options_of_the_analysis(args)
-    from model import load_game
 
     from ..analysis import NoEquilibriumError, efficiency, efficiency_sweep, no_equilibrium
     from ..output import check_output_path
@@ -176,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
     sigma = sigma or "auto"
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
-    game = load_game(args.game)
+    game = load_game_for("analyse", args.game)
     if args.analysis == "policies":
         return _run_policies(args, game, sigma, truncation)
     if args.analysis == "efficiency":

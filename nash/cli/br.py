@@ -11,6 +11,7 @@ from .common import (
     add_backend_args,
     backend_choice,
     choice_arg,
+    load_game_for,
     method_option,
     print_json,
     prob_arg,
@@ -56,12 +57,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import load_game
 
     from ..best_response import best_response
     from ..best_response.registry import make_best_response_method
 
-    game = load_game(args.game)
+    game = load_game_for("br", args.game)
     default = make_best_response_method(args.method).default_sigma(game) or "auto"
     sigma, truncation = backend_choice(args, default)
     r = best_response(

@@ -6,7 +6,7 @@ import argparse
 
 from model.blas import single_threaded
 
-from .common import EXIT_OK, print_json
+from .common import EXIT_OK, load_game_for, print_json
 
 __all__ = ["add_parser", "run"]
 
@@ -22,9 +22,9 @@ def add_parser(sub) -> None:
 # OpenBLAS's threads only wait for each other on a busy machine.
 @single_threaded
 def run(args: argparse.Namespace) -> int:
-    from model import discretize, load_game, well_posedness
+    from model import discretize, well_posedness
 
-    game = load_game(args.game)
+    game = load_game_for("check", args.game)
     report = well_posedness(game)
     # The error model at the file's h is what every other command needs; a step
     # it cannot represent (NumericalRangeError, naming h and the range that

@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from model.errors import OptionError
@@ -464,3 +464,43 @@ def _is_number(text: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def load_game_for(
+    command: str,
+    path: str,
+    units: Callable[[Any], dict[str, float]] | None = None,
+    stages: Sequence[str] | None = None,
+) -> Any:
+    """The game of ``path`` for ``command``, refused first if reading it or running the command
+    would exceed the time limit (:mod:`model.budget`, from measured costs).
+
+    Parameters
+    ----------
+    command : str
+        The command (a key of :data:`model.budget.COMMAND_STAGES`).
+    path : str
+        The game file.
+    units : callable, optional
+        Units of work by stage, from the game (the Monte Carlo's paths times steps).
+    stages : sequence of str, optional
+        The stages run, instead of the command's.
+
+    Returns
+    -------
+    model.Game
+
+    Raises
+    ------
+    ProblemSizeError
+        The prediction exceeds the limit (one line with the measurement it comes from).
+    GameError
+        The file is not a valid game.
+    """
+    from model import load_game
+    from model.budget import check_command_time, check_file_time
+
+    check_file_time(path)
+    game = load_game(path)
+    check_command_time(command, game.n, None if units is None else units(game), stages)
+    return game

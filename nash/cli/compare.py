@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 
 from ..names import COMPARE_METHODS, DEFAULT_BACKENDS, DEFAULT_REPEAT
-from .common import EXIT_NO_ANSWER, EXIT_OK, positive_int_arg, print_json
+from .common import EXIT_NO_ANSWER, EXIT_OK, load_game_for, positive_int_arg, print_json
 
 __all__ = ["add_parser", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import load_game
 
     from ..compare import compare_solvers
     from ..output import check_output_path
@@ -22,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.csv, "CSV file")
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
-    game = load_game(args.game)
+    game = load_game_for("compare", args.game)
     res = compare_solvers(
         game, repeat=args.repeat, methods=args.methods, backends=args.backends, game_name=args.game
     )

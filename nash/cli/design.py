@@ -7,7 +7,15 @@ import argparse
 from model.errors import OptionError
 
 from ..names import COST_TERMS, DEFAULT_PRICE_BOUNDS, DESIGN_COST_MAX_ITER, DESIGN_MAX_ITER, DESIGN_PARAMETERS
-from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    add_backend_args,
+    backend_choice,
+    int_arg,
+    load_game_for,
+    print_json,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -103,7 +111,6 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import load_game
 
     from ..analysis import NoEquilibriumError
     from ..output import check_output_path
@@ -117,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
                 "--plot draws the reachable rates of --target-rates; it has no figure for --cost"
             )
         check_output_path(args.plot, "plot file", plot=True)
-    game = load_game(args.game)
+    game = load_game_for("design", args.game)
     try:
         return _run(args, game, sigma or "auto", truncation)
     except NoEquilibriumError as exc:  # a valid request without an answer: exit 1, the reason on stdout

@@ -23,6 +23,7 @@ from .common import (
     add_policy_args,
     backend_choice,
     choice_arg,
+    load_game_for,
     no_answer,
     nonnegative_int_arg,
     policy_classes,
@@ -133,7 +134,7 @@ def _edge_note(rho: float) -> tuple[str | None, int]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import cost_model, load_game
+    from model import cost_model
 
     pol1, pol2 = policy_pair(args)
     classes = policy_classes(args)
@@ -149,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_policies(args, pol1, pol2)
     args.p, args.q = pol1.p, pol2.p
     sigma, truncation = backend_choice(args)
-    game = load_game(args.game)
+    game = load_game_for("eval", args.game)
     cm = cost_model(game, sigma, truncation)
     ev = cm.evaluate(args.p, args.q)
     status = EXIT_OK if ev.admissible else EXIT_NO_ANSWER
@@ -176,14 +177,14 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_policies(args: argparse.Namespace, pol1, pol2) -> int:
     """A pair with a periodic player: its exact periodic costs."""
-    from model import cost_model, load_game
+    from model import cost_model
 
     if args.sigma is not None or args.truncation is not None:
         raise OptionError(
             "--sigma and --truncation choose how Sigma_inf of a Bernoulli pair enters the cost graphs; a pair "
             "with a periodic player is evaluated exactly (its period's Stein equation), so they do not apply"
         )
-    game = load_game(args.game)
+    game = load_game_for("eval", args.game)
     ev = cost_model(game).evaluate_policies(pol1, pol2)
     status = EXIT_OK if ev.admissible else EXIT_NO_ANSWER
     if args.json:
@@ -208,7 +209,7 @@ def _monte_carlo_flags(args: argparse.Namespace) -> list[tuple[str, object]]:
 
 def _run_threshold(args: argparse.Namespace, pol1, pol2) -> int:
     """A pair with a threshold player: exact where a route exists, else Monte Carlo; a divergent pair has no answer."""
-    from model import cost_model, load_game
+    from model import cost_model
     from model.errors import InadmissibleError
     from model.policies import Threshold
 
@@ -217,7 +218,7 @@ def _run_threshold(args: argparse.Namespace, pol1, pol2) -> int:
             "--sigma and --truncation choose how Sigma_inf of a Bernoulli pair enters the cost graphs; a pair "
             "with a threshold player is evaluated exactly or simulated on the error model, so they do not apply"
         )
-    game = load_game(args.game)
+    game = load_game_for("eval", args.game)
     for i, pol in ((1, pol1), (2, pol2)):
         if isinstance(pol, Threshold):
             pol.weight_matrix(game.n, f"--weight{i}")

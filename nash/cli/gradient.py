@@ -21,7 +21,15 @@ from model.errors import OptionError
 from model.names import DEFAULT_TRUNCATION
 
 from ..names import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, MAX_PRINT_TRUNCATION
-from .common import EXIT_NO_ANSWER, EXIT_OK, positive_float_arg, positive_int_arg, print_json, prob_arg
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    load_game_for,
+    positive_float_arg,
+    positive_int_arg,
+    print_json,
+    prob_arg,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -133,12 +141,12 @@ def _check_symbolic_fits(game, args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import discretize, load_game, spectral_radius
+    from model import discretize, spectral_radius
 
     from ..gradient import inspect_gradients, value_backend
     from ..symbolic import export_c_code, graph_stats
 
-    game = load_game(args.game)
+    game = load_game_for("gradient", args.game)
     value_backend(game)  # a game too large for every source is refused before ρ is computed
     _check_symbolic_fits(game, args)
     rho = spectral_radius(discretize(game), args.p, args.q)

@@ -19,6 +19,7 @@ from .common import (
     Parser,
     choice_arg,
     int_arg,
+    load_game_for,
     no_answer,
     nonnegative_int_arg,
     positive_float_arg,
@@ -144,24 +145,22 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _br(args: argparse.Namespace):
-    from model import load_game
 
     from ..best_response import best_response_curves
     from ..equilibrium import solve
     from ..plot import plot_best_responses
 
-    game = load_game(args.game)
+    game = load_game_for("plot", args.game)
     curves = best_response_curves(game, args.points, equilibria=solve(game).equilibria)
     return curves, plot_best_responses(curves), curves.format(args.game)
 
 
 def _landscape(args: argparse.Namespace):
-    from model import load_game
 
     from ..analysis import cost_landscape
     from ..plot import plot_landscape
 
-    land = cost_landscape(load_game(args.game), args.points)
+    land = cost_landscape(load_game_for("plot", args.game), args.points)
     return land, plot_landscape(land), land.format(args.game)
 
 
@@ -171,14 +170,14 @@ def _trajectories(args: argparse.Namespace):
     Without ``--p``/``--q`` it is drawn at the certified equilibrium; a game without one gets
     ``None`` (the caller exits 1) after the reason is printed.
     """
-    from model import load_game, simulate
+    from model import simulate
 
     from ..equilibrium import solve
     from ..plot import plot_trajectories, trajectory_thin
 
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
-    game = load_game(args.game)
+    game = load_game_for("plot", args.game)
     p, q = args.p, args.q
     if p is None:
         res = solve(game)
@@ -212,13 +211,12 @@ def _surface(args: argparse.Namespace):
 
 
 def _tradeoff(args: argparse.Namespace):
-    from model import load_game
 
     from ..equilibrium import solve
     from ..plot import plot_tradeoff
     from ..schedules import tradeoff
 
-    game = load_game(args.game)
+    game = load_game_for("plot", args.game)
     res = solve(game)  # the built graphs are cached: tradeoff's own solve of it costs milliseconds
     if not any(e.certified for e in res.equilibria):
         no_answer(args, f"nothing to hold the other player at: {res.message}")

@@ -4,6 +4,7 @@ exact ones."""
 from __future__ import annotations
 
 import argparse
+import math
 
 from model.errors import InadmissibleError, OptionError
 
@@ -11,6 +12,7 @@ from .common import (
     EXIT_OK,
     add_policy_args,
     int_arg,
+    load_game_for,
     no_answer,
     nonnegative_int_arg,
     policy_classes,
@@ -55,7 +57,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import load_game, simulate
+    from model import simulate
 
     from ..equilibrium import solve
     from ..output import check_output_path
@@ -71,7 +73,15 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
-    game = load_game(args.game)
+    from model.budget import COMMAND_STAGES
+
+    # Without values the certified equilibrium is solved first.
+    stages = COMMAND_STAGES["simulate"] + (("certified_solve",) if pol1 is None else ())
+
+    def units(game) -> dict[str, float]:
+        return {"simulate": args.paths * args.substeps * math.ceil(args.horizon / game.h)}
+
+    game = load_game_for("simulate", args.game, units, stages)
     if pol1 is None:
         if classes == ("bernoulli", "bernoulli"):
             res = solve(game)

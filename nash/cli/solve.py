@@ -22,6 +22,7 @@ from .common import (
     backend_choice,
     choice_arg,
     int_arg,
+    load_game_for,
     matrix_arg,
     method_option,
     nonnegative_int_arg,
@@ -132,12 +133,11 @@ def run(args: argparse.Namespace) -> int:
             "--runs adds every start's run to the JSON output: give --json with it "
             "(the text output counts the runs on its last line)"
         )
-    from model import load_game
 
     from ..equilibrium import solve
     from ..equilibrium.registry import method_class
 
-    game = load_game(args.game)
+    game = load_game_for("solve", args.game)
     sigma, truncation = backend_choice(args, method_class(args.method).default_sigma(game) or "auto")
     res = solve(
         game,
@@ -178,7 +178,6 @@ def _bernoulli_only(args: argparse.Namespace) -> list[str]:
 
 def _run_thresholds(args: argparse.Namespace, classes: tuple[str, str]) -> int:
     """A game with a threshold player: best-response iteration on Monte Carlo costs, an epsilon-equilibrium."""
-    from model import load_game
 
     from ..equilibrium import solve
 
@@ -192,7 +191,7 @@ def _run_thresholds(args: argparse.Namespace, classes: tuple[str, str]) -> int:
         raise OptionError("--max-period applies to a periodic player: give --policy1 or --policy2 periodic")
     from model.policies import Threshold
 
-    game = load_game(args.game)
+    game = load_game_for("solve", args.game)
     weights = []
     for i, w in ((1, args.weight1), (2, args.weight2)):
         if w is not None:
@@ -224,7 +223,6 @@ def _run_thresholds(args: argparse.Namespace, classes: tuple[str, str]) -> int:
 
 def _run_schedules(args: argparse.Namespace, classes: tuple[str, str]) -> int:
     """A game with a periodic player: every equilibrium by enumeration of the periods."""
-    from model import load_game
 
     from ..equilibrium import solve
 
@@ -234,7 +232,7 @@ def _run_schedules(args: argparse.Namespace, classes: tuple[str, str]) -> int:
             f"{', '.join(bernoulli_only)} {'applies' if len(bernoulli_only) == 1 else 'apply'} to the Bernoulli "
             "game; with a periodic player the periods are enumerated (give --max-period for their range)"
         )
-    res = solve(load_game(args.game), policy=classes, max_period=args.max_period)
+    res = solve(load_game_for("solve", args.game), policy=classes, max_period=args.max_period)
     status = EXIT_OK if res.success else EXIT_NO_ANSWER
     if args.json:
         print_json(res.to_dict())

@@ -8,7 +8,15 @@ import sys
 from model.names import SCALAR_PARAMETERS
 
 from ..names import CONNECT_TIMEOUT_S, SCREEN_GRID, SCREEN_GRID_LARGE, SCREEN_LARGE_N
-from .common import EXIT_NO_ANSWER, EXIT_OK, add_backend_args, backend_choice, int_arg, print_json
+from .common import (
+    EXIT_NO_ANSWER,
+    EXIT_OK,
+    add_backend_args,
+    backend_choice,
+    int_arg,
+    load_game_for,
+    print_json,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -71,12 +79,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import load_game
 
     from ..sweeps import SweepInterrupted, sweep
 
     sigma, truncation = backend_choice(args)
-    game = load_game(args.game)
+    game = load_game_for("sweep", args.game)
     try:
         res = sweep(
             game,

@@ -1,0 +1,249 @@
+"""How long a command will take, predicted from measured costs, and the refusal of one over the limit.
+
+``benchmarks/bench_large.py`` times each stage of the pipeline on games of several sizes (the
+seeded formation ring of ``examples/make_formation.py``; the certified solve on the families
+of ``benchmarks/bench_families.py``) and writes ``model/data/measured_costs.json``: for each
+stage, the time at the largest size measured and the exponent of a power law fitted to the
+sizes measured.  A command predicts its time from those stages before it starts the work
+(reading a game file costs its size times the measured rate), and refuses with the
+prediction, one line, when it exceeds the time limit: :data:`TIME_LIMIT_S`, or
+``$CCGAME_TIME_LIMIT`` seconds (``0`` for none).
+
+The measurements are of the machine the benchmark ran on (it is named in the file); on
+another machine the predictions scale with its speed.  A prediction is a lower bound where a
+command does more than its stages (a comparison runs several solvers, an analysis many solves).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import OptionError, ProblemSizeError
+
+__all__ = [
+    "COMMAND_STAGES",
+    "ENV_TIME_LIMIT",
+    "MEASURED_COSTS",
+    "TIME_LIMIT_S",
+    "StageCost",
+    "check_command_time",
+    "check_file_time",
+    "stage_costs",
+    "time_limit",
+]
+
+#: Seconds a command may be predicted to take before it refuses.
+TIME_LIMIT_S = 30.0
+#: Environment variable that sets the limit in seconds (``0``: no limit).
+ENV_TIME_LIMIT = "CCGAME_TIME_LIMIT"
+#: Where ``benchmarks/bench_large.py`` writes the measured stage costs.
+MEASURED_COSTS = Path(__file__).resolve().parent / "data" / "measured_costs.json"
+
+#: The stages each command runs after reading its game, by command.
+COMMAND_STAGES: dict[str, tuple[str, ...]] = {
+    "check": ("saddle_point", "error_model", "well_posedness"),
+    "simulate": ("saddle_point", "error_model", "simulate"),
+    "eval": ("saddle_point", "error_model", "evaluation"),
+    "gradient": ("saddle_point", "error_model", "evaluation"),
+    "solve": ("saddle_point", "error_model", "certified_solve"),
+    "br": ("saddle_point", "error_model", "certified_solve"),
+    "compare": ("saddle_point", "error_model", "certified_solve"),
+    "sweep": ("saddle_point", "error_model", "certified_solve"),
+    "analyse": ("saddle_point", "error_model", "certified_solve"),
+    "design": ("saddle_point", "error_model", "certified_solve"),
+    "plot": ("saddle_point", "error_model", "certified_solve"),
+}
+
+
+@dataclass(frozen=True)
+class StageCost:
+    """The measured cost of one stage: ``seconds · (n / n_ref)^exponent``.
+
+    Attributes
+    ----------
+    name : str
+        The stage's key (``"saddle_point"``, ``"load"``, ...).
+    what : str
+        What was timed, in words.
+    n_ref : float
+        The largest size measured (for ``"load"``: megabytes of the file).
+    seconds : float
+        The time measured there.
+    exponent : float
+        Growth exponent fitted to the sizes measured (1 for ``"load"``).
+    units : float
+        Units of work the measurement did, where the time is proportional to them (the
+        Monte Carlo's paths times fine steps); 1 otherwise.
+    """
+
+    name: str
+    what: str
+    n_ref: float
+    seconds: float
+    exponent: float
+    units: float = 1.0
+
+    def predict(self, size: float, units: float | None = None) -> float:
+        """Predicted seconds at ``size`` (states, or megabytes for ``"load"``).
+
+        Parameters
+        ----------
+        size : float
+            The size.
+        units : float, optional
+            Units of work (see :attr:`units`); by default those measured.
+
+        Returns
+        -------
+        float
+        """
+        scale = 1.0 if units is None else units / self.units
+        return self.seconds * scale * (max(size, 0.0) / self.n_ref) ** self.exponent
+
+    def describe(self) -> str:
+        """The measurement in words, for messages.
+
+        Returns
+        -------
+        str
+        """
+        unit = "MB" if self.name == "load" else "states"
+        growth = "" if self.name == "load" else f", growing like n^{self.exponent:.2g}"
+        return f"{self.what} took {self.seconds:.3g} s at {self.n_ref:g} {unit}{growth}"
+
+
+def stage_costs(path: Path = MEASURED_COSTS) -> tuple[dict[str, StageCost], str]:
+    """The measured stage costs and the machine they were measured on.
+
+    Parameters
+    ----------
+    path : Path
+        The file :mod:`benchmarks.bench_large` writes.
+
+    Returns
+    -------
+    stages : dict of str to StageCost
+        Empty when the file is missing or unreadable (then nothing is refused).
+    machine : str
+        The benchmark machine, in words.
+    """
+    try:
+        data = json.loads(path.read_text())
+        stages = {
+            name: StageCost(
+                name=name,
+                what=str(s["what"]),
+                n_ref=float(s["n_ref"]),
+                seconds=float(s["seconds"]),
+                exponent=float(s["exponent"]),
+                units=float(s.get("units", 1.0)),
+            )
+            for name, s in data["stages"].items()
+        }
+        return stages, str(data.get("machine", "the benchmark machine"))
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}, ""
+
+
+def time_limit() -> float:
+    """The limit in seconds: ``$CCGAME_TIME_LIMIT`` if set (``0``: none), else :data:`TIME_LIMIT_S`.
+
+    Returns
+    -------
+    float
+        ``inf`` for no limit.
+
+    Raises
+    ------
+    OptionError
+        The variable is not a non-negative number.
+    """
+    text = os.environ.get(ENV_TIME_LIMIT)
+    if text is None or not text.strip():
+        return TIME_LIMIT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (value >= 0.0):
+        raise OptionError(f"{ENV_TIME_LIMIT} must be a number of seconds >= 0 (0 for no limit), got {text!r}")
+    return math.inf if value == 0.0 else value
+
+
+def _refuse(what: str, predicted: float, limit: float, worst: StageCost, machine: str) -> ProblemSizeError:
+    return ProblemSizeError(
+        f"{what} would take about {predicted:.3g} s, more than the {limit:g} s limit (measured on "
+        f"{machine}: {worst.describe()}); set {ENV_TIME_LIMIT}=SECONDS (0 for no limit) to run it anyway"
+    )
+
+
+def check_file_time(path: str | Path) -> None:
+    """Refuse, before reading it, a game file that would take longer than the limit to read.
+
+    Parameters
+    ----------
+    path : str or Path
+        The game file (a missing one is left to :func:`model.load_game` to report).
+
+    Raises
+    ------
+    ProblemSizeError
+        Reading would exceed the limit.
+    """
+    limit = time_limit()
+    stages, machine = stage_costs()
+    load = stages.get("load")
+    if load is None or not math.isfinite(limit):
+        return
+    try:
+        megabytes = Path(path).stat().st_size / 1e6
+    except OSError:
+        return
+    predicted = load.predict(megabytes)
+    if predicted > limit:
+        raise _refuse(f"reading {str(path)!r} ({megabytes:.3g} MB)", predicted, limit, load, machine)
+
+
+def check_command_time(
+    command: str, n: int, units: Mapping[str, float] | None = None, stages_run: Sequence[str] | None = None
+) -> float:
+    """Refuse a command whose stages are predicted to take longer than the limit on a game of size ``n``.
+
+    Parameters
+    ----------
+    command : str
+        A key of :data:`COMMAND_STAGES` (the command line's command).
+    n : int
+        Dimension of the plant state.
+    units : mapping of str to float, optional
+        Units of work by stage (see :attr:`StageCost.units`).
+    stages_run : sequence of str, optional
+        The stages, instead of the command's.
+
+    Returns
+    -------
+    float
+        The predicted seconds (0 when nothing was measured).
+
+    Raises
+    ------
+    ProblemSizeError
+        The prediction exceeds the limit.
+    """
+    limit = time_limit()
+    stages, machine = stage_costs()
+    names = COMMAND_STAGES.get(command, ()) if stages_run is None else tuple(stages_run)
+    known = [stages[name] for name in names if name in stages]
+    if not known:
+        return 0.0
+    times = [s.predict(n, (units or {}).get(s.name)) for s in known]
+    predicted = float(sum(times))
+    if predicted > limit:
+        worst = known[max(range(len(known)), key=times.__getitem__)]
+        raise _refuse(f"ccgame {command} on a game with n = {n}", predicted, limit, worst, machine)
+    return predicted
