@@ -3,8 +3,9 @@
 Between transmissions the errors ``e = [x − x̂1; x − x̂2]`` obey
 ``de = Ā e dt + Ḡ dW``.  Over one step ``h`` this gives ``Φ = e^{Āh}``, the
 noise covariance ``W``, the averaged weight ``Λ̃ = Λ̄(h)/h`` and the constant
-``φ(h)/h``, all computed here from block-matrix exponentials (Van Loan, 1978)
-on a short step and exact doubling formulas up to ``h``, so no quadrature is
+``φ(h)/h``, all computed here from Taylor series summed to rounding on a short
+step (N×N products only, where Van Loan's block exponentials would be of size
+2N and 3N) and exact doubling formulas up to ``h``, so no quadrature is
 involved and the values stay accurate for long steps.  Every quantity is
 checked for finiteness here; one that overflows (a long step with an unstable
 ``A``, entries too large for double precision) raises
@@ -137,57 +138,103 @@ def error_drift(game: Game, saddle: SaddlePoint | None = None) -> tuple[np.ndarr
     return A_bar, G_bar, Lam
 
 
-def _van_loan_gramian(F: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(e^{Fh}, ∫_0^h e^{Fs} V e^{F's} ds / (h ν))`` from one block exponential, ``ν = max |V|``.
+def _norm_bound(A: np.ndarray) -> float:
+    """An upper bound of ``‖A‖₂``: ``min(‖A‖_F, ‖(A'A)²‖₁^{1/4})``, formed without overflow.
 
-    The integral comes back divided by ``h ν`` (its natural size): the
-    exponential of the block-triangular ``[[−Fh, V/ν], [0, F'h]]`` has the
-    off-diagonal block of that of ``[[−F, V], [0, F']] h`` divided by ``h ν``, so
-    weights near the largest or smallest double (``G = 4e150``, or
-    ``G G' = 1e-149`` with ``h = 1e148``) stay of order one inside ``expm``.
-
-    Accurate only for a short step: the block matrix holds both ``e^{−Fh}``
-    and ``e^{F'h}``, so the product that forms the integral loses about
-    ``log10 ‖e^{−Fh}‖‖e^{Fh}‖`` digits, all of them on a long step with an
-    unstable mode.  :func:`_exact_blocks` therefore calls it with ``‖F‖₁ h ≤`` :data:`VAN_LOAN_STEP`
-    only.
+    ``‖A‖₂⁴ = ‖(A'A)²‖₂ ≤ ‖(A'A)²‖₁`` (a symmetric matrix's 2-norm is its
+    spectral radius); the second bound costs two symmetric products and is
+    within ``N^{1/8}`` of ``‖A‖₂``, where ``‖A‖₁`` may be ``√N`` times too large.
     """
-    N = F.shape[0]
-    nu = float(np.max(np.abs(V))) or 1.0
-    C = np.block([[-F * h, V / nu], [np.zeros((N, N)), F.T * h]])
-    E = sla.expm(C)
-    expF = E[N:, N:].T
-    return expF, expF @ E[:N, N:]
+    big = float(np.max(np.abs(A)))
+    if big == 0.0:
+        return 0.0
+    B = A / big
+    S = B.T @ B
+    S = S.T @ S  # (A'A)² / big⁴, symmetric: both products are symmetric rank-k updates
+    return big * min(float(np.linalg.norm(B, "fro")), float(np.linalg.norm(S, 1)) ** 0.25)
 
 
-def _phi_integral(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float:
-    """``φ(h) / (h² ν_V ν_Λ)`` with ``φ(h) = ∫_0^h tr(Λ W(t)) dt``, exactly, for a short step.
+def _series_tail(size: float, r: float, k: int) -> float:
+    """Bound of ``Σ_{j≥1} r^j size / (k + j + 1)!``: what the terms after term ``k`` can add."""
+    return size * r / math.factorial(k + 2) / (1.0 - r / (k + 3))
 
-    ``φ(h) = ∫_0^h ∫_0^s f(s − r) dr ds`` with ``f(u) = tr(Λ e^{Āu} ḠḠ' e^{Ā'u})``.
-    Van Loan's three-block exponential (1978, Thm 1) of
 
-        C = [[−Ā'h, Λ/ν_Λ, 0], [0, Āh, ḠḠ'/ν_V], [0, 0, −Ā'h]]
+def _short_step(
+    A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, t: float, beta: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(Φ(t), W(t)/(t ν_V), Λ̄(t)/(t ν_Λ), φ(t)/(t² ν_V ν_Λ))`` for a short step, ``ν = max |·|``.
 
-    has in its (1, 3) block ``H = ∫_0^1 ∫_0^s e^{−Ā'h(1−s)} Λ̂ e^{Āh(s−r)} V̂ e^{−Ā'hr} dr ds``,
-    and ``tr(H e^{Ā'h}) = ∫_0^1 ∫_0^s f̂(h(s − r)) dr ds`` (cyclic trace), which is
-    the value returned: a 3N×3N exponential, O(N³), where the linear ODE of
-    ``W`` written on ``vec W`` would need one of size N².  In the time ``u = s/h``
-    and the units ``ν = max |·|`` every entry is of order one, as in
-    :func:`_van_loan_gramian`.
+    ``Φ(t) = e^{Āt}`` (scipy's ``expm``); the integrals are Taylor series in
+    ``X = Āt`` that need one N×N product a term.  With ``U_0 = ḠḠ'/ν_V``,
+    ``M_0 = Λ/ν_Λ`` and the Lyapunov operator ``L(U) = XU + UX'``
+    (``W'(t) = e^{Āt} ḠḠ' e^{Ā't}`` has the Taylor coefficients ``L^k(ḠḠ')``):
+
+        W(t)/(t ν_V)       = Σ_k U_k/(k+1)!,     U_{k+1} = X U_k + (X U_k)',
+        Λ̄(t)/(t ν_Λ)       = Σ_k M_k/(k+1)!,     M_{k+1} = X' M_k + (X' M_k)',
+        φ(t)/(t² ν_V ν_Λ)  = Σ_k tr(M_0 U_k)/(k+2)!,
+
+    the last from ``φ(t) = ∫_0^t (t − u) tr(Λ W'(u)) du``, so ``φ`` shares
+    the ``U_k`` of ``W``.  Every ``U_k`` and ``M_k`` is symmetric (exactly, as
+    computed), and in these units every entry is of order one whatever the
+    sizes of ``ḠḠ'``, ``Λ`` and ``t`` (entries near ``1e±150``, ``h = 1e-320``).
+
+    Truncation: ``‖L‖ ≤ 2‖X‖₂ ≤ r = 2 β t`` in the Frobenius norm, with
+    ``beta`` = :func:`_norm_bound` ``(Ā) ≥ ‖Ā‖₂``, so ``‖U_{k+j}‖_F ≤ r^j ‖U_k‖_F`` and
+    the terms after ``U_k`` add at most
+    ``‖U_k‖_F r/(k+2)! / (1 − r/(k+3))`` (:func:`_series_tail`); a series stops
+    at the first ``k`` where that is at most :data:`UNIT_ROUNDOFF` times the
+    Frobenius norm of its sum, i.e. at rounding level.  The tail of the ``φ``
+    series is at most ``‖M_0‖_F/(k+3)`` times that of ``W``'s, below rounding
+    in the units ``‖M_0‖_F ‖Σ_k U_k/(k+1)!‖_F`` of the products it sums.  With
+    ``β t ≤`` :data:`SERIES_STEP` every term is at most ``r^k/(k+1)!`` times
+    the first (no cancellation between terms) and at most
+    :data:`MAX_SERIES_TERMS` terms are summed.
     """
-    N = A_bar.shape[0]
+    X = A_bar * t
+    r = 2.0 * beta * t
+    Phi = sla.expm(X)
     nu_V = float(np.max(np.abs(GG))) or 1.0
     nu_L = float(np.max(np.abs(Lam))) or 1.0
-    Z = np.zeros((N, N))
-    C = np.block([[-A_bar.T * h, Lam / nu_L, Z], [Z, A_bar * h, GG / nu_V], [Z, Z, -A_bar.T * h]])
-    E = sla.expm(C)
-    Phi = E[N : 2 * N, N : 2 * N]
-    return float(np.sum(E[:N, 2 * N :] * Phi))  # tr(H Φ') = Σ H ∘ Φ
+    M0 = Lam / nu_L
+    W, phi = _lyapunov_series(X, GG / nu_V, r, weight=M0)
+    Lam_bar, _ = _lyapunov_series(X.T, M0, r)
+    return Phi, W, Lam_bar, phi
 
 
-#: Largest ``‖Ā‖₁ t`` for which the block exponentials are formed directly;
-#: longer steps are reached by doubling (:func:`_exact_blocks`).
-VAN_LOAN_STEP = 0.5
+def _lyapunov_series(
+    X: np.ndarray, U0: np.ndarray, r: float, weight: np.ndarray | None = None
+) -> tuple[np.ndarray, float]:
+    """``(Σ_k U_k/(k+1)!, Σ_k tr(weight U_k)/(k+2)!)``, ``U_{k+1} = X U_k + (X U_k)'``, to rounding.
+
+    See :func:`_short_step` for the series and the bound that stops them; the
+    second value is ``0.0`` without a ``weight`` (symmetric, like ``U0``).
+    """
+    S = U0.copy()
+    U = U0
+    trace = float(np.sum(weight * U0)) / 2.0 if weight is not None else 0.0
+    for k in range(MAX_SERIES_TERMS):
+        if _series_tail(float(np.linalg.norm(U)), r, k) <= UNIT_ROUNDOFF * float(np.linalg.norm(S)):
+            break
+        Y = X @ U
+        U = Y + Y.T
+        S += U / math.factorial(k + 2)
+        if weight is not None:
+            trace += float(np.sum(weight * U)) / math.factorial(k + 3)  # tr(weight U), both symmetric
+    return S, trace
+
+
+#: Largest ``β t`` (``β ≥ ‖Ā‖₂``, :func:`_norm_bound`) for which the series of
+#: :func:`_short_step` are summed directly; longer steps are reached by doubling
+#: (:func:`_exact_blocks`).
+SERIES_STEP = 0.5
+
+#: The series of :func:`_short_step` stop once their remaining terms are at most this
+#: (``2^-53``) relative to their sum.
+UNIT_ROUNDOFF = 2.0**-53
+
+#: More terms than :func:`_short_step` ever needs with ``β t ≤`` :data:`SERIES_STEP`
+#: (the bound there stops it by term 17 with ``r = 2 β t ≤ 1``).
+MAX_SERIES_TERMS = 30
 
 #: Largest ``‖Ā‖₁ h`` at which a mode that neither decays nor explodes over one
 #: step is trusted: ``e^{Āh}`` amplifies rounding by about ``‖Ā‖ h`` (its
@@ -217,38 +264,34 @@ LOG_MAX_FLOAT = float(np.log(np.finfo(float).max))
 
 
 def _exact_blocks(
-    A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float
+    A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float, beta: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float]:
-    """``(Φ(h), W(h), Λ̄(h), φ(h), Λ̄(h)/h, φ(h)/h)`` by Van Loan blocks on a short step, then doubling.
+    """``(Φ(h), W(h), Λ̄(h), φ(h), Λ̄(h)/h, φ(h)/h)`` by series on a short step, then doubling.
 
-    With ``t = h / 2^k`` and ``‖Ā‖₁ t ≤`` :data:`VAN_LOAN_STEP`, the four
-    quantities at ``t`` come from block exponentials (accurate there), and
-    ``k`` doublings give them at ``h``:
+    With ``t = h / 2^k`` and ``β t ≤`` :data:`SERIES_STEP` (``beta`` =
+    :func:`_norm_bound` ``(Ā) ≥ ‖Ā‖₂``), the four quantities at ``t`` come from
+    :func:`_short_step` (Taylor series summed to rounding), and ``k``
+    doublings give them at ``h``:
 
         Φ(2t) = Φ(t)²,      W(2t) = W(t) + Φ(t) W(t) Φ(t)',
         Λ̄(2t) = Λ̄(t) + Φ(t)' Λ̄(t) Φ(t),   φ(2t) = 2 φ(t) + tr(Λ̄(t) W(t)),
 
     (from ``W(t + s) = W(s) + Φ(s) W(t) Φ(s)'`` integrated over ``s ∈ [0, t]``).
     Each doubling adds PSD terms to ``W``, so its relative accuracy is kept at
-    any ``h``; a single block exponential over a long step would contain
-    ``e^{−Āh}`` and lose every digit (see :func:`_van_loan_gramian`).
+    any ``h``; a series or a block exponential (Van Loan) over a long step
+    would lose every digit to cancellation (``e^{−Āh}`` beside ``e^{Āh}``).
 
     Returns non-finite values when a quantity overflows; :func:`discretize`
     turns that into :class:`~model.errors.NumericalRangeError`.
     """
-    norm = float(np.linalg.norm(A_bar, 1))
-    k = 0
-    if norm * h > VAN_LOAN_STEP:
-        k = math.ceil(math.log2(norm * h / VAN_LOAN_STEP))
+    k = _doublings(beta, h)
     t = math.ldexp(h, -k)
     # W is linear in ḠḠ', Λ̄ in Λ and φ in both, so the doubling runs in the units
     # W ~ t ν_V, Λ̄ ~ t ν_Λ, φ ~ t² ν_V ν_Λ of the short step, and the sizes are applied
     # at the end: only a result that is itself out of range can overflow.
     nu_V = float(np.max(np.abs(GG))) or 1.0
     nu_L = float(np.max(np.abs(Lam))) or 1.0
-    Phi, W = _van_loan_gramian(A_bar, GG, t)
-    _, Lam_bar = _van_loan_gramian(A_bar.T, Lam, t)
-    phi = _phi_integral(A_bar, GG, Lam, t)
+    Phi, W, Lam_bar, phi = _short_step(A_bar, GG, Lam, t, beta)
     for _ in range(k):
         phi = 2.0 * phi + float(np.sum(Lam_bar * W.T))  # tr(Λ̄ W)
         W = W + Phi @ W @ Phi.T
@@ -274,6 +317,14 @@ def _exact_blocks(
             _times(Lam_bar, nu_L, 2.0**-k),
             float(_times(np.float64(phi), nu_V, nu_L, t, 2.0**-k)),
         )
+
+
+def _doublings(beta: float, h: float) -> int:
+    """The number ``k`` of doublings that brings ``t = h/2^k`` within ``β t ≤`` :data:`SERIES_STEP`."""
+    if beta * h <= SERIES_STEP:
+        return 0
+    # In logarithms: β h may exceed the largest double (h = 1e300).
+    return math.ceil(math.log2(beta) + math.log2(h) - math.log2(SERIES_STEP))
 
 
 def _times(x: np.ndarray, *factors: float) -> np.ndarray:
@@ -309,13 +360,14 @@ def _blocks_finite(Phi: np.ndarray, W: np.ndarray, Lam_bar: np.ndarray, phi: flo
 
 def _largest_finite_h(A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray, h: float) -> float | None:
     """The largest step (to :data:`H_LIMIT_RTOL`) for which every quantity stays finite; ``None`` if none is."""
-    lo = min(h, VAN_LOAN_STEP / max(float(np.linalg.norm(A_bar, 1)), 1e-300)) * 2.0**-20
-    if not _blocks_finite(*_exact_blocks(A_bar, GG, Lam, lo)[:4], lo):
+    beta = _norm_bound(A_bar)
+    lo = min(h, SERIES_STEP / max(beta, 1e-300)) * 2.0**-20
+    if not _blocks_finite(*_exact_blocks(A_bar, GG, Lam, lo, beta)[:4], lo):
         return None
     hi = h
     while hi / lo > 1.0 + H_LIMIT_RTOL:
         mid = math.sqrt(lo) * math.sqrt(hi)
-        if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid)[:4], mid):
+        if _blocks_finite(*_exact_blocks(A_bar, GG, Lam, mid, beta)[:4], mid):
             lo = mid
         else:
             hi = mid
@@ -341,7 +393,20 @@ def _check_underflow(game: Game, values: dict[str, np.ndarray]) -> None:
             )
 
 
-def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
+def _growth_rate(game: Game, saddle: SaddlePoint) -> float:
+    """``max Re λ(Ā)`` from the eigenvalues of ``A`` and ``Ã``, two n×n problems instead of one 2n×2n.
+
+    In the coordinates ``(e1, e1 − e2)`` the error drift is block upper
+    triangular, ``[[A, P⁻¹Λ2], [0, Ã]]`` with ``Ã = A − P⁻¹Λ1 + P⁻¹Λ2``
+    (``d(e1 − e2) = Ã (e1 − e2) dt``: the noise cancels), so the spectrum of
+    ``Ā`` is that of ``A`` together with that of ``Ã``.  The n×n problems are
+    also better conditioned: a mode of ``A`` beside estimator gains
+    ``P⁻¹Λ_i ~ 1e75`` comes out exactly, not with an error of ``eps · 1e75``.
+    """
+    return max(float(np.max(np.linalg.eigvals(M).real)) for M in (game.A, saddle.A_tilde))
+
+
+def _check_conditioning(A_bar: np.ndarray, mu: float, h: float) -> None:
     """Refuse a step at which ``e^{Āh}`` would be rounding noise.
 
     A mode with ``|Re λ| h`` small keeps its size over the step, and the
@@ -349,12 +414,12 @@ def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
     ``A = 0`` (pursuit-evasion) the zero eigenvalue of ``Ā`` is computed as
     ``±1e-16`` and ``e^{Āh}`` at ``h = 1e38`` comes out as ``1e190`` instead of
     ``O(1)``.  Modes that decay over the step (``Re λ h <`` −:data:`SETTLED_EXPONENT`) do no harm,
-    and those that grow overflow first (:func:`_overflow_error`).
+    and those that grow overflow first (:func:`_overflow_error`).  ``mu`` is
+    ``max Re λ(Ā)`` (:func:`_growth_rate`).
     """
     norm = float(np.linalg.norm(A_bar, 1))
     if norm * h <= MAX_STEP_NORM:
         return
-    mu = float(np.max(np.linalg.eigvals(A_bar).real))
     # An eigenvalue within rounding of the imaginary axis is marginal whatever its sign.
     if mu < -MARGINAL_RTOL * norm and mu * h < -SETTLED_EXPONENT:
         return
@@ -368,10 +433,11 @@ def _check_conditioning(A_bar: np.ndarray, h: float) -> None:
     )
 
 
-def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray) -> NumericalRangeError:
+def _overflow_error(
+    game: Game, saddle: SaddlePoint, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarray
+) -> NumericalRangeError:
     """The error that says which input makes the error model overflow, and what range works."""
     h = game.h
-    mu = float(np.max(np.linalg.eigvals(A_bar).real))
     h_max = _largest_finite_h(A_bar, GG, Lam, h) if game.discretization == "exact" else None
     if h_max is not None:
         h_max = min(h_max, MAX_STEP_NORM / max(float(np.linalg.norm(A_bar, 1)), 1e-300))
@@ -380,6 +446,7 @@ def _overflow_error(game: Game, A_bar: np.ndarray, GG: np.ndarray, Lam: np.ndarr
             f"h = {h:g} with the Euler discretisation: the error model (Phi = I + h A_bar, W = h G_bar G_bar', "
             "Lambda_bar = h Lambda) overflows double precision; h or the entries of A, G, Q, R1, R2 are too large"
         )
+    mu = _growth_rate(game, saddle)
     sizes = (
         f"largest |G G'| = {float(np.max(np.abs(GG))):.3g}, |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
         f"|A_bar| = {float(np.max(np.abs(A_bar))):.3g}"
@@ -420,8 +487,8 @@ def discretize(game: Game) -> ErrorModel:
     """Discretise the error model of ``game`` with step ``game.h``.
 
     With ``game.discretization == "exact"`` every quantity is exact up to
-    rounding at any ``h`` (see :func:`_exact_blocks`: block exponentials on a
-    short step, then doubling).  With ``"euler"``: ``Φ ≈ I + hĀ``, ``W ≈ hḠḠ'``,
+    rounding at any ``h`` (see :func:`_exact_blocks`: series on a short step,
+    then doubling).  With ``"euler"``: ``Φ ≈ I + hĀ``, ``W ≈ hḠḠ'``,
     ``Λ̃ ≈ Λ`` and ``φ(h)/h ≈ h tr(ΛḠḠ')/2`` (the leading term of the exact
     value; it vanishes as h → 0).
 
@@ -484,11 +551,17 @@ def _discretize(game: Game) -> ErrorModel:
             )
         exploding = False
         if game.discretization == "exact":
+            beta = _norm_bound(A_bar)
+            long_step = float(np.linalg.norm(A_bar, 1)) * h > MAX_STEP_NORM
+            # Every |λ(Ā)| ≤ ‖Ā‖₂ ≤ β: no mode grows by e^SETTLED_EXPONENT over a step with
+            # β h below it, and _check_conditioning refuses long steps only, so the spectrum
+            # is needed only beyond either.
+            mu = _growth_rate(game, s) if long_step or beta * h > SETTLED_EXPONENT else None
             # A growing mode overflows first (and that is the message); any other is checked now.
-            exploding = float(np.max(np.linalg.eigvals(A_bar).real)) * h > SETTLED_EXPONENT
-            if not exploding:
-                _check_conditioning(A_bar, h)
-            Phi, W, Lam_bar, phi, Lam_tilde, phi_over_h = _exact_blocks(A_bar, GG, Lam, h)
+            exploding = mu is not None and mu * h > SETTLED_EXPONENT
+            if mu is not None and not exploding:
+                _check_conditioning(A_bar, mu, h)
+            Phi, W, Lam_bar, phi, Lam_tilde, phi_over_h = _exact_blocks(A_bar, GG, Lam, h, beta)
         else:
             Phi = np.eye(N) + h * A_bar
             W = h * GG
@@ -504,10 +577,10 @@ def _discretize(game: Game) -> ErrorModel:
             or not math.isfinite(s.J_star + phi_over_h)
             or not _finite(Lam_tilde)
         ):
-            raise _overflow_error(game, A_bar, GG, Lam)
+            raise _overflow_error(game, s, A_bar, GG, Lam)
         _check_underflow(game, {"W": W, "Lambda_bar(h)": Lam_bar})
         if exploding:
-            _check_conditioning(A_bar, h)
+            _check_conditioning(A_bar, mu, h)
     model = ErrorModel(
         n=game.n,
         h=h,

@@ -1,17 +1,23 @@
-"""The discretised error model against the independent reference: its own GARE solve,
-expm for Φ and adaptive quadrature for W, Λ̄(h) and φ(h) (no Van Loan blocks)."""
+"""The discretised error model against independent computations: the reference's own GARE
+solve, expm for Φ and adaptive quadrature for W, Λ̄(h) and φ(h); Van Loan's block
+exponentials, written out here, for the package's short-step series; and the eigenvalues of Ā
+for the growth rate the package finds from those of A and Ã."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 from model import Game, discretize
 from model.discretization import error_drift
+from model.errors import NumericalRangeError
 from tests.helpers import random_game, scalar_kwargs
 from tests.reference import reference
 
-#: Van Loan blocks and quadrature agree to rounding (measured <= 1e-15 at h = 0.01,
+#: The package's values and quadrature agree to rounding (measured <= 1e-15 at h = 0.01,
 #: 2e-13 at h = 20, where Φ holds e^{30}); this leaves four orders of magnitude.
 QUAD_RTOL = 1e-9
 
@@ -37,7 +43,7 @@ def test_error_drift_matches_the_reference(which, games):
 
 
 @pytest.mark.parametrize("which", CASES)
-def test_van_loan_matches_quadrature(which, games):
+def test_exact_discretisation_matches_quadrature(which, games):
     game = _game(which, games)
     em, ref = discretize(game), reference(game)
     for name in ("Phi", "W", "Lambda_bar", "Lambda_tilde"):
@@ -98,3 +104,118 @@ def test_euler_is_close_to_exact_for_small_h(scalar_game):
     np.testing.assert_allclose(em.Phi, exact.Phi, atol=err_scale)
     np.testing.assert_allclose(em.W, exact.W, atol=h * np.linalg.norm(exact.A_bar) * np.abs(exact.W).max())
     np.testing.assert_allclose(em.phi_over_h, exact.phi_over_h, rtol=0.05)
+
+
+# --------------------------------------------------------------------------
+# The short-step series against Van Loan's block exponentials
+# --------------------------------------------------------------------------
+
+#: Series and block exponentials agree to rounding, amplified by the doublings
+#: (about ``eps ‖Ā‖ h``; ``‖Ā‖₁ h ≤ 4`` below).
+VAN_LOAN_RTOL = 1e-13
+
+#: Largest ``‖Ā‖₁ t`` on which the test forms the block exponentials (then doubles).
+VAN_LOAN_TEST_STEP = 0.25
+
+
+def van_loan(A_bar, GG, Lam, h):
+    """``(Φ, W, Λ̄, φ)`` at ``h``: Van Loan (1978) block exponentials on ``t = h/2^k``, then doubling.
+
+    ``expm([[−Āt, V], [0, Ā't]])`` holds ``e^{−Āt} W(t)`` in its (1, 2) block with
+    ``V = ḠḠ't``; the same with ``Ā'`` and ``Λ`` gives ``Λ̄(t)``, and the (1, 3) block
+    ``H`` of ``expm([[−Ā't, Λt, 0], [0, Āt, ḠḠ't], [0, 0, −Ā't]])`` has
+    ``φ(t) = tr(H e^{Ā't})``.  The weights are divided by their largest entry inside
+    the exponentials so that entries of 1e±100 stay of order one.
+    """
+    N = A_bar.shape[0]
+    Z = np.zeros((N, N))
+    k = max(0, int(np.ceil(np.log2(np.linalg.norm(A_bar, 1) * h / VAN_LOAN_TEST_STEP))))
+    t = h / 2.0**k
+    nu_V, nu_L = np.abs(GG).max(), np.abs(Lam).max()
+    X = A_bar * t
+    E = sla.expm(np.block([[-X, GG / nu_V], [Z, X.T]]))
+    Phi = E[N:, N:].T
+    W = Phi @ E[:N, N:] * (nu_V * t)
+    E = sla.expm(np.block([[-X.T, Lam / nu_L], [Z, X]]))
+    Lbar = E[N:, N:].T @ E[:N, N:] * (nu_L * t)
+    E = sla.expm(np.block([[-X.T, Lam / nu_L, Z], [Z, X, GG / nu_V], [Z, Z, -X.T]]))
+    phi = float(np.trace(E[:N, 2 * N :] @ E[N : 2 * N, N : 2 * N].T)) * (nu_V * nu_L * t * t)
+    for _ in range(k):
+        phi = 2.0 * phi + float(np.trace(Lbar @ W))
+        W = W + Phi @ W @ Phi.T
+        Lbar = Lbar + Phi.T @ Lbar @ Phi
+        Phi = Phi @ Phi
+    return Phi, W, Lbar, phi
+
+
+def _frobenius(X):
+    """``‖X‖_F`` without overflow for entries near 1e±200."""
+    big = np.abs(X).max()
+    return big * np.linalg.norm(X / big) if big else 0.0
+
+
+def _relative_error(got, want):
+    return _frobenius(got - want) / _frobenius(want)
+
+
+def _scaled(game, scale):
+    """``game`` with entries of size ``scale``: noise (``G``), weights (``Q, R1, R2``) or time."""
+    kind, s = scale
+    if kind == "noise":  # W, φ ∝ s²
+        return game.replace(G=game.G * s)
+    if kind == "weights":  # P, Λ ∝ s, Ā unchanged
+        return game.replace(Q=game.Q * s, R1=game.R1 * s, R2=game.R2 * s)
+    # time: A, Ā ∝ s and h ∝ 1/s leave Φ and W unchanged
+    r = np.sqrt(s)
+    return game.replace(
+        A=game.A * s, B1=game.B1 * r, B2=game.B2 * r, Q=game.Q * s, G=game.G * r, h=game.h / s
+    )
+
+
+SCALES = [("none", 1.0)] + [(kind, s) for kind in ("noise", "weights", "time") for s in (1e100, 1e-100)]
+
+
+@pytest.mark.parametrize("scale", SCALES, ids=[f"{k}-{s:g}" for k, s in SCALES])
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_series_match_van_loan_block_exponentials(n, scale):
+    base = random_game(100 + n, n=n)
+    A_bar, _, _ = error_drift(base)
+    norm = np.linalg.norm(A_bar, 1)
+    # From one short step (no doubling) to ‖Ā‖₁ h = 4 (several).
+    for step_norm in (1e-6, 0.05, 0.4, 1.5, 4.0):
+        game = _scaled(base.replace(h=step_norm / norm), scale)
+        em = discretize(game)
+        A_bar, G_bar, Lam = error_drift(game)
+        Phi, W, Lbar, phi = van_loan(A_bar, G_bar @ G_bar.T, Lam, game.h)
+        for name, got, want in (("Phi", em.Phi, Phi), ("W", em.W, W), ("Lambda_bar", em.Lambda_bar, Lbar)):
+            assert _relative_error(got, want) <= VAN_LOAN_RTOL, (name, step_norm, _relative_error(got, want))
+        # φ = ∫ tr(ΛW) with Λ indefinite is measured against h ‖Λ‖_F ‖W(h)‖_F, which bounds it.
+        size = game.h * _frobenius(Lam) * _frobenius(W)
+        assert abs(em.phi - phi) / size <= VAN_LOAN_RTOL, (step_norm, abs(em.phi - phi) / size)
+
+
+# --------------------------------------------------------------------------
+# The growth rate max Re λ(Ā), from the spectra of A and Ã
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed, n", [(0, 2), (1, 3), (4, 4), (7, 3)])
+def test_spectrum_of_A_bar_is_that_of_A_and_A_tilde(seed, n):
+    # In the coordinates (e1, e1 − e2) Ā is block upper triangular with diagonal blocks A and Ã.
+    ref = reference(random_game(seed, n=n))
+    want = np.sort_complex(np.linalg.eigvals(ref.A_bar))
+    got = np.sort_complex(np.concatenate([np.linalg.eigvals(ref.game.A), np.linalg.eigvals(ref.A_tilde)]))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("seed, n", [(0, 2), (1, 3), (2, 3), (5, 2)])
+def test_overflow_message_gives_the_growth_rate_of_A_bar(seed, n):
+    game = random_game(seed, n=n)
+    mu = float(np.max(np.linalg.eigvals(reference(game).A_bar).real))
+    assert mu > 0.1  # an unstable mode: e^(2 mu h) = e^2000 overflows
+    with pytest.raises(
+        NumericalRangeError, match=r"mu = max Re eig\(A_bar\) = (\S+) from an unstable mode"
+    ) as info:
+        discretize(game.replace(h=1000.0 / mu))
+    found = float(re.search(r"mu = max Re eig\(A_bar\) = (\S+) from", str(info.value)).group(1))
+    np.testing.assert_allclose(found, mu, rtol=1e-5)  # printed to six digits
