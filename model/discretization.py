@@ -407,7 +407,14 @@ def _growth_rate(game: Game, saddle: SaddlePoint) -> float:
 
 
 def _check_conditioning(A_bar: np.ndarray, mu: float, h: float) -> None:
-    """Refuse a step at which ``e^{Āh}`` would be rounding noise.
+    """Refuse a step at which ``e^{Āh}`` would be rounding noise (:func:`_conditioning_error`)."""
+    error = _conditioning_error(A_bar, mu, h)
+    if error is not None:
+        raise error
+
+
+def _conditioning_error(A_bar: np.ndarray, mu: float, h: float) -> NumericalRangeError | None:
+    """The error for a step at which ``e^{Āh}`` would be rounding noise; ``None`` for any other step.
 
     A mode with ``|Re λ| h`` small keeps its size over the step, and the
     computed ``e^{Āh}`` carries a relative error of about ``eps ‖Ā‖ h``; for
@@ -419,12 +426,12 @@ def _check_conditioning(A_bar: np.ndarray, mu: float, h: float) -> None:
     """
     norm = float(np.linalg.norm(A_bar, 1))
     if norm * h <= MAX_STEP_NORM:
-        return
+        return None
     # An eigenvalue within rounding of the imaginary axis is marginal whatever its sign.
     if mu < -MARGINAL_RTOL * norm and mu * h < -SETTLED_EXPONENT:
-        return
+        return None
     eps = float(np.finfo(float).eps)
-    raise NumericalRangeError(
+    return NumericalRangeError(
         f"h = {h:g} is too long for this game to be computed reliably: e^(A_bar h) would carry a relative "
         f"error of about eps |A_bar| h = {eps * norm * h:.2g} (|A_bar| = {norm:.3g}), because A_bar has a mode "
         "that neither decays nor explodes over one step (A = 0, or a slow mode of A beside fast estimator "
@@ -438,15 +445,21 @@ def _overflow_error(
 ) -> NumericalRangeError:
     """The error that says which input makes the error model overflow, and what range works."""
     h = game.h
-    h_max = _largest_finite_h(A_bar, GG, Lam, h) if game.discretization == "exact" else None
-    if h_max is not None:
-        h_max = min(h_max, MAX_STEP_NORM / max(float(np.linalg.norm(A_bar, 1)), 1e-300))
     if game.discretization == "euler":
         return NumericalRangeError(
             f"h = {h:g} with the Euler discretisation: the error model (Phi = I + h A_bar, W = h G_bar G_bar', "
             "Lambda_bar = h Lambda) overflows double precision; h or the entries of A, G, Q, R1, R2 are too large"
         )
     mu = _growth_rate(game, saddle)
+    h_max = _largest_finite_h(A_bar, GG, Lam, h)
+    h_reliable = MAX_STEP_NORM / max(float(np.linalg.norm(A_bar, 1)), 1e-300)
+    if h_max is not None and h_max > h_reliable:
+        # Finite beyond the steps computed reliably: a slow mode beside fast gains (Q = 1e300
+        # at h = 1e150) limits h, not the overflow.
+        unreliable = _conditioning_error(A_bar, mu, h)
+        if unreliable is not None:
+            return unreliable
+        h_max = h_reliable
     sizes = (
         f"largest |G G'| = {float(np.max(np.abs(GG))):.3g}, |Lambda| = {float(np.max(np.abs(Lam))):.3g}, "
         f"|A_bar| = {float(np.max(np.abs(A_bar))):.3g}"

@@ -219,3 +219,17 @@ def test_overflow_message_gives_the_growth_rate_of_A_bar(seed, n):
         discretize(game.replace(h=1000.0 / mu))
     found = float(re.search(r"mu = max Re eig\(A_bar\) = (\S+) from", str(info.value)).group(1))
     np.testing.assert_allclose(found, mu, rtol=1e-5)  # printed to six digits
+
+
+@pytest.mark.parametrize(
+    "changes", [{"Q": 1e300, "h": 1e150}, {"B1": 1e153, "h": 1e300}, {"R1": 1e-150, "h": 1e4}]
+)
+def test_stiff_game_with_an_unstable_mode_at_a_huge_step_is_refused_as_unreliable(changes):
+    # A = 1.5 beside gains P^-1 Lambda_i ~ 1e75..1e150: the mode grows, so the model overflows too,
+    # but the steps that are finite reach beyond those computed reliably, which is what limits h.
+    with pytest.raises(
+        NumericalRangeError,
+        match=r"is too long for this game to be computed reliably.*slow mode of A beside fast estimator gains"
+        r".*h up to about \S+ \(\|A_bar\| h <= 1e\+07\)",
+    ):
+        discretize(Game(**scalar_kwargs(**changes)))
