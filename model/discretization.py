@@ -174,8 +174,8 @@ def _short_step(
         φ(t)/(t² ν_V ν_Λ)  = Σ_k tr(M_0 U_k)/(k+2)!,
 
     the last from ``φ(t) = ∫_0^t (t − u) tr(Λ W'(u)) du``, so ``φ`` shares
-    the ``U_k`` of ``W``.  Every ``U_k`` and ``M_k`` is symmetric (exactly, as
-    computed), and in these units every entry is of order one whatever the
+    the ``U_k`` of ``W``.  Every ``U_k`` and ``M_k`` past the first is exactly
+    symmetric as computed (``Y + Y'``), and in these units every entry is of order one whatever the
     sizes of ``ḠḠ'``, ``Λ`` and ``t`` (entries near ``1e±150``, ``h = 1e-320``).
 
     Truncation: ``‖L‖ ≤ 2‖X‖₂ ≤ r = 2 β t`` in the Frobenius norm, with
