@@ -170,7 +170,12 @@ def run_command(argv: list[str], timeout: float) -> dict:
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(
-            [sys.executable, "-m", "ccgame", *argv], capture_output=True, text=True, env=env, timeout=timeout
+            [sys.executable, "-m", "ccgame", *argv],
+            check=False,
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=timeout,
         )
     except subprocess.TimeoutExpired:
         return {"wall_s": time.perf_counter() - t0, "returncode": None, "first_line": f"past {timeout:g} s"}
@@ -223,7 +228,13 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"ccgame {name}: {r['wall_s']:.1f} s, exit {r['returncode']}: {r['first_line'][:120]}")
             results["commands"] = {"n": n, "runs": runs}
             tables["commands"] = data_table(
-                ["command", "wall (s)", "exit", "answer or refusal (first line)", f"within {TIME_LIMIT_S:g} s"],
+                [
+                    "command",
+                    "wall (s)",
+                    "exit",
+                    "answer or refusal (first line)",
+                    f"within {TIME_LIMIT_S:g} s",
+                ],
                 [
                     [
                         f"ccgame {name}",

@@ -145,7 +145,7 @@ def stage_costs(path: Path = MEASURED_COSTS) -> tuple[dict[str, StageCost], str]
             )
             for name, s in data["stages"].items()
         }
-        return stages, str(data.get("machine", "the benchmark machine"))
+        return stages, str(data.get("machine", "measured on the benchmark machine"))
     except (OSError, ValueError, KeyError, TypeError):
         return {}, ""
 
@@ -177,8 +177,8 @@ def time_limit() -> float:
 
 def _refuse(what: str, predicted: float, limit: float, worst: StageCost, machine: str) -> ProblemSizeError:
     return ProblemSizeError(
-        f"{what} would take about {predicted:.3g} s, more than the {limit:g} s limit (measured on "
-        f"{machine}: {worst.describe()}); set {ENV_TIME_LIMIT}=SECONDS (0 for no limit) to run it anyway"
+        f"{what} would take about {predicted:.3g} s, more than the {limit:g} s limit ({machine}: "
+        f"{worst.describe()}); set {ENV_TIME_LIMIT}=SECONDS (0 for no limit) to run it anyway"
     )
 
 

@@ -59,8 +59,11 @@ PSD_RTOL = 1e-9
 P_COND_MAX = 1e12
 #: From this many states on, the GARE is first solved by the matrix sign function.
 SIGN_MIN_N = 150
-#: Largest number of Newton steps of the sign iteration (it converges in about 10).
-SIGN_MAX_ITER = 100
+#: Largest number of Newton steps of the sign iteration (it converges in about 10; with
+#: eigenvalues on or near the imaginary axis it does not converge at all).
+SIGN_MAX_ITER = 40
+#: After this many steps an iteration whose relative change is still above 1e-6 has stalled.
+SIGN_STALL_ITER = 20
 #: Relative change of the iterate at which the sign iteration has converged.
 SIGN_RTOL = 1e-12
 #: Largest n at which the QZ solvers are tried after the sign function failed: above it they
@@ -320,7 +323,7 @@ def sign_function_care(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarra
     n = A.shape[0]
     Z = np.block([[A, -S], [-Q, -A.T]])
     scaling = True
-    for _ in range(SIGN_MAX_ITER):
+    for step in range(1, SIGN_MAX_ITER + 1):
         Zi = sla.inv(Z, check_finite=False)
         with np.errstate(all="ignore"):
             mu = math.sqrt(float(np.linalg.norm(Zi)) / float(np.linalg.norm(Z))) if scaling else 1.0
@@ -335,6 +338,11 @@ def sign_function_care(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarra
         scaling = change > 1e-2
         if change <= SIGN_RTOL:
             break
+        if step >= SIGN_STALL_ITER and change > 1e-6:
+            raise ArithmeticError(
+                f"the sign iteration of the Hamiltonian stalled (relative change {change:.3g} after {step} "
+                "steps): eigenvalues on or near the imaginary axis"
+            )
     else:
         raise ArithmeticError(
             f"the sign iteration of the Hamiltonian did not converge in {SIGN_MAX_ITER} steps "

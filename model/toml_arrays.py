@@ -1,41 +1,41 @@
-"""TOML whose bulk is numeric arrays, read fast: what :func:`tomllib.loads` returns, sooner.
+"""TOML whose bulk is numeric arrays, read fast: what ``tomllib.loads`` returns, sooner.
 
 A game of a few hundred states written by :meth:`model.Game.to_toml` is tens of
-megabytes of ``key = [[...], ...]`` lines, and :mod:`tomllib` reads it one
+megabytes of ``key = [[...], ...]`` lines, and ``tomllib`` reads it one
 character at a time.  :func:`loads` parses those arrays itself and leaves the
-rest of the document to :mod:`tomllib`:
+rest of the document to ``tomllib``:
 
 1. Each array value of a ``key = [`` assignment (at the start of a line, or
    after ``{`` or ``,`` in an inline table) whose text holds only the
    characters of numbers, commas, brackets and whitespace is parsed here.  A
    span that is JSON (the common case: decimal numbers, no trailing comma) is
-   read by :func:`json.loads`: on these characters JSON's grammar is a subset
+   read by ``json.loads``: on these characters JSON's grammar is a subset
    of TOML's, and its numbers are read by the same ``int`` and ``float``.  Any
    other span must match a regular expression of TOML's grammar of arrays and
    numbers (signs, underscores between digits, exponents, ``inf`` and ``nan``,
    hexadecimal, octal and binary integers, trailing commas); it is then read
-   by :func:`json.loads` once its underscores, ``+`` signs and trailing commas
+   by ``json.loads`` once its underscores, ``+`` signs and trailing commas
    are gone, or token by token when it holds ``inf``, ``nan`` or a
-   non-decimal integer, each number converted as :mod:`tomllib` converts it.
+   non-decimal integer, each number converted as ``tomllib`` converts it.
    A span with anything else (a comment, a string, an inline table, a date, a
    malformed number), or nested more deeply than a matrix ever is, is left
    in the text.
 2. Each parsed span is replaced by a short string value, the placeholder, and
-   the reduced text is parsed by :func:`tomllib.loads`.  It is parsed twice,
+   the reduced text is parsed by ``tomllib.loads``.  It is parsed twice,
    with two different placeholder spellings; a placeholder counts only where
    both parses hold it, as a whole string, at the same key path.  Such a string
    is the placeholder's own literal (a string of the original text reads the
    same in both parses, so it cannot imitate both spellings), and
-   :mod:`tomllib` read it as a value where the original text has the array:
+   ``tomllib`` read it as a value where the original text has the array:
    the array is put back at that path.  A span that is not found (it was inside
    a multi-line string or a comment) is dropped and the others tried again;
    when the reduced text does not parse, the spans after ``{`` or ``,`` (which
    may be inside a string) are dropped.
-3. When that leaves nothing, the original text goes to :func:`tomllib.loads`
+3. When that leaves nothing, the original text goes to ``tomllib.loads``
    whole: its result, or its error with its message and line, is the answer.
 
-So the result equals :func:`tomllib.loads`'s for every text, and every text
-:mod:`tomllib` rejects is rejected with :mod:`tomllib`'s own error.
+So the result equals ``tomllib.loads``'s for every text, and every text
+``tomllib`` rejects is rejected with ``tomllib``'s own error.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from typing import Any, NamedTuple
 
 __all__ = ["FAST_PATH_MIN_CHARS", "loads"]
 
-#: Texts shorter than this (in characters) go straight to :func:`tomllib.loads`.
+#: Texts shorter than this (in characters) go straight to ``tomllib.loads``.
 FAST_PATH_MIN_CHARS = 64 * 1024
 
 _KEY_PART = r"""(?:[A-Za-z0-9_-]++|"[^"\\\n]*+"|'[^'\n]*+')"""
@@ -91,26 +91,26 @@ _ATTEMPTS = 4
 
 
 def loads(text: str, *, min_chars: int = FAST_PATH_MIN_CHARS) -> dict[str, Any]:
-    """Parse TOML text; the same result as :func:`tomllib.loads`, numeric arrays read fast.
+    """Parse TOML text; the same result as ``tomllib.loads``, numeric arrays read fast.
 
     Parameters
     ----------
     text : str
         The TOML document.
     min_chars : int, optional
-        Texts shorter than this go straight to :func:`tomllib.loads`
+        Texts shorter than this go straight to ``tomllib.loads``
         (default :data:`FAST_PATH_MIN_CHARS`; ``0`` takes the fast path for
         every text).
 
     Returns
     -------
     dict
-        The document's tables, exactly as :func:`tomllib.loads` returns them.
+        The document's tables, exactly as ``tomllib.loads`` returns them.
 
     Raises
     ------
     tomllib.TOMLDecodeError
-        For every text :func:`tomllib.loads` rejects, with its message.
+        For every text ``tomllib.loads`` rejects, with its message.
 
     Examples
     --------
@@ -174,7 +174,7 @@ def _json_array(src: str, start: int) -> tuple[list | None, int]:
     """The array at ``start`` and the index after it, when its text is JSON made of numbers only.
 
     On these characters JSON's arrays and numbers are a subset of TOML's, and
-    its numbers are read by the same ``int`` and ``float`` as :mod:`tomllib`'s.
+    its numbers are read by the same ``int`` and ``float`` as ``tomllib``'s.
     """
     try:
         value, end = _JSON.raw_decode(src, start)
@@ -197,7 +197,7 @@ def _array_end(src: str, start: int) -> int | None:
 
 
 def _toml_array(span: str) -> list | None:
-    """The array ``span`` (its brackets balanced) as :mod:`tomllib` reads it, or None when unsure."""
+    """The array ``span`` (its brackets balanced) as ``tomllib`` reads it, or None when unsure."""
     if _TOML_ARRAY.fullmatch(span) is None:
         return None
     try:

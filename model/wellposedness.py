@@ -421,6 +421,11 @@ def _thm2_extreme_solutions(A: np.ndarray, S: np.ndarray, Q: np.ndarray, scale: 
     residual is at rounding level.
     """
     sols: list[np.ndarray] = []
+    # With an eigenvalue of the Hamiltonian on the imaginary axis neither subspace has dimension n
+    # (the pursuit-evasion example: none at all): one eigenvalue computation says so.
+    H = np.block([[A, S], [-Q, -A.T]])
+    if np.min(np.abs(np.linalg.eigvals(H).real)) <= CONJUGATE_RTOL * scale:
+        return sols
     for sign in (1.0, -1.0):
         try:
             with np.errstate(all="ignore"):

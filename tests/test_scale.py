@@ -66,5 +66,7 @@ def test_a_game_whose_solve_would_exceed_the_time_limit_is_refused_at_once_in_on
 def test_a_game_too_large_for_every_backend_is_refused_before_anything_is_built():
     from model import ProblemSizeError, cost_model
 
-    with pytest.raises(ProblemSizeError, match=r"n = 400 is too large for every Sigma backend.*GiB of memory"):
+    with pytest.raises(
+        ProblemSizeError, match=r"n = 400 is too large for every Sigma backend.*GiB of memory"
+    ):
         cost_model(formation_game(400))
