@@ -11,7 +11,8 @@ Two parts:
    path and fine step).  The certified solve's cost comes from ``docs/data/bench_families.json``
    (``benchmarks/bench_families.py``): at each of its two largest sizes, the median over the
    families of the whole-process time.  Each stage's exponent is the least-squares slope of
-   log time against log n.
+   log time against log n, and at least 3 for the stages of dense linear algebra (saddle point,
+   error model, report), whose fit over these sizes comes out lower while the BLAS warms up.
 2. **Every command at n = 700** (``--commands``), each as a whole process (``python -m ccgame``,
    cache off), with its wall time, exit status and first line: an answer, or a refusal with
    the measured prediction, within the 30 s limit.
@@ -59,6 +60,10 @@ COMMANDS: dict[str, list[str]] = {
     "analyse": ["analyse", "efficiency", "{game}"],
     "design": ["design", "{game}", "--target-rates", "0.5,0.5"],
 }
+
+
+#: Stages of dense linear algebra, predicted with an exponent of at least 3.
+DENSE_STAGES = ("saddle_point", "error_model", "well_posedness")
 
 
 def timed(f, *args, **kwargs) -> float:
@@ -109,6 +114,11 @@ def pipeline_stages(sizes: list[int], tmp: Path) -> dict[str, dict]:
     }
     out["load"]["exponent"] = 1.0  # reading is linear in the bytes; the fit is kept in "measured"
     out["load"]["measured"]["fitted_exponent"] = fit(load_mb, load_s)
+    for name in DENSE_STAGES:
+        # Dense factorisations and products: O(n^3).  Below n ~ 1000 the fit comes out lower (the
+        # BLAS is not yet at full speed), which would under-predict the sizes the limit refuses.
+        out[name]["measured"]["fitted_exponent"] = out[name]["exponent"]
+        out[name]["exponent"] = max(out[name]["exponent"], 3.0)
     return out
 
 

@@ -123,7 +123,7 @@ def stage_costs(path: Path = MEASURED_COSTS) -> tuple[dict[str, StageCost], str]
     Parameters
     ----------
     path : Path
-        The file :mod:`benchmarks.bench_large` writes.
+        The file ``benchmarks/bench_large.py`` writes.
 
     Returns
     -------

@@ -527,7 +527,7 @@ def load_game(path: str | Path) -> Game:
     Notes
     -----
     The text is parsed by :func:`model.toml_arrays.loads`: the result and the
-    errors of :func:`tomllib.loads`, with a large file's numeric arrays read in bulk.
+    errors of ``tomllib.loads``, with a large file's numeric arrays read in bulk.
 
     Examples
     --------
