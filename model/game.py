@@ -8,7 +8,6 @@ file with :func:`load_game`, and written back with :meth:`Game.to_toml`.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -18,158 +17,24 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .blas import single_threaded
 from .errors import GameError
-from .names import MATRIX_FIELDS, OWN_PRICES, PRICES
+from .game_fields import (
+    SYM_RTOL,
+    as_matrix,
+    as_real,
+    check_prices,
+    check_shape,
+    check_symmetric,
+    describe,
+    min_eig,
+)
+from .names import MATRIX_FIELDS, PRICES
 from .toml_arrays import loads as toml_loads
 
 __all__ = ["COST_PER", "DISCRETIZATIONS", "Game", "check_prices", "load_game"]
 
 COST_PER = ("step", "time")
 DISCRETIZATIONS = ("exact", "euler")
-
-# Relative tolerance for symmetry and definiteness checks of the weights.
-_SYM_RTOL = 1e-10
-# From this order on, the definiteness checks run on one BLAS thread (model.blas): on a
-# machine whose cores are busy, a threaded eigvalsh of a few hundred rows can take seconds.
-_ONE_THREAD_MIN_ORDER = 128
-
-
-def _describe(value: Any) -> str:
-    text = repr(value)
-    if len(text) > 60:
-        text = text[:57] + "..."
-    return f"{type(value).__name__} {text}"
-
-
-def _as_matrix(name: str, value: Any) -> np.ndarray:
-    """Convert a scalar, nested list or array to a finite 2-D float array."""
-    if isinstance(value, (bool, np.bool_)):
-        raise GameError(f"{name} must be a real matrix or scalar, got {_describe(value)}")
-    if isinstance(value, str):
-        raise GameError(f"{name} must be a real matrix or scalar, got {_describe(value)}")
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise GameError(
-            f"{name} must be a real matrix (nested list of numbers) or scalar, got {_describe(value)}"
-        ) from None
-    if _contains_bool_or_str(value):
-        raise GameError(f"{name} must contain only real numbers, got {_describe(value)}")
-    if arr.ndim == 0:
-        arr = arr.reshape(1, 1)
-    elif arr.ndim != 2:
-        raise GameError(
-            f"{name} must be a 2-D matrix (list of rows) or a scalar, "
-            f"got an array with {arr.ndim} dimension(s) and shape {arr.shape}"
-        )
-    if arr.size == 0:
-        raise GameError(f"{name} must be a non-empty matrix, got shape {arr.shape}")
-    bad = np.argwhere(~np.isfinite(arr))
-    if bad.size:
-        i, j = bad[0]
-        raise GameError(f"{name} must have finite entries, found {arr[i, j]} at [{i}, {j}]")
-    arr.setflags(write=False)
-    return arr
-
-
-_NOT_NUMBERS = (bool, np.bool_, str)
-
-
-def _contains_bool_or_str(value: Any) -> bool:
-    """Whether a bool or a str is anywhere in ``value`` (nested lists and tuples looked into).
-
-    One pass over the types of each list's items (``set(map(type, ...))``) instead of a
-    call per item: a matrix read from a large file has millions of entries.
-    """
-    if isinstance(value, _NOT_NUMBERS):
-        return True
-    stack = [value] if isinstance(value, (list, tuple)) else []
-    while stack:
-        items = stack.pop()
-        kinds = set(map(type, items))
-        if any(issubclass(kind, _NOT_NUMBERS) for kind in kinds):
-            return True
-        if any(issubclass(kind, (list, tuple)) for kind in kinds):
-            stack += [v for v in items if isinstance(v, (list, tuple))]
-    return False
-
-
-def _as_real(name: str, value: Any) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "if":
-            value = value.item()
-        else:
-            raise GameError(f"{name} must be a real number, got {_describe(value)}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise GameError(f"{name} must be finite, got {x}")
-    return x
-
-
-def check_prices(values: Mapping[str, Any]) -> dict[str, float]:
-    """The four communication prices as floats, checked as every game checks them.
-
-    Parameters
-    ----------
-    values : mapping
-        ``lambda11``, ``lambda12``, ``lambda21``, ``lambda22`` (:data:`model.names.PRICES`).
-
-    Returns
-    -------
-    dict
-        The prices by name, as floats.
-
-    Raises
-    ------
-    GameError
-        A price that is not a finite real number, or an own-transmission price
-        (``lambda11``, ``lambda22``) that is not ``> 0``.
-
-    Examples
-    --------
-    >>> check_prices({"lambda11": 25, "lambda12": 17, "lambda21": 25, "lambda22": 15})["lambda22"]
-    15.0
-    """
-    prices = {name: _as_real(name, values[name]) for name in PRICES}
-    for name in OWN_PRICES:
-        if prices[name] <= 0:
-            raise GameError(f"{name} must be > 0 (cost of an own transmission), got {prices[name]}")
-    return prices
-
-
-def _check_shape(name: str, arr: np.ndarray, rows: int, cols: int | None, what: str) -> None:
-    if arr.shape[0] != rows or (cols is not None and arr.shape[1] != cols):
-        want = f"{rows}x{cols}" if cols is not None else f"{rows}x(any)"
-        raise GameError(f"{name} must be {want} ({what}), got {arr.shape[0]}x{arr.shape[1]}")
-
-
-def _unit(arr: np.ndarray) -> tuple[np.ndarray, float]:
-    """``(arr / m, m)`` with ``m`` the largest ``|entry|`` (1 for a zero matrix).
-
-    Checks work on the unit-scaled matrix so that entries near the largest
-    double (``Q = 1.5e308``) do not overflow in ``Q + Q'``.
-    """
-    m = float(np.max(np.abs(arr))) or 1.0
-    return arr / m, m
-
-
-def _check_symmetric(name: str, arr: np.ndarray) -> None:
-    unit, m = _unit(arr)
-    asym = float(np.max(np.abs(unit - unit.T)))
-    if asym * m > _SYM_RTOL * max(1.0, m):
-        found = f"{asym * m:.3g}" if math.isfinite(asym * m) else f"{asym:.3g} * {m:.3g}"
-        raise GameError(f"{name} must be symmetric, got max |{name} - {name}'| = {found}")
-
-
-def _min_eig(arr: np.ndarray) -> float:
-    unit, m = _unit(arr)
-    sym = 0.5 * unit + 0.5 * unit.T
-    eigvalsh = np.linalg.eigvalsh if len(sym) < _ONE_THREAD_MIN_ORDER else _eigvalsh_one_thread
-    return float(np.min(eigvalsh(sym))) * m
-
-
-_eigvalsh_one_thread = single_threaded(np.linalg.eigvalsh)
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,28 +94,28 @@ class Game:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        mats = {name: _as_matrix(name, getattr(self, name)) for name in MATRIX_FIELDS}
+        mats = {name: as_matrix(name, getattr(self, name)) for name in MATRIX_FIELDS}
         A = mats["A"]
         n = A.shape[0]
         if A.shape[1] != n:
             raise GameError(f"A must be square (n x n), got {A.shape[0]}x{A.shape[1]}")
-        _check_shape("B1", mats["B1"], n, None, "n x m1, n = rows of A")
-        _check_shape("B2", mats["B2"], n, None, "n x m2, n = rows of A")
-        _check_shape("G", mats["G"], n, None, "n x n_w, n = rows of A")
-        _check_shape("Q", mats["Q"], n, n, "n x n, n = rows of A")
+        check_shape("B1", mats["B1"], n, None, "n x m1, n = rows of A")
+        check_shape("B2", mats["B2"], n, None, "n x m2, n = rows of A")
+        check_shape("G", mats["G"], n, None, "n x n_w, n = rows of A")
+        check_shape("Q", mats["Q"], n, n, "n x n, n = rows of A")
         m1, m2 = mats["B1"].shape[1], mats["B2"].shape[1]
-        _check_shape("R1", mats["R1"], m1, m1, "m1 x m1, m1 = columns of B1")
-        _check_shape("R2", mats["R2"], m2, m2, "m2 x m2, m2 = columns of B2")
+        check_shape("R1", mats["R1"], m1, m1, "m1 x m1, m1 = columns of B1")
+        check_shape("R2", mats["R2"], m2, m2, "m2 x m2, m2 = columns of B2")
         for name in ("Q", "R1", "R2"):
-            _check_symmetric(name, mats[name])
-        q_min = _min_eig(mats["Q"])
+            check_symmetric(name, mats[name])
+        q_min = min_eig(mats["Q"])
         q_scale = max(1.0, float(np.max(np.abs(mats["Q"]))))
-        if q_min < -_SYM_RTOL * q_scale:
+        if q_min < -SYM_RTOL * q_scale:
             raise GameError(f"Q must be positive semidefinite, got smallest eigenvalue {q_min:.6g}")
         for name in ("R1", "R2"):
-            r_min = _min_eig(mats[name])
+            r_min = min_eig(mats[name])
             r_scale = float(np.max(np.abs(mats[name])))
-            if r_min <= _SYM_RTOL * r_scale:
+            if r_min <= SYM_RTOL * r_scale:
                 raise GameError(f"{name} must be positive definite, got smallest eigenvalue {r_min:.6g}")
         for name, arr in mats.items():
             set_(self, name, arr)
@@ -258,7 +123,7 @@ class Game:
         for name, val in check_prices({name: getattr(self, name) for name in PRICES}).items():
             set_(self, name, val)
 
-        h = _as_real("h", self.h)
+        h = as_real("h", self.h)
         if h <= 0:
             raise GameError(f"h must be > 0, got {h}")
         set_(self, "h", h)
@@ -471,7 +336,7 @@ _SCHEMA: dict[str, dict[str, bool]] = {
 
 def _fields_from_tables(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     if not isinstance(data, Mapping):
-        raise GameError(f"{source}: expected a table of tables, got {_describe(data)}")
+        raise GameError(f"{source}: expected a table of tables, got {describe(data)}")
     unknown = sorted(set(data) - set(_SCHEMA))
     if unknown:
         name = unknown[0]
@@ -487,7 +352,7 @@ def _fields_from_tables(data: Mapping[str, Any], source: str) -> dict[str, Any]:
             raise GameError(f"{source}: missing table [{table}] (keys {', '.join(keys)})")
         entries = data[table]
         if not isinstance(entries, Mapping):
-            raise GameError(f"{source}: [{table}] must be a table, got {_describe(entries)}")
+            raise GameError(f"{source}: [{table}] must be a table, got {describe(entries)}")
         extra = sorted(set(entries) - set(keys))
         if extra:
             raise GameError(
@@ -502,7 +367,7 @@ def _fields_from_tables(data: Mapping[str, Any], source: str) -> dict[str, Any]:
             fields[name] = entries[key]
     for key in ("cost_per", "discretization"):
         if key in fields and not isinstance(fields[key], str):
-            raise GameError(f"{source}: {key} must be a string, got {_describe(fields[key])}")
+            raise GameError(f"{source}: {key} must be a string, got {describe(fields[key])}")
     return fields
 
 
