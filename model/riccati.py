@@ -19,7 +19,7 @@ precision raises :class:`~model.errors.NumericalRangeError` naming it.
 From :data:`SIGN_MIN_N` states on, the first attempt is the matrix sign function of the
 Hamiltonian (:func:`sign_function_care`): a few inversions of a 2n×2n matrix, where the
 QZ algorithm of ``care`` on the (2n + m)-dimensional pencil costs about ten times more
-(35 s against 5 s at n = 700).  Its answer is verified like every other.
+(35 s against 3 s at n = 700).  Its answer is verified like every other.
 """
 
 from __future__ import annotations

@@ -369,9 +369,9 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
     A, Q, n = game.A, game.Q, game.n
     S = game.B2 @ np.linalg.solve(game.R2, game.B2.T)
     scale = max(norm(A), norm(Q), norm(S)) or 1.0
-    if n > THM2_ENUMERATE_MAX_N:
-        return _thm2_extreme_solutions(A, S, Q, scale), False
     H = np.block([[A, S], [-Q, -A.T]])
+    if n > THM2_ENUMERATE_MAX_N:
+        return _thm2_extreme_solutions(A, S, Q, scale, np.linalg.eigvals(H)), False
     vals, vecs = np.linalg.eig(H)
     complete = np.linalg.cond(vecs) < EIGENVECTOR_COND_MAX
     sols: list[np.ndarray] = []
@@ -399,32 +399,41 @@ def thm2_solutions(game: Game, max_subsets: int = 5000) -> tuple[list[np.ndarray
             continue
         X = X.real
         X = 0.5 * (X + X.T)
-        res = A.T @ X + X @ A + Q + X @ S @ X
-        if norm(res) > THM2_RTOL * max(scale, norm(X) * norm(X) * norm(S)):
-            continue
-        if not any(np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols):
-            sols.append(X)
+        if _thm2_solves(A, S, Q, scale, X):
+            _add_new(sols, X)
     if not complete:
-        for X in _thm2_extreme_solutions(A, S, Q, scale):
-            if not any(np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols):
-                sols.append(X)
+        for X in _thm2_extreme_solutions(A, S, Q, scale, vals):
+            _add_new(sols, X)
     return sols, bool(complete)
 
 
-def _thm2_extreme_solutions(A: np.ndarray, S: np.ndarray, Q: np.ndarray, scale: float) -> list[np.ndarray]:
+def _thm2_solves(A: np.ndarray, S: np.ndarray, Q: np.ndarray, scale: float, X: np.ndarray) -> bool:
+    """Whether ``X`` solves ``A'X + XA + Q + XSX = 0`` to rounding (relative to the terms' size)."""
+    res = A.T @ X + X @ A + Q + X @ S @ X
+    return bool(norm(res) <= THM2_RTOL * max(scale, norm(X) * norm(X) * norm(S)))
+
+
+def _add_new(sols: list[np.ndarray], X: np.ndarray) -> None:
+    """Append ``X`` to ``sols`` unless it is one of them (to :data:`SAME_SOLUTION_RTOL`)."""
+    if not any(np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols):
+        sols.append(X)
+
+
+def _thm2_extreme_solutions(
+    A: np.ndarray, S: np.ndarray, Q: np.ndarray, scale: float, eigenvalues: np.ndarray
+) -> list[np.ndarray]:
     """The stabilising and anti-stabilising solutions of ``A'X + XA + Q + XSX = 0`` that exist.
 
     They are the solutions of the stable and the unstable invariant subspace of the
     Hamiltonian (:func:`~model.riccati.sign_function_care` with ``−S``; the anti-stabilising
     one is ``−Y`` with ``Y`` the stabilising solution for ``−A``), and the PSD solution that
     Thm 2 asks for, when ``A`` is stable, is the stabilising one.  Each is kept only if its
-    residual is at rounding level.
+    residual is at rounding level.  ``eigenvalues`` are the Hamiltonian's: with one on the
+    imaginary axis neither subspace has dimension n (the pursuit-evasion example), and the
+    sign iteration is not tried.
     """
     sols: list[np.ndarray] = []
-    # With an eigenvalue of the Hamiltonian on the imaginary axis neither subspace has dimension n
-    # (the pursuit-evasion example: none at all): one eigenvalue computation says so.
-    H = np.block([[A, S], [-Q, -A.T]])
-    if np.min(np.abs(np.linalg.eigvals(H).real)) <= CONJUGATE_RTOL * scale:
+    if np.min(np.abs(eigenvalues.real)) <= CONJUGATE_RTOL * scale:
         return sols
     for sign in (1.0, -1.0):
         try:
@@ -432,13 +441,8 @@ def _thm2_extreme_solutions(A: np.ndarray, S: np.ndarray, Q: np.ndarray, scale: 
                 X = sign * sign_function_care(sign * A, -S, Q)
         except (ArithmeticError, np.linalg.LinAlgError, ValueError):
             continue
-        if not np.all(np.isfinite(X)):
-            continue
-        res = A.T @ X + X @ A + Q + X @ S @ X
-        if norm(res) <= THM2_RTOL * max(scale, norm(X) * norm(X) * norm(S)) and not any(
-            np.allclose(X, Y, atol=SAME_SOLUTION_RTOL * (norm(Y) or 1.0)) for Y in sols
-        ):
-            sols.append(X)
+        if np.all(np.isfinite(X)) and _thm2_solves(A, S, Q, scale, X):
+            _add_new(sols, X)
     return sols
 
 
