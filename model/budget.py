@@ -117,13 +117,13 @@ class StageCost:
         return f"{self.what} took {self.seconds:.3g} s at {self.n_ref:g} {unit}{growth}"
 
 
-def stage_costs(path: Path = MEASURED_COSTS) -> tuple[dict[str, StageCost], str]:
+def stage_costs(path: Path | None = None) -> tuple[dict[str, StageCost], str]:
     """The measured stage costs and the machine they were measured on.
 
     Parameters
     ----------
-    path : Path
-        The file ``benchmarks/bench_large.py`` writes.
+    path : Path, optional
+        The file ``benchmarks/bench_large.py`` writes (default :data:`MEASURED_COSTS`).
 
     Returns
     -------
@@ -133,7 +133,7 @@ def stage_costs(path: Path = MEASURED_COSTS) -> tuple[dict[str, StageCost], str]
         The benchmark machine, in words.
     """
     try:
-        data = json.loads(path.read_text())
+        data = json.loads((MEASURED_COSTS if path is None else path).read_text())
         stages = {
             name: StageCost(
                 name=name,

@@ -1,0 +1,100 @@
+"""The time limit: predictions from a measured-costs file, the refusal's one line, the limit's setting."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from model import OptionError, ProblemSizeError, budget
+from tests.helpers import EXAMPLES, one_error_line, run_cli
+
+
+@pytest.fixture
+def costs(tmp_path, monkeypatch):
+    """A measured-costs file written here: saddle point 2 s at n = 100 growing like n^3, reading 1 s per MB."""
+    path = tmp_path / "measured_costs.json"
+    stages = {
+        "load": {"what": "reading", "n_ref": 10.0, "seconds": 10.0, "exponent": 1.0},
+        "saddle_point": {"what": "the saddle point", "n_ref": 100.0, "seconds": 2.0, "exponent": 3.0},
+        "simulate": {
+            "what": "a Monte Carlo",
+            "n_ref": 100.0,
+            "seconds": 4.0,
+            "exponent": 2.0,
+            "units": 1000.0,
+        },
+    }
+    path.write_text(json.dumps({"machine": "measured on a test machine", "stages": stages}))
+    monkeypatch.setattr(budget, "MEASURED_COSTS", path)
+    monkeypatch.delenv(budget.ENV_TIME_LIMIT, raising=False)
+    return path
+
+
+def test_a_prediction_scales_the_measurement_by_its_power_law_and_its_units(costs):
+    stages, machine = budget.stage_costs()
+    assert machine == "measured on a test machine"
+    assert stages["saddle_point"].predict(200) == pytest.approx(16.0)
+    assert stages["simulate"].predict(50, units=500.0) == pytest.approx(4.0 * 0.5 * 0.25)
+    assert budget.check_command_time("x", 150, stages_run=["saddle_point"]) == pytest.approx(2.0 * 1.5**3)
+
+
+def test_a_command_over_the_limit_is_refused_with_the_measurement(costs):
+    with pytest.raises(ProblemSizeError) as err:
+        budget.check_command_time(
+            "check", 300, stages_run=["saddle_point", "simulate"], units={"simulate": 1000.0}
+        )
+    message = str(err.value)
+    # 2 * 27 + 4 * 9 = 90 s; the saddle point is the larger part and is the measurement quoted.
+    assert message.startswith(
+        "ccgame check on a game with n = 300 would take about 90 s, more than the 30 s limit"
+    )
+    assert "measured on a test machine: the saddle point took 2 s at 100 states, growing like n^3" in message
+    assert "CCGAME_TIME_LIMIT" in message
+
+
+def test_the_limit_comes_from_the_environment(costs, monkeypatch):
+    monkeypatch.setenv(budget.ENV_TIME_LIMIT, "100")
+    assert budget.check_command_time("check", 300, stages_run=["saddle_point"]) == pytest.approx(54.0)
+    monkeypatch.setenv(budget.ENV_TIME_LIMIT, "0")
+    assert budget.time_limit() == math.inf
+    assert budget.check_command_time("check", 10**4, stages_run=["saddle_point"]) > 1e6
+    for bad in ("soon", "-1", "nan"):
+        monkeypatch.setenv(budget.ENV_TIME_LIMIT, bad)
+        with pytest.raises(OptionError, match=r"CCGAME_TIME_LIMIT must be a number of seconds >= 0"):
+            budget.time_limit()
+
+
+def test_a_file_too_long_to_read_is_refused_before_it_is_read(costs, tmp_path):
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * 4_000_000)  # 4 MB at the measured 1 s per MB
+    budget.check_file_time(big)
+    budget.check_file_time(tmp_path / "missing.toml")  # left to load_game to report
+    big.write_bytes(b"#" * 40_000_000)
+    with pytest.raises(ProblemSizeError, match=r"reading .*big.toml' \(40 MB\) would take about 40 s"):
+        budget.check_file_time(big)
+
+
+def test_without_measurements_nothing_is_refused(tmp_path, monkeypatch):
+    broken = tmp_path / "measured_costs.json"
+    broken.write_text("{not json")
+    monkeypatch.setattr(budget, "MEASURED_COSTS", broken)
+    assert budget.stage_costs() == ({}, "")
+    assert budget.check_command_time("solve", 10**5) == 0.0
+
+
+def test_the_shipped_measurements_cover_every_stage_a_command_runs():
+    stages, machine = budget.stage_costs()
+    needed = {s for names in budget.COMMAND_STAGES.values() for s in names} | {"load", "certified_solve"}
+    assert needed <= set(stages) and machine.startswith("measured on")
+
+
+def test_the_command_line_reports_a_bad_limit_in_one_line(capsys, monkeypatch):
+    monkeypatch.setenv(budget.ENV_TIME_LIMIT, "soon")
+    code, _, err = run_cli(capsys, "check", str(EXAMPLES / "scalar.toml"))
+    assert code == 2
+    assert (
+        "CCGAME_TIME_LIMIT must be a number of seconds >= 0 (0 for no limit), got 'soon'"
+        in one_error_line(err)
+    )
