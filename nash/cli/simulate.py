@@ -4,7 +4,6 @@ exact ones."""
 from __future__ import annotations
 
 import argparse
-import math
 
 from model.errors import InadmissibleError, OptionError
 
