@@ -28,12 +28,8 @@ from model.sigma import resolve_sigma, resolve_truncation
 from model.validation import check_positive, check_probability
 
 from .best_response import BestResponseResult, global_best_response, player_problem
-from .best_response.scan import (
-    NewtonPolish,
-    ScanReference,
-    continued_best_response,
-    referenced_best_response,
-)
+from .best_response.continued import ScanReference, continued_best_response, referenced_best_response
+from .best_response.scan import NewtonPolish
 from .kkt import KKTPoint, KKTSystem, kkt_system
 
 __all__ = [
@@ -348,9 +344,9 @@ def continued_certificate(
     """:func:`certificate` with each deviation search continued from a nearby point's scan where that is sound.
 
     Each player's deviation is searched by
-    :func:`~nash.best_response.scan.continued_best_response` from ``references[i]`` (the
+    :func:`~nash.best_response.continued.continued_best_response` from ``references[i]`` (the
     scan of a nearby point: a sweep's previous one); where the continuation's bound does
-    not suffice (see :class:`~nash.best_response.scan.ScanReference`), or there is no
+    not suffice (see :class:`~nash.best_response.continued.ScanReference`), or there is no
     reference, by the full global search, whose scan becomes the new reference.  Both
     reach the same verdict: the continued search accepts a best response only when no
     bracket of the scan could beat it.

@@ -97,7 +97,7 @@ class PlayerGraphs(Derived):
     def node_data(self) -> ca.Function:
         """``(x, y, theta) -> [f, f', ∂f/∂y, ∂f/∂θ]`` stacked in one output, built on first use.
 
-        What a continued deviation search (:mod:`nash.best_response.scan`) keeps of
+        What a continued deviation search (:mod:`nash.best_response.continued`) keeps of
         each node of a full scan.
 
         Returns

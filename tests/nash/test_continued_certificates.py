@@ -16,7 +16,7 @@ import pytest
 from model import cost_model, with_parameters
 from nash import solve
 from nash.best_response import player_problem
-from nash.best_response.scan import continued_best_response, referenced_best_response
+from nash.best_response.continued import continued_best_response, referenced_best_response
 from nash.certificate import certificate, continued_certificate
 from nash.kkt import kkt_system
 from nash.sweeps import read_rows, sweep
