@@ -1,12 +1,12 @@
 """Best responses: one player's optimal scheduling probability against a fixed opponent.
 
 :mod:`.problem` holds the graphs and solver of one player's problem,
-:mod:`.scan` the global method (``"ipopt"``, ``"newton"``), :mod:`.continued`
-its search continued from a nearby full scan (a sweep's certificates),
-:mod:`.pgd` the paper's Algorithm 1, :mod:`.results` the result type,
-:mod:`.dispatch` the validating :func:`best_response`, :mod:`.curves` both
-players' best responses on a grid of the opponent's probability
-(:func:`best_response_curves`).
+:mod:`.scan` the global method (``"ipopt"``, ``"newton"``), :mod:`.polish`
+the refinement of its brackets, :mod:`.continued` its search continued from a
+nearby full scan (a sweep's certificates), :mod:`.pgd` the paper's
+Algorithm 1, :mod:`.results` the result type, :mod:`.dispatch` the validating
+:func:`best_response`, :mod:`.curves` both players' best responses on a grid
+of the opponent's probability (:func:`best_response_curves`).
 
 Player 1 minimises ``J1(p, q)`` over ``p``; player 2 maximises ``J2(p, q)`` over
 ``q``.  Internally both are written as minimising ``f(x; y)`` over the player's

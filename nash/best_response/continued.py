@@ -18,18 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .polish import NEWTON_GRADIENT_RTOL, Segment, polish_newton
 from .problem import PlayerProblem
 from .results import BestResponseResult, Tally
-from .scan import (
-    NEWTON_GRADIENT_RTOL,
-    SCAN_RTOL,
-    GlobalScan,
-    NewtonPolish,
-    Segment,
-    polish_newton,
-    scan_and_polish,
-    verdict,
-)
+from .scan import SCAN_RTOL, GlobalScan, NewtonPolish, scan_and_polish, verdict
 
 __all__ = [
     "CONTINUE_ALLOWANCE",
