@@ -5,7 +5,8 @@ the other uses a threshold, a Bernoulli or a periodic one.  No cost of a thresho
 closed form, so every cost is a Monte Carlo estimate (:func:`model.montecarlo.monte_carlo_batch`),
 and an equilibrium is reported as an **ε-equilibrium with statistical evidence**, never as exact.
 
-**Best responses** (:mod:`nash.schedules.threshold_search`).  A player's strategy is one number:
+**Best responses** (:mod:`nash.schedules.threshold_search`, the strategies and their grid
+:mod:`nash.schedules.threshold_strategies`).  A player's strategy is one number:
 its threshold ``δ ≥ 0``, its probability ``p`` of not transmitting, or its period ``k``.  Its best
 response to the other's policy is a global search over that number, every point of a grid simulated
 in one batch on common random numbers, then a finer batch around the best.
@@ -44,22 +45,24 @@ from model.validation import check_int
 from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
 from .results import ThresholdEquilibrium, ThresholdSolveResult
 from .threshold_search import (
+    MAX_WIDENINGS,
+    REFINE_POINTS,
+    BestResponseSearch,
+    SearchSettings,
+    best_response_search,
+    ordered_pair,
+    search_best_response,
+)
+from .threshold_strategies import (
     BERNOULLI_EDGE_SHARE,
     BERNOULLI_GRID,
     DELTA_GRID,
     DELTA_SPAN,
-    MAX_WIDENINGS,
-    REFINE_POINTS,
     THRESHOLD_CLASSES,
-    BestResponseSearch,
-    SearchSettings,
     StrategyFamily,
     bernoulli_equilibria,
-    best_response_search,
     default_period,
     error_scales,
-    ordered_pair,
-    search_best_response,
     strategy_family,
 )
 
