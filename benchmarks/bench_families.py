@@ -142,12 +142,15 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[50], help="sizes (default 50)")
     parser.add_argument("--timeout", type=float, default=300.0, help="seconds per solve (default 300)")
+    parser.add_argument(
+        "--families", nargs="+", choices=FAMILIES, default=list(FAMILIES), help="families (default all)"
+    )
     parser.add_argument("--json", type=Path, default=DATA_DIR / "bench_families.json")
     args = parser.parse_args(argv)
     rows, results = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.n:
-            for family in FAMILIES:
+            for family in args.families:
                 path = Path(tmp) / f"{family}_{n}.toml"
                 path.write_text(family_game(family, n).to_toml())
                 r = solve_in_a_process(path, args.timeout)
@@ -181,6 +184,8 @@ def main(argv: list[str] | None = None) -> None:
         for f, (ns, k) in slopes.items():
             print(f"growth {f}: n^{k:.2f} over n = {ns}")
     command = "python benchmarks/bench_families.py --n " + " ".join(str(n) for n in args.n)
+    if args.families != list(FAMILIES):
+        command += " --families " + " ".join(args.families)
     write_record(args.json, command=command, tables=tables, results=results)
     print(f"wrote {args.json}")
 

@@ -9,8 +9,9 @@ Two parts:
    saddle point, the error model, the rest of the well-posedness report; a structured
    evaluation of the costs at n = 50 and 100; the Monte Carlo at n = 50, 100 and 200 (per
    path and fine step).  The certified solve's cost comes from ``docs/data/bench_families.json``
-   (``benchmarks/bench_families.py``): at each of its two largest sizes, the median over the
-   families of the whole-process time.  Each stage's exponent is the least-squares slope of
+   and ``docs/data/bench_families_large.json`` (``benchmarks/bench_families.py``): the median over
+   the families of the whole-process time, at the largest size with all the families, and the
+   exponent fitted from there up.  Each stage's exponent is the least-squares slope of
    log time against log n, and at least 3 for the stages of dense linear algebra (saddle point,
    error model, report), whose fit over these sizes comes out lower while the BLAS warms up.
 2. **Every command at n = 700** (``--commands``), each as a whole process (``python -m ccgame``,
@@ -158,21 +159,33 @@ def simulate_stage(sizes: list[int], paths: int = 20, horizon: float = 20.0, sub
     )
 
 
-def solve_stage(families_record: Path) -> dict:
-    results = json.loads(families_record.read_text())["results"]
+def solve_stage(records: list[Path]) -> dict:
+    """The certified solve: the median over the families at each size of the records, the reference
+    the largest size with at least three families, the exponent fitted from there up."""
     by_n: dict[int, list[float]] = {}
-    for r in results:
-        if r.get("outcome") == "solved" and r.get("certified"):
-            by_n.setdefault(int(r["n"]), []).append(float(r["wall_s"]))
-    sizes = sorted(n for n, ts in by_n.items() if len(ts) >= 3)[-2:]
+    for record in records:
+        if not record.exists():
+            continue
+        for r in json.loads(record.read_text())["results"]:
+            if r.get("outcome") == "solved" and r.get("certified"):
+                by_n.setdefault(int(r["n"]), []).append(float(r["wall_s"]))
+    full = [n for n, ts in by_n.items() if len(ts) >= 3]
+    if not full:
+        raise SystemExit(f"{records}: certified solves of three families at one size at least are needed")
+    n_ref = max(full)
+    sizes = sorted(n for n in by_n if n >= n_ref)
+    if len(sizes) < 2:  # nothing measured above the reference: fit over the two largest full sizes
+        sizes = sorted(full)[-2:]
     if len(sizes) < 2:
-        raise SystemExit(f"{families_record}: certified solves at two sizes are needed")
+        raise SystemExit(f"{records}: certified solves at two sizes are needed")
     medians = [statistics.median(by_n[n]) for n in sizes]
-    return stage(
+    out = stage(
         "a certified solve (the median over the families of benchmarks/bench_families.py)",
         list(map(float, sizes)),
         medians,
     )
+    out.update(n_ref=float(n_ref), seconds=statistics.median(by_n[n_ref]))
+    return out
 
 
 def run_command(argv: list[str], timeout: float) -> dict:
@@ -197,7 +210,13 @@ def run_command(argv: list[str], timeout: float) -> dict:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[200, 400, 700])
-    parser.add_argument("--families", type=Path, default=DATA_DIR / "bench_families.json")
+    parser.add_argument(
+        "--families",
+        type=Path,
+        nargs="+",
+        default=[DATA_DIR / "bench_families.json", DATA_DIR / "bench_families_large.json"],
+        help="records of benchmarks/bench_families.py the certified solve's cost comes from",
+    )
     parser.add_argument("--commands", action="store_true", help="also run every command at n = 700")
     parser.add_argument("--json", type=Path, default=DATA_DIR / "bench_large.json")
     parser.add_argument("--costs", type=Path, default=MEASURED_COSTS)
