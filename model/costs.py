@@ -788,6 +788,21 @@ class CostModel(Derived):
         sigma = values.get("Sigma")
         if sigma is not None and np.all(np.isfinite(sigma)):
             sizes.append(f"largest |Sigma_inf| = {float(np.max(np.abs(sigma))):.3g}")
+        # Σ∞ ⪯ (sum of |W| over the N² entries)/(1 − ρ) entrywise in size, so the costs are at most about
+        # J̃* + N² |Λ̃| N² |W| / (1 − ρ) plus the transmission costs: where that is far inside the
+        # doubles, nothing overflowed, and the iterative solve is what failed.
+        N = em.A_bar.shape[0]
+        with np.errstate(all="ignore"):
+            reach = abs(em.J_tilde_star) + float(N) ** 4 * float(np.max(np.abs(em.Lambda_tilde))) * float(
+                np.max(np.abs(em.W))
+            ) / max(1.0 - rho, np.finfo(float).tiny)
+        if self.backend.name == "structured" and reach < 1e250:
+            return NumericalRangeError(
+                f"{name} at (p, q) = ({p:g}, {q:g}) could not be computed although rho = {rho:.6g} < 1 and no "
+                f"quantity there is near overflow ({', '.join(sizes)}): the structured solver's iterative solve "
+                f"for Sigma_inf did not converge (its iterations grow like 1/(1 - rho), here 1 - rho = "
+                f"{1.0 - rho:.3g}); a point farther from the edge of D is computed"
+            )
         g = self.game
         mu = float(np.max(np.linalg.eigvals(em.A_bar).real))
         lam = g.cost_scale * max(abs(g.lambda11), abs(g.lambda12), abs(g.lambda21), abs(g.lambda22))

@@ -93,6 +93,10 @@ class Certificate:
         How each player's deviation was searched: ``"full"`` (admissible intervals, scan,
         polish) or ``"continued"`` from a nearby point's scan
         (:func:`continued_certificate`).
+    unevaluated : tuple of int
+        Points of each player's deviation scan, inside the admissible set, where the cost could
+        not be computed (next to an edge of ``D``, where the iterative Σ∞ solve may not
+        converge); the gains are over the others, and the reason says so.
     certified : bool
         Whether every condition of the module docstring holds.
     reason : str
@@ -120,6 +124,7 @@ class Certificate:
     distance_estimate: float = math.nan
     xtol: float = math.nan
     deviation_search: tuple[str, str] = ("full", "full")
+    unevaluated: tuple[int, int] = (0, 0)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as JSON-ready values (pairs as lists).
@@ -129,7 +134,14 @@ class Certificate:
         dict
         """
         d = asdict(self)
-        for k in ("deviation_gain", "best_deviation", "kkt_residual", "tolerance", "deviation_search"):
+        for k in (
+            "deviation_gain",
+            "best_deviation",
+            "kkt_residual",
+            "tolerance",
+            "deviation_search",
+            "unevaluated",
+        ):
             d[k] = list(d[k])
         return d
 
@@ -314,6 +326,12 @@ def certificate(
         if certified
         else "; ".join(reasons)
     )
+    unevaluated = (br1.unevaluated, br2.unevaluated)
+    if any(unevaluated):
+        reason += (
+            f"; the deviation scans could not evaluate {unevaluated[0]} (player 1) and {unevaluated[1]} "
+            "(player 2) of their points, next to an edge of D where the Sigma_inf solve did not converge"
+        )
     return Certificate(
         J1=J1,
         J2=J2,
@@ -327,6 +345,7 @@ def certificate(
         xtol=xtol,
         truncation_bound=cm.backend.bound(cm.error_model, p, q, rho),
         deviation_search=searches,
+        unevaluated=unevaluated,
         **common,
     )
 

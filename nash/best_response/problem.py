@@ -438,6 +438,7 @@ class PlayerProblem:
             nit=tally.nit,
             nfev=tally.nfev,
             ngev=tally.ngev,
+            unevaluated=tally.unevaluated,
             wall_time_s=time.perf_counter() - t0,
             **kw,
         )

@@ -55,6 +55,10 @@ class BestResponseResult:
         ``t_p`` of the truncated backend.
     wall_time_s : float
         Wall time of the request.
+    unevaluated : int
+        Points of the scan, inside the admissible set, where the cost could not be computed
+        (next to an edge of ``D``, where the iterative Σ∞ solve may not converge); the search
+        covers the others.
     """
 
     player: int
@@ -76,6 +80,7 @@ class BestResponseResult:
     sigma: str
     truncation: int | None
     wall_time_s: float
+    unevaluated: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as JSON-ready values.
@@ -115,6 +120,11 @@ class BestResponseResult:
                 )
                 lines.append(f"on the {self.active_bound} bound of [0, 1] ({mult})")
             lines.append(self.message)
+            if self.unevaluated:
+                lines.append(
+                    f"{self.unevaluated} scanned point(s) next to an edge of D could not be evaluated "
+                    "(the Sigma_inf solve did not converge there); the search covers the others"
+                )
         elif self.status in ("no_minimiser", "no_admissible_point"):
             msg = self.message.removeprefix("no best response: ")
             lines.append(f"NO BEST RESPONSE: {msg}")
@@ -137,8 +147,11 @@ class Tally:
         Iterations.
     nfev, ngev : int
         Evaluations of the cost and of its derivatives.
+    unevaluated : int
+        Scanned points inside the admissible set where the cost could not be computed.
     """
 
     nit: int = 0
     nfev: int = 0
     ngev: int = 0
+    unevaluated: int = 0

@@ -101,6 +101,7 @@ def _scan(
         d = None if data is None else data[k : k + len(x)]
         k += len(x)
         ok = np.isfinite(f) if d is None else np.isfinite(d).all(axis=1)
+        tally.unevaluated += int(len(ok) - np.count_nonzero(ok))
         if ok.any():
             out.append(Segment(lo, hi, le, he, x[ok], f[ok], None if d is None else d[ok]))
     return out

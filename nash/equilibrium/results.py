@@ -286,6 +286,11 @@ class SolveResult:
                 )
             if not c.certified:
                 lines.append(f"      why not certified: {c.reason}")
+            elif any(c.unevaluated):
+                lines.append(
+                    f"      not covered: {c.unevaluated[0]} + {c.unevaluated[1]} points of the deviation scans "
+                    "next to an edge of D, where the Sigma_inf solve did not converge"
+                )
         if len(self.equilibria) > 1 and self.best is None:
             lines.append(f"  no equilibrium dominates all others; Pareto front: {list(self.pareto)}")
         lines.append(

@@ -12,7 +12,7 @@ import pytest
 from model import Game, OptionError, ProbabilityError
 from nash import best_response
 from tests.helpers import random_game, scalar_kwargs
-from tests.reference import reference
+from tests.reference import reference, reference_equilibrium
 
 #: The package polishes with IPOPT (tol 1e-12 on the scaled gradient), the reference
 #: with a root of its own derivative: both are accurate to ~1e-12 (measured <= 2e-13).
@@ -374,3 +374,29 @@ def test_bad_options_are_rejected_naming_the_option(scalar_game, kwargs, error, 
 def test_an_option_of_another_method_is_refused_listing_the_methods_own(scalar_game, method, options, match):
     with pytest.raises(OptionError, match=match):
         best_response(scalar_game, 1, 0.5, method, options=options)
+
+
+def test_scanned_points_that_cannot_be_evaluated_are_counted_and_said(scalar_game, monkeypatch):
+    """A scan value that is not finite inside the admissible set (a Sigma_inf solve that did not converge next
+    to an edge of D) is left out of the search, and the result and the certificate say how many."""
+    from nash.best_response.problem import PlayerProblem
+    from nash.certificate import certify
+
+    scan = PlayerProblem.scan
+
+    def scan_with_a_hole(self, xs, y):
+        fs = np.array(scan(self, xs, y), dtype=float)
+        fs[-2:] = np.nan  # the two points nearest the upper end
+        return fs
+
+    monkeypatch.setattr(PlayerProblem, "scan", scan_with_a_hole)
+    q = 0.5
+    res = best_response(scalar_game, 1, q)
+    want = reference(scalar_game).best_response(1, q)
+    assert res.success and res.unevaluated == 2
+    np.testing.assert_allclose(res.x, want.x, atol=1e-6)
+    assert "2 scanned point(s) next to an edge of D could not be evaluated" in res.format()
+    assert res.to_dict()["unevaluated"] == 2
+    cert = certify(scalar_game, *reference_equilibrium(scalar_game))
+    assert cert.unevaluated == (2, 2) and cert.to_dict()["unevaluated"] == [2, 2]
+    assert "could not evaluate 2 (player 1) and 2 (player 2) of their points" in cert.reason
