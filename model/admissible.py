@@ -70,7 +70,7 @@ REAL_EIGENVALUE_RTOL = 1e-7
 #: Width at which :func:`_edge_between` closes a bracket whose failing end is a test that did
 #: not decide: there ``ρ`` lies within the solve's reach of the level over a stretch (a flat
 #: approach to the edge), so the edge is not determined more finely than that stretch.
-EDGE_UNDECIDED_XTOL = 1e-7
+EDGE_UNDECIDED_XTOL = 1e-6
 #: Tries of :func:`_edge_between` at most (a bracket halves at least every three tries).
 EDGE_MAX_TRIES = 200
 #: Fraction of the distance to the extrapolated edge by which :func:`_edge_between` aims short,
@@ -461,6 +461,7 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
     tol_undecided = EDGE_UNDECIDED_XTOL * max(1.0, abs(good))
     undecided = False  # whether bad is a try that did not decide
     prev: tuple[float, float] | None = None  # the passing point before good, with its g
+    bad_moved = False  # whether the last try failed
     widths: list[float] = []
     for _ in range(EDGE_MAX_TRIES):
         width = abs(bad - good)
@@ -478,11 +479,14 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
                 cand = good + (root - good) * (1.0 - EDGE_AIM_SHORT)
                 if abs(root - good) <= tol:
                     cand = good + (bad - good) * min(1.0, 0.75 * tol / width)
-            elif math.isfinite(g_bad) and g_bad < 0.0:
+            elif math.isfinite(g_bad) and g_bad < 0.0 and not bad_moved:
+                # Regula falsi, not twice running from the same passing end: past the edge g is
+                # nearly flat at a tiny negative value, and the next root would land next to bad.
                 cand = good + (bad - good) * g_good / (g_good - g_bad)
         if cand is not None and (bad - cand) * (cand - good) > 0.0:
             x = min(max(cand, lo), hi)
         inside, g = test(x)
+        bad_moved = not inside
         if inside:
             prev = (good, g_good) if math.isfinite(g) and g > 0.0 else None
             good, g_good = x, g

@@ -674,6 +674,22 @@ class CostModel(Derived):
         g = f if points is None else graphs.mapped(f, points)
         return BoundFunction(graphs.numeric(g), self.theta)
 
+    def prefetch(self, points, order: int) -> None:
+        """Tell the Σ∞ backend which points a mapped evaluation is about to ask for (:meth:`SigmaBackend.prefetch`).
+
+        The structured backend solves them together, shared among processes
+        (:mod:`model.parallel`); the other backends do nothing.  Values are unchanged.
+
+        Parameters
+        ----------
+        points : iterable of (float, float)
+            The points ``(p, q)``.
+        order : int
+            Highest total order of Σ∞'s derivatives the evaluation needs: 0 for the costs, 1 for
+            their gradients, 2 for their Hessians.
+        """
+        self.backend.prefetch(self.error_model, [(float(p), float(q)) for p, q in points], int(order))
+
     def rho(self, p: float, q: float) -> float:
         """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1.
 

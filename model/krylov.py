@@ -16,6 +16,8 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
+from .sylvester import triangular_sylvester
+
 __all__ = ["BLOCK_GROWTH_MAX", "BLOCK_WHOLE_MAX_N", "EIG_COND_MAX", "STALL_CHECK", "Preconditioners", "gmres"]
 
 #: Largest condition number of Φ's eigenvectors for which the eigendecomposition
@@ -123,8 +125,8 @@ class Preconditioners:
         Cs = C if stacked else C[None]
         out = np.empty_like(Cs, dtype=float)
         for k in range(Cs.shape[0]):
-            Y, scale, info = sla.lapack.dtrsyl(S, cR, L @ Cs[k] @ W, tranb="T", isgn=-1)
-            out[k] = U @ (Y / scale) @ W.T if info >= 0 else np.nan
+            Y, _ = triangular_sylvester(S, cR, L @ Cs[k] @ W)
+            out[k] = U @ Y @ W.T
         return out if stacked else out[0]
 
     def _stein_schur(self, c: float, C: np.ndarray) -> np.ndarray:
@@ -357,7 +359,6 @@ class Preconditioners:
     def _schur_block_map(self, weights: np.ndarray, factors: tuple):
         """The block map through real Schur forms (:meth:`_schur_block_factors`), block by block."""
         n = self.n
-        trsyl = sla.lapack.dtrsyl
         pairs = ((0, 0), (0, 1), (1, 1))
         # (S_i, U_i, U_i' Φ_ii⁻¹, w R_j, W_j) for the blocks (1,1), (1,2), (2,2)
         solvers = [
@@ -373,8 +374,8 @@ class Preconditioners:
             out = Y - S
             for k in np.ndindex(Y.shape[:-2]):
                 for (Si, Ui, Li, wRj, Wj), (rows, cols) in zip(solvers, slices):
-                    Z, scale, info = trsyl(Si, wRj, Li @ S[k][rows, cols] @ Wj, tranb="T", isgn=-1)
-                    X = Ui @ (Z / scale) @ Wj.T if info >= 0 else np.full((n, n), np.nan)
+                    Z, _ = triangular_sylvester(Si, wRj, Li @ S[k][rows, cols] @ Wj)
+                    X = Ui @ Z @ Wj.T
                     out[k][rows, cols] += X
                     if rows != cols:
                         out[k][cols, rows] += X.T

@@ -19,7 +19,9 @@ precision raises :class:`~model.errors.NumericalRangeError` naming it.
 From :data:`SIGN_MIN_N` states on, the first attempt is the matrix sign function of the
 Hamiltonian (:func:`sign_function_care`): a few inversions of a 2n×2n matrix, where the
 QZ algorithm of ``care`` on the (2n + m)-dimensional pencil costs about ten times more
-(35 s against 3 s at n = 700).  Its answer is verified like every other.
+(35 s against 3 s at n = 700).  Its answer is verified like every other.  Where it passes,
+python-control is not imported at all, which saves a whole process 1.4–2.3 s (the import's
+time on the 2-core test machine; the solve itself takes 0.01–0.2 s at n = 50–100 either way).
 """
 
 from __future__ import annotations
@@ -57,8 +59,9 @@ HURWITZ_TOL = 1e-9
 PSD_RTOL = 1e-9
 #: Largest condition number of ``P`` accepted: the estimators need ``P⁻¹``.
 P_COND_MAX = 1e12
-#: From this many states on, the GARE is first solved by the matrix sign function.
-SIGN_MIN_N = 150
+#: From this many states on, the GARE is first solved by the matrix sign function (below, the
+#: QZ solvers come first: they have no trouble with eigenvalues near the imaginary axis).
+SIGN_MIN_N = 20
 #: Largest number of Newton steps of the sign iteration (it converges in about 10; with
 #: eigenvalues on or near the imaginary axis it does not converge at all).
 SIGN_MAX_ITER = 40

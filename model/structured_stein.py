@@ -60,6 +60,7 @@ import numpy as np
 from .blas import single_threaded
 from .discretization import ErrorModel
 from .krylov import EIG_COND_MAX, Preconditioners, gmres
+from .parallel import FORK_MIN_N, forked_map
 from .perron import DENSE_RHO_MAX_N, RHO_TOL, SUBSPACE_SOLVE_RTOL, PerronRoot
 
 __all__ = [
@@ -171,6 +172,10 @@ class StructuredStein:
         self.method = self.krylov.method
         self.perron = PerronRoot(self.Phi)
         self._cache: OrderedDict[tuple[float, float], dict[tuple[int, int], np.ndarray]] = OrderedDict()
+        #: How the solves of each point kept in ``_cache`` ended (the worst of them).
+        self._info: dict[tuple[float, float], SolveInfo] = {}
+        #: Points solved ahead by :meth:`prefetch`, each moved into ``_cache`` when first asked for.
+        self._prefetched: dict[tuple[float, float], tuple[dict, SolveInfo | None]] = {}
         self.last_info: SolveInfo | None = None
         self._basis: np.ndarray | None = None
         #: ‖Φ‖₂², for the rounding allowance of the test by Σ∞ (:meth:`_inside_by`).
@@ -474,11 +479,16 @@ class StructuredStein:
         key = (float(p), float(q))
         have = self._cache.get(key)
         if have is None:
-            have = self._cache[key] = {}
+            have, info = self._prefetched.pop(key, ({}, None))
+            self._cache[key] = have
+            if info is not None:
+                self._info[key] = info
             while len(self._cache) > DERIVATIVE_POINTS_KEPT:
-                self._cache.popitem(last=False)
+                self._info.pop(self._cache.popitem(last=False)[0], None)
         else:
             self._cache.move_to_end(key)
+        if key in self._info:
+            self.last_info = self._info[key]
         M = None
         infos = []
         if (0, 0) not in have:
@@ -525,7 +535,7 @@ class StructuredStein:
                         f"(p, q) = ({p:g}, {q:g}) is outside the admissible set: {rho} ((I - L)^-1(I) is not "
                         "positive definite); Sigma_inf is not defined there (NaN)"
                     )
-                self.last_info = SolveInfo(False, 0, math.nan, why)
+                self.last_info = self._info[key] = SolveInfo(False, 0, math.nan, why)
                 return have
         for total in range(order + 1):
             # Every derivative of one order has its right-hand side from lower orders only: one
@@ -557,8 +567,46 @@ class StructuredStein:
                 # never an unconverged number
                 have[ij] = X[k] if info.success else np.full((self.N, self.N), np.nan)
         if infos:
-            self.last_info = max(infos, key=lambda s: s.residual)
+            if key in self._info:
+                infos.append(self._info[key])
+            self.last_info = self._info[key] = max(infos, key=lambda s: s.residual)
         return have
+
+    def prefetch(self, points: list[tuple[float, float]], order: int) -> None:
+        """Solve :meth:`derivatives` at every point now, the points shared among processes.
+
+        What a mapped evaluation of the cost graphs is about to ask for, point by point: the
+        solves run in forked copies of this process (:func:`model.parallel.forked_map`), and
+        the results wait here until :meth:`derivatives` asks for them (each point once; what
+        an earlier prefetch left unasked is dropped).  Below :data:`model.parallel.FORK_MIN_N` states, or
+        with fewer than two points not yet known, it does nothing: there a fork costs more than
+        it saves.  The values are those :meth:`derivatives` computes itself.
+
+        Parameters
+        ----------
+        points : list of (float, float)
+            The points ``(p, q)``.
+        order : int
+            Highest total order ``i + j`` wanted.
+        """
+        self._prefetched = {}
+        if self.n < FORK_MIN_N:
+            return
+        wanted = [(i, j) for total in range(order + 1) for i in range(total + 1) for j in (total - i,)]
+
+        def known(key: tuple[float, float]) -> bool:
+            have = self._cache.get(key)
+            return have is not None and all(ij in have for ij in wanted)
+
+        todo = [key for key in dict.fromkeys((float(p), float(q)) for p, q in points) if not known(key)]
+        if len(todo) < 2:
+            return
+
+        def one(key: tuple[float, float]) -> tuple[dict, SolveInfo | None]:
+            have = self.derivatives(key[0], key[1], order)
+            return {ij: have[ij] for ij in wanted if ij in have}, self._info.get(key)
+
+        self._prefetched = dict(zip(todo, forked_map(one, todo)))
 
     # ------------------------------------------------------------ ρ
 

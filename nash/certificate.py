@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from model import Game, OptionError, cost_model
+from model.parallel import FORK_MIN_N, forked_map
 from model.sigma import resolve_sigma, resolve_truncation
 from model.validation import check_positive, check_probability
 
@@ -282,8 +283,14 @@ def certificate(
     if best_responses is None:
         # The deviations are found by the global scan; the light Newton polish refines
         # the scan's bracket (see nash.best_response), so the check stays global.
-        br1 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 1), q, CERTIFY_METHOD)
-        br2 = global_best_response(player_problem(game, cm.sigma, cm.truncation, 2), p, CERTIFY_METHOD)
+        def deviation(player: int) -> BestResponseResult:
+            problem = player_problem(game, cm.sigma, cm.truncation, player)
+            return global_best_response(problem, q if player == 1 else p, CERTIFY_METHOD)
+
+        # The two searches are independent: from FORK_MIN_N states on they run side by side in
+        # copies of this process (model.parallel), where a fork costs less than a search.
+        players = [1, 2]
+        br1, br2 = forked_map(deviation, players) if game.n >= FORK_MIN_N else [deviation(i) for i in players]
     else:
         br1, br2 = best_responses
     J1, J2 = point.J1, point.J2

@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from model import CostModel, spectral_radius
+from model.admissible import admissible_points
 from model.cache import BoundedMemo
 from model.costs import CostGraphs
 from model.numeric import flat_function
@@ -198,6 +199,7 @@ class KKTSystem:
         """
         K = len(ps)
         fm = self._maps.get(K, lambda: self.cm.bound_function(self._costs_flat, K))
+        self.cm.prefetch(zip(ps, qs), 1)
         J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
         finite = np.isfinite(J1) & np.isfinite(J2)
         with np.errstate(invalid="ignore"):
@@ -222,6 +224,26 @@ class KKTSystem:
         value = spectral_radius(self.cm.error_model, p, q)
         self._last_rho = (p, q, value)
         return value
+
+    def inside(self, p: float, q: float) -> bool:
+        """Whether ``(p, q)`` is in ``D``: ``ρ < 1`` where ``ρ`` is kept for the point, else the exact test
+        that needs no eigenvalue (:func:`model.admissible_points`, one solve above n = 8, where ``ρ``
+        costs several).
+
+        Parameters
+        ----------
+        p, q : float
+            The point.
+
+        Returns
+        -------
+        bool
+            Proven inside (the test says no where it cannot prove it, at the edge of ``D``).
+        """
+        last = self._last_rho
+        if last is not None and last[0] == p and last[1] == q:
+            return last[2] < 1.0
+        return bool(admissible_points(self.cm.error_model, [p], [q])[0])
 
     def distance_estimate(self, p: float, q: float) -> float:
         """Max-norm of the Newton step on the free coordinates: an estimate of the distance to the KKT point.
@@ -273,7 +295,7 @@ class KKTSystem:
                 return None
             if max(abs(d[0]), abs(d[1])) <= PREDICT_STEP_TOL or here.residual <= PREDICT_RESIDUAL_TOL:
                 break
-        if here.residual > KKT_TOL or not self.rho(here.p, here.q) < 1.0:
+        if here.residual > KKT_TOL or not self.inside(here.p, here.q):
             return None
         return here
 
@@ -328,7 +350,7 @@ class KKTSystem:
             here is not start
             and here.finite
             and here.residual <= max(start.residual, ROUNDING_RESIDUAL)
-            and self.rho(here.p, here.q) < 1.0
+            and self.inside(here.p, here.q)
         ):
             return here.p, here.q, here
         return float(p), float(q), start

@@ -83,6 +83,11 @@ def test_imports_run_one_way(lower, upper):
     assert not wrong, wrong
 
 
+#: Names that begin with an underscore and are public all the same (documented, the only way to
+#: do what they do): a forked copy leaves by ``os._exit``, without the parent's exit handlers.
+PUBLIC_UNDERSCORED = {"os._exit"}
+
+
 def test_nothing_private_is_imported_from_another_module():
     private = []
     for path in _sources(*PACKAGES, "tests", "benchmarks", "examples", "docs"):
@@ -104,6 +109,7 @@ def test_nothing_private_is_imported_from_another_module():
                 and not node.attr.startswith("__")
                 and isinstance(node.value, ast.Name)
                 and node.value.id in modules
+                and ast.unparse(node) not in PUBLIC_UNDERSCORED
             ):
                 private.append(f"{path.relative_to(ROOT)}:{node.lineno} {ast.unparse(node)}")
     assert not private, private

@@ -137,6 +137,23 @@ class SigmaBackend(ABC):
         """
         return None
 
+    def prefetch(self, model: ErrorModel, points: list[tuple[float, float]], order: int) -> None:
+        """Prepare the values the graph is about to be evaluated at, all at once (default: nothing).
+
+        A backend whose graph calls a numeric solver (:class:`model.sigma.structured.StructuredSigma`)
+        solves a batch of points together, shared among processes, before the graph's mapped
+        evaluation asks for them one by one.  Nothing the graph returns changes.
+
+        Parameters
+        ----------
+        model : ErrorModel
+            The discretised error model.
+        points : list of (float, float)
+            The points ``(p, q)``.
+        order : int
+            Highest total order of the derivatives of Σ∞ the evaluation needs (0: Σ∞ itself).
+        """
+
     def label(self) -> str:
         """The backend's name, with its ``t_p`` if it has one (:func:`model.formatting.backend_label`).
 

@@ -303,6 +303,20 @@ class StructuredSigma(SigmaBackend):
             instructions=0.0,
         )
 
+    def prefetch(self, model: ErrorModel, points: list[tuple[float, float]], order: int) -> None:
+        """:meth:`SigmaBackend.prefetch`: :meth:`model.structured_stein.StructuredStein.prefetch`.
+
+        Parameters
+        ----------
+        model : ErrorModel
+            The discretised error model.
+        points : list of (float, float)
+            The points ``(p, q)``.
+        order : int
+            Highest total order of the derivatives needed.
+        """
+        structured_stein(model).prefetch(points, order)
+
     def build(self, model: ErrorModel, p: ca.MX, q: ca.MX) -> ca.MX:
         """:meth:`SigmaBackend.build`: the Callback node of :func:`sigma_function`.
 

@@ -128,6 +128,7 @@ def cost_grid(
         k = int(inside.sum())
         if k:
             costs = cm.bound_function(kkt_functions(cm.graphs)[1], k)
+            cm.prefetch(zip(P[inside], Q[inside]), 1)
             values = costs(P[inside], Q[inside]).reshape(k, 4)
             J1[inside], J2[inside] = values[:, 0], values[:, 1]
     bad = inside & ~(np.isfinite(J1) & np.isfinite(J2))

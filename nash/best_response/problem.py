@@ -298,7 +298,12 @@ class PlayerProblem:
         """
         n = len(xs)
         fm = self._maps.get(n, lambda: self.cm.bound_function(self.f, n))
+        self.cm.prefetch(self._points(xs, y), 0)
         return fm(xs, y)
+
+    def _points(self, xs: np.ndarray, y: float) -> list[tuple[float, float]]:
+        """The points ``(p, q)`` of own probabilities ``xs`` against ``y``."""
+        return [(float(x), y) for x in xs] if self.player == 1 else [(y, float(x)) for x in xs]
 
     def nodes(self, xs: np.ndarray, y: float) -> np.ndarray:
         """:attr:`PlayerGraphs.node_data` at every point of ``xs`` in one vectorised evaluation.
@@ -317,6 +322,7 @@ class PlayerProblem:
         """
         n = len(xs)
         fm = self._maps.get(("nodes", n), lambda: self.cm.bound_function(self.graphs.node_data, n))
+        self.cm.prefetch(self._points(xs, y), 1)
         return fm(xs, y).reshape(n, -1)
 
     def value(self, x: float, y: float) -> float:

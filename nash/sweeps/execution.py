@@ -38,6 +38,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 from model import CcgameError, Game
+from model.parallel import ENV_WORKERS
 
 from ..names import CONNECT_TIMEOUT_S
 from .continuation import PointResult, SweepOptions, iter_chunk, run_chunk
@@ -51,6 +52,7 @@ __all__ = [
     "ProcessPool",
     "SweepError",
     "make_executor",
+    "one_process_each",
     "start_method",
 ]
 
@@ -133,6 +135,12 @@ class InProcess:
         """Nothing to release."""
 
 
+def one_process_each() -> None:
+    """A pool worker's start: its own solves fork no copies (:mod:`model.parallel`), since the pool
+    already gives every CPU a worker."""
+    os.environ[ENV_WORKERS] = "1"
+
+
 class ProcessPool:
     """Chunks on ``workers`` local processes, at most :data:`IN_FLIGHT` per worker submitted at a time.
 
@@ -152,7 +160,7 @@ class ProcessPool:
         context = multiprocessing.get_context(self.method)
         if self.method == "forkserver":
             context.set_forkserver_preload(["nash.sweeps.continuation"])
-        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=context)
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=context, initializer=one_process_each)
         return self._pool
 
     def run(

@@ -507,3 +507,29 @@ def test_admissible_points_above_the_dense_size_agree_with_the_dense_eigenvalues
     assert min(abs(r - 1.0) for r in rho) > 1e-3  # the premise: no point at the edge
     got = admissible_points(em, [a for a, _ in pts], [b for _, b in pts])
     assert got.tolist() == [r < 1.0 for r in rho]
+
+
+def test_prefetched_points_give_what_a_serial_solve_gives_bit_for_bit(monkeypatch):
+    # From FORK_MIN_N states on, a batch is solved in forked copies (two here); each value must be
+    # the one derivatives() computes itself, and a point outside D keeps its NaN and its reason.
+    from model.parallel import ENV_WORKERS, FORK_MIN_N
+
+    monkeypatch.setenv(ENV_WORKERS, "2")
+    em = discretize(_short_step_chain(FORK_MIN_N))  # unstable agents: p = 1 is outside D
+    points = [(0.1, 0.2), (0.5, 0.5), (0.9, 0.1), (0.3, 0.95), (1.0, 0.9)]
+    serial = StructuredStein(em.Phi, em.W)
+    want = [dict(serial.derivatives(p, q, 1)) for p, q in points]
+    outside = [not np.isfinite(w[(0, 0)]).all() for w in want]
+    reason = serial.last_info.message
+    s = StructuredStein(em.Phi, em.W)
+    s.prefetch(points, 1)
+    for (p, q), w in zip(points, want):
+        got = s.derivatives(p, q, 1)
+        for ij in w:
+            np.testing.assert_array_equal(got[ij], w[ij])
+    assert outside == [False, False, False, False, True]
+    assert s.last_info.message == reason and not s.last_info.success
+    # A point asked for again, and a higher order on a prefetched point, are still right.
+    np.testing.assert_array_equal(s.derivatives(*points[0], 1)[(1, 0)], want[0][(1, 0)])
+    np.testing.assert_array_equal(s.derivatives(*points[1], 2)[(0, 1)], want[1][(0, 1)])
+    assert np.isfinite(s.derivatives(*points[1], 2)[(1, 1)]).all()

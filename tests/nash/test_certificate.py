@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+import nash
 from model import OptionError, ProbabilityError
 from nash import best_response, certify
 from tests.helpers import random_game
@@ -165,3 +166,32 @@ def test_supplied_best_responses_must_belong_to_the_point(scalar_game, make, mat
     p, q = reference_equilibrium(scalar_game)
     with pytest.raises(OptionError, match=match):
         certify(scalar_game, p, q, best_responses=make(scalar_game, p, q))
+
+
+def test_a_certified_solve_is_the_same_on_one_process_and_on_two(monkeypatch):
+    # From FORK_MIN_N states on, the certificate's two deviation searches and the structured
+    # backend's batches run in forked copies; the answer must not depend on it.
+    from model.cache import clear_caches
+    from model.parallel import ENV_WORKERS, FORK_MIN_N
+    from tests.helpers import formation_game
+
+    game = formation_game(FORK_MIN_N)
+    out = {}
+    for workers in ("1", "2"):
+        monkeypatch.setenv(ENV_WORKERS, workers)
+        clear_caches()
+        res = nash.solve(game, sigma="structured")
+        out[workers] = [
+            (
+                e.p,
+                e.q,
+                e.J1,
+                e.J2,
+                e.certificate.deviation_gain,
+                e.certificate.best_deviation,
+                e.certificate.reason,
+            )
+            for e in res.equilibria
+        ]
+        assert res.equilibria and all(e.certificate.certified for e in res.equilibria)
+    assert out["1"] == out["2"]
