@@ -227,7 +227,7 @@ class KKTSystem:
 
     def inside(self, p: float, q: float) -> bool:
         """Whether ``(p, q)`` is in ``D``: ``ρ < 1`` where ``ρ`` is kept for the point, else the exact test
-        that needs no eigenvalue (:func:`model.admissible_points`, one solve above n = 8, where ``ρ``
+        that needs no eigenvalue (:func:`model.admissible.admissible_points`, one solve above n = 8, where ``ρ``
         costs several).
 
         Parameters
