@@ -9,9 +9,9 @@ Two parts:
    saddle point, the error model, the rest of the well-posedness report; a structured
    evaluation of the costs at n = 50 and 100; the Monte Carlo at n = 50, 100 and 200 (per
    path and fine step).  The certified solve's cost comes from ``docs/data/bench_families.json``
-   and ``docs/data/bench_families_large.json`` (``benchmarks/bench_families.py``): the median over
-   the families of the whole-process time, at the largest size with all the families, and the
-   exponent fitted from there up.  Each stage's exponent is the least-squares slope of
+   and ``docs/data/bench_families_large.json`` (``benchmarks/bench_families.py``): the
+   whole-process time of the slowest family at the largest size with all the families, and the
+   largest exponent of a family fitted from there up.  Each stage's exponent is the least-squares slope of
    log time against log n, and at least 3 for the stages of dense linear algebra (saddle point,
    error model, report), whose fit over these sizes comes out lower while the BLAS warms up.
 2. **Every command at n = 700** (``--commands``), each as a whole process (``python -m ccgame``,
@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -160,31 +160,45 @@ def simulate_stage(sizes: list[int], paths: int = 20, horizon: float = 20.0, sub
 
 
 def solve_stage(records: list[Path]) -> dict:
-    """The certified solve: the median over the families at each size of the records, the reference
-    the largest size with at least three families, the exponent fitted from there up."""
-    by_n: dict[int, list[float]] = {}
+    """The certified solve, by the slowest family: the reference is the largest size with at least
+    three families and its time the slowest of them; the exponent is the largest of the families
+    measured at two sizes from there up (each fitted on its own), so that the prediction does not
+    under-state a slow family."""
+    by_family: dict[str, dict[int, float]] = {}
     for record in records:
         if not record.exists():
             continue
         for r in json.loads(record.read_text())["results"]:
             if r.get("outcome") == "solved" and r.get("certified"):
-                by_n.setdefault(int(r["n"]), []).append(float(r["wall_s"]))
+                by_family.setdefault(r["family"], {})[int(r["n"])] = float(r["wall_s"])
+    by_n: dict[int, list[float]] = {}
+    for times in by_family.values():
+        for n, t in times.items():
+            by_n.setdefault(n, []).append(t)
     full = [n for n, ts in by_n.items() if len(ts) >= 3]
     if not full:
         raise SystemExit(f"{records}: certified solves of three families at one size at least are needed")
     n_ref = max(full)
-    sizes = sorted(n for n in by_n if n >= n_ref)
-    if len(sizes) < 2:  # nothing measured above the reference: fit over the two largest full sizes
-        sizes = sorted(full)[-2:]
-    if len(sizes) < 2:
+    fits = {}
+    for family, times in by_family.items():
+        sizes = sorted(n for n in times if n >= n_ref)
+        if len(sizes) >= 2:
+            fits[family] = stage(family, list(map(float, sizes)), [times[n] for n in sizes])
+    if not fits:  # nothing measured above the reference: each family over its two largest sizes
+        for family, times in by_family.items():
+            sizes = sorted(times)[-2:]
+            if len(sizes) == 2:
+                fits[family] = stage(family, list(map(float, sizes)), [times[n] for n in sizes])
+    if not fits:
         raise SystemExit(f"{records}: certified solves at two sizes are needed")
-    medians = [statistics.median(by_n[n]) for n in sizes]
-    out = stage(
-        "a certified solve (the median over the families of benchmarks/bench_families.py)",
-        list(map(float, sizes)),
-        medians,
+    steepest = max(fits, key=lambda f: fits[f]["exponent"])
+    slowest = max(by_family, key=lambda f: by_family[f].get(n_ref, -math.inf))
+    out = dict(fits[steepest])
+    out.update(
+        what=f"a certified solve of the slowest benchmarked family ({slowest}; growth of {steepest})",
+        n_ref=float(n_ref),
+        seconds=by_family[slowest][n_ref],
     )
-    out.update(n_ref=float(n_ref), seconds=statistics.median(by_n[n_ref]))
     return out
 
 
