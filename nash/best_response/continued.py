@@ -138,6 +138,9 @@ class ScanReference:
         structurally zero (a search is continued only where no changed pair is).
     uses : int
         Points continued from this reference so far.
+    unevaluated : int
+        Scanned points inside ``D`` whose cost the full scan could not compute (next to an edge);
+        every search continued from it leaves them out too, and counts them.
     """
 
     player: int
@@ -156,6 +159,7 @@ class ScanReference:
     in_run: np.ndarray
     curved: frozenset
     uses: int = 0
+    unevaluated: int = 0
 
     barrier: np.ndarray = None
     safe: tuple[int, int] = (0, 0)
@@ -246,6 +250,7 @@ def referenced_best_response(
         anchor=np.concatenate(anchor),
         in_run=np.isin(np.arange(first), np.concatenate(anchor)),
         curved=frozenset(zip(*(a.tolist() for a in problem.graphs.theta_structure[0].nonzero()))),
+        unevaluated=res.unevaluated,
     )
     return res, ref
 
@@ -345,7 +350,8 @@ def continued_best_response(
     changed = dth.nonzero()[0].tolist()
     if any((i, j) in ref.curved for i in changed for j in changed):
         return None, None, "the objective is not affine in the parameters that changed"
-    tally = Tally()
+    # The points the full scan could not evaluate are not revisited: they stay uncovered, and said.
+    tally = Tally(unevaluated=ref.unevaluated)
     lo, hi, lo_edge, hi_edge, first, last, gap_shift = ref.segment
     centre = ref.best
     if hint is not None and lo <= hint <= hi:

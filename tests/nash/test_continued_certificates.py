@@ -117,3 +117,26 @@ def test_the_bound_fails_where_the_prediction_is_wrong(scalar_game):
     res, _, why = continued_best_response(problem, 0.52, ref, res0.x)
     assert res is None and "bound failed" in why
     assert not math.isnan(res0.J)
+
+
+def test_points_the_full_scan_could_not_evaluate_stay_counted_when_continued(scalar_game, monkeypatch):
+    """The nodes a full scan could not evaluate are not revisited by the searches continued from it,
+    so their results count them as the full scan's does."""
+    from nash.best_response.problem import PlayerProblem
+
+    nodes = PlayerProblem.nodes
+
+    def nodes_with_a_hole(self, xs, y):
+        data = np.array(nodes(self, xs, y), dtype=float)
+        data[-2:] = np.nan  # the two points nearest the upper end
+        return data
+
+    monkeypatch.setattr(PlayerProblem, "nodes", nodes_with_a_hole)
+    problem = player_problem(scalar_game, "exact", None, 1)
+    res0, ref = referenced_best_response(problem, 0.5)
+    assert res0.success and res0.unevaluated == 2 and ref.unevaluated == 2
+    res, _, why = continued_best_response(problem, 0.51, ref, res0.x)
+    assert res is not None and not why
+    assert res.unevaluated == 2 and "2 scanned point(s)" in res.format()
+    full = reference(scalar_game).best_response(1, 0.51)
+    np.testing.assert_allclose(res.x, full.x, atol=1e-6)
