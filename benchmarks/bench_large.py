@@ -10,8 +10,8 @@ Two parts:
    evaluation of the costs at n = 50 and 100; the Monte Carlo at n = 50, 100 and 200 (per
    path and fine step).  The certified solve's cost comes from ``docs/data/bench_families.json``
    and ``docs/data/bench_families_large.json`` (``benchmarks/bench_families.py``): the
-   whole-process time of the slowest family at the largest size with all the families, and the
-   largest exponent of a family fitted from there up.  Each stage's exponent is the least-squares slope of
+   whole-process time of the slowest family at the largest size where every family was measured,
+   and the largest exponent of a family fitted from there up.  Each stage's exponent is the least-squares slope of
    log time against log n, and at least 3 for the stages of dense linear algebra (saddle point,
    error model, report), whose fit over these sizes comes out lower while the BLAS warms up.
 2. **Every command at n = 700** (``--commands``), each as a whole process (``python -m ccgame``,
@@ -160,10 +160,10 @@ def simulate_stage(sizes: list[int], paths: int = 20, horizon: float = 20.0, sub
 
 
 def solve_stage(records: list[Path]) -> dict:
-    """The certified solve, by the slowest family: the reference is the largest size with at least
-    three families and its time the slowest of them; the exponent is the largest of the families
-    measured at two sizes from there up (each fitted on its own), so that the prediction does not
-    under-state a slow family."""
+    """The certified solve, by the slowest family: the reference is the largest size at which every
+    family (at least three) was measured and its time the slowest of them; the exponent is the
+    largest of the families measured at two sizes from there up (each fitted on its own), so that
+    the prediction does not under-state a slow family."""
     by_family: dict[str, dict[int, float]] = {}
     for record in records:
         if not record.exists():
@@ -175,9 +175,11 @@ def solve_stage(records: list[Path]) -> dict:
     for times in by_family.values():
         for n, t in times.items():
             by_n.setdefault(n, []).append(t)
-    full = [n for n, ts in by_n.items() if len(ts) >= 3]
+    full = [n for n, ts in by_n.items() if len(ts) == len(by_family) >= 3]
     if not full:
-        raise SystemExit(f"{records}: certified solves of three families at one size at least are needed")
+        raise SystemExit(
+            f"{records}: certified solves of all (at least three) families at one size are needed"
+        )
     n_ref = max(full)
     fits = {}
     for family, times in by_family.items():
