@@ -252,7 +252,6 @@ def forked_map(fn: Callable[[T], R], items: Sequence[T], processes: int | None =
         os.close(queue_read)
         for pid, read in children:  # left only when the parent itself raised
             _discard(pid, read)
-            _release(1)
 
 
 def _take(queue: int):
@@ -270,13 +269,16 @@ def _take(queue: int):
 
 
 def _receive(pid: int, read: int) -> list:
-    """A copy's ``(item number, result)`` pairs, none where it failed; the copy is reaped either way."""
+    """A copy's ``(item number, result)`` pairs, none where it failed; the copy is reaped either way,
+    and the token of a copy killed by a signal (which could not give it back) is given back here."""
     try:
         with os.fdopen(read, "rb") as inp:
             data = inp.read()
     except OSError:
         data = b""
     _, status = os.waitpid(pid, 0)
+    if os.WIFSIGNALED(status):
+        _release(1)
     if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0) or not data:
         return []
     try:
@@ -288,7 +290,7 @@ def _receive(pid: int, read: int) -> list:
 
 
 def _discard(pid: int, read: int) -> None:
-    """Stop a copy whose results are no longer wanted and reap it."""
+    """Stop a copy whose results are no longer wanted and reap it (its token back if it was killed)."""
     try:
         os.kill(pid, signal.SIGKILL)
     except ProcessLookupError:
@@ -298,6 +300,8 @@ def _discard(pid: int, read: int) -> None:
     except OSError:
         pass
     try:
-        os.waitpid(pid, 0)
+        _, status = os.waitpid(pid, 0)
     except ChildProcessError:
-        pass
+        return
+    if os.WIFSIGNALED(status):
+        _release(1)

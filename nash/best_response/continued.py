@@ -350,8 +350,7 @@ def continued_best_response(
     changed = dth.nonzero()[0].tolist()
     if any((i, j) in ref.curved for i in changed for j in changed):
         return None, None, "the objective is not affine in the parameters that changed"
-    # The points the full scan could not evaluate are not revisited: they stay uncovered, and said.
-    tally = Tally(unevaluated=ref.unevaluated)
+    tally = Tally(unevaluated=ref.unevaluated)  # the full scan's uncovered points stay uncovered
     lo, hi, lo_edge, hi_edge, first, last, gap_shift = ref.segment
     centre = ref.best
     if hint is not None and lo <= hint <= hi:

@@ -496,10 +496,14 @@ def load_game_for(
         The prediction exceeds the limit (one line with the measurement it comes from).
     GameError
         The file is not a valid game.
+    OptionError
+        ``$CCGAME_WORKERS`` or ``$CCGAME_TIME_LIMIT`` is not a valid value.
     """
     from model import load_game
     from model.budget import check_command_time, check_file_time
+    from model.parallel import workers
 
+    workers()  # a bad CCGAME_WORKERS is one line before anything runs, not in the middle of a solve
     check_file_time(path)
     game = load_game(path)
     check_command_time(command, game.n, None if units is None else units(game), stages)

@@ -98,3 +98,11 @@ def test_the_command_line_reports_a_bad_limit_in_one_line(capsys, monkeypatch):
         "CCGAME_TIME_LIMIT must be a number of seconds >= 0 (0 for no limit), got 'soon'"
         in one_error_line(err)
     )
+
+
+def test_the_command_line_reports_a_bad_worker_count_in_one_line(capsys, monkeypatch):
+    # Even where the game is too small for any copy to be made: the variable is checked first.
+    monkeypatch.setenv("CCGAME_WORKERS", "many")
+    code, _, err = run_cli(capsys, "solve", str(EXAMPLES / "scalar.toml"))
+    assert code == 2
+    assert "CCGAME_WORKERS must be a whole number of processes >= 1, got 'many'" in one_error_line(err)

@@ -63,10 +63,40 @@ def test_results_are_those_of_a_serial_loop_in_order(count):
     assert par.spare_cpus() == 1  # the token of the copy came back
 
 
-def test_two_processes_share_the_items():
-    got = par.forked_map(lambda x: (os.getpid(), time.sleep(0.01), x), range(40))
+def test_two_processes_share_the_items(tmp_path):
+    # Each process waits at its first item until the other has started (up to 30 s: on a loaded
+    # machine the copy may wait for a core), so that both take items whatever the scheduling.
+    started = tmp_path / "started"
+    seen = set()
+
+    def fn(x):
+        me = os.getpid()
+        if me not in seen:
+            seen.add(me)
+            with open(started, "a") as fh:
+                fh.write(f"{me}\n")
+            deadline = time.monotonic() + 30.0
+            while len(set(started.read_text().split())) < 2 and time.monotonic() < deadline:
+                time.sleep(0.005)
+        return me, x
+
+    got = par.forked_map(fn, range(40))
+    assert [g[1] for g in got] == list(range(40))
     pids = {g[0] for g in got}
     assert os.getpid() in pids and len(pids) == 2
+
+
+def test_a_copy_killed_by_a_signal_gives_its_cpu_back():
+    me = os.getpid()
+
+    def fn(x):
+        if os.getpid() != me:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return x
+
+    for _ in range(3):
+        assert par.forked_map(fn, range(6)) == list(range(6))
+        assert par.spare_cpus() == 1
 
 
 def test_one_worker_forks_nothing(monkeypatch):
