@@ -21,21 +21,25 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-#: Whether another thread is alive in this test process (left by an earlier test in the same
-#: worker): forked_map then runs serially, so this module's tests run in a fresh interpreter instead.
-THREADED = threading.active_count() != 1
+def threaded() -> bool:
+    """Whether another thread is alive in this test process now (left by an earlier test in the same
+    worker, a process pool's manager say): forked_map then runs serially, so this module's tests run
+    in a fresh interpreter instead."""
+    return threading.active_count() != 1
 
 
 @pytest.fixture(autouse=True)
 def two_workers(request, monkeypatch):
     monkeypatch.setenv(par.ENV_WORKERS, "2")
-    if THREADED and request.node.name != "test_this_module_in_a_fresh_process":
+    if request.node.name == "test_this_module_in_a_fresh_process":
+        if not threaded():
+            pytest.skip("this process forks: the module's tests run here")
+    elif threaded():
         pytest.skip(
             "another thread is alive in this test process: run by test_this_module_in_a_fresh_process"
         )
 
 
-@pytest.mark.skipif(not THREADED, reason="this process forks: the module's tests ran here")
 def test_this_module_in_a_fresh_process():
     out = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider", __file__],
@@ -63,22 +67,32 @@ def test_results_are_those_of_a_serial_loop_in_order(count):
     assert par.spare_cpus() == 1  # the token of the copy came back
 
 
-def test_two_processes_share_the_items(tmp_path):
-    # Each process waits at its first item until the other has started (up to 30 s: on a loaded
-    # machine the copy may wait for a core), so that both take items whatever the scheduling.
-    started = tmp_path / "started"
+def _barrier(path: Path):
+    """A function for each process to call at every item: at its first, it waits until two processes
+    have started (up to 30 s: on a loaded machine the copy may wait for a core), so that both take
+    items whatever the scheduling."""
     seen = set()
 
-    def fn(x):
+    def wait() -> None:
         me = os.getpid()
-        if me not in seen:
-            seen.add(me)
-            with open(started, "a") as fh:
-                fh.write(f"{me}\n")
-            deadline = time.monotonic() + 30.0
-            while len(set(started.read_text().split())) < 2 and time.monotonic() < deadline:
-                time.sleep(0.005)
-        return me, x
+        if me in seen:
+            return
+        seen.add(me)
+        with open(path, "a") as fh:
+            fh.write(f"{me}\n")
+        deadline = time.monotonic() + 30.0
+        while len(set(path.read_text().split())) < 2 and time.monotonic() < deadline:
+            time.sleep(0.005)
+
+    return wait
+
+
+def test_two_processes_share_the_items(tmp_path):
+    both = _barrier(tmp_path / "started")
+
+    def fn(x):
+        both()
+        return os.getpid(), x
 
     got = par.forked_map(fn, range(40))
     assert [g[1] for g in got] == list(range(40))
@@ -86,15 +100,17 @@ def test_two_processes_share_the_items(tmp_path):
     assert os.getpid() in pids and len(pids) == 2
 
 
-def test_a_copy_killed_by_a_signal_gives_its_cpu_back():
+def test_a_copy_killed_by_a_signal_gives_its_cpu_back(tmp_path):
     me = os.getpid()
+    for k in range(3):
+        both = _barrier(tmp_path / f"started{k}")
 
-    def fn(x):
-        if os.getpid() != me:
-            os.kill(os.getpid(), signal.SIGKILL)
-        return x
+        def fn(x, both=both):
+            both()  # the copy takes an item, then dies on it
+            if os.getpid() != me:
+                os.kill(os.getpid(), signal.SIGKILL)
+            return x
 
-    for _ in range(3):
         assert par.forked_map(fn, range(6)) == list(range(6))
         assert par.spare_cpus() == 1
 
@@ -151,12 +167,15 @@ def test_a_result_that_cannot_be_pickled_is_recomputed_in_the_parent():
     assert got == list(range(12))
 
 
-def test_an_exception_in_the_parent_propagates_and_leaves_no_child():
+def test_an_exception_in_the_parent_propagates_and_leaves_no_child(tmp_path):
     me = os.getpid()
+    both = _barrier(tmp_path / "started")
 
     def fn(x):
-        if os.getpid() == me and x > 3:
+        both()
+        if os.getpid() == me:
             raise ValueError("in the parent")
+        time.sleep(0.01)
         return x
 
     with pytest.raises(ValueError, match="in the parent"):
