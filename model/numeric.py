@@ -27,10 +27,40 @@ __all__ = [
     "BoundFunction",
     "NumericFunction",
     "flat_function",
+    "interrupted",
     "mapped",
+    "note_interrupt",
     "small_cse",
     "sx_function",
 ]
+
+# Set by a Python Callback that a KeyboardInterrupt went through: CasADi turns any exception
+# raised in a Callback into a RuntimeError, which callers treat as a failed evaluation, so Ctrl-C
+# during a long evaluation would otherwise be taken for a numerical failure and the work go on.
+_interrupt = False
+
+
+def note_interrupt() -> None:
+    """Record, from inside a ``casadi.Callback``, that a ``KeyboardInterrupt`` is passing through it.
+
+    The next :class:`NumericFunction` call that fails raises ``KeyboardInterrupt`` instead of
+    CasADi's ``RuntimeError`` (:func:`interrupted`).
+    """
+    global _interrupt
+    _interrupt = True
+
+
+def interrupted() -> bool:
+    """Whether a Callback recorded an interrupt since the last call (the record is cleared).
+
+    Returns
+    -------
+    bool
+    """
+    global _interrupt
+    was, _interrupt = _interrupt, False
+    return was
+
 
 #: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
 CSE_MAX_NODES = 10_000
@@ -78,7 +108,12 @@ class NumericFunction:
     def __call__(self, *args: float | np.ndarray) -> np.ndarray:
         for a, v in zip(self._args, args):
             a[:] = v
-        self._eval()
+        try:
+            self._eval()
+        except RuntimeError:
+            if interrupted():
+                raise KeyboardInterrupt from None
+            raise
         return self._res.copy()
 
 

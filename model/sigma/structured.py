@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from ..discretization import ErrorModel
+from ..numeric import note_interrupt
 from ..structured_stein import GMRES_MAXITER, StructuredStein, structured_stein
 from .base import SigmaBackend, SizeEstimate
 
@@ -185,7 +186,11 @@ class SigmaDerivatives(ca.Callback):
         p = float(np.frombuffer(arg[0], dtype=float)[0])
         q = float(np.frombuffer(arg[1], dtype=float)[0])
         k = self.order
-        d = self.family.solver.derivatives(p, q, k)
+        try:
+            d = self.family.solver.derivatives(p, q, k)
+        except KeyboardInterrupt:
+            note_interrupt()  # CasADi makes it a RuntimeError; the caller raises it again
+            raise
         for i, out in enumerate(res):
             if out is not None:
                 np.frombuffer(out, dtype=float).reshape(self.N, self.N).T[:] = d[(k - i, i)]

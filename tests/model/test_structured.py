@@ -533,3 +533,24 @@ def test_prefetched_points_give_what_a_serial_solve_gives_bit_for_bit(monkeypatc
     np.testing.assert_array_equal(s.derivatives(*points[0], 1)[(1, 0)], want[0][(1, 0)])
     np.testing.assert_array_equal(s.derivatives(*points[1], 2)[(0, 1)], want[1][(0, 1)])
     assert np.isfinite(s.derivatives(*points[1], 2)[(1, 1)]).all()
+
+
+def test_ctrl_c_inside_the_structured_callback_stops_the_evaluation(monkeypatch):
+    # CasADi turns an exception inside a Callback into a RuntimeError, which the solvers take for a
+    # failed evaluation; a KeyboardInterrupt there must come out as one.
+    from nash.kkt import kkt_system
+
+    game = random_game(3, 9)
+    system = kkt_system(cost_model(game, sigma="structured"))
+    assert system.at(0.3, 0.4).finite
+
+    def interrupted(self, p, q, order):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(StructuredStein, "derivatives", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        system.at(0.35, 0.45)
+    # Afterwards a failure is a failure again, not an interrupt.
+    monkeypatch.setattr(StructuredStein, "derivatives", lambda self, p, q, order: 1 / 0)
+    with pytest.raises(RuntimeError):
+        system.at(0.36, 0.46)
