@@ -245,6 +245,10 @@ def main(argv: list[str] | None = None) -> None:
         stages["simulate"] = simulate_stage([50, 100, 200])
         stages["certified_solve"] = solve_stage(args.families)
         stamp = machine_stamp()
+        # The commands measured whole (benchmarks/bench_commands.py) are kept as they are.
+        if args.costs.exists():
+            kept = json.loads(args.costs.read_text()).get("stages", {})
+            stages |= {k: v for k, v in kept.items() if k.startswith("command:")}
         args.costs.parent.mkdir(parents=True, exist_ok=True)
         args.costs.write_text(
             json.dumps({"machine": stamp_line(stamp), "command": command, "stages": stages}, indent=1) + "\n"

@@ -9,13 +9,16 @@ sizes measured.  A command predicts its time from those stages before it starts 
 prediction, one line, when it exceeds the time limit: :data:`TIME_LIMIT_S`, or
 ``$CCGAME_TIME_LIMIT`` seconds (``0`` for none).
 
-The measurements are of the machine the benchmark ran on (it is named in the file); on
-another machine the predictions scale with its speed.  A prediction is a lower bound where a
-command does more than its stages (a comparison runs several solvers, an analysis many solves).
+The commands that run many solves (a comparison, the analyses, ``design``, the figures) are
+measured whole by ``benchmarks/bench_commands.py`` on the same games at several sizes, and
+predicted from that (stages ``command:NAME``).  The measurements are of the machine the
+benchmark ran on (it is named in the file); on another machine the predictions scale with its
+speed.  A sweep is predicted as one certified solve, a lower bound.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -30,6 +33,7 @@ __all__ = [
     "ENV_TIME_LIMIT",
     "MEASURED_COSTS",
     "TIME_LIMIT_S",
+    "UNMEASURED_COMMAND",
     "StageCost",
     "check_command_time",
     "check_file_time",
@@ -52,12 +56,23 @@ COMMAND_STAGES: dict[str, tuple[str, ...]] = {
     "gradient": ("saddle_point", "error_model", "evaluation"),
     "solve": ("saddle_point", "error_model", "certified_solve"),
     "br": ("saddle_point", "error_model", "certified_solve"),
-    "compare": ("saddle_point", "error_model", "certified_solve"),
     "sweep": ("saddle_point", "error_model", "certified_solve"),
     "analyse": ("saddle_point", "error_model", "certified_solve"),
-    "design": ("saddle_point", "error_model", "certified_solve"),
     "plot": ("saddle_point", "error_model", "certified_solve"),
+    # Commands that run many solves are measured whole (benchmarks/bench_commands.py): the stage
+    # "command:NAME" is the command itself, where measured; else one certified solve (a lower bound).
+    "compare": ("command:compare",),
+    "analyse efficiency": ("command:analyse efficiency",),
+    "analyse policies": ("command:analyse policies",),
+    "analyse no-equilibrium": ("command:analyse no-equilibrium",),
+    "design": ("command:design",),
+    "plot br": ("command:plot br",),
+    "plot landscape": ("command:plot landscape",),
+    "plot trajectories": ("command:plot trajectories",),
+    "plot tradeoff": ("command:plot tradeoff",),
 }
+#: What a command measured whole is predicted by where its own measurement is missing.
+UNMEASURED_COMMAND = ("saddle_point", "error_model", "certified_solve")
 
 
 @dataclass(frozen=True)
@@ -79,6 +94,10 @@ class StageCost:
     units : float
         Units of work the measurement did, where the time is proportional to them (the
         Monte Carlo's paths times fine steps); 1 otherwise.
+    points : tuple of (float, float)
+        For a command measured whole: every size measured and its time, in increasing size;
+        between them the prediction follows the measurements (a power law on each interval),
+        outside them the power law with the larger of :attr:`exponent` and the end interval's.
     """
 
     name: str
@@ -87,6 +106,7 @@ class StageCost:
     seconds: float
     exponent: float
     units: float = 1.0
+    points: tuple[tuple[float, float], ...] = ()
 
     def predict(self, size: float, units: float | None = None) -> float:
         """Predicted seconds at ``size`` (states, or megabytes for ``"load"``).
@@ -103,7 +123,16 @@ class StageCost:
         float
         """
         scale = 1.0 if units is None else units / self.units
-        return self.seconds * scale * (max(size, 0.0) / self.n_ref) ** self.exponent
+        pts = self.points
+        if len(pts) < 2:
+            return self.seconds * scale * (max(size, 0.0) / self.n_ref) ** self.exponent
+        slopes = [math.log(t1 / t0) / math.log(n1 / n0) for (n0, t0), (n1, t1) in itertools.pairwise(pts)]
+        k = sum(1 for n, _ in pts[1:-1] if n < size)  # the interval holding size, or an end one
+        (n0, t0), slope = pts[k], slopes[k]
+        if size < pts[0][0] or size > pts[-1][0]:
+            (n0, t0) = pts[0] if size < pts[0][0] else pts[-1]
+            slope = max(slope, self.exponent)
+        return t0 * scale * (max(size, 0.0) / n0) ** slope
 
     def describe(self) -> str:
         """The measurement in words, for messages.
@@ -142,6 +171,14 @@ def stage_costs(path: Path | None = None) -> tuple[dict[str, StageCost], str]:
                 seconds=float(s["seconds"]),
                 exponent=float(s["exponent"]),
                 units=float(s.get("units", 1.0)),
+                points=tuple(
+                    (float(a), float(b))
+                    for a, b in zip(
+                        s.get("measured", {}).get("sizes", ()), s.get("measured", {}).get("seconds", ())
+                    )
+                )
+                if name.startswith("command:")
+                else (),
             )
             for name, s in data["stages"].items()
         }
@@ -238,11 +275,21 @@ def check_command_time(
     limit = time_limit()
     stages, machine = stage_costs()
     names = COMMAND_STAGES.get(command, ()) if stages_run is None else tuple(stages_run)
-    known = [stages[name] for name in names if name in stages]
-    if not known:
-        return 0.0
-    times = [s.predict(n, (units or {}).get(s.name)) for s in known]
-    predicted = float(sum(times))
+    whole = [name for name in names if name.startswith("command:")]
+    # A command measured whole takes at least what its stages would (its own line is measured on
+    # small games only): the larger of the two predictions.
+    parts = [[n_ for n_ in names if not n_.startswith("command:")] or list(UNMEASURED_COMMAND)]
+    if whole:
+        parts.append(whole)
+    best: tuple[float, list[StageCost], list[float]] = (0.0, [], [])
+    for part in parts:
+        known = [stages[name] for name in part if name in stages]
+        if whole and part == whole and len(known) < len(whole):
+            continue
+        times = [s.predict(n, (units or {}).get(s.name)) for s in known]
+        if known and sum(times) >= best[0]:
+            best = (float(sum(times)), known, times)
+    predicted, known, times = best
     if predicted > limit:
         worst = known[max(range(len(known)), key=times.__getitem__)]
         raise _refuse(f"ccgame {command} on a game with n = {n}", predicted, limit, worst, machine)

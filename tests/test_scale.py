@@ -70,3 +70,19 @@ def test_a_game_too_large_for_every_backend_is_refused_before_anything_is_built(
         ProblemSizeError, match=r"n = 400 is too large for every Sigma backend.*GiB of memory"
     ):
         cost_model(formation_game(400))
+
+
+def test_an_analysis_of_many_solves_is_refused_by_its_own_measurement(capsys):
+    """``analyse efficiency`` runs a hundred solves: the command line predicts it from its own
+    measured line (benchmarks/bench_commands.py), not from one solve, and refuses the shipped
+    30-state game at once."""
+    from model.budget import stage_costs
+
+    stages, _ = stage_costs()
+    own = stages["command:analyse efficiency"]
+    assert own.predict(30) > 30.0  # what the measurement says of this game
+    code, _, err = run_cli(capsys, "analyse", "efficiency", str(EXAMPLES / "formation_30.toml"))
+    assert code == 2
+    line = one_error_line(err)
+    assert line.startswith("ccgame analyse efficiency on a game with n = 30 would take about")
+    assert "ccgame analyse efficiency as a whole process took" in line

@@ -176,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
     sigma = sigma or "auto"
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
-    game = load_game_for("analyse", args.game)
+    game = load_game_for(f"analyse {args.analysis}", args.game)
     if args.analysis == "policies":
         return _run_policies(args, game, sigma, truncation)
     if args.analysis == "efficiency":

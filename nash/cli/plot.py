@@ -150,7 +150,7 @@ def _br(args: argparse.Namespace):
     from ..equilibrium import solve
     from ..plot import plot_best_responses
 
-    game = load_game_for("plot", args.game)
+    game = load_game_for(f"plot {args.figure}", args.game)
     curves = best_response_curves(game, args.points, equilibria=solve(game).equilibria)
     return curves, plot_best_responses(curves), curves.format(args.game)
 
@@ -160,7 +160,7 @@ def _landscape(args: argparse.Namespace):
     from ..analysis import cost_landscape
     from ..plot import plot_landscape
 
-    land = cost_landscape(load_game_for("plot", args.game), args.points)
+    land = cost_landscape(load_game_for(f"plot {args.figure}", args.game), args.points)
     return land, plot_landscape(land), land.format(args.game)
 
 
@@ -177,7 +177,7 @@ def _trajectories(args: argparse.Namespace):
 
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
-    game = load_game_for("plot", args.game)
+    game = load_game_for(f"plot {args.figure}", args.game)
     p, q = args.p, args.q
     if p is None:
         res = solve(game)
@@ -216,7 +216,7 @@ def _tradeoff(args: argparse.Namespace):
     from ..plot import plot_tradeoff
     from ..schedules import tradeoff
 
-    game = load_game_for("plot", args.game)
+    game = load_game_for(f"plot {args.figure}", args.game)
     res = solve(game)  # the built graphs are cached: tradeoff's own solve of it costs milliseconds
     if not any(e.certified for e in res.equilibria):
         no_answer(args, f"nothing to hold the other player at: {res.message}")

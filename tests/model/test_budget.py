@@ -86,8 +86,13 @@ def test_without_measurements_nothing_is_refused(tmp_path, monkeypatch):
 
 def test_the_shipped_measurements_cover_every_stage_a_command_runs():
     stages, machine = budget.stage_costs()
-    needed = {s for names in budget.COMMAND_STAGES.values() for s in names} | {"load", "certified_solve"}
+    declared = {s for names in budget.COMMAND_STAGES.values() for s in names}
+    needed = {s for s in declared if not s.startswith("command:")} | {"load", "certified_solve"}
     assert needed <= set(stages) and machine.startswith("measured on")
+    # The commands measured whole: every line the benchmark wrote belongs to a command; one it could
+    # not run on its games (none finished) is predicted by its stages instead.
+    whole = {s for s in stages if s.startswith("command:")}
+    assert whole <= declared and {"command:compare", "command:analyse efficiency"} <= whole
 
 
 def test_the_command_line_reports_a_bad_limit_in_one_line(capsys, monkeypatch):
@@ -106,3 +111,23 @@ def test_the_command_line_reports_a_bad_worker_count_in_one_line(capsys, monkeyp
     code, _, err = run_cli(capsys, "solve", str(EXAMPLES / "scalar.toml"))
     assert code == 2
     assert "CCGAME_WORKERS must be a whole number of processes >= 1, got 'many'" in one_error_line(err)
+
+
+def test_a_command_of_many_solves_is_predicted_from_its_own_measurement(costs):
+    data = json.loads(costs.read_text())
+    data["stages"]["certified_solve"] = {"what": "a solve", "n_ref": 100.0, "seconds": 1.0, "exponent": 2.0}
+    data["stages"]["command:analyse efficiency"] = {
+        "what": "ccgame analyse efficiency as a whole process",
+        "n_ref": 20.0,
+        "seconds": 15.0,
+        "exponent": 2.0,
+    }
+    costs.write_text(json.dumps(data))
+    # Its own line: 15 s at 20 states, n^2.
+    assert budget.check_command_time("analyse efficiency", 20) == pytest.approx(15.0)
+    with pytest.raises(ProblemSizeError) as err:
+        budget.check_command_time("analyse efficiency", 30)
+    assert str(err.value).startswith("ccgame analyse efficiency on a game with n = 30 would take about 33.8 s")
+    assert "ccgame analyse efficiency as a whole process took 15 s at 20 states" in str(err.value)
+    # A command measured whole but missing from the file: the saddle point and one solve.
+    assert budget.check_command_time("compare", 100) == pytest.approx(2.0 + 1.0)
