@@ -127,7 +127,9 @@ def test_a_command_of_many_solves_is_predicted_from_its_own_measurement(costs):
     assert budget.check_command_time("analyse efficiency", 20) == pytest.approx(15.0)
     with pytest.raises(ProblemSizeError) as err:
         budget.check_command_time("analyse efficiency", 30)
-    assert str(err.value).startswith("ccgame analyse efficiency on a game with n = 30 would take about 33.8 s")
+    assert str(err.value).startswith(
+        "ccgame analyse efficiency on a game with n = 30 would take about 33.8 s"
+    )
     assert "ccgame analyse efficiency as a whole process took 15 s at 20 states" in str(err.value)
     # A command measured whole but missing from the file: the saddle point and one solve.
     assert budget.check_command_time("compare", 100) == pytest.approx(2.0 + 1.0)
