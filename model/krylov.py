@@ -85,7 +85,7 @@ class Preconditioners:
             self._eye = np.eye(N, dtype=complex)
             if np.isfinite(self.Phi).all() and np.linalg.cond(self.Phi) <= EIG_COND_MAX:
                 # X − c Φ X Φ' = C as the Sylvester equation Φ⁻¹ X − X (c Φ)' = Φ⁻¹ C on real
-                # Schur forms Φ⁻¹ = U S U', Φ = W R W' (LAPACK's trsyl, see _stein_sylvester).
+                # Schur forms Φ⁻¹ = U S U', Φ = W R W' (model.sylvester, see _stein_sylvester).
                 Phinv = np.linalg.inv(self.Phi)
                 S, U = sla.schur(Phinv, output="real")
                 R, W = sla.schur(self.Phi, output="real")
@@ -118,7 +118,7 @@ class Preconditioners:
         return self._stein_schur(c, C)
 
     def _stein_sylvester(self, c: float, C: np.ndarray) -> np.ndarray:
-        """``S_Y − Y (c R)' = U' Φ⁻¹ C W`` in ``Y = U' X W`` (real Schur forms), LAPACK's ``trsyl``."""
+        """``S_Y − Y (c R)' = U' Φ⁻¹ C W`` in ``Y = U' X W`` (real Schur forms), by :func:`model.sylvester.triangular_sylvester`."""
         S, U, L, R, W = self._sylvester
         cR = c * R
         stacked = C.ndim == 3
@@ -216,7 +216,7 @@ class Preconditioners:
         ``X − w Φ_ii X Φ_jj' = C`` is, multiplied by ``Φ_ii⁻¹``, the Sylvester equation
         ``Φ_ii⁻¹ X − X (w Φ_jj)' = Φ_ii⁻¹ C``; with ``Φ_ii⁻¹ = U_i S_i U_i'`` and
         ``Φ_jj = W_j R_j W_j'`` (real Schur forms) it is ``S_i Y − Y (w R_j)' = U_i' Φ_ii⁻¹ C W_j``
-        in ``Y = U_i' X W_j``, quasi-triangular on both sides: LAPACK's ``trsyl``, O(n³), in real
+        in ``Y = U_i' X W_j``, quasi-triangular on both sides: :func:`model.sylvester.triangular_sylvester`, O(n³), in real
         arithmetic.  Its eigenvalues are ``1/λ_i`` and ``w λ_j``, so it is solvable exactly where
         the eigenvalue route is, ``w λ_i λ_j ≠ 1``.
         """
