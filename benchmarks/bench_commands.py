@@ -18,15 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from benchmarks.bench_large import fit
+from benchmarks.bench_large import fit, run_command
 from benchmarks.stamp import DATA_DIR, data_table, write_record
 from examples.make_formation import formation_game
 from model.budget import COMMAND_STAGES, MEASURED_COSTS, check_command_time
@@ -49,23 +47,6 @@ COMMANDS = {
 #: The growth exponent of a command that finished at one size only (past the timeout above it):
 #: the dense stages' order, so that smaller games are not refused on that one measurement.
 SINGLE_EXPONENT = 3.0
-
-
-def run(argv: list[str], timeout: float) -> tuple[float, int | None]:
-    """Wall time and exit status of ``python -m ccgame ARGV`` (status ``None`` past the timeout)."""
-    env = dict(os.environ, CCGAME_NO_CACHE="1", CCGAME_TIME_LIMIT="0", PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
-    t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(
-            [sys.executable, "-m", "ccgame", *argv],
-            check=False,
-            capture_output=True,
-            env=env,
-            timeout=timeout,
-        )
-    except subprocess.TimeoutExpired:
-        return time.perf_counter() - t0, None
-    return time.perf_counter() - t0, proc.returncode
 
 
 def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
@@ -129,6 +110,7 @@ def main(argv: list[str] | None = None) -> None:
         results = json.loads(args.json.read_text())["results"]
     else:
         results = []
+        os.environ["CCGAME_TIME_LIMIT"] = "0"  # the runs are what the limit is predicted from
         with tempfile.TemporaryDirectory() as d:
             tmp = Path(d)
             for n in args.sizes:
@@ -136,11 +118,13 @@ def main(argv: list[str] | None = None) -> None:
             for name, template in COMMANDS.items():
                 for n in args.sizes:
                     argv_n = [a.format(game=tmp / f"formation_{n}.toml", tmp=tmp) for a in template]
-                    wall, code = run(argv_n, args.timeout)
+                    got = run_command(argv_n, args.timeout)
+                    wall, code = got["wall_s"], got["returncode"]
                     results.append({"command": name, "n": n, "wall_s": wall, "returncode": code})
                     print(f"{name}, n = {n}: {wall:.1f} s, exit {code}", flush=True)
                     if code is None:
                         break  # past the timeout here: larger games are not run
+        os.environ.pop("CCGAME_TIME_LIMIT", None)  # first_refused below asks the default limit
     stages = fitted_stages(results, args.sizes)
     costs = json.loads(args.costs.read_text()) if args.costs.exists() else {"stages": {}}
     costs["stages"] = {k: v for k, v in costs["stages"].items() if not k.startswith("command:")} | stages
