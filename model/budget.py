@@ -276,16 +276,15 @@ def check_command_time(
     stages, machine = stage_costs()
     names = COMMAND_STAGES.get(command, ()) if stages_run is None else tuple(stages_run)
     whole = [name for name in names if name.startswith("command:")]
+    plain = [name for name in names if not name.startswith("command:")]
     # A command measured whole takes at least what its stages would (its own line is measured on
-    # small games only): the larger of the two predictions.
-    parts = [[n_ for n_ in names if not n_.startswith("command:")] or list(UNMEASURED_COMMAND)]
-    if whole:
-        parts.append(whole)
+    # small games only): the larger of the two predictions, its own where it was measured.
+    options = [plain or (list(UNMEASURED_COMMAND) if whole else [])]
+    if whole and all(name in stages for name in whole):
+        options.append(whole)
     best: tuple[float, list[StageCost], list[float]] = (0.0, [], [])
-    for part in parts:
-        known = [stages[name] for name in part if name in stages]
-        if whole and part == whole and len(known) < len(whole):
-            continue
+    for option in options:
+        known = [stages[name] for name in option if name in stages]
         times = [s.predict(n, (units or {}).get(s.name)) for s in known]
         if known and sum(times) >= best[0]:
             best = (float(sum(times)), known, times)
