@@ -49,15 +49,17 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .admissible import spectral_radius
+from .admissible import DENSE_MAX_N, spectral_radius
 from .cache import CACHE, MAX_GAMES, BoundedMemo, Derived
 from .discretization import ErrorModel, discretize
 from .errors import InadmissibleError, NumericalRangeError
 from .formatting import backend_label, format_matrix
 from .game import Game
 from .numeric import BoundFunction, NumericFunction, mapped, sx_function
+from .perron import RhoDeadline
 from .riccati import SaddlePoint, saddle_point
 from .sigma import SigmaBackend, check_size, make_sigma_backend, resolve_sigma
+from .structured_stein import structured_stein
 from .validation import check_probability
 
 __all__ = [
@@ -88,7 +90,7 @@ class CostEvaluation:
     J1, J2 : float
         Player 1's cost (minimised) and player 2's (maximised).
     rho : float
-        ``ρ(p, q)``.
+        ``ρ(p, q)``; NaN where it was not found in the time given (see :attr:`rho_upper`).
     admissible : bool
         Whether ``ρ < 1``.
     Sigma : numpy.ndarray
@@ -104,6 +106,10 @@ class CostEvaluation:
         ``(∂Ji/∂p, ∂Ji/∂q)``, when derivatives were asked for.
     hess_J1, hess_J2 : numpy.ndarray or None
         The 2×2 Hessians in ``(p, q)``, when derivatives were asked for.
+    rho_upper : float or None
+        Where ``ρ`` was not found in the time given (:meth:`CostModel.evaluate` with
+        ``rho_seconds``): a proved bound ``ρ ≤ rho_upper`` (``inf`` if none), and
+        admissibility decided without ``ρ``; else ``None``.
     """
 
     p: float
@@ -120,6 +126,7 @@ class CostEvaluation:
     grad_J2: np.ndarray | None = None
     hess_J1: np.ndarray | None = None
     hess_J2: np.ndarray | None = None
+    rho_upper: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The evaluation as JSON-ready values.
@@ -148,7 +155,8 @@ class CostEvaluation:
             "rate2": 1.0 - self.q,
             "J1": _num(self.J1),
             "J2": _num(self.J2),
-            "rho": self.rho,
+            "rho": _num(self.rho),
+            "rho_upper": None if self.rho_upper is None else _num(self.rho_upper),
             "admissible": self.admissible,
             "sigma": self.sigma,
             "truncation": self.truncation,
@@ -178,7 +186,14 @@ class CostEvaluation:
         str
             ``ρ``, both costs, the truncation bound where there is one, and Σ∞.
         """
-        lines = [f"p = {self.p:g}, q = {self.q:g}   rho(p, q) = {self.rho:.10g}"]
+        if self.rho_upper is None:
+            radius = f"rho(p, q) = {self.rho:.10g}"
+        else:
+            radius = (
+                f"rho(p, q) <= {self.rho_upper:.6g} (a proved bound: the Perron root did not converge in the "
+                "time given; admissibility was decided without it)"
+            )
+        lines = [f"p = {self.p:g}, q = {self.q:g}   {radius}"]
         if not self.admissible:
             lines.append(
                 "NOT ADMISSIBLE: rho >= 1, the error covariance has no steady state; no cost is defined here."
@@ -690,6 +705,25 @@ class CostModel(Derived):
         """
         self.backend.prefetch(self.error_model, [(float(p), float(q)) for p, q in points], int(order))
 
+    def _radius(self, p: float, q: float, seconds: float | None) -> tuple[float, float | None, bool]:
+        """``ρ``, the bound that stands for it if it took longer than ``seconds``, and whether the
+        point is admissible (see :meth:`evaluate`)."""
+        if seconds is None or self.game.n <= DENSE_MAX_N or self.truncation is not None:
+            rho, upper = self.rho(p, q), None
+        else:
+            stein = structured_stein(self.error_model)
+            try:
+                rho, upper = stein.rho(p, q, deadline=time.monotonic() + seconds), None
+            except RhoDeadline as stop:
+                rho, upper = math.nan, stop.upper
+                return rho, upper, upper < 1.0 or stein.admissible(p, q)[0]
+        if not math.isfinite(rho):
+            raise NumericalRangeError(
+                f"rho(p, q) at (p, q) = ({p:g}, {q:g}) is not a finite number: the Stein operator "
+                "M o (Phi X Phi') overflows double precision (see model.discretization)"
+            )
+        return rho, upper, rho < 1.0
+
     def rho(self, p: float, q: float) -> float:
         """Spectral radius ``ρ(p, q)``; the point is admissible iff it is < 1.
 
@@ -705,7 +739,14 @@ class CostModel(Derived):
         """
         return spectral_radius(self.error_model, p, q)
 
-    def evaluate(self, p: float, q: float, derivatives: bool = False, strict: bool = False) -> CostEvaluation:
+    def evaluate(
+        self,
+        p: float,
+        q: float,
+        derivatives: bool = False,
+        strict: bool = False,
+        rho_seconds: float | None = None,
+    ) -> CostEvaluation:
         """Costs (and optionally gradients and Hessians) at ``(p, q)``.
 
         Parameters
@@ -717,6 +758,12 @@ class CostModel(Derived):
         strict : bool
             Raise :class:`InadmissibleError` instead of flagging a point with
             ``ρ ≥ 1``.
+        rho_seconds : float, optional
+            Seconds ``ρ`` may take above :data:`~model.admissible.DENSE_MAX_N` states, on a
+            backend exact to its residual.  Past them ``ρ`` is NaN, the result holds a proved
+            upper bound (:attr:`CostEvaluation.rho_upper`), and admissibility is decided by
+            :meth:`model.structured_stein.StructuredStein.admissible`, which needs no
+            eigenvalue.  By default ``ρ`` takes what it takes.
 
         Returns
         -------
@@ -741,19 +788,26 @@ class CostModel(Derived):
         p = check_probability("p", p)
         q = check_probability("q", q)
         with np.errstate(all="ignore"):
-            rho = self.rho(p, q)
-        if not math.isfinite(rho):
-            raise NumericalRangeError(
-                f"rho(p, q) at (p, q) = ({p:g}, {q:g}) is not a finite number: the Stein operator "
-                "M o (Phi X Phi') overflows double precision (see model.discretization)"
-            )
+            rho, upper, inside = self._radius(p, q, rho_seconds)
         N = 2 * self.game.n
-        common = {"p": p, "q": q, "rho": rho, "sigma": self.sigma, "truncation": self.truncation}
-        if not rho < 1.0:
+        common = {
+            "p": p,
+            "q": q,
+            "rho": rho,
+            "rho_upper": upper,
+            "sigma": self.sigma,
+            "truncation": self.truncation,
+        }
+        if not inside:
             if strict:
                 raise InadmissibleError(
                     f"(p, q) = ({p:g}, {q:g}) is outside the admissible set: "
-                    f"rho(p, q) = {rho:.6g} >= 1, so the error covariance has no steady state"
+                    + (
+                        f"rho(p, q) = {rho:.6g} >= 1"
+                        if upper is None
+                        else "(I - L)^-1 (I) is not positive definite (rho >= 1)"
+                    )
+                    + ", so the error covariance has no steady state"
                 )
             nan2 = np.full(2, np.nan) if derivatives else None
             nan22 = np.full((2, 2), np.nan) if derivatives else None

@@ -21,6 +21,7 @@ find it.
 from __future__ import annotations
 
 import math
+import time
 from collections import OrderedDict
 from collections.abc import Callable
 
@@ -39,6 +40,7 @@ __all__ = [
     "SUBSPACE_SHIFT",
     "SUBSPACE_SOLVE_RTOL",
     "PerronRoot",
+    "RhoDeadline",
 ]
 
 #: Relative accuracy ARPACK is asked for in ρ.
@@ -85,6 +87,24 @@ SUBSPACE_BOUND_RTOL = 1e-9
 RHO_KEPT = 256
 
 
+class RhoDeadline(Exception):
+    """``ρ`` was not found by the time asked (:meth:`PerronRoot.rho` with a ``deadline``).
+
+    Where many eigenvalues of ``L`` cluster just below ``ρ`` and ``L`` is far from normal (a
+    long chain of nearly equal, mildly unstable agents), neither iteration separates the Perron
+    root quickly; the caller then has what was proved on the way.
+
+    Parameters
+    ----------
+    upper : float
+        The best Collatz–Wielandt bound ``ρ ≤ upper`` found (``inf`` if none).
+    """
+
+    def __init__(self, upper: float) -> None:
+        super().__init__(f"rho did not converge in the time given; rho <= {upper:.6g}")
+        self.upper = upper
+
+
 class PerronRoot:
     """``ρ(p, q)`` of one game's ``Φ`` (N×N); the values of the last :data:`RHO_KEPT` points are kept.
 
@@ -102,6 +122,9 @@ class PerronRoot:
         self._cache: OrderedDict[tuple[float, float], float] = OrderedDict()
         self._perron: np.ndarray | None = None
         self._T: np.ndarray | None = None
+        #: The deadline of the computation under way, and the best upper bound it proved.
+        self._deadline: float | None = None
+        self._upper = math.inf
 
     def known(self, p: float, q: float) -> float | None:
         """``ρ(p, q)`` if it was computed already, else ``None``.
@@ -126,6 +149,7 @@ class PerronRoot:
         M: np.ndarray,
         tol: float = RHO_TOL,
         solve: Callable[[np.ndarray, float], tuple[np.ndarray, bool]] | None = None,
+        deadline: float | None = None,
     ) -> float:
         """``ρ(p, q)`` (``M`` the mask there): dense eigenvalues up to n = 8, else a subspace
         iteration on ``(σ I − L)⁻¹`` or Arnoldi (ARPACK).
@@ -160,12 +184,20 @@ class PerronRoot:
         solve : callable, optional
             ``solve(C, level) -> (Y, converged)`` with ``Y = M ∘ (Φ Y Φ') / level + C``
             at this point (:meth:`model.structured_stein.StructuredStein.solve`).
+        deadline : float, optional
+            A :func:`time.monotonic` time: the iterations stop there (checked between solves
+            and products) and :class:`RhoDeadline` is raised.
 
         Returns
         -------
         float
             ``ρ(p, q)``; ``inf`` when ``Φ`` (or ``Φ ⊗ Φ``) is not finite,
             ``nan`` when no Arnoldi run converged.
+
+        Raises
+        ------
+        RhoDeadline
+            ``deadline`` passed first (with the best upper bound found).
         """
         key = (float(p), float(q))
         hit = self._cache.get(key)
@@ -185,9 +217,14 @@ class PerronRoot:
         elif p == 0.0 or q == 0.0:
             value = self.edge_rho(float(p), float(q))
         else:
-            value = self.subspace(M, solve) if solve is not None else None
-            if value is None:
-                value = self._arnoldi(M, tol)
+            self._upper = math.inf
+            self._deadline = deadline
+            try:
+                value = self.subspace(M, solve) if solve is not None else None
+                if value is None:
+                    value = self._arnoldi(M, tol)
+            finally:
+                self._deadline = None
         self._cache[key] = value
         while len(self._cache) > RHO_KEPT:
             self._cache.popitem(last=False)
@@ -298,6 +335,8 @@ class PerronRoot:
 
         level = bound  # the shift sits just above this: the bound, or a Ritz value near ρ
         for step in range(SUBSPACE_MAX_SOLVES):
+            self._upper = min(self._upper, bound)
+            self._check_deadline()
             sigma = level * (1.0 + SUBSPACE_SHIFT)
             opening = step < SUBSPACE_OPENING or residual is None
             if opening:
@@ -345,6 +384,10 @@ class PerronRoot:
             level = min(level, theta * (1.0 + max(SUBSPACE_SHIFT_MARGIN * rel, SUBSPACE_SHIFT)))
         return stalled()
 
+    def _check_deadline(self) -> None:
+        if self._deadline is not None and time.monotonic() > self._deadline:
+            raise RhoDeadline(self._upper)
+
     def _upper_bound(self, X: np.ndarray, LX: np.ndarray) -> float | None:
         """The Collatz–Wielandt bound ``λ_max(X^{-1/2} L(X) X^{-1/2}) ≥ ρ`` for ``X ≻ 0``; ``None`` if
         ``X`` is not positive definite."""
@@ -363,6 +406,7 @@ class PerronRoot:
             return 0.0
 
         def mv(v):
+            self._check_deadline()
             X = v.reshape(N, N)
             return (M * (self.Phi @ X @ self.PhiT)).ravel()
 

@@ -611,7 +611,7 @@ class StructuredStein:
     # ------------------------------------------------------------ ρ
 
     @single_threaded
-    def rho(self, p: float, q: float, tol: float = RHO_TOL) -> float:
+    def rho(self, p: float, q: float, tol: float = RHO_TOL, deadline: float | None = None) -> float:
         """``ρ(p, q)``, the spectral radius of ``L`` (:meth:`model.perron.PerronRoot.rho`).
 
         Parameters
@@ -620,6 +620,8 @@ class StructuredStein:
             The point.
         tol : float
             Relative accuracy asked of ARPACK (its fallback above n = 8).
+        deadline : float, optional
+            A :func:`time.monotonic` time past which :class:`model.perron.RhoDeadline` is raised.
 
         Returns
         -------
@@ -631,7 +633,7 @@ class StructuredStein:
             X, info = self.solve(p, q, C, rtol=SUBSPACE_SOLVE_RTOL, level=level)
             return X, info.success
 
-        return self.perron.rho(p, q, self.mask(p, q), tol, solve)
+        return self.perron.rho(p, q, self.mask(p, q), tol, solve, deadline)
 
     def _identity_solve(
         self, p: float, q: float, level: float, maxiter: int, rtol: float = SIGN_RTOL

@@ -13,6 +13,7 @@ import argparse
 import math
 import sys
 
+from model.budget import ENV_TIME_LIMIT
 from model.errors import OptionError
 from model.names import ESTIMATE_METHODS, MONTE_CARLO_PATHS, MONTE_CARLO_STEPS, POLICY_CLASSES
 
@@ -44,6 +45,7 @@ _JSON_KEYS = (
     "J1",
     "J2",
     "rho",
+    "rho_upper",
     "admissible",
     "Sigma",
     "truncation_bound",
@@ -133,6 +135,18 @@ def _edge_note(rho: float) -> tuple[str | None, int]:
     ), digits
 
 
+#: The share of the time limit ρ may take (a long chain of nearly equal unstable agents can need
+#: minutes); past it ``eval`` prints a proved bound on ρ instead (:meth:`model.CostModel.evaluate`).
+RHO_SHARE = 0.5
+
+
+def _rho_seconds() -> float | None:
+    from model.budget import time_limit
+
+    limit = time_limit()
+    return limit * RHO_SHARE if math.isfinite(limit) else None
+
+
 def run(args: argparse.Namespace) -> int:
     from model import cost_model
 
@@ -152,9 +166,11 @@ def run(args: argparse.Namespace) -> int:
     sigma, truncation = backend_choice(args)
     game = load_game_for("eval", args.game)
     cm = cost_model(game, sigma, truncation)
-    ev = cm.evaluate(args.p, args.q)
+    ev = cm.evaluate(args.p, args.q, rho_seconds=_rho_seconds())
     status = EXIT_OK if ev.admissible else EXIT_NO_ANSWER
-    note, digits = _edge_note(ev.rho) if ev.admissible else (None, 16)
+    note, digits = (
+        _edge_note(ev.rho if ev.rho_upper is None else ev.rho_upper) if ev.admissible else (None, 16)
+    )
     if args.json:
         d = {k: ev.to_dict()[k] for k in _JSON_KEYS}
         if note is not None:
@@ -166,12 +182,20 @@ def run(args: argparse.Namespace) -> int:
         return status
     print(f"game: {args.game}   Sigma backend: {cm.backend.label()}")
     if digits == 0:
-        print(f"p = {ev.p:g}, q = {ev.q:g}   rho(p, q) = {ev.rho:.17g}")
+        first = ev.format().splitlines()[0]
+        print(
+            first if ev.rho_upper is not None else f"p = {ev.p:g}, q = {ev.q:g}   rho(p, q) = {ev.rho:.17g}"
+        )
         print(f"NO ANSWER: {note}")
         return EXIT_NO_ANSWER
     print(ev.format(cm.error_model.J_tilde_star))
     if note is not None:
         print(f"note: {note}")
+    if ev.rho_upper is not None:
+        print(
+            f"note: rho did not converge within {_rho_seconds():g} s (half the time limit); "
+            f"{ENV_TIME_LIMIT}=0 lets it take what it needs"
+        )
     return status
 
 

@@ -116,3 +116,21 @@ def test_a_pair_with_a_periodic_player_is_evaluated_exactly(capsys):
 def test_a_periodic_pair_outside_the_admissible_set_exits_1(capsys):
     code, out, _ = run_cli(capsys, "eval", SCALAR, "--policy1", "periodic", "--period1", "50", "--q", "0.999")
     assert code == 1 and "NOT ADMISSIBLE" in out
+
+
+def test_rho_that_does_not_converge_in_its_share_of_the_limit_is_printed_as_a_proved_bound(
+    capsys, monkeypatch, tmp_path
+):
+    from nash.cli import evaluate
+    from tests.helpers import formation_game
+
+    path = tmp_path / "ring10.toml"
+    path.write_text(formation_game(10).to_toml())
+    monkeypatch.setattr(evaluate, "RHO_SHARE", 0.0)  # no time for ρ at all
+    code, out, _ = run_cli(capsys, "eval", str(path), "--p", "0.6", "--q", "0.7")
+    assert code == 0
+    assert "rho(p, q) <= " in out and "note: rho did not converge within 0 s" in out
+    assert "J1 = " in out
+    code, out, _ = run_cli(capsys, "eval", str(path), "--p", "0.6", "--q", "0.7", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["rho"] is None and d["rho_upper"] > 0.6 and d["admissible"] is True

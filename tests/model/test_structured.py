@@ -4,6 +4,8 @@ behaviour outside D; the size guard and the automatic choice of backend."""
 
 from __future__ import annotations
 
+import time
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -21,7 +23,7 @@ from model import (
 )
 from model.admissible import DENSE_MAX_N, EDGE_MARGIN, admissible_points
 from model.krylov import Preconditioners
-from model.perron import SUBSPACE_SOLVE_RTOL, PerronRoot
+from model.perron import SUBSPACE_SOLVE_RTOL, PerronRoot, RhoDeadline
 from model.sigma import AUTO_EXACT_MAX_N, AUTO_SYMBOLIC_MAX_N, check_size, make_sigma_backend
 from model.sigma.structured import StructuredSigma, sigma_function
 from model.stein import mask_vech, stein_matrix
@@ -554,3 +556,27 @@ def test_ctrl_c_inside_the_structured_callback_stops_the_evaluation(monkeypatch)
     monkeypatch.setattr(StructuredStein, "derivatives", lambda self, p, q, order: 1 / 0)
     with pytest.raises(RuntimeError):
         system.at(0.36, 0.46)
+
+
+def test_rho_past_its_deadline_gives_a_proved_upper_bound_and_the_costs_still_come():
+    """ρ asked with no time left: :class:`RhoDeadline` with a bound above the dense eigenvalues; an
+    evaluation then decides admissibility without ρ and returns the same costs as one that waited."""
+    game = formation_game(10)
+    em = discretize(game)
+    p, q = 0.6, 0.7
+    want = float(np.max(np.abs(np.linalg.eigvals(mask_vech(p, q, 10)[:, None] * stein_matrix(em)))))
+    with pytest.raises(RhoDeadline) as stop:
+        StructuredStein(em.Phi, em.W).rho(p, q, deadline=time.monotonic() - 1.0)
+    assert want <= stop.value.upper < np.inf
+    cm = cost_model(game, "structured")
+    late = cm.evaluate(p, q, rho_seconds=0.0)
+    assert np.isnan(late.rho) and late.rho_upper == pytest.approx(stop.value.upper, rel=1e-12)
+    assert late.admissible and late.to_dict()["rho"] is None
+    assert "rho(p, q) <= " in late.format()
+    waited = cm.evaluate(p, q)
+    assert waited.rho_upper is None and waited.rho == pytest.approx(want, rel=1e-12)
+    assert late.J1 == waited.J1 and late.J2 == waited.J2
+    # Where the bound does not show the point inside, the exact test decides it, as ρ would.
+    far = cm.evaluate(1.0, 1.0, rho_seconds=0.0)
+    rho_far = float(np.max(np.abs(np.linalg.eigvals(mask_vech(1.0, 1.0, 10)[:, None] * stein_matrix(em)))))
+    assert far.rho_upper > 1.0 and far.admissible == (rho_far < 1.0)
