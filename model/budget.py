@@ -11,7 +11,9 @@ prediction, one line, when it exceeds the time limit: :data:`TIME_LIMIT_S`, or
 
 The commands that run many solves (a comparison, the analyses, ``design``, the figures) are
 measured whole by ``benchmarks/bench_commands.py`` on the same games at several sizes, and
-predicted from that (stages ``command:NAME``).  The measurements are of the machine the
+predicted from that (stages ``command:NAME``); a comparison is predicted row by row, from each
+method on each backend measured alone (:func:`compare_stages`), so that ``--methods`` and
+``--backends`` change its prediction as they change its work.  The measurements are of the machine the
 benchmark ran on (it is named in the file); on another machine the predictions scale with its
 speed.  A sweep is predicted as one certified solve, a lower bound.
 """
@@ -30,13 +32,17 @@ from .errors import OptionError, ProblemSizeError
 
 __all__ = [
     "COMMAND_STAGES",
+    "COMPARE_BASE",
     "ENV_TIME_LIMIT",
     "MEASURED_COSTS",
+    "OWN_SOLVE",
     "TIME_LIMIT_S",
     "UNMEASURED_COMMAND",
     "StageCost",
     "check_command_time",
     "check_file_time",
+    "compare_row_stage",
+    "compare_stages",
     "stage_costs",
     "time_limit",
 ]
@@ -61,7 +67,8 @@ COMMAND_STAGES: dict[str, tuple[str, ...]] = {
     "plot": ("saddle_point", "error_model", "certified_solve"),
     # Commands that run many solves are measured whole (benchmarks/bench_commands.py): the stage
     # "command:NAME" is the command itself, where measured; else one certified solve (a lower bound).
-    "compare": ("command:compare",),
+    # A comparison: its base here, its rows from the options (compare_stages).
+    "compare": ("command:compare base",),
     "analyse efficiency": ("command:analyse efficiency",),
     "analyse policies": ("command:analyse policies",),
     "analyse no-equilibrium": ("command:analyse no-equilibrium",),
@@ -73,6 +80,95 @@ COMMAND_STAGES: dict[str, tuple[str, ...]] = {
 }
 #: What a command measured whole is predicted by where its own measurement is missing.
 UNMEASURED_COMMAND = ("saddle_point", "error_model", "certified_solve")
+#: The part of a comparison no row accounts for: the interpreter, reading the game, the reference
+#: solve with its certificate.
+COMPARE_BASE = "command:compare base"
+#: The backend of the method that brings its own dense solve (NashOpt) in a row's stage name.
+OWN_SOLVE = "own"
+
+
+def compare_row_stage(part: str, method: str, backend: str) -> str:
+    """The name of one part of one comparison row's cost: ``"command:compare warm mcp exact"``.
+
+    Parameters
+    ----------
+    part : {"warm", "repeat", "shared"}
+        The untimed first run (build, solve, certificate), one timed repeat, or (with the method
+        ``"rows"``) what a row alone pays for the graphs the rows of its backend share.
+    method : str
+        The method.
+    backend : str
+        ``"exact"``, ``"structured"``, ``"truncated:T"``, or :data:`OWN_SOLVE`.
+
+    Returns
+    -------
+    str
+    """
+    return f"command:compare {part} {method} {backend}"
+
+
+def compare_stages(
+    rows: Sequence[tuple[str, str | None, int | None]], repeat: int, path: Path | None = None
+) -> tuple[list[str], dict[str, float]]:
+    """The stages of a comparison of ``rows`` with ``repeat`` timed repeats each, and their units.
+
+    ``benchmarks/bench_commands.py`` measures every method on every backend alone, the
+    truncated series at a few ``t_p``: a row runs once untimed and ``repeat`` times timed, so
+    it costs its ``warm`` stage and ``repeat`` units of its ``repeat`` stage; the rows of one
+    backend share its graphs, and each after the first is credited the ``shared`` stage of that
+    backend (negative units).  A ``t_p`` not
+    measured takes the stages of the smallest measured ``t_p`` above it; above them all, those
+    of the largest, scaled by the ratio of the two (the series' work is linear in ``t_p``).
+
+    Parameters
+    ----------
+    rows : sequence of (str, str or None, int or None)
+        ``(method, sigma, truncation)`` of each row; ``sigma`` ``None`` for a method with
+        its own solve.
+    repeat : int
+        Timed repeats per row.
+    path : Path, optional
+        The measurements (default :data:`MEASURED_COSTS`).
+
+    Returns
+    -------
+    stages : list of str
+        :data:`COMPARE_BASE`, two stages per row and one per backend with several rows.
+    units : dict of str to float
+        Units of work by stage (see :attr:`StageCost.units`).
+    """
+    measured, _ = stage_costs(path)
+    names, units = [COMPARE_BASE], {}
+    per_backend: dict[str, list[float]] = {}
+    for method, sigma, truncation in rows:
+        scale = 1.0
+        if sigma is None:
+            backend = OWN_SOLVE
+        elif sigma == "truncated" and truncation is not None:
+            prefix = compare_row_stage("warm", method, "truncated:")
+            done = sorted(
+                int(k[len(prefix) :]) for k in measured if k.startswith(prefix) and k[len(prefix) :].isdigit()
+            )
+            above = [t for t in done if t >= truncation]
+            chosen = above[0] if above else (done[-1] if done else truncation)
+            scale = 1.0 if above or not done else truncation / chosen
+            backend = f"truncated:{chosen}"
+        else:
+            backend = sigma
+        for part, count in (("warm", 1.0), ("repeat", float(repeat))):
+            name = compare_row_stage(part, method, backend)
+            names.append(name)
+            units[name] = max(units.get(name, 0.0), count * scale)
+        if backend != OWN_SOLVE:
+            per_backend.setdefault(backend, []).append(scale)
+    # The rows of one backend share its graphs: each row after the first is credited what a
+    # row measured alone paid for them (negative units), where that was measured.
+    for backend, scales in per_backend.items():
+        name = compare_row_stage("shared", "rows", backend)
+        if len(scales) > 1 and name in measured:
+            names.append(name)
+            units[name] = -(len(scales) - 1) * min(scales)
+    return names, units
 
 
 @dataclass(frozen=True)
@@ -212,10 +308,13 @@ def time_limit() -> float:
     return math.inf if value == 0.0 else value
 
 
-def _refuse(what: str, predicted: float, limit: float, worst: StageCost, machine: str) -> ProblemSizeError:
+def _refuse(
+    what: str, predicted: float, limit: float, worst: StageCost, machine: str, advice: str | None = None
+) -> ProblemSizeError:
     return ProblemSizeError(
         f"{what} would take about {predicted:.3g} s, more than the {limit:g} s limit ({machine}: "
-        f"{worst.describe()}); set {ENV_TIME_LIMIT}=SECONDS (0 for no limit) to run it anyway"
+        f"{worst.describe()}); {advice + ', or ' if advice else ''}set {ENV_TIME_LIMIT}=SECONDS "
+        "(0 for no limit) to run it anyway"
     )
 
 
@@ -247,7 +346,11 @@ def check_file_time(path: str | Path) -> None:
 
 
 def check_command_time(
-    command: str, n: int, units: Mapping[str, float] | None = None, stages_run: Sequence[str] | None = None
+    command: str,
+    n: int,
+    units: Mapping[str, float] | None = None,
+    stages_run: Sequence[str] | None = None,
+    advice: str | None = None,
 ) -> float:
     """Refuse a command whose stages are predicted to take longer than the limit on a game of size ``n``.
 
@@ -261,6 +364,8 @@ def check_command_time(
         Units of work by stage (see :attr:`StageCost.units`).
     stages_run : sequence of str, optional
         The stages, instead of the command's.
+    advice : str, optional
+        What would make the command cheaper, for the refusal (``"run fewer rows with --methods"``).
 
     Returns
     -------
@@ -278,9 +383,10 @@ def check_command_time(
     whole = [name for name in names if name.startswith("command:")]
     plain = [name for name in names if not name.startswith("command:")]
     # A command measured whole takes at least what its stages would (its own line is measured on
-    # small games only): the larger of the two predictions, its own where it was measured.
+    # small games only): the larger of the two predictions, its own where it was measured (a
+    # comparison: the rows measured).
     options = [plain or (list(UNMEASURED_COMMAND) if whole else [])]
-    if whole and all(name in stages for name in whole):
+    if any(name in stages for name in whole):
         options.append(whole)
     best: tuple[float, list[StageCost], list[float]] = (0.0, [], [])
     for option in options:
@@ -291,5 +397,5 @@ def check_command_time(
     predicted, known, times = best
     if predicted > limit:
         worst = known[max(range(len(known)), key=times.__getitem__)]
-        raise _refuse(f"ccgame {command} on a game with n = {n}", predicted, limit, worst, machine)
+        raise _refuse(f"ccgame {command} on a game with n = {n}", predicted, limit, worst, machine, advice)
     return predicted

@@ -470,7 +470,8 @@ def load_game_for(
     command: str,
     path: str,
     units: Callable[[Any], dict[str, float]] | None = None,
-    stages: Sequence[str] | None = None,
+    stages: Sequence[str] | Callable[[Any], Sequence[str]] | None = None,
+    advice: str | None = None,
 ) -> Any:
     """The game of ``path`` for ``command``, refused first if reading it or running the command
     would exceed the time limit (:mod:`model.budget`, from measured costs).
@@ -483,8 +484,10 @@ def load_game_for(
         The game file.
     units : callable, optional
         Units of work by stage, from the game (the Monte Carlo's paths times steps).
-    stages : sequence of str, optional
-        The stages run, instead of the command's.
+    stages : sequence of str, or callable, optional
+        The stages run, instead of the command's; or a function of the game that returns them.
+    advice : str, optional
+        What would make the command cheaper, for the refusal.
 
     Returns
     -------
@@ -506,5 +509,11 @@ def load_game_for(
     workers()  # a bad CCGAME_WORKERS is one line before anything runs, not in the middle of a solve
     check_file_time(path)
     game = load_game(path)
-    check_command_time(command, game.n, None if units is None else units(game), stages)
+    check_command_time(
+        command,
+        game.n,
+        None if units is None else units(game),
+        stages(game) if callable(stages) else stages,
+        advice,
+    )
     return game

@@ -21,7 +21,13 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.csv, "CSV file")
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
-    game = load_game_for("compare", args.game)
+    game = load_game_for(
+        "compare",
+        args.game,
+        units=lambda g: _stages(g, args)[1],
+        stages=lambda g: _stages(g, args)[0],
+        advice="--methods and --backends choose fewer rows, --repeat fewer repeats",
+    )
     res = compare_solvers(
         game, repeat=args.repeat, methods=args.methods, backends=args.backends, game_name=args.game
     )
@@ -39,6 +45,18 @@ def run(args: argparse.Namespace) -> int:
             if path is not None:
                 print(f"{what} written to {path}")
     return EXIT_OK if res.reference.certified else EXIT_NO_ANSWER
+
+
+def _stages(game, args: argparse.Namespace) -> tuple[list[str], dict[str, float]]:
+    """What the time limit predicts this comparison from: its rows (:func:`model.budget.compare_stages`)."""
+    from model.budget import compare_stages
+
+    from ..compare import compare_plan
+
+    rows = [
+        (m, s, t) for m, s, t, refusal in compare_plan(game.n, args.methods, args.backends) if refusal is None
+    ]
+    return compare_stages(rows, args.repeat)
 
 
 def add_parser(sub) -> None:

@@ -21,6 +21,7 @@ __all__ = [
     "CompareRow",
     "Reference",
     "compare_backends",
+    "compare_plan",
     "compare_solvers",
     "parse_backend",
 ]
@@ -36,7 +37,7 @@ __getattr__, __dir__ = attach(
             "CompareRow",
             "Reference",
         ],
-        ".runner": ["compare_backends", "compare_solvers", "parse_backend"],
+        ".runner": ["compare_backends", "compare_plan", "compare_solvers", "parse_backend"],
     },
 )
 
@@ -49,4 +50,4 @@ if TYPE_CHECKING:
         CompareRow,
         Reference,
     )
-    from .runner import compare_backends, compare_solvers, parse_backend
+    from .runner import compare_backends, compare_plan, compare_solvers, parse_backend

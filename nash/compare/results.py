@@ -72,6 +72,11 @@ class CompareRow:
         Bound on ``‖Σ∞ − Σ^(t_p)‖_F`` at ``(p, q)`` for truncated rows.
     notes : tuple of str
         What the table's note column refers to (why a row failed, what it timed).
+    row_time_s : float
+        Wall time of the whole row: the untimed run with its build and certificate, and every
+        timed repeat (NaN for a row not run).  The reference's own row reuses the reference
+        solve as its untimed run, which is not counted here.  The command line's time limit
+        predicts a comparison from these (:mod:`model.budget`).
     """
 
     method: str
@@ -93,6 +98,7 @@ class CompareRow:
     n_found: int
     truncation_bound: float | None
     notes: tuple[str, ...] = ()
+    row_time_s: float = math.nan
 
     @property
     def backend(self) -> str:
@@ -126,6 +132,7 @@ class CompareRow:
             "n_found": self.n_found,
             "truncation_bound": self.truncation_bound,
             "notes": list(self.notes),
+            "row_time_s": self.row_time_s,
         }
 
 
@@ -204,6 +211,7 @@ _CSV_COLUMNS = (
     "n_found",
     "truncation_bound",
     "notes",
+    "row_time_s",
 )
 
 

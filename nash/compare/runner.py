@@ -40,6 +40,7 @@ Timing
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.metadata
 import math
@@ -70,7 +71,7 @@ from .results import (
     backend_spec,
 )
 
-__all__ = ["REFERENCE_METHOD", "compare_backends", "compare_solvers", "parse_backend"]
+__all__ = ["REFERENCE_METHOD", "compare_backends", "compare_plan", "compare_solvers", "parse_backend"]
 
 #: The method whose certified equilibria every row is measured against: the default one.
 REFERENCE_METHOD = DEFAULT_METHOD
@@ -248,6 +249,44 @@ def compare_backends(
     return true_sigma, chosen
 
 
+def compare_plan(
+    n: int, methods: Sequence[str] | str | None = None, backends: Sequence[Any] | str | None = None
+) -> list[tuple[str, str | None, int | None, str | None]]:
+    """The rows :func:`compare_solvers` runs on a game of size ``n``, in the table's order.
+
+    Parameters
+    ----------
+    n : int
+        Dimension of the plant state.
+    methods, backends : optional
+        As :func:`compare_solvers` takes them.
+
+    Returns
+    -------
+    list of (str, str or None, int or None, str or None)
+        ``(method, sigma, truncation, refusal)``: ``sigma`` is ``None`` for NashOpt (one row, its
+        own dense solve); ``refusal`` says why a backend too large for the game is not run
+        (``None`` for a row that runs).
+
+    Raises
+    ------
+    OptionError
+        An unknown method or a bad backend.
+    """
+    names = _check_methods(methods)
+    _, chosen = compare_backends(n, backends)
+    too_large = {b: size_refusal(b[0], n, b[1]) for b in chosen}
+    rows: list[tuple[str, str | None, int | None, str | None]] = []
+    for method in names:
+        if method == "nashopt":
+            rows.append(("nashopt", None, None, None))
+        else:
+            rows.extend(
+                (method, sigma, truncation, too_large[(sigma, truncation)]) for sigma, truncation in chosen
+            )
+    return rows
+
+
 def _row(
     game: Game,
     method: str,
@@ -316,6 +355,11 @@ def _solve_outcome(res: SolveResult) -> Outcome:
         ngev=res.ngev,
         notes=tuple(notes),
     )
+
+
+def _timed(row: CompareRow, started: float) -> CompareRow:
+    """``row`` with :attr:`CompareRow.row_time_s`, the wall time since ``started``."""
+    return dataclasses.replace(row, row_time_s=time.perf_counter() - started)
 
 
 def _solve_row(game, method, sigma, truncation, repeat, seed, reference, warm: SolveResult | None):
@@ -390,6 +434,7 @@ def compare_solvers(
     repeat = check_int("repeat", repeat)
     names = _check_methods(methods)
     true_sigma, chosen = compare_backends(game.n, backends)
+    backends = chosen
     ref_res = solve(game, REFERENCE_METHOD, true_sigma, seed=seed)
     ref = Reference(
         method=REFERENCE_METHOD,
@@ -411,29 +456,25 @@ def compare_solvers(
         )
     start = ref.starts[0] if ref.starts else (0.5, 0.5)
 
-    too_large = {b: size_refusal(b[0], game.n, b[1]) for b in chosen}
     rows: list[CompareRow] = []
-    for method in names:
+    for method, sigma, truncation, refusal in compare_plan(game.n, names, backends):
+        t_row = time.perf_counter()
         if method == "nashopt":
             outcome, times, why = nashopt_outcome(game, repeat, ref)
             # NashOpt solves the dense vech system itself; its points are certified on the reference's backend.
             rows.append(
                 _skipped_row("nashopt", why)
                 if outcome is None
-                else _row(game, "nashopt", true_sigma, None, outcome, times, ref)
+                else _timed(_row(game, "nashopt", true_sigma, None, outcome, times, ref), t_row)
             )
-            continue
-        for sigma, truncation in chosen:
-            if too_large[(sigma, truncation)] is not None:
-                rows.append(
-                    _skipped_row(method, f"not run: {too_large[(sigma, truncation)]}", sigma, truncation)
-                )
-            elif method == "scipy-br":
-                outcome, times = scipy_outcome(game, sigma, truncation, repeat, start)
-                rows.append(_row(game, "scipy-br", sigma, truncation, outcome, times, ref))
-            else:
-                warm = ref_res if (method, sigma) == (REFERENCE_METHOD, true_sigma) else None
-                rows.append(_solve_row(game, method, sigma, truncation, repeat, seed, ref, warm))
+        elif refusal is not None:
+            rows.append(_skipped_row(method, f"not run: {refusal}", sigma, truncation))
+        elif method == "scipy-br":
+            outcome, times = scipy_outcome(game, sigma, truncation, repeat, start)
+            rows.append(_timed(_row(game, "scipy-br", sigma, truncation, outcome, times, ref), t_row))
+        else:
+            warm = ref_res if (method, sigma) == (REFERENCE_METHOD, true_sigma) else None
+            rows.append(_timed(_solve_row(game, method, sigma, truncation, repeat, seed, ref, warm), t_row))
     return CompareResult(
         rows=tuple(rows),
         reference=ref,

@@ -15,7 +15,14 @@ import pytest
 
 from model import DEFAULT_TRUNCATION, Game, OptionError, discretize, truncation_bound
 from nash import METHODS, certify
-from nash.compare import COMPARE_METHODS, DEFAULT_BACKENDS, compare_backends, compare_solvers, parse_backend
+from nash.compare import (
+    COMPARE_METHODS,
+    DEFAULT_BACKENDS,
+    compare_backends,
+    compare_plan,
+    compare_solvers,
+    parse_backend,
+)
 from nash.compare.peers import NASHOPT_SKIP_NOTE
 from nash.output import OutputError
 from tests.helpers import SCALAR, scalar_kwargs
@@ -80,6 +87,13 @@ def test_full_default_run_has_a_row_for_every_method_and_backend(full):
     for r in full.rows:
         if r.method != "nashopt" or r.success:
             assert len(r.times_s) == 1 and r.wall_time_s == r.times_s[0] and r.wall_time_s > 0
+            # The whole row holds its untimed run and its timed repeat; the rows, the comparison.
+            assert r.row_time_s > r.times_s[0]
+        else:
+            assert math.isnan(r.row_time_s)
+    assert sum(r.row_time_s for r in full.rows if not math.isnan(r.row_time_s)) < full.total_time_s
+    # The rows the time limit predicts are those run, in the table's order.
+    assert [(m, "exact" if s is None else s, t) for m, s, t, _ in compare_plan(1)] == want
     json.dumps(full.to_dict())  # no numpy scalars left
 
 
