@@ -244,23 +244,40 @@ def _mixed_classes(table: _Table, periodic: int, K: int, rtol: float):
 
 
 def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[dict[str, float]]):
-    """Each periodic player's range from the Bernoulli equilibrium's rates, and a note saying how it was chosen."""
+    """Each periodic player's range from the Bernoulli equilibrium's rates, and a note saying how it was chosen.
+
+    A player that never transmits at the Bernoulli equilibrium gets :data:`FALLBACK_MAX_PERIOD`.  A
+    default range whose enumeration would exceed :data:`MAX_GAME_WORK` is shortened (the longest first,
+    halved each time, never below :data:`MIN_MAX_PERIOD`), and the note says so: a default is never
+    refused for its own size.
+    """
     ks: list[int | None] = [None, None]
-    parts = []
+    why: list[str] = ["", ""]
     for i, kind in enumerate(classes):
         if kind != "periodic":
             continue
-        if bernoulli:
-            rate = bernoulli[0][f"rate{i + 1}"]
-            k = max(MIN_MAX_PERIOD, math.ceil(DEFAULT_INTERVALS / max(rate, 1e-12)))
-            parts.append(
-                f"player {i + 1}: periods 1..{k} ({DEFAULT_INTERVALS} x its expected interval {1 / rate:.3g} "
-                "at the Bernoulli equilibrium)"
+        rate = bernoulli[0][f"rate{i + 1}"] if bernoulli else None
+        if rate is None:
+            ks[i], why[i] = FALLBACK_MAX_PERIOD, "the Bernoulli game has no certified equilibrium"
+        elif rate > 0.0:
+            ks[i] = max(MIN_MAX_PERIOD, math.ceil(DEFAULT_INTERVALS / rate))
+            why[i] = (
+                f"{DEFAULT_INTERVALS} x its expected interval {1 / rate:.3g} at the Bernoulli equilibrium"
             )
         else:
-            k = FALLBACK_MAX_PERIOD
-            parts.append(f"player {i + 1}: periods 1..{k} (the Bernoulli game has no certified equilibrium)")
-        ks[i] = k
+            ks[i], why[i] = FALLBACK_MAX_PERIOD, "it never transmits at the Bernoulli equilibrium"
+    wanted = list(ks)
+    while game_work(game.n, ks[0], ks[1]) > MAX_GAME_WORK:
+        i = max((j for j in range(2) if ks[j] is not None), key=lambda j: ks[j])
+        if ks[i] <= MIN_MAX_PERIOD:
+            break  # the shortest range is refused by _check_range, in one line
+        ks[i] = max(MIN_MAX_PERIOD, ks[i] // 2)
+    parts = []
+    for i in range(2):
+        if ks[i] is None:
+            continue
+        cut = "" if ks[i] == wanted[i] else f"; shortened from {wanted[i]} to keep the work within the limit"
+        parts.append(f"player {i + 1}: periods 1..{ks[i]} ({why[i]}{cut})")
     return ks, "; ".join(parts)
 
 

@@ -156,13 +156,16 @@ def _evidence(cm, fams, pols, searches, s: SearchSettings, check_seed: int, rtol
 
 
 def _start(fams: list[StrategyFamily], bernoulli: list[dict[str, Any]]) -> list[SchedulingPolicy]:
-    """Each player's Bernoulli equilibrium policy where its class has it, else a threshold a quarter up its grid."""
+    """Each player's Bernoulli equilibrium policy where its class has it (a period: the expected interval, the
+    longest where the player never transmits), else a threshold a quarter up its grid."""
     start: list[SchedulingPolicy] = []
     for i, fam in enumerate(fams, start=1):
         if fam.kind == "bernoulli" and bernoulli:
             start.append(Bernoulli(bernoulli[0]["p" if i == 1 else "q"]))
-        elif fam.kind == "periodic" and bernoulli:
+        elif fam.kind == "periodic" and bernoulli and bernoulli[0][f"rate{i}"] > 0.0:
             start.append(Periodic(max(1, round(1.0 / bernoulli[0][f"rate{i}"]))))
+        elif fam.kind == "periodic" and bernoulli:
+            start.append(fam.policy(fam.grid[-1]))  # it never transmits there: its longest period
         else:
             start.append(fam.policy(fam.grid[len(fam.grid) // 4]))
     return start
