@@ -297,7 +297,7 @@ class CostGraphs(Derived):
         self.saddle: SaddlePoint = saddle_point(structure)
         self.error_model: ErrorModel = discretize(structure)
         t0 = time.perf_counter()
-        self.symbol = self.backend.symbol
+        self.symbol: type = self.backend.graph_symbol(structure.n)
         #: Entries of ``theta`` (:data:`COST_PARAMETERS`).
         self.n_theta = len(COST_PARAMETERS)
         #: Names this structure and backend in the disk cache (:meth:`persistent`); ``None``

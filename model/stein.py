@@ -39,7 +39,8 @@ __all__ = [
     "stein_reduced",
     "tri_indices",
     "unvech",
-    "unvech_sx",
+    "unvech_index",
+    "unvech_symbolic",
     "vech",
 ]
 
@@ -195,28 +196,44 @@ def unvech(v: np.ndarray, N: int) -> np.ndarray:
     return S
 
 
-def unvech_sx(v: ca.SX, N: int) -> ca.SX:
-    """:func:`unvech` for a symbolic vector.
+def unvech_index(N: int) -> list[int]:
+    """For each entry of an N×N matrix, column-major, its position in ``vech``.
 
     Parameters
     ----------
-    v : casadi.SX
+    N : int
+        The matrix's size.
+
+    Returns
+    -------
+    list of int
+        ``N²`` positions, so that ``v[unvech_index(N)]`` reshaped to N×N is the
+        symmetric matrix whose ``vech`` is ``v``.
+    """
+    rows, cols = tri_indices(N)
+    pos = np.empty((N, N), dtype=int)
+    pos[rows, cols] = np.arange(len(rows))
+    pos[cols, rows] = pos[rows, cols]
+    return pos.ravel(order="F").tolist()
+
+
+def unvech_symbolic(v: Any, N: int) -> Any:
+    """:func:`unvech` for a symbolic vector, SX or MX.
+
+    Parameters
+    ----------
+    v : casadi.SX or casadi.MX
         ``N(N+1)/2`` entries, in :func:`vech` order.
     N : int
         The matrix's size.
 
     Returns
     -------
-    casadi.SX
-        The symmetric N×N matrix.
+    casadi.SX or casadi.MX
+        The symmetric N×N matrix, of the type of ``v``: in an SX graph its entries are the
+        entries of ``v`` themselves, in an MX graph one indexing node.
     """
-    rows, cols = tri_indices(N)
-    S = ca.SX(N, N)
-    for a, (i, j) in enumerate(zip(rows, cols)):
-        S[i, j] = v[a]
-        if i != j:
-            S[j, i] = v[a]
-    return S
+    return ca.reshape(v[unvech_index(N)], N, N)
 
 
 @memoized(16)

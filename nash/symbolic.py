@@ -1,11 +1,12 @@
 """The symbolic side of the cost graphs: expressions, graph sizes and C code.
 
 :func:`symbolic_expressions` and :func:`expression_string` give the SX
-expressions of the costs and their partials in the symbols ``p``, ``q``;
-:func:`graph_stats` the size of every cost Function of a backend;
-:func:`export_c_code` writes them as C through CasADi's code generator, so
-that they run without Python (a shared library built from the file loads
-back with ``casadi.external``).
+expressions of the costs and their partials in the symbols ``p``, ``q``
+(a backend's MX graph, such as the truncated series' from n = 3, expanded
+into scalar expressions); :func:`graph_stats` the size of every cost
+Function of a backend, as built; :func:`export_c_code` writes them as C
+through CasADi's code generator, so that they run without Python (a shared
+library built from the file loads back with ``casadi.external``).
 """
 
 from __future__ import annotations
@@ -53,8 +54,11 @@ class FunctionStats:
     ----------
     name : str
         The Function's name.
+    symbol : str
+        ``"SX"`` or ``"MX"``: the type of the graph, which the two counts below are of.
     n_nodes : int
-        SX nodes (``Function.n_nodes()``).
+        Nodes of the graph (``Function.n_nodes()``): scalar operations in SX, matrix
+        operations in MX.
     n_instructions : int
         Instructions of the evaluation algorithm (``Function.n_instructions()``).
     n_free : int
@@ -65,19 +69,21 @@ class FunctionStats:
     """
 
     name: str
+    symbol: str
     n_nodes: int
     n_instructions: int
     n_free: int
     symbols: tuple[str, ...]
 
     def to_dict(self) -> dict[str, Any]:
-        """The sizes and symbols (the name is the key of :meth:`GraphStats.to_dict`'s entry).
+        """The graph type, sizes and symbols (the name is the key of :meth:`GraphStats.to_dict`'s entry).
 
         Returns
         -------
         dict
         """
         return {
+            "symbol": self.symbol,
             "n_nodes": self.n_nodes,
             "n_instructions": self.n_instructions,
             "n_free": self.n_free,
@@ -115,14 +121,15 @@ class GraphStats:
         return backend_label(self.sigma, self.truncation)
 
     def format(self) -> str:
-        """One line: every Function's SX nodes / instructions.
+        """One line: every Function's nodes / instructions, with the graph's type (SX or MX).
 
         Returns
         -------
         str
         """
+        kinds = sorted({f.symbol for f in self.functions.values()})
         parts = [f"{name} {f.n_nodes}/{f.n_instructions}" for name, f in self.functions.items()]
-        return f"  {self.label:<20}" + ", ".join(parts)
+        return f"  {self.label:<20}{'/'.join(kinds)}: " + ", ".join(parts)
 
     def to_dict(self) -> dict[str, Any]:
         """The backend, build time and each Function's sizes, as JSON-ready values.
@@ -140,10 +147,31 @@ class GraphStats:
 
 
 def scalar_backend(sigma: str) -> str:
-    """The backend whose graph is scalar (SX) for ``sigma``: the exact backend's graph holds a
-    numeric LU node, so its expressions and C code come from the symbolic solve
-    (:class:`model.sigma.SymbolicExactSigma`, the same equation, small n only)."""
+    """The backend whose graph stands for ``sigma``'s in expressions and C code: the exact backend's
+    graph holds a numeric LU node, so they come from the symbolic solve
+    (:class:`model.sigma.SymbolicExactSigma`, the same equation, small n only); the others' own
+    graphs serve (an MX one expanded by :func:`scalar_function` for expressions)."""
     return "exact-symbolic" if sigma == "exact" else sigma
+
+
+def scalar_function(f: ca.Function) -> ca.Function:
+    """``f`` as an SX Function: itself, or its MX graph expanded (``Function.expand``).
+
+    Expansion writes every matrix operation of an MX graph (the truncated series' products
+    from n = 3) as its scalar operations; a numeric node that has no scalar form (the
+    structured backend's Callback) stays one call node in the SX graph.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        A cost Function.
+
+    Returns
+    -------
+    casadi.Function
+        An ``SXFunction`` with the same inputs, outputs and values.
+    """
+    return f if f.is_a("SXFunction") else f.expand()
 
 
 def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | None = None) -> dict[str, ca.SX]:
@@ -169,16 +197,16 @@ def symbolic_expressions(game: Game, sigma: str = "exact", truncation: int | Non
         Unknown backend or invalid truncation.
     """
     cm = cost_model(game, scalar_backend(sigma), truncation)
-    # SX for the scalar backends; MX where the graph holds a numeric node (exact: one LU).
-    p, q, _ = cm.J1.sx_in() if cm.J1.is_a("SXFunction") else cm.J1.mx_in()
+    J1, J2, grad_J1, grad_J2 = (scalar_function(f) for f in (cm.J1, cm.J2, cm.grad_J1, cm.grad_J2))
+    p, q, _ = J1.sx_in()
     theta = ca.DM(cm.theta)
     out: dict[str, ca.SX] = {"p": p, "q": q}
     # Evaluating an SX Function on its own input symbols returns its expression;
     # the game's cost parameters theta enter as numbers.
-    out["J1"] = cm.J1(p, q, theta)
-    out["J2"] = cm.J2(p, q, theta)
-    out["dJ1_dp"], out["dJ1_dq"] = cm.grad_J1(p, q, theta)
-    out["dJ2_dp"], out["dJ2_dq"] = cm.grad_J2(p, q, theta)
+    out["J1"] = J1(p, q, theta)
+    out["J2"] = J2(p, q, theta)
+    out["dJ1_dp"], out["dJ1_dq"] = grad_J1(p, q, theta)
+    out["dJ2_dp"], out["dJ2_dq"] = grad_J2(p, q, theta)
     return out
 
 
@@ -237,6 +265,7 @@ def _function_stats(f: ca.Function) -> FunctionStats:
     )
     return FunctionStats(
         name=f.name(),
+        symbol="SX" if f.is_a("SXFunction") else "MX",
         n_nodes=int(f.n_nodes()),
         n_instructions=int(f.n_instructions()),
         n_free=len(f.free_sx() if f.is_a("SXFunction") else f.free_mx()),

@@ -26,7 +26,8 @@ MAX_MEMORY = 2 * 2**30
 MAX_FLOPS = 2e10
 #: Largest estimated number of instructions of a scalar (SX) cost graph: the limit bounds the
 #: time to build it, which grows with its instructions and costs far more per instruction
-#: than an evaluation does.
+#: than an evaluation does.  An MX graph holds matrix operations as single nodes and is
+#: bounded by its memory and work alone.
 MAX_INSTRUCTIONS = 3e7
 
 
@@ -42,8 +43,8 @@ class SizeEstimate:
         Floating-point operations of one evaluation of Σ∞ with its first and
         second derivatives.
     instructions : float
-        Instructions of the scalar graph (0 for a backend whose graph holds a
-        numeric node).
+        Instructions of the scalar (SX) graph; 0 for an MX graph, whose build time
+        does not grow with its scalar operations.
     """
 
     memory: float
@@ -79,12 +80,31 @@ class SigmaBackend(ABC):
     name: ClassVar[str]
     #: Symbol type of the graph the backend builds into: ``ca.SX`` (scalar expressions), or
     #: ``ca.MX`` for a backend whose graph holds matrix-valued or external nodes; the
-    #: cost graphs and every solver built on them use the same type.
+    #: cost graphs and every solver built on them use the same type.  A backend whose best
+    #: type depends on the game's size says so through :meth:`graph_symbol`.
     symbol: ClassVar[type] = ca.SX
     #: Whether the graphs built on this backend can be serialised and kept in the disk cache
     #: (:mod:`model.persistent`); a graph holding a Python ``Callback`` cannot.
     serializable: ClassVar[bool] = True
     truncation: int | None = None
+
+    def graph_symbol(self, n: int) -> type:
+        """Symbol type of the graph for a game of size ``n`` (default: :attr:`symbol` at every size).
+
+        :class:`model.costs.CostGraphs` builds the cost graphs, and the solvers built on them,
+        in this type.
+
+        Parameters
+        ----------
+        n : int
+            Dimension of the plant state.
+
+        Returns
+        -------
+        type
+            ``casadi.SX`` or ``casadi.MX``.
+        """
+        return self.symbol
 
     @abstractmethod
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
@@ -95,12 +115,12 @@ class SigmaBackend(ABC):
         model : ErrorModel
             The discretised error model.
         p, q : casadi.SX or casadi.MX
-            Symbolic probabilities, of type :attr:`symbol`.
+            Symbolic probabilities, of type :meth:`graph_symbol` of the model's ``n``.
 
         Returns
         -------
         casadi.SX or casadi.MX
-            Σ∞(p, q), of type :attr:`symbol`.
+            Σ∞(p, q), of the type of ``p`` and ``q``.
         """
 
     @abstractmethod

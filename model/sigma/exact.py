@@ -19,13 +19,12 @@ from __future__ import annotations
 from typing import ClassVar
 
 import casadi as ca
-import numpy as np
 
 from ..discretization import ErrorModel
-from ..stein import mask_vech, stein_matrix, tri_indices, unvech_sx, vech
+from ..stein import mask_vech, stein_matrix, unvech_symbolic, vech
 from .base import SigmaBackend, SizeEstimate
 
-__all__ = ["ExactSigma", "SymbolicExactSigma", "unvech_index"]
+__all__ = ["ExactSigma", "SymbolicExactSigma"]
 
 #: Solve nodes of the exact backend's cost graphs: Σ∞ and its first and second derivatives,
 #: each one O(k³) factorisation, and about as many k×k matrices held at once.
@@ -36,27 +35,6 @@ SYMBOLIC_INSTRUCTIONS_PER_K3 = 30.0
 #: Peak memory of a certified solve on the symbolic backend, bytes per ``k³`` (calibrated to the
 #: peaks that ``benchmarks/bench_scale.py`` reports).
 SYMBOLIC_BYTES_PER_K3 = 2.8e4
-
-
-def unvech_index(N: int) -> list[int]:
-    """For each entry of an N×N matrix, column-major, its position in ``vech``.
-
-    Parameters
-    ----------
-    N : int
-        The matrix's size.
-
-    Returns
-    -------
-    list of int
-        ``N²`` positions, so that ``v[unvech_index(N)]`` reshaped to N×N is the
-        symmetric matrix whose ``vech`` is ``v``.
-    """
-    rows, cols = tri_indices(N)
-    pos = np.empty((N, N), dtype=int)
-    pos[rows, cols] = np.arange(len(rows))
-    pos[cols, rows] = pos[rows, cols]
-    return pos.ravel(order="F").tolist()
 
 
 class ExactSigma(SigmaBackend):
@@ -103,9 +81,7 @@ class ExactSigma(SigmaBackend):
         m = mask_vech(p, q, model.n)
         lhs = ca.DM.eye(k) - ca.repmat(m, 1, k) * ca.DM(T)
         rhs = m * ca.DM(vech(model.W))
-        v = ca.solve(lhs, rhs, "lapacklu")
-        N = 2 * model.n
-        return ca.reshape(v[unvech_index(N)], N, N)
+        return unvech_symbolic(ca.solve(lhs, rhs, "lapacklu"), 2 * model.n)
 
 
 class SymbolicExactSigma(ExactSigma):
@@ -166,4 +142,4 @@ class SymbolicExactSigma(ExactSigma):
         lhs = ca.SX.eye(T.shape[0]) - ca.diag(m) @ ca.DM(T)
         rhs = m * ca.DM(vech(model.W))
         x0 = ca.solve(lhs, rhs)
-        return unvech_sx(x0 + ca.solve(lhs, rhs - lhs @ x0), 2 * model.n)
+        return unvech_symbolic(x0 + ca.solve(lhs, rhs - lhs @ x0), 2 * model.n)

@@ -12,11 +12,17 @@ import casadi as ca
 from ..admissible import truncation_bound
 from ..discretization import ErrorModel
 from ..names import DEFAULT_TRUNCATION, MAX_TRUNCATION
-from ..stein import mask_vech, stein_matrix, unvech_sx, vech
+from ..stein import mask_vech, stein_matrix, unvech_symbolic, vech
 from .base import SigmaBackend, SizeEstimate
 
-__all__ = ["DEFAULT_TRUNCATION", "MAX_TRUNCATION", "TruncatedSigma"]
+__all__ = ["DEFAULT_TRUNCATION", "MAX_TRUNCATION", "SX_MAX_N", "TruncatedSigma"]
 
+#: Largest n whose series is built as an SX graph (:meth:`TruncatedSigma.graph_symbol`).  Each
+#: term multiplies the dense k×k operator into the last one, ``k = n(2n+1)``: in SX those are
+#: k² scalar nodes per term, built, differentiated and eliminated one by one, in MX one
+#: matrix-vector node.  For the smallest games the scalar graph evaluates faster and builds as
+#: fast; from n = 3 the MX graph builds several times faster and evaluates as fast or faster.
+SX_MAX_N = 2
 #: Instructions of the six cost Functions (J1, J2, their gradients and Hessians) per term and
 #: ``k²`` (``k = N(N+1)/2``): each term multiplies the dense k×k operator T into the last one,
 #: 2k² instructions for Σ^(t_p) itself (calibrated to built graphs).
@@ -60,6 +66,21 @@ class TruncatedSigma(SigmaBackend):
             memory=BYTES_PER_TERM_K2 * self.truncation * k * k, flops=instructions, instructions=instructions
         )
 
+    def graph_symbol(self, n: int) -> type:
+        """:meth:`SigmaBackend.graph_symbol`: SX up to :data:`SX_MAX_N`, MX above.
+
+        Parameters
+        ----------
+        n : int
+            Dimension of the plant state.
+
+        Returns
+        -------
+        type
+            ``casadi.SX`` for ``n <= SX_MAX_N``, else ``casadi.MX``.
+        """
+        return ca.SX if n <= SX_MAX_N else ca.MX
+
     def build(self, model: ErrorModel, p: ca.SX, q: ca.SX) -> ca.SX:
         """:meth:`SigmaBackend.build`: the series unrolled term by term.
 
@@ -67,22 +88,28 @@ class TruncatedSigma(SigmaBackend):
         ----------
         model : ErrorModel
             The discretised error model.
-        p, q : casadi.SX
-            Symbolic probabilities.
+        p, q : casadi.SX or casadi.MX
+            Symbolic probabilities (:meth:`graph_symbol`).
 
         Returns
         -------
-        casadi.SX
-            Σ^(t_p)(p, q), 2n×2n.
+        casadi.SX or casadi.MX
+            Σ^(t_p)(p, q), 2n×2n: in SX each term's k² products are scalar nodes, in MX
+            one matrix-vector product node.
         """
-        T = ca.DM(stein_matrix(model))
+        T = stein_matrix(model)
+        # In SX the entries of T are numbers in each product.  In MX T is one node, held as the
+        # transpose of the constant T': a DM operand would become a new constant at every term,
+        # copied at every evaluation, and the reverse sweep, which multiplies by T', would
+        # transpose T at every term; the transpose of this node is the constant itself.
+        op = ca.MX(ca.DM(T.T)).T if isinstance(p, ca.MX) else ca.DM(T)
         m = mask_vech(p, q, model.n)
         y = m * ca.DM(vech(model.W))
         total = y
         for _ in range(self.truncation):
-            y = m * (T @ y)
+            y = m * (op @ y)
             total = total + y
-        return unvech_sx(total, 2 * model.n)
+        return unvech_symbolic(total, 2 * model.n)
 
     def bound(self, model: ErrorModel, p: float, q: float, rho: float) -> float | None:
         """:meth:`SigmaBackend.bound`: the rigorous bound of :func:`model.admissible.truncation_bound`.
