@@ -38,6 +38,7 @@ __all__ = [
     "MAX_PRINT_TRUNCATION",
     "METHODS",
     "MIN_GRID",
+    "PGD_SERIES_MAX_N",
     "SCREEN_GRID",
     "SCREEN_GRID_LARGE",
     "SCREEN_LARGE_N",
@@ -54,6 +55,12 @@ SCREEN_GRID = 11
 SCREEN_GRID_LARGE = 6
 #: Above this many states the default screening grid is :data:`SCREEN_GRID_LARGE`.
 SCREEN_LARGE_N = 50
+#: Largest n on which ``pgd`` (equilibria and best responses) runs on the paper's truncated series
+#: by default, as the paper does; above, the automatic backend serves.  The paper's settings take
+#: thousands of gradient steps, and the series' work per step, about ``40 t_p k²`` operations with
+#: ``k = n(2n+1)``, grows as n⁴, far faster than the automatic backend's: up to here the ten
+#: starts take seconds on the series, at n = 8 several times what they take on the automatic one.
+PGD_SERIES_MAX_N = 4
 
 # ---------------------------------------------------------------- comparison
 #: Every method a comparison knows, in table order.

@@ -23,13 +23,27 @@ __all__ = ["DEFAULT_TRUNCATION", "MAX_TRUNCATION", "SX_MAX_N", "TruncatedSigma"]
 #: matrix-vector node.  For the smallest games the scalar graph evaluates faster and builds as
 #: fast; from n = 3 the MX graph builds several times faster and evaluates as fast or faster.
 SX_MAX_N = 2
-#: Instructions of the six cost Functions (J1, J2, their gradients and Hessians) per term and
-#: ``k²`` (``k = N(N+1)/2``): each term multiplies the dense k×k operator T into the last one,
-#: 2k² instructions for Σ^(t_p) itself (calibrated to built graphs).
+#: SX graph: instructions of the six cost Functions (J1, J2, their gradients and Hessians) per
+#: term and ``k²``: each term multiplies the dense k×k operator T into the last one, 2k²
+#: instructions for Σ^(t_p) itself (calibrated to built graphs at n = 1).
 INSTRUCTIONS_PER_TERM_K2 = 47.0
-#: Peak memory of building the six cost Functions and one evaluation of each, bytes per term and
-#: ``k²`` (calibrated to measured peaks, rounded up).
+#: SX graph: peak memory of building the six cost Functions and one evaluation of each, bytes
+#: per term and ``k²`` (calibrated to measured peaks at n ≤ 2, rounded up).
 BYTES_PER_TERM_K2 = 2800.0
+#: MX graph: floating-point operations of one evaluation of each of the six cost Functions, per
+#: term and ``k²``.  The product with T, 2k² operations, is evaluated once per term in J1 and J2,
+#: twice in each gradient (its forward and reverse sweeps) and six times in each Hessian, 36k²
+#: in all, and the elementwise operations add the rest (calibrated to the operations counted in
+#: built graphs at n = 3 to 16: 36 to 40).
+MX_FLOPS_PER_TERM_K2 = 40.0
+#: MX graph: peak memory of building the six cost Functions and one evaluation of each, bytes per
+#: term (its nodes, about a hundred per term in all the Functions) ...
+MX_BYTES_PER_TERM = 5e4
+#: ... per term and vech entry (the values the sweeps keep, eight doubles per term and entry) ...
+MX_BYTES_PER_TERM_K = 64.0
+#: ... and per entry of T (a working copy of it in each Function): calibrated to measured peaks
+#: at n = 3 to 16, rounded up.
+MX_BYTES_PER_K2 = 48.0
 
 
 class TruncatedSigma(SigmaBackend):
@@ -48,7 +62,11 @@ class TruncatedSigma(SigmaBackend):
         self.truncation = truncation
 
     def estimate(self, n: int) -> SizeEstimate:
-        """:meth:`SigmaBackend.estimate`: the graph and the memory grow as ``t_p k²``, ``k = N(N+1)/2``.
+        """:meth:`SigmaBackend.estimate` of the graph :meth:`graph_symbol` builds, ``k = n(2n+1)``.
+
+        The SX graph's instructions, work and memory grow as ``t_p k²``; the MX graph has no
+        scalar instructions to bound, its work grows as ``t_p k²`` and its memory as
+        ``t_p k`` and ``k²``.
 
         Parameters
         ----------
@@ -58,13 +76,19 @@ class TruncatedSigma(SigmaBackend):
         Returns
         -------
         SizeEstimate
-            From :data:`INSTRUCTIONS_PER_TERM_K2` and :data:`BYTES_PER_TERM_K2`.
+            From :data:`INSTRUCTIONS_PER_TERM_K2` and :data:`BYTES_PER_TERM_K2` (SX), or
+            :data:`MX_FLOPS_PER_TERM_K2`, :data:`MX_BYTES_PER_TERM`,
+            :data:`MX_BYTES_PER_TERM_K` and :data:`MX_BYTES_PER_K2` (MX).
         """
-        k = n * (2 * n + 1)
-        instructions = INSTRUCTIONS_PER_TERM_K2 * self.truncation * k * k
-        return SizeEstimate(
-            memory=BYTES_PER_TERM_K2 * self.truncation * k * k, flops=instructions, instructions=instructions
-        )
+        k = float(n * (2 * n + 1))
+        t = float(self.truncation)
+        if self.graph_symbol(n) is ca.SX:
+            instructions = INSTRUCTIONS_PER_TERM_K2 * t * k * k
+            return SizeEstimate(
+                memory=BYTES_PER_TERM_K2 * t * k * k, flops=instructions, instructions=instructions
+            )
+        memory = t * (MX_BYTES_PER_TERM + MX_BYTES_PER_TERM_K * k) + MX_BYTES_PER_K2 * k * k
+        return SizeEstimate(memory=memory, flops=MX_FLOPS_PER_TERM_K2 * t * k * k, instructions=0.0)
 
     def graph_symbol(self, n: int) -> type:
         """:meth:`SigmaBackend.graph_symbol`: SX up to :data:`SX_MAX_N`, MX above.

@@ -68,7 +68,7 @@ def best_response(
         (:data:`~nash.best_response.registry.BR_METHODS`).
     sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}, optional
         Σ∞ backend; default ``"auto"`` (by the game's size), except ``"truncated"`` for ``pgd``
-        (the paper's setting) where its graph fits.  The result names the one used.
+        (the paper's setting) up to :data:`~nash.names.PGD_SERIES_MAX_N` states.  The result names the one used.
     truncation : int, optional
         ``t_p`` of the truncated backend (default 400).
     options : dict, optional

@@ -15,8 +15,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from model.sigma import make_sigma_backend
-
+from ..names import PGD_SERIES_MAX_N
 from ..options import integer_option, positive_option, probability_option
 from .base import BestResponseMethod
 from .problem import PlayerProblem
@@ -177,8 +176,9 @@ class ProjectedGradient(BestResponseMethod):
 
     @classmethod
     def default_sigma(cls, game: Any) -> str | None:
-        # The paper's truncated series where its graph fits, as the paper's equilibrium method.
-        return "truncated" if make_sigma_backend("truncated").estimate(game.n).excess() is None else None
+        # The paper's truncated series on the games small enough for its steps, as the paper's
+        # equilibrium method.
+        return "truncated" if game.n <= PGD_SERIES_MAX_N else None
 
     def run(self, problem: PlayerProblem, y: float, t0: float) -> BestResponseResult:
         o = self.settings

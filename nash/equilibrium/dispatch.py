@@ -176,7 +176,7 @@ def solve(
     sigma : {"auto", "exact", "exact-symbolic", "structured", "truncated"}, optional
         Σ∞ backend; default ``"auto"`` (by the game's size:
         :func:`model.sigma.choose_sigma`), except ``"truncated"`` for ``pgd``
-        (the paper's setting) where its graph fits.  The result says which was
+        (the paper's setting) up to :data:`~nash.names.PGD_SERIES_MAX_N` states.  The result says which was
         used and how it was chosen (``sigma``, ``sigma_choice``).
     truncation : int, optional
         ``t_p`` of the truncated backend (default 400).

@@ -18,9 +18,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from model import Game
-from model.sigma import make_sigma_backend
 
 from ..best_response import best_response
+from ..names import PGD_SERIES_MAX_N
 from ..options import integer_option, positive_option
 from .base import EquilibriumMethod, MethodRuns, SolveContext
 from .iterative import iterate_best_responses
@@ -113,7 +113,7 @@ class PgdMethod(EquilibriumMethod):
 
     @classmethod
     def default_sigma(cls, game: Game) -> str | None:
-        """The paper's truncated series where its graph fits the game; else the automatic choice.
+        """The paper's truncated series up to :data:`~nash.names.PGD_SERIES_MAX_N` states; else the automatic choice.
 
         Parameters
         ----------
@@ -125,7 +125,7 @@ class PgdMethod(EquilibriumMethod):
         str or None
             ``"truncated"``, or ``None`` for ``sigma="auto"``.
         """
-        return "truncated" if make_sigma_backend("truncated").estimate(game.n).excess() is None else None
+        return "truncated" if game.n <= PGD_SERIES_MAX_N else None
 
     def start_points(self, context: SolveContext) -> list[tuple[float, float]]:
         starts = context.starts

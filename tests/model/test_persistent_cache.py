@@ -284,3 +284,27 @@ def test_a_graph_too_large_to_be_worth_reading_back_is_not_written(cache_dir, mo
     monkeypatch.setattr(serialization, "MAX_PERSISTED_INSTRUCTIONS", f.n_instructions() - 1)
     assert serialization.encode_functions(f) is None
     assert serialization.encode_functions((f, f)) is None
+
+
+def test_an_mx_truncated_graph_is_written_and_read_back(cache_dir, n3_game):
+    """From n = 3 the truncated series is an MX graph: it is kept on disk like an SX one, and the
+    Functions read back give the numbers of the built ones."""
+    import casadi as ca
+
+    with CACHE.disk.disabled():
+        built = cost_model(n3_game, "truncated", 20).evaluate(0.4, 0.5, derivatives=True)
+    clear_caches()
+    cold = cost_model(n3_game, "truncated", 20)
+    assert cold.graphs.symbol is ca.MX and cold.graphs.J1.is_a("MXFunction")
+    cold.evaluate(0.4, 0.5, derivatives=True)  # builds and writes the Hessians too
+    written = _entries(cache_dir)
+    assert written
+    clear_caches()
+    warm = cost_model(n3_game, "truncated", 20)
+    ev = warm.evaluate(0.4, 0.5, derivatives=True)
+    assert "symbols" not in warm.graphs.__dict__ and warm.graphs.hess_J1.is_a("MXFunction")
+    assert _entries(cache_dir) == written
+    for name in ("J1", "J2", "Sigma", "grad_J1", "grad_J2", "hess_J1", "hess_J2"):
+        np.testing.assert_allclose(
+            getattr(ev, name), getattr(built, name), rtol=WARM_RTOL, atol=0, err_msg=name
+        )

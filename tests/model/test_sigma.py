@@ -3,6 +3,7 @@ solve, the truncation error against its bound and its rate, and the backend regi
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -10,6 +11,7 @@ from hypothesis import strategies as st
 
 from model import DEFAULT_TRUNCATION, Game, OptionError, cost_model, discretize, steady_state_covariance
 from model.sigma import MAX_TRUNCATION, make_sigma_backend, resolve_truncation
+from model.sigma.truncated import SX_MAX_N
 from tests.helpers import NEAR_ONE_GAME, random_game
 from tests.reference import reference
 
@@ -23,6 +25,13 @@ RANDOM_RTOL = 1e-8
 #: 8% for a non-normal n = 3 operator; this allows 10%.
 RATE_RTOL = 0.1
 RHO_LEVELS = (0.9, 0.99, 0.999)
+#: The series' graphs (SX or MX) and its dense sum in the test: the same products, summed in
+#: another order (vech against the full matrix), at rho < 0.9.
+SERIES_RTOL = 1e-12
+#: Central-difference steps on the dense series (a polynomial in p, q): truncation error
+#: h^2 |third derivative| / 6 ~ 1e-10 for the gradient, rounding eps |J| / h^2 ~ 1e-6 for the Hessian.
+FD_STEP, FD_HESSIAN_STEP = 1e-5, 1e-4
+FD_RTOL, FD_HESSIAN_RTOL = 1e-7, 1e-5
 
 
 def points(ref):
@@ -173,3 +182,88 @@ def test_backend_defaults_and_labels():
     assert resolve_truncation("truncated", None) == DEFAULT_TRUNCATION == 400
     assert make_sigma_backend("exact").label() == "exact"
     assert make_sigma_backend("truncated", 25).label() == "truncated(t_p=25)"
+
+
+def _dense_series(ref, p, q, t):
+    """``Σ_{j<=t} L^j(M∘W)`` on the full 2n×2n matrix, ``L(X) = M∘(Φ X Φ')``, summed here."""
+    M = ref.mask(p, q)
+    Y = M * ref.W
+    total = Y.copy()
+    for _ in range(t):
+        Y = M * (ref.Phi @ Y @ ref.Phi.T)
+        total = total + Y
+    return total
+
+
+def test_truncated_graph_is_sx_for_the_smallest_games_and_mx_above(games):
+    backend = make_sigma_backend("truncated", 5)
+    assert backend.graph_symbol(SX_MAX_N) is ca.SX and backend.graph_symbol(SX_MAX_N + 1) is ca.MX
+    assert (games["pe"].n, games["n3"].n) == (SX_MAX_N, SX_MAX_N + 1)
+    for which, kind in [("pe", "SX"), ("n3", "MX")]:
+        graphs = cost_model(games[which], "truncated", 5).graphs
+        assert graphs.symbol is getattr(ca, kind)
+        for f in (graphs.Sigma, graphs.J1, graphs.grad_J2, graphs.hess_J1, graphs.kkt):
+            assert f.is_a(f"{kind}Function"), (which, f.name())
+    # The SX graph's size is bounded by its instructions; the MX graph has none, only its work.
+    sx, mx = backend.estimate(SX_MAX_N), backend.estimate(SX_MAX_N + 1)
+    assert sx.instructions > 0 and mx.instructions == 0 and mx.flops > sx.flops > 0
+
+
+@pytest.mark.parametrize("which", ["pe", "n3"])
+@pytest.mark.parametrize("symbol", [ca.SX, ca.MX])
+def test_the_series_is_the_same_in_both_graph_types(games, which, symbol):
+    """One loop for both types: its Σ^(t_p) in SX and in MX is the dense sum (pursuit-evasion's
+    operator has exact zeros, the n = 3 game's is dense)."""
+    game, t = games[which], 30
+    ref = reference(game)
+    p, q = symbol.sym("p"), symbol.sym("q")
+    S = make_sigma_backend("truncated", t).build(discretize(game), p, q)
+    assert isinstance(S, symbol) and S.shape == (2 * game.n, 2 * game.n)
+    f = ca.Function("S", [p, q], [S])
+    for a, b in [(0.3, 0.6), (0.8, 0.2)]:
+        assert ref.rho(a, b) < 0.9
+        want = _dense_series(ref, a, b, t)
+        np.testing.assert_allclose(
+            np.array(f(a, b)), want, rtol=SERIES_RTOL, atol=SERIES_RTOL * np.abs(want).max()
+        )
+
+
+def test_mx_truncated_costs_and_derivatives_match_the_dense_series(n3_game):
+    """n = 3: the MX graph's Σ, J1 and J2 are the dense series', its gradients and Hessians
+    the central differences of the dense J1, J2."""
+    game, t = n3_game, 40
+    ref = reference(game)
+    cm = cost_model(game, "truncated", t)
+    assert cm.graphs.symbol is ca.MX
+
+    def costs(p, q):
+        base = ref.J_tilde_star + float(np.sum(ref.Lambda_tilde * _dense_series(ref, p, q, t)))
+        return np.array(
+            [
+                base + ref.c * (game.lambda11 * (1 - p) + game.lambda12 * (1 - q)),
+                base - ref.c * (game.lambda21 * (1 - p) + game.lambda22 * (1 - q)),
+            ]
+        )
+
+    h, hh = FD_STEP, FD_HESSIAN_STEP
+    for p, q in [(0.3, 0.6), (0.7, 0.5)]:
+        assert ref.rho(p, q) < 0.9
+        ev = cm.evaluate(p, q, derivatives=True)
+        want = _dense_series(ref, p, q, t)
+        np.testing.assert_allclose(ev.Sigma, want, rtol=SERIES_RTOL, atol=SERIES_RTOL * np.abs(want).max())
+        np.testing.assert_allclose([ev.J1, ev.J2], costs(p, q), rtol=SERIES_RTOL)
+        grad = np.array(
+            [(costs(p + h, q) - costs(p - h, q)) / (2 * h), (costs(p, q + h) - costs(p, q - h)) / (2 * h)]
+        ).T  # rows: J1, J2
+        np.testing.assert_allclose(np.array([ev.grad_J1, ev.grad_J2]), grad, rtol=FD_RTOL, atol=FD_RTOL)
+        c0 = costs(p, q)
+        d_pp = (costs(p + hh, q) - 2 * c0 + costs(p - hh, q)) / hh**2
+        d_qq = (costs(p, q + hh) - 2 * c0 + costs(p, q - hh)) / hh**2
+        d_pq = (
+            costs(p + hh, q + hh) - costs(p + hh, q - hh) - costs(p - hh, q + hh) + costs(p - hh, q - hh)
+        ) / (4 * hh**2)
+        for i, H in enumerate((ev.hess_J1, ev.hess_J2)):
+            want_H = np.array([[d_pp[i], d_pq[i]], [d_pq[i], d_qq[i]]])
+            np.testing.assert_allclose(
+                H, want_H, rtol=FD_HESSIAN_RTOL, atol=FD_HESSIAN_RTOL * np.abs(want_H).max()
+            )

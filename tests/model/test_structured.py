@@ -202,8 +202,12 @@ def test_size_guard_refuses_before_building_naming_the_estimate_and_the_backend_
         r"sigma='structured' would serve it",
     ):
         check_size(make_sigma_backend("exact"), 30)
-    with pytest.raises(ProblemSizeError, match=r"sigma='truncated\(t_p=400\)': it would need about"):
-        check_size(make_sigma_backend("truncated"), 12)
+    # The t_p = 400 series' MX graph is bounded by its work per evaluation, which grows as n⁴.
+    with pytest.raises(
+        ProblemSizeError,
+        match=r"n = 30 is too large for sigma='truncated\(t_p=400\)': it would need about .* operations",
+    ):
+        check_size(make_sigma_backend("truncated"), 30)
     with pytest.raises(ProblemSizeError, match="no backend serves it"):
         check_size(make_sigma_backend("structured"), 700)
 

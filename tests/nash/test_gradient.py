@@ -218,12 +218,13 @@ def test_unknown_source_is_rejected(scalar_game):
 
 
 def test_above_their_sizes_sources_are_not_run_and_say_why_the_others_agree():
-    """n = 12: the t_p = 400 series does not fit (its graph), the exact LU node, the structured
-    backend, the dense Sylvester solve and finite differences do, and agree."""
+    """n = 12: the series at the largest t_p does not fit (its work per evaluation), the exact LU
+    node, the structured backend, the dense Sylvester solve and finite differences do, and agree."""
+    from model.sigma import MAX_TRUNCATION
     from tests.helpers import random_game
 
     game = random_game(5, 12)
-    report = inspect_gradients(game, 0.4, 0.7)
+    report = inspect_gradients(game, 0.4, 0.7, truncation=MAX_TRUNCATION)
     assert set(report.sources) == {"ad", "structured", "sylvester", "fd"}
     assert (
         set(report.not_run) == {"truncated"}

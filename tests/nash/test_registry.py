@@ -99,3 +99,13 @@ def test_unknown_names_list_the_registry(scalar_game):
     ):
         solve(scalar_game, "toy")
     assert list(BEST_RESPONSE_METHODS) == list(BR_METHODS) == ["ipopt", "newton", "pgd"]
+
+
+def test_pgd_takes_the_paper_series_up_to_its_size_and_the_automatic_backend_above():
+    from nash.names import PGD_SERIES_MAX_N
+    from tests.helpers import random_game
+
+    small, large = random_game(1, PGD_SERIES_MAX_N), random_game(1, PGD_SERIES_MAX_N + 1)
+    for cls in (method_class("pgd"), type(make_best_response_method("pgd"))):
+        assert cls.default_sigma(small) == "truncated" and cls.default_sigma(large) is None
+    assert method_class("mcp").default_sigma(small) is None

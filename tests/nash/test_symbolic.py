@@ -132,6 +132,9 @@ def test_graph_stats_grow_with_t_p(scalar_game):
         for f in s.functions.values():
             assert f.n_free == 0 and {"p", "q"} <= set(f.symbols) <= {"p", "q", "theta"}
     assert exact.truncation is None and stats[1].label == "truncated(t_p=25)"
+    # The scalar example's series is an SX graph; the exact backend's, around its LU node, MX.
+    assert {f.symbol for s in stats for f in s.functions.values()} == {"SX"}
+    assert {f.symbol for f in exact.functions.values()} == {"MX"}
     assert set(exact.to_dict()["functions"]) == {"J1", "J2", "grad_J1", "grad_J2", "hess_J1", "hess_J2"}
 
 
@@ -175,3 +178,50 @@ def test_codegen_into_unwritable_directory_raises(scalar_game, tmp_path, sub):
 def test_codegen_rejects_a_name_that_is_not_a_c_identifier(scalar_game, tmp_path):
     with pytest.raises(OptionError, match="C identifier"):
         export_c_code(scalar_game, tmp_path, name="my-costs")
+
+
+def test_an_mx_truncated_graph_gives_scalar_expressions_and_says_its_type(n3_game):
+    """n = 3: the truncated series' graph is MX; its expressions are the expanded scalar ones and
+    evaluate to the reference, and its sizes are reported as MX."""
+    t = 2
+    stats = graph_stats(n3_game, "truncated", t)
+    assert {f.symbol for f in stats.functions.values()} == {"MX"} and "MX: J1 " in stats.format()
+    assert stats.to_dict()["functions"]["J1"]["symbol"] == "MX"
+    ex = symbolic_expressions(n3_game, "truncated", t)
+    assert all(isinstance(ex[k], ca.SX) for k in ("p", "q", *EXPRESSION_NAMES))
+    f = ca.Function("f", [ex["p"], ex["q"]], [ex[k] for k in EXPRESSION_NAMES])
+    for p, q in POINTS[:2]:
+        for name, value in zip(EXPRESSION_NAMES, (float(v) for v in f(p, q))):
+            want = _reference_value(n3_game, name, "truncated", t, p, q)
+            rtol = SX_RTOL if name in ("J1", "J2") else 1e-6  # the partials: central differences
+            np.testing.assert_allclose(value, want, rtol=rtol, atol=rtol, err_msg=f"{name} at ({p}, {q})")
+    printed = expression_string(n3_game, "dJ1_dp", "truncated", t)
+    np.testing.assert_allclose(
+        evaluate_printout(printed, 0.3, 0.6),
+        _reference_value(n3_game, "dJ1_dp", "truncated", t, 0.3, 0.6),
+        rtol=PRINT_RTOL,
+    )
+
+
+@pytest.mark.skipif(_c_compiler() is None, reason="no C compiler")
+def test_codegen_of_an_mx_truncated_graph_matches_in_memory_functions(n3_game, tmp_path):
+    cm = cost_model(n3_game, "truncated", 4)
+    assert cm.graphs.symbol is ca.MX
+    paths = export_c_code(n3_game, tmp_path / "c", "truncated", 4)
+    lib = tmp_path / "libcosts.so"
+    subprocess.run(
+        [_c_compiler(), "-shared", "-fPIC", "-O1", "-o", str(lib), str(paths[0])],
+        check=True,
+        capture_output=True,
+    )
+    for name in ("J1", "grad_J2", "hess_J1"):
+        ext, mem = ca.external(name, str(lib)), getattr(cm, name)
+        for p, q in [(0.3, 0.6), (0.8, 0.4)]:
+            a, b = ext(p, q, cm.theta), mem(p, q, cm.theta)
+            a, b = (a, b) if isinstance(a, tuple) else ((a,), (b,))
+            for x, y in zip(a, b):
+                np.testing.assert_allclose(np.array(x), np.array(y), rtol=1e-12, atol=1e-12)
+    ref = reference(n3_game)
+    base = ref.J_tilde_star + float(np.sum(ref.Lambda_tilde * ref.truncated_Sigma(0.3, 0.6, 4)))
+    want = base + ref.c * (n3_game.lambda11 * 0.7 + n3_game.lambda12 * 0.4)
+    np.testing.assert_allclose(float(ca.external("J1", str(lib))(0.3, 0.6, cm.theta)), want, rtol=1e-10)
