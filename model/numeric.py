@@ -62,7 +62,8 @@ def interrupted() -> bool:
     return was
 
 
-#: Largest graph (SX nodes of all outputs) on which :func:`sx_function` eliminates common subexpressions.
+#: Largest graph (nodes of all outputs: scalar operations in SX, matrix operations in MX) on which
+#: :func:`sx_function` eliminates common subexpressions.
 CSE_MAX_NODES = 10_000
 
 
