@@ -10,7 +10,12 @@ the sizes it finished at, with their times, and the exponent of the power law th
 ``model/data/measured_costs.json`` as the stage ``command:NAME`` (the other stages of the file
 are kept), and the record to ``docs/data/bench_commands.json``.
 
-Run:  python benchmarks/bench_commands.py        (about 10 minutes on 2 cores)
+A comparison is measured row by row instead: each method on each backend alone
+(``ccgame compare --methods M --backends B --repeat 1``), past :data:`ROW_TIMEOUT` not on
+larger games; the stages ``command:compare warm|repeat METHOD BACKEND`` and
+``command:compare base`` let :func:`model.budget.compare_stages` predict any choice of rows.
+
+Run:  python benchmarks/bench_commands.py        (about 40 minutes on 2 cores)
 """
 
 from __future__ import annotations
@@ -27,12 +32,29 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.bench_large import fit, run_command
 from benchmarks.stamp import DATA_DIR, data_table, write_record
 from examples.make_formation import formation_game
-from model.budget import COMMAND_STAGES, MEASURED_COSTS, check_command_time
+from model.budget import (
+    COMMAND_STAGES,
+    COMPARE_BASE,
+    MEASURED_COSTS,
+    OWN_SOLVE,
+    check_command_time,
+    compare_row_stage,
+    compare_stages,
+)
 from model.errors import ProblemSizeError
+from nash.compare import compare_plan
+from nash.names import COMPARE_METHODS
+
+#: The backends each comparison row is measured on (the truncated series at three t_p; the
+#: prediction of another t_p follows them, model.budget.compare_stages).
+COMPARE_BACKENDS = ("exact", "structured", "truncated:25", "truncated:100", "truncated:400")
+#: A comparison row alone past this many seconds is recorded as such and not run on larger games.
+ROW_TIMEOUT = 60.0
+#: The shortest time a part of a row is recorded as (the power laws need positive times).
+MIN_SECONDS = 1e-3
 
 #: Each command measured whole, by its key in model.budget.COMMAND_STAGES.
 COMMANDS = {
-    "compare": ["compare", "{game}"],
     "analyse efficiency": ["analyse", "efficiency", "{game}"],
     "analyse policies": ["analyse", "policies", "{game}"],
     "analyse no-equilibrium": ["analyse", "no-equilibrium", "{game}"],
@@ -84,18 +106,167 @@ def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
 
 
 def first_refused(name: str, largest: int = 5000) -> str:
-    """The smallest n the command line refuses for this command, by the file just written."""
+    """The smallest n the command line refuses for this command, by the file just written (a
+    comparison with its default rows and repeats)."""
     for n in range(1, largest + 1):
+        plan = None
+        if name == "compare":
+            plan = compare_stages([r[:3] for r in compare_plan(n) if r[3] is None], 3)
         try:
-            check_command_time(name, n)
+            check_command_time(name, n, *(plan[::-1] if plan else ()))
         except ProblemSizeError:
             return str(n)
     return f"> {largest}"
 
 
+def measure_compare_rows(sizes: list[int], tmp: Path, timeout: float) -> list[dict]:
+    """Every comparison row alone, as a whole process (``--repeat 1 --json``), at each size; then,
+    per backend and size, all its rows in one process, where they share the backend's graphs.
+
+    Each run records its wall time, each row's own time (its untimed run and its timed repeat,
+    :attr:`nash.CompareRow.row_time_s`) and the repeat's time; a row past ``timeout`` is not
+    run on the larger games, and a backend's rows together only where each finished alone.
+    """
+    results = []
+
+    def run(method: str, backend: str, n: int) -> dict:
+        argv = ["compare", str(tmp / f"formation_{n}.toml"), "--methods", method, "--repeat", "1", "--json"]
+        if backend != OWN_SOLVE:
+            argv += ["--backends", backend]
+        got = run_command(argv, timeout, keep_stdout=True)
+        entry = {
+            "method": method,
+            "backend": backend,
+            "n": n,
+            "wall_s": got["wall_s"],
+            "returncode": got["returncode"],
+        }
+        if got["returncode"] in (0, 1):
+            rows = json.loads(got["stdout"])["rows"]
+            # A skipped row (NashOpt not installed) costs nothing.
+            entry["row_s"] = [r["row_time_s"] or 0.0 for r in rows]
+            entry["repeat_s"] = [r["times_s"][0] if r["times_s"] else 0.0 for r in rows]
+        results.append(entry)
+        print(
+            f"compare {method} {backend}, n = {n}: {entry['wall_s']:.1f} s, exit {entry['returncode']}",
+            flush=True,
+        )
+        return entry
+
+    methods = [m for m in COMPARE_METHODS if m != "nashopt"]
+    for n in sizes:
+        run("nashopt", OWN_SOLVE, n)
+    for backend in COMPARE_BACKENDS:
+        for method in methods:
+            for n in sizes:
+                if run(method, backend, n)["returncode"] is None:
+                    break
+        for n in sizes:
+            alone = [r for r in results if r["backend"] == backend and r["n"] == n and r["method"] in methods]
+            finished = len(alone) == len(methods) and all(r["returncode"] in (0, 1) for r in alone)
+            if finished and sum(r["wall_s"] for r in alone) < 2 * timeout:
+                run(",".join(methods), backend, n)
+    return results
+
+
+def compare_row_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
+    """The stages :func:`model.budget.compare_stages` predicts a comparison from.
+
+    - each row's untimed run (``warm``) and one timed repeat (``repeat``), measured alone; a row
+      past the timeout at its smallest size counts its time half to each part;
+    - per backend, what its rows share when they run together (``shared``: the graphs built
+      once): the sum of the rows alone less their sum together, per row after the first;
+    - the base: the rest of a process (median over the runs alone).
+    """
+    parts: dict[str, list[tuple[float, float]]] = {}
+    base: dict[int, list[float]] = {}
+
+    def add(name: str, n: int, t: float) -> None:
+        parts.setdefault(name, []).append((float(n), max(t, MIN_SECONDS)))
+
+    alone = [r for r in results if "," not in r["method"] and r["n"] in sizes]
+    for r in alone:
+        if r["returncode"] in (0, 1):
+            add(
+                compare_row_stage("warm", r["method"], r["backend"]), r["n"], r["row_s"][0] - r["repeat_s"][0]
+            )
+            add(compare_row_stage("repeat", r["method"], r["backend"]), r["n"], r["repeat_s"][0])
+            base.setdefault(r["n"], []).append(r["wall_s"] - r["row_s"][0])
+        elif r["returncode"] is None and not any(
+            q["method"] == r["method"] and q["backend"] == r["backend"] and q["returncode"] in (0, 1)
+            for q in alone
+        ):
+            add(compare_row_stage("warm", r["method"], r["backend"]), r["n"], r["wall_s"] / 2)
+            add(compare_row_stage("repeat", r["method"], r["backend"]), r["n"], r["wall_s"] / 2)
+    for r in results:
+        if "," in r["method"] and r["n"] in sizes and r["returncode"] in (0, 1):
+            single = sum(
+                q["row_s"][0]
+                for q in alone
+                if q["backend"] == r["backend"] and q["n"] == r["n"] and q["returncode"] in (0, 1)
+            )
+            add(
+                compare_row_stage("shared", "rows", r["backend"]),
+                r["n"],
+                (single - sum(r["row_s"])) / (len(r["row_s"]) - 1),
+            )
+    parts[COMPARE_BASE] = [
+        (float(n), max(sorted(ts)[len(ts) // 2], MIN_SECONDS)) for n, ts in sorted(base.items())
+    ]
+    stages = {}
+    for name, got in parts.items():
+        got = sorted(got)
+        ns, ts = [n for n, _ in got], [t for _, t in got]
+        what = {
+            COMPARE_BASE: "ccgame compare without its rows (the interpreter, the reference solve)",
+        }.get(name, f"{name.removeprefix('command:')} (ccgame compare, its rows measured alone)")
+        stages[name] = {
+            "what": what,
+            "n_ref": ns[-1],
+            "seconds": ts[-1],
+            "exponent": fit(ns, ts) if len(got) >= 2 else SINGLE_EXPONENT,
+            "units": 1.0,
+            "measured": {"sizes": ns, "seconds": ts},
+        }
+    return stages
+
+
+def compare_table(results: list[dict], sizes: list[int]) -> list[list[str]]:
+    """One line per comparison row: its time alone (untimed run and one repeat) at each size."""
+    lines = []
+    for method, backend in dict.fromkeys(
+        (r["method"], r["backend"]) for r in results if "," not in r["method"]
+    ):
+        got = {r["n"]: r for r in results if (r["method"], r["backend"]) == (method, backend)}
+        cells = [
+            "not run"
+            if n not in got
+            else f"{got[n]['row_s'][0]:.2f}"
+            if got[n]["returncode"] in (0, 1)
+            else f"past {got[n]['wall_s']:.0f} s"
+            if got[n]["returncode"] is None
+            else f"exit {got[n]['returncode']}"
+            for n in sizes
+        ]
+        lines.append([method, backend, *cells])
+    return lines
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[4, 10, 20])
+    parser.add_argument(
+        "--compare-sizes",
+        type=int,
+        nargs="+",
+        default=[1, 2, 4, 10, 20],
+        help="the sizes each comparison row is measured at (it is predicted from the smallest games up)",
+    )
+    parser.add_argument(
+        "--only-compare",
+        action="store_true",
+        help="measure the comparison rows at --compare-sizes only, and keep the record's other runs (--json)",
+    )
     parser.add_argument("--timeout", type=float, default=120.0)
     parser.add_argument("--json", type=Path, default=DATA_DIR / "bench_commands.json")
     parser.add_argument("--costs", type=Path, default=MEASURED_COSTS)
@@ -107,7 +278,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     assert set(COMMANDS) <= set(COMMAND_STAGES), set(COMMANDS) - set(COMMAND_STAGES)
     if args.from_record:
-        results = json.loads(args.json.read_text())["results"]
+        record = json.loads(args.json.read_text())["results"]
+        results, row_results = record["commands"], record["compare_rows"]
     else:
         results = []
         os.environ["CCGAME_TIME_LIMIT"] = "0"  # the runs are what the limit is predicted from
@@ -115,7 +287,17 @@ def main(argv: list[str] | None = None) -> None:
             tmp = Path(d)
             for n in args.sizes:
                 (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
-            for name, template in COMMANDS.items():
+            for n in args.compare_sizes:
+                (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
+            row_results = measure_compare_rows(args.compare_sizes, tmp, min(args.timeout, ROW_TIMEOUT))
+            if args.only_compare:
+                # The other sizes' rows and the other commands' runs are those of the record.
+                record = json.loads(args.json.read_text())["results"]
+                results = record["commands"]
+                row_results = [
+                    r for r in record["compare_rows"] if r["n"] not in args.compare_sizes
+                ] + row_results
+            for name, template in [] if args.only_compare else COMMANDS.items():
                 for n in args.sizes:
                     argv_n = [a.format(game=tmp / f"formation_{n}.toml", tmp=tmp) for a in template]
                     got = run_command(argv_n, args.timeout)
@@ -125,7 +307,8 @@ def main(argv: list[str] | None = None) -> None:
                     if code is None:
                         break  # past the timeout here: larger games are not run
         os.environ.pop("CCGAME_TIME_LIMIT", None)  # first_refused below asks the default limit
-    stages = fitted_stages(results, args.sizes)
+    compare_sizes = sorted({r["n"] for r in row_results})
+    stages = fitted_stages(results, args.sizes) | compare_row_stages(row_results, compare_sizes)
     costs = json.loads(args.costs.read_text()) if args.costs.exists() else {"stages": {}}
     costs["stages"] = {k: v for k, v in costs["stages"].items() if not k.startswith("command:")} | stages
     args.costs.write_text(json.dumps(costs, indent=1) + "\n")
@@ -145,6 +328,9 @@ def main(argv: list[str] | None = None) -> None:
             for n in args.sizes
         ]
         rows.append([name, *cells, "" if s is None else f"{s['exponent']:.2f}", first_refused(name)])
+    rows.append(
+        ["compare (default rows, 3 repeats)", *["by row" for _ in args.sizes], "", first_refused("compare")]
+    )
     columns = ["command", *[f"n = {n} (s)" for n in args.sizes], "growth exponent", "refused from n ="]
     write_record(
         args.json,
@@ -152,9 +338,15 @@ def main(argv: list[str] | None = None) -> None:
         tables={
             "commands": data_table(
                 columns, rows, caption="Commands that run many solves, each a whole process, cache off"
-            )
+            ),
+            "compare": data_table(
+                ["method", "backend", *[f"n = {n} (s)" for n in compare_sizes]],
+                compare_table(row_results, compare_sizes),
+                caption="Each row of ccgame compare alone: its untimed run (build, solve, certificate) "
+                "and one timed repeat",
+            ),
         },
-        results=results,
+        results={"commands": results, "compare_rows": row_results},
     )
     print(f"wrote {args.json}")
     for row in rows:

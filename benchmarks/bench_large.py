@@ -204,7 +204,7 @@ def solve_stage(records: list[Path]) -> dict:
     return out
 
 
-def run_command(argv: list[str], timeout: float) -> dict:
+def run_command(argv: list[str], timeout: float, keep_stdout: bool = False) -> dict:
     env = dict(os.environ, CCGAME_NO_CACHE="1", PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     t0 = time.perf_counter()
     try:
@@ -220,7 +220,8 @@ def run_command(argv: list[str], timeout: float) -> dict:
         return {"wall_s": time.perf_counter() - t0, "returncode": None, "first_line": f"past {timeout:g} s"}
     wall = time.perf_counter() - t0
     text = (proc.stdout if proc.returncode == 0 else proc.stderr).strip().splitlines()
-    return {"wall_s": wall, "returncode": proc.returncode, "first_line": (text or [""])[0][:300]}
+    got = {"wall_s": wall, "returncode": proc.returncode, "first_line": (text or [""])[0][:300]}
+    return got | {"stdout": proc.stdout} if keep_stdout else got
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -92,7 +92,11 @@ def test_the_shipped_measurements_cover_every_stage_a_command_runs():
     # The commands measured whole: every line the benchmark wrote belongs to a command; one it could
     # not run on its games (none finished) is predicted by its stages instead.
     whole = {s for s in stages if s.startswith("command:")}
-    assert whole <= declared and {"command:compare", "command:analyse efficiency"} <= whole
+    rows = {s for s in whole if s.startswith("command:compare ")}
+    assert whole - rows <= declared and {"command:compare base", "command:analyse efficiency"} <= whole
+    # A comparison's rows: both parts of every method on every backend it is measured on.
+    assert budget.compare_row_stage("warm", "exhaustive", "truncated:400") in rows
+    assert budget.compare_row_stage("repeat", "mcp", "structured") in rows
 
 
 def test_the_command_line_reports_a_bad_limit_in_one_line(capsys, monkeypatch):
@@ -133,3 +137,76 @@ def test_a_command_of_many_solves_is_predicted_from_its_own_measurement(costs):
     assert "ccgame analyse efficiency as a whole process took 15 s at 20 states" in str(err.value)
     # A command measured whole but missing from the file: the saddle point and one solve.
     assert budget.check_command_time("compare", 100) == pytest.approx(2.0 + 1.0)
+
+
+def _with_compare_rows(costs) -> None:
+    data = json.loads(costs.read_text())
+
+    def line(what: str, seconds: float) -> dict:
+        return {"what": what, "n_ref": 10.0, "seconds": seconds, "exponent": 2.0}
+
+    data["stages"] |= {
+        budget.COMPARE_BASE: line("the base", 1.0),
+        budget.compare_row_stage("warm", "mcp", "exact"): line("mcp warm", 2.0),
+        budget.compare_row_stage("repeat", "mcp", "exact"): line("mcp repeat", 0.5),
+        budget.compare_row_stage("warm", "pgd", "exact"): line("pgd warm", 3.0),
+        budget.compare_row_stage("repeat", "pgd", "exact"): line("pgd repeat", 1.0),
+        budget.compare_row_stage("shared", "rows", "exact"): line("exact shared", 1.5),
+        budget.compare_row_stage("warm", "pgd", "truncated:100"): line("pgd t100 warm", 4.0),
+        budget.compare_row_stage("repeat", "pgd", "truncated:100"): line("pgd t100 repeat", 2.0),
+        budget.compare_row_stage("warm", "pgd", "truncated:400"): line("pgd t400 warm", 10.0),
+        budget.compare_row_stage("repeat", "pgd", "truncated:400"): line("pgd t400 repeat", 8.0),
+    }
+    costs.write_text(json.dumps(data))
+
+
+def test_a_comparison_is_predicted_row_by_row_with_its_repeats_and_shared_graphs(costs):
+    _with_compare_rows(costs)
+    names, units = budget.compare_stages([("mcp", "exact", None), ("pgd", "exact", None)], repeat=3)
+    # base + (2 + 3·0.5) + (3 + 3·1) − 1.5 for the graphs the second row shares with the first.
+    assert budget.check_command_time("compare", 10, units, names) == pytest.approx(1.0 + 3.5 + 6.0 - 1.5)
+    # At twice the size every part grows like n^2; one row alone has nothing to share.
+    names, units = budget.compare_stages([("pgd", "exact", None)], repeat=1)
+    assert budget.check_command_time("compare", 20, units, names) == pytest.approx(4.0 * (1.0 + 3.0 + 1.0))
+
+
+def test_a_truncation_not_measured_takes_the_next_measured_one_or_scales_the_largest(costs, monkeypatch):
+    _with_compare_rows(costs)
+    monkeypatch.setenv(budget.ENV_TIME_LIMIT, "0")
+    names, units = budget.compare_stages([("pgd", "truncated", 50)], repeat=1)
+    assert budget.compare_row_stage("warm", "pgd", "truncated:100") in names
+    assert budget.check_command_time("compare", 10, units, names) == pytest.approx(1.0 + 4.0 + 2.0)
+    names, units = budget.compare_stages([("pgd", "truncated", 800)], repeat=1)
+    assert budget.check_command_time("compare", 10, units, names) == pytest.approx(1.0 + 2.0 * (10.0 + 8.0))
+
+
+def test_the_command_line_admits_the_rows_asked_for_and_refuses_the_rest(costs, capsys, monkeypatch):
+    _with_compare_rows(costs)
+    data = json.loads(costs.read_text())
+    # Every other row of the default comparison is slow on a game of one state.
+    for method in ("mcp-newton", "iterative", "exhaustive", "scipy-br"):
+        for part in ("warm", "repeat"):
+            data["stages"][budget.compare_row_stage(part, method, "exact")] = {
+                "what": f"{method} alone",
+                "n_ref": 1.0,
+                "seconds": 20.0,
+                "exponent": 2.0,
+            }
+    costs.write_text(json.dumps(data))
+    code, _, err = run_cli(capsys, "compare", str(EXAMPLES / "scalar.toml"), "--backends", "exact")
+    assert code == 2
+    line = one_error_line(err)
+    assert line.startswith("ccgame compare on a game with n = 1 would take about")
+    assert "--methods and --backends choose fewer rows" in line
+    code, out, _ = run_cli(
+        capsys,
+        "compare",
+        str(EXAMPLES / "scalar.toml"),
+        "--backends",
+        "exact",
+        "--methods",
+        "mcp",
+        "--repeat",
+        "1",
+    )
+    assert code == 0 and "mcp" in out
