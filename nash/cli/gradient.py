@@ -100,9 +100,14 @@ def _expressions(game, truncation: int | None) -> dict[str, Any]:
         t_used = DEFAULT_TRUNCATION if truncation is None else truncation
         out["note"] = (
             f"truncated expressions printed at t_p = {t_print}; the t_p = {t_used} graph of "
-            f"J1 has {graph_stats(game, 'truncated', t_used)['J1'].n_nodes} SX nodes"
+            f"J1 has {_nodes(graph_stats(game, 'truncated', t_used)['J1'])}"
         )
     return out
+
+
+def _nodes(stats) -> str:
+    """``"1234 SX nodes"``: a graph's size with its symbol type (the truncated series is MX from n = 3)."""
+    return f"{stats.n_nodes} {stats.symbol} nodes"
 
 
 def _not_admissible(args: argparse.Namespace, rho: float) -> int:
@@ -156,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
     report = inspect_gradients(
         game, args.p, args.q, truncation=t_p, fd_step=args.fd_step, fd_hessian_step=args.fd_hessian_step
     )
-    # SX sizes of the symbolic graphs that were built (the structured one is a numeric Callback node).
+    # Sizes of the symbolic graphs that were built (the structured one is a numeric Callback node).
     stats = {
         sigma: graph_stats(game, sigma, t)
         for sigma, source, t in (("exact", "ad", None), ("truncated", "truncated", t_p))
@@ -180,7 +185,12 @@ def run(args: argparse.Namespace) -> int:
     print(report.format())
     print()
     if stats:
-        print("graph sizes (nodes / instructions; exact: MX around one LU node, truncated: SX):")
+        from model.sigma.truncated import SX_MAX_N
+
+        print(
+            "graph sizes (nodes / instructions; exact: MX around one LU node, "
+            f"truncated: SX up to n = {SX_MAX_N}, MX above):"
+        )
         for s in stats.values():
             print(s.format())
     if expressions is not None:
