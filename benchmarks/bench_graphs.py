@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from model import CostModel, cost_model, load_game
-from model.costs import CostGraphs, cost_structure
+from model.cost_graphs import CostGraphs, cost_structure
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))

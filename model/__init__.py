@@ -6,7 +6,9 @@ The pipeline, one module a step:
     → wellposedness (the assumptions, checked) → discretization (error model)
     → stein (the covariance recursion as a linear map)
     → structured_stein (the same equation in O(n³)) → admissible (ρ, D, bounds)
-    → sigma (Σ∞(p, q) graph backends) → costs (J1, J2 and the first-order map)
+    → sigma (Σ∞(p, q) graph backends) → cost_graphs (J1, J2 and the first-order map
+    as Functions of the prices) → costs (one game's costs; cost_evaluation, their values at
+    a point)
 
 Nothing here solves for an equilibrium; that is :mod:`nash`.  ``docs/model.md``
 states the mathematics and the conventions.
@@ -76,7 +78,8 @@ __getattr__, __dir__ = attach(
     {
         ".admissible": ["admissible_intervals", "spectral_radii", "spectral_radius", "truncation_bound"],
         ".cache": ["CacheInfo", "cache_info", "clear_caches", "disk_cache_info"],
-        ".costs": ["CostEvaluation", "CostModel", "cost_model"],
+        ".cost_evaluation": ["CostEvaluation"],
+        ".costs": ["CostModel", "cost_model"],
         ".discretization": ["ErrorModel", "discretize"],
         ".errors": [
             "CcgameError",
@@ -106,7 +109,8 @@ __getattr__, __dir__ = attach(
 if TYPE_CHECKING:
     from .admissible import admissible_intervals, spectral_radii, spectral_radius, truncation_bound
     from .cache import CacheInfo, cache_info, clear_caches, disk_cache_info
-    from .costs import CostEvaluation, CostModel, cost_model
+    from .cost_evaluation import CostEvaluation
+    from .costs import CostModel, cost_model
     from .discretization import ErrorModel, discretize
     from .errors import (
         CcgameError,

@@ -261,7 +261,7 @@ class Preconditioners:
         ``1 − w_ij λ_i λ_j`` is below :data:`BLOCK_PIVOT_MIN` and no block operator grows by more
         than :data:`BLOCK_GROWTH_MAX` (the block equations need not be stable,
         even inside D), and gives way to ``S⁻¹`` within a solve that it does
-        not finish in ``model.structured_stein.BLOCK_MAXITER`` iterations.
+        not finish in ``model.stein_solve.BLOCK_MAXITER`` iterations.
         Up to n = :data:`BLOCK_WHOLE_MAX_N` the three blocks are solved as one
         N×N problem with ``blockdiag(V₁, V₂)`` (fewer calls, which is what
         costs at small n); above it block by block (fewer flops).

@@ -14,7 +14,7 @@ shares one instance between every holder of the same Function — the games
 of a sweep that differ only in their parameter vector — and binds the
 holder's parameters when the holder changes, so that a new holder costs no
 new buffers.  The shared instance of a Function of the cost graphs is kept
-by the graphs (:meth:`model.costs.CostGraphs.numeric`).
+by the graphs (:meth:`model.cost_graphs.CostGraphs.numeric`).
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ class BoundFunction:
     Parameters
     ----------
     shared : NumericFunction
-        The shared buffers, e.g. :meth:`model.costs.CostGraphs.numeric` of a Function.
+        The shared buffers, e.g. :meth:`model.cost_graphs.CostGraphs.numeric` of a Function.
     *bound : float or array_like
         This holder's values of the last inputs.
     """

@@ -4,7 +4,7 @@ A sweep, a sensitivity or a design names the parameters it moves:
 
 * ``lambda11``, ``lambda12``, ``lambda21``, ``lambda22`` — the communication
   costs.  They are inputs of the cost graphs (``theta`` of
-  :mod:`model.costs`): changing them rebuilds nothing.
+  :mod:`model.cost_graphs`): changing them rebuilds nothing.
 * ``h`` — the scheduling step.
 * ``A[i,j]``, ``B1[i,j]``, ``B2[i,j]``, ``G[i,j]``, ``Q[i,j]``, ``R1[i,j]``,
   ``R2[i,j]`` — one entry of a matrix (indices from 0).  The weights ``Q``,

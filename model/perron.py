@@ -183,7 +183,7 @@ class PerronRoot:
             Relative accuracy asked of ARPACK.
         solve : callable, optional
             ``solve(C, level) -> (Y, converged)`` with ``Y = M ∘ (Φ Y Φ') / level + C``
-            at this point (:meth:`model.structured_stein.StructuredStein.solve`).
+            at this point (:meth:`model.stein_solve.SteinSolver.solve`).
         deadline : float, optional
             A :func:`time.monotonic` time: the iterations stop there (checked between solves
             and products) and :class:`RhoDeadline` is raised.

@@ -33,7 +33,7 @@ import numpy as np
 from model import CostModel, spectral_radius
 from model.admissible import admissible_points
 from model.cache import BoundedMemo
-from model.costs import CostGraphs
+from model.cost_graphs import CostGraphs
 from model.numeric import flat_function
 
 from .kkt_point import (

@@ -11,7 +11,7 @@ under a small change of a parameter ``θ``; on the free coordinates ``F_f(x,
 and each player's cost moves by ``dJ_i/dθ = ∂J_i/∂θ + ∇_x J_i · dx/dθ``.
 
 ``∂F/∂θ`` and ``∂J/∂θ`` of the communication costs come from the cost graphs
-themselves (``theta`` is their input, :mod:`model.costs`).  A parameter that
+themselves (``theta`` is their input, :mod:`model.cost_graphs`).  A parameter that
 changes ``Φ`` (``h``, a matrix entry) is not in the graph: its partial
 derivatives at fixed ``x`` are central differences of ``F`` and ``J`` between
 two rebuilt games, and the result says so.  A coordinate at a bound with
@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from model import CcgameError, CostModel, Game, cost_model, with_parameters
-from model.costs import COST_PARAMETERS, CostGraphs
+from model.cost_graphs import COST_PARAMETERS, CostGraphs
 from model.numeric import flat_function
 from model.parameters import GRAPH_PARAMETERS, game_parameter
 from model.validation import check_positive, check_probability
@@ -351,7 +351,7 @@ def theta_partials(cm: CostModel, p: float, q: float) -> tuple[np.ndarray, np.nd
     Returns
     -------
     dF : numpy.ndarray
-        2×5, columns in the order of :data:`model.costs.COST_PARAMETERS`.
+        2×5, columns in the order of :data:`model.cost_graphs.COST_PARAMETERS`.
     dJ : numpy.ndarray
         2×5, rows ``J1`` and ``J2``.
     """

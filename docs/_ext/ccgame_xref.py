@@ -137,7 +137,7 @@ def process_docstring(app, what, name, obj, options, lines) -> None:
 
 
 def import_name(target: str) -> str | None:
-    """``target`` as Python would import it (``model.CostGraphs`` → ``model.costs.CostGraphs``)."""
+    """``target`` as Python would import it (``model.CostGraphs`` → ``model.cost_graphs.CostGraphs``)."""
     parts = target.split(".")
     for k in range(len(parts) - 1, 0, -1):
         modname = ".".join(parts[:k])

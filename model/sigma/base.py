@@ -91,7 +91,7 @@ class SigmaBackend(ABC):
     def graph_symbol(self, n: int) -> type:
         """Symbol type of the graph for a game of size ``n`` (default: :attr:`symbol` at every size).
 
-        :class:`model.costs.CostGraphs` builds the cost graphs, and the solvers built on them,
+        :class:`model.cost_graphs.CostGraphs` builds the cost graphs, and the solvers built on them,
         in this type.
 
         Parameters

@@ -18,7 +18,7 @@ from typing import Any
 
 import casadi as ca
 
-from model.costs import CostGraphs
+from model.cost_graphs import CostGraphs
 from model.numeric import small_cse
 
 from ..kkt import IPOPT_DEFAULTS

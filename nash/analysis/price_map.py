@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from model import Game, ParameterError, cost_model, with_parameters
-from model.costs import COST_PARAMETERS
+from model.cost_graphs import COST_PARAMETERS
 from model.names import PRICES
 from model.parameters import game_parameter
 from model.sigma import resolve_sigma, resolve_truncation

@@ -3,7 +3,7 @@
 ``x ← Π[0,1](x − η f'(x))`` until ``|x_new − x| ≤ κ`` (paper: ``η = κ = 1e-4``).
 With ``η = κ`` it stops as soon as ``|f'| ≤ 1``: a stationary point only to
 that accuracy, and no global check.  Its derivative is the one of the cost
-itself (:mod:`model.costs`), not the paper's printed sign.  Each step is one
+itself (:mod:`model.cost_graphs`), not the paper's printed sign.  Each step is one
 plain ``casadi.Function`` call (no numeric buffers): as a baseline it is the
 algorithm written plainly, and its timings compare with the paper's, not
 with this package's fast paths.

@@ -12,7 +12,7 @@ import numpy as np
 
 from model import Game, OptionError, admissible_intervals, cost_model, spectral_radius
 from model.cache import BoundedMemo, Derived
-from model.costs import CostGraphs
+from model.cost_graphs import CostGraphs
 from model.numeric import BoundFunction, flat_function, sx_function
 
 from ..kkt import IPOPT_DEFAULTS
@@ -45,14 +45,14 @@ SCAN_SIZES_KEPT = 16
 class PlayerGraphs(Derived):
     """One player's objective as ``(x, y, theta)`` Functions and its parametric IPOPT solvers.
 
-    Built once per graph structure (:class:`model.costs.CostGraphs`) and player by
+    Built once per graph structure (:class:`model.cost_graphs.CostGraphs`) and player by
     :func:`player_graphs` and kept with the graphs, so that games differing
     only in their communication costs share them; :class:`PlayerProblem`
     binds one game's ``theta``.
 
     Parameters
     ----------
-    graphs : model.costs.CostGraphs
+    graphs : model.cost_graphs.CostGraphs
         The cost graphs of one structure and backend.
     player : {1, 2}
         Whose objective (1: ``J1`` over ``p``, 2: ``−J2`` over ``q``).
@@ -171,7 +171,7 @@ def player_graphs(graphs: CostGraphs, player: int) -> PlayerGraphs:
 
     Parameters
     ----------
-    graphs : model.costs.CostGraphs
+    graphs : model.cost_graphs.CostGraphs
         The cost graphs of one structure and backend.
     player : {1, 2}
         The player.

@@ -36,7 +36,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model.costs import CostGraphs
+from model.cost_graphs import CostGraphs
 from model.numeric import small_cse
 
 from ..kkt import IPOPT_DEFAULTS, KKTSystem

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from model.costs import CostGraphs
+from model.cost_graphs import CostGraphs
 from model.numeric import sx_function
 
 from ..kkt import KKT_TOL, KKTSystem

@@ -9,7 +9,7 @@ import numpy as np
 
 from model import cache_info, clear_caches, cost_model, with_parameters
 from model.cache import MAX_GAMES, MAX_STRUCTURES, BoundedMemo
-from model.costs import cost_graphs
+from model.cost_graphs import cost_graphs
 from nash import solve
 from nash.best_response import player_problem
 from nash.equilibrium.mcp import mcp_solver
