@@ -351,6 +351,7 @@ def check_command_time(
     units: Mapping[str, float] | None = None,
     stages_run: Sequence[str] | None = None,
     advice: str | None = None,
+    share: float | None = None,
 ) -> float:
     """Refuse a command whose stages are predicted to take longer than the limit on a game of size ``n``.
 
@@ -366,6 +367,10 @@ def check_command_time(
         The stages, instead of the command's.
     advice : str, optional
         What would make the command cheaper, for the refusal (``"run fewer rows with --methods"``).
+    share : float, optional
+        For a command measured whole: the share of the measured run's option-driven work this run
+        does (``(points / 101)²`` for a grid of ``points`` per axis measured at 101); the part
+        of the measurement above its stages' prediction (one solve) is scaled by it.  Default 1.
 
     Returns
     -------
@@ -389,9 +394,17 @@ def check_command_time(
     if any(name in stages for name in whole):
         options.append(whole)
     best: tuple[float, list[StageCost], list[float]] = (0.0, [], [])
-    for option in options:
+    floor = 0.0  # the first option's prediction: what a command measured whole does at the least
+    for k, option in enumerate(options):
         known = [stages[name] for name in option if name in stages]
         times = [s.predict(n, (units or {}).get(s.name)) for s in known]
+        if k == 0:
+            floor = float(sum(times))
+        elif share is not None and known:
+            # Only the part above the floor depends on the options; each stage keeps its share of it.
+            total = sum(times)
+            scale = (floor + max(total - floor, 0.0) * share) / total if total > 0 else 0.0
+            times = [t * scale for t in times]
         if known and sum(times) >= best[0]:
             best = (float(sum(times)), known, times)
     predicted, known, times = best

@@ -472,6 +472,7 @@ def load_game_for(
     units: Callable[[Any], dict[str, float]] | None = None,
     stages: Sequence[str] | Callable[[Any], Sequence[str]] | None = None,
     advice: str | None = None,
+    share: float | None = None,
 ) -> Any:
     """The game of ``path`` for ``command``, refused first if reading it or running the command
     would exceed the time limit (:mod:`model.budget`, from measured costs).
@@ -488,6 +489,9 @@ def load_game_for(
         The stages run, instead of the command's; or a function of the game that returns them.
     advice : str, optional
         What would make the command cheaper, for the refusal.
+    share : float, optional
+        The share of the measured run's option-driven work this run does
+        (:func:`model.budget.check_command_time`).
 
     Returns
     -------
@@ -515,5 +519,6 @@ def load_game_for(
         None if units is None else units(game),
         stages(game) if callable(stages) else stages,
         advice,
+        share,
     )
     return game

@@ -150,7 +150,12 @@ def _br(args: argparse.Namespace):
     from ..equilibrium import solve
     from ..plot import plot_best_responses
 
-    game = load_game_for(f"plot {args.figure}", args.game)
+    game = load_game_for(
+        f"plot {args.figure}",
+        args.game,
+        share=args.points / DEFAULT_CURVE_POINTS,
+        advice="--points draws fewer opponent values",
+    )
     curves = best_response_curves(game, args.points, equilibria=solve(game).equilibria)
     return curves, plot_best_responses(curves), curves.format(args.game)
 
@@ -160,7 +165,13 @@ def _landscape(args: argparse.Namespace):
     from ..analysis import cost_landscape
     from ..plot import plot_landscape
 
-    land = cost_landscape(load_game_for(f"plot {args.figure}", args.game), args.points)
+    game = load_game_for(
+        f"plot {args.figure}",
+        args.game,
+        share=(args.points / LANDSCAPE_POINTS) ** 2,
+        advice="--points takes a coarser grid",
+    )
+    land = cost_landscape(game, args.points)
     return land, plot_landscape(land), land.format(args.game)
 
 

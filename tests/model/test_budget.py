@@ -133,3 +133,21 @@ def test_a_command_of_many_solves_is_predicted_from_its_own_measurement(costs):
     assert "ccgame analyse efficiency as a whole process took 15 s at 20 states" in str(err.value)
     # A command measured whole but missing from the file: the saddle point and one solve.
     assert budget.check_command_time("compare", 100) == pytest.approx(2.0 + 1.0)
+
+
+def test_a_command_measured_whole_scales_the_work_its_options_drive(costs):
+    data = json.loads(costs.read_text())
+    data["stages"]["certified_solve"] = {"what": "a solve", "n_ref": 100.0, "seconds": 1.0, "exponent": 2.0}
+    data["stages"]["command:plot br"] = {
+        "what": "ccgame plot br as a whole process",
+        "n_ref": 100.0,
+        "seconds": 43.0,
+        "exponent": 2.0,
+    }
+    costs.write_text(json.dumps(data))
+    with pytest.raises(ProblemSizeError) as err:
+        budget.check_command_time("plot br", 100, advice="--points draws fewer opponent values")
+    assert "--points draws fewer opponent values, or set CCGAME_TIME_LIMIT" in str(err.value)
+    # Its stages (saddle point 2 s, one solve 1 s) are the floor; a quarter of the rest is 10 s.
+    assert budget.check_command_time("plot br", 100, share=0.25) == pytest.approx(3.0 + 40.0 * 0.25)
+    assert budget.check_command_time("plot br", 100, share=0.0) == pytest.approx(3.0)
