@@ -217,9 +217,7 @@ def compare_row_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]
     for name, got in parts.items():
         got = sorted(got)
         ns, ts = [n for n, _ in got], [t for _, t in got]
-        what = {
-            COMPARE_BASE: "ccgame compare without its rows (the interpreter, the reference solve)",
-        }.get(name, f"{name.removeprefix('command:')} (ccgame compare, its rows measured alone)")
+        what = COMPARE_WHAT.get(name) or _row_what(name)
         stages[name] = {
             "what": what,
             "n_ref": ns[-1],
@@ -229,6 +227,19 @@ def compare_row_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]
             "measured": {"sizes": ns, "seconds": ts},
         }
     return stages
+
+
+#: What the base of a comparison is, in the refusal's words.
+COMPARE_WHAT = {COMPARE_BASE: "ccgame compare without its rows (the interpreter, the reference solve)"}
+
+
+def _row_what(name: str) -> str:
+    """``"the row pgd on truncated:400 of ccgame compare, one timed repeat"``, from a stage's name."""
+    part, method, backend = name.removeprefix("command:compare ").split(" ")
+    if part == "shared":
+        return f"what the rows of ccgame compare on {backend} share, per row after the first"
+    kind = "its untimed run (build, solve, certificate)" if part == "warm" else "one timed repeat"
+    return f"the row {method} on {backend} of ccgame compare, {kind}"
 
 
 def compare_table(results: list[dict], sizes: list[int]) -> list[list[str]]:

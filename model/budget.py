@@ -116,7 +116,7 @@ def compare_stages(
     truncated series at a few ``t_p``: a row runs once untimed and ``repeat`` times timed, so
     it costs its ``warm`` stage and ``repeat`` units of its ``repeat`` stage; the rows of one
     backend share its graphs, and each after the first is credited the ``shared`` stage of that
-    backend (negative units).  A ``t_p`` not
+    backend (negative units), at the sizes where that was measured only.  A ``t_p`` not
     measured takes the stages of the smallest measured ``t_p`` above it; above them all, those
     of the largest, scaled by the ratio of the two (the series' work is linear in ``t_p``).
 
@@ -345,6 +345,18 @@ def check_file_time(path: str | Path) -> None:
         raise _refuse(f"reading {str(path)!r} ({megabytes:.3g} MB)", predicted, limit, load, machine)
 
 
+def _predict(stage: StageCost, n: int, units: float | None) -> float:
+    """A stage's prediction; a credit (negative units: what a comparison's rows share) only within
+    the sizes it was measured at, where it cannot outgrow the rows it is taken from."""
+    if (
+        units is not None
+        and units < 0
+        and not (stage.points and stage.points[0][0] <= n <= stage.points[-1][0])
+    ):
+        return 0.0
+    return stage.predict(n, units)
+
+
 def check_command_time(
     command: str,
     n: int,
@@ -397,7 +409,7 @@ def check_command_time(
     floor = 0.0  # the first option's prediction: what a command measured whole does at the least
     for k, option in enumerate(options):
         known = [stages[name] for name in option if name in stages]
-        times = [s.predict(n, (units or {}).get(s.name)) for s in known]
+        times = [_predict(s, n, (units or {}).get(s.name)) for s in known]
         if k == 0:
             floor = float(sum(times))
         elif share is not None and known:

@@ -246,10 +246,9 @@ def _mixed_classes(table: _Table, periodic: int, K: int, rtol: float):
 def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[dict[str, float]]):
     """Each periodic player's range from the Bernoulli equilibrium's rates, and a note saying how it was chosen.
 
-    A player that never transmits at the Bernoulli equilibrium gets :data:`FALLBACK_MAX_PERIOD`.  A
-    default range whose enumeration would exceed :data:`MAX_GAME_WORK` is shortened (the longest first,
-    halved each time, never below :data:`MIN_MAX_PERIOD`), and the note says so: a default is never
-    refused for its own size.
+    A player that never transmits at the Bernoulli equilibrium (rate 0: no expected interval) gets
+    :data:`FALLBACK_MAX_PERIOD`.  A range whose enumeration would exceed :data:`MAX_GAME_WORK` is
+    refused afterwards, in one line that asks for a smaller ``--max-period``.
     """
     ks: list[int | None] = [None, None]
     why: list[str] = ["", ""]
@@ -266,18 +265,7 @@ def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[di
             )
         else:
             ks[i], why[i] = FALLBACK_MAX_PERIOD, "it never transmits at the Bernoulli equilibrium"
-    wanted = list(ks)
-    while game_work(game.n, ks[0], ks[1]) > MAX_GAME_WORK:
-        i = max((j for j in range(2) if ks[j] is not None), key=lambda j: ks[j])
-        if ks[i] <= MIN_MAX_PERIOD:
-            break  # the shortest range is refused by _check_range, in one line
-        ks[i] = max(MIN_MAX_PERIOD, ks[i] // 2)
-    parts = []
-    for i in range(2):
-        if ks[i] is None:
-            continue
-        cut = "" if ks[i] == wanted[i] else f"; shortened from {wanted[i]} to keep the work within the limit"
-        parts.append(f"player {i + 1}: periods 1..{ks[i]} ({why[i]}{cut})")
+    parts = [f"player {i + 1}: periods 1..{ks[i]} ({why[i]})" for i in range(2) if ks[i] is not None]
     return ks, "; ".join(parts)
 
 

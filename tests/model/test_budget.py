@@ -151,7 +151,8 @@ def _with_compare_rows(costs) -> None:
         budget.compare_row_stage("repeat", "mcp", "exact"): line("mcp repeat", 0.5),
         budget.compare_row_stage("warm", "pgd", "exact"): line("pgd warm", 3.0),
         budget.compare_row_stage("repeat", "pgd", "exact"): line("pgd repeat", 1.0),
-        budget.compare_row_stage("shared", "rows", "exact"): line("exact shared", 1.5),
+        budget.compare_row_stage("shared", "rows", "exact"): line("exact shared", 1.5)
+        | {"measured": {"sizes": [5.0, 10.0], "seconds": [0.375, 1.5]}},
         budget.compare_row_stage("warm", "pgd", "truncated:100"): line("pgd t100 warm", 4.0),
         budget.compare_row_stage("repeat", "pgd", "truncated:100"): line("pgd t100 repeat", 2.0),
         budget.compare_row_stage("warm", "pgd", "truncated:400"): line("pgd t400 warm", 10.0),
@@ -168,6 +169,12 @@ def test_a_comparison_is_predicted_row_by_row_with_its_repeats_and_shared_graphs
     # At twice the size every part grows like n^2; one row alone has nothing to share.
     names, units = budget.compare_stages([("pgd", "exact", None)], repeat=1)
     assert budget.check_command_time("compare", 20, units, names) == pytest.approx(4.0 * (1.0 + 3.0 + 1.0))
+    # Beyond the sizes the sharing was measured at it is not credited: it could outgrow the rows.
+    names, units = budget.compare_stages([("mcp", "exact", None), ("pgd", "exact", None)], repeat=1)
+    assert budget.check_command_time("compare", 5, units, names) == pytest.approx(
+        0.25 * (1.0 + 2.5 + 4.0) - 0.375
+    )
+    assert budget.check_command_time("compare", 20, units, names) == pytest.approx(4.0 * (1.0 + 2.5 + 4.0))
 
 
 def test_a_truncation_not_measured_takes_the_next_measured_one_or_scales_the_largest(costs, monkeypatch):

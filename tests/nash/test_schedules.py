@@ -277,22 +277,14 @@ def test_the_work_estimate_counts_the_calls_so_a_long_range_at_a_tiny_h_is_refus
         solve_schedules(game, ("bernoulli", "periodic"))
 
 
-def test_a_player_that_never_transmits_or_almost_never_gets_a_range_within_the_work_limit():
-    """Rate 0 at the Bernoulli equilibrium (q* = 1) has no expected interval; a tiny rate has an absurd
-    one.  The default range is then the fallback, or halved until its enumeration fits the limit."""
-    from nash.schedules.game import (
-        FALLBACK_MAX_PERIOD,
-        MAX_GAME_WORK,
-        MIN_MAX_PERIOD,
-        default_max_periods,
-        game_work,
-    )
+def test_a_player_that_never_transmits_gets_the_fallback_range():
+    """Rate 0 at the Bernoulli equilibrium (q* = 1) has no expected interval to take the range from."""
+    from nash.schedules.game import FALLBACK_MAX_PERIOD, default_max_periods
 
     game = load_game("examples/pursuit_evasion.toml")
     ks, note = default_max_periods(game, ("periodic", "periodic"), [{"rate1": 0.25, "rate2": 0.0}])
     assert ks == [16, FALLBACK_MAX_PERIOD]
-    assert "player 2: periods 1..20 (it never transmits at the Bernoulli equilibrium)" in note
-    ks, note = default_max_periods(game, ("periodic", "bernoulli"), [{"rate1": 1e-9, "rate2": 0.5}])
-    assert ks[1] is None and MIN_MAX_PERIOD <= ks[0] < 4e9
-    assert game_work(game.n, ks[0], None) <= MAX_GAME_WORK
-    assert "shortened from 4000000000" in note
+    assert note == (
+        "player 1: periods 1..16 (4 x its expected interval 4 at the Bernoulli equilibrium); "
+        "player 2: periods 1..20 (it never transmits at the Bernoulli equilibrium)"
+    )
