@@ -185,7 +185,7 @@ class PerronRoot:
             ``solve(C, level) -> (Y, converged)`` with ``Y = M ∘ (Φ Y Φ') / level + C``
             at this point (:meth:`model.stein_solve.SteinSolver.solve`).
         deadline : float, optional
-            A :func:`time.monotonic` time: the iterations stop there (checked between solves
+            A ``time.monotonic()`` time: the iterations stop there (checked between solves
             and products) and :class:`RhoDeadline` is raised.
 
         Returns

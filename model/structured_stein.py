@@ -285,7 +285,7 @@ class StructuredStein(SteinSolver):
         tol : float
             Relative accuracy asked of ARPACK (its fallback above n = 8).
         deadline : float, optional
-            A :func:`time.monotonic` time past which :class:`model.perron.RhoDeadline` is raised.
+            A ``time.monotonic()`` time past which :class:`model.perron.RhoDeadline` is raised.
 
         Returns
         -------
