@@ -155,7 +155,8 @@ def measure_compare_rows(sizes: list[int], tmp: Path, timeout: float) -> list[di
 
     methods = [m for m in COMPARE_METHODS if m != "nashopt"]
     for n in sizes:
-        run("nashopt", OWN_SOLVE, n)
+        if run("nashopt", OWN_SOLVE, n)["returncode"] is None:
+            break
     for backend in COMPARE_BACKENDS:
         for method in methods:
             for n in sizes:
@@ -173,7 +174,7 @@ def compare_row_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]
     """The stages :func:`model.budget.compare_stages` predicts a comparison from.
 
     - each row's untimed run (``warm``) and one timed repeat (``repeat``), measured alone; a row
-      past the timeout at its smallest size counts its time half to each part;
+      past the timeout counts that time, a lower bound, half to each part at that size;
     - per backend, what its rows share when they run together (``shared``: the graphs built
       once): the sum of the rows alone less their sum together, per row after the first;
     - the base: the rest of a process (median over the runs alone).
@@ -192,10 +193,7 @@ def compare_row_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]
             )
             add(compare_row_stage("repeat", r["method"], r["backend"]), r["n"], r["repeat_s"][0])
             base.setdefault(r["n"], []).append(r["wall_s"] - r["row_s"][0])
-        elif r["returncode"] is None and not any(
-            q["method"] == r["method"] and q["backend"] == r["backend"] and q["returncode"] in (0, 1)
-            for q in alone
-        ):
+        elif r["returncode"] is None:  # a lower bound at the size it ran past the timeout
             add(compare_row_stage("warm", r["method"], r["backend"]), r["n"], r["wall_s"] / 2)
             add(compare_row_stage("repeat", r["method"], r["backend"]), r["n"], r["wall_s"] / 2)
     for r in results:

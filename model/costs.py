@@ -274,8 +274,14 @@ class CostModel(Derived):
             try:
                 rho, upper = stein.rho(p, q, deadline=time.monotonic() + seconds), None
             except RhoDeadline as stop:
-                rho, upper = math.nan, stop.upper
-                return rho, upper, upper < 1.0 or stein.admissible(p, q)[0]
+                if stop.upper < 1.0:
+                    return math.nan, stop.upper, True
+                # The identity test decides the point unless its solve stalls (g is NaN then):
+                # only a decided verdict stands for ρ; else ρ itself, however long it takes.
+                inside, g = stein.level_test(p, q)
+                if inside or math.isfinite(g):
+                    return math.nan, stop.upper, inside
+                rho, upper = stein.rho(p, q), None
         if not math.isfinite(rho):
             raise NumericalRangeError(
                 f"rho(p, q) at (p, q) = ({p:g}, {q:g}) is not a finite number: the Stein operator "

@@ -193,8 +193,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"note: {note}")
     if ev.rho_upper is not None:
         print(
-            f"note: rho did not converge within {_rho_seconds():g} s (half the time limit); "
+            f"note: rho did not converge within {_rho_seconds():g} s ({RHO_SHARE:g} of the time limit); "
             f"{ENV_TIME_LIMIT}=0 lets it take what it needs"
+            + ("" if ev.rho_upper < 1.0 else "; without rho the digits the values keep are not estimated")
         )
     return status
 

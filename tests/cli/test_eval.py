@@ -127,10 +127,11 @@ def test_rho_that_does_not_converge_in_its_share_of_the_limit_is_printed_as_a_pr
     path = tmp_path / "ring10.toml"
     path.write_text(formation_game(10).to_toml())
     monkeypatch.setattr(evaluate, "RHO_SHARE", 0.0)  # no time for ρ at all
-    code, out, _ = run_cli(capsys, "eval", str(path), "--p", "0.6", "--q", "0.7")
+    # Points no other test asks ρ at: a ρ already known is returned at once, deadline or not.
+    code, out, _ = run_cli(capsys, "eval", str(path), "--p", "0.55", "--q", "0.65")
     assert code == 0
-    assert "rho(p, q) <= " in out and "note: rho did not converge within 0 s" in out
+    assert "rho(p, q) <= " in out and "note: rho did not converge within 0 s (0 of the time limit)" in out
     assert "J1 = " in out
-    code, out, _ = run_cli(capsys, "eval", str(path), "--p", "0.6", "--q", "0.7", "--json")
+    code, out, _ = run_cli(capsys, "eval", str(path), "--p", "0.45", "--q", "0.65", "--json")
     d = json.loads(out)
-    assert code == 0 and d["rho"] is None and d["rho_upper"] > 0.6 and d["admissible"] is True
+    assert code == 0 and d["rho"] is None and d["rho_upper"] > 0.45 and d["admissible"] is True

@@ -161,8 +161,9 @@ def _with_compare_rows(costs) -> None:
     costs.write_text(json.dumps(data))
 
 
-def test_a_comparison_is_predicted_row_by_row_with_its_repeats_and_shared_graphs(costs):
+def test_a_comparison_is_predicted_row_by_row_with_its_repeats_and_shared_graphs(costs, monkeypatch):
     _with_compare_rows(costs)
+    monkeypatch.setenv(budget.ENV_TIME_LIMIT, "0")
     names, units = budget.compare_stages([("mcp", "exact", None), ("pgd", "exact", None)], repeat=3)
     # base + (2 + 3·0.5) + (3 + 3·1) − 1.5 for the graphs the second row shares with the first.
     assert budget.check_command_time("compare", 10, units, names) == pytest.approx(1.0 + 3.5 + 6.0 - 1.5)

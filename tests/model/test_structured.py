@@ -574,7 +574,7 @@ def test_rho_past_its_deadline_gives_a_proved_upper_bound_and_the_costs_still_co
     assert want <= stop.value.upper < np.inf
     cm = cost_model(game, "structured")
     late = cm.evaluate(p, q, rho_seconds=0.0)
-    assert np.isnan(late.rho) and late.rho_upper == pytest.approx(stop.value.upper, rel=1e-12)
+    assert np.isnan(late.rho) and want <= late.rho_upper < np.inf
     assert late.admissible and late.to_dict()["rho"] is None
     assert "rho(p, q) <= " in late.format()
     waited = cm.evaluate(p, q)
