@@ -21,11 +21,18 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.csv, "CSV file")
     if args.plot is not None:
         check_output_path(args.plot, "plot file", plot=True)
+    plan: list[tuple[list[str], dict[str, float]]] = []  # the rows' stages and units, made once
+
+    def priced(g) -> tuple[list[str], dict[str, float]]:
+        if not plan:
+            plan.append(_stages(g, args))
+        return plan[0]
+
     game = load_game_for(
         "compare",
         args.game,
-        units=lambda g: _stages(g, args)[1],
-        stages=lambda g: _stages(g, args)[0],
+        units=lambda g: priced(g)[1],
+        stages=lambda g: priced(g)[0],
         advice="--methods and --backends choose fewer rows, --repeat fewer repeats",
     )
     res = compare_solvers(
