@@ -3,10 +3,10 @@
 A comparison, the analyses, ``design`` and the figures each run many solves; the time limit
 (:mod:`model.budget`) predicts them from their own measurements, not from one solve.  Each
 command runs as a whole process (``python -m ccgame``, the disk cache off, the time limit lifted)
-on the seeded formation ring (``examples/make_formation.py``) at ``--sizes`` (default 4, 10 and
-20 states); a run past ``--timeout`` (default 120 s, four times the limit) is recorded as such,
-and the larger sizes of that command are not run.  For each command
-the sizes it finished at, with their times, and the exponent of the power law through them go to
+on the seeded formation ring (``examples/make_formation.py``) at ``--sizes`` (default 1, 2, 4, 10
+and 20 states: the smallest games are measured, not extrapolated down to); a run past
+``--timeout`` (default 120 s, four times the limit) is recorded as such, and the larger sizes of
+that command are not run.  For each command the sizes it finished at, with their times, and the exponent of the power law through them go to
 ``model/data/measured_costs.json`` as the stage ``command:NAME`` (the other stages of the file
 are kept), and the record to ``docs/data/bench_commands.json``.
 
@@ -15,7 +15,8 @@ A comparison is measured row by row instead: each method on each backend alone
 larger games; the stages ``command:compare warm|repeat METHOD BACKEND`` and
 ``command:compare base`` let :func:`model.budget.compare_stages` predict any choice of rows.
 
-Run:  python benchmarks/bench_commands.py        (about 40 minutes on 2 cores)
+Run:  python benchmarks/bench_commands.py        (about an hour on 2 cores)
+      python benchmarks/bench_commands.py --only-commands --sizes 1 2    (the commands at 1 and 2 states)
 """
 
 from __future__ import annotations
@@ -263,7 +264,7 @@ def compare_table(results: list[dict], sizes: list[int]) -> list[list[str]]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[4, 10, 20])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 10, 20])
     parser.add_argument(
         "--compare-sizes",
         type=int,
@@ -276,6 +277,12 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="measure the comparison rows at --compare-sizes only, and keep the record's other runs (--json)",
     )
+    parser.add_argument(
+        "--only-commands",
+        action="store_true",
+        help="measure the commands at --sizes only, and keep the record's comparison rows and the "
+        "commands' runs at other sizes (--json)",
+    )
     parser.add_argument("--timeout", type=float, default=120.0)
     parser.add_argument("--json", type=Path, default=DATA_DIR / "bench_commands.json")
     parser.add_argument("--costs", type=Path, default=MEASURED_COSTS)
@@ -286,6 +293,8 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     assert set(COMMANDS) <= set(COMMAND_STAGES), set(COMMANDS) - set(COMMAND_STAGES)
+    if args.only_compare and args.only_commands:
+        parser.error("--only-compare and --only-commands measure complementary parts; give one")
     if args.from_record:
         record = json.loads(args.json.read_text())["results"]
         results, row_results = record["commands"], record["compare_rows"]
@@ -296,9 +305,15 @@ def main(argv: list[str] | None = None) -> None:
             tmp = Path(d)
             for n in args.sizes:
                 (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
-            for n in args.compare_sizes:
-                (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
-            row_results = measure_compare_rows(args.compare_sizes, tmp, min(args.timeout, ROW_TIMEOUT))
+            if args.only_commands:
+                # The comparison rows and the commands' other sizes are those of the record.
+                record = json.loads(args.json.read_text())["results"]
+                row_results = record["compare_rows"]
+                results = [r for r in record["commands"] if r["n"] not in args.sizes]
+            else:
+                for n in args.compare_sizes:
+                    (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
+                row_results = measure_compare_rows(args.compare_sizes, tmp, min(args.timeout, ROW_TIMEOUT))
             if args.only_compare:
                 # The other sizes' rows and the other commands' runs are those of the record.
                 record = json.loads(args.json.read_text())["results"]
@@ -317,7 +332,8 @@ def main(argv: list[str] | None = None) -> None:
                         break  # past the timeout here: larger games are not run
         os.environ.pop("CCGAME_TIME_LIMIT", None)  # first_refused below asks the default limit
     compare_sizes = sorted({r["n"] for r in row_results})
-    stages = fitted_stages(results, args.sizes) | compare_row_stages(row_results, compare_sizes)
+    sizes = sorted({r["n"] for r in results})
+    stages = fitted_stages(results, sizes) | compare_row_stages(row_results, compare_sizes)
     costs = json.loads(args.costs.read_text()) if args.costs.exists() else {"stages": {}}
     costs["stages"] = {k: v for k, v in costs["stages"].items() if not k.startswith("command:")} | stages
     args.costs.write_text(json.dumps(costs, indent=1) + "\n")
@@ -334,13 +350,13 @@ def main(argv: list[str] | None = None) -> None:
             else f"past {got[n]['wall_s']:.0f} s"
             if got[n]["returncode"] is None
             else f"exit {got[n]['returncode']}"
-            for n in args.sizes
+            for n in sizes
         ]
         rows.append([name, *cells, "" if s is None else f"{s['exponent']:.2f}", first_refused(name)])
     rows.append(
-        ["compare (default rows, 3 repeats)", *["by row" for _ in args.sizes], "", first_refused("compare")]
+        ["compare (default rows, 3 repeats)", *["by row" for _ in sizes], "", first_refused("compare")]
     )
-    columns = ["command", *[f"n = {n} (s)" for n in args.sizes], "growth exponent", "refused from n ="]
+    columns = ["command", *[f"n = {n} (s)" for n in sizes], "growth exponent", "refused from n ="]
     write_record(
         args.json,
         command="python benchmarks/bench_commands.py",
