@@ -17,6 +17,7 @@ larger games; the stages ``command:compare warm|repeat METHOD BACKEND`` and
 
 Run:  python benchmarks/bench_commands.py        (about an hour on 2 cores)
       python benchmarks/bench_commands.py --only-commands --sizes 1 2    (the commands at 1 and 2 states)
+      python benchmarks/bench_commands.py --only-commands --commands 'plot tradeoff'   (one command)
 """
 
 from __future__ import annotations
@@ -283,6 +284,14 @@ def main(argv: list[str] | None = None) -> None:
         help="measure the commands at --sizes only, and keep the record's comparison rows and the "
         "commands' runs at other sizes (--json)",
     )
+    parser.add_argument(
+        "--commands",
+        nargs="+",
+        choices=list(COMMANDS),
+        default=list(COMMANDS),
+        metavar="NAME",
+        help="with --only-commands: the commands to measure (quoted, as 'plot br'; default all)",
+    )
     parser.add_argument("--timeout", type=float, default=120.0)
     parser.add_argument("--json", type=Path, default=DATA_DIR / "bench_commands.json")
     parser.add_argument("--costs", type=Path, default=MEASURED_COSTS)
@@ -295,6 +304,10 @@ def main(argv: list[str] | None = None) -> None:
     assert set(COMMANDS) <= set(COMMAND_STAGES), set(COMMANDS) - set(COMMAND_STAGES)
     if args.only_compare and args.only_commands:
         parser.error("--only-compare and --only-commands measure complementary parts; give one")
+    if args.commands != list(COMMANDS) and not args.only_commands:
+        parser.error(
+            "--commands chooses among the commands with --only-commands (the others keep their record)"
+        )
     if args.from_record:
         record = json.loads(args.json.read_text())["results"]
         results, row_results = record["commands"], record["compare_rows"]
@@ -309,7 +322,11 @@ def main(argv: list[str] | None = None) -> None:
                 # The comparison rows and the commands' other sizes are those of the record.
                 record = json.loads(args.json.read_text())["results"]
                 row_results = record["compare_rows"]
-                results = [r for r in record["commands"] if r["n"] not in args.sizes]
+                results = [
+                    r
+                    for r in record["commands"]
+                    if r["n"] not in args.sizes or r["command"] not in args.commands
+                ]
             else:
                 for n in args.compare_sizes:
                     (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
@@ -321,7 +338,8 @@ def main(argv: list[str] | None = None) -> None:
                 row_results = [
                     r for r in record["compare_rows"] if r["n"] not in args.compare_sizes
                 ] + row_results
-            for name, template in [] if args.only_compare else COMMANDS.items():
+            measured = [] if args.only_compare else [(c, COMMANDS[c]) for c in args.commands]
+            for name, template in measured:
                 for n in args.sizes:
                     argv_n = [a.format(game=tmp / f"formation_{n}.toml", tmp=tmp) for a in template]
                     got = run_command(argv_n, args.timeout)

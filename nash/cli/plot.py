@@ -114,7 +114,7 @@ def add_parser(sub) -> None:
         "--max-period",
         type=int_arg("--max-period", 1),
         default=None,
-        help="each player's longest period (default: 4 expected intervals at the Bernoulli equilibrium)",
+        help="each player's longest period (default: 4 expected intervals at the Bernoulli equilibrium, cut to what a few seconds enumerate)",
     )
     su = figures.add_parser("surface", help="p* and q* over the swept parameters of a sweep")
     _common(su, "the CSV a ccgame sweep wrote", "names, axes, p, q, n_equilibria")

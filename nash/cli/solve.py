@@ -81,7 +81,7 @@ def add_parser(sub) -> None:
         type=int_arg("--max-period", 1),
         default=None,
         help="with a periodic player: the longest period it may choose (default: 4 times its expected interval "
-        "between transmissions at the Bernoulli equilibrium)",
+        "between transmissions at the Bernoulli equilibrium, cut to what a few seconds enumerate)",
     )
     s.add_argument(
         "--paths",

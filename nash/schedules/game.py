@@ -48,6 +48,7 @@ from ..certificate import DEFAULT_GAIN_RTOL
 from .results import ScheduleEquilibrium, ScheduleMixed, ScheduleSolveResult
 
 __all__ = [
+    "DEFAULT_GAME_WORK",
     "DEFAULT_INTERVALS",
     "FALLBACK_MAX_PERIOD",
     "MAX_GAME_WORK",
@@ -64,6 +65,9 @@ MIN_MAX_PERIOD = 4
 FALLBACK_MAX_PERIOD = 20
 #: Largest estimated work of the enumeration (floating-point operations).
 MAX_GAME_WORK = 5 * MAX_FLOPS
+#: Largest estimated work of the default ranges (a few seconds at small n); ``--max-period`` may
+#: ask up to :data:`MAX_GAME_WORK`.
+DEFAULT_GAME_WORK = MAX_FLOPS
 #: Above this many period pairs the estimate bounds the sum of their gcds from below instead of forming it.
 EXACT_GCD_SUM_MAX = 10**6
 #: Points of the scan of a Bernoulli player's admissible interval.
@@ -247,8 +251,11 @@ def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[di
     """Each periodic player's range from the Bernoulli equilibrium's rates, and a note saying how it was chosen.
 
     A player that never transmits at the Bernoulli equilibrium (rate 0: no expected interval) gets
-    :data:`FALLBACK_MAX_PERIOD`.  A range whose enumeration would exceed :data:`MAX_GAME_WORK` is
-    refused afterwards, in one line that asks for a smaller ``--max-period``.
+    :data:`FALLBACK_MAX_PERIOD`.  A player that transmits rarely would get a range whose enumeration
+    exceeds :data:`DEFAULT_GAME_WORK`: the longest ranges are then cut to the longest that fits, and the
+    note says so (a range at its cut whose best deviation is at its end is flagged as usual).  Only
+    where even period 1 does not fit is the range left to be refused, in one line that asks for a
+    smaller ``--max-period``.
     """
     ks: list[int | None] = [None, None]
     why: list[str] = ["", ""]
@@ -265,8 +272,30 @@ def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[di
             )
         else:
             ks[i], why[i] = FALLBACK_MAX_PERIOD, "it never transmits at the Bernoulli equilibrium"
+    cap = _work_cap(game.n, ks)
+    for i, k in enumerate(ks):
+        if k is not None and cap is not None and k > cap:
+            ks[i] = cap
+            why[i] += f", cut from {k} to fit {DEFAULT_GAME_WORK:.2g} flops (--max-period sets it)"
     parts = [f"player {i + 1}: periods 1..{ks[i]} ({why[i]})" for i in range(2) if ks[i] is not None]
     return ks, "; ".join(parts)
+
+
+def _work_cap(n: int, ks: list[int | None]) -> int | None:
+    """The longest period ``C`` such that the ranges cut to ``min(k, C)`` fit :data:`DEFAULT_GAME_WORK`
+    (``None`` where they fit uncut, or where even ``C = 1`` does not)."""
+
+    def fits(c: int) -> bool:
+        return game_work(n, *(None if k is None else min(k, c) for k in ks)) <= DEFAULT_GAME_WORK
+
+    top = max((k for k in ks if k is not None), default=0)
+    if not top or fits(top) or not fits(1):
+        return None
+    lo, hi = 1, top  # fits(lo), not fits(hi): the work grows with the cut
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return lo
 
 
 def _check_range(game: Game, ks: list[int | None]) -> None:

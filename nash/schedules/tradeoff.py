@@ -322,8 +322,10 @@ def tradeoff(
         raise PolicyError("the Bernoulli game has no certified equilibrium to hold the other player at")
     p, q = eqs[0].p, eqs[0].q
     if max_period is None:
+        # Each curve is one periodic player against a Bernoulli one, and its range is that pair's.
         bern = [{"rate1": 1 - p, "rate2": 1 - q}]
-        (K1, K2), _ = default_max_periods(game, ("periodic", "periodic"), bern)
+        K1 = default_max_periods(game, ("periodic", "bernoulli"), bern)[0][0]
+        K2 = default_max_periods(game, ("bernoulli", "periodic"), bern)[0][1]
     else:
         K1 = K2 = check_int("max_period", max_period, 1)
     cm = cost_model(game)

@@ -266,15 +266,32 @@ def test_a_bernoulli_player_whose_only_admissible_probability_is_zero_best_respo
     assert (e.J1, e.J2) == pytest.approx(ref_costs(game, Bernoulli(0.0), Periodic(K)), rel=COST_RTOL)
 
 
-def test_the_work_estimate_counts_the_calls_so_a_long_range_at_a_tiny_h_is_refused(scalar):
+def test_the_work_estimate_counts_the_calls_so_a_long_range_at_a_tiny_h_is_cut(scalar):
     """At h = 1e-6 the default ranges are hundreds of periods: cheap in flops at n = 1, but about a
-    million evaluations; the estimate counts each evaluation's and each step's calls and refuses."""
+    million evaluations; the estimate counts each evaluation's and each step's calls, and the
+    default range is cut to the longest that fits its work, with a note saying so."""
     from model import Game
+    from nash.schedules.game import DEFAULT_GAME_WORK, default_max_periods, game_work
     from tests.helpers import scalar_kwargs
 
     game = Game(**scalar_kwargs(h=1e-6))
-    with pytest.raises(PolicyError, match=r"periods up to \d{3} would need about .* \(limit"):
-        solve_schedules(game, ("bernoulli", "periodic"))
+    rates = [{"rate1": 0.01, "rate2": 0.005}]
+    for classes in [("bernoulli", "periodic"), ("periodic", "bernoulli"), ("periodic", "periodic")]:
+        ks, note = default_max_periods(game, classes, rates)
+        # Four expected intervals, 1 / rate, of each periodic player.
+        uncut = [
+            round(4 / rates[0][f"rate{i + 1}"]) if c == "periodic" else None for i, c in enumerate(classes)
+        ]
+        assert game_work(1, *uncut) > DEFAULT_GAME_WORK
+        assert game_work(1, *ks) <= DEFAULT_GAME_WORK
+        # The cut is the longest: one period more on the longest range no longer fits.
+        longer = [None if k is None else k + (k == max(x for x in ks if x)) for k in ks]
+        assert game_work(1, *longer) > DEFAULT_GAME_WORK
+        assert all(k is None or k < u for k, u in zip(ks, uncut))
+        assert all(f"cut from {u} to fit" in note for u in uncut if u)
+    # A range asked for explicitly is not cut: past the hard limit it is refused.
+    with pytest.raises(PolicyError, match=r"periods up to 800 would need about .* \(limit"):
+        solve_schedules(game, ("bernoulli", "periodic"), max_period=800)
 
 
 def test_a_player_that_never_transmits_gets_the_fallback_range():
