@@ -116,7 +116,9 @@ def compare_stages(
     truncated series at a few ``t_p``: a row runs once untimed and ``repeat`` times timed, so
     it costs its ``warm`` stage and ``repeat`` units of its ``repeat`` stage; the rows of one
     backend share its graphs, and each after the first is credited the ``shared`` stage of that
-    backend (negative units), at the sizes where that was measured only.  A ``t_p`` not
+    backend (negative units), at the sizes where that was measured only.  A row the file has no
+    measurement of (a method added after the benchmark ran) is priced as the slowest method
+    measured on its backend (on any backend, if none was).  A ``t_p`` not
     measured takes the stages of the smallest measured ``t_p`` above it; above them all, those
     of the largest, scaled by the ratio of the two (the series' work is linear in ``t_p``).
 
@@ -157,6 +159,8 @@ def compare_stages(
             backend = sigma
         for part, count in (("warm", 1.0), ("repeat", float(repeat))):
             name = compare_row_stage(part, method, backend)
+            if name not in measured:
+                name = _stand_in(measured, part, backend) or name
             names.append(name)
             units[name] = max(units.get(name, 0.0), count * scale)
         if backend != OWN_SOLVE:
@@ -169,6 +173,18 @@ def compare_stages(
             names.append(name)
             units[name] = -(len(scales) - 1) * min(scales)
     return names, units
+
+
+def _stand_in(measured: dict[str, StageCost], part: str, backend: str) -> str | None:
+    """The stage of the slowest row measured on ``backend`` (or on any) for ``part``."""
+    rows = [
+        c for k, c in measured.items() if k.startswith(f"command:compare {part} ") and "rows" not in k.split()
+    ]
+    same = [c for c in rows if c.name.endswith(f" {backend}")] or rows
+    if not same:
+        return None
+    at = max(c.n_ref for c in same)  # compared at one size
+    return max(same, key=lambda c: c.predict(at)).name
 
 
 @dataclass(frozen=True)

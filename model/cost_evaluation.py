@@ -76,7 +76,9 @@ class CostEvaluation:
             The fields by name, arrays as nested lists, non-finite numbers as
             ``None``; ``Sigma`` is ``None`` outside the admissible set.  ``policy1``,
             ``policy2``, ``rate1`` and ``rate2`` write the point as the pair of Bernoulli
-            policies it is.
+            policies it is.  ``rho_converged`` says whether ``rho`` was found: where it was not,
+            ``rho`` is ``None`` and ``rho_upper`` its proved bound (``None`` too when no bound was
+            proved, :attr:`rho_upper` ``inf``).
         """
 
         def arr(x):
@@ -95,6 +97,7 @@ class CostEvaluation:
             "J1": _num(self.J1),
             "J2": _num(self.J2),
             "rho": _num(self.rho),
+            "rho_converged": self.rho_upper is None,
             "rho_upper": None if self.rho_upper is None else _num(self.rho_upper),
             "admissible": self.admissible,
             "sigma": self.sigma,

@@ -405,16 +405,23 @@ class CostModel(Derived):
             bound = self.backend.bound(self.error_model, p, q, rho)
         for name, value in values.items():
             if not np.all(np.isfinite(value)):
-                raise self._overflow(name, p, q, rho, values)
+                raise self._overflow(name, p, q, rho, upper, values)
         if bound is not None and not math.isfinite(bound):  # inside D a bound always exists
-            raise self._overflow("truncation_bound", p, q, rho, values)
+            raise self._overflow("truncation_bound", p, q, rho, upper, values)
         return CostEvaluation(admissible=True, truncation_bound=bound, **common, **values)
 
     def _overflow(
-        self, name: str, p: float, q: float, rho: float, values: dict[str, Any]
+        self, name: str, p: float, q: float, rho: float, upper: float | None, values: dict[str, Any]
     ) -> NumericalRangeError:
-        """The error for a quantity that is not finite at an admissible point: what overflowed, and why."""
+        """The error for a quantity that is not finite at an admissible point: what overflowed, and why.
+
+        Where ρ was not found in its time (``upper`` its proved bound), the bound stands in for it:
+        it overstates what the costs can reach, so nothing is said to be far from overflow that is not.
+        """
         em = self.error_model
+        if upper is not None:
+            rho = upper if upper < 1.0 else 1.0 - np.finfo(float).eps
+        said = f"rho = {rho:.6g} < 1" if upper is None else f"rho <= {upper:.6g} (proved bound) and inside D"
         sizes = [
             f"J~* = {em.J_tilde_star:.3g}",
             f"largest |Lambda~| = {float(np.max(np.abs(em.Lambda_tilde))):.3g}",
@@ -433,7 +440,7 @@ class CostModel(Derived):
             ) / max(1.0 - rho, np.finfo(float).tiny)
         if self.backend.name == "structured" and reach < 1e250:
             return NumericalRangeError(
-                f"{name} at (p, q) = ({p:g}, {q:g}) could not be computed although rho = {rho:.6g} < 1 and no "
+                f"{name} at (p, q) = ({p:g}, {q:g}) could not be computed although {said} and no "
                 f"quantity there is near overflow ({', '.join(sizes)}): the structured solver's iterative solve "
                 f"for Sigma_inf did not converge (its iterations grow like 1/(1 - rho), here 1 - rho = "
                 f"{1.0 - rho:.3g}); a point farther from the edge of D is computed"
@@ -451,7 +458,7 @@ class CostModel(Derived):
         else:
             hint = "the entries of A, G, Q, R1, R2 and the lambdas span too many orders of magnitude for double precision"
         return NumericalRangeError(
-            f"{name} at (p, q) = ({p:g}, {q:g}) is not a finite number although rho = {rho:.6g} < 1: "
+            f"{name} at (p, q) = ({p:g}, {q:g}) is not a finite number although {said}: "
             f"it overflows double precision ({', '.join(sizes)}); {hint}"
         )
 

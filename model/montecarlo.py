@@ -54,6 +54,7 @@ from .montecarlo_blocks import STEP_CHUNK, BlockResult, BlockSpec, block_spec, r
 from .montecarlo_results import CONFIDENCE, MonteCarloBatch, PolicyEstimate
 from .names import ESTIMATE_METHODS, MONTE_CARLO_PATHS, MONTE_CARLO_STEPS
 from .policies import Bernoulli, SchedulingPolicy, Threshold, as_policy
+from .progress import progress_bar
 from .validation import check_int
 
 if TYPE_CHECKING:
@@ -179,19 +180,14 @@ def batch_bytes(n: int, pairs: int, paths: int, block_paths: int) -> int:
 
 def _run_blocks(spec: BlockSpec, sizes: list[int], executor: Any, progress: bool | None) -> list[BlockResult]:
     """Every block, here or on ``executor``; the results in block order."""
-    import sys
-
-    from tqdm import tqdm
-
-    show = sys.stderr.isatty() if progress is None else progress
     total = len(sizes) * (spec.burn_in + spec.steps)
     if executor is None:
-        with tqdm(total=total, disable=not show, unit="step", desc="monte carlo", leave=False) as bar:
+        with progress_bar(total, progress, "step", "monte carlo", leave=False) as bar:
             return [run_block(spec, b, m, bar.update) for b, m in enumerate(sizes)]
     if hasattr(executor, "map_tasks"):
         return list(executor.map_tasks(run_block, [(spec, b, m) for b, m in enumerate(sizes)]))
     futures = [executor.submit(run_block, spec, b, m) for b, m in enumerate(sizes)]
-    with tqdm(total=len(sizes), disable=not show, unit="block", desc="monte carlo", leave=False) as bar:
+    with progress_bar(len(sizes), progress, "block", "monte carlo", leave=False) as bar:
         out = []
         for f in futures:
             out.append(f.result())

@@ -49,8 +49,9 @@ from .errors import InadmissibleError, OptionError, PolicyError
 from .game import Game
 from .periodic import PolicyEvaluation
 from .policies import Bernoulli, SchedulingPolicy, as_policy, schedule_period
+from .progress import progress_bar
 from .riccati import saddle_point
-from .simulation_results import CONFIDENCE, SimulationResult, Trajectories
+from .simulation_results import CONFIDENCE, SimulationResult, Trajectories, TrajectoryRecorder
 from .validation import check_int, check_positive
 
 __all__ = [
@@ -153,7 +154,7 @@ class _Plan:
     weight: np.ndarray
     batches: int
     batch_of: np.ndarray
-    record: _Recorder
+    record: TrajectoryRecorder
 
 
 @dataclass(eq=False)
@@ -350,7 +351,7 @@ def _set_up(
     # Batches of whole periods (a batch's mean would otherwise depend on the phases it covers).
     batches = min(TIME_BATCHES, periods) if paths < MIN_PATHS_ACROSS else 1
     batch_of = ((np.arange(steps) - first) // L) * batches // periods
-    record = _Recorder(keep_trajectories, kept, kept_paths, n, steps, thin, saddle_point(game))
+    record = TrajectoryRecorder(keep_trajectories, kept, kept_paths, n, steps, thin, saddle_point(game))
     return _Plan(
         game=game,
         policy1=pol1,
@@ -395,7 +396,7 @@ def _step(plan: _Plan, progress: bool | None) -> _Sums:
         batch_counts=np.zeros((plan.batches, 2, paths)),
     )
     record.fine(0, z)
-    bar = _progress_bar(steps, progress)
+    bar = progress_bar(steps, progress, "step", "simulating", mininterval=0.5, leave=False)
     chunk = max(1, steps // PROGRESS_UPDATES)
     L, keep_table, drawn = plan.L, plan.keep, plan.drawn
     batched = plan.batches > 1
@@ -506,52 +507,3 @@ def _statistics(plan: _Plan, sums: _Sums, wall_time_s: float) -> SimulationResul
         ci_method=method,
         trajectories=plan.record.result(h, plan.dt),
     )
-
-
-def _progress_bar(total: int, show: bool | None):
-    """A tqdm bar on stderr, shown by default only when stderr is a terminal."""
-    import sys
-
-    from tqdm import tqdm
-
-    if show is None:
-        show = sys.stderr.isatty()
-    return tqdm(total=total, disable=not show, unit="step", desc="simulating", mininterval=0.5, leave=False)
-
-
-class _Recorder:
-    """Keeps thinned trajectories of the first ``paths`` paths when asked (and does nothing otherwise)."""
-
-    def __init__(self, on: bool, kept: int, paths: int, n: int, steps: int, thin: int, saddle) -> None:
-        self.on, self.thin, self.n, self.s, self.paths = on, thin, n, saddle, paths
-        if on:
-            self.z = np.zeros((paths, kept, 3 * n))
-            self.tx = np.zeros((2, paths, steps), dtype=bool)
-
-    def fine(self, i: int, z: np.ndarray) -> None:
-        """State after fine step ``i`` (before the reset at a scheduling instant)."""
-        if self.on and i % self.thin == 0:
-            self.z[:, i // self.thin] = z[: self.paths]
-
-    def schedule(self, k: int, tx1: np.ndarray, tx2: np.ndarray) -> None:
-        """Who transmitted at scheduling instant ``k``."""
-        if self.on:
-            self.tx[0, :, k], self.tx[1, :, k] = tx1[: self.paths], tx2[: self.paths]
-
-    def result(self, h: float, dt: float) -> Trajectories | None:
-        if not self.on:
-            return None
-        n, z = self.n, self.z
-        x, xh1, xh2 = z[..., :n], z[..., n : 2 * n], z[..., 2 * n :]
-        t = np.arange(z.shape[1]) * dt * self.thin
-        return Trajectories(
-            t=t,
-            x=x,
-            xhat1=xh1,
-            xhat2=xh2,
-            u1=-xh1 @ self.s.K1.T,
-            u2=xh2 @ self.s.K2.T,
-            t_sched=np.arange(self.tx.shape[2]) * h,
-            transmit1=self.tx[0],
-            transmit2=self.tx[1],
-        )

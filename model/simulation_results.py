@@ -2,7 +2,8 @@
 
 :class:`SimulationResult` sets the simulated costs, rates and error covariance
 beside the exact ones, with their intervals, and owns their ``format()`` and
-``to_dict()``; :class:`Trajectories` holds the sampled paths when they are kept.
+``to_dict()``; :class:`Trajectories` holds the sampled paths when they are kept, and
+:class:`TrajectoryRecorder` keeps them during the run.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 from .formatting import format_matrix
 from .policies import SchedulingPolicy
 
-__all__ = ["CONFIDENCE", "SimulationResult", "Trajectories"]
+__all__ = ["CONFIDENCE", "SimulationResult", "Trajectories", "TrajectoryRecorder"]
 
 #: Confidence level of the intervals.
 CONFIDENCE = 0.99
@@ -268,4 +269,90 @@ class SimulationResult:
                 )
                 else []
             )
+        )
+
+
+class TrajectoryRecorder:
+    """Keeps thinned trajectories of the first ``paths`` paths when asked (and does nothing otherwise).
+
+    Parameters
+    ----------
+    on : bool
+        Whether to keep anything.
+    kept : int
+        Fine-grid points kept per path (every ``thin``-th).
+    paths : int
+        Paths kept (the first ones of the simulation).
+    n : int
+        Dimension of the plant state.
+    steps : int
+        Scheduling steps of the run.
+    thin : int
+        Keep every ``thin``-th fine-grid point.
+    saddle : model.riccati.SaddlePoint
+        The controllers, for the controls of the kept paths.
+    """
+
+    def __init__(self, on: bool, kept: int, paths: int, n: int, steps: int, thin: int, saddle: Any) -> None:
+        self.on, self.thin, self.n, self.s, self.paths = on, thin, n, saddle, paths
+        if on:
+            self.z = np.zeros((paths, kept, 3 * n))
+            self.tx = np.zeros((2, paths, steps), dtype=bool)
+
+    def fine(self, i: int, z: np.ndarray) -> None:
+        """Keeps the state after fine step ``i`` (before the reset at a scheduling instant).
+
+        Parameters
+        ----------
+        i : int
+            The fine step.
+        z : numpy.ndarray
+            Every path's state ``[x; x̂1; x̂2]``, paths × 3n.
+        """
+        if self.on and i % self.thin == 0:
+            self.z[:, i // self.thin] = z[: self.paths]
+
+    def schedule(self, k: int, tx1: np.ndarray, tx2: np.ndarray) -> None:
+        """Keeps who transmitted at scheduling instant ``k``.
+
+        Parameters
+        ----------
+        k : int
+            The scheduling step.
+        tx1, tx2 : numpy.ndarray of bool
+            Each path's transmission by player 1 and by player 2.
+        """
+        if self.on:
+            self.tx[0, :, k], self.tx[1, :, k] = tx1[: self.paths], tx2[: self.paths]
+
+    def result(self, h: float, dt: float) -> Trajectories | None:
+        """The kept trajectories.
+
+        Parameters
+        ----------
+        h : float
+            Scheduling step.
+        dt : float
+            Fine step.
+
+        Returns
+        -------
+        Trajectories or None
+            ``None`` when nothing was kept.
+        """
+        if not self.on:
+            return None
+        n, z = self.n, self.z
+        x, xh1, xh2 = z[..., :n], z[..., n : 2 * n], z[..., 2 * n :]
+        t = np.arange(z.shape[1]) * dt * self.thin
+        return Trajectories(
+            t=t,
+            x=x,
+            xhat1=xh1,
+            xhat2=xh2,
+            u1=-xh1 @ self.s.K1.T,
+            u2=xh2 @ self.s.K2.T,
+            t_sched=np.arange(self.tx.shape[2]) * h,
+            transmit1=self.tx[0],
+            transmit2=self.tx[1],
         )

@@ -45,6 +45,7 @@ _JSON_KEYS = (
     "J1",
     "J2",
     "rho",
+    "rho_converged",
     "rho_upper",
     "admissible",
     "Sigma",

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 from model import Game, OptionError
+from model.progress import progress_bar
 from model.sigma import make_sigma_backend, resolve_sigma
 from model.validation import check_int, check_positive
 
@@ -135,7 +135,7 @@ def sweep(
     tasks = _tasks(g, chunk_size, done)
     kept: list[PointResult] = []
     counts = dict.fromkeys(("computed", "certified", "none", "failed", "warm", "cold"), 0)
-    bar = _bar(todo, progress)
+    bar = progress_bar(todo, progress, "pt", "sweep", dynamic_ncols=True, smoothing=0.1)
     interrupted = False
     try:
         for _, results in executor.run(game, g.names, tasks, options):
@@ -148,14 +148,12 @@ def sweep(
                 counts["failed" if r.error else "certified" if r.equilibria else "none"] += 1
                 if r.start in ("warm", "cold"):
                     counts[r.start] += 1
-            if bar is not None:
-                bar.update(len(results))
+            bar.update(len(results))
     except KeyboardInterrupt:
         interrupted = True
     finally:
         executor.close()
-        if bar is not None:
-            bar.close()
+        bar.close()
     result = SweepResult(
         names=g.names,
         shape=g.shape,
@@ -203,13 +201,3 @@ def _options(
         continuation=bool(continuation),
         continued_certificates=bool(continued),
     )
-
-
-def _bar(total: int, progress: bool | None):
-    if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="pt", desc="sweep", dynamic_ncols=True, smoothing=0.1)

@@ -135,3 +135,4 @@ def test_rho_that_does_not_converge_in_its_share_of_the_limit_is_printed_as_a_pr
     code, out, _ = run_cli(capsys, "eval", str(path), "--p", "0.45", "--q", "0.65", "--json")
     d = json.loads(out)
     assert code == 0 and d["rho"] is None and d["rho_upper"] > 0.45 and d["admissible"] is True
+    assert d["rho_converged"] is False

@@ -188,6 +188,18 @@ def test_a_truncation_not_measured_takes_the_next_measured_one_or_scales_the_lar
     assert budget.check_command_time("compare", 10, units, names) == pytest.approx(1.0 + 2.0 * (10.0 + 8.0))
 
 
+def test_a_row_the_file_did_not_measure_is_priced_as_the_slowest_method_on_its_backend(costs, monkeypatch):
+    """A method added after the benchmark ran is not free: pgd is the slower of the two measured on
+    exact (3 + 1 against 2 + 0.5 at 10 states), and on a backend with no row at all the slowest of
+    any backend stands in (pgd on truncated:400, 10 + 8)."""
+    _with_compare_rows(costs)
+    monkeypatch.setenv(budget.ENV_TIME_LIMIT, "0")
+    names, units = budget.compare_stages([("newmethod", "exact", None)], repeat=1)
+    assert budget.check_command_time("compare", 10, units, names) == pytest.approx(1.0 + 3.0 + 1.0)
+    names, units = budget.compare_stages([("newmethod", "structured", None)], repeat=1)
+    assert budget.check_command_time("compare", 10, units, names) == pytest.approx(1.0 + 10.0 + 8.0)
+
+
 def test_the_command_line_admits_the_rows_asked_for_and_refuses_the_rest(costs, capsys, monkeypatch):
     _with_compare_rows(costs)
     data = json.loads(costs.read_text())

@@ -4,6 +4,7 @@ behaviour outside D; the size guard and the automatic choice of backend."""
 
 from __future__ import annotations
 
+import math
 import time
 
 import casadi as ca
@@ -14,6 +15,7 @@ from scipy.optimize import brentq
 from model import (
     Game,
     InadmissibleError,
+    NumericalRangeError,
     ProblemSizeError,
     admissible_intervals,
     choose_sigma,
@@ -584,3 +586,16 @@ def test_rho_past_its_deadline_gives_a_proved_upper_bound_and_the_costs_still_co
     far = cm.evaluate(1.0, 1.0, rho_seconds=0.0)
     rho_far = float(np.max(np.abs(np.linalg.eigvals(mask_vech(1.0, 1.0, 10)[:, None] * stein_matrix(em)))))
     assert far.rho_upper > 1.0 and far.admissible == (rho_far < 1.0)
+
+
+def test_a_value_that_overflows_past_the_deadline_names_the_bound_not_a_nan_rho(monkeypatch):
+    """Past ρ's deadline the overflow message quotes the proved bound in ρ's place."""
+    from model.costs import CostModel
+
+    cm = cost_model(formation_game(10), "structured")
+    monkeypatch.setattr(CostModel, "J1", property(lambda self: lambda p, q, t: math.inf))
+    with pytest.raises(NumericalRangeError) as err:
+        cm.evaluate(0.6, 0.7, rho_seconds=0.0)
+    message = str(err.value)
+    assert message.startswith("J1 at (p, q) = (0.6, 0.7)")
+    assert "rho <= " in message and "(proved bound)" in message and "nan" not in message
