@@ -75,8 +75,9 @@ SINGLE_EXPONENT = 3.0
 
 def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
     """The stage ``command:NAME`` of each command that finished at one size at least: its measured
-    points (the prediction follows them, :class:`model.budget.StageCost`), and the exponent of the
-    power law through them, at least :data:`SINGLE_EXPONENT` where only one size finished."""
+    points (the prediction follows them, :class:`model.budget.StageCost`) with the first size it
+    ran past the timeout at as a lower bound, and the exponent of the power law through them, at
+    least :data:`SINGLE_EXPONENT` where only one size counts."""
     stages = {}
     for name in COMMANDS:
         got = sorted(
@@ -84,13 +85,16 @@ def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
             for r in results
             if r["command"] == name and r["n"] in sizes and r["returncode"] == 0
         )
-        if not got:
-            # Past the timeout at the smallest size: that time is a lower bound, used as a measurement.
-            got = sorted(
-                (float(r["n"]), r["wall_s"])
-                for r in results
-                if r["command"] == name and r["n"] in sizes and r["returncode"] is None
-            )[:1]
+        # Past the timeout at a size above those it finished at: that time is a lower bound there,
+        # used as a measurement (without it the line through the small games alone would admit
+        # the size that ran past the timeout).
+        past = sorted(
+            (float(r["n"]), r["wall_s"])
+            for r in results
+            if r["command"] == name and r["n"] in sizes and r["returncode"] is None
+        )[:1]
+        if past and (not got or past[0][0] > got[-1][0]):
+            got.append(past[0])
         if not got:
             continue
         what = f"ccgame {name} as a whole process"
