@@ -267,6 +267,53 @@ def compare_table(results: list[dict], sizes: list[int]) -> list[list[str]]:
     return lines
 
 
+def runs(args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
+    """The commands' runs and the comparison rows' runs: measured now, or those of the record
+    (``--from-record``, and the part ``--only-compare`` or ``--only-commands`` does not measure)."""
+    if args.from_record:
+        record = json.loads(args.json.read_text())["results"]
+        results, row_results = record["commands"], record["compare_rows"]
+    else:
+        results = []
+        os.environ["CCGAME_TIME_LIMIT"] = "0"  # the runs are what the limit is predicted from
+        with tempfile.TemporaryDirectory() as d:
+            tmp = Path(d)
+            for n in args.sizes:
+                (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
+            if args.only_commands:
+                # The comparison rows and the commands' other sizes are those of the record.
+                record = json.loads(args.json.read_text())["results"]
+                row_results = record["compare_rows"]
+                results = [
+                    r
+                    for r in record["commands"]
+                    if r["n"] not in args.sizes or r["command"] not in args.commands
+                ]
+            else:
+                for n in args.compare_sizes:
+                    (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
+                row_results = measure_compare_rows(args.compare_sizes, tmp, min(args.timeout, ROW_TIMEOUT))
+            if args.only_compare:
+                # The other sizes' rows and the other commands' runs are those of the record.
+                record = json.loads(args.json.read_text())["results"]
+                results = record["commands"]
+                row_results = [
+                    r for r in record["compare_rows"] if r["n"] not in args.compare_sizes
+                ] + row_results
+            measured = [] if args.only_compare else [(c, COMMANDS[c]) for c in args.commands]
+            for name, template in measured:
+                for n in args.sizes:
+                    argv_n = [a.format(game=tmp / f"formation_{n}.toml", tmp=tmp) for a in template]
+                    got = run_command(argv_n, args.timeout)
+                    wall, code = got["wall_s"], got["returncode"]
+                    results.append({"command": name, "n": n, "wall_s": wall, "returncode": code})
+                    print(f"{name}, n = {n}: {wall:.1f} s, exit {code}", flush=True)
+                    if code is None:
+                        break  # past the timeout here: larger games are not run
+        os.environ.pop("CCGAME_TIME_LIMIT", None)  # first_refused below asks the default limit
+    return results, row_results
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 10, 20])
@@ -312,47 +359,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(
             "--commands chooses among the commands with --only-commands (the others keep their record)"
         )
-    if args.from_record:
-        record = json.loads(args.json.read_text())["results"]
-        results, row_results = record["commands"], record["compare_rows"]
-    else:
-        results = []
-        os.environ["CCGAME_TIME_LIMIT"] = "0"  # the runs are what the limit is predicted from
-        with tempfile.TemporaryDirectory() as d:
-            tmp = Path(d)
-            for n in args.sizes:
-                (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
-            if args.only_commands:
-                # The comparison rows and the commands' other sizes are those of the record.
-                record = json.loads(args.json.read_text())["results"]
-                row_results = record["compare_rows"]
-                results = [
-                    r
-                    for r in record["commands"]
-                    if r["n"] not in args.sizes or r["command"] not in args.commands
-                ]
-            else:
-                for n in args.compare_sizes:
-                    (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
-                row_results = measure_compare_rows(args.compare_sizes, tmp, min(args.timeout, ROW_TIMEOUT))
-            if args.only_compare:
-                # The other sizes' rows and the other commands' runs are those of the record.
-                record = json.loads(args.json.read_text())["results"]
-                results = record["commands"]
-                row_results = [
-                    r for r in record["compare_rows"] if r["n"] not in args.compare_sizes
-                ] + row_results
-            measured = [] if args.only_compare else [(c, COMMANDS[c]) for c in args.commands]
-            for name, template in measured:
-                for n in args.sizes:
-                    argv_n = [a.format(game=tmp / f"formation_{n}.toml", tmp=tmp) for a in template]
-                    got = run_command(argv_n, args.timeout)
-                    wall, code = got["wall_s"], got["returncode"]
-                    results.append({"command": name, "n": n, "wall_s": wall, "returncode": code})
-                    print(f"{name}, n = {n}: {wall:.1f} s, exit {code}", flush=True)
-                    if code is None:
-                        break  # past the timeout here: larger games are not run
-        os.environ.pop("CCGAME_TIME_LIMIT", None)  # first_refused below asks the default limit
+    results, row_results = runs(args)
     compare_sizes = sorted({r["n"] for r in row_results})
     sizes = sorted({r["n"] for r in results})
     stages = fitted_stages(results, sizes) | compare_row_stages(row_results, compare_sizes)

@@ -14,8 +14,10 @@ mixed once per step and path and shared by every pair: the common random numbers
 
 The paths go :data:`TILE` at a time; within a tile every loop over paths is innermost, has constant
 bounds and strides and vectorises, and the tile's noise and state stay in cache while the pairs run
-through it.  The compiled code is specialised on ``2n`` (``Φ`` and ``R`` are passed as tuples), so
-the loops over the error's entries unroll.  The arithmetic is plain IEEE in a fixed order (no
+through it.  The compiled loop releases the GIL, and a chunk runs on as many threads as this
+process tree has CPUs free (:func:`model.parallel.lent_cpus`, at most :data:`MAX_THREADS`), each on a
+run of whole tiles: the same numbers as on one thread.  The compiled code is specialised on ``2n``
+(``Φ`` and ``R`` are passed as tuples), so the loops over the error's entries unroll.  The arithmetic is plain IEEE in a fixed order (no
 ``fastmath``, no fused multiply-adds): the threshold test compares the computed quadratic form
 exactly, and a path's numbers do not depend on the tile size, on the other paths or pairs, or on
 the processor the block runs on.
@@ -28,15 +30,21 @@ process instead.
 
 from __future__ import annotations
 
+import itertools
+import threading
+
 import numba
 import numpy as np
 
 from .montecarlo_blocks import BERNOULLI_CODE, THRESHOLD_CODE, BlockSpec
+from .parallel import lent_cpus
 
 __all__ = ["TILE", "advance"]
 
 #: Paths advanced together through a chunk of steps (their noise and state stay in cache).
 TILE = 128
+#: Threads one chunk runs on at most (each takes a run of tiles, while a CPU is free for it).
+MAX_THREADS = 8
 
 
 def _inlined(fn):
@@ -82,9 +90,11 @@ def _load_noise(root, xi, u, count, t0, m, w, coin):
 
 
 @_compiled
-def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech, counts):
+def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech, counts, lo, hi):
     """The chunk for every tile of paths and every pair (see :func:`advance`; ``batch`` and ``flush`` per step
-    of the chunk: its time batch, -1 in the burn-in, and whether the sums go to it after the step).
+    of the chunk: its time batch, -1 in the burn-in, and whether the sums go to it after the step), for the
+    paths ``lo … hi − 1`` (``lo`` a multiple of :data:`TILE`): the paths are independent, so two calls on two
+    ranges may run at once, in two threads.
 
     A tile's errors and sums live in an array of constant shape, rows by quantity and :data:`TILE` lanes
     (past the block's last path: padding), so every loop over the lanes has constant bounds and strides
@@ -94,14 +104,14 @@ def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech,
     N = len(Phi)
     n = N // 2
     K = N * (N + 1) // 2
-    B, P = e.shape[0], e.shape[2]
+    B = e.shape[0]
     F = 2 * N  # rows F + i: player i transmits (1.0) or not (0.0) at this step
     V = 2 * N + 2  # rows V + k: sums of the entries of vech(e e'); rows V + K + i: of the transmissions
     w = np.empty((count, N, TILE))
     coin = np.empty((count, 2, TILE))
     tile = np.zeros((2 * N + 4 + K, TILE))  # rows 0 … N − 1: e; N … 2N − 1: e⁻
-    for t0 in range(0, P, TILE):
-        m = min(TILE, P - t0)
+    for t0 in range(lo, hi, TILE):
+        m = min(TILE, hi - t0)
         _load_noise(root, xi, u, count, t0, m, w, coin)
         for b in range(B):
             state = e[b, :, t0 : t0 + m]
@@ -211,7 +221,7 @@ def advance(
     k = np.arange(step0, step0 + count + 1) - spec.burn_in
     batch = np.where(k >= 0, k * spec.batches // spec.steps, -1)  # of the chunk's steps and the next
     flush = (batch[:-1] >= 0) & ((np.arange(count) == count - 1) | (batch[1:] != batch[:-1]))
-    _advance(
+    args = (
         tuple(tuple(float(v) for v in row) for row in spec.Phi),
         tuple(tuple(float(v) for v in row) for row in spec.root),
         xi,
@@ -225,3 +235,21 @@ def advance(
         vech,
         counts,
     )
+    paths = e.shape[2]
+    tiles = -(-paths // TILE)
+    with lent_cpus(min(tiles, MAX_THREADS) - 1) as extra:
+        if not extra:
+            _advance(*args, 0, paths)
+            return
+        # The paths are independent: each thread takes a run of whole tiles (the same numbers as one).
+        cuts = [min(paths, TILE * (tiles * k // (extra + 1))) for k in range(extra + 2)]
+        threads = [
+            threading.Thread(target=_advance, args=(*args, a, b)) for a, b in itertools.pairwise(cuts[1:])
+        ]
+        for t in threads:
+            t.start()
+        try:
+            _advance(*args, cuts[0], cuts[1])
+        finally:
+            for t in threads:
+                t.join()

@@ -18,6 +18,9 @@ cannot be pickled — costs only time: the items it took are computed again in t
 are the same as a serial run's, bit for bit (every copy runs the same code on the same data on
 one BLAS thread).
 
+Threads that release the GIL (the Monte Carlo's compiled loop) borrow the same CPUs through
+:func:`lent_cpus`, so threads and copies together never compute on more than :func:`workers`.
+
 ``$CCGAME_WORKERS`` sets the number of processes (1: no forking); by default it is the number of
 CPUs this process may run on.  Sweep workers set it to 1 for themselves, so that a pool of them
 does not fork again.
@@ -25,12 +28,13 @@ does not fork again.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 from .errors import OptionError
@@ -42,6 +46,7 @@ __all__ = [
     "QUEUE_ENTRIES",
     "can_fork",
     "forked_map",
+    "lent_cpus",
     "spare_cpus",
     "workers",
 ]
@@ -165,6 +170,35 @@ def spare_cpus() -> int:
     if got:
         os.write(write, got)
     return len(got)
+
+
+@contextlib.contextmanager
+def lent_cpus(want: int) -> Iterator[int]:
+    """Up to ``want`` CPUs of this process tree that no process computes on, for threads of this one.
+
+    The CPUs are the same tokens :func:`forked_map` takes for its copies, so threads and copies
+    together never compute on more than :func:`workers` CPUs; they go back when the block ends.
+
+    Parameters
+    ----------
+    want : int
+        CPUs wanted besides the calling thread's own.
+
+    Yields
+    ------
+    int
+        CPUs lent, between 0 and ``want`` (0 where :func:`workers` is 1 or none is free).
+    """
+    got = 0
+    if want > 0 and workers() > 1:
+        try:
+            got = _acquire(want)
+        except OSError:  # no pipe to be had (or none that does not block): no CPU to lend
+            got = 0
+    try:
+        yield got
+    finally:
+        _release(got)
 
 
 def forked_map(fn: Callable[[T], R], items: Sequence[T], processes: int | None = None) -> list[R]:

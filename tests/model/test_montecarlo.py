@@ -93,6 +93,27 @@ def test_the_compiled_loop_agrees_with_a_plain_step_loop(pe_game, batches):
     assert 0 < counts.sum() < counts.size * spec.steps / batches  # some transmit, not all at every step
 
 
+@pytest.mark.parametrize("threads", [2, 3])
+def test_a_chunk_on_several_threads_gives_the_numbers_of_one(pe_game, monkeypatch, threads):
+    """The paths are independent: split in runs of whole tiles among threads, every sum is the same
+    bit for bit (a partial last tile included)."""
+    import contextlib
+
+    import model.montecarlo_kernel as kernel
+
+    em = cost_model(pe_game).error_model
+    pairs = [(Threshold(0.5), Bernoulli(0.5)), (Periodic(3, 1), Threshold(0.6))]
+    spec = block_spec(em, pairs, steps=100, burn_in=10, seed=4, batches=20)
+    paths = 3 * kernel.TILE + 17
+    got = {}
+    for extra in (0, threads - 1):
+        monkeypatch.setattr(kernel, "lent_cpus", lambda want, k=extra: contextlib.nullcontext(min(k, want)))
+        got[extra] = run_block(spec, 0, paths)
+    np.testing.assert_array_equal(got[0].vech, got[threads - 1].vech)
+    np.testing.assert_array_equal(got[0].counts, got[threads - 1].counts)
+    assert np.all(got[0].vech[:, 0].sum(axis=0) > 0)  # every path of every pair was advanced
+
+
 def test_importing_the_packages_and_solving_loads_no_numba_but_a_simulation_does():
     probe = (
         "import json, sys\n"

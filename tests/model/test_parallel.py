@@ -210,6 +210,27 @@ def test_nested_maps_are_right_and_never_compute_on_more_processes_than_workers(
     assert peak <= 2
 
 
+def test_lent_cpus_are_the_spare_tokens_and_go_back():
+    """Threads borrow what forked copies would: the one spare CPU of two workers, none inside it."""
+    assert par.spare_cpus() == 1
+    with par.lent_cpus(3) as got:
+        assert got == 1 and par.spare_cpus() == 0
+        with par.lent_cpus(1) as inner:
+            assert inner == 0
+    assert par.spare_cpus() == 1
+    with par.lent_cpus(0) as got:
+        assert got == 0
+    with pytest.raises(RuntimeError, match="inside"), par.lent_cpus(1):
+        raise RuntimeError("inside")
+    assert par.spare_cpus() == 1
+
+
+def test_one_worker_lends_no_cpu(monkeypatch):
+    monkeypatch.setenv(par.ENV_WORKERS, "1")
+    with par.lent_cpus(4) as got:
+        assert got == 0
+
+
 def test_workers_reads_the_environment(monkeypatch):
     monkeypatch.setenv(par.ENV_WORKERS, "3")
     assert par.workers() == 3

@@ -595,7 +595,7 @@ def test_a_value_that_overflows_past_the_deadline_names_the_bound_not_a_nan_rho(
     cm = cost_model(formation_game(10), "structured")
     monkeypatch.setattr(CostModel, "J1", property(lambda self: lambda p, q, t: math.inf))
     with pytest.raises(NumericalRangeError) as err:
-        cm.evaluate(0.6, 0.7, rho_seconds=0.0)
+        cm.evaluate(0.6137, 0.7071, rho_seconds=0.0)  # a point no other test asks rho at (none cached)
     message = str(err.value)
-    assert message.startswith("J1 at (p, q) = (0.6, 0.7)")
+    assert message.startswith("J1 at (p, q) = (0.6137, 0.7071)")
     assert "rho <= " in message and "(proved bound)" in message and "nan" not in message
