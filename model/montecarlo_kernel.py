@@ -15,8 +15,8 @@ mixed once per step and path and shared by every pair: the common random numbers
 The paths go :data:`TILE` at a time; within a tile every loop over paths is innermost, has constant
 bounds and strides and vectorises, and the tile's noise and state stay in cache while the pairs run
 through it.  The compiled loop releases the GIL, and a chunk runs on as many threads as this
-process tree has CPUs free (:func:`model.parallel.lent_cpus`, at most :data:`MAX_THREADS`), each on a
-run of whole tiles: the same numbers as on one thread.  The compiled code is specialised on ``2n``
+process tree has CPUs free (:func:`model.parallel.lent_cpus`, at most :data:`MAX_THREADS`, from
+``n =`` :data:`THREADS_MIN_N` on), each on a run of whole tiles: the same numbers as on one thread.  The compiled code is specialised on ``2n``
 (``Φ`` and ``R`` are passed as tuples), so the loops over the error's entries unroll.  The arithmetic is plain IEEE in a fixed order (no
 ``fastmath``, no fused multiply-adds): the threshold test compares the computed quadratic form
 exactly, and a path's numbers do not depend on the tile size, on the other paths or pairs, or on
@@ -39,12 +39,17 @@ import numpy as np
 from .montecarlo_blocks import BERNOULLI_CODE, THRESHOLD_CODE, BlockSpec
 from .parallel import lent_cpus
 
-__all__ = ["TILE", "advance"]
+__all__ = ["MAX_THREADS", "THREADS_MIN_N", "TILE", "advance"]
 
 #: Paths advanced together through a chunk of steps (their noise and state stay in cache).
 TILE = 128
 #: Threads one chunk runs on at most (each takes a run of tiles, while a CPU is free for it).
 MAX_THREADS = 8
+#: Threads are used from this plant dimension on.  Below it the thread that draws the random
+#: numbers, not the loop, sets the pace, and a second loop thread gained nothing (a threshold
+#: solve of the formation game on 2 cores, whole process: 4.9 s on one thread and on two at
+#: n = 2; 7.3 → 6.1 s at n = 3, 14.4 → 10.3 s at n = 4).
+THREADS_MIN_N = 3
 
 
 def _inlined(fn):
@@ -237,7 +242,7 @@ def advance(
     )
     paths = e.shape[2]
     tiles = -(-paths // TILE)
-    with lent_cpus(min(tiles, MAX_THREADS) - 1) as extra:
+    with lent_cpus(min(tiles, MAX_THREADS) - 1 if spec.n >= THREADS_MIN_N else 0) as extra:
         if not extra:
             _advance(*args, 0, paths)
             return

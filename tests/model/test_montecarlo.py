@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -94,14 +95,18 @@ def test_the_compiled_loop_agrees_with_a_plain_step_loop(pe_game, batches):
 
 
 @pytest.mark.parametrize("threads", [2, 3])
-def test_a_chunk_on_several_threads_gives_the_numbers_of_one(pe_game, monkeypatch, threads):
+def test_a_chunk_on_several_threads_gives_the_numbers_of_one(n3_game, monkeypatch, threads):
     """The paths are independent: split in runs of whole tiles among threads, every sum is the same
     bit for bit (a partial last tile included)."""
     import contextlib
 
     import model.montecarlo_kernel as kernel
 
-    em = cost_model(pe_game).error_model
+    assert n3_game.n >= kernel.THREADS_MIN_N
+    calls = []
+    thread = threading.Thread
+    monkeypatch.setattr(kernel.threading, "Thread", lambda *a, **k: calls.append(1) or thread(*a, **k))
+    em = cost_model(n3_game).error_model
     pairs = [(Threshold(0.5), Bernoulli(0.5)), (Periodic(3, 1), Threshold(0.6))]
     spec = block_spec(em, pairs, steps=100, burn_in=10, seed=4, batches=20)
     paths = 3 * kernel.TILE + 17
@@ -109,6 +114,7 @@ def test_a_chunk_on_several_threads_gives_the_numbers_of_one(pe_game, monkeypatc
     for extra in (0, threads - 1):
         monkeypatch.setattr(kernel, "lent_cpus", lambda want, k=extra: contextlib.nullcontext(min(k, want)))
         got[extra] = run_block(spec, 0, paths)
+    assert calls  # the second run did split the paths among threads
     np.testing.assert_array_equal(got[0].vech, got[threads - 1].vech)
     np.testing.assert_array_equal(got[0].counts, got[threads - 1].counts)
     assert np.all(got[0].vech[:, 0].sum(axis=0) > 0)  # every path of every pair was advanced
