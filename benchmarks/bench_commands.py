@@ -18,6 +18,7 @@ larger games; the stages ``command:compare warm|repeat METHOD BACKEND`` and
 Run:  python benchmarks/bench_commands.py        (about an hour on 2 cores)
       python benchmarks/bench_commands.py --only-commands --sizes 1 2    (the commands at 1 and 2 states)
       python benchmarks/bench_commands.py --only-commands --commands 'plot tradeoff'   (one command)
+      python benchmarks/bench_commands.py --only-compare --compare-methods nashopt     (its rows)
 """
 
 from __future__ import annotations
@@ -125,9 +126,12 @@ def first_refused(name: str, largest: int = 5000) -> str:
     return f"> {largest}"
 
 
-def measure_compare_rows(sizes: list[int], tmp: Path, timeout: float) -> list[dict]:
+def measure_compare_rows(
+    sizes: list[int], tmp: Path, timeout: float, chosen: list[str] | None = None
+) -> list[dict]:
     """Every comparison row alone, as a whole process (``--repeat 1 --json``), at each size; then,
-    per backend and size, all its rows in one process, where they share the backend's graphs.
+    per backend and size, all its rows in one process, where they share the backend's graphs
+    (only the methods ``chosen``, where given: then the rows together are not run).
 
     Each run records its wall time, each row's own time (its untimed run and its timed repeat,
     :attr:`nash.CompareRow.row_time_s`) and the repeat's time; a row past ``timeout`` is not
@@ -160,15 +164,15 @@ def measure_compare_rows(sizes: list[int], tmp: Path, timeout: float) -> list[di
         return entry
 
     methods = [m for m in COMPARE_METHODS if m != "nashopt"]
-    for n in sizes:
+    for n in sizes if chosen is None or "nashopt" in chosen else []:
         if run("nashopt", OWN_SOLVE, n)["returncode"] is None:
             break
     for backend in COMPARE_BACKENDS:
-        for method in methods:
+        for method in methods if chosen is None else [m for m in methods if m in chosen]:
             for n in sizes:
                 if run(method, backend, n)["returncode"] is None:
                     break
-        for n in sizes:
+        for n in sizes if chosen is None else []:
             alone = [r for r in results if r["backend"] == backend and r["n"] == n and r["method"] in methods]
             finished = len(alone) == len(methods) and all(r["returncode"] in (0, 1) for r in alone)
             if finished and sum(r["wall_s"] for r in alone) < 2 * timeout:
@@ -292,13 +296,18 @@ def runs(args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
             else:
                 for n in args.compare_sizes:
                     (tmp / f"formation_{n}.toml").write_text(formation_game(n).to_toml())
-                row_results = measure_compare_rows(args.compare_sizes, tmp, min(args.timeout, ROW_TIMEOUT))
+                row_results = measure_compare_rows(
+                    args.compare_sizes, tmp, min(args.timeout, ROW_TIMEOUT), args.compare_methods
+                )
             if args.only_compare:
                 # The other sizes' rows and the other commands' runs are those of the record.
                 record = json.loads(args.json.read_text())["results"]
                 results = record["commands"]
+                chosen = set(COMPARE_METHODS if args.compare_methods is None else args.compare_methods)
                 row_results = [
-                    r for r in record["compare_rows"] if r["n"] not in args.compare_sizes
+                    r
+                    for r in record["compare_rows"]
+                    if r["n"] not in args.compare_sizes or not set(r["method"].split(",")) <= chosen
                 ] + row_results
             measured = [] if args.only_compare else [(c, COMMANDS[c]) for c in args.commands]
             for name, template in measured:
@@ -314,7 +323,8 @@ def runs(args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
     return results, row_results
 
 
-def main(argv: list[str] | None = None) -> None:
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    """The options, checked against each other."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 10, 20])
     parser.add_argument(
@@ -328,6 +338,15 @@ def main(argv: list[str] | None = None) -> None:
         "--only-compare",
         action="store_true",
         help="measure the comparison rows at --compare-sizes only, and keep the record's other runs (--json)",
+    )
+    parser.add_argument(
+        "--compare-methods",
+        nargs="+",
+        choices=list(COMPARE_METHODS),
+        default=None,
+        metavar="METHOD",
+        help="with --only-compare: the methods whose rows are measured (default all; the rows "
+        "together are then kept from the record)",
     )
     parser.add_argument(
         "--only-commands",
@@ -355,10 +374,19 @@ def main(argv: list[str] | None = None) -> None:
     assert set(COMMANDS) <= set(COMMAND_STAGES), set(COMMANDS) - set(COMMAND_STAGES)
     if args.only_compare and args.only_commands:
         parser.error("--only-compare and --only-commands measure complementary parts; give one")
+    if args.compare_methods is not None and not args.only_compare:
+        parser.error(
+            "--compare-methods chooses among the rows with --only-compare (the others keep their record)"
+        )
     if args.commands != list(COMMANDS) and not args.only_commands:
         parser.error(
             "--commands chooses among the commands with --only-commands (the others keep their record)"
         )
+    return args
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse(argv)
     results, row_results = runs(args)
     compare_sizes = sorted({r["n"] for r in row_results})
     sizes = sorted({r["n"] for r in results})
