@@ -66,6 +66,8 @@ COMMANDS = {
     "plot landscape": ["plot", "landscape", "{game}", "--out", "{tmp}/landscape.png"],
     "plot trajectories": ["plot", "trajectories", "{game}", "--out", "{tmp}/trajectories.png"],
     "plot tradeoff": ["plot", "tradeoff", "{game}", "--out", "{tmp}/tradeoff.png"],
+    "solve threshold": ["solve", "{game}", "--policy", "threshold"],
+    "eval threshold": ["eval", "{game}", "--policy", "threshold", "--delta1", "3", "--delta2", "3"],
 }
 
 

@@ -77,6 +77,10 @@ COMMAND_STAGES: dict[str, tuple[str, ...]] = {
     "plot landscape": ("command:plot landscape",),
     "plot trajectories": ("command:plot trajectories",),
     "plot tradeoff": ("command:plot tradeoff",),
+    # The Monte Carlo of a threshold player, measured whole at its default paths and steps (the
+    # options scale the part above the plain stages); a solve also runs the Bernoulli game's.
+    "solve threshold": ("saddle_point", "error_model", "certified_solve", "command:solve threshold"),
+    "eval threshold": ("saddle_point", "error_model", "command:eval threshold"),
 }
 #: What a command measured whole is predicted by where its own measurement is missing.
 UNMEASURED_COMMAND = ("saddle_point", "error_model", "certified_solve")

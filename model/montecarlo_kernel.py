@@ -70,21 +70,23 @@ def _load_noise(root, xi, u, count, t0, m, w, coin):
     """The tile's noise ``w = R ξ`` and Bernoulli uniforms for the chunk's steps (lanes past ``m`` padded).
 
     The paths are read through views starting at ``t0``, so the indices are plain loop counters (known
-    non-negative: no wrap-around test) and the loads are contiguous.
+    non-negative: no wrap-around test) and the loads are contiguous.  Each entry of ``w`` sums
+    ``R[a, c] ξ[c]`` in the order of ``c``.
     """
-    N = len(root)
+    N = root.shape[0]
     for s in range(count):
         src = xi[s, :, t0 : t0 + m]
-        for j in range(m):
-            for a in range(N):
-                row = root[a]
-                acc = row[0] * src[0, j]
-                for c in range(1, N):
-                    acc += row[c] * src[c, j]
-                w[s, a, j] = acc
         for a in range(N):
+            out = w[s, a]
+            r0 = root[a, 0]
+            for j in range(m):
+                out[j] = r0 * src[0, j]
+            for c in range(1, N):
+                rc = root[a, c]
+                for j in range(m):
+                    out[j] += rc * src[c, j]
             for j in range(m, TILE):
-                w[s, a, j] = 0.0
+                out[j] = 0.0
         if u.shape[2] > 0:
             for i in range(2):
                 src = u[i, s, t0 : t0 + m]
@@ -102,11 +104,14 @@ def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech,
     ranges may run at once, in two threads.
 
     A tile's errors and sums live in an array of constant shape, rows by quantity and :data:`TILE` lanes
-    (past the block's last path: padding), so every loop over the lanes has constant bounds and strides
-    and vectorises; nothing in the step loop creates an array, so it does no reference counting.
+    (past the block's last path: padding).  Every loop over the lanes is innermost, with constant bounds
+    and unit stride, so it vectorises whatever ``n``; the loops over the error's entries around it run
+    in a fixed order (a product ``Φ e`` sums over ``c`` in order), so every lane's numbers are those of
+    a plain loop over that path alone.  Nothing in the step loop creates an array, so it does no
+    reference counting.
     """
     kind, p, period, offset, delta2, weight, identity = spec_arrays
-    N = len(Phi)
+    N = Phi.shape[0]
     n = N // 2
     K = N * (N + 1) // 2
     B = e.shape[0]
@@ -115,6 +120,7 @@ def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech,
     w = np.empty((count, N, TILE))
     coin = np.empty((count, 2, TILE))
     tile = np.zeros((2 * N + 4 + K, TILE))  # rows 0 … N − 1: e; N … 2N − 1: e⁻
+    quad = np.empty((2, TILE))  # a threshold player's quadratic form, and one row of S e
     for t0 in range(lo, hi, TILE):
         m = min(TILE, hi - t0)
         _load_noise(root, xi, u, count, t0, m, w, coin)
@@ -124,33 +130,44 @@ def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech,
                 for j in range(TILE):
                     tile[a, j] = state[a, j] if j < m else 0.0
             for s in range(count):
-                for j in range(TILE):  # e⁻ = Φ e + w
-                    for a in range(N):
-                        row = Phi[a]
-                        acc = row[0] * tile[0, j]
-                        for c in range(1, N):
-                            acc += row[c] * tile[c, j]
-                        tile[N + a, j] = acc + w[s, a, j]
+                for a in range(N):  # e⁻ = Φ e + w
+                    out = tile[N + a]
+                    f0 = Phi[a, 0]
+                    for j in range(TILE):
+                        out[j] = f0 * tile[0, j]
+                    for c in range(1, N):
+                        fc = Phi[a, c]
+                        for j in range(TILE):
+                            out[j] += fc * tile[c, j]
+                    for j in range(TILE):
+                        out[j] += w[s, a, j]
                 for i in range(2):
-                    lo = N + i * n  # player i's block of e⁻
+                    lo_i = N + i * n  # player i's block of e⁻
                     code = kind[i, b]
                     if code == THRESHOLD_CODE:
                         d2 = delta2[i, b]
+                        q = quad[0]
                         if identity[i, b]:
                             for j in range(TILE):
-                                q = tile[lo, j] * tile[lo, j]
-                                for a in range(1, n):
-                                    q += tile[lo + a, j] * tile[lo + a, j]
-                                tile[F + i, j] = 1.0 if q >= d2 else 0.0
+                                q[j] = tile[lo_i, j] * tile[lo_i, j]
+                            for a in range(1, n):
+                                for j in range(TILE):
+                                    q[j] += tile[lo_i + a, j] * tile[lo_i + a, j]
                         else:
+                            t = quad[1]
                             for j in range(TILE):
-                                q = 0.0
-                                for a in range(n):
-                                    t = 0.0
-                                    for c in range(n):
-                                        t += weight[i, b, a, c] * tile[lo + c, j]
-                                    q += t * tile[lo + a, j]
-                                tile[F + i, j] = 1.0 if q >= d2 else 0.0
+                                q[j] = 0.0
+                            for a in range(n):
+                                for j in range(TILE):
+                                    t[j] = 0.0
+                                for c in range(n):
+                                    wac = weight[i, b, a, c]
+                                    for j in range(TILE):
+                                        t[j] += wac * tile[lo_i + c, j]
+                                for j in range(TILE):
+                                    q[j] += t[j] * tile[lo_i + a, j]
+                        for j in range(TILE):
+                            tile[F + i, j] = 1.0 if q[j] >= d2 else 0.0
                     elif code == BERNOULLI_CODE:
                         pb = p[i, b]
                         for j in range(TILE):
@@ -159,19 +176,20 @@ def _advance(Phi, root, xi, u, count, step0, batch, flush, spec_arrays, e, vech,
                         now = 1.0 if (step0 + s) % period[i, b] == offset[i, b] else 0.0
                         for j in range(TILE):
                             tile[F + i, j] = now
-                    for j in range(TILE):  # e: e⁻ with the block zeroed where the player transmits
-                        keep = 1.0 - tile[F + i, j]  # a product, not a branch: no masked loads or stores
-                        for a in range(i * n, (i + 1) * n):
-                            tile[a, j] = tile[N + a, j] * keep
+                    for a in range(i * n, (i + 1) * n):  # e: e⁻ with the block zeroed where it transmits
+                        for j in range(TILE):
+                            # a product, not a branch: no masked loads or stores
+                            tile[a, j] = tile[N + a, j] * (1.0 - tile[F + i, j])
                 bt = batch[s]
                 if bt < 0:
                     continue
-                for j in range(TILE):
-                    k = V
-                    for r in range(N):
-                        for c in range(r, N):
+                k = V
+                for r in range(N):
+                    for c in range(r, N):
+                        for j in range(TILE):
                             tile[k, j] += tile[r, j] * tile[c, j]
-                            k += 1
+                        k += 1
+                for j in range(TILE):
                     tile[k, j] += tile[F, j]
                     tile[k + 1, j] += tile[F + 1, j]
                 if flush[s]:
@@ -227,8 +245,8 @@ def advance(
     batch = np.where(k >= 0, k * spec.batches // spec.steps, -1)  # of the chunk's steps and the next
     flush = (batch[:-1] >= 0) & ((np.arange(count) == count - 1) | (batch[1:] != batch[:-1]))
     args = (
-        tuple(tuple(float(v) for v in row) for row in spec.Phi),
-        tuple(tuple(float(v) for v in row) for row in spec.root),
+        np.ascontiguousarray(spec.Phi, dtype=float),
+        np.ascontiguousarray(spec.root, dtype=float),
         xi,
         u,
         count,

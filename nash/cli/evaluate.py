@@ -244,7 +244,18 @@ def _run_threshold(args: argparse.Namespace, pol1, pol2) -> int:
             "--sigma and --truncation choose how Sigma_inf of a Bernoulli pair enters the cost graphs; a pair "
             "with a threshold player is evaluated exactly or simulated on the error model, so they do not apply"
         )
-    game = load_game_for("eval", args.game)
+    # The measured run simulates the defaults; the Monte Carlo's work is paths x steps (burn-in included),
+    # shared among --workers processes.
+    paths = args.paths if args.paths is not None else MONTE_CARLO_PATHS
+    steps = args.steps if args.steps is not None else MONTE_CARLO_STEPS
+    burn_in = args.burn_in if args.burn_in is not None else steps // 10
+    share = paths * (steps + burn_in) / (MONTE_CARLO_PATHS * (MONTE_CARLO_STEPS + MONTE_CARLO_STEPS // 10))
+    game = load_game_for(
+        "eval threshold",
+        args.game,
+        advice="--paths and --steps choose less Monte Carlo work, --workers shares it",
+        share=share / max(1, args.workers or 1),
+    )
     for i, pol in ((1, pol1), (2, pol2)):
         if isinstance(pol, Threshold):
             pol.weight_matrix(game.n, f"--weight{i}")

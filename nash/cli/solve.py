@@ -191,7 +191,17 @@ def _run_thresholds(args: argparse.Namespace, classes: tuple[str, str]) -> int:
         raise OptionError("--max-period applies to a periodic player: give --policy1 or --policy2 periodic")
     from model.policies import Threshold
 
-    game = load_game_for("solve", args.game)
+    from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
+
+    # The measured run simulates the defaults; every batch's work is paths x steps.
+    paths = args.paths if args.paths is not None else DEFAULT_THRESHOLD_PATHS
+    steps = args.steps if args.steps is not None else DEFAULT_THRESHOLD_STEPS
+    game = load_game_for(
+        "solve threshold",
+        args.game,
+        advice="--paths and --steps choose less Monte Carlo work",
+        share=paths * steps / (DEFAULT_THRESHOLD_PATHS * DEFAULT_THRESHOLD_STEPS),
+    )
     weights = []
     for i, w in ((1, args.weight1), (2, args.weight2)):
         if w is not None:
