@@ -77,8 +77,8 @@ SINGLE_EXPONENT = 3.0
 
 
 def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
-    """The stage ``command:NAME`` of each command that finished at one size at least: its measured
-    points (the prediction follows them, :class:`model.budget.StageCost`) with the first size it
+    """The stage ``command:NAME`` of each command that answered (exit 0 or 1) at one size at least:
+    its measured points (the prediction follows them, :class:`model.budget.StageCost`) with the first size it
     ran past the timeout at as a lower bound, and the exponent of the power law through them, at
     least :data:`SINGLE_EXPONENT` where only one size counts."""
     stages = {}
@@ -86,8 +86,9 @@ def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
         got = sorted(
             (float(r["n"]), r["wall_s"])
             for r in results
-            if r["command"] == name and r["n"] in sizes and r["returncode"] == 0
+            if r["command"] == name and r["n"] in sizes and r["returncode"] in (0, 1)
         )
+        # Exit 1 is an answer too (no certified equilibrium, a target not reached): its time counts.
         # Past the timeout at a size above those it finished at: that time is a lower bound there,
         # used as a measurement (without it the line through the small games alone would admit
         # the size that ran past the timeout).
@@ -406,6 +407,8 @@ def main(argv: list[str] | None = None) -> None:
             if n not in got
             else f"{got[n]['wall_s']:.1f}"
             if got[n]["returncode"] == 0
+            else f"{got[n]['wall_s']:.1f} (exit 1)"
+            if got[n]["returncode"] == 1
             else f"past {got[n]['wall_s']:.0f} s"
             if got[n]["returncode"] is None
             else f"exit {got[n]['returncode']}"

@@ -12,7 +12,7 @@ that many, timed in the same run.  Beside it, a secondary column: the floor of d
 ``pairs × paths × steps × 2n`` numbers, what simulating each pair on noise of its own would draw
 (far easier to beat, and not the goal).
 
-Run:  python benchmarks/bench_threshold.py [--pairs 16] [--paths 1000] [--steps 2000] [--json FILE]
+Run:  python benchmarks/bench_threshold.py [--pairs 16] [--paths 1000] [--steps 2000] [--formation 4 10] [--json FILE]
 
 The results go to ``docs/data/bench_threshold.json`` (``--json`` for another file), a stamped
 record (``benchmarks/stamp.py``, with the load average) the documentation renders.  The floors and
@@ -37,12 +37,17 @@ from model.policies import Threshold
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.stamp import DATA_DIR, data_table, write_record
+from examples.make_formation import formation_game
 
 EXAMPLES = {
     "scalar": ROOT / "examples" / "scalar.toml",
     "pursuit-evasion": ROOT / "examples" / "pursuit_evasion.toml",
 }
 GOAL = 3.0
+#: Formation games (``examples/make_formation.py``) measured beside the examples, where the step
+#: loop's arithmetic (``Φ e`` and ``vech(e e')``, about ``3(2n)²`` flops a pair and step), not
+#: drawing the numbers, sets the pace: the goal is the examples'; these rows show the throughput.
+FORMATION_SIZES = (4, 10)
 
 
 def timed(f) -> float:
@@ -51,8 +56,8 @@ def timed(f) -> float:
     return time.perf_counter() - t0
 
 
-def measure(name: str, path: Path, args: argparse.Namespace) -> dict:
-    cm = cost_model(load_game(path))
+def measure(name: str, path: Path | None, args: argparse.Namespace, game=None) -> dict:
+    cm = cost_model(load_game(path) if game is None else game)
     n = cm.error_model.n
     sigma = float(np.sqrt(cm.error_model.W[0, 0]))
     pairs = [(Threshold(sigma * (0.5 + k / args.pairs)), Threshold(sigma)) for k in range(args.pairs)]
@@ -83,8 +88,8 @@ def measure(name: str, path: Path, args: argparse.Namespace) -> dict:
         "run_s": run,
         "floor_s": floor,
         "ratio": run / floor,
-        "goal": GOAL,
-        "met": run / floor <= GOAL,
+        "goal": GOAL if game is None else None,
+        "met": run / floor <= GOAL if game is None else None,
         "floor_independent_s": floor_each,
         "ratio_independent": run / floor_each,
         "error_steps_per_s": error_steps / run,
@@ -99,6 +104,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument(
+        "--formation",
+        type=int,
+        nargs="*",
+        default=list(FORMATION_SIZES),
+        help="formation games measured beside the examples (their rows have no goal)",
+    )
+    ap.add_argument(
         "--json",
         type=Path,
         default=DATA_DIR / "bench_threshold.json",
@@ -107,14 +119,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = ap.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     results = [measure(name, path, args) for name, path in EXAMPLES.items()]
+    results += [measure(f"formation, n = {n}", None, args, formation_game(n)) for n in args.formation]
     rows = []
     for r in results:
-        verdict = "met" if r["met"] else "NOT met"
+        verdict = "no goal" if r["met"] is None else "met" if r["met"] else "NOT met"
         print(
             f"{r['example']}: {r['pairs']} threshold pairs x {r['paths']} paths x {r['steps']} steps "
             f"({r['error_steps']:.3g} error-steps): {r['run_s']:.3f} s, {r['error_steps_per_s']:.3g} error-steps/s; "
             f"floor (the {r['normals_drawn']:.3g} normals the batch draws) {r['floor_s']:.3f} s: "
-            f"ratio {r['ratio']:.2f}x (goal <= {GOAL:g}x: {verdict}); secondary, against drawing "
+            f"ratio {r['ratio']:.2f}x ({verdict}); secondary, against drawing "
             f"{r['pairs']}x as many (noise per pair, {r['floor_independent_s']:.3f} s): "
             f"{r['ratio_independent']:.2f}x; first call {r['first_call_s']:.2f} s"
         )
@@ -126,8 +139,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 f"{r['error_steps_per_s']:.3g}",
                 f"{r['floor_s']:.3f}",
                 f"{r['ratio']:.2f}x",
-                f"<= {GOAL:g}x",
-                "met" if r["met"] else "not met",
+                "" if r["goal"] is None else f"<= {GOAL:g}x",
+                "" if r["met"] is None else "met" if r["met"] else "not met",
                 f"{r['ratio_independent']:.2f}x",
             ]
         )

@@ -248,3 +248,37 @@ def test_a_command_measured_whole_scales_the_work_its_options_drive(costs):
     # Its stages (saddle point 2 s, one solve 1 s) are the floor; a quarter of the rest is 10 s.
     assert budget.check_command_time("plot br", 100, share=0.25) == pytest.approx(3.0 + 40.0 * 0.25)
     assert budget.check_command_time("plot br", 100, share=0.0) == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize(
+    ("command", "flags", "small"),
+    [
+        ("solve", ["--policy", "threshold"], ["--paths", "40", "--steps", "200"]),
+        (
+            "eval",
+            ["--policy", "threshold", "--delta1", "1", "--delta2", "1"],
+            ["--paths", "10", "--steps", "2000"],
+        ),
+    ],
+)
+def test_a_threshold_monte_carlo_is_priced_by_its_own_line_and_its_paths_and_steps(
+    costs, capsys, command, flags, small
+):
+    """A threshold solve or evaluation measured at 60 s on one state is refused at its defaults, in
+    one line that names the Monte Carlo's options; a hundredth of the paths x steps is admitted."""
+    data = json.loads(costs.read_text())
+    data["stages"][f"command:{command} threshold"] = {
+        "what": f"ccgame {command} threshold as a whole process",
+        "n_ref": 1.0,
+        "seconds": 60.0,
+        "exponent": 2.0,
+    }
+    costs.write_text(json.dumps(data))
+    game = str(EXAMPLES / "scalar.toml")
+    code, _, err = run_cli(capsys, command, game, *flags)
+    assert code == 2
+    line = one_error_line(err)
+    assert line.startswith(f"ccgame {command} threshold on a game with n = 1 would take about 60")
+    assert "--paths and --steps choose less Monte Carlo work" in line
+    code, out, _ = run_cli(capsys, command, game, *flags, *small, "--seed", "1")
+    assert code in (0, 1) and "threshold" in out
