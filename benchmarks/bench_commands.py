@@ -82,7 +82,7 @@ def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
     ran past the timeout at as a lower bound, and the exponent of the power law through them, at
     least :data:`SINGLE_EXPONENT` where only one size counts."""
     stages = {}
-    for name in COMMANDS:
+    for name, template in COMMANDS.items():
         got = sorted(
             (float(r["n"]), r["wall_s"])
             for r in results
@@ -101,7 +101,8 @@ def fitted_stages(results: list[dict], sizes: list[int]) -> dict[str, dict]:
             got.append(past[0])
         if not got:
             continue
-        what = f"ccgame {name} as a whole process"
+        shown = [a for a in template if "{" not in a and a != "--out"]  # the options, not the files
+        what = f"ccgame {' '.join(shown)} as a whole process"
         ns, ts = [n for n, _ in got], [t for _, t in got]
         exponent = fit(ns, ts) if len(got) >= 2 else SINGLE_EXPONENT
         stages[f"command:{name}"] = {

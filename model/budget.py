@@ -31,6 +31,7 @@ from pathlib import Path
 from .errors import OptionError, ProblemSizeError
 
 __all__ = [
+    "COMMAND_LABELS",
     "COMMAND_STAGES",
     "COMPARE_BASE",
     "ENV_TIME_LIMIT",
@@ -81,6 +82,11 @@ COMMAND_STAGES: dict[str, tuple[str, ...]] = {
     # options scale the part above the plain stages); a solve also runs the Bernoulli game's.
     "solve threshold": ("saddle_point", "error_model", "certified_solve", "command:solve threshold"),
     "eval threshold": ("saddle_point", "error_model", "command:eval threshold"),
+}
+#: How a refusal names a command whose key is not what the user typed.
+COMMAND_LABELS = {
+    "solve threshold": "solve with a threshold player",
+    "eval threshold": "eval with a threshold player",
 }
 #: What a command measured whole is predicted by where its own measurement is missing.
 UNMEASURED_COMMAND = ("saddle_point", "error_model", "certified_solve")
@@ -442,5 +448,6 @@ def check_command_time(
     predicted, known, times = best
     if predicted > limit:
         worst = known[max(range(len(known)), key=times.__getitem__)]
-        raise _refuse(f"ccgame {command} on a game with n = {n}", predicted, limit, worst, machine, advice)
+        label = COMMAND_LABELS.get(command, command)
+        raise _refuse(f"ccgame {label} on a game with n = {n}", predicted, limit, worst, machine, advice)
     return predicted

@@ -278,7 +278,9 @@ def test_a_threshold_monte_carlo_is_priced_by_its_own_line_and_its_paths_and_ste
     code, _, err = run_cli(capsys, command, game, *flags)
     assert code == 2
     line = one_error_line(err)
-    assert line.startswith(f"ccgame {command} threshold on a game with n = 1 would take about 60")
+    assert line.startswith(
+        f"ccgame {command} with a threshold player on a game with n = 1 would take about 60"
+    )
     assert "--paths and --steps choose less Monte Carlo work" in line
     code, out, _ = run_cli(capsys, command, game, *flags, *small, "--seed", "1")
     assert code in (0, 1) and "threshold" in out
