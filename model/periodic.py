@@ -28,7 +28,8 @@ with ``r_i`` player ``i``'s transmissions per step (``1 − p``, ``1/period``).
 Up to ``n =`` :data:`~model.admissible.DENSE_MAX_N` the period map is formed on
 ``vech`` (``N(N+1)/2`` unknowns, ``N = 2n``) and its spectral radius and the
 solve are dense LAPACK; above, it is applied matrix-free (``L`` products with
-``Φ`` an application) inside GMRES, and ``ρ`` comes from ARPACK.  The work is
+``Φ`` an application) inside GMRES, and ``ρ`` comes from the map formed on the unit vectors
+(up to :data:`RADIUS_DENSE_MAX_K` unknowns) or from ARPACK.  The work is
 guarded before anything is computed (:func:`check_schedule`).
 """
 
@@ -78,6 +79,11 @@ EVALUATION_OVERHEAD_FLOPS = 1e6
 STEP_OVERHEAD_FLOPS = 1e5
 #: Iterations of the power method when ARPACK does not converge on the period map.
 POWER_ITERATIONS_MAX = 2000
+#: Up to this many unknowns ``K = N(N+1)/2`` (``n ≤ 15``) the matrix-free pair's ``ρ`` is that of
+#: the period map formed on the ``K`` unit vectors at once (``L`` batched congruences) and handed
+#: to LAPACK: ARPACK took about 2200 applications per pair at ``n = 10``, near the edge of ``D``
+#: where the map's eigenvalues cluster, 30-300 ms a pair against about 30 ms formed.
+RADIUS_DENSE_MAX_K = 500
 
 
 def schedule_work(n: int, L: int) -> float:
@@ -288,7 +294,12 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
         for v in masks:
             b = v * (congruence(b) + w)
     L = len(masks)
-    rho = 0.0 if _resets_everything(masks) else _radius(period_map, vech(np.eye(N)), K)
+    if _resets_everything(masks):
+        rho = 0.0
+    elif K <= RADIUS_DENSE_MAX_K:
+        rho = _formed_radius(Phi, masks, rows, cols)
+    else:
+        rho = _radius(period_map, vech(np.eye(N)), K)
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "matrix-free")
     if not np.all(np.isfinite(b)):
@@ -310,6 +321,26 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
             f"{residual / scale:.3g}, above {PERIODIC_RESIDUAL_MAX:g}; the covariance is not computed"
         )
     return PeriodicCovariance(L, rho, True, _forward(congruence, w, masks, x), "matrix-free")
+
+
+def _formed_radius(Phi: np.ndarray, masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> float:
+    """Spectral radius of the period map formed on every unit vector of ``vech`` at once."""
+    K = len(rows)
+    N = Phi.shape[0]
+    X = np.zeros((K, N, N))
+    k = np.arange(K)
+    X[k, rows, cols] = 1.0
+    X[k, cols, rows] = 1.0
+    with np.errstate(all="ignore"):
+        for v in masks:
+            Y = (Phi @ X @ Phi.T)[:, rows, cols] * v  # row j: the image of unit vector j
+            X = np.zeros((K, N, N))
+            X[:, rows, cols] = Y
+            X[:, cols, rows] = Y
+        A = X[:, rows, cols].T  # column j: the map applied to unit vector j
+    if not np.all(np.isfinite(A)):
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
 def _radius(period_map: Any, identity: np.ndarray, K: int) -> float:

@@ -129,9 +129,10 @@ def test_a_divergent_pair_is_a_question_without_an_answer(capsys):
         ),
         (["--delta1", "1", "--delta2", "1", "--paths", "0"], "--paths must be an integer >= 1, got 0"),
         (["--delta1", "1", "--delta2", "1", "--steps", "0"], "--steps must be an integer >= 1, got 0"),
+        # The time limit refuses it first; without one, the memory guard does.
         (
             ["--delta1", "1", "--delta2", "1", "--paths", "1000000000"],
-            r"would take about \d+ MiB \(limit 1024 MiB\)",
+            r"eval with a threshold player on a game with n = 1 would take about .* s, more than",
         ),
         (["--delta1", "1"], "player 2 is threshold .*: give --delta2"),
         (["--delta1", "1", "--delta2", "1", "--p", "0.3"], "--p applies to a Bernoulli player 1"),
@@ -143,6 +144,25 @@ def test_bad_threshold_input_is_one_line_exit_2(capsys, extra, match):
     code, out, err = run_cli(capsys, "eval", SCALAR, "--policy", "threshold", *extra)
     assert code == 2 and out == ""
     assert re.search(match, one_error_line(err))
+
+
+def test_without_a_time_limit_the_memory_guard_refuses_a_huge_batch(capsys, monkeypatch):
+    monkeypatch.setenv("CCGAME_TIME_LIMIT", "0")
+    code, out, err = run_cli(
+        capsys,
+        "eval",
+        SCALAR,
+        "--policy",
+        "threshold",
+        "--delta1",
+        "1",
+        "--delta2",
+        "1",
+        "--paths",
+        "1000000000",
+    )
+    assert code == 2 and out == ""
+    assert re.search(r"would take about \d+ MiB \(limit 1024 MiB\)", one_error_line(err))
 
 
 def test_monte_carlo_flags_are_refused_where_nothing_is_simulated(capsys):

@@ -151,11 +151,14 @@ def test_only_the_relative_offset_matters_when_both_players_are_periodic(scalar_
     ],
     ids=["periodic-bernoulli", "coprime-zero-map", "out-of-phase", "bernoulli-pair", "always", "together"],
 )
-def test_matrix_free_solve_agrees_with_the_dense_one(monkeypatch, pols):
+@pytest.mark.parametrize("formed", [True, False], ids=["formed-radius", "arpack-radius"])
+def test_matrix_free_solve_agrees_with_the_dense_one(monkeypatch, pols, formed):
     game = random_game(2, n=2)
     em = cost_model(game).error_model
     dense = periodic_covariance(em, *pols)
     monkeypatch.setattr("model.periodic.DENSE_MAX_N", 0)
+    if not formed:
+        monkeypatch.setattr("model.periodic.RADIUS_DENSE_MAX_K", 0)
     free = periodic_covariance(em, *pols)
     assert (dense.method, free.method) == ("dense", "matrix-free")
     assert dense.admissible and free.admissible
@@ -176,11 +179,28 @@ def test_matrix_free_radius_falls_back_to_the_power_iteration_when_arpack_fails(
         raise scipy.sparse.linalg.ArpackNoConvergence("no convergence", [], [])
 
     monkeypatch.setattr("model.periodic.DENSE_MAX_N", 0)
+    monkeypatch.setattr("model.periodic.RADIUS_DENSE_MAX_K", 0)  # ARPACK, not the formed map
     monkeypatch.setattr(scipy.sparse.linalg, "eigs", no_convergence)
     free = periodic_covariance(em, *pols)
     assert free.admissible and math.isfinite(free.rho)
     np.testing.assert_allclose(free.rho, dense.rho, rtol=1e-6)
     np.testing.assert_allclose(free.sigmas, dense.sigmas, rtol=1e-9, atol=1e-13)
+
+
+def test_above_the_dense_size_rho_is_that_of_the_kronecker_period_map():
+    """At n = 9 (matrix-free), ρ of a pair is the largest |eigenvalue| of the period map built on
+    full matrices from Kronecker products, X -> M_k o (Phi X Phi') step by step."""
+    game = random_game(7, n=9)
+    em = cost_model(game).error_model
+    ref = reference(game)
+    for pols in [(Periodic(3, 1), Bernoulli(0.6)), (Bernoulli(0.4), Periodic(2))]:
+        got = periodic_covariance(em, *pols)
+        assert got.method == "matrix-free"
+        op = np.eye(ref.Phi.size)
+        kron = np.kron(ref.Phi, ref.Phi)
+        for k in range(got.L):
+            op = ref.mask(pols[0].keep(k), pols[1].keep(k)).ravel(order="F")[:, None] * (kron @ op)
+        np.testing.assert_allclose(got.rho, np.max(np.abs(np.linalg.eigvals(op))), rtol=1e-9)
 
 
 def test_a_pair_outside_the_admissible_set_has_no_cost_and_says_so(scalar_game):
