@@ -84,6 +84,9 @@ POWER_ITERATIONS_MAX = 2000
 #: to LAPACK: ARPACK took about 2200 applications per pair at ``n = 10``, near the edge of ``D``
 #: where the map's eigenvalues cluster, 30-300 ms a pair against about 30 ms formed.
 RADIUS_DENSE_MAX_K = 500
+#: Up to this many unknowns (``n ≤ 31``) a matrix-free solve GMRES leaves above
+#: :data:`PERIODIC_RESIDUAL_MAX` is done again on the formed period map (an LU of ``K × K``).
+FORMED_SOLVE_MAX_K = 2000
 
 
 def schedule_work(n: int, L: int) -> float:
@@ -315,6 +318,12 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
     x, _, _ = gmres(lambda y: y - period_map(y), b, PERIODIC_GMRES_RTOL * scale, V.shape[0] - 1, V)
     x = np.ravel(x)
     residual = float(np.linalg.norm(b - (x - period_map(x))))
+    if not residual <= PERIODIC_RESIDUAL_MAX * scale and K <= FORMED_SOLVE_MAX_K:
+        # GMRES stalls next to the edge of D (its iterations grow like 1/(1 - rho)); the formed map
+        # is solved by LU instead, its conditioning about 1/(1 - rho).
+        with np.errstate(all="ignore"):
+            x = np.linalg.solve(np.eye(K) - _period_matrix(Phi, masks, rows, cols), b)
+        residual = float(np.linalg.norm(b - (x - period_map(x))))
     if not residual <= PERIODIC_RESIDUAL_MAX * scale:
         raise NumericalRangeError(
             f"the matrix-free periodic solve (L = {L}, rho = {rho:.6g}) reached a relative residual of "
@@ -325,6 +334,14 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
 
 def _formed_radius(Phi: np.ndarray, masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> float:
     """Spectral radius of the period map formed on every unit vector of ``vech`` at once."""
+    A = _period_matrix(Phi, masks, rows, cols)
+    if not np.all(np.isfinite(A)):
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def _period_matrix(Phi: np.ndarray, masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """The period map on ``vech``, column ``j`` its image of unit vector ``j`` (``L`` batched congruences)."""
     K = len(rows)
     N = Phi.shape[0]
     X = np.zeros((K, N, N))
@@ -337,10 +354,7 @@ def _formed_radius(Phi: np.ndarray, masks: np.ndarray, rows: np.ndarray, cols: n
             X = np.zeros((K, N, N))
             X[:, rows, cols] = Y
             X[:, cols, rows] = Y
-        A = X[:, rows, cols].T  # column j: the map applied to unit vector j
-    if not np.all(np.isfinite(A)):
-        return math.inf
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
+        return X[:, rows, cols].T  # column j: the map applied to unit vector j
 
 
 def _radius(period_map: Any, identity: np.ndarray, K: int) -> float:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from model import Game, InadmissibleError, cost_model
-from model.errors import PolicyError
+from model.errors import NumericalRangeError, PolicyError
 from model.periodic import MAX_SCHEDULE_PERIOD, evaluate_policies, periodic_covariance
 from model.policies import Bernoulli, Periodic, SchedulingPolicy, as_policy, policy_from_dict, schedule_period
 from tests.helpers import random_game, scalar_kwargs
@@ -201,6 +201,24 @@ def test_above_the_dense_size_rho_is_that_of_the_kronecker_period_map():
         for k in range(got.L):
             op = ref.mask(pols[0].keep(k), pols[1].keep(k)).ravel(order="F")[:, None] * (kron @ op)
         np.testing.assert_allclose(got.rho, np.max(np.abs(np.linalg.eigvals(op))), rtol=1e-9)
+
+
+def test_a_matrix_free_solve_gmres_leaves_unconverged_is_done_on_the_formed_map(monkeypatch):
+    """A GMRES that stalls (here: one that returns zero) hands the solve to the formed period map,
+    which gives the dense answer; above FORMED_SOLVE_MAX_K the failure is one error naming it."""
+    import model.krylov
+
+    game = random_game(2, n=2)
+    em = cost_model(game).error_model
+    pols = (Periodic(3, 1), Bernoulli(0.7))
+    dense = periodic_covariance(em, *pols)
+    monkeypatch.setattr("model.periodic.DENSE_MAX_N", 0)
+    monkeypatch.setattr(model.krylov, "gmres", lambda op, b, *a, **k: (np.zeros_like(b), 0, 0))
+    free = periodic_covariance(em, *pols)
+    np.testing.assert_allclose(free.sigmas, dense.sigmas, rtol=1e-9, atol=1e-13)
+    monkeypatch.setattr("model.periodic.FORMED_SOLVE_MAX_K", 0)
+    with pytest.raises(NumericalRangeError, match="reached a relative residual of 1, above 1e-08"):
+        periodic_covariance(em, *pols)
 
 
 def test_a_pair_outside_the_admissible_set_has_no_cost_and_says_so(scalar_game):
