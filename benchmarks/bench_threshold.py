@@ -122,7 +122,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     results += [measure(f"formation, n = {n}", None, args, formation_game(n)) for n in args.formation]
     rows = []
     for r in results:
-        verdict = "no goal" if r["met"] is None else "met" if r["met"] else "NOT met"
+        verdict = (
+            "no goal" if r["met"] is None else f"goal <= {GOAL:g}x: " + ("met" if r["met"] else "NOT met")
+        )
         print(
             f"{r['example']}: {r['pairs']} threshold pairs x {r['paths']} paths x {r['steps']} steps "
             f"({r['error_steps']:.3g} error-steps): {r['run_s']:.3f} s, {r['error_steps_per_s']:.3g} error-steps/s; "

@@ -421,7 +421,13 @@ class CostModel(Derived):
         em = self.error_model
         if upper is not None:
             rho = upper if upper < 1.0 else 1.0 - np.finfo(float).eps
-        said = f"rho = {rho:.6g} < 1" if upper is None else f"rho <= {upper:.6g} (proved bound) and inside D"
+        said = (
+            f"rho = {rho:.6g} < 1"
+            if upper is None
+            else f"rho <= {upper:.6g} (proved bound) and inside D"
+            if upper < 1.0
+            else "the point is inside D (the identity test; no bound on rho below 1 was proved in time)"
+        )
         sizes = [
             f"J~* = {em.J_tilde_star:.3g}",
             f"largest |Lambda~| = {float(np.max(np.abs(em.Lambda_tilde))):.3g}",

@@ -16,10 +16,10 @@ The paths go :data:`TILE` at a time; within a tile every loop over paths is inne
 bounds and strides and vectorises, and the tile's noise and state stay in cache while the pairs run
 through it.  The compiled loop releases the GIL, and a chunk runs on as many threads as this
 process tree has CPUs free (:func:`model.parallel.lent_cpus`, at most :data:`MAX_THREADS`, from
-``n =`` :data:`THREADS_MIN_N` on), each on a run of whole tiles: the same numbers as on one thread.  The compiled code is specialised on ``2n``
-(``Φ`` and ``R`` are passed as tuples), so the loops over the error's entries unroll.  The arithmetic is plain IEEE in a fixed order (no
-``fastmath``, no fused multiply-adds): the threshold test compares the computed quadratic form
-exactly, and a path's numbers do not depend on the tile size, on the other paths or pairs, or on
+``n =`` :data:`THREADS_MIN_N` on), each on a run of whole tiles: the same numbers as on one thread.
+``Φ`` and ``R`` are plain arrays, so the loop is compiled once for every ``n``.  The arithmetic is
+plain IEEE in a fixed order (no ``fastmath``, no fused multiply-adds): the threshold test compares
+the computed quadratic form exactly, and a path's numbers do not depend on the tile size, on the other paths or pairs, or on
 the processor the block runs on.
 
 The functions are compiled on their first call and cached on disk (``cache=True``): beside this
@@ -266,9 +266,15 @@ def advance(
             return
         # The paths are independent: each thread takes a run of whole tiles (the same numbers as one).
         cuts = [min(paths, TILE * (tiles * k // (extra + 1))) for k in range(extra + 2)]
-        threads = [
-            threading.Thread(target=_advance, args=(*args, a, b)) for a, b in itertools.pairwise(cuts[1:])
-        ]
+        failed: list[BaseException] = []
+
+        def run(a: int, b: int) -> None:
+            try:
+                _advance(*args, a, b)
+            except BaseException as exc:  # noqa: BLE001 - re-raised in the calling thread below
+                failed.append(exc)
+
+        threads = [threading.Thread(target=run, args=ab) for ab in itertools.pairwise(cuts[1:])]
         for t in threads:
             t.start()
         try:
@@ -276,3 +282,5 @@ def advance(
         finally:
             for t in threads:
                 t.join()
+        if failed:  # a thread's paths were not advanced: its error is the chunk's
+            raise failed[0]

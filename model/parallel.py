@@ -19,7 +19,8 @@ are the same as a serial run's, bit for bit (every copy runs the same code on th
 one BLAS thread).
 
 Threads that release the GIL (the Monte Carlo's compiled loop) borrow the same CPUs through
-:func:`lent_cpus`, so threads and copies together never compute on more than :func:`workers`.
+:func:`lent_cpus`, so the loop's threads and the copies together never compute on more than
+:func:`workers` (the Monte Carlo's thread that draws the random numbers runs beside them).
 
 ``$CCGAME_WORKERS`` sets the number of processes (1: no forking); by default it is the number of
 CPUs this process may run on.  Sweep workers set it to 1 for themselves, so that a pool of them

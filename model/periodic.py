@@ -54,8 +54,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "EVALUATION_OVERHEAD_FLOPS",
+    "FORMED_SOLVE_MAX_K",
     "GMRES_ITERATIONS_ESTIMATE",
     "MAX_SCHEDULE_PERIOD",
+    "RADIUS_DENSE_MAX_K",
     "STEP_OVERHEAD_FLOPS",
     "PeriodicCovariance",
     "PolicyEvaluation",
@@ -94,7 +96,10 @@ def schedule_work(n: int, L: int) -> float:
 
     Dense (``n <=`` :data:`~model.admissible.DENSE_MAX_N`): ``L`` products of ``K×K`` matrices,
     ``K = N(N+1)/2``, to form the period map, and its eigenvalues.  Matrix-free above: ``L``
-    congruences with ``Φ`` (``4N³``) per application, :data:`GMRES_ITERATIONS_ESTIMATE` of them.
+    congruences with ``Φ`` (``4N³``) per application, :data:`GMRES_ITERATIONS_ESTIMATE` of them,
+    and up to :data:`RADIUS_DENSE_MAX_K` unknowns the period map formed on the ``K`` unit vectors
+    (``L K`` congruences) and its eigenvalues (``10 K³``).  The LU on the formed map that follows a
+    stalled GMRES solve, next to the edge of ``D``, is not counted.
     At small ``n`` the time goes to the calls, not the arithmetic: each evaluation and each step
     counts at least :data:`EVALUATION_OVERHEAD_FLOPS` and :data:`STEP_OVERHEAD_FLOPS` (their time,
     measured by ``benchmarks/bench_policies.py``, at the few GFlop/s the size guards assume).
@@ -112,11 +117,12 @@ def schedule_work(n: int, L: int) -> float:
     float
     """
     N = 2 * n
+    K = N * (N + 1) // 2
     overhead = EVALUATION_OVERHEAD_FLOPS + STEP_OVERHEAD_FLOPS * L
     if n <= DENSE_MAX_N:
-        K = N * (N + 1) // 2
         return 2.0 * L * K**3 + 10.0 * K**3 + overhead
-    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3 + overhead
+    formed = L * K * 4.0 * N**3 + 10.0 * K**3 if K <= RADIUS_DENSE_MAX_K else 0.0  # ρ of the formed map
+    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3 + formed + overhead
 
 
 def check_schedule(n: int, policy1: SchedulingPolicy, policy2: SchedulingPolicy) -> int:

@@ -244,8 +244,8 @@ def _run_threshold(args: argparse.Namespace, pol1, pol2) -> int:
             "--sigma and --truncation choose how Sigma_inf of a Bernoulli pair enters the cost graphs; a pair "
             "with a threshold player is evaluated exactly or simulated on the error model, so they do not apply"
         )
-    # The measured run simulates the defaults; the Monte Carlo's work is paths x steps (burn-in included),
-    # shared among --workers processes.
+    # The measured run simulates the defaults; the Monte Carlo's work is paths x steps (burn-in included).
+    # --workers is not credited: the measured run's one block already runs on this machine's CPUs.
     paths = args.paths if args.paths is not None else MONTE_CARLO_PATHS
     steps = args.steps if args.steps is not None else MONTE_CARLO_STEPS
     burn_in = args.burn_in if args.burn_in is not None else steps // 10
@@ -253,8 +253,8 @@ def _run_threshold(args: argparse.Namespace, pol1, pol2) -> int:
     game = load_game_for(
         "eval threshold",
         args.game,
-        advice="--paths and --steps choose less Monte Carlo work, --workers shares it",
-        share=share / max(1, args.workers or 1),
+        advice="--paths and --steps choose less Monte Carlo work",
+        share=share,
     )
     for i, pol in ((1, pol1), (2, pol2)):
         if isinstance(pol, Threshold):

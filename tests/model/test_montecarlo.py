@@ -120,6 +120,27 @@ def test_a_chunk_on_several_threads_gives_the_numbers_of_one(n3_game, monkeypatc
     assert np.all(got[0].vech[:, 0].sum(axis=0) > 0)  # every path of every pair was advanced
 
 
+def test_an_error_in_a_thread_of_the_loop_is_the_chunks_error(n3_game, monkeypatch):
+    """A thread whose paths fail does not leave the sums short of them: its error is raised."""
+    import contextlib
+
+    import model.montecarlo_kernel as kernel
+
+    compiled = kernel._advance
+
+    def fails_past_the_first_tile(*args):
+        if args[-2] > 0:  # lo: not the calling thread's run of tiles
+            raise MemoryError("no room for the thread's tiles")
+        return compiled(*args)
+
+    monkeypatch.setattr(kernel, "lent_cpus", lambda want: contextlib.nullcontext(min(1, want)))
+    monkeypatch.setattr(kernel, "_advance", fails_past_the_first_tile)
+    em = cost_model(n3_game).error_model
+    spec = block_spec(em, [(Threshold(0.5), Bernoulli(0.5))], steps=20, burn_in=2, seed=4, batches=1)
+    with pytest.raises(MemoryError, match="no room"):
+        run_block(spec, 0, 2 * kernel.TILE)
+
+
 def test_importing_the_packages_and_solving_loads_no_numba_but_a_simulation_does():
     probe = (
         "import json, sys\n"
