@@ -98,7 +98,8 @@ def schedule_work(n: int, L: int) -> float:
     ``K = N(N+1)/2``, to form the period map, and its eigenvalues.  Matrix-free above: ``L``
     congruences with ``Φ`` (``4N³``) per application, :data:`GMRES_ITERATIONS_ESTIMATE` of them,
     and up to :data:`RADIUS_DENSE_MAX_K` unknowns the period map formed on the ``K`` unit vectors
-    (``L K`` congruences) and its eigenvalues (``10 K³``).  The LU on the formed map that follows a
+    (``L K`` congruences) and its eigenvalues (``K³``: measured at ``n = 9 … 15``, this sum is
+    within a factor 1.5 of the time at the guards' 4 GFlop/s).  The LU on the formed map that follows a
     stalled GMRES solve, next to the edge of ``D``, is not counted.
     At small ``n`` the time goes to the calls, not the arithmetic: each evaluation and each step
     counts at least :data:`EVALUATION_OVERHEAD_FLOPS` and :data:`STEP_OVERHEAD_FLOPS` (their time,
@@ -121,7 +122,7 @@ def schedule_work(n: int, L: int) -> float:
     overhead = EVALUATION_OVERHEAD_FLOPS + STEP_OVERHEAD_FLOPS * L
     if n <= DENSE_MAX_N:
         return 2.0 * L * K**3 + 10.0 * K**3 + overhead
-    formed = L * K * 4.0 * N**3 + 10.0 * K**3 if K <= RADIUS_DENSE_MAX_K else 0.0  # ρ of the formed map
+    formed = L * K * 4.0 * N**3 + 1.0 * K**3 if K <= RADIUS_DENSE_MAX_K else 0.0  # ρ of the formed map
     return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3 + formed + overhead
 
 
