@@ -31,13 +31,12 @@ process instead.
 from __future__ import annotations
 
 import itertools
-import threading
 
 import numba
 import numpy as np
 
 from .montecarlo_blocks import BERNOULLI_CODE, THRESHOLD_CODE, BlockSpec
-from .parallel import lent_cpus
+from .parallel import lent_cpus, run_in_threads
 
 __all__ = ["MAX_THREADS", "THREADS_MIN_N", "TILE", "advance"]
 
@@ -266,21 +265,4 @@ def advance(
             return
         # The paths are independent: each thread takes a run of whole tiles (the same numbers as one).
         cuts = [min(paths, TILE * (tiles * k // (extra + 1))) for k in range(extra + 2)]
-        failed: list[BaseException] = []
-
-        def run(a: int, b: int) -> None:
-            try:
-                _advance(*args, a, b)
-            except BaseException as exc:  # noqa: BLE001 - re-raised in the calling thread below
-                failed.append(exc)
-
-        threads = [threading.Thread(target=run, args=ab) for ab in itertools.pairwise(cuts[1:])]
-        for t in threads:
-            t.start()
-        try:
-            _advance(*args, cuts[0], cuts[1])
-        finally:
-            for t in threads:
-                t.join()
-        if failed:  # a thread's paths were not advanced: its error is the chunk's
-            raise failed[0]
+        run_in_threads(lambda a, b: _advance(*args, a, b), list(itertools.pairwise(cuts)))

@@ -48,6 +48,7 @@ __all__ = [
     "can_fork",
     "forked_map",
     "lent_cpus",
+    "run_in_threads",
     "spare_cpus",
     "workers",
 ]
@@ -200,6 +201,45 @@ def lent_cpus(want: int) -> Iterator[int]:
         yield got
     finally:
         _release(got)
+
+
+def run_in_threads(fn: Callable[[int, int], None], ranges: Sequence[tuple[int, int]]) -> None:
+    """``fn(a, b)`` for every range, the first in this thread and each other in a thread of its own.
+
+    For work that releases the GIL on disjoint parts of shared arrays (the Monte Carlo's runs of
+    tiles).  Every thread is joined before it returns, so that no thread outlives the call (a
+    later :func:`forked_map` may fork); the first error any of them raised is raised here.
+
+    Parameters
+    ----------
+    fn : callable
+        The work on one range.
+    ranges : sequence of (int, int)
+        The ranges.
+
+    Returns
+    -------
+    None
+    """
+    failed: list[BaseException] = []
+
+    def guarded(a: int, b: int) -> None:
+        try:
+            fn(a, b)
+        except BaseException as exc:  # noqa: BLE001 - raised in the calling thread below
+            failed.append(exc)
+
+    threads = [threading.Thread(target=guarded, args=ab) for ab in ranges[1:]]
+    for t in threads:
+        t.start()
+    try:
+        if ranges:
+            fn(*ranges[0])
+    finally:
+        for t in threads:
+            t.join()
+    if failed:  # a thread's part was not done: its error is the call's
+        raise failed[0]
 
 
 def forked_map(fn: Callable[[T], R], items: Sequence[T], processes: int | None = None) -> list[R]:

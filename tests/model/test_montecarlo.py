@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
@@ -104,8 +103,10 @@ def test_a_chunk_on_several_threads_gives_the_numbers_of_one(n3_game, monkeypatc
 
     assert n3_game.n >= kernel.THREADS_MIN_N
     calls = []
-    thread = threading.Thread
-    monkeypatch.setattr(kernel.threading, "Thread", lambda *a, **k: calls.append(1) or thread(*a, **k))
+    split = kernel.run_in_threads
+    monkeypatch.setattr(
+        kernel, "run_in_threads", lambda fn, ranges: calls.append(len(ranges)) or split(fn, ranges)
+    )
     em = cost_model(n3_game).error_model
     pairs = [(Threshold(0.5), Bernoulli(0.5)), (Periodic(3, 1), Threshold(0.6))]
     spec = block_spec(em, pairs, steps=100, burn_in=10, seed=4, batches=20)
@@ -114,31 +115,10 @@ def test_a_chunk_on_several_threads_gives_the_numbers_of_one(n3_game, monkeypatc
     for extra in (0, threads - 1):
         monkeypatch.setattr(kernel, "lent_cpus", lambda want, k=extra: contextlib.nullcontext(min(k, want)))
         got[extra] = run_block(spec, 0, paths)
-    assert calls  # the second run did split the paths among threads
+    assert calls and set(calls) == {threads}  # the second run split the paths among the threads
     np.testing.assert_array_equal(got[0].vech, got[threads - 1].vech)
     np.testing.assert_array_equal(got[0].counts, got[threads - 1].counts)
     assert np.all(got[0].vech[:, 0].sum(axis=0) > 0)  # every path of every pair was advanced
-
-
-def test_an_error_in_a_thread_of_the_loop_is_the_chunks_error(n3_game, monkeypatch):
-    """A thread whose paths fail does not leave the sums short of them: its error is raised."""
-    import contextlib
-
-    import model.montecarlo_kernel as kernel
-
-    compiled = kernel._advance
-
-    def fails_past_the_first_tile(*args):
-        if args[-2] > 0:  # lo: not the calling thread's run of tiles
-            raise MemoryError("no room for the thread's tiles")
-        return compiled(*args)
-
-    monkeypatch.setattr(kernel, "lent_cpus", lambda want: contextlib.nullcontext(min(1, want)))
-    monkeypatch.setattr(kernel, "_advance", fails_past_the_first_tile)
-    em = cost_model(n3_game).error_model
-    spec = block_spec(em, [(Threshold(0.5), Bernoulli(0.5))], steps=20, burn_in=2, seed=4, batches=1)
-    with pytest.raises(MemoryError, match="no room"):
-        run_block(spec, 0, 2 * kernel.TILE)
 
 
 def test_importing_the_packages_and_solving_loads_no_numba_but_a_simulation_does():

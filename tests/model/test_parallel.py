@@ -225,6 +225,22 @@ def test_lent_cpus_are_the_spare_tokens_and_go_back():
     assert par.spare_cpus() == 1
 
 
+def test_run_in_threads_does_every_range_and_raises_a_threads_error():
+    """Every range is done, no thread outlives the call, and an error in another thread is the call's."""
+    done = []
+    par.run_in_threads(lambda a, b: done.append((a, b)), [(0, 2), (2, 5), (5, 9)])
+    assert sorted(done) == [(0, 2), (2, 5), (5, 9)]
+
+    def fails_away_from_the_caller(a, b):
+        if a > 0:
+            raise MemoryError(f"no room for {a}..{b}")
+
+    alive = threading.active_count()
+    with pytest.raises(MemoryError, match="no room for 2..5"):
+        par.run_in_threads(fails_away_from_the_caller, [(0, 2), (2, 5)])
+    assert threading.active_count() == alive
+
+
 def test_one_worker_lends_no_cpu(monkeypatch):
     monkeypatch.setenv(par.ENV_WORKERS, "1")
     with par.lent_cpus(4) as got:
