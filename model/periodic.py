@@ -53,6 +53,7 @@ if TYPE_CHECKING:
     from .discretization import ErrorModel
 
 __all__ = [
+    "ARPACK_APPLICATIONS_ESTIMATE",
     "EVALUATION_OVERHEAD_FLOPS",
     "FORMED_SOLVE_MAX_K",
     "GMRES_ITERATIONS_ESTIMATE",
@@ -71,6 +72,9 @@ __all__ = [
 MAX_SCHEDULE_PERIOD = 100_000
 #: Iterations a matrix-free solve of the period map is budgeted in the work estimate.
 GMRES_ITERATIONS_ESTIMATE = 100
+#: Applications of the period map ARPACK is budgeted for ``ρ`` above :data:`RADIUS_DENSE_MAX_K`
+#: unknowns (measured: 170–920 a pair at ``n = 20``, about 1000 near the edge of ``D`` at ``n = 30``).
+ARPACK_APPLICATIONS_ESTIMATE = 1000
 #: GMRES's target, relative to the right-hand side, for the matrix-free solve.
 PERIODIC_GMRES_RTOL = 1e-12
 #: The matrix-free solve is refused when its true residual, relative to the right-hand side, is above this.
@@ -99,7 +103,8 @@ def schedule_work(n: int, L: int) -> float:
     congruences with ``Φ`` (``4N³``) per application, :data:`GMRES_ITERATIONS_ESTIMATE` of them,
     and up to :data:`RADIUS_DENSE_MAX_K` unknowns the period map formed on the ``K`` unit vectors
     (``L K`` congruences) and its eigenvalues (``K³``: measured at ``n = 9 … 15``, this sum is
-    within a factor 1.5 of the time at the guards' 4 GFlop/s).  The LU on the formed map that follows a
+    within a factor 1.5 of the time at the guards' 4 GFlop/s), else
+    :data:`ARPACK_APPLICATIONS_ESTIMATE` applications for ARPACK.  The LU on the formed map that follows a
     stalled GMRES solve, next to the edge of ``D``, is not counted.
     At small ``n`` the time goes to the calls, not the arithmetic: each evaluation and each step
     counts at least :data:`EVALUATION_OVERHEAD_FLOPS` and :data:`STEP_OVERHEAD_FLOPS` (their time,
@@ -122,8 +127,11 @@ def schedule_work(n: int, L: int) -> float:
     overhead = EVALUATION_OVERHEAD_FLOPS + STEP_OVERHEAD_FLOPS * L
     if n <= DENSE_MAX_N:
         return 2.0 * L * K**3 + 10.0 * K**3 + overhead
-    formed = L * K * 4.0 * N**3 + 1.0 * K**3 if K <= RADIUS_DENSE_MAX_K else 0.0  # ρ of the formed map
-    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3 + formed + overhead
+    if K <= RADIUS_DENSE_MAX_K:
+        radius = L * K * 4.0 * N**3 + 1.0 * K**3  # the formed map and its eigenvalues
+    else:
+        radius = ARPACK_APPLICATIONS_ESTIMATE * L * 4.0 * N**3
+    return GMRES_ITERATIONS_ESTIMATE * L * 4.0 * N**3 + radius + overhead
 
 
 def check_schedule(n: int, policy1: SchedulingPolicy, policy2: SchedulingPolicy) -> int:

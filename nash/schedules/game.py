@@ -253,9 +253,9 @@ def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[di
     A player that never transmits at the Bernoulli equilibrium (rate 0: no expected interval) gets
     :data:`FALLBACK_MAX_PERIOD`.  A player that transmits rarely would get a range whose enumeration
     exceeds :data:`DEFAULT_GAME_WORK`: the longest ranges are then cut to the longest that fits, and the
-    note says so (a range at its cut whose best deviation is at its end is flagged as usual).  Only
-    where even period 1 does not fit is the range left to be refused, in one line that asks for a
-    smaller ``--max-period``.
+    note says so (a range at its cut whose best deviation is at its end is flagged as usual).  Where
+    even period 1 does not fit, the range is cut to 1 and :data:`MAX_GAME_WORK` decides: past it the
+    game is refused, in one line.
     """
     ks: list[int | None] = [None, None]
     why: list[str] = ["", ""]
@@ -273,24 +273,33 @@ def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[di
         else:
             ks[i], why[i] = FALLBACK_MAX_PERIOD, "it never transmits at the Bernoulli equilibrium"
     cap = _work_cap(game.n, ks)
+    cut = [None if k is None or cap is None else min(k, cap) for k in ks]
+    fitted = cap is not None and game_work(game.n, *cut) <= DEFAULT_GAME_WORK
     for i, k in enumerate(ks):
         if k is not None and cap is not None and k > cap:
             ks[i] = cap
-            why[i] += f", cut from {k} to fit {DEFAULT_GAME_WORK:.2g} flops (--max-period sets it)"
+            why[i] += (
+                f", cut from {k} to fit {DEFAULT_GAME_WORK:.2g} flops (--max-period sets it)"
+                if fitted
+                else f", cut from {k} to the shortest range (even it is above {DEFAULT_GAME_WORK:.2g} flops)"
+            )
     parts = [f"player {i + 1}: periods 1..{ks[i]} ({why[i]})" for i in range(2) if ks[i] is not None]
     return ks, "; ".join(parts)
 
 
 def _work_cap(n: int, ks: list[int | None]) -> int | None:
     """The longest period ``C`` such that the ranges cut to ``min(k, C)`` fit :data:`DEFAULT_GAME_WORK`
-    (``None`` where they fit uncut, or where even ``C = 1`` does not)."""
+    (``None`` where they fit uncut; 1 where even that does not fit, and
+    :data:`MAX_GAME_WORK` decides whether it runs)."""
 
     def fits(c: int) -> bool:
         return game_work(n, *(None if k is None else min(k, c) for k in ks)) <= DEFAULT_GAME_WORK
 
     top = max((k for k in ks if k is not None), default=0)
-    if not top or fits(top) or not fits(1):
+    if not top or fits(top):
         return None
+    if not fits(1):
+        return 1
     lo, hi = 1, top  # fits(lo), not fits(hi): the work grows with the cut
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -300,6 +309,12 @@ def _work_cap(n: int, ks: list[int | None]) -> int | None:
 
 def _check_range(game: Game, ks: list[int | None]) -> None:
     work = game_work(game.n, ks[0], ks[1])
+    if work > MAX_GAME_WORK and all(k in (None, 1) for k in ks):
+        raise PolicyError(
+            f"even period 1 would need about {work:.2g} floating-point operations at n = {game.n} (limit "
+            f"{MAX_GAME_WORK:.2g}): the periodic game of this size is out of reach (the Bernoulli game, "
+            "without --policy, is not)"
+        )
     if work > MAX_GAME_WORK:
         raise PolicyError(
             f"periods up to {', '.join(str(k) for k in ks if k)} would need about {work:.2g} floating-point "

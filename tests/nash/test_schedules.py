@@ -305,3 +305,19 @@ def test_a_player_that_never_transmits_gets_the_fallback_range():
         "player 1: periods 1..16 (4 x its expected interval 4 at the Bernoulli equilibrium); "
         "player 2: periods 1..20 (it never transmits at the Bernoulli equilibrium)"
     )
+
+
+def test_where_even_period_1_is_above_the_default_work_the_range_is_1_and_past_the_limit_refused():
+    """At n = 20 one period against a Bernoulli player is above DEFAULT_GAME_WORK but below
+    MAX_GAME_WORK: the default range is 1, said so; at n = 30 it is above both and refused at once."""
+    from nash.schedules.game import DEFAULT_GAME_WORK, MAX_GAME_WORK, default_max_periods, game_work
+    from tests.helpers import formation_game
+
+    game = formation_game(20)
+    assert DEFAULT_GAME_WORK < game_work(20, 1, None) <= MAX_GAME_WORK
+    ks, note = default_max_periods(game, ("periodic", "bernoulli"), [{"rate1": 0.25, "rate2": 0.2}])
+    assert ks == [1, None] and "cut from 16 to the shortest range" in note
+    big = formation_game(30)
+    assert game_work(30, 1, None) > MAX_GAME_WORK
+    with pytest.raises(PolicyError, match=r"even period 1 would need about .* at n = 30 .* out of reach"):
+        solve_schedules(big, ("periodic", "bernoulli"), max_period=1)
