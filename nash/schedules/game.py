@@ -39,7 +39,7 @@ from model import Game, cost_model
 from model.admissible import EDGE_MARGIN
 from model.errors import PolicyError
 from model.names import GAME_POLICY_CLASSES, OPEN_LOOP_CLASSES
-from model.periodic import PolicyEvaluation, schedule_work
+from model.periodic import PolicyEvaluation, check_schedule, schedule_work
 from model.policies import Bernoulli, Periodic
 from model.sigma.base import MAX_FLOPS
 
@@ -534,6 +534,11 @@ def solve_schedules(
         ks = [k if c == "periodic" else None for c in classes]
         note = f"periods 1..{k} (as given)"
         _check_range(game, ks)
+    else:
+        # The shortest range any default can be cut to, and its one pair: past the limits, refused
+        # before the Bernoulli game is solved.
+        _check_range(game, [1 if c == "periodic" else None for c in classes])
+        check_schedule(game.n, *(Periodic(1) if c == "periodic" else Bernoulli(0.5) for c in classes))
     res = solve(game)
     bernoulli = [
         {"p": e.p, "q": e.q, "J1": e.J1, "J2": e.J2, "rate1": 1.0 - e.p, "rate2": 1.0 - e.q}
