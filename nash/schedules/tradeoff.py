@@ -167,12 +167,15 @@ class Tradeoff:
     max_periods : (int, int)
         Each player's range of periods.
     wall_time_s : float
+    range_note : str
+        How the ranges were chosen (a default range cut to its work says so).
     """
 
     players: tuple[PlayerTradeoff, PlayerTradeoff]
     bernoulli: tuple[float, float]
     max_periods: tuple[int, int]
     wall_time_s: float
+    range_note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """Both players' curves and marks as JSON-ready values.
@@ -180,12 +183,13 @@ class Tradeoff:
         Returns
         -------
         dict
-            ``players``, ``bernoulli``, ``max_periods``, ``wall_time_s``.
+            ``players``, ``bernoulli``, ``max_periods``, ``range_note``, ``wall_time_s``.
         """
         return {
             "players": [p.to_dict() for p in self.players],
             "bernoulli": list(self.bernoulli),
             "max_periods": list(self.max_periods),
+            "range_note": self.range_note,
             "wall_time_s": self.wall_time_s,
         }
 
@@ -205,6 +209,8 @@ class Tradeoff:
             f"each player's classes against the other's Bernoulli equilibrium policy (p*, q*) = "
             f"({self.bernoulli[0]:.6g}, {self.bernoulli[1]:.6g}):"
         )
+        if self.range_note:
+            lines.append(f"range: {self.range_note}")
         lines += [p.format() for p in self.players]
         return "\n".join(lines)
 
@@ -324,10 +330,12 @@ def tradeoff(
     if max_period is None:
         # Each curve is one periodic player against a Bernoulli one, and its range is that pair's.
         bern = [{"rate1": 1 - p, "rate2": 1 - q}]
-        K1 = default_max_periods(game, ("periodic", "bernoulli"), bern)[0][0]
-        K2 = default_max_periods(game, ("bernoulli", "periodic"), bern)[0][1]
+        (K1, _), note1 = default_max_periods(game, ("periodic", "bernoulli"), bern)
+        (_, K2), note2 = default_max_periods(game, ("bernoulli", "periodic"), bern)
+        range_note = f"{note1}; {note2}"
     else:
         K1 = K2 = check_int("max_period", max_period, 1)
+        range_note = f"periods 1..{K1} (as given)"
     cm = cost_model(game)
     eq_b = cm.evaluate_policies(Bernoulli(p), Bernoulli(q))
     out = []
@@ -344,5 +352,9 @@ def tradeoff(
         mc = {"paths": paths, "steps": steps, "seed": seed, "progress": progress} if threshold else None
         out.append(_player(cm, player, opponent, own, K, points, marks, mc))
     return Tradeoff(
-        players=(out[0], out[1]), bernoulli=(p, q), max_periods=(K1, K2), wall_time_s=time.perf_counter() - t0
+        players=(out[0], out[1]),
+        bernoulli=(p, q),
+        max_periods=(K1, K2),
+        wall_time_s=time.perf_counter() - t0,
+        range_note=range_note,
     )

@@ -205,6 +205,7 @@ def test_bad_requests_are_one_line(scalar, kwargs, error, match):
 
 def test_the_tradeoff_curves_are_the_reference_costs_and_the_preference_is_the_better_best_policy(scalar):
     t = tradeoff(scalar, points=11, max_period=5)
+    assert t.range_note == "periods 1..5 (as given)" and "range: periods 1..5 (as given)" in t.format()
     p, q = t.bernoulli
     ref = reference(scalar)
     for pt in t.players:
