@@ -44,6 +44,7 @@ import numpy as np
 from .admissible import DENSE_MAX_N, EDGE_MARGIN
 from .errors import InadmissibleError, NumericalRangeError, PolicyError
 from .formatting import format_matrix
+from .period_map import arpack_radius, formed_radius, period_matrix
 from .policies import SchedulingPolicy, as_policy, schedule_period
 from .sigma.base import MAX_FLOPS
 from .stein import mask_vech, stein_matrix, tri_indices, unvech, vech
@@ -83,8 +84,6 @@ PERIODIC_RESIDUAL_MAX = 1e-8
 EVALUATION_OVERHEAD_FLOPS = 1e6
 #: Work one step of the period costs at least (its products' calls: about 17 µs at n <= 2).
 STEP_OVERHEAD_FLOPS = 1e5
-#: Iterations of the power method when ARPACK does not converge on the period map.
-POWER_ITERATIONS_MAX = 2000
 #: Up to this many unknowns ``K = N(N+1)/2`` (``n ≤ 15``) the matrix-free pair's ``ρ`` is that of
 #: the period map formed on the ``K`` unit vectors at once (``L`` batched congruences) and handed
 #: to LAPACK: ARPACK took about 2200 applications per pair at ``n = 10``, near the edge of ``D``
@@ -315,9 +314,9 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
     if _resets_everything(masks):
         rho = 0.0
     elif K <= RADIUS_DENSE_MAX_K:
-        rho = _formed_radius(Phi, masks, rows, cols)
+        rho = formed_radius(Phi, masks, rows, cols)
     else:
-        rho = _radius(period_map, vech(np.eye(N)), K)
+        rho = arpack_radius(period_map, vech(np.eye(N)), K)
     if not rho < 1.0 - EDGE_MARGIN:
         return PeriodicCovariance(L, rho, False, np.full((L, K), np.nan), "matrix-free")
     if not np.all(np.isfinite(b)):
@@ -337,7 +336,7 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
         # GMRES stalls next to the edge of D (its iterations grow like 1/(1 - rho)); the formed map
         # is solved by LU instead, its conditioning about 1/(1 - rho).
         with np.errstate(all="ignore"):
-            x = np.linalg.solve(np.eye(K) - _period_matrix(Phi, masks, rows, cols), b)
+            x = np.linalg.solve(np.eye(K) - period_matrix(Phi, masks, rows, cols), b)
         residual = float(np.linalg.norm(b - (x - period_map(x))))
     if not residual <= PERIODIC_RESIDUAL_MAX * scale:
         raise NumericalRangeError(
@@ -345,74 +344,6 @@ def _matrix_free(model: ErrorModel, masks: np.ndarray) -> PeriodicCovariance:
             f"{residual / scale:.3g}, above {PERIODIC_RESIDUAL_MAX:g}; the covariance is not computed"
         )
     return PeriodicCovariance(L, rho, True, _forward(congruence, w, masks, x), "matrix-free")
-
-
-def _formed_radius(Phi: np.ndarray, masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> float:
-    """Spectral radius of the period map formed on every unit vector of ``vech`` at once."""
-    A = _period_matrix(Phi, masks, rows, cols)
-    if not np.all(np.isfinite(A)):
-        return math.inf
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
-
-
-def _period_matrix(Phi: np.ndarray, masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """The period map on ``vech``, column ``j`` its image of unit vector ``j`` (``L`` batched congruences)."""
-    K = len(rows)
-    N = Phi.shape[0]
-    X = np.zeros((K, N, N))
-    k = np.arange(K)
-    X[k, rows, cols] = 1.0
-    X[k, cols, rows] = 1.0
-    with np.errstate(all="ignore"):
-        for v in masks:
-            Y = (Phi @ X @ Phi.T)[:, rows, cols] * v  # row j: the image of unit vector j
-            X = np.zeros((K, N, N))
-            X[:, rows, cols] = Y
-            X[:, cols, rows] = Y
-        return X[:, rows, cols].T  # column j: the map applied to unit vector j
-
-
-def _radius(period_map: Any, identity: np.ndarray, K: int) -> float:
-    """Spectral radius of the (positive) period map applied matrix-free.
-
-    The map sends positive semidefinite matrices to positive semidefinite ones
-    (congruence, then a Schur product with a PSD mask), so ``𝓐(I) = 0`` means
-    ``𝓐 = 0``: a step at which both players transmit zeroes every entry, and
-    then ``ρ = 0`` exactly (ARPACK breaks down on such a map).  Otherwise ARPACK;
-    where it does not converge, the power iteration from ``I``, whose norm ratio
-    tends to ``ρ`` for a positive map.
-    """
-    from scipy.sparse.linalg import LinearOperator, eigs
-
-    with np.errstate(all="ignore"):
-        y = period_map(identity)
-    if not np.all(np.isfinite(y)):
-        return math.inf
-    if not np.any(y):
-        return 0.0
-    op = LinearOperator((K, K), matvec=period_map, dtype=float)
-    try:
-        with np.errstate(all="ignore"):
-            values = eigs(op, k=1, which="LM", return_eigenvectors=False, tol=1e-10)
-    except Exception:  # noqa: BLE001 - ARPACK's failures (no convergence, breakdown): the power iteration decides
-        values = np.array([math.nan])
-    rho = float(np.max(np.abs(values)))
-    if math.isfinite(rho):
-        return rho
-    x = identity / np.linalg.norm(identity)
-    ratio = math.nan
-    with np.errstate(all="ignore"):
-        for _ in range(POWER_ITERATIONS_MAX):
-            y = period_map(x)
-            size = float(np.linalg.norm(y))
-            if not math.isfinite(size):
-                return math.inf
-            if size == 0.0:
-                return 0.0
-            if abs(size - ratio) <= 1e-12 * size:
-                return size
-            ratio, x = size, y / size
-    return ratio
 
 
 def _trace_weights(Lambda_tilde: np.ndarray) -> np.ndarray:

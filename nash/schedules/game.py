@@ -19,7 +19,7 @@ edge has no best response.  The periodic player's best response to a
 probability is the best of its periods.  The equilibria are the periods ``k``
 that are best responses to the Bernoulli player's best response to ``k``.
 
-The range ``K_i`` defaults to :data:`DEFAULT_INTERVALS` times the expected
+The range ``K_i`` defaults to :data:`~nash.schedules.ranges.DEFAULT_INTERVALS` times the expected
 interval between player ``i``'s transmissions at the Bernoulli game's certified
 equilibrium; the answer says which range its certificate covers, and notes a
 best deviation at the end of the range (a longer period is not checked).
@@ -39,39 +39,37 @@ from model import Game, cost_model
 from model.admissible import EDGE_MARGIN
 from model.errors import PolicyError
 from model.names import GAME_POLICY_CLASSES, OPEN_LOOP_CLASSES
-from model.periodic import PolicyEvaluation, check_schedule, schedule_work
+from model.periodic import PolicyEvaluation, check_schedule
 from model.policies import Bernoulli, Periodic
-from model.sigma.base import MAX_FLOPS
 
 from ..bimatrix import zero_sum_mixed
 from ..certificate import DEFAULT_GAIN_RTOL
+from .ranges import (
+    DEFAULT_GAME_WORK,
+    DEFAULT_INTERVALS,
+    FALLBACK_MAX_PERIOD,
+    MAX_GAME_WORK,
+    MIN_MAX_PERIOD,
+    PROBABILITY_SCAN,
+    check_range,
+    default_max_periods,
+    game_work,
+)
 from .results import ScheduleEquilibrium, ScheduleMixed, ScheduleSolveResult
 
+# The ranges' constants and estimate are nash.schedules.ranges'; they are named here too, where the
+# enumeration that uses them is.
 __all__ = [
     "DEFAULT_GAME_WORK",
     "DEFAULT_INTERVALS",
     "FALLBACK_MAX_PERIOD",
     "MAX_GAME_WORK",
     "MIN_MAX_PERIOD",
+    "default_max_periods",
     "game_work",
     "solve_schedules",
 ]
 
-#: A periodic player's range of periods, in expected intervals between its transmissions at the Bernoulli equilibrium.
-DEFAULT_INTERVALS = 4
-#: The shortest range of periods a player is given.
-MIN_MAX_PERIOD = 4
-#: The range when the Bernoulli game has no certified equilibrium to take the intervals from.
-FALLBACK_MAX_PERIOD = 20
-#: Largest estimated work of the enumeration (floating-point operations).
-MAX_GAME_WORK = 5 * MAX_FLOPS
-#: Largest estimated work of the default ranges (a few seconds at small n); ``--max-period`` may
-#: ask up to :data:`MAX_GAME_WORK`.
-DEFAULT_GAME_WORK = MAX_FLOPS
-#: Above this many period pairs the estimate bounds the sum of their gcds from below instead of forming it.
-EXACT_GCD_SUM_MAX = 10**6
-#: Points of the scan of a Bernoulli player's admissible interval.
-PROBABILITY_SCAN = 41
 #: Distances to the edge of ``D`` at which the scan looks, as shares of the interval (one a decade).
 EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
 #: The edge of a Bernoulli player's admissible interval is located to this.
@@ -82,38 +80,6 @@ REFINE_XTOL = 1e-11
 MIXED_PROBABILITIES = 101
 #: A mixed strategy's weight below this is not part of its support.
 SUPPORT_TOL = 1e-9
-
-
-def game_work(n: int, K1: int | None, K2: int | None) -> float:
-    """Estimated floating-point operations of the enumeration over the given ranges.
-
-    Parameters
-    ----------
-    n : int
-        Dimension of the plant state.
-    K1, K2 : int or None
-        Each periodic player's range (``None`` for a Bernoulli player, whose search costs about
-        :data:`PROBABILITY_SCAN` + 100 evaluations a period of the other).
-
-    Returns
-    -------
-    float
-    """
-    # schedule_work is affine in the period, alpha L + beta; sums of it have closed forms, so that an
-    # absurd range is refused at once instead of estimated for as long as it would run.
-    alpha = schedule_work(n, 2) - schedule_work(n, 1)
-    beta = schedule_work(n, 1) - alpha
-    if K1 is not None and K2 is not None:
-        # A pair (a, b) is gcd(a, b) relative phases of period lcm(a, b), and gcd * lcm = a * b.
-        gcds = (
-            sum(math.gcd(a, b) for a in range(1, K1 + 1) for b in range(1, K2 + 1))
-            if K1 * K2 <= EXACT_GCD_SUM_MAX
-            else K1 * K2  # a lower bound: every gcd is at least 1
-        )
-        return alpha * (K1 * (K1 + 1) / 2) * (K2 * (K2 + 1) / 2) + beta * gcds
-    K = K1 if K1 is not None else K2
-    assert K is not None
-    return (PROBABILITY_SCAN + 100 + K) * (alpha * K * (K + 1) / 2 + beta * K)
 
 
 @dataclass
@@ -245,81 +211,6 @@ def _mixed_classes(table: _Table, periodic: int, K: int, rtol: float):
         if gain <= _tolerance(mine, rtol):
             found.append((k, br, gain, k_best))
     return rows, found
-
-
-def default_max_periods(game: Game, classes: tuple[str, str], bernoulli: list[dict[str, float]]):
-    """Each periodic player's range from the Bernoulli equilibrium's rates, and a note saying how it was chosen.
-
-    A player that never transmits at the Bernoulli equilibrium (rate 0: no expected interval) gets
-    :data:`FALLBACK_MAX_PERIOD`.  A player that transmits rarely would get a range whose enumeration
-    exceeds :data:`DEFAULT_GAME_WORK`: the longest ranges are then cut to the longest that fits, and the
-    note says so (a range at its cut whose best deviation is at its end is flagged as usual).  Where
-    even period 1 does not fit, the range is cut to 1 and :data:`MAX_GAME_WORK` decides: past it the
-    game is refused, in one line.
-    """
-    ks: list[int | None] = [None, None]
-    why: list[str] = ["", ""]
-    for i, kind in enumerate(classes):
-        if kind != "periodic":
-            continue
-        rate = bernoulli[0][f"rate{i + 1}"] if bernoulli else None
-        if rate is None:
-            ks[i], why[i] = FALLBACK_MAX_PERIOD, "the Bernoulli game has no certified equilibrium"
-        elif rate > 0.0:
-            ks[i] = max(MIN_MAX_PERIOD, math.ceil(DEFAULT_INTERVALS / rate))
-            why[i] = (
-                f"{DEFAULT_INTERVALS} x its expected interval {1 / rate:.3g} at the Bernoulli equilibrium"
-            )
-        else:
-            ks[i], why[i] = FALLBACK_MAX_PERIOD, "it never transmits at the Bernoulli equilibrium"
-    cap = _work_cap(game.n, ks)
-    cut = [None if k is None or cap is None else min(k, cap) for k in ks]
-    fitted = cap is not None and game_work(game.n, *cut) <= DEFAULT_GAME_WORK
-    for i, k in enumerate(ks):
-        if k is not None and cap is not None and k > cap:
-            ks[i] = cap
-            why[i] += (
-                f", cut from {k} to fit {DEFAULT_GAME_WORK:.2g} flops (--max-period sets it)"
-                if fitted
-                else f", cut from {k} to the shortest range (even it is above {DEFAULT_GAME_WORK:.2g} flops)"
-            )
-    parts = [f"player {i + 1}: periods 1..{ks[i]} ({why[i]})" for i in range(2) if ks[i] is not None]
-    return ks, "; ".join(parts)
-
-
-def _work_cap(n: int, ks: list[int | None]) -> int | None:
-    """The longest period ``C`` such that the ranges cut to ``min(k, C)`` fit :data:`DEFAULT_GAME_WORK`
-    (``None`` where they fit uncut; 1 where even that does not fit, and
-    :data:`MAX_GAME_WORK` decides whether it runs)."""
-
-    def fits(c: int) -> bool:
-        return game_work(n, *(None if k is None else min(k, c) for k in ks)) <= DEFAULT_GAME_WORK
-
-    top = max((k for k in ks if k is not None), default=0)
-    if not top or fits(top):
-        return None
-    if not fits(1):
-        return 1
-    lo, hi = 1, top  # fits(lo), not fits(hi): the work grows with the cut
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
-    return lo
-
-
-def _check_range(game: Game, ks: list[int | None]) -> None:
-    work = game_work(game.n, ks[0], ks[1])
-    if work > MAX_GAME_WORK and all(k in (None, 1) for k in ks):
-        raise PolicyError(
-            f"even period 1 would need about {work:.2g} floating-point operations at n = {game.n} (limit "
-            f"{MAX_GAME_WORK:.2g}): the periodic game of this size is out of reach (the Bernoulli game, "
-            "without --policy, is not)"
-        )
-    if work > MAX_GAME_WORK:
-        raise PolicyError(
-            f"periods up to {', '.join(str(k) for k in ks if k)} would need about {work:.2g} floating-point "
-            f"operations at n = {game.n} (limit {MAX_GAME_WORK:.2g}); choose a smaller --max-period"
-        )
 
 
 def _scope(ks: list[int | None], edges: dict[int, float] | None = None) -> str:
@@ -533,11 +424,11 @@ def solve_schedules(
         k = check_int("max_period", max_period, 1)
         ks = [k if c == "periodic" else None for c in classes]
         note = f"periods 1..{k} (as given)"
-        _check_range(game, ks)
+        check_range(game, ks)
     else:
         # The shortest range any default can be cut to, and its one pair: past the limits, refused
         # before the Bernoulli game is solved.
-        _check_range(game, [1 if c == "periodic" else None for c in classes])
+        check_range(game, [1 if c == "periodic" else None for c in classes])
         check_schedule(game.n, *(Periodic(1) if c == "periodic" else Bernoulli(0.5) for c in classes))
     res = solve(game)
     bernoulli = [
@@ -547,7 +438,7 @@ def solve_schedules(
     ]
     if max_period is None:
         ks, note = default_max_periods(game, classes, bernoulli)
-        _check_range(game, ks)
+        check_range(game, ks)
     table = _Table(cost_model(game))
     if all(ks):
         eqs, mixed = _solve_periodic_pair(table, ks, rtol)

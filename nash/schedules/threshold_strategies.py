@@ -246,7 +246,7 @@ def default_period(game: Game, player: int, bernoulli: list[dict[str, Any]]) -> 
     -------
     int
     """
-    from .game import default_max_periods
+    from .ranges import default_max_periods
 
     classes = ("periodic", "bernoulli") if player == 1 else ("bernoulli", "periodic")
     ks, _ = default_max_periods(game, classes, bernoulli)

@@ -24,7 +24,8 @@ from model.errors import PolicyError
 from model.policies import Bernoulli, Periodic, SchedulingPolicy, Threshold
 
 from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
-from .game import default_max_periods, solve_schedules
+from .game import solve_schedules
+from .ranges import default_max_periods
 
 __all__ = ["PlayerTradeoff", "Tradeoff", "tradeoff"]
 
