@@ -60,8 +60,9 @@ class NumericalRangeError(GameError):
 
 
 class ProblemSizeError(OptionError):
-    """The game is too large for the Σ∞ backend asked for (estimated before anything is built).
+    """The game is too large for the Σ∞ backend asked for (estimated before anything is built), or
+    a command would take longer than its time limit (:mod:`model.budget`, :mod:`model.pace`).
 
-    The message names the estimate (memory, work per evaluation, graph size),
-    the limit, and the backend that would serve the game, if any.
+    The message names the estimate (memory, work per evaluation, graph size, seconds) and what it
+    comes from, the limit, and what would serve instead (a backend, a smaller option), if any.
     """

@@ -47,6 +47,7 @@ from .admissible import spectral_radius
 from .costs import cost_model
 from .errors import InadmissibleError, OptionError, PolicyError
 from .game import Game
+from .pace import Pace
 from .periodic import PolicyEvaluation
 from .policies import Bernoulli, SchedulingPolicy, as_policy, schedule_period
 from .progress import progress_bar
@@ -397,12 +398,15 @@ def _step(plan: _Plan, progress: bool | None) -> _Sums:
     )
     record.fine(0, z)
     bar = progress_bar(steps, progress, "step", "simulating", mininterval=0.5, leave=False)
+    what = f"a Monte Carlo run of {paths} path{'s' * (paths != 1)} x {steps} steps"
+    pace = Pace(what, steps, "step", "fewer paths or a shorter horizon (--paths, --horizon)")
     chunk = max(1, steps // PROGRESS_UPDATES)
     L, keep_table, drawn = plan.L, plan.keep, plan.drawn
     batched = plan.batches > 1
     for k in range(steps):
         if k % chunk == 0:
             bar.update(min(chunk, steps - k))
+            pace.tick(k)
         # Every player draws, so a Bernoulli player's coins do not depend on the other's policy.  A Bernoulli
         # player transmits when its draw exceeds p; any other when its draw is at least the step's
         # keep-probability, so that a step of keep-probability 0 (a periodic player's k ≡ offset) transmits

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 import warnings
 from collections.abc import Sequence
 
@@ -30,7 +31,7 @@ from . import cache as cache_command
 from . import design as design_command
 from .common import EXIT_BUG, EXIT_INPUT, EXIT_OK, Parser, UsageError, join_negative_numbers
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "UNCLOCKED", "build_parser", "main"]
 
 #: The command modules, in the order of ``ccgame --help``.
 COMMANDS = (
@@ -47,6 +48,9 @@ COMMANDS = (
     design_command,
     cache_command,
 )
+
+#: Commands that run without the time limit's clock (:mod:`model.pace`): a sweep is a batch job.
+UNCLOCKED = ("sweep", "cache")
 
 
 def build_parser() -> Parser:
@@ -83,11 +87,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         0 answered, 1 a valid request without an answer, 2 bad input, 3 a bug, 130 interrupted.
     """
+    started = time.monotonic()
     argv = join_negative_numbers(list(sys.argv[1:] if argv is None else argv))
     args = None
     try:
         args = build_parser().parse_args(argv)
-        status = _run(args)
+        status = _run(args, started)
         sys.stdout.flush()  # a reader that has gone shows here, not at the interpreter's exit
         return status
     except BrokenPipeError as exc:
@@ -137,19 +142,28 @@ def _reader_gone() -> bool:
     return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
 
 
-def _run(args) -> int:
-    # Floating-point warnings are not the user's concern: every result is
-    # checked for finiteness where it is computed, and said when it is not.
-    # (NumPy's floating-point errors are RuntimeWarnings too.)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        warnings.showwarning = _one_line_for_the_cache(warnings.showwarning)
-        if not getattr(args, "no_cache", False):
-            return int(args.run(args))
-        from model.cache import CACHE
+def _run(args, started: float) -> int:
+    from model.pace import start_clock, stop_clock
 
-        with CACHE.disk.disabled():
-            return int(args.run(args))
+    # The command's clock (model.pace): a loop whose measured pace would pass the time limit is
+    # refused.  A sweep is a batch job, as long as the grid asked for: it runs unclocked.
+    if args.command not in UNCLOCKED:
+        start_clock(started=started)
+    try:
+        # Floating-point warnings are not the user's concern: every result is
+        # checked for finiteness where it is computed, and said when it is not.
+        # (NumPy's floating-point errors are RuntimeWarnings too.)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.showwarning = _one_line_for_the_cache(warnings.showwarning)
+            if not getattr(args, "no_cache", False):
+                return int(args.run(args))
+            from model.cache import CACHE
+
+            with CACHE.disk.disabled():
+                return int(args.run(args))
+    finally:
+        stop_clock()
 
 
 def _one_line_for_the_cache(show):

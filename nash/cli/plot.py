@@ -188,7 +188,19 @@ def _trajectories(args: argparse.Namespace):
 
     if (args.p is None) != (args.q is None):
         raise OptionError("--p and --q go together: give both, or neither for the certified equilibrium")
-    game = load_game_for(f"plot {args.figure}", args.game)
+    from model.budget import COMMAND_STAGES
+
+    # The measured whole run draws the default horizon; the Monte Carlo stage prices the horizon asked.
+    stages = (
+        COMMAND_STAGES["simulate"] + ("certified_solve",) * (args.p is None) + ("command:plot trajectories",)
+    )
+
+    def units(game) -> dict[str, float]:
+        return {"simulate": TRAJECTORY_SUBSTEPS * max(1, round(args.horizon / game.h))}
+
+    game = load_game_for(
+        f"plot {args.figure}", args.game, units, stages, advice="a shorter --horizon draws less"
+    )
     p, q = args.p, args.q
     if p is None:
         res = solve(game)

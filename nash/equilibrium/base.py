@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from model import Game
+from model.pace import Pace
 
 from ..kkt import KKTSystem
 from ..options import MethodOption, check_options
@@ -233,6 +234,8 @@ class EquilibriumMethod(ABC):
         list of Run
         """
         out = list(runs)
-        for start in starts:
+        pace = Pace(f"{self.name}'s {len(starts)} starts", len(starts), "start", "fewer --starts")
+        for k, start in enumerate(starts, 1):
             out.append(self.run(context, start, [(r.p, r.q) for r in out if r.success]))
+            pace.tick(k)
         return out

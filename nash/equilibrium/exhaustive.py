@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from model import Game, InadmissibleError
+from model.pace import Pace
 
 from ..best_response import best_response, player_problem
 from ..kkt import KKTSystem
@@ -68,6 +69,7 @@ def crossing_candidates(
     xs = np.linspace(0.0, 1.0, grid)
     nfev = ngev = n_br = 0
     d: list[tuple[float, float, float] | None] = []  # (q_j, BR1(q_j), BR2(BR1(q_j)) - q_j)
+    pace = Pace(f"the exhaustive method's {grid}-point grid", grid, advice="a smaller grid (--option grid=N)")
     for y in xs:
         entry = None
         try:
@@ -81,6 +83,7 @@ def crossing_candidates(
         except InadmissibleError:
             pass
         d.append(entry)
+        pace.tick(len(d))
     candidates: list[tuple[float, float]] = []
     for k, e in enumerate(d):
         if e is None:
