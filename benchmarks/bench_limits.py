@@ -11,6 +11,8 @@ at each size, and each run is classed by its exit status and its time:
   reach``, ``too large``) within the limit;
 * ``error``: exit 2 with another one-line message within the limit (shown, to be read);
 * ``over``: past the limit, answered or not (the run is killed at ``--timeout``);
+* ``batch``: a sweep past the limit or killed: a batch job as long as the grid asked for, not held
+  to the limit (only a sweep whose single point would pass it is refused);
 * ``crash``: any other exit status, or a traceback on stderr.
 
 Each case varies the option that sets its work (``--points``, ``--grid``, ``--paths``,
@@ -43,6 +45,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.bench_families import FAMILIES, family_game
 from benchmarks.stamp import DATA_DIR, data_table, write_record
 from model.budget import TIME_LIMIT_S
+from nash.cli.main import UNCLOCKED
 
 #: Each case: its name and its arguments, ``{game}`` the game file and ``{tmp}`` a scratch folder.
 CASES: dict[str, list[str]] = {
@@ -185,8 +188,8 @@ CASES: dict[str, list[str]] = {
 }
 
 #: Words of a refusal by the time or size guards (:mod:`model.budget`, the periodic ranges).
-REFUSAL_WORDS = ("would take about", "out of reach", "too large")
-VERDICTS = ("answer", "refused", "error", "over", "crash")
+REFUSAL_WORDS = ("would take about", "would need about", "would pass the", "out of reach", "too large")
+VERDICTS = ("answer", "refused", "error", "over", "batch", "crash")
 COLUMNS = ["case", "family", "n", "wall (s)", "exit", "verdict", "first line"]
 
 
@@ -223,6 +226,8 @@ def verdict(got: dict, limit: float) -> str:
     code = got["returncode"]
     if got.get("traceback") or code not in (None, 0, 1, 2):
         return "crash"
+    if got.get("batch") and code in (None, 0, 1):
+        return "batch"  # a sweep: a batch job as long as its grid, not held to the limit
     if code is None or got["wall_s"] > limit:
         return "over"
     if code in (0, 1):
@@ -288,7 +293,13 @@ def main(argv: list[str] | None = None) -> None:
                     if (case, family, n) in done:
                         continue
                     got = run([a.format(game=game, tmp=tmp) for a in CASES[case]], args.timeout)
-                    entry = {"case": case, "family": family, "n": n, **got}
+                    entry = {
+                        "case": case,
+                        "family": family,
+                        "n": n,
+                        **got,
+                        "batch": CASES[case][0] in UNCLOCKED,
+                    }
                     entry["verdict"] = verdict(entry, TIME_LIMIT_S)
                     results.append(entry)
                     code = "-" if got["returncode"] is None else got["returncode"]

@@ -26,6 +26,7 @@ import scipy.linalg as sla
 from .blas import single_threaded
 from .discretization import ErrorModel
 from .errors import OptionError
+from .pace import Pace
 from .stein import mask, mask_kind, mask_vech, stein_matrix
 from .structured_stein import structured_stein
 
@@ -130,12 +131,22 @@ def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
         ``ρ(ps[k], qs[k])``, one-dimensional; ``inf`` where Φ is not finite.
     """
     ps, qs = _points(ps, qs)
+    # Under a command's clock (model.pace) a grid of many points measures its pace as it goes.
+    out = np.empty(len(ps))
     if model.n > DENSE_MAX_N:
         s = structured_stein(model)
-        return np.array([s.rho(a, b) for a, b in zip(ps, qs)])
+        pace = Pace(f"rho at {len(ps)} points", len(ps), advice="fewer points (--points, --grid)")
+        for k, (a, b) in enumerate(zip(ps, qs)):
+            out[k] = s.rho(a, b)
+            pace.tick(k + 1)
+        return out
     T = stein_matrix(model)
     vals = np.stack([ps, qs, ps * qs], axis=-1)[:, mask_kind(model.n)]
-    return np.array([_radius(v[:, None] * T) for v in vals])
+    pace = Pace(f"rho at {len(ps)} points", len(ps), advice="fewer points (--points, --grid)")
+    for k, v in enumerate(vals):
+        out[k] = _radius(v[:, None] * T)
+        pace.tick(k + 1)
+    return out
 
 
 @_one_thread_if_large

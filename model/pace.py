@@ -3,11 +3,17 @@
 The command line refuses a command predicted to take longer than the time limit before it
 starts (:mod:`model.budget`, from measured costs).  Some of the work is set by options whose
 cost the prediction cannot know in advance on every game: the points of a screening grid, the
-number of starts, the grid of the exhaustive method, the points of a cost grid.  Such a loop
-measures its own pace as it runs.  After each unit of work it predicts when the command would
-end (the time so far, plus the units left at the rate measured since the first unit, which pays
-the warm-up), and raises :class:`~model.ProblemSizeError` with that measurement once the
-prediction passes the limit.
+number of starts, the grid of the exhaustive method, the points of a cost grid, the steps of a
+Monte Carlo run, the iterations of a method or of an outer optimiser.  Such a loop measures its
+own pace as it runs (:class:`Pace`).  After each unit of work it predicts when the command would
+end (the time so far, plus the units left at the rate measured since the first unit, which paid
+the warm-up; for a loop of unknown length, the end of its next unit), and raises
+:class:`~model.ProblemSizeError` with that measurement once the prediction passes
+:data:`PACE_SHARE` of the limit (what follows the loop, a certificate, takes the rest).
+
+The refusal is raised where the loop is, in Python, between two units: never from inside a
+compiled call, whose callbacks would turn it into another error.  A computation with no paced
+loop runs to its end; the prediction before the command started is what guards it.
 
 The clock runs only where :func:`start_clock` started it (the command line does, for every
 command but the sweep, a batch job); from Python nothing is refused on time, and
@@ -23,7 +29,17 @@ from dataclasses import dataclass
 from .budget import ENV_TIME_LIMIT, time_limit
 from .errors import ProblemSizeError
 
-__all__ = ["Clock", "Pace", "running_clock", "start_clock", "stop_clock"]
+__all__ = [
+    "FIRST_UNIT_S",
+    "MIN_WINDOW_S",
+    "MIN_WINDOW_UNITS",
+    "PACE_SHARE",
+    "Clock",
+    "Pace",
+    "running_clock",
+    "start_clock",
+    "stop_clock",
+]
 
 
 @dataclass(frozen=True)
@@ -51,6 +67,14 @@ class Clock:
         return time.monotonic() - self.started
 
 
+#: A pace is measured over at least this many seconds, or this many units, after the first tick.
+MIN_WINDOW_S = 0.25
+MIN_WINDOW_UNITS = 3
+#: A paced loop is to end by this share of the limit: what follows it (the certificate, the
+#: output) takes the rest.
+PACE_SHARE = 0.9
+#: A first unit at least this long is a measurement too (its warm-up is a small part of it).
+FIRST_UNIT_S = 1.0
 #: The one clock of this process (its owner is this module: start_clock, stop_clock).
 _RUNNING: list[Clock | None] = [None]
 
@@ -103,16 +127,19 @@ class Pace:
     """One loop's progress against the running command's limit.
 
     Create it just before the loop and call :meth:`tick` after each unit of work, with the units
-    done so far.  The rate is measured from the first unit on (the first pays the warm-up: graph
-    compilation, caches), so the first tick only refuses a loop whose first unit alone shows
-    it out of reach at twice the limit.
+    done so far.  The rate is measured from the first tick on: the units before it pay the
+    warm-up (a mapped function's build, caches, the first LAPACK call), often hundreds of times a
+    unit's pace, so the first tick refuses nothing; nor does a tick before the pace was measured
+    over :data:`MIN_WINDOW_S` seconds or :data:`MIN_WINDOW_UNITS` units (one slow unit is not a pace).
 
     Parameters
     ----------
     what : str
         The loop, for the refusal (``"the screening grid of 301 x 301 points"``).
-    total : int
-        Units of work in the loop.
+    total : int or None
+        Units of work in the loop; ``None`` for a loop whose length is not known in advance (an
+        outer optimiser's evaluations): it is refused once the next unit, at the measured pace,
+        would end past the limit.
     unit : str
         One unit, for the refusal (``"point"``).
     advice : str, optional
@@ -120,7 +147,8 @@ class Pace:
     """
 
     def __init__(self, what: str, total: int, unit: str = "point", advice: str | None = None) -> None:
-        self.what, self.total, self.unit, self.advice = what, int(total), unit, advice
+        self.what, self.unit, self.advice = what, unit, advice
+        self.total = None if total is None else int(total)
         self.clock = running_clock()
         self._start = time.monotonic()
         self._first: tuple[int, float] | None = None
@@ -139,22 +167,45 @@ class Pace:
             The time so far plus the units left at the measured rate exceeds the limit.
         """
         clock = self.clock
-        if clock is None or not math.isfinite(clock.limit) or done <= 0 or done >= self.total:
+        if clock is None or not math.isfinite(clock.limit) or done <= 0:
+            return
+        if self.total is not None and done >= self.total:
             return
         now = time.monotonic()
         if self._first is None:
+            # The first units pay the warm-up (a mapped function's build, the first LAPACK call):
+            # hundreds of times a unit's pace, so they set the mark the rate is measured from; a
+            # first unit of a second or more is its own measurement (the warm-up is a small part).
             self._first = (done, now)
-            rate, margin = (now - self._start) / done, 2.0
-            over = f"the first {done} of {self.total}"
+            if now - self._start < FIRST_UNIT_S:
+                return
+            rate, after = (now - self._start) / done, 0
         else:
-            rate, margin = (now - self._first[1]) / (done - self._first[0]), 1.0
-            over = (
-                f"the {done - self._first[0]} after the first {self._first[0]}, {done} of {self.total} done"
-            )
+            window = now - self._first[1]
+            if window < MIN_WINDOW_S and done - self._first[0] < MIN_WINDOW_UNITS:
+                return  # too little measured yet for a pace to stand for the loop
+            rate, after = window / (done - self._first[0]), self._first[0]
+        if self.total is None:
+            predicted = (now - clock.started) + rate  # the next unit's end
+            if predicted > PACE_SHARE * clock.limit:
+                raise ProblemSizeError(
+                    f"{self.what} would pass the {PACE_SHARE * clock.limit:.3g} s of the {clock.limit:g} s limit a loop may use: {done} {self.unit}{'s' * (done != 1)} took "
+                    f"{now - clock.started:.1f} s into the command, {_seconds(rate)} each"
+                    f"{f' after the first {after}' if after else ''}, and more were still needed; "
+                    f"{self.advice + ', or ' if self.advice else ''}"
+                    f"set {ENV_TIME_LIMIT}=SECONDS (0 for no limit) to run it anyway"
+                )
+            return
+        over = (
+            f"the {done - after} after the first {after}, {done} of {self.total} done"
+            if after
+            else f"the first {done} of {self.total}"
+        )
         predicted = (now - clock.started) + rate * (self.total - done)
-        if predicted > margin * clock.limit:
+        if predicted > PACE_SHARE * clock.limit:
             raise ProblemSizeError(
-                f"{self.what} would take about {predicted:.3g} s in all, more than the {clock.limit:g} s limit "
+                f"{self.what} would take about {predicted:.3g} s in all, more than the {PACE_SHARE * clock.limit:.3g} s "
+                f"of the {clock.limit:g} s limit a loop may use "
                 f"(measured here: {_seconds(rate)} a {self.unit} over {over}, {now - clock.started:.1f} s "
                 f"into the command); {self.advice + ', or ' if self.advice else ''}set {ENV_TIME_LIMIT}=SECONDS "
                 "(0 for no limit) to run it anyway"

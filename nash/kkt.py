@@ -35,6 +35,7 @@ from model.admissible import admissible_points
 from model.cache import BoundedMemo
 from model.cost_graphs import CostGraphs
 from model.numeric import flat_function
+from model.pace import Pace, running_clock
 
 from .kkt_point import (
     PIVOT_RTOL,
@@ -45,8 +46,11 @@ from .kkt_point import (
     natural_residuals,
     newton_step,
 )
+from .names import SCREEN_GRID, SCREEN_GRID_LARGE, SCREEN_LARGE_N
 
 __all__ = [
+    "GRID_CHUNK",
+    "GRID_CHUNK_LARGE",
     "IPOPT_DEFAULTS",
     "KKT_TOL",
     "PIVOT_RTOL",
@@ -96,6 +100,10 @@ POLISH_TOL = 1e-15
 ROUNDING_RESIDUAL = 1e-12
 #: Grid sizes whose vectorised first-order map a :class:`KKTSystem` keeps.
 GRID_SIZES_KEPT = 16
+#: Points of one chunk of a grid evaluated under a command's clock (:meth:`KKTSystem.costs_at`): the
+#: default screening grid's, and above :data:`~nash.names.SCREEN_LARGE_N` states its smaller one's.
+GRID_CHUNK = SCREEN_GRID**2
+GRID_CHUNK_LARGE = SCREEN_GRID_LARGE**2
 
 
 class KKTSystem:
@@ -182,13 +190,17 @@ class KKTSystem:
         F, s = self.F_and_scale(p, q)
         return float(np.max(natural_residuals([p, q], F / (s if relative else 1.0))))
 
-    def grid(self, ps: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``F`` and the cost scale at K points, in one vectorised evaluation.
+    def grid(
+        self, ps: np.ndarray, qs: np.ndarray, what: str | None = None, advice: str | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``F`` and the cost scale at K points, in one vectorised evaluation (:meth:`costs_at`).
 
         Parameters
         ----------
         ps, qs : numpy.ndarray
             The points' coordinates, K each.
+        what, advice : str, optional
+            The grid and what would make it cheaper, for a refusal by the command's clock.
 
         Returns
         -------
@@ -197,14 +209,57 @@ class KKTSystem:
         scale : numpy.ndarray
             K entries (1 where a cost is not finite).
         """
-        K = len(ps)
-        fm = self._maps.get(K, lambda: self.cm.bound_function(self._costs_flat, K))
-        self.cm.prefetch(zip(ps, qs), 1)
-        J1, J2, d1, d2 = fm(ps, qs).reshape(K, 4).T
+        J1, J2, d1, d2 = self.costs_at(ps, qs, what, advice).T
         finite = np.isfinite(J1) & np.isfinite(J2)
         with np.errstate(invalid="ignore"):
             scale = np.where(finite, np.maximum(1.0, np.maximum(np.abs(J1), np.abs(J2))), 1.0)
         return np.vstack([d1, -d2]), scale
+
+    def costs_at(
+        self, ps: np.ndarray, qs: np.ndarray, what: str | None = None, advice: str | None = None
+    ) -> np.ndarray:
+        """``J1, J2, ∂J1/∂p, ∂J2/∂q`` at K points: one vectorised evaluation, or, while a command's
+        clock runs (:mod:`model.pace`), chunks of :data:`GRID_CHUNK` points (:data:`GRID_CHUNK_LARGE`
+        above :data:`~nash.names.SCREEN_LARGE_N` states), each measured against the command's limit.
+
+        Parameters
+        ----------
+        ps, qs : numpy.ndarray
+            The points' coordinates, K each.
+        what : str, optional
+            The grid, for a refusal (default ``"a grid of K points"``).
+        advice : str, optional
+            What would make it cheaper, for a refusal.
+
+        Returns
+        -------
+        numpy.ndarray
+            K×4; the same values either way (the evaluation is pointwise).
+
+        Raises
+        ------
+        ProblemSizeError
+            The measured pace would take the command past its limit.
+        """
+        ps, qs = np.asarray(ps, dtype=float), np.asarray(qs, dtype=float)
+        K = len(ps)
+        chunk = GRID_CHUNK_LARGE if self.cm.game.n > SCREEN_LARGE_N else GRID_CHUNK
+        if running_clock() is None or K <= chunk:
+            return self._mapped(K, ps, qs)
+        pace = Pace(what or f"a grid of {K} points", K, advice=advice)
+        out = np.empty((K, 4))
+        for start in range(0, K, chunk):
+            stop = min(start + chunk, K)
+            # Every call has the chunk's size (the last one padded), so that one mapped function serves.
+            idx = np.minimum(np.arange(start, start + chunk), K - 1)
+            out[start:stop] = self._mapped(chunk, ps[idx], qs[idx])[: stop - start]
+            pace.tick(stop)
+        return out
+
+    def _mapped(self, K: int, ps: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        fm = self._maps.get(K, lambda: self.cm.bound_function(self._costs_flat, K))
+        self.cm.prefetch(zip(ps, qs), 1)
+        return np.asarray(fm(ps, qs)).reshape(K, 4)
 
     def rho(self, p: float, q: float) -> float:
         """``ρ(p, q)``; the last point's value is kept, since solvers and certificates ask twice.

@@ -25,32 +25,39 @@ def test_no_clock_nothing_is_refused():
 
 
 def test_a_pace_past_the_limit_is_refused_with_its_measurement(clock):
-    clock(limit=8.0)
+    clock(limit=1.0)
     pace = Pace("the test loop", 1000, "unit", "fewer units")
+    time.sleep(0.5)
+    pace.tick(1)  # the first unit pays the warm-up: it sets the mark, it refuses nothing...
     time.sleep(0.01)
-    pace.tick(1)  # 0.01 s a unit x 999 left: about 10 s, but the first tick allows twice the limit...
+    pace.tick(2)  # ...one unit measured in 0.01 s is not a pace yet...
+    time.sleep(0.01)
+    pace.tick(3)
     time.sleep(0.01)
     with pytest.raises(ProblemSizeError) as info:
-        pace.tick(2)  # ...the second does not
+        pace.tick(4)  # ...three are: 0.01 s a unit, 996 left, about 10 s
     msg = str(info.value)
     assert msg.startswith("the test loop would take about ")
-    assert (
-        "more than the 8 s limit" in msg and "ms a unit over the 1 after the first 1, 2 of 1000 done" in msg
-    )
+    assert "more than the 0.9 s of the 1 s limit a loop may use" in msg
+    assert "ms a unit over the 3 after the first 1, 4 of 1000 done" in msg
     assert "fewer units, or set CCGAME_TIME_LIMIT=SECONDS" in msg
 
 
-def test_the_first_tick_pays_the_warm_up(clock):
-    # 12 s into a command limited to 10 s: the first unit's pace (it carries the warm-up) refuses only
-    # past twice the limit; from the second unit on the limit itself counts.
+def test_the_first_tick_only_sets_the_mark(clock):
     clock(limit=10.0, started=time.monotonic() - 12.0)
-    pace = Pace("a loop", 3)
-    pace.tick(1)
+    pace = Pace("a loop", 10)
+    pace.tick(1)  # already past the limit, but the first tick only sets the mark
+    time.sleep(0.3)
     with pytest.raises(ProblemSizeError, match="a loop would take about 1[2-9]"):
-        pace.tick(2)
-    clock(limit=10.0, started=time.monotonic() - 25.0)
-    with pytest.raises(ProblemSizeError):
-        Pace("a loop", 3).tick(1)
+        pace.tick(2)  # one unit measured over more than MIN_WINDOW_S is a pace
+
+
+def test_within_the_limit_nothing_is_refused(clock):
+    clock(limit=10.0)
+    pace = Pace("a loop", 20)
+    for done in range(1, 20):
+        time.sleep(0.001)
+        pace.tick(done)
 
 
 def test_the_last_unit_and_an_unlimited_clock_refuse_nothing(clock):
@@ -96,3 +103,28 @@ def test_a_long_monte_carlo_run_is_refused_by_its_pace(monkeypatch, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("ccgame: error: a Monte Carlo run of 1 path x 10000000 steps would take about"), err
     assert "(--paths, --horizon)" in err
+
+
+def test_a_loop_of_unknown_length_is_refused_before_its_next_unit_would_pass(clock):
+    clock(limit=1.0)
+    pace = Pace("an outer optimiser", None, "evaluation", "a smaller --max-iter")
+    pace.tick(1)
+    time.sleep(0.3)
+    pace.tick(2)  # 0.3 s measured, the next would end near 0.6 s: within 0.9 s
+    time.sleep(0.3)
+    with pytest.raises(ProblemSizeError) as info:
+        pace.tick(3)  # the next would end near 0.9 s
+    msg = str(info.value)
+    assert msg.startswith("an outer optimiser would pass the 0.9 s of the 1 s limit a loop may use: 3 evaluations")
+    assert "ms each after the first 1, and more were still needed; a smaller --max-iter" in msg
+
+
+def test_a_design_whose_outer_iterations_pass_the_limit_is_refused_not_failed(clock):
+    from nash import design_for_cost
+
+    game = load_game("examples/scalar.toml")
+    # Raised inside the outer solver's callback, the refusal would reach the caller as CasADi's
+    # RuntimeError, or as a failed design: it is kept and raised once the solver returns.
+    clock(limit=0.02, started=time.monotonic() - 0.05)
+    with pytest.raises(ProblemSizeError, match="the design's outer iterations would pass"):
+        design_for_cost(game, {"E": 1.0, "rate1": 20.0, "rate2": 20.0}, max_iter=50)

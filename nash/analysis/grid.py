@@ -22,7 +22,7 @@ import numpy as np
 from model import Game, cost_model
 
 from ..best_response.curves import admissible_grid
-from ..kkt import kkt_functions
+from ..kkt import kkt_system
 from ..names import MAX_GRID, MIN_GRID
 from ..options import GRID_LIMIT_REASON, check_grid
 
@@ -127,9 +127,12 @@ def cost_grid(
         J2 = np.full(P.shape, np.nan)
         k = int(inside.sum())
         if k:
-            costs = cm.bound_function(kkt_functions(cm.graphs)[1], k)
-            cm.prefetch(zip(P[inside], Q[inside]), 1)
-            values = costs(P[inside], Q[inside]).reshape(k, 4)
+            values = kkt_system(cm).costs_at(
+                P[inside],
+                Q[inside],
+                f"a cost grid of {len(p)} x {len(q)} points",
+                "fewer points (--points, --grid)",
+            )
             J1[inside], J2[inside] = values[:, 0], values[:, 1]
     bad = inside & ~(np.isfinite(J1) & np.isfinite(J2))
     J1[bad] = np.nan

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from model import Game, cost_model
-from model.errors import InadmissibleError, OptionError, PolicyError
+from model.errors import InadmissibleError, OptionError, PolicyError, ProblemSizeError
 
 from ..names import DEFAULT_THRESHOLD_PATHS, DEFAULT_THRESHOLD_STEPS
 from .results import PolicyComparison, PolicyRow
@@ -306,6 +306,8 @@ def compare_policies(
                     d = _threshold_row(res)
                 else:
                     d = _schedule_row(cm, classes, solve_schedules(game, classes))
+            except ProblemSizeError:
+                raise  # the command's time limit (model.pace): the whole analysis is refused
             except (PolicyError, InadmissibleError, OptionError) as exc:
                 d = {"message": f"no equilibrium: {exc}"}
         times[f"{classes[0]}/{classes[1]}"] = times.get(f"{classes[0]}/{classes[1]}", 0.0) + (

@@ -33,9 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from model import Game, ParameterError, cost_model, with_parameters
+from model import Game, ParameterError, ProblemSizeError, cost_model, with_parameters
 from model.cost_graphs import COST_PARAMETERS
 from model.names import PRICES
+from model.pace import Pace
 from model.parameters import game_parameter
 from model.sigma import resolve_sigma, resolve_truncation
 from model.validation import check_int
@@ -203,6 +204,10 @@ class EquilibriumMap:
         self.last: tuple[float, float] | None = None
         self.solves = 0
         self.failures = 0
+        # An outer optimiser's evaluations are as many as it needs: under a command's clock
+        # (model.pace) the next solve is refused when it would end past the limit.
+        self.stopped: ProblemSizeError | None = None
+        self._pace = Pace("the design's outer iterations", None, "inner solve", "a smaller --max-iter")
 
     def game_at(self, u: np.ndarray) -> Game:
         """The game with its free prices at ``exp(u)``.
@@ -217,6 +222,17 @@ class EquilibriumMap:
         Game
         """
         return with_parameters(self.game, {n: float(math.exp(v)) for n, v in zip(self.names, u)})
+
+    def check_stopped(self) -> None:
+        """Raise what stopped the outer iterations (the command's clock), if anything did.
+
+        Raises
+        ------
+        ProblemSizeError
+            The outer iterations would have passed the command's time limit.
+        """
+        if self.stopped is not None:
+            raise self.stopped
 
     def point(self, u: np.ndarray) -> Any:
         """The certified equilibrium at ``u``, its sensitivity and its virtual position, solved once per ``u``.
@@ -245,6 +261,14 @@ class EquilibriumMap:
         g = self.game_at(u)
         self.solves += 1
         res = solve(g, sigma=self.sigma, truncation=self.truncation)
+        try:
+            self._pace.tick(self.solves)
+        except ProblemSizeError as exc:
+            # Raised inside the outer solver's callback, CasADi would catch it: kept, and raised
+            # by check_stopped once the outer solver returns; no point is solved after it.
+            self.stopped = exc
+            self.failures = MAX_INNER_FAILURES
+            return None
         eqs = [e for e in res.equilibria if e.certified]
         value = None
         if eqs:
@@ -398,7 +422,13 @@ class DesignStart:
         -------
         numpy.ndarray
             The log-prices of the answer.
+
+        Raises
+        ------
+        ProblemSizeError
+            The outer iterations were stopped by the command's clock (:meth:`EquilibriumMap.check_stopped`).
         """
+        self.inner.check_stopped()
         u_end = np.asarray(u_end, dtype=float)
         end = objective(u_end)
         solved = [(objective(np.array(k)), k) for k, v in self.inner.cache.items() if v is not None]

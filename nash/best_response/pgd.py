@@ -15,6 +15,8 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+from model.pace import Pace
+
 from ..names import PGD_SERIES_MAX_N
 from ..options import integer_option, positive_option, probability_option
 from .base import BestResponseMethod
@@ -58,7 +60,10 @@ def projected_gradient(
         is not a finite number; ``x`` is then the point where it was taken).
     """
     x = x0
+    # Under a command's clock (model.pace): refused when the next step would end past the limit.
+    pace = Pace("the projected-gradient steps", None, "step", "a larger eta or a smaller max_iter (--option)")
     for k in range(1, max_iter + 1):
+        pace.tick(k - 1)
         g = gradient(x)
         if not math.isfinite(g):
             return x, k, "non_finite"

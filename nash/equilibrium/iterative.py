@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from model import Game, InadmissibleError
+from model.pace import Pace
 
 from ..best_response import best_response, player_problem
 from ..options import integer_option, positive_option
@@ -59,9 +60,18 @@ def iterate_best_responses(
     p, q = start
     nit = nfev = ngev = 0
     status, message = "max_iter", f"best responses still moving after {max_iter} rounds"
+    # Under a command's clock (model.pace): refused when the next round would end past the limit.
+    pace = Pace(
+        "the best-response rounds",
+        None,
+        "round",
+        "fewer --starts or a smaller max_iter (--option max_iter=N)",
+    )
     k = 0
     try:
         for k in range(1, max_iter + 1):
+            if k > 1:
+                pace.tick(k - 1)
             b1 = reply1(q, p)
             nit, nfev, ngev = nit + b1.nit, nfev + b1.nfev, ngev + b1.ngev
             if not b1.success:

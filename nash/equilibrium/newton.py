@@ -22,6 +22,7 @@ import numpy as np
 
 from model.cost_graphs import CostGraphs
 from model.numeric import sx_function
+from model.pace import Pace
 
 from ..kkt import KKT_TOL, KKTSystem
 from ..options import integer_option, positive_option
@@ -107,14 +108,25 @@ def run_newton(
     nfev = 0
     status, message = "max_iter", f"no convergence in {max_iter} Newton steps"
 
+    # Under a command's clock (model.pace): refused when the next evaluation would end past the
+    # limit (at n = 100 one evaluation of the residual and its Jacobian takes seconds).
+    pace = Pace(
+        "the Newton steps",
+        None,
+        "residual evaluation",
+        "fewer --starts or a smaller max_iter (--option max_iter=N)",
+    )
+
     def residual(xv, e):
         nonlocal nfev
-        nfev += 1
         out = fb.call({"x": xv, "eps": e, "theta": theta})
+        nfev += 1
+        pace.tick(nfev)
         return np.array(out["R"]).ravel(), np.array(out["JR"])
 
     def admissible(xv):
-        return system.rho(xv[0], xv[1]) < 1.0
+        # The exact test that needs no eigenvalue: at n = 100 rho at one point took 18.6 s, the test one solve.
+        return system.inside(xv[0], xv[1])
 
     k = 0
     for k in range(1, max_iter + 1):

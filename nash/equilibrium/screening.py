@@ -22,7 +22,6 @@ import numpy as np
 
 from model import ErrorModel, OptionError, admissible_intervals
 from model.admissible import admissible_points
-from model.pace import Pace, running_clock
 from model.validation import check_probability
 
 from ..kkt import KKTSystem, natural_residuals
@@ -32,7 +31,6 @@ __all__ = [
     "SCREEN_GRID",
     "admissible_extent",
     "choose_starts",
-    "grid_residual_map",
     "random_admissible",
     "screen_grid",
     "screened_starts",
@@ -114,9 +112,7 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
     """
     g = np.linspace(0.0, 1.0, n)
     P, Q = np.meshgrid(g, g, indexing="ij")
-    F = grid_residual_map(
-        system, P.ravel(), Q.ravel(), f"the screening grid of {n} x {n} points", "a smaller --screen"
-    )
+    F, _ = system.grid(P.ravel(), Q.ravel(), f"the screening grid of {n} x {n} points", "a smaller --screen")
     x = np.vstack([P.ravel(), Q.ravel()])
     with np.errstate(invalid="ignore"):
         res = natural_residuals(x, F).max(axis=0).reshape(n, n)
@@ -133,46 +129,6 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
         minima = [m for m, ok in zip(minima, inside) if ok]
     minima.sort(key=lambda m: m[0])
     return [pt for _, pt in minima[:k]]
-
-
-def grid_residual_map(
-    system: KKTSystem, ps: np.ndarray, qs: np.ndarray, what: str, advice: str
-) -> np.ndarray:
-    """``F`` at K points (:meth:`~nash.kkt.KKTSystem.grid`): in one vectorised evaluation, or,
-    while a command's clock runs (:mod:`model.pace`), in chunks of the default screen's size, each
-    measured against the command's time limit.
-
-    Parameters
-    ----------
-    system : KKTSystem
-        The first-order map of the game.
-    ps, qs : numpy.ndarray
-        The points' coordinates, K each.
-    what, advice : str
-        The grid and what would make it cheaper, for a refusal.
-
-    Returns
-    -------
-    numpy.ndarray
-        2×K, the same values either way (the evaluation is pointwise).
-
-    Raises
-    ------
-    ProblemSizeError
-        The measured pace would take the command past its limit.
-    """
-    chunk = screen_grid(system.cm.game.n) ** 2
-    if running_clock() is None or len(ps) <= chunk:
-        return system.grid(ps, qs)[0]
-    pace = Pace(what, len(ps), advice=advice)
-    out = np.empty((2, len(ps)))
-    for start in range(0, len(ps), chunk):
-        stop = min(start + chunk, len(ps))
-        # Every call has the chunk's size (the last one padded), so that one mapped function serves.
-        idx = np.minimum(np.arange(start, start + chunk), len(ps) - 1)
-        out[:, start:stop] = system.grid(ps[idx], qs[idx])[0][:, : stop - start]
-        pace.tick(stop)
-    return out
 
 
 def random_admissible(model: ErrorModel, n: int, seed: int | None) -> list[tuple[float, float]]:
