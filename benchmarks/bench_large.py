@@ -220,7 +220,12 @@ def run_command(argv: list[str], timeout: float, keep_stdout: bool = False) -> d
         return {"wall_s": time.perf_counter() - t0, "returncode": None, "first_line": f"past {timeout:g} s"}
     wall = time.perf_counter() - t0
     text = (proc.stdout if proc.returncode == 0 else proc.stderr).strip().splitlines()
-    got = {"wall_s": wall, "returncode": proc.returncode, "first_line": (text or [""])[0][:300]}
+    got = {
+        "wall_s": wall,
+        "returncode": proc.returncode,
+        "first_line": (text or [""])[0][:300],
+        "traceback": "Traceback (most recent call last)" in proc.stderr,
+    }
     return got | {"stdout": proc.stdout} if keep_stdout else got
 
 

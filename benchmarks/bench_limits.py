@@ -33,16 +33,14 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import json
-import os
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.bench_families import FAMILIES, family_game
+from benchmarks.bench_large import run_command
 from benchmarks.stamp import DATA_DIR, data_table, write_record
 from model.budget import TIME_LIMIT_S
 from nash.cli.main import UNCLOCKED
@@ -142,14 +140,14 @@ CASES: dict[str, list[str]] = {
         "100000",
     ],
     "plot tradeoff": ["plot", "tradeoff", "{game}", "--out", "{tmp}/tradeoff.png"],
-    "plot tradeoff points 5001 max-period 500": [
+    "plot tradeoff points 501 max-period 500": [
         "plot",
         "tradeoff",
         "{game}",
         "--out",
         "{tmp}/t.png",
         "--points",
-        "5001",
+        "501",
         "--max-period",
         "500",
     ],
@@ -166,12 +164,12 @@ CASES: dict[str, list[str]] = {
         "0.25,0.5,1,2,4",
     ],
     "analyse no-equilibrium": ["analyse", "no-equilibrium", "{game}"],
-    "analyse no-equilibrium points 5001": [
+    "analyse no-equilibrium points 1001": [
         "analyse",
         "no-equilibrium",
         "{game}",
         "--points",
-        "5001",
+        "1001",
         "--mixed-grids",
         "301",
     ],
@@ -190,35 +188,6 @@ CASES: dict[str, list[str]] = {
 #: Words of a refusal by the time or size guards (:mod:`model.budget`, the periodic ranges).
 REFUSAL_WORDS = ("would take about", "would need about", "would pass the", "out of reach", "too large")
 VERDICTS = ("answer", "refused", "error", "over", "batch", "crash")
-COLUMNS = ["case", "family", "n", "wall (s)", "exit", "verdict", "first line"]
-
-
-def run(argv: list[str], timeout: float) -> dict:
-    """``python -m ccgame ARGV`` as a whole process, the disk cache off: wall time, exit status,
-    the first line of its answer (stdout) or of its message (stderr), and whether stderr held a
-    traceback."""
-    env = dict(os.environ, CCGAME_NO_CACHE="1", PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
-    t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(
-            [sys.executable, "-m", "ccgame", *argv],
-            check=False,
-            capture_output=True,
-            text=True,
-            env=env,
-            timeout=timeout,
-        )
-    except subprocess.TimeoutExpired:
-        return {"wall_s": time.perf_counter() - t0, "returncode": None, "first_line": f"past {timeout:g} s"}
-    wall = time.perf_counter() - t0
-    shown = proc.stdout if proc.returncode in (0, 1) and proc.stdout.strip() else proc.stderr
-    lines = [line for line in shown.strip().splitlines() if line.strip()]
-    return {
-        "wall_s": wall,
-        "returncode": proc.returncode,
-        "first_line": (lines or [""])[0][:300],
-        "traceback": "Traceback (most recent call last)" in proc.stderr,
-    }
 
 
 def verdict(got: dict, limit: float) -> str:
@@ -236,28 +205,33 @@ def verdict(got: dict, limit: float) -> str:
 
 
 def save(path: Path, results: list[dict], command: str) -> dict[str, int]:
-    """Write the record (every run, a table of them, the tally of verdicts); return the tally."""
+    """Write the record (every run; a table of the cases by family and size, each cell the wall
+    time and the verdict; the tally of verdicts); return the tally."""
+    columns = sorted({(r["family"], r["n"]) for r in results}, key=lambda c: (c[1], c[0]))
+    by = {(r["case"], r["family"], r["n"]): r for r in results}
+    cases = [c for c in CASES if any(k[0] == c for k in by)]
     rows = [
-        [
-            r["case"],
-            r["family"],
-            r["n"],
-            f"{r['wall_s']:.1f}",
-            "-" if r["returncode"] is None else r["returncode"],
-            r["verdict"],
-            r["first_line"][:120],
+        [case]
+        + [
+            f"{by[case, f, n]['wall_s']:.1f} s {by[case, f, n]['verdict']}" if (case, f, n) in by else ""
+            for f, n in columns
         ]
-        for r in results
+        for case in cases
     ]
     tally = {v: sum(r["verdict"] == v for r in results) for v in VERDICTS}
-    worst = max((r["wall_s"] for r in results), default=0.0)
+    worst = max((r for r in results if r["verdict"] != "batch"), key=lambda r: r["wall_s"], default=None)
     caption = (
         f"{len(results)} runs against the {TIME_LIMIT_S:g} s limit: "
         + ", ".join(f"{k} {v}" for k, v in tally.items())
-        + f"; the slowest {worst:.1f} s"
+        + (
+            f"; the slowest (but a sweep) {worst['wall_s']:.1f} s, {worst['case']} at n = {worst['n']}"
+            if worst
+            else ""
+        )
     )
+    titles = ["case"] + [f"{f} n = {n}" for f, n in columns]
     write_record(
-        path, command=command.strip(), tables={"runs": data_table(COLUMNS, rows, caption)}, results=results
+        path, command=command.strip(), tables={"runs": data_table(titles, rows, caption)}, results=results
     )
     return tally
 
@@ -292,7 +266,7 @@ def main(argv: list[str] | None = None) -> None:
                 for case in cases:
                     if (case, family, n) in done:
                         continue
-                    got = run([a.format(game=game, tmp=tmp) for a in CASES[case]], args.timeout)
+                    got = run_command([a.format(game=game, tmp=tmp) for a in CASES[case]], args.timeout)
                     entry = {
                         "case": case,
                         "family": family,

@@ -111,6 +111,7 @@ TRANSCRIPTS: list[tuple[str, str]] = [
     ("solve_formation", "ccgame solve examples/formation_30.toml"),
     ("make_formation_120", "python examples/make_formation.py 120 --out formation_120.toml"),
     ("solve_too_large", "ccgame solve formation_120.toml"),
+    ("solve_screen_paced", "ccgame solve examples/formation_30.toml --screen 301"),
 ]
 CCGAME = [sys.executable, "-c", "import sys; from nash.cli.main import main; sys.exit(main())"]
 TIMEOUT_S = 1200

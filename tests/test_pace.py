@@ -115,7 +115,9 @@ def test_a_loop_of_unknown_length_is_refused_before_its_next_unit_would_pass(clo
     with pytest.raises(ProblemSizeError) as info:
         pace.tick(3)  # the next would end near 0.9 s
     msg = str(info.value)
-    assert msg.startswith("an outer optimiser would pass the 0.9 s of the 1 s limit a loop may use: 3 evaluations")
+    assert msg.startswith(
+        "an outer optimiser would pass the 0.9 s of the 1 s limit a loop may use: 3 evaluations"
+    )
     assert "ms each after the first 1, and more were still needed; a smaller --max-iter" in msg
 
 
@@ -128,3 +130,18 @@ def test_a_design_whose_outer_iterations_pass_the_limit_is_refused_not_failed(cl
     clock(limit=0.02, started=time.monotonic() - 0.05)
     with pytest.raises(ProblemSizeError, match="the design's outer iterations would pass"):
         design_for_cost(game, {"E": 1.0, "rate1": 20.0, "rate2": 20.0}, max_iter=50)
+
+
+def test_a_grid_in_chunks_under_the_clock_has_the_values_of_one_call(clock):
+    import numpy as np
+
+    from model import cost_model
+    from nash.kkt import GRID_CHUNK, kkt_system
+
+    system = kkt_system(cost_model(load_game("examples/scalar.toml")))
+    rng = np.random.default_rng(3)
+    ps, qs = rng.uniform(0.0, 0.9, 2 * GRID_CHUNK + 7), rng.uniform(0.0, 0.9, 2 * GRID_CHUNK + 7)
+    whole = system.costs_at(ps, qs)
+    clock(limit=1e6)
+    chunked = system.costs_at(ps, qs)  # three chunks, the last one padded
+    np.testing.assert_array_equal(chunked, whole)
