@@ -20,7 +20,7 @@ Each case varies the option that sets its work (``--points``, ``--grid``, ``--pa
 ``--sigma``, ``--method``) at its default and at a large value, so that a refusal that follows
 the game's size but not the options would show as ``over``.
 
-Run:  python benchmarks/bench_limits.py                                  (about 40 minutes on 2 cores)
+Run:  python benchmarks/bench_limits.py --families ring                  (about 25 minutes on 2 cores)
       python benchmarks/bench_limits.py --sizes 10 --families ring       (about 5 minutes)
       python benchmarks/bench_limits.py --cases 'plot br*'               (cases by shell pattern)
 

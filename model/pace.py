@@ -144,10 +144,22 @@ class Pace:
         One unit, for the refusal (``"point"``).
     advice : str, optional
         What would make it cheaper (``"a smaller --screen"``).
+    uneven : bool
+        The units differ widely in cost (the starts of a method: one converges in two steps,
+        the next runs to its iteration limit), so the mean of the first ones does not stand for
+        the rest: the loop is refused only when its next unit, at the mean measured, would end
+        past the share of the limit, as a loop of unknown length is.
     """
 
-    def __init__(self, what: str, total: int, unit: str = "point", advice: str | None = None) -> None:
-        self.what, self.unit, self.advice = what, unit, advice
+    def __init__(
+        self,
+        what: str,
+        total: int | None,
+        unit: str = "point",
+        advice: str | None = None,
+        uneven: bool = False,
+    ) -> None:
+        self.what, self.unit, self.advice, self.uneven = what, unit, advice, uneven
         self.total = None if total is None else int(total)
         self.clock = running_clock()
         self._start = time.monotonic()
@@ -185,11 +197,11 @@ class Pace:
             if window < MIN_WINDOW_S and done - self._first[0] < MIN_WINDOW_UNITS:
                 return  # too little measured yet for a pace to stand for the loop
             rate, after = window / (done - self._first[0]), self._first[0]
-        if self.total is None:
+        if self.total is None or self.uneven:
             predicted = (now - clock.started) + rate  # the next unit's end
             if predicted > PACE_SHARE * clock.limit:
                 raise ProblemSizeError(
-                    f"{self.what} would pass the {PACE_SHARE * clock.limit:.3g} s of the {clock.limit:g} s limit a loop may use: {done} {self.unit}{'s' * (done != 1)} took "
+                    f"{self.what} would pass the {PACE_SHARE * clock.limit:.3g} s of the {clock.limit:g} s limit a loop may use: {done} {self.unit}{'s' * (done != 1)}{'' if self.total is None else f' of {self.total}'} took "
                     f"{now - clock.started:.1f} s into the command, {_seconds(rate)} each"
                     f"{f' after the first {after}' if after else ''}, and more were still needed; "
                     f"{self.advice + ', or ' if self.advice else ''}"

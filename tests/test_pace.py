@@ -84,7 +84,9 @@ def test_an_exhaustive_grid_and_many_starts_are_paced(clock):
     with pytest.raises(ProblemSizeError, match=r"the exhaustive method's 401-point grid .*--option grid=N"):
         solve(game, "exhaustive", options={"grid": 401})
     clock(limit=0.01, started=time.monotonic() - 0.02)
-    with pytest.raises(ProblemSizeError, match=r"mcp's 6 starts would take about .*fewer --starts"):
+    with pytest.raises(
+        ProblemSizeError, match=r"mcp's 6 starts would pass .* [0-9] starts of 6 took .*fewer --starts"
+    ):
         solve(game, starts=[(0.1 * k, 0.5) for k in range(1, 7)])
 
 

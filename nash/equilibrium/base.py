@@ -234,7 +234,9 @@ class EquilibriumMethod(ABC):
         list of Run
         """
         out = list(runs)
-        pace = Pace(f"{self.name}'s {len(starts)} starts", len(starts), "start", "fewer --starts")
+        pace = Pace(
+            f"{self.name}'s {len(starts)} starts", len(starts), "start", "fewer --starts", uneven=True
+        )
         for k, start in enumerate(starts, 1):
             out.append(self.run(context, start, [(r.p, r.q) for r in out if r.success]))
             pace.tick(k)
