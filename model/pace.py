@@ -67,12 +67,13 @@ class Clock:
         return time.monotonic() - self.started
 
 
-#: A pace is measured over at least this many seconds, or this many units, after the first tick.
+#: A pace is measured over at least this many seconds after the first tick ...
 MIN_WINDOW_S = 0.25
+#: ... or over this many units.
 MIN_WINDOW_UNITS = 3
 #: A paced loop is to end by this share of the limit: what follows it (the certificate, the
 #: output) takes the rest.
-PACE_SHARE = 0.9
+PACE_SHARE = 0.75
 #: A first unit at least this long is a measurement too (its warm-up is a small part of it).
 FIRST_UNIT_S = 1.0
 #: The one clock of this process (its owner is this module: start_clock, stop_clock).
@@ -129,8 +130,9 @@ class Pace:
     Create it just before the loop and call :meth:`tick` after each unit of work, with the units
     done so far.  The rate is measured from the first tick on: the units before it pay the
     warm-up (a mapped function's build, caches, the first LAPACK call), often hundreds of times a
-    unit's pace, so the first tick refuses nothing; nor does a tick before the pace was measured
-    over :data:`MIN_WINDOW_S` seconds or :data:`MIN_WINDOW_UNITS` units (one slow unit is not a pace).
+    unit's pace, so the first tick refuses nothing unless they took :data:`FIRST_UNIT_S` or more
+    (then the warm-up is a small part of them); nor does a later tick before the pace was
+    measured over :data:`MIN_WINDOW_S` seconds or :data:`MIN_WINDOW_UNITS` units.
 
     Parameters
     ----------
@@ -192,6 +194,8 @@ class Pace:
             if now - self._start < FIRST_UNIT_S:
                 return
             rate, after = (now - self._start) / done, 0
+        elif done <= self._first[0]:
+            return  # no unit since the mark
         else:
             window = now - self._first[1]
             if window < MIN_WINDOW_S and done - self._first[0] < MIN_WINDOW_UNITS:

@@ -39,6 +39,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 from .errors import OptionError
+from .pace import stop_clock
 
 __all__ = [
     "ENV_WORKERS",
@@ -299,6 +300,7 @@ def forked_map(fn: Callable[[T], R], items: Sequence[T], processes: int | None =
                 code = 1
                 try:
                     _in_copy, _depth, _debt = True, 0, 0
+                    stop_clock()  # the parent paces the loop (model.pace); a copy's refusal would be lost
                     os.close(read)
                     done = [(i, fn(items[i])) for r in _take(queue_read) for i in runs[r]]
                     with os.fdopen(write, "wb") as out:

@@ -244,7 +244,8 @@ class KKTSystem:
         ps, qs = np.asarray(ps, dtype=float), np.asarray(qs, dtype=float)
         K = len(ps)
         chunk = GRID_CHUNK_LARGE if self.cm.game.n > SCREEN_LARGE_N else GRID_CHUNK
-        if running_clock() is None or K <= chunk:
+        clock = running_clock()
+        if clock is None or not math.isfinite(clock.limit) or K <= chunk:
             return self._mapped(K, ps, qs)
         pace = Pace(what or f"a grid of {K} points", K, advice=advice)
         out = np.empty((K, 4))

@@ -38,7 +38,7 @@ def test_a_pace_past_the_limit_is_refused_with_its_measurement(clock):
         pace.tick(4)  # ...three are: 0.01 s a unit, 996 left, about 10 s
     msg = str(info.value)
     assert msg.startswith("the test loop would take about ")
-    assert "more than the 0.9 s of the 1 s limit a loop may use" in msg
+    assert "more than the 0.75 s of the 1 s limit a loop may use" in msg
     assert "ms a unit over the 3 after the first 1, 4 of 1000 done" in msg
     assert "fewer units, or set CCGAME_TIME_LIMIT=SECONDS" in msg
 
@@ -112,13 +112,13 @@ def test_a_loop_of_unknown_length_is_refused_before_its_next_unit_would_pass(clo
     pace = Pace("an outer optimiser", None, "evaluation", "a smaller --max-iter")
     pace.tick(1)
     time.sleep(0.3)
-    pace.tick(2)  # 0.3 s measured, the next would end near 0.6 s: within 0.9 s
+    pace.tick(2)  # 0.3 s measured, the next would end near 0.6 s: within 0.75 s
     time.sleep(0.3)
     with pytest.raises(ProblemSizeError) as info:
         pace.tick(3)  # the next would end near 0.9 s
     msg = str(info.value)
     assert msg.startswith(
-        "an outer optimiser would pass the 0.9 s of the 1 s limit a loop may use: 3 evaluations"
+        "an outer optimiser would pass the 0.75 s of the 1 s limit a loop may use: 3 evaluations"
     )
     assert "ms each after the first 1, and more were still needed; a smaller --max-iter" in msg
 
@@ -147,3 +147,42 @@ def test_a_grid_in_chunks_under_the_clock_has_the_values_of_one_call(clock):
     clock(limit=1e6)
     chunked = system.costs_at(ps, qs)  # three chunks, the last one padded
     np.testing.assert_array_equal(chunked, whole)
+
+
+def test_a_first_unit_of_a_second_is_a_measurement_and_a_repeated_tick_is_none(clock, monkeypatch):
+    import model.pace
+
+    monkeypatch.setattr(model.pace, "FIRST_UNIT_S", 0.1)  # stands for a first unit of a second
+    clock(limit=4.0)
+    pace = Pace("a slow loop", 100, "unit")
+    time.sleep(0.15)
+    with pytest.raises(
+        ProblemSizeError, match=r"a slow loop would take about 1[0-9](\.\d)? s .* over the first 1 of 100"
+    ):
+        pace.tick(1)
+    pace = Pace("a loop", 10)
+    time.sleep(0.01)
+    pace.tick(1)
+    time.sleep(0.3)
+    pace.tick(1)  # the same count again: nothing measured, nothing refused (no division by zero)
+
+
+@pytest.mark.parametrize("refused_call", [1, 3])
+def test_a_refusal_inside_the_designs_inner_solve_is_raised_after_ipopt(clock, monkeypatch, refused_call):
+    from nash import design_for_cost
+    from nash.analysis import price_map
+
+    game = load_game("examples/scalar.toml")
+    real, calls = price_map.solve, []
+
+    def solve(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == refused_call:
+            raise ProblemSizeError("the inner solve's loop would take about 99 s in all")
+        return real(*args, **kwargs)
+
+    # Inside IPOPT's callback the refusal would come back as CasADi's RuntimeError: it is kept and
+    # raised once IPOPT returns; a refused starting solve is not a game without an equilibrium.
+    monkeypatch.setattr(price_map, "solve", solve)
+    with pytest.raises(ProblemSizeError, match="the inner solve's loop would take about 99 s"):
+        design_for_cost(game, {"E": 1.0, "rate1": 20.0, "rate2": 20.0}, max_iter=50)

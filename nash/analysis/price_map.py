@@ -260,14 +260,14 @@ class EquilibriumMap:
             return None
         g = self.game_at(u)
         self.solves += 1
-        res = solve(g, sigma=self.sigma, truncation=self.truncation)
         try:
-            self._pace.tick(self.solves)
+            # The inner solve's own loops are paced too (model.pace); raised inside the outer
+            # solver's callback, CasADi would catch a refusal: it is kept, and raised by
+            # check_stopped once the outer solver returns; no point is solved after it.
+            self._pace.tick(self.solves - 1)
+            res = solve(g, sigma=self.sigma, truncation=self.truncation)
         except ProblemSizeError as exc:
-            # Raised inside the outer solver's callback, CasADi would catch it: kept, and raised
-            # by check_stopped once the outer solver returns; no point is solved after it.
-            self.stopped = exc
-            self.failures = MAX_INNER_FAILURES
+            self.stopped, self.failures = exc, MAX_INNER_FAILURES
             return None
         eqs = [e for e in res.equilibria if e.certified]
         value = None
@@ -278,6 +278,9 @@ class EquilibriumMap:
                 sens = sensitivity(g, eq, wrt=self.names, sigma=self.sigma, truncation=self.truncation)
             except SensitivityError:
                 sens = None
+            except ProblemSizeError as exc:
+                self.stopped, self.failures = exc, MAX_INNER_FAILURES
+                return None
             value = (eq, sens, self._virtual(g, eq, sens))
             self.last = (eq.p, eq.q)
         else:
@@ -391,7 +394,14 @@ class DesignStart:
         -------
         NoEquilibriumError
             To be raised by the design.
+
+        Raises
+        ------
+        ProblemSizeError
+            The starting solve was refused by the command's clock (it is not a game without an
+            equilibrium).
         """
+        self.inner.check_stopped()
         lo, hi = self.bounds
         at = ", ".join(f"{n} = {v:g}" for n, v in zip(self.names, np.exp(self.u0)))
         if self.clipped:

@@ -15,9 +15,10 @@ when it does not fit.
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
-from model.errors import OptionError
+from model.errors import OptionError, ProblemSizeError
 from model.names import DEFAULT_TRUNCATION
 
 from ..names import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP, MAX_PRINT_TRUNCATION
@@ -145,6 +146,33 @@ def _check_symbolic_fits(game, args: argparse.Namespace) -> None:
         )
 
 
+def _rho_within_limit(model, p: float, q: float, spectral_radius) -> float:
+    """``ρ(p, q)`` within the share of the time limit ``ccgame eval`` gives it; past it, refused with the
+    bound proved on the way.  Kept by the structured solver, so the report's own calls are free."""
+    import time
+
+    from model.admissible import DENSE_MAX_N
+    from model.budget import ENV_TIME_LIMIT, time_limit
+    from model.perron import RhoDeadline
+    from model.structured_stein import structured_stein
+
+    from .evaluate import RHO_SHARE
+
+    limit = time_limit()
+    if model.n <= DENSE_MAX_N or not math.isfinite(limit):
+        return spectral_radius(model, p, q)
+    seconds = RHO_SHARE * limit
+    try:
+        return structured_stein(model).rho(p, q, deadline=time.monotonic() + seconds)
+    except RhoDeadline as stop:
+        raise ProblemSizeError(
+            f"rho at (p, q) = ({p:g}, {q:g}) was not found within {seconds:g} s ({RHO_SHARE:g} of the "
+            f"{limit:g} s limit; proved so far: rho <= {stop.upper:.6g}), and the report of the derivatives "
+            f"needs it: ccgame eval gives the costs with the bound; set {ENV_TIME_LIMIT}=SECONDS (0 for no "
+            "limit) to let rho take what it needs"
+        ) from None
+
+
 def run(args: argparse.Namespace) -> int:
     from model import discretize, spectral_radius
 
@@ -154,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
     game = load_game_for("gradient", args.game)
     value_backend(game)  # a game too large for every source is refused before ρ is computed
     _check_symbolic_fits(game, args)
-    rho = spectral_radius(discretize(game), args.p, args.q)
+    rho = _rho_within_limit(discretize(game), args.p, args.q, spectral_radius)
     if not rho < 1.0:
         return _not_admissible(args, rho)
     t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
