@@ -186,7 +186,14 @@ CASES: dict[str, list[str]] = {
 }
 
 #: Words of a refusal by the time or size guards (:mod:`model.budget`, the periodic ranges).
-REFUSAL_WORDS = ("would take about", "would need about", "would pass the", "out of reach", "too large")
+REFUSAL_WORDS = (
+    "would take about",
+    "would need about",
+    "would pass the",
+    "was not found within",
+    "out of reach",
+    "too large",
+)
 VERDICTS = ("answer", "refused", "error", "over", "batch", "crash")
 
 
