@@ -129,6 +129,12 @@ def spectral_radii(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     -------
     numpy.ndarray
         ``ρ(ps[k], qs[k])``, one-dimensional; ``inf`` where Φ is not finite.
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+        command's time limit.
     """
     ps, qs = _points(ps, qs)
     # Under a command's clock (model.pace) a grid of many points measures its pace as it goes.
@@ -173,6 +179,12 @@ def admissible_points(model: ErrorModel, ps: Any, qs: Any) -> np.ndarray:
     -------
     numpy.ndarray
         Booleans, one-dimensional.
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+        command's time limit.
     """
     ps, qs = _points(ps, qs)
     if model.n > DENSE_MAX_N:

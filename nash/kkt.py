@@ -208,6 +208,12 @@ class KKTSystem:
             2×K.
         scale : numpy.ndarray
             K entries (1 where a cost is not finite).
+
+        Raises
+        ------
+        ProblemSizeError
+            While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+            command's time limit.
         """
         J1, J2, d1, d2 = self.costs_at(ps, qs, what, advice).T
         finite = np.isfinite(J1) & np.isfinite(J2)

@@ -58,6 +58,12 @@ def projected_gradient(
     status : str
         ``"converged"``, ``"max_iter"`` or ``"non_finite"`` (a gradient that
         is not a finite number; ``x`` is then the point where it was taken).
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+        command's time limit.
     """
     x = x0
     # Under a command's clock (model.pace): refused when the next step would end past the limit.

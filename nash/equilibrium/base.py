@@ -232,6 +232,12 @@ class EquilibriumMethod(ABC):
         Returns
         -------
         list of Run
+
+        Raises
+        ------
+        ProblemSizeError
+            While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+            command's time limit.
         """
         out = list(runs)
         pace = Pace(

@@ -64,6 +64,12 @@ def crossing_candidates(
         end NaN; ``success`` when there is a candidate.
     candidates : list of (float, float)
         The crossing points, interpolated between neighbours at a change of sign.
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+        command's time limit.
     """
     t0 = time.perf_counter()
     xs = np.linspace(0.0, 1.0, grid)

@@ -55,6 +55,12 @@ def iterate_best_responses(
     Returns
     -------
     Run
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+        command's time limit.
     """
     t0 = time.perf_counter()
     p, q = start

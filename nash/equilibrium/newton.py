@@ -99,6 +99,12 @@ def run_newton(
     Returns
     -------
     Run
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+        command's time limit.
     """
     t0 = time.perf_counter()
     fb = fischer_burmeister(system.cm.graphs)

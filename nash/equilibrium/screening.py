@@ -109,6 +109,12 @@ def screened_starts(system: KKTSystem, k: int, n: int = SCREEN_GRID) -> list[tup
     -------
     list of (float, float)
         Admissible grid points, lowest residual first; possibly empty.
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the loop's measured pace would pass the
+        command's time limit.
     """
     g = np.linspace(0.0, 1.0, n)
     P, Q = np.meshgrid(g, g, indexing="ij")
