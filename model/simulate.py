@@ -58,11 +58,13 @@ from .validation import check_int, check_positive
 __all__ = [
     "CONFIDENCE",
     "DEFAULT_BURN_IN_FRACTION",
+    "MAX_STEPS",
     "MAX_TRAJECTORY_BYTES",
     "MIN_PATHS_ACROSS",
     "TIME_BATCHES",
     "SimulationResult",
     "Trajectories",
+    "scheduling_steps",
     "simulate",
 ]
 
@@ -75,8 +77,39 @@ MIN_PATHS_ACROSS = 10
 TIME_BATCHES = 20
 #: Share of the horizon discarded as burn-in by default.
 DEFAULT_BURN_IN_FRACTION = 0.1
+#: Scheduling steps a run may be asked for at most (far past what any run can take: the refusal
+#: of a horizon like 1e308 s is one line, not an overflow).
+MAX_STEPS = 1e15
 #: Updates of the progress bar over a run.
 PROGRESS_UPDATES = 200
+
+
+def scheduling_steps(horizon: float, h: float) -> int:
+    """The scheduling steps of ``h`` in ``horizon`` seconds (at least 1).
+
+    Parameters
+    ----------
+    horizon : float
+        Seconds, positive.
+    h : float
+        The scheduling step, seconds.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    OptionError
+        More than :data:`MAX_STEPS` steps (a horizon no run could cover).
+    """
+    steps = horizon / h
+    if not steps <= MAX_STEPS:
+        raise OptionError(
+            f"horizon {horizon:g} s is {steps:.3g} scheduling steps of h = {h:g}, more than the {MAX_STEPS:.0e} "
+            "a run can take: give a shorter horizon"
+        )
+    return max(1, round(steps))
 
 
 def _loop_matrices(game: Game, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -321,10 +354,11 @@ def _set_up(
     burn = DEFAULT_BURN_IN_FRACTION * horizon if burn_in is None else float(burn_in)
     if not (math.isfinite(burn) and 0.0 <= burn < horizon):
         raise OptionError(f"burn_in must be a number in [0, horizon = {horizon:g}), got {burn_in!r}")
+    scheduling_steps(horizon, game.h)  # a horizon of more steps than any run takes: one line, before the work
     exact = _exact(game, pol1, pol2)  # the pair's exact costs also bound its period (check_schedule)
     L = schedule_period(pol1, pol2)
     h, n = game.h, game.n
-    steps = round(horizon / h)
+    steps = scheduling_steps(horizon, h)
     # The measured span is a whole number of the schedule's periods: its time average is the period's.
     periods = (steps - round(burn / h)) // L
     first = steps - periods * L

@@ -196,7 +196,9 @@ def _trajectories(args: argparse.Namespace):
     )
 
     def units(game) -> dict[str, float]:
-        return {"simulate": TRAJECTORY_SUBSTEPS * max(1, round(args.horizon / game.h))}
+        from model.simulate import scheduling_steps
+
+        return {"simulate": TRAJECTORY_SUBSTEPS * scheduling_steps(args.horizon, game.h)}
 
     game = load_game_for(
         f"plot {args.figure}", args.game, units, stages, advice="a shorter --horizon draws less"

@@ -78,7 +78,9 @@ def run(args: argparse.Namespace) -> int:
     stages = COMMAND_STAGES["simulate"] + (("certified_solve",) if pol1 is None else ())
 
     def units(game) -> dict[str, float]:
-        return {"simulate": args.paths * args.substeps * max(1, round(args.horizon / game.h))}
+        from model.simulate import scheduling_steps
+
+        return {"simulate": args.paths * args.substeps * scheduling_steps(args.horizon, game.h)}
 
     game = load_game_for("simulate", args.game, units, stages)
     if pol1 is None:

@@ -197,3 +197,23 @@ def test_without_values_a_periodic_pair_is_simulated_at_its_equilibrium(capsys):
         capsys, "simulate", SCALAR, "--policy", "periodic", "--horizon", "2", "--paths", "3"
     )
     assert code == 1 and err == "" and "nothing to simulate at" in out and "give the policies' values" in out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", SCALAR, "--p", "0.5", "--q", "0.5", "--horizon", "1e308"],
+        ["plot", "trajectories", SCALAR, "--p", "0.5", "--q", "0.5", "--horizon", "1e308", "--out", "t.png"],
+    ],
+)
+def test_a_horizon_past_any_run_is_one_line_not_an_overflow(capsys, argv):
+    code, _, err = run_cli(capsys, *argv)
+    assert code == 2
+    assert "horizon 1e+308 s is inf scheduling steps of h = 0.01, more than the 1e+15" in one_error_line(err)
+
+
+def test_a_horizon_past_any_run_is_refused_from_python():
+    from model import OptionError
+
+    with pytest.raises(OptionError, match="horizon 1e[+]16 s is 1e[+]18 scheduling steps"):
+        simulate(load_game(SCALAR), 0.5, 0.5, horizon=1e16, paths=2)
