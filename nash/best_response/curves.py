@@ -26,6 +26,7 @@ import numpy as np
 
 from model import ErrorModel, Game, admissible_intervals, cost_model, spectral_radii
 from model.admissible import DENSE_MAX_N
+from model.pace import Pace
 from model.sigma import resolve_sigma, resolve_truncation
 
 from ..names import DEFAULT_CURVE_POINTS
@@ -319,6 +320,12 @@ def admissible_grid(error_model: ErrorModel, p: Any, q: Any) -> AdmissibleGrid:
     Returns
     -------
     AdmissibleGrid
+
+    Raises
+    ------
+    ProblemSizeError
+        While a command's clock runs (:mod:`model.pace`): the rows' measured pace would pass the
+        command's time limit.
     """
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -327,9 +334,14 @@ def admissible_grid(error_model: ErrorModel, p: Any, q: Any) -> AdmissibleGrid:
         if error_model.n > DENSE_MAX_N:
             rho = np.full(P.shape, np.nan)
             inside = np.zeros(P.shape, dtype=bool)
+            # Under a command's clock (model.pace) the rows measure their pace.
+            pace = Pace(
+                f"the admissible set on {len(q)} rows", len(q), "row", "fewer points (--points, --grid)"
+            )
             for j, qj in enumerate(q):
                 for lo, hi in admissible_intervals(error_model, 1, float(qj)):
                     inside[:, j] |= (p >= lo) & (p <= hi)
+                pace.tick(j + 1)
         else:
             rho = spectral_radii(error_model, P.ravel(), Q.ravel()).reshape(P.shape)
             inside = rho < 1.0
