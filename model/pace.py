@@ -57,15 +57,6 @@ class Clock:
     started: float
     limit: float
 
-    def elapsed(self) -> float:
-        """Seconds since the command started.
-
-        Returns
-        -------
-        float
-        """
-        return time.monotonic() - self.started
-
 
 #: A pace is measured over at least this many seconds after the first tick ...
 MIN_WINDOW_S = 0.25

@@ -258,34 +258,36 @@ class EquilibriumMap:
             return self.cache[key]
         if self.failures >= MAX_INNER_FAILURES:
             return None
-        g = self.game_at(u)
         self.solves += 1
         try:
             # The inner solve's own loops are paced too (model.pace); raised inside the outer
             # solver's callback, CasADi would catch a refusal: it is kept, and raised by
             # check_stopped once the outer solver returns; no point is solved after it.
             self._pace.tick(self.solves - 1)
-            res = solve(g, sigma=self.sigma, truncation=self.truncation)
+            value = self._solved(self.game_at(u))
         except ProblemSizeError as exc:
             self.stopped, self.failures = exc, MAX_INNER_FAILURES
             return None
-        eqs = [e for e in res.equilibria if e.certified]
-        value = None
-        if eqs:
-            ref = self.last
-            eq = eqs[0] if ref is None else min(eqs, key=lambda e: max(abs(e.p - ref[0]), abs(e.q - ref[1])))
-            try:
-                sens = sensitivity(g, eq, wrt=self.names, sigma=self.sigma, truncation=self.truncation)
-            except SensitivityError:
-                sens = None
-            except ProblemSizeError as exc:
-                self.stopped, self.failures = exc, MAX_INNER_FAILURES
-                return None
-            value = (eq, sens, self._virtual(g, eq, sens))
-            self.last = (eq.p, eq.q)
-        else:
+        if value is None:
             self.failures += 1
         self.cache[key] = value
+        return value
+
+    def _solved(self, g: Game) -> Any:
+        """:meth:`point`'s value for the game ``g``: its certified equilibrium nearest the last answer,
+        the sensitivity and the virtual position; ``None`` without a certified equilibrium."""
+        res = solve(g, sigma=self.sigma, truncation=self.truncation)
+        eqs = [e for e in res.equilibria if e.certified]
+        if not eqs:
+            return None
+        ref = self.last
+        eq = eqs[0] if ref is None else min(eqs, key=lambda e: max(abs(e.p - ref[0]), abs(e.q - ref[1])))
+        try:
+            sens = sensitivity(g, eq, wrt=self.names, sigma=self.sigma, truncation=self.truncation)
+        except SensitivityError:
+            sens = None
+        value = (eq, sens, self._virtual(g, eq, sens))
+        self.last = (eq.p, eq.q)
         return value
 
     def _virtual(self, g: Game, eq: Any, sens: Any) -> tuple[np.ndarray, np.ndarray] | None:

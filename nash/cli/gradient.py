@@ -146,11 +146,12 @@ def _check_symbolic_fits(game, args: argparse.Namespace) -> None:
         )
 
 
-def _rho_within_limit(model, p: float, q: float, spectral_radius) -> float:
+def _rho_within_limit(model, p: float, q: float) -> float:
     """``ρ(p, q)`` within the share of the time limit ``ccgame eval`` gives it; past it, refused with the
     bound proved on the way.  Kept by the structured solver, so the report's own calls are free."""
     import time
 
+    from model import spectral_radius
     from model.admissible import DENSE_MAX_N
     from model.budget import ENV_TIME_LIMIT, time_limit
     from model.perron import RhoDeadline
@@ -174,7 +175,7 @@ def _rho_within_limit(model, p: float, q: float, spectral_radius) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    from model import discretize, spectral_radius
+    from model import discretize
 
     from ..gradient import inspect_gradients, value_backend
     from ..symbolic import export_c_code, graph_stats
@@ -182,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
     game = load_game_for("gradient", args.game)
     value_backend(game)  # a game too large for every source is refused before ρ is computed
     _check_symbolic_fits(game, args)
-    rho = _rho_within_limit(discretize(game), args.p, args.q, spectral_radius)
+    rho = _rho_within_limit(discretize(game), args.p, args.q)
     if not rho < 1.0:
         return _not_admissible(args, rho)
     t_p = DEFAULT_TRUNCATION if args.truncation is None else args.truncation
