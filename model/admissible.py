@@ -72,6 +72,10 @@ REAL_EIGENVALUE_RTOL = 1e-7
 #: not decide: there ``ρ`` lies within the solve's reach of the level over a stretch (a flat
 #: approach to the edge), so the edge is not determined more finely than that stretch.
 EDGE_UNDECIDED_XTOL = 1e-6
+#: ... or at this fraction of the distance from the passing end to the nearest point shown
+#: outside, if that is wider: the edge lies somewhere in that distance, which no try can
+#: narrow where the tests do not decide, so a finer bracket at the passing end buys nothing.
+EDGE_UNDECIDED_SHARE = 0.02
 #: Tries of :func:`_edge_between` at most (a bracket halves at least every three tries).
 EDGE_MAX_TRIES = 200
 #: Fraction of the distance to the extrapolated edge by which :func:`_edge_between` aims short,
@@ -478,17 +482,25 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
     halved it, one bisection.  The verdict, never ``g``, moves the ends.  Where ``g``
     is smooth an edge takes a handful of solves, against the ~30 of plain bisection
     from the scan's step to :data:`EDGE_XTOL`.  A bracket whose failing end did not
-    decide is closed at :data:`EDGE_UNDECIDED_XTOL` instead.
+    decide is closed at :data:`EDGE_UNDECIDED_XTOL` instead, or at :data:`EDGE_UNDECIDED_SHARE`
+    of the distance to the nearest point shown outside where that is wider (the edge is
+    somewhere in that distance, out of the tests' reach).
     """
     tol = EDGE_XTOL * max(1.0, abs(good))
     tol_undecided = EDGE_UNDECIDED_XTOL * max(1.0, abs(good))
+    shown_out = bad if math.isfinite(g_bad) else None  # the nearest point decided outside
     undecided = False  # whether bad is a try that did not decide
     prev: tuple[float, float] | None = None  # the passing point before good, with its g
     bad_moved = False  # whether the last try failed
     widths: list[float] = []
     for _ in range(EDGE_MAX_TRIES):
         width = abs(bad - good)
-        if width <= tol or (undecided and width <= tol_undecided):
+        reach = (
+            tol_undecided
+            if shown_out is None
+            else max(tol_undecided, EDGE_UNDECIDED_SHARE * abs(shown_out - good))
+        )
+        if width <= tol or (undecided and width <= reach):
             break
         widths.append(width)
         lo, hi = min(good, bad) + 0.5 * tol, max(good, bad) - 0.5 * tol
@@ -516,6 +528,8 @@ def _edge_between(test, good: float, g_good: float, bad: float, g_bad: float) ->
         else:
             bad, g_bad = x, (g if math.isfinite(g) and g < 0.0 else math.nan)
             undecided = not math.isfinite(g)
+            if not undecided:
+                shown_out = x
     return good
 
 

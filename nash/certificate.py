@@ -97,7 +97,8 @@ class Certificate:
     unevaluated : tuple of int
         Points of each player's deviation scan, inside the admissible set, where the cost could
         not be computed (next to an edge of ``D``, where the iterative Σ∞ solve may not
-        converge); the gains are over the others, and the reason says so.
+        converge) or was not tried (nearer the edge than such a point); the gains are over the
+        others, and the reason says so.
     certified : bool
         Whether every condition of the module docstring holds.
     reason : str
@@ -337,7 +338,8 @@ def certificate(
     if any(unevaluated):
         reason += (
             f"; the deviation scans could not evaluate {unevaluated[0]} (player 1) and {unevaluated[1]} "
-            "(player 2) of their points, next to an edge of D where the Sigma_inf solve did not converge"
+            "(player 2) of their points, next to an edge of D where the Sigma_inf solve did not converge (or, nearer the "
+            "edge, was not tried)"
         )
     return Certificate(
         J1=J1,

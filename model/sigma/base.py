@@ -86,6 +86,11 @@ class SigmaBackend(ABC):
     #: Whether the graphs built on this backend can be serialised and kept in the disk cache
     #: (:mod:`model.persistent`); a graph holding a Python ``Callback`` cannot.
     serializable: ClassVar[bool] = True
+    #: Whether the backend's solves are iterative and can fail to converge next to an edge of ``D``
+    #: (where the others, direct, still answer).  A best-response scan on such a backend approaches
+    #: an edge of ``D`` point by point and stops at the first point it cannot evaluate
+    #: (:mod:`nash.best_response.scan`): closer to the edge the solves only grow harder.
+    iterative: ClassVar[bool] = False
     truncation: int | None = None
 
     def graph_symbol(self, n: int) -> type:

@@ -282,6 +282,7 @@ class StructuredSigma(SigmaBackend):
     name = "structured"
     symbol: ClassVar[type] = ca.MX
     serializable: ClassVar[bool] = False  # its graph holds Python Callbacks
+    iterative: ClassVar[bool] = True  # GMRES, which stalls next to an edge of D
 
     def estimate(self, n: int) -> SizeEstimate:
         """:meth:`SigmaBackend.estimate`: the Krylov basis and a few N×N matrices; O(N³) per iteration.

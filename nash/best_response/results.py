@@ -57,8 +57,8 @@ class BestResponseResult:
         Wall time of the request.
     unevaluated : int
         Points of the scan, inside the admissible set, where the cost could not be computed
-        (next to an edge of ``D``, where the iterative Σ∞ solve may not converge); the search
-        covers the others.
+        (next to an edge of ``D``, where the iterative Σ∞ solve may not converge), or was not
+        tried, nearer the edge than the first such point; the search covers the others.
     """
 
     player: int
@@ -123,7 +123,8 @@ class BestResponseResult:
             if self.unevaluated:
                 lines.append(
                     f"{self.unevaluated} scanned point(s) next to an edge of D could not be evaluated "
-                    "(the Sigma_inf solve did not converge there); the search covers the others"
+                    "(the Sigma_inf solve did not converge there, or was not tried nearer the edge than a point where it did not); "
+                    "the search covers the others"
                 )
         elif self.status in ("no_minimiser", "no_admissible_point"):
             msg = self.message.removeprefix("no best response: ")

@@ -81,30 +81,86 @@ def _scan(
     tally: Tally,
     keep: bool = False,
 ) -> list[Segment]:
-    """Scan every admissible interval, all points in one call (with the node data when ``keep``)."""
+    """Scan every admissible interval, all points in one call (with the node data when ``keep``).
+
+    On a backend whose solves are iterative (:attr:`model.sigma.SigmaBackend.iterative`) the
+    points closer to an edge of ``D`` than the first geometric offset are held back, and then
+    evaluated one at a time towards the edge, stopping at the first one that cannot be
+    evaluated: past it the solves only grow harder, each costing the full iteration cap for
+    nothing.  The points not tried count as unevaluated, as the failed one does.
+    """
     pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
     xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
-    data = None
-    if keep:
-        try:
-            data = problem.nodes(np.concatenate(xs), y)
-        except (RuntimeError, NotImplementedError):
-            data = None  # a backend whose graph CasADi cannot differentiate in y, θ: nothing kept
-    if data is not None:
-        fs = data[:, 0]
-    else:
-        data, fs = None, problem.scan(np.concatenate(xs), y)
-    tally.nfev += len(fs)
-    out, k = [], 0
-    for (lo, hi, le, he), x in zip(pts, xs):
-        f = fs[k : k + len(x)]
-        d = None if data is None else data[k : k + len(x)]
-        k += len(x)
-        ok = np.isfinite(f) if d is None else np.isfinite(d).all(axis=1)
+    stepwise = problem.cm.backend.iterative
+    held = [_approach(x, lo, hi, le, he) if stepwise else [] for (lo, hi, le, he), x in zip(pts, xs)]
+    batch = []
+    for x, approaches in zip(xs, held):
+        mask = np.ones(len(x), dtype=bool)
+        for _, towards in approaches:
+            mask[towards] = False
+        batch.append(np.flatnonzero(mask))
+    evaluate = _Evaluator(problem, y, keep)
+    values = evaluate(np.concatenate([x[b] for x, b in zip(xs, batch)]))
+    rows, k = [], 0
+    for x, b in zip(xs, batch):
+        r = np.full((len(x), values.shape[1]), np.nan)
+        r[b] = values[k : k + len(b)]
+        k += len(b)
+        rows.append(r)
+    for x, r, approaches in zip(xs, rows, held):
+        for anchor, towards in approaches:
+            # From the held point farthest from the edge to the edge itself, while each evaluates.
+            if not np.isfinite(r[anchor]).all():
+                continue
+            for i in towards:
+                r[i] = evaluate(x[i : i + 1])[0]
+                if not np.isfinite(r[i]).all():
+                    break
+    tally.nfev += evaluate.count
+    out = []
+    for (lo, hi, le, he), x, r in zip(pts, xs, rows):
+        ok = np.isfinite(r).all(axis=1)
         tally.unevaluated += int(len(ok) - np.count_nonzero(ok))
         if ok.any():
-            out.append(Segment(lo, hi, le, he, x[ok], f[ok], None if d is None else d[ok]))
+            out.append(Segment(lo, hi, le, he, x[ok], r[ok, 0], r[ok] if evaluate.nodes else None))
     return out
+
+
+def _approach(
+    x: np.ndarray, lo: float, hi: float, lo_edge: bool, hi_edge: bool
+) -> list[tuple[int, np.ndarray]]:
+    """The points of ``x`` closer to an edge of D than ``EDGE_OFFSETS[0]`` of the width, per edge:
+    ``(anchor, towards)``, the indices ordered towards the edge and the point just before them."""
+    width = hi - lo
+    out = []
+    if hi_edge:
+        towards = np.flatnonzero(x > hi - EDGE_OFFSETS[0] * width)
+        if 0 < len(towards) and towards[0] > 0:
+            out.append((int(towards[0]) - 1, towards))
+    if lo_edge:
+        towards = np.flatnonzero(x < lo + EDGE_OFFSETS[0] * width)[::-1]
+        if 0 < len(towards) and towards[0] < len(x) - 1:
+            out.append((int(towards[0]) + 1, towards))
+    return out
+
+
+class _Evaluator:
+    """The scan's objective (or node data, when kept) at a batch of points, with a count."""
+
+    def __init__(self, problem: PlayerProblem, y: float, keep: bool) -> None:
+        self.problem, self.y, self.nodes, self.count = problem, y, keep, 0
+
+    def __call__(self, xs: np.ndarray) -> np.ndarray:
+        """One row per point: the node data when kept, else ``f`` alone (one column)."""
+        self.count += len(xs)
+        if not len(xs):
+            return np.empty((0, 1))
+        if self.nodes:
+            try:
+                return self.problem.nodes(xs, self.y)
+            except (RuntimeError, NotImplementedError):
+                self.nodes = False  # a backend whose graph CasADi cannot differentiate in y, θ: nothing kept
+        return np.asarray(self.problem.scan(xs, self.y), dtype=float).reshape(-1, 1)
 
 
 def _improves_towards_edge(seg: Segment, x_best: float) -> str | None:

@@ -289,7 +289,7 @@ class SolveResult:
             elif any(c.unevaluated):
                 lines.append(
                     f"      not covered: {c.unevaluated[0]} + {c.unevaluated[1]} points of the deviation scans "
-                    "next to an edge of D, where the Sigma_inf solve did not converge"
+                    "next to an edge of D, where the Sigma_inf solve did not converge (or, nearer the edge, was not tried)"
                 )
         if len(self.equilibria) > 1 and self.best is None:
             lines.append(f"  no equilibrium dominates all others; Pareto front: {list(self.pareto)}")

@@ -599,3 +599,33 @@ def test_a_value_that_overflows_past_the_deadline_names_the_bound_not_a_nan_rho(
     message = str(err.value)
     assert message.startswith("J1 at (p, q) = (0.6137, 0.7071)")
     assert "rho <= " in message and "(proved bound)" in message and "nan" not in message
+
+
+def test_an_edge_beside_a_stretch_the_tests_cannot_decide_closes_at_a_share_of_the_distance_shown(
+    monkeypatch,
+):
+    """Past p = 0.52 the test cannot decide (as next to an edge of a strongly non-normal game, where
+    GMRES stalls), from p = 0.58 it shows the point outside.  The edge is somewhere in between, so
+    the end is placed within EDGE_UNDECIDED_SHARE of that distance of the undecided stretch, never
+    past it, in fewer tests than with a share of 0 (which closes within EDGE_UNDECIDED_XTOL)."""
+    from model import admissible
+
+    calls = []
+
+    def level_test(self, p, q, level=1.0, maxiter=0):
+        calls.append(p)
+        if p < 0.52:
+            return True, 0.58 - p
+        return (False, math.nan) if p < 0.58 else (False, 0.58 - p)
+
+    monkeypatch.setattr(StructuredStein, "level_test", level_test)
+    em = discretize(random_game(0, DENSE_MAX_N + 1))
+    tests, default = {}, admissible.EDGE_UNDECIDED_SHARE
+    for share in (0.0, default):
+        monkeypatch.setattr(admissible, "EDGE_UNDECIDED_SHARE", share)
+        calls.clear()
+        ((lo, hi),) = admissible_intervals(em, 1, 0.3)
+        assert lo == 0.0 and hi < 0.52
+        assert 0.52 - hi <= max(admissible.EDGE_UNDECIDED_XTOL, share * (0.6 - hi))
+        tests[share] = len(calls)
+    assert tests[default] < tests[0.0]

@@ -376,6 +376,44 @@ def test_an_option_of_another_method_is_refused_listing_the_methods_own(scalar_g
         best_response(scalar_game, 1, 0.5, method, options=options)
 
 
+def test_an_iterative_backend_approaches_an_edge_of_D_point_by_point_and_stops_at_its_first_failure(
+    scalar_game, monkeypatch
+):
+    """Player 1's interval against q = 0.5 ends at an edge of D.  On a backend whose solves are
+    iterative the points nearer that edge than EDGE_OFFSETS[0] of the width are evaluated one at a
+    time towards it, and none is tried past the first that fails: those count as unevaluated.
+    The answer is the full scan's, which the reference's dense best response confirms."""
+    from model import admissible_intervals, cost_model
+    from nash.best_response.problem import PlayerProblem
+    from nash.best_response.scan import EDGE_OFFSETS
+
+    q = 0.5
+    ((lo, hi),) = admissible_intervals(cost_model(scalar_game).error_model, 1, q)
+    assert hi < 1.0
+    cut = hi - 0.5e-4 * (hi - lo)  # fails at offsets 1e-5 .. 1e-8 and at hi itself
+    scan, calls = PlayerProblem.scan, []
+
+    def failing_near_the_edge(self, xs, y):
+        calls.append(np.array(xs, dtype=float))
+        fs = np.array(scan(self, xs, y), dtype=float)
+        fs[np.asarray(xs) > cut] = np.nan
+        return fs
+
+    monkeypatch.setattr(PlayerProblem, "scan", failing_near_the_edge)
+    whole = best_response(scalar_game, 1, q)
+    assert len(calls) == 1 and whole.unevaluated == 5
+    calls.clear()
+    monkeypatch.setattr(type(cost_model(scalar_game).backend), "iterative", True)
+    res = best_response(scalar_game, 1, q)
+    held = calls[1:]
+    assert all(len(c) == 1 for c in held) and len(held) == 3  # offsets 1e-3, 1e-4, then 1e-5 fails
+    x = np.concatenate(held)
+    assert np.all(np.diff(x) > 0) and np.all(x > hi - EDGE_OFFSETS[0] * (hi - lo)) and x[-1] > cut
+    assert not np.any(calls[0] > hi - EDGE_OFFSETS[0] * (hi - lo))
+    assert res.success and res.unevaluated == 5 and res.x == whole.x
+    np.testing.assert_allclose(res.x, reference(scalar_game).best_response(1, q).x, atol=1e-6)
+
+
 def test_scanned_points_that_cannot_be_evaluated_are_counted_and_said(scalar_game, monkeypatch):
     """A scan value that is not finite inside the admissible set (a Sigma_inf solve that did not converge next
     to an edge of D) is left out of the search, and the result and the certificate say how many."""
