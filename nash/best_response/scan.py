@@ -16,6 +16,7 @@ from typing import ClassVar
 import numpy as np
 
 from model.cache import memoized
+from model.parallel import FORK_MIN_N, workers
 
 from ..options import MethodOption, integer_option
 from .base import BestResponseMethod
@@ -85,9 +86,9 @@ def _scan(
 
     On a backend whose solves are iterative (:attr:`model.sigma.SigmaBackend.iterative`) the
     points closer to an edge of ``D`` than the first geometric offset are held back, and then
-    evaluated one at a time towards the edge, stopping at the first one that cannot be
-    evaluated: past it the solves only grow harder, each costing the full iteration cap for
-    nothing.  The points not tried count as unevaluated, as the failed one does.
+    evaluated towards the edge, as many at a time as solves run side by side, stopping after the
+    first that cannot be evaluated: past it the solves only grow harder, each costing the full
+    iteration cap for nothing.  The points not tried count as unevaluated, as the failed one does.
     """
     pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
     xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
@@ -107,14 +108,18 @@ def _scan(
         r[b] = values[k : k + len(b)]
         k += len(b)
         rows.append(r)
+    # As many points at a time as the solves run side by side (model.parallel), so that the
+    # approach costs no more than in the batch where every point evaluates.
+    step = workers() if problem.cm.game.n >= FORK_MIN_N else 1
     for x, r, approaches in zip(xs, rows, held):
         for anchor, towards in approaches:
-            # From the held point farthest from the edge to the edge itself, while each evaluates.
+            # From the held points farthest from the edge to the edge itself, while they evaluate.
             if not np.isfinite(r[anchor]).all():
                 continue
-            for i in towards:
-                r[i] = evaluate(x[i : i + 1])[0]
-                if not np.isfinite(r[i]).all():
+            for k in range(0, len(towards), step):
+                some = towards[k : k + step]
+                r[some] = evaluate(x[some])
+                if not np.isfinite(r[some]).all():
                     break
     tally.nfev += evaluate.count
     out = []
