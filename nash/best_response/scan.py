@@ -82,7 +82,7 @@ def _scan(
     tally: Tally,
     keep: bool = False,
 ) -> list[Segment]:
-    """Scan every admissible interval, all points in one call (with the node data when ``keep``).
+    """Scan every admissible interval, its points in one call (with the node data when ``keep``).
 
     On a backend whose solves are iterative (:attr:`model.sigma.SigmaBackend.iterative`) the
     points closer to an edge of ``D`` than the first geometric offset are held back, and then
@@ -153,17 +153,20 @@ class _Evaluator:
     """The scan's objective (or node data, when kept) at a batch of points, with a count."""
 
     def __init__(self, problem: PlayerProblem, y: float, keep: bool) -> None:
-        self.problem, self.y, self.nodes, self.count = problem, y, keep, 0
+        self.problem, self.y, self.nodes, self.count, self.calls = problem, y, keep, 0, 0
 
     def __call__(self, xs: np.ndarray) -> np.ndarray:
         """One row per point: the node data when kept, else ``f`` alone (one column)."""
-        self.count += len(xs)
         if not len(xs):
             return np.empty((0, 1))
+        self.count += len(xs)
+        self.calls += 1
         if self.nodes:
             try:
                 return self.problem.nodes(xs, self.y)
             except (RuntimeError, NotImplementedError):
+                if self.calls > 1:
+                    raise  # rows of node data were kept already: the scan's rows must keep one width
                 self.nodes = False  # a backend whose graph CasADi cannot differentiate in y, θ: nothing kept
         return np.asarray(self.problem.scan(xs, self.y), dtype=float).reshape(-1, 1)
 
