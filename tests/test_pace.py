@@ -149,6 +149,32 @@ def test_a_grid_in_chunks_under_the_clock_has_the_values_of_one_call(clock):
     np.testing.assert_array_equal(chunked, whole)
 
 
+def test_an_unlimited_clock_evaluates_a_grid_in_one_call_as_python_does(clock, monkeypatch):
+    """With the limit lifted (CCGAME_TIME_LIMIT=0 starts an infinite clock) there is nothing to pace:
+    the grid is one mapped call, as from Python, not chunks."""
+    import numpy as np
+
+    from model import CostModel, cost_model
+    from nash.kkt import GRID_CHUNK, kkt_system
+
+    system = kkt_system(cost_model(load_game("examples/scalar.toml")))
+    sizes = []
+    prefetch = CostModel.prefetch
+
+    def counted(self, points, order):
+        points = list(points)
+        sizes.append(len(points))  # each mapped call tells the backend its points first
+        return prefetch(self, points, order)
+
+    monkeypatch.setattr(CostModel, "prefetch", counted)
+    ps = qs = np.linspace(0.0, 0.5, 2 * GRID_CHUNK + 7)
+    clock(limit=float("inf"))
+    system.costs_at(ps, qs)
+    clock(limit=1e6)
+    system.costs_at(ps, qs)
+    assert sizes == [len(ps), GRID_CHUNK, GRID_CHUNK, GRID_CHUNK]
+
+
 def test_a_first_unit_of_a_second_is_a_measurement_and_a_repeated_tick_is_none(clock, monkeypatch):
     import model.pace
 

@@ -11,7 +11,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from model import CostModel, Game, OptionError, cost_model, discretize, spectral_radius
+from model import CostModel, Game, OptionError, cost_model, discretize
+from model.admissible import admissible_points
 
 from ..names import DEFAULT_FD_HESSIAN_STEP, DEFAULT_FD_STEP
 from .checks import admissible_point, check_step
@@ -64,8 +65,11 @@ def _choose_stencil(
     em = discretize(game)
     for kinds in _PREFERENCE:
         pts = [(p + dp, q + dq) for dp, dq in points(kinds, h)]
-        if all(0.0 <= a <= 1.0 and 0.0 <= b <= 1.0 for a, b in pts) and all(
-            spectral_radius(em, a, b) < 1.0 for a, b in pts
+        # Admissibility by the exact test, which needs no eigenvalue above n = 8 (there ρ can take
+        # seconds a point, on a strongly non-normal game the better part of a minute).
+        if (
+            all(0.0 <= a <= 1.0 and 0.0 <= b <= 1.0 for a, b in pts)
+            and admissible_points(em, [a for a, _ in pts], [b for _, b in pts]).all()
         ):
             return kinds
     step_name = "fd_step (--fd-step)" if what == "gradient" else "fd_hessian_step (--fd-hessian-step)"

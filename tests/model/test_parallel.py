@@ -263,3 +263,26 @@ def test_a_bad_worker_count_is_one_line_naming_the_variable(monkeypatch, text):
         OptionError, match=rf"CCGAME_WORKERS must be a whole number of processes >= 1, got '{text}'"
     ):
         par.workers()
+
+
+def _pid_and_clock(x):
+    from model.pace import running_clock
+
+    time.sleep(0.02)  # long enough that the copy takes items too
+    return os.getpid(), running_clock() is not None
+
+
+def test_forked_copies_stop_the_clock_the_parent_paces_the_loop():
+    """A copy inherits the command's clock, and stops it: a refusal raised in a copy would be lost
+    (its items are computed again in the parent), so only the parent's loop is paced."""
+    from model.pace import running_clock, start_clock, stop_clock
+
+    start_clock(limit=1e6)
+    try:
+        got = par.forked_map(_pid_and_clock, list(range(12)))
+        assert running_clock() is not None  # the parent's clock runs on
+    finally:
+        stop_clock()
+    mine = os.getpid()
+    assert {running for pid, running in got if pid == mine} == {True}
+    assert any(pid != mine for pid, _ in got) and {running for pid, running in got if pid != mine} == {False}
