@@ -73,8 +73,10 @@ REAL_EIGENVALUE_RTOL = 1e-7
 #: approach to the edge), so the edge is not determined more finely than that stretch.
 EDGE_UNDECIDED_XTOL = 1e-6
 #: ... or at this fraction of the distance from the passing end to the nearest point shown
-#: outside, if that is wider: the edge lies somewhere in that distance, which no try can
-#: narrow where the tests do not decide, so a finer bracket at the passing end buys nothing.
+#: outside, if that is wider.  The edge lies somewhere in that distance, and tries that do not
+#: decide cannot narrow it; a finer bracket would only prove at most this share more of the
+#: stretch inside, where on such games the costs cannot be computed either (the solves for Σ∞
+#: need more digits than the test does), at a fraction of a second a try.
 EDGE_UNDECIDED_SHARE = 0.02
 #: Tries of :func:`_edge_between` at most (a bracket halves at least every three tries).
 EDGE_MAX_TRIES = 200
@@ -431,8 +433,10 @@ def _scanned_intervals(model: ErrorModel, player: int, y: float, r: float) -> li
     one preconditioned solve), so that test is sampled at :data:`EDGE_SCAN` +
     1 points and every change between neighbours is located by
     :func:`_edge_between`.  Every end returned passes the test, and lies
-    within :data:`EDGE_XTOL` of a point that fails it (or within :data:`EDGE_UNDECIDED_XTOL`
-    of one where the test cannot decide).  Unlike the dense route
+    within :data:`EDGE_XTOL` of a point that fails it (or, where the test cannot decide, within
+    :data:`EDGE_UNDECIDED_XTOL` of such a point, or :data:`EDGE_UNDECIDED_SHARE` of the
+    distance to the nearest point shown outside if that is wider; the stretch between the end
+    and that undecided point is not scanned).  Unlike the dense route
     this can miss a component of ``D`` narrower than the scan's step.
     """
     s = structured_stein(model)

@@ -87,9 +87,9 @@ class SigmaBackend(ABC):
     #: (:mod:`model.persistent`); a graph holding a Python ``Callback`` cannot.
     serializable: ClassVar[bool] = True
     #: Whether the backend's solves are iterative and can fail to converge next to an edge of ``D``
-    #: (where the others, direct, still answer).  A best-response scan on such a backend approaches
-    #: an edge of ``D`` point by point and stops at the first point it cannot evaluate
-    #: (:mod:`nash.best_response.scan`): closer to the edge the solves only grow harder.
+    #: (where the others, direct, still answer).  A best-response scan on such a backend tries its
+    #: points nearest an edge of ``D`` towards it, and past one it cannot evaluate only the edge
+    #: itself (``nash.best_response.sampling``): closer to the edge the solves only grow harder.
     iterative: ClassVar[bool] = False
     truncation: int | None = None
 

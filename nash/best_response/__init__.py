@@ -1,7 +1,8 @@
 """Best responses: one player's optimal scheduling probability against a fixed opponent.
 
 :mod:`.problem` holds the graphs and solver of one player's problem,
-:mod:`.scan` the global method (``"ipopt"``, ``"newton"``), :mod:`.polish`
+:mod:`.scan` the global method (``"ipopt"``, ``"newton"``), :mod:`.sampling` where its scan
+samples and how it evaluates there, :mod:`.polish`
 the refinement of its brackets, :mod:`.continued` its search continued from a
 nearby full scan (a sweep's certificates), :mod:`.pgd` the paper's
 Algorithm 1, :mod:`.results` the result type, :mod:`.dispatch` the validating
@@ -20,7 +21,9 @@ The global best response (methods ``"ipopt"`` and ``"newton"``) has three steps:
    meaning);
 2. a scan of ``f`` on each — uniform points plus a geometric approach to every
    edge of ``D``, where Σ∞ grows like ``1/(1 − ρ)`` and the objective can turn
-   sharply — in one vectorised call;
+   sharply — in one vectorised call (on the structured backend, whose iterative solves can fail
+   next to an edge of ``D``, the points nearest an edge are tried towards it after that call,
+   :func:`~nash.best_response.sampling.scan_intervals`);
 3. a polish of the best scanned local minima, by IPOPT as a box-constrained
    NLP in one variable (``"ipopt"``: one parametric ``nlpsol`` per player and
    backend, the opponent's probability and a cost scale as parameters; where
@@ -37,8 +40,10 @@ refinements of the same bracket, so they certify the same thing.
 A best response need not exist: when the player's objective keeps improving as
 ``ρ → 1`` at an edge of ``D`` there is no minimiser (``status =
 "no_minimiser"``, with the edge); when no ``x`` is admissible at all there is
-nothing to choose (``status = "no_admissible_point"``).  Both are reported as
-``success = False``, never as a point.
+nothing to choose (``status = "no_admissible_point"``).  Where the scan's best point is the last
+it could evaluate before an edge of ``D`` whose nearest points it could not evaluate, the answer
+is not known (``status = "edge_unresolved"``).  All three are reported as ``success = False``,
+never as a point.
 
 ``"pgd"`` is the paper's Algorithm 1, projected gradient steps
 ``x ← Π(x − η f'(x))`` until ``|x_new − x| ≤ κ`` (defaults ``η = κ = 1e-4``):

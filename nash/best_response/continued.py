@@ -139,8 +139,8 @@ class ScanReference:
     uses : int
         Points continued from this reference so far.
     unevaluated : int
-        Scanned points inside ``D`` whose cost the full scan could not compute (next to an edge);
-        every search continued from it leaves them out too, and counts them.
+        Scanned points inside ``D`` whose cost the full scan could not compute, or did not try
+        (next to an edge); every search continued from it leaves them out too, and counts them.
     """
 
     player: int

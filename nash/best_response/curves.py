@@ -34,7 +34,7 @@ from ..options import check_grid
 from .dispatch import best_response, check_player
 from .problem import player_problem
 from .results import BestResponseResult
-from .scan import EDGE_OFFSETS
+from .sampling import EDGE_OFFSETS
 
 __all__ = [
     "CURVE_KINDS",

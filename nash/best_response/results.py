@@ -149,7 +149,8 @@ class Tally:
     nfev, ngev : int
         Evaluations of the cost and of its derivatives.
     unevaluated : int
-        Scanned points inside the admissible set where the cost could not be computed.
+        Scanned points inside the admissible set where the cost could not be computed, or was not
+        tried (nearer an edge of ``D`` than such a point, :mod:`nash.best_response.sampling`).
     """
 
     nit: int = 0

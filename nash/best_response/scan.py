@@ -1,4 +1,4 @@
-"""The global best response: exact admissible intervals, a vectorised scan, a local polish.
+"""The global best response: exact admissible intervals, a vectorised scan (:mod:`.sampling`), a local polish.
 
 See :mod:`nash.best_response` for the three steps and why the answer is global; the polish
 of a bracket is :mod:`nash.best_response.polish`.  The continued search of a sweep's
@@ -15,18 +15,15 @@ from typing import ClassVar
 
 import numpy as np
 
-from model.cache import memoized
-from model.parallel import FORK_MIN_N, workers
-
 from ..options import MethodOption, integer_option
 from .base import BestResponseMethod
 from .polish import Segment, polish_ipopt, polish_newton
 from .problem import PlayerProblem, ipopt_options_key
 from .results import BestResponseResult, Tally
+from .sampling import scan_intervals
 
 __all__ = [
     "DEFAULT_SCAN",
-    "EDGE_OFFSETS",
     "POLISHED_CANDIDATES",
     "SCAN_RTOL",
     "GlobalScan",
@@ -47,128 +44,6 @@ SCAN_RTOL = 1e-9
 EDGE_APPROACH_POINTS = 5
 #: A polished point within this fraction of its interval's width of an end is on that end.
 END_RTOL = 1e-9
-
-
-#: Relative offsets ``10^-2 .. 10^-8`` (one a decade) of the geometric approach to an edge of D.
-EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
-
-
-def _scan_points(lo: float, hi: float, n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
-    # Near an edge of D the objective can turn sharply (Σ∞ grows like 1/(1 − ρ));
-    # a geometric approach to the edge sees what a uniform grid would miss.
-    xs = lo + (hi - lo) * _unit_scan(n, d_edge_lo, d_edge_hi)
-    xs[0], xs[-1] = lo, hi
-    return np.minimum(np.maximum(xs, lo), hi)
-
-
-@memoized(64)
-def _unit_scan(n: int, d_edge_lo: bool, d_edge_hi: bool) -> np.ndarray:
-    """The scan's points on ``[0, 1]``: ``n`` uniform ones and the geometric approaches to the edges of D."""
-    parts = [np.linspace(0.0, 1.0, n)]
-    if d_edge_hi:
-        parts.append(1.0 - EDGE_OFFSETS)
-    if d_edge_lo:
-        parts.append(EDGE_OFFSETS)
-    unit = np.unique(np.concatenate(parts))
-    unit.setflags(write=False)
-    return unit
-
-
-def _scan(
-    problem: PlayerProblem,
-    y: float,
-    intervals: list[tuple[float, float]],
-    n: int,
-    tally: Tally,
-    keep: bool = False,
-) -> list[Segment]:
-    """Scan every admissible interval, its points in one call (with the node data when ``keep``).
-
-    On a backend whose solves are iterative (:attr:`model.sigma.SigmaBackend.iterative`) the
-    points closer to an edge of ``D`` than the first geometric offset are held back, and then
-    evaluated towards the edge, as many at a time as solves run side by side, stopping after the
-    first that cannot be evaluated: past it the solves only grow harder, each costing the full
-    iteration cap for nothing.  The points not tried count as unevaluated, as the failed one does.
-    """
-    pts = [(lo, hi, lo > 0.0, hi < 1.0) for lo, hi in intervals]
-    xs = [_scan_points(lo, hi, n, le, he) for lo, hi, le, he in pts]
-    stepwise = problem.cm.backend.iterative
-    held = [_approach(x, lo, hi, le, he) if stepwise else [] for (lo, hi, le, he), x in zip(pts, xs)]
-    batch = []
-    for x, approaches in zip(xs, held):
-        mask = np.ones(len(x), dtype=bool)
-        for _, towards in approaches:
-            mask[towards] = False
-        batch.append(np.flatnonzero(mask))
-    evaluate = _Evaluator(problem, y, keep)
-    values = evaluate(np.concatenate([x[b] for x, b in zip(xs, batch)]))
-    rows, k = [], 0
-    for x, b in zip(xs, batch):
-        r = np.full((len(x), values.shape[1]), np.nan)
-        r[b] = values[k : k + len(b)]
-        k += len(b)
-        rows.append(r)
-    # As many points at a time as the solves run side by side (model.parallel), so that the
-    # approach costs no more than in the batch where every point evaluates.
-    step = workers() if problem.cm.game.n >= FORK_MIN_N else 1
-    for x, r, approaches in zip(xs, rows, held):
-        for anchor, towards in approaches:
-            # From the held points farthest from the edge to the edge itself, while they evaluate.
-            if not np.isfinite(r[anchor]).all():
-                continue
-            for k in range(0, len(towards), step):
-                some = towards[k : k + step]
-                r[some] = evaluate(x[some])
-                if not np.isfinite(r[some]).all():
-                    break
-    tally.nfev += evaluate.count
-    out = []
-    for (lo, hi, le, he), x, r in zip(pts, xs, rows):
-        ok = np.isfinite(r).all(axis=1)
-        tally.unevaluated += int(len(ok) - np.count_nonzero(ok))
-        if ok.any():
-            out.append(Segment(lo, hi, le, he, x[ok], r[ok, 0], r[ok] if evaluate.nodes else None))
-    return out
-
-
-def _approach(
-    x: np.ndarray, lo: float, hi: float, lo_edge: bool, hi_edge: bool
-) -> list[tuple[int, np.ndarray]]:
-    """The points of ``x`` closer to an edge of D than ``EDGE_OFFSETS[0]`` of the width, per edge:
-    ``(anchor, towards)``, the indices ordered towards the edge and the point just before them."""
-    width = hi - lo
-    out = []
-    if hi_edge:
-        towards = np.flatnonzero(x > hi - EDGE_OFFSETS[0] * width)
-        if 0 < len(towards) and towards[0] > 0:
-            out.append((int(towards[0]) - 1, towards))
-    if lo_edge:
-        towards = np.flatnonzero(x < lo + EDGE_OFFSETS[0] * width)[::-1]
-        if 0 < len(towards) and towards[0] < len(x) - 1:
-            out.append((int(towards[0]) + 1, towards))
-    return out
-
-
-class _Evaluator:
-    """The scan's objective (or node data, when kept) at a batch of points, with a count."""
-
-    def __init__(self, problem: PlayerProblem, y: float, keep: bool) -> None:
-        self.problem, self.y, self.nodes, self.count, self.calls = problem, y, keep, 0, 0
-
-    def __call__(self, xs: np.ndarray) -> np.ndarray:
-        """One row per point: the node data when kept, else ``f`` alone (one column)."""
-        if not len(xs):
-            return np.empty((0, 1))
-        self.count += len(xs)
-        self.calls += 1
-        if self.nodes:
-            try:
-                return self.problem.nodes(xs, self.y)
-            except (RuntimeError, NotImplementedError):
-                if self.calls > 1:
-                    raise  # rows of node data were kept already: the scan's rows must keep one width
-                self.nodes = False  # a backend whose graph CasADi cannot differentiate in y, θ: nothing kept
-        return np.asarray(self.problem.scan(xs, self.y), dtype=float).reshape(-1, 1)
 
 
 def _improves_towards_edge(seg: Segment, x_best: float) -> str | None:
@@ -261,7 +136,9 @@ def scan_and_polish(
     name, other = ("p", "q") if problem.player == 1 else ("q", "p")
     intervals = problem.intervals(y)
     keep = kept is not None
-    segments = _scan(problem, y, intervals, method.settings["scan"], tally, keep) if intervals else []
+    segments = (
+        scan_intervals(problem, y, intervals, method.settings["scan"], tally, keep) if intervals else []
+    )
     if keep:
         kept.extend(segments)
     if not segments:
@@ -287,6 +164,9 @@ def scan_and_polish(
     f_min, x_min, seg_min = min(
         ((float(s.fs.min()), float(s.xs[np.argmin(s.fs)]), s) for s in segments), key=lambda t: t[0]
     )
+    side = _short_of_edge(seg_min, x_min)
+    if side is not None:
+        return _edge_unresolved(problem, y, method.name, t0, tally, x_min, f_min, seg_min, side)
     side = _improves_towards_edge(seg_min, x_min)
     if side is not None:
         return _no_minimiser(problem, y, method.name, t0, tally, x_min, f_min, seg_min, side)
@@ -318,6 +198,40 @@ def scan_and_polish(
             edge=None,
         )
     return verdict(problem, y, method, t0, tally, best, f_min, x_min)
+
+
+def _short_of_edge(seg: Segment, x_best: float) -> str | None:
+    """``"upper"``/``"lower"`` when the scan's best point is the last it evaluated before an edge of D
+    whose nearest points, the edge included, it could not evaluate: the objective falls towards them."""
+    if seg.hi_edge and x_best == seg.xs[-1] and seg.xs[-1] < seg.hi:
+        return "upper"
+    if seg.lo_edge and x_best == seg.xs[0] and seg.xs[0] > seg.lo:
+        return "lower"
+    return None
+
+
+def _edge_unresolved(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:
+    name, other = ("p", "q") if problem.player == 1 else ("q", "p")
+    return problem.result(
+        y,
+        method,
+        t0,
+        tally,
+        x=x,
+        f=f,
+        success=False,
+        status="edge_unresolved",
+        message=(
+            f"not verified: the scan's best point {name} = {x:.10g} (against {other} = {y:g}) is the last it "
+            f"could evaluate before the {side} edge of the admissible set, and the objective falls towards the "
+            "points it could not evaluate there (the Sigma_inf solve did not converge); the best response may "
+            "lie among them, or there may be none as rho -> 1"
+        ),
+        multiplier=0.0,
+        active_bound=None,
+        interval=(seg.lo, seg.hi),
+        edge=None,
+    )
 
 
 def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:

@@ -75,8 +75,9 @@ def _choose_stencil(
     step_name = "fd_step (--fd-step)" if what == "gradient" else "fd_hessian_step (--fd-hessian-step)"
     raise OptionError(
         f"{step_name} = {h:g} is too large at (p, q) = ({p:g}, {q:g}): every second-order "
-        f"finite-difference stencil for the {what} leaves [0, 1]^2 or the admissible set rho < 1 "
-        "(the point is admissible but within a few steps of its edge); use a smaller step"
+        f"finite-difference stencil for the {what} leaves [0, 1]^2 or the admissible set rho < 1, or "
+        "has a point that could not be shown inside it (the point is admissible but within a few steps "
+        "of its edge); use a smaller step"
     )
 
 

@@ -376,42 +376,53 @@ def test_an_option_of_another_method_is_refused_listing_the_methods_own(scalar_g
         best_response(scalar_game, 1, 0.5, method, options=options)
 
 
+@pytest.mark.parametrize(
+    "game, player, y, side",
+    [("scalar", 1, 0.5, "upper"), (8, 2, 1.0, "lower")],
+    ids=["upper edge, interior minimiser", "lower edge, objective falling towards it"],
+)
 def test_an_iterative_backend_approaches_an_edge_of_D_point_by_point_and_stops_at_its_first_failure(
-    scalar_game, monkeypatch
+    scalar_game, monkeypatch, game, player, y, side
 ):
-    """Player 1's interval against q = 0.5 ends at an edge of D.  On a backend whose solves are
-    iterative the points nearer that edge than EDGE_OFFSETS[0] of the width are evaluated one at a
-    time towards it, and none is tried past the first that fails: those count as unevaluated.
-    The answer is the full scan's, which the reference's dense best response confirms."""
+    """On a backend whose solves are iterative the scan points nearer an edge of D than HELD_WITHIN of
+    the width are evaluated one at a time towards it; after the first that fails only the edge itself
+    is tried, and the points between count as unevaluated.  The answer is the whole scan's: on the
+    scalar game's upper edge the reference's dense best response; where the objective falls towards
+    the lower edge of random game 8 (no best response there), "edge_unresolved", never a success."""
     from model import admissible_intervals, cost_model
     from nash.best_response.problem import PlayerProblem
-    from nash.best_response.scan import EDGE_OFFSETS
+    from nash.best_response.sampling import HELD_WITHIN
 
-    q = 0.5
-    ((lo, hi),) = admissible_intervals(cost_model(scalar_game).error_model, 1, q)
-    assert hi < 1.0
-    cut = hi - 0.5e-4 * (hi - lo)  # fails at offsets 1e-5 .. 1e-8 and at hi itself
+    game = scalar_game if game == "scalar" else random_game(game)
+    ((lo, hi),) = admissible_intervals(cost_model(game).error_model, player, y)
+    edge, inwards = (hi, -1.0) if side == "upper" else (lo, 1.0)
+    assert 0.0 < edge < 1.0
+    near = 0.5e-4 * (hi - lo)  # fails at offsets 1e-5 .. 1e-8 and at the edge itself
     scan, calls = PlayerProblem.scan, []
 
     def failing_near_the_edge(self, xs, y):
         calls.append(np.array(xs, dtype=float))
         fs = np.array(scan(self, xs, y), dtype=float)
-        fs[np.asarray(xs) > cut] = np.nan
+        fs[np.abs(np.asarray(xs) - edge) < near] = np.nan
         return fs
 
     monkeypatch.setattr(PlayerProblem, "scan", failing_near_the_edge)
-    whole = best_response(scalar_game, 1, q)
+    whole = best_response(game, player, y)
     assert len(calls) == 1 and whole.unevaluated == 5
     calls.clear()
-    monkeypatch.setattr(type(cost_model(scalar_game).backend), "iterative", True)
-    res = best_response(scalar_game, 1, q)
+    monkeypatch.setattr(type(cost_model(game).backend), "iterative", True)
+    res = best_response(game, player, y)
+    assert not np.any(np.abs(calls[0] - edge) < HELD_WITHIN * (hi - lo))
     held = calls[1:]
-    assert all(len(c) == 1 for c in held) and len(held) == 3  # offsets 1e-3, 1e-4, then 1e-5 fails
-    x = np.concatenate(held)
-    assert np.all(np.diff(x) > 0) and np.all(x > hi - EDGE_OFFSETS[0] * (hi - lo)) and x[-1] > cut
-    assert not np.any(calls[0] > hi - EDGE_OFFSETS[0] * (hi - lo))
-    assert res.success and res.unevaluated == 5 and res.x == whole.x
-    np.testing.assert_allclose(res.x, reference(scalar_game).best_response(1, q).x, atol=1e-6)
+    assert [len(c) for c in held] == [1, 1, 1, 1]  # offsets 1e-3 and 1e-4, 1e-5 fails, then the edge
+    d = (np.concatenate(held) - edge) * inwards  # distances to the edge, decreasing
+    assert np.all(np.diff(d[:3]) < 0) and d[2] < near and d[3] == 0.0
+    assert res.unevaluated == 5 and res.status == whole.status and res.x == whole.x
+    if side == "upper":
+        assert res.success
+        np.testing.assert_allclose(res.x, reference(game).best_response(player, y).x, atol=1e-6)
+    else:
+        assert not res.success and res.status == "edge_unresolved" and "may lie among them" in res.format()
 
 
 def test_scanned_points_that_cannot_be_evaluated_are_counted_and_said(scalar_game, monkeypatch):
