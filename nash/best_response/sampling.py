@@ -23,7 +23,7 @@ __all__ = ["EDGE_OFFSETS", "HELD_WITHIN", "scan_intervals"]
 EDGE_OFFSETS = 10.0 ** -np.arange(2, 9)
 #: On an iterative backend, scan points nearer an edge of D than this fraction of the width (the
 #: geometric approach from its second offset on, and the edge itself) are held back and tried
-#: towards the edge (:func:`_scan`); it lies between the first two offsets, so rounding never decides.
+#: towards the edge (:func:`scan_intervals`); it lies between the first two offsets, so rounding never decides.
 HELD_WITHIN = float(np.sqrt(EDGE_OFFSETS[0] * EDGE_OFFSETS[1]))
 
 
@@ -99,7 +99,7 @@ def scan_intervals(
 
 
 def _approach_edge(evaluate, x: np.ndarray, r: np.ndarray, towards: np.ndarray, n: int) -> None:
-    """Fill the rows ``r[towards]`` (ordered towards an edge of D) as :func:`_scan` says."""
+    """Fill the rows ``r[towards]`` (ordered towards an edge of D) as :func:`scan_intervals` says."""
     # As many points at a time as CPUs are free to solve them side by side (model.parallel): a
     # benign edge then costs what it costs in the batch, and a failing one at most that many solves.
     step = 1 + spare_cpus() if n >= FORK_MIN_N and can_fork() else 1
