@@ -212,30 +212,27 @@ def _short_of_edge(seg: Segment, x_best: float) -> str | None:
 
 def _edge_unresolved(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:
     name, other = ("p", "q") if problem.player == 1 else ("q", "p")
-    return problem.result(
-        y,
-        method,
-        t0,
-        tally,
-        x=x,
-        f=f,
-        success=False,
-        status="edge_unresolved",
-        message=(
-            f"not verified: the scan's best point {name} = {x:.10g} (against {other} = {y:g}) is the last it "
-            f"could evaluate before the {side} edge of the admissible set, and the objective falls towards the "
-            "points it could not evaluate there (the Sigma_inf solve did not converge); the best response may "
-            "lie among them, or there may be none as rho -> 1"
-        ),
-        multiplier=0.0,
-        active_bound=None,
-        interval=(seg.lo, seg.hi),
-        edge=None,
+    message = (
+        f"not verified: the scan's best point {name} = {x:.10g} (against {other} = {y:g}) is the last it "
+        f"could evaluate before the {side} edge of the admissible set, and the objective falls towards the "
+        "points it could not evaluate there (the Sigma_inf solve did not converge); the best response may "
+        "lie among them, or there may be none as rho -> 1"
     )
+    return _no_answer_at_edge(problem, y, method, t0, tally, x, f, seg, "edge_unresolved", message, None)
 
 
 def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestResponseResult:
     name, other = ("p", "q") if problem.player == 1 else ("q", "p")
+    message = (
+        f"no best response: player {problem.player}'s objective keeps improving as rho -> 1 at the "
+        f"{side} edge {name} = {x:.10g} of the admissible set (against {other} = {y:g}); "
+        "there is no optimum"
+    )
+    return _no_answer_at_edge(problem, y, method, t0, tally, x, f, seg, "no_minimiser", message, float(x))
+
+
+def _no_answer_at_edge(problem, y, method, t0, tally, x, f, seg, status, message, edge) -> BestResponseResult:
+    """The unsuccessful result of a search that ended next to an edge of D."""
     return problem.result(
         y,
         method,
@@ -244,16 +241,12 @@ def _no_minimiser(problem, y, method, t0, tally, x, f, seg, side) -> BestRespons
         x=x,
         f=f,
         success=False,
-        status="no_minimiser",
-        message=(
-            f"no best response: player {problem.player}'s objective keeps improving as rho -> 1 at the "
-            f"{side} edge {name} = {x:.10g} of the admissible set (against {other} = {y:g}); "
-            "there is no optimum"
-        ),
+        status=status,
+        message=message,
         multiplier=0.0,
         active_bound=None,
         interval=(seg.lo, seg.hi),
-        edge=float(x),
+        edge=edge,
     )
 
 
