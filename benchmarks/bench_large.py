@@ -27,9 +27,11 @@ The stage costs go to ``model/data/measured_costs.json``, the record (both parts
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -207,26 +209,32 @@ def solve_stage(records: list[Path]) -> dict:
 def run_command(argv: list[str], timeout: float, keep_stdout: bool = False) -> dict:
     env = dict(os.environ, CCGAME_NO_CACHE="1", PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     t0 = time.perf_counter()
+    # A session of its own, so that a run past its timeout is killed with every process it started
+    # (a sweep's pool, forked copies), not only the command itself.
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ccgame", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
     try:
-        proc = subprocess.run(
-            [sys.executable, "-m", "ccgame", *argv],
-            check=False,
-            capture_output=True,
-            text=True,
-            env=env,
-            timeout=timeout,
-        )
+        stdout, stderr = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
         return {"wall_s": time.perf_counter() - t0, "returncode": None, "first_line": f"past {timeout:g} s"}
     wall = time.perf_counter() - t0
-    text = (proc.stdout if proc.returncode == 0 else proc.stderr).strip().splitlines()
+    text = (stdout if proc.returncode == 0 else stderr).strip().splitlines()
     got = {
         "wall_s": wall,
         "returncode": proc.returncode,
         "first_line": (text or [""])[0][:300],
-        "traceback": "Traceback (most recent call last)" in proc.stderr,
+        "traceback": "Traceback (most recent call last)" in stderr,
     }
-    return got | {"stdout": proc.stdout} if keep_stdout else got
+    return got | {"stdout": stdout} if keep_stdout else got
 
 
 def main(argv: list[str] | None = None) -> None:

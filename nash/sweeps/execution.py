@@ -47,6 +47,7 @@ __all__ = [
     "CONNECT_TIMEOUT_S",
     "IN_FLIGHT",
     "MAX_ATTEMPTS",
+    "PR_SET_PDEATHSIG",
     "DaskCluster",
     "InProcess",
     "ProcessPool",
@@ -135,10 +136,28 @@ class InProcess:
         """Nothing to release."""
 
 
+#: ``prctl`` option (Linux): the signal a process receives when the thread that started it ends.
+PR_SET_PDEATHSIG = 1
+
+
 def one_process_each() -> None:
     """A pool worker's start: its own solves fork no copies (:mod:`model.parallel`), since the pool
-    already gives every CPU a worker."""
+    already gives every CPU a worker; and on Linux the worker ends with the process that started
+    it, so that a sweep killed outright (``kill -9``, the kernel's out-of-memory killer) leaves no
+    worker computing on (a forked worker shares the pool's pipes with the others, so it would not
+    see them close)."""
     os.environ[ENV_WORKERS] = "1"
+    if sys.platform.startswith("linux"):
+        parent = os.getppid()
+        try:
+            import ctypes
+            import signal
+
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
+        except (OSError, AttributeError):  # no libc to ask: the worker ends when its queue does
+            return
+        if os.getppid() != parent:  # the parent ended before the request took effect
+            os._exit(1)
 
 
 class ProcessPool:

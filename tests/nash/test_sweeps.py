@@ -364,3 +364,40 @@ def test_a_damaged_sweep_file_is_one_error(tmp_path):
     )
     with pytest.raises(SweepFileError, match="line 2: not a row of ccgame sweep"):
         read_rows(bad)
+
+
+def _ended(pid: int) -> bool:
+    """Whether process ``pid`` has ended (gone, or a zombie not yet reaped)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's")
+def test_a_pool_worker_ends_with_the_sweep_that_started_it():
+    """A sweep killed outright (kill -9) takes its pool's workers with it: a forked worker shares the
+    pool's pipes with the others, so without the parent-death signal it would compute on, here
+    sleep for a minute."""
+    script = textwrap.dedent(
+        """
+        import concurrent.futures as cf, multiprocessing, os, time
+        from nash.sweeps.execution import one_process_each
+        pool = cf.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"), initializer=one_process_each)
+        print(pool.submit(os.getpid).result(), flush=True)
+        pool.submit(time.sleep, 60)
+        time.sleep(60)
+        """
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        worker = int(proc.stdout.readline())
+        assert not _ended(worker)
+    finally:
+        proc.kill()
+        proc.wait()
+    deadline = time.monotonic() + 10.0
+    while not _ended(worker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _ended(worker), "the pool's worker outlived the killed sweep"
