@@ -254,3 +254,24 @@ def test_at_n_30_the_structured_derivatives_agree_with_finite_differences_of_its
     assert set(report.not_run) == {"ad", "truncated", "sylvester"}
     assert report.discrepancy["structured-fd"] <= 1e-6
     assert report.hessian_discrepancy["structured-fd"] <= 1e-4
+
+
+def test_above_the_dense_size_a_stencil_past_the_edge_of_D_gives_way_to_a_one_sided_one():
+    """Above n = 8 the stencils are checked by the exact admissibility test (no eigenvalue).  Half a
+    Hessian step inside player 1's edge of D the central Hessian stencil reaches past it, as the
+    reference's dense rho confirms, so the backward one is taken; the gradient's stencil, a hundred
+    times narrower, stays central."""
+    from model.admissible import DENSE_MAX_N
+    from nash.gradient.finite_differences import finite_difference_derivatives
+    from nash.names import DEFAULT_FD_HESSIAN_STEP
+    from tests.helpers import random_game
+
+    game = random_game(0, DENSE_MAX_N + 1)
+    q = 0.3
+    ((_, hi),) = admissible_intervals(discretize(game), 1, q)
+    p = hi - 0.5 * DEFAULT_FD_HESSIAN_STEP
+    ref = reference(game)
+    assert ref.rho(p + DEFAULT_FD_HESSIAN_STEP, q) > 1.0 > ref.rho(p - 3 * DEFAULT_FD_HESSIAN_STEP, q)
+    _, stencil = finite_difference_derivatives(game, p, q)
+    assert stencil["hessian"] == {"p": "backward", "q": "central"}
+    assert stencil["gradient"] == {"p": "central", "q": "central"}
