@@ -82,7 +82,7 @@ DECIDE_MAXITER = 120
 SIGN_RTOL = 1e-6
 #: Residual the solves of :meth:`StructuredStein.level_test` aim at: the verdict needs only
 #: ``‖R‖₂ < 1/2``, and the edge search that uses ``g = 1/tr X`` aims short of its
-#: extrapolated root by more than this relative error (:data:`model.admissible.EDGE_AIM_SHORT`).
+#: extrapolated root by more than this relative error (:data:`model.admissible_edges.EDGE_AIM_SHORT`).
 LEVEL_TEST_RTOL = 1e-3
 #: Up to this n, :meth:`StructuredStein.derivatives` decides admissibility by ρ's dense eigenvalues
 #: before solving; above, by the solve for Σ∞ itself, which then costs less than the eigenvalues

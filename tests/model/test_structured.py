@@ -608,7 +608,7 @@ def test_an_edge_beside_a_stretch_the_tests_cannot_decide_closes_at_a_share_of_t
     GMRES stalls), from p = 0.58 it shows the point outside.  The edge is somewhere in between, so
     the end is placed within EDGE_UNDECIDED_SHARE of that distance of the undecided stretch, never
     past it, in fewer tests than with a share of 0 (which closes within EDGE_UNDECIDED_XTOL)."""
-    from model import admissible
+    from model import admissible_edges as admissible
 
     calls = []
 
