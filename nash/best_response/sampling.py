@@ -138,19 +138,18 @@ class _Evaluator:
     """The scan's objective (or node data, when kept) at a batch of points, with a count."""
 
     def __init__(self, problem: PlayerProblem, y: float, keep: bool) -> None:
-        self.problem, self.y, self.nodes, self.count, self.calls = problem, y, keep, 0, 0
+        self.problem, self.y, self.nodes, self.count = problem, y, keep, 0
 
     def __call__(self, xs: np.ndarray) -> np.ndarray:
         """One row per point: the node data when kept, else ``f`` alone (one column)."""
         if not len(xs):
             return np.empty((0, 1))
         self.count += len(xs)
-        self.calls += 1
         if self.nodes:
             try:
                 return self.problem.nodes(xs, self.y)
             except (RuntimeError, NotImplementedError):
-                if self.calls > 1:
+                if self.count > len(xs):
                     raise  # rows of node data were kept already: the scan's rows must keep one width
                 self.nodes = False  # a backend whose graph CasADi cannot differentiate in y, θ: nothing kept
         return np.asarray(self.problem.scan(xs, self.y), dtype=float).reshape(-1, 1)
