@@ -281,6 +281,22 @@ def test_unwritable_csv_path_raises_output_error(full, tmp_path):
         full.write_csv(tmp_path)
 
 
+def test_a_large_game_is_compared_on_the_structured_reference_and_a_backend_too_large_is_not_run():
+    from model.sigma import MAX_TRUNCATION
+    from tests.helpers import random_game
+
+    game = random_game(5, 9)  # above the size where the reference is exact, within exact's own
+    # The series' MX graph is bounded by its work per evaluation: from n = 9 the largest t_p exceeds it.
+    res = compare_solvers(game, repeat=1, methods=["mcp"], backends=["exact", f"truncated:{MAX_TRUNCATION}"])
+    assert res.reference.sigma == "structured" and res.reference.certified
+    exact, big = res.rows
+    assert (exact.sigma, exact.certified) == ("exact", True)
+    (want,) = res.reference.equilibria
+    assert max(abs(exact.p - want[0]), abs(exact.q - want[1])) <= AGREE_ATOL
+    assert (big.sigma, big.truncation, big.success) == ("truncated", MAX_TRUNCATION, False)
+    assert big.notes[0].startswith(f"not run: n = 9 is too large for sigma='truncated(t_p={MAX_TRUNCATION})'")
+
+
 def test_the_backends_compared_follow_the_size_of_the_game():
     assert compare_backends(2) == ("exact", list(DEFAULT_BACKENDS))
     ref, chosen = compare_backends(7)
